@@ -17,7 +17,7 @@ import numpy as np
 CHILD = r"""
 import time, sys
 t0 = time.perf_counter()
-from granfric._stability import derive
+from granfric.model.derivation import derive
 for inertia in (True, False):
     for sc in (False, True):
         derive(inertia, sc)

@@ -1,7 +1,7 @@
-"""Time l1 at 10^4 points of the dry Hopf curve: vectorised (granfric._hopf.hopf_curve) vs naive.
+"""Time l1 at 10^4 points of the dry Hopf curve: vectorised (granfric.analysis.hopf.hopf_curve) vs naive.
 
 The naive route calls the generic scalar engine
-(granfric._normal_form.first_lyapunov_coefficient, symbolic derivatives per
+(granfric.analysis.normal_form.first_lyapunov_coefficient, symbolic derivatives per
 call) at a sample of points and extrapolates to 10^4.  Run:
 
     python benchmarks/bench_hopf.py
@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 
-from granfric._hopf import _inertial, _param_arrays, hopf_curve
-from granfric._model import SYMBOLS
-from granfric._normal_form import first_lyapunov_coefficient
-from granfric._params import preset
+from granfric.analysis.hopf import _inertial, _param_arrays, hopf_curve
+from granfric.model.equations import SYMBOLS
+from granfric.analysis.normal_form import first_lyapunov_coefficient
+from granfric.model.params import preset
 
 
 def main(n: int = 10_000, n_naive: int = 20) -> None:

@@ -14,7 +14,7 @@ Run:  python benchmarks/bench_integrate.py [--n 20] [--t-end 10] [--repeat 3] [-
    upwards), DOP853 at rtol = 1e-8 (the accuracy of the batch RK4 is better than
    that: periods agree with DOP853 at rtol 1e-9 to ~1e-8), followed by
    :func:`granfric.summarize` of the assembled trajectory.  Two right-hand
-   sides: ``granfric._model.numeric_rhs`` (the lambdified symbolic field) and a
+   sides: ``granfric.model.equations.numeric_rhs`` (the lambdified symbolic field) and a
    hand-written scalar one (faster, so the conservative baseline).  Timed on a
    ``--sub`` sub-lattice of the grid (default 4 x 3 = 12 points, spread over
    both axes) and extrapolated to the grid by the mean time per point; the
@@ -32,7 +32,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from granfric import SimResult, preset, simulate, simulate_batch, summarize
-from granfric._model import numeric_rhs
+from granfric.model.equations import numeric_rhs
 
 
 def _plain_rhs(p):
@@ -134,7 +134,7 @@ def main() -> None:
     pts = [(i, j) for i in ik for j in iv]
     baselines = [("hand-written scalar RHS", _plain_rhs)]
     if not a.no_lambdified:
-        baselines.append(("granfric._model.numeric_rhs", _lambdified_rhs))
+        baselines.append(("granfric.model.equations.numeric_rhs", _lambdified_rhs))
     base_rows = []
     for name, fac in baselines:
         w = c = 0.0

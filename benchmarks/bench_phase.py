@@ -16,10 +16,10 @@ import time
 
 import numpy as np
 
-from granfric._numeric import k_star, k_star_quasistatic
-from granfric._params import preset
-from granfric._phase import phase_diagram
-from granfric._scenes import load_scene, run_scene
+from granfric.analysis.numeric import k_star, k_star_quasistatic
+from granfric.model.params import preset
+from granfric.scenes.phase import phase_diagram
+from granfric.scenes.scene import load_scene, run_scene
 
 
 def _agreement(pd, curve):

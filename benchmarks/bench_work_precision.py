@@ -2,7 +2,7 @@
 
 Run:  python benchmarks/bench_work_precision.py [--repeat 1] [--png work_precision.png]
 
-The two cases of the report (``granfric._work_precision.report_cases``):
+The two cases of the report (``granfric.report.work_precision.report_cases``):
 the fig:f5 smooth inertial oscillation (scaled final-state error) and the
 fig:f2 stick-slip period (relative error), against DOP853 at rtol = 1e-13.
 Prints the markdown table; with ``--png`` also writes the plot.
@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from granfric._work_precision import format_table, plot_work_precision, report_cases, work_precision
+from granfric.report.work_precision import format_table, plot_work_precision, report_cases, work_precision
 
 
 def main() -> None:

@@ -2,7 +2,7 @@
 """Hysteresis window of the subcritical Hopf point at k = 800 N/m (dry preset, fig:f7 caption).
 
 At k = 800 N/m the dry set has its inertial Hopf point at the velocity V_H
-where k*(V_H) = k (Eq. 9); there l1 > 0 (subcritical, granfric._hopf), the
+where k*(V_H) = k (Eq. 9); there l1 > 0 (subcritical, granfric.analysis.hopf), the
 fixed point is stable for V > V_H and unstable below.  A developed
 stick-slip state, followed along its branch with slowly increasing V,
 persists beyond V_H up to V_upper; the hysteresis window is [V_H, V_upper].
@@ -43,9 +43,9 @@ import numpy as np
 from scipy.optimize import brentq
 
 from granfric import simulate
-from granfric._hopf import _k_star, hopf_summary
-from granfric._integrate import default_dt, fixed_point_state
-from granfric._params import preset
+from granfric.analysis.hopf import _k_star, hopf_summary
+from granfric.simulation.integrate import default_dt, fixed_point_state
+from granfric.model.params import preset
 from granfric import eigenvalues
 
 

@@ -9,7 +9,7 @@ outputs are checked for staleness by tests/test_exports.py.
 import argparse
 from pathlib import Path
 
-from granfric._export import FORMATS, export
+from granfric.model.export import FORMATS, export
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -1,47 +1,63 @@
 """granfric: certified answers for the Lacombe-Zapperi-Herrmann friction model.
 
-Public API (everything else lives in private modules):
+The public API is flat (``import granfric as gf; gf.simulate(...)``) and lazy:
+a name is imported from its subpackage the first time it is used (PEP 562),
+so ``import granfric`` and the command line start without loading sympy,
+scipy, numba or matplotlib.
 
-- parameters: :class:`Params`, :func:`preset`, :data:`PRESETS`, :class:`ParameterError`
-- symbolic model and derivations: :mod:`granfric._model`, :mod:`granfric._stability`
-- numeric checkers: :func:`fixed_point`, :func:`k_star`, ... (:mod:`granfric._numeric`)
-- Hopf normal form: :func:`first_lyapunov_coefficient` (:mod:`granfric._normal_form`)
-- integration: :func:`simulate` (:mod:`granfric._integrate`)
-- scenes: :func:`load_scene`, :func:`run_scene` (:mod:`granfric._scenes`)
+Subpackages, each importing only the ones listed before it:
+
+- :mod:`granfric.model`: parameters, the symbolic equations (Eqs. 1-3, 7), their
+  derivations, the paper's printed forms, exports;
+- :mod:`granfric.analysis`: numeric checkers, the Hopf normal form, the Hopf curve;
+- :mod:`granfric.simulation`: drives, results, the integrators and compiled kernels, batches, summaries;
+- :mod:`granfric.scenes`: declarative experiments (TOML) and phase diagrams;
+- :mod:`granfric.report`: figures, work-precision, the report;
+- :mod:`granfric.cli`: the command line (the library never imports it).
 """
-from ._params import PARAM_INFO, PRESETS, ParameterError, Params, preset
+from __future__ import annotations
 
-__version__ = "0.1.0"
+import importlib
+from importlib.metadata import PackageNotFoundError, version
 
-__all__ = ["Params", "ParameterError", "PRESETS", "PARAM_INFO", "preset"]
+try:
+    __version__ = version("granfric")
+except PackageNotFoundError:  # running from a source tree that was never installed
+    __version__ = "0+unknown"
 
-# --- core: model, stability, numeric checkers (issue 2) ---------------------
-from ._numeric import (  # noqa: E402
-    crossing_speed, eigenvalues, fixed_point, has_hopf, hopf_omega, is_stable, jacobian,
-    k_star, k_star_quasistatic, lambdified, steady_friction, steady_friction_slope,
-)
-from ._stability import Derivation, derive  # noqa: E402
+#: public name -> module that defines it
+_API: dict[str, str] = {
+    **dict.fromkeys(("Params", "ParameterError", "PRESETS", "PARAM_INFO", "preset"), "granfric.model.params"),
+    **dict.fromkeys(("derive", "Derivation"), "granfric.model.derivation"),
+    **dict.fromkeys(
+        ("lambdified", "fixed_point", "k_star", "k_star_quasistatic", "hopf_omega", "crossing_speed",
+         "steady_friction", "steady_friction_slope", "jacobian", "eigenvalues", "has_hopf", "is_stable"),
+        "granfric.analysis.numeric"),
+    **dict.fromkeys(("HopfNormalForm", "first_lyapunov_coefficient", "second_lyapunov_coefficient"),
+                    "granfric.analysis.normal_form"),
+    **dict.fromkeys(("HopfCurve", "BautinPoint", "hopf_curve", "bautin_points", "hopf_summary"),
+                    "granfric.analysis.hopf"),
+    "stability_report": "granfric.analysis.stability",
+    **dict.fromkeys(("simulate", "SimResult", "IntegrationError", "fixed_point_state", "simulate_batch"),
+                    "granfric.simulation.integrate"),
+    "Drive": "granfric.simulation.integrate",
+    "summarize": "granfric.simulation.summary",
+    **dict.fromkeys(("phase_diagram", "PhaseDiagram"), "granfric.scenes.phase"),
+    **dict.fromkeys(("load_scene", "run_scene", "Scene", "SceneResult", "SceneError"), "granfric.scenes.scene"),
+}
 
-__all__ += [
-    "derive", "Derivation", "lambdified", "fixed_point", "k_star", "k_star_quasistatic",
-    "hopf_omega", "crossing_speed", "steady_friction", "steady_friction_slope", "jacobian",
-    "eigenvalues", "has_hopf", "is_stable",
-]
+__all__ = sorted(_API)
 
-# --- Hopf normal form (issue 3) ---------------------------------------------
-from ._normal_form import HopfNormalForm, first_lyapunov_coefficient, second_lyapunov_coefficient
-from ._hopf import BautinPoint, HopfCurve, bautin_points, hopf_curve, hopf_summary
 
-__all__ += ["HopfNormalForm", "first_lyapunov_coefficient", "second_lyapunov_coefficient",
-            "HopfCurve", "BautinPoint", "hopf_curve", "bautin_points", "hopf_summary"]
+def __getattr__(name: str):
+    try:
+        modname = _API[name]
+    except KeyError:
+        raise AttributeError(f"module 'granfric' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(modname), name)
+    globals()[name] = value  # later lookups skip __getattr__
+    return value
 
-# --- integration, scenes, phase diagrams (issue 4) --------------------------
-from ._integrate import Drive, IntegrationError, SimResult, fixed_point_state, simulate, simulate_batch
-from ._summary import summarize
 
-__all__ += ["simulate", "SimResult", "Drive", "IntegrationError", "fixed_point_state", "summarize",
-            "simulate_batch"]
-from ._phase import PhaseDiagram, phase_diagram
-from ._scenes import Scene, SceneError, SceneResult, load_scene, run_scene
-
-__all__ += ["load_scene", "run_scene", "Scene", "SceneResult", "SceneError", "phase_diagram", "PhaseDiagram"]
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_API))

@@ -15,7 +15,7 @@ cells = [
        "Everything below is derived by sympy from the model written once in `granfric/_model.py`; "
        "the paper's printed equations (transcribed in `granfric/_paper.py`) are only compared against."),
     code("import numpy as np, sympy as sp\nimport matplotlib\nmatplotlib.use('Agg')\nimport matplotlib.pyplot as plt\n"
-         "import granfric as g\nfrom granfric import _model as M, _paper as P\nfrom granfric._stability import derive\n"
+         "import granfric as g\nfrom granfric.model import equations as M, paper as P\nfrom granfric.model.derivation import derive\n"
          "sp.init_printing()"),
     md("## 1. The dimensional model, Eqs. (1)–(3) and (7)"),
     code("M.dimensional_equations(stress_coupled=True)"),

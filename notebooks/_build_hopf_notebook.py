@@ -16,9 +16,9 @@ cells = [
        "The paper (Sec. IV) could not decide the nature of the Hopf bifurcation analytically: in the "
        "quasi-static case the first Lyapunov coefficient \"reduces to zero\", and with inertia \"the "
        "calculation is particularly complex\". This notebook walks through how granfric settles it:\n\n"
-       "1. the generic engine (`granfric._normal_form`) on a system with a known answer, and its normalisation;\n"
+       "1. the generic engine (`granfric.analysis.normal_form`) on a system with a known answer, and its normalisation;\n"
        "2. $l_1$ of the granular model along the inertial Hopf curve $k^*(V)$ (Eq. 9), dry and wet, "
-       "with the Bautin points (`granfric._hopf`);\n"
+       "with the Bautin points (`granfric.analysis.hopf`);\n"
        "3. the quasi-static model: an exact first integral, so the critical system is a nonlinear centre;\n"
        "4. validation against direct integration: the small stable cycle where $l_1 < 0$, and "
        "bistability / hysteresis where $l_1 > 0$ (dry, $k = 800$ N/m, the `fig:f7` caption)."),
@@ -26,12 +26,12 @@ cells = [
          "import warnings\nimport numpy as np, sympy as sp\n"
          "import matplotlib.pyplot as plt\nfrom scipy.integrate import solve_ivp\nfrom scipy.optimize import brentq, fsolve\n"
          "import granfric as g\n"
-         "from granfric._normal_form import first_lyapunov_coefficient, second_lyapunov_coefficient, lyapunov_core\n"
-         "from granfric._hopf import (hopf_curve, bautin_points, hopf_summary, _inertial, _param_arrays, _k_star,\n"
+         "from granfric.analysis.normal_form import first_lyapunov_coefficient, second_lyapunov_coefficient, lyapunov_core\n"
+         "from granfric.analysis.hopf import (hopf_curve, bautin_points, hopf_summary, _inertial, _param_arrays, _k_star,\n"
          "                            quasistatic_first_integral, quasistatic_k_star, quasistatic_l1)\n"
-         "from granfric._model import SYMBOLS, field, state_symbols, numeric_rhs\n"
-         "from granfric._integrate import fixed_point_state\n"
-         "from granfric._params import preset"),
+         "from granfric.model.equations import SYMBOLS, field, state_symbols, numeric_rhs\n"
+         "from granfric.simulation.integrate import fixed_point_state\n"
+         "from granfric.model.params import preset"),
 
     # ------------------------------------------------------------------ 1. engine
     md("## 1. The engine on the Hopf normal form\n\n"
@@ -104,7 +104,7 @@ cells = [
     # ------------------------------------------------------------------ 3. quasi-static
     md("## 3. Quasi-static model: a nonlinear centre\n\n"
        "With $m = 0$ the model is planar in $(s, z)$; with $u = z_m - z$ it is a Liénard equation "
-       "(see `granfric._hopf`). At $k = k^*_{qs}$ (Eq. 10) it has the exact first integral "
+       "(see `granfric.analysis.hopf`). At $k = k^*_{qs}$ (Eq. 10) it has the exact first integral "
        "$G = (1 + c\\dot u)\\exp(-c\\dot u - c^2 H(u))$. Symbolically, $\\frac{d}{dt}\\log G$ along the "
        "field vanishes identically at $k^*_{qs}$, and not at another $k$:"),
     code("S = SYMBOLS\nG = quasistatic_first_integral()\nqs_field = field(False)\ns_, z_ = state_symbols(False)\n"

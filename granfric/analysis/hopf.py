@@ -1,0 +1,420 @@
+r"""Criticality of the granular model's Hopf bifurcation; Bautin points; quasi-static centre.
+
+Inertial model (Eqs. 1-3, state ``(s, v, z)``, SI).  Along the Hopf curve
+:math:`k = k^*(V)` of Eq. (9) (the Routh-Hurwitz condition :math:`a_2 a_1 = a_0`
+of the cubic characteristic polynomial, :math:`\omega^2 = a_1`), the first
+Lyapunov coefficient is computed with :mod:`granfric.analysis.normal_form` (Kuznetsov's
+projection formula, unit-norm eigenvector in SI state coordinates
+``(s [m], v [m/s], z [m])``, ``l1 = Re(c1)/omega``; only its sign is
+coordinate independent).  The field is quadratic in the state, so its
+multilinear forms are ``A`` and ``B`` only; they are derived once
+symbolically with the parameters as symbols and lambdified with common-
+subexpression elimination, vectorised over the points of the curve.
+
+Quasi-static model (m = 0, state ``(s, z)``).  With :math:`u = z_m - z` the
+model is the Liénard equation
+
+.. math::
+
+    \ddot u + \Big(\gamma + \frac{kR}{\nu u}\Big)\dot u
+      + \frac{k}{\nu}\Big(V + \frac R\eta\Big)\Big(1 - \frac{u_c}{u}\Big) = 0,
+    \qquad \gamma = \frac1\eta - \frac{\beta}{R\nu},\quad u_c = \frac{z_m R}{R + \eta V}.
+
+At :math:`k = k^*_{qs}` (Eq. 10), :math:`F(u) = \int f = c\,H(u)` with
+:math:`H = \int h`, :math:`c = \gamma\nu\eta/(k(R + \eta V))`, and the system has the
+exact first integral (:func:`quasistatic_first_integral`)
+
+.. math::
+
+    G = (1 + c\,\dot u)\,\exp\!\big(-c\,\dot u - c^2 H(u)\big),\qquad
+    H(u) = \frac{k}{\nu}\Big(V + \frac R\eta\Big)\big(u - u_c\ln u\big),
+
+whose level sets around the fixed point are closed: the critical quasi-static
+system is a **nonlinear centre**, so every Lyapunov coefficient vanishes (the
+paper's "reduces to zero", Sec. IV B, is exact to all orders) and the Hopf
+bifurcation of the quasi-static model is degenerate (vertical): the periodic
+orbits all exist at the single value k = k*.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+from scipy.optimize import brentq
+
+from granfric.model.equations import PARAM_SYMBOLS, SYMBOLS, field, state_symbols
+from granfric.analysis.numeric import k_star as core_k_star
+from granfric.analysis.normal_form import (
+    MultilinearForms,
+    criticality_label,
+    lyapunov_core,
+    second_lyapunov_coefficient,
+)
+from granfric.model.params import ParameterError, Params
+from granfric.model.derivation import derive
+
+__all__ = [
+    "HopfCurve", "BautinPoint", "hopf_curve", "bautin_points", "hopf_summary",
+    "quasistatic_first_integral", "quasistatic_k_star_symbolic", "quasistatic_k_star", "quasistatic_l1",
+]
+
+_PNAMES = tuple(SYMBOLS)
+
+
+# ---------------------------------------------------------------------------
+# symbolic preparation (once per model variant)
+# ---------------------------------------------------------------------------
+@lru_cache(maxsize=None)
+def _inertial(stress_coupled: bool):
+    f = field(True, stress_coupled)
+    st = state_symbols(True)
+    d = derive(True, stress_coupled)  # fixed point (Eq. 8), k* (Eq. 9), omega^2: one derivation
+    fp = dict(zip(st, (d["fp_s"], d["fp_v"], d["fp_z"])))
+    kstar = d["k_star"]
+    omega2 = d["omega_sq"]
+    args = list(PARAM_SYMBOLS)
+    # high-precision route (mpmath) for the Bautin refinement: the field is quadratic,
+    # so the multilinear forms are A(x) and a constant B
+    Jx = sp.Matrix(f).jacobian(st)
+    T2 = [[[sp.diff(f[i], st[j], st[l]) for l in range(3)] for j in range(3)] for i in range(3)]
+    if any(sp.diff(e, x_) != 0 for row in T2 for r_ in row for e in r_ for x_ in st):  # pragma: no cover
+        raise AssertionError("the inertial field is expected to be quadratic in the state")
+    mp_fns = dict(
+        kstar=sp.lambdify(args, kstar, modules="mpmath"),
+        fp=sp.lambdify(args, [fp[x_] for x_ in st], modules="mpmath"),
+        J=sp.lambdify(list(st) + args, Jx, modules="mpmath"),
+        T2=sp.lambdify(args, T2, modules="mpmath"),
+    )
+    return dict(
+        mp=mp_fns,
+        field=f, state=st, fixed_point=fp, kstar=kstar, omega2=omega2,
+        kstar_fn=sp.lambdify(args, kstar, modules="numpy", cse=True),
+        omega2_fn=sp.lambdify(args, omega2, modules="numpy", cse=True),
+        fp_fn=sp.lambdify(args, [fp[x_] for x_ in st], modules="numpy", cse=True),
+        forms=MultilinearForms(f, st, order=3, params=PARAM_SYMBOLS),
+    )
+
+
+def _param_arrays(params: Params, **over) -> list[np.ndarray]:
+    d = params.as_dict()
+    d.update(over)
+    return [np.asarray(d[n_], dtype=float) for n_ in _PNAMES]
+
+
+def _k_star(params: Params, V: np.ndarray) -> np.ndarray:
+    """Inertial k*(V), Eq. (9) (:func:`granfric.k_star`; the raw expression when A != 0)."""
+    if not params.stress_coupled:
+        return np.asarray(core_k_star(params, V=V), dtype=float)
+    sym = _inertial(params.stress_coupled)
+    return np.broadcast_to(np.asarray(sym["kstar_fn"](*_param_arrays(params, V=V)), dtype=float), V.shape)
+
+
+# ---------------------------------------------------------------------------
+# Hopf curve
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class HopfCurve:
+    """The inertial Hopf curve k*(V) with its normal-form data (SI).
+
+    Attributes
+    ----------
+    V, k_star, omega, l1, l1_err : ndarray
+        Points where a Hopf point exists (k* > 0 and omega^2 = a1 > 0).
+        ``l1`` as in :mod:`granfric.analysis.normal_form`; ``l1_err`` its round-off scale.
+    criticality : ndarray of str
+        'subcritical' / 'supercritical' / 'degenerate' per point.
+    excluded_V : ndarray
+        Requested velocities with no Hopf point (k* <= 0 or omega^2 <= 0).
+    """
+
+    V: np.ndarray
+    k_star: np.ndarray
+    omega: np.ndarray
+    l1: np.ndarray
+    l1_err: np.ndarray
+    criticality: np.ndarray
+    excluded_V: np.ndarray
+
+    def segments(self) -> list[tuple[float, float, str]]:
+        """Maximal runs of equal criticality: ``[(V_first, V_last, label), ...]``."""
+        out: list[tuple[float, float, str]] = []
+        for Vi, c in zip(self.V, self.criticality):
+            if out and out[-1][2] == c:
+                out[-1] = (out[-1][0], float(Vi), c)
+            else:
+                out.append((float(Vi), float(Vi), str(c)))
+        return out
+
+    def points(self) -> list[dict]:
+        """JSON-ready list of ``{V, k_star, omega, l1, criticality}``."""
+        return [dict(V=float(a), k_star=float(b), omega=float(c), l1=float(d), criticality=str(e))
+                for a, b, c, d, e in zip(self.V, self.k_star, self.omega, self.l1, self.criticality)]
+
+
+def _curve_core(params: Params, V: np.ndarray):
+    sym = _inertial(params.stress_coupled)
+    ks = _k_star(params, V)
+    with np.errstate(invalid="ignore"):
+        pa = _param_arrays(params, V=V, k=np.where(ks > 0, ks, 1.0))
+        om2 = np.broadcast_to(np.asarray(sym["omega2_fn"](*pa), dtype=float), V.shape)
+    ok = np.isfinite(ks) & (ks > 0) & np.isfinite(om2) & (om2 > 0)
+    fp = [np.broadcast_to(np.asarray(c_, dtype=float), V.shape) for c_ in sym["fp_fn"](*pa)]
+    vals = sym["forms"].evaluate_args(*fp, *pa)
+    res = lyapunov_core(vals[1], vals[2:], tol=1e-7)
+    ok &= res["status"] == 0
+    return ks, om2, ok, res
+
+
+def hopf_curve(params: Params, V) -> HopfCurve:
+    """First Lyapunov coefficient along the inertial Hopf curve k = k*(V).
+
+    Parameters
+    ----------
+    params : Params
+        Parameters (SI); ``params.k`` and ``params.V`` are ignored (k = k*(V)).
+        Needs ``m > 0`` (inertia): the quasi-static Hopf point is a centre,
+        see :func:`quasistatic_first_integral`.
+    V : array_like
+        Drive velocities (m/s), > 0.
+
+    Returns
+    -------
+    HopfCurve
+        Only the velocities that have a Hopf point; the others in ``excluded_V``.
+
+    Raises
+    ------
+    ParameterError
+        For m = 0, non-positive or non-finite V, or when no V has a Hopf point.
+    """
+    if params.quasistatic:
+        raise ParameterError("hopf_curve needs inertia (m > 0); the quasi-static Hopf point is a "
+                             "nonlinear centre (l1 = 0 exactly), see quasistatic_first_integral")
+    V = np.atleast_1d(np.asarray(V, dtype=float))
+    if V.ndim != 1 or not np.all(np.isfinite(V)) or np.any(V <= 0):
+        raise ParameterError("V must be a 1-D array of finite velocities > 0 m/s")
+    ks, _om2, ok, res = _curve_core(params, V)
+    if not np.any(ok):
+        raise ParameterError(
+            f"no Hopf point for V in [{V.min():g}, {V.max():g}] m/s (k* <= 0 or omega^2 <= 0 everywhere)")
+    l1, err = res["l1"][ok], res["l1_err"][ok]
+    crit = np.array([criticality_label(a, b) for a, b in zip(l1, err)])
+    arrs = [V[ok], ks[ok], res["omega"][ok], l1, err, crit, V[~ok]]
+    for a in arrs:
+        a.setflags(write=False)
+    return HopfCurve(*arrs)
+
+
+# ---------------------------------------------------------------------------
+# Bautin points
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class BautinPoint:
+    """A generalised-Hopf point on the curve: l1(V) = 0 (SI).
+
+    Normal form ``r' = r (beta1 + omega l1 r^2 + omega l2 r^4)``: with ``l2 < 0``
+    the fold of cycles emanates into the subcritical side (l1 > 0), where an
+    unstable small cycle and a stable larger one coexist with the stable
+    equilibrium (local hysteresis); with ``l2 > 0`` it emanates into the
+    supercritical side, where the stable small cycle is surrounded by an
+    unstable one.  ``l2_err`` is its round-off scale.
+    """
+
+    V: float
+    k_star: float
+    omega: float
+    l2: float
+    l2_err: float = 0.0
+
+    def as_dict(self) -> dict:
+        return dict(V=self.V, k_star=self.k_star, omega=self.omega, l2=self.l2)
+
+
+def _l1_mp(params: Params, V, dps: int = 40):
+    """l1 at k*(V) in ``dps``-digit arithmetic (mpmath): same formula and normalisation.
+
+    The wet set is stiff (|lambda| from 1e-2 to 1e5 1/s) and the contributions
+    to c1 cancel to about 1e-6 of their size, so double precision leaves l1
+    with an absolute noise ~1e-4 near a Bautin point: too much to place l1 = 0
+    to 1e-8 relative in V.  40 digits remove the problem.
+    """
+    import mpmath as mp
+    with mp.workdps(dps):
+        fns = _inertial(params.stress_coupled)["mp"]
+        pd = params.as_dict()
+        pd["V"] = mp.mpf(V)
+        pa = [mp.mpf(pd[n_]) if n_ != "V" else pd["V"] for n_ in _PNAMES]
+        pa[_PNAMES.index("k")] = mp.mpf(1)
+        ks = fns["kstar"](*pa)
+        pa[_PNAMES.index("k")] = ks
+        x0 = fns["fp"](*pa)
+        A = mp.matrix(fns["J"](*x0, *pa))
+        T2 = fns["T2"](*pa)
+        E, EL, ER = mp.eig(A, left=True, right=True)
+        j = max(range(3), key=lambda i_: mp.im(E[i_]))
+        om = mp.im(E[j])
+        q = ER[:, j]
+        q = q / mp.norm(q)
+        pbar = EL[j, :]
+        pbar = pbar / sum(pbar[i_] * q[i_] for i_ in range(3))
+
+        def B(u, w):
+            return mp.matrix([sum(T2[i][a][b] * u[a] * w[b] for a in range(3) for b in range(3))
+                              for i in range(3)])
+        qb = q.apply(mp.conj)
+        I3 = mp.eye(3)
+        h20 = mp.lu_solve(2j * om * I3 - A, B(q, q))
+        h11 = -mp.lu_solve(A, B(q, qb))
+        F21 = B(qb, h20) + 2 * B(q, h11)
+        c1 = sum(pbar[i_] * F21[i_] for i_ in range(3)) / 2
+        return mp.re(c1) / om
+
+
+def _l1_scalar(params: Params, V: float) -> float:
+    ks, _om2, ok, res = _curve_core(params, np.array([V]))
+    if not ok[0]:
+        raise ValueError(f"no Hopf point at V = {V!r} m/s")
+    return float(res["l1"][0])
+
+
+def bautin_points(params: Params, v_min: float, v_max: float, n: int = 4000, rtol: float = 1e-12
+                  ) -> list[BautinPoint]:
+    """All zeros of l1 along the Hopf curve for V in [v_min, v_max].
+
+    A log-spaced scan of ``n`` points brackets the sign changes (only between
+    neighbouring points that both have a Hopf point); each is refined with
+    Brent's method to relative accuracy ``rtol`` in V (default 1e-12, well
+    inside the 1e-8 required) using l1 evaluated in 40-digit arithmetic
+    (:func:`_l1_mp`; double precision is too noisy for the stiff wet set), and l2 is computed there with
+    :func:`granfric.analysis.normal_form.second_lyapunov_coefficient`.
+    """
+    if not (0 < v_min < v_max) or not np.isfinite(v_max):
+        raise ParameterError(f"need 0 < v_min < v_max (m/s), got v_min={v_min!r}, v_max={v_max!r}")
+    if n < 3:
+        raise ParameterError(f"n must be >= 3, got {n}")
+    V = np.geomspace(v_min, v_max, n)
+    _ks, _om2, ok, res = _curve_core(params, V)
+    l1 = res["l1"]
+    sym = _inertial(params.stress_coupled)
+    out = []
+    for i in range(n - 1):
+        if not (ok[i] and ok[i + 1]) or np.sign(l1[i]) == np.sign(l1[i + 1]) or l1[i] == 0:
+            continue
+        Vb = brentq(lambda x_: float(_l1_mp(params, x_)), V[i], V[i + 1], xtol=1e-300,
+                    rtol=max(rtol, 4e-16), maxiter=200)
+        kb = float(_k_star(params, np.array([Vb]))[0])
+        pb = params.replace(V=Vb, k=kb)
+        pd = pb.as_dict()
+        fpv = [float(c_) for c_ in sym["fp_fn"](*[pd[n_] for n_ in _PNAMES])]
+        at = {s_: val for s_, val in zip(sym["state"], fpv)}
+        at.update({SYMBOLS[n_]: pd[n_] for n_ in _PNAMES})
+        nf = second_lyapunov_coefficient(sym["field"], sym["state"], at, tol=1e-7)
+        out.append(BautinPoint(V=float(Vb), k_star=kb, omega=nf.omega, l2=float(nf.l2), l2_err=float(nf.l2_err)))
+    return out
+
+
+# ---------------------------------------------------------------------------
+# summary for `granfric stability --json`
+# ---------------------------------------------------------------------------
+def hopf_summary(params: Params) -> dict:
+    """l1 and criticality on the Hopf curve at ``params.V`` (``params.k`` ignored).
+
+    Returns
+    -------
+    dict
+        ``{"V", "k_star", "omega", "l1", "criticality"}``; for the quasi-static
+        model ``l1 = 0.0`` and ``criticality = "degenerate"`` (a nonlinear
+        centre, exact); ``None`` values where there is no Hopf point at this V.
+    """
+    V = params.V
+    if params.quasistatic:
+        kq = quasistatic_k_star(params)
+        if not kq > 0:
+            return dict(V=V, k_star=None, omega=None, l1=None, criticality=None)
+        om2 = _qs_omega2(params.replace(k=kq))
+        return dict(V=V, k_star=kq, omega=float(np.sqrt(om2)) if om2 > 0 else None, l1=0.0,
+                    criticality="degenerate")
+    ks, _om2, ok, res = _curve_core(params, np.array([V]))
+    if not ok[0]:
+        return dict(V=V, k_star=None, omega=None, l1=None, criticality=None)
+    l1 = float(res["l1"][0])
+    return dict(V=V, k_star=float(ks[0]), omega=float(res["omega"][0]), l1=l1,
+                criticality=criticality_label(l1, float(res["l1_err"][0])))
+
+
+# ---------------------------------------------------------------------------
+# quasi-static model
+# ---------------------------------------------------------------------------
+def quasistatic_k_star_symbolic() -> sp.Expr:
+    """k*_qs from the trace condition of the quasi-static Jacobian (Eq. 10), see :func:`granfric.derive`."""
+    return _quasistatic()["kstar"]
+
+
+@lru_cache(maxsize=None)
+def _quasistatic():
+    f = field(False)
+    st = state_symbols(False)
+    d = derive(False, False)  # fixed point, k* from the trace condition (Eq. 10), charpoly
+    fp = dict(zip(st, (d["fp_s"], d["fp_z"])))
+    kstar = d["k_star"]
+    det = d["charpoly"][-1]  # lambda^2 + a1 lambda + a0 with a0 = det J
+    args = list(PARAM_SYMBOLS)
+    return dict(field=f, state=st, fixed_point=fp, kstar=kstar, det=det,
+                kstar_fn=sp.lambdify(args, kstar, modules="numpy"),
+                det_fn=sp.lambdify(args, det, modules="numpy"),
+                fp_fn=sp.lambdify(args, [fp[x_] for x_ in st], modules="numpy"))
+
+
+def quasistatic_k_star(params: Params) -> float:
+    """k*_qs at params.V (Eq. 10) from the symbolic trace condition."""
+    return float(_quasistatic()["kstar_fn"](*_param_arrays(params)))
+
+
+def _qs_omega2(params: Params) -> float:
+    return float(_quasistatic()["det_fn"](*_param_arrays(params)))
+
+
+def quasistatic_first_integral() -> sp.Expr:
+    """Exact first integral G(s, z) of the quasi-static model at k = k*_qs (A = 0).
+
+    ``G = (1 + c u') exp(-c u' - c^2 H(u))`` with ``u = z_m - z``,
+    ``u' = -dz/dt`` (a function of s and z through force balance),
+    ``c = gamma nu eta / (k (R + eta V))``, ``gamma = 1/eta - beta/(R nu)``,
+    ``H(u) = (k/nu) (V + R/eta) (u - u_c ln u)``, ``u_c = z_m R/(R + eta V)``.
+    ``dG/dt = 0`` identically when ``k = k*_qs`` (verified symbolically in the
+    tests); G has a non-degenerate extremum at the fixed point, so the
+    equilibrium is a nonlinear centre.
+    """
+    S = SYMBOLS
+    nu, eta, R, z_m, beta, k, V = (S[n_] for n_ in ("nu", "eta", "R", "z_m", "beta", "k", "V"))
+    f = field(False)
+    _s, z = state_symbols(False)
+    u = z_m - z
+    up = -f[1]
+    gam = 1 / eta - beta / (R * nu)
+    c = gam * nu * eta / (k * (eta * V + R))
+    uc = z_m * R / (R + eta * V)
+    H = (k / nu) * (V + R / eta) * (u - uc * sp.log(u))
+    return (1 + c * up) * sp.exp(-c * up - c**2 * H)
+
+
+def quasistatic_l1(params: Params, second: bool = False):
+    """Numerical l1 (and l2) of the quasi-static model at (k*_qs, params.V) with the generic engine.
+
+    Returns the :class:`granfric.analysis.normal_form.HopfNormalForm`; |l1| is at
+    round-off level (``l1_err``), as it must be for a centre.
+    """
+    from granfric.analysis.normal_form import first_lyapunov_coefficient
+    kq = quasistatic_k_star(params)
+    if not kq > 0:
+        raise ParameterError(f"no quasi-static Hopf point: k*_qs = {kq:g} N/m <= 0 (need beta/R > nu/eta)")
+    p = params.replace(k=kq, m=0.0)
+    q = _quasistatic()
+    pd = p.as_dict()
+    fpv = [float(c_) for c_ in q["fp_fn"](*[pd[n_] for n_ in _PNAMES])]
+    at = dict(zip(q["state"], fpv))
+    at.update({SYMBOLS[n_]: pd[n_] for n_ in _PNAMES})
+    fn = second_lyapunov_coefficient if second else first_lyapunov_coefficient
+    return fn(q["field"], q["state"], at, tol=1e-7)

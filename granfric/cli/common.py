@@ -1,0 +1,52 @@
+"""Helpers shared by the CLI subcommands."""
+from __future__ import annotations
+
+from granfric._io import atomic_write, dump_json, to_jsonable
+from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
+
+__all__ = ["UsageError", "parse_sets", "add_param_args", "params_from_args", "to_jsonable", "atomic_write", "dump_json"]
+
+
+
+class UsageError(Exception):
+    """A user error: printed as ``granfric: error: ...``, exit status 2."""
+
+
+def parse_sets(items: list[str] | None) -> dict[str, float]:
+    """Parse ``--set NAME=VALUE`` strings into ``{name: float}`` (SI).
+
+    Raises
+    ------
+    ParameterError
+        For a malformed item, an unknown name (lists the valid ones) or a value that
+        is not a finite number.
+    """
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, raw = item.partition("=")
+        name = name.strip()
+        if not sep or not name or not raw.strip():
+            raise ParameterError(f"malformed --set {item!r}: expected NAME=VALUE, e.g. --set V=110e-6")
+        if name not in PARAM_INFO:
+            raise ParameterError(f"unknown parameter {name!r} in --set; valid parameters: {', '.join(PARAM_INFO)}")
+        try:
+            val = float(raw)
+        except ValueError:
+            raise ParameterError(
+                f"--set {name}={raw!r}: value must be a number in {PARAM_INFO[name][0]}") from None
+        out[name] = val
+    return out
+
+
+def add_param_args(parser, preset_required: bool = True) -> None:
+    """Add the ``PRESET`` positional and ``--set NAME=VALUE`` options to ``parser``."""
+    parser.add_argument("preset", metavar="PRESET",
+                        help=f"parameter set: {', '.join(f'{n} ({src})' for n, (_p, src) in PRESETS.items())}")
+    parser.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a parameter, SI units (repeatable), e.g. --set V=110e-6 --set m=0; "
+                             f"names: {', '.join(f'{n} [{u[0]}]' for n, u in PARAM_INFO.items())}")
+
+
+def params_from_args(args) -> Params:
+    """The :class:`Params` named by ``args.preset`` with ``args.sets`` applied."""
+    return preset(args.preset, **parse_sets(args.sets))

@@ -1,0 +1,62 @@
+"""``granfric hopf``: the inertial Hopf curve k*(V) with its criticality and Bautin points."""
+from __future__ import annotations
+
+import math
+import sys
+
+from granfric.cli.common import add_param_args, atomic_write, dump_json, params_from_args
+from granfric.model.params import ParameterError
+
+__all__ = ["register"]
+
+
+def _handler(args) -> int:
+    import numpy as np
+
+    from granfric.analysis.hopf import bautin_points, hopf_curve
+    from granfric.report.plots import hopf_curve_plot
+
+    params = params_from_args(args)
+    if not (args.v_min > 0 and args.v_max > args.v_min and math.isfinite(args.v_max)):
+        raise ParameterError(f"need 0 < --v-min < --v-max (m/s), got {args.v_min!r}, {args.v_max!r}")
+    if args.n < 3:
+        raise ParameterError(f"--n must be >= 3, got {args.n}")
+    V = np.geomspace(args.v_min, args.v_max, args.n)
+    curve = hopf_curve(params, V)
+    bautin = bautin_points(params, args.v_min, args.v_max, n=max(args.n, 1000))
+    if args.plot:
+        data = hopf_curve_plot(curve, bautin, args.plot, f"Hopf curve, preset {args.preset}")
+        atomic_write(args.plot, data)
+    if args.json:
+        out = dict(points=curve.points(), bautin=[b.as_dict() for b in bautin],
+                   excluded_V=[float(x) for x in curve.excluded_V],
+                   units=dict(V="m/s", k_star="N/m", omega="rad/s",
+                              l1="SI state coords (s [m], v [m/s], z [m]), unit-norm q, Re(c1)/omega",
+                              l2="same normalisation, Re(c2)/omega"))
+        sys.stdout.write(dump_json(out) + "\n")
+        return 0
+    print(f"Hopf curve of preset {args.preset!r}: {len(curve.V)} points with a Hopf point, "
+          f"{len(curve.excluded_V)} without")
+    for lo, hi, lab in curve.segments():
+        print(f"  V in [{lo:.4g}, {hi:.4g}] m/s: {lab}")
+    for b in bautin:
+        print(f"  Bautin point: V = {b.V:.10g} m/s, k* = {b.k_star:.10g} N/m, omega = {b.omega:.6g} rad/s, "
+              f"l2 = {b.l2:.6g}")
+    if not bautin:
+        print("  no Bautin point in the range")
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add the ``hopf`` subcommand."""
+    p = subparsers.add_parser(
+        "hopf", help="criticality (l1) along the inertial Hopf curve k*(V), Bautin points (l2)",
+        description="First Lyapunov coefficient along k = k*(V) (Eq. 9) for log-spaced V, its sign "
+                    "(subcritical l1 > 0, supercritical l1 < 0) and the Bautin points l1 = 0 with l2. SI units.")
+    add_param_args(p)
+    p.add_argument("--v-min", type=float, required=True, help="smallest drive velocity (m/s)")
+    p.add_argument("--v-max", type=float, required=True, help="largest drive velocity (m/s)")
+    p.add_argument("--n", type=int, default=400, help="number of log-spaced velocities (default 400)")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--plot", metavar="FILE", help="write k*(V) coloured by criticality (format from suffix)")
+    p.set_defaults(func=_handler)

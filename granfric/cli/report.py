@@ -1,0 +1,29 @@
+"""``granfric report``: the main job (``make demo``)."""
+from __future__ import annotations
+
+import sys
+
+__all__ = ["register"]
+
+
+def _report(args) -> int:
+    from granfric.report.build import build_report
+
+    index = build_report(args.out, figures=not args.no_figures, notebooks=args.notebooks,
+                         progress=sys.stderr.isatty() and not args.quiet,
+                         log=(lambda *_: None) if args.quiet else (lambda msg: print(msg, flush=True)))
+    print(f"report written: {index}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "report", help="build the report: derivations, equation checks, stability, Hopf analysis, figures",
+        description="Build the full report on the paper's default parameters: closed forms (LaTeX, "
+                    "Python, JSON), the printed equations checked against the derivation, the stability "
+                    "of every preset, the Hopf normal form and every figure of the paper.")
+    p.add_argument("--out", default="report", metavar="DIR", help="output directory (default: %(default)s)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures (fast)")
+    p.add_argument("--notebooks", action="store_true", help="also execute the notebooks into the report")
+    p.add_argument("--quiet", action="store_true", help="print only the final line")
+    p.set_defaults(func=_report)

@@ -1,0 +1,313 @@
+"""``granfric simulate``, ``granfric scenes`` and ``granfric phase``.
+
+JSON contract of ``granfric simulate SCENE --json`` (one object, SI units,
+``null`` where undefined):
+
+``scene``
+    scene name;
+``params``
+    every parameter integrated (after ``--set`` and the scene's effects:
+    ``m = 0`` when inertia is off, ``A = 0`` when the stress coupling is off);
+``method``
+    the integration method actually used;
+``stats``
+    solver statistics of the first run (``n_steps``, ``n_rhs_evals``,
+    ``n_rejected``, ``n_events``, ``wall_time``, ...);
+``summary``
+    of the first run: ``regime``, ``period``, ``spring_force_min``,
+    ``spring_force_max``, ``v_max``, ``n_slips``, ``stick_fraction``,
+    ``z_min``, ``z_max`` (see :func:`granfric.summarize` for the transient);
+plus ``runs`` (every variant when the scene has several), ``analytic``,
+``phase`` (phase-diagram scenes), ``notes`` and ``wall_time``.
+
+Output files (``--plot``, ``--csv``) are written only after everything has
+been computed, each through a temporary file and a rename, so an error never
+leaves a partial file behind.  User errors exit with status 2 and one line.
+"""
+from __future__ import annotations
+
+import argparse
+import io
+import sys
+import tomllib
+
+from granfric.model.params import PARAM_INFO, ParameterError
+
+__all__ = ["register", "parse_scene_sets"]
+
+
+def _usage_error(msg: str):
+    from granfric.cli.common import UsageError
+    return UsageError(msg)
+
+
+def parse_scene_sets(items: list[str] | None) -> dict:
+    """``--set`` items: parameter names (``k=200``, SI) via
+    :func:`granfric.cli.common.parse_sets`, or ``table.key=VALUE`` scene values
+    (``run.t_end=5``, ``initial.dz=[-1e-7]``), VALUE read as a TOML value."""
+    from granfric.cli.common import parse_sets
+    params, scene = [], {}
+    for item in items or []:
+        name, sep, raw = item.partition("=")
+        name = name.strip()
+        if sep and "." in name:
+            try:
+                scene[name] = tomllib.loads(f"v = {raw.strip()}")["v"]
+            except tomllib.TOMLDecodeError:
+                scene[name] = raw.strip()
+        else:
+            params.append(item)
+    out = parse_sets(params)
+    out.update(scene)
+    return out
+
+
+# ---------------------------------------------------------------------------
+# simulate
+# ---------------------------------------------------------------------------
+def _csv_text(result) -> str:
+    """CSV of the scene's series (long format: one block per run), or of the
+    phase-diagram points, or of the sweep summaries."""
+    import numpy as np
+    buf = io.StringIO()
+    sc = result.scene
+    if result.phase is not None:
+        ph = result.phase
+        buf.write("V,k,dz,regime,amplitude,t_end\n")
+        for d_i, dz in enumerate(ph.dz):
+            for i, kk in enumerate(ph.k):
+                for j, vv in enumerate(ph.V):
+                    buf.write(f"{vv!r},{kk!r},{dz!r},{ph.regime[d_i, i, j]},"
+                              f"{ph.amplitude[d_i, i, j]!r},{ph.t_end[i, j]!r}\n")
+        return buf.getvalue()
+    if not result.runs:
+        raise _usage_error(f"scene {sc.name!r} did no integration (analytic outputs only): nothing for --csv")
+    if any(getattr(r.result, "t", None) is None for r in result.runs):
+        from granfric.simulation.summary import SUMMARY_KEYS
+        buf.write("run,dz,sweep_value," + ",".join(SUMMARY_KEYS) + "\n")
+        for r in result.runs:
+            vals = ["" if r.summary.get(k_) is None else str(r.summary[k_]) for k_ in SUMMARY_KEYS]
+            buf.write(f"{r.label.replace(',', ';')},{'' if r.dz is None else r.dz},"
+                      f"{'' if r.sweep_value is None else r.sweep_value}," + ",".join(vals) + "\n")
+        return buf.getvalue()
+    cols = [c for c in (sc.output.series or ("t", "s", "x", "spring_force", "v", "z", "stuck"))]
+    if "t" not in cols:
+        cols = ["t"] + cols
+    buf.write("run," + ",".join(f"{c}{_UNITS.get(c, '')}" for c in cols) + "\n")
+    for r in result.runs:
+        arrs = [np.asarray(getattr(r.result, c)) for c in cols]
+        lab = r.label.replace(",", ";")
+        for row in zip(*arrs):
+            buf.write(lab + "," + ",".join(str(int(x)) if isinstance(x, (bool, np.bool_)) else repr(float(x))
+                                          for x in row) + "\n")
+    return buf.getvalue()
+
+
+_UNITS = {"t": " [s]", "s": " [m]", "x": " [m]", "spring_force": " [N]", "v": " [m/s]", "z": " [m]",
+          "stuck": " [0/1]"}
+
+
+def _fmt(x, unit=""):
+    if x is None:
+        return "-"
+    if isinstance(x, float):
+        return f"{x:.6g} {unit}".rstrip()
+    return f"{x} {unit}".rstrip()
+
+
+def _print_text(result) -> None:
+    sc = result.scene
+    print(f"scene {sc.name}" + (f" ({sc.figure})" if sc.figure else "") + f": {sc.description}")
+    print(f"method {result.method}, wall time {result.wall_time:.3g} s")
+    if result.analytic:
+        for key, val in result.analytic.items():
+            print(f"  {key}: {val}")
+    units = {"period": "s", "spring_force_min": "N", "spring_force_max": "N", "v_max": "m/s",
+             "z_min": "m", "z_max": "m"}
+    for run in result.runs:
+        if run.summary is None:
+            continue
+        s = run.summary
+        print(f"[{run.label}] " + ", ".join(f"{k} = {_fmt(v, units.get(k, ''))}" for k, v in s.items()))
+    if result.phase is not None:
+        _print_phase_grid(result.phase, "phase diagram")
+    for note in result.notes:
+        print(f"note: {note}")
+
+
+_SYM = {"steady": ".", "stick-slip": "S", "oscillating": "o", "bistable": "B", "failed": "X"}
+
+
+def _print_phase_grid(pd, label: str) -> None:
+    """The phase diagram as a character grid, k decreasing downwards."""
+    print(f"{label}: {len(pd.k)} k x {len(pd.V)} V x {len(pd.dz)} dz points, {pd.method}, {pd.wall_time:.3g} s")
+    for i in range(len(pd.k) - 1, -1, -1):
+        print(f"  k = {pd.k[i]:9.4g} N/m  " + " ".join(_SYM[c] for c in pd.combined[i]))
+    print("  V from %.3g to %.3g m/s (log); . steady, S stick-slip, o oscillating, "
+          "B depends on the perturbation, X failed" % (pd.V[0], pd.V[-1]))
+
+
+def _render_plot(result, path: str) -> bytes:
+    from granfric.report.figures import plot_scene, _plt
+    from pathlib import Path
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    try:
+        fig = plot_scene(result)
+    except ValueError as exc:
+        raise _usage_error(f"--plot: {exc}") from None
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format=fmt, dpi=120)
+    except ValueError as exc:  # unknown format
+        raise _usage_error(f"--plot {path!r}: {exc}") from None
+    finally:
+        _plt().close(fig)
+    return buf.getvalue()
+
+
+def _write_outputs(files: list[tuple[str, bytes | str]]) -> None:
+    from granfric.cli.common import atomic_write
+    for path, data in files:
+        try:
+            atomic_write(path, data)
+        except OSError as exc:
+            raise _usage_error(f"cannot write {path!r}: {exc.strerror or exc}") from None
+
+
+def _simulate(args) -> int:
+    from granfric.cli.common import dump_json
+    from granfric.simulation.integrate import IntegrationError
+    from granfric.scenes.scene import SceneError, load_scene, run_scene
+    try:
+        scene = load_scene(args.scene)
+        overrides = parse_scene_sets(args.sets)
+        result = run_scene(scene, overrides=overrides, method=args.method,
+                           progress=False if args.no_progress else None)
+    except (SceneError, IntegrationError) as exc:
+        raise _usage_error(str(exc)) from None
+    files = []
+    if args.plot:
+        files.append((args.plot, _render_plot(result, args.plot)))
+    if args.csv:
+        files.append((args.csv, _csv_text(result)))
+    text = dump_json(result.to_json()) if args.json else None
+    _write_outputs(files)
+    if text is not None:
+        print(text)
+    else:
+        _print_text(result)
+    return 0
+
+
+# ---------------------------------------------------------------------------
+# scenes
+# ---------------------------------------------------------------------------
+def _scenes(args) -> int:
+    from granfric.scenes.scene import SceneError, builtin_scenes, scene_text
+    if args.show:
+        try:
+            sys.stdout.write(scene_text(args.show))
+        except SceneError as exc:
+            raise _usage_error(str(exc)) from None
+        return 0
+    rows = builtin_scenes()
+    width = max(len(n) for n, _, _ in rows)
+    for name, desc, _fig in rows:
+        print(f"{name:<{width}}  {desc}")
+    return 0
+
+
+# ---------------------------------------------------------------------------
+# phase
+# ---------------------------------------------------------------------------
+def _phase(args) -> int:
+    from granfric.cli.common import dump_json, parse_sets
+    from granfric.model.params import preset
+    from granfric.scenes.phase import phase_diagram
+    p = preset(args.preset, **parse_sets(args.sets))
+    for name in ("v_min", "v_max", "k_min", "k_max"):
+        val = getattr(args, name)
+        if not (val > 0):
+            raise ParameterError(f"--{name.replace('_', '-')} must be > 0, got {val!r}")
+    n_v = args.n_v or args.n
+    n_k = args.n_k or args.n
+    dz = tuple(args.dz) if args.dz else (-0.002e-6,)
+    pd = phase_diagram(p, v_range=(args.v_min, args.v_max, n_v), k_range=(args.k_min, args.k_max, n_k),
+                       dz=dz, periods=args.periods, inertia=False if args.quasistatic else None,
+                       method=args.method, progress=False if args.no_progress else None)
+    files = []
+    if args.plot:
+        from pathlib import Path
+        from granfric.report.figures import _plt
+        ax = pd.plot(title=f"{args.preset}: simulated phase diagram")
+        buf = io.BytesIO()
+        fmt = Path(args.plot).suffix.lstrip(".").lower() or "png"
+        try:
+            ax.figure.savefig(buf, format=fmt, dpi=120)
+        except ValueError as exc:
+            raise _usage_error(f"--plot {args.plot!r}: {exc}") from None
+        finally:
+            _plt().close(ax.figure)
+        files.append((args.plot, buf.getvalue()))
+    _write_outputs(files)
+    if args.json:
+        out = {"preset": args.preset, **pd.to_json()}
+        print(dump_json(out))
+    else:
+        _print_phase_grid(pd, args.preset)
+    return 0
+
+
+# ---------------------------------------------------------------------------
+def register(subparsers) -> None:
+    """Add ``simulate``, ``scenes`` and ``phase`` to the ``granfric`` parser."""
+    from granfric.simulation.methods import METHODS
+    names = ", ".join(f"{n} [{u[0]}]" for n, u in PARAM_INFO.items())
+
+    sp = subparsers.add_parser(
+        "simulate", help="run a scene (built-in name or TOML path)",
+        description="Run a scene: a built-in one (see `granfric scenes`) or a TOML file.  "
+                    "All values SI.")
+    sp.add_argument("scene", metavar="SCENE", help="built-in scene name (f1 ... f12, frelax) or path to a .toml")
+    sp.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
+                    help=f"override a parameter (SI; {names}) or a scene value as table.key=VALUE "
+                         "(e.g. run.t_end=5); repeatable")
+    sp.add_argument("--method", choices=METHODS, default=None, help="integration method (default: the scene's)")
+    sp.add_argument("--json", action="store_true", help="print one JSON object (SI units, null where undefined)")
+    sp.add_argument("--plot", metavar="FILE", help="write the scene's plot (format from the suffix, e.g. .png)")
+    sp.add_argument("--csv", metavar="FILE", help="write the time series (or summaries / grid points) as CSV")
+    sp.add_argument("--no-progress", action="store_true", help="no progress bar (phase-diagram scenes)")
+    sp.set_defaults(func=_simulate)
+
+    sc = subparsers.add_parser("scenes", help="list the built-in scenes, or print one",
+                               description="List the built-in scenes (one per figure of the paper).")
+    sc.add_argument("--show", metavar="NAME", help="print the TOML of a built-in scene, to copy and edit")
+    sc.set_defaults(func=_scenes)
+
+    ph = subparsers.add_parser(
+        "phase", help="simulated (V, k) phase diagram",
+        description="Integrate every point of a log-spaced (V, k) grid from the fixed point with "
+                    "z0 = z_c + dz and classify it (steady / stick-slip / oscillating); the analytic "
+                    "k*(V) is drawn over the plot.")
+    from granfric.cli.common import add_param_args
+    add_param_args(ph)
+    ph.add_argument("--v-min", type=float, required=True, metavar="A", help="smallest V (m/s)")
+    ph.add_argument("--v-max", type=float, required=True, metavar="B", help="largest V (m/s)")
+    ph.add_argument("--k-min", type=float, required=True, metavar="C", help="smallest k (N/m)")
+    ph.add_argument("--k-max", type=float, required=True, metavar="D", help="largest k (N/m)")
+    ph.add_argument("--n", type=int, default=10, metavar="N", help="points per axis (default 10)")
+    ph.add_argument("--n-v", type=int, default=None, help="points along V (default N)")
+    ph.add_argument("--n-k", type=int, default=None, help="points along k (default N)")
+    ph.add_argument("--dz", type=float, action="append", metavar="DZ",
+                    help="perturbation of z at the fixed point (m); give twice for the fig:f7 "
+                         "perturbation-dependence test (default -0.002e-6); write negative values as "
+                         "--dz=-4e-7")
+    ph.add_argument("--periods", type=float, default=None,
+                    help="run length per point in slowest time scales (default 40)")
+    ph.add_argument("--quasistatic", action="store_true", help="integrate the quasi-static model (m = 0)")
+    ph.add_argument("--method", choices=METHODS, default="rk4",
+                    help="rk4 (default): parallel batch kernel; other methods loop over simulate")
+    ph.add_argument("--json", action="store_true", help="print one JSON object")
+    ph.add_argument("--plot", metavar="FILE", help="write the diagram with the analytic k*(V)")
+    ph.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ph.set_defaults(func=_phase)

@@ -1,0 +1,76 @@
+"""``granfric stability`` and ``granfric export``."""
+from __future__ import annotations
+
+import math
+
+from granfric.cli.common import add_param_args, dump_json, params_from_args
+from granfric.model.params import PARAM_INFO
+
+__all__ = ["register"]
+
+def _fmt(v, unit=""):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "—"
+    return f"{v:.6g} {unit}".rstrip()
+
+
+def _table(r: dict) -> str:
+    p = r["params"]
+    lines = ["parameters (SI):"]
+    lines += [f"  {n:<5} = {_fmt(p[n], PARAM_INFO[n][0]):<18} {PARAM_INFO[n][3]}" for n in PARAM_INFO]
+    fp = r["fixed_point"]
+    lines += [
+        f"model: {'inertial' if r['model']['inertia'] else 'quasi-static (m = 0)'}"
+        f"{', stress-coupled dilatancy (Eq. 7)' if r['model']['stress_coupled'] else ''}",
+        "fixed point (Eq. 8):",
+        f"  s_c = {_fmt(fp['s'], 'm')}   l_c = {_fmt(fp['l'], 'm')}   v_c = {_fmt(fp['v'], 'm/s')}   "
+        f"z_c = {_fmt(fp['z'], 'm')}",
+        f"critical stiffness k* (Eq. 9, inertial)      = {_fmt(r['k_star'], 'N/m')}",
+        f"critical stiffness k* (Eq. 10, quasi-static) = {_fmt(r['k_star_quasistatic'], 'N/m')}",
+        f"Hopf angular frequency at k*                  = {_fmt(r['omega'], 'rad/s')}",
+    ]
+    if not r["hopf"]["exists"]:
+        lines.append(f"  note: {r['hopf']['reason']}")
+    if r.get("l1") is not None:
+        lines.append(f"first Lyapunov coefficient l1 at k*          = {_fmt(r['l1'])} ({r['criticality']})")
+    lines += [
+        f"steady friction F_c (Eq. 11)                 = {_fmt(r['F_c'], 'N')}",
+        f"slope dF_c/dV (Eq. 12, corrected)            = {_fmt(r['dFc_dV'], 'kg/s')}",
+        "eigenvalues at the given k (1/s): " + ", ".join(f"{re:.6g}{im:+.6g}j" for re, im in r["eigenvalues"]),
+        f"steady sliding at k = {p['k']:g} N/m: {'STABLE' if r['stable'] else 'UNSTABLE'}",
+    ]
+    return "\n".join(lines)
+
+
+def _stability(args) -> int:
+    from granfric.analysis.stability import stability_report
+
+    r = stability_report(params_from_args(args))
+    print(dump_json(r) if args.json else _table(r))
+    return 0
+
+
+def _export(args) -> int:
+    from granfric.model.export import FORMATS, export
+
+    fmts = FORMATS if args.format == "all" else (args.format,)
+    for f in fmts:
+        print(export(f, args.out))
+    return 0
+
+
+def register(sub) -> None:
+    ps = sub.add_parser(
+        "stability", help="fixed point, critical stiffness k*, Hopf frequency, friction, eigenvalues",
+        description="Linear stability of the steady-sliding state at the given parameters (all SI). "
+                    "k* is the critical spring stiffness (Eq. 9 with inertia, Eq. 10 without): the "
+                    "steady state is stable for k > k*.")
+    add_param_args(ps)
+    ps.add_argument("--json", action="store_true", help="print one JSON object (stable keys, SI units, null = undefined)")
+    ps.set_defaults(func=_stability)
+    pe = sub.add_parser("export", help="write every derived closed form as LaTeX, Python or JSON",
+                        description="Write the derived closed forms (fixed point, Jacobian, characteristic "
+                                    "polynomial, k*, omega, F_c, ...) for every model variant.")
+    pe.add_argument("--format", choices=("latex", "python", "json", "all"), default="all")
+    pe.add_argument("--out", default="derivations/out", metavar="DIR", help="output directory (default: %(default)s)")
+    pe.set_defaults(func=_export)
