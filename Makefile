@@ -5,12 +5,13 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= report
 
-.PHONY: demo test test-fast bench exports notebooks clean help
+.PHONY: demo test test-fast lint bench exports notebooks clean help
 
 help:
 	@echo "make demo       build the report (derivations, checks, stability, Hopf, figures) into $(OUT)/"
 	@echo "make test       set up .venv and run the whole test suite"
 	@echo "make test-fast  the suite without tests marked slow"
+	@echo "make lint       ruff over the whole tree (part of make test)"
 	@echo "make bench      run every script in benchmarks/ (speed as ratios against baselines, work-precision, hysteresis window)"
 	@echo "make exports    regenerate derivations/out/ (commit the result)"
 	@echo "make notebooks  rebuild the notebooks from their generator scripts"
@@ -24,8 +25,11 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/granfric report --out $(OUT) --notebooks
 
-test: $(STAMP)
+test: $(STAMP) lint
 	$(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -m "not slow"

@@ -55,7 +55,8 @@ def main():
     loop = (time.perf_counter() - t0) / n_loop * V.size
     assert np.all(np.isfinite(ks))
     print(f"k*(V) on 10^6 velocities, one vectorised call (with Hopf checks): {vec:8.3f} s")
-    print(f"  per-point scalar loop, extrapolated from {n_loop} points:        {loop:8.3f} s   speed-up {loop / vec:.0f}x")
+    print(f"  per-point scalar loop, extrapolated from {n_loop} points:        {loop:8.3f} s"
+          f"   speed-up {loop / vec:.0f}x")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""Benchmark of the integrator (issue 4): batch kernel rate and phase-diagram speed-up.
+"""Benchmark of the integrator: batch kernel rate and phase-diagram speed-up.
 
 Run:  python benchmarks/bench_integrate.py [--n 20] [--t-end 10] [--repeat 3] [--sub 4x3]
 
@@ -165,8 +165,8 @@ def main() -> None:
         rows += [
             (f"solve_ivp loop [{name}], extrapolated wall (s)",
              f"{w:.1f}   (timed on {len(pts)} points; regimes agree with the batch at {agree}/{len(pts)})"),
-            (f"  speed-up, wall", f"{w / wall_b:.0f}x"),
-            (f"  speed-up, CPU time", f"{c / cpu_b:.0f}x"),
+            ("  speed-up, wall", f"{w / wall_b:.0f}x"),
+            ("  speed-up, CPU time", f"{c / cpu_b:.0f}x"),
         ]
     for name, pp, T in (("f2", preset("dry"), 12.0), ("f8", preset("wet"), 2000.0)):
         simulate(pp, T / 100)  # warm-up

@@ -1,4 +1,4 @@
-"""Benchmark: simulated phase diagrams and the two headline scenes (issue 4).
+"""Benchmark: simulated phase diagrams and the two headline scenes.
 
 Run:  python benchmarks/bench_phase.py [--quick] [--json]
 

@@ -1,4 +1,4 @@
-"""Work-precision table of the integrators (issue 4).
+"""Work-precision table of the integrators.
 
 Run:  python benchmarks/bench_work_precision.py [--repeat 1] [--png work_precision.png]
 

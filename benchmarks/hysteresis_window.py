@@ -42,11 +42,10 @@ import time
 import numpy as np
 from scipy.optimize import brentq
 
-from granfric import simulate
+from granfric import eigenvalues, simulate
 from granfric.analysis.hopf import _k_star, hopf_summary
-from granfric.simulation.integrate import default_dt, fixed_point_state
 from granfric.model.params import preset
-from granfric import eigenvalues
+from granfric.simulation.integrate import default_dt, fixed_point_state
 
 
 def hopf_velocity(p) -> float:

@@ -40,7 +40,7 @@ _API: dict[str, str] = {
     "stability_report": "granfric.analysis.stability",
     **dict.fromkeys(("simulate", "SimResult", "IntegrationError", "fixed_point_state", "simulate_batch"),
                     "granfric.simulation.integrate"),
-    "Drive": "granfric.simulation.integrate",
+    "Drive": "granfric.simulation.drive",
     "summarize": "granfric.simulation.summary",
     **dict.fromkeys(("phase_diagram", "PhaseDiagram"), "granfric.scenes.phase"),
     **dict.fromkeys(("load_scene", "run_scene", "Scene", "SceneResult", "SceneError"), "granfric.scenes.scene"),

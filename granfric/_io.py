@@ -7,7 +7,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["to_jsonable", "dump_json", "atomic_write"]
+__all__ = ["atomic_write", "dump_json", "to_jsonable"]
 
 
 def to_jsonable(obj):

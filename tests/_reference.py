@@ -12,7 +12,7 @@ import sympy as sp
 
 def gh_coefficient(F, G, u1, u2, omega):
     """GH (3.4.11): a for u1' = -w u2 + F, u2' = w u1 + G (F, G at least quadratic)."""
-    d = lambda e_, *v: sp.diff(e_, *v).subs({u1: 0, u2: 0})  # noqa: E731
+    d = lambda e_, *v: sp.diff(e_, *v).subs({u1: 0, u2: 0})
     return (sp.Rational(1, 16) * (d(F, u1, 3) + d(F, u1, u2, u2) + d(G, u1, u1, u2) + d(G, u2, 3))
             + (d(F, u1, u2) * (d(F, u1, 2) + d(F, u2, 2)) - d(G, u1, u2) * (d(G, u1, 2) + d(G, u2, 2))
                - d(F, u1, 2) * d(G, u1, 2) + d(F, u2, 2) * d(G, u2, 2)) / (16 * omega))
@@ -35,7 +35,7 @@ def gh_centre_manifold_l1(field, state, x0):
     v = V[:, j]
     cols = [v.real, -v.imag]
     if n == 3:
-        k3 = [i for i in range(3) if abs(lam[i].imag) < 1e-12][0]
+        k3 = next(i for i in range(3) if abs(lam[i].imag) < 1e-12)
         lam3 = float(lam[k3].real)
         cols.append(V[:, k3].real)
     T = np.column_stack(cols)

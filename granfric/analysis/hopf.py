@@ -38,26 +38,33 @@ orbits all exist at the single value k = k*.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import sympy as sp
 from scipy.optimize import brentq
 
-from granfric.model.equations import PARAM_SYMBOLS, SYMBOLS, field, state_symbols
-from granfric.analysis.numeric import k_star as core_k_star
 from granfric.analysis.normal_form import (
     MultilinearForms,
     criticality_label,
     lyapunov_core,
     second_lyapunov_coefficient,
 )
-from granfric.model.params import ParameterError, Params
+from granfric.analysis.numeric import k_star as core_k_star
 from granfric.model.derivation import derive
+from granfric.model.equations import PARAM_SYMBOLS, SYMBOLS, field, state_symbols
+from granfric.model.params import ParameterError, Params
 
 __all__ = [
-    "HopfCurve", "BautinPoint", "hopf_curve", "bautin_points", "hopf_summary",
-    "quasistatic_first_integral", "quasistatic_k_star_symbolic", "quasistatic_k_star", "quasistatic_l1",
+    "BautinPoint",
+    "HopfCurve",
+    "bautin_points",
+    "hopf_curve",
+    "hopf_summary",
+    "quasistatic_first_integral",
+    "quasistatic_k_star",
+    "quasistatic_k_star_symbolic",
+    "quasistatic_l1",
 ]
 
 _PNAMES = tuple(SYMBOLS)
@@ -66,7 +73,7 @@ _PNAMES = tuple(SYMBOLS)
 # ---------------------------------------------------------------------------
 # symbolic preparation (once per model variant)
 # ---------------------------------------------------------------------------
-@lru_cache(maxsize=None)
+@cache
 def _inertial(stress_coupled: bool):
     f = field(True, stress_coupled)
     st = state_symbols(True)
@@ -273,7 +280,7 @@ def _l1_mp(params: Params, V, dps: int = 40):
 
 
 def _l1_scalar(params: Params, V: float) -> float:
-    ks, _om2, ok, res = _curve_core(params, np.array([V]))
+    _ks, _om2, ok, res = _curve_core(params, np.array([V]))
     if not ok[0]:
         raise ValueError(f"no Hopf point at V = {V!r} m/s")
     return float(res["l1"][0])
@@ -352,7 +359,7 @@ def quasistatic_k_star_symbolic() -> sp.Expr:
     return _quasistatic()["kstar"]
 
 
-@lru_cache(maxsize=None)
+@cache
 def _quasistatic():
     f = field(False)
     st = state_symbols(False)

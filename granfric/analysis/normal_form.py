@@ -61,23 +61,22 @@ point) is portable** between tools.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import reduce
 from itertools import combinations_with_replacement
-from typing import Mapping, Sequence
 
 import numpy as np
 import sympy as sp
 
 __all__ = [
+    "ROUNDOFF",
     "HopfNormalForm",
     "MultilinearForms",
-    "first_lyapunov_coefficient",
-    "second_lyapunov_coefficient",
-    "planar_first_lyapunov_symbolic",
-    "lyapunov_core",
     "criticality_label",
-    "ROUNDOFF",
+    "first_lyapunov_coefficient",
+    "lyapunov_core",
+    "planar_first_lyapunov_symbolic",
+    "second_lyapunov_coefficient",
 ]
 
 
@@ -264,7 +263,7 @@ def _inner(p: np.ndarray, v: np.ndarray) -> np.ndarray:
 def _spectral_problem(A: np.ndarray, tol: float):
     """Pick the critical pair; return omega, q, p, eigenvalues, status codes, genuine flags."""
     lam, Vec = np.linalg.eig(A.astype(complex))
-    n = A.shape[-1]
+    A.shape[-1]
     scale = np.max(np.abs(lam), axis=-1)
     scale = np.where(scale > 0, scale, 1.0)
     score = np.where(lam.imag > ROUNDOFF * scale[..., None], np.abs(lam.real) / np.abs(lam), np.inf)
@@ -326,8 +325,8 @@ def lyapunov_core(A: np.ndarray, tensors: Sequence[np.ndarray], second: bool = F
     iw = (1j * omega)[..., None, None]
     Ac = A.astype(complex)
     T2, T3 = tensors[0], tensors[1]
-    B = lambda u, v: _contract(T2, u, v)  # noqa: E731
-    C = lambda u, v, w: _contract(T3, u, v, w)  # noqa: E731
+    B = lambda u, v: _contract(T2, u, v)
+    C = lambda u, v, w: _contract(T3, u, v, w)
     qb = np.conj(q)
     bad = status != 0
     # keep the linear algebra well posed at bad points (results masked out by status)
@@ -347,8 +346,8 @@ def lyapunov_core(A: np.ndarray, tensors: Sequence[np.ndarray], second: bool = F
     if not second:
         return out
     T4, T5 = tensors[2], tensors[3]
-    D = lambda a, b, c, d: _contract(T4, a, b, c, d)  # noqa: E731
-    E = lambda a, b, c, d, e: _contract(T5, a, b, c, d, e)  # noqa: E731
+    D = lambda a, b, c, d: _contract(T4, a, b, c, d)
+    E = lambda a, b, c, d, e: _contract(T5, a, b, c, d, e)
     with np.errstate(all="ignore"):
         h30 = _solve(3 * iw * I - Ac_safe, C(q, q, q) + 3 * B(q, h20))
         # bordered solve: (i w - A) h21 = F21 - 2 c1 q, <p, h21> = 0
@@ -435,7 +434,7 @@ def _compute(field, state, at, second: bool, tol: float, eq_tol: float) -> HopfN
     if resonant:
         raise ValueError(f"resonant Hopf point (eigenvalue at {resonant[0]}*i*omega): the normal-form "
                          f"solve is singular; eigenvalues: {eig_txt}")
-    q = np.array(res["q"]); p = np.array(res["p"]); lam = np.array(lam)
+    q, p, lam = np.array(res["q"]), np.array(res["p"]), np.array(lam)
     for arr in (q, p, lam):
         arr.setflags(write=False)
     return HopfNormalForm(

@@ -13,19 +13,28 @@ for ``m = 0`` and the stress-coupled ones (Eq. 7) for ``A != 0``.
 """
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import sympy as sp
 
+from granfric.model.derivation import derive
 from granfric.model.equations import PARAM_SYMBOLS
 from granfric.model.params import PARAM_INFO, ParameterError, Params
-from granfric.model.derivation import derive
 
 __all__ = [
-    "lambdified", "fixed_point", "k_star", "k_star_quasistatic", "hopf_omega",
-    "crossing_speed", "steady_friction", "steady_friction_slope", "jacobian", "eigenvalues",
-    "has_hopf", "is_stable",
+    "crossing_speed",
+    "eigenvalues",
+    "fixed_point",
+    "has_hopf",
+    "hopf_omega",
+    "is_stable",
+    "jacobian",
+    "k_star",
+    "k_star_quasistatic",
+    "lambdified",
+    "steady_friction",
+    "steady_friction_slope",
 ]
 
 #: relative size of omega^2 below which a Hopf point is declared degenerate (beta/R = nu/eta)
@@ -34,7 +43,7 @@ DEGENERACY_RTOL = 1e-12
 _ARG_DOC = ", ".join(f"{n} [{PARAM_INFO[n][0]}]" for n in PARAM_INFO)
 
 
-@lru_cache(maxsize=None)
+@cache
 def lambdified(name: str, inertia: bool = True, stress_coupled: bool = False):
     """Lambdify the derived quantity ``name`` (see :mod:`granfric.model.derivation`).
 

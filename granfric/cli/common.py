@@ -4,7 +4,7 @@ from __future__ import annotations
 from granfric._io import atomic_write, dump_json, to_jsonable
 from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
 
-__all__ = ["UsageError", "parse_sets", "add_param_args", "params_from_args", "to_jsonable", "atomic_write", "dump_json"]
+__all__ = ["UsageError", "add_param_args", "atomic_write", "dump_json", "params_from_args", "parse_sets", "to_jsonable"]
 
 
 

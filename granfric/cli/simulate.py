@@ -26,14 +26,13 @@ leaves a partial file behind.  User errors exit with status 2 and one line.
 """
 from __future__ import annotations
 
-import argparse
 import io
 import sys
 import tomllib
 
 from granfric.model.params import PARAM_INFO, ParameterError
 
-__all__ = ["register", "parse_scene_sets"]
+__all__ = ["parse_scene_sets", "register"]
 
 
 def _usage_error(msg: str):
@@ -143,13 +142,14 @@ def _print_phase_grid(pd, label: str) -> None:
     print(f"{label}: {len(pd.k)} k x {len(pd.V)} V x {len(pd.dz)} dz points, {pd.method}, {pd.wall_time:.3g} s")
     for i in range(len(pd.k) - 1, -1, -1):
         print(f"  k = {pd.k[i]:9.4g} N/m  " + " ".join(_SYM[c] for c in pd.combined[i]))
-    print("  V from %.3g to %.3g m/s (log); . steady, S stick-slip, o oscillating, "
-          "B depends on the perturbation, X failed" % (pd.V[0], pd.V[-1]))
+    print(f"  V from {pd.V[0]:.3g} to {pd.V[-1]:.3g} m/s (log); . steady, S stick-slip, o oscillating, "
+          "B depends on the perturbation, X failed")
 
 
 def _render_plot(result, path: str) -> bytes:
-    from granfric.report.figures import plot_scene, _plt
     from pathlib import Path
+
+    from granfric.report.figures import _plt, plot_scene
     fmt = Path(path).suffix.lstrip(".").lower() or "png"
     try:
         fig = plot_scene(result)
@@ -176,8 +176,8 @@ def _write_outputs(files: list[tuple[str, bytes | str]]) -> None:
 
 def _simulate(args) -> int:
     from granfric.cli.common import dump_json
-    from granfric.simulation.integrate import IntegrationError
     from granfric.scenes.scene import SceneError, load_scene, run_scene
+    from granfric.simulation.integrate import IntegrationError
     try:
         scene = load_scene(args.scene)
         overrides = parse_scene_sets(args.sets)
@@ -238,6 +238,7 @@ def _phase(args) -> int:
     files = []
     if args.plot:
         from pathlib import Path
+
         from granfric.report.figures import _plt
         ax = pd.plot(title=f"{args.preset}: simulated phase diagram")
         buf = io.BytesIO()

@@ -66,7 +66,8 @@ def register(sub) -> None:
                     "k* is the critical spring stiffness (Eq. 9 with inertia, Eq. 10 without): the "
                     "steady state is stable for k > k*.")
     add_param_args(ps)
-    ps.add_argument("--json", action="store_true", help="print one JSON object (stable keys, SI units, null = undefined)")
+    ps.add_argument("--json", action="store_true",
+                    help="print one JSON object (stable keys, SI units, null = undefined)")
     ps.set_defaults(func=_stability)
     pe = sub.add_parser("export", help="write every derived closed form as LaTeX, Python or JSON",
                         description="Write the derived closed forms (fixed point, Jacobian, characteristic "

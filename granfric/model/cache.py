@@ -14,15 +14,16 @@ import importlib.util
 import os
 import pickle
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import sympy
 
-__all__ = ["cache_dir", "fingerprint", "cached", "FINGERPRINT_MODULES", "clear_memory"]
+__all__ = ["FINGERPRINT_MODULES", "cache_dir", "cached", "clear_memory", "fingerprint"]
 
 #: modules whose source determines the derived expressions
-FINGERPRINT_MODULES = ("granfric.model.equations", "granfric.model.derivation", "granfric.model.cache", "granfric.model.params")
+FINGERPRINT_MODULES = ("granfric.model.equations", "granfric.model.derivation", "granfric.model.cache",
+                       "granfric.model.params")
 
 _memory: dict[str, object] = {}
 

@@ -23,15 +23,14 @@ Names in a derivation (dimensional, SI):
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Iterator
+from collections.abc import Iterator, Mapping
 
 import sympy as sp
 
 from granfric.model import cache as _cache
 from granfric.model.equations import SYMBOLS, field, friction, quasistatic_velocity, state_symbols
 
-__all__ = ["Derivation", "derive", "LAMBDA"]
+__all__ = ["LAMBDA", "Derivation", "derive"]
 
 #: eigenvalue symbol of the characteristic polynomial
 LAMBDA = sp.Symbol("lambda")
@@ -122,7 +121,7 @@ def _derive_uncached(inertia: bool, stress_coupled: bool) -> dict:
     Nr, Ni = N.as_real_imag()
     Dr, Di = D.as_real_imag()
     # Ni and Di are odd in omega: write them omega * (even part) so only omega^2 remains
-    at = lambda e: _simp(sp.expand(e).subs(w**2, omega_sq).subs(_k, kstar))  # noqa: E731
+    at = lambda e: _simp(sp.expand(e).subs(w**2, omega_sq).subs(_k, kstar))
     nr, ni, dr, di = at(Nr), at(sp.expand(Ni / w)), at(Dr), at(sp.expand(Di / w))
     re = -(nr * dr + omega_sq * ni * di) / (dr**2 + omega_sq * di**2)
     assert not re.has(w), "crossing speed must depend on omega^2 only"

@@ -23,7 +23,7 @@ the state is ``(s, z)``.
 """
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import sympy as sp
@@ -31,9 +31,19 @@ import sympy as sp
 from granfric.model.params import PARAM_INFO, Params
 
 __all__ = [
-    "SYMBOLS", "PARAM_SYMBOLS", "STATE", "t",
-    "friction", "dimensional_equations", "field", "state_symbols",
-    "quasistatic_velocity", "dimensionless_field", "TILDE", "numeric_rhs", "numeric_jacobian",
+    "PARAM_SYMBOLS",
+    "STATE",
+    "SYMBOLS",
+    "TILDE",
+    "dimensional_equations",
+    "dimensionless_field",
+    "field",
+    "friction",
+    "numeric_jacobian",
+    "numeric_rhs",
+    "quasistatic_velocity",
+    "state_symbols",
+    "t",
 ]
 
 #: time (s)
@@ -92,7 +102,7 @@ def dimensional_equations(stress_coupled: bool = False) -> tuple[sp.Eq, sp.Eq]:
     return eq1, eq3
 
 
-@lru_cache(maxsize=None)
+@cache
 def _inertial_field(stress_coupled: bool) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     """First-order autonomous field (ds/dt, dv/dt, dz/dt) derived from Eqs. (1)-(3)."""
     eq1, eq3 = dimensional_equations(stress_coupled)
@@ -102,7 +112,7 @@ def _inertial_field(stress_coupled: bool) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     zd = eq3.rhs
     # substitute x = V t - s, x' = v, z(t) = z: the explicit t must cancel
     repl = {x_f.diff(t, 2): sp.Symbol("_xdd"), x_f.diff(t): v}
-    sub = lambda e: sp.expand(e.subs(repl).subs(x_f, V * t - s).subs(z_f, z))  # noqa: E731
+    sub = lambda e: sp.expand(e.subs(repl).subs(x_f, V * t - s).subs(z_f, z))
     dv = sub(xdd)
     dz = sub(zd)
     ds = V - v  # d(V t - x)/dt
@@ -119,7 +129,7 @@ def quasistatic_velocity() -> sp.Expr:
     return sp.simplify(sol[0])
 
 
-@lru_cache(maxsize=None)
+@cache
 def _quasistatic_field(stress_coupled: bool) -> tuple[sp.Expr, sp.Expr]:
     ds, _dv, dz = _inertial_field(stress_coupled)
     vq = quasistatic_velocity()
@@ -145,7 +155,7 @@ def state_symbols(inertia: bool = True) -> tuple[sp.Symbol, ...]:
     return STATE if inertia else (s, z)
 
 
-@lru_cache(maxsize=None)
+@cache
 def dimensionless_field(stress_coupled: bool = False) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     """Eqs. (4)-(6), derived from the dimensional field by the paper's substitutions.
 
@@ -183,7 +193,7 @@ def dimensionless_field(stress_coupled: bool = False) -> tuple[sp.Expr, sp.Expr,
     return dl_t, dv_t, dz_t
 
 
-@lru_cache(maxsize=None)
+@cache
 def _rhs_lambdas(inertia: bool, stress_coupled: bool):
     f = field(inertia, stress_coupled)
     return sp.lambdify((state_symbols(inertia), PARAM_SYMBOLS), f, modules="numpy", cse=True)
@@ -220,7 +230,7 @@ def numeric_rhs(params: Params, inertia: bool | None = None):
     return rhs
 
 
-@lru_cache(maxsize=None)
+@cache
 def _jacobian_lambda(inertia: bool, stress_coupled: bool):
     X = state_symbols(inertia)
     J = sp.Matrix(field(inertia, stress_coupled)).jacobian(X)

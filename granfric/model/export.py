@@ -14,12 +14,12 @@ import sympy as sp
 from sympy.printing.pycode import pycode
 
 from granfric._io import atomic_write
+from granfric.model.derivation import derive
 from granfric.model.equations import PARAM_SYMBOLS, dimensionless_field, field, state_symbols
 from granfric.model.paper import ERRATA
 from granfric.model.params import PARAM_INFO
-from granfric.model.derivation import derive
 
-__all__ = ["VARIANTS", "closed_forms", "export", "FORMATS"]
+__all__ = ["FORMATS", "VARIANTS", "closed_forms", "export"]
 
 #: (key, inertia, stress_coupled, title)
 VARIANTS = (
@@ -76,12 +76,13 @@ def to_latex() -> str:
     lines.append(r"\subsection*{Errata}")
     for eq, text in ERRATA.items():
         lines.append(f"\\paragraph{{{eq}}} {text}")
-    for key, inertia, sc, title in VARIANTS:
+    for _key, inertia, sc, title in VARIANTS:
         d = derive(inertia, sc)
         lines.append(f"\\section*{{{title}}}")
         lines += [r"\begin{align*}"]
+        n_state = len(state_symbols(inertia))
         for i, (sym, e) in enumerate(zip(state_symbols(inertia), field(inertia, sc))):
-            lines.append(f"\\dot{{{sp.latex(sym)}}} &= {sp.latex(e)}" + (r"\\" if i < len(state_symbols(inertia)) - 1 else ""))
+            lines.append(f"\\dot{{{sp.latex(sym)}}} &= {sp.latex(e)}" + (r"\\" if i < n_state - 1 else ""))
         lines += [r"\end{align*}"]
         for name, e in d.items():
             eq, desc, unit = DESCRIPTIONS[name]

@@ -7,8 +7,6 @@ Transcribed from Lacombe, Zapperi & Herrmann (2000), Eqs. (4)-(14).
 """
 from __future__ import annotations
 
-import sympy as sp
-
 from granfric.model.equations import SYMBOLS, TILDE, TILDE_STATE
 
 nu, eta, m, R, z_m, beta, k, V, F_d, A = SYMBOLS.values()

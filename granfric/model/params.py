@@ -28,7 +28,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-__all__ = ["Params", "ParameterError", "PRESETS", "preset", "PARAM_INFO"]
+__all__ = ["PARAM_INFO", "PRESETS", "ParameterError", "Params", "preset"]
 
 
 class ParameterError(ValueError):
@@ -99,7 +99,7 @@ class Params:
         """True when the ``A F_ext`` term of Eq. (7) is on."""
         return self.A != 0.0
 
-    def replace(self, **changes: float) -> "Params":
+    def replace(self, **changes: float) -> Params:
         """Return a copy with some parameters changed (validated).
 
         Raises

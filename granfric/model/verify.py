@@ -9,8 +9,8 @@ from __future__ import annotations
 import sympy as sp
 
 from granfric.model import paper as P
-from granfric.model.equations import SYMBOLS, dimensionless_field, field, friction, STATE
 from granfric.model.derivation import derive
+from granfric.model.equations import STATE, SYMBOLS, dimensionless_field, field, friction
 
 __all__ = ["verify_equations"]
 

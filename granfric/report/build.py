@@ -14,7 +14,6 @@ parameters:
 """
 from __future__ import annotations
 
-import importlib
 import time
 from pathlib import Path
 
@@ -22,15 +21,6 @@ from granfric._io import atomic_write, dump_json
 from granfric.model.params import PRESETS, preset
 
 __all__ = ["build_report"]
-
-
-def _optional(modname: str):
-    try:
-        return importlib.import_module(modname)
-    except ModuleNotFoundError as exc:
-        if exc.name == modname:
-            return None
-        raise
 
 
 def _md_table(header: list[str], rows: list[list[str]]) -> str:
@@ -109,27 +99,21 @@ def _section_hopf(out: Path, log) -> list[str]:
     return ["hopf.md", *files]
 
 
-def _delegate(modname: str):
-    """A report section written by another module's ``write_report_section(out, log)``."""
-    def section(out: Path, log) -> list[str]:
-        mod = _optional(modname)
-        if mod is None or not hasattr(mod, "write_report_section"):
-            return []
-        return mod.write_report_section(out, log)
-    return section
+def _section_work_precision(out: Path, log) -> list[str]:
+    from granfric.report.work_precision import write_report_section
+
+    return write_report_section(out, log)
 
 
 def _section_figures(out: Path, log, progress: bool) -> list[str]:
-    mod = _optional("granfric.report.figures")
-    if mod is None:
-        return []
     from tqdm.auto import tqdm
 
-    labels = list(getattr(mod, "FIGURE_LABELS"))
+    from granfric.report.figures import FIGURE_LABELS, make_figure
+
     made = []
-    for label in tqdm(labels, desc="figures", disable=not progress):
+    for label in tqdm(FIGURE_LABELS, desc="figures", disable=not progress):
         t0 = time.perf_counter()
-        path = mod.make_figure(label, out / "figures")
+        path = make_figure(label, out / "figures")
         made.append(f"figures/{Path(path).name}")
         log(f"figure {label}: {time.perf_counter() - t0:.1f} s")
     return made
@@ -168,7 +152,7 @@ def build_report(out: str | Path = "report", *, figures: bool = True, notebooks:
     run("Derivations and the paper's equations", _section_derivations)
     run("Linear stability of the presets", _section_stability)
     run("Hopf normal form", _section_hopf)
-    run("Work-precision of the integrators", _delegate("granfric.report.work_precision"))
+    run("Work-precision of the integrators", _section_work_precision)
     if figures:
         run("Figures of the paper", _section_figures, progress)
     if notebooks and (root / "notebooks").is_dir():
@@ -177,6 +161,6 @@ def build_report(out: str | Path = "report", *, figures: bool = True, notebooks:
              "Lacombe, Zapperi & Herrmann (2000), on the paper's parameter sets. All values SI.", ""]
     for title, files, dt in sections:
         lines.append(f"## {title} ({dt:.1f} s)")
-        lines += [f"- [{f}]({f})" for f in files] or ["- (not available in this build)"]
+        lines += [f"- [{f}]({f})" for f in files]
         lines.append("")
     return atomic_write(out / "index.md", "\n".join(lines))

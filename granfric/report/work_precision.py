@@ -1,4 +1,4 @@
-"""Work-precision diagrams of the integrators of :func:`granfric.simulate` (issue 4).
+"""Work-precision diagrams of the integrators of :func:`granfric.simulate`.
 
 For each method and each tolerance (adaptive methods) or step (``"rk4"``) one
 run is made and its error is measured against a reference run, DOP853 at

@@ -59,17 +59,18 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from granfric._io import to_jsonable
 from granfric.analysis import numeric as _numeric
-from granfric.simulation.timescales import inertia_ratio
 from granfric.model.params import ParameterError, Params
+from granfric.simulation.timescales import inertia_ratio
 
-__all__ = ["phase_diagram", "PhaseDiagram", "classify", "classify_windows", "REGIMES"]
+__all__ = ["REGIMES", "PhaseDiagram", "classify", "classify_windows", "phase_diagram"]
 
 REGIMES = ("steady", "oscillating", "stick-slip")
 #: default perturbations of z at the fixed point (m): the paper's 0.002 um and 0.4 um

@@ -97,23 +97,30 @@ Example::
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 import tomllib
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
-from granfric.analysis import numeric as _numeric
 from granfric._io import to_jsonable
+from granfric.analysis import numeric as _numeric
+from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
 from granfric.simulation.methods import METHODS
 from granfric.simulation.timescales import inertia_ratio, time_scales
-from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
 
 __all__ = [
-    "Scene", "SceneResult", "SceneRun", "SceneError", "load_scene", "run_scene",
-    "builtin_scenes", "scene_text", "SCENE_DIR",
+    "SCENE_DIR",
+    "Scene",
+    "SceneError",
+    "SceneResult",
+    "SceneRun",
+    "builtin_scenes",
+    "load_scene",
+    "run_scene",
+    "scene_text",
 ]
 
 #: directory of the built-in scenes
@@ -937,6 +944,7 @@ def _batchable(scene: Scene, method: str | None) -> bool:
 def _run_batch(scene: Scene, variants) -> list[SceneRun]:
     """Summaries of every (sweep value, dz) variant in one :func:`simulate_batch` call."""
     import numpy as np
+
     from granfric.simulation.integrate import simulate_batch
     from granfric.simulation.summary import SUMMARY_KEYS
     param = scene.sweep.param

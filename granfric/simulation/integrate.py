@@ -1,4 +1,4 @@
-"""Direct integration of the model with a real stick phase (issue 4).
+"""Direct integration of the model with a real stick phase.
 
 One entry point, :func:`simulate`.  State ``y = (s, v, z)`` in SI, with
 ``s = X(t) - x`` the spring stretch (``X`` the drive position, ``X(0) = 0``),
@@ -46,7 +46,8 @@ Methods
     else ``"dop853"``.  Rationale: an explicit method needs about
     ``lambda_fast t / 3`` steps for stability alone, against some hundred steps
     per slow time scale for accuracy at rtol ~ 1e-8; above a ratio ~1e3 the
-    stability bound dominates; 1e4 leaves a factor 10 of margin (the dry preset has S ~ 1e3, wet ~ 3e6).  The choice, S and the rule are recorded in
+    stability bound dominates; 1e4 leaves a factor 10 of margin (the dry preset has S ~ 1e3, wet ~ 3e6).
+    The choice, S and the rule are recorded in
     ``stats``.
 
 Invariants (tested): with ``stick=True``, v >= 0 while sliding; with A = 0,
@@ -56,17 +57,29 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from granfric.simulation import kernels as K
 from granfric.model.equations import numeric_jacobian
 from granfric.model.params import ParameterError, Params
+from granfric.simulation import kernels as K
+from granfric.simulation.drive import Drive
 from granfric.simulation.methods import METHODS, STIFF_RATIO
 
-__all__ = ["simulate", "simulate_batch", "SimResult", "Drive", "IntegrationError", "fixed_point_state",
-           "stiffness", "default_dt", "check_rk4_step", "METHODS", "STIFF_RATIO"]
+__all__ = [
+    "METHODS",
+    "STIFF_RATIO",
+    "Drive",
+    "IntegrationError",
+    "SimResult",
+    "check_rk4_step",
+    "default_dt",
+    "fixed_point_state",
+    "simulate",
+    "simulate_batch",
+    "stiffness",
+]
 
 _MAX_OUT_RK4 = 2_000_000   # rk4 without t_eval/n_out stores at most this many grid points
 _STUCK_SAMPLES = 2000      # adaptive methods: stuck phases are sampled every t_end/_STUCK_SAMPLES
@@ -74,79 +87,6 @@ _STUCK_SAMPLES = 2000      # adaptive methods: stuck phases are sampled every t_
 
 class IntegrationError(ValueError):
     """The integration cannot go on: the message names the time, the state and a likely cause."""
-
-
-# --------------------------------------------------------------------------- drive
-@dataclass(frozen=True)
-class Drive:
-    """Drive protocol: piecewise-constant drive velocity, optional hold.
-
-    Parameters
-    ----------
-    segments : tuple of (t_i, V_i)
-        Drive velocity ``V_i`` (m/s, finite, > 0) applies from ``t_i`` to
-        ``t_{i+1}`` (the last one until the end or the hold).  ``t_0`` must be 0
-        and the times strictly increasing (s).  Empty: ``params.V`` throughout.
-    hold_from : float or None
-        From this time (s, finite, >= 0) on the drive stops and the plate is
-        held at rest with the applied stress ``k s`` kept constant (experiment
-        of the fig:frelax caption): only z evolves, by ``-(z - A k s)/eta``.
-
-    Raises
-    ------
-    ParameterError
-        On construction, for unsorted/negative/non-finite times or a
-        non-positive or non-finite velocity.
-    """
-
-    segments: tuple = ()
-    hold_from: float | None = None
-
-    def __post_init__(self) -> None:
-        try:
-            segs = tuple((float(t), float(v)) for t, v in self.segments)
-        except (TypeError, ValueError):
-            raise ParameterError(
-                f"Drive.segments must be a sequence of (t, V) pairs of numbers, got {self.segments!r}"
-            ) from None
-        for i, (t, v) in enumerate(segs):
-            if not math.isfinite(t) or not math.isfinite(v):
-                raise ParameterError(f"Drive.segments[{i}] = {(t, v)!r} must be finite (s, m/s)")
-            if v <= 0.0:
-                raise ParameterError(f"Drive.segments[{i}] velocity {v!r} m/s is not physical: need V > 0")
-            if i == 0 and t != 0.0:
-                raise ParameterError(f"Drive.segments must start at t = 0, got t_0 = {t!r} s")
-            if i > 0 and not t > segs[i - 1][0]:
-                raise ParameterError(
-                    f"Drive.segments times must be strictly increasing: t_{i} = {t!r} s "
-                    f"after t_{i - 1} = {segs[i - 1][0]!r} s")
-        object.__setattr__(self, "segments", segs)
-        if self.hold_from is not None:
-            try:
-                h = float(self.hold_from)
-            except (TypeError, ValueError):
-                raise ParameterError(f"Drive.hold_from must be a number (s), got {self.hold_from!r}") from None
-            if not math.isfinite(h) or h < 0.0:
-                raise ParameterError(f"Drive.hold_from = {h!r} s: need a finite time >= 0")
-            object.__setattr__(self, "hold_from", h)
-
-    def table(self, V_default: float) -> tuple[np.ndarray, np.ndarray]:
-        """Segment start times and velocities (``params.V`` if no segments)."""
-        if not self.segments:
-            return np.array([0.0]), np.array([float(V_default)])
-        ts, vs = zip(*self.segments)
-        return np.array(ts, dtype=float), np.array(vs, dtype=float)
-
-    def position(self, t, V_default: float) -> np.ndarray:
-        """Drive position X(t) = integral of the drive velocity (m), X(0) = 0."""
-        ts, vs = self.table(V_default)
-        t = np.asarray(t, dtype=float)
-        te = np.minimum(t, self.hold_from) if self.hold_from is not None else t
-        X = np.zeros_like(te)
-        for i in range(len(ts)):
-            t1 = ts[i + 1] if i + 1 < len(ts) else np.inf
-            X += vs[i] * np.clip(te - ts[i], 0.0, t1 - ts[i])
-        return X
 
 
 # --------------------------------------------------------------------------- result
@@ -300,7 +240,7 @@ def default_dt(params: Params, t_end: float, *, inertia: bool | None = None, vel
 
 
 def _likely_cause(p: Params, inertia: bool, y, method: str, dt: float | None, stick: bool = True) -> str:
-    s, v, z = (float(q) for q in y)
+    _s, v, z = (float(q) for q in y)
     if not stick and v < 0:
         return ("stick=False: the sliding equations are continued to v < 0 (outside the range v > 0 of "
                 "Eq. 2), where the continuation diverges; use stick=True")
@@ -682,7 +622,7 @@ def _run_scipy(p, par, inertia, stick, coupled, y, phase, t_end, seg_t, seg_V, h
                     if e_old <= 0.0:
                         te_ = t_old
                     else:
-                        def ef(tt_):
+                        def ef(tt_, sol=sol):
                             return vel(sol(tt_))
                         te_ = brentq(ef, t_old, solver.t, xtol=1e-15 * max(abs(solver.t), 1e-300),
                                      rtol=4 * np.finfo(float).eps, maxiter=200)
@@ -694,7 +634,7 @@ def _run_scipy(p, par, inertia, stick, coupled, y, phase, t_end, seg_t, seg_V, h
                         if sol is None:
                             sol = solver.dense_output()
                             n_dense += 1
-                        emit_eval_upto(t1, lambda tq: full(sol(tq)))
+                        emit_eval_upto(t1, lambda tq, sol=sol: full(sol(tq)))
                 if event is not None:
                     break
                 if t_eval is None:

@@ -32,13 +32,11 @@ holds fewer than two such events, and for the steady regime.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from granfric.simulation import kernels as K
 
-__all__ = ["summarize", "SUMMARY_KEYS"]
+__all__ = ["SUMMARY_KEYS", "summarize"]
 
 SUMMARY_KEYS = ("regime", "period", "spring_force_min", "spring_force_max", "v_max",
                 "n_slips", "stick_fraction", "z_min", "z_max")

@@ -9,7 +9,7 @@ import math
 
 from granfric.model.params import Params
 
-__all__ = ["time_scales", "inertia_ratio"]
+__all__ = ["inertia_ratio", "time_scales"]
 
 
 def time_scales(params: Params, drive=None) -> dict[str, float]:

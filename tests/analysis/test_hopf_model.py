@@ -12,17 +12,24 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
+from _reference import gh_centre_manifold_l1
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
 from granfric.analysis.hopf import (
-    _inertial, _l1_mp, _param_arrays, bautin_points, hopf_curve, hopf_summary,
-    quasistatic_first_integral, quasistatic_k_star, quasistatic_l1,
+    _inertial,
+    _l1_mp,
+    _param_arrays,
+    bautin_points,
+    hopf_curve,
+    hopf_summary,
+    quasistatic_first_integral,
+    quasistatic_k_star,
+    quasistatic_l1,
 )
-from granfric.model.equations import SYMBOLS, field, numeric_rhs, state_symbols
 from granfric.analysis.normal_form import lyapunov_core
+from granfric.model.equations import SYMBOLS, field, numeric_rhs, state_symbols
 from granfric.model.params import ParameterError, preset
-from _reference import gh_centre_manifold_l1
 
 S = SYMBOLS
 
@@ -55,7 +62,8 @@ def test_omega_is_the_imaginary_eigenvalue_of_the_numeric_jacobian():
         J = np.empty((3, 3))
         for j in range(3):
             h = 1e-6 * abs(x0[j])
-            e = np.zeros(3); e[j] = h
+            e = np.zeros(3)
+            e[j] = h
             J[:, j] = (f(x0 + e) - f(x0 - e)) / (2 * h)
         lam = np.linalg.eigvals(J)
         i = np.argmax(lam.imag)
@@ -176,7 +184,7 @@ def test_quasistatic_orbits_are_closed_at_k_star():
     f = numeric_rhs(pk, inertia=False)
     sc = float(_inertial(False)["fp_fn"](*_param_arrays(pk))[0])
     zc = p.z_m * p.eta * p.V / (p.R + p.eta * p.V)
-    ev = lambda t, y: y[1] - zc  # noqa: E731
+    ev = lambda t, y: y[1] - zc
     ev.direction = 1
     om = quasistatic_l1(p).omega
     for eps in (1e-3, 1e-2, 5e-2):
@@ -229,7 +237,7 @@ def periodic_orbit(pk, fp, a_sz, guess, period, method="DOP853"):
 
     def flow(xi, dense=False):
         y0 = np.array([fp[0] + a_sz[0] * xi[0], Vd, fp[2] + a_sz[1] * xi[1]])
-        ev = lambda t, y: y[1] - Vd  # noqa: E731
+        ev = lambda t, y: y[1] - Vd
         ev.direction = 1
         sol = solve_ivp(lambda t, y: f(y), (0, 2.5 * period), y0, method=method,
                         rtol=1e-12 if method == "DOP853" else 1e-10, atol=atol, events=ev, dense_output=dense)

@@ -16,9 +16,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, settings, strategies as st
+from _reference import gh_centre_manifold_l1, gh_coefficient
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from _reference import gh_coefficient, gh_centre_manifold_l1
 from granfric.analysis.normal_form import (
     HopfNormalForm,
     first_lyapunov_coefficient,

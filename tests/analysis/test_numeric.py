@@ -1,14 +1,12 @@
 """Lambdified checkers against evalf, numeric eigenvalues and finite differences."""
 import numpy as np
 import pytest
-import sympy as sp
+from _strategies import physical_params
 from hypothesis import given
 
 import granfric as g
-from granfric.model.equations import PARAM_SYMBOLS, STATE, field, numeric_rhs
 from granfric.model.derivation import derive
-
-from _strategies import physical_params
+from granfric.model.equations import PARAM_SYMBOLS, STATE, field, numeric_rhs
 
 
 def _subs(p):
@@ -84,7 +82,7 @@ def test_crossing_speed_by_finite_differences_dry():
     p = g.preset("dry")
     ks = float(g.k_star(p))
     h = 1e-4 * ks
-    re = lambda kk: g.eigenvalues(p.replace(k=kk))[0].real  # noqa: E731
+    re = lambda kk: g.eigenvalues(p.replace(k=kk))[0].real
     fd = (re(ks + h) - re(ks - h)) / (2 * h)
     assert fd == pytest.approx(float(g.crossing_speed(p)), rel=1e-5)
 
@@ -101,7 +99,8 @@ def test_just_off_the_degenerate_line_is_a_hopf_point():
     ks = float(g.k_star(p))
     assert g.has_hopf(p) and ks > 0
     # k* is linear in (beta eta - R nu): Eq. (10) evaluated by hand
-    assert float(g.k_star_quasistatic(p.replace(m=0))) == pytest.approx(1e-8 * 90 / 0.1 * 8e-6 / (8e-6 + 0.1 * p.V), rel=1e-6)
+    expected = 1e-8 * 90 / 0.1 * 8e-6 / (8e-6 + 0.1 * p.V)
+    assert float(g.k_star_quasistatic(p.replace(m=0))) == pytest.approx(expected, rel=1e-6)
 
 
 def test_broadcast_million_velocities():

@@ -1,4 +1,4 @@
-"""CLI: granfric simulate / scenes / phase (issue 4, items 3, 6, 7)."""
+"""CLI: granfric simulate / scenes / phase."""
 from __future__ import annotations
 
 import csv
@@ -110,7 +110,7 @@ def test_errors_exit_2_with_one_line(tmp_path, capsys):
          "V range needs 0 < min < max"),
     ]
     for argv, msg in cases:
-        rc, out, err = run(capsys, *argv)
+        rc, _out, err = run(capsys, *argv)
         assert rc == 2, argv
         assert err.startswith("granfric: error: ") and err.count("\n") == 1, err
         assert msg in err, (msg, err)

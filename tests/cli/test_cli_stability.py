@@ -20,7 +20,7 @@ def run_json(capsys, *argv):
 
 def test_dry_json_contract(capsys):
     r = run_json(capsys, "stability", "dry", "--set", "V=110e-6", "--json")
-    assert KEYS <= set(r)
+    assert set(r) >= KEYS
     assert set(r["fixed_point"]) >= {"l", "v", "z"}
     p = g.preset("dry", V=110e-6)
     assert r["params"] == p.as_dict()
@@ -38,7 +38,7 @@ def test_wet_json(capsys):
     p = g.preset("wet", V=0.2e-6)
     assert r["k_star"] == pytest.approx(float(g.k_star(p)), rel=1e-14)
     assert r["omega"] == pytest.approx(float(g.hopf_omega(p)), rel=1e-14)
-    assert r["stable"] == (110 > r["k_star"])
+    assert r["stable"] == (r["k_star"] < 110)
 
 
 def test_quasistatic_has_null_inertial_k_star(capsys):

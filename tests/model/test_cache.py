@@ -5,6 +5,8 @@ import pytest
 import sympy as sp
 
 from granfric.model import cache as _cache
+
+
 @pytest.fixture(autouse=True)
 def _fresh_memory():
     _cache.clear_memory()
@@ -40,7 +42,8 @@ def test_model_change_invalidates(tmp_path, monkeypatch):
 
 
 def test_fingerprint_covers_model_source():
-    assert "granfric.model.equations" in _cache.FINGERPRINT_MODULES and "granfric.model.derivation" in _cache.FINGERPRINT_MODULES
+    assert "granfric.model.equations" in _cache.FINGERPRINT_MODULES
+    assert "granfric.model.derivation" in _cache.FINGERPRINT_MODULES
     assert _cache.fingerprint() != _cache.fingerprint("x")
 
 

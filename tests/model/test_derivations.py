@@ -4,14 +4,21 @@ Each test compares an expression produced by granfric from the model (Eqs. 1-3)
 with the transcription of the printed equation in granfric.model.paper.  Where they
 differ (Eq. 12) an independent check decides which is right.
 """
-import numpy as np
 import pytest
 import sympy as sp
 
 from granfric.model import paper as P
-from granfric.model.equations import (SYMBOLS, STATE, TILDE, dimensional_equations, dimensionless_field, field,
-                             friction, quasistatic_velocity)
 from granfric.model.derivation import derive
+from granfric.model.equations import (
+    STATE,
+    SYMBOLS,
+    TILDE,
+    dimensional_equations,
+    dimensionless_field,
+    field,
+    friction,
+    quasistatic_velocity,
+)
 
 nu, eta, m, R, z_m, beta, k, V, F_d, A = SYMBOLS.values()
 s, v, z = STATE

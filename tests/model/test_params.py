@@ -1,4 +1,5 @@
 """Parameter validation and presets."""
+import dataclasses
 import math
 
 import pytest
@@ -44,7 +45,7 @@ def test_unknown_names_list_valid_ones():
 
 
 def test_frozen():
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         preset("dry").k = 1.0  # type: ignore[misc]
 
 

@@ -1,4 +1,4 @@
-"""Tests of the work-precision diagrams (issue 4)."""
+"""Tests of the work-precision diagrams."""
 import numpy as np
 import pytest
 

@@ -1,7 +1,7 @@
-"""Simulated phase diagrams against the analytic k*(V) (issue 4, item 5).
+"""Simulated phase diagrams against the analytic k*(V).
 
 Where is the Hopf bifurcation supercritical?  The first Lyapunov coefficient
-along the inertial Hopf curve (granfric.analysis.hopf, issue 3) is negative on the dry
+along the inertial Hopf curve (granfric.analysis.hopf) is negative on the dry
 curve for V > 3.04e-3 m/s (the inertial branch, where k*(V) grows again with V)
 and positive below; on the wet curve it is negative below 1.8e-6 m/s and above
 4.08e-3 m/s (validated there by direct integration in tests/test_hopf_model.py).
@@ -120,7 +120,7 @@ def test_json_plot_and_progress(tmp_path, capsys):
     assert any("Eq. (9)" in s for s in labels) and any("Eq. (10)" in s for s in labels)
     ax.figure.savefig(tmp_path / "pd.png")
     assert (tmp_path / "pd.png").stat().st_size > 1000
-    pd2 = phase_diagram(p, V=[1e-6], k=[50.0], inertia=False, progress=True)
+    phase_diagram(p, V=[1e-6], k=[50.0], inertia=False, progress=True)
     assert "phase" in capsys.readouterr().err              # the tqdm bar, when asked for
 
 

@@ -1,4 +1,4 @@
-"""Scenes: loading, validation errors, effect selection (issue 4, item 3)."""
+"""Scenes: loading, validation errors, effect selection."""
 from __future__ import annotations
 
 import math
@@ -10,7 +10,13 @@ import pytest
 import granfric.simulation.integrate as integ
 from granfric.model.params import ParameterError, preset
 from granfric.scenes.scene import (
-    SCENE_DIR, SceneError, builtin_scenes, load_scene, run_scene, scene_from_text, scene_text,
+    SCENE_DIR,
+    SceneError,
+    builtin_scenes,
+    load_scene,
+    run_scene,
+    scene_from_text,
+    scene_text,
 )
 
 LABELS = ["f1", "f2", "f3", "f4", "f5", "f6", "f7", "f8", "f9", "f10", "f11", "f12", "frelax"]

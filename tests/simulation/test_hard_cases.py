@@ -1,4 +1,4 @@
-"""Hard cases of the integrator (issue 4): stiffness, degenerate parameters, tiny
+"""Hard cases of the integrator: stiffness, degenerate parameters, tiny
 perturbations, long runs and chained events.  Expected values come from
 independent routes: eigenvalues of the core Jacobian, closed forms, exact
 scalings of the equations, another integration method."""
@@ -7,8 +7,17 @@ import math
 import numpy as np
 import pytest
 
-from granfric import (Drive, IntegrationError, eigenvalues, fixed_point_state, k_star, preset,
-                      simulate, simulate_batch, summarize)
+from granfric import (
+    Drive,
+    IntegrationError,
+    eigenvalues,
+    fixed_point_state,
+    k_star,
+    preset,
+    simulate,
+    simulate_batch,
+    summarize,
+)
 from granfric.analysis.numeric import jacobian
 
 DRY = preset("dry")       # fig:f2 caption
@@ -138,7 +147,7 @@ def test_wet_tiny_drive_velocity_sticks_and_releases_correctly():
             # independent release time: root of the closed-form stuck phase (A = 0)
             from scipy.optimize import brentq
 
-            def gs(tau):
+            def gs(tau, s=s, z=z):
                 return _static_residual(p, s + p.V * tau, z * math.exp(-tau / p.eta))
             nxt = [u for u in slips if u > t]
             if nxt:

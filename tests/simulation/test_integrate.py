@@ -1,4 +1,4 @@
-"""Tests of the hybrid stick-slip integrator (issue 4, items 1-2)."""
+"""Tests of the hybrid stick-slip integrator."""
 import math
 
 import numpy as np
@@ -6,9 +6,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from granfric import (Drive, IntegrationError, ParameterError, fixed_point_state, preset,
-                      simulate, simulate_batch, summarize)
+from granfric import (
+    Drive,
+    IntegrationError,
+    ParameterError,
+    fixed_point_state,
+    preset,
+    simulate,
+    simulate_batch,
+    summarize,
+)
 from granfric.simulation import kernels as K
+
 DRY = preset("dry")                        # fig:f2 caption
 F4 = DRY.replace(V=500e-6, k=5000.0)       # fig:f4 caption: steady sliding
 F5 = DRY.replace(V=50e-3)                  # fig:f5 caption: inertial oscillations

@@ -1,4 +1,4 @@
-"""Tests of summarize() on synthetic trajectories with known answers (issue 4, item 3)."""
+"""Tests of summarize() on synthetic trajectories with known answers."""
 import math
 
 import numpy as np
