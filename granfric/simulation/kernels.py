@@ -784,3 +784,19 @@ def run_batch(pars, qs, stick, coupled, y0s, phases, t_ends, dts, t_trs, vtols, 
         _one_point(pars[i], qs[i], stick, coupled[i], y0s[i], phases[i], t_ends[i], dts[i],
                    t_trs[i], vtols[i], max_steps, res[i])
     return res
+
+
+def kernels_for(model=None):
+    """The compiled kernels of ``model`` (default :data:`granfric.model.equations.LZH2000`).
+
+    Returns a namespace with the functions and constants of this module
+    (``pack``, ``rhs``, ``v_qs``, ``g_static``, ``stuck_state``, ``stuck_dg``,
+    ``release_time``, ``run_traj``, ``run_batch``, the phase, event and status codes).
+    """
+    from granfric.model.equations import LZH2000
+
+    if model is not None and model is not LZH2000:
+        raise ValueError(f"no compiled kernels for model {getattr(model, 'name', model)!r}")
+    import sys
+
+    return sys.modules[__name__]

@@ -165,3 +165,14 @@ def test_printed_eq_12_is_dimensionally_consistent_too():
     # hence the dimensional check cannot decide the erratum: finite differences do (above)
     a, b, c = sp.symbols("a b c", positive=True)
     assert is_zero(_scaled(P.EQ12_PRINTED, a, b, c) - P.EQ12_PRINTED * a / c)
+
+
+@pytest.mark.parametrize("inertia", [True, False])
+@pytest.mark.parametrize("stress_coupled", [False, True])
+def test_model_object_field_equals_the_field_derived_from_eqs_1_3(inertia, stress_coupled):
+    """The Model's universal spring-slider form gives the field derived from Eqs. (1)-(3)/(7) in x(t)."""
+    from granfric.model.equations import LZH2000, field
+
+    derived = field(inertia, stress_coupled)
+    universal = LZH2000.field(inertia, stress_coupled)
+    assert [sp.simplify(a - b) for a, b in zip(universal, derived)] == [0] * len(derived)
