@@ -44,7 +44,8 @@ _API: dict[str, str] = {
     "Drive": "granfric.simulation.drive",
     "summarize": "granfric.simulation.summary",
     **dict.fromkeys(("phase_diagram", "PhaseDiagram"), "granfric.scenes.phase"),
-    **dict.fromkeys(("load_scene", "run_scene", "Scene", "SceneResult", "SceneError"), "granfric.scenes.scene"),
+    **dict.fromkeys(("load_scene", "run_scene", "Scene", "SceneResult"), "granfric.scenes.scene"),
+    "SceneError": "granfric.scenes.builtin",
 }
 
 __all__ = sorted(_API)

@@ -203,7 +203,7 @@ def _simulate(args) -> int:
 # scenes
 # ---------------------------------------------------------------------------
 def _scenes(args) -> int:
-    from granfric.scenes.scene import SceneError, builtin_scenes, scene_text
+    from granfric.scenes.builtin import SceneError, builtin_scenes, scene_text
     if args.show:
         try:
             sys.stdout.write(scene_text(args.show))

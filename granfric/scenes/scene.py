@@ -108,6 +108,7 @@ from typing import Any
 from granfric._io import to_jsonable
 from granfric.analysis import numeric as _numeric
 from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
+from granfric.scenes.builtin import SCENE_DIR, SceneError, builtin_scenes, resolve_scene, scene_text
 from granfric.simulation.methods import METHODS
 from granfric.simulation.timescales import inertia_ratio, time_scales
 
@@ -122,9 +123,6 @@ __all__ = [
     "run_scene",
     "scene_text",
 ]
-
-#: directory of the built-in scenes
-SCENE_DIR = Path(__file__).parent
 
 #: inertia is reported as negligible when its time scale is this many times
 #: shorter than every other time scale of the run
@@ -147,10 +145,6 @@ _TABLES: dict[str, tuple[str, ...]] = {
     "sweep": ("param", "values", "range", "spacing"),
     "phase": ("v_min", "v_max", "k_min", "k_max", "n_v", "n_k", "dz", "periods"),
 }
-
-
-class SceneError(ValueError):
-    """A scene file is malformed: bad TOML, unknown key, missing or bad value."""
 
 
 # ---------------------------------------------------------------------------
@@ -278,50 +272,6 @@ class Scene:
 # ---------------------------------------------------------------------------
 # loading and validation
 # ---------------------------------------------------------------------------
-def builtin_scenes() -> list[tuple[str, str, str | None]]:
-    """The built-in scenes as ``(name, description, figure label)``, sorted by figure.
-
-    Reads the ``[scene]`` tables only (fast); :func:`load_scene` validates.
-    """
-    out = []
-    for path in SCENE_DIR.glob("*.toml"):
-        head = tomllib.loads(path.read_text(encoding="utf-8")).get("scene", {})
-        out.append((head.get("name", path.stem), head.get("description", ""), head.get("figure")))
-
-    return sorted(out, key=lambda item: _natural(item[0]))
-
-
-def _natural(name: str):
-    """Sort key: f1, f2, ..., f12, then names without a number."""
-    digits = "".join(ch for ch in name if ch.isdigit())
-    return (int(digits) if digits else 1000, name)
-
-
-def _resolve(path_or_name: str | Path) -> tuple[Path, str]:
-    p = Path(path_or_name)
-    if isinstance(path_or_name, Path) or p.suffix == ".toml" or p.exists() or "/" in str(path_or_name):
-        if not p.is_file():
-            raise SceneError(f"scene file {str(p)!r} does not exist")
-        return p, str(p)
-    name = str(path_or_name)
-    if name.startswith("fig:"):
-        name = name[4:]
-    cand = SCENE_DIR / f"{name}.toml"
-    if not cand.is_file():
-        names = sorted((q.stem for q in SCENE_DIR.glob("*.toml")), key=_natural)
-        raise SceneError(
-            f"unknown scene {str(path_or_name)!r}; built-in scenes: {', '.join(names)} "
-            "(or give the path of a .toml file)"
-        )
-    return cand, f"builtin:{name}"
-
-
-def scene_text(path_or_name: str | Path) -> str:
-    """The TOML text of a scene (built-in name or path), e.g. to copy and edit."""
-    path, _ = _resolve(path_or_name)
-    return path.read_text(encoding="utf-8")
-
-
 def load_scene(path_or_name: str | Path) -> Scene:
     """Load and validate a scene.
 
@@ -340,7 +290,7 @@ def load_scene(path_or_name: str | Path) -> Scene:
     ParameterError
         A parameter value outside its physical range.
     """
-    path, source = _resolve(path_or_name)
+    path, source = resolve_scene(path_or_name)
     text = path.read_text(encoding="utf-8")
     return scene_from_text(text, source=source, default_name=path.stem)
 
