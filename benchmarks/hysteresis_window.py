@@ -25,7 +25,7 @@ cycles: just above V_upper the stick-slip state survives for a time ~ 1/sqrt(V -
 V_upper), measured 43 s at 1e-6, 12 s at 1e-5 and 2.2 s at 1e-4 relative), so a
 finite T over-estimates V_upper by ~1/T^2; the run is repeated for every T in
 --lengths to show the sensitivity, and the last two are extrapolated to T -> inf.  For comparison with the earlier
-measurement (tests/test_hopf_model.py, 1.00406 V_H with 80 s runs) the
+measurement (tests/analysis/test_hopf_model.py, 1.00406 V_H with 80 s runs) the
 "jump" protocol starts every trial from the stick-slip state at 0.9 V_H.
 
 Run:

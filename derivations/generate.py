@@ -4,7 +4,7 @@
 Usage: python derivations/generate.py [--out DIR]
 
 Everything is derived by granfric from the symbolic model; the committed
-outputs are checked for staleness by tests/test_exports.py.
+outputs are checked for staleness by tests/model/test_exports.py.
 """
 import argparse
 from pathlib import Path

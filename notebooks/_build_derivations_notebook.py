@@ -2,7 +2,7 @@
 """Build notebooks/derivations.ipynb (run: python notebooks/_build_derivations_notebook.py).
 
 The notebook is generated so that its source is reviewable here; it is executed
-by the tests (tests/test_notebooks.py) and by the report (make demo).
+by the tests (tests/report/test_notebooks.py) and by the report (make demo).
 """
 from pathlib import Path
 
@@ -12,8 +12,8 @@ md, code = nbf.v4.new_markdown_cell, nbf.v4.new_code_cell
 
 cells = [
     md("# Derivations: from Eqs. (1)–(3) to the critical stiffness\n\n"
-       "Everything below is derived by sympy from the model written once in `granfric/_model.py`; "
-       "the paper's printed equations (transcribed in `granfric/_paper.py`) are only compared against."),
+       "Everything below is derived by sympy from the model written once in `granfric/model/equations.py`; "
+       "the paper's printed equations (transcribed in `granfric/model/paper.py`) are only compared against."),
     code("import numpy as np, sympy as sp\nimport matplotlib\nmatplotlib.use('Agg')\nimport matplotlib.pyplot as plt\n"
          "import granfric as g\nfrom granfric.model import equations as M, paper as P\nfrom granfric.model.derivation import derive\n"
          "sp.init_printing()"),

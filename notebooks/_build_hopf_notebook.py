@@ -2,7 +2,7 @@
 """Build notebooks/hopf_normal_form.ipynb (run: python notebooks/_build_hopf_notebook.py).
 
 The notebook is generated so that its source is reviewable here; it is executed
-by the tests (tests/test_notebooks.py) and by the report.  It is committed
+by the tests (tests/report/test_notebooks.py) and by the report.  It is committed
 without outputs.  Budget: well under a minute of execution on a loaded machine.
 """
 from pathlib import Path

@@ -72,8 +72,8 @@ def cached(name: str, compute: Callable[[], object]):
     _memory[key] = value
     if path is not None:
         try:
-            d.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
             with os.fdopen(fd, "wb") as fh:
                 pickle.dump(value, fh)
             os.replace(tmp, path)

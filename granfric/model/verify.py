@@ -1,7 +1,7 @@
 """Live comparison of every derived result with the paper's printed Eqs. (4)-(14).
 
 Used by the report; the same comparisons are asserted in
-``tests/test_derivations.py``.  Each entry says ``matches`` (exact symbolic
+``tests/model/test_derivations.py``.  Each entry says ``matches`` (exact symbolic
 equality) or ``erratum: ...`` with the independent check that decided it.
 """
 from __future__ import annotations
