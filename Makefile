@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= report
 
-.PHONY: demo test test-fast lint bench exports notebooks clean help
+.PHONY: demo test test-fast lint tex bench exports notebooks clean help
 
 help:
 	@echo "make demo       build the report (derivations, checks, stability, Hopf, figures) into $(OUT)/"
@@ -25,11 +25,14 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/granfric report --out $(OUT) --notebooks
 
-test: $(STAMP) lint
+test: $(STAMP) lint tex
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+
+tex:
+	@sh tools/ensure_tex.sh
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -m "not slow"
