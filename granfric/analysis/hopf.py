@@ -8,8 +8,10 @@ projection formula, unit-norm eigenvector in SI state coordinates
 ``(s [m], v [m/s], z [m])``, ``l1 = Re(c1)/omega``; only its sign is
 coordinate independent).  The field is quadratic in the state, so its
 multilinear forms are ``A`` and ``B`` only; they are derived once
-symbolically with the parameters as symbols and lambdified with common-
-subexpression elimination, vectorised over the points of the curve.
+symbolically with the parameters as symbols and generated into numpy
+functions (:mod:`granfric.analysis.generated`: ``sympy.lambdify`` with common-
+subexpression elimination, cached on disk), vectorised over the points of the
+curve; the curve and :func:`hopf_summary` then need neither sympy nor scipy.
 
 Quasi-static model (m = 0, state ``(s, z)``).  With :math:`u = z_m - z` the
 model is the Liénard equation
@@ -39,21 +41,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
-import sympy as sp
-from scipy.optimize import brentq
 
-from granfric.analysis.normal_form import (
-    MultilinearForms,
-    criticality_label,
-    lyapunov_core,
-    second_lyapunov_coefficient,
-)
+from granfric.analysis import generated
+from granfric.analysis.lyapunov import NumericForms, criticality_label, lyapunov_core
 from granfric.analysis.numeric import k_star as core_k_star
-from granfric.model.derivation import derive
-from granfric.model.equations import PARAM_SYMBOLS, SYMBOLS, field, state_symbols
-from granfric.model.params import ParameterError, Params
+from granfric.analysis.numeric import lambdified
+from granfric.model.params import PARAM_INFO, ParameterError, Params
+
+if TYPE_CHECKING:
+    import sympy as sp
 
 __all__ = [
     "BautinPoint",
@@ -67,20 +66,35 @@ __all__ = [
     "quasistatic_l1",
 ]
 
-_PNAMES = tuple(SYMBOLS)
+#: parameter names in the argument order of every generated function
+_PNAMES = tuple(PARAM_INFO)
+#: relative tolerance on the real part of the critical pair along the curve
+PAIR_TOL = 1e-7
 
 
 # ---------------------------------------------------------------------------
-# symbolic preparation (once per model variant)
+# preparation (once per model variant)
 # ---------------------------------------------------------------------------
 @cache
-def _inertial(stress_coupled: bool):
+def _numeric(stress_coupled: bool) -> dict:
+    """The generated numpy functions the inertial curve evaluates: k* (Eq. 9), omega^2, fixed point, forms."""
+    mod = generated.module("hopf", True, stress_coupled)
+    return dict(kstar_fn=lambdified("k_star", True, stress_coupled),
+                omega2_fn=lambdified("omega_sq", True, stress_coupled),
+                fp_fn=mod.fixed_point, forms=NumericForms(mod.forms, mod.FORMS_N, mod.FORMS_ORDER))
+
+
+@cache
+def _inertial(stress_coupled: bool) -> dict:
+    """:func:`_numeric` with the symbolic field, fixed point (Eq. 8), k* (Eq. 9) and the mpmath route."""
+    import sympy as sp
+
+    from granfric.model.derivation import derive
+    from granfric.model.equations import PARAM_SYMBOLS, field, state_symbols
     f = field(True, stress_coupled)
     st = state_symbols(True)
     d = derive(True, stress_coupled)  # fixed point (Eq. 8), k* (Eq. 9), omega^2: one derivation
     fp = dict(zip(st, (d["fp_s"], d["fp_v"], d["fp_z"])))
-    kstar = d["k_star"]
-    omega2 = d["omega_sq"]
     args = list(PARAM_SYMBOLS)
     # high-precision route (mpmath) for the Bautin refinement: the field is quadratic,
     # so the multilinear forms are A(x) and a constant B
@@ -89,19 +103,13 @@ def _inertial(stress_coupled: bool):
     if any(sp.diff(e, x_) != 0 for row in T2 for r_ in row for e in r_ for x_ in st):  # pragma: no cover
         raise AssertionError("the inertial field is expected to be quadratic in the state")
     mp_fns = dict(
-        kstar=sp.lambdify(args, kstar, modules="mpmath"),
+        kstar=sp.lambdify(args, d["k_star"], modules="mpmath"),
         fp=sp.lambdify(args, [fp[x_] for x_ in st], modules="mpmath"),
         J=sp.lambdify(list(st) + args, Jx, modules="mpmath"),
         T2=sp.lambdify(args, T2, modules="mpmath"),
     )
-    return dict(
-        mp=mp_fns,
-        field=f, state=st, fixed_point=fp, kstar=kstar, omega2=omega2,
-        kstar_fn=sp.lambdify(args, kstar, modules="numpy", cse=True),
-        omega2_fn=sp.lambdify(args, omega2, modules="numpy", cse=True),
-        fp_fn=sp.lambdify(args, [fp[x_] for x_ in st], modules="numpy", cse=True),
-        forms=MultilinearForms(f, st, order=3, params=PARAM_SYMBOLS),
-    )
+    return dict(mp=mp_fns, field=f, state=st, fixed_point=fp, kstar=d["k_star"], omega2=d["omega_sq"],
+                **_numeric(stress_coupled))
 
 
 def _param_arrays(params: Params, **over) -> list[np.ndarray]:
@@ -114,8 +122,8 @@ def _k_star(params: Params, V: np.ndarray) -> np.ndarray:
     """Inertial k*(V), Eq. (9) (:func:`granfric.k_star`; the raw expression when A != 0)."""
     if not params.stress_coupled:
         return np.asarray(core_k_star(params, V=V), dtype=float)
-    sym = _inertial(params.stress_coupled)
-    return np.broadcast_to(np.asarray(sym["kstar_fn"](*_param_arrays(params, V=V)), dtype=float), V.shape)
+    fn = _numeric(params.stress_coupled)["kstar_fn"]
+    return np.broadcast_to(np.asarray(fn(*_param_arrays(params, V=V)), dtype=float), V.shape)
 
 
 # ---------------------------------------------------------------------------
@@ -161,7 +169,8 @@ class HopfCurve:
 
 
 def _curve_core(params: Params, V: np.ndarray):
-    sym = _inertial(params.stress_coupled)
+    """k*, omega^2, the mask of genuine points and the :func:`lyapunov_core` result along k = k*(V)."""
+    sym = _numeric(params.stress_coupled)
     ks = _k_star(params, V)
     with np.errstate(invalid="ignore"):
         pa = _param_arrays(params, V=V, k=np.where(ks > 0, ks, 1.0))
@@ -169,7 +178,7 @@ def _curve_core(params: Params, V: np.ndarray):
     ok = np.isfinite(ks) & (ks > 0) & np.isfinite(om2) & (om2 > 0)
     fp = [np.broadcast_to(np.asarray(c_, dtype=float), V.shape) for c_ in sym["fp_fn"](*pa)]
     vals = sym["forms"].evaluate_args(*fp, *pa)
-    res = lyapunov_core(vals[1], vals[2:], tol=1e-7)
+    res = lyapunov_core(vals[1], vals[2:], tol=PAIR_TOL)
     ok &= res["status"] == 0
     return ks, om2, ok, res
 
@@ -279,11 +288,14 @@ def _l1_mp(params: Params, V, dps: int = 40):
         return mp.re(c1) / om
 
 
-def _l1_scalar(params: Params, V: float) -> float:
-    _ks, _om2, ok, res = _curve_core(params, np.array([V]))
-    if not ok[0]:
-        raise ValueError(f"no Hopf point at V = {V!r} m/s")
-    return float(res["l1"][0])
+def _at_point(sym: dict, params: Params) -> dict:
+    """``{symbol: value}`` of the state at the fixed point (Eq. 8) and of every parameter."""
+    from granfric.model.equations import SYMBOLS
+    pd = params.as_dict()
+    fpv = [float(c_) for c_ in sym["fp_fn"](*[pd[n_] for n_ in _PNAMES])]
+    at = dict(zip(sym["state"], fpv))
+    at.update({SYMBOLS[n_]: pd[n_] for n_ in _PNAMES})
+    return at
 
 
 def bautin_points(params: Params, v_min: float, v_max: float, n: int = 4000, rtol: float = 1e-12
@@ -297,6 +309,9 @@ def bautin_points(params: Params, v_min: float, v_max: float, n: int = 4000, rto
     (:func:`_l1_mp`; double precision is too noisy for the stiff wet set), and l2 is computed there with
     :func:`granfric.analysis.normal_form.second_lyapunov_coefficient`.
     """
+    from scipy.optimize import brentq
+
+    from granfric.analysis.normal_form import second_lyapunov_coefficient
     if not (0 < v_min < v_max) or not np.isfinite(v_max):
         raise ParameterError(f"need 0 < v_min < v_max (m/s), got v_min={v_min!r}, v_max={v_max!r}")
     if n < 3:
@@ -312,21 +327,24 @@ def bautin_points(params: Params, v_min: float, v_max: float, n: int = 4000, rto
         Vb = brentq(lambda x_: float(_l1_mp(params, x_)), V[i], V[i + 1], xtol=1e-300,
                     rtol=max(rtol, 4e-16), maxiter=200)
         kb = float(_k_star(params, np.array([Vb]))[0])
-        pb = params.replace(V=Vb, k=kb)
-        pd = pb.as_dict()
-        fpv = [float(c_) for c_ in sym["fp_fn"](*[pd[n_] for n_ in _PNAMES])]
-        at = {s_: val for s_, val in zip(sym["state"], fpv)}
-        at.update({SYMBOLS[n_]: pd[n_] for n_ in _PNAMES})
-        nf = second_lyapunov_coefficient(sym["field"], sym["state"], at, tol=1e-7)
-        out.append(BautinPoint(V=float(Vb), k_star=kb, omega=nf.omega, l2=float(nf.l2), l2_err=float(nf.l2_err)))
+        at = _at_point(sym, params.replace(V=Vb, k=kb))
+        nf = second_lyapunov_coefficient(sym["field"], sym["state"], at, tol=PAIR_TOL)
+        out.append(BautinPoint(V=float(Vb), k_star=kb, omega=nf.omega, l2=float(cast(float, nf.l2)),
+                               l2_err=float(cast(float, nf.l2_err))))
     return out
 
 
 # ---------------------------------------------------------------------------
 # summary for `granfric stability --json`
 # ---------------------------------------------------------------------------
+_NO_HOPF = dict(k_star=None, omega=None, l1=None, criticality=None)
+
+
 def hopf_summary(params: Params) -> dict:
     """l1 and criticality on the Hopf curve at ``params.V`` (``params.k`` ignored).
+
+    Inertial model: k* of Eq. (9) and l1 from the generated numeric route of
+    :func:`hopf_curve` at one point; quasi-static model: k*_qs of Eq. (10).
 
     Returns
     -------
@@ -339,13 +357,13 @@ def hopf_summary(params: Params) -> dict:
     if params.quasistatic:
         kq = quasistatic_k_star(params)
         if not kq > 0:
-            return dict(V=V, k_star=None, omega=None, l1=None, criticality=None)
+            return dict(V=V, **_NO_HOPF)
         om2 = _qs_omega2(params.replace(k=kq))
         return dict(V=V, k_star=kq, omega=float(np.sqrt(om2)) if om2 > 0 else None, l1=0.0,
                     criticality="degenerate")
     ks, _om2, ok, res = _curve_core(params, np.array([V]))
     if not ok[0]:
-        return dict(V=V, k_star=None, omega=None, l1=None, criticality=None)
+        return dict(V=V, **_NO_HOPF)
     l1 = float(res["l1"][0])
     return dict(V=V, k_star=float(ks[0]), omega=float(res["omega"][0]), l1=l1,
                 criticality=criticality_label(l1, float(res["l1_err"][0])))
@@ -360,27 +378,31 @@ def quasistatic_k_star_symbolic() -> sp.Expr:
 
 
 @cache
-def _quasistatic():
-    f = field(False)
+def _quasistatic_numeric() -> dict:
+    """Generated numpy functions of the quasi-static model (A = 0): k*_qs (Eq. 10), det J, fixed point."""
+    mod = generated.module("hopf", False, False)
+    return dict(kstar_fn=mod.k_star, det_fn=mod.det, fp_fn=mod.fixed_point)
+
+
+@cache
+def _quasistatic() -> dict:
+    """:func:`_quasistatic_numeric` with the symbolic field, fixed point, k*_qs and det J."""
+    from granfric.model.derivation import derive
+    from granfric.model.equations import field, state_symbols
     st = state_symbols(False)
     d = derive(False, False)  # fixed point, k* from the trace condition (Eq. 10), charpoly
-    fp = dict(zip(st, (d["fp_s"], d["fp_z"])))
-    kstar = d["k_star"]
     det = d["charpoly"][-1]  # lambda^2 + a1 lambda + a0 with a0 = det J
-    args = list(PARAM_SYMBOLS)
-    return dict(field=f, state=st, fixed_point=fp, kstar=kstar, det=det,
-                kstar_fn=sp.lambdify(args, kstar, modules="numpy"),
-                det_fn=sp.lambdify(args, det, modules="numpy"),
-                fp_fn=sp.lambdify(args, [fp[x_] for x_ in st], modules="numpy"))
+    return dict(field=field(False), state=st, fixed_point=dict(zip(st, (d["fp_s"], d["fp_z"]))),
+                kstar=d["k_star"], det=det, **_quasistatic_numeric())
 
 
 def quasistatic_k_star(params: Params) -> float:
     """k*_qs at params.V (Eq. 10) from the symbolic trace condition."""
-    return float(_quasistatic()["kstar_fn"](*_param_arrays(params)))
+    return float(_quasistatic_numeric()["kstar_fn"](*_param_arrays(params)))
 
 
 def _qs_omega2(params: Params) -> float:
-    return float(_quasistatic()["det_fn"](*_param_arrays(params)))
+    return float(_quasistatic_numeric()["det_fn"](*_param_arrays(params)))
 
 
 def quasistatic_first_integral() -> sp.Expr:
@@ -394,6 +416,9 @@ def quasistatic_first_integral() -> sp.Expr:
     tests); G has a non-degenerate extremum at the fixed point, so the
     equilibrium is a nonlinear centre.
     """
+    import sympy as sp
+
+    from granfric.model.equations import SYMBOLS, field, state_symbols
     S = SYMBOLS
     nu, eta, R, z_m, beta, k, V = (S[n_] for n_ in ("nu", "eta", "R", "z_m", "beta", "k", "V"))
     f = field(False)
@@ -413,15 +438,10 @@ def quasistatic_l1(params: Params, second: bool = False):
     Returns the :class:`granfric.analysis.normal_form.HopfNormalForm`; |l1| is at
     round-off level (``l1_err``), as it must be for a centre.
     """
-    from granfric.analysis.normal_form import first_lyapunov_coefficient
+    from granfric.analysis.normal_form import first_lyapunov_coefficient, second_lyapunov_coefficient
     kq = quasistatic_k_star(params)
     if not kq > 0:
         raise ParameterError(f"no quasi-static Hopf point: k*_qs = {kq:g} N/m <= 0 (need beta/R > nu/eta)")
-    p = params.replace(k=kq, m=0.0)
-    q = _quasistatic()
-    pd = p.as_dict()
-    fpv = [float(c_) for c_ in q["fp_fn"](*[pd[n_] for n_ in _PNAMES])]
-    at = dict(zip(q["state"], fpv))
-    at.update({SYMBOLS[n_]: pd[n_] for n_ in _PNAMES})
+    at = _at_point(_quasistatic(), params.replace(k=kq, m=0.0))
     fn = second_lyapunov_coefficient if second else first_lyapunov_coefficient
-    return fn(q["field"], q["state"], at, tol=1e-7)
+    return fn(_quasistatic()["field"], _quasistatic()["state"], at, tol=PAIR_TOL)

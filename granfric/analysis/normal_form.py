@@ -63,10 +63,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from itertools import combinations_with_replacement
 
 import numpy as np
 import sympy as sp
+
+from granfric.analysis.lyapunov import ROUNDOFF, NumericForms, criticality_label, lyapunov_core, multi_indices
 
 __all__ = [
     "ROUNDOFF",
@@ -77,6 +78,7 @@ __all__ = [
     "lyapunov_core",
     "planar_first_lyapunov_symbolic",
     "second_lyapunov_coefficient",
+    "symmetric_derivatives",
 ]
 
 
@@ -132,23 +134,10 @@ class HopfNormalForm:
         return criticality_label(self.l1, self.l1_err)
 
 
-#: relative round-off allowance: |l1| <= ROUNDOFF * (sum of |contributions|) counts as l1 = 0
-ROUNDOFF = 1e3 * np.finfo(float).eps
-
-
-def criticality_label(l1: float, l1_err: float = 0.0) -> str:
-    """'subcritical' (l1 > err), 'supercritical' (l1 < -err), else 'degenerate'."""
-    if l1 > l1_err:
-        return "subcritical"
-    if l1 < -l1_err:
-        return "supercritical"
-    return "degenerate"
-
-
 # ---------------------------------------------------------------------------
 # symbolic multilinear forms
 # ---------------------------------------------------------------------------
-class MultilinearForms:
+class MultilinearForms(NumericForms):
     """Exact derivative tensors of a field, lambdified once (vectorised).
 
     Parameters
@@ -188,34 +177,11 @@ class MultilinearForms:
             missing = free - set(params)
             if missing:
                 raise ValueError(f"field depends on symbols not in params: {sorted(map(str, missing))}")
-        self.field, self.state, self.params, self.order, self.n = field, state, tuple(params), order, n
-        cache: dict[tuple[int, tuple[int, ...]], sp.Expr] = {}
-        exprs: list[sp.Expr] = []
-        self._layout: list[tuple[int, list[tuple[int, ...]]]] = []  # (order, multi-indices)
-        for i, e in enumerate(field):
-            cache[(i, ())] = e
-        for k in range(0, order + 1):
-            idx = list(combinations_with_replacement(range(n), k))
-            self._layout.append((k, idx))
-            for i in range(n):
-                for mi in idx:
-                    if (i, mi) not in cache:
-                        cache[(i, mi)] = sp.diff(cache[(i, mi[:-1])], state[mi[-1]])
-                    exprs.append(cache[(i, mi)])
-        self._n_exprs = len(exprs)
-        self._fn = sp.lambdify(list(state) + list(self.params), exprs, modules="numpy", cse=True)
-        # gather maps: full tensor index -> position in the flat list, per order
-        self._gather = []
-        pos = 0
-        for k, idx in self._layout:
-            where = {mi: j for j, mi in enumerate(idx)}
-            shape = (n,) + (n,) * k
-            g = np.empty(shape, dtype=np.intp)
-            for full in np.ndindex(*shape):
-                i, mi = full[0], tuple(sorted(full[1:]))
-                g[full] = pos + i * len(idx) + where[mi]
-            self._gather.append(g)
-            pos += n * len(idx)
+        self.field, self.state, self.params = field, state, tuple(params)
+        #: the derivatives at the symmetric multi-indices, flat, in the order of :func:`multi_indices`
+        self.exprs = symmetric_derivatives(field, state, order)
+        fn = sp.lambdify(list(state) + list(self.params), self.exprs, modules="numpy", cse=True)
+        super().__init__(fn, n, order)
 
     @property
     def symbols(self) -> tuple[sp.Symbol, ...]:
@@ -229,153 +195,19 @@ class MultilinearForms:
             raise ValueError(f"`at` gives no value for symbol(s) {', '.join(missing)}")
         return self.evaluate_args(*[at[s_] for s_ in self.symbols])
 
-    def evaluate_args(self, *args) -> list[np.ndarray]:
-        """As :meth:`evaluate`, positional in the order of :attr:`symbols`."""
-        args = [np.asarray(a, dtype=float) for a in args]
-        shape = np.broadcast_shapes(*(a.shape for a in args)) if args else ()
-        vals = self._fn(*args)
-        flat = np.empty(shape + (self._n_exprs,), dtype=float)
-        for j, v_ in enumerate(vals):
-            flat[..., j] = v_
-        return [flat[..., g] for g in self._gather]
 
 
-# ---------------------------------------------------------------------------
-# numeric core (batched over leading axes)
-# ---------------------------------------------------------------------------
-def _contract(T: np.ndarray, *vecs: np.ndarray) -> np.ndarray:
-    """Multilinear form ``T(v1, ..., vk)``; batch axes leading, T symmetric in its slots."""
-    out = T
-    for vv in vecs:  # contract the last index each time
-        out = (out * vv.reshape(vv.shape[:-1] + (1,) * (out.ndim - vv.ndim) + vv.shape[-1:])).sum(-1)
-    return out
-
-
-def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.linalg.solve(M, b[..., None])[..., 0]
-
-
-def _inner(p: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """<p, v> = conj(p) . v"""
-    return (np.conj(p) * v).sum(-1)
-
-
-def _spectral_problem(A: np.ndarray, tol: float):
-    """Pick the critical pair; return omega, q, p, eigenvalues, status codes, genuine flags."""
-    lam, Vec = np.linalg.eig(A.astype(complex))
-    A.shape[-1]
-    scale = np.max(np.abs(lam), axis=-1)
-    scale = np.where(scale > 0, scale, 1.0)
-    score = np.where(lam.imag > ROUNDOFF * scale[..., None], np.abs(lam.real) / np.abs(lam), np.inf)
-    j = np.argmin(score, axis=-1)
-    lam0 = np.take_along_axis(lam, j[..., None], -1)[..., 0]
-    omega = lam0.imag
-    q = np.take_along_axis(Vec, j[..., None, None], -1)[..., 0]
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    big = np.argmax(np.abs(q), axis=-1)
-    ph = np.take_along_axis(q, big[..., None], -1)
-    q = q * (np.abs(ph) / ph)
-    # adjoint vector: a row of inv(Vec) is a left eigenvector
-    W = np.linalg.inv(Vec)
-    pbar = np.take_along_axis(W, j[..., None, None], -2)[..., 0, :]
-    pbar = pbar / (pbar * q).sum(-1, keepdims=True)
-    p = np.conj(pbar)
-    # status: 0 ok, 1 no imaginary pair, 2 pair not simple
-    # "purely imaginary": |Re| <= tol |lambda0| + round-off of the whole spectrum
-    floor = ROUNDOFF * scale
-    status = np.zeros(lam0.shape, dtype=int)
-    crit = np.isfinite(score.min(-1)) & (np.abs(lam0.real) <= tol * np.abs(lam0) + floor)
-    status[~crit] = 1
-    sep = 1e-6 * np.abs(lam0)[..., None] + floor[..., None]
-    near = np.abs(lam - lam0[..., None]) <= sep
-    status[crit & (near.sum(-1) > 1)] = 2
-    others = np.ones(lam.shape, dtype=bool)
-    np.put_along_axis(others, j[..., None], False, -1)
-    conjpair = others & (np.abs(lam - np.conj(lam0)[..., None]) <= sep)
-    first_conj = conjpair & (np.cumsum(conjpair, -1) == 1)
-    rest = others & ~first_conj
-    zero_re = np.abs(lam.real) <= tol * np.abs(lam) + floor[..., None]
-    genuine = ~np.any(rest & zero_re, axis=-1)
-    return lam, omega, q, p, status, genuine
-
-
-def lyapunov_core(A: np.ndarray, tensors: Sequence[np.ndarray], second: bool = False, tol: float = 1e-8):
-    """Batched l1 (and l2) from the Jacobian and the derivative tensors.
-
-    Parameters
-    ----------
-    A : ndarray (..., n, n)
-        Jacobian at the equilibrium.
-    tensors : [T2, T3] or [T2, T3, T4, T5]
-        Symmetric derivative tensors ``T_k[..., i, j1..jk] = d^k f_i / dx_j1..dx_jk``.
-    second : bool
-        Also compute c2, l2 (needs T4, T5).
-    tol : float
-        Relative tolerance (to the spectral radius) for "purely imaginary".
-
-    Returns
-    -------
-    dict of arrays: l1, omega, c1, q, p, eigenvalues, status, genuine (and l2, c2).
-    ``status``: 0 ok, 1 no purely imaginary pair, 2 pair not simple.
-    """
-    A = np.asarray(A, dtype=float)
-    n = A.shape[-1]
-    lam, omega, q, p, status, genuine = _spectral_problem(A, tol)
-    I = np.eye(n)
-    iw = (1j * omega)[..., None, None]
-    Ac = A.astype(complex)
-    T2, T3 = tensors[0], tensors[1]
-    B = lambda u, v: _contract(T2, u, v)
-    C = lambda u, v, w: _contract(T3, u, v, w)
-    qb = np.conj(q)
-    bad = status != 0
-    # keep the linear algebra well posed at bad points (results masked out by status)
-    Ac_safe = np.where(bad[..., None, None], I + 0j, Ac)
-    with np.errstate(all="ignore"):
-        h20 = _solve(2 * iw * I - Ac_safe, B(q, q))
-        h11 = -_solve(Ac_safe, B(q, qb))
-        t1, t2, t3 = C(q, q, qb), B(qb, h20), 2 * B(q, h11)
-        F21 = t1 + t2 + t3
-        c1 = 0.5 * _inner(p, F21)
-        om_safe = np.where(bad, 1.0, omega)
-        l1 = c1.real / om_safe
-        # round-off scale of l1: the size of the individual contributions
-        l1_err = ROUNDOFF * 0.5 * (np.abs(_inner(p, t1)) + np.abs(_inner(p, t2)) + np.abs(_inner(p, t3))) / om_safe
-    out = dict(l1=l1, l1_err=l1_err, omega=omega, c1=c1, q=q, p=p, eigenvalues=lam, status=status,
-               genuine=genuine)
-    if not second:
-        return out
-    T4, T5 = tensors[2], tensors[3]
-    D = lambda a, b, c, d: _contract(T4, a, b, c, d)
-    E = lambda a, b, c, d, e: _contract(T5, a, b, c, d, e)
-    with np.errstate(all="ignore"):
-        h30 = _solve(3 * iw * I - Ac_safe, C(q, q, q) + 3 * B(q, h20))
-        # bordered solve: (i w - A) h21 = F21 - 2 c1 q, <p, h21> = 0
-        M = np.zeros(A.shape[:-2] + (n + 1, n + 1), dtype=complex)
-        M[..., :n, :n] = iw * I - Ac_safe
-        M[..., :n, n] = q
-        M[..., n, :n] = np.conj(p)
-        rhs = np.zeros(A.shape[:-2] + (n + 1,), dtype=complex)
-        rhs[..., :n] = F21 - 2 * c1[..., None] * q
-        M = np.where(bad[..., None, None], np.eye(n + 1), M)
-        h21 = _solve(M, rhs)[..., :n]
-        h20b, h21b = np.conj(h20), np.conj(h21)
-        h31 = _solve(2 * iw * I - Ac_safe,
-                     D(q, q, q, qb) + 3 * C(q, q, h11) + 3 * C(q, qb, h20) + 3 * B(h20, h11)
-                     + B(qb, h30) + 3 * B(q, h21) - 6 * c1[..., None] * h20)
-        h22 = -_solve(Ac_safe,
-                      D(q, q, qb, qb) + 4 * C(q, qb, h11) + C(qb, qb, h20) + C(q, q, h20b)
-                      + 2 * B(h11, h11) + 2 * B(q, h21b) + 2 * B(qb, h21) + B(h20b, h20)
-                      - 4 * (c1 + np.conj(c1))[..., None] * h11)
-        terms = [E(q, q, q, qb, qb), D(q, q, q, h20b), 3 * D(q, qb, qb, h20), 6 * D(q, q, qb, h11),
-                 C(qb, qb, h30), 3 * C(q, q, h21b), 6 * C(q, qb, h21), 3 * C(q, h20b, h20),
-                 6 * C(q, h11, h11), 6 * C(qb, h20, h11), 2 * B(qb, h31), 3 * B(q, h22),
-                 B(h20b, h30), 3 * B(h21b, h20), 6 * B(h11, h21)]
-        proj = [_inner(p, t_) for t_ in terms]
-        c2 = sum(proj) / 12.0
-        l2_err = ROUNDOFF * sum(np.abs(pr) for pr in proj) / 12.0 / om_safe
-        out.update(c2=c2, l2=c2.real / om_safe, l2_err=l2_err)
-    return out
+def symmetric_derivatives(field: Sequence[sp.Expr], state: tuple, order: int) -> list[sp.Expr]:
+    """``d^k f_i / dx_j1 .. dx_jk`` for ``j1 <= .. <= jk``, each from its parent, in :func:`multi_indices` order."""
+    cache: dict[tuple[int, tuple[int, ...]], sp.Expr] = {(i, ()): e for i, e in enumerate(field)}
+    exprs: list[sp.Expr] = []
+    for _k, idx in multi_indices(len(state), order):
+        for i in range(len(field)):
+            for mi in idx:
+                if (i, mi) not in cache:
+                    cache[(i, mi)] = sp.diff(cache[(i, mi[:-1])], state[mi[-1]])
+                exprs.append(cache[(i, mi)])
+    return exprs
 
 
 # ---------------------------------------------------------------------------

@@ -1,10 +1,12 @@
-"""Numeric checkers: the derived expressions of :mod:`granfric.model.derivation`, lambdified.
+"""Numeric checkers: the derived expressions of :mod:`granfric.model.derivation` as numpy functions.
 
 Every function here evaluates a sympy expression produced by
-:func:`granfric.model.derivation.derive` through ``sympy.lambdify(..., cse=True)``;
-no formula is typed in.  All functions take a :class:`~granfric.Params` and
-optional keyword overrides, each a scalar or a numpy array (SI units); the
-result broadcasts over the overrides, e.g.::
+:func:`granfric.model.derivation.derive`, printed once by
+``sympy.lambdify(..., cse=True)`` into a cached module of plain numpy functions
+(:mod:`granfric.analysis.generated`); no formula is typed in, and a process
+that finds the module in the cache does not import sympy.  All functions take
+a :class:`~granfric.Params` and optional keyword overrides, each a scalar or a
+numpy array (SI units); the result broadcasts over the overrides, e.g.::
 
     k_star(preset("dry"), V=np.logspace(-8, 0, 10**6))
 
@@ -13,13 +15,11 @@ for ``m = 0`` and the stress-coupled ones (Eq. 7) for ``A != 0``.
 """
 from __future__ import annotations
 
-from functools import cache
+from collections.abc import Callable
 
 import numpy as np
-import sympy as sp
 
-from granfric.model.derivation import derive
-from granfric.model.equations import PARAM_SYMBOLS
+from granfric.analysis import generated
 from granfric.model.params import PARAM_INFO, ParameterError, Params
 
 __all__ = [
@@ -40,34 +40,33 @@ __all__ = [
 #: relative size of omega^2 below which a Hopf point is declared degenerate (beta/R = nu/eta)
 DEGENERACY_RTOL = 1e-12
 
-_ARG_DOC = ", ".join(f"{n} [{PARAM_INFO[n][0]}]" for n in PARAM_INFO)
 
-
-@cache
-def lambdified(name: str, inertia: bool = True, stress_coupled: bool = False):
-    """Lambdify the derived quantity ``name`` (see :mod:`granfric.model.derivation`).
+def lambdified(name: str, inertia: bool = True, stress_coupled: bool = False) -> Callable:
+    """The derived quantity ``name`` (see :mod:`granfric.model.derivation`) as a numpy function.
 
     Returns
     -------
     f : callable
-        ``f(nu, eta, m, R, z_m, beta, k, V, F_d, A)`` (SI), numpy-broadcasting.
-        Tuple-valued quantities return tuples; the Jacobian returns a nested list.
+        ``f(nu, eta, m, R, z_m, beta, k, V, F_d, A)`` (SI), numpy-broadcasting:
+        ``sympy.lambdify(..., cse=True)`` of the expression, from the generated
+        module of :mod:`granfric.analysis.generated` (its docstring gives the units,
+        the paper's equation and the expression).  Tuple-valued quantities return
+        tuples; the Jacobian returns a nested list.
+
+    Raises
+    ------
+    KeyError
+        For a name the derivation does not have (the message lists the available ones).
     """
-    expr = derive(inertia, stress_coupled)[name]
-    if isinstance(expr, sp.MatrixBase):
-        expr = expr.tolist()
-    f = sp.lambdify(PARAM_SYMBOLS, expr, modules="numpy", cse=True)
-    f.__doc__ = (
-        f"{name} ({'inertial' if inertia else 'quasi-static'}"
-        f"{', stress-coupled' if stress_coupled else ''}), lambdified from granfric.model.derivation.\n\n"
-        f"Arguments, in order: {_ARG_DOC}.\n\nExpression: {expr}"
-    )
-    return f
+    mod = generated.module("checkers", inertia, stress_coupled)
+    if name not in mod.NAMES:
+        raise KeyError(f"no derived quantity {name!r}; available: {', '.join(mod.NAMES)}")
+    return getattr(mod, name)
 
 
 def _values(params: Params, overrides: dict) -> tuple:
     """Parameter values (scalars or arrays) in canonical order, overrides validated."""
-    vals = params.as_dict()
+    vals: dict[str, float | np.ndarray] = dict(params.as_dict())
     for name, raw in overrides.items():
         if name not in PARAM_INFO:
             raise ParameterError(f"unknown parameter {name!r}; valid parameters: {', '.join(PARAM_INFO)}")

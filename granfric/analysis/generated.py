@@ -1,0 +1,335 @@
+r"""Numeric functions generated once from the sympy derivation, cached as plain Python modules.
+
+Each derived expression of :func:`granfric.model.derivation.derive` (and what
+the Hopf analysis needs at a point: the fixed point and the derivative tensors
+of the field) is printed by ``sympy.lambdify(..., cse=True)`` into the source of
+a Python module of plain numpy functions, with a generated docstring (argument
+order, units, the paper's equation number).  The module is written once under
+the derivation cache directory (:func:`granfric.model.cache.cache_dir`, here
+:func:`cache_dir`), named after :func:`granfric.model.cache.fingerprint` of the
+model and of the generator, and imported by later processes: a warm process
+imports numpy, not sympy.  With the cache off (``GRANFRIC_CACHE_DIR=off``) the
+same source is generated and executed in memory.  The functions are the
+lambdified ones, text for text, so their results are identical.
+
+Module kinds, one module per model variant (``inertia``, ``stress_coupled``):
+
+``checkers``
+    one function per derived quantity, named as in the derivation (``k_star``,
+    ``omega_sq``, ``jacobian``, ...), arguments the parameters in the order of
+    :data:`granfric.PARAM_INFO`;
+``hopf``
+    inertial: ``fixed_point`` (``[s_c, v_c, z_c]``, Eq. 8) and ``forms`` (the
+    derivatives of the field up to order :data:`HOPF_ORDER` at the symmetric
+    multi-indices, see :class:`granfric.analysis.lyapunov.NumericForms`);
+    quasi-static (``stress_coupled=False`` only): ``k_star`` (Eq. 10), ``det``
+    (``det J``, the squared Hopf frequency at ``k = k*``) and ``fixed_point``
+    (``[s_c, z_c]``), printed without common-subexpression elimination.
+
+Finding a module without sympy: ``fingerprint()`` is a function of the
+sources of :data:`granfric.model.cache.FINGERPRINT_MODULES` and of sympy's
+version, and importing :mod:`granfric.model.cache` imports sympy.  So each
+generation records, in ``index.json`` next to the modules, the key it used
+with the SHA-256 of every source the key depends on (those modules, the
+generator's :data:`GENERATOR_MODULES`) and the installed sympy version; a
+process whose sources and sympy version match an entry uses that entry's key
+(an edit to any of them, the fingerprint's own definition included, misses
+every entry and regenerates).
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import json
+import os
+import types
+from pathlib import Path
+
+from granfric.model.params import PARAM_INFO
+
+__all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "QUANTITIES", "cache_dir", "clear_memory", "module",
+           "module_path", "source"]
+
+#: module kinds (see the module docstring)
+KINDS = ("checkers", "hopf")
+#: modules whose source decides the generated text (besides the model's)
+GENERATOR_MODULES = ("granfric.analysis.generated", "granfric.analysis.normal_form")
+#: highest derivative order of the field in the ``hopf`` modules (l1 needs A, B, C)
+HOPF_ORDER = 3
+#: entries kept in the index (several checkouts may share one cache directory)
+INDEX_ENTRIES = 16
+#: subdirectory of the cache directory holding the generated modules
+SUBDIR = "generated"
+
+#: derived quantity -> (what it is, unit, where in the paper); see :mod:`granfric.model.derivation`
+QUANTITIES: dict[str, tuple[str, str, str]] = {
+    "fp_s": ("spring stretch s_c at the fixed point", "m", "Eq. 8"),
+    "fp_v": ("slider velocity v_c at the fixed point", "m/s", "Eq. 8"),
+    "fp_z": ("dilatancy z_c at the fixed point", "m", "Eq. 8"),
+    "fp_l": ("the paper's l_c = s_c - F_d/k", "m", "Eq. 8"),
+    "jacobian": ("Jacobian of the sliding field at the fixed point, nested list of rows", "SI", "Eqs. 1-3"),
+    "charpoly": ("monic characteristic polynomial, coefficients from the highest power", "SI", "Sec. IV"),
+    "routh_hurwitz": ("Routh-Hurwitz conditions, all > 0 iff the fixed point is stable", "SI", "Sec. IV"),
+    "hopf_condition": ("expression vanishing on the Hopf surface (a2 a1 - a0, or the trace)", "SI", "Sec. IV"),
+    "k_star": ("critical stiffness k*", "N/m", "Eq. 9 inertial, Eq. 10 quasi-static"),
+    "omega_sq": ("squared Hopf angular frequency at k = k*", "rad^2/s^2", "Sec. IV"),
+    "crossing_speed": ("transversality d Re(lambda)/dk at k = k*", "1/s per N/m", "Sec. IV"),
+    "third_eigenvalue": ("real eigenvalue at k = k*", "1/s", "Sec. IV A"),
+    "F_c": ("steady-sliding friction F_c(V)", "N", "Eq. 11"),
+    "dFc_dV": ("slope dF_c/dV", "kg/s", "Eq. 12, corrected"),
+}
+
+_memory: dict[tuple[str, bool, bool], types.ModuleType] = {}
+
+
+def cache_dir() -> Path | None:
+    """:func:`granfric.model.cache.cache_dir`, read without importing sympy (None when the cache is off)."""
+    env = os.environ.get("GRANFRIC_CACHE_DIR")
+    if env and env.lower() == "off":
+        return None
+    return Path(env) if env else Path.home() / ".cache" / "granfric"
+
+
+def _variant(inertia: bool, stress_coupled: bool) -> str:
+    return f"inertia{int(bool(inertia))}-A{int(bool(stress_coupled))}"
+
+
+def _check(kind: str, inertia: bool, stress_coupled: bool) -> None:
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    if kind == "hopf" and not inertia and stress_coupled:
+        raise ValueError("the quasi-static hopf module exists for stress_coupled=False only")
+
+
+def module(kind: str, inertia: bool = True, stress_coupled: bool = False) -> types.ModuleType:
+    """The generated module ``kind`` of one model variant, memoised in the process.
+
+    Parameters
+    ----------
+    kind : {'checkers', 'hopf'}
+        See the module docstring.
+    inertia, stress_coupled : bool
+        The model variant (``m > 0``; the ``A F_ext`` term of Eq. 7).
+    """
+    _check(kind, inertia, stress_coupled)
+    mkey = (kind, bool(inertia), bool(stress_coupled))
+    if mkey not in _memory:
+        _memory[mkey] = _load(kind, bool(inertia), bool(stress_coupled), cache_dir())
+    return _memory[mkey]
+
+
+def clear_memory() -> None:
+    """Forget the modules loaded in this process (the files stay)."""
+    _memory.clear()
+
+
+def module_path(kind: str, inertia: bool, stress_coupled: bool, directory: Path, key: str) -> Path:
+    """File of the generated module for a cache directory and a key."""
+    return directory / SUBDIR / f"{kind}-{_variant(inertia, stress_coupled)}-{key}.py"
+
+
+def _load(kind: str, inertia: bool, stress_coupled: bool, directory: Path | None) -> types.ModuleType:
+    """From the cache directory when a valid file exists, else generated (and written when possible)."""
+    if directory is None:
+        return _from_source(kind, inertia, stress_coupled, source(kind, inertia, stress_coupled))
+    key = _indexed_key(directory) or _record_key(directory)
+    path = module_path(kind, inertia, stress_coupled, directory, key)
+    if path.exists():
+        try:
+            return _import_file(f"{kind}_{_variant(inertia, stress_coupled)}_{key}", path)
+        except Exception:  # an unreadable or foreign file is regenerated
+            pass
+    text = source(kind, inertia, stress_coupled)
+    try:
+        from granfric._io import atomic_write
+        atomic_write(path, text)
+        return _import_file(f"{kind}_{_variant(inertia, stress_coupled)}_{key}", path)
+    except OSError:  # read-only cache directory: the cache is an optimisation only
+        return _from_source(kind, inertia, stress_coupled, text)
+
+
+def _import_file(name: str, path: Path) -> types.ModuleType:
+    spec = importlib.util.spec_from_file_location(f"granfric._generated.{name.replace('-', '_')}", path)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"cannot import {path}")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _from_source(kind: str, inertia: bool, stress_coupled: bool, text: str) -> types.ModuleType:
+    """The module executed from ``text`` in memory (cache off or not writable)."""
+    name = f"granfric._generated.{kind}_{_variant(inertia, stress_coupled).replace('-', '_')}"
+    mod = types.ModuleType(name)
+    mod.__file__ = f"<{name}>"
+    exec(compile(text, mod.__file__, "exec"), mod.__dict__)  # the generator's own output
+    return mod
+
+
+# ---------------------------------------------------------------------------
+# the key: fingerprint() of the model and the generator, found through the index without sympy
+# ---------------------------------------------------------------------------
+def _digest(modname: str) -> str | None:
+    spec = importlib.util.find_spec(modname)
+    if spec is None or not spec.origin:
+        return None
+    return hashlib.sha256(Path(spec.origin).read_bytes()).hexdigest()
+
+
+def _sympy_version() -> str | None:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("sympy")
+    except PackageNotFoundError:
+        return None
+
+
+def _index_path(directory: Path) -> Path:
+    return directory / SUBDIR / "index.json"
+
+
+def _read_index(directory: Path) -> list[dict]:
+    try:
+        entries = json.loads(_index_path(directory).read_text(encoding="utf-8"))["entries"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
+    return [e for e in entries if isinstance(e, dict) and {"key", "sources", "sympy"} <= set(e)]
+
+
+def _indexed_key(directory: Path) -> str | None:
+    """The key of the first index entry whose sources and sympy version are those of this process."""
+    entries = _read_index(directory)
+    if not entries:
+        return None
+    sympy_version = _sympy_version()
+    digests: dict[str, str | None] = {}
+    for entry in entries:
+        if entry["sympy"] != sympy_version:
+            continue
+        if all((digests[m] if m in digests else digests.setdefault(m, _digest(m))) == h
+               for m, h in entry["sources"].items()):
+            return str(entry["key"])
+    return None
+
+
+def _key() -> tuple[str, dict[str, str | None]]:
+    """``fingerprint(extra)`` of the model and the generator, and the digests of the sources it covers."""
+    from granfric.model import cache
+    generator = {m: _digest(m) for m in GENERATOR_MODULES}
+    key = cache.fingerprint(extra=json.dumps(generator, sort_keys=True))
+    return key, {**{m: _digest(m) for m in cache.FINGERPRINT_MODULES}, **generator}
+
+
+def _record_key(directory: Path) -> str:
+    """Compute the key (imports sympy) and put it first in the index."""
+    key, sources = _key()
+    entry = {"key": key, "sources": sources, "sympy": _sympy_version()}
+    entries = [entry] + [e for e in _read_index(directory) if e["key"] != key]
+    try:
+        from granfric._io import atomic_write
+        atomic_write(_index_path(directory), json.dumps({"entries": entries[:INDEX_ENTRIES]}, indent=1))
+    except OSError:
+        pass
+    return key
+
+
+# ---------------------------------------------------------------------------
+# source generation (sympy)
+# ---------------------------------------------------------------------------
+def source(kind: str, inertia: bool = True, stress_coupled: bool = False) -> str:
+    """The text of the generated module ``kind`` for one model variant (derives with sympy)."""
+    _check(kind, inertia, stress_coupled)
+    from granfric.model.cache import fingerprint
+    entries, constants = (_checker_entries if kind == "checkers" else _hopf_entries)(inertia, stress_coupled)
+    model = f"{'inertial' if inertia else 'quasi-static'} model{', stress-coupled (Eq. 7)' if stress_coupled else ''}"
+    head = [
+        f'"""{kind} of granfric, {model}: plain numpy functions generated from the sympy derivation.',
+        "",
+        "Written by granfric.analysis.generated (sympy.lambdify with common-subexpression elimination);",
+        "regenerated when the model or the generator changes.  Arguments and units are SI.",
+        '"""',
+        "import numpy",
+        "",
+        f"FINGERPRINT = {fingerprint()!r}",
+        f"NAMES = {tuple(e[0] for e in entries)!r}",
+    ]
+    head += [f"{name} = {value!r}" for name, value in constants.items()]
+    return "\n".join(head) + "\n\n\n" + "\n\n".join(_function_text(*e) for e in entries)
+
+
+def _printer():
+    from sympy.printing.numpy import NumPyPrinter
+    return NumPyPrinter({"fully_qualified_modules": True, "inline": True, "allow_unknown_functions": True,
+                         "user_functions": {}})
+
+
+def _function_text(name: str, args: tuple, expr, cse: bool, doc: str) -> str:
+    """``def name(args):`` with docstring ``doc`` and the body ``sympy.lambdify`` prints for ``expr``."""
+    import sympy as sp
+    fn = sp.lambdify(args, expr, modules="numpy", cse=cse, printer=_printer())
+    lines = inspect.getsource(fn).splitlines()
+    if not lines[0].startswith("def _lambdifygenerated("):  # pragma: no cover - sympy's printed form
+        raise RuntimeError(f"unexpected lambdify source for {name}: {lines[0]!r}")
+    body = doc.replace("\\", "\\\\").replace('"""', '\\"\\"\\"')
+    return "\n".join([lines[0].replace("_lambdifygenerated", name, 1), f'    """{body}\n    """'] + lines[1:]) + "\n"
+
+
+_PARAM_NAMES = ", ".join(PARAM_INFO)
+_PARAM_UNITS = ", ".join(f"{n} [{PARAM_INFO[n][0]}]" for n in PARAM_INFO)
+
+
+def _doc(name: str, title: str, unit: str, where: str, expr_text: str | None = None,
+         args: tuple[str, str] = (_PARAM_NAMES, _PARAM_UNITS)) -> str:
+    """Numpydoc text: what the function returns, from where in the paper, its arguments and units."""
+    lines = [f"{title[0].upper()}{title[1:]} ({where}), {unit}.", "",
+             "Parameters", "----------", f"{args[0]} : float or ndarray", f"    SI, broadcast together: {args[1]}.",
+             "", "Returns", "-------", f"{name} : float, ndarray or a (nested) sequence of them", f"    {unit}."]
+    if expr_text is not None:
+        lines += ["", "Notes", "-----", f"Expression: ``{expr_text}``"]
+    return "\n    ".join(lines)
+
+
+def _checker_entries(inertia: bool, stress_coupled: bool):
+    """(name, args, expression, cse, docstring) of every derived quantity of the variant."""
+    import sympy as sp
+
+    from granfric.model.derivation import derive
+    from granfric.model.equations import PARAM_SYMBOLS
+    entries = []
+    for name, expr in derive(inertia, stress_coupled).items():
+        if isinstance(expr, sp.MatrixBase):
+            expr = expr.tolist()
+        what, unit, where = QUANTITIES.get(name, (name, "SI", "granfric.model.derivation"))
+        if name == "k_star":
+            where = "Eq. 9" if inertia else "Eq. 10"
+        entries.append((name, PARAM_SYMBOLS, expr, True, _doc(name, what, unit, where, str(expr))))
+    return entries, {}
+
+
+def _hopf_entries(inertia: bool, stress_coupled: bool):
+    """(name, args, expression, cse, docstring) of what the Hopf analysis evaluates at a point."""
+    from granfric.analysis.normal_form import symmetric_derivatives
+    from granfric.model.derivation import derive
+    from granfric.model.equations import PARAM_SYMBOLS, field, state_symbols
+    d = derive(inertia, stress_coupled)
+    if not inertia:
+        return [
+            ("k_star", PARAM_SYMBOLS, d["k_star"], False,
+             _doc("k_star", "critical stiffness k*_qs", "N/m", "Eq. 10")),
+            ("det", PARAM_SYMBOLS, d["charpoly"][-1], False,
+             _doc("det", "det J of the quasi-static Jacobian, omega^2 at k = k*_qs", "1/s^2", "Sec. IV B")),
+            ("fixed_point", PARAM_SYMBOLS, [d["fp_s"], d["fp_z"]], False,
+             _doc("fixed_point", "[s_c, z_c]", "m", "Eq. 8")),
+        ], {}
+    st = state_symbols(True)
+    exprs = symmetric_derivatives(list(field(True, stress_coupled)), st, HOPF_ORDER)
+    args = (", ".join(map(str, st)) + ", " + _PARAM_NAMES, "s [m], v [m/s], z [m], " + _PARAM_UNITS)
+    forms_doc = (f"derivatives d^k f_i/dx_j1..dx_jk of the field (ds/dt, dv/dt, dz/dt), k = 0..{HOPF_ORDER}, "
+                 "j1 <= .. <= jk, flat in the order of granfric.analysis.lyapunov.multi_indices")
+    return [
+        ("fixed_point", PARAM_SYMBOLS, [d["fp_s"], d["fp_v"], d["fp_z"]], True,
+         _doc("fixed_point", "[s_c, v_c, z_c]", "m, m/s, m", "Eq. 8")),
+        ("forms", tuple(st) + tuple(PARAM_SYMBOLS), exprs, True,
+         _doc("forms", forms_doc, "SI", "Eqs. 1-3", args=args)),
+    ], {"FORMS_N": len(st), "FORMS_ORDER": HOPF_ORDER}
