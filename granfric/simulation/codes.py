@@ -1,7 +1,9 @@
 """Integer codes shared by the compiled kernels and the Python drivers, with their meanings.
 
 The kernels return plain integers (numba treats these module constants as
-compile-time values); the drivers turn them into words here and nowhere else.
+compile-time values); the drivers turn them into words here and nowhere else:
+:data:`STATUS_NAMES` (short names, per point of a batch) and
+:data:`STATUS_MESSAGES` (the ``status`` sentence of a single run).
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ __all__ = [
     "REG_STEADY",
     "REG_STICKSLIP",
     "SLIDE",
+    "STATUS_MESSAGES",
     "STATUS_NAMES",
     "STUCK",
     "ST_CHATTER",
@@ -27,6 +30,8 @@ __all__ = [
     "ST_MAXSTEPS",
     "ST_NONFINITE",
     "ST_OK",
+    "ST_SOLVER_FAILED",
+    "VTOL_REL",
 ]
 
 #: phases of the hybrid system
@@ -36,10 +41,21 @@ SLIDE, STUCK, HOLD = 0, 1, 2
 EV_STICK, EV_SLIP, EV_HOLD = 0, 1, 2
 EVENT_NAMES = {EV_STICK: "stick", EV_SLIP: "slip", EV_HOLD: "hold"}
 
-#: status of a compiled run
-ST_OK, ST_NONFINITE, ST_MAXSTEPS, ST_EVBUF, ST_CHATTER = 0, 1, 2, 3, 4
+#: status of a run (compiled kernels: 0-4; ST_SOLVER_FAILED: a scipy solver gave up)
+ST_OK, ST_NONFINITE, ST_MAXSTEPS, ST_EVBUF, ST_CHATTER, ST_SOLVER_FAILED = 0, 1, 2, 3, 4, 5
 STATUS_NAMES = {ST_OK: "success", ST_NONFINITE: "non-finite state", ST_MAXSTEPS: "max_steps reached",
-                ST_EVBUF: "event buffer full", ST_CHATTER: "chattering"}
+                ST_EVBUF: "event buffer full", ST_CHATTER: "chattering", ST_SOLVER_FAILED: "solver failed"}
+#: status sentence of a single run, formatted with ``t`` (s, where the run stopped), ``max_steps``,
+#: ``events_per_step``, ``method`` and ``detail`` (the solver's own message)
+STATUS_MESSAGES = {
+    ST_OK: "success",
+    ST_NONFINITE: "state became non-finite after t = {t:.6g} s",
+    ST_MAXSTEPS: "max_steps = {max_steps} reached at t = {t:.6g} s (partial result)",
+    ST_EVBUF: "event buffer full at t = {t:.6g} s",
+    ST_CHATTER: "more than {events_per_step} transitions inside one step at t = {t:.6g} s (chattering); "
+                "partial result",
+    ST_SOLVER_FAILED: "{method} failed at t = {t:.6g} s: {detail}",
+}
 
 #: regimes of a run summary
 REG_FAILED, REG_STEADY, REG_STICKSLIP, REG_OSC = -1, 0, 1, 2
@@ -47,6 +63,8 @@ REGIME_NAMES = {REG_STEADY: "steady", REG_STICKSLIP: "stick-slip", REG_OSC: "osc
 
 #: most transitions located inside one step before the run is declared chattering
 EVENTS_PER_STEP = 64
+#: the RK4 kernels locate a stick event to ``|v| <= VTOL_REL * V`` (V the largest drive velocity)
+VTOL_REL = 1e-13
 
 #: amplitude of v (max - min over the second half of the window) below which a
 #: slide is steady, relative to V

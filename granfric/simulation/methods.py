@@ -1,23 +1,115 @@
 """The integration methods of :func:`granfric.simulate`, by name (a light module: no numba, no scipy).
 
-:data:`METHODS` lists the names accepted by ``method=``; :data:`METHOD_INFO`
-says what each one is.  The command line reads both to build its ``--help``
-without importing an integrator.
+:data:`METHODS` is the table of the names accepted by ``method=``: each entry
+is a :class:`MethodEntry` that names the module and the object implementing
+it, imported only by :meth:`MethodEntry.load` (so the command line can list
+the methods in its ``--help`` without importing an integrator).  An
+implementation is a :class:`granfric.simulation.contract.HybridMethod`; the
+contract is written in :mod:`granfric.simulation.contract`.  ``"auto"`` is a
+rule, not an implementation: it picks ``"radau"`` when the stiffness ratio
+exceeds :data:`STIFF_RATIO`, else ``"dop853"``.
 """
 from __future__ import annotations
 
-__all__ = ["METHODS", "METHOD_INFO", "STIFF_RATIO"]
+import importlib
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 
-#: name -> one-line description
-METHOD_INFO: dict[str, str] = {
-    "auto": "dop853, or radau when the stiffness ratio exceeds STIFF_RATIO",
-    "rk4": "classical RK4, fixed step, compiled (numba); stick events located inside the step",
-    "rk45": "adaptive explicit Runge-Kutta 5(4) (scipy RK45)",
-    "dop853": "adaptive explicit Runge-Kutta 8(5,3) (scipy DOP853)",
-    "radau": "implicit Radau IIA of order 5 for stiff runs (scipy Radau, analytic Jacobian)",
-    "bdf": "implicit backward differentiation formulas for stiff runs (scipy BDF, analytic Jacobian)",
-}
-#: accepted values of ``method=``
-METHODS: tuple[str, ...] = tuple(METHOD_INFO)
+from granfric.model.params import ParameterError
+
+__all__ = ["AUTO", "METHODS", "METHOD_INFO", "STIFF_RATIO", "MethodEntry", "check_method", "implementation"]
+
+#: the name of the rule that chooses a method from the stiffness ratio
+AUTO = "auto"
 #: stiffness ratio above which ``method="auto"`` picks the implicit Radau method
 STIFF_RATIO = 1e4
+
+
+@dataclass(frozen=True)
+class MethodEntry:
+    """One method of the table: its description and where its implementation lives.
+
+    Attributes
+    ----------
+    name : str
+        Value of ``method=``.
+    summary : str
+        One line for listings and ``--help``.
+    module, attr : str
+        The implementation is ``module.attr`` (empty for the ``"auto"`` rule).
+    """
+
+    name: str
+    summary: str
+    module: str = ""
+    attr: str = ""
+
+    @property
+    def concrete(self) -> bool:
+        """True for an implementation, False for the ``"auto"`` rule."""
+        return bool(self.module)
+
+    def load(self):
+        """The implementation (a :class:`~granfric.simulation.contract.HybridMethod`), imported on first use."""
+        if not self.concrete:
+            raise ParameterError(f"method {self.name!r} is a rule, not an implementation: it picks one of "
+                                 f"{', '.join(n for n, e in METHODS.items() if e.concrete)}")
+        return getattr(importlib.import_module(self.module), self.attr)
+
+
+_RK4 = "granfric.simulation.rk4"
+_SCIPY = "granfric.simulation.scipy_driver"
+_ENTRIES = (
+    MethodEntry(AUTO, "dop853, or radau when the stiffness ratio exceeds STIFF_RATIO"),
+    MethodEntry("rk4", "classical RK4, fixed step, compiled (numba); stick events located inside the step",
+                _RK4, "RK4"),
+    MethodEntry("rk45", "adaptive explicit Runge-Kutta 5(4) (scipy RK45)", _SCIPY, "RK45"),
+    MethodEntry("dop853", "adaptive explicit Runge-Kutta 8(5,3) (scipy DOP853)", _SCIPY, "DOP853"),
+    MethodEntry("radau", "implicit Radau IIA of order 5 for stiff runs (scipy Radau, analytic Jacobian)",
+                _SCIPY, "RADAU"),
+    MethodEntry("bdf", "implicit backward differentiation formulas for stiff runs (scipy BDF, analytic Jacobian)",
+                _SCIPY, "BDF"),
+)
+
+
+class _MethodTable(Mapping):
+    """Read-only ``name -> MethodEntry`` mapping; iterating gives the names (``', '.join(METHODS)``)."""
+
+    def __init__(self, entries: tuple[MethodEntry, ...]) -> None:
+        self._entries = {e.name: e for e in entries}
+
+    def __getitem__(self, name: str) -> MethodEntry:
+        return self._entries[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __repr__(self) -> str:
+        return f"METHODS({', '.join(self._entries)})"
+
+
+#: accepted values of ``method=``, each with its implementation (loaded lazily)
+METHODS: Mapping[str, MethodEntry] = _MethodTable(_ENTRIES)
+#: name -> one-line description
+METHOD_INFO: dict[str, str] = {e.name: e.summary for e in _ENTRIES}
+
+
+def check_method(name) -> str:
+    """``name`` if it is in :data:`METHODS`, else :class:`ParameterError` listing the valid names (one line)."""
+    if not isinstance(name, str) or name not in METHODS:
+        raise ParameterError(f"unknown method {name!r}; valid methods: {', '.join(METHODS)}")
+    return name
+
+
+def implementation(name: str):
+    """The implementation of the method ``name`` (not ``"auto"``), imported on first use.
+
+    Raises
+    ------
+    ParameterError
+        Unknown name (the message lists the valid ones), or ``"auto"``.
+    """
+    return METHODS[check_method(name)].load()

@@ -34,17 +34,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from granfric.simulation import kernels as K
+from granfric.simulation.codes import AMP_TOL, DECAY, REGIME_NAMES
 
-__all__ = ["SUMMARY_KEYS", "summarize"]
+__all__ = ["REGIME_NAMES", "SUMMARY_KEYS", "summarize"]
 
+#: the keys of a summary (and of the summary columns of :func:`granfric.simulate_batch`)
 SUMMARY_KEYS = ("regime", "period", "spring_force_min", "spring_force_max", "v_max",
                 "n_slips", "stick_fraction", "z_min", "z_max")
-REGIME_NAMES = {K.REG_STEADY: "steady", K.REG_STICKSLIP: "stick-slip",
-                K.REG_OSC: "oscillating", K.REG_FAILED: "failed"}
 
 
 def _drive_V(result, t):
+    """Drive velocity at the times ``t`` (m/s; 0 while held), from the run's recorded drive."""
     segs = result.stats.get("drive_segments")
     if not segs:
         return np.full_like(t, result.params.V)
@@ -123,7 +123,7 @@ def summarize(result, transient: float = 0.5, details: bool = False) -> dict:
         a1 = float(np.ptp(v[first])) if first.any() else 0.0
         a2 = float(np.ptp(v[~first])) if (~first).any() else 0.0
         Vd = _drive_V(result, tw)
-        if a2 <= K.AMP_TOL * float(np.max(Vd)) or a2 < K.DECAY * a1:
+        if a2 <= AMP_TOL * float(np.max(Vd)) or a2 < DECAY * a1:
             out["regime"] = "steady"
         else:
             out["regime"] = "oscillating"

@@ -1,0 +1,298 @@
+"""Many parameter points at once: the compiled RK4 batch kernel and its per-point summaries.
+
+Each point is integrated with the fixed-step hybrid RK4 of
+:func:`granfric.simulate` (``method="rk4"``, constant drive) and classified on
+the fly with the rule of :func:`granfric.summarize` (same transient window); no
+trajectory is stored.  The points run in parallel (numba ``prange``), the
+costliest first, with a dynamic schedule.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+from granfric.model.params import PARAM_INFO, ParameterError, Params
+from granfric.simulation.codes import REGIME_NAMES, SLIDE, STATUS_NAMES, STUCK, VTOL_REL
+from granfric.simulation.kernels import kernels_for
+from granfric.simulation.result import ItemAccess
+from granfric.simulation.state import fixed_point_state
+from granfric.simulation.stiffness import check_rk4_step, default_dt
+
+__all__ = ["BATCH_STARTS", "BatchSummary", "simulate_batch"]
+
+#: accepted values of ``start=``
+BATCH_STARTS = ("rest", "fixed_point")
+#: with a progress bar, the points are split into about this many chunks
+PROGRESS_CHUNKS = 50
+#: columns of the batch kernel's result rows (``run_batch``: one row per point)
+_REGIME, _PERIOD, _FMIN, _FMAX, _VMAX, _NSLIPS, _STICKFRAC, _ZMIN, _ZMAX, _STATUS, _NSTEPS, _TFAIL = range(12)
+_RES_WIDTH = _TFAIL + 1
+#: ``n_slips`` where the kernel reports none (failed point)
+_NO_COUNT = -1
+
+
+@dataclass(frozen=True, eq=False)
+class BatchSummary(ItemAccess):
+    """Per-point summaries of :func:`simulate_batch`, arrays shaped like the broadcast inputs.
+
+    Item access gives the same arrays as the attributes (``out["regime"] is
+    out.regime``), and the broadcast parameter overrides under their own names
+    (``out["k"]``); ``keys()`` lists the summaries, ``status``, ``n_steps``,
+    ``dt``, the overrides and ``t_end``.
+
+    Attributes
+    ----------
+    regime : ndarray of str
+        "steady", "stick-slip", "oscillating" or "failed".
+    period, spring_force_min, spring_force_max, v_max : ndarray of float
+        As in :func:`granfric.summarize` (s, N, N, m/s); NaN where undefined or failed.
+    n_slips : ndarray of int
+        -1 where failed.
+    stick_fraction, z_min, z_max : ndarray of float
+    status : ndarray of str
+        "success" or the failure (:data:`granfric.simulation.codes.STATUS_NAMES`).
+    n_steps : ndarray of int
+    dt : ndarray of float
+        RK4 step per point (s).
+    inputs : dict of ndarray
+        The broadcast parameter overrides.
+    t_end : ndarray of float
+        Duration per point (s).
+    """
+
+    regime: np.ndarray
+    period: np.ndarray
+    spring_force_min: np.ndarray
+    spring_force_max: np.ndarray
+    v_max: np.ndarray
+    n_slips: np.ndarray
+    stick_fraction: np.ndarray
+    z_min: np.ndarray
+    z_max: np.ndarray
+    status: np.ndarray
+    n_steps: np.ndarray
+    dt: np.ndarray
+    inputs: dict = field(default_factory=dict)
+    t_end: np.ndarray | None = None
+
+    def _field_names(self) -> list[str]:
+        return [f for f in self.__dataclass_fields__ if f not in ("inputs", "t_end")]
+
+    def _extra_items(self) -> dict:
+        return {**self.inputs, "t_end": self.t_end}
+
+
+@dataclass(frozen=True, eq=False)
+class _Grid:
+    """The broadcast inputs of a batch, flattened (n points)."""
+
+    shape: tuple
+    names: list
+    values: dict
+    t_end: np.ndarray
+    dz: np.ndarray
+    dt: np.ndarray | None
+
+    @property
+    def n(self) -> int:
+        """Number of points."""
+        return self.t_end.size
+
+    def params(self, base: Params, i: int) -> Params:
+        """The parameters of point ``i``."""
+        return base.replace(**{nm: float(self.values[nm][i]) for nm in self.names}) if self.names else base
+
+
+def _check_options(overrides: dict, start: str, transient: float) -> None:
+    """Raise :class:`ParameterError` for an unknown parameter, start or a transient outside [0, 1)."""
+    unknown = sorted(set(overrides) - set(PARAM_INFO))
+    if unknown:
+        raise ParameterError(f"unknown parameter {unknown[0]!r}; valid parameters: {', '.join(PARAM_INFO)}")
+    if start not in BATCH_STARTS:
+        raise ParameterError(f"start = {start!r}; valid values: {', '.join(BATCH_STARTS)}")
+    if not (0.0 <= float(transient) < 1.0):
+        raise ParameterError(f"transient = {transient!r}: need 0 <= transient < 1")
+
+
+def _grid(t_end, dz, dt, overrides: dict) -> _Grid:
+    """Broadcast the overrides, durations, perturbations and steps together and flatten them."""
+    names = list(overrides)
+    arrs = [np.asarray(overrides[n], dtype=float) for n in names]
+    te_a, dz_a = np.asarray(t_end, dtype=float), np.asarray(dz, dtype=float)
+    dt_a = None if dt is None else np.asarray(dt, dtype=float)
+    shape = np.broadcast_shapes(*(a.shape for a in arrs), te_a.shape, dz_a.shape, () if dt_a is None else dt_a.shape)
+    values = {nm: np.broadcast_to(a, shape).ravel() for nm, a in zip(names, arrs)}
+    te_f = np.broadcast_to(te_a, shape).ravel()
+    if not np.all(np.isfinite(te_f) & (te_f > 0)):
+        raise ParameterError("t_end must be finite and > 0 at every point")
+    dt_f = None if dt_a is None else np.broadcast_to(dt_a, shape).ravel()
+    if dt_f is not None and not np.all(np.isfinite(dt_f) & (dt_f > 0)):
+        raise ParameterError("dt must be finite and > 0 at every point")
+    if te_f.size == 0:
+        raise ParameterError(f"the broadcast inputs have shape {shape}: need at least one point")
+    return _Grid(shape=shape, names=names, values=values, t_end=te_f, dz=np.broadcast_to(dz_a, shape).ravel(), dt=dt_f)
+
+
+@dataclass(frozen=True, eq=False)
+class _Points:
+    """The kernel inputs of every point: packed parameters, flags, steps and initial states."""
+
+    pars: np.ndarray
+    qs: np.ndarray
+    coupled: np.ndarray
+    dt: np.ndarray
+    y0: np.ndarray
+    phase: np.ndarray
+    V: np.ndarray
+
+
+def _step(p: Params, i: int, grid: _Grid, inertia: bool, check_stability: bool, model) -> float:
+    """The RK4 step of point ``i``: given (checked) or :func:`default_dt`."""
+    if grid.dt is None:
+        return default_dt(p, grid.t_end[i], inertia=inertia, model=model)
+    if check_stability:
+        check_rk4_step(p, grid.dt[i], inertia=inertia, where=f" at point {i}", model=model)
+    return grid.dt[i]
+
+
+def _start(K, p: Params, par: np.ndarray, i: int, dz: float, start: str, stick: bool, qs: bool):
+    """Initial state and phase of point ``i``: at rest (0, 0, 0), or the fixed point shifted by ``dz``."""
+    if start != "fixed_point":
+        return np.zeros(3), (STUCK if stick else SLIDE)
+    y = fixed_point_state(p, dz)
+    if p.A == 0.0 and not (0.0 <= y[2] <= p.z_m):
+        raise ParameterError(f"point {i}: z_c + dz = {y[2]!r} m outside [0, z_m]")
+    if qs:
+        y[1] = float(K.v_qs(par, y[0], y[2]))
+    return y, SLIDE
+
+
+def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, check_stability: bool,
+            model) -> _Points:
+    """Set up every point (parameters, step, initial state); errors name the point."""
+    pars, qs, coupled, dts, y0s, phases, Vs = [], [], [], [], [], [], []
+    for i in range(grid.n):
+        p = grid.params(base, i)
+        inert = (p.m > 0) if inertia is None else bool(inertia)
+        if inert and p.m == 0:
+            raise ParameterError(f"inertia=True needs m > 0 (point {i} has m = 0)")
+        pars.append(K.pack(p))
+        dts.append(_step(p, i, grid, inert, check_stability, model))
+        y0, phase = _start(K, p, pars[-1], i, grid.dz[i], start, stick, not inert)
+        qs.append(not inert)
+        coupled.append(p.A != 0.0)
+        y0s.append(y0)
+        phases.append(phase)
+        Vs.append(p.V)
+    return _Points(pars=np.array(pars, dtype=np.float64), qs=np.array(qs, dtype=np.bool_),
+                   coupled=np.array(coupled, dtype=np.bool_), dt=np.array(dts, dtype=float),
+                   y0=np.array(y0s, dtype=float), phase=np.array(phases, dtype=np.int64), V=np.array(Vs, dtype=float))
+
+
+def _run(K, pts: _Points, grid: _Grid, *, stick: bool, transient: float, max_steps: int, progress: bool,
+         chunk: int | None) -> np.ndarray:
+    """The kernel's result rows, chunk by chunk (dynamic schedule, costliest points first)."""
+    n = grid.n
+    t_trs = float(transient) * grid.t_end
+    vtols = VTOL_REL * pts.V
+    if chunk is None:
+        chunk = n if not progress else max(1, -(-n // PROGRESS_CHUNKS))
+    res = np.empty((n, _RES_WIDTH))
+    starts = range(0, n, chunk)
+    if progress:
+        from tqdm import tqdm
+        starts = tqdm(starts, total=len(starts), unit="chunk", desc="simulate_batch")
+    prev_chunk = numba.set_parallel_chunksize(1)   # dynamic schedule: points differ in cost
+    try:
+        for a in starts:
+            b = min(n, a + chunk)
+            # costliest points first (longest-processing-time order) for the dynamic schedule
+            order = np.argsort(-(grid.t_end[a:b] / pts.dt[a:b]), kind="stable").astype(np.int64)
+            res[a:b] = K.run_batch(pts.pars[a:b], pts.qs[a:b], bool(stick), pts.coupled[a:b], pts.y0[a:b],
+                                   pts.phase[a:b], grid.t_end[a:b], pts.dt[a:b], t_trs[a:b], vtols[a:b],
+                                   int(max_steps), order)
+    finally:
+        numba.set_parallel_chunksize(prev_chunk)
+    return res
+
+
+def _summary(res: np.ndarray, pts: _Points, grid: _Grid) -> BatchSummary:
+    """The result rows as named arrays of the grid's shape."""
+    shape = grid.shape
+    col = {name: res[:, c].reshape(shape) for name, c in (
+        ("period", _PERIOD), ("spring_force_min", _FMIN), ("spring_force_max", _FMAX), ("v_max", _VMAX),
+        ("stick_fraction", _STICKFRAC), ("z_min", _ZMIN), ("z_max", _ZMAX))}
+    slips = res[:, _NSLIPS]
+    return BatchSummary(
+        regime=np.array([REGIME_NAMES[int(c)] for c in res[:, _REGIME]]).reshape(shape),
+        n_slips=np.where(np.isfinite(slips), slips, _NO_COUNT).astype(int).reshape(shape),
+        status=np.array([STATUS_NAMES[int(c)] for c in res[:, _STATUS]]).reshape(shape),
+        n_steps=res[:, _NSTEPS].astype(np.int64).reshape(shape),
+        dt=pts.dt.reshape(shape),
+        inputs={nm: grid.values[nm].reshape(shape) for nm in grid.names},
+        t_end=grid.t_end.reshape(shape),
+        **col)
+
+
+def simulate_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.0,
+                   inertia: bool | None = None, stick: bool = True, transient: float = 0.5,
+                   max_steps: int = 100_000_000, progress: bool = False, chunk: int | None = None,
+                   check_stability: bool = True, model=None, **overrides) -> BatchSummary:
+    """Summaries of many parameter points, integrated at once (numba RK4, parallel).
+
+    Each point is integrated with the fixed-step hybrid RK4 of :func:`granfric.simulate`
+    (``method="rk4"``, constant drive) and classified on the fly with the rule
+    of :func:`granfric.summarize` (same transient window); no trajectory is stored.
+
+    Parameters
+    ----------
+    params : Params
+        Base parameters.
+    t_end : float or array_like
+        Duration per point (s), broadcast with the overrides.
+    dt : float or array_like, optional
+        RK4 step per point; default :func:`~granfric.simulation.stiffness.default_dt` of each point.
+    start : {"rest", "fixed_point"}
+        Initial state: at rest, compacted and unstretched (0, 0, 0), or the
+        fixed point (Eq. 8) with z shifted by ``dz`` (fig:f5/fig:f7 captions use dz = -epsilon).
+    dz : float or array_like
+        Perturbation of z for ``start="fixed_point"`` (m), broadcast.
+    inertia : bool, optional
+        None: per point ``m > 0``.  False: quasi-static everywhere.
+    stick, transient, max_steps
+        As in :func:`granfric.simulate` / :func:`granfric.summarize`; max_steps is per point.
+    progress : bool
+        Show a tqdm progress bar over chunks of points.
+    chunk : int, optional
+        Points per parallel call (default: all at once, or ~50 chunks with progress).
+    check_stability : bool
+        With a given ``dt``: refuse a step outside the RK4 stability region
+        (:func:`~granfric.simulation.stiffness.check_rk4_step`, raises
+        :class:`~granfric.simulation.result.IntegrationError` naming the point).
+    model : Model, optional
+        The model whose compiled kernels integrate (``kernels_for(model)``);
+        default :data:`granfric.model.equations.LZH2000`.
+    **overrides : array_like
+        Parameter arrays (any field of :class:`Params`), broadcast together,
+        e.g. ``simulate_batch(p, 20.0, k=K, V=VV)`` with ``K, VV = np.meshgrid(...)``.
+
+    Returns
+    -------
+    BatchSummary
+        Arrays shaped like the broadcast inputs, also readable as ``out["regime"]``.
+
+    Raises
+    ------
+    ParameterError
+        Unknown parameter or start, transient outside [0, 1), t_end or dt not
+        finite and > 0, inertia=True with m = 0, a perturbed fixed point outside [0, z_m].
+    """
+    _check_options(overrides, start, transient)
+    grid = _grid(t_end, dz, dt, overrides)
+    K = kernels_for(model)
+    pts = _points(K, params, grid, start=start, stick=stick, inertia=inertia, check_stability=check_stability,
+                  model=model)
+    res = _run(K, pts, grid, stick=stick, transient=transient, max_steps=max_steps, progress=progress, chunk=chunk)
+    return _summary(res, pts, grid)

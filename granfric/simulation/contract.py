@@ -1,0 +1,210 @@
+"""The method contract: what :func:`granfric.simulate` gives a driver, and what a driver returns.
+
+A method (an entry of :data:`granfric.simulation.methods.METHODS`) is a
+:class:`HybridMethod`.  :func:`~granfric.simulation.integrate.simulate`
+validates the arguments, builds one :class:`Problem` (parameters, compiled
+kernels, initial state and phase, drive table, output request) and one
+:class:`RunSpec` (step or tolerances), calls ``method.run(problem, spec)`` and
+assembles the :class:`~granfric.simulation.result.SimResult` from the
+:class:`Trajectory` it gets back.
+
+Contract of ``run(problem, spec) -> Trajectory``
+------------------------------------------------
+1. Integrate the hybrid system from ``t = 0``, state ``problem.y0`` in phase
+   ``problem.phase0``, to ``problem.t_end``: sliding (Eqs. 1-3, Eq. 7 iff
+   ``problem.coupled``; the 2-D force-balance system of Eq. 2 with m = 0 when
+   ``problem.inertia`` is False), stuck (v = 0, closed form) and held
+   (``t >= problem.hold``, drive stopped), with the drive velocity
+   ``seg_V[i]`` on ``[seg_t[i], seg_t[i+1])``.
+2. With ``problem.stick``: a stick event where v reaches 0 from above with a
+   non-positive acceleration (the tie rule of :mod:`granfric.simulation.kernels`),
+   a slip event at the first time ``k s > F(z, 0)`` while stuck; without it, no events.
+3. Compiled kernels only through ``problem.kernels`` (``kernels_for(model)``),
+   codes only from :mod:`granfric.simulation.codes`.
+4. Output: every step plus every transition point, or exactly the times
+   ``problem.t_eval`` when given (all of them on success).  ``t`` starts at 0
+   and never decreases; ``stuck[i]`` says the slider is at rest on the interval
+   starting at ``t[i]`` (then ``y[i, 1] == 0``).
+5. Stop at ``problem.max_steps`` steps (status ``ST_MAXSTEPS``, partial result);
+   raise :class:`~granfric.simulation.result.IntegrationError` (through
+   :func:`granfric.simulation.diagnose.nonfinite_error`) on a non-finite state,
+   never return NaN.
+6. ``stats`` holds at least ``n_steps``, ``n_rhs_evals`` and ``n_rejected``
+   (None where the solver does not count rejections), plus what the method
+   resolved (``dt`` for rk4, ``rtol``/``atol`` for the adaptive methods).
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from granfric.model.params import Params
+
+__all__ = ["HybridMethod", "Problem", "RunSpec", "Trajectory", "Transition"]
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """The hybrid initial-value problem handed to a method.
+
+    Attributes
+    ----------
+    params : Params
+        Model parameters (SI).
+    kernels : namespace
+        ``kernels_for(model)``: ``pack``, ``rhs``, ``v_qs``, ``g_static``,
+        ``stuck_state``, ``stuck_dg``, ``release_time``, ``run_traj``, ``run_batch``.
+    model : Model or None
+        The model the kernels were made from (None: the default one).
+    par : ndarray
+        ``kernels.pack(params)``; passed to the kernels, never indexed here.
+    inertia, stick : bool
+        Inertial 3-D system (else quasi-static 2-D); stick phase on.
+    y0 : ndarray, shape (3,)
+        Initial ``(s, v, z)``, consistent with ``phase0`` (v = 0 when at rest,
+        the force-balance v when quasi-static).
+    phase0 : int
+        ``SLIDE``, ``STUCK`` or ``HOLD`` (codes of :mod:`granfric.simulation.codes`).
+    t_end : float
+        End time (s).
+    seg_t, seg_V : ndarray
+        Drive table: start times (s, ``seg_t[0] = 0``) and velocities (m/s).
+    hold : float
+        Start of the held phase (s); ``inf`` without one.
+    t_eval : ndarray or None
+        Output times, sorted, in ``[0, t_end]``; None: every step.
+    max_steps : int
+        Step budget.
+    """
+
+    params: Params
+    kernels: Any
+    model: Any
+    par: np.ndarray
+    inertia: bool
+    stick: bool
+    y0: np.ndarray
+    phase0: int
+    t_end: float
+    seg_t: np.ndarray
+    seg_V: np.ndarray
+    hold: float
+    t_eval: np.ndarray | None
+    max_steps: int
+
+    @property
+    def coupled(self) -> bool:
+        """The stress coupling ``A k s / eta`` of Eq. (7) is in the field (``A != 0``)."""
+        return self.params.A != 0.0
+
+    @property
+    def quasistatic(self) -> bool:
+        """The 2-D system in ``(s, z)`` with v from the force balance (Eq. 2 with m = 0)."""
+        return not self.inertia
+
+    @property
+    def velocities(self) -> list[float]:
+        """The drive velocities of the run (m/s)."""
+        return [float(V) for V in self.seg_V]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """The method options of one run.
+
+    Attributes
+    ----------
+    dt : float or None
+        RK4 step (s); None: :func:`granfric.simulation.stiffness.default_dt`.
+    rtol : float
+        Relative tolerance of the adaptive methods, ``0 < rtol < 1``.
+    atol : float, array_like or None
+        Absolute tolerance, scalar or per ``(s, v, z)``; None: ``rtol`` times
+        the scales ``(F_0/k, V, z_m)``.
+    check_stability : bool
+        rk4 with a given ``dt``: refuse a step outside the RK4 stability region.
+    """
+
+    dt: float | None = None
+    rtol: float = 1e-8
+    atol: Any = None
+    check_stability: bool = True
+
+
+class Transition(NamedTuple):
+    """One event of a run: time (s), kind (``"stick"``, ``"slip"``, ``"hold"``) and residual.
+
+    The residual is the velocity left at a located stick (m/s) or
+    ``k s - F(z, 0)`` at a located slip (N); 0 for a hold.
+    """
+
+    t: float
+    kind: str
+    residual: float
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """What a method returns (see the contract in the module docstring).
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Output times (s).
+    y : ndarray, shape (n, 3)
+        ``(s, v, z)`` at these times.
+    stuck : ndarray of bool, shape (n,)
+        At rest on the interval starting at ``t[i]``.
+    transitions : list of Transition
+        In time order.
+    stats : dict
+        Solver statistics.
+    status : int
+        Status code (``ST_OK``, ``ST_MAXSTEPS``, ``ST_CHATTER``, ``ST_SOLVER_FAILED``).
+    message : str
+        The status sentence (:func:`granfric.simulation.result.status_message`).
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    stuck: np.ndarray
+    transitions: list
+    stats: dict
+    status: int
+    message: str
+
+
+class HybridMethod(ABC):
+    """A method of :func:`granfric.simulate`: integrates a :class:`Problem` by the contract above.
+
+    Attributes
+    ----------
+    name : str
+        The key of the method in :data:`granfric.simulation.methods.METHODS`.
+    """
+
+    name: str
+
+    @abstractmethod
+    def run(self, problem: Problem, spec: RunSpec) -> Trajectory:
+        """Integrate ``problem`` with the options ``spec`` (module docstring: the contract).
+
+        Parameters
+        ----------
+        problem : Problem
+        spec : RunSpec
+
+        Returns
+        -------
+        Trajectory
+
+        Raises
+        ------
+        IntegrationError
+            Non-finite state, or a step that the method refuses as unstable.
+        ParameterError
+            An option outside its allowed range (e.g. ``atol <= 0``).
+        """

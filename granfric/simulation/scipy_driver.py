@@ -1,0 +1,141 @@
+"""The adaptive methods (scipy ``OdeSolver``): one loop over the phases of the hybrid system.
+
+Each pass of :meth:`ScipyMethod.run`'s loop advances one phase to the next
+drive boundary (segment change, hold, end) or to an event: the sliding phase
+with a fresh scipy solver and stick events located on its dense output
+(:mod:`~granfric.simulation.sliding`, :mod:`~granfric.simulation.events`), the
+stuck and held phases in closed form (:mod:`~granfric.simulation.stuck`);
+then the drive switches at the boundary.  Output goes through a
+:class:`~granfric.simulation.recorder.Recorder`.
+
+Rejected steps: scipy counts only field evaluations, so for the explicit
+methods the attempts are estimated as ``(nfev - 2 - e_d n_dense) / e_s``
+(``e_s`` evaluations per attempt, ``e_d`` per dense output) and
+``n_rejected = attempts - n_steps``; the implicit methods report None.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import integrate as si
+
+from granfric.model.params import ParameterError
+from granfric.simulation.codes import HOLD, SLIDE, ST_OK
+from granfric.simulation.contract import HybridMethod, Problem, RunSpec, Trajectory, Transition
+from granfric.simulation.recorder import Recorder
+from granfric.simulation.runstate import RunState
+from granfric.simulation.sliding import SolverSetup, slide
+from granfric.simulation.stiffness import compacted_threshold
+from granfric.simulation.stuck import rest
+
+__all__ = ["BDF", "DOP853", "RADAU", "RK45", "ScipyMethod", "default_atol", "resolve_atol"]
+
+
+def default_atol(problem: Problem, rtol: float) -> np.ndarray:
+    """``rtol * (F_0/k, V_max, z_m)`` per ``(s, v, z)``, ``F_0 = F_d + beta z_m/R`` (Sec. II)."""
+    p = problem.params
+    return rtol * np.array([compacted_threshold(p) / p.k, float(np.max(problem.seg_V)), p.z_m])
+
+
+def resolve_atol(problem: Problem, rtol: float, atol) -> np.ndarray:
+    """The absolute tolerance per ``(s, v, z)``: ``atol`` broadcast, or :func:`default_atol` when None.
+
+    Raises
+    ------
+    ParameterError
+        ``atol`` not finite and > 0.
+    """
+    if atol is None:
+        return default_atol(problem, rtol)
+    a = np.broadcast_to(np.asarray(atol, dtype=float), (3,)).copy()
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise ParameterError(f"atol = {atol!r}: need finite values > 0 (scalar or per (s, v, z))")
+    return a
+
+
+def _boundaries(problem: Problem) -> list[float]:
+    """Drive boundaries in ``(0, t_end]``: segment starts, the hold, the end (sorted)."""
+    cands = list(problem.seg_t[1:]) + [problem.hold, problem.t_end]
+    return sorted({float(b) for b in cands if 0.0 < b <= problem.t_end})
+
+
+def _switch(problem: Problem, run: RunState, rec: Recorder, t_bound: float) -> None:
+    """At a drive boundary: go to the next segment, or start the held phase (a transition)."""
+    if run.t < t_bound or run.held:
+        return
+    if run.iseg + 1 < len(problem.seg_t) and run.t >= problem.seg_t[run.iseg + 1]:
+        run.iseg += 1
+    if run.t >= problem.hold:
+        run.held = True
+        run.phase = HOLD
+        run.y[1] = 0.0
+        run.transitions.append(Transition(run.t, "hold", 0.0))
+        rec.point(run.t, run.y.copy(), True)
+
+
+@dataclass(frozen=True)
+class ScipyMethod(HybridMethod):
+    """A scipy ``OdeSolver`` in the hybrid loop (contract: :mod:`granfric.simulation.contract`).
+
+    Attributes
+    ----------
+    name : str
+        Key in :data:`granfric.simulation.methods.METHODS`.
+    solver : str
+        Class name in :mod:`scipy.integrate`.
+    implicit : bool
+        Give the solver the Jacobian of the symbolic model; rejected steps are not estimated.
+    evals_per_attempt, evals_per_dense : int
+        Explicit solvers: field evaluations per step attempt and per dense output.
+    """
+
+    name: str
+    solver: str
+    implicit: bool
+    evals_per_attempt: int = 0
+    evals_per_dense: int = 0
+
+    def _setup(self, problem: Problem, rtol: float, atol: np.ndarray) -> SolverSetup:
+        """The solver factory of the sliding phases (atol in the solver's variables)."""
+        return SolverSetup(self.name, getattr(si, self.solver), rtol, atol[[0, 2]] if problem.quasistatic else atol,
+                           self.implicit, self.evals_per_attempt, self.evals_per_dense)
+
+    def _stats(self, run: RunState, rtol: float, atol: np.ndarray) -> dict:
+        """Steps, field evaluations, rejected steps (estimated; None if implicit) and the tolerances."""
+        n_rej = None if self.implicit else max(0, int(round(run.n_attempts)) - run.n_steps)
+        stats = {"n_steps": run.n_steps, "n_rhs_evals": run.n_rhs, "n_rejected": n_rej}
+        if self.implicit:
+            stats["n_rejected_note"] = "scipy's implicit solvers do not report rejected steps"
+        stats["rtol"] = float(rtol)
+        stats["atol"] = tuple(float(a) for a in atol)
+        return stats
+
+    def run(self, problem: Problem, spec: RunSpec) -> Trajectory:
+        """Integrate ``problem`` phase by phase with the scipy solver ``self.solver``."""
+        atol = resolve_atol(problem, spec.rtol, spec.atol)
+        setup = self._setup(problem, spec.rtol, atol)
+        run = RunState(t=0.0, y=problem.y0.copy(), phase=problem.phase0, held=problem.phase0 == HOLD)
+        rec = Recorder(problem.t_eval, problem.y0, problem.phase0 != SLIDE)
+        bounds = _boundaries(problem)
+        while run.t < problem.t_end and run.status == ST_OK:
+            t_bound = problem.t_end if run.held else next(b for b in bounds if b > run.t)
+            V = 0.0 if run.held else float(problem.seg_V[run.iseg])
+            if run.phase == SLIDE:
+                slide(problem, setup, run, rec, V, t_bound)
+            else:
+                rest(problem, run, rec, V, t_bound)
+            if run.status == ST_OK:
+                _switch(problem, run, rec, t_bound)
+        if run.status == ST_OK:
+            rec.finish(run.y, run.phase != SLIDE)
+        t, y, stuck = rec.arrays()
+        return Trajectory(t=t, y=y, stuck=stuck, transitions=run.transitions, stats=self._stats(run, spec.rtol, atol),
+                          status=run.status, message=run.message)
+
+
+#: the registered instances (:data:`granfric.simulation.methods.METHODS`)
+RK45 = ScipyMethod("rk45", "RK45", implicit=False, evals_per_attempt=6)
+DOP853 = ScipyMethod("dop853", "DOP853", implicit=False, evals_per_attempt=12, evals_per_dense=3)
+RADAU = ScipyMethod("radau", "Radau", implicit=True)
+BDF = ScipyMethod("bdf", "BDF", implicit=True)

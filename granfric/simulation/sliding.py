@@ -1,0 +1,252 @@
+"""The sliding phase of the adaptive driver: one scipy solver from a time to a boundary or a stick event.
+
+The field is Eqs. (1)-(3) (Eq. 7 iff A != 0) from the compiled kernel ``rhs``,
+in ``(s, v, z)``, or the quasi-static 2-D field in ``(s, z)`` with v from the
+force balance ``k s = F(z, v)`` (Eq. 2 with m = 0).  The implicit methods get the
+Jacobian of the symbolic model at the drive velocity of the phase.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from granfric.model.equations import numeric_jacobian
+from granfric.simulation.codes import ST_MAXSTEPS, ST_OK, ST_SOLVER_FAILED, STUCK
+from granfric.simulation.contract import Problem, Transition
+from granfric.simulation.diagnose import nonfinite_error
+from granfric.simulation.events import keeps_sliding, locate_stick
+from granfric.simulation.recorder import Recorder
+from granfric.simulation.result import status_message
+from granfric.simulation.runstate import RunState
+
+__all__ = ["START_EVALS", "InertialField", "QuasiStaticField", "SlidingField", "SolverSetup", "field_for", "slide"]
+
+#: field evaluations of a scipy explicit solver before its first step (f(t0) and the initial-step guess)
+START_EVALS = 2
+
+
+class SlidingField:
+    """The sliding field at one drive velocity, in the solver's variables (base of the two systems).
+
+    Parameters
+    ----------
+    problem : Problem
+    V : float
+        Drive velocity of the phase (m/s).
+    run : RunState
+        Counts the field evaluations (``run.n_rhs``).
+    """
+
+    inertia: bool
+
+    def __init__(self, problem: Problem, V: float, run: RunState) -> None:
+        self.K, self.par, self.coupled, self.V, self.run = problem.kernels, problem.par, problem.coupled, V, run
+        self.model = problem.model
+        p = problem.params
+        #: parameters at the phase's drive velocity (the Jacobian is evaluated there)
+        self.jac_params = p if V == p.V else p.replace(V=V)
+
+    def jac(self, t: float, y: np.ndarray) -> np.ndarray:
+        """Jacobian of :meth:`fun` at ``y`` (symbolic model, drive velocity ``self.V``)."""
+        return numeric_jacobian(self.jac_params, self.full(y), self.inertia, model=self.model)
+
+
+class InertialField(SlidingField):
+    """Eqs. (1)-(3) in ``(s, v, z)``."""
+
+    inertia = True
+
+    def fun(self, t: float, y: np.ndarray) -> np.ndarray:
+        """``d(s, v, z)/dt``."""
+        self.run.n_rhs += 1
+        return np.array(self.K.rhs(self.par, False, self.coupled, self.V, y[0], y[1], y[2]))
+
+    def full(self, y: np.ndarray) -> np.ndarray:
+        """``(s, v, z)`` from the solver variables (a copy)."""
+        return np.asarray(y, dtype=float).copy()
+
+    def reduce(self, y3: np.ndarray) -> np.ndarray:
+        """The solver variables of ``(s, v, z)`` (a copy)."""
+        return np.asarray(y3, dtype=float).copy()
+
+    def velocity(self, y: np.ndarray) -> float:
+        """Slider velocity (m/s), the stick event function."""
+        return float(y[1])
+
+
+class QuasiStaticField(SlidingField):
+    """The 2-D field in ``(s, z)``, v from the force balance (Eq. 2 with m = 0)."""
+
+    inertia = False
+
+    def fun(self, t: float, y: np.ndarray) -> np.ndarray:
+        """``d(s, z)/dt``."""
+        self.run.n_rhs += 1
+        a, _, c = self.K.rhs(self.par, True, self.coupled, self.V, y[0], 0.0, y[1])
+        return np.array([a, c])
+
+    def full(self, y: np.ndarray) -> np.ndarray:
+        """``(s, v, z)`` with the force-balance velocity."""
+        return np.array([y[0], self.velocity(y), y[1]])
+
+    def reduce(self, y3: np.ndarray) -> np.ndarray:
+        """``(s, z)`` of ``(s, v, z)``."""
+        return np.array([y3[0], y3[2]])
+
+    def velocity(self, y: np.ndarray) -> float:
+        """Force-balance velocity (m/s), the stick event function."""
+        return float(self.K.v_qs(self.par, y[0], y[1]))
+
+
+def field_for(problem: Problem, V: float, run: RunState) -> SlidingField:
+    """The sliding field of ``problem`` at drive velocity ``V``."""
+    return (InertialField if problem.inertia else QuasiStaticField)(problem, V, run)
+
+
+@dataclass(frozen=True)
+class SolverSetup:
+    """How the sliding phases of one run build their scipy solver and count its attempts.
+
+    Attributes
+    ----------
+    name : str
+        Method name (for messages).
+    cls : type
+        The scipy ``OdeSolver`` class.
+    rtol : float
+    atol : ndarray
+        Absolute tolerance per solver variable.
+    implicit : bool
+        Give the solver the Jacobian (and do not estimate rejected steps).
+    evals_per_attempt, evals_per_dense : int
+        Explicit solvers: field evaluations per step attempt and per dense output.
+    """
+
+    name: str
+    cls: Any
+    rtol: float
+    atol: np.ndarray
+    implicit: bool
+    evals_per_attempt: int = 0
+    evals_per_dense: int = 0
+
+    def new(self, fld: SlidingField, t0: float, y0: np.ndarray, t_bound: float):
+        """A solver of ``fld`` from ``(t0, y0)`` to ``t_bound``."""
+        extra = {"jac": fld.jac} if self.implicit else {}
+        return self.cls(fld.fun, t0, y0, t_bound, rtol=self.rtol, atol=self.atol, **extra)
+
+    def attempts(self, nfev: int, n_dense: int) -> float:
+        """Step attempts (accepted + rejected) of an explicit solver from its evaluations; 0 if implicit."""
+        if self.implicit:
+            return 0.0
+        return (nfev - START_EVALS - self.evals_per_dense * n_dense) / float(self.evals_per_attempt)
+
+
+class _Dense:
+    """The dense output of the solver's last step, made at most once (and counted)."""
+
+    def __init__(self, solver, run: RunState) -> None:
+        self.solver, self.run, self.sol = solver, run, None
+
+    def __call__(self):
+        if self.sol is None:
+            self.sol = self.solver.dense_output()
+            self.run.n_dense += 1
+        return self.sol
+
+
+def _checked_velocity(problem: Problem, fld: SlidingField, solver, t_old: float, y_old: np.ndarray,
+                      name: str) -> float:
+    """Velocity at the end of the accepted step; :class:`IntegrationError` if the state is not finite."""
+    y_new = solver.y
+    if not np.all(np.isfinite(y_new)):
+        ok = bool(np.all(np.isfinite(y_old)))
+        raise nonfinite_error(problem.params, problem.inertia, t_old if ok else solver.t,
+                              fld.full(y_old if ok else y_new), name, None, problem.stick, problem.model)
+    v = fld.velocity(y_new)
+    if not math.isfinite(v):
+        raise nonfinite_error(problem.params, problem.inertia, solver.t, fld.full(y_new), name, None,
+                              problem.stick, problem.model)
+    return v
+
+
+def _stick_event(fld: SlidingField, solver, dense: _Dense, t_old: float, y_old: np.ndarray, v_old: float):
+    """``(t_e, y_e, at_step_start)`` of the stick event inside the step just taken."""
+    sol = dense()
+    te = locate_stick(lambda tt: fld.velocity(sol(tt)), t_old, solver.t, v_old)
+    ye = fld.full(sol(te) if te > t_old else y_old)
+    return te, ye, te == t_old and v_old <= 0.0
+
+
+def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run: RunState, rec: Recorder):
+    """Step ``solver`` to its bound, a stick event (returned) or a stop (``run.status``)."""
+    v_old = fld.velocity(fld.reduce(run.y))
+    while solver.status == "running":
+        t_old, y_old = solver.t, solver.y.copy()
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            msg = solver.step()  # rejected trial stages may overflow; accepted states are checked
+        if solver.status == "failed":
+            run.stop(ST_SOLVER_FAILED, status_message(ST_SOLVER_FAILED, t=solver.t, method=setup.name, detail=msg))
+            return None
+        run.n_steps += 1
+        v_new = _checked_velocity(problem, fld, solver, t_old, y_old, setup.name)
+        dense = _Dense(solver, run)
+        event = _stick_event(fld, solver, dense, t_old, y_old, v_old) if problem.stick and v_new <= 0.0 else None
+        t1 = event[0] if event is not None else solver.t
+        if rec.pending(t1):
+            sol = dense()
+            rec.upto(t1, lambda tq, sol=sol: fld.full(sol(tq)), stuck=False)
+        if event is not None:
+            return event
+        rec.point(float(solver.t), fld.full(solver.y), False)
+        v_old = v_new
+        if run.n_steps >= problem.max_steps and solver.status == "running":
+            run.stop(ST_MAXSTEPS, status_message(ST_MAXSTEPS, t=solver.t, max_steps=problem.max_steps))
+            return None
+    return None
+
+
+def _stick_or_slide(problem: Problem, run: RunState, rec: Recorder, V: float, event) -> None:
+    """Apply the tie rule at a located ``v = 0``: stick (a transition) or slide on from ``v = 0``."""
+    te, ye, at_step_start = event
+    residual = ye[1]
+    ye[1] = 0.0
+    run.t, run.y = te, ye
+    if keeps_sliding(problem, V, ye, at_step_start):
+        if problem.quasistatic:
+            ye[1] = max(float(problem.kernels.v_qs(problem.par, ye[0], ye[2])), 0.0)
+        return
+    run.phase = STUCK
+    run.transitions.append(Transition(te, "stick", float(residual)))
+    rec.point(te, ye.copy(), True)
+
+
+def slide(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V: float, t_bound: float) -> None:
+    """Integrate the sliding phase from ``run.t`` to ``t_bound`` or to the first stick event.
+
+    Updates ``run`` (time, state, phase, transitions, counts, status) and ``rec``.
+
+    Parameters
+    ----------
+    problem : Problem
+    setup : SolverSetup
+    run : RunState
+        In the sliding phase.
+    rec : Recorder
+    V : float
+        Drive velocity of the phase (m/s).
+    t_bound : float
+        Next drive boundary (s).
+    """
+    fld = field_for(problem, V, run)
+    solver = setup.new(fld, run.t, fld.reduce(run.y), t_bound)
+    n_dense_0 = run.n_dense
+    event = _steps(problem, setup, fld, solver, run, rec)
+    run.n_attempts += setup.attempts(solver.nfev, run.n_dense - n_dense_0)
+    if event is None or run.status != ST_OK:
+        run.t, run.y = solver.t, fld.full(solver.y)
+        return
+    _stick_or_slide(problem, run, rec, V, event)
