@@ -9,10 +9,9 @@ initial condition and classified as
 ``steady``
     otherwise, if the spring-force amplitude ``max - min`` over the last
     quarter is below ``(1 - DECAY_TOL)`` times that over the third quarter
-    (a decaying perturbation; ``DECAY_TOL = 1e-3
-#: largest number of RK4 steps a batch phase diagram may take (~5 min on 2 cores)
-STEP_BUDGET = 2e9`` absorbs the sampling jitter
-    of a stationary cycle), or below ``1e-12`` of the steady force scale;
+    (a decaying perturbation; ``DECAY_TOL = 1e-3`` absorbs the sampling jitter
+    of a stationary cycle), or below a floor of the steady force scale
+    (``1e-12`` for the fixed-step kernel, ``10 rtol`` for adaptive solvers);
 ``oscillating``
     otherwise: a growing or stationary oscillation without sticking (the
     inertial oscillations of ``fig:f5``).
@@ -48,7 +47,10 @@ Integration: by default the numba batch kernel :func:`granfric.simulate_batch`
 the full length, to get the two quarter windows).  ``method`` other than
 ``"rk4"`` loops over :func:`granfric.simulate` (e.g. ``"radau"`` for stiff
 inertial points).  ``inertia=False`` integrates the quasi-static 2-D system
-(the analytic curves are still drawn from the full parameters).
+(the analytic curves are still drawn from the full parameters).  A batch
+diagram whose estimated step count exceeds ``STEP_BUDGET`` RK4 steps is
+refused before it starts, with a pointer to the quasi-static model when
+inertia is negligible on the whole grid.
 
 The analytic critical stiffness ``k*(V)`` (Eq. 9, inertial) and
 ``k*_qs(V)`` (Eq. 10) are drawn over the simulated points by
@@ -61,151 +63,60 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
 from granfric._io import to_jsonable
-from granfric.analysis import numeric as _numeric
-from granfric.model.params import ParameterError, Params
-from granfric.simulation.timescales import inertia_ratio
+from granfric.analysis import numeric
+from granfric.model.params import Params
+from granfric.scenes.phase_plan import (
+    DEFAULT_PERIODS,
+    EARLY_END,
+    STEP_BUDGET,
+    PhasePlan,
+    check_run_options,
+    check_step_budget,
+    grid_axis,
+    perturbations,
+    perturbed_dz,
+    plan_diagram,
+    point_plan,
+)
+from granfric.scenes.regime import (
+    DECAY_TOL,
+    REGIMES,
+    classify,
+    classify_windows,
+    noise_floor,
+    steady_force_scale,
+)
+from granfric.scenes.schema import DEFAULT_PHASE_DZ, DEFAULT_RTOL
 
-__all__ = ["REGIMES", "PhaseDiagram", "classify", "classify_windows", "phase_diagram"]
+__all__ = ["DECAY_TOL", "DEFAULT_PERIODS", "REGIMES", "STEP_BUDGET", "PhaseDiagram", "analytic_boundary",
+           "classify", "classify_windows", "noise_floor", "perturbed_dz", "phase_diagram", "point_plan"]
 
-REGIMES = ("steady", "oscillating", "stick-slip")
 #: default perturbations of z at the fixed point (m): the paper's 0.002 um and 0.4 um
-DZ_SMALL = -0.002e-6
+DZ_SMALL = DEFAULT_PHASE_DZ[0]
 DZ_LARGE = -0.4e-6
-DEFAULT_PERIODS = 40.0
-#: relative amplitude decrease over a quarter window that counts as decaying
-DECAY_TOL = 1e-3
-#: largest number of RK4 steps a batch phase diagram may take (~5 min on 2 cores)
-STEP_BUDGET = 2e9
+#: fractions of each batch run discarded as transient: both runs keep the window from t_end/2 on
+EARLY_TRANSIENT = 2.0 / 3.0
+LATE_TRANSIENT = 0.75
 
 
 def analytic_boundary(params: Params, V) -> dict[str, np.ndarray]:
     """Analytic critical stiffness on velocities ``V``: ``k_star`` (Eq. 9, NaN where
     there is no Hopf point or m = 0) and ``k_star_quasistatic`` (Eq. 10)."""
-    num = _numeric
     V = np.asarray(V, dtype=float)
-    out = {"V": V, "k_star_quasistatic": np.asarray(num.k_star_quasistatic(params, V=V), float)}
+    out = {"V": V, "k_star_quasistatic": np.asarray(numeric.k_star_quasistatic(params, V=V), float)}
     if params.m > 0:
-        out["k_star"] = np.asarray(num.k_star(params, V=V), float)
+        out["k_star"] = np.asarray(numeric.k_star(params, V=V), float)
     else:
         out["k_star"] = np.full_like(V, np.nan)
     return out
 
 
 # ---------------------------------------------------------------------------
-# one point: duration, initial state, classification
-# ---------------------------------------------------------------------------
-def point_plan(p: Params, inertia: bool | None = None, periods: float = DEFAULT_PERIODS,
-               t_end: float | None = None) -> tuple[float, float]:
-    """Duration and RK4 step ``(t_end, dt)`` for one point of a diagram (s).
-
-    From the eigenvalues ``lambda`` of the Jacobian at the fixed point:
-    ``T_base = max(eta, nu/k, 2 pi/omega)`` (omega = largest |Im lambda|) and
-    ``T_rate = 1/|Re lambda_dom|`` (the least damped or fastest growing mode).
-    ``t_end = max(periods T_base, min(12 DECAY_TOL T_rate, 10 periods T_base))``:
-    long enough for the amplitude to change by more than ``3 DECAY_TOL`` over a
-    quarter window (the weakly damped inertial branch needs this), bounded so
-    that points at the Hopf line itself do not run forever.
-    ``dt = min(default_dt, 0.05/omega, t_end/4000)``: the sampling jitter of a
-    cycle's extrema, ``(omega dt)^2/8``, stays far below ``DECAY_TOL``.
-    """
-    from granfric.simulation.integrate import _jacobian, default_dt, fixed_point_state
-    inertia = p.m > 0 if inertia is None else inertia
-    ev = np.linalg.eigvals(_jacobian(p, fixed_point_state(p), inertia))
-    omega = float(np.abs(ev.imag).max())
-    t_base = max(p.eta, p.nu / p.k, 2 * math.pi / omega if omega > 0 else 0.0)
-    if t_end is None:
-        re = abs(float(ev.real[np.argmax(ev.real)]))
-        t_rate = 1.0 / re if re > 0 else math.inf
-        t_end = max(periods * t_base, min(12 * DECAY_TOL * t_rate, 10 * periods * t_base))
-    dt = default_dt(p, t_end, inertia=inertia)
-    if omega > 0:
-        dt = min(dt, 0.05 / omega)
-    dt = min(dt, t_end / 4000.0)
-    return float(t_end), float(dt)
-
-
-def slowest_time(p: Params, inertia: bool | None = None) -> float:
-    """``T_base = max(eta, nu/k, 2 pi/omega)`` at the point (s), see :func:`point_plan`."""
-    from granfric.simulation.integrate import _jacobian, fixed_point_state
-    inertia = p.m > 0 if inertia is None else inertia
-    ev = np.linalg.eigvals(_jacobian(p, fixed_point_state(p), inertia))
-    omega = float(np.abs(ev.imag).max())
-    return max(p.eta, p.nu / p.k, 2 * math.pi / omega if omega > 0 else 0.0)
-
-
-def perturbed_dz(p: Params, dz: float) -> float:
-    """The perturbation actually applied: ``z0 = clip(z_c + dz, 0, z_m)``, returned as
-    ``z0 - z_c`` (the quasi-static model needs ``z0 < z_m``)."""
-    zc = float(_numeric.fixed_point(p)["z"])
-    z0 = min(max(zc + dz, 0.0), p.z_m * (1 - 1e-9))
-    return z0 - zc
-
-
-def perturbed_fixed_point(p: Params, dz: float) -> tuple[float, float, float]:
-    """Fixed point (Eq. 8) with ``z0 = clip(z_c + dz, 0, z_m)``."""
-    fp = _numeric.fixed_point(p)
-    return float(fp["s"]), float(fp["v"]), float(fp["z"]) + perturbed_dz(p, dz)
-
-
-def classify_windows(stuck_late: bool, amp_early: float, amp_late: float, force_scale: float,
-                     floor: float = 1e-12) -> str:
-    """The trend rule of the module docstring from two quarter-window measurements.
-
-    Parameters
-    ----------
-    stuck_late : bool
-        The slider is at rest somewhere in the last quarter.
-    amp_early, amp_late : float
-        Spring-force ``max - min`` over the third and the last quarter (N).
-    force_scale : float
-        Steady force scale (N), for the absolute floor.
-    floor : float
-        Amplitudes below ``floor * force_scale`` count as at rest (1e-12 for the
-        fixed-step kernel; ``10 rtol`` for adaptive solvers, whose error
-        control leaves noise of that size).
-    """
-    if stuck_late:
-        return "stick-slip"
-    if not (math.isfinite(amp_early) and math.isfinite(amp_late)):
-        return "failed"
-    if amp_late <= floor * force_scale or amp_late < (1.0 - DECAY_TOL) * amp_early:
-        return "steady"
-    return "oscillating"
-
-
-def classify(result, t_end: float | None = None, floor: float | None = None) -> str:
-    """Regime of a :class:`granfric.SimResult` by the trend rule (module docstring).
-
-    ``floor`` (relative amplitude counted as at rest) defaults to 1e-12 for
-    RK4 results and to ``10 rtol`` for adaptive ones.
-    """
-    t = np.asarray(result.t, float)
-    F = np.asarray(result.spring_force, float)
-    stuck = np.asarray(result.stuck, bool)
-    t_end = float(t[-1]) if t_end is None else float(t_end)
-    q2, q3 = 0.5 * t_end, 0.75 * t_end
-    w1 = (t >= q2) & (t <= q3)
-    w2 = t >= q3
-    if w1.sum() < 2 or w2.sum() < 2:
-        raise ValueError("trajectory too coarsely sampled to classify (need >= 2 samples per quarter)")
-    # stuck[i] describes the interval starting at t[i]: include the sample before q3
-    i3 = max(int(np.searchsorted(t, q3)) - 1, 0)
-    stuck_late = bool(stuck[i3:].any())
-    p = result.params
-    scale = abs(p.F_d) + p.beta * p.z_m / p.R + p.nu * p.V
-    if floor is None:
-        st = result.stats or {}
-        floor = 1e-12 if st.get("method") == "rk4" else max(1e-12, 10 * float(st.get("rtol", 1e-8)))
-    return classify_windows(stuck_late, float(np.ptp(F[w1])), float(np.ptp(F[w2])), scale, floor)
-
-
-# ---------------------------------------------------------------------------
-# the diagram
+# the result
 # ---------------------------------------------------------------------------
 @dataclass
 class PhaseDiagram:
@@ -312,14 +223,20 @@ class PhaseDiagram:
         return ax
 
 
-def _grid(rng, name) -> np.ndarray:
-    a, b, n = rng
-    if not (a > 0 and b > a and math.isfinite(b)):
-        raise ParameterError(f"{name} range needs 0 < min < max (finite), got {a!r}, {b!r}")
-    n = int(n)
-    if n < 2:
-        raise ParameterError(f"{name} grid needs n >= 2 points, got {n}")
-    return np.logspace(math.log10(a), math.log10(b), n)
+# ---------------------------------------------------------------------------
+# integrating every point: the batch kernel or a loop over simulate
+# ---------------------------------------------------------------------------
+@dataclass
+class PointResults:
+    """Regimes and amplitudes of every (dz, k, V) point, and the steps taken."""
+
+    regime: np.ndarray
+    amplitude: np.ndarray
+    n_steps: int = 0
+
+    @classmethod
+    def empty(cls, shape: tuple[int, int, int]) -> PointResults:
+        return cls(regime=np.empty(shape, dtype=object), amplitude=np.full(shape, np.nan))
 
 
 def _progress(total: int, progress: bool | None, desc: str):
@@ -329,34 +246,105 @@ def _progress(total: int, progress: bool | None, desc: str):
     return tqdm(total=total, disable=not progress, desc=desc, unit="run", file=sys.stderr)
 
 
+def _bar_label(plan: PhasePlan) -> str:
+    nd, nk, nv = plan.shape
+    return f"phase {nk}x{nv}x{nd}"
+
+
+def _run_batch(plan: PhasePlan, progress: bool | None, chunk: int | None) -> PointResults:
+    """Every point with the batch kernel: per perturbation a run to 3/4 and one to the end."""
+    from granfric.simulation import integrate
+    nd, nk, nv = plan.shape
+    out = PointResults.empty(plan.shape)
+    KK, VV = np.meshgrid(plan.k, plan.V, indexing="ij")          # shape (nk, nv)
+    scale = steady_force_scale(plan.base, VV)
+    bar = _progress(2 * nd * nk * nv, progress, _bar_label(plan))
+    try:
+        for d_i in range(nd):
+            common = dict(start="fixed_point", dz=plan.dz_eff[d_i], inertia=plan.inertia, stick=plan.stick,
+                          k=KK, V=VV, chunk=chunk, dt=plan.dt)
+            early = integrate.simulate_batch(plan.base, EARLY_END * plan.t_end, transient=EARLY_TRANSIENT,
+                                             **common)
+            bar.update(nk * nv)
+            late = integrate.simulate_batch(plan.base, plan.t_end, transient=LATE_TRANSIENT, **common)
+            bar.update(nk * nv)
+            out.n_steps += int(early["n_steps"].sum() + late["n_steps"].sum())
+            out.regime[d_i] = _batch_regimes(early, late, scale)
+            out.amplitude[d_i] = 0.5 * (late["spring_force_max"] - late["spring_force_min"])
+    finally:
+        bar.close()
+    return out
+
+
+def _batch_regimes(early, late, scale: np.ndarray) -> np.ndarray:
+    """The regime of every point of one perturbation from its two batch runs."""
+    a1 = early["spring_force_max"] - early["spring_force_min"]
+    a2 = late["spring_force_max"] - late["spring_force_min"]
+    stuck = (late["regime"] == "stick-slip") | (np.nan_to_num(late["stick_fraction"]) > 0)
+    regime = np.empty(scale.shape, dtype=object)
+    for i, j in np.ndindex(*scale.shape):
+        if late["status"][i, j] != "success" or early["status"][i, j] != "success":
+            regime[i, j] = "failed"
+        else:
+            regime[i, j] = classify_windows(bool(stuck[i, j]), float(a1[i, j]), float(a2[i, j]),
+                                            float(scale[i, j]))
+    return regime
+
+
+def _run_loop(plan: PhasePlan, method: str, rtol: float, progress: bool | None) -> PointResults:
+    """Every point with :func:`granfric.simulate` and ``method``, classified by :func:`classify`."""
+    from granfric.simulation import integrate
+    out = PointResults.empty(plan.shape)
+    bar = _progress(int(np.prod(plan.shape)), progress, _bar_label(plan))
+    try:
+        for d_i, i, j in np.ndindex(*plan.shape):
+            p = plan.point(i, j)
+            te = float(plan.t_end[i, j])
+            fp = numeric.fixed_point(p)
+            y0 = (float(fp["s"]), float(fp["v"]), float(fp["z"]) + plan.dz_eff[d_i, i, j])
+            res = integrate.simulate(p, te, y0=y0, inertia=plan.inertia, stick=plan.stick, method=method,
+                                     rtol=rtol)
+            out.n_steps += int((res.stats or {}).get("n_steps") or 0)
+            out.regime[d_i, i, j] = classify(res, te, noise_floor(res.stats, rtol))
+            late = res.t >= EARLY_END * te
+            out.amplitude[d_i, i, j] = 0.5 * float(np.ptp(res.spring_force[late]))
+            bar.update(1)
+    finally:
+        bar.close()
+    return out
+
+
+# ---------------------------------------------------------------------------
+# the diagram
+# ---------------------------------------------------------------------------
 def phase_diagram(params: Params, V: Sequence[float] | None = None, k: Sequence[float] | None = None,
                   *, v_range: tuple | None = None, k_range: tuple | None = None,
                   dz: float | Sequence[float] = DZ_SMALL, periods: float | None = None,
                   t_end: float | None = None, inertia: bool | None = None, method: str = "rk4",
-                  stick: bool = True, rtol: float = 1e-8, progress: bool | None = None,
+                  stick: bool = True, rtol: float = DEFAULT_RTOL, progress: bool | None = None,
                   chunk: int | None = None) -> PhaseDiagram:
-    """Simulated phase diagram on a log-spaced (V, k) grid.
+    """Simulated phase diagram on a log-spaced (V, k) grid (see the module docstring).
 
     Parameters
     ----------
     params : Params
         Base parameters; ``V`` and ``k`` are replaced by the grid values.
     V, k : sequence of float, optional
-        Grid axes (m/s, N/m); or give ``v_range`` / ``k_range`` as
-        ``(min, max, n)`` for log-spaced axes.
+        Grid axes (m/s, N/m); or ``v_range`` / ``k_range = (min, max, n)``, log-spaced.
     dz : float or sequence of (one or two) floats
-        Perturbation(s) of z at the fixed point (m), ``z0 = z_c + dz``
-        (clipped to ``[0, z_m)``).  Two values run the perturbation-dependence
-        test of the ``fig:f7`` caption.
+        Perturbation(s) of z at the fixed point (m), ``z0 = z_c + dz`` clipped to
+        ``[0, z_m)``; two values run the perturbation-dependence test of ``fig:f7``.
     periods : float, optional
-        Run length in units of the slowest time scale of each point
-        (default 40, see the module docstring); ``t_end`` fixes it instead (s).
+        Run length in slowest time scales of each point (default 40); ``t_end`` (s) fixes it instead.
     inertia : bool, optional
         None: ``params.m > 0``.  False: integrate the quasi-static 2-D system.
     method : str
-        ``"rk4"`` (default; ``"auto"`` means the same here): the parallel numba
-        batch kernel.  Any other method of :func:`granfric.simulate` loops over
-        the points with that method.
+        ``"rk4"`` (default; ``"auto"`` means the same here): the parallel numba batch
+        kernel.  Any other method of :func:`granfric.simulate` loops over the points.
+    stick : bool
+        False: no stick phases (as in :func:`granfric.simulate`).
+    rtol : float
+        Relative tolerance of the adaptive methods (loop path).
     progress : bool, optional
         tqdm progress bar on stderr; default: only when stderr is a terminal.
     chunk : int, optional
@@ -365,114 +353,27 @@ def phase_diagram(params: Params, V: Sequence[float] | None = None, k: Sequence[
     Returns
     -------
     PhaseDiagram
+
+    Raises
+    ------
+    ParameterError
+        A bad grid, perturbation, duration or method, ``inertia=True`` with ``m = 0``,
+        or a batch diagram above :data:`STEP_BUDGET` RK4 steps.
     """
-    from granfric.simulation.methods import METHODS
     t_start = time.perf_counter()
-    if V is None:
-        if v_range is None:
-            raise ParameterError("phase_diagram needs V or v_range = (min, max, n)")
-        V = _grid(v_range, "V")
-    if k is None:
-        if k_range is None:
-            raise ParameterError("phase_diagram needs k or k_range = (min, max, n)")
-        k = _grid(k_range, "k")
-    V = np.atleast_1d(np.asarray(V, dtype=float))
-    k = np.atleast_1d(np.asarray(k, dtype=float))
-    if V.ndim != 1 or k.ndim != 1 or V.size < 1 or k.size < 1:
-        raise ParameterError("phase_diagram: V and k must be non-empty 1-D sequences")
-    for name, arr in (("V", V), ("k", k)):
-        if not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
-            raise ParameterError(f"phase_diagram: every {name} must be finite and > 0 ({name} in SI)")
-    dzs = (float(dz),) if np.isscalar(dz) else tuple(float(d) for d in dz)
-    if not 1 <= len(dzs) <= 2 or not all(math.isfinite(d) for d in dzs):
-        raise ParameterError(f"phase_diagram: dz takes one or two finite perturbations (m), got {dz!r}")
+    V_ax = grid_axis(V, v_range, "V", "v_range")
+    k_ax = grid_axis(k, k_range, "k", "k_range")
+    dzs = perturbations(dz)
     periods = DEFAULT_PERIODS if periods is None else float(periods)
-    if not (math.isfinite(periods) and periods > 0):
-        raise ParameterError(f"phase_diagram: periods must be > 0, got {periods!r}")
-    if t_end is not None and not (math.isfinite(t_end) and t_end > 0):
-        raise ParameterError(f"phase_diagram: t_end must be a duration > 0 s, got {t_end!r}")
-    if method not in METHODS:
-        raise ParameterError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
     inertia = params.m > 0 if inertia is None else bool(inertia)
-    if inertia and params.m == 0:
-        raise ParameterError("phase_diagram: inertia=True needs m > 0")
-    base = params if inertia else params.replace(m=0.0)
-
-    nk, nv, nd = k.size, V.size, len(dzs)
-    KK, VV = np.meshgrid(k, V, indexing="ij")          # shape (nk, nv)
-    tends = np.empty((nk, nv))
-    dts = np.empty((nk, nv))
-    dz_eff = np.empty((nd, nk, nv))
-    for i in range(nk):
-        for j in range(nv):
-            p = base.replace(V=float(V[j]), k=float(k[i]))
-            tends[i, j], dts[i, j] = point_plan(p, inertia, periods, t_end)
-            for d_i, d in enumerate(dzs):
-                dz_eff[d_i, i, j] = perturbed_dz(p, d)
+    check_run_options(params, periods, t_end, method, inertia)
+    plan = plan_diagram(params, V_ax, k_ax, dzs, periods=periods, t_end=t_end, inertia=inertia, stick=stick)
     if method in ("rk4", "auto"):
-        est = float(np.sum(1.75 * tends / dts)) * nd
-        if est > STEP_BUDGET:
-            ratio = min(inertia_ratio(base.replace(V=float(vv), k=float(kk)))[0]
-                        for vv in V for kk in k) if inertia else 0.0
-            hint = (f"; the inertial time scale is >= {ratio:.2g} times shorter than every other, so "
-                    "the quasi-static model (inertia=False, --set m=0) gives the same diagram"
-                    if ratio > 100 else "")
-            raise ParameterError(
-                f"phase diagram would need ~{est:.2g} RK4 steps (budget {STEP_BUDGET:.0e}): use a smaller "
-                f"grid, fewer periods, or method='radau'{hint}")
-    regime = np.empty((nd, nk, nv), dtype=object)
-    amp = np.full((nd, nk, nv), np.nan)
-    stats: dict[str, Any] = {"n_steps": 0}
-    scale = np.abs(base.F_d) + base.beta * base.z_m / base.R + base.nu * VV
-
-    if method in ("rk4", "auto"):
-        used = "rk4 (simulate_batch)"
-        from granfric.simulation.integrate import simulate_batch
-        n_runs = 2 * nd
-        bar = _progress(n_runs * nk * nv, progress, f"phase {nk}x{nv}x{nd}")
-        try:
-            for d_i in range(nd):
-                common = dict(start="fixed_point", dz=dz_eff[d_i], inertia=inertia, stick=stick,
-                              k=KK, V=VV, chunk=chunk, dt=dts)
-                early = simulate_batch(base, 0.75 * tends, transient=2.0 / 3.0, **common)
-                bar.update(nk * nv)
-                late = simulate_batch(base, tends, transient=0.75, **common)
-                bar.update(nk * nv)
-                stats["n_steps"] += int(early["n_steps"].sum() + late["n_steps"].sum())
-                a1 = early["spring_force_max"] - early["spring_force_min"]
-                a2 = late["spring_force_max"] - late["spring_force_min"]
-                stuck = (late["regime"] == "stick-slip") | (np.nan_to_num(late["stick_fraction"]) > 0)
-                for i in range(nk):
-                    for j in range(nv):
-                        if late["status"][i, j] != "success" or early["status"][i, j] != "success":
-                            regime[d_i, i, j] = "failed"
-                            continue
-                        regime[d_i, i, j] = classify_windows(bool(stuck[i, j]), float(a1[i, j]),
-                                                             float(a2[i, j]), float(scale[i, j]))
-                amp[d_i] = 0.5 * a2
-        finally:
-            bar.close()
+        check_step_budget(plan)
+        points, used = _run_batch(plan, progress, chunk), "rk4 (simulate_batch)"
     else:
-        used = method
-        from granfric.simulation.integrate import simulate
-        bar = _progress(nd * nk * nv, progress, f"phase {nk}x{nv}x{nd}")
-        try:
-            for d_i in range(nd):
-                for i in range(nk):
-                    for j in range(nv):
-                        p = base.replace(V=float(V[j]), k=float(k[i]))
-                        te = tends[i, j]
-                        fp = _numeric.fixed_point(p)
-                        y0 = (float(fp["s"]), float(fp["v"]), float(fp["z"]) + dz_eff[d_i, i, j])
-                        res = simulate(p, te, y0=y0, inertia=inertia, stick=stick, method=method,
-                                       rtol=rtol)
-                        stats["n_steps"] += int((res.stats or {}).get("n_steps") or 0)
-                        regime[d_i, i, j] = classify(res, te, None if method == "rk4" else 10 * rtol)
-                        late = res.t >= 0.75 * te
-                        amp[d_i, i, j] = 0.5 * float(np.ptp(res.spring_force[late]))
-                        bar.update(1)
-        finally:
-            bar.close()
-    return PhaseDiagram(params=params, V=V, k=k, dz=dzs, regime=regime.astype(str), amplitude=amp,
-                        t_end=tends, method=used, wall_time=time.perf_counter() - t_start,
-                        inertia=inertia, stats=stats)
+        points, used = _run_loop(plan, method, rtol, progress), method
+    return PhaseDiagram(params=params, V=V_ax, k=k_ax, dz=dzs, regime=points.regime.astype(str),
+                        amplitude=points.amplitude, t_end=plan.t_end, method=used,
+                        wall_time=time.perf_counter() - t_start, inertia=inertia,
+                        stats={"n_steps": points.n_steps})

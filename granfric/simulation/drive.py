@@ -20,7 +20,9 @@ class Drive:
     segments : tuple of (t_i, V_i)
         Drive velocity ``V_i`` (m/s, finite, > 0) applies from ``t_i`` to
         ``t_{i+1}`` (the last one until the end or the hold).  ``t_0`` must be 0
-        and the times strictly increasing (s).  Empty: ``params.V`` throughout.
+        and the times strictly increasing (s).  Empty (the default,
+        ``Drive()``): constant at ``params.V`` of the run, whatever its value
+        (a sweep or an override of ``V`` changes the drive with it).
     hold_from : float or None
         From this time (s, finite, >= 0) on the drive stops and the plate is
         held at rest with the applied stress ``k s`` kept constant (experiment
@@ -63,6 +65,11 @@ class Drive:
             if not math.isfinite(h) or h < 0.0:
                 raise ParameterError(f"Drive.hold_from = {h!r} s: need a finite time >= 0")
             object.__setattr__(self, "hold_from", h)
+
+    @property
+    def constant(self) -> bool:
+        """True when the drive velocity never changes: at most one segment and no hold."""
+        return len(self.segments) <= 1 and self.hold_from is None
 
     def table(self, V_default: float) -> tuple[np.ndarray, np.ndarray]:
         """Segment start times and velocities (``params.V`` if no segments)."""

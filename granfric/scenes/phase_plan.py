@@ -1,0 +1,210 @@
+"""Planning a phase diagram before its first step: the grid, each point's duration and RK4 step,
+the perturbation applied, and the step budget of the batch kernel (see :mod:`granfric.scenes.phase`)."""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from granfric.analysis import numeric
+from granfric.model.equations import numeric_jacobian
+from granfric.model.params import ParameterError, Params
+from granfric.scenes.regime import DECAY_TOL
+from granfric.simulation.methods import METHODS
+from granfric.simulation.state import fixed_point_state
+from granfric.simulation.timescales import NEGLIGIBLE_RATIO, inertia_ratio
+
+__all__ = ["DEFAULT_PERIODS", "STEP_BUDGET", "PhasePlan", "check_step_budget", "perturbed_dz", "plan_diagram",
+           "point_plan"]
+
+DEFAULT_PERIODS = 40.0
+#: largest number of RK4 steps a batch phase diagram may take (~5 min on 2 cores)
+STEP_BUDGET = 2e9
+#: most perturbations a diagram takes (two: the perturbation-dependence test)
+MAX_DZ = 2
+#: fewest points per grid axis given as a range
+MIN_AXIS_POINTS = 2
+#: point_plan: run long enough for the amplitude to change by this many DECAY_TOL over a quarter ...
+RATE_DECAY_TOLS = 12.0
+#: ... but at most this many times ``periods`` slowest time scales
+MAX_PERIODS_FACTOR = 10.0
+#: point_plan: RK4 step at most this fraction of 1/omega (extrema jitter (omega dt)^2/8 << DECAY_TOL)
+OMEGA_DT = 0.05
+#: point_plan: at least this many RK4 steps per point
+MIN_STEPS = 4000
+#: z0 stays below z_m by this relative margin (the quasi-static model needs z0 < z_m)
+Z_MAX_MARGIN = 1e-9
+#: the batch path runs each point to this fraction of its t_end, then to the end
+EARLY_END = 0.75
+#: RK4 steps of a batch point in units of t_end/dt: the run to EARLY_END and the full run
+BATCH_STEPS_PER_LENGTH = EARLY_END + 1.0
+
+
+def point_plan(p: Params, inertia: bool | None = None, periods: float = DEFAULT_PERIODS,
+               t_end: float | None = None) -> tuple[float, float]:
+    """Duration and RK4 step ``(t_end, dt)`` for one point of a diagram (s).
+
+    From the eigenvalues ``lambda`` of the Jacobian at the fixed point:
+    ``T_base = max(eta, nu/k, 2 pi/omega)`` (omega = largest |Im lambda|) and
+    ``T_rate = 1/|Re lambda_dom|`` (the least damped or fastest growing mode).
+    ``t_end = max(periods T_base, min(12 DECAY_TOL T_rate, 10 periods T_base))``:
+    long enough for the amplitude to change by more than ``3 DECAY_TOL`` over a
+    quarter window (the weakly damped inertial branch needs this), bounded so
+    that points at the Hopf line itself do not run forever.
+    ``dt = min(default_dt, 0.05/omega, t_end/4000)``: the sampling jitter of a
+    cycle's extrema, ``(omega dt)^2/8``, stays far below ``DECAY_TOL``.
+    """
+    from granfric.simulation.integrate import default_dt
+    inertia = p.m > 0 if inertia is None else inertia
+    ev = np.linalg.eigvals(numeric_jacobian(p, fixed_point_state(p), inertia))
+    omega = float(np.abs(ev.imag).max())
+    t_base = max(p.eta, p.nu / p.k, 2 * math.pi / omega if omega > 0 else 0.0)
+    if t_end is None:
+        re = abs(float(ev.real[np.argmax(ev.real)]))
+        t_rate = 1.0 / re if re > 0 else math.inf
+        t_end = max(periods * t_base, min(RATE_DECAY_TOLS * DECAY_TOL * t_rate,
+                                          MAX_PERIODS_FACTOR * periods * t_base))
+    dt = default_dt(p, t_end, inertia=inertia)
+    if omega > 0:
+        dt = min(dt, OMEGA_DT / omega)
+    dt = min(dt, t_end / MIN_STEPS)
+    return float(t_end), float(dt)
+
+
+def perturbed_dz(p: Params, dz: float) -> float:
+    """The perturbation actually applied: ``z0 = clip(z_c + dz, 0, z_m)``, returned as
+    ``z0 - z_c`` (the quasi-static model needs ``z0 < z_m``)."""
+    zc = float(numeric.fixed_point(p)["z"])
+    z0 = min(max(zc + dz, 0.0), p.z_m * (1 - Z_MAX_MARGIN))
+    return z0 - zc
+
+
+@dataclass(frozen=True)
+class PhasePlan:
+    """Everything a diagram integrates, fixed before the first step.
+
+    Attributes
+    ----------
+    base : Params
+        The parameters integrated (``m = 0`` without inertia); V and k come from the grid.
+    V, k : ndarray
+        Grid axes (m/s, N/m).
+    dz : tuple of float
+        Requested perturbations of z (m).
+    inertia, stick : bool
+    t_end, dt : ndarray, shape (len(k), len(V))
+        Duration and RK4 step of each point (s), :func:`point_plan`.
+    dz_eff : ndarray, shape (len(dz), len(k), len(V))
+        Perturbation applied at each point (m), :func:`perturbed_dz`.
+    """
+
+    base: Params
+    V: np.ndarray
+    k: np.ndarray
+    dz: tuple[float, ...]
+    inertia: bool
+    stick: bool
+    t_end: np.ndarray
+    dt: np.ndarray
+    dz_eff: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """``(len(dz), len(k), len(V))``: the shape of the regimes."""
+        return (len(self.dz), self.k.size, self.V.size)
+
+    def point(self, i: int, j: int) -> Params:
+        """The parameters of grid point ``(k[i], V[j])``."""
+        return self.base.replace(V=float(self.V[j]), k=float(self.k[i]))
+
+    def rk4_steps(self) -> float:
+        """Estimated RK4 steps of the batch path (two runs per point and perturbation)."""
+        return float(np.sum(BATCH_STEPS_PER_LENGTH * self.t_end / self.dt)) * len(self.dz)
+
+
+def _grid(rng, name) -> np.ndarray:
+    a, b, n = rng
+    if not (a > 0 and b > a and math.isfinite(b)):
+        raise ParameterError(f"{name} range needs 0 < min < max (finite), got {a!r}, {b!r}")
+    n = int(n)
+    if n < MIN_AXIS_POINTS:
+        raise ParameterError(f"{name} grid needs n >= {MIN_AXIS_POINTS} points, got {n}")
+    return np.logspace(math.log10(a), math.log10(b), n)
+
+
+def grid_axis(values: Sequence[float] | None, rng: tuple | None, name: str, rng_name: str) -> np.ndarray:
+    """One grid axis: the given values, or log-spaced from ``rng = (min, max, n)``; finite and > 0."""
+    if values is None:
+        if rng is None:
+            raise ParameterError(f"phase_diagram needs {name} or {rng_name} = (min, max, n)")
+        arr = _grid(rng, name)
+    else:
+        arr = np.atleast_1d(np.asarray(values, dtype=float))
+    if arr.ndim != 1 or arr.size < 1:
+        raise ParameterError("phase_diagram: V and k must be non-empty 1-D sequences")
+    if not (np.all(np.isfinite(arr)) and np.all(arr > 0)):
+        raise ParameterError(f"phase_diagram: every {name} must be finite and > 0 ({name} in SI)")
+    return arr
+
+
+def perturbations(dz: float | Sequence[float]) -> tuple[float, ...]:
+    """``dz`` as a tuple of one or two finite perturbations (m)."""
+    dzs = tuple(float(d) for d in np.atleast_1d(np.asarray(dz, dtype=float)))
+    if not 1 <= len(dzs) <= MAX_DZ or not all(math.isfinite(d) for d in dzs):
+        raise ParameterError(f"phase_diagram: dz takes one or two finite perturbations (m), got {dz!r}")
+    return dzs
+
+
+def check_run_options(params: Params, periods: float, t_end: float | None, method: str,
+                       inertia: bool) -> None:
+    """``periods``, ``t_end``, ``method`` and ``inertia`` are valid (ParameterError naming the bad one)."""
+    if not (math.isfinite(periods) and periods > 0):
+        raise ParameterError(f"phase_diagram: periods must be > 0, got {periods!r}")
+    if t_end is not None and not (math.isfinite(t_end) and t_end > 0):
+        raise ParameterError(f"phase_diagram: t_end must be a duration > 0 s, got {t_end!r}")
+    if method not in METHODS:
+        raise ParameterError(f"unknown method {method!r}; valid methods: {', '.join(METHODS)}")
+    if inertia and params.m == 0:
+        raise ParameterError("phase_diagram: inertia=True needs m > 0")
+
+
+def plan_diagram(params: Params, V: np.ndarray, k: np.ndarray, dz: tuple[float, ...], *,
+                 periods: float = DEFAULT_PERIODS, t_end: float | None = None, inertia: bool = True,
+                 stick: bool = True) -> PhasePlan:
+    """The :class:`PhasePlan` of a diagram: per point ``(t_end, dt)`` and the applied perturbations."""
+    base = params if inertia else params.replace(m=0.0)
+    nd, nk, nv = len(dz), k.size, V.size
+    tends, dts = np.empty((nk, nv)), np.empty((nk, nv))
+    dz_eff = np.empty((nd, nk, nv))
+    for i in range(nk):
+        for j in range(nv):
+            p = base.replace(V=float(V[j]), k=float(k[i]))
+            tends[i, j], dts[i, j] = point_plan(p, inertia, periods, t_end)
+            for d_i, d in enumerate(dz):
+                dz_eff[d_i, i, j] = perturbed_dz(p, d)
+    return PhasePlan(base=base, V=V, k=k, dz=dz, inertia=inertia, stick=stick, t_end=tends, dt=dts,
+                     dz_eff=dz_eff)
+
+
+def check_step_budget(plan: PhasePlan) -> None:
+    """Refuse a batch diagram above :data:`STEP_BUDGET` RK4 steps.
+
+    Raises
+    ------
+    ParameterError
+        Naming the estimate and the budget, and pointing to the quasi-static
+        model when inertia is negligible at every point.
+    """
+    est = plan.rk4_steps()
+    if est <= STEP_BUDGET:
+        return
+    ratio = min(inertia_ratio(plan.point(i, j))[0] for j in range(plan.V.size)
+                for i in range(plan.k.size)) if plan.inertia else 0.0
+    hint = (f"; the inertial time scale is >= {ratio:.2g} times shorter than every other, so "
+            "the quasi-static model (inertia=False, --set m=0) gives the same diagram"
+            if ratio > NEGLIGIBLE_RATIO else "")
+    raise ParameterError(
+        f"phase diagram would need ~{est:.2g} RK4 steps (budget {STEP_BUDGET:.0e}): use a smaller "
+        f"grid, fewer periods, or method='radau'{hint}")
