@@ -4,8 +4,8 @@ from __future__ import annotations
 from granfric._io import atomic_write, dump_json, to_jsonable
 from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
 
-__all__ = ["UsageError", "add_param_args", "atomic_write", "dump_json", "params_from_args", "parse_sets", "to_jsonable"]
-
+__all__ = ["UsageError", "add_param_args", "atomic_write", "dump_json", "params_from_args", "parse_sets", "to_jsonable",
+           "write_files"]
 
 
 class UsageError(Exception):
@@ -50,3 +50,12 @@ def add_param_args(parser, preset_required: bool = True) -> None:
 def params_from_args(args) -> Params:
     """The :class:`Params` named by ``args.preset`` with ``args.sets`` applied."""
     return preset(args.preset, **parse_sets(args.sets))
+
+
+def write_files(files: list[tuple[str, bytes | str]]) -> None:
+    """Write each ``(path, data)`` atomically; an unwritable path is a :class:`UsageError` naming it."""
+    for path, data in files:
+        try:
+            atomic_write(path, data)
+        except OSError as exc:
+            raise UsageError(f"cannot write {path!r}: {exc.strerror or exc}") from None

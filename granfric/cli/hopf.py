@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 import sys
 
-from granfric.cli.common import add_param_args, atomic_write, dump_json, params_from_args
+from granfric.cli.common import add_param_args, dump_json, params_from_args, write_files
 from granfric.model.params import ParameterError
 
 __all__ = ["register"]
@@ -25,8 +25,7 @@ def _handler(args) -> int:
     curve = hopf_curve(params, V)
     bautin = bautin_points(params, args.v_min, args.v_max, n=max(args.n, 1000))
     if args.plot:
-        data = hopf_curve_plot(curve, bautin, args.plot, f"Hopf curve, preset {args.preset}")
-        atomic_write(args.plot, data)
+        write_files([(args.plot, hopf_curve_plot(curve, bautin, args.plot, f"Hopf curve, preset {args.preset}"))])
     if args.json:
         out = dict(points=curve.points(), bautin=[b.as_dict() for b in bautin],
                    excluded_V=[float(x) for x in curve.excluded_V],

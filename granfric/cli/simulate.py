@@ -30,21 +30,19 @@ import io
 import sys
 import tomllib
 
+from granfric.cli.common import UsageError, add_param_args, dump_json, params_from_args, parse_sets, write_files
 from granfric.model.params import PARAM_INFO, ParameterError
 
 __all__ = ["parse_scene_sets", "register"]
 
-
-def _usage_error(msg: str):
-    from granfric.cli.common import UsageError
-    return UsageError(msg)
+#: the phase diagram's default perturbation of z at the fixed point (m)
+DEFAULT_DZ = -0.002e-6
 
 
 def parse_scene_sets(items: list[str] | None) -> dict:
     """``--set`` items: parameter names (``k=200``, SI) via
     :func:`granfric.cli.common.parse_sets`, or ``table.key=VALUE`` scene values
     (``run.t_end=5``, ``initial.dz=[-1e-7]``), VALUE read as a TOML value."""
-    from granfric.cli.common import parse_sets
     params, scene = [], {}
     for item in items or []:
         name, sep, raw = item.partition("=")
@@ -80,7 +78,7 @@ def _csv_text(result) -> str:
                               f"{ph.amplitude[d_i, i, j]!r},{ph.t_end[i, j]!r}\n")
         return buf.getvalue()
     if not result.runs:
-        raise _usage_error(f"scene {sc.name!r} did no integration (analytic outputs only): nothing for --csv")
+        raise UsageError(f"scene {sc.name!r} did no integration (analytic outputs only): nothing for --csv")
     if any(getattr(r.result, "t", None) is None for r in result.runs):
         from granfric.simulation.summary import SUMMARY_KEYS
         buf.write("run,dz,sweep_value," + ",".join(SUMMARY_KEYS) + "\n")
@@ -146,36 +144,25 @@ def _print_phase_grid(pd, label: str) -> None:
           "B depends on the perturbation, X failed")
 
 
-def _render_plot(result, path: str) -> bytes:
-    from pathlib import Path
+def _plot_bytes(fig, path: str) -> bytes:
+    """``fig`` rendered for ``--plot path`` (format from the suffix) and closed."""
+    from granfric.report.plots import figure_bytes
+    try:
+        return figure_bytes(fig, path, close=True)
+    except ParameterError as exc:
+        raise UsageError(f"--plot: {exc}") from None
 
-    from granfric.report.figures import _plt, plot_scene
-    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+
+def _render_plot(result, path: str) -> bytes:
+    from granfric.report.figures import plot_scene
     try:
         fig = plot_scene(result)
     except ValueError as exc:
-        raise _usage_error(f"--plot: {exc}") from None
-    buf = io.BytesIO()
-    try:
-        fig.savefig(buf, format=fmt, dpi=120)
-    except ValueError as exc:  # unknown format
-        raise _usage_error(f"--plot {path!r}: {exc}") from None
-    finally:
-        _plt().close(fig)
-    return buf.getvalue()
-
-
-def _write_outputs(files: list[tuple[str, bytes | str]]) -> None:
-    from granfric.cli.common import atomic_write
-    for path, data in files:
-        try:
-            atomic_write(path, data)
-        except OSError as exc:
-            raise _usage_error(f"cannot write {path!r}: {exc.strerror or exc}") from None
+        raise UsageError(f"--plot: {exc}") from None
+    return _plot_bytes(fig, path)
 
 
 def _simulate(args) -> int:
-    from granfric.cli.common import dump_json
     from granfric.scenes.scene import SceneError, load_scene, run_scene
     from granfric.simulation.integrate import IntegrationError
     try:
@@ -184,14 +171,14 @@ def _simulate(args) -> int:
         result = run_scene(scene, overrides=overrides, method=args.method,
                            progress=False if args.no_progress else None)
     except (SceneError, IntegrationError) as exc:
-        raise _usage_error(str(exc)) from None
+        raise UsageError(str(exc)) from None
     files = []
     if args.plot:
         files.append((args.plot, _render_plot(result, args.plot)))
     if args.csv:
         files.append((args.csv, _csv_text(result)))
     text = dump_json(result.to_json()) if args.json else None
-    _write_outputs(files)
+    write_files(files)
     if text is not None:
         print(text)
     else:
@@ -208,7 +195,7 @@ def _scenes(args) -> int:
         try:
             sys.stdout.write(scene_text(args.show))
         except SceneError as exc:
-            raise _usage_error(str(exc)) from None
+            raise UsageError(str(exc)) from None
         return 0
     rows = builtin_scenes()
     width = max(len(n) for n, _, _ in rows)
@@ -221,39 +208,24 @@ def _scenes(args) -> int:
 # phase
 # ---------------------------------------------------------------------------
 def _phase(args) -> int:
-    from granfric.cli.common import dump_json, parse_sets
-    from granfric.model.params import preset
     from granfric.scenes.phase import phase_diagram
-    p = preset(args.preset, **parse_sets(args.sets))
+    p = params_from_args(args)
     for name in ("v_min", "v_max", "k_min", "k_max"):
         val = getattr(args, name)
         if not (val > 0):
             raise ParameterError(f"--{name.replace('_', '-')} must be > 0, got {val!r}")
-    n_v = args.n_v or args.n
-    n_k = args.n_k or args.n
-    dz = tuple(args.dz) if args.dz else (-0.002e-6,)
-    pd = phase_diagram(p, v_range=(args.v_min, args.v_max, n_v), k_range=(args.k_min, args.k_max, n_k),
-                       dz=dz, periods=args.periods, inertia=False if args.quasistatic else None,
+    pd = phase_diagram(p, v_range=(args.v_min, args.v_max, args.n_v or args.n),
+                       k_range=(args.k_min, args.k_max, args.n_k or args.n),
+                       dz=tuple(args.dz) if args.dz else (DEFAULT_DZ,), periods=args.periods,
+                       inertia=False if args.quasistatic else None,
                        method=args.method, progress=False if args.no_progress else None)
-    files = []
     if args.plot:
-        from pathlib import Path
-
-        from granfric.report.figures import _plt
-        ax = pd.plot(title=f"{args.preset}: simulated phase diagram")
-        buf = io.BytesIO()
-        fmt = Path(args.plot).suffix.lstrip(".").lower() or "png"
-        try:
-            ax.figure.savefig(buf, format=fmt, dpi=120)
-        except ValueError as exc:
-            raise _usage_error(f"--plot {args.plot!r}: {exc}") from None
-        finally:
-            _plt().close(ax.figure)
-        files.append((args.plot, buf.getvalue()))
-    _write_outputs(files)
+        from granfric.report.plots import pyplot
+        pyplot()
+        write_files([(args.plot, _plot_bytes(pd.plot(title=f"{args.preset}: simulated phase diagram").figure,
+                                             args.plot))])
     if args.json:
-        out = {"preset": args.preset, **pd.to_json()}
-        print(dump_json(out))
+        print(dump_json({"preset": args.preset, **pd.to_json()}))
     else:
         _print_phase_grid(pd, args.preset)
     return 0
@@ -290,7 +262,6 @@ def register(subparsers) -> None:
         description="Integrate every point of a log-spaced (V, k) grid from the fixed point with "
                     "z0 = z_c + dz and classify it (steady / stick-slip / oscillating); the analytic "
                     "k*(V) is drawn over the plot.")
-    from granfric.cli.common import add_param_args
     add_param_args(ph)
     ph.add_argument("--v-min", type=float, required=True, metavar="A", help="smallest V (m/s)")
     ph.add_argument("--v-max", type=float, required=True, metavar="B", help="largest V (m/s)")

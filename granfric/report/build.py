@@ -73,8 +73,8 @@ def _section_hopf(out: Path, log) -> list[str]:
     """Criticality along the inertial Hopf curves of dry and wet, Bautin points, plots."""
     import numpy as np
 
-    from granfric.report.plots import hopf_curve_plot
     from granfric.analysis.hopf import bautin_points, hopf_curve
+    from granfric.report.plots import hopf_curve_plot
 
     lines = ["# Hopf normal form along the inertial Hopf curve k*(V)", "",
              "First Lyapunov coefficient l1 (sign: - supercritical, + subcritical), V from 1e-8 to 1 m/s.",

@@ -25,12 +25,14 @@ Files are written atomically (temporary file, then rename).
 """
 from __future__ import annotations
 
-import io
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["make_figure", "make_all", "plot_scene", "save_figure", "FIGURE_LABELS"]
+from granfric.report.plots import figure_bytes, pyplot
+
+__all__ = ["FIGURE_LABELS", "make_all", "make_figure", "plot_scene", "save_figure"]
 
 #: the paper's figure labels that have a built-in scene
 FIGURE_LABELS = ("f1", "f2", "f3", "f4", "f5", "f6", "f7", "f8", "f9", "f10", "f11", "f12", "frelax")
@@ -45,11 +47,14 @@ _SERIES = {
 }
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+@cache
+def _friction():
+    """``F(z, v, *params)`` of Eq. (2) (N), lambdified from :data:`granfric.model.equations.LZH2000`."""
+    import sympy as sp
+
+    from granfric.model.equations import LZH2000, PARAM_SYMBOLS, STATE
+    _s, v, z = STATE
+    return sp.lambdify((z, v, *PARAM_SYMBOLS), LZH2000.friction, modules="numpy")
 
 
 def _title(result) -> str:
@@ -84,6 +89,18 @@ def _last_slip(res):
     return None
 
 
+def _slip_samples(result):
+    """``(run, t_start, t, v, z)`` over the last complete slip of every run that has one."""
+    for run in result.runs:
+        r = run.result
+        sl = _last_slip(r)
+        if sl is None:
+            continue
+        t = np.asarray(r.t)
+        m = (t >= sl[0]) & (t <= sl[1])
+        yield run, sl[0], t[m], np.asarray(r.v)[m], np.asarray(r.z)[m]
+
+
 def _timeseries(result, plt):
     sc = result.scene
     names = [n for n in (sc.output.series or ("s", "v", "z")) if n in _SERIES]
@@ -112,15 +129,8 @@ def _timeseries(result, plt):
 
 def _force_velocity(result, plt):
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    for run in result.runs:
-        r, p = run.result, run.params
-        sl = _last_slip(r)
-        if sl is None:
-            continue
-        t = np.asarray(r.t)
-        m = (t >= sl[0]) & (t <= sl[1])
-        v, z = np.asarray(r.v)[m], np.asarray(r.z)[m]
-        F = p.F_d - p.beta * (z - p.z_m) / p.R - p.nu * v * (z - p.z_m) / p.R   # Eq. (2)
+    for run, _t0, _t, v, z in _slip_samples(result):
+        F = _friction()(z, v, *run.params.as_dict().values())
         ax.plot(1e6 * v, 1e3 * F, lw=1.2, label=_label(run) if len(result.runs) > 1 else None)
         i = int(np.argmax(v))
         ax.annotate("", xy=(1e6 * v[i // 2 + 1], 1e3 * F[i // 2 + 1]), xytext=(1e6 * v[i // 2], 1e3 * F[i // 2]),
@@ -136,14 +146,8 @@ def _force_velocity(result, plt):
 
 def _slip_velocity(result, plt):
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    for run in result.runs:
-        r = run.result
-        sl = _last_slip(r)
-        if sl is None:
-            continue
-        t = np.asarray(r.t)
-        m = (t >= sl[0]) & (t <= sl[1])
-        ax.plot(1e3 * (t[m] - sl[0]), 1e3 * np.asarray(r.v)[m], lw=1.2, label=_label(run))
+    for run, t0, t, v, _z in _slip_samples(result):
+        ax.plot(1e3 * (t - t0), 1e3 * v, lw=1.2, label=_label(run))
     ax.set_xlabel("time since slip start (ms)")
     ax.set_ylabel("slider velocity v (mm/s)")
     ax.set_title(_title(result), fontsize=9)
@@ -170,11 +174,12 @@ def _amplitude(result, plt):
                 ax.plot(xi * (1e6 if sc.sweep.param == "V" else 1.0), 1e3 * ai, "o", ms=7, mfc="none",
                         mec=line.get_color())
     if sc.sweep.param == "V":
-        from granfric.analysis.numeric import k_star
         from scipy.optimize import brentq
+
+        from granfric.analysis.numeric import k_star
         p = result.params
         lo, hi = min(sc.sweep.values), max(sc.sweep.values)
-        f = lambda V: float(k_star(p, V=V)) - p.k  # noqa: E731
+        f = lambda V: float(k_star(p, V=V)) - p.k
         try:
             if np.sign(f(lo)) != np.sign(f(hi)):
                 vc = brentq(f, lo, hi, xtol=1e-12 * hi)
@@ -207,7 +212,7 @@ def plot_scene(result, kind: str | None = None):
     ValueError
         When the result has nothing to draw for that kind.
     """
-    plt = _plt()
+    plt = pyplot()
     kind = kind or result.scene.output.plot or ("phase_diagram" if result.phase is not None else "timeseries")
     if kind == "phase_diagram":
         if result.phase is None:
@@ -234,14 +239,7 @@ def plot_scene(result, kind: str | None = None):
 def save_figure(fig, path: str | Path) -> Path:
     """Save ``fig`` atomically (format from the file suffix, PNG by default) and close it."""
     from granfric._io import atomic_write
-    path = Path(path)
-    fmt = path.suffix.lstrip(".").lower() or "png"
-    buf = io.BytesIO()
-    try:
-        fig.savefig(buf, format=fmt, dpi=120)
-    finally:
-        _plt().close(fig)
-    return atomic_write(path, buf.getvalue())
+    return atomic_write(path, figure_bytes(fig, path, close=True))
 
 
 def make_figure(label: str, outdir: str | Path, *, progress: bool | None = False,

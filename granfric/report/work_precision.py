@@ -26,19 +26,26 @@ and as the wall time of the :func:`simulate` call (best of ``repeat``).
 """
 from __future__ import annotations
 
-import io
 import math
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from granfric.simulation.integrate import default_dt, fixed_point_state, simulate
 from granfric.model.params import ParameterError, Params, preset
+from granfric.report.plots import figure_bytes, pyplot
+from granfric.simulation.integrate import default_dt, fixed_point_state, simulate
 from granfric.simulation.summary import summarize
 
-__all__ = ["work_precision", "plot_work_precision", "write_report_section",
-           "DEFAULT_METHODS", "DEFAULT_TOLERANCES", "REFERENCE_RTOL"]
+__all__ = [
+    "DEFAULT_METHODS",
+    "DEFAULT_TOLERANCES",
+    "REFERENCE_RTOL",
+    "plot_work_precision",
+    "work_precision",
+    "write_report_section",
+]
 
 DEFAULT_METHODS = ("rk4", "rk45", "dop853", "radau", "bdf")
 DEFAULT_TOLERANCES = (1e-4, 1e-6, 1e-8, 1e-10)
@@ -47,6 +54,8 @@ DEFAULT_DT_FACTORS = (4.0, 2.0, 1.0, 0.5, 0.25)
 REFERENCE_RTOL = 1e-13
 #: errors below this are at the accuracy of the reference run
 ERROR_FLOOR = 1e-12
+#: resolution of the work-precision figure (dots per inch)
+WP_DPI = 110
 
 
 def _scale(p: Params) -> np.ndarray:
@@ -109,6 +118,26 @@ def work_precision(params: Params, t_end: float, *, methods=DEFAULT_METHODS,
         on a run without a period.
     """
     methods = tuple(methods)
+    tols, dts = _checked_settings(params, t_end, methods, tolerances, dts, measure, repeat)
+    ref = simulate(params, t_end, y0=y0, method="dop853", rtol=REFERENCE_RTOL)
+    measure, error, kw, ref_value = _error_measure(ref, params, t_end, measure, transient)
+    label = case or measure
+    rows = []
+    if "rk4" in methods:   # compile / load the numba cache outside the timings
+        simulate(params, min(t_end, 100 * dts[0]), y0=y0, method="rk4", dt=dts[0])
+    for m in methods:
+        for x in dts if m == "rk4" else tols:
+            setting = {"dt": x} if m == "rk4" else {"rtol": x}
+            r, w = _timed(partial(simulate, params, t_end, y0=y0, method=m, **setting, **kw), repeat)
+            rows.append({"method": m, "tol_or_dt": x, "error": error(r),
+                         "n_rhs_evals": int(r.stats["n_rhs_evals"]), "wall_time": w,
+                         "measure": measure, "case": label, "reference": ref_value})
+    return rows
+
+
+def _checked_settings(params: Params, t_end: float, methods: tuple, tolerances, dts, measure: str,
+                      repeat) -> tuple[list[float], list[float]]:
+    """The validated rtol values and RK4 steps (default: :data:`DEFAULT_DT_FACTORS` times ``default_dt``)."""
     for m in methods:
         if m not in DEFAULT_METHODS:
             raise ParameterError(f"method {m!r} not allowed here; valid methods: {', '.join(DEFAULT_METHODS)}")
@@ -125,47 +154,30 @@ def work_precision(params: Params, t_end: float, *, methods=DEFAULT_METHODS,
     dts = [float(x) for x in dts]
     if any(not (math.isfinite(x) and x > 0.0) for x in dts):
         raise ParameterError(f"dts {dts!r}: need finite steps > 0 (s)")
+    return tols, dts
 
-    ref = simulate(params, t_end, y0=y0, method="dop853", rtol=REFERENCE_RTOL)
+
+def _error_measure(ref, params: Params, t_end: float, measure: str, transient: float):
+    """``(measure, error(run), extra simulate keywords, reference value)`` of the module docstring's measures."""
     if measure == "auto":
         measure = "period" if ref.transitions else "state"
-    scale = _scale(params)
     if measure == "state":
         yref = np.array([ref.s[-1], ref.v[-1], ref.z[-1]])
-        den = np.maximum(np.abs(yref), scale)
-        ref_value = yref.tolist()
+        den = np.maximum(np.abs(yref), _scale(params))
 
-        def error(r):
+        def state_error(r):
             y = np.array([r.s[-1], r.v[-1], r.z[-1]])
             return float(np.max(np.abs(y - yref) / den))
-        kw = {"t_eval": [float(t_end)]}
-    else:
-        Pref = summarize(ref, transient=transient)["period"]
-        if Pref is None:
-            raise ParameterError("measure='period' needs a run with at least two slips after the transient; "
-                                 "lengthen t_end or use measure='state'")
-        ref_value = Pref
+        return measure, state_error, {"t_eval": [float(t_end)]}, yref.tolist()
+    Pref = summarize(ref, transient=transient)["period"]
+    if Pref is None:
+        raise ParameterError("measure='period' needs a run with at least two slips after the transient; "
+                             "lengthen t_end or use measure='state'")
 
-        def error(r):
-            P = summarize(r, transient=transient)["period"]
-            return math.inf if P is None else abs(P - Pref) / Pref
-        kw = {}
-    label = case or measure
-
-    rows = []
-    if "rk4" in methods:   # compile / load the numba cache outside the timings
-        simulate(params, min(t_end, 100 * dts[0]), y0=y0, method="rk4", dt=dts[0])
-    for m in methods:
-        settings = dts if m == "rk4" else tols
-        for x in settings:
-            if m == "rk4":
-                r, w = _timed(lambda: simulate(params, t_end, y0=y0, method="rk4", dt=x, **kw), repeat)
-            else:
-                r, w = _timed(lambda: simulate(params, t_end, y0=y0, method=m, rtol=x, **kw), repeat)
-            rows.append({"method": m, "tol_or_dt": x, "error": error(r),
-                         "n_rhs_evals": int(r.stats["n_rhs_evals"]), "wall_time": w,
-                         "measure": measure, "case": label, "reference": ref_value})
-    return rows
+    def period_error(r):
+        P = summarize(r, transient=transient)["period"]
+        return math.inf if P is None else abs(P - Pref) / Pref
+    return measure, period_error, {}, Pref
 
 
 def plot_work_precision(rows: list[dict], path) -> Path:
@@ -175,12 +187,9 @@ def plot_work_precision(rows: list[dict], path) -> Path:
     atomically (PNG unless the suffix says otherwise).  Errors are clipped to
     :data:`ERROR_FLOOR` / 10 for display (the reference's own accuracy).
     """
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from granfric._io import atomic_write
 
+    plt = pyplot()
     path = Path(path)
     cases = list(dict.fromkeys(r.get("case", r.get("measure", "")) for r in rows))
     fig, axes = plt.subplots(len(cases), 2, figsize=(11, 4.2 * len(cases)), squeeze=False)
@@ -202,11 +211,7 @@ def plot_work_precision(rows: list[dict], path) -> Path:
             ax.grid(True, which="both", alpha=0.3)
         axes[ic][0].legend(fontsize=8)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fmt = path.suffix.lstrip(".") or "png"
-    fig.savefig(buf, format=fmt, dpi=110)
-    plt.close(fig)
-    return atomic_write(path, buf.getvalue())
+    return atomic_write(path, figure_bytes(fig, path, dpi=WP_DPI, close=True))
 
 
 def format_table(rows: list[dict]) -> str:
