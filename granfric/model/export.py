@@ -1,147 +1,158 @@
-"""Export every derived closed form as LaTeX, Python source or JSON.
+"""Export every derived closed form as LaTeX, Python source, JSON, or a PDF compiled from the LaTeX.
 
 The exports are generated from :func:`granfric.model.derivation.derive` and
-:func:`granfric.model.equations.dimensionless_field`; ``derivations/generate.py``
-writes them to ``derivations/out/`` and a test fails when the committed
-files are stale.  Output is deterministic (no time stamps).
+:func:`granfric.model.equations.dimensionless_field`:
+
+* ``latex``: ``closed_forms.tex``, a document in the paper's notation that
+  ``pdflatex`` compiles (:mod:`granfric.model.export_tex`);
+* ``python``: ``closed_forms.py``, a module of numpy functions that needs
+  numpy only (:mod:`granfric.model.export_py`);
+* ``json``: ``closed_forms.json``, every expression as sympy and LaTeX text
+  with its unit and equation number (:func:`to_json`);
+* ``pdf``: ``closed_forms.pdf`` next to ``closed_forms.tex``, compiled by
+  ``pdflatex`` when it is installed.
+
+``derivations/generate.py`` writes the text formats (:data:`FORMATS`) to
+``derivations/out/`` and a test fails when the committed files are stale; the
+PDF is extra (:data:`ALL_FORMATS`).  Text output is deterministic (no time stamps).
 """
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import subprocess
+import tempfile
 from pathlib import Path
 
 import sympy as sp
-from sympy.printing.pycode import pycode
 
 from granfric._io import atomic_write
-from granfric.model.derivation import derive
-from granfric.model.equations import PARAM_SYMBOLS, dimensionless_field, field, state_symbols
+from granfric.model.equations import TILDE_STATE, dimensionless_field, state_symbols
+from granfric.model.export_catalog import ARGUMENTS, QUANTITIES, VARIANTS, closed_forms, reference, unit_of
+from granfric.model.export_py import FORMAT_VERSION, function_name, to_python
+from granfric.model.export_tex import fd_check_eq12, to_latex
 from granfric.model.paper import ERRATA
-from granfric.model.params import PARAM_INFO
+from granfric.model.texlayout import tex
 
-__all__ = ["FORMATS", "VARIANTS", "closed_forms", "export"]
+__all__ = ["ALL_FORMATS", "FORMATS", "FORMAT_VERSION", "VARIANTS", "ExportError", "closed_forms", "compile_pdf",
+           "export", "to_json", "to_latex", "to_python"]
 
-#: (key, inertia, stress_coupled, title)
-VARIANTS = (
-    ("inertial", True, False, "Inertial model, Eqs. (1)-(3)"),
-    ("quasistatic", False, False, "Quasi-static model (m = 0)"),
-    ("inertial_stress", True, True, "Inertial model with stress-coupled dilatancy, Eq. (7)"),
-    ("quasistatic_stress", False, True, "Quasi-static model with stress-coupled dilatancy, Eq. (7)"),
-)
-
-#: derived name -> (paper equation, description, unit)
-DESCRIPTIONS = {
-    "fp_s": ("Eq. (8)", "fixed-point spring stretch s_c", "m"),
-    "fp_l": ("Eq. (8)", "fixed-point l_c = s_c - F_d/k", "m"),
-    "fp_v": ("Eq. (8)", "fixed-point velocity v_c", "m/s"),
-    "fp_z": ("Eq. (8)", "fixed-point dilatancy z_c", "m"),
-    "jacobian": ("Sec. IV", "Jacobian at the fixed point", "SI"),
-    "charpoly": ("Sec. IV", "monic characteristic polynomial coefficients, highest power first", "SI"),
-    "routh_hurwitz": ("Sec. IV", "Routh-Hurwitz conditions (all > 0 iff stable)", "SI"),
-    "hopf_condition": ("Sec. IV", "Hopf condition (zero on the bifurcation surface)", "SI"),
-    "k_star": ("Eq. (9) / Eq. (10)", "critical stiffness k*", "N/m"),
-    "omega_sq": ("Sec. IV", "squared Hopf angular frequency at k*", "rad^2/s^2"),
-    "crossing_speed": ("Sec. IV", "d Re(lambda)/dk at k*", "1/s per N/m"),
-    "third_eigenvalue": ("Sec. IV", "real eigenvalue at k*", "1/s"),
-    "F_c": ("Eq. (11)", "steady friction F_c(V)", "N"),
-    "dFc_dV": ("Eq. (12), corrected", "slope of the steady friction", "kg/s"),
-}
-
+#: the formats derivations/generate.py writes and the staleness test checks (text, committed)
 FORMATS = ("latex", "python", "json")
+#: every format :func:`export` accepts
+ALL_FORMATS = (*FORMATS, "pdf")
+
+#: how to get a TeX engine, for the error raised when pdflatex is missing
+TEX_INSTALL_HINT = "apt-get install texlive-latex-base (Debian/Ubuntu), or any TeX Live or MiKTeX with pdflatex"
 
 
-def closed_forms() -> dict[str, dict[str, object]]:
-    """``{variant: {name: sympy expression}}`` for every variant of :data:`VARIANTS`."""
-    return {key: dict(derive(inertia, sc)) for key, inertia, sc, _ in VARIANTS}
+class ExportError(RuntimeError):
+    """An export could not be produced (no TeX engine, or pdflatex failed); the message is one line."""
 
 
-def _latex_expr(e) -> str:
-    if isinstance(e, (tuple, list)):
-        return r",\quad ".join(sp.latex(x) for x in e)
-    return sp.latex(e)
+def _as_text(value, fmt):
+    """``fmt`` applied to a scalar, element-wise to a tuple (list) and a matrix (nested list)."""
+    if isinstance(value, sp.MatrixBase):
+        return [[fmt(e) for e in row] for row in value.tolist()]
+    if isinstance(value, (tuple, list)):
+        return [fmt(e) for e in value]
+    return fmt(value)
 
 
-def to_latex() -> str:
-    lines = [
-        r"\documentclass{article}", r"\usepackage{amsmath,amssymb}", r"\usepackage[margin=2cm]{geometry}",
-        r"\allowdisplaybreaks", r"\begin{document}",
-        r"\section*{granfric: derived closed forms}",
-        r"Generated by \texttt{derivations/generate.py} from the symbolic model of "
-        r"Lacombe, Zapperi \& Herrmann (2000). SI units; state $(s, v, z)$ with $s = Vt - x$.",
-        r"\subsection*{Dimensionless form, Eqs. (4)--(6) (derived)}",
-    ]
-    names = ("\\dot{\\tilde l}", "\\tilde m\\,\\dot{\\tilde v}", "\\dot{\\tilde z}")
-    for name, e in zip(names, dimensionless_field(False)):
-        lines += [r"\begin{equation*}", f"{name} = {sp.latex(e)}", r"\end{equation*}"]
-    lines.append(r"\subsection*{Errata}")
-    for eq, text in ERRATA.items():
-        lines.append(f"\\paragraph{{{eq}}} {text}")
-    for _key, inertia, sc, title in VARIANTS:
-        d = derive(inertia, sc)
-        lines.append(f"\\section*{{{title}}}")
-        lines += [r"\begin{align*}"]
-        n_state = len(state_symbols(inertia))
-        for i, (sym, e) in enumerate(zip(state_symbols(inertia), field(inertia, sc))):
-            lines.append(f"\\dot{{{sp.latex(sym)}}} &= {sp.latex(e)}" + (r"\\" if i < n_state - 1 else ""))
-        lines += [r"\end{align*}"]
-        for name, e in d.items():
-            eq, desc, unit = DESCRIPTIONS[name]
-            lines.append(f"\\paragraph{{{desc}}} ({eq}; {unit})")
-            lines += [r"\begin{equation*}",
-                      r"\begin{gathered}" + _latex_expr(e) + r"\end{gathered}", r"\end{equation*}"]
-    lines.append(r"\end{document}")
-    return "\n".join(lines) + "\n"
-
-
-def to_python() -> str:
-    args = ", ".join(str(s) for s in PARAM_SYMBOLS)
-    lines = [
-        '"""Closed forms of the granfric model, generated by derivations/generate.py. Do not edit.',
-        "",
-        "Every function takes the parameters, in SI units, in this order:",
-        "    " + ", ".join(f"{n} [{u[0]}]" for n, u in PARAM_INFO.items()),
-        '"""',
-        "import math",
-        "",
-    ]
-    for key, inertia, sc, title in VARIANTS:
-        lines.append(f"# --- {title} ---")
-        for name, e in derive(inertia, sc).items():
-            eq, desc, unit = DESCRIPTIONS[name]
-            if isinstance(e, sp.MatrixBase):
-                e = e.tolist()
-            body = pycode(e, fully_qualified_modules=True)
-            lines += [
-                "", f"def {name}_{key}({args}):",
-                f'    """{desc} ({eq}), {unit}."""',
-                f"    return {body}", "",
-            ]
-    return "\n".join(lines)
+def _quantity_json(name: str, var, value) -> dict:
+    kind, number = reference(name, var)
+    return {"description": QUANTITIES[name].description, "symbol": QUANTITIES[name].symbol,
+            "unit": unit_of(name, var), "equation": f"Eq. ({number})" if kind == "printed" else None,
+            "reference": kind if number is None else f"{kind}: Eq. ({number})",
+            "python": function_name(name, var), "sympy": _as_text(value, str), "latex": _as_text(value, tex)}
 
 
 def to_json() -> str:
-    out: dict = {"arguments": list(PARAM_INFO), "units": {n: u[0] for n, u in PARAM_INFO.items()},
-                 "errata": ERRATA, "variants": {}}
-    for key, inertia, sc, title in VARIANTS:
-        entry = {}
-        for name, e in derive(inertia, sc).items():
-            eq, desc, unit = DESCRIPTIONS[name]
-            ee = e.tolist() if isinstance(e, sp.MatrixBase) else e
-            entry[name] = {"equation": eq, "description": desc, "unit": unit,
-                           "sympy": str(ee),
-                           "latex": _latex_expr(ee) if not isinstance(ee, list) else sp.latex(sp.Matrix(ee))}
-        out["variants"][key] = {"title": title, "state": [str(s) for s in state_symbols(inertia)],
-                                "quantities": entry}
-    return json.dumps(out, indent=1, sort_keys=False) + "\n"
+    """JSON text of every closed form: ``format_version``, arguments with units, errata, variants."""
+    dimensionless = {"equation": "Eqs. (4)-(6)", "state": [str(s) for s in TILDE_STATE],
+                     "sympy": [str(e) for e in dimensionless_field(False)],
+                     "latex": [tex(e) for e in dimensionless_field(False)]}
+    out: dict = {"format_version": FORMAT_VERSION, "generator": "derivations/generate.py (granfric)",
+                 "arguments": [name for name, _ in ARGUMENTS], "units": dict(ARGUMENTS),
+                 "errata": ERRATA, "erratum_checks": {"Eq. (12)": fd_check_eq12("dry")},
+                 "dimensionless": dimensionless, "variants": {}}
+    for var in VARIANTS:
+        quantities = {name: _quantity_json(name, var, value) for name, value in var.derivation().items()}
+        out["variants"][var.key] = {"title": var.title, "inertia": var.inertia,
+                                    "stress_coupled": var.stress_coupled,
+                                    "state": [str(s) for s in state_symbols(var.inertia)], "quantities": quantities}
+    return json.dumps(out, indent=1) + "\n"
+
+
+def _engine() -> str:
+    """Path of pdflatex; :class:`ExportError` saying how to install it when it is missing."""
+    engine = shutil.which("pdflatex")
+    if engine is None:
+        raise ExportError(f"the pdf export needs pdflatex, which is not installed: {TEX_INSTALL_HINT}")
+    return engine
+
+
+def _first_error(log: str) -> str:
+    """The first ``! ...`` line of a TeX log, with its line number when given."""
+    lines = log.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("!"):
+            where = next((x.split(" ", 1)[0] for x in lines[i + 1:i + 8] if x.startswith("l.")), "")
+            return f"{line[1:].strip()} ({where})" if where else line[1:].strip()
+    return "no error message in the log"
+
+
+def compile_pdf(tex_path: str | os.PathLike, timeout: float = 120.0) -> Path:
+    """Compile ``tex_path`` with pdflatex in a temporary directory; move the PDF next to it atomically.
+
+    Raises
+    ------
+    ExportError
+        When ``pdflatex`` is not on the ``PATH`` (saying how to install it), or when it fails
+        (with the first error of its log).
+    """
+    engine = _engine()
+    tex_path = Path(tex_path)
+    with tempfile.TemporaryDirectory(prefix="granfric-tex-") as tmp:
+        shutil.copyfile(tex_path, Path(tmp) / tex_path.name)
+        env = {**os.environ, "SOURCE_DATE_EPOCH": "0", "FORCE_SOURCE_DATE": "1"}
+        cmd = [engine, "-interaction=nonstopmode", "-halt-on-error", "-no-shell-escape", tex_path.name]
+        try:
+            run = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise ExportError(f"pdflatex did not finish {tex_path.name} within {timeout:g} s") from None
+        log_path = (Path(tmp) / tex_path.name).with_suffix(".log")
+        pdf = (Path(tmp) / tex_path.name).with_suffix(".pdf")
+        if run.returncode != 0 or not pdf.exists():
+            log = log_path.read_text(errors="replace") if log_path.exists() else ""
+            raise ExportError(f"pdflatex failed on {tex_path}: {_first_error(log)}")
+        return atomic_write(tex_path.with_suffix(".pdf"), pdf.read_bytes())
 
 
 _WRITERS = {"latex": ("closed_forms.tex", to_latex), "python": ("closed_forms.py", to_python),
             "json": ("closed_forms.json", to_json)}
 
 
-def export(fmt: str, outdir: str | Path) -> Path:
-    """Write the closed forms in format ``fmt`` (``latex``, ``python`` or ``json``) to ``outdir``."""
-    if fmt not in _WRITERS:
-        raise ValueError(f"unknown export format {fmt!r}; valid formats: {', '.join(FORMATS)}")
+def export(fmt: str, outdir: str | os.PathLike) -> Path:
+    """Write the closed forms in format ``fmt`` (one of :data:`ALL_FORMATS`) to ``outdir``.
+
+    Returns
+    -------
+    Path
+        The file written (for ``pdf``, the PDF; the ``.tex`` it comes from is written too).
+
+    Raises
+    ------
+    ValueError
+        For an unknown format.
+    ExportError
+        For ``pdf`` without pdflatex (nothing is written then) or when pdflatex fails.
+    """
+    if fmt not in ALL_FORMATS:
+        raise ValueError(f"unknown export format {fmt!r}; valid formats: {', '.join(ALL_FORMATS)}")
+    if fmt == "pdf":
+        _engine()  # before writing anything
+        return compile_pdf(export("latex", outdir))
     fname, writer = _WRITERS[fmt]
     return atomic_write(Path(outdir) / fname, writer())
