@@ -1,0 +1,87 @@
+"""What the command line imports: heavy libraries only inside the subcommand that needs them.
+
+Each check runs the command in a fresh interpreter and reads ``sys.modules``
+afterwards (speed itself is measured in ``benchmarks/bench_cli.py``, never
+asserted here).  ``stability_recorded.json`` holds the output of
+``granfric stability ... --json`` recorded with the run-time ``sympy.lambdify``
+checkers, before they were generated into cached modules; the numbers must
+stay the same to 1e-12 relative.
+"""
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from granfric.cli import build_parser
+
+HEAVY = ("sympy", "scipy", "numba", "matplotlib")
+RECORDED = json.loads((Path(__file__).with_name("stability_recorded.json")).read_text())
+
+
+def _loaded(argv: list[str]) -> tuple[list[str], str]:
+    """Heavy modules loaded by ``granfric ARGV`` in a new process, and what it printed."""
+    code = ("import io, sys\nfrom contextlib import redirect_stdout\nfrom granfric.cli import main\n"
+            "buf = io.StringIO()\nwith redirect_stdout(buf):\n    try:\n        main(sys.argv[1:])\n"
+            "    except SystemExit:\n        pass\n"
+            f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))\nprint(buf.getvalue(), end='')\n")
+    out = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, check=True).stdout
+    first, _, rest = out.partition("\n")
+    return [m for m in first.split(",") if m], rest
+
+
+def _subcommands() -> list[str]:
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    return list(sub.choices)
+
+
+def test_every_subcommand_is_checked():
+    assert set(_subcommands()) >= {"stability", "export", "hopf", "simulate", "scenes", "phase", "report"}
+
+
+@pytest.mark.parametrize("argv", [["--help"], *[[name, "--help"] for name in _subcommands()]],
+                         ids=lambda a: " ".join(a))
+def test_help_loads_no_heavy_library(argv):
+    heavy, out = _loaded(argv)
+    assert heavy == [], f"granfric {' '.join(argv)} imported {heavy}"
+    assert "usage: granfric" in out
+
+
+@pytest.mark.parametrize("argv", [["scenes"], ["scenes", "--show", "f2"]], ids=lambda a: " ".join(a))
+def test_scene_listing_loads_no_heavy_library(argv):
+    heavy, out = _loaded(argv)
+    assert heavy == [], f"granfric {' '.join(argv)} imported {heavy}"
+    assert out.strip()
+
+
+@pytest.mark.parametrize("case", list(RECORDED), ids=str)
+def test_warm_stability_loads_numpy_only(case):
+    argv = RECORDED[case]["argv"]
+    _loaded(argv)  # fills the (throw-away) derivation cache and the generated modules
+    heavy, out = _loaded(argv)
+    assert heavy == [], f"granfric {' '.join(argv)} from a warm cache imported {heavy}"
+    _assert_same(json.loads(out), RECORDED[case]["output"], case)
+
+
+def test_warm_stability_table_loads_numpy_only():
+    _loaded(["stability", "wet"])
+    heavy, out = _loaded(["stability", "wet"])
+    assert heavy == [] and "critical stiffness k*" in out
+
+
+def _assert_same(got, want, where):
+    if isinstance(want, dict):
+        assert set(got) == set(want), where
+        for key in want:
+            _assert_same(got[key], want[key], f"{where}.{key}")
+    elif isinstance(want, list):
+        assert len(got) == len(want), where
+        for i, (a, b) in enumerate(zip(got, want)):
+            _assert_same(a, b, f"{where}[{i}]")
+    elif isinstance(want, float) and not isinstance(want, bool):
+        assert isinstance(got, float) and math.isclose(got, want, rel_tol=1e-12, abs_tol=0.0), (where, got, want)
+    else:
+        assert got == want, (where, got, want)
