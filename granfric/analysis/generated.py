@@ -9,8 +9,9 @@ the derivation cache directory (:func:`granfric.model.cache.cache_dir`, here
 :func:`cache_dir`), named after :func:`granfric.model.cache.fingerprint` of the
 model and of the generator, and imported by later processes: a warm process
 imports numpy, not sympy.  With the cache off (``GRANFRIC_CACHE_DIR=off``) the
-same source is generated and executed in memory.  The functions are the
-lambdified ones, text for text, so their results are identical.
+same source is generated and executed in memory.  The function bodies are
+the ones ``lambdify`` prints at run time (with numpy names qualified), so the
+results are identical to the bit.
 
 Module kinds, one module per model variant (``inertia``, ``stress_coupled``):
 
@@ -53,8 +54,8 @@ __all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "QUANTITIES", "cache_dir"
 
 #: module kinds (see the module docstring)
 KINDS = ("checkers", "hopf")
-#: modules whose source decides the generated text (besides the model's)
-GENERATOR_MODULES = ("granfric.analysis.generated", "granfric.analysis.normal_form")
+#: modules whose source decides the generated text or its layout (besides the model's)
+GENERATOR_MODULES = ("granfric.analysis.generated", "granfric.analysis.normal_form", "granfric.analysis.lyapunov")
 #: highest derivative order of the field in the ``hopf`` modules (l1 needs A, B, C)
 HOPF_ORDER = 3
 #: entries kept in the index (several checkouts may share one cache directory)
