@@ -42,6 +42,11 @@ def _args(p):
     return tuple(p.as_dict().values())
 
 
+def _variant(p, inertia, stress):
+    """``p`` as a point of the model variant: m = 0 without inertia, A = 0 without the stress coupling."""
+    return p.replace(m=p.m if inertia else 0.0, A=p.A if stress else 0.0)
+
+
 def _as_array(value):
     return np.array(value, dtype=float)
 
@@ -68,8 +73,7 @@ def _evalf(expr, p):
 @settings(max_examples=10)
 @given(data=physical_params(stress=True))
 def test_checkers_equal_runtime_lambdify_bit_for_bit(inertia, stress, data):
-    p = data.replace(m=data.m if inertia else 0.0, A=data.A if stress else 0.0)
-    d = derive(inertia, stress)
+    p, d = _variant(data, inertia, stress), derive(inertia, stress)
     mod = generated.module("checkers", inertia, stress)
     assert set(mod.NAMES) == set(d)
     for name, expr in d.items():
@@ -82,8 +86,7 @@ def test_checkers_equal_runtime_lambdify_bit_for_bit(inertia, stress, data):
 @settings(max_examples=5)
 @given(data=physical_params(stress=True))
 def test_checkers_equal_evalf(inertia, stress, data):
-    p = data.replace(m=data.m if inertia else 0.0, A=data.A if stress else 0.0)
-    d = derive(inertia, stress)
+    p, d = _variant(data, inertia, stress), derive(inertia, stress)
     for name in ("fp_s", "fp_z", "k_star", "omega_sq", "F_c", "dFc_dV", "jacobian", "routh_hurwitz"):
         got = _as_array(g.lambdified(name, inertia, stress)(*_args(p)))
         exact = np.array(_evalf(d[name], p))
