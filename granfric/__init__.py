@@ -45,7 +45,10 @@ _API: dict[str, str] = {
     "Drive": "granfric.simulation.drive",
     "summarize": "granfric.simulation.summary",
     **dict.fromkeys(("phase_diagram", "PhaseDiagram"), "granfric.scenes.phase"),
-    **dict.fromkeys(("load_scene", "run_scene", "Scene", "SceneResult"), "granfric.scenes.scene"),
+    "load_scene": "granfric.scenes.load",
+    "run_scene": "granfric.scenes.run",
+    "Scene": "granfric.scenes.schema",
+    "SceneResult": "granfric.scenes.result",
     "SceneError": "granfric.scenes.builtin",
 }
 
