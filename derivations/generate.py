@@ -4,7 +4,9 @@
 Usage: python derivations/generate.py [--out DIR]
 
 Everything is derived by granfric from the symbolic model; the committed
-outputs are checked for staleness by tests/model/test_exports.py.
+outputs are checked for staleness by tests/model/test_exports.py.  The PDF of
+the LaTeX is not committed: ``export("pdf", DIR)`` (granfric.model.export)
+writes it next to the .tex when pdflatex is installed.
 """
 import argparse
 from pathlib import Path

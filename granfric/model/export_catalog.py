@@ -57,7 +57,15 @@ class Quantity:
     unit: str = ""
 
 
-QUANTITIES: dict[str, Quantity] = {q.name: q for q in (
+class _Catalog(dict):
+    """``{name: Quantity}``; a derived quantity missing here is an error saying what to add."""
+
+    def __missing__(self, name: str):
+        raise KeyError(f"derived quantity {name!r} has no entry in granfric.model.export_catalog.QUANTITIES: "
+                       "add its description, LaTeX symbol, section and unit there")
+
+
+QUANTITIES: dict[str, Quantity] = _Catalog({q.name: q for q in (
     Quantity("fp_s", "fixed-point spring stretch s_c = l_c + F_d/k", "s_c", "Sec. IV A", "m"),
     Quantity("fp_l", "fixed-point elongation l_c", "l_c", "Sec. IV A", "m"),
     Quantity("fp_v", "fixed-point velocity v_c", "v_c", "Sec. IV A", "m/s"),
@@ -76,7 +84,7 @@ QUANTITIES: dict[str, Quantity] = {q.name: q for q in (
              "m/(N s)"),
     Quantity("F_c", "steady friction F_c(V)", "F_c", "Sec. IV C", "N"),
     Quantity("dFc_dV", "slope dF_c/dV of the steady friction", "\\frac{dF_c}{dV}", "Sec. IV C", "kg/s"),
-)}
+)})
 
 
 def paper_equation(name: str, variant: Variant) -> str | None:
