@@ -121,17 +121,16 @@ def work_precision(params: Params, t_end: float, *, methods=DEFAULT_METHODS,
     tols, dts = _checked_settings(params, t_end, methods, tolerances, dts, measure, repeat)
     ref = simulate(params, t_end, y0=y0, method="dop853", rtol=REFERENCE_RTOL)
     measure, error, kw, ref_value = _error_measure(ref, params, t_end, measure, transient)
-    label = case or measure
-    rows = []
     if "rk4" in methods:   # compile / load the numba cache outside the timings
         simulate(params, min(t_end, 100 * dts[0]), y0=y0, method="rk4", dt=dts[0])
+    rows = []
     for m in methods:
         for x in dts if m == "rk4" else tols:
             setting = {"dt": x} if m == "rk4" else {"rtol": x}
             r, w = _timed(partial(simulate, params, t_end, y0=y0, method=m, **setting, **kw), repeat)
             rows.append({"method": m, "tol_or_dt": x, "error": error(r),
                          "n_rhs_evals": int(r.stats["n_rhs_evals"]), "wall_time": w,
-                         "measure": measure, "case": label, "reference": ref_value})
+                         "measure": measure, "case": case or measure, "reference": ref_value})
     return rows
 
 
