@@ -30,6 +30,6 @@ def test_notebook_matches_generator(builder, tmp_path):
     assert produced, f"{builder.name} wrote no notebook"
     for nb in produced:
         committed = NB_DIR / nb.name
-        src = lambda f: [(c.cell_type, c.source) for c in nbformat.read(f, 4).cells]  # noqa: E731
+        src = lambda f: [(c.cell_type, c.source) for c in nbformat.read(f, 4).cells]
         assert committed.exists() and src(committed) == src(nb), (
             f"{committed.name} is stale: run python notebooks/{builder.name}")
