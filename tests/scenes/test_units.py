@@ -111,3 +111,22 @@ def test_classify_uses_the_rtol_the_run_recorded(monkeypatch):
     monkeypatch.setattr(regime, "classify_windows", spy)
     assert classify(r) == "steady"
     assert floors == [pytest.approx(1e-9, rel=1e-15)]   # 10 rtol with the recorded rtol, not the default's 1e-7
+
+
+def test_inertia_note_of_a_batch_sweep_compares_with_a_quasistatic_run():
+    # wet, k = 110 N/m: sqrt(m/k) = 9.5 ms against nu/k = 91 s; the batch run keeps no trajectory,
+    # the quasi-static comparison is sampled on 2001 points
+    res = run_scene(scene_from_text("""
+[params]
+preset = "wet"
+[sweep]
+values = [1e-6, 2e-6]
+[run]
+t_end = 40.0
+[output]
+summary = true
+"""))
+    assert all(run.result is None for run in res.runs)
+    (note,) = res.notes
+    assert "inertia is negligible" in note and "failed" not in note
+    assert "same regime" in note and "wall time" in note
