@@ -341,10 +341,8 @@ def phase_diagram(params: Params, V: Sequence[float] | None = None, k: Sequence[
     method : str
         ``"rk4"`` (default; ``"auto"`` means the same here): the parallel numba batch
         kernel.  Any other method of :func:`granfric.simulate` loops over the points.
-    stick : bool
-        False: no stick phases (as in :func:`granfric.simulate`).
-    rtol : float
-        Relative tolerance of the adaptive methods (loop path).
+    stick, rtol : bool, float
+        As in :func:`granfric.simulate` (``rtol``: the adaptive methods of the loop path).
     progress : bool, optional
         tqdm progress bar on stderr; default: only when stderr is a terminal.
     chunk : int, optional

@@ -14,8 +14,9 @@ scene (:func:`run_scene`) simulates only what it asks for:
   point Eq. 8, ``k_star`` Eq. 9, ``k_star_quasistatic`` Eq. 10, ``F_c``
   Eq. 11, ``hopf_omega``) does no integration;
 * a scene that keeps inertia although its time scale ``max(sqrt(m/k), m/nu)``
-  is far (``> INERTIA_NOTE_RATIO``, :mod:`~granfric.scenes.inertia`) below every other time scale of the run
-  (``eta``, ``nu/k``, ``R/V``, the drive's step and hold times) gets a note in
+  is far (``> INERTIA_NOTE_RATIO``, :mod:`~granfric.scenes.inertia`) below
+  every other time scale of the run (``eta``, ``nu/k``, ``R/V``, the drive's
+  step and hold times) gets a note in
   :attr:`SceneResult.notes` saying that ``m = 0`` gives the same answer
   faster, with the measured speed-up and the difference of the summaries
   (``[run] inertia_note = "measure"``, the default) or the time-scale ratio
