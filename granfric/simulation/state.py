@@ -1,39 +1,101 @@
 """States of the sliding system: the fixed point (Eq. 8), perturbed as the paper's captions do."""
 from __future__ import annotations
 
+import hashlib
 import math
+from functools import cache
 
 import numpy as np
+import sympy as sp
 
+from granfric.analysis.numeric import lambdified
+from granfric.model import cache as _cache
+from granfric.model.equations import LZH2000, PARAM_SYMBOLS, STATE, Model, default_model
 from granfric.model.params import ParameterError, Params
 
 __all__ = ["fixed_point_state"]
 
+_s, _v, _z = STATE
 
-def fixed_point_state(params: Params, dz: float = 0.0) -> np.ndarray:
+
+def fixed_point_state(params: Params, dz: float = 0.0, model: Model | None = None) -> np.ndarray:
     """Fixed point ``(s_c, v_c, z_c)`` of the sliding system, z shifted by ``dz``.
 
-    Eq. (8) of the paper for A = 0: ``v_c = V``, ``z_c = z_m eta V/(R + eta V)``,
-    ``k s_c = F_d + z_m (beta + nu V)/(R + eta V)`` (Eq. 11).  With A != 0
-    (Eq. 7) the linear system ``z/eta + V (z - z_m)/R = A k s/eta``,
-    ``k s = F_d + c (z_m - z)``, ``c = (beta + nu V)/R`` gives
-    ``z_c = (A (F_d + c z_m) + eta V z_m / R) / (1 + eta V / R + A c)``.
+    ``v_c`` and ``z_c`` are the model's fixed point: for LZH2000 the closed
+    form of Eq. (8) (Eq. 7 with A != 0) from :func:`granfric.model.derivation.derive`;
+    for another model the solution of its field = 0, solved by sympy once and
+    cached (the branch with ``z_c >= 0``).  ``s_c`` is the force balance at
+    that point, ``k s_c = F(z_c, v_c)`` (Eq. 11: the spring carries the steady
+    friction), evaluated from the model's friction, so that ``dv/dt`` vanishes
+    at the returned state to the round-off of one evaluation.
 
     Parameters
     ----------
     params : Params
     dz : float
-        Perturbation added to z (the fig:f5 and fig:f7 captions use
-        ``z_0 = z_c - epsilon``, i.e. ``dz = -epsilon``).
+        Perturbation added to z (m); the fig:f5 and fig:f7 captions use
+        ``z_0 = z_c - epsilon``, i.e. ``dz = -epsilon``.
+    model : Model, optional
+        Default :data:`granfric.model.equations.LZH2000`.
+
+    Returns
+    -------
+    ndarray
+        ``(s_c, v_c, z_c + dz)`` in m, m/s, m.
     """
-    p = params
-    c = (p.beta + p.nu * p.V) / p.R
-    if p.A != 0.0:
-        zc = (p.A * (p.F_d + c * p.z_m) + p.eta * p.V * p.z_m / p.R) / (1.0 + p.eta * p.V / p.R + p.A * c)
-    else:
-        zc = p.z_m * p.eta * p.V / (p.R + p.eta * p.V)
-    Fc = p.F_d + c * (p.z_m - zc)
     dz = float(dz)
     if not math.isfinite(dz):
         raise ParameterError(f"dz must be finite, got {dz!r} m")
-    return np.array([Fc / p.k, p.V, zc + dz])
+    model = default_model(model)
+    vals = tuple(params.as_dict().values())
+    if model is LZH2000:
+        inertia, coupled = not params.quasistatic, params.stress_coupled
+        vc = float(lambdified("fp_v", inertia, coupled)(*vals))
+        zc = float(lambdified("fp_z", inertia, coupled)(*vals))
+    else:
+        vc, zc = _solved_fixed_point(model, params)
+    sc = float(_friction(model)((0.0, vc, zc), vals)) / params.k
+    return np.array([sc, vc, zc + dz])
+
+
+@cache
+def _friction(model: Model):
+    """``F(z, v)`` of ``model`` as a numpy function of ``((s, v, z), params)``."""
+    return sp.lambdify((STATE, PARAM_SYMBOLS), model.friction, modules="numpy")
+
+
+def _model_key(model: Model) -> str:
+    text = "\0".join((model.name, sp.srepr(model.friction), sp.srepr(model.evolution)))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _solve_fixed_points(model: Model, coupled: bool) -> list[tuple[sp.Expr, sp.Expr]]:
+    """Every solution ``(v_c, z_c)`` of the model's field = 0 (sympy)."""
+    sols = sp.solve(list(model.field(True, coupled)), list(STATE), dict=True)
+    return [(sol.get(_v, _v), sol.get(_z, _z)) for sol in sols]
+
+
+@cache
+def _fixed_point_functions(model: Model, coupled: bool):
+    """The candidate fixed points of ``model`` as numpy functions of the parameters, solved once and cached."""
+    key = f"fixed-point-{_model_key(model)}-A{int(coupled)}"
+    cands = _cache.cached(key, lambda: _solve_fixed_points(model, coupled))
+    if not cands or any(e.has(_s, _v, _z) for pair in cands for e in pair):
+        raise ParameterError(f"model {model.name!r}: its field = 0 has no isolated fixed point {cands}")
+    return [sp.lambdify(PARAM_SYMBOLS, list(pair), modules="numpy") for pair in cands]
+
+
+def _solved_fixed_point(model: Model, params: Params) -> tuple[float, float]:
+    """``(v_c, z_c)``: the one real, finite candidate with ``z_c >= 0`` at ``params``."""
+    vals = tuple(params.as_dict().values())
+    found = []
+    for fn in _fixed_point_functions(model, params.stress_coupled):
+        with np.errstate(all="ignore"):  # a complex branch evaluates to nan or to a complex number
+            vc, zc = (complex(x) for x in fn(*vals))
+        real = vc.imag == 0.0 and zc.imag == 0.0 and math.isfinite(vc.real) and math.isfinite(zc.real)
+        if real and zc.real >= 0.0:
+            found.append((vc.real, zc.real))
+    if len(found) != 1:
+        raise ParameterError(f"model {model.name!r}: {len(found)} fixed points with z >= 0 at {params}: {found}; "
+                             "need exactly one")
+    return found[0]

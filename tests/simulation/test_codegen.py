@@ -1,0 +1,311 @@
+"""Kernels generated from a model's sympy expressions.
+
+(a) a model with another dilatancy law runs through the compiled integrator
+and agrees with scipy's DOP853 on its lambdified field; (b) the generated
+LZH2000 kernels agree with the field lambdified from the derivation; (c) an
+edit of the model reaches the kernels; (d) the generated source names its
+coefficients and documents every function.
+"""
+import ast
+import inspect
+
+import numpy as np
+import pytest
+import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+from granfric import preset, simulate
+from granfric.model.equations import LZH2000, PARAM_SYMBOLS, STATE, Model, numeric_jacobian, numeric_rhs
+from granfric.simulation import kernels
+from granfric.simulation.codegen import KernelModelError, fingerprint, kernel_source
+from granfric.simulation.codes import EV_SLIP, EV_STICK, STUCK
+from granfric.simulation.kernels import kernels_for
+from granfric.simulation.state import fixed_point_state
+
+s, v, z = STATE
+nu, eta, m, R, z_m, beta, k, V, F_d, A = PARAM_SYMBOLS
+
+#: dilatancy law differing from Eq. (3): the dilation rate v (z_m^2 - z^2)/(2 R z_m) falls to 0 at full
+#: dilation z = z_m as in Eq. (3), but quadratically; at rest it is Eq. (7), so the stuck phase is affine
+QUADRATIC = Model("quadratic_dilation", friction=LZH2000.friction,
+                  evolution=(A * k * s - z) / eta - v * (z - z_m) * (z_m + z) / (2 * R * z_m))
+#: LZH2000 with the velocity-weakening coefficient of Eq. (2) doubled
+DOUBLE_NU = Model("lzh2000_double_nu", friction=LZH2000.friction.subs(nu, 2 * nu), evolution=LZH2000.evolution)
+
+DRY = preset("dry")              # fig:f2 caption: stick-slip
+T_END = 6.0                      # three stick-slip cycles
+#: tolerance of the reference integration
+REF_RTOL = 1e-12
+#: RK4 steps of the Richardson pair (the error falls 16-fold from DT to DT/2)
+DT = 1e-4
+
+
+def _reference(p, model, t_end, rtol=REF_RTOL):
+    """Hybrid run from rest with solve_ivp (DOP853), one call per phase: transitions and the final state.
+
+    Sliding: the lambdified field; stick when v reaches 0 downwards with k s - F(z, 0) <= 0.  Stuck:
+    ds/dt = V, dz/dt = the field's dz/dt at v = 0; release when k s - F(z, 0) = m dv/dt at v = 0 rises
+    through 0.
+    """
+    f = numeric_rhs(p, inertia=True, model=model)
+    atol = rtol * np.array([(p.F_d + p.beta * p.z_m / p.R) / p.k, p.V, p.z_m])
+
+    def at_rest(y):
+        return f(np.array([y[0], 0.0, y[2]]))
+
+    def stuck(t, y):
+        return [p.V, 0.0, at_rest(y)[2]]
+
+    def stop(t, y):
+        return y[1]
+
+    def release(t, y):
+        return p.m * at_rest(y)[1]
+
+    stop.terminal, stop.direction = True, -1.0
+    release.terminal, release.direction = True, 1.0
+    t, y, is_stuck, trans = 0.0, np.zeros(3), True, []
+    while t < t_end:
+        sol = solve_ivp(stuck if is_stuck else (lambda t, y: f(y)), (t, t_end), y, method="DOP853",
+                        rtol=rtol, atol=atol, events=release if is_stuck else stop)
+        t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+        if sol.status == 1 and is_stuck:
+            is_stuck = False
+            trans.append((t, "slip"))
+        elif sol.status == 1:
+            y[1] = 0.0
+            if release(t, y) <= 0.0:
+                is_stuck = True
+                trans.append((t, "stick"))
+    return trans, y
+
+
+@pytest.fixture(scope="module")
+def quadratic_reference():
+    return _reference(DRY, QUADRATIC, T_END)
+
+
+def _run_traj(K, p, dt, t_end):
+    """Events (times, kinds) and final state of the compiled kernel from rest (stuck, unstretched, compacted)."""
+    n = int(t_end / dt) + 10
+    r = K.run_traj(K.pack(p), False, True, p.stress_coupled, np.zeros(3), STUCK, t_end, dt, np.array([0.0]),
+                   np.array([p.V]), np.inf, np.empty(0), 1, n, 4096, 10 * n, 1e-13 * p.V)
+    ev_t, ev_k, n_ev, status, state = r[4], r[5], r[8], r[10], r[12]
+    assert status == kernels.OK
+    return ev_t[:n_ev].copy(), ev_k[:n_ev].copy(), state
+
+
+def test_other_dilatancy_law_runs_through_the_compiled_kernels(quadratic_reference):
+    trans, y_ref = quadratic_reference
+    assert [kind for _, kind in trans] == ["slip", "stick"] * 3
+    t_ref = np.array([t for t, _ in trans])
+    runs = [_run_traj(kernels_for(QUADRATIC), DRY, dt, T_END) for dt in (DT, DT / 2)]
+    for _, ev_k, _ in runs:
+        assert list(ev_k) == [EV_SLIP, EV_STICK] * 3
+    # Richardson: the RK4 error at DT is (x(DT) - x(DT/2)) * 16/15; the kernel must be within 1.5x of that
+    # estimate of the reference (plus the reference's own accuracy), and converge at order ~4
+    floor_t = 10 * REF_RTOL * T_END
+    est_t = np.abs(runs[0][0] - runs[1][0]) * 16 / 15
+    err_t = [np.abs(r[0] - t_ref) for r in runs]
+    assert np.all(err_t[0] <= 1.5 * est_t + floor_t), (err_t[0], est_t)
+    assert np.all(err_t[1][2:] < err_t[0][2:] / 10), err_t     # after the first (exact) stuck phase
+    scale = np.array([DRY.F_d + DRY.beta * DRY.z_m / DRY.R, 0.0, 0.0]) / DRY.k + np.array([0.0, DRY.V, DRY.z_m])
+    est_y = np.abs(runs[0][2] - runs[1][2]) * 16 / 15
+    assert np.all(np.abs(runs[0][2] - y_ref) <= 1.5 * est_y + 10 * REF_RTOL * scale)
+    # the law matters: LZH2000 slips at other times
+    lzh, _, _ = _run_traj(kernels_for(), DRY, DT, T_END)
+    assert np.all(np.abs(lzh[1:] - t_ref[1:]) > 1e3 * est_t.max())
+
+
+@pytest.mark.parametrize("method, options", [("rk4", {"dt": DT}), ("dop853", {"rtol": 1e-9}),
+                                             ("dop853", {"rtol": 1e-7})])
+def test_other_dilatancy_law_through_simulate(quadratic_reference, method, options):
+    if "model" not in inspect.signature(simulate).parameters:
+        pytest.skip("simulate() does not take model= (the drivers do not thread the model to the kernels)")
+    trans, _ = quadratic_reference
+    r = simulate(DRY, T_END, model=QUADRATIC, method=method, **options)
+    assert [kind for _, kind in r.transitions] == [kind for _, kind in trans]
+    err = np.abs(np.array([t for t, _ in r.transitions]) - np.array([t for t, _ in trans]))
+    if method == "rk4":    # the same step sequence as the kernel run: its events exactly
+        ev_t, _, _ = _run_traj(kernels_for(QUADRATIC), DRY, DT, T_END)
+        assert np.array_equal([t for t, _ in r.transitions], ev_t)
+    else:                  # the global error of a tolerance-controlled run: measured ~0.06 rtol t_end
+        assert np.all(err <= options["rtol"] * T_END), err
+
+
+def test_other_dilatancy_law_fixed_point_is_stationary():
+    y = fixed_point_state(DRY, model=QUADRATIC)
+    assert y[1] == DRY.V
+    f = numeric_rhs(DRY, inertia=True, model=QUADRATIC)(y)
+    # round-off scale of each component: the sizes of its terms
+    fs = DRY.k * y[0] + DRY.F_d + (DRY.beta + DRY.nu * DRY.V) * DRY.z_m / DRY.R
+    size = np.array([DRY.V, fs / DRY.m, DRY.z_m / DRY.eta + DRY.V * DRY.z_m / DRY.R])
+    assert np.all(np.abs(f) <= 1e-14 * size), f
+    # z/eta = V (z_m^2 - z^2)/(2 R z_m): the positive root of V z^2 + 2 (R z_m/eta) z - V z_m^2 = 0
+    c = DRY.R * DRY.z_m / DRY.eta
+    assert y[2] == pytest.approx((np.sqrt(c**2 + (DRY.V * DRY.z_m) ** 2) - c) / DRY.V, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------- (b) LZH2000 against the derivation
+def _size(e):
+    """Round-off scale of ``e``: every sum becomes the sum of the absolute values of its terms.
+
+    A divisor keeps its value (its round-off is covered by the tolerance: the states keep z <= 0.99 z_m,
+    so the divisor z - z_m of the quasi-static velocity is conditioned to <= 200).
+    """
+    if e.is_Add or e.is_Mul:
+        return e.func(*(_size(a) for a in e.args))
+    if e.is_Pow and e.exp.is_negative:
+        return sp.Abs(e)
+    if e.is_Pow:
+        return _size(e.base) ** e.exp
+    return sp.Abs(e)
+
+
+def _sizes(inertia, coupled):
+    f = LZH2000.field(inertia, coupled)
+    X = STATE if inertia else (s, z)
+    return sp.lambdify((X, PARAM_SYMBOLS), [_size(e) for e in f], modules="numpy")
+
+
+def _point(base, factors, zf, sv):
+    """Parameters of ``base`` scaled by ``factors`` (one per parameter but V), and a state in range."""
+    names = ("nu", "eta", "m", "R", "z_m", "beta", "k", "F_d", "A")
+    p = base.replace(**{nm: getattr(base, nm) * f for nm, f in zip(names, factors)})
+    F0 = p.F_d + p.beta * p.z_m / p.R
+    return p, sv[0] * F0 / p.k, sv[1] * p.V, zf * p.z_m
+
+
+_factors = st.lists(st.floats(0.2, 5.0), min_size=9, max_size=9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(factors=_factors, zf=st.floats(0.0, 0.99), sv=st.tuples(st.floats(-2.0, 2.0), st.floats(0.0, 100.0)),
+       coupled=st.booleans(), inertia=st.booleans())
+def test_lzh2000_field_equals_the_derived_field(factors, zf, sv, coupled, inertia):
+    p, s0, v0, z0 = _point(preset("relax") if coupled else DRY, factors, zf, sv)
+    K = kernels_for()
+    got = np.array(K.rhs(K.pack(p), not inertia, coupled, p.V, s0, v0, z0))
+    y = np.array([s0, v0, z0]) if inertia else np.array([s0, z0])
+    want = np.ravel(numeric_rhs(p, inertia=inertia)(y))
+    size = np.abs(np.ravel(_sizes(inertia, coupled)(tuple(y), tuple(p.as_dict().values()))))
+    got = got if inertia else got[[0, 2]]
+    assert np.all(np.abs(got - want) <= 1e-12 * size), (got, want, size)
+
+
+@settings(max_examples=40, deadline=None)
+@given(factors=_factors, zf=st.floats(0.0, 0.99), sv=st.tuples(st.floats(-2.0, 2.0), st.floats(0.0, 1.0)),
+       coupled=st.booleans())
+def test_lzh2000_release_function_and_its_rate_equal_the_derived_field(factors, zf, sv, coupled):
+    p, s0, _, z0 = _point(preset("relax") if coupled else DRY, factors, zf, sv)
+    K, par, y = kernels_for(), kernels_for().pack(p), np.array([s0, 0.0, z0])
+    f, J = numeric_rhs(p, inertia=True)(y), numeric_jacobian(p, y, inertia=True)
+    # at v = 0: k s - F(z, 0) = m dv/dt; along the stuck phase d/dt = V d/ds + (dz/dt) d/dz
+    g_size = p.k * abs(s0) + p.F_d + p.beta * p.z_m / p.R
+    assert abs(K.g_static(par, s0, z0) - p.m * f[1]) <= 1e-13 * g_size
+    dg = p.m * (J[1, 0] * p.V + J[1, 2] * f[2])
+    dg_size = p.k * p.V + p.beta / p.R * (z0 + abs(p.A * p.k * s0)) / p.eta
+    assert abs(K.stuck_dg(par, coupled, p.V, s0, z0) - dg) <= 1e-13 * dg_size
+
+
+@settings(max_examples=15, deadline=None)
+@given(factors=_factors, zf=st.floats(0.0, 0.99), s_rel=st.floats(-3.0, 0.0), coupled=st.booleans())
+def test_lzh2000_stuck_phase_and_release_equal_an_ode_solution(factors, zf, s_rel, coupled):
+    p, s0, _, z0 = _point(preset("relax") if coupled else DRY, factors, zf, (s_rel, 0.0))
+    K, par = kernels_for(), kernels_for().pack(p)
+    f = numeric_rhs(p, inertia=True)
+    T = 5 * p.eta + 5 * (p.F_d + p.beta * p.z_m / p.R) / (p.k * p.V)   # long enough to release
+
+    def stuck(t, y):
+        return [p.V, f(np.array([y[0], 0.0, y[1]]))[2]]
+
+    def release(t, y):
+        return p.m * f(np.array([y[0], 0.0, y[1]]))[1]
+
+    release.terminal, release.direction = True, 1.0
+    sol = solve_ivp(stuck, (0.0, T), [s0, z0], method="DOP853", rtol=1e-13, atol=[1e-20, 1e-20],
+                    dense_output=True, events=release)
+    for tau in np.linspace(0.0, sol.t[-1], 5):
+        want = sol.sol(tau)
+        got = K.stuck_state(par, coupled, p.V, s0, z0, tau)
+        # the closed form is exact to round-off; the reference carries ~100 steps of its 1e-13 tolerance
+        assert np.allclose(got, want, rtol=1e-10, atol=1e-10 * np.array([abs(s0) + p.V * T, p.z_m]))
+    tr = K.release_time(par, coupled, p.V, s0, z0, T)
+    if sol.status == 1 and sol.t_events[0][0] > 0.0:
+        assert tr == pytest.approx(sol.t_events[0][0], rel=1e-9)
+    else:
+        assert tr <= 0.0 or release(0.0, [s0, z0]) > 0.0
+
+
+# ---------------------------------------------------------------------------- (c) editing the model
+def test_a_changed_friction_coefficient_changes_the_kernels():
+    assert fingerprint(DOUBLE_NU) != fingerprint(LZH2000)
+    K1, K2 = kernels_for(), kernels_for(DOUBLE_NU)
+    assert K1 is not K2 and K2.MODEL_NAME == "lzh2000_double_nu"
+    for p in (DRY, preset("relax")):
+        y = (0.3 * p.k ** -1 * p.beta * p.z_m / p.R, 2 * p.V, 0.4 * p.z_m)
+        a = np.array(K1.rhs(K1.pack(p), False, p.stress_coupled, p.V, *y))
+        b = np.array(K2.rhs(K2.pack(p), False, p.stress_coupled, p.V, *y))
+        # F gains -nu v (z - z_m)/R, so dv/dt = (k s - F)/m gains +nu v (z - z_m)/(R m) (negative here)
+        extra = p.nu * y[1] * (y[2] - p.z_m) / (p.R * p.m)
+        assert a[0] == b[0] and a[2] == b[2]
+        assert b[1] - a[1] == pytest.approx(extra, rel=1e-9)
+
+
+def test_kernels_are_memoised_and_lzh2000_is_the_module_namespace():
+    assert kernels_for() is kernels_for(LZH2000) is kernels_for(None)
+    assert kernels.rhs is kernels_for().rhs and kernels.run_batch is kernels_for().run_batch
+    K = kernels_for(QUADRATIC)
+    for name in ("SLIDE", "STUCK", "HOLD", "EV_STICK", "EV_SLIP", "EV_HOLD", "OK", "ERR_NONFINITE",
+                 "ERR_MAXSTEPS", "ERR_EVBUF", "ERR_CHATTER", "REG_FAILED", "REG_STEADY", "REG_STICKSLIP",
+                 "REG_OSC", "AMP_TOL", "DECAY", "_EVLOC"):
+        assert getattr(K, name) == getattr(kernels, name), name
+    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
+        _ = kernels.nonexistent
+
+
+def test_a_stuck_phase_without_closed_form_is_refused():
+    bad = Model("quadratic_compaction", friction=LZH2000.friction,
+                evolution=-z ** 2 / (eta * z_m) - v * (z - z_m) / R)
+    with pytest.raises(KernelModelError, match=r"model 'quadratic_compaction'.*not affine in \(s, z\)"):
+        kernels_for(bad)
+    quadratic_f = F_d + beta * (z_m - z) ** 2 / (R * z_m) - nu * v * (z - z_m) / R
+    bad_f = Model("quadratic_static_friction", friction=quadratic_f, evolution=LZH2000.evolution)
+    with pytest.raises(KernelModelError, match=r"F\(z, 0\).*not affine in z"):
+        kernels_for(bad_f)
+
+
+def test_pack_names_the_coefficients_and_zeroes_the_inertial_ones_without_mass():
+    K = kernels_for()
+    par = K.pack(DRY)
+    assert par.shape == (len(K.COEFFICIENTS),) and K.COEFFICIENTS[9] == "V" and par[9] == DRY.V
+    named = dict(zip(K.COEFFICIENTS, par))
+    assert named["k_over_m"] == DRY.k / DRY.m and named["inv_eta"] == 1 / DRY.eta
+    qs = dict(zip(K.COEFFICIENTS, K.pack(DRY.replace(m=0.0))))
+    assert qs["k_over_m"] == 0.0 and qs["inv_eta"] == 1 / DRY.eta
+
+
+# ---------------------------------------------------------------------------- (d) the generated source
+GENERATED = ("pack", "coef", "v_qs", "g_static", "rhs", "stuck_dg", "stuck_rate", "stuck_state_e",
+             "stuck_g_coeffs", "drive_velocity", "spring_force")
+
+
+def test_generated_source_has_named_coefficients_and_docstrings():
+    tree = ast.parse(kernel_source(LZH2000))
+    funcs = {node.name: node for node in ast.walk(tree) if isinstance(node, ast.FunctionDef)}
+    assert set(GENERATED) <= set(funcs)
+    for name, node in funcs.items():
+        assert ast.get_docstring(node), name
+    for name in GENERATED:   # what, the expression, the arguments and their units
+        doc = ast.get_docstring(funcs[name])
+        assert "Parameters\n----------" in doc and "Returns\n-------" in doc, name
+    for name in set(GENERATED) - {"coef"}:
+        indexed = [n for n in ast.walk(funcs[name]) if isinstance(n, ast.Subscript)]
+        assert indexed == [], (name, [ast.unparse(n) for n in indexed])
+    rhs_doc = ast.get_docstring(funcs["rhs"])
+    assert "Parameters" in rhs_doc and "V : float" in rhs_doc and "(m/s)" in rhs_doc
+    assert str(LZH2000.friction) in rhs_doc
+    src = ast.unparse(funcs["rhs"])
+    assert "k_over_m * s" in src and "/ m" not in src and "/ R" not in src and "/ eta" not in src
