@@ -15,9 +15,8 @@ import os
 import pickle
 import tempfile
 from collections.abc import Callable
+from importlib.metadata import version
 from pathlib import Path
-
-import sympy
 
 __all__ = ["FINGERPRINT_MODULES", "cache_dir", "cached", "clear_memory", "fingerprint"]
 
@@ -43,7 +42,7 @@ def fingerprint(extra: str = "") -> str:
         spec = importlib.util.find_spec(name)
         assert spec is not None and spec.origin
         h.update(Path(spec.origin).read_bytes())
-    h.update(sympy.__version__.encode())
+    h.update(version("sympy").encode())
     h.update(extra.encode())
     return h.hexdigest()[:16]
 
