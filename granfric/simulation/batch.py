@@ -78,9 +78,11 @@ class BatchSummary(ItemAccess):
     t_end: np.ndarray | None = None
 
     def _field_names(self) -> list[str]:
+        """The summary arrays, ``status``, ``n_steps`` and ``dt`` (``inputs`` and ``t_end`` come after)."""
         return [f for f in self.__dataclass_fields__ if f not in ("inputs", "t_end")]
 
     def _extra_items(self) -> dict:
+        """The overrides under their own names, then ``t_end``."""
         return {**self.inputs, "t_end": self.t_end}
 
 
@@ -157,11 +159,11 @@ def _step(p: Params, i: int, grid: _Grid, inertia: bool, check_stability: bool, 
     return grid.dt[i]
 
 
-def _start(K, p: Params, par: np.ndarray, i: int, dz: float, start: str, stick: bool, qs: bool):
+def _start(K, p: Params, par: np.ndarray, i: int, dz: float, start: str, stick: bool, qs: bool, model):
     """Initial state and phase of point ``i``: at rest (0, 0, 0), or the fixed point shifted by ``dz``."""
     if start != "fixed_point":
         return np.zeros(3), (STUCK if stick else SLIDE)
-    y = fixed_point_state(p, dz)
+    y = fixed_point_state(p, dz, model=model)
     if p.A == 0.0 and not (0.0 <= y[2] <= p.z_m):
         raise ParameterError(f"point {i}: z_c + dz = {y[2]!r} m outside [0, z_m]")
     if qs:
@@ -180,7 +182,7 @@ def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, c
             raise ParameterError(f"inertia=True needs m > 0 (point {i} has m = 0)")
         pars.append(K.pack(p))
         dts.append(_step(p, i, grid, inert, check_stability, model))
-        y0, phase = _start(K, p, pars[-1], i, grid.dz[i], start, stick, not inert)
+        y0, phase = _start(K, p, pars[-1], i, grid.dz[i], start, stick, not inert, model)
         qs.append(not inert)
         coupled.append(p.A != 0.0)
         y0s.append(y0)

@@ -76,18 +76,23 @@ class _MethodTable(Mapping):
     """Read-only ``name -> MethodEntry`` mapping; iterating gives the names (``', '.join(METHODS)``)."""
 
     def __init__(self, entries: tuple[MethodEntry, ...]) -> None:
+        """The table of ``entries``, in their order."""
         self._entries = {e.name: e for e in entries}
 
     def __getitem__(self, name: str) -> MethodEntry:
+        """The entry of the method ``name``."""
         return self._entries[name]
 
     def __iter__(self) -> Iterator[str]:
+        """The method names, ``"auto"`` first."""
         return iter(self._entries)
 
     def __len__(self) -> int:
+        """Number of methods."""
         return len(self._entries)
 
     def __repr__(self) -> str:
+        """``METHODS(auto, rk4, ...)``."""
         return f"METHODS({', '.join(self._entries)})"
 
 

@@ -50,6 +50,7 @@ class Recorder:
         return self.t_eval is None
 
     def _append(self, t: float, y: np.ndarray, stuck: bool) -> None:
+        """Store one sample."""
         self._t.append(t)
         self._y.append(y)
         self._stuck.append(stuck)

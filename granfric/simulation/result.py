@@ -65,6 +65,7 @@ class ItemAccess(Mapping):
         return [f.name for f in fields(self)]
 
     def __getitem__(self, key: str) -> Any:
+        """The field or extra entry ``key``; :class:`KeyError` if there is none."""
         if key in self._field_names():
             return getattr(self, key)
         extra = self._extra_items()
@@ -73,10 +74,12 @@ class ItemAccess(Mapping):
         raise KeyError(key)
 
     def __iter__(self) -> Iterator[str]:
+        """The keys: field names, then the extra entries."""
         yield from self._field_names()
         yield from self._extra_items()
 
     def __len__(self) -> int:
+        """Number of keys."""
         return len(self._field_names()) + len(self._extra_items())
 
 

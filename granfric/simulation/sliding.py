@@ -149,9 +149,11 @@ class _Dense:
     """The dense output of the solver's last step, made at most once (and counted)."""
 
     def __init__(self, solver, run: RunState) -> None:
+        """For the step ``solver`` has just taken; ``run.n_dense`` counts the outputs made."""
         self.solver, self.run, self.sol = solver, run, None
 
     def __call__(self):
+        """The step's dense output (scipy ``DenseOutput``)."""
         if self.sol is None:
             self.sol = self.solver.dense_output()
             self.run.n_dense += 1

@@ -82,7 +82,7 @@ def sliding_jacobian(params: Params, y, inertia: bool, model=None) -> np.ndarray
 
 def _drive_eigenvalues(p: Params, inertia: bool, model) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues at the fixed point and at the compacted state, for the drive velocity ``p.V``."""
-    y_fixed = fixed_point_state(p)
+    y_fixed = fixed_point_state(p, model=model)
     y_compact = np.array([compacted_threshold(p) / p.k, p.V, 0.0])
     ev_fixed = np.linalg.eigvals(sliding_jacobian(p, y_fixed, inertia, model))
     ev_compact = np.linalg.eigvals(sliding_jacobian(p, y_compact, inertia, model))

@@ -64,6 +64,7 @@ def rest(problem: Problem, run: RunState, rec: Recorder, V: float, t_bound: floa
     t1 = t0 + (tr if released else T)
 
     def state_at(tq, s0=s0, z0=z0, t0=t0):
+        """``(s, 0, z)`` at time ``tq`` of the phase, in closed form."""
         sq, zq = K.stuck_state(par, coupled, V, s0, z0, float(tq) - t0)
         return np.array([sq, 0.0, zq])
 

@@ -57,6 +57,46 @@ def _drive_V(result, t):
     return V
 
 
+def _time_at_rest(result, t_tr: float, t_end: float) -> float:
+    """Exact time at rest (stuck or held) in ``[t_tr, t_end]`` (s), from the transitions."""
+    at_rest = bool(result.stuck[0])
+    t_prev = 0.0
+    t_rest = 0.0
+    for tt, kk in list(result.transitions) + [(t_end, None)]:
+        if at_rest:
+            t_rest += max(0.0, min(tt, t_end) - max(t_prev, t_tr))
+        if kk is not None:
+            at_rest = kk in ("stick", "hold")
+        t_prev = tt
+    return t_rest
+
+
+def _stick_slip_periods(slips: list, sticks: list):
+    """Intervals between successive slips (successive sticks if fewer than two slips), or None."""
+    ev = slips if len(slips) >= 2 else sticks
+    return np.diff(ev) if len(ev) >= 2 else None
+
+
+def _sliding_regime(result, tw: np.ndarray, v: np.ndarray, t_mid: float):
+    """``("steady", None)`` or ``("oscillating", periods)`` of a window without transitions.
+
+    Steady: the v amplitude of the second half of the window is below
+    ``AMP_TOL V`` or below ``DECAY`` times that of the first half.  Periods:
+    intervals between upward crossings of v through the drive velocity
+    (linearly interpolated between samples), None with fewer than two.
+    """
+    first = tw <= t_mid
+    a1 = float(np.ptp(v[first])) if first.any() else 0.0
+    a2 = float(np.ptp(v[~first])) if (~first).any() else 0.0
+    Vd = _drive_V(result, tw)
+    if a2 <= AMP_TOL * float(np.max(Vd)) or a2 < DECAY * a1:
+        return "steady", None
+    d = v - Vd
+    up = np.nonzero((d[:-1] < 0) & (d[1:] >= 0))[0]
+    tc = tw[up] - d[up] * (tw[up + 1] - tw[up]) / (d[up + 1] - d[up])
+    return "oscillating", (np.diff(tc) if tc.size >= 2 else None)
+
+
 def summarize(result, transient: float = 0.5, details: bool = False) -> dict:
     """Regime and cycle metrics of a :class:`granfric.SimResult`, after the transient.
 
@@ -85,55 +125,23 @@ def summarize(result, transient: float = 0.5, details: bool = False) -> dict:
         raise ValueError("summarize needs a result with at least two samples")
     t_end = float(t[-1])
     t_tr = float(transient) * t_end
-    t_mid = 0.5 * (t_tr + t_end)
     w = t >= t_tr
-    f = result.spring_force[w]
-    v = result.v[w]
-    z = result.z[w]
-    tw = t[w]
+    f, v, z, tw = result.spring_force[w], result.v[w], result.z[w], t[w]
     trans = [(tt, kk) for tt, kk in result.transitions if tt >= t_tr]
     slips = [tt for tt, kk in trans if kk == "slip"]
     sticks = [tt for tt, kk in trans if kk == "stick"]
-    # exact time at rest in the window from the transitions
-    at_rest = bool(result.stuck[0])
-    t_prev = 0.0
-    t_rest = 0.0
-    for tt, kk in list(result.transitions) + [(t_end, None)]:
-        if at_rest:
-            t_rest += max(0.0, min(tt, t_end) - max(t_prev, t_tr))
-        if kk is not None:
-            at_rest = kk in ("stick", "hold")
-        t_prev = tt
     win = t_end - t_tr
+    if slips or sticks:
+        regime, periods = "stick-slip", _stick_slip_periods(slips, sticks)
+    else:
+        regime, periods = _sliding_regime(result, tw, v, 0.5 * (t_tr + t_end))
     out = {
-        "regime": None, "period": None,
+        "regime": regime, "period": None if periods is None else float(np.mean(periods)),
         "spring_force_min": float(f.min()), "spring_force_max": float(f.max()),
         "v_max": float(v.max()), "n_slips": len(slips),
-        "stick_fraction": t_rest / win if win > 0 else 0.0,
+        "stick_fraction": _time_at_rest(result, t_tr, t_end) / win if win > 0 else 0.0,
         "z_min": float(z.min()), "z_max": float(z.max()),
     }
-    periods = None
-    if slips or sticks:
-        out["regime"] = "stick-slip"
-        ev = slips if len(slips) >= 2 else sticks
-        if len(ev) >= 2:
-            periods = np.diff(ev)
-    else:
-        first = tw <= t_mid
-        a1 = float(np.ptp(v[first])) if first.any() else 0.0
-        a2 = float(np.ptp(v[~first])) if (~first).any() else 0.0
-        Vd = _drive_V(result, tw)
-        if a2 <= AMP_TOL * float(np.max(Vd)) or a2 < DECAY * a1:
-            out["regime"] = "steady"
-        else:
-            out["regime"] = "oscillating"
-            d = v - Vd
-            up = np.nonzero((d[:-1] < 0) & (d[1:] >= 0))[0]
-            tc = tw[up] - d[up] * (tw[up + 1] - tw[up]) / (d[up + 1] - d[up])
-            if tc.size >= 2:
-                periods = np.diff(tc)
-    if periods is not None:
-        out["period"] = float(np.mean(periods))
     if details:
         out["t_transient"] = t_tr
         out["n_cycles"] = 0 if periods is None else int(periods.size)

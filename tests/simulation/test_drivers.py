@@ -1,0 +1,265 @@
+"""The method contract and the pieces around it: method table, batch summaries, tolerances in stats,
+the implicit methods' Jacobian at the drive velocity, the model reaching the kernels, status messages.
+
+Independent routes: closed forms of the paper (first release from rest k V t = F_0, Sec. II; the
+fixed point, Eq. 8), a finite-difference Jacobian of the compiled field, the roots of the RK4
+stability polynomial, and spies that record what the drivers actually pass on."""
+import dataclasses
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import granfric.simulation.batch as batch_mod
+import granfric.simulation.integrate as integ
+import granfric.simulation.sliding as sliding
+import granfric.simulation.stiffness as stiff
+from granfric import Drive, ParameterError, fixed_point_state, preset, simulate, simulate_batch, summarize
+from granfric.model.equations import LZH2000, numeric_jacobian
+from granfric.simulation.codes import EVENT_NAMES, SLIDE, ST_MAXSTEPS, ST_OK, STUCK
+from granfric.simulation.contract import HybridMethod, Problem, RunSpec, Trajectory
+from granfric.simulation.kernels import kernels_for
+from granfric.simulation.methods import METHODS, implementation
+from granfric.simulation.runstate import RunState
+
+DRY = preset("dry")                      # fig:f2 caption
+F4 = DRY.replace(V=500e-6, k=5000.0)     # fig:f4 caption: steady sliding
+CONCRETE = [n for n, e in METHODS.items() if e.concrete]
+
+
+def _problem(p, t_end, *, y0=None, phase=None, t_eval=None, drive=None, inertia=True, max_steps=10**7):
+    """A Problem built by hand from public pieces (at rest and stuck by default)."""
+    K = kernels_for()
+    drive = Drive() if drive is None else drive
+    seg_t, seg_V = drive.table(p.V)
+    y = np.zeros(3) if y0 is None else np.array(y0, dtype=float)
+    ph = STUCK if phase is None else phase
+    return Problem(params=p, kernels=K, model=None, par=K.pack(p), inertia=inertia, stick=True, y0=y, phase0=ph,
+                   t_end=float(t_end), seg_t=seg_t, seg_V=seg_V,
+                   hold=np.inf if drive.hold_from is None else drive.hold_from,
+                   t_eval=None if t_eval is None else np.asarray(t_eval, float), max_steps=max_steps)
+
+
+def _check_contract(tr, problem):
+    assert isinstance(tr, Trajectory)
+    n = tr.t.size
+    assert tr.y.shape == (n, 3) and tr.stuck.shape == (n,) and tr.stuck.dtype == bool
+    assert tr.t[0] == 0.0 and np.all(np.diff(tr.t) >= 0)
+    assert np.all(tr.y[tr.stuck, 1] == 0.0) and np.all(tr.y[~tr.stuck, 1] >= 0.0)
+    assert np.all(np.isfinite(tr.y))
+    assert {"n_steps", "n_rhs_evals", "n_rejected"} <= set(tr.stats)
+    times = [e.t for e in tr.transitions]
+    assert times == sorted(times)
+    assert {e.kind for e in tr.transitions} <= set(EVENT_NAMES.values())
+    if problem.t_eval is not None and tr.status == ST_OK:
+        assert np.array_equal(tr.t, problem.t_eval)
+    elif tr.status == ST_OK:
+        assert tr.t[-1] == problem.t_end
+
+
+# ---------------------------------------------------------------- the method contract
+def test_every_registered_method_is_a_hybrid_method_under_its_name():
+    assert CONCRETE == ["rk4", "rk45", "dop853", "radau", "bdf"]
+    for name in CONCRETE:
+        impl = implementation(name)
+        assert isinstance(impl, HybridMethod) and impl.name == name
+        assert METHODS[name].load() is impl
+
+
+@pytest.mark.parametrize("name", CONCRETE)
+def test_every_method_satisfies_the_contract(name):
+    # from rest, z stays 0 while stuck, so the first release is at k V t = F_0 = F_d + beta z_m / R (Sec. II)
+    t1 = (DRY.F_d + DRY.beta * DRY.z_m / DRY.R) / (DRY.k * DRY.V)
+    pr = _problem(DRY, 3.0)
+    tr = implementation(name).run(pr, RunSpec())
+    _check_contract(tr, pr)
+    assert tr.status == ST_OK and tr.message == "success"
+    assert tr.transitions[0].kind == "slip" and tr.transitions[0].t == pytest.approx(t1, rel=1e-12)
+    kinds = [e.kind for e in tr.transitions]
+    assert all(a != b for a, b in zip(kinds, kinds[1:])) and "stick" in kinds
+    # requested output times, the quasi-static system and a held phase
+    te = np.linspace(0.0, 3.0, 31)
+    pr = _problem(DRY, 3.0, t_eval=te, drive=Drive(hold_from=2.0))
+    tr = implementation(name).run(pr, RunSpec())
+    _check_contract(tr, pr)
+    assert tr.transitions[-1].kind == "hold" and tr.transitions[-1].t == 2.0 and tr.stuck[te > 2.0].all()
+    pr = _problem(DRY, 3.0, inertia=False)
+    _check_contract(implementation(name).run(pr, RunSpec(dt=1e-3)), pr)
+
+
+@pytest.mark.parametrize("name", CONCRETE)
+def test_every_method_stops_at_max_steps_with_the_status_sentence(name):
+    r = simulate(DRY, 3.0, method=name, max_steps=40)
+    assert r.status_code == ST_MAXSTEPS
+    assert re.fullmatch(r"max_steps = 40 reached at t = [0-9.e+-]+ s \(partial result\)", r.status), r.status
+    t_stop = float(r.status.split("at t = ")[1].split(" s")[0])
+    assert 0.0 < t_stop < 3.0 and r.stats["n_steps"] == 40
+
+
+def test_unknown_method_gives_one_line_listing_the_valid_ones():
+    want = "unknown method 'euler'; valid methods: auto, rk4, rk45, dop853, radau, bdf"
+    for call in (lambda: simulate(DRY, 1.0, method="euler"), lambda: implementation("euler")):
+        with pytest.raises(ParameterError) as ei:
+            call()
+        assert str(ei.value) == want
+    with pytest.raises(ParameterError, match="rule, not an implementation"):
+        METHODS["auto"].load()
+
+
+def test_method_table_loads_no_integrator():
+    code = ("import sys\nfrom granfric.simulation.methods import METHODS, METHOD_INFO\n"
+            "assert 'rk4' in METHODS and ', '.join(METHODS).startswith('auto, rk4')\n"
+            "assert set(METHOD_INFO) == set(METHODS)\n"
+            "print(','.join(m for m in ('scipy', 'numba', 'sympy') if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == ""
+
+
+# ---------------------------------------------------------------- batch summaries
+def test_batch_summary_items_equal_attributes_and_keep_the_dict_keys():
+    ks, Vs = np.array([135.0, 5000.0]), np.array([110e-6, 500e-6])
+    b = simulate_batch(DRY, 6.0, k=ks, V=Vs)
+    assert list(b.keys()) == ["regime", "period", "spring_force_min", "spring_force_max", "v_max", "n_slips",
+                              "stick_fraction", "z_min", "z_max", "status", "n_steps", "dt", "k", "V", "t_end"]
+    for key in b:
+        if key in ("k", "V"):
+            assert np.array_equal(b[key], {"k": ks, "V": Vs}[key])
+        else:
+            assert b[key] is getattr(b, key)
+    assert "regime" in b and "inputs" not in b and len(b) == 15 and dict(b.items())["t_end"].tolist() == [6.0, 6.0]
+    with pytest.raises(KeyError):
+        b["nope"]
+    # independent route: the same point through simulate + summarize
+    s = summarize(simulate(DRY.replace(k=135.0, V=110e-6), 6.0, method="rk4"))
+    assert b.regime[0] == s["regime"] == "stick-slip"
+    assert b["spring_force_max"][0] == pytest.approx(s["spring_force_max"], rel=1e-9)
+
+
+def test_batch_rejects_an_empty_grid():
+    with pytest.raises(ParameterError, match="at least one point"):
+        simulate_batch(DRY, 1.0, k=np.array([]))
+
+
+# ---------------------------------------------------------------- tolerances in stats
+def test_rtol_and_atol_are_recorded_in_stats():
+    r = simulate(DRY, 1.0, method="dop853", rtol=1e-7)
+    F0 = DRY.F_d + DRY.beta * DRY.z_m / DRY.R             # Sec. II: static friction of the compacted layer
+    assert r.stats["rtol"] == 1e-7
+    assert np.allclose(r.stats["atol"], 1e-7 * np.array([F0 / DRY.k, DRY.V, DRY.z_m]), rtol=1e-15, atol=0)
+    r = simulate(DRY, 1.0, method="radau", rtol=1e-6, atol=1e-13)
+    assert r.stats["rtol"] == 1e-6 and r.stats["atol"] == (1e-13, 1e-13, 1e-13)
+    assert simulate(DRY, 1.0).stats["rtol"] == 1e-8          # auto -> dop853
+
+
+def test_phase_classifier_reads_the_recorded_rtol():
+    # classify's noise floor for adaptive results is 10 rtol from stats (1e-8 when absent): a late
+    # spring-force ripple of 1e-6 of the force scale is noise at rtol = 1e-5, an oscillation at 1e-8
+    from granfric.scenes.phase import classify
+    r = simulate(F4, 2.0, method="dop853", rtol=1e-5, n_out=401)
+    scale = abs(F4.F_d) + F4.beta * F4.z_m / F4.R + F4.nu * F4.V
+    ripple = np.where(r.t >= 1.5, 1e-6 * scale * np.sin(2 * np.pi * 40 * r.t), 0.0)
+    synth = dataclasses.replace(r, spring_force=np.full_like(r.t, scale) + ripple)
+    assert classify(synth) == "steady"
+    no_rtol = dataclasses.replace(synth, stats={k: v for k, v in r.stats.items() if k != "rtol"})
+    assert classify(no_rtol) == "oscillating"
+
+
+def test_rk4_stability_limit_is_the_real_root_of_the_stability_polynomial():
+    L = stiff.RK4_STABILITY_LIMIT
+    assert pytest.approx(2.785293563405282, rel=1e-13) == L     # Hairer & Wanner II, Sec. IV.2
+    R = stiff.rk4_amplification
+    assert abs(R(-L)) == pytest.approx(1.0, abs=1e-13)
+    assert abs(R(-L * (1 + 1e-6))) > 1.0 > abs(R(-L * (1 - 1e-6)))
+
+
+# ---------------------------------------------------------------- the Jacobian at the drive velocity
+def test_implicit_jacobian_is_evaluated_at_the_current_drive_velocity(monkeypatch):
+    V1, V2, t_step = 500e-6, 800e-6, 0.5
+    seen = []
+    real_jac, real_nj = sliding.SlidingField.jac, sliding.numeric_jacobian
+
+    def jac(self, t, y):
+        seen.append([t])
+        return real_jac(self, t, y)
+
+    def nj(params, y, inertia, model=None):
+        seen[-1].append(params.V)
+        return real_nj(params, y, inertia, model=model)
+
+    monkeypatch.setattr(sliding.SlidingField, "jac", jac)
+    monkeypatch.setattr(sliding, "numeric_jacobian", nj)
+    drive = Drive(segments=((0.0, V1), (t_step, V2)))
+    p = F4.replace(V=V1)
+    r = simulate(p, 1.0, drive=drive, method="radau", y0=fixed_point_state(p))
+    assert r.status == "success" and not r.transitions
+    assert any(t < t_step for t, _ in seen) and any(t > t_step for t, _ in seen)
+    for t, V in seen:
+        if t != t_step:
+            assert (V1 if t < t_step else V2) == V, (t, V)
+
+
+def test_sliding_field_jacobian_equals_the_model_jacobian_at_that_velocity():
+    V2 = 800e-6
+    p = F4.replace(V=500e-6)
+    y = fixed_point_state(F4.replace(V=V2), -1e-7)
+    for inertia in (True, False):
+        pr = _problem(p, 1.0, y0=y, phase=SLIDE, inertia=inertia)
+        fld = sliding.field_for(pr, V2, RunState(t=0.0, y=y.copy(), phase=SLIDE))
+        got = fld.jac(0.0, fld.reduce(y))
+        assert fld.jac_params.V == V2
+        assert np.array_equal(got, numeric_jacobian(p.replace(V=V2), y, inertia))
+        # independent: central differences of the compiled field at V2
+        x = fld.reduce(y)
+        fd = np.empty((x.size, x.size))
+        for j in range(x.size):
+            h = 1e-6 * max(abs(x[j]), 1e-12)
+            e = np.zeros(x.size)
+            e[j] = h
+            fd[:, j] = (fld.fun(0.0, x + e) - fld.fun(0.0, x - e)) / (2 * h)
+        assert np.allclose(got, fd, rtol=1e-6, atol=1e-9 * np.abs(got).max())
+
+
+# ---------------------------------------------------------------- model= reaches the kernels
+def test_model_reaches_kernels_for_and_the_jacobian(monkeypatch):
+    calls = []
+    real_kf, real_nj_s, real_nj_sl = kernels_for, stiff.numeric_jacobian, sliding.numeric_jacobian
+
+    def kf(model=None):
+        calls.append(("kernels", model))
+        return real_kf(None)
+
+    def spy(real):
+        def nj(params, y, inertia, model=None):
+            calls.append(("jacobian", model))
+            return real(params, y, inertia, model=model)
+        return nj
+
+    monkeypatch.setattr(integ, "kernels_for", kf)
+    monkeypatch.setattr(batch_mod, "kernels_for", kf)
+    monkeypatch.setattr(stiff, "numeric_jacobian", spy(real_nj_s))
+    monkeypatch.setattr(sliding, "numeric_jacobian", spy(real_nj_sl))
+
+    def fps_spy(real):
+        def fps(params, dz=0.0, model=None):
+            calls.append(("fixed point", model))
+            return real(params, dz, model=model)
+        return fps
+
+    monkeypatch.setattr(stiff, "fixed_point_state", fps_spy(stiff.fixed_point_state))
+    monkeypatch.setattr(batch_mod, "fixed_point_state", fps_spy(batch_mod.fixed_point_state))
+    for method in ("auto", "rk4", "radau"):
+        calls.clear()
+        simulate(DRY, 0.2, method=method, model=LZH2000, y0=fixed_point_state(DRY, -1e-6))
+        assert ("kernels", LZH2000) in calls, method
+        assert calls and all(m is LZH2000 for _, m in calls), (method, calls)
+        assert ("jacobian", LZH2000) in calls, method
+    calls.clear()
+    simulate_batch(DRY, 0.5, k=np.array([135.0, 500.0]), start="fixed_point", model=LZH2000)
+    assert {("kernels", LZH2000), ("jacobian", LZH2000), ("fixed point", LZH2000)} <= set(calls)
+    assert all(m is LZH2000 for _, m in calls)
+    calls.clear()
+    stiff.default_dt(DRY, 1.0, model=LZH2000)
+    stiff.check_rk4_step(DRY, 1e-5, model=LZH2000)
+    assert ("jacobian", LZH2000) in calls and all(m is LZH2000 for _, m in calls)
