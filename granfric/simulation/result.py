@@ -8,7 +8,7 @@ is the only place where these words are written).
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -62,7 +62,7 @@ class ItemAccess(Mapping):
 
     def _field_names(self) -> list[str]:
         """Dataclass fields that are items (all by default)."""
-        return [f.name for f in fields(self)]
+        return list(getattr(self, "__dataclass_fields__", {}))
 
     def __getitem__(self, key: str) -> Any:
         """The field or extra entry ``key``; :class:`KeyError` if there is none."""

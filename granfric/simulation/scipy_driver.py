@@ -16,6 +16,7 @@ methods the attempts are estimated as ``(nfev - 2 - e_d n_dense) / e_s``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import integrate as si
@@ -104,7 +105,7 @@ class ScipyMethod(HybridMethod):
     def _stats(self, run: RunState, rtol: float, atol: np.ndarray) -> dict:
         """Steps, field evaluations, rejected steps (estimated; None if implicit) and the tolerances."""
         n_rej = None if self.implicit else max(0, int(round(run.n_attempts)) - run.n_steps)
-        stats = {"n_steps": run.n_steps, "n_rhs_evals": run.n_rhs, "n_rejected": n_rej}
+        stats: dict[str, Any] = {"n_steps": run.n_steps, "n_rhs_evals": run.n_rhs, "n_rejected": n_rej}
         if self.implicit:
             stats["n_rejected_note"] = "scipy's implicit solvers do not report rejected steps"
         stats["rtol"] = float(rtol)

@@ -8,6 +8,8 @@ Jacobian of the symbolic model at the drive velocity of the phase.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,7 +30,7 @@ __all__ = ["START_EVALS", "InertialField", "QuasiStaticField", "SlidingField", "
 START_EVALS = 2
 
 
-class SlidingField:
+class SlidingField(ABC):
     """The sliding field at one drive velocity, in the solver's variables (base of the two systems).
 
     Parameters
@@ -52,6 +54,22 @@ class SlidingField:
     def jac(self, t: float, y: np.ndarray) -> np.ndarray:
         """Jacobian of :meth:`fun` at ``y`` (symbolic model, drive velocity ``self.V``)."""
         return numeric_jacobian(self.jac_params, self.full(y), self.inertia, model=self.model)
+
+    @abstractmethod
+    def fun(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The field in the solver variables (counts the evaluation)."""
+
+    @abstractmethod
+    def full(self, y: np.ndarray) -> np.ndarray:
+        """``(s, v, z)`` from the solver variables."""
+
+    @abstractmethod
+    def reduce(self, y3: np.ndarray) -> np.ndarray:
+        """The solver variables of ``(s, v, z)``."""
+
+    @abstractmethod
+    def velocity(self, y: np.ndarray) -> float:
+        """Slider velocity (m/s) from the solver variables: the stick event function."""
 
 
 class InertialField(SlidingField):
@@ -160,6 +178,11 @@ class _Dense:
         return self.sol
 
 
+def _dense_state(fld: SlidingField, sol) -> Callable[[float], np.ndarray]:
+    """``(s, v, z)`` at a time inside the step, from its dense output ``sol``."""
+    return lambda tq: fld.full(sol(tq))
+
+
 def _checked_velocity(problem: Problem, fld: SlidingField, solver, t_old: float, y_old: np.ndarray,
                       name: str) -> float:
     """Velocity at the end of the accepted step; :class:`IntegrationError` if the state is not finite."""
@@ -199,8 +222,7 @@ def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run:
         event = _stick_event(fld, solver, dense, t_old, y_old, v_old) if problem.stick and v_new <= 0.0 else None
         t1 = event[0] if event is not None else solver.t
         if rec.pending(t1):
-            sol = dense()
-            rec.upto(t1, lambda tq, sol=sol: fld.full(sol(tq)), stuck=False)
+            rec.upto(t1, _dense_state(fld, dense()), stuck=False)
         if event is not None:
             return event
         rec.point(float(solver.t), fld.full(solver.y), False)
