@@ -244,9 +244,8 @@ def simulate_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.
                    check_stability: bool = True, model=None, **overrides) -> BatchSummary:
     """Summaries of many parameter points, integrated at once (numba RK4, parallel).
 
-    Each point is integrated with the fixed-step hybrid RK4 of :func:`granfric.simulate`
-    (``method="rk4"``, constant drive) and classified on the fly with the rule
-    of :func:`granfric.summarize` (same transient window); no trajectory is stored.
+    Each point runs the fixed-step hybrid RK4 of :func:`granfric.simulate` (``method="rk4"``,
+    constant drive), classified on the fly by the rule of :func:`granfric.summarize`.
 
     Parameters
     ----------

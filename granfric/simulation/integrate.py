@@ -237,56 +237,44 @@ def _assemble(problem: Problem, drive: Drive, method: str, choice: dict, traj: T
 
 
 # --------------------------------------------------------------------------- entry point
-def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = None,
-             inertia: bool | None = None, stick: bool = True, method: str = "auto",
-             dt: float | None = None, rtol: float = 1e-8, atol=None,
-             max_steps: int = 10_000_000, n_out: int | None = None, t_eval=None,
-             check_stability: bool = True, model=None) -> SimResult:
+def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = None, inertia: bool | None = None,
+             stick: bool = True, method: str = "auto", dt: float | None = None, rtol: float = 1e-8, atol=None,
+             max_steps: int = 10_000_000, n_out: int | None = None, t_eval=None, check_stability: bool = True,
+             model=None) -> SimResult:
     """Integrate the hybrid stick-slip model from t = 0 to ``t_end``.
 
     Parameters
     ----------
     params : Params
-        Model parameters (SI).  The A term of Eq. (7) is in the field iff
-        ``params.A != 0``.
+        Model parameters (SI); the A term of Eq. (7) is in the field iff ``params.A != 0``.
     t_end : float
         Duration (s), finite and > 0.
     y0 : array_like (s, v, z), optional
-        Initial state (SI).  Default: at rest, compacted, unstretched
-        ``(0, 0, 0)``.  Quasi-static runs take v from the force balance (the
-        given v is ignored; ``(s, z)`` is also accepted).  See
-        :func:`fixed_point_state`.
+        Initial state (SI); default at rest ``(0, 0, 0)`` (see :func:`fixed_point_state`).
+        Quasi-static runs take v from the force balance (``(s, z)`` is also accepted).
     drive : Drive, optional
         Drive protocol; default constant ``params.V``.
     inertia : bool, optional
-        None: ``params.m > 0``.  False: quasi-static 2-D system (Eq. 2 with m = 0).
-        True with m = 0 is an error.
+        None: ``params.m > 0``.  False: quasi-static 2-D system (Eq. 2 with m = 0); True with m = 0 is an error.
     stick : bool
         Hybrid stick phase on (default).  False: no events, v may go negative.
     method : {"auto", "rk4", "rk45", "dop853", "radau", "bdf"}
-        See the module docstring (the auto rule) and :data:`METHODS`.
+        See :data:`METHODS` and the auto rule in the module docstring.
     dt : float, optional
         RK4 step (s); default :func:`default_dt`.  Ignored by other methods.
     rtol, atol : float
-        Tolerances of the adaptive methods.  ``atol`` default:
-        ``rtol * (F_0/k, V, z_m)`` per component (F_0 = F_d + beta z_m/R).
-        Both are recorded in ``stats``.
+        Adaptive methods' tolerances, recorded in ``stats``; atol default ``rtol (F_0/k, V, z_m)``.
     max_steps : int
         Step budget; when exhausted the partial result is returned with a status message.
     n_out : int, optional
-        Return ``n_out`` equally spaced samples on [0, t_end] (including both ends).
+        ``n_out`` equally spaced samples on [0, t_end] (both ends included).
     t_eval : array_like, optional
-        Explicit sorted output times in [0, t_end] (overrides n_out).  Without
-        either: every step (rk4: at most 2e6 evenly strided steps) plus every
-        transition.
+        Sorted output times in [0, t_end] (overrides n_out).  Without either: every
+        step (rk4: at most 2e6, evenly strided) plus every transition.
     check_stability : bool
-        rk4 with a given ``dt``: refuse a step outside the RK4 stability region
-        of a decaying mode (:func:`check_rk4_step`).  The default step is
-        always inside it.
+        rk4 with a given ``dt``: refuse a step outside the RK4 stability region (:func:`check_rk4_step`).
     model : Model, optional
-        The model to integrate (:class:`granfric.model.equations.Model`): its
-        compiled kernels (``kernels_for(model)``) and Jacobian are used.
-        Default :data:`granfric.model.equations.LZH2000`.
+        Its kernels (``kernels_for(model)``) and Jacobian are used; default ``LZH2000``.
 
     Returns
     -------
@@ -297,8 +285,7 @@ def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = Non
     ParameterError
         Bad arguments (names the argument and the allowed range).
     IntegrationError
-        The state became non-finite (time, last finite state and likely cause in
-        the message), or the rk4 step is unstable (step and cause in the message).
+        Non-finite state (time, last finite state, likely cause) or an unstable rk4 step.
     """
     t_wall = time.perf_counter()
     t_end, dt = _check_run(params, t_end, method, rtol, max_steps, dt)
