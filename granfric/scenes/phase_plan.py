@@ -56,7 +56,7 @@ def point_plan(p: Params, inertia: bool | None = None, periods: float = DEFAULT_
     ``dt = min(default_dt, 0.05/omega, t_end/4000)``: the sampling jitter of a
     cycle's extrema, ``(omega dt)^2/8``, stays far below ``DECAY_TOL``.
     """
-    from granfric.simulation.integrate import default_dt
+    from granfric.simulation.stiffness import default_dt
     inertia = p.m > 0 if inertia is None else inertia
     ev = np.linalg.eigvals(numeric_jacobian(p, fixed_point_state(p), inertia))
     omega = float(np.abs(ev.imag).max())

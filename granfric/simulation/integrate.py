@@ -72,7 +72,7 @@ from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import AUTO, METHODS, STIFF_RATIO, check_method, implementation
 from granfric.simulation.result import IntegrationError, SimResult
 from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import check_rk4_step, default_dt, sliding_jacobian, stiffness
+from granfric.simulation.stiffness import check_rk4_step, default_dt, stiffness
 
 __all__ = [
     "METHODS",
@@ -89,8 +89,6 @@ __all__ = [
     "stiffness",
 ]
 
-#: the sliding Jacobian under the name :mod:`granfric.scenes.phase` imports
-_jacobian = sliding_jacobian
 #: ``method="auto"`` picks this method when the stiffness ratio exceeds STIFF_RATIO, else AUTO_EXPLICIT
 AUTO_IMPLICIT, AUTO_EXPLICIT = "radau", "dop853"
 
