@@ -43,6 +43,7 @@ import re
 import sys
 import tempfile
 import textwrap
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -196,7 +197,7 @@ def hoist(expr: sp.Expr, table: CoefficientTable, hint: str) -> sp.Expr:
         for term in expr.args:
             c, dep = term.as_independent(*RUNTIME, as_Add=False)
             groups[dep] = groups.get(dep, 0) + c
-        return sp.Add(*(table.symbol(c, hint) * _hoist_factors(dep, table, hint) for dep, c in groups.items()))
+        return _hoist_sum([(c, dep) for dep, c in groups.items()], table, hint)
     if expr.is_Mul:
         c, dep = expr.as_independent(*RUNTIME, as_Add=False)
         factors = list(sp.Mul.make_args(dep))
@@ -210,6 +211,22 @@ def hoist(expr: sp.Expr, table: CoefficientTable, hint: str) -> sp.Expr:
         base, ex = expr.args
         return sp.Pow(hoist(base, table, hint), ex if ex.is_Number else hoist(ex, table, hint))
     return expr.func(*(hoist(a, table, hint) for a in expr.args))
+
+
+def _hoist_sum(terms: list, table: CoefficientTable, hint: str) -> sp.Expr:
+    """``sum(c * dep)`` over ``terms``, a sum factor shared by several ``dep`` taken out (Horner-like).
+
+    ``a (z - z_m) + b v (z - z_m)`` becomes ``(a + b v) (z - z_m)``: one product
+    fewer, and the difference ``z - z_m`` is formed once, as the model writes it.
+    """
+    counts = Counter(f for _, dep in terms for f in set(sp.Mul.make_args(dep)) if f.is_Add)
+    shared = [f for f, n in counts.items() if n > 1]
+    if not shared:
+        return sp.Add(*(table.symbol(c, hint) * _hoist_factors(dep, table, hint) for c, dep in terms))
+    f = max(shared, key=lambda x: (counts[x], sp.default_sort_key(x)))
+    inner = [(c, dep / f) for c, dep in terms if f in sp.Mul.make_args(dep)]
+    rest = [(c, dep) for c, dep in terms if f not in sp.Mul.make_args(dep)]
+    return _hoist_sum(rest, table, hint) + hoist(f, table, hint) * _hoist_sum(inner, table, hint)
 
 
 def _hoist_factors(dep: sp.Expr, table: CoefficientTable, hint: str) -> sp.Expr:
@@ -516,7 +533,9 @@ def kernel_source(model: Model, fp: str | None = None) -> str:
     return _source_of("granfric.simulation.kernel_template") + header + model_section(model)
 
 
+#: kernel modules by fingerprint, and by model (a model is hashed by identity)
 _loaded: dict[str, ModuleType] = {}
+_by_model: dict[Model, ModuleType] = {}
 _tmpdir: list[tempfile.TemporaryDirectory] = []
 
 
@@ -547,11 +566,17 @@ def _write_once(path: Path, text: str) -> None:
 
 
 def load_kernels(model: Model | None = None) -> ModuleType:
-    """The compiled kernel module of ``model`` (default LZH2000), generated and imported once per process."""
+    """The compiled kernel module of ``model`` (default LZH2000), generated and imported once per process.
+
+    Two models with the same expressions share one module.  The file is written
+    once (its name is its content's fingerprint) and imported under that name.
+    """
     model = default_model(model)
+    if model in _by_model:
+        return _by_model[model]
     fp = fingerprint(model)
     if fp in _loaded:
-        return _loaded[fp]
+        return _by_model.setdefault(model, _loaded[fp])
     name = f"granfric_kernels_{re.sub(r'[^0-9A-Za-z_]', '_', model.name)}_{fp}"
     path = _kernel_dir() / f"{name}.py"
     _write_once(path, kernel_source(model, fp))
@@ -560,5 +585,5 @@ def load_kernels(model: Model | None = None) -> ModuleType:
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
-    _loaded[fp] = module
+    _loaded[fp] = _by_model[model] = module
     return module

@@ -78,10 +78,6 @@ from granfric.simulation.codes import (
     STUCK,
 )
 
-__all__ = ["AMP_TOL", "DECAY", "EV_HOLD", "EV_SLIP", "EV_STICK", "HOLD", "REG_FAILED", "REG_OSC", "REG_STEADY",
-           "REG_STICKSLIP", "SLIDE", "STUCK", "advance_events", "release_time", "rk4_spec", "rk4_step",
-           "run_batch", "run_traj", "stick_time", "stuck_state"]
-
 #: status codes under the kernels' names
 OK, ERR_NONFINITE, ERR_MAXSTEPS, ERR_EVBUF, ERR_CHATTER = ST_OK, ST_NONFINITE, ST_MAXSTEPS, ST_EVBUF, ST_CHATTER
 #: most events inside one step before declaring chattering
@@ -277,18 +273,76 @@ def stick_time(par, qs, coupled, V, s0, v0, z0, h, v1, vtol):
     return best_t, best_s, best_v, best_z, nit
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _record(ev_t, ev_k, ev_y, ev_r, n, t, kind, s, v, z, residual):
+    """Write event ``n`` (time, kind, state, residual) to the buffers; returns n + 1."""
+    ev_t[n] = t
+    ev_k[n] = kind
+    ev_y[n, 0] = s
+    ev_y[n, 1] = v
+    ev_y[n, 2] = z
+    ev_r[n] = residual
+    return n + 1
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _finite_status(s, v, z):
+    """OK, or ERR_NONFINITE when a state component is not finite."""
+    return OK if math.isfinite(s) and math.isfinite(v) and math.isfinite(z) else ERR_NONFINITE
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _keeps_sliding(par, qs, coupled, V, s, z, tau):
+    """Tie rule at v = 0, reached after sliding for tau: (keeps sliding, v to go on with).
+
+    It keeps sliding iff the acceleration g/m is >= 0 (quasi-static: iff g >= 0 and
+    dg/dt > 0 in the stuck dynamics), and only if the step progressed (tau > 0).
+    """
+    g = g_static(par, s, z)
+    if qs:
+        stay = stuck_dg(par, coupled, V, s, z) > 0.0 and g >= 0.0
+    else:
+        stay = g >= 0.0
+    v = max(v_qs(par, s, z), 0.0) if stay and qs else 0.0
+    return stay and tau != 0.0, v
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _slide_until_stick(par, qs, stick, coupled, V, s, v, z, rem, vtol):
+    """Slide for at most rem: (tau, s, v, z, sticks, v_residual, n_rhs_evals).
+
+    tau = rem if v stays > 0 (or stick is off); else the located v = 0 (:func:`stick_time`).
+    """
+    s1, v1, z1 = rk4_spec(par, qs, coupled, V, s, v, z, rem)
+    if (not stick) or v1 > 0.0:
+        return rem, s1, v1, z1, False, 0.0, 4.0
+    tau, se, ve, ze, nit = stick_time(par, qs, coupled, V, s, v, z, rem, v1, vtol)
+    stay, v0 = _keeps_sliding(par, qs, coupled, V, se, ze, tau)
+    return tau, se, v0, ze, not stay, ve, 4.0 + 4.0 * nit
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _stuck_until_release(par, qs, coupled, V, s, v, z, rem):
+    """Stay stuck for at most rem: (tau, s, v, z, released); the exact release by :func:`release_time`.
+
+    No release when g is convex on the step and g(end) <= 0 (g(start) <= 0 while stuck).
+    """
+    s2, z2 = stuck_state(par, coupled, V, s, z, rem)
+    if _stuck_convex(par, coupled, V, s, z) and g_static(par, s2, z2) <= 0.0:
+        return rem, s2, v, z2, False
+    tr = release_time(par, coupled, V, s, z, rem)
+    if tr < 0.0:
+        return rem, s2, v, z2, False
+    s, z = stuck_state(par, coupled, V, s, z, tr)
+    return tr, s, (max(v_qs(par, s, z), 0.0) if qs else 0.0), z, True
+
+
 @njit(cache=True, error_model="numpy")
 def advance_events(par, qs, stick, coupled, V, s, v, z, phase, t, h, vtol, ev_t, ev_k, ev_y, ev_r):
-    """Advance the hybrid system from t over a step h that may contain events (any number, at most ``_EVLOC``).
+    """Advance the hybrid system from t over a step h that may contain events (at most ``_EVLOC``).
 
-    The hot loops of :func:`run_traj` and :func:`_one_point` take the no-event
-    fast paths written out inline (sliding with v > 0 at the end of the step;
-    stuck with g convex and g <= 0 at the end: an inlined call costs ~30 ns per
-    step more than the written-out code in numba 0.68) and call this function
-    only for a step in which v changes sign or the slider may be released.
-    Events are written to the local buffers ev_*.
-
-    Returns (phase, n_events, status, s, v, z, n_rhs_evals, time_stuck).
+    Events are written to the local buffers ev_*.  Returns (phase, n_events,
+    status, s, v, z, n_rhs_evals, time_stuck).
     """
     rem = h
     nev = 0
@@ -296,93 +350,121 @@ def advance_events(par, qs, stick, coupled, V, s, v, z, phase, t, h, vtol, ev_t,
     nrhs = 0.0
     tst = 0.0
     while rem > 0.0:
+        if phase == HOLD:  # s, v fixed, z relaxes (the drive is stopped)
+            _, z = stuck_state(par, coupled, 0.0, s, z, rem)
+            tst += rem
+            break
         if phase == SLIDE:
-            s1, v1, z1 = rk4_spec(par, qs, coupled, V, s, v, z, rem)
-            nrhs += 4.0
-            if (not stick) or v1 > 0.0:
-                s = s1
-                v = v1
-                z = z1
-                tloc += rem
-                rem = 0.0
-                break
-            tau, se, ve, ze, nit = stick_time(par, qs, coupled, V, s, v, z, rem, v1, vtol)
-            nrhs += 4.0 * nit
-            tloc += tau
-            rem -= tau
-            if rem < REM_RTOL * h:
-                rem = 0.0
-            s = se
-            z = ze
-            v = 0.0
-            g = g_static(par, s, z)
-            if qs:
-                stay = stuck_dg(par, coupled, V, s, z) > 0.0 and g >= 0.0
-            else:
-                stay = g >= 0.0
-            if stay:
-                # tie: zero velocity with non-negative acceleration -> keep sliding
-                if qs:
-                    v = max(v_qs(par, s, z), 0.0)
-                if tau == 0.0:
-                    # cannot progress in the sliding phase: stick after all
-                    stay = False
-            if not stay:
-                if nev >= _EVLOC:
-                    return phase, nev, ERR_CHATTER, s, v, z, nrhs, tst
-                ev_t[nev] = tloc
-                ev_k[nev] = EV_STICK
-                ev_y[nev, 0] = s
-                ev_y[nev, 1] = 0.0
-                ev_y[nev, 2] = z
-                ev_r[nev] = ve
-                nev += 1
-                phase = STUCK
-        elif phase == STUCK:
-            # fast path: g convex on the step (A = 0, or C >= 0) and g(end) <= 0 -> no release
-            s2, z2 = stuck_state(par, coupled, V, s, z, rem)
-            if _stuck_convex(par, coupled, V, s, z) and g_static(par, s2, z2) <= 0.0:
-                s = s2
-                z = z2
-                tst += rem
-                tloc += rem
-                rem = 0.0
-                break
-            tr = release_time(par, coupled, V, s, z, rem)
-            if tr < 0.0:
-                s = s2
-                z = z2
-                tst += rem
-                tloc += rem
-                rem = 0.0
-                break
-            s, z = stuck_state(par, coupled, V, s, z, tr)
-            tst += tr
-            tloc += tr
-            rem -= tr
-            if rem < REM_RTOL * h:
-                rem = 0.0
-            v = max(v_qs(par, s, z), 0.0) if qs else 0.0
+            tau, s, v, z, event, residual, n = _slide_until_stick(par, qs, stick, coupled, V, s, v, z, rem, vtol)
+            nrhs += n
+            kind, v_event, after = EV_STICK, 0.0, STUCK
+        else:
+            tau, s, v, z, event = _stuck_until_release(par, qs, coupled, V, s, v, z, rem)
+            tst += tau
+            kind, v_event, after = EV_SLIP, v, SLIDE
+            residual = g_static(par, s, z)
+        tloc += tau
+        rem -= tau
+        if rem < REM_RTOL * h:
+            rem = 0.0
+        if event:
             if nev >= _EVLOC:
                 return phase, nev, ERR_CHATTER, s, v, z, nrhs, tst
-            ev_t[nev] = tloc
-            ev_k[nev] = EV_SLIP
-            ev_y[nev, 0] = s
-            ev_y[nev, 1] = v
-            ev_y[nev, 2] = z
-            ev_r[nev] = g_static(par, s, z)
-            nev += 1
-            phase = SLIDE
-        else:  # HOLD: s, v fixed, z relaxes towards A k s
-            s2, z = stuck_state(par, coupled, 0.0, s, z, rem)
-            tst += rem
-            tloc += rem
-            rem = 0.0
-            break
+            nev = _record(ev_t, ev_k, ev_y, ev_r, nev, tloc, kind, s, v_event, z, residual)
+            phase = after
+    return phase, nev, _finite_status(s, v, z), s, v, z, nrhs, tst
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _event_buffers(n):
+    """Buffers for n events: times, kinds, states (n, 3), residuals."""
+    return np.empty(n), np.empty(n, dtype=np.int64), np.empty((n, 3)), np.empty(n)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _emit(out_t, out_y, out_ph, n, t, s, v, z, phase):
+    """Write output sample ``n``; returns n + 1."""
+    out_t[n] = t
+    out_y[n, 0] = s
+    out_y[n, 1] = v
+    out_y[n, 2] = z
+    out_ph[n] = phase
+    return n + 1
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _append_events(ev_t, ev_k, ev_y, ev_r, n_ev, lt, lk, ly, lr, nl, status):
+    """Append the nl local events to the output buffers: (n_ev, status), ERR_EVBUF when full."""
+    for j in range(nl):
+        if n_ev >= ev_t.shape[0]:
+            return n_ev, ERR_EVBUF
+        n_ev = _record(ev_t, ev_k, ev_y, ev_r, n_ev, lt[j], lk[j], ly[j, 0], ly[j, 1], ly[j, 2], lr[j])
+    return n_ev, status
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _next_boundary(t_end, seg_t, iseg, held, hold_from, t_eval, ie):
+    """The next time a step must end at: a drive segment change, the hold, an output time or t_end."""
+    tb = t_end
+    if iseg + 1 < seg_t.shape[0] and seg_t[iseg + 1] < tb:
+        tb = seg_t[iseg + 1]
+    if (not held) and hold_from < tb:
+        tb = hold_from
+    if ie < t_eval.shape[0] and t_eval[ie] < tb:
+        tb = t_eval[ie]
+    return tb
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _initial_output(cap, t_eval, s, v, z, phase):
+    """Output buffers for cap samples and the samples at t = 0: one, or one per requested time <= 0.
+
+    Returns (out_t, out_y, out_ph, n_out, index of the next requested time).
+    """
+    out_t, out_y, out_ph = np.empty(cap), np.empty((cap, 3)), np.empty(cap, dtype=np.int64)
+    if t_eval.shape[0] == 0:
+        return out_t, out_y, out_ph, _emit(out_t, out_y, out_ph, 0, 0.0, s, v, z, phase), 0
+    n = 0
+    while n < t_eval.shape[0] and t_eval[n] <= 0.0:
+        n = _emit(out_t, out_y, out_ph, n, 0.0, s, v, z, phase)
+    return out_t, out_y, out_ph, n, n
+
+
+@njit(cache=True, error_model="numpy")
+def _cross_boundary(t, t_end, seg_t, seg_V, iseg, V, held, hold_from, t_eval, ie, phase, s, v, z,
+                    ev_t, ev_k, ev_y, ev_r, n_ev):
+    """Switches at a boundary t: the next drive segment, the hold (an EV_HOLD event), a requested output.
+
+    Returns (iseg, V, held, phase, v, n_ev, status, emit, ie, next boundary); status
+    ERR_EVBUF if the event buffer is full.
+    """
+    if iseg + 1 < seg_t.shape[0] and t >= seg_t[iseg + 1]:
+        iseg += 1
+        V = seg_V[iseg]
     status = OK
-    if not (math.isfinite(s) and math.isfinite(v) and math.isfinite(z)):
-        status = ERR_NONFINITE
-    return phase, nev, status, s, v, z, nrhs, tst
+    if (not held) and t >= hold_from:
+        held, phase, v = True, HOLD, 0.0
+        if n_ev >= ev_t.shape[0]:
+            status = ERR_EVBUF
+        else:
+            n_ev = _record(ev_t, ev_k, ev_y, ev_r, n_ev, t, EV_HOLD, s, v, z, 0.0)
+    emit = ie < t_eval.shape[0] and t >= t_eval[ie]
+    ie += 1 if emit else 0
+    return (iseg, V, held, phase, v, n_ev, status, emit, ie,
+            _next_boundary(t_end, seg_t, iseg, held, hold_from, t_eval, ie))
+
+
+@njit(cache=True, error_model="numpy")
+def _event_step(par, qs, stick, coupled, V, s, v, z, phase, t, h, vtol, lt, lk, ly, lr, ev_t, ev_k, ev_y, ev_r,
+                n_ev):
+    """:func:`advance_events` with its events appended to the output buffers.
+
+    Returns (phase, status, s, v, z, n_rhs_evals, n_ev).
+    """
+    phase, nl, status, s, v, z, dn, _ = advance_events(par, qs, stick, coupled, V, s, v, z, phase, t, h, vtol,
+                                                       lt, lk, ly, lr)
+    n_ev, status = _append_events(ev_t, ev_k, ev_y, ev_r, n_ev, lt, lk, ly, lr, nl, status)
+    return phase, status, s, v, z, dn, n_ev
 
 
 @njit(cache=True, error_model="numpy")
@@ -390,331 +472,194 @@ def run_traj(par_a, qs, stick, coupled, y0, phase0, t_end, dt, seg_t, seg_V, hol
              t_eval, stride, cap_out, cap_ev, max_steps, vtol):
     """Integrate one trajectory with fixed-step RK4 and located events.
 
-    Output: every ``stride``-th step (``t_eval`` empty) or exactly the times
-    ``t_eval`` (they become step boundaries; steps never exceed dt).
-    Returns (out_t, out_y, out_ph, n_out, ev_t, ev_k, ev_y, ev_r, n_ev,
-    stats[n_steps, n_rhs], status, t_last, state_last); on a non-finite state,
-    t_last and state_last are the start of the failing step (last finite state).
+    Output: every ``stride``-th step (``t_eval`` empty) or exactly the times ``t_eval``; those, the
+    drive segment changes ``seg_t`` and the hold at ``hold_from`` are boundaries, where steps end.
+    Returns (out_t, out_y, out_ph, n_out, ev_t, ev_k, ev_y, ev_r, n_ev, stats[n_steps, n_rhs], status,
+    t_last, state_last); on a non-finite state, the start of the failing step (last finite state).
     """
     par = coef(par_a)
-    rate = stuck_rate(par, coupled)
+    rate, s, v, z, phase, t = stuck_rate(par, coupled), y0[0], y0[1], y0[2], phase0, 0.0
     e_dt = math.exp(rate * dt)
-    use_eval = t_eval.shape[0] > 0
-    out_t = np.empty(cap_out)
-    out_y = np.empty((cap_out, 3))
-    out_ph = np.empty(cap_out, dtype=np.int64)
-    ev_t = np.empty(cap_ev)
-    ev_k = np.empty(cap_ev, dtype=np.int64)
-    ev_y = np.empty((cap_ev, 3))
-    ev_r = np.empty(cap_ev)
-    lt = np.empty(_EVLOC)
-    lk = np.empty(_EVLOC, dtype=np.int64)
-    ly = np.empty((_EVLOC, 3))
-    lr = np.empty(_EVLOC)
-    nrhs = 0.0
-    s = y0[0]
-    v = y0[1]
-    z = y0[2]
-    phase = phase0
-    t = 0.0
-    n_out = 0
-    n_ev = 0
-    n_steps = 0
-    status = OK
-    # boundaries: drive segment changes, hold, end
-    nseg = seg_t.shape[0]
-    iseg = 0
-    V = seg_V[0]
-    ie = 0
-    if use_eval:
-        while ie < t_eval.shape[0] and t_eval[ie] <= 0.0:
-            out_t[n_out] = 0.0
-            out_y[n_out, 0] = s
-            out_y[n_out, 1] = v
-            out_y[n_out, 2] = z
-            out_ph[n_out] = phase
-            n_out += 1
-            ie += 1
-    else:
-        out_t[0] = 0.0
-        out_y[0, 0] = s
-        out_y[0, 1] = v
-        out_y[0, 2] = z
-        out_ph[0] = phase
-        n_out = 1
-    held = phase == HOLD
-    t_base = 0.0  # last boundary; steps are t_base + i*dt
-    i_base = 0
-    while t < t_end:
-        # next boundary
-        tb = t_end
-        if iseg + 1 < nseg and seg_t[iseg + 1] < tb:
-            tb = seg_t[iseg + 1]
-        if (not held) and hold_from < tb:
-            tb = hold_from
-        if use_eval and ie < t_eval.shape[0] and t_eval[ie] < tb:
-            tb = t_eval[ie]
+    out_t, out_y, out_ph, n_out, ie = _initial_output(cap_out, t_eval, s, v, z, phase)
+    (ev_t, ev_k, ev_y, ev_r), (lt, lk, ly, lr) = _event_buffers(cap_ev), _event_buffers(_EVLOC)
+    nrhs, n_ev, n_steps, status, iseg, V, held = 0.0, 0, 0, OK, 0, seg_V[0], phase == HOLD
+    # steps are t_base + i dt from the last boundary t_base, up to the next boundary tb
+    t_base, i_base, tb = 0.0, 0, _next_boundary(t_end, seg_t, iseg, held, hold_from, t_eval, ie)
+    while t < t_end and n_steps < max_steps:
         tn = t_base + (i_base + 1) * dt
         if tn >= tb - BOUNDARY_RTOL * dt:
             tn = tb
         h = tn - t
         if h > 0.0:
-            s_prev = s
-            v_prev = v
-            z_prev = z
-            # no-event fast paths (see advance_events)
-            nl = -1
+            quiet, dn, s1, v1, z1 = False, 4.0, s, v, z  # the no-event cases written out (see advance_events)
             if phase == SLIDE:
                 s1, v1, z1 = rk4_spec(par, qs, coupled, V, s, v, z, h)
-                if (not stick) or v1 > 0.0:
-                    s = s1
-                    v = v1
-                    z = z1
-                    nl = 0
-                    nrhs += 4.0
+                quiet = (not stick) or v1 > 0.0
             elif phase == STUCK:
-                e = e_dt if h == dt else math.exp(rate * h)
-                s1, z1 = stuck_state_e(par, coupled, V, s, z, h, e)
-                if _stuck_convex(par, coupled, V, s, z) and g_static(par, s1, z1) <= 0.0:
-                    s = s1
-                    z = z1
-                    nl = 0
-            if nl < 0:
-                phase, nl, status, s, v, z, dn, _ = advance_events(par, qs, stick, coupled, V, s, v, z,
-                                                                   phase, t, h, vtol, lt, lk, ly, lr)
-                nrhs += dn
-            elif not (math.isfinite(s) and math.isfinite(v) and math.isfinite(z)):
-                status = ERR_NONFINITE
+                s1, z1 = stuck_state_e(par, coupled, V, s, z, h, e_dt if h == dt else math.exp(rate * h))
+                quiet, dn = _stuck_convex(par, coupled, V, s, z) and g_static(par, s1, z1) <= 0.0, 0.0
+            status = _finite_status(s1, v1, z1)
+            if not quiet:
+                phase, status, s1, v1, z1, dn, n_ev = _event_step(par, qs, stick, coupled, V, s, v, z, phase, t, h,
+                                                                  vtol, lt, lk, ly, lr, ev_t, ev_k, ev_y, ev_r, n_ev)
+            nrhs += dn
             n_steps += 1
-            for j in range(nl):
-                if n_ev >= cap_ev:
-                    status = ERR_EVBUF
-                    break
-                ev_t[n_ev] = lt[j]
-                ev_k[n_ev] = lk[j]
-                ev_y[n_ev, :] = ly[j, :]
-                ev_r[n_ev] = lr[j]
-                n_ev += 1
-            if status == ERR_NONFINITE:
-                # report the last finite state and the start of the failing step
-                s = s_prev
-                v = v_prev
-                z = z_prev
+            if status == ERR_NONFINITE:  # report the last finite state and the start of the failing step
                 break
+            s, v, z = s1, v1, z1
             if status != OK:
                 t = tn
                 break
-        t = tn
+        t, emit = tn, False
         if tn == tb:
-            t_base = tn
-            i_base = 0
+            t_base, i_base = tn, 0
+            iseg, V, held, phase, v, n_ev, status, emit, ie, tb = _cross_boundary(
+                t, t_end, seg_t, seg_V, iseg, V, held, hold_from, t_eval, ie, phase, s, v, z, ev_t, ev_k, ev_y, ev_r,
+                n_ev)
+            if status != OK:
+                break
         else:
             i_base += 1
-        # switches at the boundary
-        if iseg + 1 < nseg and t >= seg_t[iseg + 1]:
-            iseg += 1
-            V = seg_V[iseg]
-        if (not held) and t >= hold_from:
-            held = True
-            phase = HOLD
-            v = 0.0
-            if n_ev >= cap_ev:
-                status = ERR_EVBUF
-                break
-            ev_t[n_ev] = t
-            ev_k[n_ev] = EV_HOLD
-            ev_y[n_ev, 0] = s
-            ev_y[n_ev, 1] = v
-            ev_y[n_ev, 2] = z
-            ev_r[n_ev] = 0.0
-            n_ev += 1
-        # output
-        emit = False
-        if use_eval:
-            if ie < t_eval.shape[0] and t >= t_eval[ie]:
-                emit = True
-                ie += 1
-        elif n_steps % stride == 0 or t >= t_end:
-            emit = n_out < cap_out
-        if emit:
-            out_t[n_out] = t
-            out_y[n_out, 0] = s
-            out_y[n_out, 1] = v
-            out_y[n_out, 2] = z
-            out_ph[n_out] = phase
-            n_out += 1
-        if n_steps >= max_steps and t < t_end:
-            status = ERR_MAXSTEPS
-            break
-    stats = np.array([float(n_steps), nrhs])
-    st = np.array([s, v, z])
-    return (out_t, out_y, out_ph, n_out, ev_t, ev_k, ev_y, ev_r, n_ev, stats, status, t, st)
+        if emit or (t_eval.shape[0] == 0 and (n_steps % stride == 0 or t >= t_end) and n_out < cap_out):
+            n_out = _emit(out_t, out_y, out_ph, n_out, t, s, v, z, phase)
+    if status == OK and t < t_end:
+        status = ERR_MAXSTEPS
+    return (out_t, out_y, out_ph, n_out, ev_t, ev_k, ev_y, ev_r, n_ev, np.array([float(n_steps), nrhs]),
+            status, t, np.array([s, v, z]))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _count(n, first, last, t):
+    """A tally (count, first time, last time) with one more event at t."""
+    return n + 1.0, (t if n == 0.0 else first), t
+
+
+@njit(cache=True, error_model="numpy")
+def _tally_events(lt, lk, ly, nl, t_tr, ext, slips, sticks):
+    """Extremes ``(smin, smax, zmin, zmax)`` and tallies of slips and sticks with the events at t >= t_tr.
+
+    Returns (ext, slips, sticks); a tally is (count, first time, last time).
+    """
+    smin, smax, zmin, zmax = ext
+    for j in range(nl):
+        if lt[j] < t_tr:
+            continue
+        smin, smax = min(smin, ly[j, 0]), max(smax, ly[j, 0])
+        zmin, zmax = min(zmin, ly[j, 2]), max(zmax, ly[j, 2])
+        if lk[j] == EV_SLIP:
+            slips = _count(slips[0], slips[1], slips[2], lt[j])
+        elif lk[j] == EV_STICK:
+            sticks = _count(sticks[0], sticks[1], sticks[2], lt[j])
+    return (smin, smax, zmin, zmax), slips, sticks
+
+
+@njit(cache=True, error_model="numpy")
+def _summarise(res, status, n_steps, t, par, ext, v_ranges, slips, sticks, ups, t_stuck, win, V):
+    """Fill the summary row ``res`` of :func:`_one_point`.
+
+    ``ext`` = (smin, smax, zmin, zmax), ``v_ranges`` = (vmin, vmax) of the first
+    and second half of the window; ``slips``, ``sticks``, ``ups`` (upward
+    crossings of v through V) are tallies (count, first time, last time).
+    """
+    res[9] = status
+    res[10] = n_steps
+    res[11] = t
+    if status != OK:
+        res[0] = REG_FAILED
+        res[1:9] = np.nan
+        return
+    smin, smax, zmin, zmax = ext
+    vmin1, vmax1, vmin2, vmax2 = v_ranges
+    # k s is monotone in s (k > 0): the extreme spring forces are k smin, k smax
+    res[2], res[3] = spring_force(par, smin), spring_force(par, smax)
+    res[4] = max(vmax1, vmax2)
+    res[5] = slips[0]
+    res[6] = t_stuck / win if win > 0 else 0.0
+    res[7], res[8] = zmin, zmax
+    res[1] = np.nan
+    if slips[0] + sticks[0] > 0:
+        res[0] = REG_STICKSLIP
+        if slips[0] >= 2:
+            res[1] = (slips[2] - slips[1]) / (slips[0] - 1)
+        elif sticks[0] >= 2:
+            res[1] = (sticks[2] - sticks[1]) / (sticks[0] - 1)
+    elif vmax2 - vmin2 <= AMP_TOL * V or vmax2 - vmin2 < DECAY * (vmax1 - vmin1):
+        res[0] = REG_STEADY
+    else:
+        res[0] = REG_OSC
+        if ups[0] >= 2:
+            res[1] = (ups[2] - ups[1]) / (ups[0] - 1)
 
 
 @njit(cache=True, error_model="numpy")
 def _one_point(par_a, qs, stick, coupled, y0, phase0, t_end, dt, t_tr, vtol, max_steps, res):
-    """Integrate one point with RK4 and accumulate the summary into ``res``.
+    """Integrate one point with RK4 and write its summary over the window [t_tr, t_end] to ``res``.
 
-    res layout: 0 regime, 1 period, 2 fmin, 3 fmax, 4 vmax, 5 n_slips,
-    6 stick_fraction, 7 zmin, 8 zmax, 9 status, 10 n_steps, 11 t_fail.
-    The step sequence is the one of :func:`run_traj` with a constant drive
-    (steps i dt, the last one shortened to end at t_end), so both give the same
-    trajectory.
+    res: 0 regime, 1 period, 2 fmin, 3 fmax, 4 vmax, 5 n_slips, 6 stick_fraction, 7 zmin, 8 zmax,
+    9 status, 10 n_steps, 11 t_fail.  The steps are those of :func:`run_traj` with a constant drive
+    (i dt, the last one shortened to end at t_end): both give the same trajectory.
     """
     par = coef(par_a)
     rate = stuck_rate(par, coupled)
     e_dt = math.exp(rate * dt)
-    lt = np.empty(_EVLOC)
-    lk = np.empty(_EVLOC, dtype=np.int64)
-    ly = np.empty((_EVLOC, 3))
-    lr = np.empty(_EVLOC)
-    s = y0[0]
-    v = y0[1]
-    z = y0[2]
-    V = drive_velocity(par)
-    phase = phase0
-    t = 0.0
+    lt, lk, ly, lr = _event_buffers(_EVLOC)
+    s, v, z, phase, t, V = y0[0], y0[1], y0[2], phase0, 0.0, drive_velocity(par)
     t_mid = 0.5 * (t_tr + t_end)
-    inf = np.inf
-    # extremes of s (k s is monotone in s since k > 0: fmin = k smin exactly)
-    smin = inf
-    smax = -inf
-    zmin = inf
-    zmax = -inf
-    vmin1 = inf
-    vmax1 = -inf
-    vmin2 = inf
-    vmax2 = -inf
-    n_slip = 0
-    n_stick = 0
-    slip_first = 0.0
-    slip_last = 0.0
-    stick_first = 0.0
-    stick_last = 0.0
-    n_up = 0
-    up_first = 0.0
-    up_last = 0.0
-    t_stuck = 0.0
-    status = OK
-    n_steps = 0
-    i = 0
-    while t < t_end:
-        tn = (i + 1) * dt
+    smin = zmin = vmin1 = vmin2 = np.inf
+    smax = zmax = vmax1 = vmax2 = -np.inf
+    slips = sticks = ups = (0.0, 0.0, 0.0)
+    t_stuck, status, n_steps = 0.0, OK, 0
+    while t < t_end and n_steps < max_steps:
+        tn = (n_steps + 1) * dt
         if tn > t_end - BOUNDARY_RTOL * dt:
             tn = t_end
         h = tn - t
-        v_old = v
-        t_old = t
-        # no-event fast paths (see advance_events)
-        nl = -1
+        v_old, t_old = v, t
+        nl, tst = -1, 0.0  # the no-event cases written out (see advance_events)
         if phase == SLIDE:
             s1, v1, z1 = rk4_spec(par, qs, coupled, V, s, v, z, h)
             if (not stick) or v1 > 0.0:
-                s = s1
-                v = v1
-                z = z1
-                nl = 0
-                tst = 0.0
+                s, v, z, nl = s1, v1, z1, 0
         elif phase == STUCK:
-            e = e_dt if h == dt else math.exp(rate * h)
-            s1, z1 = stuck_state_e(par, coupled, V, s, z, h, e)
+            s1, z1 = stuck_state_e(par, coupled, V, s, z, h, e_dt if h == dt else math.exp(rate * h))
             if _stuck_convex(par, coupled, V, s, z) and g_static(par, s1, z1) <= 0.0:
-                s = s1
-                z = z1
-                nl = 0
-                tst = h
+                s, z, nl, tst = s1, z1, 0, h
         if nl < 0:
-            phase, nl, status, s, v, z, _, tst = advance_events(par, qs, stick, coupled, V, s, v, z,
-                                                                phase, t, h, vtol, lt, lk, ly, lr)
-        elif not (math.isfinite(s) and math.isfinite(v) and math.isfinite(z)):
-            status = ERR_NONFINITE
+            phase, nl, status, s, v, z, _, tst = advance_events(par, qs, stick, coupled, V, s, v, z, phase, t, h,
+                                                                vtol, lt, lk, ly, lr)
+        else:
+            status = _finite_status(s, v, z)
         n_steps += 1
-        i += 1
         t = tn
         if status != OK:
             break
         if t >= t_tr:
             t_stuck += tst
             if nl > 0:
-                for j in range(nl):
-                    if lt[j] < t_tr:
-                        continue
-                    smin = min(smin, ly[j, 0])
-                    smax = max(smax, ly[j, 0])
-                    zmin = min(zmin, ly[j, 2])
-                    zmax = max(zmax, ly[j, 2])
-                    if lk[j] == EV_SLIP:
-                        if n_slip == 0:
-                            slip_first = lt[j]
-                        slip_last = lt[j]
-                        n_slip += 1
-                    elif lk[j] == EV_STICK:
-                        if n_stick == 0:
-                            stick_first = lt[j]
-                        stick_last = lt[j]
-                        n_stick += 1
-            smin = min(smin, s)
-            smax = max(smax, s)
-            zmin = min(zmin, z)
-            zmax = max(zmax, z)
+                (smin, smax, zmin, zmax), slips, sticks = _tally_events(lt, lk, ly, nl, t_tr, (smin, smax, zmin, zmax),
+                                                                        slips, sticks)
+            smin, smax, zmin, zmax = min(smin, s), max(smax, s), min(zmin, z), max(zmax, z)
             if t <= t_mid:
-                vmin1 = min(vmin1, v)
-                vmax1 = max(vmax1, v)
+                vmin1, vmax1 = min(vmin1, v), max(vmax1, v)
             else:
-                vmin2 = min(vmin2, v)
-                vmax2 = max(vmax2, v)
+                vmin2, vmax2 = min(vmin2, v), max(vmax2, v)
             if v >= V and v_old < V and nl == 0 and t_old >= t_tr:
-                tc = t_old + (V - v_old) / (v - v_old) * (t - t_old)
-                if n_up == 0:
-                    up_first = tc
-                up_last = tc
-                n_up += 1
-        if n_steps >= max_steps and t < t_end:
-            status = ERR_MAXSTEPS
-            break
-    res[9] = status
-    res[10] = n_steps
-    res[11] = t
-    if status != OK:
-        res[0] = REG_FAILED
-        for q in range(1, 9):
-            res[q] = np.nan
-        return
-    win = t_end - t_tr
-    res[2] = spring_force(par, smin)
-    res[3] = spring_force(par, smax)
-    res[4] = max(vmax1, vmax2)
-    res[5] = n_slip
-    res[6] = t_stuck / win if win > 0 else 0.0
-    res[7] = zmin
-    res[8] = zmax
-    res[1] = np.nan
-    if n_slip + n_stick > 0:
-        res[0] = REG_STICKSLIP
-        if n_slip >= 2:
-            res[1] = (slip_last - slip_first) / (n_slip - 1)
-        elif n_stick >= 2:
-            res[1] = (stick_last - stick_first) / (n_stick - 1)
-    else:
-        a1 = vmax1 - vmin1
-        a2 = vmax2 - vmin2
-        if a2 <= AMP_TOL * V or a2 < DECAY * a1:
-            res[0] = REG_STEADY
-        else:
-            res[0] = REG_OSC
-            if n_up >= 2:
-                res[1] = (up_last - up_first) / (n_up - 1)
+                ups = _count(ups[0], ups[1], ups[2], t_old + (V - v_old) / (v - v_old) * (t - t_old))
+    if status == OK and t < t_end:
+        status = ERR_MAXSTEPS
+    _summarise(res, status, n_steps, t, par, (smin, smax, zmin, zmax), (vmin1, vmax1, vmin2, vmax2), slips, sticks,
+               ups, t_stuck, t_end - t_tr, V)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def run_batch(pars, qs, stick, coupled, y0s, phases, t_ends, dts, t_trs, vtols, max_steps, order):
-    """Summaries of N points in parallel (prange).  pars: (N, 21) rows of :func:`pack`.
+    """Summaries of N points in parallel (prange); ``pars`` holds one row of :func:`pack` per point.
 
     Points are taken in the sequence ``order`` (a permutation of range(N); the
     caller puts the costliest first so that a dynamic schedule balances the threads).
     """
     n = pars.shape[0]
-    res = np.empty((n, 12))
+    res = np.empty((n, N_SUMMARY))
     for j in prange(n):
         i = order[j]
         _one_point(pars[i], qs[i], stick, coupled[i], y0s[i], phases[i], t_ends[i], dts[i],
