@@ -23,7 +23,7 @@ Packed coefficients
 Sliding phase
     ``rhs``: the field of Eq. (1) with the model's ``F`` and ``G``,
     ``ds/dt = V - v``, ``dv/dt = (k s - F(z, v))/m``, ``dz/dt = G(s, v, z)``;
-    quasi-static (``m = 0``): v from the force balance ``k s = F(z, v``) (``v_qs``).
+    quasi-static (``m = 0``): v from the force balance ``k s = F(z, v)`` (``v_qs``).
 Stuck phase
     ``v = 0``, ``ds/dt = V``, ``dz/dt = G(s, 0, z)``.  When ``G(s, 0, z)`` is
     affine in ``(s, z)``, ``G = c z + a s + b``, the solution is closed form,
@@ -74,6 +74,8 @@ SOURCE_MODULES = ("granfric.simulation.codegen", "granfric.simulation.kernel_tem
 #: arguments and results of the generated functions (a coefficient must not take one of these names)
 LOCALS = frozenset({"par", "qs", "coupled", "V", "s", "v", "z", "s0", "z0", "tau", "e", "ds", "dv", "dz", "g", "dg",
                     "c", "f", "g_alpha", "g_beta", "g_gamma"})
+#: width of the generated docstrings and argument lists
+DOC_WIDTH = 92
 #: decorator of the generated compiled functions
 JIT = '@njit(cache=True, inline="always", error_model="numpy")'
 #: type and meaning (units) of the kernels' arguments, for the generated docstrings
@@ -336,7 +338,7 @@ class _Function:
     body: list[str]
 
     def render(self, table: CoefficientTable) -> str:
-        unpack = textwrap.fill(", ".join(table.local_names()), width=100, subsequent_indent="    ")
+        unpack = textwrap.fill(", ".join(table.local_names()), width=DOC_WIDTH, subsequent_indent="        ")
         lines = [JIT, f"def {self.name}({', '.join(self.args)}):", textwrap.indent(f'"""{self.doc}\n"""', "    "),
                  f"    ({unpack}) = par" if "par" in self.args else ""]
         lines += ["    " + b for b in self.body]
@@ -345,10 +347,12 @@ class _Function:
 
 def _doc(summary: str, about: str, args: Sequence[str], returns: str, formulas: Sequence[str]) -> str:
     """Numpydoc text: summary, description, parameters (type, meaning, units), returns, the expressions."""
-    params = "\n".join(f"{a} : {ARGUMENTS[a][0]}\n    {ARGUMENTS[a][1].capitalize()}." for a in args)
-    about = textwrap.fill(about, width=92)
+    params = "\n".join(f"{a} : {ARGUMENTS[a][0]}\n    {ARGUMENTS[a][1][0].upper()}{ARGUMENTS[a][1][1:]}."
+                       for a in args)
+    about = textwrap.fill(about, width=DOC_WIDTH)
+    notes = "\n".join(textwrap.fill(f, width=DOC_WIDTH, subsequent_indent="    ") for f in formulas)
     return (f"{summary}\n\n{about}\n\nParameters\n----------\n{params}\n\nReturns\n-------\n{returns}\n\n"
-            f"Notes\n-----\n" + "\n".join(formulas))
+            f"Notes\n-----\n{notes}")
 
 
 def _variants(blocks: dict[bool, list[str]], flag: str) -> list[str]:
@@ -428,10 +432,11 @@ def _stuck_functions(model: Model, table: CoefficientTable) -> list[_Function]:
             "(s, z) : tuple of float\n    m, m", [f"{_tag(c)}: s = {ph.s}, z = {ph.z}" for c, ph in phases.items()]),
             [*_variants(state, "coupled"), "return s, z"]),
         _Function("stuck_g_coeffs", a_g, _doc(
-            "Coefficients of g(tau) = k s - F(z, 0) = alpha + beta tau + gamma exp(c tau) in the stuck phase.",
+            "Coefficients of g(tau) = k s - F(z, 0) = g_alpha + g_beta tau + g_gamma exp(c tau) in the stuck phase.",
             about + " F(z, 0) is affine in z, so g has this form and at most one extremum.", a_g,
-            "(alpha, beta, gamma) : tuple of float\n    N, N/s, N",
-            [f"{_tag(c)}: alpha = {ph.alpha}, beta = {ph.beta}, gamma = {ph.gamma}" for c, ph in phases.items()]),
+            "(g_alpha, g_beta, g_gamma) : tuple of float\n    N, N/s, N",
+            [f"{_tag(c)}: g_alpha = {ph.alpha}, g_beta = {ph.beta}, g_gamma = {ph.gamma}"
+             for c, ph in phases.items()]),
             [*_variants(coeffs, "coupled"), "return g_alpha, g_beta, g_gamma"]),
     ]
 

@@ -13,7 +13,7 @@ there are
     the release function ``g = k s - F(z, 0)`` and its rate in the stuck phase;
 ``stuck_rate(par, coupled)``, ``stuck_state_e(par, coupled, V, s0, z0, tau, e)``, ``stuck_g_coeffs(...)``
     the closed-form stuck phase: ``z(tau) = P0 + P1 tau + (z0 - P0) e`` with
-    ``e = exp(c tau)``, ``g(tau) = alpha + beta tau + gamma e``;
+    ``e = exp(c tau)``, ``g(tau) = g_alpha + g_beta tau + g_gamma e``;
 ``drive_velocity(par)``, ``spring_force(par, s)``
     the packed drive velocity and the spring force ``k s``.
 
@@ -102,19 +102,19 @@ def stuck_state(par, coupled, V, s0, z0, tau):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _stuck_convex(par, coupled, V, s, z):
-    """g = k s - F(z, 0) is convex along the stuck trajectory from (s, z): g'' = gamma c^2 e^{c tau}, gamma >= 0."""
+    """g = k s - F(z, 0) is convex along the stuck trajectory from (s, z): g'' = g_gamma c^2 e^{c tau} >= 0."""
     return stuck_g_coeffs(par, coupled, V, s, z)[2] >= 0.0
 
 
 @njit(cache=True, error_model="numpy")
 def _stuck_extremum(par, coupled, V, s0, z0):
-    """The tau > 0 where g' = beta + gamma c e^{c tau} vanishes along the stuck trajectory, or -1 if none."""
-    _, beta, gamma = stuck_g_coeffs(par, coupled, V, s0, z0)
+    """The tau > 0 where g' = g_beta + g_gamma c e^{c tau} vanishes along the stuck trajectory, or -1 if none."""
+    _, g_beta, g_gamma = stuck_g_coeffs(par, coupled, V, s0, z0)
     c = stuck_rate(par, coupled)
-    d = gamma * c
+    d = g_gamma * c
     if d == 0.0:
         return -1.0
-    q = -beta / d
+    q = -g_beta / d
     if not q > 0.0:
         return -1.0
     tau = math.log(q) / c
