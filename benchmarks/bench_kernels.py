@@ -52,6 +52,7 @@ def _kernel_module(tree: str):
 
 
 def _timed(fn, log: list):
+    """``fn`` that appends the wall time of each call to ``log``."""
     def wrapper(*args):
         t0 = time.perf_counter()
         out = fn(*args)
@@ -81,17 +82,21 @@ def worker(tree: str, n: int, t_end: float) -> dict:
 
 
 def _run_worker(tree: str, base: Path, args, numba_dir: str) -> dict:
+    """One measurement of ``tree`` in a fresh subprocess (the reference imported through PYTHONPATH)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=numba_dir)
     env.pop("PYTHONPATH", None)
     if tree == "base":
         env.update(PYTHONPATH=str(base), PYTHONDONTWRITEBYTECODE="1")
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", tree, "--n", str(args.n),
            "--t-end", str(args.t_end)]
-    out = subprocess.run(cmd, env=env, cwd=tempfile.gettempdir(), capture_output=True, text=True, check=True)
+    out = subprocess.run(cmd, env=env, cwd=tempfile.gettempdir(), capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"the {tree} worker failed (tree {base if tree == 'base' else ROOT}):\n{out.stderr.strip()}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
+    """Alternate the two trees in subprocesses, or be one measurement (``--worker``)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--base", type=Path, default=BASE, help="reference tree (imported through PYTHONPATH)")
     ap.add_argument("--repeat", type=int, default=3, help="measurements per tree (the best is kept)")
@@ -102,6 +107,8 @@ def main() -> None:
     if args.worker:
         print(json.dumps(worker(args.worker, args.n, args.t_end)))
         return
+    if not (args.base / "granfric" / "_kernels.py").is_file():
+        sys.exit(f"--base {args.base}: not a reference tree (no granfric/_kernels.py)")
     runs: dict[str, list[dict]] = {"base": [], "current": []}
     with tempfile.TemporaryDirectory(prefix="granfric-bench-numba-") as numba_dir:
         for _ in range(args.repeat):
@@ -111,6 +118,7 @@ def main() -> None:
 
 
 def _report(runs: dict[str, list[dict]], args) -> None:
+    """Print both rates of each tree (best of its runs) and the ratios current/base."""
     best = {tree: {key: min(r[key] for r in rs) for key in ("kernel", "wall")} for tree, rs in runs.items()}
     steps = {tree: rs[0]["steps"] for tree, rs in runs.items()}
     print(f"grid {args.n} x {args.n} (V {V_RANGE[0]:g}..{V_RANGE[1]:g} m/s, k {K_RANGE[0]:g}..{K_RANGE[1]:g} N/m), "
