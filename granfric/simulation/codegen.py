@@ -102,9 +102,11 @@ class _Printer(PythonCodePrinter):
     """Python source for numba: ``math.exp`` etc., floats for rationals."""
 
     def __init__(self) -> None:
+        """Print ``math.exp`` etc. with their module, for Python 3."""
         super().__init__({"fully_qualified_modules": True, "standard": "python3"})
 
     def _print_Rational(self, expr):
+        """A rational as a float literal (``0.5``)."""
         return f"{float(expr)!r}"
 
 
@@ -112,6 +114,7 @@ _PRINTER = _Printer()
 
 
 def _print(expr: sp.Expr) -> str:
+    """``expr`` as Python source for numba."""
     return _PRINTER.doprint(expr)
 
 
@@ -157,6 +160,7 @@ class CoefficientTable:
 
 
 def _factor_name(f: sp.Expr) -> str | None:
+    """Name of a power of one parameter (``R``, ``R_sq``, ``R_pow3``), or None."""
     base, ex = f.as_base_exp()
     if not base.is_Symbol or not (ex.is_Integer and ex > 0):
         return None
@@ -169,9 +173,10 @@ def _monomial_name(expr: sp.Expr) -> str | None:
     parts = []
     for group in (num, den):
         names = [] if group == 1 else [_factor_name(f) for f in sp.Mul.make_args(group)]
-        if None in names:
+        known = [n for n in names if n is not None]
+        if len(known) < len(names):
             return None
-        parts.append("_".join(names))
+        parts.append("_".join(known))
     top, bottom = parts
     if not bottom:
         return top
@@ -179,6 +184,7 @@ def _monomial_name(expr: sp.Expr) -> str | None:
 
 
 def _is_runtime(expr: sp.Expr) -> bool:
+    """``expr`` depends on a run-time input (:data:`RUNTIME`)."""
     return bool(expr.free_symbols & RUNTIME)
 
 
@@ -232,6 +238,7 @@ def _hoist_sum(terms: list, table: CoefficientTable, hint: str) -> sp.Expr:
 
 
 def _hoist_factors(dep: sp.Expr, table: CoefficientTable, hint: str) -> sp.Expr:
+    """The product ``dep`` with each factor hoisted."""
     return sp.Mul(*(hoist(f, table, hint) for f in sp.Mul.make_args(dep)))
 
 
@@ -264,6 +271,7 @@ class StuckPhase:
 
 
 def _refuse(model: Model, what: str) -> KernelModelError:
+    """The error for a model whose stuck phase is not of the closed form: what is wrong, what is needed."""
     return KernelModelError(
         f"model {model.name!r}: {what}. The compiled kernels need the stuck phase in closed form: "
         "G(s, 0, z) affine in (s, z) with a non-zero z-coefficient c independent of V, and F(z, 0) "
@@ -338,6 +346,7 @@ class _Function:
     body: list[str]
 
     def render(self, table: CoefficientTable) -> str:
+        """Decorated source, the coefficients of ``table`` unpacked first."""
         unpack = textwrap.fill(", ".join(table.local_names()), width=DOC_WIDTH, subsequent_indent="        ")
         lines = [JIT, f"def {self.name}({', '.join(self.args)}):", textwrap.indent(f'"""{self.doc}\n"""', "    "),
                  f"    ({unpack}) = par" if "par" in self.args else ""]
@@ -364,10 +373,12 @@ def _variants(blocks: dict[bool, list[str]], flag: str) -> list[str]:
 
 
 def _tag(coupled: bool) -> str:
+    """Label of a coupling variant in the generated docstrings."""
     return "A on" if coupled else "A = 0"
 
 
 def _rhs(model: Model, table: CoefficientTable) -> _Function:
+    """``rhs``: the sliding field in its four variants (inertial or quasi-static, A = 0 or not)."""
     fields = {c: model.field(True, c) for c in (False, True)}
     inertial = {c: _assignments(("ds", "dv", "dz"), fields[c], table) for c in (False, True)}
     reduced = {c: _assignments(("ds", "dz"), (fields[c][0], fields[c][2]), table) for c in (False, True)}
@@ -384,6 +395,7 @@ def _rhs(model: Model, table: CoefficientTable) -> _Function:
 
 
 def _v_qs(model: Model, table: CoefficientTable) -> _Function:
+    """``v_qs``: the quasi-static velocity of :meth:`Model.quasistatic_velocity`."""
     vq = model.quasistatic_velocity()
     doc = _doc("Quasi-static slider velocity.",
                f"Model {model.name!r}: the v solving the force balance k s = F(z, v) (Eq. 1 at m = 0).",
@@ -392,6 +404,7 @@ def _v_qs(model: Model, table: CoefficientTable) -> _Function:
 
 
 def _g_static(model: Model, table: CoefficientTable) -> _Function:
+    """``g_static``: the release function ``k s - F(z, 0)``."""
     g = _k * _s - model.static_friction()
     doc = _doc("Release function g = k s - F(z, 0).",
                f"Model {model.name!r}: spring force minus static friction; a stuck slider slides again when g > 0.",
@@ -400,6 +413,7 @@ def _g_static(model: Model, table: CoefficientTable) -> _Function:
 
 
 def _stuck_dg(model: Model, table: CoefficientTable) -> _Function:
+    """``stuck_dg``: dg/dt = V dg/ds + G(s, 0, z) dg/dz, differentiated by sympy."""
     g = _k * _s - model.static_friction()
     blocks, formulas = {}, []
     for c in (False, True):
@@ -414,6 +428,7 @@ def _stuck_dg(model: Model, table: CoefficientTable) -> _Function:
 
 
 def _stuck_functions(model: Model, table: CoefficientTable) -> list[_Function]:
+    """``stuck_rate``, ``stuck_state_e``, ``stuck_g_coeffs`` from :func:`stuck_phase`."""
     phases = {c: stuck_phase(model, c) for c in (False, True)}
     rate = {c: _assignments(("c",), (ph.rate,), table) for c, ph in phases.items()}
     state = {c: _assignments(("s", "z"), (ph.s, ph.z), table) for c, ph in phases.items()}
@@ -442,6 +457,7 @@ def _stuck_functions(model: Model, table: CoefficientTable) -> list[_Function]:
 
 
 def _packed_access(model: Model, table: CoefficientTable) -> list[_Function]:
+    """``drive_velocity`` and ``spring_force``: the packed V and ``k s``."""
     vdoc = _doc("Drive velocity V of the packed parameters.",
                 f"Model {model.name!r}: the V of the Params given to :func:`pack` (a batch point's constant drive).",
                 ("par",), "V : float\n    m/s", ["V = V"])
@@ -468,6 +484,7 @@ def _pack_guards(model: Model, table: CoefficientTable) -> tuple[list[str], set[
 
 
 def _pack_source(model: Model, table: CoefficientTable) -> str:
+    """Source of ``pack(params)``: the parameters as named floats, then every coefficient, as an array."""
     guards, inertial = _pack_guards(model, table)
     head = [f"{p} = float(params.{p})" for p in COEFFICIENT_HEAD]
     derived = []
@@ -487,6 +504,7 @@ def _pack_source(model: Model, table: CoefficientTable) -> str:
 
 
 def _coef_source(table: CoefficientTable) -> str:
+    """Source of ``coef(par)``: the packed vector as a tuple."""
     names = textwrap.fill(", ".join(table.names), width=100, subsequent_indent="        ")
     return (f"{JIT}\ndef coef(par):\n"
             '    """The packed vector of :func:`pack` as a tuple (a value kept in registers in the hot loop).\n\n'
@@ -515,6 +533,7 @@ def model_section(model: Model) -> str:
 
 # --------------------------------------------------------------------------- module file and import
 def _source_of(module: str) -> str:
+    """Source text of ``module``, found without importing it."""
     spec = importlib.util.find_spec(module)
     assert spec is not None and spec.origin
     return Path(spec.origin).read_text(encoding="utf-8")

@@ -93,6 +93,7 @@ def kernels_for(model: Model | None = None) -> ModuleType:
 
 
 def __getattr__(name: str):
+    """The LZH2000 kernels as attributes of this module (loaded on first use)."""
     if name in KERNEL_NAMES:
         return getattr(kernels_for(), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -65,6 +65,7 @@ def _friction(model: Model):
 
 
 def _model_key(model: Model) -> str:
+    """SHA-256 (16 hex digits) of the model's name and expressions: its key in the derivation cache."""
     text = "\0".join((model.name, sp.srepr(model.friction), sp.srepr(model.evolution)))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
