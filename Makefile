@@ -11,7 +11,7 @@ help:
 	@echo "make demo       build the report (derivations, checks, stability, Hopf, figures) into $(OUT)/"
 	@echo "make test       set up .venv and run the whole test suite"
 	@echo "make test-fast  the suite without tests marked slow"
-	@echo "make lint       ruff over the whole tree (part of make test)"
+	@echo "make lint       ruff over the whole tree and mypy over the public modules (part of make test)"
 	@echo "make bench      run every script in benchmarks/ (speed as ratios against baselines, work-precision, hysteresis window)"
 	@echo "make exports    regenerate derivations/out/ (commit the result)"
 	@echo "make notebooks  rebuild the notebooks from their generator scripts"
@@ -30,6 +30,7 @@ test: $(STAMP) lint tex
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/mypy
 
 tex:
 	@sh tools/ensure_tex.sh

@@ -50,12 +50,20 @@ def _stability(args) -> int:
     return 0
 
 
+#: values of ``granfric export --format``: the export formats and ``all`` (the text formats)
+EXPORT_CHOICES = ("latex", "python", "json", "pdf", "all")
+
+
 def _export(args) -> int:
-    from granfric.model.export import FORMATS, export
+    from granfric.cli.common import UsageError
+    from granfric.model.export import FORMATS, ExportError, export
 
     fmts = FORMATS if args.format == "all" else (args.format,)
     for f in fmts:
-        print(export(f, args.out))
+        try:
+            print(export(f, args.out))
+        except ExportError as exc:
+            raise UsageError(str(exc)) from None
     return 0
 
 
@@ -69,9 +77,12 @@ def register(sub) -> None:
     ps.add_argument("--json", action="store_true",
                     help="print one JSON object (stable keys, SI units, null = undefined)")
     ps.set_defaults(func=_stability)
-    pe = sub.add_parser("export", help="write every derived closed form as LaTeX, Python or JSON",
+    pe = sub.add_parser("export", help="write every derived closed form as LaTeX, PDF, Python or JSON",
                         description="Write the derived closed forms (fixed point, Jacobian, characteristic "
-                                    "polynomial, k*, omega, F_c, ...) for every model variant.")
-    pe.add_argument("--format", choices=("latex", "python", "json", "all"), default="all")
+                                    "polynomial, k*, omega, F_c, ...) for every model variant.  'pdf' compiles "
+                                    "the LaTeX with pdflatex (Debian: apt-get install texlive-latex-base); "
+                                    "'all' writes the text formats (latex, python, json).")
+    pe.add_argument("--format", choices=EXPORT_CHOICES, default="all",
+                    help="latex, pdf, python, json, or all text formats (default: %(default)s)")
     pe.add_argument("--out", default="derivations/out", metavar="DIR", help="output directory (default: %(default)s)")
     pe.set_defaults(func=_export)

@@ -77,3 +77,24 @@ def test_errors_one_line_exit_2(argv, fragment):
 def test_help_explains():
     proc = subprocess.run([sys.executable, "-m", "granfric.cli", "stability", "--help"], capture_output=True, text=True)
     assert proc.returncode == 0 and "critical spring stiffness" in proc.stdout and "SI" in proc.stdout
+
+
+def test_export_format_choices_are_the_export_formats():
+    from granfric.cli.stability import EXPORT_CHOICES
+    from granfric.model.export import ALL_FORMATS
+
+    assert set(EXPORT_CHOICES) == {*ALL_FORMATS, "all"}
+
+
+def test_export_pdf_without_tex_is_one_line(monkeypatch, tmp_path, capsys):
+    import shutil
+
+    from granfric.cli import main
+
+    real_which = shutil.which
+    monkeypatch.setattr(shutil, "which", lambda name, *a, **k: None if "tex" in name else real_which(name, *a, **k))
+    rc = main(["export", "--format", "pdf", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("granfric: error: ") and err.count("\n") == 1, err
+    assert "texlive-latex-base" in err
+    assert not any(tmp_path.iterdir())
