@@ -18,12 +18,6 @@ Subpackages, each importing only the ones listed before it:
 from __future__ import annotations
 
 import importlib
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("granfric")
-except PackageNotFoundError:  # running from a source tree that was never installed
-    __version__ = "0+unknown"
 
 #: public name -> module that defines it
 _API: dict[str, str] = {
@@ -55,7 +49,20 @@ _API: dict[str, str] = {
 __all__ = sorted(_API)
 
 
+def _version() -> str:
+    """The installed version (pyproject.toml is its one source), read from the package metadata."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("granfric")
+    except PackageNotFoundError:  # a source tree that was never installed
+        return "0+unknown"
+
+
 def __getattr__(name: str):
+    if name == "__version__":
+        globals()[name] = value = _version()
+        return value
     try:
         modname = _API[name]
     except KeyError:
@@ -66,4 +73,4 @@ def __getattr__(name: str):
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_API))
+    return sorted(set(globals()) | set(_API) | {"__version__"})

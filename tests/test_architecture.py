@@ -39,3 +39,12 @@ def test_help_loads_no_heavy_library():
             "print('HEAVY=' + ','.join(heavy))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.splitlines()[-1] == "HEAVY=", f"--help imported {out.splitlines()[-1]}"
+
+
+def test_version_comes_from_the_package_metadata():
+    from importlib.metadata import version
+
+    import granfric
+
+    assert granfric.__version__ == version("granfric")
+    assert "__version__" in dir(granfric)
