@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import sympy as sp
 from _reference import gh_centre_manifold_l1, gh_coefficient
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from granfric.analysis.normal_form import (
@@ -273,6 +273,8 @@ def _transform(fld, state, T, x0):
 
 
 finite = st.floats(-2, 2, allow_nan=False, allow_infinity=False)
+#: largest condition number of the random change of coordinates (round-off grows with it)
+MAX_COND = 20.0
 
 
 @settings(max_examples=12, deadline=None)
@@ -280,8 +282,8 @@ finite = st.floats(-2, 2, allow_nan=False, allow_infinity=False)
 def test_l1_under_general_linear_change(entries, a):
     """l1_y = l1_x / |T^-1 q_x|^2 (the unit-norm q changes), sign invariant."""
     T = np.array(entries, dtype=float).reshape(2, 2)
-    if abs(np.linalg.det(T)) < 0.2:
-        T = T + np.eye(2) * 1.5
+    # the identity holds for every invertible T; the tolerances below hold for a well-conditioned one
+    assume(abs(np.linalg.det(T)) >= 0.2 and np.linalg.cond(T) <= MAX_COND)
     b = 1 + a * a
     fld = brusselator(a, b)
     rx = first_lyapunov_coefficient(fld, (x, y), {x: a, y: b / a})
