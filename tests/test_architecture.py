@@ -1,8 +1,8 @@
 """The package's layering: no import cycles, each layer imports only the layers below it."""
 import importlib.util
-import subprocess
-import sys
 from pathlib import Path
+
+from _fresh import loaded_after
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,12 +33,10 @@ def test_checker_sees_function_level_imports_and_cycles(tmp_path):
 
 
 def test_help_loads_no_heavy_library():
-    code = ("import sys\nfrom granfric.cli import build_parser\n"
-            "try:\n    build_parser().parse_args(['--help'])\nexcept SystemExit:\n    pass\n"
-            "heavy = [m for m in ('sympy', 'scipy', 'numba', 'matplotlib', 'numpy') if m in sys.modules]\n"
-            "print('HEAVY=' + ','.join(heavy))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.splitlines()[-1] == "HEAVY=", f"--help imported {out.splitlines()[-1]}"
+    code = ("from granfric.cli import build_parser\n"
+            "try:\n    build_parser().parse_args(['--help'])\nexcept SystemExit:\n    pass\n")
+    loaded, _ = loaded_after(code)
+    assert loaded == [], f"--help imported {loaded}"
 
 
 def test_version_comes_from_the_package_metadata():
@@ -48,3 +46,8 @@ def test_version_comes_from_the_package_metadata():
 
     assert granfric.__version__ == version("granfric")
     assert "__version__" in dir(granfric)
+
+
+def test_fresh_process_probe_sees_a_loaded_library():
+    loaded, printed = loaded_after("import json\nprint('x')\n", heavy=("json", "numba"))
+    assert loaded == ["json"] and printed.strip() == "x"

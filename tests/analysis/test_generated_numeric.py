@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
+from _fresh import loaded_after
 from _strategies import physical_params
 from hypothesis import given, settings
 
@@ -244,14 +245,14 @@ def test_bad_kind():
 WARM = ("import sys\nimport granfric as g\np = g.preset('dry')\n"
         "r = g.stability_report(p)\nq = g.stability_report(g.preset('dry', m=0.0))\n"
         "h = g.hopf_curve(p, [1e-5, 1e-3])\n"
-        "print(repr(r['l1']), repr(q['omega']), repr(float(h.l1[1])))\n"
-        "print('HEAVY=' + ','.join(m for m in ('sympy', 'scipy', 'numba', 'matplotlib') if m in sys.modules))\n")
+        "print(repr(r['l1']), repr(q['omega']), repr(float(h.l1[1])))\n")
+NOT_WARM = ("sympy", "scipy", "numba", "matplotlib")
 
 
 def test_warm_process_imports_numpy_only():
-    first = subprocess.run([sys.executable, "-c", WARM], capture_output=True, text=True, check=True).stdout
-    second = subprocess.run([sys.executable, "-c", WARM], capture_output=True, text=True, check=True).stdout
-    assert second.splitlines()[-1] == "HEAVY=", second
+    _, first = loaded_after(WARM, heavy=NOT_WARM)
+    loaded, second = loaded_after(WARM, heavy=NOT_WARM)
+    assert loaded == [], second
     assert first.splitlines()[0] == second.splitlines()[0]
 
 

@@ -9,11 +9,10 @@ stay the same to 1e-12 relative.
 """
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from _fresh import loaded_after
 
 from granfric.cli import build_parser
 
@@ -23,13 +22,8 @@ RECORDED = json.loads((Path(__file__).with_name("stability_recorded.json")).read
 
 def _loaded(argv: list[str]) -> tuple[list[str], str]:
     """Heavy modules loaded by ``granfric ARGV`` in a new process, and what it printed."""
-    code = ("import io, sys\nfrom contextlib import redirect_stdout\nfrom granfric.cli import main\n"
-            "buf = io.StringIO()\nwith redirect_stdout(buf):\n    try:\n        main(sys.argv[1:])\n"
-            "    except SystemExit:\n        pass\n"
-            f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))\nprint(buf.getvalue(), end='')\n")
-    out = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, check=True).stdout
-    first, _, rest = out.partition("\n")
-    return [m for m in first.split(",") if m], rest
+    code = "import sys\nfrom granfric.cli import main\ntry:\n    main(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
+    return loaded_after(code, *argv, heavy=HEAVY)
 
 
 def _subcommands() -> list[str]:

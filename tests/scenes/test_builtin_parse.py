@@ -8,10 +8,8 @@ velocity table ``(t_i, V_i)``.
 """
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
+from _fresh import loaded_after
 
 from granfric.model.params import preset
 from granfric.scenes.builtin import builtin_scenes
@@ -113,9 +111,6 @@ def test_constant_drive_follows_params_V():
 
 
 def test_builtin_module_loads_no_numerics():
-    code = ("import sys\nfrom granfric.scenes.builtin import builtin_scenes, scene_text\n"
-            "builtin_scenes(); scene_text('f2')\n"
-            "heavy = [m for m in ('numpy', 'sympy', 'scipy', 'numba', 'matplotlib') if m in sys.modules]\n"
-            "print('HEAVY=' + ','.join(heavy))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.splitlines()[-1] == "HEAVY=", f"granfric.scenes.builtin imported {out.splitlines()[-1]}"
+    code = "from granfric.scenes.builtin import builtin_scenes, scene_text\nbuiltin_scenes(); scene_text('f2')\n"
+    loaded, _ = loaded_after(code)
+    assert loaded == [], f"granfric.scenes.builtin imported {loaded}"

@@ -6,11 +6,10 @@ fixed point, Eq. 8), a finite-difference Jacobian of the compiled field, the roo
 stability polynomial, and spies that record what the drivers actually pass on."""
 import dataclasses
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from _fresh import loaded_after
 
 import granfric.simulation.batch as batch_mod
 import granfric.simulation.integrate as integ
@@ -109,12 +108,11 @@ def test_unknown_method_gives_one_line_listing_the_valid_ones():
 
 
 def test_method_table_loads_no_integrator():
-    code = ("import sys\nfrom granfric.simulation.methods import METHODS, METHOD_INFO\n"
+    code = ("from granfric.simulation.methods import METHODS, METHOD_INFO\n"
             "assert 'rk4' in METHODS and ', '.join(METHODS).startswith('auto, rk4')\n"
-            "assert set(METHOD_INFO) == set(METHODS)\n"
-            "print(','.join(m for m in ('scipy', 'numba', 'sympy') if m in sys.modules))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == ""
+            "assert set(METHOD_INFO) == set(METHODS)\n")
+    loaded, _ = loaded_after(code, heavy=("scipy", "numba", "sympy"))
+    assert loaded == []
 
 
 # ---------------------------------------------------------------- batch summaries
