@@ -1,6 +1,10 @@
 """Throughput of the compiled batch kernel: the generated kernels against a reference tree, in one run.
 
-Run:  python benchmarks/bench_kernels.py [--base /tmp/granfric_base] [--repeat 3] [--n 20] [--t-end 10]
+Run:  python benchmarks/bench_kernels.py [--base DIR] [--repeat 3] [--n 20] [--t-end 10]
+
+The reference tree is the last commit with the hand-written kernels
+(:data:`BASE_COMMIT`), extracted with ``git archive`` into a temporary
+directory unless ``--base DIR`` names one.
 
 Workload (the one of ``bench_integrate.py``): ``simulate_batch`` of the
 ``dry_fit`` preset on an n x n log grid, V in [1e-5, 1e-1] m/s and k in
@@ -32,8 +36,8 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-#: default reference tree (flat layout: granfric._kernels)
-BASE = Path("/tmp/granfric_base")
+#: the last commit whose kernels were written by hand (flat layout: granfric._kernels)
+BASE_COMMIT = "9b6650a"
 #: grid of the workload
 V_RANGE, K_RANGE = (1e-5, 1e-1), (10.0, 1e4)
 #: duration of the warm-up batch (s) and its points
@@ -98,7 +102,8 @@ def _run_worker(tree: str, base: Path, args, numba_dir: str) -> dict:
 def main() -> None:
     """Alternate the two trees in subprocesses, or be one measurement (``--worker``)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--base", type=Path, default=BASE, help="reference tree (imported through PYTHONPATH)")
+    ap.add_argument("--base", type=Path, default=None,
+                    help=f"reference tree (imported through PYTHONPATH); default: commit {BASE_COMMIT}, extracted")
     ap.add_argument("--repeat", type=int, default=3, help="measurements per tree (the best is kept)")
     ap.add_argument("--n", type=int, default=20, help="grid points per axis")
     ap.add_argument("--t-end", type=float, default=10.0, help="duration per point (s)")
@@ -107,14 +112,28 @@ def main() -> None:
     if args.worker:
         print(json.dumps(worker(args.worker, args.n, args.t_end)))
         return
-    if not (args.base / "granfric" / "_kernels.py").is_file():
-        sys.exit(f"--base {args.base}: not a reference tree (no granfric/_kernels.py)")
     runs: dict[str, list[dict]] = {"base": [], "current": []}
-    with tempfile.TemporaryDirectory(prefix="granfric-bench-numba-") as numba_dir:
+    with tempfile.TemporaryDirectory(prefix="granfric-bench-") as tmp:
+        if args.base is None:
+            args.base = _extract(BASE_COMMIT, Path(tmp) / "base")
+        if not (args.base / "granfric" / "_kernels.py").is_file():
+            sys.exit(f"--base {args.base}: not a reference tree (no granfric/_kernels.py)")
+        numba_dir = str(Path(tmp) / "numba")
         for _ in range(args.repeat):
             for tree in ("base", "current"):
                 runs[tree].append(_run_worker(tree, args.base, args, numba_dir))
     _report(runs, args)
+
+
+def _extract(commit: str, dest: Path) -> Path:
+    """The tree of ``commit`` of this repository, written to ``dest`` (``git archive``)."""
+    dest.mkdir(parents=True)
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", commit], capture_output=True, check=False)
+    if archive.returncode != 0:
+        sys.exit(f"cannot extract the reference commit {commit} (a git checkout with its history is needed; "
+                 f"or give --base DIR): {archive.stderr.decode().strip()}")
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive.stdout, check=True)
+    return dest
 
 
 def _report(runs: dict[str, list[dict]], args) -> None:
