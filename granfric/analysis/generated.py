@@ -27,15 +27,11 @@ Module kinds, one module per model variant (``inertia``, ``stress_coupled``):
     (``det J``, the squared Hopf frequency at ``k = k*``) and ``fixed_point``
     (``[s_c, z_c]``), printed without common-subexpression elimination.
 
-Finding a module without sympy: ``fingerprint()`` is a function of the
-sources of :data:`granfric.model.cache.FINGERPRINT_MODULES` and of sympy's
-version, and importing :mod:`granfric.model.cache` imports sympy.  So each
-generation records, in ``index.json`` next to the modules, the key it used
-with the SHA-256 of every source the key depends on (those modules, the
-generator's :data:`GENERATOR_MODULES`) and the installed sympy version; a
-process whose sources and sympy version match an entry uses that entry's key
-(an edit to any of them, the fingerprint's own definition included, misses
-every entry and regenerates).
+The key needs no sympy: :func:`granfric.model.cache.fingerprint` hashes the
+sources of :data:`granfric.model.cache.FINGERPRINT_MODULES` and reads sympy's
+version from the package metadata; the generator's own sources
+(:data:`GENERATOR_MODULES`) are hashed into it, so an edit to the model or to
+the generator misses every file and regenerates.
 """
 from __future__ import annotations
 
@@ -43,10 +39,10 @@ import hashlib
 import importlib.util
 import inspect
 import json
-import os
 import types
 from pathlib import Path
 
+from granfric.model import cache as model_cache
 from granfric.model.params import PARAM_INFO
 
 __all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "QUANTITIES", "cache_dir", "clear_memory", "module",
@@ -58,8 +54,6 @@ KINDS = ("checkers", "hopf")
 GENERATOR_MODULES = ("granfric.analysis.generated", "granfric.analysis.normal_form", "granfric.analysis.lyapunov")
 #: highest derivative order of the field in the ``hopf`` modules (l1 needs A, B, C)
 HOPF_ORDER = 3
-#: entries kept in the index (several checkouts may share one cache directory)
-INDEX_ENTRIES = 16
 #: subdirectory of the cache directory holding the generated modules
 SUBDIR = "generated"
 
@@ -85,11 +79,8 @@ _memory: dict[tuple[str, bool, bool], types.ModuleType] = {}
 
 
 def cache_dir() -> Path | None:
-    """:func:`granfric.model.cache.cache_dir`, read without importing sympy (None when the cache is off)."""
-    env = os.environ.get("GRANFRIC_CACHE_DIR")
-    if env and env.lower() == "off":
-        return None
-    return Path(env) if env else Path.home() / ".cache" / "granfric"
+    """:func:`granfric.model.cache.cache_dir` (None when the cache is off)."""
+    return model_cache.cache_dir()
 
 
 def _variant(inertia: bool, stress_coupled: bool) -> str:
@@ -134,7 +125,7 @@ def _load(kind: str, inertia: bool, stress_coupled: bool, directory: Path | None
     """From the cache directory when a valid file exists, else generated (and written when possible)."""
     if directory is None:
         return _from_source(kind, inertia, stress_coupled, source(kind, inertia, stress_coupled))
-    key = _indexed_key(directory) or _record_key(directory)
+    key = _key()
     path = module_path(kind, inertia, stress_coupled, directory, key)
     if path.exists():
         try:
@@ -169,7 +160,7 @@ def _from_source(kind: str, inertia: bool, stress_coupled: bool, text: str) -> t
 
 
 # ---------------------------------------------------------------------------
-# the key: fingerprint() of the model and the generator, found through the index without sympy
+# the key: fingerprint() of the model and the generator
 # ---------------------------------------------------------------------------
 def _digest(modname: str) -> str | None:
     spec = importlib.util.find_spec(modname)
@@ -178,61 +169,10 @@ def _digest(modname: str) -> str | None:
     return hashlib.sha256(Path(spec.origin).read_bytes()).hexdigest()
 
 
-def _sympy_version() -> str | None:
-    from importlib.metadata import PackageNotFoundError, version
-    try:
-        return version("sympy")
-    except PackageNotFoundError:
-        return None
-
-
-def _index_path(directory: Path) -> Path:
-    return directory / SUBDIR / "index.json"
-
-
-def _read_index(directory: Path) -> list[dict]:
-    try:
-        entries = json.loads(_index_path(directory).read_text(encoding="utf-8"))["entries"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return []
-    return [e for e in entries if isinstance(e, dict) and {"key", "sources", "sympy"} <= set(e)]
-
-
-def _indexed_key(directory: Path) -> str | None:
-    """The key of the first index entry whose sources and sympy version are those of this process."""
-    entries = _read_index(directory)
-    if not entries:
-        return None
-    sympy_version = _sympy_version()
-    digests: dict[str, str | None] = {}
-    for entry in entries:
-        if entry["sympy"] != sympy_version:
-            continue
-        if all((digests[m] if m in digests else digests.setdefault(m, _digest(m))) == h
-               for m, h in entry["sources"].items()):
-            return str(entry["key"])
-    return None
-
-
-def _key() -> tuple[str, dict[str, str | None]]:
-    """``fingerprint(extra)`` of the model and the generator, and the digests of the sources it covers."""
-    from granfric.model import cache
+def _key() -> str:
+    """``fingerprint(extra)`` of the model, with the digests of the generator's sources as ``extra``."""
     generator = {m: _digest(m) for m in GENERATOR_MODULES}
-    key = cache.fingerprint(extra=json.dumps(generator, sort_keys=True))
-    return key, {**{m: _digest(m) for m in cache.FINGERPRINT_MODULES}, **generator}
-
-
-def _record_key(directory: Path) -> str:
-    """Compute the key (imports sympy) and put it first in the index."""
-    key, sources = _key()
-    entry = {"key": key, "sources": sources, "sympy": _sympy_version()}
-    entries = [entry] + [e for e in _read_index(directory) if e["key"] != key]
-    try:
-        from granfric._io import atomic_write
-        atomic_write(_index_path(directory), json.dumps({"entries": entries[:INDEX_ENTRIES]}, indent=1))
-    except OSError:
-        pass
-    return key
+    return model_cache.fingerprint(extra=json.dumps(generator, sort_keys=True))
 
 
 # ---------------------------------------------------------------------------
@@ -241,7 +181,6 @@ def _record_key(directory: Path) -> str:
 def source(kind: str, inertia: bool = True, stress_coupled: bool = False) -> str:
     """The text of the generated module ``kind`` for one model variant (derives with sympy)."""
     _check(kind, inertia, stress_coupled)
-    from granfric.model.cache import fingerprint
     entries, constants = (_checker_entries if kind == "checkers" else _hopf_entries)(inertia, stress_coupled)
     model = f"{'inertial' if inertia else 'quasi-static'} model{', stress-coupled (Eq. 7)' if stress_coupled else ''}"
     head = [
@@ -252,7 +191,7 @@ def source(kind: str, inertia: bool = True, stress_coupled: bool = False) -> str
         '"""',
         "import numpy",
         "",
-        f"FINGERPRINT = {fingerprint()!r}",
+        f"FINGERPRINT = {model_cache.fingerprint()!r}",
         f"NAMES = {tuple(e[0] for e in entries)!r}",
     ]
     head += [f"{name} = {value!r}" for name, value in constants.items()]

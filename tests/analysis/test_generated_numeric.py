@@ -177,30 +177,27 @@ def test_written_once_and_read_back(tmp_path, monkeypatch, fresh_memory):
     assert again.k_star(*_args(preset("dry"))) == first.k_star(*_args(preset("dry")))
 
 
-def test_index_key_is_the_fingerprint_of_model_and_generator(tmp_path, monkeypatch, fresh_memory):
+def test_key_is_the_fingerprint_of_model_and_generator(tmp_path, monkeypatch, fresh_memory):
     monkeypatch.setenv("GRANFRIC_CACHE_DIR", str(tmp_path))
-    generated.module("checkers", True, False)
-    entry = json.loads((tmp_path / generated.SUBDIR / "index.json").read_text())["entries"][0]
-    assert set(entry["sources"]) == set(model_cache.FINGERPRINT_MODULES) | set(generated.GENERATOR_MODULES)
-    key, _sources = generated._key()
-    assert entry["key"] == key
+    generator = {m: generated._digest(m) for m in generated.GENERATOR_MODULES}
+    key = generated._key()
+    assert key == model_cache.fingerprint(extra=json.dumps(generator, sort_keys=True))
+    assert key != model_cache.fingerprint()    # the generator's sources are part of it
     mod = generated.module("checkers", True, False)
     assert model_cache.fingerprint() == mod.FINGERPRINT
     assert Path(mod.__file__).name == f"checkers-inertia1-A0-{key}.py"
 
 
 def test_changed_model_regenerates(tmp_path, monkeypatch, fresh_memory):
-    """An edited model source misses the index, changes fingerprint() and writes a new module."""
+    """An edited model source changes fingerprint() and writes a new module."""
     monkeypatch.setenv("GRANFRIC_CACHE_DIR", str(tmp_path))
     old = generated.module("checkers", True, False)
     generated.clear_memory()
-    real_digest, real_fingerprint = generated._digest, model_cache.fingerprint
-    monkeypatch.setattr(generated, "_digest", lambda m: "edited" if m == "granfric.model.equations" else real_digest(m))
+    real_fingerprint = model_cache.fingerprint
     monkeypatch.setattr(model_cache, "fingerprint", lambda extra="": real_fingerprint("edited equations" + extra))
     new = generated.module("checkers", True, False)
     assert new.__file__ != old.__file__ and Path(old.__file__).exists()
-    entries = json.loads((tmp_path / generated.SUBDIR / "index.json").read_text())["entries"]
-    assert len(entries) == 2 and entries[0]["sources"]["granfric.model.equations"] == "edited"
+    assert len(list((tmp_path / generated.SUBDIR).glob("checkers-inertia1-A0-*.py"))) == 2
     assert new.k_star(*_args(preset("dry"))) == old.k_star(*_args(preset("dry")))
 
 
@@ -278,4 +275,4 @@ def test_edited_model_source_regenerates_in_a_new_process(tmp_path):
     assert pkg1.startswith(str(copy)) and not pkg0.startswith(str(copy))
     assert fp0 != fp1 and file0 != file1 and Path(file0).exists()
     assert same.stdout.split("\n")[1] == edited.stdout.split("\n")[1]
-    assert len(json.loads((cache / generated.SUBDIR / "index.json").read_text())["entries"]) == 2
+    assert len(list((cache / generated.SUBDIR).glob("checkers-inertia1-A0-*.py"))) == 2
