@@ -22,8 +22,8 @@ expressions, listed in ``COEFFICIENTS``):
     one trajectory with its events, summaries of many points in parallel.
 
 The kernels of LZH2000 are also this module's attributes (``kernels.rhs`` is
-``kernels_for().rhs``), loaded on first use, as are the phase, event and
-status codes of :mod:`granfric.simulation.codes` under the kernels' names.
+``kernels_for().rhs``), loaded on first use.  The phase, event and status
+codes the kernels return are those of :mod:`granfric.simulation.codes`.
 """
 from __future__ import annotations
 
@@ -31,35 +31,8 @@ from types import ModuleType
 
 from granfric.model.equations import Model
 from granfric.simulation.codegen import load_kernels
-from granfric.simulation.codes import (
-    AMP_TOL,
-    DECAY,
-    EV_HOLD,
-    EV_SLIP,
-    EV_STICK,
-    EVENTS_PER_STEP,
-    HOLD,
-    REG_FAILED,
-    REG_OSC,
-    REG_STEADY,
-    REG_STICKSLIP,
-    SLIDE,
-    ST_CHATTER,
-    ST_EVBUF,
-    ST_MAXSTEPS,
-    ST_NONFINITE,
-    ST_OK,
-    STUCK,
-)
 
-__all__ = ["AMP_TOL", "DECAY", "ERR_CHATTER", "ERR_EVBUF", "ERR_MAXSTEPS", "ERR_NONFINITE", "EV_HOLD", "EV_SLIP",
-           "EV_STICK", "HOLD", "KERNEL_NAMES", "OK", "REG_FAILED", "REG_OSC", "REG_STEADY", "REG_STICKSLIP",
-           "SLIDE", "STUCK", "kernels_for"]
-
-#: status codes under the kernels' names
-OK, ERR_NONFINITE, ERR_MAXSTEPS, ERR_EVBUF, ERR_CHATTER = ST_OK, ST_NONFINITE, ST_MAXSTEPS, ST_EVBUF, ST_CHATTER
-#: most events inside one step before declaring chattering
-_EVLOC = EVENTS_PER_STEP
+__all__ = ["KERNEL_NAMES", "kernels_for"]
 
 #: names of a kernel module that are also attributes of this module (the LZH2000 kernels)
 KERNEL_NAMES = frozenset({
@@ -86,8 +59,7 @@ def kernels_for(model: Model | None = None) -> ModuleType:
         Generated once per model and process (compiled code cached on disk by
         numba): ``pack``, ``rhs``, ``v_qs``, ``g_static``, ``stuck_state``,
         ``stuck_dg``, ``release_time``, ``run_traj``, ``run_batch`` and the
-        helpers they use, the coefficient names, and the phase, event and status
-        codes under the names of this module.
+        helpers they use, and the coefficient names.
     """
     return load_kernels(model)
 

@@ -18,9 +18,9 @@ from scipy.integrate import solve_ivp
 
 from granfric import preset, simulate
 from granfric.model.equations import LZH2000, PARAM_SYMBOLS, STATE, Model, numeric_jacobian, numeric_rhs
-from granfric.simulation import kernels
+from granfric.simulation import codes, kernels
 from granfric.simulation.codegen import KernelModelError, fingerprint, kernel_source
-from granfric.simulation.codes import EV_SLIP, EV_STICK, STUCK
+from granfric.simulation.codes import EV_SLIP, EV_STICK, ST_OK, STUCK
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.state import fixed_point_state
 
@@ -93,7 +93,7 @@ def _run_traj(K, p, dt, t_end):
     r = K.run_traj(K.pack(p), False, True, p.stress_coupled, np.zeros(3), STUCK, t_end, dt, np.array([0.0]),
                    np.array([p.V]), np.inf, np.empty(0), 1, n, 4096, 10 * n, 1e-13 * p.V)
     ev_t, ev_k, n_ev, status, state = r[4], r[5], r[8], r[10], r[12]
-    assert status == kernels.OK
+    assert status == ST_OK
     return ev_t[:n_ev].copy(), ev_k[:n_ev].copy(), state
 
 
@@ -258,10 +258,13 @@ def test_kernels_are_memoised_and_lzh2000_is_the_module_namespace():
     assert kernels_for() is kernels_for(LZH2000) is kernels_for(None)
     assert kernels.rhs is kernels_for().rhs and kernels.run_batch is kernels_for().run_batch
     K = kernels_for(QUADRATIC)
-    for name in ("SLIDE", "STUCK", "HOLD", "EV_STICK", "EV_SLIP", "EV_HOLD", "OK", "ERR_NONFINITE",
-                 "ERR_MAXSTEPS", "ERR_EVBUF", "ERR_CHATTER", "REG_FAILED", "REG_STEADY", "REG_STICKSLIP",
-                 "REG_OSC", "AMP_TOL", "DECAY", "_EVLOC"):
-        assert getattr(K, name) == getattr(kernels, name), name
+    # the generated module returns the codes of granfric.simulation.codes (under the kernels' names)
+    same = {n: n for n in ("SLIDE", "STUCK", "HOLD", "EV_STICK", "EV_SLIP", "EV_HOLD", "REG_FAILED", "REG_STEADY",
+                           "REG_STICKSLIP", "REG_OSC", "AMP_TOL", "DECAY")}
+    renamed = {"OK": "ST_OK", "ERR_NONFINITE": "ST_NONFINITE", "ERR_MAXSTEPS": "ST_MAXSTEPS", "ERR_EVBUF": "ST_EVBUF",
+               "ERR_CHATTER": "ST_CHATTER", "_EVLOC": "EVENTS_PER_STEP"}
+    for name, code in {**same, **renamed}.items():
+        assert getattr(K, name) == getattr(codes, code), name
     with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
         _ = kernels.nonexistent
 
