@@ -15,12 +15,17 @@ __all__ = [
     "EV_HOLD",
     "EV_SLIP",
     "EV_STICK",
+    "EXT_BOUNDARY",
+    "EXT_KIND_NAMES",
+    "EXT_MAX",
+    "EXT_MIN",
     "HOLD",
     "REGIME_NAMES",
     "REG_FAILED",
     "REG_OSC",
     "REG_STEADY",
     "REG_STICKSLIP",
+    "REG_UNDECIDED",
     "SLIDE",
     "STATUS_MESSAGES",
     "STATUS_NAMES",
@@ -31,6 +36,10 @@ __all__ = [
     "ST_NONFINITE",
     "ST_OK",
     "ST_SOLVER_FAILED",
+    "VAR_NAMES",
+    "VAR_S",
+    "VAR_V",
+    "VAR_Z",
     "VTOL_REL",
 ]
 
@@ -57,9 +66,18 @@ STATUS_MESSAGES = {
     ST_SOLVER_FAILED: "{method} failed at t = {t:.6g} s: {detail}",
 }
 
-#: regimes of a run summary
-REG_FAILED, REG_STEADY, REG_STICKSLIP, REG_OSC = -1, 0, 1, 2
-REGIME_NAMES = {REG_STEADY: "steady", REG_STICKSLIP: "stick-slip", REG_OSC: "oscillating", REG_FAILED: "failed"}
+#: regimes of a run summary (decided by :func:`granfric.simulation.regime.decide`)
+REG_FAILED, REG_STEADY, REG_STICKSLIP, REG_OSC, REG_UNDECIDED = -1, 0, 1, 2, 3
+REGIME_NAMES = {REG_STEADY: "steady", REG_STICKSLIP: "stick-slip", REG_OSC: "oscillating",
+                REG_UNDECIDED: "undecided", REG_FAILED: "failed"}
+
+#: the state variables, as column indices of ``(s, v, z)``
+VAR_S, VAR_V, VAR_Z = 0, 1, 2
+VAR_NAMES = {VAR_S: "s", VAR_V: "v", VAR_Z: "z"}
+#: kinds of the entries of :class:`granfric.simulation.contract.Extrema`: a located smooth minimum or
+#: maximum of one variable, or the state at a phase boundary (transition, drive change, start, end)
+EXT_MIN, EXT_BOUNDARY, EXT_MAX = -1, 0, 1
+EXT_KIND_NAMES = {EXT_MIN: "min", EXT_BOUNDARY: "boundary", EXT_MAX: "max"}
 
 #: most transitions located inside one step before the run is declared chattering
 EVENTS_PER_STEP = 64

@@ -29,21 +29,28 @@ Contract of ``run(problem, spec) -> Trajectory``
    raise :class:`~granfric.simulation.result.IntegrationError` (through
    :func:`granfric.simulation.diagnose.nonfinite_error`) on a non-finite state,
    never return NaN.
-6. ``stats`` holds at least ``n_steps``, ``n_rhs_evals`` and ``n_rejected``
+6. Extrema (:class:`Extrema`): every smooth minimum and maximum of s, v and z
+   inside a phase, located on the method's continuous solution (the dense
+   output of an adaptive step, the cubic Hermite interpolant of an RK4 step)
+   to the method's accuracy, and the state at every phase boundary (start,
+   transition, drive change, end), whatever the output times are.  With
+   ``problem.stick``, a minimum of v at or below 0 inside a sliding step is a
+   stick event (a grazing contact), located as the first ``v = 0`` before it.
+7. ``stats`` holds at least ``n_steps``, ``n_rhs_evals`` and ``n_rejected``
    (None where the solver does not count rejections), plus what the method
    resolved (``dt`` for rk4, ``rtol``/``atol`` for the adaptive methods).
 """
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from granfric.model.params import Params
 
-__all__ = ["HybridMethod", "Problem", "RunSpec", "Trajectory", "Transition"]
+__all__ = ["Extrema", "HybridMethod", "Problem", "RunSpec", "Trajectory", "Transition"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,6 +154,55 @@ class Transition(NamedTuple):
 
 
 @dataclass(frozen=True, eq=False)
+class Extrema:
+    """Located extrema and phase-boundary states of a run (contract item 6), in time order.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Times (s), non-decreasing.
+    y : ndarray, shape (n, 3)
+        The full state ``(s, v, z)`` at these times (SI).
+    var : ndarray of int, shape (n,)
+        The variable that is extremal (``VAR_S``, ``VAR_V``, ``VAR_Z`` of
+        :mod:`granfric.simulation.codes`); ``-1`` for a phase boundary.
+    kind : ndarray of int, shape (n,)
+        ``EXT_MIN``, ``EXT_MAX`` or ``EXT_BOUNDARY``.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    var: np.ndarray
+    kind: np.ndarray
+
+    @classmethod
+    def empty(cls) -> Extrema:
+        """No entries."""
+        return cls(t=np.empty(0), y=np.empty((0, 3)), var=np.empty(0, dtype=np.int64),
+                   kind=np.empty(0, dtype=np.int64))
+
+    @classmethod
+    def from_rows(cls, rows: list) -> Extrema:
+        """From ``(t, y, var, kind)`` tuples (sorted by time here, stably)."""
+        if not rows:
+            return cls.empty()
+        t = np.array([r[0] for r in rows], dtype=float)
+        order = np.argsort(t, kind="stable")
+        y = np.array([np.asarray(r[1], dtype=float) for r in rows]).reshape(-1, 3)
+        var = np.array([r[2] for r in rows], dtype=np.int64)
+        kind = np.array([r[3] for r in rows], dtype=np.int64)
+        return cls(t=t[order], y=y[order], var=var[order], kind=kind[order])
+
+    def __len__(self) -> int:
+        """Number of entries."""
+        return int(self.t.size)
+
+    def within(self, t0: float, t1: float) -> np.ndarray:
+        """The states ``y`` of the entries with ``t0 <= t <= t1``, shape ``(m, 3)``."""
+        return self.y[(self.t >= t0) & (self.t <= t1)]
+
+
+@dataclass(frozen=True, eq=False)
 class Trajectory:
     """What a method returns (see the contract in the module docstring).
 
@@ -166,6 +222,8 @@ class Trajectory:
         Status code (``ST_OK``, ``ST_MAXSTEPS``, ``ST_CHATTER``, ``ST_SOLVER_FAILED``).
     message : str
         The status sentence (:func:`granfric.simulation.result.status_message`).
+    extrema : Extrema
+        Located extrema and phase-boundary states (contract item 6).
     """
 
     t: np.ndarray
@@ -175,6 +233,7 @@ class Trajectory:
     stats: dict
     status: int
     message: str
+    extrema: Extrema = field(default_factory=Extrema.empty)
 
 
 class HybridMethod(ABC):

@@ -231,7 +231,8 @@ def _assemble(problem: Problem, drive: Drive, method: str, choice: dict, traj: T
     return SimResult(t=traj.t, s=s.copy(), x=drive.position(traj.t, p.V) - s, spring_force=p.k * s,
                      v=traj.y[:, 1].copy(), z=traj.y[:, 2].copy(), stuck=traj.stuck,
                      transitions=[(tr.t, tr.kind) for tr in traj.transitions], stats=stats,
-                     status=traj.message, params=p, status_code=traj.status)
+                     status=traj.message, params=p, status_code=traj.status, extrema=traj.extrema,
+                     model=problem.model)
 
 
 # --------------------------------------------------------------------------- entry point

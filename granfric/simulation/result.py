@@ -111,6 +111,15 @@ class SimResult:
     params : Params
     status_code : int
         The status as a code of :mod:`granfric.simulation.codes` (``ST_OK`` on success).
+    extrema : Extrema or None
+        Located extrema of s, v, z and the states at phase boundaries
+        (:class:`granfric.simulation.contract.Extrema`); the summaries read
+        their extreme values from here and from the samples.
+    model : Model or None
+        The model integrated (None: the default, LZH2000).
+    warnings : tuple of str
+        What the run noticed and went on with (e.g. a state outside the
+        model's range with ``on_range="warn"``); carried into the summaries.
     """
 
     t: np.ndarray
@@ -125,3 +134,11 @@ class SimResult:
     status: str
     params: Params
     status_code: int = ST_OK
+    extrema: Any = None
+    model: Any = None
+    warnings: tuple = ()
+
+    @property
+    def complete(self) -> bool:
+        """The run reached ``t_end`` (status ``ST_OK``)."""
+        return self.status_code == ST_OK

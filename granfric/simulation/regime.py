@@ -1,0 +1,228 @@
+r"""The one rule that names the regime of a run: the attractor it ends on, judged on its late window.
+
+Every classification in granfric goes through :func:`decide`:
+:func:`granfric.summarize`, :func:`granfric.simulate_batch`, the phase diagrams
+and the scenes.  A run is judged on its window ``[t_tr, t_end]`` (the part
+after the transient), split into an early and a late half of length ``Delta``
+each.  Measured on the window (:class:`Window`):
+
+``rest_late``
+    the slider is at rest (stuck) somewhere in the late half, or a stick or
+    slip falls in it;
+``amp_early``, ``amp_late``
+    ``max v - min v`` over each half (m/s), from the samples *and* the located
+    extrema of the run, so they do not depend on the output times;
+``sigma``
+    the largest real part of the eigenvalues of the Jacobian of the sliding
+    field at the fixed point (Eq. 8), at the drive velocity of the end of the
+    run (1/s); negative: the fixed point is linearly stable.
+
+With ``r = amp_late / amp_early`` and ``quiet`` meaning ``amp_late <= floor V``
+(``floor`` the noise of the method, :func:`noise_floor`), the rule is, in order:
+
+``failed``
+    a measurement is not finite;
+``stick-slip``
+    ``rest_late``;
+``steady``
+    the fixed point is stable and the run approaches it: ``quiet``, or the
+    amplitude decays (``r < 1 - DECAY_TOL``) at least half as fast as the
+    linear rate, ``log r <= LINEAR_FRACTION * sigma * Delta``;
+``undecided``
+    the attractor is not reached in the window: the amplitude still grows
+    (``r > GROWTH``); or it decays around a stable fixed point more slowly
+    than the linear rate allows (an approach to a cycle from outside, or a
+    perturbation still in the nonlinear range); or the run is ``quiet`` at an
+    unstable fixed point (the perturbation has not grown out of the noise);
+``oscillating``
+    otherwise: a sustained oscillation (``1 - DECAY_TOL <= r <= GROWTH``), or
+    a decaying one around an unstable fixed point (the approach to a limit
+    cycle from outside: the fixed point cannot be the attractor).
+
+So ``steady`` is never given at an unstable fixed point or to a growing
+oscillation, and ``undecided`` comes with its reason (run longer).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from granfric.model.equations import numeric_jacobian
+from granfric.model.params import Params
+from granfric.simulation.state import fixed_point_state
+
+__all__ = ["DECAY_TOL", "GROWTH", "LINEAR_FRACTION", "REGIMES", "Verdict", "Window", "decide",
+           "fixed_point_rate", "noise_floor"]
+
+#: every regime :func:`decide` can return
+REGIMES = ("steady", "oscillating", "stick-slip", "undecided", "failed")
+#: a late amplitude below ``(1 - DECAY_TOL)`` times the early one is a decay
+DECAY_TOL = 1e-3
+#: a late amplitude above ``GROWTH`` times the early one is a growth
+GROWTH = 1.25
+#: a decay onto the fixed point is at least this fraction of its linear rate (in log amplitude)
+LINEAR_FRACTION = 0.5
+#: relative amplitude counted as at rest for the fixed-step RK4
+RK4_FLOOR = 1e-12
+#: adaptive methods: amplitudes below this many times rtol are their error-control noise
+ADAPTIVE_FLOOR_RTOLS = 10.0
+
+
+@dataclass(frozen=True)
+class Window:
+    """What :func:`decide` judges, measured on the window of one run (module docstring).
+
+    Attributes
+    ----------
+    rest_late : bool
+        At rest, or a stick or slip, in the late half of the window.
+    amp_early, amp_late : float
+        ``max v - min v`` over the early and the late half (m/s).
+    V : float
+        Velocity scale of the amplitudes: the largest drive velocity in the window (m/s).
+    floor : float
+        Relative amplitude counted as at rest (:func:`noise_floor`).
+    sigma : float or None
+        Largest real part of the fixed point's eigenvalues at the final drive
+        velocity (1/s); ``-inf`` when the drive is held (the slider is at rest);
+        None when unknown.
+    half : float
+        Length of each half of the window (s).
+    """
+
+    rest_late: bool
+    amp_early: float
+    amp_late: float
+    V: float
+    floor: float
+    sigma: float | None
+    half: float
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A regime and the sentence that says why."""
+
+    regime: str
+    reason: str
+
+
+def _ratio(w: Window) -> float:
+    """``amp_late / amp_early`` (inf when the early half is flat and the late one is not)."""
+    if w.amp_early > 0:
+        return w.amp_late / w.amp_early
+    return 1.0 if w.amp_late == 0 else math.inf
+
+
+def _approaches_fixed_point(w: Window, r: float) -> bool:
+    """The amplitude decays at least ``LINEAR_FRACTION`` times as fast as the fixed point's linear rate."""
+    assert w.sigma is not None
+    if r <= 0.0 or math.isinf(w.sigma):
+        return True
+    return math.log(r) <= LINEAR_FRACTION * w.sigma * w.half
+
+
+def _finite(w: Window) -> bool:
+    """Every measurement is finite (sigma may be -inf or None)."""
+    return all(math.isfinite(x) for x in (w.amp_early, w.amp_late, w.V, w.half)) and \
+        (w.sigma is None or not math.isnan(w.sigma))
+
+
+def _sigma_text(w: Window) -> str:
+    """``max Re lambda`` of the fixed point, in words."""
+    if w.sigma is None:
+        return "fixed point unknown"
+    if math.isinf(w.sigma):
+        return "drive held, slider at rest"
+    return f"fixed point {'stable' if w.sigma < 0 else 'unstable'} (max Re lambda = {w.sigma:.4g} /s)"
+
+
+def decide(w: Window) -> Verdict:
+    """The regime of a run from its window measurements, by the rule of the module docstring.
+
+    Parameters
+    ----------
+    w : Window
+
+    Returns
+    -------
+    Verdict
+        ``regime`` in :data:`REGIMES` and the reason in one sentence.
+    """
+    if not _finite(w):
+        return Verdict("failed", "a window measurement is not finite")
+    if w.rest_late:
+        return Verdict("stick-slip", "the slider is at rest in the late half of the window")
+    r = _ratio(w)
+    quiet = w.amp_late <= w.floor * w.V
+    fp = _sigma_text(w)
+    stable = w.sigma is not None and w.sigma < 0
+    if stable and (quiet or (r < 1.0 - DECAY_TOL and _approaches_fixed_point(w, r))):
+        what = "at rest within the noise floor" if quiet else f"the v amplitude decays (late/early = {r:.4g})"
+        return Verdict("steady", f"{fp}; {what}")
+    if quiet:
+        return Verdict("undecided", f"{fp}, but the oscillation is within the noise floor: run longer")
+    if r > GROWTH:
+        return Verdict("undecided", f"the v amplitude still grows (late/early = {r:.4g} > {GROWTH:g}): "
+                       "the attractor is not reached, run longer")
+    if stable and r < 1.0 - DECAY_TOL:
+        lin = math.exp(w.sigma * w.half) if w.sigma is not None else float("nan")
+        return Verdict("undecided", f"{fp}, but the v amplitude decays more slowly (late/early = {r:.4g}) "
+                       f"than its linear rate allows ({lin:.4g}): approaching a cycle, or still nonlinear; "
+                       "run longer")
+    if w.sigma is None and r < 1.0 - DECAY_TOL:
+        return Verdict("undecided", f"{fp}: a decaying oscillation cannot be told from an approach to a cycle")
+    if r < 1.0 - DECAY_TOL:
+        return Verdict("oscillating", f"{fp}; the oscillation decays onto a cycle (late/early = {r:.4g})")
+    return Verdict("oscillating", f"{fp}; sustained oscillation (late/early = {r:.4g})")
+
+
+def noise_floor(method: str | None, rtol: float | None) -> float:
+    """The relative v amplitude counted as at rest for a run of ``method`` at ``rtol``.
+
+    ``RK4_FLOOR`` (1e-12) for the fixed-step RK4 (or an unknown method without
+    a tolerance), else ``ADAPTIVE_FLOOR_RTOLS * rtol`` (error-control noise), at least 1e-12.
+    """
+    if method == "rk4" or rtol is None:
+        return RK4_FLOOR
+    return max(RK4_FLOOR, ADAPTIVE_FLOOR_RTOLS * float(rtol))
+
+
+@lru_cache(maxsize=4096)
+def _rate(params: Params, inertia: bool, model) -> float:
+    """Largest real part of the eigenvalues at the fixed point of ``params`` (1/s)."""
+    y = fixed_point_state(params, model=model)
+    J = numeric_jacobian(params, y, inertia, model=model)
+    return float(np.max(np.linalg.eigvals(J).real))
+
+
+def fixed_point_rate(params: Params, V: float | None = None, inertia: bool = True, model=None) -> float | None:
+    """Largest real part of the eigenvalues of the sliding field's Jacobian at the fixed point (1/s).
+
+    Parameters
+    ----------
+    params : Params
+    V : float, optional
+        Drive velocity (m/s), default ``params.V``; ``0`` (held) gives ``-inf``.
+    inertia : bool
+        The 3-D inertial field, or the quasi-static 2-D one.
+    model : Model, optional
+        Default LZH2000.
+
+    Returns
+    -------
+    float or None
+        Negative iff the fixed point is linearly stable; None if it cannot be
+        evaluated (no fixed point, a singular evaluation).
+    """
+    if V is not None and V == 0.0:
+        return -math.inf
+    p = params if V is None or V == params.V else params.replace(V=float(V))
+    try:
+        out = _rate(p, bool(inertia), model)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        return None
+    return out if math.isfinite(out) else None
