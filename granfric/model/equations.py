@@ -229,6 +229,10 @@ class Model:
         Eq. (7); ``stress_coupled=False`` evaluates it at ``A = 0``.
     summary, reference : str
         One line each, for listings and reports.
+    z_range : (sympy.Expr, sympy.Expr) or None
+        The physical range ``lo <= z <= hi`` of the internal state, bounds in
+        the parameter symbols; a run that leaves it is reported
+        (:func:`granfric.simulate`, ``on_range``).  None: no stated range.
     """
 
     name: str
@@ -236,6 +240,7 @@ class Model:
     evolution: sp.Expr
     summary: str = ""
     reference: str = ""
+    z_range: tuple[sp.Expr, sp.Expr] | None = None
 
     def __post_init__(self) -> None:
         if s in self.friction.free_symbols:
@@ -283,6 +288,7 @@ LZH2000 = Model(
     evolution=dilatancy_rate(z, v, k * s),
     summary="Dilatancy and friction in sheared granular media",
     reference="Lacombe, Zapperi & Herrmann, Eur. Phys. J. E 2, 181 (2000)",
+    z_range=(sp.Integer(0), z_m),   # Sec. II after Eq. (2): z = 0 compacted (F = F_0), z = z_m fully dilated
 )
 
 

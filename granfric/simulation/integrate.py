@@ -58,15 +58,18 @@ Invariants (tested): with ``stick=True``, v >= 0 while sliding; with A = 0,
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
+import warnings
 
 import numpy as np
 
 from granfric.model.params import ParameterError, Params
 from granfric.simulation.batch import BatchSummary, simulate_batch
-from granfric.simulation.codes import HOLD, SLIDE, STUCK
+from granfric.simulation.codes import HOLD, SLIDE, ST_OK, STUCK
 from granfric.simulation.contract import Problem, RunSpec, Trajectory
+from granfric.simulation.domain import RangeWarning, range_exit, range_message, range_tolerance, z_bounds
 from granfric.simulation.drive import Drive
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import AUTO, METHODS, STIFF_RATIO, check_method, implementation
@@ -94,7 +97,7 @@ AUTO_IMPLICIT, AUTO_EXPLICIT = "radau", "dop853"
 
 
 # --------------------------------------------------------------------------- validation
-def _check_run(params, t_end, method, rtol, max_steps, dt) -> tuple[float, float | None]:
+def _check_run(params, t_end, method, rtol, max_steps, dt, on_range) -> tuple[float, float | None]:
     """Check the scalar arguments of :func:`simulate` (in this order); return ``t_end`` and ``dt`` as floats."""
     if not isinstance(params, Params):
         raise ParameterError(f"params must be a granfric Params, got {type(params).__name__}")
@@ -105,6 +108,8 @@ def _check_run(params, t_end, method, rtol, max_steps, dt) -> tuple[float, float
     if not (math.isfinite(t_end) and t_end > 0):
         raise ParameterError(f"t_end = {t_end!r} s: the duration must be finite and > 0")
     check_method(method)
+    if on_range not in ON_RANGE:
+        raise ParameterError(f"on_range = {on_range!r}; valid values: {', '.join(ON_RANGE)}")
     if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
         raise ParameterError(f"rtol = {rtol!r}: need 0 < rtol < 1")
     if not (isinstance(max_steps, (int, np.integer)) and max_steps > 0):
@@ -235,11 +240,39 @@ def _assemble(problem: Problem, drive: Drive, method: str, choice: dict, traj: T
                      model=problem.model)
 
 
+# --------------------------------------------------------------------------- checks of the outcome
+#: accepted values of ``on_range``
+ON_RANGE = ("raise", "warn")
+
+
+def _check_complete(res: SimResult, t_end: float, partial: bool) -> None:
+    """Raise :class:`IntegrationError` for a run that stopped before ``t_end``, unless ``partial``."""
+    if res.status_code != ST_OK and not partial:
+        raise IntegrationError(f"{res.stats['method']}: {res.status}; t_end = {t_end:.6g} s not reached "
+                               "(pass partial=True to get the partial result)")
+
+
+def _check_range(res: SimResult, rtol: float | None, on_range: str) -> SimResult:
+    """The run, checked against the model's range of z: raise, or warn and note it in ``warnings``."""
+    bounds = z_bounds(res.params, res.model)
+    if bounds is None:
+        return res
+    ex = range_exit(res.t, res.z, res.extrema, *bounds, range_tolerance(*bounds, rtol))
+    if ex is None:
+        return res
+    s_range = (float(np.min(res.s)), float(np.max(res.s)))
+    msg = range_message(res.params, ex, s_range, res.model)
+    if on_range == "raise":
+        raise IntegrationError(f"{msg} (pass on_range='warn' to continue outside it)")
+    warnings.warn(msg, RangeWarning, stacklevel=3)
+    return dataclasses.replace(res, warnings=(*res.warnings, msg))
+
+
 # --------------------------------------------------------------------------- entry point
 def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = None, inertia: bool | None = None,
              stick: bool = True, method: str = "auto", dt: float | None = None, rtol: float = 1e-8, atol=None,
              max_steps: int = 10_000_000, n_out: int | None = None, t_eval=None, check_stability: bool = True,
-             model=None) -> SimResult:
+             model=None, partial: bool = False, on_range: str = "raise") -> SimResult:
     """Integrate the hybrid stick-slip model from t = 0 to ``t_end``.
 
     Parameters
@@ -264,7 +297,7 @@ def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = Non
     rtol, atol : float
         Adaptive methods' tolerances, recorded in ``stats``; atol default ``rtol (F_0/k, V, z_m)``.
     max_steps : int
-        Step budget; when exhausted the partial result is returned with a status message.
+        Step budget; when exhausted the run stops (see ``partial``).
     n_out : int, optional
         ``n_out`` equally spaced samples on [0, t_end] (both ends included).
     t_eval : array_like, optional
@@ -274,6 +307,16 @@ def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = Non
         rk4 with a given ``dt``: refuse a step outside the RK4 stability region (:func:`check_rk4_step`).
     model : Model, optional
         Its kernels (``kernels_for(model)``) and Jacobian are used; default ``LZH2000``.
+    partial : bool
+        Return the partial result of a run that stopped before ``t_end``
+        (``max_steps``, chattering, a solver failure; its ``status`` says why)
+        instead of raising :class:`IntegrationError`.
+    on_range : {"raise", "warn"}
+        A state outside the model's physical range (``model.z_range``; LZH2000:
+        ``0 <= z <= z_m``) raises :class:`IntegrationError` naming the variable,
+        the bound, the time and the likely cause; ``"warn"`` issues a
+        :class:`~granfric.simulation.domain.RangeWarning` instead and records it
+        in ``SimResult.warnings`` (and so in the summaries).
 
     Returns
     -------
@@ -284,14 +327,18 @@ def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = Non
     ParameterError
         Bad arguments (names the argument and the allowed range).
     IntegrationError
-        Non-finite state (time, last finite state, likely cause) or an unstable rk4 step.
+        Non-finite state (time, last finite state, likely cause), an unstable
+        rk4 step, a run that stopped before ``t_end`` (unless ``partial``), a
+        state outside the model's range (unless ``on_range="warn"``).
     """
     t_wall = time.perf_counter()
-    t_end, dt = _check_run(params, t_end, method, rtol, max_steps, dt)
+    t_end, dt = _check_run(params, t_end, method, rtol, max_steps, dt, on_range)
     drive, inertia = _check_drive(params, drive, inertia)
     t_eval = _output_times(t_eval, n_out, t_end)
     problem = _problem(params, t_end, y0, drive, inertia, bool(stick), t_eval, max_steps, model)
     name, choice = _choose_method(problem, method)
     spec = RunSpec(dt=dt, rtol=rtol, atol=atol, check_stability=bool(check_stability))
     traj = implementation(name).run(problem, spec)
-    return _assemble(problem, drive, name, choice, traj, t_wall)
+    res = _assemble(problem, drive, name, choice, traj, t_wall)
+    _check_complete(res, t_end, bool(partial))
+    return _check_range(res, None if name == "rk4" else rtol, on_range)

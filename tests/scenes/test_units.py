@@ -5,12 +5,12 @@ import math
 
 import pytest
 
-import granfric.scenes.regime as regime
 from granfric.model.params import preset
-from granfric.scenes.phase import classify, noise_floor
 from granfric.scenes.scene import SceneRun, run_scene, scene_from_text
 from granfric.scenes.variant import scene_variants
 from granfric.simulation.drive import Drive
+from granfric.simulation.regime import noise_floor
+from granfric.simulation.summary import summarize, window_of
 from granfric.simulation.timescales import inertia_ratio, time_scales
 
 
@@ -84,33 +84,22 @@ def test_a_single_run_keeps_its_simresult_and_its_stats():
     assert res.to_json()["stats"]["n_steps"] == run.result.stats["n_steps"]
 
 
-# --------------------------------------------------------------------------- the noise floor of classify
+# --------------------------------------------------------------------------- the noise floor of the regime rule
 def test_noise_floor():
-    assert noise_floor({"method": "rk4"}) == 1e-12
-    assert noise_floor({"method": "dop853", "rtol": 1e-6}) == pytest.approx(1e-5, rel=1e-15)
-    assert noise_floor({"method": "radau", "rtol": 1e-15}) == 1e-12                   # never below 1e-12
-    assert noise_floor({"method": "dop853"}, rtol=1e-9) == pytest.approx(1e-8, rel=1e-15)   # nothing recorded
-    assert noise_floor(None) == pytest.approx(1e-7, rel=1e-15)                         # simulate's default rtol
+    assert noise_floor("rk4", None) == 1e-12
+    assert noise_floor("dop853", 1e-6) == pytest.approx(1e-5, rel=1e-15)
+    assert noise_floor("radau", 1e-15) == 1e-12                   # never below 1e-12
+    assert noise_floor(None, None) == 1e-12                       # no tolerance recorded: the RK4 floor
 
 
-def test_classify_uses_the_rtol_the_run_recorded(monkeypatch):
+def test_the_regime_rule_uses_the_rtol_the_run_recorded():
     from granfric.simulation.integrate import simulate
     from granfric.simulation.state import fixed_point_state
     p = preset("dry", k=3000.0, V=1e-4)                 # well above k*: the perturbation decays
     r = simulate(p, 2.0, y0=fixed_point_state(p, -0.002e-6), method="dop853", rtol=1e-10)
-    if "rtol" not in (r.stats or {}):
-        pytest.skip("simulate does not record rtol in SimResult.stats")
     assert r.stats["rtol"] == 1e-10
-    floors = []
-    real = regime.classify_windows
-
-    def spy(*args):
-        floors.append(args[-1])
-        return real(*args)
-
-    monkeypatch.setattr(regime, "classify_windows", spy)
-    assert classify(r) == "steady"
-    assert floors == [pytest.approx(1e-9, rel=1e-15)]   # 10 rtol with the recorded rtol, not the default's 1e-7
+    assert window_of(r, 1.0).floor == pytest.approx(1e-9, rel=1e-15)   # 10 rtol with the recorded rtol
+    assert summarize(r)["regime"] == "steady"
 
 
 def test_inertia_note_of_a_batch_sweep_compares_with_a_quasistatic_run():

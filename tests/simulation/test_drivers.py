@@ -90,7 +90,7 @@ def test_every_method_satisfies_the_contract(name):
 
 @pytest.mark.parametrize("name", CONCRETE)
 def test_every_method_stops_at_max_steps_with_the_status_sentence(name):
-    r = simulate(DRY, 3.0, method=name, max_steps=40)
+    r = simulate(DRY, 3.0, method=name, max_steps=40, partial=True)
     assert r.status_code == ST_MAXSTEPS
     assert re.fullmatch(r"max_steps = 40 reached at t = [0-9.e+-]+ s \(partial result\)", r.status), r.status
     t_stop = float(r.status.split("at t = ")[1].split(" s")[0])
@@ -151,17 +151,16 @@ def test_rtol_and_atol_are_recorded_in_stats():
     assert simulate(DRY, 1.0).stats["rtol"] == 1e-8          # auto -> dop853
 
 
-def test_phase_classifier_reads_the_recorded_rtol():
-    # classify's noise floor for adaptive results is 10 rtol from stats (1e-8 when absent): a late
-    # spring-force ripple of 1e-6 of the force scale is noise at rtol = 1e-5, an oscillation at 1e-8
-    from granfric.scenes.phase import classify
-    r = simulate(F4, 2.0, method="dop853", rtol=1e-5, n_out=401)
-    scale = abs(F4.F_d) + F4.beta * F4.z_m / F4.R + F4.nu * F4.V
-    ripple = np.where(r.t >= 1.5, 1e-6 * scale * np.sin(2 * np.pi * 40 * r.t), 0.0)
-    synth = dataclasses.replace(r, spring_force=np.full_like(r.t, scale) + ripple)
-    assert classify(synth) == "steady"
+def test_the_regime_rule_reads_the_recorded_rtol():
+    # the noise floor for adaptive results is 10 rtol from stats (1e-12 when absent): a late velocity
+    # ripple of 1e-6 V around a stable fixed point is noise at rtol = 1e-5, an oscillation at rtol = 1e-12
+    p = preset("dry", k=3000.0, V=1e-4)                       # k > k*: stable fixed point
+    r = simulate(p, 2.0, method="dop853", rtol=1e-5, n_out=401, y0=fixed_point_state(p))
+    ripple = np.where(r.t >= 1.5, 1e-6 * p.V * np.sin(2 * np.pi * 40 * r.t), 0.0)
+    synth = dataclasses.replace(r, v=np.full_like(r.t, p.V) + ripple, extrema=None)
+    assert summarize(synth)["regime"] == "steady"
     no_rtol = dataclasses.replace(synth, stats={k: v for k, v in r.stats.items() if k != "rtol"})
-    assert classify(no_rtol) == "oscillating"
+    assert summarize(no_rtol)["regime"] != "steady"
 
 
 def test_rk4_stability_limit_is_the_real_root_of_the_stability_polynomial():

@@ -5,16 +5,17 @@ import numpy as np
 import pytest
 
 from granfric import SimResult, preset, summarize
+from granfric.simulation.regime import fixed_point_rate
 
 P = preset("dry")
 
 
-def _result(t, v, s=None, z=None, stuck=None, transitions=()):
+def _result(t, v, s=None, z=None, stuck=None, transitions=(), p=P):
     s = np.full_like(t, 1e-4) if s is None else s
-    z = np.full_like(t, 0.5 * P.z_m) if z is None else z
+    z = np.full_like(t, 0.5 * p.z_m) if z is None else z
     stuck = np.zeros(t.size, bool) if stuck is None else stuck
-    return SimResult(t=t, s=s, x=P.V * t - s, spring_force=P.k * s, v=v, z=z, stuck=stuck,
-                     transitions=list(transitions), stats={}, status="success", params=P)
+    return SimResult(t=t, s=s, x=p.V * t - s, spring_force=p.k * s, v=v, z=z, stuck=stuck,
+                     transitions=list(transitions), stats={}, status="success", params=p)
 
 
 def test_sinusoid_is_oscillating_with_its_period():
@@ -31,12 +32,38 @@ def test_sinusoid_is_oscillating_with_its_period():
     assert out["period_spread"] < 1e-4
 
 
-def test_decaying_oscillation_is_steady_and_constant_is_steady():
+#: a stable fixed point (k > k*(V) = 804.5 N/m at V = 100 um/s) and its slowest linear rate (1/s)
+STABLE = preset("dry", k=1000.0, V=1e-4)
+SIGMA_STABLE = fixed_point_rate(STABLE)
+
+
+def test_decay_at_the_linear_rate_of_a_stable_fixed_point_is_steady():
+    assert SIGMA_STABLE < 0
     t = np.linspace(0, 10, 100001)
-    v = P.V * (1 + 0.5 * np.exp(-t) * np.sin(20 * t))
+    v = STABLE.V * (1 + 0.5 * np.exp(SIGMA_STABLE * t) * np.sin(20 * t))
+    out = summarize(_result(t, v, p=STABLE))
+    assert out["regime"] == "steady" and out["period"] is None, out["reason"]
+    assert summarize(_result(t, np.full_like(t, STABLE.V), p=STABLE))["regime"] == "steady"
+
+
+def test_the_same_decay_around_an_unstable_fixed_point_is_a_cycle_not_steady():
+    # P (dry, k = 135 N/m) has an unstable fixed point: a decaying oscillation approaches a cycle
+    assert fixed_point_rate(P) > 0
+    t = np.linspace(0, 10, 100001)
+    v = P.V * (1 + 0.5 * (1 + np.exp(-t)) * np.sin(20 * t))
     out = summarize(_result(t, v))
-    assert out["regime"] == "steady" and out["period"] is None
-    assert summarize(_result(t, np.full_like(t, P.V)))["regime"] == "steady"
+    assert out["regime"] == "oscillating" and "decays onto a cycle" in out["reason"]
+    assert summarize(_result(t, np.full_like(t, P.V)))["regime"] == "undecided"   # unstable and quiet
+
+
+def test_growing_or_too_slowly_decaying_oscillations_are_undecided():
+    t = np.linspace(0, 10, 100001)
+    grow = STABLE.V * (1 + 1e-6 * np.exp(0.5 * t) * np.sin(20 * t))
+    out = summarize(_result(t, grow, p=STABLE))
+    assert out["regime"] == "undecided" and "still grows" in out["reason"]
+    slow = STABLE.V * (1 + 0.5 * np.exp(0.1 * SIGMA_STABLE * t) * np.sin(20 * t))
+    out = summarize(_result(t, slow, p=STABLE))
+    assert out["regime"] == "undecided" and "more slowly" in out["reason"]
 
 
 def test_stick_slip_period_and_stick_fraction_from_transitions():

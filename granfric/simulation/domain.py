@@ -1,0 +1,124 @@
+"""The model's physical range of the state: where a run leaves it, and the likely cause.
+
+A :class:`~granfric.model.equations.Model` may state the range
+``lo <= z <= hi`` of its internal state (``z_range``; LZH2000: ``0 <= z <= z_m``,
+Sec. II).  :func:`range_exit` finds the first time a run is outside it by more
+than a tolerance, from the samples *and* the located extrema of the run (so a
+brief excursion between output times is seen), and :func:`range_message` says
+which variable, which bound, when, and why it is likely.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from granfric.model.equations import PARAM_SYMBOLS, A, default_model
+from granfric.model.params import Params
+
+__all__ = ["RANGE_TOL_MIN", "RANGE_TOL_RTOLS", "RangeExit", "RangeWarning", "range_exit", "range_message",
+           "range_tolerance", "z_bounds"]
+
+#: the range check tolerates excursions of this fraction of the range width, at least ...
+RANGE_TOL_MIN = 1e-9
+#: ... or this many times the run's rtol (the adaptive methods' error control)
+RANGE_TOL_RTOLS = 100.0
+
+
+class RangeWarning(UserWarning):
+    """A run left the model's physical range and went on (``on_range="warn"``)."""
+
+
+@dataclass(frozen=True)
+class RangeExit:
+    """How a run left the range of z.
+
+    Attributes
+    ----------
+    t : float
+        Time the bound is first crossed (s), linearly interpolated between the
+        last point inside and the first point outside the tolerated range.
+    bound : str
+        ``"lower"`` or ``"upper"``.
+    bound_value : float
+        The bound crossed (m).
+    worst, t_worst : float
+        The farthest excursion beyond that bound (m) and when (s).
+    """
+
+    t: float
+    bound: str
+    bound_value: float
+    worst: float
+    t_worst: float
+
+
+def z_bounds(params: Params, model=None) -> tuple[float, float] | None:
+    """``(lo, hi)`` of z (m) for ``params``, from ``model.z_range``; None if the model states none."""
+    rng = default_model(model).z_range
+    if rng is None:
+        return None
+    values = dict(zip(PARAM_SYMBOLS, params.as_dict().values()))
+    lo, hi = (float(b.subs(values)) for b in rng)
+    return lo, hi
+
+
+def range_tolerance(lo: float, hi: float, rtol: float | None) -> float:
+    """Excursion tolerated outside ``[lo, hi]`` (m): ``max(RANGE_TOL_MIN, RANGE_TOL_RTOLS rtol)`` of the width."""
+    rel = RANGE_TOL_MIN if rtol is None else max(RANGE_TOL_MIN, RANGE_TOL_RTOLS * float(rtol))
+    return rel * (hi - lo)
+
+
+def _merged(t: np.ndarray, z: np.ndarray, extrema) -> tuple[np.ndarray, np.ndarray]:
+    """Samples and located extrema of z, in time order."""
+    tt, zz = np.asarray(t, float), np.asarray(z, float)
+    if extrema is not None and len(extrema):
+        tt = np.concatenate([tt, extrema.t])
+        zz = np.concatenate([zz, extrema.y[:, 2]])
+    order = np.argsort(tt, kind="stable")
+    return tt[order], zz[order]
+
+
+def range_exit(t: np.ndarray, z: np.ndarray, extrema, lo: float, hi: float, tol: float) -> RangeExit | None:
+    """How z first leaves ``[lo - tol, hi + tol]`` (samples and located extrema), or None if it never does.
+
+    Parameters
+    ----------
+    t, z : ndarray
+        Sample times (s) and z (m).
+    extrema : Extrema or None
+        The run's located extrema (their z column is used too).
+    lo, hi, tol : float
+        The range and the tolerance (m).
+    """
+    tt, zz = _merged(t, z, extrema)
+    bad = (zz < lo - tol) | (zz > hi + tol)
+    if not bad.any():
+        return None
+    i = int(np.argmax(bad))
+    below = zz[i] < lo
+    bound = lo if below else hi
+    t_cross = float(tt[i])
+    if i > 0 and zz[i] != zz[i - 1]:
+        t_cross = float(tt[i - 1] + (bound - zz[i - 1]) / (zz[i] - zz[i - 1]) * (tt[i] - tt[i - 1]))
+    j = int(np.argmin(zz) if below else np.argmax(zz))
+    return RangeExit(t=t_cross, bound="lower" if below else "upper", bound_value=bound,
+                     worst=float(zz[j]), t_worst=float(tt[j]))
+
+
+def _cause(params: Params, s_range: tuple[float, float], ex: RangeExit, model) -> str:
+    """The likely cause of the exit: the stress coupling's target ``A k s`` outside the range, or the model."""
+    if params.A != 0.0 and A in default_model(model).evolution.free_symbols:
+        target = params.A * params.k * (s_range[1] if ex.bound == "upper" else s_range[0])
+        if (ex.bound == "upper" and target > ex.bound_value) or (ex.bound == "lower" and target < ex.bound_value):
+            side = "above" if ex.bound == "upper" else "below"
+            return (f"the stress coupling of Eq. (7) drives z towards A F_ext = A k s = {target:.4g} m, "
+                    f"{side} the bound {ex.bound_value:.4g} m (A = {params.A:.4g} m/N, k = {params.k:.4g} N/m)")
+    return "the model's evolution of z leaves its stated range for these parameters and this initial state"
+
+
+def range_message(params: Params, ex: RangeExit, s_range: tuple[float, float], model=None) -> str:
+    """One sentence: the variable, the bound, the time, the value and the likely cause."""
+    return (f"z left the model's physical range: it crosses the {ex.bound} bound {ex.bound_value:.6g} m at "
+            f"t = {ex.t:.6g} s and reaches {ex.worst:.6g} m at t = {ex.t_worst:.6g} s; likely cause: "
+            f"{_cause(params, s_range, ex, model)}")
