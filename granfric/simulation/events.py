@@ -1,8 +1,10 @@
 """Event helpers of the adaptive driver: locate a stick on the dense output, apply the tie rule.
 
 Stick: the event function is the sliding velocity (the force-balance v when
-quasi-static, Eq. 2 with m = 0); a step whose end has ``v <= 0`` brackets the
-event, which is located on the step's dense output with ``brentq``.
+quasi-static, Eq. 2 with m = 0); a step whose end has ``v <= 0``, or whose
+located minimum of v is at or below 0 while both its ends have ``v > 0`` (a
+grazing contact), brackets the event between its start and that end or
+minimum; it is located on the step's dense output with ``brentq``.
 Tie rule (as in the compiled kernels): at v = 0 the slider keeps sliding iff
 ``g = k s - F(z, 0) >= 0`` (quasi-static: and ``dg/dt > 0`` in the stuck
 dynamics), except when the step started at ``v <= 0`` and the event is its
@@ -37,17 +39,24 @@ def locate_stick(velocity: Callable[[float], float], t_old: float, t_new: float,
     ----------
     velocity : callable
         ``velocity(t)``: the velocity on the step's dense output (m/s),
-        ``<= 0`` at ``t_new``.
+        ``<= 0`` at ``t_new`` (the step end, or a minimum of v inside the step).
     t_old, t_new : float
-        The step (s).
+        The bracket (s).
     v_old : float
-        Velocity at ``t_old``; ``<= 0`` means the event is the step's start.
+        Velocity at ``t_old`` (used as given there, so that a dense output that
+        differs from the step's start by round-off cannot undo the bracket);
+        ``<= 0`` means the event is the step's start.
     """
     from scipy.optimize import brentq
 
     if v_old <= 0.0:
         return t_old
-    return brentq(velocity, t_old, t_new, xtol=STICK_XTOL_REL * max(abs(t_new), _TINY_TIME),
+
+    def v(tt: float) -> float:
+        """``velocity`` with the known start value."""
+        return v_old if tt == t_old else velocity(tt)
+
+    return brentq(v, t_old, t_new, xtol=STICK_XTOL_REL * max(abs(t_new), _TINY_TIME),
                   rtol=_STICK_RTOL, maxiter=STICK_MAXITER)
 
 

@@ -5,9 +5,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from granfric.simulation.codes import ST_OK
+from granfric.simulation.codes import EXT_BOUNDARY, ST_OK
 
-__all__ = ["RunState"]
+__all__ = ["BOUNDARY_VAR", "RunState"]
+
+#: the ``var`` of a phase-boundary row of :class:`~granfric.simulation.contract.Extrema`
+BOUNDARY_VAR = -1
 
 
 @dataclass
@@ -35,6 +38,9 @@ class RunState:
         Field evaluations.
     n_attempts : float
         Estimated step attempts of the explicit solvers (accepted + rejected).
+    extrema : list of (t, y, var, kind)
+        Rows of :meth:`~granfric.simulation.contract.Extrema.from_rows`: located
+        extrema and phase-boundary states (contract item 6).
     status : int
         Status code; the run goes on while it is ``ST_OK``.
     message : str
@@ -51,8 +57,13 @@ class RunState:
     n_dense: int = 0
     n_rhs: int = 0
     n_attempts: float = 0.0
+    extrema: list = field(default_factory=list)
     status: int = ST_OK
     message: str = "success"
+
+    def boundary(self) -> None:
+        """Record the current state as a phase-boundary row of :attr:`extrema`."""
+        self.extrema.append((float(self.t), np.array(self.y, dtype=float), BOUNDARY_VAR, EXT_BOUNDARY))
 
     def stop(self, status: int, message: str) -> None:
         """End the run with ``status`` (a code other than ``ST_OK``) and its sentence."""

@@ -8,6 +8,12 @@ stuck and held phases in closed form (:mod:`~granfric.simulation.stuck`);
 then the drive switches at the boundary.  Output goes through a
 :class:`~granfric.simulation.recorder.Recorder`.
 
+Extrema (contract item 6): the sliding phases locate theirs on the dense
+output of each step; the extremum of z a phase at rest may have is located on
+the closed-form stuck solution (:mod:`~granfric.simulation.dense_extrema`);
+the state is recorded as a boundary row at t = 0, at every transition (stick,
+slip, hold), at every change of drive segment and where the run ends or stops.
+
 Rejected steps: scipy counts only field evaluations, so for the explicit
 methods the attempts are estimated as ``(nfev - 2 - e_d n_dense) / e_s``
 (``e_s`` evaluations per attempt, ``e_d`` per dense output) and
@@ -23,7 +29,8 @@ from scipy import integrate as si
 
 from granfric.model.params import ParameterError
 from granfric.simulation.codes import HOLD, SLIDE, ST_OK
-from granfric.simulation.contract import HybridMethod, Problem, RunSpec, Trajectory, Transition
+from granfric.simulation.contract import Extrema, HybridMethod, Problem, RunSpec, Trajectory, Transition
+from granfric.simulation.dense_extrema import stuck_extrema
 from granfric.simulation.recorder import Recorder
 from granfric.simulation.runstate import RunState
 from granfric.simulation.sliding import SolverSetup, slide
@@ -62,17 +69,33 @@ def _boundaries(problem: Problem) -> list[float]:
 
 
 def _switch(problem: Problem, run: RunState, rec: Recorder, t_bound: float) -> None:
-    """At a drive boundary: go to the next segment, or start the held phase (a transition)."""
+    """At a drive boundary: go to the next segment, or start the held phase (a transition); a boundary row."""
     if run.t < t_bound or run.held:
         return
-    if run.iseg + 1 < len(problem.seg_t) and run.t >= problem.seg_t[run.iseg + 1]:
+    changed = run.iseg + 1 < len(problem.seg_t) and run.t >= problem.seg_t[run.iseg + 1]
+    if changed:
         run.iseg += 1
     if run.t >= problem.hold:
-        run.held = True
+        changed = run.held = True
         run.phase = HOLD
         run.y[1] = 0.0
         run.transitions.append(Transition(run.t, "hold", 0.0))
         rec.point(run.t, run.y.copy(), True)
+    if changed:
+        run.boundary()
+
+
+def _phase(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V: float, t_bound: float) -> None:
+    """Advance the current phase to ``t_bound`` or its first transition (then a boundary row)."""
+    n_tr = len(run.transitions)
+    if run.phase == SLIDE:
+        slide(problem, setup, run, rec, V, t_bound)
+    else:
+        t0, y0 = run.t, run.y.copy()
+        rest(problem, run, rec, V, t_bound)
+        run.extrema.extend(stuck_extrema(problem, run, V, t0, y0, run.t))
+    if len(run.transitions) > n_tr:
+        run.boundary()
 
 
 @dataclass(frozen=True)
@@ -89,6 +112,9 @@ class ScipyMethod(HybridMethod):
         Give the solver the Jacobian of the symbolic model; rejected steps are not estimated.
     evals_per_attempt, evals_per_dense : int
         Explicit solvers: field evaluations per step attempt and per dense output.
+    keeps_rate : bool
+        The solver keeps the field at its current state as ``solver.f``
+        (otherwise the driver evaluates it once per step, for the extrema).
     """
 
     name: str
@@ -96,11 +122,12 @@ class ScipyMethod(HybridMethod):
     implicit: bool
     evals_per_attempt: int = 0
     evals_per_dense: int = 0
+    keeps_rate: bool = True
 
     def _setup(self, problem: Problem, rtol: float, atol: np.ndarray) -> SolverSetup:
         """The solver factory of the sliding phases (atol in the solver's variables)."""
         return SolverSetup(self.name, getattr(si, self.solver), rtol, atol[[0, 2]] if problem.quasistatic else atol,
-                           self.implicit, self.evals_per_attempt, self.evals_per_dense)
+                           self.implicit, self.evals_per_attempt, self.evals_per_dense, self.keeps_rate)
 
     def _stats(self, run: RunState, rtol: float, atol: np.ndarray) -> dict:
         """Steps, field evaluations, rejected steps (estimated; None if implicit) and the tolerances."""
@@ -119,24 +146,23 @@ class ScipyMethod(HybridMethod):
         run = RunState(t=0.0, y=problem.y0.copy(), phase=problem.phase0, held=problem.phase0 == HOLD)
         rec = Recorder(problem.t_eval, problem.y0, problem.phase0 != SLIDE)
         bounds = _boundaries(problem)
+        run.boundary()
         while run.t < problem.t_end and run.status == ST_OK:
             t_bound = problem.t_end if run.held else next(b for b in bounds if b > run.t)
             V = 0.0 if run.held else float(problem.seg_V[run.iseg])
-            if run.phase == SLIDE:
-                slide(problem, setup, run, rec, V, t_bound)
-            else:
-                rest(problem, run, rec, V, t_bound)
+            _phase(problem, setup, run, rec, V, t_bound)
             if run.status == ST_OK:
                 _switch(problem, run, rec, t_bound)
         if run.status == ST_OK:
             rec.finish(run.y, run.phase != SLIDE)
+        run.boundary()
         t, y, stuck = rec.arrays()
         return Trajectory(t=t, y=y, stuck=stuck, transitions=run.transitions, stats=self._stats(run, spec.rtol, atol),
-                          status=run.status, message=run.message)
+                          status=run.status, message=run.message, extrema=Extrema.from_rows(run.extrema))
 
 
 #: the registered instances (:data:`granfric.simulation.methods.METHODS`)
 RK45 = ScipyMethod("rk45", "RK45", implicit=False, evals_per_attempt=6)
 DOP853 = ScipyMethod("dop853", "DOP853", implicit=False, evals_per_attempt=12, evals_per_dense=3)
 RADAU = ScipyMethod("radau", "Radau", implicit=True)
-BDF = ScipyMethod("bdf", "BDF", implicit=True)
+BDF = ScipyMethod("bdf", "BDF", implicit=True, keeps_rate=False)

@@ -4,6 +4,17 @@ The field is Eqs. (1)-(3) (Eq. 7 iff A != 0) from the compiled kernel ``rhs``,
 in ``(s, v, z)``, or the quasi-static 2-D field in ``(s, z)`` with v from the
 force balance ``k s = F(z, v)`` (Eq. 2 with m = 0).  The implicit methods get the
 Jacobian of the symbolic model at the drive velocity of the phase.
+
+After every accepted step the rates of ``(s, v, z)`` at its two ends (the field
+at the end state: RK45, DOP853 and Radau keep it as ``solver.f``, BDF does not
+and it is evaluated once per step) tell which variables have an extremum
+inside it; those are located on the step's dense output
+(:mod:`~granfric.simulation.dense_extrema`) and recorded in ``run.extrema``.
+Stick events (with ``problem.stick``): a step that ends with ``v <= 0``, or
+whose located minimum of v is at or below 0 although both its ends have
+``v > 0`` (a grazing contact), holds one; it is the first ``v = 0`` of the step,
+located on the dense output before that minimum (or before the step end), and
+the tie rule of :mod:`~granfric.simulation.events` decides there.
 """
 from __future__ import annotations
 
@@ -11,23 +22,28 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from granfric.model.equations import numeric_jacobian
-from granfric.simulation.codes import ST_MAXSTEPS, ST_OK, ST_SOLVER_FAILED, STUCK
+from granfric.simulation.codes import EXT_MIN, ST_MAXSTEPS, ST_OK, ST_SOLVER_FAILED, STUCK, VAR_V
 from granfric.simulation.contract import Problem, Transition
+from granfric.simulation.dense_extrema import Row, sign_changes, step_extrema
 from granfric.simulation.diagnose import nonfinite_error
 from granfric.simulation.events import keeps_sliding, locate_stick
 from granfric.simulation.recorder import Recorder
 from granfric.simulation.result import status_message
 from granfric.simulation.runstate import RunState
+from granfric.simulation.stiffness import compacted_threshold
 
 __all__ = ["START_EVALS", "InertialField", "QuasiStaticField", "SlidingField", "SolverSetup", "field_for", "slide"]
 
 #: field evaluations of a scipy explicit solver before its first step (f(t0) and the initial-step guess)
 START_EVALS = 2
+#: quasi-static rate of v: the directional difference moves the state by this fraction of its scale
+#: (cube root of the machine epsilon: truncation and round-off errors of a central difference balance)
+QS_DIFF_REL = float(np.finfo(float).eps) ** (1.0 / 3.0)
 
 
 class SlidingField(ABC):
@@ -71,6 +87,10 @@ class SlidingField(ABC):
     def velocity(self, y: np.ndarray) -> float:
         """Slider velocity (m/s) from the solver variables: the stick event function."""
 
+    @abstractmethod
+    def rates(self, y: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """``d(s, v, z)/dt`` at the solver variables ``y`` where the field is ``f``."""
+
 
 class InertialField(SlidingField):
     """Eqs. (1)-(3) in ``(s, v, z)``."""
@@ -94,11 +114,21 @@ class InertialField(SlidingField):
         """Slider velocity (m/s), the stick event function."""
         return float(y[1])
 
+    def rates(self, y: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """``d(s, v, z)/dt``: the field itself (a copy)."""
+        return np.asarray(f, dtype=float).copy()
+
 
 class QuasiStaticField(SlidingField):
     """The 2-D field in ``(s, z)``, v from the force balance (Eq. 2 with m = 0)."""
 
     inertia = False
+
+    def __init__(self, problem: Problem, V: float, run: RunState) -> None:
+        super().__init__(problem, V, run)
+        p = problem.params
+        #: scales of ``(s, z)`` for the step of the directional difference (m): ``F_0/k`` and ``z_m``
+        self.scale = np.array([compacted_threshold(p) / p.k, p.z_m])
 
     def fun(self, t: float, y: np.ndarray) -> np.ndarray:
         """``d(s, z)/dt``."""
@@ -117,6 +147,22 @@ class QuasiStaticField(SlidingField):
     def velocity(self, y: np.ndarray) -> float:
         """Force-balance velocity (m/s), the stick event function."""
         return float(self.K.v_qs(self.par, y[0], y[1]))
+
+    def rates(self, y: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """``d(s, v, z)/dt``; the rate of v is a central difference of the force-balance v along ``f``.
+
+        The state moves by ``+-h f`` with ``h`` such that the larger move is
+        :data:`QS_DIFF_REL` of its variable's scale (two evaluations of ``v_qs``,
+        no field evaluation).
+        """
+        y, f = np.asarray(y, dtype=float), np.asarray(f, dtype=float)
+        rel = np.abs(f) / self.scale
+        big = float(np.max(rel))
+        dv = 0.0
+        if big > 0.0 and np.isfinite(big):
+            h = QS_DIFF_REL / big
+            dv = (self.velocity(y + h * f) - self.velocity(y - h * f)) / (2.0 * h)
+        return np.array([f[0], dv, f[1]])
 
 
 def field_for(problem: Problem, V: float, run: RunState) -> SlidingField:
@@ -141,6 +187,9 @@ class SolverSetup:
         Give the solver the Jacobian (and do not estimate rejected steps).
     evals_per_attempt, evals_per_dense : int
         Explicit solvers: field evaluations per step attempt and per dense output.
+    keeps_rate : bool
+        The solver keeps the field at its current state as ``solver.f`` (RK45,
+        DOP853, Radau); otherwise it is evaluated once per step (BDF).
     """
 
     name: str
@@ -150,11 +199,17 @@ class SolverSetup:
     implicit: bool
     evals_per_attempt: int = 0
     evals_per_dense: int = 0
+    keeps_rate: bool = True
 
     def new(self, fld: SlidingField, t0: float, y0: np.ndarray, t_bound: float):
         """A solver of ``fld`` from ``(t0, y0)`` to ``t_bound``."""
         extra = {"jac": fld.jac} if self.implicit else {}
         return self.cls(fld.fun, t0, y0, t_bound, rtol=self.rtol, atol=self.atol, **extra)
+
+    def rates(self, fld: SlidingField, solver) -> np.ndarray:
+        """``d(s, v, z)/dt`` at the solver's current state (``solver.f``, or one counted field evaluation)."""
+        f = solver.f if self.keeps_rate else fld.fun(solver.t, solver.y)
+        return fld.rates(solver.y, f)
 
     def attempts(self, nfev: int, n_dense: int) -> float:
         """Step attempts (accepted + rejected) of an explicit solver from its evaluations; 0 if implicit."""
@@ -198,17 +253,79 @@ def _checked_velocity(problem: Problem, fld: SlidingField, solver, t_old: float,
     return v
 
 
-def _stick_event(fld: SlidingField, solver, dense: _Dense, t_old: float, y_old: np.ndarray, v_old: float):
-    """``(t_e, y_e, at_step_start)`` of the stick event inside the step just taken."""
+def _dense_rates(fld: SlidingField, sol) -> Callable[[float], np.ndarray]:
+    """``d(s, v, z)/dt`` at a time inside the step: the field at its dense output ``sol`` (one evaluation)."""
+    def rates(tq: float) -> np.ndarray:
+        """The rates at ``tq``."""
+        y = sol(tq)
+        return fld.rates(y, fld.fun(tq, y))
+    return rates
+
+
+class _Step(NamedTuple):
+    """One accepted step: its start, the velocity at both ends, the rates of ``(s, v, z)`` at both ends."""
+
+    t_old: float
+    y_old: np.ndarray
+    v_old: float
+    v_new: float
+    r_old: np.ndarray
+    r_new: np.ndarray
+
+
+def _step_extrema(fld: SlidingField, solver, dense: _Dense, st: _Step) -> list[Row]:
+    """The extrema of s, v and z inside the step, located on its dense output (only made if there are any)."""
+    changes = sign_changes(st.r_old, st.r_new)
+    if not changes:
+        return []
     sol = dense()
-    te = locate_stick(lambda tt: fld.velocity(sol(tt)), t_old, solver.t, v_old)
-    ye = fld.full(sol(te) if te > t_old else y_old)
-    return te, ye, te == t_old and v_old <= 0.0
+    return step_extrema(changes, _dense_rates(fld, sol), _dense_state(fld, sol), st.t_old, float(solver.t),
+                        st.r_old, st.r_new)
+
+
+def _event_end(problem: Problem, solver, st: _Step, rows: list[Row]) -> float | None:
+    """The end of the bracket of the step's stick event, or None when it has none.
+
+    The located minimum of v when it is at or below 0 (a grazing contact, or a
+    dip before the step end), else the step end when ``v <= 0`` there.
+    """
+    if not problem.stick:
+        return None
+    for t, y, var, kind in rows:
+        if var == VAR_V and kind == EXT_MIN and y[VAR_V] <= 0.0:
+            return t
+    return float(solver.t) if st.v_new <= 0.0 else None
+
+
+def _stick_event(fld: SlidingField, dense: _Dense, st: _Step, t_hi: float):
+    """``(t_e, y_e, at_step_start)``: the first ``v = 0`` of the step in ``[t_old, t_hi]`` (``v <= 0`` at ``t_hi``)."""
+    sol = dense()
+    te = locate_stick(lambda tt: fld.velocity(sol(tt)), st.t_old, t_hi, st.v_old)
+    ye = fld.full(sol(te) if te > st.t_old else st.y_old)
+    return te, ye, te == st.t_old and st.v_old <= 0.0
+
+
+def _finish_step(problem: Problem, fld: SlidingField, solver, run: RunState, rec: Recorder, st: _Step):
+    """Extrema, stick event (returned, or None) and output of the step just accepted."""
+    dense = _Dense(solver, run)
+    rows = _step_extrema(fld, solver, dense, st)
+    t_hi = _event_end(problem, solver, st, rows)
+    event = None if t_hi is None else _stick_event(fld, dense, st, t_hi)
+    t1 = float(solver.t) if event is None else event[0]
+    run.extrema.extend(r for r in rows if event is None or r[0] < t1)
+    if rec.pending(t1):
+        rec.upto(t1, _dense_state(fld, dense()), stuck=False)
+    if event is None:
+        rec.point(float(solver.t), fld.full(solver.y), False)
+    return event
 
 
 def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run: RunState, rec: Recorder):
     """Step ``solver`` to its bound, a stick event (returned) or a stop (``run.status``)."""
-    v_old = fld.velocity(fld.reduce(run.y))
+    v_old, r_old = fld.velocity(fld.reduce(run.y)), setup.rates(fld, solver)
+    if v_old <= 0.0:
+        # a restart from v = 0: the tie rule found a non-negative rate of v there, a negative one is round-off
+        r_old[VAR_V] = max(float(r_old[VAR_V]), 0.0)
     while solver.status == "running":
         t_old, y_old = solver.t, solver.y.copy()
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
@@ -218,15 +335,11 @@ def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run:
             return None
         run.n_steps += 1
         v_new = _checked_velocity(problem, fld, solver, t_old, y_old, setup.name)
-        dense = _Dense(solver, run)
-        event = _stick_event(fld, solver, dense, t_old, y_old, v_old) if problem.stick and v_new <= 0.0 else None
-        t1 = event[0] if event is not None else solver.t
-        if rec.pending(t1):
-            rec.upto(t1, _dense_state(fld, dense()), stuck=False)
+        r_new = setup.rates(fld, solver)
+        event = _finish_step(problem, fld, solver, run, rec, _Step(t_old, y_old, v_old, v_new, r_old, r_new))
         if event is not None:
             return event
-        rec.point(float(solver.t), fld.full(solver.y), False)
-        v_old = v_new
+        v_old, r_old = v_new, r_new
         if run.n_steps >= problem.max_steps and solver.status == "running":
             run.stop(ST_MAXSTEPS, status_message(ST_MAXSTEPS, t=solver.t, max_steps=problem.max_steps))
             return None

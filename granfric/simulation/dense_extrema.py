@@ -1,0 +1,150 @@
+"""Located extrema of the adaptive driver: on the dense output of a sliding step, and in the stuck phase.
+
+Sliding step ``[t_old, t_new]``: the rates of ``(s, v, z)`` at the two ends
+are known (the field at the end states; the rate of the quasi-static v is a
+directional difference, see :class:`~granfric.simulation.sliding.QuasiStaticField`).
+A rate that changes sign from negative to non-negative is a minimum, from
+positive to non-positive a maximum; its time is the root of that rate along
+the step's dense output (``brentq``: one field evaluation per iteration, the
+known end rates are not evaluated again), and the entry carries the full
+state of the dense output there.  A step that holds two extrema of one
+variable (end rates of the same sign) is not resolved; so it is with any
+event located from the signs at the step ends (``solve_ivp`` events too).
+
+Stuck and held phases (v = 0): s is linear in time and v constant, so only z
+can be extremal.  Its rate along the closed-form stuck solution
+``z(tau) = P0 + P1 tau + (z0 - P0) e^{c tau}`` is ``P1 + c (z0 - P0) e^{c tau}``,
+monotone in tau: it changes sign at most once in a phase (with A != 0 and a
+drive, z can turn from decreasing to following ``A k s``), and that root is
+located with ``brentq`` on the kernel field ``G(s, 0, z)`` at the exact state.
+
+Rows are ``(t, y, var, kind)`` tuples for :meth:`~granfric.simulation.contract.Extrema.from_rows`.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from granfric.simulation.codes import EXT_MAX, EXT_MIN, VAR_Z
+from granfric.simulation.contract import Problem
+from granfric.simulation.runstate import RunState
+
+__all__ = ["EXT_MAXITER", "EXT_XTOL_REL", "Row", "locate_rate_root", "sign_changes",
+           "step_extrema", "stuck_extrema"]
+
+#: extremum times are located to ``EXT_XTOL_REL * max(|t|, t_new - t_old)`` (s)
+EXT_XTOL_REL = 1e-14
+#: relative tolerance of the extremum location: the smallest brentq accepts
+_EXT_RTOL = 4 * np.finfo(float).eps
+#: iteration cap of the extremum location
+EXT_MAXITER = 100
+
+Row = tuple[float, np.ndarray, int, int]
+
+
+def sign_changes(r_old: np.ndarray, r_new: np.ndarray) -> list[tuple[int, int]]:
+    """``(var, kind)`` of the rates that change sign over a step (kind ``EXT_MIN`` or ``EXT_MAX``).
+
+    Parameters
+    ----------
+    r_old, r_new : ndarray, shape (3,)
+        Rates of ``(s, v, z)`` at the start and at the end of the step.
+    """
+    out = []
+    for i, (a, b) in enumerate(zip(r_old.tolist(), r_new.tolist())):
+        if a < 0.0 <= b:
+            out.append((i, EXT_MIN))
+        elif a > 0.0 >= b:
+            out.append((i, EXT_MAX))
+    return out
+
+
+def locate_rate_root(rate: Callable[[float], float], t_old: float, t_new: float, r_old: float,
+                     r_new: float) -> float:
+    """The root of ``rate`` in ``[t_old, t_new]``, given its values of opposite sign at the ends.
+
+    The end values are used as given (they are not evaluated again), so a dense
+    output that differs from the step's end state by round-off cannot undo the bracket.
+    """
+    from scipy.optimize import brentq
+
+    if r_new == 0.0:
+        return t_new
+
+    def f(tt: float) -> float:
+        """``rate`` with the known end values."""
+        if tt == t_old:
+            return r_old
+        if tt == t_new:
+            return r_new
+        return rate(tt)
+
+    xtol = EXT_XTOL_REL * max(abs(t_new), t_new - t_old)
+    return float(brentq(f, t_old, t_new, xtol=xtol, rtol=_EXT_RTOL, maxiter=EXT_MAXITER))
+
+
+def step_extrema(changes: list[tuple[int, int]], rate_at: Callable[[float], np.ndarray],
+                 state_at: Callable[[float], np.ndarray], t_old: float, t_new: float, r_old: np.ndarray,
+                 r_new: np.ndarray) -> list[Row]:
+    """The extrema of one sliding step, located on its dense output.
+
+    Parameters
+    ----------
+    changes : list of (var, kind)
+        :func:`sign_changes` of the step.
+    rate_at, state_at : callable
+        Rates and full state ``(s, v, z)`` at a time of the step (the dense output).
+    t_old, t_new : float
+        The step (s).
+    r_old, r_new : ndarray, shape (3,)
+        Rates at its ends.
+
+    Returns
+    -------
+    list of (t, y, var, kind)
+    """
+    rows = []
+    for var, kind in changes:
+        tm = locate_rate_root(lambda tt, i=var: float(rate_at(tt)[i]), t_old, t_new, float(r_old[var]),
+                              float(r_new[var]))
+        rows.append((tm, state_at(tm), var, kind))
+    return rows
+
+
+def stuck_extrema(problem: Problem, run: RunState, V: float, t0: float, y0: np.ndarray, t1: float) -> list[Row]:
+    """The extremum of z in a phase at rest from ``(t0, y0)`` to ``t1`` (at most one; module docstring).
+
+    Parameters
+    ----------
+    problem : Problem
+    run : RunState
+        Counts the field evaluations (``run.n_rhs``).
+    V : float
+        Drive velocity of the phase (m/s; 0 while held).
+    t0, t1 : float
+        The phase (s).
+    y0 : ndarray
+        ``(s, 0, z)`` at ``t0``.
+    """
+    if not t1 > t0:
+        return []
+    K, par, coupled = problem.kernels, problem.par, problem.coupled
+
+    def state(tq: float) -> np.ndarray:
+        """``(s, 0, z)`` at ``tq``, in closed form."""
+        sq, zq = K.stuck_state(par, coupled, V, y0[0], y0[2], tq - t0)
+        return np.array([sq, 0.0, zq])
+
+    def z_rate(tq: float) -> float:
+        """``dz/dt = G(s, 0, z)`` at ``tq`` (one field evaluation)."""
+        run.n_rhs += 1
+        y = state(tq)
+        return float(K.rhs(par, False, coupled, V, y[0], 0.0, y[2])[VAR_Z])
+
+    r0, r1 = np.zeros(3), np.zeros(3)
+    r0[VAR_Z], r1[VAR_Z] = z_rate(t0), z_rate(t1)
+    changes = sign_changes(r0, r1)
+    if not changes:
+        return []
+    return step_extrema(changes, lambda tq: np.array([0.0, 0.0, z_rate(tq)]), state, t0, t1, r0, r1)
