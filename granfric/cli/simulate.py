@@ -132,7 +132,7 @@ def _print_text(result) -> None:
         print(f"note: {note}")
 
 
-_SYM = {"steady": ".", "stick-slip": "S", "oscillating": "o", "bistable": "B", "failed": "X"}
+_SYM = {"steady": ".", "stick-slip": "S", "oscillating": "o", "bistable": "B", "undecided": "?", "failed": "X"}
 
 
 def _print_phase_grid(pd, label: str) -> None:
@@ -141,7 +141,7 @@ def _print_phase_grid(pd, label: str) -> None:
     for i in range(len(pd.k) - 1, -1, -1):
         print(f"  k = {pd.k[i]:9.4g} N/m  " + " ".join(_SYM[c] for c in pd.combined[i]))
     print(f"  V from {pd.V[0]:.3g} to {pd.V[-1]:.3g} m/s (log); . steady, S stick-slip, o oscillating, "
-          "B depends on the perturbation, X failed")
+          "B depends on the perturbation (two attractors), ? undecided (run longer), X failed")
 
 
 def _plot_bytes(fig, path: str) -> bytes:
@@ -260,7 +260,8 @@ def register(subparsers) -> None:
     ph = subparsers.add_parser(
         "phase", help="simulated (V, k) phase diagram",
         description="Integrate every point of a log-spaced (V, k) grid from the fixed point with "
-                    "z0 = z_c + dz and classify it (steady / stick-slip / oscillating); the analytic "
+                    "z0 = z_c + dz and classify it by its attractor (steady / stick-slip / oscillating, "
+                    "or undecided when the run does not reach it: raise --periods); the analytic "
                     "k*(V) is drawn over the plot.")
     add_param_args(ph)
     ph.add_argument("--v-min", type=float, required=True, metavar="A", help="smallest V (m/s)")
