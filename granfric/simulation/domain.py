@@ -106,8 +106,12 @@ def range_exit(t: np.ndarray, z: np.ndarray, extrema, lo: float, hi: float, tol:
                      worst=float(zz[j]), t_worst=float(tt[j]))
 
 
-def _cause(params: Params, s_range: tuple[float, float], ex: RangeExit, model) -> str:
-    """The likely cause of the exit: the stress coupling's target ``A k s`` outside the range, or the model."""
+def _cause(params: Params, s_range: tuple[float, float], ex: RangeExit, model, v_min: float) -> str:
+    """The likely cause of the exit: a continuation to v < 0, the stress coupling's target ``A k s``
+    outside the range, or the model."""
+    if v_min < 0.0:
+        return (f"the sliding equations are continued to v < 0 (v down to {v_min:.4g} m/s, stick=False), "
+                "outside the range v > 0 of Eq. 2")
     if params.A != 0.0 and A in default_model(model).evolution.free_symbols:
         target = params.A * params.k * (s_range[1] if ex.bound == "upper" else s_range[0])
         if (ex.bound == "upper" and target > ex.bound_value) or (ex.bound == "lower" and target < ex.bound_value):
@@ -117,8 +121,12 @@ def _cause(params: Params, s_range: tuple[float, float], ex: RangeExit, model) -
     return "the model's evolution of z leaves its stated range for these parameters and this initial state"
 
 
-def range_message(params: Params, ex: RangeExit, s_range: tuple[float, float], model=None) -> str:
-    """One sentence: the variable, the bound, the time, the value and the likely cause."""
+def range_message(params: Params, ex: RangeExit, s_range: tuple[float, float], model=None,
+                  v_min: float = 0.0) -> str:
+    """One sentence: the variable, the bound, the time, the value and the likely cause.
+
+    ``s_range`` is the run's (min, max) spring stretch (m), ``v_min`` its smallest velocity (m/s).
+    """
     return (f"z left the model's physical range: it crosses the {ex.bound} bound {ex.bound_value:.6g} m at "
             f"t = {ex.t:.6g} s and reaches {ex.worst:.6g} m at t = {ex.t_worst:.6g} s; likely cause: "
-            f"{_cause(params, s_range, ex, model)}")
+            f"{_cause(params, s_range, ex, model, v_min)}")

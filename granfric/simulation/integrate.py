@@ -108,7 +108,7 @@ def _check_run(params, t_end, method, rtol, max_steps, dt, on_range) -> tuple[fl
     if not (math.isfinite(t_end) and t_end > 0):
         raise ParameterError(f"t_end = {t_end!r} s: the duration must be finite and > 0")
     check_method(method)
-    if on_range not in ON_RANGE:
+    if on_range is not None and on_range not in ON_RANGE:
         raise ParameterError(f"on_range = {on_range!r}; valid values: {', '.join(ON_RANGE)}")
     if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
         raise ParameterError(f"rtol = {rtol!r}: need 0 < rtol < 1")
@@ -261,7 +261,7 @@ def _check_range(res: SimResult, rtol: float | None, on_range: str) -> SimResult
     if ex is None:
         return res
     s_range = (float(np.min(res.s)), float(np.max(res.s)))
-    msg = range_message(res.params, ex, s_range, res.model)
+    msg = range_message(res.params, ex, s_range, res.model, float(np.min(res.v)))
     if on_range == "raise":
         raise IntegrationError(f"{msg} (pass on_range='warn' to continue outside it)")
     warnings.warn(msg, RangeWarning, stacklevel=3)
@@ -272,7 +272,7 @@ def _check_range(res: SimResult, rtol: float | None, on_range: str) -> SimResult
 def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = None, inertia: bool | None = None,
              stick: bool = True, method: str = "auto", dt: float | None = None, rtol: float = 1e-8, atol=None,
              max_steps: int = 10_000_000, n_out: int | None = None, t_eval=None, check_stability: bool = True,
-             model=None, partial: bool = False, on_range: str = "raise") -> SimResult:
+             model=None, partial: bool = False, on_range: str | None = None) -> SimResult:
     """Integrate the hybrid stick-slip model from t = 0 to ``t_end``.
 
     Parameters
@@ -311,12 +311,14 @@ def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = Non
         Return the partial result of a run that stopped before ``t_end``
         (``max_steps``, chattering, a solver failure; its ``status`` says why)
         instead of raising :class:`IntegrationError`.
-    on_range : {"raise", "warn"}
+    on_range : {"raise", "warn"}, optional
         A state outside the model's physical range (``model.z_range``; LZH2000:
         ``0 <= z <= z_m``) raises :class:`IntegrationError` naming the variable,
         the bound, the time and the likely cause; ``"warn"`` issues a
         :class:`~granfric.simulation.domain.RangeWarning` instead and records it
-        in ``SimResult.warnings`` (and so in the summaries).
+        in ``SimResult.warnings`` (and so in the summaries).  Default:
+        ``"raise"`` with ``stick=True``, ``"warn"`` with ``stick=False`` (that
+        continuation leaves the physical range by design).
 
     Returns
     -------
@@ -341,4 +343,4 @@ def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = Non
     traj = implementation(name).run(problem, spec)
     res = _assemble(problem, drive, name, choice, traj, t_wall)
     _check_complete(res, t_end, bool(partial))
-    return _check_range(res, None if name == "rk4" else rtol, on_range)
+    return _check_range(res, None if name == "rk4" else rtol, on_range or ("raise" if stick else "warn"))

@@ -67,8 +67,10 @@ GROWTH = 1.25
 LINEAR_FRACTION = 0.5
 #: relative amplitude counted as at rest for the fixed-step RK4
 RK4_FLOOR = 1e-12
-#: adaptive methods: amplitudes below this many times rtol are their error-control noise
-ADAPTIVE_FLOOR_RTOLS = 10.0
+#: adaptive methods: amplitudes below this many times rtol are their error-control noise (the dense
+#: output between steps, from which the extrema are located, is measured at up to ~100 step
+#: tolerances off for DOP853: a factor 10 of margin)
+ADAPTIVE_FLOOR_RTOLS = 1e3
 
 
 @dataclass(frozen=True)
@@ -184,7 +186,8 @@ def noise_floor(method: str | None, rtol: float | None) -> float:
     """The relative v amplitude counted as at rest for a run of ``method`` at ``rtol``.
 
     ``RK4_FLOOR`` (1e-12) for the fixed-step RK4 (or an unknown method without
-    a tolerance), else ``ADAPTIVE_FLOOR_RTOLS * rtol`` (error-control noise), at least 1e-12.
+    a tolerance), else ``ADAPTIVE_FLOOR_RTOLS * rtol`` (error-control noise,
+    1e3 rtol), at least 1e-12.
     """
     if method == "rk4" or rtol is None:
         return RK4_FLOOR

@@ -40,6 +40,8 @@ refused unless ``partial=True``.
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from granfric.simulation.codes import REGIME_NAMES
@@ -204,7 +206,7 @@ def summarize(result, transient: float = 0.5, details: bool = False, partial: bo
     else:
         periods = None
     s, v, z = (_values(result, c, t_tr, t_end) for c in "svz")
-    out = {
+    out: dict[str, Any] = {
         "regime": verdict.regime, "reason": verdict.reason,
         "period": None if periods is None else float(np.mean(periods)),
         "spring_force_min": float(result.params.k * s.min()), "spring_force_max": float(result.params.k * s.max()),

@@ -87,7 +87,7 @@ def test_a_single_run_keeps_its_simresult_and_its_stats():
 # --------------------------------------------------------------------------- the noise floor of the regime rule
 def test_noise_floor():
     assert noise_floor("rk4", None) == 1e-12
-    assert noise_floor("dop853", 1e-6) == pytest.approx(1e-5, rel=1e-15)
+    assert noise_floor("dop853", 1e-6) == pytest.approx(1e-3, rel=1e-15)
     assert noise_floor("radau", 1e-15) == 1e-12                   # never below 1e-12
     assert noise_floor(None, None) == 1e-12                       # no tolerance recorded: the RK4 floor
 
@@ -98,7 +98,7 @@ def test_the_regime_rule_uses_the_rtol_the_run_recorded():
     p = preset("dry", k=3000.0, V=1e-4)                 # well above k*: the perturbation decays
     r = simulate(p, 2.0, y0=fixed_point_state(p, -0.002e-6), method="dop853", rtol=1e-10)
     assert r.stats["rtol"] == 1e-10
-    assert window_of(r, 1.0).floor == pytest.approx(1e-9, rel=1e-15)   # 10 rtol with the recorded rtol
+    assert window_of(r, 1.0).floor == pytest.approx(1e-7, rel=1e-15)   # 1e3 rtol with the recorded rtol
     assert summarize(r)["regime"] == "steady"
 
 

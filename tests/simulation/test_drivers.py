@@ -152,8 +152,8 @@ def test_rtol_and_atol_are_recorded_in_stats():
 
 
 def test_the_regime_rule_reads_the_recorded_rtol():
-    # the noise floor for adaptive results is 10 rtol from stats (1e-12 when absent): a late velocity
-    # ripple of 1e-6 V around a stable fixed point is noise at rtol = 1e-5, an oscillation at rtol = 1e-12
+    # the noise floor for adaptive results is 1e3 rtol from stats (1e-12 when absent): a late velocity
+    # ripple of 1e-6 V around a stable fixed point is noise at rtol = 1e-5, an oscillation without rtol
     p = preset("dry", k=3000.0, V=1e-4)                       # k > k*: stable fixed point
     r = simulate(p, 2.0, method="dop853", rtol=1e-5, n_out=401, y0=fixed_point_state(p))
     ripple = np.where(r.t >= 1.5, 1e-6 * p.V * np.sin(2 * np.pi * 40 * r.t), 0.0)

@@ -17,6 +17,7 @@ from granfric import (
     summarize,
 )
 from granfric.simulation import kernels as K
+from granfric.simulation.domain import RangeWarning
 
 DRY = preset("dry")                        # fig:f2 caption
 F4 = DRY.replace(V=500e-6, k=5000.0)       # fig:f4 caption: steady sliding
@@ -93,9 +94,11 @@ def test_invariants_quasistatic_and_wet():
 
 def test_stick_false_has_no_events_and_v_may_go_negative():
     # (the continuation below v = 0 diverges later on: keep it short)
-    r = simulate(DRY, 0.3, stick=False, method="dop853", y0=fixed_point_state(DRY, -1e-6))
+    # the continuation leaves 0 <= z <= z_m as well: by default a warning, carried by the result
+    with pytest.warns(RangeWarning, match=r"crosses the lower bound 0 m .*continued to v < 0"):
+        r = simulate(DRY, 0.3, stick=False, method="dop853", y0=fixed_point_state(DRY, -1e-6))
     assert r.transitions == [] and not r.stuck.any()
-    assert r.v.min() < 0.0
+    assert r.v.min() < 0.0 and len(r.warnings) == 1
 
 
 # ---------------------------------------------------------------- limits and fixed point
