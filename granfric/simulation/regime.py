@@ -17,8 +17,10 @@ each.  Measured on the window (:class:`Window`):
     field at the fixed point (Eq. 8), at the drive velocity of the end of the
     run (1/s); negative: the fixed point is linearly stable.
 
-With ``r = amp_late / amp_early`` and ``quiet`` meaning ``amp_late <= floor V``
-(``floor`` the noise of the method, :func:`noise_floor`), the rule is, in order:
+With ``r = amp_late / amp_early`` and ``quiet`` meaning ``amp_late <= floor V +
+v_noise`` (``floor`` the noise of the method, :func:`noise_floor`; ``v_noise``
+the velocity that a round-off of the force balance makes, :func:`velocity_noise`),
+the rule is, in order:
 
 ``failed``
     a measurement is not finite;
@@ -54,8 +56,8 @@ from granfric.model.equations import numeric_jacobian
 from granfric.model.params import Params
 from granfric.simulation.state import fixed_point_state
 
-__all__ = ["DECAY_TOL", "GROWTH", "LINEAR_FRACTION", "REGIMES", "Verdict", "Window", "decide",
-           "fixed_point_rate", "noise_floor"]
+__all__ = ["DECAY_TOL", "GROWTH", "LINEAR_FRACTION", "REGIMES", "ROUNDOFF_FACTOR", "Verdict", "Window", "decide",
+           "fixed_point_rate", "noise_floor", "velocity_noise"]
 
 #: every regime :func:`decide` can return
 REGIMES = ("steady", "oscillating", "stick-slip", "undecided", "failed")
@@ -67,6 +69,8 @@ GROWTH = 1.25
 LINEAR_FRACTION = 0.5
 #: relative amplitude counted as at rest for the fixed-step RK4
 RK4_FLOOR = 1e-12
+#: velocity_noise: this many times the round-off velocity ``eps |F| / |dF/dv|`` at the fixed point
+ROUNDOFF_FACTOR = 100.0
 #: adaptive methods: amplitudes below this many times rtol are their error-control noise (the dense
 #: output between steps, from which the extrema are located, is measured at up to ~100 step
 #: tolerances off for DOP853: a factor 10 of margin)
@@ -93,6 +97,9 @@ class Window:
         None when unknown.
     half : float
         Length of each half of the window (s).
+    v_noise : float
+        Velocity amplitude that round-off alone makes at the fixed point (m/s),
+        :func:`velocity_noise`; counted as at rest too.
     """
 
     rest_late: bool
@@ -102,6 +109,7 @@ class Window:
     floor: float
     sigma: float | None
     half: float
+    v_noise: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -159,7 +167,7 @@ def decide(w: Window) -> Verdict:
     if w.rest_late:
         return Verdict("stick-slip", "the slider is at rest in the late half of the window")
     r = _ratio(w)
-    quiet = w.amp_late <= w.floor * w.V
+    quiet = w.amp_late <= w.floor * w.V + w.v_noise
     fp = _sigma_text(w)
     stable = w.sigma is not None and w.sigma < 0
     if stable and (quiet or (r < 1.0 - DECAY_TOL and _approaches_fixed_point(w, r))):
@@ -229,3 +237,36 @@ def fixed_point_rate(params: Params, V: float | None = None, inertia: bool = Tru
     except (ValueError, ArithmeticError, np.linalg.LinAlgError):
         return None
     return out if math.isfinite(out) else None
+
+
+@lru_cache(maxsize=16)
+def _friction_and_slope(model):
+    """``(F, dF/dv)`` of ``model`` as a numpy function of ``(z, v, params...)``."""
+    import sympy as sp
+
+    from granfric.model.equations import PARAM_SYMBOLS, default_model, v, z
+    F = default_model(model).friction
+    return sp.lambdify((z, v, *PARAM_SYMBOLS), [F, sp.diff(F, v)], modules="numpy")
+
+
+def velocity_noise(params: Params, V: float | None = None, model=None) -> float:
+    """The velocity amplitude that round-off alone makes at the fixed point (m/s).
+
+    A relative round-off ``eps`` of the friction ``F`` in the force balance
+    ``m dv/dt = k s - F(z, v)`` moves the velocity by ``eps |F| / |dF/dv|``
+    (the velocity the damping ``dF/dv`` needs to absorb it); this is
+    :data:`ROUNDOFF_FACTOR` times that, at the fixed point (Eq. 8) at drive
+    velocity ``V`` (default ``params.V``).  It matters where ``V`` is tiny
+    against ``|F| / |dF/dv|``; 0 where it cannot be evaluated (no damping, ``V = 0``).
+    """
+    if V is not None and V == 0.0:
+        return 0.0
+    p = params if V is None or V == params.V else params.replace(V=float(V))
+    try:
+        y = fixed_point_state(p, model=model)
+        F, dF = (abs(float(x)) for x in _friction_and_slope(model)(y[2], y[1], *p.as_dict().values()))
+    except (ValueError, ArithmeticError):
+        return 0.0
+    if not (dF > 0 and math.isfinite(F / dF)):
+        return 0.0
+    return ROUNDOFF_FACTOR * float(np.finfo(float).eps) * F / dF

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from granfric.simulation.codes import REGIME_NAMES
-from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor
+from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
 
 __all__ = ["REGIME_NAMES", "SUMMARY_KEYS", "PartialRunError", "summarize", "window_of"]
 
@@ -143,7 +143,8 @@ def window_of(result, t_tr: float) -> Window:
                   amp_early=_ptp(_values(result, "v", t_tr, t_mid)),
                   amp_late=_ptp(_values(result, "v", t_mid, t_end)),
                   V=V_scale if V_scale > 0 else float(result.params.V),
-                  floor=noise_floor(st.get("method"), st.get("rtol")), sigma=sigma, half=0.5 * (t_end - t_tr))
+                  floor=noise_floor(st.get("method"), st.get("rtol")), sigma=sigma, half=0.5 * (t_end - t_tr),
+                  v_noise=velocity_noise(result.params, V_end, model=getattr(result, "model", None)))
 
 
 def _check_summarizable(result, transient: float, partial: bool) -> None:
