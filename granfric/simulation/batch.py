@@ -1,10 +1,13 @@
 """Many parameter points at once: the compiled RK4 batch kernel and its per-point summaries.
 
 Each point is integrated with the fixed-step hybrid RK4 of
-:func:`granfric.simulate` (``method="rk4"``, constant drive) and classified on
-the fly with the rule of :func:`granfric.summarize` (same transient window); no
-trajectory is stored.  The points run in parallel (numba ``prange``), the
-costliest first, with a dynamic schedule.
+:func:`granfric.simulate` (``method="rk4"``, constant drive) and measured on
+the fly on the window of :func:`granfric.summarize` (same transient): the
+kernel returns the raw window measurements (at rest in the late half, the v
+amplitudes of both halves counting the located extrema, the extremes), no
+trajectory is stored, and every point is classified here by the one rule,
+:func:`granfric.simulation.regime.decide`.  The points run in parallel (numba
+``prange``), the costliest first, with a dynamic schedule.
 """
 from __future__ import annotations
 
@@ -14,8 +17,9 @@ import numba
 import numpy as np
 
 from granfric.model.params import PARAM_INFO, ParameterError, Params
-from granfric.simulation.codes import REGIME_NAMES, SLIDE, STATUS_NAMES, STUCK, VTOL_REL
+from granfric.simulation.codes import REG_FAILED, REGIME_NAMES, SLIDE, ST_OK, STATUS_NAMES, STUCK, VTOL_REL
 from granfric.simulation.kernels import kernels_for
+from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor
 from granfric.simulation.result import ItemAccess
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import check_rk4_step, default_dt
@@ -26,9 +30,6 @@ __all__ = ["BATCH_STARTS", "BatchSummary", "simulate_batch"]
 BATCH_STARTS = ("rest", "fixed_point")
 #: with a progress bar, the points are split into about this many chunks
 PROGRESS_CHUNKS = 50
-#: columns of the batch kernel's result rows (``run_batch``: one row per point)
-_REGIME, _PERIOD, _FMIN, _FMAX, _VMAX, _NSLIPS, _STICKFRAC, _ZMIN, _ZMAX, _STATUS, _NSTEPS, _TFAIL = range(12)
-_RES_WIDTH = _TFAIL + 1
 #: ``n_slips`` where the kernel reports none (failed point)
 _NO_COUNT = -1
 
@@ -45,12 +46,22 @@ class BatchSummary(ItemAccess):
     Attributes
     ----------
     regime : ndarray of str
-        "steady", "stick-slip", "oscillating" or "failed".
+        "steady", "stick-slip", "oscillating", "undecided" or "failed"
+        (:func:`granfric.simulation.regime.decide`).
+    reason : ndarray of str
+        The sentence of the rule that decided the regime (or why the point failed).
     period, spring_force_min, spring_force_max, v_max : ndarray of float
         As in :func:`granfric.summarize` (s, N, N, m/s); NaN where undefined or failed.
+        The extremes count the located extrema of the continuous solution.
     n_slips : ndarray of int
         -1 where failed.
     stick_fraction, z_min, z_max : ndarray of float
+    amp_early, amp_late : ndarray of float
+        ``max v - min v`` over the early and the late half of the window (m/s),
+        counting the located extrema and the states at the window's start and
+        middle; NaN where failed.
+    rest_late : ndarray of bool
+        At rest, or a stick or slip, in the late half of the window.
     status : ndarray of str
         "success" or the failure (:data:`granfric.simulation.codes.STATUS_NAMES`).
     n_steps : ndarray of int
@@ -63,6 +74,7 @@ class BatchSummary(ItemAccess):
     """
 
     regime: np.ndarray
+    reason: np.ndarray
     period: np.ndarray
     spring_force_min: np.ndarray
     spring_force_max: np.ndarray
@@ -71,6 +83,9 @@ class BatchSummary(ItemAccess):
     stick_fraction: np.ndarray
     z_min: np.ndarray
     z_max: np.ndarray
+    amp_early: np.ndarray
+    amp_late: np.ndarray
+    rest_late: np.ndarray
     status: np.ndarray
     n_steps: np.ndarray
     dt: np.ndarray
@@ -148,6 +163,8 @@ class _Points:
     y0: np.ndarray
     phase: np.ndarray
     V: np.ndarray
+    params: list
+    inertia: list
 
 
 def _step(p: Params, i: int, grid: _Grid, inertia: bool, check_stability: bool, model) -> float:
@@ -174,7 +191,7 @@ def _start(K, p: Params, par: np.ndarray, i: int, dz: float, start: str, stick: 
 def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, check_stability: bool,
             model) -> _Points:
     """Set up every point (parameters, step, initial state); errors name the point."""
-    pars, qs, coupled, dts, y0s, phases, Vs = [], [], [], [], [], [], []
+    pars, qs, coupled, dts, y0s, phases, Vs, ps = [], [], [], [], [], [], [], []
     for i in range(grid.n):
         p = grid.params(base, i)
         inert = (p.m > 0) if inertia is None else bool(inertia)
@@ -188,9 +205,11 @@ def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, c
         y0s.append(y0)
         phases.append(phase)
         Vs.append(p.V)
+        ps.append(p)
     return _Points(pars=np.array(pars, dtype=np.float64), qs=np.array(qs, dtype=np.bool_),
                    coupled=np.array(coupled, dtype=np.bool_), dt=np.array(dts, dtype=float),
-                   y0=np.array(y0s, dtype=float), phase=np.array(phases, dtype=np.int64), V=np.array(Vs, dtype=float))
+                   y0=np.array(y0s, dtype=float), phase=np.array(phases, dtype=np.int64), V=np.array(Vs, dtype=float),
+                   params=ps, inertia=[not q for q in qs])
 
 
 def _run(K, pts: _Points, grid: _Grid, *, stick: bool, transient: float, max_steps: int, progress: bool,
@@ -201,7 +220,7 @@ def _run(K, pts: _Points, grid: _Grid, *, stick: bool, transient: float, max_ste
     vtols = VTOL_REL * pts.V
     if chunk is None:
         chunk = n if not progress else max(1, -(-n // PROGRESS_CHUNKS))
-    res = np.empty((n, _RES_WIDTH))
+    res = np.empty((n, K.N_SUMMARY))
     starts = range(0, n, chunk)
     if progress:
         from tqdm import tqdm
@@ -220,18 +239,60 @@ def _run(K, pts: _Points, grid: _Grid, *, stick: bool, transient: float, max_ste
     return res
 
 
-def _summary(res: np.ndarray, pts: _Points, grid: _Grid) -> BatchSummary:
-    """The result rows as named arrays of the grid's shape."""
+def _verdicts(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, model) -> tuple[list, list]:
+    """Regime and reason of every point: :func:`~granfric.simulation.regime.decide` on its window measurements.
+
+    The fixed point's rate ``sigma`` is computed only for the points that need it (not failed,
+    not at rest in the late half).
+    """
+    floor = noise_floor("rk4", None)
+    regimes, reasons = [], []
+    for i in range(grid.n):
+        row = res[i]
+        status = int(row[K.R_STATUS])
+        if status != ST_OK:
+            regimes.append(REGIME_NAMES[REG_FAILED])
+            reasons.append(f"the integration stopped: {STATUS_NAMES[status]} at t = {row[K.R_T]:.6g} s")
+            continue
+        rest = bool(row[K.R_REST])
+        sigma = None if rest else fixed_point_rate(pts.params[i], inertia=pts.inertia[i], model=model)
+        half = 0.5 * (1.0 - float(transient)) * float(grid.t_end[i])
+        verdict = decide(Window(rest_late=rest, amp_early=float(row[K.R_AMP_EARLY]),
+                                amp_late=float(row[K.R_AMP_LATE]), V=float(pts.params[i].V), floor=floor,
+                                sigma=sigma, half=half))
+        assert verdict.regime in REGIME_NAMES.values(), verdict.regime
+        regimes.append(verdict.regime)
+        reasons.append(verdict.reason)
+    return regimes, reasons
+
+
+def _period(K, res: np.ndarray, regimes: list) -> np.ndarray:
+    """The period of each point: of its slips (stick-slip) or of its v crossings (oscillating); NaN else."""
+    out = np.full(res.shape[0], np.nan)
+    for i, regime in enumerate(regimes):
+        if regime == "stick-slip":
+            out[i] = res[i, K.R_PERIOD_SLIP]
+        elif regime == "oscillating":
+            out[i] = res[i, K.R_PERIOD_UP]
+    return out
+
+
+def _summary(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, model) -> BatchSummary:
+    """The result rows as named arrays of the grid's shape, each point decided by the one rule."""
     shape = grid.shape
+    regimes, reasons = _verdicts(K, res, pts, grid, transient, model)
     col = {name: res[:, c].reshape(shape) for name, c in (
-        ("period", _PERIOD), ("spring_force_min", _FMIN), ("spring_force_max", _FMAX), ("v_max", _VMAX),
-        ("stick_fraction", _STICKFRAC), ("z_min", _ZMIN), ("z_max", _ZMAX))}
-    slips = res[:, _NSLIPS]
+        ("spring_force_min", K.R_FMIN), ("spring_force_max", K.R_FMAX), ("v_max", K.R_VMAX),
+        ("stick_fraction", K.R_STICKFRAC), ("z_min", K.R_ZMIN), ("z_max", K.R_ZMAX),
+        ("amp_early", K.R_AMP_EARLY), ("amp_late", K.R_AMP_LATE))}
+    slips = res[:, K.R_NSLIPS]
     return BatchSummary(
-        regime=np.array([REGIME_NAMES[int(c)] for c in res[:, _REGIME]]).reshape(shape),
+        regime=np.array(regimes).reshape(shape), reason=np.array(reasons).reshape(shape),
+        period=_period(K, res, regimes).reshape(shape),
         n_slips=np.where(np.isfinite(slips), slips, _NO_COUNT).astype(int).reshape(shape),
-        status=np.array([STATUS_NAMES[int(c)] for c in res[:, _STATUS]]).reshape(shape),
-        n_steps=res[:, _NSTEPS].astype(np.int64).reshape(shape),
+        rest_late=(res[:, K.R_REST] == 1.0).reshape(shape),
+        status=np.array([STATUS_NAMES[int(c)] for c in res[:, K.R_STATUS]]).reshape(shape),
+        n_steps=res[:, K.R_NSTEPS].astype(np.int64).reshape(shape),
         dt=pts.dt.reshape(shape),
         inputs={nm: grid.values[nm].reshape(shape) for nm in grid.names},
         t_end=grid.t_end.reshape(shape),
@@ -245,7 +306,8 @@ def simulate_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.
     """Summaries of many parameter points, integrated at once (numba RK4, parallel).
 
     Each point runs the fixed-step hybrid RK4 of :func:`granfric.simulate` (``method="rk4"``,
-    constant drive), classified on the fly by the rule of :func:`granfric.summarize`.
+    constant drive), measured on the fly on the window of :func:`granfric.summarize` and
+    classified by the same rule (:func:`granfric.simulation.regime.decide`).
 
     Parameters
     ----------
@@ -296,4 +358,4 @@ def simulate_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.
     pts = _points(K, params, grid, start=start, stick=stick, inertia=inertia, check_stability=check_stability,
                   model=model)
     res = _run(K, pts, grid, stick=stick, transient=transient, max_steps=max_steps, progress=progress, chunk=chunk)
-    return _summary(res, pts, grid)
+    return _summary(K, res, pts, grid, transient, model)

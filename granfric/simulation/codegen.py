@@ -62,8 +62,10 @@ _s, _v, _z = STATE
 _V, _m, _k, _A = SYMBOLS["V"], SYMBOLS["m"], SYMBOLS["k"], SYMBOLS["A"]
 #: symbols of the stuck-phase solution: start state, elapsed time, ``exp(c tau)``
 S0, Z0, TAU, E = sp.symbols("s0 z0 tau e", real=True)
+#: symbols of the rates ds/dt, dz/dt given to ``v_qs_rate``
+DS, DZ = sp.symbols("ds dz", real=True)
 #: run-time inputs of the kernels: never hoisted into a coefficient
-RUNTIME = frozenset({_V, *STATE, S0, Z0, TAU, E})
+RUNTIME = frozenset({_V, *STATE, S0, Z0, TAU, E, DS, DZ})
 #: head of the packed vector: the parameters, the drive velocity last (index 9)
 COEFFICIENT_HEAD: tuple[sp.Symbol, ...] = tuple(p for p in PARAM_SYMBOLS if p != _V) + (_V,)
 #: local name of the packed drive velocity (``V`` is the run-time argument of the kernels)
@@ -73,7 +75,7 @@ SOURCE_MODULES = ("granfric.simulation.codegen", "granfric.simulation.kernel_tem
                   "granfric.simulation.codes")
 #: arguments and results of the generated functions (a coefficient must not take one of these names)
 LOCALS = frozenset({"par", "qs", "coupled", "V", "s", "v", "z", "s0", "z0", "tau", "e", "ds", "dv", "dz", "g", "dg",
-                    "c", "f", "g_alpha", "g_beta", "g_gamma"})
+                    "c", "f", "g_alpha", "g_beta", "g_gamma", "z_lin", "z_exp"})
 #: width of the generated docstrings and argument lists
 DOC_WIDTH = 92
 #: decorator of the generated compiled functions
@@ -91,6 +93,8 @@ ARGUMENTS = {
     "z0": ("float", "internal state at tau = 0 (m)"),
     "tau": ("float", "time since the start of the stuck phase (s)"),
     "e": ("float", "exp(c tau), c = stuck_rate(par, coupled) (1)"),
+    "ds": ("float", "rate ds/dt of the spring stretch (m/s)"),
+    "dz": ("float", "rate dz/dt of the internal state (m/s)"),
 }
 
 
@@ -403,6 +407,18 @@ def _v_qs(model: Model, table: CoefficientTable) -> _Function:
     return _Function("v_qs", ("par", "s", "z"), doc, [*_assignments(("v",), (vq,), table), "return v"])
 
 
+def _v_qs_rate(model: Model, table: CoefficientTable) -> _Function:
+    """``v_qs_rate``: dv/dt of the quasi-static velocity along a motion of (s, z), differentiated by sympy."""
+    vq = model.quasistatic_velocity()
+    rate = sp.diff(vq, _s) * DS + sp.diff(vq, _z) * DZ
+    args = ("par", "s", "z", "ds", "dz")
+    doc = _doc("Rate dv/dt of the quasi-static velocity when (s, z) move at (ds/dt, dz/dt).",
+               f"Model {model.name!r}: the chain rule on the force-balance velocity v_qs(s, z); it locates the "
+               "extrema of v in quasi-static runs.", args, "dv/dt : float\n    m/s^2",
+               [f"dv/dt = {rate}"])
+    return _Function("v_qs_rate", args, doc, [*_assignments(("dv",), (rate,), table), "return dv"])
+
+
 def _g_static(model: Model, table: CoefficientTable) -> _Function:
     """``g_static``: the release function ``k s - F(z, 0)``."""
     g = _k * _s - model.static_friction()
@@ -434,6 +450,8 @@ def _stuck_functions(model: Model, table: CoefficientTable) -> list[_Function]:
     state = {c: _assignments(("s", "z"), (ph.s, ph.z), table) for c, ph in phases.items()}
     coeffs = {c: _assignments(("g_alpha", "g_beta", "g_gamma"), (ph.alpha, ph.beta, ph.gamma), table)
               for c, ph in phases.items()}
+    dz = {c: _assignments(("z_lin", "z_exp"), (sp.diff(ph.z, TAU), sp.diff(ph.z, E)), table)
+          for c, ph in phases.items()}
     about = (f"Model {model.name!r}, stuck phase v = 0, ds/dt = V, dz/dt = G(s, 0, z) = c z + a s + b, "
              "solved in closed form by sympy: z(tau) = P0 + P1 tau + (z0 - P0) exp(c tau).")
     a_state, a_g = ("par", "coupled", "V", "s0", "z0", "tau", "e"), ("par", "coupled", "V", "s0", "z0")
@@ -453,6 +471,12 @@ def _stuck_functions(model: Model, table: CoefficientTable) -> list[_Function]:
             [f"{_tag(c)}: g_alpha = {ph.alpha}, g_beta = {ph.beta}, g_gamma = {ph.gamma}"
              for c, ph in phases.items()]),
             [*_variants(coeffs, "coupled"), "return g_alpha, g_beta, g_gamma"]),
+        _Function("stuck_dz_coeffs", a_g, _doc(
+            "Coefficients of dz/dtau = z_lin + c z_exp exp(c tau) in the stuck phase (z_lin = P1, z_exp = z0 - P0).",
+            about + " dz/dtau changes sign at most once: z has at most one extremum in a stuck phase.", a_g,
+            "(z_lin, z_exp) : tuple of float\n    m/s, m",
+            [f"{_tag(c)}: z_lin = {sp.diff(ph.z, TAU)}, z_exp = {sp.diff(ph.z, E)}" for c, ph in phases.items()]),
+            [*_variants(dz, "coupled"), "return z_lin, z_exp"]),
     ]
 
 
@@ -521,7 +545,7 @@ def model_section(model: Model) -> str:
                                "(the release function g_static has no coupling flag)")
     table = CoefficientTable()
     funcs = [_v_qs(model, table), _g_static(model, table), _rhs(model, table), _stuck_dg(model, table),
-             *_stuck_functions(model, table), *_packed_access(model, table)]
+             *_stuck_functions(model, table), *_packed_access(model, table), _v_qs_rate(model, table)]
     clash = set(table.local_names()) & LOCALS
     if clash:  # pragma: no cover - the parameter and coefficient names are not kernel locals
         raise AssertionError(f"model {model.name!r}: coefficient names {sorted(clash)} are kernel locals")

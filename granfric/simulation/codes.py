@@ -8,8 +8,6 @@ compile-time values); the drivers turn them into words here and nowhere else:
 from __future__ import annotations
 
 __all__ = [
-    "AMP_TOL",
-    "DECAY",
     "EVENTS_PER_STEP",
     "EVENT_NAMES",
     "EV_HOLD",
@@ -83,10 +81,3 @@ EXT_KIND_NAMES = {EXT_MIN: "min", EXT_BOUNDARY: "boundary", EXT_MAX: "max"}
 EVENTS_PER_STEP = 64
 #: the RK4 kernels locate a stick event to ``|v| <= VTOL_REL * V`` (V the largest drive velocity)
 VTOL_REL = 1e-13
-
-#: amplitude of v (max - min over the second half of the window) below which a
-#: slide is steady, relative to V
-AMP_TOL = 1e-4
-#: an oscillation whose v amplitude in the second half of the window is below
-#: DECAY times the amplitude of the first half is decaying, i.e. steady
-DECAY = 0.8

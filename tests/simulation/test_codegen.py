@@ -91,7 +91,7 @@ def _run_traj(K, p, dt, t_end):
     """Events (times, kinds) and final state of the compiled kernel from rest (stuck, unstretched, compacted)."""
     n = int(t_end / dt) + 10
     r = K.run_traj(K.pack(p), False, True, p.stress_coupled, np.zeros(3), STUCK, t_end, dt, np.array([0.0]),
-                   np.array([p.V]), np.inf, np.empty(0), 1, n, 4096, 10 * n, 1e-13 * p.V)
+                   np.array([p.V]), np.inf, np.empty(0), 1, n, 4096, 10 * n, 1e-13 * p.V, 4096)
     ev_t, ev_k, n_ev, status, state = r[4], r[5], r[8], r[10], r[12]
     assert status == ST_OK
     return ev_t[:n_ev].copy(), ev_k[:n_ev].copy(), state
@@ -259,8 +259,8 @@ def test_kernels_are_memoised_and_lzh2000_is_the_module_namespace():
     assert kernels.rhs is kernels_for().rhs and kernels.run_batch is kernels_for().run_batch
     K = kernels_for(QUADRATIC)
     # the generated module returns the codes of granfric.simulation.codes (under the kernels' names)
-    same = {n: n for n in ("SLIDE", "STUCK", "HOLD", "EV_STICK", "EV_SLIP", "EV_HOLD", "REG_FAILED", "REG_STEADY",
-                           "REG_STICKSLIP", "REG_OSC", "AMP_TOL", "DECAY")}
+    same = {n: n for n in ("SLIDE", "STUCK", "HOLD", "EV_STICK", "EV_SLIP", "EV_HOLD", "EXT_MIN", "EXT_MAX",
+                           "EXT_BOUNDARY", "VAR_V", "VAR_Z")}
     renamed = {"OK": "ST_OK", "ERR_NONFINITE": "ST_NONFINITE", "ERR_MAXSTEPS": "ST_MAXSTEPS", "ERR_EVBUF": "ST_EVBUF",
                "ERR_CHATTER": "ST_CHATTER", "_EVLOC": "EVENTS_PER_STEP"}
     for name, code in {**same, **renamed}.items():
@@ -312,3 +312,22 @@ def test_generated_source_has_named_coefficients_and_docstrings():
     assert str(LZH2000.friction) in rhs_doc
     src = ast.unparse(funcs["rhs"])
     assert "k_over_m * s" in src and "/ m" not in src and "/ R" not in src and "/ eta" not in src
+
+
+@pytest.mark.parametrize("A", [0.0, 0.5])
+def test_generated_rates_match_finite_differences(A):
+    """``v_qs_rate`` is dv_qs/dt along a motion of (s, z); ``stuck_dz_coeffs`` is dz/dtau of ``stuck_state``."""
+    K = kernels_for()
+    p = DRY.replace(A=A)
+    par = K.pack(p)
+    y = fixed_point_state(p, -1e-7)
+    ds, dz, h = 1e-4, -3e-6, 1e-6
+    fd = (K.v_qs(par, y[0] + h * ds, y[2] + h * dz) - K.v_qs(par, y[0] - h * ds, y[2] - h * dz)) / (2 * h)
+    assert K.v_qs_rate(par, y[0], y[2], ds, dz) == pytest.approx(fd, rel=1e-6)
+    coupled = A != 0.0
+    z_lin, z_exp = K.stuck_dz_coeffs(par, coupled, p.V, y[0], y[2])
+    c = K.stuck_rate(par, coupled)
+    for tau in (0.01, 0.1, 1.0):
+        fd = (K.stuck_state(par, coupled, p.V, y[0], y[2], tau + h)[1]
+              - K.stuck_state(par, coupled, p.V, y[0], y[2], tau - h)[1]) / (2 * h)
+        assert z_lin + c * z_exp * np.exp(c * tau) == pytest.approx(fd, rel=1e-6, abs=1e-9 * abs(c * z_exp))
