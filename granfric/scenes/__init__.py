@@ -10,9 +10,9 @@ Modules:
   (one integration per sweep value and perturbation), :mod:`~granfric.scenes.batch`
   (summary-only sweeps on the batch kernel), :mod:`~granfric.scenes.inertia` (the note
   that inertia is negligible), :mod:`~granfric.scenes.result` and :mod:`~granfric.scenes.run`;
-- :mod:`~granfric.scenes.phase`: phase diagrams in the (V, k) plane, with
-  :mod:`~granfric.scenes.regime` (the classification rule) and
-  :mod:`~granfric.scenes.phase_plan` (grid, durations, step budget).
+- :mod:`~granfric.scenes.phase`: phase diagrams in the (V, k) plane, classified by the one
+  rule of :mod:`granfric.simulation.regime`, with :mod:`~granfric.scenes.phase_plan`
+  (grid, durations, step budget).
 
 The built-in scenes, one per figure of the paper, are the ``*.toml`` files of
 this directory (schema in its ``README.md``).

@@ -2,35 +2,25 @@
 
 Each point of a log-spaced grid of drive velocity ``V`` and spring stiffness
 ``k`` is integrated with the hybrid stick-slip integrator from a stated
-initial condition and classified as
-
-``stick-slip``
-    the slider is at rest (v = 0) somewhere in the last quarter of the run;
-``steady``
-    otherwise, if the spring-force amplitude ``max - min`` over the last
-    quarter is below ``(1 - DECAY_TOL)`` times that over the third quarter
-    (a decaying perturbation; ``DECAY_TOL = 1e-3`` absorbs the sampling jitter
-    of a stationary cycle), or below a floor of the steady force scale
-    (``1e-12`` for the fixed-step kernel, ``10 rtol`` for adaptive solvers);
-``oscillating``
-    otherwise: a growing or stationary oscillation without sticking (the
-    inertial oscillations of ``fig:f5``).
-
-This is deliberately a neutral trend rule (does the perturbation grow or
-decay over the late window?), not the absolute-amplitude rule of
-:func:`granfric.summarize` (which calls an oscillation steady when its
-velocity amplitude is below ``1e-4 V`` or decays by 20 %): near the Hopf line
-the growth rate is small and that rule would misclassify slowly growing or
-slowly decaying small perturbations.
+initial condition and classified by the one rule of granfric,
+:func:`granfric.simulation.regime.decide`, on the second half of the run
+(the window of :func:`granfric.summarize` with ``transient = 0.5``):
+``stick-slip`` (at rest in the last quarter), ``steady`` (only at a linearly
+stable fixed point that the run approaches), ``oscillating`` (a sustained
+oscillation without sticking, the inertial oscillations of ``fig:f5``, or
+one decaying onto a cycle around an unstable fixed point), ``undecided``
+(the attractor is not reached: the amplitude still grows, or decays more
+slowly than the fixed point's linear rate), ``failed``.
 
 Initial condition (stated, the paper's Sec. IV D): the steady-sliding fixed
 point of Eq. (8) with ``z0 = z_c + dz`` (``dz < 0``: compacted), clipped to
 ``[0, z_m]``; default ``dz = -0.002 um``, the smallest perturbation of the
 paper.  With two perturbations (``dz=(-0.002e-6, -0.4e-6)``, the test of the
-``fig:f7`` caption) every point is run twice and points whose final state
-depends on the perturbation are reported as ``bistable`` in
-:attr:`PhaseDiagram.combined` (the hysteretic zone of a subcritical Hopf
-bifurcation).
+``fig:f7`` caption) every point is run twice and points where the two starts
+end on different attractors (two different decided regimes) are reported as
+``bistable`` in :attr:`PhaseDiagram.combined` (the hysteretic zone of a
+subcritical Hopf bifurcation); a point where a start is undecided is
+``undecided``, not bistable.
 
 Duration and transient: each point is integrated for ``periods`` (default
 40) times its slowest linear time scale ``max(eta, nu/k, 2 pi/omega)``, with
@@ -43,8 +33,7 @@ boundary the linear growth rate vanishes, so a point within a few per cent of
 ``k*`` cannot be classified in finite time.
 
 Integration: by default the numba batch kernel :func:`granfric.simulate_batch`
-(hybrid RK4, all points in parallel; each point is run twice, to 3/4 and to
-the full length, to get the two quarter windows).  ``method`` other than
+(hybrid RK4, all points in parallel, classified by the same rule).  ``method`` other than
 ``"rk4"`` loops over :func:`granfric.simulate` (e.g. ``"radau"`` for stiff
 inertial points).  ``inertia=False`` integrates the quasi-static 2-D system
 (the analytic curves are still drawn from the full parameters).  A batch
@@ -71,7 +60,6 @@ from granfric.analysis import numeric
 from granfric.model.params import Params
 from granfric.scenes.phase_plan import (
     DEFAULT_PERIODS,
-    EARLY_END,
     STEP_BUDGET,
     PhasePlan,
     check_run_options,
@@ -82,25 +70,37 @@ from granfric.scenes.phase_plan import (
     plan_diagram,
     point_plan,
 )
-from granfric.scenes.regime import (
-    DECAY_TOL,
-    REGIMES,
-    classify,
-    classify_windows,
-    noise_floor,
-    steady_force_scale,
-)
 from granfric.scenes.schema import DEFAULT_PHASE_DZ, DEFAULT_RTOL
+from granfric.simulation.regime import REGIMES
 
-__all__ = ["DECAY_TOL", "DEFAULT_PERIODS", "REGIMES", "STEP_BUDGET", "PhaseDiagram", "analytic_boundary",
-           "classify", "classify_windows", "noise_floor", "perturbed_dz", "phase_diagram", "point_plan"]
+__all__ = ["DEFAULT_PERIODS", "REGIMES", "STEP_BUDGET", "PhaseDiagram", "analytic_boundary", "combine_regimes",
+           "perturbed_dz", "phase_diagram", "point_plan"]
 
 #: default perturbations of z at the fixed point (m): the paper's 0.002 um and 0.4 um
 DZ_SMALL = DEFAULT_PHASE_DZ[0]
 DZ_LARGE = -0.4e-6
-#: fractions of each batch run discarded as transient: both runs keep the window from t_end/2 on
-EARLY_TRANSIENT = 2.0 / 3.0
-LATE_TRANSIENT = 0.75
+#: the fraction of each run discarded as transient: the window is its second half
+TRANSIENT = 0.5
+#: the batch's step budget per point: this many times the planned steps (events add sub-steps) ...
+STEPS_MARGIN = 2.0
+#: ... plus this many
+MIN_MAX_STEPS = 10_000
+#: regimes that name an attractor (two different ones from two starts: bistable)
+DECIDED = ("steady", "oscillating", "stick-slip")
+
+
+def combine_regimes(regimes: Sequence[str]) -> str:
+    """The regime of a point from the regimes of its starts.
+
+    ``failed`` if a start failed; ``undecided`` if a start is undecided (the
+    attractors cannot be compared); ``bistable`` if two starts end on
+    different attractors (different decided regimes); else the common regime.
+    """
+    if "failed" in regimes:
+        return "failed"
+    if any(r not in DECIDED for r in regimes):
+        return "undecided"
+    return regimes[0] if len(set(regimes)) == 1 else "bistable"
 
 
 def analytic_boundary(params: Params, V) -> dict[str, np.ndarray]:
@@ -132,9 +132,9 @@ class PhaseDiagram:
     dz : tuple of float
         Requested perturbation(s) of z at the fixed point (m).
     regime : ndarray of str, shape (len(dz), len(k), len(V))
-        Classification per perturbation.
+        Classification per perturbation (:func:`granfric.simulation.regime.decide`).
     amplitude : ndarray, same shape
-        Spring-force amplitude ``(max - min)/2`` over the last quarter (N).
+        Spring-force amplitude ``(max - min)/2`` over the window, the second half of the run (N).
     t_end : ndarray, shape (len(k), len(V))
         Integration length of each point (s).
     inertia : bool
@@ -153,14 +153,15 @@ class PhaseDiagram:
     inertia: bool = True
     initial: str = "fixed_point"
     stats: dict = field(default_factory=dict)
+    reason: np.ndarray | None = None
 
     @property
     def combined(self) -> np.ndarray:
-        """Per point: the common regime, or ``"bistable"`` when it depends on dz."""
+        """Per point: :func:`combine_regimes` of its starts (``"bistable"``: different attractors)."""
         r = self.regime
-        out = r[0].astype(object).copy()
-        for i in range(1, r.shape[0]):
-            out[r[i] != r[0]] = "bistable"
+        out = np.empty(r.shape[1:], dtype=object)
+        for idx in np.ndindex(*r.shape[1:]):
+            out[idx] = combine_regimes([str(r[(d, *idx)]) for d in range(r.shape[0])])
         return out.astype(str)
 
     @property
@@ -178,6 +179,7 @@ class PhaseDiagram:
             "params": self.params.as_dict(), "inertia": self.inertia,
             "V": self.V, "k": self.k, "dz": list(self.dz), "initial": self.initial,
             "regime": self.regime.tolist(), "combined": self.combined.tolist(),
+            "reason": None if self.reason is None else self.reason.tolist(),
             "amplitude": self.amplitude, "t_end": self.t_end,
             "k_star": kb["k_star"], "k_star_quasistatic": kb["k_star_quasistatic"],
             "method": self.method, "n_points": self.n_points, "n_runs": int(self.regime.size),
@@ -198,6 +200,7 @@ class PhaseDiagram:
             "stick-slip": dict(marker="o", mfc="tab:red", mec="tab:red", label="stick-slip"),
             "bistable": dict(marker="D", mfc="tab:orange", mec="tab:orange",
                              label="depends on perturbation"),
+            "undecided": dict(marker="$?$", mfc="tab:gray", mec="tab:gray", label="undecided (run longer)"),
             "failed": dict(marker="x", mfc="k", mec="k", label="integration failed"),
         }
         comb = self.combined
@@ -228,15 +231,17 @@ class PhaseDiagram:
 # ---------------------------------------------------------------------------
 @dataclass
 class PointResults:
-    """Regimes and amplitudes of every (dz, k, V) point, and the steps taken."""
+    """Regimes, their reasons and amplitudes of every (dz, k, V) point, and the steps taken."""
 
     regime: np.ndarray
+    reason: np.ndarray
     amplitude: np.ndarray
     n_steps: int = 0
 
     @classmethod
     def empty(cls, shape: tuple[int, int, int]) -> PointResults:
-        return cls(regime=np.empty(shape, dtype=object), amplitude=np.full(shape, np.nan))
+        return cls(regime=np.empty(shape, dtype=object), reason=np.empty(shape, dtype=object),
+                   amplitude=np.full(shape, np.nan))
 
 
 def _progress(total: int, progress: bool | None, desc: str):
@@ -252,48 +257,31 @@ def _bar_label(plan: PhasePlan) -> str:
 
 
 def _run_batch(plan: PhasePlan, progress: bool | None, chunk: int | None) -> PointResults:
-    """Every point with the batch kernel: per perturbation a run to 3/4 and one to the end."""
+    """Every point with the batch kernel, one run per perturbation, classified there by the rule."""
     from granfric.simulation import integrate
     nd, nk, nv = plan.shape
     out = PointResults.empty(plan.shape)
     KK, VV = np.meshgrid(plan.k, plan.V, indexing="ij")          # shape (nk, nv)
-    scale = steady_force_scale(plan.base, VV)
-    bar = _progress(2 * nd * nk * nv, progress, _bar_label(plan))
+    bar = _progress(nd * nk * nv, progress, _bar_label(plan))
+    max_steps = int(STEPS_MARGIN * float(np.max(plan.t_end / plan.dt))) + MIN_MAX_STEPS
     try:
         for d_i in range(nd):
-            common = dict(start="fixed_point", dz=plan.dz_eff[d_i], inertia=plan.inertia, stick=plan.stick,
-                          k=KK, V=VV, chunk=chunk, dt=plan.dt)
-            early = integrate.simulate_batch(plan.base, EARLY_END * plan.t_end, transient=EARLY_TRANSIENT,
-                                             **common)
+            b = integrate.simulate_batch(plan.base, plan.t_end, transient=TRANSIENT, start="fixed_point",
+                                         dz=plan.dz_eff[d_i], inertia=plan.inertia, stick=plan.stick, k=KK, V=VV,
+                                         chunk=chunk, dt=plan.dt, max_steps=max_steps)
             bar.update(nk * nv)
-            late = integrate.simulate_batch(plan.base, plan.t_end, transient=LATE_TRANSIENT, **common)
-            bar.update(nk * nv)
-            out.n_steps += int(early["n_steps"].sum() + late["n_steps"].sum())
-            out.regime[d_i] = _batch_regimes(early, late, scale)
-            out.amplitude[d_i] = 0.5 * (late["spring_force_max"] - late["spring_force_min"])
+            out.n_steps += int(b["n_steps"].sum())
+            out.regime[d_i], out.reason[d_i] = b["regime"], b["reason"]
+            out.amplitude[d_i] = 0.5 * (b["spring_force_max"] - b["spring_force_min"])
     finally:
         bar.close()
     return out
 
 
-def _batch_regimes(early, late, scale: np.ndarray) -> np.ndarray:
-    """The regime of every point of one perturbation from its two batch runs."""
-    a1 = early["spring_force_max"] - early["spring_force_min"]
-    a2 = late["spring_force_max"] - late["spring_force_min"]
-    stuck = (late["regime"] == "stick-slip") | (np.nan_to_num(late["stick_fraction"]) > 0)
-    regime = np.empty(scale.shape, dtype=object)
-    for i, j in np.ndindex(*scale.shape):
-        if late["status"][i, j] != "success" or early["status"][i, j] != "success":
-            regime[i, j] = "failed"
-        else:
-            regime[i, j] = classify_windows(bool(stuck[i, j]), float(a1[i, j]), float(a2[i, j]),
-                                            float(scale[i, j]))
-    return regime
-
-
 def _run_loop(plan: PhasePlan, method: str, rtol: float, progress: bool | None) -> PointResults:
-    """Every point with :func:`granfric.simulate` and ``method``, classified by :func:`classify`."""
+    """Every point with :func:`granfric.simulate` and ``method``, classified by :func:`granfric.summarize`."""
     from granfric.simulation import integrate
+    from granfric.simulation.summary import summarize
     out = PointResults.empty(plan.shape)
     bar = _progress(int(np.prod(plan.shape)), progress, _bar_label(plan))
     try:
@@ -305,9 +293,9 @@ def _run_loop(plan: PhasePlan, method: str, rtol: float, progress: bool | None) 
             res = integrate.simulate(p, te, y0=y0, inertia=plan.inertia, stick=plan.stick, method=method,
                                      rtol=rtol)
             out.n_steps += int((res.stats or {}).get("n_steps") or 0)
-            out.regime[d_i, i, j] = classify(res, te, noise_floor(res.stats, rtol))
-            late = res.t >= EARLY_END * te
-            out.amplitude[d_i, i, j] = 0.5 * float(np.ptp(res.spring_force[late]))
+            sm = summarize(res, transient=TRANSIENT)
+            out.regime[d_i, i, j], out.reason[d_i, i, j] = sm["regime"], sm["reason"]
+            out.amplitude[d_i, i, j] = 0.5 * (sm["spring_force_max"] - sm["spring_force_min"])
             bar.update(1)
     finally:
         bar.close()
@@ -374,4 +362,4 @@ def phase_diagram(params: Params, V: Sequence[float] | None = None, k: Sequence[
     return PhaseDiagram(params=params, V=V_ax, k=k_ax, dz=dzs, regime=points.regime.astype(str),
                         amplitude=points.amplitude, t_end=plan.t_end, method=used,
                         wall_time=time.perf_counter() - t_start, inertia=inertia,
-                        stats={"n_steps": points.n_steps})
+                        stats={"n_steps": points.n_steps}, reason=points.reason.astype(str))

@@ -11,8 +11,8 @@ import numpy as np
 from granfric.analysis import numeric
 from granfric.model.equations import numeric_jacobian
 from granfric.model.params import ParameterError, Params
-from granfric.scenes.regime import DECAY_TOL
 from granfric.simulation.methods import METHODS
+from granfric.simulation.regime import DECAY_TOL
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.timescales import NEGLIGIBLE_RATIO, inertia_ratio
 
@@ -28,6 +28,8 @@ MAX_DZ = 2
 MIN_AXIS_POINTS = 2
 #: point_plan: run long enough for the amplitude to change by this many DECAY_TOL over a quarter ...
 RATE_DECAY_TOLS = 12.0
+#: point_plan, unstable fixed point: run this many times the growth time of the perturbation ...
+GROWTH_WINDOWS = 2.5
 #: ... but at most this many times ``periods`` slowest time scales
 MAX_PERIODS_FACTOR = 10.0
 #: point_plan: RK4 step at most this fraction of 1/omega (extrema jitter (omega dt)^2/8 << DECAY_TOL)
@@ -36,14 +38,12 @@ OMEGA_DT = 0.05
 MIN_STEPS = 4000
 #: z0 stays below z_m by this relative margin (the quasi-static model needs z0 < z_m)
 Z_MAX_MARGIN = 1e-9
-#: the batch path runs each point to this fraction of its t_end, then to the end
-EARLY_END = 0.75
-#: RK4 steps of a batch point in units of t_end/dt: the run to EARLY_END and the full run
-BATCH_STEPS_PER_LENGTH = EARLY_END + 1.0
+#: RK4 steps of a batch point in units of t_end/dt (one run per perturbation)
+BATCH_STEPS_PER_LENGTH = 1.0
 
 
 def point_plan(p: Params, inertia: bool | None = None, periods: float = DEFAULT_PERIODS,
-               t_end: float | None = None) -> tuple[float, float]:
+               t_end: float | None = None, dz: float | None = None) -> tuple[float, float]:
     """Duration and RK4 step ``(t_end, dt)`` for one point of a diagram (s).
 
     From the eigenvalues ``lambda`` of the Jacobian at the fixed point:
@@ -52,7 +52,11 @@ def point_plan(p: Params, inertia: bool | None = None, periods: float = DEFAULT_
     ``t_end = max(periods T_base, min(12 DECAY_TOL T_rate, 10 periods T_base))``:
     long enough for the amplitude to change by more than ``3 DECAY_TOL`` over a
     quarter window (the weakly damped inertial branch needs this), bounded so
-    that points at the Hopf line itself do not run forever.
+    that points at the Hopf line itself do not run forever.  At an unstable
+    fixed point started ``dz`` away, the perturbation needs
+    ``T_grow = ln(z_m/|dz|) T_rate`` to grow to the size of the attractor:
+    ``t_end`` is at least ``2.5 T_grow`` (the window, the second half, starts
+    after it), within the same bound.
     ``dt = min(default_dt, 0.05/omega, t_end/4000)``: the sampling jitter of a
     cycle's extrema, ``(omega dt)^2/8``, stays far below ``DECAY_TOL``.
     """
@@ -62,10 +66,12 @@ def point_plan(p: Params, inertia: bool | None = None, periods: float = DEFAULT_
     omega = float(np.abs(ev.imag).max())
     t_base = max(p.eta, p.nu / p.k, 2 * math.pi / omega if omega > 0 else 0.0)
     if t_end is None:
-        re = abs(float(ev.real[np.argmax(ev.real)]))
-        t_rate = 1.0 / re if re > 0 else math.inf
-        t_end = max(periods * t_base, min(RATE_DECAY_TOLS * DECAY_TOL * t_rate,
-                                          MAX_PERIODS_FACTOR * periods * t_base))
+        re_dom = float(ev.real[np.argmax(ev.real)])
+        t_rate = 1.0 / abs(re_dom) if re_dom != 0 else math.inf
+        wanted = RATE_DECAY_TOLS * DECAY_TOL * t_rate
+        if re_dom > 0 and dz:
+            wanted = max(wanted, GROWTH_WINDOWS * math.log(p.z_m / abs(dz)) * t_rate)
+        t_end = max(periods * t_base, min(wanted, MAX_PERIODS_FACTOR * periods * t_base))
     dt = default_dt(p, t_end, inertia=inertia)
     if omega > 0:
         dt = min(dt, OMEGA_DT / omega)
@@ -120,7 +126,7 @@ class PhasePlan:
         return self.base.replace(V=float(self.V[j]), k=float(self.k[i]))
 
     def rk4_steps(self) -> float:
-        """Estimated RK4 steps of the batch path (two runs per point and perturbation)."""
+        """Estimated RK4 steps of the batch path (one run per point and perturbation)."""
         return float(np.sum(BATCH_STEPS_PER_LENGTH * self.t_end / self.dt)) * len(self.dz)
 
 
@@ -181,9 +187,10 @@ def plan_diagram(params: Params, V: np.ndarray, k: np.ndarray, dz: tuple[float, 
     for i in range(nk):
         for j in range(nv):
             p = base.replace(V=float(V[j]), k=float(k[i]))
-            tends[i, j], dts[i, j] = point_plan(p, inertia, periods, t_end)
             for d_i, d in enumerate(dz):
                 dz_eff[d_i, i, j] = perturbed_dz(p, d)
+            smallest = float(np.min(np.abs(dz_eff[:, i, j])))     # the slowest to grow
+            tends[i, j], dts[i, j] = point_plan(p, inertia, periods, t_end, dz=smallest)
     return PhasePlan(base=base, V=V, k=k, dz=dz, inertia=inertia, stick=stick, t_end=tends, dt=dts,
                      dz_eff=dz_eff)
 

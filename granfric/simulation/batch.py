@@ -19,7 +19,7 @@ import numpy as np
 from granfric.model.params import PARAM_INFO, ParameterError, Params
 from granfric.simulation.codes import REG_FAILED, REGIME_NAMES, SLIDE, ST_OK, STATUS_NAMES, STUCK, VTOL_REL
 from granfric.simulation.kernels import kernels_for
-from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor
+from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
 from granfric.simulation.result import ItemAccess
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import check_rk4_step, default_dt
@@ -32,6 +32,8 @@ BATCH_STARTS = ("rest", "fixed_point")
 PROGRESS_CHUNKS = 50
 #: ``n_slips`` where the kernel reports none (failed point)
 _NO_COUNT = -1
+#: a stick fraction within this of 1 (summed step lengths) is at rest through the whole window
+_ALL_WINDOW = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -243,7 +245,7 @@ def _verdicts(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, m
     """Regime and reason of every point: :func:`~granfric.simulation.regime.decide` on its window measurements.
 
     The fixed point's rate ``sigma`` is computed only for the points that need it (not failed,
-    not at rest in the late half).
+    not at rest in the late half after moving in the window).
     """
     floor = noise_floor("rk4", None)
     regimes, reasons = [], []
@@ -255,11 +257,14 @@ def _verdicts(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, m
             reasons.append(f"the integration stopped: {STATUS_NAMES[status]} at t = {row[K.R_T]:.6g} s")
             continue
         rest = bool(row[K.R_REST])
-        sigma = None if rest else fixed_point_rate(pts.params[i], inertia=pts.inertia[i], model=model)
+        p = pts.params[i]
+        moved = not (row[K.R_NSLIPS] == 0 and row[K.R_STICKFRAC] >= 1.0 - _ALL_WINDOW)
+        sigma = None if rest and moved else fixed_point_rate(p, inertia=pts.inertia[i], model=model)
+        noise = 0.0 if rest else velocity_noise(p, model=model)
         half = 0.5 * (1.0 - float(transient)) * float(grid.t_end[i])
         verdict = decide(Window(rest_late=rest, amp_early=float(row[K.R_AMP_EARLY]),
-                                amp_late=float(row[K.R_AMP_LATE]), V=float(pts.params[i].V), floor=floor,
-                                sigma=sigma, half=half))
+                                amp_late=float(row[K.R_AMP_LATE]), V=float(p.V), floor=floor,
+                                sigma=sigma, half=half, v_noise=noise, moved=moved))
         assert verdict.regime in REGIME_NAMES.values(), verdict.regime
         regimes.append(verdict.regime)
         reasons.append(verdict.reason)

@@ -25,7 +25,10 @@ the rule is, in order:
 ``failed``
     a measurement is not finite;
 ``stick-slip``
-    ``rest_late``;
+    ``rest_late``, the slider having moved in the window; or at rest through
+    the whole window at an unstable fixed point (it stuck, and cannot settle
+    on the fixed point once it slips again); at rest through the whole window
+    otherwise is ``undecided`` (no slip to judge);
 ``steady``
     the fixed point is stable and the run approaches it: ``quiet``, or the
     amplitude decays (``r < 1 - DECAY_TOL``) at least half as fast as the
@@ -100,6 +103,8 @@ class Window:
     v_noise : float
         Velocity amplitude that round-off alone makes at the fixed point (m/s),
         :func:`velocity_noise`; counted as at rest too.
+    moved : bool
+        The slider slid somewhere in the window (False: at rest through all of it).
     """
 
     rest_late: bool
@@ -110,6 +115,7 @@ class Window:
     sigma: float | None
     half: float
     v_noise: float = 0.0
+    moved: bool = True
 
 
 @dataclass(frozen=True)
@@ -164,6 +170,11 @@ def decide(w: Window) -> Verdict:
     """
     if not _finite(w):
         return Verdict("failed", "a window measurement is not finite")
+    if w.rest_late and not w.moved:
+        if w.sigma is not None and w.sigma > 0:
+            return Verdict("stick-slip", f"the slider is at rest through the whole window and the {_sigma_text(w)}:"
+                           " it cannot settle on it")
+        return Verdict("undecided", "the slider is at rest through the whole window: no slip to judge, run longer")
     if w.rest_late:
         return Verdict("stick-slip", "the slider is at rest in the late half of the window")
     r = _ratio(w)

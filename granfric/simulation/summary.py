@@ -139,7 +139,8 @@ def window_of(result, t_tr: float) -> Window:
     V_end = float(_drive_V(result, np.array([t_end]))[0])
     inertia = bool(st.get("inertia", result.params.m > 0))
     sigma = fixed_point_rate(result.params, V_end, inertia=inertia, model=getattr(result, "model", None))
-    return Window(rest_late=_rest_late(result, t_mid, t_end),
+    moved = _time_at_rest(result, t_tr, t_end, kinds=("stick",)) < t_end - t_tr
+    return Window(rest_late=_rest_late(result, t_mid, t_end), moved=moved,
                   amp_early=_ptp(_values(result, "v", t_tr, t_mid)),
                   amp_late=_ptp(_values(result, "v", t_mid, t_end)),
                   V=V_scale if V_scale > 0 else float(result.params.V),

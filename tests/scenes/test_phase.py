@@ -21,7 +21,8 @@ import pytest
 
 from granfric.analysis.numeric import k_star, k_star_quasistatic
 from granfric.model.params import ParameterError, preset
-from granfric.scenes.phase import classify, classify_windows, phase_diagram
+from granfric.scenes.phase import combine_regimes, phase_diagram
+from granfric.simulation.summary import summarize
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +31,10 @@ def inertial_branch():
     p = preset("dry")
     V = np.logspace(-2, -1, 3)                     # 10 ... 100 mm/s
     k = np.logspace(2, 4, 9)                       # 100 N/m ... 10 kN/m
-    return p, phase_diagram(p, V=V, k=k, dz=(-0.002e-6, -0.4e-6), progress=False)
+    # 300 slowest time scales (bounded by 10x that where the growth is slow): with the default 40 the
+    # large start at V = 31.6 mm/s, k = 0.705 k* is still growing onto its cycle (it settles after
+    # ~150 s, 1.253 V peak to peak, by a 1500 s run); the small one there needs ~500 s more
+    return p, phase_diagram(p, V=V, k=k, dz=(-0.002e-6, -0.4e-6), periods=300.0, progress=False)
 
 
 def test_boundary_matches_k_star_where_supercritical(inertial_branch):
@@ -49,12 +53,17 @@ def test_supercritical_zone_does_not_depend_on_the_perturbation(inertial_branch)
     _p, pd = inertial_branch
     assert not (pd.combined == "bistable").any()
     assert not (pd.combined == "failed").any()
-    # just below k*, the cycle is a small oscillation without sticking
+    # just below k*, the cycle is a small oscillation without sticking: no start sticks or settles, and
+    # every start that reaches its attractor within the run is oscillating (the others still grow)
     p = pd.params
     ks = k_star(p, V=pd.V)
     near = (pd.k[:, None] / ks[None, :] > 0.6) & (pd.k[:, None] < ks[None, :])
     assert near.any()
-    assert np.all(pd.combined[near] == "oscillating")
+    starts = pd.regime[:, near]
+    assert set(starts.ravel()) <= {"oscillating", "undecided"}
+    assert (starts == "oscillating").any(axis=0).all()          # at each point, at least one start
+    grows = pd.reason[:, near][starts == "undecided"]
+    assert all("still grows" in r for r in grows)
 
 
 def test_wet_quasistatic_small_perturbation_boundary_is_k_star_qs():
@@ -84,23 +93,23 @@ def test_loop_over_simulate_agrees_with_the_batch_kernel():
     assert list(a.regime[0, :, 0]) == ["stick-slip", "steady"]
 
 
-def test_classify_windows_rule():
-    assert classify_windows(True, 1.0, 1.0, 1.0) == "stick-slip"
-    assert classify_windows(False, 1.0, 0.99, 1.0) == "steady"          # decaying by 1 %
-    assert classify_windows(False, 1.0, 1.0, 1.0) == "oscillating"      # stationary cycle
-    assert classify_windows(False, 1.0, 1.2, 1.0) == "oscillating"      # growing
-    assert classify_windows(False, 0.0, 0.0, 1.0) == "steady"           # at rest on the fixed point
-    assert classify_windows(False, float("nan"), 1.0, 1.0) == "failed"
+def test_combined_regime_rule():
+    assert combine_regimes(["steady", "steady"]) == "steady"
+    assert combine_regimes(["steady", "stick-slip"]) == "bistable"
+    assert combine_regimes(["oscillating", "steady"]) == "bistable"
+    assert combine_regimes(["undecided", "stick-slip"]) == "undecided"   # attractors not comparable
+    assert combine_regimes(["failed", "steady"]) == "failed"
+    assert combine_regimes(["oscillating"]) == "oscillating"
 
 
-def test_classify_a_simresult():
+def test_summarize_names_the_attractor_on_either_side_of_k_star():
     from granfric.simulation.integrate import fixed_point_state, simulate
     p = preset("dry", k=300.0, V=1e-4)
     r = simulate(p, 20.0, y0=fixed_point_state(p, -0.002e-6))
-    assert classify(r) == "stick-slip"
+    assert summarize(r)["regime"] == "stick-slip"
     q = preset("dry", k=3000.0, V=1e-4)
     r = simulate(q, 5.0, y0=fixed_point_state(q, -0.002e-6))
-    assert classify(r) == "steady"
+    assert summarize(r)["regime"] == "steady"
 
 
 def test_json_plot_and_progress(tmp_path, capsys):
@@ -140,3 +149,19 @@ def test_bad_arguments():
         phase_diagram(p, V=[1e-4], k=[100.0], method="euler")
     with pytest.raises(ParameterError, match=r"RK4 steps .* quasi-static model"):
         phase_diagram(preset("wet"), v_range=(1e-8, 1e-6, 3), k_range=(1.0, 100.0, 3))
+
+
+def test_a_perturbation_decaying_onto_a_limit_cycle_is_not_steady_nor_bistable():
+    # V = 5 mm/s, k = 0.97 k*: the fixed point is unstable (k < k*, Eq. 9); the small start grows and
+    # the large one decays, both onto the same stable cycle (spring-force peak-to-peak 4.6377e-3 N at
+    # 290-300 s from both, by an independent DOP853 reference at rtol 1e-12)
+    p = preset("dry").replace(V=5e-3)
+    ks = float(k_star(p))
+    pd = phase_diagram(p, V=[5e-3], k=[0.97 * ks], dz=(-0.002e-6, -0.4e-6), t_end=300.0, progress=False)
+    assert list(pd.regime.ravel()) == ["oscillating", "oscillating"], pd.reason.ravel()
+    assert pd.combined.ravel()[0] == "oscillating"
+    np.testing.assert_allclose(2 * pd.amplitude.ravel(), 4.6377e-3, rtol=1e-3)
+    # with the duration of the default plan the small start is still growing: undecided, not steady
+    short = phase_diagram(p, V=[5e-3], k=[0.97 * ks], dz=(-0.002e-6, -0.4e-6), progress=False)
+    assert "steady" not in short.regime and short.combined.ravel()[0] in ("oscillating", "undecided")
+    assert "bistable" not in short.combined

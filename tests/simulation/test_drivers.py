@@ -119,14 +119,15 @@ def test_method_table_loads_no_integrator():
 def test_batch_summary_items_equal_attributes_and_keep_the_dict_keys():
     ks, Vs = np.array([135.0, 5000.0]), np.array([110e-6, 500e-6])
     b = simulate_batch(DRY, 6.0, k=ks, V=Vs)
-    assert list(b.keys()) == ["regime", "period", "spring_force_min", "spring_force_max", "v_max", "n_slips",
-                              "stick_fraction", "z_min", "z_max", "status", "n_steps", "dt", "k", "V", "t_end"]
+    assert list(b.keys()) == ["regime", "reason", "period", "spring_force_min", "spring_force_max", "v_max",
+                              "n_slips", "stick_fraction", "z_min", "z_max", "amp_early", "amp_late", "rest_late",
+                              "status", "n_steps", "dt", "k", "V", "t_end"]
     for key in b:
         if key in ("k", "V"):
             assert np.array_equal(b[key], {"k": ks, "V": Vs}[key])
         else:
             assert b[key] is getattr(b, key)
-    assert "regime" in b and "inputs" not in b and len(b) == 15 and dict(b.items())["t_end"].tolist() == [6.0, 6.0]
+    assert "regime" in b and "inputs" not in b and len(b) == 19 and dict(b.items())["t_end"].tolist() == [6.0, 6.0]
     with pytest.raises(KeyError):
         b["nope"]
     # independent route: the same point through simulate + summarize
