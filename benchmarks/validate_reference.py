@@ -21,7 +21,8 @@ Per method of :data:`granfric.simulation.methods.METHODS`: the regime of
 :func:`granfric.summarize` against the reference's, the period (relative
 difference), and ``v_max``, ``spring_force_min``/``max``, ``z_min``/``max``
 (difference in units of ``atol + rtol |x|`` with the method's own tolerances;
-rk4: relative difference).
+rk4: relative to the variable's scale ``F_0``, ``V``, ``z_m``) over the window,
+its ends included.
 """
 from __future__ import annotations
 
@@ -77,14 +78,17 @@ def _reference_summary(p, ref) -> dict:
     rest = any(t >= t_mid for t, _ in ref.transitions) or any(
         st and b > t_mid for a, b, _sol, st in ref.pieces)
     amps = [np.subtract(*ref.range_of(1, a, b)[::-1]) for a, b in ((t_tr, t_mid), (t_mid, t_end))]
-    win = Window(rest_late=rest, amp_early=float(amps[0]), amp_late=float(amps[1]), V=p.V,
+    moved = any(t >= t_tr for t, _ in ref.transitions) or not any(st and a <= t_tr < b for a, b, _s, st in ref.pieces)
+    win = Window(rest_late=rest, moved=moved, amp_early=float(amps[0]), amp_late=float(amps[1]), V=p.V,
                  floor=noise_floor("dop853", REF_RTOL), sigma=fixed_point_rate(p), half=0.5 * (t_end - t_tr),
                  v_noise=velocity_noise(p))
-    regime = decide(win).regime
+    verdict = decide(win)
+    regime = verdict.regime
     slips = [t for t, k in ref.transitions if k == "slip" and t >= t_tr]
     ups = [t for t, var, kind, _v in ref.extrema if var == 0 and kind == "max" and t >= t_tr]
     ev = slips if regime == "stick-slip" else ups
-    out = {"regime": regime, "period": float(np.mean(np.diff(ev))) if len(ev) >= 2 else None}
+    out = {"regime": regime, "reason": verdict.reason,
+           "period": float(np.mean(np.diff(ev))) if len(ev) >= 2 else None}
     for key in METRICS:
         lo, hi = ref.range_of(_VAR[key], t_tr, t_end)
         val = hi if key.endswith("max") else lo
@@ -93,12 +97,14 @@ def _reference_summary(p, ref) -> dict:
 
 
 def _scaled(key: str, got: float, want: float, p, stats: dict) -> float:
-    """Difference of one extreme value in units of the method's tolerance (relative for rk4)."""
-    if "rtol" not in stats:
-        return abs(got - want) / max(abs(want), 1e-300)
+    """Difference of one extreme value in units of the method's tolerance (rk4: of the variable's
+    scale, ``F_0``, ``V`` or ``z_m``)."""
     var = _VAR[key]
-    scale = p.k if key.startswith("spring") else 1.0
-    return abs(got - want) / (scale * stats["atol"][var] + stats["rtol"] * abs(want))
+    k = p.k if key.startswith("spring") else 1.0
+    if "rtol" not in stats:
+        scale = (p.F_d + p.beta * p.z_m / p.R, p.V, p.z_m)[var]
+        return abs(got - want) / scale
+    return abs(got - want) / (k * stats["atol"][var] + stats["rtol"] * abs(want))
 
 
 def _compare(p, y0, t_end, ref_sum: dict) -> dict:
@@ -131,7 +137,7 @@ def main(argv=None) -> None:
         ref_sum = _reference_summary(p, reference_run(p, t_end, y0))
         rows = _compare(p, y0, t_end, ref_sum)
         print(f"[{i}] V={p.V:.3g} k={p.k:.3g} m={p.m:.3g} t_end={t_end:.4g} s  ref: {ref_sum['regime']}, "
-              f"period {ref_sum['period']}  ({time.perf_counter() - t0:.1f} s)")
+              f"period {ref_sum['period']}  ({time.perf_counter() - t0:.1f} s)\n      ({ref_sum['reason']})")
         for name, (reg, dp, worst) in rows.items():
             agree.setdefault(name, []).append((reg == ref_sum["regime"], dp, worst))
             print(f"      {name:7s} {reg:12s} period diff {dp if dp is None else f'{dp:.2e}'}  "

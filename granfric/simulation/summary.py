@@ -24,10 +24,12 @@ says which clause applied.
 Extreme values
 --------------
 ``spring_force_min``/``max``, ``v_max``, ``z_min``/``max`` and the
-amplitudes of the rule come from the samples *and* the run's located extrema
+amplitudes of the rule come from the samples, the run's located extrema
 (:attr:`granfric.SimResult.extrema`: every smooth extremum of s, v and z on
-the method's continuous solution and the state at every phase boundary), so
-they do not depend on ``n_out`` or ``t_eval``.
+the method's continuous solution and the state at every phase boundary) and
+the state at the window's ends (:mod:`granfric.simulation.between`: closed
+form at rest, cubic Hermite on the field while sliding), so they do not
+depend on ``n_out`` or ``t_eval``.
 
 Period: stick-slip, mean interval between successive slips in the window
 (successive sticks if fewer than two slips); oscillating, mean interval between
@@ -44,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from granfric.simulation.between import state_at
 from granfric.simulation.codes import REGIME_NAMES
 from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
 
@@ -93,13 +96,17 @@ def _stick_slip_periods(slips: list, sticks: list):
 
 
 def _values(result, col: str, t0: float, t1: float) -> np.ndarray:
-    """Variable ``col`` (``"s"``, ``"v"``, ``"z"``) on ``[t0, t1]``: the samples and the located extrema."""
+    """Variable ``col`` (``"s"``, ``"v"``, ``"z"``) on ``[t0, t1]``: the samples, the located extrema and
+    the state at the two ends (:func:`~granfric.simulation.between.state_at` where they are not sampled)."""
     t = result.t
+    i = "svz".index(col)
     vals = np.asarray(getattr(result, col))[(t >= t0) & (t <= t1)]
     ext = getattr(result, "extrema", None)
     if ext is not None and len(ext):
-        vals = np.concatenate([vals, ext.within(t0, t1)[:, "svz".index(col)]])
-    return vals
+        vals = np.concatenate([vals, ext.within(t0, t1)[:, i]])
+    edges = [state_at(result, te, float(_drive_V(result, np.array([te]))[0]))[i]
+             for te in (t0, t1) if t[0] <= te <= t[-1] and not np.any(t == te)]
+    return np.concatenate([vals, edges]) if edges else vals
 
 
 def _ptp(vals: np.ndarray) -> float:

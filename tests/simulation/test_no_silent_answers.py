@@ -104,3 +104,41 @@ def test_on_range_is_checked():
     from granfric import ParameterError
     with pytest.raises(ParameterError, match="on_range = 'ignore'; valid values: raise, warn"):
         simulate(DRY, 1.0, on_range="ignore")
+
+
+# ------------------------------------------------------------------ extremes of a summary, whatever n_out is
+#: bounds of the summaries' extremes against the reference: adaptive methods in units of their own
+#: atol + rtol |x| (measured at most 2.7, bdf; rk45/dop853/radau <= 0.17), rk4 relative to the variable's
+#: scale F_0, V, z_m (measured <= 2.8e-9 at its default step); the old sampled extrema were off by up to
+#: 2.2e-3 relative at the default n_out and by 16 % with n_out = 2001 on a 2000 s run
+ADAPTIVE_TOLS, RK4_SCALE = 10.0, 1e-7
+_KEYS = {"v_max": (1, max), "spring_force_min": (0, min), "spring_force_max": (0, max), "z_min": (2, min),
+         "z_max": (2, max)}
+
+
+@pytest.fixture(scope="module")
+def dry_reference():
+    """Window [10, 20] s extremes of the dry preset from rest, by the independent reference."""
+    from _hybrid_reference import reference_run
+    ref = reference_run(DRY, 20.0, np.zeros(3))
+    out = {}
+    for key, (var, pick) in _KEYS.items():
+        lo, hi = ref.range_of(var, 10.0, 20.0)
+        val = hi if pick is max else lo
+        out[key] = DRY.k * val if key.startswith("spring") else val
+    return out
+
+
+@pytest.mark.parametrize("n_out", [None, 21])
+@pytest.mark.parametrize("method", CONCRETE)
+def test_summary_extremes_match_the_reference_whatever_n_out(method, n_out, dry_reference):
+    r = simulate(DRY, 20.0, method=method, n_out=n_out)
+    s = summarize(r)
+    F_0 = DRY.F_d + DRY.beta * DRY.z_m / DRY.R
+    for key, (var, _pick) in _KEYS.items():
+        want, err = dry_reference[key], abs(s[key] - dry_reference[key])
+        if "rtol" in r.stats:
+            k = DRY.k if key.startswith("spring") else 1.0
+            assert err <= ADAPTIVE_TOLS * (k * r.stats["atol"][var] + r.stats["rtol"] * abs(want)), key
+        else:
+            assert err <= RK4_SCALE * (F_0, DRY.V, DRY.z_m)[var], key

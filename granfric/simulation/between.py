@@ -1,0 +1,75 @@
+"""The state of a finished run at a time between its recorded points (the edges of a summary window).
+
+The known states of a run are its samples and the rows of its located extrema
+(:attr:`granfric.SimResult.extrema`, which hold every phase boundary), so no
+transition falls between two consecutive known states and the phase there is
+one.  At rest (stuck or held): the closed-form stuck solution of the kernels
+from the earlier known state.  Sliding: the cubic Hermite interpolant of the
+two known states with the field's derivatives there (error of the fourth order
+in their spacing; the located extrema keep that spacing below the steps' in
+the regions that matter for a range).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from granfric.simulation.kernels import kernels_for
+
+__all__ = ["at_rest", "state_at"]
+
+
+def at_rest(result, t: float) -> bool:
+    """The slider is at rest (stuck or held) just after time ``t``, from the transitions."""
+    rest = bool(result.stuck[0])
+    for tt, kind in result.transitions:
+        if tt > t:
+            break
+        rest = kind in ("stick", "hold")
+    return rest
+
+
+def _known(result) -> tuple[np.ndarray, np.ndarray]:
+    """Times and states of the samples and the extremum rows, in time order."""
+    t, y = result.t, np.column_stack([result.s, result.v, result.z])
+    ext = getattr(result, "extrema", None)
+    if ext is not None and len(ext):
+        t, y = np.concatenate([t, ext.t]), np.concatenate([y, ext.y])
+    order = np.argsort(t, kind="stable")
+    return t[order], y[order]
+
+
+def _hermite(t0: float, y0: np.ndarray, f0, t1: float, y1: np.ndarray, f1, t: float) -> np.ndarray:
+    """The cubic Hermite interpolant of ``(y0, f0)`` at ``t0`` and ``(y1, f1)`` at ``t1``, at ``t``."""
+    h = t1 - t0
+    x = (t - t0) / h
+    h00, h10, h01, h11 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x, -2 * x**3 + 3 * x**2, x**3 - x**2
+    return h00 * y0 + h10 * h * np.asarray(f0) + h01 * y1 + h11 * h * np.asarray(f1)
+
+
+def state_at(result, t: float, V: float) -> np.ndarray:
+    """``(s, v, z)`` of ``result`` at time ``t`` (s), inside the run; ``V`` the drive velocity at ``t``.
+
+    Parameters
+    ----------
+    result : SimResult
+    t : float
+        A time in ``[result.t[0], result.t[-1]]`` (s).
+    V : float
+        Drive velocity there (m/s; 0 while held).
+    """
+    tk, yk = _known(result)
+    i = int(np.searchsorted(tk, t, side="right")) - 1
+    i = min(max(i, 0), tk.size - 2)
+    if tk[i] == t or tk[i + 1] == tk[i]:
+        return yk[i].copy()
+    K = kernels_for(getattr(result, "model", None))
+    par, coupled = K.pack(result.params), result.params.A != 0.0
+    if at_rest(result, t):
+        s, z = K.stuck_state(par, coupled, V, yk[i, 0], yk[i, 2], t - tk[i])
+        return np.array([s, 0.0, z])
+    qs = not bool((result.stats or {}).get("inertia", result.params.m > 0))
+    f0, f1 = (np.array(K.rhs(par, qs, coupled, V, *yk[j])) for j in (i, i + 1))
+    y = _hermite(tk[i], yk[i], f0, tk[i + 1], yk[i + 1], f1, t)
+    if qs:
+        y[1] = float(K.v_qs(par, y[0], y[2]))
+    return y
