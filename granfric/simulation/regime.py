@@ -75,9 +75,12 @@ RK4_FLOOR = 1e-12
 #: velocity_noise: this many times the round-off velocity ``eps |F| / |dF/dv|`` at the fixed point
 ROUNDOFF_FACTOR = 100.0
 #: adaptive methods: amplitudes below this many times rtol are their error-control noise (the dense
-#: output between steps, from which the extrema are located, is measured at up to ~100 step
-#: tolerances off for DOP853: a factor 10 of margin)
+#: output between steps, where the extrema are located, is measured at up to ~100 step tolerances off
+#: for DOP853: a factor 10 of margin) ...
 ADAPTIVE_FLOOR_RTOLS = 1e3
+#: ... and never below this relative amplitude: at tight tolerances the dense output's own round-off
+#: dominates (a run settled on a stable fixed point read 1.4e-9 V with DOP853 at rtol 1e-12, V = 0.6 mm/s)
+DENSE_FLOOR = 1e-8
 
 
 @dataclass(frozen=True)
@@ -206,11 +209,11 @@ def noise_floor(method: str | None, rtol: float | None) -> float:
 
     ``RK4_FLOOR`` (1e-12) for the fixed-step RK4 (or an unknown method without
     a tolerance), else ``ADAPTIVE_FLOOR_RTOLS * rtol`` (error-control noise,
-    1e3 rtol), at least 1e-12.
+    1e3 rtol), at least ``DENSE_FLOOR`` (1e-8, the dense output's round-off).
     """
     if method == "rk4" or rtol is None:
         return RK4_FLOOR
-    return max(RK4_FLOOR, ADAPTIVE_FLOOR_RTOLS * float(rtol))
+    return max(DENSE_FLOOR, ADAPTIVE_FLOOR_RTOLS * float(rtol))
 
 
 @lru_cache(maxsize=4096)

@@ -88,7 +88,7 @@ def test_a_single_run_keeps_its_simresult_and_its_stats():
 def test_noise_floor():
     assert noise_floor("rk4", None) == 1e-12
     assert noise_floor("dop853", 1e-6) == pytest.approx(1e-3, rel=1e-15)
-    assert noise_floor("radau", 1e-15) == 1e-12                   # never below 1e-12
+    assert noise_floor("radau", 1e-15) == 1e-8                    # never below the dense round-off
     assert noise_floor(None, None) == 1e-12                       # no tolerance recorded: the RK4 floor
 
 
