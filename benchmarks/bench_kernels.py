@@ -1,10 +1,12 @@
 """Throughput of the compiled batch kernel: the generated kernels against a reference tree, in one run.
 
-Run:  python benchmarks/bench_kernels.py [--base DIR] [--repeat 3] [--n 20] [--t-end 10]
+Run:  python benchmarks/bench_kernels.py [--commit C | --base DIR] [--repeat 3] [--n 20] [--t-end 10]
 
-The reference tree is the last commit with the hand-written kernels
-(:data:`BASE_COMMIT`), extracted with ``git archive`` into a temporary
-directory unless ``--base DIR`` names one.
+The reference tree is a commit of this repository (``--commit``, default the
+last commit with the hand-written kernels, :data:`BASE_COMMIT`), extracted with
+``git archive`` into a temporary directory, or a tree ``--base DIR``; either
+kernel layout works (the hand-written ``granfric._kernels`` or the generated
+``granfric.simulation.kernels``).
 
 Workload (the one of ``bench_integrate.py``): ``simulate_batch`` of the
 ``dry_fit`` preset on an n x n log grid, V in [1e-5, 1e-1] m/s and k in
@@ -47,11 +49,12 @@ TARGET_RATIO = 0.95
 
 
 def _kernel_module(tree: str):
-    """The kernel module that the tree's ``simulate_batch`` calls ``run_batch`` on."""
-    if tree == "base":
+    """The kernel module that the tree's ``simulate_batch`` calls ``run_batch`` on (either layout)."""
+    try:
+        from granfric.simulation.kernels import kernels_for
+    except ImportError:
         import granfric._kernels as K
         return K
-    from granfric.simulation.kernels import kernels_for
     return kernels_for()
 
 
@@ -103,7 +106,9 @@ def main() -> None:
     """Alternate the two trees in subprocesses, or be one measurement (``--worker``)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--base", type=Path, default=None,
-                    help=f"reference tree (imported through PYTHONPATH); default: commit {BASE_COMMIT}, extracted")
+                    help="reference tree (imported through PYTHONPATH)")
+    ap.add_argument("--commit", default=BASE_COMMIT,
+                    help=f"reference commit, extracted with git archive (default {BASE_COMMIT})")
     ap.add_argument("--repeat", type=int, default=3, help="measurements per tree (the best is kept)")
     ap.add_argument("--n", type=int, default=20, help="grid points per axis")
     ap.add_argument("--t-end", type=float, default=10.0, help="duration per point (s)")
@@ -115,9 +120,9 @@ def main() -> None:
     runs: dict[str, list[dict]] = {"base": [], "current": []}
     with tempfile.TemporaryDirectory(prefix="granfric-bench-") as tmp:
         if args.base is None:
-            args.base = _extract(BASE_COMMIT, Path(tmp) / "base")
-        if not (args.base / "granfric" / "_kernels.py").is_file():
-            sys.exit(f"--base {args.base}: not a reference tree (no granfric/_kernels.py)")
+            args.base = _extract(args.commit, Path(tmp) / "base")
+        if not (args.base / "granfric" / "__init__.py").is_file():
+            sys.exit(f"--base {args.base}: not a granfric tree (no granfric/__init__.py)")
         numba_dir = str(Path(tmp) / "numba")
         for _ in range(args.repeat):
             for tree in ("base", "current"):
