@@ -9,12 +9,19 @@ After every accepted step the rates of ``(s, v, z)`` at its two ends (the field
 at the end state: RK45, DOP853 and Radau keep it as ``solver.f``, BDF does not
 and it is evaluated once per step) tell which variables have an extremum
 inside it; those are located on the step's dense output
-(:mod:`~granfric.simulation.dense_extrema`) and recorded in ``run.extrema``.
+(:mod:`~granfric.simulation.dense_extrema`) and recorded in ``run.extrema``;
+with an explicit Runge-Kutta solver (RK45, DOP853) the recorded state is that of
+one step of the method from the step start to the located time
+(:func:`~granfric.simulation.dense_extrema.rk_state`, more accurate than the
+dense output), Radau and BDF record the dense-output state.
 Stick events (with ``problem.stick``): a step that ends with ``v <= 0``, or
 whose located minimum of v is at or below 0 although both its ends have
 ``v > 0`` (a grazing contact), holds one; it is the first ``v = 0`` of the step,
 located on the dense output before that minimum (or before the step end), and
-the tie rule of :mod:`~granfric.simulation.events` decides there.
+the tie rule of :mod:`~granfric.simulation.events` decides there.  Events are
+decided and located on the dense output alone (the minimum of v that decides a
+grazing contact included); so a recorded extremum whose refined v would be
+below 0 where the dense output decided no event keeps the dense-output state.
 """
 from __future__ import annotations
 
@@ -29,7 +36,7 @@ import numpy as np
 from granfric.model.equations import numeric_jacobian
 from granfric.simulation.codes import EXT_MIN, ST_MAXSTEPS, ST_OK, ST_SOLVER_FAILED, STUCK, VAR_V
 from granfric.simulation.contract import Problem, Transition
-from granfric.simulation.dense_extrema import Row, sign_changes, step_extrema
+from granfric.simulation.dense_extrema import Row, rk_state, rk_tableau, sign_changes, step_extrema
 from granfric.simulation.diagnose import nonfinite_error
 from granfric.simulation.events import keeps_sliding, locate_stick
 from granfric.simulation.recorder import Recorder
@@ -263,10 +270,11 @@ def _dense_rates(fld: SlidingField, sol) -> Callable[[float], np.ndarray]:
 
 
 class _Step(NamedTuple):
-    """One accepted step: its start, the velocity at both ends, the rates of ``(s, v, z)`` at both ends."""
+    """One accepted step: its start (state, field if the solver keeps it), the velocity and rates at both ends."""
 
     t_old: float
     y_old: np.ndarray
+    f_old: np.ndarray | None
     v_old: float
     v_new: float
     r_old: np.ndarray
@@ -281,6 +289,32 @@ def _step_extrema(fld: SlidingField, solver, dense: _Dense, st: _Step) -> list[R
     sol = dense()
     return step_extrema(changes, _dense_rates(fld, sol), _dense_state(fld, sol), st.t_old, float(solver.t),
                         st.r_old, st.r_new)
+
+
+def _rk_rows(problem: Problem, fld: SlidingField, solver, st: _Step, rows: list[Row]) -> list[Row]:
+    """The rows with the state of one step of the solver's explicit Runge-Kutta method from the step start.
+
+    For each row at ``t`` the state is :func:`~granfric.simulation.dense_extrema.rk_state`
+    with ``h = t - t_old`` (``n_stages - 1`` counted field evaluations; the step
+    ends themselves are known).  Rows are returned as they are for a solver
+    without a Butcher tableau: Radau and BDF are implicit, one step of theirs
+    would need a Newton solve (and BDF's depends on its earlier steps).  With
+    ``problem.stick`` a refined state with ``v < 0`` keeps the dense-output one,
+    on which the stick events are decided (module docstring).
+    """
+    tab = rk_tableau(solver)
+    if tab is None or st.f_old is None or not rows:
+        return rows
+    t_new, out = float(solver.t), []
+    for t, y, var, kind in rows:
+        h = t - st.t_old
+        if h <= 0.0 or t >= t_new:
+            y_rk = fld.full(st.y_old if h <= 0.0 else solver.y)
+        else:
+            y_rk = fld.full(rk_state(fld.fun, tab, st.t_old, st.y_old, st.f_old, h))
+        keep_dense = problem.stick and y_rk[VAR_V] < 0.0 <= y[VAR_V]
+        out.append((t, y if keep_dense else y_rk, var, kind))
+    return out
 
 
 def _event_end(problem: Problem, solver, st: _Step, rows: list[Row]) -> float | None:
@@ -312,7 +346,7 @@ def _finish_step(problem: Problem, fld: SlidingField, solver, run: RunState, rec
     t_hi = _event_end(problem, solver, st, rows)
     event = None if t_hi is None else _stick_event(fld, dense, st, t_hi)
     t1 = float(solver.t) if event is None else event[0]
-    run.extrema.extend(r for r in rows if event is None or r[0] < t1)
+    run.extrema.extend(_rk_rows(problem, fld, solver, st, [r for r in rows if event is None or r[0] < t1]))
     if rec.pending(t1):
         rec.upto(t1, _dense_state(fld, dense()), stuck=False)
     if event is None:
@@ -328,6 +362,7 @@ def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run:
         r_old[VAR_V] = max(float(r_old[VAR_V]), 0.0)
     while solver.status == "running":
         t_old, y_old = solver.t, solver.y.copy()
+        f_old = np.array(solver.f, dtype=float) if setup.keeps_rate else None
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
             msg = solver.step()  # rejected trial stages may overflow; accepted states are checked
         if solver.status == "failed":
@@ -336,7 +371,7 @@ def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run:
         run.n_steps += 1
         v_new = _checked_velocity(problem, fld, solver, t_old, y_old, setup.name)
         r_new = setup.rates(fld, solver)
-        event = _finish_step(problem, fld, solver, run, rec, _Step(t_old, y_old, v_old, v_new, r_old, r_new))
+        event = _finish_step(problem, fld, solver, run, rec, _Step(t_old, y_old, f_old, v_old, v_new, r_old, r_new))
         if event is not None:
             return event
         v_old, r_old = v_new, r_new

@@ -19,6 +19,15 @@ transition compare states across an event-time shift; every slip starts from
 a located transition state, so its extrema carry about one slip's error
 (``C = 4`` tolerances, for BDF too).
 
+The explicit Runge-Kutta methods (RK45, DOP853) record the state of one step
+of the method to the located time, not the dense output's, so in the
+oscillation their bound has no ``E_var``: ``C_RK[method] * (atol_var + rtol
+|ref|)``.  The state there is as accurate as the step ends (about one
+tolerance); what is left is the time located on the dense output's rates:
+an error dt costs ``|x''| dt^2 / 2``, and at the shallow extrema of z (an
+oscillation of 1e-7 m against the scale z_m of atol_z) DOP853's dense rate
+puts t* off by up to half a step (8e-4 s), which the measured maxima show.
+
 The entries must not depend on the output times, and there must be a boundary
 row at t = 0, at every transition and at the end.
 """
@@ -48,6 +57,9 @@ DZ_OSC = -1e-7
 N_OUT = 201
 #: value tolerance factors (module docstring)
 C_DENSE, C_SLIP = 2.0, 4.0
+#: oscillation, explicit Runge-Kutta methods: tolerances of the recorded one-step state (module docstring);
+#: measured maxima 2.0 (rk45) and 7.9 (dop853, z: the time error), with the dense-output state 2.2 and 32
+C_RK = {"rk45": 8.0, "dop853": 30.0}
 #: a matched entry lies within this fraction of the spacing of the reference's extrema of its variable
 T_MATCH_FRAC = 0.25
 
@@ -95,6 +107,8 @@ def test_every_reference_extremum_is_located(method, name):
         i = cand[np.argmin(np.abs(ex.t[cand] - t))]
         assert abs(ex.t[i] - t) <= T_MATCH_FRAC * spacing, (method, name, t, var, kind, ex.t[i])
         tol = c * (err[var] + atol[var] + rtol * abs(val))
+        if name == "oscillation" and method in C_RK:
+            tol = C_RK[method] * (atol[var] + rtol * abs(val))
         assert abs(ex.y[i, var] - val) <= tol, (method, name, t, var, kind, ex.y[i, var] - val, tol)
 
 
