@@ -95,18 +95,28 @@ def _stick_slip_periods(slips: list, sticks: list):
     return np.diff(ev) if len(ev) >= 2 else None
 
 
-def _values(result, col: str, t0: float, t1: float) -> np.ndarray:
+def _edge(result, te: float, edges: dict) -> np.ndarray | None:
+    """The state at ``te`` when it is inside the run and not a sample (made once per ``edges`` dict), else None."""
+    t = result.t
+    if not (t[0] <= te <= t[-1]) or np.any(t == te):
+        return None
+    if te not in edges:
+        edges[te] = state_at(result, te, float(_drive_V(result, np.array([te]))[0]))
+    return edges[te]
+
+
+def _values(result, col: str, t0: float, t1: float, edges: dict) -> np.ndarray:
     """Variable ``col`` (``"s"``, ``"v"``, ``"z"``) on ``[t0, t1]``: the samples, the located extrema and
-    the state at the two ends (:func:`~granfric.simulation.between.state_at` where they are not sampled)."""
+    the state at the two ends (:func:`~granfric.simulation.between.state_at` where they are not sampled;
+    kept in ``edges`` for the next call)."""
     t = result.t
     i = "svz".index(col)
     vals = np.asarray(getattr(result, col))[(t >= t0) & (t <= t1)]
     ext = getattr(result, "extrema", None)
     if ext is not None and len(ext):
         vals = np.concatenate([vals, ext.within(t0, t1)[:, i]])
-    edges = [state_at(result, te, float(_drive_V(result, np.array([te]))[0]))[i]
-             for te in (t0, t1) if t[0] <= te <= t[-1] and not np.any(t == te)]
-    return np.concatenate([vals, edges]) if edges else vals
+    ends = [y[i] for y in (_edge(result, te, edges) for te in (t0, t1)) if y is not None]
+    return np.concatenate([vals, ends]) if ends else vals
 
 
 def _ptp(vals: np.ndarray) -> float:
@@ -129,7 +139,7 @@ def _rest_late(result, t_mid: float, t_end: float) -> bool:
     return _time_at_rest(result, t_mid, t_end, kinds=("stick",)) > 0.0
 
 
-def window_of(result, t_tr: float) -> Window:
+def window_of(result, t_tr: float, edges: dict | None = None) -> Window:
     """The measurements of :func:`granfric.simulation.regime.decide` on the window ``[t_tr, t_end]``.
 
     Parameters
@@ -137,7 +147,10 @@ def window_of(result, t_tr: float) -> Window:
     result : SimResult
     t_tr : float
         Start of the window (s).
+    edges : dict, optional
+        States at window edges already made (time -> state), filled here.
     """
+    edges = {} if edges is None else edges
     t_end = float(result.t[-1])
     t_mid = 0.5 * (t_tr + t_end)
     st = result.stats or {}
@@ -148,8 +161,8 @@ def window_of(result, t_tr: float) -> Window:
     sigma = fixed_point_rate(result.params, V_end, inertia=inertia, model=getattr(result, "model", None))
     moved = _time_at_rest(result, t_tr, t_end, kinds=("stick",)) < t_end - t_tr
     return Window(rest_late=_rest_late(result, t_mid, t_end), moved=moved,
-                  amp_early=_ptp(_values(result, "v", t_tr, t_mid)),
-                  amp_late=_ptp(_values(result, "v", t_mid, t_end)),
+                  amp_early=_ptp(_values(result, "v", t_tr, t_mid, edges)),
+                  amp_late=_ptp(_values(result, "v", t_mid, t_end, edges)),
                   V=V_scale if V_scale > 0 else float(result.params.V),
                   floor=noise_floor(st.get("method"), st.get("rtol")), sigma=sigma, half=0.5 * (t_end - t_tr),
                   v_noise=velocity_noise(result.params, V_end, model=getattr(result, "model", None)))
@@ -206,7 +219,8 @@ def summarize(result, transient: float = 0.5, details: bool = False, partial: bo
     trans = [(tt, kk) for tt, kk in result.transitions if tt >= t_tr]
     slips = [tt for tt, kk in trans if kk == "slip"]
     sticks = [tt for tt, kk in trans if kk == "stick"]
-    win = window_of(result, t_tr)
+    edges: dict = {}
+    win = window_of(result, t_tr, edges)
     verdict = decide(win)
     if verdict.regime == "stick-slip":
         periods = _stick_slip_periods(slips, sticks)
@@ -214,7 +228,7 @@ def summarize(result, transient: float = 0.5, details: bool = False, partial: bo
         periods = _oscillation_periods(result, tw, vw)
     else:
         periods = None
-    s, v, z = (_values(result, c, t_tr, t_end) for c in "svz")
+    s, v, z = (_values(result, c, t_tr, t_end, edges) for c in "svz")
     out: dict[str, Any] = {
         "regime": verdict.regime, "reason": verdict.reason,
         "period": None if periods is None else float(np.mean(periods)),
