@@ -80,12 +80,15 @@ def _csv_text(result) -> str:
     if not result.runs:
         raise UsageError(f"scene {sc.name!r} did no integration (analytic outputs only): nothing for --csv")
     if any(getattr(r.result, "t", None) is None for r in result.runs):
+        import csv
+
         from granfric.simulation.summary import SUMMARY_KEYS
-        buf.write("run,dz,sweep_value," + ",".join(SUMMARY_KEYS) + "\n")
+        rows = csv.writer(buf, lineterminator="\n")       # quotes the fields with commas (the reasons)
+        rows.writerow(["run", "dz", "sweep_value", *SUMMARY_KEYS])
         for r in result.runs:
             vals = ["" if r.summary.get(k_) is None else str(r.summary[k_]) for k_ in SUMMARY_KEYS]
-            buf.write(f"{r.label.replace(',', ';')},{'' if r.dz is None else r.dz},"
-                      f"{'' if r.sweep_value is None else r.sweep_value}," + ",".join(vals) + "\n")
+            rows.writerow([r.label.replace(",", ";"), "" if r.dz is None else r.dz,
+                           "" if r.sweep_value is None else r.sweep_value, *vals])
         return buf.getvalue()
     cols = [c for c in (sc.output.series or ("t", "s", "x", "spring_force", "v", "z", "stuck"))]
     if "t" not in cols:

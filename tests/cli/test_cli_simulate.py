@@ -165,3 +165,20 @@ def test_fresh_process_console_script():
     assert r.returncode == 0, r.stderr
     d = _no_nan(r.stdout)
     assert list(d)[:5] == list(CONTRACT)
+
+
+def test_summary_csv_quotes_the_reasons():
+    # a summary-only sweep writes one row per run; the regime's reason holds commas
+    from types import SimpleNamespace
+
+    from granfric.cli.simulate import _csv_text
+    from granfric.simulation.summary import SUMMARY_KEYS
+    summary = dict.fromkeys(SUMMARY_KEYS, 1.0)
+    summary.update(regime="undecided", reason="the v amplitude still grows (late/early = 2): the attractor is "
+                                               "not reached, run longer")
+    run_ = SimpleNamespace(result=SimpleNamespace(), summary=summary, label="V=1e-4, dz=-2e-9", dz=-2e-9,
+                           sweep_value=1e-4)
+    text = _csv_text(SimpleNamespace(scene=SimpleNamespace(name="x"), phase=None, runs=[run_]))
+    rows = list(csv.reader(io.StringIO(text)))
+    assert rows[0] == ["run", "dz", "sweep_value", *SUMMARY_KEYS]
+    assert len(rows[1]) == len(rows[0]) and rows[1][4] == summary["reason"]
