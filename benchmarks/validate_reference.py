@@ -6,7 +6,7 @@ Points: drawn with ``tests/_strategies.sample_physical`` (the box of the
 tests, inertial, with a Hopf point), started alternately at rest and at the
 fixed point with ``z0 = 0.9 z_c``; run for :func:`granfric.scenes.phase_plan.point_plan`'s
 duration (40 slowest time scales, longer where the least damped mode needs
-it).  Points whose reference would take more than ``--max-ref-steps``
+it), at least 8 loading times ``F_0/(k V)``.  Points whose reference would take more than ``--max-ref-steps``
 explicit steps (stiff ones: the reference is explicit) are drawn again; how
 many is printed.
 
@@ -47,6 +47,9 @@ from granfric.simulation.stiffness import stiffness
 
 #: explicit steps the reference takes per unit of lambda_fast * t (DOP853's real stability bound ~ 6)
 REF_STEPS_PER_STIFF_TIME = 1.0 / 6.0
+#: runs last at least this many loading times F_0/(k V) (the spring reaching the static threshold from
+#: rest), so that a slowly loaded point slips several times in its window
+LOADING_TIMES = 8.0
 #: fraction of the run discarded as transient (as summarize's default)
 TRANSIENT = 0.5
 #: initial states: at rest, or the fixed point with z0 = Z0_FRACTION z_c
@@ -60,7 +63,7 @@ def _points(rng, n: int, max_ref_steps: float):
     out, redrawn = [], 0
     while len(out) < n:
         p = sample_physical(rng)
-        t_end, _dt = point_plan(p)
+        t_end = max(point_plan(p)[0], LOADING_TIMES * (p.F_d + p.beta * p.z_m / p.R) / (p.k * p.V))
         if stiffness(p, t_end).lambda_fast * t_end * REF_STEPS_PER_STIFF_TIME > max_ref_steps:
             redrawn += 1
             continue
