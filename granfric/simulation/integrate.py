@@ -260,8 +260,11 @@ def _check_range(res: SimResult, rtol: float | None, on_range: str) -> SimResult
     ex = range_exit(res.t, res.z, res.extrema, *bounds, range_tolerance(*bounds, rtol))
     if ex is None:
         return res
-    s_range = (float(np.min(res.s)), float(np.max(res.s)))
-    msg = range_message(res.params, ex, s_range, res.model, float(np.min(res.v)))
+    ys = np.column_stack([res.s, res.v, res.z])
+    if res.extrema is not None and len(res.extrema):
+        ys = np.concatenate([ys, res.extrema.y])                # samples and located extrema
+    s_range = (float(np.min(ys[:, 0])), float(np.max(ys[:, 0])))
+    msg = range_message(res.params, ex, s_range, res.model, float(np.min(ys[:, 1])))
     if on_range == "raise":
         raise IntegrationError(f"{msg} (pass on_range='warn' to continue outside it)")
     warnings.warn(msg, RangeWarning, stacklevel=3)
