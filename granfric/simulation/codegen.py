@@ -477,6 +477,13 @@ def _stuck_functions(model: Model, table: CoefficientTable) -> list[_Function]:
             "(z_lin, z_exp) : tuple of float\n    m/s, m",
             [f"{_tag(c)}: z_lin = {sp.diff(ph.z, TAU)}, z_exp = {sp.diff(ph.z, E)}" for c, ph in phases.items()]),
             [*_variants(dz, "coupled"), "return z_lin, z_exp"]),
+        _Function("stuck_z_monotone", ("coupled",), _doc(
+            "True when z is monotone in every stuck phase of this variant: z_lin is identically 0.",
+            about + " Then dz/dtau = c z_exp exp(c tau) keeps its sign and no extremum need be looked for.",
+            ("coupled",), "monotone : bool",
+            [f"{_tag(c)}: z_lin = {sp.diff(ph.z, TAU)}" for c, ph in phases.items()]),
+            [*_variants({c: [f"return {sp.simplify(sp.diff(ph.z, TAU)) == 0}"] for c, ph in phases.items()},
+                        "coupled")]),
     ]
 
 

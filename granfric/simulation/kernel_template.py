@@ -694,7 +694,9 @@ def plain_step(quiet, par, coupled, V, s, v, z, h, e_h, f0, f1):
     """A quiet step with nothing to record: no extremum inside (the common case, no array touched)."""
     if quiet == QUIET_SLIDE:
         return not has_extremum(f0, f1)
-    return quiet == QUIET_STUCK and stuck_z_extremum(par, coupled, V, s, z, h, e_h)[0] < 0.0
+    if quiet != QUIET_STUCK:
+        return False
+    return stuck_z_monotone(coupled) or stuck_z_extremum(par, coupled, V, s, z, h, e_h)[0] < 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -1003,6 +1005,7 @@ def _one_point(par_a, qs, stick, coupled, y0, phase0, t_end, dt, t_tr, vtol, max
     t_mid = 0.5 * (t_tr + t_end)
     acc = _window_start(y0, phase0, t_tr, t_mid)
     status, n_steps, f0, f_ok = OK, 0, (0.0, 0.0, 0.0), False
+    t_stuck, rest_late = 0.0, False
     while t < t_end and n_steps < max_steps:
         tn = (n_steps + 1) * dt
         if tn > t_end - BOUNDARY_RTOL * dt:
@@ -1028,14 +1031,17 @@ def _one_point(par_a, qs, stick, coupled, y0, phase0, t_end, dt, t_tr, vtol, max
                 _window_rows(acc, lt, lk, nl, xl, nx, t_tr, t_mid)
             if nl == 0 and (ph_old == STUCK or f_ok) and (t < t_tr < tn or t < t_mid < tn):
                 _window_edges(acc, par, qs, coupled, V, t, h, y_old, f_old, (s, v, z), f0, f_ok, t_tr, t_mid)
-            acc[A_TSTUCK] += tst
+            t_stuck += tst                   # scalars in the hot loop, into acc after it
             if tn >= t_mid and phase != SLIDE:
-                acc[A_REST] = 1.0
+                rest_late = True
             if v >= V and v_old < V and nl == 0 and t >= t_tr:
                 _count(acc, A_UPS, t + (V - v_old) / (v - v_old) * h)
         t = tn
     if status == OK and t < t_end:
         status = ERR_MAXSTEPS
+    acc[A_TSTUCK] += t_stuck
+    if rest_late:
+        acc[A_REST] = 1.0
     _window_point(acc, t, s, v, z, t_tr, t_mid)
     _measure(res, status, n_steps, t, par, acc, t_end - t_tr)
 
