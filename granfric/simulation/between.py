@@ -15,7 +15,7 @@ import numpy as np
 
 from granfric.simulation.kernels import kernels_for
 
-__all__ = ["at_rest", "state_at"]
+__all__ = ["at_rest", "known_states", "state_at"]
 
 
 def at_rest(result, t: float) -> bool:
@@ -28,8 +28,8 @@ def at_rest(result, t: float) -> bool:
     return rest
 
 
-def _known(result) -> tuple[np.ndarray, np.ndarray]:
-    """Times and states of the samples and the extremum rows, in time order."""
+def known_states(result) -> tuple[np.ndarray, np.ndarray]:
+    """Times ``(n,)`` and states ``(n, 3)`` of the samples and the extremum rows, in time order."""
     t, y = result.t, np.column_stack([result.s, result.v, result.z])
     ext = getattr(result, "extrema", None)
     if ext is not None and len(ext):
@@ -57,7 +57,7 @@ def state_at(result, t: float, V: float) -> np.ndarray:
     V : float
         Drive velocity there (m/s; 0 while held).
     """
-    tk, yk = _known(result)
+    tk, yk = known_states(result)
     i = int(np.searchsorted(tk, t, side="right")) - 1
     i = min(max(i, 0), tk.size - 2)
     if tk[i] == t or tk[i + 1] == tk[i]:

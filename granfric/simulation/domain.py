@@ -3,8 +3,9 @@
 A :class:`~granfric.model.equations.Model` may state the range
 ``lo <= z <= hi`` of its internal state (``z_range``; LZH2000: ``0 <= z <= z_m``,
 Sec. II).  :func:`range_exit` finds the first time a run is outside it by more
-than a tolerance, from the samples *and* the located extrema of the run (so a
-brief excursion between output times is seen), and :func:`range_message` says
+than a tolerance, from the samples *and* the located extrema of the run
+(:func:`~granfric.simulation.between.known_states`: a brief excursion between
+output times is seen), and :func:`range_message` says
 which variable, which bound, when, and why it is likely.
 """
 from __future__ import annotations
@@ -69,29 +70,18 @@ def range_tolerance(lo: float, hi: float, rtol: float | None) -> float:
     return rel * (hi - lo)
 
 
-def _merged(t: np.ndarray, z: np.ndarray, extrema) -> tuple[np.ndarray, np.ndarray]:
-    """Samples and located extrema of z, in time order."""
-    tt, zz = np.asarray(t, float), np.asarray(z, float)
-    if extrema is not None and len(extrema):
-        tt = np.concatenate([tt, extrema.t])
-        zz = np.concatenate([zz, extrema.y[:, 2]])
-    order = np.argsort(tt, kind="stable")
-    return tt[order], zz[order]
-
-
-def range_exit(t: np.ndarray, z: np.ndarray, extrema, lo: float, hi: float, tol: float) -> RangeExit | None:
-    """How z first leaves ``[lo - tol, hi + tol]`` (samples and located extrema), or None if it never does.
+def range_exit(t: np.ndarray, z: np.ndarray, lo: float, hi: float, tol: float) -> RangeExit | None:
+    """How z first leaves ``[lo - tol, hi + tol]``, or None if it never does.
 
     Parameters
     ----------
     t, z : ndarray
-        Sample times (s) and z (m).
-    extrema : Extrema or None
-        The run's located extrema (their z column is used too).
+        Times (s), in order, and z (m) of every known state of the run: its samples and
+        located extrema (:func:`granfric.simulation.between.known_states`).
     lo, hi, tol : float
         The range and the tolerance (m).
     """
-    tt, zz = _merged(t, z, extrema)
+    tt, zz = np.asarray(t, float), np.asarray(z, float)
     bad = (zz < lo - tol) | (zz > hi + tol)
     if not bad.any():
         return None

@@ -67,6 +67,7 @@ import numpy as np
 
 from granfric.model.params import ParameterError, Params
 from granfric.simulation.batch import BatchSummary, simulate_batch
+from granfric.simulation.between import known_states
 from granfric.simulation.codes import HOLD, SLIDE, ST_OK, STUCK
 from granfric.simulation.contract import Problem, RunSpec, Trajectory
 from granfric.simulation.domain import RangeWarning, range_exit, range_message, range_tolerance, z_bounds
@@ -257,12 +258,10 @@ def _check_range(res: SimResult, rtol: float | None, on_range: str) -> SimResult
     bounds = z_bounds(res.params, res.model)
     if bounds is None:
         return res
-    ex = range_exit(res.t, res.z, res.extrema, *bounds, range_tolerance(*bounds, rtol))
+    tk, ys = known_states(res)                                  # samples and located extrema
+    ex = range_exit(tk, ys[:, 2], *bounds, range_tolerance(*bounds, rtol))
     if ex is None:
         return res
-    ys = np.column_stack([res.s, res.v, res.z])
-    if res.extrema is not None and len(res.extrema):
-        ys = np.concatenate([ys, res.extrema.y])                # samples and located extrema
     s_range = (float(np.min(ys[:, 0])), float(np.max(ys[:, 0])))
     msg = range_message(res.params, ex, s_range, res.model, float(np.min(ys[:, 1])))
     if on_range == "raise":
