@@ -9,11 +9,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from granfric.analysis import numeric
-from granfric.model.equations import numeric_jacobian
 from granfric.model.params import ParameterError, Params
 from granfric.simulation.methods import METHODS
 from granfric.simulation.regime import DECAY_TOL
-from granfric.simulation.state import fixed_point_state
 from granfric.simulation.timescales import NEGLIGIBLE_RATIO, inertia_ratio
 
 __all__ = ["DEFAULT_PERIODS", "STEP_BUDGET", "PhasePlan", "check_step_budget", "perturbed_dz", "plan_diagram",
@@ -60,9 +58,9 @@ def point_plan(p: Params, inertia: bool | None = None, periods: float = DEFAULT_
     ``dt = min(default_dt, 0.05/omega, t_end/4000)``: the sampling jitter of a
     cycle's extrema, ``(omega dt)^2/8``, stays far below ``DECAY_TOL``.
     """
-    from granfric.simulation.stiffness import default_dt
+    from granfric.simulation.stiffness import default_dt, fixed_point_eigenvalues
     inertia = p.m > 0 if inertia is None else inertia
-    ev = np.linalg.eigvals(numeric_jacobian(p, fixed_point_state(p), inertia))
+    ev = fixed_point_eigenvalues(p, inertia)
     omega = float(np.abs(ev.imag).max())
     t_base = max(p.eta, p.nu / p.k, 2 * math.pi / omega if omega > 0 else 0.0)
     if t_end is None:

@@ -55,9 +55,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from granfric.model.equations import numeric_jacobian
 from granfric.model.params import Params
 from granfric.simulation.state import fixed_point_state
+from granfric.simulation.stiffness import fixed_point_eigenvalues
 
 __all__ = ["DECAY_TOL", "GROWTH", "LINEAR_FRACTION", "REGIMES", "ROUNDOFF_FACTOR", "Verdict", "Window", "decide",
            "fixed_point_rate", "noise_floor", "velocity_noise"]
@@ -219,9 +219,7 @@ def noise_floor(method: str | None, rtol: float | None) -> float:
 @lru_cache(maxsize=4096)
 def _rate(params: Params, inertia: bool, model) -> float:
     """Largest real part of the eigenvalues at the fixed point of ``params`` (1/s)."""
-    y = fixed_point_state(params, model=model)
-    J = numeric_jacobian(params, y, inertia, model=model)
-    return float(np.max(np.linalg.eigvals(J).real))
+    return float(np.max(fixed_point_eigenvalues(params, inertia, model).real))
 
 
 def fixed_point_rate(params: Params, V: float | None = None, inertia: bool = True, model=None) -> float | None:

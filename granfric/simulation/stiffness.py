@@ -25,7 +25,8 @@ from granfric.simulation.result import IntegrationError, ItemAccess
 from granfric.simulation.state import fixed_point_state
 
 __all__ = ["DEFAULT_STEP_FACTOR", "MIN_STEPS_PER_RUN", "RK4_STABILITY_LIMIT", "Stiffness", "check_rk4_step",
-           "compacted_threshold", "default_dt", "rk4_amplification", "sliding_jacobian", "stiffness"]
+           "compacted_threshold", "default_dt", "fixed_point_eigenvalues", "rk4_amplification", "sliding_jacobian",
+           "stiffness"]
 
 
 def _rk4_real_stability_limit() -> float:
@@ -80,11 +81,15 @@ def sliding_jacobian(params: Params, y, inertia: bool, model=None) -> np.ndarray
     return numeric_jacobian(params, y, inertia, model=model)
 
 
+def fixed_point_eigenvalues(p: Params, inertia: bool, model=None) -> np.ndarray:
+    """Eigenvalues (1/s) of :func:`sliding_jacobian` at the model's fixed point (Eq. 8), drive velocity ``p.V``."""
+    return np.linalg.eigvals(sliding_jacobian(p, fixed_point_state(p, model=model), inertia, model))
+
+
 def _drive_eigenvalues(p: Params, inertia: bool, model) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues at the fixed point and at the compacted state, for the drive velocity ``p.V``."""
-    y_fixed = fixed_point_state(p, model=model)
     y_compact = np.array([compacted_threshold(p) / p.k, p.V, 0.0])
-    ev_fixed = np.linalg.eigvals(sliding_jacobian(p, y_fixed, inertia, model))
+    ev_fixed = fixed_point_eigenvalues(p, inertia, model)
     ev_compact = np.linalg.eigvals(sliding_jacobian(p, y_compact, inertia, model))
     return ev_fixed, ev_compact
 
