@@ -9,10 +9,10 @@ __all__ = ["register"]
 def _report(args) -> int:
     from granfric.report.build import build_report
 
-    index = build_report(args.out, figures=not args.no_figures, notebooks=args.notebooks,
+    index = build_report(args.out, figures=not args.no_figures, notebooks=args.notebooks, quick=args.quick,
                          progress=sys.stderr.isatty() and not args.quiet,
                          log=(lambda *_: None) if args.quiet else (lambda msg: print(msg, flush=True)))
-    print(f"report written: {index}")
+    print(f"report written: {index.with_suffix('.html')} (and {index.name} beside it)")
     return 0
 
 
@@ -24,6 +24,9 @@ def register(sub) -> None:
                     "of every preset, the Hopf normal form and every figure of the paper.")
     p.add_argument("--out", default="report", metavar="DIR", help="output directory (default: %(default)s)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures (fast)")
-    p.add_argument("--notebooks", action="store_true", help="also execute the notebooks into the report")
+    p.add_argument("--notebooks", action="store_true",
+                   help="execute the notebooks (they are rendered to HTML beside index.html in any case)")
+    p.add_argument("--quick", action="store_true",
+                   help="coarse phase grids, fewer work-precision runs, notebooks not executed (for tests)")
     p.add_argument("--quiet", action="store_true", help="print only the final line")
     p.set_defaults(func=_report)

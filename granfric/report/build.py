@@ -3,24 +3,63 @@
 ``granfric report --out report`` (``make demo``) writes, on the paper's default
 parameters:
 
+- ``index.html``: the whole report as one self-contained page (inline style,
+  figures as base64 PNG, equations as MathML, no script), in the order of a
+  paper: the model, the printed equations checked, linear stability, the Hopf
+  normal form, cycles, the figures, the phase diagrams against k*(V), what
+  accuracy costs, and links to what lies beside it;
 - ``derivations/``: every closed form as LaTeX, Python and JSON;
 - ``equations.md``: each printed equation (4)-(14) with ``matches`` / ``erratum``;
 - ``stability.md`` / ``stability.json``: the stability summary of every preset;
 - ``hopf.md`` and ``hopf_*.png``: criticality along the Hopf curves (normal form);
 - ``work_precision.md`` / ``.png``: what accuracy costs for each integrator;
 - ``figures/``: every figure of the paper, regenerated from the built-in scenes;
-- ``notebooks/``: the notebooks, executed (``--notebooks``);
+- ``notebooks/``: the notebooks (executed with ``--notebooks``) and their HTML (nbconvert);
 - ``index.md``: what was produced, with timings.
+
+``quick=True`` (``--quick``) makes coarse phase grids, fewer work-precision
+runs and does not execute the notebooks.
 """
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from granfric._io import atomic_write, dump_json
 from granfric.model.params import PRESETS, preset
+from granfric.report.html import Chapter
 
-__all__ = ["build_report"]
+__all__ = ["HOPF_POINTS", "QUICK_HOPF_POINTS", "ReportRun", "build_report"]
+
+#: velocities on the Hopf curves (log-spaced, 1e-8 to 1 m/s), full and quick report
+HOPF_POINTS = 2000
+QUICK_HOPF_POINTS = 400
+#: figures that have a chapter of their own in the HTML page (label -> section anchor)
+OWN_SECTION = {"f7": "cycles", "f11": "validation", "f12": "validation"}
+
+
+@dataclass
+class ReportRun:
+    """The state of one report build: options, the files made and the chapters of the HTML page."""
+
+    out: Path
+    log: Callable[[str], object]
+    quick: bool = False
+    progress: bool = False
+    root: Path = field(default_factory=lambda: Path(__file__).resolve().parents[2])
+    sections: list[tuple[str, list[str], float]] = field(default_factory=list)
+    chapters: dict[str, Chapter] = field(default_factory=dict)
+    figures: dict = field(default_factory=dict)
+    notebooks_executed: bool = False
+
+    def chapter(self, ch: Chapter, t0: float) -> None:
+        """Keep ``ch`` with the wall time since ``t0``."""
+        ch.seconds = time.perf_counter() - t0
+        self.chapters[ch.anchor] = ch
 
 
 def _md_table(header: list[str], rows: list[list[str]]) -> str:
@@ -33,25 +72,32 @@ def _g(x, unit=""):
     return "—" if x is None or x != x else f"{x:.6g} {unit}".strip()
 
 
-def _section_derivations(out: Path, log) -> list[str]:
+def _section_derivations(run: ReportRun) -> list[str]:
     from granfric.model.export import FORMATS, export
     from granfric.model.verify import verify_equations
+    from granfric.report.chapters import equations_chapter, model_chapter
 
-    files = [export(f, out / "derivations").name for f in FORMATS]
+    t0 = time.perf_counter()
+    run.chapter(model_chapter(), t0)
+    t0 = time.perf_counter()
+    files = [export(f, run.out / "derivations").name for f in FORMATS]
     rows = verify_equations()
     text = "# Printed equations versus derivation\n\n" + _md_table(
         ["equation", "status", "independent check"], [[r["equation"], r["status"], r["check"]] for r in rows])
-    atomic_write(out / "equations.md", text)
-    log(f"equations: {sum(r['status'] == 'matches' for r in rows)}/{len(rows)} match, "
-        f"{sum(r['status'] != 'matches' for r in rows)} erratum")
+    atomic_write(run.out / "equations.md", text)
+    run.chapter(equations_chapter(rows), t0)
+    run.log(f"equations: {sum(r['status'] == 'matches' for r in rows)}/{len(rows)} match, "
+            f"{sum(r['status'] != 'matches' for r in rows)} erratum")
     return [f"derivations/{f}" for f in files] + ["equations.md"]
 
 
-def _section_stability(out: Path, log) -> list[str]:
+def _section_stability(run: ReportRun) -> list[str]:
     from granfric.analysis.stability import stability_report
+    from granfric.report.chapters import stability_chapter
 
+    t0 = time.perf_counter()
     reports = {name: stability_report(preset(name)) for name in PRESETS}
-    atomic_write(out / "stability.json", dump_json(reports))
+    atomic_write(run.out / "stability.json", dump_json(reports))
     rows = []
     for name, r in reports.items():
         p = r["params"]
@@ -62,105 +108,221 @@ def _section_stability(out: Path, log) -> list[str]:
     text = "# Linear stability at the presets' default k and V\n\n" + _md_table(
         ["preset", "k", "V", "k* (Eq. 9)", "k* (Eq. 10)", "omega", "F_c", "dF_c/dV", "steady state",
          "Hopf criticality"], rows)
-    atomic_write(out / "stability.md", text)
+    atomic_write(run.out / "stability.md", text)
+    run.chapter(stability_chapter(reports), t0)
     for row in rows:
-        log(f"stability {row[0]:<8} k = {row[1]}, V = {row[2]}: k* = {row[3]} (Eq. 9), {row[4]} (Eq. 10), "
-            f"omega = {row[5]}, F_c = {row[6]}, steady sliding {row[8]}, Hopf {row[9]}")
+        run.log(f"stability {row[0]:<8} k = {row[1]}, V = {row[2]}: k* = {row[3]} (Eq. 9), {row[4]} (Eq. 10), "
+                f"omega = {row[5]}, F_c = {row[6]}, steady sliding {row[8]}, Hopf {row[9]}")
     return ["stability.md", "stability.json"]
 
 
-def _section_hopf(out: Path, log) -> list[str]:
-    """Criticality along the inertial Hopf curves of dry and wet, Bautin points, plots."""
-    import numpy as np
+def _hopf_markdown(name: str, curve, bautin) -> list[str]:
+    return [f"## {name}\n",
+            _md_table(["V from (m/s)", "V to (m/s)", "criticality"],
+                      [[f"{lo:.5g}", f"{hi:.5g}", lab] for lo, hi, lab in curve.segments()]),
+            _md_table(["Bautin V (m/s)", "k* (N/m)", "omega (rad/s)", "l2"],
+                      [[f"{b.V:.10g}", f"{b.k_star:.8g}", f"{b.omega:.6g}", f"{b.l2:.4g}"] for b in bautin])
+            if bautin else "no Bautin point\n",
+            f"![k*(V) coloured by criticality](hopf_{name}.png)\n"]
 
+
+def _section_hopf(run: ReportRun) -> list[str]:
+    """Criticality along the inertial Hopf curves of dry and wet, Bautin points, plots."""
     from granfric.analysis.hopf import bautin_points, hopf_curve
+    from granfric.report.chapters import hopf_chapter
     from granfric.report.plots import hopf_curve_plot
 
+    t0 = time.perf_counter()
+    n = QUICK_HOPF_POINTS if run.quick else HOPF_POINTS
     lines = ["# Hopf normal form along the inertial Hopf curve k*(V)", "",
-             "First Lyapunov coefficient l1 (sign: - supercritical, + subcritical), V from 1e-8 to 1 m/s.",
-             "Only the sign of l1 is portable between tools (normalisation in granfric/_normal_form.py).", ""]
-    files = []
+             f"First Lyapunov coefficient l1 (sign: - supercritical, + subcritical), {n} velocities from 1e-8 "
+             "to 1 m/s.", "Only the sign of l1 is portable between tools (normalisation in "
+             "granfric/analysis/normal_form.py).", ""]
+    curves, bautins, pngs = {}, {}, {}
     for name in ("dry", "wet"):
         p = preset(name)
-        curve = hopf_curve(p, np.geomspace(1e-8, 1.0, 2000))
-        bautin = bautin_points(p, 1e-8, 1.0)
-        lines.append(f"## {name}\n")
-        lines.append(_md_table(["V from (m/s)", "V to (m/s)", "criticality"],
-                               [[f"{lo:.5g}", f"{hi:.5g}", lab] for lo, hi, lab in curve.segments()]))
-        lines.append(_md_table(["Bautin V (m/s)", "k* (N/m)", "omega (rad/s)", "l2"],
-                               [[f"{b.V:.10g}", f"{b.k_star:.8g}", f"{b.omega:.6g}", f"{b.l2:.4g}"]
-                                for b in bautin]) if bautin else "no Bautin point\n")
-        atomic_write(out / f"hopf_{name}.png", hopf_curve_plot(curve, bautin, "x.png", f"Hopf curve, preset {name}"))
-        lines.append(f"![k*(V) coloured by criticality](hopf_{name}.png)\n")
-        files.append(f"hopf_{name}.png")
-        log(f"hopf {name}: " + "; ".join(f"{lab} on [{lo:.3g}, {hi:.3g}] m/s" for lo, hi, lab in curve.segments())
-            + f"; {len(bautin)} Bautin point(s)")
-    atomic_write(out / "hopf.md", "\n".join(lines))
-    return ["hopf.md", *files]
+        curves[name] = curve = hopf_curve(p, np.geomspace(1e-8, 1.0, n))
+        bautins[name] = bautin = bautin_points(p, 1e-8, 1.0)
+        pngs[name] = hopf_curve_plot(curve, bautin, "x.png", f"Hopf curve, preset {name}")
+        atomic_write(run.out / f"hopf_{name}.png", pngs[name])
+        lines += _hopf_markdown(name, curve, bautin)
+        run.log(f"hopf {name}: " + "; ".join(f"{lab} on [{lo:.3g}, {hi:.3g}] m/s"
+                                             for lo, hi, lab in curve.segments())
+                + f"; {len(bautin)} Bautin point(s)")
+    atomic_write(run.out / "hopf.md", "\n".join(lines))
+    run.chapter(hopf_chapter(curves, bautins, pngs, n), t0)
+    return ["hopf.md", "hopf_dry.png", "hopf_wet.png"]
 
 
-def _section_work_precision(out: Path, log) -> list[str]:
-    from granfric.report.work_precision import write_report_section
-
-    return write_report_section(out, log)
-
-
-def _section_figures(out: Path, log, progress: bool) -> list[str]:
+def _section_figures(run: ReportRun) -> list[str]:
     from tqdm.auto import tqdm
 
-    from granfric.report.figures import FIGURE_LABELS, make_figure
+    from granfric.report.figures import FIGURE_LABELS
+    from granfric.report.run_chapters import run_figure
 
-    made = []
-    for label in tqdm(FIGURE_LABELS, desc="figures", disable=not progress):
-        t0 = time.perf_counter()
-        path = make_figure(label, out / "figures")
-        made.append(f"figures/{Path(path).name}")
-        log(f"figure {label}: {time.perf_counter() - t0:.1f} s")
-    return made
+    for label in tqdm(FIGURE_LABELS, desc="figures", disable=not run.progress, leave=False):
+        fr = run_figure(label, run.out / "figures", quick=run.quick)
+        run.figures[label] = fr
+        run.log(f"figure {label}: {fr.seconds:.1f} s")
+    return [f"figures/{fr.path.name}" for fr in run.figures.values()]
 
 
-def _section_notebooks(out: Path, log, root: Path) -> list[str]:
+def _benchmarks(run: ReportRun):
+    from granfric.report.run_chapters import read_benchmarks
+    return read_benchmarks(run.root / "README.md")
+
+
+def _section_simulated(run: ReportRun) -> list[str]:
+    """The chapters built from the figures' runs: cycles, the figures, the phase diagrams against k*(V)."""
+    from granfric.report.run_chapters import cycles_chapter, figures_chapter, validation_chapter
+
+    t0 = time.perf_counter()
+    f7 = run.figures.get("f7")
+    run.chapter(cycles_chapter(f7, _benchmarks(run)), t0 - (f7.seconds if f7 else 0.0))
+    if not run.figures:
+        return []
+    t0 = time.perf_counter()
+    own = {lab: OWN_SECTION[lab] for lab in run.figures if lab in OWN_SECTION}
+    rest = sum(fr.seconds for lab, fr in run.figures.items() if lab not in own)
+    run.chapter(figures_chapter(run.figures, own), t0 - rest)
+    t0 = time.perf_counter()
+    phase = {lab: fr for lab, fr in run.figures.items() if getattr(fr.result, "phase", None) is not None}
+    ch, checks = validation_chapter(phase)
+    run.chapter(ch, t0 - sum(fr.seconds for fr in phase.values()))
+    for c in checks:
+        run.log(f"phase {c.scene} against {c.boundary}: {c.n_wrong}/{c.n_compared} points on the wrong side, "
+                f"largest distance {c.max_distance:.4g} N/m (factor {c.max_factor:.4g})")
+    return []
+
+
+def _section_work_precision(run: ReportRun) -> list[str]:
+    from granfric.report.run_chapters import cost_chapter
+    from granfric.report.work_precision import write_report_section
+
+    t0 = time.perf_counter()
+    sec = write_report_section(run.out, run.log, quick=run.quick)
+    run.chapter(cost_chapter(sec.rows, (run.out / "work_precision.png").read_bytes(), _benchmarks(run)), t0)
+    return sec.files
+
+
+def _render_notebook(nb, dest: Path) -> None:
+    """Write ``nb`` as ``dest`` (.ipynb) and beside it as HTML (nbconvert)."""
     import nbformat
-    from nbclient import NotebookClient
+    from nbconvert import HTMLExporter
 
-    made = []
-    for nb_path in sorted((root / "notebooks").glob("*.ipynb")):
-        t0 = time.perf_counter()
-        nb = nbformat.read(nb_path, as_version=4)
-        NotebookClient(nb, timeout=600, kernel_name="python3",
-                       resources={"metadata": {"path": str(nb_path.parent)}}).execute()
-        dest = out / "notebooks" / nb_path.name
-        atomic_write(dest, nbformat.writes(nb))
-        made.append(f"notebooks/{nb_path.name}")
-        log(f"notebook {nb_path.name}: executed in {time.perf_counter() - t0:.1f} s")
-    return made
+    atomic_write(dest, nbformat.writes(nb))
+    body, _resources = HTMLExporter().from_notebook_node(nb)
+    atomic_write(dest.with_suffix(".html"), body)
 
 
-def build_report(out: str | Path = "report", *, figures: bool = True, notebooks: bool = False,
-                 progress: bool = True, log=print) -> Path:
-    """Build the report into ``out`` and return the path of its ``index.md``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    root = Path(__file__).resolve().parents[2]
-    sections: list[tuple[str, list[str], float]] = []
+def _notebook_section(execute: bool) -> Callable[[ReportRun], list[str]]:
+    def section(run: ReportRun) -> list[str]:
+        import nbformat
+        from nbclient import NotebookClient
 
-    def run(title, fn, *a):
-        t0 = time.perf_counter()
-        files = fn(out, log, *a)
-        sections.append((title, files, time.perf_counter() - t0))
+        made = []
+        run.notebooks_executed = execute
+        for nb_path in sorted((run.root / "notebooks").glob("*.ipynb")):
+            t0 = time.perf_counter()
+            nb = nbformat.read(nb_path, as_version=4)
+            if execute:
+                NotebookClient(nb, timeout=600, kernel_name="python3",
+                               resources={"metadata": {"path": str(nb_path.parent)}}).execute()
+            _render_notebook(nb, run.out / "notebooks" / nb_path.name)
+            made += [f"notebooks/{nb_path.name}", f"notebooks/{nb_path.stem}.html"]
+            run.log(f"notebook {nb_path.name}: {'executed' if execute else 'rendered, not executed'} "
+                    f"in {time.perf_counter() - t0:.1f} s")
+        return made
+    return section
 
-    run("Derivations and the paper's equations", _section_derivations)
-    run("Linear stability of the presets", _section_stability)
-    run("Hopf normal form", _section_hopf)
-    run("Work-precision of the integrators", _section_work_precision)
+
+#: the chapters of the page, in reading order
+CHAPTER_ORDER = ("model", "equations", "stability", "hopf", "cycles", "figures", "validation", "cost", "outputs")
+
+
+def _steps(figures: bool, notebooks: bool, quick: bool, has_notebooks: bool):
+    steps: list[tuple[str, Callable[[ReportRun], list[str]]]] = [
+        ("Derivations and the paper's equations", _section_derivations),
+        ("Linear stability of the presets", _section_stability),
+        ("Hopf normal form", _section_hopf)]
     if figures:
-        run("Figures of the paper", _section_figures, progress)
-    if notebooks and (root / "notebooks").is_dir():
-        run("Notebooks", _section_notebooks, root)
+        steps.append(("Figures of the paper", _section_figures))
+    steps += [("Cycles, figures and phase diagrams against k*(V)", _section_simulated),
+              ("Work-precision of the integrators", _section_work_precision)]
+    if has_notebooks:
+        steps.append(("Notebooks", _notebook_section(notebooks and not quick)))
+    return steps
+
+
+def _write_html(run: ReportRun, files: list[str], total: float) -> Path:
+    import datetime
+    import platform
+
+    from granfric.report.html import page
+    from granfric.report.run_chapters import outputs_chapter
+
+    t0 = time.perf_counter()
+    nbs = [(f, f.removesuffix(".html") + ".ipynb", run.notebooks_executed)
+           for f in files if f.startswith("notebooks/") and f.endswith(".html")]
+    exports = [f for f in files if f.startswith("derivations/")]
+    md = ["index.md", "equations.md", "stability.md", "hopf.md", "work_precision.md"]
+    run.chapter(outputs_chapter(run.out, nbs, exports, md), t0)
+    when = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    footer = (f"Built by granfric report{' --quick' if run.quick else ''} on {when} in {total:.1f} s "
+              f"(Python {platform.python_version()}, {platform.machine()}). Every number on this page was "
+              "computed in that run, except those quoted with the file and date they come from.")
+    chapters = [run.chapters[a] for a in CHAPTER_ORDER if a in run.chapters]
+    text = page("Dilatancy and friction in sheared granular media: the model of Lacombe, Zapperi & Herrmann "
+                "(2000), derived and checked",
+                "granfric report" + (" (quick: coarse phase grids, fewer work-precision runs, notebooks not "
+                                     "executed)" if run.quick else "") + ". All values SI.", chapters, footer)
+    return atomic_write(run.out / "index.html", text)
+
+
+
+def build_report(out: str | Path = "report", *, figures: bool = True, notebooks: bool = False, quick: bool = False,
+                 progress: bool = True, log=print) -> Path:
+    """Build the report into ``out``: ``index.html``, the markdown files and the rest beside them.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output directory (created).
+    figures : bool
+        Regenerate the paper's figures (and with them the cycles figure and the phase diagrams).
+    notebooks : bool
+        Execute the notebooks (they are rendered to HTML in any case; not executed when ``quick``).
+    quick : bool
+        Coarse phase grids, fewer work-precision runs and Hopf-curve points, notebooks not executed.
+    progress : bool
+        A tqdm progress bar over the sections (and the figures).
+    log : callable
+        Receives one line per result.
+
+    Returns
+    -------
+    Path
+        ``out/index.md``; ``out/index.html`` lies beside it.
+    """
+    from tqdm.auto import tqdm
+
+    t_start = time.perf_counter()
+    run = ReportRun(Path(out), log, quick=quick, progress=progress)
+    run.out.mkdir(parents=True, exist_ok=True)
+    steps = _steps(figures, notebooks, quick, (run.root / "notebooks").is_dir())
+    for title, fn in tqdm(steps, desc="report", unit="section", disable=not progress):
+        t0 = time.perf_counter()
+        files = fn(run)
+        run.sections.append((title, files, time.perf_counter() - t0))
+    made = [f for _t, fs, _s in run.sections for f in fs]
+    html_path = _write_html(run, made, time.perf_counter() - t_start)
+    log(f"index.html: {html_path.stat().st_size / 1e6:.2f} MB, {len(run.chapters)} sections")
     lines = ["# granfric report", "",
-             "Lacombe, Zapperi & Herrmann (2000), on the paper's parameter sets. All values SI.", ""]
-    for title, files, dt in sections:
-        lines.append(f"## {title} ({dt:.1f} s)")
-        lines += [f"- [{f}]({f})" for f in files]
-        lines.append("")
-    return atomic_write(out / "index.md", "\n".join(lines))
+             "Lacombe, Zapperi & Herrmann (2000), on the paper's parameter sets. All values SI.", "",
+             "The whole report as one page: [index.html](index.html).", ""]
+    for title, files, dt in run.sections:
+        if files:
+            lines.append(f"## {title} ({dt:.1f} s)")
+            lines += [f"- [{f}]({f})" for f in files]
+            lines.append("")
+    return atomic_write(run.out / "index.md", "\n".join(lines))

@@ -28,7 +28,9 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from functools import partial
+from typing import Any
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +44,7 @@ __all__ = [
     "DEFAULT_METHODS",
     "DEFAULT_TOLERANCES",
     "REFERENCE_RTOL",
+    "ReportSection",
     "plot_work_precision",
     "work_precision",
     "write_report_section",
@@ -51,6 +54,9 @@ DEFAULT_METHODS = ("rk4", "rk45", "dop853", "radau", "bdf")
 DEFAULT_TOLERANCES = (1e-4, 1e-6, 1e-8, 1e-10)
 #: step multipliers of :func:`granfric.simulation.integrate.default_dt` used for rk4 by default
 DEFAULT_DT_FACTORS = (4.0, 2.0, 1.0, 0.5, 0.25)
+#: the tolerances and RK4 step multipliers of a quick report
+QUICK_TOLERANCES = (1e-4, 1e-8)
+QUICK_DT_FACTORS = (2.0, 0.5)
 REFERENCE_RTOL = 1e-13
 #: errors below this are at the accuracy of the reference run
 ERROR_FLOOR = 1e-12
@@ -126,7 +132,7 @@ def work_precision(params: Params, t_end: float, *, methods=DEFAULT_METHODS,
     rows = []
     for m in methods:
         for x in dts if m == "rk4" else tols:
-            setting = {"dt": x} if m == "rk4" else {"rtol": x}
+            setting: dict[str, Any] = {"dt": x} if m == "rk4" else {"rtol": x}
             r, w = _timed(partial(simulate, params, t_end, y0=y0, method=m, **setting, **kw), repeat)
             rows.append({"method": m, "tol_or_dt": x, "error": error(r),
                          "n_rhs_evals": int(r.stats["n_rhs_evals"]), "wall_time": w,
@@ -242,21 +248,37 @@ def report_cases():
             ("non-smooth: fig:f2 stick-slip period, 12 s", dry, 12.0, None, "period")]
 
 
-def write_report_section(out: Path, log) -> list[str]:
-    """Write ``work_precision.md`` and ``work_precision.png`` into ``out``; returns their names."""
+@dataclass(frozen=True)
+class ReportSection:
+    """What :func:`write_report_section` wrote: the file names (relative to ``out``) and the rows measured."""
+
+    files: list[str]
+    rows: list[dict]
+
+
+def write_report_section(out: Path, log, *, quick: bool = False) -> ReportSection:
+    """Write ``work_precision.md`` and ``work_precision.png`` into ``out``.
+
+    ``quick``: two tolerances (:data:`QUICK_TOLERANCES`) and two RK4 steps
+    (:data:`QUICK_DT_FACTORS`) instead of the defaults.
+    """
     from granfric._io import atomic_write
 
     out = Path(out)
     t0 = time.perf_counter()
     rows = []
+    tols = QUICK_TOLERANCES if quick else DEFAULT_TOLERANCES
+    factors = QUICK_DT_FACTORS if quick else DEFAULT_DT_FACTORS
     for label, p, T, y0, meas in report_cases():
-        rows += work_precision(p, T, y0=y0, measure=meas, case=label)
+        dts = [default_dt(p, T) * f for f in factors]
+        rows += work_precision(p, T, y0=y0, measure=meas, case=label, tolerances=tols, dts=dts)
     plot_work_precision(rows, out / "work_precision.png")
     text = ("# Work-precision of the integrators\n\n"
             "Error against DOP853 at rtol = 1e-13 (see `granfric.report.work_precision`): for the smooth case the "
             "scaled error of the final state, for the stick-slip case the relative error of the period. "
-            "Adaptive methods at rtol = 1e-4 ... 1e-10 (atol = rtol (F_0/k, V, z_m)); RK4 at 4, 2, 1, 1/2 "
-            "and 1/4 times its default step min(0.5/lambda_fast, t_end/1000). The dry parameters have a fast "
+            f"Adaptive methods at rtol = {', '.join(f'{x:g}' for x in tols)} (atol = rtol (F_0/k, V, z_m)); "
+            f"RK4 at {', '.join(f'{f:g}' for f in factors)} "
+            "times its default step min(0.5/lambda_fast, t_end/1000). The dry parameters have a fast "
             "decaying mode (stiffness ratio ~1e3): in the smooth case the explicit adaptive methods are held "
             "to small steps by stability, so their work hardly changes from rtol 1e-4 to 1e-8. Wall times: "
             "RK4 runs as one compiled numba loop, the scipy methods step in Python (on the compiled right-hand "
@@ -264,7 +286,7 @@ def write_report_section(out: Path, log) -> list[str]:
             "methods themselves. Errors below ~1e-12 (dashed line) are at the accuracy of the reference.\n\n"
             "![work-precision](work_precision.png)\n\n" + format_table(rows))
     atomic_write(out / "work_precision.md", text)
-    best = {}
+    best: dict[tuple[str, str], dict] = {}
     for r in rows:
         if r["error"] <= 1e-8:
             b = best.get((r["case"], r["method"]))
@@ -274,4 +296,4 @@ def write_report_section(out: Path, log) -> list[str]:
         log(f"work-precision [{case.split(':')[0]}] {m}: error {r['error']:.1e} in {r['wall_time']:.3f} s, "
             f"{r['n_rhs_evals']} RHS evaluations")
     log(f"work-precision: {len(rows)} runs in {time.perf_counter() - t0:.1f} s")
-    return ["work_precision.md", "work_precision.png"]
+    return ReportSection(["work_precision.md", "work_precision.png"], rows)
