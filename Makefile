@@ -26,6 +26,7 @@ demo: $(STAMP)
 	$(BIN)/granfric report --out $(OUT) --notebooks
 
 test: $(STAMP) lint tex
+	@sh tools/ensure_chromium.sh
 	$(BIN)/python -m pytest
 
 lint: $(STAMP)

@@ -46,13 +46,13 @@ def link(href: str, text: str | None = None) -> Markup:
 def table(header: Sequence, rows: Iterable[Sequence], caption: str | None = None,
           cls: str = "data") -> Markup:
     """An HTML table; cells are escaped unless they are :class:`Markup`."""
-    out = [f'<table class="{cls}">']
+    out = [f'<div class="scroll"><table class="{cls}">']
     if caption:
         out.append(f"<caption>{esc(caption)}</caption>")
     out.append("<thead><tr>" + "".join(f"<th>{esc(h)}</th>" for h in header) + "</tr></thead><tbody>")
     for r in rows:
         out.append("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>")
-    out.append("</tbody></table>\n")
+    out.append("</tbody></table></div>\n")
     return Markup("".join(out))
 
 
@@ -110,6 +110,7 @@ h3 { font-size: 1.1rem; margin-top: 1.4rem; }
 .meta { color: #555; font-size: 0.92rem; }
 nav.toc { background: #f6f6f2; border: 1px solid #ddd; padding: 0.5rem 1rem; font-size: 0.95rem; }
 nav.toc ol { margin: 0.3rem 0; }
+div.scroll { overflow-x: auto; max-width: 100%; }
 table.data { border-collapse: collapse; margin: 0.8rem 0; font-size: 0.88rem; }
 table.data th, table.data td { border: 1px solid #ccc; padding: 0.2rem 0.45rem; vertical-align: top; }
 table.data th { background: #efefea; text-align: left; }

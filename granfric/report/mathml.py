@@ -7,7 +7,9 @@ implement MathML Core (Chromium, Firefox):
 
 - symbols whose name ends in ``~`` (the dimensionless variables of Sec. II,
   :data:`granfric.model.equations.TILDE`) are drawn with a tilde accent;
-- named character references (``&InvisibleTimes;``, ``&dd;``) become numeric
+- the differential ``&dd;`` (U+2146, missing from common fonts) is an upright
+  ``d`` (with ``d t^n`` in the denominator of an n-th derivative), and the
+  other named character references (``&InvisibleTimes;``) become numeric
   ones, so the markup does not depend on the HTML entity table.
 """
 from __future__ import annotations
@@ -55,8 +57,15 @@ def _printer_class():
     return _Printer
 
 
+_D = '<mi mathvariant="normal">d</mi>'
+#: sympy prints the denominator of d^n x/dt^n as d^n t
+_DENOMINATOR = re.compile(re.escape(f"<msup>{_D}<mn>") + r"(\d+)</mn></msup><mi>([^<]+)</mi>")
+
+
 def _inner(expr) -> str:
-    return _printer_class()().doprint(expr)
+    # the differential d of sympy's derivatives: an upright d (U+2146 has no glyph in common fonts)
+    out = _printer_class()().doprint(expr).replace("<mo>&dd;</mo>", _D)
+    return _DENOMINATOR.sub(lambda m: f"{_D}<msup><mi>{m.group(2)}</mi><mn>{m.group(1)}</mn></msup>", out)
 
 
 def mathml(expr, lhs=None, *, display: bool = True, label: str | None = None) -> str:

@@ -1,20 +1,19 @@
-"""The main job's report (without figures and notebooks, which have their own tests)."""
+"""The main job's report: the markdown files, their content and the log (on the quick report)."""
 import json
 
-from granfric.report.build import build_report
 
-
-def test_report_sections(tmp_path):
-    logged = []
-    index = build_report(tmp_path, figures=False, notebooks=False, progress=False, log=logged.append)
-    text = index.read_text()
+def test_report_sections(quick_report):
+    out, logged, _seconds = quick_report
+    text = (out / "index.md").read_text()
     for f in ("equations.md", "stability.md", "stability.json", "hopf.md", "hopf_dry.png",
-              "work_precision.md", "derivations/closed_forms.tex"):
-        assert (tmp_path / f).exists() and f in text, f
-    eq = (tmp_path / "equations.md").read_text()
+              "work_precision.md", "derivations/closed_forms.tex", "figures/f2.png", "index.html",
+              "notebooks/hopf_normal_form.html"):
+        assert (out / f).exists() and f in text, f
+    eq = (out / "equations.md").read_text()
     assert eq.count("| matches |") == 8 and "| erratum:" in eq and "Eq. (12) | erratum" in eq
-    stab = json.loads((tmp_path / "stability.json").read_text())
+    stab = json.loads((out / "stability.json").read_text())
     assert set(stab) == {"dry", "dry_fit", "wet", "relax"}
     assert stab["dry"]["stable"] is False and stab["relax"]["hopf"]["exists"] is False
-    assert "Bautin" in (tmp_path / "hopf.md").read_text()
+    assert "Bautin" in (out / "hopf.md").read_text()
     assert any(line.startswith("stability dry ") for line in logged)
+    assert any(line.startswith("notebook ") and "not executed" in line for line in logged)
