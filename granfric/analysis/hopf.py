@@ -39,13 +39,14 @@ orbits all exist at the single value k = k*.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from functools import cache
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from granfric.analysis import generated
+from granfric.analysis.enclosure import EnclosureError, criticality_from_enclosure
 from granfric.analysis.lyapunov import NumericForms, criticality_label, lyapunov_core
 from granfric.analysis.numeric import k_star as core_k_star
 from granfric.analysis.numeric import lambdified
@@ -70,6 +71,11 @@ __all__ = [
 _PNAMES = tuple(PARAM_INFO)
 #: relative tolerance on the real part of the critical pair along the curve
 PAIR_TOL = 1e-7
+#: ``hopf_curve(certify=...)``: ball enclosures where the double estimate cannot decide, everywhere, or nowhere
+CERTIFY_MODES = ("auto", "all", "none")
+#: why the quasi-static Hopf point is degenerate (l1 = 0 by derivation)
+QS_DEGENERATE = ("quasi-static model at k = k*_qs (Eq. 10): a Lienard equation with an exact first integral, "
+                 "a nonlinear centre, so l1 and every higher coefficient vanish")
 
 
 # ---------------------------------------------------------------------------
@@ -139,9 +145,15 @@ class HopfCurve:
         Points where a Hopf point exists (k* > 0 and omega^2 = a1 > 0).
         ``l1`` as in :mod:`granfric.analysis.normal_form`; ``l1_err`` its round-off scale.
     criticality : ndarray of str
-        'subcritical' / 'supercritical' / 'degenerate' per point.
+        'subcritical' / 'supercritical' / 'undecided' per point: from the
+        enclosure where ``certified``, else from the sign of l1 against its error
+        estimate ``l1_err``.
     excluded_V : ndarray
         Requested velocities with no Hopf point (k* <= 0 or omega^2 <= 0).
+    l1_lo, l1_hi : ndarray
+        Rigorous enclosure of l1 (ball arithmetic) where ``certified``, NaN elsewhere.
+    certified : ndarray of bool
+        Points whose label comes from a ball enclosure.
     """
 
     V: np.ndarray
@@ -151,6 +163,9 @@ class HopfCurve:
     l1_err: np.ndarray
     criticality: np.ndarray
     excluded_V: np.ndarray
+    l1_lo: np.ndarray = field(default_factory=lambda: np.empty(0))
+    l1_hi: np.ndarray = field(default_factory=lambda: np.empty(0))
+    certified: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=bool))
 
     def segments(self) -> list[tuple[float, float, str]]:
         """Maximal runs of equal criticality: ``[(V_first, V_last, label), ...]``."""
@@ -163,9 +178,18 @@ class HopfCurve:
         return out
 
     def points(self) -> list[dict]:
-        """JSON-ready list of ``{V, k_star, omega, l1, criticality}``."""
-        return [dict(V=float(a), k_star=float(b), omega=float(c), l1=float(d), criticality=str(e))
-                for a, b, c, d, e in zip(self.V, self.k_star, self.omega, self.l1, self.criticality)]
+        """JSON-ready list of ``{V, k_star, omega, l1, l1_err, l1_enclosure, certified, criticality}``.
+
+        ``l1_enclosure`` is ``[lo, hi]`` where certified, else None.
+        """
+        cert = self.certified if len(self.certified) == len(self.V) else np.zeros(len(self.V), dtype=bool)
+        out = []
+        for i in range(len(self.V)):
+            enc = [float(self.l1_lo[i]), float(self.l1_hi[i])] if cert[i] else None
+            out.append(dict(V=float(self.V[i]), k_star=float(self.k_star[i]), omega=float(self.omega[i]),
+                            l1=float(self.l1[i]), l1_err=float(self.l1_err[i]), l1_enclosure=enc,
+                            certified=bool(cert[i]), criticality=str(self.criticality[i])))
+        return out
 
 
 def _curve_core(params: Params, V: np.ndarray):
@@ -183,8 +207,14 @@ def _curve_core(params: Params, V: np.ndarray):
     return ks, om2, ok, res
 
 
-def hopf_curve(params: Params, V) -> HopfCurve:
+def hopf_curve(params: Params, V, *, certify: str = "auto") -> HopfCurve:
     """First Lyapunov coefficient along the inertial Hopf curve k = k*(V).
+
+    The vectorised double route gives l1 and its error estimate at every point;
+    where the estimate cannot decide the sign (``certify='auto'``), or at every
+    point (``'all'``), l1 is enclosed in ball arithmetic
+    (:func:`granfric.analysis.hopf_balls.curve_enclosure`) and the label
+    follows the enclosure; ``'none'`` keeps the double route only.
 
     Parameters
     ----------
@@ -194,6 +224,8 @@ def hopf_curve(params: Params, V) -> HopfCurve:
         see :func:`quasistatic_first_integral`.
     V : array_like
         Drive velocities (m/s), > 0.
+    certify : {'auto', 'all', 'none'}
+        Where to enclose l1 in balls.
 
     Returns
     -------
@@ -208,6 +240,8 @@ def hopf_curve(params: Params, V) -> HopfCurve:
     if params.quasistatic:
         raise ParameterError("hopf_curve needs inertia (m > 0); the quasi-static Hopf point is a "
                              "nonlinear centre (l1 = 0 exactly), see quasistatic_first_integral")
+    if certify not in CERTIFY_MODES:
+        raise ParameterError(f"certify must be one of {', '.join(CERTIFY_MODES)}, got {certify!r}")
     V = np.atleast_1d(np.asarray(V, dtype=float))
     if V.ndim != 1 or not np.all(np.isfinite(V)) or np.any(V <= 0):
         raise ParameterError("V must be a 1-D array of finite velocities > 0 m/s")
@@ -216,11 +250,27 @@ def hopf_curve(params: Params, V) -> HopfCurve:
         raise ParameterError(
             f"no Hopf point for V in [{V.min():g}, {V.max():g}] m/s (k* <= 0 or omega^2 <= 0 everywhere)")
     l1, err = res["l1"][ok], res["l1_err"][ok]
-    crit = np.array([criticality_label(a, b) for a, b in zip(l1, err)])
-    arrs = [V[ok], ks[ok], res["omega"][ok], l1, err, crit, V[~ok]]
+    crit = np.array([criticality_label(a, b) for a, b in zip(l1, err)], dtype=object)
+    lo, hi = np.full(l1.shape, np.nan), np.full(l1.shape, np.nan)
+    cert = np.zeros(l1.shape, dtype=bool)
+    todo = {"auto": crit == "undecided", "all": np.ones(l1.shape, dtype=bool), "none": cert}[certify]
+    for i in np.nonzero(todo)[0]:
+        lo[i], hi[i] = _enclose_l1(params, float(V[ok][i]))
+        cert[i] = True
+        crit[i] = criticality_from_enclosure(lo[i], hi[i])
+    arrs = [V[ok], ks[ok], res["omega"][ok], l1, err, crit.astype(str), V[~ok], lo, hi, cert]
     for a in arrs:
         a.setflags(write=False)
     return HopfCurve(*arrs)
+
+
+def _enclose_l1(params: Params, V: float) -> tuple[float, float]:
+    """Ball enclosure ``[lo, hi]`` of l1 at (k*(V), V); ``(-inf, inf)`` when no step can be certified."""
+    from granfric.analysis.hopf_balls import curve_enclosure
+    try:
+        return curve_enclosure(params, V).bounds("l1")
+    except EnclosureError:
+        return (-np.inf, np.inf)
 
 
 # ---------------------------------------------------------------------------
@@ -235,7 +285,19 @@ class BautinPoint:
     unstable small cycle and a stable larger one coexist with the stable
     equilibrium (local hysteresis); with ``l2 > 0`` it emanates into the
     supercritical side, where the stable small cycle is surrounded by an
-    unstable one.  ``l2_err`` is its round-off scale.
+    unstable one.
+
+    Attributes
+    ----------
+    V, k_star, omega : float
+        Midpoint of ``V_interval``, k* and the Hopf frequency there.
+    l2, l2_err : float
+        Midpoint and radius of ``l2_enclosure``.
+    V_interval : (float, float) or None
+        Certified: the enclosures of l1 at its two ends exclude 0 with opposite
+        signs, so l1 = 0 in between (l1 is continuous along the curve).
+    l2_enclosure : (float, float) or None
+        Rigorous enclosure of l2 for every V in ``V_interval``.
     """
 
     V: float
@@ -243,9 +305,21 @@ class BautinPoint:
     omega: float
     l2: float
     l2_err: float = 0.0
+    V_interval: tuple[float, float] | None = None
+    l2_enclosure: tuple[float, float] | None = None
+
+    @property
+    def rel_width(self) -> float | None:
+        """``(V_hi - V_lo) / V_lo`` of the certified interval."""
+        if self.V_interval is None:
+            return None
+        return (self.V_interval[1] - self.V_interval[0]) / self.V_interval[0]
 
     def as_dict(self) -> dict:
-        return dict(V=self.V, k_star=self.k_star, omega=self.omega, l2=self.l2)
+        return dict(V=self.V, k_star=self.k_star, omega=self.omega, l2=self.l2,
+                    V_interval=list(self.V_interval) if self.V_interval else None,
+                    rel_width=self.rel_width,
+                    l2_enclosure=list(self.l2_enclosure) if self.l2_enclosure else None)
 
 
 def _l1_mp(params: Params, V, dps: int = 40):
@@ -298,60 +372,117 @@ def _at_point(sym: dict, params: Params) -> dict:
     return at
 
 
-def bautin_points(params: Params, v_min: float, v_max: float, n: int = 4000, rtol: float = 1e-12
+def bautin_points(params: Params, v_min: float, v_max: float, n: int = 4000, rtol: float = 1e-15
                   ) -> list[BautinPoint]:
-    """All zeros of l1 along the Hopf curve for V in [v_min, v_max].
+    """All zeros of l1 along the Hopf curve for V in [v_min, v_max], as certified intervals.
 
-    A log-spaced scan of ``n`` points brackets the sign changes (only between
-    neighbouring points that both have a Hopf point); each is refined with
-    Brent's method to relative accuracy ``rtol`` in V (default 1e-12, well
-    inside the 1e-8 required) using l1 evaluated in 40-digit arithmetic
-    (:func:`_l1_mp`; double precision is too noisy for the stiff wet set), and l2 is computed there with
-    :func:`granfric.analysis.normal_form.second_lyapunov_coefficient`.
+    A log-spaced scan of ``n`` points (the double route with its error
+    estimate) brackets the sign changes, only between neighbours that both have
+    a Hopf point; the signs at the two ends are confirmed by ball enclosures of
+    l1 (:func:`granfric.analysis.hopf_balls.curve_enclosure`), and the bracket is
+    bisected, each midpoint's sign again from its enclosure, until its relative
+    width is at most ``rtol`` (default 1e-15, a few ulps).  l2 is enclosed over
+    the final interval, so its width grows with the interval's (about 3e-5
+    relative at 1e-15 for the wet set).  A bracket whose enclosures do not
+    confirm a sign change is dropped.
     """
-    from scipy.optimize import brentq
-
-    from granfric.analysis.normal_form import second_lyapunov_coefficient
     if not (0 < v_min < v_max) or not np.isfinite(v_max):
         raise ParameterError(f"need 0 < v_min < v_max (m/s), got v_min={v_min!r}, v_max={v_max!r}")
     if n < 3:
         raise ParameterError(f"n must be >= 3, got {n}")
+    if not rtol >= 4e-16:
+        raise ParameterError(f"rtol must be >= 4e-16 (two ulps), got {rtol!r}")
     V = np.geomspace(v_min, v_max, n)
     _ks, _om2, ok, res = _curve_core(params, V)
-    l1 = res["l1"]
-    sym = _inertial(params.stress_coupled)
+    sign = np.where(res["l1"] > res["l1_err"], 1, np.where(res["l1"] < -res["l1_err"], -1, 0))
     out = []
-    for i in range(n - 1):
-        if not (ok[i] and ok[i + 1]) or np.sign(l1[i]) == np.sign(l1[i + 1]) or l1[i] == 0:
-            continue
-        Vb = brentq(lambda x_: float(_l1_mp(params, x_)), V[i], V[i + 1], xtol=1e-300,
-                    rtol=max(rtol, 4e-16), maxiter=200)
-        kb = float(_k_star(params, np.array([Vb]))[0])
-        at = _at_point(sym, params.replace(V=Vb, k=kb))
-        nf = second_lyapunov_coefficient(sym["field"], sym["state"], at, tol=PAIR_TOL)
-        out.append(BautinPoint(V=float(Vb), k_star=kb, omega=nf.omega, l2=float(cast(float, nf.l2)),
-                               l2_err=float(cast(float, nf.l2_err))))
+    for a, b in _brackets(ok, sign):
+        iv = _certified_root(params, float(V[a]), float(V[b]), rtol)
+        if iv is not None:
+            out.append(_bautin_at(params, iv))
     return out
+
+
+def _brackets(ok: np.ndarray, sign: np.ndarray) -> list[tuple[int, int]]:
+    """Index pairs (a, b) of decided points of opposite sign with only undecided, valid points between."""
+    out, last = [], None
+    for i in range(len(ok)):
+        if not ok[i]:
+            last = None
+            continue
+        if sign[i] == 0:
+            continue
+        if last is not None and sign[last] == -sign[i]:
+            out.append((last, i))
+        last = i
+    return out
+
+
+def _sign_ball(params: Params, V: float) -> int:
+    """Sign of l1 at (k*(V), V) from its enclosure (0: undecided)."""
+    lo, hi = _enclose_l1(params, V)
+    return 1 if lo > 0 else (-1 if hi < 0 else 0)
+
+
+def _certified_root(params: Params, a: float, b: float, rtol: float) -> tuple[float, float] | None:
+    """Bisect [a, b] on certified signs of l1 to relative width <= rtol; None if the signs do not differ."""
+    sa, sb = _sign_ball(params, a), _sign_ball(params, b)
+    if sa == 0 or sb == 0 or sa == sb:
+        return None
+    while b - a > rtol * a:
+        m = float(np.sqrt(a) * np.sqrt(b)) if b / a > 2 else 0.5 * (a + b)
+        sm = _sign_ball(params, m)
+        if sm == 0:  # l1 enclosed around 0 at m: try a neighbouring binary velocity
+            m = float(np.nextafter(m, b))
+            sm = _sign_ball(params, m)
+            if sm == 0:
+                break
+        if sm == sa:
+            a = m
+        else:
+            b = m
+    return (a, b)
+
+
+def _bautin_at(params: Params, iv: tuple[float, float]) -> BautinPoint:
+    """The Bautin point of a certified interval: k*, omega at its midpoint, l2 enclosed over it."""
+    from granfric.analysis.hopf_balls import curve_enclosure
+    Vm = 0.5 * (iv[0] + iv[1])
+    kb = float(_k_star(params, np.array([Vm]))[0])
+    enc = curve_enclosure(params, iv, second=True, decide=False)
+    l2b = enc.bounds("l2")
+    return BautinPoint(V=Vm, k_star=kb, omega=float(enc.omega.mid()), l2=float(enc.l2.mid()) if enc.l2 else np.nan,
+                       l2_err=float(enc.l2.rad()) if enc.l2 else np.nan, V_interval=iv, l2_enclosure=l2b)
 
 
 # ---------------------------------------------------------------------------
 # summary for `granfric stability --json`
 # ---------------------------------------------------------------------------
-_NO_HOPF = dict(k_star=None, omega=None, l1=None, criticality=None)
+_NO_HOPF = dict(k_star=None, omega=None, l1=None, criticality=None, l1_enclosure=None, bautin_distance=None,
+                criticality_note=None)
 
 
-def hopf_summary(params: Params) -> dict:
+def hopf_summary(params: Params, *, enclose: bool = True) -> dict:
     """l1 and criticality on the Hopf curve at ``params.V`` (``params.k`` ignored).
 
-    Inertial model: k* of Eq. (9) and l1 from the generated numeric route of
-    :func:`hopf_curve` at one point; quasi-static model: k*_qs of Eq. (10).
+    Inertial model: k* of Eq. (9), l1 from the generated numeric route of
+    :func:`hopf_curve` at one point and its ball enclosure (``enclose=True``);
+    quasi-static model: k*_qs of Eq. (10).
 
     Returns
     -------
     dict
-        ``{"V", "k_star", "omega", "l1", "criticality"}``; for the quasi-static
-        model ``l1 = 0.0`` and ``criticality = "degenerate"`` (a nonlinear
-        centre, exact); ``None`` values where there is no Hopf point at this V.
+        ``{"V", "k_star", "omega", "l1", "criticality", "l1_enclosure",
+        "bautin_distance", "criticality_note"}``.  ``criticality`` is
+        'subcritical' / 'supercritical' when the enclosure ``[lo, hi]`` of l1
+        excludes 0, else 'undecided' with ``bautin_distance``, the relative
+        distance ``|V - V_B| / V_B`` (an upper bound) to the nearest certified
+        Bautin point within a factor 2 in V (None if there is none).  For the
+        quasi-static model ``l1 = 0.0``, ``l1_enclosure = [0, 0]`` and
+        ``criticality = "degenerate"`` (a nonlinear centre, exact by derivation;
+        the note says why).  With ``enclose=False`` the label is the sign of the
+        double l1 against its error estimate.  ``None`` values where there is no
+        Hopf point at this V.
     """
     V = params.V
     if params.quasistatic:
@@ -360,13 +491,26 @@ def hopf_summary(params: Params) -> dict:
             return dict(V=V, **_NO_HOPF)
         om2 = _qs_omega2(params.replace(k=kq))
         return dict(V=V, k_star=kq, omega=float(np.sqrt(om2)) if om2 > 0 else None, l1=0.0,
-                    criticality="degenerate")
+                    criticality="degenerate", l1_enclosure=[0.0, 0.0], bautin_distance=None,
+                    criticality_note=QS_DEGENERATE)
     ks, _om2, ok, res = _curve_core(params, np.array([V]))
     if not ok[0]:
         return dict(V=V, **_NO_HOPF)
     l1 = float(res["l1"][0])
-    return dict(V=V, k_star=float(ks[0]), omega=float(res["omega"][0]), l1=l1,
-                criticality=criticality_label(l1, float(res["l1_err"][0])))
+    out = dict(V=V, k_star=float(ks[0]), omega=float(res["omega"][0]), l1=l1,
+               criticality=criticality_label(l1, float(res["l1_err"][0])), l1_enclosure=None,
+               bautin_distance=None, criticality_note="sign of the double l1 against its error estimate")
+    if not enclose:
+        return out
+    lo, hi = _enclose_l1(params, V)
+    out.update(l1_enclosure=[lo, hi], criticality=criticality_from_enclosure(lo, hi),
+               criticality_note="from the ball enclosure of l1")
+    if out["criticality"] == "undecided":
+        near = [b.V_interval for b in bautin_points(params, V / 2, 2 * V, n=65) if b.V_interval]
+        if near:
+            out["bautin_distance"] = min(max(abs(V - iv[0]), abs(V - iv[1])) / iv[0] for iv in near)
+        out["criticality_note"] = "the enclosure of l1 contains 0: the sign is not certified"
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -435,8 +579,9 @@ def quasistatic_first_integral() -> sp.Expr:
 def quasistatic_l1(params: Params, second: bool = False):
     """Numerical l1 (and l2) of the quasi-static model at (k*_qs, params.V) with the generic engine.
 
-    Returns the :class:`granfric.analysis.normal_form.HopfNormalForm`; |l1| is at
-    round-off level (``l1_err``), as it must be for a centre.
+    Returns the :class:`granfric.analysis.normal_form.HopfNormalForm` with
+    ``degenerate_reason`` set (l1 = 0 by derivation at the exact k*_qs); the
+    computed |l1| at the binary point is within its error estimate ``l1_err``.
     """
     from granfric.analysis.normal_form import first_lyapunov_coefficient, second_lyapunov_coefficient
     kq = quasistatic_k_star(params)
@@ -444,4 +589,5 @@ def quasistatic_l1(params: Params, second: bool = False):
         raise ParameterError(f"no quasi-static Hopf point: k*_qs = {kq:g} N/m <= 0 (need beta/R > nu/eta)")
     at = _at_point(_quasistatic(), params.replace(k=kq, m=0.0))
     fn = second_lyapunov_coefficient if second else first_lyapunov_coefficient
-    return fn(_quasistatic()["field"], _quasistatic()["state"], at, tol=PAIR_TOL)
+    nf = fn(_quasistatic()["field"], _quasistatic()["state"], at, tol=PAIR_TOL)
+    return replace(nf, degenerate_reason=QS_DEGENERATE)

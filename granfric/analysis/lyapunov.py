@@ -21,22 +21,33 @@ from itertools import combinations_with_replacement
 
 import numpy as np
 
-__all__ = ["ROUNDOFF", "NumericForms", "criticality_label", "gather_maps", "lyapunov_core", "multi_indices"]
+__all__ = ["ERR_SAFETY", "ROUNDOFF", "NumericForms", "criticality_label", "gather_maps", "lyapunov_core",
+           "multi_indices"]
 
-#: relative round-off allowance: |l1| <= ROUNDOFF * (sum of |contributions|) counts as l1 = 0
+#: relative round-off allowance of one eigenvalue: 1000 machine epsilons
 ROUNDOFF = 1e3 * np.finfo(float).eps
+
+#: safety factor of the error estimate of l1 and l2 (see :func:`_first_coefficient`): the largest ratio of
+#: the true error to ``eps * (sum of |contributions|) * |p|`` found along the dry and wet Hopf curves,
+#: against ball enclosures, is about 7e2
+ERR_SAFETY = 1e4
 
 #: relative separation below which two eigenvalues count as equal (a pair that is not simple)
 _SIMPLE_RTOL = 1e-6
 
 
 def criticality_label(l1: float, l1_err: float = 0.0) -> str:
-    """'subcritical' (l1 > err), 'supercritical' (l1 < -err), else 'degenerate'."""
+    """'subcritical' (l1 > err), 'supercritical' (l1 < -err), else 'undecided' (the sign is not known).
+
+    With ``l1_err`` an error estimate (not a bound) the label is as good as the
+    estimate; :func:`granfric.analysis.enclosure.criticality_from_enclosure` is
+    the rule for a rigorous enclosure.
+    """
     if l1 > l1_err:
         return "subcritical"
     if l1 < -l1_err:
         return "supercritical"
-    return "degenerate"
+    return "undecided"
 
 
 # ---------------------------------------------------------------------------
@@ -130,32 +141,68 @@ def _eigenvectors(Vec: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 def _spectral_problem(A: np.ndarray, tol: float):
-    """Pick the critical pair; return eigenvalues, omega, q, p, status codes, genuine flags."""
+    """Pick the critical pair; return eigenvalues, omega, q, p, status codes, genuine flags.
+
+    The tests are relative to the pair itself: "purely imaginary" is
+    ``|Re lam0| <= tol |lam0| + err0`` and "simple" is no other eigenvalue within
+    ``1e-6 |lam0| + err0``, with ``err0 = ROUNDOFF |lam0| |p|`` (``|p|`` with unit
+    ``q`` and ``<p, q> = 1`` is the condition number of lam0), so a spread of the
+    spectrum of 1e12 and more does not hide the pair.  A point that fails only
+    within the round-off of the whole spectrum (``ROUNDOFF max |lam|``) is
+    decided in ball arithmetic (:func:`_ball_decide`).
+    """
     lam, Vec = np.linalg.eig(A.astype(complex))
     scale = np.max(np.abs(lam), axis=-1)
     scale = np.where(scale > 0, scale, 1.0)
-    score = np.where(lam.imag > ROUNDOFF * scale[..., None], np.abs(lam.real) / np.abs(lam), np.inf)
+    score = np.where(lam.imag > 0, np.abs(lam.real) / np.abs(lam), np.inf)
     j = np.argmin(score, axis=-1)
     lam0 = np.take_along_axis(lam, j[..., None], -1)[..., 0]
     omega = lam0.imag
-    q, p = _eigenvectors(Vec, j)
+    with np.errstate(all="ignore"):
+        q, p = _eigenvectors(Vec, j)
+        kappa = np.where(np.isfinite(score.min(-1)), np.maximum(np.linalg.norm(p, axis=-1), 1.0), 1.0)
+    kappa = np.where(np.isfinite(kappa), kappa, 1.0)
+    err0 = ROUNDOFF * np.abs(lam0) * kappa
     # status: 0 ok, 1 no imaginary pair, 2 pair not simple
-    # "purely imaginary": |Re| <= tol |lambda0| + round-off of the whole spectrum
-    floor = ROUNDOFF * scale
     status = np.zeros(lam0.shape, dtype=int)
-    crit = np.isfinite(score.min(-1)) & (np.abs(lam0.real) <= tol * np.abs(lam0) + floor)
+    cand = np.isfinite(score.min(-1))
+    crit = cand & (np.abs(lam0.real) <= tol * np.abs(lam0) + err0)
     status[~crit] = 1
-    sep = _SIMPLE_RTOL * np.abs(lam0)[..., None] + floor[..., None]
+    sep = (_SIMPLE_RTOL * np.abs(lam0) + err0)[..., None]
     near = np.abs(lam - lam0[..., None]) <= sep
     status[crit & (near.sum(-1) > 1)] = 2
+    doubt = cand & (status != 0) & (np.abs(lam0.real) <= tol * np.abs(lam0) + ROUNDOFF * scale)
+    for where in np.argwhere(np.atleast_1d(doubt)):
+        idx = tuple(where) if doubt.ndim else ()
+        status[idx] = _ball_decide(A[idx], complex(lam0[idx]), q[idx], tol)
     others = np.ones(lam.shape, dtype=bool)
     np.put_along_axis(others, j[..., None], False, -1)
     conjpair = others & (np.abs(lam - np.conj(lam0)[..., None]) <= sep)
     first_conj = conjpair & (np.cumsum(conjpair, -1) == 1)
     rest = others & ~first_conj
-    zero_re = np.abs(lam.real) <= tol * np.abs(lam) + floor[..., None]
+    zero_re = np.abs(lam.real) <= tol * np.abs(lam) + ROUNDOFF * np.abs(lam)
     genuine = ~np.any(rest & zero_re, axis=-1)
     return lam, omega, q, p, status, genuine
+
+
+def _ball_decide(A: np.ndarray, lam0: complex, q0: np.ndarray, tol: float) -> int:
+    """Status of the pair near ``lam0`` of the (exact, binary) matrix ``A``, decided in ball arithmetic.
+
+    0 when the eigenpair is certified simple with ``|Re lam| <= tol |lam|``, 1 when
+    it is certified farther from the axis, 2 when it cannot be certified simple.
+    """
+    from flint import acb, acb_mat, ctx
+
+    from granfric.analysis.enclosure import DEFAULT_PREC, EnclosureError, enclose_eigenpair
+    with ctx.workprec(DEFAULT_PREC):
+        M = acb_mat([[acb(float(x)) for x in row] for row in A])
+        try:
+            lam, _x = enclose_eigenpair(M, lam0, q0)
+        except EnclosureError:
+            return 2
+        if not lam.imag > 0:
+            return 2
+        return 0 if abs(lam.real) <= tol * abs(lam) else 1
 
 
 def lyapunov_core(A: np.ndarray, tensors: Sequence[np.ndarray], second: bool = False, tol: float = 1e-8):
@@ -194,8 +241,21 @@ def lyapunov_core(A: np.ndarray, tensors: Sequence[np.ndarray], second: bool = F
     return out
 
 
+def _error_estimate(proj, p: np.ndarray, factor) -> np.ndarray:
+    """Error estimate of ``Re(factor * sum(proj))``: ``ERR_SAFETY eps |factor| sum|proj_i| |p|``.
+
+    The contributions cancel (to 1e-8 of their size on the stiff wet set) and the
+    eigenvectors carry the condition number ``|p|`` of the eigenvalue (``|q| = 1``,
+    ``<p, q> = 1``).  It is an estimate, calibrated against ball enclosures and
+    checked in the tests, not a bound; a sign it cannot decide is decided in
+    ball arithmetic.
+    """
+    size = sum(np.abs(pr) for pr in proj)
+    return ERR_SAFETY * np.finfo(float).eps * np.abs(factor) * size * np.maximum(np.linalg.norm(p, axis=-1), 1.0)
+
+
 def _first_coefficient(Ac_safe, omega, om_safe, q, p, T2, T3) -> dict:
-    """c1 = <p, C(q, q, qb) + B(qb, h20) + 2 B(q, h11)> / 2 (Kuznetsov 2004, Eq. 3.20), l1 and its round-off."""
+    """c1 = <p, C(q, q, qb) + B(qb, h20) + 2 B(q, h11)> / 2 (Kuznetsov 2004, Eq. 3.20), l1 and its error estimate."""
     I = np.eye(Ac_safe.shape[-1])
     iw = (1j * omega)[..., None, None]
     B = lambda u, v: _contract(T2, u, v)
@@ -206,8 +266,7 @@ def _first_coefficient(Ac_safe, omega, om_safe, q, p, T2, T3) -> dict:
     F21 = t1 + t2 + t3
     c1 = 0.5 * _inner(p, F21)
     l1 = c1.real / om_safe
-    # round-off scale of l1: the size of the individual contributions
-    l1_err = ROUNDOFF * 0.5 * (np.abs(_inner(p, t1)) + np.abs(_inner(p, t2)) + np.abs(_inner(p, t3))) / om_safe
+    l1_err = _error_estimate([_inner(p, t_) for t_ in (t1, t2, t3)], p, 0.5 / om_safe)
     return dict(c1=c1, l1=l1, l1_err=l1_err, h20=h20, h11=h11, F21=F21)
 
 
@@ -225,7 +284,7 @@ def _h21(Ac_safe, iw, q, p, bad, F21, c1) -> np.ndarray:
 
 
 def _second_coefficient(Ac_safe, omega, om_safe, q, p, bad, tensors, first: dict) -> dict:
-    """c2 = <p, G32> / 12 over the 15 terms of G32 (Kuznetsov 1999), l2 and its round-off."""
+    """c2 = <p, G32> / 12 over the 15 terms of G32 (Kuznetsov 1999), l2 and its error estimate."""
     I = np.eye(Ac_safe.shape[-1])
     iw = (1j * omega)[..., None, None]
     T2, T3, T4, T5 = tensors[:4]
@@ -250,5 +309,5 @@ def _second_coefficient(Ac_safe, omega, om_safe, q, p, bad, tensors, first: dict
              B(h20b, h30), 3 * B(h21b, h20), 6 * B(h11, h21)]
     proj = [_inner(p, t_) for t_ in terms]
     c2 = sum(proj) / 12.0
-    l2_err = ROUNDOFF * sum(np.abs(pr) for pr in proj) / 12.0 / om_safe
+    l2_err = _error_estimate(proj, p, 1.0 / 12.0 / om_safe)
     return dict(c2=c2, l2=c2.real / om_safe, l2_err=l2_err)

@@ -67,6 +67,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from granfric.analysis.enclosure import EnclosureError, ball_lyapunov, criticality_from_enclosure
 from granfric.analysis.lyapunov import ROUNDOFF, NumericForms, criticality_label, lyapunov_core, multi_indices
 
 __all__ = [
@@ -113,7 +114,15 @@ class HopfNormalForm:
         Second Lyapunov coefficient ``Re(c2)/omega`` (only from
         :func:`second_lyapunov_coefficient`; an invariant only where l1 = 0).
     l2_err : float or None
-        Round-off scale of l2 (as ``l1_err``, over the 15 terms of G32).
+        Error estimate of l2 (as ``l1_err``, over the 15 terms of G32).
+    l1_enclosure, l2_enclosure : (float, float) or None
+        Rigorous ``[lo, hi]`` (ball arithmetic, :mod:`granfric.analysis.enclosure`)
+        containing the exact l1 (l2) of the formula at the given binary values;
+        ``None`` when not computed, ``(-inf, inf)`` when the ball route could not
+        certify a step.
+    degenerate_reason : str or None
+        Set only where l1 = 0 holds by derivation (the quasi-static centre); then
+        ``criticality == 'degenerate'``.
     """
 
     l1: float
@@ -127,10 +136,21 @@ class HopfNormalForm:
     l2: float | None = None
     c2: complex | None = None
     l2_err: float | None = None
+    l1_enclosure: tuple[float, float] | None = None
+    l2_enclosure: tuple[float, float] | None = None
+    degenerate_reason: str | None = None
 
     @property
     def criticality(self) -> str:
-        """'subcritical' (l1 > 0), 'supercritical' (l1 < 0) or 'degenerate' (l1 == 0)."""
+        """'subcritical' / 'supercritical' when the enclosure of l1 excludes 0, else 'undecided'.
+
+        'degenerate' only with a ``degenerate_reason`` (l1 = 0 by derivation).
+        Without an enclosure the sign of l1 against its error estimate ``l1_err``.
+        """
+        if self.degenerate_reason is not None:
+            return "degenerate"
+        if self.l1_enclosure is not None:
+            return criticality_from_enclosure(*self.l1_enclosure)
         return criticality_label(self.l1, self.l1_err)
 
 
@@ -232,7 +252,36 @@ def _abs_scale(e: sp.Expr, at: Mapping) -> float:
     return abs(complex(e.xreplace(at)))
 
 
-def _compute(field, state, at, second: bool, tol: float, eq_tol: float) -> HopfNormalForm:
+def _ball_value(v):
+    """An arb ball containing the value ``v`` exactly (float, int, or a sympy number/expression)."""
+    from flint import arb
+
+    from granfric.analysis.balls import ball_function
+    if isinstance(v, bool | int | float | np.floating | np.integer):
+        return arb(float(v)) if isinstance(v, float | np.floating) else arb(int(v))
+    return ball_function([], sp.sympify(v))()
+
+
+def _enclosures(forms: MultilinearForms, at: dict, second: bool, lam0: complex):
+    """``(l1_enclosure, l2_enclosure)`` by the ball route at the exact values of ``at``."""
+    from granfric.analysis.balls import ball_function, nonzero_derivatives, tensors_from_flat
+    index, kept = nonzero_derivatives(forms.exprs, forms.n, forms.order)
+    fn = ball_function(forms.symbols, kept)
+    values = [at[s_] for s_ in forms.symbols]
+
+    def build():
+        vals = fn(*[_ball_value(v_) for v_ in values])
+        return tensors_from_flat(forms.n, forms.order, index, vals)
+
+    try:
+        res = ball_lyapunov(build, second=second, lam0=lam0)
+    except EnclosureError:
+        unknown = (-np.inf, np.inf)
+        return unknown, (unknown if second else None)
+    return res.bounds("l1"), (res.bounds("l2") if second else None)
+
+
+def _compute(field, state, at, second: bool, tol: float, eq_tol: float, enclose: bool = True) -> HopfNormalForm:
     at = _at_dict(at)
     state = tuple(state)
     forms = MultilinearForms(field, state, order=5 if second else 3)
@@ -260,25 +309,27 @@ def _compute(field, state, at, second: bool, tol: float, eq_tol: float) -> HopfN
         raise ValueError(f"not a Hopf point: the purely imaginary pair is not simple; eigenvalues: {eig_txt}")
     omega = float(res["omega"])
     others = [e_ for e_ in lam if abs(e_ - 1j * omega) > 1e-6 * abs(omega) and abs(e_ + 1j * omega) > 1e-6 * abs(omega)]
-    scale = max(abs(lam))
     resonant = [m_ for m_ in ((0, 2, 3) if second else (0, 2))
-                if any(abs(e_ - 1j * m_ * omega) <= tol * m_ * omega + ROUNDOFF * scale for e_ in others)]
+                if any(abs(e_ - 1j * m_ * omega) <= tol * m_ * omega + ROUNDOFF * max(abs(e_), m_ * omega)
+                       for e_ in others)]
     if resonant:
         raise ValueError(f"resonant Hopf point (eigenvalue at {resonant[0]}*i*omega): the normal-form "
                          f"solve is singular; eigenvalues: {eig_txt}")
     q, p, lam = np.array(res["q"]), np.array(res["p"]), np.array(lam)
     for arr in (q, p, lam):
         arr.setflags(write=False)
+    lam0 = complex(lam[np.argmin(np.abs(lam - 1j * omega))])
+    enc1, enc2 = _enclosures(forms, at, second, lam0) if enclose else (None, None)
     return HopfNormalForm(
         l1=float(res["l1"]), omega=omega, c1=complex(res["c1"]), l1_err=float(res["l1_err"]), q=q, p=p, eigenvalues=lam,
         genuine=bool(res["genuine"]),
         l2=float(res["l2"]) if second else None, c2=complex(res["c2"]) if second else None,
-        l2_err=float(res["l2_err"]) if second else None,
+        l2_err=float(res["l2_err"]) if second else None, l1_enclosure=enc1, l2_enclosure=enc2,
     )
 
 
 def first_lyapunov_coefficient(field: Sequence[sp.Expr], state: Sequence[sp.Symbol], at: Mapping,
-                               *, tol: float = 1e-8, eq_tol: float = 1e-8) -> HopfNormalForm:
+                               *, tol: float = 1e-8, eq_tol: float = 1e-8, enclose: bool = True) -> HopfNormalForm:
     """First Lyapunov coefficient at a Hopf point (Kuznetsov 2004, Eq. 3.20).
 
     Parameters
@@ -294,6 +345,9 @@ def first_lyapunov_coefficient(field: Sequence[sp.Expr], state: Sequence[sp.Symb
         Relative tolerance (to the spectral radius) on the real part of the pair.
     eq_tol : float
         Relative tolerance on ``|f(x0)|`` for the equilibrium check.
+    enclose : bool
+        Also enclose l1 in ball arithmetic (``l1_enclosure``; the criticality
+        then follows the enclosure); False gives the double route only.
 
     Returns
     -------
@@ -307,11 +361,11 @@ def first_lyapunov_coefficient(field: Sequence[sp.Expr], state: Sequence[sp.Symb
         imaginary pair (the eigenvalues are in the message), or 0 / 2 i omega is
         another eigenvalue.
     """
-    return _compute(field, state, at, second=False, tol=tol, eq_tol=eq_tol)
+    return _compute(field, state, at, second=False, tol=tol, eq_tol=eq_tol, enclose=enclose)
 
 
 def second_lyapunov_coefficient(field: Sequence[sp.Expr], state: Sequence[sp.Symbol], at: Mapping,
-                                *, tol: float = 1e-8, eq_tol: float = 1e-8) -> HopfNormalForm:
+                                *, tol: float = 1e-8, eq_tol: float = 1e-8, enclose: bool = True) -> HopfNormalForm:
     """First and second Lyapunov coefficients (Kuznetsov 2004, Sec. 8.3; Kuznetsov 1999).
 
     Same arguments as :func:`first_lyapunov_coefficient`.  ``l2 = Re(c2)/omega``
@@ -319,9 +373,9 @@ def second_lyapunov_coefficient(field: Sequence[sp.Expr], state: Sequence[sp.Sym
     independent quantity (up to the |s|^4 eigenvector scaling) only where
     ``l1 = 0`` (a Bautin point), where its sign decides whether the cycle born
     there is stable (l2 < 0) or unstable.  The multilinear forms up to order 5
-    are derived symbolically.
+    are derived symbolically; ``enclose`` as there (also ``l2_enclosure``).
     """
-    return _compute(field, state, at, second=True, tol=tol, eq_tol=eq_tol)
+    return _compute(field, state, at, second=True, tol=tol, eq_tol=eq_tol, enclose=enclose)
 
 
 def planar_first_lyapunov_symbolic(field: Sequence[sp.Expr], state: Sequence[sp.Symbol],

@@ -27,7 +27,15 @@ def _no_hopf_reason(p: Params) -> str:
 
 
 def stability_report(p: Params) -> dict:
-    """The stability summary of ``granfric stability --json`` as a plain dict (SI units)."""
+    """The stability summary of ``granfric stability --json`` as a plain dict (SI units).
+
+    ``l1`` (double route), ``l1_enclosure`` (``[lo, hi]``, ball arithmetic),
+    ``criticality`` ('subcritical' / 'supercritical' only when the enclosure
+    excludes 0, else 'undecided'; 'degenerate' for the quasi-static centre),
+    ``bautin_distance`` (relative distance in V to the nearest Bautin point when
+    undecided) and ``criticality_note`` are those of
+    :func:`granfric.analysis.hopf.hopf_summary` at k = k*(V).
+    """
     fp = N.fixed_point(p)
     inertial = not p.quasistatic
     ev = N.eigenvalues(p)
@@ -53,4 +61,6 @@ def stability_report(p: Params) -> dict:
     extra = hopf_summary(p) if hopf else {}
     out["l1"] = extra.get("l1")
     out["criticality"] = extra.get("criticality")
+    for key in ("l1_enclosure", "bautin_distance", "criticality_note"):
+        out[key] = extra.get(key)
     return out

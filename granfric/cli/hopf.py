@@ -22,7 +22,7 @@ def _handler(args) -> int:
     if args.n < 3:
         raise ParameterError(f"--n must be >= 3, got {args.n}")
     V = np.geomspace(args.v_min, args.v_max, args.n)
-    curve = hopf_curve(params, V)
+    curve = hopf_curve(params, V, certify=args.certify)
     bautin = bautin_points(params, args.v_min, args.v_max, n=max(args.n, 1000))
     if args.plot:
         write_files([(args.plot, hopf_curve_plot(curve, bautin, args.plot, f"Hopf curve, preset {args.preset}"))])
@@ -31,16 +31,25 @@ def _handler(args) -> int:
                    excluded_V=[float(x) for x in curve.excluded_V],
                    units=dict(V="m/s", k_star="N/m", omega="rad/s",
                               l1="SI state coords (s [m], v [m/s], z [m]), unit-norm q, Re(c1)/omega",
-                              l2="same normalisation, Re(c2)/omega"))
+                              l2="same normalisation, Re(c2)/omega"),
+                   notes=dict(l1_enclosure="rigorous [lo, hi] from ball arithmetic where certified, else null",
+                              criticality="from l1_enclosure where certified (undecided if it contains 0), "
+                                          "else the sign of the double l1 against its error estimate l1_err",
+                              V_interval="Bautin point: l1 certified of opposite signs at the two ends",
+                              l2_enclosure="rigorous enclosure of l2 over V_interval"))
         sys.stdout.write(dump_json(out) + "\n")
         return 0
     print(f"Hopf curve of preset {args.preset!r}: {len(curve.V)} points with a Hopf point, "
           f"{len(curve.excluded_V)} without")
     for lo, hi, lab in curve.segments():
         print(f"  V in [{lo:.4g}, {hi:.4g}] m/s: {lab}")
+    n_cert = int(sum(curve.certified)) if len(curve.certified) else 0
+    print(f"  labels from ball enclosures at {n_cert} of {len(curve.V)} points, elsewhere from the double "
+          f"route's error estimate")
     for b in bautin:
-        print(f"  Bautin point: V = {b.V:.10g} m/s, k* = {b.k_star:.10g} N/m, omega = {b.omega:.6g} rad/s, "
-              f"l2 = {b.l2:.6g}")
+        iv = b.V_interval or (b.V, b.V)
+        print(f"  Bautin point: V in [{iv[0]:.17g}, {iv[1]:.17g}] m/s, k* = {b.k_star:.10g} N/m, "
+              f"omega = {b.omega:.6g} rad/s, l2 = {b.l2:.6g} +- {b.l2_err:.2g}")
     if not bautin:
         print("  no Bautin point in the range")
     return 0
@@ -56,6 +65,9 @@ def register(subparsers) -> None:
     p.add_argument("--v-min", type=float, required=True, help="smallest drive velocity (m/s)")
     p.add_argument("--v-max", type=float, required=True, help="largest drive velocity (m/s)")
     p.add_argument("--n", type=int, default=400, help="number of log-spaced velocities (default 400)")
+    p.add_argument("--certify", choices=("all", "auto", "none"), default="all",
+                   help="where to enclose l1 in ball arithmetic: every point (default), only where the double "
+                        "route's error estimate cannot decide the sign, or nowhere")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE", help="write k*(V) coloured by criticality (format from suffix)")
     p.set_defaults(func=_handler)

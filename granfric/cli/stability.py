@@ -31,8 +31,14 @@ def _table(r: dict) -> str:
     ]
     if not r["hopf"]["exists"]:
         lines.append(f"  note: {r['hopf']['reason']}")
-    if r.get("l1") is not None:
+    enc = r.get("l1_enclosure")
+    if enc is not None:
+        lines.append(f"first Lyapunov coefficient l1 at k*          in [{enc[0]:.10g}, {enc[1]:.10g}] "
+                     f"({r['criticality']}; ball arithmetic, double route {_fmt(r['l1'])})")
+    elif r.get("l1") is not None:
         lines.append(f"first Lyapunov coefficient l1 at k*          = {_fmt(r['l1'])} ({r['criticality']})")
+    if r.get("bautin_distance") is not None:
+        lines.append(f"  nearest Bautin point at relative distance {r['bautin_distance']:.3g} in V")
     lines += [
         f"steady friction F_c (Eq. 11)                 = {_fmt(r['F_c'], 'N')}",
         f"slope dF_c/dV (Eq. 12, corrected)            = {_fmt(r['dFc_dV'], 'kg/s')}",
@@ -75,7 +81,8 @@ def register(sub) -> None:
                     "steady state is stable for k > k*.")
     add_param_args(ps)
     ps.add_argument("--json", action="store_true",
-                    help="print one JSON object (stable keys, SI units, null = undefined)")
+                    help="print one JSON object (stable keys, SI units, null = undefined; l1_enclosure is a "
+                         "rigorous [lo, hi], criticality is certified from it or 'undecided')")
     ps.set_defaults(func=_stability)
     pe = sub.add_parser("export", help="write every derived closed form as LaTeX, PDF, Python or JSON",
                         description="Write the derived closed forms (fixed point, Jacobian, characteristic "

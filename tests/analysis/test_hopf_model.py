@@ -173,8 +173,12 @@ def test_quasistatic_numeric_l1_and_l2_vanish_to_roundoff(name):
     nf = quasistatic_l1(p, second=True)
     assert abs(nf.l1) <= nf.l1_err and nf.criticality == "degenerate"
     assert abs(nf.l2) <= nf.l2_err
-    assert hopf_summary(p) == dict(V=p.V, k_star=pytest.approx(quasistatic_k_star(p)),
-                                   omega=pytest.approx(nf.omega), l1=0.0, criticality="degenerate")
+    hs = hopf_summary(p)
+    assert {key: hs[key] for key in ("V", "k_star", "omega", "l1", "criticality")} == dict(
+        V=p.V, k_star=pytest.approx(quasistatic_k_star(p)), omega=pytest.approx(nf.omega), l1=0.0,
+        criticality="degenerate")
+    # degenerate by derivation (the exact first integral), not by a small number
+    assert hs["l1_enclosure"] == [0.0, 0.0] and "first integral" in hs["criticality_note"]
 
 
 def test_quasistatic_orbits_are_closed_at_k_star():

@@ -77,7 +77,10 @@ def test_bautin_normal_form_returns_chosen_l2(omega, l2):
     res = second_lyapunov_coefficient(hopf_nf(omega, 0.0, b=0.2, e=e, f=-0.4), (x, y), {x: 0, y: 0})
     assert res.l1 == 0.0 or abs(res.l1) < 1e-15
     assert res.l2 == pytest.approx(l2, rel=1e-12)
-    assert res.criticality == "degenerate"
+    # l1 = 0 exactly: its enclosure contains 0, so the sign is undecided (degenerate is kept for
+    # l1 = 0 by derivation, the quasi-static centre)
+    assert res.l1_enclosure[0] <= 0.0 <= res.l1_enclosure[1]
+    assert res.criticality == "undecided"
 
 
 def _near_identity_change(fld, state, h, order=5):
@@ -252,7 +255,9 @@ def test_lotka_volterra_centre():
     res = second_lyapunov_coefficient(fld, (x, y), {x: 1, y: 1})
     assert abs(res.l1) < 1e-14
     assert abs(res.l2) < 1e-13
-    assert res.criticality in ("degenerate", "subcritical", "supercritical")
+    # l1 = 0 exactly: the enclosure contains 0 and the sign stays undecided (no guess from round-off)
+    assert res.l1_enclosure[0] <= 0.0 <= res.l1_enclosure[1]
+    assert res.criticality == "undecided"
 
 
 def test_reversible_centre():
