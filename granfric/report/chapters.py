@@ -8,7 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from granfric.model.params import PARAM_INFO, Params, preset
+import numpy as np
+
+from granfric.model.params import Params, preset
 from granfric.report.html import Chapter, Markup, esc, figure, number, paragraph, table
 from granfric.report.mathml import mathml
 
@@ -60,35 +62,45 @@ def model_chapter() -> Chapter:
     return ch
 
 
-def _printed_and_derived():
-    """``{equation: (printed, derived)}`` as sympy objects (tuples print as lists)."""
+def _printed_and_derived() -> dict[str, tuple]:
+    """``{equation: (printed, derived, left-hand sides)}``: sympy expressions or tuples of them (None: not printed)."""
+    import sympy as sp
+
     from granfric.model import paper as P
     from granfric.model.derivation import derive
-    from granfric.model.equations import STATE, SYMBOLS, dimensionless_field, field, friction
+    from granfric.model.equations import STATE, SYMBOLS, TILDE, TILDE_STATE, dimensionless_field, field, friction
     d = derive(True, False)
     qs = derive(False, False)
     _s, v, z = STATE
     nu, eta, R, beta = (SYMBOLS[n] for n in ("nu", "eta", "R", "beta"))
     on_line = {beta: nu * R / eta}
+    tt = TILDE["t"]
+    lt, vt, zt = TILDE_STATE
+    dz_line = field(True, False)[2].subs(on_line)
     return {
-        "Eqs. (4)-(6)": (P.EQ4_6, dimensionless_field(False)),
-        "Eq. (7)": (None, field(True, True)[2]),
-        "Eq. (8)": ((P.EQ8["l"], P.EQ8["v"], P.EQ8["z"]), (d["fp_l"], d["fp_v"], d["fp_z"])),
-        "Eq. (9)": (P.EQ9, d["k_star"].factor()),
-        "Eq. (10)": (P.EQ10, qs["k_star"]),
-        "Eq. (11)": (P.EQ11, d["F_c"]),
-        "Eq. (12)": (P.EQ12_PRINTED, d["dFc_dV"].factor()),
-        "Eq. (13)": (P.EQ13_FS, (friction(z, v) - field(True, False)[2] * nu).subs(on_line).simplify()),
-        "Eq. (14)": (P.eq14(z, v), None),
+        "Eqs. (4)-(6)": (P.EQ4_6, dimensionless_field(False),
+                         (sp.Derivative(lt, tt), TILDE["m"] * sp.Derivative(vt, tt), sp.Derivative(zt, tt))),
+        "Eq. (7)": (None, field(True, True)[2], "dz/dt"),
+        "Eq. (8)": ((P.EQ8["l"], P.EQ8["v"], P.EQ8["z"]), (d["fp_l"], d["fp_v"], d["fp_z"]),
+                    (sp.Symbol("l_c"), sp.Symbol("v_c"), sp.Symbol("z_c"))),
+        "Eq. (9)": (P.EQ9, d["k_star"].factor(), "k*"),
+        "Eq. (10)": (P.EQ10, qs["k_star"], "k*_qs"),
+        "Eq. (11)": (P.EQ11, d["F_c"], sp.Symbol("F_c")),
+        "Eq. (12)": (P.EQ12_PRINTED, d["dFc_dV"].factor(), "dF_c/dV"),
+        "Eq. (13)": (P.EQ13_FS, (friction(z, v) - dz_line * nu).subs(on_line).simplify(), sp.Symbol("F_s")),
+        "Eq. (14)": (P.eq14(z, v), sp.limit(dz_line, eta, sp.oo), "dz/dt"),
     }
 
 
-def _cell(x) -> Markup | str:
-    if x is None:
-        return "—"
-    if isinstance(x, tuple):
-        return Markup("".join(mathml(e) for e in x))
-    return Markup(mathml(x))
+def _forms_cell(printed, derived, lhs) -> Markup:
+    """Printed above derived, each ``lhs = expr`` (one line per component of a tuple)."""
+    def lines(x) -> str:
+        if x is None:
+            return "<em>not printed as a separate expression (compared in granfric.model.verify)</em>"
+        xs, ls = (x, lhs) if isinstance(x, tuple) else ((x,), (lhs,))
+        return "".join(mathml(e, left) for e, left in zip(xs, ls))
+    return Markup(f'<div class="form"><span class="meta">printed</span><div>{lines(printed)}</div></div>'
+                  f'<div class="form"><span class="meta">derived</span><div>{lines(derived)}</div></div>')
 
 
 @dataclass(frozen=True)
@@ -143,14 +155,14 @@ def equations_chapter(rows: list[dict]) -> Chapter:
     forms = _printed_and_derived()
     status = lambda st: Markup(f'<span class="status-{"matches" if st == "matches" else "erratum"}">'
                                f'{esc("matches" if st == "matches" else "erratum")}</span>')
-    body = [[r["equation"], _cell(forms.get(r["equation"], (None, None))[0]),
-             _cell(forms.get(r["equation"], (None, None))[1]), status(r["status"]), r["check"]] for r in rows]
+    body = [[r["equation"], _forms_cell(*forms[r["equation"]]) if r["equation"] in forms else "—",
+             status(r["status"]), r["check"]] for r in rows]
     chk = eq12_check()
     ch = Chapter("equations", "The paper's equations, checked")
     ch.add(paragraph("Each printed equation is transcribed in granfric.model.paper and compared with the "
                      "derivation by exact symbolic equality, in this run (granfric.model.verify). "
                      f"{sum(r['status'] == 'matches' for r in rows)} of {len(rows)} match."),
-           Markup(table(["equation", "printed", "derived", "status", "independent check"], body)
+           Markup(table(["equation", "printed and derived forms", "status", "independent check"], body)
                   .replace('class="data"', 'class="data eqs"', 1)),
            Markup('<div class="note">'), paragraph("Erratum, Eq. (12). ", next(
                r["status"] for r in rows if r["equation"] == "Eq. (12)").removeprefix("erratum: ")),
@@ -180,32 +192,62 @@ def _hopf_extra(p: Params) -> str:
     return "; ".join(parts) or "—"
 
 
+def _stability_rows(reports: dict[str, dict]) -> list[list]:
+    """One row per quantity (with its unit), one column per preset."""
+    R = list(reports.values())
+    fp = lambda key, unit: [number(r["fixed_point"][key], 5, unit) for r in R]
+    crit = [r.get("criticality") or "no Hopf point" for r in R]
+    return [
+        ["k (preset)", *(number(r["params"]["k"], 5, "N/m") for r in R)],
+        ["V (preset)", *(number(r["params"]["V"], 4, "m/s") for r in R)],
+        ["fixed point s_c (Eq. 8)", *fp("s", "m")], ["fixed point z_c (Eq. 8)", *fp("z", "m")],
+        ["k* with inertia (Eq. 9)", *(number(r["k_star"], 6, "N/m") for r in R)],
+        ["k*_qs without inertia (Eq. 10)", *(number(r["k_star_quasistatic"], 6, "N/m") for r in R)],
+        ["Hopf frequency omega", *(number(r["omega"], 5, "rad/s") for r in R)],
+        ["steady friction F_c (Eq. 11)", *(number(r["F_c"], 6, "N") for r in R)],
+        ["slope dF_c/dV (derived Eq. 12)", *(number(r["dFc_dV"], 5, "kg/s") for r in R)],
+        ["eigenvalues at the fixed point (1/s)", *(_eigs(r) for r in R)],
+        ["steady sliding", *(Markup(f"<strong>{'stable' if r['stable'] else 'unstable'}</strong>") for r in R)],
+        ["Hopf criticality at this V", *crit],
+        ["l1 certificate", *(_hopf_extra(preset(n)) if r["hopf"]["exists"] else "—" for n, r in reports.items())],
+    ]
+
+
 def stability_chapter(reports: dict[str, dict]) -> Chapter:
     """Linear stability of every preset at its default k and V."""
-    rows = []
-    for name, r in reports.items():
-        p, fp = r["params"], r["fixed_point"]
-        rows.append([name, number(p["k"], 5, "N/m"), number(p["V"], 4, "m/s"), number(fp["s"], 5, "m"),
-                     number(fp["z"], 5, "m"), number(r["k_star"], 6, "N/m"),
-                     number(r["k_star_quasistatic"], 6, "N/m"), number(r["omega"], 5, "rad/s"),
-                     number(r["F_c"], 6, "N"), number(r["dFc_dV"], 5, "kg/s"), _eigs(r),
-                     "stable" if r["stable"] else "unstable",
-                     r.get("criticality") or ("no Hopf point: " + (r["hopf"]["reason"] or "")),
-                     _hopf_extra(preset(name)) if r["hopf"]["exists"] else "—"])
-    units = "; ".join(f"{n} {u[0]}" for n, u in PARAM_INFO.items())
-    return Chapter("stability", "Linear stability of every preset").add(
+    notes = [f"{name}: {r['hopf']['reason']}." for name, r in reports.items() if not r["hopf"]["exists"]]
+    ch = Chapter("stability", "Linear stability of every preset").add(
         paragraph("Fixed point (Eq. 8), critical stiffness with inertia (Eq. 9) and without (Eq. 10), Hopf "
                   "frequency, steady friction (Eq. 11) and its slope (derived Eq. 12), the eigenvalues of the "
                   "Jacobian at the fixed point and the verdict, at each preset's own k and V "
-                  "(granfric.analysis.stability.stability_report, this run). Units: " + units + "."),
-        table(["preset", "k", "V", "s_c", "z_c", "k* (Eq. 9)", "k* (Eq. 10)", "omega", "F_c", "dF_c/dV",
-               "eigenvalues (1/s)", "steady sliding", "Hopf criticality at this V", "l1 certificate"], rows))
+                  "(granfric.analysis.stability.stability_report, this run)."),
+        table(["quantity", *reports], _stability_rows(reports)))
+    if notes:
+        ch.add(paragraph("No Hopf point: ", " ".join(notes)))
+    return ch
+
+
+_LABEL_CLASS = {"subcritical": "sub", "supercritical": "sup"}
 
 
 def _segments_text(curve) -> Markup:
-    parts = [f'<span class="{"sub" if lab == "subcritical" else "sup"}">{esc(lab)}</span> for V in '
+    """The runs of equal criticality, with how many points a ball enclosure certified (where reported)."""
+    parts = [f'<span class="{_LABEL_CLASS.get(lab, "other")}">{esc(lab)}</span> for V in '
              f"[{lo:.4g}, {hi:.4g}] m/s" for lo, hi, lab in curve.segments()]
-    return Markup("; ".join(parts))
+    text = "; ".join(parts) + ". The labels change between neighbouring grid velocities; the Bautin points below "
+    text += "locate the changes."
+    cert = np.asarray(getattr(curve, "certified", ()), dtype=bool)
+    if cert.size == len(curve.V):
+        text += f" {int(cert.sum())} of {cert.size} labels certified by a ball enclosure of l1."
+    return Markup(text)
+
+
+def _bautin_row(name: str, b) -> list[str]:
+    """One row of the Bautin table; the certified interval of V and the enclosure of l2 where reported."""
+    iv, enc = getattr(b, "V_interval", None), getattr(b, "l2_enclosure", None)
+    return [name, f"{b.V:.8g}", f"[{iv[0]:.10g}, {iv[1]:.10g}]" if iv else "—", f"{b.k_star:.6g}",
+            f"{b.omega:.6g}", f"{b.l2:+.3g}", f"[{enc[0]:.4g}, {enc[1]:.4g}]" if enc else "—",
+            "fold of cycles on the subcritical side" if b.l2 < 0 else "fold of cycles on the supercritical side"]
 
 
 def hopf_chapter(curves: dict, bautin: dict, pngs: dict[str, bytes], n_points: int) -> Chapter:
@@ -217,15 +259,13 @@ def hopf_chapter(curves: dict, bautin: dict, pngs: dict[str, bytes], n_points: i
                      "the sign is portable between tools)."))
     rows = []
     for name, curve in curves.items():
-        ch.add(Markup(f"<h3>preset {esc(name)}</h3>"), paragraph(_segments_text(curve), "."),
+        ch.add(Markup(f"<h3>preset {esc(name)}</h3>"), paragraph(_segments_text(curve)),
                figure(pngs[name], f"k*(V) of Eq. (9) for the {name} preset, coloured by the sign of l1; stars: "
                                   "Bautin points (l1 = 0)."))
-        for b in bautin[name]:
-            rows.append([name, f"{b.V:.8g}", f"{b.k_star:.6g}", f"{b.omega:.6g}", f"{b.l2:+.3g}",
-                         "fold of cycles on the subcritical side" if b.l2 < 0 else
-                         "fold of cycles on the supercritical side"])
+        rows += [_bautin_row(name, b) for b in bautin[name]]
     ch.add(Markup("<h3>Bautin points</h3>"),
-           table(["preset", "V (m/s)", "k* (N/m)", "omega (rad/s)", "l2", "meaning (sign of l2)"], rows,
+           table(["preset", "V (m/s)", "certified V interval", "k* (N/m)", "omega (rad/s)", "l2",
+                  "l2 enclosure", "meaning (sign of l2)"], rows,
                  caption="Zeros of l1(V) on the curve, located by bisection (granfric.analysis.hopf.bautin_points)"))
     ch.add(*_quasistatic_centre())
     return ch

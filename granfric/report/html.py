@@ -116,6 +116,10 @@ table.data th, table.data td { border: 1px solid #ccc; padding: 0.2rem 0.45rem; 
 table.data th { background: #efefea; text-align: left; }
 table.data caption { caption-side: top; text-align: left; font-style: italic; padding-bottom: 0.2rem; }
 table.eqs td { vertical-align: middle; }
+table.eqs td:nth-child(2) { min-width: 34rem; }
+div.form { display: flex; align-items: center; gap: 0.8rem; }
+div.form > span.meta { min-width: 4.2rem; }
+div.form + div.form { border-top: 1px dotted #ccc; }
 math[display="block"] { margin: 0.5rem 0; overflow-x: auto; overflow-y: hidden; }
 td math[display="block"] { margin: 0.1rem 0; }
 figure { margin: 1.2rem 0; }
@@ -124,6 +128,7 @@ figcaption { font-size: 0.9rem; color: #333; margin-top: 0.3rem; }
 .status-matches { color: #1b6e20; font-weight: bold; }
 .status-erratum { color: #a31515; font-weight: bold; }
 .sub { color: #b22222; font-weight: bold; } .sup { color: #1f4fa3; font-weight: bold; }
+.other { color: #666; font-weight: bold; }
 .note { background: #fbf7e6; border-left: 4px solid #d8c26a; padding: 0.4rem 0.8rem; }
 code { font-size: 0.9em; background: #f3f3f3; padding: 0 0.15em; }
 """

@@ -60,7 +60,8 @@ def figure_bytes(fig, path_or_format: str | Path = "png", *, dpi: int = DPI, clo
     return buf.getvalue()
 
 
-_COLOURS = {"subcritical": "tab:red", "supercritical": "tab:blue", "degenerate": "tab:gray"}
+_COLOURS = {"subcritical": "tab:red", "supercritical": "tab:blue", "degenerate": "tab:gray",
+            "undecided": "tab:orange"}
 
 
 def hopf_curve_plot(curve, bautin, path: str, title: str) -> bytes:

@@ -70,14 +70,17 @@ def figure_caption(fr: FigureRun) -> Markup:
     if sc.phase is not None:
         ph = sc.phase
         bits.append(f" Grid {ph.n_v} x {ph.n_k}: V in [{ph.v_min:g}, {ph.v_max:g}] m/s, "
-                    f"k in [{ph.k_min:g}, {ph.k_max:g}] N/m.")
-    elif sc.run.t_end is not None:
-        bits.append(f" Duration {sc.run.t_end:g} s, method {res.method}.")  # type: ignore[attr-defined]
-    bits.append(f" Initial state: {sc.initial.state}"
-                + (f", dz = {', '.join(f'{d:g} m' for d in sc.initial.dz)}" if sc.initial.state == "fixed_point"
-                   else "") + ".")
+                    f"k in [{ph.k_min:g}, {ph.k_max:g}] N/m; every point starts at its fixed point with "
+                    f"dz = {', '.join(f'{d:g} m' for d in ph.dz)}, method {res.method}.")  # type: ignore[attr-defined]
+    else:
+        if sc.run.t_end is not None:
+            bits.append(f" Duration {sc.run.t_end:g} s, method {res.method}.")  # type: ignore[attr-defined]
+        bits.append(f" Initial state: {sc.initial.state}"
+                    + (f", dz = {', '.join(f'{d:g} m' for d in sc.initial.dz)}"
+                       if sc.initial.state == "fixed_point" else "") + ".")
     notes = " ".join(sc.notes.split())
-    return Markup(esc("".join(bits)) + (f" <em>Left open by the paper's caption:</em> {esc(notes)}" if notes else "")
+    return Markup(esc("".join(bits)) + (f" <em>What the paper's caption leaves open, from the scene's notes "
+                                        f"(granfric/scenes/{esc(sc.name)}.toml):</em> {esc(notes)}" if notes else "")
                   + esc(f" ({fr.seconds:.1f} s in this run.)"))
 
 
@@ -271,7 +274,7 @@ def read_benchmarks(path: Path, heading: str = "Measured cost") -> BenchmarkQuot
     if len(table_at) < 3:
         return None
     paras = [" ".join(g.split()) for g in "\n".join(block[:table_at[0]]).split("\n\n")]
-    intro = next((p for p in reversed(paras) if _DATE.search(p)), "")
+    intro = next((p for p in reversed(paras) if _DATE.search(p)), "").replace("`", "")
     rows = [[c.strip().replace("`", "") for c in block[i].strip().strip("|").split("|")] for i in table_at[2:]]
     return BenchmarkQuote(path.name, heading, intro, tuple(dict.fromkeys(_DATE.findall(intro))), rows)
 
@@ -287,8 +290,12 @@ def _wp_rows(rows: list[dict]) -> list[list[str]]:
 
 def cost_chapter(wp_rows: list[dict], wp_png: bytes, quote: BenchmarkQuote | None) -> Chapter:
     """Work-precision of this run, and the benchmark results quoted with their file and date."""
+    import os
     ch = Chapter("cost", "What accuracy costs")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     ch.add(paragraph("Error against DOP853 at rtol = 1e-13 versus work, measured in this run "
+                     f"(load average {load:.2f} on {os.cpu_count()} cores when the page was built; wall times "
+                     "depend on it, evaluation counts do not) "
                      "(granfric.report.work_precision): the scaled final-state error of a smooth inertial "
                      "oscillation (fig:f5 parameters) and the relative error of the stick-slip period (fig:f2). "
                      "Errors below 1e-12 are at the accuracy of the reference."),

@@ -59,7 +59,7 @@ def test_chapters_in_reading_order_and_every_figure(page):
     assert ids == list(CHAPTER_ORDER)
     for label in FIGURE_LABELS:
         assert f'id="fig-{label}"' in text, label
-    assert "Left open by the paper's caption" in text
+    assert text.count("What the paper's caption leaves open, from the scene's notes") == len(FIGURE_LABELS)
 
 
 def test_mathml_well_formed(page):
