@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from granfric._io import atomic_write, dump_json
-from granfric.model.params import PRESETS, preset
+from granfric.model.params import PRESETS, ParameterError, preset
 from granfric.report.html import Chapter
 
 __all__ = ["HOPF_POINTS", "QUICK_HOPF_POINTS", "ReportRun", "build_report"]
@@ -303,11 +303,18 @@ def build_report(out: str | Path = "report", *, figures: bool = True, notebooks:
     -------
     Path
         ``out/index.md``; ``out/index.html`` lies beside it.
+
+    Raises
+    ------
+    ParameterError
+        When ``out`` is an existing file.
     """
     from tqdm.auto import tqdm
 
     t_start = time.perf_counter()
     run = ReportRun(Path(out), log, quick=quick, progress=progress)
+    if run.out.exists() and not run.out.is_dir():
+        raise ParameterError(f"out = {str(out)!r} is a file, not a directory")
     run.out.mkdir(parents=True, exist_ok=True)
     steps = _steps(figures, notebooks, quick, (run.root / "notebooks").is_dir())
     for title, fn in tqdm(steps, desc="report", unit="section", disable=not progress):
