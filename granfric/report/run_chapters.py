@@ -13,11 +13,15 @@ import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from granfric.model.params import PARAM_INFO
 from granfric.report.html import Chapter, Markup, esc, figure, link, number, paragraph, table
+
+if TYPE_CHECKING:
+    from granfric.scenes.result import SceneResult
 
 __all__ = ["QUICK_PHASE_N", "BenchmarkQuote", "BoundaryCheck", "FigureRun", "boundary_check", "cost_chapter",
            "cycles_chapter", "figures_chapter", "outputs_chapter", "read_benchmarks", "run_figure",
@@ -36,7 +40,7 @@ class FigureRun:
     label: str
     path: Path
     png: bytes
-    result: object
+    result: SceneResult
     seconds: float
 
 
@@ -61,9 +65,9 @@ def _params_text(p) -> str:
 def figure_caption(fr: FigureRun) -> Markup:
     """Caption: the paper's label, the scene, its parameters and the choices the paper's caption left open."""
     res = fr.result
-    sc = res.scene  # type: ignore[attr-defined]
+    sc = res.scene
     bits = [f"{sc.figure or sc.name}: {sc.description}. Scene {sc.name} (granfric/scenes/{sc.name}.toml), "
-            f"parameters integrated: {_params_text(res.params)}."]  # type: ignore[attr-defined]
+            f"parameters integrated: {_params_text(res.params)}."]
     if sc.sweep is not None:
         bits.append(f" Sweep of {sc.sweep.param} over {len(sc.sweep.values)} values "
                     f"from {min(sc.sweep.values):.4g} to {max(sc.sweep.values):.4g}.")
@@ -71,10 +75,10 @@ def figure_caption(fr: FigureRun) -> Markup:
         ph = sc.phase
         bits.append(f" Grid {ph.n_v} x {ph.n_k}: V in [{ph.v_min:g}, {ph.v_max:g}] m/s, "
                     f"k in [{ph.k_min:g}, {ph.k_max:g}] N/m; every point starts at its fixed point with "
-                    f"dz = {', '.join(f'{d:g} m' for d in ph.dz)}, method {res.method}.")  # type: ignore[attr-defined]
+                    f"dz = {', '.join(f'{d:g} m' for d in ph.dz)}, method {res.method}.")
     else:
         if sc.run.t_end is not None:
-            bits.append(f" Duration {sc.run.t_end:g} s, method {res.method}.")  # type: ignore[attr-defined]
+            bits.append(f" Duration {sc.run.t_end:g} s, method {res.method}.")
         bits.append(f" Initial state: {sc.initial.state}"
                     + (f", dz = {', '.join(f'{d:g} m' for d in sc.initial.dz)}"
                        if sc.initial.state == "fixed_point" else "") + ".")
@@ -91,7 +95,7 @@ def figures_chapter(runs: dict[str, FigureRun], shown_elsewhere: dict[str, str])
                      "report. The captions name the scene and the parameters the paper's caption left open."))
     for label, fr in runs.items():
         if label in shown_elsewhere:
-            ch.add(paragraph(Markup(f"{esc(fr.result.scene.figure or label)}: shown in "  # type: ignore[attr-defined]
+            ch.add(paragraph(Markup(f"{esc(fr.result.scene.figure or label)}: shown in "
                                     f'<a href="#{shown_elsewhere[label]}">its own section</a>.')))
         else:
             ch.add(figure(fr.png, figure_caption(fr), anchor=f"fig-{label}"))
