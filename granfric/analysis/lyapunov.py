@@ -27,9 +27,10 @@ __all__ = ["ERR_SAFETY", "ROUNDOFF", "NumericForms", "criticality_label", "gathe
 #: relative round-off allowance of one eigenvalue: 1000 machine epsilons
 ROUNDOFF = 1e3 * np.finfo(float).eps
 
-#: safety factor of the error estimate of l1 and l2 (see :func:`_first_coefficient`): the largest ratio of
-#: the true error to ``eps * (sum of |contributions|) * |p|`` found along the dry and wet Hopf curves,
-#: against ball enclosures, is about 7e2
+#: safety factor of the round-off part of the error estimate (:func:`_error_estimate`); the estimate is the
+#: larger of that part and the response to a perturbation of A (:func:`_sensitivity`), scaled up for stiff
+#: spectra.  Against ball enclosures (dry, wet and light-slider curves, random points of the test box, spreads
+#: up to 1e16) the true error stayed below 6 % of the estimate
 ERR_SAFETY = 1e4
 
 #: relative separation below which two eigenvalues count as equal (a pair that is not simple)
@@ -222,7 +223,11 @@ def lyapunov_core(A: np.ndarray, tensors: Sequence[np.ndarray], second: bool = F
     Returns
     -------
     dict of arrays: l1, l1_err, omega, c1, q, p, eigenvalues, status, genuine (and l2, l2_err, c2).
-    ``status``: 0 ok, 1 no purely imaginary pair, 2 pair not simple.
+    ``status``: 0 ok, 1 no purely imaginary pair, 2 pair not simple.  ``l1_err``
+    (``l2_err``) is an error estimate, not a bound: the larger of the round-off
+    of the contributions and the response to a perturbation of A, times
+    ``max(1, spread / 1e6)`` for a spectral spread ``max|lambda| / omega``; a sign
+    it cannot decide belongs to the ball route (:mod:`granfric.analysis.enclosure`).
     """
     A = np.asarray(A, dtype=float)
     n = A.shape[-1]
@@ -238,7 +243,47 @@ def lyapunov_core(A: np.ndarray, tensors: Sequence[np.ndarray], second: bool = F
     if second:
         with np.errstate(all="ignore"):
             out.update(_second_coefficient(Ac_safe, omega, om_safe, q, p, bad, tensors, first))
+    with np.errstate(all="ignore"):
+        sens = _sensitivity(Ac_safe, omega, bad, tensors, second, out)
+    # the error grows with the spread of the spectrum faster than the perturbation shows (calibrated
+    # against ball enclosures up to spreads of 1e13): scale the estimate by spread / _SPREAD_REF
+    spread = np.max(np.abs(lam), axis=-1) / np.where(bad, 1.0, np.abs(omega))
+    grow = np.where(bad, 1.0, np.maximum(1.0, spread / _SPREAD_REF))
+    for key in sens:
+        out[key] = np.where(bad, out[key], np.maximum(out[key], sens[key]) * grow)
     return out
+
+
+#: relative size of the perturbation of the Jacobian in :func:`_sensitivity` (in machine epsilons)
+_PERTURB_EPS = 8.0
+#: safety factor on the change of l1 (l2) under that perturbation
+_SENS_SAFETY = 30.0
+#: spectral spread max|lambda| / omega above which the estimate is scaled up by spread / _SPREAD_REF
+_SPREAD_REF = 1e6
+
+
+def _sensitivity(Ac_safe, omega, bad, tensors, second: bool, out: dict) -> dict:
+    """Error estimate from the change of l1 (l2) when every entry of A moves by ``+-8 eps`` relative.
+
+    The eigenvectors of a stiff Jacobian (spread 1e12 and more) carry errors far
+    above the round-off of the formula itself; the response of the whole route
+    (eigen-decomposition, solves, projection) to a perturbation of the size of
+    the rounding of A measures them: ``_SENS_SAFETY`` times the change.
+    """
+    n = Ac_safe.shape[-1]
+    signs = np.where(np.arange(n * n).reshape(n, n) % 3 == 1, -1.0, 1.0)  # a fixed pattern of signs
+    Ap = Ac_safe * (1 + _PERTURB_EPS * np.finfo(float).eps * signs)
+    lam_p, Vec = np.linalg.eig(Ap)
+    j = np.argmin(np.abs(lam_p - (1j * omega)[..., None]), axis=-1)
+    q, p = _eigenvectors(Vec, j)
+    om_p = np.take_along_axis(lam_p, j[..., None], -1)[..., 0].imag
+    om_safe = np.where(bad, 1.0, om_p)
+    first = _first_coefficient(Ap, om_p, om_safe, q, p, tensors[0], tensors[1])
+    est = dict(l1_err=_SENS_SAFETY * np.abs(first["l1"] - out["l1"]))
+    if second:
+        sec = _second_coefficient(Ap, om_p, om_safe, q, p, bad, tensors, first)
+        est["l2_err"] = _SENS_SAFETY * np.abs(sec["l2"] - out["l2"])
+    return est
 
 
 def _error_estimate(proj, p: np.ndarray, factor) -> np.ndarray:

@@ -99,9 +99,10 @@ class HopfNormalForm:
     c1 : complex
         Cubic normal-form coefficient of ``w' = i omega w + c1 w|w|^2 + ...``.
     l1_err : float
-        Round-off scale of l1: ``ROUNDOFF`` (1000 machine epsilons) times the sum of the
-        moduli of the three contributions to c1, over omega.  ``|l1| <= l1_err``
-        is reported as ``criticality == 'degenerate'``.
+        Error estimate of the double l1 (:func:`granfric.analysis.lyapunov.lyapunov_core`):
+        the round-off of its three contributions and its response to a perturbation
+        of A, scaled up for stiff spectra.  An estimate, not a bound: the label
+        comes from ``l1_enclosure`` when there is one.
     q, p : ndarray (complex)
         Eigenvector (unit norm) and adjoint eigenvector (``conj(p) @ q = 1``).
     eigenvalues : ndarray (complex)
@@ -262,10 +263,23 @@ def _ball_value(v):
     return ball_function([], sp.sympify(v))()
 
 
+def _exact_field(field: Sequence[sp.Expr]) -> list[sp.Expr]:
+    """The field with every float coefficient replaced by the rational of the same binary value.
+
+    sympy rounds Float arithmetic to the floats' precision while it differentiates
+    and collects terms; with rationals the derivatives are the exact ones of the
+    field as given.
+    """
+    return [e.xreplace({f_: sp.Rational(f_) for f_ in e.atoms(sp.Float)}) for e in field]
+
+
 def _enclosures(forms: MultilinearForms, at: dict, second: bool, lam0: complex):
     """``(l1_enclosure, l2_enclosure)`` by the ball route at the exact values of ``at``."""
     from granfric.analysis.balls import ball_function, nonzero_derivatives, tensors_from_flat
-    index, kept = nonzero_derivatives(forms.exprs, forms.n, forms.order)
+    exprs = forms.exprs
+    if any(e_.atoms(sp.Float) for e_ in forms.field):
+        exprs = symmetric_derivatives(_exact_field(forms.field), forms.state, forms.order)
+    index, kept = nonzero_derivatives(exprs, forms.n, forms.order)
     fn = ball_function(forms.symbols, kept)
     values = [at[s_] for s_ in forms.symbols]
 
