@@ -252,6 +252,7 @@ def _bautin_row(name: str, b) -> list[str]:
 
 def hopf_chapter(curves: dict, bautin: dict, pngs: dict[str, bytes], n_points: int) -> Chapter:
     """l1 along k*(V) coloured by criticality, the Bautin points, the quasi-static centre."""
+    from granfric.report.plots import l1_curve_plot
     ch = Chapter("hopf", "Hopf normal form: sub- or supercritical")
     ch.add(paragraph(f"The first Lyapunov coefficient l1 along the inertial Hopf curve k = k*(V) of Eq. (9), on "
                      f"{n_points} log-spaced velocities from 1e-8 to 1 m/s (granfric.analysis.hopf.hopf_curve, "
@@ -261,7 +262,10 @@ def hopf_chapter(curves: dict, bautin: dict, pngs: dict[str, bytes], n_points: i
     for name, curve in curves.items():
         ch.add(Markup(f"<h3>preset {esc(name)}</h3>"), paragraph(_segments_text(curve)),
                figure(pngs[name], f"k*(V) of Eq. (9) for the {name} preset, coloured by the sign of l1; stars: "
-                                  "Bautin points (l1 = 0)."))
+                                  "Bautin points (l1 = 0)."),
+               figure(l1_curve_plot(curve, bautin[name], "l1.png", f"l1 along k*(V), preset {name}"),
+                      f"|l1| along the same curve ({name}), coloured by criticality; dotted: the Bautin velocities, "
+                      "where l1 changes sign."))
         rows += [_bautin_row(name, b) for b in bautin[name]]
     ch.add(Markup("<h3>Bautin points</h3>"),
            table(["preset", "V (m/s)", "certified V interval", "k* (N/m)", "omega (rad/s)", "l2",

@@ -8,7 +8,7 @@ import numpy as np
 
 from granfric.model.params import ParameterError
 
-__all__ = ["figure_bytes", "hopf_curve_plot", "pyplot"]
+__all__ = ["figure_bytes", "hopf_curve_plot", "l1_curve_plot", "pyplot"]
 
 #: resolution of the rendered figures (dots per inch)
 DPI = 120
@@ -82,6 +82,29 @@ def hopf_curve_plot(curve, bautin, path: str, title: str) -> bytes:
         ax.set_ylabel("k* (N/m)")
         ax.set_title(title)
         ax.legend()
+        return figure_bytes(fig, path)
+    finally:
+        plt.close(fig)
+
+
+def l1_curve_plot(curve, bautin, path: str, title: str) -> bytes:
+    """|l1| along k*(V) on log axes, coloured by criticality, the Bautin velocities marked; rendered for ``path``."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    try:
+        for lab, col in _COLOURS.items():
+            sel = curve.criticality == lab
+            if np.any(sel):
+                ax.plot(curve.V, np.where(sel, np.abs(curve.l1), np.nan), color=col, lw=2, label=lab)
+        for i, b in enumerate(bautin):
+            ax.axvline(b.V, color="k", ls=":", lw=1, label="Bautin V (l1 = 0)" if i == 0 else None)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("V (m/s)")
+        ax.set_ylabel("|l1| (SI state units)")
+        ax.set_title(title)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
         return figure_bytes(fig, path)
     finally:
         plt.close(fig)

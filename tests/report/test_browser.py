@@ -142,7 +142,7 @@ def test_screenshots(browser, quick_report, tmp_path_factory):
     page = (out / "index.html").read_text(encoding="utf-8")
     first = _screenshot(browser, page, out / "screenshot_first_screen.png", work / "p1")
     hopf = _screenshot(browser, page.replace("</head>", ONLY_HOPF + "</head>", 1), out / "screenshot_hopf.png",
-                       work / "p2", height=2 * HEIGHT)
+                       work / "p2", height=3 * HEIGHT)
     for png in (first, hopf):
         assert _not_blank(png) > 0.05, f"{png.name} is blank"
     keep = os.environ.get("GRANFRIC_SCREENSHOTS")
