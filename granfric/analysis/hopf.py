@@ -372,7 +372,7 @@ def _at_point(sym: dict, params: Params) -> dict:
     return at
 
 
-def bautin_points(params: Params, v_min: float, v_max: float, n: int = 4000, rtol: float = 1e-15
+def bautin_points(params: Params, v_min: float, v_max: float, n: int = 4000, rtol: float = 0.0
                   ) -> list[BautinPoint]:
     """All zeros of l1 along the Hopf curve for V in [v_min, v_max], as certified intervals.
 
@@ -381,17 +381,18 @@ def bautin_points(params: Params, v_min: float, v_max: float, n: int = 4000, rto
     a Hopf point; the signs at the two ends are confirmed by ball enclosures of
     l1 (:func:`granfric.analysis.hopf_balls.curve_enclosure`), and the bracket is
     bisected, each midpoint's sign again from its enclosure, until its relative
-    width is at most ``rtol`` (default 1e-15, a few ulps).  l2 is enclosed over
-    the final interval, so its width grows with the interval's (about 3e-5
-    relative at 1e-15 for the wet set).  A bracket whose enclosures do not
-    confirm a sign change is dropped.
+    width is at most ``rtol`` or its ends are neighbouring doubles (the default
+    ``rtol = 0``: a relative width of about 2e-16).  l2 is enclosed over the
+    final interval, so its width grows with the interval's (about 1e-5 relative
+    at one ulp for the wet set).  A bracket whose enclosures do not confirm a
+    sign change is dropped.
     """
     if not (0 < v_min < v_max) or not np.isfinite(v_max):
         raise ParameterError(f"need 0 < v_min < v_max (m/s), got v_min={v_min!r}, v_max={v_max!r}")
     if n < 3:
         raise ParameterError(f"n must be >= 3, got {n}")
-    if not rtol >= 4e-16:
-        raise ParameterError(f"rtol must be >= 4e-16 (two ulps), got {rtol!r}")
+    if not rtol >= 0:
+        raise ParameterError(f"rtol must be >= 0 (0: bisect to neighbouring doubles), got {rtol!r}")
     V = np.geomspace(v_min, v_max, n)
     _ks, _om2, ok, res = _curve_core(params, V)
     sign = np.where(res["l1"] > res["l1_err"], 1, np.where(res["l1"] < -res["l1_err"], -1, 0))
@@ -431,10 +432,12 @@ def _certified_root(params: Params, a: float, b: float, rtol: float) -> tuple[fl
         return None
     while b - a > rtol * a:
         m = float(np.sqrt(a) * np.sqrt(b)) if b / a > 2 else 0.5 * (a + b)
+        if not a < m < b:  # neighbouring doubles
+            break
         sm = _sign_ball(params, m)
         if sm == 0:  # l1 enclosed around 0 at m: try a neighbouring binary velocity
             m = float(np.nextafter(m, b))
-            sm = _sign_ball(params, m)
+            sm = _sign_ball(params, m) if m < b else 0
             if sm == 0:
                 break
         if sm == sa:

@@ -203,18 +203,20 @@ def test_labels_near_the_wet_bautin_point(rel):
     assert s["criticality"] == right  # balls decide at 1e-13 from V_B already
 
 
-def test_undecided_carries_the_distance_to_the_bautin_point():
+def test_undecided_carries_the_distance_to_the_bautin_point(monkeypatch):
+    """Where the enclosure contains 0 the label is undecided, with the distance to the Bautin point.
+
+    The Bautin intervals are one ulp wide, so every binary V of the presets gets a
+    certified label; an enclosure that cannot exclude 0 is imposed at the asked V only.
+    """
+    import granfric.analysis.hopf as H
     (b,) = bautin_points(preset("wet"), 1e-6, 3e-6, n=20)
-    lo, hi = b.V_interval
-    # a V inside the certified interval: the sign of l1 there is not known, and it is said
-    inside = float(np.nextafter(lo, hi))
-    s = hopf_summary(preset("wet", V=inside))
-    if s["criticality"] != "undecided":  # decided: then it must be right
-        ref = mp_curve_point(preset("wet"), inside)[0]
-        assert s["criticality"] == ("subcritical" if ref > 0 else "supercritical")
-    else:
-        assert s["l1_enclosure"][0] <= 0 <= s["l1_enclosure"][1]
-        assert s["bautin_distance"] is not None and s["bautin_distance"] <= 1e-12
+    V = b.V_interval[0] * (1 + 1e-9)
+    real = H._enclose_l1
+    monkeypatch.setattr(H, "_enclose_l1", lambda p_, V_: (-1.0, 1.0) if V_ == V else real(p_, V_))
+    s = hopf_summary(preset("wet", V=V))
+    assert s["criticality"] == "undecided" and s["l1_enclosure"] == [-1.0, 1.0]
+    assert s["bautin_distance"] == pytest.approx(1e-9, rel=1e-3)
 
 
 @pytest.mark.parametrize("name,count", [("dry", 1), ("wet", 2)])
@@ -224,7 +226,7 @@ def test_bautin_intervals_are_certified(name, count):
     assert len(pts) == count
     for b in pts:
         lo, hi = b.V_interval
-        assert b.rel_width <= 1e-12
+        assert b.rel_width <= 1e-12 and hi == np.nextafter(lo, 1.0)  # neighbouring doubles
         l1_lo, l1_hi = mp_curve_point(p, lo)[0], mp_curve_point(p, hi)[0]
         assert l1_lo * l1_hi < 0  # the independent route sees the sign change inside
         _l1, l2, _om = mp_curve_point(p, b.V, second=True)
@@ -309,3 +311,18 @@ def test_stiff_wet_points_are_accepted(m):
         ref = mp_curve_point(p, float(Vi))[0]
         assert contains((curve.l1_lo[i], curve.l1_hi[i]), ref)
         assert abs(curve.l1[i] - float(ref)) <= curve.l1_err[i]
+
+
+def test_cli_hopf_json_carries_enclosures(capsys):
+    import json
+
+    from granfric.cli import main
+    assert main(["hopf", "wet", "--v-min", "1e-7", "--v-max", "1e-5", "--n", "12", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    for pt in data["points"]:
+        lo, hi = pt["l1_enclosure"]
+        assert pt["certified"] and (lo > 0 or hi < 0)
+        assert pt["criticality"] == ("subcritical" if lo > 0 else "supercritical")
+    (b,) = data["bautin"]
+    assert b["V_interval"][0] < b["V_interval"][1] and b["rel_width"] < 1e-12
+    assert b["l2_enclosure"][1] < 0  # l2 < 0 at the first wet Bautin point

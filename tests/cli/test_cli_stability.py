@@ -10,7 +10,7 @@ import granfric as g
 from granfric.cli import main
 
 KEYS = {"params", "fixed_point", "k_star", "k_star_quasistatic", "omega", "F_c", "dFc_dV",
-        "eigenvalues", "stable", "l1", "criticality"}
+        "eigenvalues", "stable", "l1", "criticality", "l1_enclosure", "bautin_distance", "criticality_note"}
 
 
 def run_json(capsys, *argv):
@@ -39,6 +39,15 @@ def test_wet_json(capsys):
     assert r["k_star"] == pytest.approx(float(g.k_star(p)), rel=1e-14)
     assert r["omega"] == pytest.approx(float(g.hopf_omega(p)), rel=1e-14)
     assert r["stable"] == (r["k_star"] < 110)
+
+
+def test_json_label_from_the_enclosure_near_a_bautin_point(capsys):
+    # 1e-7 above the wet set's first Bautin point: l1 = +2.336e-5 (50-digit mpmath, tests/analysis/test_enclosure.py),
+    # where the double route alone gives the wrong sign
+    r = run_json(capsys, "stability", "wet", "--set", "k=50", "--set", f"V={1.79998156057e-6 * (1 + 1e-7)!r}", "--json")
+    lo, hi = r["l1_enclosure"]
+    assert 2.3361e-5 < lo <= hi < 2.3363e-5 and r["criticality"] == "subcritical"
+    assert r["bautin_distance"] is None
 
 
 def test_quasistatic_has_null_inertial_k_star(capsys):
