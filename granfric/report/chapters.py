@@ -186,9 +186,11 @@ def _hopf_extra(p: Params) -> str:
     parts = []
     enc = h.get("l1_enclosure")
     if enc is not None:
-        parts.append(f"l1 in [{enc[0]:.4g}, {enc[1]:.4g}]")
+        parts.append(f"l1 in [{enc[0]:.12g}, {enc[1]:.12g}]")
     if "certified" in h:
         parts.append("certified" if h["certified"] else "not certified")
+    if h.get("criticality_note"):
+        parts.append(str(h["criticality_note"]))
     return "; ".join(parts) or "—"
 
 
@@ -246,7 +248,7 @@ def _bautin_row(name: str, b) -> list[str]:
     """One row of the Bautin table; the certified interval of V and the enclosure of l2 where reported."""
     iv, enc = getattr(b, "V_interval", None), getattr(b, "l2_enclosure", None)
     return [name, f"{b.V:.8g}", f"[{iv[0]:.10g}, {iv[1]:.10g}]" if iv else "—", f"{b.k_star:.6g}",
-            f"{b.omega:.6g}", f"{b.l2:+.3g}", f"[{enc[0]:.4g}, {enc[1]:.4g}]" if enc else "—",
+            f"{b.omega:.6g}", f"{b.l2:+.3g}", f"[{enc[0]:.8g}, {enc[1]:.8g}]" if enc else "—",
             "fold of cycles on the subcritical side" if b.l2 < 0 else "fold of cycles on the supercritical side"]
 
 

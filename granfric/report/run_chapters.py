@@ -122,7 +122,7 @@ def cycles_chapter(f7: FigureRun | None, quote: BenchmarkQuote | None) -> Chapte
     ch.add(paragraph(f"At k = {F7_K:g} N/m (the dry set of fig:f7) the inertial Hopf point is at V_H = "
                      f"{vh:.7g} m/s, where k*(V_H) = k (Eq. 9, solved by Brent's method in this run); there "
                      f"l1 = {number(h['l1'], 4)} ({h['criticality']}"
-                     + (f", certified enclosure [{enc[0]:.4g}, {enc[1]:.4g}]" if enc is not None else "")
+                     + (f", ball enclosure [{enc[0]:.12g}, {enc[1]:.12g}]" if enc is not None else "")
                      + "). The steady state is stable above V_H and unstable below."))
     row = quote.find("hysteresis window") if quote else None
     if row is not None and quote is not None:
