@@ -13,7 +13,8 @@ What is enclosed
   sympy derivatives evaluated at the given binary values, see
   :mod:`granfric.analysis.balls`).
 * The critical eigenpair: a Krawczyk step on ``F(x, lam) = A x - lam x`` with
-  one component of ``x`` fixed to 1, around the double-precision eigenpair.
+  one component of ``x`` fixed to 1, around the double-precision eigenpair
+  refined by Newton steps at the working precision.
   Success proves that every matrix in the ball ``A`` has exactly one eigenpair
   in the box and that the eigenvalue is algebraically simple (the bordered
   Jacobian is nonsingular), whatever the spread of the rest of the spectrum.
@@ -202,9 +203,14 @@ def _krawczyk(A: acb_mat, lam0: complex, x0: np.ndarray) -> tuple[acb, list[acb]
 
 
 def _inflate(y: acb, tiny: arb) -> acb:
-    """Epsilon inflation: ``y`` widened by ``0.1 |y| + tiny`` in both the real and imaginary part."""
-    d = abs(y).upper() * _INFLATE + tiny
-    return acb(arb(y.real.mid(), y.real.rad() + d), arb(y.imag.mid(), y.imag.rad() + d))
+    """Epsilon inflation: the box centred at 0 of half-width ``1.1 |y| + tiny`` (real and imaginary part).
+
+    Centred at 0 so that the box of corrections contains the segment from the
+    approximation to every point of it: the Jacobian evaluated over the box then
+    contains every slope of the (quadratic) eigen-equations (Rump 1983).
+    """
+    d = abs(y).upper() * (1 + _INFLATE) + tiny
+    return acb(arb(0, d), arb(0, d))
 
 
 def _strictly_inside(a: acb, b: acb) -> bool:
