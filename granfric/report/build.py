@@ -33,13 +33,17 @@ from granfric._io import atomic_write, dump_json
 from granfric.model.params import PRESETS, ParameterError, preset
 from granfric.report.html import Chapter
 
-__all__ = ["HOPF_POINTS", "QUICK_HOPF_POINTS", "ReportRun", "build_report"]
+__all__ = ["HOPF_POINTS", "QUICK_HOPF_POINTS", "NotebookError", "ReportRun", "build_report"]
 
 #: velocities on the Hopf curves (log-spaced, 1e-8 to 1 m/s), full and quick report
 HOPF_POINTS = 2000
 QUICK_HOPF_POINTS = 400
 #: figures that have a chapter of their own in the HTML page (label -> section anchor)
 OWN_SECTION = {"f7": "cycles", "f11": "validation", "f12": "validation"}
+
+
+class NotebookError(RuntimeError):
+    """A notebook failed to execute; the report was written all the same (the page says which)."""
 
 
 @dataclass
@@ -54,7 +58,7 @@ class ReportRun:
     sections: list[tuple[str, list[str], float]] = field(default_factory=list)
     chapters: dict[str, Chapter] = field(default_factory=dict)
     figures: dict = field(default_factory=dict)
-    notebooks_executed: bool = False
+    notebooks: dict[str, str] = field(default_factory=dict)
 
     def chapter(self, ch: Chapter, t0: float) -> None:
         """Keep ``ch`` with the wall time since ``t0``."""
@@ -215,22 +219,32 @@ def _render_notebook(nb, dest: Path) -> None:
     atomic_write(dest.with_suffix(".html"), body)
 
 
+def _execute(nb, where: Path) -> str:
+    """Execute ``nb`` in place; ``"executed in this run"`` or what failed (the notebook keeps its outputs so far)."""
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError
+
+    try:
+        NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(where)}}).execute()
+    except CellExecutionError as exc:
+        last = [ln for ln in str(exc).strip().splitlines() if ln.strip()][-1:]
+        return "execution failed in this run: " + (last[0].strip() if last else type(exc).__name__)
+    return "executed in this run"
+
+
 def _notebook_section(execute: bool) -> Callable[[ReportRun], list[str]]:
     def section(run: ReportRun) -> list[str]:
         import nbformat
-        from nbclient import NotebookClient
 
         made = []
-        run.notebooks_executed = execute
         for nb_path in sorted((run.root / "notebooks").glob("*.ipynb")):
             t0 = time.perf_counter()
             nb = nbformat.read(nb_path, as_version=4)
-            if execute:
-                NotebookClient(nb, timeout=600, kernel_name="python3",
-                               resources={"metadata": {"path": str(nb_path.parent)}}).execute()
+            status = _execute(nb, nb_path.parent) if execute else "not executed in this run"
             _render_notebook(nb, run.out / "notebooks" / nb_path.name)
             made += [f"notebooks/{nb_path.name}", f"notebooks/{nb_path.stem}.html"]
-            run.log(f"notebook {nb_path.name}: {'executed' if execute else 'rendered, not executed'} "
+            run.notebooks[f"notebooks/{nb_path.stem}.html"] = status
+            run.log(f"notebook {nb_path.name}: rendered, {status.removesuffix(' in this run')} "
                     f"in {time.perf_counter() - t0:.1f} s")
         return made
     return section
@@ -262,8 +276,7 @@ def _write_html(run: ReportRun, files: list[str], total: float) -> Path:
     from granfric.report.run_chapters import outputs_chapter
 
     t0 = time.perf_counter()
-    nbs = [(f, f.removesuffix(".html") + ".ipynb", run.notebooks_executed)
-           for f in files if f.startswith("notebooks/") and f.endswith(".html")]
+    nbs = [(f, f.removesuffix(".html") + ".ipynb", status) for f, status in run.notebooks.items()]
     exports = [f for f in files if f.startswith("derivations/")]
     md = ["index.md", "equations.md", "stability.md", "hopf.md", "work_precision.md"]
     run.chapter(outputs_chapter(run.out, nbs, exports, md), t0)
@@ -308,6 +321,8 @@ def build_report(out: str | Path = "report", *, figures: bool = True, notebooks:
     ------
     ParameterError
         When ``out`` is an existing file.
+    NotebookError
+        After writing everything, when a notebook failed to execute.
     """
     from tqdm.auto import tqdm
 
@@ -332,4 +347,10 @@ def build_report(out: str | Path = "report", *, figures: bool = True, notebooks:
             lines.append(f"## {title} ({dt:.1f} s)")
             lines += [f"- [{f}]({f})" for f in files]
             lines.append("")
-    return atomic_write(run.out / "index.md", "\n".join(lines))
+    index = atomic_write(run.out / "index.md", "\n".join(lines))
+    failed = [f"{name}: {st.removeprefix('execution failed in this run: ')}"
+              for name, st in run.notebooks.items() if st.startswith("execution failed")]
+    if failed:
+        raise NotebookError(f"report written to {index.parent}, but {len(failed)} notebook(s) failed: "
+                            + "; ".join(failed))
+    return index

@@ -315,13 +315,13 @@ def cost_chapter(wp_rows: list[dict], wp_png: bytes, quote: BenchmarkQuote | Non
     return ch
 
 
-def outputs_chapter(out: Path, notebooks: list[tuple[str, str, bool]], exports: list[str],
+def outputs_chapter(out: Path, notebooks: list[tuple[str, str, str]], exports: list[str],
                     markdown: list[str]) -> Chapter:
-    """Links to the notebooks rendered beside the page, the exports and the markdown report."""
+    """Links to the notebooks rendered beside the page (with their status), the exports and the markdown report."""
     ch = Chapter("outputs", "Notebooks, exports and the markdown report")
     if notebooks:
-        items = "".join(f"<li>{link(html_name)} ({'executed in this run' if ran else 'not executed in this run'}; "
-                        f"source {link(ipynb)})</li>" for html_name, ipynb, ran in notebooks)
+        items = "".join(f"<li>{link(html_name)} ({esc(status)}; source {link(ipynb)})</li>"
+                        for html_name, ipynb, status in notebooks)
         ch.add(paragraph("The notebooks, rendered to HTML by nbconvert beside this page:"),
                Markup(f"<ul>{items}</ul>\n"))
     ch.add(paragraph("Every closed form as LaTeX, Python and JSON (granfric export):"),
