@@ -326,3 +326,26 @@ def test_cli_hopf_json_carries_enclosures(capsys):
     (b,) = data["bautin"]
     assert b["V_interval"][0] < b["V_interval"][1] and b["rel_width"] < 1e-12
     assert b["l2_enclosure"][1] < 0  # l2 < 0 at the first wet Bautin point
+
+
+@settings(max_examples=5, deadline=None)
+@given(p=physical_params(hopf=True, stress=False))
+def test_generic_engine_enclosure_at_binary_values(p):
+    """first_lyapunov_coefficient(field, state, at) at the double k*(V) and fixed point: the formula at those
+    binary values (omega = Im lambda) is what is enclosed."""
+    from granfric.analysis.hopf import _at_point, _inertial
+    s = hopf_summary(p, enclose=False)
+    assume(s["k_star"] is not None)
+    sym = _inertial(False)
+    at = _at_point(sym, p.replace(k=s["k_star"]))
+    res = first_lyapunov_coefficient(sym["field"], sym["state"], at, tol=1e-7)
+    ref = mp_lyapunov(sym["field"], sym["state"], at)[0]
+    assert contains(res.l1_enclosure, ref)
+
+
+def test_double_pair_is_not_simple():
+    """Two identical rotation blocks: +-i is a double eigenvalue; neither route calls it simple."""
+    z = sp.Symbol("z", real=True)
+    fld = [-y + x**3, x, -z, w + x**2]  # (x, y) and (w, z) both rotate at omega = 1
+    with pytest.raises(ValueError, match="not simple"):
+        first_lyapunov_coefficient(fld, (x, y, w, z), {x: 0, y: 0, w: 0, z: 0})
