@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from granfric.analysis import generated
-from granfric.analysis.enclosure import EnclosureError, criticality_from_enclosure
+from granfric.analysis.enclosure import EnclosureError, ball_bounds, criticality_from_enclosure
 from granfric.analysis.lyapunov import NumericForms, criticality_label, lyapunov_core
 from granfric.analysis.numeric import k_star as core_k_star
 from granfric.analysis.numeric import lambdified
@@ -452,10 +452,17 @@ def _bautin_at(params: Params, iv: tuple[float, float]) -> BautinPoint:
     from granfric.analysis.hopf_balls import curve_enclosure
     Vm = 0.5 * (iv[0] + iv[1])
     kb = float(_k_star(params, np.array([Vm]))[0])
-    enc = curve_enclosure(params, iv, second=True, decide=False)
-    l2b = enc.bounds("l2")
-    return BautinPoint(V=Vm, k_star=kb, omega=float(enc.omega.mid()), l2=float(enc.l2.mid()) if enc.l2 else np.nan,
-                       l2_err=float(enc.l2.rad()) if enc.l2 else np.nan, V_interval=iv, l2_enclosure=l2b)
+    try:
+        enc = curve_enclosure(params, iv, second=True, decide=False)
+        l2 = enc.l2
+        if l2 is None:  # pragma: no cover - second=True always encloses l2
+            raise EnclosureError("l2 was not enclosed")
+    except EnclosureError:  # l2 not certified over the interval: keep the interval, say so
+        om = float(np.sqrt(_numeric(params.stress_coupled)["omega2_fn"](*_param_arrays(params, V=Vm, k=kb))))
+        return BautinPoint(V=Vm, k_star=kb, omega=om, l2=np.nan, l2_err=np.inf, V_interval=iv,
+                           l2_enclosure=(-np.inf, np.inf))
+    return BautinPoint(V=Vm, k_star=kb, omega=float(enc.omega.mid()), l2=float(l2.mid()), l2_err=float(l2.rad()),
+                       V_interval=iv, l2_enclosure=ball_bounds(l2))
 
 
 # ---------------------------------------------------------------------------
