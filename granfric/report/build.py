@@ -227,8 +227,11 @@ def _execute(nb, where: Path) -> str:
     try:
         NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(where)}}).execute()
     except CellExecutionError as exc:
-        last = [ln for ln in str(exc).strip().splitlines() if ln.strip()][-1:]
-        return "execution failed in this run: " + (last[0].strip() if last else type(exc).__name__)
+        cell = next((i for i, c in enumerate(nb.cells) if c.cell_type == "code"
+                     and any(o.get("output_type") == "error" for o in c.get("outputs", []))), None)
+        name, value = getattr(exc, "ename", type(exc).__name__), getattr(exc, "evalue", "")
+        at = f" in cell {cell + 1}" if cell is not None else ""
+        return f"execution failed in this run: {name}{': ' + value if value else ''}{at}"
     return "executed in this run"
 
 

@@ -42,7 +42,7 @@ def test_failing_notebook_cell_is_reported(tmp_path):
     nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 1"),
                                          nbformat.v4.new_code_cell("raise ValueError('boom')")])
     status = _execute(nb, tmp_path)
-    assert status.startswith("execution failed in this run:") and "boom" in status
+    assert status == "execution failed in this run: ValueError: boom in cell 2"
     assert nb.cells[0].execution_count == 1  # executed up to the failing cell
     ok = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("print(2 + 2)")])
     assert _execute(ok, tmp_path) == "executed in this run" and ok.cells[0].outputs[0]["text"] == "4\n"
