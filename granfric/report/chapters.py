@@ -249,7 +249,14 @@ def _bautin_row(name: str, b) -> list[str]:
     iv, enc = getattr(b, "V_interval", None), getattr(b, "l2_enclosure", None)
     return [name, f"{b.V:.8g}", f"[{iv[0]:.10g}, {iv[1]:.10g}]" if iv else "—", f"{b.k_star:.6g}",
             f"{b.omega:.6g}", f"{b.l2:+.3g}", f"[{enc[0]:.8g}, {enc[1]:.8g}]" if enc else "—",
-            "fold of cycles on the subcritical side" if b.l2 < 0 else "fold of cycles on the supercritical side"]
+            _fold_side(b.l2)]
+
+
+def _fold_side(l2: float) -> str:
+    """The side of the Bautin point the fold of cycles emanates into (the sign of l2)."""
+    if not np.isfinite(l2):
+        return "l2 not determined: the side of the fold of cycles is unknown"
+    return "fold of cycles on the subcritical side" if l2 < 0 else "fold of cycles on the supercritical side"
 
 
 def hopf_chapter(curves: dict, bautin: dict, pngs: dict[str, bytes], n_points: int) -> Chapter:

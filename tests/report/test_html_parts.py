@@ -66,3 +66,11 @@ def test_boundary_check_counts_the_wrong_side():
     right = np.where(k[:, None] < ks[None, :], "stick-slip", "steady")
     c2 = boundary_check("y", SimpleNamespace(params=p, V=V, k=k, inertia=True, combined=right))
     assert c2.n_wrong == 0 and c2.max_distance == 0.0 and c2.max_factor == 1.0
+
+
+def test_bautin_row_sides():
+    from granfric.report.chapters import _bautin_row
+    row = lambda l2, **kw: _bautin_row("p", SimpleNamespace(V=1e-3, k_star=1.0, omega=2.0, l2=l2, **kw))
+    assert row(-1.0)[-1].endswith("subcritical side") and row(2.0)[-1].endswith("supercritical side")
+    unknown = row(float("nan"), V_interval=(1e-3, 1.0000001e-3), l2_enclosure=(-np.inf, np.inf))
+    assert "unknown" in unknown[-1] and unknown[2].startswith("[0.001, ") and unknown[6] == "[-inf, inf]"
