@@ -1,0 +1,163 @@
+"""Steady sliding and its linear stability for any :class:`~granfric.model.spec.Model`, derived in sympy.
+
+For the state ``X = (s, v, q...)`` (with inertia) or ``(s, q...)`` (quasi-static),
+everything here is derived from the model's field:
+
+- steady sliding: ``v = V``, ``G_i(V, q, s) = 0``, ``k s = F(V, q)``, solved by
+  sympy where it can (:attr:`Linearization.symbolic_steady` says whether it did);
+- the Jacobian ``J`` at steady sliding, the characteristic polynomial
+  ``det(lambda I - J) = lambda^n + a_1 lambda^{n-1} + ... + a_n`` and the
+  Hurwitz determinants ``Delta_1 ... Delta_n`` (steady sliding is stable iff
+  all are positive);
+- the Hopf condition ``Delta_{n-1} = 0`` (a pair ``+- i omega`` with the rest
+  of the spectrum off the axis), solved for ``k`` where sympy can: the critical
+  stiffness ``k*``; and ``omega^2`` at it.
+
+The quasi-static reduction uses the implicit function theorem where sympy
+cannot solve ``k s = F(v, q)`` for v: ``dv/dX = (k e_s - dF/dX)/(dF/dv)``, so
+its Jacobian needs no explicit v.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import sympy as sp
+
+from granfric.model.spec import Model
+
+__all__ = ["Linearization", "hurwitz_determinants", "linearize", "steady_state"]
+
+LAMBDA = sp.Symbol("lambda")
+
+
+def _simp(e: sp.Expr) -> sp.Expr:
+    """Canonical rational simplification (much cheaper than ``sp.simplify``)."""
+    return sp.factor(sp.cancel(sp.together(e)))
+
+
+def _select(solutions: list[dict], unknowns: list[sp.Symbol]) -> dict | None:
+    full = [sol for sol in solutions if all(u in sol for u in unknowns)
+            and not any(_simp(val).has(sp.zoo, sp.nan) for val in sol.values())]
+    return full[0] if len(full) == 1 else None
+
+
+@cache
+def steady_state(model: Model) -> dict[sp.Symbol, sp.Expr] | None:
+    """Steady sliding ``{s: ..., v: V, q_i: ...}`` in the parameter symbols, or None when sympy finds no unique one."""
+    S = model.symbols
+    v, V, k = S["v"], S["V"], S["k"]
+    qs = [S[q] for q in model.state]
+    eqs = [g.subs(v, V) for g in model.evolution]
+    try:
+        sols = sp.solve(eqs, qs, dict=True) if eqs else [{}]
+    except NotImplementedError:
+        return None
+    sol = _select(sols, qs)
+    if sol is None:
+        return None
+    s_star = _simp(model.friction.subs(v, V).subs(sol) / k)
+    # the evolution may depend on s (stress coupling): then solve the whole system
+    if any(e.has(S["s"]) for e in sol.values()):
+        try:
+            full = sp.solve([*eqs, S["k"] * S["s"] - model.friction.subs(v, V)], [S["s"], *qs], dict=True)
+        except NotImplementedError:
+            return None
+        sol = _select(full, [S["s"], *qs])
+        if sol is None:
+            return None
+        s_star = sol.pop(S["s"])
+    return {S["s"]: _simp(s_star), v: V, **{q: _simp(sol[q]) for q in qs}}
+
+
+def _laplace(M: list[list[sp.Expr]]) -> sp.Expr:
+    """Determinant by cofactor expansion along the first row, with no simplification on the way."""
+    if len(M) == 1:
+        return M[0][0]
+    return sp.Add(*((-1) ** c * M[0][c] * _laplace([row[:c] + row[c + 1:] for row in M[1:]])
+                    for c in range(len(M)) if M[0][c] != 0))
+
+
+def hurwitz_determinants(coeffs: list[sp.Expr]) -> list[sp.Expr]:
+    """``Delta_1 ... Delta_n`` of the monic polynomial with coefficients ``[1, a_1, ..., a_n]``."""
+    n = len(coeffs) - 1
+    a = lambda i: coeffs[i] if 0 <= i <= n else sp.Integer(0)
+    H = [[a(2 * c - r + 1) for c in range(n)] for r in range(n)]
+    dets = [_simp(_laplace([row[:j] for row in H[:j]])) for j in range(1, n)]
+    return dets + [coeffs[n] * dets[-1] if dets else coeffs[n]]   # Delta_n = a_n Delta_{n-1}
+
+
+def _qs_jacobian(model: Model) -> sp.Matrix:
+    """Jacobian of the quasi-static field in ``(s, q...)`` by implicit differentiation of ``k s = F(v, q)``."""
+    S = model.symbols
+    s, v, k, V = S["s"], S["v"], S["k"], S["V"]
+    X = [s, *(S[q] for q in model.state)]
+    g = [V - v, *model.evolution]                     # the field with v left free
+    F = model.friction
+    dv = [((k if x == s else 0) - sp.diff(F, x)) / sp.diff(F, v) for x in X]
+    return sp.Matrix([[sp.diff(gi, x) + sp.diff(gi, v) * dv[j] for j, x in enumerate(X)] for gi in g])
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """The linear stability of steady sliding, as sympy expressions in the parameter symbols.
+
+    Attributes
+    ----------
+    inertia : bool
+        With inertia the state is ``(s, v, q...)``, else ``(s, q...)``.
+    steady : dict or None
+        Steady sliding (symbol -> expression); None when sympy could not solve for it
+        (then the expressions below are in the state symbols, to be evaluated at a
+        numerically found steady state).
+    jacobian : sympy.Matrix
+        At steady sliding.
+    charpoly : list of sympy.Expr
+        ``[1, a_1, ..., a_n]``.
+    hurwitz : list of sympy.Expr
+        ``Delta_1 ... Delta_n``.
+    k_star : list of sympy.Expr
+        The solutions for k of the Hopf condition ``Delta_{n-1} = 0`` ([] when sympy gave none).
+    """
+
+    inertia: bool
+    steady: dict | None
+    jacobian: sp.Matrix
+    charpoly: list
+    hurwitz: list
+    k_star: list
+
+    @property
+    def symbolic_steady(self) -> bool:
+        return self.steady is not None
+
+
+def _solve_k(model: Model, condition: sp.Expr) -> list[sp.Expr]:
+    k = model.symbols["k"]
+    num = sp.numer(sp.together(condition))
+    if not num.has(k):
+        return []
+    try:
+        sols = sp.solve(num, k)
+    except NotImplementedError:
+        return []
+    return [_simp(x) for x in sols if x != 0]
+
+
+@cache
+def linearize(model: Model, inertia: bool = True) -> Linearization:
+    """Steady sliding, Jacobian, characteristic polynomial, Hurwitz determinants and k* of ``model``."""
+    X = model.state_symbols(inertia)
+    if inertia:
+        J = sp.Matrix(model.field(True)).jacobian(X)
+    else:
+        J = _qs_jacobian(model)
+    steady = steady_state(model)
+    if steady is not None:
+        J = J.subs(steady).applyfunc(_simp)
+    n = J.shape[0]
+    poly = sp.Poly(sp.cancel((LAMBDA * sp.eye(n) - J).det()), LAMBDA)
+    coeffs = [_simp(c / poly.LC()) for c in poly.all_coeffs()]
+    hur = hurwitz_determinants(coeffs)
+    kstar = _solve_k(model, hur[n - 2]) if (steady is not None and n >= 2) else []
+    return Linearization(inertia, steady, J, coeffs, hur, kstar)
