@@ -55,19 +55,21 @@ cells = [
          "print(f'MatCont first Lyapunov coefficient = Re(c1) = {nf.c1.real:.15g} = omega * l1 = {omega * nf.l1:.15g}')\n"
          "assert abs(nf.l1 - expected_l1) <= 1e-12 * abs(expected_l1)\n"
          "assert abs(nf.c1.real - omega * nf.l1) <= 1e-12 * abs(nf.c1.real)"),
-    md("At a Bautin point ($a = 0$) the second coefficient takes over:"),
+    md("At a Bautin point ($a = 0$) the second coefficient takes over. Its $l_1$ is exactly 0, so the ball "
+       "enclosure of $l_1$ contains 0 and the label is `undecided` (a sign cannot be certified), while $l_2$ "
+       "decides the side:"),
     code("bautin_field = [-omega * y - b * y * R2 + (e * x - f * y) * R2**2,  # a = 0\n"
          "                 omega * x + b * x * R2 + (f * x + e * y) * R2**2]\n"
          "nf2 = second_lyapunov_coefficient(bautin_field, (x, y), {x: 0.0, y: 0.0})\n"
          "print(f'l1 = {nf2.l1:.3g} ({nf2.criticality}), l2 = {nf2.l2:.15g}, expected 4e/omega = {4 * e / omega:.15g}')\n"
-         "assert nf2.criticality == 'degenerate' and abs(nf2.l2 - 4 * e / omega) <= 1e-12 * abs(4 * e / omega)"),
+         "assert nf2.criticality == 'undecided' and nf2.l1_enclosure[0] <= 0 <= nf2.l1_enclosure[1] and abs(nf2.l2 - 4 * e / omega) <= 1e-12 * abs(4 * e / omega)"),
 
     # ------------------------------------------------------------------ 2. granular model
     md("## 2. The granular model along the inertial Hopf curve\n\n"
        "For each $V$ the stiffness is set to $k^*(V)$ of Eq. (9); the fixed point (Eq. 8) then has a "
        "purely imaginary pair $\\pm i\\omega$ and $l_1$ is evaluated there (state $(s, v, z)$ in SI units, "
-       "vectorised over the curve). Bautin points ($l_1 = 0$) are bracketed on the scan and refined in "
-       "40-digit arithmetic, with $l_2$ there."),
+       "vectorised over the curve). Bautin points ($l_1 = 0$) are bracketed on the scan and bisected on the "
+       "signs of ball enclosures of $l_1$ down to neighbouring doubles, with $l_2$ enclosed there."),
     code("V = np.geomspace(1e-8, 1, 1500)\ncurves, bautins = {}, {}\n"
          "for name in ('dry', 'wet'):\n"
          "    p = preset(name)\n"
@@ -79,7 +81,7 @@ cells = [
          "    for bp in bautins[name]:\n"
          "        print(f'    Bautin point: V = {bp.V:.10e} m/s, k* = {bp.k_star:.6g} N/m, '\n"
          "              f'omega = {bp.omega:.6g} rad/s, l2 = {bp.l2:.4g}')"),
-    code("colours = {'subcritical': 'tab:red', 'supercritical': 'tab:blue', 'degenerate': 'k'}\n"
+    code("colours = {'subcritical': 'tab:red', 'supercritical': 'tab:blue', 'undecided': 'tab:orange', 'degenerate': 'k'}\n"
          "fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))\n"
          "for ax, name in zip(axes, ('dry', 'wet')):\n"
          "    c = curves[name]\n"
@@ -87,7 +89,7 @@ cells = [
          "        ks = np.where(c.criticality == lab, c.k_star, np.nan)\n"
          "        if np.isfinite(ks).any():\n"
          "            ax.loglog(c.V, ks, color=col, lw=2.5, label=f'{lab} (l1 {\">\" if lab == \"subcritical\" else \"<\"} 0)'\n"
-         "                      if lab != 'degenerate' else lab)\n"
+         "                      if lab in ('subcritical', 'supercritical') else lab)\n"
          "    ax.loglog([bp.V for bp in bautins[name]], [bp.k_star for bp in bautins[name]], 'k*', ms=12,\n"
          "              label='Bautin point (l1 = 0)')\n"
          "    p = preset(name)\n"
