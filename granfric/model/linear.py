@@ -113,9 +113,9 @@ class Linearization:
     jacobian : sympy.Matrix
         At steady sliding.
     charpoly : list of sympy.Expr
-        ``[1, a_1, ..., a_n]``.
+        ``[1, a_1, ..., a_n]`` ([] when steady sliding has no closed form).
     hurwitz : list of sympy.Expr
-        ``Delta_1 ... Delta_n``.
+        ``Delta_1 ... Delta_n`` ([] likewise).
     k_star : list of sympy.Expr
         The solutions for k of the Hopf condition ``Delta_{n-1} = 0`` ([] when sympy gave none).
     """
@@ -153,11 +153,12 @@ def linearize(model: Model, inertia: bool = True) -> Linearization:
     else:
         J = _qs_jacobian(model)
     steady = steady_state(model)
-    if steady is not None:
-        J = J.subs(steady).applyfunc(_simp)
+    if steady is None:      # evaluated numerically at a numeric steady state; no closed-form charpoly
+        return Linearization(inertia, None, J, [], [], [])
+    J = J.subs(steady).applyfunc(_simp)
     n = J.shape[0]
     poly = sp.Poly(sp.cancel((LAMBDA * sp.eye(n) - J).det()), LAMBDA)
     coeffs = [_simp(c / poly.LC()) for c in poly.all_coeffs()]
     hur = hurwitz_determinants(coeffs)
-    kstar = _solve_k(model, hur[n - 2]) if (steady is not None and n >= 2) else []
+    kstar = _solve_k(model, hur[n - 2]) if n >= 2 else []
     return Linearization(inertia, steady, J, coeffs, hur, kstar)

@@ -24,22 +24,12 @@ from functools import cached_property
 import sympy as sp
 
 from granfric.model.params import ParameterError
+from granfric.model.spec_check import RESERVED, SLIDER, ModelError, check_model
 
-__all__ = ["SLIDER", "Model", "ModelError", "ModelParams", "Parameter"]
+__all__ = ["RESERVED", "SLIDER", "Model", "ModelError", "ModelParams", "Parameter"]
 
-#: the slider's own parameters: name -> (unit, description); lower bounds in :data:`_SLIDER_BOUNDS`
-SLIDER: dict[str, tuple[str, str]] = {
-    "m": ("kg", "slider mass (0 = quasi-static)"),
-    "k": ("N/m", "spring stiffness"),
-    "V": ("m/s", "drive velocity"),
-}
+#: lower bound of each slider parameter and whether it is allowed
 _SLIDER_BOUNDS = {"m": (0.0, True), "k": (0.0, False), "V": (0.0, False)}
-#: names a model may not declare: the universal state and the slider's parameters, and time
-RESERVED = ("s", "v", "t", *SLIDER)
-
-
-class ModelError(ValueError):
-    """A model (file or object) is not valid; the message names the key or expression."""
 
 
 @dataclass(frozen=True)
@@ -152,8 +142,6 @@ class Model:
     source: str = ""
 
     def __post_init__(self) -> None:
-        from granfric.model.spec_check import check_model
-
         check_model(self)
 
     # -- symbols -------------------------------------------------------------

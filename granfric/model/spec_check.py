@@ -1,28 +1,35 @@
 """Structural checks of a :class:`~granfric.model.spec.Model`, each failing with one line naming the culprit."""
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import sympy as sp
 
 from granfric.model.expr import FUNCTIONS
 from granfric.model.params import ParameterError
 
-if TYPE_CHECKING:
-    from granfric.model.spec import Model
+Model = Any   # granfric.model.spec.Model, which imports this module
+__all__ = ["RESERVED", "SLIDER", "ModelError", "check_model"]
 
-__all__ = ["check_model"]
+#: the slider's own parameters, common to every model: name -> (unit, description)
+SLIDER: dict[str, tuple[str, str]] = {
+    "m": ("kg", "slider mass (0 = quasi-static)"),
+    "k": ("N/m", "spring stiffness"),
+    "V": ("m/s", "drive velocity"),
+}
+#: names a model may not declare: the universal state and the slider's parameters, and time
+RESERVED = ("s", "v", "t", *SLIDER)
+
+
+class ModelError(ValueError):
+    """A model (file or object) is not valid; the message names the key or expression."""
 
 
 def _fail(model: Model, text: str):
-    from granfric.model.spec import ModelError
-
     raise ModelError(f"model {model.name!r}: {text}")
 
 
 def _check_names(model: Model) -> None:
-    from granfric.model.spec import RESERVED
-
     seen: set[str] = set()
     for kind, names in (("state variable", model.state), ("parameter", [p.name for p in model.parameters])):
         for name in names:
@@ -60,7 +67,10 @@ def _check_expressions(model: Model) -> None:
 
 def _check_values(model: Model) -> None:
     for p in model.parameters:
-        p.check(p.value, where=f"model {model.name!r}: ")
+        try:
+            p.check(p.value)
+        except ParameterError as exc:
+            _fail(model, f"default value: {exc}")
     by_name = {p.name: p for p in model.all_parameters}
     for pname, values in model.presets.items():
         for name, value in values.items():
