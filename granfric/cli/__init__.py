@@ -13,6 +13,7 @@ import importlib
 import sys
 
 from granfric.cli.common import UsageError
+from granfric.model.errors import ModelError
 from granfric.model.params import ParameterError
 
 #: subcommand modules, in the order they appear in ``--help``
@@ -21,6 +22,7 @@ SUBCOMMAND_MODULES = [
     "granfric.cli.hopf",        # hopf
     "granfric.cli.simulate",    # simulate, scenes, phase
     "granfric.cli.report",      # report
+    "granfric.cli.models",      # models
 ]
 
 
@@ -47,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (UsageError, ParameterError) as exc:
+    except (UsageError, ParameterError, ModelError) as exc:
         print(f"granfric: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. piped into head

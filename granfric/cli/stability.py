@@ -48,7 +48,35 @@ def _table(r: dict) -> str:
     return "\n".join(lines)
 
 
+def _model_table(r: dict) -> str:
+    units = r["units"]
+    lines = [f"model {r['model']['name']!r} ({r['model']['reference']}); parameters (SI):"]
+    lines += [f"  {n:<6} = {_fmt(v, units[n])}" for n, v in r["params"].items()]
+    lines += [f"{'inertial' if r['model']['inertia'] else 'quasi-static (m = 0)'}; "
+              f"{'can stick' if r['model']['can_stick'] else 'cannot stick: F(0, q) is not finite'}",
+              f"steady sliding ({r['model']['steady_state']}): "
+              + "   ".join(f"{n} = {_fmt(v)}" for n, v in r["fixed_point"].items()),
+              f"critical stiffness k* (with inertia)        = {_fmt(r['k_star'], 'N/m')}",
+              f"critical stiffness k* (quasi-static)        = {_fmt(r['k_star_quasistatic'], 'N/m')}",
+              f"Hopf angular frequency at k*                = {_fmt(r['omega'], 'rad/s')}",
+              f"first Lyapunov coefficient l1 at k*         = {_fmt(r['l1'])} ({r['criticality']})",
+              f"steady friction F_c                         = {_fmt(r['F_c'], 'N')}",
+              f"slope dF_c/dV                               = {_fmt(r['dFc_dV'], 'kg/s')}",
+              "eigenvalues at the given k (1/s): " + ", ".join(f"{re:.6g}{im:+.6g}j" for re, im in r["eigenvalues"]),
+              f"steady sliding at k = {r['params']['k']:g} N/m: {'STABLE' if r['stable'] else 'UNSTABLE'}"]
+    if r["criticality_note"]:
+        lines.append(f"  note: {r['criticality_note']}")
+    return "\n".join(lines)
+
+
 def _stability(args) -> int:
+    if args.model:
+        from granfric.analysis.model_report import model_stability_report
+        from granfric.cli.common import model_params_from_args
+
+        r = model_stability_report(*model_params_from_args(args))
+        print(dump_json(r) if args.json else _model_table(r))
+        return 0
     from granfric.analysis.stability import stability_report
 
     r = stability_report(params_from_args(args))
@@ -78,8 +106,9 @@ def register(sub) -> None:
         "stability", help="fixed point, critical stiffness k*, Hopf frequency, friction, eigenvalues",
         description="Linear stability of the steady-sliding state at the given parameters (all SI). "
                     "k* is the critical spring stiffness (Eq. 9 with inertia, Eq. 10 without): the "
-                    "steady state is stable for k > k*.")
-    add_param_args(ps)
+                    "steady state is stable for k > k*.  With --model, the same for any friction law "
+                    "(granfric models lists the built-in ones).")
+    add_param_args(ps, model=True)
     ps.add_argument("--json", action="store_true",
                     help="print one JSON object (stable keys, SI units, null = undefined; l1_enclosure is a "
                          "rigorous [lo, hi], criticality is certified from it or 'undecided')")

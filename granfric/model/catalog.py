@@ -177,7 +177,7 @@ def _skeleton(where: str, name: str, state: tuple[str, ...], params: tuple[Param
 
 def builtin_models() -> dict[str, Path]:
     """Name -> file of every built-in model."""
-    return {p.stem: p for p in sorted(BUILTIN_DIR.glob("*.toml"))}
+    return {p.stem: p for p in sorted(BUILTIN_DIR.glob("*.toml"), key=lambda p: p.stem)}
 
 
 @cache

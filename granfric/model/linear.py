@@ -26,7 +26,7 @@ import sympy as sp
 
 from granfric.model.spec import Model
 
-__all__ = ["Linearization", "hurwitz_determinants", "linearize", "steady_state"]
+__all__ = ["Linearization", "hurwitz_determinants", "linearize", "steady_friction", "steady_state"]
 
 LAMBDA = sp.Symbol("lambda")
 
@@ -162,3 +162,13 @@ def linearize(model: Model, inertia: bool = True) -> Linearization:
     hur = hurwitz_determinants(coeffs)
     kstar = _solve_k(model, hur[n - 2]) if n >= 2 else []
     return Linearization(inertia, steady, J, coeffs, hur, kstar)
+
+
+@cache
+def steady_friction(model: Model) -> sp.Expr | None:
+    """``F_c(V) = F(V, q*(V))``, the friction in steady sliding (N), or None without a closed-form steady state."""
+    steady = steady_state(model)
+    if steady is None:
+        return None
+    S = model.symbols
+    return _simp(S["k"] * steady[S["s"]])

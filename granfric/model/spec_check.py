@@ -5,6 +5,7 @@ from typing import Any
 
 import sympy as sp
 
+from granfric.model.errors import ModelError
 from granfric.model.expr import FUNCTIONS
 from granfric.model.params import ParameterError
 
@@ -19,10 +20,6 @@ SLIDER: dict[str, tuple[str, str]] = {
 }
 #: names a model may not declare: the universal state and the slider's parameters, and time
 RESERVED = ("s", "v", "t", *SLIDER)
-
-
-class ModelError(ValueError):
-    """A model (file or object) is not valid; the message names the key or expression."""
 
 
 def _fail(model: Model, text: str):
