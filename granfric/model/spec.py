@@ -23,6 +23,7 @@ from functools import cached_property
 
 import sympy as sp
 
+from granfric.model.expr import ExpressionError, parse
 from granfric.model.params import ParameterError
 from granfric.model.spec_check import RESERVED, SLIDER, ModelError, check_model
 
@@ -115,9 +116,10 @@ class Model:
         The internal state variables ``q``, e.g. ``("theta",)``.
     parameters : tuple of Parameter
         The model's own parameters (not ``m``, ``k``, ``V``).
-    friction : sympy.Expr
-        ``F(v, q)`` in N, in :attr:`symbols`; must not contain ``s``.
-    evolution : tuple of sympy.Expr
+    friction : sympy.Expr or str
+        ``F(v, q)`` in N, in :attr:`symbols`; must not contain ``s``.  Text is parsed
+        by :func:`granfric.model.expr.parse` (never evaluated).
+    evolution : tuple of sympy.Expr or str
         ``G_i(v, q, s)``, one per state variable, in the order of ``state``.
     presets : mapping of str to mapping of str to float
         Named parameter sets: values for ``m``, ``k``, ``V`` and any of the
@@ -142,6 +144,21 @@ class Model:
     source: str = ""
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "state", tuple(self.state))
+        object.__setattr__(self, "parameters", tuple(self.parameters))
+        if isinstance(self.evolution, str | sp.Expr):
+            object.__setattr__(self, "evolution", (self.evolution,))
+        # expressions may be given as text: parsed (never evaluated) over the model's own symbols
+        def read(what: str, e: object) -> object:
+            if not isinstance(e, str):
+                return e
+            try:
+                return parse(e, self.symbols)
+            except ExpressionError as exc:
+                raise ModelError(f"model {self.name!r}: equation {what!r}: {exc}") from None
+
+        object.__setattr__(self, "friction", read("friction", self.friction))
+        object.__setattr__(self, "evolution", tuple(read(q, g) for q, g in zip(self.state, self.evolution)))
         check_model(self)
 
     # -- symbols -------------------------------------------------------------

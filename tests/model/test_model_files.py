@@ -146,3 +146,19 @@ def test_values_name_the_parameter_and_its_range():
         M.values("lab", D=1.0)
     with pytest.raises(ParameterError, match="has no value"):
         M.values()          # no m, k, V without a preset
+
+
+def test_a_model_built_in_python_equals_the_file():
+    import granfric as gf
+
+    P = gf.Parameter
+    M = gf.Model("ageing", ("theta",),
+                 (P("sigma", "N", 1.0, 0.0), P("a", "1", 0.01, 0.0), P("b", "1", 0.015, 0.0), P("Dc", "m", 1e-5, 0.0),
+                  P("V0", "m/s", 1e-6, 0.0), P("mu0", "1", 0.6)),
+                 friction="sigma*(mu0 + a*log(v/V0) + b*log(V0*theta/Dc))", evolution=("1 - v*theta/Dc",),
+                 presets={"lab": {"m": 0.01, "k": 1000.0, "V": 1e-6}})
+    F = model_from_toml(AGEING)
+    assert M.friction == F.friction and M.evolution == F.evolution     # same symbols, same expressions
+    assert M.values("lab").as_dict() == F.values("lab").as_dict()
+    with pytest.raises(ModelError, match="equation 'friction': unknown symbol 'w'"):
+        gf.Model("x", ("q",), (), friction="v + w", evolution=("0",))
