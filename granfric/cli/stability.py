@@ -93,9 +93,29 @@ def _export(args) -> int:
     from granfric.model.export import FORMATS, ExportError, export
 
     fmts = FORMATS if args.format == "all" else (args.format,)
+    if args.model:
+        return _export_model(args, fmts)
     for f in fmts:
         try:
             print(export(f, args.out))
+        except ExportError as exc:
+            raise UsageError(str(exc)) from None
+    return 0
+
+
+def _export_model(args, fmts) -> int:
+    from granfric.cli.common import UsageError
+    from granfric.model.catalog import load_model
+    from granfric.model.export import ExportError, compile_pdf
+    from granfric.model.model_export import export_model
+
+    model = load_model(args.model)
+    for f in fmts:
+        try:
+            if f == "pdf":
+                print(compile_pdf(export_model(model, "latex", args.out)))
+            else:
+                print(export_model(model, f, args.out))
         except ExportError as exc:
             raise UsageError(str(exc)) from None
     return 0
@@ -121,4 +141,7 @@ def register(sub) -> None:
     pe.add_argument("--format", choices=EXPORT_CHOICES, default="all",
                     help="latex, pdf, python, json, or all text formats (default: %(default)s)")
     pe.add_argument("--out", default="derivations/out", metavar="DIR", help="output directory (default: %(default)s)")
+    pe.add_argument("--model", metavar="NAME_OR_PATH",
+                    help="export the closed forms of this model instead (steady sliding, Jacobian, characteristic "
+                         "polynomial, Hurwitz determinants, k*, steady friction) as <model>_closed_forms.*")
     pe.set_defaults(func=_export)
