@@ -19,14 +19,17 @@ its Jacobian needs no explicit v.
 """
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 
 import sympy as sp
 
+from granfric.model.cache import cached
 from granfric.model.spec import Model
 
-__all__ = ["Linearization", "hurwitz_determinants", "linearize", "steady_friction", "steady_state"]
+__all__ = ["Linearization", "hurwitz_determinants", "linearize", "model_digest", "steady_friction", "steady_state"]
 
 LAMBDA = sp.Symbol("lambda")
 
@@ -42,9 +45,24 @@ def _select(solutions: list[dict], unknowns: list[sp.Symbol]) -> dict | None:
     return full[0] if len(full) == 1 else None
 
 
+def model_digest(model: Model) -> str:
+    """SHA-256 (16 hex digits) of the model's equations, symbols and of this module's source: the cache key."""
+    h = hashlib.sha256(Path(__file__).read_bytes())
+    for part in (model.friction, *model.evolution, *model.parameter_symbols, *model.state_symbols(True)):
+        h.update(sp.srepr(part).encode())
+    return h.hexdigest()[:16]
+
+
 @cache
 def steady_state(model: Model) -> dict[sp.Symbol, sp.Expr] | None:
-    """Steady sliding ``{s: ..., v: V, q_i: ...}`` in the parameter symbols, or None when sympy finds no unique one."""
+    """Steady sliding ``{s: ..., v: V, q_i: ...}`` in the parameter symbols, or None when sympy finds no unique one.
+
+    Cached in memory and on disk (:func:`granfric.model.cache.cached`) under :func:`model_digest`.
+    """
+    return cached(f"steady-{model.name}-{model_digest(model)}", lambda: _steady_state(model))
+
+
+def _steady_state(model: Model) -> dict[sp.Symbol, sp.Expr] | None:
     S = model.symbols
     v, V, k = S["v"], S["V"], S["k"]
     qs = [S[q] for q in model.state]
@@ -146,7 +164,15 @@ def _solve_k(model: Model, condition: sp.Expr) -> list[sp.Expr]:
 
 @cache
 def linearize(model: Model, inertia: bool = True) -> Linearization:
-    """Steady sliding, Jacobian, characteristic polynomial, Hurwitz determinants and k* of ``model``."""
+    """Steady sliding, Jacobian, characteristic polynomial, Hurwitz determinants and k* of ``model``.
+
+    Cached in memory and on disk under :func:`model_digest`.
+    """
+    key = f"linear-{model.name}-{int(bool(inertia))}-{model_digest(model)}"
+    return cached(key, lambda: _linearize(model, bool(inertia)))
+
+
+def _linearize(model: Model, inertia: bool) -> Linearization:
     X = model.state_symbols(inertia)
     if inertia:
         J = sp.Matrix(model.field(True)).jacobian(X)
