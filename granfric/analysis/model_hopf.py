@@ -1,0 +1,565 @@
+r"""The Hopf normal form along the critical stiffness k*(V) of any :class:`~granfric.model.spec.Model`.
+
+Everything comes from the model's sympy derivations (:mod:`granfric.model.linear`):
+steady sliding, the roots in k of the Hopf condition, and the exact multilinear
+forms of the field (:class:`~granfric.analysis.normal_form.MultilinearForms`).
+
+Double route (vectorised).  The symbolic k* roots, the steady state and the
+derivative tensors are lambdified once and evaluated on the whole array of
+drive velocities; :func:`~granfric.analysis.lyapunov.lyapunov_core` gives l1
+and its error estimate at every point.  Of the real positive roots the largest
+one with a simple pair ``+- i omega`` on the axis is the critical stiffness.
+Models whose steady sliding or k* sympy cannot solve fall back to the numeric
+point-by-point route (:func:`steady_values`, :func:`model_k_star`).
+
+Ball route.  Where the estimate cannot decide the sign of l1 (or everywhere,
+``certify='all'``) l1 is enclosed with
+:func:`~granfric.analysis.enclosure.ball_lyapunov`: the k* root, the steady
+state and the derivatives are evaluated in arb balls
+(:func:`~granfric.analysis.balls.ball_function`) at the binary parameter
+values, so the enclosure holds for the exact point on the curve at that V (an
+interval of V for the l2 of a Bautin point).  Without a closed form the
+enclosure is that of :func:`~granfric.analysis.normal_form.first_lyapunov_coefficient`
+at the binary values of k* and of the steady state.
+
+Degenerate by derivation.  For a planar field (the quasi-static reduction of a
+one-state law) :func:`planar_l1_vanishes` decides symbolically whether l1 is
+identically zero along the whole curve: Kuznetsov's formula with the frequency
+as a symbol, its real part taken exactly and reduced modulo
+``omega^2 = det J``.  Only then is a point labelled ``degenerate``.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cache, partial
+
+import numpy as np
+import sympy as sp
+
+from granfric.analysis.enclosure import EnclosureError, ball_lyapunov, criticality_from_enclosure
+from granfric.analysis.hopf import BautinPoint, _brackets
+from granfric.analysis.lyapunov import criticality_label, lyapunov_core
+from granfric.analysis.normal_form import MultilinearForms, _enclosures, _exact_field, symmetric_derivatives
+from granfric.model.linear import linearize, steady_state
+from granfric.model.params import ParameterError
+from granfric.model.spec import Model, ModelError, ModelParams
+
+__all__ = ["CERTIFY_MODES", "ModelHopfCurve", "jacobian_at", "model_bautin_points", "model_hopf_curve",
+           "model_k_star", "planar_l1_vanishes", "steady_values"]
+
+#: relative size of a negative or imaginary part below which a k* root counts as real and positive
+ROOT_TOL = 1e-9
+#: points of the stiffness grid on which a numeric k* is bracketed
+K_GRID = 161
+#: relative tolerance on the real part of the critical pair along the curve
+PAIR_TOL = 1e-7
+#: where l1 is enclosed in balls: where the double estimate cannot decide, everywhere, nowhere
+CERTIFY_MODES = ("auto", "all", "none")
+
+
+# ---------------------------------------------------------------------------
+# steady sliding, Jacobian and k* at one parameter point
+# ---------------------------------------------------------------------------
+@cache
+def _steady_fn(model: Model):
+    steady = steady_state(model)
+    if steady is None:
+        return None
+    order = model.state_symbols(True)
+    return sp.lambdify(model.parameter_symbols, [steady[x] for x in order], modules="numpy")
+
+
+def _numeric_steady(model: Model, p: ModelParams) -> np.ndarray:
+    """Steady sliding by Newton from a range of starting values (for laws sympy cannot solve)."""
+    from scipy.optimize import root
+
+    S = model.symbols
+    unknowns = [S["s"], *(S[q] for q in model.state)]
+    eqs = [S["k"] * S["s"] - model.friction, *model.evolution]
+    subs = {**p.subs(), S["v"]: p["V"]}
+    f = sp.lambdify([unknowns], [e.subs(subs) for e in eqs], modules="numpy")
+    jac = sp.lambdify([unknowns], sp.Matrix([e.subs(subs) for e in eqs]).jacobian(unknowns).tolist(), "numpy")
+    for guess in (1.0, 1e-3, 1e3, 1e-6, 1e6):
+        sol = root(f, np.full(len(unknowns), guess), jac=jac, method="hybr", options={"xtol": 1e-14})
+        if sol.success and np.all(np.isfinite(sol.x)):
+            return np.array([sol.x[0], p["V"], *sol.x[1:]])
+    raise ModelError(f"model {model.name!r}: no steady sliding found numerically at {dict(p)}")
+
+
+def steady_values(model: Model, p: ModelParams) -> tuple[np.ndarray, str]:
+    """Steady sliding ``(s, v, q...)`` at ``p`` and how it was found: ``"symbolic"`` or ``"numeric"``."""
+    fn = _steady_fn(model)
+    if fn is None:
+        return _numeric_steady(model, p), "numeric"
+    return np.array(fn(*p.values()), dtype=float), "symbolic"
+
+
+@cache
+def _jacobian_fn(model: Model, inertia: bool):
+    lin = linearize(model, inertia)
+    args = list(model.parameter_symbols) + list(model.state_symbols(True))
+    return sp.lambdify(args, lin.jacobian.tolist(), modules="numpy")
+
+
+def jacobian_at(model: Model, p: ModelParams, inertia: bool = True) -> np.ndarray:
+    """The Jacobian of the field at steady sliding: ``(s, v, q...)`` with inertia, ``(s, q...)`` without."""
+    y, _route = steady_values(model, p)
+    return np.array(_jacobian_fn(model, inertia)(*p.values(), *y), dtype=float)
+
+
+@cache
+def _k_roots_fn(model: Model, inertia: bool):
+    lin = linearize(model, inertia)
+    if not lin.k_star:
+        return None
+    return sp.lambdify(model.parameter_symbols, lin.k_star, modules="numpy")
+
+
+def _hopf_determinant(model: Model, p: ModelParams, k: float, inertia: bool) -> float:
+    """``Delta_{n-1}`` of the numeric characteristic polynomial at stiffness k (its sign change is a Hopf point)."""
+    from granfric.model.linear import hurwitz_determinants
+
+    coeffs = np.poly(jacobian_at(model, p.replace(k=k), inertia)).real
+    return float(sp.N(hurwitz_determinants([sp.Float(c) for c in coeffs])[-2]))
+
+
+def _numeric_k_roots(model: Model, p: ModelParams, inertia: bool) -> list[float]:
+    """Roots in k of the Hopf condition by sign changes on a grid 1e-8..1e8 times ``p.k``, then Brent's method."""
+    from scipy.optimize import brentq
+
+    grid = p["k"] * np.logspace(-8, 8, K_GRID)
+    vals = [_hopf_determinant(model, p, k, inertia) for k in grid]
+    out = []
+    for (k0, f0), (k1, f1) in zip(zip(grid, vals), zip(grid[1:], vals[1:])):
+        if np.isfinite(f0) and np.isfinite(f1) and f0 * f1 < 0:
+            out.append(brentq(lambda k: _hopf_determinant(model, p, k, inertia), k0, k1, xtol=1e-300, rtol=1e-15))
+    return out
+
+
+def _pair_crosses(model: Model, p: ModelParams, k: float, inertia: bool) -> bool:
+    lam = np.linalg.eigvals(jacobian_at(model, p.replace(k=k), inertia))
+    pair = lam[np.argmax(np.abs(lam.imag))]
+    return bool(abs(pair.imag) > 0 and abs(pair.real) <= 1e-6 * abs(pair))
+
+
+def model_k_star(model: Model, p: ModelParams, inertia: bool = True) -> float | None:
+    """The critical stiffness k* (N/m) at the other values of ``p``: where a pair ``+- i omega`` crosses.
+
+    The Hopf condition ``Delta_{n-1} = 0`` is solved for k symbolically
+    (:func:`granfric.model.linear.linearize`); of its roots the real positive
+    ones at which the spectrum has a pair on the imaginary axis are kept, and
+    the largest is returned (steady sliding is stable for stiffer springs).
+    None when there is no such root.
+    """
+    fn = _k_roots_fn(model, inertia)
+    if fn is None:
+        real = _numeric_k_roots(model, p, inertia)
+    else:
+        roots = np.atleast_1d(np.array(fn(*p.values()), dtype=complex))
+        real = [r.real for r in roots if np.isfinite(r) and abs(r.imag) <= ROOT_TOL * abs(r) and r.real > 0]
+    good = [k for k in real if _pair_crosses(model, p, k, inertia)]
+    return max(good) if good else None
+
+
+@cache
+def _forms(model: Model, inertia: bool, order: int = 3) -> MultilinearForms:
+    return MultilinearForms(model.field(inertia), model.state_symbols(inertia), order=order,
+                            params=model.parameter_symbols)
+
+
+# ---------------------------------------------------------------------------
+# l1 identically zero along the curve (planar fields)
+# ---------------------------------------------------------------------------
+def _simp(e: sp.Expr) -> sp.Expr:
+    e = sp.expand_log(sp.logcombine(e, force=True), force=True)
+    return sp.factor(sp.cancel(sp.simplify(sp.powsimp(sp.powdenest(e, force=True), force=True))))
+
+
+def _planar_c1(A: sp.Matrix, B: Callable, C: Callable, w: sp.Symbol) -> sp.Expr:
+    """``2 c1`` of Kuznetsov's formula for a planar field with unnormalised q, the frequency the symbol w."""
+    I = sp.I
+    q = sp.Matrix([A[0, 1], I * w - A[0, 0]])
+    pbar = sp.Matrix([[I * w - A[1, 1], A[0, 1]]])
+    qb = q.subs(I, -I)
+    h20 = (2 * I * w * sp.eye(2) - A).LUsolve(B(q, q))
+    h11 = -A.LUsolve(B(q, qb))
+    F21 = C(q, q, qb) + B(qb, h20) + 2 * B(q, h11)
+    return (pbar * F21)[0] / (pbar * q)[0]
+
+
+@cache
+def planar_l1_vanishes(model: Model, inertia: bool = False) -> bool:
+    """True when l1 = 0 identically along k = k*(V) of a planar field, by exact symbolic reduction.
+
+    The derivatives of the field to order 3 are taken at the symbolic steady
+    state and k*, each simplified; ``Re(c1)`` (all symbols real: conjugation
+    is ``i -> -i``) has its numerator reduced modulo ``w^2 - det J`` and must
+    cancel to 0.  The normalisation of q only scales c1 by a positive factor.
+    False when the field is not planar, k* has no single closed form, or the
+    reduction leaves anything (which is no proof that l1 != 0).
+    """
+    X = model.state_symbols(inertia)
+    lin = linearize(model, inertia)
+    if len(X) != 2 or lin.steady is None or len(lin.k_star) != 1:
+        return False
+    f = model.field(inertia)
+    at = {**{x: lin.steady[x] for x in X}}
+    kst = lin.k_star[0]
+    d = lambda e, *xs: _simp(sp.diff(e, *xs).subs(at).subs(model.symbols["k"], kst))
+    A = sp.Matrix(2, 2, lambda i, j: d(f[i], X[j]))
+    T2: dict[tuple, sp.Expr] = {(i, j, l): d(f[i], X[j], X[l]) for i in range(2) for j in range(2) for l in range(j, 2)}
+    T3: dict[tuple, sp.Expr] = {(i, *mi): d(f[i], *(X[j] for j in mi)) for i in range(2)
+          for mi in ((0, 0, 0), (0, 0, 1), (0, 1, 1), (1, 1, 1))}
+    B = lambda u, v: sp.Matrix([sum(T2[(i, *sorted((j, l)))] * u[j] * v[l] for j in range(2) for l in range(2))
+                                for i in range(2)])
+    C = lambda u, v, z: sp.Matrix([sum(T3[(i, *sorted((j, l, r)))] * u[j] * v[l] * z[r] for j in range(2)
+                                       for l in range(2) for r in range(2)) for i in range(2)])
+    w = sp.Symbol("w", positive=True)
+    c1 = _planar_c1(A, B, C, w)
+    num = sp.expand(sp.numer(sp.together(c1 + c1.subs(sp.I, -sp.I))))
+    W2 = sp.expand(-A[0, 0] ** 2 - A[0, 1] * A[1, 0])
+    rem = sp.rem(sp.Poly(num, w), sp.Poly(w**2 - W2, w)).as_expr()
+    return bool(sp.simplify(sp.factor(sp.cancel(rem))) == 0)
+
+
+def _degenerate_reason(model: Model, inertia: bool) -> str | None:
+    if inertia or not planar_l1_vanishes(model, inertia):
+        return None
+    return (f"quasi-static {model.name} at k = k*(V): Kuznetsov's l1 reduces symbolically to 0 for every "
+            "parameter value (the Hopf point is degenerate; higher coefficients decide)")
+
+
+# ---------------------------------------------------------------------------
+# the curve
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ModelHopfCurve:
+    """The Hopf curve k*(V) of a model with the first Lyapunov coefficient on it (SI).
+
+    Attributes
+    ----------
+    model : str
+    inertia : bool
+        State ``(s, v, q...)`` with inertia, ``(s, q...)`` in the quasi-static reduction.
+    V, k_star, omega, l1, l1_err : ndarray
+        Points that have a Hopf point (a real positive k* with a simple pair on the axis);
+        ``l1`` as in :mod:`granfric.analysis.normal_form`, ``l1_err`` its error estimate.
+    l1_lo, l1_hi : ndarray
+        Rigorous enclosure of l1 where ``certified`` (``[0, 0]`` where degenerate), NaN elsewhere.
+    certified : ndarray of bool
+        Points whose label comes from a ball enclosure (or from the derivation).
+    criticality : ndarray of str
+        'subcritical' / 'supercritical' where the enclosure (else the estimate) decides the sign,
+        'undecided' where it does not, 'degenerate' only with ``degenerate_reason``.
+    root : ndarray of int
+        Index of the chosen root in ``linearize(model, inertia).k_star`` (-1: numeric k*).
+    excluded_V : ndarray
+        Requested velocities with no Hopf point.
+    degenerate_reason : str or None
+        Why l1 = 0 exactly along the whole curve, when it does by derivation.
+    """
+
+    model: str
+    inertia: bool
+    V: np.ndarray
+    k_star: np.ndarray
+    omega: np.ndarray
+    l1: np.ndarray
+    l1_err: np.ndarray
+    l1_lo: np.ndarray
+    l1_hi: np.ndarray
+    certified: np.ndarray
+    criticality: np.ndarray
+    root: np.ndarray
+    excluded_V: np.ndarray = field(default_factory=lambda: np.empty(0))
+    degenerate_reason: str | None = None
+
+    def segments(self) -> list[tuple[float, float, str]]:
+        """Maximal runs of equal criticality: ``[(V_first, V_last, label), ...]``."""
+        out: list[tuple[float, float, str]] = []
+        for Vi, c in zip(self.V, self.criticality):
+            if out and out[-1][2] == c:
+                out[-1] = (out[-1][0], float(Vi), c)
+            else:
+                out.append((float(Vi), float(Vi), str(c)))
+        return out
+
+
+def _param_arrays(model: Model, p: ModelParams, **over) -> list[np.ndarray]:
+    d = {**p.as_dict(), **over}
+    return [np.asarray(d[n], dtype=float) for n in model.parameter_names]
+
+
+def _core_at(model: Model, p: ModelParams, V: np.ndarray, k: np.ndarray, inertia: bool) -> dict:
+    """:func:`lyapunov_core` at the steady states of ``(k, V)`` (arrays), closed-form steady sliding."""
+    with np.errstate(all="ignore"):
+        pa = _param_arrays(model, p, V=V, k=np.where(np.isfinite(k) & (k > 0), k, 1.0))
+        y = [np.broadcast_to(np.asarray(c, dtype=float), V.shape) for c in _steady_fn(model)(*pa)]
+        state = y if inertia else [y[0], *y[2:]]
+        vals = _forms(model, inertia).evaluate_args(*state, *pa)
+    finite = np.all(np.isfinite(vals[1]), axis=(-2, -1))
+    A = np.where(finite[:, None, None], vals[1], np.eye(vals[1].shape[-1]))
+    tensors = [np.where(finite.reshape((-1,) + (1,) * (t.ndim - 1)), t, 0.0) for t in vals[2:]]
+    res = lyapunov_core(A, tensors, tol=PAIR_TOL)
+    res["status"] = np.where(finite, res["status"], 1)
+    return res
+
+
+def _symbolic_curve(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
+    """k*, the chosen root and the core result on the whole V array from the lambdified k* roots."""
+    roots = _k_roots_fn(model, inertia)(*_param_arrays(model, p, V=V))
+    best_k = np.full(V.shape, np.nan)
+    best = {"root": np.full(V.shape, -1)}
+    keys = ("l1", "l1_err", "omega")
+    best.update({key: np.full(V.shape, np.nan) for key in keys})
+    for j, r in enumerate(roots):
+        r = np.broadcast_to(np.asarray(r, dtype=complex), V.shape)
+        real = np.isfinite(r) & (np.abs(r.imag) <= ROOT_TOL * np.abs(r)) & (r.real > 0)
+        kr = np.where(real, r.real, np.nan)
+        res = _core_at(model, p, V, kr, inertia)
+        take = real & (res["status"] == 0) & ~(kr <= best_k)
+        best_k = np.where(take, kr, best_k)
+        best["root"] = np.where(take, j, best["root"])
+        for key in keys:
+            best[key] = np.where(take, res[key], best[key])
+    return best_k, best
+
+
+def _numeric_curve(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
+    """As :func:`_symbolic_curve`, point by point (numeric steady sliding or k*)."""
+    ks = np.full(V.shape, np.nan)
+    out = {"root": np.full(V.shape, -1), **{key: np.full(V.shape, np.nan) for key in ("l1", "l1_err", "omega")}}
+    for i, vi in enumerate(V):
+        pv = p.replace(V=float(vi))
+        kc = model_k_star(model, pv, inertia)
+        if kc is None:
+            continue
+        y, _route = steady_values(model, pv.replace(k=kc))
+        state = y if inertia else np.delete(y, 1)
+        vals = _forms(model, inertia).evaluate_args(*state, *pv.replace(k=kc).values())
+        res = lyapunov_core(vals[1], vals[2:], tol=PAIR_TOL)
+        if int(res["status"]) == 0:
+            ks[i] = kc
+            for key in ("l1", "l1_err", "omega"):
+                out[key][i] = float(res[key])
+    return ks, out
+
+
+def _closed_form(model: Model, inertia: bool) -> bool:
+    return _steady_fn(model) is not None and _k_roots_fn(model, inertia) is not None
+
+
+def _base(model: Model, p: ModelParams, inertia: bool) -> ModelParams:
+    if not inertia:
+        model.field(False)          # ModelError when there is no explicit quasi-static velocity
+        return p.replace(m=0.0)
+    if p["m"] <= 0:
+        raise ParameterError("the inertial Hopf curve needs m > 0; use inertia=False for the quasi-static one")
+    return p
+
+
+# ---------------------------------------------------------------------------
+# ball route
+# ---------------------------------------------------------------------------
+@cache
+def _ball_fns(model: Model, inertia: bool, order: int) -> dict:
+    """Ball functions of the k* roots, the steady state and the nonzero derivatives (closed-form models)."""
+    from granfric.analysis.balls import ball_function, nonzero_derivatives
+    P, X = model.parameter_symbols, model.state_symbols(inertia)
+    steady = steady_state(model)
+    if steady is None:
+        raise ModelError(f"model {model.name!r}: no closed-form steady sliding for the ball route")
+    exprs = symmetric_derivatives(_exact_field(model.field(inertia)), X, order)
+    index, kept = nonzero_derivatives(exprs, len(X), order)
+    return dict(k=ball_function(P, _exact_field(linearize(model, inertia).k_star)),
+                steady=ball_function(P, _exact_field([steady[x] for x in X])),
+                forms=ball_function(X + P, kept), index=index, n=len(X))
+
+
+def _builder(model: Model, p: ModelParams, V: float | tuple[float, float], root: int, inertia: bool, order: int):
+    """``build()`` for :func:`ball_lyapunov`: A and the tensors at (k*(V), V), V a float or an interval."""
+    from flint import arb
+
+    from granfric.analysis.balls import tensors_from_flat
+    fns = _ball_fns(model, inertia, order)
+    names = model.parameter_names
+    iV, ik = names.index("V"), names.index("k")
+
+    def build():
+        pa = [arb(x) for x in p.values()]
+        pa[iV] = arb(V[0]).union(arb(V[1])) if isinstance(V, tuple) else arb(V)
+        pa[ik] = arb(1)
+        pa[ik] = fns["k"](*pa)[root]
+        vals = fns["forms"](*fns["steady"](*pa), *pa)
+        return tensors_from_flat(fns["n"], order, fns["index"], vals)
+
+    return build
+
+
+def _enclose(model: Model, p: ModelParams, V, root: int, inertia: bool, *, second: bool = False,
+             omega: float | None = None) -> tuple[tuple[float, float], tuple[float, float] | None]:
+    """``(l1_enclosure, l2_enclosure)`` at (k*(V), V); ``(-inf, inf)`` where a step cannot be certified."""
+    unknown = (-np.inf, np.inf)
+    lam0 = 1j * omega if omega is not None and np.isfinite(omega) else None
+    try:
+        if root >= 0:
+            res = ball_lyapunov(_builder(model, p, V, root, inertia, 5 if second else 3), second=second,
+                                lam0=lam0, decide=not second)
+            return res.bounds("l1"), (res.bounds("l2") if second else None)
+        Vm = float(np.mean(V))
+        kc = model_k_star(model, p.replace(V=Vm), inertia)
+        if kc is None:
+            return unknown, (unknown if second else None)
+        pk = p.replace(V=Vm, k=kc)
+        y, _route = steady_values(model, pk)
+        forms = _forms(model, inertia, 5 if second else 3)
+        vals = [*(y if inertia else np.delete(y, 1)), *pk.values()]
+        return _enclosures(forms, dict(zip(forms.symbols, map(float, vals))), second,
+                           lam0 if lam0 is not None else 0j)
+    except (EnclosureError, ZeroDivisionError, ValueError):
+        return unknown, (unknown if second else None)
+
+
+# ---------------------------------------------------------------------------
+# public curve
+# ---------------------------------------------------------------------------
+def _scan(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
+    if _closed_form(model, inertia):
+        return _symbolic_curve(model, p, V, inertia)
+    return _numeric_curve(model, p, V, inertia)
+
+
+def model_hopf_curve(model: Model, p: ModelParams, V, inertia: bool = True, certify: str = "auto"
+                     ) -> ModelHopfCurve:
+    """k*(V), omega and the first Lyapunov coefficient along the Hopf curve of ``model``.
+
+    Parameters
+    ----------
+    model : Model
+    p : ModelParams
+        Values of every parameter; ``p.k`` and ``p.V`` are ignored (k = k*(V)),
+        and ``p.m`` too without inertia.
+    V : array_like
+        Drive velocities (m/s), > 0.
+    inertia : bool
+        The inertial field (needs ``m > 0``) or the quasi-static reduction
+        (needs an explicit v from ``k s = F``).
+    certify : {'auto', 'all', 'none'}
+        Enclose l1 in balls where the double estimate cannot decide its sign,
+        everywhere, or nowhere.
+
+    Returns
+    -------
+    ModelHopfCurve
+        Only the velocities with a Hopf point; the others in ``excluded_V``.
+
+    Raises
+    ------
+    ParameterError
+        For a bad ``certify`` or ``V``, ``m <= 0`` with inertia, or no Hopf point at any V.
+    ModelError
+        Without inertia, when the model has no explicit quasi-static velocity.
+    """
+    if certify not in CERTIFY_MODES:
+        raise ParameterError(f"certify must be one of {', '.join(CERTIFY_MODES)}, got {certify!r}")
+    V = np.atleast_1d(np.asarray(V, dtype=float))
+    if V.ndim != 1 or not np.all(np.isfinite(V)) or np.any(V <= 0):
+        raise ParameterError("V must be a 1-D array of finite velocities > 0 m/s")
+    base = _base(model, p, inertia)
+    ks, res = _scan(model, base, V, inertia)
+    ok = np.isfinite(ks)
+    if not np.any(ok):
+        raise ParameterError(f"model {model.name!r}: no Hopf point for V in [{V.min():g}, {V.max():g}] m/s")
+    reason = _degenerate_reason(model, inertia) if _closed_form(model, inertia) else None
+    l1, err, om, root = res["l1"][ok], res["l1_err"][ok], res["omega"][ok], res["root"][ok]
+    lo, hi = np.full(l1.shape, np.nan), np.full(l1.shape, np.nan)
+    if reason is not None:
+        crit = np.full(l1.shape, "degenerate", dtype=object)
+        lo[:], hi[:] = 0.0, 0.0
+        cert = np.ones(l1.shape, dtype=bool)
+    else:
+        crit = np.array([criticality_label(a, b) for a, b in zip(l1, err)], dtype=object)
+        cert = np.zeros(l1.shape, dtype=bool)
+        todo = {"auto": crit == "undecided", "all": ~cert, "none": cert}[certify]
+        for i in np.nonzero(todo)[0]:
+            (lo[i], hi[i]), _ = _enclose(model, base, float(V[ok][i]), int(root[i]), inertia, omega=om[i])
+            cert[i] = True
+            crit[i] = criticality_from_enclosure(lo[i], hi[i])
+    arrs = dict(V=V[ok], k_star=ks[ok], omega=om, l1=l1, l1_err=err, l1_lo=lo, l1_hi=hi, certified=cert,
+                criticality=crit.astype(str), root=root, excluded_V=V[~ok])
+    for a in arrs.values():
+        a.setflags(write=False)
+    return ModelHopfCurve(model.name, inertia, **arrs, degenerate_reason=reason)
+
+
+# ---------------------------------------------------------------------------
+# Bautin points
+# ---------------------------------------------------------------------------
+def _ball_sign(model: Model, p: ModelParams, V: float, *, root: int, inertia: bool) -> int:
+    (lo, hi), _ = _enclose(model, p, V, root, inertia)
+    return 1 if lo > 0 else (-1 if hi < 0 else 0)
+
+
+def _bisect(sign: Callable[[float], int], a: float, b: float, rtol: float) -> tuple[float, float] | None:
+    """Bisect [a, b] on certified signs to relative width <= rtol; None if the end signs do not differ."""
+    sa, sb = sign(a), sign(b)
+    if sa == 0 or sb == 0 or sa == sb:
+        return None
+    while b - a > rtol * a:
+        m = float(np.sqrt(a) * np.sqrt(b)) if b / a > 2 else 0.5 * (a + b)
+        if not a < m < b:
+            break
+        sm = sign(m)
+        if sm == 0:                     # enclosed around 0: try the next binary velocity
+            m = float(np.nextafter(m, b))
+            sm = sign(m) if m < b else 0
+            if sm == 0:
+                break
+        a, b = (m, b) if sm == sa else (a, m)
+    return (a, b)
+
+
+def model_bautin_points(model: Model, p: ModelParams, v_min: float, v_max: float, n: int = 400,
+                        inertia: bool = True, rtol: float = 1e-12) -> list[BautinPoint]:
+    """Zeros of l1 along the Hopf curve for V in [v_min, v_max], as certified intervals with l2 enclosed.
+
+    A log-spaced scan of ``n`` points (double route and its estimate)
+    brackets the sign changes between neighbours on the same k* root; the
+    end signs are confirmed by ball enclosures and the bracket is bisected on
+    enclosure signs to relative width ``rtol``.  l2 is enclosed over the final
+    interval (closed-form models) or at its midpoint.  A curve on which l1 = 0
+    by derivation has no isolated Bautin point: the list is empty.
+    """
+    if not (0 < v_min < v_max) or not np.isfinite(v_max):
+        raise ParameterError(f"need 0 < v_min < v_max (m/s), got v_min={v_min!r}, v_max={v_max!r}")
+    if n < 3 or not rtol >= 0:
+        raise ParameterError(f"need n >= 3 and rtol >= 0, got n={n}, rtol={rtol!r}")
+    base = _base(model, p, inertia)
+    if _closed_form(model, inertia) and _degenerate_reason(model, inertia) is not None:
+        return []
+    V = np.geomspace(v_min, v_max, n)
+    ks, res = _scan(model, base, V, inertia)
+    ok = np.isfinite(ks)
+    sign = np.where(res["l1"] > res["l1_err"], 1, np.where(res["l1"] < -res["l1_err"], -1, 0))
+    out = []
+    for a, b in _brackets(ok, sign):
+        root = int(res["root"][a])
+        if root != int(res["root"][b]):
+            continue
+        iv = _bisect(partial(_ball_sign, model, base, root=root, inertia=inertia), float(V[a]), float(V[b]), rtol)
+        if iv is not None:
+            out.append(_bautin_at(model, base, iv, root, inertia))
+    return out
+
+
+def _bautin_at(model: Model, p: ModelParams, iv: tuple[float, float], root: int, inertia: bool) -> BautinPoint:
+    Vm = 0.5 * (iv[0] + iv[1])
+    ks, res = _scan(model, p, np.array([Vm]), inertia)
+    _l1, enc2 = _enclose(model, p, iv if root >= 0 else Vm, root, inertia, second=True, omega=float(res["omega"][0]))
+    assert enc2 is not None
+    lo, hi = enc2
+    finite = np.isfinite(lo) and np.isfinite(hi)
+    return BautinPoint(V=Vm, k_star=float(ks[0]), omega=float(res["omega"][0]),
+                       l2=0.5 * (lo + hi) if finite else np.nan, l2_err=0.5 * (hi - lo) if finite else np.inf,
+                       V_interval=iv, l2_enclosure=enc2)
