@@ -173,7 +173,7 @@ def _forms(model: Model, inertia: bool, order: int = 3) -> MultilinearForms:
 # ---------------------------------------------------------------------------
 def _simp(e: sp.Expr) -> sp.Expr:
     e = sp.expand_log(sp.logcombine(e, force=True), force=True)
-    return sp.factor(sp.cancel(sp.simplify(sp.powsimp(sp.powdenest(e, force=True), force=True))))
+    return sp.factor(sp.cancel(sp.powsimp(sp.powdenest(e, force=True), force=True)))
 
 
 def _planar_c1(A: sp.Matrix, B: Callable, C: Callable, w: sp.Symbol) -> sp.Expr:
