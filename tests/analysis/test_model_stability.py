@@ -51,6 +51,26 @@ def test_lzh_file_gives_the_builtin_analysis(preset_name):
     assert r.k_star_quasistatic == pytest.approx(k_star_quasistatic(P), rel=1e-12)
     assert r.omega == pytest.approx(h["omega"], rel=1e-12)
     assert r.l1 == pytest.approx(h["l1"], rel=1e-10, abs=10 * r.l1_err)
+    assert r.criticality == h["criticality"]                 # both certified by a ball enclosure
+    (lo, hi), (hlo, hhi) = r.l1_enclosure, h["l1_enclosure"]
+    assert lo <= hhi and hlo <= hi
+
+
+@pytest.mark.parametrize(("name", "label", "l1_50"),
+                         [("rate-state-ageing", "subcritical", 5.303295555583448312359927e-10),
+                          ("rate-state-slip", "supercritical", -7.954956061293574050812092e-10)])
+def test_rate_state_criticality_is_certified_or_degenerate(name, label, l1_50):
+    """At V = 1e-6 m/s, m = 0.01 kg: l1 to 25 of its 50 digits from the mpmath route of
+    tests/analysis/test_model_hopf.py (sympy.diff, mpmath eig); quasi-static, l1 = 0 by derivation."""
+    M = load_model(name)
+    r = model_stability(M, M.values("lab"))
+    lo, hi = r.l1_enclosure
+    assert r.criticality == label and (lo > 0 if label == "subcritical" else hi < 0)
+    assert lo - 1e-15 * abs(l1_50) <= l1_50 <= hi + 1e-15 * abs(l1_50)     # l1_50 rounded to a double
+    assert abs(r.l1 - l1_50) <= r.l1_err                      # the double estimate covers its error
+    q = model_stability(M, M.values("lab", m=0.0))
+    assert q.criticality == "degenerate" and q.l1_enclosure == (0.0, 0.0)
+    assert any("reduces symbolically to 0" in n for n in q.notes)
 
 
 # an invented law, for generality: two state variables, tanh and asinh, steady sliding only numeric
