@@ -197,7 +197,9 @@ def planar_l1_vanishes(model: Model, inertia: bool = False) -> bool:
     is ``i -> -i``) has its numerator reduced modulo ``w^2 - det J`` and must
     cancel to 0.  The normalisation of q only scales c1 by a positive factor.
     False when the field is not planar, k* has no single closed form, or the
-    reduction leaves anything (which is no proof that l1 != 0).
+    reduction leaves anything (which is no proof that l1 != 0).  Logarithms
+    and powers are expanded as for positive arguments (``force=True``): the
+    physical range of velocities and state variables.
     """
     X = model.state_symbols(inertia)
     lin = linearize(model, inertia)
