@@ -10,18 +10,66 @@ from granfric.model.params import ParameterError
 __all__ = ["register"]
 
 
+def _model_points(curve) -> list[dict]:
+    out = []
+    for i in range(len(curve.V)):
+        enc = [float(curve.l1_lo[i]), float(curve.l1_hi[i])] if curve.certified[i] else None
+        out.append(dict(V=float(curve.V[i]), k_star=float(curve.k_star[i]), omega=float(curve.omega[i]),
+                        l1=float(curve.l1[i]), l1_err=float(curve.l1_err[i]), l1_enclosure=enc,
+                        criticality=str(curve.criticality[i])))
+    return out
+
+
+def _model_handler(args, V) -> int:
+    from granfric.analysis.model_hopf import model_bautin_points, model_hopf_curve
+    from granfric.cli.common import UsageError, model_params_from_args
+
+    if args.plot:
+        raise UsageError("--plot draws the paper's model only; with --model use --json and plot the points")
+    model, p = model_params_from_args(args)
+    inertia = not args.quasistatic
+    curve = model_hopf_curve(model, p, V, inertia=inertia, certify=args.certify)
+    bautin = model_bautin_points(model, p, args.v_min, args.v_max, n=max(args.n, 400), inertia=inertia)
+    if args.json:
+        sys.stdout.write(dump_json(dict(model=model.name, inertia=inertia, points=_model_points(curve),
+                                        bautin=[b.as_dict() for b in bautin],
+                                        excluded_V=[float(x) for x in curve.excluded_V],
+                                        degenerate_reason=curve.degenerate_reason,
+                                        units=dict(V="m/s", k_star="N/m", omega="rad/s",
+                                                   l1="SI state coords (s, v, q...), unit-norm q, Re(c1)/omega"))
+                                   ) + "\n")
+        return 0
+    kind = "inertial" if inertia else "quasi-static"
+    print(f"{kind} Hopf curve of model {model.name!r}, preset {args.preset!r}: {len(curve.V)} points with a Hopf "
+          f"point, {len(curve.excluded_V)} without")
+    for lo, hi, lab in curve.segments():
+        print(f"  V in [{lo:.4g}, {hi:.4g}] m/s: {lab}")
+    if curve.degenerate_reason:
+        print(f"  degenerate: {curve.degenerate_reason}")
+    for b in bautin:
+        iv = b.V_interval or (b.V, b.V)
+        print(f"  Bautin point: V in [{iv[0]:.17g}, {iv[1]:.17g}] m/s, k* = {b.k_star:.10g} N/m, l2 = {b.l2:.6g}")
+    if not bautin:
+        print("  no Bautin point in the range")
+    return 0
+
+
 def _handler(args) -> int:
     import numpy as np
 
     from granfric.analysis.hopf import bautin_points, hopf_curve
     from granfric.report.plots import hopf_curve_plot
 
-    params = params_from_args(args)
+    params = None if args.model else params_from_args(args)
     if not (args.v_min > 0 and args.v_max > args.v_min and math.isfinite(args.v_max)):
         raise ParameterError(f"need 0 < --v-min < --v-max (m/s), got {args.v_min!r}, {args.v_max!r}")
     if args.n < 3:
         raise ParameterError(f"--n must be >= 3, got {args.n}")
     V = np.geomspace(args.v_min, args.v_max, args.n)
+    if args.model:
+        return _model_handler(args, V)
+    if args.quasistatic:
+        raise ParameterError("--quasistatic needs --model (the paper's quasi-static curve: granfric stability)")
     curve = hopf_curve(params, V, certify=args.certify)
     bautin = bautin_points(params, args.v_min, args.v_max, n=max(args.n, 1000))
     if args.plot:
@@ -61,7 +109,8 @@ def register(subparsers) -> None:
         "hopf", help="criticality (l1) along the inertial Hopf curve k*(V), Bautin points (l2)",
         description="First Lyapunov coefficient along k = k*(V) (Eq. 9) for log-spaced V, its sign "
                     "(subcritical l1 > 0, supercritical l1 < 0) and the Bautin points l1 = 0 with l2. SI units.")
-    add_param_args(p)
+    add_param_args(p, model=True)
+    p.add_argument("--quasistatic", action="store_true", help="with --model: the quasi-static (m = 0) Hopf curve")
     p.add_argument("--v-min", type=float, required=True, help="smallest drive velocity (m/s)")
     p.add_argument("--v-max", type=float, required=True, help="largest drive velocity (m/s)")
     p.add_argument("--n", type=int, default=400, help="number of log-spaced velocities (default 400)")

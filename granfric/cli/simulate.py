@@ -166,6 +166,11 @@ def _render_plot(result, path: str) -> bytes:
 
 
 def _simulate(args) -> int:
+    if args.model:
+        from granfric.cli.model_simulate import simulate_model_command
+
+        args.preset = args.scene
+        return simulate_model_command(args)
     from granfric.scenes.scene import SceneError, load_scene, run_scene
     from granfric.simulation.integrate import IntegrationError
     try:
@@ -241,9 +246,9 @@ def register(subparsers) -> None:
     names = ", ".join(f"{n} [{u[0]}]" for n, u in PARAM_INFO.items())
 
     sp = subparsers.add_parser(
-        "simulate", help="run a scene (built-in name or TOML path)",
-        description="Run a scene: a built-in one (see `granfric scenes`) or a TOML file.  "
-                    "All values SI.")
+        "simulate", help="run a scene (built-in name or TOML path), or any model file with --model",
+        description="Run a scene: a built-in one (see `granfric scenes`) or a TOML file; or, with --model, "
+                    "integrate any friction model from one of its presets.  All values SI.")
     sp.add_argument("scene", metavar="SCENE", help="built-in scene name (f1 ... f12, frelax) or path to a .toml")
     sp.add_argument("--set", dest="sets", action="append", default=[], metavar="NAME=VALUE",
                     help=f"override a parameter (SI; {names}) or a scene value as table.key=VALUE "
@@ -253,6 +258,13 @@ def register(subparsers) -> None:
     sp.add_argument("--plot", metavar="FILE", help="write the scene's plot (format from the suffix, e.g. .png)")
     sp.add_argument("--csv", metavar="FILE", help="write the time series (or summaries / grid points) as CSV")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar (phase-diagram scenes)")
+    sp.add_argument("--model", metavar="NAME_OR_PATH",
+                    help="integrate a model file instead (granfric models lists the built-ins): SCENE then names "
+                         "one of its presets, --set takes its parameters, --t-end is required")
+    sp.add_argument("--t-end", type=float, default=None, metavar="T", help="with --model: duration of the run (s)")
+    sp.add_argument("--rtol", type=float, default=1e-10, help="with --model: relative tolerance (default 1e-10)")
+    sp.add_argument("--transient", type=float, default=0.5, metavar="FRACTION",
+                    help="with --model: fraction of the run left out of the summary (default 0.5)")
     sp.set_defaults(func=_simulate)
 
     sc = subparsers.add_parser("scenes", help="list the built-in scenes, or print one",

@@ -71,3 +71,41 @@ def test_a_bad_model_file_is_a_one_line_error_with_status_2(capsys, tmp_path):
     path.write_text(load_model("rate-state-ageing").source.replace("1 - v*theta/Dc", "1 - v*thet/Dc"))
     code, _out, err = _run(capsys, "stability", "lab", "--model", str(path))
     assert code == 2 and "bad.toml: equations.theta: unknown symbol 'thet'" in err and err.count("\n") == 1
+
+
+def test_hopf_model_json_labels_and_bautin(capsys):
+    code, out, _ = _run(capsys, "hopf", "lab", "--model", "rate-state-ageing", "--v-min", "1e-4", "--v-max", "1e-2",
+                        "--n", "20", "--json")
+    r = json.loads(out)
+    assert code == 0 and r["model"] == "rate-state-ageing" and len(r["points"]) == 20
+    labels = {pt["criticality"] for pt in r["points"]}
+    assert labels == {"subcritical", "supercritical"}
+    for pt in r["points"]:        # a sign label only where the enclosure excludes 0
+        lo, hi = pt["l1_enclosure"]
+        assert (lo > 0) if pt["criticality"] == "subcritical" else (hi < 0)
+    (b,) = r["bautin"]
+    lo, hi = b["V_interval"]
+    assert 1e-4 < lo <= hi < 1e-2 and (hi - lo) <= 1e-11 * hi
+
+
+def test_hopf_model_quasistatic_is_degenerate_with_its_reason(capsys):
+    code, out, _ = _run(capsys, "hopf", "lab", "--model", "rate-state-slip", "--v-min", "1e-7", "--v-max", "1e-5",
+                        "--n", "5", "--quasistatic")
+    assert code == 0 and "degenerate" in out and "reduces symbolically to 0" in out
+
+
+def test_simulate_model_json(capsys):
+    code, out, _ = _run(capsys, "simulate", "lab", "--model", "rate-state-ageing", "--set", "k=600",
+                        "--t-end", "200", "--json")
+    r = json.loads(out)
+    assert code == 0 and r["method"] == "Radau" and r["can_stick"] is False      # stiff: -a sigma/(m V) = -1e6 1/s
+    assert r["params"]["k"] == 600.0 and r["stats"]["n_steps"] > 0 and r["events"] == []
+    assert r["summary"]["v_max"] > r["params"]["V"]
+
+
+def test_simulate_model_errors(capsys):
+    code, _out, err = _run(capsys, "simulate", "lab", "--model", "rate-state-ageing")
+    assert code == 2 and "--model needs --t-end" in err
+    code, _out, err = _run(capsys, "simulate", "lab", "--model", "rate-state-ageing", "--t-end", "1",
+                           "--method", "rk4")
+    assert code == 2 and "runs the paper's model only" in err

@@ -1,0 +1,107 @@
+"""``granfric simulate PRESET --model NAME_OR_PATH --t-end T``: direct integration of any model file.
+
+JSON contract (one object, SI units, ``null`` where undefined): ``model``,
+``preset``, ``params`` (the model's own parameters, then ``m``, ``k``, ``V``),
+``method``, ``rtol``, ``stats`` (``n_steps``, ``n_rhs_evals``, ``n_jac_evals``,
+``n_events``), ``summary`` (``period``, ``period_from``, ``v_max``,
+``n_slips``, ``stick_fraction``, ``spring_force_min``, ``spring_force_max``,
+``transient``), ``events`` (``t``, ``kind``, ``residual``), ``can_stick`` and
+``units``.
+"""
+from __future__ import annotations
+
+from granfric.cli.common import UsageError, dump_json, model_params_from_args, write_files
+
+__all__ = ["SCIPY_NAMES", "simulate_model_command"]
+
+#: --method values -> the scipy solver that integrates a model file ("auto": see :func:`auto_method`)
+SCIPY_NAMES = {"dop853": "DOP853", "rk45": "RK45", "radau": "Radau", "bdf": "BDF", "auto": "auto"}
+#: spectral spread at steady sliding (fastest rate over slowest) above which "auto" takes the implicit Radau
+STIFF_SPREAD = 1e3
+
+
+def auto_method(model, p) -> str:
+    """``"Radau"`` when the spectrum at steady sliding spreads over more than :data:`STIFF_SPREAD`, else DOP853."""
+    import numpy as np
+
+    from granfric.analysis.model_stability import jacobian_at
+
+    rates = np.abs(np.linalg.eigvals(jacobian_at(model, p, True)))
+    rates = rates[rates > 0]
+    return "Radau" if rates.size and rates.max() > STIFF_SPREAD * rates.min() else "DOP853"
+
+
+def _summary(run, summary) -> dict:
+    k = run.params["k"]
+    s = run.column("s")
+    return {"period": summary.period, "period_from": summary.period_from, "v_max": summary.v_max,
+            "n_slips": int(sum(e.kind == "slip" for e in run.events)), "stick_fraction": summary.stick_fraction,
+            "spring_force_min": float(k * s.min()), "spring_force_max": float(k * s.max()),
+            "transient": summary.transient}
+
+
+def _csv(run) -> str:
+    head = ",".join(["t"] + [f"{n} [{u}]" for n, u in zip(run.names, run.units)])
+    rows = (",".join(f"{x:.17g}" for x in (t, *y)) for t, y in zip(run.t, run.y))
+    return head + "\n" + "\n".join(rows) + "\n"
+
+
+def _plot(run, path: str) -> bytes:
+    import io
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+    ax1.plot(run.t, run.column("v"))
+    ax1.set_ylabel("v (m/s)")
+    ax2.plot(run.t, run.params["k"] * run.column("s"))
+    ax2.set_ylabel("spring force k s (N)")
+    ax2.set_xlabel("t (s)")
+    ax1.set_title(f"model {run.model.name}, k = {run.params['k']:g} N/m, V = {run.params['V']:g} m/s")
+    buf = io.BytesIO()
+    fig.savefig(buf, format=path.rsplit(".", 1)[-1] if "." in path else "png", dpi=120)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def simulate_model_command(args) -> int:
+    """The ``--model`` branch of ``granfric simulate`` (the positional names one of the model's presets)."""
+    from granfric.simulation.model_run import simulate_model
+    from granfric.simulation.model_summary import run_summary
+    from granfric.simulation.result import IntegrationError
+
+    if args.t_end is None or not args.t_end > 0:
+        raise UsageError("--model needs --t-end T (s, > 0): the duration of the run")
+    method = args.method or "auto"
+    if method not in SCIPY_NAMES:
+        raise UsageError(f"--method {method} runs the paper's model only; for a model file use one of "
+                         f"{', '.join(SCIPY_NAMES)}")
+    model, p = model_params_from_args(args)
+    solver = auto_method(model, p) if method == "auto" else SCIPY_NAMES[method]
+    try:
+        run = simulate_model(model, p, args.t_end, method=solver, rtol=args.rtol)
+        summary = run_summary(run, transient=args.transient * args.t_end)
+    except (IntegrationError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
+    files = [(args.plot, _plot(run, args.plot))] if args.plot else []
+    if args.csv:
+        files.append((args.csv, _csv(run)))
+    out = {"model": model.name, "preset": args.preset, "params": dict(p), "method": run.method, "rtol": run.rtol,
+           "stats": {"n_steps": run.n_steps, "n_rhs_evals": run.n_rhs, "n_jac_evals": run.n_jac,
+                     "n_events": len(run.events)},
+           "summary": _summary(run, summary), "can_stick": run.can_stick,
+           "events": [{"t": e.t, "kind": e.kind, "residual": e.residual} for e in run.events],
+           "units": {**{q.name: q.unit for q in model.all_parameters}, **dict(zip(run.names, run.units))}}
+    write_files(files)
+    if args.json:
+        print(dump_json(out))
+        return 0
+    sm = out["summary"]
+    print(f"model {model.name!r}, preset {args.preset!r}: {run.n_steps} steps ({run.method}, rtol {run.rtol:g}), "
+          f"{len(run.events)} stick/slip events")
+    print(f"  period {sm['period'] if sm['period'] is None else format(sm['period'], '.6g')} s "
+          f"(from {sm['period_from']}), v_max {sm['v_max']:.6g} m/s, stick fraction {sm['stick_fraction']:.3g}, "
+          f"spring force {sm['spring_force_min']:.6g} .. {sm['spring_force_max']:.6g} N")
+    return 0
