@@ -224,7 +224,8 @@ class _Run:
     def record(self, t_old: float, t_new: float, y_new: np.ndarray, dense, stuck: bool, end: bool) -> None:
         """Samples of the interval ``(t_old, t_new]``: its end (every-step output) or the grid points in it."""
         if self.grid is None:
-            self.sample(t_new, y_new, stuck)
+            if end:                    # an event's own sample is taken by the transition
+                self.sample(t_new, y_new, stuck)
             return
         g = self.grid
         while self.i_grid < g.size and g[self.i_grid] <= t_new and (g[self.i_grid] < t_new or end or
@@ -280,7 +281,8 @@ def _failure(run: _Run, t: float, y: np.ndarray, detail: str) -> IntegrationErro
     fld = run.fld
     state = ", ".join(f"{n} = {val:.6g} {u}" for n, val, u in zip(("s", "v", *fld.model.state), y, run.units))
     if not fld.model.can_stick and np.isfinite(y[1]) and y[1] < 1e-3 * fld.params["V"]:
-        return CannotStickError(_cannot_stick_text(fld.model, t, f"v fell to {y[1]:.6g} m/s and {detail}"))
+        what = f"v fell to {y[1]:.6g} m/s, where the solver stopped ({detail})"
+        return CannotStickError(_cannot_stick_text(fld.model, t, what))
     return IntegrationError(f"the solver stopped at t = {t:.6g} s ({state}): {detail}")
 
 
@@ -302,7 +304,8 @@ def _phase(run: _Run, stuck: bool, t0: float, y0: np.ndarray, t_end: float) -> t
     g_old = sign * event(t0, y0)
     while solver.status == "running":
         t_old, y_old = solver.t, solver.y.copy()
-        message = solver.step()
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            message = solver.step()     # rejected trial stages may overflow; accepted states are checked
         if solver.status == "failed" or not np.all(np.isfinite(solver.y)):
             raise _failure(run, t_old, y_old, message or "the state became non-finite")
         run.n_steps += 1

@@ -1,0 +1,266 @@
+"""Direct integration of any model file (:func:`granfric.simulation.model_run.simulate_model`).
+
+Expected values come from other routes: the built-in integrator of the LZH
+form (``granfric.simulate``), the linear stability analysis of the model
+(k*, the Hopf frequency, the eigenvector of the Jacobian), and a law that
+reduces exactly to LZH when its extra coupling is 0.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from granfric import preset, simulate
+from granfric.analysis.model_stability import jacobian_at, model_k_star, model_stability, steady_values
+from granfric.model.catalog import load_model, model_from_toml
+from granfric.model.params import ParameterError
+from granfric.simulation.model_field import model_field
+from granfric.simulation.model_run import CannotStickError, default_atol, simulate_model
+from granfric.simulation.model_summary import run_summary
+from granfric.simulation.result import IntegrationError
+
+#: the f2 scene (granfric/scenes/f2.toml): dry preset, started at rest, 10 s
+F2_T_END = 10.0
+#: tight tolerance of the round trip
+RT_RTOL = 1e-12
+
+#: an LZH-like law with a second state: a velocity memory w that strengthens friction by c w
+MEMORY = """
+name = "lzh-memory"
+state = ["z", "w"]
+[parameters]
+nu = { unit = "kg/s", value = 90.0, gt = 0.0 }
+eta = { unit = "s", value = 0.1, gt = 0.0 }
+R = { unit = "m", value = 8e-06, gt = 0.0 }
+z_m = { unit = "m", value = 8e-06, gt = 0.0 }
+beta = { unit = "N", value = 0.021599999999999998, min = 0.0 }
+F_d = { unit = "N", value = 0.0, min = 0.0 }
+c = { unit = "kg/s", value = 5.0, min = 0.0 }
+tau = { unit = "s", value = 0.05, gt = 0.0 }
+[equations]
+friction = "F_d - beta*(z - z_m)/R - nu*v*(z - z_m)/R + c*w"
+z = "-z/eta - v*(z - z_m)/R"
+w = "(v - w)/tau"
+[ranges]
+z = ["0", "z_m"]
+[presets.dry]
+m = 0.01
+k = 135.0
+V = 0.00011
+"""
+
+#: friction growing without bound as v -> 0: the slider is braked to v = 0 in finite time, and cannot stick
+INVERSE = """
+name = "inverse-velocity"
+state = ["w"]
+[parameters]
+f0 = { unit = "N", value = 0.5, min = 0.0 }
+c = { unit = "N", value = 0.01, gt = 0.0 }
+V0 = { unit = "m/s", value = 1e-4, gt = 0.0 }
+[equations]
+friction = "f0 + c*V0/v"
+w = "-w"
+[presets.a]
+m = 0.01
+k = 100.0
+V = 1e-4
+"""
+
+
+def _slips_builtin(res) -> np.ndarray:
+    return np.array([t for t, kind in res.transitions if kind == "slip"])
+
+
+@pytest.fixture(scope="module")
+def f2_pair():
+    """The f2 run by the model file ``lzh`` and by the built-in integrator, both DOP853 at rtol 1e-12."""
+    lzh = load_model("lzh")
+    run = simulate_model(lzh, lzh.values("dry"), F2_T_END, y0=(0.0, 0.0, 0.0), rtol=RT_RTOL)
+    ref = simulate(preset("dry"), F2_T_END, method="dop853", rtol=RT_RTOL)
+    return run, ref
+
+
+# --------------------------------------------------------------------------- round trips
+def test_lzh_file_reproduces_the_builtin_f2_period(f2_pair):
+    run, ref = f2_pair
+    slips, slips_ref = run.event_times("slip"), _slips_builtin(ref)
+    assert slips.size == slips_ref.size >= 4
+    period, period_ref = np.diff(slips), np.diff(slips_ref)
+    # measured: 1.6e-13 relative; the two differ in the absolute tolerance of s and in event location
+    np.testing.assert_allclose(period, period_ref, rtol=1e-9, atol=0)
+    np.testing.assert_allclose(slips, slips_ref, rtol=1e-9, atol=0)
+    assert run_summary(run, transient=2.0).period == pytest.approx(float(np.mean(period_ref[1:])), rel=1e-9)
+
+
+def test_lzh_file_reproduces_the_builtin_stick_times(f2_pair):
+    run, ref = f2_pair
+    sticks_ref = np.array([t for t, kind in ref.transitions if kind == "stick"])
+    np.testing.assert_allclose(run.event_times("stick"), sticks_ref, rtol=1e-9, atol=0)
+
+
+def test_lzh_coupled_file_reproduces_the_builtin_relax_run():
+    model = load_model("lzh-coupled")
+    t_end = 0.5
+    run = simulate_model(model, model.values("relax"), t_end, y0=(0.0, 0.0, 0.0), rtol=1e-11, n_out=4)
+    ref = simulate(preset("relax"), t_end, method="dop853", rtol=1e-11, n_out=4)
+    assert run.event_times("slip") == pytest.approx(_slips_builtin(ref), rel=1e-9)
+    scale = default_atol(model, run.params, steady_values(model, run.params)[0], 1.0)
+    y_ref = np.c_[ref.s, ref.v, ref.z]
+    assert np.max(np.abs(run.y - y_ref) / (scale + np.abs(y_ref))) < 1e-8
+
+
+# --------------------------------------------------------------------------- invariants
+def test_invariants_of_the_f2_run(f2_pair):
+    run, _ = f2_pair
+    p, v, z = run.params, run.column("v"), run.column("z")
+    atol_v = run.atol[1]
+    assert np.all(v[~run.stuck] >= -atol_v) and np.all(v[run.stuck] == 0.0)
+    assert np.all(z >= 0.0) and np.all(z <= p["z_m"])
+    kinds = [e.kind for e in run.events]
+    assert kinds == ["slip", "stick"] * (len(kinds) // 2) + ["slip"] * (len(kinds) % 2)
+    _check_residuals(run)
+
+
+def _check_residuals(run) -> None:
+    """Each residual within the tolerance of its variable plus what the time's own resolution allows.
+
+    Stick: ``|v|`` within ``atol_v + rtol V + |dv/dt| dt``; slip: ``|k s - F(0, q)|`` within
+    ``k (atol_s + rtol |s|) + |dg/dt| dt``, with ``dt = 4 eps t`` (the time is located to a few ulps).
+    """
+    fld = model_field(run.model, run.params)
+    k, V = run.params["k"], run.params["V"]
+    eps = np.finfo(float).eps
+    for e in run.events:
+        dt = 4 * eps * e.t
+        if e.kind == "stick":
+            rate = abs(fld.rhs(e.t, e.y)[1])
+            assert abs(e.residual) <= run.atol[1] + run.rtol * V + rate * dt
+        else:
+            h = 1e-6 * e.t
+            rate = abs(fld.excess(e.y + h * fld.stuck_rhs(e.t, e.y)) - fld.excess(e.y)) / h
+            assert abs(e.residual) <= k * (run.atol[0] + run.rtol * abs(e.y[0])) + rate * dt
+    assert run.events, "no event to check"
+
+
+def test_columns_units_and_counts(f2_pair):
+    run, _ = f2_pair
+    assert run.names == ("s", "v", "z") and run.units == ("m", "m/s", "m")
+    assert run.y.shape == (run.t.size, 3) and np.all(np.diff(run.t) >= 0)
+    assert run.can_stick and run.n_steps > 0 and run.n_rhs > 10 * run.n_steps
+
+
+# --------------------------------------------------------------------------- rate and state
+@pytest.fixture(scope="module")
+def ageing():
+    model = load_model("rate-state-ageing")
+    p = model.values("lab")
+    return model, p, model_k_star(model, p, True)
+
+
+def _v_swing(run, t0: float, t1: float) -> float:
+    keep = (run.t >= t0) & (run.t <= t1)
+    return float(np.ptp(run.column("v")[keep]))
+
+
+@pytest.mark.parametrize("factor, grows", [(0.9, True), (1.1, False)])
+def test_ageing_law_grows_below_k_star_and_decays_above(ageing, factor, grows):
+    model, p, k_star = ageing
+    assert k_star == pytest.approx(500.00005, rel=1e-12)   # sigma (b - a)/Dc (1 + m V^2/(sigma a Dc))
+    run = simulate_model(model, p.replace(k=factor * k_star), 400.0, rtol=1e-8, method="Radau")
+    early, late = _v_swing(run, 0.0, 100.0), _v_swing(run, 300.0, 400.0)
+    assert (late > 1.5 * early) if grows else (late < early / 1.5)
+    assert not run.can_stick and not run.events
+
+
+def test_hopf_frequency_of_the_two_state_law():
+    model = load_model("rate-state-two")
+    p = model.values("lab")
+    k_star = model_k_star(model, p, True)
+    omega = model_stability(model, p.replace(k=k_star)).omega
+    q = p.replace(k=k_star * (1 - 1e-5))
+    lam, vec = np.linalg.eig(jacobian_at(model, q, True))
+    i = int(np.argmax(lam.imag))
+    y_ss, _ = steady_values(model, q)
+    y0 = y_ss + 1e-4 * q["V"] * (vec[:, i] / vec[1, i]).real    # on the Hopf mode, v swings by 1e-4 V
+    T = 2 * math.pi / omega
+    run = simulate_model(model, q, 6 * T, y0=y0, rtol=1e-10, method="Radau", n_out=20001)
+    summ = run_summary(run)
+    assert run.y.shape[1] == 4 and summ.period_from == "v_crossings" and summ.n_periods >= 4
+    assert summ.period == pytest.approx(T, rel=1e-3)
+
+
+def test_a_law_that_cannot_stick_stops_at_v_zero_naming_the_time():
+    model = model_from_toml(INVERSE)
+    assert not model.can_stick
+    with pytest.raises(CannotStickError, match=r"^t = [0-9.e+-]+ s: .*cannot stick.*not finite"):
+        simulate_model(model, model.values("a"), 1.0, perturbation=-0.01)
+
+
+def test_a_law_that_cannot_stick_refuses_a_start_at_rest():
+    model = load_model("rate-state-slip")
+    p = model.values("lab")
+    y_ss, _ = steady_values(model, p)
+    with pytest.raises(ParameterError, match="cannot stick"):
+        simulate_model(model, p, 1.0, y0=(y_ss[0], 0.0, y_ss[2]))
+
+
+# --------------------------------------------------------------------------- an invented law that sticks
+def test_invented_two_state_law_sticks_and_releases():
+    model = model_from_toml(MEMORY)
+    assert model.can_stick
+    run = simulate_model(model, model.values("dry"), 6.0, y0=(0.0, 0.0, 0.0, 0.0), rtol=1e-10)
+    assert len(run.event_times("stick")) >= 3 and len(run.event_times("slip")) >= 3
+    _check_residuals(run)
+    w = run.column("w")
+    assert np.all(w[run.stuck] >= 0) and np.all(run.column("v")[run.stuck] == 0)
+    assert 0 < run_summary(run, transient=2.0).stick_fraction < 1
+
+
+def test_invented_law_without_its_coupling_is_lzh(f2_pair):
+    model = model_from_toml(MEMORY)
+    run = simulate_model(model, model.values("dry", c=0.0), F2_T_END, y0=(0.0, 0.0, 0.0, 0.0), rtol=RT_RTOL)
+    _, ref = f2_pair
+    assert np.diff(run.event_times("slip")) == pytest.approx(np.diff(_slips_builtin(ref)), rel=1e-9)
+
+
+# --------------------------------------------------------------------------- errors
+def test_leaving_the_range_names_variable_bound_and_time():
+    model = load_model("lzh-coupled")
+    p = model.values("relax", A=1.0)      # z relaxes towards A k s, far above z_m once the spring is loaded
+    with pytest.raises(IntegrationError, match=r"^z left the model's physical range: it crosses the upper bound "
+                                               r"6e-06 m at t = [0-9.e+-]+ s"):
+        simulate_model(model, p, 100.0, y0=(0.0, 0.0, 0.0))
+    lzh = load_model("lzh")
+    with pytest.raises(IntegrationError, match=r"z left the model's physical range.*upper bound 8e-06 m at t = 0 s"):
+        simulate_model(lzh, lzh.values("dry"), 1.0, y0=(0.0, 1e-3, 9e-6))
+
+
+def test_bad_arguments_are_named():
+    model = load_model("lzh")
+    p = model.values("dry")
+    with pytest.raises(ParameterError, match="method"):
+        simulate_model(model, p, 1.0, method="euler")
+    with pytest.raises(ParameterError, match="t_end"):
+        simulate_model(model, p, -1.0)
+    with pytest.raises(ParameterError, match="m = 0"):
+        simulate_model(model, p.replace(m=0.0), 1.0)
+    with pytest.raises(ParameterError, match="y0"):
+        simulate_model(model, p, 1.0, y0=(0.0, 0.0))
+
+
+# --------------------------------------------------------------------------- convergence
+def test_dop853_error_is_proportional_to_rtol():
+    """Stable sliding (k = 1000 N/m > k* = 763 N/m): error at t = 0.1, 0.2, ... 0.5 s against rtol 1e-13."""
+    model = load_model("lzh")
+    p = model.values("dry", k=1000.0)
+    scale = default_atol(model, p, steady_values(model, p)[0], 1.0)
+    ref = simulate_model(model, p, 0.5, rtol=1e-13, n_out=6)
+    assert not ref.events
+    rtols = np.array([1e-5, 1e-6, 1e-7, 1e-8, 1e-9])
+    errs = []
+    for rtol in rtols:
+        run = simulate_model(model, p, 0.5, rtol=float(rtol), n_out=6)
+        errs.append(np.max(np.abs(run.y - ref.y) / (scale + np.abs(ref.y))))
+    slope = np.polyfit(np.log(rtols), np.log(errs), 1)[0]
+    assert 0.85 < slope < 1.15                      # measured 0.98
+    assert np.all(np.array(errs) / rtols < 100)    # global error within 100 tolerances (measured ~30)
