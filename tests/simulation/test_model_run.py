@@ -86,9 +86,10 @@ def test_lzh_file_reproduces_the_builtin_f2_period(f2_pair):
     slips, slips_ref = run.event_times("slip"), _slips_builtin(ref)
     assert slips.size == slips_ref.size >= 4
     period, period_ref = np.diff(slips), np.diff(slips_ref)
-    # measured: 1.6e-13 relative; the two differ in the absolute tolerance of s and in event location
-    np.testing.assert_allclose(period, period_ref, rtol=1e-9, atol=0)
-    np.testing.assert_allclose(slips, slips_ref, rtol=1e-9, atol=0)
+    # measured: 1.6e-13 relative (slip times 1.4e-13); the two differ in the absolute tolerance of s,
+    # in the stuck phase (numeric here, closed form there) and in how events are located
+    np.testing.assert_allclose(period, period_ref, rtol=1e-11, atol=0)
+    np.testing.assert_allclose(slips, slips_ref, rtol=1e-11, atol=0)
     assert run_summary(run, transient=2.0).period == pytest.approx(float(np.mean(period_ref[1:])), rel=1e-9)
 
 
@@ -186,7 +187,7 @@ def test_hopf_frequency_of_the_two_state_law():
     run = simulate_model(model, q, 6 * T, y0=y0, rtol=1e-10, method="Radau", n_out=20001)
     summ = run_summary(run)
     assert run.y.shape[1] == 4 and summ.period_from == "v_crossings" and summ.n_periods >= 4
-    assert summ.period == pytest.approx(T, rel=1e-3)
+    assert summ.period == pytest.approx(T, rel=1e-3)      # measured: 6e-6 relative
 
 
 def test_a_law_that_cannot_stick_stops_at_v_zero_naming_the_time():
