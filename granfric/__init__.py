@@ -28,6 +28,9 @@ _API: dict[str, str] = {
     **dict.fromkeys(("load_model", "builtin_models", "model_from_toml"), "granfric.model.catalog"),
     **dict.fromkeys(("ModelStability", "model_stability", "model_k_star"), "granfric.analysis.model_stability"),
     "model_stability_report": "granfric.analysis.model_report",
+    **dict.fromkeys(("ModelHopfCurve", "model_hopf_curve", "model_bautin_points"), "granfric.analysis.model_hopf"),
+    **dict.fromkeys(("simulate_model", "ModelRun", "CannotStickError"), "granfric.simulation.model_run"),
+    "run_summary": "granfric.simulation.model_summary",
     **dict.fromkeys(
         ("lambdified", "fixed_point", "k_star", "k_star_quasistatic", "hopf_omega", "crossing_speed",
          "steady_friction", "steady_friction_slope", "jacobian", "eigenvalues", "has_hopf", "is_stable"),
