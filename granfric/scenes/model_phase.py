@@ -1,0 +1,303 @@
+r"""Simulated (V, k) phase diagram of any :class:`~granfric.model.spec.Model`, against its analytic k*(V).
+
+Every point of a log grid of drive velocity ``V`` and stiffness ``k`` is
+integrated by :func:`granfric.simulation.model_run.simulate_model` from steady
+sliding with the spring stretch scaled by ``1 + PERTURBATION`` (``1e-3``) and named by the one regime rule of granfric,
+:func:`granfric.simulation.regime.decide`, on the second half of the run.  The
+:class:`~granfric.simulation.regime.Window` is filled from the
+:class:`~granfric.simulation.model_run.ModelRun` (see :func:`model_window`).
+
+A run in which the slider velocity reaches 0 in a law that cannot stick
+(:class:`~granfric.simulation.model_run.CannotStickError`, e.g. rate-and-state
+friction, ``F(0, q) = -inf``) is labelled ``"v reached 0"``: the steady state
+was left for good, so the point counts as unstable; any other integration
+failure is ``"failed"``.
+
+Default duration of a point (:func:`default_t_end`): ``PERIODS`` slowest
+linear time scales ``T`` (``2 pi / omega`` of the least damped oscillatory
+eigenvalue pair at steady sliding, else ``1/|lambda|`` of the slowest real
+one); at an unstable steady state at least ``GROWTH_TIMES`` times the time
+``log(1/perturbation)/sigma`` the perturbation needs to grow to order one, at
+most ``MAX_FACTOR * PERIODS`` time scales.
+
+Agreement with the linear analysis: the analytic critical stiffness
+``k*(V)`` (:func:`granfric.analysis.model_stability.model_k_star`, with
+inertia) separates the stable side ``k > k*`` from the unstable side
+``k < k*``.  ``steady`` is on the stable side; ``oscillating``,
+``stick-slip`` and ``"v reached 0"`` are sustained or growing motion, the
+unstable side; ``undecided`` and ``failed`` are on neither and are counted
+apart.  :class:`ModelPhaseDiagram` reports the fraction of grid points on the
+wrong side and the largest relative distance ``|k/k* - 1|`` among them.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from granfric._io import to_jsonable
+from granfric.analysis.model_stability import jacobian_at, model_k_star, steady_values
+from granfric.model.params import ParameterError
+from granfric.model.spec import Model, ModelParams
+from granfric.simulation.model_run import CannotStickError, ModelRun, simulate_model
+from granfric.simulation.regime import ROUNDOFF_FACTOR, Verdict, Window, decide, noise_floor
+from granfric.simulation.result import IntegrationError
+
+__all__ = ["CANNOT_STICK", "GROWTH_TIMES", "MAX_FACTOR", "PERIODS", "PERTURBATION", "STIFF_SPREAD", "ModelPhaseDiagram",
+           "default_t_end", "model_phase_diagram", "model_window", "point_regime"]
+
+#: the label of a point whose law cannot stick and whose slider velocity reached 0
+CANNOT_STICK = "v reached 0"
+#: relative perturbation of the spring stretch of steady sliding at t = 0
+PERTURBATION = 1e-3
+#: default duration: this many slowest linear time scales ...
+PERIODS = 8.0
+#: ... and, at an unstable steady state, at least this many growth times of the perturbation ...
+GROWTH_TIMES = 2.5
+#: ... but at most MAX_FACTOR * PERIODS time scales
+MAX_FACTOR = 4.0
+#: method="auto": Radau when the spectrum at steady sliding spreads over more than this, else DOP853
+STIFF_SPREAD = 1e3
+#: regimes on the stable / the unstable side of k*(V)
+STABLE_SIDE = ("steady",)
+UNSTABLE_SIDE = ("oscillating", "stick-slip", CANNOT_STICK)
+
+
+@dataclass(frozen=True, eq=False)
+class ModelPhaseDiagram:
+    """A simulated phase diagram of a model and its disagreement with k*(V).
+
+    Attributes
+    ----------
+    model : str
+    params : dict of str to float
+        The base values (``V`` and ``k`` are replaced on the grid).
+    V, k : ndarray
+        The grid axes (m/s, N/m).
+    regime : ndarray of str, shape (len(k), len(V))
+        :func:`~granfric.simulation.regime.decide`'s regime, or ``"v reached 0"``.
+    reason : ndarray of str, shape (len(k), len(V))
+    t_end, sigma : ndarray, shape (len(k), len(V))
+        Duration of each run (s); largest real part of the eigenvalues at steady sliding (1/s).
+    k_star : ndarray, shape (len(V),)
+        Analytic critical stiffness with inertia (N/m; NaN where there is none).
+    wrong_side : ndarray of bool, shape (len(k), len(V))
+        A decided regime on the other side of ``k*(V)`` than the point (False where there is no k*).
+    disagreement : float
+        Fraction of the grid points with ``wrong_side``.
+    worst_distance : float
+        Largest ``|k/k* - 1|`` among them (0 when there is none).
+    n_undecided : int
+        Points that are ``undecided`` or ``failed`` (on neither side).
+    method, rtol, wall_time, n_steps : str, float, float, int
+        Solver (``"auto"`` resolved per point: ``"Radau/DOP853"`` when mixed), tolerance,
+        seconds, accepted steps over all points.
+    """
+
+    model: str
+    params: dict
+    V: np.ndarray
+    k: np.ndarray
+    regime: np.ndarray
+    reason: np.ndarray
+    t_end: np.ndarray
+    sigma: np.ndarray
+    k_star: np.ndarray
+    wrong_side: np.ndarray
+    disagreement: float
+    worst_distance: float
+    n_undecided: int
+    method: str
+    rtol: float
+    wall_time: float
+    n_steps: int
+
+    def to_json(self) -> dict:
+        """JSON-safe dict of every attribute (NaN as null)."""
+        return to_jsonable({name: getattr(self, name) for name in self.__dataclass_fields__})
+
+
+def _time_scale(lam: np.ndarray) -> float:
+    """``2 pi / omega`` of the least damped oscillatory pair, else ``1/|lambda|`` of the slowest real eigenvalue."""
+    osc = lam[np.abs(lam.imag) > 0]
+    if osc.size:
+        return 2.0 * math.pi / float(abs(osc[np.argmax(osc.real)].imag))
+    rates = np.abs(lam[lam != 0])
+    return 1.0 / float(rates.min()) if rates.size else math.inf
+
+
+def default_t_end(lam: np.ndarray, perturbation: float = PERTURBATION) -> float:
+    """Duration of a point from the eigenvalues ``lam`` at steady sliding (module docstring), s."""
+    base = PERIODS * _time_scale(lam)
+    sigma = float(np.max(lam.real))
+    if sigma <= 0:
+        return base
+    wanted = GROWTH_TIMES * math.log(1.0 / abs(perturbation)) / sigma
+    return max(base, min(wanted, MAX_FACTOR * base))
+
+
+def _at_rest_time(run: ModelRun, t0: float, t1: float) -> float:
+    """Time at rest inside ``[t0, t1]`` (s), from the stick and slip events."""
+    total, since = 0.0, (0.0 if run.stuck[0] else None)
+    for ev in run.events:
+        if ev.kind == "stick":
+            since = ev.t
+        elif since is not None:
+            total += max(0.0, min(ev.t, t1) - max(since, t0))
+            since = None
+    if since is not None:
+        total += max(0.0, t1 - max(since, t0))
+    return total
+
+
+def _velocity_noise(y_ss: np.ndarray, jac: np.ndarray, p: ModelParams) -> float:
+    """:data:`ROUNDOFF_FACTOR` ``eps |F| / |dF/dv|`` at steady sliding, from ``F = k s`` and ``dF/dv = -m J_vv``."""
+    F, dF = abs(p["k"] * y_ss[0]), abs(p["m"] * jac[1, 1])
+    if not (dF > 0 and math.isfinite(F / dF)):
+        return 0.0
+    return ROUNDOFF_FACTOR * float(np.finfo(float).eps) * F / dF
+
+
+def model_window(run: ModelRun, sigma: float, v_noise: float = 0.0, transient: float = 0.5) -> Window:
+    """The :class:`~granfric.simulation.regime.Window` of ``run`` after ``transient * t_end``.
+
+    ``amp_early``/``amp_late`` are ``max v - min v`` over the samples of each
+    half (every accepted step and every event: a model run has no located
+    extrema between steps); ``rest_late``: a stick or slip event in the late
+    half, or a sample at rest in it; ``moved``: not at rest through the whole
+    window; ``V``: the drive velocity; ``floor``: :func:`~granfric.simulation.regime.noise_floor`
+    of the run's solver and rtol; ``sigma``: given (max Re of the eigenvalues
+    at steady sliding, with inertia); ``v_noise``: given (:func:`_velocity_noise`).
+    """
+    t, v = run.t, run.column("v")
+    t_end = float(t[-1])
+    t_tr = transient * t_end
+    t_mid = 0.5 * (t_tr + t_end)
+    early, late = (t >= t_tr) & (t <= t_mid), t >= t_mid
+    rest_late = any(e.t >= t_mid for e in run.events) or bool(np.any(run.stuck[late]))
+    return Window(rest_late=rest_late, moved=_at_rest_time(run, t_tr, t_end) < t_end - t_tr,
+                  amp_early=float(np.ptp(v[early])) if early.any() else 0.0,
+                  amp_late=float(np.ptp(v[late])) if late.any() else 0.0,
+                  V=float(run.params["V"]), floor=noise_floor(run.method.lower(), run.rtol),
+                  sigma=sigma, half=0.5 * (t_end - t_tr), v_noise=v_noise)
+
+
+def _method(lam: np.ndarray, method: str) -> str:
+    if method.lower() != "auto":
+        return method
+    rates = np.abs(lam)
+    rates = rates[rates > 0]
+    return "Radau" if rates.size and rates.max() > STIFF_SPREAD * rates.min() else "DOP853"
+
+
+@dataclass(frozen=True)
+class _Point:
+    verdict: Verdict
+    t_end: float
+    sigma: float
+    method: str
+    n_steps: int
+
+
+def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, method: str = "auto",
+                 rtol: float = 1e-8) -> _Point:
+    """Integrate one point and name its regime (module docstring)."""
+    y_ss, _route = steady_values(model, p)
+    jac = jacobian_at(model, p, True)
+    lam = np.linalg.eigvals(jac)
+    sigma = float(np.max(lam.real))
+    dur = default_t_end(lam) if t_end is None else float(t_end)
+    solver = _method(lam, method)
+    try:
+        run = simulate_model(model, p, dur, perturbation=PERTURBATION, method=solver, rtol=rtol)
+    except CannotStickError as exc:
+        return _Point(Verdict(CANNOT_STICK, str(exc)), dur, sigma, solver, 0)
+    except IntegrationError as exc:
+        return _Point(Verdict("failed", str(exc)), dur, sigma, solver, 0)
+    win = model_window(run, sigma, _velocity_noise(y_ss, jac, p))
+    return _Point(decide(win), dur, sigma, run.method, run.n_steps)
+
+
+def _axis(values: Sequence[float], name: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=float).ravel()
+    if arr.size < 1 or not np.all(np.isfinite(arr) & (arr > 0)):
+        raise ParameterError(f"{name} must be one or more finite values > 0, got {values!r}")
+    return np.sort(arr)
+
+
+def _progress(total: int, progress: bool | None, desc: str):
+    from tqdm.auto import tqdm
+    if progress is None:
+        progress = sys.stderr.isatty()
+    return tqdm(total=total, disable=not progress, desc=desc, unit="run", file=sys.stderr)
+
+
+def _disagreement(regime: np.ndarray, k: np.ndarray, k_star: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """``(wrong_side, fraction, worst |k/k* - 1|)`` of the regimes against k*(V)."""
+    kk, ks = np.meshgrid(k, k_star, indexing="ij")
+    known = np.isfinite(ks)          # no k* at that V: no side is predicted, the point is not counted
+    with np.errstate(invalid="ignore"):
+        unstable = kk < ks
+    stable_regime = np.isin(regime, STABLE_SIDE)
+    unstable_regime = np.isin(regime, UNSTABLE_SIDE)
+    wrong = known & ((unstable & stable_regime) | (~unstable & unstable_regime))
+    dist = np.abs(kk / np.where(known, ks, 1.0) - 1.0)
+    worst = float(dist[wrong].max()) if wrong.any() else 0.0
+    return wrong, float(wrong.mean()), worst
+
+
+def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float], k: Sequence[float], *,
+                        t_end: float | None = None, method: str = "auto", rtol: float = 1e-8,
+                        progress: bool | None = None) -> ModelPhaseDiagram:
+    """Simulate every (V, k) point of ``model`` at the other values of ``p`` (module docstring).
+
+    Parameters
+    ----------
+    model : Model
+    p : ModelParams
+        Base values (``m > 0``); ``V`` and ``k`` are replaced on the grid.
+    V, k : sequence of float
+        Grid axes (m/s, N/m), each > 0 (sorted here).
+    t_end : float, optional
+        Duration of every run (s); default :func:`default_t_end` per point.
+    method : str
+        A solver of :func:`~granfric.simulation.model_run.simulate_model`, or ``"auto"``
+        (Radau when the spectrum at steady sliding spreads over :data:`STIFF_SPREAD`, else DOP853).
+    rtol : float
+    progress : bool, optional
+        tqdm bar over the points; default on when stderr is a terminal.
+
+    Returns
+    -------
+    ModelPhaseDiagram
+    """
+    Vs, ks = _axis(V, "V"), _axis(k, "k")
+    if t_end is not None and not (math.isfinite(t_end) and t_end > 0):
+        raise ParameterError(f"t_end = {t_end!r} s: need a finite duration > 0")
+    start = time.perf_counter()
+    shape = (ks.size, Vs.size)
+    regime, reason = np.empty(shape, dtype=object), np.empty(shape, dtype=object)
+    tends, sigmas = np.empty(shape), np.empty(shape)
+    methods, steps = set(), 0
+    with _progress(ks.size * Vs.size, progress, f"{model.name} phase diagram") as bar:
+        for i, kk in enumerate(ks):
+            for j, vv in enumerate(Vs):
+                pt = point_regime(model, p.replace(V=float(vv), k=float(kk)), t_end=t_end, method=method, rtol=rtol)
+                regime[i, j], reason[i, j] = pt.verdict.regime, pt.verdict.reason
+                tends[i, j], sigmas[i, j] = pt.t_end, pt.sigma
+                methods.add(pt.method)
+                steps += pt.n_steps
+                bar.update(1)
+    kstar = np.array([np.nan if (x := model_k_star(model, p.replace(V=float(vv)), True)) is None else x
+                      for vv in Vs])
+    regime, reason = regime.astype(str), reason.astype(str)
+    wrong, frac, worst = _disagreement(regime, ks, kstar)
+    return ModelPhaseDiagram(model=model.name, params=dict(p), V=Vs, k=ks, regime=regime, reason=reason,
+                             t_end=tends, sigma=sigmas, k_star=kstar, wrong_side=wrong, disagreement=frac,
+                             worst_distance=worst, n_undecided=int(np.isin(regime, ("undecided", "failed")).sum()),
+                             method="/".join(sorted(methods)), rtol=float(rtol),
+                             wall_time=time.perf_counter() - start, n_steps=steps)
