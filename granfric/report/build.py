@@ -6,12 +6,13 @@ parameters:
 - ``index.html``: the whole report as one self-contained page (inline style,
   figures as base64 PNG, equations as MathML, no script), in the order of a
   paper: the model, the printed equations checked, linear stability, the Hopf
-  normal form, cycles, the figures, the phase diagrams against k*(V), what
+  normal form, the built-in friction laws, cycles, the figures, the phase diagrams against k*(V), what
   accuracy costs, and links to what lies beside it;
 - ``derivations/``: every closed form as LaTeX, Python and JSON;
 - ``equations.md``: each printed equation (4)-(14) with ``matches`` / ``erratum``;
 - ``stability.md`` / ``stability.json``: the stability summary of every preset;
 - ``hopf.md`` and ``hopf_*.png``: criticality along the Hopf curves (normal form);
+- ``models.md``: each built-in friction law, its steady sliding, criticality and published checks;
 - ``work_precision.md`` / ``.png``: what accuracy costs for each integrator;
 - ``figures/``: every figure of the paper, regenerated from the built-in scenes;
 - ``notebooks/``: the notebooks (executed with ``--notebooks``) and their HTML (nbconvert);
@@ -158,6 +159,24 @@ def _section_hopf(run: ReportRun) -> list[str]:
     return ["hopf.md", "hopf_dry.png", "hopf_wet.png"]
 
 
+def _section_models(run: ReportRun) -> list[str]:
+    """One section per built-in model: its laws, steady sliding, criticality along its Hopf curves, checks."""
+    from granfric.report.models_chapter import model_sections, models_chapter, models_markdown
+
+    t0 = time.perf_counter()
+    sections = model_sections(quick=run.quick)
+    atomic_write(run.out / "models.md", models_markdown(sections))
+    run.chapter(models_chapter(sections, quick=run.quick), t0)
+    for sec in sections:
+        checks = (f"largest relative difference of the checks {max(c.rel_diff for c in sec.checks):.2e}"
+                  if sec.checks else "no check against a result derived elsewhere")
+        run.log(f"model {sec.name}: " + "; ".join(
+            f"{r.preset} {r.field_name}: " + (", ".join(f"{lab} [{lo:.3g}, {hi:.3g}]" for lo, hi, lab in
+                                                        r.curve.segments()) if r.curve else "no Hopf point")
+            for r in sec.curves) + "; " + checks)
+    return ["models.md"]
+
+
 def _section_figures(run: ReportRun) -> list[str]:
     from tqdm.auto import tqdm
 
@@ -254,14 +273,16 @@ def _notebook_section(execute: bool) -> Callable[[ReportRun], list[str]]:
 
 
 #: the chapters of the page, in reading order
-CHAPTER_ORDER = ("model", "equations", "stability", "hopf", "cycles", "figures", "validation", "cost", "outputs")
+CHAPTER_ORDER = ("model", "equations", "stability", "hopf", "models", "cycles", "figures", "validation", "cost",
+                 "outputs")
 
 
 def _steps(figures: bool, notebooks: bool, quick: bool, has_notebooks: bool):
     steps: list[tuple[str, Callable[[ReportRun], list[str]]]] = [
         ("Derivations and the paper's equations", _section_derivations),
         ("Linear stability of the presets", _section_stability),
-        ("Hopf normal form", _section_hopf)]
+        ("Hopf normal form", _section_hopf),
+        ("Friction laws: the built-in models", _section_models)]
     if figures:
         steps.append(("Figures of the paper", _section_figures))
     steps += [("Cycles, figures and phase diagrams against k*(V)", _section_simulated),
@@ -281,7 +302,7 @@ def _write_html(run: ReportRun, files: list[str], total: float) -> Path:
     t0 = time.perf_counter()
     nbs = [(f, f.removesuffix(".html") + ".ipynb", status) for f, status in run.notebooks.items()]
     exports = [f for f in files if f.startswith("derivations/")]
-    md = ["index.md", "equations.md", "stability.md", "hopf.md", "work_precision.md"]
+    md = ["index.md", "equations.md", "stability.md", "hopf.md", "models.md", "work_precision.md"]
     run.chapter(outputs_chapter(run.out, nbs, exports, md), t0)
     when = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     footer = (f"Built by granfric report{' --quick' if run.quick else ''} on {when} in {total:.1f} s "
