@@ -216,6 +216,9 @@ def _scenes(args) -> int:
 # phase
 # ---------------------------------------------------------------------------
 def _phase(args) -> int:
+    if args.model:
+        from granfric.cli.model_phase import phase_model_command
+        return phase_model_command(args)
     from granfric.scenes.phase import phase_diagram
     p = params_from_args(args)
     for name in ("v_min", "v_max", "k_min", "k_max"):
@@ -226,7 +229,7 @@ def _phase(args) -> int:
                        k_range=(args.k_min, args.k_max, args.n_k or args.n),
                        dz=tuple(args.dz) if args.dz else (DEFAULT_DZ,), periods=args.periods,
                        inertia=False if args.quasistatic else None,
-                       method=args.method, progress=False if args.no_progress else None)
+                       method=args.method or "rk4", progress=False if args.no_progress else None)
     if args.plot:
         from granfric.report.plots import pyplot
         pyplot()
@@ -278,7 +281,7 @@ def register(subparsers) -> None:
                     "z0 = z_c + dz and classify it by its attractor (steady / stick-slip / oscillating, "
                     "or undecided when the run does not reach it: raise --periods); the analytic "
                     "k*(V) is drawn over the plot.")
-    add_param_args(ph)
+    add_param_args(ph, model=True)
     ph.add_argument("--v-min", type=float, required=True, metavar="A", help="smallest V (m/s)")
     ph.add_argument("--v-max", type=float, required=True, metavar="B", help="largest V (m/s)")
     ph.add_argument("--k-min", type=float, required=True, metavar="C", help="smallest k (N/m)")
@@ -293,8 +296,12 @@ def register(subparsers) -> None:
     ph.add_argument("--periods", type=float, default=None,
                     help="run length per point in slowest time scales (default 40)")
     ph.add_argument("--quasistatic", action="store_true", help="integrate the quasi-static model (m = 0)")
-    ph.add_argument("--method", choices=METHODS, default="rk4",
-                    help="rk4 (default): parallel batch kernel; other methods loop over simulate")
+    ph.add_argument("--method", choices=METHODS, default=None,
+                    help="rk4 (default): parallel batch kernel; other methods loop over simulate; with --model: "
+                         "auto (default: Radau for a stiff spectrum, else DOP853), dop853, rk45, radau, bdf")
+    ph.add_argument("--t-end", type=float, default=None, metavar="T",
+                    help="with --model: duration of every run (s; default from the slowest time scale)")
+    ph.add_argument("--rtol", type=float, default=1e-8, help="with --model: relative tolerance (default 1e-8)")
     ph.add_argument("--json", action="store_true", help="print one JSON object")
     ph.add_argument("--plot", metavar="FILE", help="write the diagram with the analytic k*(V)")
     ph.add_argument("--no-progress", action="store_true", help="no progress bar")

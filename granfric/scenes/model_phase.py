@@ -222,7 +222,7 @@ def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, me
     return _Point(decide(win), dur, sigma, run.method, run.n_steps)
 
 
-def _axis(values: Sequence[float], name: str) -> np.ndarray:
+def _axis(values: Sequence[float] | np.ndarray, name: str) -> np.ndarray:
     arr = np.asarray(values, dtype=float).ravel()
     if arr.size < 1 or not np.all(np.isfinite(arr) & (arr > 0)):
         raise ParameterError(f"{name} must be one or more finite values > 0, got {values!r}")
@@ -250,7 +250,8 @@ def _disagreement(regime: np.ndarray, k: np.ndarray, k_star: np.ndarray) -> tupl
     return wrong, float(wrong.mean()), worst
 
 
-def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float], k: Sequence[float], *,
+def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float] | np.ndarray,
+                        k: Sequence[float] | np.ndarray, *,
                         t_end: float | None = None, method: str = "auto", rtol: float = 1e-8,
                         progress: bool | None = None) -> ModelPhaseDiagram:
     """Simulate every (V, k) point of ``model`` at the other values of ``p`` (module docstring).

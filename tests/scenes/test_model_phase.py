@@ -1,0 +1,111 @@
+"""The simulated phase diagram of a model file against the Rice-Ruina critical stiffness, and its CLI."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from granfric.cli import main
+from granfric.model.catalog import load_model
+from granfric.scenes.model_phase import CANNOT_STICK, UNSTABLE_SIDE, _disagreement, model_phase_diagram
+
+#: points closer than this to k* (relative) may take longer than a run to decide
+BAND = 0.1
+
+
+def rice_ruina_k_star(p, V: float) -> float:
+    """``sigma (b - a)/Dc [1 + m V^2/(sigma a Dc)]`` (Rice and Ruina 1983), N/m."""
+    return p["sigma"] * (p["b"] - p["a"]) / p["Dc"] * (1.0 + p["m"] * V**2 / (p["sigma"] * p["a"] * p["Dc"]))
+
+
+@pytest.fixture(scope="module")
+def ageing():
+    model = load_model("rate-state-ageing")
+    p = model.values("lab")
+    return model, p, model_phase_diagram(model, p, [1e-7, 1e-6, 1e-5], [250.0, 350.0, 700.0, 1000.0],
+                                         progress=False)
+
+
+def test_analytic_k_star_is_rice_ruina(ageing):
+    _model, p, pd = ageing
+    expected = [rice_ruina_k_star(p, V) for V in pd.V]
+    np.testing.assert_allclose(pd.k_star, expected, rtol=1e-10)
+
+
+def test_regimes_agree_with_k_star_away_from_the_boundary(ageing):
+    _model, p, pd = ageing
+    checked = 0
+    for i, k in enumerate(pd.k):
+        for j, V in enumerate(pd.V):
+            ks = rice_ruina_k_star(p, V)
+            if abs(k / ks - 1.0) <= BAND:
+                continue
+            checked += 1
+            if k > ks:
+                assert pd.regime[i, j] == "steady", (k, V, pd.reason[i, j])
+            else:
+                assert pd.regime[i, j] in UNSTABLE_SIDE, (k, V, pd.reason[i, j])
+    assert checked == pd.regime.size
+    assert pd.disagreement == 0.0 and pd.worst_distance == 0.0 and not pd.wrong_side.any()
+    assert pd.n_undecided == 0
+
+
+def test_disagreement_counts_sides_and_leaves_undecided_out():
+    k = np.array([100.0, 1000.0])
+    k_star = np.array([500.0, 500.0, np.nan])
+    regime = np.array([[CANNOT_STICK, "steady", "steady"],          # k < k*: unstable side
+                       ["oscillating", "undecided", "oscillating"]])  # k > k*: stable side
+    wrong, fraction, worst = _disagreement(regime, k, k_star)
+    assert wrong.tolist() == [[False, True, False], [True, False, False]]
+    assert fraction == pytest.approx(2 / 6)
+    assert worst == pytest.approx(1.0)             # max(|100/500 - 1|, |1000/500 - 1|); no k* in column 3
+
+
+def _run(capsys, *argv):
+    rc = main(list(argv))
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+GRID = ("--v-min", "1e-6", "--v-max", "1e-5", "--k-min", "250", "--k-max", "1000", "--n", "2", "--no-progress")
+
+
+def test_cli_json_contract(capsys, tmp_path):
+    plot = tmp_path / "phase.png"
+    rc, out, err = _run(capsys, "phase", "lab", "--model", "rate-state-ageing", *GRID, "--json",
+                        "--plot", str(plot))
+    assert rc == 0, err
+    d = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert {"model", "preset", "params", "V", "k", "regime", "reason", "t_end", "sigma", "k_star",
+            "disagreement", "method", "rtol", "n_steps", "wall_time"} <= set(d)
+    assert (d["model"], d["preset"], d["method"]) == ("rate-state-ageing", "lab", "Radau")
+    assert d["V"] == pytest.approx([1e-6, 1e-5]) and d["k"] == pytest.approx([250.0, 1000.0])
+    p = load_model("rate-state-ageing").values("lab")
+    assert d["k_star"] == pytest.approx([rice_ruina_k_star(p, V) for V in d["V"]], rel=1e-10)
+    assert d["regime"][1] == ["steady", "steady"]
+    assert all(r in UNSTABLE_SIDE for r in d["regime"][0])
+    assert d["disagreement"] == {"fraction": 0.0, "worst_distance": 0.0, "wrong_side": [[False, False]] * 2,
+                                 "n_undecided": 0}
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("argv, names", [
+    (("phase", "lab", "--model", "no-such-model", *GRID), "no-such-model"),
+    (("phase", "nope", "--model", "rate-state-ageing", *GRID), "nope"),
+    (("phase", "lab", "--model", "rate-state-ageing", "--method", "rk4", *GRID), "--method rk4"),
+    (("phase", "lab", "--model", "rate-state-ageing", "--set", "z_m=1", *GRID), "z_m"),
+    (("phase", "lab", "--model", "rate-state-ageing", "--dz=-1e-7", *GRID), "--dz"),
+    (("phase", "lab", "--model", "rate-state-ageing", *GRID, "--v-min", "-1"), "--v-min"),
+])
+def test_cli_bad_input_is_one_line(capsys, argv, names):
+    rc, out, err = _run(capsys, *argv)
+    assert rc == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("granfric: error:") and names in err
+
+
+def test_cli_model_needs_a_preset(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["phase", "--model", "rate-state-ageing", *GRID])
+    assert exc.value.code == 2
+    assert "PRESET" in capsys.readouterr().err
