@@ -48,7 +48,7 @@ from granfric.simulation.regime import ROUNDOFF_FACTOR, Verdict, Window, decide,
 from granfric.simulation.result import IntegrationError
 
 __all__ = ["CANNOT_STICK", "GROWTH_TIMES", "MAX_FACTOR", "PERIODS", "PERTURBATION", "STIFF_SPREAD", "ModelPhaseDiagram",
-           "default_t_end", "model_phase_diagram", "model_window", "point_regime"]
+           "default_t_end", "model_phase_diagram", "model_window", "point_regime", "resolve_method", "run_verdict"]
 
 #: the label of a point whose law cannot stick and whose slider velocity reached 0
 CANNOT_STICK = "v reached 0"
@@ -192,6 +192,20 @@ def _method(lam: np.ndarray, method: str) -> str:
     rates = np.abs(lam)
     rates = rates[rates > 0]
     return "Radau" if rates.size and rates.max() > STIFF_SPREAD * rates.min() else "DOP853"
+
+
+def resolve_method(model: Model, p: ModelParams, method: str = "auto") -> str:
+    """``method``, or for ``"auto"`` Radau when the spectrum at steady sliding spreads over
+    :data:`STIFF_SPREAD`, else DOP853."""
+    return _method(np.linalg.eigvals(jacobian_at(model, p, True)), method)
+
+
+def run_verdict(run: ModelRun, transient: float = 0.5) -> Verdict:
+    """:func:`~granfric.simulation.regime.decide` on the window of ``run`` after ``transient * t_end``."""
+    y_ss, _route = steady_values(run.model, run.params)
+    jac = jacobian_at(run.model, run.params, True)
+    sigma = float(np.max(np.linalg.eigvals(jac).real))
+    return decide(model_window(run, sigma, _velocity_noise(y_ss, jac, run.params), transient))
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from granfric.model.catalog import load_model
 from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
+from granfric.scenes.builtin import SceneError
 from granfric.scenes.schema import (
     ANALYTIC,
     DEFAULT_RTOL,
@@ -20,8 +22,10 @@ from granfric.scenes.schema import (
     PLOTS,
     SERIES,
     STATES,
+    TABLES,
     Effects,
     InitialSpec,
+    ModelScene,
     OutputSpec,
     PhaseSpec,
     RunSpec,
@@ -36,6 +40,7 @@ from granfric.simulation.state import fixed_point_state
 __all__ = [
     "DriveTable",
     "SceneInfo",
+    "build_model_scene",
     "build_scene",
     "check_explicit_velocity",
     "check_times",
@@ -363,7 +368,13 @@ def check_times(t: Table, drive: Drive, output: OutputSpec, run: RunSpec) -> Non
 
 
 def build_scene(raw: Mapping[str, Any], *, source: str, default_name: str, text: str = "") -> Scene:
-    """A validated :class:`Scene` from the parsed TOML tables ``raw`` (see :func:`granfric.scenes.scene.load_scene`)."""
+    """A validated :class:`Scene` from the parsed TOML tables ``raw`` (see :func:`granfric.scenes.scene.load_scene`).
+
+    Tables whose ``[params]`` name a ``model`` give a :class:`ModelScene` (:func:`build_model_scene`).
+    """
+    if isinstance(raw.get("params"), dict) and "model" in raw["params"]:
+        # a ModelScene: typed Scene for the loaders of load.py, which return what this returns
+        return build_model_scene(raw, source=source, default_name=default_name, text=text)  # type: ignore[return-value]
     check_tables(raw, source)
     tables = {name: Table(source, name, raw.get(name, {})) for name in
               ("scene", "params", "drive", "initial", "effects", "output", "sweep", "phase", "run")}
@@ -384,3 +395,46 @@ def build_scene(raw: Mapping[str, Any], *, source: str, default_name: str, text:
     return Scene(name=info.name, description=info.description, figure=info.figure, notes=info.notes,
                  source=source, params=params, drive=drive.drive, initial=initial, effects=effects,
                  run=run, output=output, sweep=sweep, phase=phase, text=text, raw=raw)
+
+
+#: [run] keys of a model scene, and its methods ("auto" or a scipy solver, any case)
+MODEL_RUN_KEYS = ("t_end", "method", "rtol")
+MODEL_METHODS = ("auto", "dop853", "rk45", "rk23", "radau", "bdf", "lsoda")
+
+
+def _model_scene_keys(raw: Mapping[str, Any], source: str, parameters: tuple[str, ...]) -> None:
+    """Only ``[scene]``, ``[params]`` (model, preset, the model's parameters) and ``[run]`` t_end/method/rtol."""
+    allowed = {"scene": TABLES["scene"], "params": ("model", "preset", *parameters), "run": MODEL_RUN_KEYS}
+    for table, body in raw.items():
+        if not isinstance(body, dict):
+            raise SceneError(f"{source}: [{table}] must be a table, got a {type(body).__name__}")
+        for key in body:
+            if key not in allowed.get(table, ()):
+                valid = ", ".join(allowed[table]) if table in allowed else "[scene], [params], [run]"
+                raise SceneError(f"{source}: [{table}] {key} is not used by a scene of a model file "
+                                 f"([params] model); it takes {valid}")
+
+
+def build_model_scene(raw: Mapping[str, Any], *, source: str, default_name: str, text: str = "") -> ModelScene:
+    """A :class:`~granfric.scenes.schema.ModelScene` from tables whose ``[params]`` name a ``model``."""
+    params = Table(source, "params", raw.get("params", {}))
+    model = load_model(params.string("model", params.get("model")))
+    _model_scene_keys(raw, source, model.parameter_names)
+    preset_name = params.get("preset")
+    preset_name = None if preset_name is None else params.string("preset", preset_name)
+    values = {k: params.number(k, v) for k, v in params.body.items() if k not in ("model", "preset")}
+    p = model.values(preset_name, **values)
+    run_t = Table(source, "run", raw.get("run", {}))
+    if "t_end" not in run_t:
+        raise run_t.error("[run] missing 't_end' (the duration of the run, s, > 0)")
+    method = run_t.string("method", run_t.get("method", "auto"))
+    if method.lower() not in MODEL_METHODS:
+        raise run_t.error(f"[run] method = {method!r} is not valid for a model file; valid values: "
+                          + ", ".join(MODEL_METHODS))
+    run = RunSpec(t_end=run_t.number("t_end", run_t.get("t_end"), positive=True), method=method.lower(),
+                  rtol=run_t.number("rtol", run_t.get("rtol", DEFAULT_RTOL), positive=True))
+    if run.rtol >= 1:
+        raise run_t.error(f"[run] rtol must be < 1, got {run.rtol!r}")
+    info = parse_scene(Table(source, "scene", raw.get("scene", {})), default_name)
+    return ModelScene(name=info.name, description=info.description, figure=info.figure, notes=info.notes,
+                      source=source, model=model, preset=preset_name, params=p, run=run, text=text, raw=raw)

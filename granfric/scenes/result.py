@@ -31,8 +31,9 @@ class SceneRun:
     sweep_value : float or None
         Value of the swept parameter; None without a sweep.
     result : SimResult or None
-        The trajectory; None for a variant integrated by the batch kernel,
-        which keeps summaries only.
+        The trajectory (a :class:`~granfric.simulation.model_run.ModelRun` for
+        a scene of a model file); None for a variant integrated by the batch
+        kernel, which keeps summaries only.
     summary : dict or None
         :func:`granfric.summarize` of the run (None when not asked for).
     wall_time : float
@@ -63,8 +64,9 @@ class SceneResult:
     Attributes
     ----------
     scene : Scene
+        (a :class:`~granfric.scenes.schema.ModelScene` for a scene of a model file)
     params : Params
-        Parameters integrated (``Scene.sim_params``).
+        Parameters integrated (``Scene.sim_params``; the ModelParams of a model file).
     method : str
         The integration method used (of the first run, or of the phase diagram).
     runs : list of SceneRun

@@ -13,7 +13,7 @@ from granfric.scenes.batch import BATCH_METHOD, batchable, run_batch
 from granfric.scenes.inertia import inertia_note
 from granfric.scenes.load import load_scene, with_overrides
 from granfric.scenes.result import SceneResult, SceneRun
-from granfric.scenes.schema import PhaseSpec, Scene
+from granfric.scenes.schema import ModelScene, PhaseSpec, Scene
 from granfric.scenes.variant import Variant, scene_variants, simulate_variant, summarize_run
 
 if TYPE_CHECKING:
@@ -43,9 +43,11 @@ def run_scene(scene: Scene | str | Path, overrides: Mapping[str, Any] | None = N
     SceneResult
     """
     t_start = time.perf_counter()
-    if not isinstance(scene, Scene):
+    if not isinstance(scene, (Scene, ModelScene)):
         scene = load_scene(scene)
     scene = with_overrides(scene, overrides)
+    if isinstance(scene, ModelScene):
+        return _run_model_scene(scene, method, t_start)
     params = scene.sim_params
     res = SceneResult(scene=scene, params=params, method=method or scene.run.method)
     if scene.output.analytic:
@@ -56,6 +58,37 @@ def run_scene(scene: Scene | str | Path, overrides: Mapping[str, Any] | None = N
     elif not scene.analytic_only:
         _integrate(scene, method, res)
     res.wall_time = time.perf_counter() - t_start
+    return res
+
+
+def _run_model_scene(scene: ModelScene, method: str | None, t_start: float) -> SceneResult:
+    """One run of :func:`~granfric.simulation.model_run.simulate_model`; its summary holds the regime
+    (:func:`~granfric.scenes.model_phase.run_verdict`) and :func:`~granfric.simulation.model_summary.run_summary`,
+    both on the second half of the run."""
+    from dataclasses import asdict
+
+    from granfric.scenes.builtin import SceneError
+    from granfric.scenes.model_phase import resolve_method, run_verdict
+    from granfric.simulation.model_run import simulate_model
+    from granfric.simulation.model_summary import run_summary
+
+    if method == "rk4":
+        raise SceneError(f"{scene.source}: method rk4 runs the paper's model only; a scene of a model file "
+                         "takes auto, dop853, rk45, radau or bdf")
+    t_end = float(scene.run.t_end or 0.0)
+    solver = resolve_method(scene.model, scene.params, method or scene.run.method)
+    run = simulate_model(scene.model, scene.params, t_end, method=solver, rtol=scene.run.rtol)
+    verdict = run_verdict(run)
+    summary = {"regime": verdict.regime, "reason": verdict.reason, **asdict(run_summary(run, 0.5 * t_end))}
+    stats = {"method": run.method, "rtol": run.rtol, "n_steps": run.n_steps, "n_rhs_evals": run.n_rhs,
+             "n_jac_evals": run.n_jac, "n_events": len(run.events)}
+    wall = time.perf_counter() - t_start
+    # SceneResult and SceneRun are typed for the paper's scenes; a ModelScene, its ModelParams and its
+    # ModelRun provide every attribute that to_json and the command line read of them
+    one = SceneRun(label=scene.name, params=scene.params, dz=None, sweep_value=None,  # type: ignore[arg-type]
+                   result=run, summary=summary, wall_time=wall, stats=stats)  # type: ignore[arg-type]
+    res = SceneResult(scene=scene, params=scene.params, method=run.method, runs=[one])  # type: ignore[arg-type]
+    res.wall_time = wall
     return res
 
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from granfric.model.params import PARAM_INFO, Params
+from granfric.model.spec import Model, ModelParams
 from granfric.simulation.drive import Drive
 
 __all__ = [
@@ -25,6 +26,7 @@ __all__ = [
     "TABLES",
     "Effects",
     "InitialSpec",
+    "ModelScene",
     "OutputSpec",
     "PhaseSpec",
     "RunSpec",
@@ -52,7 +54,7 @@ DEFAULT_PHASE_DZ = (-0.002e-6,)
 #: valid keys of every table
 TABLES: dict[str, tuple[str, ...]] = {
     "scene": ("name", "description", "figure", "notes"),
-    "params": ("preset",) + tuple(PARAM_INFO),
+    "params": ("preset", "model") + tuple(PARAM_INFO),
     "drive": ("V", "steps", "hold_from"),
     "initial": ("state", "dz", "s", "v", "z"),
     "effects": ("inertia", "stick", "stress_coupling"),
@@ -193,3 +195,48 @@ class Scene:
         """True when the scene asks for nothing that needs an integration."""
         o = self.output
         return self.phase is None and not o.series and not o.summary and o.plot is None
+
+
+@dataclass(frozen=True)
+class ModelScene:
+    """A scene of a model file (``[params] model = "NAME or path"``): one run of
+    :func:`granfric.simulation.model_run.simulate_model` from the model's steady sliding, perturbed.
+
+    It takes ``[scene]``, ``[params]`` (``model``, a ``preset`` of that model
+    and overrides of its parameters, SI) and ``[run]`` ``t_end``
+    (required), ``method`` (``"auto"``: Radau when the spectrum at steady
+    sliding is stiff, else DOP853; or a scipy solver) and ``rtol``.
+
+    Attributes
+    ----------
+    model : Model
+    preset : str or None
+    params : ModelParams
+        The values integrated.
+    run : RunSpec
+        ``t_end``, ``method``, ``rtol``; the other fields are unused.
+    """
+
+    name: str
+    description: str
+    figure: str | None
+    notes: str
+    source: str
+    model: Model
+    preset: str | None
+    params: ModelParams
+    run: RunSpec
+    text: str = field(default="", repr=False, compare=False)
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False, hash=False)
+    output: OutputSpec = OutputSpec(summary=True)
+    phase: None = None
+    sweep: None = None
+
+    @property
+    def sim_params(self) -> ModelParams:
+        """The values integrated (``params``)."""
+        return self.params
+
+    @property
+    def analytic_only(self) -> bool:
+        return False

@@ -109,3 +109,72 @@ def test_cli_model_needs_a_preset(capsys):
         main(["phase", "--model", "rate-state-ageing", *GRID])
     assert exc.value.code == 2
     assert "PRESET" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- scenes of a model file
+SCENE = """
+[scene]
+name = "ageing-lab"
+description = "rate-and-state ageing law from steady sliding"
+
+[params]
+model = "rate-state-ageing"
+preset = "lab"
+k = {k}
+
+[run]
+t_end = {t_end}
+"""
+
+
+def _scene(tmp_path, k: float, t_end: float, extra: str = "") -> str:
+    path = tmp_path / "ageing.toml"
+    path.write_text(SCENE.format(k=k, t_end=t_end) + extra, encoding="utf-8")
+    return str(path)
+
+
+@pytest.mark.parametrize("k, t_end", [(300.0, 2000.0), (1000.0, 500.0)])
+def test_model_scene_regime_is_on_the_side_of_k_star(tmp_path, k, t_end):
+    from granfric.scenes.run import run_scene
+    from granfric.scenes.schema import ModelScene
+
+    res = run_scene(_scene(tmp_path, k, t_end))
+    assert isinstance(res.scene, ModelScene)
+    p = res.scene.params
+    assert (p["k"], res.method, res.runs[0].result.t[-1]) == (k, "Radau", t_end)
+    if k < rice_ruina_k_star(p, p["V"]):
+        assert res.summary["regime"] in UNSTABLE_SIDE, res.summary["reason"]
+    else:
+        assert res.summary["regime"] == "steady", res.summary["reason"]
+
+
+def test_model_scene_json_and_overrides(tmp_path, capsys):
+    rc, out, err = _run(capsys, "simulate", _scene(tmp_path, 300.0, 2000.0), "--set", "params.k=1000",
+                        "--set", "run.t_end=500", "--json")
+    assert rc == 0, err
+    d = json.loads(out)
+    assert d["scene"] == "ageing-lab" and d["params"]["k"] == 1000.0 and d["method"] == "Radau"
+    assert d["summary"]["regime"] == "steady" and d["summary"]["transient"] == 250.0
+    assert d["stats"]["rtol"] == 1e-8 and d["stats"]["n_steps"] > 0
+
+
+@pytest.mark.parametrize("extra, names", [
+    ("[drive]\nV = 1e-6\n", "[drive] V"),
+    ("[initial]\nstate = 'rest'\n", "[initial] state"),
+    ("dt = 0.1\n", "[run] dt"),
+    ("method = 'rk4'\n", "rk4"),
+])
+def test_model_scene_paper_keys_are_one_line_errors(tmp_path, capsys, extra, names):
+    rc, out, err = _run(capsys, "simulate", _scene(tmp_path, 300.0, 10.0, extra))
+    assert rc == 2 and out == ""
+    assert err.count("\n") == 1 and names in err
+
+
+def test_model_scene_needs_t_end_and_a_known_model(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text("[params]\nmodel = 'rate-state-ageing'\npreset = 'lab'\n", encoding="utf-8")
+    rc, _out, err = _run(capsys, "simulate", str(path))
+    assert rc == 2 and err.count("\n") == 1 and "t_end" in err
+    path.write_text("[params]\nmodel = 'no-such-model'\n[run]\nt_end = 1.0\n", encoding="utf-8")
+    rc, _out, err = _run(capsys, "simulate", str(path))
+    assert rc == 2 and err.count("\n") == 1 and "no-such-model" in err
