@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from granfric.cli.common import UsageError, dump_json, model_params_from_args, write_files
 
-__all__ = ["SCIPY_NAMES", "simulate_model_command"]
+__all__ = ["SCIPY_NAMES", "auto_method", "model_run_csv", "model_run_plot", "simulate_model_command"]
 
 #: --method values -> the scipy solver that integrates a model file ("auto": see :func:`auto_method`)
 SCIPY_NAMES = {"dop853": "DOP853", "rk45": "RK45", "radau": "Radau", "bdf": "BDF", "auto": "auto"}
@@ -40,13 +40,13 @@ def _summary(run, summary) -> dict:
             "transient": summary.transient}
 
 
-def _csv(run) -> str:
+def model_run_csv(run) -> str:
     head = ",".join(["t"] + [f"{n} [{u}]" for n, u in zip(run.names, run.units)])
     rows = (",".join(f"{x:.17g}" for x in (t, *y)) for t, y in zip(run.t, run.y))
     return head + "\n" + "\n".join(rows) + "\n"
 
 
-def _plot(run, path: str) -> bytes:
+def model_run_plot(run, path: str) -> bytes:
     import io
 
     import matplotlib
@@ -85,9 +85,9 @@ def simulate_model_command(args) -> int:
         summary = run_summary(run, transient=args.transient * args.t_end)
     except (IntegrationError, ValueError) as exc:
         raise UsageError(str(exc)) from None
-    files = [(args.plot, _plot(run, args.plot))] if args.plot else []
+    files = [(args.plot, model_run_plot(run, args.plot))] if args.plot else []
     if args.csv:
-        files.append((args.csv, _csv(run)))
+        files.append((args.csv, model_run_csv(run)))
     out = {"model": model.name, "preset": args.preset, "params": dict(p), "method": run.method, "rtol": run.rtol,
            "stats": {"n_steps": run.n_steps, "n_rhs_evals": run.n_rhs, "n_jac_evals": run.n_jac,
                      "n_events": len(run.events)},

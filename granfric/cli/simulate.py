@@ -165,6 +165,21 @@ def _render_plot(result, path: str) -> bytes:
     return _plot_bytes(fig, path)
 
 
+def _is_model_scene(result) -> bool:
+    from granfric.simulation.model_run import ModelRun
+
+    return any(isinstance(r.result, ModelRun) for r in result.runs)
+
+
+def _model_scene_files(result, args) -> list:
+    """``--plot`` and ``--csv`` of a scene of a model file: the run's state columns, v and spring force."""
+    from granfric.cli.model_simulate import model_run_csv, model_run_plot
+
+    run = result.runs[0].result
+    files = [(args.plot, model_run_plot(run, args.plot))] if args.plot else []
+    return files + ([(args.csv, model_run_csv(run))] if args.csv else [])
+
+
 def _simulate(args) -> int:
     if args.model:
         from granfric.cli.model_simulate import simulate_model_command
@@ -180,10 +195,10 @@ def _simulate(args) -> int:
                            progress=False if args.no_progress else None)
     except (SceneError, IntegrationError) as exc:
         raise UsageError(str(exc)) from None
-    files = []
-    if args.plot:
+    files = _model_scene_files(result, args) if _is_model_scene(result) else []
+    if args.plot and not files:
         files.append((args.plot, _render_plot(result, args.plot)))
-    if args.csv:
+    if args.csv and not _is_model_scene(result):
         files.append((args.csv, _csv_text(result)))
     text = dump_json(result.to_json()) if args.json else None
     write_files(files)

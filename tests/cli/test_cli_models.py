@@ -109,3 +109,13 @@ def test_simulate_model_errors(capsys):
     code, _out, err = _run(capsys, "simulate", "lab", "--model", "rate-state-ageing", "--t-end", "1",
                            "--method", "rk4")
     assert code == 2 and "runs the paper's model only" in err
+
+
+def test_a_scene_of_a_model_file_writes_its_csv_and_plot(capsys, tmp_path):
+    scene = tmp_path / "ageing.toml"
+    scene.write_text('[params]\nmodel = "rate-state-ageing"\npreset = "lab"\nk = 600.0\n\n[run]\nt_end = 50.0\n')
+    csv, png = tmp_path / "run.csv", tmp_path / "run.png"
+    code, _out, _err = _run(capsys, "simulate", str(scene), "--csv", str(csv), "--plot", str(png))
+    assert code == 0 and png.read_bytes()[:4] == b"\x89PNG"
+    head, first = csv.read_text().splitlines()[:2]
+    assert head == "t,s [m],v [m/s],theta [?]" and len(first.split(",")) == 4
