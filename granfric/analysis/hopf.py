@@ -59,6 +59,7 @@ __all__ = [
     "BautinPoint",
     "HopfCurve",
     "bautin_points",
+    "criticality_segments",
     "hopf_curve",
     "hopf_summary",
     "quasistatic_first_integral",
@@ -135,6 +136,17 @@ def _k_star(params: Params, V: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------
 # Hopf curve
 # ---------------------------------------------------------------------------
+def criticality_segments(V, labels) -> list[tuple[float, float, str]]:
+    """Maximal runs of equal labels along ``V``: ``[(V_first, V_last, label), ...]``."""
+    out: list[tuple[float, float, str]] = []
+    for Vi, c in zip(V, labels):
+        if out and out[-1][2] == c:
+            out[-1] = (out[-1][0], float(Vi), str(c))
+        else:
+            out.append((float(Vi), float(Vi), str(c)))
+    return out
+
+
 @dataclass(frozen=True)
 class HopfCurve:
     """The inertial Hopf curve k*(V) with its normal-form data (SI).
@@ -169,13 +181,7 @@ class HopfCurve:
 
     def segments(self) -> list[tuple[float, float, str]]:
         """Maximal runs of equal criticality: ``[(V_first, V_last, label), ...]``."""
-        out: list[tuple[float, float, str]] = []
-        for Vi, c in zip(self.V, self.criticality):
-            if out and out[-1][2] == c:
-                out[-1] = (out[-1][0], float(Vi), c)
-            else:
-                out.append((float(Vi), float(Vi), str(c)))
-        return out
+        return criticality_segments(self.V, self.criticality)
 
     def points(self) -> list[dict]:
         """JSON-ready list of ``{V, k_star, omega, l1, l1_err, l1_enclosure, certified, criticality}``.

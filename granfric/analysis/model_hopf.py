@@ -38,7 +38,7 @@ import numpy as np
 import sympy as sp
 
 from granfric.analysis.enclosure import EnclosureError, ball_lyapunov, criticality_from_enclosure
-from granfric.analysis.hopf import BautinPoint, _brackets
+from granfric.analysis.hopf import BautinPoint, _brackets, criticality_segments
 from granfric.analysis.lyapunov import criticality_label, lyapunov_core
 from granfric.analysis.normal_form import MultilinearForms, _enclosures, _exact_field, symmetric_derivatives
 from granfric.model.linear import linearize, steady_state
@@ -279,13 +279,7 @@ class ModelHopfCurve:
 
     def segments(self) -> list[tuple[float, float, str]]:
         """Maximal runs of equal criticality: ``[(V_first, V_last, label), ...]``."""
-        out: list[tuple[float, float, str]] = []
-        for Vi, c in zip(self.V, self.criticality):
-            if out and out[-1][2] == c:
-                out[-1] = (out[-1][0], float(Vi), c)
-            else:
-                out.append((float(Vi), float(Vi), str(c)))
-        return out
+        return criticality_segments(self.V, self.criticality)
 
 
 def _param_arrays(model: Model, p: ModelParams, **over) -> list[np.ndarray]:

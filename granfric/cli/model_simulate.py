@@ -12,23 +12,11 @@ from __future__ import annotations
 
 from granfric.cli.common import UsageError, dump_json, model_params_from_args, write_files
 
-__all__ = ["SCIPY_NAMES", "auto_method", "model_run_csv", "model_run_plot", "simulate_model_command"]
+__all__ = ["SCIPY_NAMES", "model_run_csv", "model_run_plot", "simulate_model_command"]
 
-#: --method values -> the scipy solver that integrates a model file ("auto": see :func:`auto_method`)
+#: --method values -> the scipy solver that integrates a model file
+#: ("auto": :func:`granfric.scenes.model_phase.resolve_method`, Radau for a stiff spectrum)
 SCIPY_NAMES = {"dop853": "DOP853", "rk45": "RK45", "radau": "Radau", "bdf": "BDF", "auto": "auto"}
-#: spectral spread at steady sliding (fastest rate over slowest) above which "auto" takes the implicit Radau
-STIFF_SPREAD = 1e3
-
-
-def auto_method(model, p) -> str:
-    """``"Radau"`` when the spectrum at steady sliding spreads over more than :data:`STIFF_SPREAD`, else DOP853."""
-    import numpy as np
-
-    from granfric.analysis.model_stability import jacobian_at
-
-    rates = np.abs(np.linalg.eigvals(jacobian_at(model, p, True)))
-    rates = rates[rates > 0]
-    return "Radau" if rates.size and rates.max() > STIFF_SPREAD * rates.min() else "DOP853"
 
 
 def _summary(run, summary) -> dict:
@@ -68,6 +56,7 @@ def model_run_plot(run, path: str) -> bytes:
 
 def simulate_model_command(args) -> int:
     """The ``--model`` branch of ``granfric simulate`` (the positional names one of the model's presets)."""
+    from granfric.scenes.model_phase import resolve_method
     from granfric.simulation.model_run import simulate_model
     from granfric.simulation.model_summary import run_summary
     from granfric.simulation.result import IntegrationError
@@ -79,7 +68,7 @@ def simulate_model_command(args) -> int:
         raise UsageError(f"--method {method} runs the paper's model only; for a model file use one of "
                          f"{', '.join(SCIPY_NAMES)}")
     model, p = model_params_from_args(args)
-    solver = auto_method(model, p) if method == "auto" else SCIPY_NAMES[method]
+    solver = resolve_method(model, p, SCIPY_NAMES[method])
     try:
         run = simulate_model(model, p, args.t_end, method=solver, rtol=args.rtol)
         summary = run_summary(run, transient=args.transient * args.t_end)

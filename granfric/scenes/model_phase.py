@@ -44,6 +44,7 @@ from granfric.analysis.model_stability import jacobian_at, model_k_star, steady_
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.model_run import CannotStickError, ModelRun, simulate_model
+from granfric.simulation.model_summary import stuck_time
 from granfric.simulation.regime import ROUNDOFF_FACTOR, Verdict, Window, decide, noise_floor
 from granfric.simulation.result import IntegrationError
 
@@ -140,18 +141,6 @@ def default_t_end(lam: np.ndarray, perturbation: float = PERTURBATION) -> float:
     return max(base, min(wanted, MAX_FACTOR * base))
 
 
-def _at_rest_time(run: ModelRun, t0: float, t1: float) -> float:
-    """Time at rest inside ``[t0, t1]`` (s), from the stick and slip events."""
-    total, since = 0.0, (0.0 if run.stuck[0] else None)
-    for ev in run.events:
-        if ev.kind == "stick":
-            since = ev.t
-        elif since is not None:
-            total += max(0.0, min(ev.t, t1) - max(since, t0))
-            since = None
-    if since is not None:
-        total += max(0.0, t1 - max(since, t0))
-    return total
 
 
 def _velocity_noise(y_ss: np.ndarray, jac: np.ndarray, p: ModelParams) -> float:
@@ -179,7 +168,7 @@ def model_window(run: ModelRun, sigma: float, v_noise: float = 0.0, transient: f
     t_mid = 0.5 * (t_tr + t_end)
     early, late = (t >= t_tr) & (t <= t_mid), t >= t_mid
     rest_late = any(e.t >= t_mid for e in run.events) or bool(np.any(run.stuck[late]))
-    return Window(rest_late=rest_late, moved=_at_rest_time(run, t_tr, t_end) < t_end - t_tr,
+    return Window(rest_late=rest_late, moved=stuck_time(run, t_tr, t_end) < t_end - t_tr,
                   amp_early=float(np.ptp(v[early])) if early.any() else 0.0,
                   amp_late=float(np.ptp(v[late])) if late.any() else 0.0,
                   V=float(run.params["V"]), floor=noise_floor(run.method.lower(), run.rtol),

@@ -15,7 +15,7 @@ import numpy as np
 
 from granfric.simulation.model_run import ModelRun
 
-__all__ = ["RunSummary", "run_summary"]
+__all__ = ["RunSummary", "run_summary", "stuck_time"]
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ def upward_crossings(t: np.ndarray, x: np.ndarray, level: float) -> np.ndarray:
     return t[i] + (level - x[i]) / (x[i + 1] - x[i]) * (t[i + 1] - t[i])
 
 
-def _stuck_time(run: ModelRun, t0: float, t1: float) -> float:
+def stuck_time(run: ModelRun, t0: float, t1: float) -> float:
     """Time spent at rest inside ``[t0, t1]``, from the stick and slip events."""
     total, since = 0.0, (t0 if run.stuck[0] else None)
     for ev in run.events:
@@ -90,5 +90,5 @@ def run_summary(run: ModelRun, transient: float = 0.0) -> RunSummary:
         period, spread = float(np.mean(d)), float(np.max(d) - np.min(d))
     return RunSummary(period=period, period_spread=spread, period_from=source if period is not None else None,
                       n_periods=max(0, marks.size - 1), v_max=float(np.max(v)),
-                      stick_fraction=_stuck_time(run, transient, t_end) / (t_end - transient),
+                      stick_fraction=stuck_time(run, transient, t_end) / (t_end - transient),
                       force_amplitude=0.5 * run.params["k"] * float(np.max(s) - np.min(s)), transient=transient)
