@@ -87,12 +87,43 @@ def _numeric_steady(model: Model, p: ModelParams) -> np.ndarray:
     raise ModelError(f"model {model.name!r}: no steady sliding found numerically at {dict(p)}")
 
 
+@cache
+def _friction_fn(model: Model):
+    return sp.lambdify([model.state_symbols(True), model.parameter_symbols], model.friction, modules="numpy")
+
+
+def _real(x) -> np.ndarray:
+    """``x`` as a float array; complex parts become NaN (a steady state or friction that is not real)."""
+    z = np.asarray(x, dtype=complex)
+    return np.where(z.imag == 0, z.real, np.nan)
+
+
+def _check_finite(model: Model, p: ModelParams, y: np.ndarray) -> np.ndarray:
+    """``y``, or a :class:`ModelError` when steady sliding or the friction there is not finite and real."""
+    names = ("s", "v", *model.state)
+    with np.errstate(all="ignore"):
+        F = float(_real(_friction_fn(model)(tuple(np.nan_to_num(y)), tuple(p.values()))))
+    if not (np.all(np.isfinite(y)) and np.isfinite(F)):
+        state = ", ".join(f"{n} = {x:.6g}" for n, x in zip(names, y))
+        raise ModelError(f"model {model.name!r}: the friction is not finite at steady sliding "
+                         f"(F = {F:.6g} at {state}) for the values {dict(p)}")
+    return y
+
+
 def steady_values(model: Model, p: ModelParams) -> tuple[np.ndarray, str]:
-    """Steady sliding ``(s, v, q...)`` at ``p`` and how it was found: ``"symbolic"`` or ``"numeric"``."""
+    """Steady sliding ``(s, v, q...)`` at ``p`` and how it was found: ``"symbolic"`` or ``"numeric"``.
+
+    Raises
+    ------
+    ModelError
+        When there is no steady sliding, or the friction is not finite there.
+    """
     fn = _steady_fn(model)
     if fn is None:
-        return _numeric_steady(model, p), "numeric"
-    return np.array(fn(*p.values()), dtype=float), "symbolic"
+        return _check_finite(model, p, _numeric_steady(model, p)), "numeric"
+    with np.errstate(all="ignore"):
+        y = _real(fn(*p.values()))
+    return _check_finite(model, p, y), "symbolic"
 
 
 @cache

@@ -119,3 +119,12 @@ def test_a_scene_of_a_model_file_writes_its_csv_and_plot(capsys, tmp_path):
     assert code == 0 and png.read_bytes()[:4] == b"\x89PNG"
     head, first = csv.read_text().splitlines()[:2]
     assert head == "t,s [m],v [m/s],theta [?]" and len(first.split(",")) == 4
+
+
+def test_friction_not_finite_at_steady_sliding_is_a_one_line_error(capsys, tmp_path):
+    path = tmp_path / "sqrtlaw.toml"        # sqrt(theta - 2 Dc/V) is not real at theta = Dc/V
+    path.write_text(load_model("rate-state-ageing").source.replace(
+        'friction = "sigma*(mu0 + a*log(v/V0) + b*log(V0*theta/Dc))"',
+        'friction = "sigma*(mu0 + a*log(v/V0) + b*sqrt(theta - 2*Dc/V))"'))
+    code, _out, err = _run(capsys, "stability", "lab", "--model", str(path))
+    assert code == 2 and "the friction is not finite at steady sliding" in err and err.count("\n") == 1
