@@ -30,6 +30,7 @@ as a symbol, its real part taken exactly and reduced modulo
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache, partial
@@ -148,11 +149,17 @@ def _k_roots_fn(model: Model, inertia: bool):
 
 
 def _hopf_determinant(model: Model, p: ModelParams, k: float, inertia: bool) -> float:
-    """``Delta_{n-1}`` of the numeric characteristic polynomial at stiffness k (its sign change is a Hopf point)."""
-    from granfric.model.linear import hurwitz_determinants
+    """``Delta_{n-1}`` of the numeric characteristic polynomial at stiffness k (its sign change is a Hopf point).
 
-    coeffs = np.poly(jacobian_at(model, p.replace(k=k), inertia)).real
-    return float(sp.N(hurwitz_determinants([sp.Float(c) for c in coeffs])[-2]))
+    The Hurwitz matrix is the one of :func:`granfric.model.linear.hurwitz_determinants`,
+    ``H[r, c] = a_{2c - r + 1}``, built in floating point.
+    """
+    a = np.poly(jacobian_at(model, p.replace(k=k), inertia)).real
+    n = a.size - 1
+    if n < 2:
+        return math.nan
+    H = np.array([[a[j] if 0 <= (j := 2 * c - r + 1) <= n else 0.0 for c in range(n - 1)] for r in range(n - 1)])
+    return float(np.linalg.det(H))
 
 
 def _numeric_k_roots(model: Model, p: ModelParams, inertia: bool) -> list[float]:
