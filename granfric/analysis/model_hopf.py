@@ -71,19 +71,40 @@ def _steady_fn(model: Model):
     return sp.lambdify(model.parameter_symbols, [steady[x] for x in order], modules="numpy")
 
 
+@cache
+def _steady_equations(model: Model):
+    """``(f, jac)``: the steady-sliding equations ``k s - F(V, q)``, ``G(V, q, s)`` and their Jacobian,
+    lambdified once in ``(unknowns, params)``."""
+    S = model.symbols
+    unknowns = [S["s"], *(S[q] for q in model.state)]
+    eqs = sp.Matrix([S["k"] * S["s"] - model.friction, *model.evolution]).subs(S["v"], S["V"])
+    args = [unknowns, list(model.parameter_symbols)]
+    return (sp.lambdify(args, list(eqs), modules="numpy"),
+            sp.lambdify(args, eqs.jacobian(unknowns).tolist(), modules="numpy"))
+
+
+#: residual of the steady-sliding equations, relative to the size of their terms, accepted as converged
+STEADY_RTOL = 1e-12
+
+
+def _converged(f, jac, x: np.ndarray, vals: list) -> bool:
+    """True when ``|f(x)| <= STEADY_RTOL |J| |x|`` componentwise: Newton stopped at round-off, not short of it."""
+    with np.errstate(all="ignore"):
+        resid = np.abs(np.asarray(f(x, vals), dtype=float))
+        scale = np.abs(np.asarray(jac(x, vals), dtype=float)) @ np.abs(x)
+    return bool(np.all(np.isfinite(resid)) and np.all(resid <= STEADY_RTOL * scale))
+
+
 def _numeric_steady(model: Model, p: ModelParams) -> np.ndarray:
     """Steady sliding by Newton from a range of starting values (for laws sympy cannot solve)."""
     from scipy.optimize import root
 
-    S = model.symbols
-    unknowns = [S["s"], *(S[q] for q in model.state)]
-    eqs = [S["k"] * S["s"] - model.friction, *model.evolution]
-    subs = {**p.subs(), S["v"]: p["V"]}
-    f = sp.lambdify([unknowns], [e.subs(subs) for e in eqs], modules="numpy")
-    jac = sp.lambdify([unknowns], sp.Matrix([e.subs(subs) for e in eqs]).jacobian(unknowns).tolist(), "numpy")
+    f, jac = _steady_equations(model)
+    vals = list(p.values())
     for guess in (1.0, 1e-3, 1e3, 1e-6, 1e6):
-        sol = root(f, np.full(len(unknowns), guess), jac=jac, method="hybr", options={"xtol": 1e-14})
-        if sol.success and np.all(np.isfinite(sol.x)):
+        sol = root(f, np.full(1 + len(model.state), guess), args=(vals,), jac=jac, method="hybr",
+                   options={"xtol": 1e-14})
+        if np.all(np.isfinite(sol.x)) and (sol.success or _converged(f, jac, sol.x, vals)):
             return np.array([sol.x[0], p["V"], *sol.x[1:]])
     raise ModelError(f"model {model.name!r}: no steady sliding found numerically at {dict(p)}")
 
