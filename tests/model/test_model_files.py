@@ -1,4 +1,4 @@
-"""Model files: the issue's example loads as written, the built-ins reproduce the hand-written model,
+"""Model files: the documented ageing-law example loads as written, the built-ins reproduce the hand-written model,
 and every kind of bad file gets a one-line error naming the key or expression."""
 from __future__ import annotations
 
@@ -48,7 +48,7 @@ def test_the_ageing_file_loads_exactly_as_written():
     assert not M.can_stick          # F(0, theta) = -infinity
 
 
-def test_the_builtin_ageing_file_is_the_issue_example():
+def test_the_builtin_ageing_file_is_the_documented_example():
     builtin = load_model("rate-state-ageing")
     mine = model_from_toml(AGEING)
     assert sp.simplify(builtin.friction - mine.friction) == 0
