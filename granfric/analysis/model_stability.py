@@ -71,11 +71,6 @@ class ModelStability:
     l1_enclosure: tuple[float, float] | None = None
     notes: list = field(default_factory=list)
 
-    def as_dict(self) -> dict:
-        out = dict(self.__dict__)
-        out["eigenvalues"] = [[float(np.real(e)), float(np.imag(e))] for e in self.eigenvalues]
-        return out
-
 
 def _hopf_at(model: Model, p: ModelParams, inertia: bool, notes: list, normal_form: bool = True) -> dict:
     """k*, omega and (with ``normal_form``) l1, its estimate, enclosure and label at ``p.V``."""

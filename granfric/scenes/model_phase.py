@@ -45,7 +45,7 @@ from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.model_run import CannotStickError, ModelRun, simulate_model
 from granfric.simulation.model_summary import stuck_time
-from granfric.simulation.regime import ROUNDOFF_FACTOR, Verdict, Window, decide, noise_floor
+from granfric.simulation.regime import Verdict, Window, decide, noise_floor, roundoff_velocity
 from granfric.simulation.result import IntegrationError
 
 __all__ = ["CANNOT_STICK", "GROWTH_TIMES", "MAX_FACTOR", "PERIODS", "PERTURBATION", "STIFF_SPREAD", "ModelPhaseDiagram",
@@ -145,10 +145,7 @@ def default_t_end(lam: np.ndarray, perturbation: float = PERTURBATION) -> float:
 
 def _velocity_noise(y_ss: np.ndarray, jac: np.ndarray, p: ModelParams) -> float:
     """:data:`ROUNDOFF_FACTOR` ``eps |F| / |dF/dv|`` at steady sliding, from ``F = k s`` and ``dF/dv = -m J_vv``."""
-    F, dF = abs(p["k"] * y_ss[0]), abs(p["m"] * jac[1, 1])
-    if not (dF > 0 and math.isfinite(F / dF)):
-        return 0.0
-    return ROUNDOFF_FACTOR * float(np.finfo(float).eps) * F / dF
+    return roundoff_velocity(p["k"] * y_ss[0], p["m"] * jac[1, 1])
 
 
 def model_window(run: ModelRun, sigma: float, v_noise: float = 0.0, transient: float = 0.5) -> Window:

@@ -60,7 +60,7 @@ from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import fixed_point_eigenvalues
 
 __all__ = ["DECAY_TOL", "GROWTH", "LINEAR_FRACTION", "REGIMES", "ROUNDOFF_FACTOR", "Verdict", "Window", "decide",
-           "fixed_point_rate", "noise_floor", "velocity_noise"]
+           "fixed_point_rate", "noise_floor", "roundoff_velocity", "velocity_noise"]
 
 #: every regime :func:`decide` can return
 REGIMES = ("steady", "oscillating", "stick-slip", "undecided", "failed")
@@ -261,6 +261,15 @@ def _friction_and_slope(model):
     return sp.lambdify((z, v, *PARAM_SYMBOLS), [F, sp.diff(F, v)], modules="numpy")
 
 
+def roundoff_velocity(F: float, dF: float) -> float:
+    """:data:`ROUNDOFF_FACTOR` ``eps |F| / |dF/dv|`` (m/s): the velocity a round-off of the friction ``F``
+    moves against the damping ``dF/dv``; 0 where there is no damping or the ratio is not finite."""
+    F, dF = abs(F), abs(dF)
+    if not (dF > 0 and math.isfinite(F / dF)):
+        return 0.0
+    return ROUNDOFF_FACTOR * float(np.finfo(float).eps) * F / dF
+
+
 def velocity_noise(params: Params, V: float | None = None, model=None) -> float:
     """The velocity amplitude that round-off alone makes at the fixed point (m/s).
 
@@ -279,6 +288,4 @@ def velocity_noise(params: Params, V: float | None = None, model=None) -> float:
         F, dF = (abs(float(x)) for x in _friction_and_slope(model)(y[2], y[1], *p.as_dict().values()))
     except (ValueError, ArithmeticError):
         return 0.0
-    if not (dF > 0 and math.isfinite(F / dF)):
-        return 0.0
-    return ROUNDOFF_FACTOR * float(np.finfo(float).eps) * F / dF
+    return roundoff_velocity(F, dF)
