@@ -13,7 +13,7 @@ import numpy as np
 import sympy as sp
 
 from granfric.analysis.model_stability import model_stability
-from granfric.model.linear import steady_friction
+from granfric.model.linear import steady_friction, steady_friction_slope
 from granfric.model.spec import Model, ModelParams
 
 __all__ = ["model_stability_report"]
@@ -24,9 +24,8 @@ def _friction_fns(model: Model):
     Fc = steady_friction(model)
     if Fc is None:
         return None
-    V = model.symbols["V"]
     return (sp.lambdify(model.parameter_symbols, Fc, "numpy"),
-            sp.lambdify(model.parameter_symbols, sp.diff(Fc, V), "numpy"))
+            sp.lambdify(model.parameter_symbols, steady_friction_slope(model), "numpy"))
 
 
 def _units(model: Model) -> dict:

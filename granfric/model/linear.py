@@ -29,7 +29,8 @@ import sympy as sp
 from granfric.model.cache import cached
 from granfric.model.spec import Model
 
-__all__ = ["Linearization", "hurwitz_determinants", "linearize", "model_digest", "steady_friction", "steady_state"]
+__all__ = ["Linearization", "hurwitz_determinants", "linearize", "model_digest", "steady_friction",
+           "steady_friction_slope", "steady_state"]
 
 LAMBDA = sp.Symbol("lambda")
 
@@ -198,3 +199,10 @@ def steady_friction(model: Model) -> sp.Expr | None:
         return None
     S = model.symbols
     return _simp(S["k"] * steady[S["s"]])
+
+
+@cache
+def steady_friction_slope(model: Model) -> sp.Expr | None:
+    """``dF_c/dV`` (kg/s), the slope of :func:`steady_friction`, or None without a closed-form steady state."""
+    Fc = steady_friction(model)
+    return None if Fc is None else sp.factor(sp.diff(Fc, model.symbols["V"]))

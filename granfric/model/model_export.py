@@ -14,7 +14,7 @@ from pathlib import Path
 import sympy as sp
 
 from granfric._io import atomic_write
-from granfric.model.linear import linearize, steady_friction
+from granfric.model.linear import linearize, steady_friction, steady_friction_slope
 from granfric.model.spec import Model
 
 __all__ = ["MODEL_FORMATS", "closed_forms", "export_model", "to_json", "to_latex", "to_python"]
@@ -24,7 +24,6 @@ MODEL_FORMATS = ("latex", "python", "json")
 
 def closed_forms(model: Model) -> dict[str, object]:
     """Name -> sympy object (expression, list or Matrix), or None where there is no closed form."""
-    S = model.symbols
     lin, qs = linearize(model, True), linearize(model, False)
     Fc = steady_friction(model)
     out: dict[str, object] = {
@@ -36,7 +35,7 @@ def closed_forms(model: Model) -> dict[str, object]:
         "k_star": lin.k_star or None,
         "k_star_quasistatic": qs.k_star or None,
         "steady_friction": Fc,
-        "steady_friction_slope": None if Fc is None else sp.factor(sp.diff(Fc, S["V"])),
+        "steady_friction_slope": steady_friction_slope(model),
     }
     return out
 
