@@ -80,7 +80,8 @@ SOURCE_MODULES = ("granfric.simulation.codegen", *TEMPLATE_MODULES, "granfric.si
                   "granfric.simulation.tableaus")
 #: arguments and results of the generated functions (a coefficient must not take one of these names)
 LOCALS = frozenset({"par", "qs", "coupled", "V", "s", "v", "z", "s0", "z0", "tau", "e", "ds", "dv", "dz", "g", "dg",
-                    "c", "f", "g_alpha", "g_beta", "g_gamma", "z_lin", "z_exp"})
+                    "c", "f", "g_alpha", "g_beta", "g_gamma", "z_lin", "z_exp",
+                    *(f"j{i}{j}" for i in range(3) for j in range(3))})
 #: width of the generated docstrings and argument lists
 DOC_WIDTH = 92
 #: decorator of the generated compiled functions
@@ -403,6 +404,52 @@ def _rhs(model: Model, table: CoefficientTable) -> _Function:
     return _Function("rhs", args, doc, body)
 
 
+def _jac(model: Model, table: CoefficientTable) -> _Function:
+    """``jac``: the Jacobian of :func:`_rhs`'s field, differentiated by sympy, in its four variants.
+
+    Inertial: ``d(ds/dt, dv/dt, dz/dt)/d(s, v, z)`` of ``model.field(True, coupled)``.  Quasi-static: the
+    Jacobian of the reduced field ``(ds/dt, dz/dt)`` in ``(s, z)`` with ``v = v_qs(s, z)``, by the chain rule
+    through the force balance ``k s = F(z, v)`` (``dv/ds = k/F_v``, ``dv/dz = -F_z/F_v`` at ``v = v_qs``), in
+    the entries (0, 0), (0, 2), (2, 0), (2, 2); the v row and column are 0.
+    """
+    names = [[f"j{i}{j}" for j in range(3)] for i in range(3)]
+    fields = {c: model.field(True, c) for c in (False, True)}
+    F = model.friction
+    dv_ds, dv_dz = _k / sp.diff(F, _v), -sp.diff(F, _z) / sp.diff(F, _v)
+    inertial, reduced, formulas = {}, {}, []
+    for c, fld in fields.items():
+        full = [[sp.diff(fld[i], x) for x in STATE] for i in range(3)]
+        zero = sp.Integer(0)
+        reduced_rows = {i: (sp.simplify(full[i][0] + full[i][1] * dv_ds), zero,
+                            sp.simplify(full[i][2] + full[i][1] * dv_dz)) for i in (0, 2)}
+        chain = [reduced_rows[0], (zero, zero, zero), reduced_rows[2]]
+        inertial[c], reduced[c] = _matrix_assignments(names, full, table), _matrix_assignments(names, chain, table)
+        formulas.append(f"{_tag(c)}: J = {sp.Matrix(full).tolist()}")
+        formulas.append(f"{_tag(c)}, quasi-static: J = {sp.Matrix(chain).tolist()} (v = v_qs)")
+    body = (["if qs:", "    v = v_qs(par, s, z)"] + ["    " + b for b in _variants(reduced, "coupled")]
+            + ["else:"] + ["    " + b for b in _variants(inertial, "coupled")]
+            + [f"return {', '.join(n for row in names for n in row)}"])
+    args = ("par", "qs", "coupled", "V", "s", "v", "z")
+    doc = _doc("Jacobian of the sliding-phase field :func:`rhs`, row-major.",
+               f"Model {model.name!r}: d(ds/dt, dv/dt, dz/dt)/d(s, v, z) of Eq. (1) with its friction F and "
+               "evolution G, differentiated by sympy. Quasi-static: v = v_qs(s, z) is computed first (the v "
+               "argument is ignored) and the entries (0, 0), (0, 2), (2, 0), (2, 2) are the Jacobian of the "
+               "reduced field (ds/dt, dz/dt) in (s, z), by the chain rule through the force balance "
+               "k s = F(z, v): dv/ds = k/F_v, dv/dz = -F_z/F_v; the v row and column are 0.",
+               args, "(J_ss, J_sv, J_sz, J_vs, J_vv, J_vz, J_zs, J_zv, J_zz) : tuple of float\n"
+               "    The 3 x 3 matrix row by row, J_ab = d(da/dt)/db (units of da/dt over units of b).",
+               formulas + [f"F(z, v) = {F}", f"G(s, v, z) = {model.evolution}",
+                           f"dv/ds = {dv_ds}, dv/dz = {dv_dz}"])
+    return _Function("jac", args, doc, body)
+
+
+def _matrix_assignments(names: list[list[str]], exprs: list[list[sp.Expr]], table: CoefficientTable) -> list[str]:
+    """:func:`_assignments` of the entries of a matrix, the constant entries as float literals (``0.0``)."""
+    flat = [(n, sp.sympify(e)) for row_n, row_e in zip(names, exprs) for n, e in zip(row_n, row_e)]
+    lines = _assignments([n for n, e in flat if not e.is_Number], [e for _, e in flat if not e.is_Number], table)
+    return lines + [f"{n} = {float(e)!r}" for n, e in flat if e.is_Number]
+
+
 def _v_qs(model: Model, table: CoefficientTable) -> _Function:
     """``v_qs``: the quasi-static velocity of :meth:`Model.quasistatic_velocity`."""
     vq = model.quasistatic_velocity()
@@ -557,7 +604,8 @@ def model_section(model: Model) -> str:
                                "(the release function g_static has no coupling flag)")
     table = CoefficientTable()
     funcs = [_v_qs(model, table), _g_static(model, table), _rhs(model, table), _stuck_dg(model, table),
-             *_stuck_functions(model, table), *_packed_access(model, table), _v_qs_rate(model, table)]
+             *_stuck_functions(model, table), *_packed_access(model, table), _v_qs_rate(model, table),
+             _jac(model, table)]
     clash = set(table.local_names()) & LOCALS
     if clash:  # pragma: no cover - the parameter and coefficient names are not kernel locals
         raise AssertionError(f"model {model.name!r}: coefficient names {sorted(clash)} are kernel locals")

@@ -9,12 +9,36 @@ Springer 1993, Sec. II.10, code ``dop853.f``).  Twelve stages; the thirteenth ev
 at the new state, is the first stage of the next step (FSAL).  The error estimate is
 Hairer's: ``err = |err5|^2 / sqrt(|err5|^2 + 0.01 |err3|^2)`` with ``err5 = h sum E5 K`` and
 ``err3 = h sum E3 K``, of order 7 (step-size exponent 1/8).
+
+Rodas4 (RODAS)
+--------------
+The stiffly accurate, L-stable Rosenbrock method of order 4 with an embedded solution of
+order 3, six stages (Hairer & Wanner, *Solving Ordinary Differential Equations II*, 2nd ed.,
+Springer 1996, Sec. VI.4, code ``rodas.f``, subroutine ``ROCOE`` with ``METH = 1``).  The
+numbers are Hairer's 16-digit decimals, transcribed from ``rodas.f`` as reproduced in
+SciML OrdinaryDiffEq.jl (``Rodas4Tableau``, file ``rosenbrock_tableaus.jl``) and in
+*Numerical Recipes* 3rd ed. (``StepperRoss``), which agree digit for digit.  The table is
+in the formulation of ``rodas.f`` (Hairer & Wanner Sec. IV.7, Eq. 7.4'), which avoids
+products with the Jacobian: for an autonomous ``y' = f(y)`` with ``J = f'(y0)``, the
+stages ``u_i`` solve
+
+    (I / (h gamma) - J) u_i = f(y0 + sum_{j<i} a_ij u_j) + (1/h) sum_{j<i} c_ij u_j,
+
+and ``y1 = y0 + sum m_i u_i``, the embedded ``yhat1 = y0 + sum mhat_i u_i``.  The method is
+stiffly accurate: ``m_i = a_6i`` for i < 6 (``y1`` is the last stage's argument plus
+``u_6``), ``mhat_i = a_6i`` (the last stage's argument), so the error estimate
+``y1 - yhat1 = u_6``.  The nodes ``alpha_i`` and the sums ``gamma_i`` of the original
+formulation (``C2..C4``, ``D1..D4`` of ``rodas.f``) are kept for checks of the transcription
+(they enter only non-autonomous problems): ``Gamma^-1 = diag(1/gamma) - C``,
+``alpha = A Gamma`` has row sums ``alpha_i`` and ``Gamma`` has row sums ``gamma_i``.
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["DOP853_A", "DOP853_B", "DOP853_C", "DOP853_E3", "DOP853_E5", "DOP853_ERROR_ORDER", "DOP853_STAGES"]
+__all__ = ["DOP853_A", "DOP853_B", "DOP853_C", "DOP853_E3", "DOP853_E5", "DOP853_ERROR_ORDER", "DOP853_STAGES",
+           "ROS4_A", "ROS4_C", "ROS4_E", "ROS4_ERROR_ORDER", "ROS4_GAMMA", "ROS4_GAMMA_SUMS", "ROS4_M", "ROS4_MHAT",
+           "ROS4_NODES", "ROS4_ORDER", "ROS4_STAGES"]
 
 #: stages of one step (the field at the new state is the next step's first stage)
 DOP853_STAGES = 12
@@ -134,3 +158,56 @@ DOP853_E5 = np.array([
     -0.022355307863886294,
     0.0,
 ])
+
+
+# --------------------------------------------------------------------------- Rodas4
+#: stages of one Rodas4 step (one Jacobian, one LU factorisation, six field evaluations of which
+#: the first is the rate at the start)
+ROS4_STAGES = 6
+#: order of the Rodas4 solution
+ROS4_ORDER = 4
+#: order of the embedded solution (the step-size controller uses the exponent -1/(order + 1))
+ROS4_ERROR_ORDER = 3
+#: the diagonal gamma_ii = gamma of every stage (rodas.f: GAMMA)
+ROS4_GAMMA = 0.25
+#: stage matrix a_ij (strictly lower triangular) of the formulation in u_i (rodas.f: A21 .. A54, A6j = A5j, A65 = 1)
+ROS4_A = np.zeros((6, 6))
+ROS4_A[1, 0] = 1.544
+ROS4_A[2, 0] = 0.9466785280815826
+ROS4_A[2, 1] = 0.2557011698983284
+ROS4_A[3, 0] = 3.314825187068521
+ROS4_A[3, 1] = 2.896124015972201
+ROS4_A[3, 2] = 0.9986419139977817
+ROS4_A[4, 0] = 1.221224509226641
+ROS4_A[4, 1] = 6.019134481288629
+ROS4_A[4, 2] = 12.53708332932087
+ROS4_A[4, 3] = -0.6878860361058950
+ROS4_A[5, :4] = ROS4_A[4, :4]
+ROS4_A[5, 4] = 1.0
+#: coupling matrix c_ij (strictly lower triangular), divided by h in the stages (rodas.f: C21 .. C65)
+ROS4_C = np.zeros((6, 6))
+ROS4_C[1, 0] = -5.6688
+ROS4_C[2, 0] = -2.430093356833875
+ROS4_C[2, 1] = -0.2063599157091915
+ROS4_C[3, 0] = -0.1073529058151375
+ROS4_C[3, 1] = -9.594562251023355
+ROS4_C[3, 2] = -20.47028614809616
+ROS4_C[4, 0] = 7.496443313967647
+ROS4_C[4, 1] = -10.24680431464352
+ROS4_C[4, 2] = -33.99990352819905
+ROS4_C[4, 3] = 11.70890893206160
+ROS4_C[5, 0] = 8.083246795921522
+ROS4_C[5, 1] = -7.981132988064893
+ROS4_C[5, 2] = -31.52159432874371
+ROS4_C[5, 3] = 16.31930543123136
+ROS4_C[5, 4] = -6.058818238834054
+#: weights m_i of the order-4 solution (stiffly accurate: the last row of a, then 1)
+ROS4_M = np.array([*ROS4_A[5, :5], 1.0])
+#: weights mhat_i of the embedded order-3 solution (the argument of the last stage)
+ROS4_MHAT = np.array([*ROS4_A[5, :5], 0.0])
+#: weights of the error estimate y1 - yhat1 (= u_6)
+ROS4_E = ROS4_M - ROS4_MHAT
+#: nodes alpha_i of the original formulation (rodas.f: 0, C2, C3, C4, 1, 1), for checks
+ROS4_NODES = np.array([0.0, 0.386, 0.21, 0.63, 1.0, 1.0])
+#: row sums gamma_i of (gamma_ij) (rodas.f: D1 .. D4, then 0, 0), for checks
+ROS4_GAMMA_SUMS = np.array([0.25, -0.1043, 0.1035, -0.3620000000000023e-01, 0.0, 0.0])
