@@ -243,9 +243,12 @@ class HybridMethod(ABC):
     ----------
     name : str
         The key of the method in :data:`granfric.simulation.methods.METHODS`.
+    adaptive : bool
+        The step follows tolerances ``rtol``/``atol`` (else a fixed step ``dt``).
     """
 
     name: str
+    adaptive = True
 
     @abstractmethod
     def run(self, problem: Problem, spec: RunSpec) -> Trajectory:

@@ -59,10 +59,13 @@ class MethodEntry:
 
 _RK4 = "granfric.simulation.rk4"
 _SCIPY = "granfric.simulation.scipy_driver"
+_COMPILED = "granfric.simulation.compiled"
 _ENTRIES = (
     MethodEntry(AUTO, "dop853, or radau when the stiffness ratio exceeds STIFF_RATIO"),
     MethodEntry("rk4", "classical RK4, fixed step, compiled (numba); stick events located inside the step",
                 _RK4, "RK4"),
+    MethodEntry("dp8", "adaptive explicit Dormand-Prince 8(5,3), compiled (numba) with the model's kernels; "
+                "events and extrema located on its own sub-steps", _COMPILED, "DP8"),
     MethodEntry("rk45", "adaptive explicit Runge-Kutta 5(4) (scipy RK45)", _SCIPY, "RK45"),
     MethodEntry("dop853", "adaptive explicit Runge-Kutta 8(5,3) (scipy DOP853)", _SCIPY, "DOP853"),
     MethodEntry("radau", "implicit Radau IIA of order 5 for stiff runs (scipy Radau, analytic Jacobian)",

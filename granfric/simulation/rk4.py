@@ -104,6 +104,7 @@ class RK4Method(HybridMethod):
     """
 
     name = "rk4"
+    adaptive = False
 
     def run(self, problem: Problem, spec: RunSpec) -> Trajectory:
         """Integrate ``problem`` with RK4 (contract: :mod:`granfric.simulation.contract`)."""

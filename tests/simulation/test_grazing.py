@@ -39,11 +39,10 @@ from granfric import preset, simulate
 from granfric.model import equations as eq
 from granfric.simulation.codes import EXT_MIN, VAR_V
 from granfric.simulation.methods import METHODS
-from granfric.simulation.scipy_driver import ScipyMethod
 from granfric.simulation.state import fixed_point_state
 
-#: the adaptive methods of the table: every entry implemented by the scipy driver (rk4 is not)
-ADAPTIVE = [name for name, entry in METHODS.items() if entry.concrete and isinstance(entry.load(), ScipyMethod)]
+#: the adaptive methods of the table: every concrete entry that follows tolerances (rk4 does not)
+ADAPTIVE = [name for name, entry in METHODS.items() if entry.concrete and entry.load().adaptive]
 #: the two grazing runs: stiffness k (N/m), drive velocity (m/s), initial offset of z (m), duration (s)
 K_GRAZE = (146.8833, 146.8824)
 V_DRIVE, DZ0, T_END = 1e-2, -1e-6, 10.0
