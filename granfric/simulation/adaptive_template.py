@@ -50,7 +50,7 @@ closed-form piece and at most one event.
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from granfric.simulation.codes import (
     EV_SLIP,
@@ -96,7 +96,7 @@ _CHATTER = EVENTS_PER_STEP
 @njit(cache=True, inline="always", error_model="numpy")
 def error_order(method):
     """Order of the error estimate of a stepper (the controller's exponent is -1/(order + 1))."""
-    return DOP853_ERROR_ORDER
+    return ROS4_ERROR_ORDER if method == M_ROS4 else DOP853_ERROR_ORDER
 
 
 @njit(cache=True, error_model="numpy")
@@ -168,6 +168,9 @@ def dp8_step(par, qs, coupled, V, s, v, z, f0, h, rtol, atol, K):
 @njit(cache=True, error_model="numpy")
 def astep(method, par, qs, coupled, V, s, v, z, f0, h, rtol, atol, K):
     """One step of the stepper ``method`` (``M_DP8`` or ``M_ROS4``): (s1, v1, z1, f1, err, n_rhs, n_jac, n_lu)."""
+    if method == M_ROS4:
+        s1, v1, z1, f1, err, n_rhs, n_jac, n_lu = ros4_step(par, qs, coupled, V, s, v, z, f0, h, rtol, atol)
+        return s1, v1, z1, f1, err, float(n_rhs), float(n_jac), float(n_lu)
     return dp8_step(par, qs, coupled, V, s, v, z, f0, h, rtol, atol, K)
 
 
@@ -514,3 +517,152 @@ def run_adaptive(method, par_a, qs, stick, coupled, y0, phase0, t_end, rtol, ato
         status = ERR_MAXSTEPS
     n_x, status = _append_boundary(xg, n_x, t, s, v, z, status)
     return (out_t, out_y, out_ph, n_out, ev_t, ev_k, ev_y, ev_r, n_ev, st, status, t, np.array([s, v, z]), xg, n_x)
+
+
+# --------------------------------------------------------------------------- batches of points
+@njit(cache=True, error_model="numpy")
+def a_level_time(method, par, qs, coupled, V, level, y0, f0, h, y1, rtol, atol, K, st):
+    """The time in (0, h] where v crosses ``level`` upwards inside an accepted step (v0 < level <= v1).
+
+    Illinois regula falsi on v of the sub-steps, to a collapsed bracket or ``EXT_MAX_ITER`` trials.
+    """
+    a = 0.0
+    fa = y0[1] - level
+    b = h
+    fb = y1[1] - level
+    side = 0
+    for _ in range(EXT_MAX_ITER):
+        if fb == 0.0 or b - a <= EXT_RTOL * h:
+            break
+        c = b - fb * (b - a) / (fb - fa)
+        if not (c > a and c < b):
+            c = 0.5 * (a + b)
+        _, vc, _, _ = _sub(method, par, qs, coupled, V, y0, f0, c, rtol, atol, K, st)
+        r = vc - level
+        if r < 0.0:
+            a = c
+            fa = r
+            if side == 1:
+                fb *= 0.5
+            side = 1
+        else:
+            b = c
+            fb = r
+            if side == -1:
+                fa *= 0.5
+            side = -1
+    return b
+
+
+@njit(cache=True, error_model="numpy")
+def _a_window_edges(acc, method, par, qs, coupled, V, phase, t0, y0, f0, t1, t_tr, t_mid, rtol, atol, K, st):
+    """Count the states at the window's start t_tr and middle t_mid when they fall inside the piece (t0, t1).
+
+    A sliding piece is evaluated on its sub-steps from y0 (rates f0), a stuck one in closed form.
+    """
+    for tx in (t_tr, t_mid):
+        if t0 < tx < t1:
+            if phase == SLIDE:
+                s, v, z, _ = _sub(method, par, qs, coupled, V, y0, f0, tx - t0, rtol, atol, K, st)
+            else:
+                s, z = stuck_state(par, coupled, V, y0[0], y0[2], tx - t0)
+                v = 0.0
+            _window_point(acc, tx, s, v, z, t_tr, t_mid)
+
+
+@njit(cache=True, error_model="numpy")
+def _a_window_piece(acc, method, par, qs, coupled, V, ph0, t0, y0, f0, t1, y1, kind, xl, nx, t_tr, t_mid, rtol,
+                    atol, K, st):
+    """Count the piece (t0, t1] just taken in the window: its rows, its event, its edges, its upward v = V crossing."""
+    for j in range(nx):
+        _window_point(acc, xl[j, X_T], xl[j, X_S], xl[j, X_V], xl[j, X_Z], t_tr, t_mid)
+    if kind >= 0:
+        _window_point(acc, t1, y1[0], 0.0 if kind == EV_STICK else y1[1], y1[2], t_tr, t_mid)
+        if t1 >= t_mid:
+            acc[A_REST] = 1.0
+        _count(acc, A_SLIPS if kind == EV_SLIP else A_STICKS, t1)
+    _a_window_edges(acc, method, par, qs, coupled, V, ph0, t0, y0, f0, t1, t_tr, t_mid, rtol, atol, K, st)
+    if ph0 == SLIDE and kind < 0 and t0 >= t_tr and y0[1] < V <= y1[1]:
+        tau = a_level_time(method, par, qs, coupled, V, V, y0, f0, t1 - t0, y1, rtol, atol, K, st)
+        _count(acc, A_UPS, t0 + tau)
+
+
+@njit(cache=True, error_model="numpy")
+def _one_point_adaptive(method, par_a, qs, stick, coupled, y0, phase0, t_end, rtol, atol_a, t_tr, vtol, max_steps,
+                        res):
+    """Integrate one point with the adaptive stepper ``method`` and write its window measurements to ``res``.
+
+    The trajectory is that of :func:`run_adaptive` with a constant drive; the measurements are
+    those of :func:`_one_point` (columns ``R_*``, :func:`_measure`), taken on the method's
+    continuous solution: the located extrema and events, the states at t_tr, t_mid and t_end,
+    the upward crossings of v through V located on the sub-steps.  ``R_NSTEPS`` counts the
+    accepted steps.
+    """
+    par = coef(par_a)
+    atol = (atol_a[0], atol_a[1], atol_a[2])
+    K = np.empty((DOP853_STAGES + 1, 3))
+    st = np.zeros(N_STATS)
+    xl = np.empty((_XLOC, N_XCOLS))
+    s, v, z, phase, t, V = y0[0], y0[1], y0[2], phase0, 0.0, drive_velocity(par)
+    t_mid = 0.5 * (t_tr + t_end)
+    acc = _window_start(y0, phase0, t_tr, t_mid)
+    status, f0, f_ok, h, rejected, still = OK, (0.0, 0.0, 0.0), False, -1.0, False, 0
+    f_prev, t_stuck, rest_late = f0, 0.0, False
+    while t < t_end:
+        t_prev, y_prev, ph_prev, kind, nx, moved = t, (s, v, z), phase, -1, 0, True
+        if phase == SLIDE:
+            if st[S_STEPS] >= max_steps:
+                break
+            if not f_ok:
+                f0, f_ok = rates_spec(par, qs, coupled, V, s, v, z), True
+            f_prev = f0
+            if h <= 0.0:
+                h = a_initial_step(method, par, qs, coupled, V, s, v, z, f0, t_end - t, np.inf, rtol, atol, st)
+            moved, t, s, v, z, f0, f_ok, sticks, _, h, rejected, nx, status = a_slide(
+                method, par, qs, stick, coupled, V, t, t_end, s, v, z, f0, h, np.inf, rejected, vtol, rtol, atol, K,
+                st, xl)
+            if status != OK:
+                break
+            if sticks:
+                kind, phase, v, f_ok, h = EV_STICK, STUCK, 0.0, False, -1.0
+        else:
+            tau, s, v, z, released, nx = _stuck_until_release(par, qs, coupled, V, s, v, z, t_end - t, t, xl, 0)
+            t = t + tau if released else t_end
+            t_stuck += max(0.0, t - max(t_prev, t_tr))
+            if released:
+                kind, phase, f_ok, h = EV_SLIP, SLIDE, False, -1.0
+        if kind >= 0:
+            still = still + 1 if t == t_prev else 0
+            if still > _CHATTER:
+                status = ERR_CHATTER
+        status = _finite_status(s, v, z) if status == OK else status
+        if status != OK:
+            break
+        if moved and t >= t_tr:
+            _a_window_piece(acc, method, par, qs, coupled, V, ph_prev, t_prev, y_prev, f_prev, t, (s, v, z), kind, xl,
+                            nx, t_tr, t_mid, rtol, atol, K, st)
+            if t >= t_mid and phase != SLIDE:
+                rest_late = True
+    if status == OK and t < t_end:
+        status = ERR_MAXSTEPS
+    acc[A_TSTUCK] += t_stuck
+    if rest_late:
+        acc[A_REST] = 1.0
+    _window_point(acc, t, s, v, z, t_tr, t_mid)
+    _measure(res, status, st[S_STEPS], t, par, acc, t_end - t_tr)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def run_batch_adaptive(method, pars, qs, stick, coupled, y0s, phases, t_ends, rtols, atols, t_trs, vtols, max_steps,
+                       order):
+    """Summaries of N points in parallel with the adaptive stepper ``method`` (as :func:`run_batch`).
+
+    ``rtols`` per point and ``atols`` (N, 3) per point and component replace the RK4 steps.
+    """
+    n = pars.shape[0]
+    res = np.empty((n, N_SUMMARY))
+    for j in prange(n):
+        i = order[j]
+        _one_point_adaptive(method, pars[i], qs[i], stick, coupled[i], y0s[i], phases[i], t_ends[i], rtols[i],
+                            atols[i], t_trs[i], vtols[i], max_steps, res[i])
+    return res

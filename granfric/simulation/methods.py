@@ -66,6 +66,8 @@ _ENTRIES = (
                 _RK4, "RK4"),
     MethodEntry("dp8", "adaptive explicit Dormand-Prince 8(5,3), compiled (numba) with the model's kernels; "
                 "events and extrema located on its own sub-steps", _COMPILED, "DP8"),
+    MethodEntry("rodas4", "linearly implicit Rosenbrock RODAS4 (order 4, L-stable) for stiff runs, compiled (numba) "
+                "with the generated Jacobian", _COMPILED, "RODAS4"),
     MethodEntry("rk45", "adaptive explicit Runge-Kutta 5(4) (scipy RK45)", _SCIPY, "RK45"),
     MethodEntry("dop853", "adaptive explicit Runge-Kutta 8(5,3) (scipy DOP853)", _SCIPY, "DOP853"),
     MethodEntry("radau", "implicit Radau IIA of order 5 for stiff runs (scipy Radau, analytic Jacobian)",

@@ -60,7 +60,7 @@ def _check_contract(tr, problem):
 
 # ---------------------------------------------------------------- the method contract
 def test_every_registered_method_is_a_hybrid_method_under_its_name():
-    assert CONCRETE == ["rk4", "dp8", "rk45", "dop853", "radau", "bdf"]
+    assert CONCRETE == ["rk4", "dp8", "rodas4", "rk45", "dop853", "radau", "bdf"]
     for name in CONCRETE:
         impl = implementation(name)
         assert isinstance(impl, HybridMethod) and impl.name == name
@@ -98,7 +98,7 @@ def test_every_method_stops_at_max_steps_with_the_status_sentence(name):
 
 
 def test_unknown_method_gives_one_line_listing_the_valid_ones():
-    want = "unknown method 'euler'; valid methods: auto, rk4, dp8, rk45, dop853, radau, bdf"
+    want = "unknown method 'euler'; valid methods: auto, rk4, dp8, rodas4, rk45, dop853, radau, bdf"
     for call in (lambda: simulate(DRY, 1.0, method="euler"), lambda: implementation("euler")):
         with pytest.raises(ParameterError) as ei:
             call()
