@@ -44,6 +44,9 @@ class FlowSensitivity:
         matrices of the events composed in time order.
     events : list of (float, str)
         The events ``(t, kind)``, kind ``"stick"`` or ``"slip"`` (release).
+    event_states : list of ndarray
+        The state (3,) at each event (a stick's v is the residual of the located v = 0, the
+        sliding field f- of its saltation is evaluated there).
     saltations : list of ndarray
         The (3, 3) saltation matrix applied at each event, in the order of ``events``.
     pieces : list of ndarray
@@ -58,6 +61,7 @@ class FlowSensitivity:
     y: np.ndarray
     stm: np.ndarray
     events: list = field(default_factory=list)
+    event_states: list = field(default_factory=list)
     saltations: list = field(default_factory=list)
     pieces: list = field(default_factory=list)
     stats: dict = field(default_factory=dict)
@@ -86,7 +90,10 @@ def flow_sensitivity(params: Params, y0, t_end: float, *, rtol: float = 1e-10, a
     The inertial system (Eq. 1) with the constant drive ``params.V`` and the stick phase on is
     integrated from ``y0`` by the compiled DOP853 of ``simulate(..., method="dp8")`` (the same
     steps, event location and stuck phase) together with the variational equation
-    ``dPhi/dt = J(y) Phi``, ``Phi(0) = I``; the error control is on the state only.
+    ``dPhi/dt = J(y) Phi``, ``Phi(0) = I``; the error control is on both (the scale of
+    ``Phi_ij`` is ``rtol (atol_i/atol_j + |Phi_ij|)``: controlling y alone leaves Phi
+    inaccurate where the motion is small against ``|y|``, near a fixed point), so the steps
+    are those of ``simulate`` or shorter.
 
     Parameters
     ----------
@@ -150,7 +157,7 @@ def flow_sensitivity(params: Params, y0, t_end: float, *, rtol: float = 1e-10, a
     K = kernels_for(model)
     phase0 = SLIDE if y[1] > 0 else STUCK
     vtol = VTOL_REL * abs(float(p.V))
-    t, yf, stm, ev_t, ev_k, sal, pieces, st, status = K.sens_run(K.pack(p), bool(p.A != 0), y.copy(), phase0,
+    t, yf, stm, ev_t, ev_k, ev_y, sal, pieces, st, status = K.sens_run(K.pack(p), bool(p.A != 0), y.copy(), phase0,
                                                           float(t_end), float(rtol), atol_a, vtol)
     if status != ST_OK:
         raise RuntimeError(f"flow_sensitivity stopped at t = {t:.6g} s: {STATUS_NAMES.get(int(status), status)}")
@@ -158,5 +165,6 @@ def flow_sensitivity(params: Params, y0, t_end: float, *, rtol: float = 1e-10, a
     stats.update(rtol=float(rtol), atol=tuple(float(a) for a in atol_a))
     events = [(float(te), EVENT_NAMES[int(k)]) for te, k in zip(ev_t, ev_k, strict=True)]
     return FlowSensitivity(t_end=float(t_end), y=np.array(yf), stm=np.array(stm), events=events,
+                           event_states=[np.array(y) for y in ev_y],
                            saltations=[np.array(s) for s in sal], pieces=[np.array(q) for q in pieces],
                            stats=stats)

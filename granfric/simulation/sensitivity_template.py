@@ -202,10 +202,10 @@ def sens_stuck_stm(par, coupled, V, s, z, tau):
 
 
 @njit(cache=True, error_model="numpy")
-def _sens_record(ev_t, ev_k, sal, pieces, n, t, kind, S, Q, P_last):
+def _sens_record(ev_t, ev_k, ev_y, sal, pieces, n, t, kind, y, S, Q, P_last):
     """Append an event to the buffers (doubled when full) and compose the matrix: ``P_last <- S Q P_last``.
 
-    Records the time, the kind, the saltation S and the matrix Q of the piece that ends at the
+    Records the time, the kind, the state y, the saltation S and the matrix Q of the piece that ends at the
     event (from the previous event).  Returns the buffers and the new count.
     """
     if n >= ev_t.shape[0]:
@@ -214,19 +214,24 @@ def _sens_record(ev_t, ev_k, sal, pieces, n, t, kind, S, Q, P_last):
         k2 = np.empty(cap, dtype=np.int64)
         s2 = np.empty((cap, 3, 3))
         q2 = np.empty((cap, 3, 3))
+        y2 = np.empty((cap, 3))
+        y2[:n] = ev_y[:n]
         t2[:n] = ev_t[:n]
         k2[:n] = ev_k[:n]
         s2[:n] = sal[:n]
         q2[:n] = pieces[:n]
-        ev_t, ev_k, sal, pieces = t2, k2, s2, q2
+        ev_t, ev_k, ev_y, sal, pieces = t2, k2, y2, s2, q2
     ev_t[n] = t
+    ev_y[n, 0] = y[0]
+    ev_y[n, 1] = y[1]
+    ev_y[n, 2] = y[2]
     ev_k[n] = kind
     sal[n] = S
     pieces[n] = Q
     W = np.empty((3, 3))
     _sens_mm(Q, P_last, W)
     _sens_mm(S, W, P_last)
-    return ev_t, ev_k, sal, pieces, n + 1
+    return ev_t, ev_k, ev_y, sal, pieces, n + 1
 
 
 @njit(cache=True, error_model="numpy")
@@ -235,16 +240,18 @@ def sens_run(par_a, coupled, y0, phase0, t_end, rtol, atol_a, vtol):
 
     Parameters: the packed coefficients ``par_a``, the stress coupling flag, the start state
     ``y0 = (s, v, z)`` in ``phase0`` (``SLIDE`` with v > 0, or ``STUCK``: v is set to 0), the
-    end time, the tolerances (``rtol``, ``atol_a`` per (s, v, z); control on y only) and the
-    velocity tolerance of the located stick.  The drive is ``drive_velocity(par)``.
+    end time, the tolerances (``rtol``, ``atol_a`` per (s, v, z); error control on y and Phi,
+    :func:`_sens_error`) and the velocity tolerance of the located stick.  The drive is
+    ``drive_velocity(par)``.
 
-    Returns (t, y, Phi, ev_t, ev_k, saltations, pieces, stats, status): the time reached, the
-    state there, ``Phi = dy(t)/dy(0)`` (3, 3), the event times and kinds (``EV_STICK``,
-    ``EV_SLIP``), the saltation matrices S_i (n, 3, 3) applied at them, the matrices Q_i (n + 1,
-    3, 3) of the smooth pieces (Q_i from event i - 1 to event i, the last one to t; so ``Phi =
-    Q_n S_n ... S_1 Q_0``), the statistics ``[n_steps, n_rhs, n_rejected, n_jac, n_lu,
-    n_substeps]`` (:data:`S_STEPS` ...) and the status code.  The variational equation is
-    integrated for the piece's matrix (the identity after each event).
+    Returns (t, y, Phi, ev_t, ev_k, ev_y, sal, pieces, stats, status): the time reached, the
+    state there, ``Phi = dy(t)/dy(0)`` (3, 3); the n event times, kinds (``EV_STICK``,
+    ``EV_SLIP``), states (n, 3; a stick's v is the located residual) and saltation matrices
+    ``sal`` (n, 3, 3); the matrices of the n + 1 smooth pieces (``pieces[i]`` from event i - 1
+    to event i, the last one to t), so that ``Phi = pieces[n] sal[n-1] pieces[n-1] ... sal[0]
+    pieces[0]``; the statistics ``[n_steps, n_rhs, n_rejected, n_jac, n_lu, n_substeps]``
+    (:data:`S_STEPS` ...) and the status code.  The variational equation is integrated for the
+    current piece's matrix (the identity after each event).
     """
     par = coef(par_a)
     atol = (atol_a[0], atol_a[1], atol_a[2])
@@ -262,6 +269,7 @@ def sens_run(par_a, coupled, y0, phase0, t_end, rtol, atol_a, vtol):
     st = np.zeros(N_STATS)
     ev_t = np.empty(SENS_EV_CAP)
     ev_k = np.empty(SENS_EV_CAP, dtype=np.int64)
+    ev_y = np.empty((SENS_EV_CAP, 3))
     sal = np.empty((SENS_EV_CAP, 3, 3))
     pieces = np.empty((SENS_EV_CAP, 3, 3))
     n_ev, status, h, rejected, f_ok, still = 0, ST_OK, -1.0, False, False, 0
@@ -337,8 +345,8 @@ def sens_run(par_a, coupled, y0, phase0, t_end, rtol, atol_a, vtol):
                     S = sens_saltation(f_minus, f_plus, (0.0, 1.0, 0.0))
                     s, v, z = se, 0.0, ze
                     kind, phase, h = EV_STICK, STUCK, -1.0
-                    ev_t, ev_k, sal, pieces, n_ev = _sens_record(ev_t, ev_k, sal, pieces, n_ev, t, kind, S, Pe,
-                                                                 P_last)
+                    ev_t, ev_k, ev_y, sal, pieces, n_ev = _sens_record(ev_t, ev_k, ev_y, sal, pieces, n_ev, t, kind,
+                                                                       (se, ve, ze), S, Pe, P_last)
                     P[:, :] = np.eye(3)
         else:
             rem = t_end - t
@@ -360,7 +368,8 @@ def sens_run(par_a, coupled, y0, phase0, t_end, rtol, atol_a, vtol):
                 st[S_JAC] += 1.0
                 S = sens_saltation(f_stuck, f_slide, (J[3], 0.0, J[5]))
                 kind, phase, v, f_ok, h = EV_SLIP, SLIDE, 0.0, False, -1.0
-                ev_t, ev_k, sal, pieces, n_ev = _sens_record(ev_t, ev_k, sal, pieces, n_ev, t, kind, S, P, P_last)
+                ev_t, ev_k, ev_y, sal, pieces, n_ev = _sens_record(ev_t, ev_k, ev_y, sal, pieces, n_ev, t, kind,
+                                                                   (s, 0.0, z), S, P, P_last)
                 P[:, :] = np.eye(3)
         if kind >= 0:
             still = still + 1 if t == t_prev else 0
@@ -377,4 +386,5 @@ def sens_run(par_a, coupled, y0, phase0, t_end, rtol, atol_a, vtol):
     Q = np.empty((n_ev + 1, 3, 3))
     Q[:n_ev] = pieces[:n_ev]
     Q[n_ev] = P
-    return t, np.array([s, v, z]), Phi, ev_t[:n_ev].copy(), ev_k[:n_ev].copy(), sal[:n_ev].copy(), Q, st, status
+    return (t, np.array([s, v, z]), Phi, ev_t[:n_ev].copy(), ev_k[:n_ev].copy(), ev_y[:n_ev].copy(),
+            sal[:n_ev].copy(), Q, st, status)
