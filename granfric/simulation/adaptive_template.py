@@ -37,7 +37,10 @@ stick
     the acceleration is negative at the located state);
 extrema
     every component whose rate turns between the ends (``turns``): the root
-    of its rate along the sub-steps, to ``EXT_RTOL`` h.
+    of its rate along the sub-steps, to ``EXT_RTOL`` h, from the extremum of
+    the step's cubic Hermite interpolant; an extremum whose excursion beyond
+    the step's ends is within ``EXCURSION_SCALES`` error scales keeps that
+    first guess.
 
 The stuck and held phases are the closed form of the RK4 template, taken in
 one piece up to the next boundary or the exact release (no steps).  Steps
@@ -86,6 +89,10 @@ H_MIN_ULP = 16.0
 EXT_RTOL = 1e-12
 #: most regula falsi iterations locating an extremum on the sub-steps
 EXT_MAX_ITER = 60
+#: an extremum whose excursion beyond its step's ends is within this multiple of the error scale
+#: ``atol + rtol |y|`` keeps the Hermite guess: the method's solution is not defined more finely (an
+#: explicit method held at its stability bound, near a stable fixed point, alternates at that level)
+EXCURSION_SCALES = 2.0
 #: entries of the statistics vector of :func:`run_adaptive`
 S_STEPS, S_RHS, S_REJ, S_JAC, S_LU, S_SUB = 0, 1, 2, 3, 4, 5
 N_STATS = 6
@@ -267,21 +274,29 @@ def a_stick_time(method, par, qs, coupled, V, y0, f0, b, yb, fb_rates, vtol, rto
 def a_extremum(method, par, qs, coupled, V, i, y0, f0, h, y1, f1, rtol, atol, K, st):
     """The extremum of component i inside an accepted step whose rate of i turns: (tau, s, v, z).
 
-    The root of the rate of i along the sub-steps (Illinois regula falsi) to ``EXT_RTOL`` h;
-    a rate exactly 0 at the end puts the extremum there.
+    First guess: the extremum of the step's cubic Hermite interpolant.  When its excursion beyond
+    the step's ends is within ``EXCURSION_SCALES`` error scales ``atol_i + rtol |y_i|``, the guess
+    is kept (its value is then within the tolerance; near a stable fixed point the rates are
+    round-off or the alternation of an explicit method at its stability bound, which sub-steps
+    would only resolve as noise).  Otherwise the root of the rate of i along the sub-steps, by Illinois regula
+    falsi from the guess, to ``EXT_RTOL`` h.  A rate exactly 0 at the end puts the extremum there.
     """
     if f1[i] == 0.0:
         return h, y1[0], y1[1], y1[2]
+    th = _extremum_theta(par, qs, i, y0, y1, f0, f1, h)
+    s, v, z = hermite_state(par, qs, y0, y1, f0, f1, h, th)
+    y_h = (s, v, z)[i]
+    excursion = y_h - max(y0[i], y1[i]) if f0[i] > 0.0 else min(y0[i], y1[i]) - y_h
+    if excursion <= EXCURSION_SCALES * (atol[i] + rtol * max(abs(y0[i]), abs(y1[i]))):
+        return th * h, s, v, z
     a = 0.0
     fa = f0[i]
     b = h
     fb = f1[i]
     best_t, best_s, best_v, best_z, best_r = h, y1[0], y1[1], y1[2], abs(f1[i])
     side = 0
+    c = th * h
     for _ in range(EXT_MAX_ITER):
-        if b - a <= EXT_RTOL * h:
-            break
-        c = b - fb * (b - a) / (fb - fa)
         if not (c > a and c < b):
             c = 0.5 * (a + b)
         sc, vc, zc, f = _sub(method, par, qs, coupled, V, y0, f0, c, rtol, atol, K, st)
@@ -302,6 +317,9 @@ def a_extremum(method, par, qs, coupled, V, i, y0, f0, h, y1, f1, rtol, atol, K,
             if side == -1:
                 fa *= 0.5
             side = -1
+        if b - a <= EXT_RTOL * h:
+            break
+        c = b - fb * (b - a) / (fb - fa)
     return best_t, best_s, best_v, best_z
 
 
@@ -555,15 +573,37 @@ def a_level_time(method, par, qs, coupled, V, level, y0, f0, h, y1, rtol, atol, 
 
 
 @njit(cache=True, error_model="numpy")
-def _a_window_edges(acc, method, par, qs, coupled, V, phase, t0, y0, f0, t1, t_tr, t_mid, rtol, atol, K, st):
+def _a_knots(par, qs, coupled, V, tx, t0, y0, f0, t1, y1, f1, xl, nx):
+    """The known states of a sliding piece around tx: (ta, ya, fa, tb, yb, fb), its ends or its extremum rows."""
+    ta, ya, fa, tb, yb, fb = t0, y0, f0, t1, y1, f1
+    for j in range(nx):
+        tj = xl[j, X_T]
+        if ta < tj <= tx:
+            ta, ya = tj, (xl[j, X_S], xl[j, X_V], xl[j, X_Z])
+            fa = rates_spec(par, qs, coupled, V, ya[0], ya[1], ya[2])
+        elif tx < tj < tb:
+            tb, yb = tj, (xl[j, X_S], xl[j, X_V], xl[j, X_Z])
+            fb = rates_spec(par, qs, coupled, V, yb[0], yb[1], yb[2])
+    return ta, ya, fa, tb, yb, fb
+
+
+@njit(cache=True, error_model="numpy")
+def _a_window_edges(acc, par, qs, coupled, V, phase, t0, y0, f0, t1, y1, f1, xl, nx, t_tr, t_mid):
     """Count the states at the window's start t_tr and middle t_mid when they fall inside the piece (t0, t1).
 
-    A sliding piece is evaluated on its sub-steps from y0 (rates f0), a stuck one in closed form.
+    As :func:`granfric.simulation.between.state_at` evaluates a finished run there (so a batch
+    point measures what ``summarize`` of the same run does): a sliding piece on the cubic Hermite
+    interpolant of the known states around the edge (its ends and its extremum rows), a stuck
+    one in closed form.
     """
     for tx in (t_tr, t_mid):
         if t0 < tx < t1:
             if phase == SLIDE:
-                s, v, z, _ = _sub(method, par, qs, coupled, V, y0, f0, tx - t0, rtol, atol, K, st)
+                ta, ya, fa, tb, yb, fb = _a_knots(par, qs, coupled, V, tx, t0, y0, f0, t1, y1, f1, xl, nx)
+                if tx == ta:
+                    s, v, z = ya
+                else:
+                    s, v, z = hermite_state(par, qs, ya, yb, fa, fb, tb - ta, (tx - ta) / (tb - ta))
             else:
                 s, z = stuck_state(par, coupled, V, y0[0], y0[2], tx - t0)
                 v = 0.0
@@ -571,17 +611,26 @@ def _a_window_edges(acc, method, par, qs, coupled, V, phase, t0, y0, f0, t1, t_t
 
 
 @njit(cache=True, error_model="numpy")
-def _a_window_piece(acc, method, par, qs, coupled, V, ph0, t0, y0, f0, t1, y1, kind, xl, nx, t_tr, t_mid, rtol,
-                    atol, K, st):
-    """Count the piece (t0, t1] just taken in the window: its rows, its event, its edges, its upward v = V crossing."""
+def _a_window_piece(acc, method, par, qs, coupled, V, ph0, t0, y0, f0, t1, y1, f1, kind, xl, nx, t_tr, t_mid,
+                    rtol, atol, K, st):
+    """Count the piece (t0, t1] just taken in the window: its rows, its end, its event, its edges, its v = V crossing.
+
+    The state at the piece's end is counted too (an adaptive step may be longer than an
+    oscillation that has decayed below the tolerance, whose extrema it does not resolve).  A
+    piece holding an event and a window edge does not count the edge (as :func:`_one_point`);
+    ``f1`` are the rates at the end of a sliding piece without event.
+    """
     for j in range(nx):
         _window_point(acc, xl[j, X_T], xl[j, X_S], xl[j, X_V], xl[j, X_Z], t_tr, t_mid)
+    if kind < 0:
+        _window_point(acc, t1, y1[0], y1[1], y1[2], t_tr, t_mid)
     if kind >= 0:
         _window_point(acc, t1, y1[0], 0.0 if kind == EV_STICK else y1[1], y1[2], t_tr, t_mid)
         if t1 >= t_mid:
             acc[A_REST] = 1.0
         _count(acc, A_SLIPS if kind == EV_SLIP else A_STICKS, t1)
-    _a_window_edges(acc, method, par, qs, coupled, V, ph0, t0, y0, f0, t1, t_tr, t_mid, rtol, atol, K, st)
+    if kind < 0:
+        _a_window_edges(acc, par, qs, coupled, V, ph0, t0, y0, f0, t1, y1, f1, xl, nx, t_tr, t_mid)
     if ph0 == SLIDE and kind < 0 and t0 >= t_tr and y0[1] < V <= y1[1]:
         tau = a_level_time(method, par, qs, coupled, V, V, y0, f0, t1 - t0, y1, rtol, atol, K, st)
         _count(acc, A_UPS, t0 + tau)
@@ -594,8 +643,9 @@ def _one_point_adaptive(method, par_a, qs, stick, coupled, y0, phase0, t_end, rt
 
     The trajectory is that of :func:`run_adaptive` with a constant drive; the measurements are
     those of :func:`_one_point` (columns ``R_*``, :func:`_measure`), taken on the method's
-    continuous solution: the located extrema and events, the states at t_tr, t_mid and t_end,
-    the upward crossings of v through V located on the sub-steps.  ``R_NSTEPS`` counts the
+    continuous solution: the located extrema and events, every step's end, the states at t_tr,
+    t_mid (as ``summarize`` takes them) and t_end, the upward crossings of v through V located
+    on the sub-steps.  ``R_NSTEPS`` counts the
     accepted steps.
     """
     par = coef(par_a)
@@ -639,8 +689,8 @@ def _one_point_adaptive(method, par_a, qs, stick, coupled, y0, phase0, t_end, rt
         if status != OK:
             break
         if moved and t >= t_tr:
-            _a_window_piece(acc, method, par, qs, coupled, V, ph_prev, t_prev, y_prev, f_prev, t, (s, v, z), kind, xl,
-                            nx, t_tr, t_mid, rtol, atol, K, st)
+            _a_window_piece(acc, method, par, qs, coupled, V, ph_prev, t_prev, y_prev, f_prev, t, (s, v, z), f0,
+                            kind, xl, nx, t_tr, t_mid, rtol, atol, K, st)
             if t >= t_mid and phase != SLIDE:
                 rest_late = True
     if status == OK and t < t_end:

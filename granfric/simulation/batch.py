@@ -1,7 +1,9 @@
-"""Many parameter points at once: the compiled RK4 batch kernel and its per-point summaries.
+"""Many parameter points at once: the compiled batch kernels and their per-point summaries.
 
 Each point is integrated with the fixed-step hybrid RK4 of
-:func:`granfric.simulate` (``method="rk4"``, constant drive) and measured on
+:func:`granfric.simulate` (``method="rk4"``, constant drive), or with one of
+its compiled adaptive methods at a tolerance (``"dp8"``, ``"rodas4"``:
+``run_batch_adaptive``, the same trajectory as ``simulate``), and measured on
 the fly on the window of :func:`granfric.summarize` (same transient): the
 kernel returns the raw window measurements (at rest in the late half, the v
 amplitudes of both halves counting the located extrema, the extremes), no
@@ -22,12 +24,16 @@ from granfric.simulation.kernels import kernels_for
 from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
 from granfric.simulation.result import ItemAccess
 from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import check_rk4_step, default_dt
+from granfric.simulation.stiffness import check_rk4_step, compacted_threshold, default_dt
 
-__all__ = ["BATCH_STARTS", "BatchSummary", "simulate_batch"]
+__all__ = ["BATCH_METHODS", "BATCH_STARTS", "BatchSummary", "simulate_batch"]
 
 #: accepted values of ``start=``
 BATCH_STARTS = ("rest", "fixed_point")
+#: the compiled adaptive methods of a batch, with the name of their stepper code in the kernels
+ADAPTIVE_STEPPERS = {"dp8": "M_DP8", "rodas4": "M_ROS4"}
+#: accepted values of ``method=``
+BATCH_METHODS = ("rk4", *ADAPTIVE_STEPPERS)
 #: with a progress bar, the points are split into about this many chunks
 PROGRESS_CHUNKS = 50
 #: ``n_slips`` where the kernel reports none (failed point)
@@ -67,8 +73,9 @@ class BatchSummary(ItemAccess):
     status : ndarray of str
         "success" or the failure (:data:`granfric.simulation.codes.STATUS_NAMES`).
     n_steps : ndarray of int
+        Steps per point (accepted steps of the adaptive methods).
     dt : ndarray of float
-        RK4 step per point (s).
+        RK4 step per point (s); NaN for the adaptive methods.
     inputs : dict of ndarray
         The broadcast parameter overrides.
     t_end : ndarray of float
@@ -124,8 +131,8 @@ class _Grid:
         return base.replace(**{nm: float(self.values[nm][i]) for nm in self.names}) if self.names else base
 
 
-def _check_options(overrides: dict, start: str, transient: float) -> None:
-    """Raise :class:`ParameterError` for an unknown parameter, start or a transient outside [0, 1)."""
+def _check_options(overrides: dict, start: str, transient: float, method: str, rtol: float) -> None:
+    """Raise :class:`ParameterError` for an unknown parameter, start, method, a transient outside [0, 1), a bad rtol."""
     unknown = sorted(set(overrides) - set(PARAM_INFO))
     if unknown:
         raise ParameterError(f"unknown parameter {unknown[0]!r}; valid parameters: {', '.join(PARAM_INFO)}")
@@ -133,6 +140,10 @@ def _check_options(overrides: dict, start: str, transient: float) -> None:
         raise ParameterError(f"start = {start!r}; valid values: {', '.join(BATCH_STARTS)}")
     if not (0.0 <= float(transient) < 1.0):
         raise ParameterError(f"transient = {transient!r}: need 0 <= transient < 1")
+    if method not in BATCH_METHODS:
+        raise ParameterError(f"method = {method!r}; a batch runs one of {', '.join(BATCH_METHODS)}")
+    if not (isinstance(rtol, (int, float)) and 1e-15 <= rtol < 1):
+        raise ParameterError(f"rtol = {rtol!r}: need 1e-15 <= rtol < 1")
 
 
 def _grid(t_end, dz, dt, overrides: dict) -> _Grid:
@@ -191,7 +202,7 @@ def _start(K, p: Params, par: np.ndarray, i: int, dz: float, start: str, stick: 
 
 
 def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, check_stability: bool,
-            model) -> _Points:
+            model, adaptive: bool = False) -> _Points:
     """Set up every point (parameters, step, initial state); errors name the point."""
     pars, qs, coupled, dts, y0s, phases, Vs, ps = [], [], [], [], [], [], [], []
     for i in range(grid.n):
@@ -200,7 +211,7 @@ def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, c
         if inert and p.m == 0:
             raise ParameterError(f"inertia=True needs m > 0 (point {i} has m = 0)")
         pars.append(K.pack(p))
-        dts.append(_step(p, i, grid, inert, check_stability, model))
+        dts.append(np.nan if adaptive else _step(p, i, grid, inert, check_stability, model))
         y0, phase = _start(K, p, pars[-1], i, grid.dz[i], start, stick, not inert, model)
         qs.append(not inert)
         coupled.append(p.A != 0.0)
@@ -214,8 +225,26 @@ def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, c
                    params=ps, inertia=[not q for q in qs])
 
 
+def _atols(pts: _Points, rtol: float) -> np.ndarray:
+    """Absolute tolerances per point and component: ``rtol (F_0/k, V, z_m)``, as :func:`granfric.simulate`'s default."""
+    return np.array([rtol * np.array([compacted_threshold(p) / p.k, p.V, p.z_m]) for p in pts.params])
+
+
+def _call(K, pts: _Points, grid: _Grid, a: int, b: int, stick: bool, t_trs, vtols, max_steps: int, method: str,
+          rtol: float, atols) -> np.ndarray:
+    """One chunk ``[a, b)`` through the RK4 batch kernel or the adaptive one, costliest points first."""
+    if method == "rk4":
+        order = np.argsort(-(grid.t_end[a:b] / pts.dt[a:b]), kind="stable").astype(np.int64)
+        return K.run_batch(pts.pars[a:b], pts.qs[a:b], bool(stick), pts.coupled[a:b], pts.y0[a:b], pts.phase[a:b],
+                           grid.t_end[a:b], pts.dt[a:b], t_trs[a:b], vtols[a:b], int(max_steps), order)
+    order = np.argsort(-grid.t_end[a:b], kind="stable").astype(np.int64)
+    return K.run_batch_adaptive(int(getattr(K, ADAPTIVE_STEPPERS[method])), pts.pars[a:b], pts.qs[a:b], bool(stick),
+                                pts.coupled[a:b], pts.y0[a:b], pts.phase[a:b], grid.t_end[a:b],
+                                np.full(b - a, float(rtol)), atols[a:b], t_trs[a:b], vtols[a:b], int(max_steps), order)
+
+
 def _run(K, pts: _Points, grid: _Grid, *, stick: bool, transient: float, max_steps: int, progress: bool,
-         chunk: int | None) -> np.ndarray:
+         chunk: int | None, method: str = "rk4", rtol: float = 1e-8) -> np.ndarray:
     """The kernel's result rows, chunk by chunk (dynamic schedule, costliest points first)."""
     n = grid.n
     t_trs = float(transient) * grid.t_end
@@ -227,27 +256,24 @@ def _run(K, pts: _Points, grid: _Grid, *, stick: bool, transient: float, max_ste
     if progress:
         from tqdm import tqdm
         starts = tqdm(starts, total=len(starts), unit="chunk", desc="simulate_batch")
+    atols = None if method == "rk4" else _atols(pts, rtol)
     prev_chunk = numba.set_parallel_chunksize(1)   # dynamic schedule: points differ in cost
     try:
         for a in starts:
             b = min(n, a + chunk)
-            # costliest points first (longest-processing-time order) for the dynamic schedule
-            order = np.argsort(-(grid.t_end[a:b] / pts.dt[a:b]), kind="stable").astype(np.int64)
-            res[a:b] = K.run_batch(pts.pars[a:b], pts.qs[a:b], bool(stick), pts.coupled[a:b], pts.y0[a:b],
-                                   pts.phase[a:b], grid.t_end[a:b], pts.dt[a:b], t_trs[a:b], vtols[a:b],
-                                   int(max_steps), order)
+            res[a:b] = _call(K, pts, grid, a, b, stick, t_trs, vtols, max_steps, method, rtol, atols)
     finally:
         numba.set_parallel_chunksize(prev_chunk)
     return res
 
 
-def _verdicts(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, model) -> tuple[list, list]:
+def _verdicts(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, model, floor: float
+              ) -> tuple[list, list]:
     """Regime and reason of every point: :func:`~granfric.simulation.regime.decide` on its window measurements.
 
     The fixed point's rate ``sigma`` is computed only for the points that need it (not failed,
     not at rest in the late half after moving in the window).
     """
-    floor = noise_floor("rk4", None)
     regimes, reasons = [], []
     for i in range(grid.n):
         row = res[i]
@@ -282,10 +308,10 @@ def _period(K, res: np.ndarray, regimes: list) -> np.ndarray:
     return out
 
 
-def _summary(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, model) -> BatchSummary:
+def _summary(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, model, floor: float) -> BatchSummary:
     """The result rows as named arrays of the grid's shape, each point decided by the one rule."""
     shape = grid.shape
-    regimes, reasons = _verdicts(K, res, pts, grid, transient, model)
+    regimes, reasons = _verdicts(K, res, pts, grid, transient, model, floor)
     col = {name: res[:, c].reshape(shape) for name, c in (
         ("spring_force_min", K.R_FMIN), ("spring_force_max", K.R_FMAX), ("v_max", K.R_VMAX),
         ("stick_fraction", K.R_STICKFRAC), ("z_min", K.R_ZMIN), ("z_max", K.R_ZMAX),
@@ -307,11 +333,12 @@ def _summary(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, mo
 def simulate_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.0,
                    inertia: bool | None = None, stick: bool = True, transient: float = 0.5,
                    max_steps: int = 100_000_000, progress: bool = False, chunk: int | None = None,
-                   check_stability: bool = True, model=None, **overrides) -> BatchSummary:
-    """Summaries of many parameter points, integrated at once (numba RK4, parallel).
+                   check_stability: bool = True, model=None, method: str = "rk4", rtol: float = 1e-8,
+                   **overrides) -> BatchSummary:
+    """Summaries of many parameter points, integrated at once (numba, parallel).
 
-    Each point runs the fixed-step hybrid RK4 of :func:`granfric.simulate` (``method="rk4"``,
-    constant drive), measured on the fly on the window of :func:`granfric.summarize` and
+    Each point runs the hybrid method ``method`` of :func:`granfric.simulate` (constant
+    drive), measured on the fly on the window of :func:`granfric.summarize` and
     classified by the same rule (:func:`granfric.simulation.regime.decide`).
 
     Parameters
@@ -342,6 +369,11 @@ def simulate_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.
     model : Model, optional
         The model whose compiled kernels integrate (``kernels_for(model)``);
         default :data:`granfric.model.equations.LZH2000`.
+    method : {"rk4", "dp8", "rodas4"}
+        The fixed-step RK4 (``dt``), or a compiled adaptive method at ``rtol``
+        (``atol = rtol (F_0/k, V, z_m)`` per point, as :func:`granfric.simulate`).
+    rtol : float
+        Relative tolerance of the adaptive methods, ``1e-15 <= rtol < 1``.
     **overrides : array_like
         Parameter arrays (any field of :class:`Params`), broadcast together,
         e.g. ``simulate_batch(p, 20.0, k=K, V=VV)`` with ``K, VV = np.meshgrid(...)``.
@@ -354,13 +386,14 @@ def simulate_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.
     Raises
     ------
     ParameterError
-        Unknown parameter or start, transient outside [0, 1), t_end or dt not
+        Unknown parameter, start or method, transient outside [0, 1), rtol out of range, t_end or dt not
         finite and > 0, inertia=True with m = 0, a perturbed fixed point outside [0, z_m].
     """
-    _check_options(overrides, start, transient)
+    _check_options(overrides, start, transient, method, rtol)
     grid = _grid(t_end, dz, dt, overrides)
     K = kernels_for(model)
     pts = _points(K, params, grid, start=start, stick=stick, inertia=inertia, check_stability=check_stability,
-                  model=model)
-    res = _run(K, pts, grid, stick=stick, transient=transient, max_steps=max_steps, progress=progress, chunk=chunk)
-    return _summary(K, res, pts, grid, transient, model)
+                  model=model, adaptive=method != "rk4")
+    res = _run(K, pts, grid, stick=stick, transient=transient, max_steps=max_steps, progress=progress, chunk=chunk,
+               method=method, rtol=rtol)
+    return _summary(K, res, pts, grid, transient, model, noise_floor(method, None if method == "rk4" else rtol))

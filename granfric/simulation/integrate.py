@@ -34,24 +34,41 @@ listed in :data:`granfric.simulation.methods.METHODS`:
 ``"rk4"``
     fixed-step classical RK4 (the paper's method), compiled with numba; stick
     events are located inside a step (:mod:`granfric.simulation.rk4`).
+``"dp8"``, ``"rodas4"``
+    adaptive, compiled with the model's kernels (:mod:`granfric.simulation.compiled`):
+    explicit Dormand-Prince 8(5,3), and linearly implicit RODAS4 with the
+    generated Jacobian for stiff runs; events and extrema located on the
+    method's own sub-steps, the stuck phase in closed form.
 ``"rk45"``, ``"dop853"``
     adaptive explicit (scipy ``OdeSolver``), events located on the dense output
-    with ``brentq`` (:mod:`granfric.simulation.scipy_driver`).
+    with ``brentq`` (:mod:`granfric.simulation.scipy_driver`); the independent reference.
 ``"radau"``, ``"bdf"``
     implicit stiff (scipy), Jacobian of the symbolic model at the current drive velocity.
 ``"auto"``
-    rule: eigenvalues ``lambda_i`` of the Jacobian of the sliding system at the
-    fixed point (for every drive velocity used) and at the compacted state
-    (z = 0, v = V, where the velocity damping ``nu (z_m - z)/(R m)`` is
-    largest).  ``lambda_fast = max |lambda_i|``, ``lambda_slow = max(min |lambda_i|
-    at the fixed point, 1/t_end)`` and the stiffness ratio
-    ``S = lambda_fast / lambda_slow`` (:func:`~granfric.simulation.stiffness.stiffness`).
-    ``S > STIFF_RATIO`` (1e4) -> ``"radau"``, else ``"dop853"``.  Rationale: an
-    explicit method needs about ``lambda_fast t / 3`` steps for stability alone,
-    against some hundred steps per slow time scale for accuracy at rtol ~ 1e-8;
-    above a ratio ~1e3 the stability bound dominates; 1e4 leaves a factor 10 of
-    margin (the dry preset has S ~ 1e3, wet ~ 3e6).  The choice, S and the rule
-    are recorded in ``stats``.
+    rule between the compiled methods, by the stiffness of the run and the
+    expected cost.  Eigenvalues ``lambda_i`` of the Jacobian of the sliding
+    system at the fixed point (for every drive velocity used) and at the
+    compacted state (z = 0, v = V, where the velocity damping
+    ``nu (z_m - z)/(R m)`` is largest): ``lambda_fast = max |lambda_i|``,
+    ``lambda_slow = max(min |lambda_i| at the fixed point, 1/t_end)``, the
+    stiffness ratio ``S = lambda_fast / lambda_slow``
+    (:func:`~granfric.simulation.stiffness.stiffness`).
+
+    1. ``S > STIFF_RATIO`` (1e4) -> ``"rodas4"``: an explicit method needs
+       about ``lambda_fast t / 3`` steps for stability alone, against some
+       hundred steps per slow time scale for accuracy (the wet preset has
+       S ~ 3e6; dry ~ 1e3).
+    2. Otherwise, steady sliding linearly stable at every drive velocity
+       (:func:`~granfric.simulation.regime.fixed_point_rate` < 0) ->
+       ``"rodas4"``: the run settles on the fixed point, where an explicit
+       step is held at its stability bound while the implicit one grows
+       (dry, k = 2000 N/m, 50 s at rtol 1e-10: 30311 steps of dp8 against
+       3478 of rodas4, about 10x the cost).
+    3. Otherwise ``"dp8"`` (a moving solution: stick-slip or oscillation,
+       where dp8 takes about a quarter of rodas4's steps, a third of its cost
+       on f2).
+
+    The choice, S, the fixed point's growth rate and the rule are recorded in ``stats``.
 
 Invariants (tested): with ``stick=True``, v >= 0 while sliding; with A = 0,
 0 <= z <= z_m.
@@ -74,6 +91,7 @@ from granfric.simulation.domain import RangeWarning, range_exit, range_message, 
 from granfric.simulation.drive import Drive
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import AUTO, METHODS, STIFF_RATIO, check_method, implementation
+from granfric.simulation.regime import fixed_point_rate
 from granfric.simulation.result import IntegrationError, SimResult
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import check_rk4_step, default_dt, stiffness
@@ -94,7 +112,7 @@ __all__ = [
 ]
 
 #: ``method="auto"`` picks this method when the stiffness ratio exceeds STIFF_RATIO, else AUTO_EXPLICIT
-AUTO_IMPLICIT, AUTO_EXPLICIT = "radau", "dop853"
+AUTO_IMPLICIT, AUTO_EXPLICIT = "rodas4", "dp8"
 
 
 # --------------------------------------------------------------------------- validation
@@ -207,15 +225,25 @@ def _problem(params: Params, t_end: float, y0, drive: Drive, inertia: bool, stic
 
 # --------------------------------------------------------------------------- method choice
 def _choose_method(problem: Problem, method: str) -> tuple[str, dict]:
-    """The method to run and, for ``"auto"``, the stiffness ratio and the reason of the choice."""
+    """The method to run and, for ``"auto"``, the stiffness ratio, the fixed point's growth rate and the reason."""
     if method != AUTO:
         return method, {}
     sr = stiffness(problem.params, problem.t_end, inertia=problem.inertia, velocities=problem.velocities,
                    model=problem.model)
-    chosen = AUTO_IMPLICIT if sr.ratio > STIFF_RATIO else AUTO_EXPLICIT
-    reason = (f"stiffness ratio lambda_fast/lambda_slow = {sr.lambda_fast:.3g}/{sr.lambda_slow:.3g}"
-              f" = {sr.ratio:.3g} {'>' if chosen == AUTO_IMPLICIT else '<='} {STIFF_RATIO:g} -> {chosen}")
-    return chosen, {"stiffness_ratio": sr.ratio, "auto_reason": reason}
+    ratio = (f"stiffness ratio lambda_fast/lambda_slow = {sr.lambda_fast:.3g}/{sr.lambda_slow:.3g}"
+             f" = {sr.ratio:.3g}")
+    if sr.ratio > STIFF_RATIO:
+        return AUTO_IMPLICIT, {"stiffness_ratio": sr.ratio,
+                               "auto_reason": f"{ratio} > {STIFF_RATIO:g} -> {AUTO_IMPLICIT}"}
+    rates = [fixed_point_rate(problem.params, V=V, inertia=problem.inertia, model=problem.model)
+             for V in problem.velocities]
+    sigma = None if any(r is None for r in rates) else max(r for r in rates if r is not None)
+    settles = sigma is not None and sigma < 0.0
+    chosen = AUTO_IMPLICIT if settles else AUTO_EXPLICIT
+    why = (f"steady sliding linearly stable (growth rate {sigma:.3g} 1/s < 0): the run settles"
+           if settles else "steady sliding not linearly stable: the solution keeps moving")
+    return chosen, {"stiffness_ratio": sr.ratio, "fixed_point_rate": sigma,
+                    "auto_reason": f"{ratio} <= {STIFF_RATIO:g}; {why} -> {chosen}"}
 
 
 # --------------------------------------------------------------------------- assembly

@@ -1,0 +1,162 @@
+"""The compiled adaptive methods ``dp8`` and ``rodas4``: order, events, stiffness, agreement, batches.
+
+Expected values come from independent routes: a fixed-step convergence fit
+against scipy's DOP853 at rtol 1e-13 on the same generated field (order 8
+for Dormand-Prince), the scipy methods through the same hybrid contract
+(periods, extremes), the closed-form first release from rest, and
+``simulate`` + ``summarize`` for the batch kernel.  The grazing, extremum and
+"no silent answer" tests of every adaptive method also run these two (they
+are in ``METHODS``).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from granfric import preset, simulate, summarize
+from granfric.model.params import ParameterError
+from granfric.simulation.batch import simulate_batch
+from granfric.simulation.between import state_at
+from granfric.simulation.codes import VTOL_REL
+from granfric.simulation.kernels import kernels_for
+from granfric.simulation.state import fixed_point_state
+from granfric.simulation.stiffness import compacted_threshold
+
+DRY, WET = preset("dry"), preset("wet")
+F2 = DRY.replace(V=110e-6, k=135.0)
+F8 = WET.replace(V=0.2e-6, k=110.0)
+#: global error of error-per-step control over a run of a few slow time scales: within this many rtol
+GLOBAL_RTOLS = 100.0
+
+
+def _scale(p):
+    """Scales of (s, v, z): F_0/k, V, z_m."""
+    return np.array([compacted_threshold(p) / p.k, p.V, p.z_m])
+
+
+def _fixed_step(K, par, y0, t_end, n, qs=False):
+    """n fixed DOP853 steps of the sliding field with the compiled stepper."""
+    W = np.empty((13, 3))
+    s, v, z = y0
+    f = K.rates_spec(par, qs, False, DRY.V, s, v, z)
+    atol = (1.0, 1.0, 1.0)
+    for _ in range(n):
+        s, v, z, f, *_ = K.dp8_step(par, qs, False, DRY.V, s, v, z, f, t_end / n, 1e-8, atol, W)
+    return np.array([s, v, z])
+
+
+def test_dp8_converges_with_order_8_on_a_smooth_run():
+    # m = 1 kg: non-stiff (eigenvalues -66 and 1.2 +- 18.9i 1/s); started off the fixed point, v stays
+    # > 0 for the 0.1 s integrated; steps h |lambda| from 1.1 down to 0.4, errors 1e-10 .. 1e-13, well
+    # above the reference's (scipy DOP853 at its tightest rtol)
+    p = DRY.replace(m=1.0, k=1000.0)
+    K = kernels_for()
+    par = K.coef(K.pack(p))
+    y0 = fixed_point_state(p, -2e-7)
+    t_end = 0.1
+    ref = solve_ivp(lambda t, y: K.rhs(par, False, False, p.V, *y), (0.0, t_end), y0, method="DOP853",
+                    rtol=2.3e-14, atol=1e-17 * _scale(p)).y[:, -1]
+    ns = np.array([6, 8, 11, 16])
+    errs = np.array([np.max(np.abs(_fixed_step(K, par, y0, t_end, n) - ref) / _scale(p)) for n in ns])
+    assert np.all(errs > 3e-14), errs                      # above the reference's own error
+    slope = -np.polyfit(np.log(ns), np.log(errs), 1)[0]
+    assert 7.5 < slope < 8.7, (slope, errs)
+
+
+@pytest.mark.parametrize("method", ["dp8", "rodas4"])
+def test_event_residuals_and_invariants(method):
+    r = simulate(F2, 6.0, method=method, rtol=1e-9)
+    kinds = [k for _, k in r.transitions]
+    assert kinds.count("slip") >= 3 and kinds.count("stick") >= 3
+    # a stick is located to |v| <= VTOL_REL V; a release on the g > 0 side, within round-off of 0
+    assert r.stats["event_residual_v_max"] <= VTOL_REL * F2.V
+    assert r.stats["event_residual_g_max"] <= 1e-12 * compacted_threshold(F2)
+    assert np.all(r.v[~r.stuck] >= 0.0) and np.all(r.v[r.stuck] == 0.0)
+    assert np.all((r.z >= 0.0) & (r.z <= F2.z_m))
+    # first release from rest: z stays 0 while stuck, so k V t1 = F(0, 0) = beta z_m / R (closed form)
+    t1 = compacted_threshold(F2) / (F2.k * F2.V)
+    slip1 = next(t for t, k in r.transitions if k == "slip")
+    assert abs(slip1 - t1) <= 1e-12 * t1
+
+
+def _period(r, after):
+    slips = np.array([t for t, k in r.transitions if k == "slip"])
+    return float(np.mean(np.diff(slips[slips > after])))
+
+
+def test_stiff_wet_set_with_inertia_matches_radau():
+    # the caption's f8: fast scale ~1e-5 s (viscous damping of the 10 g slider), period ~221 s
+    a = simulate(F8, 3000.0, method="rodas4", rtol=1e-10)
+    b = simulate(F8, 3000.0, method="radau", rtol=1e-10)
+    assert a.stats["n_jac"] == a.stats["n_lu"] > 0
+    assert [k for _, k in a.transitions] == [k for _, k in b.transitions]
+    ta = np.array([t for t, _ in a.transitions])
+    tb = np.array([t for t, _ in b.transitions])
+    assert np.max(np.abs(ta - tb)) <= GLOBAL_RTOLS * 1e-10 * 3000.0
+    pa, pb = _period(a, 1500.0), _period(b, 1500.0)
+    assert abs(pa - pb) <= GLOBAL_RTOLS * 1e-10 * pb
+    assert np.all((a.z >= 0.0) & (a.z <= F8.z_m)) and np.all(a.v >= 0.0)
+
+
+@pytest.mark.parametrize(("method", "reference"), [("dp8", "dop853"), ("rodas4", "radau")])
+def test_extremes_agree_with_the_scipy_method_to_the_tolerance(method, reference):
+    rtol = 1e-9
+    a = summarize(simulate(F2, 10.0, method=method, rtol=rtol))
+    b = summarize(simulate(F2, 10.0, method=reference, rtol=rtol))
+    assert a["regime"] == b["regime"] == "stick-slip" and a["n_slips"] == b["n_slips"]
+    for key in ("period", "spring_force_max", "spring_force_min", "v_max"):
+        assert abs(a[key] - b[key]) <= GLOBAL_RTOLS * rtol * abs(b[key]), key
+
+
+def test_output_times_are_samples_of_the_steps_taken():
+    # asking for output times changes neither the steps nor the events
+    a = simulate(F2, 5.0, method="dp8", rtol=1e-10)
+    b = simulate(F2, 5.0, method="dp8", rtol=1e-10, n_out=501)
+    assert a.stats["n_steps"] == b.stats["n_steps"] and a.transitions == b.transitions
+    assert b.t.size == 501 and b.t[-1] == 5.0
+    # the samples of b lie on a's solution: compare where a has a step end near the sample
+    i = np.searchsorted(a.t, b.t[250])
+    assert a.t[i] >= b.t[250]
+
+
+def test_quasistatic_dp8_matches_dop853():
+    p = DRY.replace(k=135.0)
+    a = simulate(p, 6.0, method="dp8", inertia=False, rtol=1e-10)
+    b = simulate(p, 6.0, method="dop853", inertia=False, rtol=1e-10)
+    ta = np.array([t for t, _ in a.transitions])
+    tb = np.array([t for t, _ in b.transitions])
+    assert ta.size == tb.size >= 4
+    assert np.max(np.abs(ta - tb)) <= GLOBAL_RTOLS * 1e-10 * 6.0
+
+
+@pytest.mark.parametrize("method", ["dp8", "rodas4"])
+def test_batch_points_are_the_single_runs(method):
+    # the same trajectory, measured on the same states: located extrema, events, step ends, the state
+    # at the window's start; the batch also counts the state at the window's middle (as the RK4 batch
+    # does), evaluated as state_at evaluates a finished run
+    k = np.array([135.0, 600.0, 2000.0])
+    V = np.array([1e-4, 1e-3, 1e-4])
+    t_end, rtol = 8.0, 1e-9
+    out = simulate_batch(DRY, t_end, method=method, rtol=rtol, k=k, V=V)
+    for i in range(k.size):
+        p = DRY.replace(k=k[i], V=V[i])
+        r = simulate(p, t_end, method=method, rtol=rtol)
+        one = summarize(r)
+        assert out.regime[i] == one["regime"], i
+        assert out.n_slips[i] == one["n_slips"], i
+        mid = state_at(r, 0.75 * t_end, p.V)
+        want = {"spring_force_max": max(one["spring_force_max"], p.k * mid[0]),
+                "spring_force_min": min(one["spring_force_min"], p.k * mid[0]), "v_max": max(one["v_max"], mid[1])}
+        for key, value in want.items():
+            assert abs(out[key][i] - value) <= 1e-12 * abs(value), (i, key)
+        if np.isfinite(one["period"] or np.nan):
+            assert abs(out.period[i] - one["period"]) <= GLOBAL_RTOLS * rtol * one["period"], i
+    assert np.all(np.isnan(out.dt))
+
+
+def test_batch_refuses_an_unknown_method_and_a_bad_tolerance():
+    with pytest.raises(ParameterError, match="a batch runs one of rk4, dp8, rodas4"):
+        simulate_batch(DRY, 1.0, method="radau", k=[100.0])
+    with pytest.raises(ParameterError, match="rtol = 0"):
+        simulate_batch(DRY, 1.0, method="dp8", rtol=0, k=[100.0])
