@@ -44,6 +44,7 @@ _API: dict[str, str] = {
     "simulate": "granfric.simulation.integrate",
     **dict.fromkeys(("SimResult", "IntegrationError"), "granfric.simulation.result"),
     **dict.fromkeys(("simulate_batch", "BatchSummary"), "granfric.simulation.batch"),
+    **dict.fromkeys(("flow_sensitivity", "FlowSensitivity"), "granfric.simulation.sensitivity"),
     "Drive": "granfric.simulation.drive",
     "summarize": "granfric.simulation.summary",
     **dict.fromkeys(("phase_diagram", "PhaseDiagram"), "granfric.scenes.phase"),

@@ -244,7 +244,7 @@ def _phase(args) -> int:
                        k_range=(args.k_min, args.k_max, args.n_k or args.n),
                        dz=tuple(args.dz) if args.dz else (DEFAULT_DZ,), periods=args.periods,
                        inertia=False if args.quasistatic else None,
-                       method=args.method or "rk4", progress=False if args.no_progress else None)
+                       method=args.method or "rk4", rtol=args.rtol, progress=False if args.no_progress else None)
     if args.plot:
         from granfric.report.plots import pyplot
         pyplot()
@@ -312,11 +312,13 @@ def register(subparsers) -> None:
                     help="run length per point in slowest time scales (default 40)")
     ph.add_argument("--quasistatic", action="store_true", help="integrate the quasi-static model (m = 0)")
     ph.add_argument("--method", choices=METHODS, default=None,
-                    help="rk4 (default): parallel batch kernel; other methods loop over simulate; with --model: "
+                    help="rk4 (default) at each point's step, or dp8 / rodas4 at --rtol: parallel batch kernels; "
+                         "the scipy methods loop over simulate; with --model: "
                          "auto (default: Radau for a stiff spectrum, else DOP853), dop853, rk45, radau, bdf")
     ph.add_argument("--t-end", type=float, default=None, metavar="T",
                     help="with --model: duration of every run (s; default from the slowest time scale)")
-    ph.add_argument("--rtol", type=float, default=1e-8, help="with --model: relative tolerance (default 1e-8)")
+    ph.add_argument("--rtol", type=float, default=1e-8,
+                    help="relative tolerance of the adaptive methods (default 1e-8)")
     ph.add_argument("--json", action="store_true", help="print one JSON object")
     ph.add_argument("--plot", metavar="FILE", help="write the diagram with the analytic k*(V)")
     ph.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -50,7 +50,9 @@ __all__ = [
     "write_report_section",
 ]
 
-DEFAULT_METHODS = ("rk4", "rk45", "dop853", "radau", "bdf")
+DEFAULT_METHODS = ("rk4", "dp8", "rodas4", "rk45", "dop853", "radau", "bdf")
+#: the methods compiled with the kernels (their first call compiles or loads them, outside the timings)
+COMPILED_METHODS = ("dp8", "rodas4")
 DEFAULT_TOLERANCES = (1e-4, 1e-6, 1e-8, 1e-10)
 #: step multipliers of :func:`granfric.simulation.integrate.default_dt` used for rk4 by default
 DEFAULT_DT_FACTORS = (4.0, 2.0, 1.0, 0.5, 0.25)
@@ -58,6 +60,10 @@ DEFAULT_DT_FACTORS = (4.0, 2.0, 1.0, 0.5, 0.25)
 QUICK_TOLERANCES = (1e-4, 1e-8)
 QUICK_DT_FACTORS = (2.0, 0.5)
 REFERENCE_RTOL = 1e-13
+#: the reference of a stiff case (an explicit reference would take hours): scipy Radau at this rtol
+STIFF_REFERENCE = ("radau", 1e-12)
+#: the methods of the stiff case (the explicit ones are held to steps of ~1e-5 s there)
+STIFF_METHODS = ("rodas4", "radau", "bdf")
 #: errors below this are at the accuracy of the reference run
 ERROR_FLOOR = 1e-12
 #: resolution of the work-precision figure (dots per inch)
@@ -81,8 +87,9 @@ def _timed(fn, repeat):
 
 def work_precision(params: Params, t_end: float, *, methods=DEFAULT_METHODS,
                    tolerances=DEFAULT_TOLERANCES, dts=None, y0=None, measure: str = "auto",
-                   transient: float = 0.5, repeat: int = 1, case: str | None = None) -> list[dict]:
-    """Error against a DOP853 rtol=1e-13 reference versus work, per method and tolerance.
+                   transient: float = 0.5, repeat: int = 1, case: str | None = None,
+                   reference: tuple[str, float] = ("dop853", REFERENCE_RTOL)) -> list[dict]:
+    """Error against a reference run (default DOP853 at rtol = 1e-13) versus work, per method and tolerance.
 
     Parameters
     ----------
@@ -108,6 +115,8 @@ def work_precision(params: Params, t_end: float, *, methods=DEFAULT_METHODS,
         Wall time = best of ``repeat`` identical runs.
     case : str, optional
         Label stored in every row (default: the measure).
+    reference : (str, float)
+        Method and rtol of the reference run (a scipy method: independent of the compiled ones).
 
     Returns
     -------
@@ -125,10 +134,12 @@ def work_precision(params: Params, t_end: float, *, methods=DEFAULT_METHODS,
     """
     methods = tuple(methods)
     tols, dts = _checked_settings(params, t_end, methods, tolerances, dts, measure, repeat)
-    ref = simulate(params, t_end, y0=y0, method="dop853", rtol=REFERENCE_RTOL)
+    ref = simulate(params, t_end, y0=y0, method=reference[0], rtol=reference[1])
     measure, error, kw, ref_value = _error_measure(ref, params, t_end, measure, transient)
     if "rk4" in methods:   # compile / load the numba cache outside the timings
         simulate(params, min(t_end, 100 * dts[0]), y0=y0, method="rk4", dt=dts[0])
+    for m in set(methods) & set(COMPILED_METHODS):
+        simulate(params, 1e-3 * t_end, y0=y0, method=m, partial=True)
     rows = []
     for m in methods:
         for x in dts if m == "rk4" else tols:
@@ -198,7 +209,8 @@ def plot_work_precision(rows: list[dict], path) -> Path:
     path = Path(path)
     cases = list(dict.fromkeys(r.get("case", r.get("measure", "")) for r in rows))
     fig, axes = plt.subplots(len(cases), 2, figsize=(11, 4.2 * len(cases)), squeeze=False)
-    markers = dict(zip(DEFAULT_METHODS, "osD^v"))
+    markers = dict(zip(DEFAULT_METHODS, "oPXsD^v"))
+    colors = {m: f"C{i}" for i, m in enumerate(DEFAULT_METHODS)}   # one colour per method in every panel
     for ic, case in enumerate(cases):
         sub = [r for r in rows if r.get("case", r.get("measure", "")) == case]
         meas = sub[0].get("measure", "")
@@ -207,7 +219,7 @@ def plot_work_precision(rows: list[dict], path) -> Path:
             err = np.array([max(r["error"], ERROR_FLOOR / 10) for r in rr])
             lab = m + (" (dt)" if m == "rk4" else " (rtol)")
             for ax, key in zip(axes[ic], ("wall_time", "n_rhs_evals")):
-                ax.loglog([r[key] for r in rr], err, marker=markers.get(m, "o"), label=lab)
+                ax.loglog([r[key] for r in rr], err, marker=markers.get(m, "o"), label=lab, color=colors.get(m))
         for ax, xl in zip(axes[ic], ("wall time (s)", "right-hand side evaluations")):
             ax.axhline(ERROR_FLOOR, color="0.6", lw=0.8, ls="--")
             ax.set_xlabel(xl)
@@ -234,18 +246,26 @@ def format_table(rows: list[dict]) -> str:
 
 #: (label, params, t_end, initial state) of the two cases of the report
 def report_cases():
-    """The two cases of the report section.
+    """The three cases of the report section: ``(label, params, t_end, y0, measure, methods, reference)``.
 
     ``smooth``: fig:f5 parameters (dry, V = 50 mm/s), from the fixed point with
     z shifted by -1e-7 m as in the caption: a growing inertial oscillation with
     v > 0 throughout (no event), 0.5 s (~9 periods).
     ``stick-slip``: fig:f2 parameters (dry preset), from rest, 12 s (~6 cycles),
     period after the transient (first half).
+    ``stiff``: fig:f8 parameters (wet, V = 0.2 um/s, k = 110 N/m, with inertia:
+    fast scale ~1e-5 s, period ~221 s), from rest, 3000 s, period after the
+    transient; the implicit methods only, against scipy Radau at rtol 1e-12.
     """
     dry = preset("dry")
     f5 = dry.replace(V=50e-3)
-    return [("smooth: fig:f5 (V = 50 mm/s), final state at 0.5 s", f5, 0.5, fixed_point_state(f5, -1e-7), "state"),
-            ("non-smooth: fig:f2 stick-slip period, 12 s", dry, 12.0, None, "period")]
+    f8 = preset("wet").replace(V=0.2e-6, k=110.0)
+    default = ("dop853", REFERENCE_RTOL)
+    return [("smooth: fig:f5 (V = 50 mm/s), final state at 0.5 s", f5, 0.5, fixed_point_state(f5, -1e-7), "state",
+             DEFAULT_METHODS, default),
+            ("non-smooth: fig:f2 stick-slip period, 12 s", dry, 12.0, None, "period", DEFAULT_METHODS, default),
+            ("stiff: fig:f8 stick-slip period (wet, inertia), 3000 s", f8, 3000.0, None, "period", STIFF_METHODS,
+             STIFF_REFERENCE)]
 
 
 @dataclass(frozen=True)
@@ -269,21 +289,25 @@ def write_report_section(out: Path, log, *, quick: bool = False) -> ReportSectio
     rows = []
     tols = QUICK_TOLERANCES if quick else DEFAULT_TOLERANCES
     factors = QUICK_DT_FACTORS if quick else DEFAULT_DT_FACTORS
-    for label, p, T, y0, meas in report_cases():
+    for label, p, T, y0, meas, methods, reference in report_cases():
         dts = [default_dt(p, T) * f for f in factors]
-        rows += work_precision(p, T, y0=y0, measure=meas, case=label, tolerances=tols, dts=dts)
+        rows += work_precision(p, T, y0=y0, measure=meas, case=label, tolerances=tols, dts=dts, methods=methods,
+                               reference=reference)
     plot_work_precision(rows, out / "work_precision.png")
     text = ("# Work-precision of the integrators\n\n"
-            "Error against DOP853 at rtol = 1e-13 (see `granfric.report.work_precision`): for the smooth case the "
-            "scaled error of the final state, for the stick-slip case the relative error of the period. "
+            "Error against DOP853 at rtol = 1e-13 (the stiff case: scipy Radau at rtol = 1e-12; see "
+            "`granfric.report.work_precision`): for the smooth case the scaled error of the final state, for the "
+            "stick-slip cases the relative error of the period. "
             f"Adaptive methods at rtol = {', '.join(f'{x:g}' for x in tols)} (atol = rtol (F_0/k, V, z_m)); "
             f"RK4 at {', '.join(f'{f:g}' for f in factors)} "
             "times its default step min(0.5/lambda_fast, t_end/1000). The dry parameters have a fast "
             "decaying mode (stiffness ratio ~1e3): in the smooth case the explicit adaptive methods are held "
             "to small steps by stability, so their work hardly changes from rtol 1e-4 to 1e-8. Wall times: "
-            "RK4 runs as one compiled numba loop, the scipy methods step in Python (on the compiled right-hand "
-            "side), so most of the wall-time gap is interpreter overhead; the evaluation counts compare the "
-            "methods themselves. Errors below ~1e-12 (dashed line) are at the accuracy of the reference.\n\n"
+            "RK4, dp8 and rodas4 run as compiled numba loops (dp8 and rodas4 locate their events and extrema on "
+            "extra sub-steps, counted in their evaluations), the scipy methods step in Python (on the compiled "
+            "right-hand side), so most of the wall-time gap is interpreter overhead; the evaluation counts "
+            "compare the methods themselves. Errors below ~1e-12 (dashed line) are at the accuracy of the "
+            "reference.\n\n"
             "![work-precision](work_precision.png)\n\n" + format_table(rows))
     atomic_write(out / "work_precision.md", text)
     best: dict[tuple[str, str], dict] = {}

@@ -256,19 +256,27 @@ def _bar_label(plan: PhasePlan) -> str:
     return f"phase {nk}x{nv}x{nd}"
 
 
-def _run_batch(plan: PhasePlan, progress: bool | None, chunk: int | None) -> PointResults:
-    """Every point with the batch kernel, one run per perturbation, classified there by the rule."""
+#: step budget per point of the adaptive batch (accepted steps; the RK4 budget is ``STEP_BUDGET``)
+ADAPTIVE_MAX_STEPS = 10**8
+
+
+def _run_batch(plan: PhasePlan, progress: bool | None, chunk: int | None, method: str = "rk4",
+               rtol: float = DEFAULT_RTOL) -> PointResults:
+    """Every point with a batch kernel (RK4, or ``dp8``/``rodas4`` at ``rtol``), one run per perturbation."""
     from granfric.simulation import integrate
     nd, nk, nv = plan.shape
     out = PointResults.empty(plan.shape)
     KK, VV = np.meshgrid(plan.k, plan.V, indexing="ij")          # shape (nk, nv)
     bar = _progress(nd * nk * nv, progress, _bar_label(plan))
-    max_steps = int(STEPS_MARGIN * float(np.max(plan.t_end / plan.dt))) + MIN_MAX_STEPS
+    adaptive = method != "rk4"
+    max_steps = ADAPTIVE_MAX_STEPS if adaptive else int(STEPS_MARGIN * float(np.max(plan.t_end / plan.dt))) + \
+        MIN_MAX_STEPS
     try:
         for d_i in range(nd):
             b = integrate.simulate_batch(plan.base, plan.t_end, transient=TRANSIENT, start="fixed_point",
                                          dz=plan.dz_eff[d_i], inertia=plan.inertia, stick=plan.stick, k=KK, V=VV,
-                                         chunk=chunk, dt=plan.dt, max_steps=max_steps)
+                                         chunk=chunk, dt=None if adaptive else plan.dt, max_steps=max_steps,
+                                         method=method, rtol=rtol)
             bar.update(nk * nv)
             out.n_steps += int(b["n_steps"].sum())
             out.regime[d_i], out.reason[d_i] = b["regime"], b["reason"]
@@ -328,9 +336,11 @@ def phase_diagram(params: Params, V: Sequence[float] | None = None, k: Sequence[
         None: ``params.m > 0``.  False: integrate the quasi-static 2-D system.
     method : str
         ``"rk4"`` (default; ``"auto"`` means the same here): the parallel numba batch
-        kernel.  Any other method of :func:`granfric.simulate` loops over the points.
+        kernel at each point's RK4 step.  ``"dp8"``, ``"rodas4"``: the parallel adaptive
+        batch kernel at ``rtol`` (no RK4 step budget: the stiff wet set with inertia runs).
+        Any other method of :func:`granfric.simulate` loops over the points.
     stick, rtol : bool, float
-        As in :func:`granfric.simulate` (``rtol``: the adaptive methods of the loop path).
+        As in :func:`granfric.simulate` (``rtol``: the adaptive methods).
     progress : bool, optional
         tqdm progress bar on stderr; default: only when stderr is a terminal.
     chunk : int, optional
@@ -354,9 +364,12 @@ def phase_diagram(params: Params, V: Sequence[float] | None = None, k: Sequence[
     inertia = params.m > 0 if inertia is None else bool(inertia)
     check_run_options(params, periods, t_end, method, inertia)
     plan = plan_diagram(params, V_ax, k_ax, dzs, periods=periods, t_end=t_end, inertia=inertia, stick=stick)
+    from granfric.simulation.batch import BATCH_METHODS
     if method in ("rk4", "auto"):
         check_step_budget(plan)
         points, used = _run_batch(plan, progress, chunk), "rk4 (simulate_batch)"
+    elif method in BATCH_METHODS:
+        points, used = _run_batch(plan, progress, chunk, method, rtol), f"{method} (simulate_batch, rtol {rtol:g})"
     else:
         points, used = _run_loop(plan, method, rtol, progress), method
     return PhaseDiagram(params=params, V=V_ax, k=k_ax, dz=dzs, regime=points.regime.astype(str),
