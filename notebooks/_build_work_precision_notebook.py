@@ -4,7 +4,7 @@
 The notebook is generated so that its source is reviewable here; it is executed
 by the tests (tests/report/test_notebooks.py) and by the report.  It is committed
 without outputs.  Budget: well under a minute of execution on a loaded machine
-(the report's two cases with rtol down to 1e-8 and the stick-slip case over 8 s).
+(the report's three cases with rtol down to 1e-8 and the dry stick-slip case over 8 s).
 """
 from pathlib import Path
 
@@ -15,16 +15,20 @@ md, code = nbf.v4.new_markdown_cell, nbf.v4.new_code_cell
 cells = [
     md("# Work-precision: what accuracy costs in time\n\n"
        "`granfric.simulate` offers the paper's fixed-step RK4 (compiled with numba, stick events located "
-       "inside the step) and scipy's adaptive explicit (`rk45`, `dop853`) and implicit (`radau`, `bdf`) "
+       "inside the step), the compiled adaptive `dp8` (Dormand-Prince 8(5,3)) and `rodas4` (Rosenbrock, "
+       "stiff), and scipy's adaptive explicit (`rk45`, `dop853`) and implicit (`radau`, `bdf`) "
        "methods. `granfric.report.work_precision.work_precision` runs each method at several tolerances "
-       "(RK4: several steps) and measures the error against a DOP853 run at `rtol = 1e-13`:\n\n"
+       "(RK4: several steps) and measures the error against a DOP853 run at `rtol = 1e-13` (the stiff case: "
+       "scipy Radau at `rtol = 1e-12`):\n\n"
        "* **smooth** case (the `fig:f5` parameters, V = 50 mm/s, from the fixed point with z shifted by "
        "-0.1 um): a growing inertial oscillation with v > 0 throughout, no stick event; error = scaled error "
        "of the final state;\n"
        "* **non-smooth** case (the `fig:f2` stick-slip cycle of the dry set, from rest): error = relative "
-       "error of the stick-slip period.\n\n"
+       "error of the stick-slip period;\n"
+       "* **stiff** case (the `fig:f8` wet stick-slip cycle with the 10 g slider, from rest, 3000 s): the "
+       "relative error of its period, by the implicit methods.\n\n"
        "Work is counted two ways: evaluations of the right-hand side (what the method costs) and wall time "
-       "(what the user waits; RK4 runs as one compiled loop, the scipy methods step in Python). "
+       "(what the user waits; RK4, dp8 and rodas4 run as compiled loops, the scipy methods step in Python). "
        "To stay fast, this notebook stops the adaptive tolerances at 1e-8 and runs the stick-slip case over "
        "8 s (about four cycles) instead of the report's 12 s; `make demo` writes the full table to "
        "`report/work_precision.md`."),
@@ -38,12 +42,12 @@ cells = [
     md("## 1. The data\n\nOne row per run: method, rtol (or the RK4 step), error, right-hand-side evaluations, "
        "wall time."),
     code("rows = []\n"
-         "for label, params, t_end, y0, measure in report_cases():\n"
-         "    if measure == 'period':\n"
+         "for label, params, t_end, y0, measure, methods, reference in report_cases():\n"
+         "    if label.startswith('non-smooth'):\n"
          "        t_end = 8.0  # shortened from the report's 12 s\n"
          "    case = label.split(',')[0] + f', {t_end:g} s'\n"
          "    rows += work_precision(params, t_end, y0=y0, measure=measure, tolerances=(1e-4, 1e-6, 1e-8),\n"
-         "                           case=case)\n"
+         "                           case=case, methods=methods, reference=reference)\n"
          "CASES = list(dict.fromkeys(r['case'] for r in rows))\n"
          "METHODS = list(dict.fromkeys(r['method'] for r in rows))\n"
          "print(format_table(rows))"),
@@ -62,7 +66,8 @@ cells = [
        "above the method's formal order means that over this short range the steps are still set partly by "
        "stability, so more work buys more accuracy than the asymptotic rate: it is not the order of the "
        "method. Points at the reference floor are left out of the fits."),
-    code("FORMAL_ORDER = {'rk4': '4', 'rk45': '5', 'dop853': '8', 'radau': '5', 'bdf': '1 to 5 (variable)'}\n\n\n"
+    code("FORMAL_ORDER = {'rk4': '4', 'dp8': '8', 'rodas4': '4', 'rk45': '5', 'dop853': '8', 'radau': '5',\n"
+         "                'bdf': '1 to 5 (variable)'}\n\n\n"
          "def slope(x, y):\n"
          "    \"\"\"Least-squares slope of log y against log x.\"\"\"\n"
          "    return float(np.polyfit(np.log(x), np.log(y), 1)[0])\n\n\n"
@@ -72,11 +77,13 @@ cells = [
          "for case in CASES:\n"
          "    print(case)\n"
          "    rk = usable(case, 'rk4')\n"
-         "    order = slope([r['tol_or_dt'] for r in rk], [r['error'] for r in rk])\n"
-         "    orders[case] = order\n"
-         "    print(f'    rk4: error ~ h^{order:.2f} over {len(rk)} steps (expected 4)')\n"
+         "    if len(rk) >= 2:  # the stiff case runs the implicit methods only\n"
+         "        orders[case] = order = slope([r['tol_or_dt'] for r in rk], [r['error'] for r in rk])\n"
+         "        print(f'    rk4: error ~ h^{order:.2f} over {len(rk)} steps (expected 4)')\n"
          "    for m in METHODS:\n"
          "        rr = usable(case, m)\n"
+         "        if not rr:\n"
+         "            continue\n"
          "        n = [r['n_rhs_evals'] for r in rr]\n"
          "        if len(rr) < 2 or max(n) < 1.5 * min(n):\n"
          "            print(f'    {m}: work nearly independent of the tolerance ({min(n)}..{max(n)} evaluations): '\n"
@@ -87,7 +94,7 @@ cells = [
          "              f'{FORMAL_ORDER[m]})')"),
     code("plt = pyplot()\n"
          "fig, ax = plt.subplots(figsize=(6, 4))\n"
-         "for case, marker in zip(CASES, 'os'):\n"
+         "for case, marker in zip(orders, 'os'):\n"
          "    rk = [r for r in rows if r['case'] == case and r['method'] == 'rk4']\n"
          "    h = np.array([r['tol_or_dt'] for r in rk])\n"
          "    err = np.array([max(r['error'], ERROR_FLOOR / 10) for r in rk])\n"
@@ -122,7 +129,10 @@ cells = [
        "is the fastest in wall time wherever its step is inside the stability interval; the scipy methods pay "
        "a Python-level cost per step that the evaluation counts do not show. For the stiff wet parameters "
        "(`m/nu ~ 1e-6 s`, cycles of minutes) an explicit step would be limited by `m/nu` over the whole "
-       "cycle; this is why `method=\"auto\"` takes `radau` above a stiffness ratio of 1e4 (see the README)."),
+       "cycle (the third case runs the implicit methods only); this is why `method=\"auto\"` takes `rodas4` "
+       "above a stiffness ratio of 1e4 (see the README). The compiled `dp8` and `rodas4` do about the work "
+       "of their scipy counterparts per step, plus the sub-steps that locate events and extrema, in a "
+       "hundredth of the time."),
     code("print(f'notebook executed in {time.perf_counter() - _t_start:.1f} s')"),
 ]
 

@@ -12,6 +12,7 @@ import pytest
 
 from granfric.cli import main
 from granfric.scenes.scene import SCENE_DIR
+from granfric.simulation.methods import METHODS
 from granfric.simulation.summary import SUMMARY_KEYS
 
 CONTRACT = ("scene", "params", "method", "stats", "summary")
@@ -44,7 +45,7 @@ def test_simulate_json_contract(capsys):
     assert s["regime"] == "stick-slip" and s["n_slips"] >= 1
     assert s["spring_force_min"] < s["spring_force_max"]
     assert 0.0 <= s["z_min"] <= s["z_max"] <= 8e-6
-    assert d["stats"]["n_steps"] > 0 and d["method"] in ("rk4", "rk45", "dop853", "radau", "bdf")
+    assert d["stats"]["n_steps"] > 0 and d["method"] in METHODS and d["method"] != "auto"
 
 
 def test_steady_summary_has_nulls(capsys):

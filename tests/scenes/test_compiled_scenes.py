@@ -8,7 +8,7 @@ global error of error-per-step control over the scenes' runs (up to some
 thousand slow time scales, near a Hopf point in f6, where errors are neither
 damped nor amplified); measured differences are up to 1.6e-9 at rtol 1e-8.
 The velocity maximum of a run that settles is the round-off of its decayed
-oscillation and is not compared.  The fig:f7 sweep runs 40 s per point (its
+oscillation and is not compared.  The fig:f7 sweep runs 5 s per point (its
 400 s make the scipy reference take minutes); the two phase-diagram scenes
 run with the adaptive batch kernel against the RK4 batch kernel.
 """
@@ -28,7 +28,7 @@ GLOBAL_RTOLS = 1e3
 REFERENCE = {"dp8": "dop853", "rodas4": "radau"}
 PHASE_SCENES = ("f11", "f12")
 #: scene overrides that keep the scipy reference short
-SHORTER = {"f7": {"run.t_end": 40.0}}
+SHORTER = {"f7": {"run.t_end": 5.0}}
 #: the compiled method of a scene that "auto" sends to the RK4 batch kernel (a sweep)
 METHOD = {"f7": "dp8"}
 TIME_SERIES = [name for name, *_ in builtin_scenes() if name not in PHASE_SCENES]
