@@ -101,6 +101,39 @@ _CHATTER = EVENTS_PER_STEP
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _weighted(K, w, n):
+    """``sum_j w[j] K[j]`` over the first n stage rates, per component: (ds, dv, dz)."""
+    ds = 0.0
+    dv = 0.0
+    dz = 0.0
+    for j in range(n):
+        ds += w[j] * K[j, 0]
+        dv += w[j] * K[j, 1]
+        dz += w[j] * K[j, 2]
+    return ds, dv, dz
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _falsi(a, fa, b, fb):
+    """The regula falsi point of the bracket [a, b], or its midpoint when rounding puts it outside."""
+    c = b - fb * (b - a) / (fb - fa)
+    return c if a < c < b else 0.5 * (a + b)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _illinois(a, fa, b, fb, c, r, side):
+    """One Illinois update of the bracket [a, b] (fa, fb of opposite signs) by the trial (c, r).
+
+    The end whose value has the sign of r moves to c; when the same end moves twice in a row
+    the other end's value is halved, so the regula falsi does not stall.  Returns
+    (a, fa, b, fb, side).
+    """
+    if (r > 0.0) == (fa > 0.0):
+        return c, r, b, (0.5 * fb if side == 1 else fb), 1
+    return a, (0.5 * fa if side == -1 else fa), c, r, -1
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def error_order(method):
     """Order of the error estimate of a stepper (the controller's exponent is -1/(order + 1))."""
     return ROS4_ERROR_ORDER if method == M_ROS4 else DOP853_ERROR_ORDER
@@ -141,26 +174,12 @@ def dp8_step(par, qs, coupled, V, s, v, z, f0, h, rtol, atol, K):
     K[0, 1] = f0[1]
     K[0, 2] = f0[2]
     for i in range(1, DOP853_STAGES):
-        ds = 0.0
-        dv = 0.0
-        dz = 0.0
-        for j in range(i):
-            a = DOP853_A[i, j]
-            ds += a * K[j, 0]
-            dv += a * K[j, 1]
-            dz += a * K[j, 2]
+        ds, dv, dz = _weighted(K, DOP853_A[i], i)
         k_s, k_v, k_z = rhs(par, qs, coupled, V, s + h * ds, v + h * dv, z + h * dz)
         K[i, 0] = k_s
         K[i, 1] = k_v
         K[i, 2] = k_z
-    ds = 0.0
-    dv = 0.0
-    dz = 0.0
-    for j in range(DOP853_STAGES):
-        b = DOP853_B[j]
-        ds += b * K[j, 0]
-        dv += b * K[j, 1]
-        dz += b * K[j, 2]
+    ds, dv, dz = _weighted(K, DOP853_B, DOP853_STAGES)
     s1 = s + h * ds
     z1 = z + h * dz
     v1 = v_qs(par, s1, z1) if qs else v + h * dv
@@ -249,24 +268,11 @@ def a_stick_time(method, par, qs, coupled, V, y0, f0, b, yb, fb_rates, vtol, rto
     for _ in range(MAX_ITER):
         if abs(best_v) <= vtol or b - a <= BRACKET_RTOL * (abs(b) + abs(a)):
             break
-        c = b - fb * (b - a) / (fb - fa)
-        if not (c > a and c < b):
-            c = 0.5 * (a + b)
+        c = _falsi(a, fa, b, fb)
         sc, vc, zc, f = _sub(method, par, qs, coupled, V, y0, f0, c, rtol, atol, K, st)
         if abs(vc) < abs(best_v) or (vc <= 0.0 and best_v > 0.0):
             best_t, best_s, best_v, best_z, best_f = c, sc, vc, zc, f
-        if vc > 0.0:
-            a = c
-            fa = vc
-            if side == 1:
-                fb *= 0.5
-            side = 1
-        else:
-            b = c
-            fb = vc
-            if side == -1:
-                fa *= 0.5
-            side = -1
+        a, fa, b, fb, side = _illinois(a, fa, b, fb, c, vc, side)
     return best_t, best_s, best_v, best_z, best_f
 
 
@@ -295,31 +301,18 @@ def a_extremum(method, par, qs, coupled, V, i, y0, f0, h, y1, f1, rtol, atol, K,
     fb = f1[i]
     best_t, best_s, best_v, best_z, best_r = h, y1[0], y1[1], y1[2], abs(f1[i])
     side = 0
-    c = th * h
+    c = th * h if 0.0 < th < 1.0 else 0.5 * h
     for _ in range(EXT_MAX_ITER):
-        if not (c > a and c < b):
-            c = 0.5 * (a + b)
         sc, vc, zc, f = _sub(method, par, qs, coupled, V, y0, f0, c, rtol, atol, K, st)
         r = f[i]
         if abs(r) < best_r:
             best_t, best_s, best_v, best_z, best_r = c, sc, vc, zc, abs(r)
         if r == 0.0:
             break
-        if (r > 0.0) == (fa > 0.0):
-            a = c
-            fa = r
-            if side == 1:
-                fb *= 0.5
-            side = 1
-        else:
-            b = c
-            fb = r
-            if side == -1:
-                fa *= 0.5
-            side = -1
+        a, fa, b, fb, side = _illinois(a, fa, b, fb, c, r, side)
         if b - a <= EXT_RTOL * h:
             break
-        c = b - fb * (b - a) / (fb - fa)
+        c = _falsi(a, fa, b, fb)
     return best_t, best_s, best_v, best_z
 
 
@@ -552,23 +545,11 @@ def a_level_time(method, par, qs, coupled, V, level, y0, f0, h, y1, rtol, atol, 
     for _ in range(EXT_MAX_ITER):
         if fb == 0.0 or b - a <= EXT_RTOL * h:
             break
-        c = b - fb * (b - a) / (fb - fa)
-        if not (c > a and c < b):
-            c = 0.5 * (a + b)
+        c = _falsi(a, fa, b, fb)
         _, vc, _, _ = _sub(method, par, qs, coupled, V, y0, f0, c, rtol, atol, K, st)
-        r = vc - level
-        if r < 0.0:
-            a = c
-            fa = r
-            if side == 1:
-                fb *= 0.5
-            side = 1
-        else:
-            b = c
-            fb = r
-            if side == -1:
-                fa *= 0.5
-            side = -1
+        if vc == level:
+            return c
+        a, fa, b, fb, side = _illinois(a, fa, b, fb, c, vc - level, side)
     return b
 
 

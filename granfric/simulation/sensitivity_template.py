@@ -90,14 +90,7 @@ def sens_dp8_step(par, coupled, V, s, v, z, P, f0, h, rtol, atol, K, KP, PS, P1)
     K[0, 2] = f0[2]
     _sens_jp(jac(par, False, coupled, V, s, v, z), P, KP, 0)
     for i in range(1, DOP853_STAGES):
-        ds = 0.0
-        dv = 0.0
-        dz = 0.0
-        for j in range(i):
-            a = DOP853_A[i, j]
-            ds += a * K[j, 0]
-            dv += a * K[j, 1]
-            dz += a * K[j, 2]
+        ds, dv, dz = _weighted(K, DOP853_A[i], i)
         for r in range(3):
             for c in range(3):
                 acc = 0.0
@@ -110,14 +103,7 @@ def sens_dp8_step(par, coupled, V, s, v, z, P, f0, h, rtol, atol, K, KP, PS, P1)
         K[i, 1] = k_v
         K[i, 2] = k_z
         _sens_jp(jac(par, False, coupled, V, si, vi, zi), PS, KP, i)
-    ds = 0.0
-    dv = 0.0
-    dz = 0.0
-    for j in range(DOP853_STAGES):
-        b = DOP853_B[j]
-        ds += b * K[j, 0]
-        dv += b * K[j, 1]
-        dz += b * K[j, 2]
+    ds, dv, dz = _weighted(K, DOP853_B, DOP853_STAGES)
     for r in range(3):
         for c in range(3):
             acc = 0.0
