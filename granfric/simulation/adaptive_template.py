@@ -554,37 +554,18 @@ def a_level_time(method, par, qs, coupled, V, level, y0, f0, h, y1, rtol, atol, 
 
 
 @njit(cache=True, error_model="numpy")
-def _a_knots(par, qs, coupled, V, tx, t0, y0, f0, t1, y1, f1, xl, nx):
-    """The known states of a sliding piece around tx: (ta, ya, fa, tb, yb, fb), its ends or its extremum rows."""
-    ta, ya, fa, tb, yb, fb = t0, y0, f0, t1, y1, f1
-    for j in range(nx):
-        tj = xl[j, X_T]
-        if ta < tj <= tx:
-            ta, ya = tj, (xl[j, X_S], xl[j, X_V], xl[j, X_Z])
-            fa = rates_spec(par, qs, coupled, V, ya[0], ya[1], ya[2])
-        elif tx < tj < tb:
-            tb, yb = tj, (xl[j, X_S], xl[j, X_V], xl[j, X_Z])
-            fb = rates_spec(par, qs, coupled, V, yb[0], yb[1], yb[2])
-    return ta, ya, fa, tb, yb, fb
-
-
-@njit(cache=True, error_model="numpy")
-def _a_window_edges(acc, par, qs, coupled, V, phase, t0, y0, f0, t1, y1, f1, xl, nx, t_tr, t_mid):
+def _a_window_edges(acc, method, par, qs, coupled, V, phase, t0, y0, f0, t1, t_tr, t_mid, rtol, atol, K, st):
     """Count the states at the window's start t_tr and middle t_mid when they fall inside the piece (t0, t1).
 
-    As :func:`granfric.simulation.between.state_at` evaluates a finished run there (so a batch
-    point measures what ``summarize`` of the same run does): a sliding piece on the cubic Hermite
-    interpolant of the known states around the edge (its ends and its extremum rows), a stuck
-    one in closed form.
+    A sliding piece is evaluated on the method's own continuous solution, a sub-step from its
+    start (what ``simulate`` returns for these output times); a stuck one in closed form.  (A
+    cubic Hermite interpolant of a long implicit step near a stable fixed point can be off by
+    many error scales: rates of the stiff field at slightly-off states are large.)
     """
     for tx in (t_tr, t_mid):
         if t0 < tx < t1:
             if phase == SLIDE:
-                ta, ya, fa, tb, yb, fb = _a_knots(par, qs, coupled, V, tx, t0, y0, f0, t1, y1, f1, xl, nx)
-                if tx == ta:
-                    s, v, z = ya
-                else:
-                    s, v, z = hermite_state(par, qs, ya, yb, fa, fb, tb - ta, (tx - ta) / (tb - ta))
+                s, v, z, _ = _sub(method, par, qs, coupled, V, y0, f0, tx - t0, rtol, atol, K, st)
             else:
                 s, z = stuck_state(par, coupled, V, y0[0], y0[2], tx - t0)
                 v = 0.0
@@ -592,14 +573,13 @@ def _a_window_edges(acc, par, qs, coupled, V, phase, t0, y0, f0, t1, y1, f1, xl,
 
 
 @njit(cache=True, error_model="numpy")
-def _a_window_piece(acc, method, par, qs, coupled, V, ph0, t0, y0, f0, t1, y1, f1, kind, xl, nx, t_tr, t_mid,
-                    rtol, atol, K, st):
+def _a_window_piece(acc, method, par, qs, coupled, V, ph0, t0, y0, f0, t1, y1, kind, xl, nx, t_tr, t_mid, rtol,
+                    atol, K, st):
     """Count the piece (t0, t1] just taken in the window: its rows, its end, its event, its edges, its v = V crossing.
 
     The state at the piece's end is counted too (an adaptive step may be longer than an
     oscillation that has decayed below the tolerance, whose extrema it does not resolve).  A
-    piece holding an event and a window edge does not count the edge (as :func:`_one_point`);
-    ``f1`` are the rates at the end of a sliding piece without event.
+    piece holding an event and a window edge does not count the edge (as :func:`_one_point`).
     """
     for j in range(nx):
         _window_point(acc, xl[j, X_T], xl[j, X_S], xl[j, X_V], xl[j, X_Z], t_tr, t_mid)
@@ -611,7 +591,7 @@ def _a_window_piece(acc, method, par, qs, coupled, V, ph0, t0, y0, f0, t1, y1, f
             acc[A_REST] = 1.0
         _count(acc, A_SLIPS if kind == EV_SLIP else A_STICKS, t1)
     if kind < 0:
-        _a_window_edges(acc, par, qs, coupled, V, ph0, t0, y0, f0, t1, y1, f1, xl, nx, t_tr, t_mid)
+        _a_window_edges(acc, method, par, qs, coupled, V, ph0, t0, y0, f0, t1, t_tr, t_mid, rtol, atol, K, st)
     if ph0 == SLIDE and kind < 0 and t0 >= t_tr and y0[1] < V <= y1[1]:
         tau = a_level_time(method, par, qs, coupled, V, V, y0, f0, t1 - t0, y1, rtol, atol, K, st)
         _count(acc, A_UPS, t0 + tau)
@@ -625,8 +605,7 @@ def _one_point_adaptive(method, par_a, qs, stick, coupled, y0, phase0, t_end, rt
     The trajectory is that of :func:`run_adaptive` with a constant drive; the measurements are
     those of :func:`_one_point` (columns ``R_*``, :func:`_measure`), taken on the method's
     continuous solution: the located extrema and events, every step's end, the states at t_tr,
-    t_mid (as ``summarize`` takes them) and t_end, the upward crossings of v through V located
-    on the sub-steps.  ``R_NSTEPS`` counts the
+    t_mid (sub-steps) and t_end, the upward crossings of v through V located on the sub-steps.  ``R_NSTEPS`` counts the
     accepted steps.
     """
     par = coef(par_a)
@@ -670,8 +649,8 @@ def _one_point_adaptive(method, par_a, qs, stick, coupled, y0, phase0, t_end, rt
         if status != OK:
             break
         if moved and t >= t_tr:
-            _a_window_piece(acc, method, par, qs, coupled, V, ph_prev, t_prev, y_prev, f_prev, t, (s, v, z), f0,
-                            kind, xl, nx, t_tr, t_mid, rtol, atol, K, st)
+            _a_window_piece(acc, method, par, qs, coupled, V, ph_prev, t_prev, y_prev, f_prev, t, (s, v, z), kind,
+                            xl, nx, t_tr, t_mid, rtol, atol, K, st)
             if t >= t_mid and phase != SLIDE:
                 rest_late = True
     if status == OK and t < t_end:

@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 from granfric import preset, simulate, summarize
 from granfric.model.params import ParameterError
 from granfric.simulation.batch import simulate_batch
-from granfric.simulation.between import state_at
+from granfric.simulation.between import known_states
 from granfric.simulation.codes import VTOL_REL
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.state import fixed_point_state
@@ -132,9 +132,8 @@ def test_quasistatic_dp8_matches_dop853():
 
 @pytest.mark.parametrize("method", ["dp8", "rodas4"])
 def test_batch_points_are_the_single_runs(method):
-    # the same trajectory, measured on the same states: located extrema, events, step ends, the state
-    # at the window's start; the batch also counts the state at the window's middle (as the RK4 batch
-    # does), evaluated as state_at evaluates a finished run
+    # the same trajectory, measured on the same states: the samples and located extrema of the run in
+    # the window and its states at the window's start and middle (output times of simulate: sub-steps)
     k = np.array([135.0, 600.0, 2000.0])
     V = np.array([1e-4, 1e-3, 1e-4])
     t_end, rtol = 8.0, 1e-9
@@ -145,9 +144,11 @@ def test_batch_points_are_the_single_runs(method):
         one = summarize(r)
         assert out.regime[i] == one["regime"], i
         assert out.n_slips[i] == one["n_slips"], i
-        mid = state_at(r, 0.75 * t_end, p.V)
-        want = {"spring_force_max": max(one["spring_force_max"], p.k * mid[0]),
-                "spring_force_min": min(one["spring_force_min"], p.k * mid[0]), "v_max": max(one["v_max"], mid[1])}
+        tk, ys = known_states(r)
+        edges = simulate(p, t_end, method=method, rtol=rtol, t_eval=[0.5 * t_end, 0.75 * t_end])
+        ys = np.concatenate([ys[tk >= 0.5 * t_end], np.column_stack([edges.s, edges.v, edges.z])])
+        want = {"spring_force_max": p.k * ys[:, 0].max(), "spring_force_min": p.k * ys[:, 0].min(),
+                "v_max": ys[:, 1].max()}
         for key, value in want.items():
             assert abs(out[key][i] - value) <= 1e-12 * abs(value), (i, key)
         if np.isfinite(one["period"] or np.nan):
