@@ -212,4 +212,4 @@ def check_step_budget(plan: PhasePlan) -> None:
             if ratio > NEGLIGIBLE_RATIO else "")
     raise ParameterError(
         f"phase diagram would need ~{est:.2g} RK4 steps (budget {STEP_BUDGET:.0e}): use a smaller "
-        f"grid, fewer periods, or method='radau'{hint}")
+        f"grid, fewer periods, or method='rodas4' (the adaptive batch kernel){hint}")

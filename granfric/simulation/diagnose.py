@@ -33,7 +33,7 @@ def likely_cause(p: Params, inertia: bool, y, method: str, dt: float | None, sti
         lf = stiffness(p, 1.0, inertia=inertia, model=model).lambda_fast
         if dt * lf > RK4_STABILITY_LIMIT:
             return (f"RK4 step dt={dt:.3g} s exceeds the stability limit ~{RK4_STABILITY_LIMIT:.4g}/lambda_fast "
-                    f"= {RK4_STABILITY_LIMIT / lf:.3g} s; use a smaller dt or method='radau'")
+                    f"= {RK4_STABILITY_LIMIT / lf:.3g} s; use a smaller dt or method='rodas4'")
     if p.A != 0.0:
         return "the stress coupling A k s drives z out of [0, z_m] and the state diverges; check A and k"
     return "the parameters drive the state out of the physical range (check k, m and the initial state)"

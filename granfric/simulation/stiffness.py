@@ -174,7 +174,7 @@ def check_rk4_step(params: Params, dt: float, *, inertia: bool | None = None, ve
             f"|R(dt lambda)| = {amp[i]:.3g} per step; likely cause: stiff parameters (fastest rate "
             f"lambda_fast = {lf:.3g} 1/s), the RK4 stability limit is ~{RK4_STABILITY_LIMIT:.4g}/lambda_fast = "
             f"{RK4_STABILITY_LIMIT / lf:.3g} s; use a smaller dt (default {DEFAULT_STEP_FACTOR / lf:.3g} s) "
-            f"or method='radau'")
+            f"or method='rodas4'")
 
 
 def default_dt(params: Params, t_end: float, *, inertia: bool | None = None, velocities=None,

@@ -49,7 +49,7 @@ def test_wet_rk4_with_unstable_step_raises_naming_step_and_cause():
     lam = eigenvalues(WET)
     fast = lam[np.argmin(lam.real)].real            # the fast decaying mode, ~ -1e5 1/s
     dt = 5.0 / abs(fast)                             # RK4 is stable only for dt |lambda| <= 2.785
-    with pytest.raises(IntegrationError, match=rf"RK4 step dt={dt:.3g} s .*likely cause: stiff.*method='radau'"):
+    with pytest.raises(IntegrationError, match=rf"RK4 step dt={dt:.3g} s .*likely cause: stiff.*method='rodas4'"):
         simulate(WET, 800.0, method="rk4", dt=dt)
     # inside the stability interval it runs and agrees with the implicit method
     r = simulate(WET, 800.0, method="rk4", dt=2.0 / abs(fast), n_out=11, max_steps=10**8)
@@ -163,6 +163,14 @@ def test_wet_tiny_drive_velocity_tight_tolerance_does_not_crawl():
     t1 = p.beta * p.z_m / (p.R * p.k * p.V)
     r = simulate(p, t1 + 3000.0, method="radau", rtol=1e-10, max_steps=5000)
     assert r.status == "success"
+
+
+def test_rodas4_at_tight_tolerance_does_not_crawl_where_radau_does():
+    # the case of the xfail above with the compiled Rosenbrock method: 1274 steps
+    p = WET.replace(V=1e-9)
+    t1 = p.beta * p.z_m / (p.R * p.k * p.V)
+    r = simulate(p, t1 + 3000.0, method="rodas4", rtol=1e-10, max_steps=5000)
+    assert r.status == "success" and [k for _, k in r.transitions][:1] == ["slip"]
 
 
 # ---------------------------------------------------------------- tiny perturbations
