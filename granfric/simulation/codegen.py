@@ -443,7 +443,8 @@ def _jac(model: Model, table: CoefficientTable) -> _Function:
     return _Function("jac", args, doc, body)
 
 
-def _matrix_assignments(names: list[list[str]], exprs: list[list[sp.Expr]], table: CoefficientTable) -> list[str]:
+def _matrix_assignments(names: Sequence[Sequence[str]], exprs: Sequence[Sequence[sp.Expr]],
+                        table: CoefficientTable) -> list[str]:
     """:func:`_assignments` of the entries of a matrix, the constant entries as float literals (``0.0``)."""
     flat = [(n, sp.sympify(e)) for row_n, row_e in zip(names, exprs) for n, e in zip(row_n, row_e)]
     lines = _assignments([n for n, e in flat if not e.is_Number], [e for _, e in flat if not e.is_Number], table)
