@@ -9,8 +9,9 @@ thousand slow time scales, near a Hopf point in f6, where errors are neither
 damped nor amplified); measured differences are up to 1.6e-9 at rtol 1e-8.
 The velocity maximum of a run that settles is the round-off of its decayed
 oscillation and is not compared.  The fig:f7 sweep runs 5 s per point (its
-400 s make the scipy reference take minutes); the two phase-diagram scenes
-run with the adaptive batch kernel against the RK4 batch kernel.
+400 s make the scipy reference take minutes); the inertial phase-diagram
+scene f12 runs with the adaptive batch kernel against the RK4 batch kernel on
+an 8 x 8 grid over its ranges.
 """
 from __future__ import annotations
 
@@ -19,8 +20,10 @@ import functools
 import numpy as np
 import pytest
 
+from granfric import fixed_point_state, preset, simulate
 from granfric.scenes.builtin import builtin_scenes
 from granfric.scenes.run import run_scene
+from granfric.simulation.codes import ST_SOLVER_FAILED
 
 #: summaries agree within this many rtol (module docstring)
 GLOBAL_RTOLS = 1e3
@@ -36,8 +39,8 @@ TIME_SERIES = [name for name, *_ in builtin_scenes() if name not in PHASE_SCENES
 
 @functools.cache
 def _rk4_phase(name):
-    """The scene's phase diagram by the RK4 batch kernel (shared by both methods' tests)."""
-    return run_scene(name, method="rk4", progress=False).phase
+    """The scene's phase diagram on the coarse grid by the RK4 batch kernel (shared by both methods' tests)."""
+    return run_scene(name, COARSE, method="rk4", progress=False).phase
 
 
 def _close(a, b, rtol):
@@ -65,19 +68,30 @@ def test_scene_agrees_with_the_scipy_method(name):
             assert _close(sa[key], sb[key], rtol), (ra.label, key, sa[key], sb[key])
 
 
-#: the quasi-static wet diagram: known disagreements (module docstring of the test below)
-F11_KNOWN = ("quasi-static f11: the noise of v_qs(s, z) from the tolerance on s and z exceeds the regime "
-             "rule's floor at V <= 1e-7 m/s (settled points read as a sustained oscillation), and at k <= 2 N/m "
-             "the reduced model's v_qs blows up in finite time (z -> z_m, dF/dv -> 0), where every adaptive "
-             "method stops (scipy's DOP853 too) and the fixed-step RK4 steps over it")
+#: a coarser grid over the scene's ranges keeps the three diagrams short
+COARSE = {"phase.n_v": 8, "phase.n_k": 8}
 
 
-@pytest.mark.parametrize("name", [pytest.param("f11", marks=pytest.mark.xfail(reason=F11_KNOWN, strict=True)),
-                                  "f12"])
 @pytest.mark.parametrize("method", ["dp8", "rodas4"])
-def test_phase_scene_with_the_adaptive_batch_agrees_with_rk4(name, method):
-    a = run_scene(name, method=method, progress=False)
-    b = _rk4_phase(name)
-    assert a.phase.method.startswith(method)
+def test_phase_scene_with_the_adaptive_batch_agrees_with_rk4(method):
+    # f12: dry_fit with inertia; (the quasi-static f11 is not compared: see the test below)
+    a = run_scene("f12", COARSE, method=method, progress=False)
+    b = _rk4_phase("f12")
+    assert a.phase.method.startswith(method) and a.phase.regime.shape == b.regime.shape
     differ = int(np.sum(a.phase.regime != b.regime))
-    assert differ == 0, (name, method, differ, a.phase.regime.size)
+    assert differ == 0, (method, differ, a.phase.regime.size)
+
+
+def test_the_quasistatic_model_is_singular_where_z_reaches_z_m():
+    # f11's corner k = 1 N/m, V = 1e-8 m/s, from the scene's perturbed fixed point: the force balance
+    # k s = F(z, v) has dF/dv = nu (z_m - z)/R -> 0 as z -> z_m, and v_qs diverges in finite time.  Every
+    # adaptive method stops there, at the same time (the compiled ones and scipy's DOP853); the
+    # fixed-step RK4 of the f11 diagram steps over it (a known defect of that diagram's corner)
+    p = preset("wet").replace(k=1.0, V=1e-8)
+    y0 = fixed_point_state(p.replace(m=0.0), -0.002e-6)
+    runs = [simulate(p, 14000.0, method=m, inertia=False, y0=y0, partial=True, rtol=1e-8)
+            for m in ("dp8", "rodas4", "dop853")]
+    ends = np.array([r.t[-1] for r in runs])
+    assert all(r.status_code == ST_SOLVER_FAILED for r in runs)
+    assert np.ptp(ends) <= 1e-6 * ends.mean()
+    assert all(1.0 - r.z[-1] / p.z_m < 1e-9 for r in runs)
