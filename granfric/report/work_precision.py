@@ -38,6 +38,7 @@ import numpy as np
 from granfric.model.params import ParameterError, Params, preset
 from granfric.report.plots import figure_bytes, pyplot
 from granfric.simulation.integrate import default_dt, fixed_point_state, simulate
+from granfric.simulation.stiffness import state_scales
 from granfric.simulation.summary import summarize
 
 __all__ = [
@@ -71,8 +72,8 @@ WP_DPI = 110
 
 
 def _scale(p: Params) -> np.ndarray:
-    F0 = p.F_d + p.beta * p.z_m / p.R
-    return np.array([F0 / p.k, p.V, p.z_m])
+    """``(F_0/k, V, z_m)``: the floors of the scaled final-state error."""
+    return state_scales(p)
 
 
 def _timed(fn, repeat):

@@ -24,7 +24,7 @@ from granfric.simulation.kernels import kernels_for
 from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
 from granfric.simulation.result import ItemAccess
 from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import check_rk4_step, compacted_threshold, default_dt
+from granfric.simulation.stiffness import check_rk4_step, default_dt, state_scales
 
 __all__ = ["BATCH_METHODS", "BATCH_STARTS", "BatchSummary", "simulate_batch"]
 
@@ -227,7 +227,7 @@ def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, c
 
 def _atols(pts: _Points, rtol: float) -> np.ndarray:
     """Absolute tolerances per point and component: ``rtol (F_0/k, V, z_m)``, as :func:`granfric.simulate`'s default."""
-    return np.array([rtol * np.array([compacted_threshold(p) / p.k, p.V, p.z_m]) for p in pts.params])
+    return np.array([rtol * state_scales(p) for p in pts.params])
 
 
 def _call(K, pts: _Points, grid: _Grid, a: int, b: int, stick: bool, t_trs, vtols, max_steps: int, method: str,

@@ -19,7 +19,7 @@ from granfric.simulation.codes import EVENT_NAMES, SLIDE, ST_EVBUF, ST_NONFINITE
 from granfric.simulation.contract import HybridMethod, Problem, RunSpec, Trajectory, Transition
 from granfric.simulation.diagnose import nonfinite_error
 from granfric.simulation.result import status_message
-from granfric.simulation.rk4 import _extrema
+from granfric.simulation.rk4 import kernel_extrema
 from granfric.simulation.scipy_driver import resolve_atol
 
 __all__ = ["DP8", "RODAS4", "CompiledMethod"]
@@ -104,7 +104,7 @@ class CompiledMethod(HybridMethod):
                              detail="the step size fell below 16 ulp of t")
         return Trajectory(t=out_t[:n_out].copy(), y=out_y[:n_out].copy(), stuck=out_ph[:n_out] != SLIDE,
                           transitions=trans, stats=stats, status=int(status), message=msg,
-                          extrema=_extrema(K, x_rows[:n_x]))
+                          extrema=kernel_extrema(K, x_rows[:n_x]))
 
 
 #: the registered instances (:data:`granfric.simulation.methods.METHODS`)

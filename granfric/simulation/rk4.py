@@ -25,7 +25,7 @@ from granfric.simulation.diagnose import nonfinite_error
 from granfric.simulation.result import status_message
 from granfric.simulation.stiffness import check_rk4_step, default_dt
 
-__all__ = ["MAX_OUT", "RK4", "RK4Method"]
+__all__ = ["MAX_OUT", "RK4", "RK4Method", "kernel_extrema"]
 
 #: rk4 without t_eval/n_out stores at most this many grid points (evenly strided steps)
 MAX_OUT = 2_000_000
@@ -76,7 +76,7 @@ def _run_kernel(problem: Problem, dt: float, t_eval: np.ndarray, stride: int, ca
             cap_x *= EVENT_BUFFER_GROWTH
 
 
-def _extrema(K, rows: np.ndarray) -> Extrema:
+def kernel_extrema(K, rows: np.ndarray) -> Extrema:
     """The kernel's extremum and boundary rows (columns ``X_T .. X_KIND``) sorted by time (stably)."""
     order = np.argsort(rows[:, K.X_T], kind="stable")
     r = rows[order]
@@ -122,7 +122,7 @@ class RK4Method(HybridMethod):
         stats = {"dt": dt, "n_steps": int(kst[0]), "n_rhs_evals": int(kst[1]), "n_rejected": 0}
         msg = status_message(int(status), t=t_last, max_steps=problem.max_steps, method=self.name)
         return Trajectory(t=t, y=y, stuck=stuck, transitions=trans, stats=stats, status=int(status), message=msg,
-                          extrema=_extrema(problem.kernels, x_rows[:n_x]))
+                          extrema=kernel_extrema(problem.kernels, x_rows[:n_x]))
 
 
 #: the registered instance (:data:`granfric.simulation.methods.METHODS` ``["rk4"]``)

@@ -34,7 +34,7 @@ from granfric.simulation.dense_extrema import stuck_extrema
 from granfric.simulation.recorder import Recorder
 from granfric.simulation.runstate import RunState
 from granfric.simulation.sliding import SolverSetup, slide
-from granfric.simulation.stiffness import compacted_threshold
+from granfric.simulation.stiffness import state_scales
 from granfric.simulation.stuck import rest
 
 __all__ = ["BDF", "DOP853", "RADAU", "RK45", "ScipyMethod", "default_atol", "resolve_atol"]
@@ -43,7 +43,7 @@ __all__ = ["BDF", "DOP853", "RADAU", "RK45", "ScipyMethod", "default_atol", "res
 def default_atol(problem: Problem, rtol: float) -> np.ndarray:
     """``rtol * (F_0/k, V_max, z_m)`` per ``(s, v, z)``, ``F_0 = F_d + beta z_m/R`` (Sec. II)."""
     p = problem.params
-    return rtol * np.array([compacted_threshold(p) / p.k, float(np.max(problem.seg_V)), p.z_m])
+    return rtol * state_scales(p, float(np.max(problem.seg_V)))
 
 
 def resolve_atol(problem: Problem, rtol: float, atol) -> np.ndarray:

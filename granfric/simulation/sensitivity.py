@@ -21,7 +21,7 @@ import numpy as np
 from granfric.model.params import ParameterError, Params
 from granfric.simulation.codes import EVENT_NAMES, SLIDE, ST_OK, STATUS_NAMES, STUCK, VTOL_REL
 from granfric.simulation.kernels import kernels_for
-from granfric.simulation.stiffness import compacted_threshold
+from granfric.simulation.stiffness import state_scales
 
 __all__ = ["FlowSensitivity", "flow_sensitivity"]
 
@@ -149,7 +149,7 @@ def flow_sensitivity(params: Params, y0, t_end: float, *, rtol: float = 1e-10, a
     y = _check(params, y0, t_end, rtol)
     p = params
     if atol is None:
-        atol_a = rtol * np.array([compacted_threshold(p) / p.k, p.V, p.z_m])
+        atol_a = rtol * state_scales(p)
     else:
         atol_a = np.broadcast_to(np.asarray(atol, dtype=float), (3,)).copy()
         if not np.all(np.isfinite(atol_a)) or np.any(atol_a <= 0):

@@ -26,7 +26,7 @@ from granfric.simulation.state import fixed_point_state
 
 __all__ = ["DEFAULT_STEP_FACTOR", "MIN_STEPS_PER_RUN", "RK4_STABILITY_LIMIT", "Stiffness", "check_rk4_step",
            "compacted_threshold", "default_dt", "fixed_point_eigenvalues", "rk4_amplification", "sliding_jacobian",
-           "stiffness"]
+           "state_scales", "stiffness"]
 
 
 def _rk4_real_stability_limit() -> float:
@@ -70,6 +70,15 @@ def compacted_threshold(params: Params) -> float:
     """``F_0 = F_d + beta z_m / R`` (N): the static friction of the compacted layer (Sec. II)."""
     p = params
     return p.F_d + p.beta * p.z_m / p.R
+
+
+def state_scales(params: Params, V: float | None = None) -> np.ndarray:
+    """The natural sizes of ``(s, v, z)``: ``(F_0/k, V, z_m)`` (m, m/s, m), ``V`` default ``params.V``.
+
+    ``rtol`` times these is the default absolute tolerance of the adaptive methods.
+    """
+    p = params
+    return np.array([compacted_threshold(p) / p.k, p.V if V is None else float(V), p.z_m])
 
 
 def sliding_jacobian(params: Params, y, inertia: bool, model=None) -> np.ndarray:
