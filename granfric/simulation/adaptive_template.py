@@ -316,25 +316,40 @@ def a_extremum(method, par, qs, coupled, V, i, y0, f0, h, y1, f1, rtol, atol, K,
     return best_t, best_s, best_v, best_z
 
 
+#: "no located minimum of v" for :func:`a_piece_extrema`
+NO_VMIN = (-1.0, 0.0, 0.0, 0.0)
+
+
 @njit(cache=True, error_model="numpy")
-def a_piece_extrema(method, par, qs, coupled, V, t0, y0, f0, h, y1, f1, rtol, atol, K, st, xb, n):
-    """Rows of the extrema of s, v, z inside the piece [t0, t0 + h] of an accepted step; returns the row count."""
+def a_piece_extrema(method, par, qs, coupled, V, t0, y0, f0, h, y1, f1, rtol, atol, K, st, xb, n, vmin):
+    """Rows of the extrema of s, v, z inside the piece [t0, t0 + h] of an accepted step; returns the row count.
+
+    ``vmin = (tau, s, v, z)`` is the minimum of v already located in this piece (by
+    :func:`a_graze`), reused as its row; ``NO_VMIN`` (tau < 0) when there is none.
+    """
     for i in range(3):
         if turns(f0[i], f1[i]):
-            tau, s, v, z = a_extremum(method, par, qs, coupled, V, i, y0, f0, h, y1, f1, rtol, atol, K, st)
+            if i == VAR_V and vmin[0] >= 0.0:
+                tau, s, v, z = vmin
+            else:
+                tau, s, v, z = a_extremum(method, par, qs, coupled, V, i, y0, f0, h, y1, f1, rtol, atol, K, st)
             n = _row(xb, n, t0 + tau, s, v, z, i, EXT_MIN if f0[i] < 0.0 else EXT_MAX)
     return n
 
 
 @njit(cache=True, error_model="numpy")
 def a_graze(method, par, qs, coupled, V, y0, f0, h, y1, f1, rtol, atol, K, st):
-    """A minimum of v at or below 0 inside a step whose ends have v > 0: (tau, s, v, z, rates), tau = -1 if none."""
+    """A minimum of v at or below 0 inside a step whose ends have v > 0: (tau, s, v, z, rates, vmin), tau = -1 if none.
+
+    ``vmin`` is the minimum of v located on the way (``NO_VMIN`` if the rates did not call for
+    one): a minimum above 0 is an ordinary extremum of the step, not to be located again.
+    """
     if not (y0[1] > 0.0 and y1[1] > 0.0 and f0[1] < 0.0 and f1[1] > 0.0):
-        return -1.0, y1[0], y1[1], y1[2], f1
+        return -1.0, y1[0], y1[1], y1[2], f1, NO_VMIN
     tau, s, v, z = a_extremum(method, par, qs, coupled, V, VAR_V, y0, f0, h, y1, f1, rtol, atol, K, st)
     if v > 0.0:
-        return -1.0, y1[0], y1[1], y1[2], f1
-    return tau, s, v, z, rates_spec(par, qs, coupled, V, s, v, z)
+        return -1.0, y1[0], y1[1], y1[2], f1, (tau, s, v, z)
+    return tau, s, v, z, rates_spec(par, qs, coupled, V, s, v, z), NO_VMIN
 
 
 @njit(cache=True, error_model="numpy")
@@ -346,20 +361,21 @@ def a_after_step(method, par, qs, stick, coupled, V, t, y0, f0, h, y1, f1, vtol,
     (valid iff ``f_ok``), whether the slider sticks, the velocity residual of the located
     v = 0, and the extremum rows written to ``xl``.
     """
-    tg = -1.0
+    tg, vmin = -1.0, NO_VMIN
     yb, fb = y1, f1
     if stick and y1[1] > 0.0:
-        tg, sg, vg, zg, fg = a_graze(method, par, qs, coupled, V, y0, f0, h, y1, f1, rtol, atol, K, st)
+        tg, sg, vg, zg, fg, vmin = a_graze(method, par, qs, coupled, V, y0, f0, h, y1, f1, rtol, atol, K, st)
         yb, fb = (sg, vg, zg), fg
     if (not stick) or (y1[1] > 0.0 and tg < 0.0):
-        nx = a_piece_extrema(method, par, qs, coupled, V, t, y0, f0, h, y1, f1, rtol, atol, K, st, xl, 0) \
+        nx = a_piece_extrema(method, par, qs, coupled, V, t, y0, f0, h, y1, f1, rtol, atol, K, st, xl, 0, vmin) \
             if has_extremum(f0, f1) else 0
         return h, y1[0], y1[1], y1[2], f1, True, False, 0.0, nx
     tb = h if tg < 0.0 else tg
     tau, s, v, z, f = a_stick_time(method, par, qs, coupled, V, y0, f0, tb, yb, fb, vtol, rtol, atol, K, st)
     nx = 0
     if tau > 0.0:
-        nx = a_piece_extrema(method, par, qs, coupled, V, t, y0, f0, tau, (s, v, z), f, rtol, atol, K, st, xl, 0)
+        nx = a_piece_extrema(method, par, qs, coupled, V, t, y0, f0, tau, (s, v, z), f, rtol, atol, K, st, xl, 0,
+                             NO_VMIN)
     stay, v_on = _keeps_sliding(par, qs, coupled, V, s, z, tau)
     return tau, s, v_on, z, f, False, not stay, v, nx
 

@@ -297,7 +297,8 @@ def sens_run(par_a, coupled, y0, phase0, t_end, rtol, atol_a, vtol):
             ya, yb1 = (s, v, z), (s1, v1, z1)
             tg, yb, fb = -1.0, yb1, f1
             if v1 > 0.0:
-                tg, sg, vg, zg, fg = a_graze(M_DP8, par, False, coupled, V, ya, f0, hh, yb1, f1, rtol, atol, K, st)
+                tg, sg, vg, zg, fg, _ = a_graze(M_DP8, par, False, coupled, V, ya, f0, hh, yb1, f1, rtol, atol, K,
+                                                st)
                 yb, fb = (sg, vg, zg), fg
             if v1 > 0.0 and tg < 0.0:
                 t = t_end if to_b else t + hh
