@@ -669,13 +669,7 @@ def _one_point_adaptive(method, par_a, qs, stick, coupled, y0, phase0, t_end, rt
                             xl, nx, t_tr, t_mid, rtol, atol, K, st)
             if t >= t_mid and phase != SLIDE:
                 rest_late = True
-    if status == OK and t < t_end:
-        status = ERR_MAXSTEPS
-    acc[A_TSTUCK] += t_stuck
-    if rest_late:
-        acc[A_REST] = 1.0
-    _window_point(acc, t, s, v, z, t_tr, t_mid)
-    _measure(res, status, st[S_STEPS], t, par, acc, t_end - t_tr)
+    _finish_point(res, status, st[S_STEPS], t, s, v, z, par, acc, t_stuck, rest_late, t_tr, t_mid, t_end)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")

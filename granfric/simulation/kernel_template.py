@@ -984,6 +984,19 @@ def _measure(res, status, n_steps, t, par, acc, win):
 
 
 @njit(cache=True, error_model="numpy")
+def _finish_point(res, status, n_steps, t, s, v, z, par, acc, t_stuck, rest_late, t_tr, t_mid, t_end):
+    """The end of a batch point at t (state s, v, z): ``ERR_MAXSTEPS`` short of t_end, the time stuck,
+    at rest late, the final state counted in the window, and the row ``res`` (:func:`_measure`)."""
+    if status == OK and t < t_end:
+        status = ERR_MAXSTEPS
+    acc[A_TSTUCK] += t_stuck
+    if rest_late:
+        acc[A_REST] = 1.0
+    _window_point(acc, t, s, v, z, t_tr, t_mid)
+    _measure(res, status, n_steps, t, par, acc, t_end - t_tr)
+
+
+@njit(cache=True, error_model="numpy")
 def _one_point(par_a, qs, stick, coupled, y0, phase0, t_end, dt, t_tr, vtol, max_steps, res):
     """Integrate one point with RK4 and write its window measurements over [t_tr, t_end] to ``res``.
 
@@ -1037,13 +1050,7 @@ def _one_point(par_a, qs, stick, coupled, y0, phase0, t_end, dt, t_tr, vtol, max
             if v >= V and v_old < V and nl == 0 and t >= t_tr:
                 _count(acc, A_UPS, t + (V - v_old) / (v - v_old) * h)
         t = tn
-    if status == OK and t < t_end:
-        status = ERR_MAXSTEPS
-    acc[A_TSTUCK] += t_stuck
-    if rest_late:
-        acc[A_REST] = 1.0
-    _window_point(acc, t, s, v, z, t_tr, t_mid)
-    _measure(res, status, n_steps, t, par, acc, t_end - t_tr)
+    _finish_point(res, status, n_steps, t, s, v, z, par, acc, t_stuck, rest_late, t_tr, t_mid, t_end)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
