@@ -61,6 +61,7 @@ __all__ = [
     "bautin_points",
     "criticality_segments",
     "hopf_curve",
+    "hopf_eigenvector",
     "hopf_summary",
     "quasistatic_first_integral",
     "quasistatic_k_star",
@@ -527,6 +528,46 @@ def hopf_summary(params: Params, *, enclose: bool = True) -> dict:
             out["bautin_distance"] = min(max(abs(V - iv[0]), abs(V - iv[1])) / iv[0] for iv in near)
         out["criticality_note"] = "the enclosure of l1 contains 0: the sign is not certified"
     return out
+
+
+def hopf_eigenvector(params: Params) -> dict:
+    """The critical eigenvector of the inertial model at a Hopf point, for the cycles born there.
+
+    Near the Hopf point the cycle is ``x(t) = x* + 2 Re(w(t) q)`` to first order, with the normal
+    form ``dw/dt = (alpha + i omega) w + omega l1 w |w|^2`` (Kuznetsov's projection, the
+    convention of :func:`hopf_curve`: ``<q, q> = 1``, ``<p, q> = 1``), so its radius is
+    ``|w| = sqrt(-alpha / (omega l1))`` where ``alpha = Re(lambda)`` of the critical pair at the
+    parameters of the cycle.
+
+    Parameters
+    ----------
+    params : Params
+        Inertial parameters on the Hopf curve (``k = k*(V)`` of Eq. 9 to the relative tolerance
+        :data:`PAIR_TOL` of the critical pair), e.g. after locating the point in any parameter.
+
+    Returns
+    -------
+    dict
+        ``fixed_point`` (3,) (Eq. 8, SI), ``q`` (3,) complex, ``omega`` (rad/s), ``l1``,
+        ``l1_err``, ``eigenvalues`` (3,) complex.
+
+    Raises
+    ------
+    ParameterError
+        The model is quasi-static, or ``params`` has no simple purely imaginary pair.
+    """
+    if params.quasistatic:
+        raise ParameterError("m = 0: the quasi-static Hopf point is a centre (Eq. 10), it has no cycle branch")
+    sym = _numeric(params.stress_coupled)
+    pa = _param_arrays(params)
+    fp = np.array([float(np.asarray(c_)) for c_ in sym["fp_fn"](*pa)])
+    vals = sym["forms"].evaluate_args(*fp, *pa)
+    res = lyapunov_core(vals[1][None], [v_[None] for v_ in vals[2:]], tol=PAIR_TOL)
+    if res["status"][0] != 0:
+        raise ParameterError(f"no simple purely imaginary pair at k = {params.k!r} N/m, V = {params.V!r} m/s "
+                             f"(eigenvalues {np.round(res['eigenvalues'][0], 6).tolist()}): not a Hopf point")
+    return dict(fixed_point=fp, q=np.asarray(res["q"][0]), omega=float(res["omega"][0]), l1=float(res["l1"][0]),
+                l1_err=float(res["l1_err"][0]), eigenvalues=np.asarray(res["eigenvalues"][0]))
 
 
 # ---------------------------------------------------------------------------
