@@ -20,6 +20,7 @@ from granfric.model.params import ParameterError
 SUBCOMMAND_MODULES = [
     "granfric.cli.stability",   # stability, export
     "granfric.cli.hopf",        # hopf
+    "granfric.cli.cycles",      # cycles
     "granfric.cli.simulate",    # simulate, scenes, phase
     "granfric.cli.report",      # report
     "granfric.cli.models",      # models

@@ -321,7 +321,7 @@ def _step(sys_: _System, a: _Point, ds: float) -> tuple[_Point | None, float]:
 
 
 def _branch(sys_: _System, first: _Point, ds: float, lo: float, hi: float, max_points: int, bar,
-            start: str) -> tuple[Branch, list[SpecialPoint]]:
+            start: str, stop_at: str | None = None) -> tuple[Branch, list[SpecialPoint]]:
     pts, specials, end = [first], [], "max_points"
     a = first
     a_ref = abs(first.cycle.v_max - first.cycle.v_min)
@@ -330,12 +330,17 @@ def _branch(sys_: _System, first: _Point, ds: float, lo: float, hi: float, max_p
         if b is None:
             end = f"step below {DS_MIN:g} at {sys_.name} = {a.w[3] * sys_.scales[3]:.9g}"
             break
-        specials += _detect(sys_, a, b)
+        found = _detect(sys_, a, b)
+        specials += found
         P = b.w[3] * sys_.scales[3]
         pts.append(b)
+        if stop_at is not None and any(sp.type == stop_at for sp in found):
+            end = stop_at
+            break
         bar.update(1)
         bar.set_postfix_str(f"{sys_.name}={P:.6g}")
         if not lo <= P <= hi:
+            pts.pop()
             end = "left the range"
             break
         if b.cycle.kind == "smooth" and abs(b.cycle.v_max - b.cycle.v_min) < 1e-3 * a_ref:
@@ -389,11 +394,13 @@ def _from_cycle(params: Params, name: str, c: Cycle, toward: float, rtol: float)
     return sys_, _Point(w=w, t=t, cycle=c)
 
 
-def _check(params: Params, name: str, lo: float, hi: float, start: str) -> None:
+def _check(params: Params, name: str, lo: float, hi: float, start: str, stop_at: str | None) -> None:
     if name not in PARAM_INFO:
         raise ParameterError(f"unknown parameter {name!r}: choose one of {', '.join(PARAM_INFO)}")
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
         raise ParameterError(f"empty range [{lo!r}, {hi!r}] for {name}: need from < to, both finite")
+    if stop_at is not None and stop_at not in SPECIAL_TYPES:
+        raise ParameterError(f"stop_at = {stop_at!r}: choose one of {', '.join(SPECIAL_TYPES)}")
     if start not in ("auto", "hopf", "cycle"):
         raise ParameterError(f"start = {start!r}: choose 'auto', 'hopf' or 'cycle'")
     if params.quasistatic:
@@ -402,7 +409,8 @@ def _check(params: Params, name: str, lo: float, hi: float, start: str) -> None:
 
 def continue_cycles(params: Params, name: str, lo: float, hi: float, *, start: str = "auto",
                     guess: Cycle | None = None, amplitude: float = FIRST_AMPLITUDE, max_points: int = 400,
-                    rtol: float = SHOOT_RTOL, progress: bool | None = None) -> CycleContinuation:
+                    rtol: float = SHOOT_RTOL, progress: bool | None = None,
+                    stop_at: str | None = None) -> CycleContinuation:
     """Continue the cycles in parameter ``name`` over ``[lo, hi]``, locating Hopf, grazing, fold and PD points.
 
     Parameters
@@ -426,6 +434,8 @@ def continue_cycles(params: Params, name: str, lo: float, hi: float, *, start: s
         Tolerance of the shooting flow.
     progress : bool, optional
         tqdm bar on stderr; default only when stderr is a terminal.
+    stop_at : str, optional
+        End each branch at its first special point of this type (e.g. ``"fold"``).
 
     Returns
     -------
@@ -438,7 +448,7 @@ def continue_cycles(params: Params, name: str, lo: float, hi: float, *, start: s
         or no cycle can be found (the message says which).
     """
     t0 = time.perf_counter()
-    _check(params, name, lo, hi, start)
+    _check(params, name, lo, hi, start, stop_at)
     hopfs = hopf_points(params, name, lo, hi) if start in ("auto", "hopf") and guess is None else []
     if start == "hopf" and not hopfs:
         raise ParameterError(f"no Hopf point for {name} in [{lo:g}, {hi:g}]: the critical pair does not cross "
@@ -448,14 +458,14 @@ def continue_cycles(params: Params, name: str, lo: float, hi: float, *, start: s
         if hopfs:
             for P_H in hopfs:
                 sys_, first, ds, hopf = _from_hopf(params, name, P_H, amplitude, rtol)
-                br, sp = _branch(sys_, first, min(ds, DS_MAX), lo, hi, max_points, bar, "hopf")
+                br, sp = _branch(sys_, first, min(ds, DS_MAX), lo, hi, max_points, bar, "hopf", stop_at)
                 branches.append(br)
                 specials += [hopf, *sp]
                 runs += sys_.runs
         else:
             c = guess if guess is not None else _cycle_at(params, name, lo)
             sys_, first = _from_cycle(params, name, c, hi - lo, rtol)
-            br, sp = _branch(sys_, first, 0.01, lo, hi, max_points, bar, "cycle")
+            br, sp = _branch(sys_, first, 0.01, lo, hi, max_points, bar, "cycle", stop_at)
             branches.append(br)
             specials += sp
             runs += sys_.runs

@@ -38,6 +38,9 @@ __all__ = ["Cycle", "CycleError", "find_cycle", "guess_from_run", "measure_cycle
 SHOOT_RTOL = 1e-10
 #: Newton stops when the scaled step is below this (states in units of :func:`state_scales`, T in periods)
 NEWTON_XTOL = 1e-9
+#: or when a step below this no longer halves (the floor set by the flow's tolerance, on an ill-conditioned
+#: Newton matrix near a Hopf point or a fold, where a multiplier is close to 1)
+NOISE_STEP = 1e-6
 #: and gives up after this many iterations
 NEWTON_MAXITER = 14
 #: multipliers within this of the unit circle count as on it (stability undecided there)
@@ -196,6 +199,7 @@ def newton_cycle(params: Params, s0: float, z0: float, T: float, *, rtol: float 
     sc = state_scales(params)
     u = np.array([s0, z0, T], dtype=float)
     T_ref = float(T)
+    prev = math.inf
     for it in range(1, maxiter + 1):
         try:
             R, J, fs = periodicity(params, u[0], u[1], u[2], rtol)
@@ -211,11 +215,13 @@ def newton_cycle(params: Params, s0: float, z0: float, T: float, *, rtol: float 
         if not (u[2] > 0.05 * T_ref and 0.0 <= u[1] <= params.z_m):
             raise CycleError(f"Newton left the admissible range (T = {u[2]:.3g} s, z0 = {u[1]:.3g} m) "
                              f"from the guess T = {T_ref:.6g} s")
-        if step < xtol:
+        if step < xtol or (step < NOISE_STEP and step > 0.5 * prev):
             R, J, fs = periodicity(params, u[0], u[1], u[2], rtol)
-            stats = dict(newton_iterations=it, flow_runs=it + 1, wall_time=time.perf_counter() - t0, rtol=rtol)
+            stats = dict(newton_iterations=it, flow_runs=it + 1, wall_time=time.perf_counter() - t0, rtol=rtol,
+                         last_step=step)
             return measure_cycle(params, section_state(params, u[0], u[1]), u[2], fs, rtol=rtol,
                                  residual=_scaled_residual(params, R), stats=stats)
+        prev = step
     raise CycleError(f"Newton did not converge in {maxiter} iterations (last scaled step {step:.3g}) "
                      f"from the guess T = {T_ref:.6g} s")
 

@@ -1,0 +1,130 @@
+"""``granfric cycles``: continuation of stick-slip and smooth cycles in a parameter; the fold-of-cycles curve."""
+from __future__ import annotations
+
+import math
+import sys
+
+from granfric.cli.common import UsageError, add_param_args, dump_json, params_from_args, write_files
+from granfric.model.params import PARAM_INFO, ParameterError
+
+__all__ = ["register"]
+
+
+def _print_continuation(cont) -> None:
+    unit = PARAM_INFO[cont.name][0]
+    print(f"cycles in {cont.name} over [{cont.lo:.9g}, {cont.hi:.9g}] {unit}: {len(cont.branches)} branch(es), "
+          f"{cont.stats['points']} cycles, {cont.stats['flow_runs']} shooting runs, {cont.wall_time:.2f} s")
+    for i, b in enumerate(cont.branches):
+        st = [c.stable for c in b.points]
+        print(f"  branch {i}: from a {b.start}, {len(b.points)} points, {sum(st)} stable, ended: {b.end}")
+    for sp in cont.special_points:
+        note = f"  ({sp.note})" if sp.note else ""
+        print(f"  {sp.type:16s} {cont.name} = {sp.value:.12g} {unit}, period {sp.period:.9g} s, "
+              f"amplitude {sp.amplitude:.6g} N{note}")
+    hopf, fold = cont.special("hopf"), cont.special("fold")
+    if hopf and fold:
+        h, f = hopf[0].value, fold[0].value
+        print(f"  window {cont.name}_H .. {cont.name}_F = [{h:.10g}, {f:.10g}] {unit}: width {f - h:.6g} {unit} "
+              f"= {(f - h) / h:.6e} of {cont.name}_H")
+
+
+def _check_range(args) -> None:
+    if args.param not in PARAM_INFO:
+        raise ParameterError(f"unknown parameter {args.param!r} for --param: choose one of {', '.join(PARAM_INFO)}")
+    if args.lo is None or args.hi is None:
+        raise UsageError("--param needs --from A and --to B")
+    if not (math.isfinite(args.lo) and math.isfinite(args.hi) and args.lo < args.hi):
+        raise ParameterError(f"empty range --from {args.lo!r} --to {args.hi!r}: need finite values with from < to")
+    if args.max_points < 2:
+        raise ParameterError(f"--max-points must be >= 2, got {args.max_points}")
+    if not 0 < args.amplitude < 1:
+        raise ParameterError(f"--amplitude must be in (0, 1) (a fraction of V), got {args.amplitude!r}")
+
+
+def _continuation(args, p) -> int:
+    from granfric.cycles.continuation import continue_cycles
+
+    _check_range(args)
+    cont = continue_cycles(p, args.param, args.lo, args.hi, start=args.start, amplitude=args.amplitude,
+                           max_points=args.max_points, progress=False if args.no_progress else None)
+    if args.plot:
+        from granfric.report.cycle_plots import bifurcation_plot
+        unit = PARAM_INFO[args.param][0]
+        write_files([(args.plot, bifurcation_plot(cont, args.plot, f"{args.preset}: cycles in {args.param}",
+                                                  xlabel=f"{args.param} ({unit})"))])
+    if args.json:
+        sys.stdout.write(dump_json({"preset": args.preset, **cont.to_json()}) + "\n")
+    else:
+        _print_continuation(cont)
+    return 0
+
+
+def _fold_curve(args, p) -> int:
+    import numpy as np
+
+    from granfric.cycles.fold_curve import fold_curve
+
+    if args.v_min is None or args.v_max is None:
+        raise UsageError("--fold-curve needs --v-min and --v-max")
+    if not (args.v_min > 0 and math.isfinite(args.v_max) and args.v_max > args.v_min):
+        raise ParameterError(f"need 0 < --v-min < --v-max (m/s), got {args.v_min!r}, {args.v_max!r}")
+    if args.n < 1:
+        raise ParameterError(f"--n must be >= 1, got {args.n}")
+    fc = fold_curve(p, np.geomspace(args.v_min, args.v_max, args.n), progress=False if args.no_progress else None)
+    if args.plot:
+        from granfric.report.cycle_plots import fold_curve_plot
+        write_files([(args.plot, fold_curve_plot(p, fc, args.plot, f"{args.preset}: fold of cycles beside k*(V)"))])
+    if args.json:
+        sys.stdout.write(dump_json({"preset": args.preset, "units": {"V": "m/s", "k": "N/m", "period": "s",
+                                                                     "amplitude": "N"}, **fc.to_json()}) + "\n")
+        return 0
+    print(f"fold of cycles, preset {args.preset!r} ({fc.wall_time:.1f} s):")
+    for k, vh, vf in zip(fc.k, fc.V_hopf, fc.V_fold):
+        txt = f"V_F = {vf:.10g} m/s, window {vf / vh - 1:.6e} V_H" if math.isfinite(vf) else "no fold"
+        print(f"  k = {k:.6g} N/m: V_H = {vh:.10g} m/s, {txt}")
+    for n in fc.notes:
+        print(f"  note: {n}")
+    return 0
+
+
+def _handler(args) -> int:
+    p = params_from_args(args)
+    if p.quasistatic:
+        raise ParameterError("m = 0: cycles are computed in the inertial model; use --set m=... > 0")
+    if args.fold_curve:
+        return _fold_curve(args, p)
+    if args.param is None:
+        raise UsageError("give --param NAME --from A --to B, or --fold-curve --v-min A --v-max B")
+    return _continuation(args, p)
+
+
+def register(subparsers) -> None:
+    """Add the ``cycles`` subcommand."""
+    c = subparsers.add_parser(
+        "cycles", help="continue periodic orbits (smooth and stick-slip) in a parameter; fold-of-cycles curve",
+        description="Solve for the periodic orbits of the hybrid stick-slip flow by shooting on the section "
+                    "v = V (Newton with the variational equations and saltation matrices at every stick and "
+                    "release) and follow them by pseudo-arclength continuation in any parameter, from each Hopf "
+                    "point in the range (the normal form gives the first cycle and the side of the branch) or "
+                    "from the cycle a run settles on at --from.  Hopf, grazing (the cycle first touches v = 0), "
+                    "fold of cycles and period-doubling points are located.  --fold-curve follows the fold "
+                    "across the subcritical Hopf points k = k*(V): the edge of the bistable zone.  SI units.")
+    add_param_args(c)
+    c.add_argument("--param", metavar="NAME", help=f"the parameter to vary: {', '.join(PARAM_INFO)}")
+    c.add_argument("--from", dest="lo", type=float, metavar="A", help="lower end of the range (SI)")
+    c.add_argument("--to", dest="hi", type=float, metavar="B", help="upper end of the range (SI)")
+    c.add_argument("--start", choices=("auto", "hopf", "cycle"), default="auto",
+                   help="branch from the Hopf points in the range (hopf), from the cycle a run settles on at "
+                        "--from (cycle), or hopf when there is one (auto, default)")
+    c.add_argument("--amplitude", type=float, default=0.05,
+                   help="first cycle from a Hopf point: velocity half-range as a fraction of V (default 0.05)")
+    c.add_argument("--max-points", type=int, default=400, help="points per branch at most (default 400)")
+    c.add_argument("--fold-curve", action="store_true",
+                   help="the fold of cycles at k = k*(V) for --n log-spaced Hopf velocities in [--v-min, --v-max]")
+    c.add_argument("--v-min", type=float, default=None, help="with --fold-curve: smallest Hopf velocity (m/s)")
+    c.add_argument("--v-max", type=float, default=None, help="with --fold-curve: largest Hopf velocity (m/s)")
+    c.add_argument("--n", type=int, default=8, help="with --fold-curve: number of velocities (default 8)")
+    c.add_argument("--json", action="store_true", help="one JSON object on stdout (SI units)")
+    c.add_argument("--plot", metavar="FILE", help="write the bifurcation diagram (or the fold curve) to FILE")
+    c.add_argument("--no-progress", action="store_true", help="no progress bar")
+    c.set_defaults(func=_handler)

@@ -1,0 +1,122 @@
+"""Bifurcation diagrams of cycles and the fold-of-cycles curve, rendered with matplotlib (Agg)."""
+from __future__ import annotations
+
+import numpy as np
+
+from granfric.report.plots import figure_bytes, pyplot
+
+__all__ = ["bifurcation_axes", "bifurcation_plot", "fold_curve_axes", "fold_curve_plot"]
+
+#: marker per special point type
+_MARKS = {"hopf": ("o", "k", "Hopf"), "grazing": ("s", "tab:purple", "grazing"),
+          "fold": ("D", "tab:orange", "fold of cycles"), "period_doubling": ("^", "tab:green", "period doubling")}
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Maximal runs ``[i, j]`` (inclusive) of equal values of ``mask``."""
+    out, i = [], 0
+    while i < len(mask):
+        j = i
+        while j + 1 < len(mask) and mask[j + 1] == mask[i]:
+            j += 1
+        out.append((i, j))
+        i = j + 1
+    return out
+
+
+def _steady_axes(ax, cont, scale: float) -> None:
+    """Steady sliding at amplitude 0: solid where the fixed point is stable, dashed where it is not."""
+    from granfric.analysis.numeric import eigenvalues
+
+    lo, hi = ax.get_xlim() if ax.lines else (None, None)
+    vals = np.concatenate([np.asarray(b.values) for b in cont.branches]) if cont.branches else np.array([cont.lo])
+    x = np.linspace(min(vals.min(), cont.lo), max(vals.max(), cont.hi), 200)
+    st = np.array([np.all(eigenvalues(cont.params.replace(**{cont.name: float(v)})).real < 0) for v in x])
+    for i, j in _runs(st):
+        ax.plot(x[max(i - 1, 0):j + 1] / scale, np.zeros(j + 1 - max(i - 1, 0)), color="0.3", lw=1.2,
+                ls="-" if st[i] else "--")
+    ax.plot([], [], color="0.3", lw=1.2, label="steady sliding (solid: stable)")
+    del lo, hi
+
+
+def bifurcation_axes(ax, cont, *, scale: float = 1.0, xlabel: str | None = None, points=None) -> None:
+    """Spring-force amplitude against the parameter: stable branches solid, unstable dashed, points marked.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    cont : CycleContinuation
+    scale : float
+        The parameter axis is ``value / scale`` (e.g. ``V_H`` for V in units of the Hopf velocity).
+    points : list of (value, amplitude, label), optional
+        Simulated final states drawn over the branches.
+    """
+    for b in cont.branches:
+        x = np.asarray(b.values) / scale
+        y = np.array([c.amplitude for c in b.points])
+        st = np.array([c.stable for c in b.points])
+        for i, j in _runs(st):
+            lo, hi = max(i - 1, 0), j  # join the runs at their common point
+            ax.plot(x[lo:hi + 1], y[lo:hi + 1], color="tab:blue", lw=1.8, ls="-" if st[i] else "--",
+                    label=None)
+    _steady_axes(ax, cont, scale)
+    ax.plot([], [], color="tab:blue", lw=1.8, ls="-", label="stable cycles")
+    ax.plot([], [], color="tab:blue", lw=1.8, ls="--", label="unstable cycles")
+    for kind, (mk, col, lab) in _MARKS.items():
+        sps = cont.special(kind)
+        if sps:
+            ax.plot([s.value / scale for s in sps], [s.amplitude for s in sps], ls="none", marker=mk, color=col,
+                    ms=7, mfc="white" if kind == "grazing" else col, label=lab)
+    for i, (val, amp, lab) in enumerate(points or []):
+        ax.plot(val / scale, amp, ls="none", marker="x", color="tab:red", ms=7,
+                label=lab if lab and lab not in [t.get_label() for t in ax.lines[:-1]] else None)
+        del i
+    ax.set_xlabel(xlabel or cont.name)
+    ax.set_ylabel("spring-force amplitude max - min (N)")
+    ax.legend(fontsize=8)
+
+
+def bifurcation_plot(cont, path: str, title: str, *, scale: float = 1.0, xlabel: str | None = None,
+                     points=None) -> bytes:
+    """:func:`bifurcation_axes` on a new figure, rendered for ``path``'s format."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.4))
+    try:
+        bifurcation_axes(ax, cont, scale=scale, xlabel=xlabel, points=points)
+        ax.set_title(title)
+        fig.tight_layout()
+        return figure_bytes(fig, path)
+    finally:
+        plt.close(fig)
+
+
+def fold_curve_axes(ax, fc, *, label: str = "fold of cycles (edge of the bistable zone)") -> None:
+    """The fold curve ``(V_F, k)`` and the Hopf points ``(V_H, k)`` it bounds the bistable zone with."""
+    ok = np.isfinite(fc.V_fold)
+    if ok.any():
+        ax.plot(fc.V_fold[ok], fc.k[ok], color="tab:orange", lw=1.8, marker="D", ms=4, label=label)
+        for vh, vf, k in zip(fc.V_hopf[ok], fc.V_fold[ok], fc.k[ok]):
+            ax.plot([vh, vf], [k, k], color="tab:orange", lw=4, alpha=0.35, solid_capstyle="butt")
+        ax.plot([], [], color="tab:orange", lw=4, alpha=0.35, label="bistable window V_H..V_F")
+
+
+def fold_curve_plot(params, fc, path: str, title: str) -> bytes:
+    """The fold curve with the Hopf curve k*(V) (Eq. 9) on log axes, rendered for ``path``'s format."""
+    from granfric.analysis.numeric import k_star
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 4.4))
+    try:
+        V = np.geomspace(min(fc.V_hopf) / 1.5, max(np.nanmax(fc.V_fold), max(fc.V_hopf)) * 1.5, 300)
+        ax.plot(V, k_star(params, V=V), "k-", lw=1.5, label=r"$k^*(V)$, Eq. (9)")
+        fold_curve_axes(ax, fc)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("V (m/s)")
+        ax.set_ylabel("k (N/m)")
+        ax.set_title(title)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        return figure_bytes(fig, path)
+    finally:
+        plt.close(fig)
