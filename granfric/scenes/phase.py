@@ -62,6 +62,7 @@ from granfric.scenes.phase_plan import (
     DEFAULT_PERIODS,
     STEP_BUDGET,
     PhasePlan,
+    PointsPlan,
     check_run_options,
     check_step_budget,
     grid_axis,
@@ -74,17 +75,13 @@ from granfric.scenes.schema import DEFAULT_PHASE_DZ, DEFAULT_RTOL
 from granfric.simulation.regime import REGIMES
 
 __all__ = ["DEFAULT_PERIODS", "REGIMES", "STEP_BUDGET", "PhaseDiagram", "analytic_boundary", "combine_regimes",
-           "perturbed_dz", "phase_diagram", "point_plan"]
+           "perturbed_dz", "phase_diagram", "point_plan", "run_points"]
 
 #: default perturbations of z at the fixed point (m): the paper's 0.002 um and 0.4 um
 DZ_SMALL = DEFAULT_PHASE_DZ[0]
 DZ_LARGE = -0.4e-6
 #: the fraction of each run discarded as transient: the window is its second half
 TRANSIENT = 0.5
-#: the batch's step budget per point: this many times the planned steps (events add sub-steps) ...
-STEPS_MARGIN = 2.0
-#: ... plus this many
-MIN_MAX_STEPS = 10_000
 #: regimes that name an attractor (two different ones from two starts: bistable)
 DECIDED = ("steady", "oscillating", "stick-slip")
 
@@ -256,34 +253,76 @@ def _bar_label(plan: PhasePlan) -> str:
     return f"phase {nk}x{nv}x{nd}"
 
 
-#: step budget per point of the adaptive batch (accepted steps; the RK4 budget is ``STEP_BUDGET``)
-ADAPTIVE_MAX_STEPS = 10**8
+@dataclass(frozen=True, eq=False)
+class PointRuns:
+    """The batch summaries of planned points, shape ``(len(dz), *plan.shape)``.
+
+    Attributes
+    ----------
+    regime : ndarray of int8
+        Codes of :data:`granfric.simulation.codes.REGIME_NAMES`.
+    reason : ndarray of str
+        The rule's sentence (:func:`granfric.simulation.regime.decide`).
+    period, amplitude, v_max, stick_fraction : ndarray of float
+        As :class:`granfric.simulation.batch.BatchSummary`; ``amplitude`` is the
+        spring-force ``(max - min)/2`` over the window (N).
+    n_steps : ndarray of int64
+    """
+
+    regime: np.ndarray
+    reason: np.ndarray
+    period: np.ndarray
+    amplitude: np.ndarray
+    v_max: np.ndarray
+    stick_fraction: np.ndarray
+    n_steps: np.ndarray
+
+
+def run_points(plan: PointsPlan, *, method: str = "rk4", rtol: float = DEFAULT_RTOL, stick: bool = True,
+               chunk: int | None = None, on_run=None) -> PointRuns:
+    """Every point of ``plan`` by a batch kernel, one :func:`~granfric.simulation.batch.simulate_batch`
+    call per perturbation (the core of a phase diagram and of a block of a scan).
+
+    ``chunk``: points per parallel call; ``on_run(n_points)`` after each perturbation.
+    """
+    from granfric.simulation.batch import simulate_batch
+    from granfric.simulation.codes import REGIME_NAMES
+    codes = {name: code for code, name in REGIME_NAMES.items()}
+    full = (plan.dz_eff.shape[0], *plan.shape)
+    out = {name: np.full(full, np.nan) for name in ("period", "amplitude", "v_max", "stick_fraction")}
+    regime, reason = np.empty(full, dtype=np.int8), np.empty(full, dtype=object)
+    n_steps = np.zeros(full, dtype=np.int64)
+    adaptive = method != "rk4"
+    for d in range(full[0]):
+        b = simulate_batch(plan.base, plan.t_end, transient=TRANSIENT, start="fixed_point", dz=plan.dz_eff[d],
+                           inertia=plan.inertia, stick=stick, chunk=chunk, dt=None if adaptive else plan.dt,
+                           max_steps=plan.max_steps(method), method=method, rtol=rtol, **plan.values)
+        regime[d] = np.vectorize(codes.__getitem__, otypes=[np.int8])(b.regime)
+        reason[d] = b.reason
+        out["period"][d], out["v_max"][d], out["stick_fraction"][d] = b.period, b.v_max, b.stick_fraction
+        out["amplitude"][d] = 0.5 * (b.spring_force_max - b.spring_force_min)
+        n_steps[d] = b.n_steps
+        if on_run is not None:
+            on_run(int(np.prod(plan.shape)))
+    return PointRuns(regime=regime, reason=reason.astype(str), n_steps=n_steps, **out)
 
 
 def _run_batch(plan: PhasePlan, progress: bool | None, chunk: int | None, method: str = "rk4",
                rtol: float = DEFAULT_RTOL) -> PointResults:
-    """Every point with a batch kernel (RK4, or ``dp8``/``rodas4`` at ``rtol``), one run per perturbation."""
-    from granfric.simulation import integrate
-    nd, nk, nv = plan.shape
-    out = PointResults.empty(plan.shape)
+    """Every point with a batch kernel (RK4, or ``dp8``/``rodas4`` at ``rtol``), one run per perturbation,
+    by :func:`run_points` (the whole grid as one block of a scan)."""
+    from granfric.simulation.codes import REGIME_NAMES
     KK, VV = np.meshgrid(plan.k, plan.V, indexing="ij")          # shape (nk, nv)
-    bar = _progress(nd * nk * nv, progress, _bar_label(plan))
-    adaptive = method != "rk4"
-    max_steps = ADAPTIVE_MAX_STEPS if adaptive else int(STEPS_MARGIN * float(np.max(plan.t_end / plan.dt))) + \
-        MIN_MAX_STEPS
+    points = PointsPlan(base=plan.base, values={"k": KK, "V": VV}, t_end=plan.t_end, dt=plan.dt,
+                        dz_eff=plan.dz_eff, inertia=plan.inertia)
+    bar = _progress(int(np.prod(plan.shape)), progress, _bar_label(plan))
     try:
-        for d_i in range(nd):
-            b = integrate.simulate_batch(plan.base, plan.t_end, transient=TRANSIENT, start="fixed_point",
-                                         dz=plan.dz_eff[d_i], inertia=plan.inertia, stick=plan.stick, k=KK, V=VV,
-                                         chunk=chunk, dt=None if adaptive else plan.dt, max_steps=max_steps,
-                                         method=method, rtol=rtol)
-            bar.update(nk * nv)
-            out.n_steps += int(b["n_steps"].sum())
-            out.regime[d_i], out.reason[d_i] = b["regime"], b["reason"]
-            out.amplitude[d_i] = 0.5 * (b["spring_force_max"] - b["spring_force_min"])
+        res = run_points(points, method=method, rtol=rtol, stick=plan.stick, chunk=chunk, on_run=bar.update)
     finally:
         bar.close()
-    return out
+    regime = np.vectorize(REGIME_NAMES.__getitem__, otypes=[object])(res.regime)
+    return PointResults(regime=regime, reason=res.reason.astype(object), amplitude=res.amplitude,
+                        n_steps=int(res.n_steps.sum()))
 
 
 def _run_loop(plan: PhasePlan, method: str, rtol: float, progress: bool | None) -> PointResults:

@@ -14,8 +14,8 @@ from granfric.simulation.methods import METHODS
 from granfric.simulation.regime import DECAY_TOL
 from granfric.simulation.timescales import NEGLIGIBLE_RATIO, inertia_ratio
 
-__all__ = ["DEFAULT_PERIODS", "STEP_BUDGET", "PhasePlan", "check_step_budget", "perturbed_dz", "plan_diagram",
-           "point_plan"]
+__all__ = ["DEFAULT_PERIODS", "STEP_BUDGET", "PhasePlan", "PointsPlan", "check_step_budget", "perturbed_dz",
+           "plan_diagram", "plan_points", "point_plan"]
 
 DEFAULT_PERIODS = 40.0
 #: largest number of RK4 steps a batch phase diagram may take (~5 min on 2 cores)
@@ -174,23 +174,79 @@ def check_run_options(params: Params, periods: float, t_end: float | None, metho
         raise ParameterError("phase_diagram: inertia=True needs m > 0")
 
 
+def plan_points(points: Sequence[Params], dz: tuple[float, ...], *, periods: float = DEFAULT_PERIODS,
+                t_end: float | None = None, inertia: bool | None = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t_end, dt, dz_eff)`` of each of ``points``: :func:`point_plan` and :func:`perturbed_dz`.
+
+    ``t_end`` and ``dt`` have shape ``(len(points),)``, ``dz_eff`` ``(len(dz), len(points))``;
+    the run length follows the smallest applied perturbation of the point (the slowest to grow).
+    ``inertia=None``: per point ``m > 0``.
+    """
+    n = len(points)
+    tends, dts, dz_eff = np.empty(n), np.empty(n), np.empty((len(dz), n))
+    for i, p in enumerate(points):
+        for d_i, d in enumerate(dz):
+            dz_eff[d_i, i] = perturbed_dz(p, d)
+        smallest = float(np.min(np.abs(dz_eff[:, i])))
+        tends[i], dts[i] = point_plan(p, inertia, periods, t_end, dz=smallest)
+    return tends, dts, dz_eff
+
+
+#: batch RK4 step budget per point: this many times the longest planned run in steps (events add sub-steps) ...
+STEPS_MARGIN = 2.0
+#: ... plus this many
+MIN_MAX_STEPS = 10_000
+#: step budget per point of the adaptive batch methods (accepted steps)
+ADAPTIVE_MAX_STEPS = 10**8
+
+
+@dataclass(frozen=True, eq=False)
+class PointsPlan:
+    """Planned points for one batch of runs (a phase diagram, or one block of a scan).
+
+    Attributes
+    ----------
+    base : Params
+        Parameters integrated (``m = 0`` without inertia); ``values`` replace some of them.
+    values : dict of ndarray
+        Per varied parameter, its value at every point (all of shape ``shape``).
+    t_end, dt : ndarray, shape ``shape``
+        Duration and RK4 step of each point (s), :func:`point_plan`.
+    dz_eff : ndarray, shape ``(len(dz), *shape)``
+        Applied perturbations of z (m), :func:`perturbed_dz`.
+    inertia : bool or None
+        None: per point ``m > 0``.
+    """
+
+    base: Params
+    values: dict
+    t_end: np.ndarray
+    dt: np.ndarray
+    dz_eff: np.ndarray
+    inertia: bool | None
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.t_end.shape
+
+    def max_steps(self, method: str) -> int:
+        """Step budget per point of the batch call: ``STEPS_MARGIN`` times the longest RK4 run plus
+        ``MIN_MAX_STEPS``, or ``ADAPTIVE_MAX_STEPS`` for the adaptive methods."""
+        if method != "rk4":
+            return ADAPTIVE_MAX_STEPS
+        return int(STEPS_MARGIN * float(np.max(self.t_end / self.dt))) + MIN_MAX_STEPS
+
+
 def plan_diagram(params: Params, V: np.ndarray, k: np.ndarray, dz: tuple[float, ...], *,
                  periods: float = DEFAULT_PERIODS, t_end: float | None = None, inertia: bool = True,
                  stick: bool = True) -> PhasePlan:
     """The :class:`PhasePlan` of a diagram: per point ``(t_end, dt)`` and the applied perturbations."""
     base = params if inertia else params.replace(m=0.0)
     nd, nk, nv = len(dz), k.size, V.size
-    tends, dts = np.empty((nk, nv)), np.empty((nk, nv))
-    dz_eff = np.empty((nd, nk, nv))
-    for i in range(nk):
-        for j in range(nv):
-            p = base.replace(V=float(V[j]), k=float(k[i]))
-            for d_i, d in enumerate(dz):
-                dz_eff[d_i, i, j] = perturbed_dz(p, d)
-            smallest = float(np.min(np.abs(dz_eff[:, i, j])))     # the slowest to grow
-            tends[i, j], dts[i, j] = point_plan(p, inertia, periods, t_end, dz=smallest)
-    return PhasePlan(base=base, V=V, k=k, dz=dz, inertia=inertia, stick=stick, t_end=tends, dt=dts,
-                     dz_eff=dz_eff)
+    points = [base.replace(V=float(V[j]), k=float(k[i])) for i in range(nk) for j in range(nv)]
+    tends, dts, dz_eff = plan_points(points, dz, periods=periods, t_end=t_end, inertia=inertia)
+    return PhasePlan(base=base, V=V, k=k, dz=dz, inertia=inertia, stick=stick, t_end=tends.reshape(nk, nv),
+                     dt=dts.reshape(nk, nv), dz_eff=dz_eff.reshape(nd, nk, nv))
 
 
 def check_step_budget(plan: PhasePlan) -> None:
