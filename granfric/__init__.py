@@ -12,6 +12,7 @@ Subpackages, each importing only the ones listed before it:
 - :mod:`granfric.analysis`: numeric checkers, the Hopf normal form, the Hopf curve;
 - :mod:`granfric.simulation`: drives, results, the integrators and compiled kernels, batches, summaries;
 - :mod:`granfric.scenes`: declarative experiments (TOML) and phase diagrams;
+- :mod:`granfric.scan`: N-dimensional parameter scans on Dask into Zarr stores;
 - :mod:`granfric.report`: figures, work-precision, the report;
 - :mod:`granfric.cli`: the command line (the library never imports it).
 """
@@ -48,6 +49,10 @@ _API: dict[str, str] = {
     "Drive": "granfric.simulation.drive",
     "summarize": "granfric.simulation.summary",
     **dict.fromkeys(("phase_diagram", "PhaseDiagram"), "granfric.scenes.phase"),
+    **dict.fromkeys(("run_scan", "ScanReport"), "granfric.scan.engine"),
+    **dict.fromkeys(("ScanSpec", "parse_axis"), "granfric.scan.grid"),
+    "open_scan": "granfric.scan.store",
+    "plot_scan": "granfric.scan.plot",
     "load_scene": "granfric.scenes.load",
     "run_scene": "granfric.scenes.run",
     "Scene": "granfric.scenes.schema",

@@ -22,6 +22,7 @@ SUBCOMMAND_MODULES = [
     "granfric.cli.hopf",        # hopf
     "granfric.cli.cycles",      # cycles
     "granfric.cli.simulate",    # simulate, scenes, phase
+    "granfric.cli.scan",        # scan run, scan plot
     "granfric.cli.report",      # report
     "granfric.cli.models",      # models
 ]

@@ -25,7 +25,7 @@ from granfric.scan.blocks import BlockResult, run_block
 from granfric.scan.grid import ScanSpec
 from granfric.scan.store import ScanStore, prepare_store
 
-__all__ = ["ScanReport", "scan"]
+__all__ = ["ScanReport", "run_scan"]
 
 #: default reruns of a block whose task raised
 DEFAULT_RETRIES = 3
@@ -37,7 +37,7 @@ Task = Callable[[ScanSpec, int], BlockResult]
 
 @dataclass
 class ScanReport:
-    """What a call of :func:`scan` did.
+    """What a call of :func:`run_scan` did.
 
     Attributes
     ----------
@@ -115,7 +115,7 @@ def _run_dask(spec: ScanSpec, store: ScanStore, todo: list[int], task: Task, don
             cluster.close()
 
 
-def scan(spec: ScanSpec, store: str | os.PathLike, *, scheduler: str = "local", workers: int | None = None,
+def run_scan(spec: ScanSpec, store: str | os.PathLike, *, scheduler: str = "local", workers: int | None = None,
          threads: int = 1, retries: int = DEFAULT_RETRIES, progress: bool | None = None,
          on_block: Callable[[int, int], None] | None = None, task: Task = run_block) -> ScanReport:
     """Compute the blocks of ``spec`` missing from ``store`` and write them there.

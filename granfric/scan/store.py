@@ -73,13 +73,13 @@ class ScanStore:
     path: str
     spec: ScanSpec
 
-    def _group(self, mode: str = "r+"):
+    def _group(self, writable: bool = True):
         import zarr
-        return zarr.open_group(self.path, mode=mode, zarr_format=3)
+        return zarr.open_group(self.path, mode="r+" if writable else "r", zarr_format=3)
 
     def done_mask(self) -> np.ndarray:
         """Per block (C order over :attr:`ScanSpec.block_grid`): written."""
-        return np.asarray(self._group("r")["done"][...], dtype=bool).ravel()
+        return np.asarray(self._group(writable=False)["done"][...], dtype=bool).ravel()
 
     def missing_blocks(self) -> list[int]:
         """Indices of the blocks not written yet."""

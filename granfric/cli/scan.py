@@ -1,0 +1,139 @@
+"""``granfric scan run`` (an N-dimensional parameter scan into a Zarr store) and ``granfric scan plot``."""
+from __future__ import annotations
+
+import json
+import math
+
+from granfric.cli.common import UsageError, add_param_args, dump_json, params_from_args
+
+__all__ = ["register"]
+
+#: the batch methods of a scan (``granfric.simulation.batch.BATCH_METHODS``, not imported for --help)
+SCAN_METHODS = ("rk4", "dp8", "rodas4")
+
+
+def _parse_at(items: list[str]) -> dict[str, float]:
+    """``--at NAME=VALUE`` items as ``{name: value}``."""
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, raw = item.partition("=")
+        try:
+            val = float(raw)
+        except ValueError:
+            val = math.nan
+        if not sep or not name.strip() or not math.isfinite(val):
+            raise UsageError(f"malformed --at {item!r}: expected NAME=VALUE with a finite number, e.g. --at m=0.01")
+        out[name.strip()] = val
+    return out
+
+
+def _spec(args):
+    from granfric.scan.grid import ScanSpec, parse_axis
+    if args.model:
+        raise UsageError("granfric scan integrates the paper's model (its presets and --set) with the compiled "
+                         "batch kernels; model files run per point in `granfric phase --model`")
+    if not args.axes:
+        raise UsageError("granfric scan run needs at least one --axis NAME=MIN:MAX:N[:lin|log]")
+    axes = tuple(parse_axis(a) for a in args.axes)
+    return ScanSpec(params=params_from_args(args), preset=args.preset, axes=axes, method=args.method,
+                    rtol=float(args.rtol), dz=(float(args.dz),), periods=float(args.periods), t_end=args.t_end,
+                    inertia=False if args.quasistatic else None, chunk=args.chunk)
+
+
+def _summary_line(report, ds) -> str:
+    import numpy as np
+    legend = {int(k): v for k, v in json.loads(ds.regime.attrs["legend"]).items()}
+    codes, counts = np.unique(ds.regime.values, return_counts=True)
+    regimes = ", ".join(f"{legend[int(c)]} {int(n)}" for c, n in zip(codes, counts))
+    return (f"scan {report.store}: {report.n_blocks} blocks ({len(report.computed)} computed, {report.skipped} "
+            f"already done) in {report.wall_time:.1f} s, {report.n_steps} steps; regimes: {regimes}")
+
+
+def _run(args) -> int:
+    from granfric.scan.engine import run_scan
+    from granfric.scan.store import open_scan
+    spec = _spec(args)
+    progress = False if args.no_progress else None
+    report = run_scan(spec, args.store, scheduler=args.scheduler, workers=args.workers, threads=args.threads,
+                  retries=args.retries, progress=progress)
+    ds = open_scan(args.store).load()
+    if args.json:
+        print(dump_json({"store": report.store, "n_blocks": report.n_blocks, "computed": report.computed,
+                         "skipped": report.skipped, "wall_time": report.wall_time, "n_steps": report.n_steps,
+                         "scheduler": report.scheduler, "shape": list(spec.shape)}))
+    else:
+        print(_summary_line(report, ds))
+    return 0
+
+
+def _plot(args) -> int:
+    import os
+
+    from granfric.scan.plot import plot_slice
+    if not os.path.exists(args.store):
+        raise UsageError(f"no scan store at {args.store!r}")
+    out = args.out or f"{os.path.splitext(os.path.basename(os.path.normpath(args.store)))[0]}_{args.y}_{args.x}.png"
+    try:
+        plot_slice(args.store, args.x, args.y, _parse_at(args.at), out=out)
+    except OSError as exc:
+        raise UsageError(f"cannot write {out!r}: {exc.strerror or exc}") from None
+    print(out)
+    return 0
+
+
+def _add_run(sub) -> None:
+    r = sub.add_parser(
+        "run", help="integrate every point of an N-dimensional grid into a Zarr store",
+        description="Integrate every point of the grid of the --axis options (from the fixed point with "
+                    "z0 = z_c + dz, run length from the slowest time scale, as `granfric phase`), in blocks of "
+                    "--chunk points on Dask, and write each block's summaries (regime, period, amplitude, v_max, "
+                    "stick fraction, k*, l1, criticality) to the store as it completes.  Rerunning the same "
+                    "command computes only the missing blocks.")
+    add_param_args(r, model=True)
+    r.add_argument("--axis", dest="axes", action="append", default=[], metavar="NAME=MIN:MAX:N[:lin|log]",
+                   help="a grid axis (repeatable, first slowest), e.g. --axis V=1e-6:1e-2:64:log")
+    r.add_argument("--store", required=True, metavar="PATH", help="Zarr store (created, or continued)")
+    r.add_argument("--method", choices=SCAN_METHODS, default="rk4",
+                   help="rk4 (default) at each point's step, or dp8 / rodas4 at --rtol")
+    r.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance of dp8 / rodas4 (default 1e-8)")
+    r.add_argument("--dz", type=float, default=-0.002e-6, metavar="DZ",
+                   help="perturbation of z at the fixed point (m; default -0.002e-6; write --dz=-4e-7)")
+    r.add_argument("--periods", type=float, default=40.0, help="run length in slowest time scales (default 40)")
+    r.add_argument("--t-end", type=float, default=None, metavar="T", help="fixed run length of every point (s)")
+    r.add_argument("--quasistatic", action="store_true", help="integrate the quasi-static model (m = 0)")
+    r.add_argument("--chunk", type=int, default=64, metavar="N", help="points per block (default 64)")
+    r.add_argument("--scheduler", default="local", metavar="ADDRESS",
+                   help="'local' (default: an embedded LocalCluster), 'none' (in process, no Dask), "
+                        "or the address of a running Dask scheduler, e.g. tcp://10.0.0.1:8786")
+    r.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="worker processes of the embedded cluster (default: the CPU count)")
+    r.add_argument("--threads", type=int, default=1, metavar="N",
+                   help="numba threads per worker of the embedded cluster (default 1)")
+    r.add_argument("--retries", type=int, default=3, metavar="N", help="reruns of a failed block (default 3)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar (default: on for a terminal)")
+    r.add_argument("--json", action="store_true", help="print what was done as one JSON object")
+    r.set_defaults(func=_run)
+
+
+def _add_plot(sub) -> None:
+    p = sub.add_parser("plot", help="draw a 2-D slice of a scan store",
+                       description="Draw the regime over two axes of a scan store, the others fixed at the "
+                                   "nearest coordinate to --at; over a (V, k) slice the analytic k*(V) is drawn.")
+    p.add_argument("store", metavar="STORE", help="the scan's Zarr store")
+    p.add_argument("--x", required=True, metavar="NAME", help="axis along x")
+    p.add_argument("--y", required=True, metavar="NAME", help="axis along y")
+    p.add_argument("--at", action="append", default=[], metavar="NAME=VALUE",
+                   help="fix another axis at its coordinate nearest VALUE (repeatable)")
+    p.add_argument("--out", metavar="FILE", help="output file (format from the suffix; default STORE_Y_X.png)")
+    p.set_defaults(func=_plot)
+
+
+def register(subparsers) -> None:
+    """Add ``scan`` (``scan run``, ``scan plot``) to the ``granfric`` parser."""
+    sp = subparsers.add_parser("scan", help="N-dimensional parameter scans on Dask into a Zarr store",
+                               description="Parameter scans: `granfric scan run` integrates a grid into a "
+                                           "store (resumable), `granfric scan plot` draws a 2-D slice of it.")
+    sub = sp.add_subparsers(dest="scan_command", metavar="ACTION")
+    _add_run(sub)
+    _add_plot(sub)
+    sp.set_defaults(func=lambda args: (sp.print_help(), 2)[1])
