@@ -28,7 +28,6 @@ def _steady_axes(ax, cont, scale: float) -> None:
     """Steady sliding at amplitude 0: solid where the fixed point is stable, dashed where it is not."""
     from granfric.analysis.numeric import eigenvalues
 
-    lo, hi = ax.get_xlim() if ax.lines else (None, None)
     vals = np.concatenate([np.asarray(b.values) for b in cont.branches]) if cont.branches else np.array([cont.lo])
     x = np.linspace(min(vals.min(), cont.lo), max(vals.max(), cont.hi), 200)
     st = np.array([np.all(eigenvalues(cont.params.replace(**{cont.name: float(v)})).real < 0) for v in x])
@@ -36,10 +35,10 @@ def _steady_axes(ax, cont, scale: float) -> None:
         ax.plot(x[max(i - 1, 0):j + 1] / scale, np.zeros(j + 1 - max(i - 1, 0)), color="0.3", lw=1.2,
                 ls="-" if st[i] else "--")
     ax.plot([], [], color="0.3", lw=1.2, label="steady sliding (solid: stable)")
-    del lo, hi
 
 
-def bifurcation_axes(ax, cont, *, scale: float = 1.0, xlabel: str | None = None, points=None) -> None:
+def bifurcation_axes(ax, cont, *, scale: float = 1.0, xlabel: str | None = None, points=None,
+                     half: bool = False) -> None:
     """Spring-force amplitude against the parameter: stable branches solid, unstable dashed, points marked.
 
     Parameters
@@ -49,11 +48,14 @@ def bifurcation_axes(ax, cont, *, scale: float = 1.0, xlabel: str | None = None,
     scale : float
         The parameter axis is ``value / scale`` (e.g. ``V_H`` for V in units of the Hopf velocity).
     points : list of (value, amplitude, label), optional
-        Simulated final states drawn over the branches.
+        Simulated final states drawn over the branches (in the units of the amplitude axis).
+    half : bool
+        Plot ``(max - min)/2`` of the spring force (the convention of fig:f7) instead of ``max - min``.
     """
+    f = 0.5 if half else 1.0
     for b in cont.branches:
         x = np.asarray(b.values) / scale
-        y = np.array([c.amplitude for c in b.points])
+        y = f * np.array([c.amplitude for c in b.points])
         st = np.array([c.stable for c in b.points])
         for i, j in _runs(st):
             lo, hi = max(i - 1, 0), j  # join the runs at their common point
@@ -65,14 +67,15 @@ def bifurcation_axes(ax, cont, *, scale: float = 1.0, xlabel: str | None = None,
     for kind, (mk, col, lab) in _MARKS.items():
         sps = cont.special(kind)
         if sps:
-            ax.plot([s.value / scale for s in sps], [s.amplitude for s in sps], ls="none", marker=mk, color=col,
+            ax.plot([s.value / scale for s in sps], [f * s.amplitude for s in sps], ls="none", marker=mk, color=col,
                     ms=7, mfc="white" if kind == "grazing" else col, label=lab)
-    for i, (val, amp, lab) in enumerate(points or []):
-        ax.plot(val / scale, amp, ls="none", marker="x", color="tab:red", ms=7,
-                label=lab if lab and lab not in [t.get_label() for t in ax.lines[:-1]] else None)
-        del i
+    labels = sorted({lab for _v, _a, lab in points or []})
+    for lab, col in zip(labels, ("tab:red", "tab:green", "tab:brown", "tab:pink")):
+        pts = [(v, a) for v, a, la in points or [] if la == lab]
+        ax.plot([v / scale for v, _a in pts], [a for _v, a in pts], ls="none", marker="x", color=col, ms=7,
+                label=lab)
     ax.set_xlabel(xlabel or cont.name)
-    ax.set_ylabel("spring-force amplitude max - min (N)")
+    ax.set_ylabel("spring-force amplitude " + ("(max - min)/2" if half else "max - min") + " (N)")
     ax.legend(fontsize=8)
 
 

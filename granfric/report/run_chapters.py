@@ -110,15 +110,16 @@ def _hopf_velocity(p, v_lo: float, v_hi: float) -> float:
     return float(brentq(lambda V: float(k_star(p, V=V)) - p.k, v_lo, v_hi, xtol=1e-15, rtol=1e-13))
 
 
-def cycles_chapter(f7: FigureRun | None, quote: BenchmarkQuote | None) -> Chapter:
-    """The subcritical Hopf point at k = 800 N/m (computed) and the hysteresis window (quoted)."""
+def cycles_chapter(f7: FigureRun | None, quote: BenchmarkQuote | None, f12: FigureRun | None = None,
+                   progress: bool = False) -> Chapter:
+    """The subcritical Hopf point at k = 800 N/m, its cycles and bistable window (computed), the benchmark (quoted)."""
     from granfric.analysis.hopf import hopf_summary
     from granfric.model.params import preset
     p = preset("dry").replace(k=F7_K)
     vh = _hopf_velocity(p, 50e-6, 200e-6)
     h = hopf_summary(p.replace(V=vh))
     enc = h.get("l1_enclosure")
-    ch = Chapter("cycles", "Cycles: the subcritical Hopf point at k = 800 N/m and its hysteresis window")
+    ch = Chapter("cycles", "Cycles: the subcritical Hopf point at k = 800 N/m, its branch and the bistable window")
     ch.add(paragraph(f"At k = {F7_K:g} N/m (the dry set of fig:f7) the inertial Hopf point is at V_H = "
                      f"{vh:.7g} m/s, where k*(V_H) = k (Eq. 9, solved by Brent's method in this run); there "
                      f"l1 = {number(h['l1'], 4)} ({h['criticality']}"
@@ -136,6 +137,11 @@ def cycles_chapter(f7: FigureRun | None, quote: BenchmarkQuote | None) -> Chapte
     else:
         ch.add(paragraph("No recorded result of benchmarks/hysteresis_window.py was found (README.md, "
                          "Measured cost); run make bench to measure the window."))
+    from granfric.report.cycles_report import compute_cycles, cycles_parts
+    upper = re.search(r"to ([0-9.]+e-?[0-9]+) m/s", row[1]) if row is not None else None
+    res = compute_cycles(F7_K, f12, progress=progress)
+    for part in cycles_parts(res, f7, f12, vh, float(upper.group(1)) if upper else None):
+        ch.add(part)
     if f7 is not None:
         ch.add(figure(f7.png, figure_caption(f7), anchor="fig-f7"))
     return ch
