@@ -1,0 +1,52 @@
+"""``granfric cycles``: the JSON of a continuation and of the fold curve, the plot, one-line errors."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from granfric.cli import main
+
+
+def test_continuation_json_and_plot(tmp_path, capsys):
+    png = tmp_path / "bif.png"
+    assert main(["cycles", "dry", "--set", "k=800", "--param", "V", "--from", "9.8e-5", "--to", "1.02e-4",
+                 "--json", "--plot", str(png), "--no-progress"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["parameter"] == "V" and data["unit"] == "m/s"
+    (branch,) = data["branches"]
+    assert branch["start"] == "hopf"
+    pts = branch["points"]
+    assert {"V", "k", "period", "amplitude", "v_max", "kind", "stable", "multipliers"} <= set(pts[0])
+    assert all(p["k"] == 800.0 and 9.8e-5 <= p["V"] <= 1.02e-4 for p in pts)
+    assert all(len(m) == 2 for p in pts for m in p["multipliers"])
+    assert {p["kind"] for p in pts} == {"smooth", "stick-slip"}
+    types = [s["type"] for s in data["special_points"]]
+    assert types.count("hopf") == 1 and types.count("fold") == 1 and types.count("grazing") == 1
+    for s in data["special_points"]:
+        assert {"type", "V", "value", "period", "amplitude"} <= set(s)
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_fold_curve_json(capsys):
+    assert main(["cycles", "dry", "--fold-curve", "--v-min", "5e-5", "--v-max", "1e-4", "--n", "2", "--json",
+                 "--no-progress"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data["points"]) == 2
+    for p in data["points"]:
+        assert p["V_fold"] > p["V_hopf"] > 0 and 0 < p["width"] < 0.01
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--param", "bogus", "--from", "1", "--to", "2"], "unknown parameter 'bogus'"),
+    (["--param", "V", "--from", "2e-4", "--to", "1e-4"], "empty range"),
+    (["--param", "V", "--from", "2e-4", "--to", "3e-4", "--start", "hopf"], "no Hopf point for V"),
+    (["--set", "k=2000", "--param", "V", "--from", "2e-4", "--to", "3e-4", "--start", "cycle"], "no cycle to start"),
+    (["--param", "V", "--from", "1e-4"], "--param needs --from A and --to B"),
+    (["--fold-curve", "--v-min", "1e-4", "--v-max", "1e-5"], "need 0 < --v-min < --v-max"),
+    ([], "give --param NAME"),
+])
+def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
+    assert main(["cycles", "dry", "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
