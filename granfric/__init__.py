@@ -11,6 +11,7 @@ Subpackages, each importing only the ones listed before it:
   derivations, the paper's printed forms, exports;
 - :mod:`granfric.analysis`: numeric checkers, the Hopf normal form, the Hopf curve;
 - :mod:`granfric.simulation`: drives, results, the integrators and compiled kernels, batches, summaries;
+- :mod:`granfric.cycles`: periodic orbits by shooting, their Floquet multipliers, continuation, folds;
 - :mod:`granfric.scenes`: declarative experiments (TOML) and phase diagrams;
 - :mod:`granfric.scan`: N-dimensional parameter scans on Dask into Zarr stores;
 - :mod:`granfric.report`: figures, work-precision, the report;
@@ -46,6 +47,9 @@ _API: dict[str, str] = {
     **dict.fromkeys(("SimResult", "IntegrationError"), "granfric.simulation.result"),
     **dict.fromkeys(("simulate_batch", "BatchSummary"), "granfric.simulation.batch"),
     **dict.fromkeys(("flow_sensitivity", "FlowSensitivity"), "granfric.simulation.sensitivity"),
+    **dict.fromkeys(("find_cycle", "Cycle", "CycleError"), "granfric.cycles.shooting"),
+    **dict.fromkeys(("continue_cycles", "CycleContinuation"), "granfric.cycles.continuation"),
+    **dict.fromkeys(("fold_curve", "FoldCurve"), "granfric.cycles.fold_curve"),
     "Drive": "granfric.simulation.drive",
     "summarize": "granfric.simulation.summary",
     **dict.fromkeys(("phase_diagram", "PhaseDiagram"), "granfric.scenes.phase"),

@@ -242,7 +242,7 @@ def _locate(sys_: _System, a: _Point, b: _Point, kind: str) -> tuple[_Point, lis
         if not (min(lo, hi) < sig < max(lo, hi)):
             sig = 0.5 * (lo + hi)
         got = _correct(sys_, a.w, a.t, sig)
-        pt = _point(sys_, *got[:3], a.t, got[4], got[3]) if got else None
+        pt = _point(sys_, got[0], got[1], got[2], a.t, got[4], got[3]) if got else None
         if pt is None:
             break
         f = fn(pt)
@@ -312,7 +312,7 @@ def _step(sys_: _System, a: _Point, ds: float) -> tuple[_Point | None, float]:
     while ds >= DS_MIN:
         got = _correct(sys_, a.w, a.t, ds)
         if got is not None:
-            b = _point(sys_, *got[:3], a.t, got[4], got[3])
+            b = _point(sys_, got[0], got[1], got[2], a.t, got[4], got[3])
             if b is not None and float(b.t @ a.t) >= MIN_TANGENT_COS:
                 grow = 1.5 if got[3] <= 3 else (1.0 if got[3] <= 5 else 0.5)
                 return b, min(ds * grow, DS_MAX)

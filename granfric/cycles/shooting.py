@@ -232,17 +232,17 @@ def guess_from_run(params: Params, y0, t_settle: float, *, rtol: float = 1e-9) -
     Raises
     ------
     CycleError
-        Fewer than two crossings in the second half of the run (it settles, or is too short).
+        Fewer than two crossings after the first quarter of the run (it settles, or is too short).
     """
     from granfric.simulation.integrate import simulate
 
     n_out = int(min(max(20000, 200 * t_settle), 400000))
     r = simulate(params, t_settle, y0=y0, method="dp8", rtol=rtol, n_out=n_out)
     d = r.v - params.V
-    up = np.nonzero((d[:-1] < 0) & (d[1:] >= 0) & (r.t[:-1] > 0.5 * t_settle))[0]
+    up = np.nonzero((d[:-1] < 0) & (d[1:] >= 0) & (r.t[:-1] > 0.25 * t_settle))[0]
     if len(up) < 2:
         raise CycleError(f"the run of {t_settle:g} s from y0 = {np.asarray(y0).tolist()} crosses v = V upwards "
-                         f"{len(up)} times in its second half: it does not settle on a cycle")
+                         f"{len(up)} times after its first quarter: it does not settle on a cycle")
 
     def at(i):
         w = -d[i] / (d[i + 1] - d[i])

@@ -8,10 +8,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from granfric.report.html import Markup, figure, number, paragraph, table
+
+if TYPE_CHECKING:
+    from granfric.cycles.continuation import CycleContinuation
+    from granfric.cycles.fold_curve import FoldCurve
 
 __all__ = ["CyclesResult", "compute_cycles", "cycles_parts"]
 
@@ -25,8 +30,8 @@ FOLD_CURVE_V = tuple(np.geomspace(1e-5, 6e-4, 6))
 class CyclesResult:
     """The continuation at k = 800 N/m, the fold curve of the f12 preset, and their cost (s)."""
 
-    continuation: object
-    fold_curve: object | None
+    continuation: CycleContinuation
+    fold_curve: FoldCurve | None
     seconds: float
     fold_seconds: float
 

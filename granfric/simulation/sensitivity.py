@@ -161,7 +161,7 @@ def flow_sensitivity(params: Params, y0, t_end: float, *, rtol: float = 1e-10, a
                                                           float(t_end), float(rtol), atol_a, vtol)
     if status != ST_OK:
         raise RuntimeError(f"flow_sensitivity stopped at t = {t:.6g} s: {STATUS_NAMES.get(int(status), status)}")
-    stats = {name: int(v) for name, v in zip(_STAT_NAMES, st, strict=True)}
+    stats: dict[str, object] = {name: int(v) for name, v in zip(_STAT_NAMES, st, strict=True)}
     stats.update(rtol=float(rtol), atol=tuple(float(a) for a in atol_a))
     events = [(float(te), EVENT_NAMES[int(k)]) for te, k in zip(ev_t, ev_k, strict=True)]
     return FlowSensitivity(t_end=float(t_end), y=np.array(yf), stm=np.array(stm), events=events,
