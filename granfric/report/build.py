@@ -201,7 +201,8 @@ def _section_simulated(run: ReportRun) -> list[str]:
 
     t0 = time.perf_counter()
     f7 = run.figures.get("f7")
-    run.chapter(cycles_chapter(f7, _benchmarks(run), run.figures.get("f12")), t0 - (f7.seconds if f7 else 0.0))
+    run.chapter(cycles_chapter(f7, _benchmarks(run), run.figures.get("f12"), quick=run.quick),
+                t0 - (f7.seconds if f7 else 0.0))
     if not run.figures:
         return []
     t0 = time.perf_counter()

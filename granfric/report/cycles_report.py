@@ -36,8 +36,11 @@ class CyclesResult:
     fold_seconds: float
 
 
-def compute_cycles(k: float, f12=None, progress: bool = False) -> CyclesResult:
-    """Continue the dry set's cycles in V at ``k``; the fold curve of f12's preset when ``f12`` is given."""
+def compute_cycles(k: float, f12=None, quick: bool = False, progress: bool = False) -> CyclesResult:
+    """Continue the dry set's cycles in V at ``k``; the fold curve of f12's preset when ``f12`` is given.
+
+    ``quick``: every other point of :data:`FOLD_CURVE_V`.
+    """
     from granfric.cycles.continuation import continue_cycles
     from granfric.cycles.fold_curve import fold_curve
     from granfric.model.params import preset
@@ -47,7 +50,7 @@ def compute_cycles(k: float, f12=None, progress: bool = False) -> CyclesResult:
     t1 = time.perf_counter()
     fc = None
     if f12 is not None:
-        fc = fold_curve(f12.result.params, FOLD_CURVE_V, progress=progress)
+        fc = fold_curve(f12.result.params, FOLD_CURVE_V[::2] if quick else FOLD_CURVE_V, progress=progress)
     return CyclesResult(cont, fc, t1 - t0, time.perf_counter() - t1)
 
 

@@ -111,7 +111,7 @@ def _hopf_velocity(p, v_lo: float, v_hi: float) -> float:
 
 
 def cycles_chapter(f7: FigureRun | None, quote: BenchmarkQuote | None, f12: FigureRun | None = None,
-                   progress: bool = False) -> Chapter:
+                   quick: bool = False, progress: bool = False) -> Chapter:
     """The subcritical Hopf point at k = 800 N/m, its cycles and bistable window (computed), the benchmark (quoted)."""
     from granfric.analysis.hopf import hopf_summary
     from granfric.model.params import preset
@@ -139,7 +139,7 @@ def cycles_chapter(f7: FigureRun | None, quote: BenchmarkQuote | None, f12: Figu
                          "Measured cost); run make bench to measure the window."))
     from granfric.report.cycles_report import compute_cycles, cycles_parts
     upper = re.search(r"to ([0-9.]+e-?[0-9]+) m/s", row[1]) if row is not None else None
-    res = compute_cycles(F7_K, f12, progress=progress)
+    res = compute_cycles(F7_K, f12, quick=quick, progress=progress)
     for part in cycles_parts(res, f7, f12, vh, float(upper.group(1)) if upper else None):
         ch.add(part)
     if f7 is not None:

@@ -88,6 +88,19 @@ def test_numbers_match_independent_computations(page):
     assert f"{float(N.k_star(preset('dry'))):.6g} N/m" in text
 
 
+def test_cycles_window_stated_and_drawn(page):
+    """The window V_H..V_F from the continuation; V_F a turning point where direct runs split."""
+    _out, text, _tags = page
+    m = re.search(r"the bistable window is V_H \.\. V_F = \[([0-9.e+-]+), ([0-9.e+-]+)\] m/s", text)
+    vh, vf = float(m.group(1)), float(m.group(2))
+    assert 1.003 < vf / vh < 1.005
+    for anchor in ("fig-bifurcation", "fig-fold-curve"):
+        assert f'id="{anchor}"' in text
+    p = preset("dry", k=800.0)
+    ev = N.eigenvalues(p.replace(V=vf))
+    assert np.all(ev.real < 0)  # steady sliding is stable at V_F: the window lies on the subcritical side
+
+
 def test_phase_diagram_disagreement_stated(page, quick_report):
     _out, text, _tags = page
     logged = quick_report[1]
