@@ -14,6 +14,7 @@ block whose task raised).
 """
 from __future__ import annotations
 
+import logging
 import os
 import sys
 import time
@@ -85,8 +86,8 @@ def _client(scheduler: str, workers: int | None, threads: int):
     if scheduler != "local":
         return Client(scheduler), None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           worker_dashboard_address=None, env=_worker_env(threads))
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                           worker_dashboard_address=None, silence_logs=logging.ERROR, env=_worker_env(threads))
     return Client(cluster), cluster
 
 
