@@ -137,6 +137,7 @@ class _System:
     scales: np.ndarray          # S_s, S_z, S_T, S_P
     res_scales: np.ndarray      # S_s, V, S_z
     rtol: float
+    method: str = "dp8"
     runs: int = 0
 
     def at(self, w: np.ndarray) -> Params:
@@ -149,11 +150,11 @@ class _System:
         """Scaled residual (3,), its 3 x 4 Jacobian in w, and the flow at ``w``."""
         p = self.at(w)
         s0, z0, T = w[:3] * self.scales[:3]
-        R, J, fs = periodicity(p, s0, z0, T, self.rtol)
+        R, J, fs = periodicity(p, s0, z0, T, self.rtol, self.method)
         h = FD_REL_STEP * abs(w[3])
         w_h = w.copy()
         w_h[3] += h
-        R_h, _J, _fs = periodicity(self.at(w_h), s0, z0, T, self.rtol)
+        R_h, _J, _fs = periodicity(self.at(w_h), s0, z0, T, self.rtol, self.method)
         self.runs += 2
         Jw = np.empty((3, 4))
         Jw[:, :3] = J * self.scales[:3] / self.res_scales[:, None]
@@ -205,7 +206,7 @@ def _point(sys_: _System, w, Jw, fs, t_prev, residual, iters) -> _Point | None:
     s0, z0, T = w[:3] * sys_.scales[:3]
     try:
         c = measure_cycle(p, np.array([s0, p.V, z0]), T, fs, rtol=sys_.rtol, residual=residual,
-                          stats=dict(newton_iterations=iters))
+                          stats=dict(newton_iterations=iters, method=sys_.method), method=sys_.method)
     except (CycleError, RuntimeError):
         return None
     return _Point(w=w, t=_tangent(Jw, t_prev), cycle=c)
@@ -366,12 +367,18 @@ def _system(params: Params, name: str, c: Cycle, rtol: float) -> _System:
     sc = state_scales(c.params)
     P = getattr(c.params, name)
     scales = np.array([sc[0], sc[2], c.period, abs(P)])
-    return _System(params=params, name=name, scales=scales, res_scales=sc.copy(), rtol=rtol)
+    return _System(params=params, name=name, scales=scales, res_scales=sc.copy(), rtol=rtol,
+                   method=c.stats.get("method", "dp8"))
 
 
 def _from_hopf(params: Params, name: str, P_H: float, amplitude: float, rtol: float):
     hs = hopf_start(params, name, P_H, amplitude)
-    c1 = newton_cycle(params.replace(**{name: hs.first_value}), *hs.guess, rtol=rtol)
+    try:
+        c1 = newton_cycle(params.replace(**{name: hs.first_value}), *hs.guess, rtol=rtol)
+    except CycleError as exc:
+        raise CycleError(f"no first cycle from the Hopf point at {name} = {P_H:.9g} ({name} = {hs.first_value:.12g}, "
+                         f"relative offset {hs.first_value / P_H - 1:.2e}): {exc}; start from a simulated cycle "
+                         "instead (start='cycle')") from exc
     sys_ = _system(params, name, c1, rtol)
     w_H = np.array([hs.fixed_point[0], hs.fixed_point[2], 2 * math.pi / hs.omega, P_H]) / sys_.scales
     w1 = sys_.w_of(c1)

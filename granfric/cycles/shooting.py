@@ -32,7 +32,8 @@ from granfric.model.params import ParameterError, Params
 from granfric.simulation.sensitivity import FlowSensitivity, flow_sensitivity
 from granfric.simulation.stiffness import state_scales
 
-__all__ = ["Cycle", "CycleError", "find_cycle", "guess_from_run", "measure_cycle", "periodicity"]
+__all__ = ["SHOOTING_METHODS", "Cycle", "CycleError", "find_cycle", "guess_from_run", "measure_cycle", "periodicity",
+           "shooting_method", "stiff_flow"]
 
 #: relative tolerance of the shooting flow (and of its variational equation)
 SHOOT_RTOL = 1e-10
@@ -43,6 +44,11 @@ NEWTON_XTOL = 1e-9
 NOISE_STEP = 1e-6
 #: and gives up after this many iterations
 NEWTON_MAXITER = 14
+#: the flows of the shooting (:func:`shooting_method`)
+SHOOTING_METHODS = ("auto", "dp8", "rodas4")
+#: ``rodas4``: tolerance of the differenced runs and the relative size of their perturbations
+FD_RTOL = 1e-12
+FD_REL_STEP = 1e-6
 #: multipliers within this of the unit circle count as on it (stability undecided there)
 UNIT_CIRCLE_TOL = 1e-7
 
@@ -128,9 +134,66 @@ def section_state(params: Params, s0: float, z0: float) -> np.ndarray:
     return np.array([float(s0), float(params.V), float(z0)])
 
 
-def periodicity(params: Params, s0: float, z0: float, T: float, rtol: float = SHOOT_RTOL
+def shooting_method(params: Params, T: float, method: str = "auto") -> str:
+    """The flow of the shooting: ``dp8`` (variational equations) or ``rodas4`` (differences of stiff runs).
+
+    ``auto`` takes ``rodas4`` when the stiffness ratio over a period exceeds
+    :data:`~granfric.simulation.methods.STIFF_RATIO` (an explicit step would be held at its
+    stability bound for the whole period), else ``dp8``.
+    """
+    if method not in SHOOTING_METHODS:
+        raise ParameterError(f"method = {method!r}: choose one of {', '.join(SHOOTING_METHODS)}")
+    if method != "auto":
+        return method
+    from granfric.simulation.methods import STIFF_RATIO
+    from granfric.simulation.stiffness import stiffness
+
+    return "rodas4" if stiffness(params, T).ratio > STIFF_RATIO else "dp8"
+
+
+def _stiff_final(params: Params, y0: np.ndarray, T: float, rtol: float, record: bool = False):
+    """The state at T of the compiled RODAS4 hybrid run from ``y0`` (and the run itself when ``record``)."""
+    from granfric.simulation.integrate import simulate
+
+    r = simulate(params, T, y0=y0, method="rodas4", rtol=rtol, atol=rtol * state_scales(params),
+                 n_out=None if record else 2)
+    return np.array([r.s[-1], r.v[-1], r.z[-1]]), r
+
+
+def stiff_flow(params: Params, x0: np.ndarray, T: float, rtol: float = SHOOT_RTOL) -> FlowSensitivity:
+    """The flow to T and its state transition matrix by central differences of compiled RODAS4 runs.
+
+    For stiff sets, where the explicit variational flow of :func:`granfric.flow_sensitivity`
+    is held at its stability bound.  Each column is ``(phi(x0 + h e_j) - phi(x0 - h e_j)) / 2h``
+    with ``h = FD_REL_STEP`` times the state's scale ``(F_0/k, V, z_m)`` and the runs at
+    :data:`FD_RTOL`, so the matrix carries a relative error of about ``FD_RTOL / FD_REL_STEP``;
+    the events are those of the central run.
+    """
+    y, r = _stiff_final(params, x0, T, rtol, record=True)
+    sc = state_scales(params)
+    stm = np.empty((3, 3))
+    for j in range(3):
+        h = np.zeros(3)
+        h[j] = FD_REL_STEP * sc[j]
+        stm[:, j] = (_stiff_final(params, x0 + h, T, FD_RTOL)[0] - _stiff_final(params, x0 - h, T, FD_RTOL)[0]) \
+            / (2 * h[j])
+    events = [(float(t), k) for t, k in r.transitions if k in ("stick", "slip")]
+    states = [np.array([r.s[i], r.v[i], r.z[i]]) for i in (int(np.argmin(np.abs(r.t - t))) for t, _k in events)]
+    return FlowSensitivity(t_end=float(T), y=y, stm=stm, events=events, event_states=states,
+                           stats=dict(n_steps=int(r.stats.get("n_steps") or 0), rtol=rtol, fd_rtol=FD_RTOL,
+                                      fd_rel_step=FD_REL_STEP))
+
+
+def periodicity(params: Params, s0: float, z0: float, T: float, rtol: float = SHOOT_RTOL, method: str = "dp8"
                 ) -> tuple[np.ndarray, np.ndarray, FlowSensitivity]:
     """The residual ``R = phi_T(x0) - x0`` and its Jacobian in ``(s0, z0, T)``.
+
+    Parameters
+    ----------
+    method : {"dp8", "rodas4"}
+        ``dp8``: the state transition matrix from the variational equations with saltations
+        (:func:`granfric.flow_sensitivity`); ``rodas4``: from differences of stiff runs
+        (:func:`stiff_flow`).
 
     Returns
     -------
@@ -141,7 +204,7 @@ def periodicity(params: Params, s0: float, z0: float, T: float, rtol: float = SH
         The run (state transition matrix, events, saltations).
     """
     x0 = section_state(params, s0, z0)
-    fs = flow_sensitivity(params, x0, T, rtol=rtol)
+    fs = flow_sensitivity(params, x0, T, rtol=rtol) if method == "dp8" else stiff_flow(params, x0, T, rtol)
     f_end = numeric_rhs(params)(fs.y).reshape(3)
     J = np.column_stack([fs.stm[:, 0] - np.eye(3)[:, 0], fs.stm[:, 2] - np.eye(3)[:, 2], f_end])
     return fs.y - x0, J, fs
@@ -158,11 +221,11 @@ def poincare_multipliers(params: Params, x0: np.ndarray, monodromy: np.ndarray) 
 
 
 def measure_cycle(params: Params, x0: np.ndarray, T: float, flow: FlowSensitivity, *, rtol: float = SHOOT_RTOL,
-                  residual: float = math.nan, stats: dict | None = None) -> Cycle:
+                  residual: float = math.nan, stats: dict | None = None, method: str = "dp8") -> Cycle:
     """The :class:`Cycle` through ``x0`` with period ``T``: extremes (one run of ``simulate``), kind, multipliers."""
     from granfric.simulation.integrate import simulate
 
-    r = simulate(params, T, y0=x0, method="dp8", rtol=rtol, atol=rtol * state_scales(params))
+    r = simulate(params, T, y0=x0, method=method, rtol=rtol, atol=rtol * state_scales(params))
     ext = r.extrema.y if r.extrema is not None and len(r.extrema) else np.empty((0, 3))
     s_all = np.concatenate([r.s, ext[:, 0]])
     v_all = np.concatenate([r.v, ext[:, 1]])
@@ -187,8 +250,10 @@ def _scaled_residual(params: Params, R: np.ndarray) -> float:
 
 
 def newton_cycle(params: Params, s0: float, z0: float, T: float, *, rtol: float = SHOOT_RTOL,
-                 xtol: float = NEWTON_XTOL, maxiter: int = NEWTON_MAXITER) -> Cycle:
+                 xtol: float = NEWTON_XTOL, maxiter: int = NEWTON_MAXITER, method: str = "auto") -> Cycle:
     """Newton's method on the periodicity condition at fixed parameters, from ``(s0, z0, T)``.
+
+    ``method``: the flow of the shooting (:func:`shooting_method`).
 
     Raises
     ------
@@ -199,10 +264,11 @@ def newton_cycle(params: Params, s0: float, z0: float, T: float, *, rtol: float 
     sc = state_scales(params)
     u = np.array([s0, z0, T], dtype=float)
     T_ref = float(T)
+    method = shooting_method(params, T_ref, method)
     prev = math.inf
     for it in range(1, maxiter + 1):
         try:
-            R, J, fs = periodicity(params, u[0], u[1], u[2], rtol)
+            R, J, fs = periodicity(params, u[0], u[1], u[2], rtol, method)
         except (RuntimeError, ParameterError) as exc:
             raise CycleError(f"shooting from s0 = {u[0]:.6g} m, z0 = {u[1]:.6g} m, T = {u[2]:.6g} s failed: "
                              f"{exc}") from exc
@@ -216,11 +282,11 @@ def newton_cycle(params: Params, s0: float, z0: float, T: float, *, rtol: float 
             raise CycleError(f"Newton left the admissible range (T = {u[2]:.3g} s, z0 = {u[1]:.3g} m) "
                              f"from the guess T = {T_ref:.6g} s")
         if step < xtol or (step < NOISE_STEP and step > 0.5 * prev):
-            R, J, fs = periodicity(params, u[0], u[1], u[2], rtol)
+            R, J, fs = periodicity(params, u[0], u[1], u[2], rtol, method)
             stats = dict(newton_iterations=it, flow_runs=it + 1, wall_time=time.perf_counter() - t0, rtol=rtol,
-                         last_step=step)
+                         last_step=step, method=method)
             return measure_cycle(params, section_state(params, u[0], u[1]), u[2], fs, rtol=rtol,
-                                 residual=_scaled_residual(params, R), stats=stats)
+                                 residual=_scaled_residual(params, R), stats=stats, method=method)
         prev = step
     raise CycleError(f"Newton did not converge in {maxiter} iterations (last scaled step {step:.3g}) "
                      f"from the guess T = {T_ref:.6g} s")
@@ -237,7 +303,7 @@ def guess_from_run(params: Params, y0, t_settle: float, *, rtol: float = 1e-9) -
     from granfric.simulation.integrate import simulate
 
     n_out = int(min(max(20000, 200 * t_settle), 400000))
-    r = simulate(params, t_settle, y0=y0, method="dp8", rtol=rtol, n_out=n_out)
+    r = simulate(params, t_settle, y0=y0, method="auto", rtol=rtol, n_out=n_out)
     d = r.v - params.V
     up = np.nonzero((d[:-1] < 0) & (d[1:] >= 0) & (r.t[:-1] > 0.25 * t_settle))[0]
     if len(up) < 2:
@@ -262,7 +328,7 @@ def _default_settle(params: Params) -> float:
 
 
 def find_cycle(params: Params, guess=None, *, period: float | None = None, settle: float | None = None,
-               rtol: float = SHOOT_RTOL) -> Cycle:
+               rtol: float = SHOOT_RTOL, method: str = "auto") -> Cycle:
     """Solve for a periodic orbit of the hybrid stick-slip flow (see the module docstring).
 
     Parameters
@@ -280,6 +346,9 @@ def find_cycle(params: Params, guess=None, *, period: float | None = None, settl
         Length of the run that gives the start (s); default 40 linear periods at the fixed point.
     rtol : float
         Tolerance of the shooting flow and its variational equation.
+    method : {"auto", "dp8", "rodas4"}
+        The flow of the shooting (:func:`shooting_method`): the variational equations on
+        compiled DOP853 (``dp8``), or central differences of compiled RODAS4 runs for stiff sets.
 
     Returns
     -------
@@ -304,4 +373,4 @@ def find_cycle(params: Params, guess=None, *, period: float | None = None, settl
 
         y = fixed_point_state(params, dz=-0.4e-6) if guess is None else np.asarray(guess, dtype=float)
         s0, z0, T = guess_from_run(params, y, _default_settle(params) if settle is None else settle)
-    return newton_cycle(params, s0, z0, T, rtol=rtol)
+    return newton_cycle(params, s0, z0, T, rtol=rtol, method=method)

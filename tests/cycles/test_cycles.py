@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from granfric import simulate, summarize
+from granfric import simulate
 from granfric.cycles.continuation import continue_cycles
 from granfric.cycles.hopf_start import critical_real_part, hopf_points, hopf_start
 from granfric.cycles.shooting import SHOOT_RTOL, find_cycle, newton_cycle
@@ -33,36 +33,47 @@ def k800():
     return continue_cycles(p, "V", 0.95e-4, 1.03e-4, progress=False)
 
 
-def _long_run_summary(p, t_end, method, rtol=1e-10):
-    r = simulate(p, t_end, method=method, rtol=rtol)
-    return summarize(r, transient=0.5)
+def _last_period(r):
+    """Period, spring-force range and v_max of the last full cycle of a long run (between its last two sticks).
+
+    The run's transitions are among its samples, so the extremes at the stick and the release are exact.
+    """
+    sticks = [t for t, k in r.transitions if k == "stick"]
+    a, b = sticks[-2], sticks[-1]
+    sel = (r.t >= a) & (r.t <= b)
+    ext = r.extrema.y[(r.extrema.t >= a) & (r.extrema.t <= b)]
+    s_all, v_all = np.concatenate([r.s[sel], ext[:, 0]]), np.concatenate([r.v[sel], ext[:, 1]])
+    return b - a, r.params.k * (s_all.max() - s_all.min()), v_all.max()
 
 
 def test_f2_cycle_matches_a_long_scipy_run():
     p = preset("dry", V=110e-6, k=135.0)
     c = find_cycle(p)
-    ref = _long_run_summary(p, 60.0, "dop853")
+    T, amp, vmax = _last_period(simulate(p, 60.0, method="dop853", rtol=1e-10))
     assert c.kind == "stick-slip" and c.stable and c.residual < 1e3 * SHOOT_RTOL
-    assert c.period == pytest.approx(ref["period"], rel=1e3 * SHOOT_RTOL)
-    assert c.amplitude == pytest.approx(ref["spring_force_max"] - ref["spring_force_min"], rel=1e3 * SHOOT_RTOL)
-    assert c.v_max == pytest.approx(ref["v_max"], rel=1e3 * SHOOT_RTOL)
+    assert c.period == pytest.approx(T, rel=1e3 * SHOOT_RTOL)
+    assert c.amplitude == pytest.approx(amp, rel=1e3 * SHOOT_RTOL)
+    assert c.v_max == pytest.approx(vmax, rel=1e3 * SHOOT_RTOL)
     # one stick and one release per period; a strongly attracting cycle with a zero multiplier (the stick
     # collapses v), zero to the tolerance of the monodromy matrix
     assert [k for _t, k in c.events] == ["stick", "slip"]
     assert abs(c.multipliers[0]) < 1e-3 and abs(c.multipliers[1]) < 1e2 * SHOOT_RTOL
 
 
-@pytest.mark.slow
-def test_f8_wet_stiff_cycle_matches_a_long_rodas4_run():
+def test_f8_wet_stiff_cycle_matches_a_long_rodas4_run_by_both_shooting_flows():
+    """The stiff wet set: auto shoots on differences of RODAS4 runs; the variational DOP853 flow agrees."""
     p = preset("wet", V=0.2e-6, k=110.0)
     r = simulate(p, 8000.0, method="rodas4", rtol=1e-10)
-    ref = summarize(r, transient=0.5)
-    c = find_cycle(p, guess=[r.s[-1], r.v[-1], r.z[-1]], settle=4 * ref["period"])
-    assert c.kind == "stick-slip" and c.stable
-    # the long run's summary carries the global error of 36 cycles of 220 s (rtol 1e-10)
-    assert c.period == pytest.approx(ref["period"], rel=1e3 * SHOOT_RTOL)
-    assert c.amplitude == pytest.approx(ref["spring_force_max"] - ref["spring_force_min"], rel=1e4 * SHOOT_RTOL)
-    assert c.v_max == pytest.approx(ref["v_max"], rel=1e4 * SHOOT_RTOL)
+    T, amp, vmax = _last_period(r)  # 36 periods: the transient (multiplier 0.41) is below 1e-13
+    c = find_cycle(p, guess=[r.s[-1], r.v[-1], r.z[-1]], settle=4 * T)
+    assert c.stats["method"] == "rodas4" and c.kind == "stick-slip" and c.stable
+    assert c.period == pytest.approx(T, rel=1e3 * SHOOT_RTOL)
+    assert c.amplitude == pytest.approx(amp, rel=1e3 * SHOOT_RTOL)
+    assert c.v_max == pytest.approx(vmax, rel=1e3 * SHOOT_RTOL)
+    v = find_cycle(p, guess=c, method="dp8")
+    assert v.period == pytest.approx(c.period, rel=1e2 * SHOOT_RTOL)
+    # the differenced matrix carries FD_RTOL / FD_REL_STEP = 1e-6 relative error
+    assert abs(v.multipliers[0] - c.multipliers[0]) < 1e-5 * abs(v.multipliers[0])
 
 
 def _stick_map(p, y_stick, t_max):
