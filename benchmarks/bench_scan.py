@@ -52,14 +52,42 @@ def _dry_spec(n: int, chunk: int) -> ScanSpec:
                     axes=(parse_axis(f"k=30:3000:{n}:log"), parse_axis(f"V=1e-5:1e-2:{n}:log")))
 
 
+def _warm(spec_dict: dict) -> int:
+    """Load the kernels in a worker (run one tiny block there)."""
+    import os
+
+    from granfric.scan.blocks import run_block
+    run_block(_dry_spec(2, 4), 0)
+    return os.getpid()
+
+
+def _on_cluster(spec: ScanSpec, store: Path, workers: int) -> dict:
+    """Start a LocalCluster as the scan's engine does, load the kernels in every worker, then time the scan."""
+    from granfric.scan.engine import _client
+    t0 = time.perf_counter()
+    client, cluster = _client("local", workers, 1)
+    client.run(_warm, {})
+    started = time.perf_counter() - t0
+    try:
+        out = _timed_scan(spec, store, scheduler=cluster.scheduler_address)
+    finally:
+        client.close()
+        cluster.close()
+    out["cluster_start_and_warm_up"] = started
+    return out
+
+
 def scaling(args, tmp: Path) -> dict:
+    """T1 and T2 on warm clusters (start-up and kernel loading timed apart), and the embedded default end to end."""
     spec = _dry_spec(args.n, args.chunk)
     scan(_dry_spec(2, 4), tmp / "warm", scheduler="none", progress=False)     # compile / load the kernels
-    out = {"grid": list(spec.shape), "chunk": spec.chunk}
+    out: dict = {"grid": list(spec.shape), "chunk": spec.chunk, "n_blocks": spec.n_blocks}
     for w in (1, 2):
-        out[f"workers_{w}"] = _timed_scan(spec, tmp / f"w{w}", scheduler="local", workers=w)
+        out[f"workers_{w}"] = _on_cluster(spec, tmp / f"w{w}", w)
     t1, t2 = out["workers_1"]["wall_time"], out["workers_2"]["wall_time"]
     out["efficiency"] = t1 / (2 * t2)
+    out["embedded_2_workers_end_to_end"] = _timed_scan(spec, tmp / "e2", scheduler="local", workers=2)
+    out["in_process_numba_2_threads"] = _timed_scan(spec, tmp / "p", scheduler="none")
     out["seconds_per_step_per_worker"] = t1 / out["workers_1"]["n_steps"]
     out["steps_per_point"] = out["workers_1"]["n_steps"] / spec.n_points
     return out
