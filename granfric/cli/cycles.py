@@ -16,7 +16,8 @@ def _print_continuation(cont) -> None:
           f"{cont.stats['points']} cycles, {cont.stats['flow_runs']} shooting runs, {cont.wall_time:.2f} s")
     for i, b in enumerate(cont.branches):
         st = [c.stable for c in b.points]
-        print(f"  branch {i}: from a {b.start}, {len(b.points)} points, {sum(st)} stable, ended: {b.end}")
+        print(f"  branch {i}: from a {b.start}, {len(b.points)} points, {st.count(True)} stable, "
+              f"{st.count(None)} undecided, ended: {b.end}")
     for sp in cont.special_points:
         note = f"  ({sp.note})" if sp.note else ""
         print(f"  {sp.type:16s} {cont.name} = {sp.value:.12g} {unit}, period {sp.period:.9g} s, "

@@ -27,12 +27,21 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from granfric.cycles.hopf_start import FIRST_AMPLITUDE, hopf_points, hopf_start
-from granfric.cycles.shooting import SHOOT_RTOL, Cycle, CycleError, find_cycle, measure_cycle, newton_cycle, periodicity
+from granfric.cycles.shooting import (
+    NOISE_STEP,
+    SHOOT_RTOL,
+    Cycle,
+    CycleError,
+    find_cycle,
+    measure_cycle,
+    periodicity,
+    shooting_method,
+)
 from granfric.model.params import PARAM_INFO, ParameterError, Params
 from granfric.simulation.stiffness import state_scales
 
@@ -52,6 +61,8 @@ MIN_TANGENT_COS = 0.9
 #: location of special points: relative width of the final bracket in sigma
 LOCATE_RTOL = 1e-6
 LOCATE_MAXITER = 40
+#: tries of the first cycle from a Hopf point, halving its amplitude each time
+FIRST_TRIES = 5
 #: a located turning point with its largest multiplier within this of 1 is a smooth fold
 FOLD_MU_TOL = 1e-3
 
@@ -172,6 +183,7 @@ def _tangent(Jw: np.ndarray, t_prev: np.ndarray | None) -> np.ndarray:
 def _correct(sys_: _System, w_a: np.ndarray, t_a: np.ndarray, sigma: float):
     """Newton on ``R(w) = 0``, ``t_a . (w - w_a) = sigma`` from ``w_a + sigma t_a``; None if it fails."""
     w = w_a + sigma * t_a
+    prev = math.inf
     for it in range(1, CORRECTOR_MAXITER + 1):
         try:
             R, Jw, fs = sys_.residual(w)
@@ -185,12 +197,14 @@ def _correct(sys_: _System, w_a: np.ndarray, t_a: np.ndarray, sigma: float):
         w = w + dw
         if not (w[2] > 0 and np.all(np.isfinite(w))):
             return None
-        if np.max(np.abs(dw)) < CORRECTOR_XTOL:
+        step = float(np.max(np.abs(dw)))
+        if step < CORRECTOR_XTOL or (step < NOISE_STEP and step > 0.5 * prev):
             try:
                 R, Jw, fs = sys_.residual(w)
             except (RuntimeError, ParameterError):
                 return None
             return w, Jw, fs, it, float(np.max(np.abs(R)))
+        prev = step
     return None
 
 
@@ -283,19 +297,24 @@ def _fold(sys_: _System, a: _Point, b: _Point, seen: list[_Point]) -> SpecialPoi
     if abs(mu - 1) <= FOLD_MU_TOL:
         note = f"largest multiplier {mu:.7f} at the turning point ({turn.cycle.kind} cycle)"
     else:
-        note = (f"non-smooth: the branch turns at a corner, the largest multiplier there is {mu:.6g} "
+        note = (f"non-smooth: the branch turns at a corner; largest multiplier {mu:.6g} nearest the corner "
                 f"({turn.cycle.kind} cycle), not 1")
     return _special(sys_, turn, "fold", note)
 
 
 def _detect(sys_: _System, a: _Point, b: _Point) -> list[SpecialPoint]:
-    out = []
+    """The special points between ``a`` and ``b``; a fold at a corner of the branch is its grazing point."""
+    found: dict[str, SpecialPoint] = {}
     for kind, fn in TESTS.items():
         fa, fb = fn(a), fn(b)
         if fa * fb < 0:
             best, seen = _locate(sys_, a, b, kind)
-            out.append(_fold(sys_, a, b, seen) if kind == "fold" else _special(sys_, best, kind))
-    return out
+            found[kind] = _fold(sys_, a, b, seen) if kind == "fold" else _special(sys_, best, kind)
+    fold, graze = found.get("fold"), found.get("grazing")
+    if fold is not None and graze is not None and fold.note.startswith("non-smooth"):
+        found["fold"] = replace(graze, type="fold", note="non-smooth: the branch turns at its grazing point "
+                                f"(the largest multiplier jumps there; {fold.note.split('; ')[-1]})")
+    return list(found.values())
 
 
 # ---------------------------------------------------------------------------
@@ -371,24 +390,43 @@ def _system(params: Params, name: str, c: Cycle, rtol: float) -> _System:
                    method=c.stats.get("method", "dp8"))
 
 
-def _from_hopf(params: Params, name: str, P_H: float, amplitude: float, rtol: float):
+def _first_from_hopf(params: Params, name: str, P_H: float, amplitude: float, rtol: float):
+    """The first cycle: the corrector from the Hopf point along the secant to the normal form's prediction.
+
+    The parameter is free and the distance from the Hopf point fixed, which keeps Newton's matrix
+    far better conditioned than at a fixed parameter, where the radial multiplier is ``1 - O(r^2)``.
+    """
     hs = hopf_start(params, name, P_H, amplitude)
-    try:
-        c1 = newton_cycle(params.replace(**{name: hs.first_value}), *hs.guess, rtol=rtol)
-    except CycleError as exc:
-        raise CycleError(f"no first cycle from the Hopf point at {name} = {P_H:.9g} ({name} = {hs.first_value:.12g}, "
-                         f"relative offset {hs.first_value / P_H - 1:.2e}): {exc}; start from a simulated cycle "
-                         "instead (start='cycle')") from exc
-    sys_ = _system(params, name, c1, rtol)
-    w_H = np.array([hs.fixed_point[0], hs.fixed_point[2], 2 * math.pi / hs.omega, P_H]) / sys_.scales
-    w1 = sys_.w_of(c1)
-    secant = (w1 - w_H) / np.linalg.norm(w1 - w_H)
-    _R, Jw, _fs = sys_.residual(w1)
-    first = _Point(w=w1, t=_tangent(Jw, secant), cycle=c1)
+    p1 = params.replace(**{name: hs.first_value})
+    T_H = 2 * math.pi / hs.omega
+    sc = state_scales(p1)
+    sys_ = _System(params=params, name=name, scales=np.array([sc[0], sc[2], T_H, abs(P_H)]), res_scales=sc,
+                   rtol=rtol, method=shooting_method(p1, T_H))
+    w_H = np.array([hs.fixed_point[0], hs.fixed_point[2], T_H, P_H]) / sys_.scales
+    w_p = np.array([hs.guess[0], hs.guess[1], T_H, hs.first_value]) / sys_.scales
+    sigma = float(np.linalg.norm(w_p - w_H))
+    secant = (w_p - w_H) / sigma
+    got = _correct(sys_, w_H, secant, sigma)
+    first = _point(sys_, got[0], got[1], got[2], secant, got[4], got[3]) if got else None
+    if first is not None and first.cycle.v_max - first.cycle.v_min < 0.2 * hs.amplitude_v:
+        first = None  # collapsed onto steady sliding
+    return hs, sys_, first, sigma
+
+
+def _from_hopf(params: Params, name: str, P_H: float, amplitude: float, rtol: float):
+    for i in range(FIRST_TRIES):
+        hs, sys_, first, sigma = _first_from_hopf(params, name, P_H, amplitude / 2**i, rtol)
+        if first is not None:
+            break
+    else:
+        raise CycleError(f"no first cycle from the Hopf point at {name} = {P_H:.9g} (last try {name} = "
+                         f"{hs.first_value:.12g}, relative offset {hs.first_value / P_H - 1:.2e}, velocity "
+                         f"half-range {hs.amplitude_v:.3g} m/s): the corrector did not converge; start from a "
+                         "simulated cycle instead (start='cycle')")
     hopf = SpecialPoint(type="hopf", name=name, value=float(P_H), period=2 * math.pi / hs.omega, amplitude=0.0,
                         note=f"l1 = {hs.l1:.6g}: {'subcritical' if hs.l1 > 0 else 'supercritical'}, "
                              f"cycles for {name} {'>' if hs.side > 0 else '<'} {P_H:.9g}")
-    return sys_, first, float(np.linalg.norm(w1 - w_H)), hopf
+    return sys_, first, sigma, hopf
 
 
 def _from_cycle(params: Params, name: str, c: Cycle, toward: float, rtol: float):

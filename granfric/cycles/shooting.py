@@ -49,8 +49,6 @@ SHOOTING_METHODS = ("auto", "dp8", "rodas4")
 #: ``rodas4``: tolerance of the differenced runs and the relative size of their perturbations
 FD_RTOL = 1e-12
 FD_REL_STEP = 1e-6
-#: multipliers within this of the unit circle count as on it (stability undecided there)
-UNIT_CIRCLE_TOL = 1e-7
 
 
 class CycleError(ParameterError):
@@ -87,8 +85,13 @@ class Cycle:
         ``d phi_T / d x0`` with the saltations of the events.
     multipliers : ndarray of complex (2,)
         The nontrivial Floquet multipliers (eigenvalues of the Poincaré map), by decreasing modulus.
-    stable : bool
-        All nontrivial multipliers inside the unit circle.
+    stable : bool or None
+        True: every nontrivial multiplier inside the unit circle by more than ``multiplier_tol``;
+        False: one outside by more; None: undecided, a multiplier within ``multiplier_tol`` of the
+        circle (next to a Hopf point, a fold or a period doubling).
+    multiplier_tol : float
+        The accuracy of the multipliers: ``1e3 rtol`` for the variational flow, ``10 FD_RTOL /
+        FD_REL_STEP`` for the differenced one.
     residual : float
         ``max_i |phi_T(x0)_i - x0_i| / scale_i`` with the scales ``(F_0/k, V, z_m)``.
     stats : dict
@@ -109,7 +112,8 @@ class Cycle:
     stuck_time: float
     monodromy: np.ndarray
     multipliers: np.ndarray
-    stable: bool
+    stable: bool | None
+    multiplier_tol: float
     residual: float
     stats: dict = field(default_factory=dict)
 
@@ -124,7 +128,7 @@ class Cycle:
         """A JSON-ready summary (SI units; multipliers as ``[re, im]`` pairs)."""
         return dict(period=self.period, amplitude=self.amplitude, spring_force_min=self.spring_force_min,
                     spring_force_max=self.spring_force_max, v_min=self.v_min, v_max=self.v_max, kind=self.kind,
-                    stable=bool(self.stable), stuck_time=self.stuck_time, x0=[float(a) for a in self.x0],
+                    stable=self.stable, stuck_time=self.stuck_time, x0=[float(a) for a in self.x0],
                     multipliers=[[float(m.real), float(m.imag)] for m in self.multipliers],
                     residual=self.residual)
 
@@ -235,13 +239,16 @@ def measure_cycle(params: Params, x0: np.ndarray, T: float, flow: FlowSensitivit
         if kind_a == "stick":
             stuck += t_b - t_a
     mu = poincare_multipliers(params, x0, flow.stm)
+    tol = 1e3 * rtol if method == "dp8" else 10 * FD_RTOL / FD_REL_STEP
+    big = float(np.max(np.abs(mu)))
+    stable = True if big < 1 - tol else (False if big > 1 + tol else None)
     fmin, fmax = params.k * float(s_all.min()), params.k * float(s_all.max())
     return Cycle(params=params, x0=np.array(x0, dtype=float), period=float(T),
                  kind="stick-slip" if sticks else "smooth", events=list(flow.events),
                  event_states=[np.array(y) for y in flow.event_states], spring_force_min=fmin,
                  spring_force_max=fmax, amplitude=fmax - fmin, v_min=0.0 if sticks else float(v_all.min()),
                  v_max=float(v_all.max()), stuck_time=float(stuck), monodromy=np.array(flow.stm),
-                 multipliers=mu, stable=bool(np.all(np.abs(mu) < 1 - UNIT_CIRCLE_TOL)),
+                 multipliers=mu, stable=stable, multiplier_tol=tol,
                  residual=float(residual), stats=dict(stats or {}))
 
 

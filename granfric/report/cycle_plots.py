@@ -24,6 +24,16 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return out
 
 
+def _filled(flags: list) -> list[bool]:
+    """Undecided stabilities (None) take the last decided one (the next one at the start)."""
+    first = next((f for f in flags if f is not None), False)
+    out, last = [], first
+    for f in flags:
+        last = last if f is None else f
+        out.append(bool(last))
+    return out
+
+
 def _steady_axes(ax, cont, scale: float) -> None:
     """Steady sliding at amplitude 0: solid where the fixed point is stable, dashed where it is not."""
     from granfric.analysis.numeric import eigenvalues
@@ -56,7 +66,7 @@ def bifurcation_axes(ax, cont, *, scale: float = 1.0, xlabel: str | None = None,
     for b in cont.branches:
         x = np.asarray(b.values) / scale
         y = f * np.array([c.amplitude for c in b.points])
-        st = np.array([c.stable for c in b.points])
+        st = np.array(_filled([c.stable for c in b.points]))
         for i, j in _runs(st):
             lo, hi = max(i - 1, 0), j  # join the runs at their common point
             ax.plot(x[lo:hi + 1], y[lo:hi + 1], color="tab:blue", lw=1.8, ls="-" if st[i] else "--",

@@ -193,6 +193,7 @@ def test_branch_points_are_cycles_with_small_residuals_and_stability_changes_onl
     assert br.start == "hopf" and len(br.points) >= 8
     assert max(c.residual for c in br.points) < 1e3 * SHOOT_RTOL
     st = [c.stable for c in br.points]
+    assert None not in st  # every multiplier decided: none within its accuracy of the unit circle
     changes = sum(a != b for a, b in zip(st, st[1:]))
     assert changes == 1  # unstable smooth -> stable stick-slip, across the grazing and fold
 
