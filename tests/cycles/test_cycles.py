@@ -208,3 +208,30 @@ def test_bad_input_names_the_parameter():
         continue_cycles(p, "V", 2e-4, 3e-4, start="hopf")
     with pytest.raises(ParameterError, match="m = 0"):
         find_cycle(p.replace(m=0.0))
+
+
+def test_supercritical_dry_branch_has_a_bistable_window_between_a_smooth_fold_and_its_grazing_corner():
+    """dry, V = 0.01 m/s, continuation in k from the supercritical Hopf point down.
+
+    The stable smooth cycles fold at k_F (multiplier +1), come back unstable, graze at k_G > k_F and
+    turn there (a corner) into the stable stick-slip branch.  Direct runs (dp8) confirm the window:
+    inside it both cycles persist; below k_F the smooth cycle is gone, above k_G the stick-slip one.
+    """
+    p = preset("dry", V=0.01)
+    res = continue_cycles(p, "k", 140.0, 300.0, progress=False)
+    folds, graze = res.special("fold"), res.special("grazing")
+    smooth_fold = next(f for f in folds if "turning point" in f.note)
+    assert len(graze) == 1 and smooth_fold.value < graze[0].value
+    kF, kG = smooth_fold.value, graze[0].value
+    pts = res.branches[0].points
+    smooth = min((c for c in pts if c.kind == "smooth" and c.stable), key=lambda c: abs(c.params.k - kF))
+    sticky = min((c for c in pts if c.kind == "stick-slip" and c.stable), key=lambda c: abs(c.params.k - kG))
+
+    def sticks_late(k, c, n=300):  # long enough for the slow passage past a fold (about 150 periods at 0.5 N/m)
+        r = simulate(p.replace(k=k), n * c.period, y0=c.x0, method="dp8", rtol=1e-10)
+        return any(t > (n - 10) * c.period and kind == "stick" for t, kind in r.transitions)
+
+    mid = 0.5 * (kF + kG)
+    assert not sticks_late(mid, smooth) and sticks_late(mid, sticky)
+    assert sticks_late(kF - 0.5, smooth)       # below the smooth fold: no smooth cycle
+    assert not sticks_late(kG + 0.5, sticky)   # above the grazing: no stick-slip cycle
