@@ -9,8 +9,9 @@ Modes (each prints the load average before and after, ``/proc/loadavg``):
     embedded LocalCluster of 1 and then 2 worker processes (one numba thread
     each): T1, T2 and the efficiency ``T1 / (2 T2)``; the cost per step.
 ``overhead``
-    The same points (dry, rk4) as one in-process batch call, and as a scan of
-    one-point blocks in process and on 2 workers: the overhead per block.
+    Cheap points (dry, rk4, 4000 steps each) as one in-process batch call, and
+    as scans of one-point blocks in process and on 2 warm workers: the cost of a
+    block beyond its integration (planning, task, transfer, store write).
 ``wet``
     The wet inertial phase diagram (preset wet, m = 10 g, rodas4, rtol 1e-8,
     V 1e-8..1e-4 m/s, k 1..1000 N/m, ``--n`` x ``--n``) into a store on 2
@@ -94,21 +95,29 @@ def scaling(args, tmp: Path) -> dict:
 
 
 def overhead(args, tmp: Path) -> dict:
-    from granfric.scan.blocks import plan_block
+    """Per-block overhead: ``--n`` x ``--n`` dry points of 4000 RK4 steps each (``t_end`` = 0.01 s), as one
+    batch call (plan, kernel, analytic columns) and as scans of one-point blocks, in process and on 2 warm workers."""
+    from granfric.scan.blocks import analytic_block, plan_block
     from granfric.scenes.phase import run_points
-    one = _dry_spec(args.n, args.n * args.n)
-    tiny = _dry_spec(args.n, 1)
+
+    def spec(chunk: int) -> ScanSpec:
+        return ScanSpec(params=preset("dry"), preset="dry", chunk=chunk, t_end=0.01,
+                        axes=(parse_axis(f"k=30:3000:{args.n}:log"), parse_axis(f"V=1e-5:1e-2:{args.n}:log")))
+
+    one, tiny = spec(args.n * args.n), spec(1)
     run_points(plan_block(_dry_spec(2, 4), 0))                                  # warm-up
     load0 = _load()
     t0 = time.perf_counter()
-    run_points(plan_block(one, 0))
+    plan = plan_block(one, 0)
+    run_points(plan)
+    analytic_block(plan)
     t_batch = time.perf_counter() - t0
     out = {"points": one.n_points, "one_batch": {"wall_time": t_batch, "load_before": load0, "load_after": _load()}}
     out["tiny_blocks_in_process"] = _timed_scan(tiny, tmp / "tiny0", scheduler="none")
-    out["tiny_blocks_2_workers"] = _timed_scan(tiny, tmp / "tiny2", scheduler="local", workers=2)
-    out["overhead_per_block_in_process"] = (out["tiny_blocks_in_process"]["wall_time"] - t_batch) / tiny.n_blocks
-    # on 2 workers the batch work is shared by two processes: compare with half the batch time
-    out["overhead_per_block_2_workers"] = (out["tiny_blocks_2_workers"]["wall_time"] - t_batch / 2) / tiny.n_blocks
+    out["tiny_blocks_2_warm_workers"] = _on_cluster(tiny, tmp / "tiny2", 2)
+    n = tiny.n_blocks
+    out["overhead_per_block_in_process"] = (out["tiny_blocks_in_process"]["wall_time"] - t_batch) / n
+    out["overhead_per_block_2_workers"] = out["tiny_blocks_2_warm_workers"]["wall_time"] / n
     return out
 
 
@@ -143,13 +152,13 @@ def wet(args, tmp: Path) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("mode", choices=("scaling", "overhead", "wet"))
-    ap.add_argument("--n", type=int, default=None, help="points per axis (scaling 24, overhead 8, wet 64)")
+    ap.add_argument("--n", type=int, default=None, help="points per axis (scaling 24, overhead 16, wet 64)")
     ap.add_argument("--chunk", type=int, default=64, help="points per block")
     ap.add_argument("--sample", type=int, default=8, help="wet: points compared with phase_diagram")
     ap.add_argument("--store", default=None, help="wet: keep the store here")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    args.n = args.n or {"scaling": 24, "overhead": 8, "wet": 64}[args.mode]
+    args.n = args.n or {"scaling": 24, "overhead": 16, "wet": 64}[args.mode]
     with tempfile.TemporaryDirectory() as d:
         out = {"scaling": scaling, "overhead": overhead, "wet": wet}[args.mode](args, Path(d))
     print(json.dumps(out, indent=None if args.json else 2, default=str))

@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -72,6 +72,7 @@ class ScanStore:
 
     path: str
     spec: ScanSpec
+    _arrays: dict | None = field(default=None, repr=False)
 
     def _group(self, writable: bool = True):
         import zarr
@@ -87,12 +88,14 @@ class ScanStore:
 
     def write_block(self, index: int, result: BlockResult) -> None:
         """Write block ``index`` (the first perturbation's runs), then mark it done."""
-        g = self._group()
+        if self._arrays is None:                  # opened once: the arrays' metadata is read once per scan
+            g = self._group()
+            self._arrays = {name: g[name] for name in (*VARIABLES, "done")}
         sl = self.spec.block_slices(index)
         for name in VARIABLES:
             arr = np.asarray(getattr(result, name))
-            g[name][sl] = arr[0] if arr.ndim == len(sl) + 1 else arr
-        g["done"][self.spec.block_position(index)] = True
+            self._arrays[name][sl] = arr[0] if arr.ndim == len(sl) + 1 else arr
+        self._arrays["done"][self.spec.block_position(index)] = True
 
 
 def _create(path: str, spec: ScanSpec) -> None:
