@@ -7,7 +7,9 @@ Modes (each prints the load average before and after, ``/proc/loadavg``):
 ``scaling``
     One grid (dry, inertia, rk4; ``--n`` x ``--n`` over V and k) scanned on an
     embedded LocalCluster of 1 and then 2 worker processes (one numba thread
-    each): T1, T2 and the efficiency ``T1 / (2 T2)``; the cost per step.
+    each): T1, T2 and the efficiency ``T1 / (2 T2)``; the workers' CPU seconds
+    (``cpu_efficiency`` = CPU1 / CPU2: 1 when a step costs the same on both) and
+    the cores they obtained on a shared machine; the cost per step.
 ``overhead``
     Cheap points (dry, rk4, 4000 steps each) as one in-process batch call, and
     as scans of one-point blocks in process and on 2 warm workers: the cost of a
@@ -70,12 +72,23 @@ def _on_cluster(spec: ScanSpec, store: Path, workers: int) -> dict:
     client.run(_warm, {})
     started = time.perf_counter() - t0
     try:
+        cpu0 = client.run(_cpu_seconds)
         out = _timed_scan(spec, store, scheduler=cluster.scheduler_address)
+        cpu1 = client.run(_cpu_seconds)
     finally:
         client.close()
         cluster.close()
     out["cluster_start_and_warm_up"] = started
+    out["worker_cpu_seconds"] = sum(cpu1[w] - cpu0[w] for w in cpu1 if w in cpu0)
+    out["cores_obtained"] = out["worker_cpu_seconds"] / out["wall_time"]
     return out
+
+
+def _cpu_seconds() -> float:
+    """CPU seconds (user + system) of this worker process so far."""
+    import resource
+    ru = resource.getrusage(resource.RUSAGE_SELF)
+    return ru.ru_utime + ru.ru_stime
 
 
 def scaling(args, tmp: Path) -> dict:
@@ -87,6 +100,7 @@ def scaling(args, tmp: Path) -> dict:
         out[f"workers_{w}"] = _on_cluster(spec, tmp / f"w{w}", w)
     t1, t2 = out["workers_1"]["wall_time"], out["workers_2"]["wall_time"]
     out["efficiency"] = t1 / (2 * t2)
+    out["cpu_efficiency"] = out["workers_1"]["worker_cpu_seconds"] / out["workers_2"]["worker_cpu_seconds"]
     out["embedded_2_workers_end_to_end"] = _timed_scan(spec, tmp / "e2", scheduler="local", workers=2)
     out["in_process_numba_2_threads"] = _timed_scan(spec, tmp / "p", scheduler="none")
     out["seconds_per_step_per_worker"] = t1 / out["workers_1"]["n_steps"]

@@ -141,11 +141,13 @@ def prepare_store(path: str | os.PathLike, spec: ScanSpec) -> ScanStore:
     ParameterError
         ``path`` exists and is not a scan store, or ``spec`` has two perturbations.
     """
-    path = os.fspath(path)
+    path = os.path.normpath(os.fspath(path))
     if len(spec.dz) != 1:
         raise ParameterError(f"a scan store takes one perturbation dz, got {len(spec.dz)}")
     if not os.path.exists(path):
-        _create(path, spec)
+        tmp = f"{path}.partial-{os.getpid()}"       # complete before it appears under its name
+        _create(tmp, spec)
+        os.replace(tmp, path)
         return ScanStore(path, spec)
     old = _read_identity(path)
     new = _identity(spec)
