@@ -235,3 +235,14 @@ def test_supercritical_dry_branch_has_a_bistable_window_between_a_smooth_fold_an
     assert not sticks_late(mid, smooth) and sticks_late(mid, sticky)
     assert sticks_late(kF - 0.5, smooth)       # below the smooth fold: no smooth cycle
     assert not sticks_late(kG + 0.5, sticky)   # above the grazing: no stick-slip cycle
+
+
+def test_the_branch_from_a_simulated_cycle_meets_the_branch_from_the_hopf_point(k800):
+    """From the stable stick-slip cycle at 0.95e-4 m/s the continuation turns at the same fold and ends at V_H."""
+    p = preset("dry", k=800.0)
+    res = continue_cycles(p, "V", 0.95e-4, 1.03e-4, start="cycle", progress=False)
+    (br,) = res.branches
+    assert br.start == "cycle" and br.end == "hopf"
+    assert res.special("fold")[0].value == pytest.approx(k800.special("fold")[0].value, rel=1e-9)
+    assert res.special("grazing")[0].value == pytest.approx(k800.special("grazing")[0].value, rel=1e-8)
+    assert res.special("hopf")[0].value == pytest.approx(k800.special("hopf")[0].value, rel=1e-12)
