@@ -16,9 +16,10 @@ Modes (each prints the load average before and after, ``/proc/loadavg``):
     block beyond its integration (planning, task, transfer, store write).
 ``wet``
     The wet inertial phase diagram (preset wet, m = 10 g, rodas4, rtol 1e-8,
-    V 1e-8..1e-4 m/s, k 1..1000 N/m, ``--n`` x ``--n``) into a store on 2
-    workers: wall time, regime counts, steps; then ``--sample`` points compared
-    with :func:`granfric.phase_diagram` at those single points.
+    V 1e-8..1e-4 m/s, k 1..1000 N/m, ``--n`` x ``--n``) into a store on 2 warm
+    workers: wall time, CPU seconds, regime counts, steps; then ``--sample``
+    points compared with :func:`granfric.phase_diagram` at those single points,
+    and with ``--compare STORE`` every variable against an earlier run's store.
 """
 from __future__ import annotations
 
@@ -144,7 +145,7 @@ def wet(args, tmp: Path) -> dict:
                     axes=(axis_from_values("k", k), axis_from_values("V", V)))
     store = Path(args.store) if args.store else tmp / "wet"
     out = {"grid": list(spec.shape), "chunk": spec.chunk, "m": base.m, "store": str(store),
-           **_timed_scan(spec, store, scheduler="local", workers=2)}
+           **_on_cluster(spec, store, 2)}
     ds = open_scan(store).load()
     codes, counts = np.unique(ds.regime.values, return_counts=True)
     out["regimes"] = {REGIME_NAMES.get(int(c), str(int(c))): int(n) for c, n in zip(codes, counts)}
@@ -160,6 +161,10 @@ def wet(args, tmp: Path) -> dict:
         same += int(pd.regime[0, 0, 0] == r_scan and (amp == pd.amplitude[0, 0, 0]
                                                        or (np.isnan(amp) and np.isnan(pd.amplitude[0, 0, 0]))))
     out["sample_identical"] = f"{same}/{len(sample)}"
+    if args.compare:
+        ref = open_scan(args.compare).load()
+        out["identical_to_" + args.compare] = all(
+            np.array_equal(ds[v].values, ref[v].values, equal_nan=ds[v].dtype.kind == "f") for v in ds.data_vars)
     return out
 
 
@@ -170,6 +175,7 @@ def main() -> None:
     ap.add_argument("--chunk", type=int, default=64, help="points per block")
     ap.add_argument("--sample", type=int, default=8, help="wet: points compared with phase_diagram")
     ap.add_argument("--store", default=None, help="wet: keep the store here")
+    ap.add_argument("--compare", default=None, help="wet: a store of an earlier run that must be identical")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     args.n = args.n or {"scaling": 24, "overhead": 16, "wet": 64}[args.mode]

@@ -18,13 +18,14 @@ import logging
 import os
 import sys
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from granfric.model.params import ParameterError
 from granfric.scan.blocks import BlockResult, run_block
 from granfric.scan.grid import ScanSpec
-from granfric.scan.store import ScanStore, prepare_store
+from granfric.scan.store import prepare_store
 
 __all__ = ["ScanReport", "run_scan"]
 
@@ -91,20 +92,20 @@ def _client(scheduler: str, workers: int | None, threads: int):
     return Client(cluster), cluster
 
 
-def _run_serial(spec: ScanSpec, store: ScanStore, todo: list[int], task: Task, done: Callable) -> None:
+def _run_serial(spec: ScanSpec, todo: list[int], task: Task, done: Callable) -> None:
     for index in todo:
         done(index, task(spec, index))
 
 
-def _run_dask(spec: ScanSpec, store: ScanStore, todo: list[int], task: Task, done: Callable, *,
-              scheduler: str, workers: int | None, threads: int, retries: int) -> None:
+def _run_dask(spec: ScanSpec, todo: list[int], task: Task, done: Callable, *, scheduler: str,
+              workers: int | None, threads: int, retries: int) -> None:
     from dask.distributed import as_completed
     client, cluster = _client(scheduler, workers, threads)
     futures = []
     try:
-        tag = spec.model_hash()[:12]
-        futures = [client.submit(task, spec, i, key=f"granfric-scan-{tag}-{os.getpid()}-{i}", retries=retries,
-                                 pure=False) for i in todo]
+        tag = uuid.uuid4().hex[:12]                # this call's tasks, never a result of an earlier scan
+        futures = [client.submit(task, spec, i, key=f"granfric-scan-{tag}-{i}", retries=retries, pure=False)
+                   for i in todo]
         index_of = {f.key: i for f, i in zip(futures, todo)}
         for fut in as_completed(futures):
             done(index_of[fut.key], fut.result())
@@ -117,8 +118,8 @@ def _run_dask(spec: ScanSpec, store: ScanStore, todo: list[int], task: Task, don
 
 
 def run_scan(spec: ScanSpec, store: str | os.PathLike, *, scheduler: str = "local", workers: int | None = None,
-         threads: int = 1, retries: int = DEFAULT_RETRIES, progress: bool | None = None,
-         on_block: Callable[[int, int], None] | None = None, task: Task = run_block) -> ScanReport:
+             threads: int = 1, retries: int = DEFAULT_RETRIES, progress: bool | None = None,
+             on_block: Callable[[int, int], None] | None = None, task: Task = run_block) -> ScanReport:
     """Compute the blocks of ``spec`` missing from ``store`` and write them there.
 
     Parameters
@@ -172,9 +173,9 @@ def run_scan(spec: ScanSpec, store: str | os.PathLike, *, scheduler: str = "loca
 
     try:
         if scheduler == "none" or not todo:
-            _run_serial(spec, st, todo, task, done)
+            _run_serial(spec, todo, task, done)
         else:
-            _run_dask(spec, st, todo, task, done, scheduler=scheduler, workers=workers, threads=threads,
+            _run_dask(spec, todo, task, done, scheduler=scheduler, workers=workers, threads=threads,
                       retries=retries)
     finally:
         bar.close()

@@ -79,8 +79,12 @@ def test_a_worker_killed_mid_block_is_survived(serial, tmp_path):
             os.kill(os.getpid(), signal.SIGKILL)
         return run_block(spec, index)
 
-    report = run_scan(_spec(), tmp_path / "killed.zarr", scheduler="local", workers=2, progress=False,
-                      task=kill_first_attempt)
+    from dask.distributed import LocalCluster
+    # an existing cluster, reached by its address (--scheduler ADDRESS); its nanny restarts the killed worker
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        report = run_scan(_spec(), tmp_path / "killed.zarr", scheduler=cluster.scheduler_address, progress=False,
+                          task=kill_first_attempt)
+        assert report.scheduler == cluster.scheduler_address
     assert marker.exists()                                     # a worker did die inside block 2
     assert sorted(report.computed) == [0, 1, 2, 3]
     assert_same_store(serial, tmp_path / "killed.zarr")
