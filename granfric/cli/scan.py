@@ -50,12 +50,24 @@ def _summary_line(report, ds) -> str:
 
 
 def _run(args) -> int:
+    spec = _spec(args)
+    try:
+        return _run_spec(args, spec)
+    except KeyboardInterrupt:
+        import sys
+
+        from granfric.scan.store import prepare_store
+        done = int(prepare_store(args.store, spec).done_mask().sum())
+        rest = "; run the same command again to compute the rest" if done < spec.n_blocks else ""
+        print(f"granfric: interrupted: {done} of {spec.n_blocks} blocks are in {args.store!r}{rest}", file=sys.stderr)
+        return 130
+
+
+def _run_spec(args, spec) -> int:
     from granfric.scan.engine import run_scan
     from granfric.scan.store import open_scan
-    spec = _spec(args)
-    progress = False if args.no_progress else None
     report = run_scan(spec, args.store, scheduler=args.scheduler, workers=args.workers, threads=args.threads,
-                  retries=args.retries, progress=progress)
+                      retries=args.retries, progress=False if args.no_progress else None)
     ds = open_scan(args.store).load()
     if args.json:
         print(dump_json({"store": report.store, "n_blocks": report.n_blocks, "computed": report.computed,
