@@ -163,3 +163,21 @@ def test_scan_plot_of_a_three_axis_store_needs_at(tmp_path, capsys):
     with pytest.raises(ParameterError, match="'x' is not an axis"):
         from granfric.scan.plot import select_slice
         select_slice(ds, "x", "k", {"m": 0.01})
+
+
+def test_scan_run_json_reports_what_was_done(store, tmp_path, capsys):
+    path = tmp_path / "json.zarr"
+    argv = ["scan", "run", "dry", "--axis", V_AX, "--axis", "k=50:2000:2:log", "--chunk", "4", "--store", str(path),
+            "--scheduler", "none", "--no-progress", "--json"]
+    assert main(argv) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert first["n_blocks"] == 2 and first["computed"] == [0, 1] and first["skipped"] == 0
+    assert first["shape"] == [3, 2] and first["scheduler"] == "none" and first["n_steps"] > 0
+    assert main(argv) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["computed"] == [] and again["skipped"] == 2 and again["n_steps"] == 0
+    ref = open_scan(store).load().isel(k=[0, 2])         # the same V and the k ends of the 3 x 3 store
+    got = open_scan(path).load()
+    np.testing.assert_array_equal(got.k.values, ref.k.values)
+    for name in ("regime", "period", "amplitude", "v_max", "stick_fraction", "k_star", "l1", "criticality"):
+        np.testing.assert_array_equal(got[name].values, ref[name].values, err_msg=name, strict=True)
