@@ -68,7 +68,7 @@ def _run_spec(args, spec) -> int:
     from granfric.scan.store import open_scan
     report = run_scan(spec, args.store, scheduler=args.scheduler, workers=args.workers, threads=args.threads,
                       retries=args.retries, progress=False if args.no_progress else None)
-    ds = open_scan(args.store).load()
+    ds = open_scan(args.store, chunks=None)
     if args.json:
         print(dump_json({"store": report.store, "n_blocks": report.n_blocks, "computed": report.computed,
                          "skipped": report.skipped, "wall_time": report.wall_time, "n_steps": report.n_steps,

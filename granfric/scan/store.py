@@ -169,12 +169,14 @@ def _read_identity(path: str) -> dict:
     return meta
 
 
-def open_scan(path: str | os.PathLike):
-    """The scan store at ``path`` as an :class:`xarray.Dataset` (lazy, dask-backed).
+def open_scan(path: str | os.PathLike, chunks="auto"):
+    """The scan store at ``path`` as an :class:`xarray.Dataset`.
 
-    The identity (arguments, model hash, version) is in ``ds.attrs["granfric_scan"]``.
+    ``chunks`` as :func:`xarray.open_zarr`: ``"auto"`` (default) gives dask arrays on the
+    store's chunks, None lazily indexed numpy arrays (no dask).  The identity (arguments,
+    model hash, version) is in ``ds.attrs["granfric_scan"]``.
     """
     import xarray as xr
     path = os.fspath(path)
     _read_identity(path)
-    return xr.open_zarr(path, consolidated=False)
+    return xr.open_zarr(path, consolidated=False, chunks={} if chunks == "auto" else chunks)
