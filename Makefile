@@ -25,9 +25,14 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/granfric report --out $(OUT) --notebooks
 
-test: $(STAMP) lint tex
-	@sh tools/ensure_chromium.sh
-	$(BIN)/python -m pytest
+# The LZH2000 kernels compile (tools/warm_kernels.py, two processes) while ruff, mypy and the TeX and
+# Chromium checks run; then the suite runs on two workers (pytest-xdist), a test file per worker at a
+# time and the report tests together (tests/conftest.py).
+test: $(STAMP)
+	@$(BIN)/python tools/warm_kernels.py & warm=$$!; \
+	$(MAKE) --no-print-directory lint tex && sh tools/ensure_chromium.sh; status=$$?; \
+	wait $$warm || status=1; exit $$status
+	$(BIN)/python -m pytest -n 2 --dist loadgroup
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -19,3 +19,31 @@ TEST_CACHE = Path(__file__).resolve().parents[1] / ".granfric_cache" / "tests"
 def _isolated_cache(monkeypatch):
     """Tests share the checkout's test cache (see :data:`TEST_CACHE`)."""
     monkeypatch.setenv("GRANFRIC_CACHE_DIR", str(TEST_CACHE))
+
+
+#: the longest groups on a cold cache (measured: the report group with the notebooks and the quick
+#: report; the other dilatancy law's own kernels; the wet Radau shooting), started first so that no
+#: worker is left running one of them alone at the end
+FIRST = ("report", "simulation/test_codegen.py", "analysis/test_hopf_model.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    """On a pytest-xdist worker (``make test``: ``-n 2 --dist loadgroup``), group what shares set-up.
+
+    A test file is one group: its module fixtures, and the kernels of a model only it uses (the
+    other dilatancy law of ``tests/simulation/test_codegen.py``), are built once, not on both
+    workers.  The report tests are one group: they share the session's quick report
+    (``tests/report/conftest.py``), which each worker would otherwise build.  The groups of
+    :data:`FIRST` are scheduled first.  A run without workers is left as collected.
+    """
+    if not hasattr(config, "workerinput"):
+        return
+    tests = Path(__file__).resolve().parent
+    groups = {}
+    for item in items:
+        rel = Path(str(item.path)).resolve().relative_to(tests)
+        groups[item] = "report" if rel.parts[0] == "report" else rel.as_posix()
+        if not item.get_closest_marker("xdist_group"):
+            item.add_marker(pytest.mark.xdist_group(groups[item]))
+    rank = {name: i for i, name in enumerate(FIRST)}
+    items.sort(key=lambda it: rank.get(groups[it], len(FIRST)))

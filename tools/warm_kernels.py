@@ -1,0 +1,104 @@
+"""Compile the LZH2000 kernels into numba's on-disk cache before the test suite, in parallel.
+
+On an empty cache (CI) numba compiles each kernel entry point on its first call, one after the
+other in the test process: the fixed-step RK4 trajectory, the adaptive trajectory (dp8 and
+rodas4), the RK4 and the adaptive batches, the sensitivities.  This script compiles them in two
+processes at once (:data:`CHAINS`, one per core), each group through the public API
+with the same argument types the tests pass, into the cache the tests read (``GRANFRIC_CACHE_DIR``,
+the tests' ``.granfric_cache/tests`` by default, see ``tests/conftest.py``).  On a warm cache every
+group only loads from disk (a few seconds).  Nothing is asserted here: the tests check the results.
+
+    python tools/warm_kernels.py [--jobs 2] [--cache DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+#: the tests' kernel cache (tests/conftest.py: TEST_CACHE)
+TEST_CACHE = Path(__file__).resolve().parents[1] / ".granfric_cache" / "tests"
+
+
+def _rk4() -> None:
+    from granfric import preset, simulate
+    simulate(preset("dry"), 0.5, method="rk4")
+
+
+def _adaptive() -> None:
+    from granfric import preset, simulate
+    simulate(preset("dry"), 0.5, method="dp8")
+    simulate(preset("dry"), 0.5, method="rodas4")
+
+
+#: the batches get t_end per point: the kernels then see it as the read-only view the scenes and
+#: most tests pass (a scalar t_end over several points is a writable copy, another numba signature)
+def _batch() -> None:
+    import numpy as np
+
+    from granfric import preset
+    from granfric.simulation.batch import simulate_batch
+    simulate_batch(preset("dry"), np.full(2, 0.5), k=np.array([500.0, 2000.0]))
+
+
+def _batch_adaptive() -> None:
+    import numpy as np
+
+    from granfric import preset
+    from granfric.simulation.batch import simulate_batch
+    simulate_batch(preset("dry"), np.full(2, 0.5), method="dp8", k=np.array([500.0, 2000.0]))
+
+
+def _sensitivity() -> None:
+    from granfric import preset
+    from granfric.simulation.sensitivity import flow_sensitivity
+    from granfric.simulation.state import fixed_point_state
+    p = preset("dry")
+    flow_sensitivity(p, fixed_point_state(p, -1e-7), 0.5)
+
+
+#: the kernel groups in two chains, one per process: a group loads from the cache the compiled helpers
+#: it shares with the groups before it in its chain (the RK4 batch those of the RK4 trajectory, the
+#: adaptive batch those of the adaptive trajectory) instead of compiling them again
+CHAINS = (("rk4", "batch"), ("adaptive", "batch-adaptive", "sensitivity"))
+GROUPS = {"rk4": _rk4, "batch": _batch, "adaptive": _adaptive, "batch-adaptive": _batch_adaptive,
+          "sensitivity": _sensitivity}
+
+
+def _warm(chain: tuple[str, ...]) -> list[tuple[str, float]]:
+    """Run the groups of ``chain`` in order: each group's name and seconds."""
+    times = []
+    for name in chain:
+        t0 = time.perf_counter()
+        GROUPS[name]()
+        times.append((name, time.perf_counter() - t0))
+    return times
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--jobs", type=int, default=min(len(CHAINS), os.cpu_count() or 1),
+                    help="processes (default: one per chain, at most one per core)")
+    ap.add_argument("--cache", type=Path, default=TEST_CACHE, help="cache directory (default: the tests')")
+    args = ap.parse_args(argv)
+    os.environ["GRANFRIC_CACHE_DIR"] = str(args.cache)
+    t0 = time.perf_counter()
+    # write the kernel module once here, so that the workers do not race to create it
+    from granfric.simulation.kernels import kernels_for
+    kernels_for()
+    # fresh interpreters (spawn), not forks of this one with numba already loaded
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs), mp_context=ctx) as pool:
+        for times in pool.map(_warm, CHAINS):
+            print("warm_kernels: " + ", then ".join(f"{name} {seconds:.1f} s" for name, seconds in times), flush=True)
+    print(f"warm_kernels: {len(GROUPS)} kernel groups in {time.perf_counter() - t0:.1f} s ({args.jobs} jobs), "
+          f"cache {args.cache}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
