@@ -31,7 +31,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	@$(BIN)/python tools/warm_kernels.py & warm=$$!; \
 	$(MAKE) --no-print-directory lint tex && sh tools/ensure_chromium.sh; status=$$?; \
-	wait $$warm || status=1; exit $$status
+	wait $$warm || echo "tools/warm_kernels.py failed: the tests compile the kernels themselves"; exit $$status
 	$(BIN)/python -m pytest -n 2 --dist loadgroup
 
 lint: $(STAMP)
