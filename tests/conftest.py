@@ -13,6 +13,10 @@ settings.load_profile("ci" if os.environ.get("CI") else "dev")
 #: user's): every entry is keyed by a fingerprint of the sources it came from, so an edit to the
 #: model or to a generator misses it; tests of the cache itself use their own empty directories
 TEST_CACHE = Path(__file__).resolve().parents[1] / ".granfric_cache" / "tests"
+#: for the whole session too: session- and module-scoped fixtures (the quick report, the phase
+#: diagrams) are set up before the autouse fixture below, and would otherwise use (and compile every
+#: kernel into) the caller's GRANFRIC_CACHE_DIR, e.g. CI's .granfric_cache
+os.environ["GRANFRIC_CACHE_DIR"] = str(TEST_CACHE)
 
 
 @pytest.fixture(autouse=True)
