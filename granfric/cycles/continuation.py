@@ -38,8 +38,10 @@ from granfric.cycles.shooting import (
     Cycle,
     CycleError,
     find_cycle,
+    flow_end,
     measure_cycle,
     periodicity,
+    section_state,
     shooting_method,
 )
 from granfric.model.params import PARAM_INFO, ParameterError, Params
@@ -165,7 +167,9 @@ class _System:
         h = FD_REL_STEP * abs(w[3])
         w_h = w.copy()
         w_h[3] += h
-        R_h, _J, _fs = periodicity(self.at(w_h), s0, z0, T, self.rtol, self.method)
+        p_h = self.at(w_h)
+        x0_h = section_state(p_h, s0, z0)
+        R_h = flow_end(p_h, x0_h, T, self.rtol, self.method) - x0_h  # the parameter column needs no matrix
         self.runs += 2
         Jw = np.empty((3, 4))
         Jw[:, :3] = J * self.scales[:3] / self.res_scales[:, None]
@@ -284,7 +288,7 @@ def _special(sys_: _System, pt: _Point, kind: str, note: str = "") -> SpecialPoi
                         amplitude=c.amplitude, cycle=c, note=note)
 
 
-def _fold(sys_: _System, a: _Point, b: _Point, seen: list[_Point]) -> SpecialPoint:
+def _fold(sys_: _System, a: _Point, seen: list[_Point]) -> SpecialPoint:
     """The turning point: the extreme parameter among the points of the location.
 
     At a smooth fold that is where the tangent's parameter component vanishes; where the branch
@@ -309,7 +313,7 @@ def _detect(sys_: _System, a: _Point, b: _Point) -> list[SpecialPoint]:
         fa, fb = fn(a), fn(b)
         if fa * fb < 0:
             best, seen = _locate(sys_, a, b, kind)
-            found[kind] = _fold(sys_, a, b, seen) if kind == "fold" else _special(sys_, best, kind)
+            found[kind] = _fold(sys_, a, seen) if kind == "fold" else _special(sys_, best, kind)
     fold, graze = found.get("fold"), found.get("grazing")
     if fold is not None and graze is not None and fold.note.startswith("non-smooth"):
         found["fold"] = replace(graze, type="fold", note="non-smooth: the branch turns at its grazing point "

@@ -32,8 +32,8 @@ from granfric.model.params import ParameterError, Params
 from granfric.simulation.sensitivity import FlowSensitivity, flow_sensitivity
 from granfric.simulation.stiffness import state_scales
 
-__all__ = ["SHOOTING_METHODS", "Cycle", "CycleError", "find_cycle", "guess_from_run", "measure_cycle", "periodicity",
-           "shooting_method", "stiff_flow"]
+__all__ = ["SHOOTING_METHODS", "Cycle", "CycleError", "find_cycle", "flow_end", "guess_from_run", "measure_cycle",
+           "periodicity", "shooting_method", "stiff_flow"]
 
 #: relative tolerance of the shooting flow (and of its variational equation)
 SHOOT_RTOL = 1e-10
@@ -186,6 +186,13 @@ def stiff_flow(params: Params, x0: np.ndarray, T: float, rtol: float = SHOOT_RTO
     return FlowSensitivity(t_end=float(T), y=y, stm=stm, events=events, event_states=states,
                            stats=dict(n_steps=int(r.stats.get("n_steps") or 0), rtol=rtol, fd_rtol=FD_RTOL,
                                       fd_rel_step=FD_REL_STEP))
+
+
+def flow_end(params: Params, x0: np.ndarray, T: float, rtol: float = SHOOT_RTOL, method: str = "dp8") -> np.ndarray:
+    """The state at T of the shooting flow ``method`` from ``x0`` (``rodas4``: one run, no differences)."""
+    if method == "dp8":
+        return flow_sensitivity(params, x0, T, rtol=rtol).y
+    return _stiff_final(params, x0, T, rtol)[0]
 
 
 def periodicity(params: Params, s0: float, z0: float, T: float, rtol: float = SHOOT_RTOL, method: str = "dp8"
