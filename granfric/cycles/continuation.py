@@ -223,7 +223,7 @@ def _point(sys_: _System, w, Jw, fs, t_prev, residual, iters) -> _Point | None:
     p = sys_.at(w)
     s0, z0, T = w[:3] * sys_.scales[:3]
     try:
-        c = measure_cycle(p, np.array([s0, p.V, z0]), T, fs, rtol=sys_.rtol, residual=residual,
+        c = measure_cycle(p, section_state(p, s0, z0), T, fs, rtol=sys_.rtol, residual=residual,
                           stats=dict(newton_iterations=iters, method=sys_.method), method=sys_.method)
     except (CycleError, RuntimeError):
         return None
