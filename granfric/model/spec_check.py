@@ -6,7 +6,7 @@ from typing import Any
 import sympy as sp
 
 from granfric.model.errors import ModelError
-from granfric.model.expr import FUNCTIONS
+from granfric.model.expr import FUNCTIONS, ExpressionError, check_bounded
 from granfric.model.params import ParameterError
 
 Model = Any   # granfric.model.spec.Model, which imports this module
@@ -56,6 +56,10 @@ def _check_expressions(model: Model) -> None:
         extra = expr.free_symbols - allowed
         if extra:
             _fail(model, f"equation {what!r} uses unknown symbols {', '.join(sorted(map(str, extra)))}")
+        try:
+            check_bounded(expr)
+        except ExpressionError as exc:
+            _fail(model, f"equation {what!r}: {exc}")
     if S["s"] in model.friction.free_symbols:
         _fail(model, "the friction F(v, q) must not depend on the spring stretch s")
     if S["v"] not in model.friction.free_symbols:

@@ -1,0 +1,121 @@
+"""Hostile model files are refused while they are parsed, in one line naming the key: numbers and constant
+subexpressions outside the range of a double, oversized exponents, oversized or too deeply nested expressions;
+and evolution laws whose steady state is not finite or not unique are named as such."""
+from __future__ import annotations
+
+import sys
+
+import pytest
+import sympy as sp
+
+from granfric.model.catalog import model_from_toml
+from granfric.model.expr import MAX_CONSTANT_EXPONENT, MAX_DEPTH, MAX_EXPONENT, ExpressionError, parse
+from granfric.model.linear import steady_state
+from granfric.model.spec import Model, ModelError
+
+AGEING = '''
+name = "hostile"
+state = ["theta"]
+
+[parameters]
+sigma = {{ unit = "N", value = 1.0, gt = 0.0 }}
+a = {{ unit = "1", value = 0.01, gt = 0.0 }}
+b = {{ unit = "1", value = 0.015, min = 0.0 }}
+Dc = {{ unit = "m", value = 1e-5, gt = 0.0 }}
+V0 = {{ unit = "m/s", value = 1e-6, gt = 0.0 }}
+mu0 = {{ unit = "1", value = 0.6 }}
+
+[equations]
+friction = "{friction}"
+theta = "{theta}"
+
+[presets.lab]
+m = 0.01
+k = 1000.0
+V = 1e-6
+'''
+FRICTION = "sigma*(mu0 + a*log(v/V0) + b*log(V0*theta/Dc))"
+AGEING_LAW = "1 - v*theta/Dc"
+
+
+def model_text(friction: str = FRICTION, theta: str = AGEING_LAW) -> str:
+    return AGEING.format(friction=friction, theta=theta)
+
+
+SYMBOLS = {n: sp.Symbol(n, positive=True) for n in ("v", "theta", "Dc")}
+
+# the exact values of these constants lie outside the range of a double (|x| <= sys.float_info.max,
+# nonzero |x| >= sys.float_info.min): log10 of each is stated independently of the parser
+OUT_OF_RANGE = {
+    "10**10**10": 1e10,                 # log10(10**(10**10))
+    "exp(10**10)": 1e10 / 2.302585092994046,
+    "1e400": 400.0,
+    "1e-400": -400.0,
+    "2.0**1024": 1024 * 0.30102999566398120,
+    "1e-300*1e-300": -600.0,
+}
+
+
+@pytest.mark.parametrize("text", sorted(OUT_OF_RANGE))
+def test_constants_outside_the_float_range_are_refused_at_parse_time(text):
+    log10 = OUT_OF_RANGE[text]
+    assert log10 > sys.float_info.max_10_exp or log10 < sys.float_info.min_10_exp     # the premise
+    with pytest.raises(ExpressionError, match="float range"):
+        parse(f"{text}*v + theta", SYMBOLS)
+
+
+@pytest.mark.parametrize("friction", ["10**10**10 + " + FRICTION, "exp(10**10)*" + FRICTION,
+                                      FRICTION + " + log(0)", FRICTION + " + 1/(2 - 2)"])
+def test_a_model_file_with_a_hostile_constant_names_the_key(friction):
+    with pytest.raises(ModelError) as info:
+        model_from_toml(model_text(friction=friction), where="hostile.toml")
+    msg = str(info.value)
+    assert msg.startswith("hostile.toml: equations.friction:") and "\n" not in msg
+
+
+def test_constants_inside_the_float_range_stay_exact():
+    assert parse("10**-15*v", SYMBOLS) == sp.Rational(1, 10**15) * SYMBOLS["v"]
+    assert parse("exp(700)*v", SYMBOLS) == sp.exp(700) * SYMBOLS["v"]
+    assert parse("2**1000*v", SYMBOLS) == sp.Integer(2) ** 1000 * SYMBOLS["v"]
+    assert parse("(v/Dc)**12", SYMBOLS) == (SYMBOLS["v"] / SYMBOLS["Dc"]) ** 12
+
+
+@pytest.mark.parametrize("text, what", [
+    (f"theta**{MAX_EXPONENT + 1}", "exponent"),
+    ("(v**6)**6", "exponent"),                      # sympy folds it into v**36
+    (f"1.0001**{MAX_CONSTANT_EXPONENT + 1}", "exponent"),    # in range (about 1.1), but costly exactly
+    ("+".join(["v"] * 300), "terms"),
+    ("exp(" * (MAX_DEPTH + 1) + "v" + ")" * (MAX_DEPTH + 1), "nests"),
+    ("v" + " " * 3000 + "+ v", "characters"),
+])
+def test_oversized_expressions_are_refused(text, what):
+    with pytest.raises(ExpressionError, match=what):
+        parse(text, SYMBOLS)
+
+
+def test_a_model_built_in_python_is_held_to_the_same_bounds():
+    v, theta = sp.symbols("v theta", real=True)
+    with pytest.raises(ModelError, match=r"equation 'friction'.*float range"):
+        Model(name="py", state=("theta",), parameters=(), friction=v + sp.exp(sp.Integer(10) ** 10),
+              evolution=(1 - theta,))
+
+
+def test_an_evolution_law_without_a_finite_steady_state_is_named():
+    # dtheta/dt = theta vanishes only at theta = 0, where log(V0 theta/Dc) in the friction diverges
+    M = model_from_toml(model_text(theta="theta"))
+    with pytest.raises(ModelError) as info:
+        steady_state(M)
+    msg = str(info.value)
+    assert "model 'hostile' has no finite steady state" in msg and "theta = 0" in msg and "\n" not in msg
+
+
+def test_an_evolution_law_with_two_steady_states_names_both():
+    # (x - 1)(x - 2) = 0 with x = V theta/Dc: theta = Dc/V and theta = 2 Dc/V
+    M = model_from_toml(model_text(theta="(v*theta/Dc - 1)*(v*theta/Dc - 2)"))
+    with pytest.raises(ModelError) as info:
+        steady_state(M)
+    msg = str(info.value)
+    S = M.symbols
+    found = {sp.sympify(part.split("=")[1], locals=S) for part in msg.split(": ", 1)[1].split(" (")[0].split("; ")}
+    assert found == {S["Dc"] / S["V"], 2 * S["Dc"] / S["V"]}
+    assert "2 steady states" in msg
