@@ -27,9 +27,9 @@ from pathlib import Path
 import sympy as sp
 
 from granfric.model.cache import cached
-from granfric.model.spec import Model
+from granfric.model.spec import Model, ModelError
 
-__all__ = ["Linearization", "hurwitz_determinants", "linearize", "model_digest", "steady_friction",
+__all__ = ["Linearization", "hurwitz_determinants", "linearize", "model_digest", "raw_jacobian", "steady_friction",
            "steady_friction_slope", "steady_state"]
 
 LAMBDA = sp.Symbol("lambda")
@@ -40,10 +40,37 @@ def _simp(e: sp.Expr) -> sp.Expr:
     return sp.factor(sp.cancel(sp.together(e)))
 
 
-def _select(solutions: list[dict], unknowns: list[sp.Symbol]) -> dict | None:
-    full = [sol for sol in solutions if all(u in sol for u in unknowns)
-            and not any(_simp(val).has(sp.zoo, sp.nan) for val in sol.values())]
-    return full[0] if len(full) == 1 else None
+#: values that are no finite number
+_INFINITE = (sp.zoo, sp.oo, -sp.oo, sp.nan)
+
+
+def _text(sol: dict) -> str:
+    return ", ".join(f"{u} = {sp.sstr(val)}" for u, val in sol.items())
+
+
+def _select(model: Model, solutions: list[dict], unknowns: list[sp.Symbol]) -> dict | None:
+    """The one finite steady state among sympy's ``solutions``, or None when sympy gave no complete one.
+
+    Raises
+    ------
+    ModelError
+        When every complete solution makes an unknown or the friction infinite (no
+        finite steady state), or when more than one is finite (not unique).
+    """
+    S = model.symbols
+    full = [sol for sol in solutions if all(u in sol for u in unknowns)]
+    if not full:
+        return None
+    friction = model.friction.subs(S["v"], S["V"])
+    finite = [sol for sol in full if not any(_simp(val).has(*_INFINITE) for val in sol.values())
+              and not _simp(friction.subs(sol)).has(*_INFINITE)]
+    if not finite:
+        raise ModelError(f"model {model.name!r} has no finite steady state: the evolution laws vanish at v = V only "
+                         f"where a state variable or the friction is infinite ({'; '.join(map(_text, full))})")
+    if len(finite) > 1:
+        raise ModelError(f"model {model.name!r} has {len(finite)} steady states at v = V, not one: "
+                         f"{'; '.join(map(_text, finite))} (the stability analysis needs a unique steady state)")
+    return finite[0]
 
 
 def model_digest(model: Model) -> str:
@@ -56,9 +83,16 @@ def model_digest(model: Model) -> str:
 
 @cache
 def steady_state(model: Model) -> dict[sp.Symbol, sp.Expr] | None:
-    """Steady sliding ``{s: ..., v: V, q_i: ...}`` in the parameter symbols, or None when sympy finds no unique one.
+    """Steady sliding ``{s: ..., v: V, q_i: ...}`` in the parameter symbols, or None when sympy cannot solve for it.
 
     Cached in memory and on disk (:func:`granfric.model.cache.cached`) under :func:`model_digest`.
+
+    Raises
+    ------
+    ModelError
+        When sympy's solutions show that there is no finite steady state (every one
+        makes a state variable or the friction infinite, e.g. ``dtheta/dt = theta``:
+        theta = 0, where ``log(theta)`` diverges) or that it is not unique (each is named).
     """
     return cached(f"steady-{model.name}-{model_digest(model)}", lambda: _steady_state(model))
 
@@ -72,7 +106,7 @@ def _steady_state(model: Model) -> dict[sp.Symbol, sp.Expr] | None:
         sols = sp.solve(eqs, qs, dict=True) if eqs else [{}]
     except NotImplementedError:
         return None
-    sol = _select(sols, qs)
+    sol = _select(model, sols, qs)
     if sol is None:
         return None
     s_star = _simp(model.friction.subs(v, V).subs(sol) / k)
@@ -82,7 +116,7 @@ def _steady_state(model: Model) -> dict[sp.Symbol, sp.Expr] | None:
             full = sp.solve([*eqs, S["k"] * S["s"] - model.friction.subs(v, V)], [S["s"], *qs], dict=True)
         except NotImplementedError:
             return None
-        sol = _select(full, [S["s"], *qs])
+        sol = _select(model, full, [S["s"], *qs])
         if sol is None:
             return None
         s_star = sol.pop(S["s"])
@@ -173,12 +207,20 @@ def linearize(model: Model, inertia: bool = True) -> Linearization:
     return cached(key, lambda: _linearize(model, bool(inertia)))
 
 
-def _linearize(model: Model, inertia: bool) -> Linearization:
-    X = model.state_symbols(inertia)
+@cache
+def raw_jacobian(model: Model, inertia: bool = True) -> sp.Matrix:
+    """The Jacobian of the field before steady sliding is substituted, in the state and parameter symbols.
+
+    With inertia in ``(s, v, q...)``; quasi-static in ``(s, q...)`` by implicit
+    differentiation of ``k s = F(v, q)``, v left as a symbol (``V`` at steady sliding).
+    """
     if inertia:
-        J = sp.Matrix(model.field(True)).jacobian(X)
-    else:
-        J = _qs_jacobian(model)
+        return sp.Matrix(model.field(True)).jacobian(model.state_symbols(True))
+    return _qs_jacobian(model)
+
+
+def _linearize(model: Model, inertia: bool) -> Linearization:
+    J = raw_jacobian(model, inertia)
     steady = steady_state(model)
     if steady is None:      # evaluated numerically at a numeric steady state; no closed-form charpoly
         return Linearization(inertia, None, J, [], [], [])
