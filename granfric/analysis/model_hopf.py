@@ -42,12 +42,13 @@ from granfric.analysis.enclosure import EnclosureError, ball_lyapunov, criticali
 from granfric.analysis.hopf import BautinPoint, _brackets, criticality_segments
 from granfric.analysis.lyapunov import criticality_label, lyapunov_core
 from granfric.analysis.normal_form import MultilinearForms, _enclosures, _exact_field, symmetric_derivatives
-from granfric.model.linear import linearize, steady_state
+from granfric.model.linear import linearize, raw_jacobian, steady_state
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelError, ModelParams
 
-__all__ = ["CERTIFY_MODES", "ModelHopfCurve", "jacobian_at", "model_bautin_points", "model_hopf_curve",
-           "model_k_star", "planar_l1_vanishes", "steady_values"]
+__all__ = ["CERTIFY_MODES", "TRANSVERSAL_RTOL", "ModelHopfCurve", "crossing_speed", "jacobian_at",
+           "jacobian_k_derivative", "model_bautin_points", "model_hopf_curve", "model_k_star", "planar_l1_vanishes",
+           "steady_values"]
 
 #: relative size of a negative or imaginary part below which a k* root counts as real and positive
 ROOT_TOL = 1e-9
@@ -55,6 +56,9 @@ ROOT_TOL = 1e-9
 K_GRID = 161
 #: relative tolerance on the real part of the critical pair along the curve
 PAIR_TOL = 1e-7
+#: smallest ``|Re dlambda/dk| / |dlambda/dk|`` of the critical pair that counts as a transversal crossing
+#: (a Hopf point); below it the pair stays on the axis as k varies (round-off is near 1e-16)
+TRANSVERSAL_RTOL = 1e-9
 #: where l1 is enclosed in balls: where the double estimate cannot decide, everywhere, nowhere
 CERTIFY_MODES = ("auto", "all", "none")
 
@@ -196,10 +200,69 @@ def _numeric_k_roots(model: Model, p: ModelParams, inertia: bool) -> list[float]
     return out
 
 
+@cache
+def _k_derivative_fns(model: Model, inertia: bool):
+    """Lambdified ``dJ/dk`` and ``dJ/dy_j`` (``y = (s, v, q...)``) of :func:`raw_jacobian`, and ``d f/dk`` of
+    the steady-sliding equations of :func:`_steady_equations`."""
+    S = model.symbols
+    k, y = S["k"], list(model.state_symbols(True))
+    J = raw_jacobian(model, inertia)
+    args = [*model.parameter_symbols, *y]
+    mats = [J.diff(k).tolist(), *(J.diff(x).tolist() for x in y)]
+    unknowns = [S["s"], *(S[q] for q in model.state)]
+    eqs = sp.Matrix([k * S["s"] - model.friction, *model.evolution]).subs(S["v"], S["V"])
+    return (sp.lambdify(args, mats, modules="numpy"),
+            sp.lambdify([unknowns, list(model.parameter_symbols)], list(eqs.diff(k)), modules="numpy"))
+
+
+def jacobian_k_derivative(model: Model, p: ModelParams, inertia: bool = True) -> np.ndarray:
+    """``dJ/dk`` at steady sliding: the explicit dependence on k and that through the steady state.
+
+    The steady state's derivative comes from implicit differentiation of its
+    equations ``f(s, q; k) = 0``: ``d(s, q)/dk = -f_x^{-1} f_k`` (``v = V`` does not move).
+    """
+    y, _route = steady_values(model, p)
+    mats_fn, fk_fn = _k_derivative_fns(model, inertia)
+    _f, jac = _steady_equations(model)
+    vals = list(p.values())
+    u = np.delete(y, 1)
+    with np.errstate(all="ignore"):
+        du = -np.linalg.solve(np.array(jac(u, vals), dtype=float), np.array(fk_fn(u, vals), dtype=float))
+        mats = [np.array(m, dtype=float) for m in mats_fn(*vals, *y)]
+    dy = np.insert(du, 1, 0.0)
+    return mats[0] + sum(d * m for d, m in zip(dy, mats[1:]))
+
+
+def crossing_speed(model: Model, p: ModelParams, k: float, inertia: bool = True) -> complex:
+    """``d lambda/dk`` of the critical pair (the eigenvalue of largest imaginary part) at stiffness ``k``.
+
+    First-order perturbation theory, ``w^H (dJ/dk) u / (w^H u)`` with the left and
+    right eigenvectors ``w``, ``u`` and the exact ``dJ/dk`` of
+    :func:`jacobian_k_derivative`: no finite difference, so a pair that stays on
+    the imaginary axis for every k (e.g. a friction law with ``sigma = 0``) gives
+    a real part at round-off.
+    """
+    from scipy.linalg import eig
+
+    pk = p.replace(k=k)
+    lam, left, right = eig(jacobian_at(model, pk, inertia), left=True, right=True)
+    i = int(np.argmax(np.abs(lam.imag)))
+    w, u = left[:, i], right[:, i]
+    return complex(w.conj() @ jacobian_k_derivative(model, pk, inertia) @ u / (w.conj() @ u))
+
+
+def _transversal(model: Model, p: ModelParams, k: float, inertia: bool) -> bool:
+    with np.errstate(all="ignore"):
+        d = crossing_speed(model, p, k, inertia)
+    return bool(np.isfinite(d) and abs(d.real) > TRANSVERSAL_RTOL * abs(d))
+
+
 def _pair_crosses(model: Model, p: ModelParams, k: float, inertia: bool) -> bool:
+    """A simple pair ``+- i omega`` on the axis at k that crosses it transversally as k varies (a Hopf point)."""
     lam = np.linalg.eigvals(jacobian_at(model, p.replace(k=k), inertia))
     pair = lam[np.argmax(np.abs(lam.imag))]
-    return bool(abs(pair.imag) > 0 and abs(pair.real) <= 1e-6 * abs(pair))
+    on_axis = bool(abs(pair.imag) > 0 and abs(pair.real) <= 1e-6 * abs(pair))
+    return on_axis and _transversal(model, p, k, inertia)
 
 
 def model_k_star(model: Model, p: ModelParams, inertia: bool = True) -> float | None:
@@ -209,7 +272,9 @@ def model_k_star(model: Model, p: ModelParams, inertia: bool = True) -> float | 
     (:func:`granfric.model.linear.linearize`); of its roots the real positive
     ones at which the spectrum has a pair on the imaginary axis are kept, and
     the largest is returned (steady sliding is stable for stiffer springs).
-    None when there is no such root.
+    A root where the pair does not cross the axis transversally
+    (``Re dlambda/dk = 0``, :func:`crossing_speed`) is no Hopf point and is
+    dropped.  None when there is no such root.
     """
     fn = _k_roots_fn(model, inertia)
     if fn is None:
@@ -374,6 +439,8 @@ def _symbolic_curve(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
         kr = np.where(real, r.real, np.nan)
         res = _core_at(model, p, V, kr, inertia)
         take = real & (res["status"] == 0) & ~(kr <= best_k)
+        take &= np.array([bool(t) and _transversal(model, p.replace(V=float(vi)), float(kk), inertia)
+                          for t, vi, kk in zip(take, V, kr)], dtype=bool)
         best_k = np.where(take, kr, best_k)
         best["root"] = np.where(take, j, best["root"])
         for key in keys:

@@ -16,7 +16,10 @@ from granfric.analysis.model_stability import model_stability
 from granfric.model.linear import steady_friction, steady_friction_slope
 from granfric.model.spec import Model, ModelParams
 
-__all__ = ["model_stability_report"]
+__all__ = ["NO_HOPF", "model_stability_report"]
+
+#: the ``hopf.reason`` of a point without a Hopf point
+NO_HOPF = "no positive k at which a pair crosses the imaginary axis transversally"
 
 
 @cache
@@ -56,7 +59,7 @@ def model_stability_report(model: Model, p: ModelParams) -> dict:
         "k_star": r.k_star,
         "k_star_quasistatic": r.k_star_quasistatic,
         "omega": r.omega,
-        "hopf": {"exists": hopf, "reason": None if hopf else "no positive k* with a pair on the imaginary axis"},
+        "hopf": {"exists": hopf, "reason": None if hopf else NO_HOPF},
         "F_c": F_c,
         "dFc_dV": slope,
         "eigenvalues": [[float(np.real(e)), float(np.imag(e))] for e in r.eigenvalues],

@@ -8,7 +8,7 @@ A model file (``granfric models --show rate-state-ageing`` prints one to copy)::
     state = ["theta"]
 
     [parameters]
-    sigma = { unit = "N", value = 1.0, min = 0.0 }
+    sigma = { unit = "N", value = 1.0, gt = 0.0 }
     ...
 
     [equations]
