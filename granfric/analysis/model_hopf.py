@@ -46,14 +46,16 @@ from granfric.model.linear import linearize, raw_jacobian, steady_state
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelError, ModelParams
 
-__all__ = ["CERTIFY_MODES", "TRANSVERSAL_RTOL", "ModelHopfCurve", "crossing_speed", "jacobian_at",
-           "jacobian_k_derivative", "model_bautin_points", "model_hopf_curve", "model_k_star", "planar_l1_vanishes",
-           "steady_values"]
+__all__ = ["CERTIFY_MODES", "K_STAR_ROUTES", "TRANSVERSAL_RTOL", "ModelHopfCurve", "crossing_speed", "jacobian_at",
+           "jacobian_k_derivative", "k_star_route", "model_bautin_points", "model_hopf_curve", "model_k_star",
+           "planar_l1_vanishes", "steady_values"]
 
 #: relative size of a negative or imaginary part below which a k* root counts as real and positive
 ROOT_TOL = 1e-9
 #: points of the stiffness grid on which a numeric k* is bracketed
 K_GRID = 161
+#: the routes to k*: roots of the derived Hopf condition, or sign changes of numpy eigenvalues
+K_STAR_ROUTES = ("symbolic", "numeric")
 #: relative tolerance on the real part of the critical pair along the curve
 PAIR_TOL = 1e-7
 #: smallest ``|Re dlambda/dk| / |dlambda/dk|`` of the critical pair that counts as a transversal crossing
@@ -173,31 +175,39 @@ def _k_roots_fn(model: Model, inertia: bool):
     return sp.lambdify(model.parameter_symbols, lin.k_star, modules="numpy")
 
 
-def _hopf_determinant(model: Model, p: ModelParams, k: float, inertia: bool) -> float:
-    """``Delta_{n-1}`` of the numeric characteristic polynomial at stiffness k (its sign change is a Hopf point).
-
-    The Hurwitz matrix is the one of :func:`granfric.model.linear.hurwitz_determinants`,
-    ``H[r, c] = a_{2c - r + 1}``, built in floating point.
-    """
-    a = np.poly(jacobian_at(model, p.replace(k=k), inertia)).real
-    n = a.size - 1
-    if n < 2:
-        return math.nan
-    H = np.array([[a[j] if 0 <= (j := 2 * c - r + 1) <= n else 0.0 for c in range(n - 1)] for r in range(n - 1)])
-    return float(np.linalg.det(H))
+def _pair_abscissa(model: Model, p: ModelParams, k: float, inertia: bool) -> float:
+    """The largest real part among the non-real eigenvalues of the Jacobian at stiffness k (NaN when all are
+    real): its sign changes in k bracket the Hopf points."""
+    with np.errstate(all="ignore"):
+        lam = np.linalg.eigvals(jacobian_at(model, p.replace(k=k), inertia))
+    pairs = lam[lam.imag != 0]
+    return float(pairs.real.max()) if pairs.size and np.all(np.isfinite(lam)) else math.nan
 
 
 def _numeric_k_roots(model: Model, p: ModelParams, inertia: bool) -> list[float]:
-    """Roots in k of the Hopf condition by sign changes on a grid 1e-8..1e8 times ``p.k``, then Brent's method."""
+    """Roots in k of the Hopf condition from the numpy eigenvalues of the numeric Jacobian.
+
+    The real part of the rightmost complex pair is evaluated on a log grid of
+    :data:`K_GRID` stiffnesses from 1e-8 to 1e8 times ``p.k``; each sign change is
+    refined by Brent's method to round-off.  For any state dimension, as
+    :func:`_pair_crosses` then checks each root.
+    """
     from scipy.optimize import brentq
 
     grid = p["k"] * np.logspace(-8, 8, K_GRID)
-    vals = [_hopf_determinant(model, p, k, inertia) for k in grid]
+    vals = [_pair_abscissa(model, p, k, inertia) for k in grid]
     out = []
     for (k0, f0), (k1, f1) in zip(zip(grid, vals), zip(grid[1:], vals[1:])):
         if np.isfinite(f0) and np.isfinite(f1) and f0 * f1 < 0:
-            out.append(brentq(lambda k: _hopf_determinant(model, p, k, inertia), k0, k1, xtol=1e-300, rtol=1e-15))
+            out.append(brentq(lambda k: _pair_abscissa(model, p, k, inertia), k0, k1, xtol=1e-300,
+                              rtol=4 * np.finfo(float).eps))
     return out
+
+
+def k_star_route(model: Model, inertia: bool = True) -> str:
+    """How :func:`model_k_star` finds k*: ``"symbolic"`` (roots of the derived Hopf condition ``Delta_{n-1} = 0``)
+    or ``"numeric"`` (sign changes of the rightmost complex pair's real part, numpy eigenvalues)."""
+    return "symbolic" if _k_roots_fn(model, inertia) is not None else "numeric"
 
 
 @cache
@@ -265,7 +275,7 @@ def _pair_crosses(model: Model, p: ModelParams, k: float, inertia: bool) -> bool
     return on_axis and _transversal(model, p, k, inertia)
 
 
-def model_k_star(model: Model, p: ModelParams, inertia: bool = True) -> float | None:
+def model_k_star(model: Model, p: ModelParams, inertia: bool = True, route: str | None = None) -> float | None:
     """The critical stiffness k* (N/m) at the other values of ``p``: where a pair ``+- i omega`` crosses.
 
     The Hopf condition ``Delta_{n-1} = 0`` is solved for k symbolically
@@ -275,8 +285,17 @@ def model_k_star(model: Model, p: ModelParams, inertia: bool = True) -> float | 
     A root where the pair does not cross the axis transversally
     (``Re dlambda/dk = 0``, :func:`crossing_speed`) is no Hopf point and is
     dropped.  None when there is no such root.
+
+    ``route`` is :func:`k_star_route` by default (the symbolic roots where they
+    were derived); ``"numeric"`` takes the eigenvalue route of
+    :func:`_numeric_k_roots` for any model.
     """
-    fn = _k_roots_fn(model, inertia)
+    if route not in (None, *K_STAR_ROUTES):
+        raise ParameterError(f"route must be one of {', '.join(K_STAR_ROUTES)}, got {route!r}")
+    fn = _k_roots_fn(model, inertia) if route != "numeric" else None
+    if route == "symbolic" and fn is None:
+        raise ModelError(f"model {model.name!r}: no symbolic k* ({'inertial' if inertia else 'quasi-static'}): "
+                         "steady sliding has no closed form or the state is too large; use route='numeric'")
     if fn is None:
         real = _numeric_k_roots(model, p, inertia)
     else:

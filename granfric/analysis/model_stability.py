@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from granfric.analysis.model_hopf import jacobian_at, model_hopf_curve, model_k_star, steady_values
+from granfric.analysis.model_hopf import jacobian_at, k_star_route, model_hopf_curve, model_k_star, steady_values
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelError, ModelParams
 
@@ -53,6 +53,11 @@ class ModelStability:
         Rigorous enclosure of l1 at the exact point on the Hopf curve at this V
         (``(-inf, inf)`` when the ball route could not certify a step).
     notes : list of str
+    k_star_route, k_star_route_quasistatic : str or None
+        How k* was found (:func:`granfric.analysis.model_hopf.k_star_route`):
+        ``"symbolic"`` (roots of the derived Hopf condition) or ``"numeric"``
+        (numpy eigenvalues of the numeric Jacobian, for states too large for
+        symbolic Hurwitz determinants or without closed-form steady sliding).
     """
 
     model: str
@@ -70,12 +75,15 @@ class ModelStability:
     criticality: str | None
     l1_enclosure: tuple[float, float] | None = None
     notes: list = field(default_factory=list)
+    k_star_route: str | None = None
+    k_star_route_quasistatic: str | None = None
 
 
 def _hopf_at(model: Model, p: ModelParams, inertia: bool, notes: list, normal_form: bool = True) -> dict:
     """k*, omega and (with ``normal_form``) l1, its estimate, enclosure and label at ``p.V``."""
     where = "inertial" if inertia else "quasi-static"
-    out: dict = dict(k=model_k_star(model, p, inertia), omega=None, l1=None, err=None, label=None, enc=None)
+    out: dict = dict(k=model_k_star(model, p, inertia), omega=None, l1=None, err=None, label=None, enc=None,
+                     route=k_star_route(model, inertia))
     if out["k"] is None:
         return out
     lam = np.linalg.eigvals(jacobian_at(model, p.replace(k=out["k"]), inertia))
@@ -106,8 +114,8 @@ def model_stability(model: Model, p: ModelParams) -> ModelStability:
         qs = _hopf_at(model, p.replace(m=0.0), False, notes, normal_form=not inertia)
     except ModelError as exc:       # no explicit quasi-static velocity
         notes.append(str(exc))
-        qs = dict(k=None, omega=None, l1=None, err=None, label=None, enc=None)
+        qs = dict(k=None, omega=None, l1=None, err=None, label=None, enc=None, route=None)
     h = main if main is not None else qs
     return ModelStability(model.name, dict(p), dict(zip(names, map(float, y))), route, list(lam),
                           bool(np.all(lam.real < 0)), h["k"], qs["k"], h["omega"], qs["omega"], h["l1"], h["err"],
-                          h["label"], h["enc"], notes)
+                          h["label"], h["enc"], notes, h["route"], qs["route"])

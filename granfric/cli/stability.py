@@ -48,6 +48,14 @@ def _table(r: dict) -> str:
     return "\n".join(lines)
 
 
+#: how each route to k* is named in the table of ``stability --model``
+_ROUTES = {"symbolic": "symbolic Hurwitz determinants", "numeric": "numeric: bisection on numpy eigenvalues"}
+
+
+def _route(route: str | None) -> str:
+    return f"   ({_ROUTES[route]})" if route in _ROUTES else ""
+
+
 def _model_table(r: dict) -> str:
     units = r["units"]
     lines = [f"model {r['model']['name']!r} ({r['model']['reference']}); parameters (SI):"]
@@ -56,8 +64,10 @@ def _model_table(r: dict) -> str:
               f"{'can stick' if r['model']['can_stick'] else 'cannot stick: F(0, q) is not finite'}",
               f"steady sliding ({r['model']['steady_state']}): "
               + "   ".join(f"{n} = {_fmt(v)}" for n, v in r["fixed_point"].items()),
-              f"critical stiffness k* (with inertia)        = {_fmt(r['k_star'], 'N/m')}",
-              f"critical stiffness k* (quasi-static)        = {_fmt(r['k_star_quasistatic'], 'N/m')}",
+              f"critical stiffness k* (with inertia)        = {_fmt(r['k_star'], 'N/m')}"
+              + _route(r["model"].get("k_star_route") if r["model"]["inertia"] else None),
+              f"critical stiffness k* (quasi-static)        = {_fmt(r['k_star_quasistatic'], 'N/m')}"
+              + _route(r["model"].get("k_star_route_quasistatic")),
               f"Hopf angular frequency at k*                = {_fmt(r['omega'], 'rad/s')}",
               f"first Lyapunov coefficient l1 at k*         = {_fmt(r['l1'])} ({r['criticality']})",
               f"steady friction F_c                         = {_fmt(r['F_c'], 'N')}",

@@ -13,6 +13,12 @@ everything here is derived from the model's field:
   of the spectrum off the axis), solved for ``k`` where sympy can: the critical
   stiffness ``k*``; and ``omega^2`` at it.
 
+The characteristic polynomial and the Hurwitz determinants are formed
+symbolically only for states of at most :data:`SYMBOLIC_MAX_DIM` dimensions
+(seconds); beyond, their size grows factorially with the dimension, and the
+critical stiffness is found numerically from the eigenvalues of the Jacobian
+(:func:`granfric.analysis.model_hopf.model_k_star`).
+
 The quasi-static reduction uses the implicit function theorem where sympy
 cannot solve ``k s = F(v, q)`` for v: ``dv/dX = (k e_s - dF/dX)/(dF/dv)``, so
 its Jacobian needs no explicit v.
@@ -29,10 +35,13 @@ import sympy as sp
 from granfric.model.cache import cached
 from granfric.model.spec import Model, ModelError
 
-__all__ = ["Linearization", "hurwitz_determinants", "linearize", "model_digest", "raw_jacobian", "steady_friction",
-           "steady_friction_slope", "steady_state"]
+__all__ = ["SYMBOLIC_MAX_DIM", "Linearization", "hurwitz_determinants", "linearize", "model_digest", "raw_jacobian",
+           "steady_friction", "steady_friction_slope", "steady_state"]
 
 LAMBDA = sp.Symbol("lambda")
+#: largest state dimension whose characteristic polynomial and Hurwitz determinants are derived symbolically
+#: (rate-state-two with inertia, 4, takes about 4 s; each further dimension multiplies the cofactor expansion)
+SYMBOLIC_MAX_DIM = 4
 
 
 def _simp(e: sp.Expr) -> sp.Expr:
@@ -166,7 +175,8 @@ class Linearization:
     jacobian : sympy.Matrix
         At steady sliding.
     charpoly : list of sympy.Expr
-        ``[1, a_1, ..., a_n]`` ([] when steady sliding has no closed form).
+        ``[1, a_1, ..., a_n]`` ([] when steady sliding has no closed form, or the state
+        has more than :data:`SYMBOLIC_MAX_DIM` dimensions).
     hurwitz : list of sympy.Expr
         ``Delta_1 ... Delta_n`` ([] likewise).
     k_star : list of sympy.Expr
@@ -226,6 +236,8 @@ def _linearize(model: Model, inertia: bool) -> Linearization:
         return Linearization(inertia, None, J, [], [], [])
     J = J.subs(steady).applyfunc(_simp)
     n = J.shape[0]
+    if n > SYMBOLIC_MAX_DIM:      # k* from the eigenvalues, numerically
+        return Linearization(inertia, steady, J, [], [], [])
     poly = sp.Poly(sp.cancel((LAMBDA * sp.eye(n) - J).det()), LAMBDA)
     coeffs = [_simp(c / poly.LC()) for c in poly.all_coeffs()]
     hur = hurwitz_determinants(coeffs)
