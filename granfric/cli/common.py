@@ -4,8 +4,8 @@ from __future__ import annotations
 from granfric._io import atomic_write, dump_json, to_jsonable
 from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
 
-__all__ = ["UsageError", "add_param_args", "atomic_write", "dump_json", "model_params_from_args", "params_from_args",
-           "parse_sets", "to_jsonable", "write_files"]
+__all__ = ["UsageError", "add_param_args", "atomic_write", "check_output_paths", "dump_json", "model_params_from_args",
+           "params_from_args", "parse_sets", "refuse_large_grid", "to_jsonable", "write_files"]
 
 
 class UsageError(Exception):
@@ -68,6 +68,53 @@ def model_params_from_args(args):
     model = load_model(args.model)
     units = {p.name: p.unit for p in model.all_parameters}
     return model, model.values(args.preset, **parse_sets(args.sets, units))
+
+
+#: output options whose path is itself a folder (a Zarr store)
+_FOLDER_OUTPUTS = ("store",)
+
+
+def check_output_paths(**paths: str | None) -> None:
+    """Refuse, before any work, an output path whose folder does not exist (it is not created).
+
+    ``paths`` maps an option name (``plot``, ``csv``, ``store``) to the path given (None: not
+    given); an output file may not be an existing folder (a ``store`` is one).
+
+    Raises
+    ------
+    UsageError
+        Naming the option and the missing folder.
+    """
+    import os
+
+    for option, path in paths.items():
+        if path is None:
+            continue
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise UsageError(f"--{option.replace('_', '-')} {path!r}: the folder {folder!r} does not exist "
+                             "(create it first)")
+        if option not in _FOLDER_OUTPUTS and os.path.isdir(path):
+            raise UsageError(f"--{option.replace('_', '-')} {path!r} is a folder: give a file name")
+
+
+def _duration(seconds: float) -> str:
+    for unit, size in (("years", 3.156e7), ("days", 86400.0), ("hours", 3600.0), ("minutes", 60.0)):
+        if seconds >= size:
+            return f"about {seconds / size:.3g} {unit}"
+    return f"about {seconds:.3g} s"
+
+
+def refuse_large_grid(what: str, n_points: int, limit: int, seconds_per_point: float, force: bool,
+                      shape: str = "") -> None:
+    """Refuse, before any work, a grid of more than ``limit`` points unless ``force``: one line with its size
+    and the estimated cost (``n_points * seconds_per_point`` CPU seconds)."""
+    if n_points <= limit or force:
+        return
+    cost = n_points * seconds_per_point
+    raise UsageError(f"{what} of {n_points:.3g} points{f' ({shape})' if shape else ''} is beyond the limit of "
+                     f"{limit:.3g} points: estimated {cost:.2g} CPU s ({_duration(cost)}) at "
+                     f"{seconds_per_point:g} s per point; pass --force to run it anyway")
 
 
 def write_files(files: list[tuple[str, bytes | str]]) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 import sys
 
-from granfric.cli.common import add_param_args, dump_json, params_from_args, write_files
+from granfric.cli.common import add_param_args, check_output_paths, dump_json, params_from_args, write_files
 from granfric.model.params import ParameterError
 
 __all__ = ["register"]
@@ -60,6 +60,7 @@ def _handler(args) -> int:
     from granfric.analysis.hopf import bautin_points, hopf_curve
     from granfric.report.plots import hopf_curve_plot
 
+    check_output_paths(plot=args.plot)
     params = None if args.model else params_from_args(args)
     if not (args.v_min > 0 and args.v_max > args.v_min and math.isfinite(args.v_max)):
         raise ParameterError(f"need 0 < --v-min < --v-max (m/s), got {args.v_min!r}, {args.v_max!r}")

@@ -4,12 +4,14 @@ from __future__ import annotations
 import json
 import math
 
-from granfric.cli.common import UsageError, add_param_args, dump_json, params_from_args
+from granfric.cli.common import UsageError, add_param_args, check_output_paths, dump_json, params_from_args
 
-__all__ = ["register"]
+__all__ = ["MAX_SCAN_POINTS", "register"]
 
 #: the batch methods of a scan (``granfric.simulation.batch.BATCH_METHODS``, not imported for --help)
 SCAN_METHODS = ("rk4", "dp8", "rodas4")
+#: the most points a scan runs without --force: 256^3, the README's estimate of about 2 h on 100 workers
+MAX_SCAN_POINTS = 256**3
 
 
 def _parse_at(items: list[str]) -> dict[str, float]:
@@ -27,6 +29,24 @@ def _parse_at(items: list[str]) -> dict[str, float]:
     return out
 
 
+def _refuse_large(items: list[str], force: bool) -> None:
+    """Refuse a grid of more than :data:`MAX_SCAN_POINTS` points (unless ``force``) from the counts N of the
+    axes as written, before any axis is built."""
+    from granfric.cli.common import refuse_large_grid
+    from granfric.scan.grid import CPU_SECONDS_PER_POINT
+
+    counts = []
+    for item in items:
+        parts = item.partition("=")[2].split(":")
+        try:
+            counts.append(int(parts[2]))
+        except (IndexError, ValueError):
+            return                       # malformed: parse_axis names the fault
+    if all(c >= 1 for c in counts):
+        refuse_large_grid("the scan", math.prod(counts), MAX_SCAN_POINTS, CPU_SECONDS_PER_POINT, force,
+                          shape=" x ".join(map(str, counts)))
+
+
 def _spec(args):
     from granfric.scan.grid import ScanSpec, parse_axis
     if args.model:
@@ -34,6 +54,8 @@ def _spec(args):
                          "batch kernels; model files run per point in `granfric phase --model`")
     if not args.axes:
         raise UsageError("granfric scan run needs at least one --axis NAME=MIN:MAX:N[:lin|log]")
+    check_output_paths(store=args.store)
+    _refuse_large(args.axes, args.force)
     axes = tuple(parse_axis(a) for a in args.axes)
     return ScanSpec(params=params_from_args(args), preset=args.preset, axes=axes, method=args.method,
                     rtol=float(args.rtol), dz=(float(args.dz),), periods=float(args.periods), t_end=args.t_end,
@@ -84,6 +106,7 @@ def _plot(args) -> int:
     from granfric.scan.plot import plot_slice
     if not os.path.exists(args.store):
         raise UsageError(f"no scan store at {args.store!r}")
+    check_output_paths(out=args.out)
     out = args.out or f"{os.path.splitext(os.path.basename(os.path.normpath(args.store)))[0]}_{args.y}_{args.x}.png"
     try:
         plot_slice(args.store, args.x, args.y, _parse_at(args.at), out=out)
@@ -124,6 +147,9 @@ def _add_run(sub) -> None:
     r.add_argument("--retries", type=int, default=3, metavar="N", help="reruns of a failed block (default 3)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar (default: on for a terminal)")
     r.add_argument("--json", action="store_true", help="print what was done as one JSON object")
+    r.add_argument("--force", action="store_true",
+                   help=f"run a grid of more than {MAX_SCAN_POINTS} points (refused by default, with its "
+                        "estimated cost)")
     r.set_defaults(func=_run)
 
 

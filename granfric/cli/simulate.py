@@ -27,16 +27,38 @@ leaves a partial file behind.  User errors exit with status 2 and one line.
 from __future__ import annotations
 
 import io
+import math
 import sys
 import tomllib
 
-from granfric.cli.common import UsageError, add_param_args, dump_json, params_from_args, parse_sets, write_files
+from granfric.cli.common import (
+    UsageError,
+    add_param_args,
+    check_output_paths,
+    dump_json,
+    params_from_args,
+    parse_sets,
+    refuse_large_grid,
+    write_files,
+)
 from granfric.model.params import PARAM_INFO, ParameterError
 
-__all__ = ["parse_scene_sets", "register"]
+__all__ = ["MAX_PHASE_POINTS", "MODEL_PHASE_SECONDS_PER_POINT", "PHASE_SECONDS_PER_POINT", "parse_scene_sets",
+           "register"]
 
 #: the phase diagram's default perturbation of z at the fixed point (m)
 DEFAULT_DZ = -0.002e-6
+#: the most points (V x k x dz) of a phase diagram run without --force (a 200 x 200 grid)
+MAX_PHASE_POINTS = 40_000
+#: CPU seconds per point of the paper's model's phase diagram (RK4 batch, dry_fit 16 x 16 with inertia: 21.3 s
+#: for 256 points, the README's measured-cost table), for the estimate of a refusal
+PHASE_SECONDS_PER_POINT = 0.08
+#: CPU seconds per point of a model file's phase diagram (rate-state-ageing 8 x 8: 39 s, the README)
+MODEL_PHASE_SECONDS_PER_POINT = 0.6
+#: defaults of the options of ``simulate --model`` (None in the parser, so that giving them without --model is seen)
+_MODEL_SIMULATE_DEFAULTS = {"rtol": 1e-10, "transient": 0.5}
+#: default of ``phase --rtol``
+_PHASE_RTOL = 1e-8
 
 
 def parse_scene_sets(items: list[str] | None) -> dict:
@@ -180,12 +202,39 @@ def _model_scene_files(result, args) -> list:
     return files + ([(args.csv, model_run_csv(run))] if args.csv else [])
 
 
+def _check_model_simulate(args) -> None:
+    """The options of ``simulate --model``: a positive duration, a tolerance in (0, 1), a transient in [0, 1)."""
+    if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
+        raise UsageError(f"--t-end must be a duration > 0 s, got {args.t_end!r}")
+    for name, default in _MODEL_SIMULATE_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
+    if not (math.isfinite(args.rtol) and 0 < args.rtol < 1):
+        raise UsageError(f"--rtol must be in (0, 1), got {args.rtol!r}")
+    if not (math.isfinite(args.transient) and 0 <= args.transient < 1):
+        raise UsageError(f"--transient must be a fraction in [0, 1), got {args.transient!r}")
+
+
+def _check_scene_options(args) -> None:
+    """Options of ``simulate --model`` given to a scene: refused, since a scene would ignore them."""
+    for name in ("t_end", "rtol", "transient"):
+        if getattr(args, name) is not None:
+            flag = f"--{name.replace('_', '-')}"
+            raise UsageError(f"{flag} applies only with --model; a scene takes its own [run] values, "
+                             f"e.g. --set run.{name}=VALUE" if name != "transient" else
+                             f"{flag} applies only with --model (the summary of a model run); a scene's summary "
+                             "has its own transient")
+
+
 def _simulate(args) -> int:
+    check_output_paths(plot=args.plot, csv=args.csv)
     if args.model:
         from granfric.cli.model_simulate import simulate_model_command
 
+        _check_model_simulate(args)
         args.preset = args.scene
         return simulate_model_command(args)
+    _check_scene_options(args)
     from granfric.scenes.scene import SceneError, load_scene, run_scene
     from granfric.simulation.integrate import IntegrationError
     try:
@@ -230,10 +279,36 @@ def _scenes(args) -> int:
 # ---------------------------------------------------------------------------
 # phase
 # ---------------------------------------------------------------------------
+def _check_phase_grid(args) -> None:
+    """Grid counts >= 1, an output folder that exists, and a size within :data:`MAX_PHASE_POINTS` (or --force)."""
+    check_output_paths(plot=args.plot)
+    for name in ("n", "n_v", "n_k"):
+        val = getattr(args, name)
+        if val is not None and val < 1:
+            raise UsageError(f"--{name.replace('_', '-')} must be >= 1 points, got {val}")
+    n_v, n_k = args.n_v or args.n, args.n_k or args.n
+    n_dz = 1 if args.model else len(args.dz or (DEFAULT_DZ,))
+    refuse_large_grid("the phase diagram", n_v * n_k * n_dz, MAX_PHASE_POINTS,
+                      MODEL_PHASE_SECONDS_PER_POINT if args.model else PHASE_SECONDS_PER_POINT, args.force,
+                      shape=f"{n_v} V x {n_k} k x {n_dz} dz")
+
+
 def _phase(args) -> int:
+    _check_phase_grid(args)
+    if args.rtol is not None and not (math.isfinite(args.rtol) and 0 < args.rtol < 1):
+        raise UsageError(f"--rtol must be in (0, 1), got {args.rtol!r}")
     if args.model:
         from granfric.cli.model_phase import phase_model_command
+        if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
+            raise UsageError(f"--t-end must be a duration > 0 s, got {args.t_end!r}")
+        args.rtol = _PHASE_RTOL if args.rtol is None else args.rtol
         return phase_model_command(args)
+    if args.t_end is not None:
+        raise UsageError("--t-end applies only with --model; the paper's model runs --periods slowest time scales "
+                         "per point")
+    if args.rtol is not None and (args.method or "rk4") == "rk4":
+        raise UsageError("--rtol applies to the adaptive methods (--method dp8, rodas4 or a scipy one), "
+                         "not to rk4 (fixed steps)")
     from granfric.scenes.phase import phase_diagram
     p = params_from_args(args)
     for name in ("v_min", "v_max", "k_min", "k_max"):
@@ -244,7 +319,8 @@ def _phase(args) -> int:
                        k_range=(args.k_min, args.k_max, args.n_k or args.n),
                        dz=tuple(args.dz) if args.dz else (DEFAULT_DZ,), periods=args.periods,
                        inertia=False if args.quasistatic else None,
-                       method=args.method or "rk4", rtol=args.rtol, progress=False if args.no_progress else None)
+                       method=args.method or "rk4", rtol=_PHASE_RTOL if args.rtol is None else args.rtol,
+                       progress=False if args.no_progress else None)
     if args.plot:
         from granfric.report.plots import pyplot
         pyplot()
@@ -279,10 +355,13 @@ def register(subparsers) -> None:
     sp.add_argument("--model", metavar="NAME_OR_PATH",
                     help="integrate a model file instead (granfric models lists the built-ins): SCENE then names "
                          "one of its presets, --set takes its parameters, --t-end is required")
-    sp.add_argument("--t-end", type=float, default=None, metavar="T", help="with --model: duration of the run (s)")
-    sp.add_argument("--rtol", type=float, default=1e-10, help="with --model: relative tolerance (default 1e-10)")
-    sp.add_argument("--transient", type=float, default=0.5, metavar="FRACTION",
-                    help="with --model: fraction of the run left out of the summary (default 0.5)")
+    sp.add_argument("--t-end", type=float, default=None, metavar="T",
+                    help="with --model only: duration of the run (s, > 0); a scene's is --set run.t_end=T")
+    sp.add_argument("--rtol", type=float, default=None,
+                    help=f"with --model only: relative tolerance (default {_MODEL_SIMULATE_DEFAULTS['rtol']:g})")
+    sp.add_argument("--transient", type=float, default=None, metavar="FRACTION",
+                    help="with --model only: fraction of the run left out of the summary "
+                         f"(default {_MODEL_SIMULATE_DEFAULTS['transient']:g})")
     sp.set_defaults(func=_simulate)
 
     sc = subparsers.add_parser("scenes", help="list the built-in scenes, or print one",
@@ -316,9 +395,12 @@ def register(subparsers) -> None:
                          "the scipy methods loop over simulate; with --model: "
                          "auto (default: Radau for a stiff spectrum, else DOP853), dop853, rk45, radau, bdf")
     ph.add_argument("--t-end", type=float, default=None, metavar="T",
-                    help="with --model: duration of every run (s; default from the slowest time scale)")
-    ph.add_argument("--rtol", type=float, default=1e-8,
-                    help="relative tolerance of the adaptive methods (default 1e-8)")
+                    help="with --model only: duration of every run (s; default from the slowest time scale)")
+    ph.add_argument("--rtol", type=float, default=None,
+                    help=f"relative tolerance of the adaptive methods, not rk4 (default {_PHASE_RTOL:g})")
+    ph.add_argument("--force", action="store_true",
+                    help=f"run a grid of more than {MAX_PHASE_POINTS} points (refused by default, with its "
+                         "estimated cost)")
     ph.add_argument("--json", action="store_true", help="print one JSON object")
     ph.add_argument("--plot", metavar="FILE", help="write the diagram with the analytic k*(V)")
     ph.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 
 from granfric.model.params import PARAM_INFO, ParameterError, Params
 
-__all__ = ["DEFAULT_CHUNK", "SPACINGS", "Axis", "ScanSpec", "axis_from_values", "parse_axis"]
+__all__ = ["CPU_SECONDS_PER_POINT", "DEFAULT_CHUNK", "MAX_AXIS_POINTS", "MAX_POINTS", "SPACINGS", "Axis", "ScanSpec",
+           "axis_from_values", "parse_axis"]
 
 #: accepted spacings of an axis
 SPACINGS = ("lin", "log")
@@ -24,6 +25,11 @@ SPACINGS = ("lin", "log")
 DEFAULT_CHUNK = 64
 #: most points a scan may have (the store's done mask and the client's bookkeeping stay small)
 MAX_POINTS = 10**9
+#: most points of one axis (its values are held as a tuple of floats: 1e6 take about 30 MB)
+MAX_AXIS_POINTS = 10**6
+#: CPU seconds per point of a scan, for the estimate of a refusal: the README's measured scans (dry rk4 6.3e5
+#: steps at 3.9e-8 s, 0.025 s; wet rodas4 7.4e4 steps at 5.3e-7 s, 0.039 s)
+CPU_SECONDS_PER_POINT = 0.03
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,11 @@ def _count(text: str, item: str) -> int:
         raise ParameterError(f"axis {item!r}: N {text!r} is not an integer") from None
     if n < 1:
         raise ParameterError(f"axis {item!r}: N must be >= 1, got {n}")
+    if n > MAX_AXIS_POINTS:
+        cost = n * CPU_SECONDS_PER_POINT
+        raise ParameterError(f"axis {item!r}: N = {n:.3g} points is beyond {MAX_AXIS_POINTS:.0e} per axis "
+                             f"(estimated {cost:.2g} CPU s at {CPU_SECONDS_PER_POINT:g} s per point for this axis "
+                             "alone)")
     return n
 
 
@@ -248,8 +259,10 @@ def _check_spec(spec: ScanSpec) -> None:
         raise ParameterError(f"t_end must be a duration > 0 s, got {spec.t_end!r}")
     if not (isinstance(spec.chunk, int) and spec.chunk >= 1):
         raise ParameterError(f"chunk (points per block) must be an integer >= 1, got {spec.chunk!r}")
-    if math.prod(a.size for a in spec.axes) > MAX_POINTS:
-        raise ParameterError(f"a scan takes at most {MAX_POINTS:.0e} points")
+    n_points = math.prod(a.size for a in spec.axes)
+    if n_points > MAX_POINTS:
+        raise ParameterError(f"a scan takes at most {MAX_POINTS:.0e} points, got {n_points:.3g} (estimated "
+                             f"{n_points * CPU_SECONDS_PER_POINT:.2g} CPU s at {CPU_SECONDS_PER_POINT:g} s per point)")
 
 
 def _block_shape(shape: tuple[int, ...], chunk: int) -> tuple[int, ...]:
