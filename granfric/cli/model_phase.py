@@ -12,6 +12,7 @@ V), ``disagreement`` (``fraction``, ``worst_distance`` = largest ``|k/k* -
 from __future__ import annotations
 
 from granfric.cli.common import UsageError, dump_json, model_params_from_args, write_files
+from granfric.cli.model_simulate import check_model_method
 
 __all__ = ["phase_model_command"]
 
@@ -68,16 +69,6 @@ def _plot(pd, preset: str, path: str) -> bytes:
         raise UsageError(f"--plot: {exc}") from None
 
 
-def _solver(method: str | None) -> str:
-    from granfric.cli.model_simulate import SCIPY_NAMES
-
-    method = method or "auto"
-    if method not in SCIPY_NAMES:
-        raise UsageError(f"--method {method} runs the paper's model only; for a model file use one of "
-                         f"{', '.join(SCIPY_NAMES)}")
-    return SCIPY_NAMES[method]
-
-
 def phase_model_command(args) -> int:
     """The ``--model`` branch of ``granfric phase`` (``PRESET`` names one of the model's presets)."""
     import numpy as np
@@ -90,7 +81,7 @@ def phase_model_command(args) -> int:
     for name in ("v_min", "v_max", "k_min", "k_max"):
         if not (getattr(args, name) > 0):
             raise UsageError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)!r}")
-    method = _solver(args.method)
+    method = check_model_method(args.method)
     model, p = model_params_from_args(args)
     V = np.geomspace(args.v_min, args.v_max, args.n_v or args.n)
     k = np.geomspace(args.k_min, args.k_max, args.n_k or args.n)

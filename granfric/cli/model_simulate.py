@@ -12,11 +12,20 @@ from __future__ import annotations
 
 from granfric.cli.common import UsageError, dump_json, model_params_from_args, write_files
 
-__all__ = ["SCIPY_NAMES", "model_run_csv", "model_run_plot", "simulate_model_command"]
+__all__ = ["MODEL_METHODS", "check_model_method", "model_run_csv", "model_run_plot", "simulate_model_command"]
 
-#: --method values -> the scipy solver that integrates a model file
-#: ("auto": :func:`granfric.scenes.model_phase.resolve_method`, Radau for a stiff spectrum)
-SCIPY_NAMES = {"dop853": "DOP853", "rk45": "RK45", "radau": "Radau", "bdf": "BDF", "auto": "auto"}
+#: --method values that integrate a model file: the compiled steppers and the rule between them
+#: ("auto": :func:`granfric.simulation.model_run.resolve_method`, rodas4 for a stiff spectrum)
+MODEL_METHODS = ("auto", "dp8", "rodas4")
+
+
+def check_model_method(method: str | None) -> str:
+    """``--method`` for a model file (default ``auto``), or a :class:`UsageError` listing the valid ones."""
+    method = method or "auto"
+    if method not in MODEL_METHODS:
+        raise UsageError(f"--method {method} runs the paper's model only; for a model file use one of "
+                         f"{', '.join(MODEL_METHODS)}")
+    return method
 
 
 def _summary(run, summary) -> dict:
@@ -56,21 +65,16 @@ def model_run_plot(run, path: str) -> bytes:
 
 def simulate_model_command(args) -> int:
     """The ``--model`` branch of ``granfric simulate`` (the positional names one of the model's presets)."""
-    from granfric.scenes.model_phase import resolve_method
     from granfric.simulation.model_run import simulate_model
     from granfric.simulation.model_summary import run_summary
     from granfric.simulation.result import IntegrationError
 
     if args.t_end is None or not args.t_end > 0:
         raise UsageError("--model needs --t-end T (s, > 0): the duration of the run")
-    method = args.method or "auto"
-    if method not in SCIPY_NAMES:
-        raise UsageError(f"--method {method} runs the paper's model only; for a model file use one of "
-                         f"{', '.join(SCIPY_NAMES)}")
+    method = check_model_method(args.method)
     model, p = model_params_from_args(args)
-    solver = resolve_method(model, p, SCIPY_NAMES[method])
     try:
-        run = simulate_model(model, p, args.t_end, method=solver, rtol=args.rtol)
+        run = simulate_model(model, p, args.t_end, method=method, rtol=args.rtol)
         summary = run_summary(run, transient=args.transient * args.t_end)
     except (IntegrationError, ValueError) as exc:
         raise UsageError(str(exc)) from None

@@ -43,7 +43,7 @@ from granfric._io import to_jsonable
 from granfric.analysis.model_stability import jacobian_at, model_k_star, steady_values
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
-from granfric.simulation.model_run import CannotStickError, ModelRun, simulate_model
+from granfric.simulation.model_run import STIFF_SPREAD, CannotStickError, ModelRun, resolve_method, simulate_model
 from granfric.simulation.model_summary import stuck_time
 from granfric.simulation.regime import Verdict, Window, decide, noise_floor, roundoff_velocity
 from granfric.simulation.result import IntegrationError
@@ -61,8 +61,6 @@ PERIODS = 8.0
 GROWTH_TIMES = 2.5
 #: ... but at most MAX_FACTOR * PERIODS time scales
 MAX_FACTOR = 4.0
-#: method="auto": Radau when the spectrum at steady sliding spreads over more than this, else DOP853
-STIFF_SPREAD = 1e3
 #: regimes on the stable / the unstable side of k*(V)
 STABLE_SIDE = ("steady",)
 UNSTABLE_SIDE = ("oscillating", "stick-slip", CANNOT_STICK)
@@ -172,20 +170,6 @@ def model_window(run: ModelRun, sigma: float, v_noise: float = 0.0, transient: f
                   sigma=sigma, half=0.5 * (t_end - t_tr), v_noise=v_noise)
 
 
-def _method(lam: np.ndarray, method: str) -> str:
-    if method.lower() != "auto":
-        return method
-    rates = np.abs(lam)
-    rates = rates[rates > 0]
-    return "Radau" if rates.size and rates.max() > STIFF_SPREAD * rates.min() else "DOP853"
-
-
-def resolve_method(model: Model, p: ModelParams, method: str = "auto") -> str:
-    """``method``, or for ``"auto"`` Radau when the spectrum at steady sliding spreads over
-    :data:`STIFF_SPREAD`, else DOP853."""
-    return _method(np.linalg.eigvals(jacobian_at(model, p, True)), method)
-
-
 def run_verdict(run: ModelRun, transient: float = 0.5) -> Verdict:
     """:func:`~granfric.simulation.regime.decide` on the window of ``run`` after ``transient * t_end``."""
     y_ss, _route = steady_values(run.model, run.params)
@@ -211,7 +195,7 @@ def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, me
     lam = np.linalg.eigvals(jac)
     sigma = float(np.max(lam.real))
     dur = default_t_end(lam) if t_end is None else float(t_end)
-    solver = _method(lam, method)
+    solver = resolve_method(model, p, method)
     try:
         run = simulate_model(model, p, dur, perturbation=PERTURBATION, method=solver, rtol=rtol)
     except CannotStickError as exc:
@@ -266,8 +250,8 @@ def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float] | np.nd
     t_end : float, optional
         Duration of every run (s); default :func:`default_t_end` per point.
     method : str
-        A solver of :func:`~granfric.simulation.model_run.simulate_model`, or ``"auto"``
-        (Radau when the spectrum at steady sliding spreads over :data:`STIFF_SPREAD`, else DOP853).
+        A method of :func:`~granfric.simulation.model_run.simulate_model` (``"dp8"``, ``"rodas4"``), or ``"auto"``
+        (rodas4 when the spectrum at steady sliding spreads over :data:`STIFF_SPREAD`, else dp8).
     rtol : float
     progress : bool, optional
         tqdm bar over the points; default on when stderr is a terminal.

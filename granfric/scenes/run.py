@@ -68,16 +68,16 @@ def _run_model_scene(scene: ModelScene, method: str | None, t_start: float) -> S
     from dataclasses import asdict
 
     from granfric.scenes.builtin import SceneError
-    from granfric.scenes.model_phase import resolve_method, run_verdict
-    from granfric.simulation.model_run import simulate_model
+    from granfric.scenes.model_phase import run_verdict
+    from granfric.simulation.model_run import METHODS, simulate_model
     from granfric.simulation.model_summary import run_summary
 
-    if method == "rk4":
-        raise SceneError(f"{scene.source}: method rk4 runs the paper's model only; a scene of a model file "
-                         "takes auto, dop853, rk45, radau or bdf")
+    chosen = method or scene.run.method
+    if chosen not in METHODS:
+        raise SceneError(f"{scene.source}: method {chosen} runs the paper's model only; a scene of a model file "
+                         f"takes {', '.join(METHODS)}")
     t_end = float(scene.run.t_end or 0.0)
-    solver = resolve_method(scene.model, scene.params, method or scene.run.method)
-    run = simulate_model(scene.model, scene.params, t_end, method=solver, rtol=scene.run.rtol)
+    run = simulate_model(scene.model, scene.params, t_end, method=chosen, rtol=scene.run.rtol)
     verdict = run_verdict(run)
     summary = {"regime": verdict.regime, "reason": verdict.reason, **asdict(run_summary(run, 0.5 * t_end))}
     stats = {"method": run.method, "rtol": run.rtol, "n_steps": run.n_steps, "n_rhs_evals": run.n_rhs,

@@ -79,7 +79,7 @@ def test_cli_json_contract(capsys, tmp_path):
     d = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
     assert {"model", "preset", "params", "V", "k", "regime", "reason", "t_end", "sigma", "k_star",
             "disagreement", "method", "rtol", "n_steps", "wall_time"} <= set(d)
-    assert (d["model"], d["preset"], d["method"]) == ("rate-state-ageing", "lab", "Radau")
+    assert (d["model"], d["preset"], d["method"]) == ("rate-state-ageing", "lab", "rodas4")
     assert d["V"] == pytest.approx([1e-6, 1e-5]) and d["k"] == pytest.approx([250.0, 1000.0])
     p = load_model("rate-state-ageing").values("lab")
     assert d["k_star"] == pytest.approx([rice_ruina_k_star(p, V) for V in d["V"]], rel=1e-10)
@@ -141,7 +141,7 @@ def test_model_scene_regime_is_on_the_side_of_k_star(tmp_path, k, t_end):
     res = run_scene(_scene(tmp_path, k, t_end))
     assert isinstance(res.scene, ModelScene)
     p = res.scene.params
-    assert (p["k"], res.method, res.runs[0].result.t[-1]) == (k, "Radau", t_end)
+    assert (p["k"], res.method, res.runs[0].result.t[-1]) == (k, "rodas4", t_end)
     if k < rice_ruina_k_star(p, p["V"]):
         assert res.summary["regime"] in UNSTABLE_SIDE, res.summary["reason"]
     else:
@@ -153,7 +153,7 @@ def test_model_scene_json_and_overrides(tmp_path, capsys):
                         "--set", "run.t_end=500", "--json")
     assert rc == 0, err
     d = json.loads(out)
-    assert d["scene"] == "ageing-lab" and d["params"]["k"] == 1000.0 and d["method"] == "Radau"
+    assert d["scene"] == "ageing-lab" and d["params"]["k"] == 1000.0 and d["method"] == "rodas4"
     assert d["summary"]["regime"] == "steady" and d["summary"]["transient"] == 250.0
     assert d["stats"]["rtol"] == 1e-8 and d["stats"]["n_steps"] > 0
 

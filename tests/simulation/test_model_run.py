@@ -9,12 +9,12 @@ import math
 
 import numpy as np
 import pytest
+import sympy as sp
 
 from granfric import preset, simulate
 from granfric.analysis.model_stability import jacobian_at, model_k_star, model_stability, steady_values
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.model.params import ParameterError
-from granfric.simulation.model_field import model_field
 from granfric.simulation.model_run import CannotStickError, default_atol, simulate_model
 from granfric.simulation.model_summary import run_summary
 from granfric.simulation.result import IntegrationError
@@ -128,17 +128,23 @@ def _check_residuals(run) -> None:
     Stick: ``|v|`` within ``atol_v + rtol V + |dv/dt| dt``; slip: ``|k s - F(0, q)|`` within
     ``k (atol_s + rtol |s|) + |dg/dt| dt``, with ``dt = 4 eps t`` (the time is located to a few ulps).
     """
-    fld = model_field(run.model, run.params)
-    k, V = run.params["k"], run.params["V"]
+    model, p = run.model, run.params
+    S = model.symbols
+    ys, subs = model.state_symbols(True), p.subs()
+    slide = sp.lambdify([ys], [f.subs(subs) for f in model.field(True)])
+    at_rest = [S["V"], 0, *(g.subs(S["v"], 0) for g in model.evolution)]
+    rest = sp.lambdify([ys], [sp.sympify(f).subs(subs) for f in at_rest])
+    excess = sp.lambdify([ys], (S["k"] * S["s"] - model.static_friction()).subs(subs))
+    k, V = p["k"], p["V"]
     eps = np.finfo(float).eps
     for e in run.events:
         dt = 4 * eps * e.t
         if e.kind == "stick":
-            rate = abs(fld.rhs(e.t, e.y)[1])
+            rate = abs(slide(e.y)[1])
             assert abs(e.residual) <= run.atol[1] + run.rtol * V + rate * dt
         else:
             h = 1e-6 * e.t
-            rate = abs(fld.excess(e.y + h * fld.stuck_rhs(e.t, e.y)) - fld.excess(e.y)) / h
+            rate = abs(excess(e.y + h * np.array(rest(e.y), dtype=float)) - excess(e.y)) / h
             assert abs(e.residual) <= k * (run.atol[0] + run.rtol * abs(e.y[0])) + rate * dt
     assert run.events, "no event to check"
 
@@ -167,7 +173,7 @@ def _v_swing(run, t0: float, t1: float) -> float:
 def test_ageing_law_grows_below_k_star_and_decays_above(ageing, factor, grows):
     model, p, k_star = ageing
     assert k_star == pytest.approx(500.00005, rel=1e-12)   # sigma (b - a)/Dc (1 + m V^2/(sigma a Dc))
-    run = simulate_model(model, p.replace(k=factor * k_star), 400.0, rtol=1e-8, method="Radau")
+    run = simulate_model(model, p.replace(k=factor * k_star), 400.0, rtol=1e-8, method="rodas4")
     early, late = _v_swing(run, 0.0, 100.0), _v_swing(run, 300.0, 400.0)
     assert (late > 1.5 * early) if grows else (late < early / 1.5)
     assert not run.can_stick and not run.events
@@ -184,7 +190,7 @@ def test_hopf_frequency_of_the_two_state_law():
     y_ss, _ = steady_values(model, q)
     y0 = y_ss + 1e-4 * q["V"] * (vec[:, i] / vec[1, i]).real    # on the Hopf mode, v swings by 1e-4 V
     T = 2 * math.pi / omega
-    run = simulate_model(model, q, 6 * T, y0=y0, rtol=1e-10, method="Radau", n_out=20001)
+    run = simulate_model(model, q, 6 * T, y0=y0, rtol=1e-10, method="rodas4", n_out=20001)
     summ = run_summary(run)
     assert run.y.shape[1] == 4 and summ.period_from == "v_crossings" and summ.n_periods >= 4
     assert summ.period == pytest.approx(T, rel=1e-3)      # measured: 6e-6 relative
@@ -250,18 +256,22 @@ def test_bad_arguments_are_named():
 
 
 # --------------------------------------------------------------------------- convergence
-def test_dop853_error_is_proportional_to_rtol():
-    """Stable sliding (k = 1000 N/m > k* = 763 N/m): error at t = 0.1, 0.2, ... 0.5 s against rtol 1e-13."""
+@pytest.mark.parametrize("method", ["dp8", "rodas4"])
+def test_error_is_proportional_to_rtol(method):
+    """Stable sliding (k = 1000 N/m > k* = 763 N/m): error at t = 0.1, 0.2, ... 0.5 s against scipy DOP853 at
+    rtol 1e-13 (the built-in integrator's scipy route, another code)."""
     model = load_model("lzh")
     p = model.values("dry", k=1000.0)
     scale = default_atol(model, p, steady_values(model, p)[0], 1.0)
-    ref = simulate_model(model, p, 0.5, rtol=1e-13, n_out=6)
-    assert not ref.events
+    ref = simulate(preset("dry", k=1000.0), 0.5, y0=steady_values(model, p)[0] * [1.001, 1, 1], method="dop853",
+                   rtol=1e-13, n_out=6)
+    ref_y = np.c_[ref.s, ref.v, ref.z]
+    assert not ref.transitions
     rtols = np.array([1e-5, 1e-6, 1e-7, 1e-8, 1e-9])
     errs = []
     for rtol in rtols:
-        run = simulate_model(model, p, 0.5, rtol=float(rtol), n_out=6)
-        errs.append(np.max(np.abs(run.y - ref.y) / (scale + np.abs(ref.y))))
+        run = simulate_model(model, p, 0.5, rtol=float(rtol), n_out=6, method=method)
+        errs.append(np.max(np.abs(run.y - ref_y) / (scale + np.abs(ref_y))))
     slope = np.polyfit(np.log(rtols), np.log(errs), 1)[0]
     assert 0.85 < slope < 1.15                      # measured 0.98
     assert np.all(np.array(errs) / rtols < 100)    # global error within 100 tolerances (measured ~30)

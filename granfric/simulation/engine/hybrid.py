@@ -1,0 +1,367 @@
+"""The stick-slip phase machine, written once over a stepper and a model's compiled functions.
+
+:func:`run_hybrid` integrates ``y = (s, v, q...)`` from t = 0 to ``t_end`` in
+three phases (codes of :mod:`granfric.simulation.codes`):
+
+``SLIDE``
+    the model's sliding field; ends where ``v`` reaches 0 from above: at the
+    end of a step (``v1 < 0``), or inside one whose ends have ``v > 0`` when
+    the acceleration turns from negative to positive and the minimum of ``v``
+    lies at or below 0 (a grazing contact).  At ``v = 0`` the slider sticks if
+    the spring does not beat static friction (``g = k s - F(0, q) < 0``) and
+    slides on otherwise; a model that cannot stick stops the run there
+    (status ``ST_CANNOT_STICK``).
+``STUCK``
+    the field at rest ``(V, 0, G(0, q, s)...)``, integrated by the same
+    stepper; ends where ``g`` reaches 0 from below (the release).
+``HOLD``
+    from ``hold_from`` on the drive is stopped and the plate held: the field
+    at rest with ``V = 0`` (the spring force stays constant); no event.
+
+Drive segments (``seg_t``, ``seg_V``: start times and velocities) and the hold
+are step boundaries.  Events are located on the method's own sub-steps: the
+event function at ``tau`` is evaluated on one step of length ``tau`` from the
+step's start, and the root is bracketed by the Illinois method; the output
+samples of a grid ``t_eval`` are sub-steps too, so every sample and event
+has the method's own accuracy.  Without a grid every accepted step is a
+sample.  Step-size control: ``h_new = h min(5, max(0.2, 0.9 err^(-1/(order + 1))))``.
+
+The driver and the steppers are compiled once for every model (the model's
+functions and the stepper are first-class function arguments).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, types
+
+from granfric.simulation.codes import (
+    EV_HOLD,
+    EV_SLIP,
+    EV_STICK,
+    HOLD,
+    SLIDE,
+    ST_CHATTER,
+    ST_EVBUF,
+    ST_MAXSTEPS,
+    ST_NONFINITE,
+    ST_OK,
+    ST_SOLVER_FAILED,
+    STUCK,
+)
+from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, MAT, SCALAR, STEP, VEC
+
+__all__ = ["I_EVENTS", "I_OUT", "I_REJECTED", "I_STATUS", "I_STEPS", "I_SUBSTEPS", "N_INFO", "ST_CANNOT_STICK",
+           "ST_RANGE", "run_hybrid"]
+
+#: status: v reached 0 in a model whose static friction is not finite
+ST_CANNOT_STICK = 6
+#: status: a state variable left the bounds ``[lo, hi]`` given to the run (its last sample is outside)
+ST_RANGE = 7
+#: entries of the ``info`` array: status, samples written, events written, steps, rejected steps, sub-steps
+I_STATUS, I_OUT, I_EVENTS, I_STEPS, I_REJECTED, I_SUBSTEPS = 0, 1, 2, 3, 4, 5
+N_INFO = 6
+#: zero-length phases in a row after which the run stops (the tie rule chatters)
+MAX_ZERO_PHASES = 4
+#: iterations of the Illinois root finder (each one sub-step)
+MAX_ITER = 80
+#: step-size factors: safety, largest growth, largest shrink
+SAFETY, GROW, SHRINK = 0.9, 5.0, 0.2
+#: event kinds recorded (numbers of :data:`granfric.simulation.codes.EVENT_NAMES`)
+_STICK, _SLIP, _HOLD = EV_STICK, EV_SLIP, EV_HOLD
+
+
+@njit(cache=True, error_model="numpy")
+def _substep(step, F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts, info):
+    """The state ``ys`` (and field ``fs``) one sub-step ``tau`` after ``y``; ``ys = y`` for ``tau = 0``."""
+    info[I_SUBSTEPS] += 1
+    if tau <= 0.0:
+        ys[:] = y
+        fs[:] = f
+        return
+    step(F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts)
+
+
+@njit(cache=True, error_model="numpy")
+def _value(kind, release, ys, fs, par):
+    """Event function ``kind`` at a sub-step: 0 the velocity, 1 the acceleration, 2 minus the release function."""
+    if kind == 0:
+        return ys[1]
+    if kind == 1:
+        return -fs[1]
+    return -release(ys, par)
+
+
+@njit(cache=True, error_model="numpy")
+def _locate(kind, step, F, J, release, y, f, par, V, a, fa, b, fb, rtol, atol, ys, fs, work, counts, info, t):
+    """The root in ``(a, b]`` of the event function ``kind`` (positive at ``a``, <= 0 at ``b``), Illinois method.
+
+    Returns the located ``tau`` with ``ys``, ``fs`` the sub-step state and field there.
+    """
+    side = 0
+    tiny = 4.0 * np.finfo(np.float64).eps * max(abs(t) + b, 1e-300)
+    c = b
+    for _ in range(MAX_ITER):
+        if b - a <= tiny:
+            break
+        c = b - fb * (b - a) / (fb - fa)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        _substep(step, F, J, y, f, par, V, c, rtol, atol, ys, fs, work, counts, info)
+        r = _value(kind, release, ys, fs, par)
+        if r == 0.0:
+            return c
+        if r > 0.0:
+            a, fa = c, r
+            if side == 1:
+                fb *= 0.5
+            side = 1
+        else:
+            b, fb = c, r
+            if side == -1:
+                fa *= 0.5
+            side = -1
+    _substep(step, F, J, y, f, par, V, b, rtol, atol, ys, fs, work, counts, info)
+    return b
+
+
+@njit(cache=True, error_model="numpy")
+def _event_in_step(phase, can_stick, step, F, J, release, y, f, y1, f1, par, V, h, rtol, atol, vtol, ys, fs, work,
+                   counts, info, t):
+    """``tau`` of the first event of a step from ``(y, f)`` to ``(y1, f1)`` (state in ``ys``, ``fs``), or -1."""
+    if phase == SLIDE:
+        if y1[1] < 0.0 and (y[1] > 0.0 or y1[1] < -vtol):
+            if y[1] <= 0.0:
+                ys[:] = y
+                fs[:] = f
+                return 0.0
+            return _locate(0, step, F, J, release, y, f, par, V, 0.0, y[1], h, y1[1], rtol, atol, ys, fs, work,
+                           counts, info, t)
+        if can_stick and f[1] < 0.0 < f1[1] and y[1] > 0.0:
+            tm = _locate(1, step, F, J, release, y, f, par, V, 0.0, -f[1], h, -f1[1], rtol, atol, ys, fs, work,
+                         counts, info, t)
+            if ys[1] < 0.0:
+                vm = ys[1]
+                return _locate(0, step, F, J, release, y, f, par, V, 0.0, y[1], tm, vm, rtol, atol, ys, fs, work,
+                               counts, info, t)
+        return -1.0
+    if phase == STUCK:
+        g1 = release(y1, par)
+        if g1 > 0.0:
+            g0 = release(y, par)
+            if g0 >= 0.0:
+                ys[:] = y
+                fs[:] = f
+                return 0.0
+            return _locate(2, step, F, J, release, y, f, par, V, 0.0, -g0, h, -g1, rtol, atol, ys, fs, work,
+                           counts, info, t)
+    return -1.0
+
+
+@njit(cache=True, error_model="numpy")
+def _record(ev_t, ev_k, ev_y, ev_r, info, t, kind, y, residual):
+    """Write an event; False when the event buffer is full."""
+    n = info[I_EVENTS]
+    if n >= ev_t.size:
+        return False
+    ev_t[n] = t
+    ev_k[n] = kind
+    ev_y[n, :] = y
+    ev_r[n] = residual
+    info[I_EVENTS] = n + 1
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _write(out_t, out_y, out_ph, info, t, y, phase):
+    """Write a sample; False when the output buffer is full."""
+    n = info[I_OUT]
+    if n >= out_t.size:
+        return False
+    out_t[n] = t
+    out_y[n, :] = y
+    out_ph[n] = phase
+    info[I_OUT] = n + 1
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info, out_t,
+             out_y, out_ph, include_end):
+    """Write the grid samples in ``(t, t + tau]`` (``[t, ...]`` when ``include_end`` is -1); the next grid index.
+
+    Returns -1 when the output buffer is full.
+    """
+    t1 = t + tau
+    while ie < t_eval.size and (t_eval[ie] < t1 or (t_eval[ie] == t1 and include_end == 1)):
+        tq = t_eval[ie]
+        _substep(step, F, J, y, f, par, V, max(tq - t, 0.0), rtol, atol, ys, fs, work, counts, info)
+        if not _write(out_t, out_y, out_ph, info, tq, ys, phase):
+            return -1
+        ie += 1
+    return ie
+
+
+@njit(cache=True, error_model="numpy")
+def _phase_field(phase, V, slide, slide_jac, rest, rest_jac):
+    """The field, its Jacobian and the drive velocity of ``phase`` (the held plate has V = 0)."""
+    if phase == SLIDE:
+        return slide, slide_jac, V
+    if phase == STUCK:
+        return rest, rest_jac, V
+    return rest, rest_jac, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _initial_step(F, J, y, f, par, V, span, h_max, rtol, atol, order):
+    """A first step from the field's scale: ``0.01 |y|/|f|`` in the weighted norm, at most ``span`` and ``h_max``."""
+    d0 = 0.0
+    d1 = 0.0
+    n = y.size
+    for j in range(n):
+        sc = atol[j] + rtol * abs(y[j])
+        d0 += (y[j] / sc) ** 2
+        d1 += (f[j] / sc) ** 2
+    d0 = math.sqrt(d0 / n)
+    d1 = math.sqrt(d1 / n)
+    h = 1e-6 * span if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    return min(h, span, h_max)
+
+
+_SIG = types.float64(STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, types.boolean, VEC, VEC,
+                     types.int64, types.float64, types.float64, VEC, types.float64, VEC, VEC, types.float64, VEC,
+                     types.float64, types.int64, VEC, VEC, VEC, MAT, IVEC, VEC, IVEC, MAT, VEC, IVEC, IVEC)
+
+
+@njit(_SIG, cache=True, error_model="numpy")
+def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick, par, y0, phase0, t_end, rtol,
+               atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, out_t, out_y, out_ph, ev_t,
+               ev_k, ev_y, ev_r, counts, info):
+    """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
+
+    Samples go to ``out_t``, ``out_y``, ``out_ph`` (the grid ``t_eval``, or
+    every step when it is empty), events to ``ev_t``, ``ev_k``, ``ev_y``,
+    ``ev_r`` (the residual: the velocity located at a stick, ``g`` at a
+    release); ``info`` gets the status and the counts (``I_*``), ``counts``
+    the evaluations.  The run stops (``ST_RANGE``) at the first step that ends
+    outside ``[lo, hi]`` (per component, infinite where unbounded), after
+    writing a sample there.  Returns the time reached.
+    """
+    n = y0.size
+    y = y0.copy()
+    f = np.empty(n)
+    y1 = np.empty(n)
+    f1 = np.empty(n)
+    ys = np.empty(n)
+    fs = np.empty(n)
+    work = np.zeros((32 + n, n))
+    phase = phase0
+    iseg = 0
+    while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= 0.0:
+        iseg += 1
+    V0 = seg_V[iseg]
+    F, J, V = _phase_field(phase, V0, slide, slide_jac, rest, rest_jac)
+    F(y, par, V, f)
+    t = 0.0
+    ie = 0
+    if t_eval.size == 0:
+        _write(out_t, out_y, out_ph, info, 0.0, y, phase)
+    else:
+        ie = _samples(t_eval, 0, t, y, f, 0.0, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info,
+                      out_t, out_y, out_ph, 1)
+    h = _initial_step(F, J, y, f, par, V, t_end, h_max, rtol, atol, order)
+    zero_phases = 0
+    expo = -1.0 / (order + 1.0)
+    while t < t_end:
+        if info[I_STEPS] >= max_steps:
+            info[I_STATUS] = ST_MAXSTEPS
+            return t
+        tb = t_end
+        if iseg + 1 < seg_t.size and seg_t[iseg + 1] < tb:
+            tb = seg_t[iseg + 1]
+        if phase != HOLD and t < hold_from < tb:
+            tb = hold_from
+        ht = min(h, tb - t)
+        at_boundary = ht == tb - t
+        err = step(F, J, y, f, par, V, ht, rtol, atol, y1, f1, work, counts)
+        ok = math.isfinite(err)
+        for j in range(n):
+            ok = ok and math.isfinite(y1[j]) and math.isfinite(f1[j])
+        if not ok or err > 1.0:
+            info[I_REJECTED] += 1
+            h = ht * (0.25 if not ok else max(SHRINK, SAFETY * err ** expo))
+            if h < 16.0 * np.finfo(np.float64).eps * max(abs(t), 1e-300):
+                info[I_STATUS] = ST_NONFINITE if not ok else ST_SOLVER_FAILED
+                return t
+            continue
+        info[I_STEPS] += 1
+        tau = _event_in_step(phase, can_stick, step, F, J, release, y, f, y1, f1, par, V, ht, rtol, atol, vtol, ys,
+                             fs, work, counts, info, t)
+        event = tau >= 0.0
+        if not event:
+            tau = ht
+            ys[:] = y1
+            fs[:] = f1
+        # samples of the piece (t, t + tau]
+        if t_eval.size > 0:
+            ie = _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, y1, f1, work, counts,
+                          info, out_t, out_y, out_ph, 0 if event else 1)
+            if ie < 0:
+                info[I_STATUS] = ST_EVBUF
+                return t
+        elif not _write(out_t, out_y, out_ph, info, t + tau, ys, phase):
+            info[I_STATUS] = ST_EVBUF
+            return t
+        for j in range(n):
+            if not (lo[j] <= ys[j] <= hi[j]):
+                if t_eval.size > 0:
+                    _write(out_t, out_y, out_ph, info, t + tau, ys, phase)
+                info[I_STATUS] = ST_RANGE
+                return t + tau
+        t = tb if (at_boundary and not event) else t + tau
+        y[:] = ys
+        f[:] = fs
+        if event:
+            zero_phases = zero_phases + 1 if tau == 0.0 else 0
+            if zero_phases > MAX_ZERO_PHASES:
+                info[I_STATUS] = ST_CHATTER
+                return t
+            if phase == SLIDE:
+                if not can_stick:
+                    info[I_STATUS] = ST_CANNOT_STICK
+                    return t
+                residual = y[1]
+                y[1] = 0.0
+                if release(y, par) < 0.0:
+                    phase = STUCK
+                    if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _STICK, y, residual):
+                        info[I_STATUS] = ST_EVBUF
+                        return t
+            else:
+                y[1] = 0.0
+                phase = SLIDE
+                if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _SLIP, y, release(y, par)):
+                    info[I_STATUS] = ST_EVBUF
+                    return t
+            if t_eval.size == 0 and not _write(out_t, out_y, out_ph, info, t, y, phase):
+                info[I_STATUS] = ST_EVBUF
+                return t
+        elif at_boundary and t == tb and t < t_end:
+            if tb == hold_from and phase != HOLD:
+                phase = HOLD
+                y[1] = 0.0
+                if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _HOLD, y, 0.0):
+                    info[I_STATUS] = ST_EVBUF
+                    return t
+            while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= t:
+                iseg += 1
+        else:
+            h = ht * min(GROW, max(SHRINK, SAFETY * err ** expo)) if err > 0.0 else ht * GROW
+            h = min(h, h_max)
+            continue
+        F, J, V = _phase_field(phase, seg_V[iseg], slide, slide_jac, rest, rest_jac)
+        F(y, par, V, f)
+    info[I_STATUS] = ST_OK
+    return t
+
