@@ -18,8 +18,9 @@ stuck
     stepper, until the release ``g = 0`` (from below, located the same way):
     the spring beats static friction, and the slider slides again.
 held (``Drive(hold_from=...)``)
-    the drive stops and the plate is held: ``ds/dt = 0``, ``v = 0``,
-    ``dq/dt = G(0, q, s)``.
+    the drive stops; a model that can stick holds the slider too
+    (``ds/dt = 0``, ``v = 0``, ``dq/dt = G(0, q, s)``), in one that cannot the
+    slider creeps on and the spring relaxes (the sliding field with ``V = 0``).
 at v = 0, a model that cannot stick (``F(0, q)`` not finite)
     :class:`CannotStickError`, naming the time.
 
@@ -249,7 +250,8 @@ def _initial_state(model: Model, p: ModelParams, y0, perturbation: float) -> tup
 def _initial_phase(cf, par: np.ndarray, y: np.ndarray, hold_from: float) -> int:
     """Held if the hold starts at 0; stuck if at rest with ``k s - F(0, q) <= 0``; else sliding."""
     if hold_from <= 0.0:
-        y[1] = 0.0
+        if cf.model.can_stick:
+            y[1] = 0.0
         return HOLD
     if cf.model.can_stick and y[1] == 0.0 and cf.release(y, par) <= 0.0:
         return STUCK
@@ -395,6 +397,7 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
     _check_status(model, r, name, int(max_steps), float(np.max(np.abs(seg_V))))
     events = tuple(ModelEvent(float(t), EVENT_NAMES[int(k)], float(res), yy.copy())
                    for t, k, res, yy in zip(r.ev_t, r.ev_kind, r.ev_residual, r.ev_y))
-    return ModelRun(t=r.t, y=r.y, names=("s", "v", *model.state), units=state_units(model), stuck=r.phase != SLIDE,
+    stuck = (r.phase == STUCK) | ((r.phase == HOLD) & model.can_stick)
+    return ModelRun(t=r.t, y=r.y, names=("s", "v", *model.state), units=state_units(model), stuck=stuck,
                     events=events, can_stick=model.can_stick, n_steps=r.n_steps, n_rhs=r.n_field, n_jac=r.n_jac,
                     method=name, rtol=float(rtol), atol=tol, model=model, params=p)

@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+from _models import MEMORY
 
 from granfric import preset, simulate
 from granfric.analysis.model_stability import jacobian_at, model_k_star, model_stability, steady_values
@@ -23,31 +24,6 @@ from granfric.simulation.result import IntegrationError
 F2_T_END = 10.0
 #: tight tolerance of the round trip
 RT_RTOL = 1e-12
-
-#: an LZH-like law with a second state: a velocity memory w that strengthens friction by c w
-MEMORY = """
-name = "lzh-memory"
-state = ["z", "w"]
-[parameters]
-nu = { unit = "kg/s", value = 90.0, gt = 0.0 }
-eta = { unit = "s", value = 0.1, gt = 0.0 }
-R = { unit = "m", value = 8e-06, gt = 0.0 }
-z_m = { unit = "m", value = 8e-06, gt = 0.0 }
-beta = { unit = "N", value = 0.021599999999999998, min = 0.0 }
-F_d = { unit = "N", value = 0.0, min = 0.0 }
-c = { unit = "kg/s", value = 5.0, min = 0.0 }
-tau = { unit = "s", value = 0.05, gt = 0.0 }
-[equations]
-friction = "F_d - beta*(z - z_m)/R - nu*v*(z - z_m)/R + c*w"
-z = "-z/eta - v*(z - z_m)/R"
-w = "(v - w)/tau"
-[ranges]
-z = ["0", "z_m"]
-[presets.dry]
-m = 0.01
-k = 135.0
-V = 0.00011
-"""
 
 #: friction growing without bound as v -> 0: the slider is braked to v = 0 in finite time, and cannot stick
 INVERSE = """

@@ -15,8 +15,11 @@ three phases (codes of :mod:`granfric.simulation.codes`):
     the field at rest ``(V, 0, G(0, q, s)...)``, integrated by the same
     stepper; ends where ``g`` reaches 0 from below (the release).
 ``HOLD``
-    from ``hold_from`` on the drive is stopped and the plate held: the field
-    at rest with ``V = 0`` (the spring force stays constant); no event.
+    from ``hold_from`` on the drive is stopped (``V = 0``).  A model that can
+    stick holds the slider too: the field at rest with ``V = 0`` (the spring
+    force stays constant, the state relaxes); in a model that cannot stick the
+    slider keeps creeping and the spring relaxes: the sliding field with
+    ``V = 0``.  No event ends it.
 
 Drive segments (``seg_t``, ``seg_V``: start times and velocities) and the hold
 are step boundaries.  Events are located on the method's own sub-steps: the
@@ -204,13 +207,15 @@ def _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, ys
 
 
 @njit(cache=True, error_model="numpy")
-def _phase_field(phase, V, slide, slide_jac, rest, rest_jac):
-    """The field, its Jacobian and the drive velocity of ``phase`` (the held plate has V = 0)."""
+def _phase_field(phase, V, can_stick, slide, slide_jac, rest, rest_jac):
+    """The field, its Jacobian and the drive velocity of ``phase`` (held: V = 0, see the module docstring)."""
     if phase == SLIDE:
         return slide, slide_jac, V
     if phase == STUCK:
         return rest, rest_jac, V
-    return rest, rest_jac, 0.0
+    if can_stick:
+        return rest, rest_jac, 0.0
+    return slide, slide_jac, 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -261,7 +266,7 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
     while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= 0.0:
         iseg += 1
     V0 = seg_V[iseg]
-    F, J, V = _phase_field(phase, V0, slide, slide_jac, rest, rest_jac)
+    F, J, V = _phase_field(phase, V0, can_stick, slide, slide_jac, rest, rest_jac)
     F(y, par, V, f)
     t = 0.0
     ie = 0
@@ -350,7 +355,8 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
         elif at_boundary and t == tb and t < t_end:
             if tb == hold_from and phase != HOLD:
                 phase = HOLD
-                y[1] = 0.0
+                if can_stick:
+                    y[1] = 0.0
                 if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _HOLD, y, 0.0):
                     info[I_STATUS] = ST_EVBUF
                     return t
@@ -360,7 +366,7 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
             h = ht * min(GROW, max(SHRINK, SAFETY * err ** expo)) if err > 0.0 else ht * GROW
             h = min(h, h_max)
             continue
-        F, J, V = _phase_field(phase, seg_V[iseg], slide, slide_jac, rest, rest_jac)
+        F, J, V = _phase_field(phase, seg_V[iseg], can_stick, slide, slide_jac, rest, rest_jac)
         F(y, par, V, f)
     info[I_STATUS] = ST_OK
     return t

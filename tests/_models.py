@@ -1,0 +1,28 @@
+"""Model files written for the tests (TOML text)."""
+
+__all__ = ["MEMORY"]
+
+#: an LZH-like law with a second state: a velocity memory w that strengthens friction by c w
+MEMORY = """
+name = "lzh-memory"
+state = ["z", "w"]
+[parameters]
+nu = { unit = "kg/s", value = 90.0, gt = 0.0 }
+eta = { unit = "s", value = 0.1, gt = 0.0 }
+R = { unit = "m", value = 8e-06, gt = 0.0 }
+z_m = { unit = "m", value = 8e-06, gt = 0.0 }
+beta = { unit = "N", value = 0.021599999999999998, min = 0.0 }
+F_d = { unit = "N", value = 0.0, min = 0.0 }
+c = { unit = "kg/s", value = 5.0, min = 0.0 }
+tau = { unit = "s", value = 0.05, gt = 0.0 }
+[equations]
+friction = "F_d - beta*(z - z_m)/R - nu*v*(z - z_m)/R + c*w"
+z = "-z/eta - v*(z - z_m)/R"
+w = "(v - w)/tau"
+[ranges]
+z = ["0", "z_m"]
+[presets.dry]
+m = 0.01
+k = 135.0
+V = 0.00011
+"""

@@ -1,0 +1,83 @@
+"""The compiled engine on model files, against an independent scipy route with its own events.
+
+The reference (``tests/_model_reference.py``) lambdifies the model's sympy
+expressions itself and runs each phase as one ``solve_ivp`` call with a
+terminal event (stick, release) or up to a drive boundary (velocity step,
+hold), at rtol 1e-12.  Errors are scaled by the tolerance asked of the engine.
+"""
+import numpy as np
+import pytest
+from _model_reference import model_reference
+from _models import MEMORY
+
+from granfric.analysis.model_stability import steady_values
+from granfric.model.catalog import load_model, model_from_toml
+from granfric.simulation.drive import Drive
+from granfric.simulation.model_run import default_atol, simulate_model
+
+#: the reference's tolerance
+REF_RTOL = 1e-12
+#: largest error of a sample, in tolerances asked of the engine (measured: 0.04-0.3 with rodas4 at rtol 1e-6..1e-10)
+SAMPLE_TOLS = 10.0
+#: largest error of an event time relative to the time, in tolerances (measured: 0.008-0.02 with dp8)
+EVENT_TOLS = 1.0
+
+
+def _scale(model, p):
+    return default_atol(model, p, steady_values(model, p)[0], 1.0)
+
+
+@pytest.mark.parametrize("rtol", [1e-8, 1e-10])
+def test_a_four_dimensional_law_sticks_and_releases_at_the_reference_times(rtol):
+    model = model_from_toml(MEMORY)
+    p = model.values("dry")
+    run = simulate_model(model, p, 6.0, y0=(0.0, 0.0, 0.0, 0.0), rtol=rtol)
+    ref = model_reference(model, p, (0.0, 0.0, 0.0, 0.0), 6.0, rtol=REF_RTOL, atol=REF_RTOL * _scale(model, p))
+    assert [e.kind for e in run.events] == [k for _, k in ref.transitions] and len(run.events) >= 6
+    t, t_ref = np.array([e.t for e in run.events]), np.array([t for t, _ in ref.transitions])
+    assert np.max(np.abs(t - t_ref) / t_ref) <= EVENT_TOLS * rtol
+
+
+@pytest.fixture(scope="module")
+def ageing_stiff():
+    model = load_model("rate-state-ageing")
+    p = model.values("lab", k=5000.0)
+    return model, p, np.array(steady_values(model, p)[0], dtype=float)
+
+
+@pytest.mark.parametrize("rtol", [1e-6, 1e-8])
+@pytest.mark.parametrize("protocol", ["velocity step", "hold"])
+def test_rate_state_velocity_step_and_hold_follow_the_reference(ageing_stiff, protocol, rtol):
+    """A velocity step 1 -> 10 um/s at t = 20 s, and a hold (drive stopped, the spring relaxes by creep)."""
+    model, p, y_ss = ageing_stiff
+    drive = Drive(segments=((0.0, 1e-6), (20.0, 1e-5))) if protocol == "velocity step" else Drive(hold_from=20.0)
+    run = simulate_model(model, p, 60.0, y0=y_ss, rtol=rtol, drive=drive, n_out=61)
+    assert run.method == "rodas4"          # auto: the spectrum spreads over more than STIFF_SPREAD
+    sc = _scale(model, p)
+    ref = model_reference(model, p, y_ss, 60.0, segments=drive.segments, hold_from=drive.hold_from,
+                          rtol=REF_RTOL, atol=REF_RTOL * sc, method="Radau")
+    y_ref = ref(run.t)
+    assert np.max(np.abs(run.y - y_ref) / (sc + np.abs(y_ref))) <= SAMPLE_TOLS * rtol
+    if protocol == "velocity step":
+        # 40 s after the step (40 / (Dc/V2) = 4e4 state times): steady sliding at V2, where
+        # k s = sigma (mu0 + (a - b) ln(V2/V0)) (the steady state of the ageing law, theta = Dc/V2)
+        sigma, a, b, V0 = p["sigma"], p["a"], p["b"], p["V0"]
+        assert p["k"] * run.column("s")[-1] == pytest.approx(sigma * (0.6 + (a - b) * np.log(1e-5 / V0)), rel=1e-9)
+    else:
+        # held: the drive does not move, the slider creeps, the spring force only falls
+        assert np.all(np.diff(run.column("s")[20:]) < 0) and np.all(run.column("v")[20:] > 0)
+
+
+def test_a_law_that_sticks_is_held_at_rest():
+    """lzh dry, held from t = 3 s (inside a slip or a stick): v = 0 and s constant from then on, z relaxes."""
+    model = load_model("lzh")
+    p = model.values("dry")
+    run = simulate_model(model, p, 6.0, y0=(0.0, 0.0, 0.0), rtol=1e-10, drive=Drive(hold_from=3.0), n_out=61)
+    ref = model_reference(model, p, (0.0, 0.0, 0.0), 6.0, hold_from=3.0, rtol=REF_RTOL,
+                          atol=REF_RTOL * _scale(model, p))
+    held = run.t > 3.0
+    assert np.all(run.column("v")[held] == 0.0) and np.ptp(run.column("s")[held]) == 0.0
+    assert np.all(run.stuck[held]) and run.events[-1].kind == "hold"
+    sc = _scale(model, p)
+    y_ref = ref(run.t)
+    assert np.max(np.abs(run.y - y_ref) / (sc + np.abs(y_ref))) <= SAMPLE_TOLS * 1e-10
