@@ -10,11 +10,13 @@ after a warm-up call, so compilation and sympy work are not counted):
     sliding is unstable and the run grows into a limit cycle), from steady
     sliding with the spring stretch scaled by 1.001, ``--t-end`` s.  The
     engine (:func:`granfric.simulation.model_run.simulate_model`,
-    ``method="auto"``) against scipy ``Radau`` stepping the field and Jacobian
-    lambdified from the same sympy model (the route model files took before the
-    engine).  Accuracy: the period and the extremes of v and of the spring force
-    over the last periods, against scipy Radau at rtol 1e-12 (``--skip-reference``
-    leaves it out), in units of rtol.
+    ``method="auto"``) against one ``solve_ivp`` call of scipy ``Radau`` on the
+    field and Jacobian lambdified from the same sympy model.  Accuracy: the
+    period, the extremes of the spring force and the smallest v over the last
+    quarter of the run, against scipy Radau at rtol 1e-12 (``--skip-reference``
+    leaves it out), each difference in units of ``atol + rtol |x|``.  The
+    largest v (a slip of some 10 ms) is not compared: neither side locates it
+    (both are step or grid samples).
 ``f2``
     the ``lzh`` model file through the engine against the paper's generated
     kernels (``granfric.simulate``), both DOP853 (``dp8``) at rtol 1e-10, the
@@ -62,7 +64,7 @@ def _cycle(t, v, s, k, V, t_from):
     t, v, s = t[keep], v[keep], s[keep]
     up = np.flatnonzero((v[:-1] < V) & (v[1:] >= V))
     tc = t[up] + (V - v[up]) * (t[up + 1] - t[up]) / (v[up + 1] - v[up])
-    return float(np.mean(np.diff(tc[-4:]))), float(v.max()), float(v.min()), float(k * s.max()), float(k * s.min())
+    return float(np.mean(np.diff(tc[-4:]))), float(v.min()), float(k * s.max()), float(k * s.min())
 
 
 def ageing(args) -> None:
@@ -94,8 +96,11 @@ def ageing(args) -> None:
     got = _cycle(run.t, run.column("v"), run.column("s"), p["k"], p["V"], t_from)
     want = _cycle(tt, yr[1], yr[0], p["k"], p["V"], t_from)
     print("  against scipy Radau at rtol 1e-12 (last quarter of the run; the reference on a 400001-point grid):")
-    for name, a, b in zip(("period", "v_max", "v_min", "F_max", "F_min"), got, want):
-        print(f"    {name:7s} {a:.12g}  ref {b:.12g}  relative difference / rtol = {abs(a / b - 1) / args.rtol:.3g}")
+    atol_v, atol_s = atol[1], atol[0]
+    scales = (args.rtol * want[0], atol_v + args.rtol * want[1], p["k"] * atol_s + args.rtol * want[2],
+              p["k"] * atol_s + args.rtol * want[3])
+    for name, a, b, sc in zip(("period", "v_min", "F_max", "F_min"), got, want, scales):
+        print(f"    {name:7s} {a:.12g}  ref {b:.12g}  difference / (atol + rtol |x|) = {abs(a - b) / sc:.3g}")
 
 
 def f2(args) -> None:

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 import sympy as sp
@@ -154,16 +155,26 @@ class ModelRun:
 
 
 # --------------------------------------------------------------------------- setup
-def state_bounds(model: Model, p: ModelParams) -> dict[str, tuple[float, float]]:
-    """``{name: (lo, hi)}`` of each state variable with a stated range (``model.ranges``) at ``p``.
-
-    An unbounded side is ``-inf`` / ``+inf``.
-    """
-    subs = p.subs()
-    return {name: (float(sp.sympify(lo).subs(subs)), float(sp.sympify(hi).subs(subs)))
+@cache
+def _bound_functions(model: Model) -> dict[str, object]:
+    """``{name: f(*parameter values) -> (lo, hi)}`` of each stated range, lambdified once per model."""
+    args = model.parameter_symbols
+    return {name: sp.lambdify(args, [sp.sympify(lo), sp.sympify(hi)], modules="math")
             for name, (lo, hi) in model.ranges.items()}
 
 
+def state_bounds(model: Model, p: ModelParams) -> dict[str, tuple[float, float]]:
+    """``{name: (lo, hi)}`` of each state variable with a stated range (``model.ranges``) at ``p``.
+
+    An unbounded side is ``-inf`` / ``+inf``.  No symbolic work per call: the
+    bounds are lambdified once per model.
+    """
+    values = [p[n] for n in model.parameter_names]
+    return {name: (float(lo), float(hi)) for name, (lo, hi) in
+            ((name, fn(*values)) for name, fn in _bound_functions(model).items())}  # type: ignore[operator]
+
+
+@cache
 def state_units(model: Model) -> tuple[str, ...]:
     """Units of ``(s, v, q...)``: m, m/s, and for each ``q`` the unit of a range bound that is one parameter.
 
