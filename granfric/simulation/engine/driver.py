@@ -85,10 +85,13 @@ class HybridRun:
 def run(cf: CompiledField, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: float, method: str, rtol: float,
         atol: np.ndarray, seg_t: np.ndarray, seg_V: np.ndarray, hold_from: float, t_eval: np.ndarray | None,
         max_steps: int, vtol: float, h_max: float = np.inf, lo: np.ndarray | None = None,
-        hi: np.ndarray | None = None) -> HybridRun:
+        hi: np.ndarray | None = None, section: tuple[float, int, float] | None = None) -> HybridRun:
     """Run the hybrid driver (see the module docstring); ``t_eval`` None: every step is a sample.
 
     ``lo``, ``hi``: bounds of the state; the run stops at the first step outside them (default none).
+    ``section``: ``(v_level, count, t_after)``: the run ends at the ``count``-th upward crossing of
+    ``v = v_level`` after ``t_after`` (located; the last sample), each crossing an event of kind
+    :data:`~granfric.simulation.engine.hybrid.EV_SECTION`.
     """
     from granfric.simulation.engine import hybrid as H
 
@@ -98,6 +101,8 @@ def run(cf: CompiledField, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: 
     n = y0.size
     lo = np.full(n, -np.inf) if lo is None else np.ascontiguousarray(lo, dtype=float)
     hi = np.full(n, np.inf) if hi is None else np.ascontiguousarray(hi, dtype=float)
+    sec_v, sec_n, sec_t0 = (0.0, 0, 0.0) if section is None else (float(section[0]), int(section[1]),
+                                                                   float(section[2]))
     cap_out = grid.size + 1 if grid.size else OUTPUT_BUFFER
     cap_ev = EVENT_BUFFER
     while True:
@@ -110,8 +115,8 @@ def run(cf: CompiledField, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: 
                               cf.model.can_stick, par, np.ascontiguousarray(y0, dtype=float), int(phase0),
                               float(t_end), float(rtol), np.ascontiguousarray(atol, dtype=float), float(h_max),
                               np.ascontiguousarray(seg_t, dtype=float), np.ascontiguousarray(seg_V, dtype=float),
-                              float(hold_from), grid, float(vtol), int(max_steps), lo, hi, out_t, out_y, out_ph,
-                              ev_t, ev_k, ev_y, ev_r, counts, info)
+                              float(hold_from), grid, float(vtol), int(max_steps), lo, hi, sec_v, sec_n, sec_t0,
+                              out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info)
         if info[H.I_STATUS] != ST_EVBUF:
             break
         if info[H.I_EVENTS] >= cap_ev:

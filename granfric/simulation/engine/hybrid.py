@@ -22,7 +22,11 @@ three phases (codes of :mod:`granfric.simulation.codes`):
     ``V = 0``.  No event ends it.
 
 Drive segments (``seg_t``, ``seg_V``: start times and velocities) and the hold
-are step boundaries.  Events are located on the method's own sub-steps: the
+are step boundaries.  A Poincaré section ``v = sec_v`` crossed upward while
+sliding is an event too when ``sec_n > 0``: each crossing after ``sec_t0`` is
+located and recorded (kind ``EV_SECTION``), and the run ends at the
+``sec_n``-th, with the located crossing as its last sample.  Events are
+located on the method's own sub-steps: the
 event function at ``tau`` is evaluated on one step of length ``tau`` from the
 step's start, and the root is bracketed by the Illinois method; the output
 samples of a grid ``t_eval`` are sub-steps too, so every sample and event
@@ -55,8 +59,8 @@ from granfric.simulation.codes import (
 )
 from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, MAT, SCALAR, STEP, VEC
 
-__all__ = ["I_EVENTS", "I_OUT", "I_REJECTED", "I_STATUS", "I_STEPS", "I_SUBSTEPS", "N_INFO", "ST_CANNOT_STICK",
-           "ST_RANGE", "run_hybrid"]
+__all__ = ["EV_SECTION", "I_EVENTS", "I_OUT", "I_REJECTED", "I_STATUS", "I_STEPS", "I_SUBSTEPS", "N_INFO",
+           "ST_CANNOT_STICK", "ST_RANGE", "run_hybrid"]
 
 #: status: v reached 0 in a model whose static friction is not finite
 ST_CANNOT_STICK = 6
@@ -71,8 +75,9 @@ MAX_ZERO_PHASES = 4
 MAX_ITER = 80
 #: step-size factors: safety, largest growth, largest shrink
 SAFETY, GROW, SHRINK = 0.9, 5.0, 0.2
-#: event kinds recorded (numbers of :data:`granfric.simulation.codes.EVENT_NAMES`)
+#: event kinds recorded (numbers of :data:`granfric.simulation.codes.EVENT_NAMES`, and the section crossing)
 _STICK, _SLIP, _HOLD = EV_STICK, EV_SLIP, EV_HOLD
+EV_SECTION = 3
 
 
 @njit(cache=True, error_model="numpy")
@@ -87,17 +92,21 @@ def _substep(step, F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts, in
 
 
 @njit(cache=True, error_model="numpy")
-def _value(kind, release, ys, fs, par):
-    """Event function ``kind`` at a sub-step: 0 the velocity, 1 the acceleration, 2 minus the release function."""
+def _value(kind, release, ys, fs, par, level):
+    """Event function ``kind`` at a sub-step: 0 the velocity, 1 minus the acceleration, 2 minus the release
+    function, 3 ``level - v`` (the section); each positive before its event."""
     if kind == 0:
         return ys[1]
     if kind == 1:
         return -fs[1]
+    if kind == 3:
+        return level - ys[1]
     return -release(ys, par)
 
 
 @njit(cache=True, error_model="numpy")
-def _locate(kind, step, F, J, release, y, f, par, V, a, fa, b, fb, rtol, atol, ys, fs, work, counts, info, t):
+def _locate(kind, step, F, J, release, y, f, par, V, a, fa, b, fb, rtol, atol, ys, fs, work, counts, info, t,
+            level=0.0):
     """The root in ``(a, b]`` of the event function ``kind`` (positive at ``a``, <= 0 at ``b``), Illinois method.
 
     Returns the located ``tau`` with ``ys``, ``fs`` the sub-step state and field there.
@@ -112,7 +121,7 @@ def _locate(kind, step, F, J, release, y, f, par, V, a, fa, b, fb, rtol, atol, y
         if not (a < c < b):
             c = 0.5 * (a + b)
         _substep(step, F, J, y, f, par, V, c, rtol, atol, ys, fs, work, counts, info)
-        r = _value(kind, release, ys, fs, par)
+        r = _value(kind, release, ys, fs, par, level)
         if r == 0.0:
             return c
         if r > 0.0:
@@ -236,13 +245,14 @@ def _initial_step(F, J, y, f, par, V, span, h_max, rtol, atol, order):
 
 _SIG = types.float64(STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, types.boolean, VEC, VEC,
                      types.int64, types.float64, types.float64, VEC, types.float64, VEC, VEC, types.float64, VEC,
-                     types.float64, types.int64, VEC, VEC, VEC, MAT, IVEC, VEC, IVEC, MAT, VEC, IVEC, IVEC)
+                     types.float64, types.int64, VEC, VEC, types.float64, types.int64, types.float64, VEC, MAT, IVEC,
+                     VEC, IVEC, MAT, VEC, IVEC, IVEC)
 
 
 @njit(_SIG, cache=True, error_model="numpy")
 def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick, par, y0, phase0, t_end, rtol,
-               atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, out_t, out_y, out_ph, ev_t,
-               ev_k, ev_y, ev_r, counts, info):
+               atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n, sec_t0, out_t,
+               out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info):
     """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
 
     Samples go to ``out_t``, ``out_y``, ``out_ph`` (the grid ``t_eval``, or
@@ -251,7 +261,9 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
     release); ``info`` gets the status and the counts (``I_*``), ``counts``
     the evaluations.  The run stops (``ST_RANGE``) at the first step that ends
     outside ``[lo, hi]`` (per component, infinite where unbounded), after
-    writing a sample there.  Returns the time reached.
+    writing a sample there.  With ``sec_n > 0`` it ends at the ``sec_n``-th upward
+    crossing of ``v = sec_v`` after ``sec_t0``, the crossing its last sample.
+    Returns the time reached.
     """
     n = y0.size
     y = y0.copy()
@@ -260,7 +272,7 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
     f1 = np.empty(n)
     ys = np.empty(n)
     fs = np.empty(n)
-    work = np.zeros((32 + n, n))
+    work = np.zeros((32 + 4 * n, 3 * n))
     phase = phase0
     iseg = 0
     while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= 0.0:
@@ -277,6 +289,7 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
                       out_t, out_y, out_ph, 1)
     h = _initial_step(F, J, y, f, par, V, t_end, h_max, rtol, atol, order)
     zero_phases = 0
+    n_sec = 0
     expo = -1.0 / (order + 1.0)
     while t < t_end:
         if info[I_STEPS] >= max_steps:
@@ -318,6 +331,20 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
         elif not _write(out_t, out_y, out_ph, info, t + tau, ys, phase):
             info[I_STATUS] = ST_EVBUF
             return t
+        if sec_n > 0 and phase == SLIDE and t + tau > sec_t0 and y[1] < sec_v <= ys[1]:
+            tc = _locate(3, step, F, J, release, y, f, par, V, 0.0, sec_v - y[1], tau, sec_v - ys[1], rtol, atol,
+                         y1, f1, work, counts, info, t, sec_v)
+            if t + tc > sec_t0:
+                if not _record(ev_t, ev_k, ev_y, ev_r, info, t + tc, EV_SECTION, y1, y1[1] - sec_v):
+                    info[I_STATUS] = ST_EVBUF
+                    return t
+                n_sec += 1
+                if n_sec >= sec_n:
+                    while info[I_OUT] > 0 and out_t[info[I_OUT] - 1] > t + tc:
+                        info[I_OUT] -= 1          # samples past the crossing are not part of the run
+                    _write(out_t, out_y, out_ph, info, t + tc, y1, phase)
+                    info[I_STATUS] = ST_OK
+                    return t + tc
         for j in range(n):
             if not (lo[j] <= ys[j] <= hi[j]):
                 if t_eval.size > 0:
