@@ -4,7 +4,15 @@ from __future__ import annotations
 import math
 import sys
 
-from granfric.cli.common import UsageError, add_param_args, dump_json, params_from_args, write_files
+from granfric.cli.common import (
+    UsageError,
+    add_param_args,
+    check_output_paths,
+    dump_json,
+    model_params_from_args,
+    params_from_args,
+    write_files,
+)
 from granfric.model.params import PARAM_INFO, ParameterError
 
 __all__ = ["register"]
@@ -88,7 +96,70 @@ def _fold_curve(args, p) -> int:
     return 0
 
 
+#: default settling time of a model file's orbit guess, in periods of the least damped linear mode
+SETTLE_PERIODS = 200.0
+
+
+def _settle_time(model, p) -> float:
+    """``SETTLE_PERIODS`` periods ``2 pi / omega`` of the least damped oscillatory mode at steady sliding."""
+    import numpy as np
+
+    from granfric.analysis.model_stability import jacobian_at
+
+    lam = np.linalg.eigvals(jacobian_at(model, p, True))
+    osc = lam[np.abs(lam.imag) > 0]
+    if osc.size == 0:
+        raise UsageError(f"model {model.name!r}: steady sliding has no oscillatory mode at these values; "
+                         "give --settle T (s)")
+    return SETTLE_PERIODS * 2 * np.pi / float(np.abs(osc[np.argmax(osc.real)].imag))
+
+
+def _orbit_json(args, orbit) -> dict:
+    names = ("s", "v", *orbit.model.state)
+    from granfric.simulation.model_run import state_units
+
+    return {"model": orbit.model.name, "preset": args.preset, "params": dict(orbit.params),
+            "period": orbit.period, "kind": orbit.kind, "stable": orbit.stable,
+            "multipliers": [[float(m.real), float(m.imag)] for m in orbit.multipliers],
+            "section_state": dict(zip(names, map(float, orbit.y0))), "residual": orbit.residual,
+            "iterations": orbit.iterations, "method": orbit.method, "rtol": orbit.rtol,
+            "units": {"period": "s", **dict(zip(names, state_units(orbit.model)))}}
+
+
+def _model_orbit(args) -> int:
+    """``--model``: the periodic orbit of a model file at the preset (:func:`granfric.cycles.orbit.find_orbit`)."""
+    from granfric.cycles.orbit import find_orbit
+
+    if args.param is not None or args.fold_curve:
+        raise UsageError("--model finds one periodic orbit at the given values (its period, kind and Floquet "
+                         "multipliers); --param and --fold-curve take the paper's model only")
+    check_output_paths(plot=args.plot)
+    if args.plot:
+        raise UsageError("--plot takes the paper's model only; --model prints the orbit (--json for all of it)")
+    model, p = model_params_from_args(args)
+    if not p["m"] > 0:
+        raise ParameterError("m = 0: cycles are computed in the inertial model; use --set m=... > 0")
+    settle = _settle_time(model, p) if args.settle is None else args.settle
+    if not (math.isfinite(settle) and settle > 0):
+        raise ParameterError(f"--settle must be a finite time > 0 (s), got {settle!r}")
+    orbit = find_orbit(model, p, t_settle=settle)
+    if args.json:
+        sys.stdout.write(dump_json(_orbit_json(args, orbit)) + "\n")
+        return 0
+    mults = ", ".join(f"{abs(m):.6g}" for m in orbit.multipliers)
+    stab = {True: "stable", False: "unstable", None: "undecided (a multiplier within its accuracy of 1)"}
+    print(f"model {model.name!r}, preset {args.preset!r}: {orbit.kind} orbit, period {orbit.period:.12g} s, "
+          f"{stab[orbit.stable]}; |multipliers| {mults}; {orbit.iterations} Newton iterations, "
+          f"residual {orbit.residual:.2g} ({orbit.method}, rtol {orbit.rtol:g})")
+    return 0
+
+
 def _handler(args) -> int:
+    if args.model:
+        return _model_orbit(args)
+    if args.settle is not None:
+        raise UsageError("--settle is the settling time of --model's orbit guess; the paper's model's "
+                         "continuation starts from its Hopf points or from --start cycle")
     p = params_from_args(args)
     if p.quasistatic:
         raise ParameterError("m = 0: cycles are computed in the inertial model; use --set m=... > 0")
@@ -109,8 +180,13 @@ def register(subparsers) -> None:
                     "point in the range (the normal form gives the first cycle and the side of the branch) or "
                     "from the cycle a run settles on at --from.  Hopf, grazing (the cycle first touches v = 0), "
                     "fold of cycles and period-doubling points are located.  --fold-curve follows the fold "
-                    "across the subcritical Hopf points k = k*(V): the edge of the bistable zone.  SI units.")
-    add_param_args(c)
+                    "across the subcritical Hopf points k = k*(V): the edge of the bistable zone.  With --model, "
+                    "the periodic orbit of a model file at the given values, by Newton on the return map of the "
+                    "section (granfric.find_orbit): period, kind, Floquet multipliers.  SI units.")
+    add_param_args(c, model=True)
+    c.add_argument("--settle", type=float, default=None, metavar="T",
+                   help="with --model: settle T s from perturbed steady sliding before the orbit's first guess "
+                        f"(default {SETTLE_PERIODS:g} periods of the least damped linear mode)")
     c.add_argument("--param", metavar="NAME", help=f"the parameter to vary: {', '.join(PARAM_INFO)}")
     c.add_argument("--from", dest="lo", type=float, metavar="A", help="lower end of the range (SI)")
     c.add_argument("--to", dest="hi", type=float, metavar="B", help="upper end of the range (SI)")

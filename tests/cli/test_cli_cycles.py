@@ -50,3 +50,27 @@ def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     assert main(["cycles", "dry", "--no-progress", *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
+
+
+def test_model_file_orbit_json_is_the_paper_kernels_cycle(capsys):
+    """``cycles dry --model lzh``: the lzh file's orbit by the engine, against find_cycle of the paper's kernels."""
+    from granfric import find_cycle, preset
+
+    assert main(["cycles", "dry", "--model", "lzh", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    cycle = find_cycle(preset("dry"))
+    assert data["model"] == "lzh" and data["kind"] == "stick-slip" and data["stable"] is True
+    assert data["period"] == pytest.approx(cycle.period, rel=1e-11)
+    assert data["units"]["period"] == "s" and set(data["section_state"]) == {"s", "v", "z"}
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["lab", "--model", "rate-state-ageing"], "it settles (steady sliding is stable)"),
+    (["dry", "--model", "lzh", "--param", "k", "--from", "1", "--to", "2"], "--param and --fold-curve take"),
+    (["dry", "--settle", "5"], "--settle is the settling time of --model"),
+    (["dry", "--model", "lzh", "--settle", "-1"], "--settle must be a finite time > 0"),
+])
+def test_model_orbit_bad_input_is_one_line_and_exit_2(argv, message, capsys):
+    assert main(["cycles", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
