@@ -38,10 +38,8 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import os
 import re
 import sys
-import tempfile
 import textwrap
 from collections import Counter
 from collections.abc import Sequence
@@ -55,6 +53,7 @@ from sympy.printing.pycode import PythonCodePrinter
 from granfric.model import cache as _cache
 from granfric.model.equations import PARAM_SYMBOLS, STATE, SYMBOLS, Model, default_model
 from granfric.model.params import PARAM_INFO
+from granfric.simulation.engine.field_code import kernel_dir, write_once
 
 __all__ = ["COEFFICIENT_HEAD", "KernelModelError", "fingerprint", "kernel_source", "load_kernels", "model_section"]
 
@@ -646,35 +645,6 @@ def kernel_source(model: Model, fp: str | None = None) -> str:
 #: kernel modules by fingerprint, and by model (a model is hashed by identity)
 _loaded: dict[str, ModuleType] = {}
 _by_model: dict[Model, ModuleType] = {}
-_tmpdir: list[tempfile.TemporaryDirectory] = []
-
-
-def _kernel_dir() -> Path:
-    """``<cache_dir>/kernels``, or a temporary directory for this process when the cache is off or read-only."""
-    base = _cache.cache_dir()
-    if base is not None:
-        d = base / "kernels"
-        try:
-            d.mkdir(parents=True, exist_ok=True)
-            if os.access(d, os.W_OK):
-                return d
-        except OSError:
-            pass
-    if not _tmpdir:
-        _tmpdir.append(tempfile.TemporaryDirectory(prefix="granfric-kernels-"))
-    return Path(_tmpdir[0].name)
-
-
-def _write_once(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically unless it exists (its name is its content's fingerprint)."""
-    if path.exists():
-        return
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-
-
 def load_kernels(model: Model | None = None) -> ModuleType:
     """The compiled kernel module of ``model`` (default LZH2000), generated and imported once per process.
 
@@ -688,8 +658,8 @@ def load_kernels(model: Model | None = None) -> ModuleType:
     if fp in _loaded:
         return _by_model.setdefault(model, _loaded[fp])
     name = f"granfric_kernels_{re.sub(r'[^0-9A-Za-z_]', '_', model.name)}_{fp}"
-    path = _kernel_dir() / f"{name}.py"
-    _write_once(path, kernel_source(model, fp))
+    path = kernel_dir() / f"{name}.py"
+    write_once(path, kernel_source(model, fp))
     spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)

@@ -50,7 +50,7 @@ from sympy.printing.pycode import PythonCodePrinter
 from granfric.model import cache as _cache
 from granfric.model.spec import Model, ModelParams
 
-__all__ = ["CompiledField", "compiled_field", "field_source"]
+__all__ = ["CompiledField", "compiled_field", "field_source", "kernel_dir", "write_once"]
 
 #: width of the generated docstrings
 _DOC_WIDTH = 92
@@ -187,7 +187,7 @@ class CompiledField:
         return getattr(self.__dict__["module"], name)
 
 
-def _kernel_dir() -> Path:
+def kernel_dir() -> Path:
     """``<cache_dir>/kernels``, or a temporary directory of this process when the cache is off or read-only."""
     base = _cache.cache_dir()
     if base is not None:
@@ -209,7 +209,7 @@ _LOADED: dict[str, ModuleType] = {}
 _BY_MODEL: dict[Model, CompiledField] = {}
 
 
-def _write_once(path: Path, text: str) -> None:
+def write_once(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` atomically unless it exists (its name is its content's fingerprint)."""
     if path.exists():
         return
@@ -228,8 +228,8 @@ def compiled_field(model: Model) -> CompiledField:
     if fp in _LOADED:
         return _BY_MODEL.setdefault(model, CompiledField(model, _LOADED[fp]))
     name = f"granfric_field_{re.sub(r'[^0-9A-Za-z_]', '_', model.name)}_{fp}"
-    path = _kernel_dir() / f"{name}.py"
-    _write_once(path, src)
+    path = kernel_dir() / f"{name}.py"
+    write_once(path, src)
     spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
