@@ -397,20 +397,25 @@ def build_scene(raw: Mapping[str, Any], *, source: str, default_name: str, text:
                  run=run, output=output, sweep=sweep, phase=phase, text=text, raw=raw)
 
 
-#: [run] keys of a model scene, and its methods ("auto" or a scipy solver, any case)
+#: [run] keys of a model scene, and its methods (the engine's steppers and "auto", any case:
+#: granfric.simulation.model_run.METHODS, written here so that parsing a scene imports no integrator)
 MODEL_RUN_KEYS = ("t_end", "method", "rtol")
-MODEL_METHODS = ("auto", "dop853", "rk45", "rk23", "radau", "bdf", "lsoda")
+MODEL_METHODS = ("auto", "dp8", "rodas4")
+#: [drive] keys of a model scene (V is a parameter of the model: it goes in [params])
+MODEL_DRIVE_KEYS = ("steps", "hold_from")
 
 
 def _model_scene_keys(raw: Mapping[str, Any], source: str, parameters: tuple[str, ...]) -> None:
-    """Only ``[scene]``, ``[params]`` (model, preset, the model's parameters) and ``[run]`` t_end/method/rtol."""
-    allowed = {"scene": TABLES["scene"], "params": ("model", "preset", *parameters), "run": MODEL_RUN_KEYS}
+    """Only ``[scene]``, ``[params]`` (model, preset, the model's parameters), ``[run]`` t_end/method/rtol and
+    ``[drive]`` steps/hold_from."""
+    allowed = {"scene": TABLES["scene"], "params": ("model", "preset", *parameters), "run": MODEL_RUN_KEYS,
+               "drive": MODEL_DRIVE_KEYS}
     for table, body in raw.items():
         if not isinstance(body, dict):
             raise SceneError(f"{source}: [{table}] must be a table, got a {type(body).__name__}")
         for key in body:
             if key not in allowed.get(table, ()):
-                valid = ", ".join(allowed[table]) if table in allowed else "[scene], [params], [run]"
+                valid = ", ".join(allowed[table]) if table in allowed else "[scene], [params], [run], [drive]"
                 raise SceneError(f"{source}: [{table}] {key} is not used by a scene of a model file "
                                  f"([params] model); it takes {valid}")
 
@@ -423,6 +428,9 @@ def build_model_scene(raw: Mapping[str, Any], *, source: str, default_name: str,
     preset_name = params.get("preset")
     preset_name = None if preset_name is None else params.string("preset", preset_name)
     values = {k: params.number(k, v) for k, v in params.body.items() if k not in ("model", "preset")}
+    drive = parse_drive(Table(source, "drive", raw.get("drive", {})))
+    if drive.velocity is not None:
+        values["V"] = drive.velocity          # the first step's velocity is the model's V
     p = model.values(preset_name, **values)
     run_t = Table(source, "run", raw.get("run", {}))
     if "t_end" not in run_t:
@@ -437,4 +445,5 @@ def build_model_scene(raw: Mapping[str, Any], *, source: str, default_name: str,
         raise run_t.error(f"[run] rtol must be < 1, got {run.rtol!r}")
     info = parse_scene(Table(source, "scene", raw.get("scene", {})), default_name)
     return ModelScene(name=info.name, description=info.description, figure=info.figure, notes=info.notes,
-                      source=source, model=model, preset=preset_name, params=p, run=run, text=text, raw=raw)
+                      source=source, model=model, preset=preset_name, params=p, run=run, drive=drive.drive, text=text,
+                      raw=raw)

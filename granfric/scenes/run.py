@@ -77,7 +77,7 @@ def _run_model_scene(scene: ModelScene, method: str | None, t_start: float) -> S
         raise SceneError(f"{scene.source}: method {chosen} runs the paper's model only; a scene of a model file "
                          f"takes {', '.join(METHODS)}")
     t_end = float(scene.run.t_end or 0.0)
-    run = simulate_model(scene.model, scene.params, t_end, method=chosen, rtol=scene.run.rtol)
+    run = simulate_model(scene.model, scene.params, t_end, method=chosen, rtol=scene.run.rtol, drive=scene.drive)
     verdict = run_verdict(run)
     summary = {"regime": verdict.regime, "reason": verdict.reason, **asdict(run_summary(run, 0.5 * t_end))}
     stats = {"method": run.method, "rtol": run.rtol, "n_steps": run.n_steps, "n_rhs_evals": run.n_rhs,

@@ -203,9 +203,11 @@ class ModelScene:
     :func:`granfric.simulation.model_run.simulate_model` from the model's steady sliding, perturbed.
 
     It takes ``[scene]``, ``[params]`` (``model``, a ``preset`` of that model
-    and overrides of its parameters, SI) and ``[run]`` ``t_end``
-    (required), ``method`` (``"auto"``: Radau when the spectrum at steady
-    sliding is stiff, else DOP853; or a scipy solver) and ``rtol``.
+    and overrides of its parameters, SI), ``[run]`` ``t_end`` (required),
+    ``method`` (``"auto"``: rodas4 when the spectrum at steady sliding is
+    stiff, else dp8; or one of them) and ``rtol``, and ``[drive]`` ``steps``
+    (velocity steps; the first velocity is the model's ``V``) and
+    ``hold_from`` (the drive stops).
 
     Attributes
     ----------
@@ -215,6 +217,8 @@ class ModelScene:
         The values integrated.
     run : RunSpec
         ``t_end``, ``method``, ``rtol``; the other fields are unused.
+    drive : Drive
+        The drive protocol (``Drive()``: constant at the model's ``V``).
     """
 
     name: str
@@ -226,6 +230,7 @@ class ModelScene:
     preset: str | None
     params: ModelParams
     run: RunSpec
+    drive: Drive = field(default_factory=Drive)
     text: str = field(default="", repr=False, compare=False)
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False, hash=False)
     output: OutputSpec = OutputSpec(summary=True)

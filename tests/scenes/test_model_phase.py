@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -178,3 +179,29 @@ def test_model_scene_needs_t_end_and_a_known_model(tmp_path, capsys):
     path.write_text("[params]\nmodel = 'no-such-model'\n[run]\nt_end = 1.0\n", encoding="utf-8")
     rc, _out, err = _run(capsys, "simulate", str(path))
     assert rc == 2 and err.count("\n") == 1 and "no-such-model" in err
+
+
+def test_model_scene_velocity_steps_end_in_steady_sliding_at_the_last_velocity(tmp_path):
+    """``[drive] steps`` of a model scene: 1 -> 10 um/s at t = 100 s, k = 1000 N/m > k*; 300 s after the step
+    the spring carries the steady friction of the ageing law at 10 um/s, sigma (mu0 + (a - b) ln(V2/V0))."""
+    from granfric.scenes.run import run_scene
+
+    extra = "[drive]\nsteps = [[0, 1e-6], [100, 1e-5]]\n"
+    res = run_scene(_scene(tmp_path, 1000.0, 400.0, extra))
+    p, run = res.scene.params, res.runs[0].result
+    assert p["V"] == 1e-6 and res.scene.drive.segments == ((0.0, 1e-6), (100.0, 1e-5))
+    steady = p["sigma"] * (p["mu0"] + (p["a"] - p["b"]) * math.log(1e-5 / p["V0"]))
+    assert p["k"] * run.column("s")[-1] == pytest.approx(steady, rel=1e-7)
+    assert run.column("v")[-1] == pytest.approx(1e-5, rel=1e-6)
+
+
+def test_model_scene_hold_stops_the_drive(tmp_path):
+    """``[drive] hold_from``: the drive stops at 100 s; the law cannot stick, so the slider creeps on and the
+    spring force falls monotonically from then on."""
+    from granfric.scenes.run import run_scene
+
+    res = run_scene(_scene(tmp_path, 1000.0, 300.0, "[drive]\nhold_from = 100.0\n"))
+    run = res.runs[0].result
+    after = run.t > 100.0
+    assert res.scene.drive.hold_from == 100.0 and after.sum() > 10
+    assert np.all(np.diff(run.column("s")[after]) < 0) and np.all(run.column("v")[after] > 0)
