@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from granfric.cli.common import UsageError, dump_json, model_params_from_args, write_files
 
-__all__ = ["MODEL_METHODS", "check_model_method", "model_run_csv", "model_run_plot", "simulate_model_command"]
+__all__ = ["MODEL_METHODS", "check_model_method", "drive_from_args", "model_run_csv", "model_run_plot", "parse_steps",
+           "simulate_model_command"]
 
 #: --method values that integrate a model file: the compiled steppers and the rule between them
 #: ("auto": :func:`granfric.simulation.model_run.resolve_method`, rodas4 for a stiff spectrum)
@@ -63,6 +64,32 @@ def model_run_plot(run, path: str) -> bytes:
     return buf.getvalue()
 
 
+def parse_steps(text: str) -> tuple[tuple[float, float], ...]:
+    """``--steps T:V,T:V,...`` as ``(t, V)`` pairs, or a :class:`UsageError` naming the bad item."""
+    out = []
+    for item in text.split(","):
+        parts = item.split(":")
+        try:
+            if len(parts) != 2:
+                raise ValueError
+            out.append((float(parts[0]), float(parts[1])))
+        except ValueError:
+            raise UsageError(f"--steps item {item!r}: need T:V (a time in s and a velocity in m/s)") from None
+    return tuple(out)
+
+
+def drive_from_args(args):
+    """The :class:`~granfric.simulation.drive.Drive` of ``--steps`` and ``--hold-from`` (None when neither)."""
+    from granfric.simulation.drive import Drive
+
+    if args.steps is None and args.hold_from is None:
+        return None
+    segments = parse_steps(args.steps) if args.steps else ()
+    if segments and segments[0][0] != 0.0:
+        raise UsageError(f"--steps must start at T = 0, got T = {segments[0][0]!r}")
+    return Drive(segments=segments, hold_from=args.hold_from)
+
+
 def simulate_model_command(args) -> int:
     """The ``--model`` branch of ``granfric simulate`` (the positional names one of the model's presets)."""
     from granfric.simulation.model_run import simulate_model
@@ -72,9 +99,12 @@ def simulate_model_command(args) -> int:
     if args.t_end is None or not args.t_end > 0:
         raise UsageError("--model needs --t-end T (s, > 0): the duration of the run")
     method = check_model_method(args.method)
+    drive = drive_from_args(args)
     model, p = model_params_from_args(args)
+    if drive is not None and drive.segments:
+        p = p.replace(V=drive.segments[0][1])      # the first step's velocity is the model's V
     try:
-        run = simulate_model(model, p, args.t_end, method=method, rtol=args.rtol)
+        run = simulate_model(model, p, args.t_end, method=method, rtol=args.rtol, drive=drive)
         summary = run_summary(run, transient=args.transient * args.t_end)
     except (IntegrationError, ValueError) as exc:
         raise UsageError(str(exc)) from None

@@ -217,9 +217,12 @@ def _check_model_simulate(args) -> None:
 
 def _check_scene_options(args) -> None:
     """Options of ``simulate --model`` given to a scene: refused, since a scene would ignore them."""
-    for name in ("t_end", "rtol", "transient"):
+    for name in ("t_end", "rtol", "transient", "steps", "hold_from"):
         if getattr(args, name) is not None:
             flag = f"--{name.replace('_', '-')}"
+            if name in ("steps", "hold_from"):
+                raise UsageError(f"{flag} applies only with --model; a scene takes its own [drive] table, "
+                                 f"e.g. --set drive.{name}=VALUE")
             raise UsageError(f"{flag} applies only with --model; a scene takes its own [run] values, "
                              f"e.g. --set run.{name}=VALUE" if name != "transient" else
                              f"{flag} applies only with --model (the summary of a model run); a scene's summary "
@@ -362,6 +365,12 @@ def register(subparsers) -> None:
     sp.add_argument("--transient", type=float, default=None, metavar="FRACTION",
                     help="with --model only: fraction of the run left out of the summary "
                          f"(default {_MODEL_SIMULATE_DEFAULTS['transient']:g})")
+    sp.add_argument("--steps", metavar="T:V,T:V,...", default=None,
+                    help="with --model only: velocity steps of the drive, times (s) and velocities (m/s) from "
+                         "T = 0, e.g. 0:1e-6,100:1e-5 (the first velocity is the model's V)")
+    sp.add_argument("--hold-from", type=float, default=None, metavar="T",
+                    help="with --model only: the drive stops at T (s); a law that can stick is held at rest, "
+                         "one that cannot creeps on as the spring relaxes")
     sp.set_defaults(func=_simulate)
 
     sc = subparsers.add_parser("scenes", help="list the built-in scenes, or print one",

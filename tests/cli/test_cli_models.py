@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
@@ -101,6 +102,31 @@ def test_simulate_model_json(capsys):
     assert code == 0 and r["method"] == "rodas4" and r["can_stick"] is False      # stiff: -a sigma/(m V) = -1e6 1/s
     assert r["params"]["k"] == 600.0 and r["stats"]["n_steps"] > 0 and r["events"] == []
     assert r["summary"]["v_max"] > r["params"]["V"]
+
+
+def test_simulate_model_velocity_step_from_the_command_line(capsys, tmp_path):
+    """``--steps 0:1e-6,100:1e-5``: 300 s after the step the spring carries the ageing law's steady friction at
+    10 um/s, sigma (mu0 + (a - b) ln(V2/V0)) (defaults of the built-in file: 1, 0.6, 0.01, 0.015, 1e-6)."""
+    csv = tmp_path / "step.csv"
+    code, out, err = _run(capsys, "simulate", "lab", "--model", "rate-state-ageing", "--t-end", "400",
+                          "--steps", "0:1e-6,100:1e-5", "--csv", str(csv), "--json")
+    assert code == 0, err
+    r = json.loads(out)
+    assert r["params"]["V"] == 1e-6
+    last = [float(x) for x in csv.read_text().strip().splitlines()[-1].split(",")]
+    steady = 1.0 * (0.6 + (0.01 - 0.015) * math.log(1e-5 / 1e-6))
+    assert last[0] == 400.0 and r["params"]["k"] * last[1] == pytest.approx(steady, rel=1e-7)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--steps", "5:1e-6"], "--steps must start at T = 0"),
+    (["--steps", "0:1e-6,abc"], "--steps item 'abc'"),
+    (["--steps", "0:1e-6,1:-1"], "need V > 0"),
+    (["--hold-from", "-1"], "hold_from"),
+])
+def test_simulate_model_bad_drive_is_one_line(capsys, argv, message):
+    code, _out, err = _run(capsys, "simulate", "lab", "--model", "rate-state-ageing", "--t-end", "10", *argv)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
 
 
 def test_simulate_model_errors(capsys):
