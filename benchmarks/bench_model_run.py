@@ -10,13 +10,16 @@ after a warm-up call, so compilation and sympy work are not counted):
     sliding is unstable and the run grows into a limit cycle), from steady
     sliding with the spring stretch scaled by 1.001, ``--t-end`` s.  The
     engine (:func:`granfric.simulation.model_run.simulate_model`,
-    ``method="auto"``) against one ``solve_ivp`` call of scipy ``Radau`` on the
-    field and Jacobian lambdified from the same sympy model.  Accuracy: the
-    period, the extremes of the spring force and the smallest v over the last
-    quarter of the run, against scipy Radau at rtol 1e-12 (``--skip-reference``
-    leaves it out), each difference in units of ``atol + rtol |x|``.  The
-    largest v (a slip of some 10 ms) is not compared: neither side locates it
-    (both are step or grid samples).
+    ``method="auto"`` and ``method="radau5"``) against one ``solve_ivp`` call
+    of scipy ``Radau`` on the field and Jacobian lambdified from the same
+    sympy model.  Accuracy: the period, the extremes of the spring force and
+    the smallest v over the last quarter of the run, against scipy Radau at
+    rtol 1e-12 (``--skip-reference`` leaves it out), each difference in units
+    of ``atol + rtol |x|``.  The largest v (a slip of some 10 ms) is not
+    compared: neither side locates it (both are step or grid samples).  The
+    crossings of v = V are interpolated linearly between the engine's steps,
+    so the period's difference grows with the step (radau5's are the longer);
+    ``tests/simulation/test_radau5.py`` locates them on the method's sub-steps.
 ``f2``
     the ``lzh`` model file through the engine against the paper's generated
     kernels (``granfric.simulate``), both DOP853 (``dp8``) at rtol 1e-10, the
@@ -78,13 +81,18 @@ def ageing(args) -> None:
     def engine():
         return simulate_model(model, p, args.t_end, y0=y0, rtol=args.rtol)
 
+    def engine_radau5():
+        return simulate_model(model, p, args.t_end, y0=y0, rtol=args.rtol, method="radau5")
+
     def radau():
         return _scipy_radau(model, p, y0, args.t_end, args.rtol, atol)
 
     t_eng, run = _best(engine, args.repeat)
+    t_r5, run_r5 = _best(engine_radau5, args.repeat)
     t_sci, sol = _best(radau, max(1, args.repeat // 3))
     print(f"ageing (lab, k = 450 N/m, {args.t_end:g} s, rtol {args.rtol:g}), best of {args.repeat}")
     print(f"  engine ({run.method}): {t_eng:8.4f} s  {run.n_steps:7d} steps")
+    print(f"  engine (radau5): {t_r5:8.4f} s  {run_r5.n_steps:7d} steps")
     print(f"  scipy Radau (lambdified field and Jacobian): {t_sci:8.3f} s  {sol.t.size - 1:7d} steps")
     print(f"  ratio scipy / engine: {t_sci / t_eng:.1f}")
     if args.skip_reference:
@@ -93,14 +101,16 @@ def ageing(args) -> None:
     t_from = 0.75 * args.t_end
     tt = np.linspace(t_from, args.t_end, 400_001)
     yr = ref.sol(tt)
-    got = _cycle(run.t, run.column("v"), run.column("s"), p["k"], p["V"], t_from)
     want = _cycle(tt, yr[1], yr[0], p["k"], p["V"], t_from)
-    print("  against scipy Radau at rtol 1e-12 (last quarter of the run; the reference on a 400001-point grid):")
     atol_v, atol_s = atol[1], atol[0]
     scales = (args.rtol * want[0], atol_v + args.rtol * want[1], p["k"] * atol_s + args.rtol * want[2],
               p["k"] * atol_s + args.rtol * want[3])
-    for name, a, b, sc in zip(("period", "v_min", "F_max", "F_min"), got, want, scales):
-        print(f"    {name:7s} {a:.12g}  ref {b:.12g}  difference / (atol + rtol |x|) = {abs(a - b) / sc:.3g}")
+    for label, r in ((run.method, run), ("radau5", run_r5)):
+        got = _cycle(r.t, r.column("v"), r.column("s"), p["k"], p["V"], t_from)
+        print(f"  {label} against scipy Radau at rtol 1e-12 (last quarter of the run; the reference on a "
+              "400001-point grid):")
+        for name, a, b, sc in zip(("period", "v_min", "F_max", "F_min"), got, want, scales):
+            print(f"    {name:7s} {a:.12g}  ref {b:.12g}  difference / (atol + rtol |x|) = {abs(a - b) / sc:.3g}")
 
 
 def f2(args) -> None:

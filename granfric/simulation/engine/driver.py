@@ -43,6 +43,7 @@ class Stepper:
 STEPPERS = {
     "dp8": Stepper("dp8", "granfric.simulation.engine.dp8", "dp8_step", 7, False),
     "rodas4": Stepper("rodas4", "granfric.simulation.engine.rodas4", "rodas4_step", 3, True),
+    "radau5": Stepper("radau5", "granfric.simulation.engine.radau5", "radau5_step", 3, True),
 }
 
 
