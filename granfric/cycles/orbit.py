@@ -44,6 +44,9 @@ NEWTON_MAXITER = 12
 #: a multiplier within this many times rtol / FD_REL_STEP (the differences' round-off) of the unit circle
 #: leaves the stability undecided
 STABILITY_MARGIN = 100.0
+#: an orbit whose velocity swings by less than this fraction of V about V is steady sliding (which lies on the
+#: section), not a cycle: the differenced return map resolves no smaller orbit
+MIN_AMPLITUDE = 100.0 * FD_REL_STEP
 #: longest return time searched, in periods of the guess (a run that finds no crossing by then fails)
 MAX_RETURN_FACTOR = 4.0
 
@@ -199,7 +202,8 @@ def find_orbit(model: Model, p: ModelParams, *, start: tuple[np.ndarray, float] 
     Raises
     ------
     OrbitError
-        No return to the section, or Newton does not converge (the message says which).
+        No return to the section, Newton does not converge, or it converges to steady sliding (which
+        lies on the section; the message says which).
     """
     if start is None:
         if t_settle is None or not t_settle > 0:
@@ -222,6 +226,11 @@ def find_orbit(model: Model, p: ModelParams, *, start: tuple[np.ndarray, float] 
         raise OrbitError(f"model {model.name!r}: Newton on the return map did not converge in "
                          f"{NEWTON_MAXITER} iterations (last correction {np.max(np.abs(dx) / sc):.3g} scales)")
     Px, T, run = return_map(mp, x, T)
+    swing = float(np.max(np.abs(run.y[:, 1] - p["V"]))) / p["V"]
+    if swing < MIN_AMPLITUDE:
+        raise OrbitError(f"model {model.name!r}: Newton converged to steady sliding, not a cycle (the orbit's "
+                         f"velocity swings by {swing:.2g} of V, below the {MIN_AMPLITUDE:g} the differenced "
+                         "return map resolves); start nearer a cycle")
     J = _jacobian(mp, x, T)
     sc = base + np.abs(x)
     mult = np.linalg.eigvals(J)

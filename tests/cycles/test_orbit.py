@@ -84,3 +84,14 @@ def test_no_cycle_on_the_stable_side_of_a_supercritical_hopf_point(near_hopf):
     model, p, k_star, T_lin = near_hopf
     with pytest.raises(OrbitError, match=r"settles|did not converge|no return"):
         find_orbit(model, p.replace(k=1.001 * k_star), t_settle=200 * T_lin)
+
+
+def test_steady_sliding_on_the_section_is_not_reported_as_a_cycle():
+    """V = 0.3 mm/s (l1 > 0: subcritical), k = 1.001 k*: steady sliding is linearly stable and the run from it
+    settles; steady sliding lies on the section v = V, and Newton's fixed point there is no cycle."""
+    model = load_model("rate-state-ageing")
+    p = model.values("lab", V=3e-4)
+    k_star = model_k_star(model, p, True)
+    T_lin = 2 * np.pi / model_stability(model, p.replace(k=k_star)).omega
+    with pytest.raises(OrbitError, match="converged to steady sliding, not a cycle"):
+        find_orbit(model, p.replace(k=1.001 * k_star), t_settle=200 * T_lin)
