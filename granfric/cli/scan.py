@@ -1,15 +1,30 @@
-"""``granfric scan run`` (an N-dimensional parameter scan into a Zarr store) and ``granfric scan plot``."""
+"""``granfric scan run`` (an N-dimensional parameter scan into a Zarr store) and ``granfric scan plot``.
+
+``granfric scan run PRESET --model NAME_OR_PATH`` scans a model file: its axes are the
+model's parameters, each point a run of the compiled engine named by the model phase
+diagram's rule (``--method auto|dp8|rodas4``, ``--rtol``, ``--t-end``).
+"""
 from __future__ import annotations
 
 import json
 import math
 
-from granfric.cli.common import UsageError, add_param_args, check_output_paths, dump_json, params_from_args
+from granfric.cli.common import (
+    UsageError,
+    add_param_args,
+    check_output_paths,
+    dump_json,
+    model_params_from_args,
+    params_from_args,
+)
 
 __all__ = ["MAX_SCAN_POINTS", "register"]
 
-#: the batch methods of a scan (``granfric.simulation.batch.BATCH_METHODS``, not imported for --help)
-SCAN_METHODS = ("rk4", "dp8", "rodas4")
+#: the batch methods of a scan (``granfric.simulation.batch.BATCH_METHODS``, not imported for --help), and
+#: ``auto``, the default of a model file's scan (``granfric.simulation.model_run.METHODS``)
+SCAN_METHODS = ("rk4", "dp8", "rodas4", "auto")
+#: defaults of the paper's model's run options (with --model they must not be given)
+PAPER_DEFAULTS = {"dz": -0.002e-6, "periods": 40.0}
 #: the most points a scan runs without --force: 256^3, the README's estimate of about 2 h on 100 workers
 MAX_SCAN_POINTS = 256**3
 
@@ -47,18 +62,40 @@ def _refuse_large(items: list[str], force: bool) -> None:
                           shape=" x ".join(map(str, counts)))
 
 
-def _spec(args):
-    from granfric.scan.grid import ScanSpec, parse_axis
-    if args.model:
-        raise UsageError("granfric scan integrates the paper's model (its presets and --set) with the compiled "
-                         "batch kernels; model files run per point in `granfric phase --model`")
+def _axes_given(args) -> None:
     if not args.axes:
         raise UsageError("granfric scan run needs at least one --axis NAME=MIN:MAX:N[:lin|log]")
     check_output_paths(store=args.store)
     _refuse_large(args.axes, args.force)
+
+
+def _model_spec(args):
+    from granfric.cli.model_simulate import check_model_method
+    from granfric.scan.grid import ScanSpec, parse_axis
+    for opt, given in (("--dz", args.dz is not None), ("--periods", args.periods is not None),
+                       ("--quasistatic", args.quasistatic)):
+        if given:
+            raise UsageError(f"{opt} applies to the paper's model only; with --model use --t-end and --rtol")
+    method = check_model_method(args.method)
+    _axes_given(args)
+    model, p = model_params_from_args(args)
+    axes = tuple(parse_axis(a, model) for a in args.axes)
+    return ScanSpec(params=p, model=model, preset=args.preset, axes=axes, method=method, rtol=float(args.rtol),
+                    t_end=args.t_end, chunk=args.chunk)
+
+
+def _spec(args):
+    from granfric.scan.grid import ScanSpec, parse_axis
+    if args.model:
+        return _model_spec(args)
+    if args.method == "auto":
+        raise UsageError("--method auto runs model files only (--model); the paper's model: rk4, dp8 or rodas4")
+    _axes_given(args)
     axes = tuple(parse_axis(a) for a in args.axes)
-    return ScanSpec(params=params_from_args(args), preset=args.preset, axes=axes, method=args.method,
-                    rtol=float(args.rtol), dz=(float(args.dz),), periods=float(args.periods), t_end=args.t_end,
+    dz = PAPER_DEFAULTS["dz"] if args.dz is None else float(args.dz)
+    periods = PAPER_DEFAULTS["periods"] if args.periods is None else float(args.periods)
+    return ScanSpec(params=params_from_args(args), preset=args.preset, axes=axes, method=args.method or "rk4",
+                    rtol=float(args.rtol), dz=(dz,), periods=periods, t_end=args.t_end,
                     inertia=False if args.quasistatic else None, chunk=args.chunk)
 
 
@@ -94,7 +131,8 @@ def _run_spec(args, spec) -> int:
     if args.json:
         print(dump_json({"store": report.store, "n_blocks": report.n_blocks, "computed": report.computed,
                          "skipped": report.skipped, "wall_time": report.wall_time, "n_steps": report.n_steps,
-                         "scheduler": report.scheduler, "shape": list(spec.shape)}))
+                         "scheduler": report.scheduler, "shape": list(spec.shape),
+                         "model": None if spec.model is None else spec.model.name, "method": spec.method}))
     else:
         print(_summary_line(report, ds))
     return 0
@@ -123,19 +161,28 @@ def _add_run(sub) -> None:
                     "z0 = z_c + dz, run length from the slowest time scale, as `granfric phase`), in blocks of "
                     "--chunk points on Dask, and write each block's summaries (regime, period, amplitude, v_max, "
                     "stick fraction, k*, l1, criticality) to the store as it completes.  Rerunning the same "
-                    "command computes only the missing blocks.")
+                    "command computes only the missing blocks.  With --model, a model file: the axes are its "
+                    "parameters and every point is a run of the compiled engine from perturbed steady sliding, "
+                    "named as in `granfric phase --model`.")
     add_param_args(r, model=True)
     r.add_argument("--axis", dest="axes", action="append", default=[], metavar="NAME=MIN:MAX:N[:lin|log]",
-                   help="a grid axis (repeatable, first slowest), e.g. --axis V=1e-6:1e-2:64:log")
+                   help="a grid axis (repeatable, first slowest), e.g. --axis V=1e-6:1e-2:64:log; with --model "
+                        "NAME is one of the model's parameters")
     r.add_argument("--store", required=True, metavar="PATH", help="Zarr store (created, or continued)")
-    r.add_argument("--method", choices=SCAN_METHODS, default="rk4",
-                   help="rk4 (default) at each point's step, or dp8 / rodas4 at --rtol")
+    r.add_argument("--method", choices=SCAN_METHODS, default=None,
+                   help="rk4 (default) at each point's step, or dp8 / rodas4 at --rtol; with --model auto "
+                        "(default: rodas4 where the spectrum at steady sliding is stiff, else dp8), dp8 or rodas4")
     r.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance of dp8 / rodas4 (default 1e-8)")
-    r.add_argument("--dz", type=float, default=-0.002e-6, metavar="DZ",
-                   help="perturbation of z at the fixed point (m; default -0.002e-6; write --dz=-4e-7)")
-    r.add_argument("--periods", type=float, default=40.0, help="run length in slowest time scales (default 40)")
-    r.add_argument("--t-end", type=float, default=None, metavar="T", help="fixed run length of every point (s)")
-    r.add_argument("--quasistatic", action="store_true", help="integrate the quasi-static model (m = 0)")
+    r.add_argument("--dz", type=float, default=None, metavar="DZ",
+                   help="perturbation of z at the fixed point (m; default -0.002e-6; write --dz=-4e-7; "
+                        "the paper's model only)")
+    r.add_argument("--periods", type=float, default=None,
+                   help="run length in slowest time scales (default 40; the paper's model only)")
+    r.add_argument("--t-end", type=float, default=None, metavar="T",
+                   help="fixed run length of every point (s); with --model the default is `granfric phase "
+                        "--model`'s, from the slowest linear time scale at steady sliding")
+    r.add_argument("--quasistatic", action="store_true",
+                   help="integrate the quasi-static model (m = 0; the paper's model only)")
     r.add_argument("--chunk", type=int, default=64, metavar="N", help="points per block (default 64)")
     r.add_argument("--scheduler", default="local", metavar="ADDRESS",
                    help="'local' (default: an embedded LocalCluster), 'none' (in process, no Dask), "

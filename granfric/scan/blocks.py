@@ -11,6 +11,16 @@ V and the other parameters (``k`` ignored, the double route of
 criticality.  The RK4 step budget of a block is ``STEPS_MARGIN`` times its
 longest run in steps plus ``MIN_MAX_STEPS`` (the rule of the phase diagram,
 applied per block).
+
+A block of a model file (``spec.model``) is integrated point by point by
+:func:`granfric.scenes.model_phase.point_regime` (the phase diagram's rule: a
+run from steady sliding with the spring stretch scaled by ``1 + 1e-3``, the
+regime decided and the run summarised on its second half) and summarised with
+k* with inertia (:func:`granfric.analysis.model_stability.model_k_star`) and
+l1 with its criticality on the model's Hopf curve at the point's V
+(:func:`granfric.analysis.model_hopf.model_hopf_curve`, ``k`` ignored, no
+ball enclosure).  A law that cannot stick whose velocity reaches 0 gets its
+own regime code, :data:`CANNOT_STICK_CODE` (``"v reached 0"``).
 """
 from __future__ import annotations
 
@@ -19,16 +29,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from granfric.model.params import ParameterError, Params
-from granfric.scan.grid import ScanSpec
+from granfric.model.spec import Model, ModelParams
+from granfric.scan.grid import ScanSpec, model_identity
+from granfric.scenes.model_phase import CANNOT_STICK, point_regime
 from granfric.scenes.phase import run_points
 from granfric.scenes.phase_plan import PointsPlan, plan_points
 from granfric.simulation.codes import REGIME_NAMES
 
-__all__ = ["CRITICALITY_CODES", "NOT_COMPUTED", "REGIME_CODES", "BlockResult", "analytic_block", "plan_block",
-           "run_block"]
+__all__ = ["CANNOT_STICK_CODE", "CRITICALITY_CODES", "MODEL_REGIME_CODES", "NOT_COMPUTED", "REGIME_CODES",
+           "BlockResult", "analytic_block", "plan_block", "regime_codes", "run_block"]
 
 #: regime name -> integer code of the store (the kernels' codes)
 REGIME_CODES = {name: code for code, name in REGIME_NAMES.items()}
+#: code of ``"v reached 0"``: a law that cannot stick (``F(0, q)`` infinite) whose slider velocity reached 0
+CANNOT_STICK_CODE = max(REGIME_CODES.values()) + 1
+#: the regime codes of a model file's store: the kernels' and ``"v reached 0"``
+MODEL_REGIME_CODES = {**REGIME_CODES, CANNOT_STICK: CANNOT_STICK_CODE}
 #: criticality name -> integer code ("none": no Hopf point at this point's V)
 CRITICALITY_CODES = {"supercritical": 0, "subcritical": 1, "undecided": 2, "degenerate": 3, "none": -1}
 #: code of a point whose block is not computed yet (regime and criticality)
@@ -70,7 +86,13 @@ class BlockResult:
     criticality: np.ndarray
 
 
+def regime_codes(spec: ScanSpec) -> dict[str, int]:
+    """The regime legend of ``spec``'s store: :data:`REGIME_CODES`, or :data:`MODEL_REGIME_CODES` for a model."""
+    return REGIME_CODES if spec.model is None else MODEL_REGIME_CODES
+
+
 def _point_params(spec: ScanSpec) -> Params:
+    assert isinstance(spec.params, Params)
     return spec.params.replace(m=0.0) if spec.inertia is False else spec.params
 
 
@@ -128,11 +150,92 @@ def _hopf_along(p: Params, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def run_block(spec: ScanSpec, index: int) -> BlockResult:
-    """Block ``index`` of ``spec``: planned, integrated by :func:`granfric.scenes.phase.run_points`
-    (the core of the phase diagrams) and summarised with the analytic quantities (the engine's task)."""
+    """Block ``index`` of ``spec`` (the engine's task): for the paper's model planned, integrated by
+    :func:`granfric.scenes.phase.run_points` (the core of the phase diagrams) and summarised with the analytic
+    quantities; for a model file point by point (:func:`model_block`)."""
+    if spec.model is not None:
+        return model_block(spec, index)
     plan = plan_block(spec, index)
-    runs = run_points(plan, method=spec.method, rtol=spec.rtol, stick=spec.stick)
+    runs = run_points(plan, method=str(spec.method), rtol=spec.rtol, stick=spec.stick)
     k_star, l1, crit = analytic_block(plan)
     return BlockResult(t_end=plan.t_end.copy(), k_star=k_star, l1=l1, criticality=crit,
                        **{f: getattr(runs, f) for f in ("regime", "reason", "period", "amplitude", "v_max",
                                                         "stick_fraction", "n_steps")})
+
+
+#: models met by this process, by :func:`~granfric.scan.grid.model_identity`: the compiled functions and derivations
+#: are cached per model object, so every block of a model (unpickled anew by each Dask task) reuses the first one's
+_RESIDENT: dict[tuple[str, str], Model] = {}
+
+
+def _resident(model: Model) -> Model:
+    ident = model_identity(model)
+    return _RESIDENT.setdefault((ident["name"], ident["digest"]), model)
+
+
+def _block_points(spec: ScanSpec, index: int, model: Model) -> tuple[tuple[int, ...], list[ModelParams]]:
+    """The shape of block ``index`` and its points' values (C order), bound to ``model``."""
+    sl = spec.block_slices(index)
+    mesh = np.meshgrid(*(np.asarray(a.values, dtype=float)[s] for a, s in zip(spec.axes, sl)), indexing="ij")
+    base = ModelParams(model, spec.params.as_dict())
+    points = [base.replace(**{n: float(v.flat[i]) for n, v in zip(spec.names, mesh)}) for i in range(mesh[0].size)]
+    return mesh[0].shape, points
+
+
+def model_block(spec: ScanSpec, index: int) -> BlockResult:
+    """Block ``index`` of a model file's scan (module docstring): one :func:`point_regime` per point."""
+    model = _resident(spec.model) if spec.model is not None else None
+    if model is None:
+        raise ParameterError("model_block needs a scan of a model file (spec.model)")
+    shape, points = _block_points(spec, index, model)
+    out = {name: np.full(shape, np.nan) for name in ("period", "amplitude", "v_max", "stick_fraction", "t_end")}
+    regime = np.empty(shape, dtype=np.int8)
+    reason = np.empty(shape, dtype=object)
+    n_steps = np.zeros(shape, dtype=np.int64)
+    for i, p in enumerate(points):
+        pt = point_regime(model, p, t_end=spec.t_end, method=str(spec.method), rtol=spec.rtol)
+        regime.flat[i], reason.flat[i] = MODEL_REGIME_CODES[pt.verdict.regime], pt.verdict.reason
+        out["t_end"].flat[i], n_steps.flat[i] = pt.t_end, pt.n_steps
+        if pt.summary is not None:
+            sm = pt.summary
+            out["period"].flat[i] = np.nan if sm.period is None else sm.period
+            out["amplitude"].flat[i], out["v_max"].flat[i] = sm.force_amplitude, sm.v_max
+            out["stick_fraction"].flat[i] = sm.stick_fraction
+    k_star, l1, crit = _model_analytic(model, points, shape)
+    return BlockResult(regime=regime, reason=reason.astype(str), n_steps=n_steps, k_star=k_star, l1=l1,
+                       criticality=crit, **out)
+
+
+def _model_analytic(model: Model, points: list[ModelParams], shape: tuple[int, ...]
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(k_star, l1, criticality)`` of a model at ``points``: k* per point (``k`` ignored), l1 and its
+    criticality on the Hopf curve, one curve per set of values other than ``V`` and ``k``."""
+    from granfric.analysis.model_stability import model_k_star
+    k_star, l1 = np.full(shape, np.nan), np.full(shape, np.nan)
+    crit = np.full(shape, CRITICALITY_CODES["none"], dtype=np.int8)
+    groups: dict[tuple, list[int]] = {}
+    for i, p in enumerate(points):
+        ks = model_k_star(model, p, True)
+        k_star.flat[i] = np.nan if ks is None else ks
+        groups.setdefault(tuple(v for n, v in p.items() if n not in ("V", "k")), []).append(i)
+    for idx in groups.values():
+        V = np.array([points[i]["V"] for i in idx])
+        g_l1, g_crit = _model_hopf_along(model, points[idx[0]], V)
+        l1.flat[idx], crit.flat[idx] = g_l1, g_crit
+    return k_star, l1, crit
+
+
+def _model_hopf_along(model: Model, p: ModelParams, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """l1 and criticality codes on the model's Hopf curve (with inertia) at velocities ``V``."""
+    from granfric.analysis.model_hopf import model_hopf_curve
+    uniq, inverse = np.unique(V, return_inverse=True)
+    u_l1 = np.full(uniq.shape, np.nan)
+    u_crit = np.full(uniq.shape, CRITICALITY_CODES["none"], dtype=np.int8)
+    try:
+        curve = model_hopf_curve(model, p, uniq, True, certify="none")
+    except ParameterError:                       # no Hopf point at any of these V
+        return u_l1[inverse], u_crit[inverse]
+    pos = np.searchsorted(uniq, curve.V)
+    u_l1[pos] = curve.l1
+    u_crit[pos] = [CRITICALITY_CODES[str(c)] for c in curve.criticality]
+    return u_l1[inverse], u_crit[inverse]

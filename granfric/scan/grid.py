@@ -2,7 +2,9 @@
 
 An axis is written ``NAME=MIN:MAX:N[:SPACING]`` (``SPACING`` ``lin``, the
 default, or ``log``), e.g. ``V=1e-6:1e-2:64:log``; ``NAME`` is any parameter
-of :data:`granfric.model.params.PARAM_INFO`.  The grid is the outer product of
+of :data:`granfric.model.params.PARAM_INFO`, or of the model file the scan
+integrates (:class:`granfric.model.spec.Model`, its own parameters and ``m``,
+``k``, ``V``).  The grid is the outer product of
 the axes, in the order given (the first axis varies slowest).  It is cut into
 blocks of at most ``chunk`` points, hyper-rectangles filled from the last axis
 first; a block is the unit of work (one batch call) and one chunk of the store.
@@ -12,12 +14,16 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 from granfric.model.params import PARAM_INFO, ParameterError, Params
 
-__all__ = ["CPU_SECONDS_PER_POINT", "DEFAULT_CHUNK", "MAX_AXIS_POINTS", "MAX_POINTS", "SPACINGS", "Axis", "ScanSpec",
-           "axis_from_values", "parse_axis"]
+if TYPE_CHECKING:
+    from granfric.model.spec import Model, ModelParams
+
+__all__ = ["CPU_SECONDS_PER_POINT", "DEFAULT_CHUNK", "MAX_AXIS_POINTS", "MAX_POINTS", "MODEL_DEFAULT_METHOD",
+           "SPACINGS", "Axis", "ScanSpec", "axis_from_values", "model_identity", "parse_axis"]
 
 #: accepted spacings of an axis
 SPACINGS = ("lin", "log")
@@ -30,6 +36,8 @@ MAX_AXIS_POINTS = 10**6
 #: CPU seconds per point of a scan, for the estimate of a refusal: the README's measured scans (dry rk4 6.3e5
 #: steps at 3.9e-8 s, 0.025 s; wet rodas4 7.4e4 steps at 5.3e-7 s, 0.039 s)
 CPU_SECONDS_PER_POINT = 0.03
+#: the method of a model file's scan unless one is given (:func:`granfric.simulation.model_run.resolve_method`)
+MODEL_DEFAULT_METHOD = "auto"
 
 
 @dataclass(frozen=True)
@@ -39,21 +47,24 @@ class Axis:
     Attributes
     ----------
     name : str
-        The parameter (a field of :class:`~granfric.model.params.Params`).
+        The parameter (a field of :class:`~granfric.model.params.Params`, or a parameter of the scan's model).
     values : tuple of float
         Its grid values (SI).
     spacing : str
         ``"lin"``, ``"log"``, or ``"values"`` for an explicit list.
+    unit : str
+        The SI unit of the parameter; by default from :data:`~granfric.model.params.PARAM_INFO`
+        (a :class:`ScanSpec` of a model sets it from the model's :class:`~granfric.model.spec.Parameter`).
     """
 
     name: str
     values: tuple[float, ...]
     spacing: str = "values"
+    unit: str = ""
 
-    @property
-    def unit(self) -> str:
-        """The SI unit of the parameter."""
-        return PARAM_INFO[self.name][0]
+    def __post_init__(self) -> None:
+        if not self.unit and self.name in PARAM_INFO:
+            object.__setattr__(self, "unit", PARAM_INFO[self.name][0])
 
     @property
     def size(self) -> int:
@@ -101,8 +112,25 @@ def _spaced(lo: float, hi: float, n: int, spacing: str, item: str) -> tuple[floa
     return tuple(float(v) for v in vals)
 
 
-def parse_axis(item: str) -> Axis:
+def _unknown_parameter(item: str, name: str, model: Model | None) -> ParameterError:
+    if model is None:
+        return ParameterError(f"axis {item!r}: unknown parameter {name!r}; valid parameters: {', '.join(PARAM_INFO)}")
+    return ParameterError(f"axis {item!r}: {name!r} is not a parameter of model {model.name!r}; its parameters: "
+                          f"{', '.join(model.parameter_names)}")
+
+
+def _units(model: Model | None) -> dict[str, str]:
+    """Parameter name -> SI unit: the paper's parameters, or ``model``'s (its own, then ``m``, ``k``, ``V``)."""
+    if model is None:
+        return {n: info[0] for n, info in PARAM_INFO.items()}
+    return {p.name: p.unit for p in model.all_parameters}
+
+
+def parse_axis(item: str, model: Model | None = None) -> Axis:
     """An :class:`Axis` from ``NAME=MIN:MAX:N[:lin|log]``.
+
+    ``NAME`` is a parameter of the paper's model, or of ``model`` when it is given
+    (the axis then takes the unit of the model's parameter).
 
     Raises
     ------
@@ -116,18 +144,40 @@ def parse_axis(item: str) -> Axis:
     if not sep or not name or len(parts) not in (3, 4):
         raise ParameterError(f"malformed axis {item!r}: expected NAME=MIN:MAX:N[:lin|log], "
                              "e.g. V=1e-6:1e-2:64:log")
-    if name not in PARAM_INFO:
-        raise ParameterError(f"axis {item!r}: unknown parameter {name!r}; valid parameters: {', '.join(PARAM_INFO)}")
+    units = _units(model)
+    if name not in units:
+        raise _unknown_parameter(item, name, model)
     spacing = parts[3].strip() if len(parts) == 4 else "lin"
     if spacing not in SPACINGS:
         raise ParameterError(f"axis {item!r}: spacing {spacing!r}; valid spacings: {', '.join(SPACINGS)}")
     lo, hi = _number(parts[0], item, "MIN"), _number(parts[1], item, "MAX")
-    return Axis(name=name, values=_spaced(lo, hi, _count(parts[2], item), spacing, item), spacing=spacing)
+    return Axis(name=name, values=_spaced(lo, hi, _count(parts[2], item), spacing, item), spacing=spacing,
+                unit=units[name])
 
 
 def axis_from_values(name: str, values) -> Axis:
     """An :class:`Axis` of explicit values (e.g. the V and k of a phase diagram)."""
     return Axis(name=name, values=tuple(float(v) for v in values), spacing="values")
+
+
+def model_identity(model: Model) -> dict[str, str]:
+    """``{"name", "digest"}`` of ``model``: the digest (SHA-256, 16 hex digits) of what fixes its runs.
+
+    The digest covers the friction and evolution laws, the state variables, the
+    parameters (name, unit, range) and the state ranges, each by :func:`sympy.srepr`:
+    another file of the same name with other equations has another digest, a file
+    that differs only in its comments, summary or defaults (the values are part of
+    the scan's parameters) has the same.
+    """
+    import sympy as sp
+    h = hashlib.sha256()
+    for part in (model.friction, *model.evolution, *model.state_symbols(True)):
+        h.update(sp.srepr(part).encode())
+    for prm in model.all_parameters:
+        h.update(repr((prm.name, prm.unit, prm.low, prm.high, prm.low_open, prm.high_open)).encode())
+    for q in sorted(model.ranges):
+        h.update(repr((q, *(sp.srepr(sp.sympify(b)) for b in model.ranges[q]))).encode())
+    return {"name": model.name, "digest": h.hexdigest()[:16]}
 
 
 @dataclass(frozen=True)
@@ -136,29 +186,38 @@ class ScanSpec:
 
     Attributes
     ----------
-    params : Params
-        Base parameters; each axis replaces its parameter.
+    params : Params or ModelParams
+        Base parameters; each axis replaces its parameter.  With ``model``, the
+        model's values (:class:`~granfric.model.spec.ModelParams`).
     axes : tuple of Axis
         The grid, first axis slowest.
     preset : str or None
         The preset ``params`` came from (recorded, with the overrides in ``params``).
     method, rtol : str, float
-        Batch method (``rk4``, ``dp8``, ``rodas4``) and the adaptive methods' tolerance.
+        Batch method (``rk4``, ``dp8``, ``rodas4``) and the adaptive methods' tolerance; with
+        ``model`` a method of :func:`~granfric.simulation.model_run.simulate_model` (``auto``,
+        ``dp8``, ``rodas4``; default ``auto``).
     dz : tuple of float
         Perturbation(s) of z at the fixed point (m), :func:`granfric.scenes.phase_plan.perturbed_dz`.
     periods, t_end : float, float or None
-        Run length per point (:func:`granfric.scenes.phase_plan.point_plan`).
+        Run length per point (:func:`granfric.scenes.phase_plan.point_plan`); with ``model``,
+        ``t_end`` None is :func:`granfric.scenes.model_phase.default_t_end` per point.
     inertia : bool or None
         None: per point ``m > 0``; False: the quasi-static system (``m = 0``).
     stick : bool
     chunk : int
         Points per block.
+    model : Model or None
+        None: the paper's model (its batch kernels).  A model file: each point is
+        integrated from perturbed steady sliding and named by
+        :func:`granfric.scenes.model_phase.point_regime`; ``dz``, ``periods``,
+        ``inertia`` and ``stick`` are the paper's model's and keep their defaults.
     """
 
-    params: Params
+    params: Params | ModelParams
     axes: tuple[Axis, ...]
     preset: str | None = None
-    method: str = "rk4"
+    method: str | None = None
     rtol: float = 1e-8
     dz: tuple[float, ...] = (-0.002e-6,)
     periods: float = 40.0
@@ -166,9 +225,16 @@ class ScanSpec:
     inertia: bool | None = None
     stick: bool = True
     chunk: int = DEFAULT_CHUNK
+    model: Model | None = None
     block_shape: tuple[int, ...] = field(init=False)
 
     def __post_init__(self) -> None:
+        if self.method is None:
+            object.__setattr__(self, "method", "rk4" if self.model is None else MODEL_DEFAULT_METHOD)
+        if self.model is not None:
+            _check_model_spec(self)
+            units = _units(self.model)
+            object.__setattr__(self, "axes", tuple(replace(a, unit=units[a.name]) for a in self.axes))
         _check_spec(self)
         object.__setattr__(self, "block_shape", _block_shape(self.shape, self.chunk))
 
@@ -211,9 +277,17 @@ class ScanSpec:
 
     # -- identity ---------------------------------------------------------
     def arguments(self) -> dict:
-        """The arguments that fix the result, JSON-ready (see :meth:`canonical`)."""
-        return {"params": self.params.as_dict(), "preset": self.preset,
-                "axes": [{"name": a.name, "spacing": a.spacing, "values": list(a.values)} for a in self.axes],
+        """The arguments that fix the result, JSON-ready (see :meth:`canonical`).
+
+        With a model: ``model`` (:func:`model_identity`) and no ``dz``, ``periods``,
+        ``inertia`` or ``stick`` (the paper's model's alone).
+        """
+        axes = [{"name": a.name, "spacing": a.spacing, "values": list(a.values)} for a in self.axes]
+        if self.model is not None:
+            return {"model": model_identity(self.model), "params": self.params.as_dict(), "preset": self.preset,
+                    "axes": axes, "method": self.method, "rtol": self.rtol, "t_end": self.t_end,
+                    "chunk": self.chunk}
+        return {"params": self.params.as_dict(), "preset": self.preset, "axes": axes,
                 "method": self.method, "rtol": self.rtol if self.method != "rk4" else None, "dz": list(self.dz),
                 "periods": self.periods, "t_end": self.t_end, "inertia": self.inertia, "stick": self.stick,
                 "chunk": self.chunk}
@@ -223,9 +297,42 @@ class ScanSpec:
         return json.dumps(self.arguments(), sort_keys=True, separators=(",", ":"))
 
     def model_hash(self) -> str:
-        """SHA-256 of the base parameter values (canonical JSON)."""
-        text = json.dumps(self.params.as_dict(), sort_keys=True, separators=(",", ":"))
+        """SHA-256 of the base parameter values (canonical JSON), with the model's identity when there is one."""
+        values: dict = self.params.as_dict()
+        if self.model is not None:
+            values = {"model": model_identity(self.model), "params": values}
+        text = json.dumps(values, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+#: the paper's model's run options: a model file's scan keeps these defaults
+_PAPER_OPTIONS = ("dz", "periods", "inertia", "stick")
+
+
+def _check_model_spec(spec: ScanSpec) -> None:
+    """Raise :class:`ParameterError` naming the first field of ``spec`` that a model file's scan does not take."""
+    from granfric.model.spec import ModelParams
+    from granfric.simulation.model_run import METHODS
+    model = spec.model
+    assert model is not None
+    if not isinstance(spec.params, ModelParams) or spec.params.model.parameter_names != model.parameter_names:
+        raise ParameterError(f"params must be the values of model {model.name!r} (model.values(...)), "
+                             f"got {type(spec.params).__name__}")
+    defaults = {f.name: f.default for f in ScanSpec.__dataclass_fields__.values() if f.name in _PAPER_OPTIONS}
+    for name in _PAPER_OPTIONS:
+        if getattr(spec, name) != defaults[name]:
+            raise ParameterError(f"{name} applies to the paper's model only; a scan of model {model.name!r} "
+                                 "starts from steady sliding with the spring stretch scaled by 1 + 1e-3")
+    units = _units(model)
+    for a in spec.axes:
+        if a.name not in units:
+            raise _unknown_parameter(a.name, a.name, model)
+    if spec.method not in METHODS:
+        raise ParameterError(f"method {spec.method!r}; a scan of model {model.name!r} runs one of {', '.join(METHODS)}")
+    m_values = next((a.values for a in spec.axes if a.name == "m"), (spec.params["m"],))
+    if min(m_values) <= 0:
+        raise ParameterError(f"parameter 'm' = {min(m_values)!r} kg: a scan of model {model.name!r} integrates "
+                             "the inertial field, need m > 0")
 
 
 def _check_spec(spec: ScanSpec) -> None:
@@ -237,8 +344,9 @@ def _check_spec(spec: ScanSpec) -> None:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ParameterError(f"axis {dup[0]!r} given twice")
+    units = _units(spec.model)
     for a in spec.axes:
-        if a.name not in PARAM_INFO or not a.values:
+        if a.name not in units or not a.values:
             raise ParameterError(f"axis {a.name!r}: unknown parameter or no values")
         for v in (min(a.values), max(a.values)):
             try:
@@ -247,7 +355,7 @@ def _check_spec(spec: ScanSpec) -> None:
                 raise ParameterError(f"axis {a.name!r}: {exc}") from None
     if spec.inertia is False and "m" in names:
         raise ParameterError("axis 'm' with the quasi-static model (inertia off): the mass is not integrated")
-    if spec.method not in BATCH_METHODS:
+    if spec.model is None and spec.method not in BATCH_METHODS:
         raise ParameterError(f"method {spec.method!r}; a scan runs one of {', '.join(BATCH_METHODS)}")
     if not (isinstance(spec.rtol, float) and 1e-15 <= spec.rtol < 1):
         raise ParameterError(f"rtol = {spec.rtol!r}: need 1e-15 <= rtol < 1")

@@ -1,4 +1,8 @@
-"""A 2-D slice of a scan store: the regime of every point, with the analytic k*(V) when the axes are V and k."""
+"""A 2-D slice of a scan store: the regime of every point, with the analytic k*(V) when the axes are V and k.
+
+For the paper's model k*(V) is evaluated from Eq. 9 (Eq. 10 without inertia) at the
+slice's other parameters; for a model file it is the store's own ``k_star`` along the slice.
+"""
 from __future__ import annotations
 
 import json
@@ -12,7 +16,7 @@ __all__ = ["REGIME_COLOURS", "plot_scan", "plot_slice", "select_slice"]
 
 #: regime name -> colour of its cells
 REGIME_COLOURS = {"not computed": "white", "failed": "black", "steady": "tab:blue", "stick-slip": "tab:red",
-                  "oscillating": "tab:green", "undecided": "tab:gray"}
+                  "oscillating": "tab:green", "undecided": "tab:gray", "v reached 0": "tab:purple"}
 
 
 def select_slice(ds, x: str, y: str, at: dict[str, float] | None = None):
@@ -63,7 +67,8 @@ def plot_slice(store: str | os.PathLike, x: str, y: str, at: dict[str, float] | 
     """Draw the regime over the ``(x, y)`` slice of the scan ``store`` at ``at`` (nearest values).
 
     Over a (V, k) slice the analytic k*(V) (Eq. 9; Eq. 10 without inertia) at the slice's
-    other parameters is drawn.  Returns the matplotlib Axes; with ``out`` the figure is
+    other parameters is drawn; for a model file's store, the store's ``k_star`` at the slice's V.
+    Returns the matplotlib Axes; with ``out`` the figure is
     also written there (format from the suffix).
     """
     import matplotlib
@@ -116,10 +121,13 @@ def _all_positive_geometric(c: np.ndarray) -> bool:
 
 def _draw_k_star(ax, ds, sl, x: str, y: str, chosen: dict[str, float]) -> None:
     """k*(V) over a (V, k) slice at the slice's other parameters."""
-    from granfric.analysis import numeric
     if {x, y} != {"V", "k"}:
         return
     meta = json.loads(ds.attrs["granfric_scan"]["arguments"])
+    if meta.get("model"):
+        _draw_stored_k_star(ax, sl, x)
+        return
+    from granfric.analysis import numeric
     p = _base_params(ds).replace(**chosen)
     if meta.get("inertia") is False:
         p = p.replace(m=0.0)
@@ -132,3 +140,17 @@ def _draw_k_star(ax, ds, sl, x: str, y: str, chosen: dict[str, float]) -> None:
         ax.plot(V, ks, "k-", lw=1.5, label=label)
     else:
         ax.plot(ks, V, "k-", lw=1.5, label=label)
+
+
+def _draw_stored_k_star(ax, sl, x: str) -> None:
+    """The store's ``k_star`` along V over a (V, k) slice (k* does not depend on k: any computed k of each V)."""
+    ks = sl.k_star.transpose("k", "V").values
+    line = np.array([col[np.isfinite(col)][0] if np.isfinite(col).any() else np.nan for col in ks.T])
+    if not np.isfinite(line).any():
+        return
+    V = sl["V"].values
+    label = r"$k^*(V)$, analytic (store)"
+    if x == "V":
+        ax.plot(V, line, "k-", lw=1.5, label=label)
+    else:
+        ax.plot(line, V, "k-", lw=1.5, label=label)

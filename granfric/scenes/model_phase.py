@@ -44,7 +44,7 @@ from granfric.analysis.model_stability import jacobian_at, model_k_star, steady_
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.model_run import STIFF_SPREAD, CannotStickError, ModelRun, resolve_method, simulate_model
-from granfric.simulation.model_summary import stuck_time
+from granfric.simulation.model_summary import RunSummary, run_summary, stuck_time
 from granfric.simulation.regime import Verdict, Window, decide, noise_floor, roundoff_velocity
 from granfric.simulation.result import IntegrationError
 
@@ -180,16 +180,25 @@ def run_verdict(run: ModelRun, transient: float = 0.5) -> Verdict:
 
 @dataclass(frozen=True)
 class _Point:
+    """One point of a phase diagram: its verdict, run length (s), max Re of the eigenvalues at steady
+    sliding (1/s), the solver, the accepted steps, and the run's summary over the window the verdict
+    was taken on (the second half; None when the run stopped: ``"v reached 0"`` or ``"failed"``)."""
+
     verdict: Verdict
     t_end: float
     sigma: float
     method: str
     n_steps: int
+    summary: RunSummary | None = None
 
 
 def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, method: str = "auto",
                  rtol: float = 1e-8) -> _Point:
-    """Integrate one point and name its regime (module docstring)."""
+    """Integrate one point, name its regime and summarise its run (module docstring).
+
+    The summary (:func:`~granfric.simulation.model_summary.run_summary`: period, spring-force
+    amplitude, v_max, stick fraction) is over the window the regime is decided on.
+    """
     y_ss, _route = steady_values(model, p)
     jac = jacobian_at(model, p, True)
     lam = np.linalg.eigvals(jac)
@@ -202,8 +211,10 @@ def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, me
         return _Point(Verdict(CANNOT_STICK, str(exc)), dur, sigma, solver, 0)
     except IntegrationError as exc:
         return _Point(Verdict("failed", str(exc)), dur, sigma, solver, 0)
-    win = model_window(run, sigma, _velocity_noise(y_ss, jac, p))
-    return _Point(decide(win), dur, sigma, run.method, run.n_steps)
+    transient = 0.5                              # the window: the second half of the run
+    win = model_window(run, sigma, _velocity_noise(y_ss, jac, p), transient)
+    summary = run_summary(run, transient * float(run.t[-1]))
+    return _Point(decide(win), dur, sigma, run.method, run.n_steps, summary)
 
 
 def _axis(values: Sequence[float] | np.ndarray, name: str) -> np.ndarray:

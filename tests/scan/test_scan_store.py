@@ -79,7 +79,7 @@ def test_other_bad_input_is_refused_before_the_store(tmp_path, capsys):
     for extra, fragment in ((["--axis", V_AX, "--axis", V_AX], "axis 'V' given twice"),
                             (["--axis", V_AX, "--chunk", "0"], "chunk (points per block) must be an integer >= 1"),
                             (["--axis", V_AX, "--workers", "0"], "workers must be an integer >= 1"),
-                            (["--axis", V_AX, "--model", "lzh2000"], "model files run per point"),
+                            (["--axis", V_AX, "--model", "lzh2000"], "no built-in model or file 'lzh2000'"),
                             (["--axis", "m=1e-3:1e-2:2:log", "--quasistatic"], "axis 'm' with the quasi-static"),
                             ([], "needs at least one --axis")):
         rc = main(["scan", "run", "dry", *extra, "--store", str(path), "--scheduler", "none", "--no-progress"])
