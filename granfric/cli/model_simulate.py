@@ -17,7 +17,7 @@ __all__ = ["MODEL_METHODS", "check_model_method", "drive_from_args", "model_run_
 
 #: --method values that integrate a model file: the compiled steppers and the rule between them
 #: ("auto": :func:`granfric.simulation.model_run.resolve_method`, rodas4 for a stiff spectrum)
-MODEL_METHODS = ("auto", "dp8", "rodas4")
+MODEL_METHODS = ("auto", "dp8", "rodas4", "radau5")
 
 
 def check_model_method(method: str | None) -> str:
@@ -108,7 +108,7 @@ def simulate_model_command(args) -> int:
         summary = run_summary(run, transient=args.transient * args.t_end)
     except (IntegrationError, ValueError) as exc:
         raise UsageError(str(exc)) from None
-    files = [(args.plot, model_run_plot(run, args.plot))] if args.plot else []
+    files: list[tuple[str, bytes | str]] = [(args.plot, model_run_plot(run, args.plot))] if args.plot else []
     if args.csv:
         files.append((args.csv, model_run_csv(run)))
     out = {"model": model.name, "preset": args.preset, "params": dict(p), "method": run.method, "rtol": run.rtol,

@@ -27,7 +27,7 @@ at v = 0, a model that cannot stick (``F(0, q)`` not finite)
 Drive protocols (:class:`~granfric.simulation.drive.Drive`): velocity steps
 at given times and a hold, for every model.  ``method="auto"`` takes
 ``"rodas4"`` when the spectrum of the Jacobian at steady sliding spreads over
-more than :data:`STIFF_SPREAD`, else ``"dp8"``.
+more than :data:`STIFF_SPREAD` (``"radau5"`` at ``rtol <= RADAU_RTOL``), else ``"dp8"``.
 
 Initial state: by default steady sliding (:func:`~granfric.analysis.model_stability.steady_values`)
 with the spring stretch scaled by ``1 + perturbation`` (``1e-3``): the
@@ -64,8 +64,11 @@ __all__ = ["METHODS", "STIFF_SPREAD", "CannotStickError", "ModelEvent", "ModelRu
 
 #: values of ``method=``: the compiled steppers, and the rule between them
 METHODS = ("auto", *driver.STEPPERS)
-#: method="auto": rodas4 when the spectrum at steady sliding spreads over more than this, else dp8
+#: method="auto": a stiff stepper when the spectrum at steady sliding spreads over more than this, else dp8
 STIFF_SPREAD = 1e3
+#: ... radau5 at rtol <= RADAU_RTOL, else rodas4 (rate-state-ageing lab k = 450 N/m, 2000 s: radau5 3997 steps
+#: and 2.6x faster than rodas4 at rtol 1e-8, 12528 steps and 5-11x at 1e-10; rodas4 faster at 1e-6)
+RADAU_RTOL = 1e-7
 #: default relative perturbation of the spring stretch of steady sliding at t = 0
 PERTURBATION = 1e-3
 
@@ -193,9 +196,11 @@ def state_units(model: Model) -> tuple[str, ...]:
     return tuple(out)
 
 
-def resolve_method(model: Model, p: ModelParams, method: str = "auto") -> str:
-    """``method`` checked; for ``"auto"``, ``"rodas4"`` when the spectrum of the Jacobian at steady sliding
-    spreads over more than :data:`STIFF_SPREAD`, else ``"dp8"`` (the compiled Jacobian, no symbolic work)."""
+def resolve_method(model: Model, p: ModelParams, method: str = "auto", rtol: float | None = None) -> str:
+    """``method`` checked; for ``"auto"``: ``"dp8"`` unless the spectrum of the Jacobian at steady sliding
+    spreads over more than :data:`STIFF_SPREAD` (the compiled Jacobian, no symbolic work); a stiff run takes
+    ``"radau5"`` at ``rtol <= RADAU_RTOL`` (stage order 3: no order reduction at tight tolerances) and
+    ``"rodas4"`` otherwise (cheaper steps) or when ``rtol`` is not given."""
     if method not in METHODS:
         raise ParameterError(f"method = {method!r}; valid methods for a model: {', '.join(METHODS)}")
     if method != "auto":
@@ -207,7 +212,9 @@ def resolve_method(model: Model, p: ModelParams, method: str = "auto") -> str:
     cf.slide_jac(np.ascontiguousarray(y_ss, dtype=float), cf.pack(p), float(p["V"]), J)
     rates = np.abs(np.linalg.eigvals(J)) if np.all(np.isfinite(J)) else np.zeros(0)
     rates = rates[rates > 0]
-    return "rodas4" if rates.size and rates.max() > STIFF_SPREAD * rates.min() else "dp8"
+    if not (rates.size and rates.max() > STIFF_SPREAD * rates.min()):
+        return "dp8"
+    return "radau5" if rtol is not None and rtol <= RADAU_RTOL else "rodas4"
 
 
 def default_atol(model: Model, p: ModelParams, y_ss: np.ndarray, rtol: float) -> np.ndarray:
@@ -384,7 +391,7 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
     if drive is not None and not isinstance(drive, Drive):
         raise ParameterError(f"drive must be a granfric Drive or None, got {type(drive).__name__}")
     drive = drive or Drive()
-    name = resolve_method(model, p, method)
+    name = resolve_method(model, p, method, rtol)
     y, y_ss = _initial_state(model, p, y0, perturbation)
     n = y.size
     tol = default_atol(model, p, y_ss, rtol) if atol is None else np.broadcast_to(

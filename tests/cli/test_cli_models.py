@@ -99,7 +99,7 @@ def test_simulate_model_json(capsys):
     code, out, _ = _run(capsys, "simulate", "lab", "--model", "rate-state-ageing", "--set", "k=600",
                         "--t-end", "200", "--json")
     r = json.loads(out)
-    assert code == 0 and r["method"] == "rodas4" and r["can_stick"] is False      # stiff: -a sigma/(m V) = -1e6 1/s
+    assert code == 0 and r["method"] == "radau5" and r["can_stick"] is False      # stiff: -a sigma/(m V) = -1e6 1/s
     assert r["params"]["k"] == 600.0 and r["stats"]["n_steps"] > 0 and r["events"] == []
     assert r["summary"]["v_max"] > r["params"]["V"]
 

@@ -142,7 +142,7 @@ def test_model_scene_regime_is_on_the_side_of_k_star(tmp_path, k, t_end):
     res = run_scene(_scene(tmp_path, k, t_end))
     assert isinstance(res.scene, ModelScene)
     p = res.scene.params
-    assert (p["k"], res.method, res.runs[0].result.t[-1]) == (k, "rodas4", t_end)
+    assert (p["k"], res.method, res.runs[0].result.t[-1]) == (k, "radau5", t_end)
     if k < rice_ruina_k_star(p, p["V"]):
         assert res.summary["regime"] in UNSTABLE_SIDE, res.summary["reason"]
     else:
@@ -154,7 +154,7 @@ def test_model_scene_json_and_overrides(tmp_path, capsys):
                         "--set", "run.t_end=500", "--json")
     assert rc == 0, err
     d = json.loads(out)
-    assert d["scene"] == "ageing-lab" and d["params"]["k"] == 1000.0 and d["method"] == "rodas4"
+    assert d["scene"] == "ageing-lab" and d["params"]["k"] == 1000.0 and d["method"] == "radau5"
     assert d["summary"]["regime"] == "steady" and d["summary"]["transient"] == 250.0
     assert d["stats"]["rtol"] == 1e-8 and d["stats"]["n_steps"] > 0
 

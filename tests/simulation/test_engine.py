@@ -52,7 +52,7 @@ def test_rate_state_velocity_step_and_hold_follow_the_reference(ageing_stiff, pr
     model, p, y_ss = ageing_stiff
     drive = Drive(segments=((0.0, 1e-6), (20.0, 1e-5))) if protocol == "velocity step" else Drive(hold_from=20.0)
     run = simulate_model(model, p, 60.0, y0=y_ss, rtol=rtol, drive=drive, n_out=61)
-    assert run.method == "rodas4"          # auto: the spectrum spreads over more than STIFF_SPREAD
+    assert run.method == ("radau5" if rtol <= 1e-7 else "rodas4")      # auto: stiff (spectrum beyond STIFF_SPREAD)
     sc = _scale(model, p)
     ref = model_reference(model, p, y_ss, 60.0, segments=drive.segments, hold_from=drive.hold_from,
                           rtol=REF_RTOL, atol=REF_RTOL * sc, method="Radau")
@@ -81,3 +81,13 @@ def test_a_law_that_sticks_is_held_at_rest():
     sc = _scale(model, p)
     y_ref = ref(run.t)
     assert np.max(np.abs(run.y - y_ref) / (sc + np.abs(y_ref))) <= SAMPLE_TOLS * 1e-10
+
+
+def test_one_method_list_for_model_files():
+    """The parser of scenes, the command line and simulate_model accept the same methods: the engine's steppers."""
+    from granfric.cli.model_simulate import MODEL_METHODS as CLI_METHODS
+    from granfric.scenes.parse import MODEL_METHODS as SCENE_METHODS
+    from granfric.simulation.engine.driver import STEPPERS
+    from granfric.simulation.model_run import METHODS
+
+    assert METHODS == ("auto", *STEPPERS) == SCENE_METHODS == CLI_METHODS

@@ -232,7 +232,14 @@ def test_bad_arguments_are_named():
 
 
 # --------------------------------------------------------------------------- convergence
-@pytest.mark.parametrize("method", ["dp8", "rodas4"])
+#: fitted slope of log(error) against log(rtol), per method: dp8 and rodas4 are tolerance-proportional;
+#: radau5 takes the tolerance as given, and its error estimate (of order 3 for an order-5 solution)
+#: over-estimates more at loose tolerances, so its error falls faster than rtol (Hairer's radau5.f maps rtol
+#: to 0.1 rtol^(2/3) for this reason)
+SLOPES = {"dp8": (0.85, 1.15), "rodas4": (0.85, 1.15), "radau5": (1.0, 1.4)}
+
+
+@pytest.mark.parametrize("method", list(SLOPES))
 def test_error_is_proportional_to_rtol(method):
     """Stable sliding (k = 1000 N/m > k* = 763 N/m): error at t = 0.1, 0.2, ... 0.5 s against scipy DOP853 at
     rtol 1e-13 (the built-in integrator's scipy route, another code)."""
@@ -249,5 +256,6 @@ def test_error_is_proportional_to_rtol(method):
         run = simulate_model(model, p, 0.5, rtol=float(rtol), n_out=6, method=method)
         errs.append(np.max(np.abs(run.y - ref_y) / (scale + np.abs(ref_y))))
     slope = np.polyfit(np.log(rtols), np.log(errs), 1)[0]
-    assert 0.85 < slope < 1.15                      # measured 0.98
+    lo, hi = SLOPES[method]
+    assert lo < slope < hi                          # measured 0.98 (dp8), 1.20 (radau5)
     assert np.all(np.array(errs) / rtols < 100)    # global error within 100 tolerances (measured ~30)

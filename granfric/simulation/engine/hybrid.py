@@ -73,6 +73,8 @@ N_INFO = 6
 MAX_ZERO_PHASES = 4
 #: iterations of the Illinois root finder (each one sub-step)
 MAX_ITER = 80
+#: a sub-step whose error norm exceeds this is retaken in pieces (:func:`_substep`), at most 2**MAX_HALVINGS
+SUBSTEP_MAX_ERR, MAX_HALVINGS = 1.0, 12
 #: step-size factors: safety, largest growth, largest shrink
 SAFETY, GROW, SHRINK = 0.9, 5.0, 0.2
 #: event kinds recorded (numbers of :data:`granfric.simulation.codes.EVENT_NAMES`, and the section crossing)
@@ -82,13 +84,36 @@ EV_SECTION = 3
 
 @njit(cache=True, error_model="numpy")
 def _substep(step, F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts, info):
-    """The state ``ys`` (and field ``fs``) one sub-step ``tau`` after ``y``; ``ys = y`` for ``tau = 0``."""
+    """The state ``ys`` (and field ``fs``) one sub-step ``tau`` after ``y``; ``ys = y`` for ``tau = 0``.
+
+    A sub-step is no longer than an accepted step from the same state, so its error norm is normally
+    below 1; where it is not (an implicit stepper's iteration failed, or the field is not finite on
+    the way) the sub-step is taken in halves, then quarters, ... (at most ``2**MAX_HALVINGS`` pieces,
+    each within the tolerance), never returned unchecked.
+    """
     info[I_SUBSTEPS] += 1
     if tau <= 0.0:
         ys[:] = y
         fs[:] = f
         return
-    step(F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts)
+    err = step(F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts)
+    if err <= SUBSTEP_MAX_ERR:
+        return
+    yc = y.copy()
+    fc = f.copy()
+    done = 0.0
+    h = 0.5 * tau
+    halvings = 1
+    while done < tau:
+        h = min(h, tau - done)
+        err = step(F, J, yc, fc, par, V, h, rtol, atol, ys, fs, work, counts)
+        if err <= SUBSTEP_MAX_ERR or halvings >= MAX_HALVINGS:
+            yc[:] = ys
+            fc[:] = fs
+            done += h
+        else:
+            h *= 0.5
+            halvings += 1
 
 
 @njit(cache=True, error_model="numpy")
