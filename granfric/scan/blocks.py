@@ -20,7 +20,10 @@ k* with inertia (:func:`granfric.analysis.model_stability.model_k_star`) and
 l1 with its criticality on the model's Hopf curve at the point's V
 (:func:`granfric.analysis.model_hopf.model_hopf_curve`, ``k`` ignored, no
 ball enclosure).  A law that cannot stick whose velocity reaches 0 gets its
-own regime code, :data:`CANNOT_STICK_CODE` (``"v reached 0"``).
+own regime code, :data:`CANNOT_STICK_CODE` (``"v reached 0"``).  The period
+is that of the attractor, as in the paper's store: NaN at a steady point (whose
+decaying oscillation has no period of its own) and where the window holds fewer
+than two cycles.
 """
 from __future__ import annotations
 
@@ -198,7 +201,8 @@ def model_block(spec: ScanSpec, index: int) -> BlockResult:
         out["t_end"].flat[i], n_steps.flat[i] = pt.t_end, pt.n_steps
         if pt.summary is not None:
             sm = pt.summary
-            out["period"].flat[i] = np.nan if sm.period is None else sm.period
+            if sm.period is not None and pt.verdict.regime != "steady":     # a period of the attractor only
+                out["period"].flat[i] = sm.period
             out["amplitude"].flat[i], out["v_max"].flat[i] = sm.force_amplitude, sm.v_max
             out["stick_fraction"].flat[i] = sm.stick_fraction
     k_star, l1, crit = _model_analytic(model, points, shape)
