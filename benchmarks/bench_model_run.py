@@ -8,18 +8,15 @@ after a warm-up call, so compilation and sympy work are not counted):
 ``ageing``
     ``rate-state-ageing``, preset ``lab`` at k = 450 N/m (k* = 500 N/m: steady
     sliding is unstable and the run grows into a limit cycle), from steady
-    sliding with the spring stretch scaled by 1.001, ``--t-end`` s.  The
-    engine (:func:`granfric.simulation.model_run.simulate_model`,
-    ``method="auto"`` and ``method="radau5"``) against one ``solve_ivp`` call
-    of scipy ``Radau`` on the field and Jacobian lambdified from the same
-    sympy model.  Accuracy: the period, the extremes of the spring force and
-    the smallest v over the last quarter of the run, against scipy Radau at
-    rtol 1e-12 (``--skip-reference`` leaves it out), each difference in units
-    of ``atol + rtol |x|``.  The largest v (a slip of some 10 ms) is not
-    compared: neither side locates it (both are step or grid samples).  The
-    crossings of v = V are interpolated linearly between the engine's steps,
-    so the period's difference grows with the step (radau5's are the longer);
-    ``tests/simulation/test_radau5.py`` locates them on the method's sub-steps.
+    sliding with the spring stretch scaled by 1.001, ``--t-end`` s.  Each
+    implicit stepper of the engine (:func:`granfric.simulation.model_run.simulate_model`;
+    auto's choice marked) against one ``solve_ivp`` call of scipy ``Radau``
+    on the field and Jacobian lambdified from the same sympy model.
+    Accuracy, against scipy Radau at rtol 1e-12 with its own event
+    (``--skip-reference`` leaves it out): every upward crossing of v = V,
+    located on both sides (the engine's section event): its time, the last
+    period (the oscillation still grows: the period lengthens), and the
+    spring stretch there, where the spring force is largest (``ds/dt = V - v = 0``).
 ``f2``
     the ``lzh`` model file through the engine against the paper's generated
     kernels (``granfric.simulate``), both DOP853 (``dp8``) at rtol 1e-10, the
@@ -51,66 +48,81 @@ def _best(fn, repeat: int):
     return best, out
 
 
-def _scipy_radau(model, p, y0, t_end, rtol, atol):
-    """scipy Radau on the sliding field and Jacobian lambdified from ``model`` (no events: the law cannot stick)."""
+def _scipy_radau(model, p, y0, t_end, rtol, atol, event=None):
+    """scipy Radau on the sliding field and Jacobian lambdified from ``model`` (the law cannot stick); ``event``:
+    an upward crossing to locate (not terminal)."""
     ys, subs = model.state_symbols(True), p.subs()
     field = sp.Matrix([sp.sympify(f).subs(subs) for f in model.field(True)])
     f = sp.lambdify([ys], list(field), cse=True)
     J = sp.lambdify([ys], field.jacobian(list(ys)).tolist(), cse=True)
+    if event is not None:
+        event.direction = 1.0
     return solve_ivp(lambda t, y: f(y), (0.0, t_end), y0, method="Radau", rtol=rtol, atol=atol,
-                     jac=lambda t, y: np.array(J(y), dtype=float), dense_output=True)
+                     jac=lambda t, y: np.array(J(y), dtype=float), dense_output=event is None, events=event)
 
 
-def _cycle(t, v, s, k, V, t_from):
-    """Period (mean of the last upward crossings of v = V) and the extremes of v and k s after ``t_from``."""
-    keep = t >= t_from
-    t, v, s = t[keep], v[keep], s[keep]
-    up = np.flatnonzero((v[:-1] < V) & (v[1:] >= V))
-    tc = t[up] + (V - v[up]) * (t[up + 1] - t[up]) / (v[up + 1] - v[up])
-    return float(np.mean(np.diff(tc[-4:]))), float(v.min()), float(k * s.max()), float(k * s.min())
+def _located_crossings(model, p, y0, t_end, method, rtol, atol):
+    """Times and states of every upward crossing of v = V, located by the engine's section event."""
+    from granfric.simulation.codes import SLIDE, VTOL_REL
+    from granfric.simulation.engine import driver
+    from granfric.simulation.engine.field_code import compiled_field
+    from granfric.simulation.engine.hybrid import EV_SECTION
+
+    cf = compiled_field(model)
+    V = p["V"]
+    r = driver.run(cf, cf.pack(p), np.asarray(y0, dtype=float), SLIDE, t_end, method, rtol, atol, np.array([0.0]),
+                   np.array([V]), np.inf, None, 50_000_000, VTOL_REL * V, section=(V, 2**62, 0.0))
+    keep = r.ev_kind == EV_SECTION
+    return r.ev_t[keep], r.ev_y[keep]
+
+
+def _reference_crossings(model, p, y0, t_end):
+    """The same crossings from scipy Radau at rtol 1e-12 with its own event."""
+    sol = _scipy_radau(model, p, y0, t_end, 1e-12, default_atol(model, p, steady_values(model, p)[0], 1e-12),
+                       event=lambda t, y: y[1] - p["V"])
+    keep = sol.t_events[0] > 0.0          # the start lies on the section; the engine does not count it
+    return sol.t_events[0][keep], sol.y_events[0][keep]
+
+
+def _compare(label, got, want, rtol, atol):
+    """The last period and every crossing's time and spring stretch against the reference, in tolerances."""
+    (tg, yg), (tw, yw) = got, want
+    if tg.size != tw.size:
+        print(f"    {label:7s} {tg.size} crossings against the reference's {tw.size}")
+        return
+    Tg, Tw = tg[-1] - tg[-2], tw[-1] - tw[-2]
+    dt = np.max(np.abs(tg - tw) / (rtol * tw))
+    ds = np.max(np.abs(yg[:, 0] - yw[:, 0]) / (atol[0] + rtol * np.abs(yw[:, 0])))
+    dT = abs(Tg - Tw) / (rtol * Tw)
+    print(f"    {label:7s} {tg.size} crossings; last period {Tg:.12g} s (ref {Tw:.12g}, {dT:.3g} rtol); "
+          f"times within {dt:.3g} rtol t; s there (F_max / k) within {ds:.3g} (atol_s + rtol s)")
 
 
 def ageing(args) -> None:
+    from granfric.simulation.engine.driver import STEPPERS
+
     model = load_model("rate-state-ageing")
     p = model.values("lab", k=450.0)
     y_ss, _ = steady_values(model, p)
     y0 = np.array(y_ss, dtype=float)
     y0[0] *= 1.001
     atol = default_atol(model, p, y_ss, args.rtol)
-
-    def engine():
-        return simulate_model(model, p, args.t_end, y0=y0, rtol=args.rtol)
-
-    def engine_radau5():
-        return simulate_model(model, p, args.t_end, y0=y0, rtol=args.rtol, method="radau5")
-
-    def radau():
-        return _scipy_radau(model, p, y0, args.t_end, args.rtol, atol)
-
-    t_eng, run = _best(engine, args.repeat)
-    t_r5, run_r5 = _best(engine_radau5, args.repeat)
-    t_sci, sol = _best(radau, max(1, args.repeat // 3))
     print(f"ageing (lab, k = 450 N/m, {args.t_end:g} s, rtol {args.rtol:g}), best of {args.repeat}")
-    print(f"  engine ({run.method}): {t_eng:8.4f} s  {run.n_steps:7d} steps")
-    print(f"  engine (radau5): {t_r5:8.4f} s  {run_r5.n_steps:7d} steps")
+    t_sci, sol = _best(lambda: _scipy_radau(model, p, y0, args.t_end, args.rtol, atol), max(1, args.repeat // 3))
     print(f"  scipy Radau (lambdified field and Jacobian): {t_sci:8.3f} s  {sol.t.size - 1:7d} steps")
-    print(f"  ratio scipy / engine: {t_sci / t_eng:.1f}")
+    auto = simulate_model(model, p, 1.0, y0=y0, rtol=args.rtol).method
+    stiff = [m for m in STEPPERS if STEPPERS[m].implicit]
+    for m in stiff:
+        t_m, run = _best(lambda m=m: simulate_model(model, p, args.t_end, y0=y0, rtol=args.rtol, method=m),
+                         args.repeat)
+        tag = "  (auto's choice)" if m == auto else ""
+        print(f"  engine {m:7s} {t_m:8.4f} s  {run.n_steps:7d} steps  ratio scipy / engine {t_sci / t_m:6.1f}{tag}")
     if args.skip_reference:
         return
-    ref = _scipy_radau(model, p, y0, args.t_end, 1e-12, default_atol(model, p, y_ss, 1e-12))
-    t_from = 0.75 * args.t_end
-    tt = np.linspace(t_from, args.t_end, 400_001)
-    yr = ref.sol(tt)
-    want = _cycle(tt, yr[1], yr[0], p["k"], p["V"], t_from)
-    atol_v, atol_s = atol[1], atol[0]
-    scales = (args.rtol * want[0], atol_v + args.rtol * want[1], p["k"] * atol_s + args.rtol * want[2],
-              p["k"] * atol_s + args.rtol * want[3])
-    for label, r in ((run.method, run), ("radau5", run_r5)):
-        got = _cycle(r.t, r.column("v"), r.column("s"), p["k"], p["V"], t_from)
-        print(f"  {label} against scipy Radau at rtol 1e-12 (last quarter of the run; the reference on a "
-              "400001-point grid):")
-        for name, a, b, sc in zip(("period", "v_min", "F_max", "F_min"), got, want, scales):
-            print(f"    {name:7s} {a:.12g}  ref {b:.12g}  difference / (atol + rtol |x|) = {abs(a - b) / sc:.3g}")
+    want = _reference_crossings(model, p, y0, args.t_end)
+    print("  against scipy Radau at rtol 1e-12, upward crossings of v = V located on both sides:")
+    for m in stiff:
+        _compare(m, _located_crossings(model, p, y0, args.t_end, m, args.rtol, atol), want, args.rtol, atol)
 
 
 def f2(args) -> None:
