@@ -17,12 +17,14 @@ from granfric.cli.common import (
     model_params_from_args,
     params_from_args,
 )
+from granfric.cli.model_simulate import MODEL_METHODS
 
 __all__ = ["MAX_SCAN_POINTS", "register"]
 
-#: the batch methods of a scan (``granfric.simulation.batch.BATCH_METHODS``, not imported for --help), and
-#: ``auto``, the default of a model file's scan (``granfric.simulation.model_run.METHODS``)
-SCAN_METHODS = ("rk4", "dp8", "rodas4", "auto")
+#: the batch methods of a scan (``granfric.simulation.batch.BATCH_METHODS``, not imported for --help), and the
+#: engine's for a model file (its default ``auto``)
+PAPER_METHODS = ("rk4", "dp8", "rodas4")
+SCAN_METHODS = (*PAPER_METHODS, *(m for m in MODEL_METHODS if m not in PAPER_METHODS))
 #: defaults of the paper's model's run options (with --model they must not be given)
 PAPER_DEFAULTS = {"dz": -0.002e-6, "periods": 40.0}
 #: the most points a scan runs without --force: 256^3, the README's estimate of about 2 h on 100 workers
@@ -88,8 +90,9 @@ def _spec(args):
     from granfric.scan.grid import ScanSpec, parse_axis
     if args.model:
         return _model_spec(args)
-    if args.method == "auto":
-        raise UsageError("--method auto runs model files only (--model); the paper's model: rk4, dp8 or rodas4")
+    if args.method not in (None, *PAPER_METHODS):
+        raise UsageError(f"--method {args.method} runs model files only (--model); the paper's model: "
+                         f"{', '.join(PAPER_METHODS)}")
     _axes_given(args)
     axes = tuple(parse_axis(a) for a in args.axes)
     dz = PAPER_DEFAULTS["dz"] if args.dz is None else float(args.dz)
@@ -170,8 +173,9 @@ def _add_run(sub) -> None:
                         "NAME is one of the model's parameters")
     r.add_argument("--store", required=True, metavar="PATH", help="Zarr store (created, or continued)")
     r.add_argument("--method", choices=SCAN_METHODS, default=None,
-                   help="rk4 (default) at each point's step, or dp8 / rodas4 at --rtol; with --model auto "
-                        "(default: rodas4 where the spectrum at steady sliding is stiff, else dp8), dp8 or rodas4")
+                   help="rk4 (default) at each point's step, or dp8 / rodas4 at --rtol; with --model one of "
+                        f"{', '.join(MODEL_METHODS)} (default auto: an implicit method where the spectrum at "
+                        "steady sliding is stiff, else dp8)")
     r.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance of dp8 / rodas4 (default 1e-8)")
     r.add_argument("--dz", type=float, default=None, metavar="DZ",
                    help="perturbation of z at the fixed point (m; default -0.002e-6; write --dz=-4e-7; "
