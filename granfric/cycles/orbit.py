@@ -121,7 +121,7 @@ def _setup(model: Model, p: ModelParams, method: str, rtol: float) -> _Map:
     y_ss, _route = steady_values(model, p)
     scale = default_atol(model, p, y_ss, 1.0)
     cf = compiled_field(model)
-    return _Map(model, p, cf, cf.pack(p), rtol * scale, scale, resolve_method(model, p, method), rtol)
+    return _Map(model, p, cf, cf.pack(p), rtol * scale, scale, resolve_method(model, p, method, rtol), rtol)
 
 
 def _run(mp: _Map, y: np.ndarray, t_end: float, count: int, t_after: float = 0.0) -> driver.HybridRun:

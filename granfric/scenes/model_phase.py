@@ -204,7 +204,7 @@ def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, me
     lam = np.linalg.eigvals(jac)
     sigma = float(np.max(lam.real))
     dur = default_t_end(lam) if t_end is None else float(t_end)
-    solver = resolve_method(model, p, method)
+    solver = resolve_method(model, p, method, rtol)
     try:
         run = simulate_model(model, p, dur, perturbation=PERTURBATION, method=solver, rtol=rtol)
     except CannotStickError as exc:

@@ -42,7 +42,7 @@ Range check: a state variable leaving its ``model.ranges`` by more than
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 
 import numpy as np
@@ -56,11 +56,31 @@ from granfric.simulation.domain import RANGE_TOL_MIN, RANGE_TOL_RTOLS
 from granfric.simulation.drive import Drive
 from granfric.simulation.engine import driver
 from granfric.simulation.engine.field_code import compiled_field
-from granfric.simulation.engine.hybrid import ST_CANNOT_STICK
+from granfric.simulation.engine.hybrid import (
+    EV_EXTREMUM,
+    EV_SECTION,
+    ST_CANNOT_STICK,
+    X_S_MAX,
+    X_S_MIN,
+    X_V_MAX,
+    X_V_MIN,
+)
 from granfric.simulation.result import IntegrationError
 
-__all__ = ["METHODS", "STIFF_SPREAD", "CannotStickError", "ModelEvent", "ModelRun", "default_atol",
-           "resolve_method", "simulate_model", "state_bounds", "state_units"]
+__all__ = [
+    "EXTREMUM_NAMES",
+    "METHODS",
+    "STIFF_SPREAD",
+    "CannotStickError",
+    "Extrema",
+    "ModelEvent",
+    "ModelRun",
+    "default_atol",
+    "resolve_method",
+    "simulate_model",
+    "state_bounds",
+    "state_units",
+]
 
 #: values of ``method=``: the compiled steppers, and the rule between them
 METHODS = ("auto", *driver.STEPPERS)
@@ -101,6 +121,34 @@ class ModelEvent:
     y: np.ndarray
 
 
+#: names of the located extrema (the codes X_* of the hybrid driver)
+EXTREMUM_NAMES = {X_S_MIN: "s min", X_S_MAX: "s max", X_V_MIN: "v min", X_V_MAX: "v max"}
+
+
+@dataclass(frozen=True, eq=False)
+class Extrema:
+    """Extrema of v and s located inside the sliding pieces of a run (each on the method's own sub-steps).
+
+    Attributes
+    ----------
+    t : ndarray
+        Times (s).
+    y : ndarray
+        The state there, ``(s, v, q...)``.
+    kind : tuple of str
+        ``"v max"``, ``"v min"``, ``"s max"`` (where v crosses V upward: the spring force peaks) or ``"s min"``.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    kind: tuple[str, ...]
+
+    def of(self, kind: str, t_from: float = -np.inf) -> np.ndarray:
+        """The states of the extrema of ``kind`` at or after ``t_from``."""
+        keep = np.array([k == kind for k in self.kind], dtype=bool) & (self.t >= t_from)
+        return self.y[keep]
+
+
 @dataclass(frozen=True, eq=False)
 class ModelRun:
     """A run of :func:`simulate_model` (SI units).
@@ -128,6 +176,9 @@ class ModelRun:
         Per column.
     model : Model
     params : ModelParams
+    extrema : Extrema
+        The located extrema of v and s while sliding (the largest v of a slip, the spring force's turning
+        points), in time order.
     """
 
     t: np.ndarray
@@ -145,6 +196,7 @@ class ModelRun:
     atol: np.ndarray
     model: Model
     params: ModelParams
+    extrema: Extrema = field(default_factory=lambda: Extrema(np.empty(0), np.empty((0, 0)), ()))
 
     def column(self, name: str) -> np.ndarray:
         """The samples of the variable ``name`` (``"s"``, ``"v"`` or a state variable)."""
@@ -413,9 +465,15 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
                    vtol, float(max_step), lo, hi)
     _check_range(model, p, rtol, r.t, r.y)
     _check_status(model, r, name, int(max_steps), float(np.max(np.abs(seg_V))))
+    phase_events = r.ev_kind < EV_SECTION
     events = tuple(ModelEvent(float(t), EVENT_NAMES[int(k)], float(res), yy.copy())
-                   for t, k, res, yy in zip(r.ev_t, r.ev_kind, r.ev_residual, r.ev_y))
+                   for t, k, res, yy in zip(r.ev_t[phase_events], r.ev_kind[phase_events],
+                                            r.ev_residual[phase_events], r.ev_y[phase_events]))
+    ext = r.ev_kind == EV_EXTREMUM
+    order = np.argsort(r.ev_t[ext], kind="stable")
+    extrema = Extrema(t=r.ev_t[ext][order], y=r.ev_y[ext][order],
+                      kind=tuple(EXTREMUM_NAMES[int(c)] for c in r.ev_residual[ext][order]))
     stuck = (r.phase == STUCK) | ((r.phase == HOLD) & model.can_stick)
     return ModelRun(t=r.t, y=r.y, names=("s", "v", *model.state), units=state_units(model), stuck=stuck,
                     events=events, can_stick=model.can_stick, n_steps=r.n_steps, n_rhs=r.n_field, n_jac=r.n_jac,
-                    method=name, rtol=float(rtol), atol=tol, model=model, params=p)
+                    method=name, rtol=float(rtol), atol=tol, model=model, params=p, extrema=extrema)

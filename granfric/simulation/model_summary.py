@@ -33,11 +33,11 @@ class RunSummary:
     n_periods : int
         Intervals averaged.
     v_max : float
-        Largest sampled velocity (m/s).
+        Largest velocity (m/s): the located maxima of v and the samples.
     stick_fraction : float
         Fraction of the time after the transient the slider spends at rest (from the events).
     force_amplitude : float
-        Half the range of the spring force ``k s`` over the samples (N).
+        Half the range of the spring force ``k s`` over the located extrema of s and the samples (N).
     transient : float
         Start of the summarised window (s).
     """
@@ -80,6 +80,10 @@ def run_summary(run: ModelRun, transient: float = 0.0) -> RunSummary:
         raise ValueError(f"transient = {transient!r} s: need 0 <= transient < t_end = {t_end!r} s")
     keep = run.t >= transient
     t, v, s = run.t[keep], run.column("v")[keep], run.column("s")[keep]
+    v_peaks = run.extrema.of("v max", transient)
+    s_turns = np.concatenate([run.extrema.of("s max", transient), run.extrema.of("s min", transient)])
+    v_all = np.concatenate([v, v_peaks[:, 1]]) if v_peaks.size else v
+    s_all = np.concatenate([s, s_turns[:, 0]]) if s_turns.size else s
     marks, source = run.event_times("slip"), "slip"
     marks = marks[marks >= transient]
     if marks.size < 2:
@@ -89,6 +93,7 @@ def run_summary(run: ModelRun, transient: float = 0.0) -> RunSummary:
         d = np.diff(marks)
         period, spread = float(np.mean(d)), float(np.max(d) - np.min(d))
     return RunSummary(period=period, period_spread=spread, period_from=source if period is not None else None,
-                      n_periods=max(0, marks.size - 1), v_max=float(np.max(v)),
+                      n_periods=max(0, marks.size - 1), v_max=float(np.max(v_all)),
                       stick_fraction=stuck_time(run, transient, t_end) / (t_end - transient),
-                      force_amplitude=0.5 * run.params["k"] * float(np.max(s) - np.min(s)), transient=transient)
+                      force_amplitude=0.5 * run.params["k"] * float(np.max(s_all) - np.min(s_all)),
+                      transient=transient)

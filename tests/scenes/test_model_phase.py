@@ -80,7 +80,7 @@ def test_cli_json_contract(capsys, tmp_path):
     d = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
     assert {"model", "preset", "params", "V", "k", "regime", "reason", "t_end", "sigma", "k_star",
             "disagreement", "method", "rtol", "n_steps", "wall_time"} <= set(d)
-    assert (d["model"], d["preset"], d["method"]) == ("rate-state-ageing", "lab", "rodas4")
+    assert (d["model"], d["preset"], d["method"]) == ("rate-state-ageing", "lab", "radau5")
     assert d["V"] == pytest.approx([1e-6, 1e-5]) and d["k"] == pytest.approx([250.0, 1000.0])
     p = load_model("rate-state-ageing").values("lab")
     assert d["k_star"] == pytest.approx([rice_ruina_k_star(p, V) for V in d["V"]], rel=1e-10)

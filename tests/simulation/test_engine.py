@@ -91,3 +91,35 @@ def test_one_method_list_for_model_files():
     from granfric.simulation.model_run import METHODS
 
     assert METHODS == ("auto", *STEPPERS) == SCENE_METHODS == CLI_METHODS
+
+
+def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
+    """rate-state-ageing, k = 450 N/m < k*: the growing oscillation's velocity peaks, each located by the engine,
+    against scipy Radau at rtol 1e-12 with its own event on the acceleration (dv/dt = 0 from above)."""
+    import sympy as sp
+    from scipy.integrate import solve_ivp
+
+    from granfric.simulation.model_summary import run_summary
+
+    model = load_model("rate-state-ageing")
+    p = model.values("lab", k=450.0)
+    y0 = np.array(steady_values(model, p)[0], dtype=float)
+    y0[0] *= 1.001
+    rtol = 1e-10
+    run = simulate_model(model, p, 500.0, y0=y0, rtol=rtol)
+    peaks = run.extrema.of("v max")
+    ys, subs = model.state_symbols(True), p.subs()
+    field = sp.Matrix([sp.sympify(f).subs(subs) for f in model.field(True)])
+    f, J = sp.lambdify([ys], list(field)), sp.lambdify([ys], field.jacobian(list(ys)).tolist())
+
+    def accel(t, y):
+        return f(y)[1]
+    accel.direction = -1.0
+    sc = _scale(model, p)
+    ref = solve_ivp(lambda t, y: f(y), (0.0, 500.0), y0, method="Radau", rtol=REF_RTOL, atol=REF_RTOL * sc,
+                    jac=lambda t, y: np.array(J(y), dtype=float), events=accel)
+    v_ref = ref.y_events[0][:, 1]
+    assert len(peaks) == len(v_ref) >= 4
+    tol = run.atol[1] + rtol * v_ref
+    assert np.max(np.abs(peaks[:, 1] - v_ref) / tol) <= SAMPLE_TOLS
+    assert abs(run_summary(run).v_max - v_ref.max()) <= SAMPLE_TOLS * tol.max()

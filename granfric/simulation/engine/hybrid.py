@@ -22,15 +22,17 @@ three phases (codes of :mod:`granfric.simulation.codes`):
     ``V = 0``.  No event ends it.
 
 Drive segments (``seg_t``, ``seg_V``: start times and velocities) and the hold
-are step boundaries.  A Poincaré section ``v = sec_v`` crossed upward while
-sliding is an event too when ``sec_n > 0``: each crossing after ``sec_t0`` is
-located and recorded (kind ``EV_SECTION``), and the run ends at the
-``sec_n``-th, with the located crossing as its last sample.  Events are
-located on the method's own sub-steps: the
-event function at ``tau`` is evaluated on one step of length ``tau`` from the
-step's start, and the root is bracketed by the Illinois method; the output
-samples of a grid ``t_eval`` are sub-steps too, so every sample and event
-has the method's own accuracy.  Without a grid every accepted step is a
+are step boundaries.  Every extremum of v (its rate turns) and of s (v
+crosses V) inside a sliding piece is located and recorded (kind
+``EV_EXTREMUM``, residual the code ``X_*``).  A Poincaré section ``v = sec_v``
+crossed upward while sliding is an event too when ``sec_n > 0``: each
+crossing after ``sec_t0`` is located and recorded (kind ``EV_SECTION``), and
+the run ends at the ``sec_n``-th, with the located crossing as its last
+sample.  Events are located on the method's own sub-steps: the event function
+at ``tau`` is evaluated on one step of length ``tau`` from the step's start,
+and the root is bracketed by the Illinois method; the output samples of a
+grid ``t_eval`` are sub-steps too, so every sample and event has the method's
+own accuracy.  Without a grid every accepted step is a
 sample.  Step-size control: ``h_new = h min(5, max(0.2, 0.9 err^(-1/(order + 1))))``.
 
 The driver and the steppers are compiled once for every model (the model's
@@ -59,8 +61,24 @@ from granfric.simulation.codes import (
 )
 from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, MAT, SCALAR, STEP, VEC
 
-__all__ = ["EV_SECTION", "I_EVENTS", "I_OUT", "I_REJECTED", "I_STATUS", "I_STEPS", "I_SUBSTEPS", "N_INFO",
-           "ST_CANNOT_STICK", "ST_RANGE", "run_hybrid"]
+__all__ = [
+    "EV_EXTREMUM",
+    "EV_SECTION",
+    "I_EVENTS",
+    "I_OUT",
+    "I_REJECTED",
+    "I_STATUS",
+    "I_STEPS",
+    "I_SUBSTEPS",
+    "N_INFO",
+    "ST_CANNOT_STICK",
+    "ST_RANGE",
+    "X_S_MAX",
+    "X_S_MIN",
+    "X_V_MAX",
+    "X_V_MIN",
+    "run_hybrid",
+]
 
 #: status: v reached 0 in a model whose static friction is not finite
 ST_CANNOT_STICK = 6
@@ -80,6 +98,10 @@ SAFETY, GROW, SHRINK = 0.9, 5.0, 0.2
 #: event kinds recorded (numbers of :data:`granfric.simulation.codes.EVENT_NAMES`, and the section crossing)
 _STICK, _SLIP, _HOLD = EV_STICK, EV_SLIP, EV_HOLD
 EV_SECTION = 3
+#: an extremum of the slider velocity or of the spring stretch inside a sliding piece, located; its residual
+#: is the code X_* of what it is
+EV_EXTREMUM = 4
+X_S_MIN, X_S_MAX, X_V_MIN, X_V_MAX = 0, 1, 2, 3
 
 
 @njit(cache=True, error_model="numpy")
@@ -119,13 +141,17 @@ def _substep(step, F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts, in
 @njit(cache=True, error_model="numpy")
 def _value(kind, release, ys, fs, par, level):
     """Event function ``kind`` at a sub-step: 0 the velocity, 1 minus the acceleration, 2 minus the release
-    function, 3 ``level - v`` (the section); each positive before its event."""
+    function, 3 ``level - v`` (the section), 4 the acceleration, 5 ``v - level``; each positive before its event."""
     if kind == 0:
         return ys[1]
     if kind == 1:
         return -fs[1]
     if kind == 3:
         return level - ys[1]
+    if kind == 4:
+        return fs[1]
+    if kind == 5:
+        return ys[1] - level
     return -release(ys, par)
 
 
@@ -208,6 +234,27 @@ def _record(ev_t, ev_k, ev_y, ev_r, info, t, kind, y, residual):
     ev_r[n] = residual
     info[I_EVENTS] = n + 1
     return True
+
+
+@njit(cache=True, error_model="numpy")
+def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx, work, counts, info, t, ev_t, ev_k,
+             ev_y, ev_r):
+    """Locate and record the extrema of v (its rate turns) and of s (v crosses V) in a sliding piece
+    ``(t, t + tau]`` from ``(y, f)`` to ``(ys, fs)``; False when the event buffer is full."""
+    ok = True
+    if f[1] > 0.0 > fs[1] or f[1] < 0.0 < fs[1]:
+        vmax = f[1] > 0.0
+        kind, fa, fb = (4, f[1], fs[1]) if vmax else (1, -f[1], -fs[1])
+        tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work, counts,
+                     info, t)
+        ok = _record(ev_t, ev_k, ev_y, ev_r, info, t + tx, EV_EXTREMUM, yx, X_V_MAX if vmax else X_V_MIN)
+    if y[1] < V <= ys[1] or y[1] > V >= ys[1]:
+        smax = y[1] < V
+        kind, fa, fb = (3, V - y[1], V - ys[1]) if smax else (5, y[1] - V, ys[1] - V)
+        tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work, counts,
+                     info, t, V)
+        ok = ok and _record(ev_t, ev_k, ev_y, ev_r, info, t + tx, EV_EXTREMUM, yx, X_S_MAX if smax else X_S_MIN)
+    return ok
 
 
 @njit(cache=True, error_model="numpy")
@@ -354,6 +401,10 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
                 info[I_STATUS] = ST_EVBUF
                 return t
         elif not _write(out_t, out_y, out_ph, info, t + tau, ys, phase):
+            info[I_STATUS] = ST_EVBUF
+            return t
+        if phase == SLIDE and tau > 0.0 and not _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol,
+                                                        y1, f1, work, counts, info, t, ev_t, ev_k, ev_y, ev_r):
             info[I_STATUS] = ST_EVBUF
             return t
         if sec_n > 0 and phase == SLIDE and t + tau > sec_t0 and y[1] < sec_v <= ys[1]:
