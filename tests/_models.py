@@ -1,6 +1,6 @@
 """Model files written for the tests (TOML text)."""
 
-__all__ = ["MEMORY"]
+__all__ = ["AGEING_FRICTION", "AGEING_LAW", "AGEING_TEMPLATE", "MEMORY"]
 
 #: an LZH-like law with a second state: a velocity memory w that strengthens friction by c w
 MEMORY = """
@@ -26,3 +26,30 @@ m = 0.01
 k = 135.0
 V = 0.00011
 """
+
+
+#: the ageing law's file with its friction and evolution left to fill (``.format(name=..., friction=...,
+#: theta=...)``): the tests of hostile expressions edit one equation at a time
+AGEING_TEMPLATE = '''
+name = "{name}"
+state = ["theta"]
+
+[parameters]
+sigma = {{ unit = "N", value = 1.0, gt = 0.0 }}
+a = {{ unit = "1", value = 0.01, gt = 0.0 }}
+b = {{ unit = "1", value = 0.015, min = 0.0 }}
+Dc = {{ unit = "m", value = 1e-5, gt = 0.0 }}
+V0 = {{ unit = "m/s", value = 1e-6, gt = 0.0 }}
+mu0 = {{ unit = "1", value = 0.6 }}
+
+[equations]
+friction = "{friction}"
+theta = "{theta}"
+
+[presets.lab]
+m = 0.01
+k = 1000.0
+V = 1e-6
+'''
+AGEING_FRICTION = "sigma*(mu0 + a*log(v/V0) + b*log(V0*theta/Dc))"
+AGEING_LAW = "1 - v*theta/Dc"

@@ -6,36 +6,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from _models import AGEING_FRICTION, AGEING_LAW, AGEING_TEMPLATE
 
 from granfric.cli import main
 
-MODEL = '''
-name = "cli-hostile"
-state = ["theta"]
 
-[parameters]
-sigma = {{ unit = "N", value = 1.0, gt = 0.0 }}
-a = {{ unit = "1", value = 0.01, gt = 0.0 }}
-b = {{ unit = "1", value = 0.015, min = 0.0 }}
-Dc = {{ unit = "m", value = 1e-5, gt = 0.0 }}
-V0 = {{ unit = "m/s", value = 1e-6, gt = 0.0 }}
-mu0 = {{ unit = "1", value = 0.6 }}
-
-[equations]
-friction = "{friction}"
-theta = "{theta}"
-
-[presets.lab]
-m = 0.01
-k = 1000.0
-V = 1e-6
-'''
-FRICTION = "sigma*(mu0 + a*log(v/V0) + b*log(V0*theta/Dc))"
-
-
-def _file(tmp_path: Path, friction: str = FRICTION, theta: str = "1 - v*theta/Dc") -> str:
+def _file(tmp_path: Path, friction: str = AGEING_FRICTION, theta: str = AGEING_LAW) -> str:
     path = tmp_path / "law.toml"
-    path.write_text(MODEL.format(friction=friction, theta=theta))
+    path.write_text(AGEING_TEMPLATE.format(name="cli-hostile", friction=friction, theta=theta))
     return str(path)
 
 
@@ -49,7 +27,7 @@ def _refused(capsys, *argv: str) -> str:
     return lines[0]
 
 
-@pytest.mark.parametrize("friction", ["10**10**10 + " + FRICTION, "exp(10**10)*" + FRICTION])
+@pytest.mark.parametrize("friction", ["10**10**10 + " + AGEING_FRICTION, "exp(10**10)*" + AGEING_FRICTION])
 @pytest.mark.parametrize("command", [("stability", "lab"), ("hopf", "lab", "--v-min", "1e-7", "--v-max", "1e-5")])
 def test_hostile_constants_are_refused_naming_the_key(capsys, tmp_path, friction, command):
     line = _refused(capsys, *command, "--model", _file(tmp_path, friction=friction))

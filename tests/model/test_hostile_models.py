@@ -7,39 +7,16 @@ import sys
 
 import pytest
 import sympy as sp
+from _models import AGEING_FRICTION, AGEING_LAW, AGEING_TEMPLATE
 
 from granfric.model.catalog import model_from_toml
 from granfric.model.expr import MAX_CONSTANT_EXPONENT, MAX_DEPTH, MAX_EXPONENT, ExpressionError, parse
 from granfric.model.linear import steady_state
 from granfric.model.spec import Model, ModelError
 
-AGEING = '''
-name = "hostile"
-state = ["theta"]
 
-[parameters]
-sigma = {{ unit = "N", value = 1.0, gt = 0.0 }}
-a = {{ unit = "1", value = 0.01, gt = 0.0 }}
-b = {{ unit = "1", value = 0.015, min = 0.0 }}
-Dc = {{ unit = "m", value = 1e-5, gt = 0.0 }}
-V0 = {{ unit = "m/s", value = 1e-6, gt = 0.0 }}
-mu0 = {{ unit = "1", value = 0.6 }}
-
-[equations]
-friction = "{friction}"
-theta = "{theta}"
-
-[presets.lab]
-m = 0.01
-k = 1000.0
-V = 1e-6
-'''
-FRICTION = "sigma*(mu0 + a*log(v/V0) + b*log(V0*theta/Dc))"
-AGEING_LAW = "1 - v*theta/Dc"
-
-
-def model_text(friction: str = FRICTION, theta: str = AGEING_LAW) -> str:
-    return AGEING.format(friction=friction, theta=theta)
+def model_text(friction: str = AGEING_FRICTION, theta: str = AGEING_LAW) -> str:
+    return AGEING_TEMPLATE.format(name="hostile", friction=friction, theta=theta)
 
 
 SYMBOLS = {n: sp.Symbol(n, positive=True) for n in ("v", "theta", "Dc")}
@@ -64,8 +41,8 @@ def test_constants_outside_the_float_range_are_refused_at_parse_time(text):
         parse(f"{text}*v + theta", SYMBOLS)
 
 
-@pytest.mark.parametrize("friction", ["10**10**10 + " + FRICTION, "exp(10**10)*" + FRICTION,
-                                      FRICTION + " + log(0)", FRICTION + " + 1/(2 - 2)"])
+@pytest.mark.parametrize("friction", ["10**10**10 + " + AGEING_FRICTION, "exp(10**10)*" + AGEING_FRICTION,
+                                      AGEING_FRICTION + " + log(0)", AGEING_FRICTION + " + 1/(2 - 2)"])
 def test_a_model_file_with_a_hostile_constant_names_the_key(friction):
     with pytest.raises(ModelError) as info:
         model_from_toml(model_text(friction=friction), where="hostile.toml")
