@@ -48,12 +48,11 @@ from pathlib import Path
 from types import ModuleType
 
 import sympy as sp
-from sympy.printing.pycode import PythonCodePrinter
 
 from granfric.model import cache as _cache
 from granfric.model.equations import PARAM_SYMBOLS, STATE, SYMBOLS, Model, default_model
 from granfric.model.params import PARAM_INFO
-from granfric.simulation.engine.field_code import kernel_dir, write_once
+from granfric.simulation.engine.field_code import kernel_dir, print_numba, write_once
 
 __all__ = ["COEFFICIENT_HEAD", "KernelModelError", "fingerprint", "kernel_source", "load_kernels", "model_section"]
 
@@ -107,24 +106,7 @@ class KernelModelError(ValueError):
     """A model cannot be compiled into kernels (its stuck phase is not of the closed form)."""
 
 
-class _Printer(PythonCodePrinter):
-    """Python source for numba: ``math.exp`` etc., floats for rationals."""
-
-    def __init__(self) -> None:
-        """Print ``math.exp`` etc. with their module, for Python 3."""
-        super().__init__({"fully_qualified_modules": True, "standard": "python3"})
-
-    def _print_Rational(self, expr):
-        """A rational as a float literal (``0.5``)."""
-        return f"{float(expr)!r}"
-
-
-_PRINTER = _Printer()
-
-
-def _print(expr: sp.Expr) -> str:
-    """``expr`` as Python source for numba."""
-    return _PRINTER.doprint(expr)
+_print = print_numba
 
 
 # --------------------------------------------------------------------------- coefficients

@@ -50,7 +50,7 @@ from sympy.printing.pycode import PythonCodePrinter
 from granfric.model import cache as _cache
 from granfric.model.spec import Model, ModelParams
 
-__all__ = ["CompiledField", "compiled_field", "field_source", "kernel_dir", "write_once"]
+__all__ = ["CompiledField", "compiled_field", "field_source", "kernel_dir", "print_numba", "write_once"]
 
 #: width of the generated docstrings
 _DOC_WIDTH = 92
@@ -67,6 +67,11 @@ class _Printer(PythonCodePrinter):
 
 
 _PRINTER = _Printer()
+
+
+def print_numba(expr: sp.Expr) -> str:
+    """``expr`` as Python source for numba (``math.exp``, float literals for rationals)."""
+    return _PRINTER.doprint(expr)
 
 
 @dataclass(frozen=True)
@@ -104,8 +109,8 @@ def _body(names: _Names, exprs: list[sp.Expr], targets: list[str], uses_state: b
     for i, n in enumerate(names.model.parameter_names):
         if n != "V" and f"p_{n}" in used_names:
             lines.append(f"p_{n} = par[{i}]")
-    lines += [f"{sym} = {_PRINTER.doprint(rhs)}" for sym, rhs in reps]
-    lines += [f"{t} = {_PRINTER.doprint(e)}" for t, e in zip(targets, reduced)]
+    lines += [f"{sym} = {print_numba(rhs)}" for sym, rhs in reps]
+    lines += [f"{t} = {print_numba(e)}" for t, e in zip(targets, reduced)]
     return lines
 
 
