@@ -41,9 +41,11 @@ functions and the stepper are first-class function arguments).
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from numba import njit, types
+from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from granfric.simulation.codes import (
     EV_HOLD,
@@ -79,6 +81,11 @@ __all__ = [
     "X_V_MIN",
     "run_hybrid",
 ]
+
+# numba marks first-class function types experimental and says so at every compilation of the driver; the
+# engine is built on them (module docstring) and its tests check what they compute, so the notice is not shown
+warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
+                        category=NumbaExperimentalFeatureWarning)
 
 #: status: v reached 0 in a model whose static friction is not finite
 ST_CANNOT_STICK = 6
