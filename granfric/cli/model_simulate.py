@@ -4,9 +4,9 @@ JSON contract (one object, SI units, ``null`` where undefined): ``model``,
 ``preset``, ``params`` (the model's own parameters, then ``m``, ``k``, ``V``),
 ``method``, ``rtol``, ``stats`` (``n_steps``, ``n_rhs_evals``, ``n_jac_evals``,
 ``n_events``), ``summary`` (``period``, ``period_from``, ``v_max``,
-``n_slips``, ``stick_fraction``, ``spring_force_min``, ``spring_force_max``,
-``transient``), ``events`` (``t``, ``kind``, ``residual``), ``can_stick`` and
-``units``.
+``n_slips``, ``stick_fraction``, ``spring_force_min``, ``spring_force_max``
+(over the window after ``transient``, with the located extrema), ``transient``),
+``events`` (``t``, ``kind``, ``residual``), ``can_stick`` and ``units``.
 """
 from __future__ import annotations
 
@@ -30,8 +30,13 @@ def check_model_method(method: str | None) -> str:
 
 
 def _summary(run, summary) -> dict:
+    """The JSON summary: the run summary's values, and the spring force's extremes over the same window
+    (samples and located extrema of s after the transient)."""
+    import numpy as np
+
     k = run.params["k"]
-    s = run.column("s")
+    s = run.column("s")[run.t >= summary.transient]
+    s = np.concatenate([s, *(run.extrema.of(kind, summary.transient)[:, 0] for kind in ("s max", "s min"))])
     return {"period": summary.period, "period_from": summary.period_from, "v_max": summary.v_max,
             "n_slips": int(sum(e.kind == "slip" for e in run.events)), "stick_fraction": summary.stick_fraction,
             "spring_force_min": float(k * s.min()), "spring_force_max": float(k * s.max()),

@@ -116,6 +116,10 @@ def test_simulate_model_velocity_step_from_the_command_line(capsys, tmp_path):
     last = [float(x) for x in csv.read_text().strip().splitlines()[-1].split(",")]
     steady = 1.0 * (0.6 + (0.01 - 0.015) * math.log(1e-5 / 1e-6))
     assert last[0] == 400.0 and r["params"]["k"] * last[1] == pytest.approx(steady, rel=1e-7)
+    # the summary's window is the second half, 100 s after the step: the spring force has settled there
+    assert r["summary"]["transient"] == 200.0
+    assert r["summary"]["spring_force_min"] == pytest.approx(steady, rel=1e-6)
+    assert r["summary"]["spring_force_max"] == pytest.approx(steady, rel=1e-6)
 
 
 @pytest.mark.parametrize("argv, message", [
