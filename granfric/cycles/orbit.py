@@ -27,7 +27,7 @@ from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.codes import SLIDE, ST_OK, VTOL_REL
 from granfric.simulation.engine import driver
-from granfric.simulation.engine.field_code import compiled_field
+from granfric.simulation.engine.field_code import CompiledField, compiled_field
 from granfric.simulation.engine.hybrid import EV_SECTION
 from granfric.simulation.model_run import default_atol, resolve_method
 
@@ -107,7 +107,7 @@ class _Map:
 
     model: Model
     params: ModelParams
-    cf: object
+    cf: CompiledField
     par: np.ndarray
     atol: np.ndarray
     scale: np.ndarray
@@ -128,9 +128,8 @@ def _run(mp: _Map, y: np.ndarray, t_end: float, count: int, t_after: float = 0.0
     """The engine from ``y`` (sliding, or stuck where at rest) until the ``count``-th crossing of the section."""
     V = mp.params["V"]
     phase = SLIDE
-    return driver.run(mp.cf, mp.par, y, phase, t_end, mp.method, mp.rtol, mp.atol,  # type: ignore[arg-type]
-                      np.array([0.0]), np.array([V]), np.inf, None, 50_000_000, VTOL_REL * V,
-                      section=(V, count, t_after))
+    return driver.run(mp.cf, mp.par, y, phase, t_end, mp.method, mp.rtol, mp.atol, np.array([0.0]),
+                      np.array([V]), np.inf, None, 50_000_000, VTOL_REL * V, section=(V, count, t_after))
 
 
 def _section_point(mp: _Map, x: np.ndarray) -> np.ndarray:

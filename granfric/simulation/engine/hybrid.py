@@ -280,7 +280,8 @@ def _write(out_t, out_y, out_ph, info, t, y, phase):
 @njit(cache=True, error_model="numpy")
 def _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info, out_t,
              out_y, out_ph, include_end):
-    """Write the grid samples in ``(t, t + tau]`` (``[t, ...]`` when ``include_end`` is -1); the next grid index.
+    """Write the grid samples in ``[t, t + tau)``, and at ``t + tau`` itself when ``include_end`` is 1 (0: the
+    piece ends at an event, whose time is sampled after the transition); the next grid index.
 
     Returns -1 when the output buffer is full.
     """
@@ -307,7 +308,7 @@ def _phase_field(phase, V, can_stick, slide, slide_jac, rest, rest_jac):
 
 
 @njit(cache=True, error_model="numpy")
-def _initial_step(F, J, y, f, par, V, span, h_max, rtol, atol, order):
+def _initial_step(y, f, span, h_max, rtol, atol):
     """A first step from the field's scale: ``0.01 |y|/|f|`` in the weighted norm, at most ``span`` and ``h_max``."""
     d0 = 0.0
     d1 = 0.0
@@ -366,7 +367,7 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
     else:
         ie = _samples(t_eval, 0, t, y, f, 0.0, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info,
                       out_t, out_y, out_ph, 1)
-    h = _initial_step(F, J, y, f, par, V, t_end, h_max, rtol, atol, order)
+    h = _initial_step(y, f, t_end, h_max, rtol, atol)
     zero_phases = 0
     n_sec = 0
     expo = -1.0 / (order + 1.0)
