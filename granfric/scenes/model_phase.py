@@ -261,8 +261,8 @@ def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float] | np.nd
     t_end : float, optional
         Duration of every run (s); default :func:`default_t_end` per point.
     method : str
-        A method of :func:`~granfric.simulation.model_run.simulate_model` (``"dp8"``, ``"rodas4"``), or ``"auto"``
-        (rodas4 when the spectrum at steady sliding spreads over :data:`STIFF_SPREAD`, else dp8).
+        A method of :func:`~granfric.simulation.model_run.simulate_model`, or ``"auto"``
+        (:func:`~granfric.simulation.model_run.resolve_method` at ``rtol``).
     rtol : float
     progress : bool, optional
         tqdm bar over the points; default on when stderr is a terminal.
