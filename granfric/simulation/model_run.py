@@ -14,13 +14,17 @@ at v = 0, a model that can stick (``F(0, q)`` finite)
     tie rule: the slider sticks iff ``g = k s - F(0, q) < 0`` (the acceleration
     ``g/m`` at v = 0 is negative); else it slides on.
 stuck
-    ``ds/dt = V``, ``v = 0``, ``dq/dt = G(0, q, s)``, integrated with the same
-    stepper, until the release ``g = 0`` (from below, located the same way):
-    the spring beats static friction, and the slider slides again.
+    ``ds/dt = V``, ``v = 0``, ``dq/dt = G(0, q, s)``, until the release
+    ``g = 0`` (from below, located the same way): the spring beats static
+    friction, and the slider slides again.  Where this field is affine in the
+    state (``lzh``, ``lzh-coupled``) it is integrated in closed form, exactly to
+    rounding errors (:mod:`granfric.simulation.engine.affine`); else by the
+    run's stepper.
 held (``Drive(hold_from=...)``)
     the drive stops; a model that can stick holds the slider too
-    (``ds/dt = 0``, ``v = 0``, ``dq/dt = G(0, q, s)``), in one that cannot the
-    slider creeps on and the spring relaxes (the sliding field with ``V = 0``).
+    (``ds/dt = 0``, ``v = 0``, ``dq/dt = G(0, q, s)``, integrated as the stuck
+    phase), in one that cannot the slider creeps on and the spring relaxes
+    (the sliding field with ``V = 0``).
 at v = 0, a model that cannot stick (``F(0, q)`` not finite)
     :class:`CannotStickError`, naming the time.
 

@@ -1,9 +1,12 @@
 """Python side of the engine: the method table of the compiled steppers and :func:`run`, which sizes the buffers.
 
 :func:`run` calls :func:`granfric.simulation.engine.hybrid.run_hybrid` with
-the model's compiled functions and the stepper of ``method``, grows a buffer
-that fills (by :data:`BUFFER_GROWTH`, the run repeated) and returns the
-samples and events as a :class:`HybridRun`.
+the model's compiled functions, the stepper of ``method`` and the stepper of
+the field at rest (the exact flow :func:`~granfric.simulation.engine.affine.affine_step`
+where that field is affine, :attr:`~granfric.simulation.engine.field_code.CompiledField.rest_affine`,
+else the stepper of ``method``), grows a buffer that fills (by
+:data:`BUFFER_GROWTH`, the run repeated) and returns the samples and events as
+a :class:`HybridRun`.
 """
 from __future__ import annotations
 
@@ -45,6 +48,13 @@ STEPPERS = {
     "rodas4": Stepper("rodas4", "granfric.simulation.engine.rodas4", "rodas4_step", 3, True),
     "radau5": Stepper("radau5", "granfric.simulation.engine.radau5", "radau5_step", 3, True),
 }
+
+
+def _affine_step():
+    """The exact-flow stepper of an affine field at rest (:mod:`granfric.simulation.engine.affine`)."""
+    from granfric.simulation.engine.affine import affine_step
+
+    return affine_step
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,6 +108,7 @@ def run(cf: CompiledField, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: 
 
     st = STEPPERS[method]
     step = st.load()
+    rest_step = _affine_step() if cf.rest_affine else step
     grid = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
     n = y0.size
     lo = np.full(n, -np.inf) if lo is None else np.ascontiguousarray(lo, dtype=float)
@@ -112,7 +123,7 @@ def run(cf: CompiledField, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: 
             np.empty(cap_ev)
         counts = np.zeros(N_COUNTS, dtype=np.int64)
         info = np.zeros(H.N_INFO, dtype=np.int64)
-        t_last = H.run_hybrid(step, st.error_order, cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release,
+        t_last = H.run_hybrid(step, rest_step, st.error_order, cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release,
                               cf.model.can_stick, par, np.ascontiguousarray(y0, dtype=float), int(phase0),
                               float(t_end), float(rtol), np.ascontiguousarray(atol, dtype=float), float(h_max),
                               np.ascontiguousarray(seg_t, dtype=float), np.ascontiguousarray(seg_V, dtype=float),

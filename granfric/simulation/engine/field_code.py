@@ -19,6 +19,11 @@ first-class function) and imports it.  For ``y = (s, v, q...)``:
     slider at rest slides again where ``g`` reaches 0 from below (NaN for a
     model that cannot stick).
 
+:attr:`CompiledField.rest_affine` tells (decided by sympy, :func:`rest_is_affine`)
+whether the field at rest is affine in the state, every entry of its Jacobian
+free of ``s``, ``v`` and ``q``: the driver then integrates the stuck and held
+phases by their exact flow (:mod:`granfric.simulation.engine.affine`).
+
 ``par`` is the packed vector of :meth:`CompiledField.pack`: the model's
 parameters in ``model.parameter_names`` order (its own, then ``m``, ``k``,
 ``V``); the drive velocity is the run-time argument ``V``, not ``par``'s
@@ -50,7 +55,8 @@ from sympy.printing.pycode import PythonCodePrinter
 from granfric.model import cache as _cache
 from granfric.model.spec import Model, ModelParams
 
-__all__ = ["CompiledField", "compiled_field", "field_source", "kernel_dir", "print_numba", "write_once"]
+__all__ = ["CompiledField", "compiled_field", "field_source", "kernel_dir", "print_numba", "rest_is_affine",
+           "write_once"]
 
 #: width of the generated docstrings
 _DOC_WIDTH = 92
@@ -147,6 +153,16 @@ def _rest_field(model: Model) -> list[sp.Expr]:
     return [S["V"], sp.Integer(0), *(g.subs(S["v"], 0) for g in model.evolution)]
 
 
+def rest_is_affine(model: Model) -> bool:
+    """True when the field at rest of ``model`` is affine in the state ``(s, v, q...)``: every entry of its
+    Jacobian is free of the state symbols (False for a model that cannot stick)."""
+    if not model.can_stick:
+        return False
+    ys = model.state_symbols(True)
+    J = sp.Matrix(_rest_field(model)).jacobian(list(ys))
+    return not any(entry.has(*ys) for entry in J)
+
+
 def field_source(model: Model) -> str:
     """The Python source of the compiled functions of ``model`` (see the module docstring)."""
     names = _Names(model)
@@ -174,10 +190,20 @@ def field_source(model: Model) -> str:
 
 @dataclass(frozen=True, eq=False)
 class CompiledField:
-    """The compiled functions of one model (see the module docstring) and how to pack its parameters."""
+    """The compiled functions of one model (see the module docstring) and how to pack its parameters.
+
+    Attributes
+    ----------
+    model : Model
+    module : module
+        The generated module.
+    rest_affine : bool
+        :func:`rest_is_affine` of the model: its field at rest is affine in the state.
+    """
 
     model: Model
     module: ModuleType
+    rest_affine: bool
 
     @property
     def n(self) -> int:
@@ -231,7 +257,7 @@ def compiled_field(model: Model) -> CompiledField:
     src = field_source(model)
     fp = hashlib.sha256(f"{src}\n{numba.__version__}".encode()).hexdigest()[:16]
     if fp in _LOADED:
-        return _BY_MODEL.setdefault(model, CompiledField(model, _LOADED[fp]))
+        return _BY_MODEL.setdefault(model, CompiledField(model, _LOADED[fp], rest_is_affine(model)))
     name = f"granfric_field_{re.sub(r'[^0-9A-Za-z_]', '_', model.name)}_{fp}"
     path = kernel_dir() / f"{name}.py"
     write_once(path, src)
@@ -241,4 +267,4 @@ def compiled_field(model: Model) -> CompiledField:
     sys.modules[name] = module
     spec.loader.exec_module(module)
     _LOADED[fp] = module
-    return _BY_MODEL.setdefault(model, CompiledField(model, module))
+    return _BY_MODEL.setdefault(model, CompiledField(model, module, rest_is_affine(model)))

@@ -12,14 +12,21 @@ three phases (codes of :mod:`granfric.simulation.codes`):
     slides on otherwise; a model that cannot stick stops the run there
     (status ``ST_CANNOT_STICK``).
 ``STUCK``
-    the field at rest ``(V, 0, G(0, q, s)...)``, integrated by the same
-    stepper; ends where ``g`` reaches 0 from below (the release).
+    the field at rest ``(V, 0, G(0, q, s)...)``, integrated by the stepper
+    ``rest_step``; ends where ``g`` reaches 0 from below (the release).
 ``HOLD``
     from ``hold_from`` on the drive is stopped (``V = 0``).  A model that can
     stick holds the slider too: the field at rest with ``V = 0`` (the spring
-    force stays constant, the state relaxes); in a model that cannot stick the
-    slider keeps creeping and the spring relaxes: the sliding field with
-    ``V = 0``.  No event ends it.
+    force stays constant, the state relaxes), integrated by ``rest_step``; in
+    a model that cannot stick the slider keeps creeping and the spring
+    relaxes: the sliding field with ``V = 0``, integrated by ``step``.  No
+    event ends it.
+
+``step`` is the run's method; ``rest_step`` is the stepper of the field at
+rest: the exact flow :func:`~granfric.simulation.engine.affine.affine_step`
+where that field is affine in the state, else ``step`` itself (the driver's
+choice, :func:`granfric.simulation.engine.driver.run`).  Every step, sub-step,
+located event and sample of a phase is taken by the phase's stepper.
 
 Drive segments (``seg_t``, ``seg_V``: start times and velocities) and the hold
 are step boundaries.  Every extremum of v (its rate turns) and of s (v
@@ -28,15 +35,17 @@ crosses V) inside a sliding piece is located and recorded (kind
 crossed upward while sliding is an event too when ``sec_n > 0``: each
 crossing after ``sec_t0`` is located and recorded (kind ``EV_SECTION``), and
 the run ends at the ``sec_n``-th, with the located crossing as its last
-sample.  Events are located on the method's own sub-steps: the event function
-at ``tau`` is evaluated on one step of length ``tau`` from the step's start,
-and the root is bracketed by the Illinois method; the output samples of a
-grid ``t_eval`` are sub-steps too, so every sample and event has the method's
-own accuracy.  Without a grid every accepted step is a
-sample.  Step-size control: ``h_new = h min(5, max(0.2, 0.9 err^(-1/(order + 1))))``.
+sample.  Events are located on the phase stepper's own sub-steps: the event
+function at ``tau`` is evaluated on one step of length ``tau`` from the step's
+start, and the root is bracketed by the Illinois method; the output samples of
+a grid ``t_eval`` are sub-steps too, so every sample and event has the
+stepper's own accuracy.  Without a grid every accepted step is a
+sample.  Step-size control: ``h_new = h min(5, max(0.2, 0.9 err^(-1/(order + 1))))``,
+``h_new = 5 h`` after a step whose error norm is 0 (every step of the exact
+flow), at most ``h_max``.
 
 The driver and the steppers are compiled once for every model (the model's
-functions and the stepper are first-class function arguments).
+functions and the steppers are first-class function arguments).
 """
 from __future__ import annotations
 
@@ -109,6 +118,9 @@ EV_SECTION = 3
 #: is the code X_* of what it is
 EV_EXTREMUM = 4
 X_S_MIN, X_S_MAX, X_V_MIN, X_V_MAX = 0, 1, 2, 3
+#: the steppers' scratch array has WORK_BASE_ROWS + WORK_ROWS_PER_DIM n rows and 3n columns, enough for each
+#: stepper's own shape: radau5 (32 + 4n, 3n), affine (7n + 9, n + 1), dp8 and rodas4 fewer
+WORK_BASE_ROWS, WORK_ROWS_PER_DIM = 32, 7
 
 
 @njit(cache=True, error_model="numpy")
@@ -296,15 +308,16 @@ def _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, ys
 
 
 @njit(cache=True, error_model="numpy")
-def _phase_field(phase, V, can_stick, slide, slide_jac, rest, rest_jac):
-    """The field, its Jacobian and the drive velocity of ``phase`` (held: V = 0, see the module docstring)."""
+def _phase_field(phase, V, can_stick, step, rest_step, slide, slide_jac, rest, rest_jac):
+    """The stepper, the field, its Jacobian and the drive velocity of ``phase`` (held: V = 0, see the module
+    docstring)."""
     if phase == SLIDE:
-        return slide, slide_jac, V
+        return step, slide, slide_jac, V
     if phase == STUCK:
-        return rest, rest_jac, V
+        return rest_step, rest, rest_jac, V
     if can_stick:
-        return rest, rest_jac, 0.0
-    return slide, slide_jac, 0.0
+        return rest_step, rest, rest_jac, 0.0
+    return step, slide, slide_jac, 0.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -323,16 +336,16 @@ def _initial_step(y, f, span, h_max, rtol, atol):
     return min(h, span, h_max)
 
 
-_SIG = types.float64(STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, types.boolean, VEC, VEC,
+_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, types.boolean, VEC, VEC,
                      types.int64, types.float64, types.float64, VEC, types.float64, VEC, VEC, types.float64, VEC,
                      types.float64, types.int64, VEC, VEC, types.float64, types.int64, types.float64, VEC, MAT, IVEC,
                      VEC, IVEC, MAT, VEC, IVEC, IVEC)
 
 
 @njit(_SIG, cache=True, error_model="numpy")
-def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick, par, y0, phase0, t_end, rtol,
-               atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n, sec_t0, out_t,
-               out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info):
+def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, can_stick, par, y0, phase0,
+               t_end, rtol, atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
+               sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info):
     """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
 
     Samples go to ``out_t``, ``out_y``, ``out_ph`` (the grid ``t_eval``, or
@@ -352,20 +365,21 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
     f1 = np.empty(n)
     ys = np.empty(n)
     fs = np.empty(n)
-    work = np.zeros((32 + 4 * n, 3 * n))
+    work = np.zeros((WORK_BASE_ROWS + WORK_ROWS_PER_DIM * n, 3 * n))
     phase = phase0
     iseg = 0
     while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= 0.0:
         iseg += 1
     V0 = seg_V[iseg]
-    F, J, V = _phase_field(phase, V0, can_stick, slide, slide_jac, rest, rest_jac)
+    stepper, F, J, V = _phase_field(phase, V0, can_stick, step, rest_step, slide, slide_jac, rest,
+                                    rest_jac)
     F(y, par, V, f)
     t = 0.0
     ie = 0
     if t_eval.size == 0:
         _write(out_t, out_y, out_ph, info, 0.0, y, phase)
     else:
-        ie = _samples(t_eval, 0, t, y, f, 0.0, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info,
+        ie = _samples(t_eval, 0, t, y, f, 0.0, phase, stepper, F, J, par, V, rtol, atol, ys, fs, work, counts, info,
                       out_t, out_y, out_ph, 1)
     h = _initial_step(y, f, t_end, h_max, rtol, atol)
     zero_phases = 0
@@ -382,7 +396,7 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
             tb = hold_from
         ht = min(h, tb - t)
         at_boundary = ht == tb - t
-        err = step(F, J, y, f, par, V, ht, rtol, atol, y1, f1, work, counts)
+        err = stepper(F, J, y, f, par, V, ht, rtol, atol, y1, f1, work, counts)
         ok = math.isfinite(err)
         for j in range(n):
             ok = ok and math.isfinite(y1[j]) and math.isfinite(f1[j])
@@ -394,7 +408,7 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
                 return t
             continue
         info[I_STEPS] += 1
-        tau = _event_in_step(phase, can_stick, step, F, J, release, y, f, y1, f1, par, V, ht, rtol, atol, vtol, ys,
+        tau = _event_in_step(phase, can_stick, stepper, F, J, release, y, f, y1, f1, par, V, ht, rtol, atol, vtol, ys,
                              fs, work, counts, info, t)
         event = tau >= 0.0
         if not event:
@@ -403,7 +417,7 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
             fs[:] = f1
         # samples of the piece (t, t + tau]
         if t_eval.size > 0:
-            ie = _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, y1, f1, work, counts,
+            ie = _samples(t_eval, ie, t, y, f, tau, phase, stepper, F, J, par, V, rtol, atol, y1, f1, work, counts,
                           info, out_t, out_y, out_ph, 0 if event else 1)
             if ie < 0:
                 info[I_STATUS] = ST_EVBUF
@@ -411,12 +425,12 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
         elif not _write(out_t, out_y, out_ph, info, t + tau, ys, phase):
             info[I_STATUS] = ST_EVBUF
             return t
-        if phase == SLIDE and tau > 0.0 and not _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol,
+        if phase == SLIDE and tau > 0.0 and not _extrema(stepper, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol,
                                                         y1, f1, work, counts, info, t, ev_t, ev_k, ev_y, ev_r):
             info[I_STATUS] = ST_EVBUF
             return t
         if sec_n > 0 and phase == SLIDE and t + tau > sec_t0 and y[1] < sec_v <= ys[1]:
-            tc = _locate(3, step, F, J, release, y, f, par, V, 0.0, sec_v - y[1], tau, sec_v - ys[1], rtol, atol,
+            tc = _locate(3, stepper, F, J, release, y, f, par, V, 0.0, sec_v - y[1], tau, sec_v - ys[1], rtol, atol,
                          y1, f1, work, counts, info, t, sec_v)
             if t + tc > sec_t0:
                 if not _record(ev_t, ev_k, ev_y, ev_r, info, t + tc, EV_SECTION, y1, y1[1] - sec_v):
@@ -477,7 +491,8 @@ def run_hybrid(step, order, slide, slide_jac, rest, rest_jac, release, can_stick
             h = ht * min(GROW, max(SHRINK, SAFETY * err ** expo)) if err > 0.0 else ht * GROW
             h = min(h, h_max)
             continue
-        F, J, V = _phase_field(phase, seg_V[iseg], can_stick, slide, slide_jac, rest, rest_jac)
+        stepper, F, J, V = _phase_field(phase, seg_V[iseg], can_stick, step, rest_step, slide, slide_jac,
+                                        rest, rest_jac)
         F(y, par, V, f)
     info[I_STATUS] = ST_OK
     return t

@@ -52,8 +52,8 @@ Error estimate
 The tolerances are used as given (as scipy's ``Radau`` does); ``radau5.f``
 maps them to ``0.1 rtol^(2/3)`` before use, which this step does not.
 
-The scratch array needs :func:`work_shape` ``(32 + 4n, 3n)``, the driver's
-allocation (its first rows hold the stage vectors, and from
+The scratch array needs :func:`work_shape` ``(32 + 4n, 3n)``, within the
+driver's allocation (its first rows hold the stage vectors, and from
 :data:`MATRIX_ROW` on the Jacobian, the real matrix and the ``2n x 2n``
 complex one).
 """

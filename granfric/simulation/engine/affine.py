@@ -1,0 +1,227 @@
+"""The exact flow of an affine field, for the engine's stuck and held phases.
+
+:func:`affine_step` has the stepper signature of :mod:`granfric.simulation.engine.signatures`.
+For a field ``f(y) = A y + b`` with a constant Jacobian ``A`` the flow over a
+step ``h`` is
+
+.. math::
+
+    y(h) = y_0 + h\\,\\varphi_1(hA)\\, f(y_0), \\qquad \\varphi_1(z) = \\frac{e^z - 1}{z},
+
+and ``h phi1(hA) f(y0)`` is the top of the last column of the exponential of
+the augmented ``(n + 1) x (n + 1)`` matrix ``B = [[hA, h f(y0)], [0, 0]]``
+(the top ``c(t)`` of the last column of ``e^(tB/h)`` solves
+``c' = A c + f(y0)``, ``c(0) = 0``, so ``c(h) = int_0^h e^((h - t)A) dt f(y0)``).
+
+The state's components have their own units (the spring stretch and a
+dilatancy differ by orders of magnitude), so ``B`` is first balanced: ``B~ = D^-1 B D`` with
+``D`` diagonal, of powers of two (the similarity is exact in floating point),
+that brings each row's and column's off-diagonal 1-norms together (Parlett &
+Reinsch, "Balancing a matrix for calculation of eigenvalues and
+eigenvectors", Numer. Math. 13, 293 (1969), the scaling step of LAPACK's
+``dgebal`` without its permutations); ``e^B = D e^B~ D^-1``, and the last row
+of ``B`` being 0 its scale stays 1.  The exponential of ``B~`` is computed by
+scaling and squaring with the diagonal Padé approximant of degree 13 (Higham,
+"The scaling and squaring method for the matrix exponential revisited", SIAM
+J. Matrix Anal. Appl. 26, 1179 (2005), Algorithm 2.3): the matrix is divided
+by ``2**s``, the least power of two that brings its 1-norm to at most
+:data:`THETA_13`, ``r13 = (V - U)^-1 (V + U)`` with the even part ``V`` and
+the odd part ``U`` of the numerator (coefficients :data:`PADE_13`, evaluated
+in the paper's scheme with the powers ``B^2``, ``B^4``, ``B^6``), solved by
+LU with partial pivoting, and squared ``s`` times.  The result is the flow
+to rounding errors (Higham's bound on the approximant's backward error at
+``THETA_13`` is the unit roundoff), so the step returns the error norm 0 and
+the driver accepts every step (growing it by its largest factor).
+
+The Jacobian is evaluated at ``y0``: the step is exact only where it does not
+depend on the state (:attr:`~granfric.simulation.engine.field_code.CompiledField.rest_affine`).
+
+The scratch array needs :func:`work_shape` ``(7 (n + 1) + 3, n + 1)``: seven
+``(n + 1) x (n + 1)`` matrices one below the other (the balanced and scaled
+``B``, ``B^2``, ``B^4``, ``B^6``, two temporaries and ``U``), then the pivots,
+a column of the linear solve and the diagonal of ``D``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from granfric.simulation.engine.rodas4 import lu_factor, lu_solve
+from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG
+
+__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_step", "work_shape"]
+
+#: the coefficients b_0 ... b_13 of the numerator p13(x) = sum_j b_j x^j of the [13/13] Padé approximant of
+#: e^x (the denominator is p13(-x)), scaled to b_13 = 1: b_j = (26 - j)! / (j! (13 - j)!) (Higham 2005, Sec. 2
+#: and the coefficients of its m = 13 evaluation; each an integer that is a double exactly)
+PADE_13 = np.array([64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
+                    129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
+                    40840800.0, 960960.0, 16380.0, 182.0, 1.0])
+#: the largest 1-norm at which r13 approximates the exponential to the unit roundoff in double precision
+#: (Higham 2005, theta_13 of Algorithm 2.3)
+THETA_13 = 5.371920351148152
+#: (n + 1) x (n + 1) matrices in the scratch array, and the vectors after them
+MATRICES = 7
+VECTORS = 3
+_B, _B2, _B4, _B6, _T, _P, _U = range(MATRICES)
+_PIV, _COL, _D = range(VECTORS)
+#: a balancing sweep that shrinks a row and column pair's norms by less than this factor does not rescale it
+#: (Parlett & Reinsch; LAPACK dgebal), and the sweeps stop after BALANCE_SWEEPS
+BALANCE_GAIN, BALANCE_SWEEPS = 0.95, 64
+
+
+def work_shape(n: int) -> tuple[int, int]:
+    """The shape of the scratch array :func:`affine_step` needs for a state of dimension ``n``."""
+    return (MATRICES * (n + 1) + VECTORS, n + 1)
+
+
+@njit(cache=True, error_model="numpy")
+def _balance(a, d, m):
+    """Balance the leading ``m x m`` block of ``a`` in place, ``a <- D^-1 a D``, ``D = diag(d)`` of powers of two
+    (Parlett & Reinsch, the module docstring); a row or column that is 0 off the diagonal keeps its scale 1."""
+    for i in range(m):
+        d[i] = 1.0
+    for _ in range(BALANCE_SWEEPS):
+        done = True
+        for i in range(m):
+            c = 0.0
+            r = 0.0
+            for j in range(m):
+                if j != i:
+                    c += abs(a[j, i])
+                    r += abs(a[i, j])
+            if c == 0.0 or r == 0.0:
+                continue
+            total = c + r
+            f = 1.0
+            while c < 0.5 * r:
+                f *= 2.0
+                c *= 4.0
+            while c > 2.0 * r:
+                f *= 0.5
+                c *= 0.25
+            if (c + r) / f < BALANCE_GAIN * total:
+                done = False
+                d[i] *= f
+                for j in range(m):
+                    a[i, j] /= f
+                    a[j, i] *= f
+        if done:
+            return
+
+
+@njit(cache=True, error_model="numpy")
+def _matmul(a, b, c, m):
+    """``c = a b`` for the leading ``m x m`` blocks (``c`` distinct from ``a`` and ``b``)."""
+    for i in range(m):
+        for j in range(m):
+            c[i, j] = 0.0
+        for k in range(m):
+            aik = a[i, k]
+            if aik != 0.0:
+                for j in range(m):
+                    c[i, j] += aik * b[k, j]
+
+
+@njit(cache=True, error_model="numpy")
+def _combine(out, x6, x4, x2, c6, c4, c2, c0, m):
+    """``out += c6 x6 + c4 x4 + c2 x2 + c0 I`` for the leading ``m x m`` blocks."""
+    for i in range(m):
+        for j in range(m):
+            out[i, j] += c6 * x6[i, j] + c4 * x4[i, j] + c2 * x2[i, j]
+        out[i, i] += c0
+
+
+@njit(cache=True, error_model="numpy")
+def _polynomial(B6, B4, B2, c, top, out, tmp, m):
+    """``out = B6 (c[top] B6 + c[top-2] B4 + c[top-4] B2) + c[top-6] B6 + c[top-8] B4 + c[top-10] B2 + c[top-12] I``."""
+    for i in range(m):
+        for j in range(m):
+            tmp[i, j] = c[top] * B6[i, j] + c[top - 2] * B4[i, j] + c[top - 4] * B2[i, j]
+    _matmul(B6, tmp, out, m)
+    _combine(out, B6, B4, B2, c[top - 6], c[top - 8], c[top - 10], c[top - 12], m)
+
+
+@njit(cache=True, error_model="numpy")
+def _expm_in_place(work, m):
+    """The exponential of the ``m x m`` matrix in the first block of ``work``, by scaling and squaring (module
+    docstring); returns the block of ``work`` that holds it (the first or the second)."""
+    B = work[_B * m:(_B + 1) * m]
+    B2 = work[_B2 * m:(_B2 + 1) * m]
+    B4 = work[_B4 * m:(_B4 + 1) * m]
+    B6 = work[_B6 * m:(_B6 + 1) * m]
+    T = work[_T * m:(_T + 1) * m]
+    P = work[_P * m:(_P + 1) * m]
+    U = work[_U * m:(_U + 1) * m]
+    piv = work[MATRICES * m + _PIV]
+    col = work[MATRICES * m + _COL]
+    norm = 0.0
+    for j in range(m):
+        acc = 0.0
+        for i in range(m):
+            acc += abs(B[i, j])
+        norm = max(norm, acc)
+    s = 0
+    if norm > THETA_13:
+        s = int(math.ceil(math.log2(norm / THETA_13)))
+        scale = 2.0 ** (-s)
+        for i in range(m):
+            for j in range(m):
+                B[i, j] *= scale
+    _matmul(B, B, B2, m)
+    _matmul(B2, B2, B4, m)
+    _matmul(B4, B2, B6, m)
+    c = PADE_13
+    _polynomial(B6, B4, B2, c, 13, P, T, m)         # the odd part divided by B
+    _matmul(B, P, U, m)
+    _polynomial(B6, B4, B2, c, 12, P, T, m)         # the even part V
+    for i in range(m):
+        for j in range(m):
+            T[i, j] = P[i, j] - U[i, j]             # the denominator V - U
+            B[i, j] = P[i, j] + U[i, j]             # the numerator V + U
+    lu_factor(T, piv, m)
+    for j in range(m):
+        for i in range(m):
+            col[i] = B[i, j]
+        lu_solve(T, piv, col, m)
+        for i in range(m):
+            B[i, j] = col[i]
+    X, Y = B, B2
+    for _ in range(s):
+        _matmul(X, X, Y, m)
+        X, Y = Y, X
+    return X
+
+
+@njit(STEP_SIG, cache=True, error_model="numpy")
+def affine_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
+    """The exact flow over ``h`` from ``y0`` (field value ``f0``) of a field with a constant Jacobian; error 0."""
+    n = y0.size
+    m = n + 1
+    B = work[:m]
+    jacobian(y0, par, V, B)
+    for i in range(n):
+        for j in range(n):
+            B[i, j] *= h
+        B[i, n] = h * f0[i]
+    for j in range(m):
+        B[n, j] = 0.0
+    counts[C_JAC] += 1
+    counts[C_LU] += 1
+    for i in range(n):
+        for j in range(m):
+            if not math.isfinite(B[i, j]):
+                for k in range(n):
+                    y1[k] = np.nan
+                    f1[k] = np.nan
+                return np.nan
+    d = work[MATRICES * m + _D]
+    _balance(B, d, m)
+    X = _expm_in_place(work, m)
+    for i in range(n):
+        y1[i] = y0[i] + d[i] * X[i, n]
+    field(y1, par, V, f1)
+    counts[C_FIELD] += 1
+    return 0.0
