@@ -4,7 +4,8 @@
 - l1 against an explicit centre-manifold reduction + Guckenheimer-Holmes formula;
 - Bautin points: l1 changes sign within V_b (1 +- 1e-8);
 - quasi-static model: the Liénard form, the exact first integral, l1 = 0 symbolically;
-- direct integration: periodic orbits found by shooting (scipy DOP853, rtol 1e-12)
+- direct integration: periodic orbits found by shooting (dry: scipy DOP853, rtol 1e-12; wet, stiff:
+  the compiled Radau IIA of granfric.simulation.engine, rtol 1e-10)
   have the amplitude predicted by l1 (within 5 %, error shrinking with |k - k*|).
 """
 from __future__ import annotations
@@ -233,29 +234,103 @@ def _prediction(p, V, d):
     return pk, fp, amp, np.array([x[0] / amp[0], x[2] / amp[2]]), 2 * np.pi / om
 
 
-def periodic_orbit(pk, fp, a_sz, guess, period, method="DOP853"):
-    """Shooting on v = V (upward) with the fixed point deflated; returns half peak-to-peak per component."""
+def _scipy_flow(pk, atol, method):
+    """``flow(y0, t_end, T)``: scipy's solve_ivp on the lambdified field; the upward crossings of v = V after
+    ``T`` (times, states) and, with ``dense``, the interpolant."""
     f = numeric_rhs(pk)
-    Vd = pk.V
-    atol = 1e-13 * np.array([a_sz[0], Vd, a_sz[1]])
+    rtol = 1e-12 if method == "DOP853" else 1e-10
 
-    def flow(xi, dense=False):
-        y0 = np.array([fp[0] + a_sz[0] * xi[0], Vd, fp[2] + a_sz[1] * xi[1]])
-        ev = lambda t, y: y[1] - Vd
-        ev.direction = 1
-        sol = solve_ivp(lambda t, y: f(y), (0, 2.5 * period), y0, method=method,
-                        rtol=1e-12 if method == "DOP853" else 1e-10, atol=atol, events=ev, dense_output=dense)
-        idx = [i for i, t in enumerate(sol.t_events[0]) if t > 0.3 * period]
-        return sol.t_events[0][idx[0]], sol.y_events[0][idx[0]], sol
+    def ev(t, y):
+        return y[1] - pk.V
+
+    ev.direction = 1
+
+    def flow(y0, t_end, t_after, n_dense=0):
+        sol = solve_ivp(lambda t, y: f(y), (0, t_end), y0, method=method, rtol=rtol, atol=atol, events=ev,
+                        dense_output=n_dense > 0)
+        idx = [i for i, t in enumerate(sol.t_events[0]) if t > t_after]
+        T, ye = sol.t_events[0][idx[0]], sol.y_events[0][idx[0]]
+        return T, ye, (sol.sol(np.linspace(0, T, n_dense)) if n_dense else None)
+
+    return flow
+
+
+#: Eqs. (2)-(3) in the frame moving at -U: the state v' = v + U and the drive V' = V + U.  The spring
+#: stretch obeys ds/dt = V' - v' = V - v, so the flow is the model's own; but v' stays far from 0, where
+#: the hybrid engine would stop the slider, while the small cycles of the wet preset near its Hopf point
+#: swing v through 0 (their v amplitude is several times V: the normal form describes the smooth field)
+LZH_MOVING_FRAME = """
+name = "lzh-moving-frame"
+state = ["z"]
+[parameters]
+nu = { unit = "kg/s", value = 90.0, gt = 0.0 }
+eta = { unit = "s", value = 0.1, gt = 0.0 }
+R = { unit = "m", value = 8e-06, gt = 0.0 }
+z_m = { unit = "m", value = 8e-06, gt = 0.0 }
+beta = { unit = "N", value = 0.0216, min = 0.0 }
+F_d = { unit = "N", value = 0.0, min = 0.0 }
+U = { unit = "m/s", value = 1e-6, min = 0.0 }
+[equations]
+friction = "F_d - beta*(z - z_m)/R - nu*(v - U)*(z - z_m)/R"
+z = "-z/eta - (v - U)*(z - z_m)/R"
+[presets.dry]
+m = 0.01
+k = 135.0
+V = 0.00011
+"""
+
+
+def _engine_flow(pk, atol, method, rtol=1e-12, U=1e-6):
+    """The same flow by the compiled engine (``method`` one of its steppers, tolerance ``rtol``), in the
+    moving frame of :data:`LZH_MOVING_FRAME`, states returned in the lab frame: the section v = V is the
+    engine's located event, the dense samples its own sub-steps."""
+    from granfric.model.catalog import model_from_toml
+    from granfric.simulation.codes import SLIDE
+    from granfric.simulation.engine.driver import run
+    from granfric.simulation.engine.field_code import compiled_field
+
+    model = model_from_toml(LZH_MOVING_FRAME)
+    cf = compiled_field(model)
+    values = {n: getattr(pk, n) for n in model.parameter_names if n not in ("U", "V")}
+    par = cf.pack(model.values(**values, U=U, V=pk.V + U))
+    seg_t, seg_V = np.zeros(1), np.array([pk.V + U])
+    shift = np.array([0.0, U, 0.0])
+
+    def flow(y0, t_end, t_after, n_dense=0):
+        y0 = np.asarray(y0, float) + shift
+        r = run(cf, par, y0, SLIDE, t_end, method, rtol, atol, seg_t, seg_V, np.inf, None, 10**6, 0.0,
+                section=(pk.V + U, 1, t_after))
+        assert r.status == 0 and r.t[-1] < t_end, "no return to the section"
+        T, ye = float(r.t[-1]), r.y[-1] - shift
+        if not n_dense:
+            return T, ye, None
+        d = run(cf, par, y0, SLIDE, T, method, rtol, atol, seg_t, seg_V, np.inf, np.linspace(0, T, n_dense),
+                10**6, 0.0)
+        return T, ye, (d.y - shift).T
+
+    return flow
+
+
+def periodic_orbit(pk, fp, a_sz, guess, period, method="DOP853"):
+    """Shooting on v = V (upward) with the fixed point deflated; returns half peak-to-peak per component.
+
+    ``method``: a scipy method (``"DOP853"``), or ``"engine-radau5"`` for the compiled Radau IIA of
+    :mod:`granfric.simulation.engine` (on the stiff wet preset scipy's Radau takes minutes per orbit).
+    """
+    atol = 1e-13 * np.array([a_sz[0], pk.V, a_sz[1]])
+    flow = (_engine_flow(pk, atol, method.split("-")[1]) if method.startswith("engine-")
+            else _scipy_flow(pk, atol, method))
+
+    def start(xi):
+        return np.array([fp[0] + a_sz[0] * xi[0], pk.V, fp[2] + a_sz[1] * xi[1]])
 
     def G(xi):
-        _, ye, _ = flow(xi)
+        _, ye, _ = flow(start(xi), 2.5 * period, 0.3 * period)
         return np.array([(ye[0] - fp[0]) / a_sz[0], (ye[2] - fp[2]) / a_sz[1]]) - xi
 
     with np.errstate(all="ignore"):
         xi = fsolve(lambda x_: G(x_) / np.linalg.norm(x_), guess, xtol=1e-12)
-    T, _ye, sol = flow(xi, dense=True)
-    Y = sol.sol(np.linspace(0, T, 4001))
+    T, _ye, Y = flow(start(xi), 2.5 * period, 0.3 * period, n_dense=4001)
     return (Y.max(1) - Y.min(1)) / 2, T, np.abs(G(xi)).max()
 
 
@@ -263,8 +338,8 @@ def periodic_orbit(pk, fp, a_sz, guess, period, method="DOP853"):
     ("dry", 0.01, "DOP853", (1e-3, 3e-3, 1e-2)), ("dry", 0.05, "DOP853", (1e-3, 3e-3, 1e-2)),
     # wet: |l1| is so small that the normal-form amplitude at |k - k*|/k* = 1e-3 exceeds z_m (it
     # predicts z amplitudes of ~0.7 mm); the weakly nonlinear regime there is |k - k*|/k* <~ 1e-9.
-    # Stiff (|lambda| up to 1e6 1/s), hence Radau; ~40 s per shooting solve.
-    pytest.param("wet", 1e-8, "Radau", (1e-10, 3e-10, 1e-9), marks=pytest.mark.slow),
+    # Stiff (|lambda| up to 1e6 1/s), hence an implicit method: the engine's compiled Radau IIA.
+    ("wet", 1e-8, "engine-radau5", (1e-10, 3e-10, 1e-9)),
 ])
 def test_supercritical_cycle_amplitude_matches_l1(name, V, method, ds):
     p = preset(name)
