@@ -30,10 +30,12 @@ as a symbol, its real part taken exactly and reduced modulo
 """
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache, partial
+from pathlib import Path
 
 import numpy as np
 import sympy as sp
@@ -42,7 +44,8 @@ from granfric.analysis.enclosure import EnclosureError, ball_lyapunov, criticali
 from granfric.analysis.hopf import BautinPoint, _brackets, criticality_segments
 from granfric.analysis.lyapunov import criticality_label, lyapunov_core
 from granfric.analysis.normal_form import MultilinearForms, _enclosures, _exact_field, symmetric_derivatives
-from granfric.model.linear import linearize, raw_jacobian, steady_state
+from granfric.model.cache import cached
+from granfric.model.linear import linearize, model_digest, raw_jacobian, steady_state
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelError, ModelParams
 
@@ -52,6 +55,8 @@ __all__ = ["CERTIFY_MODES", "K_STAR_ROUTES", "TRANSVERSAL_RTOL", "ModelHopfCurve
 
 #: relative size of a negative or imaginary part below which a k* root counts as real and positive
 ROOT_TOL = 1e-9
+#: part of the on-disk cache key of the symbolic proofs of this module: its own source
+_SOURCE_DIGEST = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:12]
 #: points of the stiffness grid on which a numeric k* is bracketed
 K_GRID = 161
 #: the routes to k*: roots of the derived Hopf condition, or sign changes of numpy eigenvalues
@@ -342,8 +347,15 @@ def planar_l1_vanishes(model: Model, inertia: bool = False) -> bool:
     False when the field is not planar, k* has no single closed form, or the
     reduction leaves anything (which is no proof that l1 != 0).  Logarithms
     and powers are expanded as for positive arguments (``force=True``): the
-    physical range of velocities and state variables.
+    physical range of velocities and state variables.  The answer is cached
+    in memory and on disk (:func:`granfric.model.cache.cached`) under the
+    model's digest and this module's source.
     """
+    key = f"planar-l1-{model.name}-{model_digest(model)}-{_SOURCE_DIGEST}-{int(bool(inertia))}"
+    return bool(cached(key, lambda: _planar_l1_vanishes(model, inertia)))
+
+
+def _planar_l1_vanishes(model: Model, inertia: bool) -> bool:
     X = model.state_symbols(inertia)
     lin = linearize(model, inertia)
     if len(X) != 2 or lin.steady is None or len(lin.k_star) != 1:

@@ -203,10 +203,22 @@ class Model:
         vq = self.quasistatic_velocity()
         if vq is None:
             raise ModelError(f"model {self.name!r}: k s = F(v, q) has no unique explicit solution for v")
-        return (V - vq, *(g.subs(v, vq) for g in self.evolution))
+        return self._quasistatic_field
+
+    @cached_property
+    def _quasistatic_field(self) -> tuple[sp.Expr, ...]:
+        v, vq = self.symbols["v"], self.quasistatic_velocity()
+        return (self.symbols["V"] - vq, *(g.subs(v, vq) for g in self.evolution))
 
     def quasistatic_velocity(self) -> sp.Expr | None:
-        """The v solving ``k s = F(v, q)`` (the ``m = 0`` reduction), or None when sympy finds no unique one."""
+        """The v solving ``k s = F(v, q)`` (the ``m = 0`` reduction), or None when sympy finds no unique one.
+
+        Solved once per model (the model is immutable).
+        """
+        return self._quasistatic_velocity
+
+    @cached_property
+    def _quasistatic_velocity(self) -> sp.Expr | None:
         S = self.symbols
         try:
             sol = sp.solve(sp.Eq(S["k"] * S["s"], self.friction), S["v"])
