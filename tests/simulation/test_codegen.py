@@ -1,13 +1,12 @@
 """Kernels generated from a model's sympy expressions.
 
-(a) a model with another dilatancy law runs through the compiled integrator
+(a) a model with another dilatancy law runs through its own compiled kernels (dp8)
 and agrees with scipy's DOP853 on its lambdified field; (b) the generated
 LZH2000 kernels agree with the field lambdified from the derivation; (c) an
 edit of the model reaches the kernels; (d) the generated source names its
 coefficients and documents every function.
 """
 import ast
-import inspect
 
 import numpy as np
 import pytest
@@ -20,7 +19,6 @@ from granfric import preset, simulate
 from granfric.model.equations import LZH2000, PARAM_SYMBOLS, STATE, Model, numeric_jacobian, numeric_rhs
 from granfric.simulation import codes, kernels
 from granfric.simulation.codegen import KernelModelError, fingerprint, kernel_source
-from granfric.simulation.codes import EV_SLIP, EV_STICK, ST_OK, STUCK
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.state import fixed_point_state
 
@@ -38,8 +36,6 @@ DRY = preset("dry")              # fig:f2 caption: stick-slip
 T_END = 6.0                      # three stick-slip cycles
 #: tolerance of the reference integration
 REF_RTOL = 1e-12
-#: RK4 steps of the Richardson pair (the error falls 16-fold from DT to DT/2)
-DT = 1e-4
 
 
 def _reference(p, model, t_end, rtol=REF_RTOL):
@@ -87,52 +83,46 @@ def quadratic_reference():
     return _reference(DRY, QUADRATIC, T_END)
 
 
-def _run_traj(K, p, dt, t_end):
-    """Events (times, kinds) and final state of the compiled kernel from rest (stuck, unstretched, compacted)."""
-    n = int(t_end / dt) + 10
-    r = K.run_traj(K.pack(p), False, True, p.stress_coupled, np.zeros(3), STUCK, t_end, dt, np.array([0.0]),
-                   np.array([p.V]), np.inf, np.empty(0), 1, n, 4096, 10 * n, 1e-13 * p.V, 4096)
-    ev_t, ev_k, n_ev, status, state = r[4], r[5], r[8], r[10], r[12]
-    assert status == ST_OK
-    return ev_t[:n_ev].copy(), ev_k[:n_ev].copy(), state
+#: tolerances of the compiled DOP853 runs of the other law (measured errors of the event times:
+#: 0.03 and 0.0008 rtol t_end)
+RTOLS = (1e-8, 1e-10)
+
+
+def _transitions(r):
+    return [kind for _, kind in r.transitions], np.array([t for t, _ in r.transitions])
 
 
 def test_other_dilatancy_law_runs_through_the_compiled_kernels(quadratic_reference):
+    """The other law's own generated kernels (compiled dp8: a second kernel module, its DOP853 stepper
+    only) agree with the reference within the tolerance asked for, and the law matters."""
     trans, y_ref = quadratic_reference
     assert [kind for _, kind in trans] == ["slip", "stick"] * 3
     t_ref = np.array([t for t, _ in trans])
-    runs = [_run_traj(kernels_for(QUADRATIC), DRY, dt, T_END) for dt in (DT, DT / 2)]
-    for _, ev_k, _ in runs:
-        assert list(ev_k) == [EV_SLIP, EV_STICK] * 3
-    # Richardson: the RK4 error at DT is (x(DT) - x(DT/2)) * 16/15; the kernel must be within 1.5x of that
-    # estimate of the reference (plus the reference's own accuracy), and converge at order ~4
-    floor_t = 10 * REF_RTOL * T_END
-    est_t = np.abs(runs[0][0] - runs[1][0]) * 16 / 15
-    err_t = [np.abs(r[0] - t_ref) for r in runs]
-    assert np.all(err_t[0] <= 1.5 * est_t + floor_t), (err_t[0], est_t)
-    assert np.all(err_t[1][2:] < err_t[0][2:] / 10), err_t     # after the first (exact) stuck phase
     scale = np.array([DRY.F_d + DRY.beta * DRY.z_m / DRY.R, 0.0, 0.0]) / DRY.k + np.array([0.0, DRY.V, DRY.z_m])
-    est_y = np.abs(runs[0][2] - runs[1][2]) * 16 / 15
-    assert np.all(np.abs(runs[0][2] - y_ref) <= 1.5 * est_y + 10 * REF_RTOL * scale)
-    # the law matters: LZH2000 slips at other times
-    lzh, _, _ = _run_traj(kernels_for(), DRY, DT, T_END)
-    assert np.all(np.abs(lzh[1:] - t_ref[1:]) > 1e3 * est_t.max())
+    errs = []
+    for rtol in RTOLS:
+        r = simulate(DRY, T_END, model=QUADRATIC, method="dp8", rtol=rtol)
+        assert r.stats["method"] == "dp8"
+        kinds, t = _transitions(r)
+        assert kinds == [kind for _, kind in trans]
+        errs.append(np.abs(t - t_ref).max() / (rtol * T_END))
+        assert errs[-1] <= 1.0, errs
+        y_end = np.array([r.s[-1], r.v[-1], r.z[-1]])
+        assert np.all(np.abs(y_end - y_ref) <= 10 * rtol * scale + 10 * REF_RTOL * scale), (y_end - y_ref) / scale
+    # the law matters: LZH2000 slips at other times, by far more than the error of either run
+    _, lzh = _transitions(simulate(DRY, T_END, method="dp8", rtol=RTOLS[-1]))
+    assert np.all(np.abs(lzh[1:] - t_ref[1:]) > 1e3 * RTOLS[0] * T_END)
 
 
-@pytest.mark.parametrize("method, options", [("rk4", {"dt": DT}), ("dop853", {"rtol": 1e-9}),
-                                             ("dop853", {"rtol": 1e-7})])
+@pytest.mark.parametrize("method, options", [("dop853", {"rtol": 1e-9}), ("dop853", {"rtol": 1e-7})])
 def test_other_dilatancy_law_through_simulate(quadratic_reference, method, options):
-    if "model" not in inspect.signature(simulate).parameters:
-        pytest.skip("simulate() does not take model= (the drivers do not thread the model to the kernels)")
     trans, _ = quadratic_reference
     r = simulate(DRY, T_END, model=QUADRATIC, method=method, **options)
-    assert [kind for _, kind in r.transitions] == [kind for _, kind in trans]
-    err = np.abs(np.array([t for t, _ in r.transitions]) - np.array([t for t, _ in trans]))
-    if method == "rk4":    # the same step sequence as the kernel run: its events exactly
-        ev_t, _, _ = _run_traj(kernels_for(QUADRATIC), DRY, DT, T_END)
-        assert np.array_equal([t for t, _ in r.transitions], ev_t)
-    else:                  # the global error of a tolerance-controlled run: measured ~0.06 rtol t_end
-        assert np.all(err <= options["rtol"] * T_END), err
+    kinds, t = _transitions(r)
+    assert kinds == [kind for _, kind in trans]
+    # the global error of a tolerance-controlled run: measured ~0.06 rtol t_end
+    err = np.abs(t - np.array([t for t, _ in trans]))
+    assert np.all(err <= options["rtol"] * T_END), err
 
 
 def test_other_dilatancy_law_fixed_point_is_stationary():
