@@ -37,8 +37,8 @@ def _print_continuation(cont) -> None:
               f"= {(f - h) / h:.6e} of {cont.name}_H")
 
 
-def _check_range(args) -> None:
-    if args.param not in PARAM_INFO:
+def _check_range(args, known: bool = False) -> None:
+    if not known and args.param not in PARAM_INFO:
         raise ParameterError(f"unknown parameter {args.param!r} for --param: choose one of {', '.join(PARAM_INFO)}")
     if args.lo is None or args.hi is None:
         raise UsageError("--param needs --from A and --to B")
@@ -126,13 +126,50 @@ def _orbit_json(args, orbit) -> dict:
             "units": {"period": "s", **dict(zip(names, state_units(orbit.model)))}}
 
 
+def _print_branch(args, br) -> None:
+    u = br.unit
+    st = [pt.stable for pt in br.points]
+    print(f"model {br.model.name!r}, preset {args.preset!r}: cycles in {br.name} over [{br.lo:.9g}, {br.hi:.9g}] "
+          f"{u}: {len(br.points)} points ({st.count(True)} stable, {st.count(None)} undecided), from a "
+          f"{br.start} point, ended: {br.end}; {br.stats['engine_runs']} engine runs, {br.stats['wall_time']:.2f} s")
+    for sp in br.special_points:
+        note = f"  ({sp.note})" if sp.note else ""
+        print(f"  {sp.type:5s} {br.name} = {sp.value:.12g} {u}, period {sp.period:.9g} s, velocity half-range "
+              f"{sp.amplitude_v:.6g} m/s, spring-force half-range {sp.amplitude_force:.6g} N{note}")
+
+
+def _model_branch(args) -> int:
+    """``--model --param``: the branch of cycles of a model file from its Hopf point in the range."""
+    from granfric.cycles.orbit_branch import continue_orbits
+
+    if args.fold_curve or args.plot or args.settle is not None or args.start == "cycle":
+        raise UsageError("--model --param continues the cycles from the Hopf point in the range; --fold-curve, "
+                         "--plot, --settle and --start cycle take the paper's model only")
+    model, p = model_params_from_args(args)
+    if args.param not in model.parameter_names:
+        raise ParameterError(f"unknown parameter {args.param!r} for --param with --model {model.name}: choose one "
+                             f"of {', '.join(model.parameter_names)}")
+    _check_range(args, known=True)
+    if not p["m"] > 0:
+        raise ParameterError("m = 0: cycles are computed in the inertial model; use --set m=... > 0")
+    br = continue_orbits(model, p, args.param, args.lo, args.hi, amplitude=args.amplitude,
+                         max_points=args.max_points)
+    if args.json:
+        sys.stdout.write(dump_json({"preset": args.preset, **br.to_json()}) + "\n")
+    else:
+        _print_branch(args, br)
+    return 0
+
+
 def _model_orbit(args) -> int:
     """``--model``: the periodic orbit of a model file at the preset (:func:`granfric.cycles.orbit.find_orbit`)."""
     from granfric.cycles.orbit import find_orbit
 
-    if args.param is not None or args.fold_curve:
+    if args.param is not None:
+        return _model_branch(args)
+    if args.fold_curve:
         raise UsageError("--model finds one periodic orbit at the given values (its period, kind and Floquet "
-                         "multipliers); --param and --fold-curve take the paper's model only")
+                         "multipliers), or with --param their branch; --fold-curve takes the paper's model only")
     check_output_paths(plot=args.plot)
     if args.plot:
         raise UsageError("--plot takes the paper's model only; --model prints the orbit (--json for all of it)")
@@ -182,12 +219,15 @@ def register(subparsers) -> None:
                     "fold of cycles and period-doubling points are located.  --fold-curve follows the fold "
                     "across the subcritical Hopf points k = k*(V): the edge of the bistable zone.  With --model, "
                     "the periodic orbit of a model file at the given values, by Newton on the return map of the "
-                    "section (granfric.find_orbit): period, kind, Floquet multipliers.  SI units.")
+                    "section (granfric.find_orbit): period, kind, Floquet multipliers; with --model and --param any "
+                    "parameter of the file, the branch of those orbits from the Hopf point in the range, by "
+                    "pseudo-arclength continuation with its folds located.  SI units.")
     add_param_args(c, model=True)
     c.add_argument("--settle", type=float, default=None, metavar="T",
                    help="with --model: settle T s from perturbed steady sliding before the orbit's first guess "
                         f"(default {SETTLE_PERIODS:g} periods of the least damped linear mode)")
-    c.add_argument("--param", metavar="NAME", help=f"the parameter to vary: {', '.join(PARAM_INFO)}")
+    c.add_argument("--param", metavar="NAME", help=f"the parameter to vary: {', '.join(PARAM_INFO)} (with --model "
+                                                   "any parameter of the file)")
     c.add_argument("--from", dest="lo", type=float, metavar="A", help="lower end of the range (SI)")
     c.add_argument("--to", dest="hi", type=float, metavar="B", help="upper end of the range (SI)")
     c.add_argument("--start", choices=("auto", "hopf", "cycle"), default="auto",

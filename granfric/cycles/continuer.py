@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Protocol
 
 import numpy as np
@@ -357,11 +358,19 @@ def _step(problem: Problem, a: Point, ds: float, settings: Settings, counts: _Co
     return None, ds, None
 
 
+def _test_value(j: int, p: Point) -> float:
+    return float(p.tests[j])
+
+
+def _past_bound(problem: Problem, bound: float, p: Point) -> float:
+    return problem.parameter(p.w) - bound
+
+
 def _events(problem: Problem, a: Point, b: Point, index: int, settings: Settings, counts: _Counts) -> list[Event]:
     out = []
     for j, name in enumerate(problem.test_names):
         if a.tests[j] * b.tests[j] < 0:
-            pt, val, width = _locate(problem, a, b, lambda p, j=j: float(p.tests[j]), settings, counts)
+            pt, val, width = _locate(problem, a, b, partial(_test_value, j), settings, counts)
             out.append(Event(name=name, point=pt, index=index, value=val, bracket=width))
     return out
 
@@ -412,7 +421,7 @@ def continue_branch(problem: Problem, w0: np.ndarray, direction: np.ndarray, *,
         P = problem.parameter(b.w)
         if not lo <= P <= hi:
             bound = hi if hi < P else lo
-            pt, val, width = _locate(problem, a, b, lambda p, c=bound: problem.parameter(p.w) - c, settings, counts)
+            pt, val, width = _locate(problem, a, b, partial(_past_bound, problem, bound), settings, counts)
             events += _events(problem, a, pt, len(points) - 1, settings, counts)
             events.append(Event(name="bound", point=pt, index=len(points) - 1, value=val, bracket=width))
             points.append(pt)

@@ -4,7 +4,10 @@ The problem handed to the generic continuer (:mod:`granfric.cycles.continuer`) h
 unknowns :math:`w = (x/S_x,\ T/S_T,\ P/S_P)`: the section point :math:`x = (s, q\ldots)` on
 :math:`\Sigma = \{v = V,\ \dot v > 0\}` (:mod:`granfric.cycles.orbit`), the return time ``T``
 and the parameter ``P`` (any parameter of the model: its own, ``m``, ``k`` or ``V``), each over
-its scale at the Hopf point (the state scales of steady sliding, the linear period, ``|P_H|``).
+its scale at the Hopf point: ``V / omega`` for ``s`` (the stretch swing of a velocity swing of V at
+the Hopf frequency: the spring's steady stretch is far larger than its motion, and steps of it would
+difference the map on the scale of the cycle itself), the state scales of steady sliding for ``q``
+(:func:`granfric.simulation.model_run.default_atol`), the linear period and ``|P_H|``.
 The equations are the periodicity of the return map and its return time (Eq. B1):
 
 .. math::
@@ -16,7 +19,7 @@ crossing (:func:`granfric.cycles.orbit.return_map`).  The map is set up again fo
 the parameter (:func:`granfric.cycles.orbit._setup`): continuing in ``V`` moves the section level
 itself, the point ``x`` keeping its coordinates ``(s, q...)`` on the new section.  The Jacobian
 has central differences of the map in each component of ``x`` and in ``P`` (steps
-:data:`~granfric.cycles.orbit.FD_REL_STEP` of the scale, and of ``|P|``), and the column
+:data:`BRANCH_FD_STEP` of the scale, and of ``|P|``; the runs at :data:`BRANCH_RTOL`), and the column
 ``(0, ..., -1)`` in ``T``; the Floquet multipliers of a point are the eigenvalues of
 ``DP = R_x + I`` (scaling does not change them).
 
@@ -208,7 +211,8 @@ class OrbitSpecialPoint:
     """A special point of the branch: ``type`` ``"hopf"`` or ``"fold"`` (SI).
 
     ``value`` is the parameter, ``period`` the return time (s; ``2 pi / omega`` at a Hopf
-    point), the amplitudes as in :class:`BranchPoint` (0 at a Hopf point).
+    point), the amplitudes as in :class:`BranchPoint` (0 at a Hopf point), ``y0`` the section
+    state ``(s, V, q...)`` of a fold's cycle (steady sliding at a Hopf point).
     """
 
     type: str
@@ -218,11 +222,13 @@ class OrbitSpecialPoint:
     amplitude_force: float
     multipliers: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=complex))
     note: str = ""
+    y0: np.ndarray = field(default_factory=lambda: np.empty(0))
 
     def to_json(self, name: str) -> dict:
         d = {"type": self.type, name: self.value, "value": self.value, "period": self.period,
              "amplitude_v": self.amplitude_v, "amplitude_force": self.amplitude_force,
-             "multipliers": [[float(m.real), float(m.imag)] for m in self.multipliers]}
+             "multipliers": [[float(m.real), float(m.imag)] for m in self.multipliers],
+             "section_state": [float(y) for y in self.y0]}
         if self.note:
             d["note"] = self.note
         return d
@@ -286,7 +292,7 @@ class OrbitBranch:
 class OrbitProblem:
     """Eq. B1 for :func:`granfric.cycles.continuer.continue_branch` (module docstring)."""
 
-    test_names = ("fold",)
+    test_names: tuple[str, ...] = ("fold",)
 
     def __init__(self, model: Model, p: ModelParams, name: str, scales: np.ndarray, method: str, rtol: float,
                  fd_step: float = FD_REL_STEP):
@@ -433,7 +439,7 @@ def _fold_special(pt) -> OrbitSpecialPoint:
     mu = d.multipliers[int(np.argmin(np.abs(d.multipliers - 1.0)))]
     note = (f"multiplier {mu.real:.7f} nearest +1 at the turning point" if abs(mu - 1) <= FOLD_MU_TOL
             else f"non-smooth turning point: no multiplier within {FOLD_MU_TOL:g} of +1 (nearest {mu:.6g})")
-    return OrbitSpecialPoint("fold", d.value, d.period, d.amplitude_v, d.amplitude_force, d.multipliers, note)
+    return OrbitSpecialPoint("fold", d.value, d.period, d.amplitude_v, d.amplitude_force, d.multipliers, note, d.y0)
 
 
 def _end_hopf(model: Model, p: ModelParams, name: str, last: BranchPoint, prev: BranchPoint) -> OrbitSpecialPoint:
@@ -496,7 +502,7 @@ def continue_orbits(model: Model, p: ModelParams, name: str, lo: float, hi: floa
             f"{P_H:.10g} {unit}")
     if len(hopfs) > 1:
         note += f"; other Hopf points in the range: {', '.join(f'{h:.10g}' for h in hopfs[1:])}"
-    specials = [OrbitSpecialPoint("hopf", P_H, 2 * math.pi / hs.omega, 0.0, 0.0, note=note)]
+    specials = [OrbitSpecialPoint("hopf", P_H, 2 * math.pi / hs.omega, 0.0, 0.0, note=note, y0=hs.y_hopf)]
     specials += [_fold_special(e.point) for e in res.events if e.name == "fold"]
     points = [pt.data for pt in res.points]
     if res.end == "hopf":

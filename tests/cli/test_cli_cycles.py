@@ -66,7 +66,14 @@ def test_model_file_orbit_json_is_the_paper_kernels_cycle(capsys):
 
 @pytest.mark.parametrize("argv,message", [
     (["lab", "--model", "rate-state-ageing"], "it settles (steady sliding is stable)"),
-    (["dry", "--model", "lzh", "--param", "k", "--from", "1", "--to", "2"], "--param and --fold-curve take"),
+    (["dry", "--model", "lzh", "--fold-curve", "--v-min", "1e-5", "--v-max", "1e-4"], "--fold-curve takes the"),
+    (["lab", "--model", "rate-state-ageing", "--param", "z", "--from", "1", "--to", "2"],
+     "unknown parameter 'z' for --param with --model rate-state-ageing: choose one of sigma, a, b, Dc, V0, mu0, m, "
+     "k, V"),
+    (["lab", "--model", "rate-state-ageing", "--param", "V", "--from", "1e-3", "--to", "2e-3", "--start", "cycle"],
+     "--start cycle take the paper's model only"),
+    (["lab", "--model", "rate-state-ageing", "--param", "V", "--from", "1e-3"], "--param needs --from A and --to B"),
+    (["lab", "--model", "rate-state-ageing", "--param", "k", "--from", "1", "--to", "2"], "no Hopf point of model"),
     (["dry", "--settle", "5"], "--settle is the settling time of --model"),
     (["dry", "--model", "lzh", "--settle", "-1"], "--settle must be a finite time > 0"),
 ])
@@ -74,3 +81,30 @@ def test_model_orbit_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     assert main(["cycles", *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
+
+
+def test_model_file_branch_json_has_the_fold_beside_the_hopf_point(capsys):
+    """``cycles lab --model rate-state-ageing --param V``: k = 566.3 N/m puts the Hopf point 2 % below the Bautin
+    point (subcritical): the branch turns at a fold below V_H, then grows to the upper bound."""
+    assert main(["cycles", "lab", "--model", "rate-state-ageing", "--set", "k=566.3", "--param", "V",
+                 "--from", "1.1505e-3", "--to", "1.1525e-3", "--json", "--max-points", "30"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["model"] == "rate-state-ageing" and data["parameter"] == "V" and data["unit"] == "m/s"
+    assert data["units"]["period"] == "s" and data["units"]["amplitude_force"] == "N"
+    assert data["start"] == "hopf" and data["end"] == "bound"
+    pts = data["points"]
+    assert all(1.1505e-3 <= p["V"] <= 1.1525e-3 and p["section_state"]["v"] == p["V"] for p in pts)
+    assert pts[-1]["V"] == pytest.approx(1.1525e-3, rel=1e-9)
+    types = [s["type"] for s in data["special_points"]]
+    assert types == ["hopf", "fold"]
+    hopf, fold = data["special_points"]
+    assert fold["V"] < hopf["V"] and fold["amplitude_v"] > 0 and fold["amplitude_force"] > 0
+    assert min(abs(complex(*m) - 1) for m in fold["multipliers"]) < 1e-6
+
+
+def test_model_file_branch_text(capsys):
+    assert main(["cycles", "lab", "--model", "rate-state-ageing", "--set", "k=566.3", "--param", "V",
+                 "--from", "1.1505e-3", "--to", "1.1525e-3", "--max-points", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "cycles in V over [0.0011505, 0.0011525] m/s: 4 points" in out and "ended: max_points" in out
+    assert "hopf  V = 0.0011515207" in out
