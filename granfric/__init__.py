@@ -26,7 +26,7 @@ _API: dict[str, str] = {
     **dict.fromkeys(("Params", "ParameterError", "PRESETS", "PARAM_INFO", "preset"), "granfric.model.params"),
     **dict.fromkeys(("derive", "Derivation"), "granfric.model.derivation"),
     **dict.fromkeys(("Model", "ModelParams", "Parameter"), "granfric.model.spec"),
-    "ModelError": "granfric.model.errors",
+    **dict.fromkeys(("GranfricError", "ModelError"), "granfric.model.errors"),
     **dict.fromkeys(("load_model", "builtin_models", "model_from_toml"), "granfric.model.catalog"),
     **dict.fromkeys(("ModelStability", "model_stability", "model_k_star"), "granfric.analysis.model_stability"),
     "model_stability_report": "granfric.analysis.model_report",

@@ -41,6 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 from flint import acb, acb_mat, arb, ctx
 
+from granfric.model.errors import GranfricError
+
 __all__ = [
     "DEFAULT_PREC",
     "MAX_PREC",
@@ -63,7 +65,7 @@ _INFLATE = 0.1
 _KRAWCZYK_STEPS = 8
 
 
-class EnclosureError(ArithmeticError):
+class EnclosureError(GranfricError, ArithmeticError):
     """A step of the ball computation could not be certified (singular, not simple, no critical pair)."""
 
 

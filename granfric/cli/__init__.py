@@ -3,8 +3,9 @@
 Each subcommand lives in a module ``granfric._cli_<name>`` exposing
 ``register(subparsers)``, which adds its parser and sets ``func`` (a callable
 taking the parsed ``argparse.Namespace`` and returning an exit status).
-Errors meant for the user are raised as :class:`UsageError` (or
-:class:`granfric.ParameterError`) and printed as one line, exit status 2.
+Errors meant for the user are raised as :class:`UsageError`, or as any other
+:class:`granfric.GranfricError` (a bad parameter, model, scene; a run or a
+cycle search that could not finish), and printed as one line, exit status 2.
 """
 from __future__ import annotations
 
@@ -12,9 +13,7 @@ import argparse
 import importlib
 import sys
 
-from granfric.cli.common import UsageError
-from granfric.model.errors import ModelError
-from granfric.model.params import ParameterError
+from granfric.model.errors import GranfricError
 
 #: subcommand modules, in the order they appear in ``--help``
 SUBCOMMAND_MODULES = [
@@ -51,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (UsageError, ParameterError, ModelError) as exc:
+    except GranfricError as exc:
         print(f"granfric: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. piped into head

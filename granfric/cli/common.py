@@ -2,13 +2,14 @@
 from __future__ import annotations
 
 from granfric._io import atomic_write, dump_json, to_jsonable
+from granfric.model.errors import GranfricError
 from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
 
 __all__ = ["UsageError", "add_param_args", "atomic_write", "check_output_paths", "dump_json", "model_params_from_args",
            "params_from_args", "parse_sets", "refuse_large_grid", "to_jsonable", "write_files"]
 
 
-class UsageError(Exception):
+class UsageError(GranfricError):
     """A user error: printed as ``granfric: error: ...``, exit status 2."""
 
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from granfric.model.equations import numeric_rhs
+from granfric.model.errors import GranfricError
 from granfric.model.params import ParameterError, Params
 from granfric.simulation.sensitivity import FlowSensitivity, flow_sensitivity
 from granfric.simulation.stiffness import state_scales
@@ -51,8 +52,9 @@ FD_RTOL = 1e-12
 FD_REL_STEP = 1e-6
 
 
-class CycleError(ParameterError):
-    """No periodic orbit was found from the given start (the message says why)."""
+class CycleError(GranfricError, RuntimeError):
+    """No periodic orbit was found from the given start (the message says why): a search that did not
+    succeed, not a bad parameter (that is a :class:`~granfric.model.params.ParameterError`)."""
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ import sympy as sp
 
 from granfric._io import atomic_write
 from granfric.model.equations import TILDE_STATE, dimensionless_field, state_symbols
+from granfric.model.errors import GranfricError
 from granfric.model.export_catalog import ARGUMENTS, QUANTITIES, VARIANTS, closed_forms, reference, unit_of
 from granfric.model.export_py import FORMAT_VERSION, function_name, to_python
 from granfric.model.export_tex import fd_check_eq12, to_latex
@@ -47,7 +48,7 @@ ALL_FORMATS = (*FORMATS, "pdf")
 TEX_INSTALL_HINT = "apt-get install texlive-latex-base (Debian/Ubuntu), or any TeX Live or MiKTeX with pdflatex"
 
 
-class ExportError(RuntimeError):
+class ExportError(GranfricError, RuntimeError):
     """An export could not be produced (no TeX engine, or pdflatex failed); the message is one line."""
 
 

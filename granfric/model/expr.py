@@ -42,6 +42,8 @@ from fractions import Fraction
 
 import sympy as sp
 
+from granfric.model.errors import GranfricError
+
 __all__ = ["FLOAT_MAX", "FUNCTIONS", "MAX_CHARS", "MAX_CONSTANT_EXPONENT", "MAX_DEPTH", "MAX_EXPONENT",
            "MAX_NODES", "ExpressionError", "check_bounded", "parse"]
 
@@ -91,7 +93,7 @@ _FLOAT_BINARY: dict[type, Callable[[float, float], float]] = {
 _RANGE = f"a finite real number of magnitude between {FLOAT_MIN:.3g} and {FLOAT_MAX:.3g}, or 0"
 
 
-class ExpressionError(ValueError):
+class ExpressionError(GranfricError, ValueError):
     """An expression is not valid model text; the message names what and where."""
 
 

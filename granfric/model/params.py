@@ -28,10 +28,12 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from granfric.model.errors import GranfricError
+
 __all__ = ["PARAM_INFO", "PRESETS", "ParameterError", "Params", "preset"]
 
 
-class ParameterError(ValueError):
+class ParameterError(GranfricError, ValueError):
     """A parameter is unknown, non-finite or outside its physical range."""
 
 

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from granfric._io import atomic_write, dump_json
+from granfric.model.errors import GranfricError
 from granfric.model.params import PRESETS, ParameterError, preset
 from granfric.report.html import Chapter
 
@@ -43,7 +44,7 @@ QUICK_HOPF_POINTS = 400
 OWN_SECTION = {"f7": "cycles", "f11": "validation", "f12": "validation"}
 
 
-class NotebookError(RuntimeError):
+class NotebookError(GranfricError, RuntimeError):
     """A notebook failed to execute; the report was written all the same (the page says which)."""
 
 

@@ -7,13 +7,15 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
+from granfric.model.errors import GranfricError
+
 __all__ = ["SCENE_DIR", "SceneError", "builtin_scenes", "resolve_scene", "scene_text"]
 
 #: directory of the built-in scenes
 SCENE_DIR = Path(__file__).parent
 
 
-class SceneError(ValueError):
+class SceneError(GranfricError, ValueError):
     """A scene file is malformed: bad TOML, unknown key, missing or bad value."""
 
 

@@ -51,6 +51,7 @@ import sympy as sp
 
 from granfric.model import cache as _cache
 from granfric.model.equations import PARAM_SYMBOLS, STATE, SYMBOLS, Model, default_model
+from granfric.model.errors import ModelError
 from granfric.model.params import PARAM_INFO
 from granfric.simulation.engine.field_code import kernel_dir, print_numba, write_once
 
@@ -102,7 +103,7 @@ ARGUMENTS = {
 }
 
 
-class KernelModelError(ValueError):
+class KernelModelError(ModelError):
     """A model cannot be compiled into kernels (its stuck phase is not of the closed form)."""
 
 

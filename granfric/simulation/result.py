@@ -13,13 +13,14 @@ from typing import Any
 
 import numpy as np
 
+from granfric.model.errors import GranfricError
 from granfric.model.params import Params
 from granfric.simulation.codes import EVENTS_PER_STEP, ST_OK, STATUS_MESSAGES
 
 __all__ = ["IntegrationError", "ItemAccess", "SimResult", "status_message"]
 
 
-class IntegrationError(ValueError):
+class IntegrationError(GranfricError, ValueError):
     """The integration cannot go on: the message names the time, the state and a likely cause."""
 
 

@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from granfric.model.errors import GranfricError
 from granfric.simulation.between import state_at
 from granfric.simulation.codes import REGIME_NAMES
 from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
@@ -57,7 +58,7 @@ SUMMARY_KEYS = ("regime", "reason", "period", "spring_force_min", "spring_force_
                 "n_slips", "stick_fraction", "z_min", "z_max")
 
 
-class PartialRunError(ValueError):
+class PartialRunError(GranfricError, ValueError):
     """A summary was asked of a run that stopped before its ``t_end``."""
 
 
