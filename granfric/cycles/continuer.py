@@ -43,6 +43,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from granfric.model.errors import GranfricError
+
 __all__ = ["ContinuationError", "Event", "Point", "Problem", "Result", "Settings", "continue_branch", "correct",
            "fold_test", "tangent"]
 
@@ -51,7 +53,7 @@ __all__ = ["ContinuationError", "Event", "Point", "Problem", "Result", "Settings
 GROW, SHRINK = 1.5, 0.5
 
 
-class ContinuationError(RuntimeError):
+class ContinuationError(GranfricError, RuntimeError):
     """The first point could not be corrected onto the curve (the message says why)."""
 
 

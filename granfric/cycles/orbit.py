@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granfric.analysis.model_stability import steady_values
+from granfric.model.errors import GranfricError
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.codes import SLIDE, ST_OK, VTOL_REL
@@ -51,8 +52,9 @@ MIN_AMPLITUDE = 100.0 * FD_REL_STEP
 MAX_RETURN_FACTOR = 4.0
 
 
-class OrbitError(ParameterError):
-    """No periodic orbit was found from the given start (the message says why)."""
+class OrbitError(GranfricError, RuntimeError):
+    """No periodic orbit was found from the given start (the message says why): a search that did not
+    succeed, not a bad parameter."""
 
 
 @dataclass(frozen=True, eq=False)
