@@ -57,6 +57,31 @@ def _text(sol: dict) -> str:
     return ", ".join(f"{u} = {sp.sstr(val)}" for u, val in sol.items())
 
 
+def _signed(model: Model) -> dict[sp.Symbol, sp.Symbol]:
+    """Each parameter with a lower bound >= 0 replaced by a positive (``> 0``) or nonnegative symbol."""
+    out = {}
+    for par in model.all_parameters:
+        if par.low is not None and par.low >= 0:
+            strict = par.low > 0 or par.low_open
+            out[model.symbols[par.name]] = sp.Symbol(par.name, positive=True) if strict else \
+                sp.Symbol(par.name, nonnegative=True)
+    return out
+
+
+def _outside_ranges(model: Model, sol: dict) -> bool:
+    """True when a value of ``sol`` lies provably outside the range the model declares for its variable, for
+    every parameter value allowed (sympy's sign assumptions decide; an undecided sign keeps the solution)."""
+    signed = _signed(model)
+    for name, (lo, hi) in model.ranges.items():
+        val = sol.get(model.symbols[name])
+        if val is None:
+            continue
+        below, above = sp.sympify(val - lo).subs(signed), sp.sympify(val - hi).subs(signed)
+        if below.is_negative or above.is_positive:
+            return True
+    return False
+
+
 def _select(model: Model, solutions: list[dict], unknowns: list[sp.Symbol]) -> dict | None:
     """The one finite steady state among sympy's ``solutions``, or None when sympy gave no complete one.
 
@@ -64,7 +89,8 @@ def _select(model: Model, solutions: list[dict], unknowns: list[sp.Symbol]) -> d
     ------
     ModelError
         When every complete solution makes an unknown or the friction infinite (no
-        finite steady state), or when more than one is finite (not unique).
+        finite steady state), or when more than one is finite (not unique) after those
+        provably outside the declared ranges of the state are dropped.
     """
     S = model.symbols
     full = [sol for sol in solutions if all(u in sol for u in unknowns)]
@@ -76,6 +102,8 @@ def _select(model: Model, solutions: list[dict], unknowns: list[sp.Symbol]) -> d
     if not finite:
         raise ModelError(f"model {model.name!r} has no finite steady state: the evolution laws vanish at v = V only "
                          f"where a state variable or the friction is infinite ({'; '.join(map(_text, full))})")
+    if len(finite) > 1:
+        finite = [sol for sol in finite if not _outside_ranges(model, sol)]
     if len(finite) > 1:
         raise ModelError(f"model {model.name!r} has {len(finite)} steady states at v = V, not one: "
                          f"{'; '.join(map(_text, finite))} (the stability analysis needs a unique steady state)")

@@ -96,3 +96,20 @@ def test_an_evolution_law_with_two_steady_states_names_both():
     found = {sp.sympify(part.split("=")[1], locals=S) for part in msg.split(": ", 1)[1].split(" (")[0].split("; ")}
     assert found == {S["Dc"] / S["V"], 2 * S["Dc"] / S["V"]}
     assert "2 steady states" in msg
+
+
+def test_a_steady_state_outside_the_declared_range_is_dropped():
+    # (x - 1)(x + 1) = 0 with x = V theta/Dc: theta = Dc/V and theta = -Dc/V; with theta >= 0 declared (and
+    # V, Dc > 0 by their own ranges) the second lies outside for every allowed value, so the first is the one
+    law = "(v*theta/Dc - 1)*(v*theta/Dc + 1)"
+    with pytest.raises(ModelError, match="2 steady states"):
+        steady_state(model_from_toml(model_text(theta=law)))
+    ranged = model_from_toml(model_text(theta=law).replace("[presets.lab]", '[ranges]\ntheta = ["0", "1e9"]\n\n'
+                                                                          "[presets.lab]"))
+    S = ranged.symbols
+    assert sp.simplify(steady_state(ranged)[S["theta"]] - S["Dc"] / S["V"]) == 0
+    # a sign that the parameters' ranges do not decide keeps both, and the refusal names them
+    undecided = ranged.source.replace('mu0 = { unit = "1", value = 0.6 }', 'mu0 = { unit = "1", value = 0.6 }\n'
+                                      'c = { unit = "1", value = 1.0 }').replace("v*theta/Dc + 1", "v*theta/Dc + c")
+    with pytest.raises(ModelError, match="2 steady states"):
+        steady_state(model_from_toml(undecided))

@@ -1,7 +1,7 @@
 """Kernels generated from a model's sympy expressions.
 
-(a) a model with another dilatancy law runs through its own compiled kernels (dp8)
-and agrees with scipy's DOP853 on its lambdified field; (b) the generated
+(a) a model with another dilatancy law runs through the compiled pipeline (as a model file) and
+through ``simulate(model=...)``, and agrees with scipy's DOP853 on its lambdified field; (b) the generated
 LZH2000 kernels agree with the field lambdified from the derivation; (c) an
 edit of the model reaches the kernels; (d) the generated source names its
 coefficients and documents every function.
@@ -83,8 +83,26 @@ def quadratic_reference():
     return _reference(DRY, QUADRATIC, T_END)
 
 
-#: tolerances of the compiled DOP853 runs of the other law (measured errors of the event times:
-#: 0.03 and 0.0008 rtol t_end)
+#: the law of QUADRATIC at A = 0 (the DRY preset's) as a model file: what the compiled pipeline takes
+#: (granfric.simulation.engine); of its two steady states only one lies in the range of z
+QUADRATIC_FILE = """
+name = "quadratic-dilation"
+state = ["z"]
+[parameters]
+nu = { unit = "kg/s", value = 90.0, gt = 0.0 }
+eta = { unit = "s", value = 0.1, gt = 0.0 }
+R = { unit = "m", value = 8e-06, gt = 0.0 }
+z_m = { unit = "m", value = 8e-06, gt = 0.0 }
+beta = { unit = "N", value = 0.0216, min = 0.0 }
+F_d = { unit = "N", value = 0.0, min = 0.0 }
+[equations]
+friction = "F_d - beta*(z - z_m)/R - nu*v*(z - z_m)/R"
+z = "-z/eta - v*(z - z_m)*(z_m + z)/(2*R*z_m)"
+[ranges]
+z = ["0", "z_m"]
+"""
+#: tolerances of the compiled runs of the other law (measured errors of the event times: 0.17 and 0.037 rtol
+#: t_end with dp8, 0.034 and 0.048 with rodas4)
 RTOLS = (1e-8, 1e-10)
 
 
@@ -92,25 +110,29 @@ def _transitions(r):
     return [kind for _, kind in r.transitions], np.array([t for t, _ in r.transitions])
 
 
-def test_other_dilatancy_law_runs_through_the_compiled_kernels(quadratic_reference):
-    """The other law's own generated kernels (compiled dp8: a second kernel module, its DOP853 stepper
-    only) agree with the reference within the tolerance asked for, and the law matters."""
+@pytest.mark.parametrize("method", ["dp8", "rodas4"])
+def test_other_dilatancy_law_runs_through_the_compiled_kernels(quadratic_reference, method):
+    """The other law, as a model file, through the compiled engine (its generated field module and the
+    stepper ``method``) agrees with the scipy reference on the lambdified ``QUADRATIC`` within the
+    tolerance asked for; and the law matters."""
+    from granfric.model.catalog import model_from_toml
+    from granfric.simulation.model_run import simulate_model
+
     trans, y_ref = quadratic_reference
     assert [kind for _, kind in trans] == ["slip", "stick"] * 3
     t_ref = np.array([t for t, _ in trans])
+    law = model_from_toml(QUADRATIC_FILE)
+    p = law.values(**{n: getattr(DRY, n) for n in law.parameter_names})
     scale = np.array([DRY.F_d + DRY.beta * DRY.z_m / DRY.R, 0.0, 0.0]) / DRY.k + np.array([0.0, DRY.V, DRY.z_m])
-    errs = []
     for rtol in RTOLS:
-        r = simulate(DRY, T_END, model=QUADRATIC, method="dp8", rtol=rtol)
-        assert r.stats["method"] == "dp8"
-        kinds, t = _transitions(r)
-        assert kinds == [kind for _, kind in trans]
-        errs.append(np.abs(t - t_ref).max() / (rtol * T_END))
-        assert errs[-1] <= 1.0, errs
-        y_end = np.array([r.s[-1], r.v[-1], r.z[-1]])
-        assert np.all(np.abs(y_end - y_ref) <= 10 * rtol * scale + 10 * REF_RTOL * scale), (y_end - y_ref) / scale
+        r = simulate_model(law, p, T_END, y0=(0.0, 0.0, 0.0), method=method, rtol=rtol)
+        assert r.method == method
+        assert [e.kind for e in r.events] == [kind for _, kind in trans]
+        err = np.abs(np.array([e.t for e in r.events]) - t_ref).max() / (rtol * T_END)
+        assert err <= 1.0, err
+        assert np.all(np.abs(r.y[-1] - y_ref) <= 10 * rtol * scale + 10 * REF_RTOL * scale), (r.y[-1] - y_ref) / scale
     # the law matters: LZH2000 slips at other times, by far more than the error of either run
-    _, lzh = _transitions(simulate(DRY, T_END, method="dp8", rtol=RTOLS[-1]))
+    _, lzh = _transitions(simulate(DRY, T_END, method="dop853", rtol=RTOLS[-1]))
     assert np.all(np.abs(lzh[1:] - t_ref[1:]) > 1e3 * RTOLS[0] * T_END)
 
 

@@ -63,7 +63,7 @@ def test_lzh_file_reproduces_the_builtin_f2_period(f2_pair):
     assert slips.size == slips_ref.size >= 4
     period, period_ref = np.diff(slips), np.diff(slips_ref)
     # measured: 1.6e-13 relative (slip times 1.4e-13); the two differ in the absolute tolerance of s,
-    # in the stuck phase (numeric here, closed form there) and in how events are located
+    # and in how events are located (both take the stuck phase in closed form)
     np.testing.assert_allclose(period, period_ref, rtol=1e-11, atol=0)
     np.testing.assert_allclose(slips, slips_ref, rtol=1e-11, atol=0)
     assert run_summary(run, transient=2.0).period == pytest.approx(float(np.mean(period_ref[1:])), rel=1e-9)
