@@ -1,15 +1,15 @@
 r"""Pseudo-arclength continuation of cycles in any parameter, with its special points.
 
+The cycles are a :class:`CycleProblem` of the generic continuer
+(:func:`granfric.cycles.continuer.continue_branch`: tangent, corrector, step control, events).
 The unknowns are :math:`w = (s_0/S_s,\ z_0/S_z,\ T/S_T,\ P/S_P)` (the section point, the
 period and the parameter, each over its scale at the start), the equations the periodicity
-condition of :mod:`granfric.cycles.shooting` (over ``(S_s, V, S_z)``) and the arclength
-condition :math:`t\cdot(w - w_a) = \Delta\sigma` along the unit tangent ``t`` at the last point
-``w_a``.  Newton's matrix has the shooting Jacobian in ``(s_0, z_0, T)`` (variational equations
-with saltations) and a forward difference in ``P``.  The tangent is the null vector of the
-3 x 4 Jacobian, oriented along the previous one.
+condition of :mod:`granfric.cycles.shooting` (over ``(S_s, V, S_z)``).  Its 3 x 4 Jacobian has
+the shooting Jacobian in ``(s_0, z_0, T)`` (variational equations with saltations) and a forward
+difference in ``P``.
 
-Special points are detected between consecutive points by a sign change of a test function and
-located by regula falsi (Illinois) in the arclength ``sigma`` from the point before:
+Special points are sign changes of the problem's test functions between consecutive points,
+located by the continuer (Illinois in the arclength):
 
 fold
     the parameter component of the tangent (a real multiplier crosses +1: the branch turns);
@@ -20,17 +20,25 @@ grazing
 period doubling
     ``mu + 1`` for the most negative real multiplier;
 hopf
-    the branch's end where its amplitude vanishes: the start of a branch from a Hopf point.
+    the start of a branch from a Hopf point, and its end where the amplitude vanishes: the problem
+    refuses a smooth cycle whose velocity range is below :data:`HOPF_END_FRACTION` of the first
+    point's, and the Hopf point is the crossing of the critical pair next to it.
+
+A branch ends when it leaves ``[lo, hi]`` (its points all lie inside), at ``max_points``, at the
+first special point of type ``stop_at``, at a Hopf point, or when the step falls below
+:data:`DS_MIN`.
 """
 from __future__ import annotations
 
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from granfric.cycles.continuer import ContinuationError, Event, Point, Result, Settings, continue_branch, tangent
 from granfric.cycles.hopf_start import FIRST_AMPLITUDE, hopf_points, hopf_start
 from granfric.cycles.shooting import (
     NOISE_STEP,
@@ -45,28 +53,27 @@ from granfric.cycles.shooting import (
     shooting_method,
 )
 from granfric.model.params import PARAM_INFO, ParameterError, Params
+from granfric.simulation.sensitivity import FlowSensitivity
 from granfric.simulation.stiffness import state_scales
 
-__all__ = ["SPECIAL_TYPES", "Branch", "CycleContinuation", "SpecialPoint", "continue_cycles"]
+__all__ = ["SPECIAL_TYPES", "Branch", "CycleContinuation", "CycleProblem", "SpecialPoint", "continue_cycles"]
 
 SPECIAL_TYPES = ("hopf", "grazing", "fold", "period_doubling")
 #: relative forward-difference step of the parameter column
 FD_REL_STEP = 1e-6
-#: corrector: scaled Newton step at convergence, and its iteration budget
-CORRECTOR_XTOL = 1e-9
-CORRECTOR_MAXITER = 8
 #: step control in the scaled unknowns
 DS_MAX = 0.05
 DS_MIN = 1e-7
-#: smallest cosine between consecutive tangents of an accepted step
-MIN_TANGENT_COS = 0.9
-#: location of special points: relative width of the final bracket in sigma
-LOCATE_RTOL = 1e-6
-LOCATE_MAXITER = 40
+#: the continuer's settings: Newton to a scaled step of 1e-9 (or the flow's noise floor) in at most 8
+#: iterations; special points to 1e-9 in the arclength
+SETTINGS = Settings(ds=0.01, ds_min=DS_MIN, ds_max=DS_MAX, newton_tol=1e-9, noise_tol=NOISE_STEP, newton_maxiter=8,
+                    min_tangent_cos=0.9, locate_tol=1e-9, locate_maxiter=40)
 #: tries of the first cycle from a Hopf point, halving its amplitude each time
 FIRST_TRIES = 5
 #: a located turning point with its largest multiplier within this of 1 is a smooth fold
 FOLD_MU_TOL = 1e-3
+#: a smooth cycle whose velocity range is below this fraction of the first cycle's ends the branch at a Hopf point
+HOPF_END_FRACTION = 1e-3
 
 
 @dataclass(frozen=True)
@@ -139,190 +146,159 @@ class CycleContinuation:
 
 
 # ---------------------------------------------------------------------------
-# the extended system in scaled unknowns
-# ---------------------------------------------------------------------------
-@dataclass
-class _System:
-    """The periodicity condition in the scaled unknowns ``w``, for parameter ``name``."""
-
-    params: Params
-    name: str
-    scales: np.ndarray          # S_s, S_z, S_T, S_P
-    res_scales: np.ndarray      # S_s, V, S_z
-    rtol: float
-    method: str = "dp8"
-    runs: int = 0
-
-    def at(self, w: np.ndarray) -> Params:
-        return self.params.replace(**{self.name: float(w[3] * self.scales[3])})
-
-    def w_of(self, c: Cycle) -> np.ndarray:
-        return np.array([c.x0[0], c.x0[2], c.period, getattr(c.params, self.name)]) / self.scales
-
-    def residual(self, w: np.ndarray):
-        """Scaled residual (3,), its 3 x 4 Jacobian in w, and the flow at ``w``."""
-        p = self.at(w)
-        s0, z0, T = w[:3] * self.scales[:3]
-        R, J, fs = periodicity(p, s0, z0, T, self.rtol, self.method)
-        h = FD_REL_STEP * abs(w[3])
-        w_h = w.copy()
-        w_h[3] += h
-        p_h = self.at(w_h)
-        x0_h = section_state(p_h, s0, z0)
-        R_h = flow_end(p_h, x0_h, T, self.rtol, self.method) - x0_h  # the parameter column needs no matrix
-        self.runs += 2
-        Jw = np.empty((3, 4))
-        Jw[:, :3] = J * self.scales[:3] / self.res_scales[:, None]
-        Jw[:, 3] = (R_h - R) / h / self.res_scales
-        return R / self.res_scales, Jw, fs
-
-
-def _tangent(Jw: np.ndarray, t_prev: np.ndarray | None) -> np.ndarray:
-    t = np.linalg.svd(Jw)[2][-1]
-    if t_prev is not None and float(t @ t_prev) < 0:
-        t = -t
-    return t
-
-
-def _correct(sys_: _System, w_a: np.ndarray, t_a: np.ndarray, sigma: float):
-    """Newton on ``R(w) = 0``, ``t_a . (w - w_a) = sigma`` from ``w_a + sigma t_a``; None if it fails."""
-    w = w_a + sigma * t_a
-    prev = math.inf
-    for it in range(1, CORRECTOR_MAXITER + 1):
-        try:
-            R, Jw, fs = sys_.residual(w)
-        except (RuntimeError, ParameterError):
-            return None
-        G = np.append(R, t_a @ (w - w_a) - sigma)
-        try:
-            dw = np.linalg.solve(np.vstack([Jw, t_a]), -G)
-        except np.linalg.LinAlgError:
-            return None
-        w = w + dw
-        if not (w[2] > 0 and np.all(np.isfinite(w))):
-            return None
-        step = float(np.max(np.abs(dw)))
-        if step < CORRECTOR_XTOL or (step < NOISE_STEP and step > 0.5 * prev):
-            try:
-                R, Jw, fs = sys_.residual(w)
-            except (RuntimeError, ParameterError):
-                return None
-            return w, Jw, fs, it, float(np.max(np.abs(R)))
-        prev = step
-    return None
-
-
-@dataclass
-class _Point:
-    w: np.ndarray
-    t: np.ndarray
-    cycle: Cycle
-
-
-def _point(sys_: _System, w, Jw, fs, t_prev, residual, iters) -> _Point | None:
-    p = sys_.at(w)
-    s0, z0, T = w[:3] * sys_.scales[:3]
-    try:
-        c = measure_cycle(p, section_state(p, s0, z0), T, fs, rtol=sys_.rtol, residual=residual,
-                          stats=dict(newton_iterations=iters, method=sys_.method), method=sys_.method)
-    except (CycleError, RuntimeError):
-        return None
-    return _Point(w=w, t=_tangent(Jw, t_prev), cycle=c)
-
-
-# ---------------------------------------------------------------------------
-# test functions and their location
+# the problem of the continuer
 # ---------------------------------------------------------------------------
 def _pd_test(c: Cycle) -> float:
     real = [m.real for m in c.multipliers if abs(m.imag) < 1e-9 * max(1.0, abs(m))]
     return min(real) + 1.0 if real else 1.0
 
 
-TESTS = {
-    "fold": lambda pt: float(pt.t[3]),
-    "grazing": lambda pt: pt.cycle.grazing_distance,
-    "period_doubling": lambda pt: _pd_test(pt.cycle),
-}
+class CycleProblem:
+    """The periodicity condition in the scaled unknowns ``w`` for parameter ``name`` (module docstring).
 
-
-def _locate(sys_: _System, a: _Point, b: _Point, kind: str) -> tuple[_Point, list[_Point]]:
-    """Illinois regula falsi on the test function in the arclength from ``a`` along ``a.t``.
-
-    Returns the last point and every point evaluated (``a`` and ``b`` included).
+    The first point the continuer hands to :meth:`end` is refused when its velocity range is
+    below ``min_first`` (it has collapsed onto steady sliding); its range is the reference of the
+    Hopf end.
     """
-    fn = TESTS[kind]
-    lo, hi = 0.0, float(a.t @ (b.w - a.w))
-    f_lo, f_hi = fn(a), fn(b)
-    best, side, seen = b, 0, [a, b]
-    for _ in range(LOCATE_MAXITER):
-        if abs(hi - lo) <= LOCATE_RTOL * abs(hi) + 1e-14:
-            break
-        sig = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
-        if not (min(lo, hi) < sig < max(lo, hi)):
-            sig = 0.5 * (lo + hi)
-        got = _correct(sys_, a.w, a.t, sig)
-        pt = _point(sys_, got[0], got[1], got[2], a.t, got[4], got[3]) if got else None
-        if pt is None:
-            break
-        f = fn(pt)
-        best = pt
-        seen.append(pt)
-        if f * f_hi < 0:
-            lo, f_lo = hi, f_hi
-            if side == -1:
-                f_lo *= 0.5
-            side = -1
-        else:
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
-        hi, f_hi = sig, f
-        if f == 0:
-            break
-    return best, seen
 
+    parameter_index: int = 3
+    test_names: tuple[str, ...] = ("fold", "grazing", "period_doubling")
 
-def _special(sys_: _System, pt: _Point, kind: str, note: str = "") -> SpecialPoint:
-    c = pt.cycle
-    return SpecialPoint(type=kind, name=sys_.name, value=float(pt.w[3] * sys_.scales[3]), period=c.period,
-                        amplitude=c.amplitude, cycle=c, note=note)
+    def __init__(self, params: Params, name: str, scales: np.ndarray, res_scales: np.ndarray, rtol: float,
+                 method: str, min_first: float = 0.0):
+        self.params, self.name, self.rtol, self.method = params, name, rtol, method
+        self.scales, self.res_scales = np.asarray(scales, dtype=float), np.asarray(res_scales, dtype=float)
+        self.min_first, self.swing_ref = min_first, math.nan
+        self.runs = 0
+        self._last: tuple[bytes, np.ndarray, np.ndarray, FlowSensitivity] | None = None
 
+    def parameter(self, w: np.ndarray) -> float:
+        return float(w[3] * self.scales[3])
 
-def _fold(sys_: _System, a: _Point, seen: list[_Point]) -> SpecialPoint:
-    """The turning point: the extreme parameter among the points of the location.
+    def at(self, w: np.ndarray) -> Params:
+        return self.params.replace(**{self.name: self.parameter(w)})
 
-    At a smooth fold that is where the tangent's parameter component vanishes; where the branch
-    turns at a corner (a grazing that is also a fold) the test function jumps there, and the
-    extreme parameter is still the turning point.
-    """
-    P = np.array([pt.w[3] for pt in seen])
-    turn = seen[int(np.argmax(P) if a.t[3] > 0 else np.argmin(P))]
-    mu = abs(turn.cycle.multipliers[0])
-    if abs(mu - 1) <= FOLD_MU_TOL:
-        note = f"largest multiplier {mu:.7f} at the turning point ({turn.cycle.kind} cycle)"
-    else:
-        note = (f"non-smooth: the branch turns at a corner; largest multiplier {mu:.6g} nearest the corner "
-                f"({turn.cycle.kind} cycle), not 1")
-    return _special(sys_, turn, "fold", note)
+    def w_of(self, c: Cycle) -> np.ndarray:
+        return np.array([c.x0[0], c.x0[2], c.period, getattr(c.params, self.name)]) / self.scales
 
+    def _evaluate(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, FlowSensitivity]:
+        """Scaled residual (3,), its 3 x 4 Jacobian and the flow at ``w`` (those of the last ``w`` are kept)."""
+        if self._last is None or self._last[0] != w.tobytes():
+            s0, z0, T = w[:3] * self.scales[:3]
+            if not T > 0:
+                raise CycleError(f"period T = {T:.6g} s: the corrector left T > 0")
+            R, J, fs = periodicity(self.at(w), s0, z0, T, self.rtol, self.method)
+            h = FD_REL_STEP * abs(w[3])
+            w_h = w.copy()
+            w_h[3] += h
+            p_h = self.at(w_h)
+            x0_h = section_state(p_h, s0, z0)
+            R_h = flow_end(p_h, x0_h, T, self.rtol, self.method) - x0_h  # the parameter column needs no matrix
+            self.runs += 2
+            Jw = np.empty((3, 4))
+            Jw[:, :3] = J * self.scales[:3] / self.res_scales[:, None]
+            Jw[:, 3] = (R_h - R) / h / self.res_scales
+            self._last = (w.tobytes(), R / self.res_scales, Jw, fs)
+        return self._last[1], self._last[2], self._last[3]
 
-def _detect(sys_: _System, a: _Point, b: _Point) -> list[SpecialPoint]:
-    """The special points between ``a`` and ``b``; a fold at a corner of the branch is its grazing point."""
-    found: dict[str, SpecialPoint] = {}
-    for kind, fn in TESTS.items():
-        fa, fb = fn(a), fn(b)
-        if fa * fb < 0:
-            best, seen = _locate(sys_, a, b, kind)
-            found[kind] = _fold(sys_, a, seen) if kind == "fold" else _special(sys_, best, kind)
-    fold, graze = found.get("fold"), found.get("grazing")
-    if fold is not None and graze is not None and fold.note.startswith("non-smooth"):
-        found["fold"] = replace(graze, type="fold", note="non-smooth: the branch turns at its grazing point "
-                                f"(the largest multiplier jumps there; {fold.note.split('; ')[-1]})")
-    return list(found.values())
+    def residual(self, w: np.ndarray) -> np.ndarray:
+        return self._evaluate(w)[0]
+
+    def jacobian(self, w: np.ndarray) -> np.ndarray:
+        return self._evaluate(w)[1]
+
+    def measure(self, w: np.ndarray, tangent: np.ndarray, jacobian: np.ndarray) -> Cycle:
+        R, _J, fs = self._evaluate(w)
+        p = self.at(w)
+        s0, z0, T = w[:3] * self.scales[:3]
+        return measure_cycle(p, section_state(p, s0, z0), T, fs, rtol=self.rtol, residual=float(np.max(np.abs(R))),
+                             stats=dict(method=self.method), method=self.method)
+
+    def tests(self, w: np.ndarray, tangent: np.ndarray, data: Cycle) -> list[float]:
+        return [float(tangent[3]), data.grazing_distance, _pd_test(data)]
+
+    def end(self, w: np.ndarray, data: Cycle) -> str | None:
+        swing = data.v_max - data.v_min
+        if math.isnan(self.swing_ref):
+            if swing < self.min_first:
+                return "the first cycle collapsed onto steady sliding"
+            self.swing_ref = abs(swing)
+        elif data.kind == "smooth" and abs(swing) < HOPF_END_FRACTION * self.swing_ref:
+            return "hopf"
+        return None
 
 
 # ---------------------------------------------------------------------------
-# one branch
+# the continuer's branch as cycles and special points
+# ---------------------------------------------------------------------------
+def _special(prob: CycleProblem, pt: Point, kind: str, note: str = "") -> SpecialPoint:
+    c = pt.data
+    return SpecialPoint(type=kind, name=prob.name, value=prob.parameter(pt.w), period=c.period,
+                        amplitude=c.amplitude, cycle=c, note=note)
+
+
+def _fold(prob: CycleProblem, pt: Point) -> SpecialPoint:
+    """The turning point: a smooth fold if its largest multiplier is 1, else a corner of the branch.
+
+    Where the branch turns at a corner (a grazing that is also a fold) the test function jumps
+    there, and the point located is the one nearest the jump.
+    """
+    c = pt.data
+    mu = abs(c.multipliers[0])
+    if abs(mu - 1) <= FOLD_MU_TOL:
+        note = f"largest multiplier {mu:.7f} at the turning point ({c.kind} cycle)"
+    else:
+        note = (f"non-smooth: the branch turns at a corner; largest multiplier {mu:.6g} nearest the corner "
+                f"({c.kind} cycle), not 1")
+    return _special(prob, pt, "fold", note)
+
+
+def _specials(prob: CycleProblem, events: list[Event]) -> list[SpecialPoint]:
+    """The located special points; a fold at a corner of the branch is the grazing point of its step."""
+    found = {(e.index, e.name): _fold(prob, e.point) if e.name == "fold" else _special(prob, e.point, e.name)
+             for e in events if e.name != "bound"}
+    out = []
+    for (index, kind), sp in found.items():
+        graze = found.get((index, "grazing"))
+        if kind == "fold" and graze is not None and sp.note.startswith("non-smooth"):
+            sp = replace(graze, type="fold", note="non-smooth: the branch turns at its grazing point (the largest "
+                         f"multiplier jumps there; {sp.note.split('; ')[-1]})")
+        out.append(sp)
+    return out
+
+
+def _end_hopf(prob: CycleProblem, a: Point, b: Point) -> SpecialPoint:
+    """The Hopf point where the branch's amplitude vanishes: the crossing of the critical pair next to ``b``.
+
+    It is looked for about the parameter where the squared velocity range, linear in the parameter
+    next to a Hopf point (the normal form's r^2 = -alpha / (omega l1)), extrapolates from ``a`` and ``b`` to 0.
+    """
+    Pa, Pb = prob.parameter(a.w), prob.parameter(b.w)
+    Aa, Ab = ((pt.data.v_max - pt.data.v_min) ** 2 for pt in (a, b))
+    P0 = Pb - Ab * (Pb - Pa) / (Ab - Aa) if Ab != Aa else Pb
+    d = 2 * (abs(P0 - Pb) + abs(Pb - Pa))
+    found = hopf_points(prob.params, prob.name, P0 - d, P0 + d, n=9)
+    P_H = min(found, key=lambda x: abs(x - Pb)) if found else Pb
+    return SpecialPoint(type="hopf", name=prob.name, value=float(P_H), period=b.data.period, amplitude=0.0,
+                        note="the amplitude vanishes: the branch ends at a Hopf point")
+
+
+def _branch(prob: CycleProblem, res: Result, start: str) -> tuple[Branch, list[SpecialPoint]]:
+    """The branch (inside the range: the continuer's point located on the bound is left out) and its special points."""
+    pts = res.points[:-1] if res.end == "bound" else res.points
+    for pt in pts:
+        pt.data.stats["newton_iterations"] = pt.iterations
+    specials = _specials(prob, res.events)
+    if res.end == "hopf" and res.refused is not None:
+        specials.append(_end_hopf(prob, pts[-1], res.refused))
+    end = {"bound": "left the range",
+           "step": f"step below {DS_MIN:g} at {prob.name} = {prob.parameter(pts[-1].w):.9g}"}.get(res.end, res.end)
+    values = np.array([prob.parameter(pt.w) for pt in pts])
+    return Branch(name=prob.name, points=[pt.data for pt in pts], values=values, start=start, end=end), specials
+
+
+# ---------------------------------------------------------------------------
+# the starts
 # ---------------------------------------------------------------------------
 def _progress(total: int, progress: bool | None, desc: str):
     from tqdm import tqdm
@@ -331,116 +307,51 @@ def _progress(total: int, progress: bool | None, desc: str):
     return tqdm(total=total, desc=desc, unit="pt", disable=not show, file=sys.stderr, leave=False)
 
 
-def _step(sys_: _System, a: _Point, ds: float) -> tuple[_Point | None, float]:
-    """One accepted step from ``a`` (the step size halved until it is), and the next step size."""
-    while ds >= DS_MIN:
-        got = _correct(sys_, a.w, a.t, ds)
-        if got is not None:
-            b = _point(sys_, got[0], got[1], got[2], a.t, got[4], got[3])
-            if b is not None and float(b.t @ a.t) >= MIN_TANGENT_COS:
-                grow = 1.5 if got[3] <= 3 else (1.0 if got[3] <= 5 else 0.5)
-                return b, min(ds * grow, DS_MAX)
-        ds *= 0.5
-    return None, ds
+Run = Callable[[CycleProblem, np.ndarray, np.ndarray, float], Result]
 
 
-def _branch(sys_: _System, first: _Point, ds: float, lo: float, hi: float, max_points: int, bar,
-            start: str, stop_at: str | None = None) -> tuple[Branch, list[SpecialPoint]]:
-    pts, specials, end = [first], [], "max_points"
-    a = first
-    a_ref = abs(first.cycle.v_max - first.cycle.v_min)
-    while len(pts) < max_points:
-        b, ds = _step(sys_, a, ds)
-        if b is None:
-            end = f"step below {DS_MIN:g} at {sys_.name} = {a.w[3] * sys_.scales[3]:.9g}"
-            break
-        found = _detect(sys_, a, b)
-        specials += found
-        P = b.w[3] * sys_.scales[3]
-        pts.append(b)
-        if stop_at is not None and any(sp.type == stop_at for sp in found):
-            end = stop_at
-            break
-        bar.update(1)
-        bar.set_postfix_str(f"{sys_.name}={P:.6g}")
-        if not lo <= P <= hi:
-            pts.pop()
-            end = "left the range"
-            break
-        if b.cycle.kind == "smooth" and abs(b.cycle.v_max - b.cycle.v_min) < 1e-3 * a_ref:
-            specials.append(_end_hopf(sys_, a, b))
-            end = "hopf"
-            break
-        a = b
-    values = np.array([pt.w[3] * sys_.scales[3] for pt in pts])
-    return Branch(name=sys_.name, points=[pt.cycle for pt in pts], values=values, start=start, end=end), specials
+def _from_hopf(params: Params, name: str, P_H: float, amplitude: float, rtol: float, run: Run
+               ) -> tuple[CycleProblem, Result, SpecialPoint]:
+    """The branch from the Hopf point ``P_H``; the first cycle halved up to :data:`FIRST_TRIES` times.
 
-
-def _end_hopf(sys_: _System, a: _Point, b: _Point) -> SpecialPoint:
-    """The Hopf point where the branch's amplitude vanishes: the crossing of the critical pair near ``b``."""
-    Pa, Pb = a.w[3] * sys_.scales[3], b.w[3] * sys_.scales[3]
-    d = 2 * abs(Pb - Pa)
-    found = hopf_points(sys_.params, sys_.name, Pb - d, Pb + d, n=9)
-    P_H = min(found, key=lambda x: abs(x - Pb)) if found else Pb
-    return SpecialPoint(type="hopf", name=sys_.name, value=float(P_H), period=b.cycle.period, amplitude=0.0,
-                        note="the amplitude vanishes: the branch ends at a Hopf point")
-
-
-def _system(params: Params, name: str, c: Cycle, rtol: float) -> _System:
-    sc = state_scales(c.params)
-    P = getattr(c.params, name)
-    scales = np.array([sc[0], sc[2], c.period, abs(P)])
-    return _System(params=params, name=name, scales=scales, res_scales=sc.copy(), rtol=rtol,
-                   method=c.stats.get("method", "dp8"))
-
-
-def _first_from_hopf(params: Params, name: str, P_H: float, amplitude: float, rtol: float):
-    """The first cycle: the corrector from the Hopf point along the secant to the normal form's prediction.
-
-    The parameter is free and the distance from the Hopf point fixed, which keeps Newton's matrix
-    far better conditioned than at a fixed parameter, where the radial multiplier is ``1 - O(r^2)``.
+    The first cycle is the normal form's prediction corrected on the hyperplane through it orthogonal
+    to the secant from the Hopf point: the parameter is free and the distance from the Hopf point
+    fixed, which keeps Newton's matrix far better conditioned than at a fixed parameter, where the
+    radial multiplier is ``1 - O(r^2)``.
     """
-    hs = hopf_start(params, name, P_H, amplitude)
-    p1 = params.replace(**{name: hs.first_value})
-    T_H = 2 * math.pi / hs.omega
-    sc = state_scales(p1)
-    sys_ = _System(params=params, name=name, scales=np.array([sc[0], sc[2], T_H, abs(P_H)]), res_scales=sc,
-                   rtol=rtol, method=shooting_method(p1, T_H))
-    w_H = np.array([hs.fixed_point[0], hs.fixed_point[2], T_H, P_H]) / sys_.scales
-    w_p = np.array([hs.guess[0], hs.guess[1], T_H, hs.first_value]) / sys_.scales
-    sigma = float(np.linalg.norm(w_p - w_H))
-    secant = (w_p - w_H) / sigma
-    got = _correct(sys_, w_H, secant, sigma)
-    first = _point(sys_, got[0], got[1], got[2], secant, got[4], got[3]) if got else None
-    if first is not None and first.cycle.v_max - first.cycle.v_min < 0.2 * hs.amplitude_v:
-        first = None  # collapsed onto steady sliding
-    return hs, sys_, first, sigma
-
-
-def _from_hopf(params: Params, name: str, P_H: float, amplitude: float, rtol: float):
+    last = ""
     for i in range(FIRST_TRIES):
-        hs, sys_, first, sigma = _first_from_hopf(params, name, P_H, amplitude / 2**i, rtol)
-        if first is not None:
-            break
-    else:
-        raise CycleError(f"no first cycle from the Hopf point at {name} = {P_H:.9g} (last try {name} = "
-                         f"{hs.first_value:.12g}, relative offset {hs.first_value / P_H - 1:.2e}, velocity "
-                         f"half-range {hs.amplitude_v:.3g} m/s): the corrector did not converge; start from a "
-                         "simulated cycle instead (start='cycle')")
-    hopf = SpecialPoint(type="hopf", name=name, value=float(P_H), period=2 * math.pi / hs.omega, amplitude=0.0,
-                        note=f"l1 = {hs.l1:.6g}: {'subcritical' if hs.l1 > 0 else 'supercritical'}, "
-                             f"cycles for {name} {'>' if hs.side > 0 else '<'} {P_H:.9g}")
-    return sys_, first, sigma, hopf
+        hs = hopf_start(params, name, P_H, amplitude / 2**i)
+        p1 = params.replace(**{name: hs.first_value})
+        T_H = 2 * math.pi / hs.omega
+        sc = state_scales(p1)
+        prob = CycleProblem(params, name, np.array([sc[0], sc[2], T_H, abs(P_H)]), sc, rtol,
+                            shooting_method(p1, T_H), min_first=0.2 * hs.amplitude_v)
+        w_H = np.array([hs.fixed_point[0], hs.fixed_point[2], T_H, P_H]) / prob.scales
+        w_p = np.array([hs.guess[0], hs.guess[1], T_H, hs.first_value]) / prob.scales
+        try:
+            res = run(prob, w_p, w_p - w_H, min(max(float(np.linalg.norm(w_p - w_H)), DS_MIN), DS_MAX))
+        except ContinuationError as exc:
+            last = str(exc)
+            continue
+        hopf = SpecialPoint(type="hopf", name=name, value=float(P_H), period=T_H, amplitude=0.0,
+                            note=f"l1 = {hs.l1:.6g}: {'subcritical' if hs.l1 > 0 else 'supercritical'}, "
+                                 f"cycles for {name} {'>' if hs.side > 0 else '<'} {P_H:.9g}")
+        return prob, res, hopf
+    raise CycleError(f"no first cycle from the Hopf point at {name} = {P_H:.9g} (last try {name} = "
+                     f"{hs.first_value:.12g}, relative offset {hs.first_value / P_H - 1:.2e}, velocity "
+                     f"half-range {hs.amplitude_v:.3g} m/s): {last}; start from a simulated cycle instead "
+                     "(start='cycle')")
 
 
-def _from_cycle(params: Params, name: str, c: Cycle, toward: float, rtol: float):
-    sys_ = _system(params, name, c, rtol)
-    w = sys_.w_of(c)
-    _R, Jw, _fs = sys_.residual(w)
-    t = _tangent(Jw, None)
-    if (t[3] > 0) != (toward > 0):
-        t = -t
-    return sys_, _Point(w=w, t=t, cycle=c)
+def _from_cycle(params: Params, name: str, c: Cycle, rtol: float, run: Run) -> tuple[CycleProblem, Result]:
+    """The branch from the cycle ``c``, toward larger values of the parameter."""
+    sc = state_scales(c.params)
+    prob = CycleProblem(params, name, np.array([sc[0], sc[2], c.period, abs(getattr(c.params, name))]), sc, rtol,
+                        c.stats.get("method", "dp8"))
+    w = prob.w_of(c)
+    t = tangent(prob.jacobian(w), None)
+    return prob, run(prob, w, t if t[3] > 0 else -t, SETTINGS.ds)
 
 
 def _check(params: Params, name: str, lo: float, hi: float, start: str, stop_at: str | None) -> None:
@@ -503,21 +414,30 @@ def continue_cycles(params: Params, name: str, lo: float, hi: float, *, start: s
         raise ParameterError(f"no Hopf point for {name} in [{lo:g}, {hi:g}]: the critical pair does not cross "
                              "the imaginary axis there (use start='cycle')")
     branches, specials, runs = [], [], 0
+    stop = () if stop_at is None else (stop_at,)
     with _progress(max_points * max(1, len(hopfs)), progress, f"cycles in {name}") as bar:
+        def tick(pt: Point) -> None:
+            bar.update(1)
+            bar.set_postfix_str(f"{name}={getattr(pt.data.params, name):.6g}")
+
+        def run(prob: CycleProblem, w0: np.ndarray, direction: np.ndarray, ds: float) -> Result:
+            return continue_branch(prob, w0, direction, bounds=(lo, hi), stop_at=stop, progress=tick,
+                                   settings=replace(SETTINGS, ds=ds, max_points=max_points))
+
         if hopfs:
             for P_H in hopfs:
-                sys_, first, ds, hopf = _from_hopf(params, name, P_H, amplitude, rtol)
-                br, sp = _branch(sys_, first, min(ds, DS_MAX), lo, hi, max_points, bar, "hopf", stop_at)
+                prob, res, hopf = _from_hopf(params, name, P_H, amplitude, rtol, run)
+                br, sp = _branch(prob, res, "hopf")
                 branches.append(br)
                 specials += [hopf, *sp]
-                runs += sys_.runs
+                runs += prob.runs
         else:
             c = guess if guess is not None else _cycle_at(params, name, lo)
-            sys_, first = _from_cycle(params, name, c, hi - lo, rtol)
-            br, sp = _branch(sys_, first, 0.01, lo, hi, max_points, bar, "cycle", stop_at)
+            prob, res = _from_cycle(params, name, c, rtol, run)
+            br, sp = _branch(prob, res, "cycle")
             branches.append(br)
             specials += sp
-            runs += sys_.runs
+            runs += prob.runs
     stats = dict(flow_runs=runs, points=sum(len(b.points) for b in branches), rtol=rtol)
     return CycleContinuation(params=params, name=name, lo=float(lo), hi=float(hi), branches=branches,
                              special_points=specials, wall_time=time.perf_counter() - t0, stats=stats)

@@ -28,7 +28,8 @@ ends
     the parameter leaving ``bounds`` (the point on the bound located as an event of
     :math:`P(w) - P_{bound}`), ``max_points``, the step falling below ``ds_min``, an event named in
     ``stop_at``, or the problem refusing a point (:meth:`Problem.end`, e.g. a cycle that has
-    shrunk to a steady state): the branch ends with the problem's reason.
+    shrunk to a steady state): the branch ends with the problem's reason (the refused point is
+    kept apart, :attr:`Result.refused`).
 
 The fold test of most problems is the parameter component of the tangent (:func:`fold_test`):
 it changes sign where the branch turns in the parameter.
@@ -204,12 +205,14 @@ class Event:
 
 @dataclass(frozen=True, eq=False)
 class Result:
-    """A branch: its points in continuation order, the located events, why it ended, counts."""
+    """A branch: its points in continuation order, the located events, why it ended, counts, and the
+    point the problem refused when that ended the branch (not among ``points``)."""
 
     points: list[Point]
     events: list[Event]
     end: str
     stats: dict = field(default_factory=dict)
+    refused: Point | None = None
 
 
 def tangent(jac: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
@@ -336,7 +339,8 @@ def _first(problem: Problem, w0: np.ndarray, direction: np.ndarray, settings: Se
 
 def _step(problem: Problem, a: Point, ds: float, settings: Settings, counts: _Counts
           ) -> tuple[Point | None, float, str | None]:
-    """One accepted step from ``a`` (halving ``ds`` until one is), the next ``ds``, and the problem's end reason."""
+    """One accepted step from ``a`` (halving ``ds`` until one is) and the next ``ds``; or the point the problem
+    refused twice, with its reason."""
     refused = False
     while ds >= settings.ds_min:
         got = correct(problem, a.w, a.tangent, ds, settings, counts, a.jacobian if settings.chord else None)
@@ -349,7 +353,7 @@ def _step(problem: Problem, a: Point, ds: float, settings: Settings, counts: _Co
         reason = problem.end(b.w, b.data)
         if reason is not None:
             if refused:                 # refused twice in a row, the second time at a quarter of the step
-                return None, ds, reason
+                return b, ds, reason
             refused = True
             counts.rejected += 1
             ds *= 0.25
@@ -414,11 +418,11 @@ def continue_branch(problem: Problem, w0: np.ndarray, direction: np.ndarray, *,
     counts = _Counts()
     first = _first(problem, w0, direction, settings, counts)
     points, events, end = [first], [], "max_points"
-    a, ds = first, settings.ds
+    a, ds, refused = first, settings.ds, None
     while len(points) < settings.max_points:
         b, ds, reason = _step(problem, a, ds, settings, counts)
-        if b is None:
-            end = reason if reason is not None else "step"
+        if b is None or reason is not None:
+            end, refused = (reason, b) if reason is not None else ("step", None)
             break
         P = problem.parameter(b.w)
         if not lo <= P <= hi:
@@ -441,4 +445,4 @@ def continue_branch(problem: Problem, w0: np.ndarray, direction: np.ndarray, *,
     stats = dict(points=len(points), residuals=counts.residuals, jacobians=counts.jacobians,
                  rejected_steps=counts.rejected, corrector_failures=counts.corrector_failures,
                  locate_steps=counts.locate_steps)
-    return Result(points=points, events=events, end=end, stats=stats)
+    return Result(points=points, events=events, end=end, stats=stats, refused=refused)
