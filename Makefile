@@ -10,7 +10,7 @@ OUT    ?= report
 help:
 	@echo "make demo       build the report (derivations, checks, stability, Hopf, figures) into $(OUT)/"
 	@echo "make test       set up .venv and run the whole test suite"
-	@echo "make test-fast  the suite without tests marked slow"
+	@echo "make test-fast  the suite without the tests marked slow (the edit-test loop: about 3 minutes warm)"
 	@echo "make lint       ruff over the whole tree and mypy over the public modules (part of make test)"
 	@echo "make bench      run every script in benchmarks/ (speed as ratios against baselines, work-precision, hysteresis window)"
 	@echo "make exports    regenerate derivations/out/ (commit the result)"
@@ -41,8 +41,11 @@ lint: $(STAMP)
 tex:
 	@sh tools/ensure_tex.sh
 
+# the edit-test loop: every layer without the tests marked slow (the quick report, notebooks, browser, long
+# scipy references, convergence studies), on two workers; the kernels are compiled first (a few seconds warm)
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -m "not slow"
+	@$(BIN)/python tools/warm_kernels.py
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -m "not slow"
 
 bench: $(STAMP)
 	@for b in benchmarks/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

@@ -111,10 +111,15 @@ def _select(model: Model, solutions: list[dict], unknowns: list[sp.Symbol]) -> d
 
 
 def model_digest(model: Model) -> str:
-    """SHA-256 (16 hex digits) of the model's equations, symbols and of this module's source: the cache key."""
+    """SHA-256 (16 hex digits) of the model's equations, symbols, parameter bounds and state ranges (which
+    select among several steady states) and of this module's source: the cache key."""
     h = hashlib.sha256(Path(__file__).read_bytes())
     for part in (model.friction, *model.evolution, *model.parameter_symbols, *model.state_symbols(True)):
         h.update(sp.srepr(part).encode())
+    for par in model.all_parameters:
+        h.update(repr((par.name, par.low, par.high, par.low_open, par.high_open)).encode())
+    for name, (lo, hi) in sorted(model.ranges.items()):
+        h.update(f"{name}:{sp.srepr(lo)}:{sp.srepr(hi)}".encode())
     return h.hexdigest()[:16]
 
 

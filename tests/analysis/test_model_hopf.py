@@ -98,7 +98,8 @@ def test_lzh_file_bautin_intervals_are_the_builtin_ones(name, expected):
 
 
 CASES = [("rate-state-ageing", True, 0.01), ("rate-state-ageing", True, 100.0), ("rate-state-slip", True, 0.01),
-         ("rate-state-slip", True, 1.0), ("rate-state-two", True, 0.01), ("rate-state-two", False, 0.0)]
+         ("rate-state-slip", True, 1.0), ("rate-state-two", True, 0.01),
+         pytest.param("rate-state-two", False, 0.0, marks=pytest.mark.slow)]   # 4-D enclosures: the slow tier
 
 
 @pytest.mark.parametrize(("name", "inertia", "m"), CASES)

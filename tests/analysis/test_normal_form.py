@@ -107,6 +107,7 @@ def _near_identity_change(fld, state, h, order=5):
     return out
 
 
+@pytest.mark.slow  # symbolic l2 of a transformed field
 def test_bautin_invariant_under_nonlinear_change_and_rotation():
     """l1 = 0 and l2 survive x = y + h(y) with quadratic+cubic h, then a rotation.
 
@@ -282,6 +283,7 @@ finite = st.floats(-2, 2, allow_nan=False, allow_infinity=False)
 MAX_COND = 20.0
 
 
+@pytest.mark.slow  # symbolic l1 of a transformed field
 @settings(max_examples=12, deadline=None)
 @given(st.lists(finite, min_size=4, max_size=4), st.floats(0.4, 3.0))
 def test_l1_under_general_linear_change(entries, a):

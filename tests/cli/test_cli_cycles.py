@@ -28,6 +28,7 @@ def test_continuation_json_and_plot(tmp_path, capsys):
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow  # a fold-of-cycles curve
 def test_fold_curve_json(capsys):
     assert main(["cycles", "dry", "--fold-curve", "--v-min", "5e-5", "--v-max", "1e-4", "--n", "2", "--json",
                  "--no-progress"]) == 0

@@ -160,6 +160,7 @@ def test_phase_cli_json_and_plot(tmp_path, capsys):
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow  # a fresh interpreter
 def test_fresh_process_console_script():
     r = subprocess.run([sys.executable, "-m", "granfric.cli", "simulate", "f2", "--json",
                         "--set", "run.t_end=4"], capture_output=True, text=True, timeout=300)

@@ -46,6 +46,7 @@ def _last_period(r):
     return b - a, r.params.k * (s_all.max() - s_all.min()), v_all.max()
 
 
+@pytest.mark.slow  # a long scipy reference
 def test_f2_cycle_matches_a_long_scipy_run():
     p = preset("dry", V=110e-6, k=135.0)
     c = find_cycle(p)
@@ -60,6 +61,7 @@ def test_f2_cycle_matches_a_long_scipy_run():
     assert abs(c.multipliers[0]) < 1e-3 and abs(c.multipliers[1]) < 1e2 * SHOOT_RTOL
 
 
+@pytest.mark.slow  # a long stiff reference run
 def test_f8_wet_stiff_cycle_matches_a_long_rodas4_run_by_both_shooting_flows():
     """The stiff wet set: auto shoots on differences of RODAS4 runs; the variational DOP853 flow agrees."""
     p = preset("wet", V=0.2e-6, k=110.0)

@@ -18,6 +18,9 @@ from pathlib import Path
 
 import pytest
 
+#: the slow tier (make test runs it, make test-fast does not)
+pytestmark = pytest.mark.slow
+
 #: the viewport (CSS pixels)
 WIDTH, HEIGHT = 1280, 900
 #: Chromium flags that work headless as root, with every network route closed

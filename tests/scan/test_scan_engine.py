@@ -63,12 +63,14 @@ def test_serial_store_is_complete(serial):
     assert np.all(ds.n_steps.values > 0)
 
 
+@pytest.mark.slow  # starts a Dask cluster
 def test_local_cluster_of_two_workers_equals_the_serial_run(serial, tmp_path):
     report = run_scan(_spec(), tmp_path / "local.zarr", scheduler="local", workers=2, progress=False)
     assert sorted(report.computed) == [0, 1, 2, 3]
     assert_same_store(serial, tmp_path / "local.zarr")
 
 
+@pytest.mark.slow  # starts and kills worker processes
 def test_a_worker_killed_mid_block_is_survived(serial, tmp_path):
     marker = tmp_path / "killed"
 

@@ -34,7 +34,10 @@ PHASE_SCENES = ("f11", "f12")
 SHORTER = {"f7": {"run.t_end": 5.0}}
 #: the compiled method of a scene that "auto" sends to the RK4 batch kernel (a sweep)
 METHOD = {"f7": "dp8"}
-TIME_SERIES = [name for name, *_ in builtin_scenes() if name not in PHASE_SCENES]
+#: scenes whose scipy reference takes seconds (stiff, or long): the slow tier
+SLOW_SCENES = ("f3", "f7", "f8")
+TIME_SERIES = [pytest.param(name, marks=pytest.mark.slow) if name in SLOW_SCENES else name
+               for name, *_ in builtin_scenes() if name not in PHASE_SCENES]
 
 
 @functools.cache
@@ -72,6 +75,7 @@ def test_scene_agrees_with_the_scipy_method(name):
 COARSE = {"phase.n_v": 8, "phase.n_k": 8}
 
 
+@pytest.mark.slow  # two phase diagrams of f12 (RK4 batch and adaptive batch)
 @pytest.mark.parametrize("method", ["dp8", "rodas4"])
 def test_phase_scene_with_the_adaptive_batch_agrees_with_rk4(method):
     # f12: dry_fit with inertia; (the quasi-static f11 is not compared: see the test below)

@@ -37,6 +37,7 @@ def inertial_branch():
     return p, phase_diagram(p, V=V, k=k, dz=(-0.002e-6, -0.4e-6), periods=300.0, progress=False)
 
 
+@pytest.mark.slow  # a phase diagram on a fine grid
 def test_boundary_matches_k_star_where_supercritical(inertial_branch):
     p, pd = inertial_branch
     ks = k_star(p, V=pd.V)                         # Eq. (9), the lead's lambdified derivation

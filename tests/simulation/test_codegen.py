@@ -204,7 +204,8 @@ def test_lzh2000_field_equals_the_derived_field(factors, zf, sv, coupled, inerti
     want = np.ravel(numeric_rhs(p, inertia=inertia)(y))
     size = np.abs(np.ravel(_sizes(inertia, coupled)(tuple(y), tuple(p.as_dict().values()))))
     got = got if inertia else got[[0, 2]]
-    assert np.all(np.abs(got - want) <= 1e-12 * size), (got, want, size)
+    # below the normal range (hypothesis tries subnormal velocities) a double has no relative precision left
+    assert np.all(np.abs(got - want) <= 1e-12 * size + np.finfo(float).tiny), (got, want, size)
 
 
 @settings(max_examples=40, deadline=None)

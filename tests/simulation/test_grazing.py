@@ -42,7 +42,10 @@ from granfric.simulation.methods import METHODS
 from granfric.simulation.state import fixed_point_state
 
 #: the adaptive methods of the table: every concrete entry that follows tolerances (rk4 does not)
-ADAPTIVE = [name for name, entry in METHODS.items() if entry.concrete and entry.load().adaptive]
+#: scipy's implicit methods step from Python through the long grazing run: the slow tier
+SLOW_METHODS = ("radau", "bdf")
+ADAPTIVE = [pytest.param(name, marks=pytest.mark.slow) if name in SLOW_METHODS else name
+            for name, entry in METHODS.items() if entry.concrete and entry.load().adaptive]
 #: the two grazing runs: stiffness k (N/m), drive velocity (m/s), initial offset of z (m), duration (s)
 K_GRAZE = (146.8833, 146.8824)
 V_DRIVE, DZ0, T_END = 1e-2, -1e-6, 10.0

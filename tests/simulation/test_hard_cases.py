@@ -73,6 +73,7 @@ def test_wet_auto_is_implicit_and_radau_bdf_stable():
 
 
 # ---------------------------------------------------------------- degenerate parameters
+@pytest.mark.slow  # long runs to steady state
 @pytest.mark.parametrize("k", [135.0, 1000.0, 1e4])
 def test_degenerate_line_has_no_hopf_point_and_reaches_steady_state(k):
     # beta/R = nu/eta exactly (binary-exact R = 2^-17 m, eta = 1/8 s, beta = 720 R): no Hopf
@@ -219,6 +220,7 @@ def test_tiny_perturbation_grows_or_decays_at_the_eigenvalue_rate(k, T):
 
 
 # ---------------------------------------------------------------- long runs
+@pytest.mark.slow  # a thousand cycles
 def test_thousand_stick_slip_cycles_keep_period_and_invariants():
     T = 1950.0                                        # > 1000 cycles of 1.907 s
     r = simulate(DRY, T, method="rk4", max_steps=10**8)

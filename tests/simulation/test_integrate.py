@@ -102,6 +102,7 @@ def test_stick_false_has_no_events_and_v_may_go_negative():
 
 
 # ---------------------------------------------------------------- limits and fixed point
+@pytest.mark.slow  # a sequence of ever smaller masses
 def test_quasistatic_is_the_small_mass_limit():
     qs = summarize(simulate(DRY, 12.0, inertia=False, method="radau"))
     errs = []
@@ -268,6 +269,7 @@ _GRID_K = np.logspace(1, 4, 20)
 _GRID_POINTS = [(5, 9), (5, 7), (3, 14), (9, 15), (8, 13), (18, 3)]
 
 
+@pytest.mark.slow  # a grid of single runs against the batch
 def test_batch_agrees_with_simulate_and_summarize_on_the_grid():
     p = preset("dry_fit")
     ks = np.array([_GRID_K[i] for i, _ in _GRID_POINTS])

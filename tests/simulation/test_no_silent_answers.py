@@ -63,7 +63,8 @@ def test_every_method_raises_on_a_partial_run_and_summarize_refuses_it(method):
 
 
 # ------------------------------------------------------------------ states outside 0 <= z <= z_m
-@pytest.mark.parametrize("method", CONCRETE)
+@pytest.mark.parametrize("method", [pytest.param(m, marks=pytest.mark.slow) if m in ("radau", "bdf") else m
+                                    for m in CONCRETE])
 @pytest.mark.parametrize("A", [0.01, 0.1])
 def test_z_outside_its_range_raises_naming_the_bound_time_and_cause(method, A):
     p = DRY.replace(A=A)               # A k s ~ A F_0 = 0.19 mm * (A / 0.01) >> z_m = 8 um

@@ -218,6 +218,7 @@ def _slope(hs, errs):
     return float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
 
 
+@pytest.mark.slow  # a convergence study at six tolerances
 @pytest.mark.parametrize("case", list(CONVERGENCE))
 def test_rodas4_converges_with_order_4(case):
     """Fixed-step global error against DOP853 falls as h^4 (fitted slope 4 +- 0.3), v staying > 0."""
