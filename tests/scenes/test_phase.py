@@ -50,6 +50,7 @@ def test_boundary_matches_k_star_where_supercritical(inertial_branch):
         np.testing.assert_array_equal(simulated_unstable, unstable)
 
 
+@pytest.mark.slow  # shares the fine phase diagram of the test above
 def test_supercritical_zone_does_not_depend_on_the_perturbation(inertial_branch):
     _p, pd = inertial_branch
     assert not (pd.combined == "bistable").any()
