@@ -79,7 +79,8 @@ def _steady_fn(model: Model):
     if steady is None:
         return None
     order = model.state_symbols(True)
-    return sp.lambdify(model.parameter_symbols, [steady[x] for x in order], modules="numpy")
+    # scipy first: sympy's solutions may hold special functions numpy lacks (LambertW -> scipy.special.lambertw)
+    return sp.lambdify(model.parameter_symbols, [steady[x] for x in order], modules=["scipy", "numpy"])
 
 
 @cache
@@ -106,18 +107,54 @@ def _converged(f, jac, x: np.ndarray, vals: list) -> bool:
     return bool(np.all(np.isfinite(resid)) and np.all(resid <= STEADY_RTOL * scale))
 
 
+#: starting values of the numeric steady-state search (every unknown the same)
+STEADY_GUESSES = (1.0, 1e-3, 1e3, 1e-6, 1e6)
+#: two roots of the search closer than this (relative) are the same steady state
+SAME_ROOT_RTOL = 1e-8
+
+
+@cache
+def _range_fn(model: Model):
+    """``(lo, hi)`` of the declared ranges of ``(s, q...)`` in the parameters (infinite where undeclared)."""
+    names = ["s", *model.state]
+    lo = [model.ranges[n][0] if n in model.ranges else -sp.oo for n in names]
+    hi = [model.ranges[n][1] if n in model.ranges else sp.oo for n in names]
+    return sp.lambdify([list(model.parameter_symbols)], [lo, hi], modules="numpy")
+
+
 def _numeric_steady(model: Model, p: ModelParams) -> np.ndarray:
-    """Steady sliding by Newton from a range of starting values (for laws sympy cannot solve)."""
+    """Steady sliding by Newton from each of :data:`STEADY_GUESSES` (for laws sympy cannot solve).
+
+    A root counts only when its residual is at round-off (:func:`_converged`, whatever the solver
+    reports) and it lies in the model's declared ranges; the distinct roots must be exactly one.
+
+    Raises
+    ------
+    ModelError
+        No root, or more than one (each named).
+    """
     from scipy.optimize import root
 
     f, jac = _steady_equations(model)
     vals = list(p.values())
-    for guess in (1.0, 1e-3, 1e3, 1e-6, 1e6):
-        sol = root(f, np.full(1 + len(model.state), guess), args=(vals,), jac=jac, method="hybr",
-                   options={"xtol": 1e-14})
-        if np.all(np.isfinite(sol.x)) and (sol.success or _converged(f, jac, sol.x, vals)):
-            return np.array([sol.x[0], p["V"], *sol.x[1:]])
-    raise ModelError(f"model {model.name!r}: no steady sliding found numerically at {dict(p)}")
+    lo, hi = (np.asarray(b, dtype=float) for b in _range_fn(model)(vals))
+    roots: list[np.ndarray] = []
+    with np.errstate(all="ignore"):
+        for guess in STEADY_GUESSES:
+            x = root(f, np.full(1 + len(model.state), guess), args=(vals,), jac=jac, method="hybr",
+                     options={"xtol": 1e-14}).x
+            if not (np.all(np.isfinite(x)) and _converged(f, jac, x, vals) and np.all((lo <= x) & (x <= hi))):
+                continue
+            if not any(np.all(np.abs(x - r) <= SAME_ROOT_RTOL * np.abs(r)) for r in roots):
+                roots.append(x)
+    names = ("s", *model.state)
+    if len(roots) > 1:
+        found = "; ".join(", ".join(f"{n} = {v:.10g}" for n, v in zip(names, r)) for r in roots)
+        raise ModelError(f"model {model.name!r}: {len(roots)} steady states found numerically at v = V, not one: "
+                         f"{found} (the stability analysis needs a unique steady state)")
+    if not roots:
+        raise ModelError(f"model {model.name!r}: no steady sliding found numerically at {dict(p)}")
+    return np.array([roots[0][0], p["V"], *roots[0][1:]])
 
 
 @cache

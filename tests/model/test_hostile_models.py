@@ -3,6 +3,7 @@ subexpressions outside the range of a double, oversized exponents, oversized or 
 and evolution laws whose steady state is not finite or not unique are named as such."""
 from __future__ import annotations
 
+import math
 import sys
 
 import pytest
@@ -113,3 +114,51 @@ def test_a_steady_state_outside_the_declared_range_is_dropped():
                                       'c = { unit = "1", value = 1.0 }').replace("v*theta/Dc + 1", "v*theta/Dc + c")
     with pytest.raises(ModelError, match="2 steady states"):
         steady_state(model_from_toml(undecided))
+
+
+#: a dilatancy law sympy cannot solve in closed form (z e^{z/z_m}: its root is a Lambert W of an affine
+#: argument only when the rest of the law is affine in z too) and its LambertW twin
+EXPO = """
+name = "expo"
+state = ["z"]
+[parameters]
+nu = { unit = "kg/s", value = 90.0, gt = 0.0 }
+eta = { unit = "s", value = 0.1, gt = 0.0 }
+R = { unit = "m", value = 8e-06, gt = 0.0 }
+z_m = { unit = "m", value = 8e-06, gt = 0.0 }
+beta = { unit = "N", value = 0.0216, min = 0.0 }
+[equations]
+friction = "-beta*(z - z_m)/R - nu*v*(z - z_m)/R"
+z = "LAW"
+[presets.dry]
+m = 0.01
+k = 135.0
+V = 0.00011
+"""
+
+
+@pytest.mark.parametrize("law, route", [("-z*exp(z/z_m)/eta - v*(z - z_m)/R", "numeric"),
+                                        ("-z_m*(exp(z/z_m) - 1)/eta - v*(z - z_m)/R", "symbolic")])
+def test_a_steady_state_found_is_a_root_of_the_steady_equations(law, route):
+    from granfric.analysis.model_hopf import steady_values
+
+    M = model_from_toml(EXPO.replace("LAW", law))
+    p = M.values("dry")
+    (s, v, zz), how = steady_values(M, p)
+    assert how == route and v == p.V
+    # the steady equations themselves, each residual against the size of its terms
+    dil = {"numeric": zz / p.eta * math.exp(zz / p.z_m), "symbolic": p.z_m * (math.exp(zz / p.z_m) - 1) / p.eta}
+    assert 0 < zz < p.z_m
+    assert abs(dil[route] - p.V * (p.z_m - zz) / p.R) <= 1e-12 * dil[route]
+    F = -p.beta * (zz - p.z_m) / p.R - p.nu * p.V * (zz - p.z_m) / p.R
+    assert abs(p.k * s - F) <= 1e-12 * F
+
+
+def test_two_steady_states_found_numerically_are_both_named():
+    from granfric.analysis.model_hopf import steady_values
+
+    # roots near z = 1e-3 and z = 1e3 (the tanh term moves them by ~1e-12): sympy finds no closed form
+    M = model_from_toml(EXPO.replace('z = "LAW"', 'z = "(z - 0.001)*(z - 1000) - 1e-9*tanh(z) + 0*v"'))
+    with pytest.raises(ModelError, match=r"2 steady states found numerically.*z = 0\.001.*z = 1000") as info:
+        steady_values(M, M.values("dry"))
+    assert "\n" not in str(info.value)
