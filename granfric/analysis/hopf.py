@@ -67,6 +67,7 @@ __all__ = [
     "quasistatic_k_star",
     "quasistatic_k_star_symbolic",
     "quasistatic_l1",
+    "reported_l1",
 ]
 
 #: parameter names in the argument order of every generated function
@@ -148,6 +149,17 @@ def criticality_segments(V, labels) -> list[tuple[float, float, str]]:
     return out
 
 
+def reported_l1(l1: float, l1_err: float, lo: float, hi: float, certified: bool) -> dict:
+    """The l1 a result states: the double with its error estimate, unless a rigorous enclosure ``[lo, hi]``
+    excludes it; then the enclosure's midpoint and half-width, so that the value never contradicts the
+    label taken from the enclosure.  ``l1_route`` says which.
+    """
+    if certified and not lo <= l1 <= hi:
+        return dict(l1=0.5 * (lo + hi), l1_err=0.5 * (hi - lo), l1_route="enclosure midpoint (the double lay "
+                    "outside the rigorous enclosure)")
+    return dict(l1=float(l1), l1_err=float(l1_err), l1_route="double")
+
+
 @dataclass(frozen=True)
 class HopfCurve:
     """The inertial Hopf curve k*(V) with its normal-form data (SI).
@@ -185,17 +197,18 @@ class HopfCurve:
         return criticality_segments(self.V, self.criticality)
 
     def points(self) -> list[dict]:
-        """JSON-ready list of ``{V, k_star, omega, l1, l1_err, l1_enclosure, certified, criticality}``.
+        """JSON-ready list of ``{V, k_star, omega, l1, l1_err, l1_route, l1_enclosure, certified, criticality}``.
 
-        ``l1_enclosure`` is ``[lo, hi]`` where certified, else None.
+        ``l1_enclosure`` is ``[lo, hi]`` where certified, else None; ``l1`` is :func:`reported_l1`'s.
         """
         cert = self.certified if len(self.certified) == len(self.V) else np.zeros(len(self.V), dtype=bool)
         out = []
         for i in range(len(self.V)):
             enc = [float(self.l1_lo[i]), float(self.l1_hi[i])] if cert[i] else None
-            out.append(dict(V=float(self.V[i]), k_star=float(self.k_star[i]), omega=float(self.omega[i]),
-                            l1=float(self.l1[i]), l1_err=float(self.l1_err[i]), l1_enclosure=enc,
-                            certified=bool(cert[i]), criticality=str(self.criticality[i])))
+            l1 = reported_l1(float(self.l1[i]), float(self.l1_err[i]), float(self.l1_lo[i]) if cert[i] else 0.0,
+                             float(self.l1_hi[i]) if cert[i] else 0.0, bool(cert[i]))
+            out.append(dict(V=float(self.V[i]), k_star=float(self.k_star[i]), omega=float(self.omega[i]), **l1,
+                            l1_enclosure=enc, certified=bool(cert[i]), criticality=str(self.criticality[i])))
         return out
 
 

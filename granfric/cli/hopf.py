@@ -7,16 +7,24 @@ import sys
 from granfric.cli.common import add_param_args, check_output_paths, dump_json, params_from_args, write_files
 from granfric.model.params import ParameterError
 
-__all__ = ["register"]
+__all__ = ["MAX_HOPF_POINTS", "register"]
+
+#: largest --n run without --force, and the measured cost of one certified point (12-20: 4000 points of dry
+#: with --certify all in 6.1 s)
+MAX_HOPF_POINTS = 100_000
+SECONDS_PER_POINT = 1.5e-3
 
 
 def _model_points(curve) -> list[dict]:
+    from granfric.analysis.hopf import reported_l1
+
     out = []
     for i in range(len(curve.V)):
-        enc = [float(curve.l1_lo[i]), float(curve.l1_hi[i])] if curve.certified[i] else None
-        out.append(dict(V=float(curve.V[i]), k_star=float(curve.k_star[i]), omega=float(curve.omega[i]),
-                        l1=float(curve.l1[i]), l1_err=float(curve.l1_err[i]), l1_enclosure=enc,
-                        criticality=str(curve.criticality[i])))
+        cert = bool(curve.certified[i])
+        enc = [float(curve.l1_lo[i]), float(curve.l1_hi[i])] if cert else None
+        l1 = reported_l1(float(curve.l1[i]), float(curve.l1_err[i]), *(enc or (0.0, 0.0)), cert)
+        out.append(dict(V=float(curve.V[i]), k_star=float(curve.k_star[i]), omega=float(curve.omega[i]), **l1,
+                        l1_enclosure=enc, criticality=str(curve.criticality[i])))
     return out
 
 
@@ -66,6 +74,8 @@ def _handler(args) -> int:
         raise ParameterError(f"need 0 < --v-min < --v-max (m/s), got {args.v_min!r}, {args.v_max!r}")
     if args.n < 3:
         raise ParameterError(f"--n must be >= 3, got {args.n}")
+    from granfric.cli.common import refuse_large_grid
+    refuse_large_grid("the Hopf curve", args.n, MAX_HOPF_POINTS, SECONDS_PER_POINT, args.force)
     V = np.geomspace(args.v_min, args.v_max, args.n)
     if args.model:
         return _model_handler(args, V)
@@ -82,6 +92,8 @@ def _handler(args) -> int:
                               l1="SI state coords (s [m], v [m/s], z [m]), unit-norm q, Re(c1)/omega",
                               l2="same normalisation, Re(c2)/omega"),
                    notes=dict(l1_enclosure="rigorous [lo, hi] from ball arithmetic where certified, else null",
+                              l1="the double route's value and error estimate, or where a certified enclosure "
+                                 "excludes it the enclosure's midpoint and half-width (l1_route says which)",
                               criticality="from l1_enclosure where certified (undecided if it contains 0), "
                                           "else the sign of the double l1 against its error estimate l1_err",
                               V_interval="Bautin point: l1 certified of opposite signs at the two ends",
@@ -119,5 +131,7 @@ def register(subparsers) -> None:
                    help="where to enclose l1 in ball arithmetic: every point (default), only where the double "
                         "route's error estimate cannot decide the sign, or nowhere")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--force", action="store_true",
+                   help=f"run more than {MAX_HOPF_POINTS} velocities (refused otherwise, with the estimated cost)")
     p.add_argument("--plot", metavar="FILE", help="write k*(V) coloured by criticality (format from suffix)")
     p.set_defaults(func=_handler)

@@ -423,3 +423,31 @@ def test_hysteresis_window_dry_k800():
     st_small, rr = sticks_late(inside, fixed_point_state(p.replace(V=inside), dz=-0.002e-6), T=40.0)
     assert not st_small and np.ptp(rr.v[rr.t > 30]) < np.ptp(rr.v[(rr.t > 5) & (rr.t < 15)])
     assert not sticks_late(1.01 * VH, yss)[0]
+
+
+def test_a_stated_l1_never_contradicts_its_certified_enclosure():
+    from granfric.analysis.hopf import reported_l1
+
+    # a double outside the rigorous enclosure is replaced by the enclosure's midpoint and half-width
+    r = reported_l1(-1e-20, 1e-22, 1e-25, 3e-25, True)
+    assert r["l1"] == 0.5 * (1e-25 + 3e-25) and r["l1_err"] == 0.5 * (3e-25 - 1e-25)
+    assert r["l1_route"].startswith("enclosure midpoint")
+    # inside it, or without an enclosure, the double and its estimate stand
+    assert reported_l1(2e-25, 1e-22, 1e-25, 3e-25, True) == dict(l1=2e-25, l1_err=1e-22, l1_route="double")
+    assert reported_l1(-1e-20, 1e-22, 0.0, 0.0, False)["l1"] == -1e-20
+    # on a real curve every certified point states an l1 inside its enclosure, with the label's sign
+    c = hopf_curve(preset("wet"), np.geomspace(1e-8, 1e-2, 40))
+    for pt in c.points():
+        if pt["certified"] and pt["criticality"] != "undecided":
+            lo, hi = pt["l1_enclosure"]
+            assert lo <= pt["l1"] <= hi
+            assert (pt["l1"] > 0) == (pt["criticality"] == "subcritical")
+
+
+def test_cli_hopf_refuses_a_huge_n_before_any_work(capsys):
+    from granfric.cli import main
+    from granfric.cli.hopf import MAX_HOPF_POINTS
+
+    assert main(["hopf", "dry", "--v-min", "1e-6", "--v-max", "1", "--n", str(10 * MAX_HOPF_POINTS)]) == 2
+    err = capsys.readouterr().err
+    assert "beyond the limit" in err and "--force" in err and err.count("\n") == 1
