@@ -7,6 +7,10 @@ where that field is affine, :attr:`~granfric.simulation.engine.field_code.Compil
 else the stepper of ``method``), grows a buffer that fills (by
 :data:`BUFFER_GROWTH`, the run repeated) and returns the samples and events as
 a :class:`HybridRun`.
+
+:func:`run_batch` runs many points of one model in one compiled, parallel call
+(:mod:`granfric.simulation.engine.batch`) and returns a summary per point, a
+:class:`BatchRun`.
 """
 from __future__ import annotations
 
@@ -14,16 +18,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from granfric.model.params import ParameterError
 from granfric.simulation.codes import ST_EVBUF
 from granfric.simulation.engine.field_code import CompiledField
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, N_COUNTS
 
-__all__ = ["BUFFER_GROWTH", "STEPPERS", "HybridRun", "Stepper", "run"]
+__all__ = ["BUFFER_GROWTH", "STEPPERS", "BatchRun", "HybridRun", "Stepper", "run", "run_batch"]
 
 #: first capacities of the samples and the events; each grows by BUFFER_GROWTH when it fills
 OUTPUT_BUFFER = 1 << 14
 EVENT_BUFFER = 1024
 BUFFER_GROWTH = 8
+#: the sample accumulator of run_hybrid, off: every sample is written
+_NO_ACC = np.empty(0)
 
 
 @dataclass(frozen=True)
@@ -128,7 +135,8 @@ def run(cf: CompiledField, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: 
                               float(t_end), float(rtol), np.ascontiguousarray(atol, dtype=float), float(h_max),
                               np.ascontiguousarray(seg_t, dtype=float), np.ascontiguousarray(seg_V, dtype=float),
                               float(hold_from), grid, float(vtol), int(max_steps), lo, hi, sec_v, sec_n, sec_t0,
-                              out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info)
+                              out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info,
+                              _NO_ACC)
         if info[H.I_STATUS] != ST_EVBUF:
             break
         if info[H.I_EVENTS] >= cap_ev:
@@ -141,3 +149,162 @@ def run(cf: CompiledField, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: 
                      status=int(info[H.I_STATUS]), t_last=float(t_last), n_steps=int(info[H.I_STEPS]),
                      n_rejected=int(info[H.I_REJECTED]), n_substeps=int(info[H.I_SUBSTEPS]),
                      n_field=int(counts[C_FIELD]), n_jac=int(counts[C_JAC]), n_lu=int(counts[C_LU]))
+
+
+@dataclass(frozen=True, eq=False)
+class BatchRun:
+    """Summaries of the points of one :func:`run_batch` (row ``i``: point ``i``).
+
+    Attributes
+    ----------
+    summary : ndarray, shape (P, N_SUMMARY)
+        The summary rows, columns ``S_*`` of :mod:`granfric.simulation.engine.batch`.
+    y_last : ndarray, shape (P, n)
+        The state of each point's last sample.
+    status : ndarray of int, shape (P,)
+        ``ST_OK`` or the code that stopped the point's run (as :attr:`HybridRun.status`).
+    t_last : ndarray, shape (P,)
+        The time reached (s).
+    n_steps, n_rejected, n_substeps, n_field, n_jac, n_lu : ndarray of int, shape (P,)
+        Per point, as in :class:`HybridRun`.
+    """
+
+    summary: np.ndarray
+    y_last: np.ndarray
+    status: np.ndarray
+    t_last: np.ndarray
+    n_steps: np.ndarray
+    n_rejected: np.ndarray
+    n_substeps: np.ndarray
+    n_field: np.ndarray
+    n_jac: np.ndarray
+    n_lu: np.ndarray
+
+    def column(self, name: str) -> np.ndarray:
+        """The summary column ``name`` (``"period"``, ``"vmax_l"``, ...: ``S_<NAME>`` of the batch module)."""
+        from granfric.simulation.engine import batch as B
+
+        key = "S_" + name.upper()
+        if not hasattr(B, key):
+            raise KeyError(f"no summary column {name!r}")
+        return self.summary[:, getattr(B, key)]
+
+
+def _per_point(x, n_points: int, width: int | None, name: str) -> np.ndarray:
+    """``x`` as a contiguous float array of ``n_points`` rows (of ``width`` columns), a scalar broadcast."""
+    shape = (n_points,) if width is None else (n_points, width)
+    arr = np.asarray(x, dtype=float)
+    try:
+        arr = np.broadcast_to(arr if width is None or arr.ndim != 1 or arr.size != n_points else arr[:, None], shape)
+    except ValueError:
+        raise ParameterError(f"{name} has shape {np.shape(x)}; need {shape} or one that broadcasts to it") from None
+    return np.ascontiguousarray(arr)
+
+
+def _batch_args(cf: CompiledField, pars, y0s, phase0s, t_ends, t_from, t_mid, method: str, rtol: float, atol,
+                seg_t, seg_V, hold_from, vtol, lo, hi, section) -> dict:
+    """The checked, contiguous per-point arrays of :func:`run_batch` (a one-line ParameterError otherwise)."""
+    if method not in STEPPERS:
+        raise ParameterError(f"method = {method!r}; the engine's steppers: {', '.join(STEPPERS)}")
+    y0s = np.ascontiguousarray(np.atleast_2d(np.asarray(y0s, dtype=float)))
+    n_points, n = y0s.shape
+    if n != cf.n or n_points < 1:
+        raise ParameterError(f"y0s has shape {y0s.shape}; need (points >= 1, {cf.n}) for model {cf.model.name!r}")
+    pars = _per_point(pars, n_points, len(cf.model.parameter_names), "pars")
+    t_ends = _per_point(t_ends, n_points, None, "t_end")
+    if not np.all(np.isfinite(t_ends) & (t_ends > 0)):
+        raise ParameterError("t_end: every duration must be finite and > 0")
+    t_from = _per_point(0.0 if t_from is None else t_from, n_points, None, "t_from")
+    t_mid = _per_point(t_from if t_mid is None else t_mid, n_points, None, "t_mid")
+    if not np.all((t_from >= 0) & (t_from <= t_mid) & (t_mid <= t_ends)):
+        raise ParameterError("t_from, t_mid: need 0 <= t_from <= t_mid <= t_end at every point")
+    if not (isinstance(rtol, (int, float)) and 1e-15 <= rtol < 1):
+        raise ParameterError(f"rtol = {rtol!r}: need 1e-15 <= rtol < 1")
+    atol = _per_point(atol, n_points, n, "atol")
+    if not np.all(np.isfinite(atol) & (atol > 0)):
+        raise ParameterError("atol: need finite values > 0")
+    seg_t = np.ascontiguousarray(np.atleast_1d(np.asarray(seg_t, dtype=float)))
+    sec_v, sec_t0 = (0.0, 0.0) if section is None else section
+    return dict(pars=pars, y0s=y0s, phase0s=np.ascontiguousarray(np.broadcast_to(phase0s, (n_points,)),
+                                                                    dtype=np.int64),
+                t_ends=t_ends, t_from=t_from, t_mid=t_mid, atol=atol, seg_t=seg_t,
+                seg_V=_per_point(seg_V, n_points, seg_t.size, "seg_V"),
+                hold_from=_per_point(hold_from, n_points, None, "hold_from"), vtol=_per_point(vtol, n_points, None,
+                                                                                             "vtol"),
+                lo=_per_point(-np.inf if lo is None else lo, n_points, n, "lo"),
+                hi=_per_point(np.inf if hi is None else hi, n_points, n, "hi"),
+                sec_v=_per_point(sec_v, n_points, None, "section level"),
+                sec_t0=_per_point(sec_t0, n_points, None, "section start"), sec_on=section is not None)
+
+
+def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: float, atol, seg_t, seg_V, *,
+              t_from=None, t_mid=None, hold_from=np.inf, vtol=0.0, max_steps: int = 10_000_000,
+              h_max: float = np.inf, lo=None, hi=None, section: tuple | None = None) -> BatchRun:
+    """Run many points of one model in one compiled call (:mod:`granfric.simulation.engine.batch`).
+
+    Each point is the run :func:`run` would make with its row of each per-point argument (``t_eval``
+    None, every step a sample) and gets a summary row instead of its samples.
+
+    Parameters
+    ----------
+    cf : CompiledField
+    pars, y0s : array_like, shape (P, n_par), (P, n)
+        Packed parameters (:meth:`CompiledField.pack`) and start states; ``y0s`` fixes ``P``.
+    phase0s : int or array_like of int
+        Start phases (``SLIDE``, ``STUCK``, ``HOLD``).
+    t_ends : float or array_like
+        Durations (s), > 0.
+    method : str
+        A key of :data:`STEPPERS`.
+    rtol : float
+    atol : float or array_like, shape (P, n) or (n,)
+    seg_t, seg_V : array_like
+        Drive segments: start times (shared, the first 0) and velocities, shape (P, n_seg), (P,) or (n_seg,).
+    t_from, t_mid : float or array_like, optional
+        The summary window's start (default 0) and split (default ``t_from``), ``t_from <= t_mid <= t_end``.
+    hold_from, vtol, max_steps, h_max, lo, hi
+        As for :func:`run`, per point or shared.
+    section : (float or array_like, float or array_like), optional
+        ``(v_level, t_after)``: count the upward crossings of ``v = v_level`` after ``t_after`` (the
+        run does not end at one).
+
+    Returns
+    -------
+    BatchRun
+        A point whose event buffer fills is run again with a larger one (by :data:`BUFFER_GROWTH`);
+        a point that stops early keeps its status and does not affect the others.
+    """
+    from granfric.simulation.engine import batch as B
+    from granfric.simulation.engine import hybrid as H
+
+    a = _batch_args(cf, pars, y0s, phase0s, t_ends, t_from, t_mid, method, rtol, atol, seg_t, seg_V, hold_from, vtol,
+                    lo, hi, section)
+    if not (isinstance(max_steps, (int, np.integer)) and max_steps > 0):
+        raise ParameterError(f"max_steps = {max_steps!r}: need a positive integer")
+    st = STEPPERS[method]
+    step = st.load()
+    rest_step = _affine_step() if cf.rest_affine else step
+    n_points, n = a["y0s"].shape
+    summary, y_last = np.full((n_points, B.N_SUMMARY), np.nan), np.full((n_points, n), np.nan)
+    infos, counts = np.zeros((n_points, H.N_INFO), dtype=np.int64), np.zeros((n_points, N_COUNTS), dtype=np.int64)
+    t_last = np.zeros(n_points)
+    todo, cap_ev = np.arange(n_points), EVENT_BUFFER
+    while todo.size:
+        sub = {k: (np.ascontiguousarray(v[todo]) if isinstance(v, np.ndarray) and k != "seg_t" else v)
+               for k, v in a.items()}
+        m = todo.size
+        s_sum, s_y = np.empty((m, B.N_SUMMARY)), np.empty((m, n))
+        s_inf, s_cnt, s_t = np.zeros((m, H.N_INFO), dtype=np.int64), np.zeros((m, N_COUNTS), dtype=np.int64), \
+            np.empty(m)
+        B.run_batch(step, rest_step, st.error_order, cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release,
+                    cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"], sub["t_ends"], sub["t_from"],
+                    sub["t_mid"], float(rtol), sub["atol"], float(h_max), sub["seg_t"], sub["seg_V"],
+                    sub["hold_from"], sub["vtol"], int(max_steps), sub["lo"], sub["hi"], sub["sec_v"],
+                    bool(sub["sec_on"]), sub["sec_t0"], int(cap_ev), s_sum, s_y, s_inf, s_cnt, s_t)
+        summary[todo], y_last[todo], infos[todo], counts[todo], t_last[todo] = s_sum, s_y, s_inf, s_cnt, s_t
+        todo = todo[s_inf[:, H.I_STATUS] == ST_EVBUF]
+        cap_ev *= BUFFER_GROWTH
+    return BatchRun(summary=summary, y_last=y_last, status=infos[:, H.I_STATUS].copy(), t_last=t_last,
+                    n_steps=infos[:, H.I_STEPS].copy(), n_rejected=infos[:, H.I_REJECTED].copy(),
+                    n_substeps=infos[:, H.I_SUBSTEPS].copy(), n_field=counts[:, C_FIELD].copy(),
+                    n_jac=counts[:, C_JAC].copy(), n_lu=counts[:, C_LU].copy())

@@ -73,6 +73,23 @@ from granfric.simulation.codes import (
 from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, MAT, SCALAR, STEP, VEC
 
 __all__ = [
+    "A_HOLD_L",
+    "A_N",
+    "A_N_E",
+    "A_N_L",
+    "A_PHASE_LAST",
+    "A_SMAX",
+    "A_SMIN",
+    "A_STUCK_L",
+    "A_T_FROM",
+    "A_T_LAST",
+    "A_T_MID",
+    "A_VMAX",
+    "A_VMAX_E",
+    "A_VMAX_L",
+    "A_VMIN",
+    "A_VMIN_E",
+    "A_VMIN_L",
     "EV_EXTREMUM",
     "EV_SECTION",
     "I_EVENTS",
@@ -81,6 +98,7 @@ __all__ = [
     "I_STATUS",
     "I_STEPS",
     "I_SUBSTEPS",
+    "N_ACC",
     "N_INFO",
     "ST_CANNOT_STICK",
     "ST_RANGE",
@@ -118,6 +136,14 @@ EV_SECTION = 3
 #: is the code X_* of what it is
 EV_EXTREMUM = 4
 X_S_MIN, X_S_MAX, X_V_MIN, X_V_MAX = 0, 1, 2, 3
+#: the sample accumulator ``acc`` of :func:`run_hybrid` (a batch run writes no samples): inputs, the window
+#: bounds t_from <= t_mid; then over the samples of [t_from, t_mid] (early) and t >= t_mid (late) the min and max
+#: of v and the count, the late samples stuck and held; over t >= t_from the min and max of v and s; the count
+#: of all samples, the last one's time and phase; its state follows in acc[N_ACC:]
+A_T_FROM, A_T_MID = 0, 1
+A_VMIN_E, A_VMAX_E, A_N_E, A_VMIN_L, A_VMAX_L, A_N_L, A_STUCK_L, A_HOLD_L = 2, 3, 4, 5, 6, 7, 8, 9
+A_VMIN, A_VMAX, A_SMIN, A_SMAX, A_N, A_T_LAST, A_PHASE_LAST = 10, 11, 12, 13, 14, 15, 16
+N_ACC = 17
 #: the steppers' scratch array has WORK_BASE_ROWS + WORK_ROWS_PER_DIM n rows and 3n columns, enough for each
 #: stepper's own shape: radau5 (32 + 4n, 3n), affine (7n + 9, n + 1), dp8 and rodas4 fewer
 WORK_BASE_ROWS, WORK_ROWS_PER_DIM = 32, 7
@@ -277,8 +303,38 @@ def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx,
 
 
 @njit(cache=True, error_model="numpy")
-def _write(out_t, out_y, out_ph, info, t, y, phase):
-    """Write a sample; False when the output buffer is full."""
+def _accumulate(acc, t, y, phase):
+    """Fold a sample into the accumulator ``acc`` (layout ``A_*``) instead of writing it."""
+    v = y[1]
+    if acc[A_T_FROM] <= t <= acc[A_T_MID]:
+        acc[A_VMIN_E] = min(acc[A_VMIN_E], v)
+        acc[A_VMAX_E] = max(acc[A_VMAX_E], v)
+        acc[A_N_E] += 1.0
+    if t >= acc[A_T_MID]:
+        acc[A_VMIN_L] = min(acc[A_VMIN_L], v)
+        acc[A_VMAX_L] = max(acc[A_VMAX_L], v)
+        acc[A_N_L] += 1.0
+        if phase == STUCK:
+            acc[A_STUCK_L] += 1.0
+        elif phase == HOLD:
+            acc[A_HOLD_L] += 1.0
+    if t >= acc[A_T_FROM]:
+        acc[A_VMIN] = min(acc[A_VMIN], v)
+        acc[A_VMAX] = max(acc[A_VMAX], v)
+        acc[A_SMIN] = min(acc[A_SMIN], y[0])
+        acc[A_SMAX] = max(acc[A_SMAX], y[0])
+    acc[A_N] += 1.0
+    acc[A_T_LAST] = t
+    acc[A_PHASE_LAST] = phase
+    acc[N_ACC:N_ACC + y.size] = y
+
+
+@njit(cache=True, error_model="numpy")
+def _write(out_t, out_y, out_ph, info, t, y, phase, acc):
+    """Write a sample (fold it into ``acc`` when that is not empty); False when the output buffer is full."""
+    if acc.size > 0:
+        _accumulate(acc, t, y, phase)
+        return True
     n = info[I_OUT]
     if n >= out_t.size:
         return False
@@ -291,7 +347,7 @@ def _write(out_t, out_y, out_ph, info, t, y, phase):
 
 @njit(cache=True, error_model="numpy")
 def _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info, out_t,
-             out_y, out_ph, include_end):
+             out_y, out_ph, include_end, acc):
     """Write the grid samples in ``[t, t + tau)``, and at ``t + tau`` itself when ``include_end`` is 1 (0: the
     piece ends at an event, whose time is sampled after the transition); the next grid index.
 
@@ -301,7 +357,7 @@ def _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, ys
     while ie < t_eval.size and (t_eval[ie] < t1 or (t_eval[ie] == t1 and include_end == 1)):
         tq = t_eval[ie]
         _substep(step, F, J, y, f, par, V, max(tq - t, 0.0), rtol, atol, ys, fs, work, counts, info)
-        if not _write(out_t, out_y, out_ph, info, tq, ys, phase):
+        if not _write(out_t, out_y, out_ph, info, tq, ys, phase, acc):
             return -1
         ie += 1
     return ie
@@ -339,17 +395,19 @@ def _initial_step(y, f, span, h_max, rtol, atol):
 _SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, types.boolean, VEC, VEC,
                      types.int64, types.float64, types.float64, VEC, types.float64, VEC, VEC, types.float64, VEC,
                      types.float64, types.int64, VEC, VEC, types.float64, types.int64, types.float64, VEC, MAT, IVEC,
-                     VEC, IVEC, MAT, VEC, IVEC, IVEC)
+                     VEC, IVEC, MAT, VEC, IVEC, IVEC, VEC)
 
 
 @njit(_SIG, cache=True, error_model="numpy")
 def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, can_stick, par, y0, phase0,
                t_end, rtol, atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
-               sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info):
+               sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc):
     """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
 
     Samples go to ``out_t``, ``out_y``, ``out_ph`` (the grid ``t_eval``, or
-    every step when it is empty), events to ``ev_t``, ``ev_k``, ``ev_y``,
+    every step when it is empty), or, when ``acc`` is not empty (``N_ACC + n``
+    entries, the layout ``A_*``), are folded into ``acc`` and not written (the
+    output buffers may then be empty); events to ``ev_t``, ``ev_k``, ``ev_y``,
     ``ev_r`` (the residual: the velocity located at a stick, ``g`` at a
     release); ``info`` gets the status and the counts (``I_*``), ``counts``
     the evaluations.  The run stops (``ST_RANGE``) at the first step that ends
@@ -377,10 +435,10 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     t = 0.0
     ie = 0
     if t_eval.size == 0:
-        _write(out_t, out_y, out_ph, info, 0.0, y, phase)
+        _write(out_t, out_y, out_ph, info, 0.0, y, phase, acc)
     else:
         ie = _samples(t_eval, 0, t, y, f, 0.0, phase, stepper, F, J, par, V, rtol, atol, ys, fs, work, counts, info,
-                      out_t, out_y, out_ph, 1)
+                      out_t, out_y, out_ph, 1, acc)
     h = _initial_step(y, f, t_end, h_max, rtol, atol)
     zero_phases = 0
     n_sec = 0
@@ -418,11 +476,11 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
         # samples of the piece (t, t + tau]
         if t_eval.size > 0:
             ie = _samples(t_eval, ie, t, y, f, tau, phase, stepper, F, J, par, V, rtol, atol, y1, f1, work, counts,
-                          info, out_t, out_y, out_ph, 0 if event else 1)
+                          info, out_t, out_y, out_ph, 0 if event else 1, acc)
             if ie < 0:
                 info[I_STATUS] = ST_EVBUF
                 return t
-        elif not _write(out_t, out_y, out_ph, info, t + tau, ys, phase):
+        elif not _write(out_t, out_y, out_ph, info, t + tau, ys, phase, acc):
             info[I_STATUS] = ST_EVBUF
             return t
         if phase == SLIDE and tau > 0.0 and not _extrema(stepper, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol,
@@ -440,13 +498,13 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
                 if n_sec >= sec_n:
                     while info[I_OUT] > 0 and out_t[info[I_OUT] - 1] > t + tc:
                         info[I_OUT] -= 1          # samples past the crossing are not part of the run
-                    _write(out_t, out_y, out_ph, info, t + tc, y1, phase)
+                    _write(out_t, out_y, out_ph, info, t + tc, y1, phase, acc)
                     info[I_STATUS] = ST_OK
                     return t + tc
         for j in range(n):
             if not (lo[j] <= ys[j] <= hi[j]):
                 if t_eval.size > 0:
-                    _write(out_t, out_y, out_ph, info, t + tau, ys, phase)
+                    _write(out_t, out_y, out_ph, info, t + tau, ys, phase, acc)
                 info[I_STATUS] = ST_RANGE
                 return t + tau
         t = tb if (at_boundary and not event) else t + tau
@@ -474,7 +532,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
                 if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _SLIP, y, release(y, par)):
                     info[I_STATUS] = ST_EVBUF
                     return t
-            if t_eval.size == 0 and not _write(out_t, out_y, out_ph, info, t, y, phase):
+            if t_eval.size == 0 and not _write(out_t, out_y, out_ph, info, t, y, phase, acc):
                 info[I_STATUS] = ST_EVBUF
                 return t
         elif at_boundary and t == tb and t < t_end:
