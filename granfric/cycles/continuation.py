@@ -12,7 +12,11 @@ Special points are sign changes of the problem's test functions between consecut
 located by the continuer (Illinois in the arclength):
 
 fold
-    the parameter component of the tangent (a real multiplier crosses +1: the branch turns);
+    the parameter component of the tangent (a real multiplier crosses +1: the branch turns),
+    counted only where it changes sign by more than its error (:meth:`CycleProblem.test_errors`:
+    the shooting's tolerance through the differenced parameter column and the monodromy, over
+    the smallest singular value of the 3 x 4 Jacobian), never at a point the shooting cannot
+    resolve from its Hopf point (below), and once per place;
 grazing
     :attr:`Cycle.grazing_distance` (``v_min/V`` while the slider never stops, ``-stuck/T`` once
     it sticks): the smooth cycle touches v = 0 and becomes stick-slip, a discontinuity-induced
@@ -22,7 +26,14 @@ period doubling
 hopf
     the start of a branch from a Hopf point, and its end where the amplitude vanishes: the problem
     refuses a smooth cycle whose velocity range is below :data:`HOPF_END_FRACTION` of the first
-    point's, and the Hopf point is the crossing of the critical pair next to it.
+    point's, and the Hopf point is the crossing of the critical pair next to it.  Before that, a
+    smooth cycle whose largest multiplier is within the shooting's accuracy
+    (:attr:`Cycle.multiplier_tol`) of 1 while the fixed point's critical pair is too
+    (``|exp(Re(lambda) T) - 1|`` within it) is the branch's last shooting point: the
+    periodicity condition no longer resolves the parameter there (its error grows like
+    ``1 / |1 - mu|``), and the branch ends at the Hopf point on the normal form's
+    ``P - P_H = c A^2`` (:func:`~granfric.cycles.hopf_start.hopf_branch`), stated with the Hopf
+    point.
 
 A branch ends when it leaves ``[lo, hi]`` (its points all lie inside), at ``max_points``, at the
 first special point of type ``stop_at``, at a Hopf point, or when the step falls below
@@ -39,7 +50,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from granfric.cycles.continuer import ContinuationError, Event, Point, Result, Settings, continue_branch, tangent
-from granfric.cycles.hopf_start import FIRST_AMPLITUDE, hopf_points, hopf_start
+from granfric.cycles.hopf_start import FIRST_AMPLITUDE, critical_real_part, hopf_branch, hopf_points, hopf_start
 from granfric.cycles.shooting import (
     NOISE_STEP,
     SHOOT_RTOL,
@@ -74,6 +85,8 @@ FIRST_TRIES = 5
 FOLD_MU_TOL = 1e-3
 #: a smooth cycle whose velocity range is below this fraction of the first cycle's ends the branch at a Hopf point
 HOPF_END_FRACTION = 1e-3
+#: the error of the shooting residual (scaled) in units of the flow's rtol: the global error of a period
+RESIDUAL_ERR = 10.0
 
 
 @dataclass(frozen=True)
@@ -87,11 +100,14 @@ class SpecialPoint:
     amplitude: float
     cycle: Cycle | None = None
     note: str = ""
+    normal_form: dict | None = None
 
     def to_json(self) -> dict:
         """``type``, the parameter value under its name and as ``value``, ``period``, ``amplitude``."""
         d = dict(type=self.type, parameter=self.name, value=self.value, period=self.period,
                  amplitude=self.amplitude)
+        if self.normal_form is not None:
+            d["normal_form"] = dict(self.normal_form)
         d[self.name] = self.value
         if self.cycle is not None:
             d.update(kind=self.cycle.kind, v_max=self.cycle.v_max,
@@ -217,6 +233,35 @@ class CycleProblem:
     def tests(self, w: np.ndarray, tangent: np.ndarray, data: Cycle) -> list[float]:
         return [float(tangent[3]), data.grazing_distance, _pd_test(data)]
 
+    def unresolved(self, w: np.ndarray, data: Cycle) -> bool:
+        """A smooth cycle the shooting cannot tell from its Hopf point: its largest multiplier and the
+        fixed point's critical multiplier ``exp(Re(lambda) T)`` both within ``multiplier_tol`` of 1."""
+        if data.kind != "smooth" or abs(abs(data.multipliers[0]) - 1) > data.multiplier_tol:
+            return False
+        alpha = critical_real_part(self.params, self.name, self.parameter(w))
+        return bool(math.isfinite(alpha) and abs(math.expm1(alpha * data.period)) <= data.multiplier_tol)
+
+    def test_errors(self, w: np.ndarray, tangent: np.ndarray, data: Cycle) -> list[float]:
+        """Errors of the test values: the fold test's first-order error, the others exact.
+
+        The tangent is the null vector of ``Jw``; an error ``dJ`` of the matrix turns it by
+        ``|dJ t| / sigma_3`` (``sigma_3`` the smallest singular value of ``Jw``).  The parameter
+        column is a forward difference of two residuals, each in error by :data:`RESIDUAL_ERR`
+        ``rtol``, over ``FD_REL_STEP |w_P|``; the state columns carry the monodromy's error
+        ``multiplier_tol``.  A point the shooting cannot resolve from its Hopf point sees no fold.
+        """
+        if self.unresolved(w, data):
+            return [math.inf, 0.0, 0.0]
+        Jw = self.jacobian(w)
+        sigma = float(np.linalg.svd(Jw, compute_uv=False)[-1])
+        d_col = 2 * RESIDUAL_ERR * self.rtol / (FD_REL_STEP * abs(w[3]))
+        d_t = (d_col * abs(tangent[3]) + data.multiplier_tol * float(np.linalg.norm(tangent[:3]))) / sigma
+        return [d_t if sigma > 0 else math.inf, 0.0, 0.0]
+
+    def final(self, w: np.ndarray, data: Cycle) -> str | None:
+        """``"hopf"`` at the first point the shooting cannot resolve from its Hopf point (:meth:`unresolved`)."""
+        return "hopf" if self.unresolved(w, data) else None
+
     def end(self, w: np.ndarray, data: Cycle) -> str | None:
         swing = data.v_max - data.v_min
         if math.isnan(self.swing_ref):
@@ -257,14 +302,22 @@ def _specials(prob: CycleProblem, events: list[Event]) -> list[SpecialPoint]:
     """The located special points; a fold at a corner of the branch is the grazing point of its step."""
     found = {(e.index, e.name): _fold(prob, e.point) if e.name == "fold" else _special(prob, e.point, e.name)
              for e in events if e.name != "bound"}
-    out = []
+    out: list[SpecialPoint] = []
     for (index, kind), sp in found.items():
         graze = found.get((index, "grazing"))
         if kind == "fold" and graze is not None and sp.note.startswith("non-smooth"):
             sp = replace(graze, type="fold", note="non-smooth: the branch turns at its grazing point (the largest "
                          f"multiplier jumps there; {sp.note.split('; ')[-1]})")
-        out.append(sp)
+        if not (kind == "fold" and any(_same_place(sp, o, prob.rtol) for o in out if o.type == "fold")):
+            out.append(sp)
     return out
+
+
+def _same_place(a: SpecialPoint, b: SpecialPoint, rtol: float) -> bool:
+    """Two points of the same parameter and amplitude to the shooting's accuracy (``1e3 rtol`` relative)."""
+    tol = 1e3 * rtol
+    return abs(a.value - b.value) <= tol * max(abs(a.value), abs(b.value)) and \
+        abs(a.amplitude - b.amplitude) <= tol * max(abs(a.amplitude), abs(b.amplitude))
 
 
 def _end_hopf(prob: CycleProblem, a: Point, b: Point) -> SpecialPoint:
@@ -283,6 +336,33 @@ def _end_hopf(prob: CycleProblem, a: Point, b: Point) -> SpecialPoint:
                         note="the amplitude vanishes: the branch ends at a Hopf point")
 
 
+def _end_on_normal_form(prob: CycleProblem, a: Point, b: Point) -> SpecialPoint:
+    """The Hopf point after the last resolved shooting point ``b``, joined to it by the normal form's branch.
+
+    The note states the normal form's ``P - P_H`` at ``b``'s amplitude against the shooting's, and the
+    shooting's resolution there: ``multiplier_tol / |2 T dRe(lambda)/dP|`` (the radial multiplier of a
+    small cycle is ``exp(-2 alpha T)``).
+    """
+    hopf = _end_hopf(prob, a, b)
+    c = b.data
+    try:
+        nf = hopf_branch(prob.params, prob.name, hopf.value)
+    except ParameterError as exc:
+        return replace(hopf, note=f"{hopf.note}; the last shooting point's multipliers are 1 within their "
+                                  f"accuracy, and the normal form is unavailable there: {exc}")
+    shot, pred = prob.parameter(b.w) - hopf.value, nf.offset(c.amplitude)
+    resolution = c.multiplier_tol / abs(2 * c.period * nf.slope)
+    note = (f"the branch ends on the normal form: below the last shooting point (amplitude {c.amplitude:.4g} N, "
+            f"|1 - mu| = {abs(abs(c.multipliers[0]) - 1):.2g}, within the shooting's accuracy "
+            f"{c.multiplier_tol:.2g}) the cycles are {prob.name} - {prob.name}_H = {nf.coefficient:.6g} A^2 "
+            f"(l1 = {nf.l1:.6g}, dRe(lambda)/d{prob.name} = {nf.slope:.4g}); at the last point shooting gives "
+            f"{shot:+.4g}, the normal form {pred:+.4g} (the shooting's resolution there {resolution:.2g})")
+    return replace(hopf, note=note, normal_form=dict(coefficient=nf.coefficient, l1=nf.l1, omega=nf.omega,
+                                                     slope=nf.slope, last_amplitude=c.amplitude,
+                                                     last_offset=shot, normal_form_offset=pred,
+                                                     resolution=resolution))
+
+
 def _branch(prob: CycleProblem, res: Result, start: str) -> tuple[Branch, list[SpecialPoint]]:
     """The branch (inside the range: the continuer's point located on the bound is left out) and its special points."""
     pts = res.points[:-1] if res.end == "bound" else res.points
@@ -291,6 +371,8 @@ def _branch(prob: CycleProblem, res: Result, start: str) -> tuple[Branch, list[S
     specials = _specials(prob, res.events)
     if res.end == "hopf" and res.refused is not None:
         specials.append(_end_hopf(prob, pts[-1], res.refused))
+    elif res.end == "hopf" and len(pts) >= 2:
+        specials.append(_end_on_normal_form(prob, pts[-2], pts[-1]))
     end = {"bound": "left the range",
            "step": f"step below {DS_MIN:g} at {prob.name} = {prob.parameter(pts[-1].w):.9g}"}.get(res.end, res.end)
     values = np.array([prob.parameter(pt.w) for pt in pts])

@@ -23,13 +23,18 @@ events
     each named test function of the problem is evaluated at every converged point; a sign
     change between consecutive points is located by the Illinois variant of regula falsi in the
     arclength :math:`\sigma` along :math:`t_a` (Eq. C3: each trial ``sigma`` is corrected onto the
-    curve by Eq. C2 before its test value is taken), to ``locate_tol`` in ``sigma``;
+    curve by Eq. C2 before its test value is taken), to ``locate_tol`` in ``sigma``; a problem
+    that states the errors of its test values (an optional ``test_errors(w, tangent, data)``)
+    has a sign change counted only where the values differ by more than their two errors (an
+    infinite error: the point cannot see that event);
 ends
     the parameter leaving ``bounds`` (the point on the bound located as an event of
     :math:`P(w) - P_{bound}`), ``max_points``, the step falling below ``ds_min``, an event named in
     ``stop_at``, or the problem refusing a point (:meth:`Problem.end`, e.g. a cycle that has
     shrunk to a steady state): the branch ends with the problem's reason (the refused point is
-    kept apart, :attr:`Result.refused`).
+    kept apart, :attr:`Result.refused`); or a point the problem keeps as the branch's last (an
+    optional ``final(w, data)`` giving the reason: the events up to it are located, e.g. where
+    the problem hands the rest of the branch to an asymptotic form it can no longer resolve).
 
 The fold test of most problems is the parameter component of the tangent (:func:`fold_test`):
 it changes sign where the branch turns in the parameter.
@@ -167,6 +172,8 @@ class Point:
         Corrector iterations.
     residual : float
         ``max |R(w)|`` at the last evaluation of the corrector.
+    test_errors : ndarray or None
+        The errors of the test values the problem states (None: exact).
     """
 
     w: np.ndarray
@@ -176,6 +183,7 @@ class Point:
     data: Any
     iterations: int
     residual: float
+    test_errors: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -290,9 +298,12 @@ def _point(problem: Problem, got, t_prev: np.ndarray) -> Point | None:
     try:
         data = problem.measure(w, t, J)
         tests = np.asarray(problem.tests(w, t, data), dtype=float)
+        stated = getattr(problem, "test_errors", None)
+        errors = None if stated is None else np.asarray(stated(w, t, data), dtype=float)
     except _FAILURES:
         return None
-    return Point(w=w, tangent=t, jacobian=J, tests=tests, data=data, iterations=iters, residual=res)
+    return Point(w=w, tangent=t, jacobian=J, tests=tests, data=data, iterations=iters, residual=res,
+                 test_errors=errors)
 
 
 def _locate(problem: Problem, a: Point, b: Point, fn: Callable[[Point], float], settings: Settings,
@@ -372,10 +383,18 @@ def _past_bound(problem: Problem, bound: float, p: Point) -> float:
     return problem.parameter(p.w) - bound
 
 
+def _sign_change(a: Point, b: Point, j: int) -> bool:
+    """Test ``j`` changes sign from ``a`` to ``b`` by more than the errors the problem states for it."""
+    if not a.tests[j] * b.tests[j] < 0:
+        return False
+    err = sum(float(p.test_errors[j]) for p in (a, b) if p.test_errors is not None)
+    return bool(abs(a.tests[j] - b.tests[j]) > err)      # False for an infinite (or NaN) error
+
+
 def _events(problem: Problem, a: Point, b: Point, index: int, settings: Settings, counts: _Counts) -> list[Event]:
     out = []
     for j, name in enumerate(problem.test_names):
-        if a.tests[j] * b.tests[j] < 0:
+        if _sign_change(a, b, j):
             pt, val, width = _locate(problem, a, b, partial(_test_value, j), settings, counts)
             out.append(Event(name=name, point=pt, index=index, value=val, bracket=width))
     return out
@@ -406,7 +425,7 @@ def continue_branch(problem: Problem, w0: np.ndarray, direction: np.ndarray, *,
     -------
     Result
         ``end`` is ``"bound"``, ``"max_points"``, ``"step"`` (below ``ds_min``), an event name of
-        ``stop_at``, or the reason :meth:`Problem.end` gave.
+        ``stop_at``, or the reason :meth:`Problem.end` (or the optional ``final``) gave.
 
     Raises
     ------
@@ -416,6 +435,7 @@ def continue_branch(problem: Problem, w0: np.ndarray, direction: np.ndarray, *,
     settings = settings if settings is not None else Settings()
     lo, hi = bounds
     counts = _Counts()
+    final = getattr(problem, "final", None)
     first = _first(problem, w0, direction, settings, counts)
     points, events, end = [first], [], "max_points"
     a, ds, refused = first, settings.ds, None
@@ -440,6 +460,10 @@ def continue_branch(problem: Problem, w0: np.ndarray, direction: np.ndarray, *,
             progress(b)
         if any(e.name in stop_at for e in found):
             end = next(e.name for e in found if e.name in stop_at)
+            break
+        last = final(b.w, b.data) if final is not None else None
+        if last is not None:
+            end = last
             break
         a = b
     stats = dict(points=len(points), residuals=counts.residuals, jacobians=counts.jacobians,

@@ -18,7 +18,7 @@ from granfric.analysis.numeric import eigenvalues
 from granfric.model.params import ParameterError, Params
 from granfric.simulation.state import fixed_point_state
 
-__all__ = ["HopfStart", "critical_real_part", "hopf_points", "hopf_start"]
+__all__ = ["HopfBranch", "HopfStart", "critical_real_part", "hopf_branch", "hopf_points", "hopf_start"]
 
 #: points of the scan for sign changes of the critical real part
 HOPF_SCAN_POINTS = 97
@@ -91,6 +91,48 @@ class HopfStart:
 def _alpha_slope(params: Params, name: str, P_H: float) -> float:
     h = 1e-6 * abs(P_H)
     return (critical_real_part(params, name, P_H + h) - critical_real_part(params, name, P_H - h)) / (2 * h)
+
+
+@dataclass(frozen=True)
+class HopfBranch:
+    """The normal form's branch of cycles at a Hopf point: ``P - P_H = coefficient * A**2`` to leading order.
+
+    ``A`` is the cycle's spring-force swing ``k (s_max - s_min) = 4 k |q_s| |w|`` (N), the radius from
+    ``|w|^2 = -alpha / (omega l1)`` with ``alpha = slope (P - P_H)``; the next term is of relative
+    order ``A**2``.
+
+    Attributes
+    ----------
+    name : str
+    value : float
+        ``P_H``.
+    omega, l1 : float
+    slope : float
+        ``d Re(lambda) / dP`` of the critical pair (1/s per unit of P).
+    coefficient : float
+        ``-omega l1 / (slope (4 k |q_s|)**2)`` (units of P per N^2).
+    """
+
+    name: str
+    value: float
+    omega: float
+    l1: float
+    slope: float
+    coefficient: float
+
+    def offset(self, amplitude: float) -> float:
+        """``P - P_H`` of the normal form's cycle of force swing ``amplitude`` (N)."""
+        return self.coefficient * amplitude * amplitude
+
+
+def hopf_branch(params: Params, name: str, P_H: float) -> HopfBranch:
+    """The normal form's ``P(A)`` at the Hopf point ``P_H`` (:class:`HopfBranch`)."""
+    at = params.replace(**{name: float(P_H)})
+    nf = hopf_eigenvector(at)
+    slope = _alpha_slope(params, name, P_H)
+    coef = -nf["omega"] * nf["l1"] / (slope * (4 * at.k * abs(nf["q"][0])) ** 2)
+    return HopfBranch(name=name, value=float(P_H), omega=float(nf["omega"]), l1=float(nf["l1"]), slope=float(slope),
+                      coefficient=float(coef))
 
 
 def hopf_start(params: Params, name: str, P_H: float, amplitude: float = FIRST_AMPLITUDE) -> HopfStart:
