@@ -25,17 +25,17 @@ def _isolated_cache(monkeypatch):
     monkeypatch.setenv("GRANFRIC_CACHE_DIR", str(TEST_CACHE))
 
 
-#: the longest groups on a cold cache (measured: the report group with the notebooks and the quick
-#: report; the other dilatancy law's own kernels; the wet Radau shooting), started first so that no
-#: worker is left running one of them alone at the end
-FIRST = ("report", "simulation/test_codegen.py", "analysis/test_hopf_model.py")
+#: the longest groups on a cold cache (measured on a fresh clone, 12-20: the report group with the notebooks
+#: and the quick report, 222 s; the compiled scenes against scipy, 114 s; the phase diagrams, 101 s), started
+#: first so that no worker is left running one of them alone at the end
+FIRST = ("report", "scenes/test_compiled_scenes.py", "scenes/test_phase.py")
 
 
 def pytest_collection_modifyitems(config, items):
     """On a pytest-xdist worker (``make test``: ``-n 2 --dist loadgroup``), group what shares set-up.
 
-    A test file is one group: its module fixtures, and the kernels of a model only it uses (the
-    other dilatancy law of ``tests/simulation/test_codegen.py``), are built once, not on both
+    A test file is one group: its module fixtures (the phase diagrams of
+    ``tests/scenes/test_phase.py``) are built once, not on both
     workers.  The report tests are one group: they share the session's quick report
     (``tests/report/conftest.py``), which each worker would otherwise build.  The groups of
     :data:`FIRST` are scheduled first.  A run without workers is left as collected.
