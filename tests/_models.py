@@ -1,6 +1,6 @@
 """Model files written for the tests (TOML text)."""
 
-__all__ = ["AGEING_FRICTION", "AGEING_LAW", "AGEING_TEMPLATE", "MEMORY"]
+__all__ = ["AGEING_FRICTION", "AGEING_LAW", "AGEING_TEMPLATE", "LZH_FRICTION", "MEMORY", "lzh_like"]
 
 #: an LZH-like law with a second state: a velocity memory w that strengthens friction by c w
 MEMORY = """
@@ -53,3 +53,35 @@ V = 1e-6
 '''
 AGEING_FRICTION = "sigma*(mu0 + a*log(v/V0) + b*log(V0*theta/Dc))"
 AGEING_LAW = "1 - v*theta/Dc"
+
+
+#: Eq. (2), the friction of the paper's model, in a model file's text
+LZH_FRICTION = "F_d - beta*(z - z_m)/R - nu*v*(z - z_m)/R"
+
+_LZH_LIKE = """
+name = "{name}"
+state = ["z"]
+[parameters]
+nu = {{ unit = "kg/s", value = 90.0, gt = 0.0 }}
+eta = {{ unit = "s", value = 0.1, gt = 0.0 }}
+R = {{ unit = "m", value = 8e-06, gt = 0.0 }}
+z_m = {{ unit = "m", value = 8e-06, gt = 0.0 }}
+beta = {{ unit = "N", value = 0.0216, min = 0.0 }}
+F_d = {{ unit = "N", value = 0.0, min = 0.0 }}
+{extra}
+[equations]
+friction = "{friction}"
+z = "{z}"
+{ranges}
+[presets.dry]
+m = 0.01
+k = 135.0
+V = 0.00011
+"""
+
+
+def lzh_like(name: str, z: str, friction: str = LZH_FRICTION, extra: str = "", ranged: bool = True) -> str:
+    """A model file of the paper's parameters (the ``dry`` preset) with the dilatancy law ``z`` and the
+    friction ``friction``; ``extra``: more parameter lines; ``ranged``: declare 0 <= z <= z_m."""
+    return _LZH_LIKE.format(name=name, z=z, friction=friction, extra=extra,
+                            ranges='[ranges]\nz = ["0", "z_m"]' if ranged else "")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
+from _models import lzh_like
 from _reference import gh_centre_manifold_l1
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
@@ -259,25 +260,9 @@ def _scipy_flow(pk, atol, method):
 #: stretch obeys ds/dt = V' - v' = V - v, so the flow is the model's own; but v' stays far from 0, where
 #: the hybrid engine would stop the slider, while the small cycles of the wet preset near its Hopf point
 #: swing v through 0 (their v amplitude is several times V: the normal form describes the smooth field)
-LZH_MOVING_FRAME = """
-name = "lzh-moving-frame"
-state = ["z"]
-[parameters]
-nu = { unit = "kg/s", value = 90.0, gt = 0.0 }
-eta = { unit = "s", value = 0.1, gt = 0.0 }
-R = { unit = "m", value = 8e-06, gt = 0.0 }
-z_m = { unit = "m", value = 8e-06, gt = 0.0 }
-beta = { unit = "N", value = 0.0216, min = 0.0 }
-F_d = { unit = "N", value = 0.0, min = 0.0 }
-U = { unit = "m/s", value = 1e-6, min = 0.0 }
-[equations]
-friction = "F_d - beta*(z - z_m)/R - nu*(v - U)*(z - z_m)/R"
-z = "-z/eta - (v - U)*(z - z_m)/R"
-[presets.dry]
-m = 0.01
-k = 135.0
-V = 0.00011
-"""
+LZH_MOVING_FRAME = lzh_like("lzh-moving-frame", "-z/eta - (v - U)*(z - z_m)/R",
+                            friction="F_d - beta*(z - z_m)/R - nu*(v - U)*(z - z_m)/R",
+                            extra='U = { unit = "m/s", value = 1e-6, min = 0.0 }', ranged=False)
 
 
 def _engine_flow(pk, atol, method, rtol=1e-12, U=1e-6):

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 import sympy as sp
-from _models import AGEING_FRICTION, AGEING_LAW, AGEING_TEMPLATE
+from _models import AGEING_FRICTION, AGEING_LAW, AGEING_TEMPLATE, lzh_like
 
 from granfric.model.catalog import model_from_toml
 from granfric.model.expr import MAX_CONSTANT_EXPONENT, MAX_DEPTH, MAX_EXPONENT, ExpressionError, parse
@@ -118,23 +118,7 @@ def test_a_steady_state_outside_the_declared_range_is_dropped():
 
 #: a dilatancy law sympy cannot solve in closed form (z e^{z/z_m}: its root is a Lambert W of an affine
 #: argument only when the rest of the law is affine in z too) and its LambertW twin
-EXPO = """
-name = "expo"
-state = ["z"]
-[parameters]
-nu = { unit = "kg/s", value = 90.0, gt = 0.0 }
-eta = { unit = "s", value = 0.1, gt = 0.0 }
-R = { unit = "m", value = 8e-06, gt = 0.0 }
-z_m = { unit = "m", value = 8e-06, gt = 0.0 }
-beta = { unit = "N", value = 0.0216, min = 0.0 }
-[equations]
-friction = "-beta*(z - z_m)/R - nu*v*(z - z_m)/R"
-z = "LAW"
-[presets.dry]
-m = 0.01
-k = 135.0
-V = 0.00011
-"""
+EXPO = lzh_like("expo", "LAW", friction="-beta*(z - z_m)/R - nu*v*(z - z_m)/R", ranged=False)
 
 
 @pytest.mark.parametrize("law, route", [("-z*exp(z/z_m)/eta - v*(z - z_m)/R", "numeric"),

@@ -11,6 +11,7 @@ import ast
 import numpy as np
 import pytest
 import sympy as sp
+from _models import lzh_like
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
@@ -85,22 +86,7 @@ def quadratic_reference():
 
 #: the law of QUADRATIC at A = 0 (the DRY preset's) as a model file: what the compiled pipeline takes
 #: (granfric.simulation.engine); of its two steady states only one lies in the range of z
-QUADRATIC_FILE = """
-name = "quadratic-dilation"
-state = ["z"]
-[parameters]
-nu = { unit = "kg/s", value = 90.0, gt = 0.0 }
-eta = { unit = "s", value = 0.1, gt = 0.0 }
-R = { unit = "m", value = 8e-06, gt = 0.0 }
-z_m = { unit = "m", value = 8e-06, gt = 0.0 }
-beta = { unit = "N", value = 0.0216, min = 0.0 }
-F_d = { unit = "N", value = 0.0, min = 0.0 }
-[equations]
-friction = "F_d - beta*(z - z_m)/R - nu*v*(z - z_m)/R"
-z = "-z/eta - v*(z - z_m)*(z_m + z)/(2*R*z_m)"
-[ranges]
-z = ["0", "z_m"]
-"""
+QUADRATIC_FILE = lzh_like("quadratic-dilation", "-z/eta - v*(z - z_m)*(z_m + z)/(2*R*z_m)")
 #: tolerances of the compiled runs of the other law (measured errors of the event times: 0.17 and 0.037 rtol
 #: t_end with dp8, 0.034 and 0.048 with rodas4)
 RTOLS = (1e-8, 1e-10)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sl
 from _model_reference import model_reference
-from _models import MEMORY
+from _models import MEMORY, lzh_like
 from numba import njit
 from scipy.optimize import brentq
 
@@ -55,26 +55,7 @@ SAMPLE_TOLS = 10.0
 
 #: LZH's friction with a dilatancy that recompacts quadratically at rest, dz/dt = -z**2/(eta z_m), and
 #: linearly (as LZH's Eq. 3) at steady sliding v = V, so that its steady state is LZH's and unique
-NONLINEAR_AT_REST = """
-name = "lzh-quadratic-rest"
-state = ["z"]
-[parameters]
-nu = { unit = "kg/s", value = 90.0, gt = 0.0 }
-eta = { unit = "s", value = 0.1, gt = 0.0 }
-R = { unit = "m", value = 8e-06, gt = 0.0 }
-z_m = { unit = "m", value = 8e-06, gt = 0.0 }
-beta = { unit = "N", value = 0.021599999999999998, min = 0.0 }
-F_d = { unit = "N", value = 0.0, min = 0.0 }
-[equations]
-friction = "F_d - beta*(z - z_m)/R - nu*v*(z - z_m)/R"
-z = "-(1 - v/V)*z**2/(eta*z_m) - v*z/(V*eta) - v*(z - z_m)/R"
-[ranges]
-z = ["0", "z_m"]
-[presets.dry]
-m = 0.01
-k = 135.0
-V = 0.00011
-"""
+NONLINEAR_AT_REST = lzh_like("lzh-quadratic-rest", "-(1 - v/V)*z**2/(eta*z_m) - v*z/(V*eta) - v*(z - z_m)/R")
 
 
 # --------------------------------------------------------------------------- the stepper on random systems
