@@ -1,7 +1,9 @@
 r"""Simulated (V, k) phase diagram of any :class:`~granfric.model.spec.Model`, against its analytic k*(V).
 
 Every point of a log grid of drive velocity ``V`` and stiffness ``k`` is
-integrated by :func:`granfric.simulation.model_run.simulate_model` from steady
+integrated as :func:`granfric.simulation.model_run.simulate_model` integrates it (all
+points in one compiled parallel batch, :func:`batch_regimes`, or one run each,
+:func:`point_regime`: the same runs and regimes) from steady
 sliding with the spring stretch scaled by ``1 + PERTURBATION`` (``1e-3``) and named by the one regime rule of granfric,
 :func:`granfric.simulation.regime.decide`, on the second half of the run.  The
 :class:`~granfric.simulation.regime.Window` is filled from the
@@ -43,13 +45,45 @@ from granfric._io import to_jsonable
 from granfric.analysis.model_stability import jacobian_at, model_k_star, steady_values
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
-from granfric.simulation.model_run import STIFF_SPREAD, CannotStickError, ModelRun, resolve_method, simulate_model
+from granfric.simulation.codes import VTOL_REL
+from granfric.simulation.drive import Drive
+from granfric.simulation.engine import batch as B
+from granfric.simulation.engine import driver
+from granfric.simulation.engine.field_code import compiled_field
+from granfric.simulation.model_run import (
+    STIFF_SPREAD,
+    CannotStickError,
+    ModelRun,
+    _check_args,
+    _check_range,
+    _check_status,
+    _initial_phase,
+    _range_bounds,
+    default_atol,
+    resolve_method,
+    simulate_model,
+)
 from granfric.simulation.model_summary import RunSummary, run_summary, stuck_time
 from granfric.simulation.regime import Verdict, Window, decide, noise_floor, roundoff_velocity
 from granfric.simulation.result import IntegrationError
 
-__all__ = ["CANNOT_STICK", "GROWTH_TIMES", "MAX_FACTOR", "PERIODS", "PERTURBATION", "STIFF_SPREAD", "ModelPhaseDiagram",
-           "default_t_end", "model_phase_diagram", "model_window", "point_regime", "resolve_method", "run_verdict"]
+__all__ = [
+    "CANNOT_STICK",
+    "GROWTH_TIMES",
+    "MAX_FACTOR",
+    "PERIODS",
+    "PERTURBATION",
+    "ROUTES",
+    "STIFF_SPREAD",
+    "ModelPhaseDiagram",
+    "batch_regimes",
+    "default_t_end",
+    "model_phase_diagram",
+    "model_window",
+    "point_regime",
+    "resolve_method",
+    "run_verdict",
+]
 
 #: the label of a point whose law cannot stick and whose slider velocity reached 0
 CANNOT_STICK = "v reached 0"
@@ -64,6 +98,10 @@ MAX_FACTOR = 4.0
 #: regimes on the stable / the unstable side of k*(V)
 STABLE_SIDE = ("steady",)
 UNSTABLE_SIDE = ("oscillating", "stick-slip", CANNOT_STICK)
+#: how model_phase_diagram runs its points: all in one compiled batch, or one point_regime each
+ROUTES = ("batch", "points")
+#: the step budget of a point (simulate_model's default)
+MAX_STEPS = 10_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,6 +255,114 @@ def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, me
     return _Point(decide(win), dur, sigma, run.method, run.n_steps, summary)
 
 
+@dataclass(frozen=True)
+class _Prepared:
+    """One point of a batch, ready to run: what :func:`point_regime` computes before its run, and the run's
+    arguments as :func:`~granfric.simulation.model_run.simulate_model` would make them (``failed``: the
+    verdict of a start state outside the model's ranges, then no run)."""
+
+    p: ModelParams
+    y_ss: np.ndarray
+    jac: np.ndarray
+    sigma: float
+    t_end: float
+    method: str
+    y0: np.ndarray
+    phase0: int
+    atol: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    failed: Verdict | None
+
+
+def _prepare(model: Model, p: ModelParams, t_end: float | None, method: str, rtol: float) -> _Prepared:
+    """The point's eigenvalues, duration, solver and start (as :func:`point_regime` and ``simulate_model``)."""
+    y_ss, _route = steady_values(model, p)
+    jac = jacobian_at(model, p, True)
+    lam = np.linalg.eigvals(jac)
+    dur = default_t_end(lam) if t_end is None else float(t_end)
+    solver = resolve_method(model, p, method, rtol)
+    if p["m"] <= 0:
+        raise ParameterError(f"m = {p['m']!r} kg: the run integrates the slider's inertia, need m > 0")
+    dur = _check_args(dur, rtol, None, math.inf, MAX_STEPS)
+    y = np.array(y_ss, dtype=float)
+    y[0] *= 1.0 + PERTURBATION
+    n = y.size
+    lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+    for col, _name, b_lo, b_hi, b_tol in _range_bounds(model, p, rtol):
+        lo[col], hi[col] = b_lo - b_tol, b_hi + b_tol
+    failed = None
+    try:
+        _check_range(model, p, rtol, np.zeros(1), y[None, :])
+    except IntegrationError as exc:
+        failed = Verdict("failed", str(exc))
+    cf = compiled_field(model)
+    phase0 = _initial_phase(cf, cf.pack(p), y, math.inf)
+    return _Prepared(p, y_ss, jac, float(np.max(lam.real)), dur, solver, y, phase0,
+                     default_atol(model, p, y_ss, rtol), lo, hi, failed)
+
+
+def _batch_window(row: np.ndarray, pr: _Prepared, rtol: float) -> Window:
+    """The :class:`~granfric.simulation.regime.Window` of :func:`model_window` from a batch summary row."""
+    t_end = float(row[B.S_T_LAST])
+    t_tr = 0.5 * t_end
+    amp = [float(row[hi] - row[lo]) if row[cnt] > 0 else 0.0
+           for lo, hi, cnt in ((B.S_VMIN_E, B.S_VMAX_E, B.S_N_E), (B.S_VMIN_L, B.S_VMAX_L, B.S_N_L))]
+    return Window(rest_late=bool(row[B.S_REST_LATE]), moved=float(row[B.S_STUCK_TIME]) < t_end - t_tr,
+                  amp_early=amp[0], amp_late=amp[1], V=float(pr.p["V"]), floor=noise_floor(pr.method.lower(), rtol),
+                  sigma=pr.sigma, half=0.5 * (t_end - t_tr), v_noise=_velocity_noise(pr.y_ss, pr.jac, pr.p))
+
+
+def _batch_verdict(model: Model, pr: _Prepared, br: driver.BatchRun, i: int, rtol: float) -> _Point:
+    """The point ``i`` of the batch ``br``: its verdict as :func:`point_regime` names it."""
+    n = pr.y0.size
+    last = driver.HybridRun(t=np.array([br.t_last[i]]), y=br.y_last[i][None, :], phase=np.zeros(1, dtype=np.int64),
+                            ev_t=np.empty(0), ev_kind=np.empty(0, dtype=np.int64), ev_y=np.empty((0, n)),
+                            ev_residual=np.empty(0), status=int(br.status[i]), t_last=float(br.t_last[i]),
+                            n_steps=int(br.n_steps[i]), n_rejected=0, n_substeps=0, n_field=0, n_jac=0, n_lu=0)
+    try:
+        _check_range(model, pr.p, rtol, last.t, last.y)
+        _check_status(model, last, pr.method, MAX_STEPS, float(pr.p["V"]))
+    except CannotStickError as exc:
+        return _Point(Verdict(CANNOT_STICK, str(exc)), pr.t_end, pr.sigma, pr.method, 0)
+    except IntegrationError as exc:
+        return _Point(Verdict("failed", str(exc)), pr.t_end, pr.sigma, pr.method, 0)
+    verdict = decide(_batch_window(br.summary[i], pr, rtol))
+    return _Point(verdict, pr.t_end, pr.sigma, pr.method, int(br.n_steps[i]))
+
+
+def batch_regimes(model: Model, points: Sequence[ModelParams], *, t_end: float | None = None, method: str = "auto",
+                  rtol: float = 1e-8) -> list[_Point]:
+    """:func:`point_regime` of every point, the runs in one compiled batch per solver.
+
+    Each point's run is the one :func:`point_regime` makes (the same steps), its samples folded
+    into a summary (:func:`granfric.simulation.engine.driver.run_batch`) instead of kept, so the
+    verdicts are the same; the points carry no :class:`~granfric.simulation.model_summary.RunSummary`
+    (``summary`` None).  A point stopped by a range check names the time of its last step (the
+    per-point run interpolates the crossing between its last two samples).
+    """
+    prepared = [_prepare(model, p, t_end, method, rtol) for p in points]
+    cf = compiled_field(model)
+    out: list[_Point | None] = [None] * len(prepared)
+    for i, pr in enumerate(prepared):
+        if pr.failed is not None:
+            out[i] = _Point(pr.failed, pr.t_end, pr.sigma, pr.method, 0)
+    for solver in sorted({pr.method for pr in prepared if pr.failed is None}):
+        idx = [i for i, pr in enumerate(prepared) if pr.failed is None and pr.method == solver]
+        group = [prepared[i] for i in idx]
+        dur = np.array([pr.t_end for pr in group])
+        V = np.array([float(pr.p["V"]) for pr in group])
+        t_tr = 0.5 * dur                                   # the window of model_window: the second half
+        br = driver.run_batch(cf, np.array([cf.pack(pr.p) for pr in group]), np.array([pr.y0 for pr in group]),
+                              np.array([pr.phase0 for pr in group]), dur, solver, float(rtol),
+                              np.array([pr.atol for pr in group]), Drive().table(1.0)[0], V, t_from=t_tr,
+                              t_mid=0.5 * (t_tr + dur), vtol=VTOL_REL * np.abs(V), max_steps=MAX_STEPS,
+                              lo=np.array([pr.lo for pr in group]), hi=np.array([pr.hi for pr in group]))
+        for j, i in enumerate(idx):
+            out[i] = _batch_verdict(model, group[j], br, j, rtol)
+    return [pt for pt in out if pt is not None]
+
+
 def _axis(values: Sequence[float] | np.ndarray, name: str) -> np.ndarray:
     arr = np.asarray(values, dtype=float).ravel()
     if arr.size < 1 or not np.all(np.isfinite(arr) & (arr > 0)):
@@ -248,7 +394,7 @@ def _disagreement(regime: np.ndarray, k: np.ndarray, k_star: np.ndarray) -> tupl
 def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float] | np.ndarray,
                         k: Sequence[float] | np.ndarray, *,
                         t_end: float | None = None, method: str = "auto", rtol: float = 1e-8,
-                        progress: bool | None = None) -> ModelPhaseDiagram:
+                        progress: bool | None = None, route: str = "batch") -> ModelPhaseDiagram:
     """Simulate every (V, k) point of ``model`` at the other values of ``p`` (module docstring).
 
     Parameters
@@ -266,6 +412,9 @@ def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float] | np.nd
     rtol : float
     progress : bool, optional
         tqdm bar over the points; default on when stderr is a terminal.
+    route : {"batch", "points"}
+        ``"batch"``: every point in one compiled parallel call per solver (:func:`batch_regimes`);
+        ``"points"``: one :func:`point_regime` per point.  Both make the same runs and verdicts.
 
     Returns
     -------
@@ -274,20 +423,28 @@ def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float] | np.nd
     Vs, ks = _axis(V, "V"), _axis(k, "k")
     if t_end is not None and not (math.isfinite(t_end) and t_end > 0):
         raise ParameterError(f"t_end = {t_end!r} s: need a finite duration > 0")
+    if route not in ROUTES:
+        raise ParameterError(f"route = {route!r}; need one of {', '.join(ROUTES)}")
     start = time.perf_counter()
     shape = (ks.size, Vs.size)
     regime, reason = np.empty(shape, dtype=object), np.empty(shape, dtype=object)
     tends, sigmas = np.empty(shape), np.empty(shape)
     methods, steps = set(), 0
-    with _progress(ks.size * Vs.size, progress, f"{model.name} phase diagram") as bar:
-        for i, kk in enumerate(ks):
-            for j, vv in enumerate(Vs):
-                pt = point_regime(model, p.replace(V=float(vv), k=float(kk)), t_end=t_end, method=method, rtol=rtol)
-                regime[i, j], reason[i, j] = pt.verdict.regime, pt.verdict.reason
-                tends[i, j], sigmas[i, j] = pt.t_end, pt.sigma
-                methods.add(pt.method)
-                steps += pt.n_steps
+    grid = [(i, j, p.replace(V=float(vv), k=float(kk))) for i, kk in enumerate(ks) for j, vv in enumerate(Vs)]
+    with _progress(len(grid), progress, f"{model.name} phase diagram") as bar:
+        if route == "batch":
+            pts = batch_regimes(model, [q for _i, _j, q in grid], t_end=t_end, method=method, rtol=rtol)
+            bar.update(len(grid))
+        else:
+            pts = []
+            for _i, _j, q in grid:
+                pts.append(point_regime(model, q, t_end=t_end, method=method, rtol=rtol))
                 bar.update(1)
+    for (i, j, _q), pt in zip(grid, pts):
+        regime[i, j], reason[i, j] = pt.verdict.regime, pt.verdict.reason
+        tends[i, j], sigmas[i, j] = pt.t_end, pt.sigma
+        methods.add(pt.method)
+        steps += pt.n_steps
     kstar = np.array([np.nan if (x := model_k_star(model, p.replace(V=float(vv)), True)) is None else x
                       for vv in Vs])
     regime, reason = regime.astype(str), reason.astype(str)

@@ -40,8 +40,13 @@ stops with status ``ST_EVBUF`` (the Python side runs it again with a larger
 buffer); a point that fails (``ST_MAXSTEPS``, ...) stops with its status and
 does not touch the others.
 
-Compiled once for every model (the model's functions and the steppers are
-first-class arguments, as in the hybrid driver), and cached on disk.
+The threads should take the points one at a time (the caller sets
+``numba.set_parallel_chunksize(POINTS_PER_CHUNK)`` around the call, as
+:func:`granfric.simulation.engine.driver.run_batch` does; set inside, it would
+keep the function from numba's disk cache): a point's cost is not known before
+its run.  Compiled once for every model (the
+model's functions and the steppers are first-class arguments, as in the
+hybrid driver), and cached on disk.
 """
 from __future__ import annotations
 
@@ -55,7 +60,8 @@ from granfric.simulation.engine import hybrid as H
 from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, MAT, N_COUNTS, SCALAR, STEP, VEC
 
 __all__ = [
-    "N_SUMMARY", "P_NONE", "P_SECTION", "P_SLIP", "P_V_MAX", "SECTION_COUNT_ONLY", "S_N_E", "S_N_L", "S_N_PERIODS",
+    "N_SUMMARY", "POINTS_PER_CHUNK", "P_NONE", "P_SECTION", "P_SLIP", "P_V_MAX", "SECTION_COUNT_ONLY", "S_N_E",
+    "S_N_L", "S_N_PERIODS",
     "S_N_SAMPLES", "S_N_SECTION", "S_N_SLIP", "S_N_STICK", "S_PERIOD", "S_PERIOD_FROM", "S_PERIOD_LAST",
     "S_PERIOD_SPREAD", "S_REST_LATE", "S_SMAX", "S_SMIN", "S_STUCK_TIME", "S_T_FROM", "S_T_LAST", "S_T_MID",
     "S_VMAX", "S_VMAX_E", "S_VMAX_L", "S_VMIN", "S_VMIN_E", "S_VMIN_L", "run_batch",
@@ -69,6 +75,9 @@ S_T_LAST, S_N_SAMPLES = 22, 23
 N_SUMMARY = 24
 #: what the period's marks are (``S_PERIOD_FROM``)
 P_NONE, P_SLIP, P_SECTION, P_V_MAX = 0, 1, 2, 3
+#: points a thread takes at a time: the points' costs differ by orders of magnitude (steady sliding against
+#: stick-slip), so the threads take them one by one instead of in equal contiguous blocks (numba's default)
+POINTS_PER_CHUNK = 1
 #: the section count of run_hybrid that a batch run never reaches: crossings are counted, the run goes on
 SECTION_COUNT_ONLY = 1 << 62
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from granfric.model.params import ParameterError
@@ -296,11 +297,15 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         s_sum, s_y = np.empty((m, B.N_SUMMARY)), np.empty((m, n))
         s_inf, s_cnt, s_t = np.zeros((m, H.N_INFO), dtype=np.int64), np.zeros((m, N_COUNTS), dtype=np.int64), \
             np.empty(m)
-        B.run_batch(step, rest_step, st.error_order, cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release,
-                    cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"], sub["t_ends"], sub["t_from"],
-                    sub["t_mid"], float(rtol), sub["atol"], float(h_max), sub["seg_t"], sub["seg_V"],
-                    sub["hold_from"], sub["vtol"], int(max_steps), sub["lo"], sub["hi"], sub["sec_v"],
-                    bool(sub["sec_on"]), sub["sec_t0"], int(cap_ev), s_sum, s_y, s_inf, s_cnt, s_t)
+        chunk = numba.set_parallel_chunksize(B.POINTS_PER_CHUNK)
+        try:
+            B.run_batch(step, rest_step, st.error_order, cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release,
+                        cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"], sub["t_ends"], sub["t_from"],
+                        sub["t_mid"], float(rtol), sub["atol"], float(h_max), sub["seg_t"], sub["seg_V"],
+                        sub["hold_from"], sub["vtol"], int(max_steps), sub["lo"], sub["hi"], sub["sec_v"],
+                        bool(sub["sec_on"]), sub["sec_t0"], int(cap_ev), s_sum, s_y, s_inf, s_cnt, s_t)
+        finally:
+            numba.set_parallel_chunksize(chunk)
         summary[todo], y_last[todo], infos[todo], counts[todo], t_last[todo] = s_sum, s_y, s_inf, s_cnt, s_t
         todo = todo[s_inf[:, H.I_STATUS] == ST_EVBUF]
         cap_ev *= BUFFER_GROWTH

@@ -1,0 +1,144 @@
+"""The engine's batch over parameter points against one run of the hybrid driver per point.
+
+Each point of :func:`granfric.simulation.engine.driver.run_batch` is the run
+:func:`~granfric.simulation.engine.driver.run` makes with its arguments: the
+steps and the time reached must be the same, and the summary row must be what
+numpy reads from that run's samples and events (the reference reduction here).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from granfric.analysis.model_stability import steady_values
+from granfric.model.catalog import load_model
+from granfric.model.params import ParameterError
+from granfric.scenes.model_phase import model_phase_diagram
+from granfric.simulation.codes import EV_SLIP, EV_STICK, SLIDE, ST_MAXSTEPS, ST_OK, STUCK, VTOL_REL
+from granfric.simulation.engine import batch as B
+from granfric.simulation.engine import driver
+from granfric.simulation.engine.field_code import compiled_field
+from granfric.simulation.engine.hybrid import EV_EXTREMUM, X_V_MAX, X_V_MIN
+from granfric.simulation.model_run import default_atol
+
+RTOL = 1e-8
+#: (model, preset, overrides per point, duration per method): rate-state-ageing across k* (steady,
+#: oscillating, v reaching 0; stiff: dp8 takes about 1.5e5 steps per second of it), lzh in stick-slip and
+#: steady sliding
+CASES = {
+    "rate-state-ageing": ("lab", [{"k": 200.0}, {"k": 450.0}, {"k": 2000.0}, {"k": 450.0, "V": 3e-6}],
+                          {"dp8": 0.05, "radau5": 150.0}),
+    "lzh": ("dry", [{}, {"k": 60.0}, {"k": 2000.0, "V": 1e-3}], {"dp8": 0.5, "radau5": 0.5}),
+}
+
+
+def _points(name, preset, overrides):
+    model = load_model(name)
+    cf = compiled_field(model)
+    rows = []
+    for ov in overrides:
+        p = model.values(preset, **ov)
+        y_ss, _route = steady_values(model, p)
+        y0 = np.array(y_ss, dtype=float)
+        y0[0] *= 1.001
+        rows.append((cf.pack(p), y0, default_atol(model, p, y_ss, RTOL), float(p["V"])))
+    pars, y0s, atol, V = (np.array([r[i] for r in rows]) for i in range(4))
+    return cf, pars, y0s, atol, V
+
+
+def _single(cf, par, y0, atol, V, t_end, method, max_steps=10_000_000):
+    return driver.run(cf, par, y0, SLIDE, t_end, method, RTOL, atol, np.array([0.0]), np.array([V]), np.inf, None,
+                      max_steps, VTOL_REL * V)
+
+
+def _reference_row(r, t_from, t_mid):
+    """The summary columns read by numpy from the samples and events of one run."""
+    v, s, t = r.y[:, 1], r.y[:, 0], r.t
+    early, late, after = (t >= t_from) & (t <= t_mid), t >= t_mid, t >= t_from
+    ext = (r.ev_kind == EV_EXTREMUM) & (r.ev_t >= t_from)
+    slips = r.ev_t[(r.ev_kind == EV_SLIP) & (r.ev_t >= t_from)]
+    vmax_ext = r.ev_t[ext & (r.ev_residual == X_V_MAX)]
+    marks = slips if slips.size >= 2 else vmax_ext
+    return {
+        B.S_VMIN_E: v[early].min(), B.S_VMAX_E: v[early].max(), B.S_N_E: early.sum(),
+        B.S_VMIN_L: v[late].min(), B.S_VMAX_L: v[late].max(), B.S_N_L: late.sum(),
+        B.S_VMAX: max(v[after].max(), r.ev_y[ext & (r.ev_residual >= X_V_MIN), 1].max(initial=-np.inf)),
+        B.S_SMIN: min(s[after].min(), r.ev_y[ext & (r.ev_residual < X_V_MIN), 0].min(initial=np.inf)),
+        B.S_N_STICK: np.sum((r.ev_kind == EV_STICK) & (r.ev_t >= t_from)), B.S_N_SLIP: slips.size,
+        B.S_REST_LATE: float(np.any(r.ev_t[r.ev_kind < 3] >= t_mid) or np.any(r.phase[late] == STUCK)),
+        B.S_PERIOD: np.mean(np.diff(marks)) if marks.size >= 2 else np.nan,
+        B.S_T_LAST: t[-1], B.S_N_SAMPLES: t.size,
+    }
+
+
+@pytest.mark.parametrize("method", ["dp8", "radau5"])
+@pytest.mark.parametrize("name", list(CASES))
+def test_each_batch_point_is_the_single_run(name, method):
+    preset, overrides, durations = CASES[name]
+    t_end = durations[method]
+    cf, pars, y0s, atol, V = _points(name, preset, overrides)
+    t_from, t_mid = 0.5 * t_end, 0.75 * t_end
+    br = driver.run_batch(cf, pars, y0s, SLIDE, t_end, method, RTOL, atol, [0.0], V, t_from=t_from, t_mid=t_mid,
+                          vtol=VTOL_REL * V)
+    for i in range(len(overrides)):
+        r = _single(cf, pars[i], y0s[i], atol[i], V[i], t_end, method)
+        assert br.status[i] == r.status
+        assert (br.n_steps[i], br.n_rejected[i], br.n_field[i]) == (r.n_steps, r.n_rejected, r.n_field)
+        assert br.t_last[i] == r.t_last
+        np.testing.assert_array_equal(br.y_last[i], r.y[-1])
+        if r.status != ST_OK:
+            continue
+        for col, expected in _reference_row(r, t_from, t_mid).items():
+            np.testing.assert_allclose(br.summary[i, col], expected, rtol=1e-12, atol=0.0, err_msg=f"column {col}")
+
+
+def test_a_failing_point_reports_its_status_and_spares_the_others():
+    preset, overrides, _t_end = CASES["rate-state-ageing"]
+    cf, pars, y0s, atol, V = _points("rate-state-ageing", preset, overrides)
+    t_ends = np.array([50.0, 1e6, 50.0, 50.0])         # the second runs out of its step budget
+    br = driver.run_batch(cf, pars, y0s, SLIDE, t_ends, "radau5", RTOL, atol, [0.0], V, t_from=25.0, t_mid=40.0,
+                          vtol=VTOL_REL * V, max_steps=2000)
+    assert br.status[1] == ST_MAXSTEPS and br.n_steps[1] == 2000 and br.t_last[1] < 1e6
+    for i in (0, 2, 3):
+        r = _single(cf, pars[i], y0s[i], atol[i], V[i], t_ends[i], "radau5", max_steps=2000)
+        assert br.status[i] == r.status == ST_OK and br.n_steps[i] == r.n_steps
+        assert br.summary[i, B.S_VMAX_L] == r.y[r.t >= 40.0, 1].max()
+
+
+@pytest.mark.parametrize(("change", "names"), [
+    ({"y0s": np.zeros((2, 5))}, "y0s"),
+    ({"method": "rk45"}, "method"),
+    ({"t_ends": -1.0}, "t_end"),
+    ({"t_mid": 60.0}, "t_mid"),
+    ({"atol": 0.0}, "atol"),
+    ({"seg_V": np.ones(3)}, "seg_V"),
+])
+def test_bad_input_is_refused_with_one_line(change, names):
+    cf, pars, y0s, atol, V = _points("rate-state-ageing", "lab", [{}, {"k": 450.0}])
+    args = {"pars": pars, "y0s": y0s, "t_ends": 50.0, "method": "dp8", "atol": atol, "seg_V": V, "t_mid": 30.0}
+    args.update(change)
+    with pytest.raises(ParameterError) as exc:
+        driver.run_batch(cf, args["pars"], args["y0s"], SLIDE, args["t_ends"], args["method"], RTOL, args["atol"],
+                         [0.0], args["seg_V"], t_from=25.0, t_mid=args["t_mid"])
+    assert names in str(exc.value) and "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("method", ["radau5", "auto"])
+def test_phase_diagram_batch_is_the_per_point_loop(method):
+    model = load_model("rate-state-ageing")
+    p = model.values("lab")
+    V, k = [1e-7, 2e-6, 1e-5], [150.0, 400.0, 2000.0]
+    a = model_phase_diagram(model, p, V, k, method=method, progress=False, route="points")
+    b = model_phase_diagram(model, p, V, k, method=method, progress=False, route="batch")
+    np.testing.assert_array_equal(a.regime, b.regime)
+    np.testing.assert_array_equal(a.reason, b.reason)
+    np.testing.assert_array_equal(a.t_end, b.t_end)
+    np.testing.assert_array_equal(a.sigma, b.sigma)
+    assert (a.n_steps, a.method, a.disagreement) == (b.n_steps, b.method, b.disagreement)
+    assert len(set(a.regime.ravel())) >= 2
+
+
+def test_phase_diagram_route_is_checked():
+    model = load_model("rate-state-ageing")
+    with pytest.raises(ParameterError, match="route"):
+        model_phase_diagram(model, model.values("lab"), [1e-6], [400.0], route="fast", progress=False)
