@@ -44,7 +44,11 @@ The threads should take the points one at a time (the caller sets
 ``numba.set_parallel_chunksize(POINTS_PER_CHUNK)`` around the call, as
 :func:`granfric.simulation.engine.driver.run_batch` does; set inside, it would
 keep the function from numba's disk cache): a point's cost is not known before
-its run.  Compiled once for every model (the
+its run.  Measured (numba 0.68, 2 cores): the points are spread over both
+threads (``numba.get_thread_id``), but two identical points take as long on 2
+threads as on 1, CPU time equal to wall time, while a prange loop of plain
+arithmetic runs 2x faster; the cause is not found yet, so the gain over a loop
+of single runs is the Python overhead per point saved.  Compiled once for every model (the
 model's functions and the steppers are first-class arguments, as in the
 hybrid driver), and cached on disk.
 """
