@@ -230,6 +230,17 @@ class _Point:
     summary: RunSummary | None = None
 
 
+def _setup(model: Model, p: ModelParams, t_end: float | None, method: str,
+           rtol: float) -> tuple[np.ndarray, np.ndarray, float, float, str]:
+    """``(y_ss, jac, sigma, t_end, solver)`` of a point: steady sliding, its Jacobian, the largest real part of
+    its eigenvalues (1/s), the run's duration (``t_end`` or :func:`default_t_end`) and the resolved method."""
+    y_ss, _route = steady_values(model, p)
+    jac = jacobian_at(model, p, True)
+    lam = np.linalg.eigvals(jac)
+    dur = default_t_end(lam) if t_end is None else float(t_end)
+    return y_ss, jac, float(np.max(lam.real)), dur, resolve_method(model, p, method, rtol)
+
+
 def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, method: str = "auto",
                  rtol: float = 1e-8) -> _Point:
     """Integrate one point, name its regime and summarise its run (module docstring).
@@ -237,12 +248,7 @@ def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, me
     The summary (:func:`~granfric.simulation.model_summary.run_summary`: period, spring-force
     amplitude, v_max, stick fraction) is over the window the regime is decided on.
     """
-    y_ss, _route = steady_values(model, p)
-    jac = jacobian_at(model, p, True)
-    lam = np.linalg.eigvals(jac)
-    sigma = float(np.max(lam.real))
-    dur = default_t_end(lam) if t_end is None else float(t_end)
-    solver = resolve_method(model, p, method, rtol)
+    y_ss, jac, sigma, dur, solver = _setup(model, p, t_end, method, rtol)
     try:
         run = simulate_model(model, p, dur, perturbation=PERTURBATION, method=solver, rtol=rtol)
     except CannotStickError as exc:
@@ -277,11 +283,7 @@ class _Prepared:
 
 def _prepare(model: Model, p: ModelParams, t_end: float | None, method: str, rtol: float) -> _Prepared:
     """The point's eigenvalues, duration, solver and start (as :func:`point_regime` and ``simulate_model``)."""
-    y_ss, _route = steady_values(model, p)
-    jac = jacobian_at(model, p, True)
-    lam = np.linalg.eigvals(jac)
-    dur = default_t_end(lam) if t_end is None else float(t_end)
-    solver = resolve_method(model, p, method, rtol)
+    y_ss, jac, sigma, dur, solver = _setup(model, p, t_end, method, rtol)
     if p["m"] <= 0:
         raise ParameterError(f"m = {p['m']!r} kg: the run integrates the slider's inertia, need m > 0")
     dur = _check_args(dur, rtol, None, math.inf, MAX_STEPS)
@@ -298,7 +300,7 @@ def _prepare(model: Model, p: ModelParams, t_end: float | None, method: str, rto
         failed = Verdict("failed", str(exc))
     cf = compiled_field(model)
     phase0 = _initial_phase(cf, cf.pack(p), y, math.inf)
-    return _Prepared(p, y_ss, jac, float(np.max(lam.real)), dur, solver, y, phase0,
+    return _Prepared(p, y_ss, jac, sigma, dur, solver, y, phase0,
                      default_atol(model, p, y_ss, rtol), lo, hi, failed)
 
 
