@@ -61,7 +61,7 @@ from numba import njit, prange, types
 
 from granfric.simulation.codes import EV_HOLD, EV_SLIP, EV_STICK, HOLD, STUCK
 from granfric.simulation.engine import hybrid as H
-from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, MAT, N_COUNTS, SCALAR, STEP, VEC
+from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, JUMP, MAT, N_COUNTS, SCALAR, STEP, VEC
 
 __all__ = [
     "N_SUMMARY", "POINTS_PER_CHUNK", "P_NONE", "P_SECTION", "P_SLIP", "P_V_MAX", "SECTION_COUNT_ONLY", "S_N_E",
@@ -181,20 +181,20 @@ def _summarise(acc, ev_t, ev_k, ev_y, ev_r, ne, stuck0, can_stick, row):
         row[S_PERIOD_FROM] = P_V_MAX
 
 
-_SIG = types.void(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, types.boolean, MAT, MAT, IVEC,
-                  VEC, VEC, VEC, types.float64, MAT, types.float64, VEC, MAT, VEC, VEC, types.int64, MAT, MAT, VEC,
-                  types.boolean, VEC, types.int64, MAT, MAT, types.int64[:, ::1], types.int64[:, ::1], VEC)
+_SIG = types.void(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, types.boolean, MAT, MAT,
+                  IVEC, VEC, VEC, VEC, types.float64, MAT, types.float64, VEC, MAT, VEC, VEC, types.int64, MAT, MAT,
+                  VEC, types.boolean, VEC, types.int64, MAT, MAT, types.int64[:, ::1], types.int64[:, ::1], VEC)
 
 
 @njit(_SIG, cache=True, error_model="numpy", parallel=True)
-def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, can_stick, pars, y0s, phase0s,
+def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, pars, y0s, phase0s,
               t_ends, t_froms, t_mids, rtol, atols, h_max, seg_t, seg_Vs, hold_froms, vtols, max_steps, los, his,
               sec_vs, sec_on, sec_t0s, ev_cap, summary, y_last, infos, counts, t_last):
     """Run every point ``i`` (row ``i`` of each per-point argument) by the hybrid driver; its summary row out.
 
     Parameters
     ----------
-    step, rest_step, order, slide, slide_jac, rest, rest_jac, release, can_stick
+    step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick
         As for :func:`~granfric.simulation.engine.hybrid.run_hybrid`, shared by all points.
     pars, y0s, phase0s, t_ends : ndarray
         Per point: packed parameters ``(P, n_par)``, start states ``(P, n)``, start phases, durations (s).
@@ -222,7 +222,7 @@ def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release,
         acc = _new_acc(n, t_froms[i], t_mids[i])
         info = np.zeros(H.N_INFO, dtype=np.int64)
         cnt = np.zeros(N_COUNTS, dtype=np.int64)
-        t_last[i] = H.run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, can_stick,
+        t_last[i] = H.run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick,
                                  pars[i].copy(), y0s[i].copy(), phase0s[i], t_ends[i], rtol, atols[i].copy(), h_max,
                                  seg_t, seg_Vs[i].copy(), hold_froms[i], np.empty(0), vtols[i], max_steps,
                                  los[i].copy(), his[i].copy(), sec_vs[i], sec_n, sec_t0s[i], np.empty(0),

@@ -104,8 +104,12 @@ class HybridRun:
 def run(cf: CompiledField, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: float, method: str, rtol: float,
         atol: np.ndarray, seg_t: np.ndarray, seg_V: np.ndarray, hold_from: float, t_eval: np.ndarray | None,
         max_steps: int, vtol: float, h_max: float = np.inf, lo: np.ndarray | None = None,
-        hi: np.ndarray | None = None, section: tuple[float, int, float] | None = None) -> HybridRun:
+        hi: np.ndarray | None = None, section: tuple[float, int, float] | None = None, jump=None) -> HybridRun:
     """Run the hybrid driver (see the module docstring); ``t_eval`` None: every step is a sample.
+
+    ``cf``: the compiled functions (a :class:`CompiledField`, or the augmented functions of
+    :mod:`~granfric.simulation.engine.variational`, with the same attributes); ``jump``: the driver's
+    jump at events (default :func:`~granfric.simulation.engine.hybrid.no_jump`, a plain run).
 
     ``lo``, ``hi``: bounds of the state; the run stops at the first step outside them (default none).
     ``section``: ``(v_level, count, t_after)``: the run ends at the ``count``-th upward crossing of
@@ -132,7 +136,8 @@ def run(cf: CompiledField, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: 
         counts = np.zeros(N_COUNTS, dtype=np.int64)
         info = np.zeros(H.N_INFO, dtype=np.int64)
         t_last = H.run_hybrid(step, rest_step, st.error_order, cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release,
-                              cf.model.can_stick, par, np.ascontiguousarray(y0, dtype=float), int(phase0),
+                              H.no_jump if jump is None else jump, cf.model.can_stick, par,
+                              np.ascontiguousarray(y0, dtype=float), int(phase0),
                               float(t_end), float(rtol), np.ascontiguousarray(atol, dtype=float), float(h_max),
                               np.ascontiguousarray(seg_t, dtype=float), np.ascontiguousarray(seg_V, dtype=float),
                               float(hold_from), grid, float(vtol), int(max_steps), lo, hi, sec_v, sec_n, sec_t0,
@@ -300,8 +305,8 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         chunk = numba.set_parallel_chunksize(B.POINTS_PER_CHUNK)
         try:
             B.run_batch(step, rest_step, st.error_order, cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release,
-                        cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"], sub["t_ends"], sub["t_from"],
-                        sub["t_mid"], float(rtol), sub["atol"], float(h_max), sub["seg_t"], sub["seg_V"],
+                        H.no_jump, cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"], sub["t_ends"],
+                        sub["t_from"], sub["t_mid"], float(rtol), sub["atol"], float(h_max), sub["seg_t"], sub["seg_V"],
                         sub["hold_from"], sub["vtol"], int(max_steps), sub["lo"], sub["hi"], sub["sec_v"],
                         bool(sub["sec_on"]), sub["sec_t0"], int(cap_ev), s_sum, s_y, s_inf, s_cnt, s_t)
         finally:

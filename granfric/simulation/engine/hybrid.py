@@ -44,6 +44,13 @@ sample.  Step-size control: ``h_new = h min(5, max(0.2, 0.9 err^(-1/(order + 1))
 ``h_new = 5 h`` after a step whose error norm is 0 (every step of the exact
 flow), at most ``h_max``.
 
+At a stick, a release and (for a model that can stick) the hold, once the
+driver has set ``v = 0``, it calls ``jump(kind, y, par, V)`` (``V`` the drive
+velocity of the phase that ends): :func:`no_jump` for a plain run, the
+saltation of the sensitivities for a run of the augmented state
+(:mod:`granfric.simulation.engine.variational`, whose functions read the
+first n entries of ``y`` as the state, as the event logic does).
+
 The driver and the steppers are compiled once for every model (the model's
 functions and the steppers are first-class function arguments).
 """
@@ -70,7 +77,7 @@ from granfric.simulation.codes import (
     ST_SOLVER_FAILED,
     STUCK,
 )
-from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, MAT, SCALAR, STEP, VEC
+from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, JUMP, JUMP_SIG, MAT, SCALAR, STEP, VEC
 
 __all__ = [
     "A_HOLD_L",
@@ -106,6 +113,7 @@ __all__ = [
     "X_S_MIN",
     "X_V_MAX",
     "X_V_MIN",
+    "no_jump",
     "run_hybrid",
 ]
 
@@ -147,6 +155,12 @@ N_ACC = 17
 #: the steppers' scratch array has WORK_BASE_ROWS + WORK_ROWS_PER_DIM n rows and 3n columns, enough for each
 #: stepper's own shape: radau5 (32 + 4n, 3n), affine (7n + 9, n + 1), dp8 and rodas4 fewer
 WORK_BASE_ROWS, WORK_ROWS_PER_DIM = 32, 7
+
+
+@njit(JUMP_SIG, cache=True, error_model="numpy")
+def no_jump(kind, y, par, V):
+    """The jump of a plain run at an event: none (the driver's own reset of v is the whole transition)."""
+    return
 
 
 @njit(cache=True, error_model="numpy")
@@ -392,14 +406,14 @@ def _initial_step(y, f, span, h_max, rtol, atol):
     return min(h, span, h_max)
 
 
-_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, types.boolean, VEC, VEC,
+_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, types.boolean, VEC, VEC,
                      types.int64, types.float64, types.float64, VEC, types.float64, VEC, VEC, types.float64, VEC,
                      types.float64, types.int64, VEC, VEC, types.float64, types.int64, types.float64, VEC, MAT, IVEC,
                      VEC, IVEC, MAT, VEC, IVEC, IVEC, VEC)
 
 
 @njit(_SIG, cache=True, error_model="numpy")
-def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, can_stick, par, y0, phase0,
+def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, par, y0, phase0,
                t_end, rtol, atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
                sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc):
     """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
@@ -523,12 +537,14 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
                 y[1] = 0.0
                 if release(y, par) < 0.0:
                     phase = STUCK
+                    jump(_STICK, y, par, V)
                     if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _STICK, y, residual):
                         info[I_STATUS] = ST_EVBUF
                         return t
             else:
                 y[1] = 0.0
                 phase = SLIDE
+                jump(_SLIP, y, par, V)
                 if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _SLIP, y, release(y, par)):
                     info[I_STATUS] = ST_EVBUF
                     return t
@@ -540,6 +556,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
                 phase = HOLD
                 if can_stick:
                     y[1] = 0.0
+                    jump(_HOLD, y, par, V)
                 if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _HOLD, y, 0.0):
                     info[I_STATUS] = ST_EVBUF
                     return t
