@@ -5,7 +5,7 @@ Run:  python tools/architecture.py [--json] [--graph]
 Every ``import`` of a granfric module is an edge, at module level or inside a
 function.  The layers, bottom to top::
 
-    _io  <  model  <  analysis  <  simulation  <  cycles  <  scenes  <  scan  <  report  <  cli
+    _io  <  model  <  analysis  <  simulation  <  cycles  <  fit  <  scenes  <  scan  <  report  <  cli
 
 A module may import its own subpackage and the layers below it.  The script
 prints the edges that break this rule, the import cycles between modules
@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "granfric"
 
 #: subpackages (and top-level modules), bottom to top
-LAYERS = ("_io", "model", "analysis", "simulation", "cycles", "scenes", "scan", "report", "cli")
+LAYERS = ("_io", "model", "analysis", "simulation", "cycles", "fit", "scenes", "scan", "report", "cli")
 #: modules of the package root that may import anything (the lazy public API and ``python -m``)
 ROOT_MODULES = ("granfric", "granfric.__main__")
 
