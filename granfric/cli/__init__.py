@@ -24,6 +24,7 @@ SUBCOMMAND_MODULES = [
     "granfric.cli.scan",        # scan run, scan plot
     "granfric.cli.report",      # report
     "granfric.cli.models",      # models
+    "granfric.cli.fit",         # fit
 ]
 
 

@@ -395,7 +395,7 @@ def _check_status(model: Model, r: driver.HybridRun, method: str, max_steps: int
 def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, perturbation: float = PERTURBATION,
                    method: str = "auto", rtol: float = 1e-10, atol=None, n_out: int | None = None,
                    max_step: float = math.inf, drive: Drive | None = None,
-                   max_steps: int = 10_000_000) -> ModelRun:
+                   max_steps: int = 10_000_000, t_eval=None) -> ModelRun:
     """Integrate ``model`` at the values ``p`` from t = 0 to ``t_end`` (see the module docstring).
 
     Parameters
@@ -424,6 +424,8 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
         Velocity steps and a hold; default the constant drive ``p["V"]``.
     max_steps : int
         Step budget.
+    t_eval : array_like, optional
+        Sample times (s), increasing, in ``[0, t_end]`` (each one a sub-step of the method); replaces ``n_out``.
 
     Returns
     -------
@@ -461,6 +463,11 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
     hold = math.inf if drive.hold_from is None else float(drive.hold_from)
     phase0 = _initial_phase(cf, par, y, hold)
     grid = None if n_out is None else np.linspace(0.0, t_end, int(n_out))
+    if t_eval is not None:
+        grid = np.asarray(t_eval, dtype=float).ravel()
+        if not (grid.size and np.all(np.isfinite(grid)) and grid[0] >= 0 and grid[-1] <= t_end
+                and np.all(np.diff(grid) > 0)):
+            raise ParameterError(f"t_eval: need increasing finite times in [0, t_end = {t_end:g}] s")
     vtol = VTOL_REL * float(np.max(np.abs(seg_V)))
     lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
     for col, _name, b_lo, b_hi, b_tol in _range_bounds(model, p, rtol):

@@ -1,0 +1,186 @@
+"""The forward model of a velocity-step experiment: a model file's spring-slider driven by the load point.
+
+The experimentalist's units at the interface (the *lab* units): friction mu
+(dimensionless), stiffness ``k`` in 1/um (mu per um of load-point
+displacement), lengths in um, velocities in um/s.  Inside, the model runs in
+SI (:func:`~granfric.simulation.model_run.simulate_model`) with a normal force
+``sigma = 1 N``, so that forces are friction coefficients: ``k_SI = k_lab 1e6
+N/m``, and the observable is ``mu(t) = k s(t) / sigma`` at the data's sample
+times (each a sub-step of the compiled method).
+
+The run starts at steady sliding at the first segment's velocity; a model
+with a reference velocity ``V0`` gets ``V0 = V1``, so that ``mu0`` is the
+steady friction at the start.  A model without ``mu0`` gets a fitted additive
+``offset``; ``detrend=True`` adds ``trend * X(t)`` (``X``: load-point
+displacement since the start, um).  The slider mass :data:`MASS` is small
+(the inertial term ``m V^2/(sigma a Dc)`` is about 1e-8 at 10 um/s and Dc = 10
+um), so the run is stiff and ``method="auto"`` takes radau5.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from granfric.fit.steps import Segments
+from granfric.model.params import ParameterError
+from granfric.model.spec import Model, ModelParams, Parameter
+from granfric.simulation.drive import Drive
+from granfric.simulation.model_run import simulate_model
+
+__all__ = ["MASS", "RTOL", "SIGMA", "Experiment", "LabParameter"]
+
+#: slider mass of the forward model (kg)
+MASS = 1e-5
+#: relative tolerance of the forward runs
+RTOL = 1e-8
+#: normal force of the forward model (N): forces are friction coefficients
+SIGMA = 1.0
+#: SI unit -> (lab unit, SI value of one lab unit)
+LAB_UNITS = {"m": ("um", 1e-6), "m/s": ("um/s", 1e-6)}
+#: parameters set by the experiment, never fitted: the normal force and the reference velocity
+SET_BY_RUN = ("sigma", "V0")
+
+
+@dataclass(frozen=True)
+class LabParameter:
+    """A parameter of the forward model in lab units.
+
+    Attributes
+    ----------
+    name, unit : str
+    value : float
+        Default (lab units).
+    low, high : float or None
+        The allowed range (lab units; None: unbounded).
+    low_open, high_open : bool
+    factor : float
+        SI value of one lab unit (1 for ``offset`` and ``trend``, which are not model parameters).
+    """
+
+    name: str
+    unit: str
+    value: float
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    factor: float = 1.0
+
+    def range_text(self) -> str:
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
+        return " and ".join(parts) or "any real"
+
+    def check(self, value: float) -> float:
+        """``value`` if inside the range, else :class:`ParameterError` naming the parameter and its range."""
+        val = float(value)
+        ok = np.isfinite(val)
+        if ok and self.low is not None:
+            ok = val > self.low if self.low_open else val >= self.low
+        if ok and self.high is not None:
+            ok = val < self.high if self.high_open else val <= self.high
+        if not ok:
+            raise ParameterError(f"parameter {self.name!r} = {val!r} {self.unit} is outside its range: "
+                                 f"need {self.name} {self.range_text()}")
+        return val
+
+
+def _lab(p: Parameter) -> LabParameter:
+    unit, f = LAB_UNITS.get(p.unit, (p.unit, 1.0))
+    scale = lambda x: None if x is None else x / f
+    return LabParameter(p.name, unit, p.value / f, scale(p.low), scale(p.high), p.low_open, p.high_open, f)
+
+
+def lab_parameters(model: Model, detrend: bool = False) -> tuple[LabParameter, ...]:
+    """The forward model's parameters in lab units: the model's own (not ``sigma``, ``V0``), ``k``,
+    ``offset`` when the model has no ``mu0``, ``trend`` when ``detrend``."""
+    out = [_lab(p) for p in model.parameters if p.name not in SET_BY_RUN]
+    out.append(LabParameter("k", "1/um", 0.01, 0.0, None, True, False, 1e6 * SIGMA))
+    if "mu0" not in model.parameter_names:
+        out.append(LabParameter("offset", "1", 0.0))
+    if detrend:
+        out.append(LabParameter("trend", "1/um", 0.0))
+    return tuple(out)
+
+
+@dataclass(frozen=True, eq=False)
+class Experiment:
+    """A velocity-step run of ``model``: the load point follows ``segments``, mu is sampled at ``t``.
+
+    Parameters
+    ----------
+    model : Model
+    segments : Segments
+        Load-point history (s, um/s).
+    t : ndarray
+        Sample times (s, increasing, from 0).
+    detrend : bool
+        Add the fitted linear trend ``trend * X(t)``.
+    mass : float
+        Slider mass (kg).
+    rtol : float
+        Relative tolerance of the run.
+    method : str
+        The engine's method (``"auto"``: radau5 for these stiff runs).
+    """
+
+    model: Model
+    segments: Segments
+    t: np.ndarray
+    detrend: bool = False
+    mass: float = MASS
+    rtol: float = RTOL
+    method: str = "auto"
+    parameters: tuple[LabParameter, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t", np.asarray(self.t, dtype=float))
+        object.__setattr__(self, "parameters", lab_parameters(self.model, self.detrend))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    def parameter(self, name: str) -> LabParameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise ParameterError(f"unknown parameter {name!r} of the fit of {self.model.name!r}; "
+                             f"its parameters: {', '.join(self.names)}")
+
+    def drive(self) -> Drive:
+        """The load-point history as a :class:`Drive` (SI)."""
+        return Drive(tuple((t0, v * 1e-6) for t0, v in zip(self.segments.t, self.segments.V)))
+
+    def si_values(self, lab: dict[str, float], mass: float | None = None) -> ModelParams:
+        """The model's values (SI) for the lab values ``lab`` (every name of :attr:`names`)."""
+        vals = {p.name: lab[p.name] * p.factor for p in self.parameters if p.name not in ("k", "offset", "trend")}
+        if "sigma" in self.model.parameter_names:
+            vals["sigma"] = SIGMA
+        if "V0" in self.model.parameter_names:
+            vals["V0"] = self.segments.V[0] * 1e-6
+        vals.update(k=lab["k"] * 1e6 * SIGMA, m=self.mass if mass is None else mass, V=self.segments.V[0] * 1e-6)
+        return self.model.values(None, **vals)
+
+    def friction(self, lab: dict[str, float], mass: float | None = None) -> np.ndarray:
+        """mu at the sample times for the lab values ``lab``.
+
+        Raises
+        ------
+        GranfricError
+            A bad value (ParameterError) or a run that failed (IntegrationError, CannotStickError).
+        """
+        p = self.si_values(lab, mass)
+        run = simulate_model(self.model, p, float(self.t[-1]), perturbation=0.0, drive=self.drive(),
+                             method=self.method, rtol=self.rtol, t_eval=self.t)
+        sigma = p["sigma"] if "sigma" in self.model.parameter_names else SIGMA
+        mu = p["k"] * run.column("s") / sigma
+        if "offset" in lab:
+            mu = mu + lab["offset"]
+        if self.detrend:
+            mu = mu + lab["trend"] * self.segments.position(self.t)
+        return mu

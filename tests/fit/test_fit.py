@@ -1,0 +1,81 @@
+"""The least-squares fit: a synthetic velocity step from the forward model is recovered within its errors."""
+import numpy as np
+import pytest
+
+from granfric.fit.forward import Experiment
+from granfric.fit.labdata import VelocityStep
+from granfric.fit.lsq import fit
+from granfric.fit.steps import Segments
+from granfric.model.catalog import load_model
+from granfric.model.params import ParameterError
+
+TRUTH = {"a": 0.010, "b": 0.013, "Dc": 8.0, "mu0": 0.6, "k": 0.005}     # lab units: 1, 1, um, 1, 1/um
+NOISE = 5e-4                                                             # friction, Gaussian, sd
+SEED = 3
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    t = np.arange(0.0, 150.0, 0.1)
+    seg = Segments(t=(0.0, 50.0), V=(1.0, 10.0), rms=0.0)
+    exp = Experiment(load_model("rate-state-ageing"), seg, t)
+    clean = exp.friction(TRUTH)
+    mu = clean + np.random.default_rng(SEED).normal(0.0, NOISE, t.size)
+    data = VelocityStep("synthetic", "", t, 0.0, seg.position(t), mu, None, "synthetic")
+    return data, seg, clean
+
+
+@pytest.fixture(scope="module")
+def recovered(synthetic):
+    data, seg, _ = synthetic
+    start = {"a": 0.013, "b": 0.010, "Dc": 12.0, "mu0": 0.601, "k": 0.008}
+    return fit(data, "rate-state-ageing", segments=seg, start=start)
+
+
+def test_the_forward_model_starts_at_steady_friction_mu0(synthetic):
+    _, _, clean = synthetic
+    assert clean[0] == pytest.approx(TRUTH["mu0"], abs=1e-12)
+    # the new steady state: mu0 + (a - b) ln(V2/V1)
+    assert clean[-1] == pytest.approx(TRUTH["mu0"] + (TRUTH["a"] - TRUTH["b"]) * np.log(10.0), abs=1e-5)
+
+
+def test_a_synthetic_step_is_recovered_within_three_standard_errors(recovered):
+    r = recovered
+    assert r.converged and not r.undetermined
+    for name, true in TRUTH.items():
+        err = r.errors[name]
+        assert abs(r.values[name] - true) < 3 * err, (name, r.values[name], err)
+        assert err < 0.2 * abs(true), (name, err)
+
+
+def test_the_residual_is_the_noise_and_the_mass_does_not_matter(recovered):
+    r = recovered
+    assert r.rms == pytest.approx(NOISE, rel=0.1)
+    assert r.mass_effect < 1e-3 * NOISE          # halving the slider mass
+    assert np.allclose(np.diag(r.correlation), 1.0)
+    assert r.bic > r.aic
+
+
+def test_a_fixed_parameter_stays_and_is_reported_fixed(synthetic):
+    data, seg, _ = synthetic
+    r = fit(data, "rate-state-ageing", segments=seg, fix={"k": TRUTH["k"], "Dc": TRUTH["Dc"]})
+    assert r.values["k"] == TRUTH["k"] and "k" in r.fixed and "k" not in r.errors
+    assert r.as_dict()["parameters"]["Dc"] == {"value": 8.0, "error": None, "unit": "um", "fixed": True}
+
+
+@pytest.mark.parametrize("fix, message", [({"k": -1.0}, "parameter 'k' = -1.0 1/um is outside its range"),
+                                          ({"Dc": 0.0}, "need Dc > 0"),
+                                          ({"nope": 1.0}, "unknown parameter 'nope'")])
+def test_a_bad_fixed_value_is_refused_naming_it(synthetic, fix, message):
+    data, seg, _ = synthetic
+    with pytest.raises(ParameterError, match=message):
+        fit(data, "rate-state-ageing", segments=seg, fix=fix)
+
+
+def test_granfric_fit_is_the_function_even_after_the_subpackage_is_imported(synthetic):
+    import granfric.fit.labdata  # binds the name granfric.fit to the subpackage
+
+    data, seg, _ = synthetic
+    with pytest.raises(ParameterError, match="unknown parameter 'nope'"):
+        granfric.fit(data, "rate-state-ageing", segments=seg, fix={"nope": 1.0})
+    assert granfric.FitResult.__name__ == "FitResult"
