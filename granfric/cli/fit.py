@@ -70,6 +70,8 @@ def _print_fit(r) -> None:
     print(f"  residual rms {r.rms:.4g} (friction), n = {r.n}, AIC {r.aic:.2f}, BIC {r.bic:.2f}")
     if r.undetermined:
         print(f"  not determined by the data: {', '.join(r.undetermined)}")
+    if r.at_bound:
+        print(f"  on a bound of its range: {', '.join(r.at_bound)}")
     print(f"  halving the slider mass ({r.mass:g} kg) changes the fitted mu by at most {r.mass_effect:.2g}")
     print("  correlation (" + ", ".join(r.free) + "):")
     for n, row in zip(r.free, r.correlation):

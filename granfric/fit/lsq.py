@@ -8,8 +8,8 @@ the model file's parameter ranges).  At the optimum: the covariance
 correlation matrix; the residual RMS; ``AIC = n ln(RSS/n) + 2p`` and ``BIC = n
 ln(RSS/n) + p ln n`` (Gaussian errors of unknown variance).  A parameter along
 a direction the Jacobian does not see (singular value below
-:data:`SINGULAR_RTOL` of the largest) is listed in ``undetermined`` and gets
-an infinite error.
+:data:`SINGULAR_RTOL` of the largest) gets an infinite error; it, and any
+parameter whose error exceeds its magnitude, is listed in ``undetermined``.
 """
 from __future__ import annotations
 
@@ -62,7 +62,10 @@ class FitResult:
     fixed : tuple of str
     correlation : ndarray
     undetermined : tuple of str
-        Fitted parameters along directions the data do not constrain.
+        Fitted parameters the data do not determine: along a direction the Jacobian does not see, or with a
+        1-sigma error larger than their magnitude.
+    at_bound : tuple of str
+        Fitted parameters that ended on a bound of their range (within 1e-6 of their scale).
     rms : float
         Root mean square of the residual mu (unweighted).
     n : int
@@ -91,6 +94,7 @@ class FitResult:
     fixed: tuple[str, ...]
     correlation: np.ndarray
     undetermined: tuple[str, ...]
+    at_bound: tuple[str, ...]
     rms: float
     n: int
     aic: float
@@ -119,7 +123,7 @@ class FitResult:
             "model": self.model, "data": self.data, "source": self.source,
             "parameters": params, "free": list(self.free),
             "correlation": {"order": list(self.free), "matrix": self.correlation.tolist()},
-            "undetermined": list(self.undetermined),
+            "undetermined": list(self.undetermined), "at_bound": list(self.at_bound),
             "rms": {"value": self.rms, "unit": "1 (friction)"}, "n": self.n, "aic": self.aic, "bic": self.bic,
             "converged": self.converged, "message": self.message, "n_forward": self.n_forward,
             "seconds": {"value": self.seconds, "unit": "s"},
@@ -305,7 +309,8 @@ def fit(data: VelocityStep | str, model: Model | str = "rate-state-ageing", *,
     jac = lambda x: _jacobian(residual, x, scale, lo, hi)
     sol = least_squares(residual, x0, jac=jac, bounds=(lo, hi), x_scale=scale, method="trf",
                         xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=max_nfev)
-    return _result(exp, d, free, values, sol, w, jac, counter, clock)
+    edge = (np.abs(sol.x - lo) <= 1e-6 * scale) | (np.abs(hi - sol.x) <= 1e-6 * scale)
+    return _result(exp, d, free, values, sol, w, jac, counter, clock, tuple(np.array(free)[edge].tolist()))
 
 
 def _weights(weights, n: int) -> np.ndarray:
@@ -334,7 +339,7 @@ def _check_start(exp: Experiment, lab: dict[str, float]) -> None:
 
 
 def _result(exp: Experiment, d: VelocityStep, free: list[str], values: dict[str, float], sol, w: np.ndarray,
-            jac, counter: list[int], clock: float) -> FitResult:
+            jac, counter: list[int], clock: float, at_bound: tuple[str, ...]) -> FitResult:
     best = {**values, **dict(zip(free, sol.x))}
     fitted = exp.friction(best)
     r = w * (d.friction - fitted)
@@ -343,6 +348,7 @@ def _result(exp: Experiment, d: VelocityStep, free: list[str], values: dict[str,
     cov, bad = _covariance(J, rss, n - k)
     err = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     err[bad] = np.inf
+    bad |= err > np.abs(sol.x)
     denom = np.outer(err, err)
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = np.where(np.isfinite(denom) & (denom > 0), cov / denom, np.nan)
@@ -352,7 +358,7 @@ def _result(exp: Experiment, d: VelocityStep, free: list[str], values: dict[str,
     return FitResult(
         model=exp.model.name, data=d.name, free=tuple(free), values=best, units=units,
         errors=dict(zip(free, err.tolist())), fixed=tuple(n for n in exp.names if n not in free),
-        correlation=corr, undetermined=tuple(np.array(free)[bad].tolist()),
+        correlation=corr, undetermined=tuple(np.array(free)[bad].tolist()), at_bound=at_bound,
         rms=float(np.sqrt(np.mean((d.friction - fitted) ** 2))), n=n,
         aic=n * math.log(rss / n) + 2 * k, bic=n * math.log(rss / n) + k * math.log(n),
         converged=bool(sol.success), message=str(sol.message), n_forward=counter[0],

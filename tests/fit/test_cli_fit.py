@@ -42,7 +42,7 @@ def test_the_json_contract(sepiolite_json):
     assert units == {"a": "1", "b": "1", "Dc": "um", "mu0": "1", "k": "1/um"}
     assert all({"value", "error", "unit", "fixed"} <= set(p) for p in f["parameters"].values())
     assert np.shape(f["correlation"]["matrix"]) == (5, 5) and f["correlation"]["order"] == f["free"]
-    assert {"rms", "aic", "bic", "n", "undetermined", "seconds", "mass", "steps"} <= set(f)
+    assert {"rms", "aic", "bic", "n", "undetermined", "at_bound", "seconds", "mass", "steps"} <= set(f)
     assert f["steps"]["V"]["unit"] == "um/s" and np.allclose(f["steps"]["V"]["value"], (0.2, 2.0), rtol=0.01)
     assert out["comparison"][0]["model"] == "rate-state-ageing"
 

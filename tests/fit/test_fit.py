@@ -41,7 +41,7 @@ def test_the_forward_model_starts_at_steady_friction_mu0(synthetic):
 
 def test_a_synthetic_step_is_recovered_within_three_standard_errors(recovered):
     r = recovered
-    assert r.converged and not r.undetermined
+    assert r.converged and not r.undetermined and not r.at_bound
     for name, true in TRUTH.items():
         err = r.errors[name]
         assert abs(r.values[name] - true) < 3 * err, (name, r.values[name], err)
