@@ -12,7 +12,7 @@ Subpackages, each importing only the ones listed before it:
 - :mod:`granfric.analysis`: numeric checkers, the Hopf normal form, the Hopf curve;
 - :mod:`granfric.simulation`: drives, results, the integrators and compiled kernels, batches, summaries;
 - :mod:`granfric.cycles`: periodic orbits by shooting, their Floquet multipliers, continuation, folds;
-- :mod:`granfric.fit`: fits of friction laws to laboratory velocity steps;
+- :mod:`granfric.fitting`: fits of friction laws to laboratory velocity steps;
 - :mod:`granfric.scenes`: declarative experiments (TOML) and phase diagrams;
 - :mod:`granfric.scan`: N-dimensional parameter scans on Dask into Zarr stores;
 - :mod:`granfric.report`: figures, work-precision, the report;
@@ -55,8 +55,8 @@ _API: dict[str, str] = {
     **dict.fromkeys(("fold_curve", "FoldCurve"), "granfric.cycles.fold_curve"),
     "Drive": "granfric.simulation.drive",
     "summarize": "granfric.simulation.summary",
-    **dict.fromkeys(("fit", "FitResult"), "granfric.fit.lsq"),
-    **dict.fromkeys(("load_velocity_step", "VelocityStep"), "granfric.fit.labdata"),
+    **dict.fromkeys(("fit", "FitResult"), "granfric.fitting.lsq"),
+    **dict.fromkeys(("load_velocity_step", "VelocityStep"), "granfric.fitting.labdata"),
     **dict.fromkeys(("phase_diagram", "PhaseDiagram"), "granfric.scenes.phase"),
     **dict.fromkeys(("run_scan", "ScanReport"), "granfric.scan.engine"),
     **dict.fromkeys(("ScanSpec", "parse_axis"), "granfric.scan.grid"),

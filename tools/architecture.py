@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG = ROOT / "granfric"
 
 #: subpackages (and top-level modules), bottom to top
-LAYERS = ("_io", "model", "analysis", "simulation", "cycles", "fit", "scenes", "scan", "report", "cli")
+LAYERS = ("_io", "model", "analysis", "simulation", "cycles", "fitting", "scenes", "scan", "report", "cli")
 #: modules of the package root that may import anything (the lazy public API and ``python -m``)
 ROOT_MODULES = ("granfric", "granfric.__main__")
 

@@ -9,7 +9,7 @@ __all__ = ["register"]
 DESCRIPTION = """\
 Fit one or more friction laws (model files) to a laboratory velocity-step run by weighted least squares.
 
-DATA is a bundled run (sepiolite, basalt: real velocity steps, MIT licence, see granfric/fit/data/README.md)
+DATA is a bundled run (sepiolite, basalt: real velocity steps, MIT licence, see granfric/fitting/data/README.md)
 or a tab-separated file with a header row and the columns Time(s), Displ(microns) (the load point),
 Friction and optionally the normal stress (MPa).  The velocity steps are found from Displ against Time
 (a continuous piecewise-linear fit).  The forward model is the model file's spring-slider driven by that
@@ -40,14 +40,14 @@ def _parse_fix(items: list[str]) -> dict[str, float]:
 
 
 def _fixes_for(model, values: dict[str, float], detrend: bool) -> dict[str, float]:
-    from granfric.fit.forward import lab_parameters
+    from granfric.fitting.forward import lab_parameters
 
     names = {p.name for p in lab_parameters(model, detrend)}
     return {n: v for n, v in values.items() if n in names}
 
 
 def _check_fix_names(models, values: dict[str, float], detrend: bool) -> None:
-    from granfric.fit.forward import lab_parameters
+    from granfric.fitting.forward import lab_parameters
 
     known = set().union(*({p.name for p in lab_parameters(m, detrend)} for m in models))
     for name in values:
@@ -94,9 +94,9 @@ def _print_comparison(rows: list[dict]) -> None:
 
 
 def _handler(args) -> int:
-    from granfric.fit.labdata import load_velocity_step
-    from granfric.fit.lsq import fit
-    from granfric.fit.steps import find_steps
+    from granfric.fitting.labdata import load_velocity_step
+    from granfric.fitting.lsq import fit
+    from granfric.fitting.steps import find_steps
     from granfric.model.catalog import load_model
 
     check_output_paths(plot=args.plot)
@@ -109,7 +109,7 @@ def _handler(args) -> int:
                for m in models]
     files: list[tuple[str, bytes | str]] = []
     if args.plot:
-        from granfric.fit.plot import plot_fits
+        from granfric.fitting.plot import plot_fits
 
         fmt = args.plot.rsplit(".", 1)[-1] if "." in args.plot else "png"
         if fmt not in ("png", "pdf", "svg"):

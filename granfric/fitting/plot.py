@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from granfric.fit.lsq import FitResult
+from granfric.fitting.lsq import FitResult
 
 __all__ = ["plot_fits"]
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from granfric.fit.labdata import BUNDLED, CITATION, DataError, bundled_path, load_velocity_step
+from granfric.fitting.labdata import BUNDLED, CITATION, DataError, bundled_path, load_velocity_step
 from granfric.model.errors import GranfricError
 
 HEADER = "Time(s)\tDispl(microns)\tFriction\tNormal_stress(MPa)\n"

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from granfric.fit.labdata import DataError
+from granfric.fitting.labdata import DataError
 
 __all__ = ["MIN_GAIN", "Segments", "StepError", "find_steps"]
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from granfric.fit.steps import Segments
+from granfric.fitting.steps import Segments
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams, Parameter
 from granfric.simulation.drive import Drive

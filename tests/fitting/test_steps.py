@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from granfric.fit.steps import Segments, StepError, find_steps
+from granfric.fitting.steps import Segments, StepError, find_steps
 
 RNG_SEED = 7
 NOISE_UM = 0.3

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from granfric.cli import main
-from granfric.fit.labdata import load_velocity_step
+from granfric.fitting.labdata import load_velocity_step
 
 #: the fit's residual RMS must lie below this many times the data's scatter about a running mean
 #: (measured on sepiolite with the ageing law: 4.7; the law cannot follow the slow strengthening after the step)

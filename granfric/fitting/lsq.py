@@ -1,7 +1,7 @@
 """Weighted least-squares fit of a model file to a velocity-step run, with errors from the Jacobian.
 
 :func:`fit` minimises ``sum (w_i (mu_i - mu(t_i; p)))^2`` over the free
-parameters ``p`` (lab units, :mod:`granfric.fit.forward`) with
+parameters ``p`` (lab units, :mod:`granfric.fitting.forward`) with
 ``scipy.optimize.least_squares`` (trust-region reflective, inside the bounds of
 the model file's parameter ranges).  At the optimum: the covariance
 ``s^2 (J^T J)^-1`` with ``s^2 = RSS / (n - p)``, the 1-sigma errors and the
@@ -21,9 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
-from granfric.fit.forward import MASS, RTOL, Experiment
-from granfric.fit.labdata import VelocityStep, load_velocity_step
-from granfric.fit.steps import Segments, find_steps
+from granfric.fitting.forward import MASS, RTOL, Experiment
+from granfric.fitting.labdata import VelocityStep, load_velocity_step
+from granfric.fitting.steps import Segments, find_steps
 from granfric.model.catalog import load_model
 from granfric.model.errors import GranfricError
 from granfric.model.params import ParameterError
@@ -261,7 +261,7 @@ def fit(data: VelocityStep | str, model: Model | str = "rate-state-ageing", *,
     weights : array_like, optional
         Weight of each sample (default 1).
     segments : Segments, optional
-        The load-point history; default :func:`~granfric.fit.steps.find_steps` on the data.
+        The load-point history; default :func:`~granfric.fitting.steps.find_steps` on the data.
     mass : float
         Slider mass of the forward model (kg).
     rtol : float
@@ -314,7 +314,7 @@ def fit(data: VelocityStep | str, model: Model | str = "rate-state-ageing", *,
 
 
 def _weights(weights, n: int) -> np.ndarray:
-    from granfric.fit.labdata import DataError
+    from granfric.fitting.labdata import DataError
 
     if weights is None:
         return np.ones(n)

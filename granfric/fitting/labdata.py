@@ -1,10 +1,10 @@
 """Laboratory friction data: a velocity-step run read from a tab-separated text file.
 
 A file has a header row and one row per sample, columns (named as in the
-bundled files of ``granfric/fit/data/``, matched by their start, case
+bundled files of ``granfric/fitting/data/``, matched by their start, case
 insensitive): ``Time(s)``, ``Displ(microns)`` (the load point), ``Friction``
 (shear over normal stress) and optionally the normal stress in MPa.  Two real
-runs are bundled (MIT licence, see ``granfric/fit/data/README.md``):
+runs are bundled (MIT licence, see ``granfric/fitting/data/README.md``):
 ``sepiolite`` and ``basalt``.
 """
 from __future__ import annotations
@@ -20,12 +20,12 @@ from granfric.model.errors import GranfricError
 
 __all__ = ["BUNDLED", "CITATION", "DataError", "VelocityStep", "bundled_path", "load_velocity_step"]
 
-#: bundled name -> file in granfric/fit/data/
+#: bundled name -> file in granfric/fitting/data/
 BUNDLED = {
     "sepiolite": "velstep3_TR2_exp013_sepiolite.txt",
     "basalt": "velstep4_BRAVA_expb819_basalt.txt",
 }
-#: the source of the bundled files (from granfric/fit/data/README.md)
+#: the source of the bundled files (from granfric/fitting/data/README.md)
 CITATION = ("Giacomel, P., Faulkner, D. R., Lambert, V., and Allen, M. J., 2024, \"steadystate: A MATLAB-based "
             "routine for determining steady-state friction conditions in the framework of rate-and-state friction "
             "analysis\", Geosphere, doi:10.1130/GES02739.1; data from the repository pgiacomel/steadystate (branch "
@@ -79,7 +79,7 @@ class VelocityStep:
 
 def bundled_path(name: str) -> Path:
     """The path of the bundled file ``name`` (``sepiolite`` or ``basalt``)."""
-    return Path(str(resources.files("granfric.fit") / "data" / BUNDLED[name]))
+    return Path(str(resources.files("granfric.fitting") / "data" / BUNDLED[name]))
 
 
 def _check_header(where: str, line: str) -> int:

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from granfric.fit.forward import Experiment
-from granfric.fit.labdata import VelocityStep
-from granfric.fit.lsq import fit
-from granfric.fit.steps import Segments
+from granfric.fitting.forward import Experiment
+from granfric.fitting.labdata import VelocityStep
+from granfric.fitting.lsq import fit
+from granfric.fitting.steps import Segments
 from granfric.model.catalog import load_model
 from granfric.model.params import ParameterError
 
@@ -72,8 +72,8 @@ def test_a_bad_fixed_value_is_refused_naming_it(synthetic, fix, message):
         fit(data, "rate-state-ageing", segments=seg, fix=fix)
 
 
-def test_granfric_fit_is_the_function_even_after_the_subpackage_is_imported(synthetic):
-    import granfric.fit.labdata  # binds the name granfric.fit to the subpackage
+def test_granfric_fit_is_the_function_beside_the_fitting_subpackage(synthetic):
+    import granfric.fitting.labdata  # the subpackage has its own name: granfric.fit stays the function
 
     data, seg, _ = synthetic
     with pytest.raises(ParameterError, match="unknown parameter 'nope'"):
