@@ -123,3 +123,20 @@ def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
     tol = run.atol[1] + rtol * v_ref
     assert np.max(np.abs(peaks[:, 1] - v_ref) / tol) <= SAMPLE_TOLS
     assert abs(run_summary(run).v_max - v_ref.max()) <= SAMPLE_TOLS * tol.max()
+
+
+def test_a_run_that_fills_its_buffers_is_repeated_with_larger_ones_and_returns_the_same(monkeypatch):
+    """The lzh dry run from rest (20 events, about 2,000 samples at rtol 1e-6) with buffers of 64 samples and 4
+    events: grown by BUFFER_GROWTH and the run repeated; samples, events and counts as with the default capacities."""
+    from granfric.simulation.engine import driver
+
+    model = load_model("lzh")
+    p = model.values("dry")
+    want = simulate_model(model, p, 20.0, y0=(0.0, 0.0, 0.0), rtol=1e-6, method="dp8")
+    monkeypatch.setattr(driver, "OUTPUT_BUFFER", 64)
+    monkeypatch.setattr(driver, "EVENT_BUFFER", 4)
+    got = simulate_model(model, p, 20.0, y0=(0.0, 0.0, 0.0), rtol=1e-6, method="dp8")
+    assert got.t.size == want.t.size > 64 and len(got.events) == len(want.events) > 4
+    assert np.array_equal(got.y, want.y) and np.array_equal(got.t, want.t)
+    assert [(e.t, e.kind) for e in got.events] == [(e.t, e.kind) for e in want.events]
+    assert got.n_steps == want.n_steps
