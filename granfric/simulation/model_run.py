@@ -59,7 +59,7 @@ from granfric.simulation.codes import EVENT_NAMES, HOLD, SLIDE, ST_CHATTER, ST_M
 from granfric.simulation.domain import RANGE_TOL_MIN, RANGE_TOL_RTOLS
 from granfric.simulation.drive import Drive
 from granfric.simulation.engine import driver
-from granfric.simulation.engine.field_code import compiled_field
+from granfric.simulation.engine.field_code import CompiledField, compiled_field
 from granfric.simulation.engine.hybrid import (
     EV_EXTREMUM,
     EV_SECTION,
@@ -79,7 +79,10 @@ __all__ = [
     "Extrema",
     "ModelEvent",
     "ModelRun",
+    "RunSetup",
+    "check_run",
     "default_atol",
+    "prepare_run",
     "resolve_method",
     "simulate_model",
     "state_bounds",
@@ -392,6 +395,89 @@ def _check_status(model: Model, r: driver.HybridRun, method: str, max_steps: int
                            "the field is not finite or not smooth there")
 
 
+@dataclass(frozen=True, eq=False)
+class RunSetup:
+    """What a run of the hybrid driver needs, checked (:func:`prepare_run`), shared by :func:`simulate_model`
+    and :func:`granfric.simulation.engine.sensitivity.model_sensitivity`.
+
+    Attributes
+    ----------
+    model, p : Model, ModelParams
+    cf : CompiledField
+    par : ndarray
+        Packed parameters.
+    y0 : ndarray
+        The initial state (its ``v`` set to 0 where the run starts held).
+    phase0 : int
+        The initial phase.
+    method : str
+        The stepper (``"auto"`` resolved).
+    rtol : float
+    atol : ndarray
+        Per column.
+    seg_t, seg_V, hold_from : ndarray, ndarray, float
+        The drive's segments and hold (``inf``: none).
+    vtol : float
+        The velocity tolerance of a stick at a step's end.
+    lo, hi : ndarray
+        The state's bounds, the range tolerances included.
+    """
+
+    model: Model
+    p: ModelParams
+    cf: CompiledField
+    par: np.ndarray
+    y0: np.ndarray
+    phase0: int
+    method: str
+    rtol: float
+    atol: np.ndarray
+    seg_t: np.ndarray
+    seg_V: np.ndarray
+    hold_from: float
+    vtol: float
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method: str, rtol: float, atol,
+                drive: Drive | None) -> RunSetup:
+    """The checked setup of a run (the arguments as for :func:`simulate_model`; ``rtol`` checked by the caller)."""
+    if p.model.name != model.name:
+        raise ParameterError(f"p holds values of model {p.model.name!r}, not of {model.name!r}")
+    if p["m"] <= 0:
+        raise ParameterError(f"m = {p['m']!r} kg: the run integrates the slider's inertia, need m > 0")
+    if drive is not None and not isinstance(drive, Drive):
+        raise ParameterError(f"drive must be a granfric Drive or None, got {type(drive).__name__}")
+    drive = drive or Drive()
+    name = resolve_method(model, p, method, rtol)
+    y, y_ss = _initial_state(model, p, y0, perturbation)
+    n = y.size
+    tol = default_atol(model, p, y_ss, rtol) if atol is None else np.broadcast_to(
+        np.asarray(atol, dtype=float), (n,)).copy()
+    if not np.all(np.isfinite(tol) & (tol > 0)):
+        raise ParameterError(f"atol = {atol!r}: need finite values > 0 (scalar or one per column)")
+    _check_range(model, p, rtol, np.zeros(1), y[None, :])
+    cf = compiled_field(model)
+    par = cf.pack(p)
+    seg_t, seg_V = drive.table(p["V"])
+    hold = math.inf if drive.hold_from is None else float(drive.hold_from)
+    phase0 = _initial_phase(cf, par, y, hold)
+    lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+    for col, _name, b_lo, b_hi, b_tol in _range_bounds(model, p, rtol):
+        lo[col], hi[col] = b_lo - b_tol, b_hi + b_tol
+    return RunSetup(model=model, p=p, cf=cf, par=par, y0=y, phase0=phase0, method=name, rtol=float(rtol), atol=tol,
+                    seg_t=seg_t, seg_V=seg_V, hold_from=hold, vtol=VTOL_REL * float(np.max(np.abs(seg_V))), lo=lo,
+                    hi=hi)
+
+
+def check_run(s: RunSetup, r: driver.HybridRun, max_steps: int) -> None:
+    """The range check of the state columns of ``r``'s samples, then the error of a run that stopped early."""
+    n = s.y0.size
+    _check_range(s.model, s.p, s.rtol, r.t, r.y[:, :n])
+    _check_status(s.model, r, s.method, max_steps, float(np.max(np.abs(s.seg_V))))
+
+
 def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, perturbation: float = PERTURBATION,
                    method: str = "auto", rtol: float = 1e-10, atol=None, n_out: int | None = None,
                    max_step: float = math.inf, drive: Drive | None = None,
@@ -441,41 +527,18 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
         A state variable left its range, the step size collapsed, the step
         budget ran out, or the tie rule chatters (names the time).
     """
-    if p.model.name != model.name:
-        raise ParameterError(f"p holds values of model {p.model.name!r}, not of {model.name!r}")
-    if p["m"] <= 0:
-        raise ParameterError(f"m = {p['m']!r} kg: the run integrates the slider's inertia, need m > 0")
     t_end = _check_args(t_end, rtol, n_out, max_step, max_steps)
-    if drive is not None and not isinstance(drive, Drive):
-        raise ParameterError(f"drive must be a granfric Drive or None, got {type(drive).__name__}")
-    drive = drive or Drive()
-    name = resolve_method(model, p, method, rtol)
-    y, y_ss = _initial_state(model, p, y0, perturbation)
-    n = y.size
-    tol = default_atol(model, p, y_ss, rtol) if atol is None else np.broadcast_to(
-        np.asarray(atol, dtype=float), (n,)).copy()
-    if not np.all(np.isfinite(tol) & (tol > 0)):
-        raise ParameterError(f"atol = {atol!r}: need finite values > 0 (scalar or one per column)")
-    _check_range(model, p, rtol, np.zeros(1), y[None, :])
-    cf = compiled_field(model)
-    par = cf.pack(p)
-    seg_t, seg_V = drive.table(p["V"])
-    hold = math.inf if drive.hold_from is None else float(drive.hold_from)
-    phase0 = _initial_phase(cf, par, y, hold)
+    s = prepare_run(model, p, y0=y0, perturbation=perturbation, method=method, rtol=rtol, atol=atol, drive=drive)
+    name, tol = s.method, s.atol
     grid = None if n_out is None else np.linspace(0.0, t_end, int(n_out))
     if t_eval is not None:
         grid = np.asarray(t_eval, dtype=float).ravel()
         if not (grid.size and np.all(np.isfinite(grid)) and grid[0] >= 0 and grid[-1] <= t_end
                 and np.all(np.diff(grid) > 0)):
             raise ParameterError(f"t_eval: need increasing finite times in [0, t_end = {t_end:g}] s")
-    vtol = VTOL_REL * float(np.max(np.abs(seg_V)))
-    lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
-    for col, _name, b_lo, b_hi, b_tol in _range_bounds(model, p, rtol):
-        lo[col], hi[col] = b_lo - b_tol, b_hi + b_tol
-    r = driver.run(cf, par, y, phase0, t_end, name, float(rtol), tol, seg_t, seg_V, hold, grid, int(max_steps),
-                   vtol, float(max_step), lo, hi)
-    _check_range(model, p, rtol, r.t, r.y)
-    _check_status(model, r, name, int(max_steps), float(np.max(np.abs(seg_V))))
+    r = driver.run(s.cf, s.par, s.y0, s.phase0, t_end, name, float(rtol), tol, s.seg_t, s.seg_V, s.hold_from, grid,
+                   int(max_steps), s.vtol, float(max_step), s.lo, s.hi)
+    check_run(s, r, int(max_steps))
     phase_events = r.ev_kind < EV_SECTION
     events = tuple(ModelEvent(float(t), EVENT_NAMES[int(k)], float(res), yy.copy())
                    for t, k, res, yy in zip(r.ev_t[phase_events], r.ev_kind[phase_events],

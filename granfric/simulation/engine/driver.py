@@ -30,10 +30,8 @@ if TYPE_CHECKING:
 
 __all__ = ["BUFFER_GROWTH", "STEPPERS", "BatchRun", "HybridRun", "Stepper", "run", "run_batch"]
 
-#: first capacities of the samples and the events; each grows by BUFFER_GROWTH when it fills, and the run is
-#: then repeated, so the first capacity is large (np.empty reserves it; only the pages written are used):
-#: f2 at rtol 1e-10 has 34,128 samples with rodas4, and repeating it made the run 1.5x slower
-OUTPUT_BUFFER = 1 << 17
+#: first capacities of the samples and the events; each grows by BUFFER_GROWTH when it fills
+OUTPUT_BUFFER = 1 << 14
 EVENT_BUFFER = 1024
 BUFFER_GROWTH = 8
 #: the sample accumulator of run_hybrid, off: every sample is written
@@ -108,8 +106,8 @@ class HybridRun:
 
 
 def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: float,
-        method: str, rtol: float, atol: np.ndarray, seg_t: np.ndarray, seg_V: np.ndarray, hold_from: float, t_eval: np.ndarray | None,
-        max_steps: int, vtol: float, h_max: float = np.inf, lo: np.ndarray | None = None,
+        method: str, rtol: float, atol: np.ndarray, seg_t: np.ndarray, seg_V: np.ndarray, hold_from: float,
+        t_eval: np.ndarray | None, max_steps: int, vtol: float, h_max: float = np.inf, lo: np.ndarray | None = None,
         hi: np.ndarray | None = None, section: tuple[float, int, float] | None = None, jump=None) -> HybridRun:
     """Run the hybrid driver (see the module docstring); ``t_eval`` None: every step is a sample.
 

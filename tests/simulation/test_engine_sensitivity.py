@@ -1,0 +1,146 @@
+"""Sensitivities of model runs (granfric.simulation.engine.sensitivity) against independent routes.
+
+Each sensitivity is compared with central finite differences of ``simulate_model`` (step
+``rtol^(1/3)`` relative, where truncation ``h^2`` and the runs' noise ``rtol/h`` balance), or with
+the paper's own ``flow_sensitivity``; errors are relative to the largest entry of the column
+compared, so ``rtol^(2/3)`` (2e-7 at rtol 1e-10) is the level finite differences can show.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import granfric as gf
+from granfric.model.params import ParameterError
+from granfric.simulation.engine.field_code import compiled_field
+from granfric.simulation.engine.sensitivity import model_sensitivity
+from granfric.simulation.engine.variational import augmented_rest_is_affine
+
+RTOL = 1e-10
+H_REL = RTOL ** (1.0 / 3.0)
+
+
+@pytest.fixture(scope="module")
+def ageing():
+    m = gf.load_model("rate-state-ageing")
+    return m, m.values("lab", k=450.0)      # k* = 500 N/m: a slowly growing oscillation
+
+
+@pytest.fixture(scope="module")
+def lzh():
+    m = gf.load_model("lzh")
+    return m, m.values("dry")
+
+
+def _fd_params(model, p, names, t_end, y0, method, rtol=RTOL, drive=None, scale=1.0):
+    """Central differences of y(t_end) in each parameter, step ``scale H_REL`` relative."""
+    cols = []
+    for name in names:
+        h = scale * H_REL * abs(p[name])
+        runs = [gf.simulate_model(model, p.replace(**{name: p[name] + sgn * h}), t_end, y0=y0, method=method,
+                                  rtol=rtol, drive=drive).y[-1] for sgn in (1, -1)]
+        cols.append((runs[0] - runs[1]) / (2 * h))
+    return np.array(cols).T
+
+
+def _fd_state(model, p, t_end, y0, method, rtol=RTOL, scale=1.0):
+    """Central differences of y(t_end) in each start component, step ``scale H_REL`` of its size."""
+    y0 = np.asarray(y0, dtype=float)
+    out = np.zeros((y0.size, y0.size))
+    for j in range(y0.size):
+        h = np.broadcast_to(scale, y0.shape)[j] * H_REL * abs(y0[j])
+        ends = []
+        for sgn in (1, -1):
+            y = y0.copy()
+            y[j] += sgn * h
+            ends.append(gf.simulate_model(model, p, t_end, y0=y, method=method, rtol=rtol).y[-1])
+        out[:, j] = (ends[0] - ends[1]) / (2 * h)
+    return out
+
+
+def _rel(a, b):
+    """Largest difference per column, relative to the column's largest entry."""
+    scale = np.max(np.abs(b), axis=0)
+    return np.max(np.abs(a - b), axis=0) / np.where(scale > 0, scale, 1.0)
+
+
+def test_ageing_oscillation_against_finite_differences(ageing, method="radau5"):
+    """k below k*: a growing oscillation; S in a, b, Dc, k and Phi against central differences (the lab slider
+    is light and the field stiff: radau5, as method="auto" takes at this rtol; dp8 on the lzh runs below).
+
+    The oscillation's size is the start's perturbation, 1e-3 of s, so the differences' steps are 1e-2 H_REL:
+    at H_REL itself their truncation error shows (2e-3 in k and s0, falling as h^2: 2e-5, 2e-7 at 0.1, 0.01).
+    """
+    m, p = ageing
+    t_end = 150.0
+    names = ("a", "b", "Dc", "k")
+    r = model_sensitivity(m, p, t_end, params=names, method=method, rtol=RTOL)
+    y0 = r.y[0]
+    err_s = _rel(r.S[-1], _fd_params(m, p, names, t_end, y0, method, scale=1e-2))
+    # a perturbation of v relaxes in m/(dF/dv) = 1e-6 s: its column is small and its differences noisy
+    # (2.8e-4, 1.8e-4, 5.4e-5 at steps 1, 10, 100 H_REL), so it takes 100 H_REL and a looser bound
+    err_phi = _rel(r.Phi[-1], _fd_state(m, p, t_end, y0, method, scale=np.array([1e-2, 1e2, 1e-2])))
+    print(method, "S", err_s, "Phi", err_phi, "steps", r.n_steps)
+    assert np.all(err_s < 1e-6) and np.all(err_phi[[0, 2]] < 1e-6) and err_phi[1] < 2e-4
+
+
+def test_lzh_phi_against_flow_sensitivity(lzh):
+    """Stick-slip from rest: Phi through four stick and four slip events equals the paper's own route."""
+    m, p = lzh
+    y0 = np.zeros(3)
+    r = model_sensitivity(m, p, 8.0, params=("nu", "beta", "k"), y0=y0, method="dp8", rtol=RTOL)
+    assert [e.kind for e in r.events] == ["slip", "stick"] * 4
+    assert compiled_field(m).rest_affine and augmented_rest_is_affine(m, ("nu", "beta", "k"))
+    old = gf.flow_sensitivity(gf.preset("dry"), y0, 8.0, rtol=RTOL)
+    err = _rel(r.Phi[-1], old.stm)
+    print("Phi vs flow_sensitivity", err)
+    assert np.all(err < 1e-8)
+    assert np.allclose(r.y[-1], old.y, rtol=1e-8, atol=1e-18)
+
+
+@pytest.mark.parametrize("method,rtol,bound", [("dp8", RTOL, 2e-6), ("radau5", RTOL, 2e-6), ("rodas4", 1e-8, 2e-6)])
+def test_lzh_parameters_against_finite_differences(lzh, method, rtol, bound):
+    """S in nu, beta, k across stick and slip events (saltation, closed-form stuck phase) against differences."""
+    m, p = lzh
+    y0 = np.zeros(3)
+    t_end = 6.0                      # ends sliding, after three slips and two sticks
+    names = ("nu", "beta", "k")
+    r = model_sensitivity(m, p, t_end, params=names, y0=y0, method=method, rtol=rtol)
+    fd = _fd_params(m, p, names, t_end, y0, method, rtol=rtol)
+    err = _rel(r.S[-1], fd)
+    print(method, "S", err, [e.kind for e in r.events])
+    assert np.all(err < bound)
+
+
+def test_tangent_vector_is_transported(ageing, method="radau5"):
+    """Phi(t) f(y(0)) = f(y(t)) along a smooth sliding run (no event)."""
+    m, p = ageing
+    r = model_sensitivity(m, p, 100.0, params=(), method=method, rtol=RTOL)
+    cf = compiled_field(m)
+    par = cf.pack(p)
+    f0 = np.empty(cf.n)
+    cf.slide(r.y[0].copy(), par, p["V"], f0)
+    worst = 0.0
+    for k in range(0, r.t.size, max(1, r.t.size // 50)):
+        fk = np.empty(cf.n)
+        cf.slide(r.y[k].copy(), par, p["V"], fk)
+        worst = max(worst, float(np.max(np.abs(r.Phi[k] @ f0 - fk) / np.abs(fk).max())))
+    print(method, "Phi f0 - f", worst)
+    assert worst < 1e-6
+
+
+def test_velocity_step_and_refusals(ageing):
+    """A velocity step (time events, continuous sensitivities) against differences; V refused with a step."""
+    m, p = ageing
+    p = m.values("lab")                # k = 1000 N/m: stable, the step relaxes to the new steady state
+    drive = gf.Drive(segments=((0.0, 1e-6), (20.0, 1e-5)))
+    names = ("a", "b", "Dc")
+    r = model_sensitivity(m, p, 40.0, params=names, method="radau5", rtol=RTOL, drive=drive)
+    fd = _fd_params(m, p, names, 40.0, r.y[0], "radau5", drive=drive, scale=0.1)   # 6e-6 at 1, h^2 truncation
+    err = _rel(r.S[-1], fd)
+    print("step S", err)
+    assert np.all(err < 1e-6)
+    with pytest.raises(ParameterError, match="constant drive"):
+        model_sensitivity(m, p, 40.0, params=("V",), drive=drive)
+    with pytest.raises(ParameterError, match="unknown"):
+        model_sensitivity(m, p, 40.0, params=("nope",))
