@@ -30,8 +30,10 @@ if TYPE_CHECKING:
 
 __all__ = ["BUFFER_GROWTH", "STEPPERS", "BatchRun", "HybridRun", "Stepper", "run", "run_batch"]
 
-#: first capacities of the samples and the events; each grows by BUFFER_GROWTH when it fills
-OUTPUT_BUFFER = 1 << 14
+#: first capacities of the samples and the events; each grows by BUFFER_GROWTH when it fills, and the run is
+#: then repeated, so the first capacity is large (np.empty reserves it; only the pages written are used):
+#: f2 at rtol 1e-10 has 34,128 samples with rodas4, and repeating it made the run 1.5x slower
+OUTPUT_BUFFER = 1 << 17
 EVENT_BUFFER = 1024
 BUFFER_GROWTH = 8
 #: the sample accumulator of run_hybrid, off: every sample is written
