@@ -33,6 +33,7 @@ _API: dict[str, str] = {
     "model_stability_report": "granfric.analysis.model_report",
     **dict.fromkeys(("ModelHopfCurve", "model_hopf_curve", "model_bautin_points"), "granfric.analysis.model_hopf"),
     **dict.fromkeys(("simulate_model", "ModelRun", "CannotStickError"), "granfric.simulation.model_run"),
+    **dict.fromkeys(("model_sensitivity", "ModelSensitivity"), "granfric.simulation.engine.sensitivity"),
     "run_summary": "granfric.simulation.model_summary",
     **dict.fromkeys(
         ("lambdified", "fixed_point", "k_star", "k_star_quasistatic", "hopf_omega", "crossing_speed",
