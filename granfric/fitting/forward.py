@@ -28,7 +28,7 @@ from granfric.model.spec import Model, ModelParams, Parameter
 from granfric.simulation.drive import Drive
 from granfric.simulation.model_run import simulate_model
 
-__all__ = ["MASS", "RTOL", "SIGMA", "Experiment", "LabParameter"]
+__all__ = ["MASS", "PER_STEP", "RTOL", "SIGMA", "Experiment", "LabParameter"]
 
 #: slider mass of the forward model (kg)
 MASS = 1e-5
@@ -40,6 +40,8 @@ SIGMA = 1.0
 LAB_UNITS = {"m": ("um", 1e-6), "m/s": ("um/s", 1e-6)}
 #: parameters set by the experiment, never fitted: the normal force and the reference velocity
 SET_BY_RUN = ("sigma", "V0")
+#: what each step of a run adds to the shared parameters (see :class:`Experiment`)
+PER_STEP = ("none", "mu0", "trend")
 
 
 @dataclass(frozen=True)
@@ -95,15 +97,26 @@ def _lab(p: Parameter) -> LabParameter:
     return LabParameter(p.name, unit, p.value / f, scale(p.low), scale(p.high), p.low_open, p.high_open, f)
 
 
-def lab_parameters(model: Model, detrend: bool = False) -> tuple[LabParameter, ...]:
+def lab_parameters(model: Model, detrend: bool = False, per_step: str = "none",
+                   n_segments: int = 2) -> tuple[LabParameter, ...]:
     """The forward model's parameters in lab units: the model's own (not ``sigma``, ``V0``), ``k``,
-    ``offset`` when the model has no ``mu0``, ``trend`` when ``detrend``."""
+    ``offset`` when the model has no ``mu0``, ``trend`` when ``detrend``, and the per-step ones
+    (``offset_1 ...`` for ``per_step="mu0"``, ``trend_0 ...`` for ``"trend"``) of ``n_segments``."""
+    if per_step not in PER_STEP:
+        raise ParameterError(f"per_step = {per_step!r}: need one of {', '.join(PER_STEP)}")
+    if per_step == "trend" and detrend:
+        raise ParameterError("detrend = True with per_step = 'trend': need one of them (detrend is the "
+                             "one-segment trend)")
     out = [_lab(p) for p in model.parameters if p.name not in SET_BY_RUN]
     out.append(LabParameter("k", "1/um", 0.01, 0.0, None, True, False, 1e6 * SIGMA))
     if "mu0" not in model.parameter_names:
         out.append(LabParameter("offset", "1", 0.0))
     if detrend:
         out.append(LabParameter("trend", "1/um", 0.0))
+    if per_step == "mu0":
+        out.extend(LabParameter(f"offset_{i}", "1", 0.0) for i in range(1, n_segments))
+    if per_step == "trend":
+        out.extend(LabParameter(f"trend_{i}", "1/um", 0.0) for i in range(n_segments))
     return tuple(out)
 
 
@@ -120,6 +133,9 @@ class Experiment:
         Sample times (s, increasing, from 0).
     detrend : bool
         Add the fitted linear trend ``trend * X(t)``.
+    per_step : str
+        ``"none"``, ``"mu0"`` (an offset of mu on each segment after the first) or ``"trend"`` (a slope of
+        mu in the load-point displacement on each segment).
     mass : float
         Slider mass (kg).
     rtol : float
@@ -132,6 +148,7 @@ class Experiment:
     segments: Segments
     t: np.ndarray
     detrend: bool = False
+    per_step: str = "none"
     mass: float = MASS
     rtol: float = RTOL
     method: str = "auto"
@@ -139,7 +156,8 @@ class Experiment:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "t", np.asarray(self.t, dtype=float))
-        object.__setattr__(self, "parameters", lab_parameters(self.model, self.detrend))
+        object.__setattr__(self, "parameters", lab_parameters(self.model, self.detrend, self.per_step,
+                                                              len(self.segments.V)))
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -158,7 +176,8 @@ class Experiment:
 
     def si_values(self, lab: dict[str, float], mass: float | None = None) -> ModelParams:
         """The model's values (SI) for the lab values ``lab`` (every name of :attr:`names`)."""
-        vals = {p.name: lab[p.name] * p.factor for p in self.parameters if p.name not in ("k", "offset", "trend")}
+        own = {p.name for p in self.model.parameters}
+        vals = {p.name: lab[p.name] * p.factor for p in self.parameters if p.name in own}
         if "sigma" in self.model.parameter_names:
             vals["sigma"] = SIGMA
         if "V0" in self.model.parameter_names:
@@ -183,4 +202,15 @@ class Experiment:
             mu = mu + lab["offset"]
         if self.detrend:
             mu = mu + lab["trend"] * self.segments.position(self.t)
-        return mu
+        return mu + self.drift(lab)
+
+    def drift(self, lab: dict[str, float]) -> np.ndarray:
+        """The per-step part of mu at the sample times: offsets or slopes of each segment (0 for ``none``)."""
+        seg, out = self.segments, np.zeros_like(self.t)
+        ends = (*seg.t[1:], np.inf)
+        for i, (t0, t1) in enumerate(zip(seg.t, ends)):
+            if self.per_step == "mu0" and i > 0:
+                out += lab[f"offset_{i}"] * (self.t >= t0)
+            elif self.per_step == "trend":
+                out += lab[f"trend_{i}"] * seg.V[i] * np.clip(self.t - t0, 0.0, t1 - t0)
+        return out

@@ -29,7 +29,7 @@ from granfric.model.errors import GranfricError
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model
 
-__all__ = ["FitError", "FitResult", "fit", "start_values"]
+__all__ = ["FitError", "FitResult", "Problem", "fit", "start_values"]
 
 #: relative finite-difference step of the Jacobian (of each parameter's scale)
 FD_STEP = 1e-4
@@ -43,6 +43,54 @@ MAX_NFEV = 200
 
 class FitError(GranfricError, RuntimeError):
     """The fit could not be computed (the forward model fails at the start or around the optimum)."""
+
+
+@dataclass(eq=False)
+class Problem:
+    """The weighted least-squares problem of a fit: the experiment, the run and the weights.
+
+    Attributes
+    ----------
+    exp : Experiment
+    data : VelocityStep
+    w : ndarray
+        Weight of each sample.
+    n_forward : int
+        Forward runs made so far (residuals and Jacobians).
+    """
+
+    exp: Experiment
+    data: VelocityStep
+    w: np.ndarray
+    n_forward: int = 0
+
+    def residual(self, free: list[str], base: Mapping[str, float]) -> Callable[[np.ndarray], np.ndarray]:
+        """The weighted residual as a function of the ``free`` values, the others from ``base`` (lab units);
+        :data:`PENALTY` where the forward run fails."""
+        d, w = self.data, self.w
+
+        def r(x: np.ndarray) -> np.ndarray:
+            self.n_forward += 1
+            try:
+                mu = self.exp.friction({**base, **dict(zip(free, x))})
+            except GranfricError:
+                return np.full(len(d), PENALTY) * w
+            return w * (d.friction - mu)
+        return r
+
+    def solve(self, free: list[str], base: Mapping[str, float], max_nfev: int = MAX_NFEV, tol: float = 1e-10):
+        """``(solution, jacobian function)``: scipy's trust-region least squares over ``free`` from ``base``
+        inside the ranges (``solution.x`` in the order of ``free``; ``tol`` its x, f and g tolerances)."""
+        residual = self.residual(free, base)
+        x0 = np.array([base[n] for n in free], dtype=float)
+        scale = np.array([_scale(n, v) for n, v in zip(free, x0)])
+        lo, hi = _bounds(self.exp, free, x0)
+        x0 = np.clip(x0, lo, hi)
+        jac = lambda x: _jacobian(residual, x, scale, lo, hi)
+        sol = least_squares(residual, x0, jac=jac, bounds=(lo, hi), x_scale=scale, method="trf",
+                            xtol=tol, ftol=tol, gtol=tol, max_nfev=max_nfev)
+        sol.at_bound = (np.abs(sol.x - lo) <= 1e-6 * scale) | (np.abs(hi - sol.x) <= 1e-6 * scale)
+        return sol, jac
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,6 +109,8 @@ class FitResult:
         1-sigma error of each fitted parameter (inf: undetermined).
     fixed : tuple of str
     correlation : ndarray
+    covariance : ndarray
+        ``s^2 (J^T J)^-1`` in the order of ``free`` (lab units; rows of undetermined parameters unreliable).
     undetermined : tuple of str
         Fitted parameters the data do not determine: along a direction the Jacobian does not see, or with a
         1-sigma error larger than their magnitude.
@@ -83,6 +133,8 @@ class FitResult:
     segments : Segments
     t, observed, fitted : ndarray
     source : str
+    problem : Problem or None
+        The least-squares problem solved (to re-optimise around the optimum, e.g. for profiles).
     """
 
     model: str
@@ -93,6 +145,7 @@ class FitResult:
     errors: dict[str, float]
     fixed: tuple[str, ...]
     correlation: np.ndarray
+    covariance: np.ndarray
     undetermined: tuple[str, ...]
     at_bound: tuple[str, ...]
     rms: float
@@ -110,6 +163,14 @@ class FitResult:
     observed: np.ndarray = field(repr=False)
     fitted: np.ndarray = field(repr=False)
     source: str = ""
+    problem: Problem | None = field(default=None, repr=False)
+
+    @property
+    def rss(self) -> float:
+        """Weighted residual sum of squares at the optimum."""
+        w = self.problem.w if self.problem is not None else 1.0
+        r = w * self.residuals
+        return float(np.sum(r * r))
 
     @property
     def residuals(self) -> np.ndarray:
@@ -242,7 +303,8 @@ def _free_and_start(exp: Experiment, data: VelocityStep, fix: Mapping[str, float
 
 def fit(data: VelocityStep | str, model: Model | str = "rate-state-ageing", *,
         fix: Mapping[str, float] | None = None, start: Mapping[str, float] | None = None,
-        detrend: bool = False, weights=None, segments: Segments | None = None, mass: float = MASS,
+        detrend: bool = False, per_step: str = "none", weights=None, segments: Segments | None = None,
+        mass: float = MASS,
         rtol: float = RTOL, max_nfev: int = MAX_NFEV) -> FitResult:
     """Fit ``model`` to the velocity-step run ``data`` by weighted least squares (lab units).
 
@@ -286,31 +348,16 @@ def fit(data: VelocityStep | str, model: Model | str = "rate-state-ageing", *,
     clock = time.perf_counter()
     m, d = _resolve(model, data)
     seg = segments or find_steps(d.t, d.displacement)
-    exp = Experiment(m, seg, d.t, detrend=detrend, mass=mass, rtol=rtol)
-    w = _weights(weights, len(d))
+    exp = Experiment(m, seg, d.t, detrend=detrend, per_step=per_step, mass=mass, rtol=rtol)
+    prob = Problem(exp, d, _weights(weights, len(d)))
     free, values = _free_and_start(exp, d, fix, start)
     if not free:
         raise ParameterError("every parameter is fixed: nothing to fit")
-    counter = [0]
-
-    def residual(x: np.ndarray) -> np.ndarray:
-        counter[0] += 1
-        try:
-            mu = exp.friction({**values, **dict(zip(free, x))})
-        except GranfricError:
-            return np.full(len(d), PENALTY) * w
-        return w * (d.friction - mu)
-
     x0 = np.array([values[n] for n in free])
-    scale = np.array([_scale(n, v) for n, v in zip(free, x0)])
     lo, hi = _bounds(exp, free, x0)
-    x0 = np.clip(x0, lo, hi)
-    _check_start(exp, {**values, **dict(zip(free, x0))})
-    jac = lambda x: _jacobian(residual, x, scale, lo, hi)
-    sol = least_squares(residual, x0, jac=jac, bounds=(lo, hi), x_scale=scale, method="trf",
-                        xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=max_nfev)
-    edge = (np.abs(sol.x - lo) <= 1e-6 * scale) | (np.abs(hi - sol.x) <= 1e-6 * scale)
-    return _result(exp, d, free, values, sol, w, jac, counter, clock, tuple(np.array(free)[edge].tolist()))
+    _check_start(exp, {**values, **dict(zip(free, np.clip(x0, lo, hi)))})
+    sol, jac = prob.solve(free, values, max_nfev)
+    return _result(prob, free, values, sol, jac, clock, tuple(np.array(free)[sol.at_bound].tolist()))
 
 
 def _weights(weights, n: int) -> np.ndarray:
@@ -326,7 +373,7 @@ def _weights(weights, n: int) -> np.ndarray:
 
 def _scale(name: str, value: float) -> float:
     """A parameter's typical size: its start's magnitude, or a floor for ``offset`` and ``trend``."""
-    floor = {"offset": 1e-3, "trend": 1e-6}.get(name, 1e-6)
+    floor = {"offset": 1e-3, "trend": 1e-6}.get(name.split("_")[0], 1e-6)
     return max(abs(value), floor)
 
 
@@ -338,8 +385,9 @@ def _check_start(exp: Experiment, lab: dict[str, float]) -> None:
                        f"{exc}") from None
 
 
-def _result(exp: Experiment, d: VelocityStep, free: list[str], values: dict[str, float], sol, w: np.ndarray,
-            jac, counter: list[int], clock: float, at_bound: tuple[str, ...]) -> FitResult:
+def _result(prob: Problem, free: list[str], values: dict[str, float], sol, jac, clock: float,
+            at_bound: tuple[str, ...]) -> FitResult:
+    exp, d, w = prob.exp, prob.data, prob.w
     best = {**values, **dict(zip(free, sol.x))}
     fitted = exp.friction(best)
     r = w * (d.friction - fitted)
@@ -353,15 +401,15 @@ def _result(exp: Experiment, d: VelocityStep, free: list[str], values: dict[str,
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = np.where(np.isfinite(denom) & (denom > 0), cov / denom, np.nan)
     effect = float(np.max(np.abs(exp.friction(best, mass=exp.mass / 2) - fitted)))
-    counter[0] += 2
+    prob.n_forward += 2
     units = {p.name: p.unit for p in exp.parameters}
     return FitResult(
         model=exp.model.name, data=d.name, free=tuple(free), values=best, units=units,
         errors=dict(zip(free, err.tolist())), fixed=tuple(n for n in exp.names if n not in free),
-        correlation=corr, undetermined=tuple(np.array(free)[bad].tolist()), at_bound=at_bound,
+        correlation=corr, covariance=cov, undetermined=tuple(np.array(free)[bad].tolist()), at_bound=at_bound,
         rms=float(np.sqrt(np.mean((d.friction - fitted) ** 2))), n=n,
         aic=n * math.log(rss / n) + 2 * k, bic=n * math.log(rss / n) + k * math.log(n),
-        converged=bool(sol.success), message=str(sol.message), n_forward=counter[0],
+        converged=bool(sol.success), message=str(sol.message), n_forward=prob.n_forward,
         seconds=time.perf_counter() - clock,
         mass=exp.mass, mass_effect=effect, segments=exp.segments, t=d.t, observed=d.friction, fitted=fitted,
-        source=d.source)
+        source=d.source, problem=prob)
