@@ -17,10 +17,12 @@ after a warm-up call, so compilation and sympy work are not counted):
     located on both sides (the engine's section event): its time, the last
     period (the oscillation still grows: the period lengthens), and the
     spring stretch there, where the spring force is largest (``ds/dt = V - v = 0``).
-``f2``
+``f2``, ``f8``
     the ``lzh`` model file through the engine against the paper's generated
-    kernels (``granfric.simulate``), both DOP853 (``dp8``) at rtol 1e-10, the
-    20 s f2 scene started at rest; and the slip times' largest difference.
+    kernels (``granfric.simulate``) with the same method at rtol 1e-10 (f2:
+    ``dp8`` and ``rodas4``, the 20 s scene; f8: ``rodas4``, 8000 s of the wet
+    parameters), both started at rest and compacted, called in turn; and the
+    slip times' largest difference.
 """
 from __future__ import annotations
 
@@ -125,26 +127,47 @@ def ageing(args) -> None:
         _compare(m, _located_crossings(model, p, y0, args.t_end, m, args.rtol, atol), want, args.rtol, atol)
 
 
-def f2(args) -> None:
-    lzh = load_model("lzh")
-    p = lzh.values("dry")
+def _interleaved(fa, fb, repeat: int):
+    """Best wall times of ``fa`` and ``fb`` called in turn ``repeat`` times after one warm-up call each (a
+    shared machine's load then weighs on both alike), and their last results."""
+    ra, rb = fa(), fb()
+    ta = tb = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        ra = fa()
+        t1 = time.perf_counter()
+        rb = fb()
+        t2 = time.perf_counter()
+        ta, tb = min(ta, t1 - t0), min(tb, t2 - t1)
+    return (ta, ra), (tb, rb)
 
-    def engine():
-        return simulate_model(lzh, p, 20.0, y0=(0.0, 0.0, 0.0), rtol=1e-10, method="dp8")
 
-    def kernels():
-        return simulate(preset("dry"), 20.0, method="dp8", rtol=1e-10)
+#: the lzh cases against the paper's kernels: name -> (preset, V m/s, k N/m, t_end s)
+LZH_CASES = {"f2": ("dry", 110e-6, 135.0, 20.0), "f8": ("wet", 0.2e-6, 110.0, 8000.0)}
 
-    t_eng, run = _best(engine, args.repeat)
-    t_ker, res = _best(kernels, args.repeat)
-    print(f"f2 (dry, at rest, 20 s), dp8, rtol 1e-10, best of {args.repeat}")
-    print(f"  engine (lzh model file): {t_eng * 1e3:8.2f} ms  {run.n_steps:6d} steps")
-    print(f"  paper kernels:           {t_ker * 1e3:8.2f} ms  {res.stats['n_steps']:6d} steps")
-    print(f"  ratio engine / paper kernels: {t_eng / t_ker:.2f}")
+
+def _lzh_case(lzh, name: str, V: float, k: float, t_end: float, method: str, repeat: int) -> str:
+    """One line: the engine on the lzh file against the paper's kernels, same method, at rest, rtol 1e-10."""
+    p = lzh.values(name, V=V, k=k)
+    (t_eng, run), (t_ker, res) = _interleaved(
+        lambda: simulate_model(lzh, p, t_end, y0=(0.0, 0.0, 0.0), rtol=1e-10, method=method),
+        lambda: simulate(preset(name, V=V, k=k), t_end, method=method, rtol=1e-10), repeat)
     slips = run.event_times("slip")
     ref = np.array([t for t, kind in res.transitions if kind == "slip"])
-    if slips.size == ref.size:
-        print(f"  slip times: {slips.size}, largest relative difference {np.max(np.abs(slips / ref - 1)):.2e}")
+    diff = (f"slip times: {slips.size}, largest relative difference {np.max(np.abs(slips / ref - 1)):.2e}"
+            if slips.size == ref.size else f"slips: {slips.size} against {ref.size}")
+    return (f"  {method:6s} engine (lzh model file) {t_eng * 1e3:8.2f} ms {run.n_steps:7d} steps; "
+            f"paper kernels {t_ker * 1e3:8.2f} ms {res.stats['n_steps']:7d} steps; "
+            f"ratio engine / paper {t_eng / t_ker:.2f}; {diff}")
+
+
+def lzh_cases(args) -> None:
+    lzh = load_model("lzh")
+    for case, (name, V, k, t_end) in LZH_CASES.items():
+        print(f"{case} ({name}, V = {V:g} m/s, k = {k:g} N/m, at rest, {t_end:g} s), rtol 1e-10, "
+              f"best of {args.repeat}, interleaved")
+        for method in ("dp8", "rodas4") if case == "f2" else ("rodas4",):
+            print(_lzh_case(lzh, name, V, k, t_end, method, args.repeat))
 
 
 def main() -> None:
@@ -155,7 +178,7 @@ def main() -> None:
     ap.add_argument("--skip-reference", action="store_true")
     args = ap.parse_args()
     ageing(args)
-    f2(args)
+    lzh_cases(args)
 
 
 if __name__ == "__main__":
