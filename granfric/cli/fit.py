@@ -23,6 +23,20 @@ the compiled forward model, scaled by the residual variance), the correlation ma
 AIC and BIC, and for several --model a comparison table (lowest AIC first).  A parameter the data do not
 constrain is listed as undetermined (infinite error).  A fit whose optimiser did not meet its tolerances
 says so (converged: no).
+
+Also reported for each fit: the critical stiffness k_c of the fitted law (granfric's Hopf stiffness of the
+model file at each load-point velocity; for a one-state law also the quasi-static Ruina formula
+sigma (b - a)/Dc), k/k_c with its error from the covariance and the verdict (stable steady sliding, or the
+machine would stick-slip); and a model-free a - b from the steady friction levels at the end of the
+segments before and after each step, (mu_ss2 - mu_ss1)/ln(V2/V1), against the fitted a - b.
+
+--profile [NAME ...] profiles the likelihood of the named fitted parameters (all without names): each is
+held on a grid (--profile-points, default 9) of 5 linear errors on each side or to its bounds, the others
+re-optimised; Delta chi^2 (scaled by the residual variance) gives 68 % and 95 % intervals (Delta chi^2 = 1,
+3.84), or "unbounded" where the profile stays flat to the end of the grid, and whether the linear error is
+trustworthy (both half-widths within 20 % of it).  With --plot the profiles go to FILE's stem +
+".profiles" + its suffix.  --per-step mu0|trend fits several steps of one run jointly with an offset of
+mu on each segment after the first, or a slope of mu in the load-point displacement on each segment.
 """
 
 
@@ -39,17 +53,17 @@ def _parse_fix(items: list[str]) -> dict[str, float]:
     return out
 
 
-def _fixes_for(model, values: dict[str, float], detrend: bool) -> dict[str, float]:
+def _fixes_for(model, values: dict[str, float], detrend: bool, per_step: str, n_seg: int) -> dict[str, float]:
     from granfric.fitting.forward import lab_parameters
 
-    names = {p.name for p in lab_parameters(model, detrend)}
+    names = {p.name for p in lab_parameters(model, detrend, per_step, n_seg)}
     return {n: v for n, v in values.items() if n in names}
 
 
-def _check_fix_names(models, values: dict[str, float], detrend: bool) -> None:
+def _check_fix_names(models, values: dict[str, float], detrend: bool, per_step: str, n_seg: int) -> None:
     from granfric.fitting.forward import lab_parameters
 
-    known = set().union(*({p.name for p in lab_parameters(m, detrend)} for m in models))
+    known = set().union(*({p.name for p in lab_parameters(m, detrend, per_step, n_seg)} for m in models))
     for name in values:
         if name not in known:
             raise ParameterError(f"--fix {name}: no model given has this parameter; "
@@ -78,6 +92,33 @@ def _print_fit(r) -> None:
         print(f"    {n:<8}" + " ".join(f"{c:6.2f}" for c in row))
 
 
+def _print_extras(extra: dict) -> None:
+    """The profiles, the machine's stability and the model-free a - b of one fit."""
+    if extra.get("profiles"):
+        print("  profile likelihoods (Delta chi^2 = 1 / 3.84):")
+        for p in extra["profiles"].values():
+            print(f"    {p.describe()}")
+        bad = [n for n, p in extra["profiles"].items() if not p.determined]
+        if bad:
+            print(f"  not determined by the data (flat profile): {', '.join(bad)}")
+    stab = extra.get("stability")
+    print(f"  stability: {stab.describe()}" if stab is not None else f"  stability: {extra['stability_error']}")
+    check = extra["a_minus_b"]
+    if check is None:
+        print(f"  model-free a - b: {extra['a_minus_b_error']}")
+        return
+    fitted = check["fitted"]
+    if fitted is not None:
+        err = "?" if fitted["error"] is None else f"{fitted['error']:.2g}"
+        print(f"  a - b fitted {fitted['value']:.5f} +- {err}; model-free from the steady levels:")
+    for row in check["steps"]:
+        amb, t = row["a_minus_b"], row["t"]["value"]
+        diff = row.get("difference_in_errors")
+        tail = "" if diff is None else f" ({diff:+.2f} combined errors from the fit)"
+        print(f"    step at {t:.6g} s ({row['V1']['value']:.4g} -> {row['V2']['value']:.4g} um/s): "
+              f"{amb['value']:.5f} +- {amb['error']:.2g}{tail}")
+
+
 def _comparison(results) -> list[dict]:
     best = min(r.aic for r in results)
     rows = sorted(results, key=lambda r: r.aic)
@@ -93,6 +134,66 @@ def _print_comparison(rows: list[dict]) -> None:
               f"{r['delta_aic']:<8.2f}  {'yes' if r['converged'] else 'no'}")
 
 
+def _extras(r, args) -> dict:
+    """Profiles (when asked), the machine's stability and the model-free a - b of the fit ``r``."""
+    from granfric.fitting.modelfree import compare_a_minus_b
+    from granfric.fitting.profile import profile
+    from granfric.fitting.stability import machine_stability
+    from granfric.model.errors import GranfricError
+
+    out: dict = {"profiles": None, "stability": None, "a_minus_b": None}
+    if args.profile is not None:
+        names = [n for n in args.profile if n in r.free] if args.profile else None
+        out["profiles"] = profile(r, names, n=args.profile_points)
+    try:
+        out["stability"] = machine_stability(r)
+    except GranfricError as exc:
+        out["stability_error"] = f"not computed: {exc}"
+    try:
+        out["a_minus_b"] = compare_a_minus_b(r)
+    except GranfricError as exc:
+        out["a_minus_b_error"] = f"not computed: {exc}"
+    return out
+
+
+def _extras_dict(extra: dict) -> dict:
+    prof = extra["profiles"]
+    stab = extra["stability"]
+    return {"profiles": None if prof is None else {n: p.as_dict() for n, p in prof.items()},
+            "not_determined_by_profile": None if prof is None else [n for n, p in prof.items() if not p.determined],
+            "stability": stab.as_dict() if stab is not None else {"error": extra.get("stability_error")},
+            "a_minus_b_check": extra["a_minus_b"] or {"error": extra.get("a_minus_b_error")}}
+
+
+def _check_profile_names(models, names: list[str] | None, args, n_seg: int) -> None:
+    from granfric.fitting.forward import lab_parameters
+
+    if not names:
+        return
+    known = set().union(*({p.name for p in lab_parameters(m, args.detrend, args.per_step, n_seg)} for m in models))
+    for name in names:
+        if name not in known:
+            raise ParameterError(f"--profile {name}: no model given has this parameter; "
+                                 f"their parameters: {', '.join(sorted(known))}")
+    if args.profile_points < 3 or args.profile_points % 2 == 0:
+        raise ParameterError(f"--profile-points {args.profile_points}: need an odd number >= 3")
+
+
+def _figures(args, results, extras) -> list[tuple[str, bytes | str]]:
+    if not args.plot:
+        return []
+    from granfric.fitting.plot import plot_fits, plot_profiles
+
+    stem, dot, fmt = args.plot.rpartition(".")
+    if not dot or fmt not in ("png", "pdf", "svg"):
+        raise UsageError(f"--plot {args.plot!r}: give a .png, .pdf or .svg file")
+    files: list[tuple[str, bytes | str]] = [(args.plot, plot_fits(results, fmt))]
+    profiled = [(r.model, e["profiles"]) for r, e in zip(results, extras) if e["profiles"]]
+    if profiled:
+        files.append((f"{stem}.profiles.{fmt}", plot_profiles(profiled, fmt)))
+    return files
+
+
 def _handler(args) -> int:
     from granfric.fitting.labdata import load_velocity_step
     from granfric.fitting.lsq import fit
@@ -100,32 +201,31 @@ def _handler(args) -> int:
     from granfric.model.catalog import load_model
 
     check_output_paths(plot=args.plot)
+    if args.plot and args.plot.rpartition(".")[2] not in ("png", "pdf", "svg"):
+        raise UsageError(f"--plot {args.plot!r}: give a .png, .pdf or .svg file")
     fixes = _parse_fix(args.fix)
     models = [load_model(m) for m in (args.model or ["rate-state-ageing"])]
-    _check_fix_names(models, fixes, args.detrend)
     data = load_velocity_step(args.data)
     segments = find_steps(data.t, data.displacement)
-    results = [fit(data, m, fix=_fixes_for(m, fixes, args.detrend), detrend=args.detrend, segments=segments)
-               for m in models]
-    files: list[tuple[str, bytes | str]] = []
-    if args.plot:
-        from granfric.fitting.plot import plot_fits
-
-        fmt = args.plot.rsplit(".", 1)[-1] if "." in args.plot else "png"
-        if fmt not in ("png", "pdf", "svg"):
-            raise UsageError(f"--plot {args.plot!r}: give a .png, .pdf or .svg file")
-        files.append((args.plot, plot_fits(results, fmt)))
-    write_files(files)
+    n_seg = len(segments.V)
+    _check_fix_names(models, fixes, args.detrend, args.per_step, n_seg)
+    _check_profile_names(models, args.profile, args, n_seg)
+    results = [fit(data, m, fix=_fixes_for(m, fixes, args.detrend, args.per_step, n_seg), detrend=args.detrend,
+                   per_step=args.per_step, segments=segments) for m in models]
+    extras = [_extras(r, args) for r in results]
+    write_files(_figures(args, results, extras))
     comparison = _comparison(results)
     if args.json:
+        fits = [{**r.as_dict(), **_extras_dict(e)} for r, e in zip(results, extras)]
         print(dump_json({"data": data.name, "source": data.source, "n": len(data),
-                         "fits": [r.as_dict() for r in results], "comparison": comparison}))
+                         "fits": fits, "comparison": comparison}))
         return 0
     print(f"data {data.name!r} ({len(data)} samples; {data.source})")
     steps = ", ".join(f"{v:.4g} um/s from t = {t:.6g} s" for t, v in zip(segments.t, segments.V))
     print(f"load point: {steps} (displacement rms about the fit {segments.rms:.3g} um)\n")
-    for r in results:
+    for r, e in zip(results, extras):
         _print_fit(r)
+        _print_extras(e)
     if len(results) > 1:
         _print_comparison(comparison)
     return 0
@@ -145,6 +245,14 @@ def register(subparsers) -> None:
                         "--fix Dc=10 (um)")
     p.add_argument("--detrend", action="store_true",
                    help="fit a linear trend of mu in the load-point displacement too (trend, 1/um)")
+    p.add_argument("--per-step", choices=("none", "mu0", "trend"), default="none",
+                   help="several steps fitted jointly (shared law parameters and k) with an offset of mu on each "
+                        "segment after the first (mu0), a slope of mu in the load-point displacement on each "
+                        "segment (trend), or neither (none, the default)")
+    p.add_argument("--profile", nargs="*", metavar="NAME",
+                   help="profile likelihoods of the named fitted parameters (every fitted one without names)")
+    p.add_argument("--profile-points", type=int, default=9, metavar="N",
+                   help="grid points of each profile, the optimum included (odd, default 9)")
     p.add_argument("--json", action="store_true", help="print the results as one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write data, fits and residuals to FILE (.png, .pdf, .svg)")
     p.set_defaults(func=_handler)
