@@ -70,7 +70,7 @@ class Stability:
 
     @property
     def stable(self) -> bool:
-        return self.k_c is None or self.k_c <= 0 or self.k > self.k_c
+        return bool(self.k_c is None or self.k_c <= 0 or self.k > self.k_c)
 
     def as_dict(self) -> dict:
         unit = "1/um"
@@ -149,7 +149,7 @@ def machine_stability(result: FitResult) -> Stability:
     V = max(known, key=lambda v: known[v]) if known else None
     k_c = None if V is None else known[V]
     cov, vals, free = result.covariance, result.values, result.free
-    k, k_err = vals["k"], result.errors.get("k", 0.0)
+    k, k_err = float(vals["k"]), float(result.errors.get("k", 0.0))
     k_c_err = ratio = ratio_err = None
     if V is not None and k_c is not None:
         g = _gradient(_k_c_at(result, V), result)

@@ -1,35 +1,10 @@
 """The least-squares fit: a synthetic velocity step from the forward model is recovered within its errors."""
 import numpy as np
 import pytest
+from fitting._synthetic import NOISE, TRUTH
 
-from granfric.fitting.forward import Experiment
-from granfric.fitting.labdata import VelocityStep
 from granfric.fitting.lsq import fit
-from granfric.fitting.steps import Segments
-from granfric.model.catalog import load_model
 from granfric.model.params import ParameterError
-
-TRUTH = {"a": 0.010, "b": 0.013, "Dc": 8.0, "mu0": 0.6, "k": 0.005}     # lab units: 1, 1, um, 1, 1/um
-NOISE = 5e-4                                                             # friction, Gaussian, sd
-SEED = 3
-
-
-@pytest.fixture(scope="module")
-def synthetic():
-    t = np.arange(0.0, 150.0, 0.1)
-    seg = Segments(t=(0.0, 50.0), V=(1.0, 10.0), rms=0.0)
-    exp = Experiment(load_model("rate-state-ageing"), seg, t)
-    clean = exp.friction(TRUTH)
-    mu = clean + np.random.default_rng(SEED).normal(0.0, NOISE, t.size)
-    data = VelocityStep("synthetic", "", t, 0.0, seg.position(t), mu, None, "synthetic")
-    return data, seg, clean
-
-
-@pytest.fixture(scope="module")
-def recovered(synthetic):
-    data, seg, _ = synthetic
-    start = {"a": 0.013, "b": 0.010, "Dc": 12.0, "mu0": 0.601, "k": 0.008}
-    return fit(data, "rate-state-ageing", segments=seg, start=start)
 
 
 def test_the_forward_model_starts_at_steady_friction_mu0(synthetic):
