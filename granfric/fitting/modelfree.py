@@ -96,17 +96,18 @@ def compare_a_minus_b(result: FitResult) -> dict:
     difference in combined standard errors.
     """
     steps = steady_levels(result.t, result.observed, result.segments)
-    fitted = None
+    fitted: dict | None = None
+    amb = err = None
     if {"a", "b"} <= set(result.values):
-        amb = result.values["a"] - result.values["b"]
+        amb = float(result.values["a"] - result.values["b"])
         g = np.array([1.0 if n == "a" else -1.0 if n == "b" else 0.0 for n in result.free])
         var = float(g @ result.covariance @ g)
-        fitted = {"value": amb, "error": math.sqrt(var) if np.isfinite(var) and var >= 0 else None, "unit": "1"}
+        err = math.sqrt(var) if np.isfinite(var) and var >= 0 else None
+        fitted = {"value": amb, "error": err, "unit": "1"}
     rows = []
     for s in steps:
         row = s.as_dict()
-        if fitted is not None and fitted["error"] is not None:
-            row["difference_in_errors"] = (s.a_minus_b - fitted["value"]) / math.hypot(s.a_minus_b_err,
-                                                                                        fitted["error"])
+        if amb is not None and err is not None:
+            row["difference_in_errors"] = (s.a_minus_b - amb) / math.hypot(s.a_minus_b_err, err)
         rows.append(row)
     return {"fitted": fitted, "steps": rows, "tail": TAIL, "blocks": BLOCKS}
