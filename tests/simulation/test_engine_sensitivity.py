@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import sympy as sp
 
 import granfric as gf
 from granfric.model.params import ParameterError
 from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine.sensitivity import model_sensitivity
-from granfric.simulation.engine.variational import augmented_rest_is_affine
+from granfric.simulation.engine.variational import augmented_rest_is_affine, compiled_variational
 
 RTOL = 1e-10
 H_REL = RTOL ** (1.0 / 3.0)
@@ -144,3 +145,68 @@ def test_velocity_step_and_refusals(ageing):
         model_sensitivity(m, p, 40.0, params=("V",), drive=drive)
     with pytest.raises(ParameterError, match="unknown"):
         model_sensitivity(m, p, 40.0, params=("nope",))
+
+
+def _sympy_augmented(m, names, f):
+    """The augmented field ``(f, J Phi, J S + df/dp)`` of the sympy field ``f`` and its Jacobian in ``Y``, in full."""
+    ys = list(m.state_symbols(True))
+    n, k = len(ys), len(names)
+    w = sp.symbols(f"w0:{n * n + n * k}", real=True)
+    fm = sp.Matrix(f)
+    J = fm.jacobian(ys)
+    F = [*fm, *(J * sp.Matrix(n, n, w[:n * n])),
+         *(J * sp.Matrix(n, k, w[n * n:]) + fm.jacobian([m.symbols[q] for q in names]))]
+    return [*ys, *w], sp.Matrix(F), sp.Matrix(F).jacobian([*ys, *w])
+
+
+@pytest.mark.parametrize("name,preset,names", [("lzh", "dry", ("nu", "beta", "k")),
+                                               ("rate-state-ageing", "lab", ("a", "b", "Dc", "k", "mu0"))])
+def test_augmented_jacobians_against_sympy_and_differences(name, preset, names):
+    """The generated dF/dY (sliding and at rest) at a random augmented state equals the sympy Jacobian of the
+    augmented field written in full, and central differences of the generated field, independently of how the
+    generated code is laid out; the generated field equals the sympy one.  A model that cannot stick has NaN."""
+    m = gf.load_model(name)
+    p = m.values(preset)
+    cv = compiled_variational(m, names)
+    cf = compiled_field(m)
+    par = cf.pack(p)
+    n, N = cv.n, cv.size
+    rng = np.random.default_rng(7)
+    run = gf.simulate_model(m, p, 2.0, rtol=1e-8)
+    y = run.y[len(run.t) // 2] * (1 + 0.1 * rng.standard_normal(n))
+    y[1] = abs(y[1]) if y[1] != 0 else 1e-3
+    # Phi and S at their natural scales y_i/y_j and y_i/p_j, so each row's terms are alike and the differences'
+    # rounding stays small (at unit entries it is 1e-6 of an ageing column)
+    sc, ps = np.abs(y), np.array([abs(p[q]) for q in names])
+    Y = np.concatenate([y, (rng.standard_normal((n, n)) * sc[:, None] / sc[None, :]).ravel(),
+                        (rng.standard_normal((n, len(names))) * sc[:, None] / ps[None, :]).ravel()])
+    values = {m.symbols[q]: p[q] for q in m.parameter_names}
+    rest = [m.symbols["V"], sp.Integer(0), *(g.subs(m.symbols["v"], 0) for g in m.evolution)]
+    for field, jac, f in ((cv.slide, cv.slide_jac, m.field(True)), (cv.rest, cv.rest_jac, rest)):
+        out = np.empty((N, N))
+        jac(Y.copy(), par, p["V"], out)
+        if field is cv.rest and not m.can_stick:
+            assert np.all(np.isnan(out))
+            F0 = np.empty(N)
+            field(Y.copy(), par, p["V"], F0)
+            assert np.all(np.isnan(F0))
+            continue
+        syms, F, JF = _sympy_augmented(m, names, f)
+        Fs = sp.lambdify(syms, F.xreplace(values), "numpy")(*Y).ravel()
+        JFs = np.array(sp.lambdify(syms, JF.xreplace(values), "numpy")(*Y), dtype=float)
+        F0 = np.empty(N)
+        field(Y.copy(), par, p["V"], F0)
+        assert np.allclose(F0, Fs, rtol=1e-12, atol=1e-12 * np.abs(Fs).max())
+        fd = np.empty((N, N))
+        for j in range(N):
+            h = 1e-4 * abs(Y[j])             # truncation (1e-8) and rounding balance
+            Fp, Fm = np.empty(N), np.empty(N)
+            Yp, Ym = Y.copy(), Y.copy()
+            Yp[j] += h
+            Ym[j] -= h
+            field(Yp, par, p["V"], Fp)
+            field(Ym, par, p["V"], Fm)
+            fd[:, j] = (Fp - Fm) / (2 * h)
+        err_sym, err_fd = _rel(out, JFs), _rel(out, fd)
+        print(name, field.__name__, "sympy", err_sym.max(), "differences", err_fd.max())
+        assert np.all(err_sym < 1e-12) and np.all(err_fd < 1e-7)

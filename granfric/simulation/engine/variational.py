@@ -23,9 +23,17 @@ Jacobian ``J = df/dy``,
 driver takes them as it takes a model's own): ``slide`` and ``rest`` (the
 augmented fields), ``slide_jac`` and ``rest_jac`` (their Jacobians ``dF/dY``,
 block lower triangular: the ``Phi`` and ``S`` rows hold ``J`` on the diagonal
-blocks and the second derivatives ``(dJ/dy) Phi``, ``(dJ/dy) S + d^2f/dp dy``
-in the first column block; written out in full, each zero an assignment, so a
-stepper's matrix is set entirely) and ``jump``.  Every function reads the
+blocks, ``d(J Phi)_ij/dPhi_kj = J_ik``, and the second derivatives
+``(dJ/dy) Phi``, ``(dJ/dy) S + d^2f/dp dy`` in the first column block) and
+``jump``.  sympy writes only the scalars ``f``, ``J``, ``df/dp``,
+``H_ikl = dJ_ik/dy_l`` and ``d^2f_i/dp_j dy_l`` (the nonzero ones, common
+subexpressions eliminated); the products with ``Phi`` and ``S`` are loops over
+their column index ``j``, one statement per row (field) or per nonzero entry
+of ``J`` and per row and column of ``H`` (Jacobian), and a Jacobian first sets
+its whole matrix to 0, so a stepper's matrix is set entirely.  The generated
+code grows like ``n^2 (n + np)``, not like the ``(n + n^2 + n np)^2`` entries
+of the matrix (441 for lzh in 3 parameters), and numba compiles it in a
+fraction of the time.  Every function reads the
 state from the first n entries of ``Y`` as the model's own functions do, so
 the model's release function and the driver's event logic apply unchanged.
 Where the model's field at rest is affine in ``y`` (``J`` constant), the
@@ -115,7 +123,7 @@ def sensitivity_parameters(model: Model, params) -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class _Augmented:
-    """The symbols of ``Phi`` and ``S`` (``w<k>``, read from ``Y[n + k]``) and the augmented expressions."""
+    """The model's field and parameter list, and the sympy pieces of the augmented functions."""
 
     model: Model
     params: tuple[str, ...]
@@ -124,56 +132,124 @@ class _Augmented:
     def n(self) -> int:
         return 2 + len(self.model.state)
 
-    def extra(self) -> list[sp.Symbol]:
-        n, m = self.n, len(self.params)
-        return [sp.Symbol(f"w{k}", real=True) for k in range(n * n + n * m)]
+    @property
+    def m(self) -> int:
+        return len(self.params)
 
-    def symbols(self) -> list[sp.Symbol]:
-        return [*self.model.state_symbols(True), *self.extra()]
+    def pieces(self, f: list[sp.Expr]) -> _Pieces:
+        """The scalars the generated functions are written from (:class:`_Pieces`)."""
+        ys = list(self.model.state_symbols(True))
+        ps = [self.model.symbols[p] for p in self.params]
+        J = sp.Matrix(f).jacobian(ys)
+        fp = sp.Matrix(f).jacobian(ps) if ps else sp.zeros(self.n, 0)
+        H = [[[sp.diff(J[i, k], y) for y in ys] for k in range(self.n)] for i in range(self.n)]
+        G = [[[sp.diff(fp[i, j], y) for y in ys] for j in range(self.m)] for i in range(self.n)]
+        return _Pieces(list(f), J, fp, H, G)
 
-    def field(self, f: list[sp.Expr]) -> list[sp.Expr]:
-        """``(f, J Phi, J S + df/dp)`` flattened row-major."""
-        n, m = self.n, len(self.params)
-        w = self.extra()
-        fm = sp.Matrix(f)
-        J = fm.jacobian(list(self.model.state_symbols(True)))
-        Phi = sp.Matrix(n, n, w[:n * n])
-        out = list(fm) + list(J * Phi)
-        if m:
-            S = sp.Matrix(n, m, w[n * n:])
-            out += list(J * S + fm.jacobian([self.model.symbols[p] for p in self.params]))
-        return out
 
-    def jacobian(self, F: list[sp.Expr]) -> sp.Matrix:
-        return sp.Matrix(F).jacobian(self.symbols())
+@dataclass(frozen=True)
+class _Pieces:
+    """Of a field ``f``: ``J = df/dy``, ``fp = df/dp``, ``H[i][k][l] = dJ_ik/dy_l``, ``G[i][j][l] = dfp_ij/dy_l``."""
 
-    def unpack(self, exprs) -> list[str]:
-        """Source lines reading the ``w<k>`` that ``exprs`` use from ``y``."""
-        used = set().union(*(sp.sympify(e).free_symbols for e in exprs)) if len(exprs) else set()
-        return [f"{w} = y[{self.n + k}]" for k, w in enumerate(self.extra()) if w in used]
+    f: list[sp.Expr]
+    J: sp.Matrix
+    fp: sp.Matrix
+    H: list[list[list[sp.Expr]]]
+    G: list[list[list[sp.Expr]]]
 
 
 def _nan_free(f: list[sp.Expr]) -> bool:
     return not any(sp.sympify(e).has(sp.nan) for e in f)
 
 
-def _aug_vector(name: str, aug: _Augmented, names: _Names, F: list[sp.Expr], what: str) -> str:
-    lines = aug.unpack(F) + _body(names, F, [f"out[{i}]" for i in range(len(F))])
+def _nonzero(entries: dict[str, sp.Expr]) -> dict[str, sp.Expr]:
+    return {name: e for name, e in entries.items() if sp.sympify(e) != 0}
+
+
+def _ij(name: str) -> tuple[int, int]:
+    """The indices of a scalar's name: ``J_1_2`` -> (1, 2)."""
+    _, i, j = name.split("_")
+    return int(i), int(j)
+
+
+def _ijl(name: str) -> tuple[int, int, int]:
+    """The indices of a scalar's name: ``G_1_2_0`` -> (1, 2, 0)."""
+    _, i, j, k = name.split("_")
+    return int(i), int(j), int(k)
+
+
+def _products(terms: list[tuple[str, int]]) -> str:
+    """``a * y[o + j] + ...`` for the (scalar name, offset) pairs, ``0.0`` for none."""
+    return " + ".join(f"{c} * y[{o} + j]" for c, o in terms) or "0.0"
+
+
+def _loop(count: int, body: list[str]) -> list[str]:
+    """``for j in range(count)`` over ``body`` (nothing for an empty body or count)."""
+    return ([f"for j in range({count}):", *(f"    {ln}" for ln in body)]) if body and count else []
+
+
+def _fill(shape: str, value: str) -> list[str]:
+    if "," not in shape:
+        return [f"for a in range({shape}):", f"    out[a] = {value}"]
+    rows, cols = shape.split(",")
+    return [f"for a in range({rows}):", f"    for b in range({cols}):", f"        out[a, b] = {value}"]
+
+
+def _aug_vector(name: str, aug: _Augmented, names: _Names, pc: _Pieces | None, what: str) -> str:
+    """``out = (f, J Phi, J S + fp)``: ``f``, ``J`` and ``fp`` as scalars, the products as loops over the column
+    index ``j`` of ``Phi`` and ``S``, one statement per row (all NaN for ``pc`` None)."""
+    n, m = aug.n, aug.m
+    N = n * (1 + n + m)
+    if pc is None:
+        lines = _fill(str(N), "math.nan")
+    else:
+        Js = _nonzero({f"J_{i}_{k}": pc.J[i, k] for i in range(n) for k in range(n)})
+        Ps = _nonzero({f"P_{i}_{j}": pc.fp[i, j] for i in range(n) for j in range(m)})
+        lines = _body(names, [*pc.f, *Js.values(), *Ps.values()],
+                      [*(f"out[{i}]" for i in range(n)), *Js, *Ps])
+        rows = [[(f"J_{i}_{k}", k) for k in range(n) if f"J_{i}_{k}" in Js] for i in range(n)]
+        lines += _loop(n, [f"out[{n + i * n} + j] = {_products([(c, n + k * n) for c, k in r])}"
+                           for i, r in enumerate(rows)])
+        lines += _loop(m, [f"out[{n + n * n + i * m} + j] = {_products([(c, n + n * n + k * m) for c, k in r])}"
+                           for i, r in enumerate(rows)])
+        lines += [f"out[{n + n * n + i * m + j}] += {c}" for c in Ps for i, j in [_ij(c)]]
     return _function(name, "FIELD_SIG", "y, par, V, out", f"{what} of model {aug.model.name!r} and its "
                      f"variational equations for {', '.join(aug.params) or 'no parameter'}: out = dY/dt, "
-                     "Y = (y, Phi, S) row-major (generated by sympy).", lines)
+                     "Y = (y, Phi, S) row-major: f, then J Phi and J S + df/dp in loops over the column of "
+                     "Phi and S (J = df/dy and df/dp generated by sympy).", lines)
 
 
-def _aug_matrix(name: str, aug: _Augmented, names: _Names, F: list[sp.Expr], what: str) -> str:
-    N = len(F)
-    if _nan_free(F):
-        JF = aug.jacobian(F)
-        flat = [JF[i, j] for i in range(N) for j in range(N)]
+def _aug_matrix(name: str, aug: _Augmented, names: _Names, pc: _Pieces | None, what: str) -> str:
+    """``out = dF/dY``: zeros, ``J`` in the ``y`` rows and (in loops over the column index ``j`` of ``Phi`` and
+    ``S``) at ``out[Phi_ij, Phi_kj]`` and ``out[S_ij, S_kj]``, then the first column block
+    ``sum_k H_ikl Phi_kj`` and ``sum_k H_ikl S_kj + G_ijl`` (all NaN for ``pc`` None)."""
+    n, m = aug.n, aug.m
+    N = n * (1 + n + m)
+    if pc is None:
+        lines = _fill(f"{N},{N}", "math.nan")
     else:
-        flat = [sp.nan] * (N * N)
-    lines = aug.unpack(flat) + _body(names, flat, [f"out[{i}, {j}]" for i in range(N) for j in range(N)])
+        Js = _nonzero({f"J_{i}_{k}": pc.J[i, k] for i in range(n) for k in range(n)})
+        Hs = _nonzero({f"H_{i}_{k}_{l}": pc.H[i][k][l] for i in range(n) for k in range(n) for l in range(n)})
+        Gs = _nonzero({f"G_{i}_{j}_{l}": pc.G[i][j][l] for i in range(n) for j in range(m) for l in range(n)})
+        lines = _body(names, [*Js.values(), *Hs.values(), *Gs.values()], [*Js, *Hs, *Gs])
+        lines += _fill(f"{N},{N}", "0.0")
+        ik = [(c, *_ij(c)) for c in Js]
+        lines += [f"out[{i}, {k}] = {c}" for c, i, k in ik]
+        lines += _loop(n, [f"out[{n + i * n} + j, {n + k * n} + j] = {c}" for c, i, k in ik])
+        lines += _loop(m, [f"out[{n + n * n + i * m} + j, {n + n * n + k * m} + j] = {c}" for c, i, k in ik])
+        il = [(i, l, [(f"H_{i}_{k}_{l}", k) for k in range(n) if f"H_{i}_{k}_{l}" in Hs])
+              for i in range(n) for l in range(n)]
+        il = [(i, l, t) for i, l, t in il if t]
+        lines += _loop(n, [f"out[{n + i * n} + j, {l}] = {_products([(c, n + k * n) for c, k in t])}"
+                           for i, l, t in il])
+        lines += _loop(m, [f"out[{n + n * n + i * m} + j, {l}] = "
+                           f"{_products([(c, n + n * n + k * m) for c, k in t])}" for i, l, t in il])
+        lines += [f"out[{n + n * n + i * m + j}, {l}] += {c}" for c in Gs for i, j, l in [_ijl(c)]]
     return _function(name, "JACOBIAN_SIG", "y, par, V, out", f"Jacobian of the augmented {what} of model "
-                     f"{aug.model.name!r}: out[i, j] = d(dY_i/dt)/dY_j (generated by sympy).", lines)
+                     f"{aug.model.name!r}: out[i, j] = d(dY_i/dt)/dY_j, set entirely: zeros, then J = df/dy in "
+                     "the y rows and at out[Phi_ij, Phi_kj] = out[S_ij, S_kj] = J_ik (loops over the column j), "
+                     "the second derivatives (dJ/dy) Phi and (dJ/dy) S + d2f/dp dy in the columns of y (loops "
+                     "over j; J and the second derivatives generated by sympy).", lines)
 
 
 def _release_gradient(aug: _Augmented, names: _Names) -> str:
@@ -220,8 +296,8 @@ def variational_source(model: Model, params: tuple[str, ...]) -> str:
     aug = _Augmented(model, tuple(params))
     names = _Names(model)
     slide, rest = list(model.field(True)), _rest_field(model)
-    F_slide = aug.field(slide)
-    F_rest = aug.field(rest) if _nan_free(rest) else [sp.nan] * len(F_slide)
+    pc_slide = aug.pieces(slide)
+    pc_rest = aug.pieces(rest) if _nan_free(rest) else None
     parts = [
         f'"""Variational equations of the model {model.name!r} for {tuple(params)!r} (generated by granfric)."""',
         "import math\n\nimport numpy as np\nfrom numba import njit\n",
@@ -231,10 +307,10 @@ def variational_source(model: Model, params: tuple[str, ...]) -> str:
         f"PARAMETERS = {tuple(model.parameter_names)!r}",
         f"SENSITIVITY_PARAMETERS = {tuple(params)!r}",
         f"STATE = {('s', 'v', *model.state)!r}\n\n",
-        _aug_vector("slide", aug, names, F_slide, "The sliding field"),
-        _aug_matrix("slide_jac", aug, names, F_slide, "sliding field"),
-        _aug_vector("rest", aug, names, F_rest, "The field at rest"),
-        _aug_matrix("rest_jac", aug, names, F_rest, "field at rest"),
+        _aug_vector("slide", aug, names, pc_slide, "The sliding field"),
+        _aug_matrix("slide_jac", aug, names, pc_slide, "sliding field"),
+        _aug_vector("rest", aug, names, pc_rest, "The field at rest"),
+        _aug_matrix("rest_jac", aug, names, pc_rest, "field at rest"),
         _vector("state_slide", names, slide, "The sliding field"),
         _vector("state_rest", names, rest, "The field of the slider at rest"),
         _release_gradient(aug, names),
@@ -249,9 +325,10 @@ def augmented_rest_is_affine(model: Model, params: tuple[str, ...]) -> bool:
     if not model.can_stick:
         return False
     aug = _Augmented(model, tuple(params))
-    JF = aug.jacobian(aug.field(_rest_field(model)))
-    ys = aug.symbols()
-    return not any(entry.has(*ys) for entry in JF)
+    pc = aug.pieces(_rest_field(model))
+    ys = model.state_symbols(True)
+    # the entries are J, sum_k H_ikl Phi_kj, sum_k H_ikl S_kj + G_ijl and 0: free of Y where J and G are free of y
+    return not any(sp.sympify(e).has(*ys) for e in [*pc.J, *(g for gi in pc.G for gj in gi for g in gj)])
 
 
 @njit(cache=True, error_model="numpy")
