@@ -197,7 +197,7 @@ def _substep(step, F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts, in
             halvings += 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _value(kind, release, ys, fs, par, level):
     """Event function ``kind`` at a sub-step: 0 the velocity, 1 minus the acceleration, 2 minus the release
     function, 3 ``level - v`` (the section), 4 the acceleration, 5 ``v - level``; each positive before its event."""
@@ -248,7 +248,7 @@ def _locate(kind, step, F, J, release, y, f, par, V, a, fa, b, fb, rtol, atol, y
     return b
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _event_in_step(phase, can_stick, step, F, J, release, y, f, y1, f1, par, V, h, rtol, atol, vtol, ys, fs, work,
                    counts, info, t):
     """``tau`` of the first event of a step from ``(y, f)`` to ``(y1, f1)`` (state in ``ys``, ``fs``), or -1."""
@@ -281,7 +281,7 @@ def _event_in_step(phase, can_stick, step, F, J, release, y, f, y1, f1, par, V, 
     return -1.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _record(ev_t, ev_k, ev_y, ev_r, info, t, kind, y, residual):
     """Write an event; False when the event buffer is full."""
     n = info[I_EVENTS]
@@ -295,7 +295,7 @@ def _record(ev_t, ev_k, ev_y, ev_r, info, t, kind, y, residual):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx, work, counts, info, t, ev_t, ev_k,
              ev_y, ev_r):
     """Locate and record the extrema of v (its rate turns) and of s (v crosses V) in a sliding piece
@@ -316,7 +316,7 @@ def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx,
     return ok
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _accumulate(acc, t, y, phase):
     """Fold a sample into the accumulator ``acc`` (layout ``A_*``) instead of writing it."""
     v = y[1]
@@ -343,7 +343,7 @@ def _accumulate(acc, t, y, phase):
     acc[N_ACC:N_ACC + y.size] = y
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _write(out_t, out_y, out_ph, info, t, y, phase, acc):
     """Write a sample (fold it into ``acc`` when that is not empty); False when the output buffer is full."""
     if acc.size > 0:
@@ -359,7 +359,7 @@ def _write(out_t, out_y, out_ph, info, t, y, phase, acc):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info, out_t,
              out_y, out_ph, include_end, acc):
     """Write the grid samples in ``[t, t + tau)``, and at ``t + tau`` itself when ``include_end`` is 1 (0: the
@@ -377,7 +377,7 @@ def _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, ys
     return ie
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _phase_field(phase, V, can_stick, step, rest_step, slide, slide_jac, rest, rest_jac):
     """The stepper, the field, its Jacobian and the drive velocity of ``phase`` (held: V = 0, see the module
     docstring)."""
@@ -390,7 +390,7 @@ def _phase_field(phase, V, can_stick, step, rest_step, slide, slide_jac, rest, r
     return step, slide, slide_jac, 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _initial_step(y, f, span, h_max, rtol, atol):
     """A first step from the field's scale: ``0.01 |y|/|f|`` in the weighted norm, at most ``span`` and ``h_max``."""
     d0 = 0.0

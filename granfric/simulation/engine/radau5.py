@@ -136,7 +136,7 @@ def newton_tolerance(rtol):
     return max(10.0 * eps / rtol, min(0.03, math.sqrt(rtol)))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _stage_rates(field, y0, Z, F, arg, par, V, n):
     """``F_i = f(y0 + Z_i)`` for the three stages (flattened stage-major)."""
     for i in range(3):
@@ -145,7 +145,7 @@ def _stage_rates(field, y0, Z, F, arg, par, V, n):
         field(arg, par, V, F[i * n:(i + 1) * n])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _norm(e, y0, y1, rtol, atol, n):
     """RMS of ``e`` scaled by ``atol_i + rtol max(|y0_i|, |y1_i|)``."""
     acc = 0.0
@@ -154,7 +154,7 @@ def _norm(e, y0, y1, rtol, atol, n):
     return math.sqrt(acc / n)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _update(W, Z, dW, n):
     """``W += dW`` and ``Z = (T x I) W``."""
     for k in range(3 * n):

@@ -32,7 +32,7 @@ _S = ROS4_STAGES
 _ARG, _RHS, _PIV = _S, _S + 1, _S + 2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def lu_factor(a, piv, n):
     """LU factorisation in place of the leading ``n x n`` block of ``a``, partial pivoting (pivots in ``piv``)."""
     for k in range(n):
@@ -57,7 +57,7 @@ def lu_factor(a, piv, n):
                     a[i, j] -= f * a[k, j]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def lu_solve(a, piv, b, n):
     """Solve ``A x = b`` in place in ``b`` with the factors of :func:`lu_factor`."""
     for k in range(n):
