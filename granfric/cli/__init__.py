@@ -20,6 +20,7 @@ SUBCOMMAND_MODULES = [
     "granfric.cli.stability",   # stability, export
     "granfric.cli.hopf",        # hopf
     "granfric.cli.cycles",      # cycles
+    "granfric.cli.exponents",   # lyapunov
     "granfric.cli.simulate",    # simulate, scenes, phase
     "granfric.cli.scan",        # scan run, scan plot
     "granfric.cli.report",      # report
