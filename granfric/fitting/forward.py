@@ -197,12 +197,80 @@ class Experiment:
         run = simulate_model(self.model, p, float(self.t[-1]), perturbation=0.0, drive=self.drive(),
                              method=self.method, rtol=self.rtol, t_eval=self.t)
         sigma = p["sigma"] if "sigma" in self.model.parameter_names else SIGMA
-        mu = p["k"] * run.column("s") / sigma
+        return p["k"] * run.column("s") / sigma + self._additive(lab)
+
+    @property
+    def model_names(self) -> tuple[str, ...]:
+        """The parameters of :attr:`names` that are the model's (in :attr:`names` order): those the compiled
+        sensitivities differentiate (one generated module for every subset of them that is fitted)."""
+        own = set(self.model.parameter_names)
+        return tuple(n for n in self.names if n in own)
+
+    def friction_jacobian(self, lab: dict[str, float], names) -> tuple[np.ndarray, np.ndarray]:
+        """mu at the sample times and its derivatives ``d mu / d x`` for each lab value ``x`` of ``names``.
+
+        The model's parameters are differentiated by the compiled sensitivities of the run
+        (:func:`~granfric.simulation.engine.sensitivity.model_sensitivity`, at the tolerance of the run):
+        ``d y(t)/d p = S(t) + Phi(t) d y0/d p``, where the start ``y0`` (steady sliding at the first velocity,
+        ``f(y0; p) = 0``) moves with ``p`` as ``d y0/d p = -J(y0)^-1 df/dp(y0)``; then ``mu = k s / sigma``
+        gives ``d mu/d p = (k/sigma) ds/dp`` (plus ``s/sigma`` for ``k``), times the SI value of one lab unit.
+        The offsets and trends enter mu linearly and are differentiated by hand.
+
+        Returns
+        -------
+        mu : ndarray, shape (T,)
+        jac : ndarray, shape (T, len(names))
+        """
+        p = self.si_values(lab)
+        own = self.model_names
+        dy_dp, run = self._state_sensitivity(p, own)
+        sigma = p["sigma"] if "sigma" in self.model.parameter_names else SIGMA
+        s = run.y[:, 0]
+        mu = p["k"] * s / sigma + self._additive(lab)
+        cols = []
+        for name in names:
+            if name in own:
+                j = own.index(name)
+                d = p["k"] / sigma * dy_dp[:, 0, j] + (s / sigma if name == "k" else 0.0)
+                cols.append(d * self.parameter(name).factor)
+            else:
+                cols.append(self._additive_column(name))
+        return mu, np.column_stack(cols) if cols else np.empty((self.t.size, 0))
+
+    def _state_sensitivity(self, p: ModelParams, own: tuple[str, ...]):
+        """``(d y(t)/d p, run)`` for the parameters ``own``, the start included (see :meth:`friction_jacobian`)."""
+        from granfric.analysis.model_stability import steady_values
+        from granfric.simulation.engine.field_code import compiled_field
+        from granfric.simulation.engine.sensitivity import model_sensitivity
+        from granfric.simulation.engine.variational import compiled_variational
+
+        y0 = np.array(steady_values(self.model, p)[0], dtype=float)
+        run = model_sensitivity(self.model, p, float(self.t[-1]), params=own, y0=y0, drive=self.drive(),
+                                method=self.method, rtol=self.rtol, t_eval=self.t)
+        cf, cv = compiled_field(self.model), compiled_variational(self.model, own)
+        par, V, n = cf.pack(p), self.segments.V[0] * 1e-6, y0.size
+        J = np.empty((n, n))
+        cf.slide_jac(y0, par, V, J)
+        Y0 = np.concatenate([y0, np.zeros(n * n + n * len(own))])
+        F = np.empty(Y0.size)
+        cv.slide(Y0, par, V, F)           # at Phi = S = 0 the S rows are df/dp
+        dy0 = -np.linalg.solve(J, F[n + n * n:].reshape(n, len(own)))
+        return run.S + run.Phi @ dy0, run
+
+    def _additive(self, lab: dict[str, float]) -> np.ndarray:
+        """The part of mu that is not the spring: the offset, the trend and the per-step terms."""
+        mu = np.zeros_like(self.t)
         if "offset" in lab:
             mu = mu + lab["offset"]
         if self.detrend:
             mu = mu + lab["trend"] * self.segments.position(self.t)
         return mu + self.drift(lab)
+
+    def _additive_column(self, name: str) -> np.ndarray:
+        """``d mu / d name`` for an offset or a trend (mu is linear in each)."""
+        basis = {n: 0.0 for n in self.names}
+        basis[name] = 1.0
+        return self._additive(basis)
 
     def drift(self, lab: dict[str, float]) -> np.ndarray:
         """The per-step part of mu at the sample times: offsets or slopes of each segment (0 for ``none``)."""
