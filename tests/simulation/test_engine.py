@@ -140,3 +140,27 @@ def test_a_run_that_fills_its_buffers_is_repeated_with_larger_ones_and_returns_t
     assert np.array_equal(got.y, want.y) and np.array_equal(got.t, want.t)
     assert [(e.t, e.kind) for e in got.events] == [(e.t, e.kind) for e in want.events]
     assert got.n_steps == want.n_steps
+
+
+def test_the_last_sample_is_at_t_end_exactly_with_and_without_a_grid():
+    """Runs of the lzh file from 60 states of a stick-slip run, for random durations: the grid's last point
+    t_end is sampled and a run without a grid ends on a sample at t_end, also where t + (t_end - t) falls an
+    ulp short of t_end (found with the closed-form stuck phase of a sensitivity run: 0.4760194314362198 s
+    from the state below lost its last grid sample)."""
+    from granfric.simulation.engine.sensitivity import model_sensitivity
+
+    model = load_model("lzh")
+    p = model.values("dry")
+    found = [0.00016819025714447715, 0.00019503925754556155, 3.3752813208560285e-06]
+    run = model_sensitivity(model, p, 0.4760194314362198, params=(), y0=found, t_eval=[0.0, 0.4760194314362198])
+    assert run.t.tolist() == [0.0, 0.4760194314362198]
+    base = simulate_model(model, p, 20.0, y0=(0.0, 0.0, 0.0), rtol=1e-8)
+    rng = np.random.default_rng(1)
+    for j in rng.integers(base.t.size, size=60):
+        y = base.y[j].copy()
+        y[1] = 0.0 if base.stuck[j] else y[1]
+        t_end = float(rng.uniform(1e-3, 0.5))
+        grid = simulate_model(model, p, t_end, y0=y, rtol=1e-8, t_eval=[0.0, t_end])
+        free = simulate_model(model, p, t_end, y0=y, rtol=1e-8)
+        sens = model_sensitivity(model, p, t_end, params=(), y0=y, rtol=1e-8, t_eval=[0.0, t_end])
+        assert grid.t.tolist() == [0.0, t_end] and sens.t.tolist() == [0.0, t_end] and free.t[-1] == t_end

@@ -360,14 +360,15 @@ def _write(out_t, out_y, out_ph, info, t, y, phase, acc):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _samples(t_eval, ie, t, y, f, tau, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info, out_t,
+def _samples(t_eval, ie, t, y, f, t1, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info, out_t,
              out_y, out_ph, include_end, acc):
-    """Write the grid samples in ``[t, t + tau)``, and at ``t + tau`` itself when ``include_end`` is 1 (0: the
-    piece ends at an event, whose time is sampled after the transition); the next grid index.
+    """Write the grid samples in ``[t, t1)``, and at ``t1`` itself when ``include_end`` is 1 (0: the piece ends
+    at an event, whose time is sampled after the transition); the next grid index.
 
+    ``t1`` is the time the run takes next, not ``t + tau`` recomputed: a piece that ends on a boundary ends
+    exactly there (``t + (tb - t)`` may fall an ulp short of ``tb``, and a grid point at ``tb`` would be lost).
     Returns -1 when the output buffer is full.
     """
-    t1 = t + tau
     while ie < t_eval.size and (t_eval[ie] < t1 or (t_eval[ie] == t1 and include_end == 1)):
         tq = t_eval[ie]
         _substep(step, F, J, y, f, par, V, max(tq - t, 0.0), rtol, atol, ys, fs, work, counts, info)
@@ -451,7 +452,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     if t_eval.size == 0:
         _write(out_t, out_y, out_ph, info, 0.0, y, phase, acc)
     else:
-        ie = _samples(t_eval, 0, t, y, f, 0.0, phase, stepper, F, J, par, V, rtol, atol, ys, fs, work, counts, info,
+        ie = _samples(t_eval, 0, t, y, f, t, phase, stepper, F, J, par, V, rtol, atol, ys, fs, work, counts, info,
                       out_t, out_y, out_ph, 1, acc)
     h = _initial_step(y, f, t_end, h_max, rtol, atol)
     zero_phases = 0
@@ -487,14 +488,15 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
             tau = ht
             ys[:] = y1
             fs[:] = f1
-        # samples of the piece (t, t + tau]
+        # samples of the piece (t, t_next]
+        t_next = tb if (at_boundary and not event) else t + tau
         if t_eval.size > 0:
-            ie = _samples(t_eval, ie, t, y, f, tau, phase, stepper, F, J, par, V, rtol, atol, y1, f1, work, counts,
+            ie = _samples(t_eval, ie, t, y, f, t_next, phase, stepper, F, J, par, V, rtol, atol, y1, f1, work, counts,
                           info, out_t, out_y, out_ph, 0 if event else 1, acc)
             if ie < 0:
                 info[I_STATUS] = ST_EVBUF
                 return t
-        elif not _write(out_t, out_y, out_ph, info, t + tau, ys, phase, acc):
+        elif not _write(out_t, out_y, out_ph, info, t_next, ys, phase, acc):
             info[I_STATUS] = ST_EVBUF
             return t
         if phase == SLIDE and tau > 0.0 and not _extrema(stepper, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol,
@@ -521,7 +523,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
                     _write(out_t, out_y, out_ph, info, t + tau, ys, phase, acc)
                 info[I_STATUS] = ST_RANGE
                 return t + tau
-        t = tb if (at_boundary and not event) else t + tau
+        t = t_next
         y[:] = ys
         f[:] = fs
         if event:
