@@ -1,13 +1,14 @@
 """Benchmark: sensitivities of a model run (``granfric.model_sensitivity``) against the runs they replace.
 
-Run:  python benchmarks/bench_sensitivity.py [--repeat 3] [--rtol 1e-10]
+Run:  python benchmarks/bench_sensitivity.py [--repeat 3] [--rtol 1e-10] [--methods radau5,rodas4]
 
 Two cases, each timed in this one run (best of ``--repeat`` after a warm-up
 call, so sympy work and compilation are not counted), printed as ratios:
 
 ``ageing``
     ``rate-state-ageing``, preset ``lab`` at k = 450 N/m, 150 s from perturbed
-    steady sliding, radau5; sensitivities in a, b, Dc, k (and Phi).
+    steady sliding, each implicit method of ``--methods`` (default radau5, rodas4); sensitivities in a, b,
+    Dc, k (and Phi).
 ``lzh``
     the ``lzh`` file, preset ``dry``, 8 s from rest (four stick-slip cycles),
     dp8; sensitivities in nu, beta, k.
@@ -63,11 +64,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--rtol", type=float, default=1e-10)
+    ap.add_argument("--methods", default="radau5,rodas4", help="the ageing case's methods, comma-separated")
     a = ap.parse_args()
     m = gf.load_model("rate-state-ageing")
     p = m.values("lab", k=450.0)
     y0 = gf.simulate_model(m, p, 1.0, rtol=a.rtol).y[0]
-    _case("ageing", m, p, 150.0, ("a", "b", "Dc", "k"), y0, "radau5", a.rtol, a.repeat)
+    for method in a.methods.split(","):
+        _case("ageing", m, p, 150.0, ("a", "b", "Dc", "k"), y0, method, a.rtol, a.repeat)
     m = gf.load_model("lzh")
     _case("lzh", m, m.values("dry"), 8.0, ("nu", "beta", "k"), np.zeros(3), "dp8", a.rtol, a.repeat)
 

@@ -210,3 +210,71 @@ def test_augmented_jacobians_against_sympy_and_differences(name, preset, names):
         err_sym, err_fd = _rel(out, JFs), _rel(out, fd)
         print(name, field.__name__, "sympy", err_sym.max(), "differences", err_fd.max())
         assert np.all(err_sym < 1e-12) and np.all(err_fd < 1e-7)
+
+
+def _natural_augmented(m, p, names, rng):
+    """A random augmented state of ``m`` near its run, ``Phi`` and ``S`` at their natural scales."""
+    n = len(m.state_symbols(True))
+    run = gf.simulate_model(m, p, 2.0, rtol=1e-8)
+    y = run.y[rng.integers(len(run.t) // 2, len(run.t))]
+    sc, ps = np.abs(y), np.array([abs(p[q]) for q in names])
+    return np.concatenate([y, (rng.standard_normal((n, n)) * sc[:, None] / sc[None, :]).ravel(),
+                           (rng.standard_normal((n, len(names))) * sc[:, None] / ps[None, :]).ravel()])
+
+
+@pytest.mark.parametrize("method", ["rodas4", "radau5"])
+def test_block_steppers_equal_full_ones(method, monkeypatch):
+    """The block steppers (one n x n LU, column-block solves) give the full-LU steppers' step to a few ulps times
+    the condition of the step's matrix, from a random augmented state of rate-state-ageing in 5 parameters, and
+    the same sensitivity run to 1e-3 of the tolerance asked."""
+    from granfric.simulation.engine import driver
+    from granfric.simulation.engine.radau5 import GAMMA
+    from granfric.simulation.engine.rodas4 import block_atol
+    from granfric.simulation.engine.signatures import N_COUNTS
+    from granfric.simulation.engine.variational import augmented_atol
+    from granfric.simulation.tableaus import ROS4_GAMMA
+
+    m = gf.load_model("rate-state-ageing")
+    p = m.values("lab", k=450.0)
+    names = ("a", "b", "Dc", "k", "mu0")
+    cv = compiled_variational(m, names)
+    par = compiled_field(m).pack(p)
+    n, N = cv.n, cv.size
+    assert N == 27
+    full, blocks = driver.STEPPERS[method].load(), driver.INTERNAL_STEPPERS[driver.BLOCK_STEPPERS[method]].load()
+    rng = np.random.default_rng(11)
+    atol = augmented_atol(np.full(n, 1e-12), 1e-8, np.array([p[q] for q in names]))
+    for h in (1e-5, 1e-3, 1e-1):
+        Y = _natural_augmented(m, p, names, rng)
+        F0 = np.empty(N)
+        cv.slide(Y, par, p["V"], F0)
+        out = []
+        for step, a in ((full, atol), (blocks, block_atol(atol, n))):
+            Y1, F1 = np.empty(N), np.empty(N)
+            err = step(cv.slide, cv.slide_jac, Y, F0, par, p["V"], h, 1e-8, a, Y1, F1, np.zeros((32 + 7 * N, 3 * N)),
+                       np.zeros(N_COUNTS, dtype=np.int64))
+            out.append((err, Y1))
+        Jf = np.empty((N, N))
+        cv.slide_jac(Y, par, p["V"], Jf)
+        d = 1.0 / (h * ROS4_GAMMA) if method == "rodas4" else GAMMA / h
+        # the condition of the step's matrix at the state's scales (Phi and S at y_i/y_j, y_i/p_j)
+        sc = np.abs(Y) + 1e-300
+        cond = np.linalg.cond((d * np.eye(N) - Jf) * sc[None, :] / sc[:, None])
+        # per component, relative to the step's largest increment in its column of y, Phi or S
+        dY, inc = np.abs(out[0][1] - out[1][1]), np.abs(out[0][1] - Y)
+        cols = [np.arange(n)] + [n + j + n * np.arange(n) for j in range(n)] + \
+            [n + n * n + j + len(names) * np.arange(n) for j in range(len(names))]
+        worst = max(dY[c].max() / inc[c].max() for c in cols)
+        print(method, h, "cond", f"{cond:.1e}", "worst", worst, "err", out[0][0], out[1][0])
+        assert worst < 10 * np.finfo(float).eps * cond
+        assert out[0][0] == pytest.approx(out[1][0], rel=1e-6)
+    rtol = 1e-8
+    kw = dict(params=names, method=method, rtol=rtol)
+    r_blocks = model_sensitivity(m, p, 20.0, **kw)
+    monkeypatch.setattr(driver, "BLOCK_STEPPERS", {})
+    r_full = model_sensitivity(m, p, 20.0, **kw)
+    assert r_full.n_steps == r_blocks.n_steps
+    errs = [_rel(r_blocks.y[-1][:, None], r_full.y[-1][:, None]).max(), _rel(r_blocks.Phi[-1], r_full.Phi[-1]).max(),
+            _rel(r_blocks.S[-1], r_full.S[-1]).max()]
+    print(method, "run y, Phi, S", errs)
+    assert max(errs) < 1e-3 * rtol

@@ -28,7 +28,8 @@ from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, N_COUNTS
 if TYPE_CHECKING:
     from granfric.simulation.engine.variational import CompiledVariational
 
-__all__ = ["BUFFER_GROWTH", "STEPPERS", "BatchRun", "HybridRun", "Stepper", "run", "run_batch"]
+__all__ = ["BLOCK_STEPPERS", "BUFFER_GROWTH", "INTERNAL_STEPPERS", "STEPPERS", "BatchRun", "HybridRun", "Stepper",
+           "run", "run_batch"]
 
 #: first capacities of the samples and the events; each grows by BUFFER_GROWTH when it fills, and the run is
 #: then repeated, so the first capacity is large (np.empty reserves it; only the pages written are used):
@@ -62,6 +63,15 @@ STEPPERS = {
     "rodas4": Stepper("rodas4", "granfric.simulation.engine.rodas4", "rodas4_step", 3, True),
     "radau5": Stepper("radau5", "granfric.simulation.engine.radau5", "radau5_step", 3, True),
 }
+#: steppers :func:`run` takes by name that are not values of ``method=`` (model_run.METHODS lists STEPPERS):
+#: the block steppers of an augmented state whose ``atol`` carries its structure (the block lower triangular
+#: linear algebra of :mod:`granfric.simulation.engine.rodas4`, "Augmented systems")
+INTERNAL_STEPPERS = {
+    "rodas4-blocks": Stepper("rodas4-blocks", "granfric.simulation.engine.rodas4", "rodas4_block_step", 3, True),
+    "radau5-blocks": Stepper("radau5-blocks", "granfric.simulation.engine.radau5", "radau5_block_step", 3, True),
+}
+#: the block stepper of each method that has one (the sensitivity runs' choice)
+BLOCK_STEPPERS = {"rodas4": "rodas4-blocks", "radau5": "radau5-blocks"}
 
 
 def _affine_step():
@@ -124,7 +134,7 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
     """
     from granfric.simulation.engine import hybrid as H
 
-    st = STEPPERS[method]
+    st = STEPPERS[method] if method in STEPPERS else INTERNAL_STEPPERS[method]
     step = st.load()
     rest_step = _affine_step() if cf.rest_affine else step
     grid = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)

@@ -56,6 +56,15 @@ The scratch array needs :func:`work_shape` ``(32 + 4n, 3n)``, within the
 driver's allocation (its first rows hold the stage vectors, and from
 :data:`MATRIX_ROW` on the Jacobian, the real matrix and the ``2n x 2n``
 complex one).
+
+:func:`radau5_block_step` is the same step for an augmented state whose
+``atol`` carries its structure (:mod:`granfric.simulation.engine.rodas4`,
+"Augmented systems"): both Newton matrices are block lower triangular, the
+real one ``gamma/h - dF/dY`` as rodas4's and the complex one
+``(alpha + i beta)/h - dF/dY`` with the diagonal blocks
+``(alpha + i beta)/h - J`` and the real coupling to ``y``, so each is
+factorised at the size of ``y`` (``n_y x n_y`` and ``2n_y x 2n_y``, in the
+rows of the full ones) and solved by :func:`~granfric.simulation.engine.rodas4.block_solve`.
 """
 from __future__ import annotations
 
@@ -64,11 +73,11 @@ import math
 import numpy as np
 from numba import njit
 
-from granfric.simulation.engine.rodas4 import lu_factor, lu_solve
+from granfric.simulation.engine.rodas4 import block_solve, block_structure, lu_factor
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, WORK_ROWS
 
 __all__ = ["ERROR_ORDER", "FAILED_ERROR", "MATRIX_ROW", "NEWTON_MAXITER", "ORDER", "RADAU_A", "RADAU_C",
-           "RADAU_D", "RADAU_T", "RADAU_TI", "newton_tolerance", "radau5_step", "work_shape"]
+           "RADAU_D", "RADAU_T", "RADAU_TI", "newton_tolerance", "radau5_block_step", "radau5_step", "work_shape"]
 
 #: order of the solution
 ORDER = 5
@@ -120,8 +129,9 @@ _D = RADAU_D
 #: first row of the matrices in the scratch array: J (n rows), the real matrix (n), the complex one (2n)
 MATRIX_ROW = WORK_ROWS
 #: rows of the scratch array: stage increments Z, transformed W, stage rates F, right-hand side and dW
-#: (each 3n, flattened stage-major), the stage argument, the two pivot vectors, the error vector, a rate
-_Z, _W, _F, _R, _ARG, _PIV1, _PIV2, _ERR, _TMP = 0, 1, 2, 3, 4, 5, 6, 7, 8
+#: (each 3n, flattened stage-major), the stage argument, the two pivot vectors, the error vector, a rate, the
+#: scratch vector of the block solves
+_Z, _W, _F, _R, _ARG, _PIV1, _PIV2, _ERR, _TMP, _BTMP = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
 
 
 def work_shape(n: int) -> tuple[int, int]:
@@ -166,38 +176,34 @@ def _update(W, Z, dW, n):
         Z[2 * n + j] = _T[2, 0] * w1 + _T[2, 1] * w2 + _T[2, 2] * w3
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
-def radau5_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
-    """One Radau IIA step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance).
-
-    See the module docstring: simplified Newton iterations from ``Z = 0`` with
-    the Jacobian at ``y0``; :data:`FAILED_ERROR` (and ``y1 = y0``, ``f1 = f0``)
-    when they do not converge; otherwise Hairer's embedded estimate of order 3.
-    """
+@njit(cache=True, error_model="numpy", inline="always")
+def _radau5(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts, nb):
+    """:func:`radau5_step` (``nb = 0``, the full matrices) and :func:`radau5_block_step` (``nb = n_y``)."""
     n = y0.size
     n3 = 3 * n
     Z, W, F, R = work[_Z], work[_W], work[_F], work[_R]
-    arg, piv1, piv2, e, tmp = work[_ARG], work[_PIV1], work[_PIV2], work[_ERR], work[_TMP]
+    arg, piv1, piv2, e, tmp, btmp = work[_ARG], work[_PIV1], work[_PIV2], work[_ERR], work[_TMP], work[_BTMP]
+    k = n if nb == 0 else nb
     Jm = work[MATRIX_ROW:MATRIX_ROW + n]
-    E1 = work[MATRIX_ROW + n:MATRIX_ROW + 2 * n]
-    E2 = work[MATRIX_ROW + 2 * n:MATRIX_ROW + 4 * n]
+    E1 = work[MATRIX_ROW + n:MATRIX_ROW + n + k]
+    E2 = work[MATRIX_ROW + 2 * n:MATRIX_ROW + 2 * n + 2 * k]
     jacobian(y0, par, V, Jm)
     counts[C_JAC] += 1
     g, al, be = GAMMA / h, ALPHA / h, BETA / h
-    for i in range(n):
-        for j in range(n):
+    for i in range(k):
+        for j in range(k):
             E1[i, j] = -Jm[i, j]
             E2[i, j] = -Jm[i, j]
-            E2[n + i, n + j] = -Jm[i, j]
-            E2[i, n + j] = 0.0
-            E2[n + i, j] = 0.0
+            E2[k + i, k + j] = -Jm[i, j]
+            E2[i, k + j] = 0.0
+            E2[k + i, j] = 0.0
         E1[i, i] += g
         E2[i, i] += al
-        E2[n + i, n + i] += al
-        E2[i, n + i] = -be
-        E2[n + i, i] = be
-    lu_factor(E1, piv1, n)
-    lu_factor(E2, piv2, 2 * n)
+        E2[k + i, k + i] += al
+        E2[i, k + i] = -be
+        E2[k + i, i] = be
+    lu_factor(E1, piv1, k)
+    lu_factor(E2, piv2, 2 * k)
     counts[C_LU] += 2
     kappa = newton_tolerance(rtol)
     for k in range(n3):
@@ -222,8 +228,8 @@ def radau5_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, co
             R[j] = g1 - g * w1
             R[n + j] = g2 - al * w2 + be * w3
             R[2 * n + j] = g3 - be * w2 - al * w3
-        lu_solve(E1, piv1, R[0:n], n)
-        lu_solve(E2, piv2, R[n:n3], 2 * n)
+        block_solve(E1, piv1, Jm, R[0:n], btmp, n, nb, 1)
+        block_solve(E2, piv2, Jm, R[n:n3], btmp, n, nb, 2)
         acc = 0.0
         for i in range(3):
             for j in range(n):
@@ -259,7 +265,7 @@ def radau5_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, co
     for j in range(n):
         tmp[j] = ih * (_D[0] * Z[j] + _D[1] * Z[n + j] + _D[2] * Z[2 * n + j])
         e[j] = f0[j] + tmp[j]
-    lu_solve(E1, piv1, e, n)
+    block_solve(E1, piv1, Jm, e, btmp, n, nb, 1)
     err = _norm(e, y0, y1, rtol, atol, n)
     if err > 1.0:
         for j in range(n):
@@ -268,7 +274,26 @@ def radau5_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, co
         nfield += 1
         for j in range(n):
             e[j] += tmp[j]
-        lu_solve(E1, piv1, e, n)
+        block_solve(E1, piv1, Jm, e, btmp, n, nb, 1)
         err = _norm(e, y0, y1, rtol, atol, n)
     counts[C_FIELD] += nfield
     return err
+
+
+@njit(STEP_SIG, cache=True, error_model="numpy")
+def radau5_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
+    """One Radau IIA step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance).
+
+    See the module docstring: simplified Newton iterations from ``Z = 0`` with
+    the Jacobian at ``y0``; :data:`FAILED_ERROR` (and ``y1 = y0``, ``f1 = f0``)
+    when they do not converge; otherwise Hairer's embedded estimate of order 3.
+    """
+    return _radau5(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts, 0)
+
+
+@njit(STEP_SIG, cache=True, error_model="numpy")
+def radau5_block_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
+    """:func:`radau5_step` of an augmented state whose ``atol`` carries its structure (module docstring): the
+    Newton matrices factorised at the size of ``y`` and solved column block by column block."""
+    return _radau5(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts,
+                   block_structure(y0.size, atol))

@@ -10,26 +10,55 @@ accurate, the error estimate is ``u_6``, its RMS norm scaled by
 ``atol_i + rtol max(|y0_i|, |y1_i|)``.
 
 The scratch array holds the six stages (rows 0-5), the stage argument (6), the
-right-hand side (7), the pivots (8) and, from row :data:`MATRIX_ROW` on, the
-``n x n`` matrix (so it needs ``WORK_ROWS + n`` rows).
+right-hand side (7), the pivots (8), a vector of the block solve (9) and, from
+row :data:`MATRIX_ROW` on, the ``n x n`` matrix (so it needs ``WORK_ROWS + n``
+rows; ``WORK_ROWS + n + n_y`` for :func:`rodas4_block_step`, whose small matrix
+follows).
+
+Augmented systems (:func:`rodas4_block_step`, :func:`block_solve`)
+    The augmented state ``Y = (y, Phi, S)`` of the variational equations
+    (:mod:`granfric.simulation.engine.variational`; ``y`` of ``n_y`` entries,
+    ``Phi`` ``n_y x n_y`` and ``S`` ``n_y x n_p`` row-major after it) has a block
+    lower triangular ``dF/dY``: each column ``j`` of ``Phi`` (entries
+    ``n_y + j + i n_y``) and of ``S`` (``n_y + n_y^2 + j + i n_p``) is coupled
+    among itself by the model's own ``J`` (the ``y`` block of ``dF/dY``) and
+    to ``y`` only (the first ``n_y`` columns of its rows).  So
+    ``M = d I - dF/dY`` is solved by one LU of the ``n_y x n_y`` block
+    ``d I - J``: ``x_y`` first, then each of the ``n_y + n_p`` columns after
+    moving its coupling ``dF/dY[rows, :n_y] x_y`` to the right-hand side:
+    ``n_y^3/3`` for the factorisation and ``(1 + n_y + n_p)`` small solves,
+    instead of ``N^3/3`` (``N = n_y (1 + n_y + n_p)``).  The same holds for
+    radau5's complex matrix, block by block (:func:`block_solve` with ``m = 2``).
+
+    The stepper signature is fixed and does not carry ``n_y``: the convention
+    (:func:`block_atol`, :func:`block_structure`) is an ``atol`` of ``N + 1``
+    entries, the last ``n_y``.  Every stepper and the driver read ``atol[j]``
+    for ``j < N`` only, so the extra entry changes nothing else; a
+    ``rodas4_block_step`` given an ``atol`` of ``N`` entries (or an impossible
+    ``n_y``) factorises the full matrix, as :func:`rodas4_step` does.  The
+    structure rides with the tolerances because both are per run and set by
+    the one caller that knows it (:mod:`~granfric.simulation.engine.sensitivity`),
+    which selects the block steppers by name (``driver.BLOCK_STEPPERS``).
 """
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, WORK_ROWS
 from granfric.simulation.tableaus import ROS4_A, ROS4_C, ROS4_ERROR_ORDER, ROS4_GAMMA, ROS4_M, ROS4_STAGES
 
-__all__ = ["ERROR_ORDER", "MATRIX_ROW", "lu_factor", "lu_solve", "rodas4_step"]
+__all__ = ["ERROR_ORDER", "MATRIX_ROW", "block_atol", "block_solve", "block_structure", "lu_factor", "lu_solve",
+           "rodas4_block_step", "rodas4_step"]
 
 #: order of the embedded solution (the step-size controller's exponent is -1/(ERROR_ORDER + 1))
 ERROR_ORDER = ROS4_ERROR_ORDER
 #: first row of the matrix in the scratch array
 MATRIX_ROW = WORK_ROWS
 _S = ROS4_STAGES
-_ARG, _RHS, _PIV = _S, _S + 1, _S + 2
+_ARG, _RHS, _PIV, _BTMP = _S, _S + 1, _S + 2, _S + 3
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -76,20 +105,85 @@ def lu_solve(a, piv, b, n):
         b[i] = acc / a[i, i]
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
-def rodas4_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
-    """One RODAS4 step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance)."""
+def block_atol(atol: np.ndarray, n_y: int) -> np.ndarray:
+    """``atol`` of an augmented state (``N`` entries) with its structure appended: ``N + 1`` entries, the last
+    ``n_y`` (the convention of the module docstring)."""
+    atol = np.asarray(atol, dtype=float).ravel()
+    return np.concatenate([atol, [float(n_y)]])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def block_structure(N, atol):
+    """``n_y`` of an augmented state of ``N`` entries whose ``atol`` carries it (:func:`block_atol`), else 0."""
+    if atol.size != N + 1:
+        return 0
+    nb = int(atol[N])
+    if nb < 1 or nb >= N or N % nb != 0 or N // nb < 1 + nb:
+        return 0
+    return nb
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def block_solve(A, piv, Jf, b, tmp, N, nb, m):
+    """Solve ``M x = b`` in place in ``b`` (``m N`` entries), ``M`` the matrix whose factors ``A``, ``piv`` hold.
+
+    ``nb = 0``: ``A`` holds the LU of the whole ``m N x m N`` matrix (:func:`lu_factor`).  ``nb > 0``: ``M`` is
+    block lower triangular (module docstring) with ``dF/dY = Jf`` (``N x N``, its first ``nb`` columns the
+    coupling to ``y``), and ``A`` holds the LU of its diagonal block, ``nb x nb`` (``m = 1``) or, for the real
+    form ``[[a - J, -b], [b, a - J]]`` of a complex matrix acting on ``(u, v)`` (``b`` = ``u`` then ``v``, ``N``
+    entries each), ``2 nb x 2 nb`` (``m = 2``); ``tmp`` is scratch of ``m nb`` entries.
+    """
+    if nb == 0:
+        lu_solve(A, piv, b, m * N)
+        return
+    k = m * nb
+    npar = N // nb - 1 - nb
+    for r in range(m):
+        for i in range(nb):
+            tmp[r * nb + i] = b[r * N + i]
+    lu_solve(A, piv, tmp, k)
+    for r in range(m):
+        for i in range(nb):
+            b[r * N + i] = tmp[r * nb + i]
+    for c in range(nb + npar):
+        if c < nb:
+            base, stride = nb + c, nb
+        else:
+            base, stride = nb + nb * nb + c - nb, npar
+        for r in range(m):
+            o = r * N
+            for i in range(nb):
+                row = base + i * stride
+                acc = b[o + row]
+                for q in range(nb):
+                    acc += Jf[row, q] * b[o + q]
+                tmp[r * nb + i] = acc
+        lu_solve(A, piv, tmp, k)
+        for r in range(m):
+            for i in range(nb):
+                b[r * N + base + i * stride] = tmp[r * nb + i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rodas4(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts, nb):
+    """:func:`rodas4_step` (``nb = 0``, the full matrix) and :func:`rodas4_block_step` (``nb = n_y``)."""
     n = y0.size
     U = work
-    arg, rhs, piv = work[_ARG], work[_RHS], work[_PIV]
-    A = work[MATRIX_ROW:MATRIX_ROW + n]
-    jacobian(y0, par, V, A)
+    arg, rhs, piv, tmp = work[_ARG], work[_RHS], work[_PIV], work[_BTMP]
+    Jf = work[MATRIX_ROW:MATRIX_ROW + n]
+    jacobian(y0, par, V, Jf)
+    if nb == 0:
+        k = n
+        A = Jf
+    else:
+        k = nb
+        A = work[MATRIX_ROW + n:MATRIX_ROW + n + nb]
     d = 1.0 / (h * ROS4_GAMMA)
-    for i in range(n):
-        for j in range(n):
-            A[i, j] = -A[i, j]
+    for i in range(k):
+        for j in range(k):
+            A[i, j] = -Jf[i, j]
         A[i, i] += d
-    lu_factor(A, piv, n)
+    lu_factor(A, piv, k)
     ih = 1.0 / h
     for i in range(_S):
         if i == 0:
@@ -107,7 +201,7 @@ def rodas4_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, co
                 for m in range(i):
                     acc += ROS4_C[i, m] * U[m, j]
                 rhs[j] += ih * acc
-        lu_solve(A, piv, rhs, n)
+        block_solve(A, piv, Jf, rhs, tmp, n, nb, 1)
         for j in range(n):
             U[i, j] = rhs[j]
     err = 0.0
@@ -123,3 +217,17 @@ def rodas4_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, co
     counts[C_JAC] += 1
     counts[C_LU] += 1
     return math.sqrt(err / n)
+
+
+@njit(STEP_SIG, cache=True, error_model="numpy")
+def rodas4_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
+    """One RODAS4 step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance)."""
+    return _rodas4(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts, 0)
+
+
+@njit(STEP_SIG, cache=True, error_model="numpy")
+def rodas4_block_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
+    """:func:`rodas4_step` of an augmented state whose ``atol`` carries its structure (module docstring): one
+    ``n_y x n_y`` factorisation and ``1 + n_y + n_p`` small solves per stage instead of the ``N x N`` LU."""
+    return _rodas4(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts,
+                   block_structure(y0.size, atol))

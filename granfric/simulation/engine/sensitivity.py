@@ -39,6 +39,7 @@ from granfric.simulation.codes import EVENT_NAMES, HOLD, SLIDE, STUCK
 from granfric.simulation.drive import Drive
 from granfric.simulation.engine import driver
 from granfric.simulation.engine.hybrid import EV_SECTION
+from granfric.simulation.engine.rodas4 import block_atol
 from granfric.simulation.engine.variational import augmented_atol, compiled_variational, sensitivity_parameters
 from granfric.simulation.model_run import (
     PERTURBATION,
@@ -177,9 +178,12 @@ def model_sensitivity(model: Model, p: ModelParams, t_end: float, *, params=None
     N, n = Y0.size, s.y0.size
     lo, hi = np.full(N, -np.inf), np.full(N, np.inf)
     lo[:n], hi[:n] = s.lo, s.hi
-    r = driver.run(cv, s.par, Y0, s.phase0, t_end, s.method, s.rtol, augmented_atol(s.atol, s.rtol, values),
-                   s.seg_t, s.seg_V, s.hold_from, _grid(t_eval, t_end), int(max_steps), s.vtol, float(max_step), lo,
-                   hi, jump=cv.jump)
+    # an implicit method takes its block stepper, the structure (n) riding on atol (driver.BLOCK_STEPPERS)
+    stepper, aug_atol = s.method, augmented_atol(s.atol, s.rtol, values)
+    if stepper in driver.BLOCK_STEPPERS:
+        stepper, aug_atol = driver.BLOCK_STEPPERS[stepper], block_atol(aug_atol, n)
+    r = driver.run(cv, s.par, Y0, s.phase0, t_end, stepper, s.rtol, aug_atol, s.seg_t, s.seg_V, s.hold_from,
+                   _grid(t_eval, t_end), int(max_steps), s.vtol, float(max_step), lo, hi, jump=cv.jump)
     check_run(s, r, int(max_steps))
     return _result(s, cv, r, names)
 
