@@ -29,6 +29,11 @@ Augmented systems (:func:`rodas4_block_step`, :func:`block_solve`)
     ``n_y^3/3`` for the factorisation and ``(1 + n_y + n_p)`` small solves,
     instead of ``N^3/3`` (``N = n_y (1 + n_y + n_p)``).  The same holds for
     radau5's complex matrix, block by block (:func:`block_solve` with ``m = 2``).
+    Measured (interleaved with the full LU, the same steps, results within
+    6e-13): ``bench_sensitivity``'s ageing case (4 parameters, rtol 1e-10),
+    sensitivity run / plain run radau5 14.7 -> 5.1, rodas4 5.5 -> 3.1; the
+    fit's ``Experiment.friction_jacobian`` on the synthetic step (5
+    parameters) radau5 77 -> 9.1, rodas4 15.7 -> 6.3 plain runs.
 
     The stepper signature is fixed and does not carry ``n_y``: the convention
     (:func:`block_atol`, :func:`block_structure`) is an ``atol`` of ``N + 1``
