@@ -7,8 +7,8 @@ load-point history (granfric's :func:`~granfric.fitting.steps.find_steps`) and s
 (:func:`~granfric.fitting.lsq.start_values`), in lab units (mu, k in 1/um, Dc in um):
 
 ``granfric``
-    :func:`granfric.fit` (the model file on the compiled radau5 with a 1e-5 kg slider, central
-    finite-difference Jacobian, trust-region least squares).
+    :func:`granfric.fit` (the model file on the compiled radau5 with a 1e-5 kg slider, the Jacobian from
+    the compiled parameter sensitivities, trust-region least squares).
 ``scipy``
     written here from the equations: ``dmu/dt = k (V_lp - V)``, ``dtheta/dt = 1 - V theta/Dc`` with ``V =
     V1 exp((mu - mu0 - b ln(V1 theta/Dc))/a)`` (quasi-static), integrated segment by segment with

@@ -3,7 +3,8 @@
 :func:`fit` minimises ``sum (w_i (mu_i - mu(t_i; p)))^2`` over the free
 parameters ``p`` (lab units, :mod:`granfric.fitting.forward`) with
 ``scipy.optimize.least_squares`` (trust-region reflective, inside the bounds of
-the model file's parameter ranges).  At the optimum: the covariance
+the model file's parameter ranges), its Jacobian from the compiled parameter
+sensitivities of the forward run (:meth:`Problem.jacobian`).  At the optimum: the covariance
 ``s^2 (J^T J)^-1`` with ``s^2 = RSS / (n - p)``, the 1-sigma errors and the
 correlation matrix; the residual RMS; ``AIC = n ln(RSS/n) + 2p`` and ``BIC = n
 ln(RSS/n) + p ln n`` (Gaussian errors of unknown variance).  A parameter along
@@ -31,8 +32,6 @@ from granfric.model.spec import Model
 
 __all__ = ["FitError", "FitResult", "Problem", "fit", "start_values"]
 
-#: relative finite-difference step of the Jacobian (of each parameter's scale)
-FD_STEP = 1e-4
 #: singular values of the Jacobian below this fraction of the largest: undetermined directions
 SINGULAR_RTOL = 1e-8
 #: residual (friction) returned for a parameter point where the forward run fails
@@ -78,6 +77,23 @@ class Problem:
             return w * (d.friction - mu)
         return r
 
+    def jacobian(self, free: list[str], base: Mapping[str, float]) -> Callable[[np.ndarray], np.ndarray]:
+        """``d residual / d x`` of :meth:`residual` as a function of the ``free`` values: ``-w d mu/d x`` from the
+        compiled sensitivities of the run (:meth:`~granfric.fitting.forward.Experiment.friction_jacobian`, one
+        run for every column); :class:`FitError` where that run fails."""
+        w = self.w[:, None]
+
+        def jac(x: np.ndarray) -> np.ndarray:
+            self.n_forward += 1
+            lab = {**base, **dict(zip(free, x))}
+            try:
+                _mu, dmu = self.exp.friction_jacobian(lab, free)
+            except GranfricError as exc:
+                values = ", ".join(f"{n} = {v:.6g}" for n, v in zip(free, x))
+                raise FitError(f"the sensitivity run failed at {values}: {exc}") from None
+            return -w * dmu
+        return jac
+
     def solve(self, free: list[str], base: Mapping[str, float], max_nfev: int = MAX_NFEV, tol: float = 1e-10):
         """``(solution, jacobian function)``: scipy's trust-region least squares over ``free`` from ``base``
         inside the ranges (``solution.x`` in the order of ``free``; ``tol`` its x, f and g tolerances)."""
@@ -86,7 +102,7 @@ class Problem:
         scale = np.array([_scale(n, v) for n, v in zip(free, x0)])
         lo, hi = _bounds(self.exp, free, x0)
         x0 = np.clip(x0, lo, hi)
-        jac = lambda x: _jacobian(residual, x, scale, lo, hi)
+        jac = self.jacobian(free, base)
         sol = least_squares(residual, x0, jac=jac, bounds=(lo, hi), x_scale=scale, method="trf",
                             xtol=tol, ftol=tol, gtol=tol, max_nfev=max_nfev)
         sol.at_bound = (np.abs(sol.x - lo) <= 1e-6 * scale) | (np.abs(hi - sol.x) <= 1e-6 * scale)
@@ -249,24 +265,6 @@ def _bounds(exp: Experiment, free: list[str], x0: np.ndarray) -> tuple[np.ndarra
         if p.high is not None:
             hi[i] = p.high - (pad if p.high_open else 0.0)
     return lo, hi
-
-
-def _jacobian(residual: Callable[[np.ndarray], np.ndarray], x: np.ndarray, scale: np.ndarray, lo: np.ndarray,
-              hi: np.ndarray) -> np.ndarray:
-    """d residual / d x by central finite differences of the compiled forward model (one-sided at a bound).
-
-    Each column costs two forward runs with the step ``FD_STEP * scale``.  This is the one place the fit
-    differentiates the forward model: it will be replaced by the compiled parameter sensitivities of the
-    engine, with the same signature.
-    """
-    cols = []
-    for i in range(x.size):
-        h = FD_STEP * scale[i]
-        up, down = x.copy(), x.copy()
-        up[i] = min(x[i] + h, hi[i])
-        down[i] = max(x[i] - h, lo[i])
-        cols.append((residual(up) - residual(down)) / (up[i] - down[i]))
-    return np.column_stack(cols)
 
 
 def _covariance(J: np.ndarray, rss: float, dof: int) -> tuple[np.ndarray, np.ndarray]:
