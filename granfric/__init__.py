@@ -52,6 +52,7 @@ _API: dict[str, str] = {
     **dict.fromkeys(("find_cycle", "Cycle", "CycleError"), "granfric.cycles.shooting"),
     **dict.fromkeys(("find_orbit", "Orbit", "OrbitError"), "granfric.cycles.orbit"),
     **dict.fromkeys(("continue_orbits", "OrbitBranch"), "granfric.cycles.orbit_branch"),
+    **dict.fromkeys(("continue_folds", "FoldBranch"), "granfric.cycles.fold_branch"),
     **dict.fromkeys(("lyapunov_exponents", "LyapunovExponents"), "granfric.cycles.exponents"),
     **dict.fromkeys(("continue_cycles", "CycleContinuation"), "granfric.cycles.continuation"),
     **dict.fromkeys(("fold_curve", "FoldCurve"), "granfric.cycles.fold_curve"),
