@@ -161,10 +161,55 @@ def _model_branch(args) -> int:
     return 0
 
 
+def _print_fold_curve(args, fb) -> None:
+    (n1, n2), (u1, u2) = fb.names, fb.units
+    print(f"model {fb.model.name!r}, preset {args.preset!r}: fold of cycles in ({n1}, {n2}), {n1} in "
+          f"[{fb.lo:.9g}, {fb.hi:.9g}] {u1}: {len(fb.points)} points, ended: {fb.end}; "
+          f"{fb.stats['sensitivity_runs']} sensitivity runs, {fb.stats['wall_time']:.2f} s")
+    for pt in fb.points:
+        print(f"  {n1} = {pt.p1:.12g} {u1}, {n2} = {pt.p2:.12g} {u2}, period {pt.period:.9g} s, "
+              f"velocity half-range {pt.amplitude_v:.6g} m/s")
+    for sp in fb.special_points:
+        print(f"  {sp.type:6s} {n1} = {sp.p1:.12g} {u1}, {n2} = {sp.p2:.12g} {u2}, period {sp.period:.9g} s"
+              + (f"  ({sp.note})" if sp.note else ""))
+
+
+def _model_fold_curve(args) -> int:
+    """``--model --curve fold``: the fold of cycles in (--param, --param2) from the fold of the branch in --param."""
+    from granfric.cycles.fold_branch import continue_folds
+    from granfric.cycles.orbit_branch import continue_orbits
+
+    model, p = model_params_from_args(args)
+    for opt, name in (("--param", args.param), ("--param2", args.param2)):
+        if name not in model.parameter_names:
+            raise ParameterError(f"unknown parameter {name!r} for {opt} with --model {model.name}: choose one of "
+                                 f"{', '.join(model.parameter_names)}")
+    if args.param == args.param2:
+        raise ParameterError(f"--param2 {args.param2!r}: must differ from --param")
+    _check_range(args, known=True)
+    if not p["m"] > 0:
+        raise ParameterError("m = 0: cycles are computed in the inertial model; use --set m=... > 0")
+    br = continue_orbits(model, p, args.param, args.lo, args.hi, amplitude=args.amplitude,
+                         max_points=args.max_points, stop_at=("fold",))
+    fb = continue_folds(model, p, params=(args.param, args.param2), start=br, lo=args.lo, hi=args.hi,
+                        max_points=args.max_points)
+    if args.json:
+        sys.stdout.write(dump_json({"preset": args.preset, **fb.to_json()}) + "\n")
+    else:
+        _print_fold_curve(args, fb)
+    return 0
+
+
 def _model_orbit(args) -> int:
     """``--model``: the periodic orbit of a model file at the preset (:func:`granfric.cycles.orbit.find_orbit`)."""
     from granfric.cycles.orbit import find_orbit
 
+    if args.curve is not None:
+        if args.param is None or args.param2 is None:
+            raise UsageError("--curve fold needs --param NAME --param2 NAME2 --from A --to B")
+        return _model_fold_curve(args)
+    if args.param2 is not None:
+        raise UsageError("--param2 is the second parameter of --curve fold")
     if args.param is not None:
         return _model_branch(args)
     if args.fold_curve:
@@ -194,6 +239,8 @@ def _model_orbit(args) -> int:
 def _handler(args) -> int:
     if args.model:
         return _model_orbit(args)
+    if args.curve is not None or args.param2 is not None:
+        raise UsageError("--curve and --param2 take a model file (--model M)")
     if args.settle is not None:
         raise UsageError("--settle is the settling time of --model's orbit guess; the paper's model's "
                          "continuation starts from its Hopf points or from --start cycle")
@@ -228,6 +275,13 @@ def register(subparsers) -> None:
                         f"(default {SETTLE_PERIODS:g} periods of the least damped linear mode)")
     c.add_argument("--param", metavar="NAME", help=f"the parameter to vary: {', '.join(PARAM_INFO)} (with --model "
                                                    "any parameter of the file)")
+    c.add_argument("--curve", choices=("fold",), default=None,
+                   help="with --model, --param and --param2: the curve of folds of cycles in the two parameters, "
+                        "by the minimally extended system (granfric.continue_folds), from the fold of the branch in "
+                        "--param over [--from, --to], continued towards larger --param within that range; "
+                        "prints its points (the parameters, period, amplitude) and special points (its start, and "
+                        "a bautin point where it ends on the Hopf curve)")
+    c.add_argument("--param2", metavar="NAME2", help="with --curve fold: the second parameter (any of the file's)")
     c.add_argument("--from", dest="lo", type=float, metavar="A", help="lower end of the range (SI)")
     c.add_argument("--to", dest="hi", type=float, metavar="B", help="upper end of the range (SI)")
     c.add_argument("--start", choices=("auto", "hopf", "cycle"), default="auto",

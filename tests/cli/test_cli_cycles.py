@@ -109,3 +109,28 @@ def test_model_file_branch_text(capsys):
     out = capsys.readouterr().out
     assert "cycles in V over [0.0011505, 0.0011525] m/s: 4 points" in out and "ended: max_points" in out
     assert "hopf  V = 0.0011515207" in out
+
+
+def test_model_file_fold_curve_json_follows_the_fold_in_v_and_k(capsys):
+    """``--curve fold --param V --param2 k``: from the fold of the branch above, the curve of folds to the range's
+    upper bound, k rising with V (the curve runs beside the Hopf curve k*(V) towards the Bautin point)."""
+    assert main(["cycles", "lab", "--model", "rate-state-ageing", "--set", "k=566.3", "--curve", "fold",
+                 "--param", "V", "--param2", "k", "--from", "1.1505e-3", "--to", "1.1525e-3", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["parameters"] == ["V", "k"] and data["units"]["k"] == "N/m" and data["end"] == "bound"
+    pts = data["points"]
+    # the start is the branch's fold corrected onto the curve (on the hyperplane normal to its tangent)
+    assert pts[0]["k"] == pytest.approx(566.3, rel=1e-8) and pts[-1]["V"] == pytest.approx(1.1525e-3, rel=1e-9)
+    assert all(b["k"] > a["k"] and b["V"] > a["V"] for a, b in zip(pts, pts[1:]))
+    assert all(min(abs(complex(*m) - 1) for m in p["multipliers"]) < 1e-8 for p in pts)
+    assert [s["type"] for s in data["special_points"]] == ["fold"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--curve", "fold", "--param", "V"], "--curve fold needs --param NAME --param2"),
+    (["--curve", "fold", "--param", "V", "--param2", "V", "--from", "1e-3", "--to", "2e-3"], "must differ"),
+])
+def test_model_fold_curve_bad_input_is_one_line_and_exit_2(argv, message, capsys):
+    assert main(["cycles", "lab", "--model", "rate-state-ageing", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
