@@ -59,6 +59,7 @@ _API: dict[str, str] = {
     "Drive": "granfric.simulation.drive",
     "summarize": "granfric.simulation.summary",
     **dict.fromkeys(("fit", "FitResult"), "granfric.fitting.lsq"),
+    **dict.fromkeys(("fit_posterior", "Posterior"), "granfric.fitting.posterior"),
     **dict.fromkeys(("load_velocity_step", "VelocityStep"), "granfric.fitting.labdata"),
     **dict.fromkeys(("phase_diagram", "PhaseDiagram"), "granfric.scenes.phase"),
     **dict.fromkeys(("run_scan", "ScanReport"), "granfric.scan.engine"),
