@@ -54,12 +54,10 @@ from granfric.simulation.model_run import (
     STIFF_SPREAD,
     CannotStickError,
     ModelRun,
-    _check_args,
-    _check_range,
-    _check_status,
-    _initial_phase,
-    _range_bounds,
-    default_atol,
+    RunSetup,
+    check_run,
+    check_run_args,
+    prepare_run,
     resolve_method,
     simulate_model,
 )
@@ -264,8 +262,8 @@ def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, me
 @dataclass(frozen=True)
 class _Prepared:
     """One point of a batch, ready to run: what :func:`point_regime` computes before its run, and the run's
-    arguments as :func:`~granfric.simulation.model_run.simulate_model` would make them (``failed``: the
-    verdict of a start state outside the model's ranges, then no run)."""
+    checked setup as :func:`~granfric.simulation.model_run.simulate_model` makes it (``failed``: the verdict
+    of a start state outside the model's ranges, then no setup and no run)."""
 
     p: ModelParams
     y_ss: np.ndarray
@@ -273,35 +271,20 @@ class _Prepared:
     sigma: float
     t_end: float
     method: str
-    y0: np.ndarray
-    phase0: int
-    atol: np.ndarray
-    lo: np.ndarray
-    hi: np.ndarray
+    setup: RunSetup | None
     failed: Verdict | None
 
 
 def _prepare(model: Model, p: ModelParams, t_end: float | None, method: str, rtol: float) -> _Prepared:
     """The point's eigenvalues, duration, solver and start (as :func:`point_regime` and ``simulate_model``)."""
     y_ss, jac, sigma, dur, solver = _setup(model, p, t_end, method, rtol)
-    if p["m"] <= 0:
-        raise ParameterError(f"m = {p['m']!r} kg: the run integrates the slider's inertia, need m > 0")
-    dur = _check_args(dur, rtol, None, math.inf, MAX_STEPS)
-    y = np.array(y_ss, dtype=float)
-    y[0] *= 1.0 + PERTURBATION
-    n = y.size
-    lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
-    for col, _name, b_lo, b_hi, b_tol in _range_bounds(model, p, rtol):
-        lo[col], hi[col] = b_lo - b_tol, b_hi + b_tol
-    failed = None
+    dur = check_run_args(dur, rtol, None, math.inf, MAX_STEPS)
     try:
-        _check_range(model, p, rtol, np.zeros(1), y[None, :])
+        setup = prepare_run(model, p, y0=None, perturbation=PERTURBATION, method=solver, rtol=rtol, atol=None,
+                            drive=None)
     except IntegrationError as exc:
-        failed = Verdict("failed", str(exc))
-    cf = compiled_field(model)
-    phase0 = _initial_phase(cf, cf.pack(p), y, math.inf)
-    return _Prepared(p, y_ss, jac, sigma, dur, solver, y, phase0,
-                     default_atol(model, p, y_ss, rtol), lo, hi, failed)
+        return _Prepared(p, y_ss, jac, sigma, dur, solver, None, Verdict("failed", str(exc)))
+    return _Prepared(p, y_ss, jac, sigma, dur, solver, setup, None)
 
 
 def _batch_window(row: np.ndarray, pr: _Prepared, rtol: float) -> Window:
@@ -317,14 +300,14 @@ def _batch_window(row: np.ndarray, pr: _Prepared, rtol: float) -> Window:
 
 def _batch_verdict(model: Model, pr: _Prepared, br: driver.BatchRun, i: int, rtol: float) -> _Point:
     """The point ``i`` of the batch ``br``: its verdict as :func:`point_regime` names it."""
-    n = pr.y0.size
+    assert pr.setup is not None
+    n = pr.setup.y0.size
     last = driver.HybridRun(t=np.array([br.t_last[i]]), y=br.y_last[i][None, :], phase=np.zeros(1, dtype=np.int64),
                             ev_t=np.empty(0), ev_kind=np.empty(0, dtype=np.int64), ev_y=np.empty((0, n)),
                             ev_residual=np.empty(0), status=int(br.status[i]), t_last=float(br.t_last[i]),
                             n_steps=int(br.n_steps[i]), n_rejected=0, n_substeps=0, n_field=0, n_jac=0, n_lu=0)
     try:
-        _check_range(model, pr.p, rtol, last.t, last.y)
-        _check_status(model, last, pr.method, MAX_STEPS, float(pr.p["V"]))
+        check_run(pr.setup, last, MAX_STEPS)
     except CannotStickError as exc:
         return _Point(Verdict(CANNOT_STICK, str(exc)), pr.t_end, pr.sigma, pr.method, 0)
     except IntegrationError as exc:
@@ -351,17 +334,18 @@ def batch_regimes(model: Model, points: Sequence[ModelParams], *, t_end: float |
             out[i] = _Point(pr.failed, pr.t_end, pr.sigma, pr.method, 0)
     for solver in sorted({pr.method for pr in prepared if pr.failed is None}):
         idx = [i for i, pr in enumerate(prepared) if pr.failed is None and pr.method == solver]
-        group = [prepared[i] for i in idx]
-        dur = np.array([pr.t_end for pr in group])
-        V = np.array([float(pr.p["V"]) for pr in group])
+        pts = [prepared[i] for i in idx]
+        setups = [pr.setup for pr in pts if pr.setup is not None]
+        dur = np.array([pr.t_end for pr in pts])
+        V = np.array([float(pr.p["V"]) for pr in pts])
         t_tr = 0.5 * dur                                   # the window of model_window: the second half
-        br = driver.run_batch(cf, np.array([cf.pack(pr.p) for pr in group]), np.array([pr.y0 for pr in group]),
-                              np.array([pr.phase0 for pr in group]), dur, solver, float(rtol),
-                              np.array([pr.atol for pr in group]), Drive().table(1.0)[0], V, t_from=t_tr,
+        br = driver.run_batch(cf, np.array([s.par for s in setups]), np.array([s.y0 for s in setups]),
+                              np.array([s.phase0 for s in setups]), dur, solver, float(rtol),
+                              np.array([s.atol for s in setups]), Drive().table(1.0)[0], V, t_from=t_tr,
                               t_mid=0.5 * (t_tr + dur), vtol=VTOL_REL * np.abs(V), max_steps=MAX_STEPS,
-                              lo=np.array([pr.lo for pr in group]), hi=np.array([pr.hi for pr in group]))
+                              lo=np.array([s.lo for s in setups]), hi=np.array([s.hi for s in setups]))
         for j, i in enumerate(idx):
-            out[i] = _batch_verdict(model, group[j], br, j, rtol)
+            out[i] = _batch_verdict(model, pts[j], br, j, rtol)
     return [pt for pt in out if pt is not None]
 
 

@@ -81,6 +81,7 @@ __all__ = [
     "ModelRun",
     "RunSetup",
     "check_run",
+    "check_run_args",
     "default_atol",
     "prepare_run",
     "resolve_method",
@@ -291,7 +292,9 @@ def default_atol(model: Model, p: ModelParams, y_ss: np.ndarray, rtol: float) ->
     return rtol * scale
 
 
-def _check_args(t_end, rtol, n_out, max_step, max_steps) -> float:
+def check_run_args(t_end, rtol, n_out, max_step, max_steps) -> float:
+    """``t_end`` as a float, after checking the arguments of a run (as :func:`simulate_model` takes them);
+    :class:`ParameterError` naming the first bad one and its allowed range."""
     t_end = float(t_end)
     if not (math.isfinite(t_end) and t_end > 0):
         raise ParameterError(f"t_end = {t_end!r} s: the duration must be finite and > 0")
@@ -527,7 +530,7 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
         A state variable left its range, the step size collapsed, the step
         budget ran out, or the tie rule chatters (names the time).
     """
-    t_end = _check_args(t_end, rtol, n_out, max_step, max_steps)
+    t_end = check_run_args(t_end, rtol, n_out, max_step, max_steps)
     s = prepare_run(model, p, y0=y0, perturbation=perturbation, method=method, rtol=rtol, atol=atol, drive=drive)
     name, tol = s.method, s.atol
     grid = None if n_out is None else np.linspace(0.0, t_end, int(n_out))

@@ -44,8 +44,8 @@ from granfric.simulation.engine.variational import augmented_atol, compiled_vari
 from granfric.simulation.model_run import (
     PERTURBATION,
     ModelEvent,
-    _check_args,
     check_run,
+    check_run_args,
     prepare_run,
 )
 
@@ -169,7 +169,7 @@ def model_sensitivity(model: Model, p: ModelParams, t_end: float, *, params=None
     """
     names = sensitivity_parameters(model, tuple(n for n in model.parameter_names if n not in ("m", "k", "V"))
                                    if params is None else params)
-    t_end = _check_args(t_end, rtol, None, max_step, max_steps)
+    t_end = check_run_args(t_end, rtol, None, max_step, max_steps)
     s = prepare_run(model, p, y0=y0, perturbation=perturbation, method=method, rtol=rtol, atol=atol, drive=drive)
     _check_drive_velocity(names, s.seg_t, s.hold_from)
     cv = compiled_variational(model, names)
