@@ -37,6 +37,19 @@ re-optimised; Delta chi^2 (scaled by the residual variance) gives 68 % and 95 % 
 trustworthy (both half-widths within 20 % of it).  With --plot the profiles go to FILE's stem +
 ".profiles" + its suffix.  --per-step mu0|trend fits several steps of one run jointly with an offset of
 mu on each segment after the first, or a slope of mu in the load-point displacement on each segment.
+
+--mcmc samples the Bayesian posterior of the fitted parameters with emcee (pip install emcee, or
+pip install 'granfric[fit]'): the affine-invariant ensemble sampler (Goodman and Weare 2010; Foreman-Mackey
+et al. 2013) on the same compiled forward model, --walkers walkers (default 24) for --steps steps each
+(default 600, of which the first --burn, default 200, are discarded), --seed fixing the start and the moves.
+The likelihood is Gaussian in the weighted residuals with the noise variance marginalised (a 1/sigma prior:
+ln p = -(n/2) ln RSS); the prior is flat inside the model file's parameter ranges (the fit's bounds); the
+walkers start in a ball of 0.3 linear errors around the optimum.  Reported per parameter: the median, the
+16-84 % and 2.5-97.5 % quantiles against the linear error, emcee's integrated autocorrelation time (with a
+warning when the kept chain is shorter than 50 of them), the acceptance fraction and the correlation of the
+samples.  With --plot the corner plot (marginals, pair histograms, the optimum and its linear 1-sigma
+ellipses) goes to FILE's stem + ".corner" + its suffix.  Each walker step is one forward run (about 0.06 s on
+the basalt run): the defaults cost 14,400 runs.  A progress bar is shown when stderr is a terminal.
 """
 
 
@@ -101,6 +114,9 @@ def _print_extras(extra: dict) -> None:
         bad = [n for n, p in extra["profiles"].items() if not p.determined]
         if bad:
             print(f"  not determined by the data (flat profile): {', '.join(bad)}")
+    if extra.get("posterior") is not None:
+        for line in extra["posterior"].describe():
+            print(f"  {line}")
     stab = extra.get("stability")
     print(f"  stability: {stab.describe()}" if stab is not None else f"  stability: {extra['stability_error']}")
     check = extra["a_minus_b"]
@@ -141,10 +157,12 @@ def _extras(r, args) -> dict:
     from granfric.fitting.stability import machine_stability
     from granfric.model.errors import GranfricError
 
-    out: dict = {"profiles": None, "stability": None, "a_minus_b": None}
+    out: dict = {"profiles": None, "stability": None, "a_minus_b": None, "posterior": None}
     if args.profile is not None:
         names = [n for n in args.profile if n in r.free] if args.profile else None
         out["profiles"] = profile(r, names, n=args.profile_points)
+    if args.mcmc:
+        out["posterior"] = _posterior(r, args)
     try:
         out["stability"] = machine_stability(r)
     except GranfricError as exc:
@@ -156,10 +174,21 @@ def _extras(r, args) -> dict:
     return out
 
 
+def _posterior(r, args):
+    import sys
+
+    from granfric.fitting.posterior import posterior
+
+    return posterior(r, walkers=args.walkers, steps=args.steps, burn=args.burn, seed=args.seed,
+                     progress=sys.stderr.isatty())
+
+
 def _extras_dict(extra: dict) -> dict:
     prof = extra["profiles"]
     stab = extra["stability"]
-    return {"profiles": None if prof is None else {n: p.as_dict() for n, p in prof.items()},
+    post = extra.get("posterior")
+    return {"posterior": None if post is None else post.as_dict(),
+            "profiles": None if prof is None else {n: p.as_dict() for n, p in prof.items()},
             "not_determined_by_profile": None if prof is None else [n for n, p in prof.items() if not p.determined],
             "stability": stab.as_dict() if stab is not None else {"error": extra.get("stability_error")},
             "a_minus_b_check": extra["a_minus_b"] or {"error": extra.get("a_minus_b_error")}}
@@ -179,6 +208,20 @@ def _check_profile_names(models, names: list[str] | None, args, n_seg: int) -> N
         raise ParameterError(f"--profile-points {args.profile_points}: need an odd number >= 3")
 
 
+def _check_mcmc(args) -> None:
+    """emcee installed and the chain's sizes valid, before any fit is made (``--mcmc``)."""
+    if not args.mcmc:
+        return
+    from granfric.fitting.posterior import require_emcee
+
+    require_emcee()
+    for flag, value, least in (("--walkers", args.walkers, 2), ("--steps", args.steps, 2), ("--burn", args.burn, 0)):
+        if value < least:
+            raise ParameterError(f"{flag} {value}: need an integer >= {least}")
+    if args.burn >= args.steps - 1:
+        raise ParameterError(f"--burn {args.burn}: need fewer than --steps - 1 = {args.steps - 1}")
+
+
 def _figures(args, results, extras) -> list[tuple[str, bytes | str]]:
     if not args.plot:
         return []
@@ -191,6 +234,12 @@ def _figures(args, results, extras) -> list[tuple[str, bytes | str]]:
     profiled = [(r.model, e["profiles"]) for r, e in zip(results, extras) if e["profiles"]]
     if profiled:
         files.append((f"{stem}.profiles.{fmt}", plot_profiles(profiled, fmt)))
+    sampled = [(r, e["posterior"]) for r, e in zip(results, extras) if e.get("posterior") is not None]
+    for r, post in sampled:
+        from granfric.fitting.plot import plot_corner
+
+        name = f"{stem}.corner.{fmt}" if len(sampled) == 1 else f"{stem}.corner.{r.model}.{fmt}"
+        files.append((name, plot_corner(post, r.covariance, f"{r.model} on {r.data}: posterior", fmt)))
     return files
 
 
@@ -201,6 +250,7 @@ def _handler(args) -> int:
     from granfric.model.catalog import load_model
 
     check_output_paths(plot=args.plot)
+    _check_mcmc(args)
     if args.plot and args.plot.rpartition(".")[2] not in ("png", "pdf", "svg"):
         raise UsageError(f"--plot {args.plot!r}: give a .png, .pdf or .svg file")
     fixes = _parse_fix(args.fix)
@@ -253,6 +303,15 @@ def register(subparsers) -> None:
                    help="profile likelihoods of the named fitted parameters (every fitted one without names)")
     p.add_argument("--profile-points", type=int, default=9, metavar="N",
                    help="grid points of each profile, the optimum included (odd, default 9)")
+    p.add_argument("--mcmc", action="store_true",
+                   help="sample the posterior of the fitted parameters with emcee (needs pip install emcee)")
+    p.add_argument("--walkers", type=int, default=24, metavar="N",
+                   help="MCMC walkers (even, at least twice the fitted parameters; default 24)")
+    p.add_argument("--steps", type=int, default=600, metavar="N",
+                   help="MCMC steps of each walker, the burn-in included (default 600)")
+    p.add_argument("--burn", type=int, default=200, metavar="N", help="MCMC steps discarded first (default 200)")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the MCMC start and moves (default 0)")
     p.add_argument("--json", action="store_true", help="print the results as one JSON object")
-    p.add_argument("--plot", metavar="FILE", help="write data, fits and residuals to FILE (.png, .pdf, .svg)")
+    p.add_argument("--plot", metavar="FILE", help="write data, fits and residuals to FILE (.png, .pdf, .svg); "
+                   "with --profile also FILE.profiles.EXT, with --mcmc FILE.corner.EXT")
     p.set_defaults(func=_handler)
