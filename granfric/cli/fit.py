@@ -48,8 +48,9 @@ walkers start in a ball of 0.3 linear errors around the optimum.  Reported per p
 16-84 % and 2.5-97.5 % quantiles against the linear error, emcee's integrated autocorrelation time (with a
 warning when the kept chain is shorter than 50 of them), the acceptance fraction and the correlation of the
 samples.  With --plot the corner plot (marginals, pair histograms, the optimum and its linear 1-sigma
-ellipses) goes to FILE's stem + ".corner" + its suffix.  Each walker step is one forward run (about 0.06 s on
-the basalt run): the defaults cost 14,400 runs.  A progress bar is shown when stderr is a terminal.
+ellipses) goes to FILE's stem + ".corner" + its suffix.  Each walker step is one forward run (20 ms on
+the basalt run, measured on a 2-core machine): the defaults cost 14,400 runs.  A progress bar is shown
+when stderr is a terminal.
 """
 
 
