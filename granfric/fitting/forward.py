@@ -45,56 +45,24 @@ PER_STEP = ("none", "mu0", "trend")
 
 
 @dataclass(frozen=True)
-class LabParameter:
-    """A parameter of the forward model in lab units.
+class LabParameter(Parameter):
+    """A parameter of the forward model in lab units: a :class:`~granfric.model.spec.Parameter` (its range
+    and its one-line refusal, in lab units) with the SI value of one lab unit.
 
     Attributes
     ----------
-    name, unit : str
-    value : float
-        Default (lab units).
-    low, high : float or None
-        The allowed range (lab units; None: unbounded).
-    low_open, high_open : bool
     factor : float
         SI value of one lab unit (1 for ``offset`` and ``trend``, which are not model parameters).
     """
 
-    name: str
-    unit: str
-    value: float
-    low: float | None = None
-    high: float | None = None
-    low_open: bool = False
-    high_open: bool = False
     factor: float = 1.0
-
-    def range_text(self) -> str:
-        parts = []
-        if self.low is not None:
-            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
-        if self.high is not None:
-            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
-        return " and ".join(parts) or "any real"
-
-    def check(self, value: float) -> float:
-        """``value`` if inside the range, else :class:`ParameterError` naming the parameter and its range."""
-        val = float(value)
-        ok = np.isfinite(val)
-        if ok and self.low is not None:
-            ok = val > self.low if self.low_open else val >= self.low
-        if ok and self.high is not None:
-            ok = val < self.high if self.high_open else val <= self.high
-        if not ok:
-            raise ParameterError(f"parameter {self.name!r} = {val!r} {self.unit} is outside its range: "
-                                 f"need {self.name} {self.range_text()}")
-        return val
 
 
 def _lab(p: Parameter) -> LabParameter:
     unit, f = LAB_UNITS.get(p.unit, (p.unit, 1.0))
     scale = lambda x: None if x is None else x / f
-    return LabParameter(p.name, unit, p.value / f, scale(p.low), scale(p.high), p.low_open, p.high_open, f)
+    return LabParameter(p.name, unit, p.value / f, scale(p.low), scale(p.high), p.low_open, p.high_open,
+                        p.description, factor=f)
 
 
 def lab_parameters(model: Model, detrend: bool = False, per_step: str = "none",
@@ -108,7 +76,8 @@ def lab_parameters(model: Model, detrend: bool = False, per_step: str = "none",
         raise ParameterError("detrend = True with per_step = 'trend': need one of them (detrend is the "
                              "one-segment trend)")
     out = [_lab(p) for p in model.parameters if p.name not in SET_BY_RUN]
-    out.append(LabParameter("k", "1/um", 0.01, 0.0, None, True, False, 1e6 * SIGMA))
+    out.append(LabParameter("k", "1/um", 0.01, 0.0, None, True, False, "spring stiffness (mu per um)",
+                            factor=1e6 * SIGMA))
     if "mu0" not in model.parameter_names:
         out.append(LabParameter("offset", "1", 0.0))
     if detrend:
