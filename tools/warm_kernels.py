@@ -2,8 +2,9 @@
 
 On an empty cache (CI) numba compiles each kernel entry point on its first call, one after the
 other in the test process: the fixed-step RK4 trajectory, the adaptive trajectory (dp8 and
-rodas4), the RK4 and the adaptive batches, the sensitivities.  This script compiles them in two
-processes at once (:data:`CHAINS`, one per core), each group through the public API
+rodas4), the RK4 and the adaptive batches, the sensitivities, and the engine of model files (its
+driver, batch and steppers, which each test worker would otherwise compile on its own).  This script
+compiles them in two processes at once (:data:`CHAINS`, one per core), each group through the public API
 with the same argument types the tests pass, into the cache the tests read (``GRANFRIC_CACHE_DIR``,
 the tests' ``.granfric_cache/tests`` by default, see ``tests/conftest.py``).  On a warm cache every
 group only loads from disk (a few seconds).  Nothing is asserted here: the tests check the results.
@@ -61,12 +62,28 @@ def _sensitivity() -> None:
     flow_sensitivity(p, fixed_point_state(p, -1e-7), 0.5)
 
 
+def _engine() -> None:
+    """The engine of model files: the hybrid driver and the batch (compiled at import, explicit signatures),
+    each stepper, and the block steppers with the lzh file's variational module for (nu, beta, k)."""
+    import granfric.simulation.engine.batch  # noqa: F401
+    from granfric.model.catalog import load_model
+    from granfric.simulation.engine.sensitivity import model_sensitivity
+    from granfric.simulation.model_run import simulate_model
+
+    lzh = load_model("lzh")
+    p = lzh.values("dry")
+    for method in ("dp8", "rodas4", "radau5"):
+        simulate_model(lzh, p, 0.5, y0=(0.0, 0.0, 0.0), method=method)
+    for method in ("rodas4", "radau5"):
+        model_sensitivity(lzh, p, 0.5, params=("nu", "beta", "k"), y0=(0.0, 0.0, 0.0), method=method)
+
+
 #: the kernel groups in two chains, one per process: a group loads from the cache the compiled helpers
 #: it shares with the groups before it in its chain (the RK4 batch those of the RK4 trajectory, the
 #: adaptive batch those of the adaptive trajectory) instead of compiling them again
-CHAINS = (("rk4", "batch"), ("adaptive", "batch-adaptive", "sensitivity"))
+CHAINS = (("rk4", "batch"), ("adaptive", "batch-adaptive", "sensitivity", "engine"))
 GROUPS = {"rk4": _rk4, "batch": _batch, "adaptive": _adaptive, "batch-adaptive": _batch_adaptive,
-          "sensitivity": _sensitivity}
+          "sensitivity": _sensitivity, "engine": _engine}
 
 
 def _warm(chain: tuple[str, ...]) -> list[tuple[str, float]]:
