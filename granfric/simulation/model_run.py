@@ -85,6 +85,8 @@ __all__ = [
     "default_atol",
     "prepare_run",
     "resolve_method",
+    "run_events",
+    "sample_grid",
     "simulate_model",
     "state_bounds",
     "state_units",
@@ -474,6 +476,26 @@ def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method
                     hi=hi)
 
 
+def sample_grid(t_eval, t_end: float) -> np.ndarray | None:
+    """``t_eval`` as the driver's sample grid (None: every step is a sample), checked: increasing finite times
+    in ``[0, t_end]``, else :class:`ParameterError`."""
+    if t_eval is None:
+        return None
+    grid = np.asarray(t_eval, dtype=float).ravel()
+    if not (grid.size and np.all(np.isfinite(grid)) and grid[0] >= 0 and grid[-1] <= t_end
+            and np.all(np.diff(grid) > 0)):
+        raise ParameterError(f"t_eval: need increasing finite times in [0, t_end = {t_end:g}] s")
+    return grid
+
+
+def run_events(r: driver.HybridRun, n: int) -> tuple[ModelEvent, ...]:
+    """The stick, slip and hold events of ``r`` (not the section crossings), each with the first ``n`` entries
+    of its state."""
+    keep = r.ev_kind < EV_SECTION
+    return tuple(ModelEvent(float(t), EVENT_NAMES[int(k)], float(res), yy[:n].copy())
+                 for t, k, res, yy in zip(r.ev_t[keep], r.ev_kind[keep], r.ev_residual[keep], r.ev_y[keep]))
+
+
 def check_run(s: RunSetup, r: driver.HybridRun, max_steps: int) -> None:
     """The range check of the state columns of ``r``'s samples, then the error of a run that stopped early."""
     n = s.y0.size
@@ -531,21 +553,15 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
         budget ran out, or the tie rule chatters (names the time).
     """
     t_end = check_run_args(t_end, rtol, n_out, max_step, max_steps)
+    grid = sample_grid(t_eval, t_end)           # t_eval, when given, takes the place of n_out
+    if grid is None and n_out is not None:
+        grid = np.linspace(0.0, t_end, int(n_out))
     s = prepare_run(model, p, y0=y0, perturbation=perturbation, method=method, rtol=rtol, atol=atol, drive=drive)
     name, tol = s.method, s.atol
-    grid = None if n_out is None else np.linspace(0.0, t_end, int(n_out))
-    if t_eval is not None:
-        grid = np.asarray(t_eval, dtype=float).ravel()
-        if not (grid.size and np.all(np.isfinite(grid)) and grid[0] >= 0 and grid[-1] <= t_end
-                and np.all(np.diff(grid) > 0)):
-            raise ParameterError(f"t_eval: need increasing finite times in [0, t_end = {t_end:g}] s")
     r = driver.run(s.cf, s.par, s.y0, s.phase0, t_end, name, float(rtol), tol, s.seg_t, s.seg_V, s.hold_from, grid,
                    int(max_steps), s.vtol, float(max_step), s.lo, s.hi)
     check_run(s, r, int(max_steps))
-    phase_events = r.ev_kind < EV_SECTION
-    events = tuple(ModelEvent(float(t), EVENT_NAMES[int(k)], float(res), yy.copy())
-                   for t, k, res, yy in zip(r.ev_t[phase_events], r.ev_kind[phase_events],
-                                            r.ev_residual[phase_events], r.ev_y[phase_events]))
+    events = run_events(r, s.y0.size)
     ext = r.ev_kind == EV_EXTREMUM
     order = np.argsort(r.ev_t[ext], kind="stable")
     extrema = Extrema(t=r.ev_t[ext][order], y=r.ev_y[ext][order],

@@ -35,10 +35,9 @@ import numpy as np
 
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
-from granfric.simulation.codes import EVENT_NAMES, HOLD, SLIDE, STUCK
+from granfric.simulation.codes import HOLD, SLIDE, STUCK
 from granfric.simulation.drive import Drive
 from granfric.simulation.engine import driver
-from granfric.simulation.engine.hybrid import EV_SECTION
 from granfric.simulation.engine.rodas4 import block_atol
 from granfric.simulation.engine.variational import augmented_atol, compiled_variational, sensitivity_parameters
 from granfric.simulation.model_run import (
@@ -47,6 +46,8 @@ from granfric.simulation.model_run import (
     check_run,
     check_run_args,
     prepare_run,
+    run_events,
+    sample_grid,
 )
 
 __all__ = ["ModelSensitivity", "model_sensitivity"]
@@ -106,16 +107,6 @@ class ModelSensitivity:
         if param not in self.params:
             raise KeyError(f"no sensitivity to {param!r}; the run has {', '.join(self.params)}")
         return self.S[:, :, self.params.index(param)]
-
-
-def _grid(t_eval, t_end: float) -> np.ndarray | None:
-    if t_eval is None:
-        return None
-    grid = np.asarray(t_eval, dtype=float).ravel()
-    if not (grid.size and np.all(np.isfinite(grid)) and grid[0] >= 0 and grid[-1] <= t_end
-            and np.all(np.diff(grid) > 0)):
-        raise ParameterError(f"t_eval: need increasing finite times in [0, t_end = {t_end:g}] s")
-    return grid
 
 
 def _check_drive_velocity(params: tuple[str, ...], seg_t: np.ndarray, hold_from: float) -> None:
@@ -183,16 +174,14 @@ def model_sensitivity(model: Model, p: ModelParams, t_end: float, *, params=None
     if stepper in driver.BLOCK_STEPPERS:
         stepper, aug_atol = driver.BLOCK_STEPPERS[stepper], block_atol(aug_atol, n)
     r = driver.run(cv, s.par, Y0, s.phase0, t_end, stepper, s.rtol, aug_atol, s.seg_t, s.seg_V, s.hold_from,
-                   _grid(t_eval, t_end), int(max_steps), s.vtol, float(max_step), lo, hi, jump=cv.jump)
+                   sample_grid(t_eval, t_end), int(max_steps), s.vtol, float(max_step), lo, hi, jump=cv.jump)
     check_run(s, r, int(max_steps))
     return _result(s, cv, r, names)
 
 
 def _result(s, cv, r: driver.HybridRun, names: tuple[str, ...]) -> ModelSensitivity:
     n, T = cv.n, r.t.size
-    keep = r.ev_kind < EV_SECTION
-    events = tuple(ModelEvent(float(t), EVENT_NAMES[int(k)], float(res), yy[:n].copy())
-                   for t, k, res, yy in zip(r.ev_t[keep], r.ev_kind[keep], r.ev_residual[keep], r.ev_y[keep]))
+    events = run_events(r, n)
     stuck = (r.phase == STUCK) | ((r.phase == HOLD) & s.model.can_stick)
     return ModelSensitivity(t=r.t, y=r.y[:, :n].copy(), Phi=r.y[:, n:n + n * n].reshape(T, n, n).copy(),
                             S=r.y[:, n + n * n:].reshape(T, n, len(names)).copy(), params=names,
