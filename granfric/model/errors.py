@@ -12,7 +12,7 @@ certified.
 """
 from __future__ import annotations
 
-__all__ = ["GranfricError", "ModelError"]
+__all__ = ["GranfricError", "ModelError", "ParameterError"]
 
 
 class GranfricError(Exception):
@@ -21,3 +21,7 @@ class GranfricError(Exception):
 
 class ModelError(GranfricError, ValueError):
     """A model (file or object) is not valid; the message names the key or expression."""
+
+
+class ParameterError(GranfricError, ValueError):
+    """A parameter is unknown, non-finite or outside its allowed range."""

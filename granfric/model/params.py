@@ -24,17 +24,14 @@ paper's variable ``l = V t - x - F_d / k`` the dynamics does not depend on it
 """
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import FrozenInstanceError
+from functools import cache
 
-from granfric.model.errors import GranfricError
+from granfric.model.errors import ParameterError
+from granfric.model.spec import ModelParams
 
-__all__ = ["PARAM_INFO", "PRESETS", "ParameterError", "Params", "preset"]
-
-
-class ParameterError(GranfricError, ValueError):
-    """A parameter is unknown, non-finite or outside its physical range."""
+__all__ = ["PARAM_INFO", "PRESETS", "ParameterError", "Params", "paper_model", "preset"]
 
 
 #: name -> (unit, lower bound, bound inclusive?, description)
@@ -52,43 +49,83 @@ PARAM_INFO: dict[str, tuple[str, float, bool, str]] = {
 }
 
 
-@dataclass(frozen=True)
-class Params:
-    """Parameters of the model, SI units, validated on construction.
+@cache
+def paper_model(coupled: bool):
+    """The model file of the paper's equations: ``lzh`` (Eqs. 1-3), or ``lzh-coupled`` (Eqs. 1, 2, 7)."""
+    from granfric.model.catalog import load_model
+
+    return load_model("lzh-coupled" if coupled else "lzh")
+
+
+def _checked(name: str, raw: object) -> float:
+    unit, lo, inclusive, _desc = PARAM_INFO[name]
+    try:
+        val = float(raw)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ParameterError(f"parameter {name!r} must be a real number in {unit}, got {raw!r}") from None
+    if not math.isfinite(val):
+        raise ParameterError(f"parameter {name!r} must be finite, got {val!r} {unit}")
+    if not (val >= lo if inclusive else val > lo):
+        rel = ">=" if inclusive else ">"
+        raise ParameterError(f"parameter {name!r} = {val!r} {unit} is not physical: need {name} {rel} {lo:g}")
+    return val
+
+
+class Params(ModelParams):
+    """The paper's parameters (SI units, validated on construction): values of its model file.
 
     See the module docstring for units.  ``m = 0`` means quasi-static (no
     inertia); ``A = 0`` switches off the stress-coupled dilatancy of Eq. (7).
+    A ``Params`` is the :class:`~granfric.model.spec.ModelParams` of the model
+    file ``lzh`` (``A = 0``) or ``lzh-coupled`` (``A != 0``), :attr:`model`, so
+    every function of a model file takes it.  As a mapping it holds that file's
+    parameters (``lzh`` has no ``A``); :meth:`as_dict` lists all ten of
+    :data:`PARAM_INFO`, in its order.
     """
 
-    nu: float
-    eta: float
-    m: float
-    R: float
-    z_m: float
-    beta: float
-    k: float
-    V: float
-    F_d: float = 0.0
-    A: float = 0.0
+    _paper: dict[str, float]
 
-    def __post_init__(self) -> None:
-        for name, (unit, lo, inclusive, _desc) in PARAM_INFO.items():
-            raw = getattr(self, name)
-            try:
-                val = float(raw)
-            except (TypeError, ValueError):
-                raise ParameterError(
-                    f"parameter {name!r} must be a real number in {unit}, got {raw!r}"
-                ) from None
-            if not math.isfinite(val):
-                raise ParameterError(f"parameter {name!r} must be finite, got {val!r} {unit}")
-            ok = val >= lo if inclusive else val > lo
-            if not ok:
-                rel = ">=" if inclusive else ">"
-                raise ParameterError(
-                    f"parameter {name!r} = {val!r} {unit} is not physical: need {name} {rel} {lo:g}"
-                )
-            object.__setattr__(self, name, val)
+    def __init__(self, nu: float, eta: float, m: float, R: float, z_m: float, beta: float, k: float, V: float,
+                 F_d: float = 0.0, A: float = 0.0) -> None:
+        raw = (nu, eta, m, R, z_m, beta, k, V, F_d, A)
+        paper = {name: _checked(name, val) for name, val in zip(PARAM_INFO, raw)}
+        object.__setattr__(self, "_paper", paper)
+
+    def __reduce__(self):
+        return (Params, tuple(self._paper.values()))
+
+    @property
+    def model(self):
+        """The model file these values belong to (:func:`paper_model`)."""
+        return paper_model(self._paper["A"] != 0.0)
+
+    @property
+    def _values(self) -> dict[str, float]:  # type: ignore[override]
+        got = self.__dict__.get("_model_values")
+        if got is None:
+            got = {name: self._paper[name] for name in self.model.parameter_names}
+            object.__setattr__(self, "_model_values", got)
+        return got
+
+    def __getattr__(self, name: str) -> float:
+        try:
+            return self.__dict__["_paper"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}: Params are read-only (use replace({name}=...))")
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Params):
+            return self._paper == other._paper
+        return super().__eq__(other)
+
+    def __hash__(self) -> int:
+        return super().__hash__()
+
+    def __repr__(self) -> str:
+        return "Params(" + ", ".join(f"{n}={v!r}" for n, v in self._paper.items()) + ")"
 
     # -- convenience -------------------------------------------------------
     @property
@@ -114,11 +151,11 @@ class Params:
             raise ParameterError(
                 f"unknown parameter {unknown[0]!r}; valid parameters: {', '.join(PARAM_INFO)}"
             )
-        return dataclasses.replace(self, **changes)
+        return Params(**{**self._paper, **changes})
 
     def as_dict(self) -> dict[str, float]:
         """Parameters as a plain ``{name: value}`` dict (SI)."""
-        return {name: getattr(self, name) for name in PARAM_INFO}
+        return dict(self._paper)
 
     def dimensionless(self) -> dict[str, float]:
         """Dimensionless groups of Sec. II (tilde variables)."""

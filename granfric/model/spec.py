@@ -18,13 +18,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import FrozenInstanceError, dataclass, field
 from functools import cached_property
 
 import sympy as sp
 
+from granfric.model.errors import ParameterError
 from granfric.model.expr import ExpressionError, parse
-from granfric.model.params import ParameterError
 from granfric.model.spec_check import RESERVED, SLIDER, ModelError, check_model
 
 __all__ = ["RESERVED", "SLIDER", "Model", "ModelError", "ModelParams", "Parameter"]
@@ -256,6 +256,9 @@ class ModelParams(Mapping[str, float]):
     returns a copy with some values changed.
     """
 
+    model: Model
+    _values: dict[str, float]
+
     def __init__(self, model: Model, values: Mapping[str, float]):
         unknown = sorted(set(values) - set(model.parameter_names))
         if unknown:
@@ -267,8 +270,22 @@ class ModelParams(Mapping[str, float]):
                 raise ParameterError(f"parameter {p.name!r} ({p.unit}) of model {model.name!r} has no value: "
                                      f"give it (--set {p.name}=...) or use a preset")
             checked[p.name] = p.check(values[p.name])
-        self.model = model
-        self._values = checked
+        object.__setattr__(self, "model", model)
+        object.__setattr__(self, "_values", checked)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}: parameter values are read-only "
+                                  f"(use replace({name}=...))")
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, ModelParams):
+            return NotImplemented
+        same = self.model is other.model or (self.model.name == other.model.name
+                                             and self.model.source == other.model.source != "")
+        return same and self._values == other._values
+
+    def __hash__(self) -> int:
+        return hash((self.model.name, tuple(self._values.items())))
 
     def __getitem__(self, name: str) -> float:
         return self._values[name]
@@ -294,6 +311,7 @@ class ModelParams(Mapping[str, float]):
         return ModelParams(self.model, {**self._values, **changes})
 
     def as_dict(self) -> dict[str, float]:
+        """``{name: value}`` of the model's parameters, in the order of :attr:`Model.parameter_names`."""
         return dict(self._values)
 
     def subs(self) -> dict[sp.Symbol, float]:

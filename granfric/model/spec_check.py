@@ -5,9 +5,8 @@ from typing import Any
 
 import sympy as sp
 
-from granfric.model.errors import ModelError
+from granfric.model.errors import ModelError, ParameterError
 from granfric.model.expr import FUNCTIONS, ExpressionError, check_bounded
-from granfric.model.params import ParameterError
 
 Model = Any   # granfric.model.spec.Model, which imports this module
 __all__ = ["RESERVED", "SLIDER", "ModelError", "check_model"]

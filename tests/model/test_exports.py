@@ -112,7 +112,7 @@ def isolated(fresh):
     def call(variant, points):
         names = [n for n in hello["all"] if n.endswith("_" + variant.key)
                  and n[: -len(variant.key) - 1] in derive(variant.inertia, variant.stress_coupled)]
-        params = {name: [getattr(p, name) for p in points] for name in g.Params.__dataclass_fields__}
+        params = {name: [getattr(p, name) for p in points] for name in g.PARAM_INFO}
         proc.stdin.write(json.dumps({"params": params, "functions": names}) + "\n")
         proc.stdin.flush()
         return {n[: -len(variant.key) - 1]: np.array(v, dtype=float)
@@ -133,7 +133,7 @@ def test_generated_module_needs_neither_sympy_nor_granfric(isolated):
 def _checkers(points, inertia):
     """granfric's lambdified checkers (granfric.analysis.numeric) at ``points``, evaluated there as arrays."""
     base = points[0]
-    over = {name: np.array([getattr(p, name) for p in points]) for name in g.Params.__dataclass_fields__}
+    over = {name: np.array([getattr(p, name) for p in points]) for name in g.PARAM_INFO}
     fp = numeric.fixed_point(base, **over)
     out = {f"fp_{k}": fp[k] for k in ("s", "l", "v", "z")}
     out["k_star"] = numeric.k_star(base, **over)

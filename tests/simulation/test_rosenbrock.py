@@ -6,7 +6,6 @@ conditions (order 4, embedded order 3) and is L-stable; (c) fixed-step runs conv
 scipy's DOP853 on the same field, and the embedded error estimate falls as h^4; (d) on the stiff wet
 preset, steps far beyond the fast time scale stay bounded and relax to the steady state.
 """
-import dataclasses
 
 import numpy as np
 import pytest
@@ -22,7 +21,7 @@ from granfric.simulation.state import fixed_point_state
 K = kernels_for()
 MODEL = default_model()
 #: dry preset, stiffer than k* (between 300 and 1000 N/m): smooth sliding relaxing to the steady state
-DRY_STABLE = dataclasses.replace(preset("dry"), k=1000.0)
+DRY_STABLE = preset("dry").replace(k=1000.0)
 #: a stress coupling of the order of the dilatancy (A k s ~ z_m), for the coupled variants
 A_COUPLED = 2e-4
 
@@ -49,7 +48,7 @@ def _states(p, n, seed):
 @pytest.mark.parametrize("coupled", [False, True])
 def test_jac_is_the_sympy_jacobian(coupled):
     """Inertial ``jac`` equals sympy's Jacobian of ``model.field(True, coupled)``, lambdified, to 1e-12."""
-    p = dataclasses.replace(DRY_STABLE, A=A_COUPLED if coupled else 0.0)
+    p = DRY_STABLE.replace(A=A_COUPLED if coupled else 0.0)
     par = K.pack(p)
     exact = sp.Matrix(MODEL.field(True, coupled)).jacobian(sp.Matrix(STATE)).subs(_values(p))
     ref = sp.lambdify(STATE, exact)
@@ -65,7 +64,7 @@ def test_jac_is_the_sympy_jacobian(coupled):
 @pytest.mark.parametrize("coupled", [False, True])
 def test_jac_quasistatic_is_the_reduced_jacobian(coupled):
     """Quasi-static ``jac``: central differences of (s, z) -> (ds/dt, dz/dt) with v = v_qs(s, z); v row and column 0."""
-    p = dataclasses.replace(DRY_STABLE, A=A_COUPLED if coupled else 0.0)
+    p = DRY_STABLE.replace(A=A_COUPLED if coupled else 0.0)
     par = K.pack(p)
 
     def reduced(s, z):
@@ -223,7 +222,7 @@ def _slope(hs, errs):
 def test_rodas4_converges_with_order_4(case):
     """Fixed-step global error against DOP853 falls as h^4 (fitted slope 4 +- 0.3), v staying > 0."""
     m, qs, t_end, steps = CONVERGENCE[case]
-    p = DRY_STABLE if m is None else dataclasses.replace(DRY_STABLE, m=m)
+    p = DRY_STABLE if m is None else DRY_STABLE.replace(m=m)
     y0 = _start(p)
     ref = _reference(p, qs, y0, t_end)
     sc = _scale(p, y0)
@@ -258,7 +257,7 @@ def test_rodas4_error_estimate_has_order_4(qs):
 
 # --------------------------------------------------------------------------- (d) stiffness
 #: the wet preset stiffer than k* (k = 110 N/m slides unstably): slow rates 0.2 /s and 0.022 /s, fast 8.3e4 /s
-WET_STABLE = dataclasses.replace(preset("wet"), k=300.0)
+WET_STABLE = preset("wet").replace(k=300.0)
 
 
 @pytest.mark.parametrize("h", [1.0, 10.0])
