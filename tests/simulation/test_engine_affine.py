@@ -23,6 +23,7 @@ from granfric.analysis.model_stability import steady_values
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.simulation.engine.affine import PADE_13, THETA_13, affine_step, work_shape
 from granfric.simulation.engine.field_code import compiled_field
+from granfric.simulation.engine.pointers import vec_ptr
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, FIELD_SIG, JACOBIAN_SIG, N_COUNTS
 from granfric.simulation.model_run import default_atol, simulate_model
 
@@ -61,21 +62,29 @@ NONLINEAR_AT_REST = lzh_like("lzh-quadratic-rest", "-(1 - v/V)*z**2/(eta*z_m) - 
 # --------------------------------------------------------------------------- the stepper on random systems
 @njit(FIELD_SIG)
 def _affine_field(y, par, V, out):
-    """``out = A y + b`` with ``par = (A row by row, b)``."""
-    n = y.size
+    """``out = A y + b`` with ``par = (n, A row by row, b)`` (the pointer contract of a model's field)."""
+    n = int(par[0])
     for i in range(n):
-        acc = par[n * n + i]
+        acc = par[1 + n * n + i]
         for j in range(n):
-            acc += par[i * n + j] * y[j]
+            acc += par[1 + i * n + j] * y[j]
         out[i] = acc
 
 
 @njit(JACOBIAN_SIG)
-def _affine_jacobian(y, par, V, out):
-    n = y.size
+def _affine_jacobian(y, par, V, out, ld):
+    n = int(par[0])
     for i in range(n):
         for j in range(n):
-            out[i, j] = par[i * n + j]
+            out[i * ld + j] = par[1 + i * n + j]
+
+
+@njit
+def _field_at(y, par):
+    """``_affine_field`` at ``y``, called on the arrays' pointers."""
+    out = np.empty(y.size)
+    _affine_field(vec_ptr(y), vec_ptr(par), 0.0, vec_ptr(out))
+    return out
 
 
 def _system(rng, n: int, stable: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -101,14 +110,13 @@ def _exact_flows(A, b, y0, h) -> tuple[np.ndarray, np.ndarray]:
 
 def _step(A, b, y0, h):
     n = y0.size
-    par = np.concatenate([A.ravel(), b])
+    par = np.concatenate([[n], A.ravel(), b])
     f0 = A @ y0 + b
     y1, f1 = np.empty(n), np.empty(n)
     counts = np.zeros(N_COUNTS, dtype=np.int64)
     err = affine_step(_affine_field, _affine_jacobian, y0, f0, par, 0.0, h, 1e-8, np.ones(n), y1, f1,
                       np.zeros(work_shape(n)), counts)
-    f_check = np.empty(n)
-    _affine_field(y1, par, 0.0, f_check)
+    f_check = _field_at(y1, par)
     return err, y1, f1, f_check, counts
 
 

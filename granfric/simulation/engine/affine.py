@@ -1,6 +1,7 @@
 """The exact flow of an affine field, for the engine's stuck and held phases.
 
-:func:`affine_step` has the stepper signature of :mod:`granfric.simulation.engine.signatures`.
+:func:`affine_kernel` has the stepper signature of :mod:`granfric.simulation.engine.signatures`
+(:data:`affine_step` is its array form).
 For a field ``f(y) = A y + b`` with a constant Jacobian ``A`` the flow over a
 step ``h`` is
 
@@ -46,12 +47,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import carray, njit
 
+from granfric.simulation.engine.pointers import row_ptr
 from granfric.simulation.engine.rodas4 import lu_factor, lu_solve
-from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG
+from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, ArrayStepper
 
-__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_step", "work_shape"]
+__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_kernel", "affine_step", "work_shape"]
 
 #: the coefficients b_0 ... b_13 of the numerator p13(x) = sum_j b_j x^j of the [13/13] Padé approximant of
 #: e^x (the denominator is p13(-x)), scaled to b_13 = 1: b_j = (26 - j)! / (j! (13 - j)!) (Higham 2005, Sec. 2
@@ -196,12 +198,13 @@ def _expm_in_place(work, m):
 
 
 @njit(STEP_SIG, cache=True, error_model="numpy")
-def affine_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
+def affine_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
     """The exact flow over ``h`` from ``y0`` (field value ``f0``) of a field with a constant Jacobian; error 0."""
-    n = y0.size
+    y0, f0, y1, f1 = carray(y0p, n), carray(f0p, n), carray(y1p, n), carray(f1p, n)
     m = n + 1
+    work = carray(workp, (MATRICES * m + VECTORS, ldw))
     B = work[:m]
-    jacobian(y0, par, V, B)
+    jacobian(y0p, par, V, row_ptr(work, 0), ldw)
     for i in range(n):
         for j in range(n):
             B[i, j] *= h
@@ -222,6 +225,10 @@ def affine_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, co
     X = _expm_in_place(work, m)
     for i in range(n):
         y1[i] = y0[i] + d[i] * X[i, n]
-    field(y1, par, V, f1)
+    field(y1p, par, V, f1p)
     counts[C_FIELD] += 1
     return 0.0
+
+
+#: the array form of :func:`affine_kernel`, called from Python
+affine_step = ArrayStepper(affine_kernel)

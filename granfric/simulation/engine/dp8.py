@@ -1,6 +1,7 @@
 """One Dormand-Prince 8(5,3) step of any field (the coefficients and their source: :mod:`granfric.simulation.tableaus`).
 
-:func:`dp8_step` has the stepper signature of :mod:`granfric.simulation.engine.signatures`:
+:func:`dp8_kernel` has the stepper signature of :mod:`granfric.simulation.engine.signatures`
+(:data:`dp8_step` is its array form):
 twelve stages, the field at the new state returned as ``f1`` (the next step's
 first stage, FSAL), and Hairer's combined error norm of orders 5 and 3,
 ``|e5|^2 / sqrt(|e5|^2 + 0.01 |e3|^2)`` (an estimate of order 7), each
@@ -10,12 +11,13 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba import carray, njit
 
-from granfric.simulation.engine.signatures import C_FIELD, STEP_SIG
+from granfric.simulation.engine.pointers import row_ptr, vec_ptr
+from granfric.simulation.engine.signatures import C_FIELD, STEP_SIG, ArrayStepper
 from granfric.simulation.tableaus import DOP853_A, DOP853_B, DOP853_E3, DOP853_E5, DOP853_ERROR_ORDER, DOP853_STAGES
 
-__all__ = ["ERROR_ORDER", "dp8_step"]
+__all__ = ["ERROR_ORDER", "dp8_kernel", "dp8_step"]
 
 #: order of the error estimate (the step-size controller's exponent is -1/(ERROR_ORDER + 1))
 ERROR_ORDER = DOP853_ERROR_ORDER
@@ -25,11 +27,11 @@ _ARG = _S + 1
 
 
 @njit(STEP_SIG, cache=True, error_model="numpy")
-def dp8_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
+def dp8_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, workp, ldw, counts):
     """One DOP853 step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance)."""
-    n = y0.size
-    K = work
-    arg = work[_ARG]
+    y0, f0, atol, y1, f1 = carray(y0p, n), carray(f0p, n), carray(atolp, n), carray(y1p, n), carray(f1p, n)
+    K = carray(workp, (_ARG + 1, ldw))
+    arg = K[_ARG]
     for j in range(n):
         K[0, j] = f0[j]
     for i in range(1, _S):
@@ -38,13 +40,13 @@ def dp8_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, count
             for m in range(i):
                 acc += DOP853_A[i, m] * K[m, j]
             arg[j] = y0[j] + h * acc
-        field(arg, par, V, K[i])
+        field(vec_ptr(arg), par, V, row_ptr(K, i))
     for j in range(n):
         acc = 0.0
         for m in range(_S):
             acc += DOP853_B[m] * K[m, j]
         y1[j] = y0[j] + h * acc
-    field(y1, par, V, f1)
+    field(y1p, par, V, f1p)
     for j in range(n):
         K[_S, j] = f1[j]
     counts[C_FIELD] += _S
@@ -62,3 +64,7 @@ def dp8_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, count
     if e5 == 0.0 and e3 == 0.0:
         return 0.0
     return abs(h) * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+
+
+#: the array form of :func:`dp8_kernel`, called from Python
+dp8_step = ArrayStepper(dp8_kernel)

@@ -23,7 +23,7 @@ import numpy as np
 from granfric.model.params import ParameterError
 from granfric.simulation.codes import ST_EVBUF
 from granfric.simulation.engine.field_code import CompiledField
-from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, N_COUNTS
+from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, N_COUNTS, first_class, pointer_form
 
 if TYPE_CHECKING:
     from granfric.simulation.engine.variational import CompiledVariational
@@ -52,9 +52,14 @@ class Stepper:
     implicit: bool
 
     def load(self):
+        """The stepper's array form (an :class:`~granfric.simulation.engine.signatures.ArrayStepper`)."""
         import importlib
 
         return getattr(importlib.import_module(self.module), self.attr)
+
+    def kernel(self):
+        """The stepper of the pointer contract, which the driver calls (as a first-class function)."""
+        return first_class(pointer_form(self.load()))
 
 
 #: the compiled steppers by method name (each module is compiled and cached on its own)
@@ -75,10 +80,15 @@ BLOCK_STEPPERS = {"rodas4": "rodas4-blocks", "radau5": "radau5-blocks"}
 
 
 def _affine_step():
-    """The exact-flow stepper of an affine field at rest (:mod:`granfric.simulation.engine.affine`)."""
-    from granfric.simulation.engine.affine import affine_step
+    """The exact-flow stepper kernel of an affine field at rest (:mod:`granfric.simulation.engine.affine`)."""
+    from granfric.simulation.engine.affine import affine_kernel
 
-    return affine_step
+    return first_class(affine_kernel)
+
+
+def _model_functions(cf) -> tuple:
+    """The pointer forms of ``cf``'s sliding field and Jacobian, field at rest and Jacobian, release function."""
+    return tuple(first_class(pointer_form(f)) for f in (cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release))
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,8 +145,10 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
     from granfric.simulation.engine import hybrid as H
 
     st = STEPPERS[method] if method in STEPPERS else INTERNAL_STEPPERS[method]
-    step = st.load()
+    step = st.kernel()
     rest_step = _affine_step() if cf.rest_affine else step
+    slide, slide_jac, rest, rest_jac, release = _model_functions(cf)
+    jump = first_class(H.no_jump if jump is None else pointer_form(jump))
     grid = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
     n = y0.size
     lo = np.full(n, -np.inf) if lo is None else np.ascontiguousarray(lo, dtype=float)
@@ -151,8 +163,8 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
             np.empty(cap_ev)
         counts = np.zeros(N_COUNTS, dtype=np.int64)
         info = np.zeros(H.N_INFO, dtype=np.int64)
-        t_last = H.run_hybrid(step, rest_step, st.error_order, cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release,
-                              H.no_jump if jump is None else jump, cf.model.can_stick, par,
+        t_last = H.run_hybrid(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release, jump,
+                              cf.model.can_stick, par,
                               np.ascontiguousarray(y0, dtype=float), int(phase0),
                               float(t_end), float(rtol), np.ascontiguousarray(atol, dtype=float), float(h_max),
                               np.ascontiguousarray(seg_t, dtype=float), np.ascontiguousarray(seg_V, dtype=float),
@@ -304,8 +316,9 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
     if not (isinstance(max_steps, (int, np.integer)) and max_steps > 0):
         raise ParameterError(f"max_steps = {max_steps!r}: need a positive integer")
     st = STEPPERS[method]
-    step = st.load()
+    step = st.kernel()
     rest_step = _affine_step() if cf.rest_affine else step
+    slide, slide_jac, rest, rest_jac, release = _model_functions(cf)
     n_points, n = a["y0s"].shape
     summary, y_last = np.full((n_points, B.N_SUMMARY), np.nan), np.full((n_points, n), np.nan)
     infos, counts = np.zeros((n_points, H.N_INFO), dtype=np.int64), np.zeros((n_points, N_COUNTS), dtype=np.int64)
@@ -320,11 +333,12 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
             np.empty(m)
         chunk = numba.set_parallel_chunksize(B.POINTS_PER_CHUNK)
         try:
-            B.run_batch(step, rest_step, st.error_order, cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release,
-                        H.no_jump, cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"], sub["t_ends"],
-                        sub["t_from"], sub["t_mid"], float(rtol), sub["atol"], float(h_max), sub["seg_t"], sub["seg_V"],
-                        sub["hold_from"], sub["vtol"], int(max_steps), sub["lo"], sub["hi"], sub["sec_v"],
-                        bool(sub["sec_on"]), sub["sec_t0"], int(cap_ev), s_sum, s_y, s_inf, s_cnt, s_t)
+            B.run_batch(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release,
+                        first_class(H.no_jump), cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"],
+                        sub["t_ends"], sub["t_from"], sub["t_mid"], float(rtol), sub["atol"], float(h_max),
+                        sub["seg_t"], sub["seg_V"], sub["hold_from"], sub["vtol"], int(max_steps), sub["lo"],
+                        sub["hi"], sub["sec_v"], bool(sub["sec_on"]), sub["sec_t0"], int(cap_ev), s_sum, s_y, s_inf,
+                        s_cnt, s_t)
         finally:
             numba.set_parallel_chunksize(chunk)
         summary[todo], y_last[todo], infos[todo], counts[todo], t_last[todo] = s_sum, s_y, s_inf, s_cnt, s_t

@@ -77,7 +77,19 @@ from granfric.simulation.codes import (
     ST_SOLVER_FAILED,
     STUCK,
 )
-from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, JUMP, JUMP_SIG, MAT, SCALAR, STEP, VEC
+from granfric.simulation.engine.pointers import borrow, keep_alive, row_ptr, vec_ptr
+from granfric.simulation.engine.signatures import (
+    FIELD,
+    IVEC,
+    JACOBIAN,
+    JUMP,
+    JUMP_SIG,
+    MAT,
+    SCALAR,
+    STEP,
+    VEC,
+    block_structure,
+)
 
 __all__ = [
     "A_HOLD_L",
@@ -163,6 +175,40 @@ def no_jump(kind, y, par, V):
     return
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _copy(dst, src, offset=0):
+    """``dst[offset + j] = src[j]`` for every ``j`` (a loop: a slice assignment would build a view, and take a
+    reference to its array)."""
+    for j in range(src.size):
+        dst[offset + j] = src[j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _step(step, F, J, y, f, par, V, h, rtol, atol, y1, f1, work, counts):
+    """One step of ``step`` on the driver's arrays (their pointers, the structure of ``atol``); the error norm."""
+    n = y.size
+    return step(F, J, n, block_structure(n, atol), vec_ptr(y), vec_ptr(f), vec_ptr(par), V, h, rtol, vec_ptr(atol),
+                vec_ptr(y1), vec_ptr(f1), row_ptr(work, 0), work.shape[1], vec_ptr(counts))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _field(F, y, par, V, out):
+    """``out = F(y)`` on the driver's arrays."""
+    F(vec_ptr(y), vec_ptr(par), V, vec_ptr(out))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _release(release, y, par):
+    """The release function at ``y``."""
+    return release(vec_ptr(y), vec_ptr(par))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _jump(jump, kind, y, par, V):
+    """The jump of the event ``kind`` on the driver's state ``y``."""
+    jump(kind, vec_ptr(y), vec_ptr(par), V)
+
+
 @njit(cache=True, error_model="numpy")
 def _substep(step, F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts, info):
     """The state ``ys`` (and field ``fs``) one sub-step ``tau`` after ``y``; ``ys = y`` for ``tau = 0``.
@@ -174,10 +220,10 @@ def _substep(step, F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts, in
     """
     info[I_SUBSTEPS] += 1
     if tau <= 0.0:
-        ys[:] = y
-        fs[:] = f
+        _copy(ys, y)
+        _copy(fs, f)
         return
-    err = step(F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts)
+    err = _step(step, F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts)
     if err <= SUBSTEP_MAX_ERR:
         return
     yc = y.copy()
@@ -187,10 +233,10 @@ def _substep(step, F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts, in
     halvings = 1
     while done < tau:
         h = min(h, tau - done)
-        err = step(F, J, yc, fc, par, V, h, rtol, atol, ys, fs, work, counts)
+        err = _step(step, F, J, yc, fc, par, V, h, rtol, atol, ys, fs, work, counts)
         if err <= SUBSTEP_MAX_ERR or halvings >= MAX_HALVINGS:
-            yc[:] = ys
-            fc[:] = fs
+            _copy(yc, ys)
+            _copy(fc, fs)
             done += h
         else:
             h *= 0.5
@@ -211,7 +257,7 @@ def _value(kind, release, ys, fs, par, level):
         return fs[1]
     if kind == 5:
         return ys[1] - level
-    return -release(ys, par)
+    return -_release(release, ys, par)
 
 
 @njit(cache=True, error_model="numpy")
@@ -255,8 +301,8 @@ def _event_in_step(phase, can_stick, step, F, J, release, y, f, y1, f1, par, V, 
     if phase == SLIDE:
         if y1[1] < 0.0 and (y[1] > 0.0 or y1[1] < -vtol):
             if y[1] <= 0.0:
-                ys[:] = y
-                fs[:] = f
+                _copy(ys, y)
+                _copy(fs, f)
                 return 0.0
             return _locate(0, step, F, J, release, y, f, par, V, 0.0, y[1], h, y1[1], rtol, atol, ys, fs, work,
                            counts, info, t)
@@ -269,12 +315,12 @@ def _event_in_step(phase, can_stick, step, F, J, release, y, f, y1, f1, par, V, 
                                counts, info, t)
         return -1.0
     if phase == STUCK:
-        g1 = release(y1, par)
+        g1 = _release(release, y1, par)
         if g1 > 0.0:
-            g0 = release(y, par)
+            g0 = _release(release, y, par)
             if g0 >= 0.0:
-                ys[:] = y
-                fs[:] = f
+                _copy(ys, y)
+                _copy(fs, f)
                 return 0.0
             return _locate(2, step, F, J, release, y, f, par, V, 0.0, -g0, h, -g1, rtol, atol, ys, fs, work,
                            counts, info, t)
@@ -289,7 +335,8 @@ def _record(ev_t, ev_k, ev_y, ev_r, info, t, kind, y, residual):
         return False
     ev_t[n] = t
     ev_k[n] = kind
-    ev_y[n, :] = y
+    for j in range(y.size):
+        ev_y[n, j] = y[j]
     ev_r[n] = residual
     info[I_EVENTS] = n + 1
     return True
@@ -340,7 +387,7 @@ def _accumulate(acc, t, y, phase):
     acc[A_N] += 1.0
     acc[A_T_LAST] = t
     acc[A_PHASE_LAST] = phase
-    acc[N_ACC:N_ACC + y.size] = y
+    _copy(acc, y, N_ACC)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -353,7 +400,8 @@ def _write(out_t, out_y, out_ph, info, t, y, phase, acc):
     if n >= out_t.size:
         return False
     out_t[n] = t
-    out_y[n, :] = y
+    for j in range(y.size):
+        out_y[n, j] = y[j]
     out_ph[n] = phase
     info[I_OUT] = n + 1
     return True
@@ -407,38 +455,13 @@ def _initial_step(y, f, span, h_max, rtol, atol):
     return min(h, span, h_max)
 
 
-_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, types.boolean, VEC, VEC,
-                     types.int64, types.float64, types.float64, VEC, types.float64, VEC, VEC, types.float64, VEC,
-                     types.float64, types.int64, VEC, VEC, types.float64, types.int64, types.float64, VEC, MAT, IVEC,
-                     VEC, IVEC, MAT, VEC, IVEC, IVEC, VEC)
-
-
-@njit(_SIG, cache=True, error_model="numpy")
-def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, par, y0, phase0,
-               t_end, rtol, atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
-               sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc):
-    """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
-
-    Samples go to ``out_t``, ``out_y``, ``out_ph`` (the grid ``t_eval``, or
-    every step when it is empty), or, when ``acc`` is not empty (``N_ACC + n``
-    entries, the layout ``A_*``), are folded into ``acc`` and not written (the
-    output buffers may then be empty); events to ``ev_t``, ``ev_k``, ``ev_y``,
-    ``ev_r`` (the residual: the velocity located at a stick, ``g`` at a
-    release); ``info`` gets the status and the counts (``I_*``), ``counts``
-    the evaluations.  The run stops (``ST_RANGE``) at the first step that ends
-    outside ``[lo, hi]`` (per component, infinite where unbounded), after
-    writing a sample there.  With ``sec_n > 0`` it ends at the ``sec_n``-th upward
-    crossing of ``v = sec_v`` after ``sec_t0``, the crossing its last sample.
-    Returns the time reached.
-    """
-    n = y0.size
-    y = y0.copy()
-    f = np.empty(n)
-    y1 = np.empty(n)
-    f1 = np.empty(n)
-    ys = np.empty(n)
-    fs = np.empty(n)
-    work = np.zeros((WORK_BASE_ROWS + WORK_ROWS_PER_DIM * n, 3 * n))
+@njit(cache=True, error_model="numpy")
+def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, par, y, phase0, t_end,
+         rtol, atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n, sec_t0, out_t,
+         out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc, f, y1, f1, ys, fs, work):
+    """:func:`run_hybrid` on borrowed arrays (:func:`~granfric.simulation.engine.pointers.borrow`), ``y`` the
+    state (``y0`` at the start), ``f`` ... ``work`` the driver's scratch."""
+    n = y.size
     phase = phase0
     iseg = 0
     while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= 0.0:
@@ -446,7 +469,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     V0 = seg_V[iseg]
     stepper, F, J, V = _phase_field(phase, V0, can_stick, step, rest_step, slide, slide_jac, rest,
                                     rest_jac)
-    F(y, par, V, f)
+    _field(F, y, par, V, f)
     t = 0.0
     ie = 0
     if t_eval.size == 0:
@@ -469,7 +492,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
             tb = hold_from
         ht = min(h, tb - t)
         at_boundary = ht == tb - t
-        err = stepper(F, J, y, f, par, V, ht, rtol, atol, y1, f1, work, counts)
+        err = _step(stepper, F, J, y, f, par, V, ht, rtol, atol, y1, f1, work, counts)
         ok = math.isfinite(err)
         for j in range(n):
             ok = ok and math.isfinite(y1[j]) and math.isfinite(f1[j])
@@ -486,8 +509,8 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
         event = tau >= 0.0
         if not event:
             tau = ht
-            ys[:] = y1
-            fs[:] = f1
+            _copy(ys, y1)
+            _copy(fs, f1)
         # samples of the piece (t, t_next]
         t_next = tb if (at_boundary and not event) else t + tau
         if t_eval.size > 0:
@@ -524,8 +547,8 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
                 info[I_STATUS] = ST_RANGE
                 return t + tau
         t = t_next
-        y[:] = ys
-        f[:] = fs
+        _copy(y, ys)
+        _copy(f, fs)
         if event:
             zero_phases = zero_phases + 1 if tau == 0.0 else 0
             if zero_phases > MAX_ZERO_PHASES:
@@ -537,17 +560,17 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
                     return t
                 residual = y[1]
                 y[1] = 0.0
-                if release(y, par) < 0.0:
+                if _release(release, y, par) < 0.0:
                     phase = STUCK
-                    jump(_STICK, y, par, V)
+                    _jump(jump, _STICK, y, par, V)
                     if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _STICK, y, residual):
                         info[I_STATUS] = ST_EVBUF
                         return t
             else:
                 y[1] = 0.0
                 phase = SLIDE
-                jump(_SLIP, y, par, V)
-                if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _SLIP, y, release(y, par)):
+                _jump(jump, _SLIP, y, par, V)
+                if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _SLIP, y, _release(release, y, par)):
                     info[I_STATUS] = ST_EVBUF
                     return t
             if t_eval.size == 0 and not _write(out_t, out_y, out_ph, info, t, y, phase, acc):
@@ -558,7 +581,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
                 phase = HOLD
                 if can_stick:
                     y[1] = 0.0
-                    jump(_HOLD, y, par, V)
+                    _jump(jump, _HOLD, y, par, V)
                 if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _HOLD, y, 0.0):
                     info[I_STATUS] = ST_EVBUF
                     return t
@@ -570,7 +593,43 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
             continue
         stepper, F, J, V = _phase_field(phase, seg_V[iseg], can_stick, step, rest_step, slide, slide_jac,
                                         rest, rest_jac)
-        F(y, par, V, f)
+        _field(F, y, par, V, f)
     info[I_STATUS] = ST_OK
     return t
 
+
+_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, types.boolean, VEC, VEC,
+                     types.int64, types.float64, types.float64, VEC, types.float64, VEC, VEC, types.float64, VEC,
+                     types.float64, types.int64, VEC, VEC, types.float64, types.int64, types.float64, VEC, MAT, IVEC,
+                     VEC, IVEC, MAT, VEC, IVEC, IVEC, VEC)
+
+
+@njit(_SIG, cache=True, error_model="numpy")
+def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, par, y0, phase0,
+               t_end, rtol, atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
+               sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc):
+    """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
+
+    Samples go to ``out_t``, ``out_y``, ``out_ph`` (the grid ``t_eval``, or
+    every step when it is empty), or, when ``acc`` is not empty (``N_ACC + n``
+    entries, the layout ``A_*``), are folded into ``acc`` and not written (the
+    output buffers may then be empty); events to ``ev_t``, ``ev_k``, ``ev_y``,
+    ``ev_r`` (the residual: the velocity located at a stick, ``g`` at a
+    release); ``info`` gets the status and the counts (``I_*``), ``counts``
+    the evaluations.  The run stops (``ST_RANGE``) at the first step that ends
+    outside ``[lo, hi]`` (per component, infinite where unbounded), after
+    writing a sample there.  With ``sec_n > 0`` it ends at the ``sec_n``-th upward
+    crossing of ``v = sec_v`` after ``sec_t0``, the crossing its last sample.
+    Returns the time reached.
+    """
+    y = y0.copy()
+    n = y.size
+    f, y1, f1, ys, fs = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    work = np.zeros((WORK_BASE_ROWS + WORK_ROWS_PER_DIM * n, 3 * n))
+    b = borrow
+    t = _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, b(par), b(y), phase0,
+             t_end, rtol, b(atol), h_max, b(seg_t), b(seg_V), hold_from, b(t_eval), vtol, max_steps, b(lo), b(hi),
+             sec_v, sec_n, sec_t0, b(out_t), b(out_y), b(out_ph), b(ev_t), b(ev_k), b(ev_y), b(ev_r), b(counts),
+             b(info), b(acc), b(f), b(y1), b(f1), b(ys), b(fs), b(work))
+    keep_alive(y, f, y1, f1, ys, fs, work)
+    return t

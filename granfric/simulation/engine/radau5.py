@@ -1,6 +1,7 @@
 """One step of the 3-stage Radau IIA method of order 5 (stage order 3), any field of any dimension.
 
-:func:`radau5_step` has the stepper signature of :mod:`granfric.simulation.engine.signatures`.
+:func:`radau5_kernel` has the stepper signature of :mod:`granfric.simulation.engine.signatures`
+(:data:`radau5_step` is its array form).
 It follows Hairer & Wanner, *Solving Ordinary Differential Equations II*,
 2nd ed., Sec. IV.8 (the code ``radau5.f``), with a stateless step:
 
@@ -57,7 +58,7 @@ driver's allocation (its first rows hold the stage vectors, and from
 :data:`MATRIX_ROW` on the Jacobian, the real matrix and the ``2n x 2n``
 complex one).
 
-:func:`radau5_block_step` is the same step for an augmented state whose
+:func:`radau5_block_kernel` is the same step for an augmented state whose
 ``atol`` carries its structure (:mod:`granfric.simulation.engine.rodas4`,
 "Augmented systems"): both Newton matrices are block lower triangular, the
 real one ``gamma/h - dF/dY`` as rodas4's and the complex one
@@ -71,13 +72,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import carray, njit
 
-from granfric.simulation.engine.rodas4 import block_solve, block_structure, lu_factor
-from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, WORK_ROWS
+from granfric.simulation.engine.pointers import offset_ptr, row_ptr, vec_ptr
+from granfric.simulation.engine.rodas4 import block_solve, lu_factor
+from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, WORK_ROWS, ArrayStepper
 
 __all__ = ["ERROR_ORDER", "FAILED_ERROR", "MATRIX_ROW", "NEWTON_MAXITER", "ORDER", "RADAU_A", "RADAU_C",
-           "RADAU_D", "RADAU_T", "RADAU_TI", "newton_tolerance", "radau5_block_step", "radau5_step", "work_shape"]
+           "RADAU_D", "RADAU_T", "RADAU_TI", "newton_tolerance", "radau5_block_kernel", "radau5_block_step",
+           "radau5_kernel", "radau5_step", "work_shape"]
 
 #: order of the solution
 ORDER = 5
@@ -134,9 +137,13 @@ MATRIX_ROW = WORK_ROWS
 _Z, _W, _F, _R, _ARG, _PIV1, _PIV2, _ERR, _TMP, _BTMP = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
 
 
+#: rows of the scratch array: WORK_BASE_ROWS + WORK_ROWS_PER_DIM n
+WORK_BASE_ROWS, WORK_ROWS_PER_DIM = 32, 4
+
+
 def work_shape(n: int) -> tuple[int, int]:
     """The shape of the scratch array :func:`radau5_step` needs for a state of dimension ``n``: ``(32 + 4n, 3n)``."""
-    return (32 + 4 * n, 3 * n)
+    return (WORK_BASE_ROWS + WORK_ROWS_PER_DIM * n, 3 * n)
 
 
 @njit(cache=True, error_model="numpy")
@@ -152,7 +159,7 @@ def _stage_rates(field, y0, Z, F, arg, par, V, n):
     for i in range(3):
         for j in range(n):
             arg[j] = y0[j] + Z[i * n + j]
-        field(arg, par, V, F[i * n:(i + 1) * n])
+        field(vec_ptr(arg), par, V, offset_ptr(vec_ptr(F), i * n))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -177,9 +184,10 @@ def _update(W, Z, dW, n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _radau5(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts, nb):
-    """:func:`radau5_step` (``nb = 0``, the full matrices) and :func:`radau5_block_step` (``nb = n_y``)."""
-    n = y0.size
+def _radau5(field, jacobian, n, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, workp, ldw, counts, nb):
+    """:func:`radau5_kernel` (``nb = 0``, the full matrices) and :func:`radau5_block_kernel` (``nb = n_y``)."""
+    y0, f0, atol, y1, f1 = carray(y0p, n), carray(f0p, n), carray(atolp, n), carray(y1p, n), carray(f1p, n)
+    work = carray(workp, (WORK_BASE_ROWS + WORK_ROWS_PER_DIM * n, ldw))
     n3 = 3 * n
     Z, W, F, R = work[_Z], work[_W], work[_F], work[_R]
     arg, piv1, piv2, e, tmp, btmp = work[_ARG], work[_PIV1], work[_PIV2], work[_ERR], work[_TMP], work[_BTMP]
@@ -187,7 +195,7 @@ def _radau5(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts
     Jm = work[MATRIX_ROW:MATRIX_ROW + n]
     E1 = work[MATRIX_ROW + n:MATRIX_ROW + n + k]
     E2 = work[MATRIX_ROW + 2 * n:MATRIX_ROW + 2 * n + 2 * k]
-    jacobian(y0, par, V, Jm)
+    jacobian(y0p, par, V, row_ptr(work, MATRIX_ROW), ldw)
     counts[C_JAC] += 1
     g, al, be = GAMMA / h, ALPHA / h, BETA / h
     for i in range(k):
@@ -258,7 +266,7 @@ def _radau5(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts
         return FAILED_ERROR
     for j in range(n):
         y1[j] = y0[j] + Z[2 * n + j]
-    field(y1, par, V, f1)
+    field(y1p, par, V, f1p)
     nfield += 1
     # Hairer's estimate: (gamma/h - J)^-1 [f0 + (1/h) sum d_i Z_i]
     ih = 1.0 / h
@@ -270,7 +278,7 @@ def _radau5(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts
     if err > 1.0:
         for j in range(n):
             arg[j] = y0[j] + e[j]
-        field(arg, par, V, e)
+        field(vec_ptr(arg), par, V, vec_ptr(e))
         nfield += 1
         for j in range(n):
             e[j] += tmp[j]
@@ -281,19 +289,23 @@ def _radau5(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts
 
 
 @njit(STEP_SIG, cache=True, error_model="numpy")
-def radau5_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
+def radau5_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """One Radau IIA step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance).
 
     See the module docstring: simplified Newton iterations from ``Z = 0`` with
     the Jacobian at ``y0``; :data:`FAILED_ERROR` (and ``y1 = y0``, ``f1 = f0``)
     when they do not converge; otherwise Hairer's embedded estimate of order 3.
     """
-    return _radau5(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts, 0)
+    return _radau5(field, jacobian, n, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts, 0)
 
 
 @njit(STEP_SIG, cache=True, error_model="numpy")
-def radau5_block_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
-    """:func:`radau5_step` of an augmented state whose ``atol`` carries its structure (module docstring): the
-    Newton matrices factorised at the size of ``y`` and solved column block by column block."""
-    return _radau5(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts,
-                   block_structure(y0.size, atol))
+def radau5_block_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
+    """:func:`radau5_kernel` of an augmented state whose ``atol`` carries its structure ``nb`` (module
+    docstring): the Newton matrices factorised at the size of ``y`` and solved column block by column block."""
+    return _radau5(field, jacobian, n, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts, nb)
+
+
+#: the array forms of :func:`radau5_kernel` and :func:`radau5_block_kernel`, called from Python
+radau5_step = ArrayStepper(radau5_kernel)
+radau5_block_step = ArrayStepper(radau5_block_kernel)

@@ -1,6 +1,7 @@
 """One RODAS4 step of any field (the coefficients and their source: :mod:`granfric.simulation.tableaus`).
 
-:func:`rodas4_step` has the stepper signature of :mod:`granfric.simulation.engine.signatures`.
+:func:`rodas4_kernel` has the stepper signature of :mod:`granfric.simulation.engine.signatures`
+(:data:`rodas4_step` is its array form).
 In the formulation of Hairer's ``rodas.f`` for an autonomous field with
 ``J = f'(y0)``, the six stages solve
 ``(I/(h gamma) - J) u_i = f(y0 + sum_{j<i} a_ij u_j) + (1/h) sum_{j<i} c_ij u_j``
@@ -35,12 +36,13 @@ Augmented systems (:func:`rodas4_block_step`, :func:`block_solve`)
     fit's ``Experiment.friction_jacobian`` on the synthetic step (5
     parameters) radau5 77 -> 9.1, rodas4 15.7 -> 6.3 plain runs.
 
-    The stepper signature is fixed and does not carry ``n_y``: the convention
-    (:func:`block_atol`, :func:`block_structure`) is an ``atol`` of ``N + 1``
-    entries, the last ``n_y``.  Every stepper and the driver read ``atol[j]``
-    for ``j < N`` only, so the extra entry changes nothing else; a
-    ``rodas4_block_step`` given an ``atol`` of ``N`` entries (or an impossible
-    ``n_y``) factorises the full matrix, as :func:`rodas4_step` does.  The
+    The convention (:func:`block_atol`, :func:`block_structure`) is an
+    ``atol`` of ``N + 1`` entries, the last ``n_y``; the driver reads it and
+    passes ``n_y`` to every stepper as ``nb`` (0 without it), which the block
+    steppers use and the others ignore.  Every stepper and the driver read
+    ``atol[j]`` for ``j < N`` only, so the extra entry changes nothing else; a
+    ``rodas4_block_kernel`` given an ``atol`` of ``N`` entries (or an impossible
+    ``n_y``) factorises the full matrix, as :func:`rodas4_kernel` does.  The
     structure rides with the tolerances because both are per run and set by
     the one caller that knows it (:mod:`~granfric.simulation.engine.sensitivity`),
     which selects the block steppers by name (``driver.BLOCK_STEPPERS``).
@@ -50,13 +52,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import carray, njit
 
-from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, WORK_ROWS
+from granfric.simulation.engine.pointers import row_ptr, vec_ptr
+from granfric.simulation.engine.signatures import (
+    C_FIELD,
+    C_JAC,
+    C_LU,
+    STEP_SIG,
+    WORK_ROWS,
+    ArrayStepper,
+    block_structure,
+)
 from granfric.simulation.tableaus import ROS4_A, ROS4_C, ROS4_ERROR_ORDER, ROS4_GAMMA, ROS4_M, ROS4_STAGES
 
 __all__ = ["ERROR_ORDER", "MATRIX_ROW", "block_atol", "block_solve", "block_structure", "lu_factor", "lu_solve",
-           "rodas4_block_step", "rodas4_step"]
+           "rodas4_block_kernel", "rodas4_block_step", "rodas4_kernel", "rodas4_step"]
 
 #: order of the embedded solution (the step-size controller's exponent is -1/(ERROR_ORDER + 1))
 ERROR_ORDER = ROS4_ERROR_ORDER
@@ -118,17 +129,6 @@ def block_atol(atol: np.ndarray, n_y: int) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def block_structure(N, atol):
-    """``n_y`` of an augmented state of ``N`` entries whose ``atol`` carries it (:func:`block_atol`), else 0."""
-    if atol.size != N + 1:
-        return 0
-    nb = int(atol[N])
-    if nb < 1 or nb >= N or N % nb != 0 or N // nb < 1 + nb:
-        return 0
-    return nb
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def block_solve(A, piv, Jf, b, tmp, N, nb, m):
     """Solve ``M x = b`` in place in ``b`` (``m N`` entries), ``M`` the matrix whose factors ``A``, ``piv`` hold.
 
@@ -170,13 +170,14 @@ def block_solve(A, piv, Jf, b, tmp, N, nb, m):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rodas4(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts, nb):
-    """:func:`rodas4_step` (``nb = 0``, the full matrix) and :func:`rodas4_block_step` (``nb = n_y``)."""
-    n = y0.size
+def _rodas4(field, jacobian, n, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, workp, ldw, counts, nb):
+    """:func:`rodas4_kernel` (``nb = 0``, the full matrix) and :func:`rodas4_block_kernel` (``nb = n_y``)."""
+    y0, f0, atol, y1 = carray(y0p, n), carray(f0p, n), carray(atolp, n), carray(y1p, n)
+    work = carray(workp, (MATRIX_ROW + n + nb, ldw))
     U = work
     arg, rhs, piv, tmp = work[_ARG], work[_RHS], work[_PIV], work[_BTMP]
     Jf = work[MATRIX_ROW:MATRIX_ROW + n]
-    jacobian(y0, par, V, Jf)
+    jacobian(y0p, par, V, row_ptr(work, MATRIX_ROW), ldw)
     if nb == 0:
         k = n
         A = Jf
@@ -200,7 +201,7 @@ def _rodas4(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts
                 for m in range(i):
                     acc += ROS4_A[i, m] * U[m, j]
                 arg[j] = y0[j] + acc
-            field(arg, par, V, rhs)
+            field(vec_ptr(arg), par, V, vec_ptr(rhs))
             for j in range(n):
                 acc = 0.0
                 for m in range(i):
@@ -217,7 +218,7 @@ def _rodas4(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts
         y1[j] = y0[j] + acc
         sc = atol[j] + rtol * max(abs(y0[j]), abs(y1[j]))
         err += (U[_S - 1, j] / sc) ** 2
-    field(y1, par, V, f1)
+    field(y1p, par, V, f1p)
     counts[C_FIELD] += _S
     counts[C_JAC] += 1
     counts[C_LU] += 1
@@ -225,14 +226,18 @@ def _rodas4(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts
 
 
 @njit(STEP_SIG, cache=True, error_model="numpy")
-def rodas4_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
+def rodas4_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """One RODAS4 step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance)."""
-    return _rodas4(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts, 0)
+    return _rodas4(field, jacobian, n, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts, 0)
 
 
 @njit(STEP_SIG, cache=True, error_model="numpy")
-def rodas4_block_step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
-    """:func:`rodas4_step` of an augmented state whose ``atol`` carries its structure (module docstring): one
-    ``n_y x n_y`` factorisation and ``1 + n_y + n_p`` small solves per stage instead of the ``N x N`` LU."""
-    return _rodas4(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts,
-                   block_structure(y0.size, atol))
+def rodas4_block_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
+    """:func:`rodas4_kernel` of an augmented state whose ``atol`` carries its structure ``nb`` (module docstring):
+    one ``nb x nb`` factorisation and ``1 + nb + n_p`` small solves per stage instead of the ``n x n`` LU."""
+    return _rodas4(field, jacobian, n, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts, nb)
+
+
+#: the array forms of :func:`rodas4_kernel` and :func:`rodas4_block_kernel`, called from Python
+rodas4_step = ArrayStepper(rodas4_kernel)
+rodas4_block_step = ArrayStepper(rodas4_block_kernel)
