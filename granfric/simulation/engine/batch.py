@@ -182,13 +182,14 @@ def _summarise(acc, ev_t, ev_k, ev_y, ev_r, ne, stuck0, can_stick, row):
 
 
 _SIG = types.void(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, types.boolean, MAT, MAT,
-                  IVEC, VEC, VEC, VEC, types.float64, MAT, types.float64, VEC, MAT, VEC, VEC, types.int64, MAT, MAT,
+                  IVEC, VEC, VEC, VEC, types.float64, MAT, types.float64, VEC, VEC, MAT, VEC, VEC, types.int64, MAT,
+                  MAT,
                   VEC, types.boolean, VEC, types.int64, MAT, MAT, types.int64[:, ::1], types.int64[:, ::1], VEC)
 
 
 @njit(_SIG, cache=True, error_model="numpy", parallel=True)
 def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, pars, y0s, phase0s,
-              t_ends, t_froms, t_mids, rtol, atols, h_max, seg_t, seg_Vs, hold_froms, vtols, max_steps, los, his,
+              t_ends, t_froms, t_mids, rtol, atols, h_max, dts, seg_t, seg_Vs, hold_froms, vtols, max_steps, los, his,
               sec_vs, sec_on, sec_t0s, ev_cap, summary, y_last, infos, counts, t_last):
     """Run every point ``i`` (row ``i`` of each per-point argument) by the hybrid driver; its summary row out.
 
@@ -202,6 +203,8 @@ def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release,
         Per point: the summary window's start and split (s), ``t_from <= t_mid``.
     rtol, atols, h_max : float, ndarray (P, n), float
         Tolerances (atol per point and component) and the largest step (s).
+    dts : ndarray
+        Per point: the fixed step (s) of a method without error control, 0 for the step-size control.
     seg_t, seg_Vs, hold_froms : ndarray
         Drive segments: start times (shared, first 0) and velocities per point ``(P, n_seg)``; hold times.
     vtols, max_steps, los, his : ndarray, int, ndarray (P, n), ndarray (P, n)
@@ -224,7 +227,7 @@ def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release,
         cnt = np.zeros(N_COUNTS, dtype=np.int64)
         t_last[i] = H.run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick,
                                  pars[i].copy(), y0s[i].copy(), phase0s[i], t_ends[i], rtol, atols[i].copy(), h_max,
-                                 seg_t, seg_Vs[i].copy(), hold_froms[i], np.empty(0), vtols[i], max_steps,
+                                 dts[i], seg_t, seg_Vs[i].copy(), hold_froms[i], np.empty(0), vtols[i], max_steps,
                                  los[i].copy(), his[i].copy(), sec_vs[i], sec_n, sec_t0s[i], np.empty(0),
                                  np.empty((0, n)), np.empty(0, dtype=np.int64), ev_t, ev_k, ev_y, ev_r, cnt, info,
                                  acc)

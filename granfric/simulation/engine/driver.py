@@ -28,8 +28,8 @@ from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, N_COUNTS
 if TYPE_CHECKING:
     from granfric.simulation.engine.variational import CompiledVariational
 
-__all__ = ["BLOCK_STEPPERS", "BUFFER_GROWTH", "INTERNAL_STEPPERS", "STEPPERS", "BatchRun", "HybridRun", "Stepper",
-           "run", "run_batch"]
+__all__ = ["BLOCK_STEPPERS", "BUFFER_GROWTH", "FIXED_STEPPERS", "INTERNAL_STEPPERS", "STEPPERS", "BatchRun",
+           "HybridRun", "Stepper", "run", "run_batch"]
 
 #: first capacities of the samples and the events; each grows by BUFFER_GROWTH when it fills, and the run is
 #: then repeated, so the first capacity is large (np.empty reserves it; only the pages written are used):
@@ -43,13 +43,15 @@ _NO_ACC = np.empty(0)
 
 @dataclass(frozen=True)
 class Stepper:
-    """A compiled one-step method: the stepper function, the order of its error estimate, whether it is implicit."""
+    """A compiled one-step method: the stepper function, the order of its error estimate, whether it is implicit,
+    whether it takes a fixed step ``dt`` (no error estimate: ``error_order`` is the method's order)."""
 
     name: str
     module: str
     attr: str
     error_order: int
     implicit: bool
+    fixed_step: bool = False
 
     def load(self):
         """The stepper's array form (an :class:`~granfric.simulation.engine.signatures.ArrayStepper`)."""
@@ -75,8 +77,34 @@ INTERNAL_STEPPERS = {
     "rodas4-blocks": Stepper("rodas4-blocks", "granfric.simulation.engine.rodas4", "rodas4_block_step", 3, True),
     "radau5-blocks": Stepper("radau5-blocks", "granfric.simulation.engine.radau5", "radau5_block_step", 3, True),
 }
+#: steppers of a fixed step ``dt`` (run and run_batch take them by name, with ``dt``; not values of
+#: model_run's ``method=``, which takes no step size)
+FIXED_STEPPERS = {
+    "rk4": Stepper("rk4", "granfric.simulation.engine.rk4", "rk4_step", 4, False, fixed_step=True),
+}
 #: the block stepper of each method that has one (the sensitivity runs' choice)
 BLOCK_STEPPERS = {"rodas4": "rodas4-blocks", "radau5": "radau5-blocks"}
+
+
+def _stepper(method: str) -> Stepper:
+    """The stepper named ``method`` in any of the tables."""
+    for table in (STEPPERS, FIXED_STEPPERS, INTERNAL_STEPPERS):
+        if method in table:
+            return table[method]
+    raise ParameterError(f"method = {method!r}; the engine's steppers: "
+                         f"{', '.join([*STEPPERS, *FIXED_STEPPERS, *INTERNAL_STEPPERS])}")
+
+
+def _fixed_dt(st: Stepper, dt) -> float:
+    """The driver's fixed step of ``st``: ``dt`` (finite, > 0) for a fixed-step method, else 0."""
+    if not st.fixed_step:
+        if dt is not None:
+            raise ParameterError(f"dt = {dt!r}: method {st.name!r} controls its step size (dt is for "
+                                 f"{', '.join(FIXED_STEPPERS)})")
+        return 0.0
+    if dt is None or not (np.isfinite(dt) and dt > 0):
+        raise ParameterError(f"dt = {dt!r}: method {st.name!r} takes a fixed step, need a finite dt > 0")
+    return float(dt)
 
 
 def _affine_step():
@@ -130,7 +158,8 @@ class HybridRun:
 def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray, phase0: int, t_end: float,
         method: str, rtol: float, atol: np.ndarray, seg_t: np.ndarray, seg_V: np.ndarray, hold_from: float,
         t_eval: np.ndarray | None, max_steps: int, vtol: float, h_max: float = np.inf, lo: np.ndarray | None = None,
-        hi: np.ndarray | None = None, section: tuple[float, int, float] | None = None, jump=None) -> HybridRun:
+        hi: np.ndarray | None = None, section: tuple[float, int, float] | None = None, jump=None,
+        dt: float | None = None) -> HybridRun:
     """Run the hybrid driver (see the module docstring); ``t_eval`` None: every step is a sample.
 
     ``cf``: the compiled functions (a :class:`CompiledField`, or the augmented functions of
@@ -141,10 +170,12 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
     ``section``: ``(v_level, count, t_after)``: the run ends at the ``count``-th upward crossing of
     ``v = v_level`` after ``t_after`` (located; the last sample), each crossing an event of kind
     :data:`~granfric.simulation.engine.hybrid.EV_SECTION`.
+    ``dt``: the step of a fixed-step method (:data:`FIXED_STEPPERS`), required there and refused elsewhere.
     """
     from granfric.simulation.engine import hybrid as H
 
-    st = STEPPERS[method] if method in STEPPERS else INTERNAL_STEPPERS[method]
+    st = _stepper(method)
+    fixed_dt = _fixed_dt(st, dt)
     step = st.kernel()
     rest_step = _affine_step() if cf.rest_affine else step
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf)
@@ -167,6 +198,7 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
                               cf.model.can_stick, par,
                               np.ascontiguousarray(y0, dtype=float), int(phase0),
                               float(t_end), float(rtol), np.ascontiguousarray(atol, dtype=float), float(h_max),
+                              fixed_dt,
                               np.ascontiguousarray(seg_t, dtype=float), np.ascontiguousarray(seg_V, dtype=float),
                               float(hold_from), grid, float(vtol), int(max_steps), lo, hi, sec_v, sec_n, sec_t0,
                               out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info,
@@ -238,8 +270,9 @@ def _per_point(x, n_points: int, width: int | None, name: str) -> np.ndarray:
 def _batch_args(cf: CompiledField, pars, y0s, phase0s, t_ends, t_from, t_mid, method: str, rtol: float, atol,
                 seg_t, seg_V, hold_from, vtol, lo, hi, section) -> dict:
     """The checked, contiguous per-point arrays of :func:`run_batch` (a one-line ParameterError otherwise)."""
-    if method not in STEPPERS:
-        raise ParameterError(f"method = {method!r}; the engine's steppers: {', '.join(STEPPERS)}")
+    if method not in STEPPERS and method not in FIXED_STEPPERS:
+        raise ParameterError(f"method = {method!r}; the engine's steppers: "
+                             f"{', '.join([*STEPPERS, *FIXED_STEPPERS])}")
     y0s = np.ascontiguousarray(np.atleast_2d(np.asarray(y0s, dtype=float)))
     n_points, n = y0s.shape
     if n != cf.n or n_points < 1:
@@ -273,7 +306,7 @@ def _batch_args(cf: CompiledField, pars, y0s, phase0s, t_ends, t_from, t_mid, me
 
 def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: float, atol, seg_t, seg_V, *,
               t_from=None, t_mid=None, hold_from=np.inf, vtol=0.0, max_steps: int = 10_000_000,
-              h_max: float = np.inf, lo=None, hi=None, section: tuple | None = None) -> BatchRun:
+              h_max: float = np.inf, lo=None, hi=None, section: tuple | None = None, dt=None) -> BatchRun:
     """Run many points of one model in one compiled call (:mod:`granfric.simulation.engine.batch`).
 
     Each point is the run :func:`run` would make with its row of each per-point argument (``t_eval``
@@ -301,6 +334,8 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
     section : (float or array_like, float or array_like), optional
         ``(v_level, t_after)``: count the upward crossings of ``v = v_level`` after ``t_after`` (the
         run does not end at one).
+    dt : float or array_like, optional
+        The step per point (s) of a fixed-step method (:data:`FIXED_STEPPERS`), required there.
 
     Returns
     -------
@@ -315,11 +350,17 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
                     lo, hi, section)
     if not (isinstance(max_steps, (int, np.integer)) and max_steps > 0):
         raise ParameterError(f"max_steps = {max_steps!r}: need a positive integer")
-    st = STEPPERS[method]
+    st = _stepper(method)
+    n_points, n = a["y0s"].shape
+    if st.fixed_step:
+        a["dts"] = _per_point(np.nan if dt is None else dt, n_points, None, "dt")
+        for x in a["dts"]:
+            _fixed_dt(st, x)
+    else:
+        a["dts"] = np.full(n_points, _fixed_dt(st, dt))
     step = st.kernel()
     rest_step = _affine_step() if cf.rest_affine else step
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf)
-    n_points, n = a["y0s"].shape
     summary, y_last = np.full((n_points, B.N_SUMMARY), np.nan), np.full((n_points, n), np.nan)
     infos, counts = np.zeros((n_points, H.N_INFO), dtype=np.int64), np.zeros((n_points, N_COUNTS), dtype=np.int64)
     t_last = np.zeros(n_points)
@@ -335,7 +376,7 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         try:
             B.run_batch(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release,
                         first_class(H.no_jump), cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"],
-                        sub["t_ends"], sub["t_from"], sub["t_mid"], float(rtol), sub["atol"], float(h_max),
+                        sub["t_ends"], sub["t_from"], sub["t_mid"], float(rtol), sub["atol"], float(h_max), sub["dts"],
                         sub["seg_t"], sub["seg_V"], sub["hold_from"], sub["vtol"], int(max_steps), sub["lo"],
                         sub["hi"], sub["sec_v"], bool(sub["sec_on"]), sub["sec_t0"], int(cap_ev), s_sum, s_y, s_inf,
                         s_cnt, s_t)

@@ -42,7 +42,11 @@ a grid ``t_eval`` are sub-steps too, so every sample and event has the
 stepper's own accuracy.  Without a grid every accepted step is a
 sample.  Step-size control: ``h_new = h min(5, max(0.2, 0.9 err^(-1/(order + 1))))``,
 ``h_new = 5 h`` after a step whose error norm is 0 (every step of the exact
-flow), at most ``h_max``.
+flow), at most ``h_max``.  With a fixed step ``dt > 0`` (a method without an
+error estimate, :mod:`~granfric.simulation.engine.rk4`) every step is ``dt``,
+shortened only to end on a drive boundary or the hold, and the next one starts
+``dt`` after a located event; no step is rejected, and a state or field that
+is not finite stops the run (``ST_NONFINITE``).
 
 At a stick, a release and (for a model that can stick) the hold, once the
 driver has set ``v = 0``, it calls ``jump(kind, y, par, V)`` (``V`` the drive
@@ -457,7 +461,7 @@ def _initial_step(y, f, span, h_max, rtol, atol):
 
 @njit(cache=True, error_model="numpy")
 def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, par, y, phase0, t_end,
-         rtol, atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n, sec_t0, out_t,
+         rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n, sec_t0, out_t,
          out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc, f, y1, f1, ys, fs, work):
     """:func:`run_hybrid` on borrowed arrays (:func:`~granfric.simulation.engine.pointers.borrow`), ``y`` the
     state (``y0`` at the start), ``f`` ... ``work`` the driver's scratch."""
@@ -477,7 +481,7 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     else:
         ie = _samples(t_eval, 0, t, y, f, t, phase, stepper, F, J, par, V, rtol, atol, ys, fs, work, counts, info,
                       out_t, out_y, out_ph, 1, acc)
-    h = _initial_step(y, f, t_end, h_max, rtol, atol)
+    h = dt if dt > 0.0 else _initial_step(y, f, t_end, h_max, rtol, atol)
     zero_phases = 0
     n_sec = 0
     expo = -1.0 / (order + 1.0)
@@ -496,6 +500,9 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
         ok = math.isfinite(err)
         for j in range(n):
             ok = ok and math.isfinite(y1[j]) and math.isfinite(f1[j])
+        if not ok and dt > 0.0:
+            info[I_STATUS] = ST_NONFINITE
+            return t
         if not ok or err > 1.0:
             info[I_REJECTED] += 1
             h = ht * (0.25 if not ok else max(SHRINK, SAFETY * err ** expo))
@@ -588,8 +595,11 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
             while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= t:
                 iseg += 1
         else:
-            h = ht * min(GROW, max(SHRINK, SAFETY * err ** expo)) if err > 0.0 else ht * GROW
-            h = min(h, h_max)
+            if dt > 0.0:
+                h = dt
+            else:
+                h = ht * min(GROW, max(SHRINK, SAFETY * err ** expo)) if err > 0.0 else ht * GROW
+                h = min(h, h_max)
             continue
         stepper, F, J, V = _phase_field(phase, seg_V[iseg], can_stick, step, rest_step, slide, slide_jac,
                                         rest, rest_jac)
@@ -599,14 +609,15 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
 
 
 _SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, types.boolean, VEC, VEC,
-                     types.int64, types.float64, types.float64, VEC, types.float64, VEC, VEC, types.float64, VEC,
+                     types.int64, types.float64, types.float64, VEC, types.float64, types.float64, VEC, VEC,
+                     types.float64, VEC,
                      types.float64, types.int64, VEC, VEC, types.float64, types.int64, types.float64, VEC, MAT, IVEC,
                      VEC, IVEC, MAT, VEC, IVEC, IVEC, VEC)
 
 
 @njit(_SIG, cache=True, error_model="numpy")
 def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, par, y0, phase0,
-               t_end, rtol, atol, h_max, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
+               t_end, rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
                sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc):
     """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
 
@@ -620,6 +631,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     outside ``[lo, hi]`` (per component, infinite where unbounded), after
     writing a sample there.  With ``sec_n > 0`` it ends at the ``sec_n``-th upward
     crossing of ``v = sec_v`` after ``sec_t0``, the crossing its last sample.
+    ``dt > 0`` is a fixed step (module docstring), 0 the step-size control.
     Returns the time reached.
     """
     y = y0.copy()
@@ -628,7 +640,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     work = np.zeros((WORK_BASE_ROWS + WORK_ROWS_PER_DIM * n, 3 * n))
     b = borrow
     t = _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, b(par), b(y), phase0,
-             t_end, rtol, b(atol), h_max, b(seg_t), b(seg_V), hold_from, b(t_eval), vtol, max_steps, b(lo), b(hi),
+             t_end, rtol, b(atol), h_max, dt, b(seg_t), b(seg_V), hold_from, b(t_eval), vtol, max_steps, b(lo), b(hi),
              sec_v, sec_n, sec_t0, b(out_t), b(out_y), b(out_ph), b(ev_t), b(ev_k), b(ev_y), b(ev_r), b(counts),
              b(info), b(acc), b(f), b(y1), b(f1), b(ys), b(fs), b(work))
     keep_alive(y, f, y1, f1, ys, fs, work)
