@@ -1,142 +1,468 @@
-r"""Criticality of the granular model's Hopf bifurcation; Bautin points; quasi-static centre.
+r"""The Hopf normal form along the critical stiffness k*(V) of any :class:`~granfric.model.spec.Model`.
 
-Inertial model (Eqs. 1-3, state ``(s, v, z)``, SI).  Along the Hopf curve
-:math:`k = k^*(V)` of Eq. (9) (the Routh-Hurwitz condition :math:`a_2 a_1 = a_0`
-of the cubic characteristic polynomial, :math:`\omega^2 = a_1`), the first
-Lyapunov coefficient is computed with :mod:`granfric.analysis.normal_form` (Kuznetsov's
-projection formula, unit-norm eigenvector in SI state coordinates
-``(s [m], v [m/s], z [m])``, ``l1 = Re(c1)/omega``; only its sign is
-coordinate independent).  The field is quadratic in the state, so its
-multilinear forms are ``A`` and ``B`` only; they are derived once
-symbolically with the parameters as symbols and generated into numpy
-functions (:mod:`granfric.analysis.generated`: ``sympy.lambdify`` with common-
-subexpression elimination, cached on disk), vectorised over the points of the
-curve; the curve and :func:`hopf_summary` then need neither sympy nor scipy.
+Everything comes from the model's sympy derivations (:mod:`granfric.model.linear`):
+steady sliding, the roots in k of the Hopf condition, and the exact multilinear
+forms of the field (:class:`~granfric.analysis.normal_form.MultilinearForms`).
 
-Quasi-static model (m = 0, state ``(s, z)``).  With :math:`u = z_m - z` the
-model is the Liénard equation
+Double route (vectorised).  The symbolic k* roots, the steady state and the
+derivative tensors are lambdified once and evaluated on the whole array of
+drive velocities; :func:`~granfric.analysis.lyapunov.lyapunov_core` gives l1
+and its error estimate at every point.  Of the real positive roots the largest
+one with a simple pair ``+- i omega`` on the axis is the critical stiffness.
+Models whose steady sliding or k* sympy cannot solve fall back to the numeric
+point-by-point route (:func:`steady_values`, :func:`model_k_star`).
 
-.. math::
+Ball route.  Where the estimate cannot decide the sign of l1 (or everywhere,
+``certify='all'``) l1 is enclosed with
+:func:`~granfric.analysis.enclosure.ball_lyapunov`: the k* root, the steady
+state and the derivatives are evaluated in arb balls
+(:func:`~granfric.analysis.balls.ball_function`) at the binary parameter
+values, so the enclosure holds for the exact point on the curve at that V (an
+interval of V for the l2 of a Bautin point).  Without a closed form the
+enclosure is that of :func:`~granfric.analysis.normal_form.first_lyapunov_coefficient`
+at the binary values of k* and of the steady state.
 
-    \ddot u + \Big(\gamma + \frac{kR}{\nu u}\Big)\dot u
-      + \frac{k}{\nu}\Big(V + \frac R\eta\Big)\Big(1 - \frac{u_c}{u}\Big) = 0,
-    \qquad \gamma = \frac1\eta - \frac{\beta}{R\nu},\quad u_c = \frac{z_m R}{R + \eta V}.
-
-At :math:`k = k^*_{qs}` (Eq. 10), :math:`F(u) = \int f = c\,H(u)` with
-:math:`H = \int h`, :math:`c = \gamma\nu\eta/(k(R + \eta V))`, and the system has the
-exact first integral (:func:`quasistatic_first_integral`)
-
-.. math::
-
-    G = (1 + c\,\dot u)\,\exp\!\big(-c\,\dot u - c^2 H(u)\big),\qquad
-    H(u) = \frac{k}{\nu}\Big(V + \frac R\eta\Big)\big(u - u_c\ln u\big),
-
-whose level sets around the fixed point are closed: the critical quasi-static
-system is a **nonlinear centre**, so every Lyapunov coefficient vanishes (the
-paper's "reduces to zero", Sec. IV B, is exact to all orders) and the Hopf
-bifurcation of the quasi-static model is degenerate (vertical): the periodic
-orbits all exist at the single value k = k*.
+Degenerate by derivation.  For a planar field (the quasi-static reduction of a
+one-state law) :func:`planar_l1_vanishes` decides symbolically whether l1 is
+identically zero along the whole curve: Kuznetsov's formula with the frequency
+as a symbol, its real part taken exactly and reduced modulo
+``omega^2 = det J``.  Only then is a point labelled ``degenerate``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
-from functools import cache
-from typing import TYPE_CHECKING
+import hashlib
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cache, partial
+from pathlib import Path
 
 import numpy as np
+import sympy as sp
 
-from granfric.analysis import generated
-from granfric.analysis.enclosure import EnclosureError, ball_bounds, criticality_from_enclosure
-from granfric.analysis.lyapunov import NumericForms, criticality_label, lyapunov_core
-from granfric.analysis.numeric import k_star as core_k_star
-from granfric.analysis.numeric import lambdified
-from granfric.model.params import PARAM_INFO, ParameterError, Params
+from granfric.analysis.enclosure import EnclosureError, ball_lyapunov, criticality_from_enclosure
+from granfric.analysis.lyapunov import criticality_label, lyapunov_core
+from granfric.analysis.normal_form import MultilinearForms, _enclosures, _exact_field, symmetric_derivatives
+from granfric.model.cache import cached
+from granfric.model.linear import linearize, model_digest, raw_jacobian, steady_state
+from granfric.model.params import ParameterError
+from granfric.model.spec import Model, ModelError, ModelParams
 
-if TYPE_CHECKING:
-    import sympy as sp
+__all__ = ["CERTIFY_MODES", "K_STAR_ROUTES", "TRANSVERSAL_RTOL", "BautinPoint", "HopfCurve", "bautin_points",
+           "critical_stiffness", "criticality_segments", "crossing_speed", "hopf_curve", "jacobian_at",
+           "jacobian_k_derivative", "k_star_route", "planar_l1_vanishes", "reported_l1", "steady_values"]
 
-__all__ = [
-    "BautinPoint",
-    "HopfCurve",
-    "bautin_points",
-    "criticality_segments",
-    "hopf_curve",
-    "hopf_eigenvector",
-    "hopf_summary",
-    "quasistatic_first_integral",
-    "quasistatic_k_star",
-    "quasistatic_k_star_symbolic",
-    "quasistatic_l1",
-    "reported_l1",
-]
-
-#: parameter names in the argument order of every generated function
-_PNAMES = tuple(PARAM_INFO)
+#: relative size of a negative or imaginary part below which a k* root counts as real and positive
+ROOT_TOL = 1e-9
+#: part of the on-disk cache key of the symbolic proofs of this module: its own source
+_SOURCE_DIGEST = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:12]
+#: points of the stiffness grid on which a numeric k* is bracketed
+K_GRID = 161
+#: the routes to k*: roots of the derived Hopf condition, or sign changes of numpy eigenvalues
+K_STAR_ROUTES = ("symbolic", "numeric")
 #: relative tolerance on the real part of the critical pair along the curve
 PAIR_TOL = 1e-7
-#: ``hopf_curve(certify=...)``: ball enclosures where the double estimate cannot decide, everywhere, or nowhere
+#: smallest ``|Re dlambda/dk| / |dlambda/dk|`` of the critical pair that counts as a transversal crossing
+#: (a Hopf point); below it the pair stays on the axis as k varies (round-off is near 1e-16)
+TRANSVERSAL_RTOL = 1e-9
+#: where l1 is enclosed in balls: where the double estimate cannot decide, everywhere, nowhere
 CERTIFY_MODES = ("auto", "all", "none")
-#: why the quasi-static Hopf point is degenerate (l1 = 0 by derivation)
-QS_DEGENERATE = ("quasi-static model at k = k*_qs (Eq. 10): a Lienard equation with an exact first integral, "
-                 "a nonlinear centre, so l1 and every higher coefficient vanish")
 
 
 # ---------------------------------------------------------------------------
-# preparation (once per model variant)
+# steady sliding, Jacobian and k* at one parameter point
 # ---------------------------------------------------------------------------
 @cache
-def _numeric(stress_coupled: bool) -> dict:
-    """The generated numpy functions the inertial curve evaluates: k* (Eq. 9), omega^2, fixed point, forms."""
-    mod = generated.module("hopf", True, stress_coupled)
-    return dict(kstar_fn=lambdified("k_star", True, stress_coupled),
-                omega2_fn=lambdified("omega_sq", True, stress_coupled),
-                fp_fn=mod.fixed_point, forms=NumericForms(mod.forms, mod.FORMS_N, mod.FORMS_ORDER))
+def _steady_fn(model: Model):
+    steady = steady_state(model)
+    if steady is None:
+        return None
+    order = model.state_symbols(True)
+    # scipy first: sympy's solutions may hold special functions numpy lacks (LambertW -> scipy.special.lambertw)
+    return sp.lambdify(model.parameter_symbols, [steady[x] for x in order], modules=["scipy", "numpy"])
 
 
 @cache
-def _inertial(stress_coupled: bool) -> dict:
-    """:func:`_numeric` with the symbolic field, fixed point (Eq. 8), k* (Eq. 9) and the mpmath route."""
-    import sympy as sp
-
-    from granfric.model.derivation import derive
-    from granfric.model.equations import PARAM_SYMBOLS, field, state_symbols
-    f = field(True, stress_coupled)
-    st = state_symbols(True)
-    d = derive(True, stress_coupled)  # fixed point (Eq. 8), k* (Eq. 9), omega^2: one derivation
-    fp = dict(zip(st, (d["fp_s"], d["fp_v"], d["fp_z"])))
-    args = list(PARAM_SYMBOLS)
-    # high-precision route (mpmath) for the Bautin refinement: the field is quadratic,
-    # so the multilinear forms are A(x) and a constant B
-    Jx = sp.Matrix(f).jacobian(st)
-    T2 = [[[sp.diff(f[i], st[j], st[l]) for l in range(3)] for j in range(3)] for i in range(3)]
-    if any(sp.diff(e, x_) != 0 for row in T2 for r_ in row for e in r_ for x_ in st):  # pragma: no cover
-        raise AssertionError("the inertial field is expected to be quadratic in the state")
-    mp_fns = dict(
-        kstar=sp.lambdify(args, d["k_star"], modules="mpmath"),
-        fp=sp.lambdify(args, [fp[x_] for x_ in st], modules="mpmath"),
-        J=sp.lambdify(list(st) + args, Jx, modules="mpmath"),
-        T2=sp.lambdify(args, T2, modules="mpmath"),
-    )
-    return dict(mp=mp_fns, field=f, state=st, fixed_point=fp, kstar=d["k_star"], omega2=d["omega_sq"],
-                **_numeric(stress_coupled))
+def _steady_equations(model: Model):
+    """``(f, jac)``: the steady-sliding equations ``k s - F(V, q)``, ``G(V, q, s)`` and their Jacobian,
+    lambdified once in ``(unknowns, params)``."""
+    S = model.symbols
+    unknowns = [S["s"], *(S[q] for q in model.state)]
+    eqs = sp.Matrix([S["k"] * S["s"] - model.friction, *model.evolution]).subs(S["v"], S["V"])
+    args = [unknowns, list(model.parameter_symbols)]
+    return (sp.lambdify(args, list(eqs), modules="numpy"),
+            sp.lambdify(args, eqs.jacobian(unknowns).tolist(), modules="numpy"))
 
 
-def _param_arrays(params: Params, **over) -> list[np.ndarray]:
-    d = params.as_dict()
-    d.update(over)
-    return [np.asarray(d[n_], dtype=float) for n_ in _PNAMES]
+#: residual of the steady-sliding equations, relative to the size of their terms, accepted as converged
+STEADY_RTOL = 1e-12
 
 
-def _k_star(params: Params, V: np.ndarray) -> np.ndarray:
-    """Inertial k*(V), Eq. (9) (:func:`granfric.k_star`; the raw expression when A != 0)."""
-    if not params.stress_coupled:
-        return np.asarray(core_k_star(params, V=V), dtype=float)
-    fn = _numeric(params.stress_coupled)["kstar_fn"]
-    return np.broadcast_to(np.asarray(fn(*_param_arrays(params, V=V)), dtype=float), V.shape)
+def _converged(f, jac, x: np.ndarray, vals: list) -> bool:
+    """True when ``|f(x)| <= STEADY_RTOL |J| |x|`` componentwise: Newton stopped at round-off, not short of it."""
+    with np.errstate(all="ignore"):
+        resid = np.abs(np.asarray(f(x, vals), dtype=float))
+        scale = np.abs(np.asarray(jac(x, vals), dtype=float)) @ np.abs(x)
+    return bool(np.all(np.isfinite(resid)) and np.all(resid <= STEADY_RTOL * scale))
+
+
+#: starting values of the numeric steady-state search (every unknown the same)
+STEADY_GUESSES = (1.0, 1e-3, 1e3, 1e-6, 1e6)
+#: two roots of the search closer than this (relative) are the same steady state
+SAME_ROOT_RTOL = 1e-8
+
+
+@cache
+def _range_fn(model: Model):
+    """``(lo, hi)`` of the declared ranges of ``(s, q...)`` in the parameters (infinite where undeclared)."""
+    names = ["s", *model.state]
+    lo = [model.ranges[n][0] if n in model.ranges else -sp.oo for n in names]
+    hi = [model.ranges[n][1] if n in model.ranges else sp.oo for n in names]
+    return sp.lambdify([list(model.parameter_symbols)], [lo, hi], modules="numpy")
+
+
+def _numeric_steady(model: Model, p: ModelParams) -> np.ndarray:
+    """Steady sliding by Newton from each of :data:`STEADY_GUESSES` (for laws sympy cannot solve).
+
+    A root counts only when its residual is at round-off (:func:`_converged`, whatever the solver
+    reports) and it lies in the model's declared ranges; the distinct roots must be exactly one.
+
+    Raises
+    ------
+    ModelError
+        No root, or more than one (each named).
+    """
+    from scipy.optimize import root
+
+    f, jac = _steady_equations(model)
+    vals = list(p.values())
+    lo, hi = (np.asarray(b, dtype=float) for b in _range_fn(model)(vals))
+    roots: list[np.ndarray] = []
+    with np.errstate(all="ignore"):
+        for guess in STEADY_GUESSES:
+            x = root(f, np.full(1 + len(model.state), guess), args=(vals,), jac=jac, method="hybr",
+                     options={"xtol": 1e-14}).x
+            if not (np.all(np.isfinite(x)) and _converged(f, jac, x, vals) and np.all((lo <= x) & (x <= hi))):
+                continue
+            if not any(np.all(np.abs(x - r) <= SAME_ROOT_RTOL * np.abs(r)) for r in roots):
+                roots.append(x)
+    names = ("s", *model.state)
+    if len(roots) > 1:
+        found = "; ".join(", ".join(f"{n} = {v:.10g}" for n, v in zip(names, r)) for r in roots)
+        raise ModelError(f"model {model.name!r}: {len(roots)} steady states found numerically at v = V, not one: "
+                         f"{found} (the stability analysis needs a unique steady state)")
+    if not roots:
+        raise ModelError(f"model {model.name!r}: no steady sliding found numerically at {dict(p)}")
+    return np.array([roots[0][0], p["V"], *roots[0][1:]])
+
+
+@cache
+def _friction_fn(model: Model):
+    return sp.lambdify([model.state_symbols(True), model.parameter_symbols], model.friction, modules="numpy")
+
+
+def _real(x) -> np.ndarray:
+    """``x`` as a float array; complex parts become NaN (a steady state or friction that is not real)."""
+    z = np.asarray(x, dtype=complex)
+    return np.where(z.imag == 0, z.real, np.nan)
+
+
+def _check_finite(model: Model, p: ModelParams, y: np.ndarray) -> np.ndarray:
+    """``y``, or a :class:`ModelError` when steady sliding or the friction there is not finite and real."""
+    names = ("s", "v", *model.state)
+    with np.errstate(all="ignore"):
+        F = float(_real(_friction_fn(model)(tuple(np.nan_to_num(y)), tuple(p.values()))))
+    if not (np.all(np.isfinite(y)) and np.isfinite(F)):
+        state = ", ".join(f"{n} = {x:.6g}" for n, x in zip(names, y))
+        raise ModelError(f"model {model.name!r}: the friction is not finite at steady sliding "
+                         f"(F = {F:.6g} at {state}) for the values {dict(p)}")
+    return y
+
+
+def _steady_values(model: Model, p: ModelParams) -> tuple[np.ndarray, str]:
+    """Steady sliding ``(s, v, q...)`` at ``p`` and how it was found: ``"symbolic"`` or ``"numeric"``.
+
+    Raises
+    ------
+    ModelError
+        When there is no steady sliding, or the friction is not finite there.
+    """
+    fn = _steady_fn(model)
+    if fn is None:
+        return _check_finite(model, p, _numeric_steady(model, p)), "numeric"
+    with np.errstate(all="ignore"):
+        y = _real(fn(*p.values()))
+    return _check_finite(model, p, y), "symbolic"
+
+
+@cache
+def _jacobian_fn(model: Model, inertia: bool):
+    lin = linearize(model, inertia)
+    args = list(model.parameter_symbols) + list(model.state_symbols(True))
+    return sp.lambdify(args, lin.jacobian.tolist(), modules="numpy")
+
+
+def _jacobian_at(model: Model, p: ModelParams, inertia: bool = True) -> np.ndarray:
+    """The Jacobian of the field at steady sliding: ``(s, v, q...)`` with inertia, ``(s, q...)`` without."""
+    y, _route = _steady_values(model, p)
+    return np.array(_jacobian_fn(model, inertia)(*p.values(), *y), dtype=float)
+
+
+@cache
+def _k_roots_fn(model: Model, inertia: bool):
+    lin = linearize(model, inertia)
+    if not lin.k_star:
+        return None
+    return sp.lambdify(model.parameter_symbols, lin.k_star, modules="numpy")
+
+
+def _pair_abscissa(model: Model, p: ModelParams, k: float, inertia: bool) -> float:
+    """The largest real part among the non-real eigenvalues of the Jacobian at stiffness k (NaN when all are
+    real): its sign changes in k bracket the Hopf points."""
+    with np.errstate(all="ignore"):
+        lam = np.linalg.eigvals(_jacobian_at(model, p.replace(k=k), inertia))
+    pairs = lam[lam.imag != 0]
+    return float(pairs.real.max()) if pairs.size and np.all(np.isfinite(lam)) else math.nan
+
+
+def _numeric_k_roots(model: Model, p: ModelParams, inertia: bool) -> list[float]:
+    """Roots in k of the Hopf condition from the numpy eigenvalues of the numeric Jacobian.
+
+    The real part of the rightmost complex pair is evaluated on a log grid of
+    :data:`K_GRID` stiffnesses from 1e-8 to 1e8 times ``p.k``; each sign change is
+    refined by Brent's method to round-off.  For any state dimension, as
+    :func:`_pair_crosses` then checks each root.
+    """
+    from scipy.optimize import brentq
+
+    grid = p["k"] * np.logspace(-8, 8, K_GRID)
+    vals = [_pair_abscissa(model, p, k, inertia) for k in grid]
+    out = []
+    for (k0, f0), (k1, f1) in zip(zip(grid, vals), zip(grid[1:], vals[1:])):
+        if np.isfinite(f0) and np.isfinite(f1) and f0 * f1 < 0:
+            out.append(brentq(lambda k: _pair_abscissa(model, p, k, inertia), k0, k1, xtol=1e-300,
+                              rtol=4 * np.finfo(float).eps))
+    return out
+
+
+def k_star_route(model: Model, inertia: bool = True) -> str:
+    """How :func:`_k_star_at` finds k*: ``"symbolic"`` (roots of the derived Hopf condition ``Delta_{n-1} = 0``)
+    or ``"numeric"`` (sign changes of the rightmost complex pair's real part, numpy eigenvalues)."""
+    return "symbolic" if _k_roots_fn(model, inertia) is not None else "numeric"
+
+
+@cache
+def _k_derivative_fns(model: Model, inertia: bool):
+    """Lambdified ``dJ/dk`` and ``dJ/dy_j`` (``y = (s, v, q...)``) of :func:`raw_jacobian`, and ``d f/dk`` of
+    the steady-sliding equations of :func:`_steady_equations`."""
+    S = model.symbols
+    k, y = S["k"], list(model.state_symbols(True))
+    J = raw_jacobian(model, inertia)
+    args = [*model.parameter_symbols, *y]
+    mats = [J.diff(k).tolist(), *(J.diff(x).tolist() for x in y)]
+    unknowns = [S["s"], *(S[q] for q in model.state)]
+    eqs = sp.Matrix([k * S["s"] - model.friction, *model.evolution]).subs(S["v"], S["V"])
+    return (sp.lambdify(args, mats, modules="numpy"),
+            sp.lambdify([unknowns, list(model.parameter_symbols)], list(eqs.diff(k)), modules="numpy"))
+
+
+def _jacobian_k_derivative(model: Model, p: ModelParams, inertia: bool = True) -> np.ndarray:
+    """``dJ/dk`` at steady sliding: the explicit dependence on k and that through the steady state.
+
+    The steady state's derivative comes from implicit differentiation of its
+    equations ``f(s, q; k) = 0``: ``d(s, q)/dk = -f_x^{-1} f_k`` (``v = V`` does not move).
+    """
+    y, _route = _steady_values(model, p)
+    mats_fn, fk_fn = _k_derivative_fns(model, inertia)
+    _f, jac = _steady_equations(model)
+    vals = list(p.values())
+    u = np.delete(y, 1)
+    with np.errstate(all="ignore"):
+        du = -np.linalg.solve(np.array(jac(u, vals), dtype=float), np.array(fk_fn(u, vals), dtype=float))
+        mats = [np.array(m, dtype=float) for m in mats_fn(*vals, *y)]
+    dy = np.insert(du, 1, 0.0)
+    return mats[0] + sum(d * m for d, m in zip(dy, mats[1:]))
+
+
+def _crossing_speed(model: Model, p: ModelParams, k: float, inertia: bool = True) -> complex:
+    """``d lambda/dk`` of the critical pair (the eigenvalue of largest imaginary part) at stiffness ``k``.
+
+    First-order perturbation theory, ``w^H (dJ/dk) u / (w^H u)`` with the left and
+    right eigenvectors ``w``, ``u`` and the exact ``dJ/dk`` of
+    :func:`_jacobian_k_derivative`: no finite difference, so a pair that stays on
+    the imaginary axis for every k (e.g. a friction law with ``sigma = 0``) gives
+    a real part at round-off.
+    """
+    from scipy.linalg import eig
+
+    pk = p.replace(k=k)
+    lam, left, right = eig(_jacobian_at(model, pk, inertia), left=True, right=True)
+    i = int(np.argmax(np.abs(lam.imag)))
+    w, u = left[:, i], right[:, i]
+    return complex(w.conj() @ _jacobian_k_derivative(model, pk, inertia) @ u / (w.conj() @ u))
+
+
+def _transversal(model: Model, p: ModelParams, k: float, inertia: bool) -> bool:
+    with np.errstate(all="ignore"):
+        d = _crossing_speed(model, p, k, inertia)
+    return bool(np.isfinite(d) and abs(d.real) > TRANSVERSAL_RTOL * abs(d))
+
+
+def _pair_crosses(model: Model, p: ModelParams, k: float, inertia: bool) -> bool:
+    """A simple pair ``+- i omega`` on the axis at k that crosses it transversally as k varies (a Hopf point)."""
+    lam = np.linalg.eigvals(_jacobian_at(model, p.replace(k=k), inertia))
+    pair = lam[np.argmax(np.abs(lam.imag))]
+    on_axis = bool(abs(pair.imag) > 0 and abs(pair.real) <= 1e-6 * abs(pair))
+    return on_axis and _transversal(model, p, k, inertia)
 
 
 # ---------------------------------------------------------------------------
-# Hopf curve
+# the point functions of ``p`` (model ``p.model``)
+# ---------------------------------------------------------------------------
+def steady_values(p: ModelParams) -> tuple[np.ndarray, str]:
+    """Steady sliding ``(s, v, q...)`` of ``p.model`` at ``p`` (Eq. 8 for the paper's model) and how it was
+    found: ``"symbolic"`` or ``"numeric"``.
+
+    Raises
+    ------
+    ModelError
+        When there is no steady sliding, or the friction is not finite there.
+    """
+    return _steady_values(p.model, p)
+
+
+def jacobian_at(p: ModelParams, inertia: bool = True) -> np.ndarray:
+    """The Jacobian at steady sliding: ``(s, v, q...)`` with inertia, ``(s, q...)`` without."""
+    return _jacobian_at(p.model, p, inertia)
+
+
+def jacobian_k_derivative(p: ModelParams, inertia: bool = True) -> np.ndarray:
+    """``dJ/dk`` at steady sliding, through the steady state included (see :func:`crossing_speed`)."""
+    return _jacobian_k_derivative(p.model, p, inertia)
+
+
+def crossing_speed(p: ModelParams, k: float, inertia: bool = True) -> complex:
+    """``d lambda/dk`` of the critical pair at stiffness ``k``: first-order perturbation theory with the exact
+    ``dJ/dk`` (no finite difference), so a pair that stays on the axis for every k has a real part at round-off."""
+    return _crossing_speed(p.model, p, k, inertia)
+
+
+def critical_stiffness(p: ModelParams, inertia: bool = True, route: str | None = None) -> float | None:
+    """The critical stiffness k* (N/m; Eq. 9 with inertia, Eq. 10 without, for the paper's model) at the other
+    values of ``p``: the largest real positive root of the Hopf condition where a pair crosses the imaginary axis
+    transversally; None when there is none.  ``route`` as in :func:`k_star_route`."""
+    return _k_star_at(p.model, p, inertia, route)
+
+
+def _k_star_at(model: Model, p: ModelParams, inertia: bool = True, route: str | None = None) -> float | None:
+    """The critical stiffness k* (N/m) at the other values of ``p``: where a pair ``+- i omega`` crosses.
+
+    The Hopf condition ``Delta_{n-1} = 0`` is solved for k symbolically
+    (:func:`granfric.model.linear.linearize`); of its roots the real positive
+    ones at which the spectrum has a pair on the imaginary axis are kept, and
+    the largest is returned (steady sliding is stable for stiffer springs).
+    A root where the pair does not cross the axis transversally
+    (``Re dlambda/dk = 0``, :func:`_crossing_speed`) is no Hopf point and is
+    dropped.  None when there is no such root.
+
+    ``route`` is :func:`k_star_route` by default (the symbolic roots where they
+    were derived); ``"numeric"`` takes the eigenvalue route of
+    :func:`_numeric_k_roots` for any model.
+    """
+    if route not in (None, *K_STAR_ROUTES):
+        raise ParameterError(f"route must be one of {', '.join(K_STAR_ROUTES)}, got {route!r}")
+    fn = _k_roots_fn(model, inertia) if route != "numeric" else None
+    if route == "symbolic" and fn is None:
+        raise ModelError(f"model {model.name!r}: no symbolic k* ({'inertial' if inertia else 'quasi-static'}): "
+                         "steady sliding has no closed form or the state is too large; use route='numeric'")
+    if fn is None:
+        real = _numeric_k_roots(model, p, inertia)
+    else:
+        roots = np.atleast_1d(np.array(fn(*p.values()), dtype=complex))
+        real = [r.real for r in roots if np.isfinite(r) and abs(r.imag) <= ROOT_TOL * abs(r) and r.real > 0]
+    good = [k for k in real if _pair_crosses(model, p, k, inertia)]
+    return max(good) if good else None
+
+
+@cache
+def _forms(model: Model, inertia: bool, order: int = 3) -> MultilinearForms:
+    return MultilinearForms(model.field(inertia), model.state_symbols(inertia), order=order,
+                            params=model.parameter_symbols)
+
+
+# ---------------------------------------------------------------------------
+# l1 identically zero along the curve (planar fields)
+# ---------------------------------------------------------------------------
+def _simp(e: sp.Expr) -> sp.Expr:
+    e = sp.expand_log(sp.logcombine(e, force=True), force=True)
+    return sp.factor(sp.cancel(sp.powsimp(sp.powdenest(e, force=True), force=True)))
+
+
+def _planar_c1(A: sp.Matrix, B: Callable, C: Callable, w: sp.Symbol) -> sp.Expr:
+    """``2 c1`` of Kuznetsov's formula for a planar field with unnormalised q, the frequency the symbol w."""
+    I = sp.I
+    q = sp.Matrix([A[0, 1], I * w - A[0, 0]])
+    pbar = sp.Matrix([[I * w - A[1, 1], A[0, 1]]])
+    qb = q.subs(I, -I)
+    h20 = (2 * I * w * sp.eye(2) - A).LUsolve(B(q, q))
+    h11 = -A.LUsolve(B(q, qb))
+    F21 = C(q, q, qb) + B(qb, h20) + 2 * B(q, h11)
+    return (pbar * F21)[0] / (pbar * q)[0]
+
+
+@cache
+def planar_l1_vanishes(model: Model, inertia: bool = False) -> bool:
+    """True when l1 = 0 identically along k = k*(V) of a planar field, by exact symbolic reduction.
+
+    The derivatives of the field to order 3 are taken at the symbolic steady
+    state and k*, each simplified; ``Re(c1)`` (all symbols real: conjugation
+    is ``i -> -i``) has its numerator reduced modulo ``w^2 - det J`` and must
+    cancel to 0.  The normalisation of q only scales c1 by a positive factor.
+    False when the field is not planar, k* has no single closed form, or the
+    reduction leaves anything (which is no proof that l1 != 0).  Logarithms
+    and powers are expanded as for positive arguments (``force=True``): the
+    physical range of velocities and state variables.  The answer is cached
+    in memory and on disk (:func:`granfric.model.cache.cached`) under the
+    model's digest and this module's source.
+    """
+    key = f"planar-l1-{model.name}-{model_digest(model)}-{_SOURCE_DIGEST}-{int(bool(inertia))}"
+    return bool(cached(key, lambda: _planar_l1_vanishes(model, inertia)))
+
+
+def _planar_l1_vanishes(model: Model, inertia: bool) -> bool:
+    X = model.state_symbols(inertia)
+    lin = linearize(model, inertia)
+    if len(X) != 2 or lin.steady is None or len(lin.k_star) != 1:
+        return False
+    f = model.field(inertia)
+    at = {**{x: lin.steady[x] for x in X}}
+    kst = lin.k_star[0]
+    d = lambda e, *xs: _simp(sp.diff(e, *xs).subs(at).subs(model.symbols["k"], kst))
+    A = sp.Matrix(2, 2, lambda i, j: d(f[i], X[j]))
+    T2: dict[tuple, sp.Expr] = {(i, j, l): d(f[i], X[j], X[l]) for i in range(2) for j in range(2) for l in range(j, 2)}
+    T3: dict[tuple, sp.Expr] = {(i, *mi): d(f[i], *(X[j] for j in mi)) for i in range(2)
+          for mi in ((0, 0, 0), (0, 0, 1), (0, 1, 1), (1, 1, 1))}
+    B = lambda u, v: sp.Matrix([sum(T2[(i, *sorted((j, l)))] * u[j] * v[l] for j in range(2) for l in range(2))
+                                for i in range(2)])
+    C = lambda u, v, z: sp.Matrix([sum(T3[(i, *sorted((j, l, r)))] * u[j] * v[l] * z[r] for j in range(2)
+                                       for l in range(2) for r in range(2)) for i in range(2)])
+    w = sp.Symbol("w", positive=True)
+    c1 = _planar_c1(A, B, C, w)
+    num = sp.expand(sp.numer(sp.together(c1 + c1.subs(sp.I, -sp.I))))
+    W2 = sp.expand(-A[0, 0] ** 2 - A[0, 1] * A[1, 0])
+    rem = sp.rem(sp.Poly(num, w), sp.Poly(w**2 - W2, w)).as_expr()
+    return bool(sp.simplify(sp.factor(sp.cancel(rem))) == 0)
+
+
+def _degenerate_reason(model: Model, inertia: bool) -> str | None:
+    if inertia or not planar_l1_vanishes(model, inertia):
+        return None
+    return (f"quasi-static {model.name} at k = k*(V): Kuznetsov's l1 reduces symbolically to 0 for every "
+            "parameter value (the Hopf point is degenerate; higher coefficients decide)")
+
+
+# ---------------------------------------------------------------------------
+# the curve
 # ---------------------------------------------------------------------------
 def criticality_segments(V, labels) -> list[tuple[float, float, str]]:
     """Maximal runs of equal labels along ``V``: ``[(V_first, V_last, label), ...]``."""
@@ -160,142 +486,7 @@ def reported_l1(l1: float, l1_err: float, lo: float, hi: float, certified: bool)
     return dict(l1=float(l1), l1_err=float(l1_err), l1_route="double")
 
 
-@dataclass(frozen=True)
-class HopfCurve:
-    """The inertial Hopf curve k*(V) with its normal-form data (SI).
 
-    Attributes
-    ----------
-    V, k_star, omega, l1, l1_err : ndarray
-        Points where a Hopf point exists (k* > 0 and omega^2 = a1 > 0).
-        ``l1`` as in :mod:`granfric.analysis.normal_form`; ``l1_err`` its round-off scale.
-    criticality : ndarray of str
-        'subcritical' / 'supercritical' / 'undecided' per point: from the
-        enclosure where ``certified``, else from the sign of l1 against its error
-        estimate ``l1_err``.
-    excluded_V : ndarray
-        Requested velocities with no Hopf point (k* <= 0 or omega^2 <= 0).
-    l1_lo, l1_hi : ndarray
-        Rigorous enclosure of l1 (ball arithmetic) where ``certified``, NaN elsewhere.
-    certified : ndarray of bool
-        Points whose label comes from a ball enclosure.
-    """
-
-    V: np.ndarray
-    k_star: np.ndarray
-    omega: np.ndarray
-    l1: np.ndarray
-    l1_err: np.ndarray
-    criticality: np.ndarray
-    excluded_V: np.ndarray
-    l1_lo: np.ndarray = field(default_factory=lambda: np.empty(0))
-    l1_hi: np.ndarray = field(default_factory=lambda: np.empty(0))
-    certified: np.ndarray = field(default_factory=lambda: np.empty(0, dtype=bool))
-
-    def segments(self) -> list[tuple[float, float, str]]:
-        """Maximal runs of equal criticality: ``[(V_first, V_last, label), ...]``."""
-        return criticality_segments(self.V, self.criticality)
-
-    def points(self) -> list[dict]:
-        """JSON-ready list of ``{V, k_star, omega, l1, l1_err, l1_route, l1_enclosure, certified, criticality}``.
-
-        ``l1_enclosure`` is ``[lo, hi]`` where certified, else None; ``l1`` is :func:`reported_l1`'s.
-        """
-        cert = self.certified if len(self.certified) == len(self.V) else np.zeros(len(self.V), dtype=bool)
-        out = []
-        for i in range(len(self.V)):
-            enc = [float(self.l1_lo[i]), float(self.l1_hi[i])] if cert[i] else None
-            l1 = reported_l1(float(self.l1[i]), float(self.l1_err[i]), float(self.l1_lo[i]) if cert[i] else 0.0,
-                             float(self.l1_hi[i]) if cert[i] else 0.0, bool(cert[i]))
-            out.append(dict(V=float(self.V[i]), k_star=float(self.k_star[i]), omega=float(self.omega[i]), **l1,
-                            l1_enclosure=enc, certified=bool(cert[i]), criticality=str(self.criticality[i])))
-        return out
-
-
-def _curve_core(params: Params, V: np.ndarray):
-    """k*, omega^2, the mask of genuine points and the :func:`lyapunov_core` result along k = k*(V)."""
-    sym = _numeric(params.stress_coupled)
-    ks = _k_star(params, V)
-    with np.errstate(invalid="ignore"):
-        pa = _param_arrays(params, V=V, k=np.where(ks > 0, ks, 1.0))
-        om2 = np.broadcast_to(np.asarray(sym["omega2_fn"](*pa), dtype=float), V.shape)
-    ok = np.isfinite(ks) & (ks > 0) & np.isfinite(om2) & (om2 > 0)
-    fp = [np.broadcast_to(np.asarray(c_, dtype=float), V.shape) for c_ in sym["fp_fn"](*pa)]
-    vals = sym["forms"].evaluate_args(*fp, *pa)
-    res = lyapunov_core(vals[1], vals[2:], tol=PAIR_TOL)
-    ok &= res["status"] == 0
-    return ks, om2, ok, res
-
-
-def hopf_curve(params: Params, V, *, certify: str = "auto") -> HopfCurve:
-    """First Lyapunov coefficient along the inertial Hopf curve k = k*(V).
-
-    The vectorised double route gives l1 and its error estimate at every point;
-    where the estimate cannot decide the sign (``certify='auto'``), or at every
-    point (``'all'``), l1 is enclosed in ball arithmetic
-    (:func:`granfric.analysis.hopf_balls.curve_enclosure`) and the label
-    follows the enclosure; ``'none'`` keeps the double route only.
-
-    Parameters
-    ----------
-    params : Params
-        Parameters (SI); ``params.k`` and ``params.V`` are ignored (k = k*(V)).
-        Needs ``m > 0`` (inertia): the quasi-static Hopf point is a centre,
-        see :func:`quasistatic_first_integral`.
-    V : array_like
-        Drive velocities (m/s), > 0.
-    certify : {'auto', 'all', 'none'}
-        Where to enclose l1 in balls.
-
-    Returns
-    -------
-    HopfCurve
-        Only the velocities that have a Hopf point; the others in ``excluded_V``.
-
-    Raises
-    ------
-    ParameterError
-        For m = 0, non-positive or non-finite V, or when no V has a Hopf point.
-    """
-    if params.quasistatic:
-        raise ParameterError("hopf_curve needs inertia (m > 0); the quasi-static Hopf point is a "
-                             "nonlinear centre (l1 = 0 exactly), see quasistatic_first_integral")
-    if certify not in CERTIFY_MODES:
-        raise ParameterError(f"certify must be one of {', '.join(CERTIFY_MODES)}, got {certify!r}")
-    V = np.atleast_1d(np.asarray(V, dtype=float))
-    if V.ndim != 1 or not np.all(np.isfinite(V)) or np.any(V <= 0):
-        raise ParameterError("V must be a 1-D array of finite velocities > 0 m/s")
-    ks, _om2, ok, res = _curve_core(params, V)
-    if not np.any(ok):
-        raise ParameterError(
-            f"no Hopf point for V in [{V.min():g}, {V.max():g}] m/s (k* <= 0 or omega^2 <= 0 everywhere)")
-    l1, err = res["l1"][ok], res["l1_err"][ok]
-    crit = np.array([criticality_label(a, b) for a, b in zip(l1, err)], dtype=object)
-    lo, hi = np.full(l1.shape, np.nan), np.full(l1.shape, np.nan)
-    cert = np.zeros(l1.shape, dtype=bool)
-    todo = {"auto": crit == "undecided", "all": np.ones(l1.shape, dtype=bool), "none": cert}[certify]
-    for i in np.nonzero(todo)[0]:
-        lo[i], hi[i] = _enclose_l1(params, float(V[ok][i]))
-        cert[i] = True
-        crit[i] = criticality_from_enclosure(lo[i], hi[i])
-    arrs = [V[ok], ks[ok], res["omega"][ok], l1, err, crit.astype(str), V[~ok], lo, hi, cert]
-    for a in arrs:
-        a.setflags(write=False)
-    return HopfCurve(*arrs)
-
-
-def _enclose_l1(params: Params, V: float) -> tuple[float, float]:
-    """Ball enclosure ``[lo, hi]`` of l1 at (k*(V), V); ``(-inf, inf)`` when no step can be certified."""
-    from granfric.analysis.hopf_balls import curve_enclosure
-    try:
-        return curve_enclosure(params, V).bounds("l1")
-    except EnclosureError:
-        return (-np.inf, np.inf)
-
-
-# ---------------------------------------------------------------------------
-# Bautin points
-# ---------------------------------------------------------------------------
 @dataclass(frozen=True)
 class BautinPoint:
     """A generalised-Hopf point on the curve: l1(V) = 0 (SI).
@@ -342,86 +533,283 @@ class BautinPoint:
                     l2_enclosure=list(self.l2_enclosure) if self.l2_enclosure else None)
 
 
-def _l1_mp(params: Params, V, dps: int = 40):
-    """l1 at k*(V) in ``dps``-digit arithmetic (mpmath): same formula and normalisation.
 
-    The wet set is stiff (|lambda| from 1e-2 to 1e5 1/s) and the contributions
-    to c1 cancel to about 1e-6 of their size, so double precision leaves l1
-    with an absolute noise ~1e-4 near a Bautin point: too much to place l1 = 0
-    to 1e-8 relative in V.  40 digits remove the problem.
+@dataclass(frozen=True)
+class HopfCurve:
+    """The Hopf curve k*(V) of a model with the first Lyapunov coefficient on it (SI).
+
+    Attributes
+    ----------
+    model : str
+    inertia : bool
+        State ``(s, v, q...)`` with inertia, ``(s, q...)`` in the quasi-static reduction.
+    V, k_star, omega, l1, l1_err : ndarray
+        Points that have a Hopf point (a real positive k* with a simple pair on the axis);
+        ``l1`` as in :mod:`granfric.analysis.normal_form`, ``l1_err`` its error estimate.
+    l1_lo, l1_hi : ndarray
+        Rigorous enclosure of l1 where ``certified`` (``[0, 0]`` where degenerate), NaN elsewhere.
+    certified : ndarray of bool
+        Points whose label comes from a ball enclosure (or from the derivation).
+    criticality : ndarray of str
+        'subcritical' / 'supercritical' where the enclosure (else the estimate) decides the sign,
+        'undecided' where it does not, 'degenerate' only with ``degenerate_reason``.
+    root : ndarray of int
+        Index of the chosen root in ``linearize(model, inertia).k_star`` (-1: numeric k*).
+    excluded_V : ndarray
+        Requested velocities with no Hopf point.
+    degenerate_reason : str or None
+        Why l1 = 0 exactly along the whole curve, when it does by derivation.
     """
-    import mpmath as mp
-    with mp.workdps(dps):
-        fns = _inertial(params.stress_coupled)["mp"]
-        pd = params.as_dict()
-        pd["V"] = mp.mpf(V)
-        pa = [mp.mpf(pd[n_]) if n_ != "V" else pd["V"] for n_ in _PNAMES]
-        pa[_PNAMES.index("k")] = mp.mpf(1)
-        ks = fns["kstar"](*pa)
-        pa[_PNAMES.index("k")] = ks
-        x0 = fns["fp"](*pa)
-        A = mp.matrix(fns["J"](*x0, *pa))
-        T2 = fns["T2"](*pa)
-        E, EL, ER = mp.eig(A, left=True, right=True)
-        j = max(range(3), key=lambda i_: mp.im(E[i_]))
-        om = mp.im(E[j])
-        q = ER[:, j]
-        q = q / mp.norm(q)
-        pbar = EL[j, :]
-        pbar = pbar / sum(pbar[i_] * q[i_] for i_ in range(3))
 
-        def B(u, w):
-            return mp.matrix([sum(T2[i][a][b] * u[a] * w[b] for a in range(3) for b in range(3))
-                              for i in range(3)])
-        qb = q.apply(mp.conj)
-        I3 = mp.eye(3)
-        h20 = mp.lu_solve(2j * om * I3 - A, B(q, q))
-        h11 = -mp.lu_solve(A, B(q, qb))
-        F21 = B(qb, h20) + 2 * B(q, h11)
-        c1 = sum(pbar[i_] * F21[i_] for i_ in range(3)) / 2
-        return mp.re(c1) / om
+    model: str
+    inertia: bool
+    V: np.ndarray
+    k_star: np.ndarray
+    omega: np.ndarray
+    l1: np.ndarray
+    l1_err: np.ndarray
+    l1_lo: np.ndarray
+    l1_hi: np.ndarray
+    certified: np.ndarray
+    criticality: np.ndarray
+    root: np.ndarray
+    excluded_V: np.ndarray = field(default_factory=lambda: np.empty(0))
+    degenerate_reason: str | None = None
 
+    def segments(self) -> list[tuple[float, float, str]]:
+        """Maximal runs of equal criticality: ``[(V_first, V_last, label), ...]``."""
+        return criticality_segments(self.V, self.criticality)
 
-def _at_point(sym: dict, params: Params) -> dict:
-    """``{symbol: value}`` of the state at the fixed point (Eq. 8) and of every parameter."""
-    from granfric.model.equations import SYMBOLS
-    pd = params.as_dict()
-    fpv = [float(c_) for c_ in sym["fp_fn"](*[pd[n_] for n_ in _PNAMES])]
-    at = dict(zip(sym["state"], fpv))
-    at.update({SYMBOLS[n_]: pd[n_] for n_ in _PNAMES})
-    return at
+    def points(self) -> list[dict]:
+        """JSON-ready list of ``{V, k_star, omega, l1, l1_err, l1_route, l1_enclosure, certified, criticality}``.
+
+        ``l1_enclosure`` is ``[lo, hi]`` where certified, else None; ``l1`` is :func:`reported_l1`'s.
+        """
+        cert = self.certified if len(self.certified) == len(self.V) else np.zeros(len(self.V), dtype=bool)
+        out = []
+        for i in range(len(self.V)):
+            enc = [float(self.l1_lo[i]), float(self.l1_hi[i])] if cert[i] else None
+            l1 = reported_l1(float(self.l1[i]), float(self.l1_err[i]), float(self.l1_lo[i]) if cert[i] else 0.0,
+                             float(self.l1_hi[i]) if cert[i] else 0.0, bool(cert[i]))
+            out.append(dict(V=float(self.V[i]), k_star=float(self.k_star[i]), omega=float(self.omega[i]), **l1,
+                            l1_enclosure=enc, certified=bool(cert[i]), criticality=str(self.criticality[i])))
+        return out
 
 
-def bautin_points(params: Params, v_min: float, v_max: float, n: int = 4000, rtol: float = 0.0
-                  ) -> list[BautinPoint]:
-    """All zeros of l1 along the Hopf curve for V in [v_min, v_max], as certified intervals.
+def _param_arrays(model: Model, p: ModelParams, **over) -> list[np.ndarray]:
+    d = {**p.as_dict(), **over}
+    return [np.asarray(d[n], dtype=float) for n in model.parameter_names]
 
-    A log-spaced scan of ``n`` points (the double route with its error
-    estimate) brackets the sign changes, only between neighbours that both have
-    a Hopf point; the signs at the two ends are confirmed by ball enclosures of
-    l1 (:func:`granfric.analysis.hopf_balls.curve_enclosure`), and the bracket is
-    bisected, each midpoint's sign again from its enclosure, until its relative
-    width is at most ``rtol`` or its ends are neighbouring doubles (the default
-    ``rtol = 0``: a relative width of about 2e-16).  l2 is enclosed over the
-    final interval, so its width grows with the interval's (about 1e-5 relative
-    at one ulp for the wet set).  A bracket whose enclosures do not confirm a
-    sign change is dropped.
+
+def _core_at(model: Model, p: ModelParams, V: np.ndarray, k: np.ndarray, inertia: bool) -> dict:
+    """:func:`lyapunov_core` at the steady states of ``(k, V)`` (arrays), closed-form steady sliding."""
+    with np.errstate(all="ignore"):
+        pa = _param_arrays(model, p, V=V, k=np.where(np.isfinite(k) & (k > 0), k, 1.0))
+        y = [np.broadcast_to(np.asarray(c, dtype=float), V.shape) for c in _steady_fn(model)(*pa)]
+        state = y if inertia else [y[0], *y[2:]]
+        vals = _forms(model, inertia).evaluate_args(*state, *pa)
+    finite = np.all(np.isfinite(vals[1]), axis=(-2, -1))
+    A = np.where(finite[:, None, None], vals[1], np.eye(vals[1].shape[-1]))
+    tensors = [np.where(finite.reshape((-1,) + (1,) * (t.ndim - 1)), t, 0.0) for t in vals[2:]]
+    res = lyapunov_core(A, tensors, tol=PAIR_TOL)
+    res["status"] = np.where(finite, res["status"], 1)
+    return res
+
+
+def _symbolic_curve(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
+    """k*, the chosen root and the core result on the whole V array from the lambdified k* roots."""
+    roots = _k_roots_fn(model, inertia)(*_param_arrays(model, p, V=V))
+    best_k = np.full(V.shape, np.nan)
+    best = {"root": np.full(V.shape, -1)}
+    keys = ("l1", "l1_err", "omega")
+    best.update({key: np.full(V.shape, np.nan) for key in keys})
+    for j, r in enumerate(roots):
+        r = np.broadcast_to(np.asarray(r, dtype=complex), V.shape)
+        real = np.isfinite(r) & (np.abs(r.imag) <= ROOT_TOL * np.abs(r)) & (r.real > 0)
+        kr = np.where(real, r.real, np.nan)
+        res = _core_at(model, p, V, kr, inertia)
+        take = real & (res["status"] == 0) & ~(kr <= best_k)
+        take &= np.array([bool(t) and _transversal(model, p.replace(V=float(vi)), float(kk), inertia)
+                          for t, vi, kk in zip(take, V, kr)], dtype=bool)
+        best_k = np.where(take, kr, best_k)
+        best["root"] = np.where(take, j, best["root"])
+        for key in keys:
+            best[key] = np.where(take, res[key], best[key])
+    return best_k, best
+
+
+def _numeric_curve(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
+    """As :func:`_symbolic_curve`, point by point (numeric steady sliding or k*)."""
+    ks = np.full(V.shape, np.nan)
+    out = {"root": np.full(V.shape, -1), **{key: np.full(V.shape, np.nan) for key in ("l1", "l1_err", "omega")}}
+    for i, vi in enumerate(V):
+        pv = p.replace(V=float(vi))
+        kc = _k_star_at(model, pv, inertia)
+        if kc is None:
+            continue
+        y, _route = _steady_values(model, pv.replace(k=kc))
+        state = y if inertia else np.delete(y, 1)
+        vals = _forms(model, inertia).evaluate_args(*state, *pv.replace(k=kc).values())
+        res = lyapunov_core(vals[1], vals[2:], tol=PAIR_TOL)
+        if int(res["status"]) == 0:
+            ks[i] = kc
+            for key in ("l1", "l1_err", "omega"):
+                out[key][i] = float(res[key])
+    return ks, out
+
+
+def _closed_form(model: Model, inertia: bool) -> bool:
+    return _steady_fn(model) is not None and _k_roots_fn(model, inertia) is not None
+
+
+def _base(model: Model, p: ModelParams, inertia: bool) -> ModelParams:
+    if not inertia:
+        model.field(False)          # ModelError when there is no explicit quasi-static velocity
+        return p.replace(m=0.0)
+    if p["m"] <= 0:
+        raise ParameterError("the inertial Hopf curve needs m > 0; use inertia=False for the quasi-static one")
+    return p
+
+
+# ---------------------------------------------------------------------------
+# ball route
+# ---------------------------------------------------------------------------
+@cache
+def _ball_fns(model: Model, inertia: bool, order: int) -> dict:
+    """Ball functions of the k* roots, the steady state and the nonzero derivatives (closed-form models)."""
+    from granfric.analysis.balls import ball_function, nonzero_derivatives
+    P, X = model.parameter_symbols, model.state_symbols(inertia)
+    steady = steady_state(model)
+    if steady is None:
+        raise ModelError(f"model {model.name!r}: no closed-form steady sliding for the ball route")
+    exprs = symmetric_derivatives(_exact_field(model.field(inertia)), X, order)
+    index, kept = nonzero_derivatives(exprs, len(X), order)
+    return dict(k=ball_function(P, _exact_field(linearize(model, inertia).k_star)),
+                steady=ball_function(P, _exact_field([steady[x] for x in X])),
+                forms=ball_function(X + P, kept), index=index, n=len(X))
+
+
+def _builder(model: Model, p: ModelParams, V: float | tuple[float, float], root: int, inertia: bool, order: int):
+    """``build()`` for :func:`ball_lyapunov`: A and the tensors at (k*(V), V), V a float or an interval."""
+    from flint import arb
+
+    from granfric.analysis.balls import tensors_from_flat
+    fns = _ball_fns(model, inertia, order)
+    names = model.parameter_names
+    iV, ik = names.index("V"), names.index("k")
+
+    def build():
+        pa = [arb(x) for x in p.values()]
+        pa[iV] = arb(V[0]).union(arb(V[1])) if isinstance(V, tuple) else arb(V)
+        pa[ik] = arb(1)
+        pa[ik] = fns["k"](*pa)[root]
+        vals = fns["forms"](*fns["steady"](*pa), *pa)
+        return tensors_from_flat(fns["n"], order, fns["index"], vals)
+
+    return build
+
+
+def _enclose(model: Model, p: ModelParams, V, root: int, inertia: bool, *, second: bool = False,
+             omega: float | None = None) -> tuple[tuple[float, float], tuple[float, float] | None]:
+    """``(l1_enclosure, l2_enclosure)`` at (k*(V), V); ``(-inf, inf)`` where a step cannot be certified."""
+    unknown = (-np.inf, np.inf)
+    lam0 = 1j * omega if omega is not None and np.isfinite(omega) else None
+    try:
+        if root >= 0:
+            res = ball_lyapunov(_builder(model, p, V, root, inertia, 5 if second else 3), second=second,
+                                lam0=lam0, decide=not second)
+            return res.bounds("l1"), (res.bounds("l2") if second else None)
+        Vm = float(np.mean(V))
+        kc = _k_star_at(model, p.replace(V=Vm), inertia)
+        if kc is None:
+            return unknown, (unknown if second else None)
+        pk = p.replace(V=Vm, k=kc)
+        y, _route = _steady_values(model, pk)
+        forms = _forms(model, inertia, 5 if second else 3)
+        vals = [*(y if inertia else np.delete(y, 1)), *pk.values()]
+        return _enclosures(forms, dict(zip(forms.symbols, map(float, vals))), second,
+                           lam0 if lam0 is not None else 0j)
+    except (EnclosureError, ZeroDivisionError, ValueError):
+        return unknown, (unknown if second else None)
+
+
+# ---------------------------------------------------------------------------
+# public curve
+# ---------------------------------------------------------------------------
+def _scan(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
+    if _closed_form(model, inertia):
+        return _symbolic_curve(model, p, V, inertia)
+    return _numeric_curve(model, p, V, inertia)
+
+
+def hopf_curve(p: ModelParams, V, inertia: bool = True, certify: str = "auto") -> HopfCurve:
+    """k*(V), omega and the first Lyapunov coefficient along the Hopf curve of the model ``p.model``.
+
+    Parameters
+    ----------
+    p : ModelParams
+        Values of every parameter; ``p.k`` and ``p.V`` are ignored (k = k*(V)),
+        and ``p.m`` too without inertia.
+    V : array_like
+        Drive velocities (m/s), > 0.
+    inertia : bool
+        The inertial field (needs ``m > 0``) or the quasi-static reduction
+        (needs an explicit v from ``k s = F``).
+    certify : {'auto', 'all', 'none'}
+        Enclose l1 in balls where the double estimate cannot decide its sign,
+        everywhere, or nowhere.
+
+    Returns
+    -------
+    HopfCurve
+        Only the velocities with a Hopf point; the others in ``excluded_V``.
+
+    Raises
+    ------
+    ParameterError
+        For a bad ``certify`` or ``V``, ``m <= 0`` with inertia, or no Hopf point at any V.
+    ModelError
+        Without inertia, when the model has no explicit quasi-static velocity.
     """
-    if not (0 < v_min < v_max) or not np.isfinite(v_max):
-        raise ParameterError(f"need 0 < v_min < v_max (m/s), got v_min={v_min!r}, v_max={v_max!r}")
-    if n < 3:
-        raise ParameterError(f"n must be >= 3, got {n}")
-    if not rtol >= 0:
-        raise ParameterError(f"rtol must be >= 0 (0: bisect to neighbouring doubles), got {rtol!r}")
-    V = np.geomspace(v_min, v_max, n)
-    _ks, _om2, ok, res = _curve_core(params, V)
-    sign = np.where(res["l1"] > res["l1_err"], 1, np.where(res["l1"] < -res["l1_err"], -1, 0))
-    out = []
-    for a, b in _brackets(ok, sign):
-        iv = _certified_root(params, float(V[a]), float(V[b]), rtol)
-        if iv is not None:
-            out.append(_bautin_at(params, iv))
-    return out
+    model = p.model
+    if certify not in CERTIFY_MODES:
+        raise ParameterError(f"certify must be one of {', '.join(CERTIFY_MODES)}, got {certify!r}")
+    V = np.atleast_1d(np.asarray(V, dtype=float))
+    if V.ndim != 1 or not np.all(np.isfinite(V)) or np.any(V <= 0):
+        raise ParameterError("V must be a 1-D array of finite velocities > 0 m/s")
+    base = _base(model, p, inertia)
+    ks, res = _scan(model, base, V, inertia)
+    ok = np.isfinite(ks)
+    if not np.any(ok):
+        raise ParameterError(f"model {model.name!r}: no Hopf point for V in [{V.min():g}, {V.max():g}] m/s")
+    reason = _degenerate_reason(model, inertia) if _closed_form(model, inertia) else None
+    l1, err, om, root = res["l1"][ok], res["l1_err"][ok], res["omega"][ok], res["root"][ok]
+    lo, hi = np.full(l1.shape, np.nan), np.full(l1.shape, np.nan)
+    if reason is not None:
+        crit = np.full(l1.shape, "degenerate", dtype=object)
+        lo[:], hi[:] = 0.0, 0.0
+        cert = np.ones(l1.shape, dtype=bool)
+    else:
+        crit = np.array([criticality_label(a, b) for a, b in zip(l1, err)], dtype=object)
+        cert = np.zeros(l1.shape, dtype=bool)
+        todo = {"auto": crit == "undecided", "all": ~cert, "none": cert}[certify]
+        for i in np.nonzero(todo)[0]:
+            (lo[i], hi[i]), _ = _enclose(model, base, float(V[ok][i]), int(root[i]), inertia, omega=om[i])
+            cert[i] = True
+            crit[i] = criticality_from_enclosure(lo[i], hi[i])
+    arrs = dict(V=V[ok], k_star=ks[ok], omega=om, l1=l1, l1_err=err, l1_lo=lo, l1_hi=hi, certified=cert,
+                criticality=crit.astype(str), root=root, excluded_V=V[~ok])
+    for a in arrs.values():
+        a.setflags(write=False)
+    return HopfCurve(model.name, inertia, **arrs, degenerate_reason=reason)
+
+
+# ---------------------------------------------------------------------------
+# Bautin points
+# ---------------------------------------------------------------------------
+def _ball_sign(model: Model, p: ModelParams, V: float, *, root: int, inertia: bool) -> int:
+    (lo, hi), _ = _enclose(model, p, V, root, inertia)
+    return 1 if lo > 0 else (-1 if hi < 0 else 0)
 
 
 def _brackets(ok: np.ndarray, sign: np.ndarray) -> list[tuple[int, int]]:
@@ -439,225 +827,71 @@ def _brackets(ok: np.ndarray, sign: np.ndarray) -> list[tuple[int, int]]:
     return out
 
 
-def _sign_ball(params: Params, V: float) -> int:
-    """Sign of l1 at (k*(V), V) from its enclosure (0: undecided)."""
-    lo, hi = _enclose_l1(params, V)
-    return 1 if lo > 0 else (-1 if hi < 0 else 0)
-
-
-def _certified_root(params: Params, a: float, b: float, rtol: float) -> tuple[float, float] | None:
-    """Bisect [a, b] on certified signs of l1 to relative width <= rtol; None if the signs do not differ."""
-    sa, sb = _sign_ball(params, a), _sign_ball(params, b)
+def _bisect(sign: Callable[[float], int], a: float, b: float, rtol: float) -> tuple[float, float] | None:
+    """Bisect [a, b] on certified signs to relative width <= rtol; None if the end signs do not differ."""
+    sa, sb = sign(a), sign(b)
     if sa == 0 or sb == 0 or sa == sb:
         return None
     while b - a > rtol * a:
         m = float(np.sqrt(a) * np.sqrt(b)) if b / a > 2 else 0.5 * (a + b)
-        if not a < m < b:  # neighbouring doubles
+        if not a < m < b:
             break
-        sm = _sign_ball(params, m)
-        if sm == 0:  # l1 enclosed around 0 at m: try a neighbouring binary velocity
+        sm = sign(m)
+        if sm == 0:                     # enclosed around 0: try the next binary velocity
             m = float(np.nextafter(m, b))
-            sm = _sign_ball(params, m) if m < b else 0
+            sm = sign(m) if m < b else 0
             if sm == 0:
                 break
-        if sm == sa:
-            a = m
-        else:
-            b = m
+        a, b = (m, b) if sm == sa else (a, m)
     return (a, b)
 
 
-def _bautin_at(params: Params, iv: tuple[float, float]) -> BautinPoint:
-    """The Bautin point of a certified interval: k*, omega at its midpoint, l2 enclosed over it."""
-    from granfric.analysis.hopf_balls import curve_enclosure
-    Vm = 0.5 * (iv[0] + iv[1])
-    kb = float(_k_star(params, np.array([Vm]))[0])
-    try:
-        enc = curve_enclosure(params, iv, second=True, decide=False)
-        l2 = enc.l2
-        if l2 is None:  # pragma: no cover - second=True always encloses l2
-            raise EnclosureError("l2 was not enclosed")
-    except EnclosureError:  # l2 not certified over the interval: keep the interval, say so
-        om = float(np.sqrt(_numeric(params.stress_coupled)["omega2_fn"](*_param_arrays(params, V=Vm, k=kb))))
-        return BautinPoint(V=Vm, k_star=kb, omega=om, l2=np.nan, l2_err=np.inf, V_interval=iv,
-                           l2_enclosure=(-np.inf, np.inf))
-    return BautinPoint(V=Vm, k_star=kb, omega=float(enc.omega.mid()), l2=float(l2.mid()), l2_err=float(l2.rad()),
-                       V_interval=iv, l2_enclosure=ball_bounds(l2))
+def bautin_points(p: ModelParams, v_min: float, v_max: float, n: int = 400, inertia: bool = True,
+                  rtol: float = 0.0) -> list[BautinPoint]:
+    """Zeros of l1 along the Hopf curve for V in [v_min, v_max], as certified intervals with l2 enclosed.
 
-
-# ---------------------------------------------------------------------------
-# summary for `granfric stability --json`
-# ---------------------------------------------------------------------------
-_NO_HOPF = dict(k_star=None, omega=None, l1=None, criticality=None, l1_enclosure=None, bautin_distance=None,
-                criticality_note=None)
-
-
-def hopf_summary(params: Params, *, enclose: bool = True) -> dict:
-    """l1 and criticality on the Hopf curve at ``params.V`` (``params.k`` ignored).
-
-    Inertial model: k* of Eq. (9), l1 from the generated numeric route of
-    :func:`hopf_curve` at one point and its ball enclosure (``enclose=True``);
-    quasi-static model: k*_qs of Eq. (10).
-
-    Returns
-    -------
-    dict
-        ``{"V", "k_star", "omega", "l1", "criticality", "l1_enclosure",
-        "bautin_distance", "criticality_note"}``.  ``criticality`` is
-        'subcritical' / 'supercritical' when the enclosure ``[lo, hi]`` of l1
-        excludes 0, else 'undecided' with ``bautin_distance``, the relative
-        distance ``|V - V_B| / V_B`` (an upper bound) to the nearest certified
-        Bautin point within a factor 2 in V (None if there is none).  For the
-        quasi-static model ``l1 = 0.0``, ``l1_enclosure = [0, 0]`` and
-        ``criticality = "degenerate"`` (a nonlinear centre, exact by derivation;
-        the note says why).  With ``enclose=False`` the label is the sign of the
-        double l1 against its error estimate.  ``None`` values where there is no
-        Hopf point at this V.
+    A log-spaced scan of ``n`` points (double route and its estimate)
+    brackets the sign changes between neighbours on the same k* root; the
+    end signs are confirmed by ball enclosures and the bracket is bisected on
+    enclosure signs to relative width ``rtol`` (0: to neighbouring doubles).  l2 is enclosed over the final
+    interval (closed-form models) or at its midpoint.  A curve on which l1 = 0
+    by derivation has no isolated Bautin point: the list is empty.
     """
-    V = params.V
-    if params.quasistatic:
-        kq = quasistatic_k_star(params)
-        if not kq > 0:
-            return dict(V=V, **_NO_HOPF)
-        om2 = _qs_omega2(params.replace(k=kq))
-        return dict(V=V, k_star=kq, omega=float(np.sqrt(om2)) if om2 > 0 else None, l1=0.0,
-                    criticality="degenerate", l1_enclosure=[0.0, 0.0], bautin_distance=None,
-                    criticality_note=QS_DEGENERATE)
-    ks, _om2, ok, res = _curve_core(params, np.array([V]))
-    if not ok[0]:
-        return dict(V=V, **_NO_HOPF)
-    l1 = float(res["l1"][0])
-    out = dict(V=V, k_star=float(ks[0]), omega=float(res["omega"][0]), l1=l1,
-               criticality=criticality_label(l1, float(res["l1_err"][0])), l1_enclosure=None,
-               bautin_distance=None, criticality_note="sign of the double l1 against its error estimate")
-    if not enclose:
-        return out
-    lo, hi = _enclose_l1(params, V)
-    out.update(l1_enclosure=[lo, hi], criticality=criticality_from_enclosure(lo, hi),
-               criticality_note="from the ball enclosure of l1")
-    if out["criticality"] == "undecided":
-        near = [b.V_interval for b in bautin_points(params, V / 2, 2 * V, n=65) if b.V_interval]
-        if near:
-            out["bautin_distance"] = min(max(abs(V - iv[0]), abs(V - iv[1])) / iv[0] for iv in near)
-        out["criticality_note"] = "the enclosure of l1 contains 0: the sign is not certified"
+    if not (0 < v_min < v_max) or not np.isfinite(v_max):
+        raise ParameterError(f"need 0 < v_min < v_max (m/s), got v_min={v_min!r}, v_max={v_max!r}")
+    if n < 3 or not rtol >= 0:
+        raise ParameterError(f"need n >= 3 and rtol >= 0, got n={n}, rtol={rtol!r}")
+    model = p.model
+    base = _base(model, p, inertia)
+    if _closed_form(model, inertia) and _degenerate_reason(model, inertia) is not None:
+        return []
+    V = np.geomspace(v_min, v_max, n)
+    ks, res = _scan(model, base, V, inertia)
+    ok = np.isfinite(ks)
+    sign = np.where(res["l1"] > res["l1_err"], 1, np.where(res["l1"] < -res["l1_err"], -1, 0))
+    out = []
+    for a, b in _brackets(ok, sign):
+        root = int(res["root"][a])
+        if root != int(res["root"][b]):
+            continue
+        iv = _bisect(partial(_ball_sign, model, base, root=root, inertia=inertia), float(V[a]), float(V[b]), rtol)
+        if iv is not None:
+            out.append(_bautin_at(model, base, iv, root, inertia))
     return out
 
 
-def hopf_eigenvector(params: Params) -> dict:
-    """The critical eigenvector of the inertial model at a Hopf point, for the cycles born there.
-
-    Near the Hopf point the cycle is ``x(t) = x* + 2 Re(w(t) q)`` to first order, with the normal
-    form ``dw/dt = (alpha + i omega) w + omega l1 w |w|^2`` (Kuznetsov's projection, the
-    convention of :func:`hopf_curve`: ``<q, q> = 1``, ``<p, q> = 1``), so its radius is
-    ``|w| = sqrt(-alpha / (omega l1))`` where ``alpha = Re(lambda)`` of the critical pair at the
-    parameters of the cycle.
-
-    Parameters
-    ----------
-    params : Params
-        Inertial parameters on the Hopf curve (``k = k*(V)`` of Eq. 9 to the relative tolerance
-        :data:`PAIR_TOL` of the critical pair), e.g. after locating the point in any parameter.
-
-    Returns
-    -------
-    dict
-        ``fixed_point`` (3,) (Eq. 8, SI), ``q`` (3,) complex, ``omega`` (rad/s), ``l1``,
-        ``l1_err``, ``eigenvalues`` (3,) complex.
-
-    Raises
-    ------
-    ParameterError
-        The model is quasi-static, or ``params`` has no simple purely imaginary pair.
-    """
-    if params.quasistatic:
-        raise ParameterError("m = 0: the quasi-static Hopf point is a centre (Eq. 10), it has no cycle branch")
-    sym = _numeric(params.stress_coupled)
-    pa = _param_arrays(params)
-    fp = np.array([float(np.asarray(c_)) for c_ in sym["fp_fn"](*pa)])
-    vals = sym["forms"].evaluate_args(*fp, *pa)
-    res = lyapunov_core(vals[1][None], [v_[None] for v_ in vals[2:]], tol=PAIR_TOL)
-    if res["status"][0] != 0:
-        raise ParameterError(f"no simple purely imaginary pair at k = {params.k!r} N/m, V = {params.V!r} m/s "
-                             f"(eigenvalues {np.round(res['eigenvalues'][0], 6).tolist()}): not a Hopf point")
-    return dict(fixed_point=fp, q=np.asarray(res["q"][0]), omega=float(res["omega"][0]), l1=float(res["l1"][0]),
-                l1_err=float(res["l1_err"][0]), eigenvalues=np.asarray(res["eigenvalues"][0]))
+def _bautin_at(model: Model, p: ModelParams, iv: tuple[float, float], root: int, inertia: bool) -> BautinPoint:
+    Vm = 0.5 * (iv[0] + iv[1])
+    ks, res = _scan(model, p, np.array([Vm]), inertia)
+    _l1, enc2 = _enclose(model, p, iv if root >= 0 else Vm, root, inertia, second=True, omega=float(res["omega"][0]))
+    assert enc2 is not None
+    lo, hi = enc2
+    finite = np.isfinite(lo) and np.isfinite(hi)
+    return BautinPoint(V=Vm, k_star=float(ks[0]), omega=float(res["omega"][0]),
+                       l2=0.5 * (lo + hi) if finite else np.nan, l2_err=0.5 * (hi - lo) if finite else np.inf,
+                       V_interval=iv, l2_enclosure=enc2)
 
 
-# ---------------------------------------------------------------------------
-# quasi-static model
-# ---------------------------------------------------------------------------
-def quasistatic_k_star_symbolic() -> sp.Expr:
-    """k*_qs from the trace condition of the quasi-static Jacobian (Eq. 10), see :func:`granfric.derive`."""
-    return _quasistatic()["kstar"]
-
-
-@cache
-def _quasistatic_numeric() -> dict:
-    """Generated numpy functions of the quasi-static model (A = 0): k*_qs (Eq. 10), det J, fixed point."""
-    mod = generated.module("hopf", False, False)
-    return dict(kstar_fn=mod.k_star, det_fn=mod.det, fp_fn=mod.fixed_point)
-
-
-@cache
-def _quasistatic() -> dict:
-    """:func:`_quasistatic_numeric` with the symbolic field, fixed point, k*_qs and det J."""
-    from granfric.model.derivation import derive
-    from granfric.model.equations import field, state_symbols
-    st = state_symbols(False)
-    d = derive(False, False)  # fixed point, k* from the trace condition (Eq. 10), charpoly
-    det = d["charpoly"][-1]  # lambda^2 + a1 lambda + a0 with a0 = det J
-    return dict(field=field(False), state=st, fixed_point=dict(zip(st, (d["fp_s"], d["fp_z"]))),
-                kstar=d["k_star"], det=det, **_quasistatic_numeric())
-
-
-def quasistatic_k_star(params: Params) -> float:
-    """k*_qs at params.V (Eq. 10) from the symbolic trace condition."""
-    return float(_quasistatic_numeric()["kstar_fn"](*_param_arrays(params)))
-
-
-def _qs_omega2(params: Params) -> float:
-    return float(_quasistatic_numeric()["det_fn"](*_param_arrays(params)))
-
-
-def quasistatic_first_integral() -> sp.Expr:
-    """Exact first integral G(s, z) of the quasi-static model at k = k*_qs (A = 0).
-
-    ``G = (1 + c u') exp(-c u' - c^2 H(u))`` with ``u = z_m - z``,
-    ``u' = -dz/dt`` (a function of s and z through force balance),
-    ``c = gamma nu eta / (k (R + eta V))``, ``gamma = 1/eta - beta/(R nu)``,
-    ``H(u) = (k/nu) (V + R/eta) (u - u_c ln u)``, ``u_c = z_m R/(R + eta V)``.
-    ``dG/dt = 0`` identically when ``k = k*_qs`` (verified symbolically in the
-    tests); G has a non-degenerate extremum at the fixed point, so the
-    equilibrium is a nonlinear centre.
-    """
-    import sympy as sp
-
-    from granfric.model.equations import SYMBOLS, field, state_symbols
-    S = SYMBOLS
-    nu, eta, R, z_m, beta, k, V = (S[n_] for n_ in ("nu", "eta", "R", "z_m", "beta", "k", "V"))
-    f = field(False)
-    _s, z = state_symbols(False)
-    u = z_m - z
-    up = -f[1]
-    gam = 1 / eta - beta / (R * nu)
-    c = gam * nu * eta / (k * (eta * V + R))
-    uc = z_m * R / (R + eta * V)
-    H = (k / nu) * (V + R / eta) * (u - uc * sp.log(u))
-    return (1 + c * up) * sp.exp(-c * up - c**2 * H)
-
-
-def quasistatic_l1(params: Params, second: bool = False):
-    """Numerical l1 (and l2) of the quasi-static model at (k*_qs, params.V) with the generic engine.
-
-    Returns the :class:`granfric.analysis.normal_form.HopfNormalForm` with
-    ``degenerate_reason`` set (l1 = 0 by derivation at the exact k*_qs); the
-    computed |l1| at the binary point is within its error estimate ``l1_err``.
-    """
-    from granfric.analysis.normal_form import first_lyapunov_coefficient, second_lyapunov_coefficient
-    kq = quasistatic_k_star(params)
-    if not kq > 0:
-        raise ParameterError(f"no quasi-static Hopf point: k*_qs = {kq:g} N/m <= 0 (need beta/R > nu/eta)")
-    at = _at_point(_quasistatic(), params.replace(k=kq, m=0.0))
-    fn = second_lyapunov_coefficient if second else first_lyapunov_coefficient
-    nf = fn(_quasistatic()["field"], _quasistatic()["state"], at, tol=PAIR_TOL)
-    return replace(nf, degenerate_reason=QS_DEGENERATE)
+#: the cycles layer's import of the paper's point functions (to be removed when it imports them from
+#: :mod:`granfric.analysis.compiled`)
+from granfric.analysis.compiled import hopf_eigenvector, hopf_summary  # noqa: E402, F401

@@ -71,6 +71,12 @@ def model_params_from_args(args):
     return model, model.values(args.preset, **parse_sets(args.sets, units))
 
 
+def point_from_args(args):
+    """The parameter point of ``args``: ``args.preset`` of the model ``args.model`` (the paper's model when
+    not given, its :class:`Params`) with ``args.sets`` applied."""
+    return model_params_from_args(args)[1] if args.model else params_from_args(args)
+
+
 #: output options whose path is itself a folder (a Zarr store)
 _FOLDER_OUTPUTS = ("store",)
 

@@ -3,8 +3,7 @@ from __future__ import annotations
 
 import math
 
-from granfric.cli.common import add_param_args, dump_json, params_from_args
-from granfric.model.params import PARAM_INFO
+from granfric.cli.common import add_param_args, dump_json
 
 __all__ = ["register"]
 
@@ -14,41 +13,7 @@ def _fmt(v, unit=""):
     return f"{v:.6g} {unit}".rstrip()
 
 
-def _table(r: dict) -> str:
-    p = r["params"]
-    lines = ["parameters (SI):"]
-    lines += [f"  {n:<5} = {_fmt(p[n], PARAM_INFO[n][0]):<18} {PARAM_INFO[n][3]}" for n in PARAM_INFO]
-    fp = r["fixed_point"]
-    lines += [
-        f"model: {'inertial' if r['model']['inertia'] else 'quasi-static (m = 0)'}"
-        f"{', stress-coupled dilatancy (Eq. 7)' if r['model']['stress_coupled'] else ''}",
-        "fixed point (Eq. 8):",
-        f"  s_c = {_fmt(fp['s'], 'm')}   l_c = {_fmt(fp['l'], 'm')}   v_c = {_fmt(fp['v'], 'm/s')}   "
-        f"z_c = {_fmt(fp['z'], 'm')}",
-        f"critical stiffness k* (Eq. 9, inertial)      = {_fmt(r['k_star'], 'N/m')}",
-        f"critical stiffness k* (Eq. 10, quasi-static) = {_fmt(r['k_star_quasistatic'], 'N/m')}",
-        f"Hopf angular frequency at k*                  = {_fmt(r['omega'], 'rad/s')}",
-    ]
-    if not r["hopf"]["exists"]:
-        lines.append(f"  note: {r['hopf']['reason']}")
-    enc = r.get("l1_enclosure")
-    if enc is not None:
-        lines.append(f"first Lyapunov coefficient l1 at k*          in [{enc[0]:.10g}, {enc[1]:.10g}] "
-                     f"({r['criticality']}; ball arithmetic, double route {_fmt(r['l1'])})")
-    elif r.get("l1") is not None:
-        lines.append(f"first Lyapunov coefficient l1 at k*          = {_fmt(r['l1'])} ({r['criticality']})")
-    if r.get("bautin_distance") is not None:
-        lines.append(f"  nearest Bautin point at relative distance {r['bautin_distance']:.3g} in V")
-    lines += [
-        f"steady friction F_c (Eq. 11)                 = {_fmt(r['F_c'], 'N')}",
-        f"slope dF_c/dV (Eq. 12, corrected)            = {_fmt(r['dFc_dV'], 'kg/s')}",
-        "eigenvalues at the given k (1/s): " + ", ".join(f"{re:.6g}{im:+.6g}j" for re, im in r["eigenvalues"]),
-        f"steady sliding at k = {p['k']:g} N/m: {'STABLE' if r['stable'] else 'UNSTABLE'}",
-    ]
-    return "\n".join(lines)
-
-
-#: how each route to k* is named in the table of ``stability --model``
+#: how each route to k* is named in the table
 _ROUTES = {"symbolic": "symbolic Hurwitz determinants", "numeric": "numeric: bisection on numpy eigenvalues"}
 
 
@@ -56,22 +21,35 @@ def _route(route: str | None) -> str:
     return f"   ({_ROUTES[route]})" if route in _ROUTES else ""
 
 
-def _model_table(r: dict) -> str:
-    units = r["units"]
-    lines = [f"model {r['model']['name']!r} ({r['model']['reference']}); parameters (SI):"]
+def _l1_line(r: dict) -> str:
+    enc = r["l1_enclosure"]
+    if enc is not None and all(map(math.isfinite, enc)):
+        return (f"first Lyapunov coefficient l1 at k*         in [{enc[0]:.10g}, {enc[1]:.10g}] "
+                f"({r['criticality']}; ball arithmetic, double route {_fmt(r['l1'])})")
+    return f"first Lyapunov coefficient l1 at k*         = {_fmt(r['l1'])} ({r['criticality']})"
+
+
+def _table(r: dict) -> str:
+    units, m = r["units"], r["model"]
+    lines = [f"model {m['name']!r} ({m['reference']}); parameters (SI):"]
     lines += [f"  {n:<6} = {_fmt(v, units[n])}" for n, v in r["params"].items()]
-    lines += [f"{'inertial' if r['model']['inertia'] else 'quasi-static (m = 0)'}; "
-              f"{'can stick' if r['model']['can_stick'] else 'cannot stick: F(0, q) is not finite'}",
-              f"steady sliding ({r['model']['steady_state']}): "
+    lines += [f"{'inertial' if m['inertia'] else 'quasi-static (m = 0)'}; "
+              f"{'can stick' if m['can_stick'] else 'cannot stick: F(0, q) is not finite'}",
+              f"steady sliding ({m['steady_state']}; Eq. 8 for the paper's model): "
               + "   ".join(f"{n} = {_fmt(v)}" for n, v in r["fixed_point"].items()),
-              f"critical stiffness k* (with inertia)        = {_fmt(r['k_star'], 'N/m')}"
-              + _route(r["model"].get("k_star_route") if r["model"]["inertia"] else None),
-              f"critical stiffness k* (quasi-static)        = {_fmt(r['k_star_quasistatic'], 'N/m')}"
-              + _route(r["model"].get("k_star_route_quasistatic")),
-              f"Hopf angular frequency at k*                = {_fmt(r['omega'], 'rad/s')}",
-              f"first Lyapunov coefficient l1 at k*         = {_fmt(r['l1'])} ({r['criticality']})",
-              f"steady friction F_c                         = {_fmt(r['F_c'], 'N')}",
-              f"slope dF_c/dV                               = {_fmt(r['dFc_dV'], 'kg/s')}",
+              f"critical stiffness k* (with inertia, Eq. 9)  = {_fmt(r['k_star'], 'N/m')}"
+              + _route(m["k_star_route"] if m["inertia"] else None),
+              f"critical stiffness k* (quasi-static, Eq. 10) = {_fmt(r['k_star_quasistatic'], 'N/m')}"
+              + _route(m["k_star_route_quasistatic"]),
+              f"Hopf angular frequency at k*                = {_fmt(r['omega'], 'rad/s')}"]
+    if not r["hopf"]["exists"]:
+        lines.append(f"  note: {r['hopf']['reason']}")
+    if r["l1"] is not None:
+        lines.append(_l1_line(r))
+    if r["bautin_distance"] is not None:
+        lines.append(f"  nearest Bautin point at relative distance {r['bautin_distance']:.3g} in V")
+    lines += [f"steady friction F_c (Eq. 11)                = {_fmt(r['F_c'], 'N')}",
+              f"slope dF_c/dV (Eq. 12, corrected)           = {_fmt(r['dFc_dV'], 'kg/s')}",
               "eigenvalues at the given k (1/s): " + ", ".join(f"{re:.6g}{im:+.6g}j" for re, im in r["eigenvalues"]),
               f"steady sliding at k = {r['params']['k']:g} N/m: {'STABLE' if r['stable'] else 'UNSTABLE'}"]
     if r["criticality_note"]:
@@ -80,16 +58,10 @@ def _model_table(r: dict) -> str:
 
 
 def _stability(args) -> int:
-    if args.model:
-        from granfric.analysis.model_report import model_stability_report
-        from granfric.cli.common import model_params_from_args
-
-        r = model_stability_report(*model_params_from_args(args))
-        print(dump_json(r) if args.json else _model_table(r))
-        return 0
     from granfric.analysis.stability import stability_report
+    from granfric.cli.common import point_from_args
 
-    r = stability_report(params_from_args(args))
+    r = stability_report(point_from_args(args))
     print(dump_json(r) if args.json else _table(r))
     return 0
 
