@@ -16,7 +16,8 @@ import time
 import numpy as np
 import sympy as sp
 
-from granfric.analysis.hopf import hopf_curve, hopf_summary
+from granfric.analysis.compiled import hopf_summary
+from granfric.analysis.hopf import hopf_curve
 from granfric.analysis.hopf_balls import curve_enclosure
 from granfric.analysis.normal_form import first_lyapunov_coefficient
 from granfric.model.params import preset

@@ -12,7 +12,8 @@ import time
 
 import numpy as np
 
-from granfric.analysis.hopf import _inertial, _param_arrays, hopf_curve
+from granfric.analysis.compiled import _inertial, _param_arrays
+from granfric.analysis.hopf import hopf_curve
 from granfric.analysis.normal_form import first_lyapunov_coefficient
 from granfric.model.equations import SYMBOLS
 from granfric.model.params import preset

@@ -34,7 +34,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from granfric import preset, simulate
-from granfric.analysis.model_stability import steady_values
+from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model
 from granfric.simulation.model_run import default_atol, simulate_model
 
@@ -80,7 +80,7 @@ def _located_crossings(model, p, y0, t_end, method, rtol, atol):
 
 def _reference_crossings(model, p, y0, t_end):
     """The same crossings from scipy Radau at rtol 1e-12 with its own event."""
-    sol = _scipy_radau(model, p, y0, t_end, 1e-12, default_atol(model, p, steady_values(model, p)[0], 1e-12),
+    sol = _scipy_radau(model, p, y0, t_end, 1e-12, default_atol(model, p, steady_values(p)[0], 1e-12),
                        event=lambda t, y: y[1] - p["V"])
     keep = sol.t_events[0] > 0.0          # the start lies on the section; the engine does not count it
     return sol.t_events[0][keep], sol.y_events[0][keep]
@@ -105,7 +105,7 @@ def ageing(args) -> None:
 
     model = load_model("rate-state-ageing")
     p = model.values("lab", k=450.0)
-    y_ss, _ = steady_values(model, p)
+    y_ss, _ = steady_values(p)
     y0 = np.array(y_ss, dtype=float)
     y0[0] *= 1.001
     atol = default_atol(model, p, y_ss, args.rtol)

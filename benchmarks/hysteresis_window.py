@@ -43,7 +43,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from granfric import eigenvalues, simulate
-from granfric.analysis.hopf import _k_star, hopf_summary
+from granfric.analysis.compiled import _k_star, hopf_summary
 from granfric.model.params import preset
 from granfric.simulation.integrate import default_dt, fixed_point_state
 

@@ -27,8 +27,9 @@ cells = [
          "import matplotlib.pyplot as plt\nfrom scipy.integrate import solve_ivp\nfrom scipy.optimize import brentq, fsolve\n"
          "import granfric as g\n"
          "from granfric.analysis.normal_form import first_lyapunov_coefficient, second_lyapunov_coefficient, lyapunov_core\n"
-         "from granfric.analysis.hopf import (hopf_curve, bautin_points, hopf_summary, _inertial, _param_arrays, _k_star,\n"
-         "                            quasistatic_first_integral, quasistatic_k_star, quasistatic_l1)\n"
+         "from granfric.analysis.hopf import hopf_curve, bautin_points\n"
+         "from granfric.analysis.compiled import hopf_summary, _inertial, _param_arrays, _k_star, quasistatic_k_star\n"
+         "from granfric.analysis.paper import quasistatic_first_integral, quasistatic_l1\n"
          "from granfric.model.equations import SYMBOLS, field, state_symbols, numeric_rhs\n"
          "from granfric.simulation.integrate import fixed_point_state\n"
          "from granfric.model.params import preset"),

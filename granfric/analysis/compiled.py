@@ -175,7 +175,7 @@ _NO_HOPF = dict(k_star=None, omega=None, l1=None, criticality=None, l1_enclosure
                 criticality_note=None)
 
 
-def hopf_summary(params: Params, *, enclose: bool = True) -> dict:
+def hopf_summary(params: Params, *, enclose: bool = True, bautin_points=None) -> dict:
     """l1 and criticality on the Hopf curve at ``params.V`` (``params.k`` ignored).
 
     Inertial model: k* of Eq. (9), l1 from the generated numeric route of
@@ -190,7 +190,8 @@ def hopf_summary(params: Params, *, enclose: bool = True) -> dict:
         'subcritical' / 'supercritical' when the enclosure ``[lo, hi]`` of l1
         excludes 0, else 'undecided' with ``bautin_distance``, the relative
         distance ``|V - V_B| / V_B`` (an upper bound) to the nearest certified
-        Bautin point within a factor 2 in V (None if there is none).  For the
+        Bautin point within a factor 2 in V found by ``bautin_points`` (None if there is none or it is
+        not given).
         quasi-static model ``l1 = 0.0``, ``l1_enclosure = [0, 0]`` and
         ``criticality = "degenerate"`` (a nonlinear centre, exact by derivation;
         the note says why).  With ``enclose=False`` the label is the sign of the
@@ -219,8 +220,8 @@ def hopf_summary(params: Params, *, enclose: bool = True) -> dict:
     out.update(l1_enclosure=[lo, hi], criticality=criticality_from_enclosure(lo, hi),
                criticality_note="from the ball enclosure of l1")
     if out["criticality"] == "undecided":
-        from granfric.analysis.hopf import bautin_points
-        near = [b.V_interval for b in bautin_points(params, V / 2, 2 * V, n=65) if b.V_interval]
+        near = [] if bautin_points is None else [b.V_interval for b in bautin_points(params, V / 2, 2 * V, n=65)
+                                                 if b.V_interval]
         if near:
             out["bautin_distance"] = min(max(abs(V - iv[0]), abs(V - iv[1])) / iv[0] for iv in near)
         out["criticality_note"] = "the enclosure of l1 contains 0: the sign is not certified"
@@ -324,17 +325,17 @@ def _no_hopf_reason(p: Params) -> str:
     return "no genuine Hopf point (k* <= 0, omega^2 <= 0 or a non-negative third eigenvalue)"
 
 
-def compiled_report(p: Params) -> dict:
-    """:func:`granfric.analysis.stability.stability_report` of ``p`` from the generated modules (Eqs. 8-12)."""
+def compiled_report(p: Params, bautin_points) -> dict:
+    """The fields of :func:`granfric.analysis.stability.summary` at ``p`` from the generated modules (Eqs. 8-12);
+    ``bautin_points`` (:func:`granfric.analysis.hopf.bautin_points`) places the Bautin points near an undecided l1."""
     from granfric.analysis import numeric as N
-    from granfric.analysis.stability import summary
     name = model_name(p)
     fp = N.fixed_point(p)
     inertial = not p.quasistatic
     hopf = bool(N.has_hopf(p))
-    extra = hopf_summary(p) if hopf else {}
+    extra = hopf_summary(p, bautin_points=bautin_points) if hopf else {}
     units = {n: PARAM_INFO[n][0] for n in p.as_dict()}
-    return summary(
+    return dict(
         params=p.as_dict(), units=units, model={**MODEL_INFO[name], "inertia": inertial},
         fixed_point={key: float(fp[key]) for key in ("s", "v", "z")},
         k_star=float(N.k_star(p)) if inertial else None, k_star_quasistatic=float(N.k_star_quasistatic(p)),

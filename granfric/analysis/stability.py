@@ -212,5 +212,6 @@ def stability_report(p: ModelParams) -> dict:
     distance in V to the nearest Bautin point when undecided, where known) and ``criticality_note``.
     """
     from granfric.analysis.compiled import compiled_params, compiled_report
+    from granfric.analysis.hopf import bautin_points
     fast = compiled_params(p)
-    return compiled_report(fast) if fast is not None else _generic_report(p)
+    return summary(**compiled_report(fast, bautin_points)) if fast is not None else _generic_report(p)

@@ -1,10 +1,10 @@
-"""``granfric hopf``: the inertial Hopf curve k*(V) with its criticality and Bautin points."""
+"""``granfric hopf``: the Hopf curve k*(V) of any model with its criticality and Bautin points."""
 from __future__ import annotations
 
 import math
 import sys
 
-from granfric.cli.common import add_param_args, check_output_paths, dump_json, params_from_args, write_files
+from granfric.cli.common import add_param_args, check_output_paths, dump_json, write_files
 from granfric.model.params import ParameterError
 
 __all__ = ["MAX_HOPF_POINTS", "register"]
@@ -15,105 +15,64 @@ MAX_HOPF_POINTS = 100_000
 SECONDS_PER_POINT = 1.5e-3
 
 
-def _model_points(curve) -> list[dict]:
-    from granfric.analysis.hopf import reported_l1
-
-    out = []
-    for i in range(len(curve.V)):
-        cert = bool(curve.certified[i])
-        enc = [float(curve.l1_lo[i]), float(curve.l1_hi[i])] if cert else None
-        l1 = reported_l1(float(curve.l1[i]), float(curve.l1_err[i]), *(enc or (0.0, 0.0)), cert)
-        out.append(dict(V=float(curve.V[i]), k_star=float(curve.k_star[i]), omega=float(curve.omega[i]), **l1,
-                        l1_enclosure=enc, criticality=str(curve.criticality[i])))
-    return out
-
-
-def _model_handler(args, V) -> int:
-    from granfric.analysis.model_hopf import model_bautin_points, model_hopf_curve
-    from granfric.cli.common import UsageError, model_params_from_args
-
-    if args.plot:
-        raise UsageError("--plot draws the paper's model only; with --model use --json and plot the points")
-    model, p = model_params_from_args(args)
-    inertia = not args.quasistatic
-    curve = model_hopf_curve(model, p, V, inertia=inertia, certify=args.certify)
-    bautin = model_bautin_points(model, p, args.v_min, args.v_max, n=max(args.n, 400), inertia=inertia)
-    if args.json:
-        sys.stdout.write(dump_json(dict(model=model.name, inertia=inertia, points=_model_points(curve),
-                                        bautin=[b.as_dict() for b in bautin],
-                                        excluded_V=[float(x) for x in curve.excluded_V],
-                                        degenerate_reason=curve.degenerate_reason,
-                                        units=dict(V="m/s", k_star="N/m", omega="rad/s",
-                                                   l1="SI state coords (s, v, q...), unit-norm q, Re(c1)/omega"))
-                                   ) + "\n")
-        return 0
-    kind = "inertial" if inertia else "quasi-static"
-    print(f"{kind} Hopf curve of model {model.name!r}, preset {args.preset!r}: {len(curve.V)} points with a Hopf "
-          f"point, {len(curve.excluded_V)} without")
-    for lo, hi, lab in curve.segments():
-        print(f"  V in [{lo:.4g}, {hi:.4g}] m/s: {lab}")
-    if curve.degenerate_reason:
-        print(f"  degenerate: {curve.degenerate_reason}")
-    for b in bautin:
-        iv = b.V_interval or (b.V, b.V)
-        print(f"  Bautin point: V in [{iv[0]:.17g}, {iv[1]:.17g}] m/s, k* = {b.k_star:.10g} N/m, l2 = {b.l2:.6g}")
-    if not bautin:
-        print("  no Bautin point in the range")
-    return 0
-
-
 def _handler(args) -> int:
     import numpy as np
 
     from granfric.analysis.hopf import bautin_points, hopf_curve
-    from granfric.report.plots import hopf_curve_plot
+    from granfric.cli.common import point_from_args, refuse_large_grid
 
     check_output_paths(plot=args.plot)
-    params = None if args.model else params_from_args(args)
+    p = point_from_args(args)
     if not (args.v_min > 0 and args.v_max > args.v_min and math.isfinite(args.v_max)):
         raise ParameterError(f"need 0 < --v-min < --v-max (m/s), got {args.v_min!r}, {args.v_max!r}")
     if args.n < 3:
         raise ParameterError(f"--n must be >= 3, got {args.n}")
-    from granfric.cli.common import refuse_large_grid
     refuse_large_grid("the Hopf curve", args.n, MAX_HOPF_POINTS, SECONDS_PER_POINT, args.force)
     V = np.geomspace(args.v_min, args.v_max, args.n)
-    if args.model:
-        return _model_handler(args, V)
-    if args.quasistatic:
-        raise ParameterError("--quasistatic needs --model (the paper's quasi-static curve: granfric stability)")
-    curve = hopf_curve(params, V, certify=args.certify)
-    bautin = bautin_points(params, args.v_min, args.v_max, n=max(args.n, 1000))
+    inertia = not args.quasistatic
+    curve = hopf_curve(p, V, inertia=inertia, certify=args.certify)
+    bautin = bautin_points(p, args.v_min, args.v_max, n=max(args.n, 1000), inertia=inertia)
     if args.plot:
+        from granfric.report.plots import hopf_curve_plot
         write_files([(args.plot, hopf_curve_plot(curve, bautin, args.plot, f"Hopf curve, preset {args.preset}"))])
     if args.json:
-        out = dict(points=curve.points(), bautin=[b.as_dict() for b in bautin],
-                   excluded_V=[float(x) for x in curve.excluded_V],
-                   units=dict(V="m/s", k_star="N/m", omega="rad/s",
-                              l1="SI state coords (s [m], v [m/s], z [m]), unit-norm q, Re(c1)/omega",
-                              l2="same normalisation, Re(c2)/omega"),
-                   notes=dict(l1_enclosure="rigorous [lo, hi] from ball arithmetic where certified, else null",
-                              l1="the double route's value and error estimate, or where a certified enclosure "
-                                 "excludes it the enclosure's midpoint and half-width (l1_route says which)",
-                              criticality="from l1_enclosure where certified (undecided if it contains 0), "
-                                          "else the sign of the double l1 against its error estimate l1_err",
-                              V_interval="Bautin point: l1 certified of opposite signs at the two ends",
-                              l2_enclosure="rigorous enclosure of l2 over V_interval"))
-        sys.stdout.write(dump_json(out) + "\n")
+        sys.stdout.write(dump_json(_json(curve, bautin)) + "\n")
         return 0
-    print(f"Hopf curve of preset {args.preset!r}: {len(curve.V)} points with a Hopf point, "
-          f"{len(curve.excluded_V)} without")
-    for lo, hi, lab in curve.segments():
-        print(f"  V in [{lo:.4g}, {hi:.4g}] m/s: {lab}")
-    n_cert = int(sum(curve.certified)) if len(curve.certified) else 0
-    print(f"  labels from ball enclosures at {n_cert} of {len(curve.V)} points, elsewhere from the double "
-          f"route's error estimate")
+    print(_text(curve, bautin, args.preset))
+    return 0
+
+
+def _json(curve, bautin) -> dict:
+    return dict(model=curve.model, inertia=curve.inertia, points=curve.points(), bautin=[b.as_dict() for b in bautin],
+                excluded_V=[float(x) for x in curve.excluded_V], degenerate_reason=curve.degenerate_reason,
+                units=dict(V="m/s", k_star="N/m", omega="rad/s",
+                           l1="SI state coords (s [m], v [m/s], q...), unit-norm q, Re(c1)/omega",
+                           l2="same normalisation, Re(c2)/omega"),
+                notes=dict(l1_enclosure="rigorous [lo, hi] from ball arithmetic where certified, else null",
+                           l1="the double route's value and error estimate, or where a certified enclosure "
+                              "excludes it the enclosure's midpoint and half-width (l1_route says which)",
+                           criticality="from l1_enclosure where certified (undecided if it contains 0), "
+                                       "else the sign of the double l1 against its error estimate l1_err",
+                           V_interval="Bautin point: l1 certified of opposite signs at the two ends",
+                           l2_enclosure="rigorous enclosure of l2 over V_interval"))
+
+
+def _text(curve, bautin, preset: str) -> str:
+    kind = "inertial" if curve.inertia else "quasi-static"
+    lines = [f"{kind} Hopf curve of model {curve.model!r}, preset {preset!r}: {len(curve.V)} points with a Hopf "
+             f"point, {len(curve.excluded_V)} without"]
+    lines += [f"  V in [{lo:.4g}, {hi:.4g}] m/s: {lab}" for lo, hi, lab in curve.segments()]
+    if curve.degenerate_reason:
+        lines.append(f"  degenerate: {curve.degenerate_reason}")
+    lines.append(f"  labels from ball enclosures at {int(sum(curve.certified))} of {len(curve.V)} points, elsewhere "
+                 "from the double route's error estimate")
     for b in bautin:
         iv = b.V_interval or (b.V, b.V)
-        print(f"  Bautin point: V in [{iv[0]:.17g}, {iv[1]:.17g}] m/s, k* = {b.k_star:.10g} N/m, "
-              f"omega = {b.omega:.6g} rad/s, l2 = {b.l2:.6g} +- {b.l2_err:.2g}")
+        lines.append(f"  Bautin point: V in [{iv[0]:.17g}, {iv[1]:.17g}] m/s, k* = {b.k_star:.10g} N/m, "
+                     f"omega = {b.omega:.6g} rad/s, l2 = {b.l2:.6g} +- {b.l2_err:.2g}")
     if not bautin:
-        print("  no Bautin point in the range")
-    return 0
+        lines.append("  no Bautin point in the range")
+    return "\n".join(lines)
 
 
 def register(subparsers) -> None:
@@ -123,7 +82,7 @@ def register(subparsers) -> None:
         description="First Lyapunov coefficient along k = k*(V) (Eq. 9) for log-spaced V, its sign "
                     "(subcritical l1 > 0, supercritical l1 < 0) and the Bautin points l1 = 0 with l2. SI units.")
     add_param_args(p, model=True)
-    p.add_argument("--quasistatic", action="store_true", help="with --model: the quasi-static (m = 0) Hopf curve")
+    p.add_argument("--quasistatic", action="store_true", help="the quasi-static (m = 0) Hopf curve")
     p.add_argument("--v-min", type=float, required=True, help="smallest drive velocity (m/s)")
     p.add_argument("--v-max", type=float, required=True, help="largest drive velocity (m/s)")
     p.add_argument("--n", type=int, default=400, help="number of log-spaced velocities (default 400)")

@@ -208,12 +208,12 @@ class Experiment:
 
     def _state_sensitivity(self, p: ModelParams, own: tuple[str, ...]):
         """``(d y(t)/d p, run)`` for the parameters ``own``, the start included (see :meth:`friction_jacobian`)."""
-        from granfric.analysis.model_stability import steady_values
+        from granfric.analysis.hopf import steady_values
         from granfric.simulation.engine.field_code import compiled_field
         from granfric.simulation.engine.sensitivity import model_sensitivity
         from granfric.simulation.engine.variational import compiled_variational
 
-        y0 = np.array(steady_values(self.model, p)[0], dtype=float)
+        y0 = np.array(steady_values(p)[0], dtype=float)
         run = model_sensitivity(self.model, p, float(self.t[-1]), params=own, y0=y0, drive=self.drive(),
                                 method=self.method, rtol=self.rtol, t_eval=self.t)
         cf, cv = compiled_field(self.model), compiled_variational(self.model, own)

@@ -5,7 +5,7 @@ Two routes to the critical stiffness ``k_c`` (lab units, 1/um: mu per um):
 - the quasi-static Ruina formula ``sigma (b - a) / Dc`` of a one-state law with
   parameters ``a``, ``b``, ``Dc`` (``sigma = 1`` in friction units);
 - for any model file, granfric's own stability analysis: the largest Hopf
-  stiffness ``k*`` of :func:`granfric.analysis.model_hopf.model_k_star` (with
+  stiffness ``k*`` of :func:`granfric.analysis.hopf.critical_stiffness` (with
   the forward model's inertia) at each segment's load-point velocity, the
   model's values from :meth:`granfric.fitting.forward.Experiment.si_values`,
   converted back with ``k_lab = k_SI / (1e6 sigma)``.
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granfric.analysis.model_hopf import model_k_star
+from granfric.analysis.hopf import critical_stiffness as hopf_stiffness
 from granfric.fitting.forward import SIGMA
 from granfric.fitting.lsq import FitError, FitResult
 from granfric.model.errors import GranfricError
@@ -78,7 +78,7 @@ class Stability:
                 "k_c": {"value": self.k_c, "error": self.k_c_err, "unit": unit,
                         "velocity": {"value": self.k_c_velocity, "unit": "um/s"},
                         "by_velocity": [{"V": v, "k_c": k} for v, k in self.k_c_by_velocity.items()],
-                        "route": "largest Hopf stiffness k* of the model file (granfric.analysis.model_hopf), "
+                        "route": "largest Hopf stiffness k* of the model file (granfric.analysis.hopf), "
                                  "with the forward model's inertia"},
                 "ruina_quasistatic": {"value": self.ruina, "error": self.ruina_err, "unit": unit,
                                       "formula": "sigma (b - a) / Dc"},
@@ -115,7 +115,7 @@ def critical_stiffness(result: FitResult, values: dict[str, float] | None = None
     for V in sorted(set(exp.segments.V)):
         p = exp.si_values(lab).replace(V=V * 1e-6)
         try:
-            k = model_k_star(exp.model, p, inertia=exp.mass > 0)
+            k = hopf_stiffness(p, inertia=exp.mass > 0)
         except GranfricError:
             k = None
         out[V] = None if k is None else float(k) / (1e6 * SIGMA)

@@ -17,7 +17,7 @@ The characteristic polynomial and the Hurwitz determinants are formed
 symbolically only for states of at most :data:`SYMBOLIC_MAX_DIM` dimensions
 (seconds); beyond, their size grows factorially with the dimension, and the
 critical stiffness is found numerically from the eigenvalues of the Jacobian
-(:func:`granfric.analysis.model_hopf.model_k_star`).
+(:func:`granfric.analysis.hopf.critical_stiffness`).
 
 The quasi-static reduction uses the implicit function theorem where sympy
 cannot solve ``k s = F(v, q)`` for v: ``dv/dX = (k e_s - dF/dX)/(dF/dv)``, so

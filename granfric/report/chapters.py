@@ -181,7 +181,7 @@ def _eigs(r: dict) -> str:
 
 def _hopf_extra(p: Params) -> str:
     """The certified l1 enclosure and flag of :func:`hopf_summary`, where it reports them."""
-    from granfric.analysis.hopf import hopf_summary
+    from granfric.analysis.compiled import hopf_summary
     h = hopf_summary(p)
     parts = []
     enc = h.get("l1_enclosure")
@@ -286,13 +286,13 @@ def hopf_chapter(curves: dict, bautin: dict, pngs: dict[str, bytes], n_points: i
 
 def _quasistatic_centre() -> list[str]:
     """Why the quasi-static Hopf point is a centre: the exact first integral and the measured l1."""
-    from granfric.analysis.hopf import quasistatic_first_integral, quasistatic_l1
+    from granfric.analysis.paper import quasistatic_first_integral, quasistatic_l1
     nf = quasistatic_l1(preset("dry").replace(m=0.0))
     l1, err = float(nf.l1), float(nf.l1_err)
     return [Markup("<h3>The quasi-static centre</h3>"),
             paragraph("Without inertia (m = 0) the Hopf point of Eq. (10) is degenerate. With u = z_m − z the "
                       "model is a Liénard equation, and at k = k*_qs it has the exact first integral "
-                      "(granfric.analysis.hopf.quasistatic_first_integral)"),
+                      "(granfric.analysis.paper.quasistatic_first_integral)"),
             _m(quasistatic_first_integral(), lhs="G"),
             paragraph("whose level sets around the fixed point are closed: the critical quasi-static system is a "
                       "nonlinear centre, so l1 and every higher coefficient vanish exactly (the paper's “reduces "

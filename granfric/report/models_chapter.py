@@ -4,10 +4,10 @@ For each model of :func:`granfric.model.catalog.builtin_models` the section
 prints its summary, citation, state variables, whether it can stick, and its
 friction and evolution laws as MathML (from the model's sympy expressions);
 steady sliding and its stability at each preset
-(:func:`granfric.analysis.model_stability.model_stability`); the criticality
+(:func:`granfric.analysis.stability.stability_point`); the criticality
 along the Hopf curve with and without inertia and the Bautin points
-(:func:`granfric.analysis.model_hopf.model_hopf_curve`,
-:func:`~granfric.analysis.model_hopf.model_bautin_points`) with a plot of
+(:func:`granfric.analysis.hopf.hopf_curve`,
+:func:`~granfric.analysis.hopf.bautin_points`) with a plot of
 k*(V) coloured by criticality; and a check against a result derived elsewhere:
 for ``lzh`` the built-in analysis (:func:`granfric.analysis.stability.stability_report`),
 for the one-state rate-and-state laws the critical stiffness of Ruina (1983)
@@ -28,7 +28,7 @@ from granfric.report.html import Chapter, Markup, esc, figure, number, paragraph
 from granfric.report.mathml import mathml
 
 if TYPE_CHECKING:
-    from granfric.analysis.model_hopf import ModelHopfCurve
+    from granfric.analysis.hopf import HopfCurve
 
 __all__ = ["Check", "CurveRun", "ModelSection", "model_section", "model_sections", "models_chapter",
            "models_markdown", "velocity_range"]
@@ -48,7 +48,7 @@ class CurveRun:
     ----------
     preset : str
     inertia : bool
-    curve : ModelHopfCurve or None
+    curve : HopfCurve or None
         None when there is no Hopf point in the range (``error`` says why).
     bautin : list of BautinPoint
     error : str or None
@@ -56,7 +56,7 @@ class CurveRun:
 
     preset: str
     inertia: bool
-    curve: ModelHopfCurve | None
+    curve: HopfCurve | None
     bautin: list
     error: str | None = None
 
@@ -113,11 +113,11 @@ def velocity_range(model: Model) -> tuple[float, float]:
 
 
 def _curve(model: Model, preset: str, inertia: bool, v_range: tuple[float, float], n: int) -> CurveRun:
-    from granfric.analysis.model_hopf import model_bautin_points, model_hopf_curve
+    from granfric.analysis.hopf import bautin_points, hopf_curve
     p = model.values(preset)
     try:
-        curve = model_hopf_curve(model, p, np.geomspace(*v_range, n), inertia=inertia, certify="auto")
-        bautin = model_bautin_points(model, p, *v_range, n=n, inertia=inertia)
+        curve = hopf_curve(p, np.geomspace(*v_range, n), inertia=inertia, certify="auto")
+        bautin = bautin_points(p, *v_range, n=n, inertia=inertia)
     except (ParameterError, ModelError) as exc:
         return CurveRun(preset, inertia, None, [], str(exc))
     return CurveRun(preset, inertia, curve, bautin)
@@ -125,13 +125,13 @@ def _curve(model: Model, preset: str, inertia: bool, v_range: tuple[float, float
 
 def model_section(name: str, quick: bool = False) -> ModelSection:
     """Compute the section of the built-in model ``name`` (``quick``: few velocities per Hopf curve)."""
-    from granfric.analysis.model_stability import model_stability
+    from granfric.analysis.stability import stability_point
     from granfric.model.catalog import load_model
     t0 = time.perf_counter()
     model = load_model(name)
     sec = ModelSection(name, model, v_range=velocity_range(model),
                        n_points=QUICK_MODEL_HOPF_POINTS if quick else MODEL_HOPF_POINTS)
-    sec.stability = {pr: model_stability(model, model.values(pr)) for pr in model.presets}
+    sec.stability = {pr: stability_point(model.values(pr)) for pr in model.presets}
     sec.curves = [_curve(model, pr, inertia, sec.v_range, sec.n_points)
                   for pr in model.presets for inertia in (True, False)]
     sec.checks, sec.check_text = _checks(sec)
@@ -219,15 +219,15 @@ def _ruina_checks(sec: ModelSection) -> list[Check]:
 
 
 def _spectrum_checks(sec: ModelSection) -> list[Check]:
-    from granfric.analysis.model_stability import jacobian_at
+    from granfric.analysis.hopf import jacobian_at
     out = []
     for pr, st in sec.stability.items():
         if st.k_star is None:
             continue
-        lam = np.linalg.eigvals(jacobian_at(sec.model, sec.model.values(pr, k=st.k_star), True))
+        lam = np.linalg.eigvals(jacobian_at(sec.model.values(pr, k=st.k_star), True))
         pair = lam[np.argmax(np.abs(lam.imag))]
         out += [Check(pr, "Re λ / |Im λ| at k*", "0 on the imaginary axis", float(pair.real / abs(pair.imag)), 0.0),
-                Check(pr, "|Im λ| at k* (rad/s)", "omega of model_stability", float(abs(pair.imag)), float(st.omega))]
+                Check(pr, "|Im λ| at k* (rad/s)", "omega of stability_point", float(abs(pair.imag)), float(st.omega))]
     return out
 
 
@@ -364,15 +364,15 @@ def _section_html(sec: ModelSection) -> Markup:
                        "It cannot stick (the friction is unbounded as v → 0)."),
              *_laws(m),
              table(["quantity", *sec.stability], _stability_rows(sec),
-                   caption="Steady sliding at each preset (granfric.analysis.model_stability.model_stability); "
+                   caption="Steady sliding at each preset (granfric.analysis.stability.stability_point); "
                            "state variables in the unit of their evolution law times s"),
              table(["preset", "field", "V from (m/s)", "V to (m/s)", "criticality", "certified labels"],
                    _segment_rows(sec), caption=f"Criticality along k*(V), {sec.n_points} log-spaced velocities "
-                   f"from {sec.v_range[0]:g} to {sec.v_range[1]:g} m/s (model_hopf_curve, certify='auto')"),
+                   f"from {sec.v_range[0]:g} to {sec.v_range[1]:g} m/s (hopf_curve, certify='auto')"),
              *_degenerate_notes(sec)]
     bautin = _bautin_rows(sec)
     parts.append(table(["preset", "field", "V (m/s)", "certified V interval", "k* (N/m)", "omega (rad/s)", "l2",
-                        "l2 enclosure"], bautin, caption="Bautin points (l1 = 0), model_bautin_points")
+                        "l2 enclosure"], bautin, caption="Bautin points (l1 = 0), bautin_points")
                  if bautin else paragraph("No Bautin point in the range."))
     parts.append(figure(sec.png, f"k*(V) of {sec.name} at each preset: inertial (solid) and quasi-static (dashed), "
                                  "coloured by criticality; stars: Bautin points."))
@@ -394,7 +394,7 @@ def models_chapter(sections: list[ModelSection], quick: bool = False) -> Chapter
     ch.add(paragraph("Each built-in model file (granfric/model/models/) is analysed by the same code, which knows "
                      "no model: steady sliding, the spectrum, k* with inertia and quasi-static, the Hopf frequency "
                      "and the certified first Lyapunov coefficient l1 (granfric.model.linear, "
-                     "granfric.analysis.model_stability, granfric.analysis.model_hopf). l1 > 0 subcritical, "
+                     "granfric.analysis.stability, granfric.analysis.hopf). l1 > 0 subcritical, "
                      "l1 < 0 supercritical; 'degenerate' only where l1 = 0 by derivation, 'undecided' where "
                      f"no enclosure decides. Hopf curves on {n} velocities each"
                      + (" (quick mode: few points; the full report uses more)." if quick else ".")),

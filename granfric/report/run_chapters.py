@@ -113,7 +113,7 @@ def _hopf_velocity(p, v_lo: float, v_hi: float) -> float:
 def cycles_chapter(f7: FigureRun | None, quote: BenchmarkQuote | None, f12: FigureRun | None = None,
                    quick: bool = False, progress: bool = False) -> Chapter:
     """The subcritical Hopf point at k = 800 N/m, its cycles and bistable window (computed), the benchmark (quoted)."""
-    from granfric.analysis.hopf import hopf_summary
+    from granfric.analysis.compiled import hopf_summary
     from granfric.model.params import preset
     p = preset("dry").replace(k=F7_K)
     vh = _hopf_velocity(p, 50e-6, 200e-6)

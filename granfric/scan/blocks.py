@@ -16,9 +16,9 @@ A block of a model file (``spec.model``) is integrated point by point by
 :func:`granfric.scenes.model_phase.point_regime` (the phase diagram's rule: a
 run from steady sliding with the spring stretch scaled by ``1 + 1e-3``, the
 regime decided and the run summarised on its second half) and summarised with
-k* with inertia (:func:`granfric.analysis.model_stability.model_k_star`) and
+k* with inertia (:func:`granfric.analysis.hopf.critical_stiffness`) and
 l1 with its criticality on the model's Hopf curve at the point's V
-(:func:`granfric.analysis.model_hopf.model_hopf_curve`, ``k`` ignored, no
+(:func:`granfric.analysis.hopf.hopf_curve`, ``k`` ignored, no
 ball enclosure).  A law that cannot stick whose velocity reaches 0 gets its
 own regime code, :data:`CANNOT_STICK_CODE` (``"v reached 0"``).  The period
 is that of the attractor, as in the paper's store: NaN at a steady point (whose
@@ -214,12 +214,12 @@ def _model_analytic(model: Model, points: list[ModelParams], shape: tuple[int, .
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(k_star, l1, criticality)`` of a model at ``points``: k* per point (``k`` ignored), l1 and its
     criticality on the Hopf curve, one curve per set of values other than ``V`` and ``k``."""
-    from granfric.analysis.model_stability import model_k_star
+    from granfric.analysis.hopf import critical_stiffness
     k_star, l1 = np.full(shape, np.nan), np.full(shape, np.nan)
     crit = np.full(shape, CRITICALITY_CODES["none"], dtype=np.int8)
     groups: dict[tuple, list[int]] = {}
     for i, p in enumerate(points):
-        ks = model_k_star(model, p, True)
+        ks = critical_stiffness(p, True)
         k_star.flat[i] = np.nan if ks is None else ks
         groups.setdefault(tuple(v for n, v in p.items() if n not in ("V", "k")), []).append(i)
     for idx in groups.values():
@@ -231,12 +231,12 @@ def _model_analytic(model: Model, points: list[ModelParams], shape: tuple[int, .
 
 def _model_hopf_along(model: Model, p: ModelParams, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """l1 and criticality codes on the model's Hopf curve (with inertia) at velocities ``V``."""
-    from granfric.analysis.model_hopf import model_hopf_curve
+    from granfric.analysis.hopf import hopf_curve
     uniq, inverse = np.unique(V, return_inverse=True)
     u_l1 = np.full(uniq.shape, np.nan)
     u_crit = np.full(uniq.shape, CRITICALITY_CODES["none"], dtype=np.int8)
     try:
-        curve = model_hopf_curve(model, p, uniq, True, certify="none")
+        curve = hopf_curve(p, uniq, True, certify="none")
     except ParameterError:                       # no Hopf point at any of these V
         return u_l1[inverse], u_crit[inverse]
     pos = np.searchsorted(uniq, curve.V)

@@ -45,7 +45,7 @@ VARIABLES: dict[str, tuple[str, object, str, str]] = {
 }
 #: descriptions of a model file's store where they differ from :data:`VARIABLES`
 MODEL_DESCRIPTIONS = {
-    "k_star": "analytic critical stiffness with inertia (granfric.analysis.model_stability.model_k_star)",
+    "k_star": "analytic critical stiffness with inertia (granfric.analysis.hopf.critical_stiffness)",
     "l1": "first Lyapunov coefficient on the model's Hopf curve (with inertia) at this V",
 }
 #: the attribute holding the scan's identity

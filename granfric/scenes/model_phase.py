@@ -23,7 +23,7 @@ one); at an unstable steady state at least ``GROWTH_TIMES`` times the time
 most ``MAX_FACTOR * PERIODS`` time scales.
 
 Agreement with the linear analysis: the analytic critical stiffness
-``k*(V)`` (:func:`granfric.analysis.model_stability.model_k_star`, with
+``k*(V)`` (:func:`granfric.analysis.hopf.critical_stiffness`, with
 inertia) separates the stable side ``k > k*`` from the unstable side
 ``k < k*``.  ``steady`` is on the stable side; ``oscillating``,
 ``stick-slip`` and ``"v reached 0"`` are sustained or growing motion, the
@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granfric._io import to_jsonable
-from granfric.analysis.model_stability import jacobian_at, model_k_star, steady_values
+from granfric.analysis.hopf import critical_stiffness, jacobian_at, steady_values
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.codes import VTOL_REL
@@ -208,8 +208,8 @@ def model_window(run: ModelRun, sigma: float, v_noise: float = 0.0, transient: f
 
 def run_verdict(run: ModelRun, transient: float = 0.5) -> Verdict:
     """:func:`~granfric.simulation.regime.decide` on the window of ``run`` after ``transient * t_end``."""
-    y_ss, _route = steady_values(run.model, run.params)
-    jac = jacobian_at(run.model, run.params, True)
+    y_ss, _route = steady_values(run.params)
+    jac = jacobian_at(run.params, True)
     sigma = float(np.max(np.linalg.eigvals(jac).real))
     return decide(model_window(run, sigma, _velocity_noise(y_ss, jac, run.params), transient))
 
@@ -232,8 +232,8 @@ def _setup(model: Model, p: ModelParams, t_end: float | None, method: str,
            rtol: float) -> tuple[np.ndarray, np.ndarray, float, float, str]:
     """``(y_ss, jac, sigma, t_end, solver)`` of a point: steady sliding, its Jacobian, the largest real part of
     its eigenvalues (1/s), the run's duration (``t_end`` or :func:`default_t_end`) and the resolved method."""
-    y_ss, _route = steady_values(model, p)
-    jac = jacobian_at(model, p, True)
+    y_ss, _route = steady_values(p)
+    jac = jacobian_at(p, True)
     lam = np.linalg.eigvals(jac)
     dur = default_t_end(lam) if t_end is None else float(t_end)
     return y_ss, jac, float(np.max(lam.real)), dur, resolve_method(model, p, method, rtol)
@@ -431,7 +431,7 @@ def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float] | np.nd
         tends[i, j], sigmas[i, j] = pt.t_end, pt.sigma
         methods.add(pt.method)
         steps += pt.n_steps
-    kstar = np.array([np.nan if (x := model_k_star(model, p.replace(V=float(vv)), True)) is None else x
+    kstar = np.array([np.nan if (x := critical_stiffness(p.replace(V=float(vv)), True)) is None else x
                       for vv in Vs])
     regime, reason = regime.astype(str), reason.astype(str)
     wrong, frac, worst = _disagreement(regime, ks, kstar)

@@ -33,7 +33,7 @@ at given times and a hold, for every model.  ``method="auto"`` takes
 ``"rodas4"`` when the spectrum of the Jacobian at steady sliding spreads over
 more than :data:`STIFF_SPREAD` (``"radau5"`` at ``rtol <= RADAU_RTOL``), else ``"dp8"``.
 
-Initial state: by default steady sliding (:func:`~granfric.analysis.model_stability.steady_values`)
+Initial state: by default steady sliding (:func:`~granfric.analysis.hopf.steady_values`)
 with the spring stretch scaled by ``1 + perturbation`` (``1e-3``): the
 spring pulls slightly harder than steady friction and the run shows how a
 small disturbance of steady sliding evolves.
@@ -52,7 +52,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from granfric.analysis.model_stability import steady_values
+from granfric.analysis.hopf import steady_values
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.codes import EVENT_NAMES, HOLD, SLIDE, ST_CHATTER, ST_MAXSTEPS, ST_OK, STUCK, VTOL_REL
@@ -267,7 +267,7 @@ def resolve_method(model: Model, p: ModelParams, method: str = "auto", rtol: flo
         raise ParameterError(f"method = {method!r}; valid methods for a model: {', '.join(METHODS)}")
     if method != "auto":
         return method
-    y_ss, _route = steady_values(model, p)
+    y_ss, _route = steady_values(p)
     cf = compiled_field(model)
     n = cf.n
     J = np.empty((n, n))
@@ -313,7 +313,7 @@ def check_run_args(t_end, rtol, n_out, max_step, max_steps) -> float:
 
 def _initial_state(model: Model, p: ModelParams, y0, perturbation: float) -> tuple[np.ndarray, np.ndarray]:
     """``(y0, y_ss)``: the checked initial state (default: steady sliding, s scaled) and steady sliding."""
-    y_ss, _route = steady_values(model, p)
+    y_ss, _route = steady_values(p)
     n = 2 + len(model.state)
     if y0 is None:
         y = np.array(y_ss, dtype=float)

@@ -17,7 +17,8 @@ from _strategies import physical_params
 from hypothesis import assume, given, settings
 
 from granfric import preset
-from granfric.analysis.hopf import bautin_points, hopf_curve, hopf_summary
+from granfric.analysis.compiled import hopf_summary
+from granfric.analysis.hopf import bautin_points, hopf_curve
 from granfric.analysis.hopf_balls import curve_enclosure
 from granfric.analysis.normal_form import first_lyapunov_coefficient, second_lyapunov_coefficient
 from granfric.model.derivation import derive
@@ -209,7 +210,7 @@ def test_undecided_carries_the_distance_to_the_bautin_point(monkeypatch):
     The Bautin intervals are one ulp wide, so every binary V of the presets gets a
     certified label; an enclosure that cannot exclude 0 is imposed at the asked V only.
     """
-    import granfric.analysis.hopf as H
+    import granfric.analysis.compiled as H
     (b,) = bautin_points(preset("wet"), 1e-6, 3e-6, n=20)
     V = b.V_interval[0] * (1 + 1e-9)
     real = H._enclose_l1
@@ -333,7 +334,7 @@ def test_cli_hopf_json_carries_enclosures(capsys):
 def test_generic_engine_enclosure_at_binary_values(p):
     """first_lyapunov_coefficient(field, state, at) at the double k*(V) and fixed point: the formula at those
     binary values (omega = Im lambda) is what is enclosed."""
-    from granfric.analysis.hopf import _at_point, _inertial
+    from granfric.analysis.compiled import _at_point, _inertial
     s = hopf_summary(p, enclose=False)
     assume(s["k_star"] is not None)
     sym = _inertial(False)

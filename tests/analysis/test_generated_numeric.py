@@ -20,7 +20,7 @@ from hypothesis import given, settings
 
 import granfric as g
 from granfric.analysis import generated
-from granfric.analysis.hopf import hopf_summary
+from granfric.analysis.compiled import hopf_summary
 from granfric.analysis.lyapunov import NumericForms
 from granfric.analysis.normal_form import MultilinearForms, first_lyapunov_coefficient
 from granfric.model import cache as model_cache

@@ -18,18 +18,10 @@ from _reference import gh_centre_manifold_l1
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
-from granfric.analysis.hopf import (
-    _inertial,
-    _l1_mp,
-    _param_arrays,
-    bautin_points,
-    hopf_curve,
-    hopf_summary,
-    quasistatic_first_integral,
-    quasistatic_k_star,
-    quasistatic_l1,
-)
+from granfric.analysis.compiled import _inertial, _l1_mp, _param_arrays, hopf_summary, quasistatic_k_star
+from granfric.analysis.hopf import bautin_points, hopf_curve
 from granfric.analysis.normal_form import lyapunov_core
+from granfric.analysis.paper import quasistatic_first_integral, quasistatic_l1
 from granfric.model.equations import SYMBOLS, field, numeric_rhs, state_symbols
 from granfric.model.params import ParameterError, preset
 
@@ -217,8 +209,8 @@ def test_quasistatic_orbits_are_closed_at_k_star():
 # ---------------------------------------------------------------------------
 def _prediction(p, V, d):
     """Fixed point, predicted amplitudes 2|q_j| sqrt(-alpha/(omega l1)) and a start on the cycle."""
-    c = hopf_curve(p, [V])
-    ks, om, l1 = float(c.k_star[0]), float(c.omega[0]), float(c.l1[0])
+    h = hopf_summary(p.replace(V=V), enclose=False)  # the generated route of Eq. (9) and the forms
+    ks, om, l1 = h["k_star"], h["omega"], h["l1"]
     sym = _inertial(False)
     pk = p.replace(k=ks * (1 - d), V=V)
     pa = _param_arrays(pk)
@@ -388,7 +380,7 @@ def test_hysteresis_window_dry_k800():
     from scipy.optimize import brentq
 
     from granfric import simulate
-    from granfric.analysis.hopf import _k_star
+    from granfric.analysis.compiled import _k_star
     from granfric.simulation.integrate import fixed_point_state
 
     p = preset("dry", k=800.0)

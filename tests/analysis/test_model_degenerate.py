@@ -6,9 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from granfric.analysis.model_hopf import crossing_speed, model_k_star
-from granfric.analysis.model_report import model_stability_report
-from granfric.analysis.model_stability import model_stability
+from granfric.analysis.hopf import critical_stiffness, crossing_speed
+from granfric.analysis.stability import stability_point, stability_report
 from granfric.model.catalog import load_model, model_from_toml
 
 # the ageing law with sigma allowed to vanish (the built-in file requires sigma > 0)
@@ -51,10 +50,10 @@ def test_zero_normal_force_has_no_hopf_point():
     # the independent answer: for every k a pair on the axis and -V/Dc, so no crossing and no k*
     for k, lam in zip(ks, spectra):
         np.testing.assert_allclose(sorted(lam.real), [-p["V"] / p["Dc"], 0.0, 0.0], atol=1e-12 * np.sqrt(k / p["m"]))
-    assert model_k_star(M, p, True) is None
-    r = model_stability(M, p)
+    assert critical_stiffness(p, True) is None
+    r = stability_point(p)
     assert r.k_star is None and r.omega is None and r.l1 is None
-    rep = model_stability_report(M, p)
+    rep = stability_report(p)
     assert rep["hopf"]["exists"] is False and rep["k_star"] is None
     mine = np.sort_complex(np.array(r.eigenvalues))
     ref = np.sort_complex(_free_oscillator_spectrum(p["k"], p["m"], p["V"], p["Dc"]))
@@ -65,17 +64,17 @@ def test_zero_normal_force_has_no_hopf_point():
 def test_crossing_speed_is_the_finite_difference_of_the_eigenvalues(inertia):
     M = load_model("rate-state-ageing")
     p = M.values("lab") if inertia else M.values("lab", m=0.0)
-    k = model_k_star(M, p, inertia)
+    k = critical_stiffness(p, inertia)
     assert k is not None
 
     def pair(kk: float) -> complex:
-        from granfric.analysis.model_hopf import jacobian_at
-        lam = np.linalg.eigvals(jacobian_at(M, p.replace(k=kk), inertia))
+        from granfric.analysis.hopf import jacobian_at
+        lam = np.linalg.eigvals(jacobian_at(p.replace(k=kk), inertia))
         return complex(lam[np.argmax(lam.imag)])
 
     h = 1e-4 * k
     fd = (pair(k + h) - pair(k - h)) / (2 * h)
-    d = crossing_speed(M, p, k, inertia)
+    d = crossing_speed(p, k, inertia)
     d = d if d.imag * fd.imag > 0 else d.conjugate()
     assert abs(d - fd) <= 1e-6 * abs(fd)
     assert d.real < 0          # stable for stiffer springs: the pair moves left as k grows

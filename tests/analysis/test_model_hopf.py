@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from granfric.analysis.hopf import bautin_points, hopf_curve
-from granfric.analysis.model_hopf import (
+from granfric.analysis.hopf import (
+    bautin_points,
+    hopf_curve,
     jacobian_at,
-    model_bautin_points,
-    model_hopf_curve,
     planar_l1_vanishes,
 )
 from granfric.model.catalog import load_model
@@ -71,7 +70,7 @@ def test_lzh_file_curve_is_the_builtin_curve(name):
     """The lzh model file through the generic route equals hopf.hopf_curve of the hand-derived model."""
     M = load_model("lzh")
     V = np.geomspace(1e-8, 1.0, 40)
-    c = model_hopf_curve(M, M.values(name), V, certify="all")
+    c = hopf_curve(M.values(name), V, certify="all")
     h = hopf_curve(preset(name), V, certify="all")
     np.testing.assert_array_equal(c.V, h.V)
     np.testing.assert_allclose(c.k_star, h.k_star, rtol=1e-12)
@@ -85,7 +84,7 @@ def test_lzh_file_curve_is_the_builtin_curve(name):
 @pytest.mark.parametrize(("name", "expected"), [("wet", [1.79998156057e-6, 4.0836e-3]), ("dry", [3.0416e-3])])
 def test_lzh_file_bautin_intervals_are_the_builtin_ones(name, expected):
     M = load_model("lzh")
-    mine = model_bautin_points(M, M.values(name), 1e-8, 1.0, n=400)
+    mine = bautin_points(M.values(name), 1e-8, 1.0, n=400)
     ref = bautin_points(preset(name), 1e-8, 1.0, n=400)
     assert len(mine) == len(ref) == len(expected)
     for b, r, want in zip(mine, ref, expected):
@@ -107,7 +106,7 @@ def test_every_enclosure_contains_the_50_digit_value(name, inertia, m):
     M = load_model(name)
     p = M.values("lab", m=m)
     V = np.array([1e-8, 1e-6, 1e-4, 3e-3])
-    c = model_hopf_curve(M, p, V, inertia=inertia, certify="all")
+    c = hopf_curve(p, V, inertia=inertia, certify="all")
     assert len(c.V) == len(V) and c.certified.all()
     for Vi, lo, hi, label in zip(c.V, c.l1_lo, c.l1_hi, c.criticality):
         ref = l1_mpmath(M, p, Vi, inertia)
@@ -122,9 +121,9 @@ def test_quasistatic_one_state_laws_have_l1_zero_by_derivation(name):
     M = load_model(name)
     assert planar_l1_vanishes(M) and not planar_l1_vanishes(M, inertia=True)
     p = M.values("lab" if name != "lzh" else "dry")
-    c = model_hopf_curve(M, p, [1e-6, 1e-4], inertia=False)
+    c = hopf_curve(p, [1e-6, 1e-4], inertia=False)
     assert set(c.criticality) == {"degenerate"} and c.degenerate_reason
-    assert model_bautin_points(M, p, 1e-8, 1e-2, inertia=False) == []
+    assert bautin_points(p, 1e-8, 1e-2, inertia=False) == []
     if name != "lzh":
         for Vi in c.V:
             inertial = l1_mpmath(M, p, Vi, True)            # m = 0.01: l1 of order 1e-10 .. 1e-6
@@ -134,8 +133,8 @@ def test_quasistatic_one_state_laws_have_l1_zero_by_derivation(name):
 def _reduced_l1(M, p, V, m):
     """The inertial l1 at mass m, rescaled to the quasi-static state: l1 |(q_s, q_q)|^-2 for unit q."""
     pm = p.replace(m=m)
-    c = model_hopf_curve(M, pm, [V])
-    J = jacobian_at(M, pm.replace(V=V, k=float(c.k_star[0])), True)
+    c = hopf_curve(pm, [V])
+    J = jacobian_at(pm.replace(V=V, k=float(c.k_star[0])), True)
     lam, vec = np.linalg.eig(J)
     q = vec[:, np.argmax(lam.imag)]
     q = q / np.linalg.norm(q)
@@ -147,8 +146,8 @@ def test_inertial_curve_tends_to_the_quasistatic_one_as_m_goes_to_0(name):
     """On the slow manifold v = v(s, q) the normal form is the quasi-static one, up to the scale of q."""
     M = load_model(name)
     p, V = M.values("lab"), 2e-5
-    qs = model_hopf_curve(M, p, [V], inertia=False)
-    small = [model_hopf_curve(M, p.replace(m=m), [V]) for m in (1e-6, 1e-8)]
+    qs = hopf_curve(p, [V], inertia=False)
+    small = [hopf_curve(p.replace(m=m), [V]) for m in (1e-6, 1e-8)]
     for c in small:
         assert c.k_star[0] == pytest.approx(qs.k_star[0], rel=1e-5)
         assert c.omega[0] == pytest.approx(qs.omega[0], rel=1e-5)
@@ -163,10 +162,10 @@ def test_bad_arguments():
     M = load_model("rate-state-ageing")
     p = M.values("lab")
     with pytest.raises(ParameterError):
-        model_hopf_curve(M, p, [1e-6], certify="sometimes")
+        hopf_curve(p, [1e-6], certify="sometimes")
     with pytest.raises(ParameterError):
-        model_hopf_curve(M, p, [-1e-6])
+        hopf_curve(p, [-1e-6])
     with pytest.raises(ParameterError):
-        model_hopf_curve(M, p.replace(m=0.0), [1e-6], inertia=True)
+        hopf_curve(p.replace(m=0.0), [1e-6], inertia=True)
     with pytest.raises(ParameterError):
-        model_bautin_points(M, p, 1e-2, 1e-6)
+        bautin_points(p, 1e-2, 1e-6)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from granfric.analysis.model_hopf import k_star_route, model_k_star
-from granfric.analysis.model_report import model_stability_report
+from granfric.analysis.hopf import critical_stiffness, k_star_route
+from granfric.analysis.stability import stability_report
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.model.linear import SYMBOLIC_MAX_DIM
 
@@ -41,8 +41,8 @@ def test_the_eigenvalue_route_agrees_with_the_symbolic_roots(name, inertia):
     p = M.values(next(iter(M.presets)))
     p = p if inertia else p.replace(m=0.0)
     assert k_star_route(M, inertia) == "symbolic"
-    symbolic = model_k_star(M, p, inertia, route="symbolic")
-    numeric = model_k_star(M, p, inertia, route="numeric")
+    symbolic = critical_stiffness(p, inertia, route="symbolic")
+    numeric = critical_stiffness(p, inertia, route="numeric")
     assert symbolic is not None and numeric is not None
     assert abs(numeric - symbolic) <= 1e-8 * symbolic
 
@@ -79,12 +79,12 @@ def test_a_four_state_law_gets_k_star_from_its_eigenvalues():
     assert k_star_route(M, True) == "numeric"
     p = M.values("lab")
     ref = _reference_k_star()
-    k = model_k_star(M, p, True)
+    k = critical_stiffness(p, True)
     assert k is not None and abs(k - ref) <= 1e-8 * ref
     lam = np.linalg.eigvals(_hand_jacobian(k))
     pair = lam[np.argmax(lam.imag)]
     assert abs(pair.real) <= 1e-8 * abs(pair)       # a pair on the axis at k*
-    r = model_stability_report(M, p)
+    r = stability_report(p)
     assert r["model"]["k_star_route"] == "numeric" and r["k_star"] == pytest.approx(ref, rel=1e-8)
     assert r["omega"] == pytest.approx(abs(pair.imag), rel=1e-6)
     np.testing.assert_allclose(np.sort_complex(np.array([complex(*e) for e in r["eigenvalues"]])),

@@ -6,9 +6,10 @@ import pytest
 import sympy as sp
 from scipy.optimize import brentq, root
 
-from granfric.analysis.hopf import hopf_summary
-from granfric.analysis.model_stability import model_k_star, model_stability, steady_values
+from granfric.analysis.compiled import hopf_summary
+from granfric.analysis.hopf import critical_stiffness, steady_values
 from granfric.analysis.numeric import k_star, k_star_quasistatic
+from granfric.analysis.stability import stability_point
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.model.linear import linearize
 from granfric.model.params import preset
@@ -32,7 +33,7 @@ def test_rate_state_hopf_frequency(name):
     M = load_model(name)
     for m in (0.01, 0.0, 5.0):
         p = M.values("lab", m=m, V=3e-6)
-        r = model_stability(M, p)
+        r = stability_point(p)
         want = p["V"] / p["Dc"] * np.sqrt((p["b"] - p["a"]) / p["a"])
         assert r.omega == pytest.approx(want, rel=1e-10)
         assert r.omega_quasistatic == pytest.approx(want, rel=1e-10)
@@ -44,7 +45,7 @@ def test_rate_state_hopf_frequency(name):
 def test_lzh_file_gives_the_builtin_analysis(preset_name):
     """The lzh model file through the generic pipeline against the hand-derived Eqs. 9, 10 and the Hopf engine."""
     M = load_model("lzh")
-    r = model_stability(M, M.values(preset_name))
+    r = stability_point(M.values(preset_name))
     P = preset(preset_name)
     h = hopf_summary(P)
     assert r.k_star == pytest.approx(k_star(P), rel=1e-12)
@@ -63,12 +64,12 @@ def test_rate_state_criticality_is_certified_or_degenerate(name, label, l1_50):
     """At V = 1e-6 m/s, m = 0.01 kg: l1 to 25 of its 50 digits from the mpmath route of
     tests/analysis/test_model_hopf.py (sympy.diff, mpmath eig); quasi-static, l1 = 0 by derivation."""
     M = load_model(name)
-    r = model_stability(M, M.values("lab"))
+    r = stability_point(M.values("lab"))
     lo, hi = r.l1_enclosure
     assert r.criticality == label and (lo > 0 if label == "subcritical" else hi < 0)
     assert lo - 1e-15 * abs(l1_50) <= l1_50 <= hi + 1e-15 * abs(l1_50)     # l1_50 rounded to a double
     assert abs(r.l1 - l1_50) <= r.l1_err                      # the double estimate covers its error
-    q = model_stability(M, M.values("lab", m=0.0))
+    q = stability_point(M.values("lab", m=0.0))
     assert q.criticality == "degenerate" and q.l1_enclosure == (0.0, 0.0)
     assert any("reduces symbolically to 0" in n for n in q.notes)
 
@@ -139,13 +140,13 @@ def _independent_k_star(M, p, inertia=True):
 def test_an_invented_two_state_law_runs_the_whole_analysis():
     M = model_from_toml(INVENTED)
     p = M.values("one")
-    r = model_stability(M, p)
+    r = stability_point(p)
     assert r.steady_route == "numeric"          # sympy cannot solve tanh(p)**3 against p
     assert len(r.eigenvalues) == 4
-    kc = model_k_star(M, p)
+    kc = critical_stiffness(p)
     assert kc is not None and kc == pytest.approx(_independent_k_star(M, p), rel=1e-6)
     assert r.omega > 0 and r.l1 is not None and np.isfinite(r.l1)
-    y, route = steady_values(M, p)
+    y, route = steady_values(p)
     assert route == "numeric" and y[1] == p["V"]
 
 
@@ -154,5 +155,5 @@ def test_two_state_law_has_a_four_dimensional_spectrum_and_a_k_star_root_of_a_qu
     assert len(linearize(M, True).charpoly) == 5            # lambda^4 + ...
     assert len(linearize(M, True).k_star) == 2
     p = M.values("lab")
-    kc = model_k_star(M, p)
+    kc = critical_stiffness(p)
     assert kc == pytest.approx(_independent_k_star(M, p), rel=1e-6)

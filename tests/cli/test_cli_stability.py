@@ -21,7 +21,7 @@ def run_json(capsys, *argv):
 def test_dry_json_contract(capsys):
     r = run_json(capsys, "stability", "dry", "--set", "V=110e-6", "--json")
     assert set(r) >= KEYS
-    assert set(r["fixed_point"]) >= {"l", "v", "z"}
+    assert set(r["fixed_point"]) == {"s", "v", "z"} and r["model"]["name"] == "lzh"
     p = g.preset("dry", V=110e-6)
     assert r["params"] == p.as_dict()
     assert r["k_star"] == pytest.approx(float(g.k_star(p)), rel=1e-14)
@@ -107,3 +107,18 @@ def test_export_pdf_without_tex_is_one_line(monkeypatch, tmp_path, capsys):
     assert rc == 2 and err.startswith("granfric: error: ") and err.count("\n") == 1, err
     assert "texlive-latex-base" in err
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("preset", ["dry", "wet", "relax"])
+def test_the_paper_preset_and_its_model_file_are_one_summary(capsys, preset):
+    # `stability dry` takes the paper's Params, `--model lzh dry` the ModelParams of its file: one output
+    plain = run_json(capsys, "stability", preset, "--json")
+    name = "lzh-coupled" if preset == "relax" else "lzh"
+    assert run_json(capsys, "stability", "--model", name, preset, "--json") == plain
+
+
+def test_rate_state_summary_has_the_same_keys(capsys):
+    plain = run_json(capsys, "stability", "dry", "--json")
+    r = run_json(capsys, "stability", "--model", "rate-state-ageing", "lab", "--json")
+    assert set(r) == set(plain) and set(r["model"]) == set(plain["model"])
+    assert set(r["fixed_point"]) == {"s", "v", "theta"} and r["criticality"] == "subcritical"

@@ -124,11 +124,11 @@ EXPO = lzh_like("expo", "LAW", friction="-beta*(z - z_m)/R - nu*v*(z - z_m)/R", 
 @pytest.mark.parametrize("law, route", [("-z*exp(z/z_m)/eta - v*(z - z_m)/R", "numeric"),
                                         ("-z_m*(exp(z/z_m) - 1)/eta - v*(z - z_m)/R", "symbolic")])
 def test_a_steady_state_found_is_a_root_of_the_steady_equations(law, route):
-    from granfric.analysis.model_hopf import steady_values
+    from granfric.analysis.hopf import steady_values
 
     M = model_from_toml(EXPO.replace("LAW", law))
     p = M.values("dry")
-    (s, v, zz), how = steady_values(M, p)
+    (s, v, zz), how = steady_values(p)
     assert how == route and v == p.V
     # the steady equations themselves, each residual against the size of its terms
     dil = {"numeric": zz / p.eta * math.exp(zz / p.z_m), "symbolic": p.z_m * (math.exp(zz / p.z_m) - 1) / p.eta}
@@ -139,10 +139,10 @@ def test_a_steady_state_found_is_a_root_of_the_steady_equations(law, route):
 
 
 def test_two_steady_states_found_numerically_are_both_named():
-    from granfric.analysis.model_hopf import steady_values
+    from granfric.analysis.hopf import steady_values
 
     # roots near z = 1e-3 and z = 1e3 (the tanh term moves them by ~1e-12): sympy finds no closed form
     M = model_from_toml(EXPO.replace('z = "LAW"', 'z = "(z - 0.001)*(z - 1000) - 1e-9*tanh(z) + 0*v"'))
     with pytest.raises(ModelError, match=r"2 steady states found numerically.*z = 0\.001.*z = 1000") as info:
-        steady_values(M, M.values("dry"))
+        steady_values(M.values("dry"))
     assert "\n" not in str(info.value)

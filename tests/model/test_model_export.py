@@ -10,7 +10,7 @@ import subprocess
 import pytest
 import sympy as sp
 
-from granfric.analysis.model_stability import model_k_star, steady_values
+from granfric.analysis.hopf import critical_stiffness, steady_values
 from granfric.model.catalog import load_model
 from granfric.model.model_export import export_model
 
@@ -30,8 +30,8 @@ def test_python_export_evaluates_to_the_analysis(tmp_path, name, preset):
     assert mod.__doc__ and mod.k_star.__doc__
     ks = mod.k_star(*p.values())
     ks = max(ks) if isinstance(ks, list) else ks
-    assert float(ks) == pytest.approx(model_k_star(M, p), rel=1e-12)
-    y, _route = steady_values(M, p)
+    assert float(ks) == pytest.approx(critical_stiffness(p), rel=1e-12)
+    y, _route = steady_values(p)
     assert [float(x) for x in mod.steady_state(*p.values())] == pytest.approx(list(y), rel=1e-14)
 
 

@@ -111,7 +111,7 @@ def test_the_store_opens_as_a_dataset_with_named_axes_units_and_legends(store):
 
 
 def test_analytic_columns_are_those_of_the_analysis(store):
-    from granfric.analysis.hopf import hopf_summary
+    from granfric.analysis.compiled import hopf_summary
     from granfric.analysis.numeric import k_star
     ds = open_scan(store).load()
     p = preset("dry")

@@ -10,7 +10,7 @@ import pytest
 from _model_reference import model_reference
 from _models import MEMORY
 
-from granfric.analysis.model_stability import steady_values
+from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.simulation.drive import Drive
 from granfric.simulation.model_run import default_atol, simulate_model
@@ -24,7 +24,7 @@ EVENT_TOLS = 1.0
 
 
 def _scale(model, p):
-    return default_atol(model, p, steady_values(model, p)[0], 1.0)
+    return default_atol(model, p, steady_values(p)[0], 1.0)
 
 
 @pytest.mark.parametrize("rtol", [1e-8, 1e-10])
@@ -42,7 +42,7 @@ def test_a_four_dimensional_law_sticks_and_releases_at_the_reference_times(rtol)
 def ageing_stiff():
     model = load_model("rate-state-ageing")
     p = model.values("lab", k=5000.0)
-    return model, p, np.array(steady_values(model, p)[0], dtype=float)
+    return model, p, np.array(steady_values(p)[0], dtype=float)
 
 
 @pytest.mark.parametrize("rtol", [1e-6, 1e-8])
@@ -103,7 +103,7 @@ def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
 
     model = load_model("rate-state-ageing")
     p = model.values("lab", k=450.0)
-    y0 = np.array(steady_values(model, p)[0], dtype=float)
+    y0 = np.array(steady_values(p)[0], dtype=float)
     y0[0] *= 1.001
     rtol = 1e-10
     run = simulate_model(model, p, 500.0, y0=y0, rtol=rtol)

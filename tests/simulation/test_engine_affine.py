@@ -19,7 +19,7 @@ from _models import MEMORY, lzh_like
 from numba import njit
 from scipy.optimize import brentq
 
-from granfric.analysis.model_stability import steady_values
+from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.simulation.engine.affine import PADE_13, THETA_13, affine_step, work_shape
 from granfric.simulation.engine.field_code import compiled_field
@@ -216,7 +216,7 @@ def test_a_stuck_phase_is_the_analytic_solution_and_releases_at_its_root(case):
 
 # --------------------------------------------------------------------------- whole runs against the reference
 def _scale(model, p):
-    return default_atol(model, p, steady_values(model, p)[0], 1.0)
+    return default_atol(model, p, steady_values(p)[0], 1.0)
 
 
 @pytest.fixture(scope="module")

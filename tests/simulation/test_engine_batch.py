@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from granfric.analysis.model_stability import steady_values
+from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model
 from granfric.model.params import ParameterError
 from granfric.scenes.model_phase import model_phase_diagram
@@ -38,7 +38,7 @@ def _points(name, preset, overrides):
     rows = []
     for ov in overrides:
         p = model.values(preset, **ov)
-        y_ss, _route = steady_values(model, p)
+        y_ss, _route = steady_values(p)
         y0 = np.array(y_ss, dtype=float)
         y0[0] *= 1.001
         rows.append((cf.pack(p), y0, default_atol(model, p, y_ss, RTOL), float(p["V"])))

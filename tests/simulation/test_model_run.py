@@ -13,7 +13,8 @@ import sympy as sp
 from _models import MEMORY
 
 from granfric import preset, simulate
-from granfric.analysis.model_stability import jacobian_at, model_k_star, model_stability, steady_values
+from granfric.analysis.hopf import critical_stiffness, jacobian_at, steady_values
+from granfric.analysis.stability import stability_point
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.model.params import ParameterError
 from granfric.simulation.model_run import CannotStickError, default_atol, simulate_model
@@ -81,7 +82,7 @@ def test_lzh_coupled_file_reproduces_the_builtin_relax_run():
     run = simulate_model(model, model.values("relax"), t_end, y0=(0.0, 0.0, 0.0), rtol=1e-11, n_out=4)
     ref = simulate(preset("relax"), t_end, method="dop853", rtol=1e-11, n_out=4)
     assert run.event_times("slip") == pytest.approx(_slips_builtin(ref), rel=1e-9)
-    scale = default_atol(model, run.params, steady_values(model, run.params)[0], 1.0)
+    scale = default_atol(model, run.params, steady_values(run.params)[0], 1.0)
     y_ref = np.c_[ref.s, ref.v, ref.z]
     assert np.max(np.abs(run.y - y_ref) / (scale + np.abs(y_ref))) < 1e-8
 
@@ -137,7 +138,7 @@ def test_columns_units_and_counts(f2_pair):
 def ageing():
     model = load_model("rate-state-ageing")
     p = model.values("lab")
-    return model, p, model_k_star(model, p, True)
+    return model, p, critical_stiffness(p, True)
 
 
 def _v_swing(run, t0: float, t1: float) -> float:
@@ -158,12 +159,12 @@ def test_ageing_law_grows_below_k_star_and_decays_above(ageing, factor, grows):
 def test_hopf_frequency_of_the_two_state_law():
     model = load_model("rate-state-two")
     p = model.values("lab")
-    k_star = model_k_star(model, p, True)
-    omega = model_stability(model, p.replace(k=k_star)).omega
+    k_star = critical_stiffness(p, True)
+    omega = stability_point(p.replace(k=k_star)).omega
     q = p.replace(k=k_star * (1 - 1e-5))
-    lam, vec = np.linalg.eig(jacobian_at(model, q, True))
+    lam, vec = np.linalg.eig(jacobian_at(q, True))
     i = int(np.argmax(lam.imag))
-    y_ss, _ = steady_values(model, q)
+    y_ss, _ = steady_values(q)
     y0 = y_ss + 1e-4 * q["V"] * (vec[:, i] / vec[1, i]).real    # on the Hopf mode, v swings by 1e-4 V
     T = 2 * math.pi / omega
     run = simulate_model(model, q, 6 * T, y0=y0, rtol=1e-10, method="rodas4", n_out=20001)
@@ -182,7 +183,7 @@ def test_a_law_that_cannot_stick_stops_at_v_zero_naming_the_time():
 def test_a_law_that_cannot_stick_refuses_a_start_at_rest():
     model = load_model("rate-state-slip")
     p = model.values("lab")
-    y_ss, _ = steady_values(model, p)
+    y_ss, _ = steady_values(p)
     with pytest.raises(ParameterError, match="cannot stick"):
         simulate_model(model, p, 1.0, y0=(y_ss[0], 0.0, y_ss[2]))
 
@@ -245,8 +246,8 @@ def test_error_is_proportional_to_rtol(method):
     rtol 1e-13 (the built-in integrator's scipy route, another code)."""
     model = load_model("lzh")
     p = model.values("dry", k=1000.0)
-    scale = default_atol(model, p, steady_values(model, p)[0], 1.0)
-    ref = simulate(preset("dry", k=1000.0), 0.5, y0=steady_values(model, p)[0] * [1.001, 1, 1], method="dop853",
+    scale = default_atol(model, p, steady_values(p)[0], 1.0)
+    ref = simulate(preset("dry", k=1000.0), 0.5, y0=steady_values(p)[0] * [1.001, 1, 1], method="dop853",
                    rtol=1e-13, n_out=6)
     ref_y = np.c_[ref.s, ref.v, ref.z]
     assert not ref.transitions

@@ -12,7 +12,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from granfric.analysis.model_stability import steady_values
+from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.simulation.engine import radau5 as R
 from granfric.simulation.engine.driver import STEPPERS
@@ -129,7 +129,7 @@ def test_a_step_whose_newton_iteration_fails_is_rejected():
     p = model.values("lab", k=450.0)
     cf = compiled_field(model)
     par, V = cf.pack(p), p["V"]
-    y_ss = np.array(steady_values(model, p)[0], dtype=float)
+    y_ss = np.array(steady_values(p)[0], dtype=float)
     y0 = y_ss.copy()
     y0[0] *= 1.1
     n = y0.size
@@ -168,7 +168,7 @@ def ageing_reference():
     1e-12 on the lambdified field and Jacobian, the upward crossings of v = V located by scipy's events."""
     model = load_model("rate-state-ageing")
     p = model.values("lab", k=450.0)
-    y_ss = np.array(steady_values(model, p)[0], dtype=float)
+    y_ss = np.array(steady_values(p)[0], dtype=float)
     y0 = y_ss.copy()
     y0[0] *= 1.001
     ys, subs = model.state_symbols(True), p.subs()
