@@ -26,7 +26,8 @@ import importlib
 _API: dict[str, str] = {
     **dict.fromkeys(("Params", "ParameterError", "PRESETS", "PARAM_INFO", "preset"), "granfric.model.params"),
     **dict.fromkeys(("derive", "Derivation"), "granfric.model.derivation"),
-    **dict.fromkeys(("Model", "ModelParams", "Parameter"), "granfric.model.spec"),
+    **dict.fromkeys(("Model", "Parameter"), "granfric.model.spec"),
+    "ModelParams": "granfric.model.values",
     **dict.fromkeys(("GranfricError", "ModelError"), "granfric.model.errors"),
     **dict.fromkeys(("load_model", "builtin_models", "model_from_toml"), "granfric.model.catalog"),
     **dict.fromkeys(("StabilityPoint", "stability_point"), "granfric.analysis.stability"),

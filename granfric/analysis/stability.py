@@ -22,8 +22,8 @@ from functools import cache
 
 import numpy as np
 
-from granfric.model.errors import ParameterError
-from granfric.model.spec import ModelError, ModelParams
+from granfric.model.errors import ModelError, ParameterError
+from granfric.model.values import ModelParams
 
 __all__ = ["NO_HOPF", "StabilityPoint", "stability_point", "stability_report"]
 
@@ -212,6 +212,12 @@ def stability_report(p: ModelParams) -> dict:
     distance in V to the nearest Bautin point when undecided, where known) and ``criticality_note``.
     """
     from granfric.analysis.compiled import compiled_params, compiled_report
-    from granfric.analysis.hopf import bautin_points
     fast = compiled_params(p)
-    return summary(**compiled_report(fast, bautin_points)) if fast is not None else _generic_report(p)
+    return summary(**compiled_report(fast, _bautin_points)) if fast is not None else _generic_report(p)
+
+
+def _bautin_points(*args, **kwargs):
+    """:func:`granfric.analysis.hopf.bautin_points`, imported (with sympy) only where an l1 is undecided."""
+    from granfric.analysis.hopf import bautin_points
+
+    return bautin_points(*args, **kwargs)

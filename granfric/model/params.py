@@ -29,7 +29,7 @@ from dataclasses import FrozenInstanceError
 from functools import cache
 
 from granfric.model.errors import ParameterError
-from granfric.model.spec import ModelParams
+from granfric.model.values import ModelParams
 
 __all__ = ["PARAM_INFO", "PRESETS", "ParameterError", "Params", "paper_model", "preset"]
 
@@ -76,7 +76,7 @@ class Params(ModelParams):
 
     See the module docstring for units.  ``m = 0`` means quasi-static (no
     inertia); ``A = 0`` switches off the stress-coupled dilatancy of Eq. (7).
-    A ``Params`` is the :class:`~granfric.model.spec.ModelParams` of the model
+    A ``Params`` is the :class:`~granfric.model.values.ModelParams` of the model
     file ``lzh`` (``A = 0``) or ``lzh-coupled`` (``A != 0``), :attr:`model`, so
     every function of a model file takes it.  As a mapping it holds that file's
     parameters (``lzh`` has no ``A``); :meth:`as_dict` lists all ten of
