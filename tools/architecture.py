@@ -9,7 +9,9 @@ function.  The layers, bottom to top::
 
 A module may import its own subpackage and the layers below it.  The script
 prints the edges that break this rule, the import cycles between modules
-(strongly connected components of more than one module), the largest modules
+(strongly connected components of more than one module; an import under
+``if TYPE_CHECKING:`` is an annotation that never runs, so it counts for the
+layers but not for the cycles), the largest modules
 and the longest functions, and exits with status 1 on a violation or a cycle.
 ``tests/test_architecture.py`` runs it.
 """
@@ -71,13 +73,26 @@ def _dynamic_names(tree: ast.AST) -> set[int]:
     return out
 
 
-def imports(mod: str, path: Path, known: set[str]) -> set[str]:
-    """granfric modules imported anywhere in ``path`` (dynamic ``importlib`` strings included)."""
+def _type_only(tree: ast.AST) -> set[int]:
+    """ids of the nodes inside an ``if TYPE_CHECKING:`` block."""
+    out: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and getattr(node.test, "id", getattr(node.test, "attr", "")) == "TYPE_CHECKING":
+            out |= {id(n) for stmt in node.body for n in ast.walk(stmt)}
+    return out
+
+
+def imports(mod: str, path: Path, known: set[str], run_time: bool = False) -> set[str]:
+    """granfric modules imported anywhere in ``path`` (dynamic ``importlib`` strings included); ``run_time``:
+    leave out the imports under ``if TYPE_CHECKING:``."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
     is_pkg = path.name == "__init__.py"
     out: set[str] = set()
     dynamic = _dynamic_names(tree)
+    skip = _type_only(tree) if run_time else set()
     for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
         targets: list[str] = []
         if isinstance(node, ast.Import):
             targets = [a.name for a in node.names]
@@ -165,9 +180,10 @@ def measure() -> dict:
     mods = modules()
     known = set(mods)
     graph = {m: imports(m, p, known) for m, p in mods.items()}
+    run_time = {m: imports(m, p, known, run_time=True) for m, p in mods.items()}
     mod_sizes, fn_sizes = sizes(mods)
     return {"graph": {m: sorted(t) for m, t in sorted(graph.items())},
-            "violations": violations(graph), "cycles": cycles(graph),
+            "violations": violations(graph), "cycles": cycles(run_time),
             "largest_modules": mod_sizes[:10], "longest_functions": fn_sizes[:15]}
 
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 from granfric.model.errors import ParameterError
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # annotations only: spec imports this module, and sympy
     import sympy as sp
 
     from granfric.model.spec import Model
