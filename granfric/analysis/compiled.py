@@ -334,9 +334,10 @@ def compiled_report(p: Params, bautin_points) -> dict:
     inertial = not p.quasistatic
     hopf = bool(N.has_hopf(p))
     extra = hopf_summary(p, bautin_points=bautin_points) if hopf else {}
-    units = {n: PARAM_INFO[n][0] for n in p.as_dict()}
+    values = dict(p)  # the model file's parameters, then m, k, V (as for every model)
+    units = {n: PARAM_INFO[n][0] for n in values}
     return dict(
-        params=p.as_dict(), units=units, model={**MODEL_INFO[name], "inertia": inertial},
+        params=values, units=units, model={**MODEL_INFO[name], "inertia": inertial},
         fixed_point={key: float(fp[key]) for key in ("s", "v", "z")},
         k_star=float(N.k_star(p)) if inertial else None, k_star_quasistatic=float(N.k_star_quasistatic(p)),
         omega=float(N.hopf_omega(p)), no_hopf_reason=None if hopf else _no_hopf_reason(p),

@@ -57,6 +57,12 @@ def paper_model(coupled: bool):
     return load_model("lzh-coupled" if coupled else "lzh")
 
 
+def model_parameter_names(coupled: bool) -> tuple[str, ...]:
+    """The parameter names of :func:`paper_model` in its order (the file's own, then ``m``, ``k``, ``V``),
+    known without loading the file (which needs sympy); ``tests/model/test_params.py`` checks them against it."""
+    return ("nu", "eta", "R", "z_m", "beta", "F_d") + (("A",) if coupled else ()) + ("m", "k", "V")
+
+
 def _checked(name: str, raw: object) -> float:
     unit, lo, inclusive, _desc = PARAM_INFO[name]
     try:
@@ -103,7 +109,7 @@ class Params(ModelParams):
     def _values(self) -> dict[str, float]:  # type: ignore[override]
         got = self.__dict__.get("_model_values")
         if got is None:
-            got = {name: self._paper[name] for name in self.model.parameter_names}
+            got = {name: self._paper[name] for name in model_parameter_names(self._paper["A"] != 0.0)}
             object.__setattr__(self, "_model_values", got)
         return got
 

@@ -215,7 +215,7 @@ def test_undecided_carries_the_distance_to_the_bautin_point(monkeypatch):
     V = b.V_interval[0] * (1 + 1e-9)
     real = H._enclose_l1
     monkeypatch.setattr(H, "_enclose_l1", lambda p_, V_: (-1.0, 1.0) if V_ == V else real(p_, V_))
-    s = hopf_summary(preset("wet", V=V))
+    s = hopf_summary(preset("wet", V=V), bautin_points=bautin_points)
     assert s["criticality"] == "undecided" and s["l1_enclosure"] == [-1.0, 1.0]
     assert s["bautin_distance"] == pytest.approx(1e-9, rel=1e-3)
 

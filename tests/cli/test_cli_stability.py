@@ -23,7 +23,7 @@ def test_dry_json_contract(capsys):
     assert set(r) >= KEYS
     assert set(r["fixed_point"]) == {"s", "v", "z"} and r["model"]["name"] == "lzh"
     p = g.preset("dry", V=110e-6)
-    assert r["params"] == p.as_dict()
+    assert r["params"] == dict(p)  # the model file's parameters, then m, k, V
     assert r["k_star"] == pytest.approx(float(g.k_star(p)), rel=1e-14)
     assert r["k_star_quasistatic"] == pytest.approx(float(g.k_star_quasistatic(p)), rel=1e-14)
     # printed Eq. (8) evaluated by hand at the dry preset

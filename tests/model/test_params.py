@@ -55,3 +55,14 @@ def test_dimensionless_groups():
     assert d["m"] == pytest.approx(p.m * p.k / p.nu**2)
     assert d["V"] == pytest.approx(p.V * p.nu / (p.R * p.k))
     assert Params(**p.as_dict()) == p
+
+
+@pytest.mark.parametrize("name", ["dry", "relax"])
+def test_params_are_the_values_of_the_paper_model_file(name):
+    from granfric.model.catalog import load_model
+    from granfric.model.params import model_parameter_names
+    p = preset(name)
+    model = load_model("lzh-coupled" if name == "relax" else "lzh")
+    assert p.model is model and model_parameter_names(p.stress_coupled) == model.parameter_names
+    assert dict(p) == {n: getattr(p, n) for n in model.parameter_names}
+    assert p == model.values(name) and hash(p) == hash(model.values(name))
