@@ -37,10 +37,23 @@ the driver accepts every step (growing it by its largest factor).
 The Jacobian is evaluated at ``y0``: the step is exact only where it does not
 depend on the state (:attr:`~granfric.simulation.engine.field_code.CompiledField.rest_affine`).
 
-The scratch array needs :func:`work_shape` ``(7 (n + 1) + 3, n + 1)``: seven
+Repeated steps: the increment is linear in ``f(y0)``, ``h phi1(hA) f(y0)``,
+and the flow matrix ``h phi1(hA)`` depends on ``h`` and ``A`` only.  A step
+of the same ``h`` and Jacobian as the step before it (a fixed-step run's
+stuck phase: every step) computes that matrix once, column by column, each
+column the exponential above with the unit vector for ``f(y0)``, and keeps it
+in the scratch array keyed by ``h`` and ``A`` (compared exactly); every later
+step of that key is ``y1 = y0 + h phi1(hA) f(y0)``, a matrix-vector product.
+A step of a new key (the growing steps of an adaptive run) is the single
+exponential of ``B``, as before, and costs no more.  The scratch array must
+then be the stepper's own between its calls (the hybrid driver gives the
+stepper at rest a scratch array of its own); a new one (zeros) has no cache.
+
+The scratch array needs :func:`work_shape` ``(11 n + 11, n + 1)``: seven
 ``(n + 1) x (n + 1)`` matrices one below the other (the balanced and scaled
 ``B``, ``B^2``, ``B^4``, ``B^6``, two temporaries and ``U``), then the pivots,
-a column of the linear solve and the diagonal of ``D``.
+a column of the linear solve and the diagonal of ``D``; then the cache
+(:func:`cache_rows`).
 """
 from __future__ import annotations
 
@@ -53,7 +66,7 @@ from granfric.simulation.engine.pointers import row_ptr
 from granfric.simulation.engine.rodas4 import lu_factor, lu_solve
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, ArrayStepper
 
-__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_kernel", "affine_step", "work_shape"]
+__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_kernel", "affine_step", "cache_rows", "work_shape"]
 
 #: the coefficients b_0 ... b_13 of the numerator p13(x) = sum_j b_j x^j of the [13/13] Padé approximant of
 #: e^x (the denominator is p13(-x)), scaled to b_13 = 1: b_j = (26 - j)! / (j! (13 - j)!) (Higham 2005, Sec. 2
@@ -74,9 +87,24 @@ _PIV, _COL, _D = range(VECTORS)
 BALANCE_GAIN, BALANCE_SWEEPS = 0.95, 64
 
 
+#: the cache after them: a head row (validity, cached step, pending step), then n rows each of the Jacobian at
+#: the step, the cached Jacobian, the pending one and the flow matrix; a valid cache has CACHE_VALID in the head
+_HEAD, _JAC, _KEY, _PENDING, _PHI = range(5)
+_VALID, _H_CACHED, _H_PENDING = range(3)
+CACHE_VALID = 1.0 + 2.0 ** -20
+
+
 def work_shape(n: int) -> tuple[int, int]:
-    """The shape of the scratch array :func:`affine_step` needs for a state of dimension ``n``."""
-    return (MATRICES * (n + 1) + VECTORS, n + 1)
+    """The shape of the scratch array :func:`affine_step` needs for a state of dimension ``n``:
+    ``(11 n + 11, n + 1)``."""
+    return (cache_rows(n)[_PHI] + n, n + 1)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def cache_rows(n):
+    """The first rows of the cache's parts in the scratch array (head, Jacobian, key, pending, flow matrix)."""
+    head = MATRICES * (n + 1) + VECTORS
+    return head, head + 1, head + 1 + n, head + 1 + 2 * n, head + 1 + 3 * n
 
 
 @njit(cache=True, error_model="numpy")
@@ -197,34 +225,102 @@ def _expm_in_place(work, m):
     return X
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
-def affine_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
-    """The exact flow over ``h`` from ``y0`` (field value ``f0``) of a field with a constant Jacobian; error 0."""
-    y0, f0, y1, f1 = carray(y0p, n), carray(f0p, n), carray(y1p, n), carray(f1p, n)
+@njit(cache=True, error_model="numpy")
+def _flow_increment(work, A, c, h, n, out):
+    """``out = h phi1(hA) c``: the top of the last column of ``e^B``, ``B = [[hA, h c], [0, 0]]`` balanced (module
+    docstring), built in the first block of ``work``; False when ``B`` is not finite."""
     m = n + 1
-    work = carray(workp, (MATRICES * m + VECTORS, ldw))
     B = work[:m]
-    jacobian(y0p, par, V, row_ptr(work, 0), ldw)
     for i in range(n):
         for j in range(n):
-            B[i, j] *= h
-        B[i, n] = h * f0[i]
+            B[i, j] = A[i, j] * h
+        B[i, n] = h * c[i]
     for j in range(m):
         B[n, j] = 0.0
-    counts[C_JAC] += 1
-    counts[C_LU] += 1
     for i in range(n):
         for j in range(m):
             if not math.isfinite(B[i, j]):
-                for k in range(n):
-                    y1[k] = np.nan
-                    f1[k] = np.nan
-                return np.nan
+                return False
     d = work[MATRICES * m + _D]
     _balance(B, d, m)
     X = _expm_in_place(work, m)
     for i in range(n):
-        y1[i] = y0[i] + d[i] * X[i, n]
+        out[i] = d[i] * X[i, n]
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _same_key(work, row, h_key, h, n):
+    """Whether the stored step ``h_key`` is ``h`` and the matrix at ``work[row:row + n]`` the Jacobian's."""
+    if h_key != h:
+        return False
+    a = cache_rows(n)[_JAC]
+    for i in range(n):
+        for j in range(n):
+            if work[row + i, j] != work[a + i, j]:
+                return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _build_flow_matrix(work, h, n):
+    """The flow matrix ``h phi1(hA)`` column by column (:func:`_flow_increment` of each unit vector), into the
+    cache, keyed by ``h`` and the Jacobian (module docstring); False when it is not finite."""
+    r = cache_rows(n)
+    A, Phi = work[r[_JAC]:r[_JAC] + n], work[r[_PHI]:r[_PHI] + n]
+    e, col = np.zeros(n), np.empty(n)
+    for j in range(n):
+        e[j] = 1.0
+        if not _flow_increment(work, A, e, h, n, col):
+            return False
+        e[j] = 0.0
+        for i in range(n):
+            Phi[i, j] = col[i]
+    for i in range(n):
+        for j in range(n):
+            work[r[_KEY] + i, j] = A[i, j]
+    work[r[_HEAD], _H_CACHED] = h
+    work[r[_HEAD], _VALID] = CACHE_VALID
+    return True
+
+
+@njit(STEP_SIG, cache=True, error_model="numpy")
+def affine_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
+    """The exact flow over ``h`` from ``y0`` (field value ``f0``) of a field with a constant Jacobian; error 0.
+
+    The flow matrix is reused while the step and the Jacobian repeat (module docstring, "Repeated steps")."""
+    y0, f0, y1, f1 = carray(y0p, n), carray(f0p, n), carray(y1p, n), carray(f1p, n)
+    m = n + 1
+    r = cache_rows(n)
+    work = carray(workp, (r[_PHI] + n, ldw))
+    jacobian(y0p, par, V, row_ptr(work, r[_JAC]), ldw)
+    counts[C_JAC] += 1
+    head = work[r[_HEAD]]
+    cached = head[_VALID] == CACHE_VALID and _same_key(work, r[_KEY], head[_H_CACHED], h, n)
+    if not cached and _same_key(work, r[_PENDING], head[_H_PENDING], h, n):
+        counts[C_LU] += n
+        cached = _build_flow_matrix(work, h, n)
+    if cached:
+        Phi = work[r[_PHI]:r[_PHI] + n]
+        for i in range(n):
+            acc = 0.0
+            for j in range(n):
+                acc += Phi[i, j] * f0[j]
+            y1[i] = y0[i] + acc
+    else:
+        counts[C_LU] += 1
+        dy = work[MATRICES * m + _COL]
+        if not _flow_increment(work, work[r[_JAC]:r[_JAC] + n], f0, h, n, dy):
+            for k in range(n):
+                y1[k] = np.nan
+                f1[k] = np.nan
+            return np.nan
+        for i in range(n):
+            y1[i] = y0[i] + dy[i]
+        for i in range(n):
+            for j in range(n):
+                work[r[_PENDING] + i, j] = work[r[_JAC] + i, j]
+        head[_H_PENDING] = h
     field(y1p, par, V, f1p)
     counts[C_FIELD] += 1
     return 0.0

@@ -51,6 +51,10 @@ arithmetic runs 2x faster; the cause is not found yet, so the gain over a loop
 of single runs is the Python overhead per point saved.  Compiled once for every model (the
 model's functions and the steppers are first-class arguments, as in the
 hybrid driver), and cached on disk.
+
+The compiled batch contains the driver's code (numba links it in), but numba's disk cache of it is keyed by
+this file only: a change of :mod:`~granfric.simulation.engine.hybrid` must come with a change of this file,
+or the cache serves the batch with the old driver.
 """
 from __future__ import annotations
 

@@ -36,6 +36,8 @@ __all__ = ["BLOCK_STEPPERS", "BUFFER_GROWTH", "FIXED_STEPPERS", "INTERNAL_STEPPE
 #: f2 at rtol 1e-10 has 34,128 samples with rodas4, and repeating it made the run 1.5x slower
 OUTPUT_BUFFER = 1 << 17
 EVENT_BUFFER = 1024
+#: the largest first capacity of the samples of a fixed-step run (sized from its number of steps)
+FIXED_STEP_BUFFER = 1 << 25
 BUFFER_GROWTH = 8
 #: the sample accumulator of run_hybrid, off: every sample is written
 _NO_ACC = np.empty(0)
@@ -105,6 +107,18 @@ def _fixed_dt(st: Stepper, dt) -> float:
     if dt is None or not (np.isfinite(dt) and dt > 0):
         raise ParameterError(f"dt = {dt!r}: method {st.name!r} takes a fixed step, need a finite dt > 0")
     return float(dt)
+
+
+def _output_capacity(n_grid: int, t_end: float, dt: float, max_steps: int) -> int:
+    """The first capacity of the samples: the grid's and one, or for a fixed step ``dt`` every step's sample and
+    those of up to :data:`EVENT_BUFFER` events (a repeated run would double the run's time; at most
+    :data:`FIXED_STEP_BUFFER`), else :data:`OUTPUT_BUFFER`."""
+    if n_grid:
+        return n_grid + 1
+    if dt > 0.0:
+        steps = min(np.ceil(t_end / dt), max_steps, FIXED_STEP_BUFFER)
+        return max(OUTPUT_BUFFER, int(steps) + 2 * EVENT_BUFFER)
+    return OUTPUT_BUFFER
 
 
 def _affine_step():
@@ -186,7 +200,7 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
     hi = np.full(n, np.inf) if hi is None else np.ascontiguousarray(hi, dtype=float)
     sec_v, sec_n, sec_t0 = (0.0, 0, 0.0) if section is None else (float(section[0]), int(section[1]),
                                                                    float(section[2]))
-    cap_out = grid.size + 1 if grid.size else OUTPUT_BUFFER
+    cap_out = _output_capacity(grid.size, float(t_end), fixed_dt, int(max_steps))
     cap_ev = EVENT_BUFFER
     while True:
         out_t, out_y, out_ph = np.empty(cap_out), np.empty((cap_out, n)), np.empty(cap_out, dtype=np.int64)

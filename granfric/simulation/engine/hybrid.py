@@ -168,9 +168,10 @@ A_T_FROM, A_T_MID = 0, 1
 A_VMIN_E, A_VMAX_E, A_N_E, A_VMIN_L, A_VMAX_L, A_N_L, A_STUCK_L, A_HOLD_L = 2, 3, 4, 5, 6, 7, 8, 9
 A_VMIN, A_VMAX, A_SMIN, A_SMAX, A_N, A_T_LAST, A_PHASE_LAST = 10, 11, 12, 13, 14, 15, 16
 N_ACC = 17
-#: the steppers' scratch array has WORK_BASE_ROWS + WORK_ROWS_PER_DIM n rows and 3n columns, enough for each
-#: stepper's own shape: radau5 (32 + 4n, 3n), affine (7n + 9, n + 1), dp8 and rodas4 fewer
-WORK_BASE_ROWS, WORK_ROWS_PER_DIM = 32, 7
+#: the steppers' scratch arrays have WORK_BASE_ROWS + WORK_ROWS_PER_DIM n rows and 3n columns, enough for each
+#: stepper's own shape: radau5 (32 + 4n, 3n), affine (11n + 11, n + 1), dp8, rodas4 and rk4 fewer; the stepper
+#: at rest has one of its own (``rwork``), which keeps the affine flow's cache between its steps
+WORK_BASE_ROWS, WORK_ROWS_PER_DIM = 32, 11
 
 
 @njit(JUMP_SIG, cache=True, error_model="numpy")
@@ -188,6 +189,21 @@ def _copy(dst, src, offset=0):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _pcopy(dst, src, n):
+    """``dst[j] = src[j]`` for ``j < n`` (pointers)."""
+    for j in range(n):
+        dst[j] = src[j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _turns(y, f, ys, fs, V):
+    """Whether v has an extremum (its rate turns) or s has one (v crosses V) in a sliding piece from ``(y, f)``
+    to ``(ys, fs)``: where :func:`_extrema` locates one."""
+    a0, a1, v0, v1 = f[1], fs[1], y[1], ys[1]
+    return a0 > 0.0 > a1 or a0 < 0.0 < a1 or v0 < V <= v1 or v0 > V >= v1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _step(step, F, J, y, f, par, V, h, rtol, atol, y1, f1, work, counts):
     """One step of ``step`` on the driver's arrays (their pointers, the structure of ``atol``); the error norm."""
     n = y.size
@@ -196,21 +212,9 @@ def _step(step, F, J, y, f, par, V, h, rtol, atol, y1, f1, work, counts):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _field(F, y, par, V, out):
-    """``out = F(y)`` on the driver's arrays."""
-    F(vec_ptr(y), vec_ptr(par), V, vec_ptr(out))
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def _release(release, y, par):
     """The release function at ``y``."""
     return release(vec_ptr(y), vec_ptr(par))
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _jump(jump, kind, y, par, V):
-    """The jump of the event ``kind`` on the driver's state ``y``."""
-    jump(kind, vec_ptr(y), vec_ptr(par), V)
 
 
 @njit(cache=True, error_model="numpy")
@@ -298,7 +302,7 @@ def _locate(kind, step, F, J, release, y, f, par, V, a, fa, b, fb, rtol, atol, y
     return b
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _event_in_step(phase, can_stick, step, F, J, release, y, f, y1, f1, par, V, h, rtol, atol, vtol, ys, fs, work,
                    counts, info, t):
     """``tau`` of the first event of a step from ``(y, f)`` to ``(y1, f1)`` (state in ``ys``, ``fs``), or -1."""
@@ -346,7 +350,7 @@ def _record(ev_t, ev_k, ev_y, ev_r, info, t, kind, y, residual):
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx, work, counts, info, t, ev_t, ev_k,
              ev_y, ev_r):
     """Locate and record the extrema of v (its rate turns) and of s (v crosses V) in a sliding piece
@@ -368,8 +372,8 @@ def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx,
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _accumulate(acc, t, y, phase):
-    """Fold a sample into the accumulator ``acc`` (layout ``A_*``) instead of writing it."""
+def _accumulate(acc, t, y, n, phase):
+    """Fold a sample into the accumulator ``acc`` (a pointer, layout ``A_*``) instead of writing it."""
     v = y[1]
     if acc[A_T_FROM] <= t <= acc[A_T_MID]:
         acc[A_VMIN_E] = min(acc[A_VMIN_E], v)
@@ -391,29 +395,39 @@ def _accumulate(acc, t, y, phase):
     acc[A_N] += 1.0
     acc[A_T_LAST] = t
     acc[A_PHASE_LAST] = phase
-    _copy(acc, y, N_ACC)
+    for j in range(n):
+        acc[N_ACC + j] = y[j]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _write(out_t, out_y, out_ph, info, t, y, phase, acc):
-    """Write a sample (fold it into ``acc`` when that is not empty); False when the output buffer is full."""
-    if acc.size > 0:
-        _accumulate(acc, t, y, phase)
+def _write(out, info, t, y, n, phase):
+    """Write a sample at ``t`` of the state ``y`` (a pointer to ``n`` entries) to the output ``out`` (a
+    :func:`_output`), or fold it into the accumulator when there is one; False when the output buffer is full."""
+    out_t, out_y, out_ph, cap, acc, use_acc = out
+    if use_acc:
+        _accumulate(acc, t, y, n, phase)
         return True
-    n = info[I_OUT]
-    if n >= out_t.size:
+    k = info[I_OUT]
+    if k >= cap:
         return False
-    out_t[n] = t
-    for j in range(y.size):
-        out_y[n, j] = y[j]
-    out_ph[n] = phase
-    info[I_OUT] = n + 1
+    out_t[k] = t
+    for j in range(n):
+        out_y[k * n + j] = y[j]
+    out_ph[k] = phase
+    info[I_OUT] = k + 1
     return True
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _samples(t_eval, ie, t, y, f, t1, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info, out_t,
-             out_y, out_ph, include_end, acc):
+def _output(out_t, out_y, out_ph, acc):
+    """The output of a run as pointers (samples' times, states, phases), its capacity, the accumulator's pointer
+    and whether the samples are folded into it (``acc`` not empty)."""
+    return vec_ptr(out_t), vec_ptr(out_y), vec_ptr(out_ph), out_t.size, vec_ptr(acc), acc.size > 0
+
+
+@njit(cache=True, error_model="numpy")
+def _samples(t_eval, ie, t, y, f, t1, phase, step, F, J, par, V, rtol, atol, ys, fs, work, counts, info, out,
+             include_end):
     """Write the grid samples in ``[t, t1)``, and at ``t1`` itself when ``include_end`` is 1 (0: the piece ends
     at an event, whose time is sampled after the transition); the next grid index.
 
@@ -424,23 +438,23 @@ def _samples(t_eval, ie, t, y, f, t1, phase, step, F, J, par, V, rtol, atol, ys,
     while ie < t_eval.size and (t_eval[ie] < t1 or (t_eval[ie] == t1 and include_end == 1)):
         tq = t_eval[ie]
         _substep(step, F, J, y, f, par, V, max(tq - t, 0.0), rtol, atol, ys, fs, work, counts, info)
-        if not _write(out_t, out_y, out_ph, info, tq, ys, phase, acc):
+        if not _write(out, vec_ptr(info), tq, vec_ptr(ys), ys.size, phase):
             return -1
         ie += 1
     return ie
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _phase_field(phase, V, can_stick, step, rest_step, slide, slide_jac, rest, rest_jac):
-    """The stepper, the field, its Jacobian and the drive velocity of ``phase`` (held: V = 0, see the module
-    docstring)."""
+def _phase_field(phase, V, can_stick, step, rest_step, slide, slide_jac, rest, rest_jac, work, rwork):
+    """The stepper, the field, its Jacobian, the drive velocity (held: V = 0, see the module docstring) and the
+    stepper's scratch array of ``phase``."""
     if phase == SLIDE:
-        return step, slide, slide_jac, V
+        return step, slide, slide_jac, V, work
     if phase == STUCK:
-        return rest_step, rest, rest_jac, V
+        return rest_step, rest, rest_jac, V, rwork
     if can_stick:
-        return rest_step, rest, rest_jac, 0.0
-    return step, slide, slide_jac, 0.0
+        return rest_step, rest, rest_jac, 0.0, rwork
+    return step, slide, slide_jac, 0.0, work
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -462,25 +476,37 @@ def _initial_step(y, f, span, h_max, rtol, atol):
 @njit(cache=True, error_model="numpy")
 def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, par, y, phase0, t_end,
          rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n, sec_t0, out_t,
-         out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc, f, y1, f1, ys, fs, work):
+         out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc, f, y1, f1, ys, fs, work, rwork):
     """:func:`run_hybrid` on borrowed arrays (:func:`~granfric.simulation.engine.pointers.borrow`), ``y`` the
-    state (``y0`` at the start), ``f`` ... ``work`` the driver's scratch."""
+    state (``y0`` at the start), ``f`` ... ``rwork`` the driver's scratch (``rwork`` the stepper at rest's).
+
+    The step of a phase without an event is the loop's fast path: it calls no helper that takes arrays (each
+    such inlined call costs reference counts of its arrays), only the stepper and the model's functions on the
+    pointers taken here, and helpers of pointers and scalars; an event, an extremum, a grid sample or a phase
+    change goes to the helpers of arrays.
+    """
     n = y.size
+    yp, fp, y1p, f1p, ysp, fsp = vec_ptr(y), vec_ptr(f), vec_ptr(y1), vec_ptr(f1), vec_ptr(ys), vec_ptr(fs)
+    parp, atolp, cntp, infop = vec_ptr(par), vec_ptr(atol), vec_ptr(counts), vec_ptr(info)
+    nb = block_structure(n, atol)
+    out = _output(out_t, out_y, out_ph, acc)
+    grid = t_eval.size > 0
     phase = phase0
     iseg = 0
     while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= 0.0:
         iseg += 1
     V0 = seg_V[iseg]
-    stepper, F, J, V = _phase_field(phase, V0, can_stick, step, rest_step, slide, slide_jac, rest,
-                                    rest_jac)
-    _field(F, y, par, V, f)
+    stepper, F, J, V, W = _phase_field(phase, V0, can_stick, step, rest_step, slide, slide_jac, rest,
+                                       rest_jac, work, rwork)
+    wp, ldw = row_ptr(W, 0), W.shape[1]
+    F(yp, parp, V, fp)
     t = 0.0
     ie = 0
-    if t_eval.size == 0:
-        _write(out_t, out_y, out_ph, info, 0.0, y, phase, acc)
+    if not grid:
+        _write(out, infop, 0.0, yp, n, phase)
     else:
-        ie = _samples(t_eval, 0, t, y, f, t, phase, stepper, F, J, par, V, rtol, atol, ys, fs, work, counts, info,
-                      out_t, out_y, out_ph, 1, acc)
+        ie = _samples(t_eval, 0, t, y, f, t, phase, stepper, F, J, par, V, rtol, atol, ys, fs, W, counts, info,
+                      out, 1)
     h = dt if dt > 0.0 else _initial_step(y, f, t_end, h_max, rtol, atol)
     zero_phases = 0
     n_sec = 0
@@ -496,7 +522,7 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
             tb = hold_from
         ht = min(h, tb - t)
         at_boundary = ht == tb - t
-        err = _step(stepper, F, J, y, f, par, V, ht, rtol, atol, y1, f1, work, counts)
+        err = stepper(F, J, n, nb, yp, fp, parp, V, ht, rtol, atolp, y1p, f1p, wp, ldw, cntp)
         ok = math.isfinite(err)
         for j in range(n):
             ok = ok and math.isfinite(y1[j]) and math.isfinite(f1[j])
@@ -511,31 +537,40 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
                 return t
             continue
         info[I_STEPS] += 1
-        tau = _event_in_step(phase, can_stick, stepper, F, J, release, y, f, y1, f1, par, V, ht, rtol, atol, vtol, ys,
-                             fs, work, counts, info, t)
+        if phase == SLIDE:
+            maybe = ((y1[1] < 0.0 and (y[1] > 0.0 or y1[1] < -vtol))
+                     or (can_stick and f[1] < 0.0 < f1[1] and y[1] > 0.0))
+        else:
+            maybe = phase == STUCK and release(y1p, parp) > 0.0
+        tau = -1.0
+        if maybe:
+            tau = _event_in_step(phase, can_stick, stepper, F, J, release, y, f, y1, f1, par, V, ht, rtol, atol,
+                                 vtol, ys, fs, W, counts, info, t)
         event = tau >= 0.0
         if not event:
             tau = ht
-            _copy(ys, y1)
-            _copy(fs, f1)
+            _pcopy(ysp, y1p, n)
+            _pcopy(fsp, f1p, n)
         # samples of the piece (t, t_next]
         t_next = tb if (at_boundary and not event) else t + tau
-        if t_eval.size > 0:
-            ie = _samples(t_eval, ie, t, y, f, t_next, phase, stepper, F, J, par, V, rtol, atol, y1, f1, work, counts,
-                          info, out_t, out_y, out_ph, 0 if event else 1, acc)
-            if ie < 0:
-                info[I_STATUS] = ST_EVBUF
-                return t
-        elif not _write(out_t, out_y, out_ph, info, t_next, ys, phase, acc):
+        if grid:
+            if ie < t_eval.size and t_eval[ie] <= t_next:
+                ie = _samples(t_eval, ie, t, y, f, t_next, phase, stepper, F, J, par, V, rtol, atol, y1, f1, W,
+                              counts, info, out, 0 if event else 1)
+                if ie < 0:
+                    info[I_STATUS] = ST_EVBUF
+                    return t
+        elif not _write(out, infop, t_next, ysp, n, phase):
             info[I_STATUS] = ST_EVBUF
             return t
-        if phase == SLIDE and tau > 0.0 and not _extrema(stepper, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol,
-                                                        y1, f1, work, counts, info, t, ev_t, ev_k, ev_y, ev_r):
+        if phase == SLIDE and tau > 0.0 and _turns(y, f, ys, fs, V) and not _extrema(
+                stepper, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, y1, f1, W, counts, info, t, ev_t, ev_k,
+                ev_y, ev_r):
             info[I_STATUS] = ST_EVBUF
             return t
         if sec_n > 0 and phase == SLIDE and t + tau > sec_t0 and y[1] < sec_v <= ys[1]:
             tc = _locate(3, stepper, F, J, release, y, f, par, V, 0.0, sec_v - y[1], tau, sec_v - ys[1], rtol, atol,
-                         y1, f1, work, counts, info, t, sec_v)
+                         y1, f1, W, counts, info, t, sec_v)
             if t + tc > sec_t0:
                 if not _record(ev_t, ev_k, ev_y, ev_r, info, t + tc, EV_SECTION, y1, y1[1] - sec_v):
                     info[I_STATUS] = ST_EVBUF
@@ -544,18 +579,18 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
                 if n_sec >= sec_n:
                     while info[I_OUT] > 0 and out_t[info[I_OUT] - 1] > t + tc:
                         info[I_OUT] -= 1          # samples past the crossing are not part of the run
-                    _write(out_t, out_y, out_ph, info, t + tc, y1, phase, acc)
+                    _write(out, infop, t + tc, y1p, n, phase)
                     info[I_STATUS] = ST_OK
                     return t + tc
         for j in range(n):
             if not (lo[j] <= ys[j] <= hi[j]):
-                if t_eval.size > 0:
-                    _write(out_t, out_y, out_ph, info, t + tau, ys, phase, acc)
+                if grid:
+                    _write(out, infop, t + tau, ysp, n, phase)
                 info[I_STATUS] = ST_RANGE
                 return t + tau
         t = t_next
-        _copy(y, ys)
-        _copy(f, fs)
+        _pcopy(yp, ysp, n)
+        _pcopy(fp, fsp, n)
         if event:
             zero_phases = zero_phases + 1 if tau == 0.0 else 0
             if zero_phases > MAX_ZERO_PHASES:
@@ -567,20 +602,20 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
                     return t
                 residual = y[1]
                 y[1] = 0.0
-                if _release(release, y, par) < 0.0:
+                if release(yp, parp) < 0.0:
                     phase = STUCK
-                    _jump(jump, _STICK, y, par, V)
+                    jump(_STICK, yp, parp, V)
                     if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _STICK, y, residual):
                         info[I_STATUS] = ST_EVBUF
                         return t
             else:
                 y[1] = 0.0
                 phase = SLIDE
-                _jump(jump, _SLIP, y, par, V)
-                if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _SLIP, y, _release(release, y, par)):
+                jump(_SLIP, yp, parp, V)
+                if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _SLIP, y, release(yp, parp)):
                     info[I_STATUS] = ST_EVBUF
                     return t
-            if t_eval.size == 0 and not _write(out_t, out_y, out_ph, info, t, y, phase, acc):
+            if not grid and not _write(out, infop, t, yp, n, phase):
                 info[I_STATUS] = ST_EVBUF
                 return t
         elif at_boundary and t == tb and t < t_end:
@@ -588,7 +623,7 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
                 phase = HOLD
                 if can_stick:
                     y[1] = 0.0
-                    _jump(jump, _HOLD, y, par, V)
+                    jump(_HOLD, yp, parp, V)
                 if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _HOLD, y, 0.0):
                     info[I_STATUS] = ST_EVBUF
                     return t
@@ -601,9 +636,10 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
                 h = ht * min(GROW, max(SHRINK, SAFETY * err ** expo)) if err > 0.0 else ht * GROW
                 h = min(h, h_max)
             continue
-        stepper, F, J, V = _phase_field(phase, seg_V[iseg], can_stick, step, rest_step, slide, slide_jac,
-                                        rest, rest_jac)
-        _field(F, y, par, V, f)
+        stepper, F, J, V, W = _phase_field(phase, seg_V[iseg], can_stick, step, rest_step, slide, slide_jac,
+                                           rest, rest_jac, work, rwork)
+        wp, ldw = row_ptr(W, 0), W.shape[1]
+        F(yp, parp, V, fp)
     info[I_STATUS] = ST_OK
     return t
 
@@ -638,10 +674,11 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     n = y.size
     f, y1, f1, ys, fs = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     work = np.zeros((WORK_BASE_ROWS + WORK_ROWS_PER_DIM * n, 3 * n))
+    rwork = np.zeros_like(work)
     b = borrow
     t = _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, b(par), b(y), phase0,
              t_end, rtol, b(atol), h_max, dt, b(seg_t), b(seg_V), hold_from, b(t_eval), vtol, max_steps, b(lo), b(hi),
              sec_v, sec_n, sec_t0, b(out_t), b(out_y), b(out_ph), b(ev_t), b(ev_k), b(ev_y), b(ev_r), b(counts),
-             b(info), b(acc), b(f), b(y1), b(f1), b(ys), b(fs), b(work))
-    keep_alive(y, f, y1, f1, ys, fs, work)
+             b(info), b(acc), b(f), b(y1), b(f1), b(ys), b(fs), b(work), b(rwork))
+    keep_alive(y, f, y1, f1, ys, fs, work, rwork)
     return t
