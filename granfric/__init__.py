@@ -11,7 +11,7 @@ Subpackages, each importing only the ones listed before it:
   derivations, the paper's printed forms, exports;
 - :mod:`granfric.analysis`: numeric checkers, the Hopf normal form, the Hopf curve;
 - :mod:`granfric.simulation`: drives, results, the integrators and compiled kernels, batches, summaries;
-- :mod:`granfric.cycles`: periodic orbits by shooting, their Floquet multipliers, continuation, folds;
+- :mod:`granfric.cycles`: periodic orbits of any model on the engine, their Floquet multipliers, branches, folds;
 - :mod:`granfric.fitting`: fits of friction laws to laboratory velocity steps;
 - :mod:`granfric.scenes`: declarative experiments (TOML) and phase diagrams;
 - :mod:`granfric.scan`: N-dimensional parameter scans on Dask into Zarr stores;
@@ -49,10 +49,7 @@ _API: dict[str, str] = {
     **dict.fromkeys(("SimResult", "IntegrationError"), "granfric.simulation.result"),
     **dict.fromkeys(("simulate_batch", "BatchSummary"), "granfric.simulation.batch"),
     **dict.fromkeys(("flow_sensitivity", "FlowSensitivity"), "granfric.simulation.sensitivity"),
-    **dict.fromkeys(("find_cycle", "Cycle", "CycleError"), "granfric.cycles.shooting"),
-    **dict.fromkeys(("find_orbit", "Orbit", "OrbitError"), "granfric.cycles.orbit"),
-    **dict.fromkeys(("continue_orbits", "OrbitBranch"), "granfric.cycles.orbit_branch"),
-    **dict.fromkeys(("continue_folds", "FoldBranch"), "granfric.cycles.fold_branch"),
+    **dict.fromkeys(("find_cycle", "Cycle", "CycleError"), "granfric.cycles.cycle"),
     **dict.fromkeys(("lyapunov_exponents", "LyapunovExponents"), "granfric.cycles.exponents"),
     **dict.fromkeys(("continue_cycles", "CycleContinuation"), "granfric.cycles.continuation"),
     **dict.fromkeys(("fold_curve", "FoldCurve"), "granfric.cycles.fold_curve"),

@@ -1,12 +1,12 @@
-"""Periodic orbits of the hybrid stick-slip flow as computed objects.
+"""Periodic orbits of any model file (the paper's model among them) as computed objects, on the engine.
 
-- :mod:`granfric.cycles.shooting`: :func:`find_cycle`, shooting on the section ``v = V`` with
-  Newton's matrix from the variational equations and saltation matrices; :class:`Cycle`;
-- :mod:`granfric.cycles.continuation`: pseudo-arclength continuation of cycles in any parameter
-  from a Hopf point or a cycle, with Hopf, grazing, fold and period-doubling points located (the
-  paper's cycles as a problem of the continuer);
+- :mod:`granfric.cycles.cycle`: :func:`find_cycle`, Newton on the return map of the section
+  ``v = V`` with its Jacobian from the variational equations; :class:`Cycle`, :class:`CycleError`;
+- :mod:`granfric.cycles.hopf_start`: Hopf points along any parameter and the normal form's first cycle;
+- :mod:`granfric.cycles.continuation`: :func:`continue_cycles`, the branches of cycles in one
+  parameter with their Hopf, grazing, fold and period-doubling points;
+- :mod:`granfric.cycles.fold_curve`: :func:`fold_curve`, the fold of cycles in two parameters;
 - :mod:`granfric.cycles.continuer`: a generic pseudo-arclength continuer (a problem gives residual,
   Jacobian and named test functions; special points are events located on the arclength);
-- :mod:`granfric.cycles.orbit_branch`: :func:`continue_orbits`, the branch of periodic orbits of any
-  model file in one parameter from its Hopf point, on the continuer and the engine's return map.
+- :mod:`granfric.cycles.exponents`: Lyapunov exponents of an attractor.
 """

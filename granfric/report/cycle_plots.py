@@ -35,12 +35,13 @@ def _filled(flags: list) -> list[bool]:
 
 
 def _steady_axes(ax, cont, scale: float) -> None:
-    """Steady sliding at amplitude 0: solid where the fixed point is stable, dashed where it is not."""
-    from granfric.analysis.numeric import eigenvalues
+    """Steady sliding at amplitude 0: solid where it is stable, dashed where it is not."""
+    from granfric.analysis.model_stability import jacobian_at
 
     vals = np.concatenate([np.asarray(b.values) for b in cont.branches]) if cont.branches else np.array([cont.lo])
     x = np.linspace(min(vals.min(), cont.lo), max(vals.max(), cont.hi), 200)
-    st = np.array([np.all(eigenvalues(cont.params.replace(**{cont.name: float(v)})).real < 0) for v in x])
+    values = [cont.params.replace(**{cont.name: float(v)}) for v in x]
+    st = np.array([np.all(np.linalg.eigvals(jacobian_at(q.model, q, True)).real < 0) for q in values])
     for i, j in _runs(st):
         ax.plot(x[max(i - 1, 0):j + 1] / scale, np.zeros(j + 1 - max(i - 1, 0)), color="0.3", lw=1.2,
                 ls="-" if st[i] else "--")
@@ -104,29 +105,28 @@ def bifurcation_plot(cont, path: str, title: str, *, scale: float = 1.0, xlabel:
 
 
 def fold_curve_axes(ax, fc, *, label: str = "fold of cycles (edge of the bistable zone)") -> None:
-    """The fold curve ``(V_F, k)`` and the Hopf points ``(V_H, k)`` it bounds the bistable zone with."""
-    ok = np.isfinite(fc.V_fold)
-    if ok.any():
-        ax.plot(fc.V_fold[ok], fc.k[ok], color="tab:orange", lw=1.8, marker="D", ms=4, label=label)
-        for vh, vf, k in zip(fc.V_hopf[ok], fc.V_fold[ok], fc.k[ok]):
-            ax.plot([vh, vf], [k, k], color="tab:orange", lw=4, alpha=0.35, solid_capstyle="butt")
-        ax.plot([], [], color="tab:orange", lw=4, alpha=0.35, label="bistable window V_H..V_F")
+    """The fold curve ``(p1, p2)`` of a :class:`~granfric.cycles.fold_curve.FoldCurve`, its Bautin end marked."""
+    ax.plot([pt.p1 for pt in fc.points], [pt.p2 for pt in fc.points], color="tab:orange", lw=1.8, marker="D",
+            ms=3, label=label)
+    for sp in fc.special("bautin"):
+        ax.plot([sp.p1], [sp.p2], ls="none", marker="o", color="k", ms=6, label="Bautin point")
 
 
-def fold_curve_plot(params, fc, path: str, title: str) -> bytes:
-    """The fold curve with the Hopf curve k*(V) (Eq. 9) on log axes, rendered for ``path``'s format."""
-    from granfric.analysis.numeric import k_star
-
+def fold_curve_plot(fc, path: str, title: str) -> bytes:
+    """The fold curve with the Hopf curve ``k*(V)`` when its parameters are ``(V, k)``, for ``path``'s format."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.4))
     try:
-        V = np.geomspace(min(fc.V_hopf) / 1.5, max(np.nanmax(fc.V_fold), max(fc.V_hopf)) * 1.5, 300)
-        ax.plot(V, k_star(params, V=V), "k-", lw=1.5, label=r"$k^*(V)$, Eq. (9)")
+        if fc.names == ("V", "k"):
+            from granfric.analysis.model_hopf import model_hopf_curve
+
+            p1 = np.array([pt.p1 for pt in fc.points])
+            V = np.linspace(p1.min(), p1.max(), 60) if p1.size > 1 else p1
+            hopf = model_hopf_curve(fc.model, fc.params, V, certify="none")
+            ax.plot(V, hopf.k_star, "k-", lw=1.5, label=r"Hopf curve $k^*(V)$")
         fold_curve_axes(ax, fc)
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel("V (m/s)")
-        ax.set_ylabel("k (N/m)")
+        ax.set_xlabel(f"{fc.names[0]} ({fc.units[0]})")
+        ax.set_ylabel(f"{fc.names[1]} ({fc.units[1]})")
         ax.set_title(title)
         ax.legend(fontsize=8)
         fig.tight_layout()

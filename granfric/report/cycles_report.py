@@ -16,9 +16,8 @@ from granfric.report.html import Markup, figure, number, paragraph, table
 
 if TYPE_CHECKING:
     from granfric.cycles.continuation import CycleContinuation
-    from granfric.cycles.fold_curve import FoldCurve
 
-__all__ = ["CyclesResult", "compute_cycles", "cycles_parts"]
+__all__ = ["CyclesResult", "Windows", "bistable_windows", "compute_cycles", "cycles_parts"]
 
 #: the V range of the continuation at k = 800 N/m (the fig:f7 sweep's ends, m/s)
 F7_RANGE = (90e-6, 115e-6)
@@ -26,12 +25,50 @@ F7_RANGE = (90e-6, 115e-6)
 FOLD_CURVE_V = tuple(np.geomspace(1e-5, 6e-4, 6))
 
 
+#: each window's continuation in V looks for the fold in V_H < V < FOLD_SEARCH V_H
+FOLD_SEARCH = 1.5
+
+
+@dataclass(frozen=True)
+class Windows:
+    """The bistable windows ``V_H .. V_F`` at ``k = k*(V_H)`` (SI; NaN where no fold, ``notes`` say why)."""
+
+    k: np.ndarray
+    V_hopf: np.ndarray
+    V_fold: np.ndarray
+    notes: list
+
+
+def bistable_windows(p, V) -> Windows:
+    """At each Hopf velocity ``V_H`` of ``V``: ``k = k*(V_H)`` and the first fold of the branch in V from it.
+
+    Each is a continuation of :func:`granfric.continue_cycles` in V at fixed k, from the Hopf point
+    ``V_H`` and ended at its first fold; a supercritical Hopf point has no fold beside it.
+    """
+    from granfric.analysis.model_hopf import model_hopf_curve
+    from granfric.cycles.continuation import continue_cycles
+
+    V = np.asarray(V, dtype=float)
+    ks = np.asarray(model_hopf_curve(p.model, p, V, certify="none").k_star, dtype=float)
+    V_fold, notes = np.full(V.shape, np.nan), []
+    for i, (Vh, k) in enumerate(zip(V, ks)):
+        res = continue_cycles(p.replace(k=float(k)), "V", Vh * (1 - 1e-3), Vh * FOLD_SEARCH, start="hopf",
+                              stop_at="fold", progress=False)
+        hopf = res.special("hopf")[0]
+        folds = res.special("fold")
+        if "supercritical" in hopf.note or not folds:
+            notes.append(f"V = {Vh:.6g} m/s: no fold of cycles below {FOLD_SEARCH} V_H ({hopf.note.split(',')[0]})")
+            continue
+        V_fold[i] = folds[0].value
+    return Windows(k=ks, V_hopf=V, V_fold=V_fold, notes=notes)
+
+
 @dataclass(frozen=True)
 class CyclesResult:
     """The continuation at k = 800 N/m, the fold curve of the f12 preset, and their cost (s)."""
 
     continuation: CycleContinuation
-    fold_curve: FoldCurve | None
+    windows: Windows | None
     seconds: float
     fold_seconds: float
 
@@ -42,7 +79,6 @@ def compute_cycles(k: float, f12=None, quick: bool = False, progress: bool = Fal
     ``quick``: every other point of :data:`FOLD_CURVE_V`.
     """
     from granfric.cycles.continuation import continue_cycles
-    from granfric.cycles.fold_curve import fold_curve
     from granfric.model.params import preset
 
     t0 = time.perf_counter()
@@ -50,7 +86,7 @@ def compute_cycles(k: float, f12=None, quick: bool = False, progress: bool = Fal
     t1 = time.perf_counter()
     fc = None
     if f12 is not None:
-        fc = fold_curve(f12.result.params, FOLD_CURVE_V[::2] if quick else FOLD_CURVE_V, progress=progress)
+        fc = bistable_windows(f12.result.params, FOLD_CURVE_V[::2] if quick else FOLD_CURVE_V)
     return CyclesResult(cont, fc, t1 - t0, time.perf_counter() - t1)
 
 
@@ -90,14 +126,18 @@ def _bifurcation_png(res: CyclesResult, f7, VH: float) -> bytes:
 
 
 def _phase_png(f12, fc) -> bytes:
-    from granfric.report.cycle_plots import fold_curve_axes
     from granfric.report.plots import figure_bytes, pyplot
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.0, 4.8))
     try:
         f12.result.phase.plot(ax=ax, title="f12 (dry_fit): the simulated phase diagram with the fold of cycles")
-        fold_curve_axes(ax, fc)
+        ok = np.isfinite(fc.V_fold)
+        if ok.any():
+            ax.plot(fc.V_fold[ok], fc.k[ok], color="tab:orange", lw=1.8, marker="D", ms=4,
+                    label="fold of cycles (edge of the bistable zone)")
+            for vh, vf, k in zip(fc.V_hopf[ok], fc.V_fold[ok], fc.k[ok]):
+                ax.plot([vh, vf], [k, k], color="tab:orange", lw=4, alpha=0.35, solid_capstyle="butt")
         ax.legend(fontsize=7, loc="best")
         fig.tight_layout()
         return figure_bytes(fig, "png")
@@ -119,10 +159,10 @@ def cycles_parts(res: CyclesResult, f7, f12, VH: float, bench_upper: float | Non
     cont = res.continuation
     fold, graze = cont.special("fold"), cont.special("grazing")
     out = [paragraph(
-        f"Cycles computed as objects (granfric.cycles): shooting on the section v = V with Newton's matrix "
-        f"from the variational equations and saltation matrices at every stick and release, followed by "
-        f"pseudo-arclength continuation in V from the Hopf point ({cont.stats['points']} cycles, "
-        f"{cont.stats['flow_runs']} shooting runs, {res.seconds:.1f} s in this run).")]
+        f"Cycles computed as objects (granfric.cycles): Newton on the return map of the section v = V, its "
+        f"Jacobian from the engine's variational equations with their jumps at every stick and release, "
+        f"followed by pseudo-arclength continuation in V from the Hopf point ({cont.stats['points']} cycles, "
+        f"{cont.stats['engine_runs']} engine runs, {res.seconds:.1f} s in this run).")]
     if fold:
         VF = fold[0].value
         txt = (f"The branch of unstable cycles born at V_H grows, grazes v = 0 at V_G = "
@@ -140,7 +180,7 @@ def cycles_parts(res: CyclesResult, f7, f12, VH: float, bench_upper: float | Non
                       "Bifurcation diagram at k = 800 N/m (dry): stable cycles solid, unstable dashed, steady "
                       "sliding on the axis; the crosses are the final states of the fig:f7 sweep for its two "
                       "perturbations. Right: the window V_H .. V_F enlarged.", anchor="fig-bifurcation"))
-    fc = res.fold_curve
+    fc = res.windows
     if fc is not None and f12 is not None and f12.result.phase is not None:
         ok = np.isfinite(fc.V_fold)
         rows = [[f"{k:.6g}", f"{vh:.6g}", f"{vf:.6g}" if np.isfinite(vf) else "—",
