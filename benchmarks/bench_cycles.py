@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     res, t_cont = continuation(args.k, args.repeat)
     sp = {s.type: s for s in res.special_points}
     VH, VG, VF = sp["hopf"].value, sp["grazing"].value, sp["fold"].value
-    print(f"continuation: {res.stats['points']} cycles, {res.stats['flow_runs']} shooting runs, {t_cont:.2f} s "
+    print(f"continuation: {res.stats['points']} cycles, {res.stats['engine_runs']} engine runs, {t_cont:.2f} s "
           f"(best of {args.repeat})")
     print(f"  V_H = {VH:.12e} m/s, grazing V_G = {VG:.12e} m/s, fold V_F = {VF:.12e} m/s")
     print(f"  window V_F - V_H = {VF - VH:.6e} m/s = {(VF - VH) / VH:.6e} V_H; V_F - V_G = {VF - VG:.3e} m/s")

@@ -45,7 +45,7 @@ def test_every_error_derives_from_the_base(module, name):
 
 
 def test_a_failed_search_is_not_a_bad_parameter():
-    from granfric.cycles.shooting import CycleError
+    from granfric.cycles.cycle import CycleError
     from granfric.model.params import ParameterError
 
     assert not issubclass(CycleError, ParameterError) and issubclass(CycleError, RuntimeError)

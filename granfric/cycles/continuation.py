@@ -74,6 +74,7 @@ from granfric.cycles.cycle import (
 from granfric.cycles.hopf_start import FIRST_AMPLITUDE, critical_real_part, hopf_points, hopf_start
 from granfric.model.params import ParameterError
 from granfric.model.spec import ModelParams
+from granfric.simulation.engine import driver
 from granfric.simulation.model_run import state_units
 
 __all__ = ["SETTINGS", "SPECIAL_TYPES", "Branch", "CycleContinuation", "CycleProblem", "SpecialPoint",
@@ -195,7 +196,7 @@ class _Local:
     Px: np.ndarray
     T: float
     mp: SectionMap
-    run: object
+    run: driver.HybridRun
     derivatives: MapDerivatives | None = None
 
 

@@ -1,4 +1,4 @@
-"""``granfric cycles``: the JSON of a continuation and of the fold curve, the plot, one-line errors."""
+"""``granfric cycles``: one cycle, a branch and the fold curve of any model (JSON, text, plot), one-line errors."""
 from __future__ import annotations
 
 import json
@@ -18,7 +18,8 @@ def test_continuation_json_and_plot(tmp_path, capsys):
     assert branch["start"] == "hopf"
     pts = branch["points"]
     assert {"V", "k", "period", "amplitude", "v_max", "kind", "stable", "multipliers"} <= set(pts[0])
-    assert all(p["k"] == 800.0 and 9.8e-5 <= p["V"] <= 1.02e-4 for p in pts)
+    # the last point is located on the bound, to the corrector's tolerance
+    assert all(p["k"] == 800.0 and 9.8e-5 <= p["V"] <= 1.02e-4 * (1 + 1e-12) for p in pts)
     assert all(len(m) == 2 for p in pts for m in p["multipliers"])
     assert {p["kind"] for p in pts} == {"smooth", "stick-slip"}
     types = [s["type"] for s in data["special_points"]]
@@ -28,24 +29,14 @@ def test_continuation_json_and_plot(tmp_path, capsys):
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 
-@pytest.mark.slow  # a fold-of-cycles curve
-def test_fold_curve_json(capsys):
-    assert main(["cycles", "dry", "--fold-curve", "--v-min", "5e-5", "--v-max", "1e-4", "--n", "2", "--json",
-                 "--no-progress"]) == 0
-    data = json.loads(capsys.readouterr().out)
-    assert len(data["points"]) == 2
-    for p in data["points"]:
-        assert p["V_fold"] > p["V_hopf"] > 0 and 0 < p["width"] < 0.01
-
-
 @pytest.mark.parametrize("argv,message", [
     (["--param", "bogus", "--from", "1", "--to", "2"], "unknown parameter 'bogus'"),
     (["--param", "V", "--from", "2e-4", "--to", "1e-4"], "empty range"),
-    (["--param", "V", "--from", "2e-4", "--to", "3e-4", "--start", "hopf"], "no Hopf point for V"),
+    (["--param", "V", "--from", "2e-4", "--to", "3e-4", "--start", "hopf"], "no Hopf point of model 'lzh'"),
     (["--set", "k=2000", "--param", "V", "--from", "2e-4", "--to", "3e-4", "--start", "cycle"], "no cycle to start"),
     (["--param", "V", "--from", "1e-4"], "--param needs --from A and --to B"),
-    (["--fold-curve", "--v-min", "1e-4", "--v-max", "1e-5"], "need 0 < --v-min < --v-max"),
-    ([], "give --param NAME"),
+    (["--param2", "k"], "--param2 is the second parameter of --curve fold"),
+    (["--set", "m=0"], "m = 0: cycles are computed in the inertial model"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     assert main(["cycles", "dry", "--no-progress", *argv]) == 2
@@ -53,29 +44,29 @@ def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     assert message in err and len(err.splitlines()) == 1
 
 
-def test_model_file_orbit_json_is_the_paper_kernels_cycle(capsys):
-    """``cycles dry --model lzh``: the lzh file's orbit by the engine, against find_cycle of the paper's kernels."""
-    from granfric import find_cycle, preset
+def test_cycle_json_of_the_paper_preset_is_the_lzh_file_cycle_and_a_scipy_run_s(capsys):
+    """``cycles dry`` and ``cycles dry --model lzh`` are one call; the period is that of a scipy DOP853 run."""
+    from granfric import preset, simulate
 
+    assert main(["cycles", "dry", "--json"]) == 0
+    paper = json.loads(capsys.readouterr().out)
     assert main(["cycles", "dry", "--model", "lzh", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    cycle = find_cycle(preset("dry"))
-    assert data["model"] == "lzh" and data["kind"] == "stick-slip" and data["stable"] is True
-    assert data["period"] == pytest.approx(cycle.period, rel=1e-11)
+    assert data["model"] == paper["model"] == "lzh" and data["kind"] == "stick-slip" and data["stable"] is True
+    assert data["period"] == pytest.approx(paper["period"], rel=1e-12)
     assert data["units"]["period"] == "s" and set(data["section_state"]) == {"s", "v", "z"}
+    r = simulate(preset("dry"), 12.0, method="dop853", rtol=1e-10)     # the multipliers are 4e-7: settled
+    sticks = [t for t, k in r.transitions if k == "stick"]
+    assert data["period"] == pytest.approx(sticks[-1] - sticks[-2], rel=1e-8)
 
 
 @pytest.mark.parametrize("argv,message", [
     (["lab", "--model", "rate-state-ageing"], "it settles (steady sliding is stable)"),
-    (["dry", "--model", "lzh", "--fold-curve", "--v-min", "1e-5", "--v-max", "1e-4"], "--fold-curve takes the"),
     (["lab", "--model", "rate-state-ageing", "--param", "z", "--from", "1", "--to", "2"],
      "unknown parameter 'z' for --param with --model rate-state-ageing: choose one of sigma, a, b, Dc, V0, mu0, m, "
      "k, V"),
-    (["lab", "--model", "rate-state-ageing", "--param", "V", "--from", "1e-3", "--to", "2e-3", "--start", "cycle"],
-     "--start cycle take the paper's model only"),
     (["lab", "--model", "rate-state-ageing", "--param", "V", "--from", "1e-3"], "--param needs --from A and --to B"),
     (["lab", "--model", "rate-state-ageing", "--param", "k", "--from", "1", "--to", "2"], "no Hopf point of model"),
-    (["dry", "--settle", "5"], "--settle is the settling time of --model"),
     (["dry", "--model", "lzh", "--settle", "-1"], "--settle must be a finite time > 0"),
 ])
 def test_model_orbit_bad_input_is_one_line_and_exit_2(argv, message, capsys):
@@ -91,15 +82,16 @@ def test_model_file_branch_json_has_the_fold_beside_the_hopf_point(capsys):
                  "--from", "1.1505e-3", "--to", "1.1525e-3", "--json", "--max-points", "30"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["model"] == "rate-state-ageing" and data["parameter"] == "V" and data["unit"] == "m/s"
-    assert data["units"]["period"] == "s" and data["units"]["amplitude_force"] == "N"
-    assert data["start"] == "hopf" and data["end"] == "bound"
-    pts = data["points"]
-    assert all(1.1505e-3 <= p["V"] <= 1.1525e-3 and p["section_state"]["v"] == p["V"] for p in pts)
+    assert data["units"]["period"] == "s" and data["units"]["amplitude"] == "N (max - min)"
+    (branch,) = data["branches"]
+    assert branch["start"] == "hopf" and branch["end"] == "bound"
+    pts = branch["points"]
+    assert all(1.1505e-3 <= p["V"] <= 1.1525e-3 * (1 + 1e-12) and p["section_state"]["v"] == p["V"] for p in pts)
     assert pts[-1]["V"] == pytest.approx(1.1525e-3, rel=1e-9)
     types = [s["type"] for s in data["special_points"]]
     assert types == ["hopf", "fold"]
     hopf, fold = data["special_points"]
-    assert fold["V"] < hopf["V"] and fold["amplitude_v"] > 0 and fold["amplitude_force"] > 0
+    assert fold["V"] < hopf["V"] and fold["amplitude_v"] > 0 and fold["amplitude"] > 0
     assert min(abs(complex(*m) - 1) for m in fold["multipliers"]) < 1e-6
 
 
@@ -107,8 +99,8 @@ def test_model_file_branch_text(capsys):
     assert main(["cycles", "lab", "--model", "rate-state-ageing", "--set", "k=566.3", "--param", "V",
                  "--from", "1.1505e-3", "--to", "1.1525e-3", "--max-points", "4"]) == 0
     out = capsys.readouterr().out
-    assert "cycles in V over [0.0011505, 0.0011525] m/s: 4 points" in out and "ended: max_points" in out
-    assert "hopf  V = 0.0011515207" in out
+    assert "cycles in V over [0.0011505, 0.0011525] m/s: 1 branch(es), 4 cycles" in out and "ended: max_points" in out
+    assert "hopf             V = 0.0011515207" in out
 
 
 def test_model_file_fold_curve_json_follows_the_fold_in_v_and_k(capsys):
@@ -134,3 +126,18 @@ def test_model_fold_curve_bad_input_is_one_line_and_exit_2(argv, message, capsys
     assert main(["cycles", "lab", "--model", "rate-state-ageing", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.slow  # a fold-of-cycles curve of the paper's model
+def test_paper_fold_curve_starts_at_the_fold_of_the_branch_and_keeps_a_unit_multiplier(capsys):
+    """``cycles dry --set k=800 --curve fold --param V --param2 k``: the paper's model on the route of every model.
+
+    The start is the fold of the branch in V at k = 800 N/m (README: V_F = 1.0143585680e-4 m/s).
+    """
+    assert main(["cycles", "dry", "--set", "k=800", "--curve", "fold", "--param", "V", "--param2", "k",
+                 "--from", "1.0e-4", "--to", "1.03e-4", "--max-points", "12", "--json", "--no-progress"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["model"] == "lzh" and data["parameters"] == ["V", "k"]
+    pts = data["points"]
+    assert pts[0]["k"] == pytest.approx(800.0, rel=1e-8) and pts[0]["V"] == pytest.approx(1.0143585680e-4, rel=1e-8)
+    assert all(min(abs(complex(*m) - 1) for m in p["multipliers"]) < 1e-6 for p in pts)

@@ -78,7 +78,7 @@ def test_dry_branch_from_a_smooth_cycle_ends_on_the_normal_form():
     p = preset("dry", V=0.01)
     kH, c, _l1, _slope = _normal_form(p, 260.0, 270.0)
     start = continue_cycles(p, "k", 200.0, 300.0, max_points=8, progress=False).branches[0].points[-1]
-    res = continue_cycles(p, "k", start.params.k, 300.0, start="cycle", guess=start, progress=False)
+    res = continue_cycles(p, "k", start.params["k"], 300.0, start="cycle", guess=start, progress=False)
     smooth = _check_branch(res, kH, c, rel=1e-2, a_max=4e-3)
     k_last, last = smooth[-1]
     assert k_last - kH == pytest.approx(c * last.amplitude**2, rel=1e-3)

@@ -16,8 +16,8 @@ from scipy.integrate import solve_ivp
 
 from granfric import simulate
 from granfric.cycles.continuation import continue_cycles
+from granfric.cycles.cycle import CYCLE_RTOL, find_cycle
 from granfric.cycles.hopf_start import critical_real_part, hopf_points, hopf_start
-from granfric.cycles.shooting import SHOOT_RTOL, find_cycle, newton_cycle
 from granfric.model.equations import numeric_rhs
 from granfric.model.params import ParameterError, preset
 
@@ -51,31 +51,31 @@ def test_f2_cycle_matches_a_long_scipy_run():
     p = preset("dry", V=110e-6, k=135.0)
     c = find_cycle(p)
     T, amp, vmax = _last_period(simulate(p, 60.0, method="dop853", rtol=1e-10))
-    assert c.kind == "stick-slip" and c.stable and c.residual < 1e3 * SHOOT_RTOL
-    assert c.period == pytest.approx(T, rel=1e3 * SHOOT_RTOL)
-    assert c.amplitude == pytest.approx(amp, rel=1e3 * SHOOT_RTOL)
-    assert c.v_max == pytest.approx(vmax, rel=1e3 * SHOOT_RTOL)
+    assert c.kind == "stick-slip" and c.stable and c.residual < 1e3 * CYCLE_RTOL
+    assert c.period == pytest.approx(T, rel=1e3 * CYCLE_RTOL)
+    assert c.amplitude == pytest.approx(amp, rel=1e3 * CYCLE_RTOL)
+    assert c.v_max == pytest.approx(vmax, rel=1e3 * CYCLE_RTOL)
     # one stick and one release per period; a strongly attracting cycle with a zero multiplier (the stick
     # collapses v), zero to the tolerance of the monodromy matrix
     assert [k for _t, k in c.events] == ["stick", "slip"]
-    assert abs(c.multipliers[0]) < 1e-3 and abs(c.multipliers[1]) < 1e2 * SHOOT_RTOL
+    assert abs(c.multipliers[0]) < 1e-3 and abs(c.multipliers[1]) < 1e2 * CYCLE_RTOL
 
 
 @pytest.mark.slow  # a long stiff reference run
-def test_f8_wet_stiff_cycle_matches_a_long_rodas4_run_by_both_shooting_flows():
-    """The stiff wet set: auto shoots on differences of RODAS4 runs; the variational DOP853 flow agrees."""
+def test_f8_wet_stiff_cycle_matches_a_long_rodas4_run_by_both_steppers():
+    """The stiff wet set: auto takes an implicit stepper (the variational equations on it); explicit dp8 agrees."""
     p = preset("wet", V=0.2e-6, k=110.0)
     r = simulate(p, 8000.0, method="rodas4", rtol=1e-10)
     T, amp, vmax = _last_period(r)  # 36 periods: the transient (multiplier 0.41) is below 1e-13
     c = find_cycle(p, guess=[r.s[-1], r.v[-1], r.z[-1]], settle=4 * T)
-    assert c.stats["method"] == "rodas4" and c.kind == "stick-slip" and c.stable
-    assert c.period == pytest.approx(T, rel=1e3 * SHOOT_RTOL)
-    assert c.amplitude == pytest.approx(amp, rel=1e3 * SHOOT_RTOL)
-    assert c.v_max == pytest.approx(vmax, rel=1e3 * SHOOT_RTOL)
+    assert c.stats["method"] in ("rodas4", "radau5") and c.kind == "stick-slip" and c.stable
+    assert c.period == pytest.approx(T, rel=1e3 * CYCLE_RTOL)
+    assert c.amplitude == pytest.approx(amp, rel=1e3 * CYCLE_RTOL)
+    assert c.v_max == pytest.approx(vmax, rel=1e3 * CYCLE_RTOL)
     v = find_cycle(p, guess=c, method="dp8")
-    assert v.period == pytest.approx(c.period, rel=1e2 * SHOOT_RTOL)
-    # the differenced matrix carries FD_RTOL / FD_REL_STEP = 1e-6 relative error
-    assert abs(v.multipliers[0] - c.multipliers[0]) < 1e-5 * abs(v.multipliers[0])
+    assert v.period == pytest.approx(c.period, rel=1e2 * CYCLE_RTOL)
+    # both from the variational equations: each within its multiplier_tol (1e3 rtol)
+    assert abs(v.multipliers[0] - c.multipliers[0]) < v.multiplier_tol + c.multiplier_tol
 
 
 def _stick_map(p, y_stick, t_max):
@@ -113,7 +113,7 @@ def test_smooth_cycle_multipliers_match_finite_differences_of_the_poincare_map()
     P_H = hopf_points(p0, "V", 0.95e-4, 1.05e-4)[0]
     hs = hopf_start(p0, "V", P_H, amplitude=0.3)
     p = p0.replace(V=hs.first_value)
-    c = newton_cycle(p, *hs.guess)
+    c = find_cycle(p, hs.y_first, period=2 * np.pi / hs.omega)
     assert c.kind == "smooth" and not c.stable
     f = numeric_rhs(p)
     atol = 1e-14 * np.array([1e-5, p.V, p.z_m])
@@ -126,7 +126,7 @@ def test_smooth_cycle_multipliers_match_finite_differences_of_the_poincare_map()
         ye = next(y for t, y in zip(sol.t_events[0], sol.y_events[0]) if t > 0.5 * c.period)
         return np.array([ye[0], ye[2]])
 
-    base = np.array([c.x0[0], c.x0[2]])
+    base = np.array([c.y0[0], c.y0[2]])
     assert np.max(np.abs(P(base) - base) / np.array([1e-5, p.z_m])) < 1e-8  # the same cycle
     h = 1e-4 * np.array([c.amplitude / p.k, 1e-3 * p.z_m])
     D = np.column_stack([(P(base + e) - P(base - e)) / (2 * e.sum()) for e in np.diag(h)])
@@ -143,7 +143,7 @@ def test_amplitude_near_the_hopf_point_follows_the_normal_form():
     errs = []
     for a in amps:
         hs = hopf_start(p, "V", P_H, amplitude=a)
-        c = newton_cycle(p.replace(V=hs.first_value), *hs.guess)
+        c = find_cycle(p.replace(V=hs.first_value), hs.y_first, period=2 * np.pi / hs.omega)
         ratio = 0.5 * (c.v_max - c.v_min) / hs.amplitude_v
         errs.append(abs(ratio - 1))
         assert c.period == pytest.approx(2 * np.pi / hs.omega, rel=10 * a**2)
@@ -157,8 +157,8 @@ def test_amplitude_near_the_hopf_point_follows_the_normal_form():
 def test_subcritical_branch_leaves_on_the_stable_side_with_unstable_cycles(k800):
     hopf = k800.special("hopf")[0]
     first = k800.branches[0].points[0]
-    assert hopf.value < first.params.V  # l1 > 0: cycles where the fixed point is stable
-    assert critical_real_part(first.params, "V", first.params.V) < 0
+    assert hopf.value < first.params["V"]  # l1 > 0: cycles where the fixed point is stable
+    assert critical_real_part(first.params, "V", first.params["V"]) < 0
     assert first.kind == "smooth" and not first.stable and abs(first.multipliers[0]) > 1
 
 
@@ -168,8 +168,8 @@ def test_supercritical_branch_leaves_on_the_unstable_side_with_stable_cycles():
     hopf = res.special("hopf")[0]
     assert "supercritical" in hopf.note
     pts = res.branches[0].points
-    assert all(c.params.k < hopf.value for c in pts)  # l1 < 0: below k*, where the fixed point is unstable
-    assert all(critical_real_part(c.params, "k", c.params.k) > 0 for c in pts)
+    assert all(c.params["k"] < hopf.value for c in pts)  # l1 < 0: below k*, where the fixed point is unstable
+    assert all(critical_real_part(c.params, "k", c.params["k"]) > 0 for c in pts)
     assert all(c.stable and c.kind == "smooth" for c in pts)
 
 
@@ -183,7 +183,7 @@ def test_fold_of_cycles_at_k800_bounds_the_bistable_window(k800):
     assert abs(abs(fold.cycle.multipliers[0]) - 1) < 1e-3 and fold.cycle.kind == "stick-slip"
     assert graze.cycle.grazing_distance == pytest.approx(0.0, abs=1e-4)
     # direct simulation: below the fold the stick-slip cycle persists, above it dies out
-    y_fold = fold.cycle.x0
+    y_fold = fold.cycle.y0
     T = 40.0
     for factor, persists in ((1 - 1e-4, True), (1 + 1e-3, False)):
         r = simulate(fold.cycle.params.replace(V=fold.value * factor), T, y0=y_fold, method="dp8", rtol=1e-10)
@@ -193,7 +193,7 @@ def test_fold_of_cycles_at_k800_bounds_the_bistable_window(k800):
 def test_branch_points_are_cycles_with_small_residuals_and_stability_changes_only_at_special_points(k800):
     br = k800.branches[0]
     assert br.start == "hopf" and len(br.points) >= 8
-    assert max(c.residual for c in br.points) < 1e3 * SHOOT_RTOL
+    assert max(c.residual for c in br.points) < 1e3 * CYCLE_RTOL
     st = [c.stable for c in br.points]
     assert None not in st  # every multiplier decided: none within its accuracy of the unit circle
     changes = sum(a != b for a, b in zip(st, st[1:]))
@@ -206,7 +206,7 @@ def test_bad_input_names_the_parameter():
         continue_cycles(p, "bogus", 1.0, 2.0)
     with pytest.raises(ParameterError, match="empty range"):
         continue_cycles(p, "V", 2e-4, 1e-4)
-    with pytest.raises(ParameterError, match="no Hopf point for V"):
+    with pytest.raises(ParameterError, match="no Hopf point of model"):
         continue_cycles(p, "V", 2e-4, 3e-4, start="hopf")
     with pytest.raises(ParameterError, match="m = 0"):
         find_cycle(p.replace(m=0.0))
@@ -226,11 +226,11 @@ def test_supercritical_dry_branch_has_a_bistable_window_between_a_smooth_fold_an
     assert len(graze) == 1 and smooth_fold.value < graze[0].value
     kF, kG = smooth_fold.value, graze[0].value
     pts = res.branches[0].points
-    smooth = min((c for c in pts if c.kind == "smooth" and c.stable), key=lambda c: abs(c.params.k - kF))
-    sticky = min((c for c in pts if c.kind == "stick-slip" and c.stable), key=lambda c: abs(c.params.k - kG))
+    smooth = min((c for c in pts if c.kind == "smooth" and c.stable), key=lambda c: abs(c.params["k"] - kF))
+    sticky = min((c for c in pts if c.kind == "stick-slip" and c.stable), key=lambda c: abs(c.params["k"] - kG))
 
     def sticks_late(k, c, n=300):  # long enough for the slow passage past a fold (about 150 periods at 0.5 N/m)
-        r = simulate(p.replace(k=k), n * c.period, y0=c.x0, method="dp8", rtol=1e-10)
+        r = simulate(p.replace(k=k), n * c.period, y0=c.y0, method="dp8", rtol=1e-10)
         return any(t > (n - 10) * c.period and kind == "stick" for t, kind in r.transitions)
 
     mid = 0.5 * (kF + kG)

@@ -2,7 +2,7 @@
 independent route:
 
 - a stable focus of rate-state-ageing: the real parts of the Jacobian's eigenvalues at steady sliding (numpy);
-- a smooth stable cycle of rate-state-ageing: ``log|mu_i|/T`` of :func:`find_orbit`'s multipliers, 0 along
+- a smooth stable cycle of rate-state-ageing: ``log|mu_i|/T`` of :func:`find_cycle`'s multipliers, 0 along
   the flow, and the orbit's mean divergence (quadrature of the trace of the Jacobian) for the sum;
 - the ``lzh`` file's stick-slip cycle from rest: the paper's own kernels' multipliers (:func:`find_cycle`,
   variational equations with saltation matrices), 0 along the flow and ``-inf`` for the stick;
@@ -18,7 +18,6 @@ from granfric import find_cycle, preset
 from granfric.analysis.model_stability import jacobian_at, steady_values
 from granfric.cli import main
 from granfric.cycles.exponents import initial_frame, lyapunov_exponents
-from granfric.cycles.orbit import find_orbit
 from granfric.model.catalog import load_model
 from granfric.model.errors import GranfricError
 from granfric.simulation.engine.field_code import compiled_field
@@ -75,9 +74,9 @@ def _mean_divergence(model, p, orbit) -> float:
 def test_smooth_cycle_exponents_are_the_floquet_exponents():
     model = load_model("rate-state-ageing")
     p = model.values("lab", V=3e-3, k=900.0)               # supercritical side, k* = 950 N/m: a smooth cycle
-    orbit = find_orbit(model, p, t_settle=1.0)
+    orbit = find_cycle(p, settle=1.0)
     T, mu = orbit.period, orbit.multipliers
-    assert orbit.kind == "oscillation" and orbit.stable
+    assert orbit.kind == "smooth" and orbit.stable
     # whole periods: the stretch along the flow telescopes over the late half
     res = lyapunov_exponents(model, p, t_settle=10 * T, t_total=210 * T, tau=T / 4, y0=orbit.y0)
     ref = np.log(np.abs(mu[0])) / T                        # -3.563 1/s
@@ -110,8 +109,8 @@ def test_stick_slip_cycle_from_rest_has_a_zero_exponent_a_floquet_one_and_minus_
     assert res.collapse < 1e-12                            # the stick's exact 0, computed (measured 9.5e-17)
     assert np.all(res.running[:, 2] == -np.inf) and not np.any(np.isnan(res.running))
     assert res.resolved.all() and res.classify() == "periodic"
-    # find_orbit's differenced return map says the same, to its accuracy
-    orbit = find_orbit(model, p, t_settle=20.0)
+    # find_cycle's return map says the same, to its accuracy
+    orbit = find_cycle(p, settle=20.0)
     assert res.exponents[1] == pytest.approx(math.log(abs(orbit.multipliers[0])) / orbit.period, rel=1e-3)
 
 

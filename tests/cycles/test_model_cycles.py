@@ -1,7 +1,6 @@
-"""Periodic orbits of model files (:func:`granfric.cycles.orbit.find_orbit`) against independent routes.
+"""Periodic orbits of model files (:func:`granfric.cycles.cycle.find_cycle`) against independent routes.
 
-- the ``lzh`` file's stick-slip cycle against :func:`granfric.find_cycle` of the paper's own
-  kernels (variational equations with saltation matrices, another code);
+- the paper's ``Params`` and the ``lzh`` file's own values are one call and one cycle;
 - a small rate-and-state cycle near a supercritical Hopf point against scipy Radau with its own
   section event (the return time, the return point and a finite-difference return map).
 """
@@ -12,19 +11,19 @@ from scipy.integrate import solve_ivp
 
 from granfric import find_cycle, preset
 from granfric.analysis.model_stability import model_k_star, model_stability, steady_values
-from granfric.cycles.orbit import OrbitError, find_orbit
+from granfric.cycles.cycle import CycleError
 from granfric.model.catalog import load_model
 from granfric.simulation.model_run import default_atol
 
 
-def test_lzh_file_stick_slip_cycle_is_the_paper_kernels_cycle():
+def test_lzh_file_values_and_the_paper_preset_give_one_cycle():
     model = load_model("lzh")
-    orbit = find_orbit(model, model.values("dry"), t_settle=10.0)
+    orbit = find_cycle(model.values("dry"), settle=10.0)
     cycle = find_cycle(preset("dry"))
     assert orbit.kind == cycle.kind == "stick-slip"
-    assert orbit.period == pytest.approx(cycle.period, rel=1e-11)        # measured 7e-15
-    assert orbit.y0[0] == pytest.approx(cycle.x0[0], rel=1e-8) and orbit.y0[2] == pytest.approx(cycle.x0[2], rel=1e-8)
-    # the stick collapses the map almost to a point: both multipliers are tiny (measured 4.16e-7 and 4.15e-7)
+    assert orbit.period == pytest.approx(cycle.period, rel=1e-11)
+    assert orbit.y0[0] == pytest.approx(cycle.y0[0], rel=1e-8) and orbit.y0[2] == pytest.approx(cycle.y0[2], rel=1e-8)
+    # the stick collapses the map almost to a point: the multipliers are tiny (4.15e-7 and 3e-12)
     assert abs(orbit.multipliers[0] - cycle.multipliers[0]) < 1e-8 and orbit.stable
 
 
@@ -61,8 +60,8 @@ def _scipy_return(model, p, y0, T):
 def test_small_rate_state_cycle_returns_as_scipy_says(near_hopf):
     model, p, k_star, T_lin = near_hopf
     q = p.replace(k=0.999 * k_star)
-    orbit = find_orbit(model, q, t_settle=200 * T_lin)
-    assert orbit.kind == "oscillation" and orbit.period == pytest.approx(T_lin, rel=2e-3)
+    orbit = find_cycle(q, settle=200 * T_lin)
+    assert orbit.kind == "smooth" and orbit.period == pytest.approx(T_lin, rel=2e-3)
     T_ref, y_ref = _scipy_return(model, q, orbit.y0, orbit.period)
     assert T_ref == pytest.approx(orbit.period, rel=1e-9)                # measured: see the closing table
     sc = default_atol(model, q, steady_values(model, q)[0], 1.0)
@@ -81,9 +80,9 @@ def test_small_rate_state_cycle_returns_as_scipy_says(near_hopf):
 
 
 def test_no_cycle_on_the_stable_side_of_a_supercritical_hopf_point(near_hopf):
-    model, p, k_star, T_lin = near_hopf
-    with pytest.raises(OrbitError, match=r"settles|did not converge|no return"):
-        find_orbit(model, p.replace(k=1.001 * k_star), t_settle=200 * T_lin)
+    _model, p, k_star, T_lin = near_hopf
+    with pytest.raises(CycleError, match=r"settles|did not converge|no return"):
+        find_cycle(p.replace(k=1.001 * k_star), settle=200 * T_lin)
 
 
 def test_steady_sliding_on_the_section_is_not_reported_as_a_cycle():
@@ -93,5 +92,5 @@ def test_steady_sliding_on_the_section_is_not_reported_as_a_cycle():
     p = model.values("lab", V=3e-4)
     k_star = model_k_star(model, p, True)
     T_lin = 2 * np.pi / model_stability(model, p.replace(k=k_star)).omega
-    with pytest.raises(OrbitError, match="converged to steady sliding, not a cycle"):
-        find_orbit(model, p.replace(k=1.001 * k_star), t_settle=200 * T_lin)
+    with pytest.raises(CycleError, match="converged to steady sliding, not a cycle"):
+        find_cycle(p.replace(k=1.001 * k_star), settle=200 * T_lin)

@@ -1,4 +1,4 @@
-r"""Branches of cycles of model files (:func:`granfric.cycles.orbit_branch.continue_orbits`) and the generic
+r"""Branches of cycles of model files (:func:`granfric.cycles.continuation.continue_cycles`) and the generic
 continuer (:mod:`granfric.cycles.continuer`), against independent routes.
 
 - the continuer on ``x^2 + P = 0``: the fold at ``(0, 0)`` and the point on a bound, to Newton's tolerance;
@@ -21,8 +21,8 @@ from scipy.integrate import solve_ivp
 from granfric.analysis.model_hopf import model_hopf_curve
 from granfric.analysis.model_stability import jacobian_at, steady_values
 from granfric.analysis.normal_form import second_lyapunov_coefficient
+from granfric.cycles.continuation import continue_cycles
 from granfric.cycles.continuer import Settings, continue_branch
-from granfric.cycles.orbit_branch import continue_orbits
 from granfric.model.catalog import load_model
 
 #: the ageing law's lab Bautin point (model_bautin_points; l1 > 0 below it)
@@ -105,7 +105,7 @@ def folds(ageing):
         V_H = V_B * (1 - d)
         k = float(model_hopf_curve(model, p, [V_H], certify="none").k_star[0])
         q = p.replace(k=k, V=V_H)
-        br = continue_orbits(model, q, "V", V_H * (1 - 1e-3), V_H * (1 + 1e-3), stop_at=("fold",))
+        br = continue_cycles(q, "V", V_H * (1 - 1e-3), V_H * (1 + 1e-3), stop_at="fold", progress=False)
         predicted, nf = _normal_form_fold(model, q)
         out.append(dict(d=d, k=k, branch=br, predicted=predicted, nf=nf, q=q))
     return out
@@ -124,7 +124,7 @@ def test_fold_distance_shrinks_like_the_square_of_the_distance_to_bautin(folds):
     assert np.all(dV < 0)                               # the fold lies on the stable side, V_F < V_H
     for f in folds:
         (fold,) = f["branch"].special("fold")
-        mu = fold.multipliers[np.argmin(np.abs(fold.multipliers - 1))]
+        mu = fold.cycle.multipliers[np.argmin(np.abs(fold.cycle.multipliers - 1))]
         assert abs(mu - 1) < 1e-6                       # a multiplier +1 at the turning point
     # |dV| = C d^2 (1 + c1 d + ...): the fitted log-log slope is 2 + c1 d to first order; with the
     # first-order term fitted too, 2 is left with the O(d^2) terms (below 0.01 over d <= 0.04)
@@ -182,9 +182,10 @@ def test_cycle_period_and_multipliers_against_scipy(folds, ageing, which):
     model, _p = ageing
     f = folds[2]                                        # d = 0.02
     br = f["branch"]
-    pt = br.points[len(br.points) // 2] if which == "middle" else br.special("fold")[0]
+    points = br.branches[0].points
+    pt = points[len(points) // 2] if which == "middle" else br.special("fold")[0].cycle
     y0 = pt.y0
-    q = f["q"].replace(V=pt.value)
+    q = pt.params
     rtol = 1e-12
     run, scale = _scipy_map(model, q, rtol)
     x0 = np.delete(y0, 1)
@@ -201,7 +202,7 @@ def test_cycle_period_and_multipliers_against_scipy(folds, ageing, which):
         DP[:, j] = (run(x0 + dx, T)[0] - run(x0 - dx, T)[0]) / (2 * h) / sx
     mu_ref = np.sort(np.abs(np.linalg.eigvals(DP)))[::-1]
     mu = np.abs(pt.multipliers)
-    print(f"\n  {which}: V = {pt.value:.12g} T {pt.period:.12g} scipy {T:.12g} (rel {T / pt.period - 1:.2g}); "
+    print(f"\n  {which}: V = {q['V']:.12g} T {pt.period:.12g} scipy {T:.12g} (rel {T / pt.period - 1:.2g}); "
           f"|mu| {mu} scipy {mu_ref}")
     # central differences at h = 1e-4 of the scales (truncation (h / amplitude)^2 ~ 1e-7 of a cycle of
     # half-range 0.1 V or more) and round-off rtol / h = 1e-8 on each side

@@ -1,7 +1,7 @@
-r"""The curve of folds of cycles of a model file in two parameters (:func:`granfric.cycles.fold_branch.continue_folds`)
+r"""The curve of folds of cycles of a model file in two parameters (:func:`granfric.cycles.fold_curve.fold_curve`)
 against independent routes, on the ageing law near its Bautin point ``V_B`` (``lab`` values):
 
-- points of the curve against one-parameter branches (:func:`continue_orbits` in V at the point's k): each is a
+- points of the curve against one-parameter branches (:func:`continue_cycles` in V at the point's k): each is a
   fold of the branch through it;
 - the curve's distance from the Hopf curve ``k*(V)`` (:func:`model_hopf_curve`) against the quintic normal form:
   ``k_F - k* = alpha_F / alpha_k`` with ``alpha_F = omega l1^2 / (4 l2)`` (test_orbit_branch's form, in k at fixed
@@ -14,9 +14,9 @@ import pytest
 from granfric.analysis.model_hopf import model_hopf_curve
 from granfric.analysis.model_stability import jacobian_at, steady_values
 from granfric.analysis.normal_form import second_lyapunov_coefficient
-from granfric.cycles.fold_branch import continue_folds
-from granfric.cycles.orbit import NEWTON_XTOL
-from granfric.cycles.orbit_branch import SETTINGS, continue_orbits
+from granfric.cycles.continuation import SETTINGS, continue_cycles
+from granfric.cycles.cycle import NEWTON_XTOL
+from granfric.cycles.fold_curve import fold_curve
 from granfric.model.catalog import load_model
 from granfric.model.errors import GranfricError
 
@@ -33,8 +33,8 @@ def curve():
     V_H = V_B * (1 - D_START)
     k = float(model_hopf_curve(model, p, [V_H], certify="none").k_star[0])
     q = p.replace(k=k, V=V_H)
-    br = continue_orbits(model, q, "V", V_H * (1 - 2e-3), V_H * (1 + 1e-3), stop_at=("fold",))
-    fb = continue_folds(model, q, params=("V", "k"), start=br, lo=0.9 * V_H, hi=1.05 * V_B, ds_max=0.05)
+    br = continue_cycles(q, "V", V_H * (1 - 2e-3), V_H * (1 + 1e-3), stop_at="fold", progress=False)
+    fb = fold_curve(q, params=("V", "k"), start=br, lo=0.9 * V_H, hi=1.05 * V_B, ds_max=0.05)
     print(f"\n  fold curve: {len(fb.points)} points, end {fb.end}, {fb.stats['wall_time']:.1f} s, "
           f"{fb.stats['sensitivity_runs']} sensitivity runs")
     return model, p, fb
@@ -48,7 +48,7 @@ def test_curve_is_folds_with_a_unit_multiplier(curve):
 
 
 def test_points_are_folds_of_one_parameter_branches(curve):
-    model, p, fb = curve
+    _model, p, fb = curve
     V = np.array([pt.p1 for pt in fb.points])
     k = np.array([pt.p2 for pt in fb.points])
     slope = np.max(np.abs(np.diff(V) / V[1:] / (np.diff(k) / k[1:])))    # |dV/dk| in the scaled unknowns
@@ -58,7 +58,7 @@ def test_points_are_folds_of_one_parameter_branches(curve):
     for i in (len(fb.points) // 3, 2 * len(fb.points) // 3):
         pt = fb.points[i]
         q = p.replace(k=pt.p2, V=pt.p1)
-        br = continue_orbits(model, q, "V", pt.p1 * (1 - 2e-3), pt.p1 * (1 + 2e-3), stop_at=("fold",))
+        br = continue_cycles(q, "V", pt.p1 * (1 - 2e-3), pt.p1 * (1 + 2e-3), stop_at="fold", progress=False)
         (fold,) = br.special("fold")
         print(f"\n  k = {pt.p2:.10g}: curve V = {pt.p1:.13g}, branch fold V = {fold.value:.13g}, "
               f"rel {fold.value / pt.p1 - 1:.2g} (tol {tol:.2g}); period {pt.period:.12g} / {fold.period:.12g}")
@@ -115,8 +115,8 @@ def test_curve_ends_at_the_bautin_point(curve):
 
 
 def test_refusals(curve):
-    model, p, fb = curve
+    _model, p, fb = curve
     with pytest.raises(GranfricError, match="params"):
-        continue_folds(model, p, params=("V", "V"), start=(fb.points[0].y0, fb.points[0].period), lo=1e-3, hi=2e-3)
+        fold_curve(p, params=("V", "V"), start=(fb.points[0].y0, fb.points[0].period), lo=1e-3, hi=2e-3)
     with pytest.raises(GranfricError, match="direction"):
-        continue_folds(model, p, start=(fb.points[0].y0, fb.points[0].period), lo=1e-3, hi=2e-3, direction=0)
+        fold_curve(p, start=(fb.points[0].y0, fb.points[0].period), lo=1e-3, hi=2e-3, direction=0)
