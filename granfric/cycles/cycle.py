@@ -49,8 +49,8 @@ from granfric.simulation.engine.hybrid import EV_EXTREMUM, EV_SECTION
 from granfric.simulation.engine.sensitivity import model_sensitivity
 from granfric.simulation.model_run import default_atol, resolve_method
 
-__all__ = ["CYCLE_RTOL", "NEWTON_XTOL", "Cycle", "CycleError", "MapDerivatives", "SectionMap", "find_cycle",
-           "map_derivatives", "measure_cycle", "return_map", "section_map", "settle_guess"]
+__all__ = ["CYCLE_RTOL", "NEWTON_XTOL", "Cycle", "CycleError", "MapDerivatives", "SectionMap", "check_inertial",
+           "find_cycle", "map_derivatives", "measure_cycle", "return_map", "section_map", "settle_guess"]
 
 #: relative tolerance of the return map's runs and of their variational equations
 CYCLE_RTOL = 1e-11
@@ -62,7 +62,7 @@ NEWTON_MAXITER = 14
 MULTIPLIER_ERR = 1e3
 #: an orbit whose velocity swings by less than this fraction of V about V is steady sliding (which lies on
 #: the section), not a cycle
-MIN_AMPLITUDE = 1e-6
+MIN_AMPLITUDE = 1e-4
 #: longest return time searched, in periods of the guess (a run that finds no crossing by then fails)
 MAX_RETURN_FACTOR = 4.0
 #: default settling time of the run that gives the first guess, in periods of the least damped linear mode
@@ -193,10 +193,15 @@ class SectionMap:
         return np.concatenate([x[:1], [self.params["V"]], x[1:]])
 
 
-def section_map(p: ModelParams, method: str = "auto", rtol: float = CYCLE_RTOL) -> SectionMap:
-    """The return map's setup at ``p`` (``m > 0``: cycles of the inertial flow)."""
+def check_inertial(p: ModelParams) -> None:
+    """Refuse quasi-static values: the section ``v = V`` and the stick phase are those of the inertial flow."""
     if not p["m"] > 0:
         raise ParameterError(f"m = {p['m']!r} kg: cycles are solved for in the inertial model (m > 0)")
+
+
+def section_map(p: ModelParams, method: str = "auto", rtol: float = CYCLE_RTOL) -> SectionMap:
+    """The return map's setup at ``p`` (``m > 0``: cycles of the inertial flow)."""
+    check_inertial(p)
     model = p.model
     y_ss, _route = steady_values(model, p)
     scale = default_atol(model, p, y_ss, 1.0)
@@ -323,9 +328,12 @@ def settle_guess(p: ModelParams, settle: float | None = None, y_start=None, *, m
         y = np.array(y_start, dtype=float)
     r = _run(mp, y, 10.0 * settle, 2, t_after=settle)
     sec = np.flatnonzero(r.ev_kind == EV_SECTION)
-    if r.status != ST_OK or sec.size < 2:
-        raise CycleError(f"model {p.model.name!r}: the run does not cross v = V twice after {settle:.6g} s: it "
-                         "settles (steady sliding is stable) or stops; give a guess or a longer settling time")
+    last = r.t >= (r.ev_t[sec[-2]] if sec.size >= 2 else np.inf)
+    swing = float(np.max(np.abs(r.y[last, 1] - p["V"]))) / p["V"] if np.any(last) else 0.0
+    if r.status != ST_OK or sec.size < 2 or swing < MIN_AMPLITUDE:
+        raise CycleError(f"model {p.model.name!r}: the run does not cross v = V twice after {settle:.6g} s with a "
+                         f"velocity swing above {MIN_AMPLITUDE:g} V: it settles (steady sliding is stable) or "
+                         "stops; give a guess or a longer settling time")
     return np.delete(r.ev_y[sec[-1]], 1), float(r.ev_t[sec[-1]] - r.ev_t[sec[-2]])
 
 
@@ -372,6 +380,7 @@ def find_cycle(p: ModelParams, guess=None, *, period: float | None = None, settl
         (which lies on the section; the message says which).
     """
     t0 = time.perf_counter()
+    check_inertial(p)
     x, T = _start(p, guess, period, settle, method)
     mp = section_map(p, method, rtol)
     base = mp.section_scale

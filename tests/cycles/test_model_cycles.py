@@ -81,7 +81,7 @@ def test_small_rate_state_cycle_returns_as_scipy_says(near_hopf):
 
 def test_no_cycle_on_the_stable_side_of_a_supercritical_hopf_point(near_hopf):
     _model, p, k_star, T_lin = near_hopf
-    with pytest.raises(CycleError, match=r"settles|did not converge|no return"):
+    with pytest.raises(CycleError, match=r"settles|did not converge|no return|converged to steady sliding"):
         find_cycle(p.replace(k=1.001 * k_star), settle=200 * T_lin)
 
 
