@@ -66,7 +66,8 @@ def test_cycle_json_of_the_paper_preset_is_the_lzh_file_cycle_and_a_scipy_run_s(
      "unknown parameter 'z' for --param with --model rate-state-ageing: choose one of sigma, a, b, Dc, V0, mu0, m, "
      "k, V"),
     (["lab", "--model", "rate-state-ageing", "--param", "V", "--from", "1e-3"], "--param needs --from A and --to B"),
-    (["lab", "--model", "rate-state-ageing", "--param", "k", "--from", "1", "--to", "2"], "no cycle to start from at k = 1 (and no Hopf point in the range)"),
+    (["lab", "--model", "rate-state-ageing", "--param", "k", "--from", "1", "--to", "2"],
+     "no cycle to start from at k = 1 (and no Hopf point in the range)"),
     (["dry", "--model", "lzh", "--settle", "-1"], "--settle must be a finite time > 0"),
 ])
 def test_model_orbit_bad_input_is_one_line_and_exit_2(argv, message, capsys):
