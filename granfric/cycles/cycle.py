@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from granfric.analysis.model_stability import jacobian_at, steady_values
+from granfric.analysis.hopf import jacobian_at, steady_values
 from granfric.model.errors import GranfricError
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
@@ -203,7 +203,7 @@ def section_map(p: ModelParams, method: str = "auto", rtol: float = CYCLE_RTOL) 
     """The return map's setup at ``p`` (``m > 0``: cycles of the inertial flow)."""
     check_inertial(p)
     model = p.model
-    y_ss, _route = steady_values(model, p)
+    y_ss, _route = steady_values(p)
     scale = default_atol(model, p, y_ss, 1.0)
     cf = compiled_field(model)
     return SectionMap(p, cf, cf.pack(p), rtol * scale, scale, resolve_method(model, p, method, rtol), rtol)
@@ -301,7 +301,7 @@ def measure_cycle(mp: SectionMap, x: np.ndarray, T: float, run: driver.HybridRun
 
 
 def _least_damped_period(p: ModelParams) -> float:
-    lam = np.linalg.eigvals(jacobian_at(p.model, p, True))
+    lam = np.linalg.eigvals(jacobian_at(p))
     osc = lam[np.abs(lam.imag) > 0]
     if osc.size == 0:
         raise CycleError(f"model {p.model.name!r}: steady sliding has no oscillatory mode at these values; "
@@ -322,7 +322,7 @@ def settle_guess(p: ModelParams, settle: float | None = None, y_start=None, *, m
         raise ParameterError(f"settle = {settle!r}: the settling time must be finite and > 0 (s)")
     mp = section_map(p, method, 1e-9)
     if y_start is None:
-        y = np.array(steady_values(p.model, p)[0], dtype=float)
+        y = np.array(steady_values(p)[0], dtype=float)
         y[0] *= 1.0 + PERTURBATION
     else:
         y = np.array(y_start, dtype=float)

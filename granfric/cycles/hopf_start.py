@@ -21,8 +21,8 @@ from functools import cache
 
 import numpy as np
 
+from granfric.analysis.hopf import jacobian_at, steady_values
 from granfric.analysis.lyapunov import lyapunov_core
-from granfric.analysis.model_stability import jacobian_at, steady_values
 from granfric.analysis.normal_form import MultilinearForms
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
@@ -43,7 +43,7 @@ def critical_real_part(p: ModelParams, name: str, value: float) -> float:
     NaN when the spectrum has no complex pair.
     """
     q = p.replace(**{name: float(value)})
-    lam = np.linalg.eigvals(jacobian_at(q.model, q, True))
+    lam = np.linalg.eigvals(jacobian_at(q))
     pairs = lam[np.abs(lam.imag) > 1e-12 * np.abs(lam).max()]
     return float(pairs.real.max()) if pairs.size else math.nan
 
@@ -122,7 +122,7 @@ def hopf_start(p: ModelParams, name: str, P_H: float, amplitude: float = FIRST_A
     """
     model = p.model
     at = p.replace(**{name: float(P_H)})
-    y_H, _route = steady_values(model, at)
+    y_H, _route = steady_values(at)
     vals = _forms(model).evaluate_args(*y_H, *at.values())
     res = lyapunov_core(vals[1], vals[2:], tol=1e-6)
     om, l1, err = float(res["omega"]), float(res["l1"]), float(res["l1_err"])
@@ -137,7 +137,7 @@ def hopf_start(p: ModelParams, name: str, P_H: float, amplitude: float = FIRST_A
     p1 = p.replace(**{name: P1})
     r1 = math.sqrt(max(-critical_real_part(p, name, P1) / (om * l1), 0.0))
     phase = np.exp(1j * np.angle(-1j / q[1]))        # w q has v-component -i |q_v| r1: on v = V, v rising
-    y1 = steady_values(model, p1)[0] + 2 * r1 * np.real(q * phase)
+    y1 = steady_values(p1)[0] + 2 * r1 * np.real(q * phase)
     coefficient = -om * l1 / (slope * (4 * at["k"] * abs(q[0])) ** 2)
     return HopfStart(name=name, value=float(P_H), omega=om, l1=l1, slope=float(slope), coefficient=float(coefficient),
                      y_hopf=np.asarray(y_H, dtype=float), side=1 if P1 > P_H else -1, first_value=float(P1),

@@ -36,12 +36,12 @@ def _filled(flags: list) -> list[bool]:
 
 def _steady_axes(ax, cont, scale: float) -> None:
     """Steady sliding at amplitude 0: solid where it is stable, dashed where it is not."""
-    from granfric.analysis.model_stability import jacobian_at
+    from granfric.analysis.hopf import jacobian_at
 
     vals = np.concatenate([np.asarray(b.values) for b in cont.branches]) if cont.branches else np.array([cont.lo])
     x = np.linspace(min(vals.min(), cont.lo), max(vals.max(), cont.hi), 200)
     values = [cont.params.replace(**{cont.name: float(v)}) for v in x]
-    st = np.array([np.all(np.linalg.eigvals(jacobian_at(q.model, q, True)).real < 0) for q in values])
+    st = np.array([np.all(np.linalg.eigvals(jacobian_at(q)).real < 0) for q in values])
     for i, j in _runs(st):
         ax.plot(x[max(i - 1, 0):j + 1] / scale, np.zeros(j + 1 - max(i - 1, 0)), color="0.3", lw=1.2,
                 ls="-" if st[i] else "--")
@@ -118,11 +118,11 @@ def fold_curve_plot(fc, path: str, title: str) -> bytes:
     fig, ax = plt.subplots(figsize=(6.5, 4.4))
     try:
         if fc.names == ("V", "k"):
-            from granfric.analysis.model_hopf import model_hopf_curve
+            from granfric.analysis.hopf import hopf_curve
 
             p1 = np.array([pt.p1 for pt in fc.points])
             V = np.linspace(p1.min(), p1.max(), 60) if p1.size > 1 else p1
-            hopf = model_hopf_curve(fc.model, fc.params, V, certify="none")
+            hopf = hopf_curve(fc.params, V, certify="none")
             ax.plot(V, hopf.k_star, "k-", lw=1.5, label=r"Hopf curve $k^*(V)$")
         fold_curve_axes(ax, fc)
         ax.set_xlabel(f"{fc.names[0]} ({fc.units[0]})")

@@ -45,11 +45,11 @@ def bistable_windows(p, V) -> Windows:
     Each is a continuation of :func:`granfric.continue_cycles` in V at fixed k, from the Hopf point
     ``V_H`` and ended at its first fold; a supercritical Hopf point has no fold beside it.
     """
-    from granfric.analysis.model_hopf import model_hopf_curve
+    from granfric.analysis.hopf import hopf_curve
     from granfric.cycles.continuation import continue_cycles
 
     V = np.asarray(V, dtype=float)
-    ks = np.asarray(model_hopf_curve(p.model, p, V, certify="none").k_star, dtype=float)
+    ks = np.asarray(hopf_curve(p, V, certify="none").k_star, dtype=float)
     V_fold, notes = np.full(V.shape, np.nan), []
     for i, (Vh, k) in enumerate(zip(V, ks)):
         res = continue_cycles(p.replace(k=float(k)), "V", Vh * (1 - 1e-3), Vh * FOLD_SEARCH, start="hopf",

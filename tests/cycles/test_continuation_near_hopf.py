@@ -5,7 +5,7 @@ the periodicity condition no longer resolves the parameter.  The continuation en
 there on the normal form's ``P - P_H = c A^2``.  The reference here is computed independently:
 the Hopf point as the root of the real part of the numpy eigenvalues of the Jacobian, the
 crossing speed as their central difference, ``l1``, ``omega`` and the eigenvector ``q`` from
-:func:`granfric.analysis.hopf.hopf_eigenvector`, and ``c = -omega l1 / (alpha' (4 k |q_s|)^2)``
+:func:`granfric.analysis.compiled.hopf_eigenvector`, and ``c = -omega l1 / (alpha' (4 k |q_s|)^2)``
 (the radius ``|w|^2 = -alpha / (omega l1)``, the force swing ``4 k |q_s| |w|``).
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from granfric.analysis.hopf import hopf_eigenvector
+from granfric.analysis.compiled import hopf_eigenvector
 from granfric.analysis.numeric import eigenvalues
 from granfric.cycles.continuation import continue_cycles
 from granfric.model.params import preset

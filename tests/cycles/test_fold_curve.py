@@ -3,7 +3,7 @@ against independent routes, on the ageing law near its Bautin point ``V_B`` (``l
 
 - points of the curve against one-parameter branches (:func:`continue_cycles` in V at the point's k): each is a
   fold of the branch through it;
-- the curve's distance from the Hopf curve ``k*(V)`` (:func:`model_hopf_curve`) against the quintic normal form:
+- the curve's distance from the Hopf curve ``k*(V)`` (:func:`hopf_curve`) against the quintic normal form:
   ``k_F - k* = alpha_F / alpha_k`` with ``alpha_F = omega l1^2 / (4 l2)`` (test_orbit_branch's form, in k at fixed
   V): ``~ (V_B - V)^2``, slope 2 in log-log;
 - the end: the Bautin point extrapolated to zero amplitude against ``V_B`` of :func:`model_bautin_points`.
@@ -11,7 +11,7 @@ against independent routes, on the ageing law near its Bautin point ``V_B`` (``l
 import numpy as np
 import pytest
 
-from granfric.analysis.model_hopf import model_hopf_curve
+from granfric.analysis.hopf import hopf_curve
 from granfric.analysis.model_stability import jacobian_at, steady_values
 from granfric.analysis.normal_form import second_lyapunov_coefficient
 from granfric.cycles.continuation import SETTINGS, continue_cycles
@@ -31,7 +31,7 @@ def curve():
     model = load_model("rate-state-ageing")
     p = model.values("lab")
     V_H = V_B * (1 - D_START)
-    k = float(model_hopf_curve(model, p, [V_H], certify="none").k_star[0])
+    k = float(hopf_curve(p, [V_H], certify="none").k_star[0])
     q = p.replace(k=k, V=V_H)
     br = continue_cycles(q, "V", V_H * (1 - 2e-3), V_H * (1 + 1e-3), stop_at="fold", progress=False)
     fb = fold_curve(q, params=("V", "k"), start=br, lo=0.9 * V_H, hi=1.05 * V_B, ds_max=0.05)
@@ -87,7 +87,7 @@ def test_distance_from_the_hopf_curve_shrinks_like_the_square(curve):
     model, p, fb = curve
     V = np.array([pt.p1 for pt in fb.points])
     k = np.array([pt.p2 for pt in fb.points])
-    k_star = model_hopf_curve(model, p, V, certify="none").k_star
+    k_star = hopf_curve(p, V, certify="none").k_star
     d = 1 - V / V_B
     dk = k - k_star
     assert np.all(dk > 0) and np.all(d > 0)         # beside the Hopf curve, below the Bautin point

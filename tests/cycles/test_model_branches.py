@@ -18,7 +18,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from granfric.analysis.model_hopf import model_hopf_curve
+from granfric.analysis.hopf import hopf_curve
 from granfric.analysis.model_stability import jacobian_at, steady_values
 from granfric.analysis.normal_form import second_lyapunov_coefficient
 from granfric.cycles.continuation import continue_cycles
@@ -103,7 +103,7 @@ def folds(ageing):
     out = []
     for d in DISTANCES:
         V_H = V_B * (1 - d)
-        k = float(model_hopf_curve(model, p, [V_H], certify="none").k_star[0])
+        k = float(hopf_curve(p, [V_H], certify="none").k_star[0])
         q = p.replace(k=k, V=V_H)
         br = continue_cycles(q, "V", V_H * (1 - 1e-3), V_H * (1 + 1e-3), stop_at="fold", progress=False)
         predicted, nf = _normal_form_fold(model, q)

@@ -10,7 +10,8 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from granfric import find_cycle, preset
-from granfric.analysis.model_stability import model_k_star, model_stability, steady_values
+from granfric.analysis.hopf import critical_stiffness, jacobian_at
+from granfric.analysis.model_stability import steady_values
 from granfric.cycles.cycle import CycleError
 from granfric.model.catalog import load_model
 from granfric.simulation.model_run import default_atol
@@ -32,8 +33,8 @@ def near_hopf():
     """rate-state-ageing, lab, V = 3 mm/s (l1 < 0: supercritical), k = 0.999 k*."""
     model = load_model("rate-state-ageing")
     p = model.values("lab", V=3e-3)
-    k_star = model_k_star(model, p, True)
-    omega = model_stability(model, p.replace(k=k_star)).omega
+    k_star = critical_stiffness(p)
+    omega = float(np.abs(np.linalg.eigvals(jacobian_at(p.replace(k=k_star))).imag).max())
     return model, p, k_star, 2 * np.pi / omega
 
 
@@ -90,7 +91,7 @@ def test_steady_sliding_on_the_section_is_not_reported_as_a_cycle():
     settles; steady sliding lies on the section v = V, and Newton's fixed point there is no cycle."""
     model = load_model("rate-state-ageing")
     p = model.values("lab", V=3e-4)
-    k_star = model_k_star(model, p, True)
-    T_lin = 2 * np.pi / model_stability(model, p.replace(k=k_star)).omega
+    k_star = critical_stiffness(p)
+    T_lin = 2 * np.pi / float(np.abs(np.linalg.eigvals(jacobian_at(p.replace(k=k_star))).imag).max())
     with pytest.raises(CycleError, match="converged to steady sliding, not a cycle"):
         find_cycle(p.replace(k=1.001 * k_star), settle=200 * T_lin)
