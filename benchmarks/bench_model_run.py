@@ -22,7 +22,8 @@ after a warm-up call, so compilation and sympy work are not counted):
     kernels (``granfric.simulate``) with the same method at rtol 1e-10 (f2:
     ``dp8`` and ``rodas4``, the 20 s scene; f8: ``rodas4``, 8000 s of the wet
     parameters), both started at rest and compacted, called in turn; and the
-    slip times' largest difference.
+    slip times' largest difference; f2 also with the fixed-step ``rk4`` of both
+    (dt 1e-4 s, every step a sample).  Ratios of CPU times.
 """
 from __future__ import annotations
 
@@ -128,16 +129,17 @@ def ageing(args) -> None:
 
 
 def _interleaved(fa, fb, repeat: int):
-    """Best wall times of ``fa`` and ``fb`` called in turn ``repeat`` times after one warm-up call each (a
-    shared machine's load then weighs on both alike), and their last results."""
+    """Best CPU times of ``fa`` and ``fb`` called in turn ``repeat`` times after one warm-up call each (a
+    shared machine's load then weighs on both alike; both run on one thread, and CPU time counts less of the
+    other processes' load than wall time), and their last results."""
     ra, rb = fa(), fb()
     ta = tb = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         ra = fa()
-        t1 = time.perf_counter()
+        t1 = time.process_time()
         rb = fb()
-        t2 = time.perf_counter()
+        t2 = time.process_time()
         ta, tb = min(ta, t1 - t0), min(tb, t2 - t1)
     return (ta, ra), (tb, rb)
 
@@ -161,13 +163,37 @@ def _lzh_case(lzh, name: str, V: float, k: float, t_end: float, method: str, rep
             f"ratio engine / paper {t_eng / t_ker:.2f}; {diff}")
 
 
+#: the fixed step (s) of the RK4 case (f2's 20 s in 200,000 steps)
+RK4_DT = 1e-4
+
+
+def _rk4_case(lzh, name: str, V: float, k: float, t_end: float, repeat: int) -> str:
+    """One line: the engine's fixed-step RK4 (:func:`granfric.simulation.engine.driver.run`, every step a
+    sample) on the lzh file against the paper's RK4 kernel, dt :data:`RK4_DT`, from rest."""
+    from granfric.simulation.codes import STUCK, VTOL_REL
+    from granfric.simulation.engine import driver
+    from granfric.simulation.engine.field_code import compiled_field
+
+    cf = compiled_field(lzh)
+    par = cf.pack(lzh.values(name, V=V, k=k))
+    (t_eng, run), (t_ker, res) = _interleaved(
+        lambda: driver.run(cf, par, np.zeros(3), STUCK, t_end, "rk4", 1e-10, np.full(3, 1e-12), np.array([0.0]),
+                           np.array([V]), np.inf, None, 50_000_000, VTOL_REL * V, dt=RK4_DT),
+        lambda: simulate(preset(name, V=V, k=k), t_end, method="rk4", dt=RK4_DT), repeat)
+    return (f"  rk4    engine (lzh model file)    {t_eng * 1e3:8.2f} ms {run.n_steps:7d} steps; "
+            f"paper kernels {t_ker * 1e3:8.2f} ms {res.stats['n_steps']:7d} steps; "
+            f"ratio engine / paper {t_eng / t_ker:.2f} (dt {RK4_DT:g} s)")
+
+
 def lzh_cases(args) -> None:
     lzh = load_model("lzh")
     for case, (name, V, k, t_end) in LZH_CASES.items():
         print(f"{case} ({name}, V = {V:g} m/s, k = {k:g} N/m, at rest, {t_end:g} s), rtol 1e-10, "
-              f"best of {args.repeat}, interleaved")
+              f"best of {args.repeat}, interleaved, CPU time")
         for method in ("dp8", "rodas4") if case == "f2" else ("rodas4",):
             print(_lzh_case(lzh, name, V, k, t_end, method, args.repeat))
+        if case == "f2":
+            print(_rk4_case(lzh, name, V, k, t_end, args.repeat))
 
 
 def main() -> None:
