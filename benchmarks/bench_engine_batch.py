@@ -8,7 +8,8 @@ The ``dry_fit`` preset on an ``n x n`` grid in (V, k), log-spaced V in [20, 400]
 :func:`granfric.simulation.engine.driver.run_batch` and the paper's kernels through
 :func:`granfric.simulation.batch.simulate_batch` (``start="rest"``), called in turn, best of
 ``--repeat`` after a warm-up call of each (compilation is not counted).  Printed: both wall times, the
-speed ratio paper time / engine time (the engine's share of the paper's speed; the target is >= 0.95),
+speed ratio paper time / engine time (the engine's share of the paper's speed; the target is >= 0.95), the
+same in CPU time (of all threads: less of the other processes' load on a shared machine),
 and the largest relative difference of the mean periods of the points both call periodic.
 """
 from __future__ import annotations
@@ -57,18 +58,19 @@ def main() -> None:
     dt = default_dt(preset("dry_fit"), args.t_end)
     fe, fp = _engine(cf, model, V, k, args.t_end, dt), _paper(V, k, args.t_end, dt)
     re, rp = fe(), fp()
-    te = tp = np.inf
+    te = tp = ce = cp = np.inf
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         re = fe()
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         rp = fp()
-        t2 = time.perf_counter()
-        te, tp = min(te, t1 - t0), min(tp, t2 - t1)
+        t2, c2 = time.perf_counter(), time.process_time()
+        te, tp, ce, cp = min(te, t1 - t0), min(tp, t2 - t1), min(ce, c1 - c0), min(cp, c2 - c1)
     both = np.isfinite(re.column("period")) & np.isfinite(rp.period)
     diff = np.max(np.abs(re.column("period")[both] / rp.period[both] - 1)) if both.any() else np.nan
     print(f"dry_fit {args.n} x {args.n} (V, k), {args.t_end:g} s, rk4 dt = {dt:.3g} s, best of {args.repeat}: "
-          f"engine {te:.3f} s, paper {tp:.3f} s, speed ratio paper / engine {tp / te:.2f}; periods of "
+          f"engine {te:.3f} s, paper {tp:.3f} s, speed ratio paper / engine {tp / te:.2f} (CPU time, all threads: "
+          f"engine {ce:.3f} s, paper {cp:.3f} s, ratio {cp / ce:.2f}); periods of "
           f"{int(both.sum())} points within {diff:.2e}")
 
 
