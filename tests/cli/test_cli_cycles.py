@@ -133,10 +133,11 @@ def test_model_fold_curve_bad_input_is_one_line_and_exit_2(argv, message, capsys
 def test_paper_fold_curve_starts_at_the_fold_of_the_branch_and_keeps_a_unit_multiplier(capsys):
     """``cycles dry --set k=800 --curve fold --param V --param2 k``: the paper's model on the route of every model.
 
-    The start is the fold of the branch in V at k = 800 N/m (README: V_F = 1.0143585680e-4 m/s).
+    The start is the fold of the branch in V at k = 800 N/m (README: V_F = 1.0143585680e-4 m/s), which the branch
+    from the Hopf point (first cycle at 0.02 V) reaches in 37 points: --max-points covers it.
     """
     assert main(["cycles", "dry", "--set", "k=800", "--curve", "fold", "--param", "V", "--param2", "k",
-                 "--from", "1.0e-4", "--to", "1.03e-4", "--max-points", "12", "--json", "--no-progress"]) == 0
+                 "--from", "1.0e-4", "--to", "1.03e-4", "--max-points", "40", "--json", "--no-progress"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["model"] == "lzh" and data["parameters"] == ["V", "k"]
     pts = data["points"]

@@ -111,15 +111,20 @@ def test_the_store_opens_as_a_dataset_with_named_axes_units_and_legends(store):
 
 
 def test_analytic_columns_are_those_of_the_analysis(store):
+    """The scan's l1 and criticality are the Hopf curve's at each V; that curve (the sympy field's normal form)
+    agrees with the paper's generated point (:func:`~granfric.analysis.compiled.hopf_summary`) to 1e-10."""
     from granfric.analysis.compiled import hopf_summary
+    from granfric.analysis.hopf import hopf_curve
     from granfric.analysis.numeric import k_star
     ds = open_scan(store).load()
     p = preset("dry")
     for j, V in enumerate(ds.V.values):
-        s = hopf_summary(p.replace(V=float(V)), enclose=False)
+        curve = hopf_curve(p, [float(V)], certify="none")
         assert np.all(ds.k_star.values[j] == float(k_star(p, V=float(V))))
-        assert np.all(ds.l1.values[j] == s["l1"])
-        assert np.all(ds.criticality.values[j] == CRITICALITY_CODES[s["criticality"]])
+        assert np.all(ds.l1.values[j] == curve.l1[0])
+        assert np.all(ds.criticality.values[j] == CRITICALITY_CODES[str(curve.criticality[0])])
+        s = hopf_summary(p.replace(V=float(V)), enclose=False)
+        assert curve.l1[0] == pytest.approx(s["l1"], rel=1e-10) and str(curve.criticality[0]) == s["criticality"]
 
 
 def test_phase_diagram_equals_the_two_axis_scan(store):
