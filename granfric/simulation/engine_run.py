@@ -499,16 +499,18 @@ def _start(model: Model, p: ModelParams, y0, rtol: float) -> np.ndarray | None:
     for col, name, lo, hi, _tol in _range_bounds(model, p, rtol):
         if not lo <= y[col] <= hi:
             u = state_units(model)[col]
-            raise ParameterError(f"y0 {name} = {y[col]!r} {u} outside the physical range [{lo:.6g}, {hi:.6g}] {u}")
+            ends = [f"{b:.6g}" if str(x) == f"{b:g}" else f"{x} = {b:.6g}" for x, b in zip(model.ranges[name], (lo, hi))]
+            raise ParameterError(f"y0 {name} = {float(y[col])!r} {u} outside the physical range "
+                                 f"[{ends[0]}, {ends[1]}] {u}")
     return y
 
 
 def engine_extrema(r: driver.HybridRun, y0: np.ndarray) -> Extrema:
     """The located extrema of v and s of ``r`` and the states at its phase boundaries (start, events, end)."""
     n = y0.size
-    ext = r.ev_kind == EV_EXTREMUM
-    codes = [EXTREMUM_CODES[int(c)] for c in r.ev_residual[ext]]
     bnd = r.ev_kind < EV_SECTION
+    ext = (r.ev_kind == EV_EXTREMUM) & ~np.isin(r.ev_t, r.ev_t[bnd])   # one at a phase boundary is the boundary
+    codes = [EXTREMUM_CODES[int(c)] for c in r.ev_residual[ext]]
     t = np.concatenate([[0.0], r.ev_t[ext], r.ev_t[bnd], r.t[-1:]])
     y = np.concatenate([y0[None, :n], r.ev_y[ext][:, :n], r.ev_y[bnd][:, :n], r.y[-1:, :n]])
     var = np.array([-1] + [c[0] for c in codes] + [-1] * (int(bnd.sum()) + min(1, r.t.size)), dtype=np.int64)
@@ -528,6 +530,17 @@ def _stats(s: RunSetup, r: driver.HybridRun, events: tuple[Event, ...], choice: 
             "n_jac_evals": r.n_jac, "n_lu": r.n_lu, "n_substeps": r.n_substeps, "rtol": s.rtol,
             "atol": tuple(float(a) for a in s.atol), "n_events": len(events),
             "event_residual_v_max": max(res_v, default=0.0), "event_residual_g_max": max(res_g, default=0.0)}
+
+
+def _at_sticks(r: driver.HybridRun, events: tuple[Event, ...]) -> np.ndarray:
+    """The samples of ``r`` with v = 0 at the located sticks: the driver's sample there holds the velocity
+    residual (kept in the event), the state the stuck phase starts from has v = 0 (tie rule)."""
+    y = r.y
+    t_stick = [e.t for e in events if e.kind == "stick"]
+    if t_stick:
+        y = y.copy()
+        y[np.isin(r.t, t_stick), 1] = 0.0
+    return y
 
 
 def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: Drive, method: str, rtol: float,
@@ -556,6 +569,7 @@ def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: 
     events = run_events(r, s.y0.size)
     stats = {**_stats(s, r, events, choice, drive), "wall_time": time.perf_counter() - t_wall}
     stuck = (r.phase == STUCK) | ((r.phase == HOLD) & model.can_stick)
-    return SimResult(t=r.t, y=r.y, names=("s", "v", *model.state), units=state_units(model), stuck=stuck,
+    y = _at_sticks(r, events)
+    return SimResult(t=r.t, y=y, names=("s", "v", *model.state), units=state_units(model), stuck=stuck,
                      events=events, stats=stats, status=status, params=p, status_code=r.status, extrema=extrema,
                      drive=drive, warnings=found)

@@ -79,6 +79,10 @@ __all__ = [
     "stiffness",
 ]
 
+#: the model files of the paper's model (Params): the only ones the paper's kernels integrate
+PAPER_MODELS = ("lzh", "lzh-coupled")
+#: the parameters of Params
+PAPER_NAMES = ("nu", "eta", "m", "R", "z_m", "beta", "k", "V", "F_d", "A")
 #: accepted values of ``on_range``
 ON_RANGE = ("raise", "warn")
 
@@ -142,11 +146,12 @@ def _output_times(t_eval, n_out, t_end: float) -> np.ndarray | None:
 # --------------------------------------------------------------------------- initial state
 def _read_y0(params: Params, y0, inertia: bool, stick: bool) -> np.ndarray:
     """``y0`` as a new ``(s, v, z)`` array (``(s, z)`` accepted when quasi-static), checked against the model."""
-    if isinstance(y0, str) and y0 not in ("rest", "steady"):
+    named = isinstance(y0, str)
+    if named and y0 not in ("rest", "steady"):
         raise ParameterError(f"y0 = {y0!r}: a state, 'rest' or 'steady'")
-    if y0 is None or y0 == "rest":
+    if y0 is None or (named and y0 == "rest"):
         y = np.zeros(3)
-    elif y0 == "steady":
+    elif named:
         y = np.array(fixed_point_state(params), dtype=float)
         y[0] *= 1.0 + PERTURBATION
     else:
@@ -249,8 +254,11 @@ def _run_kernels(params: ModelParams, t_end: float, *, y0, drive: Drive, inertia
                  spec: RunSpec, t_eval, max_steps: int, partial: bool, on_range: str, t_wall: float) -> SimResult:
     """One run of :func:`simulate` on the paper's kernels (rk4, the scipy methods, ``inertia=False``,
     ``stick=False``): the model of the paper only."""
+    if params.model.name in PAPER_MODELS and not isinstance(params, Params):
+        params = Params(**{name: params[name] for name in PAPER_NAMES if name in params})
     if not isinstance(params, Params):
-        raise ParameterError(f"method {method!r} with inertia={inertia}, stick={stick} runs the paper's model only "
+        raise ParameterError(f"method {method!r} with inertia={inertia} (m = {params['m']!r} kg), stick={stick} "
+                             "runs the paper's model only "
                              f"(lzh, lzh-coupled); model {params.model.name!r} runs on the engine's "
                              f"{', '.join(ENGINE_METHODS)} with inertia and stick on")
     problem = _problem(params, t_end, y0, drive, inertia, stick, t_eval, max_steps)

@@ -54,16 +54,17 @@ class MethodEntry:
 
     @property
     def concrete(self) -> bool:
-        """True for a method, False for the ``"auto"`` rule."""
-        return self.name != AUTO
+        """True for a method of the paper's kernels (a :class:`~granfric.simulation.contract.HybridMethod`);
+        False for the ``"auto"`` rule and the engine's own ``"radau5"``."""
+        return bool(self.module)
 
     def load(self):
         """The implementation (a :class:`~granfric.simulation.contract.HybridMethod`), imported on first use."""
         if not self.concrete:
             raise ParameterError(f"method {self.name!r} is a rule, not an implementation: it picks one of "
-                                 f"{', '.join(n for n, e in METHODS.items() if e.concrete)}")
-        if not self.module:
-            raise ParameterError(f"method {self.name!r} runs on the compiled engine only, with inertia and stick on")
+                                 f"{', '.join(n for n, e in METHODS.items() if e.concrete)}"
+                                 if self.name == AUTO else
+                                 f"method {self.name!r} runs on the compiled engine only, with inertia and stick on")
         return getattr(importlib.import_module(self.module), self.attr)
 
 

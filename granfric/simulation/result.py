@@ -162,6 +162,19 @@ class SimResult:
     drive: Any = None
     warnings: tuple = ()
 
+    @classmethod
+    def from_states(cls, t, y, params, *, stuck=None, transitions=(), stats=None, status: str = "success") -> SimResult:
+        """A result made of given samples ``y`` (columns ``s, v, q...`` of ``params.model``) and ``(t, kind)``
+        transitions (no residuals, no extrema): a reference run of another integrator, a synthetic trajectory."""
+        from granfric.simulation.engine_run import state_units
+
+        model = params.model
+        t = np.asarray(t, dtype=float)
+        return cls(t=t, y=np.asarray(y, dtype=float), names=("s", "v", *model.state), units=state_units(model),
+                   stuck=np.zeros(t.size, bool) if stuck is None else np.asarray(stuck, bool),
+                   events=tuple(Event(float(tt), str(k), 0.0) for tt, k in transitions), stats=dict(stats or {}),
+                   status=status, params=params)
+
     @property
     def model(self):
         """The model integrated (``params.model``)."""

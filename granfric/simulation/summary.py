@@ -172,14 +172,14 @@ def window_of(result, t_tr: float, edges: dict | None = None) -> Window:
     V_scale = float(np.max(_drive_V(result, tw))) if tw.size else 0.0
     V_end = float(_drive_V(result, np.array([t_end]))[0])
     inertia = bool(st.get("inertia", result.params.m > 0))
-    sigma = fixed_point_rate(result.params, V_end, inertia=inertia, model=getattr(result, "model", None))
+    sigma = fixed_point_rate(result.params, V_end, inertia=inertia)
     moved = _time_at_rest(result, t_tr, t_end, kinds=("stick",)) < t_end - t_tr
     return Window(rest_late=_rest_late(result, t_mid, t_end), moved=moved,
                   amp_early=_ptp(_values(result, "v", t_tr, t_mid, edges)),
                   amp_late=_ptp(_values(result, "v", t_mid, t_end, edges)),
                   V=V_scale if V_scale > 0 else float(result.params.V),
                   floor=noise_floor(st.get("method"), st.get("rtol")), sigma=sigma, half=0.5 * (t_end - t_tr),
-                  v_noise=velocity_noise(result.params, V_end, model=getattr(result, "model", None)))
+                  v_noise=velocity_noise(result.params, V_end))
 
 
 def _check_summarizable(result, transient: float, partial: bool) -> None:
