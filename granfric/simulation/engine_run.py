@@ -499,7 +499,8 @@ def _start(model: Model, p: ModelParams, y0, rtol: float) -> np.ndarray | None:
     for col, name, lo, hi, _tol in _range_bounds(model, p, rtol):
         if not lo <= y[col] <= hi:
             u = state_units(model)[col]
-            ends = [f"{b:.6g}" if str(x) == f"{b:g}" else f"{x} = {b:.6g}" for x, b in zip(model.ranges[name], (lo, hi))]
+            ends = [f"{b:.6g}" if str(x) == f"{b:g}" else f"{x} = {b:.6g}"
+                    for x, b in zip(model.ranges[name], (lo, hi))]
             raise ParameterError(f"y0 {name} = {float(y[col])!r} {u} outside the physical range "
                                  f"[{ends[0]}, {ends[1]}] {u}")
     return y

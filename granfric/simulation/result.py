@@ -235,7 +235,8 @@ class SimResult:
     @property
     def atol(self):
         """The absolute tolerance per column (None for rk4)."""
-        return self.stats.get("atol")
+        atol = self.stats.get("atol")
+        return None if atol is None else np.asarray(atol, dtype=float)
 
     @property
     def n_steps(self) -> int:
