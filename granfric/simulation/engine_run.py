@@ -98,7 +98,7 @@ from granfric.simulation.engine.hybrid import (
     X_V_MAX,
     X_V_MIN,
 )
-from granfric.simulation.result import Event, IntegrationError, SimResult, status_message
+from granfric.simulation.result import Event, IntegrationError, SimResult, state_units, status_message
 
 __all__ = [
     "METHODS",
@@ -159,25 +159,6 @@ def state_bounds(model: Model, p: ModelParams) -> dict[str, tuple[float, float]]
     values = [p[n] for n in model.parameter_names]
     return {name: (float(lo), float(hi)) for name, (lo, hi) in
             ((name, fn(*values)) for name, fn in _bound_functions(model).items())}  # type: ignore[operator]
-
-
-@cache
-def state_units(model: Model) -> tuple[str, ...]:
-    """Units of ``(s, v, q...)``: m, m/s, and for each ``q`` the unit of a range bound that is one parameter.
-
-    A state variable whose range is not bounded by a parameter alone gets ``"?"``
-    (a model file does not state the units of its state variables).
-    """
-    units = {p.name: p.unit for p in model.all_parameters}
-    out = ["m", "m/s"]
-    for q in model.state:
-        unit = "?"
-        for b in model.ranges.get(q, ()):
-            b = sp.sympify(b)
-            if isinstance(b, sp.Symbol) and b.name in units:
-                unit = units[b.name]
-        out.append(unit)
-    return tuple(out)
 
 
 def _steady_spectrum(model: Model, p: ModelParams, V: float) -> np.ndarray:

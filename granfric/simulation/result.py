@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -17,7 +18,28 @@ import numpy as np
 from granfric.model.errors import GranfricError
 from granfric.simulation.codes import EVENTS_PER_STEP, ST_OK, STATUS_MESSAGES
 
-__all__ = ["Event", "IntegrationError", "ItemAccess", "SimResult", "status_message"]
+__all__ = ["Event", "IntegrationError", "ItemAccess", "SimResult", "state_units", "status_message"]
+
+
+@cache
+def state_units(model) -> tuple[str, ...]:
+    """Units of ``(s, v, q...)``: m, m/s, and for each ``q`` the unit of a range bound that is one parameter.
+
+    A state variable whose range is not bounded by a parameter alone gets ``"?"``
+    (a model file does not state the units of its state variables).
+    """
+    import sympy as sp
+
+    units = {p.name: p.unit for p in model.all_parameters}
+    out = ["m", "m/s"]
+    for q in model.state:
+        unit = "?"
+        for b in model.ranges.get(q, ()):
+            b = sp.sympify(b)
+            if isinstance(b, sp.Symbol) and b.name in units:
+                unit = units[b.name]
+        out.append(unit)
+    return tuple(out)
 
 
 class IntegrationError(GranfricError, ValueError):
@@ -166,8 +188,6 @@ class SimResult:
     def from_states(cls, t, y, params, *, stuck=None, transitions=(), stats=None, status: str = "success") -> SimResult:
         """A result made of given samples ``y`` (columns ``s, v, q...`` of ``params.model``) and ``(t, kind)``
         transitions (no residuals, no extrema): a reference run of another integrator, a synthetic trajectory."""
-        from granfric.simulation.engine_run import state_units
-
         model = params.model
         t = np.asarray(t, dtype=float)
         return cls(t=t, y=np.asarray(y, dtype=float), names=("s", "v", *model.state), units=state_units(model),
