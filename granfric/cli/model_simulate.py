@@ -97,7 +97,7 @@ def drive_from_args(args):
 
 def simulate_model_command(args) -> int:
     """The ``--model`` branch of ``granfric simulate`` (the positional names one of the model's presets)."""
-    from granfric.simulation.integrate import simulate
+    from granfric.simulation.model_run import simulate_model
     from granfric.simulation.result import IntegrationError
     from granfric.simulation.summary import run_summary
 
@@ -109,7 +109,7 @@ def simulate_model_command(args) -> int:
     if drive is not None and drive.segments:
         p = p.replace(V=drive.segments[0][1])      # the first step's velocity is the model's V
     try:
-        run = simulate(p, args.t_end, y0="steady", method=method, rtol=args.rtol, drive=drive)
+        run = simulate_model(model, p, args.t_end, method=method, rtol=args.rtol, drive=drive)
         summary = run_summary(run, transient=args.transient * args.t_end)
     except (IntegrationError, ValueError) as exc:
         raise UsageError(str(exc)) from None

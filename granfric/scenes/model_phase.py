@@ -1,7 +1,7 @@
 r"""Simulated (V, k) phase diagram of any :class:`~granfric.model.spec.Model`, against its analytic k*(V).
 
 Every point of a log grid of drive velocity ``V`` and stiffness ``k`` is
-integrated as :func:`granfric.simulation.integrate.simulate` integrates it (all
+integrated as :func:`granfric.simulation.model_run.simulate_model` integrates it on the engine (all
 points in one compiled parallel batch, :func:`batch_regimes`, or one run each,
 :func:`point_regime`: the same runs and regimes) from steady
 sliding with the spring stretch scaled by ``1 + PERTURBATION`` (``1e-3``) and named by the one regime rule of granfric,
@@ -59,7 +59,7 @@ from granfric.simulation.engine_run import (
     prepare_run,
     resolve_method,
 )
-from granfric.simulation.integrate import simulate
+from granfric.simulation.model_run import simulate_model
 from granfric.simulation.regime import Verdict, Window, decide, noise_floor, roundoff_velocity
 from granfric.simulation.result import IntegrationError, SimResult
 from granfric.simulation.summary import RunSummary, run_summary, stuck_time
@@ -97,7 +97,7 @@ STABLE_SIDE = ("steady",)
 UNSTABLE_SIDE = ("oscillating", "stick-slip", CANNOT_STICK)
 #: how model_phase_diagram runs its points: all in one compiled batch, or one point_regime each
 ROUTES = ("batch", "points")
-#: the step budget of a point (simulate's default)
+#: the step budget of a point (simulate_model's default)
 MAX_STEPS = 10_000_000
 
 
@@ -247,7 +247,7 @@ def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, me
     """
     y_ss, jac, sigma, dur, solver = _setup(model, p, t_end, method, rtol)
     try:
-        run = simulate(p, dur, y0="steady", perturbation=PERTURBATION, method=solver, rtol=rtol)
+        run = simulate_model(model, p, dur, perturbation=PERTURBATION, method=solver, rtol=rtol)
     except CannotStickError as exc:
         return _Point(Verdict(CANNOT_STICK, str(exc)), dur, sigma, solver, 0)
     except IntegrationError as exc:
@@ -261,7 +261,7 @@ def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, me
 @dataclass(frozen=True)
 class _Prepared:
     """One point of a batch, ready to run: what :func:`point_regime` computes before its run, and the run's
-    checked setup as :func:`~granfric.simulation.integrate.simulate` makes it (``failed``: the verdict
+    checked setup as :func:`~granfric.simulation.model_run.simulate_model` makes it (``failed``: the verdict
     of a start state outside the model's ranges, then no setup and no run)."""
 
     p: ModelParams
@@ -275,7 +275,7 @@ class _Prepared:
 
 
 def _prepare(model: Model, p: ModelParams, t_end: float | None, method: str, rtol: float) -> _Prepared:
-    """The point's eigenvalues, duration, solver and start (as :func:`point_regime` and ``simulate``)."""
+    """The point's eigenvalues, duration, solver and start (as :func:`point_regime` and ``simulate_model``)."""
     y_ss, jac, sigma, dur, solver = _setup(model, p, t_end, method, rtol)
     dur = check_run_args(dur, rtol, None, math.inf, MAX_STEPS)
     try:
@@ -392,7 +392,7 @@ def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float] | np.nd
     t_end : float, optional
         Duration of every run (s); default :func:`default_t_end` per point.
     method : str
-        A method of :func:`~granfric.simulation.integrate.simulate`, or ``"auto"``
+        A method of :func:`~granfric.simulation.model_run.simulate_model`, or ``"auto"``
         (:func:`~granfric.simulation.engine_run.resolve_method` at ``rtol``).
     rtol : float
     progress : bool, optional

@@ -4,33 +4,49 @@ State ``y = (s, v, q...)`` in SI, with ``s = X(t) - x`` the spring stretch
 (``X`` the drive position, ``X(0) = 0``), ``v`` the slider velocity and ``q``
 the model's state variables (the paper's model ``lzh``: the dilatancy ``z``).
 
-Routes
-------
-engine (``"dp8"``, ``"rodas4"``, ``"radau5"``, ``"auto"``; inertia and stick on)
-    the compiled engine and its one hybrid driver, for every model file
-    (:mod:`granfric.simulation.engine_run`: the phases, the auto rule, the range check).
-the paper's kernels (``"rk4"``, the scipy references ``"rk45"``, ``"dop853"``,
-``"radau"``, ``"bdf"``, and ``inertia=False`` or ``stick=False`` with a compiled method)
-    the model of the paper only (``Params``: ``lzh``, ``lzh-coupled``), on the
-    kernels generated from :data:`granfric.model.equations.LZH2000`
-    (:func:`_run_kernels`, the one place where they are called from here):
+Routes (:func:`simulate`, one dispatch on the model file)
+--------------------------------------------------------
+the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), every method
+    run on the kernels generated from :data:`granfric.model.equations.LZH2000`
+    (:func:`_run_kernels`) until the compiled engine matches them.  The engine
+    lacks, for this model: the located extrema of z (the summaries' ``z_max``,
+    the range check between samples), the quasi-static system (m = 0,
+    ``inertia=False``), the continuation without events (``stick=False``), and
+    speed (rodas4 1.3-2.4x, rk4 11x the kernels' CPU time).  ``"radau5"``, which
+    the kernels do not have, runs there on the engine.
+every other model file
+    the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
+    the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`,
+    inertia and stick on.
 
-    sliding
-        Eqs. (1)-(3), with the ``A k s / eta`` term of Eq. (7) iff ``A != 0``.
-        With ``inertia=False`` (or ``m = 0``) the reduced 2-D system in (s, z)
-        with v from the force balance ``k s = F(z, v)`` (Eq. 2); the engine
-        integrates the slider's inertia and refuses ``m = 0``.
-    stuck (``stick=True`` only)
-        v = 0, ``ds/dt = V``, ``dz/dt = -(z - A k s)/eta`` in closed form, until
-        ``k s > F(z, 0)`` (:mod:`granfric.simulation.kernels`).
-    held (``Drive(hold_from=...)``)
-        the drive stops: ``k s`` and ``x`` stay constant, v = 0, z relaxes.
+The paper's kernels, phase by phase:
 
-    With ``stick=False`` there are no events: the sliding equations are
-    integrated as they are and v may become negative (a mathematical
-    continuation, useful near the fixed point, not physics).  ``method="auto"``
-    there keeps the rule of :func:`_kernel_choice` on the paper's Jacobians
-    (the reduced system's when quasi-static).
+sliding
+    Eqs. (1)-(3), with the ``A k s / eta`` term of Eq. (7) iff ``A != 0``.
+    With ``inertia=False`` (or ``m = 0``) the reduced 2-D system in (s, z)
+    with v from the force balance ``k s = F(z, v)`` (Eq. 2).
+stuck (``stick=True`` only)
+    v = 0, ``ds/dt = V``, ``dz/dt = -(z - A k s)/eta`` in closed form, until
+    ``k s > F(z, 0)`` (:mod:`granfric.simulation.kernels`).
+held (``Drive(hold_from=...)``)
+    the drive stops: ``k s`` and ``x`` stay constant, v = 0, z relaxes.
+
+With ``stick=False`` there are no events: the sliding equations are
+integrated as they are and v may become negative (a mathematical
+continuation, useful near the fixed point, not physics).
+
+Method choice (``method="auto"``): one rule (the stiffness ratio
+``S = lambda_fast / lambda_slow`` above :data:`STIFF_RATIO` -> a stiff stepper;
+else steady sliding linearly stable at every drive velocity -> a stiff
+stepper; else ``"dp8"``), evaluated on the Jacobians of the route that runs:
+
+- the paper's model (:func:`_kernel_choice`): the Jacobians of the paper's
+  kernels (the reduced system's when quasi-static) at the fixed point and at
+  the compacted state (z = 0, v = V, where the velocity damping is largest),
+  and the stiff stepper ``"rodas4"`` (the kernels have no radau5);
+- every other model (:func:`~granfric.simulation.engine_run.auto_choice`):
+  the compiled Jacobian at steady sliding, the stiff stepper ``"radau5"`` at
+  ``rtol <= RADAU_RTOL``, else ``"rodas4"``.
 
 Invariants (tested): with ``stick=True``, v >= 0 while sliding; with A = 0, 0 <= z <= z_m.
 """
@@ -53,7 +69,6 @@ from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import (
     AUTO,
     ENGINE_METHODS,
-    KERNEL_METHODS,
     METHODS,
     STIFF_RATIO,
     check_method,
@@ -144,7 +159,7 @@ def _output_times(t_eval, n_out, t_end: float) -> np.ndarray | None:
 
 
 # --------------------------------------------------------------------------- initial state
-def _read_y0(params: Params, y0, inertia: bool, stick: bool) -> np.ndarray:
+def _read_y0(params: Params, y0, inertia: bool, stick: bool, perturbation: float) -> np.ndarray:
     """``y0`` as a new ``(s, v, z)`` array (``(s, z)`` accepted when quasi-static), checked against the model."""
     named = isinstance(y0, str)
     if named and y0 not in ("rest", "steady"):
@@ -153,7 +168,7 @@ def _read_y0(params: Params, y0, inertia: bool, stick: bool) -> np.ndarray:
         y = np.zeros(3)
     elif named:
         y = np.array(fixed_point_state(params), dtype=float)
-        y[0] *= 1.0 + PERTURBATION
+        y[0] *= 1.0 + perturbation
     else:
         y = np.array(y0, dtype=float).ravel()
         if y.size == 2 and not inertia:
@@ -192,13 +207,13 @@ def _initial_phase(K, par: np.ndarray, y: np.ndarray, inertia: bool, stick: bool
 
 
 def _problem(params: Params, t_end: float, y0, drive: Drive, inertia: bool, stick: bool, t_eval,
-             max_steps: int) -> Problem:
+             max_steps: int, perturbation: float = PERTURBATION) -> Problem:
     """The :class:`Problem` of a run on the paper's kernels: drive table and initial state."""
     model = None
     K = kernels_for(model)
     seg_t, seg_V = drive.table(params.V)
     hold = math.inf if drive.hold_from is None else drive.hold_from
-    y = _read_y0(params, y0, inertia, stick)
+    y = _read_y0(params, y0, inertia, stick, perturbation)
     par = K.pack(params)
     phase = _initial_phase(K, par, y, inertia, stick, hold)
     return Problem(params=params, kernels=K, model=model, par=par, inertia=inertia, stick=stick, y0=y,
@@ -210,7 +225,7 @@ def _problem(params: Params, t_end: float, y0, drive: Drive, inertia: bool, stic
 
 # --------------------------------------------------------------------------- the paper's kernels
 def _kernel_choice(problem: Problem, method: str) -> tuple[str, dict]:
-    """``method``, or for ``"auto"`` on the paper's kernels (``inertia=False`` or ``stick=False``): rodas4 when
+    """``method``, or for ``"auto"`` on the paper's kernels (every run of the paper's model): rodas4 when
     the stiffness ratio of :func:`~granfric.simulation.stiffness.stiffness` exceeds STIFF_RATIO or steady
     sliding is linearly stable at every drive velocity, else dp8; with the record of the choice."""
     if method != AUTO:
@@ -250,21 +265,14 @@ def _kernel_result(problem: Problem, drive: Drive, method: str, choice: dict, tr
                      status_code=traj.status, extrema=traj.extrema, drive=drive)
 
 
-def _run_kernels(params: ModelParams, t_end: float, *, y0, drive: Drive, inertia: bool, stick: bool, method: str,
-                 spec: RunSpec, t_eval, max_steps: int, partial: bool, on_range: str, t_wall: float) -> SimResult:
-    """One run of :func:`simulate` on the paper's kernels (rk4, the scipy methods, ``inertia=False``,
-    ``stick=False``): the model of the paper only."""
-    if params.model.name in PAPER_MODELS and not isinstance(params, Params):
-        params = Params(**{name: params[name] for name in PAPER_NAMES if name in params})
+def _run_kernels(params: ModelParams, t_end: float, *, y0, perturbation: float, drive: Drive, inertia: bool,
+                 stick: bool, method: str, spec: RunSpec, t_eval, max_steps: int, partial: bool, on_range: str,
+                 t_wall: float) -> SimResult:
+    """One run of :func:`simulate` of the paper's model (``lzh``, ``lzh-coupled``) on the paper's kernels."""
     if not isinstance(params, Params):
-        raise ParameterError(f"method {method!r} with inertia={inertia} (m = {params['m']!r} kg), stick={stick} "
-                             "runs the paper's model only "
-                             f"(lzh, lzh-coupled); model {params.model.name!r} runs on the engine's "
-                             f"{', '.join(ENGINE_METHODS)} with inertia and stick on")
-    problem = _problem(params, t_end, y0, drive, inertia, stick, t_eval, max_steps)
+        params = Params(**{name: params[name] for name in PAPER_NAMES if name in params})
+    problem = _problem(params, t_end, y0, drive, inertia, stick, t_eval, max_steps, perturbation)
     name, choice = _kernel_choice(problem, method)
-    if name not in KERNEL_METHODS:
-        raise ParameterError(f"method {name!r} runs on the engine, with inertia and stick on")
     traj = implementation(name).run(problem, spec)
     res = _kernel_result(problem, drive, name, choice, traj, t_wall)
     if not res.complete and not partial:
@@ -313,15 +321,15 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
     stick : bool
         Hybrid stick phase on (default).  False: no events, v may go negative (the paper's model only).
     method : {"auto", "dp8", "rodas4", "radau5", "rk4", "rk45", "dop853", "radau", "bdf"}
-        See :data:`METHODS`, the routes in the module docstring and the auto rule of
-        :mod:`granfric.simulation.engine_run`.
+        See :data:`METHODS` and the routes and the auto rule in the module docstring: the paper's model
+        takes every method (``"radau5"`` on the engine), every other model the engine's.
     dt : float, optional
         RK4 step (s); default :func:`default_dt`.  Ignored by other methods.
     rtol, atol : float
         Adaptive methods' tolerances, recorded in ``stats``; atol (scalar or per column) default
         ``rtol`` times the scales of the columns (the paper's kernels: ``(F_0/k, V, z_m)``).
     max_step : float
-        Largest step (s) of the engine's steppers.
+        Largest step (s) of the engine's steppers (the paper's kernels refuse a finite one).
     max_steps : int
         Step budget; when exhausted the run stops (see ``partial``).
     n_out : int, optional
@@ -359,11 +367,30 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
     drive, inertia = _check_drive(params, drive, inertia)
     t_eval = _output_times(t_eval, n_out, t_end)
     on_range = on_range or ("raise" if stick else "warn")
-    if method in ENGINE_METHODS and inertia and stick:
-        return run_engine(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, method=method,
-                          rtol=float(rtol), atol=atol, grid=t_eval, max_step=max_step, max_steps=int(max_steps),
-                          partial=bool(partial), on_range=on_range, t_wall=t_wall)
-    spec = RunSpec(dt=dt, rtol=rtol, atol=atol, check_stability=bool(check_stability))
-    return _run_kernels(params, t_end, y0=y0, drive=drive, inertia=inertia, stick=bool(stick), method=method,
-                        spec=spec, t_eval=t_eval, max_steps=int(max_steps), partial=bool(partial),
-                        on_range=on_range, t_wall=t_wall)
+    if _on_paper_kernels(params, method):
+        if max_step != math.inf:
+            raise ParameterError(f"max_step = {max_step!r} s: the paper's kernels, which run model "
+                                 f"{params.model.name!r} with method {method!r}, take no bound on the step")
+        spec = RunSpec(dt=dt, rtol=rtol, atol=atol, check_stability=bool(check_stability))
+        return _run_kernels(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, inertia=inertia,
+                            stick=bool(stick), method=method, spec=spec, t_eval=t_eval, max_steps=int(max_steps),
+                            partial=bool(partial), on_range=on_range, t_wall=t_wall)
+    if method not in ENGINE_METHODS or not inertia or not stick:
+        raise ParameterError(f"method {method!r} with inertia={inertia} (m = {params['m']!r} kg), stick={bool(stick)}: "
+                             f"model {params.model.name!r} runs on the compiled engine, with the methods "
+                             f"{', '.join(ENGINE_METHODS)} and inertia and stick on (rk4, the scipy methods, "
+                             "inertia=False and stick=False run the paper's model, lzh and lzh-coupled)")
+    return run_engine(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, method=method,
+                      rtol=float(rtol), atol=atol, grid=t_eval, max_step=max_step, max_steps=int(max_steps),
+                      partial=bool(partial), on_range=on_range, t_wall=t_wall)
+
+
+def _on_paper_kernels(params: ModelParams, method: str) -> bool:
+    """True where :func:`simulate` runs on the paper's generated kernels: the paper's model files
+    (:data:`PAPER_MODELS`) with every method but ``"radau5"`` (which only the engine has).
+
+    The paper's model files run on their generated kernels until the compiled engine matches them; the
+    engine lacks the located extrema of z, the quasi-static system (m = 0), the continuation without
+    events (``stick=False``), and the kernels' speed on this model (rodas4 1.3-2.4x, rk4 11x their CPU time).
+    """
+    return params.model.name in PAPER_MODELS and method != "radau5"

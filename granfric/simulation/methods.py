@@ -8,9 +8,10 @@ implementation is a :class:`granfric.simulation.contract.HybridMethod`; the
 contract is written in :mod:`granfric.simulation.contract`.  ``"auto"`` is a
 rule, not an implementation (:func:`granfric.simulation.engine_run.auto_choice`).
 
-:data:`ENGINE_METHODS` run on the compiled engine for every model (with inertia and
-stick on); :data:`KERNEL_METHODS` on the paper's kernels (``rk4`` and the scipy
-references; ``dp8``, ``rodas4`` there only with ``inertia=False`` or ``stick=False``).
+:data:`KERNEL_METHODS` run the paper's model (``lzh``, ``lzh-coupled``) on its
+generated kernels; :data:`ENGINE_METHODS` run every other model on the compiled
+engine (with inertia and stick on), and ``"radau5"`` the paper's model too
+(:func:`granfric.simulation.integrate.simulate`).
 """
 from __future__ import annotations
 
@@ -27,9 +28,9 @@ __all__ = ["AUTO", "ENGINE_METHODS", "KERNEL_METHODS", "METHODS", "METHOD_INFO",
 AUTO = "auto"
 #: stiffness ratio above which ``method="auto"`` picks a stiff stepper
 STIFF_RATIO = 1e4
-#: the methods of the compiled engine, for every model
+#: the methods of the compiled engine, which run every other model
 ENGINE_METHODS = (AUTO, "dp8", "rodas4", "radau5")
-#: the methods of the paper's kernels (with dp8 and rodas4 of the quasi-static and continued runs)
+#: the methods of the paper's kernels, which run the paper's model
 KERNEL_METHODS = ("rk4", "dp8", "rodas4", "rk45", "dop853", "radau", "bdf")
 
 
@@ -75,10 +76,10 @@ _ENTRIES = (
     MethodEntry(AUTO, "dp8, or radau5/rodas4 when the run is stiff or settles (the stiffness ratio, the fixed point)"),
     MethodEntry("rk4", "classical RK4, fixed step, compiled (numba); stick events located inside the step",
                 _RK4, "RK4"),
-    MethodEntry("dp8", "adaptive explicit Dormand-Prince 8(5,3) on the compiled engine, every model; "
-                "events and extrema located on its own sub-steps", _COMPILED, "DP8"),
-    MethodEntry("rodas4", "linearly implicit Rosenbrock RODAS4 (order 4, L-stable) for stiff runs on the compiled "
-                "engine, with the generated Jacobian", _COMPILED, "RODAS4"),
+    MethodEntry("dp8", "adaptive explicit Dormand-Prince 8(5,3), compiled (the paper's kernels, the engine for "
+                "other models); events and extrema located on its own sub-steps", _COMPILED, "DP8"),
+    MethodEntry("rodas4", "linearly implicit Rosenbrock RODAS4 (order 4, L-stable) for stiff runs, compiled (the "
+                "paper's kernels, the engine for other models), with the generated Jacobian", _COMPILED, "RODAS4"),
     MethodEntry("radau5", "implicit Radau IIA of order 5 for stiff runs at tight tolerances, on the compiled engine"),
     MethodEntry("rk45", "adaptive explicit Runge-Kutta 5(4) (scipy RK45)", _SCIPY, "RK45"),
     MethodEntry("dop853", "adaptive explicit Runge-Kutta 8(5,3) (scipy DOP853)", _SCIPY, "DOP853"),

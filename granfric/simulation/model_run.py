@@ -37,14 +37,28 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
                    method: str = "auto", rtol: float = 1e-10, atol=None, n_out: int | None = None,
                    max_step: float = math.inf, drive: Drive | None = None, max_steps: int = 10_000_000,
                    t_eval=None) -> ModelRun:
-    """:func:`granfric.simulate` of ``p`` (values of ``model``) from steady sliding by default, for
-    cycles/exponents.py (a run of the engine's steppers; ``y0`` None: ``"steady"``)."""
-    from granfric.model.params import ParameterError
-    from granfric.simulation.integrate import simulate
+    """The run of ``p`` (values of ``model``) on the compiled engine, from steady sliding by default, for
+    cycles/exponents.py: the engine's steppers for every model file, the paper's too (``y0`` None:
+    ``"steady"``; the arguments as for :func:`granfric.simulate`)."""
+    import time
 
+    import numpy as np
+
+    from granfric.model.params import ParameterError
+    from granfric.simulation.engine_run import run_engine
+
+    t_wall = time.perf_counter()
     if p.model.name != model.name:
         raise ParameterError(f"p holds values of model {p.model.name!r}, not of {model.name!r}")
     if method not in METHODS:
         raise ParameterError(f"method = {method!r}; valid methods for a model: {', '.join(METHODS)}")
-    return simulate(p, t_end, y0="steady" if y0 is None else y0, perturbation=perturbation, method=method, rtol=rtol,
-                    atol=atol, n_out=n_out, max_step=max_step, drive=drive, max_steps=max_steps, t_eval=t_eval)
+    t_end = check_run_args(t_end, rtol, n_out, max_step, max_steps)
+    if drive is None:
+        drive = Drive()
+    elif not isinstance(drive, Drive):
+        raise ParameterError(f"drive must be a granfric Drive or None, got {type(drive).__name__}")
+    grid = sample_grid(t_eval, t_end) if t_eval is not None else (
+        None if n_out is None else np.linspace(0.0, t_end, int(n_out)))
+    return run_engine(p, t_end, y0="steady" if y0 is None else y0, perturbation=float(perturbation), drive=drive,
+                      method=method, rtol=float(rtol), atol=atol, grid=grid, max_step=float(max_step),
+                      max_steps=int(max_steps), partial=False, on_range="raise", t_wall=t_wall)

@@ -61,7 +61,7 @@ def test_wet_rk4_with_unstable_step_raises_naming_step_and_cause():
 
 def test_wet_auto_is_implicit_and_radau_bdf_stable():
     r = simulate(WET, 1200.0)
-    assert r.stats["method"] == "radau5"                      # rtol 1e-8 <= RADAU_RTOL
+    assert r.stats["method"] == "rodas4"
     _check_invariants(r, WET)
     b = simulate(WET, 1200.0, method="bdf", rtol=1e-9)
     _check_invariants(b, WET)

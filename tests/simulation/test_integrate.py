@@ -191,15 +191,15 @@ def test_bad_arguments():
 
 # ---------------------------------------------------------------- stiff wet case
 def test_wet_auto_picks_implicit_and_is_stable():
-    r = simulate(WET, 1200.0)                                   # rtol 1e-8 <= RADAU_RTOL: radau5
-    assert r.stats["method"] == "radau5" and "stiffness ratio" in r.stats["auto_reason"]
+    r = simulate(WET, 1200.0)
+    assert r.stats["method"] == "rodas4" and "stiffness ratio" in r.stats["auto_reason"]
     assert r.stats["stiffness_ratio"] > 1e5
     _check_invariants(r, WET)
     s = summarize(r)
     assert s["regime"] == "stick-slip" and s["n_slips"] >= 2
     assert simulate(DRY, 1.0).stats["method"] == "dp8"          # k = 135 N/m < k*: stick-slip
     settles = simulate(DRY.replace(k=2000.0), 1.0).stats        # k > k* = 804 N/m at V = 1e-4 m/s
-    assert settles["method"] == "radau5" and settles["fixed_point_rate"] < 0
+    assert settles["method"] == "rodas4" and settles["fixed_point_rate"] < 0
     assert "linearly stable" in settles["auto_reason"]
 
 
