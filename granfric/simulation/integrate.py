@@ -13,7 +13,7 @@ the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), every method
     the range check between samples), the quasi-static system (m = 0,
     ``inertia=False``), the continuation without events (``stick=False``), and
     speed (rodas4 1.3-2.4x, rk4 11x the kernels' CPU time).  ``"radau5"``, which
-    the kernels do not have, runs there on the engine.
+    the kernels do not have, is refused there (on the engine it would miss the extrema of z).
 every other model file
     the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
     the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`,
@@ -69,6 +69,7 @@ from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import (
     AUTO,
     ENGINE_METHODS,
+    KERNEL_METHODS,
     METHODS,
     STIFF_RATIO,
     check_method,
@@ -322,7 +323,7 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         Hybrid stick phase on (default).  False: no events, v may go negative (the paper's model only).
     method : {"auto", "dp8", "rodas4", "radau5", "rk4", "rk45", "dop853", "radau", "bdf"}
         See :data:`METHODS` and the routes and the auto rule in the module docstring: the paper's model
-        takes every method (``"radau5"`` on the engine), every other model the engine's.
+        takes the kernels' methods and ``"auto"``, every other model the engine's.
     dt : float, optional
         RK4 step (s); default :func:`default_dt`.  Ignored by other methods.
     rtol, atol : float
@@ -367,7 +368,11 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
     drive, inertia = _check_drive(params, drive, inertia)
     t_eval = _output_times(t_eval, n_out, t_end)
     on_range = on_range or ("raise" if stick else "warn")
-    if _on_paper_kernels(params, method):
+    if _on_paper_kernels(params):
+        if method not in (AUTO, *KERNEL_METHODS):
+            raise ParameterError(f"method {method!r} runs on the compiled engine, which does not locate the extrema "
+                                 f"of z of the paper's model {params.model.name!r}; it takes "
+                                 f"{', '.join((AUTO, *KERNEL_METHODS))}")
         if max_step != math.inf:
             raise ParameterError(f"max_step = {max_step!r} s: the paper's kernels, which run model "
                                  f"{params.model.name!r} with method {method!r}, take no bound on the step")
@@ -385,12 +390,12 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
                       partial=bool(partial), on_range=on_range, t_wall=t_wall)
 
 
-def _on_paper_kernels(params: ModelParams, method: str) -> bool:
+def _on_paper_kernels(params: ModelParams) -> bool:
     """True where :func:`simulate` runs on the paper's generated kernels: the paper's model files
-    (:data:`PAPER_MODELS`) with every method but ``"radau5"`` (which only the engine has).
+    (:data:`PAPER_MODELS`), with every method of the kernels (:data:`KERNEL_METHODS` and ``"auto"``).
 
     The paper's model files run on their generated kernels until the compiled engine matches them; the
     engine lacks the located extrema of z, the quasi-static system (m = 0), the continuation without
     events (``stick=False``), and the kernels' speed on this model (rodas4 1.3-2.4x, rk4 11x their CPU time).
     """
-    return params.model.name in PAPER_MODELS and method != "radau5"
+    return params.model.name in PAPER_MODELS

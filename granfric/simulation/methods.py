@@ -10,8 +10,7 @@ rule, not an implementation (:func:`granfric.simulation.engine_run.auto_choice`)
 
 :data:`KERNEL_METHODS` run the paper's model (``lzh``, ``lzh-coupled``) on its
 generated kernels; :data:`ENGINE_METHODS` run every other model on the compiled
-engine (with inertia and stick on), and ``"radau5"`` the paper's model too
-(:func:`granfric.simulation.integrate.simulate`).
+engine (with inertia and stick on; :func:`granfric.simulation.integrate.simulate`).
 """
 from __future__ import annotations
 

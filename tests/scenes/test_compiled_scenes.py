@@ -28,7 +28,7 @@ from granfric.simulation.codes import ST_SOLVER_FAILED
 #: summaries agree within this many rtol (module docstring)
 GLOBAL_RTOLS = 1e3
 #: scipy method of the same kind as each compiled one
-REFERENCE = {"dp8": "dop853", "rodas4": "radau", "radau5": "radau"}
+REFERENCE = {"dp8": "dop853", "rodas4": "radau"}
 PHASE_SCENES = ("f11", "f12")
 #: scene overrides that keep the scipy reference short
 SHORTER = {"f7": {"run.t_end": 5.0}}
