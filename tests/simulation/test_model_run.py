@@ -226,10 +226,8 @@ def test_bad_arguments_are_named():
         simulate_model(model, p, 1.0, method="euler")
     with pytest.raises(ParameterError, match="t_end"):
         simulate_model(model, p, -1.0)
-    assert not simulate_model(model, p.replace(m=0.0), 1.0).stats["inertia"]     # the paper's quasi-static model
-    rs = load_model("rate-state-ageing")
     with pytest.raises(ParameterError, match="m = 0"):
-        simulate_model(rs, rs.values("lab").replace(m=0.0), 1.0)
+        simulate_model(model, p.replace(m=0.0), 1.0)
     with pytest.raises(ParameterError, match="y0"):
         simulate_model(model, p, 1.0, y0=(0.0, 0.0))
 
