@@ -10,10 +10,9 @@ against independent routes, on the ageing law near its Bautin point ``V_B`` (``l
 """
 import numpy as np
 import pytest
+from _normal_form import normal_form_fold_offset
 
 from granfric.analysis.hopf import hopf_curve
-from granfric.analysis.model_stability import jacobian_at, steady_values
-from granfric.analysis.normal_form import second_lyapunov_coefficient
 from granfric.cycles.continuation import SETTINGS, continue_cycles
 from granfric.cycles.cycle import NEWTON_XTOL
 from granfric.cycles.fold_curve import fold_curve
@@ -68,21 +67,6 @@ def test_points_are_folds_of_one_parameter_branches(curve):
         assert fold.period == pytest.approx(pt.period, rel=10 * SETTINGS.locate_tol)
 
 
-def _critical(model, p):
-    lam = np.linalg.eigvals(jacobian_at(model, p, True))
-    return lam[np.argmax(lam.imag)]
-
-
-def _normal_form_dk(model, p):
-    """``alpha_F / alpha_k`` at the Hopf point ``p``: the fold's offset in k by the quintic normal form."""
-    y, _route = steady_values(model, p)
-    at = {**dict(zip(model.state_symbols(True), y)), **dict(zip(model.parameter_symbols, p.values()))}
-    nf = second_lyapunov_coefficient(model.field(True), model.state_symbols(True), at, enclose=False)
-    h = 1e-6 * p["k"]
-    slope = (_critical(model, p.replace(k=p["k"] + h)).real - _critical(model, p.replace(k=p["k"] - h)).real) / (2 * h)
-    return nf.omega * nf.l1 ** 2 / (4 * nf.l2) / slope
-
-
 def test_distance_from_the_hopf_curve_shrinks_like_the_square(curve):
     model, p, fb = curve
     V = np.array([pt.p1 for pt in fb.points])
@@ -100,7 +84,8 @@ def test_distance_from_the_hopf_curve_shrinks_like_the_square(curve):
     assert slope == pytest.approx(2.0, abs=0.05)
     assert coef[1] == pytest.approx(2.0, abs=0.02)
     idx = np.flatnonzero(sel)[[0, len(np.flatnonzero(sel)) // 2, -1]]
-    ratio = np.array([dk[i] / _normal_form_dk(model, p.replace(V=V[i], k=float(k_star[i]))) for i in idx])
+    ratio = np.array([dk[i] / normal_form_fold_offset(model, p.replace(V=V[i], k=float(k_star[i])), "k")[0]
+                      for i in idx])
     print(f"  (k_F - k*) / normal form at d = {d[idx]}: {ratio}")
     assert np.all(np.abs(ratio - 1) < 3 * d[idx])   # the normal form's O(d) truncation
 

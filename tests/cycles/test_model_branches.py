@@ -16,11 +16,11 @@ import math
 import numpy as np
 import pytest
 import sympy as sp
+from _normal_form import critical_eigenvalue, normal_form_fold_offset
 from scipy.integrate import solve_ivp
 
 from granfric.analysis.hopf import hopf_curve
-from granfric.analysis.model_stability import jacobian_at, steady_values
-from granfric.analysis.normal_form import second_lyapunov_coefficient
+from granfric.analysis.model_stability import steady_values
 from granfric.cycles.continuation import continue_cycles
 from granfric.cycles.continuer import Settings, continue_branch
 from granfric.model.catalog import load_model
@@ -82,21 +82,6 @@ def ageing():
     return model, model.values("lab")
 
 
-def _critical(model, p):
-    lam = np.linalg.eigvals(jacobian_at(model, p, True))
-    return lam[np.argmax(lam.imag)]
-
-
-def _normal_form_fold(model, p):
-    """``alpha_F / alpha'(V)`` at the Hopf point ``p``: the fold's offset predicted by the quintic normal form."""
-    y, _route = steady_values(model, p)
-    at = {**dict(zip(model.state_symbols(True), y)), **dict(zip(model.parameter_symbols, p.values()))}
-    nf = second_lyapunov_coefficient(model.field(True), model.state_symbols(True), at, enclose=False)
-    h = 1e-6 * p["V"]
-    slope = (_critical(model, p.replace(V=p["V"] + h)).real - _critical(model, p.replace(V=p["V"] - h)).real) / (2 * h)
-    return nf.omega * nf.l1 ** 2 / (4 * nf.l2) / slope, nf
-
-
 @pytest.fixture(scope="module")
 def folds(ageing):
     model, p = ageing
@@ -106,7 +91,7 @@ def folds(ageing):
         k = float(hopf_curve(p, [V_H], certify="none").k_star[0])
         q = p.replace(k=k, V=V_H)
         br = continue_cycles(q, "V", V_H * (1 - 1e-3), V_H * (1 + 1e-3), stop_at="fold", progress=False)
-        predicted, nf = _normal_form_fold(model, q)
+        predicted, nf = normal_form_fold_offset(model, q, "V")
         out.append(dict(d=d, k=k, branch=br, predicted=predicted, nf=nf, q=q))
     return out
 
@@ -158,7 +143,7 @@ def _scipy_map(model, p, rtol):
     field = [sp.sympify(f).subs(p.subs()) for f in model.field(True)]
     f = sp.lambdify([ys], field)
     V = p["V"]
-    omega = abs(_critical(model, p).imag)
+    omega = abs(critical_eigenvalue(model, p).imag)
     scale = np.array([V / omega, V, y_ss[2]])
 
     def section(t, u):
