@@ -310,11 +310,6 @@ def compiled_params(p) -> Params | None:
     return Params(**{"A": 0.0, **dict(p)})
 
 
-def model_name(params: Params) -> str:
-    """The model file of ``params`` (as :func:`granfric.model.params.paper_model`), without building it."""
-    return "lzh-coupled" if params.stress_coupled else "lzh"
-
-
 def _no_hopf_reason(p: Params) -> str:
     ratio = p.beta * p.eta / (p.R * p.nu)
     if abs(ratio - 1) <= 1e-9:
@@ -329,7 +324,7 @@ def compiled_report(p: Params, bautin_points) -> dict:
     """The fields of :func:`granfric.analysis.stability.summary` at ``p`` from the generated modules (Eqs. 8-12);
     ``bautin_points`` (:func:`granfric.analysis.hopf.bautin_points`) places the Bautin points near an undecided l1."""
     from granfric.analysis import numeric as N
-    name = model_name(p)
+    name = p.model_name
     fp = N.fixed_point(p)
     inertial = not p.quasistatic
     hopf = bool(N.has_hopf(p))

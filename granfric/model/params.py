@@ -31,7 +31,7 @@ from functools import cache
 from granfric.model.errors import ParameterError
 from granfric.model.values import ModelParams
 
-__all__ = ["PARAM_INFO", "PRESETS", "ParameterError", "Params", "paper_model", "preset"]
+__all__ = ["PARAM_INFO", "PRESETS", "ParameterError", "Params", "paper_model", "paper_model_name", "preset"]
 
 
 #: name -> (unit, lower bound, bound inclusive?, description)
@@ -54,7 +54,12 @@ def paper_model(coupled: bool):
     """The model file of the paper's equations: ``lzh`` (Eqs. 1-3), or ``lzh-coupled`` (Eqs. 1, 2, 7)."""
     from granfric.model.catalog import load_model
 
-    return load_model("lzh-coupled" if coupled else "lzh")
+    return load_model(paper_model_name(coupled))
+
+
+def paper_model_name(coupled: bool) -> str:
+    """The name of :func:`paper_model`, known without loading the file (which needs sympy)."""
+    return "lzh-coupled" if coupled else "lzh"
 
 
 def model_parameter_names(coupled: bool) -> tuple[str, ...]:
@@ -127,8 +132,13 @@ class Params(ModelParams):
             return self._paper == other._paper
         return super().__eq__(other)
 
-    def __hash__(self) -> int:
-        return super().__hash__()
+    def __hash__(self) -> int:  # ModelParams' hash, without loading the model file
+        return hash((paper_model_name(self.stress_coupled), tuple(self._values.items())))
+
+    @property
+    def model_name(self) -> str:
+        """The name of :attr:`model` (:func:`paper_model_name`), without loading the file."""
+        return paper_model_name(self.stress_coupled)
 
     def __repr__(self) -> str:
         return "Params(" + ", ".join(f"{n}={v!r}" for n, v in self._paper.items()) + ")"
