@@ -99,9 +99,8 @@ def plain_solve_ivp_run(p, t_end, rhs_factory, rtol=1e-8):
             raise RuntimeError(sol.message)
     tt = np.concatenate(ts)
     Y = np.concatenate(ys, axis=1)
-    return SimResult(t=tt, s=Y[0], x=p.V * tt - Y[0], spring_force=p.k * Y[0], v=Y[1], z=Y[2],
-                     stuck=np.concatenate(st), transitions=trans, status="success", params=p,
-                     stats={"method": "dop853", "rtol": rtol, "inertia": True})
+    return SimResult.from_states(tt, Y.T, p, stuck=np.concatenate(st), transitions=trans,
+                                 stats={"method": "dop853", "rtol": rtol, "inertia": True})
 
 
 def main() -> None:

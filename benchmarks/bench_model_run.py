@@ -9,7 +9,7 @@ after a warm-up call, so compilation and sympy work are not counted):
     ``rate-state-ageing``, preset ``lab`` at k = 450 N/m (k* = 500 N/m: steady
     sliding is unstable and the run grows into a limit cycle), from steady
     sliding with the spring stretch scaled by 1.001, ``--t-end`` s.  Each
-    implicit stepper of the engine (:func:`granfric.simulation.model_run.simulate_model`;
+    implicit stepper of the engine (:func:`granfric.simulate`;
     auto's choice marked) against one ``solve_ivp`` call of scipy ``Radau``
     on the field and Jacobian lambdified from the same sympy model.
     Accuracy, against scipy Radau at rtol 1e-12 with its own event
@@ -37,7 +37,7 @@ from scipy.integrate import solve_ivp
 from granfric import preset, simulate
 from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model
-from granfric.simulation.model_run import default_atol, simulate_model
+from granfric.simulation.engine_run import default_atol
 
 
 def _best(fn, repeat: int):
@@ -113,10 +113,10 @@ def ageing(args) -> None:
     print(f"ageing (lab, k = 450 N/m, {args.t_end:g} s, rtol {args.rtol:g}), best of {args.repeat}")
     t_sci, sol = _best(lambda: _scipy_radau(model, p, y0, args.t_end, args.rtol, atol), max(1, args.repeat // 3))
     print(f"  scipy Radau (lambdified field and Jacobian): {t_sci:8.3f} s  {sol.t.size - 1:7d} steps")
-    auto = simulate_model(model, p, 1.0, y0=y0, rtol=args.rtol).method
+    auto = simulate(p, 1.0, y0=y0, rtol=args.rtol).method
     stiff = [m for m in STEPPERS if STEPPERS[m].implicit]
     for m in stiff:
-        t_m, run = _best(lambda m=m: simulate_model(model, p, args.t_end, y0=y0, rtol=args.rtol, method=m),
+        t_m, run = _best(lambda m=m: simulate(p, args.t_end, y0=y0, rtol=args.rtol, method=m),
                          args.repeat)
         tag = "  (auto's choice)" if m == auto else ""
         print(f"  engine {m:7s} {t_m:8.4f} s  {run.n_steps:7d} steps  ratio scipy / engine {t_sci / t_m:6.1f}{tag}")
@@ -152,7 +152,7 @@ def _lzh_case(lzh, name: str, V: float, k: float, t_end: float, method: str, rep
     """One line: the engine on the lzh file against the paper's kernels, same method, at rest, rtol 1e-10."""
     p = lzh.values(name, V=V, k=k)
     (t_eng, run), (t_ker, res) = _interleaved(
-        lambda: simulate_model(lzh, p, t_end, y0=(0.0, 0.0, 0.0), rtol=1e-10, method=method),
+        lambda: simulate(p, t_end, y0=(0.0, 0.0, 0.0), rtol=1e-10, method=method),
         lambda: simulate(preset(name, V=V, k=k), t_end, method=method, rtol=1e-10), repeat)
     slips = run.event_times("slip")
     ref = np.array([t for t, kind in res.transitions if kind == "slip"])

@@ -13,7 +13,7 @@ call, so sympy work and compilation are not counted), printed as ratios:
     the ``lzh`` file, preset ``dry``, 8 s from rest (four stick-slip cycles),
     dp8; sensitivities in nu, beta, k.
 
-For each: the sensitivity run, one plain ``simulate_model`` run of the same
+For each: the sensitivity run, one plain ``simulate`` run of the same
 case, and the ``2 np + 1`` plain runs of central differences (which give
 ``S`` only, not ``Phi``); the steps of the augmented and the plain run (the
 cost of including ``Phi`` and ``S`` in the error control).
@@ -43,12 +43,12 @@ def _case(name, model, p, t_end, params, y0, method, rtol, repeat) -> None:
         return gf.model_sensitivity(model, p, t_end, params=params, y0=y0, method=method, rtol=rtol)
 
     def plain():
-        return gf.simulate_model(model, p, t_end, y0=y0, method=method, rtol=rtol)
+        return gf.simulate(p, t_end, y0=y0, method=method, rtol=rtol)
 
     def differences():
         for q in params:
             for sgn in (1, -1):
-                gf.simulate_model(model, p.replace(**{q: p[q] * (1 + sgn * rtol ** (1 / 3))}), t_end, y0=y0,
+                gf.simulate(p.replace(**{q: p[q] * (1 + sgn * rtol ** (1 / 3))}), t_end, y0=y0,
                                   method=method, rtol=rtol)
         plain()
 
@@ -68,7 +68,7 @@ def main() -> None:
     a = ap.parse_args()
     m = gf.load_model("rate-state-ageing")
     p = m.values("lab", k=450.0)
-    y0 = gf.simulate_model(m, p, 1.0, rtol=a.rtol).y[0]
+    y0 = gf.simulate(p, 1.0, y0="steady", rtol=a.rtol).y[0]
     for method in a.methods.split(","):
         _case("ageing", m, p, 150.0, ("a", "b", "Dc", "k"), y0, method, a.rtol, a.repeat)
     m = gf.load_model("lzh")

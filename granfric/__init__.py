@@ -31,9 +31,10 @@ _API: dict[str, str] = {
     **dict.fromkeys(("GranfricError", "ModelError"), "granfric.model.errors"),
     **dict.fromkeys(("load_model", "builtin_models", "model_from_toml"), "granfric.model.catalog"),
     **dict.fromkeys(("StabilityPoint", "stability_point"), "granfric.analysis.stability"),
-    **dict.fromkeys(("simulate_model", "ModelRun", "CannotStickError"), "granfric.simulation.model_run"),
+    "CannotStickError": "granfric.simulation.engine_run",
+    "simulate_model": "granfric.simulation.model_run",  # simulate(p, ...) from steady sliding, for the cycles layer
     **dict.fromkeys(("model_sensitivity", "ModelSensitivity"), "granfric.simulation.engine.sensitivity"),
-    "run_summary": "granfric.simulation.model_summary",
+    "run_summary": "granfric.simulation.summary",
     **dict.fromkeys(
         ("lambdified", "fixed_point", "k_star", "k_star_quasistatic", "hopf_omega", "crossing_speed",
          "steady_friction", "steady_friction_slope", "jacobian", "eigenvalues", "has_hopf", "is_stable"),
@@ -46,7 +47,7 @@ _API: dict[str, str] = {
     "stability_report": "granfric.analysis.stability",
     "fixed_point_state": "granfric.simulation.state",
     "simulate": "granfric.simulation.integrate",
-    **dict.fromkeys(("SimResult", "IntegrationError"), "granfric.simulation.result"),
+    **dict.fromkeys(("SimResult", "Event", "IntegrationError"), "granfric.simulation.result"),
     **dict.fromkeys(("simulate_batch", "BatchSummary"), "granfric.simulation.batch"),
     **dict.fromkeys(("flow_sensitivity", "FlowSensitivity"), "granfric.simulation.sensitivity"),
     **dict.fromkeys(("find_cycle", "Cycle", "CycleError"), "granfric.cycles.cycle"),

@@ -16,7 +16,7 @@ __all__ = ["MODEL_METHODS", "check_model_method", "drive_from_args", "model_run_
            "simulate_model_command"]
 
 #: --method values that integrate a model file: the compiled steppers and the rule between them
-#: ("auto": :func:`granfric.simulation.model_run.resolve_method`, rodas4 for a stiff spectrum)
+#: ("auto": :func:`granfric.simulation.engine_run.auto_choice`, rodas4 for a stiff spectrum)
 MODEL_METHODS = ("auto", "dp8", "rodas4", "radau5")
 
 
@@ -98,8 +98,8 @@ def drive_from_args(args):
 def simulate_model_command(args) -> int:
     """The ``--model`` branch of ``granfric simulate`` (the positional names one of the model's presets)."""
     from granfric.simulation.model_run import simulate_model
-    from granfric.simulation.model_summary import run_summary
     from granfric.simulation.result import IntegrationError
+    from granfric.simulation.summary import run_summary
 
     if args.t_end is None or not args.t_end > 0:
         raise UsageError("--model needs --t-end T (s, > 0): the duration of the run")

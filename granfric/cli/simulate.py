@@ -188,9 +188,9 @@ def _render_plot(result, path: str) -> bytes:
 
 
 def _is_model_scene(result) -> bool:
-    from granfric.simulation.model_run import ModelRun
+    from granfric.scenes.schema import ModelScene
 
-    return any(isinstance(r.result, ModelRun) for r in result.runs)
+    return isinstance(result.scene, ModelScene)
 
 
 def _model_scene_files(result, args) -> list:

@@ -3,7 +3,7 @@
 The experimentalist's units at the interface (the *lab* units): friction mu
 (dimensionless), stiffness ``k`` in 1/um (mu per um of load-point
 displacement), lengths in um, velocities in um/s.  Inside, the model runs in
-SI (:func:`~granfric.simulation.model_run.simulate_model`) with a normal force
+SI (:func:`~granfric.simulation.model_run.simulate_model`, the compiled engine) with a normal force
 ``sigma = 1 N``, so that forces are friction coefficients: ``k_SI = k_lab 1e6
 N/m``, and the observable is ``mu(t) = k s(t) / sigma`` at the data's sample
 times (each a sub-step of the compiled method).

@@ -36,7 +36,7 @@ MAX_AXIS_POINTS = 10**6
 #: CPU seconds per point of a scan, for the estimate of a refusal: the README's measured scans (dry rk4 6.3e5
 #: steps at 3.9e-8 s, 0.025 s; wet rodas4 7.4e4 steps at 5.3e-7 s, 0.039 s)
 CPU_SECONDS_PER_POINT = 0.03
-#: the method of a model file's scan unless one is given (:func:`granfric.simulation.model_run.resolve_method`)
+#: the method of a model file's scan unless one is given (:func:`granfric.simulation.engine_run.resolve_method`)
 MODEL_DEFAULT_METHOD = "auto"
 
 
@@ -312,7 +312,7 @@ _PAPER_OPTIONS = ("dz", "periods", "inertia", "stick")
 def _check_model_spec(spec: ScanSpec) -> None:
     """Raise :class:`ParameterError` naming the first field of ``spec`` that a model file's scan does not take."""
     from granfric.model.spec import ModelParams
-    from granfric.simulation.model_run import METHODS
+    from granfric.simulation.engine_run import METHODS
     model = spec.model
     assert model is not None
     if not isinstance(spec.params, ModelParams) or spec.params.model.parameter_names != model.parameter_names:

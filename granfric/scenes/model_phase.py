@@ -1,16 +1,16 @@
 r"""Simulated (V, k) phase diagram of any :class:`~granfric.model.spec.Model`, against its analytic k*(V).
 
 Every point of a log grid of drive velocity ``V`` and stiffness ``k`` is
-integrated as :func:`granfric.simulation.model_run.simulate_model` integrates it (all
+integrated as :func:`granfric.simulation.model_run.simulate_model` integrates it on the engine (all
 points in one compiled parallel batch, :func:`batch_regimes`, or one run each,
 :func:`point_regime`: the same runs and regimes) from steady
 sliding with the spring stretch scaled by ``1 + PERTURBATION`` (``1e-3``) and named by the one regime rule of granfric,
 :func:`granfric.simulation.regime.decide`, on the second half of the run.  The
 :class:`~granfric.simulation.regime.Window` is filled from the
-:class:`~granfric.simulation.model_run.ModelRun` (see :func:`model_window`).
+:class:`~granfric.simulation.result.SimResult` (see :func:`model_window`).
 
 A run in which the slider velocity reaches 0 in a law that cannot stick
-(:class:`~granfric.simulation.model_run.CannotStickError`, e.g. rate-and-state
+(:class:`~granfric.simulation.engine_run.CannotStickError`, e.g. rate-and-state
 friction, ``F(0, q) = -inf``) is labelled ``"v reached 0"``: the steady state
 was left for good, so the point counts as unstable; any other integration
 failure is ``"failed"``.
@@ -50,20 +50,19 @@ from granfric.simulation.drive import Drive
 from granfric.simulation.engine import batch as B
 from granfric.simulation.engine import driver
 from granfric.simulation.engine.field_code import compiled_field
-from granfric.simulation.model_run import (
-    STIFF_SPREAD,
+from granfric.simulation.engine_run import (
+    STIFF_RATIO,
     CannotStickError,
-    ModelRun,
     RunSetup,
     check_run,
     check_run_args,
     prepare_run,
     resolve_method,
-    simulate_model,
 )
-from granfric.simulation.model_summary import RunSummary, run_summary, stuck_time
+from granfric.simulation.model_run import simulate_model
 from granfric.simulation.regime import Verdict, Window, decide, noise_floor, roundoff_velocity
-from granfric.simulation.result import IntegrationError
+from granfric.simulation.result import IntegrationError, SimResult
+from granfric.simulation.summary import RunSummary, run_summary, stuck_time
 
 __all__ = [
     "CANNOT_STICK",
@@ -72,7 +71,7 @@ __all__ = [
     "PERIODS",
     "PERTURBATION",
     "ROUTES",
-    "STIFF_SPREAD",
+    "STIFF_RATIO",
     "ModelPhaseDiagram",
     "batch_regimes",
     "default_t_end",
@@ -182,7 +181,7 @@ def _velocity_noise(y_ss: np.ndarray, jac: np.ndarray, p: ModelParams) -> float:
     return roundoff_velocity(p["k"] * y_ss[0], p["m"] * jac[1, 1])
 
 
-def model_window(run: ModelRun, sigma: float, v_noise: float = 0.0, transient: float = 0.5) -> Window:
+def model_window(run: SimResult, sigma: float, v_noise: float = 0.0, transient: float = 0.5) -> Window:
     """The :class:`~granfric.simulation.regime.Window` of ``run`` after ``transient * t_end``.
 
     ``amp_early``/``amp_late`` are ``max v - min v`` over the samples of each
@@ -206,7 +205,7 @@ def model_window(run: ModelRun, sigma: float, v_noise: float = 0.0, transient: f
                   sigma=sigma, half=0.5 * (t_end - t_tr), v_noise=v_noise)
 
 
-def run_verdict(run: ModelRun, transient: float = 0.5) -> Verdict:
+def run_verdict(run: SimResult, transient: float = 0.5) -> Verdict:
     """:func:`~granfric.simulation.regime.decide` on the window of ``run`` after ``transient * t_end``."""
     y_ss, _route = steady_values(run.params)
     jac = jacobian_at(run.params, True)
@@ -243,7 +242,7 @@ def point_regime(model: Model, p: ModelParams, *, t_end: float | None = None, me
                  rtol: float = 1e-8) -> _Point:
     """Integrate one point, name its regime and summarise its run (module docstring).
 
-    The summary (:func:`~granfric.simulation.model_summary.run_summary`: period, spring-force
+    The summary (:func:`~granfric.simulation.summary.run_summary`: period, spring-force
     amplitude, v_max, stick fraction) is over the window the regime is decided on.
     """
     y_ss, jac, sigma, dur, solver = _setup(model, p, t_end, method, rtol)
@@ -322,7 +321,7 @@ def batch_regimes(model: Model, points: Sequence[ModelParams], *, t_end: float |
 
     Each point's run is the one :func:`point_regime` makes (the same steps), its samples folded
     into a summary (:func:`granfric.simulation.engine.driver.run_batch`) instead of kept, so the
-    verdicts are the same; the points carry no :class:`~granfric.simulation.model_summary.RunSummary`
+    verdicts are the same; the points carry no :class:`~granfric.simulation.summary.RunSummary`
     (``summary`` None).  A point stopped by a range check names the time of its last step (the
     per-point run interpolates the crossing between its last two samples).
     """
@@ -394,7 +393,7 @@ def model_phase_diagram(model: Model, p: ModelParams, V: Sequence[float] | np.nd
         Duration of every run (s); default :func:`default_t_end` per point.
     method : str
         A method of :func:`~granfric.simulation.model_run.simulate_model`, or ``"auto"``
-        (:func:`~granfric.simulation.model_run.resolve_method` at ``rtol``).
+        (:func:`~granfric.simulation.engine_run.resolve_method` at ``rtol``).
     rtol : float
     progress : bool, optional
         tqdm bar over the points; default on when stderr is a terminal.

@@ -398,7 +398,7 @@ def build_scene(raw: Mapping[str, Any], *, source: str, default_name: str, text:
 
 
 #: [run] keys of a model scene, and its methods (the engine's steppers and "auto", any case:
-#: granfric.simulation.model_run.METHODS, written here so that parsing a scene imports no integrator)
+#: granfric.simulation.engine_run.METHODS, written here so that parsing a scene imports no integrator)
 MODEL_RUN_KEYS = ("t_end", "method", "rtol")
 MODEL_METHODS = ("auto", "dp8", "rodas4", "radau5")
 #: [drive] keys of a model scene (V is a parameter of the model: it goes in [params])

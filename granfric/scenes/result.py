@@ -31,7 +31,7 @@ class SceneRun:
     sweep_value : float or None
         Value of the swept parameter; None without a sweep.
     result : SimResult or None
-        The trajectory (a :class:`~granfric.simulation.model_run.ModelRun` for
+        The trajectory (a :class:`~granfric.simulation.result.SimResult` for
         a scene of a model file); None for a variant integrated by the batch
         kernel, which keeps summaries only.
     summary : dict or None

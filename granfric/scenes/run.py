@@ -62,15 +62,16 @@ def run_scene(scene: Scene | str | Path, overrides: Mapping[str, Any] | None = N
 
 
 def _run_model_scene(scene: ModelScene, method: str | None, t_start: float) -> SceneResult:
-    """One run of :func:`~granfric.simulation.model_run.simulate_model`; its summary holds the regime
-    (:func:`~granfric.scenes.model_phase.run_verdict`) and :func:`~granfric.simulation.model_summary.run_summary`,
-    both on the second half of the run."""
+    """One run of :func:`~granfric.simulation.model_run.simulate_model` (the engine, from steady sliding); its
+    summary holds the regime (:func:`~granfric.scenes.model_phase.run_verdict`) and
+    :func:`~granfric.simulation.summary.run_summary`, both on the second half of the run."""
     from dataclasses import asdict
 
     from granfric.scenes.builtin import SceneError
     from granfric.scenes.model_phase import run_verdict
-    from granfric.simulation.model_run import METHODS, simulate_model
-    from granfric.simulation.model_summary import run_summary
+    from granfric.simulation.engine_run import METHODS
+    from granfric.simulation.model_run import simulate_model
+    from granfric.simulation.summary import run_summary
 
     chosen = method or scene.run.method
     if chosen not in METHODS:
@@ -84,9 +85,9 @@ def _run_model_scene(scene: ModelScene, method: str | None, t_start: float) -> S
              "n_jac_evals": run.n_jac, "n_events": len(run.events)}
     wall = time.perf_counter() - t_start
     # SceneResult and SceneRun are typed for the paper's scenes; a ModelScene, its ModelParams and its
-    # ModelRun provide every attribute that to_json and the command line read of them
+    # SimResult provide every attribute that to_json and the command line read of them
     one = SceneRun(label=scene.name, params=scene.params, dz=None, sweep_value=None,  # type: ignore[arg-type]
-                   result=run, summary=summary, wall_time=wall, stats=stats)  # type: ignore[arg-type]
+                   result=run, summary=summary, wall_time=wall, stats=stats)
     res = SceneResult(scene=scene, params=scene.params, method=run.method, runs=[one])  # type: ignore[arg-type]
     res.wall_time = wall
     return res

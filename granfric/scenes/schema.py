@@ -200,7 +200,7 @@ class Scene:
 @dataclass(frozen=True)
 class ModelScene:
     """A scene of a model file (``[params] model = "NAME or path"``): one run of
-    :func:`granfric.simulation.model_run.simulate_model` from the model's steady sliding, perturbed.
+    :func:`granfric.simulate` from the model's steady sliding, perturbed.
 
     It takes ``[scene]``, ``[params]`` (``model``, a ``preset`` of that model
     and overrides of its parameters, SI), ``[run]`` ``t_end`` (required),

@@ -62,7 +62,7 @@ def state_at(result, t: float, V: float) -> np.ndarray:
     i = min(max(i, 0), tk.size - 2)
     if tk[i] == t or tk[i + 1] == tk[i]:
         return yk[i].copy()
-    K = kernels_for(getattr(result, "model", None))
+    K = kernels_for()                           # the paper's kernels
     par, coupled = K.pack(result.params), result.params.A != 0.0
     if at_rest(result, t):
         s, z = K.stuck_state(par, coupled, V, yk[i, 0], yk[i, 2], t - tk[i])

@@ -76,7 +76,7 @@ class CompiledMethod(HybridMethod):
 
     ``stats``: ``n_steps``, ``n_rejected``, ``n_rhs_evals`` (every field
     evaluation, those of the event and extremum location included),
-    ``n_substeps`` (the sub-steps that located them), ``n_jac`` and ``n_lu``
+    ``n_substeps`` (the sub-steps that located them), ``n_jac_evals`` and ``n_lu``
     for the implicit method, ``rtol``, ``atol``.
     """
 
@@ -98,7 +98,7 @@ class CompiledMethod(HybridMethod):
         stats = {"n_steps": int(st[K.S_STEPS]), "n_rhs_evals": int(st[K.S_RHS]), "n_rejected": int(st[K.S_REJ]),
                  "n_substeps": int(st[K.S_SUB])}
         if self.implicit:
-            stats.update(n_jac=int(st[K.S_JAC]), n_lu=int(st[K.S_LU]))
+            stats.update(n_jac_evals=int(st[K.S_JAC]), n_lu=int(st[K.S_LU]))
         stats.update(rtol=float(spec.rtol), atol=tuple(float(a) for a in atol))
         msg = status_message(int(status), t=t_last, max_steps=problem.max_steps, method=self.name,
                              detail="the step size fell below 16 ulp of t")

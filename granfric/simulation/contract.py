@@ -49,6 +49,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from granfric.model.params import Params
+from granfric.simulation.codes import EXT_MAX, EXT_MIN
 
 __all__ = ["Extrema", "HybridMethod", "Problem", "RunSpec", "Trajectory", "Transition"]
 
@@ -161,10 +162,10 @@ class Extrema:
     ----------
     t : ndarray, shape (n,)
         Times (s), non-decreasing.
-    y : ndarray, shape (n, 3)
-        The full state ``(s, v, z)`` at these times (SI).
+    y : ndarray, shape (n, 2 + len(model.state))
+        The full state ``(s, v, q...)`` at these times (SI).
     var : ndarray of int, shape (n,)
-        The variable that is extremal (``VAR_S``, ``VAR_V``, ``VAR_Z`` of
+        The column that is extremal (``VAR_S``, ``VAR_V``, ``VAR_Z`` of
         :mod:`granfric.simulation.codes`); ``-1`` for a phase boundary.
     kind : ndarray of int, shape (n,)
         ``EXT_MIN``, ``EXT_MAX`` or ``EXT_BOUNDARY``.
@@ -176,9 +177,9 @@ class Extrema:
     kind: np.ndarray
 
     @classmethod
-    def empty(cls) -> Extrema:
-        """No entries."""
-        return cls(t=np.empty(0), y=np.empty((0, 3)), var=np.empty(0, dtype=np.int64),
+    def empty(cls, width: int = 3) -> Extrema:
+        """No entries (states of ``width`` columns)."""
+        return cls(t=np.empty(0), y=np.empty((0, width)), var=np.empty(0, dtype=np.int64),
                    kind=np.empty(0, dtype=np.int64))
 
     @classmethod
@@ -188,7 +189,7 @@ class Extrema:
             return cls.empty()
         t = np.array([r[0] for r in rows], dtype=float)
         order = np.argsort(t, kind="stable")
-        y = np.array([np.asarray(r[1], dtype=float) for r in rows]).reshape(-1, 3)
+        y = np.array([np.asarray(r[1], dtype=float) for r in rows]).reshape(len(rows), -1)
         var = np.array([r[2] for r in rows], dtype=np.int64)
         kind = np.array([r[3] for r in rows], dtype=np.int64)
         return cls(t=t[order], y=y[order], var=var[order], kind=kind[order])
@@ -198,8 +199,16 @@ class Extrema:
         return int(self.t.size)
 
     def within(self, t0: float, t1: float) -> np.ndarray:
-        """The states ``y`` of the entries with ``t0 <= t <= t1``, shape ``(m, 3)``."""
+        """The states ``y`` of the entries with ``t0 <= t <= t1``, shape ``(m, width)``."""
         return self.y[(self.t >= t0) & (self.t <= t1)]
+
+    def of(self, name: str, t_from: float = -np.inf) -> np.ndarray:
+        """The states of the located extrema ``name`` (``"v max"``, ``"s min"``, ...; column, then ``min`` or
+        ``max``) at or after ``t_from``."""
+        col, which = name.split()
+        keep = (self.var == "svz".index(col)) & (self.kind == (EXT_MAX if which == "max" else EXT_MIN)) \
+            & (self.t >= t_from)
+        return self.y[keep]
 
 
 @dataclass(frozen=True, eq=False)

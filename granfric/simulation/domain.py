@@ -14,11 +14,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granfric.model.equations import PARAM_SYMBOLS, A, default_model
+from granfric.model.equations import A, default_model
 from granfric.model.params import Params
 
-__all__ = ["RANGE_TOL_MIN", "RANGE_TOL_RTOLS", "RangeExit", "RangeWarning", "range_exit", "range_message",
-           "range_tolerance", "z_bounds"]
+__all__ = [
+    "RANGE_TOL_MIN",
+    "RANGE_TOL_RTOLS",
+    "RangeExit",
+    "RangeWarning",
+    "range_cause",
+    "range_exit",
+    "range_message",
+    "range_tolerance",
+]
 
 #: the range check tolerates excursions of this fraction of the range width, at least ...
 RANGE_TOL_MIN = 1e-9
@@ -52,16 +60,6 @@ class RangeExit:
     bound_value: float
     worst: float
     t_worst: float
-
-
-def z_bounds(params: Params, model=None) -> tuple[float, float] | None:
-    """``(lo, hi)`` of z (m) for ``params``, from ``model.z_range``; None if the model states none."""
-    rng = default_model(model).z_range
-    if rng is None:
-        return None
-    values = dict(zip(PARAM_SYMBOLS, params.as_dict().values()))
-    lo, hi = (float(b.subs(values)) for b in rng)
-    return lo, hi
 
 
 def range_tolerance(lo: float, hi: float, rtol: float | None) -> float:
@@ -109,6 +107,17 @@ def _cause(params: Params, s_range: tuple[float, float], ex: RangeExit, model, v
             return (f"the stress coupling of Eq. (7) drives z towards A F_ext = A k s = {target:.4g} m, "
                     f"{side} the bound {ex.bound_value:.4g} m (A = {params.A:.4g} m/N, k = {params.k:.4g} N/m)")
     return "the model's evolution of z leaves its stated range for these parameters and this initial state"
+
+
+def range_cause(params, s_range: tuple[float, float], ex: RangeExit, v_min: float, name: str = "z") -> str:
+    """The likely cause of a state variable ``name`` leaving its range: for z of the paper's model
+    (``params`` a :class:`Params`) the causes of :func:`range_message`, else the model's evolution."""
+    if name == "z" and isinstance(params, Params):
+        return _cause(params, s_range, ex, None, v_min)
+    if v_min < 0.0:
+        return (f"the sliding equations are continued to v < 0 (v down to {v_min:.4g} m/s, stick=False), "
+                "outside the range v > 0 of the friction law")
+    return f"the model's evolution of {name} leaves its stated range for these parameters and this initial state"
 
 
 def range_message(params: Params, ex: RangeExit, s_range: tuple[float, float], model=None,

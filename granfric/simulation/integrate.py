@@ -1,98 +1,82 @@
-"""Direct integration of the model with a real stick phase.
+"""Direct integration of a spring-slider model with a real stick phase: :func:`simulate`, for every model.
 
-One entry point, :func:`simulate`.  State ``y = (s, v, z)`` in SI, with
-``s = X(t) - x`` the spring stretch (``X`` the drive position, ``X(0) = 0``),
-``v`` the slider velocity and ``z`` the dilatancy.
+State ``y = (s, v, q...)`` in SI, with ``s = X(t) - x`` the spring stretch
+(``X`` the drive position, ``X(0) = 0``), ``v`` the slider velocity and ``q``
+the model's state variables (the paper's model ``lzh``: the dilatancy ``z``).
 
-Phases (hybrid system)
-----------------------
+Routes (:func:`simulate`, one dispatch on the model file)
+--------------------------------------------------------
+the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), every method
+    run on the kernels generated from :data:`granfric.model.equations.LZH2000`
+    (:func:`_run_kernels`) until the compiled engine matches them.  The engine
+    lacks, for this model: the located extrema of z (the summaries' ``z_max``,
+    the range check between samples), the quasi-static system (m = 0,
+    ``inertia=False``), the continuation without events (``stick=False``), and
+    speed (rodas4 1.3-2.4x, rk4 11x the kernels' CPU time).  ``"radau5"``, which
+    the kernels do not have, is refused there (on the engine it would miss the extrema of z).
+every other model file
+    the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
+    the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`,
+    inertia and stick on.
+
+The paper's kernels, phase by phase:
+
 sliding
-    Eqs. (1)-(3) of the paper, with the ``A k s / eta`` term of Eq. (7) if and
-    only if ``params.A != 0``.  With ``inertia=False`` (or ``m = 0``) the
-    reduced 2-D system in (s, z) is integrated and v is taken from the force
-    balance ``k s = F(z, v)`` (Eq. 2).
+    Eqs. (1)-(3), with the ``A k s / eta`` term of Eq. (7) iff ``A != 0``.
+    With ``inertia=False`` (or ``m = 0``) the reduced 2-D system in (s, z)
+    with v from the force balance ``k s = F(z, v)`` (Eq. 2).
 stuck (``stick=True`` only)
-    entered when v reaches 0 from above with ``dv/dt <= 0`` (quasi-static:
-    when the force-balance velocity reaches 0 with ``d(k s - F(z,0))/dt <= 0``);
-    then v = 0, ``ds/dt = V``, ``dz/dt = -(z - A k s)/eta``, solved in closed
-    form (it is linear), and the slider is released at the first time
-    ``k s > F(z, 0)`` (root located exactly, see :mod:`granfric.simulation.kernels`).
+    v = 0, ``ds/dt = V``, ``dz/dt = -(z - A k s)/eta`` in closed form, until
+    ``k s > F(z, 0)`` (:mod:`granfric.simulation.kernels`).
 held (``Drive(hold_from=...)``)
-    the drive stops and the plate is held: ``k s`` and ``x`` stay constant,
-    v = 0, and z relaxes as ``dz/dt = -(z - A k s)/eta`` (fig:frelax caption).
+    the drive stops: ``k s`` and ``x`` stay constant, v = 0, z relaxes.
 
-With ``stick=False`` there is no event handling at all: the sliding
-equations are integrated as they are, and v may become negative (Eq. 2 is then
-used outside its stated range ``v > 0``; this is a mathematical continuation,
-useful for stability checks near the fixed point, not physics).
+With ``stick=False`` there are no events: the sliding equations are
+integrated as they are and v may become negative (a mathematical
+continuation, useful near the fixed point, not physics).
 
-Methods
--------
-Every method follows one contract (:mod:`granfric.simulation.contract`) and is
-listed in :data:`granfric.simulation.methods.METHODS`:
+Method choice (``method="auto"``): one rule (the stiffness ratio
+``S = lambda_fast / lambda_slow`` above :data:`STIFF_RATIO` -> a stiff stepper;
+else steady sliding linearly stable at every drive velocity -> a stiff
+stepper; else ``"dp8"``), evaluated on the Jacobians of the route that runs:
 
-``"rk4"``
-    fixed-step classical RK4 (the paper's method), compiled with numba; stick
-    events are located inside a step (:mod:`granfric.simulation.rk4`).
-``"dp8"``, ``"rodas4"``
-    adaptive, compiled with the model's kernels (:mod:`granfric.simulation.compiled`):
-    explicit Dormand-Prince 8(5,3), and linearly implicit RODAS4 with the
-    generated Jacobian for stiff runs; events and extrema located on the
-    method's own sub-steps, the stuck phase in closed form.
-``"rk45"``, ``"dop853"``
-    adaptive explicit (scipy ``OdeSolver``), events located on the dense output
-    with ``brentq`` (:mod:`granfric.simulation.scipy_driver`); the independent reference.
-``"radau"``, ``"bdf"``
-    implicit stiff (scipy), Jacobian of the symbolic model at the current drive velocity.
-``"auto"``
-    rule between the compiled methods, by the stiffness of the run and the
-    expected cost.  Eigenvalues ``lambda_i`` of the Jacobian of the sliding
-    system at the fixed point (for every drive velocity used) and at the
-    compacted state (z = 0, v = V, where the velocity damping
-    ``nu (z_m - z)/(R m)`` is largest): ``lambda_fast = max |lambda_i|``,
-    ``lambda_slow = max(min |lambda_i| at the fixed point, 1/t_end)``, the
-    stiffness ratio ``S = lambda_fast / lambda_slow``
-    (:func:`~granfric.simulation.stiffness.stiffness`).
+- the paper's model (:func:`_kernel_choice`): the Jacobians of the paper's
+  kernels (the reduced system's when quasi-static) at the fixed point and at
+  the compacted state (z = 0, v = V, where the velocity damping is largest),
+  and the stiff stepper ``"rodas4"`` (the kernels have no radau5);
+- every other model (:func:`~granfric.simulation.engine_run.auto_choice`):
+  the compiled Jacobian at steady sliding, the stiff stepper ``"radau5"`` at
+  ``rtol <= RADAU_RTOL``, else ``"rodas4"``.
 
-    1. ``S > STIFF_RATIO`` (1e4) -> ``"rodas4"``: an explicit method needs
-       about ``lambda_fast t / 3`` steps for stability alone, against some
-       hundred steps per slow time scale for accuracy (the wet preset has
-       S ~ 3e6; dry ~ 1e3).
-    2. Otherwise, steady sliding linearly stable at every drive velocity
-       (:func:`~granfric.simulation.regime.fixed_point_rate` < 0) ->
-       ``"rodas4"``: the run settles on the fixed point, where an explicit
-       step is held at its stability bound while the implicit one grows
-       (dry, k = 2000 N/m, 50 s at rtol 1e-10: 30311 steps of dp8 against
-       3478 of rodas4, about 10x the cost).
-    3. Otherwise ``"dp8"`` (a moving solution: stick-slip or oscillation,
-       where dp8 takes about a quarter of rodas4's steps, a third of its cost
-       on f2).
-
-    The choice, S, the fixed point's growth rate and the rule are recorded in ``stats``.
-
-Invariants (tested): with ``stick=True``, v >= 0 while sliding; with A = 0,
-0 <= z <= z_m.
+Invariants (tested): with ``stick=True``, v >= 0 while sliding; with A = 0, 0 <= z <= z_m.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
 import time
-import warnings
 
 import numpy as np
 
 from granfric.model.params import ParameterError, Params
+from granfric.model.spec import ModelParams
 from granfric.simulation.batch import BatchSummary, simulate_batch
-from granfric.simulation.between import known_states
-from granfric.simulation.codes import HOLD, SLIDE, ST_OK, STUCK
+from granfric.simulation.codes import HOLD, SLIDE, STUCK
 from granfric.simulation.contract import Problem, RunSpec, Trajectory
-from granfric.simulation.domain import RangeWarning, range_exit, range_message, range_tolerance, z_bounds
 from granfric.simulation.drive import Drive
+from granfric.simulation.engine_run import PERTURBATION, range_warnings, run_engine, state_units
 from granfric.simulation.kernels import kernels_for
-from granfric.simulation.methods import AUTO, METHODS, STIFF_RATIO, check_method, implementation
+from granfric.simulation.methods import (
+    AUTO,
+    ENGINE_METHODS,
+    KERNEL_METHODS,
+    METHODS,
+    STIFF_RATIO,
+    check_method,
+    implementation,
+)
 from granfric.simulation.regime import fixed_point_rate
-from granfric.simulation.result import IntegrationError, SimResult
+from granfric.simulation.result import Event, IntegrationError, SimResult
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import check_rk4_step, default_dt, stiffness
 
@@ -111,6 +95,13 @@ __all__ = [
     "stiffness",
 ]
 
+#: the model files of the paper's model (Params): the only ones the paper's kernels integrate
+PAPER_MODELS = ("lzh", "lzh-coupled")
+#: the parameters of Params
+PAPER_NAMES = ("nu", "eta", "m", "R", "z_m", "beta", "k", "V", "F_d", "A")
+#: accepted values of ``on_range``
+ON_RANGE = ("raise", "warn")
+
 #: ``method="auto"`` picks this method when the stiffness ratio exceeds STIFF_RATIO, else AUTO_EXPLICIT
 AUTO_IMPLICIT, AUTO_EXPLICIT = "rodas4", "dp8"
 
@@ -118,8 +109,9 @@ AUTO_IMPLICIT, AUTO_EXPLICIT = "rodas4", "dp8"
 # --------------------------------------------------------------------------- validation
 def _check_run(params, t_end, method, rtol, max_steps, dt, on_range) -> tuple[float, float | None]:
     """Check the scalar arguments of :func:`simulate` (in this order); return ``t_end`` and ``dt`` as floats."""
-    if not isinstance(params, Params):
-        raise ParameterError(f"params must be a granfric Params, got {type(params).__name__}")
+    if not isinstance(params, ModelParams):
+        raise ParameterError(f"params must be the ModelParams of a model (granfric.preset, Model.values), "
+                             f"got {type(params).__name__}")
     try:
         t_end = float(t_end)
     except (TypeError, ValueError):
@@ -129,8 +121,8 @@ def _check_run(params, t_end, method, rtol, max_steps, dt, on_range) -> tuple[fl
     check_method(method)
     if on_range is not None and on_range not in ON_RANGE:
         raise ParameterError(f"on_range = {on_range!r}; valid values: {', '.join(ON_RANGE)}")
-    if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
-        raise ParameterError(f"rtol = {rtol!r}: need 0 < rtol < 1")
+    if not (isinstance(rtol, (int, float)) and 1e-15 <= rtol < 1):
+        raise ParameterError(f"rtol = {rtol!r}: need 1e-15 <= rtol < 1")
     if not (isinstance(max_steps, (int, np.integer)) and max_steps > 0):
         raise ParameterError(f"max_steps = {max_steps!r}: need a positive integer")
     if dt is not None:
@@ -140,14 +132,14 @@ def _check_run(params, t_end, method, rtol, max_steps, dt, on_range) -> tuple[fl
     return t_end, dt
 
 
-def _check_drive(params: Params, drive, inertia) -> tuple[Drive, bool]:
+def _check_drive(params: ModelParams, drive, inertia) -> tuple[Drive, bool]:
     """The drive (default: constant ``params.V``) and the inertia flag (default ``m > 0``), checked."""
     if drive is None:
         drive = Drive()
     elif not isinstance(drive, Drive):
         raise ParameterError(f"drive must be a granfric Drive or None, got {type(drive).__name__}")
-    inertia = params.m > 0 if inertia is None else bool(inertia)
-    if inertia and params.m == 0:
+    inertia = params["m"] > 0 if inertia is None else bool(inertia)
+    if inertia and params["m"] == 0:
         raise ParameterError("inertia=True needs a slider mass m > 0 (m = 0 is the quasi-static model)")
     return drive, inertia
 
@@ -168,10 +160,16 @@ def _output_times(t_eval, n_out, t_end: float) -> np.ndarray | None:
 
 
 # --------------------------------------------------------------------------- initial state
-def _read_y0(params: Params, y0, inertia: bool, stick: bool) -> np.ndarray:
+def _read_y0(params: Params, y0, inertia: bool, stick: bool, perturbation: float) -> np.ndarray:
     """``y0`` as a new ``(s, v, z)`` array (``(s, z)`` accepted when quasi-static), checked against the model."""
-    if y0 is None:
+    named = isinstance(y0, str)
+    if named and y0 not in ("rest", "steady"):
+        raise ParameterError(f"y0 = {y0!r}: a state, 'rest' or 'steady'")
+    if y0 is None or (named and y0 == "rest"):
         y = np.zeros(3)
+    elif named:
+        y = np.array(fixed_point_state(params), dtype=float)
+        y[0] *= 1.0 + perturbation
     else:
         y = np.array(y0, dtype=float).ravel()
         if y.size == 2 and not inertia:
@@ -210,12 +208,13 @@ def _initial_phase(K, par: np.ndarray, y: np.ndarray, inertia: bool, stick: bool
 
 
 def _problem(params: Params, t_end: float, y0, drive: Drive, inertia: bool, stick: bool, t_eval,
-             max_steps: int, model) -> Problem:
-    """The :class:`Problem` of a run: kernels of ``model``, drive table and initial state."""
+             max_steps: int, perturbation: float = PERTURBATION) -> Problem:
+    """The :class:`Problem` of a run on the paper's kernels: drive table and initial state."""
+    model = None
     K = kernels_for(model)
     seg_t, seg_V = drive.table(params.V)
     hold = math.inf if drive.hold_from is None else drive.hold_from
-    y = _read_y0(params, y0, inertia, stick)
+    y = _read_y0(params, y0, inertia, stick, perturbation)
     par = K.pack(params)
     phase = _initial_phase(K, par, y, inertia, stick, hold)
     return Problem(params=params, kernels=K, model=model, par=par, inertia=inertia, stick=stick, y0=y,
@@ -223,33 +222,33 @@ def _problem(params: Params, t_end: float, y0, drive: Drive, inertia: bool, stic
                    max_steps=int(max_steps))
 
 
-# --------------------------------------------------------------------------- method choice
-def _choose_method(problem: Problem, method: str) -> tuple[str, dict]:
-    """The method to run and, for ``"auto"``, the stiffness ratio, the fixed point's growth rate and the reason."""
+
+
+# --------------------------------------------------------------------------- the paper's kernels
+def _kernel_choice(problem: Problem, method: str) -> tuple[str, dict]:
+    """``method``, or for ``"auto"`` on the paper's kernels (every run of the paper's model): rodas4 when
+    the stiffness ratio of :func:`~granfric.simulation.stiffness.stiffness` exceeds STIFF_RATIO or steady
+    sliding is linearly stable at every drive velocity, else dp8; with the record of the choice."""
     if method != AUTO:
         return method, {}
-    sr = stiffness(problem.params, problem.t_end, inertia=problem.inertia, velocities=problem.velocities,
-                   model=problem.model)
+    sr = stiffness(problem.params, problem.t_end, inertia=problem.inertia, velocities=problem.velocities)
     ratio = (f"stiffness ratio lambda_fast/lambda_slow = {sr.lambda_fast:.3g}/{sr.lambda_slow:.3g}"
              f" = {sr.ratio:.3g}")
     if sr.ratio > STIFF_RATIO:
-        return AUTO_IMPLICIT, {"stiffness_ratio": sr.ratio,
-                               "auto_reason": f"{ratio} > {STIFF_RATIO:g} -> {AUTO_IMPLICIT}"}
-    rates = [fixed_point_rate(problem.params, V=V, inertia=problem.inertia, model=problem.model)
-             for V in problem.velocities]
+        return "rodas4", {"stiffness_ratio": sr.ratio, "auto_reason": f"{ratio} > {STIFF_RATIO:g} -> rodas4"}
+    rates = [fixed_point_rate(problem.params, V=V, inertia=problem.inertia) for V in problem.velocities]
     sigma = None if any(r is None for r in rates) else max(r for r in rates if r is not None)
     settles = sigma is not None and sigma < 0.0
-    chosen = AUTO_IMPLICIT if settles else AUTO_EXPLICIT
+    chosen = "rodas4" if settles else "dp8"
     why = (f"steady sliding linearly stable (growth rate {sigma:.3g} 1/s < 0): the run settles"
            if settles else "steady sliding not linearly stable: the solution keeps moving")
     return chosen, {"stiffness_ratio": sr.ratio, "fixed_point_rate": sigma,
                     "auto_reason": f"{ratio} <= {STIFF_RATIO:g}; {why} -> {chosen}"}
 
 
-# --------------------------------------------------------------------------- assembly
-def _assemble(problem: Problem, drive: Drive, method: str, choice: dict, traj: Trajectory,
-              t_wall: float) -> SimResult:
-    """The :class:`SimResult` of a run: drive position, spring force, statistics with event residuals."""
+def _kernel_result(problem: Problem, drive: Drive, method: str, choice: dict, traj: Trajectory,
+                   t_wall: float) -> SimResult:
+    """The :class:`SimResult` of a run on the paper's kernels, with its statistics and event residuals."""
     p = problem.params
     stats: dict = {"method": method, "inertia": problem.inertia, "stick": problem.stick,
                    "stress_coupled": problem.coupled,
@@ -261,71 +260,77 @@ def _assemble(problem: Problem, drive: Drive, method: str, choice: dict, traj: T
     stats["event_residual_v_max"] = float(np.max(np.abs(res))) if res else 0.0
     stats["event_residual_g_max"] = float(np.max(np.abs(rel))) if rel else 0.0
     stats["wall_time"] = time.perf_counter() - t_wall
-    s = traj.y[:, 0]
-    return SimResult(t=traj.t, s=s.copy(), x=drive.position(traj.t, p.V) - s, spring_force=p.k * s,
-                     v=traj.y[:, 1].copy(), z=traj.y[:, 2].copy(), stuck=traj.stuck,
-                     transitions=[(tr.t, tr.kind) for tr in traj.transitions], stats=stats,
-                     status=traj.message, params=p, status_code=traj.status, extrema=traj.extrema,
-                     model=problem.model)
+    events = tuple(Event(float(tr.t), tr.kind, float(tr.residual)) for tr in traj.transitions)
+    return SimResult(t=traj.t, y=traj.y, names=("s", "v", *p.model.state), units=state_units(p.model),
+                     stuck=traj.stuck, events=events, stats=stats, status=traj.message, params=p,
+                     status_code=traj.status, extrema=traj.extrema, drive=drive)
 
 
-# --------------------------------------------------------------------------- checks of the outcome
-#: accepted values of ``on_range``
-ON_RANGE = ("raise", "warn")
-
-
-def _check_complete(res: SimResult, t_end: float, partial: bool) -> None:
-    """Raise :class:`IntegrationError` for a run that stopped before ``t_end``, unless ``partial``."""
-    if res.status_code != ST_OK and not partial:
-        raise IntegrationError(f"{res.stats['method']}: {res.status}; t_end = {t_end:.6g} s not reached "
+def _run_kernels(params: ModelParams, t_end: float, *, y0, perturbation: float, drive: Drive, inertia: bool,
+                 stick: bool, method: str, spec: RunSpec, t_eval, max_steps: int, partial: bool, on_range: str,
+                 t_wall: float) -> SimResult:
+    """One run of :func:`simulate` of the paper's model (``lzh``, ``lzh-coupled``) on the paper's kernels."""
+    if not isinstance(params, Params):
+        params = Params(**{name: params[name] for name in PAPER_NAMES if name in params})
+    problem = _problem(params, t_end, y0, drive, inertia, stick, t_eval, max_steps, perturbation)
+    name, choice = _kernel_choice(problem, method)
+    traj = implementation(name).run(problem, spec)
+    res = _kernel_result(problem, drive, name, choice, traj, t_wall)
+    if not res.complete and not partial:
+        raise IntegrationError(f"{name}: {res.status}; t_end = {t_end:.6g} s not reached "
                                "(pass partial=True to get the partial result)")
+    tk, yk = _known_states(res)
+    found = range_warnings(params, None if name == "rk4" else spec.rtol, tk, yk, on_range)
+    return dataclasses.replace(res, warnings=found) if found else res
 
 
-def _check_range(res: SimResult, rtol: float | None, on_range: str) -> SimResult:
-    """The run, checked against the model's range of z: raise, or warn and note it in ``warnings``."""
-    bounds = z_bounds(res.params, res.model)
-    if bounds is None:
-        return res
-    tk, ys = known_states(res)                                  # samples and located extrema
-    ex = range_exit(tk, ys[:, 2], *bounds, range_tolerance(*bounds, rtol))
-    if ex is None:
-        return res
-    s_range = (float(np.min(ys[:, 0])), float(np.max(ys[:, 0])))
-    msg = range_message(res.params, ex, s_range, res.model, float(np.min(ys[:, 1])))
-    if on_range == "raise":
-        raise IntegrationError(f"{msg} (pass on_range='warn' to continue outside it)")
-    warnings.warn(msg, RangeWarning, stacklevel=3)
-    return dataclasses.replace(res, warnings=(*res.warnings, msg))
+def _known_states(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
+    """Times and states of the samples and the located extrema of ``res``, in time order."""
+    t, y = res.t, res.y
+    if res.extrema is not None and len(res.extrema):
+        t, y = np.concatenate([t, res.extrema.t]), np.concatenate([y, res.extrema.y])
+    order = np.argsort(t, kind="stable")
+    return t[order], y[order]
 
 
 # --------------------------------------------------------------------------- entry point
-def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = None, inertia: bool | None = None,
-             stick: bool = True, method: str = "auto", dt: float | None = None, rtol: float = 1e-8, atol=None,
+def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float = PERTURBATION,
+             drive: Drive | None = None, inertia: bool | None = None, stick: bool = True, method: str = "auto",
+             dt: float | None = None, rtol: float = 1e-8, atol=None, max_step: float = math.inf,
              max_steps: int = 10_000_000, n_out: int | None = None, t_eval=None, check_stability: bool = True,
-             model=None, partial: bool = False, on_range: str | None = None) -> SimResult:
-    """Integrate the hybrid stick-slip model from t = 0 to ``t_end``.
+             partial: bool = False, on_range: str | None = None) -> SimResult:
+    """Integrate the hybrid stick-slip system of ``params.model`` from t = 0 to ``t_end``.
 
     Parameters
     ----------
-    params : Params
-        Model parameters (SI); the A term of Eq. (7) is in the field iff ``params.A != 0``.
+    params : ModelParams
+        The values of a model (SI): ``granfric.preset("dry")`` (the paper's model ``lzh``, or
+        ``lzh-coupled`` when ``A != 0``), ``load_model(name).values(...)``.
     t_end : float
         Duration (s), finite and > 0.
-    y0 : array_like (s, v, z), optional
-        Initial state (SI); default at rest ``(0, 0, 0)`` (see :func:`fixed_point_state`).
-        Quasi-static runs take v from the force balance (``(s, z)`` is also accepted).
+    y0 : array_like ``(s, v, q...)``, "rest" or "steady", optional
+        Initial state (SI).  "rest": ``s = v = 0``, each state variable at the lower bound of its range
+        (the paper's ``(0, 0, 0)``); "steady": steady sliding with ``s`` scaled by ``1 + perturbation``.
+        Default "rest" for a model that can stick, else "steady".  Quasi-static runs take v from the force
+        balance (``(s, z)`` is also accepted).
+    perturbation : float
+        Relative perturbation of the spring stretch of ``y0="steady"``.
     drive : Drive, optional
-        Drive protocol; default constant ``params.V``.
+        Drive protocol (velocity steps, a hold); default constant ``params["V"]``.
     inertia : bool, optional
-        None: ``params.m > 0``.  False: quasi-static 2-D system (Eq. 2 with m = 0); True with m = 0 is an error.
+        None: ``m > 0``.  False: quasi-static 2-D system (Eq. 2 with m = 0; the paper's model only).
     stick : bool
-        Hybrid stick phase on (default).  False: no events, v may go negative.
-    method : {"auto", "rk4", "rk45", "dop853", "radau", "bdf"}
-        See :data:`METHODS` and the auto rule in the module docstring.
+        Hybrid stick phase on (default).  False: no events, v may go negative (the paper's model only).
+    method : {"auto", "dp8", "rodas4", "radau5", "rk4", "rk45", "dop853", "radau", "bdf"}
+        See :data:`METHODS` and the routes and the auto rule in the module docstring: the paper's model
+        takes the kernels' methods and ``"auto"``, every other model the engine's.
     dt : float, optional
         RK4 step (s); default :func:`default_dt`.  Ignored by other methods.
     rtol, atol : float
-        Adaptive methods' tolerances, recorded in ``stats``; atol default ``rtol (F_0/k, V, z_m)``.
+        Adaptive methods' tolerances, recorded in ``stats``; atol (scalar or per column) default
+        ``rtol`` times the scales of the columns (the paper's kernels: ``(F_0/k, V, z_m)``).
+    max_step : float
+        Largest step (s) of the engine's steppers (the paper's kernels refuse a finite one).
     max_steps : int
         Step budget; when exhausted the run stops (see ``partial``).
     n_out : int, optional
@@ -335,20 +340,14 @@ def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = Non
         step (rk4: at most 2e6, evenly strided) plus every transition.
     check_stability : bool
         rk4 with a given ``dt``: refuse a step outside the RK4 stability region (:func:`check_rk4_step`).
-    model : Model, optional
-        Its kernels (``kernels_for(model)``) and Jacobian are used; default ``LZH2000``.
     partial : bool
-        Return the partial result of a run that stopped before ``t_end``
-        (``max_steps``, chattering, a solver failure; its ``status`` says why)
-        instead of raising :class:`IntegrationError`.
+        Return the partial result of a run that stopped before ``t_end`` (``max_steps``, chattering, a
+        scipy solver failure; its ``status`` says why) instead of raising :class:`IntegrationError`.
     on_range : {"raise", "warn"}, optional
-        A state outside the model's physical range (``model.z_range``; LZH2000:
-        ``0 <= z <= z_m``) raises :class:`IntegrationError` naming the variable,
-        the bound, the time and the likely cause; ``"warn"`` issues a
-        :class:`~granfric.simulation.domain.RangeWarning` instead and records it
-        in ``SimResult.warnings`` (and so in the summaries).  Default:
-        ``"raise"`` with ``stick=True``, ``"warn"`` with ``stick=False`` (that
-        continuation leaves the physical range by design).
+        A state outside the model's physical range (``model.ranges``; lzh: ``0 <= z <= z_m``) raises
+        :class:`IntegrationError` naming the variable, the bound, the time and the likely cause;
+        ``"warn"`` issues a :class:`~granfric.simulation.domain.RangeWarning` instead and records it in
+        ``SimResult.warnings``.  Default ``"raise"`` with ``stick=True``, ``"warn"`` with ``stick=False``.
 
     Returns
     -------
@@ -359,18 +358,44 @@ def simulate(params: Params, t_end: float, *, y0=None, drive: Drive | None = Non
     ParameterError
         Bad arguments (names the argument and the allowed range).
     IntegrationError
-        Non-finite state (time, last finite state, likely cause), an unstable
-        rk4 step, a run that stopped before ``t_end`` (unless ``partial``), a
-        state outside the model's range (unless ``on_range="warn"``).
+        Non-finite state or a collapsed step (time, state, likely cause), an unstable rk4 step, a run that
+        stopped before ``t_end`` (unless ``partial``), a state outside the model's range (unless
+        ``on_range="warn"``); :class:`~granfric.simulation.engine_run.CannotStickError` where v reaches 0
+        in a model that cannot stick.
     """
     t_wall = time.perf_counter()
     t_end, dt = _check_run(params, t_end, method, rtol, max_steps, dt, on_range)
     drive, inertia = _check_drive(params, drive, inertia)
     t_eval = _output_times(t_eval, n_out, t_end)
-    problem = _problem(params, t_end, y0, drive, inertia, bool(stick), t_eval, max_steps, model)
-    name, choice = _choose_method(problem, method)
-    spec = RunSpec(dt=dt, rtol=rtol, atol=atol, check_stability=bool(check_stability))
-    traj = implementation(name).run(problem, spec)
-    res = _assemble(problem, drive, name, choice, traj, t_wall)
-    _check_complete(res, t_end, bool(partial))
-    return _check_range(res, None if name == "rk4" else rtol, on_range or ("raise" if stick else "warn"))
+    on_range = on_range or ("raise" if stick else "warn")
+    if _on_paper_kernels(params):
+        if method not in (AUTO, *KERNEL_METHODS):
+            raise ParameterError(f"method {method!r} runs on the compiled engine, which does not locate the extrema "
+                                 f"of z of the paper's model {params.model.name!r}; it takes "
+                                 f"{', '.join((AUTO, *KERNEL_METHODS))}")
+        if max_step != math.inf:
+            raise ParameterError(f"max_step = {max_step!r} s: the paper's kernels, which run model "
+                                 f"{params.model.name!r} with method {method!r}, take no bound on the step")
+        spec = RunSpec(dt=dt, rtol=rtol, atol=atol, check_stability=bool(check_stability))
+        return _run_kernels(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, inertia=inertia,
+                            stick=bool(stick), method=method, spec=spec, t_eval=t_eval, max_steps=int(max_steps),
+                            partial=bool(partial), on_range=on_range, t_wall=t_wall)
+    if method not in ENGINE_METHODS or not inertia or not stick:
+        raise ParameterError(f"method {method!r} with inertia={inertia} (m = {params['m']!r} kg), stick={bool(stick)}: "
+                             f"model {params.model.name!r} runs on the compiled engine, with the methods "
+                             f"{', '.join(ENGINE_METHODS)} and inertia and stick on (rk4, the scipy methods, "
+                             "inertia=False and stick=False run the paper's model, lzh and lzh-coupled)")
+    return run_engine(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, method=method,
+                      rtol=float(rtol), atol=atol, grid=t_eval, max_step=max_step, max_steps=int(max_steps),
+                      partial=bool(partial), on_range=on_range, t_wall=t_wall)
+
+
+def _on_paper_kernels(params: ModelParams) -> bool:
+    """True where :func:`simulate` runs on the paper's generated kernels: the paper's model files
+    (:data:`PAPER_MODELS`), with every method of the kernels (:data:`KERNEL_METHODS` and ``"auto"``).
+
+    The paper's model files run on their generated kernels until the compiled engine matches them; the
+    engine lacks the located extrema of z, the quasi-static system (m = 0), the continuation without
+    events (``stick=False``), and the kernels' speed on this model (rodas4 1.3-2.4x, rk4 11x their CPU time).
+    """
+    return params.model.name in PAPER_MODELS

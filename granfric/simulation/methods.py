@@ -6,8 +6,11 @@ it, imported only by :meth:`MethodEntry.load` (so the command line can list
 the methods in its ``--help`` without importing an integrator).  An
 implementation is a :class:`granfric.simulation.contract.HybridMethod`; the
 contract is written in :mod:`granfric.simulation.contract`.  ``"auto"`` is a
-rule, not an implementation: it picks ``"radau"`` when the stiffness ratio
-exceeds :data:`STIFF_RATIO`, else ``"dop853"``.
+rule, not an implementation (:func:`granfric.simulation.engine_run.auto_choice`).
+
+:data:`KERNEL_METHODS` run the paper's model (``lzh``, ``lzh-coupled``) on its
+generated kernels; :data:`ENGINE_METHODS` run every other model on the compiled
+engine (with inertia and stick on; :func:`granfric.simulation.integrate.simulate`).
 """
 from __future__ import annotations
 
@@ -17,12 +20,17 @@ from dataclasses import dataclass
 
 from granfric.model.params import ParameterError
 
-__all__ = ["AUTO", "METHODS", "METHOD_INFO", "STIFF_RATIO", "MethodEntry", "check_method", "implementation"]
+__all__ = ["AUTO", "ENGINE_METHODS", "KERNEL_METHODS", "METHODS", "METHOD_INFO", "STIFF_RATIO", "MethodEntry",
+           "check_method", "implementation"]
 
 #: the name of the rule that chooses a method from the stiffness ratio
 AUTO = "auto"
-#: stiffness ratio above which ``method="auto"`` picks the implicit Radau method
+#: stiffness ratio above which ``method="auto"`` picks a stiff stepper
 STIFF_RATIO = 1e4
+#: the methods of the compiled engine, which run every other model
+ENGINE_METHODS = (AUTO, "dp8", "rodas4", "radau5")
+#: the methods of the paper's kernels, which run the paper's model
+KERNEL_METHODS = ("rk4", "dp8", "rodas4", "rk45", "dop853", "radau", "bdf")
 
 
 @dataclass(frozen=True)
@@ -46,14 +54,17 @@ class MethodEntry:
 
     @property
     def concrete(self) -> bool:
-        """True for an implementation, False for the ``"auto"`` rule."""
+        """True for a method of the paper's kernels (a :class:`~granfric.simulation.contract.HybridMethod`);
+        False for the ``"auto"`` rule and the engine's own ``"radau5"``."""
         return bool(self.module)
 
     def load(self):
         """The implementation (a :class:`~granfric.simulation.contract.HybridMethod`), imported on first use."""
         if not self.concrete:
             raise ParameterError(f"method {self.name!r} is a rule, not an implementation: it picks one of "
-                                 f"{', '.join(n for n, e in METHODS.items() if e.concrete)}")
+                                 f"{', '.join(n for n, e in METHODS.items() if e.concrete)}"
+                                 if self.name == AUTO else
+                                 f"method {self.name!r} runs on the compiled engine only, with inertia and stick on")
         return getattr(importlib.import_module(self.module), self.attr)
 
 
@@ -61,13 +72,14 @@ _RK4 = "granfric.simulation.rk4"
 _SCIPY = "granfric.simulation.scipy_driver"
 _COMPILED = "granfric.simulation.compiled"
 _ENTRIES = (
-    MethodEntry(AUTO, "dop853, or radau when the stiffness ratio exceeds STIFF_RATIO"),
+    MethodEntry(AUTO, "dp8, or radau5/rodas4 when the run is stiff or settles (the stiffness ratio, the fixed point)"),
     MethodEntry("rk4", "classical RK4, fixed step, compiled (numba); stick events located inside the step",
                 _RK4, "RK4"),
-    MethodEntry("dp8", "adaptive explicit Dormand-Prince 8(5,3), compiled (numba) with the model's kernels; "
-                "events and extrema located on its own sub-steps", _COMPILED, "DP8"),
-    MethodEntry("rodas4", "linearly implicit Rosenbrock RODAS4 (order 4, L-stable) for stiff runs, compiled (numba) "
-                "with the generated Jacobian", _COMPILED, "RODAS4"),
+    MethodEntry("dp8", "adaptive explicit Dormand-Prince 8(5,3), compiled (the paper's kernels, the engine for "
+                "other models); events and extrema located on its own sub-steps", _COMPILED, "DP8"),
+    MethodEntry("rodas4", "linearly implicit Rosenbrock RODAS4 (order 4, L-stable) for stiff runs, compiled (the "
+                "paper's kernels, the engine for other models), with the generated Jacobian", _COMPILED, "RODAS4"),
+    MethodEntry("radau5", "implicit Radau IIA of order 5 for stiff runs at tight tolerances, on the compiled engine"),
     MethodEntry("rk45", "adaptive explicit Runge-Kutta 5(4) (scipy RK45)", _SCIPY, "RK45"),
     MethodEntry("dop853", "adaptive explicit Runge-Kutta 8(5,3) (scipy DOP853)", _SCIPY, "DOP853"),
     MethodEntry("radau", "implicit Radau IIA of order 5 for stiff runs (scipy Radau, analytic Jacobian)",

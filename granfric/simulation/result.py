@@ -1,4 +1,5 @@
-"""What the integrators return: :class:`SimResult`, :class:`IntegrationError` and the status of a run.
+"""What the integrators return: :class:`SimResult` with its :class:`Event` s, :class:`IntegrationError` and the
+status of a run.
 
 A run ends with one of the status codes of :mod:`granfric.simulation.codes`;
 :func:`status_message` turns a code into the sentence stored in
@@ -9,15 +10,36 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import numpy as np
 
 from granfric.model.errors import GranfricError
-from granfric.model.params import Params
 from granfric.simulation.codes import EVENTS_PER_STEP, ST_OK, STATUS_MESSAGES
 
-__all__ = ["IntegrationError", "ItemAccess", "SimResult", "status_message"]
+__all__ = ["Event", "IntegrationError", "ItemAccess", "SimResult", "state_units", "status_message"]
+
+
+@cache
+def state_units(model) -> tuple[str, ...]:
+    """Units of ``(s, v, q...)``: m, m/s, and for each ``q`` the unit of a range bound that is one parameter.
+
+    A state variable whose range is not bounded by a parameter alone gets ``"?"``
+    (a model file does not state the units of its state variables).
+    """
+    import sympy as sp
+
+    units = {p.name: p.unit for p in model.all_parameters}
+    out = ["m", "m/s"]
+    for q in model.state:
+        unit = "?"
+        for b in model.ranges.get(q, ()):
+            b = sp.sympify(b)
+            if isinstance(b, sp.Symbol) and b.name in units:
+                unit = units[b.name]
+        out.append(unit)
+    return tuple(out)
 
 
 class IntegrationError(GranfricError, ValueError):
@@ -84,60 +106,177 @@ class ItemAccess(Mapping):
         return len(self._field_names()) + len(self._extra_items())
 
 
-@dataclass(frozen=True, eq=False)
-class SimResult:
-    """Trajectory and diagnostics of :func:`granfric.simulate` (SI units).
+@dataclass(frozen=True)
+class Event:
+    """A transition of a run.
 
     Attributes
     ----------
-    t, s, x, spring_force, v, z : ndarray
-        Time (s), spring stretch s = X(t) - x (m), slider position x (m, with
-        the drive at X(0) = 0), spring force ``k s`` (N), slider velocity (m/s),
-        dilatancy z (m).  Transition points are included (both for stick and
-        slip) unless explicit output times were requested.
+    t : float
+        Time (s).
+    kind : str
+        ``"stick"`` (v reached 0 and the slider stops), ``"slip"`` (release) or
+        ``"hold"`` (the drive stops and the plate is held).
+    residual : float
+        Stick: the velocity at the located time before it is set to 0 (m/s).
+        Slip: ``k s - F(0, q)`` at the located time (N).  Hold: 0.
+    y : ndarray or None
+        The state ``(s, v, q...)`` from which the next phase starts (None where the method does not
+        record it: rk4 and the scipy methods).
+    """
+
+    t: float
+    kind: str
+    residual: float
+    y: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class SimResult:
+    """Trajectory and diagnostics of :func:`granfric.simulate`, for every model (SI units).
+
+    Attributes
+    ----------
+    t : ndarray
+        Sample times (s): every accepted step and every transition, or the requested output times.
+    y : ndarray, shape (len(t), 2 + len(model.state))
+        The state at ``t``, columns :attr:`names`.
+    names, units : tuple of str
+        ``("s", "v", *model.state)`` and their units (``"?"``: the model file states none).
     stuck : ndarray of bool
-        True where the slider is at rest (stuck or held) on the interval that
-        starts at that sample.
-    transitions : list of (t, kind)
-        kind is ``"stick"``, ``"slip"`` or ``"hold"`` (start of the held phase).
+        True where the slider is at rest (stuck or held) on the interval that starts at that sample.
+    events : tuple of Event
+        The stick, slip and hold transitions, in time order.
     stats : dict
-        n_steps, n_rhs_evals, n_rejected (None for implicit methods: scipy does
-        not report it), n_events, method, wall_time, plus the method choice
-        (``auto_reason``, ``stiffness_ratio``), ``dt`` (rk4), the tolerances
-        ``rtol`` and ``atol`` (per component ``(s, v, z)``; adaptive methods),
-        event residuals (``event_residual_v_max`` in m/s, ``event_residual_g_max`` in N).
+        ``method``, ``n_steps``, ``n_rhs_evals``, ``n_jac_evals``, ``n_rejected`` (None for the scipy
+        implicit methods), ``n_events``, ``wall_time``, the method choice (``auto_reason``), ``dt``
+        (rk4), the tolerances ``rtol`` and ``atol`` (per column; adaptive methods), ``inertia``,
+        ``stick``, ``drive_segments``, ``hold_from``, event residuals (``event_residual_v_max`` in m/s,
+        ``event_residual_g_max`` in N).
     status : str
-        ``"success"`` or a message (e.g. max_steps reached); a non-finite state
-        raises :class:`IntegrationError` instead.
-    params : Params
+        ``"success"`` or the sentence of the status that stopped a partial run.
+    params : ModelParams
+        The values integrated (``params.model`` is the model).
     status_code : int
         The status as a code of :mod:`granfric.simulation.codes` (``ST_OK`` on success).
     extrema : Extrema or None
-        Located extrema of s, v, z and the states at phase boundaries
-        (:class:`granfric.simulation.contract.Extrema`); the summaries read
-        their extreme values from here and from the samples.
-    model : Model or None
-        The model integrated (None: the default, LZH2000).
+        Located extrema and the states at phase boundaries
+        (:class:`granfric.simulation.contract.Extrema`); the summaries read their extreme values from
+        here and from the samples.
+    drive : Drive or None
+        The drive protocol (None: the constant ``params["V"]``).
     warnings : tuple of str
-        What the run noticed and went on with (e.g. a state outside the
-        model's range with ``on_range="warn"``); carried into the summaries.
+        What the run noticed and went on with (e.g. a state outside the model's range with
+        ``on_range="warn"``); carried into the summaries.
     """
 
     t: np.ndarray
-    s: np.ndarray
-    x: np.ndarray
-    spring_force: np.ndarray
-    v: np.ndarray
-    z: np.ndarray
+    y: np.ndarray
+    names: tuple[str, ...]
+    units: tuple[str, ...]
     stuck: np.ndarray
-    transitions: list
+    events: tuple[Event, ...]
     stats: dict
     status: str
-    params: Params
+    params: Any
     status_code: int = ST_OK
     extrema: Any = None
-    model: Any = None
+    drive: Any = None
     warnings: tuple = ()
+
+    @classmethod
+    def from_states(cls, t, y, params, *, stuck=None, transitions=(), stats=None, status: str = "success") -> SimResult:
+        """A result made of given samples ``y`` (columns ``s, v, q...`` of ``params.model``) and ``(t, kind)``
+        transitions (no residuals, no extrema): a reference run of another integrator, a synthetic trajectory."""
+        model = params.model
+        t = np.asarray(t, dtype=float)
+        return cls(t=t, y=np.asarray(y, dtype=float), names=("s", "v", *model.state), units=state_units(model),
+                   stuck=np.zeros(t.size, bool) if stuck is None else np.asarray(stuck, bool),
+                   events=tuple(Event(float(tt), str(k), 0.0) for tt, k in transitions), stats=dict(stats or {}),
+                   status=status, params=params)
+
+    @property
+    def model(self):
+        """The model integrated (``params.model``)."""
+        return self.params.model
+
+    def column(self, name: str) -> np.ndarray:
+        """The samples of the variable ``name`` (``"s"``, ``"v"`` or a state variable of the model)."""
+        if name not in self.names:
+            raise KeyError(f"no variable {name!r}; the run has {', '.join(self.names)}")
+        return self.y[:, self.names.index(name)]
+
+    @property
+    def s(self) -> np.ndarray:
+        """Spring stretch ``s = X(t) - x`` (m)."""
+        return self.y[:, 0]
+
+    @property
+    def v(self) -> np.ndarray:
+        """Slider velocity (m/s)."""
+        return self.y[:, 1]
+
+    @property
+    def z(self) -> np.ndarray:
+        """Dilatancy z (m): the state variable ``z`` of the paper's model."""
+        return self.column("z")
+
+    @property
+    def x(self) -> np.ndarray:
+        """Slider position ``x = X(t) - s`` (m), the drive at ``X(0) = 0``."""
+        from granfric.simulation.drive import Drive
+
+        return (self.drive or Drive()).position(self.t, self.params["V"]) - self.s
+
+    @property
+    def spring_force(self) -> np.ndarray:
+        """Spring force ``k s`` (N)."""
+        return self.params["k"] * self.s
+
+    @property
+    def transitions(self) -> list[tuple[float, str]]:
+        """``(t, kind)`` of each event."""
+        return [(e.t, e.kind) for e in self.events]
+
+    def event_times(self, kind: str) -> np.ndarray:
+        """Times (s) of the events of ``kind`` (``"stick"``, ``"slip"`` or ``"hold"``)."""
+        return np.array([e.t for e in self.events if e.kind == kind])
+
+    @property
+    def method(self) -> str:
+        """The method that ran (``"auto"`` resolved)."""
+        return str(self.stats["method"])
+
+    @property
+    def rtol(self) -> float | None:
+        """The relative tolerance (None for rk4)."""
+        return self.stats.get("rtol")
+
+    @property
+    def atol(self):
+        """The absolute tolerance per column (None for rk4)."""
+        atol = self.stats.get("atol")
+        return None if atol is None else np.asarray(atol, dtype=float)
+
+    @property
+    def n_steps(self) -> int:
+        """Accepted steps."""
+        return int(self.stats["n_steps"])
+
+    @property
+    def n_rhs(self) -> int:
+        """Field evaluations."""
+        return int(self.stats["n_rhs_evals"])
+
+    @property
+    def n_jac(self) -> int:
+        """Jacobian evaluations (0 for the explicit methods)."""
+        return int(self.stats.get("n_jac_evals") or 0)
+
+    @property
+    def can_stick(self) -> bool:
+        """The model's static friction ``F(0, q)`` is finite."""
+        return bool(self.params.model.can_stick)
 
     @property
     def complete(self) -> bool:

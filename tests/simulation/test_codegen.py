@@ -1,7 +1,7 @@
 """Kernels generated from a model's sympy expressions.
 
-(a) a model with another dilatancy law runs through the compiled pipeline (as a model file) and
-through ``simulate(model=...)``, and agrees with scipy's DOP853 on its lambdified field; (b) the generated
+(a) a model with another dilatancy law, as a model file, runs through the compiled engine
+(``simulate_model`` and the one ``simulate``) and agrees with scipy's DOP853 on its lambdified field; (b) the generated
 LZH2000 kernels agree with the field lambdified from the derivation; (c) an
 edit of the model reaches the kernels; (d) the generated source names its
 coefficients and documents every function.
@@ -122,15 +122,21 @@ def test_other_dilatancy_law_runs_through_the_compiled_kernels(quadratic_referen
     assert np.all(np.abs(lzh[1:] - t_ref[1:]) > 1e3 * RTOLS[0] * T_END)
 
 
-@pytest.mark.parametrize("method, options", [("dop853", {"rtol": 1e-9}), ("dop853", {"rtol": 1e-7})])
-def test_other_dilatancy_law_through_simulate(quadratic_reference, method, options):
+@pytest.mark.parametrize("method, rtol", [("auto", 1e-9), ("auto", 1e-7), ("radau5", 1e-7)])
+def test_other_dilatancy_law_through_simulate(quadratic_reference, method, rtol):
+    """The other law's model file through ``simulate(p, ...)`` (the engine: the paper's kernels take the
+    paper's model only) agrees with the scipy reference on the lambdified ``QUADRATIC``."""
+    from granfric.model.catalog import model_from_toml
+
     trans, _ = quadratic_reference
-    r = simulate(DRY, T_END, model=QUADRATIC, method=method, **options)
-    kinds, t = _transitions(r)
-    assert kinds == [kind for _, kind in trans]
-    # the global error of a tolerance-controlled run: measured ~0.06 rtol t_end
-    err = np.abs(t - np.array([t for t, _ in trans]))
-    assert np.all(err <= options["rtol"] * T_END), err
+    law = model_from_toml(QUADRATIC_FILE)
+    p = law.values(**{n: getattr(DRY, n) for n in law.parameter_names})
+    r = simulate(p, T_END, y0=(0.0, 0.0, 0.0), method=method, rtol=rtol)
+    assert r.stats["method"] in ("dp8", "rodas4", "radau5")
+    assert [e.kind for e in r.events] == [kind for _, kind in trans]
+    # the global error of a tolerance-controlled run
+    err = np.abs(np.array([e.t for e in r.events]) - np.array([t for t, _ in trans]))
+    assert np.all(err <= rtol * T_END), err
 
 
 def test_other_dilatancy_law_fixed_point_is_stationary():

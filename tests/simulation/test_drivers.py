@@ -98,7 +98,7 @@ def test_every_method_stops_at_max_steps_with_the_status_sentence(name):
 
 
 def test_unknown_method_gives_one_line_listing_the_valid_ones():
-    want = "unknown method 'euler'; valid methods: auto, rk4, dp8, rodas4, rk45, dop853, radau, bdf"
+    want = "unknown method 'euler'; valid methods: auto, rk4, dp8, rodas4, radau5, rk45, dop853, radau, bdf"
     for call in (lambda: simulate(DRY, 1.0, method="euler"), lambda: implementation("euler")):
         with pytest.raises(ParameterError) as ei:
             call()
@@ -158,7 +158,9 @@ def test_the_regime_rule_reads_the_recorded_rtol():
     p = preset("dry", k=3000.0, V=1e-4)                       # k > k*: stable fixed point
     r = simulate(p, 2.0, method="dop853", rtol=1e-5, n_out=401, y0=fixed_point_state(p))
     ripple = np.where(r.t >= 1.5, 1e-6 * p.V * np.sin(2 * np.pi * 40 * r.t), 0.0)
-    synth = dataclasses.replace(r, v=np.full_like(r.t, p.V) + ripple, extrema=None)
+    y = r.y.copy()
+    y[:, 1] = p.V + ripple
+    synth = dataclasses.replace(r, y=y, extrema=None)
     assert summarize(synth)["regime"] == "steady"
     no_rtol = dataclasses.replace(synth, stats={k: v for k, v in r.stats.items() if k != "rtol"})
     assert summarize(no_rtol)["regime"] != "steady"
@@ -247,12 +249,6 @@ def test_model_reaches_kernels_for_and_the_jacobian(monkeypatch):
 
     monkeypatch.setattr(stiff, "fixed_point_state", fps_spy(stiff.fixed_point_state))
     monkeypatch.setattr(batch_mod, "fixed_point_state", fps_spy(batch_mod.fixed_point_state))
-    for method in ("auto", "rk4", "radau"):
-        calls.clear()
-        simulate(DRY, 0.2, method=method, model=LZH2000, y0=fixed_point_state(DRY, -1e-6))
-        assert ("kernels", LZH2000) in calls, method
-        assert calls and all(m is LZH2000 for _, m in calls), (method, calls)
-        assert ("jacobian", LZH2000) in calls, method
     calls.clear()
     simulate_batch(DRY, 0.5, k=np.array([135.0, 500.0]), start="fixed_point", model=LZH2000)
     assert {("kernels", LZH2000), ("jacobian", LZH2000), ("fixed point", LZH2000)} <= set(calls)

@@ -99,7 +99,7 @@ def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
     import sympy as sp
     from scipy.integrate import solve_ivp
 
-    from granfric.simulation.model_summary import run_summary
+    from granfric.simulation.summary import run_summary
 
     model = load_model("rate-state-ageing")
     p = model.values("lab", k=450.0)

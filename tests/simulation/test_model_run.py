@@ -18,8 +18,8 @@ from granfric.analysis.stability import stability_point
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.model.params import ParameterError
 from granfric.simulation.model_run import CannotStickError, default_atol, simulate_model
-from granfric.simulation.model_summary import run_summary
 from granfric.simulation.result import IntegrationError
+from granfric.simulation.summary import run_summary
 
 #: the f2 scene (granfric/scenes/f2.toml): dry preset, started at rest, 10 s
 F2_T_END = 10.0
@@ -215,7 +215,7 @@ def test_leaving_the_range_names_variable_bound_and_time():
                                                r"6e-06 m at t = [0-9.e+-]+ s"):
         simulate_model(model, p, 100.0, y0=(0.0, 0.0, 0.0))
     lzh = load_model("lzh")
-    with pytest.raises(IntegrationError, match=r"z left the model's physical range.*upper bound 8e-06 m at t = 0 s"):
+    with pytest.raises(ParameterError, match=r"y0 z = 9e-06 m outside the physical range \[0, z_m = 8e-06\] m"):
         simulate_model(lzh, lzh.values("dry"), 1.0, y0=(0.0, 1e-3, 9e-6))
 
 

@@ -16,14 +16,15 @@ from granfric import preset, simulate, summarize
 from granfric.analysis.numeric import k_star
 from granfric.simulation.codes import ST_MAXSTEPS
 from granfric.simulation.domain import RangeWarning
-from granfric.simulation.methods import AUTO, METHODS
+from granfric.simulation.methods import METHODS
 from granfric.simulation.regime import fixed_point_rate
 from granfric.simulation.result import IntegrationError
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.summary import PartialRunError
 
 DRY = preset("dry")
-CONCRETE = [name for name in METHODS if name != AUTO]
+#: the methods with an implementation on the paper's kernels (radau5 is the engine's, refused for this model)
+CONCRETE = [name for name, entry in METHODS.items() if entry.concrete]
 
 
 # ------------------------------------------------------------------ a growing oscillation is not steady

@@ -14,8 +14,7 @@ def _result(t, v, s=None, z=None, stuck=None, transitions=(), p=P):
     s = np.full_like(t, 1e-4) if s is None else s
     z = np.full_like(t, 0.5 * p.z_m) if z is None else z
     stuck = np.zeros(t.size, bool) if stuck is None else stuck
-    return SimResult(t=t, s=s, x=p.V * t - s, spring_force=p.k * s, v=v, z=z, stuck=stuck,
-                     transitions=list(transitions), stats={}, status="success", params=p)
+    return SimResult.from_states(t, np.column_stack([s, v, z]), p, stuck=stuck, transitions=transitions)
 
 
 def test_sinusoid_is_oscillating_with_its_period():
