@@ -68,12 +68,12 @@ def _engine() -> None:
     import granfric.simulation.engine.batch  # noqa: F401
     from granfric.model.catalog import load_model
     from granfric.simulation.engine.sensitivity import model_sensitivity
-    from granfric.simulation.integrate import simulate
+    from granfric.simulation.model_run import simulate_model
 
     lzh = load_model("lzh")
     p = lzh.values("dry")
     for method in ("dp8", "rodas4", "radau5"):
-        simulate(p, 0.5, y0=(0.0, 0.0, 0.0), method=method)
+        simulate_model(lzh, p, 0.5, y0=(0.0, 0.0, 0.0), method=method)
     for method in ("rodas4", "radau5"):
         model_sensitivity(lzh, p, 0.5, params=("nu", "beta", "k"), y0=(0.0, 0.0, 0.0), method=method)
 

@@ -316,7 +316,7 @@ def lyapunov_exponents(model: Model, p: ModelParams, *, t_settle: float, t_total
     Prog. Theor. Phys. 61, 1605 (1979).
     """
     t_settle, t_total, tau, n = _check(model, t_settle, t_total, tau, n)
-    name = resolve_method(model, p, method, rtol)
+    name = resolve_method(model, p, method, rtol, periodic=True)
     y = _settle(model, p, t_settle, y0, name, rtol)
     y_start = y.copy()
     scale = default_atol(model, p, steady_values(model, p)[0], 1.0)

@@ -41,6 +41,7 @@ sliding, for every drive velocity of the run: ``lambda_fast = max |lambda_i|``,
    point, where an explicit step is held at its stability bound while the
    implicit one grows (dry, k = 2000 N/m, 50 s at rtol 1e-10: 30311 steps of
    dp8 against 3478 of rodas4).
+   A periodic orbit (``periodic=True``: the cycles layer) never settles, and skips this rule.
 3. Otherwise ``"dp8"`` (a moving solution: stick-slip or oscillation, where dp8
    takes about a quarter of rodas4's steps on f2).
 
@@ -173,8 +174,9 @@ def _steady_spectrum(model: Model, p: ModelParams, V: float) -> np.ndarray:
 
 
 def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: float = math.inf,
-                velocities=None) -> tuple[str, dict]:
-    """The stepper of ``method="auto"`` (the rule of the module docstring) and the record of the choice:
+                velocities=None, periodic: bool = False) -> tuple[str, dict]:
+    """The stepper of ``method="auto"`` (the rule of the module docstring; ``periodic``: a run along a
+    periodic orbit, which does not settle, so rule 2 is skipped) and the record of the choice:
     ``stiffness_ratio``, ``fixed_point_rate`` (the largest ``Re lambda`` over the drive velocities) and
     ``auto_reason``.  Compiled Jacobians only: no symbolic work."""
     spectra = [_steady_spectrum(model, p, float(V)) for V in (velocities if velocities is not None else [p["V"]])]
@@ -188,7 +190,7 @@ def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: 
     text = f"stiffness ratio lambda_fast/lambda_slow = {fast:.3g}/{slow:.3g} = {ratio:.3g}"
     if ratio > STIFF_RATIO:
         chosen, why = stiff, f"{text} > {STIFF_RATIO:g}"
-    elif sigma < 0.0:
+    elif sigma < 0.0 and not periodic:
         chosen, why = stiff, (f"{text} <= {STIFF_RATIO:g}; steady sliding linearly stable "
                               f"(growth rate {sigma:.3g} 1/s < 0): the run settles")
     else:
@@ -197,11 +199,13 @@ def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: 
                     "auto_reason": f"{why} -> {chosen}"}
 
 
-def resolve_method(model: Model, p: ModelParams, method: str = "auto", rtol: float | None = None) -> str:
-    """``method`` checked; ``"auto"`` resolved by :func:`auto_choice` (constant drive, no ``t_end``)."""
+def resolve_method(model: Model, p: ModelParams, method: str = "auto", rtol: float | None = None, *,
+                   periodic: bool = False) -> str:
+    """``method`` checked; ``"auto"`` resolved by :func:`auto_choice` (constant drive, no ``t_end``;
+    ``periodic`` as there)."""
     if method not in METHODS:
         raise ParameterError(f"method = {method!r}; valid methods for a model: {', '.join(METHODS)}")
-    return method if method != "auto" else auto_choice(model, p, rtol)[0]
+    return method if method != "auto" else auto_choice(model, p, rtol, periodic=periodic)[0]
 
 
 def default_atol(model: Model, p: ModelParams, y_ss: np.ndarray, rtol: float) -> np.ndarray:
