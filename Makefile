@@ -32,7 +32,7 @@ test: $(STAMP)
 	@$(BIN)/python tools/warm_kernels.py & warm=$$!; \
 	$(MAKE) --no-print-directory lint tex && sh tools/ensure_chromium.sh; status=$$?; \
 	wait $$warm || echo "tools/warm_kernels.py failed: the tests compile the kernels themselves"; exit $$status
-	$(BIN)/python -m pytest -n 2 --dist loadgroup
+	$(BIN)/python -m pytest -n 2 --dist loadgroup --durations=30
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
