@@ -206,7 +206,8 @@ def section_map(p: ModelParams, method: str = "auto", rtol: float = CYCLE_RTOL) 
     y_ss, _route = steady_values(p)
     scale = default_atol(model, p, y_ss, 1.0)
     cf = compiled_field(model)
-    return SectionMap(p, cf, cf.pack(p), rtol * scale, scale, resolve_method(model, p, method, rtol, periodic=True), rtol)
+    name = resolve_method(model, p, method, rtol, periodic=True)
+    return SectionMap(p, cf, cf.pack(p), rtol * scale, scale, name, rtol)
 
 
 def _run(mp: SectionMap, y: np.ndarray, t_end: float, count: int, t_after: float = 0.0) -> driver.HybridRun:
