@@ -2,8 +2,8 @@
 
 Each sensitivity is compared with central finite differences of ``simulate_model`` (step
 ``rtol^(1/3)`` relative, where truncation ``h^2`` and the runs' noise ``rtol/h`` balance), or with
-the paper's own ``flow_sensitivity``; errors are relative to the largest entry of the column
-compared, so ``rtol^(2/3)`` (2e-7 at rtol 1e-10) is the level finite differences can show.
+the run of another stepper; errors are relative to the largest entry of the column compared, so
+``rtol^(2/3)`` (2e-7 at rtol 1e-10) is the level finite differences can show.
 """
 from __future__ import annotations
 
@@ -85,18 +85,25 @@ def test_ageing_oscillation_against_finite_differences(ageing, method="radau5"):
     assert np.all(err_s < 1e-6) and np.all(err_phi[[0, 2]] < 1e-6) and err_phi[1] < 2e-4
 
 
-def test_lzh_phi_against_flow_sensitivity(lzh):
-    """Stick-slip from rest: Phi through four stick and four slip events equals the paper's own route."""
+def test_lzh_phi_across_methods(lzh):
+    """Stick-slip from rest: Phi and S through four stick and four slip events agree between dp8, radau5 and
+    rodas4, each at RTOL: within 100 RTOL of the column (a global error of each run up to 100 times its local
+    tolerance), and y within 100 RTOL."""
     m, p = lzh
     y0 = np.zeros(3)
-    r = model_sensitivity(m, p, 8.0, params=("nu", "beta", "k"), y0=y0, method="dp8", rtol=RTOL)
-    assert [e.kind for e in r.events] == ["slip", "stick"] * 4
-    assert compiled_field(m).rest_affine and augmented_rest_is_affine(m, ("nu", "beta", "k"))
-    old = gf.flow_sensitivity(gf.preset("dry"), y0, 8.0, rtol=RTOL)
-    err = _rel(r.Phi[-1], old.stm)
-    print("Phi vs flow_sensitivity", err)
-    assert np.all(err < 1e-8)
-    assert np.allclose(r.y[-1], old.y, rtol=1e-8, atol=1e-18)
+    names = ("nu", "beta", "k")
+    assert compiled_field(m).rest_affine and augmented_rest_is_affine(m, names)
+    runs = {method: model_sensitivity(m, p, 8.0, params=names, y0=y0, method=method, rtol=RTOL)
+            for method in ("dp8", "radau5", "rodas4")}
+    ref = runs.pop("dp8")
+    assert [e.kind for e in ref.events] == ["slip", "stick"] * 4
+    assert np.all(ref.Phi[-1][:, 1] == 0.0)          # a start at rest: no dependence on v0
+    for method, r in runs.items():
+        assert [e.kind for e in r.events] == [e.kind for e in ref.events]
+        err_phi, err_s = _rel(r.Phi[-1], ref.Phi[-1]), _rel(r.S[-1], ref.S[-1])
+        print(method, "vs dp8: Phi", err_phi, "S", err_s)
+        assert np.all(err_phi < 100 * RTOL) and np.all(err_s < 100 * RTOL)
+        assert np.allclose(r.y[-1], ref.y[-1], rtol=100 * RTOL, atol=1e-18)
 
 
 @pytest.mark.parametrize("method,rtol,bound", [("dp8", RTOL, 2e-6), ("radau5", RTOL, 2e-6), ("rodas4", 1e-8, 2e-6)])
