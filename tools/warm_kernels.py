@@ -1,13 +1,14 @@
 """Compile the LZH2000 kernels into numba's on-disk cache before the test suite, in parallel.
 
-On an empty cache (CI) numba compiles each kernel entry point on its first call, one after the
-other in the test process: the fixed-step RK4 trajectory, the adaptive trajectory (dp8 and
-rodas4), the RK4 and the adaptive batches, the sensitivities, and the engine of model files (its
-driver, batch and steppers, which each test worker would otherwise compile on its own).  This script
-compiles them in two processes at once (:data:`CHAINS`, one per core), each group through the public API
-with the same argument types the tests pass, into the cache the tests read (``GRANFRIC_CACHE_DIR``,
-the tests' ``.granfric_cache/tests`` by default, see ``tests/conftest.py``).  On a warm cache every
-group only loads from disk (a few seconds).  Nothing is asserted here: the tests check the results.
+On an empty cache (CI) numba compiles each kernel entry point on its first call, one after the other
+in the test process: the fixed-step RK4 trajectory, the adaptive trajectory (dp8 and rodas4), the
+RK4 and the adaptive batches, and the engine of model files (its driver, batch, steppers and the
+sensitivities' block steppers, which each test worker would otherwise compile on its own).  This
+script compiles them in two processes at once (:data:`CHAINS`, one per core), each group through the
+public API with the same argument types the tests pass, into the cache the tests read
+(``GRANFRIC_CACHE_DIR``, the tests' ``.granfric_cache/tests`` by default, see
+``tests/conftest.py``).  On a warm cache every group only loads from disk (a few seconds).  Nothing
+is asserted here: the tests check the results.
 
     python tools/warm_kernels.py [--jobs 2] [--cache DIR]
 """
@@ -54,14 +55,6 @@ def _batch_adaptive() -> None:
     simulate_batch(preset("dry"), np.full(2, 0.5), method="dp8", k=np.array([500.0, 2000.0]))
 
 
-def _sensitivity() -> None:
-    from granfric import preset
-    from granfric.simulation.sensitivity import flow_sensitivity
-    from granfric.simulation.state import fixed_point_state
-    p = preset("dry")
-    flow_sensitivity(p, fixed_point_state(p, -1e-7), 0.5)
-
-
 def _engine() -> None:
     """The engine of model files: the hybrid driver and the batch (compiled at import, explicit signatures),
     each stepper, and the block steppers with the lzh file's variational module for (nu, beta, k)."""
@@ -80,10 +73,12 @@ def _engine() -> None:
 
 #: the kernel groups in two chains, one per process: a group loads from the cache the compiled helpers
 #: it shares with the groups before it in its chain (the RK4 batch those of the RK4 trajectory, the
-#: adaptive batch those of the adaptive trajectory) instead of compiling them again
-CHAINS = (("rk4", "batch"), ("adaptive", "batch-adaptive", "sensitivity", "engine"))
+#: adaptive batch those of the adaptive trajectory) instead of compiling them again.  The groups took
+#: (CI, empty cache) rk4 87.5 s, batch 19.4 s, adaptive 32.9 s, batch-adaptive 10.9 s, engine 95.4 s:
+#: chains of 107 s and 139 s, and moving a group to the other chain lengthens the longer one
+CHAINS = (("rk4", "batch"), ("adaptive", "batch-adaptive", "engine"))
 GROUPS = {"rk4": _rk4, "batch": _batch, "adaptive": _adaptive, "batch-adaptive": _batch_adaptive,
-          "sensitivity": _sensitivity, "engine": _engine}
+          "engine": _engine}
 
 
 def _warm(chain: tuple[str, ...]) -> list[tuple[str, float]]:
