@@ -49,7 +49,6 @@ _API: dict[str, str] = {
     "simulate": "granfric.simulation.integrate",
     **dict.fromkeys(("SimResult", "Event", "IntegrationError"), "granfric.simulation.result"),
     **dict.fromkeys(("simulate_batch", "BatchSummary"), "granfric.simulation.batch"),
-    **dict.fromkeys(("flow_sensitivity", "FlowSensitivity"), "granfric.simulation.sensitivity"),
     **dict.fromkeys(("find_cycle", "Cycle", "CycleError"), "granfric.cycles.cycle"),
     **dict.fromkeys(("lyapunov_exponents", "LyapunovExponents"), "granfric.cycles.exponents"),
     **dict.fromkeys(("continue_cycles", "CycleContinuation"), "granfric.cycles.continuation"),

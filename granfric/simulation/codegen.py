@@ -73,7 +73,7 @@ PACKED_V = "V_params"
 #: hybrid RK4 (and the phase machine's pieces), the adaptive methods, the Rosenbrock stepper.  Only
 #: the first may carry ``from __future__`` (the others are pasted after it)
 TEMPLATE_MODULES = ("granfric.simulation.kernel_template", "granfric.simulation.adaptive_template",
-                    "granfric.simulation.rosenbrock_template", "granfric.simulation.sensitivity_template")
+                    "granfric.simulation.rosenbrock_template")
 #: modules whose source is part of the generated kernels' fingerprint
 SOURCE_MODULES = ("granfric.simulation.codegen", *TEMPLATE_MODULES, "granfric.simulation.codes",
                   "granfric.simulation.tableaus")
