@@ -235,8 +235,8 @@ def test_block_steppers_equal_full_ones(method, monkeypatch):
     the condition of the step's matrix, from a random augmented state of rate-state-ageing in 5 parameters, and
     the same sensitivity run to 1e-3 of the tolerance asked."""
     from granfric.simulation.engine import driver
+    from granfric.simulation.engine.linalg import block_atol
     from granfric.simulation.engine.radau5 import GAMMA
-    from granfric.simulation.engine.rodas4 import block_atol
     from granfric.simulation.engine.signatures import N_COUNTS
     from granfric.simulation.engine.variational import augmented_atol
     from granfric.simulation.tableaus import ROS4_GAMMA

@@ -62,8 +62,8 @@ import math
 import numpy as np
 from numba import carray, njit
 
+from granfric.simulation.engine.linalg import lu_factor, lu_solve
 from granfric.simulation.engine.pointers import row_ptr
-from granfric.simulation.engine.rodas4 import lu_factor, lu_solve
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, ArrayStepper
 
 __all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_kernel", "affine_step", "cache_rows", "work_shape"]

@@ -65,7 +65,7 @@ real one ``gamma/h - dF/dY`` as rodas4's and the complex one
 ``(alpha + i beta)/h - dF/dY`` with the diagonal blocks
 ``(alpha + i beta)/h - J`` and the real coupling to ``y``, so each is
 factorised at the size of ``y`` (``n_y x n_y`` and ``2n_y x 2n_y``, in the
-rows of the full ones) and solved by :func:`~granfric.simulation.engine.rodas4.block_solve`.
+rows of the full ones) and solved by :func:`~granfric.simulation.engine.linalg.block_solve`.
 """
 from __future__ import annotations
 
@@ -74,8 +74,8 @@ import math
 import numpy as np
 from numba import carray, njit
 
+from granfric.simulation.engine.linalg import block_solve, lu_factor
 from granfric.simulation.engine.pointers import offset_ptr, row_ptr, vec_ptr
-from granfric.simulation.engine.rodas4 import block_solve, lu_factor
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, WORK_ROWS, ArrayStepper
 
 __all__ = ["ERROR_ORDER", "FAILED_ERROR", "MATRIX_ROW", "NEWTON_MAXITER", "ORDER", "RADAU_A", "RADAU_C",

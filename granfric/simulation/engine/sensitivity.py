@@ -38,7 +38,7 @@ from granfric.model.spec import Model, ModelParams
 from granfric.simulation.codes import HOLD, SLIDE, STUCK
 from granfric.simulation.drive import Drive
 from granfric.simulation.engine import driver
-from granfric.simulation.engine.rodas4 import block_atol
+from granfric.simulation.engine.linalg import block_atol
 from granfric.simulation.engine.variational import augmented_atol, compiled_variational, sensitivity_parameters
 from granfric.simulation.model_run import (
     PERTURBATION,

@@ -91,7 +91,7 @@ N_COUNTS = 3
 def block_structure(N, atol):
     """``n_y`` of an augmented state of ``N`` entries whose ``atol`` carries it, else 0.
 
-    The convention (:func:`granfric.simulation.engine.rodas4.block_atol`): an ``atol`` of ``N + 1`` entries,
+    The convention (:func:`granfric.simulation.engine.linalg.block_atol`): an ``atol`` of ``N + 1`` entries,
     the last ``n_y``; every stepper and the driver read ``atol[j]`` for ``j < N`` only.
     """
     if atol.size != N + 1:
