@@ -48,6 +48,10 @@ A step of a new key (the growing steps of an adaptive run) is the single
 exponential of ``B``, as before, and costs no more.  The scratch array must
 then be the stepper's own between its calls (the hybrid driver gives the
 stepper at rest a scratch array of its own); a new one (zeros) has no cache.
+:func:`affine_rest_kernel`, the driver's stepper at rest, also keeps the drive
+velocity of the cached matrix: for a field whose Jacobian is a function of the
+parameters and ``V`` alone, a step of the cached ``h`` and ``V`` needs no
+Jacobian evaluation.
 
 The scratch array needs :func:`work_shape` ``(11 n + 11, n + 1)``: seven
 ``(n + 1) x (n + 1)`` matrices one below the other (the balanced and scaled
@@ -66,7 +70,7 @@ from granfric.simulation.engine.linalg import lu_factor, lu_solve
 from granfric.simulation.engine.pointers import row_ptr
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, ArrayStepper
 
-__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_kernel", "affine_step", "cache_rows", "work_shape"]
+__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_kernel", "affine_rest_kernel", "affine_step", "cache_rows", "work_shape"]
 
 #: the coefficients b_0 ... b_13 of the numerator p13(x) = sum_j b_j x^j of the [13/13] Padé approximant of
 #: e^x (the denominator is p13(-x)), scaled to b_13 = 1: b_j = (26 - j)! / (j! (13 - j)!) (Higham 2005, Sec. 2
@@ -90,7 +94,7 @@ BALANCE_GAIN, BALANCE_SWEEPS = 0.95, 64
 #: the cache after them: a head row (validity, cached step, pending step), then n rows each of the Jacobian at
 #: the step, the cached Jacobian, the pending one and the flow matrix; a valid cache has CACHE_VALID in the head
 _HEAD, _JAC, _KEY, _PENDING, _PHI = range(5)
-_VALID, _H_CACHED, _H_PENDING = range(3)
+_VALID, _H_CACHED, _H_PENDING, _V_CACHED = range(4)
 CACHE_VALID = 1.0 + 2.0 ** -20
 
 
@@ -284,29 +288,40 @@ def _build_flow_matrix(work, h, n):
     return True
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
-def affine_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
-    """The exact flow over ``h`` from ``y0`` (field value ``f0``) of a field with a constant Jacobian; error 0.
+@njit(cache=True, error_model="numpy", inline="always")
+def _cached_flow(work, r, f0, y0, y1, n):
+    """``y1 = y0 + Phi f0`` with the cached flow matrix ``Phi``."""
+    Phi = work[r[_PHI]:r[_PHI] + n]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += Phi[i, j] * f0[j]
+        y1[i] = y0[i] + acc
 
-    The flow matrix is reused while the step and the Jacobian repeat (module docstring, "Repeated steps")."""
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _flow_step(field, jacobian, n, y0p, f0p, par, V, h, y1p, f1p, workp, ldw, counts, by_drive):
+    """The step of :func:`affine_kernel` (``by_drive`` False) or :func:`affine_rest_kernel` (True)."""
     y0, f0, y1, f1 = carray(y0p, n), carray(f0p, n), carray(y1p, n), carray(f1p, n)
     m = n + 1
     r = cache_rows(n)
     work = carray(workp, (r[_PHI] + n, ldw))
+    head = work[r[_HEAD]]
+    if by_drive and head[_VALID] == CACHE_VALID and head[_H_CACHED] == h and head[_V_CACHED] == V:
+        _cached_flow(work, r, f0, y0, y1, n)
+        field(y1p, par, V, f1p)
+        counts[C_FIELD] += 1
+        return 0.0
     jacobian(y0p, par, V, row_ptr(work, r[_JAC]), ldw)
     counts[C_JAC] += 1
-    head = work[r[_HEAD]]
     cached = head[_VALID] == CACHE_VALID and _same_key(work, r[_KEY], head[_H_CACHED], h, n)
     if not cached and _same_key(work, r[_PENDING], head[_H_PENDING], h, n):
         counts[C_LU] += n
         cached = _build_flow_matrix(work, h, n)
     if cached:
-        Phi = work[r[_PHI]:r[_PHI] + n]
-        for i in range(n):
-            acc = 0.0
-            for j in range(n):
-                acc += Phi[i, j] * f0[j]
-            y1[i] = y0[i] + acc
+        if by_drive:
+            head[_V_CACHED] = V
+        _cached_flow(work, r, f0, y0, y1, n)
     else:
         counts[C_LU] += 1
         dy = work[MATRICES * m + _COL]
@@ -324,6 +339,29 @@ def affine_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, 
     field(y1p, par, V, f1p)
     counts[C_FIELD] += 1
     return 0.0
+
+
+@njit(STEP_SIG, cache=True, error_model="numpy")
+def affine_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
+    """The exact flow over ``h`` from ``y0`` (field value ``f0``) of a field with a constant Jacobian; error 0.
+
+    The flow matrix is reused while the step and the Jacobian repeat (module docstring, "Repeated steps")."""
+    return _flow_step(field, jacobian, n, y0p, f0p, par, V, h, y1p, f1p, workp, ldw, counts, False)
+
+
+@njit(STEP_SIG, cache=True, error_model="numpy")
+def affine_rest_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
+    """:func:`affine_kernel` for a field whose Jacobian is a function of ``par`` and ``V`` alone (the field at
+    rest of a model whose field at rest is affine, ``par`` the same for the scratch array's whole life: the
+    hybrid driver's stepper at rest, whose scratch array is the run's own).
+
+    A step of the cached step ``h`` and drive velocity ``V`` takes the cached flow matrix without evaluating
+    the Jacobian (the flow matrix depends on ``h`` and the Jacobian alone, and the Jacobian on ``V``); any
+    other step is :func:`affine_kernel`'s, which also keys the cache by ``V``.  The same steps as
+    :func:`affine_kernel`'s, to the bit, with fewer Jacobian evaluations.  The scratch array needs
+    :func:`work_shape` rows and at least 4 columns.
+    """
+    return _flow_step(field, jacobian, n, y0p, f0p, par, V, h, y1p, f1p, workp, ldw, counts, True)
 
 
 #: the array form of :func:`affine_kernel`, called from Python

@@ -2,7 +2,7 @@
 
 :func:`run` calls :func:`granfric.simulation.engine.hybrid.run_hybrid` with
 the model's compiled functions, the stepper of ``method`` and the stepper of
-the field at rest (the exact flow :func:`~granfric.simulation.engine.affine.affine_step`
+the field at rest (the exact flow :func:`~granfric.simulation.engine.affine.affine_rest_kernel`
 where that field is affine, :attr:`~granfric.simulation.engine.field_code.CompiledField.rest_affine`,
 else the stepper of ``method``), grows a buffer that fills (by
 :data:`BUFFER_GROWTH`, the run repeated) and returns the samples and events as
@@ -122,10 +122,12 @@ def _output_capacity(n_grid: int, t_end: float, dt: float, max_steps: int) -> in
 
 
 def _affine_step():
-    """The exact-flow stepper kernel of an affine field at rest (:mod:`granfric.simulation.engine.affine`)."""
-    from granfric.simulation.engine.affine import affine_kernel
+    """The exact-flow stepper kernel of an affine field at rest (:mod:`granfric.simulation.engine.affine`): the
+    one that keys its cache by the drive velocity, the run's parameters being fixed and its stepper at rest
+    having a scratch array of its own."""
+    from granfric.simulation.engine.affine import affine_rest_kernel
 
-    return first_class(affine_kernel)
+    return first_class(affine_rest_kernel)
 
 
 def _model_functions(cf) -> tuple:
