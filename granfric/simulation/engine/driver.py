@@ -61,9 +61,10 @@ class Stepper:
 
         return getattr(importlib.import_module(self.module), self.attr)
 
-    def kernel(self):
-        """The stepper of the pointer contract, which the driver calls (as a first-class function)."""
-        return first_class(pointer_form(self.load()))
+    def kernel(self, entry: bool = False):
+        """The stepper of the pointer contract, which the driver calls (as a first-class function,
+        :func:`~granfric.simulation.engine.signatures.first_class` of ``entry``)."""
+        return first_class(pointer_form(self.load()), entry)
 
 
 #: the compiled steppers by method name (each module is compiled and cached on its own)
@@ -121,18 +122,20 @@ def _output_capacity(n_grid: int, t_end: float, dt: float, max_steps: int) -> in
     return OUTPUT_BUFFER
 
 
-def _affine_step():
+def _affine_step(entry: bool = False):
     """The exact-flow stepper kernel of an affine field at rest (:mod:`granfric.simulation.engine.affine`): the
     one that keys its cache by the drive velocity, the run's parameters being fixed and its stepper at rest
     having a scratch array of its own."""
     from granfric.simulation.engine.affine import affine_rest_kernel
 
-    return first_class(affine_rest_kernel)
+    return first_class(affine_rest_kernel, entry)
 
 
-def _model_functions(cf) -> tuple:
-    """The pointer forms of ``cf``'s sliding field and Jacobian, field at rest and Jacobian, release function."""
-    return tuple(first_class(pointer_form(f)) for f in (cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release))
+def _model_functions(cf, entry: bool = False) -> tuple:
+    """The pointer forms of ``cf``'s sliding field and Jacobian, field at rest and Jacobian, release function (as
+    first-class functions, :func:`~granfric.simulation.engine.signatures.first_class` of ``entry``)."""
+    return tuple(first_class(pointer_form(f), entry)
+                 for f in (cf.slide, cf.slide_jac, cf.rest, cf.rest_jac, cf.release))
 
 
 @dataclass(frozen=True, eq=False)
@@ -374,9 +377,9 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
             _fixed_dt(st, x)
     else:
         a["dts"] = np.full(n_points, _fixed_dt(st, dt))
-    step = st.kernel()
-    rest_step = _affine_step() if cf.rest_affine else step
-    slide, slide_jac, rest, rest_jac, release = _model_functions(cf)
+    step = st.kernel(entry=True)          # one long call: the functions' own entries (first_class)
+    rest_step = _affine_step(entry=True) if cf.rest_affine else step
+    slide, slide_jac, rest, rest_jac, release = _model_functions(cf, entry=True)
     summary, y_last = np.full((n_points, B.N_SUMMARY), np.nan), np.full((n_points, n), np.nan)
     infos, counts = np.zeros((n_points, H.N_INFO), dtype=np.int64), np.zeros((n_points, N_COUNTS), dtype=np.int64)
     t_last = np.zeros(n_points)
@@ -391,7 +394,7 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         chunk = numba.set_parallel_chunksize(B.POINTS_PER_CHUNK)
         try:
             B.run_batch(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release,
-                        first_class(H.no_jump), cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"],
+                        first_class(H.no_jump, True), cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"],
                         sub["t_ends"], sub["t_from"], sub["t_mid"], float(rtol), sub["atol"], float(h_max), sub["dts"],
                         sub["seg_t"], sub["seg_V"], sub["hold_from"], sub["vtol"], int(max_steps), sub["lo"],
                         sub["hi"], sub["sec_v"], bool(sub["sec_on"]), sub["sec_t0"], int(cap_ev), s_sum, s_y, s_inf,

@@ -40,7 +40,11 @@ Stepper (the kernels of the modules ``dp8``, ``rodas4``, ``radau5`` and ``affine
 """
 from __future__ import annotations
 
+import functools
+
 from numba import njit, types
+from numba.core.dispatcher import Dispatcher
+from numba.core.types.function_type import CompileResultWAP
 
 from granfric.simulation.engine.pointers import row_ptr, vec_ptr
 
@@ -103,18 +107,24 @@ def pointer_form(function):
     return getattr(function, "kernel", function)
 
 
-def first_class(function):
-    """``function`` (a dispatcher of one explicit signature) as the first-class function the driver passes: the
-    dispatcher itself.
+@functools.cache
+def first_class(function, entry: bool = False):
+    """``function`` (a dispatcher of one explicit signature) as the first-class function the driver passes.
 
     numba unboxes a first-class argument into two addresses of the function: its C wrapper's and, for a
     dispatcher only, its own compiled entry's; the callee calls the entry when it has one (numba's calling
-    convention, no wrapper in between), else the wrapper.  A ``CompileResultWAP`` of the dispatcher's one
-    compilation carries the wrapper's address alone.  Measured (numba 0.68, lzh, fixed-step RK4): every call
-    through the wrapper made the driver's steps some 20-35% slower (the batch of dry_fit points 1.5x), while
-    unboxing a dispatcher costs some 20 us more per function and call than unboxing a ``CompileResultWAP``.
+    convention, no wrapper in between), else the wrapper.
+
+    ``entry`` False: a ``CompileResultWAP`` of the dispatcher's one compilation, which carries the wrapper's
+    address, taken once (unboxing a dispatcher looks up its compilation and both addresses at every call, some
+    20 us more per function).  ``entry`` True: the dispatcher itself, whose calls are faster (measured, numba
+    0.68, lzh: every call through the wrapper made the fixed-step RK4 batch's steps 1.5x slower): the choice of
+    a call that runs long, such as a batch, and not of the many short runs.  Anything else is returned as it is.
     """
-    return function
+    if entry or not isinstance(function, Dispatcher) or len(function.overloads) != 1:
+        return function
+    (cres,) = function.overloads.values()
+    return CompileResultWAP(cres)
 
 
 _CALL_SIG = types.float64(STEP, FIELD, JACOBIAN, VEC, VEC, VEC, types.float64, types.float64, types.float64, VEC,
