@@ -108,3 +108,35 @@ def test_rk4_needs_dt_and_the_adaptive_methods_refuse_it():
         _run(cf, par, [0.0, 0.0, 0.0], STUCK, 1.0, "rk4")
     with pytest.raises(ParameterError, match="controls its step"):
         _run(cf, par, [0.0, 0.0, 0.0], STUCK, 1.0, "dp8", dt=1e-4)
+
+
+@pytest.mark.parametrize("name, h", [("lzh", 1e-5), ("lzh-coupled", 1e-5), ("rate-state-two", 1e-7)])
+def test_a_model_s_own_rk4_steps_are_rk4_kernel_s_to_the_bit(name, h):
+    """The generated RK4 steps of a model (``rk4_slide_ptr``, ``rk4_rest_ptr``: the fields written in, the
+    driver's steppers for ``rk4``) against ``rk4_kernel`` on the model's field functions, 40 steps from the
+    steady state of its first preset with v * 1.05: the same states, field values and counts, bit for bit."""
+    from granfric.simulation.engine.rk4 import rk4_step
+    from granfric.simulation.engine.signatures import N_COUNTS, ArrayStepper
+
+    model = load_model(name)
+    cf = compiled_field(model)
+    p = model.values(next(iter(model.presets)))
+    par, V0 = cf.pack(p), p["V"]
+    for own, field in ((ArrayStepper(cf.rk4_slide_ptr), cf.slide), (ArrayStepper(cf.rk4_rest_ptr), cf.rest)):
+        runs = []
+        for step in (own, rk4_step):
+            y = np.array(steady_values(model, p)[0], dtype=float)
+            y[1] *= 1.05
+            f = np.empty(cf.n)
+            field(y, par, V0, f)
+            work, counts, out = np.zeros((16, 3 * cf.n)), np.zeros(N_COUNTS, dtype=np.int64), []
+            for _ in range(40):
+                y1, f1 = np.empty(cf.n), np.empty(cf.n)
+                assert step(field, cf.slide_jac, y, f, par, V0, h, 1e-8, np.ones(cf.n), y1, f1, work, counts) == 0.0
+                out.append(np.concatenate([y1, f1]))
+                y, f = y1, f1
+            runs.append((np.array(out), counts))
+        assert np.array_equal(runs[0][0], runs[1][0], equal_nan=True)
+        assert np.array_equal(runs[0][1], runs[1][1])
+        if field is cf.slide:
+            assert np.all(np.isfinite(runs[0][0])) and not np.array_equal(runs[0][0][0], runs[0][0][-1])

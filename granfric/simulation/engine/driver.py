@@ -4,7 +4,7 @@
 the model's compiled functions, the stepper of ``method`` and the stepper of
 the field at rest (the exact flow :func:`~granfric.simulation.engine.affine.affine_rest_kernel`
 where that field is affine, :attr:`~granfric.simulation.engine.field_code.CompiledField.rest_affine`,
-else the stepper of ``method``), grows a buffer that fills (by
+else the stepper of ``method``; for ``rk4`` the model's own RK4 steps, :func:`_steppers`), grows a buffer that fills (by
 :data:`BUFFER_GROWTH`, the run repeated) and returns the samples and events as
 a :class:`HybridRun`.
 
@@ -131,6 +131,24 @@ def _affine_step(entry: bool = False):
     return first_class(affine_rest_kernel, entry)
 
 
+def _steppers(cf, st: Stepper, entry: bool = False) -> tuple:
+    """The stepper kernels of the sliding phase and of the phase at rest of ``cf`` with method ``st``, as
+    first-class functions (:func:`~granfric.simulation.engine.signatures.first_class` of ``entry``).
+
+    The phase at rest takes the exact flow where its field is affine (:func:`_affine_step`), else the method's
+    stepper.  For ``rk4`` a model's own RK4 steps, its fields written in (``rk4_slide_ptr``, ``rk4_rest_ptr``
+    of :mod:`~granfric.simulation.engine.field_code`, the same steps as
+    :func:`~granfric.simulation.engine.rk4.rk4_kernel` to the bit), where ``cf`` has them (not the augmented
+    functions of a variational run).
+    """
+    slide_rk4, rest_rk4 = getattr(cf, "rk4_slide_ptr", None), getattr(cf, "rk4_rest_ptr", None)
+    if st.name == "rk4" and slide_rk4 is not None and rest_rk4 is not None:
+        step, at_rest = first_class(slide_rk4, entry), first_class(rest_rk4, entry)
+    else:
+        step = at_rest = st.kernel(entry)
+    return step, (_affine_step(entry) if cf.rest_affine else at_rest)
+
+
 def _model_functions(cf, entry: bool = False) -> tuple:
     """The pointer forms of ``cf``'s sliding field and Jacobian, field at rest and Jacobian, release function (as
     first-class functions, :func:`~granfric.simulation.engine.signatures.first_class` of ``entry``)."""
@@ -195,8 +213,7 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
 
     st = _stepper(method)
     fixed_dt = _fixed_dt(st, dt)
-    step = st.kernel()
-    rest_step = _affine_step() if cf.rest_affine else step
+    step, rest_step = _steppers(cf, st)
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf)
     jump = first_class(H.no_jump if jump is None else pointer_form(jump))
     grid = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
@@ -377,8 +394,7 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
             _fixed_dt(st, x)
     else:
         a["dts"] = np.full(n_points, _fixed_dt(st, dt))
-    step = st.kernel(entry=True)          # one long call: the functions' own entries (first_class)
-    rest_step = _affine_step(entry=True) if cf.rest_affine else step
+    step, rest_step = _steppers(cf, st, entry=True)          # one long call: the functions' own entries
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf, entry=True)
     summary, y_last = np.full((n_points, B.N_SUMMARY), np.nan), np.full((n_points, n), np.nan)
     infos, counts = np.zeros((n_points, H.N_INFO), dtype=np.int64), np.zeros((n_points, N_COUNTS), dtype=np.int64)
