@@ -70,7 +70,8 @@ from granfric.simulation.engine.linalg import lu_factor, lu_solve
 from granfric.simulation.engine.pointers import row_ptr
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, ArrayStepper
 
-__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_kernel", "affine_rest_kernel", "affine_step", "cache_rows", "work_shape"]
+__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_kernel", "affine_rest_kernel", "affine_step", "cache_rows",
+           "work_shape"]
 
 #: the coefficients b_0 ... b_13 of the numerator p13(x) = sum_j b_j x^j of the [13/13] Padé approximant of
 #: e^x (the denominator is p13(-x)), scaled to b_13 = 1: b_j = (26 - j)! / (j! (13 - j)!) (Higham 2005, Sec. 2
