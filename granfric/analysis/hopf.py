@@ -10,7 +10,7 @@ drive velocities; :func:`~granfric.analysis.lyapunov.lyapunov_core` gives l1
 and its error estimate at every point.  Of the real positive roots the largest
 one with a simple pair ``+- i omega`` on the axis is the critical stiffness.
 Models whose steady sliding or k* sympy cannot solve fall back to the numeric
-point-by-point route (:func:`steady_values`, :func:`model_k_star`).
+point-by-point route (:func:`steady_values`, :func:`critical_stiffness`).
 
 Ball route.  Where the estimate cannot decide the sign of l1 (or everywhere,
 ``certify='all'``) l1 is enclosed with

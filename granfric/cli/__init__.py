@@ -33,8 +33,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="granfric",
         description=(
-            "Certified answers for the dilatancy friction model of Lacombe, Zapperi & "
-            "Herrmann (2000): symbolic stability analysis, Hopf normal form, and direct "
+            "Certified answers for spring-slider friction models given as model files (the "
+            "dilatancy model of Lacombe, Zapperi & Herrmann (2000), rate-and-state laws, your "
+            "own): symbolic stability analysis, Hopf normal form, periodic orbits, and direct "
             "integration with a real stick phase.  All quantities are SI units."
         ),
     )

@@ -78,7 +78,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granfric.analysis.model_stability import steady_values
+from granfric.analysis.hopf import steady_values
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.engine.sensitivity import model_sensitivity
@@ -319,7 +319,7 @@ def lyapunov_exponents(model: Model, p: ModelParams, *, t_settle: float, t_total
     name = resolve_method(model, p, method, rtol, periodic=True)
     y = _settle(model, p, t_settle, y0, name, rtol)
     y_start = y.copy()
-    scale = default_atol(model, p, steady_values(model, p)[0], 1.0)
+    scale = default_atol(model, p, steady_values(p)[0], 1.0)
     K = int(math.floor((t_total - t_settle) / tau * (1 + 1e-12)))
     inc, resolved, singular, collapse, steps = _tangent_run(model, p, y, K, tau, n, name, rtol, scale)
     t = tau * np.arange(1, K + 1)

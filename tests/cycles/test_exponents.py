@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from granfric import find_cycle, preset
-from granfric.analysis.model_stability import jacobian_at, steady_values
+from granfric.analysis.hopf import jacobian_at, steady_values
 from granfric.cli import main
 from granfric.cycles.exponents import initial_frame, lyapunov_exponents
 from granfric.model.catalog import load_model
@@ -34,8 +34,8 @@ def _plane_condition(vec: np.ndarray, scale: np.ndarray) -> float:
 def test_stable_focus_exponents_are_the_real_parts_of_the_jacobian_eigenvalues():
     model = load_model("rate-state-ageing")
     p = model.values("lab")                               # k = 1000 N/m, twice k* = 500 N/m
-    y_ss = steady_values(model, p)[0]
-    lam, vec = np.linalg.eig(jacobian_at(model, p, True))
+    y_ss = steady_values(p)[0]
+    lam, vec = np.linalg.eig(jacobian_at(p, True))
     slow = np.argsort(-lam.real)[:2]                      # the focus; the third rate, -1e6 1/s, is out of reach
     t_run = 1000.0
     res = lyapunov_exponents(model, p, t_settle=1.0, t_total=1.0 + t_run, tau=2.0, y0=y_ss, n=2)
@@ -52,7 +52,7 @@ def test_stable_focus_exponents_are_the_real_parts_of_the_jacobian_eigenvalues()
 def test_a_stretch_below_the_runs_resolution_is_flagged_not_reported_as_an_exponent():
     model = load_model("rate-state-ageing")
     p = model.values("lab")
-    res = lyapunov_exponents(model, p, t_settle=1.0, t_total=65.0, tau=2.0, y0=steady_values(model, p)[0])
+    res = lyapunov_exponents(model, p, t_settle=1.0, t_total=65.0, tau=2.0, y0=steady_values(p)[0])
     assert res.resolved.tolist() == [True, True, False]   # exp(-1e6 * 2 s) is far below rtol
     assert np.all(np.isfinite(res.exponents)) and np.all(np.isfinite(res.running))
 

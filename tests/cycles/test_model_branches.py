@@ -19,8 +19,7 @@ import sympy as sp
 from _normal_form import critical_eigenvalue, normal_form_fold_offset
 from scipy.integrate import solve_ivp
 
-from granfric.analysis.hopf import hopf_curve
-from granfric.analysis.model_stability import steady_values
+from granfric.analysis.hopf import hopf_curve, steady_values
 from granfric.cycles.continuation import continue_cycles
 from granfric.cycles.continuer import Settings, continue_branch
 from granfric.model.catalog import load_model
@@ -138,7 +137,7 @@ def test_fold_distance_prefactor_is_the_normal_forms(folds):
 # ---------------------------------------------------------------------------
 def _scipy_map(model, p, rtol):
     """``x -> (P(x), T(x))`` on v = V (upward) by DOP853 on the field in coordinates ``u = y - y_ss``."""
-    y_ss = steady_values(model, p)[0]
+    y_ss = steady_values(p)[0]
     ys = model.state_symbols(True)
     field = [sp.sympify(f).subs(p.subs()) for f in model.field(True)]
     f = sp.lambdify([ys], field)

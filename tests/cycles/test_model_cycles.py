@@ -10,8 +10,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from granfric import find_cycle, preset
-from granfric.analysis.hopf import critical_stiffness, jacobian_at
-from granfric.analysis.model_stability import steady_values
+from granfric.analysis.hopf import critical_stiffness, jacobian_at, steady_values
 from granfric.cycles.cycle import CycleError
 from granfric.model.catalog import load_model
 from granfric.simulation.model_run import default_atol
@@ -50,7 +49,7 @@ def _scipy_return(model, p, y0, T):
         return y[1] - V
     section.direction = 1.0
 
-    atol = 1e-12 * default_atol(model, p, steady_values(model, p)[0], 1.0)
+    atol = 1e-12 * default_atol(model, p, steady_values(p)[0], 1.0)
     sol = solve_ivp(lambda t, y: f(y), (0.0, 1.5 * T), y0, method="Radau", rtol=1e-12, atol=atol,
                     jac=lambda t, y: np.array(J(y), dtype=float), events=section)
     t_ev = sol.t_events[0]
@@ -65,7 +64,7 @@ def test_small_rate_state_cycle_returns_as_scipy_says(near_hopf):
     assert orbit.kind == "smooth" and orbit.period == pytest.approx(T_lin, rel=2e-3)
     T_ref, y_ref = _scipy_return(model, q, orbit.y0, orbit.period)
     assert T_ref == pytest.approx(orbit.period, rel=1e-9)                # measured: see the closing table
-    sc = default_atol(model, q, steady_values(model, q)[0], 1.0)
+    sc = default_atol(model, q, steady_values(q)[0], 1.0)
     assert np.max(np.abs(y_ref - orbit.y0) / (sc + np.abs(orbit.y0))) < 1e-8
     # the multiplier against central differences of scipy's return map (steps 1e-6 of each scale)
     x0 = orbit.y0

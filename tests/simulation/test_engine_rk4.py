@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from granfric import preset, simulate
-from granfric.analysis.model_stability import steady_values
+from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model
 from granfric.model.params import ParameterError
 from granfric.simulation.codes import EV_SLIP, SLIDE, ST_OK, STUCK
@@ -40,7 +40,7 @@ def test_a_smooth_sliding_run_converges_with_order_4():
     """Sliding from steady sliding with v * 1.05 for 2 ms (no stick; v reaches 0 after 4.5 ms): the state at
     the end against dp8 at rtol 1e-13, at steps within RK4's stability region of the inertial time scale."""
     cf, par, p = _lzh()
-    y0 = np.array(steady_values(cf.model, p)[0], dtype=float)
+    y0 = np.array(steady_values(p)[0], dtype=float)
     y0[1] *= 1.05
     T, atol = 2e-3, 1e-13 * np.abs(y0)
     ref = _run(cf, par, y0, SLIDE, T, "dp8", atol=atol).y[-1]
@@ -125,7 +125,7 @@ def test_a_model_s_own_rk4_steps_are_rk4_kernel_s_to_the_bit(name, h):
     for own, field in ((ArrayStepper(cf.rk4_slide_ptr), cf.slide), (ArrayStepper(cf.rk4_rest_ptr), cf.rest)):
         runs = []
         for step in (own, rk4_step):
-            y = np.array(steady_values(model, p)[0], dtype=float)
+            y = np.array(steady_values(p)[0], dtype=float)
             y[1] *= 1.05
             f = np.empty(cf.n)
             field(y, par, V0, f)
