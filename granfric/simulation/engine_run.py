@@ -81,8 +81,6 @@ from granfric.simulation.codes import (
     ST_MAXSTEPS,
     ST_OK,
     STUCK,
-    VAR_S,
-    VAR_V,
     VTOL_REL,
 )
 from granfric.simulation.contract import Extrema
@@ -94,10 +92,6 @@ from granfric.simulation.engine.hybrid import (
     EV_EXTREMUM,
     EV_SECTION,
     ST_CANNOT_STICK,
-    X_S_MAX,
-    X_S_MIN,
-    X_V_MAX,
-    X_V_MIN,
 )
 from granfric.simulation.result import Event, IntegrationError, SimResult, state_units, status_message
 
@@ -137,9 +131,10 @@ class CannotStickError(IntegrationError):
     """The slider velocity reached 0 in a model whose static friction ``F(0, q)`` is not finite."""
 
 
-#: the located extrema of the hybrid driver (its codes X_*) as (column, kind) of :class:`Extrema`
-EXTREMUM_CODES = {X_S_MIN: (VAR_S, EXT_MIN), X_S_MAX: (VAR_S, EXT_MAX), X_V_MIN: (VAR_V, EXT_MIN),
-                  X_V_MAX: (VAR_V, EXT_MAX)}
+def extremum_column(code: int) -> tuple[int, int]:
+    """A located extremum of the hybrid driver (its code, :func:`~granfric.simulation.engine.hybrid.extremum_code`)
+    as (column, kind) of :class:`Extrema`."""
+    return int(code) // 2, EXT_MAX if int(code) % 2 else EXT_MIN
 
 
 # --------------------------------------------------------------------------- setup
@@ -492,11 +487,12 @@ def _start(model: Model, p: ModelParams, y0, rtol: float) -> np.ndarray | None:
 
 
 def engine_extrema(r: driver.HybridRun, y0: np.ndarray) -> Extrema:
-    """The located extrema of v and s of ``r`` and the states at its phase boundaries (start, events, end)."""
+    """The located extrema of every state column of ``r`` and the states at its phase boundaries (start, events,
+    end)."""
     n = y0.size
     bnd = r.ev_kind < EV_SECTION
     ext = (r.ev_kind == EV_EXTREMUM) & ~np.isin(r.ev_t, r.ev_t[bnd])   # one at a phase boundary is the boundary
-    codes = [EXTREMUM_CODES[int(c)] for c in r.ev_residual[ext]]
+    codes = [extremum_column(int(c)) for c in r.ev_residual[ext]]
     t = np.concatenate([[0.0], r.ev_t[ext], r.ev_t[bnd], r.t[-1:]])
     y = np.concatenate([y0[None, :n], r.ev_y[ext][:, :n], r.ev_y[bnd][:, :n], r.y[-1:, :n]])
     var = np.array([-1] + [c[0] for c in codes] + [-1] * (int(bnd.sum()) + min(1, r.t.size)), dtype=np.int64)

@@ -6,14 +6,13 @@ the model's state variables (the paper's model ``lzh``: the dilatancy ``z``).
 
 Routes (:func:`simulate`, one dispatch on the model file)
 --------------------------------------------------------
-the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), every method
+the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), every method of the kernels
     run on the kernels generated from :data:`granfric.model.equations.LZH2000`
     (:func:`_run_kernels`) until the compiled engine matches them.  The engine
-    lacks, for this model: the located extrema of z (the summaries' ``z_max``,
-    the range check between samples), the quasi-static system (m = 0,
-    ``inertia=False``), the continuation without events (``stick=False``), and
-    speed (rodas4 1.3-2.4x, rk4 11x the kernels' CPU time).  ``"radau5"``, which
-    the kernels do not have, is refused there (on the engine it would miss the extrema of z).
+    lacks, for this model: the quasi-static system (m = 0, ``inertia=False``),
+    the continuation without events (``stick=False``), and the kernels' speed
+    of their rodas4 single runs and of their batches.  ``"radau5"``, which the
+    kernels do not have, runs on the engine (inertia and stick on).
 every other model file
     the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
     the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`,
@@ -368,11 +367,7 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
     drive, inertia = _check_drive(params, drive, inertia)
     t_eval = _output_times(t_eval, n_out, t_end)
     on_range = on_range or ("raise" if stick else "warn")
-    if _on_paper_kernels(params):
-        if method not in (AUTO, *KERNEL_METHODS):
-            raise ParameterError(f"method {method!r} runs on the compiled engine, which does not locate the extrema "
-                                 f"of z of the paper's model {params.model.name!r}; it takes "
-                                 f"{', '.join((AUTO, *KERNEL_METHODS))}")
+    if _on_paper_kernels(params, method):
         if max_step != math.inf:
             raise ParameterError(f"max_step = {max_step!r} s: the paper's kernels, which run model "
                                  f"{params.model.name!r} with method {method!r}, take no bound on the step")
@@ -390,12 +385,13 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
                       partial=bool(partial), on_range=on_range, t_wall=t_wall)
 
 
-def _on_paper_kernels(params: ModelParams) -> bool:
+def _on_paper_kernels(params: ModelParams, method: str) -> bool:
     """True where :func:`simulate` runs on the paper's generated kernels: the paper's model files
-    (:data:`PAPER_MODELS`), with every method of the kernels (:data:`KERNEL_METHODS` and ``"auto"``).
+    (:data:`PAPER_MODELS`) with a method of the kernels (:data:`KERNEL_METHODS` and ``"auto"``).
 
     The paper's model files run on their generated kernels until the compiled engine matches them; the
-    engine lacks the located extrema of z, the quasi-static system (m = 0), the continuation without
-    events (``stick=False``), and the kernels' speed on this model (rodas4 1.3-2.4x, rk4 11x their CPU time).
+    engine lacks the quasi-static system (m = 0), the continuation without events (``stick=False``), and
+    the kernels' speed on this model for rodas4 and the batches.  Their other method, ``"radau5"``, runs on
+    the engine.
     """
-    return params.model.name in PAPER_MODELS
+    return params.model.name in PAPER_MODELS and method in (AUTO, *KERNEL_METHODS)

@@ -125,6 +125,51 @@ def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
     assert abs(run_summary(run).v_max - v_ref.max()) <= SAMPLE_TOLS * tol.max()
 
 
+@pytest.mark.parametrize("name", ["rate-state-ageing", "rate-state-two"])
+def test_located_extrema_of_every_state_variable_agree_with_scipy(name):
+    """k = 0.95 k*: the growing oscillation's extrema of each state variable q_i (one for the ageing law, two
+    for rate-state-two), each located by the engine, against scipy Radau at rtol 1e-12 with its own events on
+    dq_i/dt = 0; at each located one the rate dq_i/dt is 0 to the tolerance."""
+    import sympy as sp
+    from scipy.integrate import solve_ivp
+
+    from granfric.analysis.hopf import critical_stiffness
+    from granfric.simulation.codes import EXT_MAX
+
+    model = load_model(name)
+    p = model.values("lab")
+    p = p.replace(k=0.95 * critical_stiffness(p))
+    y0 = np.array(steady_values(p)[0], dtype=float)
+    y0[0] *= 1.001
+    rtol = 1e-10
+    run = simulate_model(model, p, 500.0, y0=y0, rtol=rtol)
+    ys, subs = model.state_symbols(True), p.subs()
+    field = sp.Matrix([sp.sympify(f).subs(subs) for f in model.field(True)])
+    f, J = sp.lambdify([ys], list(field)), sp.lambdify([ys], field.jacobian(list(ys)).tolist())
+
+    def rate(j):
+        def g(t, y):
+            return f(y)[j]
+        return g
+    columns = range(2, y0.size)
+    sc = _scale(model, p)
+    ref = solve_ivp(lambda t, y: f(y), (0.0, 500.0), y0, method="Radau", rtol=REF_RTOL, atol=REF_RTOL * sc,
+                    jac=lambda t, y: np.array(J(y), dtype=float), events=[rate(j) for j in columns])
+    ex = run.extrema
+    for i, j in enumerate(columns):
+        mine = ex.var == j
+        later = ref.t_events[i] > 0.0          # dq/dt = 0 at the start (steady sliding's q): not an extremum
+        t_ref, y_ref = ref.t_events[i][later], ref.y_events[i][later]
+        assert mine.sum() == t_ref.size >= 4
+        tol = run.atol[j] + rtol * np.abs(y_ref[:, j])
+        assert np.max(np.abs(ex.y[mine, j] - y_ref[:, j]) / tol) <= SAMPLE_TOLS
+        # a maximum where the rate falls through 0 (d2q/dt2 = (J f)_j < 0 at the reference's event), else a minimum
+        falling = np.array([(np.array(J(y), dtype=float) @ np.array(f(y), dtype=float))[j] < 0 for y in y_ref])
+        assert np.array_equal(ex.kind[mine] == EXT_MAX, falling)
+        rates = np.array([f(y)[j] for y in ex.y[mine]])
+        assert np.max(np.abs(rates)) <= SAMPLE_TOLS * rtol * np.max(np.abs(np.array([f(y)[j] for y in run.y])))
+
+
 def test_a_run_that_fills_its_buffers_is_repeated_with_larger_ones_and_returns_the_same(monkeypatch):
     """The lzh dry run from rest (20 events, about 2,000 samples at rtol 1e-6) with buffers of 64 samples and 4
     events: grown by BUFFER_GROWTH and the run repeated; samples, events and counts as with the default capacities."""

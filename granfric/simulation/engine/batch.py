@@ -170,7 +170,7 @@ def _summarise(acc, ev_t, ev_k, ev_y, ev_r, ne, stuck0, can_stick, row):
             code = int(ev_r[e])
             if code == H.X_V_MAX or code == H.X_V_MIN:
                 row[S_VMIN], row[S_VMAX] = min(row[S_VMIN], ev_y[e, 1]), max(row[S_VMAX], ev_y[e, 1])
-            else:
+            elif code == H.X_S_MAX or code == H.X_S_MIN:
                 row[S_SMIN], row[S_SMAX] = min(row[S_SMIN], ev_y[e, 0]), max(row[S_SMAX], ev_y[e, 0])
     row[S_REST_LATE] = 1.0 if rest_late else 0.0
     row[S_N_STICK], row[S_N_SLIP], row[S_N_SECTION] = n_stick, n_slip, n_sec

@@ -29,9 +29,10 @@ choice, :func:`granfric.simulation.engine.driver.run`).  Every step, sub-step,
 located event and sample of a phase is taken by the phase's stepper.
 
 Drive segments (``seg_t``, ``seg_V``: start times and velocities) and the hold
-are step boundaries.  Every extremum of v (its rate turns) and of s (v
-crosses V) inside a sliding piece is located and recorded (kind
-``EV_EXTREMUM``, residual the code ``X_*``).  A Poincaré section ``v = sec_v``
+are step boundaries.  Every extremum of v (its rate turns), of s (v
+crosses V) and of each state variable q_i (its rate turns) inside a sliding
+piece is located and recorded (kind ``EV_EXTREMUM``, residual the code
+:func:`extremum_code` of the column and the kind).  A Poincaré section ``v = sec_v``
 crossed upward while sliding is an event too when ``sec_n > 0``: each
 crossing after ``sec_t0`` is located and recorded (kind ``EV_SECTION``), and
 the run ends at the ``sec_n``-th, with the located crossing as its last
@@ -129,6 +130,7 @@ __all__ = [
     "X_S_MIN",
     "X_V_MAX",
     "X_V_MIN",
+    "extremum_code",
     "no_jump",
     "run_hybrid",
 ]
@@ -156,10 +158,19 @@ SAFETY, GROW, SHRINK = 0.9, 5.0, 0.2
 #: event kinds recorded (numbers of :data:`granfric.simulation.codes.EVENT_NAMES`, and the section crossing)
 _STICK, _SLIP, _HOLD = EV_STICK, EV_SLIP, EV_HOLD
 EV_SECTION = 3
-#: an extremum of the slider velocity or of the spring stretch inside a sliding piece, located; its residual
-#: is the code X_* of what it is
+#: an extremum of a state column inside a sliding piece, located; its residual is the code of what it is:
+#: 2 j for a minimum of column j, 2 j + 1 for a maximum (:func:`extremum_code`)
 EV_EXTREMUM = 4
 X_S_MIN, X_S_MAX, X_V_MIN, X_V_MAX = 0, 1, 2, 3
+#: first event kind of :func:`_value` for the rate of a state variable q_i (column 2 + i): 6 + 2 i, its maximum
+#: (the rate positive before it), 7 + 2 i its minimum
+_KIND_Q = 6
+
+
+def extremum_code(column: int, maximum: bool) -> int:
+    """The residual of an ``EV_EXTREMUM`` event: ``2 column + 1`` for a maximum of the state column, ``2 column``
+    for a minimum (``X_S_MIN`` ... ``X_V_MAX`` for s and v)."""
+    return 2 * int(column) + (1 if maximum else 0)
 #: the sample accumulator ``acc`` of :func:`run_hybrid` (a batch run writes no samples): inputs, the window
 #: bounds t_from <= t_mid; then over the samples of [t_from, t_mid] (early) and t >= t_mid (late) the min and max
 #: of v and the count, the late samples stuck and held; over t >= t_from the min and max of v and s; the count
@@ -196,11 +207,17 @@ def _pcopy(dst, src, n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _turns(y, f, ys, fs, V):
-    """Whether v has an extremum (its rate turns) or s has one (v crosses V) in a sliding piece from ``(y, f)``
-    to ``(ys, fs)``: where :func:`_extrema` locates one."""
+def _turns(y, f, ys, fs, V, m):
+    """Whether v has an extremum (its rate turns), s has one (v crosses V) or a state variable of the ``m``
+    state columns has one (its rate turns) in a sliding piece from ``(y, f)`` to ``(ys, fs)``: where
+    :func:`_extrema` locates one."""
     a0, a1, v0, v1 = f[1], fs[1], y[1], ys[1]
-    return a0 > 0.0 > a1 or a0 < 0.0 < a1 or v0 < V <= v1 or v0 > V >= v1
+    if a0 > 0.0 > a1 or a0 < 0.0 < a1 or v0 < V <= v1 or v0 > V >= v1:
+        return True
+    for j in range(2, m):  # noqa: SIM110 (numba compiles loops, not generator expressions)
+        if f[j] > 0.0 > fs[j] or f[j] < 0.0 < fs[j]:
+            return True
+    return False
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -254,7 +271,11 @@ def _substep(step, F, J, y, f, par, V, tau, rtol, atol, ys, fs, work, counts, in
 @njit(cache=True, error_model="numpy", inline="always")
 def _value(kind, release, ys, fs, par, level):
     """Event function ``kind`` at a sub-step: 0 the velocity, 1 minus the acceleration, 2 minus the release
-    function, 3 ``level - v`` (the section), 4 the acceleration, 5 ``v - level``; each positive before its event."""
+    function, 3 ``level - v`` (the section), 4 the acceleration, 5 ``v - level``, ``6 + 2 i`` the rate of q_i
+    and ``7 + 2 i`` minus it; each positive before its event."""
+    if kind >= _KIND_Q:
+        r = fs[2 + (kind - _KIND_Q) // 2]
+        return r if (kind - _KIND_Q) % 2 == 0 else -r
     if kind == 0:
         return ys[1]
     if kind == 1:
@@ -352,9 +373,10 @@ def _record(ev_t, ev_k, ev_y, ev_r, info, t, kind, y, residual):
 
 @njit(cache=True, error_model="numpy")
 def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx, work, counts, info, t, ev_t, ev_k,
-             ev_y, ev_r):
-    """Locate and record the extrema of v (its rate turns) and of s (v crosses V) in a sliding piece
-    ``(t, t + tau]`` from ``(y, f)`` to ``(ys, fs)``; False when the event buffer is full."""
+             ev_y, ev_r, m):
+    """Locate and record the extrema of v (its rate turns), of s (v crosses V) and of the state variables of
+    the ``m`` state columns (their rates turn) in a sliding piece ``(t, t + tau]`` from ``(y, f)`` to
+    ``(ys, fs)``; False when the event buffer is full."""
     ok = True
     if f[1] > 0.0 > fs[1] or f[1] < 0.0 < fs[1]:
         vmax = f[1] > 0.0
@@ -368,6 +390,14 @@ def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx,
         tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work, counts,
                      info, t, V)
         ok = ok and _record(ev_t, ev_k, ev_y, ev_r, info, t + tx, EV_EXTREMUM, yx, X_S_MAX if smax else X_S_MIN)
+    for j in range(2, m):
+        if f[j] > 0.0 > fs[j] or f[j] < 0.0 < fs[j]:
+            qmax = f[j] > 0.0
+            kind = _KIND_Q + 2 * (j - 2) + (0 if qmax else 1)
+            fa, fb = (f[j], fs[j]) if qmax else (-f[j], -fs[j])
+            tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work,
+                         counts, info, t)
+            ok = ok and _record(ev_t, ev_k, ev_y, ev_r, info, t + tx, EV_EXTREMUM, yx, 2 * j + (1 if qmax else 0))
     return ok
 
 
@@ -489,6 +519,7 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     yp, fp, y1p, f1p, ysp, fsp = vec_ptr(y), vec_ptr(f), vec_ptr(y1), vec_ptr(f1), vec_ptr(ys), vec_ptr(fs)
     parp, atolp, cntp, infop = vec_ptr(par), vec_ptr(atol), vec_ptr(counts), vec_ptr(info)
     nb = block_structure(n, atol)
+    m = nb if nb > 0 else n             # the model's state columns (the first nb of an augmented state)
     out = _output(out_t, out_y, out_ph, acc)
     grid = t_eval.size > 0
     phase = phase0
@@ -563,9 +594,9 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
         elif not _write(out, infop, t_next, ysp, n, phase):
             info[I_STATUS] = ST_EVBUF
             return t
-        if phase == SLIDE and tau > 0.0 and _turns(y, f, ys, fs, V) and not _extrema(
+        if phase == SLIDE and tau > 0.0 and _turns(y, f, ys, fs, V, m) and not _extrema(
                 stepper, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, y1, f1, W, counts, info, t, ev_t, ev_k,
-                ev_y, ev_r):
+                ev_y, ev_r, m):
             info[I_STATUS] = ST_EVBUF
             return t
         if sec_n > 0 and phase == SLIDE and t + tau > sec_t0 and y[1] < sec_v <= ys[1]:

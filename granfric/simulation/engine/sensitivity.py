@@ -169,10 +169,10 @@ def model_sensitivity(model: Model, p: ModelParams, t_end: float, *, params=None
     N, n = Y0.size, s.y0.size
     lo, hi = np.full(N, -np.inf), np.full(N, np.inf)
     lo[:n], hi[:n] = s.lo, s.hi
-    # an implicit method takes its block stepper, the structure (n) riding on atol (driver.BLOCK_STEPPERS)
-    stepper, aug_atol = s.method, augmented_atol(s.atol, s.rtol, values)
-    if stepper in driver.BLOCK_STEPPERS:
-        stepper, aug_atol = driver.BLOCK_STEPPERS[stepper], block_atol(aug_atol, n)
+    # the structure (n) rides on atol for every method: the driver locates the extrema of the n state columns
+    # only, and an implicit method takes its block stepper (driver.BLOCK_STEPPERS)
+    stepper, aug_atol = s.method, block_atol(augmented_atol(s.atol, s.rtol, values), n)
+    stepper = driver.BLOCK_STEPPERS.get(stepper, stepper)
     r = driver.run(cv, s.par, Y0, s.phase0, t_end, stepper, s.rtol, aug_atol, s.seg_t, s.seg_V, s.hold_from,
                    sample_grid(t_eval, t_end), int(max_steps), s.vtol, float(max_step), lo, hi, jump=cv.jump)
     check_run(s, r, int(max_steps))
