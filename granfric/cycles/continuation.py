@@ -34,8 +34,10 @@ fold
     and once per place; at a corner of the branch (a grazing that is also a turning point) the
     fold is the grazing point;
 grazing
-    :attr:`Cycle.grazing_distance` (``v_min/V`` while the slider never stops, ``-stuck/T`` once
-    it sticks): the smooth cycle touches v = 0 and becomes stick-slip;
+    the sign of :attr:`Cycle.grazing_distance` (``v_min/V`` while the slider never stops,
+    ``-(stuck/T)^2`` once it sticks: the time stuck grows as the square root of the distance past
+    grazing, a side regula falsi would creep along): the smooth cycle touches v = 0 and becomes
+    stick-slip;
 period doubling
     ``mu + 1`` for the most negative real multiplier;
 hopf
@@ -190,6 +192,17 @@ def _pd_test(c: Cycle) -> float:
     return min(real) + 1.0 if real else 1.0
 
 
+def _grazing_test(c: Cycle) -> float:
+    """:attr:`Cycle.grazing_distance` with its stick-slip side squared: ``v_min/V``, ``-(stuck/T)^2``.
+
+    The same sign, hence the same zero, without the square-root side (the time stuck grows as the
+    square root of the distance past grazing), on which regula falsi creeps toward the zero from the
+    smooth side.
+    """
+    d = c.grazing_distance
+    return d if d >= 0 else -d * d
+
+
 @dataclass(frozen=True, eq=False)
 class _Local:
     x: np.ndarray
@@ -275,7 +288,7 @@ class CycleProblem:
         return measure_cycle(loc.mp, loc.x, loc.T, loc.run, loc.derivatives.DP, residual=float(np.max(np.abs(R))))
 
     def tests(self, w: np.ndarray, tangent: np.ndarray, data: Cycle) -> list[float]:
-        return [float(tangent[self.parameter_index]), data.grazing_distance, _pd_test(data)]
+        return [float(tangent[self.parameter_index]), _grazing_test(data), _pd_test(data)]
 
     def unresolved(self, w: np.ndarray, data: Cycle) -> bool:
         """A smooth cycle the periodicity condition cannot tell from its Hopf point: its largest multiplier and

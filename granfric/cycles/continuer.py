@@ -249,17 +249,19 @@ _FAILURES = (ArithmeticError, ValueError, RuntimeError, np.linalg.LinAlgError)
 
 
 def correct(problem: Problem, w_a: np.ndarray, t_a: np.ndarray, sigma: float, settings: Settings,
-            counts: _Counts | None = None, chord: np.ndarray | None = None
+            counts: _Counts | None = None, chord: np.ndarray | None = None, start: np.ndarray | None = None
             ) -> tuple[np.ndarray, np.ndarray, int, float] | None:
-    """Newton on Eq. C2 from ``w_a + sigma t_a``: ``(w, R_w(w), iterations, max|R|)``, or None on failure.
+    """Newton on Eq. C2 from ``w_a + sigma t_a`` (or from ``start``): ``(w, R_w(w), iterations, max|R|)``, or
+    None on failure.
 
     With ``chord`` (a Jacobian near ``w_a``, e.g. the one at ``w_a``) the iterations keep that
     matrix (the chord method) while each correction at least halves the previous one, and take a
     fresh Jacobian at every iterate once one does not.  The Jacobian returned is evaluated at the
-    converged ``w`` (for its tangent).
+    converged ``w`` (for its tangent).  ``start`` changes where Newton starts, not the point it
+    converges to (the hyperplane of Eq. C2 is that of ``sigma``).
     """
     counts = counts if counts is not None else _Counts()
-    w = w_a + sigma * t_a
+    w = w_a + sigma * t_a if start is None else np.array(start, dtype=float)
     prev = math.inf
     J = chord
     for it in range(1, settings.newton_maxiter + 1):
@@ -308,8 +310,13 @@ def _point(problem: Problem, got, t_prev: np.ndarray) -> Point | None:
 
 def _locate(problem: Problem, a: Point, b: Point, fn: Callable[[Point], float], settings: Settings,
             counts: _Counts) -> tuple[Point, float, float]:
-    """Illinois regula falsi for ``fn = 0`` in ``sigma`` along ``a.tangent`` (Eq. C3): point, value, bracket."""
+    """Illinois regula falsi for ``fn = 0`` in ``sigma`` along ``a.tangent`` (Eq. C3): point, value, bracket.
+
+    Each trial is corrected from the nearer end of the bracket moved along ``a.tangent`` to the
+    trial's ``sigma`` (the same hyperplane as from ``a``, and a start next to the curve).
+    """
     x0, x1 = 0.0, float(a.tangent @ (b.w - a.w))
+    p0, p1 = a, b
     f0, f1 = fn(a), fn(b)
     best, f_best = (a, f0) if abs(f0) < abs(f1) else (b, f1)
     for _ in range(settings.locate_maxiter):
@@ -318,7 +325,9 @@ def _locate(problem: Problem, a: Point, b: Point, fn: Callable[[Point], float], 
         x2 = x1 - f1 * (x1 - x0) / (f1 - f0) if f1 != f0 else 0.5 * (x0 + x1)
         if not min(x0, x1) < x2 < max(x0, x1):
             x2 = 0.5 * (x0 + x1)
-        got = correct(problem, a.w, a.tangent, x2, settings, counts, a.jacobian if settings.chord else None)
+        near, x_near = (p0, x0) if abs(x2 - x0) < abs(x2 - x1) else (p1, x1)
+        got = correct(problem, a.w, a.tangent, x2, settings, counts, a.jacobian if settings.chord else None,
+                      start=near.w + (x2 - x_near) * a.tangent)
         counts.locate_steps += 1
         pt = _point(problem, got, a.tangent) if got is not None else None
         if pt is None:
@@ -327,10 +336,10 @@ def _locate(problem: Problem, a: Point, b: Point, fn: Callable[[Point], float], 
         if abs(f2) <= abs(f_best):
             best, f_best = pt, f2
         if f2 * f1 < 0:
-            x0, f0 = x1, f1
+            x0, f0, p0 = x1, f1, p1
         else:
             f0 *= 0.5               # Illinois: the end kept has its value halved
-        x1, f1 = x2, f2
+        x1, f1, p1 = x2, f2, pt
     return best, f_best, abs(x1 - x0)
 
 
