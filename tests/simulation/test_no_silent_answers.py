@@ -29,15 +29,7 @@ CONCRETE = [name for name, entry in METHODS.items() if entry.concrete] + ["radau
 
 
 # ------------------------------------------------------------------ a growing oscillation is not steady
-RADAU5_ONE_STEP = pytest.mark.xfail(strict=True, reason=(
-    "radau5 (the engine) takes the whole 4 s in one accepted step from 1e-12 m off the unstable fixed point: the "
-    "first step from |y|/|f| alone is the span, and the L-stable step damps the growing mode its error estimate "
-    "does not see (v ptp 7e-9 V against 8.9e-5 V); a first step bounded by the second derivative's scale (Hairer, "
-    "Norsett & Wanner I, II.4) takes 92 steps and 8.4e-5 V"))
-
-
-@pytest.mark.parametrize("method", [pytest.param(m, marks=RADAU5_ONE_STEP) if m == "radau5" else m
-                                    for m in CONCRETE])
+@pytest.mark.parametrize("method", CONCRETE)
 def test_growing_oscillation_below_the_old_threshold_is_not_steady(method):
     p = DRY.replace(k=0.9 * float(k_star(DRY)))        # below k* (Eq. 9): the fixed point is unstable
     assert fixed_point_rate(p) > 0

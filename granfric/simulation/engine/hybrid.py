@@ -504,6 +504,32 @@ def _initial_step(y, f, span, h_max, rtol, atol):
 
 
 @njit(cache=True, error_model="numpy")
+def _curvature_bound(F, y, f, par, V, h0, rtol, atol, order, ys, fs):
+    """The first sliding step ``h0`` of :func:`_initial_step` bounded by the second derivative's scale
+    (Hairer, Norsett & Wanner, Solving ODEs I, Sec. II.4): ``d2 = |f(y + h0 f) - f| / h0`` in the weighted
+    norm (``ys``, ``fs`` scratch), ``h1 = (0.01 / max(|f|, d2))^(1/(order + 1))``: the step ``min(h0, h1)``
+    (the reference's ``min(100 h0, h1)`` never longer than ``h0``, so only a run that needs it changes).
+
+    Near an unstable fixed point ``|f|`` alone allows a step of the whole span, and an L-stable implicit
+    step that long damps the growing mode its error estimate does not see; ``d2`` carries the Jacobian.
+    """
+    n = y.size
+    for j in range(n):
+        ys[j] = y[j] + h0 * f[j]
+    F(vec_ptr(ys), vec_ptr(par), V, vec_ptr(fs))
+    d1 = 0.0
+    d2 = 0.0
+    for j in range(n):
+        sc = atol[j] + rtol * abs(y[j])
+        d1 += (f[j] / sc) ** 2
+        d2 += ((fs[j] - f[j]) / sc) ** 2
+    big = max(math.sqrt(d1 / n), math.sqrt(d2 / n) / h0)
+    if big <= 1e-15:
+        return h0
+    return min(h0, (0.01 / big) ** (1.0 / (order + 1.0)))
+
+
+@njit(cache=True, error_model="numpy")
 def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, par, y, phase0, t_end,
          rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n, sec_t0, out_t,
          out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc, f, y1, f1, ys, fs, work, rwork):
@@ -539,6 +565,8 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
         ie = _samples(t_eval, 0, t, y, f, t, phase, stepper, F, J, par, V, rtol, atol, ys, fs, W, counts, info,
                       out, 1)
     h = dt if dt > 0.0 else _initial_step(y, f, t_end, h_max, rtol, atol)
+    if dt <= 0.0 and phase == SLIDE:
+        h = _curvature_bound(F, y, f, par, V, h, rtol, atol, order, ys, fs)
     zero_phases = 0
     n_sec = 0
     expo = -1.0 / (order + 1.0)
