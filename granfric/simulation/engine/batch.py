@@ -50,7 +50,8 @@ threads as on 1, CPU time equal to wall time, while a prange loop of plain
 arithmetic runs 2x faster; the cause is not found yet, so the gain over a loop
 of single runs is the Python overhead per point saved.  Compiled once for every model (the
 model's functions and the steppers are first-class arguments, as in the
-hybrid driver), and cached on disk.
+hybrid driver), and cached on disk.  A summary reads the located extrema of v and s (codes ``X_V_*``,
+``X_S_*``) and passes over those of the state variables.
 
 The compiled batch contains the driver's code (numba links it in), but numba's disk cache of it is keyed by
 this file only: a change of :mod:`~granfric.simulation.engine.hybrid` must come with a change of this file,
