@@ -69,15 +69,16 @@ def range_tolerance(lo: float, hi: float, rtol: float | None) -> float:
 
 
 def range_exit(t: np.ndarray, z: np.ndarray, lo: float, hi: float, tol: float) -> RangeExit | None:
-    """How z first leaves ``[lo - tol, hi + tol]``, or None if it never does.
+    """How a state variable (z of the paper's model) first leaves ``[lo - tol, hi + tol]``, or None if it
+    never does (the crossing time interpolated between the last value inside and the first outside).
 
     Parameters
     ----------
     t, z : ndarray
-        Times (s), in order, and z (m) of every known state of the run: its samples and
-        located extrema (:func:`granfric.simulation.between.known_states`).
+        Times (s), in order, and the variable (in its unit; z in m) at every known state of the run: its
+        samples and located extrema (:func:`granfric.simulation.between.known_states`).
     lo, hi, tol : float
-        The range and the tolerance (m).
+        The range and the tolerance (the variable's unit).
     """
     tt, zz = np.asarray(t, float), np.asarray(z, float)
     bad = (zz < lo - tol) | (zz > hi + tol)

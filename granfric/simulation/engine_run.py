@@ -84,7 +84,7 @@ from granfric.simulation.codes import (
     VTOL_REL,
 )
 from granfric.simulation.contract import Extrema
-from granfric.simulation.domain import RANGE_TOL_MIN, RANGE_TOL_RTOLS, RangeExit, RangeWarning, range_cause
+from granfric.simulation.domain import RANGE_TOL_MIN, RANGE_TOL_RTOLS, RangeWarning, range_cause, range_exit
 from granfric.simulation.drive import Drive
 from granfric.simulation.engine import driver
 from granfric.simulation.engine.field_code import CompiledField, compiled_field
@@ -275,22 +275,6 @@ def _range_bounds(model: Model, p: ModelParams, rtol: float) -> list[tuple[int, 
     return out
 
 
-def _range_exit(t: np.ndarray, x: np.ndarray, lo: float, hi: float, tol: float) -> RangeExit | None:
-    """How the samples ``x(t)`` first leave ``[lo - tol, hi + tol]`` (the crossing interpolated), or None."""
-    bad = (x < lo - tol) | (x > hi + tol)
-    if not bad.any():
-        return None
-    i = int(np.argmax(bad))
-    below = x[i] < lo
-    bound = lo if below else hi
-    tc = float(t[i])
-    if i > 0 and x[i] != x[i - 1]:
-        tc = float(t[i - 1] + (bound - x[i - 1]) / (x[i] - x[i - 1]) * (t[i] - t[i - 1]))
-    j = int(np.argmin(x) if below else np.argmax(x))
-    return RangeExit(t=tc, bound="lower" if below else "upper", bound_value=bound, worst=float(x[j]),
-                     t_worst=float(t[j]))
-
-
 def range_warnings(p: ModelParams, rtol: float | None, t: np.ndarray, y: np.ndarray, on_range: str = "raise") \
         -> tuple[str, ...]:
     """The range check of the known states ``y`` at ``t`` (samples and located extrema, in time order):
@@ -301,7 +285,7 @@ def range_warnings(p: ModelParams, rtol: float | None, t: np.ndarray, y: np.ndar
     units = state_units(model)
     out = []
     for col, name, lo, hi, tol in _range_bounds(model, p, RANGE_TOL_MIN / RANGE_TOL_RTOLS if rtol is None else rtol):
-        ex = _range_exit(t, y[:, col], lo, hi, tol)
+        ex = range_exit(t, y[:, col], lo, hi, tol)
         if ex is None:
             continue
         u = units[col]
