@@ -18,8 +18,10 @@ def test_continuation_json_and_plot(tmp_path, capsys):
     assert branch["start"] == "hopf"
     pts = branch["points"]
     assert {"V", "k", "period", "amplitude", "v_max", "kind", "stable", "multipliers"} <= set(pts[0])
-    # the last point is located on the bound, to the corrector's tolerance
-    assert all(p["k"] == 800.0 and 9.8e-5 <= p["V"] <= 1.02e-4 * (1 + 1e-12) for p in pts)
+    # the last point is located on a bound (past the fold the stable stick-slip branch runs down to the lower
+    # one), to the corrector's tolerance
+    assert all(p["k"] == 800.0 and 9.8e-5 * (1 - 1e-12) <= p["V"] <= 1.02e-4 * (1 + 1e-12) for p in pts)
+    assert min(abs(pts[-1]["V"] / b - 1) for b in (9.8e-5, 1.02e-4)) <= 1e-12
     assert all(len(m) == 2 for p in pts for m in p["multipliers"])
     assert {p["kind"] for p in pts} == {"smooth", "stick-slip"}
     types = [s["type"] for s in data["special_points"]]
