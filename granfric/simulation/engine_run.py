@@ -235,18 +235,24 @@ def check_run_args(t_end, rtol, n_out, max_step, max_steps) -> float:
     return t_end
 
 
+def _state_vector(model: Model, y0) -> np.ndarray:
+    """``y0`` as a state ``(s, v, q...)`` of ``model``: :class:`ParameterError` unless it has one finite value
+    per column."""
+    y = np.array(y0, dtype=float).ravel()
+    names = ("s", "v", *model.state)
+    if y.size != len(names) or not np.all(np.isfinite(y)):
+        raise ParameterError(f"y0 must be {len(names)} finite values ({', '.join(names)}), got {y0!r}")
+    return y
+
+
 def _initial_state(model: Model, p: ModelParams, y0, perturbation: float) -> tuple[np.ndarray, np.ndarray]:
     """``(y0, y_ss)``: the checked initial state (default: steady sliding, s scaled) and steady sliding."""
     y_ss, _route = steady_values(p)
-    n = 2 + len(model.state)
     if y0 is None:
         y = np.array(y_ss, dtype=float)
         y[0] *= 1.0 + float(perturbation)
         return y, y_ss
-    y = np.array(y0, dtype=float).ravel()
-    names = ("s", "v", *model.state)
-    if y.size != n or not np.all(np.isfinite(y)):
-        raise ParameterError(f"y0 must be {n} finite values ({', '.join(names)}), got {y0!r}")
+    y = _state_vector(model, y0)
     if y[1] < 0 or (y[1] == 0 and not model.can_stick):
         need = ">= 0" if model.can_stick else "> 0 (the model cannot stick)"
         raise ParameterError(f"y0 v = {y[1]!r} m/s: need v {need}")
@@ -297,11 +303,6 @@ def range_warnings(p: ModelParams, rtol: float | None, t: np.ndarray, y: np.ndar
         warnings.warn(msg, RangeWarning, stacklevel=4)
         out.append(msg)
     return tuple(out)
-
-
-def _check_range(model: Model, p: ModelParams, rtol: float, t: np.ndarray, y: np.ndarray) -> None:
-    """:class:`IntegrationError` at the first sample where a state variable is outside its range by more than tol."""
-    range_warnings(p, rtol, t, y, "raise")
 
 
 def _cannot_stick_text(model: Model, t: float, what: str) -> str:
@@ -393,7 +394,7 @@ def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method
         np.asarray(atol, dtype=float), (n,)).copy()
     if not np.all(np.isfinite(tol) & (tol > 0)):
         raise ParameterError(f"atol = {atol!r}: need finite values > 0 (scalar or one per column)")
-    _check_range(model, p, rtol, np.zeros(1), y[None, :])
+    range_warnings(p, rtol, np.zeros(1), y[None, :], "raise")
     cf = compiled_field(model)
     par = cf.pack(p)
     seg_t, seg_V = drive.table(p["V"])
@@ -430,7 +431,7 @@ def run_events(r: driver.HybridRun, n: int) -> tuple[Event, ...]:
 def check_run(s: RunSetup, r: driver.HybridRun, max_steps: int) -> None:
     """The range check of the state columns of ``r``'s samples, then the error of a run that stopped early."""
     n = s.y0.size
-    _check_range(s.model, s.p, s.rtol, r.t, r.y[:, :n])
+    range_warnings(s.p, s.rtol, r.t, r.y[:, :n], "raise")
     _check_status(s.model, r, s.method, max_steps, float(np.max(np.abs(s.seg_V))))
 
 
@@ -456,10 +457,7 @@ def _start(model: Model, p: ModelParams, y0, rtol: float) -> np.ndarray | None:
         y0 = rest_state(model, p) if model.can_stick else None
     if y0 is None:
         return None
-    y = np.array(y0, dtype=float).ravel()
-    names = ("s", "v", *model.state)
-    if y.size != len(names) or not np.all(np.isfinite(y)):
-        raise ParameterError(f"y0 must be {len(names)} finite values ({', '.join(names)}), got {y0!r}")
+    y = _state_vector(model, y0)
     for col, name, lo, hi, _tol in _range_bounds(model, p, rtol):
         if not lo <= y[col] <= hi:
             u = state_units(model)[col]
