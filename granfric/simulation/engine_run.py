@@ -93,6 +93,7 @@ from granfric.simulation.engine.hybrid import (
     EV_SECTION,
     ST_CANNOT_STICK,
 )
+from granfric.simulation.methods import STIFF_RATIO
 from granfric.simulation.result import Event, IntegrationError, SimResult, state_units, status_message
 
 __all__ = [
@@ -118,9 +119,8 @@ __all__ = [
 
 #: values of ``method=``: the compiled steppers, and the rule between them
 METHODS = ("auto", *driver.STEPPERS)
-#: method="auto": a stiff stepper when the stiffness ratio at steady sliding exceeds this (module docstring)
-STIFF_RATIO = 1e4
-#: ... radau5 at rtol <= RADAU_RTOL, else rodas4 (rate-state-ageing lab k = 450 N/m, 2000 s: radau5 3997 steps
+#: method="auto": a stiff stepper when the stiffness ratio at steady sliding exceeds STIFF_RATIO (the one
+#: threshold of both routes, granfric.simulation.methods; module docstring) ... radau5 at rtol <= RADAU_RTOL, else rodas4 (rate-state-ageing lab k = 450 N/m, 2000 s: radau5 3997 steps
 #: and 2.6x faster than rodas4 at rtol 1e-8, 12528 steps and 5-11x at 1e-10; rodas4 faster at 1e-6)
 RADAU_RTOL = 1e-7
 #: default relative perturbation of the spring stretch of steady sliding at t = 0
