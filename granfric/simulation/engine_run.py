@@ -120,7 +120,8 @@ __all__ = [
 #: values of ``method=``: the compiled steppers, and the rule between them
 METHODS = ("auto", *driver.STEPPERS)
 #: method="auto": a stiff stepper when the stiffness ratio at steady sliding exceeds STIFF_RATIO (the one
-#: threshold of both routes, granfric.simulation.methods; module docstring) ... radau5 at rtol <= RADAU_RTOL, else rodas4 (rate-state-ageing lab k = 450 N/m, 2000 s: radau5 3997 steps
+#: threshold of both routes, granfric.simulation.methods; module docstring), radau5 at rtol <= RADAU_RTOL, else
+#: rodas4 (rate-state-ageing lab k = 450 N/m, 2000 s: radau5 3997 steps
 #: and 2.6x faster than rodas4 at rtol 1e-8, 12528 steps and 5-11x at 1e-10; rodas4 faster at 1e-6)
 RADAU_RTOL = 1e-7
 #: default relative perturbation of the spring stretch of steady sliding at t = 0
