@@ -126,7 +126,7 @@ def _cycle(args, p) -> int:
         raise ParameterError(f"--settle must be a finite time > 0 (s), got {args.settle!r}")
     c = find_cycle(p, settle=args.settle)
     if args.json:
-        from granfric.simulation.model_run import state_units
+        from granfric.simulation.engine_run import state_units
 
         names = ("s", "v", *c.model.state)
         sys.stdout.write(dump_json({"model": c.model.name, "preset": args.preset, "params": dict(c.params),

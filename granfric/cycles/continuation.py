@@ -77,7 +77,7 @@ from granfric.cycles.hopf_start import FIRST_AMPLITUDE, critical_real_part, hopf
 from granfric.model.params import ParameterError
 from granfric.model.spec import ModelParams
 from granfric.simulation.engine import driver
-from granfric.simulation.model_run import state_units
+from granfric.simulation.engine_run import state_units
 
 __all__ = ["SETTINGS", "SPECIAL_TYPES", "Branch", "CycleContinuation", "CycleProblem", "SpecialPoint",
            "continue_cycles", "parameter_unit"]

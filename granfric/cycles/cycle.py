@@ -47,7 +47,7 @@ from granfric.simulation.engine import driver
 from granfric.simulation.engine.field_code import CompiledField, compiled_field
 from granfric.simulation.engine.hybrid import EV_EXTREMUM, EV_SECTION
 from granfric.simulation.engine.sensitivity import model_sensitivity
-from granfric.simulation.model_run import default_atol, resolve_method
+from granfric.simulation.engine_run import default_atol, resolve_method
 
 __all__ = ["CYCLE_RTOL", "NEWTON_XTOL", "Cycle", "CycleError", "MapDerivatives", "SectionMap", "check_inertial",
            "find_cycle", "map_derivatives", "measure_cycle", "return_map", "section_map", "settle_guess"]

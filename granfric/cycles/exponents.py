@@ -82,7 +82,8 @@ from granfric.analysis.hopf import steady_values
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.engine.sensitivity import model_sensitivity
-from granfric.simulation.model_run import default_atol, resolve_method, simulate_model
+from granfric.simulation.engine_run import default_atol, resolve_method
+from granfric.simulation.model_run import simulate_model
 from granfric.simulation.result import IntegrationError
 
 __all__ = ["BATCHES", "MIN_INTERVALS", "RESOLUTION", "LyapunovExponents", "initial_frame", "lyapunov_exponents"]

@@ -72,7 +72,7 @@ from granfric.model.spec import Model, ModelParams
 from granfric.simulation.codes import SLIDE
 from granfric.simulation.engine import driver
 from granfric.simulation.engine.hybrid import EV_EXTREMUM
-from granfric.simulation.model_run import state_units
+from granfric.simulation.engine_run import state_units
 
 __all__ = ["BAUTIN_AMPLITUDE", "FOLD_FD_STEP", "FoldCurve", "FoldPoint", "FoldProblem", "FoldSpecialPoint",
            "fold_curve"]

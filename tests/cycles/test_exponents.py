@@ -21,7 +21,8 @@ from granfric.cycles.exponents import initial_frame, lyapunov_exponents
 from granfric.model.catalog import load_model
 from granfric.model.errors import GranfricError
 from granfric.simulation.engine.field_code import compiled_field
-from granfric.simulation.model_run import default_atol, simulate_model
+from granfric.simulation.engine_run import default_atol
+from granfric.simulation.model_run import simulate_model
 
 
 def _plane_condition(vec: np.ndarray, scale: np.ndarray) -> float:

@@ -13,7 +13,7 @@ from granfric import find_cycle, preset
 from granfric.analysis.hopf import critical_stiffness, jacobian_at, steady_values
 from granfric.cycles.cycle import CycleError
 from granfric.model.catalog import load_model
-from granfric.simulation.model_run import default_atol
+from granfric.simulation.engine_run import default_atol
 
 
 def test_lzh_file_values_and_the_paper_preset_give_one_cycle():

@@ -13,7 +13,8 @@ from _models import MEMORY
 from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.simulation.drive import Drive
-from granfric.simulation.model_run import default_atol, simulate_model
+from granfric.simulation.engine_run import default_atol
+from granfric.simulation.model_run import simulate_model
 
 #: the reference's tolerance
 REF_RTOL = 1e-12
@@ -88,7 +89,7 @@ def test_one_method_list_for_model_files():
     from granfric.cli.model_simulate import MODEL_METHODS as CLI_METHODS
     from granfric.scenes.parse import MODEL_METHODS as SCENE_METHODS
     from granfric.simulation.engine.driver import STEPPERS
-    from granfric.simulation.model_run import METHODS
+    from granfric.simulation.engine_run import METHODS
 
     assert METHODS == ("auto", *STEPPERS) == SCENE_METHODS == CLI_METHODS
 

@@ -25,7 +25,8 @@ from granfric.simulation.engine.affine import PADE_13, THETA_13, affine_step, wo
 from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine.pointers import vec_ptr
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, FIELD_SIG, JACOBIAN_SIG, N_COUNTS
-from granfric.simulation.model_run import default_atol, simulate_model
+from granfric.simulation.engine_run import default_atol
+from granfric.simulation.model_run import simulate_model
 
 EPS = np.finfo(float).eps
 #: largest error of one exact step, in units of eps max(1, h |A|_1) max(|y0|, |y(h)|) (the exponential's

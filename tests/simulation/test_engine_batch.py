@@ -19,7 +19,7 @@ from granfric.simulation.engine import batch as B
 from granfric.simulation.engine import driver
 from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine.hybrid import EV_EXTREMUM, X_V_MAX, X_V_MIN
-from granfric.simulation.model_run import default_atol
+from granfric.simulation.engine_run import default_atol
 
 RTOL = 1e-8
 #: (model, preset, overrides per point, duration per method): rate-state-ageing across k* (steady,

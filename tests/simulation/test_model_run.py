@@ -17,7 +17,8 @@ from granfric.analysis.hopf import critical_stiffness, jacobian_at, steady_value
 from granfric.analysis.stability import stability_point
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.model.params import ParameterError
-from granfric.simulation.model_run import CannotStickError, default_atol, simulate_model
+from granfric.simulation.engine_run import CannotStickError, default_atol
+from granfric.simulation.model_run import simulate_model
 from granfric.simulation.result import IntegrationError
 from granfric.simulation.summary import run_summary
 

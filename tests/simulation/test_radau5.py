@@ -19,7 +19,8 @@ from granfric.simulation.engine.driver import STEPPERS
 from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine.radau5 import FAILED_ERROR, radau5_step, work_shape
 from granfric.simulation.engine.rodas4 import rodas4_step
-from granfric.simulation.model_run import default_atol, simulate_model
+from granfric.simulation.engine_run import default_atol
+from granfric.simulation.model_run import simulate_model
 
 #: a linear law: viscous friction c v and a state that decays on its own; the sliding system is linear
 LINEAR = """

@@ -40,15 +40,8 @@ from granfric.simulation.drive import Drive
 from granfric.simulation.engine import driver
 from granfric.simulation.engine.linalg import block_atol
 from granfric.simulation.engine.variational import augmented_atol, compiled_variational, sensitivity_parameters
-from granfric.simulation.model_run import (
-    PERTURBATION,
-    ModelEvent,
-    check_run,
-    check_run_args,
-    prepare_run,
-    run_events,
-    sample_grid,
-)
+from granfric.simulation.engine_run import PERTURBATION, check_run, check_run_args, prepare_run, run_events, sample_grid
+from granfric.simulation.result import Event
 
 __all__ = ["ModelSensitivity", "model_sensitivity"]
 
@@ -73,7 +66,7 @@ class ModelSensitivity:
         ``("s", "v", *model.state)``.
     stuck : ndarray of bool
         True where the slider is at rest at that sample.
-    events : tuple of ModelEvent
+    events : tuple of Event
         The stick, slip and hold events (the state ``y`` after each).
     n_steps, n_rhs, n_jac : int
         Accepted steps, field and Jacobian evaluations of the augmented run.
@@ -92,7 +85,7 @@ class ModelSensitivity:
     params: tuple[str, ...]
     names: tuple[str, ...]
     stuck: np.ndarray
-    events: tuple[ModelEvent, ...]
+    events: tuple[Event, ...]
     n_steps: int
     n_rhs: int
     n_jac: int
