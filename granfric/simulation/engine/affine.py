@@ -1,6 +1,6 @@
 """The exact flow of an affine field, for the engine's stuck and held phases.
 
-:func:`affine_kernel` has the stepper signature of :mod:`granfric.simulation.engine.signatures`
+:func:`affine_rest_kernel` has the stepper signature of :mod:`granfric.simulation.engine.signatures`
 (:data:`affine_step` is its array form).
 For a field ``f(y) = A y + b`` with a constant Jacobian ``A`` the flow over a
 step ``h`` is
@@ -48,12 +48,12 @@ A step of a new key (the growing steps of an adaptive run) is the single
 exponential of ``B``, as before, and costs no more.  The scratch array must
 then be the stepper's own between its calls (the hybrid driver gives the
 stepper at rest a scratch array of its own); a new one (zeros) has no cache.
-:func:`affine_rest_kernel`, the driver's stepper at rest, also keeps the drive
-velocity of the cached matrix: for a field whose Jacobian is a function of the
-parameters and ``V`` alone, a step of the cached ``h`` and ``V`` needs no
-Jacobian evaluation.
+The stepper also keeps the drive velocity of the cached matrix: for a field
+whose Jacobian is a function of the parameters and ``V`` alone (the only
+fields it takes), a step of the cached ``h`` and ``V`` needs no Jacobian
+evaluation.
 
-The scratch array needs :func:`work_shape` ``(11 n + 11, n + 1)``: seven
+The scratch array needs :func:`work_shape` ``(11 n + 11, max(n + 1, 4))``: seven
 ``(n + 1) x (n + 1)`` matrices one below the other (the balanced and scaled
 ``B``, ``B^2``, ``B^4``, ``B^6``, two temporaries and ``U``), then the pivots,
 a column of the linear solve and the diagonal of ``D``; then the cache
@@ -70,7 +70,7 @@ from granfric.simulation.engine.linalg import lu_factor, lu_solve
 from granfric.simulation.engine.pointers import row_ptr
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, ArrayStepper
 
-__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_kernel", "affine_rest_kernel", "affine_step", "cache_rows",
+__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_rest_kernel", "affine_step", "cache_rows",
            "work_shape"]
 
 #: the coefficients b_0 ... b_13 of the numerator p13(x) = sum_j b_j x^j of the [13/13] Padé approximant of
@@ -101,8 +101,8 @@ CACHE_VALID = 1.0 + 2.0 ** -20
 
 def work_shape(n: int) -> tuple[int, int]:
     """The shape of the scratch array :func:`affine_step` needs for a state of dimension ``n``:
-    ``(11 n + 11, n + 1)``."""
-    return (cache_rows(n)[_PHI] + n, n + 1)
+    ``(11 n + 11, max(n + 1, 4))`` (the cache's head row holds 4 numbers)."""
+    return (cache_rows(n)[_PHI] + n, max(n + 1, 4))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -209,9 +209,10 @@ def _expm_in_place(work, m):
     _matmul(B2, B2, B4, m)
     _matmul(B4, B2, B6, m)
     c = PADE_13
-    _polynomial(B6, B4, B2, c, 13, P, T, m)         # the odd part divided by B
+    # the degrees are int64 values, not literals: numba compiles a call of a literal argument once per value
+    _polynomial(B6, B4, B2, c, np.int64(13), P, T, m)     # the odd part divided by B
     _matmul(B, P, U, m)
-    _polynomial(B6, B4, B2, c, 12, P, T, m)         # the even part V
+    _polynomial(B6, B4, B2, c, np.int64(12), P, T, m)     # the even part V
     for i in range(m):
         for j in range(m):
             T[i, j] = P[i, j] - U[i, j]             # the denominator V - U
@@ -300,15 +301,24 @@ def _cached_flow(work, r, f0, y0, y1, n):
         y1[i] = y0[i] + acc
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _flow_step(field, jacobian, n, y0p, f0p, par, V, h, y1p, f1p, workp, ldw, counts, by_drive):
-    """The step of :func:`affine_kernel` (``by_drive`` False) or :func:`affine_rest_kernel` (True)."""
+@njit(STEP_SIG, cache=True, error_model="numpy")
+def affine_rest_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
+    """The exact flow over ``h`` from ``y0`` (field value ``f0``) of a field whose Jacobian is constant and a
+    function of ``par`` and ``V`` alone (the field at rest of a model whose field at rest is affine, ``par`` the
+    same for the scratch array's whole life: the hybrid driver's stepper at rest, whose scratch array is the
+    run's own); the error norm 0.
+
+    A step of the cached step ``h`` and drive velocity ``V`` takes the cached flow matrix without evaluating
+    the Jacobian (the flow matrix depends on ``h`` and the Jacobian alone, and the Jacobian on ``V``); another
+    step evaluates the Jacobian, reuses the flow matrix where the step and the Jacobian repeat, and keys the
+    cache by ``V`` (module docstring, "Repeated steps").  The scratch array needs :func:`work_shape`.
+    """
     y0, f0, y1, f1 = carray(y0p, n), carray(f0p, n), carray(y1p, n), carray(f1p, n)
     m = n + 1
     r = cache_rows(n)
     work = carray(workp, (r[_PHI] + n, ldw))
     head = work[r[_HEAD]]
-    if by_drive and head[_VALID] == CACHE_VALID and head[_H_CACHED] == h and head[_V_CACHED] == V:
+    if head[_VALID] == CACHE_VALID and head[_H_CACHED] == h and head[_V_CACHED] == V:
         _cached_flow(work, r, f0, y0, y1, n)
         field(y1p, par, V, f1p)
         counts[C_FIELD] += 1
@@ -320,8 +330,7 @@ def _flow_step(field, jacobian, n, y0p, f0p, par, V, h, y1p, f1p, workp, ldw, co
         counts[C_LU] += n
         cached = _build_flow_matrix(work, h, n)
     if cached:
-        if by_drive:
-            head[_V_CACHED] = V
+        head[_V_CACHED] = V
         _cached_flow(work, r, f0, y0, y1, n)
     else:
         counts[C_LU] += 1
@@ -342,28 +351,5 @@ def _flow_step(field, jacobian, n, y0p, f0p, par, V, h, y1p, f1p, workp, ldw, co
     return 0.0
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
-def affine_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
-    """The exact flow over ``h`` from ``y0`` (field value ``f0``) of a field with a constant Jacobian; error 0.
-
-    The flow matrix is reused while the step and the Jacobian repeat (module docstring, "Repeated steps")."""
-    return _flow_step(field, jacobian, n, y0p, f0p, par, V, h, y1p, f1p, workp, ldw, counts, False)
-
-
-@njit(STEP_SIG, cache=True, error_model="numpy")
-def affine_rest_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
-    """:func:`affine_kernel` for a field whose Jacobian is a function of ``par`` and ``V`` alone (the field at
-    rest of a model whose field at rest is affine, ``par`` the same for the scratch array's whole life: the
-    hybrid driver's stepper at rest, whose scratch array is the run's own).
-
-    A step of the cached step ``h`` and drive velocity ``V`` takes the cached flow matrix without evaluating
-    the Jacobian (the flow matrix depends on ``h`` and the Jacobian alone, and the Jacobian on ``V``); any
-    other step is :func:`affine_kernel`'s, which also keys the cache by ``V``.  The same steps as
-    :func:`affine_kernel`'s, to the bit, with fewer Jacobian evaluations.  The scratch array needs
-    :func:`work_shape` rows and at least 4 columns.
-    """
-    return _flow_step(field, jacobian, n, y0p, f0p, par, V, h, y1p, f1p, workp, ldw, counts, True)
-
-
-#: the array form of :func:`affine_kernel`, called from Python
-affine_step = ArrayStepper(affine_kernel)
+#: the array form of :func:`affine_rest_kernel`, called from Python
+affine_step = ArrayStepper(affine_rest_kernel)

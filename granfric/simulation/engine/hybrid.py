@@ -180,7 +180,7 @@ A_VMIN_E, A_VMAX_E, A_N_E, A_VMIN_L, A_VMAX_L, A_N_L, A_STUCK_L, A_HOLD_L = 2, 3
 A_VMIN, A_VMAX, A_SMIN, A_SMAX, A_N, A_T_LAST, A_PHASE_LAST = 10, 11, 12, 13, 14, 15, 16
 N_ACC = 17
 #: the steppers' scratch arrays have WORK_BASE_ROWS + WORK_ROWS_PER_DIM n rows and 3n columns, enough for each
-#: stepper's own shape: radau5 (32 + 4n, 3n), affine (11n + 11, n + 1), dp8, rodas4 and rk4 fewer; the stepper
+#: stepper's own shape: radau5 (32 + 4n, 3n), affine (11n + 11, max(n + 1, 4)), dp8, rodas4 and rk4 fewer; the stepper
 #: at rest has one of its own (``rwork``), which keeps the affine flow's cache between its steps
 WORK_BASE_ROWS, WORK_ROWS_PER_DIM = 32, 11
 
