@@ -26,6 +26,19 @@ held (``Drive(hold_from=...)``)
 at v = 0, a model that cannot stick (``F(0, q)`` not finite)
     :class:`CannotStickError`, naming the time.
 
+Quasi-static (``inertia=False``, m = 0): the same phases on the functions of the
+model's reduction :func:`~granfric.model.quasistatic.quasistatic`, whose sliding
+field has ``dv/dt`` from the derivative of the force balance ``k s = F(v, q)``
+(its module docstring says why this form).  The initial v solves the force
+balance (:func:`quasistatic_velocity`, once per run); a run starts only where
+``F_v > 0``.  The reduction's release function reads the drive velocity from
+``par``'s entry ``V``, which :func:`prepare_run` sets to the drive's largest
+velocity: the release is located at ``k s = F(0, q)`` at every drive velocity,
+and a stick at v = 0 is decided by the rate of ``k s - F(0, q)`` at that
+velocity (in a slower segment, where that rate may be positive while the
+segment's own is negative, by its rounding: a tie that chatters stops the run
+with :class:`IntegrationError`).
+
 Method choice (``method="auto"``, :func:`auto_choice`, one rule for every model)
 ------------------------------------------------------------------------------
 Eigenvalues ``lambda_i`` of the compiled Jacobian of the sliding field at steady
@@ -66,9 +79,11 @@ from functools import cache
 
 import numpy as np
 import sympy as sp
+from scipy.optimize import brentq
 
 from granfric.analysis.hopf import steady_values
 from granfric.model.params import ParameterError
+from granfric.model.quasistatic import quasistatic, velocity_slope
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.codes import (
     EVENT_NAMES,
@@ -108,6 +123,7 @@ __all__ = [
     "check_run_args",
     "default_atol",
     "prepare_run",
+    "quasistatic_velocity",
     "range_warnings",
     "resolve_method",
     "run_engine",
@@ -126,6 +142,8 @@ METHODS = ("auto", *driver.STEPPERS)
 RADAU_RTOL = 1e-7
 #: default relative perturbation of the spring stretch of steady sliding at t = 0
 PERTURBATION = 1e-3
+#: the quasi-static initial v: factors of 2 by which its bracket may grow from the drive velocity either way
+_BRACKET_DOUBLINGS = 1100
 
 
 class CannotStickError(IntegrationError):
@@ -158,24 +176,30 @@ def state_bounds(model: Model, p: ModelParams) -> dict[str, tuple[float, float]]
             ((name, fn(*values)) for name, fn in _bound_functions(model).items())}  # type: ignore[operator]
 
 
-def _steady_spectrum(model: Model, p: ModelParams, V: float) -> np.ndarray:
+def _steady_spectrum(model: Model, p: ModelParams, V: float, inertia: bool = True) -> np.ndarray:
     """Eigenvalues of the compiled Jacobian of the sliding field at steady sliding at drive velocity ``V``
-    (empty where it is not finite)."""
+    (empty where it is not finite).  Without inertia, of the quasi-static reduction
+    (:func:`~granfric.model.quasistatic.quasistatic`) less its eigenvalue nearest 0: the force balance is a first
+    integral of that field, whose Jacobian has the eigenvalue 0 in its direction."""
     q = p if p["V"] == V else p.replace(V=V)
     y_ss, _route = steady_values(q)
-    cf = compiled_field(model)
+    cf = compiled_field(model if inertia else quasistatic(model))
     J = np.empty((cf.n, cf.n))
     cf.slide_jac(np.ascontiguousarray(y_ss, dtype=float), cf.pack(q), float(V), J)
-    return np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.zeros(0, dtype=complex)
+    if not np.all(np.isfinite(J)):
+        return np.zeros(0, dtype=complex)
+    lam = np.linalg.eigvals(J)
+    return lam if inertia else np.delete(lam, np.argmin(np.abs(lam)))
 
 
 def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: float = math.inf,
-                velocities=None, periodic: bool = False) -> tuple[str, dict]:
+                velocities=None, periodic: bool = False, inertia: bool = True) -> tuple[str, dict]:
     """The stepper of ``method="auto"`` (the rule of the module docstring; ``periodic``: a run along a
-    periodic orbit, which does not settle, so rule 2 is skipped) and the record of the choice:
-    ``stiffness_ratio``, ``fixed_point_rate`` (the largest ``Re lambda`` over the drive velocities) and
-    ``auto_reason``.  Compiled Jacobians only: no symbolic work."""
-    spectra = [_steady_spectrum(model, p, float(V)) for V in (velocities if velocities is not None else [p["V"]])]
+    periodic orbit, which does not settle, so rule 2 is skipped; ``inertia=False``: the quasi-static system)
+    and the record of the choice: ``stiffness_ratio``, ``fixed_point_rate`` (the largest ``Re lambda`` over
+    the drive velocities) and ``auto_reason``.  Compiled Jacobians only: no symbolic work."""
+    spectra = [_steady_spectrum(model, p, float(V), inertia)
+               for V in (velocities if velocities is not None else [p["V"]])]
     rates = np.concatenate([np.abs(e) for e in spectra])
     rates = rates[rates > 0]
     fast = float(rates.max()) if rates.size else 0.0
@@ -196,12 +220,12 @@ def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: 
 
 
 def resolve_method(model: Model, p: ModelParams, method: str = "auto", rtol: float | None = None, *,
-                   periodic: bool = False) -> str:
+                   periodic: bool = False, inertia: bool = True) -> str:
     """``method`` checked; ``"auto"`` resolved by :func:`auto_choice` (constant drive, no ``t_end``;
-    ``periodic`` as there)."""
+    ``periodic`` and ``inertia`` as there)."""
     if method not in METHODS:
         raise ParameterError(f"method = {method!r}; valid methods for a model: {', '.join(METHODS)}")
-    return method if method != "auto" else auto_choice(model, p, rtol, periodic=periodic)[0]
+    return method if method != "auto" else auto_choice(model, p, rtol, periodic=periodic, inertia=inertia)[0]
 
 
 def default_atol(model: Model, p: ModelParams, y_ss: np.ndarray, rtol: float) -> np.ndarray:
@@ -236,24 +260,91 @@ def check_run_args(t_end, rtol, n_out, max_step, max_steps) -> float:
     return t_end
 
 
-def _state_vector(model: Model, y0) -> np.ndarray:
+def _state_vector(model: Model, y0, inertia: bool = True) -> np.ndarray:
     """``y0`` as a state ``(s, v, q...)`` of ``model``: :class:`ParameterError` unless it has one finite value
-    per column."""
+    per column (without inertia ``(s, q...)`` is taken too, its v a placeholder 0 until the force balance sets
+    it)."""
     y = np.array(y0, dtype=float).ravel()
     names = ("s", "v", *model.state)
+    if not inertia and y.size == len(names) - 1:
+        y = np.insert(y, 1, 0.0)
     if y.size != len(names) or not np.all(np.isfinite(y)):
         raise ParameterError(f"y0 must be {len(names)} finite values ({', '.join(names)}), got {y0!r}")
     return y
 
 
-def _initial_state(model: Model, p: ModelParams, y0, perturbation: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(y0, y_ss)``: the checked initial state (default: steady sliding, s scaled) and steady sliding."""
+@cache
+def _force_balance(model: Model):
+    """``F(v, q..., parameters)`` and ``F_v`` of ``model`` as numpy functions, lambdified once per model."""
+    S = model.symbols
+    args = (S["v"], *(S[q] for q in model.state), *model.parameter_symbols)
+    return (sp.lambdify(args, model.friction, modules="numpy"),
+            sp.lambdify(args, velocity_slope(model), modules="numpy"))
+
+
+def _bracket_end(fn, x: float, factor: float, sign: float) -> float:
+    """``x`` times the first power of ``factor`` at which ``sign fn > 0`` (:data:`_BRACKET_DOUBLINGS` at most,
+    else ValueError)."""
+    for _ in range(_BRACKET_DOUBLINGS):
+        if sign * fn(x) > 0.0:
+            return x
+        x *= factor
+    raise ValueError(x)
+
+
+def quasistatic_velocity(model: Model, p: ModelParams, y: np.ndarray) -> float:
+    """The slider velocity of the force balance ``k s = F(v, q)`` at the state ``y`` (its s and q), the
+    quasi-static initial v: 0 where the spring does not beat static friction (a model that can stick).
+
+    Brent's method on a bracket grown by factors of 2 from the drive velocity, to machine precision: one
+    route for every model, whether sympy solves the balance in closed form or not (a run needs it once).
+
+    Raises
+    ------
+    ParameterError
+        When no v > 0 balances the spring, or ``F_v <= 0`` there (the force balance does not determine v).
+    """
+    F, F_v = _force_balance(model)
+    rest = (*y[2:], *(p[n] for n in model.parameter_names))
+    force = p["k"] * float(y[0])
+
+    def excess(v: float) -> float:
+        with np.errstate(all="ignore"):
+            return force - float(F(v, *rest))
+
+    v = 0.0
+    if not (model.can_stick and excess(0.0) <= 0.0):
+        try:
+            lo = 0.0 if model.can_stick else _bracket_end(excess, p["V"], 0.5, 1.0)
+            hi = _bracket_end(excess, p["V"], 2.0, -1.0)
+        except ValueError:
+            raise ParameterError(f"y0: no slider velocity v > 0 balances the spring force k s = {force:.6g} N "
+                                 f"(k s = F(v, q) of the quasi-static model {model.name!r})") from None
+        v = brentq(excess, lo, hi, xtol=1e-300, rtol=4.0 * np.finfo(float).eps)
+    slope = float(F_v(v, *rest)) + 0.0
+    if not slope > 0.0:
+        units = state_units(model)
+        at = ", ".join(f"{n} = {x:.6g} {u}" for n, x, u in zip(("v", *model.state), (v, *y[2:]), units[1:]))
+        raise ParameterError(f"y0: dF/dv = {slope:.6g} N s/m at {at}; the quasi-static model {model.name!r} "
+                             "needs dF/dv > 0, where the force balance k s = F(v, q) sets v")
+    return v
+
+
+def _initial_state(model: Model, p: ModelParams, y0, perturbation: float, inertia: bool = True) \
+        -> tuple[np.ndarray, np.ndarray]:
+    """``(y0, y_ss)``: the checked initial state (default: steady sliding, s scaled) and steady sliding; without
+    inertia its v from the force balance (:func:`quasistatic_velocity`)."""
     y_ss, _route = steady_values(p)
     if y0 is None:
         y = np.array(y_ss, dtype=float)
         y[0] *= 1.0 + float(perturbation)
+    else:
+        y = _state_vector(model, y0, inertia)
+    if not inertia:
+        y[1] = quasistatic_velocity(model, p, y)
         return y, y_ss
-    y = _state_vector(model, y0)
+    if y0 is None:
+        return y, y_ss
     if y[1] < 0 or (y[1] == 0 and not model.can_stick):
         need = ">= 0" if model.can_stick else "> 0 (the model cannot stick)"
         raise ParameterError(f"y0 v = {y[1]!r} m/s: need v {need}")
@@ -359,6 +450,8 @@ class RunSetup:
         The velocity tolerance of a stick at a step's end.
     lo, hi : ndarray
         The state's bounds, the range tolerances included.
+    inertia : bool
+        False: the quasi-static system (``cf`` the functions of its reduction).
     """
 
     model: Model
@@ -376,29 +469,37 @@ class RunSetup:
     vtol: float
     lo: np.ndarray
     hi: np.ndarray
+    inertia: bool = True
 
 
 def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method: str, rtol: float, atol,
-                drive: Drive | None) -> RunSetup:
-    """The checked setup of a run (the arguments as for :func:`simulate_model`; ``rtol`` checked by the caller)."""
+                drive: Drive | None, inertia: bool = True) -> RunSetup:
+    """The checked setup of a run (the arguments as for :func:`simulate_model`; ``rtol`` checked by the caller).
+
+    ``inertia=False``: the quasi-static system (m = 0), on the functions of the reduction
+    :func:`~granfric.model.quasistatic.quasistatic`, the initial v from the force balance
+    (:func:`quasistatic_velocity`), and ``par``'s entry ``V`` the drive's largest velocity, which the reduction's
+    release function reads (module docstring)."""
     if p.model.name != model.name:
         raise ParameterError(f"p holds values of model {p.model.name!r}, not of {model.name!r}")
-    if p["m"] <= 0:
+    if inertia and p["m"] <= 0:
         raise ParameterError(f"m = {p['m']!r} kg: the run integrates the slider's inertia, need m > 0")
     if drive is not None and not isinstance(drive, Drive):
         raise ParameterError(f"drive must be a granfric Drive or None, got {type(drive).__name__}")
     drive = drive or Drive()
-    name = resolve_method(model, p, method, rtol)
-    y, y_ss = _initial_state(model, p, y0, perturbation)
+    name = resolve_method(model, p, method, rtol, inertia=inertia)
+    y, y_ss = _initial_state(model, p, y0, perturbation, inertia)
     n = y.size
     tol = default_atol(model, p, y_ss, rtol) if atol is None else np.broadcast_to(
         np.asarray(atol, dtype=float), (n,)).copy()
     if not np.all(np.isfinite(tol) & (tol > 0)):
         raise ParameterError(f"atol = {atol!r}: need finite values > 0 (scalar or one per column)")
     range_warnings(p, rtol, np.zeros(1), y[None, :], "raise")
-    cf = compiled_field(model)
+    cf = compiled_field(model if inertia else quasistatic(model))
     par = cf.pack(p)
     seg_t, seg_V = drive.table(p["V"])
+    if not inertia:
+        par[model.parameter_names.index("V")] = float(np.max(np.abs(seg_V)))
     hold = math.inf if drive.hold_from is None else float(drive.hold_from)
     phase0 = _initial_phase(cf, par, y, hold)
     lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
@@ -406,7 +507,7 @@ def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method
         lo[col], hi[col] = b_lo - b_tol, b_hi + b_tol
     return RunSetup(model=model, p=p, cf=cf, par=par, y0=y, phase0=phase0, method=name, rtol=float(rtol), atol=tol,
                     seg_t=seg_t, seg_V=seg_V, hold_from=hold, vtol=VTOL_REL * float(np.max(np.abs(seg_V))), lo=lo,
-                    hi=hi)
+                    hi=hi, inertia=bool(inertia))
 
 
 def sample_grid(t_eval, t_end: float) -> np.ndarray | None:
@@ -447,9 +548,9 @@ def rest_state(model: Model, p: ModelParams) -> np.ndarray:
     return np.array([0.0, 0.0, *q])
 
 
-def _start(model: Model, p: ModelParams, y0, rtol: float) -> np.ndarray | None:
+def _start(model: Model, p: ModelParams, y0, rtol: float, inertia: bool = True) -> np.ndarray | None:
     """The initial state handed to :func:`prepare_run` (None: steady sliding, scaled), checked against the
-    model's ranges (:class:`ParameterError`)."""
+    model's ranges (:class:`ParameterError`); without inertia ``(s, q...)`` is taken too."""
     if isinstance(y0, str):
         if y0 not in ("rest", "steady"):
             raise ParameterError(f"y0 = {y0!r}: a state, 'rest' or 'steady'")
@@ -458,7 +559,7 @@ def _start(model: Model, p: ModelParams, y0, rtol: float) -> np.ndarray | None:
         y0 = rest_state(model, p) if model.can_stick else None
     if y0 is None:
         return None
-    y = _state_vector(model, y0)
+    y = _state_vector(model, y0, inertia)
     for col, name, lo, hi, _tol in _range_bounds(model, p, rtol):
         if not lo <= y[col] <= hi:
             u = state_units(model)[col]
@@ -489,7 +590,7 @@ def _stats(s: RunSetup, r: driver.HybridRun, events: tuple[Event, ...], choice: 
     """The statistics of an engine run (the keys of :attr:`SimResult.stats`)."""
     res_v = [abs(e.residual) for e in events if e.kind == "stick"]
     res_g = [abs(e.residual) for e in events if e.kind == "slip"]
-    return {"method": s.method, "inertia": True, "stick": True, "stress_coupled": float(s.p.get("A", 0.0)) != 0.0,
+    return {"method": s.method, "inertia": s.inertia, "stick": True, "stress_coupled": float(s.p.get("A", 0.0)) != 0.0,
             "drive_segments": tuple(zip(s.seg_t.tolist(), s.seg_V.tolist())), "hold_from": drive.hold_from,
             **choice, "n_steps": r.n_steps, "n_rejected": r.n_rejected, "n_rhs_evals": r.n_field,
             "n_jac_evals": r.n_jac, "n_lu": r.n_lu, "n_substeps": r.n_substeps, "rtol": s.rtol,
@@ -510,13 +611,15 @@ def _at_sticks(r: driver.HybridRun, events: tuple[Event, ...]) -> np.ndarray:
 
 def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: Drive, method: str, rtol: float,
                atol, grid: np.ndarray | None, max_step: float, max_steps: int, partial: bool, on_range: str,
-               t_wall: float) -> SimResult:
-    """One run of :func:`granfric.simulate` on the compiled engine (the arguments checked by the caller)."""
+               t_wall: float, inertia: bool = True) -> SimResult:
+    """One run of :func:`granfric.simulate` on the compiled engine (the arguments checked by the caller;
+    ``inertia=False``: the quasi-static system, :func:`prepare_run`)."""
     model = p.model
     seg_V = drive.table(p["V"])[1]
-    name, choice = (method, {}) if method != "auto" else auto_choice(model, p, rtol, t_end, seg_V.tolist())
-    s = prepare_run(model, p, y0=_start(model, p, y0, rtol), perturbation=perturbation, method=name, rtol=rtol,
-                    atol=atol, drive=drive)
+    name, choice = (method, {}) if method != "auto" else auto_choice(model, p, rtol, t_end, seg_V.tolist(),
+                                                                     inertia=inertia)
+    s = prepare_run(model, p, y0=_start(model, p, y0, rtol, inertia), perturbation=perturbation, method=name,
+                    rtol=rtol, atol=atol, drive=drive, inertia=inertia)
     stop = on_range == "raise"
     r = driver.run(s.cf, s.par, s.y0, s.phase0, t_end, s.method, s.rtol, s.atol, s.seg_t, s.seg_V, s.hold_from, grid,
                    int(max_steps), s.vtol, float(max_step), s.lo if stop else None, s.hi if stop else None)

@@ -9,14 +9,15 @@ Routes (:func:`simulate`, one dispatch on the model file)
 the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), every method of the kernels
     run on the kernels generated from :data:`granfric.model.equations.LZH2000`
     (:func:`_run_kernels`) until the compiled engine matches them.  The engine
-    lacks, for this model: the quasi-static system (m = 0, ``inertia=False``),
-    the continuation without events (``stick=False``), and the kernels' speed
-    of their rodas4 single runs and of their batches.  ``"radau5"``, which the
-    kernels do not have, runs on the engine (inertia and stick on).
+    lacks, for this model: the continuation without events (``stick=False``),
+    and the kernels' speed of their rodas4 single runs and of their batches.
+    ``"radau5"``, which the kernels do not have, runs on the engine (stick on,
+    with or without inertia).
 every other model file
     the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
     the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`,
-    inertia and stick on.
+    stick on; with ``inertia=False`` (or ``m = 0``) the quasi-static system, on the model's reduction
+    :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance).
 
 The paper's kernels, phase by phase:
 
@@ -317,7 +318,8 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
     drive : Drive, optional
         Drive protocol (velocity steps, a hold); default constant ``params["V"]``.
     inertia : bool, optional
-        None: ``m > 0``.  False: quasi-static 2-D system (Eq. 2 with m = 0; the paper's model only).
+        None: ``m > 0``.  False: the quasi-static system (m = 0, v from the force balance ``k s = F(v, q)``;
+        Eq. 2 with m = 0 for the paper's model), for every model.
     stick : bool
         Hybrid stick phase on (default).  False: no events, v may go negative (the paper's model only).
     method : {"auto", "dp8", "rodas4", "radau5", "rk4", "rk45", "dop853", "radau", "bdf"}
@@ -375,14 +377,13 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         return _run_kernels(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, inertia=inertia,
                             stick=bool(stick), method=method, spec=spec, t_eval=t_eval, max_steps=int(max_steps),
                             partial=bool(partial), on_range=on_range, t_wall=t_wall)
-    if method not in ENGINE_METHODS or not inertia or not stick:
-        raise ParameterError(f"method {method!r} with inertia={inertia} (m = {params['m']!r} kg), stick={bool(stick)}: "
-                             f"model {params.model.name!r} runs on the compiled engine, with the methods "
-                             f"{', '.join(ENGINE_METHODS)} and inertia and stick on (rk4, the scipy methods, "
-                             "inertia=False and stick=False run the paper's model, lzh and lzh-coupled)")
+    if method not in ENGINE_METHODS or not stick:
+        raise ParameterError(f"method {method!r} with stick={bool(stick)}: model {params.model.name!r} runs on the "
+                             f"compiled engine, with the methods {', '.join(ENGINE_METHODS)} and stick on (rk4, "
+                             "the scipy methods and stick=False run the paper's model, lzh and lzh-coupled)")
     return run_engine(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, method=method,
                       rtol=float(rtol), atol=atol, grid=t_eval, max_step=max_step, max_steps=int(max_steps),
-                      partial=bool(partial), on_range=on_range, t_wall=t_wall)
+                      partial=bool(partial), on_range=on_range, t_wall=t_wall, inertia=inertia)
 
 
 def _on_paper_kernels(params: ModelParams, method: str) -> bool:
@@ -390,8 +391,8 @@ def _on_paper_kernels(params: ModelParams, method: str) -> bool:
     (:data:`PAPER_MODELS`) with a method of the kernels (:data:`KERNEL_METHODS` and ``"auto"``).
 
     The paper's model files run on their generated kernels until the compiled engine matches them; the
-    engine lacks the quasi-static system (m = 0), the continuation without events (``stick=False``), and
-    the kernels' speed on this model for rodas4 and the batches.  Their other method, ``"radau5"``, runs on
-    the engine.
+    engine lacks the continuation without events (``stick=False``), and the kernels' speed on this model
+    for rodas4 and the batches.  Their other method, ``"radau5"``, runs on the engine, with or without
+    inertia.
     """
     return params.model.name in PAPER_MODELS and method in (AUTO, *KERNEL_METHODS)
