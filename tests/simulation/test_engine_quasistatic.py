@@ -100,17 +100,16 @@ def reference(model, p, y0, t_end, t_eval, segments=((0.0, None),), atol=None):
             return fb.release(t, y)
         ev.terminal, ev.direction = True, (1.0 if stuck else -1.0)
         fun = fb.rest(V) if stuck else fb.slide(V)
-        te = t_eval[(t_eval >= t) & (t_eval <= tb)]
-        sol = solve_ivp(fun, (t, tb), y, method="DOP853", rtol=REF_RTOL, atol=atol, t_eval=te,
+        sol = solve_ivp(fun, (t, tb), y, method="DOP853", rtol=REF_RTOL, atol=atol, dense_output=True,
                         events=ev if model.can_stick else None)
-        out_t.append(sol.t)
-        out_y.append(sol.y.T)
+        te = t_eval[(t_eval >= t) & (t_eval <= sol.t[-1])]
+        out_t.append(te)
+        out_y.append(sol.sol(te).T if te.size else np.zeros((0, y.size)))
+        t, y = float(sol.t[-1]), sol.y[:, -1]
         if model.can_stick and sol.t_events[0].size:
-            t, y = float(sol.t_events[0][0]), sol.y_events[0][0]
             events.append((t, "slip" if stuck else "stick", np.insert(y, 1, 0.0)))
             stuck = not stuck
         else:
-            t, y = tb, sol.y[:, -1]
             iseg += 1
     tt, yy = np.concatenate(out_t), np.concatenate(out_y)
     keep = np.unique(tt, return_index=True)[1]
@@ -197,6 +196,33 @@ def test_the_release_starts_from_v_zero_on_the_force_balance(lzh_dry):
         after = run.t > e.t
         assert run.y[after][0, 1] > 0.0 and not run.stuck[after][0]
     assert np.all(run.y[~run.stuck, 1] >= 0.0) and np.all(run.y[run.stuck, 1] == 0.0)
+
+
+@pytest.mark.parametrize("segments", [((0.0, 1.1e-4), (3.0, 2e-5)), ((0.0, 5e-5), (3.0, 1.1e-4))])
+def test_lzh_sticks_at_every_drive_velocity_of_a_velocity_step(segments):
+    """The release function reads the drive's largest velocity: sticks and releases in the slower segment too."""
+    model = load_model("lzh")
+    p = model.values("dry")
+    sc = _scale(model, p)
+    rtol = 1e-9
+    *_, transitions = reference(model, p, (0.0, 0.0), 12.0, np.array([12.0]), segments=segments,
+                                atol=REF_RTOL * sc[[0, 2]])
+    run = _engine(p, 12.0, "radau5", rtol, drive=Drive(segments=segments))
+    assert [e.kind for e in run.events] == [k for _, k, _ in transitions] and len(run.events) >= 6
+    t = np.array([e.t for e in run.events])
+    t_ev = np.array([t for t, _, _ in transitions])
+    assert np.max(np.abs(t - t_ev) / t_ev) <= EVENT_TOLS * rtol
+    assert sum(e.kind == "stick" and e.t > 3.0 for e in run.events) >= 1
+
+
+def test_a_held_quasistatic_slider_stays_at_rest():
+    """lzh dry held from t = 3 s: v = 0 and s constant from then on, z relaxes."""
+    p = load_model("lzh").values("dry", m=0.0)
+    run = granfric.simulate(p, 6.0, y0="rest", rtol=1e-9, method="radau5", drive=Drive(hold_from=3.0), n_out=61)
+    held = run.t > 3.0
+    assert run.stats["inertia"] is False and run.events[-1].kind == "hold"
+    assert np.all(run.column("v")[held] == 0.0) and np.ptp(run.column("s")[held]) == 0.0
+    assert np.all(np.diff(run.column("z")[held]) < 0.0)
 
 
 @pytest.mark.parametrize(("name", "tols"), [("rate-state-ageing", SAMPLE_TOLS), ("rate-state-two", SAMPLE_TOLS),
