@@ -115,6 +115,7 @@ __all__ = [
     "METHODS",
     "PERTURBATION",
     "RADAU_RTOL",
+    "RUNAWAY_RATIO",
     "STIFF_RATIO",
     "CannotStickError",
     "RunSetup",
@@ -144,6 +145,8 @@ RADAU_RTOL = 1e-7
 PERTURBATION = 1e-3
 #: the quasi-static initial v: factors of 2 by which its bracket may grow from the drive velocity either way
 _BRACKET_DOUBLINGS = 1100
+#: a quasi-static run whose step size collapses with v above this many drive velocities ran away
+RUNAWAY_RATIO = 1e6
 
 
 class CannotStickError(IntegrationError):
@@ -424,6 +427,26 @@ def _check_status(model: Model, r: driver.HybridRun, method: str, max_steps: int
                            "the field is not finite or not smooth there")
 
 
+def _check_quasistatic(s: RunSetup, r: driver.HybridRun) -> None:
+    """The error of a quasi-static run whose step size collapsed where v ran away (beyond
+    :data:`RUNAWAY_RATIO` times the drive velocity: nothing but the friction's direct effect bounds a
+    quasi-static slip, Rice and Ruina 1983) or where ``F_v`` fell to 0 (the force balance no longer sets v)."""
+    if r.status in (ST_OK, ST_CANNOT_STICK) or not r.y.size:
+        return
+    y = r.y[-1]
+    F_v = _force_balance(s.model)[1]
+    with np.errstate(all="ignore"):
+        slope = float(F_v(y[1], *y[2:], *(s.p[n] for n in s.model.parameter_names)))
+    V = float(np.max(np.abs(s.seg_V)))
+    if y[1] > RUNAWAY_RATIO * V:
+        raise IntegrationError(f"{s.method}: t = {r.t_last:.6g} s: the quasi-static slip runs away (v = "
+                               f"{y[1]:.6g} m/s, {y[1] / V:.3g} V): without inertia nothing bounds v; run with a "
+                               "slider mass m > 0")
+    if not slope > 0.0:
+        raise IntegrationError(f"{s.method}: t = {r.t_last:.6g} s: dF/dv = {slope + 0.0:.6g} N s/m, where the force "
+                               "balance k s = F(v, q) no longer sets the quasi-static v")
+
+
 @dataclass(frozen=True, eq=False)
 class RunSetup:
     """What a run of the hybrid driver needs, checked (:func:`prepare_run`), shared by :func:`simulate_model`
@@ -633,6 +656,8 @@ def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: 
         raise IntegrationError(f"{s.method}: {status}; t_end = {t_end:.6g} s not reached "
                                "(pass partial=True to get the partial result)")
     if r.status not in (ST_MAXSTEPS, ST_CHATTER):
+        if not s.inertia:
+            _check_quasistatic(s, r)
         _check_status(model, r, s.method, int(max_steps), float(np.max(np.abs(s.seg_V))))
     events = run_events(r, s.y0.size)
     stats = {**_stats(s, r, events, choice, drive), "wall_time": time.perf_counter() - t_wall}

@@ -313,6 +313,13 @@ def test_the_force_balance_is_kept_while_sliding(name, preset, k, t_end, method,
     assert np.max(np.abs(g)) <= BALANCE_TOLS * rtol * force
 
 
+def test_a_runaway_quasistatic_slip_is_named():
+    """The ageing law at 0.9 k_c: the oscillation grows until v runs away (near t = 1804 s, at 2e5 m/s with dp8)."""
+    p = load_model("rate-state-ageing").values("lab", m=0.0, k=450.0)
+    with pytest.raises(granfric.IntegrationError, match=r"t = 18\d\d\.\d+ s: the quasi-static slip runs away"):
+        granfric.simulate(p, 2000.0, y0="steady", perturbation=1e-3, rtol=1e-8, method="dp8")
+
+
 def test_m_zero_is_the_quasistatic_run():
     model = load_model("rate-state-ageing")
     massless = granfric.simulate(model.values("lab", m=0.0), 100.0, y0="steady", rtol=1e-8)
