@@ -46,11 +46,13 @@ stuck
     from ``v = 0``, the quasi-static velocity there (continuity).
 
 The release function of the reduced model (:func:`release_function`) is
-``k s - F(0, q) + T_TIE min(0, r)`` with ``r`` at the drive velocity read from
-the run's parameter vector: below ``k s - F(0, q)`` while that falls, equal to
-it wherever it rises, so the release (it rises through 0) is located at
-``k s = F(0, q)`` exactly, and the stick at ``v = 0`` (it falls) is decided by
-the rate, not by rounding.
+``k s - F(0, q) + (|s|/V) min(0, r)``, ``k s - F(0, q)`` extrapolated over the
+time ``|s|/V`` the drive takes to stretch the spring by ``s`` while it falls,
+with ``V`` (in ``r`` too) the drive velocity read from the run's parameter
+vector: equal to ``k s - F(0, q)`` wherever that rises, so the release (it
+rises through 0) is located at ``k s = F(0, q)`` exactly, and below it where it
+falls, by about ``k s |r|/(k V)``, so the stick at ``v = 0`` is decided by the
+rate, not by rounding, in any unit of time.
 """
 from __future__ import annotations
 
@@ -61,14 +63,11 @@ import sympy as sp
 
 from granfric.model.spec import Model
 
-__all__ = ["QUASISTATIC_SUFFIX", "T_TIE", "QuasiStaticModel", "quasistatic", "release_function",
+__all__ = ["QUASISTATIC_SUFFIX", "QuasiStaticModel", "quasistatic", "release_function",
            "velocity_slope"]
 
 #: the name of the reduced model of ``model``: ``model.name + QUASISTATIC_SUFFIX``
 QUASISTATIC_SUFFIX = "-quasistatic"
-#: s: the time over which a falling spring force beyond static friction is extrapolated by the release function
-#: (any T_TIE > 0 locates the same release; it sets by how much a stick at v = 0 falls below 0)
-T_TIE = 1.0
 
 
 def velocity_slope(model: Model) -> sp.Expr:
@@ -99,7 +98,7 @@ class QuasiStaticModel(Model):
 
 
 def release_function(model: Model) -> sp.Expr:
-    """The release function of the reduced model (module docstring), in the symbols of ``model``: ``g + T_TIE
+    """The release function of the reduced model (module docstring), in the symbols of ``model``: ``g + (|s|/V)
     min(0, r)`` with ``g = k s - F(0, q)`` and ``r`` its rate at rest, ``V`` the drive velocity; NaN for a model
     that cannot stick."""
     if not model.can_stick:
@@ -109,7 +108,7 @@ def release_function(model: Model) -> sp.Expr:
     g = S["k"] * S["s"] - model.static_friction()
     rate = S["k"] * S["V"] - sum((sp.diff(model.friction, S[q]).subs(at_rest) * G.subs(at_rest)
                                   for q, G in zip(model.state, model.evolution)), sp.Integer(0))
-    return g + sp.Float(T_TIE) * sp.Min(0, rate)
+    return g + sp.Abs(S["s"]) / S["V"] * sp.Min(0, rate)
 
 
 _REDUCED: dict[int, QuasiStaticModel] = {}
