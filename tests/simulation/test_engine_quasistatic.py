@@ -292,6 +292,20 @@ def test_ageing_oscillation_grows_below_the_ruina_stiffness_at_the_quasistatic_e
     assert np.max(np.abs(np.diff(t_max) * omega / (2 * np.pi) - 1.0)) <= 1e-4
 
 
+@pytest.mark.parametrize("ratio", [0.9, 1.1])
+def test_the_auto_rule_sees_the_spectrum_of_the_quasistatic_system(ratio):
+    """The reduced field's Jacobian has the eigenvalues of the 2x2 system and 0 (the force balance's direction),
+    which the rule leaves out."""
+    from granfric.simulation.engine_run import auto_choice
+
+    p = load_model("rate-state-ageing").values("lab", m=0.0, k=ratio * 500.0)
+    lam = _eigenvalues(_ageing_reduced(p), np.array(steady_values(p)[0], dtype=float)[[0, 2]])
+    chosen, record = auto_choice(p.model, p, 1e-8, inertia=False)
+    assert record["fixed_point_rate"] == pytest.approx(float(lam.real.max()), rel=1e-5)
+    assert record["stiffness_ratio"] == pytest.approx(np.abs(lam).max() / np.abs(lam).min(), rel=1e-5)
+    assert chosen == ("dp8" if ratio < 1 else "radau5")
+
+
 @pytest.mark.parametrize("rtol", [1e-6, 1e-10])
 @pytest.mark.parametrize("method", ["dp8", "rodas4", "radau5"])
 @pytest.mark.parametrize(("name", "preset", "k", "t_end"), [("lzh", "dry", 135.0, 50.0),
