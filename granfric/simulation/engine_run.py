@@ -25,6 +25,21 @@ held (``Drive(hold_from=...)``)
     and the spring relaxes (the sliding field with ``V = 0``).
 at v = 0, a model that cannot stick (``F(0, q)`` not finite)
     :class:`CannotStickError`, naming the time.
+without events (``stick=False``)
+    no stick, release or grazing event: the sliding field is integrated as
+    it is and v may become negative; a hold stops the drive with the slider
+    sliding on (the sliding field with ``V = 0``); where the field stops being
+    finite (rate-and-state's ``log(v)`` at v <= 0) an :class:`IntegrationError`
+    names the time and the state.
+
+Fixed step (``method="rk4"``, :func:`rk4_step`): ``dt``, or the rule of
+:func:`~granfric.simulation.stiffness.rk4_default_step`,
+``min(0.5 / max |lambda_i|, t_end / 1000)``, on the eigenvalues of the
+compiled Jacobian of the sliding field at steady sliding for every drive
+velocity and at ``y0`` (:func:`rk4_spectrum`): 0.18 of the RK4 stability bound
+``2.785 / |lambda|`` on the negative real axis, ``1/(4 pi)`` of the shortest
+period ``2 pi / omega``.  A given ``dt`` under which RK4 amplifies one of
+those decaying modes is refused (:class:`ParameterError` naming the bound).
 
 Quasi-static (``inertia=False``, m = 0): the same phases on the functions of the
 model's reduction :func:`~granfric.model.quasistatic.quasistatic`, whose sliding
@@ -94,6 +109,7 @@ from granfric.simulation.codes import (
     SLIDE,
     ST_CHATTER,
     ST_MAXSTEPS,
+    ST_NONFINITE,
     ST_OK,
     STUCK,
     VTOL_REL,
@@ -110,6 +126,7 @@ from granfric.simulation.engine.hybrid import (
 )
 from granfric.simulation.methods import STIFF_RATIO
 from granfric.simulation.result import Event, IntegrationError, SimResult, state_units, status_message
+from granfric.simulation.stiffness import rk4_amplified_mode, rk4_default_step, rk4_step_bound
 
 __all__ = [
     "METHODS",
@@ -127,6 +144,8 @@ __all__ = [
     "quasistatic_velocity",
     "range_warnings",
     "resolve_method",
+    "rk4_spectrum",
+    "rk4_step",
     "run_engine",
     "run_events",
     "sample_grid",
@@ -179,6 +198,14 @@ def state_bounds(model: Model, p: ModelParams) -> dict[str, tuple[float, float]]
             ((name, fn(*values)) for name, fn in _bound_functions(model).items())}  # type: ignore[operator]
 
 
+def _spectrum_at(cf: CompiledField, y, par: np.ndarray, V: float) -> np.ndarray:
+    """Eigenvalues of the compiled Jacobian of the sliding field at ``y``, drive velocity ``V`` (empty where it is
+    not finite)."""
+    J = np.empty((cf.n, cf.n))
+    cf.slide_jac(np.ascontiguousarray(y, dtype=float), par, float(V), J)
+    return np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.zeros(0, dtype=complex)
+
+
 def _steady_spectrum(model: Model, p: ModelParams, V: float, inertia: bool = True) -> np.ndarray:
     """Eigenvalues of the compiled Jacobian of the sliding field at steady sliding at drive velocity ``V``
     (empty where it is not finite).  Without inertia, of the quasi-static reduction
@@ -187,12 +214,8 @@ def _steady_spectrum(model: Model, p: ModelParams, V: float, inertia: bool = Tru
     q = p if p["V"] == V else p.replace(V=V)
     y_ss, _route = steady_values(q)
     cf = compiled_field(model if inertia else quasistatic(model))
-    J = np.empty((cf.n, cf.n))
-    cf.slide_jac(np.ascontiguousarray(y_ss, dtype=float), cf.pack(q), float(V), J)
-    if not np.all(np.isfinite(J)):
-        return np.zeros(0, dtype=complex)
-    lam = np.linalg.eigvals(J)
-    return lam if inertia else np.delete(lam, np.argmin(np.abs(lam)))
+    lam = _spectrum_at(cf, y_ss, cf.pack(q), V)
+    return lam if inertia or lam.size == 0 else np.delete(lam, np.argmin(np.abs(lam)))
 
 
 def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: float = math.inf,
@@ -220,6 +243,36 @@ def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: 
         chosen, why = "dp8", f"{text} <= {STIFF_RATIO:g}; steady sliding not linearly stable: the solution keeps moving"
     return chosen, {"stiffness_ratio": ratio, "fixed_point_rate": None if math.isnan(sigma) else sigma,
                     "auto_reason": f"{why} -> {chosen}"}
+
+
+def rk4_spectrum(s: RunSetup) -> np.ndarray:
+    """The eigenvalues that set the RK4 step of the run ``s``: those of the compiled Jacobian of the sliding field
+    at steady sliding at each drive velocity ``V > 0`` and at the start ``y0`` (first drive velocity), where
+    finite (the start of a model that sticks is the compacted state of ``lzh``, where its damping is largest)."""
+    spectra = [_steady_spectrum(s.model, s.p, float(V), s.inertia) for V in np.unique(s.seg_V) if V > 0]
+    spectra.append(_spectrum_at(s.cf, s.y0, s.par, float(s.seg_V[0])))
+    return np.concatenate(spectra)
+
+
+def rk4_step(s: RunSetup, t_end: float, dt: float | None, check_stability: bool = True) -> float:
+    """The step of an RK4 run: ``dt``, refused (one-line :class:`ParameterError`) where it amplifies a decaying
+    mode of :func:`rk4_spectrum` and ``check_stability``; default the rule of
+    :func:`~granfric.simulation.stiffness.rk4_default_step` on that spectrum."""
+    lam = rk4_spectrum(s)
+    if dt is None:
+        if lam.size == 0:
+            raise ParameterError(f"dt: no default RK4 step for model {s.model.name!r} (its sliding Jacobian is not "
+                                 "finite at steady sliding nor at y0); pass dt > 0")
+        return rk4_default_step(lam, t_end)
+    mode = rk4_amplified_mode(lam, dt) if check_stability else None
+    if mode is not None:
+        mu, amp = mode
+        raise ParameterError(f"dt = {dt:.6g} s: outside the RK4 stability region for model {s.model.name!r} "
+                             f"(the decaying mode lambda = {mu.real:.4g}{mu.imag:+.4g}j 1/s of the sliding Jacobian "
+                             f"is amplified by |R(dt lambda)| = {amp:.3g} per step); need 0 < dt <= "
+                             f"{rk4_step_bound(lam):.6g} s (default {rk4_default_step(lam, t_end):.3g} s), or "
+                             "check_stability=False")
+    return float(dt)
 
 
 def resolve_method(model: Model, p: ModelParams, method: str = "auto", rtol: float | None = None, *,
@@ -333,10 +386,11 @@ def quasistatic_velocity(model: Model, p: ModelParams, y: np.ndarray) -> float:
     return v
 
 
-def _initial_state(model: Model, p: ModelParams, y0, perturbation: float, inertia: bool = True) \
-        -> tuple[np.ndarray, np.ndarray]:
+def _initial_state(model: Model, p: ModelParams, y0, perturbation: float, inertia: bool = True,
+                   stick: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """``(y0, y_ss)``: the checked initial state (default: steady sliding, s scaled) and steady sliding; without
-    inertia its v from the force balance (:func:`quasistatic_velocity`)."""
+    inertia its v from the force balance (:func:`quasistatic_velocity`); without events (``stick`` False) v may
+    be negative in a model that can stick (whose friction is finite at v <= 0)."""
     y_ss, _route = steady_values(p)
     if y0 is None:
         y = np.array(y_ss, dtype=float)
@@ -348,19 +402,21 @@ def _initial_state(model: Model, p: ModelParams, y0, perturbation: float, inerti
         return y, y_ss
     if y0 is None:
         return y, y_ss
-    if y[1] < 0 or (y[1] == 0 and not model.can_stick):
+    if (y[1] < 0 and stick) or (y[1] <= 0 and not model.can_stick):
         need = ">= 0" if model.can_stick else "> 0 (the model cannot stick)"
         raise ParameterError(f"y0 v = {y[1]!r} m/s: need v {need}")
     return y, y_ss
 
 
-def _initial_phase(cf, par: np.ndarray, y: np.ndarray, hold_from: float) -> int:
-    """Held if the hold starts at 0; stuck if at rest with ``k s - F(0, q) <= 0``; else sliding."""
+def _initial_phase(cf, par: np.ndarray, y: np.ndarray, hold_from: float, stick: bool = True) -> int:
+    """Held if the hold starts at 0 (at rest where the model sticks, ``stick``); stuck if at rest with
+    ``k s - F(0, q) <= 0`` (``stick`` only); else sliding."""
+    sticks = cf.model.can_stick and stick
     if hold_from <= 0.0:
-        if cf.model.can_stick:
+        if sticks:
             y[1] = 0.0
         return HOLD
-    if cf.model.can_stick and y[1] == 0.0 and cf.release(y, par) <= 0.0:
+    if sticks and y[1] == 0.0 and cf.release(y, par) <= 0.0:
         return STUCK
     return SLIDE
 
@@ -406,8 +462,18 @@ def _cannot_stick_text(model: Model, t: float, what: str) -> str:
             f"F(0, {', '.join(model.state)}) = {F0} is not finite")
 
 
-def _check_status(model: Model, r: driver.HybridRun, method: str, max_steps: int, V: float) -> None:
-    """The error of a run that stopped before ``t_end`` (names the time and the state)."""
+def _no_events_text(model: Model, t: float, state: str) -> str:
+    """The error of a run without events (``stick=False``) whose field stopped being finite at ``t``."""
+    why = "" if model.can_stick else (f"; its friction is not finite at v <= 0 (F(0, {', '.join(model.state)}) "
+                                      f"= {model.static_friction()})")
+    return (f"t = {t:.6g} s: the run without events (stick=False) reached {state}, where the field of model "
+            f"{model.name!r} is not finite{why}")
+
+
+def _check_status(model: Model, r: driver.HybridRun, method: str, max_steps: int, V: float,
+                  stick: bool = True) -> None:
+    """The error of a run that stopped before ``t_end`` (names the time and the state); ``stick`` False: a
+    run without events, whose field may stop being finite where v reaches 0."""
     if r.status == ST_OK:
         return
     t = r.t_last
@@ -420,11 +486,15 @@ def _check_status(model: Model, r: driver.HybridRun, method: str, max_steps: int
         raise IntegrationError(f"{method}: max_steps = {max_steps} steps taken at t = {t:.6g} s before t_end")
     y = r.y[-1] if r.y.size else np.full(2 + len(model.state), np.nan)
     state = ", ".join(f"{n} = {val:.6g} {u}" for n, val, u in zip(("s", "v", *model.state), y, state_units(model)))
+    if not stick and r.status == ST_NONFINITE:
+        raise IntegrationError(_no_events_text(model, t, state))
+    fixed = method in driver.FIXED_STEPPERS
+    where = "the next fixed step is not finite" if fixed else "the step size fell below 16 ulp of t"
     if not model.can_stick and np.isfinite(y[1]) and y[1] < 1e-3 * V:
-        raise CannotStickError(_cannot_stick_text(model, t, f"v fell to {y[1]:.6g} m/s, where the step size "
-                                                            "fell below 16 ulp of t"))
-    raise IntegrationError(f"{method}: the step size fell below 16 ulp of t at t = {t:.6g} s ({state}): "
-                           "the field is not finite or not smooth there")
+        raise CannotStickError(_cannot_stick_text(model, t, f"v fell to {y[1]:.6g} m/s, where {where}"))
+    raise IntegrationError(f"{method}: {where} at t = {t:.6g} s ({state}): "
+                           + ("the step dt is too long, or the field is not finite there" if fixed else
+                              "the field is not finite or not smooth there"))
 
 
 def _check_quasistatic(s: RunSetup, r: driver.HybridRun) -> None:
@@ -475,6 +545,8 @@ class RunSetup:
         The state's bounds, the range tolerances included.
     inertia : bool
         False: the quasi-static system (``cf`` the functions of its reduction).
+    stick : bool
+        Events on (the default), or the continuation without events (no stick, release or grazing event).
     """
 
     model: Model
@@ -493,16 +565,18 @@ class RunSetup:
     lo: np.ndarray
     hi: np.ndarray
     inertia: bool = True
+    stick: bool = True
 
 
 def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method: str, rtol: float, atol,
-                drive: Drive | None, inertia: bool = True) -> RunSetup:
-    """The checked setup of a run (the arguments as for :func:`simulate_model`; ``rtol`` checked by the caller).
+                drive: Drive | None, inertia: bool = True, stick: bool = True) -> RunSetup:
+    """The checked setup of a run (the arguments as for :func:`simulate_model`; ``rtol`` checked by the caller;
+    ``method`` also a fixed-step one, :data:`~granfric.simulation.engine.driver.FIXED_STEPPERS`).
 
     ``inertia=False``: the quasi-static system (m = 0), on the functions of the reduction
     :func:`~granfric.model.quasistatic.quasistatic`, the initial v from the force balance
     (:func:`quasistatic_velocity`), and ``par``'s entry ``V`` the drive's largest velocity, which the reduction's
-    release function reads (module docstring)."""
+    release function reads (module docstring).  ``stick`` False: the continuation without events."""
     if p.model.name != model.name:
         raise ParameterError(f"p holds values of model {p.model.name!r}, not of {model.name!r}")
     if inertia and p["m"] <= 0:
@@ -510,8 +584,8 @@ def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method
     if drive is not None and not isinstance(drive, Drive):
         raise ParameterError(f"drive must be a granfric Drive or None, got {type(drive).__name__}")
     drive = drive or Drive()
-    name = resolve_method(model, p, method, rtol, inertia=inertia)
-    y, y_ss = _initial_state(model, p, y0, perturbation, inertia)
+    name = method if method in driver.FIXED_STEPPERS else resolve_method(model, p, method, rtol, inertia=inertia)
+    y, y_ss = _initial_state(model, p, y0, perturbation, inertia, stick)
     n = y.size
     tol = default_atol(model, p, y_ss, rtol) if atol is None else np.broadcast_to(
         np.asarray(atol, dtype=float), (n,)).copy()
@@ -524,13 +598,13 @@ def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method
     if not inertia:
         par[model.parameter_names.index("V")] = float(np.max(np.abs(seg_V)))
     hold = math.inf if drive.hold_from is None else float(drive.hold_from)
-    phase0 = _initial_phase(cf, par, y, hold)
+    phase0 = _initial_phase(cf, par, y, hold, stick)
     lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
     for col, _name, b_lo, b_hi, b_tol in _range_bounds(model, p, rtol):
         lo[col], hi[col] = b_lo - b_tol, b_hi + b_tol
     return RunSetup(model=model, p=p, cf=cf, par=par, y0=y, phase0=phase0, method=name, rtol=float(rtol), atol=tol,
                     seg_t=seg_t, seg_V=seg_V, hold_from=hold, vtol=VTOL_REL * float(np.max(np.abs(seg_V))), lo=lo,
-                    hi=hi, inertia=bool(inertia))
+                    hi=hi, inertia=bool(inertia), stick=bool(stick))
 
 
 def sample_grid(t_eval, t_end: float) -> np.ndarray | None:
@@ -613,7 +687,8 @@ def _stats(s: RunSetup, r: driver.HybridRun, events: tuple[Event, ...], choice: 
     """The statistics of an engine run (the keys of :attr:`SimResult.stats`)."""
     res_v = [abs(e.residual) for e in events if e.kind == "stick"]
     res_g = [abs(e.residual) for e in events if e.kind == "slip"]
-    return {"method": s.method, "inertia": s.inertia, "stick": True, "stress_coupled": float(s.p.get("A", 0.0)) != 0.0,
+    return {"method": s.method, "inertia": s.inertia, "stick": s.stick,
+            "stress_coupled": float(s.p.get("A", 0.0)) != 0.0,
             "drive_segments": tuple(zip(s.seg_t.tolist(), s.seg_V.tolist())), "hold_from": drive.hold_from,
             **choice, "n_steps": r.n_steps, "n_rejected": r.n_rejected, "n_rhs_evals": r.n_field,
             "n_jac_evals": r.n_jac, "n_lu": r.n_lu, "n_substeps": r.n_substeps, "rtol": s.rtol,
@@ -634,22 +709,28 @@ def _at_sticks(r: driver.HybridRun, events: tuple[Event, ...]) -> np.ndarray:
 
 def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: Drive, method: str, rtol: float,
                atol, grid: np.ndarray | None, max_step: float, max_steps: int, partial: bool, on_range: str,
-               t_wall: float, inertia: bool = True) -> SimResult:
+               t_wall: float, inertia: bool = True, stick: bool = True, dt: float | None = None,
+               check_stability: bool = True) -> SimResult:
     """One run of :func:`granfric.simulate` on the compiled engine (the arguments checked by the caller;
-    ``inertia=False``: the quasi-static system, :func:`prepare_run`)."""
+    ``inertia=False``: the quasi-static system, :func:`prepare_run`; ``stick`` False: the continuation without
+    events, module docstring; ``dt``, ``check_stability``: the step of ``method="rk4"``, :func:`rk4_step`,
+    ignored by the adaptive methods)."""
     model = p.model
     seg_V = drive.table(p["V"])[1]
     name, choice = (method, {}) if method != "auto" else auto_choice(model, p, rtol, t_end, seg_V.tolist(),
                                                                      inertia=inertia)
     s = prepare_run(model, p, y0=_start(model, p, y0, rtol, inertia), perturbation=perturbation, method=name,
-                    rtol=rtol, atol=atol, drive=drive, inertia=inertia)
+                    rtol=rtol, atol=atol, drive=drive, inertia=inertia, stick=stick)
+    step = rk4_step(s, t_end, dt, check_stability) if s.method in driver.FIXED_STEPPERS else None
     stop = on_range == "raise"
     r = driver.run(s.cf, s.par, s.y0, s.phase0, t_end, s.method, s.rtol, s.atol, s.seg_t, s.seg_V, s.hold_from, grid,
-                   int(max_steps), s.vtol, float(max_step), s.lo if stop else None, s.hi if stop else None)
+                   int(max_steps), s.vtol, float(max_step), s.lo if stop else None, s.hi if stop else None, dt=step,
+                   stick=s.stick)
     extrema = engine_extrema(r, s.y0)
     tk = np.concatenate([r.t, extrema.t])
     order = np.argsort(tk, kind="stable")
-    found = range_warnings(p, s.rtol, tk[order], np.concatenate([r.y, extrema.y])[order], on_range)
+    found = range_warnings(p, None if step else s.rtol, tk[order], np.concatenate([r.y, extrema.y])[order],
+                           on_range)
     status = "success" if r.status == ST_OK else status_message(r.status, t=r.t_last, max_steps=int(max_steps),
                                                                  method=s.method)
     if r.status in (ST_MAXSTEPS, ST_CHATTER) and not partial:
@@ -658,10 +739,11 @@ def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: 
     if r.status not in (ST_MAXSTEPS, ST_CHATTER):
         if not s.inertia:
             _check_quasistatic(s, r)
-        _check_status(model, r, s.method, int(max_steps), float(np.max(np.abs(s.seg_V))))
+        _check_status(model, r, s.method, int(max_steps), float(np.max(np.abs(s.seg_V))), s.stick)
     events = run_events(r, s.y0.size)
-    stats = {**_stats(s, r, events, choice, drive), "wall_time": time.perf_counter() - t_wall}
-    stuck = (r.phase == STUCK) | ((r.phase == HOLD) & model.can_stick)
+    stats = {**_stats(s, r, events, choice, drive), **({"dt": step} if step else {}),
+             "wall_time": time.perf_counter() - t_wall}
+    stuck = (r.phase == STUCK) | ((r.phase == HOLD) & model.can_stick & s.stick)
     y = _at_sticks(r, events)
     return SimResult(t=r.t, y=y, names=("s", "v", *model.state), units=state_units(model), stuck=stuck,
                      events=events, stats=stats, status=status, params=p, status_code=r.status, extrema=extrema,

@@ -8,16 +8,17 @@ Routes (:func:`simulate`, one dispatch on the model file)
 --------------------------------------------------------
 the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), every method of the kernels
     run on the kernels generated from :data:`granfric.model.equations.LZH2000`
-    (:func:`_run_kernels`) until the compiled engine matches them.  The engine
-    lacks, for this model: the continuation without events (``stick=False``),
-    and the kernels' speed of their rodas4 single runs and of their batches.
-    ``"radau5"``, which the kernels do not have, runs on the engine (stick on,
-    with or without inertia).
+    (:func:`_run_kernels`), ``stick=False`` and ``"rk4"`` included, until the
+    compiled engine matches them: it lacks, for this model, the kernels' speed
+    of their rodas4 single runs and of their batches.  ``"radau5"``, which the
+    kernels do not have, runs on the engine (with or without inertia, with or
+    without events).
 every other model file
     the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
-    the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`,
-    stick on; with ``inertia=False`` (or ``m = 0``) the quasi-static system, on the model's reduction
-    :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance).
+    the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`
+    (``"rk4"`` with its step from the compiled Jacobian, :func:`~granfric.simulation.engine_run.rk4_step`),
+    with or without events; with ``inertia=False`` (or ``m = 0``) the quasi-static system, on the model's
+    reduction :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance).
 
 The paper's kernels, phase by phase:
 
@@ -33,7 +34,11 @@ held (``Drive(hold_from=...)``)
 
 With ``stick=False`` there are no events: the sliding equations are
 integrated as they are and v may become negative (a mathematical
-continuation, useful near the fixed point, not physics).
+continuation, useful near the fixed point, not physics).  On the engine a
+hold then stops the drive with the slider sliding on (the sliding field with
+V = 0), and a model whose friction is not finite at v <= 0 (rate-and-state,
+``log(v)``) stops with an :class:`IntegrationError` naming the time where its
+field stops being finite.
 
 Method choice (``method="auto"``): one rule (the stiffness ratio
 ``S = lambda_fast / lambda_slow`` above :data:`STIFF_RATIO` -> a stiff stepper;
@@ -321,12 +326,14 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         None: ``m > 0``.  False: the quasi-static system (m = 0, v from the force balance ``k s = F(v, q)``;
         Eq. 2 with m = 0 for the paper's model), for every model.
     stick : bool
-        Hybrid stick phase on (default).  False: no events, v may go negative (the paper's model only).
+        Hybrid stick phase on (default).  False: no events, v may go negative (every model; module docstring).
     method : {"auto", "dp8", "rodas4", "radau5", "rk4", "rk45", "dop853", "radau", "bdf"}
         See :data:`METHODS` and the routes and the auto rule in the module docstring: the paper's model
-        takes the kernels' methods and ``"auto"``, every other model the engine's.
+        takes the kernels' methods and ``"auto"``, every other model the engine's (``"rk4"`` among them).
     dt : float, optional
-        RK4 step (s); default :func:`default_dt`.  Ignored by other methods.
+        RK4 step (s); default :func:`default_dt` for the paper's model, for every other model the same rule
+        on the compiled Jacobian's eigenvalues at steady sliding and at ``y0``
+        (:func:`~granfric.simulation.engine_run.rk4_step`).  Ignored by other methods.
     rtol, atol : float
         Adaptive methods' tolerances, recorded in ``stats``; atol (scalar or per column) default
         ``rtol`` times the scales of the columns (the paper's kernels: ``(F_0/k, V, z_m)``).
@@ -340,7 +347,8 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         Sorted output times in [0, t_end] (overrides n_out).  Without either: every
         step (rk4: at most 2e6, evenly strided) plus every transition.
     check_stability : bool
-        rk4 with a given ``dt``: refuse a step outside the RK4 stability region (:func:`check_rk4_step`).
+        rk4 with a given ``dt``: refuse a step outside the RK4 stability region (:func:`check_rk4_step`;
+        on the engine a :class:`ParameterError` naming ``dt`` and its bound).
     partial : bool
         Return the partial result of a run that stopped before ``t_end`` (``max_steps``, chattering, a
         scipy solver failure; its ``status`` says why) instead of raising :class:`IntegrationError`.
@@ -377,13 +385,14 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         return _run_kernels(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, inertia=inertia,
                             stick=bool(stick), method=method, spec=spec, t_eval=t_eval, max_steps=int(max_steps),
                             partial=bool(partial), on_range=on_range, t_wall=t_wall)
-    if method not in ENGINE_METHODS or not stick:
-        raise ParameterError(f"method {method!r} with stick={bool(stick)}: model {params.model.name!r} runs on the "
-                             f"compiled engine, with the methods {', '.join(ENGINE_METHODS)} and stick on (rk4, "
-                             "the scipy methods and stick=False run the paper's model, lzh and lzh-coupled)")
+    if method not in ENGINE_METHODS:
+        raise ParameterError(f"method {method!r}: model {params.model.name!r} runs on the compiled engine, with the "
+                             f"methods {', '.join(ENGINE_METHODS)} (the scipy methods run the paper's model, lzh and "
+                             "lzh-coupled)")
     return run_engine(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, method=method,
                       rtol=float(rtol), atol=atol, grid=t_eval, max_step=max_step, max_steps=int(max_steps),
-                      partial=bool(partial), on_range=on_range, t_wall=t_wall, inertia=inertia)
+                      partial=bool(partial), on_range=on_range, t_wall=t_wall, inertia=inertia, stick=bool(stick),
+                      dt=dt, check_stability=bool(check_stability))
 
 
 def _on_paper_kernels(params: ModelParams, method: str) -> bool:
@@ -391,8 +400,7 @@ def _on_paper_kernels(params: ModelParams, method: str) -> bool:
     (:data:`PAPER_MODELS`) with a method of the kernels (:data:`KERNEL_METHODS` and ``"auto"``).
 
     The paper's model files run on their generated kernels until the compiled engine matches them; the
-    engine lacks the continuation without events (``stick=False``), and the kernels' speed on this model
-    for rodas4 and the batches.  Their other method, ``"radau5"``, runs on the engine, with or without
-    inertia.
+    engine lacks the kernels' speed on this model for rodas4 and the batches.  Their other method,
+    ``"radau5"``, runs on the engine, with or without inertia and events.
     """
     return params.model.name in PAPER_MODELS and method in (AUTO, *KERNEL_METHODS)

@@ -10,7 +10,8 @@ rule, not an implementation (:func:`granfric.simulation.engine_run.auto_choice`)
 
 :data:`KERNEL_METHODS` run the paper's model (``lzh``, ``lzh-coupled``) on its
 generated kernels; :data:`ENGINE_METHODS` run every other model on the compiled
-engine (with inertia and stick on; :func:`granfric.simulation.integrate.simulate`).
+engine (with inertia, with or without events; :func:`granfric.simulation.integrate.simulate`), ``"rk4"``
+with the step of :func:`granfric.simulation.engine_run.rk4_step`.
 """
 from __future__ import annotations
 
@@ -27,8 +28,8 @@ __all__ = ["AUTO", "ENGINE_METHODS", "KERNEL_METHODS", "METHODS", "METHOD_INFO",
 AUTO = "auto"
 #: stiffness ratio above which ``method="auto"`` picks a stiff stepper
 STIFF_RATIO = 1e4
-#: the methods of the compiled engine, which run every other model
-ENGINE_METHODS = (AUTO, "dp8", "rodas4", "radau5")
+#: the methods of the compiled engine, which run every other model (rk4: the engine's fixed-step stepper)
+ENGINE_METHODS = (AUTO, "rk4", "dp8", "rodas4", "radau5")
 #: the methods of the paper's kernels, which run the paper's model
 KERNEL_METHODS = ("rk4", "dp8", "rodas4", "rk45", "dop853", "radau", "bdf")
 
@@ -64,7 +65,7 @@ class MethodEntry:
             raise ParameterError(f"method {self.name!r} is a rule, not an implementation: it picks one of "
                                  f"{', '.join(n for n, e in METHODS.items() if e.concrete)}"
                                  if self.name == AUTO else
-                                 f"method {self.name!r} runs on the compiled engine only, with inertia and stick on")
+                                 f"method {self.name!r} runs on the compiled engine only, with inertia on")
         return getattr(importlib.import_module(self.module), self.attr)
 
 
@@ -73,8 +74,8 @@ _SCIPY = "granfric.simulation.scipy_driver"
 _COMPILED = "granfric.simulation.compiled"
 _ENTRIES = (
     MethodEntry(AUTO, "dp8, or radau5/rodas4 when the run is stiff or settles (the stiffness ratio, the fixed point)"),
-    MethodEntry("rk4", "classical RK4, fixed step, compiled (numba); stick events located inside the step",
-                _RK4, "RK4"),
+    MethodEntry("rk4", "classical RK4, fixed step, compiled (the paper's kernels, the engine for other models); "
+                "stick events located inside the step", _RK4, "RK4"),
     MethodEntry("dp8", "adaptive explicit Dormand-Prince 8(5,3), compiled (the paper's kernels, the engine for "
                 "other models); events and extrema located on its own sub-steps", _COMPILED, "DP8"),
     MethodEntry("rodas4", "linearly implicit Rosenbrock RODAS4 (order 4, L-stable) for stiff runs, compiled (the "

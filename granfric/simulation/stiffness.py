@@ -11,6 +11,16 @@ Classical RK4 is stable for ``h lambda`` inside ``|R(h lambda)| <= 1`` with
 region ends at :data:`RK4_STABILITY_LIMIT` (about 2.785; Hairer & Wanner,
 *Solving Ordinary Differential Equations II*, Sec. IV.2), computed below as
 the real root of ``R(w) = 1``, ``w != 0``.
+
+The RK4 step rule, for any model (:func:`rk4_default_step`, :func:`rk4_amplified_mode`,
+:func:`rk4_step_bound`), works on a set of eigenvalues of the sliding
+Jacobian: those of the paper's model here (:func:`stiffness`), those of the
+compiled Jacobian of any model file in
+:func:`granfric.simulation.engine_run.rk4_spectrum`.  The default step
+``DEFAULT_STEP_FACTOR / max |lambda|`` is 0.18 of the stability bound
+``RK4_STABILITY_LIMIT / |lambda|`` on the negative real axis and ``1/(4 pi)``
+of the shortest period ``2 pi / omega`` (``omega = |Im lambda| <= |lambda|``), at
+most ``t_end / MIN_STEPS_PER_RUN``.
 """
 from __future__ import annotations
 
@@ -25,8 +35,8 @@ from granfric.simulation.result import IntegrationError, ItemAccess
 from granfric.simulation.state import fixed_point_state
 
 __all__ = ["DEFAULT_STEP_FACTOR", "MIN_STEPS_PER_RUN", "RK4_STABILITY_LIMIT", "Stiffness", "check_rk4_step",
-           "compacted_threshold", "default_dt", "fixed_point_eigenvalues", "rk4_amplification", "sliding_jacobian",
-           "state_scales", "stiffness"]
+           "compacted_threshold", "default_dt", "fixed_point_eigenvalues", "rk4_amplification", "rk4_amplified_mode",
+           "rk4_default_step", "rk4_step_bound", "sliding_jacobian", "state_scales", "stiffness"]
 
 
 def _rk4_real_stability_limit() -> float:
@@ -145,6 +155,47 @@ def rk4_amplification(w):
     return 1.0 + w * (1.0 + w / 2.0 * (1.0 + w / 3.0 * (1.0 + w / 4.0)))
 
 
+def rk4_default_step(eigenvalues, t_end: float) -> float:
+    """The default RK4 step ``min(DEFAULT_STEP_FACTOR / max |lambda|, t_end / MIN_STEPS_PER_RUN)`` of a set of
+    eigenvalues (1/s) of the sliding Jacobian (module docstring); ``t_end / MIN_STEPS_PER_RUN`` where all are 0."""
+    fast = float(np.max(np.abs(eigenvalues), initial=0.0))
+    return min(DEFAULT_STEP_FACTOR / fast if fast > 0 else math.inf, float(t_end) / MIN_STEPS_PER_RUN)
+
+
+def rk4_amplified_mode(eigenvalues, dt: float) -> tuple[complex, float] | None:
+    """The decaying mode (``Re lambda < 0``) that RK4 with step ``dt`` amplifies most, with ``|R(dt lambda)|``;
+    None where every decaying mode keeps ``|R(dt lambda)| <= 1``."""
+    ev = np.asarray(eigenvalues, dtype=complex)
+    dec = ev[ev.real < 0]
+    if dec.size == 0:
+        return None
+    amp = np.abs(rk4_amplification(dt * dec))
+    i = int(np.argmax(amp))
+    return (complex(dec[i]), float(amp[i])) if amp[i] > 1.0 else None
+
+
+#: points of the scan along a ray that brackets the edge of the RK4 stability region (rk4_step_bound)
+_RAY_POINTS = 512
+
+
+def rk4_step_bound(eigenvalues) -> float:
+    """The longest RK4 step that amplifies no decaying mode of ``eigenvalues``: over each ``Re lambda < 0``, the
+    first ``h`` where ``|R(h lambda)|`` exceeds 1 (a scan of ``h |lambda|`` up to 4, past the region's edge,
+    then bisection); ``inf`` without a decaying mode."""
+    ev = np.asarray(eigenvalues, dtype=complex)
+    bound = math.inf
+    for lam in ev[ev.real < 0]:
+        u = lam / abs(lam)
+        w = np.linspace(0.0, 4.0, _RAY_POINTS + 1)[1:]
+        out = np.nonzero(np.abs(rk4_amplification(w * u)) > 1.0)[0]
+        lo, hi = (w[out[0] - 1] if out[0] > 0 else 0.0), w[out[0]]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if abs(rk4_amplification(mid * u)) <= 1.0 else (lo, mid)
+        bound = min(bound, lo / abs(lam))
+    return bound
+
+
 def check_rk4_step(params: Params, dt: float, *, inertia: bool | None = None, velocities=None,
                    where: str = "", model=None) -> None:
     """Raise :class:`IntegrationError` if RK4 with step dt amplifies a decaying mode.
@@ -168,19 +219,14 @@ def check_rk4_step(params: Params, dt: float, *, inertia: bool | None = None, ve
         Appended to the step in the message (e.g. ``" at point 3"``).
     """
     st = stiffness(params, 1.0, inertia=inertia, velocities=velocities, model=model)
-    ev = st.eigenvalues
-    dec = ev[ev.real < 0]
-    if dec.size == 0:
-        return
-    amp = np.abs(rk4_amplification(dt * dec))
-    i = int(np.argmax(amp))
-    if amp[i] > 1.0:
-        lam = dec[i]
+    mode = rk4_amplified_mode(st.eigenvalues, dt)
+    if mode is not None:
+        lam, amp = mode
         lf = st.lambda_fast
         raise IntegrationError(
             f"RK4 step dt={dt:.3g} s{where} is outside the RK4 stability region: the decaying mode "
             f"lambda = {lam.real:.4g}{lam.imag:+.4g}j 1/s of the sliding Jacobian is amplified by "
-            f"|R(dt lambda)| = {amp[i]:.3g} per step; likely cause: stiff parameters (fastest rate "
+            f"|R(dt lambda)| = {amp:.3g} per step; likely cause: stiff parameters (fastest rate "
             f"lambda_fast = {lf:.3g} 1/s), the RK4 stability limit is ~{RK4_STABILITY_LIMIT:.4g}/lambda_fast = "
             f"{RK4_STABILITY_LIMIT / lf:.3g} s; use a smaller dt (default {DEFAULT_STEP_FACTOR / lf:.3g} s) "
             f"or method='rodas4'")
@@ -196,4 +242,4 @@ def default_dt(params: Params, t_end: float, *, inertia: bool | None = None, vel
     :func:`stiffness`.
     """
     st = stiffness(params, t_end, inertia=inertia, velocities=velocities, model=model)
-    return min(DEFAULT_STEP_FACTOR / st.lambda_fast, float(t_end) / MIN_STEPS_PER_RUN)
+    return rk4_default_step(st.eigenvalues, t_end)

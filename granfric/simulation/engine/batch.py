@@ -200,8 +200,11 @@ def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release,
 
     Parameters
     ----------
-    step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick
+    step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
         As for :func:`~granfric.simulation.engine.hybrid.run_hybrid`, shared by all points.
+    can_stick : bool
+        Whether the model can stick: the driver's ``stick_mode`` ``CAN_STICK``, else ``CANNOT_STICK`` (a batch
+        run has its stick events).
     pars, y0s, phase0s, t_ends : ndarray
         Per point: packed parameters ``(P, n_par)``, start states ``(P, n)``, start phases, durations (s).
     t_froms, t_mids : ndarray
@@ -224,13 +227,14 @@ def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release,
     """
     n_points, n = y0s.shape
     sec_n = SECTION_COUNT_ONLY if sec_on else 0
+    mode = H.CAN_STICK if can_stick else H.CANNOT_STICK     # the driver's stick_mode: a batch runs with events
     for i in prange(n_points):
         ev_t, ev_k, ev_y, ev_r = np.empty(ev_cap), np.empty(ev_cap, dtype=np.int64), np.empty((ev_cap, n)), \
             np.empty(ev_cap)
         acc = _new_acc(n, t_froms[i], t_mids[i])
         info = np.zeros(H.N_INFO, dtype=np.int64)
         cnt = np.zeros(N_COUNTS, dtype=np.int64)
-        t_last[i] = H.run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick,
+        t_last[i] = H.run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, mode,
                                  pars[i].copy(), y0s[i].copy(), phase0s[i], t_ends[i], rtol, atols[i].copy(), h_max,
                                  dts[i], seg_t, seg_Vs[i].copy(), hold_froms[i], np.empty(0), vtols[i], max_steps,
                                  los[i].copy(), his[i].copy(), sec_vs[i], sec_n, sec_t0s[i], np.empty(0),

@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from granfric.simulation.engine.variational import CompiledVariational
 
 __all__ = ["BLOCK_STEPPERS", "BUFFER_GROWTH", "FIXED_STEPPERS", "INTERNAL_STEPPERS", "STEPPERS", "BatchRun",
-           "HybridRun", "Stepper", "run", "run_batch"]
+           "HybridRun", "Stepper", "run", "run_batch", "stick_mode"]
 
 #: first capacities of the samples and the events; each grows by BUFFER_GROWTH when it fills, and the run is
 #: then repeated, so the first capacity is large (np.empty reserves it; only the pages written are used):
@@ -149,6 +149,16 @@ def _steppers(cf, st: Stepper, entry: bool = False) -> tuple:
     return step, (_affine_step(entry) if cf.rest_affine else at_rest)
 
 
+def stick_mode(can_stick: bool, stick: bool = True) -> int:
+    """The hybrid driver's ``stick_mode`` of a model that can (``can_stick``) or cannot stick: its own with
+    ``stick``, else ``NO_EVENTS``, the continuation without events (:mod:`~granfric.simulation.engine.hybrid`)."""
+    from granfric.simulation.engine import hybrid as H
+
+    if not stick:
+        return H.NO_EVENTS
+    return H.CAN_STICK if can_stick else H.CANNOT_STICK
+
+
 def _model_functions(cf, entry: bool = False) -> tuple:
     """The pointer forms of ``cf``'s sliding field and Jacobian, field at rest and Jacobian, release function (as
     first-class functions, :func:`~granfric.simulation.engine.signatures.first_class` of ``entry``)."""
@@ -196,7 +206,7 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
         method: str, rtol: float, atol: np.ndarray, seg_t: np.ndarray, seg_V: np.ndarray, hold_from: float,
         t_eval: np.ndarray | None, max_steps: int, vtol: float, h_max: float = np.inf, lo: np.ndarray | None = None,
         hi: np.ndarray | None = None, section: tuple[float, int, float] | None = None, jump=None,
-        dt: float | None = None) -> HybridRun:
+        dt: float | None = None, stick: bool = True) -> HybridRun:
     """Run the hybrid driver (see the module docstring); ``t_eval`` None: every step is a sample.
 
     ``cf``: the compiled functions (a :class:`CompiledField`, or the augmented functions of
@@ -208,6 +218,8 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
     ``v = v_level`` after ``t_after`` (located; the last sample), each crossing an event of kind
     :data:`~granfric.simulation.engine.hybrid.EV_SECTION`.
     ``dt``: the step of a fixed-step method (:data:`FIXED_STEPPERS`), required there and refused elsewhere.
+    ``stick``: False for the continuation without events (no stick, release or grazing event; v may become
+    negative; :func:`stick_mode`).
     """
     from granfric.simulation.engine import hybrid as H
 
@@ -231,7 +243,7 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
         counts = np.zeros(N_COUNTS, dtype=np.int64)
         info = np.zeros(H.N_INFO, dtype=np.int64)
         t_last = H.run_hybrid(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release, jump,
-                              cf.model.can_stick, par,
+                              stick_mode(cf.model.can_stick, stick), par,
                               np.ascontiguousarray(y0, dtype=float), int(phase0),
                               float(t_end), float(rtol), np.ascontiguousarray(atol, dtype=float), float(h_max),
                               fixed_dt,

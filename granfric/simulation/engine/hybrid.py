@@ -10,7 +10,12 @@ three phases (codes of :mod:`granfric.simulation.codes`):
     lies at or below 0 (a grazing contact).  At ``v = 0`` the slider sticks if
     the spring does not beat static friction (``g = k s - F(0, q) < 0``) and
     slides on otherwise; a model that cannot stick stops the run there
-    (status ``ST_CANNOT_STICK``).
+    (status ``ST_CANNOT_STICK``).  Which of the two, or neither, is the run's
+    ``stick_mode``: :data:`CAN_STICK`, :data:`CANNOT_STICK`, or
+    :data:`NO_EVENTS`, the continuation without events: no stick and no grazing
+    contact is looked for, the sliding field is integrated as it is and v may
+    become negative (a field that is not finite there stops the run,
+    ``ST_NONFINITE``).
 ``STUCK``
     the field at rest ``(V, 0, G(0, q, s)...)``, integrated by the stepper
     ``rest_step``; ends where ``g`` reaches 0 from below (the release).
@@ -18,9 +23,9 @@ three phases (codes of :mod:`granfric.simulation.codes`):
     from ``hold_from`` on the drive is stopped (``V = 0``).  A model that can
     stick holds the slider too: the field at rest with ``V = 0`` (the spring
     force stays constant, the state relaxes), integrated by ``rest_step``; in
-    a model that cannot stick the slider keeps creeping and the spring
-    relaxes: the sliding field with ``V = 0``, integrated by ``step``.  No
-    event ends it.
+    a model that cannot stick, and in a run without events, the slider keeps
+    creeping and the spring relaxes: the sliding field with ``V = 0``,
+    integrated by ``step``.  No event ends it.
 
 ``step`` is the run's method; ``rest_step`` is the stepper of the field at
 rest: the exact flow :func:`~granfric.simulation.engine.affine.affine_step`
@@ -114,6 +119,8 @@ __all__ = [
     "A_VMIN",
     "A_VMIN_E",
     "A_VMIN_L",
+    "CANNOT_STICK",
+    "CAN_STICK",
     "EV_EXTREMUM",
     "EV_SECTION",
     "I_EVENTS",
@@ -122,6 +129,7 @@ __all__ = [
     "I_STATUS",
     "I_STEPS",
     "I_SUBSTEPS",
+    "NO_EVENTS",
     "N_ACC",
     "N_INFO",
     "ST_CANNOT_STICK",
@@ -142,6 +150,10 @@ warnings.filterwarnings("ignore", message="First-class function type feature is 
 
 #: status: v reached 0 in a model whose static friction is not finite
 ST_CANNOT_STICK = 6
+#: ``stick_mode`` of :func:`run_hybrid`: what v reaching 0 while sliding does (module docstring): the run stops
+#: (a model whose static friction is not finite), the tie rule decides between sticking and sliding on (a model
+#: that can stick), or nothing (the continuation without events: no stick and no grazing event)
+CANNOT_STICK, CAN_STICK, NO_EVENTS = 0, 1, 2
 #: status: a state variable left the bounds ``[lo, hi]`` given to the run (its last sample is outside)
 ST_RANGE = 7
 #: entries of the ``info`` array: status, samples written, events written, steps, rejected steps, sub-steps
@@ -530,7 +542,7 @@ def _curvature_bound(F, y, f, par, V, h0, rtol, atol, order, ys, fs):
 
 
 @njit(cache=True, error_model="numpy")
-def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, par, y, phase0, t_end,
+def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, stick_mode, par, y, phase0, t_end,
          rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n, sec_t0, out_t,
          out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc, f, y1, f1, ys, fs, work, rwork):
     """:func:`run_hybrid` on borrowed arrays (:func:`~granfric.simulation.engine.pointers.borrow`), ``y`` the
@@ -542,6 +554,8 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     change goes to the helpers of arrays.
     """
     n = y.size
+    can_stick = stick_mode == CAN_STICK
+    events = stick_mode != NO_EVENTS
     yp, fp, y1p, f1p, ysp, fsp = vec_ptr(y), vec_ptr(f), vec_ptr(y1), vec_ptr(f1), vec_ptr(ys), vec_ptr(fs)
     parp, atolp, cntp, infop = vec_ptr(par), vec_ptr(atol), vec_ptr(counts), vec_ptr(info)
     nb = block_structure(n, atol)
@@ -597,8 +611,8 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
             continue
         info[I_STEPS] += 1
         if phase == SLIDE:
-            maybe = ((y1[1] < 0.0 and (y[1] > 0.0 or y1[1] < -vtol))
-                     or (can_stick and f[1] < 0.0 < f1[1] and y[1] > 0.0))
+            maybe = events and ((y1[1] < 0.0 and (y[1] > 0.0 or y1[1] < -vtol))
+                                or (can_stick and f[1] < 0.0 < f1[1] and y[1] > 0.0))
         else:
             maybe = phase == STUCK and release(y1p, parp) > 0.0
         tau = -1.0
@@ -703,7 +717,7 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     return t
 
 
-_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, types.boolean, VEC, VEC,
+_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, types.int64, VEC, VEC,
                      types.int64, types.float64, types.float64, VEC, types.float64, types.float64, VEC, VEC,
                      types.float64, VEC,
                      types.float64, types.int64, VEC, VEC, types.float64, types.int64, types.float64, VEC, MAT, IVEC,
@@ -711,7 +725,7 @@ _SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, 
 
 
 @njit(_SIG, cache=True, error_model="numpy")
-def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, par, y0, phase0,
+def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, stick_mode, par, y0, phase0,
                t_end, rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
                sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc):
     """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
@@ -727,6 +741,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     writing a sample there.  With ``sec_n > 0`` it ends at the ``sec_n``-th upward
     crossing of ``v = sec_v`` after ``sec_t0``, the crossing its last sample.
     ``dt > 0`` is a fixed step (module docstring), 0 the step-size control.
+    ``stick_mode``: :data:`CAN_STICK`, :data:`CANNOT_STICK` or :data:`NO_EVENTS` (module docstring).
     Returns the time reached.
     """
     y = y0.copy()
@@ -735,7 +750,7 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     work = np.zeros((WORK_BASE_ROWS + WORK_ROWS_PER_DIM * n, 3 * n))
     rwork = np.zeros_like(work)
     b = borrow
-    t = _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, can_stick, b(par), b(y), phase0,
+    t = _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, stick_mode, b(par), b(y), phase0,
              t_end, rtol, b(atol), h_max, dt, b(seg_t), b(seg_V), hold_from, b(t_eval), vtol, max_steps, b(lo), b(hi),
              sec_v, sec_n, sec_t0, b(out_t), b(out_y), b(out_ph), b(ev_t), b(ev_k), b(ev_y), b(ev_r), b(counts),
              b(info), b(acc), b(f), b(y1), b(f1), b(ys), b(fs), b(work), b(rwork))
