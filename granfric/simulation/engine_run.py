@@ -404,7 +404,7 @@ def _initial_state(model: Model, p: ModelParams, y0, perturbation: float, inerti
         return y, y_ss
     if (y[1] < 0 and stick) or (y[1] <= 0 and not model.can_stick):
         need = ">= 0" if model.can_stick else "> 0 (the model cannot stick)"
-        raise ParameterError(f"y0 v = {y[1]!r} m/s: need v {need}")
+        raise ParameterError(f"y0 v = {float(y[1])!r} m/s: need v {need}")
     return y, y_ss
 
 

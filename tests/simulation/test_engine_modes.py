@@ -257,3 +257,17 @@ def test_the_stability_bound_in_the_message_is_the_edge_of_the_region():
     assert np.all(np.abs(1 + w + w**2 / 2 + w**3 / 6 + w**4 / 24) <= 1.0)
     with pytest.raises(ParameterError, match=r"^dt = "):
         simulate(p, 0.01, method="rk4", dt=1.01 * bound)
+
+
+def test_a_start_backwards_is_a_state_only_without_events_and_where_friction_is_finite():
+    """y0 with v < 0: lzh runs it with stick=False (and the first sample is that state); with stick on, and for
+    rate-and-state (log(v)) without events too, a one-line ParameterError naming y0's v."""
+    lzh = load_model("lzh").values("dry", V=V_F2, k=K_F2)
+    y0 = [0.0, -V_F2, 0.0]
+    r = _engine(lzh, 1e-3, y0=y0, stick=False)
+    np.testing.assert_array_equal(r.y[0], y0)
+    with pytest.raises(ParameterError, match=r"^y0 v = .* need v >= 0"):
+        _engine(lzh, 1e-3, y0=y0)
+    ageing = load_model("rate-state-ageing").values("lab")
+    with pytest.raises(ParameterError, match=r"^y0 v = -1e-06 m/s: need v > 0 \(the model cannot stick\)$"):
+        simulate(ageing, 1e-3, y0=[0.0, -1e-6, 10.0], stick=False)
