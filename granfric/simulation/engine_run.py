@@ -132,6 +132,7 @@ __all__ = [
     "METHODS",
     "PERTURBATION",
     "RADAU_RTOL",
+    "RK4_MAX_SAMPLES",
     "RUNAWAY_RATIO",
     "STIFF_RATIO",
     "CannotStickError",
@@ -166,6 +167,9 @@ PERTURBATION = 1e-3
 _BRACKET_DOUBLINGS = 1100
 #: a quasi-static run whose step size collapses with v above this many drive velocities ran away
 RUNAWAY_RATIO = 1e6
+#: an rk4 run without a sample grid keeps every step up to this many; a longer one is sampled on this many evenly
+#: spaced times (as the paper's RK4 kernels stride their steps)
+RK4_MAX_SAMPLES = 2_000_000
 
 
 class CannotStickError(IntegrationError):
@@ -722,6 +726,8 @@ def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: 
     s = prepare_run(model, p, y0=_start(model, p, y0, rtol, inertia), perturbation=perturbation, method=name,
                     rtol=rtol, atol=atol, drive=drive, inertia=inertia, stick=stick)
     step = rk4_step(s, t_end, dt, check_stability) if s.method in driver.FIXED_STEPPERS else None
+    if step and grid is None and math.ceil(t_end / step) > RK4_MAX_SAMPLES:
+        grid = np.linspace(0.0, t_end, RK4_MAX_SAMPLES)
     stop = on_range == "raise"
     r = driver.run(s.cf, s.par, s.y0, s.phase0, t_end, s.method, s.rtol, s.atol, s.seg_t, s.seg_V, s.hold_from, grid,
                    int(max_steps), s.vtol, float(max_step), s.lo if stop else None, s.hi if stop else None, dt=step,

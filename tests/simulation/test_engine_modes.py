@@ -271,3 +271,18 @@ def test_a_start_backwards_is_a_state_only_without_events_and_where_friction_is_
     ageing = load_model("rate-state-ageing").values("lab")
     with pytest.raises(ParameterError, match=r"^y0 v = -1e-06 m/s: need v > 0 \(the model cannot stick\)$"):
         simulate(ageing, 1e-3, y0=[0.0, -1e-6, 10.0], stick=False)
+
+
+def test_a_long_rk4_run_without_a_grid_is_sampled_evenly(monkeypatch):
+    """More steps than RK4_MAX_SAMPLES: that many samples, evenly spaced over [0, t_end], the end state that of
+    the run with every step a sample (the grid's samples are sub-steps of the same steps)."""
+    from granfric.simulation import engine_run
+
+    p = load_model("rate-state-ageing").values("lab", V=1e-4)
+    T, dt = 0.01, 1e-6
+    every = simulate(p, T, y0="steady", method="rk4", dt=dt)
+    assert every.t.size >= T / dt
+    monkeypatch.setattr(engine_run, "RK4_MAX_SAMPLES", 1000)
+    r = simulate(p, T, y0="steady", method="rk4", dt=dt)
+    np.testing.assert_allclose(r.t, np.linspace(0.0, T, 1000), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(r.y[-1], every.y[-1], rtol=1e-12)
