@@ -46,6 +46,17 @@ def _ageing_field(p, V):
     return f
 
 
+def _slip_field(p, V):
+    """rate-state-slip.toml: the friction of the ageing law, Ruina's slip law
+    dtheta/dt = -(v theta/Dc) ln(v theta/Dc)."""
+    def f(t, y):
+        s, v, th = y
+        F = p["sigma"] * (p["mu0"] + p["a"] * math.log(v / p["V0"]) + p["b"] * math.log(p["V0"] * th / p["Dc"]))
+        x = v * th / p["Dc"]
+        return [V - v, (p["k"] * s - F) / p["m"], -x * math.log(x)]
+    return f
+
+
 def _two_state_field(p, V):
     """rate-state-two.toml: F = sigma (mu0 + a ln(v/V0) + sum_i b_i ln(V0 theta_i/D_i)), Ruina's slip law
     dtheta_i/dt = -(v theta_i/D_i) ln(v theta_i/D_i)."""
@@ -94,20 +105,23 @@ def _scaled_error(y, ref, atol, rtol):
 
 
 # --------------------------------------------------------------------------- stick=False
-@pytest.mark.parametrize("method", ["dp8", "radau5"])
-def test_a_rate_state_run_without_events_is_the_sliding_field(method):
-    """rate-state-ageing, lab at V = 100 um/s and k = 450 N/m (below k*: steady sliding unstable), from steady
-    sliding with the stretch scaled by 1.01, through simulate with stick=False: the samples against scipy."""
-    model = load_model("rate-state-ageing")
+@pytest.mark.parametrize(("name", "field", "method"), [("rate-state-ageing", _ageing_field, "dp8"),
+                                                        ("rate-state-ageing", _ageing_field, "radau5"),
+                                                        ("rate-state-slip", _slip_field, "dp8")])
+def test_a_rate_state_run_without_events_is_the_sliding_field(name, field, method):
+    """A rate-and-state law, lab at V = 100 um/s and k = 450 N/m (below k* = 500 N/m: steady sliding unstable),
+    from steady sliding with the stretch scaled by 1.01, through simulate with stick=False: the samples against
+    scipy."""
+    model = load_model(name)
     p = model.values("lab", V=1e-4, k=450.0)
     T, rtol = 0.5, 1e-9
     grid = np.linspace(0.0, T, 51)
     r = simulate(p, T, y0="steady", perturbation=1e-2, stick=False, method=method, rtol=rtol, t_eval=grid)
     assert r.stats["stick"] is False and r.stats["method"] == method and not r.events
-    ref = _reference(_ageing_field, p, r.y[0], [(0.0, T, p["V"])], grid)
+    ref = _reference(field, p, r.y[0], [(0.0, T, p["V"])], grid)
     atol = default_atol(model, p, steady_values(p)[0], rtol)
-    assert np.ptp(ref[:, 1]) > p["V"]                    # the run moves: v swings by 3.7 V
-    assert _scaled_error(r.y, ref, atol, rtol) < 20.0    # measured 1.1 (dp8), 0.43 (radau5)
+    assert np.ptp(ref[:, 1]) > p["V"]                    # the run moves: v swings by 3.7 V (ageing), 8.3 V (slip)
+    assert _scaled_error(r.y, ref, atol, rtol) < 20.0    # measured 1.1 (dp8), 0.43 (radau5); slip 1.3
 
 
 @pytest.mark.parametrize("drive", [Drive(), Drive(hold_from=0.03)], ids=["constant", "hold"])
