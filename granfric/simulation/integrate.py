@@ -18,7 +18,8 @@ every other model file
     the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`
     (``"rk4"`` with its step from the compiled Jacobian, :func:`~granfric.simulation.engine_run.rk4_step`),
     with or without events; with ``inertia=False`` (or ``m = 0``) the quasi-static system, on the model's
-    reduction :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance).
+    reduction :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance),
+    with its events.
 
 The paper's kernels, phase by phase:
 
@@ -326,7 +327,8 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         None: ``m > 0``.  False: the quasi-static system (m = 0, v from the force balance ``k s = F(v, q)``;
         Eq. 2 with m = 0 for the paper's model), for every model.
     stick : bool
-        Hybrid stick phase on (default).  False: no events, v may go negative (every model; module docstring).
+        Hybrid stick phase on (default).  False: no events, v may go negative (every model with inertia, the
+        paper's also quasi-static; module docstring).
     method : {"auto", "dp8", "rodas4", "radau5", "rk4", "rk45", "dop853", "radau", "bdf"}
         See :data:`METHODS` and the routes and the auto rule in the module docstring: the paper's model
         takes the kernels' methods and ``"auto"``, every other model the engine's (``"rk4"`` among them).
@@ -390,6 +392,10 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         raise ParameterError(f"method {method!r}: model {params.model.name!r} runs on the compiled engine, with the "
                              f"methods {', '.join(ENGINE_METHODS)} (the scipy methods run the paper's model, lzh and "
                              "lzh-coupled)")
+    if not stick and not inertia:
+        raise ParameterError(f"stick=False with inertia=False (m = {params['m']!r} kg): the quasi-static system of "
+                             f"model {params.model.name!r} runs on the compiled engine with its events (stick=True); "
+                             "the continuation without events is of the system with inertia")
     return run_engine(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, method=method,
                       rtol=float(rtol), atol=atol, grid=t_eval, max_step=max_step, max_steps=int(max_steps),
                       partial=bool(partial), on_range=on_range, t_wall=t_wall, inertia=inertia, stick=bool(stick),

@@ -10,7 +10,7 @@ rule, not an implementation (:func:`granfric.simulation.engine_run.auto_choice`)
 
 :data:`KERNEL_METHODS` run the paper's model (``lzh``, ``lzh-coupled``) on its
 generated kernels; :data:`ENGINE_METHODS` run every other model on the compiled
-engine (with inertia, with or without events; :func:`granfric.simulation.integrate.simulate`), ``"rk4"``
+engine (with or without inertia and events; :func:`granfric.simulation.integrate.simulate`), ``"rk4"``
 with the step of :func:`granfric.simulation.engine_run.rk4_step`.
 """
 from __future__ import annotations
@@ -65,7 +65,7 @@ class MethodEntry:
             raise ParameterError(f"method {self.name!r} is a rule, not an implementation: it picks one of "
                                  f"{', '.join(n for n, e in METHODS.items() if e.concrete)}"
                                  if self.name == AUTO else
-                                 f"method {self.name!r} runs on the compiled engine only, with inertia on")
+                                 f"method {self.name!r} runs on the compiled engine only")
         return getattr(importlib.import_module(self.module), self.attr)
 
 

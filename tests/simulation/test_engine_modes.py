@@ -300,3 +300,17 @@ def test_a_long_rk4_run_without_a_grid_is_sampled_evenly(monkeypatch):
     r = simulate(p, T, y0="steady", method="rk4", dt=dt)
     np.testing.assert_allclose(r.t, np.linspace(0.0, T, 1000), rtol=0, atol=1e-15)
     np.testing.assert_allclose(r.y[-1], every.y[-1], rtol=1e-12)
+
+
+def test_rk4_runs_the_quasi_static_system_and_refuses_it_without_events():
+    """rate-state-ageing lab with m = 0: rk4 at its default step (on the reduced field's spectrum, here
+    t_end / 1000) against radau5 at rtol 1e-10, the end state (measured 1e-11); stick=False with the
+    quasi-static system is refused in one line naming stick."""
+    p = load_model("rate-state-ageing").values("lab", m=0.0)
+    r = simulate(p, 50.0, method="rk4", y0="steady", perturbation=1e-2)
+    ref = simulate(p, 50.0, method="radau5", rtol=1e-10, y0="steady", perturbation=1e-2)
+    assert r.stats["inertia"] is False and r.stats["dt"] == pytest.approx(0.05)
+    assert np.max(np.abs(r.y[-1] - ref.y[-1]) / np.abs(ref.y[-1])) < 1e-9
+    with pytest.raises(ParameterError, match=r"^stick=False with inertia=False") as err:
+        simulate(p, 1.0, stick=False)
+    assert "\n" not in str(err.value)
