@@ -252,7 +252,8 @@ def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: 
 def rk4_spectrum(s: RunSetup) -> np.ndarray:
     """The eigenvalues that set the RK4 step of the run ``s``: those of the compiled Jacobian of the sliding field
     at steady sliding at each drive velocity ``V > 0`` and at the start ``y0`` (first drive velocity), where
-    finite (the start of a model that sticks is the compacted state of ``lzh``, where its damping is largest)."""
+    finite (``lzh`` from rest starts compacted, where its velocity damping is largest; without inertia, of the
+    quasi-static reduction)."""
     spectra = [_steady_spectrum(s.model, s.p, float(V), s.inertia) for V in np.unique(s.seg_V) if V > 0]
     spectra.append(_spectrum_at(s.cf, s.y0, s.par, float(s.seg_V[0])))
     return np.concatenate(spectra)
