@@ -26,7 +26,7 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
                    t_eval=None) -> SimResult:
     """The run of ``p`` (values of ``model``) on the compiled engine, from steady sliding by default, for
     cycles/exponents.py: the engine's steppers for every model file, the paper's too (``y0`` None:
-    ``"steady"``; the arguments as for :func:`granfric.simulate`)."""
+    ``"steady"``; ``m = 0``: the quasi-static system; the arguments as for :func:`granfric.simulate`)."""
     t_wall = time.perf_counter()
     if p.model.name != model.name:
         raise ParameterError(f"p holds values of model {p.model.name!r}, not of {model.name!r}")
@@ -41,4 +41,5 @@ def simulate_model(model: Model, p: ModelParams, t_end: float, *, y0=None, pertu
         None if n_out is None else np.linspace(0.0, t_end, int(n_out)))
     return run_engine(p, t_end, y0="steady" if y0 is None else y0, perturbation=float(perturbation), drive=drive,
                       method=method, rtol=float(rtol), atol=atol, grid=grid, max_step=float(max_step),
-                      max_steps=int(max_steps), partial=False, on_range="raise", t_wall=t_wall)
+                      max_steps=int(max_steps), partial=False, on_range="raise", t_wall=t_wall,
+                      inertia=p["m"] > 0)

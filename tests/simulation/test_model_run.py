@@ -220,6 +220,23 @@ def test_leaving_the_range_names_variable_bound_and_time():
         simulate_model(lzh, lzh.values("dry"), 1.0, y0=(0.0, 1e-3, 9e-6))
 
 
+def test_a_massless_slider_runs_on_the_force_balance():
+    """m = 0 is the quasi-static system: ``k s = F(v, z)`` at every sample (Eq. 2 with m = 0), to a few rtol of
+    the force scale, with the spring force from the samples and the friction from the model's own expression."""
+    import sympy as sp
+
+    model = load_model("lzh")
+    p = model.values("dry").replace(m=0.0)
+    run = simulate_model(model, p, 2.0, rtol=1e-9)
+    assert not run.stats["inertia"]
+    S = model.symbols
+    F = sp.lambdify((S["v"], *[S[q] for q in model.state], *model.parameter_symbols), model.friction, "numpy")
+    par = [p[n] for n in model.parameter_names]
+    sliding = ~run.stuck
+    balance = p["k"] * run.y[sliding, 0] - F(run.y[sliding, 1], *run.y[sliding, 2:].T, *par)
+    assert np.max(np.abs(balance)) <= 10 * 1e-9 * p["k"] * np.max(np.abs(run.y[:, 0]))
+
+
 def test_bad_arguments_are_named():
     model = load_model("lzh")
     p = model.values("dry")
@@ -227,8 +244,6 @@ def test_bad_arguments_are_named():
         simulate_model(model, p, 1.0, method="euler")
     with pytest.raises(ParameterError, match="t_end"):
         simulate_model(model, p, -1.0)
-    with pytest.raises(ParameterError, match="m = 0"):
-        simulate_model(model, p.replace(m=0.0), 1.0)
     with pytest.raises(ParameterError, match="y0"):
         simulate_model(model, p, 1.0, y0=(0.0, 0.0))
 
