@@ -2,8 +2,8 @@
 
 A method (an entry of :data:`granfric.simulation.methods.METHODS`) is a
 :class:`HybridMethod`.  :func:`~granfric.simulation.integrate.simulate`
-validates the arguments, builds one :class:`Problem` (parameters, compiled
-kernels, initial state and phase, drive table, output request) and one
+validates the arguments, builds one :class:`Problem` (parameters, the model's
+compiled functions, initial state and phase, drive table, output request) and one
 :class:`RunSpec` (step or tolerances), calls ``method.run(problem, spec)`` and
 assembles the :class:`~granfric.simulation.result.SimResult` from the
 :class:`Trajectory` it gets back.
@@ -13,14 +13,17 @@ Contract of ``run(problem, spec) -> Trajectory``
 1. Integrate the hybrid system from ``t = 0``, state ``problem.y0`` in phase
    ``problem.phase0``, to ``problem.t_end``: sliding (Eqs. 1-3, Eq. 7 iff
    ``problem.coupled``; the 2-D force-balance system of Eq. 2 with m = 0 when
-   ``problem.inertia`` is False), stuck (v = 0, closed form) and held
-   (``t >= problem.hold``, drive stopped), with the drive velocity
-   ``seg_V[i]`` on ``[seg_t[i], seg_t[i+1])``.
+   ``problem.inertia`` is False), stuck (v = 0) and held (``t >= problem.hold``,
+   drive stopped), with the drive velocity ``seg_V[i]`` on ``[seg_t[i], seg_t[i+1])``.
+   A model that cannot stick (``problem.can_stick`` False) has no phase at rest:
+   it slides on while held, with the drive velocity 0.
 2. With ``problem.stick``: a stick event where v reaches 0 from above with a
    non-positive acceleration (the tie rule of :mod:`granfric.simulation.kernels`),
-   a slip event at the first time ``k s > F(z, 0)`` while stuck; without it, no events.
-3. Compiled kernels only through ``problem.kernels`` (``kernels_for(model)``),
-   codes only from :mod:`granfric.simulation.codes`.
+   a slip event at the first time ``k s > F(0, q)`` while stuck; without it, no events.
+3. The model's functions only through ``problem.kernels`` (the paper's kernels,
+   ``kernels_for(model)``) or ``problem.compiled`` (any model's, from
+   :func:`~granfric.simulation.engine.field_code.compiled_field`), codes only
+   from :mod:`granfric.simulation.codes`.
 4. Output: every step plus every transition point, or exactly the times
    ``problem.t_eval`` when given (all of them on success).  ``t`` starts at 0
    and never decreases; ``stuck[i]`` says the slider is at rest on the interval
@@ -29,8 +32,8 @@ Contract of ``run(problem, spec) -> Trajectory``
    raise :class:`~granfric.simulation.result.IntegrationError` (through
    :func:`granfric.simulation.diagnose.nonfinite_error`) on a non-finite state,
    never return NaN.
-6. Extrema (:class:`Extrema`): every smooth minimum and maximum of s, v and z
-   inside a phase, located on the method's continuous solution (the dense
+6. Extrema (:class:`Extrema`): every smooth minimum and maximum of each state
+   column inside a phase, located on the method's continuous solution (the dense
    output of an adaptive step, the cubic Hermite interpolant of an RK4 step)
    to the method's accuracy, and the state at every phase boundary (start,
    transition, drive change, end), whatever the output times are.  With
@@ -42,13 +45,13 @@ Contract of ``run(problem, spec) -> Trajectory``
 """
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from granfric.model.params import Params
 from granfric.simulation.codes import EXT_MAX, EXT_MIN
 
 __all__ = ["Extrema", "HybridMethod", "Problem", "RunSpec", "Trajectory", "Transition"]
@@ -60,19 +63,21 @@ class Problem:
 
     Attributes
     ----------
-    params : Params
-        Model parameters (SI).
-    kernels : namespace
-        ``kernels_for(model)``: ``pack``, ``rhs``, ``v_qs``, ``g_static``,
-        ``stuck_state``, ``stuck_dg``, ``release_time``, ``run_traj``, ``run_batch``.
+    params : Params or ModelParams
+        Model parameters (SI): ``Params`` on the paper's kernels, the ``ModelParams`` of any
+        model on its compiled functions.
+    kernels : namespace or None
+        The paper's kernels ``kernels_for(model)``: ``pack``, ``rhs``, ``v_qs``, ``g_static``,
+        ``stuck_state``, ``stuck_dg``, ``release_time``, ``run_traj``, ``run_batch``; None for
+        a run on ``compiled``.
     model : Model or None
-        The model the kernels were made from (None: the default one).
+        The model the functions were made from (None: the paper's default one).
     par : ndarray
-        ``kernels.pack(params)``; passed to the kernels, never indexed here.
+        The packed parameters of ``kernels`` or ``compiled``; passed to them, never indexed here.
     inertia, stick : bool
-        Inertial 3-D system (else quasi-static 2-D); stick phase on.
-    y0 : ndarray, shape (3,)
-        Initial ``(s, v, z)``, consistent with ``phase0`` (v = 0 when at rest,
+        Inertial system (else the paper's quasi-static 2-D one); stick phase on.
+    y0 : ndarray, shape (2 + len(model.state),)
+        Initial ``(s, v, q...)``, consistent with ``phase0`` (v = 0 when at rest,
         the force-balance v when quasi-static).
     phase0 : int
         ``SLIDE``, ``STUCK`` or ``HOLD`` (codes of :mod:`granfric.simulation.codes`).
@@ -86,9 +91,13 @@ class Problem:
         Output times, sorted, in ``[0, t_end]``; None: every step.
     max_steps : int
         Step budget.
+    compiled : CompiledField or None
+        The model's compiled functions (:mod:`granfric.simulation.engine.field_code`: the array
+        forms ``slide``, ``slide_jac``, ``rest``, ``rest_jac``, ``release``) for a run of any
+        model off the paper's kernels; None on the kernels.
     """
 
-    params: Params
+    params: Any
     kernels: Any
     model: Any
     par: np.ndarray
@@ -102,11 +111,22 @@ class Problem:
     hold: float
     t_eval: np.ndarray | None
     max_steps: int
+    compiled: Any = None
 
     @property
     def coupled(self) -> bool:
-        """The stress coupling ``A k s / eta`` of Eq. (7) is in the field (``A != 0``)."""
-        return self.params.A != 0.0
+        """The stress coupling ``A k s / eta`` of Eq. (7) is in the field (a parameter ``A != 0``)."""
+        return float(getattr(self.params, "A", 0.0) if self.compiled is None else self.params.get("A", 0.0)) != 0.0
+
+    @property
+    def can_stick(self) -> bool:
+        """The model's static friction ``F(0, q)`` is finite: the slider can be at rest."""
+        return self.compiled is None or bool(self.compiled.model.can_stick)
+
+    @property
+    def width(self) -> int:
+        """Columns of the state ``(s, v, q...)``."""
+        return int(self.y0.size)
 
     @property
     def quasistatic(self) -> bool:
@@ -130,23 +150,26 @@ class RunSpec:
     rtol : float
         Relative tolerance of the adaptive methods, ``0 < rtol < 1``.
     atol : float, array_like or None
-        Absolute tolerance, scalar or per ``(s, v, z)``; None: ``rtol`` times
-        the scales ``(F_0/k, V, z_m)``.
+        Absolute tolerance, scalar or per column of ``(s, v, q...)``; None: ``rtol``
+        times the scales of the columns (the paper's kernels: ``(F_0/k, V, z_m)``).
     check_stability : bool
         rk4 with a given ``dt``: refuse a step outside the RK4 stability region.
+    max_step : float
+        Largest step (s) of the scipy solvers (the paper's kernels take none).
     """
 
     dt: float | None = None
     rtol: float = 1e-8
     atol: Any = None
     check_stability: bool = True
+    max_step: float = math.inf
 
 
 class Transition(NamedTuple):
     """One event of a run: time (s), kind (``"stick"``, ``"slip"``, ``"hold"``) and residual.
 
     The residual is the velocity left at a located stick (m/s) or
-    ``k s - F(z, 0)`` at a located slip (N); 0 for a hold.
+    ``k s - F(0, q)`` at a located slip (N); 0 for a hold.
     """
 
     t: float
@@ -166,7 +189,8 @@ class Extrema:
         The full state ``(s, v, q...)`` at these times (SI).
     var : ndarray of int, shape (n,)
         The column that is extremal (``VAR_S``, ``VAR_V``, ``VAR_Z`` of
-        :mod:`granfric.simulation.codes`); ``-1`` for a phase boundary.
+        :mod:`granfric.simulation.codes`, ``2 + j`` for the state variable ``q_j``);
+        ``-1`` for a phase boundary.
     kind : ndarray of int, shape (n,)
         ``EXT_MIN``, ``EXT_MAX`` or ``EXT_BOUNDARY``.
     """
@@ -183,10 +207,10 @@ class Extrema:
                    kind=np.empty(0, dtype=np.int64))
 
     @classmethod
-    def from_rows(cls, rows: list) -> Extrema:
-        """From ``(t, y, var, kind)`` tuples (sorted by time here, stably)."""
+    def from_rows(cls, rows: list, width: int = 3) -> Extrema:
+        """From ``(t, y, var, kind)`` tuples (sorted by time here, stably); states of ``width`` columns."""
         if not rows:
-            return cls.empty()
+            return cls.empty(width)
         t = np.array([r[0] for r in rows], dtype=float)
         order = np.argsort(t, kind="stable")
         y = np.array([np.asarray(r[1], dtype=float) for r in rows]).reshape(len(rows), -1)
@@ -219,8 +243,8 @@ class Trajectory:
     ----------
     t : ndarray, shape (n,)
         Output times (s).
-    y : ndarray, shape (n, 3)
-        ``(s, v, z)`` at these times.
+    y : ndarray, shape (n, 2 + len(model.state))
+        ``(s, v, q...)`` at these times.
     stuck : ndarray of bool, shape (n,)
         At rest on the interval starting at ``t[i]``.
     transitions : list of Transition

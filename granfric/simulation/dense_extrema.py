@@ -1,6 +1,7 @@
-"""Located extrema of the adaptive driver: on the dense output of a sliding step, and in the stuck phase.
+"""Located extrema of the adaptive driver: on the dense output of a step, and in the paper's stuck phase.
 
-Sliding step ``[t_old, t_new]``: the rates of ``(s, v, z)`` at the two ends
+Step ``[t_old, t_new]`` of a phase a solver integrates (sliding; at rest, for a
+model off the paper's kernels): the rates of the state columns at the two ends
 are known (the field at the end states; the rate of the quasi-static v is a
 directional difference, see :class:`~granfric.simulation.sliding.QuasiStaticField`).
 A rate that changes sign from negative to non-negative is a minimum, from
@@ -12,8 +13,8 @@ it by :func:`rk_state`, see below).  A step that holds two extrema of one
 variable (end rates of the same sign) is not resolved; so it is with any
 event located from the signs at the step ends (``solve_ivp`` events too).
 
-Stuck and held phases (v = 0): s is linear in time and v constant, so only z
-can be extremal.  Its rate along the closed-form stuck solution
+The paper's stuck and held phases, in closed form (v = 0): s is linear in time
+and v constant, so only z can be extremal.  Its rate along the closed-form stuck solution
 ``z(tau) = P0 + P1 tau + (z0 - P0) e^{c tau}`` is ``P1 + c (z0 - P0) e^{c tau}``,
 monotone in tau: it changes sign at most once in a phase (with A != 0 and a
 drive, z can turn from decreasing to following ``A k s``), and that root is
@@ -122,8 +123,8 @@ def sign_changes(r_old: np.ndarray, r_new: np.ndarray) -> list[tuple[int, int]]:
 
     Parameters
     ----------
-    r_old, r_new : ndarray, shape (3,)
-        Rates of ``(s, v, z)`` at the start and at the end of the step.
+    r_old, r_new : ndarray
+        Rates of the state columns at the start and at the end of the step.
     """
     out = []
     for i, (a, b) in enumerate(zip(r_old.tolist(), r_new.tolist())):
@@ -168,20 +169,23 @@ def step_extrema(changes: list[tuple[int, int]], rate_at: Callable[[float], np.n
     changes : list of (var, kind)
         :func:`sign_changes` of the step.
     rate_at, state_at : callable
-        Rates and full state ``(s, v, z)`` at a time of the step (the dense output).
+        Rates and full state ``(s, v, q...)`` at a time of the step (the dense output).
     t_old, t_new : float
         The step (s).
-    r_old, r_new : ndarray, shape (3,)
+    r_old, r_new : ndarray
         Rates at its ends.
 
     Returns
     -------
     list of (t, y, var, kind)
     """
+    def column_rate(i: int) -> Callable[[float], float]:
+        """The rate of column ``i`` along the step."""
+        return lambda tt: float(rate_at(tt)[i])
+
     rows = []
     for var, kind in changes:
-        tm = locate_rate_root(lambda tt, i=var: float(rate_at(tt)[i]), t_old, t_new, float(r_old[var]),
-                              float(r_new[var]))
+        tm = locate_rate_root(column_rate(var), t_old, t_new, float(r_old[var]), float(r_new[var]))
         rows.append((tm, state_at(tm), var, kind))
     return rows
 

@@ -1,16 +1,17 @@
-"""Event helpers of the adaptive driver: locate a stick on the dense output, apply the tie rule.
+"""Event helpers of the adaptive driver: locate an event on the dense output, apply the tie rule.
 
 Stick: the event function is the sliding velocity (the force-balance v when
 quasi-static, Eq. 2 with m = 0); a step whose end has ``v <= 0``, or whose
 located minimum of v is at or below 0 while both its ends have ``v > 0`` (a
 grazing contact), brackets the event between its start and that end or
 minimum; it is located on the step's dense output with ``brentq``.
-Tie rule (as in the compiled kernels): at v = 0 the slider keeps sliding iff
-``g = k s - F(z, 0) >= 0`` (quasi-static: and ``dg/dt > 0`` in the stuck
-dynamics), except when the step started at ``v <= 0`` and the event is its
-start (it would slide back into the same event: it sticks instead, so there is
-no chattering).  The release from a stuck phase is located in closed form by
-the kernels' ``release_time``.
+Tie rule (as in the compiled kernels and the engine): at v = 0 the slider keeps
+sliding iff ``g = k s - F(0, q) >= 0`` (quasi-static: and ``dg/dt > 0`` in the
+stuck dynamics), except when the step started at ``v <= 0`` and the event is
+its start (it would slide back into the same event: it sticks instead, so there
+is no chattering).  The release from a stuck phase is located in closed form by
+the paper's kernels' ``release_time``; for any other model it is the zero of
+``-g`` on the dense output of the phase at rest, located as a stick is.
 """
 from __future__ import annotations
 
@@ -33,12 +34,12 @@ STICK_MAXITER = 200
 
 
 def locate_stick(velocity: Callable[[float], float], t_old: float, t_new: float, v_old: float) -> float:
-    """Time in ``[t_old, t_new]`` where the sliding velocity reaches 0.
+    """Time in ``[t_old, t_new]`` where the sliding velocity (or another event function) reaches 0.
 
     Parameters
     ----------
     velocity : callable
-        ``velocity(t)``: the velocity on the step's dense output (m/s),
+        ``velocity(t)``: the velocity on the step's dense output (m/s; at rest ``-g``, N),
         ``<= 0`` at ``t_new`` (the step end, or a minimum of v inside the step).
     t_old, t_new : float
         The bracket (s).
@@ -69,12 +70,14 @@ def keeps_sliding(problem: Problem, V: float, y: np.ndarray, at_step_start: bool
     V : float
         Drive velocity (m/s).
     y : ndarray
-        ``(s, 0, z)`` at the event.
+        ``(s, 0, q...)`` at the event.
     at_step_start : bool
         The event is the start of a step that began with ``v <= 0``.
     """
     if at_step_start:
         return False
+    if problem.compiled is not None:
+        return float(problem.compiled.release(np.ascontiguousarray(y, dtype=float), problem.par)) >= 0.0
     K, par = problem.kernels, problem.par
     g = float(K.g_static(par, y[0], y[2]))
     if problem.quasistatic:

@@ -13,13 +13,17 @@ the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), every method of 
     of their rodas4 single runs and of their batches.  ``"radau5"``, which the
     kernels do not have, runs on the engine (with or without inertia, with or
     without events).
-every other model file
+every other model file, the engine's methods
     the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
     the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`
     (``"rk4"`` with its step from the compiled Jacobian, :func:`~granfric.simulation.engine_run.rk4_step`),
     with or without events; with ``inertia=False`` (or ``m = 0``) the quasi-static system, on the model's
     reduction :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance),
     with its events.
+every other model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``)
+    scipy's solvers on the model's compiled functions in ``(s, v, q...)``
+    (:func:`_run_scipy`, :mod:`granfric.simulation.scipy_driver`): the
+    independent second integrator of every model, inertia and stick on.
 
 The paper's kernels, phase by phase:
 
@@ -77,12 +81,14 @@ from granfric.simulation.methods import (
     ENGINE_METHODS,
     KERNEL_METHODS,
     METHODS,
+    SCIPY_METHODS,
     STIFF_RATIO,
     check_method,
     implementation,
 )
 from granfric.simulation.regime import fixed_point_rate
 from granfric.simulation.result import Event, IntegrationError, SimResult
+from granfric.simulation.scipy_driver import model_problem
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import check_rk4_step, default_dt, stiffness
 
@@ -254,7 +260,8 @@ def _kernel_choice(problem: Problem, method: str) -> tuple[str, dict]:
 
 def _kernel_result(problem: Problem, drive: Drive, method: str, choice: dict, traj: Trajectory,
                    t_wall: float) -> SimResult:
-    """The :class:`SimResult` of a run on the paper's kernels, with its statistics and event residuals."""
+    """The :class:`SimResult` of a :class:`~granfric.simulation.contract.HybridMethod`'s run (the paper's kernels,
+    scipy's solvers), with its statistics and event residuals."""
     p = problem.params
     stats: dict = {"method": method, "inertia": problem.inertia, "stick": problem.stick,
                    "stress_coupled": problem.coupled,
@@ -281,13 +288,35 @@ def _run_kernels(params: ModelParams, t_end: float, *, y0, perturbation: float, 
     problem = _problem(params, t_end, y0, drive, inertia, stick, t_eval, max_steps, perturbation)
     name, choice = _kernel_choice(problem, method)
     traj = implementation(name).run(problem, spec)
+    return _checked_result(problem, drive, name, choice, traj, None if name == "rk4" else spec.rtol, partial,
+                           on_range, t_wall)
+
+
+def _checked_result(problem: Problem, drive: Drive, name: str, choice: dict, traj: Trajectory, rtol: float | None,
+                    partial: bool, on_range: str, t_wall: float) -> SimResult:
+    """The :class:`SimResult` of ``traj``: :class:`IntegrationError` if it stopped early (unless ``partial``),
+    then the range check of its samples and extrema (``rtol`` None: a fixed step)."""
     res = _kernel_result(problem, drive, name, choice, traj, t_wall)
     if not res.complete and not partial:
-        raise IntegrationError(f"{name}: {res.status}; t_end = {t_end:.6g} s not reached "
+        raise IntegrationError(f"{name}: {res.status}; t_end = {problem.t_end:.6g} s not reached "
                                "(pass partial=True to get the partial result)")
     tk, yk = _known_states(res)
-    found = range_warnings(params, None if name == "rk4" else spec.rtol, tk, yk, on_range)
+    found = range_warnings(problem.params, rtol, tk, yk, on_range)
     return dataclasses.replace(res, warnings=found) if found else res
+
+
+def _run_scipy(params: ModelParams, t_end: float, *, y0, perturbation: float, drive: Drive, inertia: bool,
+               stick: bool, method: str, spec: RunSpec, t_eval, max_steps: int, partial: bool, on_range: str,
+               t_wall: float) -> SimResult:
+    """One run of :func:`simulate` of any model with a scipy method on the model's compiled functions."""
+    if not inertia or not stick:
+        raise ParameterError(f"method {method!r} with inertia={inertia} (m = {params['m']!r} kg), "
+                             f"stick={stick}: model {params.model.name!r} runs scipy's solvers with inertia and "
+                             f"stick on (inertia=False and stick=False run on {', '.join(ENGINE_METHODS)})")
+    problem = model_problem(params, t_end, y0=y0, perturbation=perturbation, drive=drive, stick=stick,
+                            t_eval=t_eval, max_steps=max_steps, rtol=spec.rtol)
+    traj = implementation(method).run(problem, spec)
+    return _checked_result(problem, drive, method, {}, traj, spec.rtol, partial, on_range, t_wall)
 
 
 def _known_states(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
@@ -325,13 +354,14 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         Drive protocol (velocity steps, a hold); default constant ``params["V"]``.
     inertia : bool, optional
         None: ``m > 0``.  False: the quasi-static system (m = 0, v from the force balance ``k s = F(v, q)``;
-        Eq. 2 with m = 0 for the paper's model), for every model.
+        Eq. 2 with m = 0 for the paper's model), for every model (with scipy's methods, the paper's only).
     stick : bool
         Hybrid stick phase on (default).  False: no events, v may go negative (every model with inertia, the
         paper's also quasi-static; module docstring).
     method : {"auto", "dp8", "rodas4", "radau5", "rk4", "rk45", "dop853", "radau", "bdf"}
         See :data:`METHODS` and the routes and the auto rule in the module docstring: the paper's model
-        takes the kernels' methods and ``"auto"``, every other model the engine's (``"rk4"`` among them).
+        takes the kernels' methods and ``"auto"``, every other model the engine's (``"rk4"`` among them) and
+        scipy's (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``: scipy's solvers on the model's compiled functions).
     dt : float, optional
         RK4 step (s); default :func:`default_dt` for the paper's model, for every other model the same rule
         on the compiled Jacobian's eigenvalues at steady sliding and at ``y0``
@@ -340,7 +370,8 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         Adaptive methods' tolerances, recorded in ``stats``; atol (scalar or per column) default
         ``rtol`` times the scales of the columns (the paper's kernels: ``(F_0/k, V, z_m)``).
     max_step : float
-        Largest step (s) of the engine's steppers (the paper's kernels refuse a finite one).
+        Largest step (s) of the engine's steppers and of scipy's solvers off the paper's kernels (the paper's
+        kernels refuse a finite one).
     max_steps : int
         Step budget; when exhausted the run stops (see ``partial``).
     n_out : int, optional
@@ -388,10 +419,15 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         return _run_kernels(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, inertia=inertia,
                             stick=bool(stick), method=method, spec=spec, t_eval=t_eval, max_steps=int(max_steps),
                             partial=bool(partial), on_range=on_range, t_wall=t_wall)
+    if method in SCIPY_METHODS:
+        spec = RunSpec(rtol=float(rtol), atol=atol, max_step=float(max_step))
+        return _run_scipy(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, inertia=inertia,
+                          stick=bool(stick), method=method, spec=spec, t_eval=t_eval, max_steps=int(max_steps),
+                          partial=bool(partial), on_range=on_range, t_wall=t_wall)
     if method not in ENGINE_METHODS:
         raise ParameterError(f"method {method!r}: model {params.model.name!r} runs on the compiled engine, with the "
-                             f"methods {', '.join(ENGINE_METHODS)} (the scipy methods run the paper's model, lzh and "
-                             "lzh-coupled)")
+                             f"methods {', '.join(ENGINE_METHODS)} or with scipy's "
+                             f"{', '.join(SCIPY_METHODS)}")
     if not stick and not inertia:
         raise ParameterError(f"stick=False with inertia=False (m = {params['m']!r} kg): the quasi-static system of "
                              f"model {params.model.name!r} runs on the compiled engine with its events (stick=True); "

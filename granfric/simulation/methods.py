@@ -11,7 +11,9 @@ rule, not an implementation (:func:`granfric.simulation.engine_run.auto_choice`)
 :data:`KERNEL_METHODS` run the paper's model (``lzh``, ``lzh-coupled``) on its
 generated kernels; :data:`ENGINE_METHODS` run every other model on the compiled
 engine (with or without inertia and events; :func:`granfric.simulation.integrate.simulate`), ``"rk4"``
-with the step of :func:`granfric.simulation.engine_run.rk4_step`.
+with the step of :func:`granfric.simulation.engine_run.rk4_step`;
+:data:`SCIPY_METHODS` run every other model with scipy's solvers on the model's
+compiled functions (:mod:`granfric.simulation.scipy_driver`, inertia and stick on).
 """
 from __future__ import annotations
 
@@ -21,8 +23,8 @@ from dataclasses import dataclass
 
 from granfric.model.params import ParameterError
 
-__all__ = ["AUTO", "ENGINE_METHODS", "KERNEL_METHODS", "METHODS", "METHOD_INFO", "STIFF_RATIO", "MethodEntry",
-           "check_method", "implementation"]
+__all__ = ["AUTO", "ENGINE_METHODS", "KERNEL_METHODS", "METHODS", "METHOD_INFO", "SCIPY_METHODS", "STIFF_RATIO",
+           "MethodEntry", "check_method", "implementation"]
 
 #: the name of the rule that chooses a method from the stiffness ratio
 AUTO = "auto"
@@ -32,6 +34,8 @@ STIFF_RATIO = 1e4
 ENGINE_METHODS = (AUTO, "rk4", "dp8", "rodas4", "radau5")
 #: the methods of the paper's kernels, which run the paper's model
 KERNEL_METHODS = ("rk4", "dp8", "rodas4", "rk45", "dop853", "radau", "bdf")
+#: scipy's solvers, which run every model (the paper's on its kernels, every other on its compiled functions)
+SCIPY_METHODS = ("rk45", "dop853", "radau", "bdf")
 
 
 @dataclass(frozen=True)
@@ -81,12 +85,13 @@ _ENTRIES = (
     MethodEntry("rodas4", "linearly implicit Rosenbrock RODAS4 (order 4, L-stable) for stiff runs, compiled (the "
                 "paper's kernels, the engine for other models), with the generated Jacobian", _COMPILED, "RODAS4"),
     MethodEntry("radau5", "implicit Radau IIA of order 5 for stiff runs at tight tolerances, on the compiled engine"),
-    MethodEntry("rk45", "adaptive explicit Runge-Kutta 5(4) (scipy RK45)", _SCIPY, "RK45"),
-    MethodEntry("dop853", "adaptive explicit Runge-Kutta 8(5,3) (scipy DOP853)", _SCIPY, "DOP853"),
-    MethodEntry("radau", "implicit Radau IIA of order 5 for stiff runs (scipy Radau, analytic Jacobian)",
+    MethodEntry("rk45", "adaptive explicit Runge-Kutta 5(4) (scipy RK45), any model: the independent second "
+                "integrator", _SCIPY, "RK45"),
+    MethodEntry("dop853", "adaptive explicit Runge-Kutta 8(5,3) (scipy DOP853), any model", _SCIPY, "DOP853"),
+    MethodEntry("radau", "implicit Radau IIA of order 5 for stiff runs (scipy Radau, generated Jacobian), any model",
                 _SCIPY, "RADAU"),
-    MethodEntry("bdf", "implicit backward differentiation formulas for stiff runs (scipy BDF, analytic Jacobian)",
-                _SCIPY, "BDF"),
+    MethodEntry("bdf", "implicit backward differentiation formulas for stiff runs (scipy BDF, generated Jacobian), "
+                "any model", _SCIPY, "BDF"),
 )
 
 

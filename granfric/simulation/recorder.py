@@ -7,7 +7,7 @@ every step (``t_eval`` None)
     transition point and samples of the stuck phases; :meth:`Recorder.upto` does nothing.
 requested times (``t_eval`` given)
     :meth:`Recorder.upto` stores the requested times up to a time from a
-    state function (a dense output or the closed-form stuck solution);
+    state function (a dense output, or the paper's closed-form stuck solution);
     :meth:`Recorder.point` does nothing.
 """
 from __future__ import annotations
@@ -20,20 +20,21 @@ __all__ = ["Recorder"]
 
 
 class Recorder:
-    """Collects ``(t, (s, v, z), stuck)`` samples in time order.
+    """Collects ``(t, (s, v, q...), stuck)`` samples in time order.
 
     Parameters
     ----------
     t_eval : ndarray or None
         Requested output times (sorted, >= 0), or None for every step.
     y0 : ndarray
-        Initial state ``(s, v, z)``.
+        Initial state ``(s, v, q...)``; its size is the width of every sample.
     stuck0 : bool
         At rest at t = 0.
     """
 
     def __init__(self, t_eval: np.ndarray | None, y0: np.ndarray, stuck0: bool) -> None:
         self.t_eval = t_eval
+        self.width = int(np.asarray(y0).size)
         self._next = 0
         self._t: list[float] = []
         self._y: list[np.ndarray] = []
@@ -84,5 +85,5 @@ class Recorder:
             self._next += 1
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(t, y, stuck)`` as arrays of shapes ``(n,)``, ``(n, 3)``, ``(n,)``."""
-        return np.array(self._t), np.array(self._y).reshape(-1, 3), np.array(self._stuck, dtype=bool)
+        """``(t, y, stuck)`` as arrays of shapes ``(n,)``, ``(n, width)``, ``(n,)``."""
+        return np.array(self._t), np.array(self._y).reshape(-1, self.width), np.array(self._stuck, dtype=bool)

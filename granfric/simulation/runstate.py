@@ -22,7 +22,7 @@ class RunState:
     t : float
         Current time (s).
     y : ndarray
-        Current ``(s, v, z)``.
+        Current ``(s, v, q...)``.
     phase : int
         ``SLIDE``, ``STUCK`` or ``HOLD``.
     iseg : int

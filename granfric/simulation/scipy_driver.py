@@ -1,16 +1,28 @@
-"""The adaptive methods (scipy ``OdeSolver``): one loop over the phases of the hybrid system.
+"""The adaptive methods (scipy ``OdeSolver``): one loop over the phases of the hybrid system, for any model.
+
+The model's functions come from one of two places (``Problem``): the paper's
+generated kernels (``lzh``, ``lzh-coupled``; ``problem.kernels``), or, for
+any model, the compiled engine's per-model module
+(:func:`~granfric.simulation.engine.field_code.compiled_field`;
+``problem.compiled``, built by :func:`model_problem`) with the state
+``(s, v, q...)``.  The second is the independent second integrator of every
+model: scipy's steppers, dense output and event location against the engine's
+compiled steppers.
 
 Each pass of :meth:`ScipyMethod.run`'s loop advances one phase to the next
 drive boundary (segment change, hold, end) or to an event: the sliding phase
 with a fresh scipy solver and stick events located on its dense output
 (:mod:`~granfric.simulation.sliding`, :mod:`~granfric.simulation.events`), the
-stuck and held phases in closed form (:mod:`~granfric.simulation.stuck`);
-then the drive switches at the boundary.  Output goes through a
+stuck and held phases in closed form on the paper's kernels, by the scipy
+solver on the field at rest for any other model (:mod:`~granfric.simulation.stuck`);
+then the drive switches at the boundary.  A model that cannot stick slides on
+through the hold, with the drive velocity 0.  Output goes through a
 :class:`~granfric.simulation.recorder.Recorder`.
 
-Extrema (contract item 6): the sliding phases locate theirs on the dense
-output of each step; the extremum of z a phase at rest may have is located on
-the closed-form stuck solution (:mod:`~granfric.simulation.dense_extrema`);
+Extrema (contract item 6): the phases a solver integrates locate theirs on the
+dense output of each step, for every state column; the extremum of z a phase at
+rest may have on the paper's kernels is located on the closed-form stuck solution
+(:mod:`~granfric.simulation.dense_extrema`);
 the state is recorded as a boundary row at t = 0, at every transition (stick,
 slip, hold), at every change of drive segment and where the run ends or stops.
 
@@ -27,39 +39,74 @@ from typing import Any
 import numpy as np
 from scipy import integrate as si
 
+from granfric.analysis.hopf import steady_values
 from granfric.model.params import ParameterError
+from granfric.model.spec import ModelParams
+from granfric.simulation import engine_run
 from granfric.simulation.codes import HOLD, SLIDE, ST_OK
 from granfric.simulation.contract import Extrema, HybridMethod, Problem, RunSpec, Trajectory, Transition
 from granfric.simulation.dense_extrema import stuck_extrema
+from granfric.simulation.drive import Drive
 from granfric.simulation.recorder import Recorder
 from granfric.simulation.runstate import RunState
 from granfric.simulation.sliding import SolverSetup, slide
 from granfric.simulation.stiffness import state_scales
 from granfric.simulation.stuck import rest
 
-__all__ = ["BDF", "DOP853", "RADAU", "RK45", "ScipyMethod", "default_atol", "resolve_atol"]
+__all__ = ["BDF", "DOP853", "RADAU", "RK45", "ScipyMethod", "default_atol", "model_problem", "resolve_atol"]
 
 
 def default_atol(problem: Problem, rtol: float) -> np.ndarray:
-    """``rtol * (F_0/k, V_max, z_m)`` per ``(s, v, z)``, ``F_0 = F_d + beta z_m/R`` (Sec. II)."""
+    """``rtol`` times a scale per column: on the paper's kernels ``(F_0/k, V_max, z_m)`` per ``(s, v, z)``,
+    ``F_0 = F_d + beta z_m/R`` (Sec. II); for any other model the engine's
+    (:func:`~granfric.simulation.engine_run.default_atol`: steady sliding's ``|s|``, ``|q|``, V, a range's width)."""
     p = problem.params
+    if problem.compiled is not None:
+        return engine_run.default_atol(problem.model, p, steady_values(p)[0], rtol)
     return rtol * state_scales(p, float(np.max(problem.seg_V)))
 
 
 def resolve_atol(problem: Problem, rtol: float, atol) -> np.ndarray:
-    """The absolute tolerance per ``(s, v, z)``: ``atol`` broadcast, or :func:`default_atol` when None.
+    """The absolute tolerance per column of ``(s, v, q...)``: ``atol`` broadcast, or :func:`default_atol` when None.
 
     Raises
     ------
     ParameterError
-        ``atol`` not finite and > 0.
+        ``atol`` not finite and > 0, or not one value or one per column.
     """
     if atol is None:
         return default_atol(problem, rtol)
-    a = np.broadcast_to(np.asarray(atol, dtype=float), (3,)).copy()
+    try:
+        a = np.broadcast_to(np.asarray(atol, dtype=float), (problem.width,)).copy()
+    except ValueError:
+        raise ParameterError(f"atol = {atol!r}: need a scalar or {problem.width} values, one per column") from None
     if not np.all(np.isfinite(a)) or np.any(a <= 0):
-        raise ParameterError(f"atol = {atol!r}: need finite values > 0 (scalar or per (s, v, z))")
+        raise ParameterError(f"atol = {atol!r}: need finite values > 0 (scalar or one per column)")
     return a
+
+
+def model_problem(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: Drive, stick: bool, t_eval,
+                  max_steps: int, rtol: float) -> Problem:
+    """The :class:`Problem` of a run of any model on its compiled functions (inertia on).
+
+    The initial state, phase, drive table and checks are the engine's
+    (:func:`~granfric.simulation.engine_run.prepare_run`: ``y0`` ``"rest"``,
+    ``"steady"``, a state or None as for :func:`granfric.simulate`); a model that
+    cannot stick starts a hold at t = 0 sliding.
+
+    Raises
+    ------
+    ParameterError
+        ``m <= 0``, a bad ``y0`` or one outside the model's ranges.
+    """
+    model = p.model
+    # prepare_run's setup without its stepper (dp8, a name it takes as it is): the scipy solver replaces it
+    s = engine_run.prepare_run(model, p, y0=engine_run._start(model, p, y0, rtol), perturbation=perturbation,
+                               method="dp8", rtol=rtol, atol=None, drive=drive)
+    phase0 = SLIDE if s.phase0 == HOLD and not model.can_stick else s.phase0
+    return Problem(params=p, kernels=None, model=model, par=s.par, inertia=True, stick=bool(stick), y0=s.y0,
+                   phase0=phase0, t_end=float(t_end), seg_t=s.seg_t, seg_V=s.seg_V, hold=s.hold_from,
+                   t_eval=t_eval, max_steps=int(max_steps), compiled=s.cf)
 
 
 def _boundaries(problem: Problem) -> list[float]:
@@ -77,10 +124,11 @@ def _switch(problem: Problem, run: RunState, rec: Recorder, t_bound: float) -> N
         run.iseg += 1
     if run.t >= problem.hold:
         changed = run.held = True
-        run.phase = HOLD
-        run.y[1] = 0.0
+        if problem.can_stick:
+            run.phase = HOLD
+            run.y[1] = 0.0
         run.transitions.append(Transition(run.t, "hold", 0.0))
-        rec.point(run.t, run.y.copy(), True)
+        rec.point(run.t, run.y.copy(), run.phase != SLIDE)
     if changed:
         run.boundary()
 
@@ -92,8 +140,9 @@ def _phase(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V
         slide(problem, setup, run, rec, V, t_bound)
     else:
         t0, y0 = run.t, run.y.copy()
-        rest(problem, run, rec, V, t_bound)
-        run.extrema.extend(stuck_extrema(problem, run, V, t0, y0, run.t))
+        rest(problem, setup, run, rec, V, t_bound)
+        if problem.compiled is None:
+            run.extrema.extend(stuck_extrema(problem, run, V, t0, y0, run.t))
     if len(run.transitions) > n_tr:
         run.boundary()
 
@@ -124,10 +173,11 @@ class ScipyMethod(HybridMethod):
     evals_per_dense: int = 0
     keeps_rate: bool = True
 
-    def _setup(self, problem: Problem, rtol: float, atol: np.ndarray) -> SolverSetup:
-        """The solver factory of the sliding phases (atol in the solver's variables)."""
-        return SolverSetup(self.name, getattr(si, self.solver), rtol, atol[[0, 2]] if problem.quasistatic else atol,
-                           self.implicit, self.evals_per_attempt, self.evals_per_dense, self.keeps_rate)
+    def _setup(self, problem: Problem, spec: RunSpec, atol: np.ndarray) -> SolverSetup:
+        """The solver factory of the phases it integrates (atol in the solver's variables)."""
+        return SolverSetup(self.name, getattr(si, self.solver), spec.rtol,
+                           atol[[0, 2]] if problem.quasistatic else atol, self.implicit, self.evals_per_attempt,
+                           self.evals_per_dense, self.keeps_rate, spec.max_step)
 
     def _stats(self, run: RunState, rtol: float, atol: np.ndarray) -> dict:
         """Steps, field evaluations, rejected steps (estimated; None if implicit) and the tolerances."""
@@ -142,8 +192,8 @@ class ScipyMethod(HybridMethod):
     def run(self, problem: Problem, spec: RunSpec) -> Trajectory:
         """Integrate ``problem`` phase by phase with the scipy solver ``self.solver``."""
         atol = resolve_atol(problem, spec.rtol, spec.atol)
-        setup = self._setup(problem, spec.rtol, atol)
-        run = RunState(t=0.0, y=problem.y0.copy(), phase=problem.phase0, held=problem.phase0 == HOLD)
+        setup = self._setup(problem, spec, atol)
+        run = RunState(t=0.0, y=problem.y0.copy(), phase=problem.phase0, held=problem.hold <= 0.0)
         rec = Recorder(problem.t_eval, problem.y0, problem.phase0 != SLIDE)
         bounds = _boundaries(problem)
         run.boundary()
@@ -158,7 +208,8 @@ class ScipyMethod(HybridMethod):
         run.boundary()
         t, y, stuck = rec.arrays()
         return Trajectory(t=t, y=y, stuck=stuck, transitions=run.transitions, stats=self._stats(run, spec.rtol, atol),
-                          status=run.status, message=run.message, extrema=Extrema.from_rows(run.extrema))
+                          status=run.status, message=run.message,
+                          extrema=Extrema.from_rows(run.extrema, problem.width))
 
 
 #: the registered instances (:data:`granfric.simulation.methods.METHODS`)

@@ -1,24 +1,39 @@
-"""The sliding phase of the adaptive driver: one scipy solver from a time to a boundary or a stick event.
+"""The phases of the adaptive driver that a scipy solver integrates: one solver from a time to a boundary or
+an event.
 
-The field is Eqs. (1)-(3) (Eq. 7 iff A != 0) from the compiled kernel ``rhs``,
-in ``(s, v, z)``, or the quasi-static 2-D field in ``(s, z)`` with v from the
-force balance ``k s = F(z, v)`` (Eq. 2 with m = 0).  The implicit methods get the
-Jacobian of the symbolic model at the drive velocity of the phase.
+Fields (:func:`field_for`, a :class:`SlidingField` each):
 
-After every accepted step the rates of ``(s, v, z)`` at its two ends (the field
+the paper's kernels (``problem.kernels``)
+    Eqs. (1)-(3) (Eq. 7 iff A != 0) from the compiled kernel ``rhs``, in
+    ``(s, v, z)`` (:class:`InertialField`), or the quasi-static 2-D field in
+    ``(s, z)`` with v from the force balance ``k s = F(z, v)`` (Eq. 2 with
+    m = 0, :class:`QuasiStaticField`).  The implicit methods get the Jacobian
+    of the symbolic model at the drive velocity of the phase.
+any model (``problem.compiled``, :mod:`granfric.simulation.engine.field_code`)
+    the sliding field ``(V - v, (k s - F(v, q))/m, G(v, q, s)...)`` in
+    ``(s, v, q...)`` and its generated Jacobian (:class:`CompiledSlidingField`);
+    and the field at rest ``(V, 0, G(0, q, s)...)`` (:class:`RestField`: the
+    stuck phase, with the release as its event, and the held one, V = 0, without).
+
+After every accepted step the rates of the state columns at its two ends (the field
 at the end state: RK45, DOP853 and Radau keep it as ``solver.f``, BDF does not
-and it is evaluated once per step) tell which variables have an extremum
+and it is evaluated once per step) tell which columns have an extremum
 inside it; those are located on the step's dense output
 (:mod:`~granfric.simulation.dense_extrema`) and recorded in ``run.extrema``;
 with an explicit Runge-Kutta solver (RK45, DOP853) the recorded state is that of
 one step of the method from the step start to the located time
 (:func:`~granfric.simulation.dense_extrema.rk_state`, more accurate than the
 dense output), Radau and BDF record the dense-output state.
-Stick events (with ``problem.stick``): a step that ends with ``v <= 0``, or
+
+Events: the field's event function (:meth:`SlidingField.event`) is the sliding
+velocity (a stick, with ``problem.stick``), or ``-g = F(0, q) - k s`` at rest
+(the release).  A step that ends with an event value ``<= 0``, or (sliding)
 whose located minimum of v is at or below 0 although both its ends have
-``v > 0`` (a grazing contact), holds one; it is the first ``v = 0`` of the step,
-located on the dense output before that minimum (or before the step end), and
-the tie rule of :mod:`~granfric.simulation.events` decides there.  Events are
+``v > 0`` (a grazing contact), holds one; it is the first zero of the step,
+located on the dense output before that minimum (or before the step end).  At a
+stick the tie rule of :mod:`~granfric.simulation.events` decides; a model that
+cannot stick (``F(0, q)`` not finite) stops with
+:class:`~granfric.simulation.engine_run.CannotStickError` there.  Events are
 decided and located on the dense output alone (the minimum of v that decides a
 grazing contact included); so a recorded extremum whose refined v would be
 below 0 where the dense output decided no event keeps the dense-output state.
@@ -38,13 +53,15 @@ from granfric.simulation.codes import EXT_MIN, ST_MAXSTEPS, ST_OK, ST_SOLVER_FAI
 from granfric.simulation.contract import Problem, Transition
 from granfric.simulation.dense_extrema import Row, rk_state, rk_tableau, sign_changes, step_extrema
 from granfric.simulation.diagnose import nonfinite_error
+from granfric.simulation.engine_run import CannotStickError, _cannot_stick_text
 from granfric.simulation.events import keeps_sliding, locate_stick
 from granfric.simulation.recorder import Recorder
-from granfric.simulation.result import status_message
+from granfric.simulation.result import IntegrationError, status_message
 from granfric.simulation.runstate import RunState
 from granfric.simulation.stiffness import compacted_threshold
 
-__all__ = ["START_EVALS", "InertialField", "QuasiStaticField", "SlidingField", "SolverSetup", "field_for", "slide"]
+__all__ = ["START_EVALS", "CompiledSlidingField", "InertialField", "QuasiStaticField", "RestField", "SlidingField",
+           "SolverSetup", "advance", "field_for", "slide"]
 
 #: field evaluations of a scipy explicit solver before its first step (f(t0) and the initial-step guess)
 START_EVALS = 2
@@ -54,7 +71,7 @@ QS_DIFF_REL = float(np.finfo(float).eps) ** (1.0 / 3.0)
 
 
 class SlidingField(ABC):
-    """The sliding field at one drive velocity, in the solver's variables (base of the two systems).
+    """The field of a phase at one drive velocity, in the solver's variables (base of the systems).
 
     Parameters
     ----------
@@ -63,13 +80,21 @@ class SlidingField(ABC):
         Drive velocity of the phase (m/s).
     run : RunState
         Counts the field evaluations (``run.n_rhs``).
+
+    Attributes
+    ----------
+    stuck : bool
+        The phase is at rest (its samples are recorded as stuck).
+    events : bool
+        The phase ends at the first zero of :meth:`event` (a stick, or a release).
     """
 
     inertia: bool
+    stuck = False
 
     def __init__(self, problem: Problem, V: float, run: RunState) -> None:
         self.K, self.par, self.coupled, self.V, self.run = problem.kernels, problem.par, problem.coupled, V, run
-        self.model = problem.model
+        self.model, self.events = problem.model, problem.stick
         p = problem.params
         #: parameters at the phase's drive velocity (the Jacobian is evaluated there)
         self.jac_params = p if V == p.V else p.replace(V=V)
@@ -92,7 +117,11 @@ class SlidingField(ABC):
 
     @abstractmethod
     def velocity(self, y: np.ndarray) -> float:
-        """Slider velocity (m/s) from the solver variables: the stick event function."""
+        """Slider velocity (m/s) from the solver variables."""
+
+    def event(self, y: np.ndarray) -> float:
+        """The event function at the solver variables ``y`` (sliding: the velocity; an event where it is ``<= 0``)."""
+        return self.velocity(y)
 
     @abstractmethod
     def rates(self, y: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -172,8 +201,58 @@ class QuasiStaticField(SlidingField):
         return np.array([f[0], dv, f[1]])
 
 
+class CompiledSlidingField(InertialField):
+    """The sliding field of any model in ``(s, v, q...)``, from its compiled functions (``problem.compiled``)."""
+
+    def __init__(self, problem: Problem, V: float, run: RunState) -> None:
+        self.cf, self.par, self.V, self.run = problem.compiled, problem.par, V, run
+        self.model, self.events = problem.model, problem.stick
+        self._field, self._jacobian = self.cf.slide, self.cf.slide_jac
+
+    def fun(self, t: float, y: np.ndarray) -> np.ndarray:
+        """``d(s, v, q...)/dt``."""
+        self.run.n_rhs += 1
+        out = np.empty(self.cf.n)
+        self._field(np.ascontiguousarray(y, dtype=float), self.par, self.V, out)
+        return out
+
+    def jac(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The generated Jacobian of :meth:`fun` at ``y`` (drive velocity ``self.V``)."""
+        J = np.empty((self.cf.n, self.cf.n))
+        self._jacobian(np.ascontiguousarray(y, dtype=float), self.par, self.V, J)
+        return J
+
+
+class RestField(CompiledSlidingField):
+    """The field at rest of any model, ``(V, 0, G(0, q, s)...)``; its event is the release ``g = k s - F(0, q)``
+    reaching 0 from below (none while ``held``: the drive stopped, ``V = 0``)."""
+
+    stuck = True
+
+    def __init__(self, problem: Problem, V: float, run: RunState, held: bool) -> None:
+        super().__init__(problem, V, run)
+        self.events = not held
+        self._field, self._jacobian = self.cf.rest, self.cf.rest_jac
+
+    def full(self, y: np.ndarray) -> np.ndarray:
+        """``(s, 0, q...)`` (a copy)."""
+        out = np.asarray(y, dtype=float).copy()
+        out[VAR_V] = 0.0
+        return out
+
+    def velocity(self, y: np.ndarray) -> float:
+        """0: the slider is at rest."""
+        return 0.0
+
+    def event(self, y: np.ndarray) -> float:
+        """``-g = F(0, q) - k s`` (N): the release is where it reaches 0."""
+        return -float(self.cf.release(np.ascontiguousarray(y, dtype=float), self.par))
+
+
 def field_for(problem: Problem, V: float, run: RunState) -> SlidingField:
     """The sliding field of ``problem`` at drive velocity ``V``."""
+    if problem.compiled is not None:
+        return CompiledSlidingField(problem, V, run)
     return (InertialField if problem.inertia else QuasiStaticField)(problem, V, run)
 
 
@@ -197,6 +276,8 @@ class SolverSetup:
     keeps_rate : bool
         The solver keeps the field at its current state as ``solver.f`` (RK45,
         DOP853, Radau); otherwise it is evaluated once per step (BDF).
+    max_step : float
+        Largest step (s).
     """
 
     name: str
@@ -207,11 +288,12 @@ class SolverSetup:
     evals_per_attempt: int = 0
     evals_per_dense: int = 0
     keeps_rate: bool = True
+    max_step: float = math.inf
 
     def new(self, fld: SlidingField, t0: float, y0: np.ndarray, t_bound: float):
         """A solver of ``fld`` from ``(t0, y0)`` to ``t_bound``."""
         extra = {"jac": fld.jac} if self.implicit else {}
-        return self.cls(fld.fun, t0, y0, t_bound, rtol=self.rtol, atol=self.atol, **extra)
+        return self.cls(fld.fun, t0, y0, t_bound, rtol=self.rtol, atol=self.atol, max_step=self.max_step, **extra)
 
     def rates(self, fld: SlidingField, solver) -> np.ndarray:
         """``d(s, v, z)/dt`` at the solver's current state (``solver.f``, or one counted field evaluation)."""
@@ -241,27 +323,35 @@ class _Dense:
 
 
 def _dense_state(fld: SlidingField, sol) -> Callable[[float], np.ndarray]:
-    """``(s, v, z)`` at a time inside the step, from its dense output ``sol``."""
+    """The full state at a time inside the step, from its dense output ``sol``."""
     return lambda tq: fld.full(sol(tq))
 
 
-def _checked_velocity(problem: Problem, fld: SlidingField, solver, t_old: float, y_old: np.ndarray,
-                      name: str) -> float:
-    """Velocity at the end of the accepted step; :class:`IntegrationError` if the state is not finite."""
+def _nonfinite(problem: Problem, t: float, y: np.ndarray, name: str) -> IntegrationError:
+    """The error of a state that became non-finite after ``t``, ``y`` the last finite full state."""
+    if problem.compiled is None:
+        return nonfinite_error(problem.params, problem.inertia, t, y, name, None, problem.stick, problem.model)
+    state = ", ".join(f"{n} = {float(x):.6g}" for n, x in zip(("s", "v", *problem.model.state), y))
+    return IntegrationError(f"state became non-finite after t={t:.6g} s, last finite {state} (SI) with method "
+                            f"{name!r}: the field of model {problem.model.name!r} is not finite there")
+
+
+def _checked_event(problem: Problem, fld: SlidingField, solver, t_old: float, y_old: np.ndarray,
+                   name: str) -> float:
+    """The event function at the end of the accepted step; :class:`IntegrationError` if the state is not finite."""
     y_new = solver.y
     if not np.all(np.isfinite(y_new)):
         ok = bool(np.all(np.isfinite(y_old)))
-        raise nonfinite_error(problem.params, problem.inertia, t_old if ok else solver.t,
-                              fld.full(y_old if ok else y_new), name, None, problem.stick, problem.model)
-    v = fld.velocity(y_new)
+        raise _nonfinite(problem, t_old if ok else solver.t, fld.full(y_old if ok else y_new), name)
+    v = fld.event(y_new)
     if not math.isfinite(v):
-        raise nonfinite_error(problem.params, problem.inertia, solver.t, fld.full(y_new), name, None,
-                              problem.stick, problem.model)
+        raise _nonfinite(problem, solver.t, fld.full(y_new), name)
     return v
 
 
 def _dense_rates(fld: SlidingField, sol) -> Callable[[float], np.ndarray]:
-    """``d(s, v, z)/dt`` at a time inside the step: the field at its dense output ``sol`` (one evaluation)."""
+    """The rates of the state columns at a time inside the step: the field at its dense output ``sol`` (one
+    evaluation)."""
     def rates(tq: float) -> np.ndarray:
         """The rates at ``tq``."""
         y = sol(tq)
@@ -270,7 +360,8 @@ def _dense_rates(fld: SlidingField, sol) -> Callable[[float], np.ndarray]:
 
 
 class _Step(NamedTuple):
-    """One accepted step: its start (state, field if the solver keeps it), the velocity and rates at both ends."""
+    """One accepted step: its start (state, field if the solver keeps it), the event function (``v_*``: the
+    velocity while sliding) and the rates at both ends."""
 
     t_old: float
     y_old: np.ndarray
@@ -282,7 +373,7 @@ class _Step(NamedTuple):
 
 
 def _step_extrema(fld: SlidingField, solver, dense: _Dense, st: _Step) -> list[Row]:
-    """The extrema of s, v and z inside the step, located on its dense output (only made if there are any)."""
+    """The extrema of the state columns inside the step, located on its dense output (only made if there are any)."""
     changes = sign_changes(st.r_old, st.r_new)
     if not changes:
         return []
@@ -317,13 +408,13 @@ def _rk_rows(problem: Problem, fld: SlidingField, solver, st: _Step, rows: list[
     return out
 
 
-def _event_end(problem: Problem, solver, st: _Step, rows: list[Row]) -> float | None:
-    """The end of the bracket of the step's stick event, or None when it has none.
+def _event_end(fld: SlidingField, solver, st: _Step, rows: list[Row]) -> float | None:
+    """The end of the bracket of the step's event, or None when it has none.
 
     The located minimum of v when it is at or below 0 (a grazing contact, or a
-    dip before the step end), else the step end when ``v <= 0`` there.
+    dip before the step end), else the step end when the event function is ``<= 0`` there.
     """
-    if not problem.stick:
+    if not fld.events:
         return None
     for t, y, var, kind in rows:
         if var == VAR_V and kind == EXT_MIN and y[VAR_V] <= 0.0:
@@ -332,31 +423,32 @@ def _event_end(problem: Problem, solver, st: _Step, rows: list[Row]) -> float | 
 
 
 def _stick_event(fld: SlidingField, dense: _Dense, st: _Step, t_hi: float):
-    """``(t_e, y_e, at_step_start)``: the first ``v = 0`` of the step in ``[t_old, t_hi]`` (``v <= 0`` at ``t_hi``)."""
+    """``(t_e, y_e, at_step_start)``: the first zero of the event function in ``[t_old, t_hi]`` (``<= 0`` at
+    ``t_hi``)."""
     sol = dense()
-    te = locate_stick(lambda tt: fld.velocity(sol(tt)), st.t_old, t_hi, st.v_old)
+    te = locate_stick(lambda tt: fld.event(sol(tt)), st.t_old, t_hi, st.v_old)
     ye = fld.full(sol(te) if te > st.t_old else st.y_old)
     return te, ye, te == st.t_old and st.v_old <= 0.0
 
 
 def _finish_step(problem: Problem, fld: SlidingField, solver, run: RunState, rec: Recorder, st: _Step):
-    """Extrema, stick event (returned, or None) and output of the step just accepted."""
+    """Extrema, event (returned, or None) and output of the step just accepted."""
     dense = _Dense(solver, run)
     rows = _step_extrema(fld, solver, dense, st)
-    t_hi = _event_end(problem, solver, st, rows)
+    t_hi = _event_end(fld, solver, st, rows)
     event = None if t_hi is None else _stick_event(fld, dense, st, t_hi)
     t1 = float(solver.t) if event is None else event[0]
     run.extrema.extend(_rk_rows(problem, fld, solver, st, [r for r in rows if event is None or r[0] < t1]))
     if rec.pending(t1):
-        rec.upto(t1, _dense_state(fld, dense()), stuck=False)
+        rec.upto(t1, _dense_state(fld, dense()), stuck=fld.stuck)
     if event is None:
-        rec.point(float(solver.t), fld.full(solver.y), False)
+        rec.point(float(solver.t), fld.full(solver.y), fld.stuck)
     return event
 
 
 def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run: RunState, rec: Recorder):
-    """Step ``solver`` to its bound, a stick event (returned) or a stop (``run.status``)."""
-    v_old, r_old = fld.velocity(fld.reduce(run.y)), setup.rates(fld, solver)
+    """Step ``solver`` to its bound, an event (returned) or a stop (``run.status``)."""
+    v_old, r_old = fld.event(fld.reduce(run.y)), setup.rates(fld, solver)
     if v_old <= 0.0:
         # a restart from v = 0: the tie rule found a non-negative rate of v there, a negative one is round-off
         r_old[VAR_V] = max(float(r_old[VAR_V]), 0.0)
@@ -369,7 +461,7 @@ def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run:
             run.stop(ST_SOLVER_FAILED, status_message(ST_SOLVER_FAILED, t=solver.t, method=setup.name, detail=msg))
             return None
         run.n_steps += 1
-        v_new = _checked_velocity(problem, fld, solver, t_old, y_old, setup.name)
+        v_new = _checked_event(problem, fld, solver, t_old, y_old, setup.name)
         r_new = setup.rates(fld, solver)
         event = _finish_step(problem, fld, solver, run, rec, _Step(t_old, y_old, f_old, v_old, v_new, r_old, r_new))
         if event is not None:
@@ -384,6 +476,8 @@ def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run:
 def _stick_or_slide(problem: Problem, run: RunState, rec: Recorder, V: float, event) -> None:
     """Apply the tie rule at a located ``v = 0``: stick (a transition) or slide on from ``v = 0``."""
     te, ye, at_step_start = event
+    if not problem.can_stick:
+        raise CannotStickError(_cannot_stick_text(problem.model, te, "the slider velocity reached 0"))
     residual = ye[1]
     ye[1] = 0.0
     run.t, run.y = te, ye
@@ -394,6 +488,27 @@ def _stick_or_slide(problem: Problem, run: RunState, rec: Recorder, V: float, ev
     run.phase = STUCK
     run.transitions.append(Transition(te, "stick", float(residual)))
     rec.point(te, ye.copy(), True)
+
+
+def advance(problem: Problem, setup: SolverSetup, fld: SlidingField, run: RunState, rec: Recorder,
+            t_bound: float):
+    """Integrate the phase of the field ``fld`` from ``run.t`` to ``t_bound`` or to its first event.
+
+    Updates ``run`` (counts, status; time and state unless there is an event) and ``rec``.
+
+    Returns
+    -------
+    tuple or None
+        The event ``(t_e, y_e, at_step_start)`` (the full state at it), or None.
+    """
+    solver = setup.new(fld, run.t, fld.reduce(run.y), t_bound)
+    n_dense_0 = run.n_dense
+    event = _steps(problem, setup, fld, solver, run, rec)
+    run.n_attempts += setup.attempts(solver.nfev, run.n_dense - n_dense_0)
+    if event is None or run.status != ST_OK:
+        run.t, run.y = solver.t, fld.full(solver.y)
+        return None
+    return event
 
 
 def slide(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V: float, t_bound: float) -> None:
@@ -413,12 +528,6 @@ def slide(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V:
     t_bound : float
         Next drive boundary (s).
     """
-    fld = field_for(problem, V, run)
-    solver = setup.new(fld, run.t, fld.reduce(run.y), t_bound)
-    n_dense_0 = run.n_dense
-    event = _steps(problem, setup, fld, solver, run, rec)
-    run.n_attempts += setup.attempts(solver.nfev, run.n_dense - n_dense_0)
-    if event is None or run.status != ST_OK:
-        run.t, run.y = solver.t, fld.full(solver.y)
-        return
-    _stick_or_slide(problem, run, rec, V, event)
+    event = advance(problem, setup, field_for(problem, V, run), run, rec, t_bound)
+    if event is not None:
+        _stick_or_slide(problem, run, rec, V, event)

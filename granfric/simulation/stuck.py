@@ -1,9 +1,22 @@
-"""The stuck and held phases of the adaptive driver, in closed form.
+"""The stuck and held phases of the adaptive driver.
 
-Stuck: v = 0, ``ds/dt = V``, ``dz/dt = -(z - A k s)/eta`` (Eq. 3 at v = 0, Eq. 7
-iff A != 0), solved exactly by the kernels' ``stuck_state``; the release is
-the first time ``k s > F(z, 0)`` (Eq. 2 at v = 0), located by ``release_time``.
-Held (fig:frelax caption): the same with V = 0 and no release.
+Stuck: v = 0, ``ds/dt = V``, ``dq/dt = G(0, q, s)``, until the release, the
+first time ``g = k s - F(0, q) > 0`` (Eq. 2 at v = 0).  Held (fig:frelax
+caption): the same with V = 0 and no release.
+
+the paper's kernels (``problem.kernels``)
+    in closed form: ``dz/dt = -(z - A k s)/eta`` (Eq. 3 at v = 0, Eq. 7 iff
+    A != 0) solved exactly by the kernels' ``stuck_state``, the release located
+    by ``release_time``.
+any model (``problem.compiled``)
+    by the run's scipy solver on the field at rest
+    (:class:`~granfric.simulation.sliding.RestField`), the release ``g = 0``
+    its event, located on the dense output like a stick, and the extrema of
+    every column located as in a sliding phase.  So also where that field is
+    affine (``lzh``): this route is the independent second integrator of the
+    compiled engine, which takes its affine rest phases by their exact flow
+    (:mod:`granfric.simulation.engine.affine`); an error of that flow cannot
+    hide in both.
 """
 from __future__ import annotations
 
@@ -11,10 +24,11 @@ import math
 
 import numpy as np
 
-from granfric.simulation.codes import HOLD, SLIDE
+from granfric.simulation.codes import HOLD, SLIDE, ST_OK
 from granfric.simulation.contract import Problem, Transition
 from granfric.simulation.recorder import Recorder
 from granfric.simulation.runstate import RunState
+from granfric.simulation.sliding import RestField, SolverSetup, advance
 
 __all__ = ["STUCK_SAMPLES", "rest"]
 
@@ -25,12 +39,16 @@ _NO_RELEASE = -1.0
 
 
 def _release(problem: Problem, run: RunState, rec: Recorder) -> None:
-    """The slider slips at ``run.t``: record the transition with its residual ``k s - F(z, 0)``."""
+    """The slider slips at ``run.t``: record the transition with its residual ``k s - F(0, q)``."""
     K, par, y = problem.kernels, problem.par, run.y
     run.phase = SLIDE
-    if problem.quasistatic:
-        y[1] = max(float(K.v_qs(par, y[0], y[2])), 0.0)
-    run.transitions.append(Transition(run.t, "slip", float(K.g_static(par, y[0], y[2]))))
+    if problem.compiled is not None:
+        g = float(problem.compiled.release(y, par))
+    else:
+        if problem.quasistatic:
+            y[1] = max(float(K.v_qs(par, y[0], y[2])), 0.0)
+        g = float(K.g_static(par, y[0], y[2]))
+    run.transitions.append(Transition(run.t, "slip", g))
     rec.point(run.t, y.copy(), False)
 
 
@@ -42,12 +60,14 @@ def _sample(rec: Recorder, t0: float, t1: float, state_at, spacing: float) -> No
         rec.point(tq, state_at(tq), True)
 
 
-def rest(problem: Problem, run: RunState, rec: Recorder, V: float, t_bound: float) -> None:
+def rest(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V: float, t_bound: float) -> None:
     """Advance a stuck or held phase from ``run.t`` to the release or to ``t_bound``.
 
     Parameters
     ----------
     problem : Problem
+    setup : SolverSetup
+        The run's solver (any model's phases at rest).
     run : RunState
         In the ``STUCK`` or ``HOLD`` phase; updated.
     rec : Recorder
@@ -56,6 +76,17 @@ def rest(problem: Problem, run: RunState, rec: Recorder, V: float, t_bound: floa
     t_bound : float
         Next drive boundary (s).
     """
+    if problem.compiled is not None:
+        event = advance(problem, setup, RestField(problem, V, run, held=run.phase == HOLD), run, rec, t_bound)
+        if event is not None and run.status == ST_OK:
+            run.t, run.y = event[0], event[1]
+            _release(problem, run, rec)
+        return
+    _rest_closed_form(problem, run, rec, V, t_bound)
+
+
+def _rest_closed_form(problem: Problem, run: RunState, rec: Recorder, V: float, t_bound: float) -> None:
+    """:func:`rest` on the paper's kernels: the closed-form phase at rest (module docstring)."""
     K, par, coupled = problem.kernels, problem.par, problem.coupled
     s0, z0, t0 = run.y[0], run.y[2], run.t
     T = t_bound - t0
