@@ -59,8 +59,8 @@ class MethodEntry:
 
     @property
     def concrete(self) -> bool:
-        """True for a method of the paper's kernels (a :class:`~granfric.simulation.contract.HybridMethod`);
-        False for the ``"auto"`` rule and the engine's own ``"radau5"``."""
+        """True for a :class:`~granfric.simulation.contract.HybridMethod` (the paper's kernels' methods and
+        scipy's); False for the ``"auto"`` rule and the engine's own ``"radau5"``."""
         return bool(self.module)
 
     def load(self):
