@@ -116,7 +116,7 @@ class Problem:
     @property
     def coupled(self) -> bool:
         """The stress coupling ``A k s / eta`` of Eq. (7) is in the field (a parameter ``A != 0``)."""
-        return float(getattr(self.params, "A", 0.0) if self.compiled is None else self.params.get("A", 0.0)) != 0.0
+        return float(self.params.get("A", 0.0)) != 0.0
 
     @property
     def can_stick(self) -> bool:

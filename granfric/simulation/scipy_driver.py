@@ -158,7 +158,8 @@ class ScipyMethod(HybridMethod):
     solver : str
         Class name in :mod:`scipy.integrate`.
     implicit : bool
-        Give the solver the Jacobian of the symbolic model; rejected steps are not estimated.
+        Give the solver the Jacobian (of the symbolic model on the paper's kernels, the generated one of
+        any other model); rejected steps are not estimated.
     evals_per_attempt, evals_per_dense : int
         Explicit solvers: field evaluations per step attempt and per dense output.
     keeps_rate : bool
