@@ -60,11 +60,14 @@ from granfric.simulation.result import IntegrationError, status_message
 from granfric.simulation.runstate import RunState
 from granfric.simulation.stiffness import compacted_threshold
 
-__all__ = ["START_EVALS", "CompiledSlidingField", "InertialField", "QuasiStaticField", "RestField", "SlidingField",
-           "SolverSetup", "advance", "field_for", "slide"]
+__all__ = ["CREEP_RATIO", "START_EVALS", "CompiledSlidingField", "InertialField", "QuasiStaticField", "RestField",
+           "SlidingField", "SolverSetup", "advance", "field_for", "slide"]
 
 #: field evaluations of a scipy explicit solver before its first step (f(t0) and the initial-step guess)
 START_EVALS = 2
+#: a model that cannot stick: a solver failure with v below this fraction of the drive velocity is the approach
+#: to v = 0 (the engine's rule, engine_run)
+CREEP_RATIO = 1e-3
 #: quasi-static rate of v: the directional difference moves the state by this fraction of its scale
 #: (cube root of the machine epsilon: truncation and round-off errors of a central difference balance)
 QS_DIFF_REL = float(np.finfo(float).eps) ** (1.0 / 3.0)
@@ -446,6 +449,17 @@ def _finish_step(problem: Problem, fld: SlidingField, solver, run: RunState, rec
     return event
 
 
+def _check_cannot_stick(problem: Problem, fld: SlidingField, solver, msg: str | None) -> None:
+    """:class:`CannotStickError` where the solver failed on a model that cannot stick with v below
+    :data:`CREEP_RATIO` of the largest drive velocity: the approach to ``v = 0``, where ``F(v, q)`` diverges."""
+    if problem.can_stick or fld.stuck:
+        return
+    v = float(solver.y[VAR_V])
+    if math.isfinite(v) and v < CREEP_RATIO * float(np.max(np.abs(problem.seg_V))):
+        raise CannotStickError(_cannot_stick_text(problem.model, float(solver.t), f"v fell to {v:.6g} m/s, where "
+                                                  f"the solver failed ({msg})"))
+
+
 def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run: RunState, rec: Recorder):
     """Step ``solver`` to its bound, an event (returned) or a stop (``run.status``)."""
     v_old, r_old = fld.event(fld.reduce(run.y)), setup.rates(fld, solver)
@@ -458,6 +472,7 @@ def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run:
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
             msg = solver.step()  # rejected trial stages may overflow; accepted states are checked
         if solver.status == "failed":
+            _check_cannot_stick(problem, fld, solver, msg)
             run.stop(ST_SOLVER_FAILED, status_message(ST_SOLVER_FAILED, t=solver.t, method=setup.name, detail=msg))
             return None
         run.n_steps += 1

@@ -8,6 +8,7 @@ stick event ``v = 0`` and release event ``k s - F(0, q) = 0``.  Errors are scale
 ``atol + rtol |y|`` per column with the route's own atol.
 """
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -17,9 +18,12 @@ from scipy.integrate import solve_ivp
 
 from granfric import Drive, ParameterError, load_model, preset, simulate
 from granfric.model.catalog import model_from_toml
+from granfric.model.spec import Model, Parameter
 from granfric.simulation.contract import RunSpec
 from granfric.simulation.engine.field_code import compiled_field
+from granfric.simulation.engine_run import CannotStickError
 from granfric.simulation.methods import implementation
+from granfric.simulation.model_run import simulate_model
 from granfric.simulation.scipy_driver import model_problem
 
 RTOL = 1e-8
@@ -256,6 +260,25 @@ def test_holds_and_velocity_steps_against_the_engine():
     assert [e.kind for e in r.events] == [e.kind for e in engine.events] == ["hold"]
     assert not r.stuck.any() and r.y[-1, 1] > 0.0
     assert scaled(r.y, engine.y, np.array(r.stats["atol"])) < GLOBAL
+
+
+@pytest.mark.parametrize("method", ["rk45", "dop853", "radau", "bdf"])
+def test_a_law_that_cannot_stick_stops_where_v_reaches_0_with_the_engine(method):
+    """``F = f0 + c V0/v`` diverges at v = 0, which the slider reaches in finite time from below steady sliding:
+    the explicit solvers step onto v <= 0 (a stick event), the implicit ones fail just before it; both name the
+    time, which agrees with the engine's."""
+    model = Model(name="inverse-law", state=("w",), parameters=(
+        Parameter("f0", "N", 0.5, 0.0, None, False), Parameter("c", "N", 0.01, 0.0, None, True),
+        Parameter("V0", "m/s", 1e-4, 0.0, None, True)), friction="f0 + c*V0/v", evolution=("-w",),
+        presets={"a": {"m": 0.01, "k": 100.0, "V": 1e-4}})
+    p = model.values("a")
+    stop = r"^t = ([0-9.e+-]+) s: .*cannot stick.*not finite"
+    with pytest.raises(CannotStickError, match=stop) as got:
+        simulate(p, 1.0, perturbation=-0.01, method=method, rtol=RTOL)
+    with pytest.raises(CannotStickError, match=stop) as want:
+        simulate_model(model, p, 1.0, perturbation=-0.01, rtol=REF_RTOL, method="dp8")
+    t_got, t_want = (float(re.match(stop, str(e.value)).group(1)) for e in (got, want))
+    assert t_got == pytest.approx(t_want, rel=1e-4)
 
 
 # ---------------------------------------------------------------- bad input
