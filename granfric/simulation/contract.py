@@ -75,7 +75,8 @@ class Problem:
     par : ndarray
         The packed parameters of ``kernels`` or ``compiled``; passed to them, never indexed here.
     inertia, stick : bool
-        Inertial system (else the paper's quasi-static 2-D one); stick phase on.
+        Inertial system (else quasi-static: the paper's 2-D one on its kernels, the reduction of
+        :mod:`granfric.model.quasistatic` in ``(s, v, q...)`` on ``compiled``); stick phase on.
     y0 : ndarray, shape (2 + len(model.state),)
         Initial ``(s, v, q...)``, consistent with ``phase0`` (v = 0 when at rest,
         the force-balance v when quasi-static).
@@ -130,8 +131,10 @@ class Problem:
 
     @property
     def quasistatic(self) -> bool:
-        """The 2-D system in ``(s, z)`` with v from the force balance (Eq. 2 with m = 0)."""
-        return not self.inertia
+        """The paper's 2-D system in ``(s, z)`` with v from the force balance (Eq. 2 with m = 0).  A quasi-static
+        run of any model on ``compiled`` (its reduction, :func:`granfric.model.quasistatic.quasistatic`) keeps
+        the state ``(s, v, q...)`` and is not this."""
+        return not self.inertia and self.compiled is None
 
     @property
     def velocities(self) -> list[float]:

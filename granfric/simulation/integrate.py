@@ -22,8 +22,9 @@ every other model file, the engine's methods
     with its events.
 every other model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``)
     scipy's solvers on the model's compiled functions in ``(s, v, q...)``
-    (:func:`_run_scipy`, :mod:`granfric.simulation.scipy_driver`): the
-    independent second integrator of every model, inertia and stick on.
+    (:func:`_run_scipy`, :mod:`granfric.simulation.scipy_driver`; without inertia
+    those of the reduction :func:`granfric.model.quasistatic.quasistatic`): the
+    independent second integrator of every model, stick on.
 
 The paper's kernels, phase by phase:
 
@@ -309,12 +310,11 @@ def _run_scipy(params: ModelParams, t_end: float, *, y0, perturbation: float, dr
                stick: bool, method: str, spec: RunSpec, t_eval, max_steps: int, partial: bool, on_range: str,
                t_wall: float) -> SimResult:
     """One run of :func:`simulate` of any model with a scipy method on the model's compiled functions."""
-    if not inertia or not stick:
-        raise ParameterError(f"method {method!r} with inertia={inertia} (m = {params['m']!r} kg), "
-                             f"stick={stick}: model {params.model.name!r} runs scipy's solvers with inertia and "
-                             f"stick on (inertia=False and stick=False run on {', '.join(ENGINE_METHODS)})")
+    if not stick:
+        raise ParameterError(f"method {method!r} with stick=False: model {params.model.name!r} runs scipy's solvers "
+                             f"with stick on (stick=False runs on {', '.join(ENGINE_METHODS)})")
     problem = model_problem(params, t_end, y0=y0, perturbation=perturbation, drive=drive, stick=stick,
-                            t_eval=t_eval, max_steps=max_steps, rtol=spec.rtol)
+                            t_eval=t_eval, max_steps=max_steps, rtol=spec.rtol, inertia=inertia)
     traj = implementation(method).run(problem, spec)
     return _checked_result(problem, drive, method, {}, traj, spec.rtol, partial, on_range, t_wall)
 
@@ -354,7 +354,7 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         Drive protocol (velocity steps, a hold); default constant ``params["V"]``.
     inertia : bool, optional
         None: ``m > 0``.  False: the quasi-static system (m = 0, v from the force balance ``k s = F(v, q)``;
-        Eq. 2 with m = 0 for the paper's model), for every model (with scipy's methods, the paper's only).
+        Eq. 2 with m = 0 for the paper's model), for every model.
     stick : bool
         Hybrid stick phase on (default).  False: no events, v may go negative (every model with inertia, the
         paper's also quasi-static; module docstring).

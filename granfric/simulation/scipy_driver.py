@@ -86,25 +86,29 @@ def resolve_atol(problem: Problem, rtol: float, atol) -> np.ndarray:
 
 
 def model_problem(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: Drive, stick: bool, t_eval,
-                  max_steps: int, rtol: float) -> Problem:
-    """The :class:`Problem` of a run of any model on its compiled functions (inertia on).
+                  max_steps: int, rtol: float, inertia: bool = True) -> Problem:
+    """The :class:`Problem` of a run of any model on its compiled functions.
 
-    The initial state, phase, drive table and checks are the engine's
+    The initial state, phase, drive table, functions and checks are the engine's
     (:func:`~granfric.simulation.engine_run.prepare_run`: ``y0`` ``"rest"``,
-    ``"steady"``, a state or None as for :func:`granfric.simulate`); a model that
-    cannot stick starts a hold at t = 0 sliding.
+    ``"steady"``, a state or None as for :func:`granfric.simulate`; without
+    inertia the functions of the quasi-static reduction
+    :func:`~granfric.model.quasistatic.quasistatic`, the state ``(s, v, q...)``
+    with v on the force balance); a model that cannot stick starts a hold at
+    t = 0 sliding.
 
     Raises
     ------
     ParameterError
-        ``m <= 0``, a bad ``y0`` or one outside the model's ranges.
+        ``m <= 0`` with inertia, a bad ``y0`` or one outside the model's ranges.
     """
     model = p.model
     # prepare_run's setup without its stepper (dp8, a name it takes as it is): the scipy solver replaces it
-    s = engine_run.prepare_run(model, p, y0=engine_run._start(model, p, y0, rtol), perturbation=perturbation,
-                               method="dp8", rtol=rtol, atol=None, drive=drive)
+    s = engine_run.prepare_run(model, p, y0=engine_run._start(model, p, y0, rtol, inertia),
+                               perturbation=perturbation, method="dp8", rtol=rtol, atol=None, drive=drive,
+                               inertia=inertia)
     phase0 = SLIDE if s.phase0 == HOLD and not model.can_stick else s.phase0
-    return Problem(params=p, kernels=None, model=model, par=s.par, inertia=True, stick=bool(stick), y0=s.y0,
+    return Problem(params=p, kernels=None, model=model, par=s.par, inertia=bool(inertia), stick=bool(stick), y0=s.y0,
                    phase0=phase0, t_end=float(t_end), seg_t=s.seg_t, seg_V=s.seg_V, hold=s.hold_from,
                    t_eval=t_eval, max_steps=int(max_steps), compiled=s.cf)
 

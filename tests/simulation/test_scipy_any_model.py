@@ -111,6 +111,26 @@ def reference(p, t_end, y0, t_eval, atol, stick=True):
     return out, events
 
 
+def reference_quasistatic(p, t_end, y0, t_eval, atol):
+    """Samples ``(s, v, q...)`` at ``t_eval`` of a quasi-static run of a law that cannot stick: LSODA at REF_RTOL
+    on the 2-D field ``Model.field(inertia=False)`` in ``(s, q...)`` (v eliminated from ``k s = F(v, q)`` by
+    sympy), v from that solution."""
+    model = p.model
+    S = model.symbols
+    xs = list(model.state_symbols(False))
+    values = {S[n]: p[n] for n in model.parameter_names}
+    field = sp.Matrix(model.field(False)).xreplace(values)
+    fun, jac = sp.lambdify([xs], list(field), "numpy"), sp.lambdify([xs], field.jacobian(xs), "numpy")
+    velocity = sp.lambdify([xs], model.quasistatic_velocity().xreplace(values), "numpy")
+    keep = [0, *range(2, len(y0))]
+    sol = solve_ivp(lambda t, x: np.array(fun(x), dtype=float), (0.0, t_end), np.asarray(y0)[keep], method="LSODA",
+                    jac=lambda t, x: np.array(jac(x), dtype=float), rtol=REF_RTOL, atol=atol[keep] * REF_RTOL / RTOL,
+                    t_eval=t_eval)
+    assert sol.success, sol.message
+    x = sol.y.T
+    return np.column_stack([x[:, 0], [float(velocity(row)) for row in x], x[:, 1:]])
+
+
 def scaled(y, y_ref, atol, rtol=RTOL):
     """The largest error of ``y`` against ``y_ref`` in units of ``atol + rtol |y_ref|`` (per column)."""
     return float(np.max(np.abs(np.asarray(y) - y_ref) / (atol + rtol * np.abs(y_ref))))
@@ -209,6 +229,29 @@ def test_rate_state_two_four_columns_against_the_engine():
     assert scaled(r.y, ref, atol) < GLOBAL
 
 
+@pytest.mark.parametrize("method", ["radau", "bdf"])
+def test_quasi_static_rate_state_against_the_engine_and_the_reduced_system(method):
+    """m = 0: the reduction of granfric.model.quasistatic in (s, v, theta) against the engine's run of it and
+    the 2-D system in (s, theta) with v from the force balance."""
+    p, t_eval = AGEING.values("lab", m=0.0, k=450.0), np.linspace(0.0, 50.0, 101)
+    r = simulate(p, 50.0, method=method, rtol=RTOL, t_eval=t_eval)
+    assert r.stats["inertia"] is False and r.y.shape == (t_eval.size, 3)
+    atol = np.array(r.stats["atol"])
+    engine = simulate(p, 50.0, method="radau5", rtol=REF_RTOL, t_eval=t_eval)
+    ref = reference_quasistatic(p, 50.0, r.y[0], t_eval, atol)
+    assert scaled(engine.y, ref, atol) < 1.0
+    assert scaled(r.y, engine.y, atol) < GLOBAL
+    assert scaled(r.y, ref, atol) < GLOBAL
+
+
+def test_quasi_static_stick_slip_with_the_engine():
+    p, t_end = NONLINEAR_REST.values("dry", eta=2.0, m=0.0), 6.0
+    r = simulate(p, t_end, method="radau", rtol=RTOL)
+    engine = simulate(p, t_end, method="radau5", rtol=REF_RTOL)
+    assert len(r.events) >= 6 and np.all(r.y[r.stuck, 1] == 0.0) and np.all(r.y[:, 1] >= 0.0)
+    _same_events(_times(r.events), _times(engine.events), t_end)
+
+
 # ---------------------------------------------------------------- models that stick
 @pytest.mark.parametrize("method", ["rk45", "dop853", "radau", "bdf"])
 def test_lzh_through_the_compiled_functions_sticks_and_slips_with_the_engine(method):
@@ -282,8 +325,8 @@ def test_a_law_that_cannot_stick_stops_where_v_reaches_0_with_the_engine(method)
 
 
 # ---------------------------------------------------------------- bad input
-@pytest.mark.parametrize("kw, word", [({"stick": False}, "stick=False"), ({"inertia": False}, "inertia"),
-                                      ({"atol": [1e-9, 1e-9]}, "atol")])
+@pytest.mark.parametrize("kw, word", [({"stick": False}, "stick=False"), ({"atol": [1e-9, 1e-9]}, "atol"),
+                                      ({"y0": (1.0, 2.0)}, "y0")])
 def test_bad_input_is_one_line_naming_the_argument(kw, word):
     with pytest.raises(ParameterError) as err:
         simulate(STABLE, 1.0, method="radau", **kw)
