@@ -24,7 +24,8 @@ every other model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, 
     scipy's solvers on the model's compiled functions in ``(s, v, q...)``
     (:func:`_run_scipy`, :mod:`granfric.simulation.scipy_driver`; without inertia
     those of the reduction :func:`granfric.model.quasistatic.quasistatic`): the
-    independent second integrator of every model, stick on.
+    independent second integrator of every model, with or without events (not
+    quasi-static without), a hold as on the engine.
 
 The paper's kernels, phase by phase:
 
@@ -310,9 +311,6 @@ def _run_scipy(params: ModelParams, t_end: float, *, y0, perturbation: float, dr
                stick: bool, method: str, spec: RunSpec, t_eval, max_steps: int, partial: bool, on_range: str,
                t_wall: float) -> SimResult:
     """One run of :func:`simulate` of any model with a scipy method on the model's compiled functions."""
-    if not stick:
-        raise ParameterError(f"method {method!r} with stick=False: model {params.model.name!r} runs scipy's solvers "
-                             f"with stick on (stick=False runs on {', '.join(ENGINE_METHODS)})")
     problem = model_problem(params, t_end, y0=y0, perturbation=perturbation, drive=drive, stick=stick,
                             t_eval=t_eval, max_steps=max_steps, rtol=spec.rtol, inertia=inertia)
     traj = implementation(method).run(problem, spec)
@@ -419,19 +417,18 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         return _run_kernels(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, inertia=inertia,
                             stick=bool(stick), method=method, spec=spec, t_eval=t_eval, max_steps=int(max_steps),
                             partial=bool(partial), on_range=on_range, t_wall=t_wall)
+    if method not in ENGINE_METHODS and method not in SCIPY_METHODS:
+        raise ParameterError(f"method {method!r}: model {params.model.name!r} runs on the compiled engine, with the "
+                             f"methods {', '.join(ENGINE_METHODS)}, or with scipy's {', '.join(SCIPY_METHODS)}")
+    if not stick and not inertia:
+        raise ParameterError(f"stick=False with inertia=False (m = {params['m']!r} kg): the quasi-static system of "
+                             f"model {params.model.name!r} runs with its events (stick=True); the continuation "
+                             "without events is of the system with inertia")
     if method in SCIPY_METHODS:
         spec = RunSpec(rtol=float(rtol), atol=atol, max_step=float(max_step))
         return _run_scipy(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, inertia=inertia,
                           stick=bool(stick), method=method, spec=spec, t_eval=t_eval, max_steps=int(max_steps),
                           partial=bool(partial), on_range=on_range, t_wall=t_wall)
-    if method not in ENGINE_METHODS:
-        raise ParameterError(f"method {method!r}: model {params.model.name!r} runs on the compiled engine, with the "
-                             f"methods {', '.join(ENGINE_METHODS)} or with scipy's "
-                             f"{', '.join(SCIPY_METHODS)}")
-    if not stick and not inertia:
-        raise ParameterError(f"stick=False with inertia=False (m = {params['m']!r} kg): the quasi-static system of "
-                             f"model {params.model.name!r} runs on the compiled engine with its events (stick=True); "
-                             "the continuation without events is of the system with inertia")
     return run_engine(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, method=method,
                       rtol=float(rtol), atol=atol, grid=t_eval, max_step=max_step, max_steps=int(max_steps),
                       partial=bool(partial), on_range=on_range, t_wall=t_wall, inertia=inertia, stick=bool(stick),

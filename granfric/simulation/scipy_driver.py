@@ -15,8 +15,9 @@ with a fresh scipy solver and stick events located on its dense output
 (:mod:`~granfric.simulation.sliding`, :mod:`~granfric.simulation.events`), the
 stuck and held phases in closed form on the paper's kernels, by the scipy
 solver on the field at rest for any other model (:mod:`~granfric.simulation.stuck`);
-then the drive switches at the boundary.  A model that cannot stick slides on
-through the hold, with the drive velocity 0.  Output goes through a
+then the drive switches at the boundary.  A model that cannot stick, and any
+run without events off the paper's kernels, slides on through the hold, with
+the drive velocity 0.  Output goes through a
 :class:`~granfric.simulation.recorder.Recorder`.
 
 Extrema (contract item 6): the phases a solver integrates locate theirs on the
@@ -94,8 +95,8 @@ def model_problem(p: ModelParams, t_end: float, *, y0, perturbation: float, driv
     ``"steady"``, a state or None as for :func:`granfric.simulate`; without
     inertia the functions of the quasi-static reduction
     :func:`~granfric.model.quasistatic.quasistatic`, the state ``(s, v, q...)``
-    with v on the force balance); a model that cannot stick starts a hold at
-    t = 0 sliding.
+    with v on the force balance); a model that cannot stick, and any run
+    without events (``stick=False``), starts a hold at t = 0 sliding.
 
     Raises
     ------
@@ -106,8 +107,8 @@ def model_problem(p: ModelParams, t_end: float, *, y0, perturbation: float, driv
     # prepare_run's setup without its stepper (dp8, a name it takes as it is): the scipy solver replaces it
     s = engine_run.prepare_run(model, p, y0=engine_run._start(model, p, y0, rtol, inertia),
                                perturbation=perturbation, method="dp8", rtol=rtol, atol=None, drive=drive,
-                               inertia=inertia)
-    phase0 = SLIDE if s.phase0 == HOLD and not model.can_stick else s.phase0
+                               inertia=inertia, stick=stick)
+    phase0 = SLIDE if s.phase0 == HOLD and not (model.can_stick and stick) else s.phase0
     return Problem(params=p, kernels=None, model=model, par=s.par, inertia=bool(inertia), stick=bool(stick), y0=s.y0,
                    phase0=phase0, t_end=float(t_end), seg_t=s.seg_t, seg_V=s.seg_V, hold=s.hold_from,
                    t_eval=t_eval, max_steps=int(max_steps), compiled=s.cf)
@@ -128,7 +129,7 @@ def _switch(problem: Problem, run: RunState, rec: Recorder, t_bound: float) -> N
         run.iseg += 1
     if run.t >= problem.hold:
         changed = run.held = True
-        if problem.can_stick:
+        if problem.can_stick and problem.stick:
             run.phase = HOLD
             run.y[1] = 0.0
         run.transitions.append(Transition(run.t, "hold", 0.0))

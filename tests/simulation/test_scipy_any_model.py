@@ -16,7 +16,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from granfric import Drive, ParameterError, load_model, preset, simulate
+from granfric import Drive, IntegrationError, ParameterError, load_model, preset, simulate
 from granfric.model.catalog import model_from_toml
 from granfric.model.spec import Model, Parameter
 from granfric.simulation.contract import RunSpec
@@ -324,8 +324,26 @@ def test_a_law_that_cannot_stick_stops_where_v_reaches_0_with_the_engine(method)
     assert t_got == pytest.approx(t_want, rel=1e-4)
 
 
+@pytest.mark.filterwarnings("ignore::granfric.simulation.domain.RangeWarning")   # z leaves [0, z_m] first
+def test_runs_without_events_against_the_engine():
+    """stick=False: no events, a hold stops the drive with the slider sliding on; a law whose field stops being
+    finite on the way (the lzh variant's z runs away once v < 0) stops where the engine's does."""
+    t_eval, drive = np.linspace(0.0, 4.0, 81), Drive(hold_from=3.0)
+    r = simulate(HEAVY, 4.0, method="dop853", rtol=RTOL, t_eval=t_eval, stick=False, drive=drive)
+    engine = simulate(HEAVY, 4.0, method="dp8", rtol=REF_RTOL, t_eval=t_eval, stick=False, drive=drive)
+    assert [e.kind for e in r.events] == [e.kind for e in engine.events] == ["hold"] and not r.stuck.any()
+    assert scaled(r.y, engine.y, np.array(r.stats["atol"])) < GLOBAL
+    times = []
+    for method, rtol in (("radau", RTOL), ("dp8", REF_RTOL)):
+        with pytest.raises(IntegrationError) as err:
+            simulate(NONLINEAR_PRESET, 4.0, method=method, rtol=rtol, y0="steady", stick=False, on_range="warn")
+        times.append(float(re.search(r"t = ([0-9.e+-]+) s", str(err.value)).group(1)))
+    assert times[0] == pytest.approx(times[1], rel=1e-4) and 0.0 < times[0] < 4.0
+
+
 # ---------------------------------------------------------------- bad input
-@pytest.mark.parametrize("kw, word", [({"stick": False}, "stick=False"), ({"atol": [1e-9, 1e-9]}, "atol"),
+@pytest.mark.parametrize("kw, word", [({"stick": False, "inertia": False}, "stick=False"),
+                                      ({"atol": [1e-9, 1e-9]}, "atol"),
                                       ({"y0": (1.0, 2.0)}, "y0")])
 def test_bad_input_is_one_line_naming_the_argument(kw, word):
     with pytest.raises(ParameterError) as err:
