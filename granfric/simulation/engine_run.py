@@ -738,15 +738,15 @@ def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: 
     order = np.argsort(tk, kind="stable")
     found = range_warnings(p, None if step else s.rtol, tk[order], np.concatenate([r.y, extrema.y])[order],
                            on_range)
+    if r.status not in (ST_MAXSTEPS, ST_CHATTER):    # the engine's own codes (ST_CANNOT_STICK, ...) raise here
+        if not s.inertia:
+            _check_quasistatic(s, r)
+        _check_status(model, r, s.method, int(max_steps), float(np.max(np.abs(s.seg_V))), s.stick)
     status = "success" if r.status == ST_OK else status_message(r.status, t=r.t_last, max_steps=int(max_steps),
                                                                  method=s.method)
     if r.status in (ST_MAXSTEPS, ST_CHATTER) and not partial:
         raise IntegrationError(f"{s.method}: {status}; t_end = {t_end:.6g} s not reached "
                                "(pass partial=True to get the partial result)")
-    if r.status not in (ST_MAXSTEPS, ST_CHATTER):
-        if not s.inertia:
-            _check_quasistatic(s, r)
-        _check_status(model, r, s.method, int(max_steps), float(np.max(np.abs(s.seg_V))), s.stick)
     events = run_events(r, s.y0.size)
     stats = {**_stats(s, r, events, choice, drive), **({"dt": step} if step else {}),
              "wall_time": time.perf_counter() - t_wall}

@@ -177,8 +177,11 @@ def test_hopf_frequency_of_the_two_state_law():
 def test_a_law_that_cannot_stick_stops_at_v_zero_naming_the_time():
     model = model_from_toml(INVERSE)
     assert not model.can_stick
-    with pytest.raises(CannotStickError, match=r"^t = [0-9.e+-]+ s: .*cannot stick.*not finite"):
+    stop = r"^t = [0-9.e+-]+ s: .*cannot stick.*not finite"
+    with pytest.raises(CannotStickError, match=stop):
         simulate_model(model, model.values("a"), 1.0, perturbation=-0.01)
+    with pytest.raises(CannotStickError, match=stop):              # simulate's route: the same error
+        simulate(model.values("a"), 1.0, perturbation=-0.01, method="dp8")
 
 
 def test_a_law_that_cannot_stick_refuses_a_start_at_rest():
