@@ -44,11 +44,17 @@ The threads should take the points one at a time (the caller sets
 ``numba.set_parallel_chunksize(POINTS_PER_CHUNK)`` around the call, as
 :func:`granfric.simulation.engine.driver.run_batch` does; set inside, it would
 keep the function from numba's disk cache): a point's cost is not known before
-its run.  Measured (numba 0.68, 2 cores): the points are spread over both
-threads (``numba.get_thread_id``), but two identical points take as long on 2
-threads as on 1, CPU time equal to wall time, while a prange loop of plain
-arithmetic runs 2x faster; the cause is not found yet, so the gain over a loop
-of single runs is the Python overhead per point saved.  Compiled once for every model (the
+its run.  The threads run the points at the same time and never wait for each
+other: measured (numba 0.68, the ``omp`` threading layer, 2 cores), two
+identical points of ``benchmarks/bench_engine_batch.py``'s model on 2 threads
+take 0.26 s and 0.27 s of CPU time, one on each thread, both threads runnable
+(``/proc``'s state R) in 85 % of the samples of the call, and 8 points take the
+same CPU time on 2 threads as on 1 (0.210 s, 0.217 s): no lock, no serialised
+point, no contention that costs CPU time.  Their wall time halves only on cores
+of their own: with 5 other busy processes on the 2 cores (load average 6) a
+prange loop of plain arithmetic gained 1.03x from the second thread, and this
+batch 1.01x, the paper's batch 0.89x; the benchmark prints the speed-up on free
+cores from the CPU time per thread.  Compiled once for every model (the
 model's functions and the steppers are first-class arguments, as in the
 hybrid driver), and cached on disk.  A summary reads the located extrema of v and s (codes ``X_V_*``,
 ``X_S_*``) and passes over those of the state variables.
