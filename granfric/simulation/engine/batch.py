@@ -54,7 +54,12 @@ point, no contention that costs CPU time.  Their wall time halves only on cores
 of their own: with 5 other busy processes on the 2 cores (load average 6) a
 prange loop of plain arithmetic gained 1.03x from the second thread, and this
 batch 1.01x, the paper's batch 0.89x; the benchmark prints the speed-up on free
-cores from the CPU time per thread.  Compiled once for every model (the
+cores from the CPU time per thread.  A point's time is that of its steps: in a
+stick-slip point of that benchmark (V = 100 um/s, k = 100 N/m, 40 s, 92 % of
+the steps stuck; one thread) a step of the batch takes 31 ns, the stepper at
+rest alone 17 ns (the exact flow's matrix-vector product and the field at rest,
+a division, one chain from step to step), the paper's whole step 18 ns.
+Compiled once for every model (the
 model's functions and the steppers are first-class arguments, as in the
 hybrid driver), and cached on disk.  A summary reads the located extrema of v and s (codes ``X_V_*``,
 ``X_S_*``) and passes over those of the state variables.

@@ -486,6 +486,39 @@ def _samples(t_eval, ie, t, y, f, t1, phase, step, F, J, par, V, rtol, atol, ys,
     return ie
 
 
+#: what :func:`_rest_steps` ends with: no step pending, a step taken and not committed (in ``y1``, ``f1``), the run
+#: stopped (its status set)
+_DONE, _PENDING, _STOP = 0, 1, 2
+
+
+@njit(cache=True, error_model="numpy")
+def _rest_steps(stepper, F, J, release, check_release, n, nb, yp, fp, y1p, f1p, parp, V, dt, rtol, atolp, wp, ldw,
+                cntp, infop, out, lop, hip, t, tb, max_steps, phase):
+    """Fixed steps ``dt`` from ``t`` of a phase at rest (``phase``, no grid), each of them as :func:`_run`'s loop
+    takes it when it raises nothing (an accepted step before the boundary ``tb``, finite, inside the bounds, no
+    release where ``check_release``): sampled at its end, committed to ``y``, ``f`` (pointers throughout: the
+    loop's state stays in registers).  Returns the time reached, the code (``_DONE`` at ``max_steps`` or when
+    the next step would reach ``tb``; ``_PENDING`` for a step that raises something, left in ``y1``, ``f1``
+    for :func:`_run` with its error norm; ``_STOP`` when the output is full) and the last error norm.
+    """
+    while True:
+        err = stepper(F, J, n, nb, yp, fp, parp, V, dt, rtol, atolp, y1p, f1p, wp, ldw, cntp)
+        plain = math.isfinite(err) and err <= 1.0
+        for j in range(n):
+            plain = plain and math.isfinite(y1p[j]) and math.isfinite(f1p[j]) and lop[j] <= y1p[j] <= hip[j]
+        if not plain or (check_release and release(y1p, parp) > 0.0):
+            return t, _PENDING, err
+        infop[I_STEPS] += 1
+        if not _write(out, infop, t + dt, y1p, n, phase):
+            infop[I_STATUS] = ST_EVBUF
+            return t, _STOP, err
+        t = t + dt
+        _pcopy(yp, y1p, n)
+        _pcopy(fp, f1p, n)
+        if infop[I_STEPS] >= max_steps or not dt < tb - t:
+            return t, _DONE, err
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _phase_field(phase, V, can_stick, step, rest_step, slide, slide_jac, rest, rest_jac, work, rwork):
     """The stepper, the field, its Jacobian, the drive velocity (held: V = 0, see the module docstring) and the
@@ -551,7 +584,9 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     The step of a phase without an event is the loop's fast path: it calls no helper that takes arrays (each
     such inlined call costs reference counts of its arrays), only the stepper and the model's functions on the
     pointers taken here, and helpers of pointers and scalars; an event, an extremum, a grid sample or a phase
-    change goes to the helpers of arrays.
+    change goes to the helpers of arrays.  The fixed steps of a phase at rest without a grid go to
+    :func:`_rest_steps` (a small loop, whose state stays in registers), which hands back the first step that
+    raises something, taken but not committed, for this loop to go on from.
     """
     n = y.size
     can_stick = stick_mode == CAN_STICK
@@ -595,7 +630,18 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
             tb = hold_from
         ht = min(h, tb - t)
         at_boundary = ht == tb - t
-        err = stepper(F, J, n, nb, yp, fp, parp, V, ht, rtol, atolp, y1p, f1p, wp, ldw, cntp)
+        if phase != SLIDE and dt > 0.0 and h == dt and not at_boundary and not grid:
+            t, code, err = _rest_steps(stepper, F, J, release, phase == STUCK, n, nb, yp, fp, y1p, f1p, parp, V, dt,
+                                       rtol, atolp, wp, ldw, cntp, infop, out, vec_ptr(lo), vec_ptr(hi), t, tb,
+                                       max_steps, phase)
+            if code == _STOP:
+                return t
+            if code == _DONE:
+                continue
+            ht = min(h, tb - t)
+            at_boundary = ht == tb - t
+        else:
+            err = stepper(F, J, n, nb, yp, fp, parp, V, ht, rtol, atolp, y1p, f1p, wp, ldw, cntp)
         ok = math.isfinite(err)
         for j in range(n):
             ok = ok and math.isfinite(y1[j]) and math.isfinite(f1[j])
