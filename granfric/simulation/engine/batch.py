@@ -45,15 +45,17 @@ The threads should take the points one at a time (the caller sets
 :func:`granfric.simulation.engine.driver.run_batch` does; set inside, it would
 keep the function from numba's disk cache): a point's cost is not known before
 its run.  The threads run the points at the same time and never wait for each
-other: measured (numba 0.68, the ``omp`` threading layer, 2 cores), two
-identical points of ``benchmarks/bench_engine_batch.py``'s model on 2 threads
-take 0.26 s and 0.27 s of CPU time, one on each thread, both threads runnable
-(``/proc``'s state R) in 85 % of the samples of the call, and 8 points take the
-same CPU time on 2 threads as on 1 (0.210 s, 0.217 s): no lock, no serialised
-point, no contention that costs CPU time.  Their wall time halves only on cores
-of their own: with 5 other busy processes on the 2 cores (load average 6) a
-prange loop of plain arithmetic gained 1.03x from the second thread, and this
-batch 1.01x, the paper's batch 0.89x; the benchmark prints the speed-up on free
+other: measured (numba 0.68, the ``omp`` threading layer, 2 cores, 8 identical
+points of ``benchmarks/bench_engine_batch.py``'s model, 40 s), each point's
+thread CPU time (``CLOCK_THREAD_CPUTIME_ID``) is 18.5-19 ms on 1 thread and on
+2 (in one of three runs two points took 32 and 35 ms on 2 threads), each
+thread takes half of the points, and the call's CPU time is the same on 1 and
+2 threads (0.159 s, 0.153 s): no lock, no serialised point.  The wall time
+halves only on cores of their own: at load average 1.2 the call took 0.152 s
+on 1 thread and 0.080 s on 2 (a prange loop of plain arithmetic 1.95x in the
+same run); at load 1.9 each point's wall time doubled on 2 threads (19 to 37
+ms) at the same CPU time, as did the plain loop's (40 to 40-100 ms): the other
+processes' share of the cores.  The benchmark prints the speed-up on free
 cores from the CPU time per thread.  A point's time is that of its steps: in a
 stick-slip point of that benchmark (V = 100 um/s, k = 100 N/m, 40 s, 92 % of
 the steps stuck; one thread) a step of the batch takes 31 ns, the stepper at
