@@ -68,7 +68,8 @@ hybrid driver), and cached on disk.  A summary reads the located extrema of v an
 
 The compiled batch contains the driver's code (numba links it in), but numba's disk cache of it is keyed by
 this file only: a change of :mod:`~granfric.simulation.engine.hybrid` must come with a change of this file,
-or the cache serves the batch with the old driver.
+or the cache serves the batch with the old driver (last: the driver calls
+:func:`~granfric.simulation.engine.hybrid._locate` with int64 event kinds).
 """
 from __future__ import annotations
 

@@ -177,6 +177,9 @@ X_S_MIN, X_S_MAX, X_V_MIN, X_V_MAX = 0, 1, 2, 3
 #: first event kind of :func:`_value` for the rate of a state variable q_i (column 2 + i): 6 + 2 i, its maximum
 #: (the rate positive before it), 7 + 2 i its minimum
 _KIND_Q = 6
+#: the event kinds of :func:`_value` that :func:`_locate` is called with by name: v, minus the acceleration, minus
+#: the release function, the section; int64 values, not literals (numba compiles a function once per literal)
+_K_V, _K_VMIN, _K_RELEASE, _K_SECTION = np.int64(0), np.int64(1), np.int64(2), np.int64(3)
 
 
 def extremum_code(column: int, maximum: bool) -> int:
@@ -303,8 +306,11 @@ def _value(kind, release, ys, fs, par, level):
 
 @njit(cache=True, error_model="numpy")
 def _locate(kind, step, F, J, release, y, f, par, V, a, fa, b, fb, rtol, atol, ys, fs, work, counts, info, t,
-            level=0.0):
+            level):
     """The root in ``(a, b]`` of the event function ``kind`` (positive at ``a``, <= 0 at ``b``), Illinois method.
+
+    ``kind`` is an int64 value at every call, never a literal, and ``level`` is always given: numba compiles a
+    function once per literal value and per omitted argument (six copies of this one were compiled).
 
     Returns the located ``tau`` with ``ys``, ``fs`` the sub-step state and field there.
     """
@@ -345,15 +351,15 @@ def _event_in_step(phase, can_stick, step, F, J, release, y, f, y1, f1, par, V, 
                 _copy(ys, y)
                 _copy(fs, f)
                 return 0.0
-            return _locate(0, step, F, J, release, y, f, par, V, 0.0, y[1], h, y1[1], rtol, atol, ys, fs, work,
-                           counts, info, t)
+            return _locate(_K_V, step, F, J, release, y, f, par, V, 0.0, y[1], h, y1[1], rtol, atol, ys, fs, work,
+                           counts, info, t, 0.0)
         if can_stick and f[1] < 0.0 < f1[1] and y[1] > 0.0:
-            tm = _locate(1, step, F, J, release, y, f, par, V, 0.0, -f[1], h, -f1[1], rtol, atol, ys, fs, work,
-                         counts, info, t)
+            tm = _locate(_K_VMIN, step, F, J, release, y, f, par, V, 0.0, -f[1], h, -f1[1], rtol, atol, ys, fs,
+                         work, counts, info, t, 0.0)
             if ys[1] < 0.0:
                 vm = ys[1]
-                return _locate(0, step, F, J, release, y, f, par, V, 0.0, y[1], tm, vm, rtol, atol, ys, fs, work,
-                               counts, info, t)
+                return _locate(_K_V, step, F, J, release, y, f, par, V, 0.0, y[1], tm, vm, rtol, atol, ys, fs,
+                               work, counts, info, t, 0.0)
         return -1.0
     if phase == STUCK:
         g1 = _release(release, y1, par)
@@ -363,8 +369,8 @@ def _event_in_step(phase, can_stick, step, F, J, release, y, f, y1, f1, par, V, 
                 _copy(ys, y)
                 _copy(fs, f)
                 return 0.0
-            return _locate(2, step, F, J, release, y, f, par, V, 0.0, -g0, h, -g1, rtol, atol, ys, fs, work,
-                           counts, info, t)
+            return _locate(_K_RELEASE, step, F, J, release, y, f, par, V, 0.0, -g0, h, -g1, rtol, atol, ys, fs,
+                           work, counts, info, t, 0.0)
     return -1.0
 
 
@@ -394,7 +400,7 @@ def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx,
         vmax = f[1] > 0.0
         kind, fa, fb = (4, f[1], fs[1]) if vmax else (1, -f[1], -fs[1])
         tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work, counts,
-                     info, t)
+                     info, t, 0.0)
         ok = _record(ev_t, ev_k, ev_y, ev_r, info, t + tx, EV_EXTREMUM, yx, X_V_MAX if vmax else X_V_MIN)
     if y[1] < V <= ys[1] or y[1] > V >= ys[1]:
         smax = y[1] < V
@@ -408,7 +414,7 @@ def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx,
             kind = _KIND_Q + 2 * (j - 2) + (0 if qmax else 1)
             fa, fb = (f[j], fs[j]) if qmax else (-f[j], -fs[j])
             tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work,
-                         counts, info, t)
+                         counts, info, t, 0.0)
             ok = ok and _record(ev_t, ev_k, ev_y, ev_r, info, t + tx, EV_EXTREMUM, yx, 2 * j + (1 if qmax else 0))
     return ok
 
@@ -611,8 +617,8 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     if not grid:
         _write(out, infop, 0.0, yp, n, phase)
     else:
-        ie = _samples(t_eval, 0, t, y, f, t, phase, stepper, F, J, par, V, rtol, atol, ys, fs, W, counts, info,
-                      out, 1)
+        ie = _samples(t_eval, np.int64(0), t, y, f, t, phase, stepper, F, J, par, V, rtol, atol, ys, fs, W, counts,
+                      info, out, np.int64(1))
     h = dt if dt > 0.0 else _initial_step(y, f, t_end, h_max, rtol, atol)
     if dt <= 0.0 and phase == SLIDE:
         h = _curvature_bound(F, y, f, par, V, h, rtol, atol, order, ys, fs)
@@ -688,8 +694,8 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
             info[I_STATUS] = ST_EVBUF
             return t
         if sec_n > 0 and phase == SLIDE and t + tau > sec_t0 and y[1] < sec_v <= ys[1]:
-            tc = _locate(3, stepper, F, J, release, y, f, par, V, 0.0, sec_v - y[1], tau, sec_v - ys[1], rtol, atol,
-                         y1, f1, W, counts, info, t, sec_v)
+            tc = _locate(_K_SECTION, stepper, F, J, release, y, f, par, V, 0.0, sec_v - y[1], tau, sec_v - ys[1],
+                         rtol, atol, y1, f1, W, counts, info, t, sec_v)
             if t + tc > sec_t0:
                 if not _record(ev_t, ev_k, ev_y, ev_r, info, t + tc, EV_SECTION, y1, y1[1] - sec_v):
                     info[I_STATUS] = ST_EVBUF
