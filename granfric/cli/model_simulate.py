@@ -11,21 +11,22 @@ JSON contract (one object, SI units, ``null`` where undefined): ``model``,
 from __future__ import annotations
 
 from granfric.cli.common import UsageError, dump_json, model_params_from_args, write_files
+from granfric.simulation.methods import METHODS
 
 __all__ = ["MODEL_METHODS", "check_model_method", "drive_from_args", "model_run_csv", "model_run_plot", "parse_steps",
            "simulate_model_command"]
 
-#: --method values that integrate a model file: the compiled steppers and the rule between them
-#: ("auto": :func:`granfric.simulation.engine_run.auto_choice`, rodas4 for a stiff spectrum)
+#: --method values of the many runs of a model file (``phase --model``, ``scan``): the engine's adaptive steppers
+#: and the rule between them ("auto": :func:`granfric.simulation.engine_run.auto_choice`; the same list as
+#: ``engine_run.METHODS``, written here so that the command line imports no integrator)
 MODEL_METHODS = ("auto", "dp8", "rodas4", "radau5")
 
 
-def check_model_method(method: str | None) -> str:
-    """``--method`` for a model file (default ``auto``), or a :class:`UsageError` listing the valid ones."""
+def check_model_method(method: str | None, methods: tuple[str, ...] = MODEL_METHODS) -> str:
+    """``--method`` for a model file (default ``auto``), one of ``methods``, or a :class:`UsageError` listing them."""
     method = method or "auto"
-    if method not in MODEL_METHODS:
-        raise UsageError(f"--method {method} runs the paper's model only; for a model file use one of "
-                         f"{', '.join(MODEL_METHODS)}")
+    if method not in methods:
+        raise UsageError(f"--method {method}: for a model file here use one of {', '.join(methods)}")
     return method
 
 
@@ -97,19 +98,19 @@ def drive_from_args(args):
 
 def simulate_model_command(args) -> int:
     """The ``--model`` branch of ``granfric simulate`` (the positional names one of the model's presets)."""
-    from granfric.simulation.model_run import simulate_model
+    from granfric.simulation.integrate import simulate
     from granfric.simulation.result import IntegrationError
     from granfric.simulation.summary import run_summary
 
     if args.t_end is None or not args.t_end > 0:
         raise UsageError("--model needs --t-end T (s, > 0): the duration of the run")
-    method = check_model_method(args.method)
+    method = check_model_method(args.method, tuple(METHODS))      # one run: every method of simulate
     drive = drive_from_args(args)
     model, p = model_params_from_args(args)
     if drive is not None and drive.segments:
         p = p.replace(V=drive.segments[0][1])      # the first step's velocity is the model's V
     try:
-        run = simulate_model(model, p, args.t_end, method=method, rtol=args.rtol, drive=drive)
+        run = simulate(p, args.t_end, y0="steady", method=method, rtol=args.rtol, drive=drive)
         summary = run_summary(run, transient=args.transient * args.t_end)
     except (IntegrationError, ValueError) as exc:
         raise UsageError(str(exc)) from None

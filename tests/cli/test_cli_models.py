@@ -136,9 +136,18 @@ def test_simulate_model_bad_drive_is_one_line(capsys, argv, message):
 def test_simulate_model_errors(capsys):
     code, _out, err = _run(capsys, "simulate", "lab", "--model", "rate-state-ageing")
     assert code == 2 and "--model needs --t-end" in err
-    code, _out, err = _run(capsys, "simulate", "lab", "--model", "rate-state-ageing", "--t-end", "1",
-                           "--method", "rk4")
-    assert code == 2 and "runs the paper's model only" in err
+
+
+def test_simulate_model_takes_scipy_s_methods(capsys):
+    """``--method radau`` runs a model file on scipy's Radau: after a velocity step 0 -> 1e-6 -> 1e-5 m/s the
+    spring carries the ageing law's steady friction sigma (mu0 + (a - b) ln(V2/V0)) at 10 um/s, as the engine's."""
+    code, out, err = _run(capsys, "simulate", "lab", "--model", "rate-state-ageing", "--t-end", "400",
+                          "--steps", "0:1e-6,100:1e-5", "--method", "radau", "--rtol", "1e-8", "--json")
+    assert code == 0, err
+    r = json.loads(out)
+    steady = 1.0 * (0.6 + (0.01 - 0.015) * math.log(1e-5 / 1e-6))
+    assert r["method"] == "radau" and r["summary"]["spring_force_min"] == pytest.approx(steady, rel=1e-6)
+    assert r["summary"]["spring_force_max"] == pytest.approx(steady, rel=1e-6)
 
 
 def test_a_scene_of_a_model_file_writes_its_csv_and_plot(capsys, tmp_path):
