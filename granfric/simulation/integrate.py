@@ -6,13 +6,16 @@ the model's state variables (the paper's model ``lzh``: the dilatancy ``z``).
 
 Routes (:func:`simulate`, one dispatch on the model file)
 --------------------------------------------------------
-the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), every method of the kernels
+the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), the methods of :data:`ON_PAPER_KERNELS`
     run on the kernels generated from :data:`granfric.model.equations.LZH2000`
     (:func:`_run_kernels`), ``stick=False`` and ``"rk4"`` included, until the
     compiled engine matches them: it lacks, for this model, the kernels' speed
-    of their rodas4 single runs and of their batches.  ``"radau5"``, which the
-    kernels do not have, runs on the engine (with or without inertia, with or
-    without events).
+    of their rodas4 single runs and of their batches; scipy's ``"radau"`` and
+    ``"bdf"`` off the kernels integrate the stuck phases, which the kernels
+    solve in closed form (f2 at rtol 1e-10: 34 % more steps, 16-23 % more CPU
+    time).  ``"radau5"``, which the kernels do not have, runs on the engine
+    (with or without inertia, with or without events); ``"rk45"`` and
+    ``"dop853"`` run on the model's compiled functions, as for every other model.
 every other model file, the engine's methods
     the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
     the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`
@@ -81,7 +84,6 @@ from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import (
     AUTO,
     ENGINE_METHODS,
-    KERNEL_METHODS,
     METHODS,
     SCIPY_METHODS,
     STIFF_RATIO,
@@ -111,6 +113,8 @@ __all__ = [
 
 #: the model files of the paper's model (Params): the only ones the paper's kernels integrate
 PAPER_MODELS = ("lzh", "lzh-coupled")
+#: the methods with which the paper's model files run on the paper's kernels
+ON_PAPER_KERNELS = (AUTO, "rk4", "dp8", "rodas4", "radau", "bdf")
 #: the parameters of Params
 PAPER_NAMES = ("nu", "eta", "m", "R", "z_m", "beta", "k", "V", "F_d", "A")
 #: accepted values of ``on_range``
@@ -358,15 +362,17 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         paper's also quasi-static; module docstring).
     method : {"auto", "dp8", "rodas4", "radau5", "rk4", "rk45", "dop853", "radau", "bdf"}
         See :data:`METHODS` and the routes and the auto rule in the module docstring: the paper's model
-        takes the kernels' methods and ``"auto"``, every other model the engine's (``"rk4"`` among them) and
-        scipy's (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``: scipy's solvers on the model's compiled functions).
+        runs those of :data:`ON_PAPER_KERNELS` on its kernels, every model the engine's (``"rk4"`` among them)
+        and scipy's (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``: scipy's solvers on the model's compiled
+        functions) otherwise.
     dt : float, optional
         RK4 step (s); default :func:`default_dt` for the paper's model, for every other model the same rule
         on the compiled Jacobian's eigenvalues at steady sliding and at ``y0``
         (:func:`~granfric.simulation.engine_run.rk4_step`).  Ignored by other methods.
     rtol, atol : float
         Adaptive methods' tolerances, recorded in ``stats``; atol (scalar or per column) default
-        ``rtol`` times the scales of the columns (the paper's kernels: ``(F_0/k, V, z_m)``).
+        ``rtol`` times the scales of the columns (the paper's kernels: ``(F_0/k, V, z_m)``; off them steady
+        sliding's ``|s|``, ``V`` and the range's width ``z_m``).
     max_step : float
         Largest step (s) of the engine's steppers and of scipy's solvers off the paper's kernels (the paper's
         kernels refuse a finite one).
@@ -437,10 +443,6 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
 
 def _on_paper_kernels(params: ModelParams, method: str) -> bool:
     """True where :func:`simulate` runs on the paper's generated kernels: the paper's model files
-    (:data:`PAPER_MODELS`) with a method of the kernels (:data:`KERNEL_METHODS` and ``"auto"``).
-
-    The paper's model files run on their generated kernels until the compiled engine matches them; the
-    engine lacks the kernels' speed on this model for rodas4 and the batches.  Their other method,
-    ``"radau5"``, runs on the engine, with or without inertia and events.
+    (:data:`PAPER_MODELS`) with a method of :data:`ON_PAPER_KERNELS` (module docstring: why those).
     """
-    return params.model.name in PAPER_MODELS and method in (AUTO, *KERNEL_METHODS)
+    return params.model.name in PAPER_MODELS and method in ON_PAPER_KERNELS

@@ -144,9 +144,12 @@ def test_batch_rejects_an_empty_grid():
 # ---------------------------------------------------------------- tolerances in stats
 def test_rtol_and_atol_are_recorded_in_stats():
     r = simulate(DRY, 1.0, method="dop853", rtol=1e-7)
-    F0 = DRY.F_d + DRY.beta * DRY.z_m / DRY.R             # Sec. II: static friction of the compacted layer
+    # default scales (s, v, z): steady sliding's stretch, V, the width z_m of z's range; steady sliding from
+    # Eq. (3) at dz/dt = 0, z_c = V eta z_m / (R + V eta), and Eq. (2), k s_c = F_d + (beta + nu V)(z_m - z_c)/R
+    z_c = DRY.V * DRY.eta * DRY.z_m / (DRY.R + DRY.V * DRY.eta)
+    s_c = (DRY.F_d + (DRY.beta + DRY.nu * DRY.V) * (DRY.z_m - z_c) / DRY.R) / DRY.k
     assert r.stats["rtol"] == 1e-7
-    assert np.allclose(r.stats["atol"], 1e-7 * np.array([F0 / DRY.k, DRY.V, DRY.z_m]), rtol=1e-15, atol=0)
+    assert np.allclose(r.stats["atol"], 1e-7 * np.array([s_c, DRY.V, DRY.z_m]), rtol=1e-13, atol=0)
     r = simulate(DRY, 1.0, method="radau", rtol=1e-6, atol=1e-13)
     assert r.stats["rtol"] == 1e-6 and r.stats["atol"] == (1e-13, 1e-13, 1e-13)
     assert simulate(DRY, 1.0).stats["rtol"] == 1e-8          # auto -> dop853
