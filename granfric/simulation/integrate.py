@@ -79,7 +79,7 @@ from granfric.simulation.batch import BatchSummary, simulate_batch
 from granfric.simulation.codes import HOLD, SLIDE, STUCK
 from granfric.simulation.contract import Problem, RunSpec, Trajectory
 from granfric.simulation.drive import Drive
-from granfric.simulation.engine_run import PERTURBATION, range_warnings, run_engine, state_units
+from granfric.simulation.engine_run import PERTURBATION, known_states, range_warnings, run_engine, state_units
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import (
     AUTO,
@@ -323,11 +323,9 @@ def _run_scipy(params: ModelParams, t_end: float, *, y0, perturbation: float, dr
 
 def _known_states(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
     """Times and states of the samples and the located extrema of ``res``, in time order."""
-    t, y = res.t, res.y
-    if res.extrema is not None and len(res.extrema):
-        t, y = np.concatenate([t, res.extrema.t]), np.concatenate([y, res.extrema.y])
-    order = np.argsort(t, kind="stable")
-    return t[order], y[order]
+    if res.extrema is None:
+        return res.t, res.y
+    return known_states(res.t, res.y, res.extrema.t, res.extrema.y)
 
 
 # --------------------------------------------------------------------------- entry point
