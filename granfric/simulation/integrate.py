@@ -9,11 +9,15 @@ Routes (:func:`simulate`, one dispatch on the model file)
 the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), the methods of :data:`ON_PAPER_KERNELS`
     run on the kernels generated from :data:`granfric.model.equations.LZH2000`
     (:func:`_run_kernels`), ``stick=False`` and ``"rk4"`` included, until the
-    compiled engine matches them: it lacks, for this model, the kernels' speed
-    of their rodas4 single runs and of their batches; scipy's ``"radau"`` and
-    ``"bdf"`` off the kernels integrate the stuck phases, which the kernels
-    solve in closed form (f2 at rtol 1e-10: 34 % more steps, 16-23 % more CPU
-    time).  ``"radau5"``, which the kernels do not have, runs on the engine
+    compiled engine matches them.  f2 (``preset("dry")``, 20 s, rtol 1e-10,
+    CPU time, best of 11): on the engine rodas4 spends 15.4 ms in its driver
+    alone against the kernels' 12.5 ms run (34107 and 34010 steps); dp8 3.6 ms
+    in the driver and 1.2 ms around it against 4.3 ms; rk4 18 ms and 7 ms
+    against 18-25 ms; and dp8's phase error on a lightly damped grazing run
+    reaches 170 tolerances at rtol 1e-7 (the kernels' 40; test_tolerance_honoured).
+    Scipy's ``"radau"`` and ``"bdf"`` off the kernels integrate the stuck
+    phases, which the kernels solve in closed form (f2: 34 % more steps, 16-23 %
+    more CPU time).  ``"radau5"``, which the kernels do not have, runs on the engine
     (with or without inertia, with or without events); ``"rk45"`` and
     ``"dop853"`` run on the model's compiled functions, as for every other model.
 every other model file, the engine's methods
