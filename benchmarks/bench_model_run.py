@@ -38,6 +38,7 @@ from granfric import preset, simulate
 from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model
 from granfric.simulation.engine_run import default_atol
+from granfric.simulation.model_run import simulate_model
 
 
 def _best(fn, repeat: int):
@@ -149,10 +150,12 @@ LZH_CASES = {"f2": ("dry", 110e-6, 135.0, 20.0), "f8": ("wet", 0.2e-6, 110.0, 80
 
 
 def _lzh_case(lzh, name: str, V: float, k: float, t_end: float, method: str, repeat: int) -> str:
-    """One line: the engine on the lzh file against the paper's kernels, same method, at rest, rtol 1e-10."""
+    """One line: the engine on the lzh file against the paper's kernels, same method, at rest, rtol 1e-10 (the
+    engine's side through :func:`~granfric.simulation.model_run.simulate_model`: :func:`granfric.simulate` sends
+    the lzh file's dp8 and rodas4 runs to the kernels)."""
     p = lzh.values(name, V=V, k=k)
     (t_eng, run), (t_ker, res) = _interleaved(
-        lambda: simulate(p, t_end, y0=(0.0, 0.0, 0.0), rtol=1e-10, method=method),
+        lambda: simulate_model(lzh, p, t_end, y0=(0.0, 0.0, 0.0), rtol=1e-10, method=method),
         lambda: simulate(preset(name, V=V, k=k), t_end, method=method, rtol=1e-10), repeat)
     slips = run.event_times("slip")
     ref = np.array([t for t, kind in res.transitions if kind == "slip"])
