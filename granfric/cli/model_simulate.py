@@ -26,7 +26,8 @@ def check_model_method(method: str | None, methods: tuple[str, ...] = MODEL_METH
     """``--method`` for a model file (default ``auto``), one of ``methods``, or a :class:`UsageError` listing them."""
     method = method or "auto"
     if method not in methods:
-        raise UsageError(f"--method {method}: for a model file here use one of {', '.join(methods)}")
+        raise UsageError(f"--method {method} runs the paper's model only; for a model file use one of "
+                         f"{', '.join(methods)}")
     return method
 
 
