@@ -785,8 +785,9 @@ def hopf_curve(p: ModelParams, V, inertia: bool = True, certify: str = "auto") -
     reason = _degenerate_reason(model, inertia) if _closed_form(model, inertia) else None
     l1, err, om, root = res["l1"][ok], res["l1_err"][ok], res["omega"][ok], res["root"][ok]
     lo, hi = np.full(l1.shape, np.nan), np.full(l1.shape, np.nan)
-    if reason is not None:
+    if reason is not None:     # l1 = 0 by derivation: the double route's value is its rounding, not l1
         crit = np.full(l1.shape, "degenerate", dtype=object)
+        l1, err = np.zeros_like(l1), np.zeros_like(err)
         lo[:], hi[:] = 0.0, 0.0
         cert = np.ones(l1.shape, dtype=bool)
     else:

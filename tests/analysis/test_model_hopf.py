@@ -122,7 +122,7 @@ def test_quasistatic_one_state_laws_have_l1_zero_by_derivation(name):
     assert planar_l1_vanishes(M) and not planar_l1_vanishes(M, inertia=True)
     p = M.values("lab" if name != "lzh" else "dry")
     c = hopf_curve(p, [1e-6, 1e-4], inertia=False)
-    assert set(c.criticality) == {"degenerate"} and c.degenerate_reason
+    assert set(c.criticality) == {"degenerate"} and c.degenerate_reason and np.all(c.l1 == 0.0)
     assert bautin_points(p, 1e-8, 1e-2, inertia=False) == []
     if name != "lzh":
         for Vi in c.V:

@@ -70,7 +70,7 @@ def test_rate_state_criticality_is_certified_or_degenerate(name, label, l1_50):
     assert lo - 1e-15 * abs(l1_50) <= l1_50 <= hi + 1e-15 * abs(l1_50)     # l1_50 rounded to a double
     assert abs(r.l1 - l1_50) <= r.l1_err                      # the double estimate covers its error
     q = stability_point(M.values("lab", m=0.0))
-    assert q.criticality == "degenerate" and q.l1_enclosure == (0.0, 0.0)
+    assert q.criticality == "degenerate" and q.l1_enclosure == (0.0, 0.0) and q.l1 == 0.0
     assert any("reduces symbolically to 0" in n for n in q.notes)
 
 
