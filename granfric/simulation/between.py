@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from granfric.simulation.kernels import kernels_for
+from granfric.simulation.result import merge_known_states
 
 __all__ = ["at_rest", "known_states", "state_at"]
 
@@ -29,13 +30,12 @@ def at_rest(result, t: float) -> bool:
 
 
 def known_states(result) -> tuple[np.ndarray, np.ndarray]:
-    """Times ``(n,)`` and states ``(n, 3)`` of the samples and the extremum rows, in time order."""
-    t, y = result.t, np.column_stack([result.s, result.v, result.z])
+    """Times ``(n,)`` and states ``(n, width)`` of the samples and the extremum rows of ``result``, in time order
+    (a sample before an extremum at the same time: :func:`granfric.simulation.result.merge_known_states`)."""
     ext = getattr(result, "extrema", None)
-    if ext is not None and len(ext):
-        t, y = np.concatenate([t, ext.t]), np.concatenate([y, ext.y])
-    order = np.argsort(t, kind="stable")
-    return t[order], y[order]
+    if ext is None:
+        return result.t, result.y
+    return merge_known_states(result.t, result.y, ext.t, ext.y)
 
 
 def _hermite(t0: float, y0: np.ndarray, f0, t1: float, y1: np.ndarray, f1, t: float) -> np.ndarray:

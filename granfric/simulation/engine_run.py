@@ -125,7 +125,14 @@ from granfric.simulation.engine.hybrid import (
     ST_CANNOT_STICK,
 )
 from granfric.simulation.methods import STIFF_RATIO
-from granfric.simulation.result import Event, IntegrationError, SimResult, state_units, status_message
+from granfric.simulation.result import (
+    Event,
+    IntegrationError,
+    SimResult,
+    merge_known_states,
+    state_units,
+    status_message,
+)
 from granfric.simulation.stiffness import rk4_amplified_mode, rk4_default_step, rk4_step_bound
 
 __all__ = [
@@ -141,7 +148,6 @@ __all__ = [
     "check_run",
     "check_run_args",
     "default_atol",
-    "known_states",
     "prepare_run",
     "quasistatic_velocity",
     "range_warnings",
@@ -171,9 +177,6 @@ RUNAWAY_RATIO = 1e6
 #: an rk4 run without a sample grid keeps every step up to this many; a longer one is sampled on this many evenly
 #: spaced times (as the paper's RK4 kernels stride their steps)
 RK4_MAX_SAMPLES = 2_000_000
-#: known_states inserts up to this many extrema between slices of the samples, sorts more (f2, 20 s: 71
-#: extrema among 361,000 rk4 samples merged in 2.9 ms, 7.7 ms by the sort; 20,000 in 86 ms, 6.9 ms by the sort)
-_FEW_EXTREMA = 256
 
 
 class CannotStickError(IntegrationError):
@@ -705,26 +708,6 @@ def _stats(s: RunSetup, r: driver.HybridRun, events: tuple[Event, ...], choice: 
             "event_residual_v_max": max(res_v, default=0.0), "event_residual_g_max": max(res_g, default=0.0)}
 
 
-def known_states(t: np.ndarray, y: np.ndarray, t_ext: np.ndarray, y_ext: np.ndarray) \
-        -> tuple[np.ndarray, np.ndarray]:
-    """The samples ``(t, y)`` and the located extrema ``(t_ext, y_ext)`` (each in time order) merged in time
-    order, a sample before an extremum at the same time (as a stable sort of both): up to
-    :data:`_FEW_EXTREMA` extrema inserted between slices of the samples (one copy), more by a stable sort."""
-    if not t_ext.size:
-        return t, y
-    if t_ext.size > _FEW_EXTREMA:
-        order = np.argsort(np.concatenate([t, t_ext]), kind="stable")
-        return np.concatenate([t, t_ext])[order], np.concatenate([y, y_ext])[order]
-    cuts = np.searchsorted(t, t_ext, side="right")
-    rows = np.arange(1, t_ext.size)
-
-    def merged(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        parts: list = [None] * (2 * t_ext.size + 1)
-        parts[::2], parts[1::2] = np.split(a, cuts), np.split(b, rows)
-        return np.concatenate(parts)
-    return merged(t, t_ext), merged(y, y_ext)
-
-
 def _zero_v_at_sticks(r: driver.HybridRun, events: tuple[Event, ...]) -> None:
     """Set v = 0 in the samples of ``r`` at the located sticks: the driver's sample there holds the velocity
     residual (kept in the event), the state the stuck phase starts from has v = 0 (tie rule)."""
@@ -754,7 +737,7 @@ def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: 
                    int(max_steps), s.vtol, float(max_step), s.lo if stop else None, s.hi if stop else None, dt=step,
                    stick=s.stick)
     extrema = engine_extrema(r, s.y0)
-    found = range_warnings(p, None if step else s.rtol, *known_states(r.t, r.y, extrema.t, extrema.y), on_range)
+    found = range_warnings(p, None if step else s.rtol, *merge_known_states(r.t, r.y, extrema.t, extrema.y), on_range)
     if r.status not in (ST_MAXSTEPS, ST_CHATTER):    # the engine's own codes (ST_CANNOT_STICK, ...) raise here
         if not s.inertia:
             _check_quasistatic(s, r)

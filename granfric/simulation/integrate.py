@@ -80,10 +80,11 @@ import numpy as np
 from granfric.model.params import ParameterError, Params
 from granfric.model.spec import ModelParams
 from granfric.simulation.batch import BatchSummary, simulate_batch
+from granfric.simulation.between import known_states
 from granfric.simulation.codes import HOLD, SLIDE, STUCK
 from granfric.simulation.contract import Problem, RunSpec, Trajectory
 from granfric.simulation.drive import Drive
-from granfric.simulation.engine_run import PERTURBATION, known_states, range_warnings, run_engine, state_units
+from granfric.simulation.engine_run import PERTURBATION, range_warnings, run_engine, state_units
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import (
     AUTO,
@@ -310,7 +311,7 @@ def _checked_result(problem: Problem, drive: Drive, name: str, choice: dict, tra
     if not res.complete and not partial:
         raise IntegrationError(f"{name}: {res.status}; t_end = {problem.t_end:.6g} s not reached "
                                "(pass partial=True to get the partial result)")
-    tk, yk = _known_states(res)
+    tk, yk = known_states(res)
     found = range_warnings(problem.params, rtol, tk, yk, on_range)
     return dataclasses.replace(res, warnings=found) if found else res
 
@@ -323,13 +324,6 @@ def _run_scipy(params: ModelParams, t_end: float, *, y0, perturbation: float, dr
                             t_eval=t_eval, max_steps=max_steps, rtol=spec.rtol, inertia=inertia)
     traj = implementation(method).run(problem, spec)
     return _checked_result(problem, drive, method, {}, traj, spec.rtol, partial, on_range, t_wall)
-
-
-def _known_states(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
-    """Times and states of the samples and the located extrema of ``res``, in time order."""
-    if res.extrema is None:
-        return res.t, res.y
-    return known_states(res.t, res.y, res.extrema.t, res.extrema.y)
 
 
 # --------------------------------------------------------------------------- entry point

@@ -18,7 +18,8 @@ import numpy as np
 from granfric.model.errors import GranfricError
 from granfric.simulation.codes import EVENTS_PER_STEP, ST_OK, STATUS_MESSAGES
 
-__all__ = ["Event", "IntegrationError", "ItemAccess", "SimResult", "state_units", "status_message"]
+__all__ = ["Event", "IntegrationError", "ItemAccess", "SimResult", "merge_known_states", "state_units",
+           "status_message"]
 
 
 @cache
@@ -282,3 +283,27 @@ class SimResult:
     def complete(self) -> bool:
         """The run reached ``t_end`` (status ``ST_OK``)."""
         return self.status_code == ST_OK
+
+#: merge_known_states inserts up to this many extrema between slices of the samples, sorts more (f2, 20 s: 71
+#: extrema among 361,000 rk4 samples merged in 2.9 ms, 7.7 ms by the sort; 20,000 in 86 ms, 6.9 ms by the sort)
+_FEW_EXTREMA = 256
+
+
+def merge_known_states(t: np.ndarray, y: np.ndarray, t_ext: np.ndarray, y_ext: np.ndarray) \
+        -> tuple[np.ndarray, np.ndarray]:
+    """The samples ``(t, y)`` and the located extrema ``(t_ext, y_ext)`` (each in time order) merged in time
+    order, a sample before an extremum at the same time (as a stable sort of both): up to
+    :data:`_FEW_EXTREMA` extrema inserted between slices of the samples (one copy), more by a stable sort."""
+    if not t_ext.size:
+        return t, y
+    if t_ext.size > _FEW_EXTREMA:
+        order = np.argsort(np.concatenate([t, t_ext]), kind="stable")
+        return np.concatenate([t, t_ext])[order], np.concatenate([y, y_ext])[order]
+    cuts = np.searchsorted(t, t_ext, side="right")
+    rows = np.arange(1, t_ext.size)
+
+    def merged(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        parts: list = [None] * (2 * t_ext.size + 1)
+        parts[::2], parts[1::2] = np.split(a, cuts), np.split(b, rows)
+        return np.concatenate(parts)
+    return merged(t, t_ext), merged(y, y_ext)
