@@ -11,15 +11,14 @@ JSON contract (one object, SI units, ``null`` where undefined): ``model``,
 from __future__ import annotations
 
 from granfric.cli.common import UsageError, dump_json, model_params_from_args, write_files
-from granfric.simulation.methods import METHODS
+from granfric.simulation.methods import ENGINE_ADAPTIVE, METHODS
 
 __all__ = ["MODEL_METHODS", "check_model_method", "drive_from_args", "model_run_csv", "model_run_plot", "parse_steps",
            "simulate_model_command"]
 
 #: --method values of the many runs of a model file (``phase --model``, ``scan``): the engine's adaptive steppers
-#: and the rule between them ("auto": :func:`granfric.simulation.engine_run.auto_choice`; the same list as
-#: ``engine_run.METHODS``, written here so that the command line imports no integrator)
-MODEL_METHODS = ("auto", "dp8", "rodas4", "radau5")
+#: and the rule between them ("auto": :func:`granfric.simulation.engine_run.auto_choice`)
+MODEL_METHODS = ENGINE_ADAPTIVE
 
 
 def check_model_method(method: str | None, methods: tuple[str, ...] = MODEL_METHODS) -> str:

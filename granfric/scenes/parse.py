@@ -34,7 +34,7 @@ from granfric.scenes.schema import (
 )
 from granfric.scenes.values import Table, check_tables
 from granfric.simulation.drive import Drive
-from granfric.simulation.methods import METHODS
+from granfric.simulation.methods import ENGINE_ADAPTIVE, METHODS
 from granfric.simulation.state import fixed_point_state
 
 __all__ = [
@@ -397,10 +397,9 @@ def build_scene(raw: Mapping[str, Any], *, source: str, default_name: str, text:
                  run=run, output=output, sweep=sweep, phase=phase, text=text, raw=raw)
 
 
-#: [run] keys of a model scene, and its methods (the engine's steppers and "auto", any case:
-#: granfric.simulation.engine_run.METHODS, written here so that parsing a scene imports no integrator)
+#: [run] keys of a model scene, and its methods (the engine's adaptive steppers and "auto", any case)
 MODEL_RUN_KEYS = ("t_end", "method", "rtol")
-MODEL_METHODS = ("auto", "dp8", "rodas4", "radau5")
+MODEL_METHODS = ENGINE_ADAPTIVE
 #: [drive] keys of a model scene (V is a parameter of the model: it goes in [params])
 MODEL_DRIVE_KEYS = ("steps", "hold_from")
 

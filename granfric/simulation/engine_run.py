@@ -124,7 +124,7 @@ from granfric.simulation.engine.hybrid import (
     EV_SECTION,
     ST_CANNOT_STICK,
 )
-from granfric.simulation.methods import STIFF_RATIO
+from granfric.simulation.methods import ENGINE_ADAPTIVE, STIFF_RATIO
 from granfric.simulation.result import (
     Event,
     IntegrationError,
@@ -162,7 +162,7 @@ __all__ = [
 ]
 
 #: values of ``method=``: the compiled steppers, and the rule between them
-METHODS = ("auto", *driver.STEPPERS)
+METHODS = ENGINE_ADAPTIVE
 #: method="auto": a stiff stepper when the stiffness ratio at steady sliding exceeds STIFF_RATIO (the one
 #: threshold of both routes, granfric.simulation.methods; module docstring), radau5 at rtol <= RADAU_RTOL, else
 #: rodas4 (rate-state-ageing lab k = 450 N/m, 2000 s: radau5 3997 steps

@@ -23,15 +23,18 @@ from dataclasses import dataclass
 
 from granfric.model.params import ParameterError
 
-__all__ = ["AUTO", "ENGINE_METHODS", "KERNEL_METHODS", "METHODS", "METHOD_INFO", "SCIPY_METHODS", "STIFF_RATIO",
-           "MethodEntry", "check_method", "implementation"]
+__all__ = ["AUTO", "ENGINE_ADAPTIVE", "ENGINE_METHODS", "KERNEL_METHODS", "METHODS", "METHOD_INFO", "SCIPY_METHODS",
+           "STIFF_RATIO", "MethodEntry", "check_method", "implementation"]
 
 #: the name of the rule that chooses a method from the stiffness ratio
 AUTO = "auto"
 #: stiffness ratio above which ``method="auto"`` picks a stiff stepper
 STIFF_RATIO = 1e4
+#: the engine's adaptive steppers (``engine.driver.STEPPERS``) and the rule between them: the methods of a model
+#: file's many runs (scenes, ``phase --model``, ``scan``) and of ``engine_run``
+ENGINE_ADAPTIVE = (AUTO, "dp8", "rodas4", "radau5")
 #: the methods of the compiled engine, which run every other model (rk4: the engine's fixed-step stepper)
-ENGINE_METHODS = (AUTO, "rk4", "dp8", "rodas4", "radau5")
+ENGINE_METHODS = (AUTO, "rk4", *ENGINE_ADAPTIVE[1:])
 #: the methods of the paper's kernels, which run the paper's model
 KERNEL_METHODS = ("rk4", "dp8", "rodas4", "rk45", "dop853", "radau", "bdf")
 #: scipy's solvers, which run every model (the paper's on its kernels, every other on its compiled functions)

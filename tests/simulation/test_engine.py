@@ -85,7 +85,8 @@ def test_a_law_that_sticks_is_held_at_rest():
 
 
 def test_one_method_list_for_model_files():
-    """The parser of scenes, the command line and simulate_model accept the same methods: the engine's steppers."""
+    """The parser of scenes, the command line and simulate_model accept the same methods: the engine's steppers
+    (one list, methods.ENGINE_ADAPTIVE; the driver's table of adaptive steppers is the same names)."""
     from granfric.cli.model_simulate import MODEL_METHODS as CLI_METHODS
     from granfric.scenes.parse import MODEL_METHODS as SCENE_METHODS
     from granfric.simulation.engine.driver import STEPPERS
