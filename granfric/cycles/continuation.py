@@ -43,11 +43,17 @@ period doubling
 hopf
     the start of a branch from a Hopf point, and its end where the amplitude vanishes: a smooth
     cycle whose velocity range is below :data:`HOPF_END_FRACTION` of the first point's is refused,
-    and the Hopf point is the crossing of the critical pair next to it.  Before that, a smooth
-    cycle whose largest multiplier and the critical multiplier ``exp(Re(lambda) T)`` of steady
-    sliding are both within the multipliers' accuracy of 1 is the branch's last point: the
-    periodicity condition no longer resolves the parameter there, and the branch ends at the
-    Hopf point on the normal form's ``P - P_H = c A^2`` (Eq. H2), stated with the Hopf point.
+    and the Hopf point is the crossing of the critical pair next to it.  Before that, the
+    periodicity condition stops resolving the parameter: next to the Hopf point the largest
+    multiplier of a small cycle is ``1 - 2 T alpha' (P - P_H)`` (``alpha = Re(lambda)`` of the
+    critical pair), so an error ``multiplier_tol`` of the multipliers puts the parameter off by
+    ``multiplier_tol / |1 - mu|`` of its distance ``P - P_H``.  A smooth cycle whose largest
+    multiplier and the critical multiplier ``exp(alpha T)`` of steady sliding are both within
+    ``multiplier_tol / HOPF_RESOLUTION`` of 1 is refused, and the branch ends at the Hopf point
+    on the normal form's ``P - P_H = c A^2`` (Eq. H2), stated with the Hopf point: every point
+    kept has its distance from the Hopf point to :data:`HOPF_RESOLUTION` (measured, dry at
+    V = 0.01 m/s, ``tests/cycles/test_continuation_near_hopf.py``: a cycle of |1 - mu| = 1.2e-7,
+    ``multiplier_tol`` 1e-8, is 1.2 % off the normal form, one of 9e-9 44 %).
 """
 from __future__ import annotations
 
@@ -96,6 +102,11 @@ FIRST_TRIES = 5
 FOLD_MU_TOL = 1e-3
 #: a smooth cycle whose velocity range is below this fraction of the first cycle's ends the branch at a Hopf point
 HOPF_END_FRACTION = 1e-3
+#: a smooth cycle is kept only when its parameter's distance from the Hopf point is resolved to this fraction
+#: (its multipliers at least ``multiplier_tol / HOPF_RESOLUTION`` from 1; module docstring)
+HOPF_RESOLUTION = 1e-3
+#: the continuer's end of a branch at the first cycle the periodicity condition cannot resolve
+UNRESOLVED = "unresolved"
 
 
 def parameter_unit(p: ModelParams, name: str) -> str:
@@ -229,7 +240,7 @@ class CycleProblem:
         self.scales = np.asarray(scales, dtype=float)
         self.nx = self.scales.size - 2
         self.parameter_index = self.nx + 1
-        self.min_first, self.swing_ref = min_first, math.nan
+        self.min_first, self.swing_ref, self.swing_last = min_first, math.nan, math.inf
         self.runs = 0
         self._maps: dict[float, SectionMap] = {}
         self._cache: dict[bytes, _Local] = {}
@@ -290,13 +301,15 @@ class CycleProblem:
     def tests(self, w: np.ndarray, tangent: np.ndarray, data: Cycle) -> list[float]:
         return [float(tangent[self.parameter_index]), _grazing_test(data), _pd_test(data)]
 
-    def unresolved(self, w: np.ndarray, data: Cycle) -> bool:
-        """A smooth cycle the periodicity condition cannot tell from its Hopf point: its largest multiplier and
-        steady sliding's critical multiplier ``exp(Re(lambda) T)`` both within ``multiplier_tol`` of 1."""
-        if data.kind != "smooth" or abs(abs(data.multipliers[0]) - 1) > data.multiplier_tol:
+    def unresolved(self, w: np.ndarray, data: Cycle, resolution: float = 1.0) -> bool:
+        """A smooth cycle whose distance from its Hopf point the periodicity condition resolves to worse than
+        ``resolution`` (relative): its largest multiplier and steady sliding's critical multiplier
+        ``exp(Re(lambda) T)`` both within ``multiplier_tol / resolution`` of 1 (module docstring)."""
+        tol = data.multiplier_tol / resolution
+        if data.kind != "smooth" or abs(abs(data.multipliers[0]) - 1) > tol:
             return False
         alpha = critical_real_part(self.p, self.name, self.parameter(w))
-        return bool(math.isfinite(alpha) and abs(math.expm1(alpha * data.period)) <= data.multiplier_tol)
+        return bool(math.isfinite(alpha) and abs(math.expm1(alpha * data.period)) <= tol)
 
     def test_errors(self, w: np.ndarray, tangent: np.ndarray, data: Cycle) -> list[float]:
         """Errors of the test values: the fold test's first-order error, the others exact.
@@ -304,25 +317,28 @@ class CycleProblem:
         The tangent is the null vector of ``R_w``; an error ``dJ`` of the matrix turns it by
         ``|dJ t| / sigma`` (``sigma`` the smallest singular value of ``R_w``), each column in error
         by the variational equations' ``multiplier_tol``.  A point the periodicity condition cannot
-        resolve from its Hopf point sees no fold.
+        resolve from its Hopf point at all (its multipliers within ``multiplier_tol`` of 1) sees no fold.
         """
         if self.unresolved(w, data):
             return [math.inf, 0.0, 0.0]
         sigma = float(np.linalg.svd(self.jacobian(w), compute_uv=False)[-1])
         return [data.multiplier_tol * float(np.linalg.norm(tangent)) / sigma if sigma > 0 else math.inf, 0.0, 0.0]
 
-    def final(self, w: np.ndarray, data: Cycle) -> str | None:
-        """``"hopf"`` at the first point the periodicity condition cannot resolve from its Hopf point."""
-        return "hopf" if self.unresolved(w, data) else None
-
     def end(self, w: np.ndarray, data: Cycle) -> str | None:
-        swing = data.v_max - data.v_min
+        """Refuse a cycle that has collapsed (the first, onto steady sliding; a later one, onto the Hopf point:
+        ``"hopf"``) or that, shrinking toward its Hopf point, the periodicity condition cannot resolve from it
+        (:data:`UNRESOLVED`; a branch leaving a Hopf point keeps its first cycles, which the normal form
+        started)."""
+        swing = abs(data.v_max - data.v_min)
         if math.isnan(self.swing_ref):
             if swing < self.min_first:
                 return "the first cycle collapsed onto steady sliding"
-            self.swing_ref = abs(swing)
-        elif data.kind == "smooth" and abs(swing) < HOPF_END_FRACTION * self.swing_ref:
+            self.swing_ref = swing
+        elif data.kind == "smooth" and swing < HOPF_END_FRACTION * self.swing_ref:
             return "hopf"
+        elif swing < self.swing_last and self.unresolved(w, data, HOPF_RESOLUTION):
+            return UNRESOLVED
+        self.swing_last = swing
         return None
 
 
@@ -402,13 +418,14 @@ def _end_on_normal_form(prob: CycleProblem, a: Point, b: Point) -> SpecialPoint:
     try:
         nf = hopf_start(prob.p, prob.name, hopf.value)
     except ParameterError as exc:
-        return replace(hopf, note=f"{hopf.note}; the last point's multipliers are 1 within their accuracy, and "
-                                  f"the normal form is unavailable there: {exc}")
+        return replace(hopf, note=f"{hopf.note}; past the last point the periodicity condition no longer resolves "
+                                  f"the parameter, and the normal form is unavailable there: {exc}")
     shot, pred = prob.parameter(b.w) - hopf.value, nf.offset(c.amplitude)
     resolution = c.multiplier_tol / abs(2 * c.period * nf.slope)
     note = (f"the branch ends on the normal form: below the last point (amplitude {c.amplitude:.4g} N, "
-            f"|1 - mu| = {abs(abs(c.multipliers[0]) - 1):.2g}, within the multipliers' accuracy "
-            f"{c.multiplier_tol:.2g}) the cycles are {prob.name} - {prob.name}_H = {nf.coefficient:.6g} A^2 "
+            f"|1 - mu| = {abs(abs(c.multipliers[0]) - 1):.2g}; the next cycle's multipliers lay within "
+            f"{c.multiplier_tol / HOPF_RESOLUTION:.2g} of 1, the multipliers' accuracy {c.multiplier_tol:.2g} over "
+            f"{HOPF_RESOLUTION:g}) the cycles are {prob.name} - {prob.name}_H = {nf.coefficient:.6g} A^2 "
             f"(l1 = {nf.l1:.6g}, dRe(lambda)/d{prob.name} = {nf.slope:.4g}); at the last point the continuation "
             f"gives {shot:+.4g}, the normal form {pred:+.4g} (the resolution there {resolution:.2g})")
     return replace(hopf, note=note, normal_form=dict(coefficient=nf.coefficient, l1=nf.l1, omega=nf.omega,
@@ -423,12 +440,14 @@ def _branch(prob: CycleProblem, res: Result, start: str) -> tuple[Branch, list[S
     for pt in pts:
         pt.data.stats["newton_iterations"] = pt.iterations
     specials = _specials(prob, res.events)
-    if res.end == "hopf" and res.refused is not None:
+    end = res.end
+    if end == "hopf" and res.refused is not None:
         specials.append(_end_hopf(prob, pts[-1], res.refused))
-    elif res.end == "hopf" and len(pts) >= 2:
-        specials.append(_end_on_normal_form(prob, pts[-2], pts[-1]))
+    elif end == UNRESOLVED:
+        end = "hopf"
+        specials.append(_end_on_normal_form(prob, pts[-2] if len(pts) >= 2 else pts[-1], pts[-1]))
     values = np.array([prob.parameter(pt.w) for pt in pts])
-    return Branch(name=prob.name, points=[pt.data for pt in pts], values=values, start=start, end=res.end), specials
+    return Branch(name=prob.name, points=[pt.data for pt in pts], values=values, start=start, end=end), specials
 
 
 # ---------------------------------------------------------------------------

@@ -32,9 +32,8 @@ ends
     :math:`P(w) - P_{bound}`), ``max_points``, the step falling below ``ds_min``, an event named in
     ``stop_at``, or the problem refusing a point (:meth:`Problem.end`, e.g. a cycle that has
     shrunk to a steady state): the branch ends with the problem's reason (the refused point is
-    kept apart, :attr:`Result.refused`); or a point the problem keeps as the branch's last (an
-    optional ``final(w, data)`` giving the reason: the events up to it are located, e.g. where
-    the problem hands the rest of the branch to an asymptotic form it can no longer resolve).
+    kept apart, :attr:`Result.refused`; e.g. where the problem hands the rest of the branch to an
+    asymptotic form, a point it can no longer resolve).
 
 The fold test of most problems is the parameter component of the tangent (:func:`fold_test`):
 it changes sign where the branch turns in the parameter.
@@ -434,7 +433,7 @@ def continue_branch(problem: Problem, w0: np.ndarray, direction: np.ndarray, *,
     -------
     Result
         ``end`` is ``"bound"``, ``"max_points"``, ``"step"`` (below ``ds_min``), an event name of
-        ``stop_at``, or the reason :meth:`Problem.end` (or the optional ``final``) gave.
+        ``stop_at``, or the reason :meth:`Problem.end` gave.
 
     Raises
     ------
@@ -444,7 +443,6 @@ def continue_branch(problem: Problem, w0: np.ndarray, direction: np.ndarray, *,
     settings = settings if settings is not None else Settings()
     lo, hi = bounds
     counts = _Counts()
-    final = getattr(problem, "final", None)
     first = _first(problem, w0, direction, settings, counts)
     points, events, end = [first], [], "max_points"
     a, ds, refused = first, settings.ds, None
@@ -469,10 +467,6 @@ def continue_branch(problem: Problem, w0: np.ndarray, direction: np.ndarray, *,
             progress(b)
         if any(e.name in stop_at for e in found):
             end = next(e.name for e in found if e.name in stop_at)
-            break
-        last = final(b.w, b.data) if final is not None else None
-        if last is not None:
-            end = last
             break
         a = b
     stats = dict(points=len(points), residuals=counts.residuals, jacobians=counts.jacobians,

@@ -49,8 +49,10 @@ def _check_branch(res, kH, c, rel, a_max=np.inf):
     return smooth
 
 
-@pytest.mark.xfail(strict=True, reason="the one route's branch runs to max_points (400) without reaching its Hopf "
-                   "end: the end test on the multipliers' accuracy does not fire on the stiff set")
+@pytest.mark.xfail(strict=True, reason="the branch crawls along the stick-slip cycles: 400 points cover k = 100 to "
+                   "103.3 N/m. Beyond a scaled step of about 2e-3 the predicted start returns to the section v = V "
+                   "almost at once (v = V = 2e-7 m/s lies next to the release, where dv/dt is about 0), the first "
+                   "Newton correction sends T from 328 s to 7e-6 s, and the step is halved")
 def test_wet_branch_toward_its_hopf_point_has_no_fold_and_ends_on_the_normal_form():
     """The wet preset from the stick-slip cycle at k = 100 toward its supercritical Hopf point.
 
@@ -69,16 +71,14 @@ def test_wet_branch_toward_its_hopf_point_has_no_fold_and_ends_on_the_normal_for
     assert len(smooth) == 1 and len(res.special("grazing")) == 1
 
 
-@pytest.mark.xfail(strict=True, reason="the one route continues past its resolution: its last two points "
-                   "(A = 7.7e-5 N, |1 - mu| = 1.2e-7; A = 2.3e-5 N, 9e-9) are 1.1 % and 44 % off the normal form, "
-                   "the points above them within the normal form's A^2 truncation (2.7e-3 at A = 2.6e-3 N)")
 def test_dry_branch_from_a_smooth_cycle_ends_on_the_normal_form():
     """dry, V = 0.01: from a smooth cycle 18 N/m below k_H, continued in k up to its Hopf point.
 
     Tolerance 1 % for the cycles of A <= 4e-3 N: the normal form's next term is of relative order
-    A^2, 5 % at the first cycle (A = 1.1e-2 N), 5e-3 at A = 3.6e-3 N, and falling as A^2 to
-    1e-3 at the last point (A = 4.5e-5 N, where the branch ends with |1 - mu| = 4e-8 within the
-    flow's multiplier accuracy 1e-7; the shooting's own error in k there is about 1e-7 N/m).
+    A^2 (3.7 % at the first cycle, A = 9.3e-3 N; 2.7e-3 at A = 2.6e-3 N; 3.5e-4 at 9.3e-4 N), and
+    1e-3 at the last point, the promise of ``HOPF_RESOLUTION``: the branch keeps a cycle only where
+    its multipliers lie 1e3 multiplier accuracies (1e-8) from 1.  Without that rule the branch went
+    on to A = 7.7e-5 N (|1 - mu| = 1.2e-7, 1.2 % off the normal form) and 2.3e-5 N (9e-9, 44 %).
     """
     p = preset("dry", V=0.01)
     kH, c, _l1, _slope = _normal_form(p, 260.0, 270.0)
