@@ -422,12 +422,16 @@ def _end_on_normal_form(prob: CycleProblem, a: Point, b: Point) -> SpecialPoint:
                                   f"the parameter, and the normal form is unavailable there: {exc}")
     shot, pred = prob.parameter(b.w) - hopf.value, nf.offset(c.amplitude)
     resolution = c.multiplier_tol / abs(2 * c.period * nf.slope)
-    note = (f"the branch ends on the normal form: below the last point (amplitude {c.amplitude:.4g} N, "
+    below = ("below the last point" if c.kind == "smooth" else
+             "the last point is stick-slip: the branch grazes between it and the Hopf point, and below the grazing")
+    compare = (f"; at the last point the continuation gives {shot:+.4g}, the normal form {pred:+.4g} (the "
+               f"resolution there {resolution:.2g})" if c.kind == "smooth" else
+               f"; the last point lies at {shot:+.4g} (the resolution of a smooth cycle there {resolution:.2g})")
+    note = (f"the branch ends on the normal form: {below} (last amplitude {c.amplitude:.4g} N, "
             f"|1 - mu| = {abs(abs(c.multipliers[0]) - 1):.2g}; the next cycle's multipliers lay within "
             f"{c.multiplier_tol / HOPF_RESOLUTION:.2g} of 1, the multipliers' accuracy {c.multiplier_tol:.2g} over "
             f"{HOPF_RESOLUTION:g}) the cycles are {prob.name} - {prob.name}_H = {nf.coefficient:.6g} A^2 "
-            f"(l1 = {nf.l1:.6g}, dRe(lambda)/d{prob.name} = {nf.slope:.4g}); at the last point the continuation "
-            f"gives {shot:+.4g}, the normal form {pred:+.4g} (the resolution there {resolution:.2g})")
+            f"(l1 = {nf.l1:.6g}, dRe(lambda)/d{prob.name} = {nf.slope:.4g}){compare}")
     return replace(hopf, note=note, normal_form=dict(coefficient=nf.coefficient, l1=nf.l1, omega=nf.omega,
                                                      slope=nf.slope, last_amplitude=c.amplitude,
                                                      last_offset=shot, normal_form_offset=pred,

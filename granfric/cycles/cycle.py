@@ -65,6 +65,9 @@ MULTIPLIER_ERR = 1e3
 MIN_AMPLITUDE = 1e-4
 #: longest return time searched, in periods of the guess (a run that finds no crossing by then fails)
 MAX_RETURN_FACTOR = 4.0
+#: the return is the first crossing after this fraction of the guessed period: a start next to a point where
+#: the orbit touches the section (a stick-slip cycle's v = V just after the release) may cross it again at once
+RETURN_AFTER = 0.5
 #: default settling time of the run that gives the first guess, in periods of the least damped linear mode
 SETTLE_PERIODS = 200.0
 #: relative perturbation of the stretch s of steady sliding that starts that run
@@ -219,7 +222,7 @@ def _run(mp: SectionMap, y: np.ndarray, t_end: float, count: int, t_after: float
 
 def return_map(mp: SectionMap, x: np.ndarray, T_guess: float) -> tuple[np.ndarray, float, driver.HybridRun]:
     """``(P(x), T(x), run)``: the next crossing of the section from ``x = (s, q...)`` on it."""
-    r = _run(mp, mp.point(x), MAX_RETURN_FACTOR * T_guess, 1)
+    r = _run(mp, mp.point(x), MAX_RETURN_FACTOR * T_guess, 1, t_after=RETURN_AFTER * T_guess)
     if r.status != ST_OK or not np.any(r.ev_kind == EV_SECTION):
         raise CycleError(f"model {mp.params.model.name!r}: no return to the section v = V within "
                          f"{MAX_RETURN_FACTOR:g} x {T_guess:.6g} s from s = {x[0]:.6g} m (status {r.status}): "

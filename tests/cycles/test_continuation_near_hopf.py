@@ -40,35 +40,32 @@ def _check_branch(res, kH, c, rel, a_max=np.inf):
     (hopf,) = res.special("hopf")
     assert hopf.value == pytest.approx(kH, rel=1e-12)
     assert hopf.normal_form["coefficient"] == pytest.approx(c, rel=1e-4)
+    assert all(k < kH for k in br.values)  # supercritical: the cycles lie below k_H
     smooth = [(k, cy) for k, cy in zip(br.values, br.points) if cy.kind == "smooth"]
-    assert smooth and all(k < kH for k in br.values)  # supercritical: the cycles lie below k_H
     for k, cy in smooth:
         if cy.amplitude > a_max:
             continue
         assert k - kH == pytest.approx(c * cy.amplitude**2, rel=rel)
-    return smooth
+    return br, hopf, smooth
 
 
-@pytest.mark.xfail(strict=True, reason="the branch crawls along the stick-slip cycles: 400 points cover k = 100 to "
-                   "103.3 N/m. Beyond a scaled step of about 2e-3 the predicted start returns to the section v = V "
-                   "almost at once (v = V = 2e-7 m/s lies next to the release, where dv/dt is about 0), the first "
-                   "Newton correction sends T from 328 s to 7e-6 s, and the step is halved")
 def test_wet_branch_toward_its_hopf_point_has_no_fold_and_ends_on_the_normal_form():
     """The wet preset from the stick-slip cycle at k = 100 toward its supercritical Hopf point.
 
     The smooth cycles exist only within 7e-8 N/m of k_H, where the largest multiplier is
-    1 - 1.3e-8, below the stiff flow's multiplier accuracy (1e-5): the branch keeps the first
-    smooth cycle and ends there.  Tolerance 5 %: that cycle's velocity half-range is 0.96 V (it
-    has just left the grazing), where the normal form's next term, of relative order A^2, is
-    largest; it is off by 2 % (1.2e-9 N/m of 6.4e-8).  A noise-borne fold, or branch points
-    above k_H (the old failures: +1.4e-8 N/m at A = 4e-5 N), fail it.
+    1 - 1.3e-8, about the stiff flow's multiplier accuracy (1e-8): their distance from k_H cannot
+    be resolved, so the branch keeps the stick-slip cycles and ends on the normal form after the
+    last (within 1e-5 N/m of k_H: 1e-7 relative), saying that it grazes in between.  A noise-borne
+    fold, or branch points above k_H (the old failures: +1.4e-8 N/m at A = 4e-5 N; folds at
+    k - k_H = -5.4e-9), fail it.
     """
     p = preset("wet")
     kH, c, l1, slope = _normal_form(p, 116.6, 116.7)
     assert l1 < 0 and slope < 0
     res = continue_cycles(p, "k", 100.0, 120.0, start="cycle", progress=False)
-    smooth = _check_branch(res, kH, c, rel=0.05)
-    assert len(smooth) == 1 and len(res.special("grazing")) == 1
+    br, hopf, smooth = _check_branch(res, kH, c, rel=0.05)
+    assert not smooth and br.points[-1].kind == "stick-slip"
+    assert 0 < kH - br.values[-1] < 1e-5 and "grazes" in hopf.note
 
 
 def test_dry_branch_from_a_smooth_cycle_ends_on_the_normal_form():
@@ -84,6 +81,6 @@ def test_dry_branch_from_a_smooth_cycle_ends_on_the_normal_form():
     kH, c, _l1, _slope = _normal_form(p, 260.0, 270.0)
     start = continue_cycles(p, "k", 200.0, 300.0, max_points=8, progress=False).branches[0].points[-1]
     res = continue_cycles(p, "k", start.params["k"], 300.0, start="cycle", guess=start, progress=False)
-    smooth = _check_branch(res, kH, c, rel=1e-2, a_max=4e-3)
+    _br, _hopf, smooth = _check_branch(res, kH, c, rel=1e-2, a_max=4e-3)
     k_last, last = smooth[-1]
     assert k_last - kH == pytest.approx(c * last.amplitude**2, rel=1e-3)
