@@ -284,26 +284,35 @@ class SimResult:
         """The run reached ``t_end`` (status ``ST_OK``)."""
         return self.status_code == ST_OK
 
-#: merge_known_states inserts up to this many extrema between slices of the samples, sorts more (f2, 20 s: 71
-#: extrema among 361,000 rk4 samples merged in 2.9 ms, 7.7 ms by the sort; 20,000 in 86 ms, 6.9 ms by the sort)
-_FEW_EXTREMA = 256
+
+#: merge_known_states copies slices of the samples between the extrema while there are fewer extrema than
+#: this fraction of the samples (about 5 us a slice against 15 ns a row for a masked copy), else fills a mask
+#: (measured, best of 30: f2 rk4's 361,155 samples and 71 extrema 1.3 ms by slices, 5.7 ms masked; 3,000
+#: samples and 232 extrema 1.33 ms by slices, 0.09 ms masked)
+_SLICES_PER_SAMPLE = 1 / 300
 
 
 def merge_known_states(t: np.ndarray, y: np.ndarray, t_ext: np.ndarray, y_ext: np.ndarray) \
         -> tuple[np.ndarray, np.ndarray]:
     """The samples ``(t, y)`` and the located extrema ``(t_ext, y_ext)`` (each in time order) merged in time
-    order, a sample before an extremum at the same time (as a stable sort of both): up to
-    :data:`_FEW_EXTREMA` extrema inserted between slices of the samples (one copy), more by a stable sort."""
+    order, a sample before an extremum at the same time (as a stable sort of both): each extremum's row is
+    its insertion point among the samples plus the extrema before it, the samples fill the rows between."""
     if not t_ext.size:
         return t, y
-    if t_ext.size > _FEW_EXTREMA:
-        order = np.argsort(np.concatenate([t, t_ext]), kind="stable")
-        return np.concatenate([t, t_ext])[order], np.concatenate([y, y_ext])[order]
     cuts = np.searchsorted(t, t_ext, side="right")
-    rows = np.arange(1, t_ext.size)
+    if t_ext.size < _SLICES_PER_SAMPLE * t.size:
+        rows = np.arange(1, t_ext.size)
 
-    def merged(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        parts: list = [None] * (2 * t_ext.size + 1)
-        parts[::2], parts[1::2] = np.split(a, cuts), np.split(b, rows)
-        return np.concatenate(parts)
-    return merged(t, t_ext), merged(y, y_ext)
+        def merged(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+            parts: list = [None] * (2 * t_ext.size + 1)
+            parts[::2], parts[1::2] = np.split(a, cuts), np.split(b, rows)
+            return np.concatenate(parts)
+        return merged(t, t_ext), merged(y, y_ext)
+    at = cuts + np.arange(t_ext.size)
+    sample = np.ones(t.size + t_ext.size, dtype=bool)
+    sample[at] = False
+    T = np.empty(sample.size, dtype=np.result_type(t, t_ext))
+    Y = np.empty((sample.size, *y.shape[1:]), dtype=np.result_type(y, y_ext))
+    T[sample], T[at] = t, t_ext
+    Y[sample], Y[at] = y, y_ext
+    return T, Y

@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from granfric.simulation.result import _FEW_EXTREMA, merge_known_states
+from granfric.simulation.result import merge_known_states
 
 
-@pytest.mark.parametrize("n_ext", [0, 1, 2, _FEW_EXTREMA, _FEW_EXTREMA + 1, 3000])
+@pytest.mark.parametrize("n_ext", [0, 1, 2, 30, 66, 67, 256, 3000, 20_000])   # slices below 20,000/300
 def test_merge_is_the_stable_sort_of_samples_and_extrema(n_ext):
     rng = np.random.default_rng(n_ext)
     t = np.sort(rng.uniform(0.0, 20.0, 20_000))
