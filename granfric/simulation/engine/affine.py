@@ -66,6 +66,7 @@ import math
 import numpy as np
 from numba import carray, njit
 
+# linalg's functions are inlined into this module's kernels (numba's disk cache keys them by this file)
 from granfric.simulation.engine.linalg import lu_factor, lu_solve
 from granfric.simulation.engine.pointers import row_ptr
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, ArrayStepper

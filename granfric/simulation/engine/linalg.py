@@ -1,9 +1,10 @@
 """Dense linear algebra of the implicit steppers, in plain loops numba compiles once for every stepper.
 
 :func:`lu_factor` and :func:`lu_solve` (partial pivoting, in place) serve rodas4's step matrix, radau5's
-real and complex matrices and the exact flow of an affine field at rest; :func:`block_solve` solves an
-augmented system by its block structure.  Nothing here is compiled at import, so a run compiles only the
-steppers it calls.
+real and complex matrices and the exact flow of an affine field at rest; :func:`lu_solve_scaled` is
+:func:`lu_solve` multiplying by the pivots' reciprocals (:func:`inverse_diagonal`), rodas4's solve of a plain
+state; :func:`block_solve` solves an augmented system by its block structure.  Nothing here is compiled at
+import, so a run compiles only the steppers it calls.
 
 Augmented systems
 -----------------
@@ -43,7 +44,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["block_atol", "block_solve", "lu_factor", "lu_solve"]
+__all__ = ["block_atol", "block_solve", "inverse_diagonal", "lu_factor", "lu_solve", "lu_solve_scaled"]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -72,8 +73,8 @@ def lu_factor(a, piv, n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def lu_solve(a, piv, b, n):
-    """Solve ``A x = b`` in place in ``b`` with the factors of :func:`lu_factor`."""
+def _substitute(a, piv, b, n, rd, scaled):
+    """:func:`lu_solve` (``scaled`` False) or :func:`lu_solve_scaled` (True, ``rd`` the diagonal's reciprocals)."""
     for k in range(n):
         p = int(piv[k])
         if p != k:
@@ -87,7 +88,28 @@ def lu_solve(a, piv, b, n):
         acc = b[i]
         for j in range(i + 1, n):
             acc -= a[i, j] * b[j]
-        b[i] = acc / a[i, i]
+        b[i] = acc * rd[i] if scaled else acc / a[i, i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def lu_solve(a, piv, b, n):
+    """Solve ``A x = b`` in place in ``b`` with the factors of :func:`lu_factor`."""
+    _substitute(a, piv, b, n, piv, False)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def inverse_diagonal(a, rd, n):
+    """``rd[i] = 1 / a[i, i]`` for ``i < n``: the reciprocals of the pivots of :func:`lu_factor`'s ``U``."""
+    for i in range(n):
+        rd[i] = 1.0 / a[i, i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def lu_solve_scaled(a, piv, rd, b, n):
+    """:func:`lu_solve` with the pivots' reciprocals ``rd`` of :func:`inverse_diagonal`: the back substitution
+    multiplies by them instead of dividing by the pivots (``n`` divisions per solve fewer, on the solve's chain of
+    dependent operations; the result equal to :func:`lu_solve`'s to one rounding per component)."""
+    _substitute(a, piv, b, n, rd, True)
 
 
 def block_atol(atol: np.ndarray, n_y: int) -> np.ndarray:

@@ -74,6 +74,7 @@ import math
 import numpy as np
 from numba import carray, njit
 
+# linalg's functions are inlined into this module's kernels (numba's disk cache keys them by this file)
 from granfric.simulation.engine.linalg import block_solve, lu_factor
 from granfric.simulation.engine.pointers import offset_ptr, row_ptr, vec_ptr
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, WORK_ROWS, ArrayStepper

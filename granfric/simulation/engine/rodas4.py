@@ -11,10 +11,22 @@ accurate, the error estimate is ``u_6``, its RMS norm scaled by
 ``atol_i + rtol max(|y0_i|, |y1_i|)``.
 
 The scratch array holds the six stages (rows 0-5), the stage argument (6), the
-right-hand side (7), the pivots (8), a vector of the block solve (9) and, from
-row :data:`MATRIX_ROW` on, the ``n x n`` matrix (so it needs ``WORK_ROWS + n``
+right-hand side (7), the pivots (8), a vector of the block solve (9), the
+pivots' reciprocals (10) and, from row :data:`MATRIX_ROW` on, the Jacobian,
+factorised in place as the ``n x n`` step matrix (so it needs ``WORK_ROWS + n``
 rows; ``WORK_ROWS + n + n_y`` for :func:`rodas4_block_step`, whose small matrix
-follows).
+follows).  The back substitutions multiply by the pivots' reciprocals
+(:func:`~granfric.simulation.engine.linalg.lu_solve_scaled`).
+
+A plain state of one of the :data:`FIXED_SIZES` keeps its stages, its step
+matrix and its factors on the stack of :func:`rodas4_kernel` instead, at sizes
+the compiler knows: the loops are unrolled and the values stay in registers
+(memory that the calls of the field through its address may write is only
+the stage argument and the field's value).  The arithmetic is the same, to the
+bit, in either place.  Measured on the lzh model (preset dry, a sliding state,
+the step called in a compiled loop, CPU time): 222 ns a step against 305 ns
+in the scratch array and 410 ns with the former division by the pivots; the
+paper's kernels' step of the same model, its field written in, 183 ns.
 
 Augmented systems (:func:`rodas4_block_step`): the block solve and its convention are those of
 :mod:`granfric.simulation.engine.linalg`.
@@ -23,9 +35,11 @@ from __future__ import annotations
 
 import math
 
-from numba import carray, njit
+from numba import carray, njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-from granfric.simulation.engine.linalg import block_solve, lu_factor
+from granfric.simulation.engine.linalg import block_solve, inverse_diagonal, lu_factor, lu_solve_scaled
 from granfric.simulation.engine.pointers import row_ptr, vec_ptr
 from granfric.simulation.engine.signatures import (
     C_FIELD,
@@ -37,42 +51,56 @@ from granfric.simulation.engine.signatures import (
 )
 from granfric.simulation.tableaus import ROS4_A, ROS4_C, ROS4_ERROR_ORDER, ROS4_GAMMA, ROS4_M, ROS4_STAGES
 
-__all__ = ["ERROR_ORDER", "MATRIX_ROW", "rodas4_block_kernel", "rodas4_block_step", "rodas4_kernel", "rodas4_step"]
+__all__ = ["ERROR_ORDER", "FIXED_SIZES", "MATRIX_ROW", "rodas4_block_kernel", "rodas4_block_step", "rodas4_kernel",
+           "rodas4_step"]
 
 #: order of the embedded solution (the step-size controller's exponent is -1/(ERROR_ORDER + 1))
 ERROR_ORDER = ROS4_ERROR_ORDER
 #: first row of the matrix in the scratch array
 MATRIX_ROW = WORK_ROWS
+#: the state sizes whose step keeps its stages and matrix on the stack (module docstring)
+FIXED_SIZES = (3, 4)
 _S = ROS4_STAGES
-_ARG, _RHS, _PIV, _BTMP = _S, _S + 1, _S + 2, _S + 3
+_ARG, _RHS, _PIV, _BTMP, _RECIP = _S, _S + 1, _S + 2, _S + 3, _S + 4
+
+
+@intrinsic
+def _stack(typingctx, rows, cols):
+    """A pointer to ``rows x cols`` doubles on the stack of the compiled function (both integer literals)."""
+    if not (isinstance(rows, types.IntegerLiteral) and isinstance(cols, types.IntegerLiteral)):
+        return None
+    size = rows.literal_value * cols.literal_value
+
+    def codegen(context, builder, signature, args):
+        return cgutils.alloca_once(builder, context.get_value_type(types.float64), size=size)
+
+    return types.CPointer(types.float64)(rows, cols), codegen
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rodas4(field, jacobian, n, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, workp, ldw, counts, nb):
-    """:func:`rodas4_kernel` (``nb = 0``, the full matrix) and :func:`rodas4_block_kernel` (``nb = n_y``)."""
+def _rodas4(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, workp, ldw, counts, U, A, piv, rd):
+    """One step (the arguments of :func:`rodas4_kernel`), the stages in ``U`` (``6 x n``), the step's matrix, its
+    pivots and their reciprocals in ``A``, ``piv``, ``rd``; ``nb > 0``: the block form (module docstring)."""
     y0, f0, atol, y1 = carray(y0p, n), carray(f0p, n), carray(atolp, n), carray(y1p, n)
     work = carray(workp, (MATRIX_ROW + n + nb, ldw))
-    U = work
-    arg, rhs, piv, tmp = work[_ARG], work[_RHS], work[_PIV], work[_BTMP]
+    arg, rhs, tmp = work[_ARG], work[_RHS], work[_BTMP]
     Jf = work[MATRIX_ROW:MATRIX_ROW + n]
     jacobian(y0p, par, V, row_ptr(work, MATRIX_ROW), ldw)
-    if nb == 0:
-        k = n
-        A = Jf
-    else:
-        k = nb
-        A = work[MATRIX_ROW + n:MATRIX_ROW + n + nb]
+    k = n if nb == 0 else nb
     d = 1.0 / (h * ROS4_GAMMA)
     for i in range(k):
         for j in range(k):
             A[i, j] = -Jf[i, j]
         A[i, i] += d
     lu_factor(A, piv, k)
+    if nb == 0:
+        inverse_diagonal(A, rd, n)
     ih = 1.0 / h
     for i in range(_S):
+        u = U[i]
         if i == 0:
             for j in range(n):
-                rhs[j] = f0[j]
+                u[j] = f0[j]
         else:
             for j in range(n):
                 acc = 0.0
@@ -84,10 +112,11 @@ def _rodas4(field, jacobian, n, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, work
                 acc = 0.0
                 for m in range(i):
                     acc += ROS4_C[i, m] * U[m, j]
-                rhs[j] += ih * acc
-        block_solve(A, piv, Jf, rhs, tmp, n, nb, 1)
-        for j in range(n):
-            U[i, j] = rhs[j]
+                u[j] = rhs[j] + ih * acc
+        if nb == 0:
+            lu_solve_scaled(A, piv, rd, u, n)
+        else:
+            block_solve(A, piv, Jf, u, tmp, n, nb, 1)
     err = 0.0
     for j in range(n):
         acc = 0.0
@@ -103,17 +132,38 @@ def _rodas4(field, jacobian, n, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, work
     return math.sqrt(err / n)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _in_work(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, workp, ldw, counts):
+    """:func:`_rodas4` with the stages and the matrix in the scratch array (the layout of the module docstring)."""
+    work = carray(workp, (MATRIX_ROW + n + nb, ldw))
+    A = work[MATRIX_ROW:MATRIX_ROW + n] if nb == 0 else work[MATRIX_ROW + n:MATRIX_ROW + n + nb]
+    return _rodas4(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, workp, ldw, counts, work[:_S], A,
+                   work[_PIV], work[_RECIP])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _on_stack(field, jacobian, n, y0, f0, par, V, h, rtol, atol, y1, f1, workp, ldw, counts):
+    """:func:`_rodas4` of a plain state of ``n`` entries (a literal) with the stages and the matrix on the stack."""
+    U, A = carray(_stack(_S, n), (_S, n)), carray(_stack(n, n), (n, n))
+    piv, rd = carray(_stack(1, n), n), carray(_stack(1, n), n)
+    return _rodas4(field, jacobian, n, 0, y0, f0, par, V, h, rtol, atol, y1, f1, workp, ldw, counts, U, A, piv, rd)
+
+
 @njit(STEP_SIG, cache=True, error_model="numpy")
 def rodas4_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """One RODAS4 step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance)."""
-    return _rodas4(field, jacobian, n, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts, 0)
+    if n == 3:
+        return _on_stack(field, jacobian, 3, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
+    if n == 4:
+        return _on_stack(field, jacobian, 4, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
+    return _in_work(field, jacobian, n, 0, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
 
 
 @njit(STEP_SIG, cache=True, error_model="numpy")
 def rodas4_block_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """:func:`rodas4_kernel` of an augmented state whose ``atol`` carries its structure ``nb`` (module docstring):
     one ``nb x nb`` factorisation and ``1 + nb + n_p`` small solves per stage instead of the ``n x n`` LU."""
-    return _rodas4(field, jacobian, n, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts, nb)
+    return _in_work(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
 
 
 #: the array forms of :func:`rodas4_kernel` and :func:`rodas4_block_kernel`, called from Python
