@@ -26,7 +26,8 @@ the stage argument and the field's value).  The arithmetic is the same, to the
 bit, in either place.  Measured on the lzh model (preset dry, a sliding state,
 the step called in a compiled loop, CPU time): 222 ns a step against 305 ns
 in the scratch array and 410 ns with the former division by the pivots; the
-paper's kernels' step of the same model, its field written in, 183 ns.
+paper's kernels' step of the same model, its field written in, 183 ns;
+``rate-state-two`` (4 entries) 633 ns against 841 ns in the scratch array.
 
 Augmented systems (:func:`rodas4_block_step`): the block solve and its convention are those of
 :mod:`granfric.simulation.engine.linalg`.
