@@ -425,13 +425,37 @@ def _event_end(fld: SlidingField, solver, st: _Step, rows: list[Row]) -> float |
     return float(solver.t) if st.v_new <= 0.0 else None
 
 
-def _stick_event(fld: SlidingField, dense: _Dense, st: _Step, t_hi: float):
+def _rk_event(fld: SlidingField, solver, st: _Step, t_hi: float) -> tuple[float, np.ndarray] | None:
+    """``(t_e, y_e)``: the zero of the event function in ``[t_old, t_hi]`` on one step of the solver's explicit
+    Runge-Kutta method from the step start (:func:`~granfric.simulation.dense_extrema.rk_state`); None for a
+    solver without a Butcher tableau, or where that step has no zero before ``t_hi``."""
+    tab, f_old = rk_tableau(solver), st.f_old
+    if tab is None or f_old is None:
+        return None
+
+    def state(tt: float) -> np.ndarray:
+        """The solver variables at ``tt``: one step of the method from the step start."""
+        return rk_state(fld.fun, tab, st.t_old, st.y_old, f_old, tt - st.t_old)
+
+    if fld.event(state(t_hi)) > 0.0:
+        return None
+    te = locate_stick(lambda tt: fld.event(state(tt)), st.t_old, t_hi, st.v_old)
+    return te, fld.full(state(te))
+
+
+def _stick_event(fld: SlidingField, solver, dense: _Dense, st: _Step, t_hi: float):
     """``(t_e, y_e, at_step_start)``: the first zero of the event function in ``[t_old, t_hi]`` (``<= 0`` at
-    ``t_hi``)."""
+    ``t_hi`` on the dense output), located on one step of the method from the step start where the solver is an
+    explicit Runge-Kutta method (:func:`_rk_event`: its state at the event is as accurate as the step's ends, the
+    dense output's is not), else on the dense output."""
     sol = dense()
     te = locate_stick(lambda tt: fld.event(sol(tt)), st.t_old, t_hi, st.v_old)
-    ye = fld.full(sol(te) if te > st.t_old else st.y_old)
-    return te, ye, te == st.t_old and st.v_old <= 0.0
+    if te == st.t_old and st.v_old <= 0.0:
+        return te, fld.full(st.y_old), True
+    refined = _rk_event(fld, solver, st, t_hi)
+    if refined is not None:
+        return refined[0], refined[1], False
+    return te, fld.full(sol(te)), False
 
 
 def _finish_step(problem: Problem, fld: SlidingField, solver, run: RunState, rec: Recorder, st: _Step):
@@ -439,7 +463,7 @@ def _finish_step(problem: Problem, fld: SlidingField, solver, run: RunState, rec
     dense = _Dense(solver, run)
     rows = _step_extrema(fld, solver, dense, st)
     t_hi = _event_end(fld, solver, st, rows)
-    event = None if t_hi is None else _stick_event(fld, dense, st, t_hi)
+    event = None if t_hi is None else _stick_event(fld, solver, dense, st, t_hi)
     t1 = float(solver.t) if event is None else event[0]
     run.extrema.extend(_rk_rows(problem, fld, solver, st, [r for r in rows if event is None or r[0] < t1]))
     if rec.pending(t1):
