@@ -15,11 +15,13 @@ the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), the methods of :
     in the driver and 1.2 ms around it against 4.3 ms; rk4 18 ms and 7 ms
     against 18-25 ms; and dp8's phase error on a lightly damped grazing run
     reaches 170 tolerances at rtol 1e-7 (the kernels' 40; test_tolerance_honoured).
-    Scipy's ``"radau"`` and ``"bdf"`` off the kernels integrate the stuck
-    phases, which the kernels solve in closed form (f2: 34 % more steps, 16-23 %
-    more CPU time).  ``"radau5"``, which the kernels do not have, runs on the engine
-    (with or without inertia, with or without events); ``"rk45"`` and
-    ``"dop853"`` run on the model's compiled functions, as for every other model.
+    ``"radau5"``, which the kernels do not have, runs on the engine (with or
+    without inertia, with or without events); scipy's ``"rk45"``, ``"dop853"``,
+    ``"radau"`` and ``"bdf"`` run on the model's compiled functions, as for
+    every other model, the phases at rest by the exact flow of the affine
+    field at rest (f2 and f8 at rtol 1e-6 and 1e-10, CPU time, best of 5,
+    interleaved, against the kernels' scipy Radau and BDF with their
+    closed-form stuck phase: 0.92-1.02, the same steps to 0.5 %).
 every other model file, the engine's methods
     the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
     the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`
@@ -27,12 +29,15 @@ every other model file, the engine's methods
     with or without events; with ``inertia=False`` (or ``m = 0``) the quasi-static system, on the model's
     reduction :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance),
     with its events.
-every other model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``)
+every model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``)
     scipy's solvers on the model's compiled functions in ``(s, v, q...)``
     (:func:`_run_scipy`, :mod:`granfric.simulation.scipy_driver`; without inertia
     those of the reduction :func:`granfric.model.quasistatic.quasistatic`): the
     independent second integrator of every model, with or without events (not
-    quasi-static without), a hold as on the engine.
+    quasi-static without), a hold as on the engine.  The phases at rest: the
+    exact flow where the field at rest is affine (the paper's model), scipy's
+    solver on it otherwise (:mod:`granfric.simulation.stuck`,
+    ``stats["rest_phase"]``).
 
 The paper's kernels, phase by phase:
 
@@ -119,7 +124,7 @@ __all__ = [
 #: the model files of the paper's model (Params): the only ones the paper's kernels integrate
 PAPER_MODELS = ("lzh", "lzh-coupled")
 #: the methods with which the paper's model files run on the paper's kernels
-ON_PAPER_KERNELS = (AUTO, "rk4", "dp8", "rodas4", "radau", "bdf")
+ON_PAPER_KERNELS = (AUTO, "rk4", "dp8", "rodas4")
 #: the parameters of Params
 PAPER_NAMES = ("nu", "eta", "m", "R", "z_m", "beta", "k", "V", "F_d", "A")
 #: accepted values of ``on_range``

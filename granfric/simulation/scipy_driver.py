@@ -13,8 +13,9 @@ Each pass of :meth:`ScipyMethod.run`'s loop advances one phase to the next
 drive boundary (segment change, hold, end) or to an event: the sliding phase
 with a fresh scipy solver and stick events located on its dense output
 (:mod:`~granfric.simulation.sliding`, :mod:`~granfric.simulation.events`), the
-stuck and held phases in closed form on the paper's kernels, by the scipy
-solver on the field at rest for any other model (:mod:`~granfric.simulation.stuck`);
+stuck and held phases in closed form on the paper's kernels, by the exact flow
+of the field at rest where it is affine (``lzh``), by the scipy solver on it for
+any other model (:mod:`~granfric.simulation.stuck`; ``stats["rest_phase"]`` says which);
 then the drive switches at the boundary.  A model that cannot stick, and any
 run without events off the paper's kernels, slides on through the hold, with
 the drive velocity 0.  Output goes through a
@@ -52,7 +53,7 @@ from granfric.simulation.recorder import Recorder
 from granfric.simulation.runstate import RunState
 from granfric.simulation.sliding import SolverSetup, slide
 from granfric.simulation.stiffness import state_scales
-from granfric.simulation.stuck import rest
+from granfric.simulation.stuck import rest, rest_route
 
 __all__ = ["BDF", "DOP853", "RADAU", "RK45", "ScipyMethod", "default_atol", "model_problem", "resolve_atol"]
 
@@ -185,14 +186,16 @@ class ScipyMethod(HybridMethod):
                            atol[[0, 2]] if problem.quasistatic else atol, self.implicit, self.evals_per_attempt,
                            self.evals_per_dense, self.keeps_rate, spec.max_step)
 
-    def _stats(self, run: RunState, rtol: float, atol: np.ndarray) -> dict:
-        """Steps, field evaluations, rejected steps (estimated; None if implicit) and the tolerances."""
+    def _stats(self, problem: Problem, run: RunState, rtol: float, atol: np.ndarray) -> dict:
+        """Steps, field evaluations, rejected steps (estimated; None if implicit), the tolerances and how the
+        phases at rest were integrated (``"rest_phase"``: :func:`~granfric.simulation.stuck.rest_route`)."""
         n_rej = None if self.implicit else max(0, int(round(run.n_attempts)) - run.n_steps)
         stats: dict[str, Any] = {"n_steps": run.n_steps, "n_rhs_evals": run.n_rhs, "n_rejected": n_rej}
         if self.implicit:
             stats["n_rejected_note"] = "scipy's implicit solvers do not report rejected steps"
         stats["rtol"] = float(rtol)
         stats["atol"] = tuple(float(a) for a in atol)
+        stats["rest_phase"] = rest_route(problem)
         return stats
 
     def run(self, problem: Problem, spec: RunSpec) -> Trajectory:
@@ -213,8 +216,8 @@ class ScipyMethod(HybridMethod):
             rec.finish(run.y, run.phase != SLIDE)
         run.boundary()
         t, y, stuck = rec.arrays()
-        return Trajectory(t=t, y=y, stuck=stuck, transitions=run.transitions, stats=self._stats(run, spec.rtol, atol),
-                          status=run.status, message=run.message,
+        return Trajectory(t=t, y=y, stuck=stuck, transitions=run.transitions,
+                          stats=self._stats(problem, run, spec.rtol, atol), status=run.status, message=run.message,
                           extrema=Extrema.from_rows(run.extrema, problem.width))
 
 

@@ -179,20 +179,19 @@ def test_rk4_stability_limit_is_the_real_root_of_the_stability_polynomial():
 
 # ---------------------------------------------------------------- the Jacobian at the drive velocity
 def test_implicit_jacobian_is_evaluated_at_the_current_drive_velocity(monkeypatch):
+    """The Jacobian scipy's Radau gets (the model's compiled one) is taken at the drive velocity of the segment,
+    and equals the symbolic model's there."""
     V1, V2, t_step = 500e-6, 800e-6, 0.5
     seen = []
-    real_jac, real_nj = sliding.SlidingField.jac, sliding.numeric_jacobian
+    real_jac = sliding.CompiledSlidingField.jac
 
     def jac(self, t, y):
-        seen.append([t])
-        return real_jac(self, t, y)
+        J = real_jac(self, t, y)
+        seen.append((t, self.V))
+        assert np.allclose(J, numeric_jacobian(F4.replace(V=self.V), np.asarray(y), True), rtol=1e-12, atol=0.0)
+        return J
 
-    def nj(params, y, inertia, model=None):
-        seen[-1].append(params.V)
-        return real_nj(params, y, inertia, model=model)
-
-    monkeypatch.setattr(sliding.SlidingField, "jac", jac)
-    monkeypatch.setattr(sliding, "numeric_jacobian", nj)
+    monkeypatch.setattr(sliding.CompiledSlidingField, "jac", jac)
     drive = Drive(segments=((0.0, V1), (t_step, V2)))
     p = F4.replace(V=V1)
     r = simulate(p, 1.0, drive=drive, method="radau", y0=fixed_point_state(p))

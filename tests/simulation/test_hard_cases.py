@@ -288,7 +288,10 @@ def test_hold_starting_at_a_stick_event(method):
     if kinds[-2] == "stick":
         assert abs(r.transitions[-2][0] - t_st) <= 1e-9
     after = r.t >= t_st
-    assert np.all(r.v[after] == 0.0)
+    # at rest from the hold on; a sliding row at t_st itself is the state the hold stops, whose v is the stick of
+    # run a at t_st to its velocity tolerance (the default rtol times V)
+    assert np.all(r.stuck[r.t > t_st]) and np.all(r.v[after & r.stuck] == 0.0)
+    assert np.all(np.abs(r.v[after & ~r.stuck]) <= 1e-8 * DRY.V)
     assert np.allclose(r.s[after], a.s[i], rtol=1e-7)
     zh = r.z[after][0]
     assert np.allclose(r.z[after], zh * np.exp(-(r.t[after] - t_st) / DRY.eta), rtol=1e-12, atol=1e-15 * DRY.z_m)
