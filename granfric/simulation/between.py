@@ -3,8 +3,13 @@
 The known states of a run are its samples and the rows of its located extrema
 (:attr:`granfric.SimResult.extrema`, which hold every phase boundary), so no
 transition falls between two consecutive known states and the phase there is
-one.  At rest (stuck or held): the closed-form stuck solution of the kernels
-from the earlier known state.  Sliding: the cubic Hermite interpolant of the
+one.  The functions are the model's compiled ones
+(:func:`~granfric.simulation.engine.field_code.compiled_field`; of its
+quasi-static reduction :func:`~granfric.model.quasistatic.quasistatic` for a
+run without inertia).  At rest (stuck or held), where the field at rest is
+affine: its exact flow from the earlier known state
+(:class:`~granfric.simulation.exact_rest.ExactRest`).  Otherwise (sliding, or
+at rest in a field that is not affine): the cubic Hermite interpolant of the
 two known states with the field's derivatives there (error of the fourth order
 in their spacing; the located extrema keep that spacing below the steps' in
 the regions that matter for a range).
@@ -13,7 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from granfric.simulation.kernels import kernels_for
+from granfric.model.quasistatic import quasistatic
+from granfric.simulation.engine.field_code import compiled_field
+from granfric.simulation.exact_rest import ExactRest
 from granfric.simulation.result import merge_known_states
 
 __all__ = ["at_rest", "known_states", "state_at"]
@@ -47,7 +54,7 @@ def _hermite(t0: float, y0: np.ndarray, f0, t1: float, y1: np.ndarray, f1, t: fl
 
 
 def state_at(result, t: float, V: float) -> np.ndarray:
-    """``(s, v, z)`` of ``result`` at time ``t`` (s), inside the run; ``V`` the drive velocity at ``t``.
+    """``(s, v, q...)`` of ``result`` at time ``t`` (s), inside the run; ``V`` the drive velocity at ``t``.
 
     Parameters
     ----------
@@ -62,14 +69,15 @@ def state_at(result, t: float, V: float) -> np.ndarray:
     i = min(max(i, 0), tk.size - 2)
     if tk[i] == t or tk[i + 1] == tk[i]:
         return yk[i].copy()
-    K = kernels_for()                           # the paper's kernels
-    par, coupled = K.pack(result.params), result.params.A != 0.0
-    if at_rest(result, t):
-        s, z = K.stuck_state(par, coupled, V, yk[i, 0], yk[i, 2], t - tk[i])
-        return np.array([s, 0.0, z])
-    qs = not bool((result.stats or {}).get("inertia", result.params.m > 0))
-    f0, f1 = (np.array(K.rhs(par, qs, coupled, V, *yk[j])) for j in (i, i + 1))
-    y = _hermite(tk[i], yk[i], f0, tk[i + 1], yk[i + 1], f1, t)
-    if qs:
-        y[1] = float(K.v_qs(par, y[0], y[2]))
-    return y
+    p = result.params
+    inertia = bool((result.stats or {}).get("inertia", p["m"] > 0))
+    cf = compiled_field(p.model if inertia else quasistatic(p.model))
+    par = cf.pack(p)
+    rest = at_rest(result, t)
+    if rest and cf.rest_affine:
+        return ExactRest(cf, par, V, tk[i], yk[i]).state(t)
+    field = cf.rest if rest else cf.slide
+    f0, f1 = np.empty(cf.n), np.empty(cf.n)
+    field(np.ascontiguousarray(yk[i]), par, V, f0)
+    field(np.ascontiguousarray(yk[i + 1]), par, V, f1)
+    return _hermite(tk[i], yk[i], f0, tk[i + 1], yk[i + 1], f1, t)

@@ -1,6 +1,6 @@
 """The state of a finished run between its recorded points, against the independent reference.
 
-At rest the state comes from the closed-form stuck solution, so it is as good as the
+At rest the state comes from the exact flow of the field at rest, so it is as good as the
 run's points whatever the output spacing; while sliding it is the cubic Hermite
 interpolant of the neighbouring known states with the field's rates, as good as
 their spacing allows (every step stored here).
