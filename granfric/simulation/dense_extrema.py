@@ -1,9 +1,8 @@
-"""Located extrema of the adaptive driver: on the dense output of a step, and in the paper's stuck phase.
+"""Located extrema of the adaptive driver: on the dense output of a step.
 
-Step ``[t_old, t_new]`` of a phase a solver integrates (sliding; at rest, for a
-model off the paper's kernels): the rates of the state columns at the two ends
-are known (the field at the end states; the rate of the quasi-static v is a
-directional difference, see :class:`~granfric.simulation.sliding.QuasiStaticField`).
+Step ``[t_old, t_new]`` of a phase a solver integrates (sliding; at rest in a
+field that is not affine): the rates of the state columns at the two ends are
+known (the field at the end states).
 A rate that changes sign from negative to non-negative is a minimum, from
 positive to non-positive a maximum; its time is the root of that rate along
 the step's dense output (``brentq``: one field evaluation per iteration, the
@@ -12,13 +11,6 @@ state of the dense output there (the explicit Runge-Kutta methods replace
 it by :func:`rk_state`, see below).  A step that holds two extrema of one
 variable (end rates of the same sign) is not resolved; so it is with any
 event located from the signs at the step ends (``solve_ivp`` events too).
-
-The paper's stuck and held phases, in closed form (v = 0): s is linear in time
-and v constant, so only z can be extremal.  Its rate along the closed-form stuck solution
-``z(tau) = P0 + P1 tau + (z0 - P0) e^{c tau}`` is ``P1 + c (z0 - P0) e^{c tau}``,
-monotone in tau: it changes sign at most once in a phase (with A != 0 and a
-drive, z can turn from decreasing to following ``A k s``), and that root is
-located with ``brentq`` on the kernel field ``G(s, 0, z)`` at the exact state.
 
 State at a located extremum, explicit Runge-Kutta methods (RK45, DOP853):
 their dense output is an interpolant of lower order than the step (RK45: 4th
@@ -42,12 +34,10 @@ from typing import Any
 
 import numpy as np
 
-from granfric.simulation.codes import EXT_MAX, EXT_MIN, VAR_Z
-from granfric.simulation.contract import Problem
-from granfric.simulation.runstate import RunState
+from granfric.simulation.codes import EXT_MAX, EXT_MIN
 
 __all__ = ["EXT_MAXITER", "EXT_XTOL_REL", "Row", "Tableau", "locate_rate_root", "rk_state", "rk_tableau",
-           "sign_changes", "step_extrema", "stuck_extrema"]
+           "sign_changes", "step_extrema"]
 
 #: extremum times are located to ``EXT_XTOL_REL * max(|t|, t_new - t_old)`` (s)
 EXT_XTOL_REL = 1e-14
@@ -188,41 +178,3 @@ def step_extrema(changes: list[tuple[int, int]], rate_at: Callable[[float], np.n
         tm = locate_rate_root(column_rate(var), t_old, t_new, float(r_old[var]), float(r_new[var]))
         rows.append((tm, state_at(tm), var, kind))
     return rows
-
-
-def stuck_extrema(problem: Problem, run: RunState, V: float, t0: float, y0: np.ndarray, t1: float) -> list[Row]:
-    """The extremum of z in a phase at rest from ``(t0, y0)`` to ``t1`` (at most one; module docstring).
-
-    Parameters
-    ----------
-    problem : Problem
-    run : RunState
-        Counts the field evaluations (``run.n_rhs``).
-    V : float
-        Drive velocity of the phase (m/s; 0 while held).
-    t0, t1 : float
-        The phase (s).
-    y0 : ndarray
-        ``(s, 0, z)`` at ``t0``.
-    """
-    if not t1 > t0:
-        return []
-    K, par, coupled = problem.kernels, problem.par, problem.coupled
-
-    def state(tq: float) -> np.ndarray:
-        """``(s, 0, z)`` at ``tq``, in closed form."""
-        sq, zq = K.stuck_state(par, coupled, V, y0[0], y0[2], tq - t0)
-        return np.array([sq, 0.0, zq])
-
-    def z_rate(tq: float) -> float:
-        """``dz/dt = G(s, 0, z)`` at ``tq`` (one field evaluation)."""
-        run.n_rhs += 1
-        y = state(tq)
-        return float(K.rhs(par, False, coupled, V, y[0], 0.0, y[2])[VAR_Z])
-
-    r0, r1 = np.zeros(3), np.zeros(3)
-    r0[VAR_Z], r1[VAR_Z] = z_rate(t0), z_rate(t1)
-    changes = sign_changes(r0, r1)
-    if not changes:
-        return []
-    return step_extrema(changes, lambda tq: np.array([0.0, 0.0, z_rate(tq)]), state, t0, t1, r0, r1)

@@ -1,17 +1,19 @@
 """Event helpers of the adaptive driver: locate an event on the dense output, apply the tie rule.
 
-Stick: the event function is the sliding velocity (the force-balance v when
-quasi-static, Eq. 2 with m = 0); a step whose end has ``v <= 0``, or whose
-located minimum of v is at or below 0 while both its ends have ``v > 0`` (a
-grazing contact), brackets the event between its start and that end or
-minimum; it is located on the step's dense output with ``brentq``.
-Tie rule (as in the compiled kernels and the engine): at v = 0 the slider keeps
-sliding iff ``g = k s - F(0, q) >= 0`` (quasi-static: and ``dg/dt > 0`` in the
-stuck dynamics), except when the step started at ``v <= 0`` and the event is
-its start (it would slide back into the same event: it sticks instead, so there
-is no chattering).  The release from a stuck phase is located in closed form by
-the paper's kernels' ``release_time``; for any other model it is the zero of
-``-g`` on the dense output of the phase at rest, located as a stick is.
+Stick: the event function is the sliding velocity; a step whose end has
+``v <= 0``, or whose located minimum of v is at or below 0 while both its ends
+have ``v > 0`` (a grazing contact), brackets the event between its start and
+that end or minimum; it is located with ``brentq`` (:func:`locate_stick`) on
+one step of an explicit Runge-Kutta method from the step start, on the dense
+output of any other solver (:mod:`~granfric.simulation.sliding`).
+Tie rule (as in the engine): at v = 0 the slider keeps sliding iff the
+model's release function ``g = k s - F(0, q) >= 0`` (quasi-static: the
+reduction's :func:`~granfric.model.quasistatic.release_function`, where g
+rises), except when the step started at ``v <= 0`` and the event is its start
+(it would slide back into the same event: it sticks instead, so there is no
+chattering).  The release from a phase at rest integrated by the solver is the
+zero of ``-g`` on the dense output, located as a stick is
+(:mod:`~granfric.simulation.stuck` has the other ways).
 """
 from __future__ import annotations
 
@@ -61,14 +63,12 @@ def locate_stick(velocity: Callable[[float], float], t_old: float, t_new: float,
                   rtol=_STICK_RTOL, maxiter=STICK_MAXITER)
 
 
-def keeps_sliding(problem: Problem, V: float, y: np.ndarray, at_step_start: bool) -> bool:
+def keeps_sliding(problem: Problem, y: np.ndarray, at_step_start: bool) -> bool:
     """The tie rule at a located ``v = 0``: True to go on sliding, False to stick.
 
     Parameters
     ----------
     problem : Problem
-    V : float
-        Drive velocity (m/s).
     y : ndarray
         ``(s, 0, q...)`` at the event.
     at_step_start : bool
@@ -76,10 +76,4 @@ def keeps_sliding(problem: Problem, V: float, y: np.ndarray, at_step_start: bool
     """
     if at_step_start:
         return False
-    if problem.compiled is not None:
-        return float(problem.compiled.release(np.ascontiguousarray(y, dtype=float), problem.par)) >= 0.0
-    K, par = problem.kernels, problem.par
-    g = float(K.g_static(par, y[0], y[2]))
-    if problem.quasistatic:
-        return float(K.stuck_dg(par, problem.coupled, V, y[0], y[2])) > 0.0 and g >= 0.0
-    return g >= 0.0
+    return float(problem.compiled.release(np.ascontiguousarray(y, dtype=float), problem.par)) >= 0.0

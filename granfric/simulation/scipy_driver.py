@@ -1,32 +1,30 @@
 """The adaptive methods (scipy ``OdeSolver``): one loop over the phases of the hybrid system, for any model.
 
-The model's functions come from one of two places (``Problem``): the paper's
-generated kernels (``lzh``, ``lzh-coupled``; ``problem.kernels``), or, for
-any model, the compiled engine's per-model module
+The model's functions are the compiled engine's per-model module
 (:func:`~granfric.simulation.engine.field_code.compiled_field`;
 ``problem.compiled``, built by :func:`model_problem`) with the state
-``(s, v, q...)``.  The second is the independent second integrator of every
-model: scipy's steppers, dense output and event location against the engine's
+``(s, v, q...)``, for every model (the paper's ``lzh`` and ``lzh-coupled``
+among them).  This is the independent second integrator of every model:
+scipy's steppers, dense output and event location against the engine's
 compiled steppers.
 
 Each pass of :meth:`ScipyMethod.run`'s loop advances one phase to the next
 drive boundary (segment change, hold, end) or to an event: the sliding phase
-with a fresh scipy solver and stick events located on its dense output
+with a fresh scipy solver and its stick events
 (:mod:`~granfric.simulation.sliding`, :mod:`~granfric.simulation.events`), the
-stuck and held phases in closed form on the paper's kernels, by the exact flow
-of the field at rest where it is affine (``lzh``), by the scipy solver on it for
-any other model (:mod:`~granfric.simulation.stuck`; ``stats["rest_phase"]`` says which);
-then the drive switches at the boundary.  A model that cannot stick, and any
-run without events off the paper's kernels, slides on through the hold, with
-the drive velocity 0.  Output goes through a
-:class:`~granfric.simulation.recorder.Recorder`.
+stuck and held phases by the exact flow of the field at rest where it is affine
+(``lzh``), by the scipy solver on it for any other model
+(:mod:`~granfric.simulation.stuck`; ``stats["rest_phase"]`` says which); then
+the drive switches at the boundary.  A model that cannot stick, and any run
+without events, slides on through the hold, with the drive velocity 0.  Output
+goes through a :class:`~granfric.simulation.recorder.Recorder`.
 
 Extrema (contract item 6): the phases a solver integrates locate theirs on the
-dense output of each step, for every state column; the extremum of z a phase at
-rest may have on the paper's kernels is located on the closed-form stuck solution
-(:mod:`~granfric.simulation.dense_extrema`);
-the state is recorded as a boundary row at t = 0, at every transition (stick,
-slip, hold), at every change of drive segment and where the run ends or stops.
+dense output of each step, for every state column
+(:mod:`~granfric.simulation.dense_extrema`), the phases taken by the exact flow
+on that flow (:mod:`~granfric.simulation.exact_rest`); the state is recorded as
+a boundary row at t = 0, at every transition (stick, slip, hold), at every
+change of drive segment and where the run ends or stops.
 
 Rejected steps: scipy counts only field evaluations, so for the explicit
 methods the attempts are estimated as ``(nfev - 2 - e_d n_dense) / e_s``
@@ -47,7 +45,6 @@ from granfric.model.spec import ModelParams
 from granfric.simulation import engine_run
 from granfric.simulation.codes import HOLD, SLIDE, ST_OK
 from granfric.simulation.contract import Extrema, HybridMethod, Problem, RunSpec, Trajectory, Transition
-from granfric.simulation.dense_extrema import stuck_extrema
 from granfric.simulation.drive import Drive
 from granfric.simulation.recorder import Recorder
 from granfric.simulation.runstate import RunState
@@ -59,9 +56,10 @@ __all__ = ["BDF", "DOP853", "RADAU", "RK45", "ScipyMethod", "default_atol", "mod
 
 
 def default_atol(problem: Problem, rtol: float) -> np.ndarray:
-    """``rtol`` times a scale per column: on the paper's kernels ``(F_0/k, V_max, z_m)`` per ``(s, v, z)``,
-    ``F_0 = F_d + beta z_m/R`` (Sec. II); for any other model the engine's
-    (:func:`~granfric.simulation.engine_run.default_atol`: steady sliding's ``|s|``, ``|q|``, V, a range's width)."""
+    """``rtol`` times a scale per column: the engine's (:func:`~granfric.simulation.engine_run.default_atol`:
+    steady sliding's ``|s|``, ``|q|``, V, a range's width); for a problem on the paper's kernels (the driver of
+    their dp8 and rodas4, :mod:`~granfric.simulation.compiled`, takes this function) ``(F_0/k, V_max, z_m)``
+    per ``(s, v, z)``, ``F_0 = F_d + beta z_m/R`` (Sec. II)."""
     p = problem.params
     if problem.compiled is not None:
         return engine_run.default_atol(problem.model, p, steady_values(p)[0], rtol)
@@ -145,10 +143,7 @@ def _phase(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V
     if run.phase == SLIDE:
         slide(problem, setup, run, rec, V, t_bound)
     else:
-        t0, y0 = run.t, run.y.copy()
         rest(problem, setup, run, rec, V, t_bound)
-        if problem.compiled is None:
-            run.extrema.extend(stuck_extrema(problem, run, V, t0, y0, run.t))
     if len(run.transitions) > n_tr:
         run.boundary()
 
@@ -164,8 +159,7 @@ class ScipyMethod(HybridMethod):
     solver : str
         Class name in :mod:`scipy.integrate`.
     implicit : bool
-        Give the solver the Jacobian (of the symbolic model on the paper's kernels, the generated one of
-        any other model); rejected steps are not estimated.
+        Give the solver the model's generated Jacobian; rejected steps are not estimated.
     evals_per_attempt, evals_per_dense : int
         Explicit solvers: field evaluations per step attempt and per dense output.
     keeps_rate : bool
@@ -183,7 +177,7 @@ class ScipyMethod(HybridMethod):
     def _setup(self, problem: Problem, spec: RunSpec, atol: np.ndarray) -> SolverSetup:
         """The solver factory of the phases it integrates (atol in the solver's variables)."""
         return SolverSetup(self.name, getattr(si, self.solver), spec.rtol,
-                           atol[[0, 2]] if problem.quasistatic else atol, self.implicit, self.evals_per_attempt,
+                           atol, self.implicit, self.evals_per_attempt,
                            self.evals_per_dense, self.keeps_rate, spec.max_step)
 
     def _stats(self, problem: Problem, run: RunState, rtol: float, atol: np.ndarray) -> dict:
@@ -199,7 +193,16 @@ class ScipyMethod(HybridMethod):
         return stats
 
     def run(self, problem: Problem, spec: RunSpec) -> Trajectory:
-        """Integrate ``problem`` phase by phase with the scipy solver ``self.solver``."""
+        """Integrate ``problem`` phase by phase with the scipy solver ``self.solver``.
+
+        Raises
+        ------
+        ParameterError
+            ``problem`` has no compiled functions (``problem.compiled``, :func:`model_problem`).
+        """
+        if problem.compiled is None:
+            raise ParameterError(f"method {self.name!r} runs on the model's compiled functions (problem.compiled, "
+                                 "scipy_driver.model_problem), not on the paper's kernels")
         atol = resolve_atol(problem, spec.rtol, spec.atol)
         setup = self._setup(problem, spec, atol)
         run = RunState(t=0.0, y=problem.y0.copy(), phase=problem.phase0, held=problem.hold <= 0.0)

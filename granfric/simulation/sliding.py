@@ -1,19 +1,14 @@
 """The phases of the adaptive driver that a scipy solver integrates: one solver from a time to a boundary or
 an event.
 
-Fields (:func:`field_for`, a :class:`SlidingField` each):
-
-the paper's kernels (``problem.kernels``)
-    Eqs. (1)-(3) (Eq. 7 iff A != 0) from the compiled kernel ``rhs``, in
-    ``(s, v, z)`` (:class:`InertialField`), or the quasi-static 2-D field in
-    ``(s, z)`` with v from the force balance ``k s = F(z, v)`` (Eq. 2 with
-    m = 0, :class:`QuasiStaticField`).  The implicit methods get the Jacobian
-    of the symbolic model at the drive velocity of the phase.
-any model (``problem.compiled``, :mod:`granfric.simulation.engine.field_code`)
-    the sliding field ``(V - v, (k s - F(v, q))/m, G(v, q, s)...)`` in
-    ``(s, v, q...)`` and its generated Jacobian (:class:`CompiledSlidingField`);
-    and the field at rest ``(V, 0, G(0, q, s)...)`` (:class:`RestField`: the
-    stuck phase, with the release as its event, and the held one, V = 0, without).
+Fields, from the model's compiled functions (``problem.compiled``,
+:mod:`granfric.simulation.engine.field_code`; of the quasi-static reduction
+:func:`~granfric.model.quasistatic.quasistatic` for a run without inertia):
+the sliding field ``(V - v, (k s - F(v, q))/m, G(v, q, s)...)`` in
+``(s, v, q...)`` and its generated Jacobian (:class:`SlidingField`); and the
+field at rest ``(V, 0, G(0, q, s)...)`` (:class:`RestField`: the stuck phase of
+a field at rest that is not affine, with the release as its event, and the held
+one, V = 0, without).
 
 After every accepted step the rates of the state columns at its two ends (the field
 at the end state: RK45, DOP853 and Radau keep it as ``solver.f``, BDF does not
@@ -29,52 +24,48 @@ Events: the field's event function (:meth:`SlidingField.event`) is the sliding
 velocity (a stick, with ``problem.stick``), or ``-g = F(0, q) - k s`` at rest
 (the release).  A step that ends with an event value ``<= 0``, or (sliding)
 whose located minimum of v is at or below 0 although both its ends have
-``v > 0`` (a grazing contact), holds one; it is the first zero of the step,
-located on the dense output before that minimum (or before the step end).  At a
-stick the tie rule of :mod:`~granfric.simulation.events` decides; a model that
-cannot stick (``F(0, q)`` not finite) stops with
+``v > 0`` (a grazing contact), holds one; it is the first zero of the step
+before that minimum (or before the step end), located on one step of the
+method from the step start for an explicit Runge-Kutta solver (as accurate as
+the step's ends; where that step has no zero there, and for Radau and BDF, on
+the dense output).  At a stick the tie rule of
+:mod:`~granfric.simulation.events` decides; a model that cannot stick
+(``F(0, q)`` not finite) stops with
 :class:`~granfric.simulation.engine_run.CannotStickError` there.  Events are
-decided and located on the dense output alone (the minimum of v that decides a
-grazing contact included); so a recorded extremum whose refined v would be
-below 0 where the dense output decided no event keeps the dense-output state.
+decided on the dense output alone (the minimum of v that decides a grazing
+contact included); so a recorded extremum whose refined v would be below 0
+where the dense output decided no event keeps the dense-output state.
 """
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from granfric.model.equations import numeric_jacobian
 from granfric.simulation.codes import EXT_MIN, ST_MAXSTEPS, ST_OK, ST_SOLVER_FAILED, STUCK, VAR_V
 from granfric.simulation.contract import Problem, Transition
 from granfric.simulation.dense_extrema import Row, rk_state, rk_tableau, sign_changes, step_extrema
-from granfric.simulation.diagnose import nonfinite_error
 from granfric.simulation.engine_run import CannotStickError, _cannot_stick_text
 from granfric.simulation.events import keeps_sliding, locate_stick
 from granfric.simulation.recorder import Recorder
 from granfric.simulation.result import IntegrationError, status_message
 from granfric.simulation.runstate import RunState
-from granfric.simulation.stiffness import compacted_threshold
 
-__all__ = ["CREEP_RATIO", "START_EVALS", "CompiledSlidingField", "InertialField", "QuasiStaticField", "RestField",
-           "SlidingField", "SolverSetup", "advance", "field_for", "slide"]
+__all__ = ["CREEP_RATIO", "START_EVALS", "RestField", "SlidingField", "SolverSetup", "advance", "slide"]
 
 #: field evaluations of a scipy explicit solver before its first step (f(t0) and the initial-step guess)
 START_EVALS = 2
 #: a model that cannot stick: a solver failure with v below this fraction of the drive velocity is the approach
 #: to v = 0 (the engine's rule, engine_run)
 CREEP_RATIO = 1e-3
-#: quasi-static rate of v: the directional difference moves the state by this fraction of its scale
-#: (cube root of the machine epsilon: truncation and round-off errors of a central difference balance)
-QS_DIFF_REL = float(np.finfo(float).eps) ** (1.0 / 3.0)
 
 
-class SlidingField(ABC):
-    """The field of a phase at one drive velocity, in the solver's variables (base of the systems).
+class SlidingField:
+    """The sliding field of any model in ``(s, v, q...)``, from its compiled functions (``problem.compiled``), at
+    one drive velocity.
 
     Parameters
     ----------
@@ -92,120 +83,7 @@ class SlidingField(ABC):
         The phase ends at the first zero of :meth:`event` (a stick, or a release).
     """
 
-    inertia: bool
     stuck = False
-
-    def __init__(self, problem: Problem, V: float, run: RunState) -> None:
-        self.K, self.par, self.coupled, self.V, self.run = problem.kernels, problem.par, problem.coupled, V, run
-        self.model, self.events = problem.model, problem.stick
-        p = problem.params
-        #: parameters at the phase's drive velocity (the Jacobian is evaluated there)
-        self.jac_params = p if V == p.V else p.replace(V=V)
-
-    def jac(self, t: float, y: np.ndarray) -> np.ndarray:
-        """Jacobian of :meth:`fun` at ``y`` (symbolic model, drive velocity ``self.V``)."""
-        return numeric_jacobian(self.jac_params, self.full(y), self.inertia, model=self.model)
-
-    @abstractmethod
-    def fun(self, t: float, y: np.ndarray) -> np.ndarray:
-        """The field in the solver variables (counts the evaluation)."""
-
-    @abstractmethod
-    def full(self, y: np.ndarray) -> np.ndarray:
-        """``(s, v, z)`` from the solver variables."""
-
-    @abstractmethod
-    def reduce(self, y3: np.ndarray) -> np.ndarray:
-        """The solver variables of ``(s, v, z)``."""
-
-    @abstractmethod
-    def velocity(self, y: np.ndarray) -> float:
-        """Slider velocity (m/s) from the solver variables."""
-
-    def event(self, y: np.ndarray) -> float:
-        """The event function at the solver variables ``y`` (sliding: the velocity; an event where it is ``<= 0``)."""
-        return self.velocity(y)
-
-    @abstractmethod
-    def rates(self, y: np.ndarray, f: np.ndarray) -> np.ndarray:
-        """``d(s, v, z)/dt`` at the solver variables ``y`` where the field is ``f``."""
-
-
-class InertialField(SlidingField):
-    """Eqs. (1)-(3) in ``(s, v, z)``."""
-
-    inertia = True
-
-    def fun(self, t: float, y: np.ndarray) -> np.ndarray:
-        """``d(s, v, z)/dt``."""
-        self.run.n_rhs += 1
-        return np.array(self.K.rhs(self.par, False, self.coupled, self.V, y[0], y[1], y[2]))
-
-    def full(self, y: np.ndarray) -> np.ndarray:
-        """``(s, v, z)`` from the solver variables (a copy)."""
-        return np.asarray(y, dtype=float).copy()
-
-    def reduce(self, y3: np.ndarray) -> np.ndarray:
-        """The solver variables of ``(s, v, z)`` (a copy)."""
-        return np.asarray(y3, dtype=float).copy()
-
-    def velocity(self, y: np.ndarray) -> float:
-        """Slider velocity (m/s), the stick event function."""
-        return float(y[1])
-
-    def rates(self, y: np.ndarray, f: np.ndarray) -> np.ndarray:
-        """``d(s, v, z)/dt``: the field itself (a copy)."""
-        return np.asarray(f, dtype=float).copy()
-
-
-class QuasiStaticField(SlidingField):
-    """The 2-D field in ``(s, z)``, v from the force balance (Eq. 2 with m = 0)."""
-
-    inertia = False
-
-    def __init__(self, problem: Problem, V: float, run: RunState) -> None:
-        super().__init__(problem, V, run)
-        p = problem.params
-        #: scales of ``(s, z)`` for the step of the directional difference (m): ``F_0/k`` and ``z_m``
-        self.scale = np.array([compacted_threshold(p) / p.k, p.z_m])
-
-    def fun(self, t: float, y: np.ndarray) -> np.ndarray:
-        """``d(s, z)/dt``."""
-        self.run.n_rhs += 1
-        a, _, c = self.K.rhs(self.par, True, self.coupled, self.V, y[0], 0.0, y[1])
-        return np.array([a, c])
-
-    def full(self, y: np.ndarray) -> np.ndarray:
-        """``(s, v, z)`` with the force-balance velocity."""
-        return np.array([y[0], self.velocity(y), y[1]])
-
-    def reduce(self, y3: np.ndarray) -> np.ndarray:
-        """``(s, z)`` of ``(s, v, z)``."""
-        return np.array([y3[0], y3[2]])
-
-    def velocity(self, y: np.ndarray) -> float:
-        """Force-balance velocity (m/s), the stick event function."""
-        return float(self.K.v_qs(self.par, y[0], y[1]))
-
-    def rates(self, y: np.ndarray, f: np.ndarray) -> np.ndarray:
-        """``d(s, v, z)/dt``; the rate of v is a central difference of the force-balance v along ``f``.
-
-        The state moves by ``+-h f`` with ``h`` such that the larger move is
-        :data:`QS_DIFF_REL` of its variable's scale (two evaluations of ``v_qs``,
-        no field evaluation).
-        """
-        y, f = np.asarray(y, dtype=float), np.asarray(f, dtype=float)
-        rel = np.abs(f) / self.scale
-        big = float(np.max(rel))
-        dv = 0.0
-        if big > 0.0 and np.isfinite(big):
-            h = QS_DIFF_REL / big
-            dv = (self.velocity(y + h * f) - self.velocity(y - h * f)) / (2.0 * h)
-        return np.array([f[0], dv, f[1]])
-
-
-class CompiledSlidingField(InertialField):
-    """The sliding field of any model in ``(s, v, q...)``, from its compiled functions (``problem.compiled``)."""
 
     def __init__(self, problem: Problem, V: float, run: RunState) -> None:
         self.cf, self.par, self.V, self.run = problem.compiled, problem.par, V, run
@@ -213,7 +91,7 @@ class CompiledSlidingField(InertialField):
         self._field, self._jacobian = self.cf.slide, self.cf.slide_jac
 
     def fun(self, t: float, y: np.ndarray) -> np.ndarray:
-        """``d(s, v, q...)/dt``."""
+        """``d(s, v, q...)/dt`` (counts the evaluation)."""
         self.run.n_rhs += 1
         out = np.empty(self.cf.n)
         self._field(np.ascontiguousarray(y, dtype=float), self.par, self.V, out)
@@ -225,8 +103,28 @@ class CompiledSlidingField(InertialField):
         self._jacobian(np.ascontiguousarray(y, dtype=float), self.par, self.V, J)
         return J
 
+    def full(self, y: np.ndarray) -> np.ndarray:
+        """The state ``(s, v, q...)`` of the solver variables (a copy)."""
+        return np.asarray(y, dtype=float).copy()
 
-class RestField(CompiledSlidingField):
+    def reduce(self, y: np.ndarray) -> np.ndarray:
+        """The solver variables of the state (a copy)."""
+        return np.asarray(y, dtype=float).copy()
+
+    def velocity(self, y: np.ndarray) -> float:
+        """Slider velocity (m/s)."""
+        return float(y[1])
+
+    def event(self, y: np.ndarray) -> float:
+        """The event function (sliding: the velocity; an event where it is ``<= 0``)."""
+        return self.velocity(y)
+
+    def rates(self, y: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """The rates of the state columns where the field is ``f``: ``f`` itself (a copy)."""
+        return np.asarray(f, dtype=float).copy()
+
+
+class RestField(SlidingField):
     """The field at rest of any model, ``(V, 0, G(0, q, s)...)``; its event is the release ``g = k s - F(0, q)``
     reaching 0 from below (none while ``held``: the drive stopped, ``V = 0``)."""
 
@@ -250,13 +148,6 @@ class RestField(CompiledSlidingField):
     def event(self, y: np.ndarray) -> float:
         """``-g = F(0, q) - k s`` (N): the release is where it reaches 0."""
         return -float(self.cf.release(np.ascontiguousarray(y, dtype=float), self.par))
-
-
-def field_for(problem: Problem, V: float, run: RunState) -> SlidingField:
-    """The sliding field of ``problem`` at drive velocity ``V``."""
-    if problem.compiled is not None:
-        return CompiledSlidingField(problem, V, run)
-    return (InertialField if problem.inertia else QuasiStaticField)(problem, V, run)
 
 
 @dataclass(frozen=True)
@@ -332,8 +223,6 @@ def _dense_state(fld: SlidingField, sol) -> Callable[[float], np.ndarray]:
 
 def _nonfinite(problem: Problem, t: float, y: np.ndarray, name: str) -> IntegrationError:
     """The error of a state that became non-finite after ``t``, ``y`` the last finite full state."""
-    if problem.compiled is None:
-        return nonfinite_error(problem.params, problem.inertia, t, y, name, None, problem.stick, problem.model)
     state = ", ".join(f"{n} = {float(x):.6g}" for n, x in zip(("s", "v", *problem.model.state), y))
     return IntegrationError(f"state became non-finite after t={t:.6g} s, last finite {state} (SI) with method "
                             f"{name!r}: the field of model {problem.model.name!r} is not finite there")
@@ -520,9 +409,7 @@ def _stick_or_slide(problem: Problem, run: RunState, rec: Recorder, V: float, ev
     residual = ye[1]
     ye[1] = 0.0
     run.t, run.y = te, ye
-    if keeps_sliding(problem, V, ye, at_step_start):
-        if problem.quasistatic:
-            ye[1] = max(float(problem.kernels.v_qs(problem.par, ye[0], ye[2])), 0.0)
+    if keeps_sliding(problem, ye, at_step_start):
         return
     run.phase = STUCK
     run.transitions.append(Transition(te, "stick", float(residual)))
@@ -567,6 +454,6 @@ def slide(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V:
     t_bound : float
         Next drive boundary (s).
     """
-    event = advance(problem, setup, field_for(problem, V, run), run, rec, t_bound)
+    event = advance(problem, setup, SlidingField(problem, V, run), run, rec, t_bound)
     if event is not None:
         _stick_or_slide(problem, run, rec, V, event)

@@ -2,18 +2,16 @@
 
 Stuck: v = 0, ``ds/dt = V``, ``dq/dt = G(0, q, s)``, until the release, the
 first time ``g = k s - F(0, q) > 0`` (Eq. 2 at v = 0).  Held (fig:frelax
-caption): the same with V = 0 and no release.  Three ways (:func:`rest_route`,
+caption): the same with V = 0 and no release.  On the model's compiled
+functions (``problem.compiled``), one of three ways (:func:`rest_route`,
 recorded as ``stats["rest_phase"]``):
 
-``"closed form"``: the paper's kernels (``problem.kernels``)
-    ``dz/dt = -(z - A k s)/eta`` (Eq. 3 at v = 0, Eq. 7 iff A != 0) solved
-    exactly by the kernels' ``stuck_state``, the release located by
-    ``release_time``.
-``"exact flow"``: any model whose field at rest is affine (``problem.compiled.rest_affine``; ``lzh``)
+``"exact flow"``: a model whose field at rest is affine (``problem.compiled.rest_affine``; ``lzh``)
     the exact flow of that field (:class:`~granfric.simulation.exact_rest.ExactRest`:
     the state at any time from the phase's start, the release and the
-    extrema bracketed on its own samples and located on the flow).  The
-    flow is the one part this route shares with the compiled engine; its
+    extrema bracketed on its own samples and located on the flow), sampled
+    every ``t_end / STUCK_SAMPLES`` at most without requested output times.
+    The flow is the one part this route shares with the compiled engine; its
     sliding phases stay scipy's, the independent second integrator.
 ``"solver"``: any other model that can stick
     by the run's scipy solver on the field at rest
@@ -22,9 +20,6 @@ recorded as ``stats["rest_phase"]``):
     every column located as in a sliding phase.
 ``"none"``: a model that cannot stick
     has no phase at rest.
-
-Without requested output times a phase at rest taken in closed form or by
-the exact flow is sampled every ``t_end / STUCK_SAMPLES`` at most.
 """
 from __future__ import annotations
 
@@ -39,21 +34,16 @@ from granfric.simulation.recorder import Recorder
 from granfric.simulation.runstate import RunState
 from granfric.simulation.sliding import RestField, SolverSetup, advance
 
-__all__ = ["REST_CLOSED_FORM", "REST_EXACT_FLOW", "REST_NONE", "REST_SOLVER", "STUCK_SAMPLES", "rest",
-           "rest_route"]
+__all__ = ["REST_EXACT_FLOW", "REST_NONE", "REST_SOLVER", "STUCK_SAMPLES", "rest", "rest_route"]
 
 #: without requested output times, a phase at rest is sampled every ``t_end / STUCK_SAMPLES``
 STUCK_SAMPLES = 2000
-#: ``release_time`` returns this when there is no release before the bound
-_NO_RELEASE = -1.0
 #: the values of :func:`rest_route` (module docstring)
-REST_CLOSED_FORM, REST_EXACT_FLOW, REST_SOLVER, REST_NONE = "closed form", "exact flow", "solver", "none"
+REST_EXACT_FLOW, REST_SOLVER, REST_NONE = "exact flow", "solver", "none"
 
 
 def rest_route(problem: Problem) -> str:
     """How the phases at rest of ``problem`` are integrated: one of the ``REST_*`` names (module docstring)."""
-    if problem.compiled is None:
-        return REST_CLOSED_FORM
     if not problem.can_stick:
         return REST_NONE
     return REST_EXACT_FLOW if problem.compiled.rest_affine else REST_SOLVER
@@ -61,16 +51,10 @@ def rest_route(problem: Problem) -> str:
 
 def _release(problem: Problem, run: RunState, rec: Recorder) -> None:
     """The slider slips at ``run.t``: record the transition with its residual ``k s - F(0, q)``."""
-    K, par, y = problem.kernels, problem.par, run.y
     run.phase = SLIDE
-    if problem.compiled is not None:
-        g = float(problem.compiled.release(y, par))
-    else:
-        if problem.quasistatic:
-            y[1] = max(float(K.v_qs(par, y[0], y[2])), 0.0)
-        g = float(K.g_static(par, y[0], y[2]))
+    g = float(problem.compiled.release(run.y, problem.par))
     run.transitions.append(Transition(run.t, "slip", g))
-    rec.point(run.t, y.copy(), False)
+    rec.point(run.t, run.y.copy(), False)
 
 
 def _sample(rec: Recorder, t0: float, t1: float, states, spacing: float) -> None:
@@ -108,8 +92,6 @@ def rest(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V: 
             _release(problem, run, rec)
     elif route == REST_EXACT_FLOW:
         _rest_exact(problem, run, rec, V, t_bound)
-    else:
-        _rest_closed_form(problem, run, rec, V, t_bound)
 
 
 def _rest_exact(problem: Problem, run: RunState, rec: Recorder, V: float, t_bound: float) -> None:
@@ -118,27 +100,6 @@ def _rest_exact(problem: Problem, run: RunState, rec: Recorder, V: float, t_boun
     t1, y1, released, rows = flow.advance(t_bound, release=run.phase != HOLD)
     run.extrema.extend(rows)
     _close(problem, run, rec, flow.state, flow.uniform, t1, y1, released, t_bound)
-
-
-def _rest_closed_form(problem: Problem, run: RunState, rec: Recorder, V: float, t_bound: float) -> None:
-    """:func:`rest` on the paper's kernels: the closed-form phase at rest (module docstring)."""
-    K, par, coupled = problem.kernels, problem.par, problem.coupled
-    s0, z0, t0 = run.y[0], run.y[2], run.t
-    T = t_bound - t0
-    tr = _NO_RELEASE if run.phase == HOLD else float(K.release_time(par, coupled, V, s0, z0, T))
-    released = tr >= 0
-
-    def state_at(tq, s0=s0, z0=z0, t0=t0):
-        """``(s, 0, z)`` at time ``tq`` of the phase, in closed form."""
-        sq, zq = K.stuck_state(par, coupled, V, s0, z0, float(tq) - t0)
-        return np.array([sq, 0.0, zq])
-
-    def states(h, count, t0=t0):
-        """The states at ``t0 + h, ..., t0 + count h``."""
-        return [state_at(t0 + j * h) for j in range(1, count + 1)]
-
-    t1 = t0 + (tr if released else T)
-    _close(problem, run, rec, state_at, states, t1, state_at(t1), released, t_bound)
 
 
 def _close(problem: Problem, run: RunState, rec: Recorder, state_at, states, t1: float, y1: np.ndarray,

@@ -22,6 +22,7 @@ from granfric.simulation.contract import HybridMethod, Problem, RunSpec, Traject
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import METHODS, implementation
 from granfric.simulation.runstate import RunState
+from granfric.simulation.scipy_driver import ScipyMethod, model_problem
 
 DRY = preset("dry")                      # fig:f2 caption
 F4 = DRY.replace(V=500e-6, k=5000.0)     # fig:f4 caption: steady sliding
@@ -39,6 +40,16 @@ def _problem(p, t_end, *, y0=None, phase=None, t_eval=None, drive=None, inertia=
                    t_end=float(t_end), seg_t=seg_t, seg_V=seg_V,
                    hold=np.inf if drive.hold_from is None else drive.hold_from,
                    t_eval=None if t_eval is None else np.asarray(t_eval, float), max_steps=max_steps)
+
+
+def _method_problem(name, p, t_end, *, t_eval=None, drive=None, inertia=True):
+    """The Problem of method ``name`` from rest: by hand on the paper's kernels (:func:`_problem`), or, for scipy's
+    methods, on the model's compiled functions (:func:`~granfric.simulation.scipy_driver.model_problem`)."""
+    if not isinstance(implementation(name), ScipyMethod):
+        return _problem(p, t_end, t_eval=t_eval, drive=drive, inertia=inertia)
+    return model_problem(p, t_end, y0=None, perturbation=0.0, drive=Drive() if drive is None else drive, stick=True,
+                         t_eval=None if t_eval is None else np.asarray(t_eval, float), max_steps=10**7, rtol=1e-8,
+                         inertia=inertia)
 
 
 def _check_contract(tr, problem):
@@ -71,7 +82,8 @@ def test_every_registered_method_is_a_hybrid_method_under_its_name():
 def test_every_method_satisfies_the_contract(name):
     # from rest, z stays 0 while stuck, so the first release is at k V t = F_0 = F_d + beta z_m / R (Sec. II)
     t1 = (DRY.F_d + DRY.beta * DRY.z_m / DRY.R) / (DRY.k * DRY.V)
-    pr = _problem(DRY, 3.0)
+    pr = _method_problem(name, DRY, 3.0)
+    assert pr.phase0 == STUCK
     tr = implementation(name).run(pr, RunSpec())
     _check_contract(tr, pr)
     assert tr.status == ST_OK and tr.message == "success"
@@ -80,11 +92,11 @@ def test_every_method_satisfies_the_contract(name):
     assert all(a != b for a, b in zip(kinds, kinds[1:])) and "stick" in kinds
     # requested output times, the quasi-static system and a held phase
     te = np.linspace(0.0, 3.0, 31)
-    pr = _problem(DRY, 3.0, t_eval=te, drive=Drive(hold_from=2.0))
+    pr = _method_problem(name, DRY, 3.0, t_eval=te, drive=Drive(hold_from=2.0))
     tr = implementation(name).run(pr, RunSpec())
     _check_contract(tr, pr)
     assert tr.transitions[-1].kind == "hold" and tr.transitions[-1].t == 2.0 and tr.stuck[te > 2.0].all()
-    pr = _problem(DRY, 3.0, inertia=False)
+    pr = _method_problem(name, DRY, 3.0, inertia=False)
     _check_contract(implementation(name).run(pr, RunSpec(dt=1e-3)), pr)
 
 
@@ -183,7 +195,7 @@ def test_implicit_jacobian_is_evaluated_at_the_current_drive_velocity(monkeypatc
     and equals the symbolic model's there."""
     V1, V2, t_step = 500e-6, 800e-6, 0.5
     seen = []
-    real_jac = sliding.CompiledSlidingField.jac
+    real_jac = sliding.SlidingField.jac
 
     def jac(self, t, y):
         J = real_jac(self, t, y)
@@ -191,7 +203,7 @@ def test_implicit_jacobian_is_evaluated_at_the_current_drive_velocity(monkeypatc
         assert np.allclose(J, numeric_jacobian(F4.replace(V=self.V), np.asarray(y), True), rtol=1e-12, atol=0.0)
         return J
 
-    monkeypatch.setattr(sliding.CompiledSlidingField, "jac", jac)
+    monkeypatch.setattr(sliding.SlidingField, "jac", jac)
     drive = Drive(segments=((0.0, V1), (t_step, V2)))
     p = F4.replace(V=V1)
     r = simulate(p, 1.0, drive=drive, method="radau", y0=fixed_point_state(p))
@@ -207,13 +219,14 @@ def test_sliding_field_jacobian_equals_the_model_jacobian_at_that_velocity():
     p = F4.replace(V=500e-6)
     y = fixed_point_state(F4.replace(V=V2), -1e-7)
     for inertia in (True, False):
-        pr = _problem(p, 1.0, y0=y, phase=SLIDE, inertia=inertia)
-        fld = sliding.field_for(pr, V2, RunState(t=0.0, y=y.copy(), phase=SLIDE))
-        got = fld.jac(0.0, fld.reduce(y))
-        assert fld.jac_params.V == V2
-        assert np.array_equal(got, numeric_jacobian(p.replace(V=V2), y, inertia))
-        # independent: central differences of the compiled field at V2
-        x = fld.reduce(y)
+        pr = model_problem(p, 1.0, y0=y, perturbation=0.0, drive=Drive(), stick=True, t_eval=None, max_steps=10,
+                           rtol=1e-8, inertia=inertia)
+        x = pr.y0
+        fld = sliding.SlidingField(pr, V2, RunState(t=0.0, y=x.copy(), phase=SLIDE))
+        got = fld.jac(0.0, x)
+        if inertia:
+            assert np.allclose(got, numeric_jacobian(p.replace(V=V2), x, True), rtol=1e-12, atol=0.0)
+        # independent: central differences of the compiled field at V2 (the quasi-static reduction's, in (s, v, z))
         fd = np.empty((x.size, x.size))
         for j in range(x.size):
             h = 1e-6 * max(abs(x[j]), 1e-12)
@@ -226,7 +239,7 @@ def test_sliding_field_jacobian_equals_the_model_jacobian_at_that_velocity():
 # ---------------------------------------------------------------- model= reaches the kernels
 def test_model_reaches_kernels_for_and_the_jacobian(monkeypatch):
     calls = []
-    real_kf, real_nj_s, real_nj_sl = kernels_for, stiff.numeric_jacobian, sliding.numeric_jacobian
+    real_kf, real_nj_s = kernels_for, stiff.numeric_jacobian
 
     def kf(model=None):
         calls.append(("kernels", model))
@@ -241,7 +254,6 @@ def test_model_reaches_kernels_for_and_the_jacobian(monkeypatch):
     monkeypatch.setattr(integ, "kernels_for", kf)
     monkeypatch.setattr(batch_mod, "kernels_for", kf)
     monkeypatch.setattr(stiff, "numeric_jacobian", spy(real_nj_s))
-    monkeypatch.setattr(sliding, "numeric_jacobian", spy(real_nj_sl))
 
     def fps_spy(real):
         def fps(params, dz=0.0, model=None):
