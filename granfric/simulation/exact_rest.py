@@ -50,6 +50,7 @@ first-class function arguments at each call (measured, numba 0.68: about
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -145,9 +146,10 @@ def locate_release(step, field, jacobian, release, y0, f0, par, V, bracket, y, f
     return b
 
 
+@functools.cache
 def _entry(dispatcher):
     """The entry point of the one compilation of ``dispatcher`` (an explicit signature): a call that does not
-    type its arguments (module docstring)."""
+    type its arguments (module docstring); looked up once (``overloads`` hashes numba types at each access)."""
     (cres,) = dispatcher.overloads.values()
     return cres.entry_point
 
