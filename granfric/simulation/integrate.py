@@ -21,7 +21,9 @@ the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), the methods of :
     every other model, the phases at rest by the exact flow of the affine
     field at rest (f2 and f8 at rtol 1e-6 and 1e-10, CPU time, best of 5,
     interleaved, against the kernels' scipy Radau and BDF with their
-    closed-form stuck phase: 0.92-1.02, the same steps to 0.5 %).
+    closed-form stuck phase, two runs on a shared machine: 0.84-1.07, f8 bdf
+    at 1e-6 1.01 and 1.25, 1.06 in a best of 11; the phases at rest are 3 %
+    of the route's CPU time there; the same steps to 0.5 %).
 every other model file, the engine's methods
     the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
     the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`
