@@ -77,6 +77,21 @@ The stiff stepper is ``"radau5"`` at ``rtol <= RADAU_RTOL`` (stage order 3: no
 order reduction at tight tolerances; rate-state-ageing lab k = 450 N/m, 2000 s:
 2.6x faster than rodas4 at rtol 1e-8, 5-11x at 1e-10), else ``"rodas4"``.
 
+Default absolute tolerance (:func:`default_atol`, ``atol=None``)
+----------------------------------------------------------------
+``rtol`` times a scale per column: ``V`` for v; for each state variable ``|q|``
+of steady sliding, or the width of its stated range where that is finite
+(lzh: ``z_m``); for s the larger of ``|s|`` of steady sliding and, in a model
+that can stick, the stretch at which the spring starts the slider from rest,
+``F(0, q_rest) / k`` (:func:`release_stretch`; lzh: ``F_0 / k``, the paper's
+kernels' scale).  Steady sliding's stretch alone collapses where the steady
+friction is small against the static one: on the grazing run of
+``tests/simulation/test_tolerance_honoured.py`` (dry, V = 1e-2 m/s,
+k = 146.8824 N/m, ``|s_c| = 4.98e-5`` m against ``F_0/k = 1.47e-4`` m) dp8's
+error at 9.5 s was 49.9, 170, 78 tolerances at rtol 1e-5, 1e-7, 1e-9 on
+``|s_c|``, and is 42.8, 32.1, 31.6 on this rule (the paper's kernels 21.1, 40.0,
+61.9; each against dp8 at rtol 1e-13).
+
 Range check: a state variable leaving its ``model.ranges`` by more than
 ``max(RANGE_TOL_MIN, RANGE_TOL_RTOLS rtol)`` of the range's width
 (:mod:`granfric.simulation.domain`) at a sample or a located extremum raises
@@ -90,7 +105,7 @@ import math
 import time
 import warnings
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 
 import numpy as np
 import sympy as sp
@@ -177,6 +192,9 @@ RUNAWAY_RATIO = 1e6
 #: an rk4 run without a sample grid keeps every step up to this many; a longer one is sampled on this many evenly
 #: spaced times (as the paper's RK4 kernels stride their steps)
 RK4_MAX_SAMPLES = 2_000_000
+#: parameter sets whose setup is kept (steady sliding, the bounds of the state, the packed values; each a few
+#: hundred bytes): a warm run of one parameter set does no symbolic or lambdified work before the driver
+POINT_CACHE = 1024
 
 
 class CannotStickError(IntegrationError):
@@ -198,22 +216,47 @@ def _bound_functions(model: Model) -> dict[str, object]:
             for name, (lo, hi) in model.ranges.items()}
 
 
+@lru_cache(maxsize=POINT_CACHE)
+def _values(model: Model, p: ModelParams) -> tuple[float, ...]:
+    """The values of ``p`` in ``model.parameter_names`` order (kept per parameter set)."""
+    return tuple(float(p[n]) for n in model.parameter_names)
+
+
+@lru_cache(maxsize=POINT_CACHE)
+def _bounds(model: Model, p: ModelParams) -> tuple[tuple[str, float, float], ...]:
+    """``(name, lo, hi)`` of each state variable with a stated range at ``p`` (kept per parameter set)."""
+    values = _values(model, p)
+    return tuple((name, float(lo), float(hi)) for name, (lo, hi) in
+                 ((name, fn(*values)) for name, fn in _bound_functions(model).items()))  # type: ignore[operator]
+
+
 def state_bounds(model: Model, p: ModelParams) -> dict[str, tuple[float, float]]:
     """``{name: (lo, hi)}`` of each state variable with a stated range (``model.ranges``) at ``p``.
 
     An unbounded side is ``-inf`` / ``+inf``.  No symbolic work per call: the
-    bounds are lambdified once per model.
+    bounds are lambdified once per model and kept per parameter set.
     """
-    values = [p[n] for n in model.parameter_names]
-    return {name: (float(lo), float(hi)) for name, (lo, hi) in
-            ((name, fn(*values)) for name, fn in _bound_functions(model).items())}  # type: ignore[operator]
+    return {name: (lo, hi) for name, lo, hi in _bounds(model, p)}
+
+
+@lru_cache(maxsize=POINT_CACHE)
+def _steady(p: ModelParams) -> np.ndarray:
+    """Steady sliding at ``p`` (:func:`~granfric.analysis.hopf.steady_values`), kept per parameter set, read-only."""
+    y_ss = np.array(steady_values(p)[0], dtype=float)
+    y_ss.flags.writeable = False
+    return y_ss
+
+
+def packed(cf: CompiledField, p: ModelParams) -> np.ndarray:
+    """``par`` of ``p`` for ``cf`` (:meth:`CompiledField.pack`, its values kept per parameter set), a new array."""
+    return np.array(_values(cf.model, p))
 
 
 def _spectrum_at(cf: CompiledField, y, par: np.ndarray, V: float) -> np.ndarray:
     """Eigenvalues of the compiled Jacobian of the sliding field at ``y``, drive velocity ``V`` (empty where it is
     not finite)."""
     J = np.empty((cf.n, cf.n))
-    cf.slide_jac(np.ascontiguousarray(y, dtype=float), par, float(V), J)
+    cf.slide_jac(np.array(y, dtype=float), par, float(V), J)
     return np.linalg.eigvals(J) if np.all(np.isfinite(J)) else np.zeros(0, dtype=complex)
 
 
@@ -223,9 +266,8 @@ def _steady_spectrum(model: Model, p: ModelParams, V: float, inertia: bool = Tru
     (:func:`~granfric.model.quasistatic.quasistatic`) less its eigenvalue nearest 0: the force balance is a first
     integral of that field, whose Jacobian has the eigenvalue 0 in its direction."""
     q = p if p["V"] == V else p.replace(V=V)
-    y_ss, _route = steady_values(q)
     cf = compiled_field(model if inertia else quasistatic(model))
-    lam = _spectrum_at(cf, y_ss, cf.pack(q), V)
+    lam = _spectrum_at(cf, _steady(q), packed(cf, q), V)
     return lam if inertia or lam.size == 0 else np.delete(lam, np.argmin(np.abs(lam)))
 
 
@@ -296,13 +338,26 @@ def resolve_method(model: Model, p: ModelParams, method: str = "auto", rtol: flo
     return method if method != "auto" else auto_choice(model, p, rtol, periodic=periodic, inertia=inertia)[0]
 
 
-def default_atol(model: Model, p: ModelParams, y_ss: np.ndarray, rtol: float) -> np.ndarray:
-    """``rtol`` times a scale per column: ``|s|`` and ``|q|`` of steady sliding, ``V`` for v.
+@lru_cache(maxsize=POINT_CACHE)
+def release_stretch(model: Model, p: ModelParams) -> float:
+    """``|F(0, q)| / k`` at the rest state ``q`` (:func:`rest_state`) of a model that can stick: the spring
+    stretch at which the slider starts from rest (lzh: ``F_0 / k``, ``F_0 = F_d + beta z_m / R``); 0 where it
+    is not finite or the model cannot stick."""
+    if not model.can_stick:
+        return 0.0
+    with np.errstate(all="ignore"):
+        F0 = float(_force_balance(model)[0](0.0, *rest_state(model, p)[2:], *_values(model, p)))
+    return abs(F0) / p["k"] if math.isfinite(F0) else 0.0
 
-    A state variable with a finite range uses the range's width instead
-    (lzh: ``z_m``); a zero scale falls back to 1 in the variable's unit.
+
+def default_atol(model: Model, p: ModelParams, y_ss: np.ndarray, rtol: float) -> np.ndarray:
+    """``rtol`` times a scale per column (module docstring, "Default absolute tolerance"): for s the larger of
+    ``|s|`` of steady sliding and :func:`release_stretch`, ``V`` for v, ``|q|`` of steady sliding for each state
+    variable, or the width of its range where that is finite (lzh: ``z_m``); a zero scale falls back to 1 in the
+    variable's unit.
     """
     scale = np.abs(np.asarray(y_ss, dtype=float)).copy()
+    scale[0] = max(scale[0], release_stretch(model, p))
     scale[1] = p["V"]
     for name, (lo, hi) in state_bounds(model, p).items():
         if math.isfinite(lo) and math.isfinite(hi) and hi > lo:
@@ -403,7 +458,7 @@ def _initial_state(model: Model, p: ModelParams, y0, perturbation: float, inerti
     """``(y0, y_ss)``: the checked initial state (default: steady sliding, s scaled) and steady sliding; without
     inertia its v from the force balance (:func:`quasistatic_velocity`); without events (``stick`` False) v may
     be negative in a model that can stick (whose friction is finite at v <= 0)."""
-    y_ss, _route = steady_values(p)
+    y_ss = _steady(p)
     if y0 is None:
         y = np.array(y_ss, dtype=float)
         y[0] *= 1.0 + float(perturbation)
@@ -434,14 +489,16 @@ def _initial_phase(cf, par: np.ndarray, y: np.ndarray, hold_from: float, stick: 
 
 
 # --------------------------------------------------------------------------- outcome
-def _range_bounds(model: Model, p: ModelParams, rtol: float) -> list[tuple[int, str, float, float, float]]:
-    """``(column, name, lo, hi, tol)`` of each state variable with a stated range."""
+@lru_cache(maxsize=POINT_CACHE)
+def _range_bounds(model: Model, p: ModelParams, rtol: float) -> tuple[tuple[int, str, float, float, float], ...]:
+    """``(column, name, lo, hi, tol)`` of each state variable with a stated range (kept per parameter set and
+    ``rtol``)."""
     out = []
-    for name, (lo, hi) in state_bounds(model, p).items():
+    for name, lo, hi in _bounds(model, p):
         width = hi - lo if math.isfinite(hi - lo) else max(abs(b) for b in (lo, hi) if math.isfinite(b))
         tol = max(RANGE_TOL_MIN, RANGE_TOL_RTOLS * rtol) * (width or 1.0)
         out.append((2 + model.state.index(name), name, lo, hi, tol))
-    return out
+    return tuple(out)
 
 
 def range_warnings(p: ModelParams, rtol: float | None, t: np.ndarray, y: np.ndarray, on_range: str = "raise") \
@@ -466,6 +523,19 @@ def range_warnings(p: ModelParams, rtol: float | None, t: np.ndarray, y: np.ndar
         warnings.warn(msg, RangeWarning, stacklevel=4)
         out.append(msg)
     return tuple(out)
+
+
+def _range_check(p: ModelParams, rtol: float | None, r: driver.HybridRun, extrema: Extrema, on_range: str) \
+        -> tuple[str, ...]:
+    """:func:`range_warnings` of the samples and located extrema of ``r``, merged in time order
+    (:func:`~granfric.simulation.result.merge_known_states`) only when one of them lies outside a range by more
+    than its tolerance (the common case, every one inside, is one min and max per bounded column)."""
+    rt = RANGE_TOL_MIN / RANGE_TOL_RTOLS if rtol is None else rtol
+    inside = all(a.size == 0 or (float(a.min()) >= lo - tol and float(a.max()) <= hi + tol)
+                 for col, _name, lo, hi, tol in _range_bounds(p.model, p, rt) for a in (r.y[:, col], extrema.y[:, col]))
+    if inside:
+        return ()
+    return range_warnings(p, rtol, *merge_known_states(r.t, r.y, extrema.t, extrema.y), on_range)
 
 
 def _cannot_stick_text(model: Model, t: float, what: str) -> str:
@@ -605,7 +675,7 @@ def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method
         raise ParameterError(f"atol = {atol!r}: need finite values > 0 (scalar or one per column)")
     range_warnings(p, rtol, np.zeros(1), y[None, :], "raise")
     cf = compiled_field(model if inertia else quasistatic(model))
-    par = cf.pack(p)
+    par = packed(cf, p)
     seg_t, seg_V = drive.table(p["V"])
     if not inertia:
         par[model.parameter_names.index("V")] = float(np.max(np.abs(seg_V)))
@@ -679,18 +749,25 @@ def _start(model: Model, p: ModelParams, y0, rtol: float, inertia: bool = True) 
     return y
 
 
+def _at_times(t: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Which entries of ``t`` equal one of ``times`` (non-decreasing)."""
+    i = np.minimum(np.searchsorted(times, t), max(times.size - 1, 0))
+    return times[i] == t if times.size else np.zeros(t.size, dtype=bool)
+
+
 def engine_extrema(r: driver.HybridRun, y0: np.ndarray) -> Extrema:
     """The located extrema of every state column of ``r`` and the states at its phase boundaries (start, events,
     end)."""
     n = y0.size
     bnd = r.ev_kind < EV_SECTION
-    ext = (r.ev_kind == EV_EXTREMUM) & ~np.isin(r.ev_t, r.ev_t[bnd])   # one at a phase boundary is the boundary
-    codes = [extremum_column(int(c)) for c in r.ev_residual[ext]]
+    ext = (r.ev_kind == EV_EXTREMUM) & ~_at_times(r.ev_t, r.ev_t[bnd])   # one at a phase boundary is the boundary
+    codes = r.ev_residual[ext].astype(np.int64)
     t = np.concatenate([[0.0], r.ev_t[ext], r.ev_t[bnd], r.t[-1:]])
     y = np.concatenate([y0[None, :n], r.ev_y[ext][:, :n], r.ev_y[bnd][:, :n], r.y[-1:, :n]])
-    var = np.array([-1] + [c[0] for c in codes] + [-1] * (int(bnd.sum()) + min(1, r.t.size)), dtype=np.int64)
-    kind = np.array([EXT_BOUNDARY] + [c[1] for c in codes] + [EXT_BOUNDARY] * (int(bnd.sum()) + min(1, r.t.size)),
-                    dtype=np.int64)
+    m = int(bnd.sum()) + min(1, r.t.size)
+    var = np.concatenate([[-1], codes // 2, np.full(m, -1)]).astype(np.int64)
+    kind = np.concatenate([[EXT_BOUNDARY], np.where(codes % 2 == 1, EXT_MAX, EXT_MIN),
+                           np.full(m, EXT_BOUNDARY)]).astype(np.int64)
     order = np.argsort(t, kind="stable")
     return Extrema(t=t[order], y=y[order], var=var[order], kind=kind[order])
 
@@ -737,7 +814,7 @@ def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: 
                    int(max_steps), s.vtol, float(max_step), s.lo if stop else None, s.hi if stop else None, dt=step,
                    stick=s.stick)
     extrema = engine_extrema(r, s.y0)
-    found = range_warnings(p, None if step else s.rtol, *merge_known_states(r.t, r.y, extrema.t, extrema.y), on_range)
+    found = _range_check(p, None if step else s.rtol, r, extrema, on_range)
     if r.status not in (ST_MAXSTEPS, ST_CHATTER):    # the engine's own codes (ST_CANNOT_STICK, ...) raise here
         if not s.inertia:
             _check_quasistatic(s, r)

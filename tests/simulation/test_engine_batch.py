@@ -52,7 +52,8 @@ def _single(cf, par, y0, atol, V, t_end, method, max_steps=10_000_000):
 
 
 def _reference_row(r, t_from, t_mid):
-    """The summary columns read by numpy from the samples and events of one run."""
+    """The summary columns read by numpy from the samples and events of one run (a window without samples: the
+    min +inf and the max -inf, where the batch's accumulator starts)."""
     v, s, t = r.y[:, 1], r.y[:, 0], r.t
     early, late, after = (t >= t_from) & (t <= t_mid), t >= t_mid, t >= t_from
     ext = (r.ev_kind == EV_EXTREMUM) & (r.ev_t >= t_from)
@@ -60,10 +61,10 @@ def _reference_row(r, t_from, t_mid):
     vmax_ext = r.ev_t[ext & (r.ev_residual == X_V_MAX)]
     marks = slips if slips.size >= 2 else vmax_ext
     return {
-        B.S_VMIN_E: v[early].min(), B.S_VMAX_E: v[early].max(), B.S_N_E: early.sum(),
-        B.S_VMIN_L: v[late].min(), B.S_VMAX_L: v[late].max(), B.S_N_L: late.sum(),
-        B.S_VMAX: max(v[after].max(), r.ev_y[ext & (r.ev_residual >= X_V_MIN), 1].max(initial=-np.inf)),
-        B.S_SMIN: min(s[after].min(), r.ev_y[ext & (r.ev_residual < X_V_MIN), 0].min(initial=np.inf)),
+        B.S_VMIN_E: v[early].min(initial=np.inf), B.S_VMAX_E: v[early].max(initial=-np.inf), B.S_N_E: early.sum(),
+        B.S_VMIN_L: v[late].min(initial=np.inf), B.S_VMAX_L: v[late].max(initial=-np.inf), B.S_N_L: late.sum(),
+        B.S_VMAX: max(v[after].max(initial=-np.inf), r.ev_y[ext & (r.ev_residual >= X_V_MIN), 1].max(initial=-np.inf)),
+        B.S_SMIN: min(s[after].min(initial=np.inf), r.ev_y[ext & (r.ev_residual < X_V_MIN), 0].min(initial=np.inf)),
         B.S_N_STICK: np.sum((r.ev_kind == EV_STICK) & (r.ev_t >= t_from)), B.S_N_SLIP: slips.size,
         B.S_REST_LATE: float(np.any(r.ev_t[r.ev_kind < 3] >= t_mid) or np.any(r.phase[late] == STUCK)),
         B.S_PERIOD: np.mean(np.diff(marks)) if marks.size >= 2 else np.nan,

@@ -6,7 +6,10 @@ the field at rest (the exact flow :func:`~granfric.simulation.engine.affine.affi
 where that field is affine, :attr:`~granfric.simulation.engine.field_code.CompiledField.rest_affine`,
 else the stepper of ``method``; for ``rk4`` the model's own RK4 steps, :func:`_steppers`), grows a buffer that fills (by
 :data:`BUFFER_GROWTH`, the run repeated) and returns the samples and events as
-a :class:`HybridRun`.
+a :class:`HybridRun`.  It calls the driver's compiled entry (:func:`compiled_entry`), not its dispatcher:
+the dispatcher types every argument at each call (some 75 us of a run's Python on f2, most of it the eight
+first-class functions), the entry unboxes each by the one signature, so :func:`run` hands it arrays of exactly
+the signature's dtype, dimension and layout.
 
 :func:`run_batch` runs many points of one model in one compiled, parallel call
 (:mod:`granfric.simulation.engine.batch`) and returns a summary per point, a
@@ -14,6 +17,7 @@ a :class:`HybridRun`.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -29,7 +33,7 @@ if TYPE_CHECKING:
     from granfric.simulation.engine.variational import CompiledVariational
 
 __all__ = ["BLOCK_STEPPERS", "BUFFER_GROWTH", "FIXED_STEPPERS", "INTERNAL_STEPPERS", "STEPPERS", "BatchRun",
-           "HybridRun", "Stepper", "run", "run_batch", "stick_mode"]
+           "HybridRun", "Stepper", "compiled_entry", "run", "run_batch", "stick_mode"]
 
 #: first capacities of the samples and the events; each grows by BUFFER_GROWTH when it fills, and the run is
 #: then repeated, so the first capacity is large (np.empty reserves it; only the pages written are used):
@@ -159,6 +163,15 @@ def stick_mode(can_stick: bool, stick: bool = True) -> int:
     return H.CAN_STICK if can_stick else H.CANNOT_STICK
 
 
+@functools.cache
+def compiled_entry(dispatcher):
+    """The compiled entry point of ``dispatcher`` (a numba dispatcher of one explicit signature): called from
+    Python it unboxes each argument by that signature without typing it, so the caller passes exactly its types
+    (numba checks an array's item size only; a wrong dtype, dimension or layout is read as if it were right)."""
+    (cres,) = dispatcher.overloads.values()
+    return cres.entry_point
+
+
 def _model_functions(cf, entry: bool = False) -> tuple:
     """The pointer forms of ``cf``'s sliding field and Jacobian, field at rest and Jacobian, release function (as
     first-class functions, :func:`~granfric.simulation.engine.signatures.first_class` of ``entry``)."""
@@ -228,10 +241,13 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
     step, rest_step = _steppers(cf, st)
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf)
     jump = first_class(H.no_jump if jump is None else pointer_form(jump))
-    grid = np.empty(0) if t_eval is None else np.ascontiguousarray(t_eval, dtype=float)
+    grid = np.empty(0) if t_eval is None else np.ascontiguousarray(np.ravel(t_eval), dtype=float)
+    par, y0, atol = (np.ascontiguousarray(np.ravel(x), dtype=float) for x in (par, y0, atol))
+    seg_t, seg_V = (np.ascontiguousarray(np.ravel(x), dtype=float) for x in (seg_t, seg_V))
+    hybrid = compiled_entry(H.run_hybrid)
     n = y0.size
-    lo = np.full(n, -np.inf) if lo is None else np.ascontiguousarray(lo, dtype=float)
-    hi = np.full(n, np.inf) if hi is None else np.ascontiguousarray(hi, dtype=float)
+    lo = np.full(n, -np.inf) if lo is None else np.ascontiguousarray(np.ravel(lo), dtype=float)
+    hi = np.full(n, np.inf) if hi is None else np.ascontiguousarray(np.ravel(hi), dtype=float)
     sec_v, sec_n, sec_t0 = (0.0, 0, 0.0) if section is None else (float(section[0]), int(section[1]),
                                                                    float(section[2]))
     cap_out = _output_capacity(grid.size, float(t_end), fixed_dt, int(max_steps))
@@ -242,15 +258,10 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
             np.empty(cap_ev)
         counts = np.zeros(N_COUNTS, dtype=np.int64)
         info = np.zeros(H.N_INFO, dtype=np.int64)
-        t_last = H.run_hybrid(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release, jump,
-                              stick_mode(cf.model.can_stick, stick), par,
-                              np.ascontiguousarray(y0, dtype=float), int(phase0),
-                              float(t_end), float(rtol), np.ascontiguousarray(atol, dtype=float), float(h_max),
-                              fixed_dt,
-                              np.ascontiguousarray(seg_t, dtype=float), np.ascontiguousarray(seg_V, dtype=float),
-                              float(hold_from), grid, float(vtol), int(max_steps), lo, hi, sec_v, sec_n, sec_t0,
-                              out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info,
-                              _NO_ACC)
+        t_last = hybrid(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release, jump,
+                        stick_mode(cf.model.can_stick, stick), par, y0, int(phase0), float(t_end), float(rtol), atol,
+                        float(h_max), fixed_dt, seg_t, seg_V, float(hold_from), grid, float(vtol), int(max_steps), lo,
+                        hi, sec_v, sec_n, sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, _NO_ACC)
         if info[H.I_STATUS] != ST_EVBUF:
             break
         if info[H.I_EVENTS] >= cap_ev:
