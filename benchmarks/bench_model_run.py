@@ -19,11 +19,14 @@ after a warm-up call, so compilation and sympy work are not counted):
     spring stretch there, where the spring force is largest (``ds/dt = V - v = 0``).
 ``f2``, ``f8``
     the ``lzh`` model file through the engine against the paper's generated
-    kernels (``granfric.simulate``) with the same method at rtol 1e-10 (f2:
-    ``dp8`` and ``rodas4``, the 20 s scene; f8: ``rodas4``, 8000 s of the wet
-    parameters), both started at rest and compacted, called in turn; and the
-    slip times' largest difference; f2 also with the fixed-step ``rk4`` of both
-    (dt 1e-4 s, every step a sample).  Ratios of CPU times.
+    kernels (``granfric.simulate``) with the same method (f2: ``dp8`` at rtol
+    1e-6 and 1e-10, ``rodas4`` at 1e-10, the 20 s scene; f8: ``rodas4`` at
+    1e-10, 8000 s of the wet parameters), both started at rest and compacted,
+    called in turn; and the slip times' largest difference; f2 also with the
+    fixed-step ``rk4`` of both (dt 1e-4 s, every step a sample).  Ratios of CPU
+    times.  The whole call is timed on both sides: the engine's Python around
+    its compiled driver (setup, range check, result) counts, as the kernels'
+    does.
 """
 from __future__ import annotations
 
@@ -149,19 +152,20 @@ def _interleaved(fa, fb, repeat: int):
 LZH_CASES = {"f2": ("dry", 110e-6, 135.0, 20.0), "f8": ("wet", 0.2e-6, 110.0, 8000.0)}
 
 
-def _lzh_case(lzh, name: str, V: float, k: float, t_end: float, method: str, repeat: int) -> str:
-    """One line: the engine on the lzh file against the paper's kernels, same method, at rest, rtol 1e-10 (the
+def _lzh_case(lzh, name: str, V: float, k: float, t_end: float, method: str, repeat: int,
+              rtol: float = 1e-10) -> str:
+    """One line: the engine on the lzh file against the paper's kernels, same method, at rest, ``rtol`` (the
     engine's side through :func:`~granfric.simulation.model_run.simulate_model`: :func:`granfric.simulate` sends
     the lzh file's dp8 and rodas4 runs to the kernels)."""
     p = lzh.values(name, V=V, k=k)
     (t_eng, run), (t_ker, res) = _interleaved(
-        lambda: simulate_model(lzh, p, t_end, y0=(0.0, 0.0, 0.0), rtol=1e-10, method=method),
-        lambda: simulate(preset(name, V=V, k=k), t_end, method=method, rtol=1e-10), repeat)
+        lambda: simulate_model(lzh, p, t_end, y0=(0.0, 0.0, 0.0), rtol=rtol, method=method),
+        lambda: simulate(preset(name, V=V, k=k), t_end, method=method, rtol=rtol), repeat)
     slips = run.event_times("slip")
     ref = np.array([t for t, kind in res.transitions if kind == "slip"])
     diff = (f"slip times: {slips.size}, largest relative difference {np.max(np.abs(slips / ref - 1)):.2e}"
             if slips.size == ref.size else f"slips: {slips.size} against {ref.size}")
-    return (f"  {method:6s} engine (lzh model file) {t_eng * 1e3:8.2f} ms {run.n_steps:7d} steps; "
+    return (f"  {method:6s} rtol {rtol:<5g} engine (lzh model file) {t_eng * 1e3:8.2f} ms {run.n_steps:7d} steps; "
             f"paper kernels {t_ker * 1e3:8.2f} ms {res.stats['n_steps']:7d} steps; "
             f"ratio engine / paper {t_eng / t_ker:.2f}; {diff}")
 
@@ -191,10 +195,11 @@ def _rk4_case(lzh, name: str, V: float, k: float, t_end: float, repeat: int) -> 
 def lzh_cases(args) -> None:
     lzh = load_model("lzh")
     for case, (name, V, k, t_end) in LZH_CASES.items():
-        print(f"{case} ({name}, V = {V:g} m/s, k = {k:g} N/m, at rest, {t_end:g} s), rtol 1e-10, "
+        print(f"{case} ({name}, V = {V:g} m/s, k = {k:g} N/m, at rest, {t_end:g} s), "
               f"best of {args.repeat}, interleaved, CPU time")
-        for method in ("dp8", "rodas4") if case == "f2" else ("rodas4",):
-            print(_lzh_case(lzh, name, V, k, t_end, method, args.repeat))
+        runs = (("dp8", 1e-6), ("dp8", 1e-10), ("rodas4", 1e-10)) if case == "f2" else (("rodas4", 1e-10),)
+        for method, rtol in runs:
+            print(_lzh_case(lzh, name, V, k, t_end, method, args.repeat, rtol))
         if case == "f2":
             print(_rk4_case(lzh, name, V, k, t_end, args.repeat))
 

@@ -525,15 +525,19 @@ def range_warnings(p: ModelParams, rtol: float | None, t: np.ndarray, y: np.ndar
     return tuple(out)
 
 
+def _inside(p: ModelParams, rtol: float | None, *states: np.ndarray) -> bool:
+    """Every row of each of ``states`` within every stated range, its tolerance included (as
+    :func:`range_warnings` tests them): one min and max per bounded column."""
+    rt = RANGE_TOL_MIN / RANGE_TOL_RTOLS if rtol is None else rtol
+    return all(a.size == 0 or (float(a.min()) >= lo - tol and float(a.max()) <= hi + tol)
+               for col, _name, lo, hi, tol in _range_bounds(p.model, p, rt) for a in (y[:, col] for y in states))
+
+
 def _range_check(p: ModelParams, rtol: float | None, r: driver.HybridRun, extrema: Extrema, on_range: str) \
         -> tuple[str, ...]:
     """:func:`range_warnings` of the samples and located extrema of ``r``, merged in time order
-    (:func:`~granfric.simulation.result.merge_known_states`) only when one of them lies outside a range by more
-    than its tolerance (the common case, every one inside, is one min and max per bounded column)."""
-    rt = RANGE_TOL_MIN / RANGE_TOL_RTOLS if rtol is None else rtol
-    inside = all(a.size == 0 or (float(a.min()) >= lo - tol and float(a.max()) <= hi + tol)
-                 for col, _name, lo, hi, tol in _range_bounds(p.model, p, rt) for a in (r.y[:, col], extrema.y[:, col]))
-    if inside:
+    (:func:`~granfric.simulation.result.merge_known_states`) only when one of them lies outside (:func:`_inside`)."""
+    if _inside(p, rtol, r.y, extrema.y):
         return ()
     return range_warnings(p, rtol, *merge_known_states(r.t, r.y, extrema.t, extrema.y), on_range)
 
@@ -673,7 +677,8 @@ def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method
         np.asarray(atol, dtype=float), (n,)).copy()
     if not np.all(np.isfinite(tol) & (tol > 0)):
         raise ParameterError(f"atol = {atol!r}: need finite values > 0 (scalar or one per column)")
-    range_warnings(p, rtol, np.zeros(1), y[None, :], "raise")
+    if not _inside(p, rtol, y[None, :]):
+        range_warnings(p, rtol, np.zeros(1), y[None, :], "raise")
     cf = compiled_field(model if inertia else quasistatic(model))
     par = packed(cf, p)
     seg_t, seg_V = drive.table(p["V"])
