@@ -11,10 +11,19 @@ the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), the methods of :
     (:func:`_run_kernels`), ``stick=False`` and ``"rk4"`` included, until the
     compiled engine matches them.  f2 (``preset("dry")``, 20 s, rtol 1e-10,
     CPU time, best of 11): on the engine rodas4 spends 15.4 ms in its driver
-    alone against the kernels' 12.5 ms run (34107 and 34010 steps); dp8 3.6 ms
-    in the driver and 1.2 ms around it against 4.3 ms; rk4 18 ms and 7 ms
-    against 18-25 ms; and dp8's phase error on a lightly damped grazing run
-    reaches 170 tolerances at rtol 1e-7 (the kernels' 40; test_tolerance_honoured).
+    alone against the kernels' 12.5 ms run (34107 and 34010 steps); rk4 18 ms and 7 ms
+    against 18-25 ms.  ``"auto"`` stays: on the engine it chooses radau5 for
+    f8 at rtol 1e-10 (8000 s of the wet preset), 2.4x the kernels' rodas4
+    (18.8 against 7.9 ms), and rodas4 at 1e-6, 1.16x.
+    ``"dp8"`` stays: the whole call timed on both sides (``benchmarks/bench_model_run.py``,
+    CPU, best of 31, five rounds) takes 1.01-1.05 of the kernels' time at rtol 1e-10
+    (8688 and 8620 steps), 1.06-1.13 at 1e-6 (2236 and 2190 steps), where the engine
+    takes 37,500 field evaluations to the kernels' 33,600: 598 sub-steps to 282, as
+    it locates every extremum on sub-steps where the kernels keep the cubic Hermite
+    guess when it lies within 2 error scales; its fixed cost is 180 us against the
+    kernels' 100 us.  Its phase error on test_tolerance_honoured's lightly damped
+    grazing run is 42.8, 32.1, 31.6 tolerances at rtol 1e-5, 1e-7, 1e-9 with the
+    engine's default atol (the kernels' 21.1, 40.0, 61.9).
     ``"radau5"``, which the kernels do not have, runs on the engine (with or
     without inertia, with or without events); scipy's ``"rk45"``, ``"dop853"``,
     ``"radau"`` and ``"bdf"`` run on the model's compiled functions, as for
