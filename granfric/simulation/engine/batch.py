@@ -4,8 +4,8 @@
 driver :func:`~granfric.simulation.engine.hybrid.run_hybrid` with the point's
 packed parameters, start state and phase, duration, tolerances, drive and
 state bounds, exactly as one run of
-:func:`granfric.simulation.engine.driver.run` would (the same steps, events
-and samples).  No trajectory is kept: every sample (every accepted step and
+:func:`granfric.simulation.engine.driver.run` would (the same steps, events, located
+extrema and samples).  No trajectory is kept: every sample (every accepted step and
 every event) is folded into the driver's accumulator (``A_*`` of
 :mod:`~granfric.simulation.engine.hybrid`), the events go to a buffer of the
 point's own, and both are reduced to one row of the summary matrix (columns

@@ -45,8 +45,15 @@ sample.  Events are located on the phase stepper's own sub-steps: the event
 function at ``tau`` is evaluated on one step of length ``tau`` from the step's
 start, and the root is bracketed by the Illinois method; the output samples of
 a grid ``t_eval`` are sub-steps too, so every sample and event has the
-stepper's own accuracy.  Without a grid every accepted step is a
-sample.  Step-size control: ``h_new = h min(5, max(0.2, 0.9 err^(-1/(order + 1))))``,
+stepper's own accuracy.  An extremum is first guessed on the piece's cubic
+Hermite interpolant (the states and rates at its ends): where the cubic's
+excursion beyond the ends is within :data:`EXCURSION_SCALES` error scales
+``atol_j + rtol |y_j|`` of the column, the guess is kept (its value is then
+within the tolerance; near a stable fixed point the rates are round-off, which
+sub-steps would resolve as noise), else it is located on sub-steps (f2 at rtol
+1e-6 with dp8: 361 sub-steps instead of 598, 35,200 field evaluations instead
+of 38,000).  Without a grid every accepted step is a sample.
+Step-size control: ``h_new = h min(5, max(0.2, 0.9 err^(-1/(order + 1))))``,
 ``h_new = 5 h`` after a step whose error norm is 0 (every step of the exact
 flow), at most ``h_max``.  With a fixed step ``dt > 0`` (a method without an
 error estimate, :mod:`~granfric.simulation.engine.rk4`) every step is ``dt``,
@@ -165,6 +172,9 @@ MAX_ZERO_PHASES = 4
 MAX_ITER = 80
 #: a sub-step whose error norm exceeds this is retaken in pieces (:func:`_substep`), at most 2**MAX_HALVINGS
 SUBSTEP_MAX_ERR, MAX_HALVINGS = 1.0, 12
+#: an extremum whose cubic Hermite guess lies within this many error scales beyond its piece's ends is taken
+#: from the cubic (:func:`_hermite_extremum`), else located on sub-steps (the paper's kernels' rule)
+EXCURSION_SCALES = 2.0
 #: step-size factors: safety, largest growth, largest shrink
 SAFETY, GROW, SHRINK = 0.9, 5.0, 0.2
 #: event kinds recorded (numbers of :data:`granfric.simulation.codes.EVENT_NAMES`, and the section crossing)
@@ -389,6 +399,38 @@ def _record(ev_t, ev_k, ev_y, ev_r, info, t, kind, y, residual):
     return True
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _hermite(a, b, fa, fb, h, th):
+    """The cubic Hermite interpolant of values ``a``, ``b`` and rates ``fa``, ``fb`` at the ends of a piece of
+    length ``h``, at ``th h`` (``0 <= th <= 1``)."""
+    u = 1.0 - th
+    return (1.0 + 2.0 * th) * u * u * a + th * u * u * h * fa + th * th * (3.0 - 2.0 * th) * b - th * th * u * h * fb
+
+
+@njit(cache=True, error_model="numpy")
+def _hermite_extremum(y, f, ys, fs, tau, j, rtol, atol, yx):
+    """``tau`` of the extremum of column ``j`` in a sliding piece of length ``tau`` from ``(y, f)`` to ``(ys, fs)``
+    (its rate turns) from the piece's cubic Hermite interpolant, with the state there in ``yx``; -1 where the
+    cubic's excursion beyond the piece's ends exceeds :data:`EXCURSION_SCALES` error scales
+    ``atol_j + rtol |y_j|`` (module docstring: the extremum is then located on sub-steps)."""
+    a, b, da, db = y[j], ys[j], tau * f[j], tau * fs[j]
+    A = 6.0 * (a - b) + 3.0 * (da + db)        # d/dth of the cubic: A th^2 + B th + C, signs of da, db at the ends
+    B = -6.0 * (a - b) - 4.0 * da - 2.0 * db
+    q = -0.5 * (B + math.copysign(math.sqrt(max(B * B - 4.0 * A * da, 0.0)), B))
+    th = q / A if A != 0.0 else -1.0
+    if not 0.0 < th < 1.0:
+        th = da / q if q != 0.0 else -1.0
+    if not 0.0 < th < 1.0:
+        return -1.0
+    x = _hermite(a, b, f[j], fs[j], tau, th)
+    excursion = x - max(a, b) if f[j] > 0.0 else min(a, b) - x
+    if excursion > EXCURSION_SCALES * (atol[j] + rtol * max(abs(a), abs(b))):
+        return -1.0
+    for k in range(y.size):
+        yx[k] = _hermite(y[k], ys[k], f[k], fs[k], tau, th)
+    return th * tau
+
+
 @njit(cache=True, error_model="numpy")
 def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx, work, counts, info, t, ev_t, ev_k,
              ev_y, ev_r, m):
@@ -399,22 +441,28 @@ def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx,
     if f[1] > 0.0 > fs[1] or f[1] < 0.0 < fs[1]:
         vmax = f[1] > 0.0
         kind, fa, fb = (4, f[1], fs[1]) if vmax else (1, -f[1], -fs[1])
-        tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work, counts,
-                     info, t, 0.0)
+        tx = _hermite_extremum(y, f, ys, fs, tau, 1, rtol, atol, yx)
+        if tx < 0.0:
+            tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work, counts,
+                         info, t, 0.0)
         ok = _record(ev_t, ev_k, ev_y, ev_r, info, t + tx, EV_EXTREMUM, yx, X_V_MAX if vmax else X_V_MIN)
     if y[1] < V <= ys[1] or y[1] > V >= ys[1]:
         smax = y[1] < V
         kind, fa, fb = (3, V - y[1], V - ys[1]) if smax else (5, y[1] - V, ys[1] - V)
-        tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work, counts,
-                     info, t, V)
+        tx = _hermite_extremum(y, f, ys, fs, tau, 0, rtol, atol, yx)
+        if tx < 0.0:
+            tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work, counts,
+                         info, t, V)
         ok = ok and _record(ev_t, ev_k, ev_y, ev_r, info, t + tx, EV_EXTREMUM, yx, X_S_MAX if smax else X_S_MIN)
     for j in range(2, m):
         if f[j] > 0.0 > fs[j] or f[j] < 0.0 < fs[j]:
             qmax = f[j] > 0.0
             kind = _KIND_Q + 2 * (j - 2) + (0 if qmax else 1)
             fa, fb = (f[j], fs[j]) if qmax else (-f[j], -fs[j])
-            tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work,
-                         counts, info, t, 0.0)
+            tx = _hermite_extremum(y, f, ys, fs, tau, j, rtol, atol, yx)
+            if tx < 0.0:
+                tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work,
+                             counts, info, t, 0.0)
             ok = ok and _record(ev_t, ev_k, ev_y, ev_r, info, t + tx, EV_EXTREMUM, yx, 2 * j + (1 if qmax else 0))
     return ok
 
