@@ -156,12 +156,21 @@ def test_batch_rejects_an_empty_grid():
 # ---------------------------------------------------------------- tolerances in stats
 def test_rtol_and_atol_are_recorded_in_stats():
     r = simulate(DRY, 1.0, method="dop853", rtol=1e-7)
-    # default scales (s, v, z): steady sliding's stretch, V, the width z_m of z's range; steady sliding from
-    # Eq. (3) at dz/dt = 0, z_c = V eta z_m / (R + V eta), and Eq. (2), k s_c = F_d + (beta + nu V)(z_m - z_c)/R
+    # default scales (s, v, z): for s the larger of steady sliding's stretch and the stretch F_0/k that starts
+    # the slider from rest, compacted (Eq. 2 at v = 0, z = 0: F_0 = F_d + beta z_m/R), V, the width z_m of z's
+    # range; steady sliding from Eq. (3) at dz/dt = 0, z_c = V eta z_m / (R + V eta), and Eq. (2),
+    # k s_c = F_d + (beta + nu V)(z_m - z_c)/R
     z_c = DRY.V * DRY.eta * DRY.z_m / (DRY.R + DRY.V * DRY.eta)
     s_c = (DRY.F_d + (DRY.beta + DRY.nu * DRY.V) * (DRY.z_m - z_c) / DRY.R) / DRY.k
+    s_0 = (DRY.F_d + DRY.beta * DRY.z_m / DRY.R) / DRY.k
+    assert s_0 > s_c                                   # the dry preset: the release stretch sets the scale
     assert r.stats["rtol"] == 1e-7
-    assert np.allclose(r.stats["atol"], 1e-7 * np.array([s_c, DRY.V, DRY.z_m]), rtol=1e-13, atol=0)
+    assert np.allclose(r.stats["atol"], 1e-7 * np.array([max(s_c, s_0), DRY.V, DRY.z_m]), rtol=1e-13, atol=0)
+    fast = DRY.replace(V=1e-2)                         # steady sliding's stretch is 3 times smaller there
+    z_c = fast.V * fast.eta * fast.z_m / (fast.R + fast.V * fast.eta)
+    s_c = (fast.F_d + (fast.beta + fast.nu * fast.V) * (fast.z_m - z_c) / fast.R) / fast.k
+    assert simulate(fast, 0.01, method="dop853", rtol=1e-7).stats["atol"][0] == pytest.approx(1e-7 * s_0, rel=1e-13)
+    assert s_c < s_0 / 2
     r = simulate(DRY, 1.0, method="radau", rtol=1e-6, atol=1e-13)
     assert r.stats["rtol"] == 1e-6 and r.stats["atol"] == (1e-13, 1e-13, 1e-13)
     assert simulate(DRY, 1.0).stats["rtol"] == 1e-8          # auto -> dop853

@@ -128,8 +128,8 @@ def test_a_rate_state_run_without_events_is_the_sliding_field(name, field, metho
 def test_lzh_without_events_goes_through_negative_velocities(drive):
     """lzh, f2 parameters, from rest through the engine with stick=False: the slider starts backwards (the spring
     is relaxed, friction positive); the samples against scipy, and at a constant drive against the paper's
-    kernels; with a hold the drive stops and the slider slides on, the spring relaxing (the sliding field with
-    V = 0; the paper's kernels hold the slider at v = 0 there, and are not compared)."""
+    kernels (their rodas4); with a hold the drive stops and the slider slides on, the spring relaxing (the
+    sliding field with V = 0; the paper's kernels hold the slider at v = 0 there, and are not compared)."""
     p = load_model("lzh").values("dry", V=V_F2, k=K_F2)
     T, rtol = 0.06, 1e-10
     grid = np.linspace(0.0, T, 61)
@@ -143,8 +143,8 @@ def test_lzh_without_events_goes_through_negative_velocities(drive):
     atol = rtol * scale
     assert _scaled_error(r.y, ref, atol, rtol) < 20.0
     if drive.hold_from is None:
-        paper = simulate(preset("dry", V=V_F2, k=K_F2), T, stick=False, method="dp8", rtol=rtol, t_eval=grid,
-                         on_range="warn")
+        paper = simulate(preset("dry", V=V_F2, k=K_F2), T, stick=False, method="rodas4", rtol=rtol, t_eval=grid,
+                         on_range="warn")            # the paper's kernels (their dp8 runs on the engine now)
         assert _scaled_error(r.y, paper.y, atol, rtol) < 20.0
 
 
