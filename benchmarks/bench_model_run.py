@@ -19,14 +19,16 @@ after a warm-up call, so compilation and sympy work are not counted):
     spring stretch there, where the spring force is largest (``ds/dt = V - v = 0``).
 ``f2``, ``f8``
     the ``lzh`` model file through the engine against the paper's generated
-    kernels (``granfric.simulate``) with the same method (f2: ``dp8`` at rtol
+    kernels (their route of ``granfric.simulate``, called directly:
+    :func:`_paper_kernels`) with the same method (f2: ``dp8`` at rtol
     1e-6 and 1e-10, ``rodas4`` at 1e-10, the 20 s scene; f8: ``rodas4`` at
     1e-10, 8000 s of the wet parameters), both started at rest and compacted,
     called in turn; and the slip times' largest difference; f2 also with the
     fixed-step ``rk4`` of both (dt 1e-4 s, every step a sample).  Ratios of CPU
     times.  The whole call is timed on both sides: the engine's Python around
     its compiled driver (setup, range check, result) counts, as the kernels'
-    does.
+    does (less ``simulate``'s argument checks, some 10 us, on the kernels'
+    side).
 """
 from __future__ import annotations
 
@@ -148,6 +150,18 @@ def _interleaved(fa, fb, repeat: int):
     return (ta, ra), (tb, rb)
 
 
+def _paper_kernels(params, t_end: float, method: str, rtol: float = 1e-8, dt: float | None = None):
+    """The run of ``params`` (a preset of the paper's model) on the paper's kernels from rest, compacted: the
+    route :func:`granfric.simulate` takes for the methods of ``integrate.ON_PAPER_KERNELS``, for every method."""
+    from granfric.simulation.contract import RunSpec
+    from granfric.simulation.drive import Drive
+    from granfric.simulation.integrate import PERTURBATION, _run_kernels
+
+    return _run_kernels(params, t_end, y0=None, perturbation=PERTURBATION, drive=Drive(), inertia=True, stick=True,
+                        method=method, spec=RunSpec(dt=dt, rtol=rtol), t_eval=None, max_steps=10_000_000,
+                        partial=False, on_range="raise", t_wall=time.perf_counter())
+
+
 #: the lzh cases against the paper's kernels: name -> (preset, V m/s, k N/m, t_end s)
 LZH_CASES = {"f2": ("dry", 110e-6, 135.0, 20.0), "f8": ("wet", 0.2e-6, 110.0, 8000.0)}
 
@@ -156,11 +170,11 @@ def _lzh_case(lzh, name: str, V: float, k: float, t_end: float, method: str, rep
               rtol: float = 1e-10) -> str:
     """One line: the engine on the lzh file against the paper's kernels, same method, at rest, ``rtol`` (the
     engine's side through :func:`~granfric.simulation.model_run.simulate_model`: :func:`granfric.simulate` sends
-    the lzh file's dp8 and rodas4 runs to the kernels)."""
+    the lzh file's rodas4 runs to the kernels)."""
     p = lzh.values(name, V=V, k=k)
     (t_eng, run), (t_ker, res) = _interleaved(
         lambda: simulate_model(lzh, p, t_end, y0=(0.0, 0.0, 0.0), rtol=rtol, method=method),
-        lambda: simulate(preset(name, V=V, k=k), t_end, method=method, rtol=rtol), repeat)
+        lambda: _paper_kernels(preset(name, V=V, k=k), t_end, method, rtol), repeat)
     slips = run.event_times("slip")
     ref = np.array([t for t, kind in res.transitions if kind == "slip"])
     diff = (f"slip times: {slips.size}, largest relative difference {np.max(np.abs(slips / ref - 1)):.2e}"
@@ -186,7 +200,7 @@ def _rk4_case(lzh, name: str, V: float, k: float, t_end: float, repeat: int) -> 
     (t_eng, run), (t_ker, res) = _interleaved(
         lambda: driver.run(cf, par, np.zeros(3), STUCK, t_end, "rk4", 1e-10, np.full(3, 1e-12), np.array([0.0]),
                            np.array([V]), np.inf, None, 50_000_000, VTOL_REL * V, dt=RK4_DT),
-        lambda: simulate(preset(name, V=V, k=k), t_end, method="rk4", dt=RK4_DT), repeat)
+        lambda: _paper_kernels(preset(name, V=V, k=k), t_end, "rk4", dt=RK4_DT), repeat)
     return (f"  rk4    engine (lzh model file)    {t_eng * 1e3:8.2f} ms {run.n_steps:7d} steps; "
             f"paper kernels {t_ker * 1e3:8.2f} ms {res.stats['n_steps']:7d} steps; "
             f"ratio engine / paper {t_eng / t_ker:.2f} (dt {RK4_DT:g} s)")

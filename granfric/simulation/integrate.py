@@ -15,13 +15,14 @@ the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), the methods of :
     against 18-25 ms.  ``"auto"`` stays: on the engine it chooses radau5 for
     f8 at rtol 1e-10 (8000 s of the wet preset), 2.4x the kernels' rodas4
     (18.8 against 7.9 ms), and rodas4 at 1e-6, 1.16x.
-    ``"dp8"`` of the paper's model files runs on the engine: f2 from rest, the
-    whole call timed on both sides (CPU, best of 31, three rounds), 0.95-1.02 of
-    the kernels' time at rtol 1e-6 (2236 and 2190 steps; 35,200 and 33,600 field
-    evaluations) and 0.92-0.98 at 1e-10 (8688 and 8620 steps), the slip times
-    within 1.3e-7 and 1.6e-14 of the kernels'; its phase error on
-    test_tolerance_honoured's lightly damped grazing run is 42.8, 32.1, 31.6
-    tolerances at rtol 1e-5, 1e-7, 1e-9 (the kernels' 21.1, 40.0, 61.9).
+    ``"dp8"`` stays: f2 from rest, the whole call timed on both sides
+    (``benchmarks/bench_model_run.py``, CPU, best of 31, four rounds), the
+    engine takes 1.21-1.24 of the kernels' time at rtol 1e-6 and 1.04-1.06 at
+    1e-10 (2236 and 2190 steps, 35,200 and 33,600 field evaluations at 1e-6;
+    8688 and 8620 steps at 1e-10); the slip times agree within 1.3e-7 and
+    1.6e-14.  Its phase error on test_tolerance_honoured's lightly damped
+    grazing run is 42.8, 32.1, 31.7 tolerances at rtol 1e-5, 1e-7, 1e-9 (the
+    kernels' 21.1, 40.0, 62.0).
     ``"radau5"``, which the kernels do not have, runs on the engine (with or
     without inertia, with or without events); scipy's ``"rk45"``, ``"dop853"``,
     ``"radau"`` and ``"bdf"`` run on the model's compiled functions, as for
@@ -133,7 +134,7 @@ __all__ = [
 #: the model files of the paper's model (Params): the only ones the paper's kernels integrate
 PAPER_MODELS = ("lzh", "lzh-coupled")
 #: the methods with which the paper's model files run on the paper's kernels
-ON_PAPER_KERNELS = (AUTO, "rk4", "rodas4")
+ON_PAPER_KERNELS = (AUTO, "rk4", "dp8", "rodas4")
 #: the parameters of Params
 PAPER_NAMES = ("nu", "eta", "m", "R", "z_m", "beta", "k", "V", "F_d", "A")
 #: accepted values of ``on_range``

@@ -16,7 +16,6 @@ an 8 x 8 grid over its ranges.
 from __future__ import annotations
 
 import functools
-import re
 
 import numpy as np
 import pytest
@@ -25,7 +24,6 @@ from granfric import fixed_point_state, preset, simulate
 from granfric.scenes.builtin import builtin_scenes
 from granfric.scenes.run import run_scene
 from granfric.simulation.codes import ST_SOLVER_FAILED
-from granfric.simulation.result import IntegrationError
 
 #: summaries agree within this many rtol (module docstring)
 GLOBAL_RTOLS = 1e3
@@ -91,18 +89,13 @@ def test_phase_scene_with_the_adaptive_batch_agrees_with_rk4(method):
 def test_the_quasistatic_model_is_singular_where_z_reaches_z_m():
     # f11's corner k = 1 N/m, V = 1e-8 m/s, from the scene's perturbed fixed point: the force balance
     # k s = F(z, v) has dF/dv = nu (z_m - z)/R -> 0 as z -> z_m, and v_qs diverges in finite time.  Every
-    # adaptive method stops there, at the same time (the kernels' rodas4 and scipy's DOP853 with a partial
-    # result, the engine's dp8, whose quasi-static v is a state of its own, with the error that names the
-    # runaway of v); the fixed-step RK4 of the f11 diagram steps over it (a known defect of that diagram's corner)
+    # adaptive method stops there, at the same time (the compiled ones and scipy's DOP853); the
+    # fixed-step RK4 of the f11 diagram steps over it (a known defect of that diagram's corner)
     p = preset("wet").replace(k=1.0, V=1e-8)
     y0 = fixed_point_state(p.replace(m=0.0), -0.002e-6)
     runs = [simulate(p, 14000.0, method=m, inertia=False, y0=y0, partial=True, rtol=1e-8)
-            for m in ("rodas4", "dop853")]
+            for m in ("dp8", "rodas4", "dop853")]
     ends = np.array([r.t[-1] for r in runs])
     assert all(r.status_code == ST_SOLVER_FAILED for r in runs)
     assert np.ptp(ends) <= 1e-6 * ends.mean()
     assert all(1.0 - r.z[-1] / p.z_m < 1e-9 for r in runs)
-    with pytest.raises(IntegrationError, match="the quasi-static slip runs away") as stop:
-        simulate(p, 14000.0, method="dp8", inertia=False, y0=y0, partial=True, rtol=1e-8)
-    t_stop = float(re.search(r"t = (\S+) s", str(stop.value)).group(1))
-    assert abs(t_stop - ends.mean()) <= 1e-5 * ends.mean()      # the message's 6 digits

@@ -5,17 +5,17 @@ granfric's scipy events (its own error at that tolerance is below 1e-12 of the s
 with the paper's compiled DOP853 kernels at rtol 1e-13 to 1.8e-15 t_end on the f2 event times and
 8e-11 of the scales on the grazing state; the f2 event times of every other method converge on it as
 rtol falls, see the ratios below).  Errors are scaled by the tolerance asked for, so a bound is a
-number of tolerances.  ``dp8`` is the engine's (the paper's model runs it on the compiled engine).
+number of tolerances.
 
 - f2 (the dry preset from rest, 10 s, 10 stick and slip events): the error of the event times
-  over ``rtol * t_end``.  Measured (12-20): dp8 0.012, 0.023, 0.034 at rtol 1e-5, 1e-7, 1e-9
-  (the kernels' 0.0003, 0.025, 0.010), rodas4 <= 0.13, dop853 <= 0.065, radau <= 0.039, rk45 <= 0.024,
+  over ``rtol * t_end``.  Measured (12-20): dp8 0.0003, 0.025, 0.010 at rtol 1e-5, 1e-7, 1e-9
+  (the engine's dp8 0.012, 0.023, 0.034), rodas4 <= 0.13, dop853 <= 0.065, radau <= 0.039, rk45 <= 0.024,
   bdf 0.35-3.6.
 - the grazing case (dry, V = 1e-2 m/s, k = 146.8824 N/m, z0 = z_c - 1e-6 m from the fixed
   point; about 180 lightly damped periods before the first stick at 9.94 s): the state at 9.5 s,
   each component over ``rtol`` times its scale.  Error-per-step control lets the phase error of
-  the oscillation accumulate over the periods; measured at rtol 1e-5, 1e-7, 1e-9: dp8 42.8, 32.1,
-  31.7 (the paper's kernels 21, 40, 62); dop853 27.9, 39.2, 39.9; radau 384, 93, 25; rodas4 9.9e3,
+  the oscillation accumulate over the periods; measured at rtol 1e-5, 1e-7, 1e-9: dp8 21, 40, 62 (the
+  engine's dp8 42.8, 32.1, 31.7); dop853 27.9, 39.2, 39.9; radau 384, 93, 25; rodas4 9.9e3,
   4.2e3, 4.1e3; rk45 2.9e3, 900, 863; bdf 1.3e5, 2.4e5, 4.4e5.  The methods beyond
   :data:`GRAZING_BOUND` are known failures (strict xfail): a method that does not honour its
   tolerance is a defect, recorded here until it is fixed.
