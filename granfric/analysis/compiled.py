@@ -6,9 +6,8 @@ plain numpy modules (:mod:`granfric.analysis.generated`, from
 (:mod:`granfric.analysis.hopf_balls`), cached on disk: a warm process
 evaluates the fixed point (Eq. 8), k* (Eqs. 9, 10), the multilinear forms of
 the field and the ball enclosure of l1 at k*(V) importing numpy and flint, not
-sympy.  :func:`granfric.analysis.stability.stability_report` takes this route
-for the parameters of these model files; it agrees with the run-time route of
-:mod:`granfric.analysis.hopf` (tested), which every other model takes.
+sympy.  It agrees with the route of :mod:`granfric.analysis.hopf` (tested),
+which :func:`granfric.analysis.stability.stability_report` takes for every model.
 
 The quasi-static Hopf point of these files is a nonlinear centre (l1 = 0 to all
 orders, :mod:`granfric.analysis.paper`); :func:`hopf_summary` says so.
@@ -282,61 +281,3 @@ def quasistatic_k_star(params: Params) -> float:
 
 def _qs_omega2(params: Params) -> float:
     return float(_quasistatic_numeric()["det_fn"](*_param_arrays(params)))
-
-
-# ---------------------------------------------------------------------------
-# the stability summary of one point
-# ---------------------------------------------------------------------------
-#: the model files with generated modules, and what the summary states about them (tested against the files)
-MODEL_INFO = {
-    name: {"name": name, "state": ["z"], "steady_state": "symbolic", "k_star_route": "symbolic",
-           "k_star_route_quasistatic": "symbolic", "can_stick": True, "reference": ref}
-    for name, ref in (("lzh", "Lacombe, Zapperi & Herrmann, Eur. Phys. J. E 2, 181 (2000), Eqs. (1)-(3)"),
-                      ("lzh-coupled", "Lacombe, Zapperi & Herrmann, Eur. Phys. J. E 2, 181 (2000), Eqs. (1), (2), "
-                                      "(7)"))
-}
-_BETA_NOTE = "no genuine Hopf point: beta/R <= nu/eta, the steady state is stable for every k (Sec. IV C)"
-
-
-def compiled_params(p) -> Params | None:
-    """``p`` as :class:`~granfric.Params` when its model file is ``lzh`` or ``lzh-coupled`` (the files the
-    generated modules were derived for), else None."""
-    if isinstance(p, Params):
-        return p
-    from granfric.model.params import paper_model
-    name = p.model.name
-    if name not in MODEL_INFO or p.model is not paper_model(name == "lzh-coupled"):
-        return None
-    return Params(**{"A": 0.0, **dict(p)})
-
-
-def _no_hopf_reason(p: Params) -> str:
-    ratio = p.beta * p.eta / (p.R * p.nu)
-    if abs(ratio - 1) <= 1e-9:
-        return ("degenerate: beta/R = nu/eta to within round-off (Eq. 13): F_c does not depend on V "
-                "and there is no Hopf point")
-    if ratio < 1:
-        return _BETA_NOTE
-    return "no genuine Hopf point (k* <= 0, omega^2 <= 0 or a non-negative third eigenvalue)"
-
-
-def compiled_report(p: Params, bautin_points) -> dict:
-    """The fields of :func:`granfric.analysis.stability.summary` at ``p`` from the generated modules (Eqs. 8-12);
-    ``bautin_points`` (:func:`granfric.analysis.hopf.bautin_points`) places the Bautin points near an undecided l1."""
-    from granfric.analysis import numeric as N
-    name = p.model_name
-    fp = N.fixed_point(p)
-    inertial = not p.quasistatic
-    hopf = bool(N.has_hopf(p))
-    extra = hopf_summary(p, bautin_points=bautin_points) if hopf else {}
-    values = dict(p)  # the model file's parameters, then m, k, V (as for every model)
-    units = {n: PARAM_INFO[n][0] for n in values}
-    return dict(
-        params=values, units=units, model={**MODEL_INFO[name], "inertia": inertial},
-        fixed_point={key: float(fp[key]) for key in ("s", "v", "z")},
-        k_star=float(N.k_star(p)) if inertial else None, k_star_quasistatic=float(N.k_star_quasistatic(p)),
-        omega=float(N.hopf_omega(p)), no_hopf_reason=None if hopf else _no_hopf_reason(p),
-        F_c=float(N.steady_friction(p)), dFc_dV=float(N.steady_friction_slope(p)), eigenvalues=N.eigenvalues(p),
-        stable=N.is_stable(p), l1=extra.get("l1"), criticality=extra.get("criticality"),
-        l1_enclosure=extra.get("l1_enclosure"), bautin_distance=extra.get("bautin_distance"),
-        criticality_note=extra.get("criticality_note"))

@@ -39,14 +39,19 @@ import hashlib
 import importlib.util
 import inspect
 import json
+import re
 import types
+from collections.abc import Callable, Sequence
+from functools import cache
 from pathlib import Path
+from typing import Any
 
 from granfric.model import cache as model_cache
 from granfric.model.params import PARAM_INFO
 
-__all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "QUANTITIES", "cache_dir", "clear_memory", "module",
-           "module_path", "source"]
+__all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "MODEL_SOURCE_MODULES", "QUANTITIES", "ball_function",
+           "cache_dir", "clear_memory", "function_doc", "model_identity", "model_module", "module", "module_path",
+           "module_text", "numpy_function", "source"]
 
 #: module kinds (see the module docstring)
 KINDS = ("checkers", "hopf")
@@ -114,6 +119,7 @@ def module(kind: str, inertia: bool = True, stress_coupled: bool = False) -> typ
 def clear_memory() -> None:
     """Forget the modules loaded in this process (the files stay)."""
     _memory.clear()
+    _model_memory.clear()
 
 
 def module_path(kind: str, inertia: bool, stress_coupled: bool, directory: Path, key: str) -> Path:
@@ -123,26 +129,33 @@ def module_path(kind: str, inertia: bool, stress_coupled: bool, directory: Path,
 
 def _load(kind: str, inertia: bool, stress_coupled: bool, directory: Path | None) -> types.ModuleType:
     """From the cache directory when a valid file exists, else generated (and written when possible)."""
+    return _load_text(f"{kind}-{_variant(inertia, stress_coupled)}-{_key()}", directory,
+                      lambda: source(kind, inertia, stress_coupled))
+
+
+def _load_text(stem: str, directory: Path | None, make: Callable[[], str]) -> types.ModuleType:
+    """The module ``SUBDIR/stem.py`` of ``directory`` when it imports, else ``make()`` written there and imported
+    (executed in memory when ``directory`` is None or cannot be written)."""
+    name = "granfric._generated." + re.sub(r"\W", "_", stem)
     if directory is None:
-        return _from_source(kind, inertia, stress_coupled, source(kind, inertia, stress_coupled))
-    key = _key()
-    path = module_path(kind, inertia, stress_coupled, directory, key)
+        return _from_source(name, make())
+    path = directory / SUBDIR / f"{stem}.py"
     if path.exists():
         try:
-            return _import_file(f"{kind}_{_variant(inertia, stress_coupled)}_{key}", path)
+            return _import_file(name, path)
         except Exception:  # an unreadable or foreign file is regenerated
             pass
-    text = source(kind, inertia, stress_coupled)
+    text = make()
     try:
         from granfric._io import atomic_write
         atomic_write(path, text)
-        return _import_file(f"{kind}_{_variant(inertia, stress_coupled)}_{key}", path)
+        return _import_file(name, path)
     except OSError:  # read-only cache directory: the cache is an optimisation only
-        return _from_source(kind, inertia, stress_coupled, text)
+        return _from_source(name, text)
 
 
 def _import_file(name: str, path: Path) -> types.ModuleType:
-    spec = importlib.util.spec_from_file_location(f"granfric._generated.{name.replace('-', '_')}", path)
+    spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
         raise ImportError(f"cannot import {path}")
     mod = importlib.util.module_from_spec(spec)
@@ -150,9 +163,8 @@ def _import_file(name: str, path: Path) -> types.ModuleType:
     return mod
 
 
-def _from_source(kind: str, inertia: bool, stress_coupled: bool, text: str) -> types.ModuleType:
+def _from_source(name: str, text: str) -> types.ModuleType:
     """The module executed from ``text`` in memory (cache off or not writable)."""
-    name = f"granfric._generated.{kind}_{_variant(inertia, stress_coupled).replace('-', '_')}"
     mod = types.ModuleType(name)
     mod.__file__ = f"<{name}>"
     exec(compile(text, mod.__file__, "exec"), mod.__dict__)  # the generator's own output
@@ -204,15 +216,20 @@ def _printer():
                          "user_functions": {}})
 
 
-def _function_text(name: str, args: tuple, expr, cse: bool, doc: str) -> str:
+def _function_text(name: str, args: tuple, expr, cse: bool, doc: str, printer=None) -> str:
     """``def name(args):`` with docstring ``doc`` and the body ``sympy.lambdify`` prints for ``expr``."""
     import sympy as sp
-    fn = sp.lambdify(args, expr, modules="numpy", cse=cse, printer=_printer())
-    lines = inspect.getsource(fn).splitlines()
-    if not lines[0].startswith("def _lambdifygenerated("):  # pragma: no cover - sympy's printed form
+    fn = sp.lambdify(args, expr, modules="numpy", cse=cse, printer=printer or _printer())
+    return _with_doc(inspect.getsource(fn), "_lambdifygenerated", name, doc)
+
+
+def _with_doc(text: str, printed: str, name: str, doc: str) -> str:
+    """The function text ``def printed(...)`` renamed ``name``, with the docstring ``doc``."""
+    lines = text.splitlines()
+    if not lines[0].startswith(f"def {printed}("):  # pragma: no cover - sympy's printed form
         raise RuntimeError(f"unexpected lambdify source for {name}: {lines[0]!r}")
     body = doc.replace("\\", "\\\\").replace('"""', '\\"\\"\\"')
-    return "\n".join([lines[0].replace("_lambdifygenerated", name, 1), f'    """{body}\n    """'] + lines[1:]) + "\n"
+    return "\n".join([lines[0].replace(printed, name, 1), f'    """{body}\n    """'] + lines[1:]) + "\n"
 
 
 _PARAM_NAMES = ", ".join(PARAM_INFO)
@@ -273,3 +290,101 @@ def _hopf_entries(inertia: bool, stress_coupled: bool):
         ("forms", tuple(st) + tuple(PARAM_SYMBOLS), exprs, True,
          _doc("forms", forms_doc, "SI", "Eqs. 1-3", args=args)),
     ], {"FORMS_N": len(st), "FORMS_ORDER": HOPF_ORDER}
+
+
+# ---------------------------------------------------------------------------
+# the modules of any model, keyed on the model's text
+# ---------------------------------------------------------------------------
+#: modules whose source decides how a model's text becomes the printed expressions (besides the builder's own)
+MODEL_SOURCE_MODULES = ("granfric.model.catalog", "granfric.model.expr", "granfric.model.spec",
+                        "granfric.model.spec_check", "granfric.model.linear", "granfric.analysis.generated",
+                        "granfric.analysis.normal_form", "granfric.analysis.lyapunov", "granfric.analysis.balls")
+
+_model_memory: dict[tuple[str, str, str], types.ModuleType] = {}
+
+
+@cache
+def _builtin_text(name: str) -> str:
+    """The text of the built-in model file ``name`` (``granfric/model/models/NAME.toml``), not parsed."""
+    return (Path(model_cache.__file__).with_name("models") / f"{name}.toml").read_text()
+
+
+@cache
+def _python_model_text(model) -> str:
+    """What identifies a model built in Python (no file): its equations' digest, name, reference and units."""
+    from granfric.model.linear import model_digest
+    units = [(q.name, q.unit) for q in model.all_parameters]
+    return repr((model.name, model.reference, units, tuple(model.state), model_digest(model)))
+
+
+def model_identity(p) -> tuple[str, str]:
+    """``(name, text)`` of the model of the values ``p`` (or of the model ``p``): the text of its file (read
+    without parsing, so without sympy, for the paper's :class:`~granfric.Params`), or :func:`_python_model_text`."""
+    from granfric.model.params import Params
+    if isinstance(p, Params):
+        return p.model_name, _builtin_text(p.model_name)
+    model = _model_of(p)
+    return model.name, model.source or _python_model_text(model)
+
+
+def _model_of(p):
+    """The model of the values ``p``, or ``p`` itself when it is a model."""
+    from granfric.model.values import ModelParams
+    return p.model if isinstance(p, ModelParams) else p
+
+
+def model_module(p, kind: str, build: Callable[[Any], str], sources: Sequence[str] = ()) -> types.ModuleType:
+    """The generated module ``kind`` of the model of ``p``, memoised in the process.
+
+    Parameters
+    ----------
+    p : ModelParams or Model
+        Values of the model (only the model matters), or the model.
+    kind : str
+        Names the module among the model's (part of the file name).
+    build : callable
+        ``build(model)`` returns the module's text (:func:`module_text`); called only when no cached file
+        of the same key exists, so a warm process derives nothing.
+    sources : sequence of str
+        Modules whose source decides what ``build`` prints (their digests join the key with the model's
+        text, :data:`MODEL_SOURCE_MODULES` and sympy's version).
+    """
+    name, text = model_identity(p)
+    mkey = (name, text, kind)
+    if mkey not in _model_memory:
+        digests = {m: _digest(m) for m in (*MODEL_SOURCE_MODULES, *sources)}
+        key = model_cache.fingerprint(extra=json.dumps({"model": text, "kind": kind, **digests}, sort_keys=True))
+        _model_memory[mkey] = _load_text(f"{name}-{kind}-{key}", cache_dir(), lambda: build(_model_of(p)))
+    return _model_memory[mkey]
+
+
+def module_text(title: str, constants: dict, functions: Sequence[str], balls: bool = False) -> str:
+    """A generated module: docstring ``title``, the imports its functions use, ``constants``, ``functions``."""
+    body = "\n\n".join(functions)
+    imports = ["import numpy"] + [f"import {m}" for m in ("math", "scipy.special") if f"{m}." in body]
+    if balls:
+        imports.append("from granfric.analysis.balls import ARB as mpmath")
+    head = [f'"""{title}', "", "Written by granfric.analysis.generated from the sympy derivation; regenerated when the",
+            "model or the generator changes.  Arguments and values are SI.", '"""', *imports, ""]
+    head += [f"{n} = {v!r}" for n, v in constants.items()]
+    return "\n".join(head) + "\n\n\n" + body
+
+
+def numpy_function(name: str, args: Sequence, expr, doc: str, cse: bool = True) -> str:
+    """``def name(args)`` evaluating ``expr`` with numpy and scipy.special (sympy's SciPy printer)."""
+    from sympy.printing.numpy import SciPyPrinter
+    printer = SciPyPrinter({"fully_qualified_modules": True, "inline": True, "allow_unknown_functions": True,
+                            "user_functions": {}})
+    return _function_text(name, tuple(args), expr, cse, doc, printer)
+
+
+def ball_function(name: str, args: Sequence, exprs, doc: str) -> str:
+    """``def name(args)`` evaluating ``exprs`` in arb balls (:func:`granfric.analysis.balls.ball_source`)."""
+    from granfric.analysis.balls import ball_source
+    return _with_doc(ball_source("_printed", args, exprs), "_printed", name, doc)
+
+
+def function_doc(title: str, args: str, returns: str) -> str:
+    """Numpydoc text of a generated function: what it returns, its arguments (SI)."""
+    return "\n    ".join([title, "", "Parameters", "----------", f"{args}", "    SI values.", "", "Returns", "-------",
+                          returns])

@@ -32,25 +32,32 @@ from __future__ import annotations
 
 import hashlib
 import math
+import types
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache, partial
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import sympy as sp
 
+from granfric.analysis import generated
 from granfric.analysis.enclosure import EnclosureError, ball_lyapunov, criticality_from_enclosure
-from granfric.analysis.lyapunov import criticality_label, lyapunov_core
-from granfric.analysis.normal_form import MultilinearForms, _enclosures, _exact_field, symmetric_derivatives
+from granfric.analysis.lyapunov import NumericForms, criticality_label, lyapunov_core
 from granfric.model.cache import cached
-from granfric.model.linear import linearize, model_digest, raw_jacobian, steady_state
+from granfric.model.errors import ModelError
 from granfric.model.params import ParameterError
-from granfric.model.spec import Model, ModelError, ModelParams
+from granfric.model.values import ModelParams
+
+if TYPE_CHECKING:  # annotations only: the symbolic side is imported where a module is generated
+    import sympy as sp
+
+    from granfric.model.spec import Model
 
 __all__ = ["CERTIFY_MODES", "K_STAR_ROUTES", "TRANSVERSAL_RTOL", "BautinPoint", "HopfCurve", "bautin_points",
            "critical_stiffness", "criticality_segments", "crossing_speed", "hopf_curve", "jacobian_at",
-           "jacobian_k_derivative", "k_star_route", "planar_l1_vanishes", "reported_l1", "steady_values"]
+           "jacobian_k_derivative", "k_star_route", "model_info", "planar_l1_vanishes", "reported_l1",
+           "steady_friction_at", "steady_values"]
 
 #: relative size of a negative or imaginary part below which a k* root counts as real and positive
 ROOT_TOL = 1e-9
@@ -67,33 +74,139 @@ PAIR_TOL = 1e-7
 TRANSVERSAL_RTOL = 1e-9
 #: where l1 is enclosed in balls: where the double estimate cannot decide, everywhere, nowhere
 CERTIFY_MODES = ("auto", "all", "none")
+#: highest derivative order of the field in the numpy module (l1 needs A, B, C)
+FORMS_ORDER = 3
+#: this module's source decides what its generated modules hold: it joins their key
+_SOURCES = ("granfric.analysis.hopf",)
+
+
+# ---------------------------------------------------------------------------
+# the generated modules of a model: printed once, imported by every later process
+# ---------------------------------------------------------------------------
+def _point(p) -> types.ModuleType:
+    """The numpy module of the model of ``p`` (values or the model itself): :func:`_point_text`."""
+    return generated.model_module(p, "point", _point_text, _SOURCES)
+
+
+def _balls(p, inertia: bool, order: int) -> types.ModuleType:
+    """The arb module of the model of ``p`` for one variant and derivative order: :func:`_ball_text`."""
+    return generated.model_module(p, f"balls{int(bool(inertia))}-{order}",
+                                  partial(_ball_text, inertia=bool(inertia), order=order), _SOURCES)
+
+
+def _names(model: Model) -> dict[str, str]:
+    """Argument texts of the generated functions' docstrings."""
+    return dict(p=", ".join(model.parameter_names), y=", ".join(map(str, model.state_symbols(True))),
+                u=", ".join(["s", *model.state]), x0=", ".join(map(str, model.state_symbols(False))))
+
+
+def _steady_entries(model: Model, consts: dict) -> list[str]:
+    """Steady sliding in closed form (where sympy solved it), its friction and slope, and the steady-sliding
+    equations with their derivatives (for the numeric route and the implicit dk derivative)."""
+    import sympy as sp
+
+    from granfric.model.linear import steady_friction, steady_friction_slope, steady_state
+    F, D, n = generated.numpy_function, generated.function_doc, _names(model)
+    S, P, Y = model.symbols, list(model.parameter_symbols), list(model.state_symbols(True))
+    U = [S["s"], *(S[q] for q in model.state)]
+    eqs = sp.Matrix([S["k"] * S["s"] - model.friction, *model.evolution]).subs(S["v"], S["V"])
+    lo = [model.ranges[x][0] if x in model.ranges else -sp.oo for x in ["s", *model.state]]
+    hi = [model.ranges[x][1] if x in model.ranges else sp.oo for x in ["s", *model.state]]
+    uargs, yargs = f"u = [{n['u']}], p = [{n['p']}]", f"y = [{n['y']}], p = [{n['p']}]"
+    out = [F("steady_equations", [U, P], list(eqs), D("Steady sliding solves k s - F(V, q) = 0, G(V, q, s) = 0.",
+                                                      uargs, "list of the residuals"), cse=False),
+           F("steady_jacobian", [U, P], eqs.jacobian(U).tolist(), D("Jacobian of steady_equations in u.", uargs,
+                                                                     "nested list, rows of the equations"), cse=False),
+           F("steady_k_derivative", [U, P], list(eqs.diff(S["k"])), D("d steady_equations / dk.", uargs, "list"),
+             cse=False),
+           F("ranges", [P], [lo, hi], D(f"Declared ranges [lo, hi] of ({n['u']}).", f"p = [{n['p']}]",
+                                       "two lists (infinite where undeclared)"), cse=False),
+           F("friction", [Y, P], model.friction, D("The friction F(v, q), N.", yargs, "float"), cse=False)]
+    try:
+        steady = steady_state(model)
+    except ModelError as exc:
+        consts["STEADY_ERROR"] = str(exc)
+        return out
+    if steady is not None:
+        Fc = steady_friction(model)
+        out += [F("steady", P, [steady[x] for x in Y], D(f"Steady sliding [{n['y']}] in closed form.", n["p"],
+                                                          "list"), cse=False),
+                F("F_c", P, Fc, D("Steady-sliding friction F_c(V) = k s*, N.", n["p"], "float"), cse=False),
+                F("dFc_dV", P, steady_friction_slope(model), D("Slope dF_c/dV, kg/s.", n["p"], "float"), cse=False)]
+    return out
+
+
+def _variant_entries(model: Model, inertia: bool, consts: dict) -> list[str]:
+    """The Jacobian at steady sliding, its k* roots, dJ/dk and dJ/dy, and the derivative tensors of one variant."""
+    from granfric.analysis.normal_form import symmetric_derivatives
+    from granfric.model.linear import linearize, raw_jacobian
+    F, D, n, i = generated.numpy_function, generated.function_doc, _names(model), int(inertia)
+    P, Y, X = list(model.parameter_symbols), list(model.state_symbols(True)), list(model.state_symbols(inertia))
+    where = "with inertia, state (s, v, q...)" if inertia else "quasi-static, state (s, q...)"
+    J = raw_jacobian(model, inertia)
+    out = [F(f"k_derivatives_{i}", P + Y, [J.diff(model.symbols["k"]).tolist(), *(J.diff(x).tolist() for x in Y)],
+             D(f"[dJ/dk, dJ/dy_j...] of the Jacobian before steady sliding is substituted ({where}).",
+               f"{n['p']}, {n['y']}", "list of nested lists"), cse=False)]
+    if consts["STEADY_ERROR"] is None:
+        lin = linearize(model, inertia)
+        out.append(F(f"jacobian_{i}", P + Y, lin.jacobian.tolist(),
+                     D(f"Jacobian at steady sliding ({where}).", f"{n['p']}, {n['y']}", "nested list"), cse=False))
+        if lin.k_star:
+            out.append(F(f"k_roots_{i}", P, lin.k_star, D(f"Roots in k of the Hopf condition ({where}), N/m.",
+                                                          n["p"], "list (complex where not real)"), cse=False))
+    if inertia or consts["QS_ERROR"] is None:
+        xs = ", ".join(map(str, X))
+        out.append(F(f"forms_{i}", X + P, symmetric_derivatives(list(model.field(inertia)), tuple(X), FORMS_ORDER),
+                     D(f"Derivatives d^k f_i/dx_j1..dx_jk of the field ({where}), k = 0..{FORMS_ORDER}, j1 <= .. "
+                       "<= jk, flat in the order of granfric.analysis.lyapunov.multi_indices.",
+                       f"{xs}, {n['p']}", "list"), cse=True))
+    return out
+
+
+def _point_text(model: Model) -> str:
+    """The numpy module of a model: :func:`_steady_entries` and :func:`_variant_entries` of both variants, and
+    what the report states about the model."""
+    consts = dict(NAME=model.name, PARAMETERS=model.parameter_names, STATE=tuple(model.state),
+                  UNITS={q.name: q.unit for q in model.all_parameters}, CAN_STICK=bool(model.can_stick),
+                  REFERENCE=model.reference, STEADY_ERROR=None, QS_ERROR=None)
+    fns = _steady_entries(model, consts)
+    try:
+        model.field(False)
+    except ModelError as exc:       # no explicit quasi-static velocity
+        consts["QS_ERROR"] = str(exc)
+    fns += _variant_entries(model, True, consts) + _variant_entries(model, False, consts)
+    return generated.module_text(f"Steady sliding, Jacobians, k* and derivative tensors of model {model.name!r}.",
+                                 consts, fns)
+
+
+def _ball_text(model: Model, inertia: bool, order: int) -> str:
+    """The arb module of one variant: the nonzero derivatives of the exact field to ``order`` (``forms``), and
+    where closed forms exist the k* roots (``k_roots``) and steady sliding (``steady``)."""
+    from granfric.analysis.balls import forms_index, nonzero_derivatives
+    from granfric.analysis.normal_form import _exact_field, symmetric_derivatives
+    from granfric.model.linear import linearize, steady_state
+    F, D, n = generated.ball_function, generated.function_doc, _names(model)
+    P, X = list(model.parameter_symbols), list(model.state_symbols(inertia))
+    exprs = symmetric_derivatives(_exact_field(model.field(inertia)), tuple(X), order)
+    index, kept = nonzero_derivatives(exprs, len(X), order)
+    xs = ", ".join(map(str, X))
+    fns = [F("forms", X + P, kept, D(f"The derivatives of FORMS_INDEX of the field, orders 1..{order}, in balls.",
+                                     f"{xs}, {n['p']} : arb", "list of arb"))]
+    steady = steady_state(model)
+    k_star = linearize(model, inertia).k_star if steady is not None else []
+    if steady is not None and k_star:
+        fns += [F("k_roots", P, _exact_field(k_star), D("Roots in k of the Hopf condition, N/m.",
+                                                            f"{n['p']} : arb", "list of arb")),
+                F("steady", P, _exact_field([steady[x] for x in X]), D(f"Steady sliding [{xs}].", f"{n['p']} : arb",
+                                                                        "list of arb"))]
+    consts = dict(FORMS_N=len(X), FORMS_ORDER=order, FORMS_INDEX=forms_index(index))
+    return generated.module_text(f"Ball (arb) functions of model {model.name!r}, "
+                                 f"{'inertial' if inertia else 'quasi-static'}.", consts, fns, balls=True)
 
 
 # ---------------------------------------------------------------------------
 # steady sliding, Jacobian and k* at one parameter point
 # ---------------------------------------------------------------------------
-@cache
-def _steady_fn(model: Model):
-    steady = steady_state(model)
-    if steady is None:
-        return None
-    order = model.state_symbols(True)
-    # scipy first: sympy's solutions may hold special functions numpy lacks (LambertW -> scipy.special.lambertw)
-    return sp.lambdify(model.parameter_symbols, [steady[x] for x in order], modules=["scipy", "numpy"])
-
-
-@cache
-def _steady_equations(model: Model):
-    """``(f, jac)``: the steady-sliding equations ``k s - F(V, q)``, ``G(V, q, s)`` and their Jacobian,
-    lambdified once in ``(unknowns, params)``."""
-    S = model.symbols
-    unknowns = [S["s"], *(S[q] for q in model.state)]
-    eqs = sp.Matrix([S["k"] * S["s"] - model.friction, *model.evolution]).subs(S["v"], S["V"])
-    args = [unknowns, list(model.parameter_symbols)]
-    return (sp.lambdify(args, list(eqs), modules="numpy"),
-            sp.lambdify(args, eqs.jacobian(unknowns).tolist(), modules="numpy"))
-
-
 #: residual of the steady-sliding equations, relative to the size of their terms, accepted as converged
 STEADY_RTOL = 1e-12
 
@@ -112,16 +225,7 @@ STEADY_GUESSES = (1.0, 1e-3, 1e3, 1e-6, 1e6)
 SAME_ROOT_RTOL = 1e-8
 
 
-@cache
-def _range_fn(model: Model):
-    """``(lo, hi)`` of the declared ranges of ``(s, q...)`` in the parameters (infinite where undeclared)."""
-    names = ["s", *model.state]
-    lo = [model.ranges[n][0] if n in model.ranges else -sp.oo for n in names]
-    hi = [model.ranges[n][1] if n in model.ranges else sp.oo for n in names]
-    return sp.lambdify([list(model.parameter_symbols)], [lo, hi], modules="numpy")
-
-
-def _numeric_steady(model: Model, p: ModelParams) -> np.ndarray:
+def _numeric_steady(p: ModelParams) -> np.ndarray:
     """Steady sliding by Newton from each of :data:`STEADY_GUESSES` (for laws sympy cannot solve).
 
     A root counts only when its residual is at round-off (:func:`_converged`, whatever the solver
@@ -134,31 +238,27 @@ def _numeric_steady(model: Model, p: ModelParams) -> np.ndarray:
     """
     from scipy.optimize import root
 
-    f, jac = _steady_equations(model)
+    g = _point(p)
+    f, jac = g.steady_equations, g.steady_jacobian
     vals = list(p.values())
-    lo, hi = (np.asarray(b, dtype=float) for b in _range_fn(model)(vals))
+    lo, hi = (np.asarray(b, dtype=float) for b in g.ranges(vals))
     roots: list[np.ndarray] = []
     with np.errstate(all="ignore"):
         for guess in STEADY_GUESSES:
-            x = root(f, np.full(1 + len(model.state), guess), args=(vals,), jac=jac, method="hybr",
+            x = root(f, np.full(1 + len(g.STATE), guess), args=(vals,), jac=jac, method="hybr",
                      options={"xtol": 1e-14}).x
             if not (np.all(np.isfinite(x)) and _converged(f, jac, x, vals) and np.all((lo <= x) & (x <= hi))):
                 continue
             if not any(np.all(np.abs(x - r) <= SAME_ROOT_RTOL * np.abs(r)) for r in roots):
                 roots.append(x)
-    names = ("s", *model.state)
+    names = ("s", *g.STATE)
     if len(roots) > 1:
         found = "; ".join(", ".join(f"{n} = {v:.10g}" for n, v in zip(names, r)) for r in roots)
-        raise ModelError(f"model {model.name!r}: {len(roots)} steady states found numerically at v = V, not one: "
+        raise ModelError(f"model {g.NAME!r}: {len(roots)} steady states found numerically at v = V, not one: "
                          f"{found} (the stability analysis needs a unique steady state)")
     if not roots:
-        raise ModelError(f"model {model.name!r}: no steady sliding found numerically at {dict(p)}")
+        raise ModelError(f"model {g.NAME!r}: no steady sliding found numerically at {dict(p)}")
     return np.array([roots[0][0], p["V"], *roots[0][1:]])
-
-
-@cache
-def _friction_fn(model: Model):
-    return sp.lambdify([model.state_symbols(True), model.parameter_symbols], model.friction, modules="numpy")
 
 
 def _real(x) -> np.ndarray:
@@ -167,19 +267,20 @@ def _real(x) -> np.ndarray:
     return np.where(z.imag == 0, z.real, np.nan)
 
 
-def _check_finite(model: Model, p: ModelParams, y: np.ndarray) -> np.ndarray:
+def _check_finite(p: ModelParams, y: np.ndarray) -> np.ndarray:
     """``y``, or a :class:`ModelError` when steady sliding or the friction there is not finite and real."""
-    names = ("s", "v", *model.state)
+    g = _point(p)
+    names = ("s", "v", *g.STATE)
     with np.errstate(all="ignore"):
-        F = float(_real(_friction_fn(model)(tuple(np.nan_to_num(y)), tuple(p.values()))))
+        F = float(_real(g.friction(tuple(np.nan_to_num(y)), tuple(p.values()))))
     if not (np.all(np.isfinite(y)) and np.isfinite(F)):
         state = ", ".join(f"{n} = {x:.6g}" for n, x in zip(names, y))
-        raise ModelError(f"model {model.name!r}: the friction is not finite at steady sliding "
+        raise ModelError(f"model {g.NAME!r}: the friction is not finite at steady sliding "
                          f"(F = {F:.6g} at {state}) for the values {dict(p)}")
     return y
 
 
-def _steady_values(model: Model, p: ModelParams) -> tuple[np.ndarray, str]:
+def _steady_values(p: ModelParams) -> tuple[np.ndarray, str]:
     """Steady sliding ``(s, v, q...)`` at ``p`` and how it was found: ``"symbolic"`` or ``"numeric"``.
 
     Raises
@@ -187,45 +288,37 @@ def _steady_values(model: Model, p: ModelParams) -> tuple[np.ndarray, str]:
     ModelError
         When there is no steady sliding, or the friction is not finite there.
     """
-    fn = _steady_fn(model)
-    if fn is None:
-        return _check_finite(model, p, _numeric_steady(model, p)), "numeric"
+    g = _point(p)
+    if g.STEADY_ERROR is not None:
+        raise ModelError(g.STEADY_ERROR)
+    if not hasattr(g, "steady"):
+        return _check_finite(p, _numeric_steady(p)), "numeric"
     with np.errstate(all="ignore"):
-        y = _real(fn(*p.values()))
-    return _check_finite(model, p, y), "symbolic"
+        y = _real(g.steady(*p.values()))
+    return _check_finite(p, y), "symbolic"
 
 
-@cache
-def _jacobian_fn(model: Model, inertia: bool):
-    lin = linearize(model, inertia)
-    args = list(model.parameter_symbols) + list(model.state_symbols(True))
-    return sp.lambdify(args, lin.jacobian.tolist(), modules="numpy")
-
-
-def _jacobian_at(model: Model, p: ModelParams, inertia: bool = True) -> np.ndarray:
+def _jacobian_at(p: ModelParams, inertia: bool = True) -> np.ndarray:
     """The Jacobian of the field at steady sliding: ``(s, v, q...)`` with inertia, ``(s, q...)`` without."""
-    y, _route = _steady_values(model, p)
-    return np.array(_jacobian_fn(model, inertia)(*p.values(), *y), dtype=float)
+    y, _route = _steady_values(p)
+    return np.array(getattr(_point(p), f"jacobian_{int(bool(inertia))}")(*p.values(), *y), dtype=float)
 
 
-@cache
-def _k_roots_fn(model: Model, inertia: bool):
-    lin = linearize(model, inertia)
-    if not lin.k_star:
-        return None
-    return sp.lambdify(model.parameter_symbols, lin.k_star, modules="numpy")
+def _k_roots_fn(p, inertia: bool):
+    """The generated roots in k of the Hopf condition, or None where sympy gave none."""
+    return getattr(_point(p), f"k_roots_{int(bool(inertia))}", None)
 
 
-def _pair_abscissa(model: Model, p: ModelParams, k: float, inertia: bool) -> float:
+def _pair_abscissa(p: ModelParams, k: float, inertia: bool) -> float:
     """The largest real part among the non-real eigenvalues of the Jacobian at stiffness k (NaN when all are
     real): its sign changes in k bracket the Hopf points."""
     with np.errstate(all="ignore"):
-        lam = np.linalg.eigvals(_jacobian_at(model, p.replace(k=k), inertia))
+        lam = np.linalg.eigvals(_jacobian_at(p.replace(k=k), inertia))
     pairs = lam[lam.imag != 0]
     return float(pairs.real.max()) if pairs.size and np.all(np.isfinite(lam)) else math.nan
 
 
-def _numeric_k_roots(model: Model, p: ModelParams, inertia: bool) -> list[float]:
+def _numeric_k_roots(p: ModelParams, inertia: bool) -> list[float]:
     """Roots in k of the Hopf condition from the numpy eigenvalues of the numeric Jacobian.
 
     The real part of the rightmost complex pair is evaluated on a log grid of
@@ -236,89 +329,90 @@ def _numeric_k_roots(model: Model, p: ModelParams, inertia: bool) -> list[float]
     from scipy.optimize import brentq
 
     grid = p["k"] * np.logspace(-8, 8, K_GRID)
-    vals = [_pair_abscissa(model, p, k, inertia) for k in grid]
+    vals = [_pair_abscissa(p, k, inertia) for k in grid]
     out = []
     for (k0, f0), (k1, f1) in zip(zip(grid, vals), zip(grid[1:], vals[1:])):
         if np.isfinite(f0) and np.isfinite(f1) and f0 * f1 < 0:
-            out.append(brentq(lambda k: _pair_abscissa(model, p, k, inertia), k0, k1, xtol=1e-300,
+            out.append(brentq(lambda k: _pair_abscissa(p, k, inertia), k0, k1, xtol=1e-300,
                               rtol=4 * np.finfo(float).eps))
     return out
 
 
-def k_star_route(model: Model, inertia: bool = True) -> str:
-    """How :func:`_k_star_at` finds k*: ``"symbolic"`` (roots of the derived Hopf condition ``Delta_{n-1} = 0``)
-    or ``"numeric"`` (sign changes of the rightmost complex pair's real part, numpy eigenvalues)."""
+def k_star_route(model, inertia: bool = True) -> str:
+    """How :func:`_k_star_at` finds k* for ``model`` (a model or its values): ``"symbolic"`` (roots of the
+    derived Hopf condition ``Delta_{n-1} = 0``) or ``"numeric"`` (sign changes of the rightmost complex pair's
+    real part, numpy eigenvalues)."""
     return "symbolic" if _k_roots_fn(model, inertia) is not None else "numeric"
 
 
-@cache
-def _k_derivative_fns(model: Model, inertia: bool):
-    """Lambdified ``dJ/dk`` and ``dJ/dy_j`` (``y = (s, v, q...)``) of :func:`raw_jacobian`, and ``d f/dk`` of
-    the steady-sliding equations of :func:`_steady_equations`."""
-    S = model.symbols
-    k, y = S["k"], list(model.state_symbols(True))
-    J = raw_jacobian(model, inertia)
-    args = [*model.parameter_symbols, *y]
-    mats = [J.diff(k).tolist(), *(J.diff(x).tolist() for x in y)]
-    unknowns = [S["s"], *(S[q] for q in model.state)]
-    eqs = sp.Matrix([k * S["s"] - model.friction, *model.evolution]).subs(S["v"], S["V"])
-    return (sp.lambdify(args, mats, modules="numpy"),
-            sp.lambdify([unknowns, list(model.parameter_symbols)], list(eqs.diff(k)), modules="numpy"))
-
-
-def _jacobian_k_derivative(model: Model, p: ModelParams, inertia: bool = True) -> np.ndarray:
+def _jacobian_k_derivative(p: ModelParams, inertia: bool = True) -> np.ndarray:
     """``dJ/dk`` at steady sliding: the explicit dependence on k and that through the steady state.
 
     The steady state's derivative comes from implicit differentiation of its
     equations ``f(s, q; k) = 0``: ``d(s, q)/dk = -f_x^{-1} f_k`` (``v = V`` does not move).
     """
-    y, _route = _steady_values(model, p)
-    mats_fn, fk_fn = _k_derivative_fns(model, inertia)
-    _f, jac = _steady_equations(model)
+    y, _route = _steady_values(p)
+    g = _point(p)
     vals = list(p.values())
     u = np.delete(y, 1)
     with np.errstate(all="ignore"):
-        du = -np.linalg.solve(np.array(jac(u, vals), dtype=float), np.array(fk_fn(u, vals), dtype=float))
-        mats = [np.array(m, dtype=float) for m in mats_fn(*vals, *y)]
+        du = -np.linalg.solve(np.array(g.steady_jacobian(u, vals), dtype=float),
+                              np.array(g.steady_k_derivative(u, vals), dtype=float))
+        mats = [np.array(m, dtype=float) for m in getattr(g, f"k_derivatives_{int(bool(inertia))}")(*vals, *y)]
     dy = np.insert(du, 1, 0.0)
     return mats[0] + sum(d * m for d, m in zip(dy, mats[1:]))
 
 
-def _crossing_speed(model: Model, p: ModelParams, k: float, inertia: bool = True) -> complex:
+def _crossing_speed(p: ModelParams, k: float, inertia: bool = True) -> complex:
     """``d lambda/dk`` of the critical pair (the eigenvalue of largest imaginary part) at stiffness ``k``.
 
-    First-order perturbation theory, ``w^H (dJ/dk) u / (w^H u)`` with the left and
-    right eigenvectors ``w``, ``u`` and the exact ``dJ/dk`` of
+    First-order perturbation theory, ``w^H (dJ/dk) u / (w^H u)`` with the right
+    eigenvector ``u`` and the left one ``w^H``, the matching row of the inverse of
+    the eigenvector matrix, and the exact ``dJ/dk`` of
     :func:`_jacobian_k_derivative`: no finite difference, so a pair that stays on
     the imaginary axis for every k (e.g. a friction law with ``sigma = 0``) gives
     a real part at round-off.
     """
-    from scipy.linalg import eig
-
     pk = p.replace(k=k)
-    lam, left, right = eig(_jacobian_at(model, pk, inertia), left=True, right=True)
+    lam, right = np.linalg.eig(_jacobian_at(pk, inertia))
     i = int(np.argmax(np.abs(lam.imag)))
-    w, u = left[:, i], right[:, i]
-    return complex(w.conj() @ _jacobian_k_derivative(model, pk, inertia) @ u / (w.conj() @ u))
+    wh, u = np.linalg.inv(right)[i], right[:, i]
+    return complex(wh @ _jacobian_k_derivative(pk, inertia) @ u / (wh @ u))
 
 
-def _transversal(model: Model, p: ModelParams, k: float, inertia: bool) -> bool:
+def _transversal(p: ModelParams, k: float, inertia: bool) -> bool:
     with np.errstate(all="ignore"):
-        d = _crossing_speed(model, p, k, inertia)
+        d = _crossing_speed(p, k, inertia)
     return bool(np.isfinite(d) and abs(d.real) > TRANSVERSAL_RTOL * abs(d))
 
 
-def _pair_crosses(model: Model, p: ModelParams, k: float, inertia: bool) -> bool:
+def _pair_crosses(p: ModelParams, k: float, inertia: bool) -> bool:
     """A simple pair ``+- i omega`` on the axis at k that crosses it transversally as k varies (a Hopf point)."""
-    lam = np.linalg.eigvals(_jacobian_at(model, p.replace(k=k), inertia))
+    lam = np.linalg.eigvals(_jacobian_at(p.replace(k=k), inertia))
     pair = lam[np.argmax(np.abs(lam.imag))]
     on_axis = bool(abs(pair.imag) > 0 and abs(pair.real) <= 1e-6 * abs(pair))
-    return on_axis and _transversal(model, p, k, inertia)
+    return on_axis and _transversal(p, k, inertia)
 
 
 # ---------------------------------------------------------------------------
 # the point functions of ``p`` (model ``p.model``)
 # ---------------------------------------------------------------------------
+def model_info(p) -> dict:
+    """What a summary states about the model of ``p`` (values or the model): ``name``, ``state`` (list),
+    ``units`` (parameter -> unit), ``can_stick`` and ``reference``, from its generated module."""
+    g = _point(p)
+    return dict(name=g.NAME, state=list(g.STATE), units=dict(g.UNITS), can_stick=g.CAN_STICK, reference=g.REFERENCE)
+
+
+def steady_friction_at(p: ModelParams) -> tuple[float, float] | None:
+    """``(F_c, dF_c/dV)`` of steady sliding at ``p`` (N, kg/s; Eqs. 11 and 12, corrected, for the paper's model)
+    where steady sliding has a closed form, else None."""
+    g = _point(p)
+    if not hasattr(g, "F_c"):
+        return None
+    return float(g.F_c(*p.values())), float(g.dFc_dV(*p.values()))
+
+
 def steady_values(p: ModelParams) -> tuple[np.ndarray, str]:
     """Steady sliding ``(s, v, q...)`` of ``p.model`` at ``p`` (Eq. 8 for the paper's model) and how it was
     found: ``"symbolic"`` or ``"numeric"``.
@@ -328,33 +422,33 @@ def steady_values(p: ModelParams) -> tuple[np.ndarray, str]:
     ModelError
         When there is no steady sliding, or the friction is not finite there.
     """
-    return _steady_values(p.model, p)
+    return _steady_values(p)
 
 
 def jacobian_at(p: ModelParams, inertia: bool = True) -> np.ndarray:
     """The Jacobian at steady sliding: ``(s, v, q...)`` with inertia, ``(s, q...)`` without."""
-    return _jacobian_at(p.model, p, inertia)
+    return _jacobian_at(p, inertia)
 
 
 def jacobian_k_derivative(p: ModelParams, inertia: bool = True) -> np.ndarray:
     """``dJ/dk`` at steady sliding, through the steady state included (see :func:`crossing_speed`)."""
-    return _jacobian_k_derivative(p.model, p, inertia)
+    return _jacobian_k_derivative(p, inertia)
 
 
 def crossing_speed(p: ModelParams, k: float, inertia: bool = True) -> complex:
     """``d lambda/dk`` of the critical pair at stiffness ``k``: first-order perturbation theory with the exact
     ``dJ/dk`` (no finite difference), so a pair that stays on the axis for every k has a real part at round-off."""
-    return _crossing_speed(p.model, p, k, inertia)
+    return _crossing_speed(p, k, inertia)
 
 
 def critical_stiffness(p: ModelParams, inertia: bool = True, route: str | None = None) -> float | None:
     """The critical stiffness k* (N/m; Eq. 9 with inertia, Eq. 10 without, for the paper's model) at the other
     values of ``p``: the largest real positive root of the Hopf condition where a pair crosses the imaginary axis
     transversally; None when there is none.  ``route`` as in :func:`k_star_route`."""
-    return _k_star_at(p.model, p, inertia, route)
+    return _k_star_at(p, inertia, route)
 
 
-def _k_star_at(model: Model, p: ModelParams, inertia: bool = True, route: str | None = None) -> float | None:
+def _k_star_at(p: ModelParams, inertia: bool = True, route: str | None = None) -> float | None:
     """The critical stiffness k* (N/m) at the other values of ``p``: where a pair ``+- i omega`` crosses.
 
     The Hopf condition ``Delta_{n-1} = 0`` is solved for k symbolically
@@ -371,35 +465,44 @@ def _k_star_at(model: Model, p: ModelParams, inertia: bool = True, route: str | 
     """
     if route not in (None, *K_STAR_ROUTES):
         raise ParameterError(f"route must be one of {', '.join(K_STAR_ROUTES)}, got {route!r}")
-    fn = _k_roots_fn(model, inertia) if route != "numeric" else None
+    fn = _k_roots_fn(p, inertia) if route != "numeric" else None
     if route == "symbolic" and fn is None:
-        raise ModelError(f"model {model.name!r}: no symbolic k* ({'inertial' if inertia else 'quasi-static'}): "
+        raise ModelError(f"model {_point(p).NAME!r}: no symbolic k* ({'inertial' if inertia else 'quasi-static'}): "
                          "steady sliding has no closed form or the state is too large; use route='numeric'")
     if fn is None:
-        real = _numeric_k_roots(model, p, inertia)
+        real = _numeric_k_roots(p, inertia)
     else:
         roots = np.atleast_1d(np.array(fn(*p.values()), dtype=complex))
         real = [r.real for r in roots if np.isfinite(r) and abs(r.imag) <= ROOT_TOL * abs(r) and r.real > 0]
-    good = [k for k in real if _pair_crosses(model, p, k, inertia)]
+    good = [k for k in real if _pair_crosses(p, k, inertia)]
     return max(good) if good else None
 
 
+def _forms(p, inertia: bool) -> NumericForms:
+    """The derivative tensors of the field to order :data:`FORMS_ORDER` from the generated module."""
+    return _numeric_forms(_point(p), bool(inertia))
+
+
 @cache
-def _forms(model: Model, inertia: bool, order: int = 3) -> MultilinearForms:
-    return MultilinearForms(model.field(inertia), model.state_symbols(inertia), order=order,
-                            params=model.parameter_symbols)
+def _numeric_forms(g: types.ModuleType, inertia: bool) -> NumericForms:
+    fn = getattr(g, f"forms_{int(inertia)}", None)
+    if fn is None:
+        raise ModelError(g.QS_ERROR)
+    return NumericForms(fn, len(g.STATE) + (2 if inertia else 1), FORMS_ORDER)
 
 
 # ---------------------------------------------------------------------------
 # l1 identically zero along the curve (planar fields)
 # ---------------------------------------------------------------------------
 def _simp(e: sp.Expr) -> sp.Expr:
+    import sympy as sp
     e = sp.expand_log(sp.logcombine(e, force=True), force=True)
     return sp.factor(sp.cancel(sp.powsimp(sp.powdenest(e, force=True), force=True)))
 
 
 def _planar_c1(A: sp.Matrix, B: Callable, C: Callable, w: sp.Symbol) -> sp.Expr:
     """``2 c1`` of Kuznetsov's formula for a planar field with unnormalised q, the frequency the symbol w."""
+    import sympy as sp
     I = sp.I
     q = sp.Matrix([A[0, 1], I * w - A[0, 0]])
     pbar = sp.Matrix([[I * w - A[1, 1], A[0, 1]]])
@@ -425,11 +528,15 @@ def planar_l1_vanishes(model: Model, inertia: bool = False) -> bool:
     in memory and on disk (:func:`granfric.model.cache.cached`) under the
     model's digest and this module's source.
     """
+    from granfric.model.linear import model_digest
     key = f"planar-l1-{model.name}-{model_digest(model)}-{_SOURCE_DIGEST}-{int(bool(inertia))}"
     return bool(cached(key, lambda: _planar_l1_vanishes(model, inertia)))
 
 
 def _planar_l1_vanishes(model: Model, inertia: bool) -> bool:
+    import sympy as sp
+
+    from granfric.model.linear import linearize
     X = model.state_symbols(inertia)
     lin = linearize(model, inertia)
     if len(X) != 2 or lin.steady is None or len(lin.k_star) != 1:
@@ -454,10 +561,15 @@ def _planar_l1_vanishes(model: Model, inertia: bool) -> bool:
     return bool(sp.simplify(sp.factor(sp.cancel(rem))) == 0)
 
 
-def _degenerate_reason(model: Model, inertia: bool) -> str | None:
-    if inertia or not planar_l1_vanishes(model, inertia):
+def _planar_text(model: Model) -> str:
+    return generated.module_text(f"Whether l1 vanishes identically on the quasi-static Hopf curve of {model.name!r}.",
+                                 {"L1_VANISHES": bool(planar_l1_vanishes(model, False))}, [])
+
+
+def _degenerate_reason(p, inertia: bool) -> str | None:
+    if inertia or not generated.model_module(p, "planar0", _planar_text, _SOURCES).L1_VANISHES:
         return None
-    return (f"quasi-static {model.name} at k = k*(V): Kuznetsov's l1 reduces symbolically to 0 for every "
+    return (f"quasi-static {_point(p).NAME} at k = k*(V): Kuznetsov's l1 reduces symbolically to 0 for every "
             "parameter value (the Hopf point is degenerate; higher coefficients decide)")
 
 
@@ -596,18 +708,18 @@ class HopfCurve:
         return out
 
 
-def _param_arrays(model: Model, p: ModelParams, **over) -> list[np.ndarray]:
+def _param_arrays(p: ModelParams, **over) -> list[np.ndarray]:
     d = {**p.as_dict(), **over}
-    return [np.asarray(d[n], dtype=float) for n in model.parameter_names]
+    return [np.asarray(d[n], dtype=float) for n in _point(p).PARAMETERS]
 
 
-def _core_at(model: Model, p: ModelParams, V: np.ndarray, k: np.ndarray, inertia: bool) -> dict:
+def _core_at(p: ModelParams, V: np.ndarray, k: np.ndarray, inertia: bool) -> dict:
     """:func:`lyapunov_core` at the steady states of ``(k, V)`` (arrays), closed-form steady sliding."""
     with np.errstate(all="ignore"):
-        pa = _param_arrays(model, p, V=V, k=np.where(np.isfinite(k) & (k > 0), k, 1.0))
-        y = [np.broadcast_to(np.asarray(c, dtype=float), V.shape) for c in _steady_fn(model)(*pa)]
+        pa = _param_arrays(p, V=V, k=np.where(np.isfinite(k) & (k > 0), k, 1.0))
+        y = [np.broadcast_to(np.asarray(c, dtype=float), V.shape) for c in _point(p).steady(*pa)]
         state = y if inertia else [y[0], *y[2:]]
-        vals = _forms(model, inertia).evaluate_args(*state, *pa)
+        vals = _forms(p, inertia).evaluate_args(*state, *pa)
     finite = np.all(np.isfinite(vals[1]), axis=(-2, -1))
     A = np.where(finite[:, None, None], vals[1], np.eye(vals[1].shape[-1]))
     tensors = [np.where(finite.reshape((-1,) + (1,) * (t.ndim - 1)), t, 0.0) for t in vals[2:]]
@@ -616,9 +728,9 @@ def _core_at(model: Model, p: ModelParams, V: np.ndarray, k: np.ndarray, inertia
     return res
 
 
-def _symbolic_curve(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
+def _symbolic_curve(p: ModelParams, V: np.ndarray, inertia: bool):
     """k*, the chosen root and the core result on the whole V array from the lambdified k* roots."""
-    roots = _k_roots_fn(model, inertia)(*_param_arrays(model, p, V=V))
+    roots = _k_roots_fn(p, inertia)(*_param_arrays(p, V=V))
     best_k = np.full(V.shape, np.nan)
     best = {"root": np.full(V.shape, -1)}
     keys = ("l1", "l1_err", "omega")
@@ -627,9 +739,9 @@ def _symbolic_curve(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
         r = np.broadcast_to(np.asarray(r, dtype=complex), V.shape)
         real = np.isfinite(r) & (np.abs(r.imag) <= ROOT_TOL * np.abs(r)) & (r.real > 0)
         kr = np.where(real, r.real, np.nan)
-        res = _core_at(model, p, V, kr, inertia)
+        res = _core_at(p, V, kr, inertia)
         take = real & (res["status"] == 0) & ~(kr <= best_k)
-        take &= np.array([bool(t) and _transversal(model, p.replace(V=float(vi)), float(kk), inertia)
+        take &= np.array([bool(t) and _transversal(p.replace(V=float(vi)), float(kk), inertia)
                           for t, vi, kk in zip(take, V, kr)], dtype=bool)
         best_k = np.where(take, kr, best_k)
         best["root"] = np.where(take, j, best["root"])
@@ -638,18 +750,18 @@ def _symbolic_curve(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
     return best_k, best
 
 
-def _numeric_curve(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
+def _numeric_curve(p: ModelParams, V: np.ndarray, inertia: bool):
     """As :func:`_symbolic_curve`, point by point (numeric steady sliding or k*)."""
     ks = np.full(V.shape, np.nan)
     out = {"root": np.full(V.shape, -1), **{key: np.full(V.shape, np.nan) for key in ("l1", "l1_err", "omega")}}
     for i, vi in enumerate(V):
         pv = p.replace(V=float(vi))
-        kc = _k_star_at(model, pv, inertia)
+        kc = _k_star_at(pv, inertia)
         if kc is None:
             continue
-        y, _route = _steady_values(model, pv.replace(k=kc))
+        y, _route = _steady_values(pv.replace(k=kc))
         state = y if inertia else np.delete(y, 1)
-        vals = _forms(model, inertia).evaluate_args(*state, *pv.replace(k=kc).values())
+        vals = _forms(pv, inertia).evaluate_args(*state, *pv.replace(k=kc).values())
         res = lyapunov_core(vals[1], vals[2:], tol=PAIR_TOL)
         if int(res["status"]) == 0:
             ks[i] = kc
@@ -658,13 +770,14 @@ def _numeric_curve(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
     return ks, out
 
 
-def _closed_form(model: Model, inertia: bool) -> bool:
-    return _steady_fn(model) is not None and _k_roots_fn(model, inertia) is not None
+def _closed_form(p, inertia: bool) -> bool:
+    return hasattr(_point(p), "steady") and _k_roots_fn(p, inertia) is not None
 
 
-def _base(model: Model, p: ModelParams, inertia: bool) -> ModelParams:
+def _base(p: ModelParams, inertia: bool) -> ModelParams:
     if not inertia:
-        model.field(False)          # ModelError when there is no explicit quasi-static velocity
+        if _point(p).QS_ERROR is not None:      # no explicit quasi-static velocity
+            raise ModelError(_point(p).QS_ERROR)
         return p.replace(m=0.0)
     if p["m"] <= 0:
         raise ParameterError("the inertial Hopf curve needs m > 0; use inertia=False for the quasi-static one")
@@ -674,61 +787,60 @@ def _base(model: Model, p: ModelParams, inertia: bool) -> ModelParams:
 # ---------------------------------------------------------------------------
 # ball route
 # ---------------------------------------------------------------------------
-@cache
-def _ball_fns(model: Model, inertia: bool, order: int) -> dict:
-    """Ball functions of the k* roots, the steady state and the nonzero derivatives (closed-form models)."""
-    from granfric.analysis.balls import ball_function, nonzero_derivatives
-    P, X = model.parameter_symbols, model.state_symbols(inertia)
-    steady = steady_state(model)
-    if steady is None:
-        raise ModelError(f"model {model.name!r}: no closed-form steady sliding for the ball route")
-    exprs = symmetric_derivatives(_exact_field(model.field(inertia)), X, order)
-    index, kept = nonzero_derivatives(exprs, len(X), order)
-    return dict(k=ball_function(P, _exact_field(linearize(model, inertia).k_star)),
-                steady=ball_function(P, _exact_field([steady[x] for x in X])),
-                forms=ball_function(X + P, kept), index=index, n=len(X))
+def _ball_tensors(b: types.ModuleType, order: int, vals: list):
+    """A and the tensors of the ball module ``b`` at the ball arguments ``vals`` (state, then parameters)."""
+    from granfric.analysis.balls import tensors_from_flat
+    return tensors_from_flat(b.FORMS_N, order, b.FORMS_INDEX, b.forms(*vals))
 
 
-def _builder(model: Model, p: ModelParams, V: float | tuple[float, float], root: int, inertia: bool, order: int):
+def _builder(p: ModelParams, V: float | tuple[float, float], root: int, inertia: bool, order: int):
     """``build()`` for :func:`ball_lyapunov`: A and the tensors at (k*(V), V), V a float or an interval."""
     from flint import arb
 
-    from granfric.analysis.balls import tensors_from_flat
-    fns = _ball_fns(model, inertia, order)
-    names = model.parameter_names
+    b = _balls(p, inertia, order)
+    if not hasattr(b, "k_roots"):
+        raise ModelError(f"model {_point(p).NAME!r}: no closed-form steady sliding for the ball route")
+    names = _point(p).PARAMETERS
     iV, ik = names.index("V"), names.index("k")
 
     def build():
         pa = [arb(x) for x in p.values()]
         pa[iV] = arb(V[0]).union(arb(V[1])) if isinstance(V, tuple) else arb(V)
         pa[ik] = arb(1)
-        pa[ik] = fns["k"](*pa)[root]
-        vals = fns["forms"](*fns["steady"](*pa), *pa)
-        return tensors_from_flat(fns["n"], order, fns["index"], vals)
+        pa[ik] = b.k_roots(*pa)[root]
+        return _ball_tensors(b, order, [*b.steady(*pa), *pa])
 
     return build
 
 
-def _enclose(model: Model, p: ModelParams, V, root: int, inertia: bool, *, second: bool = False,
+def _numeric_builder(p: ModelParams, y: np.ndarray, inertia: bool, order: int):
+    """``build()`` for :func:`ball_lyapunov` at the binary values of the numeric k* and steady state."""
+    from flint import arb
+
+    vals = [arb(float(x)) for x in (*(y if inertia else np.delete(y, 1)), *p.values())]
+    b = _balls(p, inertia, order)
+    return lambda: _ball_tensors(b, order, vals)
+
+
+def _enclose(p: ModelParams, V, root: int, inertia: bool, *, second: bool = False,
              omega: float | None = None) -> tuple[tuple[float, float], tuple[float, float] | None]:
     """``(l1_enclosure, l2_enclosure)`` at (k*(V), V); ``(-inf, inf)`` where a step cannot be certified."""
     unknown = (-np.inf, np.inf)
     lam0 = 1j * omega if omega is not None and np.isfinite(omega) else None
+    order = 5 if second else 3
     try:
         if root >= 0:
-            res = ball_lyapunov(_builder(model, p, V, root, inertia, 5 if second else 3), second=second,
-                                lam0=lam0, decide=not second)
+            res = ball_lyapunov(_builder(p, V, root, inertia, order), second=second, lam0=lam0, decide=not second)
             return res.bounds("l1"), (res.bounds("l2") if second else None)
         Vm = float(np.mean(V))
-        kc = _k_star_at(model, p.replace(V=Vm), inertia)
+        kc = _k_star_at(p.replace(V=Vm), inertia)
         if kc is None:
             return unknown, (unknown if second else None)
         pk = p.replace(V=Vm, k=kc)
-        y, _route = _steady_values(model, pk)
-        forms = _forms(model, inertia, 5 if second else 3)
-        vals = [*(y if inertia else np.delete(y, 1)), *pk.values()]
-        return _enclosures(forms, dict(zip(forms.symbols, map(float, vals))), second,
-                           lam0 if lam0 is not None else 0j)
+        y, _route = _steady_values(pk)
+        res = ball_lyapunov(_numeric_builder(pk, y, inertia, order), second=second,
+                            lam0=lam0 if lam0 is not None else 0j)
+        return res.bounds("l1"), (res.bounds("l2") if second else None)
     except (EnclosureError, ZeroDivisionError, ValueError):
         return unknown, (unknown if second else None)
 
@@ -736,10 +848,10 @@ def _enclose(model: Model, p: ModelParams, V, root: int, inertia: bool, *, secon
 # ---------------------------------------------------------------------------
 # public curve
 # ---------------------------------------------------------------------------
-def _scan(model: Model, p: ModelParams, V: np.ndarray, inertia: bool):
-    if _closed_form(model, inertia):
-        return _symbolic_curve(model, p, V, inertia)
-    return _numeric_curve(model, p, V, inertia)
+def _scan(p: ModelParams, V: np.ndarray, inertia: bool):
+    if _closed_form(p, inertia):
+        return _symbolic_curve(p, V, inertia)
+    return _numeric_curve(p, V, inertia)
 
 
 def hopf_curve(p: ModelParams, V, inertia: bool = True, certify: str = "auto") -> HopfCurve:
@@ -771,18 +883,18 @@ def hopf_curve(p: ModelParams, V, inertia: bool = True, certify: str = "auto") -
     ModelError
         Without inertia, when the model has no explicit quasi-static velocity.
     """
-    model = p.model
+    name = _point(p).NAME
     if certify not in CERTIFY_MODES:
         raise ParameterError(f"certify must be one of {', '.join(CERTIFY_MODES)}, got {certify!r}")
     V = np.atleast_1d(np.asarray(V, dtype=float))
     if V.ndim != 1 or not np.all(np.isfinite(V)) or np.any(V <= 0):
         raise ParameterError("V must be a 1-D array of finite velocities > 0 m/s")
-    base = _base(model, p, inertia)
-    ks, res = _scan(model, base, V, inertia)
+    base = _base(p, inertia)
+    ks, res = _scan(base, V, inertia)
     ok = np.isfinite(ks)
     if not np.any(ok):
-        raise ParameterError(f"model {model.name!r}: no Hopf point for V in [{V.min():g}, {V.max():g}] m/s")
-    reason = _degenerate_reason(model, inertia) if _closed_form(model, inertia) else None
+        raise ParameterError(f"model {name!r}: no Hopf point for V in [{V.min():g}, {V.max():g}] m/s")
+    reason = _degenerate_reason(p, inertia) if _closed_form(p, inertia) else None
     l1, err, om, root = res["l1"][ok], res["l1_err"][ok], res["omega"][ok], res["root"][ok]
     lo, hi = np.full(l1.shape, np.nan), np.full(l1.shape, np.nan)
     if reason is not None:     # l1 = 0 by derivation: the double route's value is its rounding, not l1
@@ -795,21 +907,21 @@ def hopf_curve(p: ModelParams, V, inertia: bool = True, certify: str = "auto") -
         cert = np.zeros(l1.shape, dtype=bool)
         todo = {"auto": crit == "undecided", "all": ~cert, "none": cert}[certify]
         for i in np.nonzero(todo)[0]:
-            (lo[i], hi[i]), _ = _enclose(model, base, float(V[ok][i]), int(root[i]), inertia, omega=om[i])
+            (lo[i], hi[i]), _ = _enclose(base, float(V[ok][i]), int(root[i]), inertia, omega=om[i])
             cert[i] = True
             crit[i] = criticality_from_enclosure(lo[i], hi[i])
     arrs = dict(V=V[ok], k_star=ks[ok], omega=om, l1=l1, l1_err=err, l1_lo=lo, l1_hi=hi, certified=cert,
                 criticality=crit.astype(str), root=root, excluded_V=V[~ok])
     for a in arrs.values():
         a.setflags(write=False)
-    return HopfCurve(model.name, inertia, **arrs, degenerate_reason=reason)
+    return HopfCurve(name, inertia, **arrs, degenerate_reason=reason)
 
 
 # ---------------------------------------------------------------------------
 # Bautin points
 # ---------------------------------------------------------------------------
-def _ball_sign(model: Model, p: ModelParams, V: float, *, root: int, inertia: bool) -> int:
-    (lo, hi), _ = _enclose(model, p, V, root, inertia)
+def _ball_sign(p: ModelParams, V: float, *, root: int, inertia: bool) -> int:
+    (lo, hi), _ = _enclose(p, V, root, inertia)
     return 1 if lo > 0 else (-1 if hi < 0 else 0)
 
 
@@ -862,12 +974,11 @@ def bautin_points(p: ModelParams, v_min: float, v_max: float, n: int = 400, iner
         raise ParameterError(f"need 0 < v_min < v_max (m/s), got v_min={v_min!r}, v_max={v_max!r}")
     if n < 3 or not rtol >= 0:
         raise ParameterError(f"need n >= 3 and rtol >= 0, got n={n}, rtol={rtol!r}")
-    model = p.model
-    base = _base(model, p, inertia)
-    if _closed_form(model, inertia) and _degenerate_reason(model, inertia) is not None:
+    base = _base(p, inertia)
+    if _closed_form(p, inertia) and _degenerate_reason(p, inertia) is not None:
         return []
     V = np.geomspace(v_min, v_max, n)
-    ks, res = _scan(model, base, V, inertia)
+    ks, res = _scan(base, V, inertia)
     ok = np.isfinite(ks)
     sign = np.where(res["l1"] > res["l1_err"], 1, np.where(res["l1"] < -res["l1_err"], -1, 0))
     out = []
@@ -875,16 +986,16 @@ def bautin_points(p: ModelParams, v_min: float, v_max: float, n: int = 400, iner
         root = int(res["root"][a])
         if root != int(res["root"][b]):
             continue
-        iv = _bisect(partial(_ball_sign, model, base, root=root, inertia=inertia), float(V[a]), float(V[b]), rtol)
+        iv = _bisect(partial(_ball_sign, base, root=root, inertia=inertia), float(V[a]), float(V[b]), rtol)
         if iv is not None:
-            out.append(_bautin_at(model, base, iv, root, inertia))
+            out.append(_bautin_at(base, iv, root, inertia))
     return out
 
 
-def _bautin_at(model: Model, p: ModelParams, iv: tuple[float, float], root: int, inertia: bool) -> BautinPoint:
+def _bautin_at(p: ModelParams, iv: tuple[float, float], root: int, inertia: bool) -> BautinPoint:
     Vm = 0.5 * (iv[0] + iv[1])
-    ks, res = _scan(model, p, np.array([Vm]), inertia)
-    _l1, enc2 = _enclose(model, p, iv if root >= 0 else Vm, root, inertia, second=True, omega=float(res["omega"][0]))
+    ks, res = _scan(p, np.array([Vm]), inertia)
+    _l1, enc2 = _enclose(p, iv if root >= 0 else Vm, root, inertia, second=True, omega=float(res["omega"][0]))
     assert enc2 is not None
     lo, hi = enc2
     finite = np.isfinite(lo) and np.isfinite(hi)

@@ -10,15 +10,16 @@ its ball enclosure and certified label (:func:`granfric.analysis.hopf.hopf_curve
 at the one drive velocity).
 
 :func:`stability_report` is that summary as one plain dict (SI units), with the
-same keys for every model.  The model files with generated modules (``lzh`` and
-``lzh-coupled``, the paper's Eqs. 1-3 and 7) are evaluated through them
-(:mod:`granfric.analysis.compiled`: no sympy in a warm process); every other
-model through :func:`stability_point`.
+same keys for every model, from :func:`stability_point`, the steady friction and
+its slope (Eqs. 11, 12 for the paper's model), where the label of l1 comes from,
+the distance to a Bautin point where l1 is undecided, and, without a Hopf
+point, the sign of dF_c/dV at this V.  Every number comes from the model's
+generated modules (:mod:`granfric.analysis.generated`): a warm process does no
+symbolic work.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cache
 
 import numpy as np
 
@@ -93,7 +94,7 @@ def _hopf_at(p: ModelParams, inertia: bool, notes: list, normal_form: bool = Tru
     from granfric.analysis.hopf import critical_stiffness, hopf_curve, jacobian_at, k_star_route
     where = "inertial" if inertia else "quasi-static"
     out: dict = dict(k=critical_stiffness(p, inertia), omega=None, l1=None, err=None, label=None, enc=None,
-                     route=k_star_route(p.model, inertia))
+                     route=k_star_route(p, inertia))
     if out["k"] is None:
         return out
     lam = np.linalg.eigvals(jacobian_at(p.replace(k=out["k"]), inertia))
@@ -117,8 +118,8 @@ _NONE = dict(k=None, omega=None, l1=None, err=None, label=None, enc=None, route=
 
 def stability_point(p: ModelParams) -> StabilityPoint:
     """Steady sliding, spectrum, k* (both ways), omega and the certified l1 of ``p.model`` at ``p``."""
-    from granfric.analysis.hopf import jacobian_at, steady_values
-    model = p.model
+    from granfric.analysis.hopf import jacobian_at, model_info, steady_values
+    info = model_info(p)
     inertia = p["m"] > 0
     y, route = steady_values(p)
     lam = np.linalg.eigvals(jacobian_at(p, inertia))
@@ -130,35 +131,15 @@ def stability_point(p: ModelParams) -> StabilityPoint:
         notes.append(str(exc))
         qs = _NONE
     h = main if inertia else qs
-    return StabilityPoint(model.name, dict(p), dict(zip(["s", "v", *model.state], map(float, y))), route,
+    return StabilityPoint(info["name"], dict(p), dict(zip(["s", "v", *info["state"]], map(float, y))), route,
                           list(lam), bool(np.all(lam.real < 0)), main["k"], qs["k"], h["omega"], qs["omega"],
                           h["l1"], h["err"], h["label"], h["enc"], notes, main["route"], qs["route"])
-
-
-@cache
-def _friction_fns(model):
-    import sympy as sp
-
-    from granfric.model.linear import steady_friction, steady_friction_slope
-    Fc = steady_friction(model)
-    if Fc is None:
-        return None
-    return (sp.lambdify(model.parameter_symbols, Fc, "numpy"),
-            sp.lambdify(model.parameter_symbols, steady_friction_slope(model), "numpy"))
-
-
-def _friction(p: ModelParams, fixed_point: dict) -> tuple[float, float | None]:
-    """Steady friction F_c (Eq. 11) and dF_c/dV (Eq. 12, corrected); without a closed form, ``k s*`` and None."""
-    fns = _friction_fns(p.model)
-    if fns is None:
-        return p["k"] * fixed_point["s"], None
-    return float(fns[0](*p.values())), float(fns[1](*p.values()))
 
 
 def summary(*, params: dict, units: dict, model: dict, fixed_point: dict, k_star, k_star_quasistatic, omega,
             no_hopf_reason: str | None, F_c, dFc_dV, eigenvalues, stable: bool, l1, criticality, l1_enclosure,
             bautin_distance, criticality_note) -> dict:
-    """The dict of :func:`stability_report`, its keys in their order (both routes build it here).
+    """The dict of :func:`stability_report`, its keys in their order.
 
     ``model`` holds ``name``, ``inertia``, ``state``, ``steady_state``, ``k_star_route``,
     ``k_star_route_quasistatic``, ``can_stick`` and ``reference``; eigenvalues are sorted by
@@ -182,21 +163,38 @@ def summary(*, params: dict, units: dict, model: dict, fixed_point: dict, k_star
     }
 
 
-def _generic_report(p: ModelParams) -> dict:
-    r = stability_point(p)
-    model = p.model
-    F_c, slope = _friction(p, r.fixed_point)
-    hopf = (r.k_star if p["m"] > 0 else r.k_star_quasistatic) is not None
-    return summary(
-        params=dict(p), units={q.name: q.unit for q in model.all_parameters},
-        model={"name": model.name, "inertia": p["m"] > 0, "state": list(model.state),
-               "steady_state": r.steady_route, "k_star_route": r.k_star_route,
-               "k_star_route_quasistatic": r.k_star_route_quasistatic, "can_stick": model.can_stick,
-               "reference": model.reference},
-        fixed_point=r.fixed_point, k_star=r.k_star, k_star_quasistatic=r.k_star_quasistatic, omega=r.omega,
-        no_hopf_reason=None if hopf else NO_HOPF, F_c=F_c, dFc_dV=slope, eigenvalues=r.eigenvalues,
-        stable=r.stable, l1=r.l1, criticality=r.criticality, l1_enclosure=r.l1_enclosure, bautin_distance=None,
-        criticality_note="; ".join(r.notes) or None)
+def _no_hopf_reason(dFc_dV: float | None) -> str:
+    """:data:`NO_HOPF`, with the sign of the steady friction's slope at this V where it has a closed form."""
+    if dFc_dV is None or not np.isfinite(dFc_dV):
+        return NO_HOPF
+    kind = ("velocity-strengthening" if dFc_dV > 0 else "velocity-weakening" if dFc_dV < 0
+            else "velocity-neutral")
+    sign = ">" if dFc_dV > 0 else "<" if dFc_dV < 0 else "="
+    return f"{NO_HOPF}; steady friction is {kind} at this V: dF_c/dV = {dFc_dV:.6g} kg/s {sign} 0"
+
+
+#: relative range of V, each way, searched for a Bautin point near an undecided l1, and the points of the scan
+BAUTIN_SPAN, BAUTIN_SCAN = 2.0, 65
+
+
+def _bautin_distance(p: ModelParams, inertia: bool) -> float | None:
+    """``|V - V_B| / V_B`` (an upper bound) to the nearest certified Bautin point within a factor
+    :data:`BAUTIN_SPAN` in V (:func:`granfric.analysis.hopf.bautin_points`), or None when there is none."""
+    from granfric.analysis.hopf import bautin_points
+    V = p["V"]
+    near = [b.V_interval for b in bautin_points(p, V / BAUTIN_SPAN, BAUTIN_SPAN * V, n=BAUTIN_SCAN,
+                                                inertia=inertia) if b.V_interval]
+    return min(max(abs(V - iv[0]), abs(V - iv[1])) / iv[0] for iv in near) if near else None
+
+
+def _criticality_note(r: StabilityPoint) -> str | None:
+    """The notes of ``r`` and where its label comes from: the ball enclosure of l1, or that it contains 0."""
+    notes = list(r.notes)
+    if r.criticality in ("subcritical", "supercritical") and r.l1_enclosure is not None:
+        notes.append("from the ball enclosure of l1")
+    elif r.criticality == "undecided":
+        notes.append("the enclosure of l1 contains 0: the sign is not certified")
+    return "; ".join(notes) or None
 
 
 def stability_report(p: ModelParams) -> dict:
@@ -205,19 +203,27 @@ def stability_report(p: ModelParams) -> dict:
     Keys: ``params``, ``units``, ``model`` (name, inertia, state, how steady sliding and k* were found,
     can_stick, reference), ``fixed_point`` (``s``, ``v`` and each state variable), ``k_star`` (with
     inertia, Eq. 9 for the paper's model; None when ``m = 0``), ``k_star_quasistatic`` (Eq. 10),
-    ``omega``, ``hopf`` (``exists``, ``reason``), ``F_c`` (Eq. 11), ``dFc_dV`` (Eq. 12, corrected),
-    ``eigenvalues``, ``stable``, ``l1`` (double route), ``criticality`` ('subcritical' /
-    'supercritical' only when ``l1_enclosure``, a rigorous ``[lo, hi]``, excludes 0; 'degenerate'
-    when l1 = 0 by derivation; else 'undecided'), ``l1_enclosure``, ``bautin_distance`` (relative
-    distance in V to the nearest Bautin point when undecided, where known) and ``criticality_note``.
+    ``omega``, ``hopf`` (``exists``, ``reason``: :data:`NO_HOPF` and the sign of ``dF_c/dV`` where known),
+    ``F_c`` (Eq. 11), ``dFc_dV`` (Eq. 12, corrected), ``eigenvalues``, ``stable``, ``l1`` (double route),
+    ``criticality`` ('subcritical' / 'supercritical' only when ``l1_enclosure``, a rigorous ``[lo, hi]``,
+    excludes 0; 'degenerate' when l1 = 0 by derivation; else 'undecided'), ``l1_enclosure``,
+    ``bautin_distance`` (when undecided: relative distance in V to the nearest certified Bautin point within
+    a factor :data:`BAUTIN_SPAN`, None if there is none) and ``criticality_note``.
     """
-    from granfric.analysis.compiled import compiled_params, compiled_report
-    fast = compiled_params(p)
-    return summary(**compiled_report(fast, _bautin_points)) if fast is not None else _generic_report(p)
-
-
-def _bautin_points(*args, **kwargs):
-    """:func:`granfric.analysis.hopf.bautin_points`, imported (with sympy) only where an l1 is undecided."""
-    from granfric.analysis.hopf import bautin_points
-
-    return bautin_points(*args, **kwargs)
+    from granfric.analysis.hopf import model_info, steady_friction_at
+    r = stability_point(p)
+    info = model_info(p)
+    inertia = p["m"] > 0
+    fric = steady_friction_at(p)
+    F_c, slope = fric if fric is not None else (p["k"] * r.fixed_point["s"], None)
+    hopf = (r.k_star if inertia else r.k_star_quasistatic) is not None
+    return summary(
+        params=dict(p), units=info["units"],
+        model={"name": info["name"], "inertia": inertia, "state": info["state"], "steady_state": r.steady_route,
+               "k_star_route": r.k_star_route, "k_star_route_quasistatic": r.k_star_route_quasistatic,
+               "can_stick": info["can_stick"], "reference": info["reference"]},
+        fixed_point=r.fixed_point, k_star=r.k_star, k_star_quasistatic=r.k_star_quasistatic, omega=r.omega,
+        no_hopf_reason=None if hopf else _no_hopf_reason(slope), F_c=F_c, dFc_dV=slope, eigenvalues=r.eigenvalues,
+        stable=r.stable, l1=r.l1, criticality=r.criticality, l1_enclosure=r.l1_enclosure,
+        bautin_distance=_bautin_distance(p, inertia) if r.criticality == "undecided" else None,
+        criticality_note=_criticality_note(r))

@@ -151,12 +151,13 @@ def model_sections(quick: bool = False) -> list[ModelSection]:
 # ---------------------------------------------------------------------------
 def _checks(sec: ModelSection) -> tuple[list[Check], str]:
     if sec.name == "lzh":
-        return _lzh_checks(sec), ("The model file reproduces the built-in analysis of Eqs. (1)-(3) "
-                                  "(granfric.analysis.stability.stability_report): k*, omega and l1 at each preset.")
+        return _lzh_checks(sec), ("The model file's analysis against the paper's closed forms, derived from "
+                                  "Eqs. (1)-(3) in granfric.model.derivation: k* (Eq. 9), k*_qs (Eq. 10), the "
+                                  "Hopf frequency and the fixed point z_c (Eq. 8) at each preset.")
     if sec.name == "lzh-coupled":
-        return _coupled_checks(sec), ("The model file reproduces the built-in analysis of Eqs. (1), (2), (7) "
-                                      "(granfric.analysis.stability.stability_report): steady sliding and the "
-                                      "eigenvalues of the Jacobian there.")
+        return _coupled_checks(sec), ("The model file's analysis against the paper's closed forms, derived from "
+                                      "Eqs. (1), (2), (7) in granfric.model.derivation: steady sliding (Eq. 8 "
+                                      "with the stress coupling) and the eigenvalues of the Jacobian there.")
     if set(sec.model.state) == {"theta"}:
         return _ruina_checks(sec), ("Published critical stiffness: quasi-static k* = sigma (b − a)/Dc (Ruina 1983); "
                                     "with inertia k* = sigma (b − a)/Dc [1 + m V²/(sigma a Dc)] (Rice and Ruina "
@@ -170,31 +171,34 @@ def _checks(sec: ModelSection) -> tuple[list[Check], str]:
 
 
 def _lzh_checks(sec: ModelSection) -> list[Check]:
-    from granfric.analysis.stability import stability_report
+    from granfric.analysis import numeric as N
     from granfric.model.params import preset
     out = []
     for pr, st in sec.stability.items():
-        ref = stability_report(preset(pr))
-        for key in ("k_star", "omega", "l1"):
-            out.append(Check(pr, key, "stability_report", float(getattr(st, key)), float(ref[key])))
+        P = preset(pr)
+        out += [Check(pr, "k*", "Eq. 9", float(st.k_star), float(N.k_star(P))),
+                Check(pr, "k*_qs", "Eq. 10", float(st.k_star_quasistatic), float(N.k_star_quasistatic(P))),
+                Check(pr, "omega", "Sec. IV, omega^2 at k = k*", float(st.omega), float(N.hopf_omega(P))),
+                Check(pr, "fixed point z", "Eq. 8", st.fixed_point["z"], float(N.fixed_point(P)["z"]))]
     return out
 
 
 def _coupled_checks(sec: ModelSection) -> list[Check]:
-    from granfric.analysis.stability import stability_report
+    from granfric.analysis import numeric as N
     from granfric.model.params import preset
     out = []
     for pr, st in sec.stability.items():
-        ref = stability_report(preset(pr))
-        out += [Check(pr, f"fixed point {key}", "stability_report", st.fixed_point[key], ref["fixed_point"][key])
+        P = preset(pr)
+        fp = N.fixed_point(P)
+        out += [Check(pr, f"fixed point {key}", "Eq. 8 with Eq. 7", st.fixed_point[key], float(fp[key]))
                 for key in ("s", "z")]
         order = lambda e: (e.real, e.imag)
         mine = sorted((complex(e) for e in st.eigenvalues), key=order)
-        theirs = sorted((complex(re_, im) for re_, im in ref["eigenvalues"]), key=order)
+        theirs = sorted((complex(e) for e in N.eigenvalues(P)), key=order)
         for i, (a, b) in enumerate(zip(mine, theirs)):
-            out.append(Check(pr, f"Re eigenvalue {i + 1} (1/s)", "stability_report", a.real, b.real))
+            out.append(Check(pr, f"Re eigenvalue {i + 1} (1/s)", "Jacobian of Eqs. 1, 2, 7", a.real, b.real))
             if b.imag:
-                out.append(Check(pr, f"Im eigenvalue {i + 1} (1/s)", "stability_report", a.imag, b.imag))
+                out.append(Check(pr, f"Im eigenvalue {i + 1} (1/s)", "Jacobian of Eqs. 1, 2, 7", a.imag, b.imag))
     return out
 
 

@@ -254,8 +254,6 @@ def test_warm_process_imports_numpy_only():
     assert first.splitlines()[0] == second.splitlines()[0]
 
 
-@pytest.mark.xfail(strict=True, reason="the Hopf curve of every model, the paper's included, evaluates the model's "
-                   "derivations with sympy at run time: numpy only again once model files have generated modules")
 def test_warm_hopf_curve_imports_numpy_only():
     loaded_after(WARM_CURVE, heavy=NOT_WARM)
     loaded, out = loaded_after(WARM_CURVE, heavy=NOT_WARM)

@@ -6,9 +6,9 @@ import pytest
 import sympy as sp
 from scipy.optimize import brentq, root
 
-from granfric.analysis.compiled import hopf_summary
+from granfric.analysis.compiled import _l1_mp
 from granfric.analysis.hopf import critical_stiffness, steady_values
-from granfric.analysis.numeric import k_star, k_star_quasistatic
+from granfric.analysis.numeric import hopf_omega, k_star, k_star_quasistatic
 from granfric.analysis.stability import stability_point
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.model.linear import linearize
@@ -43,18 +43,18 @@ def test_rate_state_hopf_frequency(name):
 
 @pytest.mark.parametrize("preset_name", ["dry", "dry_fit", "wet"])
 def test_lzh_file_gives_the_builtin_analysis(preset_name):
-    """The lzh model file through the generic pipeline against the hand-derived Eqs. 9, 10 and the Hopf engine."""
+    """The lzh model file against the paper's closed forms (Eqs. 9, 10 and omega^2 at k*, derived from Eqs. 1-3 in
+    granfric.model.derivation) and l1 in 40-digit mpmath from the same derivation."""
     M = load_model("lzh")
     r = stability_point(M.values(preset_name))
     P = preset(preset_name)
-    h = hopf_summary(P)
     assert r.k_star == pytest.approx(k_star(P), rel=1e-12)
     assert r.k_star_quasistatic == pytest.approx(k_star_quasistatic(P), rel=1e-12)
-    assert r.omega == pytest.approx(h["omega"], rel=1e-12)
-    assert r.l1 == pytest.approx(h["l1"], rel=1e-10, abs=10 * r.l1_err)
-    assert r.criticality == h["criticality"]                 # both certified by a ball enclosure
-    (lo, hi), (hlo, hhi) = r.l1_enclosure, h["l1_enclosure"]
-    assert lo <= hhi and hlo <= hi
+    assert r.omega == pytest.approx(float(hopf_omega(P)), rel=1e-12)
+    l1 = float(_l1_mp(P, P.V))
+    lo, hi = r.l1_enclosure
+    assert lo - 1e-15 * abs(l1) <= l1 <= hi + 1e-15 * abs(l1) and abs(r.l1 - l1) <= r.l1_err
+    assert r.criticality == ("subcritical" if l1 > 0 else "supercritical")
 
 
 @pytest.mark.parametrize(("name", "label", "l1_50"),

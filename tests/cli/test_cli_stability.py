@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import granfric as g
+from granfric.analysis.stability import NO_HOPF
 from granfric.cli import main
 
 KEYS = {"params", "fixed_point", "k_star", "k_star_quasistatic", "omega", "F_c", "dFc_dV",
@@ -56,9 +57,19 @@ def test_quasistatic_has_null_inertial_k_star(capsys):
 
 
 def test_no_hopf_reported(capsys):
+    """relax: beta/R <= nu/eta (Sec. IV C: no Hopf point); the reason states the slope dF_c/dV at this V, here
+    positive (velocity strengthening), and that slope is the central difference of F_c in V."""
     r = run_json(capsys, "stability", "relax", "--json")
-    assert r["hopf"]["exists"] is False and "beta/R <= nu/eta" in r["hopf"]["reason"]
-    assert r["k_star"] is None and r["omega"] is None and r["stable"] is True
+    p = g.preset("relax")
+    assert p.beta / p.R <= p.nu / p.eta
+    assert r["hopf"]["exists"] is False and r["k_star"] is None and r["omega"] is None and r["stable"] is True
+    h = 1e-4 * p.V
+    Fc = [run_json(capsys, "stability", "relax", "--set", f"V={V!r}", "--json")["F_c"] for V in (p.V - h, p.V + h)]
+    slope = (Fc[1] - Fc[0]) / (2 * h)
+    assert r["dFc_dV"] == pytest.approx(slope, rel=1e-6) and r["dFc_dV"] > 0
+    reason = r["hopf"]["reason"]
+    assert reason.startswith(NO_HOPF) and "velocity-strengthening" in reason
+    assert f"dF_c/dV = {r['dFc_dV']:.6g} kg/s > 0" in reason
 
 
 def test_table_has_units(capsys):
