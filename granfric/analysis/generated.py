@@ -32,6 +32,27 @@ sources of :data:`granfric.model.cache.FINGERPRINT_MODULES` and reads sympy's
 version from the package metadata; the generator's own sources
 (:data:`GENERATOR_MODULES`) are hashed into it, so an edit to the model or to
 the generator misses every file and regenerates.
+
+Modules of any model (:func:`model_module`, keyed on the text of the model's
+file, :func:`model_identity`, with :data:`MODEL_SOURCE_MODULES` and sympy's
+version; the paper's :class:`~granfric.Params` reads its ``lzh`` or
+``lzh-coupled`` file without parsing it, so a warm process needs no sympy),
+printed from :mod:`granfric.model.linear` and the model's field for
+:mod:`granfric.analysis.hopf`:
+
+``point`` (:func:`point_source`)
+    numpy: steady sliding in closed form where sympy solved it (``steady``,
+    ``F_c``, ``dFc_dV``), the steady-sliding equations with their Jacobian and
+    k-derivative and the declared ranges (the numeric route), the friction, and
+    for each variant ``i`` (1 with inertia, 0 quasi-static) the Jacobian at
+    steady sliding ``jacobian_i``, the k* roots ``k_roots_i``, ``dJ/dk`` and
+    ``dJ/dy`` before substitution ``k_derivatives_i`` and the derivatives of the
+    field to order :data:`HOPF_ORDER` ``forms_i``; constants name the model, its
+    state, units, reference, and why steady sliding or the quasi-static field
+    does not exist (``STEADY_ERROR``, ``QS_ERROR``);
+``balls<i>-<order>`` (:func:`ball_source`)
+    arb: the nonzero derivatives of the exact field (``forms``, layout
+    ``FORMS_INDEX``) and, where closed forms exist, ``k_roots`` and ``steady``.
 """
 from __future__ import annotations
 
@@ -47,11 +68,12 @@ from pathlib import Path
 from typing import Any
 
 from granfric.model import cache as model_cache
+from granfric.model.errors import ModelError
 from granfric.model.params import PARAM_INFO
 
 __all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "MODEL_SOURCE_MODULES", "QUANTITIES", "ball_function",
-           "cache_dir", "clear_memory", "function_doc", "model_identity", "model_module", "module", "module_path",
-           "module_text", "numpy_function", "source"]
+           "ball_source", "cache_dir", "clear_memory", "function_doc", "model_identity", "model_module", "module",
+           "module_path", "module_text", "numpy_function", "point_source", "source"]
 
 #: module kinds (see the module docstring)
 KINDS = ("checkers", "hopf")
@@ -346,8 +368,8 @@ def model_module(p, kind: str, build: Callable[[Any], str], sources: Sequence[st
         ``build(model)`` returns the module's text (:func:`module_text`); called only when no cached file
         of the same key exists, so a warm process derives nothing.
     sources : sequence of str
-        Modules whose source decides what ``build`` prints (their digests join the key with the model's
-        text, :data:`MODEL_SOURCE_MODULES` and sympy's version).
+        Modules besides :data:`MODEL_SOURCE_MODULES` whose source decides what ``build`` prints (their
+        digests join the key with the model's text, :data:`MODEL_SOURCE_MODULES` and sympy's version).
     """
     name, text = model_identity(p)
     mkey = (name, text, kind)
@@ -388,3 +410,116 @@ def function_doc(title: str, args: str, returns: str) -> str:
     """Numpydoc text of a generated function: what it returns, its arguments (SI)."""
     return "\n    ".join([title, "", "Parameters", "----------", f"{args}", "    SI values.", "", "Returns", "-------",
                           returns])
+
+
+# ---------------------------------------------------------------------------
+# what the Hopf analysis of any model evaluates (granfric.analysis.hopf)
+# ---------------------------------------------------------------------------
+def _names(model) -> dict[str, str]:
+    """Argument texts of the generated functions' docstrings."""
+    return dict(p=", ".join(model.parameter_names), y=", ".join(map(str, model.state_symbols(True))),
+                u=", ".join(["s", *model.state]), x0=", ".join(map(str, model.state_symbols(False))))
+
+
+def _steady_entries(model, consts: dict) -> list[str]:
+    """Steady sliding in closed form (where sympy solved it), its friction and slope, and the steady-sliding
+    equations with their derivatives (for the numeric route and the implicit dk derivative)."""
+    import sympy as sp
+
+    from granfric.model.linear import steady_friction, steady_friction_slope, steady_state
+    F, D, n = numpy_function, function_doc, _names(model)
+    S, P, Y = model.symbols, list(model.parameter_symbols), list(model.state_symbols(True))
+    U = [S["s"], *(S[q] for q in model.state)]
+    eqs = sp.Matrix([S["k"] * S["s"] - model.friction, *model.evolution]).subs(S["v"], S["V"])
+    lo = [model.ranges[x][0] if x in model.ranges else -sp.oo for x in ["s", *model.state]]
+    hi = [model.ranges[x][1] if x in model.ranges else sp.oo for x in ["s", *model.state]]
+    uargs, yargs = f"u = [{n['u']}], p = [{n['p']}]", f"y = [{n['y']}], p = [{n['p']}]"
+    out = [F("steady_equations", [U, P], list(eqs), D("Steady sliding solves k s - F(V, q) = 0, G(V, q, s) = 0.",
+                                                      uargs, "list of the residuals"), cse=False),
+           F("steady_jacobian", [U, P], eqs.jacobian(U).tolist(), D("Jacobian of steady_equations in u.", uargs,
+                                                                     "nested list, rows of the equations"), cse=False),
+           F("steady_k_derivative", [U, P], list(eqs.diff(S["k"])), D("d steady_equations / dk.", uargs, "list"),
+             cse=False),
+           F("ranges", [P], [lo, hi], D(f"Declared ranges [lo, hi] of ({n['u']}).", f"p = [{n['p']}]",
+                                       "two lists (infinite where undeclared)"), cse=False),
+           F("friction", [Y, P], model.friction, D("The friction F(v, q), N.", yargs, "float"), cse=False)]
+    try:
+        steady = steady_state(model)
+    except ModelError as exc:
+        consts["STEADY_ERROR"] = str(exc)
+        return out
+    if steady is not None:
+        Fc = steady_friction(model)
+        out += [F("steady", P, [steady[x] for x in Y], D(f"Steady sliding [{n['y']}] in closed form.", n["p"],
+                                                          "list"), cse=False),
+                F("F_c", P, Fc, D("Steady-sliding friction F_c(V) = k s*, N.", n["p"], "float"), cse=False),
+                F("dFc_dV", P, steady_friction_slope(model), D("Slope dF_c/dV, kg/s.", n["p"], "float"), cse=False)]
+    return out
+
+
+def _variant_entries(model, inertia: bool, consts: dict) -> list[str]:
+    """The Jacobian at steady sliding, its k* roots, dJ/dk and dJ/dy, and the derivative tensors of one variant."""
+    from granfric.analysis.normal_form import symmetric_derivatives
+    from granfric.model.linear import linearize, raw_jacobian
+    F, D, n, i = numpy_function, function_doc, _names(model), int(inertia)
+    P, Y, X = list(model.parameter_symbols), list(model.state_symbols(True)), list(model.state_symbols(inertia))
+    where = "with inertia, state (s, v, q...)" if inertia else "quasi-static, state (s, q...)"
+    J = raw_jacobian(model, inertia)
+    out = [F(f"k_derivatives_{i}", P + Y, [J.diff(model.symbols["k"]).tolist(), *(J.diff(x).tolist() for x in Y)],
+             D(f"[dJ/dk, dJ/dy_j...] of the Jacobian before steady sliding is substituted ({where}).",
+               f"{n['p']}, {n['y']}", "list of nested lists"), cse=False)]
+    if consts["STEADY_ERROR"] is None:
+        lin = linearize(model, inertia)
+        out.append(F(f"jacobian_{i}", P + Y, lin.jacobian.tolist(),
+                     D(f"Jacobian at steady sliding ({where}).", f"{n['p']}, {n['y']}", "nested list"), cse=False))
+        if lin.k_star:
+            out.append(F(f"k_roots_{i}", P, lin.k_star, D(f"Roots in k of the Hopf condition ({where}), N/m.",
+                                                          n["p"], "list (complex where not real)"), cse=False))
+    if inertia or consts["QS_ERROR"] is None:
+        xs = ", ".join(map(str, X))
+        out.append(F(f"forms_{i}", X + P, symmetric_derivatives(list(model.field(inertia)), tuple(X), HOPF_ORDER),
+                     D(f"Derivatives d^k f_i/dx_j1..dx_jk of the field ({where}), k = 0..{HOPF_ORDER}, j1 <= .. "
+                       "<= jk, flat in the order of granfric.analysis.lyapunov.multi_indices.",
+                       f"{xs}, {n['p']}", "list"), cse=True))
+    return out
+
+
+def point_source(model) -> str:
+    """The numpy module of a model: :func:`_steady_entries` and :func:`_variant_entries` of both variants, and
+    what the report states about the model."""
+    consts = dict(NAME=model.name, PARAMETERS=model.parameter_names, STATE=tuple(model.state),
+                  UNITS={q.name: q.unit for q in model.all_parameters}, CAN_STICK=bool(model.can_stick),
+                  REFERENCE=model.reference, STEADY_ERROR=None, QS_ERROR=None)
+    fns = _steady_entries(model, consts)
+    try:
+        model.field(False)
+    except ModelError as exc:       # no explicit quasi-static velocity
+        consts["QS_ERROR"] = str(exc)
+    fns += _variant_entries(model, True, consts) + _variant_entries(model, False, consts)
+    return module_text(f"Steady sliding, Jacobians, k* and derivative tensors of model {model.name!r}.",
+                                 consts, fns)
+
+
+def ball_source(model, inertia: bool, order: int) -> str:
+    """The arb module of one variant: the nonzero derivatives of the exact field to ``order`` (``forms``), and
+    where closed forms exist the k* roots (``k_roots``) and steady sliding (``steady``)."""
+    from granfric.analysis.balls import forms_index, nonzero_derivatives
+    from granfric.analysis.normal_form import _exact_field, symmetric_derivatives
+    from granfric.model.linear import linearize, steady_state
+    F, D, n = ball_function, function_doc, _names(model)
+    P, X = list(model.parameter_symbols), list(model.state_symbols(inertia))
+    exprs = symmetric_derivatives(_exact_field(model.field(inertia)), tuple(X), order)
+    index, kept = nonzero_derivatives(exprs, len(X), order)
+    xs = ", ".join(map(str, X))
+    fns = [F("forms", X + P, kept, D(f"The derivatives of FORMS_INDEX of the field, orders 1..{order}, in balls.",
+                                     f"{xs}, {n['p']} : arb", "list of arb"))]
+    steady = steady_state(model)
+    k_star = linearize(model, inertia).k_star if steady is not None else []
+    if steady is not None and k_star:
+        fns += [F("k_roots", P, _exact_field(k_star), D("Roots in k of the Hopf condition, N/m.",
+                                                            f"{n['p']} : arb", "list of arb")),
+                F("steady", P, _exact_field([steady[x] for x in X]), D(f"Steady sliding [{xs}].", f"{n['p']} : arb",
+                                                                        "list of arb"))]
+    consts = dict(FORMS_N=len(X), HOPF_ORDER=order, FORMS_INDEX=forms_index(index))
+    return module_text(f"Ball (arb) functions of model {model.name!r}, "
+                                 f"{'inertial' if inertia else 'quasi-static'}.", consts, fns, balls=True)

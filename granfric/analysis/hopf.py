@@ -2,12 +2,14 @@ r"""The Hopf normal form along the critical stiffness k*(V) of any :class:`~gran
 
 Everything comes from the model's sympy derivations (:mod:`granfric.model.linear`):
 steady sliding, the roots in k of the Hopf condition, and the exact multilinear
-forms of the field (:class:`~granfric.analysis.normal_form.MultilinearForms`).
+forms of the field, printed once into the model's generated modules
+(:func:`granfric.analysis.generated.model_module`: numpy functions and arb
+functions, cached on disk), so that a warm process does no symbolic work.
 
 Double route (vectorised).  The symbolic k* roots, the steady state and the
-derivative tensors are lambdified once and evaluated on the whole array of
-drive velocities; :func:`~granfric.analysis.lyapunov.lyapunov_core` gives l1
-and its error estimate at every point.  Of the real positive roots the largest
+derivative tensors are evaluated on the whole array of drive velocities;
+:func:`~granfric.analysis.lyapunov.lyapunov_core` gives l1 and its error
+estimate at every point.  Of the real positive roots the largest
 one with a simple pair ``+- i omega`` on the axis is the critical stiffness.
 Models whose steady sliding or k* sympy cannot solve fall back to the numeric
 point-by-point route (:func:`steady_values`, :func:`critical_stiffness`).
@@ -74,9 +76,7 @@ PAIR_TOL = 1e-7
 TRANSVERSAL_RTOL = 1e-9
 #: where l1 is enclosed in balls: where the double estimate cannot decide, everywhere, nowhere
 CERTIFY_MODES = ("auto", "all", "none")
-#: highest derivative order of the field in the numpy module (l1 needs A, B, C)
-FORMS_ORDER = 3
-#: this module's source decides what its generated modules hold: it joins their key
+#: this module's source decides what its module of the planar proof holds: it joins its key
 _SOURCES = ("granfric.analysis.hopf",)
 
 
@@ -84,124 +84,14 @@ _SOURCES = ("granfric.analysis.hopf",)
 # the generated modules of a model: printed once, imported by every later process
 # ---------------------------------------------------------------------------
 def _point(p) -> types.ModuleType:
-    """The numpy module of the model of ``p`` (values or the model itself): :func:`_point_text`."""
-    return generated.model_module(p, "point", _point_text, _SOURCES)
+    """The numpy module of the model of ``p`` (values or the model itself): :func:`generated.point_source`."""
+    return generated.model_module(p, "point", generated.point_source)
 
 
 def _balls(p, inertia: bool, order: int) -> types.ModuleType:
-    """The arb module of the model of ``p`` for one variant and derivative order: :func:`_ball_text`."""
+    """The arb module of the model of ``p`` for one variant and derivative order: :func:`generated.ball_source`."""
     return generated.model_module(p, f"balls{int(bool(inertia))}-{order}",
-                                  partial(_ball_text, inertia=bool(inertia), order=order), _SOURCES)
-
-
-def _names(model: Model) -> dict[str, str]:
-    """Argument texts of the generated functions' docstrings."""
-    return dict(p=", ".join(model.parameter_names), y=", ".join(map(str, model.state_symbols(True))),
-                u=", ".join(["s", *model.state]), x0=", ".join(map(str, model.state_symbols(False))))
-
-
-def _steady_entries(model: Model, consts: dict) -> list[str]:
-    """Steady sliding in closed form (where sympy solved it), its friction and slope, and the steady-sliding
-    equations with their derivatives (for the numeric route and the implicit dk derivative)."""
-    import sympy as sp
-
-    from granfric.model.linear import steady_friction, steady_friction_slope, steady_state
-    F, D, n = generated.numpy_function, generated.function_doc, _names(model)
-    S, P, Y = model.symbols, list(model.parameter_symbols), list(model.state_symbols(True))
-    U = [S["s"], *(S[q] for q in model.state)]
-    eqs = sp.Matrix([S["k"] * S["s"] - model.friction, *model.evolution]).subs(S["v"], S["V"])
-    lo = [model.ranges[x][0] if x in model.ranges else -sp.oo for x in ["s", *model.state]]
-    hi = [model.ranges[x][1] if x in model.ranges else sp.oo for x in ["s", *model.state]]
-    uargs, yargs = f"u = [{n['u']}], p = [{n['p']}]", f"y = [{n['y']}], p = [{n['p']}]"
-    out = [F("steady_equations", [U, P], list(eqs), D("Steady sliding solves k s - F(V, q) = 0, G(V, q, s) = 0.",
-                                                      uargs, "list of the residuals"), cse=False),
-           F("steady_jacobian", [U, P], eqs.jacobian(U).tolist(), D("Jacobian of steady_equations in u.", uargs,
-                                                                     "nested list, rows of the equations"), cse=False),
-           F("steady_k_derivative", [U, P], list(eqs.diff(S["k"])), D("d steady_equations / dk.", uargs, "list"),
-             cse=False),
-           F("ranges", [P], [lo, hi], D(f"Declared ranges [lo, hi] of ({n['u']}).", f"p = [{n['p']}]",
-                                       "two lists (infinite where undeclared)"), cse=False),
-           F("friction", [Y, P], model.friction, D("The friction F(v, q), N.", yargs, "float"), cse=False)]
-    try:
-        steady = steady_state(model)
-    except ModelError as exc:
-        consts["STEADY_ERROR"] = str(exc)
-        return out
-    if steady is not None:
-        Fc = steady_friction(model)
-        out += [F("steady", P, [steady[x] for x in Y], D(f"Steady sliding [{n['y']}] in closed form.", n["p"],
-                                                          "list"), cse=False),
-                F("F_c", P, Fc, D("Steady-sliding friction F_c(V) = k s*, N.", n["p"], "float"), cse=False),
-                F("dFc_dV", P, steady_friction_slope(model), D("Slope dF_c/dV, kg/s.", n["p"], "float"), cse=False)]
-    return out
-
-
-def _variant_entries(model: Model, inertia: bool, consts: dict) -> list[str]:
-    """The Jacobian at steady sliding, its k* roots, dJ/dk and dJ/dy, and the derivative tensors of one variant."""
-    from granfric.analysis.normal_form import symmetric_derivatives
-    from granfric.model.linear import linearize, raw_jacobian
-    F, D, n, i = generated.numpy_function, generated.function_doc, _names(model), int(inertia)
-    P, Y, X = list(model.parameter_symbols), list(model.state_symbols(True)), list(model.state_symbols(inertia))
-    where = "with inertia, state (s, v, q...)" if inertia else "quasi-static, state (s, q...)"
-    J = raw_jacobian(model, inertia)
-    out = [F(f"k_derivatives_{i}", P + Y, [J.diff(model.symbols["k"]).tolist(), *(J.diff(x).tolist() for x in Y)],
-             D(f"[dJ/dk, dJ/dy_j...] of the Jacobian before steady sliding is substituted ({where}).",
-               f"{n['p']}, {n['y']}", "list of nested lists"), cse=False)]
-    if consts["STEADY_ERROR"] is None:
-        lin = linearize(model, inertia)
-        out.append(F(f"jacobian_{i}", P + Y, lin.jacobian.tolist(),
-                     D(f"Jacobian at steady sliding ({where}).", f"{n['p']}, {n['y']}", "nested list"), cse=False))
-        if lin.k_star:
-            out.append(F(f"k_roots_{i}", P, lin.k_star, D(f"Roots in k of the Hopf condition ({where}), N/m.",
-                                                          n["p"], "list (complex where not real)"), cse=False))
-    if inertia or consts["QS_ERROR"] is None:
-        xs = ", ".join(map(str, X))
-        out.append(F(f"forms_{i}", X + P, symmetric_derivatives(list(model.field(inertia)), tuple(X), FORMS_ORDER),
-                     D(f"Derivatives d^k f_i/dx_j1..dx_jk of the field ({where}), k = 0..{FORMS_ORDER}, j1 <= .. "
-                       "<= jk, flat in the order of granfric.analysis.lyapunov.multi_indices.",
-                       f"{xs}, {n['p']}", "list"), cse=True))
-    return out
-
-
-def _point_text(model: Model) -> str:
-    """The numpy module of a model: :func:`_steady_entries` and :func:`_variant_entries` of both variants, and
-    what the report states about the model."""
-    consts = dict(NAME=model.name, PARAMETERS=model.parameter_names, STATE=tuple(model.state),
-                  UNITS={q.name: q.unit for q in model.all_parameters}, CAN_STICK=bool(model.can_stick),
-                  REFERENCE=model.reference, STEADY_ERROR=None, QS_ERROR=None)
-    fns = _steady_entries(model, consts)
-    try:
-        model.field(False)
-    except ModelError as exc:       # no explicit quasi-static velocity
-        consts["QS_ERROR"] = str(exc)
-    fns += _variant_entries(model, True, consts) + _variant_entries(model, False, consts)
-    return generated.module_text(f"Steady sliding, Jacobians, k* and derivative tensors of model {model.name!r}.",
-                                 consts, fns)
-
-
-def _ball_text(model: Model, inertia: bool, order: int) -> str:
-    """The arb module of one variant: the nonzero derivatives of the exact field to ``order`` (``forms``), and
-    where closed forms exist the k* roots (``k_roots``) and steady sliding (``steady``)."""
-    from granfric.analysis.balls import forms_index, nonzero_derivatives
-    from granfric.analysis.normal_form import _exact_field, symmetric_derivatives
-    from granfric.model.linear import linearize, steady_state
-    F, D, n = generated.ball_function, generated.function_doc, _names(model)
-    P, X = list(model.parameter_symbols), list(model.state_symbols(inertia))
-    exprs = symmetric_derivatives(_exact_field(model.field(inertia)), tuple(X), order)
-    index, kept = nonzero_derivatives(exprs, len(X), order)
-    xs = ", ".join(map(str, X))
-    fns = [F("forms", X + P, kept, D(f"The derivatives of FORMS_INDEX of the field, orders 1..{order}, in balls.",
-                                     f"{xs}, {n['p']} : arb", "list of arb"))]
-    steady = steady_state(model)
-    k_star = linearize(model, inertia).k_star if steady is not None else []
-    if steady is not None and k_star:
-        fns += [F("k_roots", P, _exact_field(k_star), D("Roots in k of the Hopf condition, N/m.",
-                                                            f"{n['p']} : arb", "list of arb")),
-                F("steady", P, _exact_field([steady[x] for x in X]), D(f"Steady sliding [{xs}].", f"{n['p']} : arb",
-                                                                        "list of arb"))]
-    consts = dict(FORMS_N=len(X), FORMS_ORDER=order, FORMS_INDEX=forms_index(index))
-    return generated.module_text(f"Ball (arb) functions of model {model.name!r}, "
-                                 f"{'inertial' if inertia else 'quasi-static'}.", consts, fns, balls=True)
+                                  partial(generated.ball_source, inertia=bool(inertia), order=order))
 
 
 # ---------------------------------------------------------------------------
@@ -488,7 +378,7 @@ def _numeric_forms(g: types.ModuleType, inertia: bool) -> NumericForms:
     fn = getattr(g, f"forms_{int(inertia)}", None)
     if fn is None:
         raise ModelError(g.QS_ERROR)
-    return NumericForms(fn, len(g.STATE) + (2 if inertia else 1), FORMS_ORDER)
+    return NumericForms(fn, len(g.STATE) + (2 if inertia else 1), generated.HOPF_ORDER)
 
 
 # ---------------------------------------------------------------------------
