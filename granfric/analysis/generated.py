@@ -56,6 +56,7 @@ printed from :mod:`granfric.model.linear` and the model's field for
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
 import inspect
@@ -69,7 +70,7 @@ from typing import Any
 
 from granfric.model import cache as model_cache
 from granfric.model.errors import ModelError
-from granfric.model.params import PARAM_INFO
+from granfric.model.params import PARAM_INFO, Params
 
 __all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "MODEL_SOURCE_MODULES", "QUANTITIES", "ball_function",
            "ball_source", "cache_dir", "clear_memory", "function_doc", "model_identity", "model_module", "module",
@@ -142,6 +143,8 @@ def clear_memory() -> None:
     """Forget the modules loaded in this process (the files stay)."""
     _memory.clear()
     _model_memory.clear()
+    _handle_memory.clear()
+    _model_key_base.cache_clear()
 
 
 def module_path(kind: str, inertia: bool, stress_coupled: bool, directory: Path, key: str) -> Path:
@@ -177,6 +180,13 @@ def _load_text(stem: str, directory: Path | None, make: Callable[[], str]) -> ty
 
 
 def _import_file(name: str, path: Path) -> types.ModuleType:
+    """Import the file, its bytecode written beside it first (even under ``PYTHONDONTWRITEBYTECODE``: the
+    generated modules are large and a warm process should not compile them again)."""
+    import py_compile
+    if not Path(importlib.util.cache_from_source(str(path))).exists():
+        # on failure the import below compiles it (and reports a bad file)
+        with contextlib.suppress(OSError, py_compile.PyCompileError):
+            py_compile.compile(str(path), doraise=True)
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
         raise ImportError(f"cannot import {path}")
@@ -323,6 +333,8 @@ MODEL_SOURCE_MODULES = ("granfric.model.catalog", "granfric.model.expr", "granfr
                         "granfric.analysis.normal_form", "granfric.analysis.lyapunov", "granfric.analysis.balls")
 
 _model_memory: dict[tuple[str, str, str], types.ModuleType] = {}
+#: the same modules by (the paper's model name or the model object, kind): the lookup of every call
+_handle_memory: dict[tuple[object, str], types.ModuleType] = {}
 
 
 @cache
@@ -342,7 +354,6 @@ def _python_model_text(model) -> str:
 def model_identity(p) -> tuple[str, str]:
     """``(name, text)`` of the model of the values ``p`` (or of the model ``p``): the text of its file (read
     without parsing, so without sympy, for the paper's :class:`~granfric.Params`), or :func:`_python_model_text`."""
-    from granfric.model.params import Params
     if isinstance(p, Params):
         return p.model_name, _builtin_text(p.model_name)
     model = _model_of(p)
@@ -353,6 +364,13 @@ def _model_of(p):
     """The model of the values ``p``, or ``p`` itself when it is a model."""
     from granfric.model.values import ModelParams
     return p.model if isinstance(p, ModelParams) else p
+
+
+@cache
+def _model_key_base(sources: tuple[str, ...]) -> str:
+    """:func:`granfric.model.cache.fingerprint` with the digests of the generator's and ``sources``' modules."""
+    digests = {m: _digest(m) for m in (*MODEL_SOURCE_MODULES, *sources)}
+    return model_cache.fingerprint(extra=json.dumps(digests, sort_keys=True))
 
 
 def model_module(p, kind: str, build: Callable[[Any], str], sources: Sequence[str] = ()) -> types.ModuleType:
@@ -371,13 +389,16 @@ def model_module(p, kind: str, build: Callable[[Any], str], sources: Sequence[st
         Modules besides :data:`MODEL_SOURCE_MODULES` whose source decides what ``build`` prints (their
         digests join the key with the model's text, :data:`MODEL_SOURCE_MODULES` and sympy's version).
     """
-    name, text = model_identity(p)
-    mkey = (name, text, kind)
-    if mkey not in _model_memory:
-        digests = {m: _digest(m) for m in (*MODEL_SOURCE_MODULES, *sources)}
-        key = model_cache.fingerprint(extra=json.dumps({"model": text, "kind": kind, **digests}, sort_keys=True))
-        _model_memory[mkey] = _load_text(f"{name}-{kind}-{key}", cache_dir(), lambda: build(_model_of(p)))
-    return _model_memory[mkey]
+    handle = (p.model_name if isinstance(p, Params) else _model_of(p), kind)
+    got = _handle_memory.get(handle)
+    if got is None:
+        name, text = model_identity(p)
+        mkey = (name, text, kind)
+        if mkey not in _model_memory:
+            key = hashlib.sha256(f"{_model_key_base(tuple(sources))}\n{kind}\n{text}".encode()).hexdigest()[:16]
+            _model_memory[mkey] = _load_text(f"{name}-{kind}-{key}", cache_dir(), lambda: build(_model_of(p)))
+        got = _handle_memory[handle] = _model_memory[mkey]
+    return got
 
 
 def module_text(title: str, constants: dict, functions: Sequence[str], balls: bool = False) -> str:
