@@ -40,16 +40,23 @@ version; the paper's :class:`~granfric.Params` reads its ``lzh`` or
 printed from :mod:`granfric.model.linear` and the model's field for
 :mod:`granfric.analysis.hopf`:
 
-``point`` (:func:`point_source`)
-    numpy: steady sliding in closed form where sympy solved it (``steady``,
-    ``F_c``, ``dFc_dV``), the steady-sliding equations with their Jacobian and
-    k-derivative and the declared ranges (the numeric route), the friction, and
-    for each variant ``i`` (1 with inertia, 0 quasi-static) the Jacobian at
-    steady sliding ``jacobian_i``, the k* roots ``k_roots_i``, ``dJ/dk`` and
-    ``dJ/dy`` before substitution ``k_derivatives_i`` and the derivatives of the
-    field to order :data:`HOPF_ORDER` ``forms_i``; constants name the model, its
-    state, units, reference, and why steady sliding or the quasi-static field
-    does not exist (``STEADY_ERROR``, ``QS_ERROR``);
+numpy parts (:func:`point_source`, :data:`MODEL_PARTS`), each derived only
+when asked for (a run that needs steady sliding derives no k*):
+
+``steady``
+    steady sliding in closed form where sympy solved it (``steady``), the
+    steady-sliding equations with their Jacobian and k-derivative and the
+    declared ranges (the numeric route), the friction; constants name the
+    model, its state, units, reference, and why there is no steady sliding
+    (``STEADY_ERROR``);
+``friction``
+    ``F_c`` and ``dFc_dV`` where steady sliding has a closed form;
+``linear<i>`` (1 with inertia, 0 quasi-static)
+    the Jacobian at steady sliding ``jacobian``, the k* roots ``k_roots``,
+    ``dJ/dk`` and ``dJ/dy`` before substitution ``k_derivatives``;
+``forms<i>``
+    the derivatives of the field to order :data:`HOPF_ORDER` ``forms``, or
+    ``QS_ERROR`` when the quasi-static field has no explicit velocity;
 ``balls<i>-<order>`` (:func:`ball_source`)
     arb: the nonzero derivatives of the exact field (``forms``, layout
     ``FORMS_INDEX``) and, where closed forms exist, ``k_roots`` and ``steady``.
@@ -72,9 +79,9 @@ from granfric.model import cache as model_cache
 from granfric.model.errors import ModelError
 from granfric.model.params import PARAM_INFO, Params
 
-__all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "MODEL_SOURCE_MODULES", "QUANTITIES", "ball_function",
-           "ball_source", "cache_dir", "clear_memory", "function_doc", "model_identity", "model_module", "module",
-           "module_path", "module_text", "numpy_function", "point_source", "source"]
+__all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "MODEL_PARTS", "MODEL_SOURCE_MODULES", "QUANTITIES",
+           "ball_function", "ball_source", "cache_dir", "clear_memory", "function_doc", "model_identity",
+           "model_module", "module", "module_path", "module_text", "numpy_function", "point_source", "source"]
 
 #: module kinds (see the module docstring)
 KINDS = ("checkers", "hopf")
@@ -442,12 +449,12 @@ def _names(model) -> dict[str, str]:
                 u=", ".join(["s", *model.state]), x0=", ".join(map(str, model.state_symbols(False))))
 
 
-def _steady_entries(model, consts: dict) -> list[str]:
-    """Steady sliding in closed form (where sympy solved it), its friction and slope, and the steady-sliding
-    equations with their derivatives (for the numeric route and the implicit dk derivative)."""
+def _steady_part(model) -> tuple[dict, list[str]]:
+    """Steady sliding in closed form (where sympy solved it) and the steady-sliding equations with their
+    derivatives (the numeric route, the implicit dk derivative), the friction and what names the model."""
     import sympy as sp
 
-    from granfric.model.linear import steady_friction, steady_friction_slope, steady_state
+    from granfric.model.linear import steady_state
     F, D, n = numpy_function, function_doc, _names(model)
     S, P, Y = model.symbols, list(model.parameter_symbols), list(model.state_symbols(True))
     U = [S["s"], *(S[q] for q in model.state)]
@@ -455,6 +462,9 @@ def _steady_entries(model, consts: dict) -> list[str]:
     lo = [model.ranges[x][0] if x in model.ranges else -sp.oo for x in ["s", *model.state]]
     hi = [model.ranges[x][1] if x in model.ranges else sp.oo for x in ["s", *model.state]]
     uargs, yargs = f"u = [{n['u']}], p = [{n['p']}]", f"y = [{n['y']}], p = [{n['p']}]"
+    consts = dict(NAME=model.name, PARAMETERS=model.parameter_names, STATE=tuple(model.state),
+                  UNITS={q.name: q.unit for q in model.all_parameters}, CAN_STICK=bool(model.can_stick),
+                  REFERENCE=model.reference, STEADY_ERROR=None)
     out = [F("steady_equations", [U, P], list(eqs), D("Steady sliding solves k s - F(V, q) = 0, G(V, q, s) = 0.",
                                                       uargs, "list of the residuals"), cse=False),
            F("steady_jacobian", [U, P], eqs.jacobian(U).tolist(), D("Jacobian of steady_equations in u.", uargs,
@@ -468,57 +478,79 @@ def _steady_entries(model, consts: dict) -> list[str]:
         steady = steady_state(model)
     except ModelError as exc:
         consts["STEADY_ERROR"] = str(exc)
-        return out
+        return consts, out
     if steady is not None:
-        Fc = steady_friction(model)
-        out += [F("steady", P, [steady[x] for x in Y], D(f"Steady sliding [{n['y']}] in closed form.", n["p"],
-                                                          "list"), cse=False),
-                F("F_c", P, Fc, D("Steady-sliding friction F_c(V) = k s*, N.", n["p"], "float"), cse=False),
+        out.append(F("steady", P, [steady[x] for x in Y], D(f"Steady sliding [{n['y']}] in closed form.", n["p"],
+                                                             "list"), cse=False))
+    return consts, out
+
+
+def _friction_part(model) -> tuple[dict, list[str]]:
+    """F_c and dF_c/dV of steady sliding in closed form (none without one)."""
+    from granfric.model.linear import steady_friction, steady_friction_slope
+    F, D, n = numpy_function, function_doc, _names(model)
+    P = list(model.parameter_symbols)
+    Fc = steady_friction(model)
+    if Fc is None:
+        return {}, []
+    return {}, [F("F_c", P, Fc, D("Steady-sliding friction F_c(V) = k s*, N.", n["p"], "float"), cse=False),
                 F("dFc_dV", P, steady_friction_slope(model), D("Slope dF_c/dV, kg/s.", n["p"], "float"), cse=False)]
-    return out
 
 
-def _variant_entries(model, inertia: bool, consts: dict) -> list[str]:
-    """The Jacobian at steady sliding, its k* roots, dJ/dk and dJ/dy, and the derivative tensors of one variant."""
-    from granfric.analysis.normal_form import symmetric_derivatives
-    from granfric.model.linear import linearize, raw_jacobian
-    F, D, n, i = numpy_function, function_doc, _names(model), int(inertia)
-    P, Y, X = list(model.parameter_symbols), list(model.state_symbols(True)), list(model.state_symbols(inertia))
+def _linear_part(model, inertia: bool) -> tuple[dict, list[str]]:
+    """The Jacobian at steady sliding, its k* roots, and dJ/dk, dJ/dy before steady sliding is substituted."""
+    from granfric.model.linear import linearize, raw_jacobian, steady_state
+    F, D, n = numpy_function, function_doc, _names(model)
+    P, Y = list(model.parameter_symbols), list(model.state_symbols(True))
     where = "with inertia, state (s, v, q...)" if inertia else "quasi-static, state (s, q...)"
     J = raw_jacobian(model, inertia)
-    out = [F(f"k_derivatives_{i}", P + Y, [J.diff(model.symbols["k"]).tolist(), *(J.diff(x).tolist() for x in Y)],
+    out = [F("k_derivatives", P + Y, [J.diff(model.symbols["k"]).tolist(), *(J.diff(x).tolist() for x in Y)],
              D(f"[dJ/dk, dJ/dy_j...] of the Jacobian before steady sliding is substituted ({where}).",
                f"{n['p']}, {n['y']}", "list of nested lists"), cse=False)]
-    if consts["STEADY_ERROR"] is None:
-        lin = linearize(model, inertia)
-        out.append(F(f"jacobian_{i}", P + Y, lin.jacobian.tolist(),
-                     D(f"Jacobian at steady sliding ({where}).", f"{n['p']}, {n['y']}", "nested list"), cse=False))
-        if lin.k_star:
-            out.append(F(f"k_roots_{i}", P, lin.k_star, D(f"Roots in k of the Hopf condition ({where}), N/m.",
-                                                          n["p"], "list (complex where not real)"), cse=False))
-    if inertia or consts["QS_ERROR"] is None:
-        xs = ", ".join(map(str, X))
-        out.append(F(f"forms_{i}", X + P, symmetric_derivatives(list(model.field(inertia)), tuple(X), HOPF_ORDER),
-                     D(f"Derivatives d^k f_i/dx_j1..dx_jk of the field ({where}), k = 0..{HOPF_ORDER}, j1 <= .. "
-                       "<= jk, flat in the order of granfric.analysis.lyapunov.multi_indices.",
-                       f"{xs}, {n['p']}", "list"), cse=True))
-    return out
-
-
-def point_source(model) -> str:
-    """The numpy module of a model: :func:`_steady_entries` and :func:`_variant_entries` of both variants, and
-    what the report states about the model."""
-    consts = dict(NAME=model.name, PARAMETERS=model.parameter_names, STATE=tuple(model.state),
-                  UNITS={q.name: q.unit for q in model.all_parameters}, CAN_STICK=bool(model.can_stick),
-                  REFERENCE=model.reference, STEADY_ERROR=None, QS_ERROR=None)
-    fns = _steady_entries(model, consts)
     try:
-        model.field(False)
+        steady_state(model)
+    except ModelError:              # the steady module says why
+        return {}, out
+    lin = linearize(model, inertia)
+    out.append(F("jacobian", P + Y, lin.jacobian.tolist(),
+                 D(f"Jacobian at steady sliding ({where}).", f"{n['p']}, {n['y']}", "nested list"), cse=False))
+    if lin.k_star:
+        out.append(F("k_roots", P, lin.k_star, D(f"Roots in k of the Hopf condition ({where}), N/m.", n["p"],
+                                                 "list (complex where not real)"), cse=False))
+    return {}, out
+
+
+def _forms_part(model, inertia: bool) -> tuple[dict, list[str]]:
+    """The derivatives of the field to order :data:`HOPF_ORDER`; ``QS_ERROR`` when the quasi-static field has
+    no explicit velocity."""
+    from granfric.analysis.normal_form import symmetric_derivatives
+    try:
+        field = model.field(inertia)
     except ModelError as exc:       # no explicit quasi-static velocity
-        consts["QS_ERROR"] = str(exc)
-    fns += _variant_entries(model, True, consts) + _variant_entries(model, False, consts)
-    return module_text(f"Steady sliding, Jacobians, k* and derivative tensors of model {model.name!r}.",
-                                 consts, fns)
+        return {"QS_ERROR": str(exc)}, []
+    X = list(model.state_symbols(inertia))
+    where = "with inertia, state (s, v, q...)" if inertia else "quasi-static, state (s, q...)"
+    doc = function_doc(f"Derivatives d^k f_i/dx_j1..dx_jk of the field ({where}), k = 0..{HOPF_ORDER}, j1 <= .. "
+                       "<= jk, flat in the order of granfric.analysis.lyapunov.multi_indices.",
+                       f"{', '.join(map(str, X))}, {_names(model)['p']}", "list")
+    fn = numpy_function("forms", X + list(model.parameter_symbols),
+                        symmetric_derivatives(list(field), tuple(X), HOPF_ORDER), doc, cse=True)
+    return {"QS_ERROR": None, "FORMS_N": len(X)}, [fn]
+
+
+#: the numpy modules of a model (see the module docstring)
+MODEL_PARTS = ("steady", "friction", "linear1", "linear0", "forms1", "forms0")
+
+
+def point_source(model, part: str) -> str:
+    """The numpy module ``part`` (one of :data:`MODEL_PARTS`) of a model, derived only when asked for."""
+    if part not in MODEL_PARTS:
+        raise ValueError(f"part must be one of {', '.join(MODEL_PARTS)}, got {part!r}")
+    if part in ("steady", "friction"):
+        consts, fns = (_steady_part if part == "steady" else _friction_part)(model)
+    else:
+        consts, fns = (_linear_part if part.startswith("linear") else _forms_part)(model, part.endswith("1"))
+    return module_text(f"{part} of model {model.name!r}: numpy functions of its derivation.", consts, fns)
 
 
 def ball_source(model, inertia: bool, order: int) -> str:

@@ -83,9 +83,13 @@ _SOURCES = ("granfric.analysis.hopf",)
 # ---------------------------------------------------------------------------
 # the generated modules of a model: printed once, imported by every later process
 # ---------------------------------------------------------------------------
-def _point(p) -> types.ModuleType:
-    """The numpy module of the model of ``p`` (values or the model itself): :func:`generated.point_source`."""
-    return generated.model_module(p, "point", generated.point_source)
+def _point(p, part: str = "steady") -> types.ModuleType:
+    """A numpy module of the model of ``p`` (values or the model itself): :func:`generated.point_source`."""
+    return generated.model_module(p, part, partial(generated.point_source, part=part))
+
+
+def _linear(p, inertia: bool) -> types.ModuleType:
+    return _point(p, f"linear{int(bool(inertia))}")
 
 
 def _balls(p, inertia: bool, order: int) -> types.ModuleType:
@@ -191,12 +195,12 @@ def _steady_values(p: ModelParams) -> tuple[np.ndarray, str]:
 def _jacobian_at(p: ModelParams, inertia: bool = True) -> np.ndarray:
     """The Jacobian of the field at steady sliding: ``(s, v, q...)`` with inertia, ``(s, q...)`` without."""
     y, _route = _steady_values(p)
-    return np.array(getattr(_point(p), f"jacobian_{int(bool(inertia))}")(*p.values(), *y), dtype=float)
+    return np.array(_linear(p, inertia).jacobian(*p.values(), *y), dtype=float)
 
 
 def _k_roots_fn(p, inertia: bool):
     """The generated roots in k of the Hopf condition, or None where sympy gave none."""
-    return getattr(_point(p), f"k_roots_{int(bool(inertia))}", None)
+    return getattr(_linear(p, inertia), "k_roots", None)
 
 
 def _pair_abscissa(p: ModelParams, k: float, inertia: bool) -> float:
@@ -248,7 +252,7 @@ def _jacobian_k_derivative(p: ModelParams, inertia: bool = True) -> np.ndarray:
     with np.errstate(all="ignore"):
         du = -np.linalg.solve(np.array(g.steady_jacobian(u, vals), dtype=float),
                               np.array(g.steady_k_derivative(u, vals), dtype=float))
-        mats = [np.array(m, dtype=float) for m in getattr(g, f"k_derivatives_{int(bool(inertia))}")(*vals, *y)]
+        mats = [np.array(m, dtype=float) for m in _linear(p, inertia).k_derivatives(*vals, *y)]
     dy = np.insert(du, 1, 0.0)
     return mats[0] + sum(d * m for d, m in zip(dy, mats[1:]))
 
@@ -297,7 +301,7 @@ def model_info(p) -> dict:
 def steady_friction_at(p: ModelParams) -> tuple[float, float] | None:
     """``(F_c, dF_c/dV)`` of steady sliding at ``p`` (N, kg/s; Eqs. 11 and 12, corrected, for the paper's model)
     where steady sliding has a closed form, else None."""
-    g = _point(p)
+    g = _point(p, "friction")
     if not hasattr(g, "F_c"):
         return None
     return float(g.F_c(*p.values())), float(g.dFc_dV(*p.values()))
@@ -369,16 +373,15 @@ def _k_star_at(p: ModelParams, inertia: bool = True, route: str | None = None) -
 
 
 def _forms(p, inertia: bool) -> NumericForms:
-    """The derivative tensors of the field to order :data:`FORMS_ORDER` from the generated module."""
-    return _numeric_forms(_point(p), bool(inertia))
+    """The derivative tensors of the field to order :data:`generated.HOPF_ORDER` from the generated module."""
+    return _numeric_forms(_point(p, f"forms{int(bool(inertia))}"))
 
 
 @cache
-def _numeric_forms(g: types.ModuleType, inertia: bool) -> NumericForms:
-    fn = getattr(g, f"forms_{int(inertia)}", None)
-    if fn is None:
+def _numeric_forms(g: types.ModuleType) -> NumericForms:
+    if g.QS_ERROR is not None:
         raise ModelError(g.QS_ERROR)
-    return NumericForms(fn, len(g.STATE) + (2 if inertia else 1), generated.HOPF_ORDER)
+    return NumericForms(g.forms, g.FORMS_N, generated.HOPF_ORDER)
 
 
 # ---------------------------------------------------------------------------
@@ -666,8 +669,9 @@ def _closed_form(p, inertia: bool) -> bool:
 
 def _base(p: ModelParams, inertia: bool) -> ModelParams:
     if not inertia:
-        if _point(p).QS_ERROR is not None:      # no explicit quasi-static velocity
-            raise ModelError(_point(p).QS_ERROR)
+        qs_error = _point(p, "forms0").QS_ERROR
+        if qs_error is not None:      # no explicit quasi-static velocity
+            raise ModelError(qs_error)
         return p.replace(m=0.0)
     if p["m"] <= 0:
         raise ParameterError("the inertial Hopf curve needs m > 0; use inertia=False for the quasi-static one")

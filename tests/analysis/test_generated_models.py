@@ -35,25 +35,38 @@ def test_generated_functions_are_the_derivation(inertia):
     M = load_model("rate-state-ageing")
     p = M.values("lab", m=0.01 if inertia else 0.0)
     subs = dict(zip(M.parameter_symbols, p.values()))
-    mod = hopf._point(p)
     steady = steady_state(M)
-    y = np.array(mod.steady(*p.values()), dtype=float)
+    y = np.array(hopf._point(p).steady(*p.values()), dtype=float)
     want = [_evalf(steady[x], subs) for x in M.state_symbols(True)]
     np.testing.assert_allclose(y, want, rtol=1e-14)
-    lin = linearize(M, inertia)
-    J = np.array(getattr(mod, f"jacobian_{int(inertia)}")(*p.values(), *y), dtype=float)
+    lin, mod = linearize(M, inertia), hopf._linear(p, inertia)
+    J = np.array(mod.jacobian(*p.values(), *y), dtype=float)
     np.testing.assert_allclose(J, [[_evalf(e, subs) for e in row] for row in lin.jacobian.tolist()], rtol=1e-13,
                                atol=1e-13 * np.abs(J).max())
-    roots = np.atleast_1d(getattr(mod, f"k_roots_{int(inertia)}")(*p.values()))
+    roots = np.atleast_1d(mod.k_roots(*p.values()))
     np.testing.assert_allclose(np.sort(roots.real), sorted(_evalf(r, subs) for r in lin.k_star), rtol=1e-13)
     assert hopf.steady_friction_at(p)[1] == pytest.approx(_evalf(steady_friction_slope(M), subs), rel=1e-13)
 
 
 def test_generated_modules_carry_numpydoc_docstrings():
-    mod = hopf._point(load_model("rate-state-ageing").values("lab"))
-    for name in ("steady", "jacobian_1", "k_roots_0", "forms_1", "steady_equations", "dFc_dV"):
-        doc = getattr(mod, name).__doc__
+    p = load_model("rate-state-ageing").values("lab")
+    for part, name in (("steady", "steady"), ("steady", "steady_equations"), ("linear1", "jacobian"),
+                       ("linear0", "k_roots"), ("forms1", "forms"), ("friction", "dFc_dV")):
+        doc = getattr(hopf._point(p, part), name).__doc__
         assert "Parameters\n    ----------" in doc and "Returns\n    -------" in doc, name
+
+
+def test_steady_sliding_alone_derives_no_k_star(monkeypatch, tmp_path):
+    """steady_values of a four-dimensional law writes the steady module only: no Jacobian, no k* derived."""
+    from _models import MEMORY
+
+    from granfric.model.catalog import model_from_toml
+    monkeypatch.setenv("GRANFRIC_CACHE_DIR", str(tmp_path))
+    generated.clear_memory()
+    y, route = hopf.steady_values(model_from_toml(MEMORY).values("dry"))
+    assert route == "symbolic" and y.shape == (4,)
+    files = [f.name for f in (tmp_path / generated.SUBDIR).glob("*.py")]
+    assert len(files) == 1 and files[0].startswith("lzh-memory-steady-"), files
 
 
 WARM_NO_SYMBOLIC = """
