@@ -53,6 +53,12 @@ whose Jacobian is a function of the parameters and ``V`` alone (the only
 fields it takes), a step of the cached ``h`` and ``V`` needs no Jacobian
 evaluation.
 
+A fixed-step phase at rest can go on from the cached matrix without the stepper: :func:`cached_flow_row`
+finds it (for the step and drive velocity asked), and a model's generated ``rest_run_ptr``
+(:data:`REST_RUN_SIG`, :mod:`~granfric.simulation.engine.field_code`) takes the steps
+``y1 = y0 + Phi f(y0)`` of that matrix in one loop, its field and release function written in: the
+same arithmetic as this stepper's cached steps, to the bit.
+
 The scratch array needs :func:`work_shape` ``(11 n + 11, max(n + 1, 4))``: seven
 ``(n + 1) x (n + 1)`` matrices one below the other (the balanced and scaled
 ``B``, ``B^2``, ``B^4``, ``B^6``, two temporaries and ``U``), then the pivots,
@@ -64,15 +70,31 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import carray, njit
+from numba import carray, njit, types
 
 # linalg's functions are inlined into this module's kernels (numba's disk cache keys them by this file)
 from granfric.simulation.engine.linalg import lu_factor, lu_solve
 from granfric.simulation.engine.pointers import row_ptr
-from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, ArrayStepper
+from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, DPTR, STEP_SIG, ArrayStepper
 
-__all__ = ["MATRICES", "PADE_13", "THETA_13", "affine_rest_kernel", "affine_step", "cache_rows",
-           "work_shape"]
+__all__ = ["MATRICES", "N_RUN_STATS", "PADE_13", "REST_RUN", "REST_RUN_SIG", "RUN_PENDING", "RUN_SMAX",
+           "RUN_SMIN", "RUN_T", "RUN_VMAX", "RUN_VMIN", "THETA_13", "affine_rest_kernel", "affine_step",
+           "cache_rows", "cached_flow_row", "work_shape"]
+
+#: ``rest_run(y, f, par, V, phi, ld, dt, t_stop, tb, k_max, check, lo, hi, y1, f1, stats) -> k``: fixed steps
+#: ``dt`` of the flow matrix ``phi`` (rows of ``ld``) from ``(y, f)`` at time ``stats[RUN_T]``, each committed to
+#: ``y``, ``f`` while it raises nothing (its end time before ``t_stop``, its state and field finite, inside
+#: ``[lo, hi]``, and where ``check`` the release function not positive there), at most ``k_max`` of them and
+#: none that would reach ``tb`` after it; returns the number committed ``k``, with ``stats``: the time reached,
+#: 1 when it stopped at a step that raises something (left in ``y1``, ``f1``, not committed), else 0, and the
+#: range of ``s`` and of ``v`` over the committed states (``RUN_*``).  ``k_max = 0``: 0 at once (a loop that
+#: takes the steps says so; :func:`~granfric.simulation.engine.hybrid.no_rest_run` returns -1)
+REST_RUN_SIG = types.int64(DPTR, DPTR, DPTR, types.float64, DPTR, types.int64, types.float64, types.float64,
+                           types.float64, types.int64, types.boolean, DPTR, DPTR, DPTR, DPTR, DPTR)
+REST_RUN = types.FunctionType(REST_RUN_SIG)
+#: entries of ``rest_run``'s ``stats``
+RUN_T, RUN_PENDING, RUN_SMIN, RUN_SMAX, RUN_VMIN, RUN_VMAX = range(6)
+N_RUN_STATS = 6
 
 #: the coefficients b_0 ... b_13 of the numerator p13(x) = sum_j b_j x^j of the [13/13] Padé approximant of
 #: e^x (the denominator is p13(-x)), scaled to b_13 = 1: b_j = (26 - j)! / (j! (13 - j)!) (Higham 2005, Sec. 2
@@ -289,6 +311,18 @@ def _build_flow_matrix(work, h, n):
     work[r[_HEAD], _H_CACHED] = h
     work[r[_HEAD], _VALID] = CACHE_VALID
     return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def cached_flow_row(wp, ldw, n, h, V):
+    """The first row of the cached flow matrix in the scratch array at ``wp`` (rows of ``ldw``) when the
+    cache holds the matrix of step ``h`` and drive velocity ``V`` (the one :func:`affine_rest_kernel` would
+    take), else -1."""
+    r = cache_rows(n)
+    head = r[_HEAD] * ldw
+    if wp[head + _VALID] == CACHE_VALID and wp[head + _H_CACHED] == h and wp[head + _V_CACHED] == V:
+        return r[_PHI]
+    return -1
 
 
 @njit(cache=True, error_model="numpy", inline="always")

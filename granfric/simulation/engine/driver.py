@@ -153,6 +153,17 @@ def _steppers(cf, st: Stepper, entry: bool = False) -> tuple:
     return step, (_affine_step(entry) if cf.rest_affine else at_rest)
 
 
+def _rest_run(cf):
+    """The loop at rest of a batch run of ``cf`` (its own entry, a first-class function): the model's
+    ``rest_run_ptr`` on the exact flow where its field at rest is affine
+    (:func:`granfric.simulation.engine.hybrid.run_hybrid`), else
+    :func:`~granfric.simulation.engine.hybrid.no_rest_run`."""
+    from granfric.simulation.engine import hybrid as H
+
+    own = getattr(cf, "rest_run_ptr", None) if cf.rest_affine else None
+    return first_class(H.no_rest_run if own is None else own, True)
+
+
 def stick_mode(can_stick: bool, stick: bool = True) -> int:
     """The hybrid driver's ``stick_mode`` of a model that can (``can_stick``) or cannot stick: its own with
     ``stick``, else ``NO_EVENTS``, the continuation without events (:mod:`~granfric.simulation.engine.hybrid`)."""
@@ -259,9 +270,10 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
         counts = np.zeros(N_COUNTS, dtype=np.int64)
         info = np.zeros(H.N_INFO, dtype=np.int64)
         t_last = hybrid(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release, jump,
-                        stick_mode(cf.model.can_stick, stick), par, y0, int(phase0), float(t_end), float(rtol), atol,
-                        float(h_max), fixed_dt, seg_t, seg_V, float(hold_from), grid, float(vtol), int(max_steps), lo,
-                        hi, sec_v, sec_n, sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, _NO_ACC)
+                        first_class(H.no_rest_run), stick_mode(cf.model.can_stick, stick), par, y0, int(phase0),
+                        float(t_end), float(rtol), atol, float(h_max), fixed_dt, seg_t, seg_V, float(hold_from), grid,
+                        float(vtol), int(max_steps), lo, hi, sec_v, sec_n, sec_t0, out_t, out_y, out_ph, ev_t, ev_k,
+                        ev_y, ev_r, counts, info, _NO_ACC)
         if info[H.I_STATUS] != ST_EVBUF:
             break
         if info[H.I_EVENTS] >= cap_ev:
@@ -433,11 +445,12 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         chunk = numba.set_parallel_chunksize(B.POINTS_PER_CHUNK)
         try:
             B.run_batch(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release,
-                        first_class(H.no_jump, True), cf.model.can_stick, sub["pars"], sub["y0s"], sub["phase0s"],
-                        sub["t_ends"], sub["t_from"], sub["t_mid"], float(rtol), sub["atol"], float(h_max), sub["dts"],
-                        sub["seg_t"], sub["seg_V"], sub["hold_from"], sub["vtol"], int(max_steps), sub["lo"],
-                        sub["hi"], sub["sec_v"], bool(sub["sec_on"]), sub["sec_t0"], int(cap_ev), s_sum, s_y, s_inf,
-                        s_cnt, s_t)
+                        first_class(H.no_jump, True), _rest_run(cf), cf.model.can_stick, sub["pars"], sub["y0s"],
+                        sub["phase0s"], sub["t_ends"], sub["t_from"], sub["t_mid"], float(rtol), sub["atol"],
+                        float(h_max), sub["dts"], sub["seg_t"], sub["seg_V"], sub["hold_from"], sub["vtol"],
+                        int(max_steps), sub["lo"], sub["hi"], sub["sec_v"], bool(sub["sec_on"]), sub["sec_t0"],
+                        int(cap_ev), s_sum, s_y, s_inf, s_cnt, s_t)
+
         finally:
             numba.set_parallel_chunksize(chunk)
         summary[todo], y_last[todo], infos[todo], counts[todo], t_last[todo] = s_sum, s_y, s_inf, s_cnt, s_t

@@ -31,7 +31,12 @@ three phases (codes of :mod:`granfric.simulation.codes`):
 rest: the exact flow :func:`~granfric.simulation.engine.affine.affine_step`
 where that field is affine in the state, else ``step`` itself (the driver's
 choice, :func:`granfric.simulation.engine.driver.run`).  Every step, sub-step,
-located event and sample of a phase is taken by the phase's stepper.
+located event and sample of a phase is taken by the phase's stepper.  In a
+run whose samples go to the accumulator (a batch point) the fixed steps at
+rest go on from the exact flow's cached matrix in the model's own loop
+``rest_run`` (``rest_run_ptr`` of :mod:`~granfric.simulation.engine.field_code`:
+the stepper's steps to the bit, no call per step), folded into the
+accumulator one piece of the window at a time.
 
 Drive segments (``seg_t``, ``seg_V``: start times and velocities) and the hold
 are step boundaries.  Every extremum of v (its rate turns), of s (v
@@ -94,8 +99,21 @@ from granfric.simulation.codes import (
     ST_SOLVER_FAILED,
     STUCK,
 )
-from granfric.simulation.engine.pointers import borrow, keep_alive, row_ptr, vec_ptr
+from granfric.simulation.engine.affine import (
+    N_RUN_STATS,
+    REST_RUN,
+    REST_RUN_SIG,
+    RUN_PENDING,
+    RUN_SMAX,
+    RUN_SMIN,
+    RUN_T,
+    RUN_VMAX,
+    RUN_VMIN,
+    cached_flow_row,
+)
+from granfric.simulation.engine.pointers import borrow, keep_alive, offset_ptr, row_ptr, vec_ptr
 from granfric.simulation.engine.signatures import (
+    C_FIELD,
     FIELD,
     IVEC,
     JACOBIAN,
@@ -147,6 +165,7 @@ __all__ = [
     "X_V_MIN",
     "extremum_code",
     "no_jump",
+    "no_rest_run",
     "run_hybrid",
 ]
 
@@ -214,6 +233,13 @@ WORK_BASE_ROWS, WORK_ROWS_PER_DIM = 32, 11
 def no_jump(kind, y, par, V):
     """The jump of a plain run at an event: none (the driver's own reset of v is the whole transition)."""
     return
+
+
+@njit(REST_RUN_SIG, cache=True, error_model="numpy")
+def no_rest_run(y, f, par, V, phi, ld, dt, t_stop, tb, k_max, check, lo, hi, y1, f1, stats):
+    """The ``rest_run`` of a run without a fused loop at rest: -1, none (the fixed steps at rest go to
+    :func:`_rest_steps`)."""
+    return -1
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -573,6 +599,73 @@ def _rest_steps(stepper, F, J, release, check_release, n, nb, yp, fp, y1p, f1p, 
             return t, _DONE, err
 
 
+#: steps of the exact-flow stepper that fill its cache for a step and drive velocity (the first evaluates the
+#: Jacobian, the second builds the flow matrix), before :func:`_fused_rest_steps` goes on from the matrix
+WARM_STEPS = 2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _next_mark(acc, t):
+    """The first bound of the accumulator's window (``t_from``, ``t_mid``) after ``t``, else infinity: the
+    samples of ``(t, mark)`` all fall in the same parts of the window (:func:`_fold_run`)."""
+    if t < acc[A_T_FROM]:
+        return acc[A_T_FROM]
+    if t < acc[A_T_MID]:
+        return acc[A_T_MID]
+    return np.inf
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _fold_run(acc, t0, k, stats, y, n, phase):
+    """Fold the ``k`` samples of a ``rest_run`` from ``t0`` (each before :func:`_next_mark` of ``t0``; their
+    ranges of s and v in ``stats``, the last one's time and state ``stats[RUN_T]``, ``y``) into the accumulator
+    ``acc``: what :func:`_accumulate` makes of them one by one."""
+    if k == 0:
+        return
+    if t0 >= acc[A_T_FROM]:
+        vlo, vhi = stats[RUN_VMIN], stats[RUN_VMAX]
+        if t0 >= acc[A_T_MID]:
+            acc[A_VMIN_L], acc[A_VMAX_L] = min(acc[A_VMIN_L], vlo), max(acc[A_VMAX_L], vhi)
+            acc[A_N_L] += k
+            if phase == STUCK:
+                acc[A_STUCK_L] += k
+            elif phase == HOLD:
+                acc[A_HOLD_L] += k
+        else:
+            acc[A_VMIN_E], acc[A_VMAX_E] = min(acc[A_VMIN_E], vlo), max(acc[A_VMAX_E], vhi)
+            acc[A_N_E] += k
+        acc[A_VMIN], acc[A_VMAX] = min(acc[A_VMIN], vlo), max(acc[A_VMAX], vhi)
+        acc[A_SMIN], acc[A_SMAX] = min(acc[A_SMIN], stats[RUN_SMIN]), max(acc[A_SMAX], stats[RUN_SMAX])
+    acc[A_N] += k
+    acc[A_T_LAST] = stats[RUN_T]
+    acc[A_PHASE_LAST] = phase
+    for j in range(n):
+        acc[N_ACC + j] = y[j]
+
+
+@njit(cache=True, error_model="numpy")
+def _fused_rest_steps(rest_run, stepper, F, J, release, check_release, n, nb, yp, fp, y1p, f1p, parp, V, dt, rtol,
+                      atolp, wp, ldw, cntp, infop, out, lop, hip, t, tb, max_steps, phase, statsp):
+    """:func:`_rest_steps` of a run whose samples go to the accumulator, through the model's ``rest_run`` (the
+    contract :data:`~granfric.simulation.engine.affine.REST_RUN_SIG`) on the exact-flow stepper's cached flow
+    matrix: the same steps, to the bit, in one loop per piece of the window; :data:`WARM_STEPS` steps of the
+    stepper first where its cache does not hold the matrix of ``dt`` and ``V``.  The same returns."""
+    row = cached_flow_row(wp, ldw, n, dt, V)
+    if row < 0:
+        return _rest_steps(stepper, F, J, release, check_release, n, nb, yp, fp, y1p, f1p, parp, V, dt, rtol, atolp,
+                           wp, ldw, cntp, infop, out, lop, hip, t, tb, min(max_steps, infop[I_STEPS] + WARM_STEPS),
+                           phase)
+    acc = out[4]
+    statsp[RUN_T] = t
+    k = rest_run(yp, fp, parp, V, offset_ptr(wp, row * ldw), ldw, dt, _next_mark(acc, t), tb,
+                 max_steps - infop[I_STEPS], check_release, lop, hip, y1p, f1p, statsp)
+    pending = statsp[RUN_PENDING] > 0.0
+    infop[I_STEPS] += k
+    cntp[C_FIELD] += k + 1 if pending else k
+    _fold_run(acc, t, k, statsp, yp, n, phase)
+    return statsp[RUN_T], (_PENDING if pending else _DONE), 0.0
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _phase_field(phase, V, can_stick, step, rest_step, slide, slide_jac, rest, rest_jac, work, rwork):
     """The stepper, the field, its Jacobian, the drive velocity (held: V = 0, see the module docstring) and the
@@ -629,9 +722,10 @@ def _curvature_bound(F, y, f, par, V, h0, rtol, atol, order, ys, fs):
 
 
 @njit(cache=True, error_model="numpy")
-def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, stick_mode, par, y, phase0, t_end,
-         rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n, sec_t0, out_t,
-         out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc, f, y1, f1, ys, fs, work, rwork):
+def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, stick_mode, par, y,
+         phase0, t_end, rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
+         sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc, f, y1, f1, ys, fs, work, rwork,
+         stats):
     """:func:`run_hybrid` on borrowed arrays (:func:`~granfric.simulation.engine.pointers.borrow`), ``y`` the
     state (``y0`` at the start), ``f`` ... ``rwork`` the driver's scratch (``rwork`` the stepper at rest's).
 
@@ -640,7 +734,8 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     pointers taken here, and helpers of pointers and scalars; an event, an extremum, a grid sample or a phase
     change goes to the helpers of arrays.  The fixed steps of a phase at rest without a grid go to
     :func:`_rest_steps` (a small loop, whose state stays in registers), which hands back the first step that
-    raises something, taken but not committed, for this loop to go on from.
+    raises something, taken but not committed, for this loop to go on from; in a run whose samples go to the
+    accumulator and whose ``rest_run`` takes them (:func:`_fused_rest_steps`), to the model's loop at rest.
     """
     n = y.size
     can_stick = stick_mode == CAN_STICK
@@ -651,6 +746,9 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     m = nb if nb > 0 else n             # the model's state columns (the first nb of an augmented state)
     out = _output(out_t, out_y, out_ph, acc)
     grid = t_eval.size > 0
+    statsp, lop, hip = vec_ptr(stats), vec_ptr(lo), vec_ptr(hi)
+    fused = out[5] and dt > 0.0 and not grid and rest_run(yp, fp, parp, 0.0, yp, 0, dt, 0.0, 0.0, 0, False, lop,
+                                                          hip, y1p, f1p, statsp) == 0
     phase = phase0
     iseg = 0
     while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= 0.0:
@@ -685,9 +783,14 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
         ht = min(h, tb - t)
         at_boundary = ht == tb - t
         if phase != SLIDE and dt > 0.0 and h == dt and not at_boundary and not grid:
-            t, code, err = _rest_steps(stepper, F, J, release, phase == STUCK, n, nb, yp, fp, y1p, f1p, parp, V, dt,
-                                       rtol, atolp, wp, ldw, cntp, infop, out, vec_ptr(lo), vec_ptr(hi), t, tb,
-                                       max_steps, phase)
+            if fused and (phase == STUCK or can_stick):
+                t, code, err = _fused_rest_steps(rest_run, stepper, F, J, release, phase == STUCK, n, nb, yp, fp, y1p,
+                                                 f1p, parp, V, dt, rtol, atolp, wp, ldw, cntp, infop, out, lop, hip,
+                                                 t, tb, max_steps, phase, statsp)
+            else:
+                t, code, err = _rest_steps(stepper, F, J, release, phase == STUCK, n, nb, yp, fp, y1p, f1p, parp, V,
+                                           dt, rtol, atolp, wp, ldw, cntp, infop, out, lop, hip, t, tb, max_steps,
+                                           phase)
             if code == _STOP:
                 return t
             if code == _DONE:
@@ -817,7 +920,8 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     return t
 
 
-_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, types.int64, VEC, VEC,
+_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, REST_RUN, types.int64,
+                     VEC, VEC,
                      types.int64, types.float64, types.float64, VEC, types.float64, types.float64, VEC, VEC,
                      types.float64, VEC,
                      types.float64, types.int64, VEC, VEC, types.float64, types.int64, types.float64, VEC, MAT, IVEC,
@@ -825,9 +929,9 @@ _SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, 
 
 
 @njit(_SIG, cache=True, error_model="numpy")
-def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, stick_mode, par, y0, phase0,
-               t_end, rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
-               sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc):
+def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, stick_mode, par,
+               y0, phase0, t_end, rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi,
+               sec_v, sec_n, sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc):
     """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
 
     Samples go to ``out_t``, ``out_y``, ``out_ph`` (the grid ``t_eval``, or
@@ -842,17 +946,20 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     crossing of ``v = sec_v`` after ``sec_t0``, the crossing its last sample.
     ``dt > 0`` is a fixed step (module docstring), 0 the step-size control.
     ``stick_mode``: :data:`CAN_STICK`, :data:`CANNOT_STICK` or :data:`NO_EVENTS` (module docstring).
-    Returns the time reached.
+    ``rest_run``: the model's loop at rest on the exact flow (a compiled field's ``rest_run_ptr``, with
+    ``rest_step`` the exact-flow stepper), which takes the fixed steps at rest of a run into ``acc``, or
+    :func:`no_rest_run`.  Returns the time reached.
     """
     y = y0.copy()
     n = y.size
     f, y1, f1, ys, fs = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     work = np.zeros((WORK_BASE_ROWS + WORK_ROWS_PER_DIM * n, 3 * n))
     rwork = np.zeros_like(work)
+    stats = np.zeros(N_RUN_STATS)
     b = borrow
-    t = _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, stick_mode, b(par), b(y), phase0,
-             t_end, rtol, b(atol), h_max, dt, b(seg_t), b(seg_V), hold_from, b(t_eval), vtol, max_steps, b(lo), b(hi),
-             sec_v, sec_n, sec_t0, b(out_t), b(out_y), b(out_ph), b(ev_t), b(ev_k), b(ev_y), b(ev_r), b(counts),
-             b(info), b(acc), b(f), b(y1), b(f1), b(ys), b(fs), b(work), b(rwork))
-    keep_alive(y, f, y1, f1, ys, fs, work, rwork)
+    t = _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, stick_mode, b(par),
+             b(y), phase0, t_end, rtol, b(atol), h_max, dt, b(seg_t), b(seg_V), hold_from, b(t_eval), vtol, max_steps,
+             b(lo), b(hi), sec_v, sec_n, sec_t0, b(out_t), b(out_y), b(out_ph), b(ev_t), b(ev_k), b(ev_y), b(ev_r),
+             b(counts), b(info), b(acc), b(f), b(y1), b(f1), b(ys), b(fs), b(work), b(rwork), b(stats))
+    keep_alive(y, f, y1, f1, ys, fs, work, rwork, stats)
     return t
