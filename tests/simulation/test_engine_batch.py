@@ -143,3 +143,29 @@ def test_phase_diagram_route_is_checked():
     model = load_model("rate-state-ageing")
     with pytest.raises(ParameterError, match="route"):
         model_phase_diagram(model, model.values("lab"), [1e-6], [400.0], route="fast", progress=False)
+
+
+def test_each_rk4_batch_point_is_the_single_run():
+    """rk4 points of lzh (the model's loops at rest and sliding, ``rest_run_ptr`` and ``slide_run_ptr``, take
+    their plain steps): the same steps, field evaluations, last state as the single run; the summary as numpy
+    reads it from that run, the upward crossings of a section at V counted from its samples."""
+    preset, overrides, _durations = CASES["lzh"]
+    cf, pars, y0s, atol, V = _points("lzh", preset, overrides)
+    t_end, dt = 6.0, 1e-4
+    t_from, t_mid = 0.5 * t_end, 0.75 * t_end
+    br, bs = (driver.run_batch(cf, pars, y0s, SLIDE, t_end, "rk4", RTOL, atol, [0.0], V, t_from=t_from, t_mid=t_mid,
+                               vtol=VTOL_REL * V, dt=dt, section=section) for section in (None, (V, t_from)))
+    n_ups = 0
+    for i in range(len(overrides)):
+        r = driver.run(cf, pars[i], y0s[i], SLIDE, t_end, "rk4", RTOL, atol[i], np.array([0.0]), np.array([V[i]]),
+                       np.inf, None, 10_000_000, VTOL_REL * V[i], dt=dt)
+        assert br.status[i] == r.status == ST_OK
+        assert (br.n_steps[i], br.n_field[i], br.t_last[i]) == (r.n_steps, r.n_field, r.t_last)
+        np.testing.assert_array_equal(br.y_last[i], r.y[-1])
+        for col, expected in _reference_row(r, t_from, t_mid).items():
+            np.testing.assert_allclose(br.summary[i, col], expected, rtol=1e-12, atol=0.0, err_msg=f"column {col}")
+        v, late = r.y[:, 1], r.t[1:] > t_from
+        ups = np.sum(late & (v[:-1] < V[i]) & (v[1:] >= V[i]) & (r.phase[1:] == SLIDE))
+        assert bs.summary[i, B.S_N_SECTION] == ups
+        n_ups += ups
+    assert n_ups >= 3

@@ -57,18 +57,17 @@ same run); at load 1.9 each point's wall time doubled on 2 threads (19 to 37
 ms) at the same CPU time, as did the plain loop's (40 to 40-100 ms): the other
 processes' share of the cores.  The benchmark prints the speed-up on free
 cores from the CPU time per thread (those measurements were taken with the
-stepper at rest called per step; the point's steps are 3x cheaper now, the
-threads share them as before).  A point's time is that of its steps: the fixed
-steps at rest of a model whose field at rest is affine go to the model's own
-loop at rest (``rest_run``, :func:`~granfric.simulation.engine.hybrid._fused_rest_steps`),
-the stepper's cached exact-flow steps to the bit, without a call per step.
-Measured (one thread, CPU time, best of 7, the engine and the paper's RK4
-batch in turn, 8 points of ``dry_fit`` from rest): in a stick-slip point (V =
-100 um/s, k = 100 N/m, 40 s, 92 % of the steps stuck) a step takes 12.3 ns,
-the paper's 16.1 ns (39.1 ns and 17.3 ns with the stepper at rest called per
-step); in a sliding one (V = 400 um/s, k = 400 N/m, 20 s, 2 % stuck) 65 ns
-against the paper's 29 ns (the sliding steps go through the driver's loop as
-in a single run).
+steppers called per step; the point's steps are several times cheaper now,
+the threads share them as before).  A point's time is that of its steps: the
+fixed RK4 steps of a point go to the model's own loops (the sliding steps to
+``slide_run``, :func:`~granfric.simulation.engine.hybrid._fused_slide_steps`;
+those at rest of a model whose field at rest is affine to ``rest_run``,
+:func:`~granfric.simulation.engine.hybrid._fused_rest_steps`), the steppers'
+steps to the bit, without a call per step.  Measured (one thread, CPU time,
+best of 7, the engine and the paper's RK4 batch in turn, 8 points of
+``dry_fit`` from rest, the loop at rest only): in a stick-slip point (V = 100
+um/s, k = 100 N/m, 40 s, 92 % of the steps stuck) a step takes 12.3 ns, the
+paper's 16.1 ns (39.1 ns and 17.3 ns with the steppers called per step).
 Compiled once for every model (the
 model's functions and the steppers are first-class arguments, as in the
 hybrid driver), and cached on disk.  A summary reads the located extrema of v and s (codes ``X_V_*``,
@@ -76,8 +75,9 @@ hybrid driver), and cached on disk.  A summary reads the located extrema of v an
 
 The compiled batch contains the driver's code (numba links it in), but numba's disk cache of it is keyed by
 this file only: a change of :mod:`~granfric.simulation.engine.hybrid` must come with a change of this file,
-or the cache serves the batch with the old driver (last: the fixed steps at rest of a point go to the
-model's ``rest_run``, :func:`~granfric.simulation.engine.hybrid._fused_rest_steps`).
+or the cache serves the batch with the old driver (last: the fixed RK4 steps of a point go to the model's
+``rest_run`` and ``slide_run``, :func:`~granfric.simulation.engine.hybrid._fused_rest_steps` and
+:func:`~granfric.simulation.engine.hybrid._fused_slide_steps`).
 """
 from __future__ import annotations
 
@@ -89,6 +89,7 @@ from numba import njit, prange, types
 from granfric.simulation.codes import EV_HOLD, EV_SLIP, EV_STICK, HOLD, STUCK
 from granfric.simulation.engine import hybrid as H
 from granfric.simulation.engine.affine import REST_RUN
+from granfric.simulation.engine.rk4 import SLIDE_RUN
 from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, JUMP, MAT, N_COUNTS, SCALAR, STEP, VEC
 
 __all__ = [
@@ -209,22 +210,22 @@ def _summarise(acc, ev_t, ev_k, ev_y, ev_r, ne, stuck0, can_stick, row):
         row[S_PERIOD_FROM] = P_V_MAX
 
 
-_SIG = types.void(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, REST_RUN, types.boolean,
-                  MAT, MAT,
+_SIG = types.void(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, REST_RUN, SLIDE_RUN,
+                  types.boolean, MAT, MAT,
                   IVEC, VEC, VEC, VEC, types.float64, MAT, types.float64, VEC, VEC, MAT, VEC, VEC, types.int64, MAT,
                   MAT,
                   VEC, types.boolean, VEC, types.int64, MAT, MAT, types.int64[:, ::1], types.int64[:, ::1], VEC)
 
 
 @njit(_SIG, cache=True, error_model="numpy", parallel=True)
-def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, can_stick, pars, y0s,
-              phase0s, t_ends, t_froms, t_mids, rtol, atols, h_max, dts, seg_t, seg_Vs, hold_froms, vtols, max_steps,
-              los, his, sec_vs, sec_on, sec_t0s, ev_cap, summary, y_last, infos, counts, t_last):
+def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run, can_stick,
+              pars, y0s, phase0s, t_ends, t_froms, t_mids, rtol, atols, h_max, dts, seg_t, seg_Vs, hold_froms, vtols,
+              max_steps, los, his, sec_vs, sec_on, sec_t0s, ev_cap, summary, y_last, infos, counts, t_last):
     """Run every point ``i`` (row ``i`` of each per-point argument) by the hybrid driver; its summary row out.
 
     Parameters
     ----------
-    step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run
+    step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run
         As for :func:`~granfric.simulation.engine.hybrid.run_hybrid`, shared by all points.
     can_stick : bool
         Whether the model can stick: the driver's ``stick_mode`` ``CAN_STICK``, else ``CANNOT_STICK`` (a batch
@@ -259,11 +260,11 @@ def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release,
         info = np.zeros(H.N_INFO, dtype=np.int64)
         cnt = np.zeros(N_COUNTS, dtype=np.int64)
         t_last[i] = H.run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run,
-                                 mode, pars[i].copy(), y0s[i].copy(), phase0s[i], t_ends[i], rtol, atols[i].copy(),
-                                 h_max, dts[i], seg_t, seg_Vs[i].copy(), hold_froms[i], np.empty(0), vtols[i],
-                                 max_steps, los[i].copy(), his[i].copy(), sec_vs[i], sec_n, sec_t0s[i], np.empty(0),
-                                 np.empty((0, n)), np.empty(0, dtype=np.int64), ev_t, ev_k, ev_y, ev_r, cnt, info,
-                                 acc)
+                                 slide_run, mode, pars[i].copy(), y0s[i].copy(), phase0s[i], t_ends[i], rtol,
+                                 atols[i].copy(), h_max, dts[i], seg_t, seg_Vs[i].copy(), hold_froms[i], np.empty(0),
+                                 vtols[i], max_steps, los[i].copy(), his[i].copy(), sec_vs[i], sec_n, sec_t0s[i],
+                                 np.empty(0), np.empty((0, n)), np.empty(0, dtype=np.int64), ev_t, ev_k, ev_y, ev_r,
+                                 cnt, info, acc)
         stuck0 = phase0s[i] == STUCK or (phase0s[i] == HOLD and can_stick)
         _summarise(acc, ev_t, ev_k, ev_y, ev_r, info[H.I_EVENTS], stuck0, can_stick, summary[i])
         y_last[i, :] = acc[H.N_ACC:]

@@ -164,6 +164,16 @@ def _rest_run(cf):
     return first_class(H.no_rest_run if own is None else own, True)
 
 
+def _slide_run(cf, st: Stepper):
+    """The sliding loop of a batch run of ``cf`` with method ``st`` (its own entry): the model's RK4 loop
+    ``slide_run_ptr`` for ``rk4`` (whose steps are its ``rk4_slide_ptr``, :func:`_steppers`), else
+    :func:`~granfric.simulation.engine.hybrid.no_slide_run`."""
+    from granfric.simulation.engine import hybrid as H
+
+    own = getattr(cf, "slide_run_ptr", None) if st.name == "rk4" and getattr(cf, "rk4_slide_ptr", None) else None
+    return first_class(H.no_slide_run if own is None else own, True)
+
+
 def stick_mode(can_stick: bool, stick: bool = True) -> int:
     """The hybrid driver's ``stick_mode`` of a model that can (``can_stick``) or cannot stick: its own with
     ``stick``, else ``NO_EVENTS``, the continuation without events (:mod:`~granfric.simulation.engine.hybrid`)."""
@@ -270,10 +280,10 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
         counts = np.zeros(N_COUNTS, dtype=np.int64)
         info = np.zeros(H.N_INFO, dtype=np.int64)
         t_last = hybrid(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release, jump,
-                        first_class(H.no_rest_run), stick_mode(cf.model.can_stick, stick), par, y0, int(phase0),
-                        float(t_end), float(rtol), atol, float(h_max), fixed_dt, seg_t, seg_V, float(hold_from), grid,
-                        float(vtol), int(max_steps), lo, hi, sec_v, sec_n, sec_t0, out_t, out_y, out_ph, ev_t, ev_k,
-                        ev_y, ev_r, counts, info, _NO_ACC)
+                        first_class(H.no_rest_run), first_class(H.no_slide_run), stick_mode(cf.model.can_stick, stick),
+                        par, y0, int(phase0), float(t_end), float(rtol), atol, float(h_max), fixed_dt, seg_t, seg_V,
+                        float(hold_from), grid, float(vtol), int(max_steps), lo, hi, sec_v, sec_n, sec_t0, out_t, out_y,
+                        out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, _NO_ACC)
         if info[H.I_STATUS] != ST_EVBUF:
             break
         if info[H.I_EVENTS] >= cap_ev:
@@ -445,7 +455,8 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         chunk = numba.set_parallel_chunksize(B.POINTS_PER_CHUNK)
         try:
             B.run_batch(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release,
-                        first_class(H.no_jump, True), _rest_run(cf), cf.model.can_stick, sub["pars"], sub["y0s"],
+                        first_class(H.no_jump, True), _rest_run(cf), _slide_run(cf, st), cf.model.can_stick,
+                        sub["pars"], sub["y0s"],
                         sub["phase0s"], sub["t_ends"], sub["t_from"], sub["t_mid"], float(rtol), sub["atol"],
                         float(h_max), sub["dts"], sub["seg_t"], sub["seg_V"], sub["hold_from"], sub["vtol"],
                         int(max_steps), sub["lo"], sub["hi"], sub["sec_v"], bool(sub["sec_on"]), sub["sec_t0"],

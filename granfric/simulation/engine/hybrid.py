@@ -35,8 +35,10 @@ located event and sample of a phase is taken by the phase's stepper.  In a
 run whose samples go to the accumulator (a batch point) the fixed steps at
 rest go on from the exact flow's cached matrix in the model's own loop
 ``rest_run`` (``rest_run_ptr`` of :mod:`~granfric.simulation.engine.field_code`:
-the stepper's steps to the bit, no call per step), folded into the
-accumulator one piece of the window at a time.
+the stepper's steps to the bit, no call per step), and the fixed RK4 sliding
+steps in its loop ``slide_run`` (``slide_run_ptr``, ``rk4_slide_ptr``'s steps)
+until a step holds an event, an extremum or a section crossing, each folded
+into the accumulator one piece of the window at a time.
 
 Drive segments (``seg_t``, ``seg_V``: start times and velocities) and the hold
 are step boundaries.  Every extremum of v (its rate turns), of s (v
@@ -112,6 +114,7 @@ from granfric.simulation.engine.affine import (
     cached_flow_row,
 )
 from granfric.simulation.engine.pointers import borrow, keep_alive, offset_ptr, row_ptr, vec_ptr
+from granfric.simulation.engine.rk4 import SLIDE_RUN, SLIDE_RUN_SIG
 from granfric.simulation.engine.signatures import (
     C_FIELD,
     FIELD,
@@ -166,6 +169,7 @@ __all__ = [
     "extremum_code",
     "no_jump",
     "no_rest_run",
+    "no_slide_run",
     "run_hybrid",
 ]
 
@@ -239,6 +243,13 @@ def no_jump(kind, y, par, V):
 def no_rest_run(y, f, par, V, phi, ld, dt, t_stop, tb, k_max, check, lo, hi, y1, f1, stats):
     """The ``rest_run`` of a run without a fused loop at rest: -1, none (the fixed steps at rest go to
     :func:`_rest_steps`)."""
+    return -1
+
+
+@njit(SLIDE_RUN_SIG, cache=True, error_model="numpy")
+def no_slide_run(y, f, par, V, dt, t_stop, tb, k_max, level, lo, hi, y1, f1, stats):
+    """The ``slide_run`` of a run without a fused sliding loop: -1, none (every sliding step goes through the
+    stepper)."""
     return -1
 
 
@@ -666,6 +677,25 @@ def _fused_rest_steps(rest_run, stepper, F, J, release, check_release, n, nb, yp
     return statsp[RUN_T], (_PENDING if pending else _DONE), 0.0
 
 
+@njit(cache=True, error_model="numpy")
+def _fused_slide_steps(slide_run, n, yp, fp, y1p, f1p, parp, V, dt, cntp, infop, out, lop, hip, t, tb, max_steps,
+                       level, statsp):
+    """The fixed RK4 sliding steps of a run whose samples go to the accumulator, through the model's
+    ``slide_run`` (:data:`~granfric.simulation.engine.rk4.SLIDE_RUN_SIG`): the steps :func:`_run`'s loop takes,
+    to the bit, in one loop per piece of the window, until one that raises something (left in ``y1``, ``f1``
+    for that loop: an event, an extremum, a section crossing at ``level``, a bound) or the boundary ``tb``.
+    The returns of :func:`_rest_steps`."""
+    acc = out[4]
+    statsp[RUN_T] = t
+    k = slide_run(yp, fp, parp, V, dt, _next_mark(acc, t), tb, max_steps - infop[I_STEPS], level, lop, hip, y1p,
+                  f1p, statsp)
+    pending = statsp[RUN_PENDING] > 0.0
+    infop[I_STEPS] += k
+    cntp[C_FIELD] += 4 * (k + 1 if pending else k)
+    _fold_run(acc, t, k, statsp, yp, n, SLIDE)
+    return statsp[RUN_T], (_PENDING if pending else _DONE), 0.0
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _phase_field(phase, V, can_stick, step, rest_step, slide, slide_jac, rest, rest_jac, work, rwork):
     """The stepper, the field, its Jacobian, the drive velocity (held: V = 0, see the module docstring) and the
@@ -722,10 +752,10 @@ def _curvature_bound(F, y, f, par, V, h0, rtol, atol, order, ys, fs):
 
 
 @njit(cache=True, error_model="numpy")
-def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, stick_mode, par, y,
-         phase0, t_end, rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v, sec_n,
-         sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc, f, y1, f1, ys, fs, work, rwork,
-         stats):
+def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run, stick_mode,
+         par, y, phase0, t_end, rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi, sec_v,
+         sec_n, sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc, f, y1, f1, ys, fs, work,
+         rwork, stats):
     """:func:`run_hybrid` on borrowed arrays (:func:`~granfric.simulation.engine.pointers.borrow`), ``y`` the
     state (``y0`` at the start), ``f`` ... ``rwork`` the driver's scratch (``rwork`` the stepper at rest's).
 
@@ -749,6 +779,9 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     statsp, lop, hip = vec_ptr(stats), vec_ptr(lo), vec_ptr(hi)
     fused = out[5] and dt > 0.0 and not grid and rest_run(yp, fp, parp, 0.0, yp, 0, dt, 0.0, 0.0, 0, False, lop,
                                                           hip, y1p, f1p, statsp) == 0
+    fused_slide = out[5] and dt > 0.0 and not grid and slide_run(yp, fp, parp, 0.0, dt, 0.0, 0.0, 0, 0.0, lop, hip,
+                                                                 y1p, f1p, statsp) == 0
+    level = sec_v if sec_n > 0 else np.nan
     phase = phase0
     iseg = 0
     while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= 0.0:
@@ -793,6 +826,13 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
                                            phase)
             if code == _STOP:
                 return t
+            if code == _DONE:
+                continue
+            ht = min(h, tb - t)
+            at_boundary = ht == tb - t
+        elif phase == SLIDE and fused_slide and h == dt and not at_boundary:
+            t, code, err = _fused_slide_steps(slide_run, n, yp, fp, y1p, f1p, parp, V, dt, cntp, infop, out, lop, hip,
+                                              t, tb, max_steps, level, statsp)
             if code == _DONE:
                 continue
             ht = min(h, tb - t)
@@ -920,8 +960,8 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     return t
 
 
-_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, REST_RUN, types.int64,
-                     VEC, VEC,
+_SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, REST_RUN, SLIDE_RUN,
+                     types.int64, VEC, VEC,
                      types.int64, types.float64, types.float64, VEC, types.float64, types.float64, VEC, VEC,
                      types.float64, VEC,
                      types.float64, types.int64, VEC, VEC, types.float64, types.int64, types.float64, VEC, MAT, IVEC,
@@ -929,8 +969,8 @@ _SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, 
 
 
 @njit(_SIG, cache=True, error_model="numpy")
-def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, stick_mode, par,
-               y0, phase0, t_end, rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi,
+def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run, stick_mode,
+               par, y0, phase0, t_end, rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi,
                sec_v, sec_n, sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc):
     """Integrate the hybrid system from ``(0, y0)`` in ``phase0`` to ``t_end`` (see the module docstring).
 
@@ -948,7 +988,9 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     ``stick_mode``: :data:`CAN_STICK`, :data:`CANNOT_STICK` or :data:`NO_EVENTS` (module docstring).
     ``rest_run``: the model's loop at rest on the exact flow (a compiled field's ``rest_run_ptr``, with
     ``rest_step`` the exact-flow stepper), which takes the fixed steps at rest of a run into ``acc``, or
-    :func:`no_rest_run`.  Returns the time reached.
+    :func:`no_rest_run`; ``slide_run`` in the same way the model's RK4 loop of the sliding field
+    (``slide_run_ptr``, with ``step`` its ``rk4_slide_ptr``), or :func:`no_slide_run`.  Returns the time
+    reached.
     """
     y = y0.copy()
     n = y.size
@@ -957,9 +999,9 @@ def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release
     rwork = np.zeros_like(work)
     stats = np.zeros(N_RUN_STATS)
     b = borrow
-    t = _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, stick_mode, b(par),
-             b(y), phase0, t_end, rtol, b(atol), h_max, dt, b(seg_t), b(seg_V), hold_from, b(t_eval), vtol, max_steps,
-             b(lo), b(hi), sec_v, sec_n, sec_t0, b(out_t), b(out_y), b(out_ph), b(ev_t), b(ev_k), b(ev_y), b(ev_r),
-             b(counts), b(info), b(acc), b(f), b(y1), b(f1), b(ys), b(fs), b(work), b(rwork), b(stats))
+    t = _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run, stick_mode,
+             b(par), b(y), phase0, t_end, rtol, b(atol), h_max, dt, b(seg_t), b(seg_V), hold_from, b(t_eval), vtol,
+             max_steps, b(lo), b(hi), sec_v, sec_n, sec_t0, b(out_t), b(out_y), b(out_ph), b(ev_t), b(ev_k), b(ev_y),
+             b(ev_r), b(counts), b(info), b(acc), b(f), b(y1), b(f1), b(ys), b(fs), b(work), b(rwork), b(stats))
     keep_alive(y, f, y1, f1, ys, fs, work, rwork, stats)
     return t

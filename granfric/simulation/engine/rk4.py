@@ -14,12 +14,22 @@ The scratch array holds ``k1 ... k4`` (rows 0-3) and the stage argument (row 4).
 """
 from __future__ import annotations
 
-from numba import carray, njit
+from numba import carray, njit, types
 
 from granfric.simulation.engine.pointers import row_ptr, vec_ptr
-from granfric.simulation.engine.signatures import C_FIELD, STEP_SIG, ArrayStepper
+from granfric.simulation.engine.signatures import C_FIELD, DPTR, STEP_SIG, ArrayStepper
 
-__all__ = ["ORDER", "rk4_kernel", "rk4_step"]
+__all__ = ["ORDER", "SLIDE_RUN", "SLIDE_RUN_SIG", "rk4_kernel", "rk4_step"]
+
+#: ``slide_run(y, f, par, V, dt, t_stop, tb, k_max, level, lo, hi, y1, f1, stats) -> k``: a model's fixed RK4
+#: steps ``dt`` of its sliding field (``slide_run_ptr`` of :mod:`~granfric.simulation.engine.field_code`, the
+#: arithmetic of its ``rk4_slide_ptr``), each committed while it raises nothing: as ``rest_run`` of
+#: :data:`~granfric.simulation.engine.affine.REST_RUN_SIG` (the same ``stats``, ``t_stop``, ``tb``, ``k_max``,
+#: bounds), and v stays >= 0, no extremum of v, s or a state variable lies in it (no rate turns, v does not
+#: cross ``V``) and v does not cross ``level`` upward
+SLIDE_RUN_SIG = types.int64(DPTR, DPTR, DPTR, types.float64, types.float64, types.float64, types.float64,
+                            types.int64, types.float64, DPTR, DPTR, DPTR, DPTR, DPTR)
+SLIDE_RUN = types.FunctionType(SLIDE_RUN_SIG)
 
 #: order of the method
 ORDER = 4
