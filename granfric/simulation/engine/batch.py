@@ -65,9 +65,12 @@ those at rest of a model whose field at rest is affine to ``rest_run``,
 :func:`~granfric.simulation.engine.hybrid._fused_rest_steps`), the steppers'
 steps to the bit, without a call per step.  Measured (one thread, CPU time,
 best of 7, the engine and the paper's RK4 batch in turn, 8 points of
-``dry_fit`` from rest, the loop at rest only): in a stick-slip point (V = 100
-um/s, k = 100 N/m, 40 s, 92 % of the steps stuck) a step takes 12.3 ns, the
-paper's 16.1 ns (39.1 ns and 17.3 ns with the steppers called per step).
+``dry_fit`` from rest, at load average 3.5): in a stick-slip point (V = 100
+um/s, k = 100 N/m, 40 s, 92 % of the steps stuck) a step takes 11.1 ns, the
+paper's 27.9 ns; in a sliding point (V = 400 um/s, k = 400 N/m, 20 s, 2 %
+stuck) 32.1 ns, the paper's 47.7 ns (with the steppers called per step, at
+load 1: 39.1 ns and 17.3 ns, 83 ns and 43 ns).  The benchmark's 20 x 20 grid:
+CPU time paper / engine 2.55 (0.53 with the steppers called per step).
 Compiled once for every model (the
 model's functions and the steppers are first-class arguments, as in the
 hybrid driver), and cached on disk.  A summary reads the located extrema of v and s (codes ``X_V_*``,

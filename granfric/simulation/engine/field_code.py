@@ -58,7 +58,10 @@ phases by their exact flow (:mod:`granfric.simulation.engine.affine`).
 parameters in ``model.parameter_names`` order (its own, then ``m``, ``k``,
 ``V``); the drive velocity is the run-time argument ``V``, not ``par``'s
 entry, since it changes between drive segments.  Common subexpressions are
-eliminated by sympy; the generated functions carry generated docstrings.
+eliminated by sympy, and a division by an expression of the parameters (and
+``V``) is a multiplication by its reciprocal (:func:`_reciprocals`: computed
+once for the four field evaluations of an inlined RK4 step, off the chain from
+stage to stage); the generated functions carry generated docstrings.
 
 The module's file is named after a fingerprint of its text and of the numba
 version, under ``<cache_dir>/kernels``, so numba's on-disk cache serves every
@@ -133,13 +136,31 @@ class _Names:
         return out
 
 
+def _reciprocals(exprs: list[sp.Expr], state: set[sp.Symbol]) -> tuple[list[sp.Expr], list[tuple]]:
+    """``exprs`` with every negative integer power ``b**-n`` of a base ``b`` free of the state written
+    ``r**n``, and the definitions ``(r, 1/b)``: a division by a parameter becomes a multiplication by its
+    reciprocal, which the compiler computes once for every evaluation in a step (the parameters do not
+    change), off the chain from stage to stage."""
+    symbols: dict[sp.Expr, sp.Symbol] = {}
+    swap: dict[sp.Expr, sp.Expr] = {}
+    for e in exprs:
+        for node in sp.preorder_traversal(e):
+            if (node.is_Pow and node.exp.is_Integer and node.exp < 0 and node.base.free_symbols
+                    and not node.base.free_symbols & state):
+                r = symbols.setdefault(node.base, sp.Symbol(f"r{len(symbols)}", real=True))
+                swap[node] = r ** (-node.exp)
+    return [e.xreplace(swap) for e in exprs], [(r, 1 / b) for b, r in symbols.items()]
+
+
 def _body(names: _Names, exprs: list[sp.Expr], targets: list[str], uses_state: bool = True,
           state: str = "y[{}]") -> list[str]:
     """Source lines: unpack the state (entry ``i`` read as ``state.format(i)``) and parameters used, common
     subexpressions, then ``target = expr``."""
     sub = names.substitution()
-    exprs = [sp.sympify(e).xreplace(sub) for e in exprs]
+    exprs, inverses = _reciprocals([sp.sympify(e).xreplace(sub) for e in exprs],
+                                   {sub[sym] for sym, _ in names.state()})
     reps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("c"), optimizations="basic")
+    reps = inverses + reps
     used = set().union(*(e.free_symbols for e in reduced), *(r.free_symbols for _, r in reps)) if exprs else set()
     used_names = {str(u) for u in used}
     lines = []
