@@ -58,10 +58,12 @@ phases by their exact flow (:mod:`granfric.simulation.engine.affine`).
 parameters in ``model.parameter_names`` order (its own, then ``m``, ``k``,
 ``V``); the drive velocity is the run-time argument ``V``, not ``par``'s
 entry, since it changes between drive segments.  Common subexpressions are
-eliminated by sympy, and a division by an expression of the parameters (and
-``V``) is a multiplication by its reciprocal (:func:`_reciprocals`: computed
-once for the four field evaluations of an inlined RK4 step, off the chain from
-stage to stage); the generated functions carry generated docstrings.
+eliminated by sympy, and in the fields and Jacobians a division by an
+expression of the parameters (and ``V``) is a multiplication by its
+reciprocal (:func:`_reciprocals`: computed once for the four field
+evaluations of an inlined RK4 step, off the chain from stage to stage; the
+release function keeps its divisions); the generated functions carry
+generated docstrings.
 
 The module's file is named after a fingerprint of its text and of the numba
 version, under ``<cache_dir>/kernels``, so numba's on-disk cache serves every
@@ -136,11 +138,13 @@ class _Names:
         return out
 
 
-def _reciprocals(exprs: list[sp.Expr], state: set[sp.Symbol]) -> tuple[list[sp.Expr], list[tuple]]:
-    """``exprs`` with every negative integer power ``b**-n`` of a base ``b`` free of the state written
-    ``r**n``, and the definitions ``(r, 1/b)``: a division by a parameter becomes a multiplication by its
-    reciprocal, which the compiler computes once for every evaluation in a step (the parameters do not
-    change), off the chain from stage to stage."""
+def _reciprocals(exprs: list[sp.Expr], state: set[sp.Symbol] | None) -> tuple[list[sp.Expr], list[tuple]]:
+    """``exprs`` with every negative integer power ``b**-n`` of a base ``b`` free of the ``state`` symbols
+    written ``r**n``, and the definitions ``(r, 1/b)``: a division by a parameter becomes a multiplication by
+    its reciprocal, which the compiler computes once for every evaluation in a step (the parameters do not
+    change), off the chain from stage to stage.  ``state`` None: ``exprs`` as they are."""
+    if state is None:
+        return exprs, []
     symbols: dict[sp.Expr, sp.Symbol] = {}
     swap: dict[sp.Expr, sp.Expr] = {}
     for e in exprs:
@@ -153,12 +157,13 @@ def _reciprocals(exprs: list[sp.Expr], state: set[sp.Symbol]) -> tuple[list[sp.E
 
 
 def _body(names: _Names, exprs: list[sp.Expr], targets: list[str], uses_state: bool = True,
-          state: str = "y[{}]") -> list[str]:
+          state: str = "y[{}]", reciprocals: bool = True) -> list[str]:
     """Source lines: unpack the state (entry ``i`` read as ``state.format(i)``) and parameters used, common
-    subexpressions, then ``target = expr``."""
+    subexpressions, then ``target = expr``; divisions by the parameters as multiplications by their
+    reciprocals where ``reciprocals`` (:func:`_reciprocals`)."""
     sub = names.substitution()
     exprs, inverses = _reciprocals([sp.sympify(e).xreplace(sub) for e in exprs],
-                                   {sub[sym] for sym, _ in names.state()})
+                                   {sub[sym] for sym, _ in names.state()} if reciprocals else None)
     reps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("c"), optimizations="basic")
     reps = inverses + reps
     used = set().union(*(e.free_symbols for e in reduced), *(r.free_symbols for _, r in reps)) if exprs else set()
@@ -362,14 +367,15 @@ def rest_is_affine(model: Model) -> bool:
 def _release_lines(names: _Names, state: str = "y[{}]") -> list[str]:
     """The body of ``release_ptr``: ``g = k s - F(0, q)``, or for a quasi-static reduction its
     :func:`~granfric.model.quasistatic.release_function`, whose drive velocity is ``par``'s entry ``V`` (the
-    release function takes no run-time ``V``); state entry ``i`` read as ``state.format(i)``."""
+    release function takes no run-time ``V``); state entry ``i`` read as ``state.format(i)``.  Its divisions
+    stay divisions (the release at a tie, ``g = 0`` to the last bit, is decided by the printed form)."""
     model = names.model
     S = model.symbols
     if isinstance(model, QuasiStaticModel):
         g = release_function(model)
     else:
         g = S["k"] * S["s"] - model.static_friction() if model.can_stick else sp.nan
-    lines = _body(names, [g], ["g"], state=state) + ["return g"]
+    lines = _body(names, [g], ["g"], state=state, reciprocals=False) + ["return g"]
     if S["V"] in sp.sympify(g).free_symbols:
         lines.insert(0, f"V = par[{model.parameter_names.index('V')}]")
     return lines
