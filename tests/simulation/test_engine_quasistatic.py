@@ -44,11 +44,13 @@ PHASE_TOLS = 500.0
 #: and radau5 and with dp8 at rtol 1e-7 and below, each slip starting again on the balance; lzh wet and rate-state
 #: 0.0002-0.16)
 BALANCE_TOLS = 10.0
-#: runs known to exceed BALANCE_TOLS: dp8 on lzh dry at rtol 1e-6 accepts one step across the fast slip's peak of v
-#: (z near z_m, where F_v = nu (z_m - z)/R nearly vanishes and dv/dt is large) whose error norm is below 1 while
-#: the force balance jumps by 768 tolerances (k = 135 N/m, t = 24.17 s, with the default atol of s = rtol F_0/k;
-#: on rtol |s_c| the same run reaches 6.4, and k = 120 N/m reaches 15.4): DOP853's error estimate misses it
-BALANCE_FAILS = {("lzh", "dp8", 1e-6)}
+#: runs known to exceed BALANCE_TOLS (none in the table below).  dp8 on lzh dry at rtol 1e-6 may accept one step
+#: across the fast slip's peak of v (z near z_m, where F_v = nu (z_m - z)/R nearly vanishes and dv/dt is large)
+#: whose error norm is below 1 while the force balance jumps: whether it does turns on round-off.  Measured at
+#: k = 135 N/m: 768 tolerances (t = 24.17 s) with the generated fields dividing by the parameters, 1.46 with them
+#: multiplying by the reciprocals (the same atol of s, rtol F_0/k); 6.4 on the former atol rtol |s_c|.  At
+#: k = 120 N/m, outside the table, 15.4-15.6 with either: DOP853's error estimate misses such a step there.
+BALANCE_FAILS: set = set()
 
 
 class ForceBalance:
