@@ -18,6 +18,7 @@ __all__ = [
     "EXT_MAX",
     "EXT_MIN",
     "HOLD",
+    "MAX_ZERO_PHASES",
     "REGIME_NAMES",
     "REG_FAILED",
     "REG_OSC",
@@ -79,5 +80,8 @@ EXT_KIND_NAMES = {EXT_MIN: "min", EXT_BOUNDARY: "boundary", EXT_MAX: "max"}
 
 #: most transitions located inside one step before the run is declared chattering
 EVENTS_PER_STEP = 64
+#: phases of zero length in a row (a stick and a release at one time, and so on) after which an adaptive run
+#: stops as chattering
+MAX_ZERO_PHASES = 4
 #: the RK4 kernels locate a stick event to ``|v| <= VTOL_REL * V`` (V the largest drive velocity)
 VTOL_REL = 1e-13

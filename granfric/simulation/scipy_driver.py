@@ -43,7 +43,7 @@ from granfric.analysis.hopf import steady_values
 from granfric.model.params import ParameterError
 from granfric.model.spec import ModelParams
 from granfric.simulation import engine_run
-from granfric.simulation.codes import HOLD, SLIDE, ST_OK
+from granfric.simulation.codes import HOLD, MAX_ZERO_PHASES, SLIDE, ST_CHATTER, ST_OK
 from granfric.simulation.contract import Extrema, HybridMethod, Problem, RunSpec, Trajectory, Transition
 from granfric.simulation.drive import Drive
 from granfric.simulation.recorder import Recorder
@@ -209,10 +209,16 @@ class ScipyMethod(HybridMethod):
         rec = Recorder(problem.t_eval, problem.y0, problem.phase0 != SLIDE)
         bounds = _boundaries(problem)
         run.boundary()
+        zero_phases = 0
         while run.t < problem.t_end and run.status == ST_OK:
             t_bound = problem.t_end if run.held else next(b for b in bounds if b > run.t)
             V = 0.0 if run.held else float(problem.seg_V[run.iseg])
+            t_start, n_tr = run.t, len(run.transitions)
             _phase(problem, setup, run, rec, V, t_bound)
+            zero_phases = zero_phases + 1 if run.t == t_start and len(run.transitions) > n_tr else 0
+            if zero_phases > MAX_ZERO_PHASES:
+                run.stop(ST_CHATTER, f"the slider chatters between stick and slip at t = {run.t:.6g} s "
+                                     f"({zero_phases} phases of zero length in a row); partial result")
             if run.status == ST_OK:
                 _switch(problem, run, rec, t_bound)
         if run.status == ST_OK:

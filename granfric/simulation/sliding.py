@@ -54,13 +54,18 @@ from granfric.simulation.recorder import Recorder
 from granfric.simulation.result import IntegrationError, status_message
 from granfric.simulation.runstate import RunState
 
-__all__ = ["CREEP_RATIO", "START_EVALS", "RestField", "SlidingField", "SolverSetup", "advance", "slide"]
+__all__ = ["CREEP_RATIO", "RESTART_SHRINK", "RESTART_TRIES", "START_EVALS", "Event", "RestField", "SlidingField",
+           "SolverSetup", "advance", "slide"]
 
 #: field evaluations of a scipy explicit solver before its first step (f(t0) and the initial-step guess)
 START_EVALS = 2
 #: a model that cannot stick: a solver failure with v below this fraction of the drive velocity is the approach
 #: to v = 0 (the engine's rule, engine_run)
 CREEP_RATIO = 1e-3
+#: a sliding phase restarted from ``v = 0`` (the tie rule slid on: ``k s - F(0, q) >= 0`` there) whose first step
+#: ends with v below 0 from its start is retaken with a first step RESTART_SHRINK times as long, at most
+#: RESTART_TRIES times, before the slider sticks there (:func:`slide`)
+RESTART_SHRINK, RESTART_TRIES = 0.1, 8
 
 
 class SlidingField:
@@ -184,9 +189,11 @@ class SolverSetup:
     keeps_rate: bool = True
     max_step: float = math.inf
 
-    def new(self, fld: SlidingField, t0: float, y0: np.ndarray, t_bound: float):
-        """A solver of ``fld`` from ``(t0, y0)`` to ``t_bound``."""
-        extra = {"jac": fld.jac} if self.implicit else {}
+    def new(self, fld: SlidingField, t0: float, y0: np.ndarray, t_bound: float, first_step: float | None = None):
+        """A solver of ``fld`` from ``(t0, y0)`` to ``t_bound`` (its first step ``first_step``, or its own choice)."""
+        extra: dict[str, Any] = {"jac": fld.jac} if self.implicit else {}
+        if first_step is not None:
+            extra["first_step"] = first_step
         return self.cls(fld.fun, t0, y0, t_bound, rtol=self.rtol, atol=self.atol, max_step=self.max_step, **extra)
 
     def rates(self, fld: SlidingField, solver) -> np.ndarray:
@@ -249,6 +256,16 @@ def _dense_rates(fld: SlidingField, sol) -> Callable[[float], np.ndarray]:
         y = sol(tq)
         return fld.rates(y, fld.fun(tq, y))
     return rates
+
+
+class Event(NamedTuple):
+    """An event located inside an accepted step: its time (s), the full state there, whether it is the start of a
+    step that began with ``v <= 0`` (``at_step_start``), and the length of that step (s)."""
+
+    t: float
+    y: np.ndarray
+    at_step_start: bool
+    h: float
 
 
 class _Step(NamedTuple):
@@ -332,19 +349,19 @@ def _rk_event(fld: SlidingField, solver, st: _Step, t_hi: float) -> tuple[float,
     return te, fld.full(state(te))
 
 
-def _stick_event(fld: SlidingField, solver, dense: _Dense, st: _Step, t_hi: float):
-    """``(t_e, y_e, at_step_start)``: the first zero of the event function in ``[t_old, t_hi]`` (``<= 0`` at
+def _stick_event(fld: SlidingField, solver, dense: _Dense, st: _Step, t_hi: float) -> Event:
+    """The first zero of the event function in ``[t_old, t_hi]`` (``<= 0`` at
     ``t_hi`` on the dense output), located on one step of the method from the step start where the solver is an
     explicit Runge-Kutta method (:func:`_rk_event`: its state at the event is as accurate as the step's ends, the
     dense output's is not), else on the dense output."""
-    sol = dense()
+    sol, h = dense(), float(solver.t) - st.t_old
     te = locate_stick(lambda tt: fld.event(sol(tt)), st.t_old, t_hi, st.v_old)
     if te == st.t_old and st.v_old <= 0.0:
-        return te, fld.full(st.y_old), True
+        return Event(te, fld.full(st.y_old), True, h)
     refined = _rk_event(fld, solver, st, t_hi)
     if refined is not None:
-        return refined[0], refined[1], False
-    return te, fld.full(sol(te)), False
+        return Event(refined[0], refined[1], False, h)
+    return Event(te, fld.full(sol(te)), False, h)
 
 
 def _finish_step(problem: Problem, fld: SlidingField, solver, run: RunState, rec: Recorder, st: _Step):
@@ -401,9 +418,9 @@ def _steps(problem: Problem, setup: SolverSetup, fld: SlidingField, solver, run:
     return None
 
 
-def _stick_or_slide(problem: Problem, run: RunState, rec: Recorder, V: float, event) -> None:
+def _stick_or_slide(problem: Problem, run: RunState, rec: Recorder, V: float, event: Event) -> None:
     """Apply the tie rule at a located ``v = 0``: stick (a transition) or slide on from ``v = 0``."""
-    te, ye, at_step_start = event
+    te, ye, at_step_start, _ = event
     if not problem.can_stick:
         raise CannotStickError(_cannot_stick_text(problem.model, te, "the slider velocity reached 0"))
     residual = ye[1]
@@ -417,17 +434,17 @@ def _stick_or_slide(problem: Problem, run: RunState, rec: Recorder, V: float, ev
 
 
 def advance(problem: Problem, setup: SolverSetup, fld: SlidingField, run: RunState, rec: Recorder,
-            t_bound: float):
+            t_bound: float, first_step: float | None = None) -> Event | None:
     """Integrate the phase of the field ``fld`` from ``run.t`` to ``t_bound`` or to its first event.
 
     Updates ``run`` (counts, status; time and state unless there is an event) and ``rec``.
+    ``first_step`` (s) is the solver's first step (None: its own choice).
 
     Returns
     -------
-    tuple or None
-        The event ``(t_e, y_e, at_step_start)`` (the full state at it), or None.
+    Event or None
     """
-    solver = setup.new(fld, run.t, fld.reduce(run.y), t_bound)
+    solver = setup.new(fld, run.t, fld.reduce(run.y), t_bound, first_step)
     n_dense_0 = run.n_dense
     event = _steps(problem, setup, fld, solver, run, rec)
     run.n_attempts += setup.attempts(solver.nfev, run.n_dense - n_dense_0)
@@ -454,6 +471,21 @@ def slide(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V:
     t_bound : float
         Next drive boundary (s).
     """
-    event = advance(problem, setup, SlidingField(problem, V, run), run, rec, t_bound)
+    fld, first = SlidingField(problem, V, run), None
+    event = advance(problem, setup, fld, run, rec, t_bound)
+    for _ in range(RESTART_TRIES):
+        if event is None or not _restart_too_long(problem, event):
+            break
+        first = RESTART_SHRINK * event.h
+        event = advance(problem, setup, fld, run, rec, t_bound, first)
     if event is not None:
         _stick_or_slide(problem, run, rec, V, event)
+
+
+def _restart_too_long(problem: Problem, event: Event) -> bool:
+    """The first step of a phase restarted from ``v = 0`` where the tie rule slid on (``k s - F(0, q) >= 0``)
+    took v below 0 from its start: the step did not resolve the slip that the sign of ``k s - F(0, q)`` starts
+    (it is retaken shorter, :data:`RESTART_SHRINK`)."""
+    if not (event.at_step_start and problem.can_stick):
+        return False
+    return float(problem.compiled.release(np.ascontiguousarray(event.y, dtype=float), problem.par)) >= 0.0

@@ -173,6 +173,43 @@ def test_rodas4_at_tight_tolerance_does_not_crawl_where_radau_does():
     r = simulate(p, t1 + 3000.0, method="rodas4", rtol=1e-10, max_steps=5000)
     assert r.status == "success" and [k for _, k in r.transitions][:1] == ["slip"]
 
+# fig:f8's work-precision case: a slip ends where v and k s - F(0, z) reach 0 together, and the dense output's
+# stick state has k s - F(0, z) = +1e-9 N (round-off of a force of 1e-2 N), so the tie rule slides on from v = 0
+F8_STIFF = WET.replace(V=0.2e-6, k=110.0)
+
+
+@pytest.fixture(scope="module")
+def f8_stiff_reference():
+    """Transition times of the compiled Rosenbrock method at rtol 1e-10 (the independent route)."""
+    r = simulate(F8_STIFF, 3000.0, method="rodas4", rtol=1e-10)
+    return np.array([t for t, _ in r.transitions]), [k for _, k in r.transitions]
+
+
+@pytest.mark.parametrize("method, bound", [("radau", 1.0), ("bdf", 50.0)])
+def test_scipy_restart_from_v0_at_the_force_balance_goes_on(method, bound, f8_stiff_reference):
+    # the first step of Radau (4 ms) from that v = 0 ended below v = 0 from its start; the stick there released
+    # at once, and the run went round stick-release-restart at one time without end.  The restart is retaken
+    # shorter (sliding.RESTART_SHRINK); the times of all 21 transitions agree with the reference to `bound` tolerances
+    # of a period (radau 0.08, bdf 10.3 at rtol 1e-4, measured; bdf's global error grows with the cycles)
+    t_ref, kinds = f8_stiff_reference
+    rtol = 1e-4
+    r = simulate(F8_STIFF, 3000.0, method=method, rtol=rtol)
+    assert r.status == "success" and [k for _, k in r.transitions] == kinds and len(kinds) == 21
+    period = t_ref[2] - t_ref[0]
+    err = np.max(np.abs(np.array([t for t, _ in r.transitions]) - t_ref)) / (period * rtol)
+    assert err < bound
+
+
+def test_scipy_route_stops_a_stick_release_loop_at_one_time(monkeypatch):
+    # without the shorter restart the run above goes round stick, release at once, restart at one time: the run
+    # stops as chattering after codes.MAX_ZERO_PHASES such phases instead of going round for ever
+    import granfric.simulation.sliding as sliding
+    monkeypatch.setattr(sliding, "RESTART_TRIES", 0)
+    with pytest.raises(IntegrationError, match=r"chatters between stick and slip at t = 1504\.9 s"):
+        simulate(F8_STIFF, 3000.0, method="radau", rtol=1e-4)
+    r = simulate(F8_STIFF, 3000.0, method="radau", rtol=1e-4, partial=True)
+    assert r.status != "success" and 1504.0 < r.t[-1] < 1505.0
+
 
 # ---------------------------------------------------------------- tiny perturbations
 def _leading_mode_amplitude(p, r, yc):

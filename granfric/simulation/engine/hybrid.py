@@ -92,6 +92,7 @@ from granfric.simulation.codes import (
     EV_SLIP,
     EV_STICK,
     HOLD,
+    MAX_ZERO_PHASES,
     SLIDE,
     ST_CHATTER,
     ST_EVBUF,
@@ -189,8 +190,6 @@ ST_RANGE = 7
 #: entries of the ``info`` array: status, samples written, events written, steps, rejected steps, sub-steps
 I_STATUS, I_OUT, I_EVENTS, I_STEPS, I_REJECTED, I_SUBSTEPS = 0, 1, 2, 3, 4, 5
 N_INFO = 6
-#: zero-length phases in a row after which the run stops (the tie rule chatters)
-MAX_ZERO_PHASES = 4
 #: iterations of the Illinois root finder (each one sub-step)
 MAX_ITER = 80
 #: a sub-step whose error norm exceeds this is retaken in pieces (:func:`_substep`), at most 2**MAX_HALVINGS
