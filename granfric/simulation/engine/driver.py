@@ -65,10 +65,12 @@ class Stepper:
 
         return getattr(importlib.import_module(self.module), self.attr)
 
-    def kernel(self, entry: bool = False):
+    def kernel(self, entry: bool = False, n: int | None = None):
         """The stepper of the pointer contract, which the driver calls (as a first-class function,
-        :func:`~granfric.simulation.engine.signatures.first_class` of ``entry``)."""
-        return first_class(pointer_form(self.load()), entry)
+        :func:`~granfric.simulation.engine.signatures.first_class` of ``entry``): the one for states of ``n``
+        entries where the method has one (:meth:`~granfric.simulation.engine.signatures.ArrayStepper.for_size`)."""
+        stepper = self.load()
+        return first_class(stepper.kernel if n is None else stepper.for_size(n), entry)
 
 
 #: the compiled steppers by method name (each module is compiled and cached on its own)
@@ -135,9 +137,10 @@ def _affine_step(entry: bool = False):
     return first_class(affine_rest_kernel, entry)
 
 
-def _steppers(cf, st: Stepper, entry: bool = False) -> tuple:
-    """The stepper kernels of the sliding phase and of the phase at rest of ``cf`` with method ``st``, as
-    first-class functions (:func:`~granfric.simulation.engine.signatures.first_class` of ``entry``).
+def _steppers(cf, st: Stepper, n: int, entry: bool = False) -> tuple:
+    """The stepper kernels of the sliding phase and of the phase at rest of ``cf`` with method ``st`` for a state
+    of ``n`` entries, as first-class functions (:func:`~granfric.simulation.engine.signatures.first_class` of
+    ``entry``).
 
     The phase at rest takes the exact flow where its field is affine (:func:`_affine_step`), else the method's
     stepper.  For ``rk4`` a model's own RK4 steps, its fields written in (``rk4_slide_ptr``, ``rk4_rest_ptr``
@@ -149,7 +152,7 @@ def _steppers(cf, st: Stepper, entry: bool = False) -> tuple:
     if st.name == "rk4" and slide_rk4 is not None and rest_rk4 is not None:
         step, at_rest = first_class(slide_rk4, entry), first_class(rest_rk4, entry)
     else:
-        step = at_rest = st.kernel(entry)
+        step = at_rest = st.kernel(entry, n)
     return step, (_affine_step(entry) if cf.rest_affine else at_rest)
 
 
@@ -259,7 +262,7 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
 
     st = _stepper(method)
     fixed_dt = _fixed_dt(st, dt)
-    step, rest_step = _steppers(cf, st)
+    step, rest_step = _steppers(cf, st, np.size(y0))
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf)
     jump = first_class(H.no_jump if jump is None else pointer_form(jump))
     grid = np.empty(0) if t_eval is None else np.ascontiguousarray(np.ravel(t_eval), dtype=float)
@@ -439,7 +442,7 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
             _fixed_dt(st, x)
     else:
         a["dts"] = np.full(n_points, _fixed_dt(st, dt))
-    step, rest_step = _steppers(cf, st, entry=True)          # one long call: the functions' own entries
+    step, rest_step = _steppers(cf, st, n, entry=True)       # one long call: the functions' own entries
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf, entry=True)
     summary, y_last = np.full((n_points, B.N_SUMMARY), np.nan), np.full((n_points, n), np.nan)
     infos, counts = np.zeros((n_points, H.N_INFO), dtype=np.int64), np.zeros((n_points, N_COUNTS), dtype=np.int64)

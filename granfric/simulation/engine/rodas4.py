@@ -19,7 +19,8 @@ follows).  The back substitutions multiply by the pivots' reciprocals
 (:func:`~granfric.simulation.engine.linalg.lu_solve_scaled`).
 
 A plain state of one of the :data:`FIXED_SIZES` keeps its stages, its step
-matrix and its factors on the stack of :func:`rodas4_kernel` instead, at sizes
+matrix and its factors on the stack of its own kernel (:func:`rodas4_kernel_3`,
+:func:`rodas4_kernel_4`, which the driver picks by the state's size) instead, at sizes
 the compiler knows: the loops are unrolled and the values stay in registers
 (memory that the calls of the field through its address may write is only
 the stage argument and the field's value).  The arithmetic is the same, to the
@@ -28,6 +29,11 @@ the step called in a compiled loop, CPU time): 222 ns a step against 305 ns
 in the scratch array and 410 ns with the former division by the pivots; the
 paper's kernels' step of the same model, its field written in, 183 ns;
 ``rate-state-two`` (4 entries) 633 ns against 841 ns in the scratch array.
+
+Compile times: each kernel is compiled when a run first asks for it (its
+size), so a run of a 3-state model pays for one: the first ``rodas4`` run of
+``rate-state-ageing`` on empty caches took 10.0 s after the import, against
+38.9 s when the module compiled all four kernels on import.
 
 Augmented systems (:func:`rodas4_block_step`): the block solve and its convention are those of
 :mod:`granfric.simulation.engine.linalg`.
@@ -46,14 +52,13 @@ from granfric.simulation.engine.signatures import (
     C_FIELD,
     C_JAC,
     C_LU,
-    STEP_SIG,
     WORK_ROWS,
     ArrayStepper,
 )
 from granfric.simulation.tableaus import ROS4_A, ROS4_C, ROS4_ERROR_ORDER, ROS4_GAMMA, ROS4_M, ROS4_STAGES
 
 __all__ = ["ERROR_ORDER", "FIXED_SIZES", "MATRIX_ROW", "rodas4_block_kernel", "rodas4_block_step", "rodas4_kernel",
-           "rodas4_step"]
+           "rodas4_kernel_3", "rodas4_kernel_4", "rodas4_step"]
 
 #: order of the embedded solution (the step-size controller's exponent is -1/(ERROR_ORDER + 1))
 ERROR_ORDER = ROS4_ERROR_ORDER
@@ -150,23 +155,32 @@ def _on_stack(field, jacobian, n, y0, f0, par, V, h, rtol, atol, y1, f1, workp, 
     return _rodas4(field, jacobian, n, 0, y0, f0, par, V, h, rtol, atol, y1, f1, workp, ldw, counts, U, A, piv, rd)
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def rodas4_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """One RODAS4 step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance)."""
-    if n == 3:
-        return _on_stack(field, jacobian, 3, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
-    if n == 4:
-        return _on_stack(field, jacobian, 4, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
     return _in_work(field, jacobian, n, 0, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy")
+def rodas4_kernel_3(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
+    """:func:`rodas4_kernel` of a state of 3 entries, on the stack (module docstring)."""
+    return _on_stack(field, jacobian, 3, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
+
+
+@njit(cache=True, error_model="numpy")
+def rodas4_kernel_4(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
+    """:func:`rodas4_kernel` of a state of 4 entries, on the stack (module docstring)."""
+    return _on_stack(field, jacobian, 4, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
+
+
+@njit(cache=True, error_model="numpy")
 def rodas4_block_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """:func:`rodas4_kernel` of an augmented state whose ``atol`` carries its structure ``nb`` (module docstring):
     one ``nb x nb`` factorisation and ``1 + nb + n_p`` small solves per stage instead of the ``n x n`` LU."""
     return _in_work(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
 
 
-#: the array forms of :func:`rodas4_kernel` and :func:`rodas4_block_kernel`, called from Python
-rodas4_step = ArrayStepper(rodas4_kernel)
+#: the array forms of the RODAS4 kernels, called from Python: each kernel is compiled (for ``STEP_SIG``) when a
+#: run first asks for it, the sizes of :data:`FIXED_SIZES` on the stack (module docstring, compile times)
+rodas4_step = ArrayStepper(rodas4_kernel, sized=dict(zip(FIXED_SIZES, (rodas4_kernel_3, rodas4_kernel_4))))
 rodas4_block_step = ArrayStepper(rodas4_block_kernel)

@@ -139,23 +139,43 @@ def _call_step(step, field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, wor
                 vec_ptr(atol), vec_ptr(y1), vec_ptr(f1), row_ptr(work, 0), work.shape[1], vec_ptr(counts))
 
 
+def compiled(kernel):
+    """``kernel`` compiled for :data:`STEP_SIG`: a dispatcher declared without a signature is compiled (or loaded
+    from numba's cache) the first time a run asks for it, so a process pays only for the steppers it calls."""
+    if isinstance(kernel, Dispatcher) and not kernel.overloads:
+        kernel.compile(STEP_SIG)
+    return kernel
+
+
 class ArrayStepper:
     """The array form of a stepper kernel, called from Python (module docstring).
 
     ``step(field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts)`` with contiguous arrays
     (``work`` 2-D, ``counts`` of int64) and the model functions in either form; returns the error norm.
 
-    Attributes
+    Parameters
     ----------
     kernel : numba dispatcher
-        The stepper of the pointer contract (``STEP_SIG``) that the driver calls.
+        The stepper of the pointer contract (``STEP_SIG``) for any state size.
+    sized : dict of int to numba dispatcher, optional
+        Kernels of the same step, to the bit, for states of the given sizes (compiled for those sizes'
+        arrays at sizes the compiler knows); each is compiled when a run of its size first asks for it.
     """
 
-    def __init__(self, kernel) -> None:
-        self.kernel = kernel
+    def __init__(self, kernel, sized: dict | None = None) -> None:
+        self._kernel, self.sized = kernel, dict(sized or {})
         self.__doc__ = kernel.__doc__
 
+    @property
+    def kernel(self):
+        """The stepper of the pointer contract (``STEP_SIG``) for any state size, which the driver calls."""
+        return compiled(self._kernel)
+
+    def for_size(self, n: int):
+        """The stepper of the pointer contract for a state of ``n`` entries: its kernel of that size, if any."""
+        return compiled(self.sized[n]) if n in self.sized else self.kernel
+
     def __call__(self, field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts) -> float:
-        return _call_step(first_class(self.kernel), first_class(pointer_form(field)),
+        return _call_step(first_class(self.for_size(y0.size)), first_class(pointer_form(field)),
                           first_class(pointer_form(jacobian)), y0, f0, par, float(V), float(h), float(rtol), atol, y1,
                           f1, work, counts)
