@@ -463,7 +463,7 @@ def _degenerate_reason(p, inertia: bool) -> str | None:
     if inertia or not generated.model_module(p, "planar0", _planar_text, _SOURCES).L1_VANISHES:
         return None
     return (f"quasi-static {_point(p).NAME} at k = k*(V): Kuznetsov's l1 reduces symbolically to 0 for every "
-            "parameter value (the Hopf point is degenerate; higher coefficients decide)")
+            "parameter value (the Hopf point is degenerate: l1 does not decide its criticality)")
 
 
 # ---------------------------------------------------------------------------

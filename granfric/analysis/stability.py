@@ -19,6 +19,7 @@ symbolic work.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,8 +59,9 @@ class StabilityPoint:
         Hopf angular frequency (rad/s) at ``k = k*`` of the field at ``p`` (quasi-static when ``m = 0``),
         and of the quasi-static reduction.
     l1, l1_err, criticality : float, float, str or None
-        First Lyapunov coefficient at ``(k*, V)`` (inertial when ``m > 0``), its
-        error estimate, and the label: ``subcritical`` / ``supercritical`` only
+        First Lyapunov coefficient at ``(k*, V)`` (inertial when ``m > 0``): the
+        midpoint of ``l1_enclosure`` where that is finite, else the double
+        route's value; the double route's error estimate; and the label: ``subcritical`` / ``supercritical`` only
         when ``l1_enclosure`` excludes 0, ``degenerate`` only when l1 = 0 by
         derivation (the notes say why), else ``undecided``.
     l1_enclosure : (float, float) or None
@@ -106,8 +108,10 @@ def _hopf_at(p: ModelParams, inertia: bool, notes: list, normal_form: bool = Tru
     except (ModelError, ParameterError) as exc:
         notes.append(f"l1 at k* ({where}): {exc}")
         return out
-    out.update(omega=float(c.omega[0]), l1=float(c.l1[0]), err=float(c.l1_err[0]),
-               label=str(c.criticality[0]), enc=(float(c.l1_lo[0]), float(c.l1_hi[0])))
+    lo, hi = float(c.l1_lo[0]), float(c.l1_hi[0])
+    # the double route loses digits where the spectrum is stiff (wet: -149.79691, its enclosure -149.797503143)
+    l1 = 0.5 * (lo + hi) if math.isfinite(lo) and math.isfinite(hi) else float(c.l1[0])
+    out.update(omega=float(c.omega[0]), l1=l1, err=float(c.l1_err[0]), label=str(c.criticality[0]), enc=(lo, hi))
     if c.degenerate_reason is not None:
         notes.append(f"l1 at k* ({where}): {c.degenerate_reason}")
     return out

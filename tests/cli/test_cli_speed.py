@@ -5,7 +5,11 @@ afterwards (speed itself is measured in ``benchmarks/bench_cli.py``, never
 asserted here).  ``stability_recorded.json`` holds the output of
 ``granfric stability ... --json`` recorded with the run-time ``sympy.lambdify``
 checkers, before they were generated into cached modules; the numbers must
-stay the same to 1e-12 relative.
+stay the same to 1e-12 relative, except l1, which may move toward its certified
+enclosure (``l1_enclosure``, ball arithmetic: the independent route) but not
+away from it.  The texts are those of the one stability route for every model
+(the paper's own wording of a missing Hopf point and of the quasi-static
+degenerate point gave way to the generic one, which states the same facts).
 """
 import json
 import math
@@ -66,10 +70,21 @@ def test_warm_stability_table_loads_numpy_only():
     assert heavy == [] and "critical stiffness k*" in out
 
 
+def _outside(x: float, enclosure: list[float]) -> float:
+    """How far ``x`` lies outside the interval ``enclosure`` (0 inside)."""
+    return max(enclosure[0] - x, x - enclosure[1], 0.0)
+
+
 def _assert_same(got, want, where):
     if isinstance(want, dict):
         assert set(got) == set(want), where
         for key in want:
+            if key == "l1" and isinstance(want[key], float) and want.get("l1_enclosure"):
+                # wet V=1e-3: recorded 11994.70480932821, 1.1e-11 above its enclosure's upper end; now 3e-14 below
+                # its lower end
+                off = _outside(got[key], want["l1_enclosure"])
+                assert off <= max(_outside(want[key], want["l1_enclosure"]), 1e-12 * abs(want[key])), (where, got)
+                continue
             _assert_same(got[key], want[key], f"{where}.{key}")
     elif isinstance(want, list):
         assert len(got) == len(want), where

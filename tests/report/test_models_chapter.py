@@ -60,11 +60,15 @@ def test_rate_state_numbers_are_ruinas(chapter):
 
 
 def test_lzh_round_trip_measured(chapter):
-    from granfric.analysis.numeric import k_star
+    from granfric.analysis.numeric import hopf_omega, k_star, k_star_quasistatic
     from granfric.model.params import preset
     sec = _model_html(chapter, "lzh")
     for name in ("dry", "wet"):
-        assert _cell(sec, name, "k_star") == pytest.approx(float(k_star(preset(name))), rel=1e-11)
+        # the model file's analysis against the closed forms of Eqs. 9 and 10 and omega of Sec. IV
+        p = preset(name)
+        assert _cell(sec, name, "k*") == pytest.approx(float(k_star(p)), rel=1e-11)
+        assert _cell(sec, name, "k*_qs") == pytest.approx(float(k_star_quasistatic(p)), rel=1e-11)
+        assert _cell(sec, name, "omega") == pytest.approx(float(hopf_omega(p)), rel=1e-11)
     worst = float(re.search(r"Largest relative difference: ([0-9.e+-]+)\.", sec).group(1))
     assert 0 <= worst < 1e-9
 
