@@ -55,14 +55,31 @@ def _batch_adaptive() -> None:
     simulate_batch(preset("dry"), np.full(2, 0.5), method="dp8", k=np.array([500.0, 2000.0]))
 
 
+#: the engine's modules whose marked functions the engine group compiles whether or not its runs call them
+#: (each is compiled on a run's first use, :func:`granfric.simulation.engine.signatures.compiled`): the driver
+#: and its plain jump and loops, the batch, the exact flow's loops at rest, each stepper but rodas4's (its runs
+#: below compile the kernels of their sizes)
+ENGINE_MODULES = ("granfric.simulation.engine.hybrid", "granfric.simulation.engine.batch",
+                  "granfric.simulation.engine.signatures", "granfric.simulation.exact_rest",
+                  "granfric.simulation.engine.dp8", "granfric.simulation.engine.rk4",
+                  "granfric.simulation.engine.radau5", "granfric.simulation.engine.affine")
+
+
 def _engine() -> None:
-    """The engine of model files: the hybrid driver and the batch (compiled at import, explicit signatures),
-    each stepper, and the block steppers with the lzh file's variational module for (nu, beta, k)."""
-    import granfric.simulation.engine.batch  # noqa: F401
+    """The engine of model files: every marked function of :data:`ENGINE_MODULES` (the hybrid driver, the
+    batch, ...), the runs of each stepper, and the block steppers with the lzh file's variational module for
+    (nu, beta, k)."""
+    import importlib
+
     from granfric.model.catalog import load_model
     from granfric.simulation.engine.sensitivity import model_sensitivity
+    from granfric.simulation.engine.signatures import compiled
     from granfric.simulation.model_run import simulate_model
 
+    for name in ENGINE_MODULES:
+        for value in list(vars(importlib.import_module(name)).values()):
+            if hasattr(value, "first_use"):
+                compiled(value)
     lzh = load_model("lzh")
     p = lzh.values("dry")
     for method in ("dp8", "rodas4", "radau5"):

@@ -69,7 +69,9 @@ from granfric.simulation.engine.signatures import (
     SCALAR,
     STEP,
     VEC,
+    compiled,
     first_class,
+    on_first_use,
 )
 from granfric.simulation.runstate import RunState
 
@@ -87,7 +89,8 @@ RELEASE_MAXITER = 200
 _FLOW_SIG = types.void(STEP, FIELD, JACOBIAN, VEC, VEC, VEC, types.float64, VEC, MAT, MAT, MAT, IVEC)
 
 
-@njit(_FLOW_SIG, cache=True, error_model="numpy")
+@on_first_use(_FLOW_SIG)
+@njit(cache=True, error_model="numpy")
 def flow_at(step, field, jacobian, y0, f0, par, V, taus, ys, fs, work, counts):
     """Row ``i`` of ``ys`` (of ``fs``): the state (the field) a time ``taus[i] > 0`` after ``(y0, f0)``, one step
     of the exact flow ``step`` each, from ``y0``."""
@@ -98,7 +101,8 @@ def flow_at(step, field, jacobian, y0, f0, par, V, taus, ys, fs, work, counts):
              row_ptr(ys, i), row_ptr(fs, i), row_ptr(work, 0), work.shape[1], vec_ptr(counts))
 
 
-@njit(_FLOW_SIG, cache=True, error_model="numpy")
+@on_first_use(_FLOW_SIG)
+@njit(cache=True, error_model="numpy")
 def flow_steps(step, field, jacobian, y0, f0, par, V, h, ys, fs, work, counts):
     """Row ``i`` of ``ys`` (of ``fs``): the state (the field) ``(i + 1) h[0]`` after ``(y0, f0)``, each one step
     of the exact flow ``step`` of length ``h[0]`` from the row before."""
@@ -113,7 +117,8 @@ def flow_steps(step, field, jacobian, y0, f0, par, V, h, ys, fs, work, counts):
 _RELEASE_SIG = types.float64(STEP, FIELD, JACOBIAN, SCALAR, VEC, VEC, VEC, types.float64, VEC, VEC, VEC, MAT, IVEC)
 
 
-@njit(_RELEASE_SIG, cache=True, error_model="numpy")
+@on_first_use(_RELEASE_SIG)
+@njit(cache=True, error_model="numpy")
 def locate_release(step, field, jacobian, release, y0, f0, par, V, bracket, y, f, work, counts):
     """The release in ``(a, b]``, ``bracket = (t0, a, g(a), b, g(b))`` (times from the phase's start ``t0``,
     ``g(a) <= 0 < g(b)``, ``g`` the function ``release``), by the Illinois method on the exact flow ``step`` from
@@ -148,9 +153,10 @@ def locate_release(step, field, jacobian, release, y0, f0, par, V, bracket, y, f
 
 @functools.cache
 def _entry(dispatcher):
-    """The entry point of the one compilation of ``dispatcher`` (an explicit signature): a call that does not
+    """The entry point of the one compilation of ``dispatcher`` (its marked signature, compiled on first use by
+    :func:`~granfric.simulation.engine.signatures.compiled`): a call that does not
     type its arguments (module docstring); looked up once (``overloads`` hashes numba types at each access)."""
-    (cres,) = dispatcher.overloads.values()
+    (cres,) = compiled(dispatcher).overloads.values()
     return cres.entry_point
 
 

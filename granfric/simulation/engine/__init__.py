@@ -1,6 +1,9 @@
 """The compiled engine shared by every model: generated model functions, steppers, one hybrid driver.
 
-Three parts, each importable and compiled on its own (numba, cached on disk):
+Three parts, each importable on its own.  Nothing is compiled at import: each compiled function is compiled
+(numba, cached on disk) when a run first needs it, for the one signature it is marked with
+(:func:`~granfric.simulation.engine.signatures.compiled`), so a run pays only for the driver, the steppers
+and the loops it calls:
 
 :mod:`~granfric.simulation.engine.signatures`
     The numba types of the functions that cross between the parts.  A model's

@@ -75,7 +75,7 @@ from numba import carray, njit, types
 # linalg's functions are inlined into this module's kernels (numba's disk cache keys them by this file)
 from granfric.simulation.engine.linalg import lu_factor, lu_solve
 from granfric.simulation.engine.pointers import row_ptr
-from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, DPTR, STEP_SIG, ArrayStepper
+from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, DPTR, STEP_SIG, ArrayStepper, on_first_use
 
 __all__ = ["MATRICES", "N_RUN_STATS", "PADE_13", "REST_RUN", "REST_RUN_SIG", "RUN_PENDING", "RUN_SMAX",
            "RUN_SMIN", "RUN_T", "RUN_VMAX", "RUN_VMIN", "THETA_13", "affine_rest_kernel", "affine_step",
@@ -336,7 +336,8 @@ def _cached_flow(work, r, f0, y0, y1, n):
         y1[i] = y0[i] + acc
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
+@on_first_use(STEP_SIG)
+@njit(cache=True, error_model="numpy")
 def affine_rest_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
     """The exact flow over ``h`` from ``y0`` (field value ``f0``) of a field whose Jacobian is constant and a
     function of ``par`` and ``V`` alone (the field at rest of a model whose field at rest is affine, ``par`` the

@@ -93,7 +93,18 @@ from granfric.simulation.codes import EV_HOLD, EV_SLIP, EV_STICK, HOLD, STUCK
 from granfric.simulation.engine import hybrid as H
 from granfric.simulation.engine.affine import REST_RUN
 from granfric.simulation.engine.rk4 import SLIDE_RUN
-from granfric.simulation.engine.signatures import FIELD, IVEC, JACOBIAN, JUMP, MAT, N_COUNTS, SCALAR, STEP, VEC
+from granfric.simulation.engine.signatures import (
+    FIELD,
+    IVEC,
+    JACOBIAN,
+    JUMP,
+    MAT,
+    N_COUNTS,
+    SCALAR,
+    STEP,
+    VEC,
+    on_first_use,
+)
 
 __all__ = [
     "N_SUMMARY", "POINTS_PER_CHUNK", "P_NONE", "P_SECTION", "P_SLIP", "P_V_MAX", "SECTION_COUNT_ONLY", "S_N_E",
@@ -220,7 +231,8 @@ _SIG = types.void(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCA
                   VEC, types.boolean, VEC, types.int64, MAT, MAT, types.int64[:, ::1], types.int64[:, ::1], VEC)
 
 
-@njit(_SIG, cache=True, error_model="numpy", parallel=True)
+@on_first_use(_SIG, H.run_hybrid)
+@njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run, can_stick,
               pars, y0s, phase0s, t_ends, t_froms, t_mids, rtol, atols, h_max, dts, seg_t, seg_Vs, hold_froms, vtols,
               max_steps, los, his, sec_vs, sec_on, sec_t0s, ev_cap, summary, y_last, infos, counts, t_last):

@@ -14,7 +14,7 @@ import math
 from numba import carray, njit
 
 from granfric.simulation.engine.pointers import row_ptr, vec_ptr
-from granfric.simulation.engine.signatures import C_FIELD, STEP_SIG, ArrayStepper
+from granfric.simulation.engine.signatures import C_FIELD, STEP_SIG, ArrayStepper, on_first_use
 from granfric.simulation.tableaus import DOP853_A, DOP853_B, DOP853_E3, DOP853_E5, DOP853_ERROR_ORDER, DOP853_STAGES
 
 __all__ = ["ERROR_ORDER", "dp8_kernel", "dp8_step"]
@@ -26,7 +26,8 @@ _S = DOP853_STAGES
 _ARG = _S + 1
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
+@on_first_use(STEP_SIG)
+@njit(cache=True, error_model="numpy")
 def dp8_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, workp, ldw, counts):
     """One DOP853 step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance)."""
     y0, f0, atol, y1, f1 = carray(y0p, n), carray(f0p, n), carray(atolp, n), carray(y1p, n), carray(f1p, n)

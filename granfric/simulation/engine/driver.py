@@ -9,7 +9,9 @@ else the stepper of ``method``; for ``rk4`` the model's own RK4 steps, :func:`_s
 a :class:`HybridRun`.  It calls the driver's compiled entry (:func:`compiled_entry`), not its dispatcher:
 the dispatcher types every argument at each call (some 75 us of a run's Python on f2, most of it the eight
 first-class functions), the entry unboxes each by the one signature, so :func:`run` hands it arrays of exactly
-the signature's dtype, dimension and layout.
+the signature's dtype, dimension and layout.  The driver and the steppers are compiled (or loaded from
+numba's cache) when :func:`run` first asks for them, the batch when :func:`run_batch` first does
+(:func:`~granfric.simulation.engine.signatures.compiled`).
 
 :func:`run_batch` runs many points of one model in one compiled, parallel call
 (:mod:`granfric.simulation.engine.batch`) and returns a summary per point, a
@@ -27,7 +29,7 @@ import numpy as np
 from granfric.model.params import ParameterError
 from granfric.simulation.codes import ST_EVBUF
 from granfric.simulation.engine.field_code import CompiledField
-from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, N_COUNTS, first_class, pointer_form
+from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, N_COUNTS, compiled, first_class, pointer_form
 
 if TYPE_CHECKING:
     from granfric.simulation.engine.variational import CompiledVariational
@@ -189,10 +191,11 @@ def stick_mode(can_stick: bool, stick: bool = True) -> int:
 
 @functools.cache
 def compiled_entry(dispatcher):
-    """The compiled entry point of ``dispatcher`` (a numba dispatcher of one explicit signature): called from
+    """The compiled entry point of ``dispatcher`` (a numba dispatcher of one signature, marked by
+    :func:`~granfric.simulation.engine.signatures.on_first_use` and compiled here on first use): called from
     Python it unboxes each argument by that signature without typing it, so the caller passes exactly its types
     (numba checks an array's item size only; a wrong dtype, dimension or layout is read as if it were right)."""
-    (cres,) = dispatcher.overloads.values()
+    (cres,) = compiled(dispatcher).overloads.values()
     return cres.entry_point
 
 
@@ -457,7 +460,7 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
             np.empty(m)
         chunk = numba.set_parallel_chunksize(B.POINTS_PER_CHUNK)
         try:
-            B.run_batch(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release,
+            compiled(B.run_batch)(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release,
                         first_class(H.no_jump, True), _rest_run(cf), _slide_run(cf, st), cf.model.can_stick,
                         sub["pars"], sub["y0s"],
                         sub["phase0s"], sub["t_ends"], sub["t_from"], sub["t_mid"], float(rtol), sub["atol"],

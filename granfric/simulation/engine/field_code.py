@@ -196,13 +196,19 @@ _ARRAY_FORMS = {
 }
 
 
-def with_array_form(name: str, kind: str, pointer_source: str) -> str:
+def with_array_form(name: str, kind: str, pointer_source: str, first_use: bool = False) -> str:
     """``pointer_source`` (the function ``<name>_ptr`` of the pointer contract ``<kind>_SIG``), then its array
-    form ``name`` (``<kind>_ARRAY_SIG``, to call from Python) that calls it, with the attribute ``kernel``."""
+    form ``name`` (``<kind>_ARRAY_SIG``, to call from Python) that calls it, with the attribute ``kernel``.
+
+    ``first_use``: the array form is declared without a signature, compiled for ``<kind>_ARRAY_SIG`` by
+    :func:`~granfric.simulation.engine.signatures.compiled` (after ``<name>_ptr``, which ``pointer_source``
+    then marks in the same way), not at the module's import."""
     sig, args, call = _ARRAY_FORMS[kind]
     ret = "return " if kind == "SCALAR" else ""
+    decorator = (f'@on_first_use({sig}, {name}_ptr)\n@njit(cache=True, error_model="numpy")\n' if first_use else
+                 f'@njit({sig}, cache=True, error_model="numpy")\n')
     return (f"{pointer_source}\n\n"
-            f'@njit({sig}, cache=True, error_model="numpy")\n'
+            f"{decorator}"
             f"def {name}({args}):\n"
             f'    """The array form of {name}_ptr (the arrays\' pointers passed to it)."""\n'
             f"    {ret}{name}_ptr({call})\n\n\n"

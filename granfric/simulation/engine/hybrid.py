@@ -76,7 +76,11 @@ saltation of the sensitivities for a run of the augmented state
 first n entries of ``y`` as the state, as the event logic does).
 
 The driver and the steppers are compiled once for every model (the model's
-functions and the steppers are first-class function arguments).
+functions and the steppers are first-class function arguments), each when a
+run first needs it, not at import
+(:func:`~granfric.simulation.engine.signatures.compiled`: :func:`run_hybrid`,
+:func:`no_jump`, :func:`no_rest_run` and :func:`no_slide_run` carry their one
+signature as a mark, :func:`~granfric.simulation.engine.signatures.on_first_use`).
 """
 from __future__ import annotations
 
@@ -128,6 +132,7 @@ from granfric.simulation.engine.signatures import (
     STEP,
     VEC,
     block_structure,
+    on_first_use,
 )
 
 __all__ = [
@@ -232,20 +237,23 @@ N_ACC = 17
 WORK_BASE_ROWS, WORK_ROWS_PER_DIM = 32, 11
 
 
-@njit(JUMP_SIG, cache=True, error_model="numpy")
+@on_first_use(JUMP_SIG)
+@njit(cache=True, error_model="numpy")
 def no_jump(kind, y, par, V):
     """The jump of a plain run at an event: none (the driver's own reset of v is the whole transition)."""
     return
 
 
-@njit(REST_RUN_SIG, cache=True, error_model="numpy")
+@on_first_use(REST_RUN_SIG)
+@njit(cache=True, error_model="numpy")
 def no_rest_run(y, f, par, V, phi, ld, dt, t_stop, tb, k_max, check, lo, hi, y1, f1, stats):
     """The ``rest_run`` of a run without a fused loop at rest: -1, none (the fixed steps at rest go to
     :func:`_rest_steps`)."""
     return -1
 
 
-@njit(SLIDE_RUN_SIG, cache=True, error_model="numpy")
+@on_first_use(SLIDE_RUN_SIG)
+@njit(cache=True, error_model="numpy")
 def no_slide_run(y, f, par, V, dt, t_stop, tb, k_max, level, lo, hi, y1, f1, stats):
     """The ``slide_run`` of a run without a fused sliding loop: -1, none (every sliding step goes through the
     stepper)."""
@@ -967,7 +975,8 @@ _SIG = types.float64(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, 
                      VEC, IVEC, MAT, VEC, IVEC, IVEC, VEC)
 
 
-@njit(_SIG, cache=True, error_model="numpy")
+@on_first_use(_SIG)
+@njit(cache=True, error_model="numpy")
 def run_hybrid(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run, stick_mode,
                par, y0, phase0, t_end, rtol, atol, h_max, dt, seg_t, seg_V, hold_from, t_eval, vtol, max_steps, lo, hi,
                sec_v, sec_n, sec_t0, out_t, out_y, out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, acc):

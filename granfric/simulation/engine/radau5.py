@@ -77,7 +77,7 @@ from numba import carray, njit
 # linalg's functions are inlined into this module's kernels (numba's disk cache keys them by this file)
 from granfric.simulation.engine.linalg import block_solve, lu_factor
 from granfric.simulation.engine.pointers import offset_ptr, row_ptr, vec_ptr
-from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, WORK_ROWS, ArrayStepper
+from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, STEP_SIG, WORK_ROWS, ArrayStepper, on_first_use
 
 __all__ = ["ERROR_ORDER", "FAILED_ERROR", "MATRIX_ROW", "NEWTON_MAXITER", "ORDER", "RADAU_A", "RADAU_C",
            "RADAU_D", "RADAU_T", "RADAU_TI", "newton_tolerance", "radau5_block_kernel", "radau5_block_step",
@@ -289,7 +289,8 @@ def _radau5(field, jacobian, n, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, work
     return err
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
+@on_first_use(STEP_SIG)
+@njit(cache=True, error_model="numpy")
 def radau5_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """One Radau IIA step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance).
 
@@ -300,7 +301,8 @@ def radau5_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1,
     return _radau5(field, jacobian, n, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts, 0)
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
+@on_first_use(STEP_SIG)
+@njit(cache=True, error_model="numpy")
 def radau5_block_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """:func:`radau5_kernel` of an augmented state whose ``atol`` carries its structure ``nb`` (module
     docstring): the Newton matrices factorised at the size of ``y`` and solved column block by column block."""

@@ -17,7 +17,7 @@ from __future__ import annotations
 from numba import carray, njit, types
 
 from granfric.simulation.engine.pointers import row_ptr, vec_ptr
-from granfric.simulation.engine.signatures import C_FIELD, DPTR, STEP_SIG, ArrayStepper
+from granfric.simulation.engine.signatures import C_FIELD, DPTR, STEP_SIG, ArrayStepper, on_first_use
 
 __all__ = ["ORDER", "SLIDE_RUN", "SLIDE_RUN_SIG", "rk4_kernel", "rk4_step"]
 
@@ -36,7 +36,8 @@ ORDER = 4
 _ARG = 4
 
 
-@njit(STEP_SIG, cache=True, error_model="numpy")
+@on_first_use(STEP_SIG)
+@njit(cache=True, error_model="numpy")
 def rk4_kernel(field, jacobian, n, nb, y0p, f0p, par, V, h, rtol, atol, y1p, f1p, workp, ldw, counts):
     """One RK4 step of length ``h`` from ``y0`` (field value ``f0``); the error norm 0 (no estimate)."""
     y0, f0, y1 = carray(y0p, n), carray(f0p, n), carray(y1p, n)

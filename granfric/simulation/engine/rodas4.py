@@ -52,8 +52,10 @@ from granfric.simulation.engine.signatures import (
     C_FIELD,
     C_JAC,
     C_LU,
+    STEP_SIG,
     WORK_ROWS,
     ArrayStepper,
+    on_first_use,
 )
 from granfric.simulation.tableaus import ROS4_A, ROS4_C, ROS4_ERROR_ORDER, ROS4_GAMMA, ROS4_M, ROS4_STAGES
 
@@ -155,24 +157,28 @@ def _on_stack(field, jacobian, n, y0, f0, par, V, h, rtol, atol, y1, f1, workp, 
     return _rodas4(field, jacobian, n, 0, y0, f0, par, V, h, rtol, atol, y1, f1, workp, ldw, counts, U, A, piv, rd)
 
 
+@on_first_use(STEP_SIG)
 @njit(cache=True, error_model="numpy")
 def rodas4_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """One RODAS4 step of length ``h`` from ``y0`` (field value ``f0``); the error norm (1 at the tolerance)."""
     return _in_work(field, jacobian, n, 0, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
 
 
+@on_first_use(STEP_SIG)
 @njit(cache=True, error_model="numpy")
 def rodas4_kernel_3(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """:func:`rodas4_kernel` of a state of 3 entries, on the stack (module docstring)."""
     return _on_stack(field, jacobian, 3, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
 
 
+@on_first_use(STEP_SIG)
 @njit(cache=True, error_model="numpy")
 def rodas4_kernel_4(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """:func:`rodas4_kernel` of a state of 4 entries, on the stack (module docstring)."""
     return _on_stack(field, jacobian, 4, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts)
 
 
+@on_first_use(STEP_SIG)
 @njit(cache=True, error_model="numpy")
 def rodas4_block_kernel(field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, f1, work, ldw, counts):
     """:func:`rodas4_kernel` of an augmented state whose ``atol`` carries its structure ``nb`` (module docstring):

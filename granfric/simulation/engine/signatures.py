@@ -37,6 +37,18 @@ Stepper (the kernels of the modules ``dp8``, ``rodas4``, ``radau5`` and ``affine
     evaluations (indices ``C_*``).  Each stepper module has the array form too
     (an :class:`ArrayStepper`: ``step(field, jacobian, y0, f0, par, V, h, rtol,
     atol, y1, f1, work, counts)`` with arrays, called from Python).
+
+Compilation
+    Nothing in the engine's own modules is compiled at import (a model's generated field functions are, when
+    :mod:`~granfric.simulation.engine.field_code` loads its module).  Each engine function that is passed as a
+    first-class function (the steppers, ``no_jump``, ``no_rest_run``, ``no_slide_run``, a variational
+    module's ``jump_ptr``) or called from Python (the driver ``run_hybrid``, the batch, :func:`_call_step`,
+    the loops of :mod:`granfric.simulation.exact_rest`) is declared without a signature and marked with the
+    one signature it is for (:func:`on_first_use`); :func:`compiled` compiles it for that signature (or loads
+    it from numba's on-disk cache) the first time a run needs it, and then refuses other signatures, as a
+    declared signature would: the same machine code and calling convention, paid for by the runs that call
+    it.  :func:`first_class`, :func:`granfric.simulation.engine.driver.compiled_entry` and
+    :attr:`ArrayStepper.kernel` call it.
 """
 from __future__ import annotations
 
@@ -51,7 +63,7 @@ from granfric.simulation.engine.pointers import row_ptr, vec_ptr
 __all__ = ["C_FIELD", "C_JAC", "C_LU", "DPTR", "FIELD", "FIELD_ARRAY_SIG", "FIELD_SIG", "IPTR", "JACOBIAN",
            "JACOBIAN_ARRAY_SIG", "JACOBIAN_SIG", "JUMP", "JUMP_ARRAY_SIG", "JUMP_SIG", "MAT", "N_COUNTS", "SCALAR",
            "SCALAR_ARRAY_SIG", "SCALAR_SIG", "STEP", "STEP_SIG", "VEC", "WORK_ROWS", "ArrayStepper", "block_structure",
-           "first_class", "pointer_form"]
+           "compiled", "first_class", "on_first_use", "pointer_form"]
 
 #: a contiguous vector and matrix of doubles, a vector of integers
 VEC = types.float64[::1]
@@ -109,7 +121,7 @@ def pointer_form(function):
 
 @functools.cache
 def first_class(function, entry: bool = False):
-    """``function`` (a dispatcher of one explicit signature) as the first-class function the driver passes.
+    """``function`` (a dispatcher of one signature) as the first-class function the driver passes.
 
     numba unboxes a first-class argument into two addresses of the function: its C wrapper's and, for a
     dispatcher only, its own compiled entry's; the callee calls the entry when it has one (numba's calling
@@ -117,10 +129,12 @@ def first_class(function, entry: bool = False):
 
     ``entry`` False: a ``CompileResultWAP`` of the dispatcher's one compilation, which carries the wrapper's
     address, taken once (unboxing a dispatcher looks up its compilation and both addresses at every call, some
-    20 us more per function).  ``entry`` True: the dispatcher itself, whose calls are faster (measured, numba
+    20 us more per function).  A dispatcher marked by :func:`on_first_use` is compiled first (:func:`compiled`).
+    ``entry`` True: the dispatcher itself, whose calls are faster (measured, numba
     0.68, lzh: every call through the wrapper made the fixed-step RK4 batch's steps 1.5x slower): the choice of
     a call that runs long, such as a batch, and not of the many short runs.  Anything else is returned as it is.
     """
+    function = compiled(function)
     if entry or not isinstance(function, Dispatcher) or len(function.overloads) != 1:
         return function
     (cres,) = function.overloads.values()
@@ -131,20 +145,63 @@ _CALL_SIG = types.float64(STEP, FIELD, JACOBIAN, VEC, VEC, VEC, types.float64, t
                           VEC, VEC, MAT, IVEC)
 
 
-@njit(_CALL_SIG, cache=True, error_model="numpy")
+def on_first_use(sig, *callees):
+    """Mark a dispatcher declared without a signature (``@njit(cache=True, ...)``, below this decorator) with the
+    one signature :func:`compiled` compiles it for.
+
+    Parameters
+    ----------
+    sig : numba signature
+        The signature the function would otherwise declare.
+    *callees : numba dispatcher
+        Dispatchers so marked that the function calls from compiled code: each is compiled for its own
+        signature before the function is, so that the call resolves to that compilation (as it would to a
+        declared signature) rather than compiling another for the call's types.
+
+    Returns
+    -------
+    callable
+        The decorator, which returns the dispatcher itself: it stays callable from other compiled functions.
+    """
+    def mark(dispatcher):
+        dispatcher.first_use = (sig, callees)
+        return dispatcher
+    return mark
+
+
+def compiled(function):
+    """``function`` compiled for its signature, the first time it is asked for.
+
+    Parameters
+    ----------
+    function : object
+        A dispatcher marked by :func:`on_first_use`, or anything else.
+
+    Returns
+    -------
+    object
+        ``function`` itself.  A marked dispatcher without a compilation is first compiled for its signature,
+        or loaded from numba's on-disk cache (``cache=True``), its marked callees first; it then takes no
+        other signature (``disable_compile``, as a declared signature does).  Anything else is returned as it
+        is.
+    """
+    if isinstance(function, Dispatcher) and not function.overloads:
+        sig, callees = getattr(function, "first_use", (None, ()))
+        if sig is not None:
+            for callee in callees:
+                compiled(callee)
+            function.compile(sig)
+            function.disable_compile()
+    return function
+
+
+@on_first_use(_CALL_SIG)
+@njit(cache=True, error_model="numpy")
 def _call_step(step, field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts):
     """One step of the kernel ``step`` on arrays: their pointers, the structure of ``atol``, the work's rows."""
     n = y0.size
     return step(field, jacobian, n, block_structure(n, atol), vec_ptr(y0), vec_ptr(f0), vec_ptr(par), V, h, rtol,
                 vec_ptr(atol), vec_ptr(y1), vec_ptr(f1), row_ptr(work, 0), work.shape[1], vec_ptr(counts))
-
-
-def compiled(kernel):
-    """``kernel`` compiled for :data:`STEP_SIG`: a dispatcher declared without a signature is compiled (or loaded
-    from numba's cache) the first time a run asks for it, so a process pays only for the steppers it calls."""
-    if isinstance(kernel, Dispatcher) and not kernel.overloads:
-        kernel.compile(STEP_SIG)
-    return kernel
 
 
 class ArrayStepper:
@@ -176,6 +233,6 @@ class ArrayStepper:
         return compiled(self.sized[n]) if n in self.sized else self.kernel
 
     def __call__(self, field, jacobian, y0, f0, par, V, h, rtol, atol, y1, f1, work, counts) -> float:
-        return _call_step(first_class(self.for_size(y0.size)), first_class(pointer_form(field)),
+        return compiled(_call_step)(first_class(self.for_size(y0.size)), first_class(pointer_form(field)),
                           first_class(pointer_form(jacobian)), y0, f0, par, float(V), float(h), float(rtol), atol, y1,
                           f1, work, counts)

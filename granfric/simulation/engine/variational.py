@@ -277,7 +277,8 @@ def _release_gradient(aug: _Augmented, names: _Names) -> str:
 
 def _jump_source(aug: _Augmented) -> str:
     n, m = aug.n, len(aug.params)
-    return with_array_form("jump", "JUMP", f'''@njit(JUMP_SIG, cache=True, error_model="numpy")
+    return with_array_form("jump", "JUMP", f'''@on_first_use(JUMP_SIG)
+@njit(cache=True, error_model="numpy")
 def jump_ptr(kind, y, par, V):
     """The jump of Phi and S at the event kind of model {aug.model.name!r} (the saltation of the module
     granfric.simulation.engine.variational)."""
@@ -294,7 +295,7 @@ def jump_ptr(kind, y, par, V):
         state_slide_ptr(y, par, V, vec_ptr(fp))
         release_grad(y, par, w, hp)
     saltation(kind, y, {n}, {m}, fm, fp, w, hp)
-''')
+''', first_use=True)
 
 
 def variational_source(model: Model, params: tuple[str, ...]) -> str:
@@ -309,7 +310,8 @@ def variational_source(model: Model, params: tuple[str, ...]) -> str:
         "import math\n\nimport numpy as np\nfrom numba import njit\n\nfrom granfric.simulation.codes import EV_SLIP, "
         "EV_STICK\nfrom granfric.simulation.engine.pointers import row_ptr, vec_ptr\n"
         "from granfric.simulation.engine.signatures import FIELD_ARRAY_SIG, FIELD_SIG, JACOBIAN_ARRAY_SIG, "
-        "JACOBIAN_SIG, JUMP_ARRAY_SIG, JUMP_SIG\nfrom granfric.simulation.engine.variational import saltation\n",
+        "JACOBIAN_SIG, JUMP_ARRAY_SIG, JUMP_SIG, on_first_use\n"
+        "from granfric.simulation.engine.variational import saltation\n",
         f"PARAMETERS = {tuple(model.parameter_names)!r}",
         f"SENSITIVITY_PARAMETERS = {tuple(params)!r}",
         f"STATE = {('s', 'v', *model.state)!r}\n\n",
