@@ -7,8 +7,9 @@ sensitivities' block steppers, which each test worker would otherwise compile on
 script compiles them in two processes at once (:data:`CHAINS`, one per core), each group through the
 public API with the same argument types the tests pass, into the cache the tests read
 (``GRANFRIC_CACHE_DIR``, the tests' ``.granfric_cache/tests`` by default, see
-``tests/conftest.py``).  On a warm cache every group only loads from disk (a few seconds).  Nothing
-is asserted here: the tests check the results.
+``tests/conftest.py``).  The engine's functions compile when a run first needs them, not at import, so the
+engine group also compiles those of :data:`ENGINE_MODULES` that its runs do not call.  On a warm cache
+every group only loads from disk (a few seconds).  Nothing is asserted here: the tests check the results.
 
     python tools/warm_kernels.py [--jobs 2] [--cache DIR]
 """
@@ -91,8 +92,8 @@ def _engine() -> None:
 #: the kernel groups in two chains, one per process: a group loads from the cache the compiled helpers
 #: it shares with the groups before it in its chain (the RK4 batch those of the RK4 trajectory, the
 #: adaptive batch those of the adaptive trajectory) instead of compiling them again.  The groups took
-#: (CI, empty cache) rk4 87.5 s, batch 19.4 s, adaptive 32.9 s, batch-adaptive 10.9 s, engine 95.4 s:
-#: chains of 107 s and 139 s, and moving a group to the other chain lengthens the longer one
+#: (empty caches, 2 cores shared with another job at load 3-4.5) rk4 268.9 s, batch 73.5 s, adaptive 94.5 s,
+#: batch-adaptive 36.6 s, engine 310.5 s: chains of 342 s and 442 s
 CHAINS = (("rk4", "batch"), ("adaptive", "batch-adaptive", "engine"))
 GROUPS = {"rk4": _rk4, "batch": _batch, "adaptive": _adaptive, "batch-adaptive": _batch_adaptive,
           "engine": _engine}

@@ -48,7 +48,12 @@ Compilation
     it from numba's on-disk cache) the first time a run needs it, and then refuses other signatures, as a
     declared signature would: the same machine code and calling convention, paid for by the runs that call
     it.  :func:`first_class`, :func:`granfric.simulation.engine.driver.compiled_entry` and
-    :attr:`ArrayStepper.kernel` call it.
+    :attr:`ArrayStepper.kernel` call it.  Measured on empty caches (2 cores, another job running at load
+    1-3): ``from granfric import simulate`` 2.0 s, importing ``engine_run`` 1.5 s, nothing compiled; the first
+    ``simulate`` of ``rate-state-ageing`` (preset lab, 1 s) then compiles the driver, its plain jump and loops,
+    the stepper of its method and the exact flow at rest: 32.6 s with dp8, 36.4 s with rodas4, 59.0 s with
+    radau5 (the model's generated functions included).  A run of the paper's model on its own kernels
+    (``method="rk4"``) compiles none of them.  On warm caches each first run loads them in 0.4-0.7 s.
 """
 from __future__ import annotations
 
