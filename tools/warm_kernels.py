@@ -89,12 +89,13 @@ def _engine() -> None:
         model_sensitivity(lzh, p, 0.5, params=("nu", "beta", "k"), y0=(0.0, 0.0, 0.0), method=method)
 
 
-#: the kernel groups in two chains, one per process: a group loads from the cache the compiled helpers
-#: it shares with the groups before it in its chain (the RK4 batch those of the RK4 trajectory, the
-#: adaptive batch those of the adaptive trajectory) instead of compiling them again.  The groups took
-#: (empty caches, 2 cores shared with another job at load 3-4.5) rk4 268.9 s, batch 73.5 s, adaptive 94.5 s,
-#: batch-adaptive 36.6 s, engine 310.5 s: chains of 342 s and 442 s
-CHAINS = (("rk4", "batch"), ("adaptive", "batch-adaptive", "engine"))
+#: the kernel groups in two chains, one per process: a group loads from the cache the compiled helpers it
+#: shares with a group that ran before it (the RK4 batch those of the RK4 trajectory, the adaptive batch, last in
+#: the RK4 chain, those of the adaptive trajectory, which the other chain compiled long before) instead of
+#: compiling them again.  The groups took (empty caches, 2 cores shared with another job at load 3-4.5) rk4
+#: 268.9 s, batch 73.5 s, adaptive 94.5 s, batch-adaptive 36.6 s, engine 310.5 s: chains of 379 s and 405 s
+#: (342 s and 442 s with the adaptive batch after the adaptive trajectory in one chain)
+CHAINS = (("rk4", "batch", "batch-adaptive"), ("adaptive", "engine"))
 GROUPS = {"rk4": _rk4, "batch": _batch, "adaptive": _adaptive, "batch-adaptive": _batch_adaptive,
           "engine": _engine}
 

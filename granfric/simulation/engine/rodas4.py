@@ -32,8 +32,8 @@ paper's kernels' step of the same model, its field written in, 183 ns;
 
 Compile times: each kernel is compiled when a run first asks for it (its
 size), so a run of a 3-state model pays for one: the first ``rodas4`` run of
-``rate-state-ageing`` on empty caches took 10.0 s after the import, against
-38.9 s when the module compiled all four kernels on import.
+``rate-state-ageing`` on empty caches took 10.0 s after the import, and
+compiling all four kernels (what runs of every size and the sensitivities need) 38.9 s.
 
 Augmented systems (:func:`rodas4_block_step`): the block solve and its convention are those of
 :mod:`granfric.simulation.engine.linalg`.
