@@ -482,11 +482,12 @@ def criticality_segments(V, labels) -> list[tuple[float, float, str]]:
 
 def reported_l1(l1: float, l1_err: float, lo: float, hi: float, certified: bool) -> dict:
     """The l1 a result states: the double with its error estimate, unless a rigorous enclosure ``[lo, hi]``
-    excludes it; then the enclosure's midpoint and half-width, so that the value never contradicts the
-    label taken from the enclosure.  ``l1_route`` says which.
+    excludes it; then the enclosure's midpoint and its distance to the farther end (the half-width, or one
+    rounding more), so that the value never contradicts the label taken from the enclosure.  ``l1_route`` says which.
     """
     if certified and not lo <= l1 <= hi:
-        return dict(l1=0.5 * (lo + hi), l1_err=0.5 * (hi - lo), l1_route="enclosure midpoint (the double lay "
+        mid = 0.5 * (lo + hi)    # rounded: its distance to the farther end bounds its error (exact in doubles)
+        return dict(l1=mid, l1_err=max(mid - lo, hi - mid), l1_route="enclosure midpoint (the double lay "
                     "outside the rigorous enclosure)")
     return dict(l1=float(l1), l1_err=float(l1_err), l1_route="double")
 

@@ -19,7 +19,6 @@ symbolic work.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,9 +58,10 @@ class StabilityPoint:
         Hopf angular frequency (rad/s) at ``k = k*`` of the field at ``p`` (quasi-static when ``m = 0``),
         and of the quasi-static reduction.
     l1, l1_err, criticality : float, float, str or None
-        First Lyapunov coefficient at ``(k*, V)`` (inertial when ``m > 0``): the
-        midpoint of ``l1_enclosure`` where that is finite, else the double
-        route's value; the double route's error estimate; and the label: ``subcritical`` / ``supercritical`` only
+        First Lyapunov coefficient at ``(k*, V)`` (inertial when ``m > 0``) and
+        its error estimate, as :func:`granfric.analysis.hopf.reported_l1` states
+        them (the double route's, or the midpoint and half-width of
+        ``l1_enclosure`` where that excludes the double); and the label: ``subcritical`` / ``supercritical`` only
         when ``l1_enclosure`` excludes 0, ``degenerate`` only when l1 = 0 by
         derivation (the notes say why), else ``undecided``.
     l1_enclosure : (float, float) or None
@@ -93,7 +93,7 @@ class StabilityPoint:
 
 def _hopf_at(p: ModelParams, inertia: bool, notes: list, normal_form: bool = True) -> dict:
     """k*, omega and (with ``normal_form``) l1, its estimate, enclosure and label at ``p.V``."""
-    from granfric.analysis.hopf import critical_stiffness, hopf_curve, jacobian_at, k_star_route
+    from granfric.analysis.hopf import critical_stiffness, hopf_curve, jacobian_at, k_star_route, reported_l1
     where = "inertial" if inertia else "quasi-static"
     out: dict = dict(k=critical_stiffness(p, inertia), omega=None, l1=None, err=None, label=None, enc=None,
                      route=k_star_route(p, inertia))
@@ -110,8 +110,8 @@ def _hopf_at(p: ModelParams, inertia: bool, notes: list, normal_form: bool = Tru
         return out
     lo, hi = float(c.l1_lo[0]), float(c.l1_hi[0])
     # the double route loses digits where the spectrum is stiff (wet: -149.79691, its enclosure -149.797503143)
-    l1 = 0.5 * (lo + hi) if math.isfinite(lo) and math.isfinite(hi) else float(c.l1[0])
-    out.update(omega=float(c.omega[0]), l1=l1, err=float(c.l1_err[0]), label=str(c.criticality[0]), enc=(lo, hi))
+    l1 = reported_l1(float(c.l1[0]), float(c.l1_err[0]), lo, hi, bool(c.certified[0]))
+    out.update(omega=float(c.omega[0]), l1=l1["l1"], err=l1["l1_err"], label=str(c.criticality[0]), enc=(lo, hi))
     if c.degenerate_reason is not None:
         notes.append(f"l1 at k* ({where}): {c.degenerate_reason}")
     return out
