@@ -50,7 +50,6 @@ first-class function arguments at each call (measured, numba 0.68: about
 """
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -69,7 +68,7 @@ from granfric.simulation.engine.signatures import (
     SCALAR,
     STEP,
     VEC,
-    compiled,
+    compiled_entry,
     first_class,
     on_first_use,
 )
@@ -151,15 +150,6 @@ def locate_release(step, field, jacobian, release, y0, f0, par, V, bracket, y, f
     return b
 
 
-@functools.cache
-def _entry(dispatcher):
-    """The entry point of the one compilation of ``dispatcher`` (its marked signature, compiled on first use by
-    :func:`~granfric.simulation.engine.signatures.compiled`): a call that does not
-    type its arguments (module docstring); looked up once (``overloads`` hashes numba types at each access)."""
-    (cres,) = compiled(dispatcher).overloads.values()
-    return cres.entry_point
-
-
 class ExactRest:
     """The phase at rest from ``(t0, y0)`` at drive velocity ``V``, by the exact flow (module docstring).
 
@@ -203,7 +193,7 @@ class ExactRest:
     def _flow(self, loop, arg: np.ndarray, rows: int) -> tuple[np.ndarray, np.ndarray]:
         """``rows`` states and fields of ``loop`` (:func:`flow_at` or :func:`flow_steps`) with argument ``arg``."""
         ys, fs = np.empty((rows, self.cf.n)), np.empty((rows, self.cf.n))
-        _entry(loop)(*self._fns, self.y0, self.f0, self.par, self.V, arg, ys, fs, self._work, self._counts)
+        compiled_entry(loop)(*self._fns, self.y0, self.f0, self.par, self.V, arg, ys, fs, self._work, self._counts)
         self._count(rows)
         return ys, fs
 
@@ -244,7 +234,7 @@ class ExactRest:
         """The release in ``(ta, tb]`` (s from the phase's start; ``g(ta) <= 0 < g(tb)``): its time from the
         phase's start, the state and the rates there (:func:`locate_release`)."""
         y, f = np.empty(self.cf.n), np.empty(self.cf.n)
-        tau = _entry(locate_release)(*self._fns, self._release, self.y0, self.f0, self.par, self.V,
+        tau = compiled_entry(locate_release)(*self._fns, self._release, self.y0, self.f0, self.par, self.V,
                                      np.array([self.t0, ta, ga, tb, gb]), y, f, self._work, self._counts)
         self._count(1)
         return float(tau), y, f

@@ -6,7 +6,8 @@ the field at rest (the exact flow :func:`~granfric.simulation.engine.affine.affi
 where that field is affine, :attr:`~granfric.simulation.engine.field_code.CompiledField.rest_affine`,
 else the stepper of ``method``; for ``rk4`` the model's own RK4 steps, :func:`_steppers`), grows a buffer that fills (by
 :data:`BUFFER_GROWTH`, the run repeated) and returns the samples and events as
-a :class:`HybridRun`.  It calls the driver's compiled entry (:func:`compiled_entry`), not its dispatcher:
+a :class:`HybridRun`.  It calls the driver's compiled entry
+(:func:`~granfric.simulation.engine.signatures.compiled_entry`), not its dispatcher:
 the dispatcher types every argument at each call (some 75 us of a run's Python on f2, most of it the eight
 first-class functions), the entry unboxes each by the one signature, so :func:`run` hands it arrays of exactly
 the signature's dtype, dimension and layout.  The driver and the steppers are compiled (or loaded from
@@ -19,7 +20,6 @@ numba's cache) when :func:`run` first asks for them, the batch when :func:`run_b
 """
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -29,7 +29,16 @@ import numpy as np
 from granfric.model.params import ParameterError
 from granfric.simulation.codes import ST_EVBUF
 from granfric.simulation.engine.field_code import CompiledField
-from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, N_COUNTS, compiled, first_class, pointer_form
+from granfric.simulation.engine.signatures import (
+    C_FIELD,
+    C_JAC,
+    C_LU,
+    N_COUNTS,
+    compiled,
+    compiled_entry,
+    first_class,
+    pointer_form,
+)
 
 if TYPE_CHECKING:
     from granfric.simulation.engine.variational import CompiledVariational
@@ -187,16 +196,6 @@ def stick_mode(can_stick: bool, stick: bool = True) -> int:
     if not stick:
         return H.NO_EVENTS
     return H.CAN_STICK if can_stick else H.CANNOT_STICK
-
-
-@functools.cache
-def compiled_entry(dispatcher):
-    """The compiled entry point of ``dispatcher`` (a numba dispatcher of one signature, marked by
-    :func:`~granfric.simulation.engine.signatures.on_first_use` and compiled here on first use): called from
-    Python it unboxes each argument by that signature without typing it, so the caller passes exactly its types
-    (numba checks an array's item size only; a wrong dtype, dimension or layout is read as if it were right)."""
-    (cres,) = compiled(dispatcher).overloads.values()
-    return cres.entry_point
 
 
 def _model_functions(cf, entry: bool = False) -> tuple:

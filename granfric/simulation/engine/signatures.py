@@ -47,7 +47,7 @@ Compilation
     one signature it is for (:func:`on_first_use`); :func:`compiled` compiles it for that signature (or loads
     it from numba's on-disk cache) the first time a run needs it, and then refuses other signatures, as a
     declared signature would: the same machine code and calling convention, paid for by the runs that call
-    it.  :func:`first_class`, :func:`granfric.simulation.engine.driver.compiled_entry` and
+    it.  :func:`first_class`, :func:`compiled_entry` and
     :attr:`ArrayStepper.kernel` call it.  Measured on empty caches (2 cores, another job running at load
     1-3): ``from granfric import simulate`` 2.0 s, importing ``engine_run`` 1.5 s, nothing compiled; the first
     ``simulate`` of ``rate-state-ageing`` (preset lab, 1 s) then compiles the driver, its plain jump and loops,
@@ -68,7 +68,7 @@ from granfric.simulation.engine.pointers import row_ptr, vec_ptr
 __all__ = ["C_FIELD", "C_JAC", "C_LU", "DPTR", "FIELD", "FIELD_ARRAY_SIG", "FIELD_SIG", "IPTR", "JACOBIAN",
            "JACOBIAN_ARRAY_SIG", "JACOBIAN_SIG", "JUMP", "JUMP_ARRAY_SIG", "JUMP_SIG", "MAT", "N_COUNTS", "SCALAR",
            "SCALAR_ARRAY_SIG", "SCALAR_SIG", "STEP", "STEP_SIG", "VEC", "WORK_ROWS", "ArrayStepper", "block_structure",
-           "compiled", "first_class", "on_first_use", "pointer_form"]
+           "compiled", "compiled_entry", "first_class", "on_first_use", "pointer_form"]
 
 #: a contiguous vector and matrix of doubles, a vector of integers
 VEC = types.float64[::1]
@@ -198,6 +198,17 @@ def compiled(function):
             function.compile(sig)
             function.disable_compile()
     return function
+
+
+@functools.cache
+def compiled_entry(dispatcher):
+    """The compiled entry point of ``dispatcher`` (a numba dispatcher of one signature, marked by
+    :func:`on_first_use` and compiled here on first use; looked up once, ``overloads`` hashes numba types at each
+    access): called from Python it unboxes each argument by that signature without typing it, so the caller
+    passes exactly its types (numba checks an array's item size only; a wrong dtype, dimension or layout is read
+    as if it were right)."""
+    (cres,) = compiled(dispatcher).overloads.values()
+    return cres.entry_point
 
 
 @on_first_use(_CALL_SIG)
