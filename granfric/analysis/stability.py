@@ -110,8 +110,9 @@ def _hopf_at(p: ModelParams, inertia: bool, notes: list, normal_form: bool = Tru
         return out
     lo, hi = float(c.l1_lo[0]), float(c.l1_hi[0])
     # the double route loses digits where the spectrum is stiff (wet: -149.79691, its enclosure -149.797503143)
-    l1 = reported_l1(float(c.l1[0]), float(c.l1_err[0]), lo, hi, bool(c.certified[0]))
-    out.update(omega=float(c.omega[0]), l1=l1["l1"], err=l1["l1_err"], label=str(c.criticality[0]), enc=(lo, hi))
+    stated = reported_l1(float(c.l1[0]), float(c.l1_err[0]), lo, hi, bool(c.certified[0]))
+    out.update(omega=float(c.omega[0]), l1=stated["l1"], err=stated["l1_err"], label=str(c.criticality[0]),
+               enc=(lo, hi))
     if c.degenerate_reason is not None:
         notes.append(f"l1 at k* ({where}): {c.degenerate_reason}")
     return out

@@ -471,13 +471,12 @@ def slide(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V:
     t_bound : float
         Next drive boundary (s).
     """
-    fld, first = SlidingField(problem, V, run), None
+    fld = SlidingField(problem, V, run)
     event = advance(problem, setup, fld, run, rec, t_bound)
     for _ in range(RESTART_TRIES):
         if event is None or not _restart_too_long(problem, event):
             break
-        first = RESTART_SHRINK * event.h
-        event = advance(problem, setup, fld, run, rec, t_bound, first)
+        event = advance(problem, setup, fld, run, rec, t_bound, RESTART_SHRINK * event.h)
     if event is not None:
         _stick_or_slide(problem, run, rec, V, event)
 
@@ -486,6 +485,4 @@ def _restart_too_long(problem: Problem, event: Event) -> bool:
     """The first step of a phase restarted from ``v = 0`` where the tie rule slid on (``k s - F(0, q) >= 0``)
     took v below 0 from its start: the step did not resolve the slip that the sign of ``k s - F(0, q)`` starts
     (it is retaken shorter, :data:`RESTART_SHRINK`)."""
-    if not (event.at_step_start and problem.can_stick):
-        return False
-    return float(problem.compiled.release(np.ascontiguousarray(event.y, dtype=float), problem.par)) >= 0.0
+    return event.at_step_start and problem.can_stick and keeps_sliding(problem, event.y, at_step_start=False)

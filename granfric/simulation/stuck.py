@@ -88,7 +88,7 @@ def rest(problem: Problem, setup: SolverSetup, run: RunState, rec: Recorder, V: 
     if route == REST_SOLVER:
         event = advance(problem, setup, RestField(problem, V, run, held=run.phase == HOLD), run, rec, t_bound)
         if event is not None and run.status == ST_OK:
-            run.t, run.y = event[0], event[1]
+            run.t, run.y = event.t, event.y
             _release(problem, run, rec)
     elif route == REST_EXACT_FLOW:
         _rest_exact(problem, run, rec, V, t_bound)
