@@ -20,8 +20,9 @@ The reference error itself is ~1e-13 to 1e-12; errors below that floor are
 not meaningful (the table marks them).
 
 Work is reported both as the number of evaluations of the sliding right-hand
-side (``n_rhs_evals``: RK4 counts 4 per step plus the sub-steps of the event
-location; the stuck phase is solved in closed form and costs no evaluation)
+side (``n_rhs_evals``: RK4 counts 4 per step plus the sub-steps that locate
+the events and extrema; a step at rest, the exact flow of the field at rest,
+counts one)
 and as the wall time of the :func:`simulate` call (best of ``repeat``).
 """
 from __future__ import annotations

@@ -135,6 +135,7 @@ from granfric.simulation.drive import Drive
 from granfric.simulation.engine import driver
 from granfric.simulation.engine.field_code import CompiledField, compiled_field
 from granfric.simulation.engine.hybrid import (
+    EV_DRIVE,
     EV_EXTREMUM,
     EV_SECTION,
     ST_CANNOT_STICK,
@@ -300,11 +301,16 @@ def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: 
 
 def rk4_spectrum(s: RunSetup) -> np.ndarray:
     """The eigenvalues that set the RK4 step of the run ``s``: those of the compiled Jacobian of the sliding field
-    at steady sliding at each drive velocity ``V > 0`` and at the start ``y0`` (first drive velocity), where
-    finite (``lzh`` from rest starts compacted, where its velocity damping is largest; without inertia, of the
-    quasi-static reduction)."""
+    at steady sliding at each drive velocity ``V > 0``, at the start ``y0`` and at the rest state of
+    :func:`rest_state` sliding at the drive velocity (the first drive velocity for both), where finite (``lzh``:
+    compacted, ``z = 0``, where its velocity damping is largest; without inertia, of the quasi-static
+    reduction, its v from the force balance)."""
+    V0 = float(s.seg_V[0])
     spectra = [_steady_spectrum(s.model, s.p, float(V), s.inertia) for V in np.unique(s.seg_V) if V > 0]
-    spectra.append(_spectrum_at(s.cf, s.y0, s.par, float(s.seg_V[0])))
+    spectra.append(_spectrum_at(s.cf, s.y0, s.par, V0))
+    y_rest = rest_state(s.model, s.p)
+    y_rest[1] = V0
+    spectra.append(_spectrum_at(s.cf, y_rest, s.par, V0))
     return np.concatenate(spectra)
 
 
@@ -321,11 +327,15 @@ def rk4_step(s: RunSetup, t_end: float, dt: float | None, check_stability: bool 
     mode = rk4_amplified_mode(lam, dt) if check_stability else None
     if mode is not None:
         mu, amp = mode
+        rates = np.abs(lam[lam != 0])
+        ratio = float(rates.max() / max(rates.min(), 1.0 / t_end))
+        stiff = (f"; likely cause: stiff (stiffness ratio {ratio:.3g} > {STIFF_RATIO:g}): an implicit method, "
+                 "method='rodas4' or 'radau5'") if ratio > STIFF_RATIO else ""
         raise ParameterError(f"dt = {dt:.6g} s: outside the RK4 stability region for model {s.model.name!r} "
                              f"(the decaying mode lambda = {mu.real:.4g}{mu.imag:+.4g}j 1/s of the sliding Jacobian "
                              f"is amplified by |R(dt lambda)| = {amp:.3g} per step); need 0 < dt <= "
                              f"{rk4_step_bound(lam):.6g} s (default {rk4_default_step(lam, t_end):.3g} s), or "
-                             "check_stability=False")
+                             f"check_stability=False{stiff}")
     return float(dt)
 
 
@@ -764,7 +774,7 @@ def engine_extrema(r: driver.HybridRun, y0: np.ndarray) -> Extrema:
     """The located extrema of every state column of ``r`` and the states at its phase boundaries (start, events,
     end)."""
     n = y0.size
-    bnd = r.ev_kind < EV_SECTION
+    bnd = (r.ev_kind < EV_SECTION) | (r.ev_kind == EV_DRIVE)
     ext = (r.ev_kind == EV_EXTREMUM) & ~_at_times(r.ev_t, r.ev_t[bnd])   # one at a phase boundary is the boundary
     codes = r.ev_residual[ext].astype(np.int64)
     t = np.concatenate([[0.0], r.ev_t[ext], r.ev_t[bnd], r.t[-1:]])

@@ -6,39 +6,27 @@ the model's state variables (the paper's model ``lzh``: the dilatancy ``z``).
 
 Routes (:func:`simulate`, one dispatch on the model file)
 --------------------------------------------------------
-the paper's model files (``lzh``, ``lzh-coupled``; ``Params``), the methods of :data:`ON_PAPER_KERNELS`
-    run on the kernels generated from :data:`granfric.model.equations.LZH2000`
-    (:func:`_run_kernels`), ``stick=False`` and ``"rk4"`` included, until the
-    compiled engine matches them.  f2 (``preset("dry")``, 20 s, rtol 1e-10,
-    CPU time, best of 11): on the engine rodas4 spends 15.4 ms in its driver
-    alone against the kernels' 12.5 ms run (34107 and 34010 steps); rk4 18 ms and 7 ms
-    against 18-25 ms.  ``"auto"`` stays: on the engine it chooses radau5 for
-    f8 at rtol 1e-10 (8000 s of the wet preset), 2.4x the kernels' rodas4
-    (18.8 against 7.9 ms), and rodas4 at 1e-6, 1.16x.
-    ``"dp8"`` stays: f2 from rest, the whole call timed on both sides
-    (``benchmarks/bench_model_run.py``, CPU, best of 31, four rounds), the
-    engine takes 1.21-1.24 of the kernels' time at rtol 1e-6 and 1.04-1.06 at
-    1e-10 (2236 and 2190 steps, 35,200 and 33,600 field evaluations at 1e-6;
-    8688 and 8620 steps at 1e-10); the slip times agree within 1.3e-7 and
-    1.6e-14.  Its phase error on test_tolerance_honoured's lightly damped
-    grazing run is 42.8, 32.1, 31.7 tolerances at rtol 1e-5, 1e-7, 1e-9 (the
-    kernels' 21.1, 40.0, 62.0).
-    ``"radau5"``, which the kernels do not have, runs on the engine (with or
-    without inertia, with or without events); scipy's ``"rk45"``, ``"dop853"``,
-    ``"radau"`` and ``"bdf"`` run on the model's compiled functions, as for
-    every other model, the phases at rest by the exact flow of the affine
-    field at rest (f2 and f8 at rtol 1e-6 and 1e-10, CPU time, best of 5,
-    interleaved, against the kernels' scipy Radau and BDF with their
-    closed-form stuck phase, two runs on a shared machine: 0.84-1.07, f8 bdf
-    at 1e-6 1.01 and 1.25, 1.06 in a best of 11; the phases at rest are 3 %
-    of the route's CPU time there; the same steps to 0.5 %).
-every other model file, the engine's methods
+every model file, the engine's methods (the paper's model files ``lzh`` and ``lzh-coupled`` with inertia too)
     the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
     the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`
     (``"rk4"`` with its step from the compiled Jacobian, :func:`~granfric.simulation.engine_run.rk4_step`),
     with or without events; with ``inertia=False`` (or ``m = 0``) the quasi-static system, on the model's
     reduction :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance),
-    with its events.
+    with its events.  The paper's model against its generated kernels, the whole :func:`simulate` call
+    timed, CPU time, best of 7, interleaved, on a shared machine (``benchmarks/bench_model_run.py`` times
+    the engine's functions alone): f2 (dry, 20 s from rest) at rtol 1e-10 dp8 1.01, rodas4 0.78, auto
+    (dp8) 0.96; at 1e-6 dp8 1.17, rodas4 1.19; f8 (wet, V = 0.2 um/s, k = 110 N/m, 8000 s) rodas4 0.99
+    at 1e-10, 1.59 at 1e-6; rk4 at its default step 1.16 (f2, 361,700 steps).  ``"auto"`` picks radau5
+    for f8 at rtol <= RADAU_RTOL, 2.6 of the kernels' rodas4 at 1e-10 (11641 steps against 13579, each
+    2.3 times the cost: about 11 field evaluations, a Jacobian and two factorisations).
+the paper's model files without inertia, the methods of :data:`ON_PAPER_KERNELS`
+    the quasi-static runs (``inertia=False`` or ``m = 0``) run on the kernels generated from
+    :data:`granfric.model.equations.LZH2000` (:func:`_run_kernels`), whose reduced system in ``(s, z)``
+    takes v from the force balance in closed form at every evaluation.  The engine's quasi-static
+    reduction keeps v as a state, so the balance holds to the integrator's accuracy only (dry, 4 s, dp8,
+    rodas4 and radau5 at rtol 1e-6, 1e-8 and 1e-10: ``|v - v_qs|`` up to 30-90 rtol of ``max(v_qs, V)``),
+    and its fixed-step RK4 at dt = 1e-3 s leaves the range of z at t = 1.62 s, where the kernels' RK4
+    of the reduced system stays stable.
 every model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``)
     scipy's solvers on the model's compiled functions in ``(s, v, q...)``
     (:func:`_run_scipy`, :mod:`granfric.simulation.scipy_driver`; without inertia
@@ -49,7 +37,7 @@ every model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf
     solver on it otherwise (:mod:`granfric.simulation.stuck`,
     ``stats["rest_phase"]``).
 
-The paper's kernels, phase by phase:
+The paper's kernels (quasi-static runs), phase by phase:
 
 sliding
     Eqs. (1)-(3), with the ``A k s / eta`` term of Eq. (7) iff ``A != 0``.
@@ -74,13 +62,11 @@ Method choice (``method="auto"``): one rule (the stiffness ratio
 else steady sliding linearly stable at every drive velocity -> a stiff
 stepper; else ``"dp8"``), evaluated on the Jacobians of the route that runs:
 
-- the paper's model (:func:`_kernel_choice`): the Jacobians of the paper's
-  kernels (the reduced system's when quasi-static) at the fixed point and at
-  the compacted state (z = 0, v = V, where the velocity damping is largest),
-  and the stiff stepper ``"rodas4"`` (the kernels have no radau5);
-- every other model (:func:`~granfric.simulation.engine_run.auto_choice`):
-  the compiled Jacobian at steady sliding, the stiff stepper ``"radau5"`` at
-  ``rtol <= RADAU_RTOL``, else ``"rodas4"``.
+- a quasi-static run of the paper's model (:func:`_kernel_choice`): the Jacobians of the reduced system
+  of the paper's kernels at the fixed point and at the compacted state (z = 0, v = V, where the velocity
+  damping is largest), and the stiff stepper ``"rodas4"`` (the kernels have no radau5);
+- every other run (:func:`~granfric.simulation.engine_run.auto_choice`): the compiled Jacobian at steady
+  sliding, the stiff stepper ``"radau5"`` at ``rtol <= RADAU_RTOL``, else ``"rodas4"``.
 
 Invariants (tested): with ``stick=True``, v >= 0 while sliding; with A = 0, 0 <= z <= z_m.
 """
@@ -426,7 +412,7 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
     drive, inertia = _check_drive(params, drive, inertia)
     t_eval = _output_times(t_eval, n_out, t_end)
     on_range = on_range or ("raise" if stick else "warn")
-    if _on_paper_kernels(params, method):
+    if _on_paper_kernels(params, method, inertia):
         if max_step != math.inf:
             raise ParameterError(f"max_step = {max_step!r} s: the paper's kernels, which run model "
                                  f"{params.model.name!r} with method {method!r}, take no bound on the step")
@@ -452,8 +438,9 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
                       dt=dt, check_stability=bool(check_stability))
 
 
-def _on_paper_kernels(params: ModelParams, method: str) -> bool:
-    """True where :func:`simulate` runs on the paper's generated kernels: the paper's model files
-    (:data:`PAPER_MODELS`) with a method of :data:`ON_PAPER_KERNELS` (module docstring: why those).
+def _on_paper_kernels(params: ModelParams, method: str, inertia: bool) -> bool:
+    """True where :func:`simulate` runs on the paper's generated kernels: the quasi-static runs (``inertia``
+    False) of the paper's model files (:data:`PAPER_MODELS`) with a method of :data:`ON_PAPER_KERNELS`
+    (module docstring: why those).
     """
-    return params.model.name in PAPER_MODELS and method in ON_PAPER_KERNELS
+    return not inertia and params.model.name in PAPER_MODELS and method in ON_PAPER_KERNELS

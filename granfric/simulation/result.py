@@ -139,7 +139,9 @@ class SimResult:
     Attributes
     ----------
     t : ndarray
-        Sample times (s): every accepted step and every transition, or the requested output times.
+        Sample times (s): every accepted step and every transition, or the requested output times.  A
+        transition of the compiled engine is sampled twice at its time, the phase that ends and then the one
+        that starts (``stuck`` of the last sample at that time is the new phase's).
     y : ndarray, shape (len(t), 2 + len(model.state))
         The state at ``t``, columns :attr:`names`.
     names, units : tuple of str

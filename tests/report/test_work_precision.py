@@ -26,8 +26,9 @@ def test_rk4_state_error_falls_at_order_4():
     assert np.all(err > 1e-12), err                    # above the reference's own accuracy
     assert 3.7 < slope < 4.3, (slope, err)
     nfev = [r["n_rhs_evals"] for r in rows]
-    assert all(b > a for a, b in zip(nfev, nfev[1:]))  # no events: 4 evaluations per step
-    assert nfev[-1] == pytest.approx(4 * 0.2 / 1.625e-5, rel=1e-3)
+    assert all(b > a for a, b in zip(nfev, nfev[1:]))
+    # no events: 4 evaluations per step, and the sub-steps that locate the extrema of v, s and z (90 here)
+    assert 4 * 0.2 / 1.625e-5 <= nfev[-1] <= 1.005 * 4 * 0.2 / 1.625e-5
 
 
 def test_rk4_stick_slip_period_error_falls_at_order_4():

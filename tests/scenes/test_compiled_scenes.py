@@ -1,8 +1,8 @@
 """Every built-in scene with the compiled adaptive methods against an independent integrator.
 
-The time-series scenes run with ``method="auto"`` (now ``dp8`` or ``rodas4``)
+The time-series scenes run with ``method="auto"`` (``dp8``, ``rodas4`` or ``radau5``)
 and with the scipy method of the same kind (``dop853`` for ``dp8``, ``radau``
-for ``rodas4``), both at the scene's rtol: the same regimes, the same number of
+for ``rodas4`` and ``radau5``), both at the scene's rtol: the same regimes, the same number of
 slips, and the summaries within :data:`GLOBAL_RTOLS` rtol.  That bound is the
 global error of error-per-step control over the scenes' runs (up to some
 thousand slow time scales, near a Hopf point in f6, where errors are neither
@@ -28,7 +28,7 @@ from granfric.simulation.codes import ST_SOLVER_FAILED
 #: summaries agree within this many rtol (module docstring)
 GLOBAL_RTOLS = 1e3
 #: scipy method of the same kind as each compiled one
-REFERENCE = {"dp8": "dop853", "rodas4": "radau"}
+REFERENCE = {"dp8": "dop853", "rodas4": "radau", "radau5": "radau"}
 PHASE_SCENES = ("f11", "f12")
 #: scene overrides that keep the scipy reference short
 SHORTER = {"f7": {"run.t_end": 5.0}}

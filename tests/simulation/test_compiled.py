@@ -90,7 +90,8 @@ def test_stiff_wet_set_with_inertia_matches_radau():
     # the caption's f8: fast scale ~1e-5 s (viscous damping of the 10 g slider), period ~221 s
     a = simulate(F8, 3000.0, method="rodas4", rtol=1e-10)
     b = simulate(F8, 3000.0, method="radau", rtol=1e-10)
-    assert a.stats["n_jac_evals"] == a.stats["n_lu"] > 0
+    # one LU per Jacobian, and one more for each retry of a rejected step from the same state (Jacobian reused)
+    assert 0 < a.stats["n_jac_evals"] <= a.stats["n_lu"] <= a.stats["n_jac_evals"] + a.stats["n_rejected"]
     assert [k for _, k in a.transitions] == [k for _, k in b.transitions]
     ta = np.array([t for t, _ in a.transitions])
     tb = np.array([t for t, _ in b.transitions])

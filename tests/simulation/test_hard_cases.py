@@ -10,6 +10,7 @@ import pytest
 from granfric import (
     Drive,
     IntegrationError,
+    ParameterError,
     eigenvalues,
     fixed_point_state,
     k_star,
@@ -19,6 +20,7 @@ from granfric import (
     summarize,
 )
 from granfric.analysis.numeric import jacobian
+from granfric.simulation.engine_run import RADAU_RTOL
 
 DRY = preset("dry")       # fig:f2 caption
 WET = preset("wet")       # fig:f8 caption
@@ -49,7 +51,8 @@ def test_wet_rk4_with_unstable_step_raises_naming_step_and_cause():
     lam = eigenvalues(WET)
     fast = lam[np.argmin(lam.real)].real            # the fast decaying mode, ~ -1e5 1/s
     dt = 5.0 / abs(fast)                             # RK4 is stable only for dt |lambda| <= 2.785
-    with pytest.raises(IntegrationError, match=rf"RK4 step dt={dt:.3g} s .*likely cause: stiff.*method='rodas4'"):
+    with pytest.raises(ParameterError, match=rf"dt = {dt:.6g} s: outside the RK4 stability region.*likely cause: "
+                                             r"stiff.*method='rodas4'"):
         simulate(WET, 800.0, method="rk4", dt=dt)
     # inside the stability interval it runs and agrees with the implicit method
     r = simulate(WET, 800.0, method="rk4", dt=2.0 / abs(fast), n_out=11, max_steps=10**8)
@@ -61,7 +64,7 @@ def test_wet_rk4_with_unstable_step_raises_naming_step_and_cause():
 
 def test_wet_auto_is_implicit_and_radau_bdf_stable():
     r = simulate(WET, 1200.0)
-    assert r.stats["method"] == "rodas4"
+    assert r.stats["method"] == ("radau5" if RADAU_RTOL >= 1e-8 else "rodas4")    # auto's stiff stepper at rtol 1e-8
     _check_invariants(r, WET)
     b = simulate(WET, 1200.0, method="bdf", rtol=1e-9)
     _check_invariants(b, WET)
@@ -330,5 +333,12 @@ def test_hold_starting_at_a_stick_event(method):
     assert np.all(r.stuck[r.t > t_st]) and np.all(r.v[after & r.stuck] == 0.0)
     assert np.all(np.abs(r.v[after & ~r.stuck]) <= 1e-8 * DRY.V)
     assert np.allclose(r.s[after], a.s[i], rtol=1e-7)
-    zh = r.z[after][0]
-    assert np.allclose(r.z[after], zh * np.exp(-(r.t[after] - t_st) / DRY.eta), rtol=1e-12, atol=1e-15 * DRY.z_m)
+    zh, t_held, z_held = r.z[after][0], r.t[after], r.z[after]
+    if method == "rk4":
+        # fixed steps dt from the hold: the k-th sample is the flow over k dt, while its time stamp carries the
+        # rounding of k additions t + dt (2.5e-12 s after 36,000 steps, 2.5e-11 of z through 1/eta); compare at
+        # k dt (the last sample, a shorter step onto t_end, is left out)
+        k = np.round((t_held[:-1] - t_st) / r.stats["dt"])
+        assert np.all(np.abs(t_st + k * r.stats["dt"] - t_held[:-1]) <= 1e-11)
+        t_held, z_held = t_st + k * r.stats["dt"], z_held[:-1]
+    assert np.allclose(z_held, zh * np.exp(-(t_held - t_st) / DRY.eta), rtol=1e-12, atol=1e-15 * DRY.z_m)

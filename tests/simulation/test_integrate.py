@@ -18,6 +18,7 @@ from granfric import (
 )
 from granfric.simulation import kernels as K
 from granfric.simulation.domain import RangeWarning
+from granfric.simulation.engine_run import RADAU_RTOL
 
 DRY = preset("dry")                        # fig:f2 caption
 F4 = DRY.replace(V=500e-6, k=5000.0)       # fig:f4 caption: steady sliding
@@ -157,16 +158,17 @@ def test_numba_rhs_equals_symbolic_rhs(s, v, zf, coupled, inertia):
 # ---------------------------------------------------------------- errors
 def test_nonfinite_state_raises_with_time_state_cause():
     # the v < 0 continuation of stick=False diverges (stable step: the default one)
-    with pytest.raises(IntegrationError, match=r"after t=0\.3\d+ s, last finite \(s, v, z\) = \(-?\d.*m/s.*"
-                                               r"likely cause: stick=False.*v < 0") as ei:
+    with pytest.raises(IntegrationError, match=r"t = 0\.\d+ s: the run without events \(stick=False\) reached "
+                                               r"s = \S+ m, v = -\S+ m/s, z = \S+ m, where the field of model 'lzh' "
+                                               r"is not finite") as ei:
         simulate(DRY, 1.0, method="rk4", stick=False, y0=fixed_point_state(DRY, -1e-6))
-    assert "nan" not in str(ei.value).split("likely cause")[0]
+    assert "nan" not in str(ei.value) and "inf" not in str(ei.value)
 
 
 def test_unstable_rk4_step_is_refused_with_step_and_cause():
     # dt = 2e-3 s: dt * 3830 1/s (the fast real eigenvalue of the dry Jacobian) >> 2.785
-    with pytest.raises(IntegrationError, match=r"RK4 step dt=0\.002 s .*stability region.*likely cause.*"
-                                               r"stability limit"):
+    with pytest.raises(ParameterError, match=r"dt = 0\.002 s: outside the RK4 stability region for model 'lzh' "
+                                             r"\(the decaying mode lambda = -\d+\S* 1/s .*need 0 < dt <= 0\.000\d+ s"):
         simulate(DRY, 1.0, method="rk4", dt=2e-3, stick=False, y0=fixed_point_state(DRY, -1e-6))
     with pytest.raises(IntegrationError, match=r"dt=0\.002 s at point 1 "):
         simulate_batch(DRY, 1.0, dt=[1e-5, 2e-3], k=DRY.k)
@@ -191,15 +193,16 @@ def test_bad_arguments():
 
 # ---------------------------------------------------------------- stiff wet case
 def test_wet_auto_picks_implicit_and_is_stable():
+    stiff = "radau5" if RADAU_RTOL >= 1e-8 else "rodas4"     # the stiff stepper of auto at the default rtol
     r = simulate(WET, 1200.0)
-    assert r.stats["method"] == "rodas4" and "stiffness ratio" in r.stats["auto_reason"]
+    assert r.stats["method"] == stiff and "stiffness ratio" in r.stats["auto_reason"]
     assert r.stats["stiffness_ratio"] > 1e5
     _check_invariants(r, WET)
     s = summarize(r)
     assert s["regime"] == "stick-slip" and s["n_slips"] >= 2
     assert simulate(DRY, 1.0).stats["method"] == "dp8"          # k = 135 N/m < k*: stick-slip
     settles = simulate(DRY.replace(k=2000.0), 1.0).stats        # k > k* = 804 N/m at V = 1e-4 m/s
-    assert settles["method"] == "rodas4" and settles["fixed_point_rate"] < 0
+    assert settles["method"] == stiff and settles["fixed_point_rate"] < 0
     assert "linearly stable" in settles["auto_reason"]
 
 
@@ -235,7 +238,7 @@ def test_rk4_output_merges_events_and_respects_t_eval():
     assert r.t.size == 101 and np.allclose(r.t, np.linspace(0, 5, 101))
     r2 = simulate(DRY, 5.0, method="rk4")
     for t, kind in r2.transitions:
-        i = np.searchsorted(r2.t, t)
+        i = np.searchsorted(r2.t, t, side="right") - 1      # the last sample at a transition starts the new phase
         assert r2.t[i] == t and r2.stuck[i] == (kind == "stick")
 
 

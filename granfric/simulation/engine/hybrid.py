@@ -41,8 +41,9 @@ until a step holds an event, an extremum or a section crossing, each folded
 into the accumulator one piece of the window at a time.
 
 Drive segments (``seg_t``, ``seg_V``: start times and velocities) and the hold
-are step boundaries.  Every extremum of v (its rate turns), of s (v
-crosses V) and of each state variable q_i (its rate turns) inside a sliding
+are step boundaries; the start of each segment after the first is recorded
+(kind ``EV_DRIVE``).  Every extremum of v (its rate turns), of s (v
+crosses V) and of each state variable q_i (its rate turns) inside a
 piece is located and recorded (kind ``EV_EXTREMUM``, residual the code
 :func:`extremum_code` of the column and the kind).  A Poincaré section ``v = sec_v``
 crossed upward while sliding is an event too when ``sec_n > 0``: each
@@ -155,6 +156,7 @@ __all__ = [
     "A_VMIN_L",
     "CANNOT_STICK",
     "CAN_STICK",
+    "EV_DRIVE",
     "EV_EXTREMUM",
     "EV_SECTION",
     "I_EVENTS",
@@ -207,9 +209,11 @@ SAFETY, GROW, SHRINK = 0.9, 5.0, 0.2
 #: event kinds recorded (numbers of :data:`granfric.simulation.codes.EVENT_NAMES`, and the section crossing)
 _STICK, _SLIP, _HOLD = EV_STICK, EV_SLIP, EV_HOLD
 EV_SECTION = 3
-#: an extremum of a state column inside a sliding piece, located; its residual is the code of what it is:
+#: an extremum of a state column inside a piece (of any phase), located; its residual is the code of what it is:
 #: 2 j for a minimum of column j, 2 j + 1 for a maximum (:func:`extremum_code`)
 EV_EXTREMUM = 4
+#: the start of a drive segment after the first (a kink of ``ds/dt``: a boundary of the located extrema)
+EV_DRIVE = 5
 X_S_MIN, X_S_MAX, X_V_MIN, X_V_MAX = 0, 1, 2, 3
 #: first event kind of :func:`_value` for the rate of a state variable q_i (column 2 + i): 6 + 2 i, its maximum
 #: (the rate positive before it), 7 + 2 i its minimum
@@ -278,7 +282,7 @@ def _pcopy(dst, src, n):
 @njit(cache=True, error_model="numpy", inline="always")
 def _turns(y, f, ys, fs, V, m):
     """Whether v has an extremum (its rate turns), s has one (v crosses V) or a state variable of the ``m``
-    state columns has one (its rate turns) in a sliding piece from ``(y, f)`` to ``(ys, fs)``: where
+    state columns has one (its rate turns) in a piece from ``(y, f)`` to ``(ys, fs)``: where
     :func:`_extrema` locates one."""
     a0, a1, v0, v1 = f[1], fs[1], y[1], ys[1]
     if a0 > 0.0 > a1 or a0 < 0.0 < a1 or v0 < V <= v1 or v0 > V >= v1:
@@ -444,6 +448,19 @@ def _record(ev_t, ev_k, ev_y, ev_r, info, t, kind, y, residual):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _start_hold(jump, can_stick, y, yp, parp, V, ev_t, ev_k, ev_y, ev_r, info, t):
+    """The drive stops at ``t``: a model that can stick is held at rest (``v = 0``, the hold's jump); the hold
+    event is recorded.  False (status ``ST_EVBUF``) where the event buffer is full."""
+    if can_stick:
+        y[1] = 0.0
+        jump(_HOLD, yp, parp, V)
+    if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _HOLD, y, 0.0):
+        info[I_STATUS] = ST_EVBUF
+        return False
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _hermite(a, b, fa, fb, h, th):
     """The cubic Hermite interpolant of values ``a``, ``b`` and rates ``fa``, ``fb`` at the ends of a piece of
     length ``h``, at ``th h`` (``0 <= th <= 1``)."""
@@ -453,7 +470,7 @@ def _hermite(a, b, fa, fb, h, th):
 
 @njit(cache=True, error_model="numpy")
 def _hermite_extremum(y, f, ys, fs, tau, j, rtol, atol, yx):
-    """``tau`` of the extremum of column ``j`` in a sliding piece of length ``tau`` from ``(y, f)`` to ``(ys, fs)``
+    """``tau`` of the extremum of column ``j`` in a piece of length ``tau`` from ``(y, f)`` to ``(ys, fs)``
     (its rate turns) from the piece's cubic Hermite interpolant, with the state there in ``yx``; -1 where the
     cubic's excursion beyond the piece's ends exceeds :data:`EXCURSION_SCALES` error scales
     ``atol_j + rtol |y_j|`` (module docstring: the extremum is then located on sub-steps)."""
@@ -479,7 +496,7 @@ def _hermite_extremum(y, f, ys, fs, tau, j, rtol, atol, yx):
 def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx, work, counts, info, t, ev_t, ev_k,
              ev_y, ev_r, m):
     """Locate and record the extrema of v (its rate turns), of s (v crosses V) and of the state variables of
-    the ``m`` state columns (their rates turn) in a sliding piece ``(t, t + tau]`` from ``(y, f)`` to
+    the ``m`` state columns (their rates turn) in a piece ``(t, t + tau]`` from ``(y, f)`` to
     ``(ys, fs)``; False when the event buffer is full."""
     ok = True
     if f[1] > 0.0 > fs[1] or f[1] < 0.0 < fs[1]:
@@ -594,16 +611,19 @@ def _rest_steps(stepper, F, J, release, check_release, n, nb, yp, fp, y1p, f1p, 
                 cntp, infop, out, lop, hip, t, tb, max_steps, phase):
     """Fixed steps ``dt`` from ``t`` of a phase at rest (``phase``, no grid), each of them as :func:`_run`'s loop
     takes it when it raises nothing (an accepted step before the boundary ``tb``, finite, inside the bounds, no
-    release where ``check_release``): sampled at its end, committed to ``y``, ``f`` (pointers throughout: the
-    loop's state stays in registers).  Returns the time reached, the code (``_DONE`` at ``max_steps`` or when
-    the next step would reach ``tb``; ``_PENDING`` for a step that raises something, left in ``y1``, ``f1``
-    for :func:`_run` with its error norm; ``_STOP`` when the output is full) and the last error norm.
+    turning rate of a column after v, no release where ``check_release``): sampled at its end, committed to
+    ``y``, ``f`` (pointers throughout: the loop's state stays in registers).  Returns the time reached, the
+    code (``_DONE`` at ``max_steps`` or when the next step would reach ``tb``; ``_PENDING`` for a step that
+    raises something, left in ``y1``, ``f1`` for :func:`_run` with its error norm; ``_STOP`` when the output
+    is full) and the last error norm.
     """
     while True:
         err = stepper(F, J, n, nb, yp, fp, parp, V, dt, rtol, atolp, y1p, f1p, wp, ldw, cntp)
         plain = math.isfinite(err) and err <= 1.0
         for j in range(n):
             plain = plain and math.isfinite(y1p[j]) and math.isfinite(f1p[j]) and lop[j] <= y1p[j] <= hip[j]
+        for j in range(2, n):
+            plain = plain and not (fp[j] > 0.0 > f1p[j] or fp[j] < 0.0 < f1p[j])
         if not plain or (check_release and release(y1p, parp) > 0.0):
             return t, _PENDING, err
         infop[I_STEPS] += 1
@@ -886,7 +906,7 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
         elif not _write(out, infop, t_next, ysp, n, phase):
             info[I_STATUS] = ST_EVBUF
             return t
-        if phase == SLIDE and tau > 0.0 and _turns(y, f, ys, fs, V, m) and not _extrema(
+        if tau > 0.0 and _turns(y, f, ys, fs, V, m) and not _extrema(
                 stepper, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, y1, f1, W, counts, info, t, ev_t, ev_k,
                 ev_y, ev_r, m):
             info[I_STATUS] = ST_EVBUF
@@ -941,17 +961,21 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
             if not grid and not _write(out, infop, t, yp, n, phase):
                 info[I_STATUS] = ST_EVBUF
                 return t
+            if t >= hold_from and phase != HOLD:      # an event on the hold's start: the hold starts with it
+                phase = HOLD
+                if not _start_hold(jump, can_stick, y, yp, parp, V, ev_t, ev_k, ev_y, ev_r, info, t):
+                    return t
         elif at_boundary and t == tb and t < t_end:
             if tb == hold_from and phase != HOLD:
                 phase = HOLD
-                if can_stick:
-                    y[1] = 0.0
-                    jump(_HOLD, yp, parp, V)
-                if not _record(ev_t, ev_k, ev_y, ev_r, info, t, _HOLD, y, 0.0):
+                if not _start_hold(jump, can_stick, y, yp, parp, V, ev_t, ev_k, ev_y, ev_r, info, t):
+                    return t
+            if iseg + 1 < seg_t.size and seg_t[iseg + 1] <= t:
+                while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= t:
+                    iseg += 1
+                if not _record(ev_t, ev_k, ev_y, ev_r, info, t, EV_DRIVE, y, 0.0):
                     info[I_STATUS] = ST_EVBUF
                     return t
-            while iseg + 1 < seg_t.size and seg_t[iseg + 1] <= t:
-                iseg += 1
         else:
             if dt > 0.0:
                 h = dt
