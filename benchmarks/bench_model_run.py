@@ -19,16 +19,15 @@ after a warm-up call, so compilation and sympy work are not counted):
     spring stretch there, where the spring force is largest (``ds/dt = V - v = 0``).
 ``f2``, ``f8``
     the ``lzh`` model file through the engine against the paper's generated
-    kernels (their route of ``granfric.simulate``, called directly:
-    :func:`_paper_kernels`) with the same method (f2: ``dp8`` at rtol
+    kernels (:func:`_paper_kernels`) with the same method (f2: ``dp8`` at rtol
     1e-6 and 1e-10, ``rodas4`` at 1e-10, the 20 s scene; f8: ``rodas4`` at
     1e-10, 8000 s of the wet parameters), both started at rest and compacted,
     called in turn; and the slip times' largest difference; f2 also with the
     fixed-step ``rk4`` of both (dt 1e-4 s, every step a sample).  Ratios of CPU
-    times.  The whole call is timed on both sides: the engine's Python around
-    its compiled driver (setup, range check, result) counts, as the kernels'
-    does (less ``simulate``'s argument checks, some 10 us, on the kernels'
-    side).
+    times.  The engine's side is the whole call (setup, range check, result);
+    the kernels' side their run alone, without the range check and the result
+    that :func:`granfric.simulate` once built around it (a ratio above the
+    ratio of the two calls).
 """
 from __future__ import annotations
 
@@ -151,15 +150,23 @@ def _interleaved(fa, fb, repeat: int):
 
 
 def _paper_kernels(params, t_end: float, method: str, rtol: float = 1e-8, dt: float | None = None):
-    """The run of ``params`` (a preset of the paper's model) on the paper's kernels from rest, compacted: the
-    route :func:`granfric.simulate` takes for the methods of ``integrate.ON_PAPER_KERNELS``, for every method."""
-    from granfric.simulation.contract import RunSpec
-    from granfric.simulation.drive import Drive
-    from granfric.simulation.integrate import PERTURBATION, _run_kernels
+    """The trajectory of ``params`` (a preset of the paper's model) on the paper's generated kernels
+    (:mod:`granfric.simulation.kernels`, ``dp8``, ``rodas4``, ``rk4``) from rest, compacted, with inertia: the
+    kernels' run alone (no range check, no result object: a lower bound of the call that used to wrap it)."""
+    import math
 
-    return _run_kernels(params, t_end, y0=None, perturbation=PERTURBATION, drive=Drive(), inertia=True, stick=True,
-                        method=method, spec=RunSpec(dt=dt, rtol=rtol), t_eval=None, max_steps=10_000_000,
-                        partial=False, on_range="raise", t_wall=time.perf_counter())
+    from granfric.simulation.codes import STUCK
+    from granfric.simulation.contract import Problem, RunSpec
+    from granfric.simulation.drive import Drive
+    from granfric.simulation.kernels import kernels_for
+    from granfric.simulation.methods import implementation
+
+    K = kernels_for(None)
+    seg_t, seg_V = Drive().table(params.V)
+    problem = Problem(params=params, kernels=K, model=None, par=K.pack(params), inertia=True, stick=True,
+                      y0=np.zeros(3), phase0=STUCK, t_end=float(t_end), seg_t=seg_t, seg_V=seg_V, hold=math.inf,
+                      t_eval=None, max_steps=10_000_000)
+    return implementation(method).run(problem, RunSpec(dt=dt, rtol=rtol))
 
 
 #: the lzh cases against the paper's kernels: name -> (preset, V m/s, k N/m, t_end s)
@@ -176,7 +183,7 @@ def _lzh_case(lzh, name: str, V: float, k: float, t_end: float, method: str, rep
         lambda: simulate_model(lzh, p, t_end, y0=(0.0, 0.0, 0.0), rtol=rtol, method=method),
         lambda: _paper_kernels(preset(name, V=V, k=k), t_end, method, rtol), repeat)
     slips = run.event_times("slip")
-    ref = np.array([t for t, kind in res.transitions if kind == "slip"])
+    ref = np.array([tr.t for tr in res.transitions if tr.kind == "slip"])
     diff = (f"slip times: {slips.size}, largest relative difference {np.max(np.abs(slips / ref - 1)):.2e}"
             if slips.size == ref.size else f"slips: {slips.size} against {ref.size}")
     return (f"  {method:6s} rtol {rtol:<5g} engine (lzh model file) {t_eng * 1e3:8.2f} ms {run.n_steps:7d} steps; "

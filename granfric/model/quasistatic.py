@@ -17,7 +17,14 @@ and replaces the momentum equation by the time derivative of the constraint
 
 an ordinary differential equation for which ``g`` is a first integral
 (``dg/dt = 0`` for every state, not only on ``g = 0``), so a run that starts on
-the force balance stays on it to the integrator's accuracy.
+the force balance stays on it to the integrator's accuracy.  Where sympy
+solves ``k s = F(v, q)`` for v (:meth:`~granfric.model.spec.Model.quasistatic_velocity`:
+lzh, the rate-and-state laws), every entry of the field is evaluated at that
+solution ``v_qs(s, q)`` instead of at the state's v: s and q then follow the
+reduced system in ``(s, q)`` itself, v's column only follows, and the engine
+sets it back to ``v_qs`` after each accepted step
+(:func:`granfric.simulation.engine.field_code.projects`), so the samples keep
+the force balance to rounding errors.  Otherwise the field is the one above.
 
 Why this form rather than the reduced system in ``(s, q)`` alone (v eliminated
 by solving ``k s = F(v, q)``, :meth:`~granfric.model.spec.Model.field` with
@@ -79,7 +86,8 @@ def velocity_slope(model: Model) -> sp.Expr:
 class QuasiStaticModel(Model):
     """The quasi-static reduction of :attr:`inertial` (module docstring): the same state ``(s, v, q...)``,
     parameters, friction and evolution laws; its sliding field (:meth:`field` with inertia) has
-    ``dv/dt`` from the derivative of the force balance."""
+    ``dv/dt`` from the derivative of the force balance, at the force balance's velocity where it has a closed
+    form (module docstring)."""
 
     inertial: Model | None = field(default=None, compare=False)
 
@@ -94,7 +102,11 @@ class QuasiStaticModel(Model):
         ds = S["V"] - S["v"]
         load = S["k"] * ds - sum((sp.diff(self.friction, S[q]) * g for q, g in zip(self.state, self.evolution)),
                                  sp.Integer(0))
-        return (ds, load / velocity_slope(self), *self.evolution)
+        field = (ds, load / velocity_slope(self), *self.evolution)
+        v_qs = self.quasistatic_velocity()
+        if v_qs is None:
+            return field
+        return tuple(f.subs(S["v"], v_qs) if f.has(S["v"]) else f for f in field)
 
 
 def release_function(model: Model) -> sp.Expr:

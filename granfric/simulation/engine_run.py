@@ -314,16 +314,26 @@ def rk4_spectrum(s: RunSetup) -> np.ndarray:
     return np.concatenate(spectra)
 
 
+def representable_step(dt: float, t_end: float) -> float:
+    """``dt`` rounded down to a multiple of the spacing of doubles at ``t_end`` (a power of two): every time
+    ``t + dt`` of a run to ``t_end`` is then exact but where ``t + dt`` enters a larger binade, so the times of
+    the fixed steps do not accumulate rounding (dry, the default step 5.5e-5 s, 1950 s: the slip times had
+    drifted by about 4e-9 s, the periods by 2e-9 of their value).  A relative change below
+    ``2**-52 t_end / dt``."""
+    unit = math.ulp(float(t_end))
+    return max(math.floor(dt / unit), 1) * unit
+
+
 def rk4_step(s: RunSetup, t_end: float, dt: float | None, check_stability: bool = True) -> float:
     """The step of an RK4 run: ``dt``, refused (one-line :class:`ParameterError`) where it amplifies a decaying
     mode of :func:`rk4_spectrum` and ``check_stability``; default the rule of
-    :func:`~granfric.simulation.stiffness.rk4_default_step` on that spectrum."""
+    :func:`~granfric.simulation.stiffness.rk4_default_step` on that spectrum, :func:`representable_step`."""
     lam = rk4_spectrum(s)
     if dt is None:
         if lam.size == 0:
             raise ParameterError(f"dt: no default RK4 step for model {s.model.name!r} (its sliding Jacobian is not "
                                  "finite at steady sliding nor at y0); pass dt > 0")
-        return rk4_default_step(lam, t_end)
+        return representable_step(rk4_default_step(lam, t_end), t_end)
     mode = rk4_amplified_mode(lam, dt) if check_stability else None
     if mode is not None:
         mu, amp = mode
@@ -830,12 +840,21 @@ def run_engine(p: ModelParams, t_end: float, *, y0, perturbation: float, drive: 
                    stick=s.stick)
     extrema = engine_extrema(r, s.y0)
     found = _range_check(p, None if step else s.rtol, r, extrema, on_range)
+    status = None
     if r.status not in (ST_MAXSTEPS, ST_CHATTER):    # the engine's own codes (ST_CANNOT_STICK, ...) raise here
-        if not s.inertia:
-            _check_quasistatic(s, r)
-        _check_status(model, r, s.method, int(max_steps), float(np.max(np.abs(s.seg_V))), s.stick)
-    status = "success" if r.status == ST_OK else status_message(r.status, t=r.t_last, max_steps=int(max_steps),
-                                                                 method=s.method)
+        try:
+            if not s.inertia:
+                _check_quasistatic(s, r)
+            _check_status(model, r, s.method, int(max_steps), float(np.max(np.abs(s.seg_V))), s.stick)
+        except CannotStickError:
+            raise
+        except IntegrationError as exc:      # a collapsed step: the partial result says why, where it is asked
+            if not partial:
+                raise
+            status = str(exc)
+    if status is None:
+        status = "success" if r.status == ST_OK else status_message(r.status, t=r.t_last, max_steps=int(max_steps),
+                                                                     method=s.method)
     if r.status in (ST_MAXSTEPS, ST_CHATTER) and not partial:
         raise IntegrationError(f"{s.method}: {status}; t_end = {t_end:.6g} s not reached "
                                "(pass partial=True to get the partial result)")

@@ -6,27 +6,21 @@ the model's state variables (the paper's model ``lzh``: the dilatancy ``z``).
 
 Routes (:func:`simulate`, one dispatch on the model file)
 --------------------------------------------------------
-every model file, the engine's methods (the paper's model files ``lzh`` and ``lzh-coupled`` with inertia too)
+every model file (the paper's ``lzh`` and ``lzh-coupled`` too), the engine's methods
     the compiled engine and its one hybrid driver (:func:`~granfric.simulation.engine_run.run_engine`:
     the phases, the range check), with the methods of :data:`~granfric.simulation.methods.ENGINE_METHODS`
     (``"rk4"`` with its step from the compiled Jacobian, :func:`~granfric.simulation.engine_run.rk4_step`),
     with or without events; with ``inertia=False`` (or ``m = 0``) the quasi-static system, on the model's
     reduction :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance),
-    with its events.  The paper's model against its generated kernels, the whole :func:`simulate` call
+    with its events, v kept on the force balance after each step where sympy solves it for v (lzh: the
+    samples of dry, 4 s, dp8, rodas4 and radau5 at rtol 1e-6 to 1e-10, on it to 7e-15).  The paper's model
+    against its generated kernels (:mod:`granfric.simulation.kernels`), the whole :func:`simulate` call
     timed, CPU time, best of 7, interleaved, on a shared machine (``benchmarks/bench_model_run.py`` times
     the engine's functions alone): f2 (dry, 20 s from rest) at rtol 1e-10 dp8 1.01, rodas4 0.78, auto
     (dp8) 0.96; at 1e-6 dp8 1.17, rodas4 1.19; f8 (wet, V = 0.2 um/s, k = 110 N/m, 8000 s) rodas4 0.99
     at 1e-10, 1.59 at 1e-6; rk4 at its default step 1.16 (f2, 361,700 steps).  ``"auto"`` picks radau5
     for f8 at rtol <= RADAU_RTOL, 2.6 of the kernels' rodas4 at 1e-10 (11641 steps against 13579, each
     2.3 times the cost: about 11 field evaluations, a Jacobian and two factorisations).
-the paper's model files without inertia, the methods of :data:`ON_PAPER_KERNELS`
-    the quasi-static runs (``inertia=False`` or ``m = 0``) run on the kernels generated from
-    :data:`granfric.model.equations.LZH2000` (:func:`_run_kernels`), whose reduced system in ``(s, z)``
-    takes v from the force balance in closed form at every evaluation.  The engine's quasi-static
-    reduction keeps v as a state, so the balance holds to the integrator's accuracy only (dry, 4 s, dp8,
-    rodas4 and radau5 at rtol 1e-6, 1e-8 and 1e-10: ``|v - v_qs|`` up to 30-90 rtol of ``max(v_qs, V)``),
-    and its fixed-step RK4 at dt = 1e-3 s leaves the range of z at t = 1.62 s, where the kernels' RK4
-    of the reduced system stays stable.
 every model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``)
     scipy's solvers on the model's compiled functions in ``(s, v, q...)``
     (:func:`_run_scipy`, :mod:`granfric.simulation.scipy_driver`; without inertia
@@ -37,18 +31,6 @@ every model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf
     solver on it otherwise (:mod:`granfric.simulation.stuck`,
     ``stats["rest_phase"]``).
 
-The paper's kernels (quasi-static runs), phase by phase:
-
-sliding
-    Eqs. (1)-(3), with the ``A k s / eta`` term of Eq. (7) iff ``A != 0``.
-    With ``inertia=False`` (or ``m = 0``) the reduced 2-D system in (s, z)
-    with v from the force balance ``k s = F(z, v)`` (Eq. 2).
-stuck (``stick=True`` only)
-    v = 0, ``ds/dt = V``, ``dz/dt = -(z - A k s)/eta`` in closed form, until
-    ``k s > F(z, 0)`` (:mod:`granfric.simulation.kernels`).
-held (``Drive(hold_from=...)``)
-    the drive stops: ``k s`` and ``x`` stay constant, v = 0, z relaxes.
-
 With ``stick=False`` there are no events: the sliding equations are
 integrated as they are and v may become negative (a mathematical
 continuation, useful near the fixed point, not physics).  On the engine a
@@ -57,16 +39,11 @@ V = 0), and a model whose friction is not finite at v <= 0 (rate-and-state,
 ``log(v)``) stops with an :class:`IntegrationError` naming the time where its
 field stops being finite.
 
-Method choice (``method="auto"``): one rule (the stiffness ratio
-``S = lambda_fast / lambda_slow`` above :data:`STIFF_RATIO` -> a stiff stepper;
-else steady sliding linearly stable at every drive velocity -> a stiff
-stepper; else ``"dp8"``), evaluated on the Jacobians of the route that runs:
-
-- a quasi-static run of the paper's model (:func:`_kernel_choice`): the Jacobians of the reduced system
-  of the paper's kernels at the fixed point and at the compacted state (z = 0, v = V, where the velocity
-  damping is largest), and the stiff stepper ``"rodas4"`` (the kernels have no radau5);
-- every other run (:func:`~granfric.simulation.engine_run.auto_choice`): the compiled Jacobian at steady
-  sliding, the stiff stepper ``"radau5"`` at ``rtol <= RADAU_RTOL``, else ``"rodas4"``.
+Method choice (``method="auto"``): one rule for every model,
+:func:`~granfric.simulation.engine_run.auto_choice` (the stiffness ratio ``S = lambda_fast / lambda_slow``
+of the compiled Jacobian at steady sliding above :data:`STIFF_RATIO` -> a stiff stepper; else steady sliding
+linearly stable at every drive velocity -> a stiff stepper; else ``"dp8"``; the stiff stepper ``"radau5"`` at
+``rtol <= RADAU_RTOL``, else ``"rodas4"``).
 
 Invariants (tested): with ``stick=True``, v >= 0 while sliding; with A = 0, 0 <= z <= z_m.
 """
@@ -78,17 +55,14 @@ import time
 
 import numpy as np
 
-from granfric.model.params import ParameterError, Params
+from granfric.model.params import ParameterError
 from granfric.model.spec import ModelParams
 from granfric.simulation.batch import BatchSummary, simulate_batch
 from granfric.simulation.between import known_states
-from granfric.simulation.codes import HOLD, SLIDE, STUCK
 from granfric.simulation.contract import Problem, RunSpec, Trajectory
 from granfric.simulation.drive import Drive
 from granfric.simulation.engine_run import PERTURBATION, range_warnings, run_engine, state_units
-from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import (
-    AUTO,
     ENGINE_METHODS,
     METHODS,
     SCIPY_METHODS,
@@ -96,7 +70,6 @@ from granfric.simulation.methods import (
     check_method,
     implementation,
 )
-from granfric.simulation.regime import fixed_point_rate
 from granfric.simulation.result import Event, IntegrationError, SimResult
 from granfric.simulation.scipy_driver import model_problem
 from granfric.simulation.state import fixed_point_state
@@ -117,17 +90,9 @@ __all__ = [
     "stiffness",
 ]
 
-#: the model files of the paper's model (Params): the only ones the paper's kernels integrate
-PAPER_MODELS = ("lzh", "lzh-coupled")
-#: the methods with which the paper's model files run on the paper's kernels
-ON_PAPER_KERNELS = (AUTO, "rk4", "dp8", "rodas4")
-#: the parameters of Params
-PAPER_NAMES = ("nu", "eta", "m", "R", "z_m", "beta", "k", "V", "F_d", "A")
 #: accepted values of ``on_range``
 ON_RANGE = ("raise", "warn")
 
-#: ``method="auto"`` picks this method when the stiffness ratio exceeds STIFF_RATIO, else AUTO_EXPLICIT
-AUTO_IMPLICIT, AUTO_EXPLICIT = "rodas4", "dp8"
 
 
 # --------------------------------------------------------------------------- validation
@@ -183,97 +148,10 @@ def _output_times(t_eval, n_out, t_end: float) -> np.ndarray | None:
     return None
 
 
-# --------------------------------------------------------------------------- initial state
-def _read_y0(params: Params, y0, inertia: bool, stick: bool, perturbation: float) -> np.ndarray:
-    """``y0`` as a new ``(s, v, z)`` array (``(s, z)`` accepted when quasi-static), checked against the model."""
-    named = isinstance(y0, str)
-    if named and y0 not in ("rest", "steady"):
-        raise ParameterError(f"y0 = {y0!r}: a state, 'rest' or 'steady'")
-    if y0 is None or (named and y0 == "rest"):
-        y = np.zeros(3)
-    elif named:
-        y = np.array(fixed_point_state(params), dtype=float)
-        y[0] *= 1.0 + perturbation
-    else:
-        y = np.array(y0, dtype=float).ravel()
-        if y.size == 2 and not inertia:
-            y = np.array([y[0], 0.0, y[1]])
-        if y.size != 3:
-            raise ParameterError(f"y0 must be (s, v, z) in SI, got {y0!r}")
-        if not np.all(np.isfinite(y)):
-            raise ParameterError(f"y0 = {tuple(y)} must be finite")
-    p = params
-    if p.A == 0.0 and not (0.0 <= y[2] <= p.z_m):
-        raise ParameterError(f"y0 z = {y[2]!r} m outside the physical range [0, z_m = {p.z_m!r}] m")
-    if not inertia and y[2] >= p.z_m:
-        raise ParameterError(f"y0 z = {y[2]!r} m: the quasi-static model needs z < z_m = {p.z_m!r} m")
-    if stick and inertia and y[1] < 0:
-        raise ParameterError(f"y0 v = {y[1]!r} m/s: with stick=True the velocity must be >= 0")
-    return y
-
-
-def _initial_phase(K, par: np.ndarray, y: np.ndarray, inertia: bool, stick: bool, hold: float) -> int:
-    """Phase at t = 0, setting ``y[1]`` (force-balance v when quasi-static, 0 when at rest).
-
-    Held if the hold starts at 0; stuck (``stick`` only) if at rest with
-    ``k s <= F(z, 0)`` (quasi-static: if the force-balance v is <= 0); else sliding.
-    """
-    if not inertia:
-        y[1] = float(K.v_qs(par, y[0], y[2]))
-    if hold <= 0.0:
-        y[1] = 0.0
-        return HOLD
-    if stick:
-        g0 = float(K.g_static(par, y[0], y[2]))
-        if (inertia and y[1] == 0.0 and g0 <= 0.0) or (not inertia and y[1] <= 0.0):
-            y[1] = 0.0
-            return STUCK
-    return SLIDE
-
-
-def _problem(params: Params, t_end: float, y0, drive: Drive, inertia: bool, stick: bool, t_eval,
-             max_steps: int, perturbation: float = PERTURBATION) -> Problem:
-    """The :class:`Problem` of a run on the paper's kernels: drive table and initial state."""
-    model = None
-    K = kernels_for(model)
-    seg_t, seg_V = drive.table(params.V)
-    hold = math.inf if drive.hold_from is None else drive.hold_from
-    y = _read_y0(params, y0, inertia, stick, perturbation)
-    par = K.pack(params)
-    phase = _initial_phase(K, par, y, inertia, stick, hold)
-    return Problem(params=params, kernels=K, model=model, par=par, inertia=inertia, stick=stick, y0=y,
-                   phase0=phase, t_end=t_end, seg_t=seg_t, seg_V=seg_V, hold=hold, t_eval=t_eval,
-                   max_steps=int(max_steps))
-
-
-
-
-# --------------------------------------------------------------------------- the paper's kernels
-def _kernel_choice(problem: Problem, method: str) -> tuple[str, dict]:
-    """``method``, or for ``"auto"`` on the paper's kernels (every run of the paper's model): rodas4 when
-    the stiffness ratio of :func:`~granfric.simulation.stiffness.stiffness` exceeds STIFF_RATIO or steady
-    sliding is linearly stable at every drive velocity, else dp8; with the record of the choice."""
-    if method != AUTO:
-        return method, {}
-    sr = stiffness(problem.params, problem.t_end, inertia=problem.inertia, velocities=problem.velocities)
-    ratio = (f"stiffness ratio lambda_fast/lambda_slow = {sr.lambda_fast:.3g}/{sr.lambda_slow:.3g}"
-             f" = {sr.ratio:.3g}")
-    if sr.ratio > STIFF_RATIO:
-        return "rodas4", {"stiffness_ratio": sr.ratio, "auto_reason": f"{ratio} > {STIFF_RATIO:g} -> rodas4"}
-    rates = [fixed_point_rate(problem.params, V=V, inertia=problem.inertia) for V in problem.velocities]
-    sigma = None if any(r is None for r in rates) else max(r for r in rates if r is not None)
-    settles = sigma is not None and sigma < 0.0
-    chosen = "rodas4" if settles else "dp8"
-    why = (f"steady sliding linearly stable (growth rate {sigma:.3g} 1/s < 0): the run settles"
-           if settles else "steady sliding not linearly stable: the solution keeps moving")
-    return chosen, {"stiffness_ratio": sr.ratio, "fixed_point_rate": sigma,
-                    "auto_reason": f"{ratio} <= {STIFF_RATIO:g}; {why} -> {chosen}"}
-
-
-def _kernel_result(problem: Problem, drive: Drive, method: str, choice: dict, traj: Trajectory,
+def _hybrid_result(problem: Problem, drive: Drive, method: str, choice: dict, traj: Trajectory,
                    t_wall: float) -> SimResult:
-    """The :class:`SimResult` of a :class:`~granfric.simulation.contract.HybridMethod`'s run (the paper's kernels,
-    scipy's solvers), with its statistics and event residuals."""
+    """The :class:`SimResult` of a :class:`~granfric.simulation.contract.HybridMethod`'s run (scipy's solvers),
+    with its statistics and event residuals."""
     p = problem.params
     stats: dict = {"method": method, "inertia": problem.inertia, "stick": problem.stick,
                    "stress_coupled": problem.coupled,
@@ -291,24 +169,11 @@ def _kernel_result(problem: Problem, drive: Drive, method: str, choice: dict, tr
                      status_code=traj.status, extrema=traj.extrema, drive=drive)
 
 
-def _run_kernels(params: ModelParams, t_end: float, *, y0, perturbation: float, drive: Drive, inertia: bool,
-                 stick: bool, method: str, spec: RunSpec, t_eval, max_steps: int, partial: bool, on_range: str,
-                 t_wall: float) -> SimResult:
-    """One run of :func:`simulate` of the paper's model (``lzh``, ``lzh-coupled``) on the paper's kernels."""
-    if not isinstance(params, Params):
-        params = Params(**{name: params[name] for name in PAPER_NAMES if name in params})
-    problem = _problem(params, t_end, y0, drive, inertia, stick, t_eval, max_steps, perturbation)
-    name, choice = _kernel_choice(problem, method)
-    traj = implementation(name).run(problem, spec)
-    return _checked_result(problem, drive, name, choice, traj, None if name == "rk4" else spec.rtol, partial,
-                           on_range, t_wall)
-
-
 def _checked_result(problem: Problem, drive: Drive, name: str, choice: dict, traj: Trajectory, rtol: float | None,
                     partial: bool, on_range: str, t_wall: float) -> SimResult:
     """The :class:`SimResult` of ``traj``: :class:`IntegrationError` if it stopped early (unless ``partial``),
     then the range check of its samples and extrema (``rtol`` None: a fixed step)."""
-    res = _kernel_result(problem, drive, name, choice, traj, t_wall)
+    res = _hybrid_result(problem, drive, name, choice, traj, t_wall)
     if not res.complete and not partial:
         raise IntegrationError(f"{name}: {res.status}; t_end = {problem.t_end:.6g} s not reached "
                                "(pass partial=True to get the partial result)")
@@ -355,24 +220,21 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         None: ``m > 0``.  False: the quasi-static system (m = 0, v from the force balance ``k s = F(v, q)``;
         Eq. 2 with m = 0 for the paper's model), for every model.
     stick : bool
-        Hybrid stick phase on (default).  False: no events, v may go negative (every model with inertia, the
-        paper's also quasi-static; module docstring).
+        Hybrid stick phase on (default).  False: no events, v may go negative (with inertia; module docstring).
     method : {"auto", "dp8", "rodas4", "radau5", "rk4", "rk45", "dop853", "radau", "bdf"}
-        See :data:`METHODS` and the routes and the auto rule in the module docstring: the paper's model
-        runs those of :data:`ON_PAPER_KERNELS` on its kernels, every model the engine's (``"rk4"`` among them)
-        and scipy's (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``: scipy's solvers on the model's compiled
-        functions) otherwise.
+        See :data:`METHODS` and the routes and the auto rule in the module docstring: the engine's
+        (``"rk4"`` among them) and scipy's (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``: scipy's solvers on
+        the model's compiled functions), for every model.
     dt : float, optional
-        RK4 step (s); default :func:`default_dt` for the paper's model, for every other model the same rule
-        on the compiled Jacobian's eigenvalues at steady sliding and at ``y0``
-        (:func:`~granfric.simulation.engine_run.rk4_step`).  Ignored by other methods.
+        RK4 step (s); default the rule of :func:`default_dt` on the compiled Jacobian's eigenvalues at steady
+        sliding, at ``y0`` and at rest sliding at V (:func:`~granfric.simulation.engine_run.rk4_step`; the
+        paper's model: :func:`default_dt`).  Ignored by other methods.
     rtol, atol : float
         Adaptive methods' tolerances, recorded in ``stats``; atol (scalar or per column) default
-        ``rtol`` times the scales of the columns (the paper's kernels: ``(F_0/k, V, z_m)``; off them steady
-        sliding's ``|s|``, ``V`` and the range's width ``z_m``).
+        ``rtol`` times the scales of the columns
+        (:func:`~granfric.simulation.engine_run.default_atol`; lzh: ``(max(|s_c|, F_0/k), V, z_m)``).
     max_step : float
-        Largest step (s) of the engine's steppers and of scipy's solvers off the paper's kernels (the paper's
-        kernels refuse a finite one).
+        Largest step (s) of the engine's steppers and of scipy's solvers.
     max_steps : int
         Step budget; when exhausted the run stops (see ``partial``).
     n_out : int, optional
@@ -412,14 +274,6 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
     drive, inertia = _check_drive(params, drive, inertia)
     t_eval = _output_times(t_eval, n_out, t_end)
     on_range = on_range or ("raise" if stick else "warn")
-    if _on_paper_kernels(params, method, inertia):
-        if max_step != math.inf:
-            raise ParameterError(f"max_step = {max_step!r} s: the paper's kernels, which run model "
-                                 f"{params.model.name!r} with method {method!r}, take no bound on the step")
-        spec = RunSpec(dt=dt, rtol=rtol, atol=atol, check_stability=bool(check_stability))
-        return _run_kernels(params, t_end, y0=y0, perturbation=float(perturbation), drive=drive, inertia=inertia,
-                            stick=bool(stick), method=method, spec=spec, t_eval=t_eval, max_steps=int(max_steps),
-                            partial=bool(partial), on_range=on_range, t_wall=t_wall)
     if method not in ENGINE_METHODS and method not in SCIPY_METHODS:
         raise ParameterError(f"method {method!r}: model {params.model.name!r} runs on the compiled engine, with the "
                              f"methods {', '.join(ENGINE_METHODS)}, or with scipy's {', '.join(SCIPY_METHODS)}")
@@ -436,11 +290,3 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
                       rtol=float(rtol), atol=atol, grid=t_eval, max_step=max_step, max_steps=int(max_steps),
                       partial=bool(partial), on_range=on_range, t_wall=t_wall, inertia=inertia, stick=bool(stick),
                       dt=dt, check_stability=bool(check_stability))
-
-
-def _on_paper_kernels(params: ModelParams, method: str, inertia: bool) -> bool:
-    """True where :func:`simulate` runs on the paper's generated kernels: the quasi-static runs (``inertia``
-    False) of the paper's model files (:data:`PAPER_MODELS`) with a method of :data:`ON_PAPER_KERNELS`
-    (module docstring: why those).
-    """
-    return not inertia and params.model.name in PAPER_MODELS and method in ON_PAPER_KERNELS

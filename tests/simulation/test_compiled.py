@@ -19,7 +19,6 @@ from granfric.model.params import ParameterError
 from granfric.simulation.batch import simulate_batch
 from granfric.simulation.between import known_states
 from granfric.simulation.codes import VTOL_REL
-from granfric.simulation.integrate import ON_PAPER_KERNELS
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import compacted_threshold
@@ -151,9 +150,8 @@ def test_batch_points_are_the_single_runs(method):
         ys = np.concatenate([ys[tk >= 0.5 * t_end], np.column_stack([edges.s, edges.v, edges.z])])
         want = {"spring_force_max": p.k * ys[:, 0].max(), "spring_force_min": p.k * ys[:, 0].min(),
                 "v_max": ys[:, 1].max()}
-        for key, value in want.items():     # the same kernels to round-off; dp8's single run is the engine's
-            assert abs(out[key][i] - value) <= (1e-12 if method in ON_PAPER_KERNELS else GLOBAL_RTOLS * rtol) \
-                * abs(value), (i, key)
+        for key, value in want.items():     # the batch's kernels against the engine's single run
+            assert abs(out[key][i] - value) <= GLOBAL_RTOLS * rtol * abs(value), (i, key)
         if np.isfinite(one["period"] or np.nan):
             assert abs(out.period[i] - one["period"]) <= GLOBAL_RTOLS * rtol * one["period"], i
     assert np.all(np.isnan(out.dt))

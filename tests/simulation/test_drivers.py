@@ -12,7 +12,6 @@ import pytest
 from _fresh import loaded_after
 
 import granfric.simulation.batch as batch_mod
-import granfric.simulation.integrate as integ
 import granfric.simulation.sliding as sliding
 import granfric.simulation.stiffness as stiff
 from granfric import Drive, ParameterError, fixed_point_state, preset, simulate, simulate_batch, summarize
@@ -260,7 +259,6 @@ def test_model_reaches_kernels_for_and_the_jacobian(monkeypatch):
             return real(params, y, inertia, model=model)
         return nj
 
-    monkeypatch.setattr(integ, "kernels_for", kf)
     monkeypatch.setattr(batch_mod, "kernels_for", kf)
     monkeypatch.setattr(stiff, "numeric_jacobian", spy(real_nj_s))
 

@@ -40,17 +40,12 @@ SAMPLE_TOLS = 10.0
 #: the same inside stick-slip or a ringing response, where a sample inherits the error of the phase times its
 #: rate (measured: lzh dry 91-231 in v, the slip law after a velocity step 22-190 in v)
 PHASE_TOLS = 500.0
-#: largest |k s - F(v, q)| while sliding, in tolerances of the force scale (measured: lzh dry 0.9-8.2 with rodas4
-#: and radau5 and with dp8 at rtol 1e-7 and below, each slip starting again on the balance; lzh wet and rate-state
-#: 0.0002-0.16)
-BALANCE_TOLS = 10.0
-#: runs known to exceed BALANCE_TOLS (none in the table below).  dp8 on lzh dry at rtol 1e-6 may accept one step
-#: across the fast slip's peak of v (z near z_m, where F_v = nu (z_m - z)/R nearly vanishes and dv/dt is large)
-#: whose error norm is below 1 while the force balance jumps: whether it does turns on round-off.  Measured at
-#: k = 135 N/m: 768 tolerances (t = 24.17 s) with the generated fields dividing by the parameters, 1.46 with them
-#: multiplying by the reciprocals (the same atol of s, rtol F_0/k); 6.4 on the former atol rtol |s_c|.  At
-#: k = 120 N/m, outside the table, 15.4-15.6 with either: DOP853's error estimate misses such a step there.
-BALANCE_FAILS: set = set()
+#: largest |k s - F(v, q)| while sliding, in tolerances of the force scale.  Each model of the table has a
+#: closed-form force-balance velocity, so the reduced field is evaluated there and v is set back on the balance
+#: after every accepted step: the samples of those steps keep it to round-off (0.8-7 eps of the force scale
+#: at rtol 1e-10); the located events and extrema are states of sub-steps from such a state, within 1.3e-4
+#: tolerances (measured: lzh dry dp8 at rtol 1e-6; 2.7e-6 radau5, 2.6e-7 rodas4)
+BALANCE_TOLS = 1e-3
 
 
 class ForceBalance:
@@ -320,19 +315,15 @@ def _balance_params():
                                    ("rate-state-two", "lab", 450.0, 2000.0)):
         for method in ("dp8", "rodas4", "radau5"):
             for rtol in (1e-6, 1e-10):
-                marks = [pytest.mark.xfail(strict=True, reason="DOP853's error estimate misses one step across the "
-                                           "fast slip (BALANCE_FAILS)")] if (name, method, rtol) in BALANCE_FAILS \
-                    else []
-                out.append(pytest.param(name, preset, k, t_end, method, rtol, marks=marks,
+                out.append(pytest.param(name, preset, k, t_end, method, rtol,
                                         id=f"{name}-{preset}-{k}-{t_end}-{method}-{rtol:g}"))
     return out
 
 
 @pytest.mark.parametrize(("name", "preset", "k", "t_end", "method", "rtol"), _balance_params())
 def test_the_force_balance_is_kept_while_sliding(name, preset, k, t_end, method, rtol):
-    """k s - F(v, q) is a first integral of the reduced field: 0 within a few tolerances of the force scale
-    (lzh: 33 stick-slip cycles; ageing at 1.1 k_c: a decaying oscillation; two states at k = 450 N/m: a
-    growing one, 10 % in v)."""
+    """v is kept on the force balance k s = F(v, q) while sliding (BALANCE_TOLS; lzh: 33 stick-slip cycles;
+    ageing at 1.1 k_c: a decaying oscillation; two states at k = 450 N/m: a growing one, 10 % in v)."""
     model = load_model(name)
     p = model.values(preset, m=0.0, k=k)
     y0 = "rest" if model.can_stick else "steady"

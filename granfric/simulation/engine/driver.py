@@ -250,7 +250,8 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
 
     ``cf``: the compiled functions (a :class:`CompiledField`, or the augmented functions of
     :mod:`~granfric.simulation.engine.variational`, with the same attributes); ``jump``: the driver's
-    jump at events (default :func:`~granfric.simulation.engine.hybrid.no_jump`, a plain run).
+    jump at events (default :func:`~granfric.simulation.engine.hybrid.no_jump`, a plain run; a quasi-static
+    reduction whose functions have ``project``: that, called after each accepted sliding step as well).
 
     ``lo``, ``hi``: bounds of the state; the run stops at the first step outside them (default none).
     ``section``: ``(v_level, count, t_after)``: the run ends at the ``count``-th upward crossing of
@@ -266,6 +267,9 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
     fixed_dt = _fixed_dt(st, dt)
     step, rest_step = _steppers(cf, st, np.size(y0))
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf)
+    mode = stick_mode(cf.model.can_stick, stick)
+    if jump is None and hasattr(cf, "project"):          # a quasi-static reduction kept on its force balance
+        jump, mode = cf.project, mode + H.PROJECT_V
     jump = first_class(H.no_jump if jump is None else pointer_form(jump))
     grid = np.empty(0) if t_eval is None else np.ascontiguousarray(np.ravel(t_eval), dtype=float)
     par, y0, atol = (np.ascontiguousarray(np.ravel(x), dtype=float) for x in (par, y0, atol))
@@ -285,7 +289,7 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
         counts = np.zeros(N_COUNTS, dtype=np.int64)
         info = np.zeros(H.N_INFO, dtype=np.int64)
         t_last = hybrid(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release, jump,
-                        first_class(H.no_rest_run), first_class(H.no_slide_run), stick_mode(cf.model.can_stick, stick),
+                        first_class(H.no_rest_run), first_class(H.no_slide_run), mode,
                         par, y0, int(phase0), float(t_end), float(rtol), atol, float(h_max), fixed_dt, seg_t, seg_V,
                         float(hold_from), grid, float(vtol), int(max_steps), lo, hi, sec_v, sec_n, sec_t0, out_t, out_y,
                         out_ph, ev_t, ev_k, ev_y, ev_r, counts, info, _NO_ACC)

@@ -69,6 +69,13 @@ shortened only to end on a drive boundary or the hold, and the next one starts
 ``dt`` after a located event; no step is rejected, and a state or field that
 is not finite stops the run (``ST_NONFINITE``).
 
+A ``stick_mode`` plus :data:`PROJECT_V` projects the state after each accepted
+sliding step without an event: ``jump(JUMP_PROJECT, y, par, V)`` sets v back on
+the force balance of a quasi-static reduction whose reduced field is evaluated
+at the balance's velocity (``project_ptr`` of
+:mod:`~granfric.simulation.engine.field_code`), before the step's samples are
+taken; the fused loops of a batch point do not project.
+
 At a stick, a release and (for a model that can stick) the hold, once the
 driver has set ``v = 0``, it calls ``jump(kind, y, par, V)`` (``V`` the drive
 velocity of the phase that ends): :func:`no_jump` for a plain run, the
@@ -127,6 +134,7 @@ from granfric.simulation.engine.signatures import (
     IVEC,
     JACOBIAN,
     JUMP,
+    JUMP_PROJECT,
     JUMP_SIG,
     MAT,
     SCALAR,
@@ -168,6 +176,7 @@ __all__ = [
     "NO_EVENTS",
     "N_ACC",
     "N_INFO",
+    "PROJECT_V",
     "ST_CANNOT_STICK",
     "ST_RANGE",
     "X_S_MAX",
@@ -192,6 +201,9 @@ ST_CANNOT_STICK = 6
 #: (a model whose static friction is not finite), the tie rule decides between sticking and sliding on (a model
 #: that can stick), or nothing (the continuation without events: no stick and no grazing event)
 CANNOT_STICK, CAN_STICK, NO_EVENTS = 0, 1, 2
+#: added to ``stick_mode``: after each accepted sliding step the driver calls ``jump(JUMP_PROJECT, y, par, V)``,
+#: which sets v back on an algebraic constraint (the force balance of a quasi-static reduction)
+PROJECT_V = 4
 #: status: a state variable left the bounds ``[lo, hi]`` given to the run (its last sample is outside)
 ST_RANGE = 7
 #: entries of the ``info`` array: status, samples written, events written, steps, rejected steps, sub-steps
@@ -795,8 +807,10 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
     accumulator and whose ``rest_run`` takes them (:func:`_fused_rest_steps`), to the model's loop at rest.
     """
     n = y.size
-    can_stick = stick_mode == CAN_STICK
-    events = stick_mode != NO_EVENTS
+    project = stick_mode >= PROJECT_V
+    mode = stick_mode - PROJECT_V if project else stick_mode
+    can_stick = mode == CAN_STICK
+    events = mode != NO_EVENTS
     yp, fp, y1p, f1p, ysp, fsp = vec_ptr(y), vec_ptr(f), vec_ptr(y1), vec_ptr(f1), vec_ptr(ys), vec_ptr(fs)
     parp, atolp, cntp, infop = vec_ptr(par), vec_ptr(atol), vec_ptr(counts), vec_ptr(info)
     nb = block_structure(n, atol)
@@ -894,6 +908,8 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
             tau = ht
             _pcopy(ysp, y1p, n)
             _pcopy(fsp, f1p, n)
+            if project and phase == SLIDE:
+                jump(JUMP_PROJECT, ysp, parp, V)
         # samples of the piece (t, t_next]
         t_next = tb if (at_boundary and not event) else t + tau
         if grid:

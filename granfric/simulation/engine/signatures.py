@@ -66,9 +66,10 @@ from numba.core.types.function_type import CompileResultWAP
 from granfric.simulation.engine.pointers import row_ptr, vec_ptr
 
 __all__ = ["C_FIELD", "C_JAC", "C_LU", "DPTR", "FIELD", "FIELD_ARRAY_SIG", "FIELD_SIG", "IPTR", "JACOBIAN",
-           "JACOBIAN_ARRAY_SIG", "JACOBIAN_SIG", "JUMP", "JUMP_ARRAY_SIG", "JUMP_SIG", "MAT", "N_COUNTS", "SCALAR",
-           "SCALAR_ARRAY_SIG", "SCALAR_SIG", "STEP", "STEP_SIG", "VEC", "WORK_ROWS", "ArrayStepper", "block_structure",
-           "compiled", "compiled_entry", "first_class", "on_first_use", "pointer_form"]
+           "JACOBIAN_ARRAY_SIG", "JACOBIAN_SIG", "JUMP", "JUMP_ARRAY_SIG", "JUMP_PROJECT", "JUMP_SIG", "MAT",
+           "N_COUNTS", "SCALAR", "SCALAR_ARRAY_SIG", "SCALAR_SIG", "STEP", "STEP_SIG", "VEC", "WORK_ROWS",
+           "ArrayStepper", "block_structure", "compiled", "compiled_entry", "first_class", "on_first_use",
+           "pointer_form"]
 
 #: a contiguous vector and matrix of doubles, a vector of integers
 VEC = types.float64[::1]
@@ -86,6 +87,9 @@ FIELD = types.FunctionType(FIELD_SIG)
 JACOBIAN = types.FunctionType(JACOBIAN_SIG)
 SCALAR = types.FunctionType(SCALAR_SIG)
 JUMP = types.FunctionType(JUMP_SIG)
+#: the ``kind`` of a jump call after each accepted sliding step of a run whose state is projected back onto an
+#: algebraic constraint (the force balance of a quasi-static reduction, ``project_ptr`` of a model's functions)
+JUMP_PROJECT = 6
 
 #: the array forms, called from Python
 FIELD_ARRAY_SIG = types.void(VEC, VEC, types.float64, VEC)
