@@ -241,8 +241,9 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         ``n_out`` equally spaced samples on [0, t_end] (both ends included).
     t_eval : array_like, optional
         Sorted output times in [0, t_end] (overrides n_out).  Without either: every
-        step (rk4: at most 2e6, evenly strided steps; on the engine evenly spaced times,
-        :data:`~granfric.simulation.engine_run.RK4_MAX_SAMPLES`) plus every transition.
+        step plus every transition; an rk4 run of more than
+        :data:`~granfric.simulation.engine_run.RK4_MAX_SAMPLES` steps is sampled at that many equally spaced
+        times instead (its transitions, with their states, are in ``events``).
     check_stability : bool
         rk4 with a given ``dt``: refuse a step outside the RK4 stability region (:func:`check_rk4_step`;
         on the engine a :class:`ParameterError` naming ``dt`` and its bound).

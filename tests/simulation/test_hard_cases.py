@@ -273,13 +273,14 @@ def test_thousand_stick_slip_cycles_keep_period_and_invariants():
     P = np.diff(slips[2:])
     ref = summarize(simulate(DRY, 12.0, method="dop853", rtol=1e-12))["period"]
     assert np.all(np.abs(P - ref) <= 1e-9 * ref), (P.min(), P.max(), ref)
-    # the state at the slip events repeats (no drift): s on the threshold, z from the stick phase
-    i = np.searchsorted(r.t, slips[2:])
-    s_slip, z_slip = r.s[i], r.z[i]
+    # the state at the slip events repeats (no drift): s on the threshold, z from the stick phase (the run's
+    # 3.5e7 steps are sampled at RK4_MAX_SAMPLES equally spaced times; the events carry their states)
+    y_slip = np.array([e.y for e in r.events if e.kind == "slip"])[2:]
+    s_slip, z_slip = y_slip[:, 0], y_slip[:, 2]
     assert np.ptp(s_slip) <= 1e-9 * abs(s_slip).max()
     assert np.ptp(z_slip) <= 1e-9 * DRY.z_m
     # over whole cycles the slider moves exactly as the drive: x(slip_n) - x(slip_0) = V (t_n - t_0)
-    x = r.x[i]
+    x = DRY.V * slips[2:] - s_slip
     assert np.allclose(x - x[0], DRY.V * (slips[2:] - slips[2]), rtol=0, atol=1e-9 * DRY.V * T)
     # the batch kernel integrates the same 1000 cycles alike
     b = simulate_batch(DRY, T)
