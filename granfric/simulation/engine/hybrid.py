@@ -233,6 +233,8 @@ _KIND_Q = 6
 #: the event kinds of :func:`_value` that :func:`_locate` is called with by name: v, minus the acceleration, minus
 #: the release function, the section; int64 values, not literals (numba compiles a function once per literal)
 _K_V, _K_VMIN, _K_RELEASE, _K_SECTION = np.int64(0), np.int64(1), np.int64(2), np.int64(3)
+#: the columns of s and v as int64 (a literal argument would compile the callee once per literal)
+_COL_S, _COL_V = np.int64(0), np.int64(1)
 
 
 def extremum_code(column: int, maximum: bool) -> int:
@@ -514,7 +516,7 @@ def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx,
     if f[1] > 0.0 > fs[1] or f[1] < 0.0 < fs[1]:
         vmax = f[1] > 0.0
         kind, fa, fb = (4, f[1], fs[1]) if vmax else (1, -f[1], -fs[1])
-        tx = _hermite_extremum(y, f, ys, fs, tau, 1, rtol, atol, yx)
+        tx = _hermite_extremum(y, f, ys, fs, tau, _COL_V, rtol, atol, yx)
         if tx < 0.0:
             tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work, counts,
                          info, t, 0.0)
@@ -522,7 +524,7 @@ def _extrema(step, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, yx, fx,
     if y[1] < V <= ys[1] or y[1] > V >= ys[1]:
         smax = y[1] < V
         kind, fa, fb = (3, V - y[1], V - ys[1]) if smax else (5, y[1] - V, ys[1] - V)
-        tx = _hermite_extremum(y, f, ys, fs, tau, 0, rtol, atol, yx)
+        tx = _hermite_extremum(y, f, ys, fs, tau, _COL_S, rtol, atol, yx)
         if tx < 0.0:
             tx = _locate(kind, step, F, J, release, y, f, par, V, 0.0, fa, tau, fb, rtol, atol, yx, fx, work, counts,
                          info, t, V)
