@@ -184,10 +184,14 @@ def _body(names: _Names, exprs: list[sp.Expr], targets: list[str], uses_state: b
     return lines
 
 
-def _function(name: str, sig: str, args: str, doc: str, lines: list[str]) -> str:
+def _function(name: str, sig: str, args: str, doc: str, lines: list[str], first_use: bool = False) -> str:
+    """The source of the numba function ``name`` of the signature ``sig`` (compiled at the module's import, or,
+    ``first_use``, when a run first asks for it: :func:`~granfric.simulation.engine.signatures.on_first_use`)."""
     doc = textwrap.fill(doc, _DOC_WIDTH - 4, subsequent_indent="    ")
     body = "\n".join(f"    {ln}" for ln in lines) or "    pass"
-    return (f'@njit({sig}, cache=True, error_model="numpy")\n'
+    decorator = (f'@on_first_use({sig})\n@njit(cache=True, error_model="numpy")\n' if first_use else
+                 f'@njit({sig}, cache=True, error_model="numpy")\n')
+    return (f"{decorator}"
             f"def {name}({args}):\n"
             f'    """{doc}"""\n{body}\n')
 
@@ -281,7 +285,7 @@ def _rk4(name: str, names: _Names, exprs, what: str) -> str:
     kernel = _function(f"rk4_{name}_ptr", "STEP_SIG", "field, jacobian, n, nb, y0, f0, par, V, h, rtol, atol, y1, "
                        "f1, work, ldw, counts", f"One RK4 step of {what[0].lower() + what[1:]} of model "
                        f"{names.model.name!r} (rk4_kernel's arithmetic, the field written in; field is not called).",
-                       lines)
+                       lines, first_use=True)
     return f"{helper}\n\n{kernel}"
 
 
@@ -313,7 +317,7 @@ def _fixed_step_loop(names: _Names, name: str, args: str, doc: str, setup: list[
     lines += ["stats[RUN_T], stats[RUN_PENDING] = t, pending",
               "stats[RUN_SMIN], stats[RUN_SMAX], stats[RUN_VMIN], stats[RUN_VMAX] = s_lo, s_hi, v_lo, v_hi",
               "return k"]
-    return _function(name, name.upper().replace("_PTR", "_SIG"), args, doc, lines)
+    return _function(name, name.upper().replace("_PTR", "_SIG"), args, doc, lines, first_use=True)
 
 
 def _rest_run(names: _Names) -> str:
@@ -427,7 +431,8 @@ def field_source(model: Model) -> str:
         "from granfric.simulation.engine.pointers import row_ptr, vec_ptr\n"
         "from granfric.simulation.engine.rk4 import SLIDE_RUN_SIG\n"
         "from granfric.simulation.engine.signatures import C_FIELD, FIELD_ARRAY_SIG, FIELD_SIG, JACOBIAN_ARRAY_SIG, "
-        "JACOBIAN_SIG, JUMP_ARRAY_SIG, JUMP_PROJECT, JUMP_SIG, SCALAR_ARRAY_SIG, SCALAR_SIG, STEP_SIG\n",
+        "JACOBIAN_SIG, JUMP_ARRAY_SIG, JUMP_PROJECT, JUMP_SIG, SCALAR_ARRAY_SIG, SCALAR_SIG, STEP_SIG, "
+        "on_first_use\n",
         f"PARAMETERS = {tuple(model.parameter_names)!r}",
         f"STATE = {('s', 'v', *model.state)!r}\n\n",
         _vector("slide", names, slide, "The sliding field"),
