@@ -1,15 +1,16 @@
-"""Benchmark: the engine's RK4 batch (``driver.run_batch``, method ``rk4``) against the paper's RK4 batch.
+"""Benchmark: :func:`granfric.simulate_batch` against the engine's RK4 batch it runs (``driver.run_batch``).
 
 Run:  python benchmarks/bench_engine_batch.py [--n 20] [--t-end 20] [--repeat 3]
 
 The ``dry_fit`` preset on an ``n x n`` grid in (V, k), log-spaced V in [20, 400] um/s and k in
 [50, 400] N/m, each point from rest (compacted, unstretched) for ``--t-end`` s at the fixed step
 ``default_dt`` of the base point: the ``lzh`` model file through
-:func:`granfric.simulation.engine.driver.run_batch` and the paper's kernels through
-:func:`granfric.simulation.batch.simulate_batch` (``start="rest"``), called in turn, best of
+:func:`granfric.simulation.engine.driver.run_batch` alone (the compiled batch, with the section at V that
+``simulate_batch`` counts) and through :func:`granfric.simulation.batch.simulate_batch`
+(``start="rest"``: the per-point setup, the same compiled batch, the verdicts), called in turn, best of
 ``--repeat`` after a warm-up call of each (compilation is not counted).  Printed: both wall times, the
-speed ratio paper time / engine time (the engine's share of the paper's speed; the target is >= 0.95), the
-same in CPU time (of all threads: less of the other processes' load on a shared machine),
+ratio ``simulate_batch`` time / batch time (the cost of the setup and the verdicts around the compiled
+call), the same in CPU time (of all threads: less of the other processes' load on a shared machine),
 and the largest relative difference of the mean periods of the points both call periodic.
 
 The threads (``--threads``, default numba's) are measured as well: each call's CPU time per thread (Linux's
@@ -45,11 +46,13 @@ def _grid(n: int) -> tuple[np.ndarray, np.ndarray]:
 def _engine(cf, model, V, k, t_end, dt):
     pars = np.array([cf.pack(model.values("dry_fit", V=v, k=kk)) for v, kk in zip(V, k)])
     y0s = np.zeros((V.size, 3))
+    t_from = 0.5 * t_end
     return lambda: driver.run_batch(cf, pars, y0s, STUCK, t_end, "rk4", 1e-8, 1e-12, np.array([0.0]), V, dt=dt,
-                                    vtol=VTOL_REL * V, t_from=0.5 * t_end)
+                                    vtol=VTOL_REL * V, t_from=t_from, t_mid=0.5 * (t_from + t_end),
+                                    section=(V, t_from))
 
 
-def _paper(V, k, t_end, dt):
+def _batch(V, k, t_end, dt):
     base = preset("dry_fit")
     return lambda: simulate_batch(base, np.full(V.size, t_end), dt=np.full(V.size, dt), start="rest", V=V, k=k)
 
@@ -107,7 +110,7 @@ def main() -> None:
     cf = compiled_field(model)
     V, k = _grid(args.n)
     dt = default_dt(preset("dry_fit"), args.t_end)
-    fe, fp = _engine(cf, model, V, k, args.t_end, dt), _paper(V, k, args.t_end, dt)
+    fe, fp = _engine(cf, model, V, k, args.t_end, dt), _batch(V, k, args.t_end, dt)
     re, rp = fe(), fp()
     te = tp = ce = cp = np.inf
     the: list[dict[str, float]] = []
@@ -122,10 +125,10 @@ def main() -> None:
     both = np.isfinite(re.column("period")) & np.isfinite(rp.period)
     diff = np.max(np.abs(re.column("period")[both] / rp.period[both] - 1)) if both.any() else np.nan
     print(f"dry_fit {args.n} x {args.n} (V, k), {args.t_end:g} s, rk4 dt = {dt:.3g} s, best of {args.repeat}: "
-          f"engine {te:.3f} s, paper {tp:.3f} s, speed ratio paper / engine {tp / te:.2f} (CPU time, all threads: "
-          f"engine {ce:.3f} s, paper {cp:.3f} s, ratio {cp / ce:.2f}); periods of "
+          f"engine batch {te:.3f} s, simulate_batch {tp:.3f} s, ratio simulate_batch / batch {tp / te:.2f} (CPU "
+          f"time, all threads: batch {ce:.3f} s, simulate_batch {cp:.3f} s, ratio {cp / ce:.2f}); periods of "
           f"{int(both.sum())} points within {diff:.2e}")
-    print(f"engine: {_split(the)}; paper: {_split(thp)}; load average at the end {os.getloadavg()[0]:.2f}")
+    print(f"batch: {_split(the)}; simulate_batch: {_split(thp)}; load average at the end {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

@@ -1,9 +1,9 @@
 """Compile the LZH2000 kernels into numba's on-disk cache before the test suite, in parallel.
 
 On an empty cache (CI) numba compiles each kernel entry point on its first call, one after the other
-in the test process: the fixed-step RK4 trajectory, the adaptive trajectory (dp8 and rodas4), the
-RK4 and the adaptive batches, and the engine of model files (its driver, batch, steppers and the
-sensitivities' block steppers, which each test worker would otherwise compile on its own).  This
+in the test process: the fixed-step RK4 trajectory, the adaptive trajectory (dp8 and rodas4), and the
+engine of model files (its driver, batch, steppers and the sensitivities' block steppers, which each
+test worker would otherwise compile on its own), which also runs :func:`granfric.simulate_batch`.  This
 script compiles them in two processes at once (:data:`CHAINS`, one per core), each group through the
 public API with the same argument types the tests pass, into the cache the tests read
 (``GRANFRIC_CACHE_DIR``, the tests' ``.granfric_cache/tests`` by default, see
@@ -38,22 +38,15 @@ def _adaptive() -> None:
     simulate(preset("dry"), 0.5, method="rodas4")
 
 
-#: the batches get t_end per point: the kernels then see it as the read-only view the scenes and
-#: most tests pass (a scalar t_end over several points is a writable copy, another numba signature)
 def _batch() -> None:
+    """:func:`granfric.simulate_batch` of the paper's model with rk4 and dp8 (the engine batch, compiled by the
+    engine group before it: what is left is the paper's RK4 step rule and the fixed point)."""
     import numpy as np
 
     from granfric import preset
     from granfric.simulation.batch import simulate_batch
-    simulate_batch(preset("dry"), np.full(2, 0.5), k=np.array([500.0, 2000.0]))
-
-
-def _batch_adaptive() -> None:
-    import numpy as np
-
-    from granfric import preset
-    from granfric.simulation.batch import simulate_batch
-    simulate_batch(preset("dry"), np.full(2, 0.5), method="dp8", k=np.array([500.0, 2000.0]))
+    for method in ("rk4", "dp8"):
+        simulate_batch(preset("dry"), 0.5, method=method, start="fixed_point", k=np.array([500.0, 2000.0]))
 
 
 #: the engine's modules whose marked functions the engine group compiles whether or not its runs call them
@@ -90,14 +83,11 @@ def _engine() -> None:
 
 
 #: the kernel groups in two chains, one per process: a group loads from the cache the compiled helpers it
-#: shares with a group that ran before it (the RK4 batch those of the RK4 trajectory, the adaptive batch, last in
-#: the RK4 chain, those of the adaptive trajectory, which the other chain compiled long before) instead of
-#: compiling them again.  The groups took (empty caches, 2 cores shared with another job at load 3-4.5) rk4
-#: 268.9 s, batch 73.5 s, adaptive 94.5 s, batch-adaptive 36.6 s, engine 310.5 s: chains of 379 s and 405 s
-#: (342 s and 442 s with the adaptive batch after the adaptive trajectory in one chain)
-CHAINS = (("rk4", "batch", "batch-adaptive"), ("adaptive", "engine"))
-GROUPS = {"rk4": _rk4, "batch": _batch, "adaptive": _adaptive, "batch-adaptive": _batch_adaptive,
-          "engine": _engine}
+#: shares with a group that ran before it (the batch, after the engine, its driver and batch) instead of
+#: compiling them again.  The paper's groups took (empty caches, 2 cores shared with another job at load
+#: 3-4.5) rk4 268.9 s, adaptive 94.5 s, engine 310.5 s
+CHAINS = (("rk4", "adaptive"), ("engine", "batch"))
+GROUPS = {"rk4": _rk4, "adaptive": _adaptive, "engine": _engine, "batch": _batch}
 
 
 def _warm(chain: tuple[str, ...]) -> list[tuple[str, float]]:

@@ -1,45 +1,78 @@
-"""Many parameter points at once: the compiled batch kernels and their per-point summaries.
+"""Many parameter points at once on the compiled engine, and their per-point summaries.
 
-Each point is integrated with the fixed-step hybrid RK4 of
-:func:`granfric.simulate` (``method="rk4"``, constant drive), or with one of
-its compiled adaptive methods at a tolerance (``"dp8"``, ``"rodas4"``:
-``run_batch_adaptive``, the same trajectory as ``simulate``), and measured on
-the fly on the window of :func:`granfric.summarize` (same transient): the
-kernel returns the raw window measurements (at rest in the late half, the v
-amplitudes of both halves counting the located extrema, the extremes), no
-trajectory is stored, and every point is classified here by the one rule,
-:func:`granfric.simulation.regime.decide`.  The points run in parallel (numba
-``prange``), the costliest first, with a dynamic schedule.
+Each point of any model (the paper's ``Params`` too; its quasi-static points excepted) is the run
+:func:`granfric.simulate` makes on the engine (constant drive, the hybrid
+driver :func:`~granfric.simulation.engine.hybrid.run_hybrid`) with the fixed-step
+RK4 (``method="rk4"``) or a compiled adaptive method at a tolerance (``"dp8"``,
+``"rodas4"``, ``"radau5"``), all points in one compiled parallel call per model
+file and inertia (:func:`granfric.simulation.engine.driver.run_batch`, a
+dynamic schedule, the costliest points first).  No trajectory is stored: the
+engine folds each point into its summary row (columns ``S_*`` of
+:mod:`granfric.simulation.engine.batch`) over the window of
+:func:`granfric.summarize` (same transient), and every point is classified here
+by the one rule, :func:`granfric.simulation.regime.decide`, on those
+measurements: at rest in the late half, the v amplitude of each half of the
+continuous solution (the samples, the located extrema and the states at the
+window's start and middle), the extremes.
+
+The RK4 step of a point is ``dt``, or :func:`~granfric.simulation.stiffness.default_dt`
+for the paper's model and the engine's rule (:func:`~granfric.simulation.engine_run.rk4_step`)
+for every other; the adaptive methods take ``atol`` of
+:func:`~granfric.simulation.engine_run.default_atol`, as :func:`granfric.simulate` on the engine.  A
+point whose state leaves the model's range goes on (a single run with ``on_range="warn"``): the
+quasi-static wet corner k = 1-30 N/m, where z reaches z_m and the fixed RK4 step passes the
+singularity of the force balance, stays stick-slip, as in the paper's diagrams
+(``tests/scenes/test_phase.py``); a range stop would leave 13 of its 28 points failed.
+
+The paper's model without inertia (m = 0, ``inertia=False``) runs on the paper's batch kernels
+(:mod:`granfric.simulation.batch_kernels`, which says why), with the methods ``"rk4"``, ``"dp8"``,
+``"rodas4"``.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
+from granfric.analysis.hopf import steady_values
 from granfric.model.params import PARAM_INFO, ParameterError, Params
-from granfric.simulation.codes import REG_FAILED, REGIME_NAMES, SLIDE, ST_OK, STATUS_NAMES, STUCK, VTOL_REL
-from granfric.simulation.kernels import kernels_for
-from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
+from granfric.model.spec import ModelParams
+from granfric.simulation.codes import REGIME_NAMES, ST_OK, STATUS_NAMES
+from granfric.simulation.engine import batch as B
+from granfric.simulation.engine import driver
+from granfric.simulation.engine import hybrid as H
+from granfric.simulation.engine_run import RunSetup, auto_choice, prepare_run, rest_state, rk4_step, state_bounds
+from granfric.simulation.regime import (
+    Window,
+    decide,
+    fixed_point_rate,
+    noise_floor,
+    roundoff_velocity,
+    velocity_noise,
+)
 from granfric.simulation.result import ItemAccess
 from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import check_rk4_step, default_dt, state_scales
+from granfric.simulation.stiffness import check_rk4_step, default_dt
 
 __all__ = ["BATCH_METHODS", "BATCH_STARTS", "BatchSummary", "simulate_batch"]
 
 #: accepted values of ``start=``
 BATCH_STARTS = ("rest", "fixed_point")
-#: the compiled adaptive methods of a batch, with the name of their stepper code in the kernels
-ADAPTIVE_STEPPERS = {"dp8": "M_DP8", "rodas4": "M_ROS4"}
-#: accepted values of ``method=``
-BATCH_METHODS = ("rk4", *ADAPTIVE_STEPPERS)
+#: accepted values of ``method=``: the engine's fixed-step RK4 and its adaptive steppers
+BATCH_METHODS = ("rk4", "dp8", "rodas4", "radau5")
+#: the model files of the paper's model, whose RK4 step is :func:`default_dt` and whose fixed point is
+#: :func:`fixed_point_state`
+PAPER_MODELS = ("lzh", "lzh-coupled")
 #: with a progress bar, the points are split into about this many chunks
 PROGRESS_CHUNKS = 50
-#: ``n_slips`` where the kernel reports none (failed point)
+#: ``n_slips`` where the run reports none (failed point)
 _NO_COUNT = -1
 #: a stick fraction within this of 1 (summed step lengths) is at rest through the whole window
 _ALL_WINDOW = 1e-9
+#: the names of the engine's own stop codes, beside :data:`granfric.simulation.codes.STATUS_NAMES`
+_STATUS = {**STATUS_NAMES, H.ST_CANNOT_STICK: "v reached 0 (the model cannot stick)",
+           H.ST_RANGE: "state outside the model's range"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,10 +93,16 @@ class BatchSummary(ItemAccess):
         The sentence of the rule that decided the regime (or why the point failed).
     period, spring_force_min, spring_force_max, v_max : ndarray of float
         As in :func:`granfric.summarize` (s, N, N, m/s); NaN where undefined or failed.
-        The extremes count the located extrema of the continuous solution.
+        The extremes count the located extrema of the continuous solution.  The period is
+        that of the slips for stick-slip (of the sticks with fewer than two slips), of the
+        upward crossings of ``v = V`` (located) for an oscillation.
     n_slips : ndarray of int
         -1 where failed.
-    stick_fraction, z_min, z_max : ndarray of float
+    stick_fraction : ndarray of float
+        Time at rest in the window over its length (from the located sticks and slips).
+    z_min, z_max : ndarray of float
+        The range of the model's first state variable (the paper's z) over the window; NaN
+        where the model has none or the point failed.
     amp_early, amp_late : ndarray of float
         ``max v - min v`` over the early and the late half of the window (m/s),
         counting the located extrema and the states at the window's start and
@@ -71,7 +110,8 @@ class BatchSummary(ItemAccess):
     rest_late : ndarray of bool
         At rest, or a stick or slip, in the late half of the window.
     status : ndarray of str
-        "success" or the failure (:data:`granfric.simulation.codes.STATUS_NAMES`).
+        "success" or the failure (:data:`granfric.simulation.codes.STATUS_NAMES`, and the
+        engine's stops: v reached 0 in a model that cannot stick, a state outside the range).
     n_steps : ndarray of int
         Steps per point (accepted steps of the adaptive methods).
     dt : ndarray of float
@@ -126,16 +166,27 @@ class _Grid:
         """Number of points."""
         return self.t_end.size
 
-    def params(self, base: Params, i: int) -> Params:
+    def params(self, base: ModelParams, i: int) -> ModelParams:
         """The parameters of point ``i``."""
         return base.replace(**{nm: float(self.values[nm][i]) for nm in self.names}) if self.names else base
 
 
-def _check_options(overrides: dict, start: str, transient: float, method: str, rtol: float) -> None:
-    """Raise :class:`ParameterError` for an unknown parameter, start, method, a transient outside [0, 1), a bad rtol."""
-    unknown = sorted(set(overrides) - set(PARAM_INFO))
+def _names(params: ModelParams) -> tuple[str, ...]:
+    """The parameters an override may name: all ten of :data:`PARAM_INFO` for a ``Params``, else the model's."""
+    return tuple(PARAM_INFO) if isinstance(params, Params) else tuple(params.model.parameter_names)
+
+
+def _check_options(params, overrides: dict, start: str, transient: float, method: str, rtol: float) -> None:
+    """Raise :class:`ParameterError` for bad params, an unknown parameter, start or method, a transient outside
+    [0, 1), a bad rtol."""
+    if not isinstance(params, ModelParams):
+        raise ParameterError(f"params must be the ModelParams of a model (granfric.preset, Model.values), "
+                             f"got {type(params).__name__}")
+    valid = _names(params)
+    unknown = sorted(set(overrides) - set(valid))
     if unknown:
-        raise ParameterError(f"unknown parameter {unknown[0]!r}; valid parameters: {', '.join(PARAM_INFO)}")
+        raise ParameterError(f"unknown parameter {unknown[0]!r} of model {params.model.name!r}; valid parameters: "
+                             f"{', '.join(valid)}")
     if start not in BATCH_STARTS:
         raise ParameterError(f"start = {start!r}; valid values: {', '.join(BATCH_STARTS)}")
     if not (0.0 <= float(transient) < 1.0):
@@ -165,109 +216,190 @@ def _grid(t_end, dz, dt, overrides: dict) -> _Grid:
     return _Grid(shape=shape, names=names, values=values, t_end=te_f, dz=np.broadcast_to(dz_a, shape).ravel(), dt=dt_f)
 
 
-@dataclass(frozen=True, eq=False)
-class _Points:
-    """The kernel inputs of every point: packed parameters, flags, steps and initial states."""
-
-    pars: np.ndarray
-    qs: np.ndarray
-    coupled: np.ndarray
-    dt: np.ndarray
-    y0: np.ndarray
-    phase: np.ndarray
-    V: np.ndarray
-    params: list
-    inertia: list
+def _on_kernels(base: ModelParams, grid: _Grid, inertia) -> np.ndarray:
+    """Which points run on the paper's kernels (:mod:`granfric.simulation.batch_kernels`): those of the paper's
+    model without inertia."""
+    if inertia is True or base.model.name not in PAPER_MODELS:
+        return np.zeros(grid.n, dtype=bool)
+    if inertia is False:
+        return np.ones(grid.n, dtype=bool)
+    m = grid.values["m"] if "m" in grid.values else np.full(grid.n, base["m"])
+    return m == 0.0
 
 
-def _step(p: Params, i: int, grid: _Grid, inertia: bool, check_stability: bool, model) -> float:
-    """The RK4 step of point ``i``: given (checked) or :func:`default_dt`."""
-    if grid.dt is None:
-        return default_dt(p, grid.t_end[i], inertia=inertia, model=model)
-    if check_stability:
-        check_rk4_step(p, grid.dt[i], inertia=inertia, where=f" at point {i}", model=model)
-    return grid.dt[i]
+def _sub_grid(grid: _Grid, idx: np.ndarray) -> _Grid:
+    """The points ``idx`` of ``grid`` as a grid of their own (flat)."""
+    return _Grid(shape=(idx.size,), names=grid.names, values={nm: v[idx] for nm, v in grid.values.items()},
+                 t_end=grid.t_end[idx], dz=grid.dz[idx], dt=None if grid.dt is None else grid.dt[idx])
 
 
-def _start(K, p: Params, par: np.ndarray, i: int, dz: float, start: str, stick: bool, qs: bool, model):
-    """Initial state and phase of point ``i``: at rest (0, 0, 0), or the fixed point shifted by ``dz``."""
+def _merged(grid: _Grid, parts: list[tuple[np.ndarray, BatchSummary]]) -> BatchSummary:
+    """The summaries of the parts (their points' flat indices, their summary) as one of the grid's shape."""
+    fields = {}
+    for name in BatchSummary.__dataclass_fields__:
+        if name in ("inputs", "t_end"):
+            continue
+        arrs = [(idx, np.ravel(getattr(b, name))) for idx, b in parts]
+        out = np.empty(grid.n, dtype=np.result_type(*(a.dtype for _, a in arrs)))
+        for idx, a in arrs:
+            out[idx] = a
+        fields[name] = out.reshape(grid.shape)
+    return BatchSummary(**fields, inputs={nm: grid.values[nm].reshape(grid.shape) for nm in grid.names},
+                        t_end=grid.t_end.reshape(grid.shape))
+
+
+def _paper(p: ModelParams) -> Params | None:
+    """``p`` as the paper's ``Params`` where it is of the paper's model, else None."""
+    if isinstance(p, Params):
+        return p
+    if p.model.name in PAPER_MODELS:
+        return Params(**{name: p[name] for name in PARAM_INFO if name in p})
+    return None
+
+
+def _start_state(p: ModelParams, i: int, dz: float, start: str) -> np.ndarray:
+    """Initial state of point ``i``: at rest (:func:`rest_state`), or steady sliding with its first state
+    variable shifted by ``dz`` (the paper's model: :func:`fixed_point_state`), checked against the ranges."""
+    model = p.model
     if start != "fixed_point":
-        return np.zeros(3), (STUCK if stick else SLIDE)
-    y = fixed_point_state(p, dz, model=model)
-    if p.A == 0.0 and not (0.0 <= y[2] <= p.z_m):
-        raise ParameterError(f"point {i}: z_c + dz = {y[2]!r} m outside [0, z_m]")
-    if qs:
-        y[1] = float(K.v_qs(par, y[0], y[2]))
-    return y, SLIDE
+        return rest_state(model, p)
+    paper = _paper(p)
+    if paper is not None:
+        y = np.array(fixed_point_state(paper, dz), dtype=float)
+    else:
+        y = np.array(steady_values(p)[0], dtype=float)
+        if y.size < 3 and dz != 0.0:
+            raise ParameterError(f"point {i}: dz = {dz!r}, but model {model.name!r} has no state variable")
+        if y.size >= 3:
+            y[2] += dz
+    for name, (lo, hi) in state_bounds(model, p).items():
+        x = y[2 + model.state.index(name)]
+        if not lo <= x <= hi:
+            raise ParameterError(f"point {i}: {name} + dz = {x!r} outside [{lo:g}, {hi:g}] of model {model.name!r}")
+    return y
 
 
-def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, check_stability: bool,
-            model, adaptive: bool = False) -> _Points:
-    """Set up every point (parameters, step, initial state); errors name the point."""
-    pars, qs, coupled, dts, y0s, phases, Vs, ps = [], [], [], [], [], [], [], []
+@dataclass(frozen=True, eq=False)
+class _Point:
+    """One point ready to run: its parameters, checked setup, RK4 step (NaN for an adaptive method)."""
+
+    p: ModelParams
+    setup: RunSetup
+    dt: float
+
+
+def _step(s: RunSetup, i: int, t_end: float, dt: float | None, check_stability: bool) -> float:
+    """The RK4 step of point ``i``: ``dt`` (checked) or the default (module docstring)."""
+    paper = _paper(s.p)
+    if paper is None:
+        try:
+            return rk4_step(s, t_end, dt, check_stability)
+        except ParameterError as exc:
+            raise ParameterError(f"point {i}: {exc}") from None
+    if dt is None:
+        return default_dt(paper, t_end, inertia=s.inertia)
+    if check_stability:
+        check_rk4_step(paper, dt, inertia=s.inertia, where=f" at point {i}")
+    return float(dt)
+
+
+def _points(base: ModelParams, grid: _Grid, *, start: str, stick: bool, inertia, check_stability: bool,
+            method: str, rtol: float) -> list[_Point]:
+    """Set up every point (parameters, start, step) as :func:`granfric.simulate` does; errors name the point."""
+    out = []
     for i in range(grid.n):
         p = grid.params(base, i)
-        inert = (p.m > 0) if inertia is None else bool(inertia)
-        if inert and p.m == 0:
+        inert = (p["m"] > 0) if inertia is None else bool(inertia)
+        if inert and p["m"] == 0:
             raise ParameterError(f"inertia=True needs m > 0 (point {i} has m = 0)")
-        pars.append(K.pack(p))
-        dts.append(np.nan if adaptive else _step(p, i, grid, inert, check_stability, model))
-        y0, phase = _start(K, p, pars[-1], i, grid.dz[i], start, stick, not inert, model)
-        qs.append(not inert)
-        coupled.append(p.A != 0.0)
-        y0s.append(y0)
-        phases.append(phase)
-        Vs.append(p.V)
-        ps.append(p)
-    return _Points(pars=np.array(pars, dtype=np.float64), qs=np.array(qs, dtype=np.bool_),
-                   coupled=np.array(coupled, dtype=np.bool_), dt=np.array(dts, dtype=float),
-                   y0=np.array(y0s, dtype=float), phase=np.array(phases, dtype=np.int64), V=np.array(Vs, dtype=float),
-                   params=ps, inertia=[not q for q in qs])
+        if not inert and not stick:
+            raise ParameterError(f"stick=False without inertia (point {i}, m = {p['m']!r} kg): the quasi-static "
+                                 "system runs with its events (stick=True); the continuation without events is of "
+                                 "the system with inertia")
+        y0 = _start_state(p, i, float(grid.dz[i]), start)
+        s = prepare_run(p.model, p, y0=y0, perturbation=0.0, method=method, rtol=rtol, atol=None, drive=None,
+                        inertia=inert, stick=stick)
+        t_end = float(grid.t_end[i])
+        dt = _step(s, i, t_end, None if grid.dt is None else float(grid.dt[i]), check_stability) \
+            if method == "rk4" else math.nan
+        out.append(_Point(p=p, setup=s, dt=dt))
+    return out
 
 
-def _atols(pts: _Points, rtol: float) -> np.ndarray:
-    """Absolute tolerances per point and component: ``rtol (F_0/k, V, z_m)``, as :func:`granfric.simulate`'s default."""
-    return np.array([rtol * state_scales(p) for p in pts.params])
+def _groups(pts: list[_Point]) -> list[np.ndarray]:
+    """The indices of the points that share compiled functions (one model file and inertia each)."""
+    keys: dict[int, list[int]] = {}
+    for i, pt in enumerate(pts):
+        keys.setdefault(id(pt.setup.cf), []).append(i)
+    return [np.array(ix) for ix in keys.values()]
 
 
-def _call(K, pts: _Points, grid: _Grid, a: int, b: int, stick: bool, t_trs, vtols, max_steps: int, method: str,
-          rtol: float, atols) -> np.ndarray:
-    """One chunk ``[a, b)`` through the RK4 batch kernel or the adaptive one, costliest points first."""
-    if method == "rk4":
-        order = np.argsort(-(grid.t_end[a:b] / pts.dt[a:b]), kind="stable").astype(np.int64)
-        return K.run_batch(pts.pars[a:b], pts.qs[a:b], bool(stick), pts.coupled[a:b], pts.y0[a:b], pts.phase[a:b],
-                           grid.t_end[a:b], pts.dt[a:b], t_trs[a:b], vtols[a:b], int(max_steps), order)
-    order = np.argsort(-grid.t_end[a:b], kind="stable").astype(np.int64)
-    return K.run_batch_adaptive(int(getattr(K, ADAPTIVE_STEPPERS[method])), pts.pars[a:b], pts.qs[a:b], bool(stick),
-                                pts.coupled[a:b], pts.y0[a:b], pts.phase[a:b], grid.t_end[a:b],
-                                np.full(b - a, float(rtol)), atols[a:b], t_trs[a:b], vtols[a:b], int(max_steps), order)
+def _call(pts: list[_Point], idx: np.ndarray, grid: _Grid, transient: float, method: str, rtol: float,
+          max_steps: int, stick: bool) -> np.ndarray:
+    """The summary rows of the points ``idx`` (one compiled field) in one engine batch, costliest first, then
+    the status, steps and time reached; no bounds on the state (module docstring)."""
+    t_end = grid.t_end[idx]
+    dts = np.array([pts[i].dt for i in idx])
+    order = np.argsort(-(t_end / dts if method == "rk4" else t_end), kind="stable")
+    idx, t_end, dts = idx[order], t_end[order], dts[order]
+    ss = [pts[i].setup for i in idx]
+    V = np.array([float(s.seg_V[0]) for s in ss])
+    t_from = float(transient) * t_end
+    br = driver.run_batch(
+        ss[0].cf, np.array([s.par for s in ss]), np.array([s.y0 for s in ss]), np.array([s.phase0 for s in ss]),
+        t_end, method, float(rtol), np.array([s.atol for s in ss]), ss[0].seg_t, V, t_from=t_from,
+        t_mid=0.5 * (t_from + t_end), vtol=np.array([s.vtol for s in ss]), max_steps=int(max_steps),
+        section=(V, t_from), dt=dts if method == "rk4" else None, stick=stick)
+    rows = np.column_stack([br.summary, br.status, br.n_steps, br.t_last])
+    out = np.empty_like(rows)
+    out[order] = rows
+    return out
 
 
-def _run(K, pts: _Points, grid: _Grid, *, stick: bool, transient: float, max_steps: int, progress: bool,
-         chunk: int | None, method: str = "rk4", rtol: float = 1e-8) -> np.ndarray:
-    """The kernel's result rows, chunk by chunk (dynamic schedule, costliest points first)."""
+def _run(pts: list[_Point], grid: _Grid, *, transient: float, method: str, rtol: float, max_steps: int,
+         stick: bool, progress: bool, chunk: int | None) -> np.ndarray:
+    """The summary rows of every point (``N_SUMMARY`` columns, then status, steps, time reached), chunk by chunk."""
     n = grid.n
-    t_trs = float(transient) * grid.t_end
-    vtols = VTOL_REL * pts.V
     if chunk is None:
         chunk = n if not progress else max(1, -(-n // PROGRESS_CHUNKS))
-    res = np.empty((n, K.N_SUMMARY))
-    starts = range(0, n, chunk)
+    res = np.empty((n, B.N_SUMMARY + 3))
+    pieces = [g[a:a + chunk] for g in _groups(pts) for a in range(0, g.size, chunk)]
     if progress:
         from tqdm import tqdm
-        starts = tqdm(starts, total=len(starts), unit="chunk", desc="simulate_batch")
-    atols = None if method == "rk4" else _atols(pts, rtol)
-    prev_chunk = numba.set_parallel_chunksize(1)   # dynamic schedule: points differ in cost
-    try:
-        for a in starts:
-            b = min(n, a + chunk)
-            res[a:b] = _call(K, pts, grid, a, b, stick, t_trs, vtols, max_steps, method, rtol, atols)
-    finally:
-        numba.set_parallel_chunksize(prev_chunk)
+        pieces = tqdm(pieces, total=len(pieces), unit="chunk", desc="simulate_batch")
+    for idx in pieces:
+        res[idx] = _call(pts, idx, grid, transient, method, rtol, max_steps, stick)
     return res
 
 
-def _verdicts(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, model, floor: float
+_R_STATUS, _R_STEPS, _R_T = B.N_SUMMARY, B.N_SUMMARY + 1, B.N_SUMMARY + 2
+
+
+def _fixed_point(pt: _Point) -> tuple[float | None, float]:
+    """``(sigma, v_noise)`` of the point: the largest real part of the eigenvalues at steady sliding (1/s) and the
+    round-off velocity there (:func:`~granfric.simulation.regime.velocity_noise`); for another model than the
+    paper's both from the compiled Jacobian of the sliding field (:func:`~granfric.simulation.engine_run.auto_choice`'s
+    rate; the noise 0 without inertia)."""
+    paper = _paper(pt.p)
+    s = pt.setup
+    if paper is not None:
+        return fixed_point_rate(paper, inertia=s.inertia), velocity_noise(paper)
+    sigma = auto_choice(s.model, s.p, velocities=[float(s.seg_V[0])], inertia=s.inertia)[1]["fixed_point_rate"]
+    if not s.inertia:
+        return sigma, 0.0
+    y_ss = np.array(steady_values(s.p)[0], dtype=float)
+    J = np.empty((s.cf.n, s.cf.n))
+    s.cf.slide_jac(y_ss, s.par, float(s.seg_V[0]), J)
+    return sigma, roundoff_velocity(s.p["k"] * float(y_ss[0]), s.p["m"] * J[1, 1])
+
+
+def _amplitudes(row: np.ndarray) -> tuple[float, float]:
+    """``max v - min v`` of the early and the late half of the continuous solution (0 where a half is empty)."""
+    return tuple(max(float(row[hi] - row[lo]), 0.0) if row[hi] >= row[lo] else 0.0
+                 for lo, hi in ((B.S_XVMIN_E, B.S_XVMAX_E), (B.S_XVMIN_L, B.S_XVMAX_L)))  # type: ignore[return-value]
+
+
+def _verdicts(res: np.ndarray, pts: list[_Point], grid: _Grid, transient: float, floor: float
               ) -> tuple[list, list]:
     """Regime and reason of every point: :func:`~granfric.simulation.regime.decide` on its window measurements.
 
@@ -277,83 +409,81 @@ def _verdicts(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, m
     regimes, reasons = [], []
     for i in range(grid.n):
         row = res[i]
-        status = int(row[K.R_STATUS])
+        status = int(row[_R_STATUS])
         if status != ST_OK:
-            regimes.append(REGIME_NAMES[REG_FAILED])
-            reasons.append(f"the integration stopped: {STATUS_NAMES[status]} at t = {row[K.R_T]:.6g} s")
+            regimes.append("failed")
+            reasons.append(f"the integration stopped: {_STATUS.get(status, status)} at t = {row[_R_T]:.6g} s")
             continue
-        rest = bool(row[K.R_REST])
-        p = pts.params[i]
-        moved = not (row[K.R_NSLIPS] == 0 and row[K.R_STICKFRAC] >= 1.0 - _ALL_WINDOW)
-        sigma = None if rest and moved else fixed_point_rate(p, inertia=pts.inertia[i], model=model)
-        noise = 0.0 if rest else velocity_noise(p, model=model)
-        half = 0.5 * (1.0 - float(transient)) * float(grid.t_end[i])
-        verdict = decide(Window(rest_late=rest, amp_early=float(row[K.R_AMP_EARLY]),
-                                amp_late=float(row[K.R_AMP_LATE]), V=float(p.V), floor=floor,
-                                sigma=sigma, half=half, v_noise=noise, moved=moved))
+        rest = bool(row[B.S_REST_LATE])
+        window = (1.0 - float(transient)) * float(grid.t_end[i])
+        moved = not (row[B.S_N_SLIP] == 0 and row[B.S_STUCK_TIME] >= (1.0 - _ALL_WINDOW) * window)
+        sigma, noise = (None, 0.0) if rest and moved else _fixed_point(pts[i])
+        early, late = _amplitudes(row)
+        verdict = decide(Window(rest_late=rest, amp_early=early, amp_late=late, V=float(pts[i].p["V"]),
+                                floor=floor, sigma=sigma, half=0.5 * window, v_noise=0.0 if rest else noise,
+                                moved=moved))
         assert verdict.regime in REGIME_NAMES.values(), verdict.regime
         regimes.append(verdict.regime)
         reasons.append(verdict.reason)
     return regimes, reasons
 
 
-def _period(K, res: np.ndarray, regimes: list) -> np.ndarray:
-    """The period of each point: of its slips (stick-slip) or of its v crossings (oscillating); NaN else."""
-    out = np.full(res.shape[0], np.nan)
-    for i, regime in enumerate(regimes):
-        if regime == "stick-slip":
-            out[i] = res[i, K.R_PERIOD_SLIP]
-        elif regime == "oscillating":
-            out[i] = res[i, K.R_PERIOD_UP]
-    return out
-
-
-def _summary(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, model, floor: float) -> BatchSummary:
-    """The result rows as named arrays of the grid's shape, each point decided by the one rule."""
+def _summary(res: np.ndarray, pts: list[_Point], grid: _Grid, transient: float, floor: float) -> BatchSummary:
+    """The summary rows as named arrays of the grid's shape, each point decided by the one rule."""
     shape = grid.shape
-    regimes, reasons = _verdicts(K, res, pts, grid, transient, model, floor)
-    col = {name: res[:, c].reshape(shape) for name, c in (
-        ("spring_force_min", K.R_FMIN), ("spring_force_max", K.R_FMAX), ("v_max", K.R_VMAX),
-        ("stick_fraction", K.R_STICKFRAC), ("z_min", K.R_ZMIN), ("z_max", K.R_ZMAX),
-        ("amp_early", K.R_AMP_EARLY), ("amp_late", K.R_AMP_LATE))}
-    slips = res[:, K.R_NSLIPS]
+    regimes, reasons = _verdicts(res, pts, grid, transient, floor)
+    ok = res[:, _R_STATUS] == ST_OK
+    k = np.array([pt.p["k"] for pt in pts])
+    amps = np.array([_amplitudes(row) for row in res])
+    window = (1.0 - float(transient)) * grid.t_end
+    period = np.where(np.array(regimes) == "stick-slip", res[:, B.S_PERIOD_SLIP],
+                      np.where(np.array(regimes) == "oscillating", res[:, B.S_PERIOD_SEC], np.nan))
+    col = {"spring_force_min": k * res[:, B.S_XSMIN], "spring_force_max": k * res[:, B.S_XSMAX],
+           "v_max": np.maximum(res[:, B.S_XVMAX_E], res[:, B.S_XVMAX_L]),
+           "stick_fraction": res[:, B.S_STUCK_TIME] / window,
+           "z_min": np.where(np.isfinite(res[:, B.S_QMIN]), res[:, B.S_QMIN], np.nan),
+           "z_max": np.where(np.isfinite(res[:, B.S_QMAX]), res[:, B.S_QMAX], np.nan),
+           "amp_early": amps[:, 0], "amp_late": amps[:, 1]}
+    col = {name: np.where(ok, x, np.nan).reshape(shape) for name, x in col.items()}
     return BatchSummary(
         regime=np.array(regimes).reshape(shape), reason=np.array(reasons).reshape(shape),
-        period=_period(K, res, regimes).reshape(shape),
-        n_slips=np.where(np.isfinite(slips), slips, _NO_COUNT).astype(int).reshape(shape),
-        rest_late=(res[:, K.R_REST] == 1.0).reshape(shape),
-        status=np.array([STATUS_NAMES[int(c)] for c in res[:, K.R_STATUS]]).reshape(shape),
-        n_steps=res[:, K.R_NSTEPS].astype(np.int64).reshape(shape),
-        dt=pts.dt.reshape(shape),
+        period=np.where(ok, period, np.nan).reshape(shape),
+        n_slips=np.where(ok, res[:, B.S_N_SLIP], _NO_COUNT).astype(int).reshape(shape),
+        rest_late=(ok & (res[:, B.S_REST_LATE] == 1.0)).reshape(shape),
+        status=np.array([_STATUS.get(int(c), str(int(c))) for c in res[:, _R_STATUS]]).reshape(shape),
+        n_steps=res[:, _R_STEPS].astype(np.int64).reshape(shape),
+        dt=np.array([pt.dt for pt in pts]).reshape(shape),
         inputs={nm: grid.values[nm].reshape(shape) for nm in grid.names},
         t_end=grid.t_end.reshape(shape),
         **col)
 
 
-def simulate_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.0,
+def simulate_batch(params: ModelParams, t_end, *, dt=None, start: str = "rest", dz=0.0,
                    inertia: bool | None = None, stick: bool = True, transient: float = 0.5,
                    max_steps: int = 100_000_000, progress: bool = False, chunk: int | None = None,
-                   check_stability: bool = True, model=None, method: str = "rk4", rtol: float = 1e-8,
+                   check_stability: bool = True, method: str = "rk4", rtol: float = 1e-8,
                    **overrides) -> BatchSummary:
-    """Summaries of many parameter points, integrated at once (numba, parallel).
+    """Summaries of many parameter points, integrated at once on the compiled engine (numba, parallel).
 
-    Each point runs the hybrid method ``method`` of :func:`granfric.simulate` (constant
+    Each point is the run of :func:`granfric.simulate` with ``method`` on the engine (constant
     drive), measured on the fly on the window of :func:`granfric.summarize` and
     classified by the same rule (:func:`granfric.simulation.regime.decide`).
 
     Parameters
     ----------
-    params : Params
-        Base parameters.
+    params : ModelParams
+        Base parameters of any model (``granfric.preset("dry")``, ``load_model(name).values(...)``).
     t_end : float or array_like
         Duration per point (s), broadcast with the overrides.
     dt : float or array_like, optional
-        RK4 step per point; default :func:`~granfric.simulation.stiffness.default_dt` of each point.
+        RK4 step per point; default :func:`~granfric.simulation.stiffness.default_dt` for the
+        paper's model, :func:`~granfric.simulation.engine_run.rk4_step`'s rule for every other.
     start : {"rest", "fixed_point"}
-        Initial state: at rest, compacted and unstretched (0, 0, 0), or the
-        fixed point (Eq. 8) with z shifted by ``dz`` (fig:f5/fig:f7 captions use dz = -epsilon).
+        Initial state: at rest, the spring relaxed (:func:`~granfric.simulation.engine_run.rest_state`;
+        the paper's model compacted and unstretched, (0, 0, 0)), or steady sliding (Eq. 8) with the
+        first state variable (the paper's z) shifted by ``dz`` (fig:f5/fig:f7 captions use dz = -epsilon).
     dz : float or array_like
-        Perturbation of z for ``start="fixed_point"`` (m), broadcast.
+        Perturbation of the first state variable for ``start="fixed_point"``, broadcast.
     inertia : bool, optional
         None: per point ``m > 0``.  False: quasi-static everywhere.
     stick, transient, max_steps
@@ -365,18 +495,16 @@ def simulate_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.
     check_stability : bool
         With a given ``dt``: refuse a step outside the RK4 stability region
         (:func:`~granfric.simulation.stiffness.check_rk4_step`, raises
-        :class:`~granfric.simulation.result.IntegrationError` naming the point).
-    model : Model, optional
-        The model whose compiled kernels integrate (``kernels_for(model)``);
-        default :data:`granfric.model.equations.LZH2000`.
-    method : {"rk4", "dp8", "rodas4"}
-        The fixed-step RK4 (``dt``), or a compiled adaptive method at ``rtol``
-        (``atol = rtol (F_0/k, V, z_m)`` per point, as :func:`granfric.simulate`).
+        :class:`~granfric.simulation.result.IntegrationError` naming the point; another model's
+        :class:`ParameterError`).
+    method : {"rk4", "dp8", "rodas4", "radau5"}
+        The fixed-step RK4 (``dt``), or a compiled adaptive method at ``rtol`` (``atol`` of
+        :func:`~granfric.simulation.engine_run.default_atol` per point, as :func:`granfric.simulate`).
     rtol : float
         Relative tolerance of the adaptive methods, ``1e-15 <= rtol < 1``.
     **overrides : array_like
-        Parameter arrays (any field of :class:`Params`), broadcast together,
-        e.g. ``simulate_batch(p, 20.0, k=K, V=VV)`` with ``K, VV = np.meshgrid(...)``.
+        Parameter arrays (any parameter of the model; of a ``Params`` any of its ten), broadcast
+        together, e.g. ``simulate_batch(p, 20.0, k=K, V=VV)`` with ``K, VV = np.meshgrid(...)``.
 
     Returns
     -------
@@ -387,13 +515,31 @@ def simulate_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.
     ------
     ParameterError
         Unknown parameter, start or method, transient outside [0, 1), rtol out of range, t_end or dt not
-        finite and > 0, inertia=True with m = 0, a perturbed fixed point outside [0, z_m].
+        finite and > 0, inertia=True with m = 0, a perturbed fixed point outside the model's range,
+        stick=False with inertia=False.
     """
-    _check_options(overrides, start, transient, method, rtol)
+    _check_options(params, overrides, start, transient, method, rtol)
     grid = _grid(t_end, dz, dt, overrides)
-    K = kernels_for(model)
-    pts = _points(K, params, grid, start=start, stick=stick, inertia=inertia, check_stability=check_stability,
-                  model=model, adaptive=method != "rk4")
-    res = _run(K, pts, grid, stick=stick, transient=transient, max_steps=max_steps, progress=progress, chunk=chunk,
-               method=method, rtol=rtol)
-    return _summary(K, res, pts, grid, transient, model, noise_floor(method, None if method == "rk4" else rtol))
+    on_kernels = _on_kernels(params, grid, inertia)
+    parts = []
+    for kernels in (False, True):
+        idx = np.flatnonzero(on_kernels == kernels)
+        if idx.size == 0:
+            continue
+        sub = _sub_grid(grid, idx)
+        if kernels:
+            from granfric.simulation.batch_kernels import kernel_batch
+            paper = _paper(params)
+            assert paper is not None
+            fields = kernel_batch(paper, sub.t_end, dt=sub.dt, start=start, dz=sub.dz, inertia=False, stick=stick,
+                                  transient=transient, max_steps=max_steps, progress=progress, chunk=chunk,
+                                  check_stability=check_stability, method=method, rtol=rtol, **sub.values)
+            out = BatchSummary(**fields)
+        else:
+            pts = _points(params, sub, start=start, stick=bool(stick), inertia=inertia,
+                          check_stability=check_stability, method=method, rtol=float(rtol))
+            res = _run(pts, sub, transient=transient, method=method, rtol=rtol, max_steps=max_steps,
+                       stick=bool(stick), progress=progress, chunk=chunk)
+            out = _summary(res, pts, sub, transient, noise_floor(method, None if method == "rk4" else rtol))
+        parts.append((idx, out))
+    return _merged(grid, parts)

@@ -1,18 +1,23 @@
 """The batch kernel measures, the one rule decides: ``simulate_batch`` regimes are ``decide`` on the window.
 
 The window measurements are recomputed here independently, from a stored rk4
-trajectory of the same point and step (every step and the located extrema):
+trajectory of the same point and step on the engine (the single run of
+:func:`~granfric.simulation.engine_run.run_engine`, which the batch's points
+are; every step and the located extrema):
 at rest in the late half from the transitions and the stuck flags, the v
 amplitudes of both halves from the samples, the extrema and the states at the
 window's start and middle (cubic Hermite through the neighbouring samples,
 rates from the lambdified field).
 """
+import math
+
 import numpy as np
 import pytest
 
-from granfric import preset, simulate, simulate_batch
+from granfric import Drive, preset, simulate_batch
 from granfric.analysis.numeric import k_star
 from granfric.model.equations import numeric_rhs
+from granfric.simulation.engine_run import run_engine
 from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import default_dt
@@ -27,6 +32,13 @@ POINTS = [
     ("oscillating", 0.9, 450.0, "fixed_point", -1e-7, 1.5),
     ("undecided", 0.9, 1.0, "fixed_point", -1e-12, 4.0),
 ]
+
+
+def _engine(p, t_end, y0, dt):
+    """The rk4 run of ``p`` from ``y0`` with the step ``dt`` on the engine, every step a sample."""
+    return run_engine(p, t_end, y0=y0, perturbation=0.0, drive=Drive(), method="rk4", rtol=1e-8, atol=None,
+                      grid=None, max_step=math.inf, max_steps=10_000_000, partial=False, on_range="raise",
+                      t_wall=0.0, dt=dt)
 
 
 def _edge_v(r, f, tx):
@@ -75,7 +87,7 @@ def test_batch_regime_is_decide_on_the_window_of_the_stored_trajectory(label, kk
     b = simulate_batch(DRY, t_end, k=np.array([p.k]), V=np.array([p.V]), start=start, dz=dz, dt=dt,
                        transient=TRANSIENT)
     y0 = np.zeros(3) if start == "rest" else fixed_point_state(p, dz)
-    r = simulate(p, t_end, y0=y0, method="rk4", dt=dt)
+    r = _engine(p, t_end, y0, dt)
     w = _window(p, r, t_end)
     verdict = decide(w)
     assert verdict.regime == label

@@ -4,7 +4,7 @@ Expected values come from independent routes: a fixed-step convergence fit
 against scipy's DOP853 at rtol 1e-13 on the same generated field (order 8
 for Dormand-Prince), the scipy methods through the same hybrid contract
 (periods, extremes), the closed-form first release from rest, and
-``simulate`` + ``summarize`` for the batch kernel.  The grazing, extremum and
+the engine's single run (``run_engine``) + ``summarize`` for the batch.  The grazing, extremum and
 "no silent answer" tests of every adaptive method also run these two (they
 are in ``METHODS``).
 """
@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from granfric import preset, simulate, summarize
+from granfric import Drive, preset, simulate, summarize
 from granfric.model.params import ParameterError
 from granfric.simulation.batch import simulate_batch
 from granfric.simulation.between import known_states
 from granfric.simulation.codes import VTOL_REL
-from granfric.simulation.integrate import ON_PAPER_KERNELS
+from granfric.simulation.engine_run import run_engine
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import compacted_threshold
@@ -131,28 +131,34 @@ def test_quasistatic_dp8_matches_dop853():
     assert np.max(np.abs(ta - tb)) <= GLOBAL_RTOLS * 1e-10 * 6.0
 
 
-@pytest.mark.parametrize("method", ["dp8", "rodas4"])
+def _engine(p, t_end, method, rtol, t_eval=None):
+    """The engine's single run of ``p`` from rest (``run_engine``, the route of simulate on the engine)."""
+    return run_engine(p, t_end, y0=None, perturbation=0.0, drive=Drive(), method=method, rtol=rtol, atol=None,
+                      grid=t_eval, max_step=np.inf, max_steps=10_000_000, partial=False, on_range="raise",
+                      t_wall=0.0)
+
+
+@pytest.mark.parametrize("method", ["dp8", "rodas4", "radau5"])
 def test_batch_points_are_the_single_runs(method):
-    # the same trajectory, measured on the same states: the samples and located extrema of the run in
-    # the window and its states at the window's start and middle (output times of simulate: sub-steps)
+    # the same trajectory as the engine's single run, measured on the same states: the samples and located
+    # extrema of the run in the window and its states at the window's start and middle (output times: sub-steps)
     k = np.array([135.0, 600.0, 2000.0])
     V = np.array([1e-4, 1e-3, 1e-4])
     t_end, rtol = 8.0, 1e-9
     out = simulate_batch(DRY, t_end, method=method, rtol=rtol, k=k, V=V)
     for i in range(k.size):
         p = DRY.replace(k=k[i], V=V[i])
-        r = simulate(p, t_end, method=method, rtol=rtol)
+        r = _engine(p, t_end, method, rtol)
         one = summarize(r)
         assert out.regime[i] == one["regime"], i
         assert out.n_slips[i] == one["n_slips"], i
         tk, ys = known_states(r)
-        edges = simulate(p, t_end, method=method, rtol=rtol, t_eval=[0.5 * t_end, 0.75 * t_end])
+        edges = _engine(p, t_end, method, rtol, t_eval=np.array([0.5 * t_end, 0.75 * t_end]))
         ys = np.concatenate([ys[tk >= 0.5 * t_end], np.column_stack([edges.s, edges.v, edges.z])])
         want = {"spring_force_max": p.k * ys[:, 0].max(), "spring_force_min": p.k * ys[:, 0].min(),
                 "v_max": ys[:, 1].max()}
-        for key, value in want.items():     # the same kernels to round-off; dp8's single run is the engine's
-            assert abs(out[key][i] - value) <= (1e-12 if method in ON_PAPER_KERNELS else GLOBAL_RTOLS * rtol) \
-                * abs(value), (i, key)
+        for key, value in want.items():     # the same steps, sub-steps and extrema: to round-off
+            assert abs(out[key][i] - value) <= 1e-12 * abs(value), (i, key)
         if np.isfinite(one["period"] or np.nan):
             assert abs(out.period[i] - one["period"]) <= GLOBAL_RTOLS * rtol * one["period"], i
     assert np.all(np.isnan(out.dt))

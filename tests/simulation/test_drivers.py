@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from _fresh import loaded_after
 
-import granfric.simulation.batch as batch_mod
 import granfric.simulation.integrate as integ
 import granfric.simulation.sliding as sliding
 import granfric.simulation.stiffness as stiff
@@ -19,6 +18,7 @@ from granfric import Drive, ParameterError, fixed_point_state, preset, simulate,
 from granfric.model.equations import LZH2000, numeric_jacobian
 from granfric.simulation.codes import EVENT_NAMES, SLIDE, ST_MAXSTEPS, ST_OK, STUCK
 from granfric.simulation.contract import HybridMethod, Problem, RunSpec, Trajectory
+from granfric.simulation.engine_run import run_engine
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import METHODS, implementation
 from granfric.simulation.runstate import RunState
@@ -142,8 +142,10 @@ def test_batch_summary_items_equal_attributes_and_keep_the_dict_keys():
     assert "regime" in b and "inputs" not in b and len(b) == 19 and dict(b.items())["t_end"].tolist() == [6.0, 6.0]
     with pytest.raises(KeyError):
         b["nope"]
-    # independent route: the same point through simulate + summarize
-    s = summarize(simulate(DRY.replace(k=135.0, V=110e-6), 6.0, method="rk4"))
+    # independent route: the same point through the engine's single run + summarize
+    s = summarize(run_engine(DRY.replace(k=135.0, V=110e-6), 6.0, y0=None, perturbation=0.0, drive=Drive(),
+                             method="rk4", rtol=1e-8, atol=None, grid=None, max_step=np.inf, max_steps=10_000_000,
+                             partial=False, on_range="raise", t_wall=0.0, dt=b.dt[0]))
     assert b.regime[0] == s["regime"] == "stick-slip"
     assert b["spring_force_max"][0] == pytest.approx(s["spring_force_max"], rel=1e-9)
 
@@ -261,7 +263,6 @@ def test_model_reaches_kernels_for_and_the_jacobian(monkeypatch):
         return nj
 
     monkeypatch.setattr(integ, "kernels_for", kf)
-    monkeypatch.setattr(batch_mod, "kernels_for", kf)
     monkeypatch.setattr(stiff, "numeric_jacobian", spy(real_nj_s))
 
     def fps_spy(real):
@@ -271,11 +272,6 @@ def test_model_reaches_kernels_for_and_the_jacobian(monkeypatch):
         return fps
 
     monkeypatch.setattr(stiff, "fixed_point_state", fps_spy(stiff.fixed_point_state))
-    monkeypatch.setattr(batch_mod, "fixed_point_state", fps_spy(batch_mod.fixed_point_state))
-    calls.clear()
-    simulate_batch(DRY, 0.5, k=np.array([135.0, 500.0]), start="fixed_point", model=LZH2000)
-    assert {("kernels", LZH2000), ("jacobian", LZH2000), ("fixed point", LZH2000)} <= set(calls)
-    assert all(m is LZH2000 for _, m in calls)
     calls.clear()
     stiff.default_dt(DRY, 1.0, model=LZH2000)
     stiff.check_rk4_step(DRY, 1e-5, model=LZH2000)

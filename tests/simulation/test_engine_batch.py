@@ -18,7 +18,7 @@ from granfric.simulation.codes import EV_SLIP, EV_STICK, SLIDE, ST_MAXSTEPS, ST_
 from granfric.simulation.engine import batch as B
 from granfric.simulation.engine import driver
 from granfric.simulation.engine.field_code import compiled_field
-from granfric.simulation.engine.hybrid import EV_EXTREMUM, X_V_MAX, X_V_MIN
+from granfric.simulation.engine.hybrid import EV_EXTREMUM, EV_SECTION, X_V_MAX, X_V_MIN
 from granfric.simulation.engine_run import default_atol
 
 RTOL = 1e-8
@@ -169,3 +169,46 @@ def test_each_rk4_batch_point_is_the_single_run():
         assert bs.summary[i, B.S_N_SECTION] == ups
         n_ups += ups
     assert n_ups >= 3
+
+
+def _continuous_row(r, edges, sec_t, t_from, t_mid):
+    """The columns of the continuous solution read by numpy from one run: its samples, the states at its located
+    extrema and at the window's bounds (``edges``, the run's samples on the grid ``[t_from, t_mid]``), its slips
+    and sticks, and the section crossings ``sec_t``."""
+    ext = (r.ev_kind == EV_EXTREMUM) & (r.ev_t >= t_from)
+    t = np.concatenate([r.t, r.ev_t[ext], edges.t])
+    y = np.concatenate([r.y, r.ev_y[ext], edges.y])
+    early, late, after = (t >= t_from) & (t <= t_mid), t >= t_mid, t >= t_from
+    slips = r.ev_t[(r.ev_kind == EV_SLIP) & (r.ev_t >= t_from)]
+    sticks = r.ev_t[(r.ev_kind == EV_STICK) & (r.ev_t >= t_from)]
+    marks = slips if slips.size >= 2 else sticks
+    return {
+        B.S_XVMIN_E: y[early, 1].min(), B.S_XVMAX_E: y[early, 1].max(), B.S_XVMIN_L: y[late, 1].min(),
+        B.S_XVMAX_L: y[late, 1].max(), B.S_XSMIN: y[after, 0].min(), B.S_XSMAX: y[after, 0].max(),
+        B.S_QMIN: y[after, 2].min(), B.S_QMAX: y[after, 2].max(),
+        B.S_PERIOD_SLIP: np.mean(np.diff(marks)) if marks.size >= 2 else np.nan,
+        B.S_PERIOD_SEC: np.mean(np.diff(sec_t)) if sec_t.size >= 2 else np.nan,
+    }
+
+
+@pytest.mark.parametrize("method", ["rk4", "dp8", "rodas4"])
+@pytest.mark.parametrize(("t_end", "t_from", "t_mid"), [(3.0, 1.50003, 2.250007), (6.0, 3.00003, 4.500007)])
+def test_the_continuous_columns_are_those_of_the_single_run(method, t_end, t_from, t_mid):
+    """lzh in stick-slip, steady sliding and an oscillation, the window's bounds inside steps (in the shorter
+    window the state at its start sets the ranges of s and z): the v range of each half, the ranges of s and z
+    over the samples, the located extrema and the states at the bounds (a sample of a grid there), the periods
+    of the slips and of the section crossings, as numpy reads them from the single run (the same steps, field
+    evaluations and time reached)."""
+    cf, pars, y0s, atol, V = _points("lzh", "dry", [{}, {"k": 2000.0, "V": 1e-3}, {"k": 300.0, "V": 0.05}])
+    dt = 1.3e-4 if method == "rk4" else None
+    br = driver.run_batch(cf, pars, y0s, SLIDE, t_end, method, RTOL, atol, [0.0], V, t_from=t_from, t_mid=t_mid,
+                          vtol=VTOL_REL * V, dt=dt, section=(V, t_from))
+    for i in range(V.size):
+        args = (cf, pars[i], y0s[i], SLIDE, t_end, method, RTOL, atol[i], np.array([0.0]), np.array([V[i]]), np.inf)
+        r = driver.run(*args, None, 10_000_000, VTOL_REL * V[i], section=(V[i], 1 << 40, t_from), dt=dt)
+        edges = driver.run(*args, np.array([t_from, t_mid]), 10_000_000, VTOL_REL * V[i], dt=dt)
+        assert br.status[i] == r.status == ST_OK
+        assert (br.n_steps[i], br.n_field[i], br.t_last[i]) == (r.n_steps, r.n_field, r.t_last)
+        sec_t = r.ev_t[r.ev_kind == EV_SECTION]
+        for col, expected in _continuous_row(r, edges, sec_t, t_from, t_mid).items():
+            np.testing.assert_allclose(br.summary[i, col], expected, rtol=1e-13, atol=0.0, err_msg=f"column {col}")

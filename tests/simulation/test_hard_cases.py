@@ -19,6 +19,7 @@ from granfric import (
     summarize,
 )
 from granfric.analysis.numeric import jacobian
+from granfric.simulation.engine_run import run_engine
 
 DRY = preset("dry")       # fig:f2 caption
 WET = preset("wet")       # fig:f8 caption
@@ -278,9 +279,14 @@ def test_thousand_stick_slip_cycles_keep_period_and_invariants():
     # over whole cycles the slider moves exactly as the drive: x(slip_n) - x(slip_0) = V (t_n - t_0)
     x = r.x[i]
     assert np.allclose(x - x[0], DRY.V * (slips[2:] - slips[2]), rtol=0, atol=1e-9 * DRY.V * T)
-    # the batch kernel integrates the same 1000 cycles alike
+    # the batch integrates the same 1000 cycles as the engine's single run with its step (to round-off), and
+    # as this run within the agreement of the two RK4 implementations over 1000 cycles
     b = simulate_batch(DRY, T)
-    assert b["period"][()] == pytest.approx(np.mean(np.diff(slips[slips >= T / 2])), rel=1e-12)
+    e = run_engine(DRY, T, y0=None, perturbation=0.0, drive=Drive(), method="rk4", rtol=1e-8, atol=None, grid=None,
+                   max_step=math.inf, max_steps=10**8, partial=False, on_range="raise", t_wall=0.0, dt=float(b.dt))
+    slips_e = np.array([ev.t for ev in e.events if ev.kind == "slip"])
+    assert b["period"][()] == pytest.approx(np.mean(np.diff(slips_e[slips_e >= T / 2])), rel=1e-12)
+    assert b["period"][()] == pytest.approx(np.mean(np.diff(slips[slips >= T / 2])), rel=1e-8)
 
 
 # ---------------------------------------------------------------- event chaining

@@ -32,7 +32,18 @@ period
     section crossings (:data:`P_SECTION`, with a section), else the located
     maxima of v (:data:`P_V_MAX`); NaN and :data:`P_NONE` with fewer than two;
 the run
-    ``S_T_LAST``: time of the last sample; ``S_N_SAMPLES``.
+    ``S_T_LAST``: time of the last sample; ``S_N_SAMPLES``;
+the continuous solution (as the window of :func:`granfric.simulate_batch`)
+    ``S_XVMIN_E``, ``S_XVMAX_E``, ``S_XVMIN_L``, ``S_XVMAX_L``: the v range of
+    each half over the samples, the states at the located extrema (of every
+    column) and the states at ``t_from`` and ``t_mid`` (a sub-step of the
+    phase's stepper from the start of the piece holding them, as a sample of a
+    grid); ``S_XSMIN``, ``S_XSMAX``: the range of s over the same states after
+    ``t_from``; ``S_QMIN``, ``S_QMAX``: that of the first state variable
+    (column 2; ``inf``, ``-inf`` where the model has none); ``S_PERIOD_SLIP``:
+    the mean interval between the slips after ``t_from`` (between the sticks
+    with fewer than two slips), ``S_PERIOD_SEC``: between the section crossings,
+    NaN with fewer than two.
 
 A section ``v = sec_v`` (``sec_on``) only counts its upward crossings after
 ``sec_t0``: a batch run never ends at one.  A point whose event buffer fills
@@ -78,9 +89,8 @@ hybrid driver), and cached on disk.  A summary reads the located extrema of v an
 
 The compiled batch contains the driver's code (numba links it in), but numba's disk cache of it is keyed by
 this file only: a change of :mod:`~granfric.simulation.engine.hybrid` must come with a change of this file,
-or the cache serves the batch with the old driver (last: the fixed RK4 steps of a point go to the model's
-``rest_run`` and ``slide_run``, :func:`~granfric.simulation.engine.hybrid._fused_rest_steps` and
-:func:`~granfric.simulation.engine.hybrid._fused_slide_steps`).
+or the cache serves the batch with the old driver (last: the accumulator's range of the first state variable and
+its states at the window's bounds, sub-steps of the phase's stepper, :func:`~granfric.simulation.engine.hybrid._edges`).
 """
 from __future__ import annotations
 
@@ -110,8 +120,9 @@ __all__ = [
     "N_SUMMARY", "POINTS_PER_CHUNK", "P_NONE", "P_SECTION", "P_SLIP", "P_V_MAX", "SECTION_COUNT_ONLY", "S_N_E",
     "S_N_L", "S_N_PERIODS",
     "S_N_SAMPLES", "S_N_SECTION", "S_N_SLIP", "S_N_STICK", "S_PERIOD", "S_PERIOD_FROM", "S_PERIOD_LAST",
-    "S_PERIOD_SPREAD", "S_REST_LATE", "S_SMAX", "S_SMIN", "S_STUCK_TIME", "S_T_FROM", "S_T_LAST", "S_T_MID",
-    "S_VMAX", "S_VMAX_E", "S_VMAX_L", "S_VMIN", "S_VMIN_E", "S_VMIN_L", "run_batch",
+    "S_PERIOD_SEC", "S_PERIOD_SLIP", "S_PERIOD_SPREAD", "S_QMAX", "S_QMIN", "S_REST_LATE", "S_SMAX", "S_SMIN",
+    "S_STUCK_TIME", "S_T_FROM", "S_T_LAST", "S_T_MID", "S_VMAX", "S_VMAX_E", "S_VMAX_L", "S_VMIN", "S_VMIN_E",
+    "S_VMIN_L", "S_XSMAX", "S_XSMIN", "S_XVMAX_E", "S_XVMAX_L", "S_XVMIN_E", "S_XVMIN_L", "run_batch",
 ]
 
 #: columns of the summary matrix (module docstring)
@@ -119,7 +130,9 @@ S_T_FROM, S_T_MID, S_VMIN_E, S_VMAX_E, S_N_E, S_VMIN_L, S_VMAX_L, S_N_L = 0, 1, 
 S_VMIN, S_VMAX, S_SMIN, S_SMAX, S_REST_LATE, S_STUCK_TIME, S_N_STICK, S_N_SLIP = 8, 9, 10, 11, 12, 13, 14, 15
 S_N_SECTION, S_PERIOD, S_PERIOD_SPREAD, S_PERIOD_LAST, S_N_PERIODS, S_PERIOD_FROM = 16, 17, 18, 19, 20, 21
 S_T_LAST, S_N_SAMPLES = 22, 23
-N_SUMMARY = 24
+S_XVMIN_E, S_XVMAX_E, S_XVMIN_L, S_XVMAX_L, S_XSMIN, S_XSMAX, S_QMIN, S_QMAX = 24, 25, 26, 27, 28, 29, 30, 31
+S_PERIOD_SLIP, S_PERIOD_SEC = 32, 33
+N_SUMMARY = 34
 #: what the period's marks are (``S_PERIOD_FROM``)
 P_NONE, P_SLIP, P_SECTION, P_V_MAX = 0, 1, 2, 3
 #: points a thread takes at a time: the points' costs differ by orders of magnitude (steady sliding against
@@ -134,9 +147,9 @@ def _new_acc(n, t_from, t_mid):
     """An accumulator for a state of size ``n`` with the window ``[t_from, t_mid, ...]``: empty ranges, no counts."""
     acc = np.zeros(H.N_ACC + n)
     acc[H.A_T_FROM], acc[H.A_T_MID] = t_from, t_mid
-    for j in (H.A_VMIN_E, H.A_VMIN_L, H.A_VMIN, H.A_SMIN):
+    for j in (H.A_VMIN_E, H.A_VMIN_L, H.A_VMIN, H.A_SMIN, H.A_QMIN, H.A_XVMIN_E, H.A_XVMIN_L, H.A_XSMIN):
         acc[j] = np.inf
-    for j in (H.A_VMAX_E, H.A_VMAX_L, H.A_VMAX, H.A_SMAX):
+    for j in (H.A_VMAX_E, H.A_VMAX_L, H.A_VMAX, H.A_SMAX, H.A_QMAX, H.A_XVMAX_E, H.A_XVMAX_L, H.A_XSMAX):
         acc[j] = -np.inf
     return acc
 
@@ -184,6 +197,49 @@ def _period(ev_t, ev_k, ev_r, ne, t_from, kind, code, row):
 
 
 @njit(cache=True, error_model="numpy")
+def _mean_interval(ev_t, ev_k, ne, t_from, kind):
+    """Mean interval between successive events of ``kind`` after ``t_from``; NaN with fewer than two."""
+    first, last, n_marks = math.nan, math.nan, 0
+    for e in range(ne):
+        if ev_k[e] == kind and ev_t[e] >= t_from:
+            if n_marks == 0:
+                first = ev_t[e]
+            last = ev_t[e]
+            n_marks += 1
+    return (last - first) / (n_marks - 1) if n_marks >= 2 else math.nan
+
+
+@njit(cache=True, error_model="numpy")
+def _continuous(acc, ev_t, ev_k, ev_y, ev_r, ne, row):
+    """The columns of the continuous solution over the window (module docstring): the v range of each half and
+    the ranges of s and of the first state variable (``S_XV*``, ``S_XS*``, ``S_Q*``) from the samples, the states at
+    the window's bounds and at the located extrema; the periods ``S_PERIOD_SLIP`` and ``S_PERIOD_SEC``."""
+    t_from, t_mid = acc[H.A_T_FROM], acc[H.A_T_MID]
+    ve0, ve1 = min(acc[H.A_VMIN_E], acc[H.A_XVMIN_E]), max(acc[H.A_VMAX_E], acc[H.A_XVMAX_E])
+    vl0, vl1 = min(acc[H.A_VMIN_L], acc[H.A_XVMIN_L]), max(acc[H.A_VMAX_L], acc[H.A_XVMAX_L])
+    s0, s1 = min(row[S_SMIN], acc[H.A_XSMIN]), max(row[S_SMAX], acc[H.A_XSMAX])
+    q0, q1 = acc[H.A_QMIN], acc[H.A_QMAX]
+    for e in range(ne):
+        te = ev_t[e]
+        if ev_k[e] != H.EV_EXTREMUM or te < t_from:
+            continue
+        x = ev_y[e, 1]
+        if te <= t_mid:
+            ve0, ve1 = min(ve0, x), max(ve1, x)
+        if te >= t_mid:
+            vl0, vl1 = min(vl0, x), max(vl1, x)
+        s0, s1 = min(s0, ev_y[e, 0]), max(s1, ev_y[e, 0])
+        if ev_y.shape[1] > 2:
+            q0, q1 = min(q0, ev_y[e, 2]), max(q1, ev_y[e, 2])
+    row[S_XVMIN_E], row[S_XVMAX_E], row[S_XVMIN_L], row[S_XVMAX_L] = ve0, ve1, vl0, vl1
+    row[S_XSMIN], row[S_XSMAX], row[S_QMIN], row[S_QMAX] = s0, s1, q0, q1
+    row[S_PERIOD_SLIP] = _mean_interval(ev_t, ev_k, ne, t_from, EV_SLIP)
+    if math.isnan(row[S_PERIOD_SLIP]):
+        row[S_PERIOD_SLIP] = _mean_interval(ev_t, ev_k, ne, t_from, EV_STICK)
+    row[S_PERIOD_SEC] = _mean_interval(ev_t, ev_k, ne, t_from, H.EV_SECTION)
+
+
+@njit(cache=True, error_model="numpy")
 def _summarise(acc, ev_t, ev_k, ev_y, ev_r, ne, stuck0, can_stick, row):
     """The summary row (columns ``S_*``) of one run from its accumulator and its ``ne`` events."""
     t_from, t_mid, t_last = acc[H.A_T_FROM], acc[H.A_T_MID], acc[H.A_T_LAST]
@@ -222,10 +278,11 @@ def _summarise(acc, ev_t, ev_k, ev_y, ev_r, ne, stuck0, can_stick, row):
         row[S_PERIOD_FROM] = P_SECTION
     elif _period(ev_t, ev_k, ev_r, ne, t_from, H.EV_EXTREMUM, H.X_V_MAX, row):
         row[S_PERIOD_FROM] = P_V_MAX
+    _continuous(acc, ev_t, ev_k, ev_y, ev_r, ne, row)
 
 
 _SIG = types.void(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCALAR, JUMP, REST_RUN, SLIDE_RUN,
-                  types.boolean, MAT, MAT,
+                  types.int64, MAT, MAT,
                   IVEC, VEC, VEC, VEC, types.float64, MAT, types.float64, VEC, VEC, MAT, VEC, VEC, types.int64, MAT,
                   MAT,
                   VEC, types.boolean, VEC, types.int64, MAT, MAT, types.int64[:, ::1], types.int64[:, ::1], VEC)
@@ -233,7 +290,7 @@ _SIG = types.void(STEP, STEP, types.int64, FIELD, JACOBIAN, FIELD, JACOBIAN, SCA
 
 @on_first_use(_SIG, H.run_hybrid)
 @njit(cache=True, error_model="numpy", parallel=True)
-def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run, can_stick,
+def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run, mode,
               pars, y0s, phase0s, t_ends, t_froms, t_mids, rtol, atols, h_max, dts, seg_t, seg_Vs, hold_froms, vtols,
               max_steps, los, his, sec_vs, sec_on, sec_t0s, ev_cap, summary, y_last, infos, counts, t_last):
     """Run every point ``i`` (row ``i`` of each per-point argument) by the hybrid driver; its summary row out.
@@ -242,9 +299,8 @@ def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release,
     ----------
     step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run
         As for :func:`~granfric.simulation.engine.hybrid.run_hybrid`, shared by all points.
-    can_stick : bool
-        Whether the model can stick: the driver's ``stick_mode`` ``CAN_STICK``, else ``CANNOT_STICK`` (a batch
-        run has its stick events).
+    mode : int
+        The driver's ``stick_mode`` (``CAN_STICK``, ``CANNOT_STICK``, ``NO_EVENTS``), shared by all points.
     pars, y0s, phase0s, t_ends : ndarray
         Per point: packed parameters ``(P, n_par)``, start states ``(P, n)``, start phases, durations (s).
     t_froms, t_mids : ndarray
@@ -267,7 +323,7 @@ def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release,
     """
     n_points, n = y0s.shape
     sec_n = SECTION_COUNT_ONLY if sec_on else 0
-    mode = H.CAN_STICK if can_stick else H.CANNOT_STICK     # the driver's stick_mode: a batch runs with events
+    can_stick = mode == H.CAN_STICK
     for i in prange(n_points):
         ev_t, ev_k, ev_y, ev_r = np.empty(ev_cap), np.empty(ev_cap, dtype=np.int64), np.empty((ev_cap, n)), \
             np.empty(ev_cap)

@@ -392,7 +392,8 @@ def _batch_args(cf: CompiledField, pars, y0s, phase0s, t_ends, t_from, t_mid, me
 
 def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: float, atol, seg_t, seg_V, *,
               t_from=None, t_mid=None, hold_from=np.inf, vtol=0.0, max_steps: int = 10_000_000,
-              h_max: float = np.inf, lo=None, hi=None, section: tuple | None = None, dt=None) -> BatchRun:
+              h_max: float = np.inf, lo=None, hi=None, section: tuple | None = None, dt=None,
+              stick: bool = True) -> BatchRun:
     """Run many points of one model in one compiled call (:mod:`granfric.simulation.engine.batch`).
 
     Each point is the run :func:`run` would make with its row of each per-point argument (``t_eval``
@@ -422,6 +423,8 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         run does not end at one).
     dt : float or array_like, optional
         The step per point (s) of a fixed-step method (:data:`FIXED_STEPPERS`), required there.
+    stick : bool
+        False: every point is the continuation without events (:func:`stick_mode`).
 
     Returns
     -------
@@ -460,7 +463,8 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         chunk = numba.set_parallel_chunksize(B.POINTS_PER_CHUNK)
         try:
             compiled(B.run_batch)(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release,
-                        first_class(H.no_jump, True), _rest_run(cf), _slide_run(cf, st), cf.model.can_stick,
+                        first_class(H.no_jump, True), _rest_run(cf), _slide_run(cf, st),
+                        stick_mode(cf.model.can_stick, stick),
                         sub["pars"], sub["y0s"],
                         sub["phase0s"], sub["t_ends"], sub["t_from"], sub["t_mid"], float(rtol), sub["atol"],
                         float(h_max), sub["dts"], sub["seg_t"], sub["seg_V"], sub["hold_from"], sub["vtol"],

@@ -141,6 +141,8 @@ __all__ = [
     "A_N_E",
     "A_N_L",
     "A_PHASE_LAST",
+    "A_QMAX",
+    "A_QMIN",
     "A_SMAX",
     "A_SMIN",
     "A_STUCK_L",
@@ -153,6 +155,12 @@ __all__ = [
     "A_VMIN",
     "A_VMIN_E",
     "A_VMIN_L",
+    "A_XSMAX",
+    "A_XSMIN",
+    "A_XVMAX_E",
+    "A_XVMAX_L",
+    "A_XVMIN_E",
+    "A_XVMIN_L",
     "CANNOT_STICK",
     "CAN_STICK",
     "EV_EXTREMUM",
@@ -226,11 +234,15 @@ def extremum_code(column: int, maximum: bool) -> int:
 #: the sample accumulator ``acc`` of :func:`run_hybrid` (a batch run writes no samples): inputs, the window
 #: bounds t_from <= t_mid; then over the samples of [t_from, t_mid] (early) and t >= t_mid (late) the min and max
 #: of v and the count, the late samples stuck and held; over t >= t_from the min and max of v and s; the count
-#: of all samples, the last one's time and phase; its state follows in acc[N_ACC:]
+#: of all samples, the last one's time and phase; over t >= t_from the min and max of the first state variable
+#: (column 2, where there is one); the states at the window's bounds t_from and t_mid inside a piece (:func:`_edges`):
+#: the min and max of their v in the early half (t_from, t_mid) and the late one (t_mid), and of their s; the
+#: last sample's state follows in acc[N_ACC:]
 A_T_FROM, A_T_MID = 0, 1
 A_VMIN_E, A_VMAX_E, A_N_E, A_VMIN_L, A_VMAX_L, A_N_L, A_STUCK_L, A_HOLD_L = 2, 3, 4, 5, 6, 7, 8, 9
 A_VMIN, A_VMAX, A_SMIN, A_SMAX, A_N, A_T_LAST, A_PHASE_LAST = 10, 11, 12, 13, 14, 15, 16
-N_ACC = 17
+A_QMIN, A_QMAX, A_XVMIN_E, A_XVMAX_E, A_XVMIN_L, A_XVMAX_L, A_XSMIN, A_XSMAX = 17, 18, 19, 20, 21, 22, 23, 24
+N_ACC = 25
 #: the steppers' scratch arrays have WORK_BASE_ROWS + WORK_ROWS_PER_DIM n rows and 3n columns, enough for each
 #: stepper's own shape: radau5 (32 + 4n, 3n), affine (11n + 11, max(n + 1, 4)), dp8, rodas4 and rk4 fewer; the stepper
 #: at rest has one of its own (``rwork``), which keeps the affine flow's cache between its steps
@@ -532,11 +544,36 @@ def _accumulate(acc, t, y, n, phase):
         acc[A_VMAX] = max(acc[A_VMAX], v)
         acc[A_SMIN] = min(acc[A_SMIN], y[0])
         acc[A_SMAX] = max(acc[A_SMAX], y[0])
+        if n > 2:
+            acc[A_QMIN] = min(acc[A_QMIN], y[2])
+            acc[A_QMAX] = max(acc[A_QMAX], y[2])
     acc[A_N] += 1.0
     acc[A_T_LAST] = t
     acc[A_PHASE_LAST] = phase
     for j in range(n):
         acc[N_ACC + j] = y[j]
+
+
+@njit(cache=True, error_model="numpy")
+def _edges(acc, step, F, J, y, f, par, V, t, t1, rtol, atol, yx, fx, work, counts, info):
+    """Fold the states at the window's bounds ``t_from``, ``t_mid`` inside the piece ``(t, t1)`` from ``(y, f)``
+    into the accumulator's edge entries (``A_XV*``, ``A_XS*``, ``A_Q*``): each a sub-step of the phase's stepper
+    from the piece's start, as a sample of a grid (``yx``, ``fx`` scratch).  Its evaluations are not counted in
+    ``counts``, ``info``: the run's counts are those of its steps, events and extrema, as without a window."""
+    n = y.size
+    for mark in (acc[A_T_FROM], acc[A_T_MID]):
+        if not t < mark < t1:
+            continue
+        _substep(step, F, J, y, f, par, V, mark - t, rtol, atol, yx, fx, work, np.zeros_like(counts),
+                 np.zeros_like(info))
+        v, s = yx[1], yx[0]
+        if mark <= acc[A_T_MID]:
+            acc[A_XVMIN_E], acc[A_XVMAX_E] = min(acc[A_XVMIN_E], v), max(acc[A_XVMAX_E], v)
+        if mark >= acc[A_T_MID]:
+            acc[A_XVMIN_L], acc[A_XVMAX_L] = min(acc[A_XVMIN_L], v), max(acc[A_XVMAX_L], v)
+        acc[A_XSMIN], acc[A_XSMAX] = min(acc[A_XSMIN], s), max(acc[A_XSMAX], s)
+        if n > 2:
+            acc[A_QMIN], acc[A_QMAX] = min(acc[A_QMIN], yx[2]), max(acc[A_QMAX], yx[2])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -654,6 +691,8 @@ def _fold_run(acc, t0, k, stats, y, n, phase):
             acc[A_N_E] += k
         acc[A_VMIN], acc[A_VMAX] = min(acc[A_VMIN], vlo), max(acc[A_VMAX], vhi)
         acc[A_SMIN], acc[A_SMAX] = min(acc[A_SMIN], stats[RUN_SMIN]), max(acc[A_SMAX], stats[RUN_SMAX])
+        if n > 2:                   # no extremum of q inside the loop's steps: its range is that of the ends
+            acc[A_QMIN], acc[A_QMAX] = min(acc[A_QMIN], y[2]), max(acc[A_QMAX], y[2])
     acc[A_N] += k
     acc[A_T_LAST] = stats[RUN_T]
     acc[A_PHASE_LAST] = phase
@@ -883,9 +922,12 @@ def _run(step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump
                 if ie < 0:
                     info[I_STATUS] = ST_EVBUF
                     return t
-        elif not _write(out, infop, t_next, ysp, n, phase):
-            info[I_STATUS] = ST_EVBUF
-            return t
+        else:
+            if out[5] and (t < acc[A_T_FROM] < t_next or t < acc[A_T_MID] < t_next):
+                _edges(acc, stepper, F, J, y, f, par, V, t, t_next, rtol, atol, y1, f1, W, counts, info)
+            if not _write(out, infop, t_next, ysp, n, phase):
+                info[I_STATUS] = ST_EVBUF
+                return t
         if phase == SLIDE and tau > 0.0 and _turns(y, f, ys, fs, V, m) and not _extrema(
                 stepper, F, J, release, y, f, ys, fs, par, V, tau, rtol, atol, y1, f1, W, counts, info, t, ev_t, ev_k,
                 ev_y, ev_r, m):

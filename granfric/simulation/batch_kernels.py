@@ -1,0 +1,282 @@
+"""The quasi-static points of the paper's model on the paper's generated batch kernels.
+
+:func:`granfric.simulate_batch` runs every point on the compiled engine but
+these: the paper's model without inertia (m = 0, ``inertia=False``).  The
+engine integrates the quasi-static system with v as a state whose rate comes
+from the derivative of the force balance, which is singular where z reaches
+z_m (``dF/dv = nu (z_m - z)/R``); the paper's kernels integrate (s, z) with v
+from the force balance itself, regular there (the wet preset's corner k = 1-30
+N/m, V = 1e-8-1e-5 m/s: 13 of 28 points of ``tests/scenes/test_phase.py`` stop
+with a non-finite state on the engine, stick-slip here).  The RK4 batch
+kernel, or an adaptive one (``"dp8"``, ``"rodas4"``), measures each point on
+the fly on the window of :func:`granfric.summarize` as the engine batch does
+(the same measurements, :class:`~granfric.simulation.batch.BatchSummary`), and
+:func:`~granfric.simulation.regime.decide` names its regime.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from granfric.model.params import PARAM_INFO, ParameterError, Params
+from granfric.simulation.codes import REG_FAILED, REGIME_NAMES, SLIDE, ST_OK, STATUS_NAMES, STUCK, VTOL_REL
+from granfric.simulation.kernels import kernels_for
+from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
+from granfric.simulation.state import fixed_point_state
+from granfric.simulation.stiffness import check_rk4_step, default_dt, state_scales
+
+__all__ = ["kernel_batch"]
+
+#: accepted values of ``start=``
+BATCH_STARTS = ("rest", "fixed_point")
+#: the compiled adaptive methods of a batch, with the name of their stepper code in the kernels
+ADAPTIVE_STEPPERS = {"dp8": "M_DP8", "rodas4": "M_ROS4"}
+#: accepted values of ``method=``
+BATCH_METHODS = ("rk4", *ADAPTIVE_STEPPERS)
+#: with a progress bar, the points are split into about this many chunks
+PROGRESS_CHUNKS = 50
+#: ``n_slips`` where the kernel reports none (failed point)
+_NO_COUNT = -1
+#: a stick fraction within this of 1 (summed step lengths) is at rest through the whole window
+_ALL_WINDOW = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class _Grid:
+    """The broadcast inputs of a batch, flattened (n points)."""
+
+    shape: tuple
+    names: list
+    values: dict
+    t_end: np.ndarray
+    dz: np.ndarray
+    dt: np.ndarray | None
+
+    @property
+    def n(self) -> int:
+        """Number of points."""
+        return self.t_end.size
+
+    def params(self, base: Params, i: int) -> Params:
+        """The parameters of point ``i``."""
+        return base.replace(**{nm: float(self.values[nm][i]) for nm in self.names}) if self.names else base
+
+
+def _check_options(overrides: dict, start: str, transient: float, method: str, rtol: float) -> None:
+    """Raise :class:`ParameterError` for an unknown parameter, start, method, a transient outside [0, 1), a bad rtol."""
+    unknown = sorted(set(overrides) - set(PARAM_INFO))
+    if unknown:
+        raise ParameterError(f"unknown parameter {unknown[0]!r}; valid parameters: {', '.join(PARAM_INFO)}")
+    if start not in BATCH_STARTS:
+        raise ParameterError(f"start = {start!r}; valid values: {', '.join(BATCH_STARTS)}")
+    if not (0.0 <= float(transient) < 1.0):
+        raise ParameterError(f"transient = {transient!r}: need 0 <= transient < 1")
+    if method not in BATCH_METHODS:
+        raise ParameterError(f"method = {method!r}; a batch runs one of {', '.join(BATCH_METHODS)}")
+    if not (isinstance(rtol, (int, float)) and 1e-15 <= rtol < 1):
+        raise ParameterError(f"rtol = {rtol!r}: need 1e-15 <= rtol < 1")
+
+
+def _grid(t_end, dz, dt, overrides: dict) -> _Grid:
+    """Broadcast the overrides, durations, perturbations and steps together and flatten them."""
+    names = list(overrides)
+    arrs = [np.asarray(overrides[n], dtype=float) for n in names]
+    te_a, dz_a = np.asarray(t_end, dtype=float), np.asarray(dz, dtype=float)
+    dt_a = None if dt is None else np.asarray(dt, dtype=float)
+    shape = np.broadcast_shapes(*(a.shape for a in arrs), te_a.shape, dz_a.shape, () if dt_a is None else dt_a.shape)
+    values = {nm: np.broadcast_to(a, shape).ravel() for nm, a in zip(names, arrs)}
+    te_f = np.broadcast_to(te_a, shape).ravel()
+    if not np.all(np.isfinite(te_f) & (te_f > 0)):
+        raise ParameterError("t_end must be finite and > 0 at every point")
+    dt_f = None if dt_a is None else np.broadcast_to(dt_a, shape).ravel()
+    if dt_f is not None and not np.all(np.isfinite(dt_f) & (dt_f > 0)):
+        raise ParameterError("dt must be finite and > 0 at every point")
+    if te_f.size == 0:
+        raise ParameterError(f"the broadcast inputs have shape {shape}: need at least one point")
+    return _Grid(shape=shape, names=names, values=values, t_end=te_f, dz=np.broadcast_to(dz_a, shape).ravel(), dt=dt_f)
+
+
+@dataclass(frozen=True, eq=False)
+class _Points:
+    """The kernel inputs of every point: packed parameters, flags, steps and initial states."""
+
+    pars: np.ndarray
+    qs: np.ndarray
+    coupled: np.ndarray
+    dt: np.ndarray
+    y0: np.ndarray
+    phase: np.ndarray
+    V: np.ndarray
+    params: list
+    inertia: list
+
+
+def _step(p: Params, i: int, grid: _Grid, inertia: bool, check_stability: bool, model) -> float:
+    """The RK4 step of point ``i``: given (checked) or :func:`default_dt`."""
+    if grid.dt is None:
+        return default_dt(p, grid.t_end[i], inertia=inertia, model=model)
+    if check_stability:
+        check_rk4_step(p, grid.dt[i], inertia=inertia, where=f" at point {i}", model=model)
+    return grid.dt[i]
+
+
+def _start(K, p: Params, par: np.ndarray, i: int, dz: float, start: str, stick: bool, qs: bool, model):
+    """Initial state and phase of point ``i``: at rest (0, 0, 0), or the fixed point shifted by ``dz``."""
+    if start != "fixed_point":
+        return np.zeros(3), (STUCK if stick else SLIDE)
+    y = fixed_point_state(p, dz, model=model)
+    if p.A == 0.0 and not (0.0 <= y[2] <= p.z_m):
+        raise ParameterError(f"point {i}: z_c + dz = {y[2]!r} m outside [0, z_m]")
+    if qs:
+        y[1] = float(K.v_qs(par, y[0], y[2]))
+    return y, SLIDE
+
+
+def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, check_stability: bool,
+            model, adaptive: bool = False) -> _Points:
+    """Set up every point (parameters, step, initial state); errors name the point."""
+    pars, qs, coupled, dts, y0s, phases, Vs, ps = [], [], [], [], [], [], [], []
+    for i in range(grid.n):
+        p = grid.params(base, i)
+        inert = (p.m > 0) if inertia is None else bool(inertia)
+        if inert and p.m == 0:
+            raise ParameterError(f"inertia=True needs m > 0 (point {i} has m = 0)")
+        pars.append(K.pack(p))
+        dts.append(np.nan if adaptive else _step(p, i, grid, inert, check_stability, model))
+        y0, phase = _start(K, p, pars[-1], i, grid.dz[i], start, stick, not inert, model)
+        qs.append(not inert)
+        coupled.append(p.A != 0.0)
+        y0s.append(y0)
+        phases.append(phase)
+        Vs.append(p.V)
+        ps.append(p)
+    return _Points(pars=np.array(pars, dtype=np.float64), qs=np.array(qs, dtype=np.bool_),
+                   coupled=np.array(coupled, dtype=np.bool_), dt=np.array(dts, dtype=float),
+                   y0=np.array(y0s, dtype=float), phase=np.array(phases, dtype=np.int64), V=np.array(Vs, dtype=float),
+                   params=ps, inertia=[not q for q in qs])
+
+
+def _atols(pts: _Points, rtol: float) -> np.ndarray:
+    """Absolute tolerances per point and component: ``rtol (F_0/k, V, z_m)``, as :func:`granfric.simulate`'s default."""
+    return np.array([rtol * state_scales(p) for p in pts.params])
+
+
+def _call(K, pts: _Points, grid: _Grid, a: int, b: int, stick: bool, t_trs, vtols, max_steps: int, method: str,
+          rtol: float, atols) -> np.ndarray:
+    """One chunk ``[a, b)`` through the RK4 batch kernel or the adaptive one, costliest points first."""
+    if method == "rk4":
+        order = np.argsort(-(grid.t_end[a:b] / pts.dt[a:b]), kind="stable").astype(np.int64)
+        return K.run_batch(pts.pars[a:b], pts.qs[a:b], bool(stick), pts.coupled[a:b], pts.y0[a:b], pts.phase[a:b],
+                           grid.t_end[a:b], pts.dt[a:b], t_trs[a:b], vtols[a:b], int(max_steps), order)
+    order = np.argsort(-grid.t_end[a:b], kind="stable").astype(np.int64)
+    return K.run_batch_adaptive(int(getattr(K, ADAPTIVE_STEPPERS[method])), pts.pars[a:b], pts.qs[a:b], bool(stick),
+                                pts.coupled[a:b], pts.y0[a:b], pts.phase[a:b], grid.t_end[a:b],
+                                np.full(b - a, float(rtol)), atols[a:b], t_trs[a:b], vtols[a:b], int(max_steps), order)
+
+
+def _run(K, pts: _Points, grid: _Grid, *, stick: bool, transient: float, max_steps: int, progress: bool,
+         chunk: int | None, method: str = "rk4", rtol: float = 1e-8) -> np.ndarray:
+    """The kernel's result rows, chunk by chunk (dynamic schedule, costliest points first)."""
+    n = grid.n
+    t_trs = float(transient) * grid.t_end
+    vtols = VTOL_REL * pts.V
+    if chunk is None:
+        chunk = n if not progress else max(1, -(-n // PROGRESS_CHUNKS))
+    res = np.empty((n, K.N_SUMMARY))
+    starts = range(0, n, chunk)
+    if progress:
+        from tqdm import tqdm
+        starts = tqdm(starts, total=len(starts), unit="chunk", desc="simulate_batch")
+    atols = None if method == "rk4" else _atols(pts, rtol)
+    prev_chunk = numba.set_parallel_chunksize(1)   # dynamic schedule: points differ in cost
+    try:
+        for a in starts:
+            b = min(n, a + chunk)
+            res[a:b] = _call(K, pts, grid, a, b, stick, t_trs, vtols, max_steps, method, rtol, atols)
+    finally:
+        numba.set_parallel_chunksize(prev_chunk)
+    return res
+
+
+def _verdicts(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, model, floor: float
+              ) -> tuple[list, list]:
+    """Regime and reason of every point: :func:`~granfric.simulation.regime.decide` on its window measurements.
+
+    The fixed point's rate ``sigma`` is computed only for the points that need it (not failed,
+    not at rest in the late half after moving in the window).
+    """
+    regimes, reasons = [], []
+    for i in range(grid.n):
+        row = res[i]
+        status = int(row[K.R_STATUS])
+        if status != ST_OK:
+            regimes.append(REGIME_NAMES[REG_FAILED])
+            reasons.append(f"the integration stopped: {STATUS_NAMES[status]} at t = {row[K.R_T]:.6g} s")
+            continue
+        rest = bool(row[K.R_REST])
+        p = pts.params[i]
+        moved = not (row[K.R_NSLIPS] == 0 and row[K.R_STICKFRAC] >= 1.0 - _ALL_WINDOW)
+        sigma = None if rest and moved else fixed_point_rate(p, inertia=pts.inertia[i], model=model)
+        noise = 0.0 if rest else velocity_noise(p, model=model)
+        half = 0.5 * (1.0 - float(transient)) * float(grid.t_end[i])
+        verdict = decide(Window(rest_late=rest, amp_early=float(row[K.R_AMP_EARLY]),
+                                amp_late=float(row[K.R_AMP_LATE]), V=float(p.V), floor=floor,
+                                sigma=sigma, half=half, v_noise=noise, moved=moved))
+        assert verdict.regime in REGIME_NAMES.values(), verdict.regime
+        regimes.append(verdict.regime)
+        reasons.append(verdict.reason)
+    return regimes, reasons
+
+
+def _period(K, res: np.ndarray, regimes: list) -> np.ndarray:
+    """The period of each point: of its slips (stick-slip) or of its v crossings (oscillating); NaN else."""
+    out = np.full(res.shape[0], np.nan)
+    for i, regime in enumerate(regimes):
+        if regime == "stick-slip":
+            out[i] = res[i, K.R_PERIOD_SLIP]
+        elif regime == "oscillating":
+            out[i] = res[i, K.R_PERIOD_UP]
+    return out
+
+
+def _summary(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, model, floor: float) -> dict:
+    """The result rows as named arrays of the grid's shape, each point decided by the one rule."""
+    shape = grid.shape
+    regimes, reasons = _verdicts(K, res, pts, grid, transient, model, floor)
+    col = {name: res[:, c].reshape(shape) for name, c in (
+        ("spring_force_min", K.R_FMIN), ("spring_force_max", K.R_FMAX), ("v_max", K.R_VMAX),
+        ("stick_fraction", K.R_STICKFRAC), ("z_min", K.R_ZMIN), ("z_max", K.R_ZMAX),
+        ("amp_early", K.R_AMP_EARLY), ("amp_late", K.R_AMP_LATE))}
+    slips = res[:, K.R_NSLIPS]
+    return dict(
+        regime=np.array(regimes).reshape(shape), reason=np.array(reasons).reshape(shape),
+        period=_period(K, res, regimes).reshape(shape),
+        n_slips=np.where(np.isfinite(slips), slips, _NO_COUNT).astype(int).reshape(shape),
+        rest_late=(res[:, K.R_REST] == 1.0).reshape(shape),
+        status=np.array([STATUS_NAMES[int(c)] for c in res[:, K.R_STATUS]]).reshape(shape),
+        n_steps=res[:, K.R_NSTEPS].astype(np.int64).reshape(shape),
+        dt=pts.dt.reshape(shape),
+        inputs={nm: grid.values[nm].reshape(shape) for nm in grid.names},
+        t_end=grid.t_end.reshape(shape),
+        **col)
+
+
+def kernel_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.0,
+                 inertia: bool | None = None, stick: bool = True, transient: float = 0.5,
+                 max_steps: int = 100_000_000, progress: bool = False, chunk: int | None = None,
+                 check_stability: bool = True, model=None, method: str = "rk4", rtol: float = 1e-8,
+                 **overrides) -> dict:
+    """The fields of :func:`granfric.simulate_batch`'s summary of the paper's model on its kernels (module
+    docstring; a dict: :class:`~granfric.simulation.batch.BatchSummary` takes them): the same arguments,
+    ``model`` the equations of :func:`~granfric.simulation.kernels.kernels_for` (default
+    :data:`granfric.model.equations.LZH2000`), ``method`` one of ``"rk4"``, ``"dp8"``, ``"rodas4"``."""
+    _check_options(overrides, start, transient, method, rtol)
+    grid = _grid(t_end, dz, dt, overrides)
+    K = kernels_for(model)
+    pts = _points(K, params, grid, start=start, stick=stick, inertia=inertia, check_stability=check_stability,
+                  model=model, adaptive=method != "rk4")
+    res = _run(K, pts, grid, stick=stick, transient=transient, max_steps=max_steps, progress=progress, chunk=chunk,
+               method=method, rtol=rtol)
+    return _summary(K, res, pts, grid, transient, model, noise_floor(method, None if method == "rk4" else rtol))
