@@ -95,7 +95,7 @@ class BatchSummary(ItemAccess):
         As in :func:`granfric.summarize` (s, N, N, m/s); NaN where undefined or failed.
         The extremes count the located extrema of the continuous solution.  The period is
         that of the slips for stick-slip (of the sticks with fewer than two slips), of the
-        upward crossings of ``v = V`` (located) for an oscillation.
+        located maxima of v for an oscillation.
     n_slips : ndarray of int
         -1 where failed.
     stick_fraction : ndarray of float
@@ -349,7 +349,7 @@ def _call(pts: list[_Point], idx: np.ndarray, grid: _Grid, transient: float, met
         ss[0].cf, np.array([s.par for s in ss]), np.array([s.y0 for s in ss]), np.array([s.phase0 for s in ss]),
         t_end, method, float(rtol), np.array([s.atol for s in ss]), ss[0].seg_t, V, t_from=t_from,
         t_mid=0.5 * (t_from + t_end), vtol=np.array([s.vtol for s in ss]), max_steps=int(max_steps),
-        section=(V, t_from), dt=dts if method == "rk4" else None, stick=stick)
+        dt=dts if method == "rk4" else None, stick=stick)
     rows = np.column_stack([br.summary, br.status, br.n_steps, br.t_last])
     out = np.empty_like(rows)
     out[order] = rows
@@ -437,7 +437,7 @@ def _summary(res: np.ndarray, pts: list[_Point], grid: _Grid, transient: float, 
     amps = np.array([_amplitudes(row) for row in res])
     window = (1.0 - float(transient)) * grid.t_end
     period = np.where(np.array(regimes) == "stick-slip", res[:, B.S_PERIOD_SLIP],
-                      np.where(np.array(regimes) == "oscillating", res[:, B.S_PERIOD_SEC], np.nan))
+                      np.where(np.array(regimes) == "oscillating", res[:, B.S_PERIOD_VMAX], np.nan))
     col = {"spring_force_min": k * res[:, B.S_XSMIN], "spring_force_max": k * res[:, B.S_XSMAX],
            "v_max": np.maximum(res[:, B.S_XVMAX_E], res[:, B.S_XVMAX_L]),
            "stick_fraction": res[:, B.S_STUCK_TIME] / window,

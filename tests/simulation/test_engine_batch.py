@@ -182,12 +182,14 @@ def _continuous_row(r, edges, sec_t, t_from, t_mid):
     slips = r.ev_t[(r.ev_kind == EV_SLIP) & (r.ev_t >= t_from)]
     sticks = r.ev_t[(r.ev_kind == EV_STICK) & (r.ev_t >= t_from)]
     marks = slips if slips.size >= 2 else sticks
+    vmax = r.ev_t[ext & (r.ev_residual == X_V_MAX)]
     return {
         B.S_XVMIN_E: y[early, 1].min(), B.S_XVMAX_E: y[early, 1].max(), B.S_XVMIN_L: y[late, 1].min(),
         B.S_XVMAX_L: y[late, 1].max(), B.S_XSMIN: y[after, 0].min(), B.S_XSMAX: y[after, 0].max(),
         B.S_QMIN: y[after, 2].min(), B.S_QMAX: y[after, 2].max(),
         B.S_PERIOD_SLIP: np.mean(np.diff(marks)) if marks.size >= 2 else np.nan,
         B.S_PERIOD_SEC: np.mean(np.diff(sec_t)) if sec_t.size >= 2 else np.nan,
+        B.S_PERIOD_VMAX: np.mean(np.diff(vmax)) if vmax.size >= 2 else np.nan,
     }
 
 
@@ -197,8 +199,8 @@ def test_the_continuous_columns_are_those_of_the_single_run(method, t_end, t_fro
     """lzh in stick-slip, steady sliding and an oscillation, the window's bounds inside steps (in the shorter
     window the state at its start sets the ranges of s and z): the v range of each half, the ranges of s and z
     over the samples, the located extrema and the states at the bounds (a sample of a grid there), the periods
-    of the slips and of the section crossings, as numpy reads them from the single run (the same steps, field
-    evaluations and time reached)."""
+    of the slips, of the section crossings and of the maxima of v, as numpy reads them from the single run (the
+    same steps, field evaluations and time reached)."""
     cf, pars, y0s, atol, V = _points("lzh", "dry", [{}, {"k": 2000.0, "V": 1e-3}, {"k": 300.0, "V": 0.05}])
     dt = 1.3e-4 if method == "rk4" else None
     br = driver.run_batch(cf, pars, y0s, SLIDE, t_end, method, RTOL, atol, [0.0], V, t_from=t_from, t_mid=t_mid,

@@ -18,6 +18,7 @@ from granfric import (
 )
 from granfric.simulation import kernels as K
 from granfric.simulation.domain import RangeWarning
+from granfric.simulation.engine_run import run_engine
 
 DRY = preset("dry")                        # fig:f2 caption
 F4 = DRY.replace(V=500e-6, k=5000.0)       # fig:f4 caption: steady sliding
@@ -279,14 +280,18 @@ def test_batch_agrees_with_simulate_and_summarize_on_the_grid():
     seen = set()
     for n in range(len(ks)):
         q = p.replace(k=float(ks[n]), V=float(Vs[n]))
-        # same algorithm, trajectory stored: the same numbers up to the rounding of the output
-        s = summarize(simulate(q, T, method="rk4"))
+        # the engine's single run with the batch's step, trajectory stored: the same numbers up to the rounding
+        # of the output; an oscillation's period is the batch's located maxima of v against summarize's
+        # linearly interpolated crossings of v = V between stored steps (O(step^2): 1.0e-7 at point 3)
+        s = summarize(run_engine(q, T, y0=None, perturbation=0.0, drive=Drive(), method="rk4", rtol=1e-8, atol=None,
+                                 grid=None, max_step=math.inf, max_steps=10_000_000, partial=False,
+                                 on_range="raise", t_wall=0.0, dt=float(b.dt[n])))
         assert b["regime"][n] == s["regime"], (n, b["regime"][n], s["regime"])
         assert b["n_slips"][n] == s["n_slips"]
         if s["period"] is None:
             assert np.isnan(b["period"][n])
         else:
-            assert b["period"][n] == pytest.approx(s["period"], rel=1e-9)
+            assert b["period"][n] == pytest.approx(s["period"], rel=1e-6 if s["regime"] == "oscillating" else 1e-9)
         for key in ("spring_force_min", "spring_force_max", "v_max", "z_min", "z_max"):
             assert b[key][n] == pytest.approx(s[key], rel=1e-9, abs=1e-15), key
         # independent route: adaptive DOP853 with located events

@@ -43,7 +43,8 @@ the continuous solution (as the window of :func:`granfric.simulate_batch`)
     (column 2; ``inf``, ``-inf`` where the model has none); ``S_PERIOD_SLIP``:
     the mean interval between the slips after ``t_from`` (between the sticks
     with fewer than two slips), ``S_PERIOD_SEC``: between the section crossings,
-    NaN with fewer than two.
+    ``S_PERIOD_VMAX``: between the located maxima of v, each NaN with fewer
+    than two.
 
 A section ``v = sec_v`` (``sec_on``) only counts its upward crossings after
 ``sec_t0``: a batch run never ends at one.  A point whose event buffer fills
@@ -120,9 +121,10 @@ __all__ = [
     "N_SUMMARY", "POINTS_PER_CHUNK", "P_NONE", "P_SECTION", "P_SLIP", "P_V_MAX", "SECTION_COUNT_ONLY", "S_N_E",
     "S_N_L", "S_N_PERIODS",
     "S_N_SAMPLES", "S_N_SECTION", "S_N_SLIP", "S_N_STICK", "S_PERIOD", "S_PERIOD_FROM", "S_PERIOD_LAST",
-    "S_PERIOD_SEC", "S_PERIOD_SLIP", "S_PERIOD_SPREAD", "S_QMAX", "S_QMIN", "S_REST_LATE", "S_SMAX", "S_SMIN",
-    "S_STUCK_TIME", "S_T_FROM", "S_T_LAST", "S_T_MID", "S_VMAX", "S_VMAX_E", "S_VMAX_L", "S_VMIN", "S_VMIN_E",
-    "S_VMIN_L", "S_XSMAX", "S_XSMIN", "S_XVMAX_E", "S_XVMAX_L", "S_XVMIN_E", "S_XVMIN_L", "run_batch",
+    "S_PERIOD_SEC", "S_PERIOD_SLIP", "S_PERIOD_SPREAD", "S_PERIOD_VMAX", "S_QMAX", "S_QMIN", "S_REST_LATE",
+    "S_SMAX", "S_SMIN", "S_STUCK_TIME", "S_T_FROM", "S_T_LAST", "S_T_MID", "S_VMAX", "S_VMAX_E", "S_VMAX_L",
+    "S_VMIN", "S_VMIN_E", "S_VMIN_L", "S_XSMAX", "S_XSMIN", "S_XVMAX_E", "S_XVMAX_L", "S_XVMIN_E", "S_XVMIN_L",
+    "run_batch",
 ]
 
 #: columns of the summary matrix (module docstring)
@@ -131,8 +133,8 @@ S_VMIN, S_VMAX, S_SMIN, S_SMAX, S_REST_LATE, S_STUCK_TIME, S_N_STICK, S_N_SLIP =
 S_N_SECTION, S_PERIOD, S_PERIOD_SPREAD, S_PERIOD_LAST, S_N_PERIODS, S_PERIOD_FROM = 16, 17, 18, 19, 20, 21
 S_T_LAST, S_N_SAMPLES = 22, 23
 S_XVMIN_E, S_XVMAX_E, S_XVMIN_L, S_XVMAX_L, S_XSMIN, S_XSMAX, S_QMIN, S_QMAX = 24, 25, 26, 27, 28, 29, 30, 31
-S_PERIOD_SLIP, S_PERIOD_SEC = 32, 33
-N_SUMMARY = 34
+S_PERIOD_SLIP, S_PERIOD_SEC, S_PERIOD_VMAX = 32, 33, 34
+N_SUMMARY = 35
 #: what the period's marks are (``S_PERIOD_FROM``)
 P_NONE, P_SLIP, P_SECTION, P_V_MAX = 0, 1, 2, 3
 #: points a thread takes at a time: the points' costs differ by orders of magnitude (steady sliding against
@@ -197,11 +199,12 @@ def _period(ev_t, ev_k, ev_r, ne, t_from, kind, code, row):
 
 
 @njit(cache=True, error_model="numpy")
-def _mean_interval(ev_t, ev_k, ne, t_from, kind):
-    """Mean interval between successive events of ``kind`` after ``t_from``; NaN with fewer than two."""
+def _mean_interval(ev_t, ev_k, ev_r, ne, t_from, kind, code):
+    """Mean interval between successive events of ``kind`` (extremum code ``code``, or -1) after ``t_from``; NaN
+    with fewer than two."""
     first, last, n_marks = math.nan, math.nan, 0
     for e in range(ne):
-        if ev_k[e] == kind and ev_t[e] >= t_from:
+        if ev_k[e] == kind and ev_t[e] >= t_from and (code < 0 or int(ev_r[e]) == code):
             if n_marks == 0:
                 first = ev_t[e]
             last = ev_t[e]
@@ -213,7 +216,8 @@ def _mean_interval(ev_t, ev_k, ne, t_from, kind):
 def _continuous(acc, ev_t, ev_k, ev_y, ev_r, ne, row):
     """The columns of the continuous solution over the window (module docstring): the v range of each half and
     the ranges of s and of the first state variable (``S_XV*``, ``S_XS*``, ``S_Q*``) from the samples, the states at
-    the window's bounds and at the located extrema; the periods ``S_PERIOD_SLIP`` and ``S_PERIOD_SEC``."""
+    the window's bounds and at the located extrema; the periods ``S_PERIOD_SLIP``, ``S_PERIOD_SEC``,
+    ``S_PERIOD_VMAX``."""
     t_from, t_mid = acc[H.A_T_FROM], acc[H.A_T_MID]
     ve0, ve1 = min(acc[H.A_VMIN_E], acc[H.A_XVMIN_E]), max(acc[H.A_VMAX_E], acc[H.A_XVMAX_E])
     vl0, vl1 = min(acc[H.A_VMIN_L], acc[H.A_XVMIN_L]), max(acc[H.A_VMAX_L], acc[H.A_XVMAX_L])
@@ -233,10 +237,11 @@ def _continuous(acc, ev_t, ev_k, ev_y, ev_r, ne, row):
             q0, q1 = min(q0, ev_y[e, 2]), max(q1, ev_y[e, 2])
     row[S_XVMIN_E], row[S_XVMAX_E], row[S_XVMIN_L], row[S_XVMAX_L] = ve0, ve1, vl0, vl1
     row[S_XSMIN], row[S_XSMAX], row[S_QMIN], row[S_QMAX] = s0, s1, q0, q1
-    row[S_PERIOD_SLIP] = _mean_interval(ev_t, ev_k, ne, t_from, EV_SLIP)
+    row[S_PERIOD_SLIP] = _mean_interval(ev_t, ev_k, ev_r, ne, t_from, EV_SLIP, -1)
     if math.isnan(row[S_PERIOD_SLIP]):
-        row[S_PERIOD_SLIP] = _mean_interval(ev_t, ev_k, ne, t_from, EV_STICK)
-    row[S_PERIOD_SEC] = _mean_interval(ev_t, ev_k, ne, t_from, H.EV_SECTION)
+        row[S_PERIOD_SLIP] = _mean_interval(ev_t, ev_k, ev_r, ne, t_from, EV_STICK, -1)
+    row[S_PERIOD_SEC] = _mean_interval(ev_t, ev_k, ev_r, ne, t_from, H.EV_SECTION, -1)
+    row[S_PERIOD_VMAX] = _mean_interval(ev_t, ev_k, ev_r, ne, t_from, H.EV_EXTREMUM, H.X_V_MAX)
 
 
 @njit(cache=True, error_model="numpy")
