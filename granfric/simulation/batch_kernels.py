@@ -1,13 +1,15 @@
 """The quasi-static points of the paper's model on the paper's generated batch kernels.
 
 :func:`granfric.simulate_batch` runs every point on the compiled engine but
-these: the paper's model without inertia (m = 0, ``inertia=False``).  The
-engine integrates the quasi-static system with v as a state whose rate comes
-from the derivative of the force balance, which is singular where z reaches
-z_m (``dF/dv = nu (z_m - z)/R``); the paper's kernels integrate (s, z) with v
-from the force balance itself, regular there (the wet preset's corner k = 1-30
-N/m, V = 1e-8-1e-5 m/s: 13 of 28 points of ``tests/scenes/test_phase.py`` stop
-with a non-finite state on the engine, stick-slip here).  The RK4 batch
+these: the paper's model without inertia (m = 0, ``inertia=False``).  On the
+engine (its reduced field at the force balance's velocity, v set back on the
+balance after each step) the wet preset's quasi-static diagram of
+``tests/scenes/test_phase.py`` (V = 1e-8-1e-5 m/s, k = 1-1000 N/m, 28 points,
+rk4 at the default step) differs at one point: k = 10 N/m, V = 1e-5 m/s, where
+the default step of 0.8 s crosses a slip in which z comes within 6e-8 m of z_m
+(``dF/dv = nu (z_m - z)/R`` nearly 0) and the run chatters (the kernels' RK4
+steps over it and says stick-slip; dp8 on the engine, stick-slip, the slips at
+457.75, 532.29, 562.10 s).  The RK4 batch
 kernel, or an adaptive one (``"dp8"``, ``"rodas4"``), measures each point on
 the fly on the window of :func:`granfric.summarize` as the engine batch does
 (the same measurements, :class:`~granfric.simulation.batch.BatchSummary`), and

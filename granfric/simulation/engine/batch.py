@@ -305,7 +305,8 @@ def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release,
     step, rest_step, order, slide, slide_jac, rest, rest_jac, release, jump, rest_run, slide_run
         As for :func:`~granfric.simulation.engine.hybrid.run_hybrid`, shared by all points.
     mode : int
-        The driver's ``stick_mode`` (``CAN_STICK``, ``CANNOT_STICK``, ``NO_EVENTS``), shared by all points.
+        The driver's ``stick_mode`` (``CAN_STICK``, ``CANNOT_STICK``, ``NO_EVENTS``, plus ``PROJECT_V`` for a
+        quasi-static reduction kept on its force balance), shared by all points.
     pars, y0s, phase0s, t_ends : ndarray
         Per point: packed parameters ``(P, n_par)``, start states ``(P, n)``, start phases, durations (s).
     t_froms, t_mids : ndarray
@@ -328,7 +329,7 @@ def run_batch(step, rest_step, order, slide, slide_jac, rest, rest_jac, release,
     """
     n_points, n = y0s.shape
     sec_n = SECTION_COUNT_ONLY if sec_on else 0
-    can_stick = mode == H.CAN_STICK
+    can_stick = mode % H.PROJECT_V == H.CAN_STICK
     for i in prange(n_points):
         ev_t, ev_k, ev_y, ev_r = np.empty(ev_cap), np.empty(ev_cap, dtype=np.int64), np.empty((ev_cap, n)), \
             np.empty(ev_cap)

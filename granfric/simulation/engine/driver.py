@@ -453,6 +453,10 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         a["dts"] = np.full(n_points, _fixed_dt(st, dt))
     step, rest_step = _steppers(cf, st, n, entry=True)       # one long call: the functions' own entries
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf, entry=True)
+    mode, jump, slide_run = stick_mode(cf.model.can_stick, stick), first_class(H.no_jump, True), _slide_run(cf, st)
+    if hasattr(cf, "project"):     # a quasi-static reduction kept on its force balance: the step loop projects
+        mode, jump = mode + H.PROJECT_V, first_class(pointer_form(cf.project), True)
+        slide_run = first_class(H.no_slide_run, True)
     summary, y_last = np.full((n_points, B.N_SUMMARY), np.nan), np.full((n_points, n), np.nan)
     infos, counts = np.zeros((n_points, H.N_INFO), dtype=np.int64), np.zeros((n_points, N_COUNTS), dtype=np.int64)
     t_last = np.zeros(n_points)
@@ -467,8 +471,7 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         chunk = numba.set_parallel_chunksize(B.POINTS_PER_CHUNK)
         try:
             compiled(B.run_batch)(step, rest_step, st.error_order, slide, slide_jac, rest, rest_jac, release,
-                        first_class(H.no_jump, True), _rest_run(cf), _slide_run(cf, st),
-                        stick_mode(cf.model.can_stick, stick),
+                        jump, _rest_run(cf), slide_run, mode,
                         sub["pars"], sub["y0s"],
                         sub["phase0s"], sub["t_ends"], sub["t_from"], sub["t_mid"], float(rtol), sub["atol"],
                         float(h_max), sub["dts"], sub["seg_t"], sub["seg_V"], sub["hold_from"], sub["vtol"],
