@@ -214,3 +214,13 @@ def test_the_continuous_columns_are_those_of_the_single_run(method, t_end, t_fro
         sec_t = r.ev_t[r.ev_kind == EV_SECTION]
         for col, expected in _continuous_row(r, edges, sec_t, t_from, t_mid).items():
             np.testing.assert_allclose(br.summary[i, col], expected, rtol=1e-13, atol=0.0, err_msg=f"column {col}")
+
+
+def test_points_whose_events_fill_the_buffer_run_again_and_give_the_same_rows(monkeypatch):
+    cf, pars, y0s, atol, V = _points("lzh", "dry", [{}, {"k": 300.0, "V": 0.05}])
+    args = (cf, pars, y0s, SLIDE, 3.0, "dp8", RTOL, atol, [0.0], V)
+    want = driver.run_batch(*args, t_from=1.5, t_mid=2.25, vtol=VTOL_REL * V)
+    monkeypatch.setattr(driver, "BATCH_EVENT_BUFFER", 4)
+    got = driver.run_batch(*args, t_from=1.5, t_mid=2.25, vtol=VTOL_REL * V)
+    np.testing.assert_array_equal(got.summary, want.summary)
+    assert np.array_equal(got.n_steps, want.n_steps) and np.all(got.status == ST_OK)

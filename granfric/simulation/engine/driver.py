@@ -51,6 +51,10 @@ __all__ = ["BLOCK_STEPPERS", "BUFFER_GROWTH", "FIXED_STEPPERS", "INTERNAL_STEPPE
 #: f2 at rtol 1e-10 has 34,128 samples with rodas4, and repeating it made the run 1.5x slower
 OUTPUT_BUFFER = 1 << 17
 EVENT_BUFFER = 1024
+#: the first capacity of each point's events in a batch (np.empty per point: only the pages written are used):
+#: a point whose events fill it runs again from the start; the f12 scene (144 points, rk4, 568 million steps)
+#: took 18.8 s of CPU time with 1024, 15.6 s with this (best of 3, load 2.5-3)
+BATCH_EVENT_BUFFER = 1 << 14
 #: the largest first capacity of the samples of a fixed-step run (sized from its number of steps)
 FIXED_STEP_BUFFER = 1 << 25
 BUFFER_GROWTH = 8
@@ -452,7 +456,7 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
     summary, y_last = np.full((n_points, B.N_SUMMARY), np.nan), np.full((n_points, n), np.nan)
     infos, counts = np.zeros((n_points, H.N_INFO), dtype=np.int64), np.zeros((n_points, N_COUNTS), dtype=np.int64)
     t_last = np.zeros(n_points)
-    todo, cap_ev = np.arange(n_points), EVENT_BUFFER
+    todo, cap_ev = np.arange(n_points), BATCH_EVENT_BUFFER
     while todo.size:
         sub = {k: (np.ascontiguousarray(v[todo]) if isinstance(v, np.ndarray) and k != "seg_t" else v)
                for k, v in a.items()}
