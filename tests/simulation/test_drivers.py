@@ -16,36 +16,20 @@ import granfric.simulation.stiffness as stiff
 from granfric import Drive, ParameterError, fixed_point_state, preset, simulate, simulate_batch, summarize
 from granfric.model.equations import LZH2000, numeric_jacobian
 from granfric.simulation.codes import EVENT_NAMES, SLIDE, ST_MAXSTEPS, ST_OK, STUCK
-from granfric.simulation.contract import HybridMethod, Problem, RunSpec, Trajectory
+from granfric.simulation.contract import HybridMethod, RunSpec, Trajectory
 from granfric.simulation.engine_run import run_engine
-from granfric.simulation.kernels import kernels_for
 from granfric.simulation.methods import METHODS, implementation
 from granfric.simulation.runstate import RunState
-from granfric.simulation.scipy_driver import ScipyMethod, model_problem
+from granfric.simulation.scipy_driver import model_problem
 
 DRY = preset("dry")                      # fig:f2 caption
 F4 = DRY.replace(V=500e-6, k=5000.0)     # fig:f4 caption: steady sliding
 CONCRETE = [n for n, e in METHODS.items() if e.concrete]
 
 
-def _problem(p, t_end, *, y0=None, phase=None, t_eval=None, drive=None, inertia=True, max_steps=10**7):
-    """A Problem built by hand from public pieces (at rest and stuck by default)."""
-    K = kernels_for()
-    drive = Drive() if drive is None else drive
-    seg_t, seg_V = drive.table(p.V)
-    y = np.zeros(3) if y0 is None else np.array(y0, dtype=float)
-    ph = STUCK if phase is None else phase
-    return Problem(params=p, kernels=K, model=None, par=K.pack(p), inertia=inertia, stick=True, y0=y, phase0=ph,
-                   t_end=float(t_end), seg_t=seg_t, seg_V=seg_V,
-                   hold=np.inf if drive.hold_from is None else drive.hold_from,
-                   t_eval=None if t_eval is None else np.asarray(t_eval, float), max_steps=max_steps)
-
-
 def _method_problem(name, p, t_end, *, t_eval=None, drive=None, inertia=True):
-    """The Problem of method ``name`` from rest: by hand on the paper's kernels (:func:`_problem`), or, for scipy's
-    methods, on the model's compiled functions (:func:`~granfric.simulation.scipy_driver.model_problem`)."""
-    if not isinstance(implementation(name), ScipyMethod):
-        return _problem(p, t_end, t_eval=t_eval, drive=drive, inertia=inertia)
+    """The Problem of method ``name`` from rest, on the model's compiled functions
+    (:func:`~granfric.simulation.scipy_driver.model_problem`)."""
     return model_problem(p, t_end, y0=None, perturbation=0.0, drive=Drive() if drive is None else drive, stick=True,
                          t_eval=None if t_eval is None else np.asarray(t_eval, float), max_steps=10**7, rtol=1e-8,
                          inertia=inertia)
@@ -70,7 +54,7 @@ def _check_contract(tr, problem):
 
 # ---------------------------------------------------------------- the method contract
 def test_every_registered_method_is_a_hybrid_method_under_its_name():
-    assert CONCRETE == ["rk4", "dp8", "rodas4", "rk45", "dop853", "radau", "bdf"]
+    assert CONCRETE == ["rk45", "dop853", "radau", "bdf"]
     for name in CONCRETE:
         impl = implementation(name)
         assert isinstance(impl, HybridMethod) and impl.name == name
@@ -96,7 +80,7 @@ def test_every_method_satisfies_the_contract(name):
     _check_contract(tr, pr)
     assert tr.transitions[-1].kind == "hold" and tr.transitions[-1].t == 2.0 and tr.stuck[te > 2.0].all()
     pr = _method_problem(name, DRY, 3.0, inertia=False)
-    _check_contract(implementation(name).run(pr, RunSpec(dt=1e-3)), pr)
+    _check_contract(implementation(name).run(pr, RunSpec()), pr)
 
 
 @pytest.mark.parametrize("name", CONCRETE)

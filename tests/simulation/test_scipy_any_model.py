@@ -260,7 +260,7 @@ def test_lzh_through_the_compiled_functions_sticks_and_slips_with_the_engine(met
     p, t_end = preset("dry"), 6.0
     problem = model_problem(p, t_end, y0=None, perturbation=1e-3, drive=Drive(), stick=True, t_eval=None,
                             max_steps=10**6, rtol=RTOL)
-    assert problem.kernels is None and compiled_field(p.model).rest_affine
+    assert problem.compiled is not None and compiled_field(p.model).rest_affine
     tr = implementation(method).run(problem, RunSpec(rtol=RTOL))
     assert tr.status == 0 and tr.y.shape[1] == 3
     assert np.all(tr.y[tr.stuck, 1] == 0.0) and np.all(tr.y[:, 1] >= 0.0)
