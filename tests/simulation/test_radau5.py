@@ -247,7 +247,7 @@ def test_a_step_sequence_on_its_cache_agrees_with_fresh_steps_with_fewer_jacobia
     """40 steps of 0.02-0.028 s: the cached Jacobians and Newton starts (module docstring, "Repeated steps") give
     the fresh steps' states within 1e-3 of the tolerance, with fewer Jacobians.  (Field evaluations: these steps
     are short for the tolerance, and from Z = 0 each converges with 4, from the previous step's polynomial with
-    7; the runs of ``benchmarks/bench_radau5.py`` take 23-40 % fewer.)"""
+    7; the runs of ``benchmarks/bench_radau5.py`` take 6-40 % fewer.)"""
     cf, par, V, y0, atol = _ageing_start()
     hs = 0.02 * (1.0 + 0.01 * np.arange(40))
     work = np.zeros(work_shape(y0.size))
@@ -293,3 +293,21 @@ def test_the_kernel_of_three_entries_is_the_general_kernel_to_the_bit():
     y_a, c_a = _steps(general, cf, par, V, y0, hs, atol, np.zeros(work_shape(y0.size)), sub=0.3)
     y_b, c_b = _steps(radau5_step, cf, par, V, y0, hs, atol, np.zeros(work_shape(y0.size)), sub=0.3)
     assert np.array_equal(y_a, y_b) and np.array_equal(c_a, c_b)
+
+
+def test_the_complex_factorisation_solves_the_complex_system():
+    """A plain state's complex Newton matrix ``(alpha + i beta)/h - J``, factorised in complex arithmetic: its
+    solve against numpy's complex one, for a stiff J of 4 entries whose first column forces a pivot swap."""
+    rng = np.random.default_rng(7)
+    n = 4
+    J = rng.normal(size=(n, n)) * np.array([1.0, 1e3, 1e-2, 10.0])
+    J[0, 0], J[2, 0] = 0.0, 1e5
+    al, be = R.ALPHA / 1e-3, R.BETA / 1e-3
+    E, piv, rd = np.zeros((n, 2 * n)), np.zeros(n), np.zeros(2 * n)
+    R._complex_factor(J, E, piv, rd, al, be, n)
+    b = rng.normal(size=2 * n)
+    x = b.copy()
+    R._complex_solve(E, piv, rd, x, n)
+    ref = np.linalg.solve((al + 1j * be) * np.eye(n) - J, b[:n] + 1j * b[n:])
+    assert np.allclose(x[:n] + 1j * x[n:], ref, rtol=1e-12, atol=0.0)
+    assert not np.array_equal(piv, np.arange(n))
