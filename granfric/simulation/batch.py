@@ -531,9 +531,9 @@ def simulate_batch(params: ModelParams, t_end, *, dt=None, start: str = "rest", 
             from granfric.simulation.batch_kernels import kernel_batch
             paper = _paper(params)
             assert paper is not None
-            fields = kernel_batch(paper, sub.t_end, dt=sub.dt, start=start, dz=sub.dz, inertia=False, stick=stick,
-                                  transient=transient, max_steps=max_steps, progress=progress, chunk=chunk,
-                                  check_stability=check_stability, method=method, rtol=rtol, **sub.values)
+            fields = kernel_batch(paper, sub, start=start, inertia=False, stick=stick, transient=transient,
+                                  max_steps=max_steps, progress=progress, chunk=chunk,
+                                  check_stability=check_stability, method=method, rtol=rtol)
             out = BatchSummary(**fields)
         else:
             pts = _points(params, sub, start=start, stick=bool(stick), inertia=inertia,

@@ -18,21 +18,23 @@ the fly on the window of :func:`granfric.summarize` as the engine batch does
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
-from granfric.model.params import PARAM_INFO, ParameterError, Params
+from granfric.model.params import ParameterError, Params
 from granfric.simulation.codes import REG_FAILED, REGIME_NAMES, SLIDE, ST_OK, STATUS_NAMES, STUCK, VTOL_REL
 from granfric.simulation.kernels import kernels_for
 from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import check_rk4_step, default_dt, state_scales
 
+if TYPE_CHECKING:  # annotations only: batch imports this module when a batch has quasi-static points
+    from granfric.simulation.batch import _Grid
+
 __all__ = ["kernel_batch"]
 
-#: accepted values of ``start=``
-BATCH_STARTS = ("rest", "fixed_point")
 #: the compiled adaptive methods of a batch, with the name of their stepper code in the kernels
 ADAPTIVE_STEPPERS = {"dp8": "M_DP8", "rodas4": "M_ROS4"}
 #: accepted values of ``method=``
@@ -43,61 +45,6 @@ PROGRESS_CHUNKS = 50
 _NO_COUNT = -1
 #: a stick fraction within this of 1 (summed step lengths) is at rest through the whole window
 _ALL_WINDOW = 1e-9
-
-
-@dataclass(frozen=True, eq=False)
-class _Grid:
-    """The broadcast inputs of a batch, flattened (n points)."""
-
-    shape: tuple
-    names: list
-    values: dict
-    t_end: np.ndarray
-    dz: np.ndarray
-    dt: np.ndarray | None
-
-    @property
-    def n(self) -> int:
-        """Number of points."""
-        return self.t_end.size
-
-    def params(self, base: Params, i: int) -> Params:
-        """The parameters of point ``i``."""
-        return base.replace(**{nm: float(self.values[nm][i]) for nm in self.names}) if self.names else base
-
-
-def _check_options(overrides: dict, start: str, transient: float, method: str, rtol: float) -> None:
-    """Raise :class:`ParameterError` for an unknown parameter, start, method, a transient outside [0, 1), a bad rtol."""
-    unknown = sorted(set(overrides) - set(PARAM_INFO))
-    if unknown:
-        raise ParameterError(f"unknown parameter {unknown[0]!r}; valid parameters: {', '.join(PARAM_INFO)}")
-    if start not in BATCH_STARTS:
-        raise ParameterError(f"start = {start!r}; valid values: {', '.join(BATCH_STARTS)}")
-    if not (0.0 <= float(transient) < 1.0):
-        raise ParameterError(f"transient = {transient!r}: need 0 <= transient < 1")
-    if method not in BATCH_METHODS:
-        raise ParameterError(f"method = {method!r}; a batch runs one of {', '.join(BATCH_METHODS)}")
-    if not (isinstance(rtol, (int, float)) and 1e-15 <= rtol < 1):
-        raise ParameterError(f"rtol = {rtol!r}: need 1e-15 <= rtol < 1")
-
-
-def _grid(t_end, dz, dt, overrides: dict) -> _Grid:
-    """Broadcast the overrides, durations, perturbations and steps together and flatten them."""
-    names = list(overrides)
-    arrs = [np.asarray(overrides[n], dtype=float) for n in names]
-    te_a, dz_a = np.asarray(t_end, dtype=float), np.asarray(dz, dtype=float)
-    dt_a = None if dt is None else np.asarray(dt, dtype=float)
-    shape = np.broadcast_shapes(*(a.shape for a in arrs), te_a.shape, dz_a.shape, () if dt_a is None else dt_a.shape)
-    values = {nm: np.broadcast_to(a, shape).ravel() for nm, a in zip(names, arrs)}
-    te_f = np.broadcast_to(te_a, shape).ravel()
-    if not np.all(np.isfinite(te_f) & (te_f > 0)):
-        raise ParameterError("t_end must be finite and > 0 at every point")
-    dt_f = None if dt_a is None else np.broadcast_to(dt_a, shape).ravel()
-    if dt_f is not None and not np.all(np.isfinite(dt_f) & (dt_f > 0)):
-        raise ParameterError("dt must be finite and > 0 at every point")
-    if te_f.size == 0:
-        raise ParameterError(f"the broadcast inputs have shape {shape}: need at least one point")
-    return _Grid(shape=shape, names=names, values=values, t_end=te_f, dz=np.broadcast_to(dz_a, shape).ravel(), dt=dt_f)
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,6 +89,7 @@ def _points(K, base: Params, grid: _Grid, *, start: str, stick: bool, inertia, c
     pars, qs, coupled, dts, y0s, phases, Vs, ps = [], [], [], [], [], [], [], []
     for i in range(grid.n):
         p = grid.params(base, i)
+        assert isinstance(p, Params)          # the values of a Params replaced: a Params
         inert = (p.m > 0) if inertia is None else bool(inertia)
         if inert and p.m == 0:
             raise ParameterError(f"inertia=True needs m > 0 (point {i} has m = 0)")
@@ -265,17 +213,17 @@ def _summary(K, res: np.ndarray, pts: _Points, grid: _Grid, transient: float, mo
         **col)
 
 
-def kernel_batch(params: Params, t_end, *, dt=None, start: str = "rest", dz=0.0,
-                 inertia: bool | None = None, stick: bool = True, transient: float = 0.5,
-                 max_steps: int = 100_000_000, progress: bool = False, chunk: int | None = None,
-                 check_stability: bool = True, model=None, method: str = "rk4", rtol: float = 1e-8,
-                 **overrides) -> dict:
+def kernel_batch(params: Params, grid: _Grid, *, start: str = "rest", inertia: bool | None = None,
+                 stick: bool = True, transient: float = 0.5, max_steps: int = 100_000_000, progress: bool = False,
+                 chunk: int | None = None, check_stability: bool = True, model=None, method: str = "rk4",
+                 rtol: float = 1e-8) -> dict:
     """The fields of :func:`granfric.simulate_batch`'s summary of the paper's model on its kernels (module
-    docstring; a dict: :class:`~granfric.simulation.batch.BatchSummary` takes them): the same arguments,
-    ``model`` the equations of :func:`~granfric.simulation.kernels.kernels_for` (default
-    :data:`granfric.model.equations.LZH2000`), ``method`` one of ``"rk4"``, ``"dp8"``, ``"rodas4"``."""
-    _check_options(overrides, start, transient, method, rtol)
-    grid = _grid(t_end, dz, dt, overrides)
+    docstring; a dict: :class:`~granfric.simulation.batch.BatchSummary` takes them) for the points of ``grid``
+    (simulate_batch's flattened inputs, checked there), the other arguments as there; ``model`` the equations of
+    :func:`~granfric.simulation.kernels.kernels_for` (default :data:`granfric.model.equations.LZH2000`),
+    ``method`` one of ``"rk4"``, ``"dp8"``, ``"rodas4"``."""
+    if method not in BATCH_METHODS:
+        raise ParameterError(f"method = {method!r}; a batch runs one of {', '.join(BATCH_METHODS)}")
     K = kernels_for(model)
     pts = _points(K, params, grid, start=start, stick=stick, inertia=inertia, check_stability=check_stability,
                   model=model, adaptive=method != "rk4")
