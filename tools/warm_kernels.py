@@ -1,9 +1,8 @@
-"""Compile the engine's functions and the paper's quasi-static batch kernels into numba's on-disk cache
-before the test suite, in parallel.
+"""Compile the engine's functions into numba's on-disk cache before the test suite, in parallel.
 
 On an empty cache (CI) numba compiles each function of the compiled engine when a run first needs it (the
-hybrid driver, the steppers, the exact flow at rest, the batch, the sensitivities' block steppers), and the
-paper's generated batch kernels for its quasi-static points, in every test worker that needs them first.  This
+hybrid driver, the steppers, the exact flow at rest, the batch, the sensitivities' block steppers), in every
+test worker that needs them first.  This
 script compiles them in two processes at once (:data:`CHAINS`, one per core), each group through the public
 API with the same argument types the tests pass, into the cache the tests read (``GRANFRIC_CACHE_DIR``, the
 tests' ``.granfric_cache/tests`` by default, see ``tests/conftest.py``); the engine group also compiles the
@@ -27,23 +26,14 @@ TEST_CACHE = Path(__file__).resolve().parents[1] / ".granfric_cache" / "tests"
 
 
 def _batch() -> None:
-    """:func:`granfric.simulate_batch` of the paper's model with inertia, rk4 and dp8 (the engine batch)."""
+    """:func:`granfric.simulate_batch` of the paper's model with inertia and quasi-static (t_end per point, as
+    the scenes pass it), rk4 and dp8 (the engine batch)."""
     import numpy as np
 
     from granfric import preset
     from granfric.simulation.batch import simulate_batch
     for method in ("rk4", "dp8"):
         simulate_batch(preset("dry"), 0.5, method=method, start="fixed_point", k=np.array([500.0, 2000.0]))
-
-
-def _quasistatic_batch() -> None:
-    """The quasi-static batch of the paper's model, rk4 and dp8 (its generated kernels,
-    :mod:`granfric.simulation.batch_kernels`); t_end per point, as the scenes pass it."""
-    import numpy as np
-
-    from granfric import preset
-    from granfric.simulation.batch import simulate_batch
-    for method in ("rk4", "dp8"):
         simulate_batch(preset("dry"), np.full(2, 0.5), method=method, inertia=False, k=np.array([500.0, 2000.0]))
 
 
@@ -85,10 +75,10 @@ def _sensitivity() -> None:
         model_sensitivity(lzh, p, 0.5, params=("nu", "beta", "k"), y0=(0.0, 0.0, 0.0), method=method)
 
 
-#: the groups in two chains, one per process: the sensitivities (the driver on augmented functions) load the
-#: driver the other chain's engine group compiled meanwhile
-CHAINS = (("engine", "batch"), ("quasistatic-batch", "sensitivity"))
-GROUPS = {"engine": _engine, "batch": _batch, "quasistatic-batch": _quasistatic_batch, "sensitivity": _sensitivity}
+#: the groups in two chains, one per process: the engine's driver and steppers in one, the batch and the
+#: sensitivities (the driver on augmented functions) in the other
+CHAINS = (("engine",), ("batch", "sensitivity"))
+GROUPS = {"engine": _engine, "batch": _batch, "sensitivity": _sensitivity}
 
 
 def _warm(chain: tuple[str, ...]) -> list[tuple[str, float]]:
@@ -109,11 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     os.environ["GRANFRIC_CACHE_DIR"] = str(args.cache)
     t0 = time.perf_counter()
-    # write the kernel module and the lzh file's generated module once here, so that the workers do not race
+    # write the lzh file's generated module once here, so that the workers do not race
     from granfric.model.catalog import load_model
     from granfric.simulation.engine.field_code import compiled_field
-    from granfric.simulation.kernels import kernels_for
-    kernels_for()
     compiled_field(load_model("lzh"))
     # fresh interpreters (spawn), not forks of this one with numba already loaded
     ctx = multiprocessing.get_context("spawn")

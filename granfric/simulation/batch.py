@@ -1,6 +1,6 @@
 """Many parameter points at once on the compiled engine, and their per-point summaries.
 
-Each point of any model (the paper's ``Params`` too; its quasi-static points excepted) is the run
+Each point of any model (the paper's ``Params`` too) is the run
 :func:`granfric.simulate` makes on the engine (constant drive, the hybrid
 driver :func:`~granfric.simulation.engine.hybrid.run_hybrid`) with the fixed-step
 RK4 (``method="rk4"``) or a compiled adaptive method at a tolerance (``"dp8"``,
@@ -24,21 +24,26 @@ quasi-static wet corner k = 1-30 N/m, where z reaches z_m and the fixed RK4 step
 singularity of the force balance, stays stick-slip, as in the paper's diagrams
 (``tests/scenes/test_phase.py``); a range stop would leave 13 of its 28 points failed.
 
-The paper's model without inertia (m = 0, ``inertia=False``) runs on the paper's batch kernels
-(:mod:`granfric.simulation.batch_kernels`, which says why), with the methods ``"rk4"``, ``"dp8"``,
-``"rodas4"``.
+A point whose fixed RK4 step fails (the run chatters, or its state becomes non-finite) is run
+again by the adaptive ``fallback`` method (default ``"dp8"`` at ``rtol``), and says so in its
+``method`` and ``reason``, with a warning that counts them: in the quasi-static wet diagram of
+``tests/scenes/test_phase.py`` the point k = 10 N/m, V = 1e-5 m/s has slips in which z comes within
+1.4e-9 m of z_m (``dF/dv = nu (z_m - z)/R`` nearly 0, v up to 2.4e-2 m/s in 0.02 s), which RK4 at its
+default step of 0.8 s (and at 0.02 s) does not follow; dp8 finds its stick-slip (the slips at
+261.21, 376.26, 491.36 s).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from granfric.analysis.hopf import steady_values
 from granfric.model.params import PARAM_INFO, ParameterError, Params
 from granfric.model.spec import ModelParams
-from granfric.simulation.codes import REGIME_NAMES, ST_OK, STATUS_NAMES
+from granfric.simulation.codes import REGIME_NAMES, ST_CHATTER, ST_NONFINITE, ST_OK, STATUS_NAMES
 from granfric.simulation.engine import batch as B
 from granfric.simulation.engine import driver
 from granfric.simulation.engine import hybrid as H
@@ -55,7 +60,7 @@ from granfric.simulation.result import ItemAccess
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import check_rk4_step, default_dt
 
-__all__ = ["BATCH_METHODS", "BATCH_STARTS", "BatchSummary", "simulate_batch"]
+__all__ = ["BATCH_METHODS", "BATCH_STARTS", "BatchFallbackWarning", "BatchSummary", "simulate_batch"]
 
 #: accepted values of ``start=``
 BATCH_STARTS = ("rest", "fixed_point")
@@ -66,6 +71,8 @@ BATCH_METHODS = ("rk4", "dp8", "rodas4", "radau5")
 PAPER_MODELS = ("lzh", "lzh-coupled")
 #: with a progress bar, the points are split into about this many chunks
 PROGRESS_CHUNKS = 50
+#: the stops of a fixed RK4 step after which a point is run again by the adaptive ``fallback``
+RK4_FALLBACK_STOPS = (ST_CHATTER, ST_NONFINITE)
 #: ``n_slips`` where the run reports none (failed point)
 _NO_COUNT = -1
 #: a stick fraction within this of 1 (summed step lengths) is at rest through the whole window
@@ -73,6 +80,10 @@ _ALL_WINDOW = 1e-9
 #: the names of the engine's own stop codes, beside :data:`granfric.simulation.codes.STATUS_NAMES`
 _STATUS = {**STATUS_NAMES, H.ST_CANNOT_STICK: "v reached 0 (the model cannot stick)",
            H.ST_RANGE: "state outside the model's range"}
+
+
+class BatchFallbackWarning(UserWarning):
+    """Points of an RK4 batch failed and were run again by the adaptive ``fallback`` method."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,6 +127,8 @@ class BatchSummary(ItemAccess):
         Steps per point (accepted steps of the adaptive methods).
     dt : ndarray of float
         RK4 step per point (s); NaN for the adaptive methods.
+    method : ndarray of str
+        The method of each point's run: ``method=``, or the ``fallback`` where RK4 failed.
     inputs : dict of ndarray
         The broadcast parameter overrides.
     t_end : ndarray of float
@@ -138,11 +151,13 @@ class BatchSummary(ItemAccess):
     status: np.ndarray
     n_steps: np.ndarray
     dt: np.ndarray
+    method: np.ndarray
     inputs: dict = field(default_factory=dict)
     t_end: np.ndarray | None = None
 
     def _field_names(self) -> list[str]:
-        """The summary arrays, ``status``, ``n_steps`` and ``dt`` (``inputs`` and ``t_end`` come after)."""
+        """The summary arrays, ``status``, ``n_steps``, ``dt`` and ``method`` (``inputs`` and ``t_end`` come
+        after)."""
         return [f for f in self.__dataclass_fields__ if f not in ("inputs", "t_end")]
 
     def _extra_items(self) -> dict:
@@ -214,17 +229,6 @@ def _grid(t_end, dz, dt, overrides: dict) -> _Grid:
     if te_f.size == 0:
         raise ParameterError(f"the broadcast inputs have shape {shape}: need at least one point")
     return _Grid(shape=shape, names=names, values=values, t_end=te_f, dz=np.broadcast_to(dz_a, shape).ravel(), dt=dt_f)
-
-
-def _on_kernels(base: ModelParams, grid: _Grid, inertia) -> np.ndarray:
-    """Which points run on the paper's kernels (:mod:`granfric.simulation.batch_kernels`): those of the paper's
-    model without inertia."""
-    if inertia is True or base.model.name not in PAPER_MODELS:
-        return np.zeros(grid.n, dtype=bool)
-    if inertia is False:
-        return np.ones(grid.n, dtype=bool)
-    m = grid.values["m"] if "m" in grid.values else np.full(grid.n, base["m"])
-    return m == 0.0
 
 
 def _sub_grid(grid: _Grid, idx: np.ndarray) -> _Grid:
@@ -428,9 +432,11 @@ def _verdicts(res: np.ndarray, pts: list[_Point], grid: _Grid, transient: float,
     return regimes, reasons
 
 
-def _summary(res: np.ndarray, pts: list[_Point], grid: _Grid, transient: float, floor: float) -> BatchSummary:
+def _summary(res: np.ndarray, pts: list[_Point], grid: _Grid, transient: float, method: str, rtol: float
+             ) -> BatchSummary:
     """The summary rows as named arrays of the grid's shape, each point decided by the one rule."""
     shape = grid.shape
+    floor = noise_floor(method, None if method == "rk4" else rtol)
     regimes, reasons = _verdicts(res, pts, grid, transient, floor)
     ok = res[:, _R_STATUS] == ST_OK
     k = np.array([pt.p["k"] for pt in pts])
@@ -453,6 +459,7 @@ def _summary(res: np.ndarray, pts: list[_Point], grid: _Grid, transient: float, 
         status=np.array([_STATUS.get(int(c), str(int(c))) for c in res[:, _R_STATUS]]).reshape(shape),
         n_steps=res[:, _R_STEPS].astype(np.int64).reshape(shape),
         dt=np.array([pt.dt for pt in pts]).reshape(shape),
+        method=np.full(shape, method),
         inputs={nm: grid.values[nm].reshape(shape) for nm in grid.names},
         t_end=grid.t_end.reshape(shape),
         **col)
@@ -462,7 +469,7 @@ def simulate_batch(params: ModelParams, t_end, *, dt=None, start: str = "rest", 
                    inertia: bool | None = None, stick: bool = True, transient: float = 0.5,
                    max_steps: int = 100_000_000, progress: bool = False, chunk: int | None = None,
                    check_stability: bool = True, method: str = "rk4", rtol: float = 1e-8,
-                   **overrides) -> BatchSummary:
+                   fallback: str | None = "dp8", **overrides) -> BatchSummary:
     """Summaries of many parameter points, integrated at once on the compiled engine (numba, parallel).
 
     Each point is the run of :func:`granfric.simulate` with ``method`` on the engine (constant
@@ -502,6 +509,10 @@ def simulate_batch(params: ModelParams, t_end, *, dt=None, start: str = "rest", 
         :func:`~granfric.simulation.engine_run.default_atol` per point, as :func:`granfric.simulate`).
     rtol : float
         Relative tolerance of the adaptive methods, ``1e-15 <= rtol < 1``.
+    fallback : {"dp8", "rodas4", "radau5"} or None
+        With ``method="rk4"``: the adaptive method, at ``rtol``, that runs again each point whose RK4 run
+        chattered or became non-finite (:data:`RK4_FALLBACK_STOPS`; its ``method`` and ``reason`` say so, and a
+        :class:`BatchFallbackWarning` counts them); None leaves those points failed.
     **overrides : array_like
         Parameter arrays (any parameter of the model; of a ``Params`` any of its ten), broadcast
         together, e.g. ``simulate_batch(p, 20.0, k=K, V=VV)`` with ``K, VV = np.meshgrid(...)``.
@@ -514,32 +525,43 @@ def simulate_batch(params: ModelParams, t_end, *, dt=None, start: str = "rest", 
     Raises
     ------
     ParameterError
-        Unknown parameter, start or method, transient outside [0, 1), rtol out of range, t_end or dt not
+        Unknown parameter, start, method or fallback, transient outside [0, 1), rtol out of range, t_end or dt not
         finite and > 0, inertia=True with m = 0, a perturbed fixed point outside the model's range,
         stick=False with inertia=False.
     """
     _check_options(params, overrides, start, transient, method, rtol)
+    if fallback is not None and fallback not in BATCH_METHODS[1:]:
+        raise ParameterError(f"fallback = {fallback!r}; one of {', '.join(BATCH_METHODS[1:])} or None")
     grid = _grid(t_end, dz, dt, overrides)
-    on_kernels = _on_kernels(params, grid, inertia)
-    parts = []
-    for kernels in (False, True):
-        idx = np.flatnonzero(on_kernels == kernels)
-        if idx.size == 0:
-            continue
-        sub = _sub_grid(grid, idx)
-        if kernels:
-            from granfric.simulation.batch_kernels import kernel_batch
-            paper = _paper(params)
-            assert paper is not None
-            fields = kernel_batch(paper, sub, start=start, inertia=False, stick=stick, transient=transient,
-                                  max_steps=max_steps, progress=progress, chunk=chunk,
-                                  check_stability=check_stability, method=method, rtol=rtol)
-            out = BatchSummary(**fields)
-        else:
-            pts = _points(params, sub, start=start, stick=bool(stick), inertia=inertia,
-                          check_stability=check_stability, method=method, rtol=float(rtol))
-            res = _run(pts, sub, transient=transient, method=method, rtol=rtol, max_steps=max_steps,
-                       stick=bool(stick), progress=progress, chunk=chunk)
-            out = _summary(res, pts, sub, transient, noise_floor(method, None if method == "rk4" else rtol))
-        parts.append((idx, out))
-    return _merged(grid, parts)
+    opts = dict(start=start, stick=bool(stick), inertia=inertia, check_stability=check_stability,
+                rtol=float(rtol), transient=transient, max_steps=max_steps, progress=progress, chunk=chunk)
+    out = _batch(params, grid, method=method, **opts)
+    if method != "rk4" or fallback is None:
+        return out
+    failed = np.flatnonzero(np.isin(out.status.ravel(), [_STATUS[c] for c in RK4_FALLBACK_STOPS]))
+    if failed.size == 0:
+        return out
+    again = _batch(params, _sub_grid(grid, failed), method=fallback, **opts)
+    why = [f"RK4 at dt = {dt_i:.3g} s stopped ({st}); run again by {fallback} at rtol {rtol:g}: {r}"
+           for dt_i, st, r in zip(out.dt.ravel()[failed], out.status.ravel()[failed], again.reason)]
+    again = replace(again, reason=np.array(why))
+    warnings.warn(f"{failed.size} of {grid.n} points failed with RK4 (chattering or a non-finite state) and were "
+                  f"run again by {fallback} at rtol {rtol:g} (their method and reason say so)", BatchFallbackWarning,
+                  stacklevel=2)
+    keep = np.setdiff1d(np.arange(grid.n), failed)
+    return _merged(grid, [(keep, _flat(out, keep)), (failed, again)])
+
+
+def _batch(params: ModelParams, grid: _Grid, *, method: str, start: str, stick: bool, inertia, check_stability: bool,
+           rtol: float, transient: float, max_steps: int, progress: bool, chunk: int | None) -> BatchSummary:
+    """The summary of every point of ``grid`` run by ``method`` (one compiled parallel call per model field)."""
+    pts = _points(params, grid, start=start, stick=stick, inertia=inertia, check_stability=check_stability,
+                  method=method, rtol=rtol)
+    res = _run(pts, grid, transient=transient, method=method, rtol=rtol, max_steps=max_steps, stick=stick,
+               progress=progress, chunk=chunk)
+    return _summary(res, pts, grid, transient, method, rtol)
+
+
+def _flat(out: BatchSummary, idx: np.ndarray) -> BatchSummary:
+    """The points ``idx`` of ``out`` (flat indices) as a flat summary."""
+    return replace(out, **{name: np.ravel(getattr(out, name))[idx] for name in out._field_names()})

@@ -15,6 +15,7 @@ from _models import MEMORY
 
 from granfric import Drive, ParameterError, preset, simulate_batch, summarize
 from granfric.model.catalog import load_model, model_from_toml
+from granfric.simulation.batch import BatchFallbackWarning
 from granfric.simulation.engine_run import run_engine
 from granfric.simulation.state import fixed_point_state
 
@@ -73,6 +74,24 @@ def test_the_paper_model_without_events_is_its_single_runs():
         r = _engine(p, 4.0, y0=fixed_point_state(p, -1e-7), method="dp8", on_range="warn", stick=False)
         _agree(b, i, r)
     assert np.all(np.isnan(b.dt))
+
+
+def test_a_point_rk4_cannot_follow_is_run_again_by_dp8_and_says_so():
+    """Quasi-static wet at V = 1e-5 m/s, k = 10 N/m from rest: a slip passes within 1.4e-9 m of z_m, where the
+    force balance is singular; RK4 at its default step chatters there.  The point is the single dp8 run."""
+    wet, k = preset("wet"), np.array([10.0, 1000.0])
+    with pytest.warns(BatchFallbackWarning, match=r"1 of 2 points failed with RK4 .* run again by dp8"):
+        b = simulate_batch(wet, 600.0, V=1e-5, k=k, inertia=False)
+    alone = simulate_batch(wet, 600.0, V=1e-5, k=k, inertia=False, fallback=None)
+    assert list(b.method) == ["dp8", "rk4"] and np.isnan(b.dt[0]) and b.dt[1] > 0
+    assert b.reason[0].startswith(f"RK4 at dt = {alone.dt[0]:.3g} s stopped (chattering); run again by dp8 at rtol "
+                                  "1e-08: the slider is at rest in the late half")
+    r = _engine(wet.replace(V=1e-5, k=10.0), 600.0, method="dp8", inertia=False)
+    _agree(b, 0, r)
+    assert b.regime[0] == "stick-slip"
+    assert list(alone.regime) == ["failed", b.regime[1]] and alone.status[0] == "chattering"
+    with pytest.raises(ParameterError, match=r"fallback = 'rk4'; one of dp8, rodas4, radau5 or None"):
+        simulate_batch(wet, 600.0, V=1e-5, k=k, inertia=False, fallback="rk4")
 
 
 def test_an_unknown_override_names_the_model_and_its_parameters():

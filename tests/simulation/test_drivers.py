@@ -116,13 +116,13 @@ def test_batch_summary_items_equal_attributes_and_keep_the_dict_keys():
     b = simulate_batch(DRY, 6.0, k=ks, V=Vs)
     assert list(b.keys()) == ["regime", "reason", "period", "spring_force_min", "spring_force_max", "v_max",
                               "n_slips", "stick_fraction", "z_min", "z_max", "amp_early", "amp_late", "rest_late",
-                              "status", "n_steps", "dt", "k", "V", "t_end"]
+                              "status", "n_steps", "dt", "method", "k", "V", "t_end"]
     for key in b:
         if key in ("k", "V"):
             assert np.array_equal(b[key], {"k": ks, "V": Vs}[key])
         else:
             assert b[key] is getattr(b, key)
-    assert "regime" in b and "inputs" not in b and len(b) == 19 and dict(b.items())["t_end"].tolist() == [6.0, 6.0]
+    assert "regime" in b and "inputs" not in b and len(b) == 20 and dict(b.items())["t_end"].tolist() == [6.0, 6.0]
     with pytest.raises(KeyError):
         b["nope"]
     # independent route: the same point through the engine's single run + summarize
