@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -533,7 +534,7 @@ def simulate_batch(params: ModelParams, t_end, *, dt=None, start: str = "rest", 
     if fallback is not None and fallback not in BATCH_METHODS[1:]:
         raise ParameterError(f"fallback = {fallback!r}; one of {', '.join(BATCH_METHODS[1:])} or None")
     grid = _grid(t_end, dz, dt, overrides)
-    opts = dict(start=start, stick=bool(stick), inertia=inertia, check_stability=check_stability,
+    opts: dict[str, Any] = dict(start=start, stick=bool(stick), inertia=inertia, check_stability=check_stability,
                 rtol=float(rtol), transient=transient, max_steps=max_steps, progress=progress, chunk=chunk)
     out = _batch(params, grid, method=method, **opts)
     if method != "rk4" or fallback is None:
