@@ -1,15 +1,13 @@
-"""Compile the LZH2000 kernels into numba's on-disk cache before the test suite, in parallel.
+"""Compile the engine's functions into numba's on-disk cache before the test suite, in parallel.
 
-On an empty cache (CI) numba compiles each kernel entry point on its first call, one after the other
-in the test process: the fixed-step RK4 trajectory, the adaptive trajectory (dp8 and rodas4), the
-RK4 and the adaptive batches, and the engine of model files (its driver, batch, steppers and the
-sensitivities' block steppers, which each test worker would otherwise compile on its own).  This
-script compiles them in two processes at once (:data:`CHAINS`, one per core), each group through the
-public API with the same argument types the tests pass, into the cache the tests read
-(``GRANFRIC_CACHE_DIR``, the tests' ``.granfric_cache/tests`` by default, see
-``tests/conftest.py``).  The engine's functions compile when a run first needs them, not at import, so the
-engine group also compiles those of :data:`ENGINE_MODULES` that its runs do not call.  On a warm cache
-every group only loads from disk (a few seconds).  Nothing is asserted here: the tests check the results.
+On an empty cache (CI) numba compiles each function of the compiled engine when a run first needs it (the
+hybrid driver, the steppers, the exact flow at rest, the batch, the sensitivities' block steppers), in every
+test worker that needs it first.  This script compiles them in two processes at once (:data:`CHAINS`, one per
+core), each group through the public API with the same argument types the tests pass, into the cache the
+tests read (``GRANFRIC_CACHE_DIR``, the tests' ``.granfric_cache/tests`` by default, see
+``tests/conftest.py``); the engine group also compiles the marked functions of :data:`ENGINE_MODULES` that its
+runs do not call.  On a warm cache every group only loads from disk (a few seconds).  Nothing is asserted
+here: the tests check the results.
 
     python tools/warm_kernels.py [--jobs 2] [--cache DIR]
 """
@@ -27,32 +25,13 @@ from pathlib import Path
 TEST_CACHE = Path(__file__).resolve().parents[1] / ".granfric_cache" / "tests"
 
 
-def _rk4() -> None:
-    from granfric import preset, simulate
-    simulate(preset("dry"), 0.5, method="rk4")
-
-
-def _adaptive() -> None:
-    from granfric import preset, simulate
-    simulate(preset("dry"), 0.5, method="dp8")
-    simulate(preset("dry"), 0.5, method="rodas4")
-
-
-#: the batches get t_end per point: the kernels then see it as the read-only view the scenes and
-#: most tests pass (a scalar t_end over several points is a writable copy, another numba signature)
+#: the batches get t_end per point, as the scenes and most tests pass it
 def _batch() -> None:
     import numpy as np
 
     from granfric import preset
     from granfric.simulation.batch import simulate_batch
     simulate_batch(preset("dry"), np.full(2, 0.5), k=np.array([500.0, 2000.0]))
-
-
-def _batch_adaptive() -> None:
-    import numpy as np
-
-    from granfric import preset
-    from granfric.simulation.batch import simulate_batch
     simulate_batch(preset("dry"), np.full(2, 0.5), method="dp8", k=np.array([500.0, 2000.0]))
 
 
@@ -60,44 +39,43 @@ def _batch_adaptive() -> None:
 #: (each is compiled on a run's first use, :func:`granfric.simulation.engine.signatures.compiled`): the driver
 #: and its plain jump and loops, the batch, the exact flow's loops at rest, each stepper but rodas4's (its runs
 #: below compile the kernels of their sizes)
-ENGINE_MODULES = ("granfric.simulation.engine.hybrid", "granfric.simulation.engine.batch",
-                  "granfric.simulation.engine.signatures", "granfric.simulation.exact_rest",
+ENGINE_MODULES = ("granfric.simulation.engine.hybrid", "granfric.simulation.engine.signatures",
+                  "granfric.simulation.exact_rest",
                   "granfric.simulation.engine.dp8", "granfric.simulation.engine.rk4",
                   "granfric.simulation.engine.radau5", "granfric.simulation.engine.affine")
 
 
 def _engine() -> None:
-    """The engine of model files: every marked function of :data:`ENGINE_MODULES` (the hybrid driver, the
-    batch, ...), the runs of each stepper, and the block steppers with the lzh file's variational module for
-    (nu, beta, k)."""
+    """Every marked function of :data:`ENGINE_MODULES` (the hybrid driver, the steppers, ...) and the runs of
+    each method on the lzh file, with inertia and quasi-static."""
     import importlib
 
-    from granfric.model.catalog import load_model
-    from granfric.simulation.engine.sensitivity import model_sensitivity
+    from granfric import preset, simulate
     from granfric.simulation.engine.signatures import compiled
-    from granfric.simulation.model_run import simulate_model
 
     for name in ENGINE_MODULES:
         for value in list(vars(importlib.import_module(name)).values()):
             if hasattr(value, "first_use"):
                 compiled(value)
+    for inertia in (True, False):
+        for method in ("rk4", "dp8", "rodas4", "radau5"):
+            simulate(preset("dry"), 0.5, method=method, inertia=inertia)
+
+
+def _sensitivity() -> None:
+    """The block steppers, with the lzh file's variational module for (nu, beta, k)."""
+    from granfric.model.catalog import load_model
+    from granfric.simulation.engine.sensitivity import model_sensitivity
+
     lzh = load_model("lzh")
     p = lzh.values("dry")
-    for method in ("dp8", "rodas4", "radau5"):
-        simulate_model(lzh, p, 0.5, y0=(0.0, 0.0, 0.0), method=method)
     for method in ("rodas4", "radau5"):
         model_sensitivity(lzh, p, 0.5, params=("nu", "beta", "k"), y0=(0.0, 0.0, 0.0), method=method)
 
 
-#: the kernel groups in two chains, one per process: a group loads from the cache the compiled helpers it
-#: shares with a group that ran before it (the RK4 batch those of the RK4 trajectory, the adaptive batch, last in
-#: the RK4 chain, those of the adaptive trajectory, which the other chain compiled long before) instead of
-#: compiling them again.  The groups took (empty caches, 2 cores shared with another job at load 3-4.5) rk4
-#: 268.9 s, batch 73.5 s, adaptive 94.5 s, batch-adaptive 36.6 s, engine 310.5 s: chains of 379 s and 405 s
-#: (342 s and 442 s with the adaptive batch after the adaptive trajectory in one chain)
-CHAINS = (("rk4", "batch", "batch-adaptive"), ("adaptive", "engine"))
-GROUPS = {"rk4": _rk4, "batch": _batch, "adaptive": _adaptive, "batch-adaptive": _batch_adaptive,
-          "engine": _engine}
+#: the groups in two chains, one per process
+CHAINS = (("engine", "sensitivity"), ("batch",))
+GROUPS = {"engine": _engine, "sensitivity": _sensitivity, "batch": _batch}
 
 
 def _warm(chain: tuple[str, ...]) -> list[tuple[str, float]]:
@@ -118,15 +96,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     os.environ["GRANFRIC_CACHE_DIR"] = str(args.cache)
     t0 = time.perf_counter()
-    # write the kernel module once here, so that the workers do not race to create it
-    from granfric.simulation.kernels import kernels_for
-    kernels_for()
+    # write the lzh file's generated module once here, so that the workers do not race to create it
+    from granfric.model.catalog import load_model
+    from granfric.simulation.engine.field_code import compiled_field
+    compiled_field(load_model("lzh"))
     # fresh interpreters (spawn), not forks of this one with numba already loaded
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=max(1, args.jobs), mp_context=ctx) as pool:
         for times in pool.map(_warm, CHAINS):
             print("warm_kernels: " + ", then ".join(f"{name} {seconds:.1f} s" for name, seconds in times), flush=True)
-    print(f"warm_kernels: {len(GROUPS)} kernel groups in {time.perf_counter() - t0:.1f} s ({args.jobs} jobs), "
+    print(f"warm_kernels: {len(GROUPS)} groups in {time.perf_counter() - t0:.1f} s ({args.jobs} jobs), "
           f"cache {args.cache}", flush=True)
     return 0
 

@@ -12,16 +12,15 @@ Contract of ``run(problem, spec) -> Trajectory``
 ------------------------------------------------
 1. Integrate the hybrid system from ``t = 0``, state ``problem.y0`` in phase
    ``problem.phase0``, to ``problem.t_end``: sliding (Eqs. 1-3, Eq. 7 iff
-   ``problem.coupled``; the 2-D force-balance system of Eq. 2 with m = 0 when
+   ``problem.coupled``; the quasi-static reduction of :mod:`granfric.model.quasistatic` when
    ``problem.inertia`` is False), stuck (v = 0) and held (``t >= problem.hold``,
    drive stopped), with the drive velocity ``seg_V[i]`` on ``[seg_t[i], seg_t[i+1])``.
    A model that cannot stick (``problem.can_stick`` False) has no phase at rest:
    it slides on while held, with the drive velocity 0.
 2. With ``problem.stick``: a stick event where v reaches 0 from above with a
-   non-positive acceleration (the tie rule of :mod:`granfric.simulation.kernels`),
+   non-positive acceleration (the tie rule of :mod:`granfric.simulation.events`),
    a slip event at the first time ``k s > F(0, q)`` while stuck; without it, no events.
-3. The model's functions only through ``problem.kernels`` (the paper's kernels,
-   ``kernels_for(model)``) or ``problem.compiled`` (any model's, from
+3. The model's functions only through ``problem.compiled`` (from
    :func:`~granfric.simulation.engine.field_code.compiled_field`), codes only
    from :mod:`granfric.simulation.codes`.
 4. Output: every step plus every transition point, or exactly the times
@@ -41,7 +40,7 @@ Contract of ``run(problem, spec) -> Trajectory``
    stick event (a grazing contact), located as the first ``v = 0`` before it.
 7. ``stats`` holds at least ``n_steps``, ``n_rhs_evals`` and ``n_rejected``
    (None where the solver does not count rejections), plus what the method
-   resolved (``dt`` for rk4, ``rtol``/``atol`` for the adaptive methods).
+   resolved (``rtol``/``atol``).
 """
 from __future__ import annotations
 
@@ -63,20 +62,15 @@ class Problem:
 
     Attributes
     ----------
-    params : Params or ModelParams
-        Model parameters (SI): ``Params`` on the paper's kernels, the ``ModelParams`` of any
-        model on its compiled functions.
-    kernels : namespace or None
-        The paper's kernels ``kernels_for(model)``: ``pack``, ``rhs``, ``v_qs``, ``g_static``,
-        ``stuck_state``, ``stuck_dg``, ``release_time``, ``run_traj``, ``run_batch``; None for
-        a run on ``compiled``.
-    model : Model or None
-        The model the functions were made from (None: the paper's default one).
+    params : ModelParams
+        Model parameters (SI).
+    model : Model
+        The model the functions were made from.
     par : ndarray
-        The packed parameters of ``kernels`` or ``compiled``; passed to them, never indexed here.
+        The packed parameters of ``compiled``; passed to it, never indexed here.
     inertia, stick : bool
-        Inertial system (else quasi-static: the paper's 2-D one on its kernels, the reduction of
-        :mod:`granfric.model.quasistatic` in ``(s, v, q...)`` on ``compiled``); stick phase on.
+        Inertial system (else quasi-static: the reduction of :mod:`granfric.model.quasistatic` in
+        ``(s, v, q...)``); stick phase on.
     y0 : ndarray, shape (2 + len(model.state),)
         Initial ``(s, v, q...)``, consistent with ``phase0`` (v = 0 when at rest,
         the force-balance v when quasi-static).
@@ -92,14 +86,12 @@ class Problem:
         Output times, sorted, in ``[0, t_end]``; None: every step.
     max_steps : int
         Step budget.
-    compiled : CompiledField or None
+    compiled : CompiledField
         The model's compiled functions (:mod:`granfric.simulation.engine.field_code`: the array
-        forms ``slide``, ``slide_jac``, ``rest``, ``rest_jac``, ``release``) for a run of any
-        model off the paper's kernels; None on the kernels.
+        forms ``slide``, ``slide_jac``, ``rest``, ``rest_jac``, ``release``).
     """
 
     params: Any
-    kernels: Any
     model: Any
     par: np.ndarray
     inertia: bool
@@ -112,7 +104,7 @@ class Problem:
     hold: float
     t_eval: np.ndarray | None
     max_steps: int
-    compiled: Any = None
+    compiled: Any
 
     @property
     def coupled(self) -> bool:
@@ -122,19 +114,12 @@ class Problem:
     @property
     def can_stick(self) -> bool:
         """The model's static friction ``F(0, q)`` is finite: the slider can be at rest."""
-        return self.compiled is None or bool(self.compiled.model.can_stick)
+        return bool(self.compiled.model.can_stick)
 
     @property
     def width(self) -> int:
         """Columns of the state ``(s, v, q...)``."""
         return int(self.y0.size)
-
-    @property
-    def quasistatic(self) -> bool:
-        """The paper's 2-D system in ``(s, z)`` with v from the force balance (Eq. 2 with m = 0).  A quasi-static
-        run of any model on ``compiled`` (its reduction, :func:`granfric.model.quasistatic.quasistatic`) keeps
-        the state ``(s, v, q...)`` and is not this."""
-        return not self.inertia and self.compiled is None
 
     @property
     def velocities(self) -> list[float]:
@@ -148,23 +133,17 @@ class RunSpec:
 
     Attributes
     ----------
-    dt : float or None
-        RK4 step (s); None: :func:`granfric.simulation.stiffness.default_dt`.
     rtol : float
-        Relative tolerance of the adaptive methods, ``0 < rtol < 1``.
+        Relative tolerance, ``0 < rtol < 1``.
     atol : float, array_like or None
         Absolute tolerance, scalar or per column of ``(s, v, q...)``; None: ``rtol``
-        times the scales of the columns (the paper's kernels: ``(F_0/k, V, z_m)``).
-    check_stability : bool
-        rk4 with a given ``dt``: refuse a step outside the RK4 stability region.
+        times the scales of the columns (:func:`granfric.simulation.scipy_driver.default_atol`).
     max_step : float
-        Largest step (s) of the scipy solvers (the paper's kernels take none).
+        Largest step (s).
     """
 
-    dt: float | None = None
     rtol: float = 1e-8
     atol: Any = None
-    check_stability: bool = True
     max_step: float = math.inf
 
 

@@ -8,12 +8,11 @@ implementation is a :class:`granfric.simulation.contract.HybridMethod`; the
 contract is written in :mod:`granfric.simulation.contract`.  ``"auto"`` is a
 rule, not an implementation (:func:`granfric.simulation.engine_run.auto_choice`).
 
-:data:`KERNEL_METHODS` run the paper's model (``lzh``, ``lzh-coupled``) on its
-generated kernels; :data:`ENGINE_METHODS` run every other model on the compiled
-engine (with or without inertia and events; :func:`granfric.simulation.integrate.simulate`), ``"rk4"``
-with the step of :func:`granfric.simulation.engine_run.rk4_step`;
-:data:`SCIPY_METHODS` run every other model with scipy's solvers on the model's
-compiled functions (:mod:`granfric.simulation.scipy_driver`, inertia and stick on).
+:data:`ENGINE_METHODS` run every model on the compiled engine (with or without inertia and
+events; :func:`granfric.simulation.integrate.simulate`), ``"rk4"`` with the step of
+:func:`granfric.simulation.engine_run.rk4_step`; :data:`SCIPY_METHODS` run every model with scipy's solvers
+on the model's compiled functions (:mod:`granfric.simulation.scipy_driver`).  Each entry records whether the
+method follows a tolerance (``adaptive``) and whether it is for stiff runs (``stiff``).
 """
 from __future__ import annotations
 
@@ -23,8 +22,8 @@ from dataclasses import dataclass
 
 from granfric.model.params import ParameterError
 
-__all__ = ["AUTO", "ENGINE_ADAPTIVE", "ENGINE_METHODS", "KERNEL_METHODS", "METHODS", "METHOD_INFO", "SCIPY_METHODS",
-           "STIFF_RATIO", "MethodEntry", "check_method", "implementation"]
+__all__ = ["AUTO", "ENGINE_ADAPTIVE", "ENGINE_METHODS", "METHODS", "METHOD_INFO", "SCIPY_METHODS", "STIFF_RATIO",
+           "MethodEntry", "check_method", "implementation"]
 
 #: the name of the rule that chooses a method from the stiffness ratio
 AUTO = "auto"
@@ -33,11 +32,9 @@ STIFF_RATIO = 1e4
 #: the engine's adaptive steppers (``engine.driver.STEPPERS``) and the rule between them: the methods of a model
 #: file's many runs (scenes, ``phase --model``, ``scan``) and of ``engine_run``
 ENGINE_ADAPTIVE = (AUTO, "dp8", "rodas4", "radau5")
-#: the methods of the compiled engine, which run every other model (rk4: the engine's fixed-step stepper)
+#: the methods of the compiled engine, which run every model (rk4: the engine's fixed-step stepper)
 ENGINE_METHODS = (AUTO, "rk4", *ENGINE_ADAPTIVE[1:])
-#: the methods of the paper's kernels, which run the paper's model
-KERNEL_METHODS = ("rk4", "dp8", "rodas4", "rk45", "dop853", "radau", "bdf")
-#: scipy's solvers, which run every model (the paper's on its kernels, every other on its compiled functions)
+#: scipy's solvers, which run every model on its compiled functions
 SCIPY_METHODS = ("rk45", "dop853", "radau", "bdf")
 
 
@@ -52,18 +49,26 @@ class MethodEntry:
     summary : str
         One line for listings and ``--help``.
     module, attr : str
-        The implementation is ``module.attr`` (empty for the ``"auto"`` rule).
+        The implementation is ``module.attr``: scipy's methods, :class:`~granfric.simulation.contract.HybridMethod`
+        objects; empty for the ``"auto"`` rule and the engine's steppers (its driver's table,
+        :data:`granfric.simulation.engine.driver.STEPPERS`).
+    adaptive : bool
+        The method follows ``rtol``/``atol`` (``"rk4"`` takes a fixed step; ``"auto"`` picks an adaptive one).
+    stiff : bool
+        An implicit method for stiff runs.
     """
 
     name: str
     summary: str
     module: str = ""
     attr: str = ""
+    adaptive: bool = True
+    stiff: bool = False
 
     @property
     def concrete(self) -> bool:
-        """True for a :class:`~granfric.simulation.contract.HybridMethod` (the paper's kernels' methods and
-        scipy's); False for the ``"auto"`` rule and the engine's own ``"radau5"``."""
+        """True for a :class:`~granfric.simulation.contract.HybridMethod` (scipy's methods); False for the
+        ``"auto"`` rule and the engine's steppers."""
         return bool(self.module)
 
     def load(self):
@@ -72,29 +77,28 @@ class MethodEntry:
             raise ParameterError(f"method {self.name!r} is a rule, not an implementation: it picks one of "
                                  f"{', '.join(n for n, e in METHODS.items() if e.concrete)}"
                                  if self.name == AUTO else
-                                 f"method {self.name!r} runs on the compiled engine only")
+                                 f"method {self.name!r} is a stepper of the compiled engine")
         return getattr(importlib.import_module(self.module), self.attr)
 
 
-_RK4 = "granfric.simulation.rk4"
 _SCIPY = "granfric.simulation.scipy_driver"
-_COMPILED = "granfric.simulation.compiled"
 _ENTRIES = (
     MethodEntry(AUTO, "dp8, or radau5/rodas4 when the run is stiff or settles (the stiffness ratio, the fixed point)"),
-    MethodEntry("rk4", "classical RK4, fixed step, compiled (the paper's kernels, the engine for other models); "
-                "stick events located inside the step", _RK4, "RK4"),
-    MethodEntry("dp8", "adaptive explicit Dormand-Prince 8(5,3), compiled (the paper's kernels, the engine for "
-                "other models); events and extrema located on its own sub-steps", _COMPILED, "DP8"),
-    MethodEntry("rodas4", "linearly implicit Rosenbrock RODAS4 (order 4, L-stable) for stiff runs, compiled (the "
-                "paper's kernels, the engine for other models), with the generated Jacobian", _COMPILED, "RODAS4"),
-    MethodEntry("radau5", "implicit Radau IIA of order 5 for stiff runs at tight tolerances, on the compiled engine"),
+    MethodEntry("rk4", "classical RK4, fixed step, on the compiled engine; events located inside the step",
+                adaptive=False),
+    MethodEntry("dp8", "adaptive explicit Dormand-Prince 8(5,3) on the compiled engine; events and extrema located "
+                "on its own sub-steps"),
+    MethodEntry("rodas4", "linearly implicit Rosenbrock RODAS4 (order 4, L-stable) for stiff runs, on the compiled "
+                "engine, with the generated Jacobian", stiff=True),
+    MethodEntry("radau5", "implicit Radau IIA of order 5 for stiff runs at tight tolerances, on the compiled engine",
+                stiff=True),
     MethodEntry("rk45", "adaptive explicit Runge-Kutta 5(4) (scipy RK45), any model: the independent second "
                 "integrator", _SCIPY, "RK45"),
     MethodEntry("dop853", "adaptive explicit Runge-Kutta 8(5,3) (scipy DOP853), any model", _SCIPY, "DOP853"),
     MethodEntry("radau", "implicit Radau IIA of order 5 for stiff runs (scipy Radau, generated Jacobian), any model",
-                _SCIPY, "RADAU"),
+                _SCIPY, "RADAU", stiff=True),
     MethodEntry("bdf", "implicit backward differentiation formulas for stiff runs (scipy BDF, generated Jacobian), "
-                "any model", _SCIPY, "BDF"),
+                "any model", _SCIPY, "BDF", stiff=True),
 )
 
 

@@ -49,7 +49,6 @@ from granfric.simulation.drive import Drive
 from granfric.simulation.recorder import Recorder
 from granfric.simulation.runstate import RunState
 from granfric.simulation.sliding import SolverSetup, slide
-from granfric.simulation.stiffness import state_scales
 from granfric.simulation.stuck import rest, rest_route
 
 __all__ = ["BDF", "DOP853", "RADAU", "RK45", "ScipyMethod", "default_atol", "model_problem", "resolve_atol"]
@@ -57,13 +56,9 @@ __all__ = ["BDF", "DOP853", "RADAU", "RK45", "ScipyMethod", "default_atol", "mod
 
 def default_atol(problem: Problem, rtol: float) -> np.ndarray:
     """``rtol`` times a scale per column: the engine's (:func:`~granfric.simulation.engine_run.default_atol`:
-    steady sliding's ``|s|``, ``|q|``, V, a range's width); for a problem on the paper's kernels (the driver of
-    their dp8 and rodas4, :mod:`~granfric.simulation.compiled`, takes this function) ``(F_0/k, V_max, z_m)``
-    per ``(s, v, z)``, ``F_0 = F_d + beta z_m/R`` (Sec. II)."""
+    steady sliding's ``|s|`` or the release stretch, ``|q|``, V, a range's width)."""
     p = problem.params
-    if problem.compiled is not None:
-        return engine_run.default_atol(problem.model, p, steady_values(p)[0], rtol)
-    return rtol * state_scales(p, float(np.max(problem.seg_V)))
+    return engine_run.default_atol(problem.model, p, steady_values(p)[0], rtol)
 
 
 def resolve_atol(problem: Problem, rtol: float, atol) -> np.ndarray:
@@ -108,7 +103,7 @@ def model_problem(p: ModelParams, t_end: float, *, y0, perturbation: float, driv
                                perturbation=perturbation, method="dp8", rtol=rtol, atol=None, drive=drive,
                                inertia=inertia, stick=stick)
     phase0 = SLIDE if s.phase0 == HOLD and not (model.can_stick and stick) else s.phase0
-    return Problem(params=p, kernels=None, model=model, par=s.par, inertia=bool(inertia), stick=bool(stick), y0=s.y0,
+    return Problem(params=p, model=model, par=s.par, inertia=bool(inertia), stick=bool(stick), y0=s.y0,
                    phase0=phase0, t_end=float(t_end), seg_t=s.seg_t, seg_V=s.seg_V, hold=s.hold_from,
                    t_eval=t_eval, max_steps=int(max_steps), compiled=s.cf)
 
@@ -194,15 +189,7 @@ class ScipyMethod(HybridMethod):
 
     def run(self, problem: Problem, spec: RunSpec) -> Trajectory:
         """Integrate ``problem`` phase by phase with the scipy solver ``self.solver``.
-
-        Raises
-        ------
-        ParameterError
-            ``problem`` has no compiled functions (``problem.compiled``, :func:`model_problem`).
         """
-        if problem.compiled is None:
-            raise ParameterError(f"method {self.name!r} runs on the model's compiled functions (problem.compiled, "
-                                 "scipy_driver.model_problem), not on the paper's kernels")
         atol = resolve_atol(problem, spec.rtol, spec.atol)
         setup = self._setup(problem, spec, atol)
         run = RunState(t=0.0, y=problem.y0.copy(), phase=problem.phase0, held=problem.hold <= 0.0)

@@ -1,10 +1,10 @@
-"""Kernels generated from a model's sympy expressions.
+"""The compiled functions generated from a model's sympy expressions.
 
 (a) a model with another dilatancy law, as a model file, runs through the compiled engine
-(``simulate_model`` and the one ``simulate``) and agrees with scipy's DOP853 on its lambdified field; (b) the generated
-LZH2000 kernels agree with the field lambdified from the derivation; (c) an
-edit of the model reaches the kernels; (d) the generated source names its
-coefficients and documents every function.
+(``simulate_model`` and the one ``simulate``) and agrees with scipy's DOP853 on its lambdified field; (b) the
+functions generated for the paper's model files (``lzh``, ``lzh-coupled``) agree with the field lambdified from
+the derivation of :mod:`granfric.model.equations`, the quasi-static reduction's with the reduced 2-D system;
+(c) the generated source documents every function.
 """
 import ast
 
@@ -17,10 +17,9 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from granfric import preset, simulate
-from granfric.model.equations import LZH2000, PARAM_SYMBOLS, STATE, Model, numeric_jacobian, numeric_rhs
-from granfric.simulation import codes, kernels
-from granfric.simulation.codegen import KernelModelError, fingerprint, kernel_source
-from granfric.simulation.kernels import kernels_for
+from granfric.model.equations import LZH2000, PARAM_SYMBOLS, STATE, Model, numeric_rhs
+from granfric.model.quasistatic import quasistatic
+from granfric.simulation.engine.field_code import compiled_field, field_source
 from granfric.simulation.state import fixed_point_state
 
 s, v, z = STATE
@@ -30,8 +29,6 @@ nu, eta, m, R, z_m, beta, k, V, F_d, A = PARAM_SYMBOLS
 #: dilation z = z_m as in Eq. (3), but quadratically; at rest it is Eq. (7), so the stuck phase is affine
 QUADRATIC = Model("quadratic_dilation", friction=LZH2000.friction,
                   evolution=(A * k * s - z) / eta - v * (z - z_m) * (z_m + z) / (2 * R * z_m))
-#: LZH2000 with the velocity-weakening coefficient of Eq. (2) doubled
-DOUBLE_NU = Model("lzh2000_double_nu", friction=LZH2000.friction.subs(nu, 2 * nu), evolution=LZH2000.evolution)
 
 DRY = preset("dry")              # fig:f2 caption: stick-slip
 T_END = 6.0                      # three stick-slip cycles
@@ -190,12 +187,13 @@ _factors = st.lists(st.floats(0.2, 5.0), min_size=9, max_size=9)
        coupled=st.booleans(), inertia=st.booleans())
 def test_lzh2000_field_equals_the_derived_field(factors, zf, sv, coupled, inertia):
     p, s0, v0, z0 = _point(preset("relax") if coupled else DRY, factors, zf, sv)
-    K = kernels_for()
-    got = np.array(K.rhs(K.pack(p), not inertia, coupled, p.V, s0, v0, z0))
+    cf = compiled_field(p.model if inertia else quasistatic(p.model))
+    got = np.empty(3)
+    cf.slide(np.array([s0, v0, z0]), cf.pack(p), p.V, got)
     y = np.array([s0, v0, z0]) if inertia else np.array([s0, z0])
     want = np.ravel(numeric_rhs(p, inertia=inertia)(y))
     size = np.abs(np.ravel(_sizes(inertia, coupled)(tuple(y), tuple(p.as_dict().values()))))
-    got = got if inertia else got[[0, 2]]
+    got = got if inertia else got[[0, 2]]     # the reduction's field at the force-balance v, whatever y's v
     # below the normal range (hypothesis tries subnormal velocities) a double has no relative precision left
     assert np.all(np.abs(got - want) <= 1e-12 * size + np.finfo(float).tiny), (got, want, size)
 
@@ -203,136 +201,32 @@ def test_lzh2000_field_equals_the_derived_field(factors, zf, sv, coupled, inerti
 @settings(max_examples=40, deadline=None)
 @given(factors=_factors, zf=st.floats(0.0, 0.99), sv=st.tuples(st.floats(-2.0, 2.0), st.floats(0.0, 1.0)),
        coupled=st.booleans())
-def test_lzh2000_release_function_and_its_rate_equal_the_derived_field(factors, zf, sv, coupled):
+def test_lzh2000_release_function_and_the_field_at_rest_equal_the_derived_field(factors, zf, sv, coupled):
     p, s0, _, z0 = _point(preset("relax") if coupled else DRY, factors, zf, sv)
-    K, par, y = kernels_for(), kernels_for().pack(p), np.array([s0, 0.0, z0])
-    f, J = numeric_rhs(p, inertia=True)(y), numeric_jacobian(p, y, inertia=True)
-    # at v = 0: k s - F(z, 0) = m dv/dt; along the stuck phase d/dt = V d/ds + (dz/dt) d/dz
+    cf = compiled_field(p.model)
+    par, y = cf.pack(p), np.array([s0, 0.0, z0])
+    f = numeric_rhs(p, inertia=True)(y)
+    # at v = 0: k s - F(z, 0) = m dv/dt, and the field at rest is (V, 0, dz/dt at v = 0)
     g_size = p.k * abs(s0) + p.F_d + p.beta * p.z_m / p.R
-    assert abs(K.g_static(par, s0, z0) - p.m * f[1]) <= 1e-13 * g_size
-    dg = p.m * (J[1, 0] * p.V + J[1, 2] * f[2])
-    dg_size = p.k * p.V + p.beta / p.R * (z0 + abs(p.A * p.k * s0)) / p.eta
-    assert abs(K.stuck_dg(par, coupled, p.V, s0, z0) - dg) <= 1e-13 * dg_size
+    assert abs(cf.release(y, par) - p.m * f[1]) <= 1e-13 * g_size
+    rest = np.empty(3)
+    cf.rest(y, par, p.V, rest)
+    assert rest[0] == p.V and rest[1] == 0.0
+    assert abs(rest[2] - f[2]) <= 1e-13 * (z0 + abs(p.A * p.k * s0)) / p.eta
 
 
-@settings(max_examples=15, deadline=None)
-@given(factors=_factors, zf=st.floats(0.0, 0.99), s_rel=st.floats(-3.0, 0.0), coupled=st.booleans())
-def test_lzh2000_stuck_phase_and_release_equal_an_ode_solution(factors, zf, s_rel, coupled):
-    p, s0, _, z0 = _point(preset("relax") if coupled else DRY, factors, zf, (s_rel, 0.0))
-    K, par = kernels_for(), kernels_for().pack(p)
-    f = numeric_rhs(p, inertia=True)
-    T = 5 * p.eta + 5 * (p.F_d + p.beta * p.z_m / p.R) / (p.k * p.V)   # long enough to release
+# ---------------------------------------------------------------------------- (c) the generated source
+@pytest.mark.parametrize("name", ["lzh", "lzh-coupled"])
+@pytest.mark.parametrize("inertia", [True, False])
+def test_generated_source_documents_every_function(name, inertia):
+    from granfric.model.catalog import load_model
 
-    def stuck(t, y):
-        return [p.V, f(np.array([y[0], 0.0, y[1]]))[2]]
-
-    def release(t, y):
-        return p.m * f(np.array([y[0], 0.0, y[1]]))[1]
-
-    release.terminal, release.direction = True, 1.0
-    sol = solve_ivp(stuck, (0.0, T), [s0, z0], method="DOP853", rtol=1e-13, atol=[1e-20, 1e-20],
-                    dense_output=True, events=release)
-    for tau in np.linspace(0.0, sol.t[-1], 5):
-        want = sol.sol(tau)
-        got = K.stuck_state(par, coupled, p.V, s0, z0, tau)
-        # the closed form is exact to round-off; the reference carries ~100 steps of its 1e-13 tolerance
-        assert np.allclose(got, want, rtol=1e-10, atol=1e-10 * np.array([abs(s0) + p.V * T, p.z_m]))
-    tr = K.release_time(par, coupled, p.V, s0, z0, T)
-    if sol.status == 1 and sol.t_events[0][0] > 0.0:
-        assert tr == pytest.approx(sol.t_events[0][0], rel=1e-9)
-    else:
-        assert tr <= 0.0 or release(0.0, [s0, z0]) > 0.0
-
-
-# ---------------------------------------------------------------------------- (c) editing the model
-def test_a_changed_friction_coefficient_changes_the_kernels():
-    assert fingerprint(DOUBLE_NU) != fingerprint(LZH2000)
-    K1, K2 = kernels_for(), kernels_for(DOUBLE_NU)
-    assert K1 is not K2 and K2.MODEL_NAME == "lzh2000_double_nu"
-    for p in (DRY, preset("relax")):
-        y = (0.3 * p.k ** -1 * p.beta * p.z_m / p.R, 2 * p.V, 0.4 * p.z_m)
-        a = np.array(K1.rhs(K1.pack(p), False, p.stress_coupled, p.V, *y))
-        b = np.array(K2.rhs(K2.pack(p), False, p.stress_coupled, p.V, *y))
-        # F gains -nu v (z - z_m)/R, so dv/dt = (k s - F)/m gains +nu v (z - z_m)/(R m) (negative here)
-        extra = p.nu * y[1] * (y[2] - p.z_m) / (p.R * p.m)
-        assert a[0] == b[0] and a[2] == b[2]
-        assert b[1] - a[1] == pytest.approx(extra, rel=1e-9)
-
-
-def test_kernels_are_memoised_and_lzh2000_is_the_module_namespace():
-    assert kernels_for() is kernels_for(LZH2000) is kernels_for(None)
-    assert kernels.rhs is kernels_for().rhs and kernels.run_batch is kernels_for().run_batch
-    K = kernels_for(QUADRATIC)
-    # the generated module returns the codes of granfric.simulation.codes (under the kernels' names)
-    same = {n: n for n in ("SLIDE", "STUCK", "HOLD", "EV_STICK", "EV_SLIP", "EV_HOLD", "EXT_MIN", "EXT_MAX",
-                           "EXT_BOUNDARY", "VAR_V", "VAR_Z")}
-    renamed = {"OK": "ST_OK", "ERR_NONFINITE": "ST_NONFINITE", "ERR_MAXSTEPS": "ST_MAXSTEPS", "ERR_EVBUF": "ST_EVBUF",
-               "ERR_CHATTER": "ST_CHATTER", "_EVLOC": "EVENTS_PER_STEP"}
-    for name, code in {**same, **renamed}.items():
-        assert getattr(K, name) == getattr(codes, code), name
-    with pytest.raises(AttributeError, match="no attribute 'nonexistent'"):
-        _ = kernels.nonexistent
-
-
-def test_a_stuck_phase_without_closed_form_is_refused():
-    bad = Model("quadratic_compaction", friction=LZH2000.friction,
-                evolution=-z ** 2 / (eta * z_m) - v * (z - z_m) / R)
-    with pytest.raises(KernelModelError, match=r"model 'quadratic_compaction'.*not affine in \(s, z\)"):
-        kernels_for(bad)
-    quadratic_f = F_d + beta * (z_m - z) ** 2 / (R * z_m) - nu * v * (z - z_m) / R
-    bad_f = Model("quadratic_static_friction", friction=quadratic_f, evolution=LZH2000.evolution)
-    with pytest.raises(KernelModelError, match=r"F\(z, 0\).*not affine in z"):
-        kernels_for(bad_f)
-
-
-def test_pack_names_the_coefficients_and_zeroes_the_inertial_ones_without_mass():
-    K = kernels_for()
-    par = K.pack(DRY)
-    assert par.shape == (len(K.COEFFICIENTS),) and K.COEFFICIENTS[9] == "V" and par[9] == DRY.V
-    named = dict(zip(K.COEFFICIENTS, par))
-    assert named["k_over_m"] == DRY.k / DRY.m and named["inv_eta"] == 1 / DRY.eta
-    qs = dict(zip(K.COEFFICIENTS, K.pack(DRY.replace(m=0.0))))
-    assert qs["k_over_m"] == 0.0 and qs["inv_eta"] == 1 / DRY.eta
-
-
-# ---------------------------------------------------------------------------- (d) the generated source
-GENERATED = ("pack", "coef", "v_qs", "g_static", "rhs", "stuck_dg", "stuck_rate", "stuck_state_e",
-             "stuck_g_coeffs", "drive_velocity", "spring_force")
-
-
-def test_generated_source_has_named_coefficients_and_docstrings():
-    tree = ast.parse(kernel_source(LZH2000))
+    model = load_model(name) if inertia else quasistatic(load_model(name))
+    tree = ast.parse(field_source(model))
     funcs = {node.name: node for node in ast.walk(tree) if isinstance(node, ast.FunctionDef)}
-    assert set(GENERATED) <= set(funcs)
-    for name, node in funcs.items():
-        assert ast.get_docstring(node), name
-    for name in GENERATED:   # what, the expression, the arguments and their units
-        doc = ast.get_docstring(funcs[name])
-        assert "Parameters\n----------" in doc and "Returns\n-------" in doc, name
-    for name in set(GENERATED) - {"coef"}:
-        indexed = [n for n in ast.walk(funcs[name]) if isinstance(n, ast.Subscript)]
-        assert indexed == [], (name, [ast.unparse(n) for n in indexed])
-    rhs_doc = ast.get_docstring(funcs["rhs"])
-    assert "Parameters" in rhs_doc and "V : float" in rhs_doc and "(m/s)" in rhs_doc
-    assert str(LZH2000.friction) in rhs_doc
-    src = ast.unparse(funcs["rhs"])
-    assert "k_over_m * s" in src and "/ m" not in src and "/ R" not in src and "/ eta" not in src
-
-
-@pytest.mark.parametrize("A", [0.0, 0.5])
-def test_generated_rates_match_finite_differences(A):
-    """``v_qs_rate`` is dv_qs/dt along a motion of (s, z); ``stuck_dz_coeffs`` is dz/dtau of ``stuck_state``."""
-    K = kernels_for()
-    p = DRY.replace(A=A)
-    par = K.pack(p)
-    y = fixed_point_state(p, -1e-7)
-    ds, dz, h = 1e-4, -3e-6, 1e-6
-    fd = (K.v_qs(par, y[0] + h * ds, y[2] + h * dz) - K.v_qs(par, y[0] - h * ds, y[2] - h * dz)) / (2 * h)
-    assert K.v_qs_rate(par, y[0], y[2], ds, dz) == pytest.approx(fd, rel=1e-6)
-    coupled = A != 0.0
-    z_lin, z_exp = K.stuck_dz_coeffs(par, coupled, p.V, y[0], y[2])
-    c = K.stuck_rate(par, coupled)
-    for tau in (0.01, 0.1, 1.0):
-        fd = (K.stuck_state(par, coupled, p.V, y[0], y[2], tau + h)[1]
-              - K.stuck_state(par, coupled, p.V, y[0], y[2], tau - h)[1]) / (2 * h)
-        assert z_lin + c * z_exp * np.exp(c * tau) == pytest.approx(fd, rel=1e-6, abs=1e-9 * abs(c * z_exp))
+    expected = {"slide_ptr", "slide_jac_ptr", "rest_ptr", "rest_jac_ptr", "release_ptr", "rk4_slide_ptr",
+                "slide_run_ptr", "rest_run_ptr"} | ({"project_ptr"} if not inertia else set())
+    assert expected <= set(funcs), expected - set(funcs)
+    for fname, node in funcs.items():
+        assert ast.get_docstring(node), fname
+    assert repr(model.name) in ast.get_docstring(funcs["slide_ptr"])

@@ -15,11 +15,14 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from granfric import preset, simulate, summarize
+from granfric.model.equations import numeric_rhs
 from granfric.model.params import ParameterError
 from granfric.simulation.batch import simulate_batch
 from granfric.simulation.between import known_states
 from granfric.simulation.codes import VTOL_REL
-from granfric.simulation.kernels import kernels_for
+from granfric.simulation.engine.dp8 import dp8_step
+from granfric.simulation.engine.field_code import compiled_field
+from granfric.simulation.engine.signatures import N_COUNTS, WORK_ROWS
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import compacted_threshold
 
@@ -35,30 +38,34 @@ def _scale(p):
     return np.array([compacted_threshold(p) / p.k, p.V, p.z_m])
 
 
-def _fixed_step(K, par, y0, t_end, n, qs=False):
-    """n fixed DOP853 steps of the sliding field with the compiled stepper."""
-    W = np.empty((13, 3))
-    s, v, z = y0
-    f = K.rates_spec(par, qs, False, DRY.V, s, v, z)
-    atol = (1.0, 1.0, 1.0)
+def _fixed_step(cf, par, V, y0, t_end, n):
+    """n fixed DOP853 steps of the sliding field with the engine's stepper."""
+    y = np.array(y0, dtype=float)
+    f = np.empty(3)
+    cf.slide(y, par, V, f)
+    atol = np.ones(3)
     for _ in range(n):
-        s, v, z, f, *_ = K.dp8_step(par, qs, False, DRY.V, s, v, z, f, t_end / n, 1e-8, atol, W)
-    return np.array([s, v, z])
+        y1, f1 = np.empty(3), np.empty(3)
+        dp8_step(cf.slide, cf.slide_jac, y, f, par, V, t_end / n, 1e-8, atol, y1, f1, np.zeros((WORK_ROWS, 3)),
+                 np.zeros(N_COUNTS, dtype=np.int64))
+        y, f = y1, f1
+    return y
 
 
 def test_dp8_converges_with_order_8_on_a_smooth_run():
     # m = 1 kg: non-stiff (eigenvalues -66 and 1.2 +- 18.9i 1/s); started off the fixed point, v stays
     # > 0 for the 0.1 s integrated; steps h |lambda| from 1.1 down to 0.4, errors 1e-10 .. 1e-13, well
-    # above the reference's (scipy DOP853 at its tightest rtol)
+    # above the reference's (scipy DOP853 at its tightest rtol, on the field of the derivation)
     p = DRY.replace(m=1.0, k=1000.0)
-    K = kernels_for()
-    par = K.coef(K.pack(p))
+    cf = compiled_field(p.model)
+    par = cf.pack(p)
     y0 = fixed_point_state(p, -2e-7)
     t_end = 0.1
-    ref = solve_ivp(lambda t, y: K.rhs(par, False, False, p.V, *y), (0.0, t_end), y0, method="DOP853",
+    field = numeric_rhs(p, inertia=True)
+    ref = solve_ivp(lambda t, y: field(y), (0.0, t_end), y0, method="DOP853",
                     rtol=2.3e-14, atol=1e-17 * _scale(p)).y[:, -1]
     ns = np.array([6, 8, 11, 16])
-    errs = np.array([np.max(np.abs(_fixed_step(K, par, y0, t_end, n) - ref) / _scale(p)) for n in ns])
+    errs = np.array([np.max(np.abs(_fixed_step(cf, par, p.V, y0, t_end, n) - ref) / _scale(p)) for n in ns])
     assert np.all(errs > 3e-14), errs                      # above the reference's own error
     slope = -np.polyfit(np.log(ns), np.log(errs), 1)[0]
     assert 7.5 < slope < 8.7, (slope, errs)

@@ -11,41 +11,24 @@ import numpy as np
 import pytest
 from _fresh import loaded_after
 
-import granfric.simulation.batch as batch_mod
 import granfric.simulation.sliding as sliding
 import granfric.simulation.stiffness as stiff
 from granfric import Drive, ParameterError, fixed_point_state, preset, simulate, simulate_batch, summarize
 from granfric.model.equations import LZH2000, numeric_jacobian
 from granfric.simulation.codes import EVENT_NAMES, SLIDE, ST_MAXSTEPS, ST_OK, STUCK
-from granfric.simulation.contract import HybridMethod, Problem, RunSpec, Trajectory
-from granfric.simulation.kernels import kernels_for
+from granfric.simulation.contract import HybridMethod, RunSpec, Trajectory
 from granfric.simulation.methods import METHODS, implementation
 from granfric.simulation.runstate import RunState
-from granfric.simulation.scipy_driver import ScipyMethod, model_problem
+from granfric.simulation.scipy_driver import model_problem
 
 DRY = preset("dry")                      # fig:f2 caption
 F4 = DRY.replace(V=500e-6, k=5000.0)     # fig:f4 caption: steady sliding
 CONCRETE = [n for n, e in METHODS.items() if e.concrete]
 
 
-def _problem(p, t_end, *, y0=None, phase=None, t_eval=None, drive=None, inertia=True, max_steps=10**7):
-    """A Problem built by hand from public pieces (at rest and stuck by default)."""
-    K = kernels_for()
-    drive = Drive() if drive is None else drive
-    seg_t, seg_V = drive.table(p.V)
-    y = np.zeros(3) if y0 is None else np.array(y0, dtype=float)
-    ph = STUCK if phase is None else phase
-    return Problem(params=p, kernels=K, model=None, par=K.pack(p), inertia=inertia, stick=True, y0=y, phase0=ph,
-                   t_end=float(t_end), seg_t=seg_t, seg_V=seg_V,
-                   hold=np.inf if drive.hold_from is None else drive.hold_from,
-                   t_eval=None if t_eval is None else np.asarray(t_eval, float), max_steps=max_steps)
-
-
 def _method_problem(name, p, t_end, *, t_eval=None, drive=None, inertia=True):
-    """The Problem of method ``name`` from rest: by hand on the paper's kernels (:func:`_problem`), or, for scipy's
-    methods, on the model's compiled functions (:func:`~granfric.simulation.scipy_driver.model_problem`)."""
-    if not isinstance(implementation(name), ScipyMethod):
-        return _problem(p, t_end, t_eval=t_eval, drive=drive, inertia=inertia)
+    """The Problem of method ``name`` from rest, on the model's compiled functions
+    (:func:`~granfric.simulation.scipy_driver.model_problem`)."""
     return model_problem(p, t_end, y0=None, perturbation=0.0, drive=Drive() if drive is None else drive, stick=True,
                          t_eval=None if t_eval is None else np.asarray(t_eval, float), max_steps=10**7, rtol=1e-8,
                          inertia=inertia)
@@ -245,36 +228,15 @@ def test_sliding_field_jacobian_equals_the_model_jacobian_at_that_velocity():
 
 
 # ---------------------------------------------------------------- model= reaches the kernels
-def test_model_reaches_kernels_for_and_the_jacobian(monkeypatch):
+def test_model_reaches_the_jacobian(monkeypatch):
     calls = []
-    real_kf, real_nj_s = kernels_for, stiff.numeric_jacobian
+    real_nj_s = stiff.numeric_jacobian
 
-    def kf(model=None):
-        calls.append(("kernels", model))
-        return real_kf(None)
+    def nj(params, y, inertia, model=None):
+        calls.append(("jacobian", model))
+        return real_nj_s(params, y, inertia, model=model)
 
-    def spy(real):
-        def nj(params, y, inertia, model=None):
-            calls.append(("jacobian", model))
-            return real(params, y, inertia, model=model)
-        return nj
-
-    monkeypatch.setattr(batch_mod, "kernels_for", kf)
-    monkeypatch.setattr(stiff, "numeric_jacobian", spy(real_nj_s))
-
-    def fps_spy(real):
-        def fps(params, dz=0.0, model=None):
-            calls.append(("fixed point", model))
-            return real(params, dz, model=model)
-        return fps
-
-    monkeypatch.setattr(stiff, "fixed_point_state", fps_spy(stiff.fixed_point_state))
-    monkeypatch.setattr(batch_mod, "fixed_point_state", fps_spy(batch_mod.fixed_point_state))
-    calls.clear()
-    simulate_batch(DRY, 0.5, k=np.array([135.0, 500.0]), start="fixed_point", model=LZH2000)
-    assert {("kernels", LZH2000), ("jacobian", LZH2000), ("fixed point", LZH2000)} <= set(calls)
-    assert all(m is LZH2000 for _, m in calls)
-    calls.clear()
+    monkeypatch.setattr(stiff, "numeric_jacobian", nj)
     stiff.default_dt(DRY, 1.0, model=LZH2000)
     stiff.check_rk4_step(DRY, 1e-5, model=LZH2000)
     assert ("jacobian", LZH2000) in calls and all(m is LZH2000 for _, m in calls)

@@ -41,11 +41,11 @@ from _hybrid_reference import reference_run
 
 from granfric import preset, simulate
 from granfric.simulation.codes import EXT_BOUNDARY, EXT_MAX, EXT_MIN
-from granfric.simulation.methods import METHODS
+from granfric.simulation.methods import AUTO, METHODS
 from granfric.simulation.state import fixed_point_state
 
-#: the adaptive methods of the table: every concrete entry that follows tolerances (rk4 does not)
-ADAPTIVE = [name for name, entry in METHODS.items() if entry.concrete and entry.load().adaptive]
+#: the adaptive methods of the table: every entry that follows tolerances (rk4 does not; auto is a rule)
+ADAPTIVE = [name for name, entry in METHODS.items() if name != AUTO and entry.adaptive]
 #: the reference's kinds as codes
 KINDS = {"min": EXT_MIN, "max": EXT_MAX}
 #: the runs: name -> (params, duration (s), initial state or None for the fixed point offset by DZ_OSC)

@@ -38,14 +38,14 @@ from scipy.integrate import solve_ivp
 from granfric import preset, simulate
 from granfric.model import equations as eq
 from granfric.simulation.codes import EXT_MIN, VAR_V
-from granfric.simulation.methods import METHODS
+from granfric.simulation.methods import AUTO, METHODS
 from granfric.simulation.state import fixed_point_state
 
-#: the adaptive methods of the table: every concrete entry that follows tolerances (rk4 does not)
+#: the adaptive methods of the table: every entry that follows tolerances (rk4 does not; auto is a rule)
 #: scipy's implicit methods step from Python through the long grazing run: the slow tier
 SLOW_METHODS = ("radau", "bdf")
 ADAPTIVE = [pytest.param(name, marks=pytest.mark.slow) if name in SLOW_METHODS else name
-            for name, entry in METHODS.items() if entry.concrete and entry.load().adaptive]
+            for name, entry in METHODS.items() if name != AUTO and entry.adaptive]
 #: the two grazing runs: stiffness k (N/m), drive velocity (m/s), initial offset of z (m), duration (s)
 K_GRAZE = (146.8833, 146.8824)
 V_DRIVE, DZ0, T_END = 1e-2, -1e-6, 10.0

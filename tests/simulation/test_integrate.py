@@ -16,8 +16,9 @@ from granfric import (
     simulate_batch,
     summarize,
 )
-from granfric.simulation import kernels as K
+from granfric.model.quasistatic import quasistatic
 from granfric.simulation.domain import RangeWarning
+from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine_run import RADAU_RTOL
 
 DRY = preset("dry")                        # fig:f2 caption
@@ -128,9 +129,17 @@ def test_steady_state_is_the_analytic_fixed_point(method):
 def test_fixed_point_state_with_stress_coupling_is_stationary():
     p = preset("relax")
     y = fixed_point_state(p)
-    f = K.rhs(K.pack(p), False, True, p.V, *y)
+    f = _compiled_rates(p, True, y)
     assert np.allclose(f, 0.0, atol=1e-14 * np.array([p.V, p.V * 1e3, p.z_m]).max())
     assert fixed_point_state(p, -2e-7)[2] == pytest.approx(y[2] - 2e-7, abs=1e-20)
+
+
+def _compiled_rates(p, inertia, y):
+    """The compiled sliding field of ``p``'s model file (its quasi-static reduction without inertia) at ``y``."""
+    cf = compiled_field(p.model if inertia else quasistatic(p.model))
+    out = np.empty(3)
+    cf.slide(np.asarray(y, dtype=float), cf.pack(p), p.V, out)
+    return out
 
 
 # ---------------------------------------------------------------- rhs equality
@@ -142,7 +151,7 @@ def test_numba_rhs_equals_symbolic_rhs(s, v, zf, coupled, inertia):
     p = preset("relax") if coupled else DRY
     z = zf * p.z_m
     ref = model.numeric_rhs(p, inertia=inertia)
-    a, b, c = K.rhs(K.pack(p), not inertia, coupled, p.V, s, v, z)
+    a, b, c = _compiled_rates(p, inertia, (s, v, z))
     if inertia:
         want = ref(np.array([s, v, z]))
         got = np.array([a, b, c])

@@ -2,7 +2,7 @@
 
 Each case is written as the call a user makes: a growing oscillation below the
 amplitude of the old threshold, a run that stops at ``max_steps``, a state
-outside the model's range of z.  Every concrete method of ``METHODS`` is run,
+outside the model's range of z.  Every method of ``METHODS`` is run,
 so a method added later is tested too.
 """
 from __future__ import annotations
@@ -16,16 +16,15 @@ from granfric import preset, simulate, summarize
 from granfric.analysis.numeric import k_star
 from granfric.simulation.codes import ST_MAXSTEPS
 from granfric.simulation.domain import RangeWarning
-from granfric.simulation.methods import METHODS
+from granfric.simulation.methods import AUTO, METHODS
 from granfric.simulation.regime import fixed_point_rate
 from granfric.simulation.result import IntegrationError
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.summary import PartialRunError
 
 DRY = preset("dry")
-#: every method: those with an implementation on the paper's kernels, and radau5, which runs this model on the
-#: compiled engine
-CONCRETE = [name for name, entry in METHODS.items() if entry.concrete] + ["radau5"]
+#: every method of the table (the engine's and scipy's), not the auto rule
+CONCRETE = [name for name in METHODS if name != AUTO]
 
 
 # ------------------------------------------------------------------ a growing oscillation is not steady

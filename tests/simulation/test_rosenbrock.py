@@ -1,10 +1,11 @@
-"""The generated Jacobian ``jac`` and the compiled Rodas4 step ``ros4_step``, against independent routes.
+"""The generated Jacobian of the paper's model files and the engine's Rodas4 step, against independent routes.
 
-(a) ``jac`` equals the Jacobian sympy differentiates from the model's field (inertial), and central
-differences of the reduced field (quasi-static); (b) the Rodas4 table satisfies the Rosenbrock order
-conditions (order 4, embedded order 3) and is L-stable; (c) fixed-step runs converge with order 4 to
-scipy's DOP853 on the same field, and the embedded error estimate falls as h^4; (d) on the stiff wet
-preset, steps far beyond the fast time scale stay bounded and relax to the steady state.
+(a) the compiled ``slide_jac`` of ``lzh`` and ``lzh-coupled`` equals the Jacobian sympy differentiates from
+the model's field (inertial), and central differences of the reduced field (quasi-static); (b) the Rodas4
+table satisfies the Rosenbrock order conditions (order 4, embedded order 3) and is L-stable; (c) fixed-step
+runs converge with order 4 to scipy's DOP853 on the field of the derivation, and the embedded error
+estimate falls as h^4; (d) on the stiff wet preset, steps far beyond the fast time scale stay bounded and
+relax to the steady state.
 """
 
 import numpy as np
@@ -13,12 +14,16 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from granfric import preset
-from granfric.model.equations import PARAM_SYMBOLS, STATE, default_model
+from granfric.model.equations import PARAM_SYMBOLS, STATE, default_model, numeric_rhs
+from granfric.model.quasistatic import quasistatic
 from granfric.simulation import tableaus
-from granfric.simulation.kernels import kernels_for
+from granfric.simulation.engine.field_code import compiled_field
+from granfric.simulation.engine.rk4 import rk4_step
+from granfric.simulation.engine.rodas4 import ERROR_ORDER as RODAS4_ERROR_ORDER
+from granfric.simulation.engine.rodas4 import MATRIX_ROW, rodas4_step
+from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, N_COUNTS
 from granfric.simulation.state import fixed_point_state
 
-K = kernels_for()
 MODEL = default_model()
 #: dry preset, stiffer than k* (between 300 and 1000 N/m): smooth sliding relaxing to the steady state
 DRY_STABLE = preset("dry").replace(k=1000.0)
@@ -45,16 +50,34 @@ def _states(p, n, seed):
 
 
 # --------------------------------------------------------------------------- (a) the Jacobian
+def _functions(p, qs=False):
+    """The compiled functions of ``p``'s model file (its quasi-static reduction when ``qs``) and packed ``p``."""
+    cf = compiled_field(quasistatic(p.model) if qs else p.model)
+    return cf, cf.pack(p)
+
+
+def _jac(cf, par, V, y):
+    out = np.empty((3, 3))
+    cf.slide_jac(np.array(y, dtype=float), par, V, out)
+    return out
+
+
+def _rates(cf, par, V, y):
+    out = np.empty(3)
+    cf.slide(np.array(y, dtype=float), par, V, out)
+    return out
+
+
 @pytest.mark.parametrize("coupled", [False, True])
 def test_jac_is_the_sympy_jacobian(coupled):
-    """Inertial ``jac`` equals sympy's Jacobian of ``model.field(True, coupled)``, lambdified, to 1e-12."""
+    """Inertial ``slide_jac`` equals sympy's Jacobian of ``model.field(True, coupled)``, lambdified, to 1e-12."""
     p = DRY_STABLE.replace(A=A_COUPLED if coupled else 0.0)
-    par = K.pack(p)
+    cf, par = _functions(p)
     exact = sp.Matrix(MODEL.field(True, coupled)).jacobian(sp.Matrix(STATE)).subs(_values(p))
     ref = sp.lambdify(STATE, exact)
     worst = 0.0
     for y in _states(p, 12, seed=1 + coupled):
-        got = np.array(K.jac(par, False, coupled, p.V, *y)).reshape(3, 3)
+        got = _jac(cf, par, p.V, y)
         want = np.array(ref(*y), dtype=float)
         assert np.array_equal(got == 0.0, want == 0.0)
         worst = max(worst, float(np.max(np.abs(got - want) / np.maximum(np.abs(want), 1e-300))))
@@ -63,22 +86,19 @@ def test_jac_is_the_sympy_jacobian(coupled):
 
 @pytest.mark.parametrize("coupled", [False, True])
 def test_jac_quasistatic_is_the_reduced_jacobian(coupled):
-    """Quasi-static ``jac``: central differences of (s, z) -> (ds/dt, dz/dt) with v = v_qs(s, z); v row and column 0."""
+    """Quasi-static ``slide_jac``: its (s, z) block is the central differences of the reduced field
+    (s, z) -> (ds/dt, dz/dt) of the derivation, v = v_qs(s, z); its v column is 0 (the field is evaluated at v_qs)."""
     p = DRY_STABLE.replace(A=A_COUPLED if coupled else 0.0)
-    par = K.pack(p)
-
-    def reduced(s, z):
-        ds, dv, dz = K.rhs(par, True, coupled, p.V, s, np.nan, z)   # v is ignored when quasi-static
-        assert dv == 0.0
-        return np.array([ds, dz])
+    cf, par = _functions(p, qs=True)
+    reduced = numeric_rhs(p, inertia=False)
 
     worst = 0.0
-    for s, _, z in _states(p, 10, seed=3 + coupled):
-        got = np.array(K.jac(par, True, coupled, p.V, s, np.nan, z)).reshape(3, 3)
-        assert np.all(got[1, :] == 0.0) and np.all(got[:, 1] == 0.0)
+    for s, v, z in _states(p, 10, seed=3 + coupled):
+        got = _jac(cf, par, p.V, (s, v, z))
+        assert np.all(got[:, 1] == 0.0)
         hs, hz = 1e-5 * abs(s), 1e-5 * p.z_m
-        fd = np.column_stack([(reduced(s + hs, z) - reduced(s - hs, z)) / (2 * hs),
-                              (reduced(s, z + hz) - reduced(s, z - hz)) / (2 * hz)])
+        fd = np.column_stack([(reduced(np.array([s + hs, z])) - reduced(np.array([s - hs, z]))) / (2 * hs),
+                              (reduced(np.array([s, z + hz])) - reduced(np.array([s, z - hz]))) / (2 * hz)])
         red = got[np.ix_([0, 2], [0, 2])]
         # scale of each row: its largest entry times the step (the entries of a row share the units of a rate)
         scale = np.max(np.abs(fd) * np.array([[abs(s), p.z_m]]), axis=1, keepdims=True)
@@ -139,7 +159,7 @@ def test_rodas4_order_conditions():
     # stiffly accurate: y1 is the last stage's argument plus u_6, the error estimate is u_6
     assert np.array_equal(tableaus.ROS4_M[:5], tableaus.ROS4_A[5, :5]) and tableaus.ROS4_M[5] == 1.0
     assert np.array_equal(tableaus.ROS4_E, [0, 0, 0, 0, 0, 1])
-    assert K.ROS4_ERROR_ORDER == tableaus.ROS4_ERROR_ORDER == 3
+    assert RODAS4_ERROR_ORDER == tableaus.ROS4_ERROR_ORDER == 3
 
 
 def _stability(zh):
@@ -185,31 +205,39 @@ def _scale(p, y0):
 
 
 def _reference(p, qs, y0, t_end):
-    """scipy DOP853 at rtol 1e-13 on the field ``K.rhs`` (quasi-static: (s, z), v = v_qs(s, z))."""
-    par = K.pack(p)
+    """scipy DOP853 at rtol 1e-13 on the field of the derivation (quasi-static: (s, z), v = v_qs(s, z))."""
     sc = _scale(p, y0)
     if qs:
-        f = lambda t, y: np.array(K.rhs(par, True, False, p.V, y[0], 0.0, y[1]))[[0, 2]]
-        sol = solve_ivp(f, (0.0, t_end), [y0[0], y0[2]], method="DOP853", rtol=1e-13, atol=1e-16 * sc[[0, 2]])
+        f = numeric_rhs(p, inertia=False)
+        sol = solve_ivp(lambda t, y: f(y), (0.0, t_end), [y0[0], y0[2]], method="DOP853", rtol=1e-13,
+                        atol=1e-16 * sc[[0, 2]])
         s1, z1 = sol.y[:, -1]
-        return np.array([s1, K.v_qs(par, s1, z1), z1])
-    f = lambda t, y: np.array(K.rhs(par, False, False, p.V, *y))
-    sol = solve_ivp(f, (0.0, t_end), y0, method="DOP853", rtol=1e-13, atol=1e-16 * sc)
+        return np.array([s1, np.nan, z1])
+    f = numeric_rhs(p, inertia=True)
+    sol = solve_ivp(lambda t, y: f(y), (0.0, t_end), y0, method="DOP853", rtol=1e-13, atol=1e-16 * sc)
     return sol.y[:, -1]
 
 
+def _step(cf, par, p, y, f, h, rtol, atol):
+    """One engine Rodas4 step: ``(y1, f1, err, counts)``."""
+    y1, f1 = np.empty(3), np.empty(3)
+    work, counts = np.zeros((MATRIX_ROW + 3, 3)), np.zeros(N_COUNTS, dtype=np.int64)
+    err = rodas4_step(cf.slide, cf.slide_jac, y, f, par, p.V, h, rtol, atol, y1, f1, work, counts)
+    return y1, f1, err, counts
+
+
 def _fixed_steps(p, qs, y0, t_end, n):
-    """n Rodas4 steps of t_end / n; the smallest v met on the way."""
-    par = K.pack(p)
-    s, v, z = y0
-    f = K.rates_spec(par, qs, False, p.V, s, v, z)
-    atol = tuple(1e-8 * _scale(p, y0))
-    vmin = v
+    """n Rodas4 steps of t_end / n; the smallest v met on the way (quasi-static: of the reduced field's v_qs)."""
+    cf, par = _functions(p, qs)
+    y = np.array(y0, dtype=float)
+    f = _rates(cf, par, p.V, y)
+    atol = 1e-8 * _scale(p, y0)
+    vmin = p.V - f[0]
     for _ in range(n):
-        s, v, z, f, _, n_rhs, n_jac, n_lu = K.ros4_step(par, qs, False, p.V, s, v, z, f, t_end / n, 1e-8, atol)
-        vmin = min(vmin, v)
-    assert (n_rhs, n_jac, n_lu) == (6, 1, 1)
-    return np.array([s, v, z]), vmin
+        y, f, _, counts = _step(cf, par, p, y, f, t_end / n, 1e-8, atol)
+        vmin = min(vmin, p.V - f[0])                  # ds/dt = V - v (v_qs when quasi-static)
+    assert (counts[C_FIELD], counts[C_JAC], counts[C_LU]) == (6, 1, 1)
+    return y, vmin
 
 
 def _slope(hs, errs):
@@ -227,12 +255,11 @@ def test_rodas4_converges_with_order_4(case):
     ref = _reference(p, qs, y0, t_end)
     sc = _scale(p, y0)
     errs = []
+    cols = [0, 2] if qs else [0, 1, 2]              # the reduction's v column only follows (s, z)
     for n in steps:
         y, vmin = _fixed_steps(p, qs, y0, t_end, n)
         assert vmin > 0.0
-        if qs:
-            assert y[1] == K.v_qs(K.pack(p), y[0], y[2])
-        errs.append(float(np.max(np.abs(y - ref) / sc)))
+        errs.append(float(np.max(np.abs(y - ref)[cols] / sc[cols])))
     slope = _slope(t_end / np.array(steps), errs)
     assert abs(slope - 4.0) < 0.3, (slope, errs)
     assert errs[-1] < 1e-8, errs
@@ -245,12 +272,14 @@ def test_rodas4_error_estimate_has_order_4(qs):
     Inertial: steps below the fast time scale (h lambda <= 0.4), where the estimate is asymptotic.
     """
     p = DRY_STABLE
-    par = K.pack(p)
-    s, v, z = _start(p)
-    f0 = K.rates_spec(par, qs, False, p.V, s, v, z)
-    atol = tuple(_scale(p, (s, v, z)))
+    cf, par = _functions(p, qs)
+    y0 = np.array(_start(p), dtype=float)
+    f0 = _rates(cf, par, p.V, y0)
+    atol = _scale(p, y0)
+    if qs:
+        atol[1] = np.inf                             # the reduction's v column only follows (s, z)
     hs = (0.75 / 160 if qs else 1e-4) / 2.0 ** np.arange(5)
-    errs = [K.ros4_step(par, qs, False, p.V, s, v, z, f0, h, 0.0, atol)[4] for h in hs]
+    errs = [_step(cf, par, p, y0, f0, h, 0.0, atol)[2] for h in hs]
     slope = _slope(hs, errs)
     assert abs(slope - 4.0) < 0.3, (slope, errs)
 
@@ -266,31 +295,36 @@ def test_rodas4_is_stable_on_the_stiff_wet_preset(h):
     envelope of the exact solution (LSODA), follow its slow modes and relax to the steady state
     (L-stability), where RK4 at the same step blows up."""
     p = WET_STABLE
-    par = K.pack(p)
+    cf, par = _functions(p)
     yc = fixed_point_state(p)
     sc = _scale(p, yc)
     y0 = fixed_point_state(p, dz=0.2 * yc[2])
-    fast = -np.min(np.real(np.linalg.eigvals(np.array(K.jac(par, False, False, p.V, *yc)).reshape(3, 3))))
+    fast = -np.min(np.real(np.linalg.eigvals(_jac(cf, par, p.V, yc))))
     assert fast * h > 1e4                       # far beyond any explicit method's stability interval
-    s, v, z = y0
-    f = K.rates_spec(par, False, False, p.V, s, v, z)
+    y = np.array(y0, dtype=float)
+    f = _rates(cf, par, p.V, y)
     dev0 = float(np.max(np.abs(np.array(y0) - yc) / sc))
-    field = lambda t, y: np.array(K.rhs(par, False, False, p.V, *y))
-    exact = solve_ivp(field, (0.0, 1000.0), y0, method="LSODA", rtol=1e-9, atol=1e-13 * sc, dense_output=True).sol
+    field = numeric_rhs(p, inertia=True)
+    exact = solve_ivp(lambda t, y: field(y), (0.0, 1000.0), y0, method="LSODA", rtol=1e-9, atol=1e-13 * sc,
+                      dense_output=True).sol
     # the fast layer (t ~ 0.05 s) turns the z perturbation into one of v (scale V) about 100 times larger
     envelope = float(np.max(np.abs(exact(np.linspace(0.0, 1000.0, 20001)).T - yc) / sc))
     for i in range(round(1000.0 / h)):
-        s, v, z, f, *_ = K.ros4_step(par, False, False, p.V, s, v, z, f, h, 1e-6, tuple(1e-9 * sc))
-        dev = float(np.max(np.abs(np.array([s, v, z]) - yc) / sc))
-        assert np.isfinite(dev) and dev < 1.1 * envelope and v > 0.0
+        y, f, *_ = _step(cf, par, p, y, f, h, 1e-6, 1e-9 * sc)
+        dev = float(np.max(np.abs(y - yc) / sc))
+        assert np.isfinite(dev) and dev < 1.1 * envelope and y[1] > 0.0
         if i + 1 == round(100.0 / h):
-            assert np.max(np.abs(np.array([s, v, z]) - exact(100.0)) / sc) < 1e-4 * h
+            assert np.max(np.abs(y - exact(100.0)) / sc) < 1e-4 * h
     # the slow mode decays as exp(-0.022 t): e^-22 after 1000 s
     assert dev < 1e-6 * dev0, (dev, dev0)
     # the explicit contrast: RK4 at the same step leaves any bound within a few steps
-    s, v, z = y0
+    y = np.array(y0, dtype=float)
     with np.errstate(all="ignore"):
         for _ in range(5):
-            s, v, z = K.rk4_step(par, False, False, p.V, s, v, z, h)
-    dev_rk4 = np.max(np.abs(np.array([s, v, z]) - yc) / sc)
+            f = _rates(cf, par, p.V, y)
+            y1, f1 = np.empty(3), np.empty(3)
+            rk4_step(cf.slide, cf.slide_jac, y, f, par, p.V, h, 0.0, sc, y1, f1, np.zeros((8, 3)),
+                     np.zeros(N_COUNTS, dtype=np.int64))
+            y = y1
+    dev_rk4 = np.max(np.abs(y - yc) / sc)
     assert not dev_rk4 < 1e3

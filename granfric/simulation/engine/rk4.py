@@ -3,8 +3,7 @@
 :func:`rk4_kernel` has the stepper signature of :mod:`granfric.simulation.engine.signatures`
 (:data:`rk4_step` is its array form): with ``k1 = f0``,
 ``k2 = f(y0 + h/2 k1)``, ``k3 = f(y0 + h/2 k2)``, ``k4 = f(y0 + h k3)``,
-``y1 = y0 + h/6 (k1 + 2 k2 + 2 k3 + k4)`` (as :mod:`granfric.simulation.kernel_template`'s
-RK4 step), and ``f1 = f(y1)``, the next step's ``k1``.  The method has no
+``y1 = y0 + h/6 (k1 + 2 k2 + 2 k3 + k4)``, and ``f1 = f(y1)``, the next step's ``k1``.  The method has no
 error estimate: the step returns the error norm 0, and the driver takes it
 with the fixed step ``dt`` (:data:`~granfric.simulation.engine.driver.STEPPERS`
 marks it ``fixed_step``; :mod:`~granfric.simulation.engine.hybrid`), its events
