@@ -202,6 +202,19 @@ def stick_mode(can_stick: bool, stick: bool = True) -> int:
     return H.CAN_STICK if can_stick else H.CANNOT_STICK
 
 
+def jump_and_mode(cf, stick: bool, jump=None, entry: bool = False):
+    """The first-class jump function of a run and its driver's ``stick_mode`` (:func:`stick_mode`): ``jump``
+    (a plain jump function, or None for none), or, for a quasi-static reduction kept on its force balance
+    (``cf.project``), the projection with :data:`~granfric.simulation.engine.hybrid.PROJECT_V` added to the mode;
+    ``entry`` as for :func:`~granfric.simulation.engine.signatures.first_class`."""
+    from granfric.simulation.engine import hybrid as H
+
+    mode = stick_mode(cf.model.can_stick, stick)
+    if jump is None and hasattr(cf, "project"):
+        return first_class(pointer_form(cf.project), entry), mode + H.PROJECT_V
+    return first_class(H.no_jump if jump is None else pointer_form(jump), entry), mode
+
+
 def _model_functions(cf, entry: bool = False) -> tuple:
     """The pointer forms of ``cf``'s sliding field and Jacobian, field at rest and Jacobian, release function (as
     first-class functions, :func:`~granfric.simulation.engine.signatures.first_class` of ``entry``)."""
@@ -271,10 +284,7 @@ def run(cf: CompiledField | CompiledVariational, par: np.ndarray, y0: np.ndarray
     fixed_dt = _fixed_dt(st, dt)
     step, rest_step = _steppers(cf, st, np.size(y0))
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf)
-    mode = stick_mode(cf.model.can_stick, stick)
-    if jump is None and hasattr(cf, "project"):          # a quasi-static reduction kept on its force balance
-        jump, mode = cf.project, mode + H.PROJECT_V
-    jump = first_class(H.no_jump if jump is None else pointer_form(jump))
+    jump, mode = jump_and_mode(cf, stick, jump)
     grid = np.empty(0) if t_eval is None else np.ascontiguousarray(np.ravel(t_eval), dtype=float)
     par, y0, atol = (np.ascontiguousarray(np.ravel(x), dtype=float) for x in (par, y0, atol))
     seg_t, seg_V = (np.ascontiguousarray(np.ravel(x), dtype=float) for x in (seg_t, seg_V))
@@ -457,10 +467,9 @@ def run_batch(cf: CompiledField, pars, y0s, phase0s, t_ends, method: str, rtol: 
         a["dts"] = np.full(n_points, _fixed_dt(st, dt))
     step, rest_step = _steppers(cf, st, n, entry=True)       # one long call: the functions' own entries
     slide, slide_jac, rest, rest_jac, release = _model_functions(cf, entry=True)
-    mode, jump, slide_run = stick_mode(cf.model.can_stick, stick), first_class(H.no_jump, True), _slide_run(cf, st)
-    if hasattr(cf, "project"):     # a quasi-static reduction kept on its force balance: the step loop projects
-        mode, jump = mode + H.PROJECT_V, first_class(pointer_form(cf.project), True)
-        slide_run = first_class(H.no_slide_run, True)
+    jump, mode = jump_and_mode(cf, stick, entry=True)
+    # the loop of a projected run is the step loop, which projects after each step
+    slide_run = first_class(H.no_slide_run, True) if hasattr(cf, "project") else _slide_run(cf, st)
     summary, y_last = np.full((n_points, B.N_SUMMARY), np.nan), np.full((n_points, n), np.nan)
     infos, counts = np.zeros((n_points, H.N_INFO), dtype=np.int64), np.zeros((n_points, N_COUNTS), dtype=np.int64)
     t_last = np.zeros(n_points)
