@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= report
 
-.PHONY: demo test test-fast lint tex bench exports notebooks clean help
+.PHONY: demo test test-fast lint tex bench exports derived notebooks clean help
 
 help:
 	@echo "make demo       build the report (derivations, checks, stability, Hopf, figures) into $(OUT)/"
@@ -14,6 +14,7 @@ help:
 	@echo "make lint       ruff over the whole tree and mypy over the public modules (part of make test)"
 	@echo "make bench      run every script in benchmarks/ (speed as ratios against baselines, work-precision, hysteresis window)"
 	@echo "make exports    regenerate derivations/out/ (commit the result)"
+	@echo "make derived    regenerate the built-in models' shipped generated modules, granfric/analysis/derived/ (commit the result)"
 	@echo "make notebooks  rebuild the notebooks from their generator scripts"
 
 $(STAMP): pyproject.toml
@@ -52,6 +53,9 @@ bench: $(STAMP)
 
 exports: $(STAMP)
 	$(BIN)/python derivations/generate.py
+
+derived: $(STAMP)
+	$(BIN)/python tools/ship_derived.py
 
 notebooks: $(STAMP)
 	@for s in notebooks/_build_*.py; do $(BIN)/python $$s || exit 1; done

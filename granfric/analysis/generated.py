@@ -27,6 +27,11 @@ Module kinds, one module per model variant (``inertia``, ``stress_coupled``):
     (``det J``, the squared Hopf frequency at ``k = k*``) and ``fixed_point``
     (``[s_c, z_c]``), printed without common-subexpression elimination.
 
+The built-in models' modules are shipped with the package (:data:`SHIPPED`,
+the same text under the same key), so a first process on an empty cache
+copies them instead of deriving them; ``make derived`` writes them again after
+an edit of the model files or of the generator (a test fails until it has).
+
 The key needs no sympy: :func:`granfric.model.cache.fingerprint` hashes the
 sources of :data:`granfric.model.cache.FINGERPRINT_MODULES` and reads sympy's
 version from the package metadata; the generator's own sources
@@ -80,8 +85,9 @@ from granfric.model.errors import ModelError
 from granfric.model.params import PARAM_INFO, Params
 
 __all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "MODEL_PARTS", "MODEL_SOURCE_MODULES", "QUANTITIES",
-           "ball_function", "ball_source", "cache_dir", "clear_memory", "function_doc", "model_identity",
-           "model_module", "module", "module_path", "module_text", "numpy_function", "point_source", "source"]
+           "SHIPPED", "ball_function", "ball_source", "cache_dir", "clear_memory", "function_doc", "model_identity",
+           "model_module", "module", "module_path", "module_text", "numpy_function", "point_source", "shipped_text",
+           "source"]
 
 #: module kinds (see the module docstring)
 KINDS = ("checkers", "hopf")
@@ -91,6 +97,10 @@ GENERATOR_MODULES = ("granfric.analysis.generated", "granfric.analysis.normal_fo
 HOPF_ORDER = 3
 #: subdirectory of the cache directory holding the generated modules
 SUBDIR = "generated"
+#: the generated modules of the built-in models, shipped with the package as ``<stem>.pygen`` files
+#: (``make derived``, ``tools/ship_derived.py``): a process that misses a module in its cache copies the
+#: shipped text of the same key instead of deriving it, so a first command on an empty cache needs no sympy
+SHIPPED = Path(__file__).resolve().parent / "derived"
 
 #: derived quantity -> (what it is, unit, where in the paper); see :mod:`granfric.model.derivation`
 QUANTITIES: dict[str, tuple[str, str, str]] = {
@@ -165,19 +175,26 @@ def _load(kind: str, inertia: bool, stress_coupled: bool, directory: Path | None
                       lambda: source(kind, inertia, stress_coupled))
 
 
+def shipped_text(stem: str) -> str | None:
+    """The shipped text of the module ``stem`` (:data:`SHIPPED`), or None where none is shipped."""
+    path = SHIPPED / f"{stem}.pygen"
+    return path.read_text(encoding="utf-8") if path.is_file() else None
+
+
 def _load_text(stem: str, directory: Path | None, make: Callable[[], str]) -> types.ModuleType:
-    """The module ``SUBDIR/stem.py`` of ``directory`` when it imports, else ``make()`` written there and imported
-    (executed in memory when ``directory`` is None or cannot be written)."""
+    """The module ``SUBDIR/stem.py`` of ``directory`` when it imports, else the shipped text of the same key
+    (:func:`shipped_text`) or ``make()``, written there and imported (executed in memory when ``directory`` is
+    None or cannot be written)."""
     name = "granfric._generated." + re.sub(r"\W", "_", stem)
     if directory is None:
-        return _from_source(name, make())
+        return _from_source(name, shipped_text(stem) or make())
     path = directory / SUBDIR / f"{stem}.py"
     if path.exists():
         try:
             return _import_file(name, path)
         except Exception:  # an unreadable or foreign file is regenerated
             pass
-    text = make()
+    text = shipped_text(stem) or make()
     try:
         from granfric._io import atomic_write
         atomic_write(path, text)
@@ -246,7 +263,7 @@ def source(kind: str, inertia: bool = True, stress_coupled: bool = False) -> str
         f"NAMES = {tuple(e[0] for e in entries)!r}",
     ]
     head += [f"{name} = {value!r}" for name, value in constants.items()]
-    return "\n".join(head) + "\n\n\n" + "\n\n".join(_function_text(*e) for e in entries)
+    return _renumber_dummies("\n".join(head) + "\n\n\n" + "\n\n".join(_function_text(*e) for e in entries))
 
 
 def _printer():
@@ -417,7 +434,14 @@ def module_text(title: str, constants: dict, functions: Sequence[str], balls: bo
     head = [f'"""{title}', "", "Written by granfric.analysis.generated from the sympy derivation; regenerated when the",
             "model or the generator changes.  Arguments and values are SI.", '"""', *imports, ""]
     head += [f"{n} = {v!r}" for n, v in constants.items()]
-    return "\n".join(head) + "\n\n\n" + body
+    return _renumber_dummies("\n".join(head) + "\n\n\n" + body)
+
+
+def _renumber_dummies(text: str) -> str:
+    """``text`` with sympy's ``_Dummy_<n>`` names numbered 0, 1, ... in order of appearance: the numbers sympy
+    gives depend on what the process did before, the text of a module should not."""
+    numbers: dict[str, str] = {}
+    return re.sub(r"_Dummy_(\d+)", lambda m: "_Dummy_" + numbers.setdefault(m.group(1), str(len(numbers))), text)
 
 
 def numpy_function(name: str, args: Sequence, expr, doc: str, cse: bool = True) -> str:
