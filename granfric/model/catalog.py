@@ -23,7 +23,10 @@ A model file (``granfric models --show rate-state-ageing`` prints one to copy)::
 Parameter keys: ``unit`` (required), ``value`` (required), ``min``/``max``
 (inclusive bounds), ``gt``/``lt`` (exclusive bounds), ``description``.  An
 optional ``[ranges]`` table gives the physical range of a state variable as two
-expressions, e.g. ``z = ["0", "z_m"]``.  Expressions are parsed by
+expressions, e.g. ``z = ["0", "z_m"]``.  An optional ``time_scales`` list names the
+slow time scales of the law in its parameters (s), beyond the linear ones at steady
+sliding, e.g. ``time_scales = ["eta", "nu/k"]`` for ``lzh``; a phase diagram runs each
+point for a number of the slowest of them (:func:`granfric.scenes.phase_plan.point_plan`).  Expressions are parsed by
 :func:`granfric.model.expr.parse`, never evaluated as Python.
 """
 from __future__ import annotations
@@ -42,7 +45,7 @@ __all__ = ["BUILTIN_DIR", "builtin_models", "load_model", "model_from_toml"]
 #: the directory of the built-in model files
 BUILTIN_DIR = Path(__file__).with_name("models")
 
-_TOP_KEYS = {"name", "summary", "reference", "state", "parameters", "equations", "presets", "ranges"}
+_TOP_KEYS = {"name", "summary", "reference", "state", "parameters", "equations", "presets", "ranges", "time_scales"}
 _PARAM_KEYS = {"unit", "value", "min", "max", "gt", "lt", "description"}
 
 
@@ -126,6 +129,13 @@ def _ranges(where: str, data: dict, symbols: dict) -> dict[str, tuple[sp.Expr, s
     return out
 
 
+def _time_scales(where: str, data: dict, symbols: dict) -> tuple[sp.Expr, ...]:
+    raw = data.get("time_scales", [])
+    if not (isinstance(raw, list) and all(isinstance(e, str) for e in raw)):
+        raise _err(where, "time_scales must be a list of expressions [\"eta\", \"nu/k\", ...] (s)")
+    return tuple(_expression(where, "time_scales", e, symbols) for e in raw)
+
+
 def _header(where: str, data: dict) -> tuple[str, list[str]]:
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
@@ -162,7 +172,8 @@ def model_from_toml(text: str, where: str = "<model>") -> Model:
     try:
         return Model(name=name, state=tuple(state), parameters=params, friction=friction, evolution=evolution,
                      presets=_presets(where, data), summary=str(data.get("summary", "")),
-                     reference=str(data.get("reference", "")), ranges=_ranges(where, data, symbols), source=text)
+                     reference=str(data.get("reference", "")), ranges=_ranges(where, data, symbols),
+                     time_scales=_time_scales(where, data, symbols), source=text)
     except ModelError as exc:
         raise _err(where, str(exc)) from None
 

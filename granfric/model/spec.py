@@ -129,6 +129,10 @@ class Model:
         One line each; ``reference`` cites the source of the law.
     ranges : mapping of str to (sympy.Expr, sympy.Expr)
         Physical range of a state variable, bounds in the parameter symbols.
+    time_scales : tuple of sympy.Expr
+        Slow time scales of the law (s) in the parameter symbols, beyond the linear ones at
+        steady sliding (``lzh``: ``eta``, ``nu/k``); the run length of a phase-diagram point
+        counts them (:func:`granfric.scenes.phase_plan.point_plan`).
     source : str
         The TOML text the model was read from ('' for a model built in Python).
     """
@@ -142,6 +146,7 @@ class Model:
     summary: str = ""
     reference: str = ""
     ranges: Mapping[str, tuple[sp.Expr, sp.Expr]] = field(default_factory=dict)
+    time_scales: tuple[sp.Expr, ...] = ()
     source: str = ""
 
     def __post_init__(self) -> None:

@@ -116,6 +116,7 @@ def plan_block(spec: ScanSpec, index: int) -> PointsPlan:
 def analytic_block(plan: PointsPlan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(k_star, l1, criticality)`` at every point of ``plan`` (see the module docstring)."""
     from granfric.analysis import numeric
+    assert isinstance(plan.base, Params)
     shape = plan.shape
     k_star = np.broadcast_to(np.asarray(numeric.k_star(plan.base, **plan.values), dtype=float), shape).copy()
     l1 = np.full(shape, np.nan)

@@ -61,7 +61,8 @@ from granfric.simulation.result import ItemAccess
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import check_rk4_step, default_dt
 
-__all__ = ["BATCH_METHODS", "BATCH_STARTS", "BatchFallbackWarning", "BatchSummary", "simulate_batch"]
+__all__ = ["BATCH_METHODS", "BATCH_STARTS", "BatchFallbackWarning", "BatchSummary", "default_rk4_step",
+           "fixed_point_start", "simulate_batch"]
 
 #: accepted values of ``start=``
 BATCH_STARTS = ("rest", "fixed_point")
@@ -306,6 +307,20 @@ def _step(s: RunSetup, i: int, t_end: float, dt: float | None, check_stability: 
     if check_stability:
         check_rk4_step(paper, dt, inertia=s.inertia, where=f" at point {i}")
     return float(dt)
+
+
+def fixed_point_start(p: ModelParams, dz: float = 0.0) -> np.ndarray:
+    """The state ``start="fixed_point"`` starts from: steady sliding with the first state variable shifted by
+    ``dz``, checked against the model's ranges (:class:`ParameterError` outside them)."""
+    return _start_state(p, 0, float(dz), "fixed_point")
+
+
+def default_rk4_step(p: ModelParams, t_end: float, *, inertia: bool | None = None) -> float:
+    """The RK4 step (s) :func:`simulate_batch` takes by default at point ``p`` started at steady sliding."""
+    inert = (p["m"] > 0) if inertia is None else bool(inertia)
+    s = prepare_run(p.model, p, y0=_start_state(p, 0, 0.0, "fixed_point"), perturbation=0.0, method="rk4",
+                    rtol=1e-8, atol=None, drive=None, inertia=inert, stick=True)
+    return _step(s, 0, float(t_end), None, True)
 
 
 def _points(base: ModelParams, grid: _Grid, *, start: str, stick: bool, inertia, check_stability: bool,

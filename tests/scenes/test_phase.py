@@ -167,3 +167,18 @@ def test_a_perturbation_decaying_onto_a_limit_cycle_is_not_steady_nor_bistable()
     short = phase_diagram(p, V=[5e-3], k=[0.97 * ks], dz=(-0.002e-6, -0.4e-6), progress=False)
     assert "steady" not in short.regime and short.combined.ravel()[0] in ("oscillating", "undecided")
     assert "bistable" not in short.combined
+
+
+@pytest.mark.parametrize("name", ["dry", "wet", "dry_fit"])
+def test_the_generic_linear_analysis_is_eq_9_and_eq_10(name):
+    """The diagram's k*(V) comes from the linear analysis of the model file at steady sliding
+    (granfric.analysis.hopf.critical_stiffness); for the paper's model it is Eq. (9) with inertia and
+    Eq. (10) without, wherever they exist."""
+    from granfric.scenes.phase import analytic_boundary
+    p = preset(name)
+    V = np.logspace(-8, -1, 15)
+    kb = analytic_boundary(p, V)
+    eq9, eq10 = np.asarray(k_star(p, V=V), float), np.asarray(k_star_quasistatic(p, V=V), float)
+    np.testing.assert_array_equal(np.isfinite(kb["k_star"]), np.isfinite(eq9))
+    np.testing.assert_allclose(kb["k_star"][np.isfinite(eq9)], eq9[np.isfinite(eq9)], rtol=1e-10)
+    np.testing.assert_allclose(kb["k_star_quasistatic"], eq10, rtol=1e-10)
