@@ -36,6 +36,7 @@ from granfric.cli.common import (
     add_param_args,
     check_output_paths,
     dump_json,
+    model_params_from_args,
     params_from_args,
     parse_sets,
     refuse_large_grid,
@@ -46,8 +47,6 @@ from granfric.model.params import PARAM_INFO, ParameterError
 __all__ = ["MAX_PHASE_POINTS", "MODEL_PHASE_SECONDS_PER_POINT", "PHASE_SECONDS_PER_POINT", "parse_scene_sets",
            "register"]
 
-#: the phase diagram's default perturbation of z at the fixed point (m)
-DEFAULT_DZ = -0.002e-6
 #: the most points (V x k x dz) of a phase diagram run without --force (a 200 x 200 grid)
 MAX_PHASE_POINTS = 40_000
 #: CPU seconds per point of the paper's model's phase diagram (RK4 batch, dry_fit 16 x 16 with inertia: 21.3 s
@@ -157,16 +156,23 @@ def _print_text(result) -> None:
         print(f"note: {note}")
 
 
-_SYM = {"steady": ".", "stick-slip": "S", "oscillating": "o", "bistable": "B", "undecided": "?", "failed": "X"}
+_SYM = {"steady": ".", "stick-slip": "S", "oscillating": "o", "v reached 0": "0", "bistable": "B", "undecided": "?",
+        "failed": "X"}
 
 
 def _print_phase_grid(pd, label: str) -> None:
-    """The phase diagram as a character grid, k decreasing downwards."""
-    print(f"{label}: {len(pd.k)} k x {len(pd.V)} V x {len(pd.dz)} dz points, {pd.method}, {pd.wall_time:.3g} s")
+    """The phase diagram as a character grid, k decreasing downwards, and its agreement with k*(V)."""
+    print(f"{label}: model {pd.params.model.name!r}, {len(pd.k)} k x {len(pd.V)} V x {len(pd.dz)} dz points, "
+          f"{pd.method}, {pd.stats.get('n_steps')} steps, {pd.wall_time:.3g} s")
     for i in range(len(pd.k) - 1, -1, -1):
         print(f"  k = {pd.k[i]:9.4g} N/m  " + " ".join(_SYM[c] for c in pd.combined[i]))
     print(f"  V from {pd.V[0]:.3g} to {pd.V[-1]:.3g} m/s (log); . steady, S stick-slip, o oscillating, "
-          "B depends on the perturbation (two attractors), ? undecided (run longer), X failed")
+          "0 v reached 0 (cannot stick), B depends on the perturbation (two attractors), ? undecided (run longer), "
+          "X failed")
+    _wrong, fraction, worst = pd.sides()
+    ks = ", ".join("-" if k != k else f"{k:.6g}" for k in pd.boundary)
+    print(f"  analytic k*(V) = [{ks}] N/m; on the wrong side of it: {fraction:.3g} of the points "
+          f"(largest |k/k* - 1| = {worst:.3g}); on neither side: {pd.n_undecided}")
 
 
 def _plot_bytes(fig, path: str) -> bytes:
@@ -290,40 +296,45 @@ def _check_phase_grid(args) -> None:
         if val is not None and val < 1:
             raise UsageError(f"--{name.replace('_', '-')} must be >= 1 points, got {val}")
     n_v, n_k = args.n_v or args.n, args.n_k or args.n
-    n_dz = 1 if args.model else len(args.dz or (DEFAULT_DZ,))
+    n_dz = len(args.dz or (None,))
     refuse_large_grid("the phase diagram", n_v * n_k * n_dz, MAX_PHASE_POINTS,
                       MODEL_PHASE_SECONDS_PER_POINT if args.model else PHASE_SECONDS_PER_POINT, args.force,
                       shape=f"{n_v} V x {n_k} k x {n_dz} dz")
+
+
+def _phase_values(args):
+    """The values of the diagram: a model file's preset (``--model``) or the paper's, ``--set`` applied."""
+    if args.model:
+        return model_params_from_args(args)[1]
+    return params_from_args(args)
 
 
 def _phase(args) -> int:
     _check_phase_grid(args)
     if args.rtol is not None and not (math.isfinite(args.rtol) and 0 < args.rtol < 1):
         raise UsageError(f"--rtol must be in (0, 1), got {args.rtol!r}")
-    if args.model:
-        from granfric.cli.model_phase import phase_model_command
-        if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
-            raise UsageError(f"--t-end must be a duration > 0 s, got {args.t_end!r}")
-        args.rtol = _PHASE_RTOL if args.rtol is None else args.rtol
-        return phase_model_command(args)
-    if args.t_end is not None:
-        raise UsageError("--t-end applies only with --model; the paper's model runs --periods slowest time scales "
-                         "per point")
-    if args.rtol is not None and (args.method or "rk4") == "rk4":
-        raise UsageError("--rtol applies to the adaptive methods (--method dp8, rodas4 or a scipy one), "
-                         "not to rk4 (fixed steps)")
-    from granfric.scenes.phase import phase_diagram
-    p = params_from_args(args)
+    if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
+        raise UsageError(f"--t-end must be a duration > 0 s, got {args.t_end!r}")
+    if args.t_end is not None and args.periods is not None:
+        raise UsageError("--t-end fixes the run length; --periods sets it from the slowest time scale: give one")
+    method = args.method or "auto"
+    if args.rtol is not None and method == "rk4":
+        raise UsageError("--rtol applies to the adaptive methods (--method auto, dp8, rodas4, radau5 or a scipy "
+                         "one), not to rk4 (fixed steps)")
     for name in ("v_min", "v_max", "k_min", "k_max"):
-        val = getattr(args, name)
-        if not (val > 0):
-            raise ParameterError(f"--{name.replace('_', '-')} must be > 0, got {val!r}")
-    pd = phase_diagram(p, v_range=(args.v_min, args.v_max, args.n_v or args.n),
-                       k_range=(args.k_min, args.k_max, args.n_k or args.n),
-                       dz=tuple(args.dz) if args.dz else (DEFAULT_DZ,), periods=args.periods,
-                       inertia=False if args.quasistatic else None,
-                       method=args.method or "rk4", rtol=_PHASE_RTOL if args.rtol is None else args.rtol,
-                       progress=False if args.no_progress else None)
+        if not (getattr(args, name) > 0):
+            raise UsageError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)!r}")
+    from granfric.scenes.phase import phase_diagram
+    p = _phase_values(args)
+    try:
+        pd = phase_diagram(p, v_range=(args.v_min, args.v_max, args.n_v or args.n),
+                           k_range=(args.k_min, args.k_max, args.n_k or args.n),
+                           dz=tuple(args.dz) if args.dz else None, periods=args.periods, t_end=args.t_end,
+                           inertia=False if args.quasistatic else None, method=method,
+                           rtol=_PHASE_RTOL if args.rtol is None else args.rtol,
+                           progress=False if args.no_progress else None)
+    except ParameterError as exc:
+        raise UsageError(f"--method {method}: {exc}" if "RK4 steps" in str(exc) else str(exc)) from None
     if args.plot:
         from granfric.report.plots import pyplot
         pyplot()
@@ -332,7 +343,7 @@ def _phase(args) -> int:
     if args.json:
         print(dump_json({"preset": args.preset, **pd.to_json()}))
     else:
-        _print_phase_grid(pd, args.preset)
+        _print_phase_grid(pd, f"{args.preset}: phase diagram")
     return 0
 
 
@@ -380,10 +391,11 @@ def register(subparsers) -> None:
 
     ph = subparsers.add_parser(
         "phase", help="simulated (V, k) phase diagram",
-        description="Integrate every point of a log-spaced (V, k) grid from the fixed point with "
-                    "z0 = z_c + dz and classify it by its attractor (steady / stick-slip / oscillating, "
-                    "or undecided when the run does not reach it: raise --periods); the analytic "
-                    "k*(V) is drawn over the plot.")
+        description="Integrate every (V, k) point of a log-spaced grid of the paper's model, or of any model "
+                    "file with --model, from steady sliding with the first state variable shifted by dz "
+                    "(z0 = z_c + dz) and classify it by its attractor (steady / stick-slip / oscillating / "
+                    "v reached 0, or undecided when the run does not reach it: raise --periods); the analytic "
+                    "k*(V) is drawn over the plot and the points on its wrong side are counted.")
     add_param_args(ph, model=True)
     ph.add_argument("--v-min", type=float, required=True, metavar="A", help="smallest V (m/s)")
     ph.add_argument("--v-max", type=float, required=True, metavar="B", help="largest V (m/s)")
@@ -393,18 +405,18 @@ def register(subparsers) -> None:
     ph.add_argument("--n-v", type=int, default=None, help="points along V (default N)")
     ph.add_argument("--n-k", type=int, default=None, help="points along k (default N)")
     ph.add_argument("--dz", type=float, action="append", metavar="DZ",
-                    help="perturbation of z at the fixed point (m); give twice for the fig:f7 "
-                         "perturbation-dependence test (default -0.002e-6); write negative values as "
-                         "--dz=-4e-7")
+                    help="perturbation of the first state variable at steady sliding (its unit; the paper's z in m); "
+                         "give twice for the fig:f7 perturbation-dependence test (default -2.5e-4 of its size: "
+                         "-0.002e-6 m for the dry presets); write negative values as --dz=-4e-7")
     ph.add_argument("--periods", type=float, default=None,
                     help="run length per point in slowest time scales (default 40)")
     ph.add_argument("--quasistatic", action="store_true", help="integrate the quasi-static model (m = 0)")
     ph.add_argument("--method", choices=METHODS, default=None,
-                    help="rk4 (default) at each point's step, or dp8 / rodas4 at --rtol: parallel batch kernels; "
-                         "the scipy methods loop over simulate; with --model: "
-                         "auto (default: Radau for a stiff spectrum, else DOP853), dop853, rk45, radau, bdf")
+                    help="auto (default: rk4 at each point's step, radau5 or rodas4 at --rtol where the spectrum "
+                         "is stiff), rk4, dp8, rodas4, radau5: the engine's parallel batch; the scipy methods loop "
+                         "over simulate")
     ph.add_argument("--t-end", type=float, default=None, metavar="T",
-                    help="with --model only: duration of every run (s; default from the slowest time scale)")
+                    help="duration of every run (s; default --periods slowest time scales per point)")
     ph.add_argument("--rtol", type=float, default=None,
                     help=f"relative tolerance of the adaptive methods, not rk4 (default {_PHASE_RTOL:g})")
     ph.add_argument("--force", action="store_true",

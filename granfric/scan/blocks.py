@@ -12,10 +12,11 @@ criticality.  The RK4 step budget of a block is ``STEPS_MARGIN`` times its
 longest run in steps plus ``MIN_MAX_STEPS`` (the rule of the phase diagram,
 applied per block).
 
-A block of a model file (``spec.model``) is integrated point by point by
-:func:`granfric.scenes.model_phase.point_regime` (the phase diagram's rule: a
-run from steady sliding with the spring stretch scaled by ``1 + 1e-3``, the
-regime decided and the run summarised on its second half) and summarised with
+A block of a model file (``spec.model``) is planned and integrated by the same
+rule (:func:`granfric.scenes.phase.run_points`: from steady sliding with the
+first state variable shifted by its default perturbation,
+:func:`granfric.scenes.phase_plan.default_dz`, ``method="auto"`` deciding per
+point) and summarised with
 k* with inertia (:func:`granfric.analysis.hopf.critical_stiffness`) and
 l1 with its criticality on the model's Hopf curve at the point's V
 (:func:`granfric.analysis.hopf.hopf_curve`, ``k`` ignored, no
@@ -34,15 +35,14 @@ import numpy as np
 from granfric.model.params import ParameterError, Params
 from granfric.model.spec import Model, ModelParams
 from granfric.scan.grid import ScanSpec, model_identity
-from granfric.scenes.model_phase import CANNOT_STICK, point_regime
-from granfric.scenes.phase import run_points
+from granfric.scenes.phase import CANNOT_STICK, run_points
 from granfric.scenes.phase_plan import PointsPlan, plan_points
 from granfric.simulation.codes import REGIME_NAMES
 
 __all__ = ["CANNOT_STICK_CODE", "CRITICALITY_CODES", "MODEL_REGIME_CODES", "NOT_COMPUTED", "REGIME_CODES",
            "BlockResult", "analytic_block", "plan_block", "regime_codes", "run_block"]
 
-#: regime name -> integer code of the store (the kernels' codes)
+#: regime name -> integer code of the store (:data:`granfric.simulation.codes.REGIME_NAMES`)
 REGIME_CODES = {name: code for code, name in REGIME_NAMES.items()}
 #: code of ``"v reached 0"``: a law that cannot stick (``F(0, q)`` infinite) whose slider velocity reached 0
 CANNOT_STICK_CODE = max(REGIME_CODES.values()) + 1
@@ -187,28 +187,24 @@ def _block_points(spec: ScanSpec, index: int, model: Model) -> tuple[tuple[int, 
 
 
 def model_block(spec: ScanSpec, index: int) -> BlockResult:
-    """Block ``index`` of a model file's scan (module docstring): one :func:`point_regime` per point."""
+    """Block ``index`` of a model file's scan (module docstring): planned as a phase diagram's points
+    (:func:`~granfric.scenes.phase_plan.plan_points`, the default perturbation of each point) and run by
+    :func:`~granfric.scenes.phase.run_points`."""
     model = _resident(spec.model) if spec.model is not None else None
     if model is None:
         raise ParameterError("model_block needs a scan of a model file (spec.model)")
     shape, points = _block_points(spec, index, model)
-    out = {name: np.full(shape, np.nan) for name in ("period", "amplitude", "v_max", "stick_fraction", "t_end")}
-    regime = np.empty(shape, dtype=np.int8)
-    reason = np.empty(shape, dtype=object)
-    n_steps = np.zeros(shape, dtype=np.int64)
-    for i, p in enumerate(points):
-        pt = point_regime(model, p, t_end=spec.t_end, method=str(spec.method), rtol=spec.rtol)
-        regime.flat[i], reason.flat[i] = MODEL_REGIME_CODES[pt.verdict.regime], pt.verdict.reason
-        out["t_end"].flat[i], n_steps.flat[i] = pt.t_end, pt.n_steps
-        if pt.summary is not None:
-            sm = pt.summary
-            if sm.period is not None and pt.verdict.regime != "steady":     # a period of the attractor only
-                out["period"].flat[i] = sm.period
-            out["amplitude"].flat[i], out["v_max"].flat[i] = sm.force_amplitude, sm.v_max
-            out["stick_fraction"].flat[i] = sm.stick_fraction
+    t_end, dt, dz_eff = plan_points(points, (None,), periods=spec.periods, t_end=spec.t_end, inertia=True)
+    sl = spec.block_slices(index)
+    mesh = np.meshgrid(*(np.asarray(a.values, dtype=float)[s] for a, s in zip(spec.axes, sl)), indexing="ij")
+    plan = PointsPlan(base=ModelParams(model, spec.params.as_dict()), values=dict(zip(spec.names, mesh)),
+                      t_end=t_end.reshape(shape), dt=dt.reshape(shape),
+                      dz_eff=dz_eff.reshape((1, *shape)), inertia=True)
+    runs = run_points(plan, method=str(spec.method), rtol=spec.rtol)
     k_star, l1, crit = _model_analytic(model, points, shape)
-    return BlockResult(regime=regime, reason=reason.astype(str), n_steps=n_steps, k_star=k_star, l1=l1,
-                       criticality=crit, **out)
+    return BlockResult(t_end=plan.t_end.copy(), k_star=k_star, l1=l1, criticality=crit,
+                       **{f: getattr(runs, f)[0] for f in ("regime", "reason", "period", "amplitude", "v_max",
+                                                           "stick_fraction", "n_steps")})
 
 
 def _model_analytic(model: Model, points: list[ModelParams], shape: tuple[int, ...]

@@ -201,7 +201,7 @@ class ScanSpec:
         Perturbation(s) of z at the fixed point (m), :func:`granfric.scenes.phase_plan.perturbed_dz`.
     periods, t_end : float, float or None
         Run length per point (:func:`granfric.scenes.phase_plan.point_plan`); with ``model``,
-        ``t_end`` None is :func:`granfric.scenes.model_phase.default_t_end` per point.
+        ``t_end`` None is :func:`granfric.scenes.phase_plan.point_plan`'s per point.
     inertia : bool or None
         None: per point ``m > 0``; False: the quasi-static system (``m = 0``).
     stick : bool
@@ -209,9 +209,8 @@ class ScanSpec:
         Points per block.
     model : Model or None
         None: the paper's model (its batch kernels).  A model file: each point is
-        integrated from perturbed steady sliding and named by
-        :func:`granfric.scenes.model_phase.point_regime`; ``dz``, ``periods``,
-        ``inertia`` and ``stick`` are the paper's model's and keep their defaults.
+        integrated as a phase diagram's point (:func:`granfric.scenes.phase.run_points`, the default
+        perturbation of each point); ``dz``, ``periods``, ``inertia`` and ``stick`` keep their defaults.
     """
 
     params: Params | ModelParams
@@ -322,7 +321,7 @@ def _check_model_spec(spec: ScanSpec) -> None:
     for name in _PAPER_OPTIONS:
         if getattr(spec, name) != defaults[name]:
             raise ParameterError(f"{name} applies to the paper's model only; a scan of model {model.name!r} "
-                                 "starts from steady sliding with the spring stretch scaled by 1 + 1e-3")
+                                 "starts from steady sliding with the default perturbation of each point")
     units = _units(model)
     for a in spec.axes:
         if a.name not in units:

@@ -47,9 +47,10 @@ per cent of ``k*`` cannot be classified in finite time.
 
 Integration: ``method="rk4"`` (default) runs every point at its planned RK4
 step, all points in parallel; ``"dp8"``, ``"rodas4"``, ``"radau5"`` the
-engine's adaptive batch methods at ``rtol``; ``"auto"`` is ``rk4`` where the
-diagram's RK4 steps fit :data:`STEP_BUDGET`, else the stiff adaptive method
-(``radau5`` at ``rtol <= 1e-7``, else ``rodas4``).  Any other method of
+engine's adaptive batch methods at ``rtol``; ``"auto"`` decides per point
+(:func:`point_method`, so a scan's blocks and a diagram agree): ``rk4`` unless
+the spectrum at steady sliding is stiff (the engine's stiffness ratio above
+``1e4``), then ``radau5`` at ``rtol <= 1e-7``, else ``rodas4``.  Any other method of
 :func:`granfric.simulate` loops over the points.  ``inertia=False``
 integrates the quasi-static system.  A batch RK4 diagram whose estimated step
 count exceeds ``STEP_BUDGET`` is refused before it starts.
@@ -97,7 +98,7 @@ from granfric.simulation.regime import REGIMES
 
 __all__ = ["CANNOT_STICK", "DEFAULT_PERIODS", "PHASE_REGIMES", "REGIMES", "REGIME_CODES", "STEP_BUDGET",
            "PhaseDiagram", "analytic_boundary", "combine_regimes", "disagreement", "perturbed_dz", "phase_diagram",
-           "point_plan", "run_points"]
+           "plan_methods", "point_method", "point_plan", "run_points"]
 
 #: the perturbation of the paper's Sec. IV D with the dry presets' default (m): 0.4 um
 DZ_LARGE = -0.4e-6
@@ -116,7 +117,7 @@ STABLE_SIDE = ("steady",)
 UNSTABLE_SIDE = ("oscillating", "stick-slip", CANNOT_STICK)
 #: BatchSummary.status of a run stopped where a law that cannot stick reached v = 0
 CANNOT_STICK_STATUS = "v reached 0 (the model cannot stick)"
-#: the adaptive method of method="auto" above the RK4 budget: radau5 at rtol <= RADAU_RTOL, else rodas4
+#: the adaptive method of method="auto" at a stiff point: radau5 at rtol <= RADAU_RTOL, else rodas4
 RADAU_RTOL = 1e-7
 
 
@@ -347,33 +348,71 @@ def _regimes(b) -> np.ndarray:
     return np.where(b.status == CANNOT_STICK_STATUS, CANNOT_STICK, b.regime)
 
 
+def point_method(p: ModelParams, t_end: float, inertia: bool | None, rtol: float) -> str:
+    """The batch method of ``method="auto"`` at one point: ``rk4`` unless the spectrum at steady sliding is stiff
+    (stiffness ratio above :data:`~granfric.simulation.methods.STIFF_RATIO`, the engine's rule,
+    :func:`~granfric.simulation.engine_run.auto_choice`), then ``radau5`` at ``rtol <= 1e-7``, else ``rodas4``."""
+    from granfric.simulation.engine_run import auto_choice
+    from granfric.simulation.methods import STIFF_RATIO
+    inert = p["m"] > 0 if inertia is None else bool(inertia)
+    ratio = auto_choice(p.model, p, rtol, t_end=t_end, inertia=inert)[1]["stiffness_ratio"]
+    if ratio <= STIFF_RATIO:
+        return "rk4"
+    return "radau5" if rtol <= RADAU_RTOL else "rodas4"
+
+
+def plan_methods(plan: PointsPlan, method: str, rtol: float) -> np.ndarray:
+    """The batch method of every point of ``plan``: ``method``, or :func:`point_method` for ``"auto"``."""
+    if method != "auto":
+        return np.full(plan.shape, method, dtype=object)
+    out = np.empty(plan.shape, dtype=object)
+    for idx in np.ndindex(*plan.shape):
+        p = plan.base.replace(**{n: float(v[idx]) for n, v in plan.values.items()})
+        out[idx] = point_method(p, float(plan.t_end[idx]), plan.inertia, rtol)
+    return out
+
+
 def run_points(plan: PointsPlan, *, method: str = "rk4", rtol: float = DEFAULT_RTOL, stick: bool = True,
                chunk: int | None = None, on_run=None) -> PointRuns:
     """Every point of ``plan`` on the engine, one :func:`~granfric.simulation.batch.simulate_batch`
-    call per perturbation (the core of a phase diagram and of a block of a scan).
+    call per perturbation and method (the core of a phase diagram and of a block of a scan).
 
-    ``chunk``: points per parallel call; ``on_run(n_points)`` after each perturbation.
+    ``method``: a batch method, or ``"auto"`` (:func:`point_method` per point); ``chunk``: points per
+    parallel call; ``on_run(n_points)`` after each perturbation.
     """
-    from granfric.simulation.batch import simulate_batch
+    methods = plan_methods(plan, method, rtol)
     full = (plan.dz_eff.shape[0], *plan.shape)
     out = {name: np.full(full, np.nan) for name in ("period", "amplitude", "v_max", "stick_fraction")}
-    regime, reason = np.empty(full, dtype=np.int8), np.empty(full, dtype=object)
-    n_steps = np.zeros(full, dtype=np.int64)
-    adaptive = method != "rk4"
+    out["regime"], out["reason"] = np.empty(full, dtype=np.int8), np.empty(full, dtype=object)
+    out["n_steps"] = np.zeros(full, dtype=np.int64)
     for d in range(full[0]):
-        b = simulate_batch(plan.base, plan.t_end, transient=TRANSIENT, start="fixed_point", dz=plan.dz_eff[d],
-                           inertia=plan.inertia, stick=stick, chunk=chunk, dt=None if adaptive else plan.dt,
-                           max_steps=plan.max_steps(method), method=method, rtol=rtol, **plan.values)
-        names = _regimes(b)
-        regime[d] = np.vectorize(REGIME_CODES.__getitem__, otypes=[np.int8])(names)
-        reason[d] = b.reason
-        out["period"][d] = b.period
-        out["v_max"][d], out["stick_fraction"][d] = b.v_max, b.stick_fraction
-        out["amplitude"][d] = 0.5 * (b.spring_force_max - b.spring_force_min)
-        n_steps[d] = b.n_steps
+        for used in sorted(set(methods.ravel())):
+            sel = methods == used
+            _fill(out, d, sel, _batch(plan, d, sel, used, rtol, stick, chunk))
         if on_run is not None:
             on_run(int(np.prod(plan.shape)))
-    return PointRuns(regime=regime, reason=reason.astype(str), n_steps=n_steps, **out)
+    out["reason"] = out["reason"].astype(str)
+    return PointRuns(**out)
+
+
+def _batch(plan: PointsPlan, d: int, sel: np.ndarray, method: str, rtol: float, stick: bool, chunk: int | None):
+    """The :class:`~granfric.simulation.batch.BatchSummary` of the points ``sel`` of perturbation ``d`` (flat)."""
+    from granfric.simulation.batch import simulate_batch
+    return simulate_batch(plan.base, plan.t_end[sel], transient=TRANSIENT, start="fixed_point", dz=plan.dz_eff[d][sel],
+                          inertia=plan.inertia, stick=stick, chunk=chunk,
+                          dt=plan.dt[sel] if method == "rk4" else None, max_steps=plan.max_steps(method),
+                          method=method, rtol=rtol, **{n: v[sel] for n, v in plan.values.items()})
+
+
+def _fill(out: dict, d: int, sel: np.ndarray, b) -> None:
+    """Write the summary ``b`` of the points ``sel`` of perturbation ``d`` into the arrays ``out``."""
+    names = _regimes(b)
+    out["regime"][d][sel] = np.vectorize(REGIME_CODES.__getitem__, otypes=[np.int8])(names)
+    out["reason"][d][sel] = b.reason
+    out["period"][d][sel], out["v_max"][d][sel] = b.period, b.v_max
+    out["stick_fraction"][d][sel] = b.stick_fraction
+    out["amplitude"][d][sel] = 0.5 * (b.spring_force_max - b.spring_force_min)
+    out["n_steps"][d][sel] = b.n_steps
 
 
 @dataclass
@@ -403,11 +442,14 @@ def _bar_label(plan: PhasePlan) -> str:
     return f"phase {plan.base.model.name} {nk}x{nv}x{nd}"
 
 
-def _run_batch(plan: PhasePlan, progress: bool | None, chunk: int | None, method: str, rtol: float) -> PointResults:
-    """Every point by :func:`run_points` with a batch method (the whole grid as one block of a scan)."""
+def _run_batch(plan: PhasePlan, progress: bool | None, chunk: int | None, method: str,
+               rtol: float) -> tuple[PointResults, str]:
+    """Every point by :func:`run_points` with a batch method or ``"auto"`` (the whole grid as one block of a
+    scan), and the methods used (``"/"``-joined)."""
     KK, VV = np.meshgrid(plan.k, plan.V, indexing="ij")          # shape (nk, nv)
     points = PointsPlan(base=plan.base, values={"k": KK, "V": VV}, t_end=plan.t_end, dt=plan.dt,
                         dz_eff=plan.dz_eff, inertia=plan.inertia)
+    used = "/".join(sorted(set(plan_methods(points, method, rtol).ravel())))
     bar = _progress(int(np.prod(plan.shape)), progress, _bar_label(plan))
     try:
         res = run_points(points, method=method, rtol=rtol, stick=plan.stick, chunk=chunk, on_run=bar.update)
@@ -416,7 +458,7 @@ def _run_batch(plan: PhasePlan, progress: bool | None, chunk: int | None, method
     names = {code: name for name, code in REGIME_CODES.items()}
     regime = np.vectorize(names.__getitem__, otypes=[object])(res.regime)
     return PointResults(regime=regime, reason=res.reason.astype(object), amplitude=res.amplitude,
-                        n_steps=int(res.n_steps.sum()))
+                        n_steps=int(res.n_steps.sum())), used
 
 
 def _run_loop(plan: PhasePlan, method: str, rtol: float, progress: bool | None) -> PointResults:
@@ -447,18 +489,6 @@ def _run_loop(plan: PhasePlan, method: str, rtol: float, progress: bool | None) 
     finally:
         bar.close()
     return out
-
-
-def _batch_method(plan: PhasePlan, method: str, rtol: float) -> str:
-    """The batch method of ``method``: ``"auto"`` is ``rk4`` within :data:`STEP_BUDGET`, else ``radau5`` at
-    ``rtol <= RADAU_RTOL`` or ``rodas4``; ``"rk4"`` is refused above the budget (:func:`check_step_budget`)."""
-    if method == "auto":
-        if plan.rk4_steps() <= STEP_BUDGET:
-            return "rk4"
-        return "radau5" if rtol <= RADAU_RTOL else "rodas4"
-    if method == "rk4":
-        check_step_budget(plan)
-    return method
 
 
 def _sigma(plan: PhasePlan) -> np.ndarray:
@@ -498,8 +528,8 @@ def phase_diagram(params: ModelParams, V: Sequence[float] | None = None, k: Sequ
         None: ``m > 0``.  False: integrate the quasi-static system.
     method : str
         ``"rk4"`` (default), ``"dp8"``, ``"rodas4"``, ``"radau5"``: the engine's batch
-        methods (the adaptive ones at ``rtol``); ``"auto"``: ``rk4`` within the step budget,
-        else ``radau5`` (``rtol <= 1e-7``) or ``rodas4``.  Any other method of
+        methods (the adaptive ones at ``rtol``); ``"auto"``: :func:`point_method` per point
+        (``rk4``, or ``radau5``/``rodas4`` where the spectrum is stiff).  Any other method of
         :func:`granfric.simulate` loops over the points.
     stick, rtol : bool, float
         As in :func:`granfric.simulate` (``rtol``: the adaptive methods).
@@ -516,7 +546,7 @@ def phase_diagram(params: ModelParams, V: Sequence[float] | None = None, k: Sequ
     ------
     ParameterError
         A bad grid, perturbation, duration or method, ``inertia=True`` with ``m = 0``,
-        or a batch RK4 diagram above :data:`STEP_BUDGET` steps.
+        or a ``method="rk4"`` diagram above :data:`STEP_BUDGET` steps.
     """
     from granfric.simulation.batch import BATCH_METHODS
     if not isinstance(params, ModelParams):
@@ -531,8 +561,9 @@ def phase_diagram(params: ModelParams, V: Sequence[float] | None = None, k: Sequ
     check_run_options(params, periods, t_end, method, inertia)
     plan = plan_diagram(params, V_ax, k_ax, dzs, periods=periods, t_end=t_end, inertia=inertia, stick=stick)
     if method in ("auto", *BATCH_METHODS):
-        used = _batch_method(plan, method, rtol)
-        points = _run_batch(plan, progress, chunk, used, rtol)
+        if method == "rk4":
+            check_step_budget(plan)
+        points, used = _run_batch(plan, progress, chunk, method, rtol)
         label = f"{used} (simulate_batch)" if used == "rk4" else f"{used} (simulate_batch, rtol {rtol:g})"
     else:
         points, label = _run_loop(plan, method, rtol, progress), method

@@ -63,15 +63,14 @@ def run_scene(scene: Scene | str | Path, overrides: Mapping[str, Any] | None = N
 
 def _run_model_scene(scene: ModelScene, method: str | None, t_start: float) -> SceneResult:
     """One run of :func:`~granfric.simulation.model_run.simulate_model` (the engine, from steady sliding); its
-    summary holds the regime (:func:`~granfric.scenes.model_phase.run_verdict`) and
+    summary holds the regime (:func:`~granfric.simulation.summary.run_verdict`) and
     :func:`~granfric.simulation.summary.run_summary`, both on the second half of the run."""
     from dataclasses import asdict
 
     from granfric.scenes.builtin import SceneError
-    from granfric.scenes.model_phase import run_verdict
     from granfric.simulation.engine_run import METHODS
     from granfric.simulation.model_run import simulate_model
-    from granfric.simulation.summary import run_summary
+    from granfric.simulation.summary import run_summary, run_verdict
 
     chosen = method or scene.run.method
     if chosen not in METHODS:

@@ -48,7 +48,15 @@ from granfric.simulation.codes import REGIME_NAMES, ST_CHATTER, ST_NONFINITE, ST
 from granfric.simulation.engine import batch as B
 from granfric.simulation.engine import driver
 from granfric.simulation.engine import hybrid as H
-from granfric.simulation.engine_run import RunSetup, auto_choice, prepare_run, rest_state, rk4_step, state_bounds
+from granfric.simulation.engine_run import (
+    RunSetup,
+    auto_choice,
+    prepare_run,
+    rest_state,
+    rk4_step,
+    state_bounds,
+    stopped_at_rest,
+)
 from granfric.simulation.regime import (
     Window,
     decide,
@@ -357,7 +365,9 @@ def _groups(pts: list[_Point]) -> list[np.ndarray]:
 def _call(pts: list[_Point], idx: np.ndarray, grid: _Grid, transient: float, method: str, rtol: float,
           max_steps: int, stick: bool) -> np.ndarray:
     """The summary rows of the points ``idx`` (one compiled field) in one engine batch, costliest first, then
-    the status, steps and time reached; no bounds on the state (module docstring)."""
+    the status (a law that cannot stick stopped near v = 0: ``ST_CANNOT_STICK``, as a single run names it,
+    :func:`~granfric.simulation.engine_run.stopped_at_rest`), steps and time reached; no bounds on the state
+    (module docstring)."""
     t_end = grid.t_end[idx]
     dts = np.array([pts[i].dt for i in idx])
     order = np.argsort(-(t_end / dts if method == "rk4" else t_end), kind="stable")
@@ -370,7 +380,9 @@ def _call(pts: list[_Point], idx: np.ndarray, grid: _Grid, transient: float, met
         t_end, method, float(rtol), np.array([s.atol for s in ss]), ss[0].seg_t, V, t_from=t_from,
         t_mid=0.5 * (t_from + t_end), vtol=np.array([s.vtol for s in ss]), max_steps=int(max_steps),
         dt=dts if method == "rk4" else None, stick=stick)
-    rows = np.column_stack([br.summary, br.status, br.n_steps, br.t_last])
+    status = np.array([H.ST_CANNOT_STICK if stick and stopped_at_rest(ss[0].model, int(c), float(y[1]), v) else c
+                       for c, y, v in zip(br.status, br.y_last, V)])
+    rows = np.column_stack([br.summary, status, br.n_steps, br.t_last])
     out = np.empty_like(rows)
     out[order] = rows
     return out

@@ -175,6 +175,7 @@ __all__ = [
     "sample_grid",
     "state_bounds",
     "state_units",
+    "stopped_at_rest",
 ]
 
 #: values of ``method=``: the compiled steppers, and the rule between them
@@ -184,6 +185,8 @@ METHODS = ENGINE_ADAPTIVE
 #: rodas4 (rate-state-ageing lab k = 450 N/m, 2000 s: radau5 3997 steps
 #: and 2.6x faster than rodas4 at rtol 1e-8, 12528 steps and 5-11x at 1e-10; rodas4 faster at 1e-6)
 RADAU_RTOL = 1e-7
+#: a run of a law that cannot stick that stops with v below this fraction of the drive velocity reached v = 0
+REST_FRACTION = 1e-3
 #: default relative perturbation of the spring stretch of steady sliding at t = 0
 PERTURBATION = 1e-3
 #: the quasi-static initial v: factors of 2 by which its bracket may grow from the drive velocity either way
@@ -576,6 +579,13 @@ def _no_events_text(model: Model, t: float, state: str) -> str:
             f"{model.name!r} is not finite{why}")
 
 
+def stopped_at_rest(model: Model, status: int, v: float, V: float) -> bool:
+    """A run of a law that cannot stick stopped (its step size collapsed, or its fixed step failed) with the
+    slider velocity below ``REST_FRACTION`` of the drive velocity ``V``: v reached 0 (:class:`CannotStickError`)."""
+    return (status not in (ST_OK, ST_CANNOT_STICK, ST_CHATTER, ST_MAXSTEPS) and not model.can_stick
+            and math.isfinite(v) and v < REST_FRACTION * V)
+
+
 def _check_status(model: Model, r: driver.HybridRun, method: str, max_steps: int, V: float,
                   stick: bool = True) -> None:
     """The error of a run that stopped before ``t_end`` (names the time and the state); ``stick`` False: a
@@ -596,7 +606,7 @@ def _check_status(model: Model, r: driver.HybridRun, method: str, max_steps: int
         raise IntegrationError(_no_events_text(model, t, state))
     fixed = method in driver.FIXED_STEPPERS
     where = "the next fixed step is not finite" if fixed else "the step size fell below 16 ulp of t"
-    if not model.can_stick and np.isfinite(y[1]) and y[1] < 1e-3 * V:
+    if stopped_at_rest(model, r.status, float(y[1]), V):
         raise CannotStickError(_cannot_stick_text(model, t, f"v fell to {y[1]:.6g} m/s, where {where}"))
     raise IntegrationError(f"{method}: {where} at t = {t:.6g} s ({state}): "
                            + ("the step dt is too long, or the field is not finite there" if fixed else

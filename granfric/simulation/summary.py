@@ -63,8 +63,8 @@ from granfric.simulation.codes import REGIME_NAMES
 from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
 from granfric.simulation.result import SimResult
 
-__all__ = ["REGIME_NAMES", "SUMMARY_KEYS", "PartialRunError", "RunSummary", "run_summary", "stuck_time", "summarize",
-           "window_of"]
+__all__ = ["REGIME_NAMES", "SUMMARY_KEYS", "PartialRunError", "RunSummary", "model_window", "run_summary",
+           "run_verdict", "stuck_time", "summarize", "window_of"]
 
 #: the keys of a summary (and of the summary columns of :func:`granfric.simulate_batch`)
 SUMMARY_KEYS = ("regime", "reason", "period", "spring_force_min", "spring_force_max", "v_max",
@@ -340,3 +340,45 @@ def run_summary(run: SimResult, transient: float = 0.0) -> RunSummary:
                       stick_fraction=stuck_time(run, transient, t_end) / (t_end - transient),
                       force_amplitude=0.5 * run.params["k"] * float(np.max(s_all) - np.min(s_all)),
                       transient=transient)
+
+
+def _velocity_noise(y_ss: np.ndarray, jac: np.ndarray, p) -> float:
+    """:data:`~granfric.simulation.regime.ROUNDOFF_FACTOR` ``eps |F| / |dF/dv|`` at steady sliding, from
+    ``F = k s`` and ``dF/dv = -m J_vv``."""
+    from granfric.simulation.regime import roundoff_velocity
+    return roundoff_velocity(p["k"] * y_ss[0], p["m"] * jac[1, 1])
+
+
+def model_window(run: SimResult, sigma: float, v_noise: float = 0.0, transient: float = 0.5) -> Window:
+    """The :class:`~granfric.simulation.regime.Window` of a run of any model after ``transient * t_end``.
+
+    ``amp_early``/``amp_late`` are ``max v - min v`` over the samples of each
+    half (every accepted step and every event: a run has no located extrema
+    between steps here); ``rest_late``: a stick or slip event in the late half,
+    or a sample at rest in it; ``moved``: not at rest through the whole window;
+    ``V``: the drive velocity; ``floor``: :func:`~granfric.simulation.regime.noise_floor`
+    of the run's solver and rtol; ``sigma``: given (max Re of the eigenvalues at
+    steady sliding, with inertia); ``v_noise``: given.
+    """
+    t, v = run.t, run.column("v")
+    t_end = float(t[-1])
+    t_tr = transient * t_end
+    t_mid = 0.5 * (t_tr + t_end)
+    early, late = (t >= t_tr) & (t <= t_mid), t >= t_mid
+    rest_late = any(e.t >= t_mid for e in run.events) or bool(np.any(run.stuck[late]))
+    return Window(rest_late=rest_late, moved=stuck_time(run, t_tr, t_end) < t_end - t_tr,
+                  amp_early=float(np.ptp(v[early])) if early.any() else 0.0,
+                  amp_late=float(np.ptp(v[late])) if late.any() else 0.0,
+                  V=float(run.params["V"]), floor=noise_floor(run.method.lower(), run.rtol),
+                  sigma=sigma, half=0.5 * (t_end - t_tr), v_noise=v_noise)
+
+
+def run_verdict(run: SimResult, transient: float = 0.5):
+    """:func:`~granfric.simulation.regime.decide` on the :func:`model_window` of a run of any model (a
+    :func:`~granfric.simulation.model_run.simulate_model` run, e.g. of a model scene) after
+    ``transient * t_end``; ``sigma`` and the round-off velocity from the Jacobian at steady sliding."""
+    from granfric.analysis.hopf import jacobian_at, steady_values
+    y_ss, _route = steady_values(run.params)
+    jac = jacobian_at(run.params, True)
+    sigma = float(np.max(np.linalg.eigvals(jac).real))
+    return decide(model_window(run, sigma, _velocity_noise(np.asarray(y_ss, float), jac, run.params), transient))

@@ -19,7 +19,7 @@ from granfric.scan.blocks import run_block
 from granfric.scan.engine import run_scan
 from granfric.scan.grid import ScanSpec, axis_from_values, parse_axis
 from granfric.scan.store import StoreMismatch, open_scan
-from granfric.scenes.model_phase import model_phase_diagram, point_regime
+from granfric.scenes.phase import phase_diagram
 
 MODEL = "rate-state-slip"
 MODEL_FILE = Path(granfric.__file__).parent / "model" / "models" / f"{MODEL}.toml"
@@ -85,7 +85,7 @@ def test_regimes_are_on_the_side_of_the_rice_ruina_k_star(cli_store):
             if k > ks[i]:
                 assert regime[i, j] == "steady", (V, k, regime[i, j])
             elif regime[i, j] == "undecided":         # a relaxation cycle still growing at the end of its run
-                reason = point_regime(model, model.values("lab", V=float(V), k=float(k))).verdict.reason
+                reason = phase_diagram(model.values("lab"), [V], [k], method="auto", progress=False).reason[0, 0, 0]
                 assert reason.startswith("the v amplitude still grows"), (V, k, reason)
             else:
                 assert regime[i, j] in UNSTABLE, (V, k, regime[i, j])
@@ -126,15 +126,15 @@ def test_periods_are_those_of_the_attractor(cli_store):
     assert np.all(periods[np.isfinite(periods)] > hopf_period)
 
 
-def test_the_scan_equals_the_model_phase_diagram(cli_store):
+def test_the_scan_equals_the_phase_diagram(cli_store):
     path, _argv = cli_store
     ds = open_scan(path).load()
     model = load_model(MODEL)
-    pd = model_phase_diagram(model, model.values("lab"), ds.V.values, ds.k.values, progress=False)
-    np.testing.assert_array_equal(pd.regime, names(ds).T)             # (k, V) in the diagram
+    pd = phase_diagram(model.values("lab"), ds.V.values, ds.k.values, method="auto", progress=False)
+    np.testing.assert_array_equal(pd.combined, names(ds).T)           # (k, V) in the diagram
     np.testing.assert_array_equal(pd.t_end, ds.t_end.values.T)
     np.testing.assert_array_equal(pd.k_star, ds.k_star.values[:, 0])
-    assert pd.n_steps == int(ds.n_steps.values.sum())
+    assert pd.stats["n_steps"] == int(ds.n_steps.values.sum())
 
 
 def test_cli_end_to_end_json_resume_and_plot(cli_store, tmp_path, capsys):
@@ -175,8 +175,9 @@ def test_a_law_that_cannot_stick_reaching_v_0_has_its_code(tmp_path):
     assert regime[1] == "steady" and np.isnan(ds.k_star.values[1])
     assert regime[0] in UNSTABLE
     np.testing.assert_allclose(ds.k_star.values[0], rice_ruina_k_star({**lab_values(), "a": 0.001}, 1e-6), rtol=1e-9)
-    pt = point_regime(model, model.values("lab", a=0.001))
-    assert regime[0] == pt.verdict.regime
+    q = model.values("lab", a=0.001)
+    pt = phase_diagram(q, [q["V"]], [q["k"]], method="auto", progress=False)
+    assert regime[0] == pt.combined[0, 0]
     if regime[0] == "v reached 0":
         assert int(ds.regime.values[0]) == 4 and np.isnan(ds.period.values[0])
 

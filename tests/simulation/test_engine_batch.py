@@ -13,7 +13,6 @@ import pytest
 from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model
 from granfric.model.params import ParameterError
-from granfric.scenes.model_phase import model_phase_diagram
 from granfric.simulation.codes import EV_SLIP, EV_STICK, SLIDE, ST_MAXSTEPS, ST_OK, STUCK, VTOL_REL
 from granfric.simulation.engine import batch as B
 from granfric.simulation.engine import driver
@@ -125,24 +124,36 @@ def test_bad_input_is_refused_with_one_line(change, names):
 
 
 @pytest.mark.parametrize("method", ["radau5", "auto"])
-def test_phase_diagram_batch_is_the_per_point_loop(method):
+def test_each_phase_diagram_point_is_the_single_run(method):
+    """A phase diagram of a model file names each point as the single run from the same start, over the same
+    duration, is named by the rule on its samples (:func:`~granfric.simulation.summary.run_verdict`; a stop
+    where v reached 0 in both)."""
+    from granfric.scenes.phase import CANNOT_STICK, phase_diagram
+    from granfric.simulation.batch import fixed_point_start
+    from granfric.simulation.engine_run import CannotStickError
+    from granfric.simulation.integrate import simulate
+    from granfric.simulation.summary import run_verdict
     model = load_model("rate-state-ageing")
     p = model.values("lab")
     V, k = [1e-7, 2e-6, 1e-5], [150.0, 400.0, 2000.0]
-    a = model_phase_diagram(model, p, V, k, method=method, progress=False, route="points")
-    b = model_phase_diagram(model, p, V, k, method=method, progress=False, route="batch")
-    np.testing.assert_array_equal(a.regime, b.regime)
-    np.testing.assert_array_equal(a.reason, b.reason)
-    np.testing.assert_array_equal(a.t_end, b.t_end)
-    np.testing.assert_array_equal(a.sigma, b.sigma)
-    assert (a.n_steps, a.method, a.disagreement) == (b.n_steps, b.method, b.disagreement)
-    assert len(set(a.regime.ravel())) >= 2
+    pd = phase_diagram(p, V, k, method=method, progress=False)
+    assert pd.method.startswith("radau5") and len(set(pd.regime.ravel())) >= 2
+    from granfric.scenes.phase_plan import default_dz, perturbed_dz
+    for i, j in np.ndindex(len(k), len(V)):
+        q = p.replace(V=V[j], k=k[i])
+        y0 = fixed_point_start(q, perturbed_dz(q, default_dz(q)))
+        try:
+            run = simulate(q, float(pd.t_end[i, j]), y0=y0, method="radau5", rtol=1e-8)
+        except CannotStickError:
+            assert pd.regime[0, i, j] == CANNOT_STICK, pd.reason[0, i, j]
+            continue
+        assert pd.regime[0, i, j] == run_verdict(run).regime, (k[i], V[j], pd.reason[0, i, j])
 
 
-def test_phase_diagram_route_is_checked():
-    model = load_model("rate-state-ageing")
-    with pytest.raises(ParameterError, match="route"):
-        model_phase_diagram(model, model.values("lab"), [1e-6], [400.0], route="fast", progress=False)
+def test_phase_diagram_takes_the_values_of_a_model():
+    from granfric.scenes.phase import phase_diagram
+    with pytest.raises(ParameterError, match="values of a model"):
+        phase_diagram({"k": 1.0}, [1e-6], [400.0], progress=False)
 
 
 def test_each_rk4_batch_point_is_the_single_run():
