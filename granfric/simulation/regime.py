@@ -55,9 +55,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from granfric.model.params import Params
-from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import fixed_point_eigenvalues
+from granfric.model.values import ModelParams
 
 __all__ = ["DECAY_TOL", "GROWTH", "LINEAR_FRACTION", "REGIMES", "ROUNDOFF_FACTOR", "Verdict", "Window", "decide",
            "fixed_point_rate", "noise_floor", "roundoff_velocity", "velocity_noise"]
@@ -216,24 +214,17 @@ def noise_floor(method: str | None, rtol: float | None) -> float:
     return max(DENSE_FLOOR, ADAPTIVE_FLOOR_RTOLS * float(rtol))
 
 
-@lru_cache(maxsize=4096)
-def _rate(params: Params, inertia: bool, model) -> float:
-    """Largest real part of the eigenvalues at the fixed point of ``params`` (1/s)."""
-    return float(np.max(fixed_point_eigenvalues(params, inertia, model).real))
-
-
-def fixed_point_rate(params: Params, V: float | None = None, inertia: bool = True, model=None) -> float | None:
-    """Largest real part of the eigenvalues of the sliding field's Jacobian at the fixed point (1/s).
+def fixed_point_rate(params: ModelParams, V: float | None = None, inertia: bool = True) -> float | None:
+    """Largest real part of the eigenvalues of the sliding field's Jacobian at steady sliding (1/s), any model.
 
     Parameters
     ----------
-    params : Params
+    params : ModelParams
+        The values of any model (the paper's ``Params`` too).
     V : float, optional
-        Drive velocity (m/s), default ``params.V``; ``0`` (held) gives ``-inf``.
+        Drive velocity (m/s), default ``params["V"]``; ``0`` (held) gives ``-inf``.
     inertia : bool
-        The 3-D inertial field, or the quasi-static 2-D one.
-    model : Model, optional
-        Default LZH2000.
+        The inertial field, or the quasi-static one.
 
     Returns
     -------
@@ -241,24 +232,16 @@ def fixed_point_rate(params: Params, V: float | None = None, inertia: bool = Tru
         Negative iff the fixed point is linearly stable; None if it cannot be
         evaluated (no fixed point, a singular evaluation).
     """
+    from granfric.analysis.hopf import jacobian_at
+    from granfric.model.params import ParameterError
     if V is not None and V == 0.0:
         return -math.inf
-    p = params if V is None or V == params.V else params.replace(V=float(V))
+    p = params if V is None or params["V"] == V else params.replace(V=float(V))
     try:
-        out = _rate(p, bool(inertia), model)
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        out = float(np.max(np.linalg.eigvals(jacobian_at(p, bool(inertia))).real))
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError, ParameterError):
         return None
     return out if math.isfinite(out) else None
-
-
-@lru_cache(maxsize=16)
-def _friction_and_slope(model):
-    """``(F, dF/dv)`` of ``model`` as a numpy function of ``(z, v, params...)``."""
-    import sympy as sp
-
-    from granfric.model.equations import PARAM_SYMBOLS, default_model, v, z
-    F = default_model(model).friction
-    return sp.lambdify((z, v, *PARAM_SYMBOLS), [F, sp.diff(F, v)], modules="numpy")
 
 
 def roundoff_velocity(F: float, dF: float) -> float:
@@ -270,22 +253,35 @@ def roundoff_velocity(F: float, dF: float) -> float:
     return ROUNDOFF_FACTOR * float(np.finfo(float).eps) * F / dF
 
 
-def velocity_noise(params: Params, V: float | None = None, model=None) -> float:
-    """The velocity amplitude that round-off alone makes at the fixed point (m/s).
+def velocity_noise(params: ModelParams, V: float | None = None) -> float:
+    """The velocity amplitude that round-off alone makes at steady sliding (m/s), any model.
 
     A relative round-off ``eps`` of the friction ``F`` in the force balance
-    ``m dv/dt = k s - F(z, v)`` moves the velocity by ``eps |F| / |dF/dv|``
+    ``m dv/dt = k s - F(v, q)`` moves the velocity by ``eps |F| / |dF/dv|``
     (the velocity the damping ``dF/dv`` needs to absorb it); this is
-    :data:`ROUNDOFF_FACTOR` times that, at the fixed point (Eq. 8) at drive
-    velocity ``V`` (default ``params.V``).  It matters where ``V`` is tiny
+    :data:`ROUNDOFF_FACTOR` times that, at steady sliding (Eq. 8) at drive
+    velocity ``V`` (default ``params["V"]``).  It matters where ``V`` is tiny
     against ``|F| / |dF/dv|``; 0 where it cannot be evaluated (no damping, ``V = 0``).
     """
+    from granfric.analysis.hopf import steady_values
+    from granfric.model.params import ParameterError
     if V is not None and V == 0.0:
         return 0.0
-    p = params if V is None or V == params.V else params.replace(V=float(V))
+    p = params if V is None or params["V"] == V else params.replace(V=float(V))
+    values = [p[n] for n in p.model.parameter_names]
     try:
-        y = fixed_point_state(p, model=model)
-        F, dF = (abs(float(x)) for x in _friction_and_slope(model)(y[2], y[1], *p.as_dict().values()))
-    except (ValueError, ArithmeticError):
+        y = np.asarray(steady_values(p)[0], dtype=float)
+        with np.errstate(all="ignore"):
+            F, dF = (abs(float(x)) for x in _friction_and_slope(p.model)(y[1], *y[2:], *values))
+    except (ValueError, ArithmeticError, ParameterError):
         return 0.0
     return roundoff_velocity(F, dF)
+
+
+@lru_cache(maxsize=16)
+def _friction_and_slope(model):
+    """``(F, dF/dv)`` of ``model`` as a numpy function of ``(v, *state, *parameters)``."""
+    import sympy as sp
+    sym = model.symbols
+    args = (sym["v"], *(sym[q] for q in model.state), *model.parameter_symbols)
+    return sp.lambdify(args, [model.friction, sp.diff(model.friction, sym["v"])], modules="numpy")

@@ -79,7 +79,7 @@ def _drive_V(result, t):
     """Drive velocity at the times ``t`` (m/s; 0 while held), from the run's recorded drive."""
     segs = result.stats.get("drive_segments")
     if not segs:
-        return np.full_like(t, result.params.V)
+        return np.full_like(t, result.params["V"])
     ts = np.array([a for a, _ in segs])
     vs = np.array([b for _, b in segs])
     V = vs[np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(vs) - 1)]
@@ -120,12 +120,13 @@ def _edge(result, te: float, edges: dict) -> np.ndarray | None:
 
 
 def _values(result, col: str, t0: float, t1: float, edges: dict) -> np.ndarray:
-    """Variable ``col`` (``"s"``, ``"v"``, ``"z"``) on ``[t0, t1]``: the samples, the located extrema and
-    the state at the two ends (:func:`~granfric.simulation.between.state_at` where they are not sampled;
-    kept in ``edges`` for the next call)."""
+    """Variable ``col`` (``"s"``, ``"v"``, or ``"q"``: the model's first state variable, the paper's z) on
+    ``[t0, t1]``: the samples, the located extrema and the state at the two ends
+    (:func:`~granfric.simulation.between.state_at` where they are not sampled; kept in ``edges`` for the next
+    call)."""
     t = result.t
-    i = "svz".index(col)
-    vals = np.asarray(getattr(result, col))[(t >= t0) & (t <= t1)]
+    i = ("s", "v", "q").index(col)
+    vals = np.asarray(result.column(result.names[i]))[(t >= t0) & (t <= t1)]
     ext = getattr(result, "extrema", None)
     if ext is not None and len(ext):
         vals = np.concatenate([vals, ext.within(t0, t1)[:, i]])
@@ -171,13 +172,13 @@ def window_of(result, t_tr: float, edges: dict | None = None) -> Window:
     tw = result.t[result.t >= t_tr]
     V_scale = float(np.max(_drive_V(result, tw))) if tw.size else 0.0
     V_end = float(_drive_V(result, np.array([t_end]))[0])
-    inertia = bool(st.get("inertia", result.params.m > 0))
+    inertia = bool(st.get("inertia", result.params["m"] > 0))
     sigma = fixed_point_rate(result.params, V_end, inertia=inertia)
     moved = _time_at_rest(result, t_tr, t_end, kinds=("stick",)) < t_end - t_tr
     return Window(rest_late=_rest_late(result, t_mid, t_end), moved=moved,
                   amp_early=_ptp(_values(result, "v", t_tr, t_mid, edges)),
                   amp_late=_ptp(_values(result, "v", t_mid, t_end, edges)),
-                  V=V_scale if V_scale > 0 else float(result.params.V),
+                  V=V_scale if V_scale > 0 else float(result.params["V"]),
                   floor=noise_floor(st.get("method"), st.get("rtol")), sigma=sigma, half=0.5 * (t_end - t_tr),
                   v_noise=velocity_noise(result.params, V_end))
 
@@ -242,11 +243,12 @@ def summarize(result, transient: float = 0.5, details: bool = False, partial: bo
         periods = _oscillation_periods(result, tw, vw)
     else:
         periods = None
-    s, v, z = (_values(result, c, t_tr, t_end, edges) for c in "svz")
+    s, v, z = (_values(result, c, t_tr, t_end, edges) for c in ("s", "v", "q"))
     out: dict[str, Any] = {
         "regime": verdict.regime, "reason": verdict.reason,
         "period": None if periods is None else float(np.mean(periods)),
-        "spring_force_min": float(result.params.k * s.min()), "spring_force_max": float(result.params.k * s.max()),
+        "spring_force_min": float(result.params["k"] * s.min()),
+        "spring_force_max": float(result.params["k"] * s.max()),
         "v_max": float(v.max()), "n_slips": len(slips),
         "stick_fraction": _time_at_rest(result, t_tr, t_end) / (t_end - t_tr) if t_end > t_tr else 0.0,
         "z_min": float(z.min()), "z_max": float(z.max()),

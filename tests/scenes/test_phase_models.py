@@ -224,3 +224,14 @@ def test_model_scene_hold_stops_the_drive(tmp_path):
     after = run.t > 100.0
     assert res.scene.drive.hold_from == 100.0 and after.sum() > 10
     assert np.all(np.diff(run.column("s")[after]) < 0) and np.all(run.column("v")[after] > 0)
+
+
+def test_the_loop_over_simulate_agrees_with_the_batch_for_a_model_file():
+    """rate-state-ageing at V = 10 um/s on either side of k* = 500.005 N/m: the scipy Radau loop over
+    ``simulate`` (classified by ``summarize``) names the points as the engine batch (radau5) does."""
+    p = load_model("rate-state-ageing").values("lab")
+    a = phase_diagram(p, [1e-5], [300.0, 2500.0], method="radau5", progress=False)
+    b = phase_diagram(p, [1e-5], [300.0, 2500.0], method="radau", progress=False)
+    assert b.method == "radau"
+    np.testing.assert_array_equal(a.regime, b.regime)
+    assert list(a.regime[0, :, 0]) == ["oscillating", "steady"]
