@@ -45,9 +45,12 @@ def _single_run_verdict(p, t_end: float):
 
 
 def test_regimes_agree_with_k_star_away_from_the_boundary(ageing):
-    """Every point on its side of k*; the one undecided point (k = 1000 N/m, V = 1e-7 m/s, twice k*: the batch's
-    late-half v range 5.1e-12 m/s, 5.1e-5 V, from the continuous solution between radau5 steps of ~360 s) is
-    steady by the single run's samples (late-half range 4.9e-20 m/s over the same 73 steps)."""
+    """Every point on its side of k*; the one undecided point (k = 1000 N/m, V = 1e-7 m/s, twice k*) is steady by
+    the single run's samples (late-half range 4.9e-20 m/s over the same 73 steps).  Its late-half v range of
+    5.1e-12 m/s (5.1e-5 V) is that of two extrema (of theta at t = 21182 s, of s at 21730 s) located on radau5
+    sub-steps inside the step 19650-25957 s, whose v is 3.1e-12 and 5.1e-12 m/s above V although their error
+    estimates pass the tolerance (atol_v = 1e-15 m/s): a known wrong answer of the extremum location, asserted
+    here as it stands."""
     _model, p, pd = ageing
     regime, reason = pd.combined, pd.reason[0]
     checked = 0
