@@ -34,23 +34,10 @@ def test_analytic_k_star_is_rice_ruina(ageing):
     np.testing.assert_allclose(pd.k_star, expected, rtol=1e-10)
 
 
-def _single_run_verdict(p, t_end: float):
-    """The regime of the single radau5 run of the diagram's start over ``t_end``, by the rule on its samples."""
-    from granfric.scenes.phase_plan import default_dz, perturbed_dz
-    from granfric.simulation.batch import fixed_point_start
-    from granfric.simulation.integrate import simulate
-    from granfric.simulation.summary import run_verdict
-    run = simulate(p, t_end, y0=fixed_point_start(p, perturbed_dz(p, default_dz(p))), method="radau5", rtol=1e-8)
-    return run_verdict(run)
-
-
 def test_regimes_agree_with_k_star_away_from_the_boundary(ageing):
-    """Every point on its side of k*; the one undecided point (k = 1000 N/m, V = 1e-7 m/s, twice k*) is steady by
-    the single run's samples (late-half range 4.9e-20 m/s over the same 73 steps).  Its late-half v range of
-    5.1e-12 m/s (5.1e-5 V) is that of two extrema (of theta at t = 21182 s, of s at 21730 s) located on radau5
-    sub-steps inside the step 19650-25957 s, whose v is 3.1e-12 and 5.1e-12 m/s above V although their error
-    estimates pass the tolerance (atol_v = 1e-15 m/s): a known wrong answer of the extremum location, asserted
-    here as it stands."""
+    """Every point on its side of k* (none undecided: at k = 1000 N/m, V = 1e-7 m/s, twice k*, the late-half v
+    range is 5.0e-20 m/s; the cubics of a 6300 s radau5 step once put two located extrema 5.1e-12 m/s above V,
+    see :func:`granfric.simulation.engine.hybrid._hermite_extremum`)."""
     _model, p, pd = ageing
     regime, reason = pd.combined, pd.reason[0]
     checked = 0
@@ -60,17 +47,14 @@ def test_regimes_agree_with_k_star_away_from_the_boundary(ageing):
             if abs(k / ks - 1.0) <= BAND:
                 continue
             checked += 1
-            if k > ks and regime[i, j] == "undecided":
-                assert (k, V) == (1000.0, 1e-7), (k, V, reason[i, j])
-                assert _single_run_verdict(p.replace(V=V, k=k), float(pd.t_end[i, j])).regime == "steady"
-            elif k > ks:
+            if k > ks:
                 assert regime[i, j] == "steady", (k, V, reason[i, j])
             else:
                 assert regime[i, j] in UNSTABLE_SIDE, (k, V, reason[i, j])
     assert checked == regime.size
     wrong, fraction, worst = pd.sides()
     assert fraction == 0.0 and worst == 0.0 and not wrong.any()
-    assert pd.n_undecided <= 1
+    assert pd.n_undecided == 0
 
 
 def test_disagreement_counts_sides_and_leaves_undecided_out():

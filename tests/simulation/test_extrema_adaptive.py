@@ -138,3 +138,25 @@ def test_boundary_rows_at_start_transitions_and_end(method, name):
         assert rows.size, (kind, t)
         if kind == "stick":
             assert np.all(ex.y[rows, 1] == 0.0)
+
+
+def test_the_extrema_of_a_long_step_at_steady_sliding_carry_the_solution():
+    """rate-state-ageing at twice k* (k = 1000 N/m, V = 1e-7 m/s) settles onto steady sliding, where radau5 takes
+    steps of thousands of seconds and the rate of v is round-off: the cubic interpolant of v over such a step
+    strays 5e-12 m/s from V.  Every located extremum's v is within 1e-18 m/s of V, as the samples of the same
+    run with steps of at most 50 s are (independent route: no step longer than 50 s, no cubic over 6300 s)."""
+    from granfric.model.catalog import load_model
+    from granfric.simulation.batch import fixed_point_start
+
+    p = load_model("rate-state-ageing").values("lab", k=1000.0, V=1e-7)
+    y0 = fixed_point_start(p, -0.025)
+    t_end = 25957.0
+    fine = simulate(p, t_end, y0=y0, method="radau5", rtol=1e-8, max_step=50.0)
+    late = fine.t >= 0.5 * t_end
+    assert np.max(np.abs(fine.v[late] - 1e-7)) < 1e-19
+    run = simulate(p, t_end, y0=y0, method="radau5", rtol=1e-8)
+    assert np.max(np.diff(run.t)) > 5000.0                   # the long steps of the case
+    ext = run.extrema
+    keep = ext.t >= 0.5 * t_end
+    assert keep.sum() >= 1
+    assert np.max(np.abs(ext.y[keep, 1] - 1e-7)) < 1e-18, ext.y[keep, 1] - 1e-7

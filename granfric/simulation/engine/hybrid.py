@@ -499,7 +499,11 @@ def _hermite_extremum(y, f, ys, fs, tau, j, rtol, atol, yx):
     """``tau`` of the extremum of column ``j`` in a piece of length ``tau`` from ``(y, f)`` to ``(ys, fs)``
     (its rate turns) from the piece's cubic Hermite interpolant, with the state there in ``yx``; -1 where the
     cubic's excursion beyond the piece's ends exceeds :data:`EXCURSION_SCALES` error scales
-    ``atol_j + rtol |y_j|`` (module docstring: the extremum is then located on sub-steps)."""
+    ``atol_j + rtol |y_j|``, or the cubic of another column leaves its ends' range by as many of its scales
+    (module docstring: the extremum is then located on sub-steps).  Over a long step the cubic of a column
+    whose rates are round-off strays far beyond the step's error: at steady sliding of rate-state-ageing
+    (k = 1000 N/m, V = 1e-7 m/s, a radau5 step of 6300 s) the rate of v at the step's end is round-off, and
+    the cubic puts v 5.1e-12 m/s above V where the solution is within 1e-19 m/s of it."""
     a, b, da, db = y[j], ys[j], tau * f[j], tau * fs[j]
     A = 6.0 * (a - b) + 3.0 * (da + db)        # d/dth of the cubic: A th^2 + B th + C, signs of da, db at the ends
     B = -6.0 * (a - b) - 4.0 * da - 2.0 * db
@@ -515,6 +519,9 @@ def _hermite_extremum(y, f, ys, fs, tau, j, rtol, atol, yx):
         return -1.0
     for k in range(y.size):
         yx[k] = _hermite(y[k], ys[k], f[k], fs[k], tau, th)
+        slack = EXCURSION_SCALES * (atol[k] + rtol * max(abs(y[k]), abs(ys[k])))
+        if not min(y[k], ys[k]) - slack <= yx[k] <= max(y[k], ys[k]) + slack:
+            return -1.0
     return th * tau
 
 
