@@ -19,6 +19,7 @@ from granfric.simulation.engine.driver import STEPPERS
 from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine.radau5 import FAILED_ERROR, radau5_step, work_shape
 from granfric.simulation.engine.rodas4 import rodas4_step
+from granfric.simulation.engine.signatures import ArrayStepper
 from granfric.simulation.engine_run import default_atol
 from granfric.simulation.model_run import simulate_model
 
@@ -207,3 +208,106 @@ def test_the_stiff_ageing_cycle_has_the_reference_period(ageing_reference, rtol,
         print(f"\nrtol {rtol:g}: radau5 {run.n_steps} steps, period error / (rtol P) "
               f"{abs(period - period_ref) / (rtol * period_ref):.3g}; rodas4 {other.n_steps} steps, "
               f"{abs(np.diff(tr).mean() - period_ref) / (rtol * period_ref):.3g}")
+
+
+def _ageing_start():
+    """rate-state-ageing lab, k = 450 N/m: its compiled field, packed values, V, a start near steady sliding (s
+    scaled by 1.001, then 10 steps of 1 ms past the fast transient) and the default atol at rtol 1e-8."""
+    model = load_model("rate-state-ageing")
+    p = model.values("lab", k=450.0)
+    cf = compiled_field(model)
+    y_ss = np.array(steady_values(p)[0], dtype=float)
+    y0 = y_ss.copy()
+    y0[0] *= 1.001
+    par, atol = cf.pack(p), default_atol(model, p, y_ss, 1e-8)
+    y0, _ = _steps(radau5_step, cf, par, p["V"], y0, [1e-3] * 10, atol, np.zeros(work_shape(y0.size)), check=False)
+    return cf, par, p["V"], y0, atol
+
+
+def _steps(step, cf, par, V, y0, hs, atol, work, fresh=False, sub=None, check=True):
+    """Steps ``hs`` from ``y0`` sharing ``work`` (zeroed before each step where ``fresh``), a sub-step of ``sub``
+    times the step from each step's start after it; the end state and the counts.  ``check``: each error norm
+    is at most 1."""
+    n = y0.size
+    counts, y, f, y1, f1 = np.zeros(3, dtype=np.int64), y0.copy(), np.empty(n), np.empty(n), np.empty(n)
+    cf.slide(y, par, V, f)
+    for h in hs:
+        if fresh:
+            work[:] = 0.0
+        err = step(cf.slide, cf.slide_jac, y, f, par, V, h, 1e-8, atol, y1, f1, work, counts)
+        assert err <= 1.0 or not check
+        if sub is not None:
+            ys, fs = np.empty(n), np.empty(n)
+            step(cf.slide, cf.slide_jac, y, f, par, V, sub * h, 1e-8, atol, ys, fs, work, counts)
+        y, f = y1.copy(), f1.copy()
+    return y, counts
+
+
+def test_a_step_sequence_on_its_cache_agrees_with_fresh_steps_with_fewer_jacobians():
+    """40 steps of 0.02-0.028 s: the cached Jacobians and Newton starts (module docstring, "Repeated steps") give
+    the fresh steps' states within 1e-3 of the tolerance, with fewer Jacobians.  (Field evaluations: these steps
+    are short for the tolerance, and from Z = 0 each converges with 4, from the previous step's polynomial with
+    7; the runs of ``benchmarks/bench_radau5.py`` take 6-40 % fewer.)"""
+    cf, par, V, y0, atol = _ageing_start()
+    hs = 0.02 * (1.0 + 0.01 * np.arange(40))
+    work = np.zeros(work_shape(y0.size))
+    y_cached, c_cached = _steps(radau5_step, cf, par, V, y0, hs, atol, work)
+    y_fresh, c_fresh = _steps(radau5_step, cf, par, V, y0, hs, atol, np.zeros(work_shape(y0.size)), fresh=True)
+    assert np.max(np.abs(y_cached - y_fresh) / (atol + 1e-8 * np.abs(y_fresh))) < 1e-3
+    assert c_cached[1] < c_fresh[1]
+    assert c_fresh[1] == hs.size and c_fresh[2] == 2 * hs.size
+
+
+def test_sub_steps_from_a_step_start_leave_the_cache_to_the_main_sequence():
+    """A sub-step of half the step from each step's start (as the driver's event and sample sub-steps) takes the
+    anchor's Jacobian and leaves the cache: the main sequence's states are the same to the bit, and its
+    Jacobians as many."""
+    cf, par, V, y0, atol = _ageing_start()
+    hs = 0.02 * (1.0 + 0.01 * np.arange(20))
+    y_main, c_main = _steps(radau5_step, cf, par, V, y0, hs, atol, np.zeros(work_shape(y0.size)))
+    y_sub, c_sub = _steps(radau5_step, cf, par, V, y0, hs, atol, np.zeros(work_shape(y0.size)), sub=0.5)
+    assert np.array_equal(y_sub, y_main) and c_sub[1] == c_main[1]
+
+
+def test_a_cache_of_other_parameters_or_another_drive_velocity_is_not_used():
+    """A step from the cached end state with other parameters (k by 1e-6) or another V (by 1e-6) evaluates its own
+    Jacobian: the state of a step on a fresh scratch array, to the bit."""
+    cf, par, V, y0, atol = _ageing_start()
+    n = y0.size
+    work = np.zeros(work_shape(n))
+    y1, _ = _steps(radau5_step, cf, par, V, y0, [0.02, 0.02], atol, work)
+    other = cf.pack(load_model("rate-state-ageing").values("lab", k=450.0 * (1.0 + 1e-6)))
+    assert not np.array_equal(other, par)
+    for p2, V2 in ((other, V), (par, V * (1.0 + 1e-6))):
+        cached = work.copy()
+        ya, ca = _steps(radau5_step, cf, p2, V2, y1, [0.02], atol, cached)
+        yb, _ = _steps(radau5_step, cf, p2, V2, y1, [0.02], atol, np.zeros(work_shape(n)))
+        assert np.array_equal(ya, yb) and ca[1] == 1
+
+
+def test_the_kernel_of_three_entries_is_the_general_kernel_to_the_bit():
+    """:func:`radau5_kernel_3` (stage vectors on the stack) against :func:`radau5_kernel` on 30 cached steps."""
+    cf, par, V, y0, atol = _ageing_start()
+    hs = 0.02 * (1.0 + 0.01 * np.arange(30))
+    general = ArrayStepper(R.radau5_kernel)
+    y_a, c_a = _steps(general, cf, par, V, y0, hs, atol, np.zeros(work_shape(y0.size)), sub=0.3)
+    y_b, c_b = _steps(radau5_step, cf, par, V, y0, hs, atol, np.zeros(work_shape(y0.size)), sub=0.3)
+    assert np.array_equal(y_a, y_b) and np.array_equal(c_a, c_b)
+
+
+def test_the_complex_factorisation_solves_the_complex_system():
+    """A plain state's complex Newton matrix ``(alpha + i beta)/h - J``, factorised in complex arithmetic: its
+    solve against numpy's complex one, for a stiff J of 4 entries whose first column forces a pivot swap."""
+    rng = np.random.default_rng(7)
+    n = 4
+    J = rng.normal(size=(n, n)) * np.array([1.0, 1e3, 1e-2, 10.0])
+    J[0, 0], J[2, 0] = 0.0, 1e5
+    al, be = R.ALPHA / 1e-3, R.BETA / 1e-3
+    E, piv, rd = np.zeros((n, 2 * n)), np.zeros(n), np.zeros(2 * n)
+    R._complex_factor(J, E, piv, rd, al, be, n)
+    b = rng.normal(size=2 * n)
+    x = b.copy()
+    R._complex_solve(E, piv, rd, x, n)
+    ref = np.linalg.solve((al + 1j * be) * np.eye(n) - J, b[:n] + 1j * b[n:])
+    assert np.allclose(x[:n] + 1j * x[n:], ref, rtol=1e-12, atol=0.0)
+    assert not np.array_equal(piv, np.arange(n))
