@@ -14,13 +14,12 @@ every model file (the paper's ``lzh`` and ``lzh-coupled`` too), the engine's met
     reduction :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance),
     with its events, v kept on the force balance after each step where sympy solves it for v (lzh: the
     samples of dry, 4 s, dp8, rodas4 and radau5 at rtol 1e-6 to 1e-10, on it to 7e-15).  The paper's model
-    against its generated kernels (:mod:`granfric.simulation.kernels`), the whole :func:`simulate` call
-    timed, CPU time, best of 7, interleaved, on a shared machine (``benchmarks/bench_model_run.py`` times
-    the engine's functions alone): f2 (dry, 20 s from rest) at rtol 1e-10 dp8 1.01, rodas4 0.78, auto
-    (dp8) 0.96; at 1e-6 dp8 1.17, rodas4 1.19; f8 (wet, V = 0.2 um/s, k = 110 N/m, 8000 s) rodas4 0.99
-    at 1e-10, 1.59 at 1e-6; rk4 at its default step 1.16 (f2, 361,700 steps).  ``"auto"`` picks radau5
-    for f8 at rtol <= RADAU_RTOL, 2.6 of the kernels' rodas4 at 1e-10 (11641 steps against 13579, each
-    2.3 times the cost: about 11 field evaluations, a Jacobian and two factorisations).
+    against its generated kernels, measured when they left this route (the whole :func:`simulate` call
+    timed, CPU time, best of 7, interleaved, on a shared machine): f2 (dry, 20 s from rest) at rtol 1e-10
+    dp8 1.01, rodas4 0.78, auto (dp8) 0.96; at 1e-6 dp8 1.17, rodas4 1.19; f8 (wet, V = 0.2 um/s,
+    k = 110 N/m, 8000 s) rodas4 0.99 at 1e-10, 1.59 at 1e-6; rk4 at its default step 1.16.  ``"auto"``
+    picks radau5 for f8 at rtol <= RADAU_RTOL: 1.16 of rodas4's time on the engine at 1e-10
+    (``benchmarks/bench_radau5.py``).
 every model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``)
     scipy's solvers on the model's compiled functions in ``(s, v, q...)``
     (:func:`_run_scipy`, :mod:`granfric.simulation.scipy_driver`; without inertia
