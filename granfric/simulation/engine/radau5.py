@@ -82,10 +82,20 @@ Repeated steps
     field values (a cache of another field or parameters does not match).  The
     factorisations are kept when ``J`` is and ``h`` equals theirs exactly (the
     step size control of the driver, not the step, decides ``h``).  The Newton
-    start: from the anchor, the anchor step's collocation polynomial
+    start: for a retry from the anchor, the rejected step's collocation polynomial
     ``u`` (``u(0) = 0``, ``u(c_i h_a) = Z_i``) at ``c_i h``; from its end
-    ``u(h_a + c_i h) - u(h_a)`` (``radau5.f``'s extrapolation); a start at
-    which the field is not finite falls back to ``Z = 0``.
+    ``u(h_a + c_i h) - u(h_a)`` (``radau5.f``'s extrapolation); for a sub-step
+    from the anchor of an accepted step, and where the field is not finite at
+    the predicted start, ``Z = 0``.  A sub-step is not started from its accepted
+    step's polynomial: inside that step ``u`` is the sub-step's solution to
+    within rounding, so the first Newton updates are rounding noise, their ratio
+    ``theta`` is near 1 and the convergence test fails them whenever that noise
+    exceeds ``kappa`` (an augmented state at ``rtol = 1e-10``, its sensitivities'
+    scales ``atol_i + rtol |y0_i|`` small: measured on the fitting's velocity step,
+    ``tests/fitting/test_jacobian.py``, theta 0.7-5 at every length from the
+    step's own down to 1/4096 of a sample's sub-step, where ``Z = 0`` converges,
+    theta 1e-10..2e-4; the driver's halving of the sub-step then fails in every
+    piece and the sample keeps the step's start).
 
 The scratch array needs :func:`work_shape` ``(32 + 4n, 3n)``, within the
 driver's allocation (its first rows hold the stage vectors and the cache, and
@@ -387,12 +397,13 @@ def _predict(Z, W, Zp, s0, q, n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _start(field, y0, f0, par, V, h, head, S, work, at_anchor, at_end, n):
-    """The Newton iteration's start in ``Z``, ``W`` and ``F`` (module docstring); the field evaluations it took."""
+def _start(field, y0, f0, par, V, h, head, S, work, retry, at_end, n):
+    """The Newton iteration's start in ``Z``, ``W`` and ``F`` (module docstring): the cached polynomial for a
+    ``retry`` from the anchor or a step from its end, else ``Z = 0``; the field evaluations it took."""
     Z, W, F = S[_Z], S[_W], S[_F]
     hp = head[_H_STEP]
-    if hp > 0.0 and (at_anchor or at_end):
-        _predict(Z, W, work[_ZP], 0.0 if at_anchor else 1.0, h / hp, n)
+    if hp > 0.0 and (retry or at_end):
+        _predict(Z, W, work[_ZP], 0.0 if retry else 1.0, h / hp, n)
         _stage_rates(field, y0, Z, F, S[_ARG], par, V, n)
         ok = True
         for k in range(3 * n):
@@ -530,7 +541,7 @@ def _radau5(field, jacobian, n, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, work
         _factorise(Jm, E1, E2, work[_PIV1], work[_PIV2], work[_RD1], work[_RD2], h, k, nb)
         counts[C_LU] += 2
         head[_H_LU] = h
-    nfield = _start(field, y0, f0, par, V, h, head, S, work, at_anchor, at_end, n)
+    nfield = _start(field, y0, f0, par, V, h, head, S, work, at_anchor and not sub, at_end, n)
     converged, rate, nf = _newton(field, y0, par, V, h, rtol, atol, S, work, Jm, E1, E2, n, nb)
     nfield += nf
     err = FAILED_ERROR
