@@ -64,8 +64,14 @@ Repeated steps
     As ``radau5.f`` does, a step keeps its Jacobian, its factorisations and its
     collocation polynomial for the next: the scratch array must then be the
     stepper's own between its calls (the hybrid driver's is, per phase; a new
-    one, zeros, has no cache).  The cache holds the *anchor*, the state (and
-    field value) of the last step of the main sequence, its end ``y1`` (and
+    one, zeros, has no cache).  It serves plain states only: a step of an augmented state
+    (:func:`radau5_block_kernel`) evaluates ``J`` at ``y0`` and starts from
+    ``Z = 0`` every time, as a step without a cache.  (Measured with the cache, on
+    ``tests/fitting/test_profile.py``'s profile of ``Dc`` on a too short record:
+    its sensitivity runs at ``b = 1e4``, ``Dc = 5.6e7`` um take ``max_steps`` = 1e7
+    steps by ``t = 50.4-50.6`` s, also with the Jacobian evaluated at every step
+    and with ``Z = 0`` after an accepted step; without the cache they end in 0.6 s.)
+    The cache holds the *anchor*, the state (and field value) of the last step of the main sequence, its end ``y1`` (and
     ``f1``), the drive velocity ``V``, whether ``J`` is the Jacobian at the
     anchor, the last Newton rate ``theta`` of that step, its error norm, its
     step and stage increments.  A step of another ``V`` or from another state
@@ -523,7 +529,7 @@ def _radau5(field, jacobian, n, y0p, f0p, par, V, h, rtol, atolp, y1p, f1p, work
     Jm = work[MATRIX_ROW:MATRIX_ROW + n]
     E1 = work[MATRIX_ROW + n:MATRIX_ROW + n + k]
     E2 = work[MATRIX_ROW + 2 * n:MATRIX_ROW + 2 * n + 2 * k]
-    at_anchor, at_end = _classify(head, y0, f0, V, work, n)
+    at_anchor, at_end = _classify(head, y0, f0, V, work, n) if nb == 0 else (False, False)
     # a sub-step from the anchor of an accepted step keeps the cache; a retry reuses J if it is the anchor's own
     sub = at_anchor and head[_H_ERR] <= 1.0
     fresh = head[_H_FRESH] == 1.0
