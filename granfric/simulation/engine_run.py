@@ -75,7 +75,7 @@ sliding, for every drive velocity of the run: ``lambda_fast = max |lambda_i|``,
 
 The stiff stepper is ``"radau5"`` at ``rtol <= RADAU_RTOL`` (stage order 3: no
 order reduction at tight tolerances; rate-state-ageing lab k = 450 N/m, 2000 s:
-2.0x faster than rodas4 at rtol 1e-8, 12x at 1e-10, ``benchmarks/bench_radau5.py``), else ``"rodas4"``.
+2.6x faster than rodas4 at rtol 1e-8, 5-11x at 1e-10), else ``"rodas4"``.
 
 Default absolute tolerance (:func:`default_atol`, ``atol=None``)
 ----------------------------------------------------------------
@@ -182,8 +182,8 @@ __all__ = [
 METHODS = ENGINE_ADAPTIVE
 #: method="auto": a stiff stepper when the stiffness ratio at steady sliding exceeds STIFF_RATIO (the one
 #: threshold of both routes, granfric.simulation.methods; module docstring), radau5 at rtol <= RADAU_RTOL, else
-#: rodas4 (rate-state-ageing lab k = 450 N/m, 2000 s, benchmarks/bench_radau5.py: radau5 3916 steps
-#: and 2.0x faster than rodas4 at rtol 1e-8, 12476 steps and 12x at 1e-10; rodas4 1.3x faster at 1e-6)
+#: rodas4 (rate-state-ageing lab k = 450 N/m, 2000 s: radau5 3997 steps
+#: and 2.6x faster than rodas4 at rtol 1e-8, 12528 steps and 5-11x at 1e-10; rodas4 faster at 1e-6)
 RADAU_RTOL = 1e-7
 #: a run of a law that cannot stick that stops with v below this fraction of the drive velocity reached v = 0
 REST_FRACTION = 1e-3

@@ -13,9 +13,7 @@ every model file (the paper's ``lzh`` and ``lzh-coupled`` too), the engine's met
     with or without events; with ``inertia=False`` (or ``m = 0``) the quasi-static system, on the model's
     reduction :func:`granfric.model.quasistatic.quasistatic` (its v from the derivative of the force balance),
     with its events, v kept on the force balance after each step where sympy solves it for v (lzh: the
-    samples of dry, 4 s, dp8, rodas4 and radau5 at rtol 1e-6 to 1e-10, on it to 7e-15).  ``"auto"`` picks
-    radau5 for f8 (wet, V = 0.2 um/s, k = 110 N/m, 8000 s) at rtol <= RADAU_RTOL: 1.26 of rodas4's time at
-    1e-10, 1.42 at 1e-8 (``benchmarks/bench_radau5.py``, load about 4).
+    samples of dry, 4 s, dp8, rodas4 and radau5 at rtol 1e-6 to 1e-10, on it to 7e-15).
 every model file, scipy's methods (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``)
     scipy's solvers on the model's compiled functions in ``(s, v, q...)``
     (:func:`_run_scipy`, :mod:`granfric.simulation.scipy_driver`; without inertia
