@@ -61,8 +61,8 @@ from granfric.simulation.regime import (
     Window,
     decide,
     fixed_point_rate,
+    jacobian_roundoff_velocity,
     noise_floor,
-    roundoff_velocity,
     velocity_noise,
 )
 from granfric.simulation.result import ItemAccess
@@ -248,7 +248,8 @@ def _sub_grid(grid: _Grid, idx: np.ndarray) -> _Grid:
 
 
 def _merged(grid: _Grid, parts: list[tuple[np.ndarray, BatchSummary]]) -> BatchSummary:
-    """The summaries of the parts (their points' flat indices, their summary) as one of the grid's shape."""
+    """The summaries of the parts (their points' flat indices, their summary) as one of the grid's shape; a
+    point in several parts takes the values of the last."""
     fields = {}
     for name in BatchSummary.__dataclass_fields__:
         if name in ("inputs", "t_end"):
@@ -325,10 +326,19 @@ def fixed_point_start(p: ModelParams, dz: float = 0.0) -> np.ndarray:
 
 def default_rk4_step(p: ModelParams, t_end: float, *, inertia: bool | None = None) -> float:
     """The RK4 step (s) :func:`simulate_batch` takes by default at point ``p`` started at steady sliding."""
-    inert = (p["m"] > 0) if inertia is None else bool(inertia)
-    s = prepare_run(p.model, p, y0=_start_state(p, 0, 0.0, "fixed_point"), perturbation=0.0, method="rk4",
-                    rtol=1e-8, atol=None, drive=None, inertia=inert, stick=True)
+    s = _prepare(p, _start_state(p, 0, 0.0, "fixed_point"), _inertia(p, inertia), "rk4", 1e-8, True)
     return _step(s, 0, float(t_end), None, True)
+
+
+def _inertia(p: ModelParams, inertia: bool | None) -> bool:
+    """Whether point ``p`` runs with inertia: ``inertia``, or where None ``m > 0``."""
+    return (p["m"] > 0) if inertia is None else bool(inertia)
+
+
+def _prepare(p: ModelParams, y0: np.ndarray, inertia: bool, method: str, rtol: float, stick: bool) -> RunSetup:
+    """The checked setup of one point's run from ``y0`` (constant drive), as :func:`granfric.simulate` makes it."""
+    return prepare_run(p.model, p, y0=y0, perturbation=0.0, method=method, rtol=rtol, atol=None, drive=None,
+                       inertia=inertia, stick=stick)
 
 
 def _points(base: ModelParams, grid: _Grid, *, start: str, stick: bool, inertia, check_stability: bool,
@@ -337,16 +347,14 @@ def _points(base: ModelParams, grid: _Grid, *, start: str, stick: bool, inertia,
     out = []
     for i in range(grid.n):
         p = grid.params(base, i)
-        inert = (p["m"] > 0) if inertia is None else bool(inertia)
+        inert = _inertia(p, inertia)
         if inert and p["m"] == 0:
             raise ParameterError(f"inertia=True needs m > 0 (point {i} has m = 0)")
         if not inert and not stick:
             raise ParameterError(f"stick=False without inertia (point {i}, m = {p['m']!r} kg): the quasi-static "
                                  "system runs with its events (stick=True); the continuation without events is of "
                                  "the system with inertia")
-        y0 = _start_state(p, i, float(grid.dz[i]), start)
-        s = prepare_run(p.model, p, y0=y0, perturbation=0.0, method=method, rtol=rtol, atol=None, drive=None,
-                        inertia=inert, stick=stick)
+        s = _prepare(p, _start_state(p, i, float(grid.dz[i]), start), inert, method, rtol, stick)
         t_end = float(grid.t_end[i])
         dt = _step(s, i, t_end, None if grid.dt is None else float(grid.dt[i]), check_stability) \
             if method == "rk4" else math.nan
@@ -422,7 +430,7 @@ def _fixed_point(pt: _Point) -> tuple[float | None, float]:
     y_ss = np.array(steady_values(s.p)[0], dtype=float)
     J = np.empty((s.cf.n, s.cf.n))
     s.cf.slide_jac(y_ss, s.par, float(s.seg_V[0]), J)
-    return sigma, roundoff_velocity(s.p["k"] * float(y_ss[0]), s.p["m"] * J[1, 1])
+    return sigma, jacobian_roundoff_velocity(y_ss, J, s.p)
 
 
 def _amplitudes(row: np.ndarray) -> tuple[float, float]:
@@ -576,8 +584,7 @@ def simulate_batch(params: ModelParams, t_end, *, dt=None, start: str = "rest", 
     warnings.warn(f"{failed.size} of {grid.n} points failed with RK4 (chattering or a non-finite state) and were "
                   f"run again by {fallback} at rtol {rtol:g} (their method and reason say so)", BatchFallbackWarning,
                   stacklevel=2)
-    keep = np.setdiff1d(np.arange(grid.n), failed)
-    return _merged(grid, [(keep, _flat(out, keep)), (failed, again)])
+    return _merged(grid, [(np.arange(grid.n), out), (failed, again)])
 
 
 def _batch(params: ModelParams, grid: _Grid, *, method: str, start: str, stick: bool, inertia, check_stability: bool,
@@ -588,8 +595,3 @@ def _batch(params: ModelParams, grid: _Grid, *, method: str, start: str, stick: 
     res = _run(pts, grid, transient=transient, method=method, rtol=rtol, max_steps=max_steps, stick=stick,
                progress=progress, chunk=chunk)
     return _summary(res, pts, grid, transient, method, rtol)
-
-
-def _flat(out: BatchSummary, idx: np.ndarray) -> BatchSummary:
-    """The points ``idx`` of ``out`` (flat indices) as a flat summary."""
-    return replace(out, **{name: np.ravel(getattr(out, name))[idx] for name in out._field_names()})

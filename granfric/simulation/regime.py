@@ -58,7 +58,7 @@ import numpy as np
 from granfric.model.values import ModelParams
 
 __all__ = ["DECAY_TOL", "GROWTH", "LINEAR_FRACTION", "REGIMES", "ROUNDOFF_FACTOR", "Verdict", "Window", "decide",
-           "fixed_point_rate", "noise_floor", "roundoff_velocity", "velocity_noise"]
+           "fixed_point_rate", "jacobian_roundoff_velocity", "noise_floor", "roundoff_velocity", "velocity_noise"]
 
 #: every regime :func:`decide` can return
 REGIMES = ("steady", "oscillating", "stick-slip", "undecided", "failed")
@@ -251,6 +251,12 @@ def roundoff_velocity(F: float, dF: float) -> float:
     if not (dF > 0 and math.isfinite(F / dF)):
         return 0.0
     return ROUNDOFF_FACTOR * float(np.finfo(float).eps) * F / dF
+
+
+def jacobian_roundoff_velocity(y_ss, jac, p) -> float:
+    """:func:`roundoff_velocity` at steady sliding ``y_ss`` from ``F = k s`` and ``dF/dv = -m J_vv`` (``jac`` the
+    sliding field's Jacobian there, with inertia; ``p`` the values of the model)."""
+    return roundoff_velocity(p["k"] * float(y_ss[0]), p["m"] * float(jac[1, 1]))
 
 
 def velocity_noise(params: ModelParams, V: float | None = None) -> float:

@@ -60,7 +60,14 @@ import numpy as np
 from granfric.model.errors import GranfricError
 from granfric.simulation.between import state_at
 from granfric.simulation.codes import REGIME_NAMES
-from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
+from granfric.simulation.regime import (
+    Window,
+    decide,
+    fixed_point_rate,
+    jacobian_roundoff_velocity,
+    noise_floor,
+    velocity_noise,
+)
 from granfric.simulation.result import SimResult
 
 __all__ = ["REGIME_NAMES", "SUMMARY_KEYS", "PartialRunError", "RunSummary", "model_window", "run_summary",
@@ -344,13 +351,6 @@ def run_summary(run: SimResult, transient: float = 0.0) -> RunSummary:
                       transient=transient)
 
 
-def _velocity_noise(y_ss: np.ndarray, jac: np.ndarray, p) -> float:
-    """:data:`~granfric.simulation.regime.ROUNDOFF_FACTOR` ``eps |F| / |dF/dv|`` at steady sliding, from
-    ``F = k s`` and ``dF/dv = -m J_vv``."""
-    from granfric.simulation.regime import roundoff_velocity
-    return roundoff_velocity(p["k"] * y_ss[0], p["m"] * jac[1, 1])
-
-
 def model_window(run: SimResult, sigma: float, v_noise: float = 0.0, transient: float = 0.5) -> Window:
     """The :class:`~granfric.simulation.regime.Window` of a run of any model after ``transient * t_end``.
 
@@ -383,4 +383,4 @@ def run_verdict(run: SimResult, transient: float = 0.5):
     y_ss, _route = steady_values(run.params)
     jac = jacobian_at(run.params, True)
     sigma = float(np.max(np.linalg.eigvals(jac).real))
-    return decide(model_window(run, sigma, _velocity_noise(np.asarray(y_ss, float), jac, run.params), transient))
+    return decide(model_window(run, sigma, jacobian_roundoff_velocity(y_ss, jac, run.params), transient))
