@@ -32,7 +32,6 @@ _API: dict[str, str] = {
     **dict.fromkeys(("load_model", "builtin_models", "model_from_toml"), "granfric.model.catalog"),
     **dict.fromkeys(("StabilityPoint", "stability_point"), "granfric.analysis.stability"),
     "CannotStickError": "granfric.simulation.engine_run",
-    "simulate_model": "granfric.simulation.model_run",  # simulate(p, ...) from steady sliding, for the cycles layer
     **dict.fromkeys(("model_sensitivity", "ModelSensitivity"), "granfric.simulation.engine.sensitivity"),
     "run_summary": "granfric.simulation.summary",
     **dict.fromkeys(

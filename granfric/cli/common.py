@@ -5,8 +5,9 @@ from granfric._io import atomic_write, dump_json, to_jsonable
 from granfric.model.errors import GranfricError
 from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
 
-__all__ = ["UsageError", "add_param_args", "atomic_write", "check_output_paths", "dump_json", "model_params_from_args",
-           "params_from_args", "parse_sets", "refuse_large_grid", "to_jsonable", "write_files"]
+__all__ = ["UsageError", "add_param_args", "atomic_write", "check_method", "check_output_paths", "dump_json",
+           "model_params_from_args", "params_from_args", "parse_sets", "refuse_large_grid", "to_jsonable",
+           "write_files"]
 
 
 class UsageError(GranfricError):
@@ -79,6 +80,19 @@ def point_from_args(args):
 
 #: output options whose path is itself a folder (a Zarr store)
 _FOLDER_OUTPUTS = ("store",)
+
+
+def check_method(method: str | None, methods: tuple[str, ...] | None = None) -> str:
+    """``--method`` of a run of a model (default ``auto``): one of ``methods`` (default the engine's adaptive
+    steppers and the rule between them, :data:`~granfric.simulation.methods.ENGINE_ADAPTIVE`), or a
+    :class:`UsageError` listing them."""
+    from granfric.simulation.methods import ENGINE_ADAPTIVE
+
+    method = method or "auto"
+    allowed = ENGINE_ADAPTIVE if methods is None else methods
+    if method not in allowed:
+        raise UsageError(f"--method {method}: not a method of this command; use one of {', '.join(allowed)}")
+    return method
 
 
 def check_output_paths(**paths: str | None) -> None:

@@ -17,14 +17,14 @@ from granfric.cli.common import (
     model_params_from_args,
     params_from_args,
 )
-from granfric.cli.model_simulate import MODEL_METHODS
+from granfric.simulation.methods import ENGINE_ADAPTIVE
 
 __all__ = ["MAX_SCAN_POINTS", "register"]
 
 #: the batch methods of a scan (``granfric.simulation.batch.BATCH_METHODS``, not imported for --help), and the
 #: engine's for a model file (its default ``auto``)
 PAPER_METHODS = ("rk4", "dp8", "rodas4")
-SCAN_METHODS = (*PAPER_METHODS, *(m for m in MODEL_METHODS if m not in PAPER_METHODS))
+SCAN_METHODS = (*PAPER_METHODS, *(m for m in ENGINE_ADAPTIVE if m not in PAPER_METHODS))
 #: defaults of the paper's model's run options (with --model they must not be given)
 PAPER_DEFAULTS = {"dz": -0.002e-6, "periods": 40.0}
 #: the most points a scan runs without --force: 256^3, the README's estimate of about 2 h on 100 workers
@@ -72,13 +72,13 @@ def _axes_given(args) -> None:
 
 
 def _model_spec(args):
-    from granfric.cli.model_simulate import check_model_method
+    from granfric.cli.common import check_method
     from granfric.scan.grid import ScanSpec, parse_axis
     for opt, given in (("--dz", args.dz is not None), ("--periods", args.periods is not None),
                        ("--quasistatic", args.quasistatic)):
         if given:
             raise UsageError(f"{opt} applies to the paper's model only; with --model use --t-end and --rtol")
-    method = check_model_method(args.method)
+    method = check_method(args.method)
     _axes_given(args)
     model, p = model_params_from_args(args)
     axes = tuple(parse_axis(a, model) for a in args.axes)
@@ -174,7 +174,7 @@ def _add_run(sub) -> None:
     r.add_argument("--store", required=True, metavar="PATH", help="Zarr store (created, or continued)")
     r.add_argument("--method", choices=SCAN_METHODS, default=None,
                    help="rk4 (default) at each point's step, or dp8 / rodas4 at --rtol; with --model one of "
-                        f"{', '.join(MODEL_METHODS)} (default auto: an implicit method where the spectrum at "
+                        f"{', '.join(ENGINE_ADAPTIVE)} (default auto: an implicit method where the spectrum at "
                         "steady sliding is stiff, else dp8)")
     r.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance of dp8 / rodas4 (default 1e-8)")
     r.add_argument("--dz", type=float, default=None, metavar="DZ",

@@ -201,11 +201,11 @@ def _is_model_scene(result) -> bool:
 
 def _model_scene_files(result, args) -> list:
     """``--plot`` and ``--csv`` of a scene of a model file: the run's state columns, v and spring force."""
-    from granfric.cli.model_simulate import model_run_csv, model_run_plot
+    from granfric.cli.preset_run import run_csv, run_plot
 
     run = result.runs[0].result
-    files = [(args.plot, model_run_plot(run, args.plot))] if args.plot else []
-    return files + ([(args.csv, model_run_csv(run))] if args.csv else [])
+    files = [(args.plot, run_plot(run, args.plot))] if args.plot else []
+    return files + ([(args.csv, run_csv(run))] if args.csv else [])
 
 
 def _check_model_simulate(args) -> None:
@@ -238,11 +238,11 @@ def _check_scene_options(args) -> None:
 def _simulate(args) -> int:
     check_output_paths(plot=args.plot, csv=args.csv)
     if args.model:
-        from granfric.cli.model_simulate import simulate_model_command
+        from granfric.cli.preset_run import run_preset
 
         _check_model_simulate(args)
         args.preset = args.scene
-        return simulate_model_command(args)
+        return run_preset(args)
     _check_scene_options(args)
     from granfric.scenes.scene import SceneError, load_scene, run_scene
     from granfric.simulation.integrate import IntegrationError

@@ -8,7 +8,7 @@ or approach, and tell steady, periodic, quasi-periodic and chaotic motion apart.
 
 Method (Benettin, Galgani, Giorgilli & Strelcyn 1980; Shimada & Nagashima
 1979).  After settling onto the attractor with
-:func:`~granfric.simulation.model_run.simulate_model` for ``t_settle``, the
+:func:`~granfric.simulation.integrate.simulate` for ``t_settle``, the
 state transition matrix of the hybrid flow over successive intervals of
 length :math:`\tau`,
 
@@ -42,7 +42,7 @@ jump zeroes the ``v`` row of ``Phi`` (a start at rest has
 still gives an orthonormal frame (its last column completes the others, no
 NaN), and the other exponents are those of the directions the stick does not
 collapse.  An interval that starts at rest starts in the stuck phase when
-``k s - F(0, q) <= 0``, as :func:`~granfric.simulation.model_run.simulate_model`
+``k s - F(0, q) <= 0``, as :func:`~granfric.simulation.integrate.simulate`
 decides its initial phase.
 
 Resolution: the entries of ``Phi`` carry absolute errors of about ``rtol``
@@ -83,7 +83,7 @@ from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.engine.sensitivity import model_sensitivity
 from granfric.simulation.engine_run import default_atol, resolve_method
-from granfric.simulation.model_run import simulate_model
+from granfric.simulation.integrate import simulate
 from granfric.simulation.result import IntegrationError
 
 __all__ = ["BATCHES", "MIN_INTERVALS", "RESOLUTION", "LyapunovExponents", "initial_frame", "lyapunov_exponents"]
@@ -203,7 +203,7 @@ def _end_state(t: np.ndarray, y: np.ndarray, stuck: np.ndarray, t_end: float) ->
 
 def _settle(model: Model, p: ModelParams, t_settle: float, y0, method: str, rtol: float) -> np.ndarray:
     """The state after ``t_settle``."""
-    r = simulate_model(model, p, t_settle, y0=y0, method=method, rtol=rtol)
+    r = simulate(p, t_settle, y0="steady" if y0 is None else y0, method=method, rtol=rtol)
     return _end_state(r.t, r.y, r.stuck, t_settle)
 
 
@@ -291,7 +291,7 @@ def lyapunov_exponents(model: Model, p: ModelParams, *, t_settle: float, t_total
         Re-orthonormalisation interval (s), at most ``(t_total - t_settle)/MIN_INTERVALS``; short enough that
         the ``n``-th stretch per interval stays above the resolution (:attr:`LyapunovExponents.resolved`).
     y0 : array_like, optional
-        Initial state of the settling run (as for :func:`~granfric.simulation.model_run.simulate_model`;
+        Initial state of the settling run (as for :func:`~granfric.simulation.integrate.simulate`;
         default perturbed steady sliding).
     method : str
         The engine's stepper, ``"auto"`` resolved once at steady sliding.
@@ -309,7 +309,7 @@ def lyapunov_exponents(model: Model, p: ModelParams, *, t_settle: float, t_total
     ParameterError
         A bad argument (named, with its allowed range).
     IntegrationError, CannotStickError
-        As for :func:`~granfric.simulation.model_run.simulate_model`.
+        As for :func:`~granfric.simulation.integrate.simulate`.
 
     References
     ----------

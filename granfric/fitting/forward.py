@@ -3,7 +3,7 @@
 The experimentalist's units at the interface (the *lab* units): friction mu
 (dimensionless), stiffness ``k`` in 1/um (mu per um of load-point
 displacement), lengths in um, velocities in um/s.  Inside, the model runs in
-SI (:func:`~granfric.simulation.model_run.simulate_model`, the compiled engine) with a normal force
+SI (:func:`~granfric.simulation.integrate.simulate`, the compiled engine) with a normal force
 ``sigma = 1 N``, so that forces are friction coefficients: ``k_SI = k_lab 1e6
 N/m``, and the observable is ``mu(t) = k s(t) / sigma`` at the data's sample
 times (each a sub-step of the compiled method).
@@ -26,7 +26,7 @@ from granfric.fitting.steps import Segments
 from granfric.model.params import ParameterError
 from granfric.model.spec import Model, ModelParams, Parameter
 from granfric.simulation.drive import Drive
-from granfric.simulation.model_run import simulate_model
+from granfric.simulation.integrate import simulate
 
 __all__ = ["MASS", "PER_STEP", "RTOL", "SIGMA", "Experiment", "LabParameter"]
 
@@ -163,8 +163,8 @@ class Experiment:
             A bad value (ParameterError) or a run that failed (IntegrationError, CannotStickError).
         """
         p = self.si_values(lab, mass)
-        run = simulate_model(self.model, p, float(self.t[-1]), perturbation=0.0, drive=self.drive(),
-                             method=self.method, rtol=self.rtol, t_eval=self.t)
+        run = simulate(p, float(self.t[-1]), y0="steady", perturbation=0.0, drive=self.drive(),
+                       method=self.method, rtol=self.rtol, t_eval=self.t)
         sigma = p["sigma"] if "sigma" in self.model.parameter_names else SIGMA
         return p["k"] * run.column("s") / sigma + self._additive(lab)
 

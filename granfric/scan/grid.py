@@ -195,7 +195,7 @@ class ScanSpec:
         The preset ``params`` came from (recorded, with the overrides in ``params``).
     method, rtol : str, float
         Batch method (``rk4``, ``dp8``, ``rodas4``) and the adaptive methods' tolerance; with
-        ``model`` a method of :func:`~granfric.simulation.model_run.simulate_model` (``auto``,
+        ``model`` a method of :func:`~granfric.simulation.integrate.simulate` (``auto``,
         ``dp8``, ``rodas4``; default ``auto``).
     dz : tuple of float
         Perturbation(s) of z at the fixed point (m), :func:`granfric.scenes.phase_plan.perturbed_dz`.

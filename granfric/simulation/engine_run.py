@@ -390,8 +390,9 @@ def default_atol(model: Model, p: ModelParams, y_ss: np.ndarray, rtol: float) ->
 
 
 def check_run_args(t_end, rtol, n_out, max_step, max_steps) -> float:
-    """``t_end`` as a float, after checking the arguments of a run (as :func:`simulate_model` takes them);
-    :class:`ParameterError` naming the first bad one and its allowed range."""
+    """``t_end`` as a float, after checking the arguments of a run (as
+    :func:`~granfric.simulation.integrate.simulate` takes them); :class:`ParameterError` naming the first bad
+    one and its allowed range."""
     t_end = float(t_end)
     if not (math.isfinite(t_end) and t_end > 0):
         raise ParameterError(f"t_end = {t_end!r} s: the duration must be finite and > 0")
@@ -635,8 +636,9 @@ def _check_quasistatic(s: RunSetup, r: driver.HybridRun) -> None:
 
 @dataclass(frozen=True, eq=False)
 class RunSetup:
-    """What a run of the hybrid driver needs, checked (:func:`prepare_run`), shared by :func:`simulate_model`
-    and :func:`granfric.simulation.engine.sensitivity.model_sensitivity`.
+    """What a run of the hybrid driver needs, checked (:func:`prepare_run`), shared by
+    :func:`~granfric.simulation.integrate.simulate` and
+    :func:`granfric.simulation.engine.sensitivity.model_sensitivity`.
 
     Attributes
     ----------
@@ -686,8 +688,8 @@ class RunSetup:
 
 def prepare_run(model: Model, p: ModelParams, *, y0, perturbation: float, method: str, rtol: float, atol,
                 drive: Drive | None, inertia: bool = True, stick: bool = True) -> RunSetup:
-    """The checked setup of a run (the arguments as for :func:`simulate_model`; ``rtol`` checked by the caller;
-    ``method`` also a fixed-step one, :data:`~granfric.simulation.engine.driver.FIXED_STEPPERS`).
+    """The checked setup of a run (the arguments as for :func:`~granfric.simulation.integrate.simulate`; ``rtol``
+    checked by the caller; ``method`` also a fixed-step one, :data:`~granfric.simulation.engine.driver.FIXED_STEPPERS`).
 
     ``inertia=False``: the quasi-static system (m = 0), on the functions of the reduction
     :func:`~granfric.model.quasistatic.quasistatic`, the initial v from the force balance

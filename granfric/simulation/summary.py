@@ -377,7 +377,7 @@ def model_window(run: SimResult, sigma: float, v_noise: float = 0.0, transient: 
 
 def run_verdict(run: SimResult, transient: float = 0.5):
     """:func:`~granfric.simulation.regime.decide` on the :func:`model_window` of a run of any model (a
-    :func:`~granfric.simulation.model_run.simulate_model` run, e.g. of a model scene) after
+    :func:`~granfric.simulation.integrate.simulate` run, e.g. of a model scene) after
     ``transient * t_end``; ``sigma`` and the round-off velocity from the Jacobian at steady sliding."""
     from granfric.analysis.hopf import jacobian_at, steady_values
     y_ss, _route = steady_values(run.params)

@@ -22,7 +22,7 @@ from granfric.model.catalog import load_model
 from granfric.model.errors import GranfricError
 from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine_run import default_atol
-from granfric.simulation.model_run import simulate_model
+from granfric.simulation.integrate import simulate
 
 
 def _plane_condition(vec: np.ndarray, scale: np.ndarray) -> float:
@@ -62,7 +62,7 @@ def _mean_divergence(model, p, orbit) -> float:
     """(1/T) * integral of trace J along one period (Simpson on 4001 samples of a plain run)."""
     from scipy.integrate import simpson
 
-    run = simulate_model(model, p, orbit.period, y0=orbit.y0, rtol=1e-11, n_out=4001)
+    run = simulate(p, orbit.period, y0=orbit.y0, rtol=1e-11, n_out=4001)
     cf, par = compiled_field(model), compiled_field(model).pack(p)
     J = np.empty((cf.n, cf.n))
     tr = []

@@ -227,7 +227,7 @@ def test_an_axis_that_is_not_a_parameter_is_refused_naming_the_models_parameters
 
 
 @pytest.mark.parametrize("extra, fragment", [
-    (["--method", "rk4"], "--method rk4 runs the paper's model only"),
+    (["--method", "rk4"], "--method rk4: not a method of this command; use one of auto, dp8, rodas4, radau5"),
     (["--dz=-1e-7"], "--dz applies to the paper's model only"),
     (["--periods", "10"], "--periods applies to the paper's model only"),
     (["--quasistatic"], "--quasistatic applies to the paper's model only"),

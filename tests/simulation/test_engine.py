@@ -14,7 +14,7 @@ from granfric.analysis.hopf import steady_values
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.simulation.drive import Drive
 from granfric.simulation.engine_run import default_atol
-from granfric.simulation.model_run import simulate_model
+from granfric.simulation.integrate import simulate
 
 #: the reference's tolerance
 REF_RTOL = 1e-12
@@ -32,7 +32,7 @@ def _scale(model, p):
 def test_a_four_dimensional_law_sticks_and_releases_at_the_reference_times(rtol):
     model = model_from_toml(MEMORY)
     p = model.values("dry")
-    run = simulate_model(model, p, 6.0, y0=(0.0, 0.0, 0.0, 0.0), rtol=rtol)
+    run = simulate(p, 6.0, y0=(0.0, 0.0, 0.0, 0.0), rtol=rtol)
     ref = model_reference(model, p, (0.0, 0.0, 0.0, 0.0), 6.0, rtol=REF_RTOL, atol=REF_RTOL * _scale(model, p))
     assert [e.kind for e in run.events] == [k for _, k in ref.transitions] and len(run.events) >= 6
     t, t_ref = np.array([e.t for e in run.events]), np.array([t for t, _ in ref.transitions])
@@ -52,7 +52,7 @@ def test_rate_state_velocity_step_and_hold_follow_the_reference(ageing_stiff, pr
     """A velocity step 1 -> 10 um/s at t = 20 s, and a hold (drive stopped, the spring relaxes by creep)."""
     model, p, y_ss = ageing_stiff
     drive = Drive(segments=((0.0, 1e-6), (20.0, 1e-5))) if protocol == "velocity step" else Drive(hold_from=20.0)
-    run = simulate_model(model, p, 60.0, y0=y_ss, rtol=rtol, drive=drive, n_out=61)
+    run = simulate(p, 60.0, y0=y_ss, rtol=rtol, drive=drive, n_out=61)
     assert run.method == ("radau5" if rtol <= 1e-7 else "rodas4")      # auto: stiff (spectrum beyond STIFF_SPREAD)
     sc = _scale(model, p)
     ref = model_reference(model, p, y_ss, 60.0, segments=drive.segments, hold_from=drive.hold_from,
@@ -73,7 +73,7 @@ def test_a_law_that_sticks_is_held_at_rest():
     """lzh dry, held from t = 3 s (inside a slip or a stick): v = 0 and s constant from then on, z relaxes."""
     model = load_model("lzh")
     p = model.values("dry")
-    run = simulate_model(model, p, 6.0, y0=(0.0, 0.0, 0.0), rtol=1e-10, drive=Drive(hold_from=3.0), n_out=61)
+    run = simulate(p, 6.0, y0=(0.0, 0.0, 0.0), rtol=1e-10, drive=Drive(hold_from=3.0), n_out=61)
     ref = model_reference(model, p, (0.0, 0.0, 0.0), 6.0, hold_from=3.0, rtol=REF_RTOL,
                           atol=REF_RTOL * _scale(model, p))
     held = run.t > 3.0
@@ -85,12 +85,12 @@ def test_a_law_that_sticks_is_held_at_rest():
 
 
 def test_one_method_list_for_model_files():
-    """The parser of scenes, the command line and simulate_model accept the same methods: the engine's steppers
+    """The parser of scenes, the command line and simulate accept the same methods: the engine's steppers
     (one list, methods.ENGINE_ADAPTIVE; the driver's table of adaptive steppers is the same names)."""
-    from granfric.cli.model_simulate import MODEL_METHODS as CLI_METHODS
     from granfric.scenes.parse import MODEL_METHODS as SCENE_METHODS
     from granfric.simulation.engine.driver import STEPPERS
     from granfric.simulation.engine_run import METHODS
+    from granfric.simulation.methods import ENGINE_ADAPTIVE as CLI_METHODS
 
     assert METHODS == ("auto", *STEPPERS) == SCENE_METHODS == CLI_METHODS
 
@@ -108,7 +108,7 @@ def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
     y0 = np.array(steady_values(p)[0], dtype=float)
     y0[0] *= 1.001
     rtol = 1e-10
-    run = simulate_model(model, p, 500.0, y0=y0, rtol=rtol)
+    run = simulate(p, 500.0, y0=y0, rtol=rtol)
     peaks = run.extrema.of("v max")
     ys, subs = model.state_symbols(True), p.subs()
     field = sp.Matrix([sp.sympify(f).subs(subs) for f in model.field(True)])
@@ -144,7 +144,7 @@ def test_located_extrema_of_every_state_variable_agree_with_scipy(name):
     y0 = np.array(steady_values(p)[0], dtype=float)
     y0[0] *= 1.001
     rtol = 1e-10
-    run = simulate_model(model, p, 500.0, y0=y0, rtol=rtol)
+    run = simulate(p, 500.0, y0=y0, rtol=rtol)
     ys, subs = model.state_symbols(True), p.subs()
     field = sp.Matrix([sp.sympify(f).subs(subs) for f in model.field(True)])
     f, J = sp.lambdify([ys], list(field)), sp.lambdify([ys], field.jacobian(list(ys)).tolist())
@@ -179,10 +179,10 @@ def test_a_run_that_fills_its_buffers_is_repeated_with_larger_ones_and_returns_t
 
     model = load_model("lzh")
     p = model.values("dry")
-    want = simulate_model(model, p, 20.0, y0=(0.0, 0.0, 0.0), rtol=1e-6, method="dp8")
+    want = simulate(p, 20.0, y0=(0.0, 0.0, 0.0), rtol=1e-6, method="dp8")
     monkeypatch.setattr(driver, "OUTPUT_BUFFER", 64)
     monkeypatch.setattr(driver, "EVENT_BUFFER", 4)
-    got = simulate_model(model, p, 20.0, y0=(0.0, 0.0, 0.0), rtol=1e-6, method="dp8")
+    got = simulate(p, 20.0, y0=(0.0, 0.0, 0.0), rtol=1e-6, method="dp8")
     assert got.t.size == want.t.size > 64 and len(got.events) == len(want.events) > 4
     assert np.array_equal(got.y, want.y) and np.array_equal(got.t, want.t)
     assert [(e.t, e.kind) for e in got.events] == [(e.t, e.kind) for e in want.events]
@@ -201,13 +201,13 @@ def test_the_last_sample_is_at_t_end_exactly_with_and_without_a_grid():
     found = [0.00016819025714447715, 0.00019503925754556155, 3.3752813208560285e-06]
     run = model_sensitivity(model, p, 0.4760194314362198, params=(), y0=found, t_eval=[0.0, 0.4760194314362198])
     assert run.t.tolist() == [0.0, 0.4760194314362198]
-    base = simulate_model(model, p, 20.0, y0=(0.0, 0.0, 0.0), rtol=1e-8)
+    base = simulate(p, 20.0, y0=(0.0, 0.0, 0.0), rtol=1e-8)
     rng = np.random.default_rng(1)
     for j in rng.integers(base.t.size, size=60):
         y = base.y[j].copy()
         y[1] = 0.0 if base.stuck[j] else y[1]
         t_end = float(rng.uniform(1e-3, 0.5))
-        grid = simulate_model(model, p, t_end, y0=y, rtol=1e-8, t_eval=[0.0, t_end])
-        free = simulate_model(model, p, t_end, y0=y, rtol=1e-8)
+        grid = simulate(p, t_end, y0=y, rtol=1e-8, t_eval=[0.0, t_end])
+        free = simulate(p, t_end, y0=y, rtol=1e-8)
         sens = model_sensitivity(model, p, t_end, params=(), y0=y, rtol=1e-8, t_eval=[0.0, t_end])
         assert grid.t.tolist() == [0.0, t_end] and sens.t.tolist() == [0.0, t_end] and free.t[-1] == t_end

@@ -26,7 +26,7 @@ from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine.pointers import vec_ptr
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, FIELD_SIG, JACOBIAN_SIG, N_COUNTS
 from granfric.simulation.engine_run import default_atol
-from granfric.simulation.model_run import simulate_model
+from granfric.simulation.integrate import simulate
 
 EPS = np.finfo(float).eps
 #: largest error of one exact step, in units of eps max(1, h |A|_1) max(|y0|, |y(h)|) (the exponential's
@@ -190,7 +190,7 @@ def _lzh_coupled_case():
 
 @pytest.mark.parametrize("case", [_lzh_case, _lzh_coupled_case], ids=["lzh", "lzh-coupled"])
 def test_a_stuck_phase_is_the_analytic_solution_and_releases_at_its_root(case):
-    model, p, (s0, z0), solution, t_end = case()
+    _model, p, (s0, z0), solution, t_end = case()
     k, F_d, beta, R, z_m = (p[n] for n in ("k", "F_d", "beta", "R", "z_m"))
 
     def release(t):
@@ -198,7 +198,7 @@ def test_a_stuck_phase_is_the_analytic_solution_and_releases_at_its_root(case):
         return k * s - (F_d - beta * (z - z_m) / R)
     assert release(0.0) < 0.0 < release(t_end)
     t_root = brentq(release, 0.0, t_end, xtol=1e-300, rtol=4 * EPS, maxiter=200)
-    runs = [simulate_model(model, p, t_end, y0=(s0, 0.0, z0), rtol=1e-10, method=m, n_out=1201)
+    runs = [simulate(p, t_end, y0=(s0, 0.0, z0), rtol=1e-10, method=m, n_out=1201)
             for m in ("dp8", "rodas4")]
     for run in runs:
         first = run.events[0]
@@ -236,7 +236,7 @@ def references():
 def test_whole_runs_stick_and_slip_at_the_reference_times(references, name, method, rtol):
     """6 s of the dry preset from rest: lzh's stuck phases in closed form, the other law's by the method."""
     model, p, ref = references[name]
-    run = simulate_model(model, p, 6.0, y0=(0.0, 0.0, 0.0), rtol=rtol, method=method, n_out=61)
+    run = simulate(p, 6.0, y0=(0.0, 0.0, 0.0), rtol=rtol, method=method, n_out=61)
     assert [e.kind for e in run.events] == [k for _, k in ref.transitions] and len(run.events) >= 6
     t, t_ref = np.array([e.t for e in run.events]), np.array([t for t, _ in ref.transitions])
     assert np.max(np.abs(t - t_ref) / t_ref) <= EVENT_TOLS * rtol

@@ -1,6 +1,6 @@
 """Sensitivities of model runs (granfric.simulation.engine.sensitivity) against independent routes.
 
-Each sensitivity is compared with central finite differences of ``simulate_model`` (step
+Each sensitivity is compared with central finite differences of ``simulate`` (step
 ``rtol^(1/3)`` relative, where truncation ``h^2`` and the runs' noise ``rtol/h`` balance), or with
 the run of another stepper; errors are relative to the largest entry of the column compared, so
 ``rtol^(2/3)`` (2e-7 at rtol 1e-10) is the level finite differences can show.
@@ -38,7 +38,7 @@ def _fd_params(model, p, names, t_end, y0, method, rtol=RTOL, drive=None, scale=
     cols = []
     for name in names:
         h = scale * H_REL * abs(p[name])
-        runs = [gf.simulate_model(model, p.replace(**{name: p[name] + sgn * h}), t_end, y0=y0, method=method,
+        runs = [gf.simulate(p.replace(**{name: p[name] + sgn * h}), t_end, y0=y0, method=method,
                                   rtol=rtol, drive=drive).y[-1] for sgn in (1, -1)]
         cols.append((runs[0] - runs[1]) / (2 * h))
     return np.array(cols).T
@@ -54,7 +54,7 @@ def _fd_state(model, p, t_end, y0, method, rtol=RTOL, scale=1.0):
         for sgn in (1, -1):
             y = y0.copy()
             y[j] += sgn * h
-            ends.append(gf.simulate_model(model, p, t_end, y0=y, method=method, rtol=rtol).y[-1])
+            ends.append(gf.simulate(p, t_end, y0=y, method=method, rtol=rtol).y[-1])
         out[:, j] = (ends[0] - ends[1]) / (2 * h)
     return out
 
@@ -179,7 +179,7 @@ def test_augmented_jacobians_against_sympy_and_differences(name, preset, names):
     par = cf.pack(p)
     n, N = cv.n, cv.size
     rng = np.random.default_rng(7)
-    run = gf.simulate_model(m, p, 2.0, rtol=1e-8)
+    run = gf.simulate(p, 2.0, rtol=1e-8, y0="steady")
     y = run.y[len(run.t) // 2] * (1 + 0.1 * rng.standard_normal(n))
     y[1] = abs(y[1]) if y[1] != 0 else 1e-3
     # Phi and S at their natural scales y_i/y_j and y_i/p_j, so each row's terms are alike and the differences'
@@ -222,7 +222,7 @@ def test_augmented_jacobians_against_sympy_and_differences(name, preset, names):
 def _natural_augmented(m, p, names, rng):
     """A random augmented state of ``m`` near its run, ``Phi`` and ``S`` at their natural scales."""
     n = len(m.state_symbols(True))
-    run = gf.simulate_model(m, p, 2.0, rtol=1e-8)
+    run = gf.simulate(p, 2.0, rtol=1e-8, y0="steady")
     y = run.y[rng.integers(len(run.t) // 2, len(run.t))]
     sc, ps = np.abs(y), np.array([abs(p[q]) for q in names])
     return np.concatenate([y, (rng.standard_normal((n, n)) * sc[:, None] / sc[None, :]).ravel(),

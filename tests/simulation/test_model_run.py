@@ -1,4 +1,4 @@
-"""Direct integration of any model file (:func:`granfric.simulation.model_run.simulate_model`).
+"""Direct integration of any model file (:func:`granfric.simulate`).
 
 Expected values come from other routes: the built-in integrator of the LZH
 form (``granfric.simulate``), the linear stability analysis of the model
@@ -18,7 +18,6 @@ from granfric.analysis.stability import stability_point
 from granfric.model.catalog import load_model, model_from_toml
 from granfric.model.params import ParameterError
 from granfric.simulation.engine_run import CannotStickError, default_atol
-from granfric.simulation.model_run import simulate_model
 from granfric.simulation.result import IntegrationError
 from granfric.simulation.summary import run_summary
 
@@ -53,7 +52,7 @@ def _slips_builtin(res) -> np.ndarray:
 def f2_pair():
     """The f2 run by the model file ``lzh`` and by the built-in integrator, both DOP853 at rtol 1e-12."""
     lzh = load_model("lzh")
-    run = simulate_model(lzh, lzh.values("dry"), F2_T_END, y0=(0.0, 0.0, 0.0), rtol=RT_RTOL)
+    run = simulate(lzh.values("dry"), F2_T_END, y0=(0.0, 0.0, 0.0), rtol=RT_RTOL)
     ref = simulate(preset("dry"), F2_T_END, method="dop853", rtol=RT_RTOL)
     return run, ref
 
@@ -80,7 +79,7 @@ def test_lzh_file_reproduces_the_builtin_stick_times(f2_pair):
 def test_lzh_coupled_file_reproduces_the_builtin_relax_run():
     model = load_model("lzh-coupled")
     t_end = 0.5
-    run = simulate_model(model, model.values("relax"), t_end, y0=(0.0, 0.0, 0.0), rtol=1e-11, n_out=4)
+    run = simulate(model.values("relax"), t_end, y0=(0.0, 0.0, 0.0), rtol=1e-11, n_out=4)
     ref = simulate(preset("relax"), t_end, method="dop853", rtol=1e-11, n_out=4)
     assert run.event_times("slip") == pytest.approx(_slips_builtin(ref), rel=1e-9)
     scale = default_atol(model, run.params, steady_values(run.params)[0], 1.0)
@@ -149,9 +148,9 @@ def _v_swing(run, t0: float, t1: float) -> float:
 
 @pytest.mark.parametrize("factor, grows", [(0.9, True), (1.1, False)])
 def test_ageing_law_grows_below_k_star_and_decays_above(ageing, factor, grows):
-    model, p, k_star = ageing
+    _model, p, k_star = ageing
     assert k_star == pytest.approx(500.00005, rel=1e-12)   # sigma (b - a)/Dc (1 + m V^2/(sigma a Dc))
-    run = simulate_model(model, p.replace(k=factor * k_star), 400.0, rtol=1e-8, method="rodas4")
+    run = simulate(p.replace(k=factor * k_star), 400.0, rtol=1e-8, method="rodas4", y0="steady")
     early, late = _v_swing(run, 0.0, 100.0), _v_swing(run, 300.0, 400.0)
     assert (late > 1.5 * early) if grows else (late < early / 1.5)
     assert not run.can_stick and not run.events
@@ -168,7 +167,7 @@ def test_hopf_frequency_of_the_two_state_law():
     y_ss, _ = steady_values(q)
     y0 = y_ss + 1e-4 * q["V"] * (vec[:, i] / vec[1, i]).real    # on the Hopf mode, v swings by 1e-4 V
     T = 2 * math.pi / omega
-    run = simulate_model(model, q, 6 * T, y0=y0, rtol=1e-10, method="rodas4", n_out=20001)
+    run = simulate(q, 6 * T, y0=y0, rtol=1e-10, method="rodas4", n_out=20001)
     summ = run_summary(run)
     assert run.y.shape[1] == 4 and summ.period_from == "v_crossings" and summ.n_periods >= 4
     assert summ.period == pytest.approx(T, rel=1e-3)      # measured: 6e-6 relative
@@ -179,7 +178,7 @@ def test_a_law_that_cannot_stick_stops_at_v_zero_naming_the_time():
     assert not model.can_stick
     stop = r"^t = [0-9.e+-]+ s: .*cannot stick.*not finite"
     with pytest.raises(CannotStickError, match=stop):
-        simulate_model(model, model.values("a"), 1.0, perturbation=-0.01)
+        simulate(model.values("a"), 1.0, perturbation=-0.01, y0="steady", rtol=1e-10)
     with pytest.raises(CannotStickError, match=stop):              # simulate's route: the same error
         simulate(model.values("a"), 1.0, perturbation=-0.01, method="dp8")
 
@@ -189,14 +188,14 @@ def test_a_law_that_cannot_stick_refuses_a_start_at_rest():
     p = model.values("lab")
     y_ss, _ = steady_values(p)
     with pytest.raises(ParameterError, match="cannot stick"):
-        simulate_model(model, p, 1.0, y0=(y_ss[0], 0.0, y_ss[2]))
+        simulate(p, 1.0, y0=(y_ss[0], 0.0, y_ss[2]), rtol=1e-10)
 
 
 # --------------------------------------------------------------------------- an invented law that sticks
 def test_invented_two_state_law_sticks_and_releases():
     model = model_from_toml(MEMORY)
     assert model.can_stick
-    run = simulate_model(model, model.values("dry"), 6.0, y0=(0.0, 0.0, 0.0, 0.0), rtol=1e-10)
+    run = simulate(model.values("dry"), 6.0, y0=(0.0, 0.0, 0.0, 0.0), rtol=1e-10)
     assert len(run.event_times("stick")) >= 3 and len(run.event_times("slip")) >= 3
     _check_residuals(run)
     w = run.column("w")
@@ -206,7 +205,7 @@ def test_invented_two_state_law_sticks_and_releases():
 
 def test_invented_law_without_its_coupling_is_lzh(f2_pair):
     model = model_from_toml(MEMORY)
-    run = simulate_model(model, model.values("dry", c=0.0), F2_T_END, y0=(0.0, 0.0, 0.0, 0.0), rtol=RT_RTOL)
+    run = simulate(model.values("dry", c=0.0), F2_T_END, y0=(0.0, 0.0, 0.0, 0.0), rtol=RT_RTOL)
     _, ref = f2_pair
     assert np.diff(run.event_times("slip")) == pytest.approx(np.diff(_slips_builtin(ref)), rel=1e-9)
 
@@ -217,10 +216,10 @@ def test_leaving_the_range_names_variable_bound_and_time():
     p = model.values("relax", A=1.0)      # z relaxes towards A k s, far above z_m once the spring is loaded
     with pytest.raises(IntegrationError, match=r"^z left the model's physical range: it crosses the upper bound "
                                                r"6e-06 m at t = [0-9.e+-]+ s"):
-        simulate_model(model, p, 100.0, y0=(0.0, 0.0, 0.0))
+        simulate(p, 100.0, y0=(0.0, 0.0, 0.0), rtol=1e-10)
     lzh = load_model("lzh")
     with pytest.raises(ParameterError, match=r"y0 z = 9e-06 m outside the physical range \[0, z_m = 8e-06\] m"):
-        simulate_model(lzh, lzh.values("dry"), 1.0, y0=(0.0, 1e-3, 9e-6))
+        simulate(lzh.values("dry"), 1.0, y0=(0.0, 1e-3, 9e-6), rtol=1e-10)
 
 
 def test_a_massless_slider_runs_on_the_force_balance():
@@ -230,7 +229,7 @@ def test_a_massless_slider_runs_on_the_force_balance():
 
     model = load_model("lzh")
     p = model.values("dry").replace(m=0.0)
-    run = simulate_model(model, p, 2.0, rtol=1e-9)
+    run = simulate(p, 2.0, rtol=1e-9, y0="steady")
     assert not run.stats["inertia"]
     S = model.symbols
     F = sp.lambdify((S["v"], *[S[q] for q in model.state], *model.parameter_symbols), model.friction, "numpy")
@@ -244,11 +243,11 @@ def test_bad_arguments_are_named():
     model = load_model("lzh")
     p = model.values("dry")
     with pytest.raises(ParameterError, match="method"):
-        simulate_model(model, p, 1.0, method="euler")
+        simulate(p, 1.0, method="euler", y0="steady", rtol=1e-10)
     with pytest.raises(ParameterError, match="t_end"):
-        simulate_model(model, p, -1.0)
+        simulate(p, -1.0, y0="steady", rtol=1e-10)
     with pytest.raises(ParameterError, match="y0"):
-        simulate_model(model, p, 1.0, y0=(0.0, 0.0))
+        simulate(p, 1.0, y0=(0.0, 0.0), rtol=1e-10)
 
 
 # --------------------------------------------------------------------------- convergence
@@ -273,7 +272,7 @@ def test_error_is_proportional_to_rtol(method):
     rtols = np.array([1e-5, 1e-6, 1e-7, 1e-8, 1e-9])
     errs = []
     for rtol in rtols:
-        run = simulate_model(model, p, 0.5, rtol=float(rtol), n_out=6, method=method)
+        run = simulate(p, 0.5, rtol=float(rtol), n_out=6, method=method, y0="steady")
         errs.append(np.max(np.abs(run.y - ref_y) / (scale + np.abs(ref_y))))
     slope = np.polyfit(np.log(rtols), np.log(errs), 1)[0]
     lo, hi = SLOPES[method]

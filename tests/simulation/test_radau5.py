@@ -20,7 +20,7 @@ from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine.radau5 import FAILED_ERROR, radau5_step, work_shape
 from granfric.simulation.engine.rodas4 import rodas4_step
 from granfric.simulation.engine_run import default_atol
-from granfric.simulation.model_run import simulate_model
+from granfric.simulation.integrate import simulate
 
 #: a linear law: viscous friction c v and a state that decays on its own; the sliding system is linear
 LINEAR = """
@@ -80,11 +80,11 @@ def linear():
 
 
 def test_a_linear_stiff_model_follows_its_exact_solution_and_the_error_is_proportional_to_rtol(linear):
-    model, p, M, y0 = linear
+    _model, p, M, y0 = linear
     rtols = [1e-5, 1e-6, 1e-7, 1e-8, 1e-9]
     errs = []
     for rtol in rtols:
-        run = simulate_model(model, p, 10.0, y0=y0, rtol=rtol, method="radau5")
+        run = simulate(p, 10.0, y0=y0, rtol=rtol, method="radau5")
         exact = np.array([(sl.expm(M * t) @ np.append(y0, 1.0))[:3] for t in run.t])
         scaled = np.abs(run.y - exact) / (run.atol + rtol * np.abs(exact))
         assert scaled.max() <= LINEAR_TOLS
@@ -195,13 +195,13 @@ def test_the_stiff_ageing_cycle_has_the_reference_period(ageing_reference, rtol,
     cf = compiled_field(model)
     par, V = cf.pack(p), p["V"]
     t_ref = t_ref[t_ref >= 1500.0]
-    run = simulate_model(model, p, 2000.0, y0=y0, rtol=rtol, method="radau5")
+    run = simulate(p, 2000.0, y0=y0, rtol=rtol, method="radau5")
     tc = _upward_crossings(cf, par, V, run, radau5_step, rtol, 1500.0)
     assert tc.size == t_ref.size >= 2
     period, period_ref = np.diff(tc).mean(), np.diff(t_ref).mean()
     assert abs(period - period_ref) <= PERIOD_TOLS * rtol * period_ref
     assert np.max(np.abs(tc - t_ref) / t_ref) <= PERIOD_TOLS * rtol
-    other = simulate_model(model, p, 2000.0, y0=y0, rtol=rtol, method="rodas4")
+    other = simulate(p, 2000.0, y0=y0, rtol=rtol, method="rodas4")
     tr = _upward_crossings(cf, par, V, other, rodas4_step, rtol, 1500.0)
     with capsys.disabled():
         print(f"\nrtol {rtol:g}: radau5 {run.n_steps} steps, period error / (rtol P) "

@@ -23,7 +23,6 @@ from granfric.simulation.contract import RunSpec
 from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine_run import CannotStickError
 from granfric.simulation.methods import implementation
-from granfric.simulation.model_run import simulate_model
 from granfric.simulation.scipy_driver import model_problem
 
 RTOL = 1e-8
@@ -319,7 +318,7 @@ def test_a_law_that_cannot_stick_stops_where_v_reaches_0_with_the_engine(method)
     with pytest.raises(CannotStickError, match=stop) as got:
         simulate(p, 1.0, perturbation=-0.01, method=method, rtol=RTOL)
     with pytest.raises(CannotStickError, match=stop) as want:
-        simulate_model(model, p, 1.0, perturbation=-0.01, rtol=REF_RTOL, method="dp8")
+        simulate(p, 1.0, perturbation=-0.01, rtol=REF_RTOL, method="dp8", y0="steady")
     t_got, t_want = (float(re.match(stop, str(e.value)).group(1)) for e in (got, want))
     assert t_got == pytest.approx(t_want, rel=1e-4)
 

@@ -19,7 +19,7 @@ import pytest
 import sympy as sp
 from scipy.integrate import simpson
 
-from granfric import preset, simulate_model
+from granfric import preset, simulate
 from granfric.model.params import ParameterError
 from granfric.simulation.engine import sensitivity as engine_sensitivity
 from granfric.simulation.engine.sensitivity import model_sensitivity
@@ -47,7 +47,7 @@ def _run(p, y0, t_end, params=(), **kw):
 
 
 def _final(p, y0, t_end, method="dp8", rtol=RTOL_FD):
-    r = simulate_model(p.model, p, t_end, y0=tuple(float(x) for x in y0), method=method, rtol=rtol)
+    r = simulate(p, t_end, y0=tuple(float(x) for x in y0), method=method, rtol=rtol)
     return r.y[-1], [e.kind for e in r.events]
 
 

@@ -94,15 +94,15 @@ STEPPERS = {
     "rodas4": Stepper("rodas4", "granfric.simulation.engine.rodas4", "rodas4_step", 3, True),
     "radau5": Stepper("radau5", "granfric.simulation.engine.radau5", "radau5_step", 3, True),
 }
-#: steppers :func:`run` takes by name that are not values of ``method=`` (model_run.METHODS lists STEPPERS):
+#: steppers :func:`run` takes by name that are not values of ``method=`` (engine_run.METHODS lists STEPPERS):
 #: the block steppers of an augmented state whose ``atol`` carries its structure (the block lower triangular
 #: linear algebra of :mod:`granfric.simulation.engine.rodas4`, "Augmented systems")
 INTERNAL_STEPPERS = {
     "rodas4-blocks": Stepper("rodas4-blocks", "granfric.simulation.engine.rodas4", "rodas4_block_step", 3, True),
     "radau5-blocks": Stepper("radau5-blocks", "granfric.simulation.engine.radau5", "radau5_block_step", 3, True),
 }
-#: steppers of a fixed step ``dt`` (run and run_batch take them by name, with ``dt``; not values of
-#: model_run's ``method=``, which takes no step size)
+#: steppers of a fixed step ``dt`` (run and run_batch take them by name, with ``dt``; not among the adaptive
+#: methods of engine_run.METHODS)
 FIXED_STEPPERS = {
     "rk4": Stepper("rk4", "granfric.simulation.engine.rk4", "rk4_step", 4, False, fixed_step=True),
 }

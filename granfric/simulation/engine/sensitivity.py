@@ -3,8 +3,8 @@
 :func:`model_sensitivity` integrates the augmented state ``Y = (y, Phi, S)``
 of :mod:`granfric.simulation.engine.variational` with the hybrid driver
 (the same phases, events, drive and stepper choice as
-:func:`~granfric.simulation.model_run.simulate_model`, whose setup it shares:
-:func:`~granfric.simulation.model_run.prepare_run`), the jump of ``Phi`` and
+:func:`~granfric.simulation.integrate.simulate`, whose setup it shares:
+:func:`~granfric.simulation.engine_run.prepare_run`), the jump of ``Phi`` and
 ``S`` applied at each stick, release and hold.  ``Phi(0) = I``, except at a
 start at rest (stuck or held, a model that can stick), where the slider is
 held at ``v = 0`` and ``Phi(0) = I - e_v e_v^T``; ``S(0) = 0``: the
@@ -121,7 +121,7 @@ def model_sensitivity(model: Model, p: ModelParams, t_end: float, *, params=None
                       perturbation: float = PERTURBATION, method: str = "auto", rtol: float = 1e-10, atol=None,
                       t_eval=None, drive: Drive | None = None, max_step: float = math.inf,
                       max_steps: int = 10_000_000) -> ModelSensitivity:
-    """The run of ``model`` at ``p`` (as :func:`~granfric.simulation.model_run.simulate_model`) with its
+    """The run of ``model`` at ``p`` (as :func:`~granfric.simulation.integrate.simulate`) with its
     sensitivities ``Phi = dy(t)/dy(0)`` and ``S = dy(t)/dp`` (see the module docstring).
 
     Parameters
@@ -134,7 +134,7 @@ def model_sensitivity(model: Model, p: ModelParams, t_end: float, *, params=None
         The parameters ``p_j`` (names of ``model.parameter_names``, possibly none); default the friction
         law's own (every name but ``m``, ``k``, ``V``).
     y0, perturbation, method, rtol, drive, max_step, max_steps
-        As for :func:`~granfric.simulation.model_run.simulate_model`.
+        As for :func:`~granfric.simulation.integrate.simulate`.
     atol : float or array_like, optional
         Per column of ``y``; those of ``Phi`` and ``S`` follow (module docstring).
     t_eval : array_like, optional
@@ -149,7 +149,7 @@ def model_sensitivity(model: Model, p: ModelParams, t_end: float, *, params=None
     ParameterError
         A bad argument, an unknown parameter name, or ``"V"`` with a drive that is not constant.
     IntegrationError, CannotStickError
-        As for :func:`~granfric.simulation.model_run.simulate_model`.
+        As for :func:`~granfric.simulation.integrate.simulate`.
     """
     names = sensitivity_parameters(model, tuple(n for n in model.parameter_names if n not in ("m", "k", "V"))
                                    if params is None else params)

@@ -1,4 +1,5 @@
-"""``granfric simulate PRESET --model NAME_OR_PATH --t-end T``: direct integration of any model file.
+"""``granfric simulate PRESET --model NAME_OR_PATH --t-end T``: one run of a model file's preset, and the
+files of a run of any model (``--csv``, ``--plot``).
 
 JSON contract (one object, SI units, ``null`` where undefined): ``model``,
 ``preset``, ``params`` (the model's own parameters, then ``m``, ``k``, ``V``),
@@ -10,24 +11,10 @@ JSON contract (one object, SI units, ``null`` where undefined): ``model``,
 """
 from __future__ import annotations
 
-from granfric.cli.common import UsageError, dump_json, model_params_from_args, write_files
-from granfric.simulation.methods import ENGINE_ADAPTIVE, METHODS
+from granfric.cli.common import UsageError, check_method, dump_json, model_params_from_args, write_files
+from granfric.simulation.methods import METHODS
 
-__all__ = ["MODEL_METHODS", "check_model_method", "drive_from_args", "model_run_csv", "model_run_plot", "parse_steps",
-           "simulate_model_command"]
-
-#: --method values of the many runs of a model file (``phase --model``, ``scan``): the engine's adaptive steppers
-#: and the rule between them ("auto": :func:`granfric.simulation.engine_run.auto_choice`)
-MODEL_METHODS = ENGINE_ADAPTIVE
-
-
-def check_model_method(method: str | None, methods: tuple[str, ...] = MODEL_METHODS) -> str:
-    """``--method`` for a model file (default ``auto``), one of ``methods``, or a :class:`UsageError` listing them."""
-    method = method or "auto"
-    if method not in methods:
-        raise UsageError(f"--method {method} runs the paper's model only; for a model file use one of "
-                         f"{', '.join(methods)}")
-    return method
+__all__ = ["drive_from_args", "parse_steps", "run_csv", "run_plot", "run_preset"]
 
 
 def _summary(run, summary) -> dict:
@@ -44,13 +31,15 @@ def _summary(run, summary) -> dict:
             "transient": summary.transient}
 
 
-def model_run_csv(run) -> str:
+def run_csv(run) -> str:
+    """The CSV text of a run: ``t`` and every state column, with its unit in the header."""
     head = ",".join(["t"] + [f"{n} [{u}]" for n, u in zip(run.names, run.units)])
     rows = (",".join(f"{x:.17g}" for x in (t, *y)) for t, y in zip(run.t, run.y))
     return head + "\n" + "\n".join(rows) + "\n"
 
 
-def model_run_plot(run, path: str) -> bytes:
+def run_plot(run, path: str) -> bytes:
+    """The figure of a run (v and the spring force against t), as bytes in the format of ``path``'s suffix."""
     import io
 
     import matplotlib
@@ -96,7 +85,7 @@ def drive_from_args(args):
     return Drive(segments=segments, hold_from=args.hold_from)
 
 
-def simulate_model_command(args) -> int:
+def run_preset(args) -> int:
     """The ``--model`` branch of ``granfric simulate`` (the positional names one of the model's presets)."""
     from granfric.simulation.integrate import simulate
     from granfric.simulation.result import IntegrationError
@@ -104,7 +93,7 @@ def simulate_model_command(args) -> int:
 
     if args.t_end is None or not args.t_end > 0:
         raise UsageError("--model needs --t-end T (s, > 0): the duration of the run")
-    method = check_model_method(args.method, tuple(METHODS))      # one run: every method of simulate
+    method = check_method(args.method, tuple(METHODS))      # one run: every method of simulate
     drive = drive_from_args(args)
     model, p = model_params_from_args(args)
     if drive is not None and drive.segments:
@@ -114,9 +103,9 @@ def simulate_model_command(args) -> int:
         summary = run_summary(run, transient=args.transient * args.t_end)
     except (IntegrationError, ValueError) as exc:
         raise UsageError(str(exc)) from None
-    files: list[tuple[str, bytes | str]] = [(args.plot, model_run_plot(run, args.plot))] if args.plot else []
+    files: list[tuple[str, bytes | str]] = [(args.plot, run_plot(run, args.plot))] if args.plot else []
     if args.csv:
-        files.append((args.csv, model_run_csv(run)))
+        files.append((args.csv, run_csv(run)))
     out = {"model": model.name, "preset": args.preset, "params": dict(p), "method": run.method, "rtol": run.rtol,
            "stats": {"n_steps": run.n_steps, "n_rhs_evals": run.n_rhs, "n_jac_evals": run.n_jac,
                      "n_events": len(run.events)},
