@@ -52,7 +52,7 @@ def _timed_scan(spec: ScanSpec, store: Path, **kw) -> dict:
 
 
 def _dry_spec(n: int, chunk: int) -> ScanSpec:
-    return ScanSpec(params=preset("dry"), preset="dry", chunk=chunk,
+    return ScanSpec(params=preset("dry"), preset="dry", chunk=chunk, method="rk4",
                     axes=(parse_axis(f"k=30:3000:{n}:log"), parse_axis(f"V=1e-5:1e-2:{n}:log")))
 
 
@@ -116,7 +116,7 @@ def overhead(args, tmp: Path) -> dict:
     from granfric.scenes.phase import run_points
 
     def spec(chunk: int) -> ScanSpec:
-        return ScanSpec(params=preset("dry"), preset="dry", chunk=chunk, t_end=0.01,
+        return ScanSpec(params=preset("dry"), preset="dry", chunk=chunk, t_end=0.01, method="rk4",
                         axes=(parse_axis(f"k=30:3000:{args.n}:log"), parse_axis(f"V=1e-5:1e-2:{args.n}:log")))
 
     one, tiny = spec(args.n * args.n), spec(1)

@@ -1,32 +1,23 @@
 """``granfric scan run`` (an N-dimensional parameter scan into a Zarr store) and ``granfric scan plot``.
 
-``granfric scan run PRESET --model NAME_OR_PATH`` scans a model file: its axes are the
-model's parameters, each point a run of the compiled engine named by the model phase
-diagram's rule (``--method auto|dp8|rodas4``, ``--rtol``, ``--t-end``).
+``granfric scan run PRESET [--model NAME_OR_PATH]`` scans a model (default the paper's, with its presets):
+its axes are the model's parameters, each point a run of the compiled engine planned and named by the
+phase diagram's rule (``--method``, ``--rtol``, ``--dz``, ``--periods``, ``--t-end``, ``--quasistatic``).
 """
 from __future__ import annotations
 
 import json
 import math
 
-from granfric.cli.common import (
-    UsageError,
-    add_param_args,
-    check_output_paths,
-    dump_json,
-    model_params_from_args,
-    params_from_args,
-)
-from granfric.simulation.methods import ENGINE_ADAPTIVE
+from granfric.cli.common import UsageError, add_param_args, check_output_paths, dump_json, point_from_args
 
 __all__ = ["MAX_SCAN_POINTS", "register"]
 
-#: the batch methods of a scan (``granfric.simulation.batch.BATCH_METHODS``, not imported for --help), and the
-#: engine's for a model file (its default ``auto``)
-PAPER_METHODS = ("rk4", "dp8", "rodas4")
-SCAN_METHODS = (*PAPER_METHODS, *(m for m in ENGINE_ADAPTIVE if m not in PAPER_METHODS))
-#: defaults of the paper's model's run options (with --model they must not be given)
-PAPER_DEFAULTS = {"dz": -0.002e-6, "periods": 40.0}
+#: the methods of a scan: the batch rule per point (``auto``) and the batch methods
+#: (``granfric.simulation.batch.BATCH_METHODS``, not imported for --help)
+SCAN_METHODS = ("auto", "rk4", "dp8", "rodas4", "radau5")
+#: default run length of a point, in slowest time scales (``granfric.scan.grid.ScanSpec.periods``)
+DEFAULT_PERIODS = 40.0
 #: the most points a scan runs without --force: 256^3, the README's estimate of about 2 h on 100 workers
 MAX_SCAN_POINTS = 256**3
 
@@ -71,34 +62,20 @@ def _axes_given(args) -> None:
     _refuse_large(args.axes, args.force)
 
 
-def _model_spec(args):
-    from granfric.cli.common import check_method
-    from granfric.scan.grid import ScanSpec, parse_axis
-    for opt, given in (("--dz", args.dz is not None), ("--periods", args.periods is not None),
-                       ("--quasistatic", args.quasistatic)):
-        if given:
-            raise UsageError(f"{opt} applies to the paper's model only; with --model use --t-end and --rtol")
-    method = check_method(args.method)
-    _axes_given(args)
-    model, p = model_params_from_args(args)
-    axes = tuple(parse_axis(a, model) for a in args.axes)
-    return ScanSpec(params=p, model=model, preset=args.preset, axes=axes, method=method, rtol=float(args.rtol),
-                    t_end=args.t_end, chunk=args.chunk)
-
-
 def _spec(args):
     from granfric.scan.grid import ScanSpec, parse_axis
-    if args.model:
-        return _model_spec(args)
-    if args.method not in (None, *PAPER_METHODS):
-        raise UsageError(f"--method {args.method} runs model files only (--model); the paper's model: "
-                         f"{', '.join(PAPER_METHODS)}")
+    if args.t_end is not None and args.periods is not None:
+        raise UsageError("--t-end fixes the run length; --periods sets it from the slowest time scale: give one")
+    if args.method == "rk4" and args.rtol is not None:
+        raise UsageError("--rtol applies to the adaptive methods (--method auto, dp8, rodas4, radau5), not to rk4 "
+                         "(fixed steps)")
     _axes_given(args)
-    axes = tuple(parse_axis(a) for a in args.axes)
-    dz = PAPER_DEFAULTS["dz"] if args.dz is None else float(args.dz)
-    periods = PAPER_DEFAULTS["periods"] if args.periods is None else float(args.periods)
-    return ScanSpec(params=params_from_args(args), preset=args.preset, axes=axes, method=args.method or "rk4",
-                    rtol=float(args.rtol), dz=(dz,), periods=periods, t_end=args.t_end,
+    p = point_from_args(args)
+    axes = tuple(parse_axis(a, p.model) for a in args.axes)
+    return ScanSpec(params=p, preset=args.preset, axes=axes, method=args.method or "auto",
+                    rtol=1e-8 if args.rtol is None else float(args.rtol),
+                    dz=(None if args.dz is None else float(args.dz),),
+                    periods=DEFAULT_PERIODS if args.periods is None else float(args.periods), t_end=args.t_end,
                     inertia=False if args.quasistatic else None, chunk=args.chunk)
 
 
@@ -135,7 +112,7 @@ def _run_spec(args, spec) -> int:
         print(dump_json({"store": report.store, "n_blocks": report.n_blocks, "computed": report.computed,
                          "skipped": report.skipped, "wall_time": report.wall_time, "n_steps": report.n_steps,
                          "scheduler": report.scheduler, "shape": list(spec.shape),
-                         "model": None if spec.model is None else spec.model.name, "method": spec.method}))
+                         "model": spec.model.name, "method": spec.method}))
     else:
         print(_summary_line(report, ds))
     return 0
@@ -160,33 +137,33 @@ def _plot(args) -> int:
 def _add_run(sub) -> None:
     r = sub.add_parser(
         "run", help="integrate every point of an N-dimensional grid into a Zarr store",
-        description="Integrate every point of the grid of the --axis options (from the fixed point with "
-                    "z0 = z_c + dz, run length from the slowest time scale, as `granfric phase`), in blocks of "
-                    "--chunk points on Dask, and write each block's summaries (regime, period, amplitude, v_max, "
-                    "stick fraction, k*, l1, criticality) to the store as it completes.  Rerunning the same "
-                    "command computes only the missing blocks.  With --model, a model file: the axes are its "
-                    "parameters and every point is a run of the compiled engine from perturbed steady sliding, "
-                    "named as in `granfric phase --model`.")
+        description="Integrate every point of the grid of the --axis options (from steady sliding with the "
+                    "first state variable shifted by --dz, run length from the slowest time scale, as "
+                    "`granfric phase`), in blocks of --chunk points on Dask, and write each block's summaries "
+                    "(regime, period, amplitude, v_max, stick fraction, k*, l1, criticality) to the store as it "
+                    "completes.  Rerunning the same command computes only the missing blocks.  The model is the "
+                    "paper's (presets dry, dry_fit, wet, relax) or, with --model, a model file; the axes are "
+                    "the model's parameters.")
     add_param_args(r, model=True)
     r.add_argument("--axis", dest="axes", action="append", default=[], metavar="NAME=MIN:MAX:N[:lin|log]",
-                   help="a grid axis (repeatable, first slowest), e.g. --axis V=1e-6:1e-2:64:log; with --model "
-                        "NAME is one of the model's parameters")
+                   help="a grid axis (repeatable, first slowest), e.g. --axis V=1e-6:1e-2:64:log; NAME is one "
+                        "of the model's parameters")
     r.add_argument("--store", required=True, metavar="PATH", help="Zarr store (created, or continued)")
     r.add_argument("--method", choices=SCAN_METHODS, default=None,
-                   help="rk4 (default) at each point's step, or dp8 / rodas4 at --rtol; with --model one of "
-                        f"{', '.join(ENGINE_ADAPTIVE)} (default auto: an implicit method where the spectrum at "
-                        "steady sliding is stiff, else dp8)")
-    r.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance of dp8 / rodas4 (default 1e-8)")
+                   help="auto (default: per point rk4 at its step, or radau5 / rodas4 where the spectrum at "
+                        "steady sliding is stiff), or rk4, dp8, rodas4, radau5 at every point")
+    r.add_argument("--rtol", type=float, default=None,
+                   help="relative tolerance of the adaptive methods (default 1e-8)")
     r.add_argument("--dz", type=float, default=None, metavar="DZ",
-                   help="perturbation of z at the fixed point (m; default -0.002e-6; write --dz=-4e-7; "
-                        "the paper's model only)")
+                   help="perturbation of the first state variable at steady sliding (its unit; default -2.5e-4 "
+                        "of its scale, scenes.phase_plan.state_scale: the paper's -0.002e-6 m for dry; write "
+                        "--dz=-4e-7)")
     r.add_argument("--periods", type=float, default=None,
-                   help="run length in slowest time scales (default 40; the paper's model only)")
+                   help=f"run length in slowest time scales (default {DEFAULT_PERIODS:g})")
     r.add_argument("--t-end", type=float, default=None, metavar="T",
-                   help="fixed run length of every point (s); with --model the default is `granfric phase "
-                        "--model`'s, from the slowest linear time scale at steady sliding")
+                   help="fixed run length of every point (s; default from --periods)")
     r.add_argument("--quasistatic", action="store_true",
-                   help="integrate the quasi-static model (m = 0; the paper's model only)")
+                   help="integrate the quasi-static system (m = 0, v from the force balance)")
     r.add_argument("--chunk", type=int, default=64, metavar="N", help="points per block (default 64)")
     r.add_argument("--scheduler", default="local", metavar="ADDRESS",
                    help="'local' (default: an embedded LocalCluster), 'none' (in process, no Dask), "

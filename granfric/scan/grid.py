@@ -1,10 +1,10 @@
 """The grid of a parameter scan: its axes, its blocks, and everything that fixes its result.
 
 An axis is written ``NAME=MIN:MAX:N[:SPACING]`` (``SPACING`` ``lin``, the
-default, or ``log``), e.g. ``V=1e-6:1e-2:64:log``; ``NAME`` is any parameter
-of :data:`granfric.model.params.PARAM_INFO`, or of the model file the scan
-integrates (:class:`granfric.model.spec.Model`, its own parameters and ``m``,
-``k``, ``V``).  The grid is the outer product of
+default, or ``log``), e.g. ``V=1e-6:1e-2:64:log``; ``NAME`` is a parameter
+of the model the scan integrates (:class:`granfric.model.spec.Model`, its own
+parameters and ``m``, ``k``, ``V``; the paper's model is the file ``lzh``, or
+``lzh-coupled`` with ``A != 0``).  The grid is the outer product of
 the axes, in the order given (the first axis varies slowest).  It is cut into
 blocks of at most ``chunk`` points, hyper-rectangles filled from the last axis
 first; a block is the unit of work (one batch call) and one chunk of the store.
@@ -17,13 +17,14 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
-from granfric.model.params import PARAM_INFO, ParameterError, Params
+from granfric.model.errors import ParameterError
+from granfric.model.values import ModelParams
 
 if TYPE_CHECKING:
-    from granfric.model.spec import Model, ModelParams
+    from granfric.model.spec import Model
 
-__all__ = ["CPU_SECONDS_PER_POINT", "DEFAULT_CHUNK", "MAX_AXIS_POINTS", "MAX_POINTS", "MODEL_DEFAULT_METHOD",
-           "SPACINGS", "Axis", "ScanSpec", "axis_from_values", "model_identity", "parse_axis"]
+__all__ = ["CPU_SECONDS_PER_POINT", "DEFAULT_CHUNK", "DEFAULT_METHOD", "MAX_AXIS_POINTS", "MAX_POINTS", "SPACINGS",
+           "Axis", "ScanSpec", "axis_from_values", "model_identity", "parse_axis"]
 
 #: accepted spacings of an axis
 SPACINGS = ("lin", "log")
@@ -36,8 +37,8 @@ MAX_AXIS_POINTS = 10**6
 #: CPU seconds per point of a scan, for the estimate of a refusal: the README's measured scans (dry rk4 6.3e5
 #: steps at 3.9e-8 s, 0.025 s; wet rodas4 7.4e4 steps at 5.3e-7 s, 0.039 s)
 CPU_SECONDS_PER_POINT = 0.03
-#: the method of a model file's scan unless one is given (:func:`granfric.simulation.engine_run.resolve_method`)
-MODEL_DEFAULT_METHOD = "auto"
+#: the method of a scan unless one is given: the batch's rule per point (:func:`granfric.scenes.phase.point_method`)
+DEFAULT_METHOD = "auto"
 
 
 @dataclass(frozen=True)
@@ -47,24 +48,20 @@ class Axis:
     Attributes
     ----------
     name : str
-        The parameter (a field of :class:`~granfric.model.params.Params`, or a parameter of the scan's model).
+        The parameter (a parameter of the scan's model).
     values : tuple of float
         Its grid values (SI).
     spacing : str
         ``"lin"``, ``"log"``, or ``"values"`` for an explicit list.
     unit : str
-        The SI unit of the parameter; by default from :data:`~granfric.model.params.PARAM_INFO`
-        (a :class:`ScanSpec` of a model sets it from the model's :class:`~granfric.model.spec.Parameter`).
+        The SI unit of the parameter (a :class:`ScanSpec` sets it from its model's
+        :class:`~granfric.model.spec.Parameter`).
     """
 
     name: str
     values: tuple[float, ...]
     spacing: str = "values"
     unit: str = ""
-
-    def __post_init__(self) -> None:
-        if not self.unit and self.name in PARAM_INFO:
-            object.__setattr__(self, "unit", PARAM_INFO[self.name][0])
 
     @property
     def size(self) -> int:
@@ -112,25 +109,21 @@ def _spaced(lo: float, hi: float, n: int, spacing: str, item: str) -> tuple[floa
     return tuple(float(v) for v in vals)
 
 
-def _unknown_parameter(item: str, name: str, model: Model | None) -> ParameterError:
-    if model is None:
-        return ParameterError(f"axis {item!r}: unknown parameter {name!r}; valid parameters: {', '.join(PARAM_INFO)}")
+def _unknown_parameter(item: str, name: str, model: Model) -> ParameterError:
     return ParameterError(f"axis {item!r}: {name!r} is not a parameter of model {model.name!r}; its parameters: "
                           f"{', '.join(model.parameter_names)}")
 
 
-def _units(model: Model | None) -> dict[str, str]:
-    """Parameter name -> SI unit: the paper's parameters, or ``model``'s (its own, then ``m``, ``k``, ``V``)."""
-    if model is None:
-        return {n: info[0] for n, info in PARAM_INFO.items()}
+def _units(model: Model) -> dict[str, str]:
+    """Parameter name -> SI unit of ``model``'s parameters (its own, then ``m``, ``k``, ``V``)."""
     return {p.name: p.unit for p in model.all_parameters}
 
 
 def parse_axis(item: str, model: Model | None = None) -> Axis:
     """An :class:`Axis` from ``NAME=MIN:MAX:N[:lin|log]``.
 
-    ``NAME`` is a parameter of the paper's model, or of ``model`` when it is given
-    (the axis then takes the unit of the model's parameter).
+    ``NAME`` is checked against ``model`` when it is given (the axis then takes
+    the unit of the model's parameter); else the :class:`ScanSpec` checks it.
 
     Raises
     ------
@@ -144,8 +137,8 @@ def parse_axis(item: str, model: Model | None = None) -> Axis:
     if not sep or not name or len(parts) not in (3, 4):
         raise ParameterError(f"malformed axis {item!r}: expected NAME=MIN:MAX:N[:lin|log], "
                              "e.g. V=1e-6:1e-2:64:log")
-    units = _units(model)
-    if name not in units:
+    units = _units(model) if model is not None else {name: ""}
+    if model is not None and name not in units:
         raise _unknown_parameter(item, name, model)
     spacing = parts[3].strip() if len(parts) == 4 else "lin"
     if spacing not in SPACINGS:
@@ -186,56 +179,57 @@ class ScanSpec:
 
     Attributes
     ----------
-    params : Params or ModelParams
-        Base parameters; each axis replaces its parameter.  With ``model``, the
-        model's values (:class:`~granfric.model.spec.ModelParams`).
+    params : ModelParams
+        Base values of the model scanned (``params.model``: a model file, the paper's ``lzh`` or
+        ``lzh-coupled`` for :func:`granfric.preset`); each axis replaces its parameter.
     axes : tuple of Axis
         The grid, first axis slowest.
     preset : str or None
         The preset ``params`` came from (recorded, with the overrides in ``params``).
     method, rtol : str, float
-        Batch method (``rk4``, ``dp8``, ``rodas4``) and the adaptive methods' tolerance; with
-        ``model`` a method of :func:`~granfric.simulation.integrate.simulate` (``auto``,
-        ``dp8``, ``rodas4``; default ``auto``).
-    dz : tuple of float
-        Perturbation(s) of z at the fixed point (m), :func:`granfric.scenes.phase_plan.perturbed_dz`.
+        Batch method (:data:`~granfric.simulation.batch.BATCH_METHODS`, or ``"auto"``: the batch's rule per
+        point, :func:`granfric.scenes.phase.point_method`) and the adaptive methods' tolerance.
+    dz : tuple of float or None
+        Perturbation(s) of the first state variable at steady sliding (its unit); None: the default of each
+        point (:func:`granfric.scenes.phase_plan.default_dz`); :func:`granfric.scenes.phase_plan.perturbed_dz`.
     periods, t_end : float, float or None
-        Run length per point (:func:`granfric.scenes.phase_plan.point_plan`); with ``model``,
-        ``t_end`` None is :func:`granfric.scenes.phase_plan.point_plan`'s per point.
+        Run length per point (:func:`granfric.scenes.phase_plan.point_plan`; ``t_end`` None: per point).
     inertia : bool or None
         None: per point ``m > 0``; False: the quasi-static system (``m = 0``).
     stick : bool
     chunk : int
         Points per block.
-    model : Model or None
-        None: the paper's model (its batch kernels).  A model file: each point is
-        integrated as a phase diagram's point (:func:`granfric.scenes.phase.run_points`, the default
-        perturbation of each point); ``dz``, ``periods``, ``inertia`` and ``stick`` keep their defaults.
     """
 
-    params: Params | ModelParams
+    params: ModelParams
     axes: tuple[Axis, ...]
     preset: str | None = None
-    method: str | None = None
+    method: str = DEFAULT_METHOD
     rtol: float = 1e-8
-    dz: tuple[float, ...] = (-0.002e-6,)
+    dz: tuple[float | None, ...] = (None,)
     periods: float = 40.0
     t_end: float | None = None
     inertia: bool | None = None
     stick: bool = True
     chunk: int = DEFAULT_CHUNK
-    model: Model | None = None
     block_shape: tuple[int, ...] = field(init=False)
 
     def __post_init__(self) -> None:
-        if self.method is None:
-            object.__setattr__(self, "method", "rk4" if self.model is None else MODEL_DEFAULT_METHOD)
-        if self.model is not None:
-            _check_model_spec(self)
-            units = _units(self.model)
-            object.__setattr__(self, "axes", tuple(replace(a, unit=units[a.name]) for a in self.axes))
+        if not isinstance(self.params, ModelParams):
+            raise ParameterError(f"params must be the values of a model (granfric.preset, Model.values), "
+                                 f"got {type(self.params).__name__}")
+        units = _units(self.model)
+        for a in self.axes:
+            if a.name not in units:
+                raise _unknown_parameter(a.name, a.name, self.model)
+        object.__setattr__(self, "axes", tuple(replace(a, unit=units[a.name]) for a in self.axes))
         _check_spec(self)
         object.__setattr__(self, "block_shape", _block_shape(self.shape, self.chunk))
+
+    @property
+    def model(self) -> Model:
+        """The model scanned (``params.model``)."""
+        return self.params.model
 
     # -- geometry ---------------------------------------------------------
     @property
@@ -276,62 +270,23 @@ class ScanSpec:
 
     # -- identity ---------------------------------------------------------
     def arguments(self) -> dict:
-        """The arguments that fix the result, JSON-ready (see :meth:`canonical`).
-
-        With a model: ``model`` (:func:`model_identity`) and no ``dz``, ``periods``,
-        ``inertia`` or ``stick`` (the paper's model's alone).
-        """
+        """The arguments that fix the result, JSON-ready (see :meth:`canonical`): the model
+        (:func:`model_identity`), the values, the axes and the run options (``rtol`` None with ``rk4``)."""
         axes = [{"name": a.name, "spacing": a.spacing, "values": list(a.values)} for a in self.axes]
-        if self.model is not None:
-            return {"model": model_identity(self.model), "params": self.params.as_dict(), "preset": self.preset,
-                    "axes": axes, "method": self.method, "rtol": self.rtol, "t_end": self.t_end,
-                    "chunk": self.chunk}
-        return {"params": self.params.as_dict(), "preset": self.preset, "axes": axes,
-                "method": self.method, "rtol": self.rtol if self.method != "rk4" else None, "dz": list(self.dz),
-                "periods": self.periods, "t_end": self.t_end, "inertia": self.inertia, "stick": self.stick,
-                "chunk": self.chunk}
+        return {"model": model_identity(self.model), "params": dict(self.params), "preset": self.preset,
+                "axes": axes, "method": self.method, "rtol": self.rtol if self.method != "rk4" else None,
+                "dz": list(self.dz), "periods": self.periods, "t_end": self.t_end, "inertia": self.inertia,
+                "stick": self.stick, "chunk": self.chunk}
 
     def canonical(self) -> str:
         """:meth:`arguments` as canonical JSON (sorted keys, no spaces; floats by ``repr``)."""
         return json.dumps(self.arguments(), sort_keys=True, separators=(",", ":"))
 
     def model_hash(self) -> str:
-        """SHA-256 of the base parameter values (canonical JSON), with the model's identity when there is one."""
-        values: dict = self.params.as_dict()
-        if self.model is not None:
-            values = {"model": model_identity(self.model), "params": values}
+        """SHA-256 of the model's identity and the base parameter values (canonical JSON)."""
+        values = {"model": model_identity(self.model), "params": dict(self.params)}
         text = json.dumps(values, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
-
-
-#: the paper's model's run options: a model file's scan keeps these defaults
-_PAPER_OPTIONS = ("dz", "periods", "inertia", "stick")
-
-
-def _check_model_spec(spec: ScanSpec) -> None:
-    """Raise :class:`ParameterError` naming the first field of ``spec`` that a model file's scan does not take."""
-    from granfric.model.spec import ModelParams
-    from granfric.simulation.engine_run import METHODS
-    model = spec.model
-    assert model is not None
-    if not isinstance(spec.params, ModelParams) or spec.params.model.parameter_names != model.parameter_names:
-        raise ParameterError(f"params must be the values of model {model.name!r} (model.values(...)), "
-                             f"got {type(spec.params).__name__}")
-    defaults = {f.name: f.default for f in ScanSpec.__dataclass_fields__.values() if f.name in _PAPER_OPTIONS}
-    for name in _PAPER_OPTIONS:
-        if getattr(spec, name) != defaults[name]:
-            raise ParameterError(f"{name} applies to the paper's model only; a scan of model {model.name!r} "
-                                 "starts from steady sliding with the default perturbation of each point")
-    units = _units(model)
-    for a in spec.axes:
-        if a.name not in units:
-            raise _unknown_parameter(a.name, a.name, model)
-    if spec.method not in METHODS:
-        raise ParameterError(f"method {spec.method!r}; a scan of model {model.name!r} runs one of {', '.join(METHODS)}")
-    m_values = next((a.values for a in spec.axes if a.name == "m"), (spec.params["m"],))
-    if min(m_values) <= 0:
-        raise ParameterError(f"parameter 'm' = {min(m_values)!r} kg: a scan of model {model.name!r} integrates "
-                             "the inertial field, need m > 0")
 
 
 def _check_spec(spec: ScanSpec) -> None:
@@ -343,10 +298,9 @@ def _check_spec(spec: ScanSpec) -> None:
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ParameterError(f"axis {dup[0]!r} given twice")
-    units = _units(spec.model)
     for a in spec.axes:
-        if a.name not in units or not a.values:
-            raise ParameterError(f"axis {a.name!r}: unknown parameter or no values")
+        if not a.values:
+            raise ParameterError(f"axis {a.name!r}: no values")
         for v in (min(a.values), max(a.values)):
             try:
                 spec.params.replace(**{a.name: v})
@@ -354,12 +308,14 @@ def _check_spec(spec: ScanSpec) -> None:
                 raise ParameterError(f"axis {a.name!r}: {exc}") from None
     if spec.inertia is False and "m" in names:
         raise ParameterError("axis 'm' with the quasi-static model (inertia off): the mass is not integrated")
-    if spec.model is None and spec.method not in BATCH_METHODS:
-        raise ParameterError(f"method {spec.method!r}; a scan runs one of {', '.join(BATCH_METHODS)}")
+    methods = (DEFAULT_METHOD, *BATCH_METHODS)
+    if spec.method not in methods:
+        raise ParameterError(f"method {spec.method!r}; a scan runs one of {', '.join(methods)}")
     if not (isinstance(spec.rtol, float) and 1e-15 <= spec.rtol < 1):
         raise ParameterError(f"rtol = {spec.rtol!r}: need 1e-15 <= rtol < 1")
-    if not (1 <= len(spec.dz) <= 2 and all(math.isfinite(d) for d in spec.dz)):
-        raise ParameterError(f"dz takes one or two finite perturbations (m), got {spec.dz!r}")
+    if not (1 <= len(spec.dz) <= 2 and all(d is None or math.isfinite(d) for d in spec.dz)):
+        raise ParameterError(f"dz takes one or two finite perturbations (or None, each point's default), "
+                             f"got {spec.dz!r}")
     if not (math.isfinite(spec.periods) and spec.periods > 0):
         raise ParameterError(f"periods must be > 0, got {spec.periods!r}")
     if spec.t_end is not None and not (math.isfinite(spec.t_end) and spec.t_end > 0):

@@ -1,7 +1,7 @@
 """A 2-D slice of a scan store: the regime of every point, with the analytic k*(V) when the axes are V and k.
 
-For the paper's model k*(V) is evaluated from Eq. 9 (Eq. 10 without inertia) at the
-slice's other parameters; for a model file it is the store's own ``k_star`` along the slice.
+k*(V) is the store's own ``k_star`` along the slice (:func:`granfric.analysis.hopf.critical_stiffness` at each
+point; for the paper's model Eq. 9, Eq. 10 without inertia).
 """
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 
-from granfric.model.params import ParameterError, Params
+from granfric.model.params import ParameterError
 
 __all__ = ["REGIME_COLOURS", "plot_scan", "plot_slice", "select_slice"]
 
@@ -48,11 +48,6 @@ def select_slice(ds, x: str, y: str, at: dict[str, float] | None = None):
     return sl.transpose(y, x), chosen
 
 
-def _base_params(ds) -> Params:
-    meta = ds.attrs["granfric_scan"]
-    return Params(**json.loads(meta["arguments"])["params"])
-
-
 def _edges(c: np.ndarray, log: bool) -> np.ndarray:
     """Cell edges around the coordinates ``c`` (geometric means on a log axis)."""
     if c.size == 1:
@@ -66,8 +61,7 @@ def _edges(c: np.ndarray, log: bool) -> np.ndarray:
 def plot_slice(store: str | os.PathLike, x: str, y: str, at: dict[str, float] | None = None, out=None):
     """Draw the regime over the ``(x, y)`` slice of the scan ``store`` at ``at`` (nearest values).
 
-    Over a (V, k) slice the analytic k*(V) (Eq. 9; Eq. 10 without inertia) at the slice's
-    other parameters is drawn; for a model file's store, the store's ``k_star`` at the slice's V.
+    Over a (V, k) slice the store's analytic k*(V) at the slice's V is drawn.
     Returns the matplotlib Axes; with ``out`` the figure is
     also written there (format from the suffix).
     """
@@ -90,7 +84,7 @@ def plot_slice(store: str | os.PathLike, x: str, y: str, at: dict[str, float] | 
     for c in codes:
         if (sl.regime.values == c).any():
             ax.plot([], [], "s", color=cmap(codes.index(c)), label=legend[c])
-    _draw_k_star(ax, ds, sl, x, y, chosen)
+    _draw_k_star(ax, sl, x, y)
     ax.set_xlim(ex[0], ex[-1])
     ax.set_ylim(ey[0], ey[-1])
     ax.set_xscale("log" if logs[x] else "linear")
@@ -119,31 +113,11 @@ def _all_positive_geometric(c: np.ndarray) -> bool:
     return bool(np.allclose(r, r[0], rtol=1e-9))
 
 
-def _draw_k_star(ax, ds, sl, x: str, y: str, chosen: dict[str, float]) -> None:
-    """k*(V) over a (V, k) slice at the slice's other parameters."""
+def _draw_k_star(ax, sl, x: str, y: str) -> None:
+    """k*(V) over a (V, k) slice: the store's ``k_star`` along V (k* does not depend on k: any computed k of
+    each V; with inertia, or without for a quasi-static scan)."""
     if {x, y} != {"V", "k"}:
         return
-    meta = json.loads(ds.attrs["granfric_scan"]["arguments"])
-    if meta.get("model"):
-        _draw_stored_k_star(ax, sl, x)
-        return
-    from granfric.analysis import numeric
-    p = _base_params(ds).replace(**chosen)
-    if meta.get("inertia") is False:
-        p = p.replace(m=0.0)
-    V = np.geomspace(float(sl["V"].values.min()), float(sl["V"].values.max()), 400)
-    ks = np.asarray(numeric.k_star(p, V=V), dtype=float)
-    if not np.isfinite(ks).any():
-        return
-    label = r"$k^*(V)$, Eq. (9)" if p.m > 0 else r"$k^*_{qs}(V)$, Eq. (10)"
-    if x == "V":
-        ax.plot(V, ks, "k-", lw=1.5, label=label)
-    else:
-        ax.plot(ks, V, "k-", lw=1.5, label=label)
-
-
-def _draw_stored_k_star(ax, sl, x: str) -> None:
-    """The store's ``k_star`` along V over a (V, k) slice (k* does not depend on k: any computed k of each V)."""
     ks = sl.k_star.transpose("k", "V").values
     line = np.array([col[np.isfinite(col)][0] if np.isfinite(col).any() else np.nan for col in ks.T])
     if not np.isfinite(line).any():

@@ -10,10 +10,10 @@ each over the axes with one chunk per block; and ``done`` (bool, one entry per
 block, dimensions ``<axis>_block``), set after the block's data, so a block is
 either done or recomputed.  The group attribute ``granfric_scan`` records the
 canonical arguments, the model's hash and granfric's version; a store is only
-continued with the same three.  A model file's store records the model (its
-name and the digest of its equations, :func:`granfric.scan.grid.model_identity`)
-in both, its axes carry the units of the model's parameters, and its regime
-legend has the code of ``"v reached 0"`` (:data:`granfric.scan.blocks.MODEL_REGIME_CODES`).
+continued with the same three.  The store records the model (its name and the
+digest of its equations, :func:`granfric.scan.grid.model_identity`) in both,
+its axes carry the units of the model's parameters, and its regime legend is
+:data:`granfric.scan.blocks.REGIME_CODES` (with the code of ``"v reached 0"``).
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from granfric.model.params import ParameterError
-from granfric.scan.blocks import CRITICALITY_CODES, NOT_COMPUTED, BlockResult, regime_codes
+from granfric.scan.blocks import CRITICALITY_CODES, NOT_COMPUTED, REGIME_CODES, BlockResult
 from granfric.scan.grid import ScanSpec
 
 __all__ = ["VARIABLES", "ScanStore", "StoreMismatch", "open_scan", "prepare_store"]
@@ -39,14 +39,10 @@ VARIABLES: dict[str, tuple[str, object, str, str]] = {
     "stick_fraction": ("float64", np.nan, "1", "fraction of the window spent stuck"),
     "n_steps": ("int64", -1, "1", "integration steps taken"),
     "t_end": ("float64", np.nan, "s", "run length"),
-    "k_star": ("float64", np.nan, "N/m", "analytic critical stiffness (Eq. 9; Eq. 10 without inertia)"),
-    "l1": ("float64", np.nan, "1", "first Lyapunov coefficient on the Hopf curve at this V"),
+    "k_star": ("float64", np.nan, "N/m", "analytic critical stiffness (granfric.analysis.hopf.critical_stiffness; "
+               "the paper's model: Eq. 9, Eq. 10 without inertia)"),
+    "l1": ("float64", np.nan, "1", "first Lyapunov coefficient on the model's Hopf curve at this V"),
     "criticality": ("int8", NOT_COMPUTED, "1", "Hopf criticality from the sign of l1 (coded, see legend)"),
-}
-#: descriptions of a model file's store where they differ from :data:`VARIABLES`
-MODEL_DESCRIPTIONS = {
-    "k_star": "analytic critical stiffness with inertia (granfric.analysis.hopf.critical_stiffness)",
-    "l1": "first Lyapunov coefficient on the model's Hopf curve (with inertia) at this V",
 }
 #: the attribute holding the scan's identity
 META_KEY = "granfric_scan"
@@ -116,11 +112,9 @@ def _create(path: str, spec: ScanSpec) -> None:
                              attributes={"units": a.unit, "spacing": a.spacing})
         arr[...] = np.asarray(a.values)
     for name, (dtype, fill, units, desc) in VARIABLES.items():
-        if spec.model is not None:
-            desc = MODEL_DESCRIPTIONS.get(name, desc)
         attrs: dict = {"units": units, "long_name": desc}
         if name == "regime":
-            attrs.update(_legend(regime_codes(spec)))
+            attrs.update(_legend(REGIME_CODES))
         elif name == "criticality":
             attrs.update(_legend(CRITICALITY_CODES))
         g.create_array(name, shape=spec.shape, chunks=spec.block_shape, dtype=dtype, fill_value=fill,

@@ -167,7 +167,7 @@ def test_a_law_that_cannot_stick_reaching_v_0_has_its_code(tmp_path):
     is velocity strengthening (no k*, steady); the axis takes the unit of the model's parameter."""
     assert lab_values()["b"] == 0.015 and lab_values()["k"] == 1000.0
     model = load_model(MODEL)
-    spec = ScanSpec(params=model.values("lab"), model=model, preset="lab", axes=(parse_axis("a=0.001:0.02:2", model),))
+    spec = ScanSpec(params=model.values("lab"), preset="lab", axes=(parse_axis("a=0.001:0.02:2", model),))
     assert spec.axes[0].unit == "1"
     run_scan(spec, tmp_path / "a.zarr", scheduler="none", progress=False)
     ds = open_scan(tmp_path / "a.zarr").load()
@@ -223,19 +223,18 @@ def test_an_axis_that_is_not_a_parameter_is_refused_naming_the_models_parameters
         assert not path.exists()
     model = load_model(MODEL)
     with pytest.raises(ParameterError, match=f"its parameters: {expected}"):
-        ScanSpec(params=model.values("lab"), model=model, axes=(axis_from_values("mu_s", [0.5]),))
+        ScanSpec(params=model.values("lab"), axes=(axis_from_values("mu_s", [0.5]),))
 
 
 @pytest.mark.parametrize("extra, fragment", [
-    (["--method", "rk4"], "--method rk4: not a method of this command; use one of auto, dp8, rodas4, radau5"),
-    (["--dz=-1e-7"], "--dz applies to the paper's model only"),
-    (["--periods", "10"], "--periods applies to the paper's model only"),
-    (["--quasistatic"], "--quasistatic applies to the paper's model only"),
-    (["--set", "m=0"], "parameter 'm' = 0.0 kg"),
+    (["--dz=inf"], "dz takes one or two finite perturbations"),
+    (["--method", "rk4", "--rtol", "1e-6"], "--rtol applies to the adaptive methods"),
+    (["--t-end", "10", "--periods", "5"], "--t-end fixes the run length; --periods sets it"),
+    (["--quasistatic", "--axis", "m=0.01:0.02:2"], "axis 'm' with the quasi-static model"),
     (["--set", "a=-1"], "parameter 'a' = -1.0 1 is outside its range"),
     (["--axis", "Dc=-1e-5:1e-5:3"], "axis 'Dc': parameter 'Dc' = -1e-05 m is outside its range"),
 ])
-def test_options_of_the_papers_model_and_bad_values_are_refused(extra, fragment, tmp_path, capsys):
+def test_bad_options_and_values_are_refused(extra, fragment, tmp_path, capsys):
     path = tmp_path / "bad.zarr"
     rc = main(["scan", "run", "lab", "--model", MODEL, "--axis", V_AX, *extra, "--store", str(path),
                "--scheduler", "none", "--no-progress"])
@@ -244,17 +243,24 @@ def test_options_of_the_papers_model_and_bad_values_are_refused(extra, fragment,
     assert not path.exists()
 
 
-def test_auto_is_refused_for_the_papers_model(tmp_path, capsys):
-    rc = main(["scan", "run", "dry", "--axis", "V=1e-5:1e-3:2:log", "--method", "auto", "--store",
-               str(tmp_path / "x.zarr"), "--scheduler", "none", "--no-progress"])
-    assert rc == 2 and "--method auto runs model files only" in capsys.readouterr().err
+def test_the_papers_model_is_one_model_file_among_the_others(tmp_path):
+    """The dry preset's scan is the scan of the model file ``lzh`` at the same values: the same store
+    identity and the same block (one route for every model)."""
+    lzh = load_model("lzh")
+    axes = (parse_axis("V=1e-4:1e-3:2:log"), parse_axis("k=100:1000:2:log"))
+    paper = ScanSpec(params=granfric.preset("dry"), preset="dry", axes=axes, chunk=4)
+    file = ScanSpec(params=lzh.values("dry"), preset="dry", axes=axes, chunk=4)
+    assert paper.canonical() == file.canonical() and paper.model_hash() == file.model_hash()
+    a, b = run_block(paper, 0), run_block(file, 0)
+    for name in ("regime", "period", "amplitude", "n_steps", "k_star", "l1", "criticality"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
 def test_a_pickled_spec_gives_the_same_block(cli_store):
     """What a Dask worker receives: the spec pickled, the model a new object with the same identity."""
     path, _argv = cli_store
     model = load_model(MODEL)
-    spec = ScanSpec(params=model.values("lab"), model=model, preset="lab",
+    spec = ScanSpec(params=model.values("lab"), preset="lab",
                     axes=(parse_axis(V_AX, model), parse_axis(K_AX, model)), chunk=8)
     copy = pickle.loads(pickle.dumps(spec))
     assert copy.model is not model and copy.canonical() == spec.canonical() and copy.model_hash() == spec.model_hash()
@@ -263,8 +269,10 @@ def test_a_pickled_spec_gives_the_same_block(cli_store):
     sl = spec.block_slices(3)
     for name in ("regime", "period", "amplitude", "v_max", "stick_fraction", "n_steps", "t_end", "k_star", "l1",
                  "criticality"):
-        np.testing.assert_array_equal(getattr(got, name), ds[name].values[sl], err_msg=name)
+        a = np.asarray(getattr(got, name))
+        a = a[0] if a.ndim == len(sl) + 1 else a              # run summaries: the first (only) perturbation
+        np.testing.assert_array_equal(a, ds[name].values[sl], err_msg=name)
     with pytest.raises(StoreMismatch):
-        run_scan(ScanSpec(params=model.values("lab"), model=model, preset="lab",
+        run_scan(ScanSpec(params=model.values("lab"), preset="lab",
                           axes=(parse_axis(V_AX, model), parse_axis(K_AX, model)), chunk=4), path,
                  scheduler="none", progress=False)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from granfric.cli import main
-from granfric.model.params import PARAM_INFO, ParameterError, preset
+from granfric.model.params import ParameterError, preset
 from granfric.scan.blocks import CRITICALITY_CODES, REGIME_CODES, run_block
 from granfric.scan.engine import run_scan
 from granfric.scan.grid import ScanSpec, axis_from_values, parse_axis
@@ -28,7 +28,7 @@ def store(tmp_path_factory):
 
 
 def test_axes_are_parsed_exactly():
-    a = parse_axis("V=1e-6:1e-2:5:log")
+    a = parse_axis("V=1e-6:1e-2:5:log", preset("dry").model)
     assert a.name == "V" and a.spacing == "log" and a.unit == "m/s"
     np.testing.assert_array_equal(a.values, np.logspace(-6, -2, 5))
     b = parse_axis("m=0:0.1:3")
@@ -51,7 +51,7 @@ def test_blocks_tile_the_grid_once(shape, chunk, block):
 
 
 @pytest.mark.parametrize("axis, fragment", [
-    ("X=1:2:3", "unknown parameter 'X'"),
+    ("X=1:2:3", "'X' is not a parameter of model 'lzh'"),
     ("V=1e-6:1e-2", "malformed axis 'V=1e-6:1e-2'"),
     ("V1e-6:1e-2:4", "malformed axis"),
     ("V=1e-2:1e-6:4:log", "empty range, need MIN < MAX"),
@@ -97,14 +97,16 @@ def test_the_store_opens_as_a_dataset_with_named_axes_units_and_legends(store):
     for name, unit in units.items():
         assert ds[name].dims == ("V", "k") and ds[name].attrs["units"] == unit and ds[name].dtype == np.float64
     legend = {int(k): v for k, v in json.loads(ds.regime.attrs["legend"]).items()}
-    assert legend == {**REGIME_NAMES, -2: "not computed"}
+    assert legend == {**{code: name for name, code in REGIME_CODES.items()}, -2: "not computed"}
+    assert {code: legend[code] for code in REGIME_NAMES} == REGIME_NAMES
     assert ds.regime.dtype == np.int8 and ds.criticality.dtype == np.int8
     assert json.loads(ds.criticality.attrs["legend"]) == {str(v): k for k, v in
                                                           {**CRITICALITY_CODES, "not computed": -2}.items()}
     meta = ds.attrs["granfric_scan"]
     args = json.loads(meta["arguments"])
     assert args["preset"] == "dry" and [a["name"] for a in args["axes"]] == ["V", "k"]
-    assert set(args["params"]) == set(PARAM_INFO) and len(meta["model_hash"]) == 64
+    assert args["model"]["name"] == "lzh" and set(args["params"]) == set(preset("dry").model.parameter_names)
+    assert len(meta["model_hash"]) == 64
     import granfric
     assert meta["version"] == granfric.__version__
     assert ds.done.dims == ("V_block", "k_block") and bool(ds.done.all())
@@ -120,7 +122,7 @@ def test_analytic_columns_are_those_of_the_analysis(store):
     p = preset("dry")
     for j, V in enumerate(ds.V.values):
         curve = hopf_curve(p, [float(V)], certify="none")
-        assert np.all(ds.k_star.values[j] == float(k_star(p, V=float(V))))
+        np.testing.assert_allclose(ds.k_star.values[j], float(k_star(p, V=float(V))), rtol=1e-12)   # Eq. 9
         assert np.all(ds.l1.values[j] == curve.l1[0])
         assert np.all(ds.criticality.values[j] == CRITICALITY_CODES[str(curve.criticality[0])])
         s = hopf_summary(p.replace(V=float(V)), enclose=False)
@@ -130,7 +132,7 @@ def test_analytic_columns_are_those_of_the_analysis(store):
 def test_phase_diagram_equals_the_two_axis_scan(store):
     ds = open_scan(store).load()
     V, k = ds.V.values, ds.k.values
-    pd = phase_diagram(preset("dry"), V=V, k=k, progress=False)
+    pd = phase_diagram(preset("dry"), V=V, k=k, method="auto", progress=False)   # the scan's default
     names = np.vectorize(REGIME_NAMES.__getitem__)(ds.regime.values.T)        # (k, V) as the diagram
     np.testing.assert_array_equal(pd.regime[0], names, strict=False)
     np.testing.assert_array_equal(pd.amplitude[0], ds.amplitude.values.T)
