@@ -58,13 +58,9 @@ class RefRun:
         return min(vals), max(vals)
 
 
-def _static_friction(params, model):
-    """``F(z, 0)`` as a numpy function of z, lambdified from the model."""
-    m = eq.default_model(model)
-    expr = m.static_friction()
-    if params.A == 0.0:
-        expr = expr.subs(eq.A, 0)
-    fn = sp.lambdify((eq.z, eq.PARAM_SYMBOLS), expr, modules="numpy")
+def _static_friction(params):
+    """``F(z, 0)`` of Eq. (2) as a numpy function of z, lambdified from :func:`granfric.model.equations.friction`."""
+    fn = sp.lambdify((eq.z, eq.PARAM_SYMBOLS), eq.friction(eq.z, 0), modules="numpy")
     pv = tuple(params.as_dict().values())
     return lambda zz: float(fn(zz, pv))
 
@@ -141,10 +137,10 @@ def _stuck(params, f, Fs, t0, y0, t_end, scale, ref):
     return float(sol.t[-1]), np.array([sol.y[0, -1], 0.0, sol.y[1, -1]]), True
 
 
-def reference_run(params, t_end: float, y0, model=None, max_pieces: int = 1_000_000) -> RefRun:
+def reference_run(params, t_end: float, y0, max_pieces: int = 1_000_000) -> RefRun:
     """The hybrid run of ``params`` from ``y0 = (s, v, z)`` (at rest iff ``v == 0`` and stuck) to ``t_end``."""
-    f = eq.numeric_rhs(params, inertia=True, model=model)
-    Fs = _static_friction(params, model)
+    f = eq.numeric_rhs(params, inertia=True)
+    Fs = _static_friction(params)
     F_0 = abs(params.F_d) + params.beta * params.z_m / params.R
     scale = np.array([F_0 / params.k, params.V, params.z_m])
     ref = RefRun(t_end=float(t_end))

@@ -20,10 +20,15 @@ The autonomous state is ``(s, v, z)`` with ``s = V t - x`` the spring stretch
 (m), ``v = dx/dt`` (m/s) and ``z`` the dilatancy (m).  In the quasi-static
 limit (no inertia) the velocity is fixed by force balance ``k s = F(z, v)`` and
 the state is ``(s, z)``.
+
+The model files ``lzh`` and ``lzh-coupled`` (:mod:`granfric.model.catalog`) hold
+the same friction and dilatancy law as data, and every run goes through them;
+the tests compare them with these expressions.  :func:`numeric_rhs` and
+:func:`numeric_jacobian` lambdify :func:`field`, an independent route to the
+paper's sliding field.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
@@ -32,13 +37,10 @@ import sympy as sp
 from granfric.model.params import PARAM_INFO, Params
 
 __all__ = [
-    "LZH2000",
     "PARAM_SYMBOLS",
     "STATE",
     "SYMBOLS",
     "TILDE",
-    "Model",
-    "default_model",
     "dilatancy_rate",
     "dimensional_equations",
     "dimensionless_field",
@@ -203,114 +205,13 @@ def dimensionless_field(stress_coupled: bool = False) -> tuple[sp.Expr, sp.Expr,
     return dl_t, dv_t, dz_t
 
 
-@dataclass(frozen=True, eq=False)
-class Model:
-    """A spring-slider friction model, written once as sympy expressions.
-
-    The spring-slider part is universal: with the spring stretch ``s = V t - x``,
-
-    .. math::
-
-        \\dot s = V - v, \\qquad m \\dot v = k s - F(z, v), \\qquad \\dot z = G(s, v, z),
-
-    and a model supplies the friction ``F`` and the evolution ``G`` of its
-    internal state ``z``, in the state symbols :data:`STATE` and the parameter
-    symbols :data:`SYMBOLS` (SI).  Everything numeric (fields, Jacobians,
-    compiled kernels, the fixed point) is derived from these two expressions.
-
-    Parameters
-    ----------
-    name : str
-        Identifier (also the name of its generated kernel module).
-    friction : sympy.Expr
-        ``F(z, v)`` in N; must not contain ``s``.
-    evolution : sympy.Expr
-        ``G(s, v, z)`` in m/s.  A term in ``A`` is the stress coupling of
-        Eq. (7); ``stress_coupled=False`` evaluates it at ``A = 0``.
-    summary, reference : str
-        One line each, for listings and reports.
-    z_range : (sympy.Expr, sympy.Expr) or None
-        The physical range ``lo <= z <= hi`` of the internal state, bounds in
-        the parameter symbols; a run that leaves it is reported
-        (:func:`granfric.simulate`, ``on_range``).  None: no stated range.
-    """
-
-    name: str
-    friction: sp.Expr
-    evolution: sp.Expr
-    summary: str = ""
-    reference: str = ""
-    z_range: tuple[sp.Expr, sp.Expr] | None = None
-
-    def __post_init__(self) -> None:
-        if s in self.friction.free_symbols:
-            raise ValueError(f"model {self.name!r}: the friction F(z, v) must not depend on s")
-        allowed = set(STATE) | set(PARAM_SYMBOLS)
-        for what, expr in (("friction", self.friction), ("evolution", self.evolution)):
-            extra = expr.free_symbols - allowed
-            if extra:
-                names = ", ".join(sorted(map(str, extra)))
-                raise ValueError(f"model {self.name!r}: {what} uses unknown symbols {names}; "
-                                 f"allowed: {', '.join(map(str, STATE + PARAM_SYMBOLS))}")
-
-    def _couple(self, expr: sp.Expr, stress_coupled: bool) -> sp.Expr:
-        return expr if stress_coupled else expr.subs(A, 0)
-
-    def field(self, inertia: bool = True, stress_coupled: bool = False) -> tuple[sp.Expr, ...]:
-        """``(ds/dt, dv/dt, dz/dt)``, or the quasi-static ``(ds/dt, dz/dt)`` with v from force balance."""
-        F = self._couple(self.friction, stress_coupled)
-        G = self._couple(self.evolution, stress_coupled)
-        if inertia:
-            return (V - v, (k * s - F) / m, G)
-        vq = self.quasistatic_velocity()
-        return (V - vq, sp.simplify(G.subs(v, vq)))
-
-    def quasistatic_velocity(self) -> sp.Expr:
-        """The velocity solving ``k s = F(z, v)`` (the ``m -> 0`` limit of Eq. 1)."""
-        sol = sp.solve(sp.Eq(k * s, self.friction), v)
-        if len(sol) != 1:
-            raise ValueError(f"model {self.name!r}: k s = F(z, v) has {len(sol)} solutions for v, need one")
-        return sp.simplify(sol[0])
-
-    def static_friction(self) -> sp.Expr:
-        """``F(z, 0)``: the friction a stuck slider must overcome (N)."""
-        return self.friction.subs(v, 0)
-
-    def stuck_evolution(self, stress_coupled: bool = False) -> sp.Expr:
-        """``G(s, 0, z)``: the evolution of z while the slider is at rest (``ds/dt = V``)."""
-        return self._couple(self.evolution, stress_coupled).subs(v, 0)
-
-
-#: the model of Lacombe, Zapperi & Herrmann (2000): friction Eq. (2), dilatancy Eq. (3) / Eq. (7)
-LZH2000 = Model(
-    name="lzh2000",
-    friction=friction(z, v),
-    evolution=dilatancy_rate(z, v, k * s),
-    summary="Dilatancy and friction in sheared granular media",
-    reference="Lacombe, Zapperi & Herrmann, Eur. Phys. J. E 2, 181 (2000)",
-    z_range=(sp.Integer(0), z_m),   # Sec. II after Eq. (2): z = 0 compacted (F = F_0), z = z_m fully dilated
-)
-
-
-def default_model(model: Model | None = None) -> Model:
-    """``model``, or :data:`LZH2000` when None."""
-    return LZH2000 if model is None else model
-
-
-def _model_field(model: Model | None, inertia: bool, stress_coupled: bool) -> tuple[sp.Expr, ...]:
-    """The field of ``model``; for the default model, the one derived from Eqs. (1)-(3) by :func:`field`."""
-    if model is None or model is LZH2000:
-        return field(inertia, stress_coupled)
-    return model.field(inertia, stress_coupled)
-
-
 @cache
-def _rhs_lambdas(inertia: bool, stress_coupled: bool, model: Model | None = None):
-    f = _model_field(model, inertia, stress_coupled)
+def _rhs_lambdas(inertia: bool, stress_coupled: bool):
+    f = field(inertia, stress_coupled)
     return sp.lambdify((state_symbols(inertia), PARAM_SYMBOLS), f, modules="numpy", cse=True)
 
 
-def numeric_rhs(params: Params, inertia: bool | None = None, model: Model | None = None):
+def numeric_rhs(params: Params, inertia: bool | None = None):
     """Numpy right-hand side of the sliding phase, lambdified from :func:`field`.
 
     Parameters
@@ -319,8 +220,6 @@ def numeric_rhs(params: Params, inertia: bool | None = None, model: Model | None
         Parameters (SI).  The ``A F_ext`` term is included iff ``params.A != 0``.
     inertia : bool, optional
         Default ``params.m > 0``.
-    model : Model, optional
-        Default :data:`LZH2000` (the field derived from Eqs. 1-3).
 
     Returns
     -------
@@ -332,7 +231,7 @@ def numeric_rhs(params: Params, inertia: bool | None = None, model: Model | None
         inertia = not params.quasistatic
     if inertia and params.quasistatic:
         raise ValueError("inertia=True needs m > 0; use inertia=False for the quasi-static model")
-    fn = _rhs_lambdas(bool(inertia), params.stress_coupled, model)
+    fn = _rhs_lambdas(bool(inertia), params.stress_coupled)
     pvals = tuple(params.as_dict().values())
 
     def rhs(y):
@@ -344,13 +243,13 @@ def numeric_rhs(params: Params, inertia: bool | None = None, model: Model | None
 
 
 @cache
-def _jacobian_lambda(inertia: bool, stress_coupled: bool, model: Model | None = None):
+def _jacobian_lambda(inertia: bool, stress_coupled: bool):
     X = state_symbols(inertia)
-    J = sp.Matrix(_model_field(model, inertia, stress_coupled)).jacobian(X)
+    J = sp.Matrix(field(inertia, stress_coupled)).jacobian(X)
     return sp.lambdify((X, PARAM_SYMBOLS), J.tolist(), modules="numpy", cse=True)
 
 
-def numeric_jacobian(params: Params, y, inertia: bool, model: Model | None = None) -> np.ndarray:
+def numeric_jacobian(params: Params, y, inertia: bool) -> np.ndarray:
     """Jacobian of the sliding field at the state ``y``, lambdified from :func:`field`.
 
     Parameters
@@ -362,10 +261,8 @@ def numeric_jacobian(params: Params, y, inertia: bool, model: Model | None = Non
         is returned and ``v`` is ignored (it follows from force balance).
     inertia : bool
         3x3 inertial Jacobian, or 2x2 quasi-static one.
-    model : Model, optional
-        Default :data:`LZH2000`.
     """
     s_, v_, z_ = (float(c) for c in y)
     state = (s_, v_, z_) if inertia else (s_, z_)
-    fn = _jacobian_lambda(bool(inertia), params.stress_coupled, model)
+    fn = _jacobian_lambda(bool(inertia), params.stress_coupled)
     return np.array(fn(state, tuple(params.as_dict().values())), dtype=float)

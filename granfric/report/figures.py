@@ -49,12 +49,12 @@ _SERIES = {
 
 @cache
 def _friction():
-    """``F(z, v, *params)`` of Eq. (2) (N), lambdified from :data:`granfric.model.equations.LZH2000`."""
+    """``F(z, v, *params)`` of Eq. (2) (N), lambdified from :func:`granfric.model.equations.friction`."""
     import sympy as sp
 
-    from granfric.model.equations import LZH2000, PARAM_SYMBOLS, STATE
+    from granfric.model.equations import PARAM_SYMBOLS, STATE, friction
     _s, v, z = STATE
-    return sp.lambdify((z, v, *PARAM_SYMBOLS), LZH2000.friction, modules="numpy")
+    return sp.lambdify((z, v, *PARAM_SYMBOLS), friction(z, v), modules="numpy")
 
 
 def _title(result) -> str:

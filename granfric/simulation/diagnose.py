@@ -13,8 +13,7 @@ __all__ = ["ZM_MARGIN", "likely_cause", "nonfinite_error"]
 ZM_MARGIN = 1e-9
 
 
-def likely_cause(p: Params, inertia: bool, y, method: str, dt: float | None, stick: bool = True,
-                 model=None) -> str:
+def likely_cause(p: Params, inertia: bool, y, method: str, dt: float | None, stick: bool = True) -> str:
     """The most likely reason why the state ``y = (s, v, z)`` is about to leave the finite range.
 
     Checked in order: the ``stick=False`` continuation below v = 0 (outside the
@@ -30,7 +29,7 @@ def likely_cause(p: Params, inertia: bool, y, method: str, dt: float | None, sti
     if not inertia and (not math.isfinite(z) or z >= p.z_m * (1 - ZM_MARGIN)):
         return "z reached z_m, where the quasi-static velocity R (k s - F(z,0))/(nu (z_m - z)) diverges"
     if method == "rk4" and dt is not None:
-        lf = stiffness(p, 1.0, inertia=inertia, model=model).lambda_fast
+        lf = stiffness(p, 1.0, inertia=inertia).lambda_fast
         if dt * lf > RK4_STABILITY_LIMIT:
             return (f"RK4 step dt={dt:.3g} s exceeds the stability limit ~{RK4_STABILITY_LIMIT:.4g}/lambda_fast "
                     f"= {RK4_STABILITY_LIMIT / lf:.3g} s; use a smaller dt or method='rodas4'")
@@ -39,8 +38,8 @@ def likely_cause(p: Params, inertia: bool, y, method: str, dt: float | None, sti
     return "the parameters drive the state out of the physical range (check k, m and the initial state)"
 
 
-def nonfinite_error(p: Params, inertia: bool, t: float, y, method: str, dt: float | None, stick: bool = True,
-                    model=None) -> IntegrationError:
+def nonfinite_error(p: Params, inertia: bool, t: float, y, method: str, dt: float | None,
+                    stick: bool = True) -> IntegrationError:
     """The error for a state that became non-finite after time ``t`` (s), ``y`` the last finite state.
 
     The message names the time, the state ``(s, v, z)``, the method and :func:`likely_cause`.
@@ -49,4 +48,4 @@ def nonfinite_error(p: Params, inertia: bool, t: float, y, method: str, dt: floa
     return IntegrationError(
         f"state became non-finite after t={t:.6g} s, last finite (s, v, z) = ({y[0]:.6g} m, {y[1]:.6g} m/s, "
         f"{y[2]:.6g} m) with method {method!r}: likely cause: "
-        f"{likely_cause(p, inertia, y, method, dt, stick, model)}")
+        f"{likely_cause(p, inertia, y, method, dt, stick)}")

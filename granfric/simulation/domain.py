@@ -1,12 +1,12 @@
 """The model's physical range of the state: where a run leaves it, and the likely cause.
 
-A :class:`~granfric.model.equations.Model` may state the range
-``lo <= z <= hi`` of its internal state (``z_range``; LZH2000: ``0 <= z <= z_m``,
-Sec. II).  :func:`range_exit` finds the first time a run is outside it by more
-than a tolerance, from the samples *and* the located extrema of the run
+A model file may state the range ``lo <= q <= hi`` of an internal state
+variable (``[ranges]``; the paper's ``lzh``: ``0 <= z <= z_m``, Sec. II).
+:func:`range_exit` finds the first time a run is outside it by more than a
+tolerance, from the samples *and* the located extrema of the run
 (:func:`~granfric.simulation.between.known_states`: a brief excursion between
-output times is seen), and :func:`range_message` says
-which variable, which bound, when, and why it is likely.
+output times is seen), and :func:`range_message` says which variable, which
+bound, when, and why it is likely.
 """
 from __future__ import annotations
 
@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granfric.model.equations import A, default_model
 from granfric.model.params import Params
 
 __all__ = [
@@ -95,13 +94,13 @@ def range_exit(t: np.ndarray, z: np.ndarray, lo: float, hi: float, tol: float) -
                      worst=float(zz[j]), t_worst=float(tt[j]))
 
 
-def _cause(params: Params, s_range: tuple[float, float], ex: RangeExit, model, v_min: float) -> str:
+def _cause(params: Params, s_range: tuple[float, float], ex: RangeExit, v_min: float) -> str:
     """The likely cause of the exit: a continuation to v < 0, the stress coupling's target ``A k s``
     outside the range, or the model."""
     if v_min < 0.0:
         return (f"the sliding equations are continued to v < 0 (v down to {v_min:.4g} m/s, stick=False), "
                 "outside the range v > 0 of Eq. 2")
-    if params.A != 0.0 and A in default_model(model).evolution.free_symbols:
+    if params.A != 0.0:
         target = params.A * params.k * (s_range[1] if ex.bound == "upper" else s_range[0])
         if (ex.bound == "upper" and target > ex.bound_value) or (ex.bound == "lower" and target < ex.bound_value):
             side = "above" if ex.bound == "upper" else "below"
@@ -114,19 +113,18 @@ def range_cause(params, s_range: tuple[float, float], ex: RangeExit, v_min: floa
     """The likely cause of a state variable ``name`` leaving its range: for z of the paper's model
     (``params`` a :class:`Params`) the causes of :func:`range_message`, else the model's evolution."""
     if name == "z" and isinstance(params, Params):
-        return _cause(params, s_range, ex, None, v_min)
+        return _cause(params, s_range, ex, v_min)
     if v_min < 0.0:
         return (f"the sliding equations are continued to v < 0 (v down to {v_min:.4g} m/s, stick=False), "
                 "outside the range v > 0 of the friction law")
     return f"the model's evolution of {name} leaves its stated range for these parameters and this initial state"
 
 
-def range_message(params: Params, ex: RangeExit, s_range: tuple[float, float], model=None,
-                  v_min: float = 0.0) -> str:
+def range_message(params: Params, ex: RangeExit, s_range: tuple[float, float], v_min: float = 0.0) -> str:
     """One sentence: the variable, the bound, the time, the value and the likely cause.
 
     ``s_range`` is the run's (min, max) spring stretch (m), ``v_min`` its smallest velocity (m/s).
     """
     return (f"z left the model's physical range: it crosses the {ex.bound} bound {ex.bound_value:.6g} m at "
             f"t = {ex.t:.6g} s and reaches {ex.worst:.6g} m at t = {ex.t_worst:.6g} s; likely cause: "
-            f"{_cause(params, s_range, ex, model, v_min)}")
+            f"{_cause(params, s_range, ex, v_min)}")

@@ -91,30 +91,29 @@ def state_scales(params: Params, V: float | None = None) -> np.ndarray:
     return np.array([compacted_threshold(p) / p.k, p.V if V is None else float(V), p.z_m])
 
 
-def sliding_jacobian(params: Params, y, inertia: bool, model=None) -> np.ndarray:
+def sliding_jacobian(params: Params, y, inertia: bool) -> np.ndarray:
     """Jacobian of the sliding field at ``y = (s, v, z)`` (3x3 inertial, 2x2 quasi-static in (s, z)).
 
     Lambdified from the symbolic model (:func:`granfric.model.equations.numeric_jacobian`),
     at the drive velocity ``params.V``.
     """
-    return numeric_jacobian(params, y, inertia, model=model)
+    return numeric_jacobian(params, y, inertia)
 
 
-def fixed_point_eigenvalues(p: Params, inertia: bool, model=None) -> np.ndarray:
-    """Eigenvalues (1/s) of :func:`sliding_jacobian` at the model's fixed point (Eq. 8), drive velocity ``p.V``."""
-    return np.linalg.eigvals(sliding_jacobian(p, fixed_point_state(p, model=model), inertia, model))
+def fixed_point_eigenvalues(p: Params, inertia: bool) -> np.ndarray:
+    """Eigenvalues (1/s) of :func:`sliding_jacobian` at the fixed point (Eq. 8), drive velocity ``p.V``."""
+    return np.linalg.eigvals(sliding_jacobian(p, fixed_point_state(p), inertia))
 
 
-def _drive_eigenvalues(p: Params, inertia: bool, model) -> tuple[np.ndarray, np.ndarray]:
+def _drive_eigenvalues(p: Params, inertia: bool) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues at the fixed point and at the compacted state, for the drive velocity ``p.V``."""
     y_compact = np.array([compacted_threshold(p) / p.k, p.V, 0.0])
-    ev_fixed = fixed_point_eigenvalues(p, inertia, model)
-    ev_compact = np.linalg.eigvals(sliding_jacobian(p, y_compact, inertia, model))
+    ev_fixed = fixed_point_eigenvalues(p, inertia)
+    ev_compact = np.linalg.eigvals(sliding_jacobian(p, y_compact, inertia))
     return ev_fixed, ev_compact
 
 
-def stiffness(params: Params, t_end: float, *, inertia: bool | None = None, velocities=None,
-              model=None) -> Stiffness:
+def stiffness(params: Params, t_end: float, *, inertia: bool | None = None, velocities=None) -> Stiffness:
     """Stiffness estimate used by ``method="auto"`` and for the default RK4 step.
 
     Parameters
@@ -126,8 +125,6 @@ def stiffness(params: Params, t_end: float, *, inertia: bool | None = None, velo
         Default ``params.m > 0``.
     velocities : sequence of float, optional
         Drive velocities (m/s); default ``(params.V,)``.
-    model : Model, optional
-        Default :data:`granfric.model.equations.LZH2000`.
 
     Returns
     -------
@@ -142,7 +139,7 @@ def stiffness(params: Params, t_end: float, *, inertia: bool | None = None, velo
     lf, ls = 0.0, math.inf
     allev: list = []
     for V in vels:
-        ev_fixed, ev_compact = _drive_eigenvalues(params.replace(V=float(V)), inertia, model)
+        ev_fixed, ev_compact = _drive_eigenvalues(params.replace(V=float(V)), inertia)
         lf = max(lf, float(np.abs(ev_fixed).max()), float(np.abs(ev_compact).max()))
         ls = min(ls, float(np.abs(ev_fixed).min()))
         allev += list(ev_fixed) + list(ev_compact)
@@ -197,7 +194,7 @@ def rk4_step_bound(eigenvalues) -> float:
 
 
 def check_rk4_step(params: Params, dt: float, *, inertia: bool | None = None, velocities=None,
-                   where: str = "", model=None) -> None:
+                   where: str = "") -> None:
     """Raise :class:`IntegrationError` if RK4 with step dt amplifies a decaying mode.
 
     The eigenvalues ``lambda`` of the sliding Jacobian at the fixed point and at
@@ -213,12 +210,12 @@ def check_rk4_step(params: Params, dt: float, *, inertia: bool | None = None, ve
     params : Params
     dt : float
         The RK4 step (s).
-    inertia, velocities, model
+    inertia, velocities
         As in :func:`stiffness`.
     where : str
         Appended to the step in the message (e.g. ``" at point 3"``).
     """
-    st = stiffness(params, 1.0, inertia=inertia, velocities=velocities, model=model)
+    st = stiffness(params, 1.0, inertia=inertia, velocities=velocities)
     mode = rk4_amplified_mode(st.eigenvalues, dt)
     if mode is not None:
         lam, amp = mode
@@ -232,8 +229,7 @@ def check_rk4_step(params: Params, dt: float, *, inertia: bool | None = None, ve
             f"or method='rodas4'")
 
 
-def default_dt(params: Params, t_end: float, *, inertia: bool | None = None, velocities=None,
-               model=None) -> float:
+def default_dt(params: Params, t_end: float, *, inertia: bool | None = None, velocities=None) -> float:
     """Default RK4 step: ``min(DEFAULT_STEP_FACTOR / lambda_fast, t_end / MIN_STEPS_PER_RUN)``.
 
     ``0.5/lambda_fast`` is well inside RK4's stability interval
@@ -241,5 +237,5 @@ def default_dt(params: Params, t_end: float, *, inertia: bool | None = None, vel
     fastest mode with ~1e-4 local relative error per step.  Arguments as in
     :func:`stiffness`.
     """
-    st = stiffness(params, t_end, inertia=inertia, velocities=velocities, model=model)
+    st = stiffness(params, t_end, inertia=inertia, velocities=velocities)
     return rk4_default_step(st.eigenvalues, t_end)

@@ -169,10 +169,12 @@ def test_printed_eq_12_is_dimensionally_consistent_too():
 
 @pytest.mark.parametrize("inertia", [True, False])
 @pytest.mark.parametrize("stress_coupled", [False, True])
-def test_model_object_field_equals_the_field_derived_from_eqs_1_3(inertia, stress_coupled):
-    """The Model's universal spring-slider form gives the field derived from Eqs. (1)-(3)/(7) in x(t)."""
-    from granfric.model.equations import LZH2000, field
+def test_model_file_field_equals_the_field_derived_from_eqs_1_3(inertia, stress_coupled):
+    """The model file's universal spring-slider form (``lzh``; ``lzh-coupled`` with Eq. 7) gives the field
+    derived from Eqs. (1)-(3)/(7) in x(t)."""
+    from granfric.model.catalog import load_model
+    from granfric.model.equations import field
 
     derived = field(inertia, stress_coupled)
-    universal = LZH2000.field(inertia, stress_coupled)
+    universal = load_model("lzh-coupled" if stress_coupled else "lzh").field(inertia)
     assert [sp.simplify(a - b) for a, b in zip(universal, derived)] == [0] * len(derived)

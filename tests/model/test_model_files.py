@@ -6,7 +6,7 @@ import pytest
 import sympy as sp
 
 from granfric.model.catalog import builtin_models, load_model, model_from_toml
-from granfric.model.equations import LZH2000, SYMBOLS
+from granfric.model.equations import STATE, SYMBOLS, dilatancy_rate, friction
 from granfric.model.expr import ExpressionError, parse
 from granfric.model.params import PRESETS, ParameterError
 from granfric.model.spec import ModelError
@@ -66,10 +66,13 @@ def test_builtins_cite_their_source_and_load():
 
 @pytest.mark.parametrize("name, coupled", [("lzh", False), ("lzh-coupled", True)])
 def test_lzh_files_are_the_symbolic_model_exactly(name, coupled):
+    """The files' friction is Eq. (2) and their evolution Eq. (7) (``lzh-coupled``) or Eq. (3) (``lzh``: A = 0),
+    as written in :mod:`granfric.model.equations`, with ``F_ext = k s``."""
     M = load_model(name)
-    G = LZH2000.evolution if coupled else LZH2000.evolution.subs(SYMBOLS["A"], 0)
-    # the file's symbols are the hand-written model's own (same names, same assumptions)
-    assert sp.expand(M.friction - LZH2000.friction) == 0
+    s, v, z = STATE
+    G = dilatancy_rate(z, v, SYMBOLS["k"] * s if coupled else 0)
+    # the file's symbols are the hand-written equations' own (same names, same assumptions)
+    assert sp.expand(M.friction - friction(z, v)) == 0
     assert sp.expand(M.evolution[0] - G) == 0
     assert M.can_stick
 

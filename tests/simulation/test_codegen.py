@@ -17,33 +17,45 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from granfric import preset, simulate
-from granfric.model.equations import LZH2000, PARAM_SYMBOLS, STATE, Model, numeric_rhs
+from granfric.analysis.hopf import steady_values
+from granfric.model.catalog import load_model, model_from_toml
+from granfric.model.equations import PARAM_SYMBOLS, STATE, numeric_rhs
 from granfric.model.quasistatic import quasistatic
 from granfric.simulation.engine.field_code import compiled_field, field_source
-from granfric.simulation.state import fixed_point_state
 
 s, v, z = STATE
-nu, eta, m, R, z_m, beta, k, V, F_d, A = PARAM_SYMBOLS
-
-#: dilatancy law differing from Eq. (3): the dilation rate v (z_m^2 - z^2)/(2 R z_m) falls to 0 at full
-#: dilation z = z_m as in Eq. (3), but quadratically; at rest it is Eq. (7), so the stuck phase is affine
-QUADRATIC = Model("quadratic_dilation", friction=LZH2000.friction,
-                  evolution=(A * k * s - z) / eta - v * (z - z_m) * (z_m + z) / (2 * R * z_m))
 
 DRY = preset("dry")              # fig:f2 caption: stick-slip
 T_END = 6.0                      # three stick-slip cycles
 #: tolerance of the reference integration
 REF_RTOL = 1e-12
 
+#: dilatancy law differing from Eq. (3), as a model file (what the compiled pipeline takes,
+#: granfric.simulation.engine) with the DRY preset's values (A = 0): the dilation rate
+#: v (z_m^2 - z^2)/(2 R z_m) falls to 0 at full dilation z = z_m as in Eq. (3), but quadratically; at rest it
+#: is Eq. (3), so the stuck phase is affine; of its two steady states only one lies in the range of z
+QUADRATIC_FILE = lzh_like("quadratic-dilation", "-z/eta - v*(z - z_m)*(z_m + z)/(2*R*z_m)")
+QUADRATIC = model_from_toml(QUADRATIC_FILE)
+#: the DRY preset's values for the other law
+QUADRATIC_DRY = QUADRATIC.values(**{n: getattr(DRY, n) for n in QUADRATIC.parameter_names})
+
+
+def _file_rhs(model, p):
+    """The sliding field ``(ds/dt, dv/dt, dz/dt)`` of the model file ``model`` at the values ``p``: its sympy
+    field lambdified by sympy (numpy), not the generated code of the engine."""
+    fn = sp.lambdify((model.state_symbols(True), model.parameter_symbols), model.field(True), modules="numpy")
+    pv = tuple(float(p[n]) for n in model.parameter_names)
+    return lambda y: np.array(fn(tuple(np.asarray(y, dtype=float)), pv), dtype=float)
+
 
 def _reference(p, model, t_end, rtol=REF_RTOL):
     """Hybrid run from rest with solve_ivp (DOP853), one call per phase: transitions and the final state.
 
-    Sliding: the lambdified field; stick when v reaches 0 downwards with k s - F(z, 0) <= 0.  Stuck:
-    ds/dt = V, dz/dt = the field's dz/dt at v = 0; release when k s - F(z, 0) = m dv/dt at v = 0 rises
-    through 0.
+    Sliding: the lambdified field of the model file ``model``; stick when v reaches 0 downwards with
+    k s - F(z, 0) <= 0.  Stuck: ds/dt = V, dz/dt = the field's dz/dt at v = 0; release when
+    k s - F(z, 0) = m dv/dt at v = 0 rises through 0.
     """
-    f = numeric_rhs(p, inertia=True, model=model)
+    f = _file_rhs(model, p)
     atol = rtol * np.array([(p.F_d + p.beta * p.z_m / p.R) / p.k, p.V, p.z_m])
 
     def at_rest(y):
@@ -78,12 +90,9 @@ def _reference(p, model, t_end, rtol=REF_RTOL):
 
 @pytest.fixture(scope="module")
 def quadratic_reference():
-    return _reference(DRY, QUADRATIC, T_END)
+    return _reference(QUADRATIC_DRY, QUADRATIC, T_END)
 
 
-#: the law of QUADRATIC at A = 0 (the DRY preset's) as a model file: what the compiled pipeline takes
-#: (granfric.simulation.engine); of its two steady states only one lies in the range of z
-QUADRATIC_FILE = lzh_like("quadratic-dilation", "-z/eta - v*(z - z_m)*(z_m + z)/(2*R*z_m)")
 #: tolerances of the compiled runs of the other law (measured errors of the event times: 0.17 and 0.037 rtol
 #: t_end with dp8, 0.034 and 0.048 with rodas4)
 RTOLS = (1e-8, 1e-10)
@@ -96,16 +105,14 @@ def _transitions(r):
 @pytest.mark.parametrize("method", ["dp8", "rodas4"])
 def test_other_dilatancy_law_runs_through_the_compiled_kernels(quadratic_reference, method):
     """The other law, as a model file, through the compiled engine (its generated field module and the
-    stepper ``method``) agrees with the scipy reference on the lambdified ``QUADRATIC`` within the
+    stepper ``method``) agrees with the scipy reference on the file's lambdified field within the
     tolerance asked for; and the law matters."""
-    from granfric.model.catalog import model_from_toml
     from granfric.simulation.model_run import simulate_model
 
     trans, y_ref = quadratic_reference
     assert [kind for _, kind in trans] == ["slip", "stick"] * 3
     t_ref = np.array([t for t, _ in trans])
-    law = model_from_toml(QUADRATIC_FILE)
-    p = law.values(**{n: getattr(DRY, n) for n in law.parameter_names})
+    law, p = QUADRATIC, QUADRATIC_DRY
     scale = np.array([DRY.F_d + DRY.beta * DRY.z_m / DRY.R, 0.0, 0.0]) / DRY.k + np.array([0.0, DRY.V, DRY.z_m])
     for rtol in RTOLS:
         r = simulate_model(law, p, T_END, y0=(0.0, 0.0, 0.0), method=method, rtol=rtol)
@@ -114,7 +121,7 @@ def test_other_dilatancy_law_runs_through_the_compiled_kernels(quadratic_referen
         err = np.abs(np.array([e.t for e in r.events]) - t_ref).max() / (rtol * T_END)
         assert err <= 1.0, err
         assert np.all(np.abs(r.y[-1] - y_ref) <= 10 * rtol * scale + 10 * REF_RTOL * scale), (r.y[-1] - y_ref) / scale
-    # the law matters: LZH2000 slips at other times, by far more than the error of either run
+    # the law matters: the paper's model slips at other times, by far more than the error of either run
     _, lzh = _transitions(simulate(DRY, T_END, method="dop853", rtol=RTOLS[-1]))
     assert np.all(np.abs(lzh[1:] - t_ref[1:]) > 1e3 * RTOLS[0] * T_END)
 
@@ -122,13 +129,9 @@ def test_other_dilatancy_law_runs_through_the_compiled_kernels(quadratic_referen
 @pytest.mark.parametrize("method, rtol", [("auto", 1e-9), ("auto", 1e-7), ("radau5", 1e-7)])
 def test_other_dilatancy_law_through_simulate(quadratic_reference, method, rtol):
     """The other law's model file through ``simulate(p, ...)`` (the engine: the paper's kernels take the
-    paper's model only) agrees with the scipy reference on the lambdified ``QUADRATIC``."""
-    from granfric.model.catalog import model_from_toml
-
+    paper's model only) agrees with the scipy reference on the file's lambdified field."""
     trans, _ = quadratic_reference
-    law = model_from_toml(QUADRATIC_FILE)
-    p = law.values(**{n: getattr(DRY, n) for n in law.parameter_names})
-    r = simulate(p, T_END, y0=(0.0, 0.0, 0.0), method=method, rtol=rtol)
+    r = simulate(QUADRATIC_DRY, T_END, y0=(0.0, 0.0, 0.0), method=method, rtol=rtol)
     assert r.stats["method"] in ("dp8", "rodas4", "radau5")
     assert [e.kind for e in r.events] == [kind for _, kind in trans]
     # the global error of a tolerance-controlled run
@@ -136,10 +139,12 @@ def test_other_dilatancy_law_through_simulate(quadratic_reference, method, rtol)
     assert np.all(err <= rtol * T_END), err
 
 
-def test_other_dilatancy_law_fixed_point_is_stationary():
-    y = fixed_point_state(DRY, model=QUADRATIC)
+def test_other_dilatancy_law_steady_sliding_is_stationary():
+    """Steady sliding of the model file (granfric.analysis.hopf.steady_values) is a zero of its lambdified
+    field, and z there is the closed-form root of the law's steady state."""
+    y, _route = steady_values(QUADRATIC_DRY)
     assert y[1] == DRY.V
-    f = numeric_rhs(DRY, inertia=True, model=QUADRATIC)(y)
+    f = _file_rhs(QUADRATIC, QUADRATIC_DRY)(y)
     # round-off scale of each component: the sizes of its terms
     fs = DRY.k * y[0] + DRY.F_d + (DRY.beta + DRY.nu * DRY.V) * DRY.z_m / DRY.R
     size = np.array([DRY.V, fs / DRY.m, DRY.z_m / DRY.eta + DRY.V * DRY.z_m / DRY.R])
@@ -149,7 +154,7 @@ def test_other_dilatancy_law_fixed_point_is_stationary():
     assert y[2] == pytest.approx((np.sqrt(c**2 + (DRY.V * DRY.z_m) ** 2) - c) / DRY.V, rel=1e-12)
 
 
-# ---------------------------------------------------------------------------- (b) LZH2000 against the derivation
+# ------------------------------------------------------------- (b) the lzh model files against the derivation
 def _size(e):
     """Round-off scale of ``e``: every sum becomes the sum of the absolute values of its terms.
 
@@ -166,7 +171,10 @@ def _size(e):
 
 
 def _sizes(inertia, coupled):
-    f = LZH2000.field(inertia, coupled)
+    """Round-off scales of the field of the model file ``lzh`` (``lzh-coupled``), the quasi-static dz/dt
+    simplified; the file's symbols are those of granfric.model.equations."""
+    f = load_model("lzh-coupled" if coupled else "lzh").field(inertia)
+    f = f if inertia else (f[0], sp.simplify(f[1]))
     X = STATE if inertia else (s, z)
     return sp.lambdify((X, PARAM_SYMBOLS), [_size(e) for e in f], modules="numpy")
 
@@ -185,7 +193,7 @@ _factors = st.lists(st.floats(0.2, 5.0), min_size=9, max_size=9)
 @settings(max_examples=40, deadline=None)
 @given(factors=_factors, zf=st.floats(0.0, 0.99), sv=st.tuples(st.floats(-2.0, 2.0), st.floats(0.0, 100.0)),
        coupled=st.booleans(), inertia=st.booleans())
-def test_lzh2000_field_equals_the_derived_field(factors, zf, sv, coupled, inertia):
+def test_lzh_field_equals_the_derived_field(factors, zf, sv, coupled, inertia):
     p, s0, v0, z0 = _point(preset("relax") if coupled else DRY, factors, zf, sv)
     cf = compiled_field(p.model if inertia else quasistatic(p.model))
     got = np.empty(3)
@@ -201,7 +209,7 @@ def test_lzh2000_field_equals_the_derived_field(factors, zf, sv, coupled, inerti
 @settings(max_examples=40, deadline=None)
 @given(factors=_factors, zf=st.floats(0.0, 0.99), sv=st.tuples(st.floats(-2.0, 2.0), st.floats(0.0, 1.0)),
        coupled=st.booleans())
-def test_lzh2000_release_function_and_the_field_at_rest_equal_the_derived_field(factors, zf, sv, coupled):
+def test_lzh_release_function_and_the_field_at_rest_equal_the_derived_field(factors, zf, sv, coupled):
     p, s0, _, z0 = _point(preset("relax") if coupled else DRY, factors, zf, sv)
     cf = compiled_field(p.model)
     par, y = cf.pack(p), np.array([s0, 0.0, z0])
@@ -212,7 +220,8 @@ def test_lzh2000_release_function_and_the_field_at_rest_equal_the_derived_field(
     rest = np.empty(3)
     cf.rest(y, par, p.V, rest)
     assert rest[0] == p.V and rest[1] == 0.0
-    assert abs(rest[2] - f[2]) <= 1e-13 * (z0 + abs(p.A * p.k * s0)) / p.eta
+    # as above: below the normal range (hypothesis tries subnormal z, e.g. zf = 2.2e-311) no relative precision
+    assert abs(rest[2] - f[2]) <= 1e-13 * (z0 + abs(p.A * p.k * s0)) / p.eta + np.finfo(float).tiny
 
 
 # ---------------------------------------------------------------------------- (c) the generated source

@@ -1,9 +1,9 @@
 """The method contract and the pieces around it: method table, batch summaries, tolerances in stats,
-the implicit methods' Jacobian at the drive velocity, the model reaching the kernels, status messages.
+the implicit methods' Jacobian at the drive velocity, the RK4 step rule, status messages.
 
 Independent routes: closed forms of the paper (first release from rest k V t = F_0, Sec. II; the
-fixed point, Eq. 8), a finite-difference Jacobian of the compiled field, the roots of the RK4
-stability polynomial, and spies that record what the drivers actually pass on."""
+fixed point, Eq. 8), finite-difference Jacobians of the compiled and of the lambdified field, the roots of
+the RK4 stability polynomial, and spies that record what the drivers actually pass on."""
 import dataclasses
 import re
 
@@ -14,11 +14,12 @@ from _fresh import loaded_after
 import granfric.simulation.sliding as sliding
 import granfric.simulation.stiffness as stiff
 from granfric import Drive, ParameterError, fixed_point_state, preset, simulate, simulate_batch, summarize
-from granfric.model.equations import LZH2000, numeric_jacobian
+from granfric.model.equations import numeric_jacobian, numeric_rhs
 from granfric.simulation.codes import EVENT_NAMES, SLIDE, ST_MAXSTEPS, ST_OK, STUCK
 from granfric.simulation.contract import HybridMethod, RunSpec, Trajectory
 from granfric.simulation.engine_run import run_engine
 from granfric.simulation.methods import METHODS, implementation
+from granfric.simulation.result import IntegrationError
 from granfric.simulation.runstate import RunState
 from granfric.simulation.scipy_driver import model_problem
 
@@ -230,16 +231,36 @@ def test_sliding_field_jacobian_equals_the_model_jacobian_at_that_velocity():
         assert np.allclose(got, fd, rtol=1e-6, atol=1e-9 * np.abs(got).max())
 
 
-# ---------------------------------------------------------------- model= reaches the kernels
-def test_model_reaches_the_jacobian(monkeypatch):
-    calls = []
-    real_nj_s = stiff.numeric_jacobian
+# ---------------------------------------------------------------- the RK4 step rule
+def _fd_jacobian(f, y):
+    """Central differences of the field ``f`` at ``y``."""
+    J = np.empty((y.size, y.size))
+    for j in range(y.size):
+        h = 1e-6 * max(abs(y[j]), 1e-12)
+        e = np.zeros(y.size)
+        e[j] = h
+        J[:, j] = (f(y + e) - f(y - e)) / (2 * h)
+    return J
 
-    def nj(params, y, inertia, model=None):
-        calls.append(("jacobian", model))
-        return real_nj_s(params, y, inertia, model=model)
 
-    monkeypatch.setattr(stiff, "numeric_jacobian", nj)
-    stiff.default_dt(DRY, 1.0, model=LZH2000)
-    stiff.check_rk4_step(DRY, 1e-5, model=LZH2000)
-    assert ("jacobian", LZH2000) in calls and all(m is LZH2000 for _, m in calls)
+def test_rk4_step_rule_reads_the_sliding_jacobian_at_the_fixed_point_and_the_compacted_state():
+    """default_dt is 0.5/max|lambda| and check_rk4_step refuses a step beyond 2.7853/|lambda| (Hairer & Wanner II,
+    Sec. IV.2) of the fastest decaying real mode, lambda the eigenvalues of central differences of the lambdified
+    field (Eqs. 1-3) at the fixed point of Eq. 8 in closed form and at the compacted state (z = 0, v = V,
+    k s = F_0)."""
+    p = DRY
+    zc = p.V * p.eta * p.z_m / (p.R + p.V * p.eta)          # -z/eta - V (z - z_m)/R = 0
+    Fc = p.F_d - (p.beta + p.nu * p.V) * (zc - p.z_m) / p.R    # Eq. 2 at (z_c, V)
+    F0 = p.F_d + p.beta * p.z_m / p.R
+    f = numeric_rhs(p, inertia=True)
+    lam = np.concatenate([np.linalg.eigvals(_fd_jacobian(f, y))
+                          for y in (np.array([Fc / p.k, p.V, zc]), np.array([F0 / p.k, p.V, 0.0]))])
+    fast = np.abs(lam).max()
+    assert stiff.default_dt(p, 1.0) == pytest.approx(0.5 / fast, rel=1e-6)
+    # the fastest mode of these parameters is real and decaying: its step bound is the real-axis limit
+    lam_fast = lam[np.argmax(np.abs(lam))]
+    assert lam_fast.imag == 0.0 and lam_fast.real < 0.0
+    bound = 2.785293563405282 / fast
+    stiff.check_rk4_step(p, 0.99 * bound)
+    with pytest.raises(IntegrationError, match="outside the RK4 stability region"):
+        stiff.check_rk4_step(p, 1.01 * bound)

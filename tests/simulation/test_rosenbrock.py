@@ -14,7 +14,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from granfric import preset
-from granfric.model.equations import PARAM_SYMBOLS, STATE, default_model, numeric_rhs
+from granfric.model.equations import PARAM_SYMBOLS, STATE, field, friction, numeric_rhs
 from granfric.model.quasistatic import quasistatic
 from granfric.simulation import tableaus
 from granfric.simulation.engine.field_code import compiled_field
@@ -24,7 +24,6 @@ from granfric.simulation.engine.rodas4 import MATRIX_ROW, rodas4_step
 from granfric.simulation.engine.signatures import C_FIELD, C_JAC, C_LU, N_COUNTS
 from granfric.simulation.state import fixed_point_state
 
-MODEL = default_model()
 #: dry preset, stiffer than k* (between 300 and 1000 N/m): smooth sliding relaxing to the steady state
 DRY_STABLE = preset("dry").replace(k=1000.0)
 #: a stress coupling of the order of the dilatancy (A k s ~ z_m), for the coupled variants
@@ -39,12 +38,12 @@ def _values(p):
 def _states(p, n, seed):
     """``n`` random sliding states (s, v, z): v in [0.1, 3] V, z in [0.05, 0.95] z_m, s around k s = F(z, v)."""
     rng = np.random.default_rng(seed)
-    friction = sp.lambdify(STATE, MODEL.friction.subs(_values(p)))
+    F = sp.lambdify(STATE, friction(STATE[2], STATE[1]).subs(_values(p)))
     out = []
     for _ in range(n):
         v = p.V * rng.uniform(0.1, 3.0)
         z = p.z_m * rng.uniform(0.05, 0.95)
-        s = friction(0.0, v, z) / p.k * rng.uniform(0.5, 1.5)
+        s = F(0.0, v, z) / p.k * rng.uniform(0.5, 1.5)
         out.append((s, v, z))
     return out
 
@@ -70,10 +69,11 @@ def _rates(cf, par, V, y):
 
 @pytest.mark.parametrize("coupled", [False, True])
 def test_jac_is_the_sympy_jacobian(coupled):
-    """Inertial ``slide_jac`` equals sympy's Jacobian of ``model.field(True, coupled)``, lambdified, to 1e-12."""
+    """Inertial ``slide_jac`` equals sympy's Jacobian of the field derived from Eqs. (1)-(3)/(7)
+    (:func:`granfric.model.equations.field`), lambdified, to 1e-12."""
     p = DRY_STABLE.replace(A=A_COUPLED if coupled else 0.0)
     cf, par = _functions(p)
-    exact = sp.Matrix(MODEL.field(True, coupled)).jacobian(sp.Matrix(STATE)).subs(_values(p))
+    exact = sp.Matrix(field(True, coupled)).jacobian(sp.Matrix(STATE)).subs(_values(p))
     ref = sp.lambdify(STATE, exact)
     worst = 0.0
     for y in _states(p, 12, seed=1 + coupled):
