@@ -1,7 +1,7 @@
 """The compiled functions generated from a model's sympy expressions.
 
 (a) a model with another dilatancy law, as a model file, runs through the compiled engine
-(``simulate_model`` and the one ``simulate``) and agrees with scipy's DOP853 on its lambdified field; (b) the
+(the one ``simulate``) and agrees with scipy's DOP853 on its lambdified field; (b) the
 functions generated for the paper's model files (``lzh``, ``lzh-coupled``) agree with the field lambdified from
 the derivation of :mod:`granfric.model.equations`, the quasi-static reduction's with the reduced 2-D system;
 (c) the generated source documents every function.
@@ -107,15 +107,13 @@ def test_other_dilatancy_law_runs_through_the_compiled_kernels(quadratic_referen
     """The other law, as a model file, through the compiled engine (its generated field module and the
     stepper ``method``) agrees with the scipy reference on the file's lambdified field within the
     tolerance asked for; and the law matters."""
-    from granfric.simulation.model_run import simulate_model
-
     trans, y_ref = quadratic_reference
     assert [kind for _, kind in trans] == ["slip", "stick"] * 3
     t_ref = np.array([t for t, _ in trans])
-    law, p = QUADRATIC, QUADRATIC_DRY
+    p = QUADRATIC_DRY
     scale = np.array([DRY.F_d + DRY.beta * DRY.z_m / DRY.R, 0.0, 0.0]) / DRY.k + np.array([0.0, DRY.V, DRY.z_m])
     for rtol in RTOLS:
-        r = simulate_model(law, p, T_END, y0=(0.0, 0.0, 0.0), method=method, rtol=rtol)
+        r = simulate(p, T_END, y0=(0.0, 0.0, 0.0), method=method, rtol=rtol)
         assert r.method == method
         assert [e.kind for e in r.events] == [kind for _, kind in trans]
         err = np.abs(np.array([e.t for e in r.events]) - t_ref).max() / (rtol * T_END)
@@ -128,8 +126,8 @@ def test_other_dilatancy_law_runs_through_the_compiled_kernels(quadratic_referen
 
 @pytest.mark.parametrize("method, rtol", [("auto", 1e-9), ("auto", 1e-7), ("radau5", 1e-7)])
 def test_other_dilatancy_law_through_simulate(quadratic_reference, method, rtol):
-    """The other law's model file through ``simulate(p, ...)`` (the engine: the paper's kernels take the
-    paper's model only) agrees with the scipy reference on the file's lambdified field."""
+    """The other law's model file through ``simulate(p, ...)`` with the auto rule and radau5 agrees with the
+    scipy reference on the file's lambdified field."""
     trans, _ = quadratic_reference
     r = simulate(QUADRATIC_DRY, T_END, y0=(0.0, 0.0, 0.0), method=method, rtol=rtol)
     assert r.stats["method"] in ("dp8", "rodas4", "radau5")
