@@ -11,7 +11,7 @@ routes, assembly), ``methods`` (the method table, light), ``contract`` (``Proble
 ``stuck``, ``events``, ``recorder`` and ``runstate`` (scipy's solvers on any model), ``batch``, ``state``
 (the fixed point), ``drive``, ``result`` (``SimResult``, ``IntegrationError``), ``codes`` (integer codes
 and their messages), ``stiffness`` (stiffness ratio, RK4 step limits), ``tableaus`` (the coefficients of
-the compiled steppers), ``diagnose`` (likely causes of a failure), ``summary`` (regime, period,
+the compiled steppers), ``summary`` (regime, period,
 amplitudes), ``timescales``.
 
 Imports: :mod:`granfric.analysis`, :mod:`granfric.model` and below.

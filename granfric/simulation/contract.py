@@ -28,9 +28,8 @@ Contract of ``run(problem, spec) -> Trajectory``
    and never decreases; ``stuck[i]`` says the slider is at rest on the interval
    starting at ``t[i]`` (then ``y[i, 1] == 0``).
 5. Stop at ``problem.max_steps`` steps (status ``ST_MAXSTEPS``, partial result);
-   raise :class:`~granfric.simulation.result.IntegrationError` (through
-   :func:`granfric.simulation.diagnose.nonfinite_error`) on a non-finite state,
-   never return NaN.
+   raise :class:`~granfric.simulation.result.IntegrationError` on a non-finite
+   state, never return NaN.
 6. Extrema (:class:`Extrema`): every smooth minimum and maximum of each state
    column inside a phase, located on the method's continuous solution (the dense
    output of an adaptive step, the cubic Hermite interpolant of an RK4 step)

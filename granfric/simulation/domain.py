@@ -5,8 +5,9 @@ variable (``[ranges]``; the paper's ``lzh``: ``0 <= z <= z_m``, Sec. II).
 :func:`range_exit` finds the first time a run is outside it by more than a
 tolerance, from the samples *and* the located extrema of the run
 (:func:`~granfric.simulation.between.known_states`: a brief excursion between
-output times is seen), and :func:`range_message` says which variable, which
-bound, when, and why it is likely.
+output times is seen), and :func:`range_cause` names the likely cause (the run's
+message, :func:`granfric.simulation.engine_run.range_warnings`, says which
+variable, which bound and when).
 """
 from __future__ import annotations
 
@@ -23,7 +24,6 @@ __all__ = [
     "RangeWarning",
     "range_cause",
     "range_exit",
-    "range_message",
     "range_tolerance",
 ]
 
@@ -111,20 +111,11 @@ def _cause(params: Params, s_range: tuple[float, float], ex: RangeExit, v_min: f
 
 def range_cause(params, s_range: tuple[float, float], ex: RangeExit, v_min: float, name: str = "z") -> str:
     """The likely cause of a state variable ``name`` leaving its range: for z of the paper's model
-    (``params`` a :class:`Params`) the causes of :func:`range_message`, else the model's evolution."""
+    (``params`` a :class:`Params`) a continuation to v < 0 or the stress coupling's target, else the
+    model's evolution."""
     if name == "z" and isinstance(params, Params):
         return _cause(params, s_range, ex, v_min)
     if v_min < 0.0:
         return (f"the sliding equations are continued to v < 0 (v down to {v_min:.4g} m/s, stick=False), "
                 "outside the range v > 0 of the friction law")
     return f"the model's evolution of {name} leaves its stated range for these parameters and this initial state"
-
-
-def range_message(params: Params, ex: RangeExit, s_range: tuple[float, float], v_min: float = 0.0) -> str:
-    """One sentence: the variable, the bound, the time, the value and the likely cause.
-
-    ``s_range`` is the run's (min, max) spring stretch (m), ``v_min`` its smallest velocity (m/s).
-    """
-    return (f"z left the model's physical range: it crosses the {ex.bound} bound {ex.bound_value:.6g} m at "
-            f"t = {ex.t:.6g} s and reaches {ex.worst:.6g} m at t = {ex.t_worst:.6g} s; likely cause: "
-            f"{_cause(params, s_range, ex, v_min)}")
