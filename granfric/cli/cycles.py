@@ -10,18 +10,12 @@ from granfric.cli.common import (
     add_param_args,
     check_output_paths,
     dump_json,
-    model_params_from_args,
-    params_from_args,
+    point_from_args,
     write_files,
 )
 from granfric.model.params import ParameterError
 
 __all__ = ["register"]
-
-
-def _values(args):
-    """The values of ``--model`` at its preset, or of the paper's model (``lzh``) at the paper's preset."""
-    return model_params_from_args(args)[1] if args.model else params_from_args(args)
 
 
 def _check_range(args, p) -> None:
@@ -146,7 +140,7 @@ def _handler(args) -> int:
     check_output_paths(plot=args.plot)
     if args.param2 is not None and args.curve is None:
         raise UsageError("--param2 is the second parameter of --curve fold")
-    p = _values(args)
+    p = point_from_args(args)
     if not p["m"] > 0:
         raise ParameterError("m = 0: cycles are computed in the inertial model; use --set m=... > 0")
     if args.curve is not None:

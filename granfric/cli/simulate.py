@@ -36,9 +36,8 @@ from granfric.cli.common import (
     add_param_args,
     check_output_paths,
     dump_json,
-    model_params_from_args,
-    params_from_args,
     parse_sets,
+    point_from_args,
     refuse_large_grid,
     write_files,
 )
@@ -302,13 +301,6 @@ def _check_phase_grid(args) -> None:
                       shape=f"{n_v} V x {n_k} k x {n_dz} dz")
 
 
-def _phase_values(args):
-    """The values of the diagram: a model file's preset (``--model``) or the paper's, ``--set`` applied."""
-    if args.model:
-        return model_params_from_args(args)[1]
-    return params_from_args(args)
-
-
 def _phase(args) -> int:
     _check_phase_grid(args)
     if args.rtol is not None and not (math.isfinite(args.rtol) and 0 < args.rtol < 1):
@@ -325,7 +317,7 @@ def _phase(args) -> int:
         if not (getattr(args, name) > 0):
             raise UsageError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)!r}")
     from granfric.scenes.phase import phase_diagram
-    p = _phase_values(args)
+    p = point_from_args(args)
     try:
         pd = phase_diagram(p, v_range=(args.v_min, args.v_max, args.n_v or args.n),
                            k_range=(args.k_min, args.k_max, args.n_k or args.n),
