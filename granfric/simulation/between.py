@@ -12,7 +12,15 @@ affine: its exact flow from the earlier known state
 at rest in a field that is not affine): the cubic Hermite interpolant of the
 two known states with the field's derivatives there (error of the fourth order
 in their spacing; the located extrema keep that spacing below the steps' in
-the regions that matter for a range).
+the regions that matter for a range), each column clipped to the range of its
+two known values.  Every extremum of a column is a known state, so a column is
+monotone between two consecutive ones and the clip removes only the
+interpolant's own excursions: over a long step of an implicit method, the
+derivative of a stiff column at a known state is its round-off times the fast
+rate, and the cubic turns that into an excursion of the order of the step
+times it (rate-state-ageing, k = 2000 N/m, V = 1e-7 m/s, radau5: a step of
+9586 s, dv/dt = -6.7e-11 m/s^2 at its start, v off by 8.8e-8 m/s = 0.88 V
+where both known states are within 1.6e-19 m/s of V).
 """
 from __future__ import annotations
 
@@ -80,4 +88,5 @@ def state_at(result, t: float, V: float) -> np.ndarray:
     f0, f1 = np.empty(cf.n), np.empty(cf.n)
     field(np.ascontiguousarray(yk[i]), par, V, f0)
     field(np.ascontiguousarray(yk[i + 1]), par, V, f1)
-    return _hermite(tk[i], yk[i], f0, tk[i + 1], yk[i + 1], f1, t)
+    y = _hermite(tk[i], yk[i], f0, tk[i + 1], yk[i + 1], f1, t)
+    return np.clip(y, np.minimum(yk[i], yk[i + 1]), np.maximum(yk[i], yk[i + 1]))

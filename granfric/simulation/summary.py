@@ -40,11 +40,12 @@ holds fewer than two such events, and for the steady regime.
 A run that stopped before its ``t_end`` (``SimResult.complete`` False) is
 refused unless ``partial=True``.
 
-Every model: :func:`run_summary`
---------------------------------
-:func:`summarize` decides the regime of the paper's model (its fixed point,
-its stuck phase in closed form); :func:`run_summary` measures a run of any
-model after a transient time: the period is the mean interval between
+Every model
+-----------
+:func:`summarize` decides the regime of a run of any model (the paper's too):
+the fixed point's rate and round-off velocity from the model's Jacobian at
+steady sliding, the values of its first state variable as ``z_min``/``z_max``.
+:func:`run_summary` measures a run of any model after a transient time (s): the period is the mean interval between
 successive slip (release) events when the run has at least two, otherwise the
 mean interval between successive upward crossings of v through its mean over
 the samples (linearly interpolated between samples: ask for a fine ``n_out``
@@ -64,14 +65,13 @@ from granfric.simulation.regime import (
     Window,
     decide,
     fixed_point_rate,
-    jacobian_roundoff_velocity,
     noise_floor,
     velocity_noise,
 )
 from granfric.simulation.result import SimResult
 
-__all__ = ["REGIME_NAMES", "SUMMARY_KEYS", "PartialRunError", "RunSummary", "model_window", "run_summary",
-           "run_verdict", "stuck_time", "summarize", "window_of"]
+__all__ = ["REGIME_NAMES", "SUMMARY_KEYS", "PartialRunError", "RunSummary", "run_summary", "stuck_time",
+           "summarize", "window_of"]
 
 #: the keys of a summary (and of the summary columns of :func:`granfric.simulate_batch`)
 SUMMARY_KEYS = ("regime", "reason", "period", "spring_force_min", "spring_force_max", "v_max",
@@ -349,38 +349,3 @@ def run_summary(run: SimResult, transient: float = 0.0) -> RunSummary:
                       stick_fraction=stuck_time(run, transient, t_end) / (t_end - transient),
                       force_amplitude=0.5 * run.params["k"] * float(np.max(s_all) - np.min(s_all)),
                       transient=transient)
-
-
-def model_window(run: SimResult, sigma: float, v_noise: float = 0.0, transient: float = 0.5) -> Window:
-    """The :class:`~granfric.simulation.regime.Window` of a run of any model after ``transient * t_end``.
-
-    ``amp_early``/``amp_late`` are ``max v - min v`` over the samples of each
-    half (every accepted step and every event: a run has no located extrema
-    between steps here); ``rest_late``: a stick or slip event in the late half,
-    or a sample at rest in it; ``moved``: not at rest through the whole window;
-    ``V``: the drive velocity; ``floor``: :func:`~granfric.simulation.regime.noise_floor`
-    of the run's solver and rtol; ``sigma``: given (max Re of the eigenvalues at
-    steady sliding, with inertia); ``v_noise``: given.
-    """
-    t, v = run.t, run.column("v")
-    t_end = float(t[-1])
-    t_tr = transient * t_end
-    t_mid = 0.5 * (t_tr + t_end)
-    early, late = (t >= t_tr) & (t <= t_mid), t >= t_mid
-    rest_late = any(e.t >= t_mid for e in run.events) or bool(np.any(run.stuck[late]))
-    return Window(rest_late=rest_late, moved=stuck_time(run, t_tr, t_end) < t_end - t_tr,
-                  amp_early=float(np.ptp(v[early])) if early.any() else 0.0,
-                  amp_late=float(np.ptp(v[late])) if late.any() else 0.0,
-                  V=float(run.params["V"]), floor=noise_floor(run.method.lower(), run.rtol),
-                  sigma=sigma, half=0.5 * (t_end - t_tr), v_noise=v_noise)
-
-
-def run_verdict(run: SimResult, transient: float = 0.5):
-    """:func:`~granfric.simulation.regime.decide` on the :func:`model_window` of a run of any model (a
-    :func:`~granfric.simulation.integrate.simulate` run, e.g. of a model scene) after
-    ``transient * t_end``; ``sigma`` and the round-off velocity from the Jacobian at steady sliding."""
-    from granfric.analysis.hopf import jacobian_at, steady_values
-    y_ss, _route = steady_values(run.params)
-    jac = jacobian_at(run.params, True)
-    sigma = float(np.max(np.linalg.eigvals(jac).real))
-    return decide(model_window(run, sigma, jacobian_roundoff_velocity(y_ss, jac, run.params), transient))

@@ -47,3 +47,25 @@ def test_state_while_sliding_between_steps_is_the_hermite_interpolant(method, re
     assert sliding
     for t in TIMES:
         assert np.all(_scaled_error(r, t, reference) <= SLIDING), t
+
+
+def test_a_long_implicit_step_near_steady_sliding_does_not_make_an_excursion():
+    """rate-state-ageing at k = 2000 N/m, V = 1e-7 m/s from perturbed steady sliding (stable, rate -0.0075 /s),
+    radau5: its last steps are thousands of seconds long.  Inside one, the state between the two known states is
+    against the same run's own sub-step at that time (``t_eval``): v within 1e-12 V of it, where the cubic alone
+    was 1.2e-4 V off (0.88 V on the phase diagram's 20962 s run of the same point): its derivative at the step's
+    start, round-off times the fast rate, times the step."""
+    from granfric import load_model
+    from granfric.simulation.batch import fixed_point_start
+    from granfric.simulation.between import known_states
+    p = load_model("rate-state-ageing").values("lab").replace(V=1e-7, k=2000.0)
+    y0 = fixed_point_start(p, -1e-9)
+    t_end = 20000.0
+    r = simulate(p, t_end, y0=y0, method="radau5", rtol=1e-8)
+    tk, _ = known_states(r)
+    i = int(np.argmax(np.diff(tk)))
+    assert tk[i + 1] - tk[i] > 1000.0, np.diff(tk).max()
+    for x in (0.25, 0.5, 0.75):
+        t = tk[i] + x * (tk[i + 1] - tk[i])
+        sub = simulate(p, t_end, y0=y0, method="radau5", rtol=1e-8, t_eval=np.array([t, t_end]))
+        assert abs(state_at(r, t, p["V"])[1] - sub.v[0]) <= 1e-12 * p["V"], t

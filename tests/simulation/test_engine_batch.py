@@ -126,13 +126,13 @@ def test_bad_input_is_refused_with_one_line(change, names):
 @pytest.mark.parametrize("method", ["radau5", "auto"])
 def test_each_phase_diagram_point_is_the_single_run(method):
     """A phase diagram of a model file names each point as the single run from the same start, over the same
-    duration, is named by the rule on its samples (:func:`~granfric.simulation.summary.run_verdict`; a stop
+    duration, is named by the one regime rule (:func:`~granfric.simulation.summary.summarize`; a stop
     where v reached 0 in both)."""
     from granfric.scenes.phase import CANNOT_STICK, phase_diagram
     from granfric.simulation.batch import fixed_point_start
     from granfric.simulation.engine_run import CannotStickError
     from granfric.simulation.integrate import simulate
-    from granfric.simulation.summary import run_verdict
+    from granfric.simulation.summary import summarize
     model = load_model("rate-state-ageing")
     p = model.values("lab")
     V, k = [1e-7, 2e-6, 1e-5], [150.0, 400.0, 2000.0]
@@ -147,7 +147,7 @@ def test_each_phase_diagram_point_is_the_single_run(method):
         except CannotStickError:
             assert pd.regime[0, i, j] == CANNOT_STICK, pd.reason[0, i, j]
             continue
-        assert pd.regime[0, i, j] == run_verdict(run).regime, (k[i], V[j], pd.reason[0, i, j])
+        assert pd.regime[0, i, j] == summarize(run)["regime"], (k[i], V[j], pd.reason[0, i, j])
 
 
 def test_phase_diagram_takes_the_values_of_a_model():
