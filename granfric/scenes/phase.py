@@ -48,9 +48,8 @@ per cent of ``k*`` cannot be classified in finite time.
 Integration: ``method="rk4"`` (default) runs every point at its planned RK4
 step, all points in parallel; ``"dp8"``, ``"rodas4"``, ``"radau5"`` the
 engine's adaptive batch methods at ``rtol``; ``"auto"`` decides per point
-(:func:`point_method`, so a scan's blocks and a diagram agree): ``rk4`` unless
-the spectrum at steady sliding is stiff (the engine's stiffness ratio above
-``1e4``), then ``radau5`` at ``rtol <= 1e-7``, else ``rodas4``.  Any other method of
+(:func:`point_method`, so a scan's blocks and a diagram agree): the engine's rule,
+:func:`~granfric.simulation.engine_run.auto_choice` with ``batch=True``.  Any other method of
 :func:`granfric.simulate` loops over the points.  ``inertia=False``
 integrates the quasi-static system.  A batch RK4 diagram whose estimated step
 count exceeds ``STEP_BUDGET`` is refused before it starts.
@@ -117,8 +116,6 @@ STABLE_SIDE = ("steady",)
 UNSTABLE_SIDE = ("oscillating", "stick-slip", CANNOT_STICK)
 #: BatchSummary.status of a run stopped where a law that cannot stick reached v = 0
 CANNOT_STICK_STATUS = "v reached 0 (the model cannot stick)"
-#: the adaptive method of method="auto" at a stiff point: radau5 at rtol <= RADAU_RTOL, else rodas4
-RADAU_RTOL = 1e-7
 
 
 def combine_regimes(regimes: Sequence[str]) -> str:
@@ -349,16 +346,12 @@ def _regimes(b) -> np.ndarray:
 
 
 def point_method(p: ModelParams, t_end: float, inertia: bool | None, rtol: float) -> str:
-    """The batch method of ``method="auto"`` at one point: ``rk4`` unless the spectrum at steady sliding is stiff
-    (stiffness ratio above :data:`~granfric.simulation.methods.STIFF_RATIO`, the engine's rule,
-    :func:`~granfric.simulation.engine_run.auto_choice`), then ``radau5`` at ``rtol <= 1e-7``, else ``rodas4``."""
+    """The batch method of ``method="auto"`` at one point run for ``t_end``: the engine's rule,
+    :func:`~granfric.simulation.engine_run.auto_choice` with ``batch=True`` (its module docstring); ``inertia``
+    None: with inertia where ``m > 0``."""
     from granfric.simulation.engine_run import auto_choice
-    from granfric.simulation.methods import STIFF_RATIO
     inert = p["m"] > 0 if inertia is None else bool(inertia)
-    ratio = auto_choice(p.model, p, rtol, t_end=t_end, inertia=inert)[1]["stiffness_ratio"]
-    if ratio <= STIFF_RATIO:
-        return "rk4"
-    return "radau5" if rtol <= RADAU_RTOL else "rodas4"
+    return auto_choice(p.model, p, rtol, t_end=t_end, inertia=inert, batch=True)[0]
 
 
 def plan_methods(plan: PointsPlan, method: str, rtol: float) -> np.ndarray:

@@ -54,28 +54,44 @@ velocity (in a slower segment, where that rate may be positive while the
 segment's own is negative, by its rounding: a tie that chatters stops the run
 with :class:`IntegrationError`).
 
-Method choice (``method="auto"``, :func:`auto_choice`, one rule for every model)
-------------------------------------------------------------------------------
+Method choice (``method="auto"``, :func:`auto_choice`, one rule for every model and both routes)
+----------------------------------------------------------------------------------------------
 Eigenvalues ``lambda_i`` of the compiled Jacobian of the sliding field at steady
 sliding, for every drive velocity of the run: ``lambda_fast = max |lambda_i|``,
 ``lambda_slow = max(min |lambda_i|, 1/t_end)``, the stiffness ratio
-``S = lambda_fast / lambda_slow``.
+``S = lambda_fast / lambda_slow``; the periods an oscillatory mode lasts, ``P = |Im lambda| / (2 pi |Re lambda|)``
+(its decay time ``1/|Re lambda|`` over its period ``2 pi/|Im lambda|``), the largest over the modes with
+``Re lambda < 0``.  The stiff stepper is ``"radau5"`` at ``rtol <= RADAU_RTOL`` (stage order 3: no order
+reduction at tight tolerances; rate-state-ageing lab k = 450 N/m, 2000 s: 2.6x faster than rodas4 at rtol 1e-8,
+5-11x at 1e-10), else ``"rodas4"``.
 
-1. ``S > STIFF_RATIO`` (1e4) -> a stiff stepper: an explicit method needs about
+1. ``S > STIFF_RATIO`` (1e4) -> the stiff stepper: an explicit method needs about
    ``lambda_fast t / 3`` steps for stability alone (wet preset S ~ 2e6,
    rate-state-ageing lab ~ 1e7; dry ~ 4e2).
-2. Otherwise, steady sliding linearly stable at every drive velocity
-   (``max Re lambda_i < 0``) -> a stiff stepper: the run settles on the fixed
-   point, where an explicit step is held at its stability bound while the
-   implicit one grows (dry, k = 2000 N/m, 50 s at rtol 1e-10: 30311 steps of
-   dp8 against 3478 of rodas4).
+2. Otherwise, steady sliding linearly stable at every drive velocity (``max Re lambda_i < 0``):
+
+   a. every oscillation decays within ``P <= SETTLE_PERIODS`` (5) of its periods -> the stiff stepper: the run
+      settles on the fixed point, where an explicit step is held at its stability bound while the implicit one
+      grows (dry, k = 2000 N/m, 50 s at rtol 1e-10: 30311 steps of dp8 against 3478 of rodas4; P = 0.32);
+   b. an oscillation lasts more periods (the inertial branch of the dry preset: V = 1e-2 m/s, k = 387.12 N/m,
+      -0.24 +- 191i /s, P = 128) -> ``"radau5"`` at ``rtol <= RADAU_RTOL``, else ``"dp8"``: never rodas4,
+      whose per-step errors add up over the periods (its order-4 solution is controlled by the error of its
+      order-3 one: ``tests/simulation/test_tolerance_honoured.py``).  Measured on the dry preset from
+      ``z_c - 1e-6`` m, 9.5 s, the largest error at 40 samples over rtol (each component over its scale) at
+      rtol 1e-5, 1e-7, 1e-9: rodas4 5.7 at P = 1.1, 16 at P = 3.2, 30-37 at P = 4.5-5.9, 53 at P = 11, 108-116
+      at P = 14.5, 545 at P = 19.6, 565 at P = 128; there dp8 3.8, 37, 131 and radau5 174, 51, 11; for
+      4.5 <= P <= 42 at 1e-5 dp8 at most 42, radau5 86; at 1e-7 and 1e-9 dp8 up to 111 and 165, radau5 at most
+      51 and 31.  The price: a run far longer than the oscillation's decay time keeps dp8 at its stability bound
+      (k = 5000 N/m, P = 14.5, 60 s at rtol 1e-5: dp8 117 ms, radau5 8.9 ms, rodas4 2.4 ms).  The limit: at
+      P = 327 (V = 3e-2 m/s, k = 5000 N/m) no stepper stays within 100 tolerances at those samples (1e-5: dp8
+      941, radau5 261, rodas4 3.6e3).
+
    A periodic orbit (``periodic=True``: the cycles layer) never settles, and skips this rule.
 3. Otherwise ``"dp8"`` (a moving solution: stick-slip or oscillation, where dp8
    takes about a quarter of rodas4's steps on f2).
 
-The stiff stepper is ``"radau5"`` at ``rtol <= RADAU_RTOL`` (stage order 3: no
-order reduction at tight tolerances; rate-state-ageing lab k = 450 N/m, 2000 s:
-2.6x faster than rodas4 at rtol 1e-8, 5-11x at 1e-10), else ``"rodas4"``.
+``batch=True``: the rule of a batch of runs (:func:`granfric.scenes.phase.point_method`: phase diagrams and scans,
+each point run for a planned length at its planned RK4 step): rule 1, else ``"rk4"``.
 
 Default absolute tolerance (:func:`default_atol`, ``atol=None``)
 ----------------------------------------------------------------
@@ -157,6 +173,7 @@ __all__ = [
     "RADAU_RTOL",
     "RK4_MAX_SAMPLES",
     "RUNAWAY_RATIO",
+    "SETTLE_PERIODS",
     "STIFF_RATIO",
     "CannotStickError",
     "RunSetup",
@@ -180,11 +197,13 @@ __all__ = [
 
 #: values of ``method=``: the compiled steppers, and the rule between them
 METHODS = ENGINE_ADAPTIVE
-#: method="auto": a stiff stepper when the stiffness ratio at steady sliding exceeds STIFF_RATIO (the one
-#: threshold of both routes, granfric.simulation.methods; module docstring), radau5 at rtol <= RADAU_RTOL, else
-#: rodas4 (rate-state-ageing lab k = 450 N/m, 2000 s: radau5 3997 steps
-#: and 2.6x faster than rodas4 at rtol 1e-8, 12528 steps and 5-11x at 1e-10; rodas4 faster at 1e-6)
+#: method="auto": the stiff stepper is radau5 at rtol <= RADAU_RTOL, else rodas4 (rate-state-ageing lab k = 450 N/m,
+#: 2000 s: radau5 3997 steps and 2.6x faster than rodas4 at rtol 1e-8, 12528 steps and 5-11x at 1e-10; rodas4
+#: faster at 1e-6); the rule of the module docstring
 RADAU_RTOL = 1e-7
+#: method="auto": a stable spectrum whose oscillations all decay within this many of their periods settles (rule 2a
+#: of the module docstring); one that lasts longer runs on dp8 or radau5 (rule 2b)
+SETTLE_PERIODS = 5.0
 #: a run of a law that cannot stick that stops with v below this fraction of the drive velocity reached v = 0
 REST_FRACTION = 1e-3
 #: default relative perturbation of the spring stretch of steady sliding at t = 0
@@ -275,12 +294,45 @@ def _steady_spectrum(model: Model, p: ModelParams, V: float, inertia: bool = Tru
     return lam if inertia or lam.size == 0 else np.delete(lam, np.argmin(np.abs(lam)))
 
 
+def _lasting_periods(spectra: list[np.ndarray]) -> float:
+    """The periods ``|Im lambda| / (2 pi |Re lambda|)`` of the longest-lasting decaying oscillation of ``spectra``
+    (0 where there is none)."""
+    lam = np.concatenate([np.zeros(0, dtype=complex), *spectra])
+    osc = lam[(lam.real < 0) & (lam.imag != 0)]
+    return float(np.max(np.abs(osc.imag) / (2 * np.pi * np.abs(osc.real)))) if osc.size else 0.0
+
+
 def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: float = math.inf,
-                velocities=None, periodic: bool = False, inertia: bool = True) -> tuple[str, dict]:
-    """The stepper of ``method="auto"`` (the rule of the module docstring; ``periodic``: a run along a
-    periodic orbit, which does not settle, so rule 2 is skipped; ``inertia=False``: the quasi-static system)
-    and the record of the choice: ``stiffness_ratio``, ``fixed_point_rate`` (the largest ``Re lambda`` over
-    the drive velocities) and ``auto_reason``.  Compiled Jacobians only: no symbolic work."""
+                velocities=None, periodic: bool = False, inertia: bool = True,
+                batch: bool = False) -> tuple[str, dict]:
+    """The stepper of ``method="auto"``: the rule of the module docstring, the one rule of both routes.
+
+    Parameters
+    ----------
+    model, p : Model, ModelParams
+        The model and its values.
+    rtol : float, optional
+        The run's relative tolerance (None: above :data:`RADAU_RTOL`).
+    t_end : float
+        The run's length (s): floors ``lambda_slow`` at ``1/t_end``.
+    velocities : sequence of float, optional
+        The drive velocities of the run (default ``p["V"]``).
+    periodic : bool
+        A run along a periodic orbit, which does not settle: rule 2 is skipped.
+    inertia : bool
+        False: the spectrum of the quasi-static system.
+    batch : bool
+        The rule of a batch of runs (phase diagrams, scans): rule 1, else ``"rk4"``.
+
+    Returns
+    -------
+    method : str
+        ``"dp8"``, ``"rodas4"``, ``"radau5"`` (``"rk4"`` only with ``batch``).
+    record : dict
+        ``stiffness_ratio``, ``fixed_point_rate`` (the largest ``Re lambda`` over the drive velocities, None where
+        no spectrum is finite), ``oscillation_periods`` (``P`` of the module docstring) and ``auto_reason``.
+        Compiled Jacobians only: no symbolic work.
+    """
     spectra = [_steady_spectrum(model, p, float(V), inertia)
                for V in (velocities if velocities is not None else [p["V"]])]
     rates = np.concatenate([np.abs(e) for e in spectra])
@@ -289,17 +341,28 @@ def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: 
     slow = max(float(rates.min()) if rates.size else 0.0, 1.0 / t_end)
     ratio = fast / slow if slow > 0 else 0.0
     sigma = max(float(e.real.max()) if e.size else math.nan for e in spectra)
-    stiff = "radau5" if rtol is not None and rtol <= RADAU_RTOL else "rodas4"
+    periods = _lasting_periods(spectra)
+    tight = rtol is not None and rtol <= RADAU_RTOL
+    stiff = "radau5" if tight else "rodas4"
     text = f"stiffness ratio lambda_fast/lambda_slow = {fast:.3g}/{slow:.3g} = {ratio:.3g}"
+    settles = sigma < 0.0 and not periodic
+    stable = f"{text} <= {STIFF_RATIO:g}; steady sliding linearly stable (growth rate {sigma:.3g} 1/s < 0)"
     if ratio > STIFF_RATIO:
         chosen, why = stiff, f"{text} > {STIFF_RATIO:g}"
-    elif sigma < 0.0 and not periodic:
-        chosen, why = stiff, (f"{text} <= {STIFF_RATIO:g}; steady sliding linearly stable "
-                              f"(growth rate {sigma:.3g} 1/s < 0): the run settles")
+    elif batch:
+        chosen, why = "rk4", f"{text} <= {STIFF_RATIO:g}: a batch point runs at its planned RK4 step"
+    elif settles and periods <= SETTLE_PERIODS:
+        chosen, why = stiff, (f"{stable}, no oscillation lasting more than {SETTLE_PERIODS:g} periods "
+                              f"(P = {periods:.3g}): the run settles")
+    elif settles:
+        chosen = "radau5" if tight else "dp8"
+        why = (f"{stable}, but an oscillation lasts P = {periods:.3g} > {SETTLE_PERIODS:g} periods: rtol "
+               + (f"<= {RADAU_RTOL:g}" if tight else f"> {RADAU_RTOL:g}, not rodas4"))
     else:
-        chosen, why = "dp8", f"{text} <= {STIFF_RATIO:g}; steady sliding not linearly stable: the solution keeps moving"
+        moving = "a periodic orbit" if periodic and sigma < 0.0 else "steady sliding not linearly stable"
+        chosen, why = "dp8", f"{text} <= {STIFF_RATIO:g}; {moving}: the solution keeps moving"
     return chosen, {"stiffness_ratio": ratio, "fixed_point_rate": None if math.isnan(sigma) else sigma,
-                    "auto_reason": f"{why} -> {chosen}"}
+                    "oscillation_periods": periods, "auto_reason": f"{why} -> {chosen}"}
 
 
 def rk4_spectrum(s: RunSetup) -> np.ndarray:

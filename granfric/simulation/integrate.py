@@ -33,10 +33,9 @@ V = 0), and a model whose friction is not finite at v <= 0 (rate-and-state,
 field stops being finite.
 
 Method choice (``method="auto"``): one rule for every model,
-:func:`~granfric.simulation.engine_run.auto_choice` (the stiffness ratio ``S = lambda_fast / lambda_slow``
-of the compiled Jacobian at steady sliding above :data:`STIFF_RATIO` -> a stiff stepper; else steady sliding
-linearly stable at every drive velocity -> a stiff stepper; else ``"dp8"``; the stiff stepper ``"radau5"`` at
-``rtol <= RADAU_RTOL``, else ``"rodas4"``).
+:func:`~granfric.simulation.engine_run.auto_choice` (written in the module docstring of
+:mod:`granfric.simulation.engine_run`: the stiffness ratio and the oscillations of the spectrum at steady
+sliding pick ``"dp8"``, ``"rodas4"`` or ``"radau5"``).
 
 Invariants (tested): with ``stick=True``, v >= 0 while sliding; with A = 0, 0 <= z <= z_m.
 """

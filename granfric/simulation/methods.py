@@ -6,7 +6,8 @@ it, imported only by :meth:`MethodEntry.load` (so the command line can list
 the methods in its ``--help`` without importing an integrator).  An
 implementation is a :class:`granfric.simulation.contract.HybridMethod`; the
 contract is written in :mod:`granfric.simulation.contract`.  ``"auto"`` is a
-rule, not an implementation (:func:`granfric.simulation.engine_run.auto_choice`).
+rule, not an implementation: :func:`granfric.simulation.engine_run.auto_choice`, whose module docstring
+is the rule's one description (its batch variant for phase diagrams and scans too).
 
 :data:`ENGINE_METHODS` run every model on the compiled engine (with or without inertia and
 events; :func:`granfric.simulation.integrate.simulate`), ``"rk4"`` with the step of
@@ -83,7 +84,8 @@ class MethodEntry:
 
 _SCIPY = "granfric.simulation.scipy_driver"
 _ENTRIES = (
-    MethodEntry(AUTO, "dp8, or radau5/rodas4 when the run is stiff or settles (the stiffness ratio, the fixed point)"),
+    MethodEntry(AUTO, "dp8, or radau5/rodas4 when the run is stiff or settles (the stiffness ratio, the spectrum "
+                "at steady sliding; engine_run.auto_choice)"),
     MethodEntry("rk4", "classical RK4, fixed step, on the compiled engine; events located inside the step",
                 adaptive=False),
     MethodEntry("dp8", "adaptive explicit Dormand-Prince 8(5,3) on the compiled engine; events and extrema located "

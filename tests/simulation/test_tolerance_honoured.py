@@ -43,8 +43,12 @@ rtol (81 and 88 tolerances of 1e-7 and 1e-9 at rtol 2e-9 and 2e-11: 60734 and 19
 against dp8's 8.7 and 10 ms at 1e-7, 1e-9): the run is not stiff (fast rate 1332 /s, stiffness ratio 11.3 at
 steady sliding), and ``method="auto"`` gives it to dp8 (steady sliding unstable).  dp8 meets the bound by
 the margin of its estimate, not by its control: its ratio wanders from 14 to 190 over rtol 1e-5 to 1e-10.  The
-same start with k = 387.12 N/m (steady sliding stable, -0.24 +- 191i /s, the oscillation decaying), where
-``auto`` picks rodas4 at rtol > 1e-7: rodas4 540, 543, 549 at rtol 1e-5, 1e-7, 1e-9, dp8 3.3, 35, 131.
+same start with k = 387.12 N/m (steady sliding stable, -0.24 +- 191i /s, the oscillation decaying through about
+290 periods in the 9.5 s, 128 periods per decay time): rodas4 539, 542, 548 at rtol 1e-5, 1e-7, 1e-9, dp8 2.4,
+36.7, 131, radau5 96, 31, 7.4.  ``auto`` once picked rodas4 there at rtol > 1e-7 (the run settles); its rule now
+sends a stable spectrum with an oscillation lasting more than ``SETTLE_PERIODS`` periods to dp8 at rtol > 1e-7
+and to radau5 at and below (:mod:`granfric.simulation.engine_run`): 2.4, 31, 7.4 (the settling case below, for
+``auto``; the grazing case for ``auto`` is dp8's).
 """
 import numpy as np
 import pytest
@@ -83,8 +87,13 @@ def test_f2_event_times_within_the_tolerance(f2_reference, method, rtol):
     assert ratio <= F2_BOUND[method], ratio
 
 
-def _grazing(method, rtol):
-    p = preset("dry").replace(V=1e-2, k=146.8824)
+K_GRAZE = 146.8824
+#: the same start where steady sliding is stable and lightly damped (module docstring)
+K_SETTLE = 387.12
+
+
+def _grazing(method, rtol, k=K_GRAZE):
+    p = preset("dry").replace(V=1e-2, k=k)
     r = simulate(p, T_GRAZE, y0=fixed_point_state(p, -1e-6), method=method, rtol=rtol, t_eval=np.array([T_GRAZE]))
     assert not r.transitions          # the first stick comes at 9.94 s
     return np.array([r.s[-1], r.v[-1], r.z[-1]]), p
@@ -97,8 +106,8 @@ def grazing_reference():
 
 def _grazing_params():
     out = []
-    for method in ("dp8", "dop853", "rodas4", "radau", "rk45", "bdf"):
-        for rtol in ((1e-5, 1e-7, 1e-9) if method in ("dp8", "dop853", "rodas4") else (1e-5, 1e-7)):
+    for method in ("auto", "dp8", "dop853", "rodas4", "radau", "rk45", "bdf"):
+        for rtol in ((1e-5, 1e-7, 1e-9) if method in ("auto", "dp8", "dop853", "rodas4") else (1e-5, 1e-7)):
             marks = [pytest.mark.xfail(strict=True, reason=f"{method}: the phase error of the growing "
                                        "oscillation accumulates beyond 100 tolerances (module docstring)")] \
                 if method in GRAZING_FAILS or (method, rtol) in GRAZING_FAIL_CASES else []
@@ -112,6 +121,23 @@ def _grazing_params():
 def test_grazing_state_within_the_tolerance(grazing_reference, method, rtol):
     y_ref, p = grazing_reference
     y, _ = _grazing(method, rtol)
+    scale = np.array([abs(y_ref[0]), p.V, p.z_m])
+    ratio = np.max(np.abs(y - y_ref) / scale) / rtol
+    assert ratio <= GRAZING_BOUND, ratio
+
+
+@pytest.fixture(scope="module")
+def settling_reference():
+    return _grazing("dop853", 1e-13, k=K_SETTLE)
+
+
+@pytest.mark.parametrize("rtol", [1e-5, 1e-7, 1e-9])
+def test_auto_settling_state_within_the_tolerance(settling_reference, rtol):
+    """``auto`` on the lightly damped settling run (module docstring): within :data:`GRAZING_BOUND` tolerances of
+    scipy's DOP853 at rtol 1e-13 (measured 2.4 by dp8 at 1e-5, 31 and 7.4 by radau5 at 1e-7 and 1e-9; rodas4, the
+    former choice at 1e-5, 539)."""
+    y_ref, p = settling_reference
+    y, _ = _grazing("auto", rtol, k=K_SETTLE)
     scale = np.array([abs(y_ref[0]), p.V, p.z_m])
     ratio = np.max(np.abs(y - y_ref) / scale) / rtol
     assert ratio <= GRAZING_BOUND, ratio
