@@ -7,8 +7,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from granfric.analysis import numeric
-from granfric.model.params import Params
+from granfric.model.values import ModelParams
 from granfric.scenes.batch import BATCH_METHOD, batchable, run_batch
 from granfric.scenes.inertia import inertia_note
 from granfric.scenes.load import load_scene, with_overrides
@@ -127,27 +126,43 @@ def _run_one(scene: Scene, variant: Variant, method: str | None) -> SceneRun:
                     stats=sim.stats)
 
 
-def analytic_values(params: Params, names: Sequence[str]) -> dict:
-    """The analytic quantities ``names`` (subset of :data:`~granfric.scenes.schema.ANALYTIC`) at ``params``.
+def analytic_values(params: ModelParams, names: Sequence[str]) -> dict:
+    """The analytic quantities ``names`` (subset of :data:`~granfric.scenes.schema.ANALYTIC`) at ``params``, from
+    the linear analysis of the model (:mod:`granfric.analysis.hopf`; the paper's model: Eqs. 8-12).
 
-    ``k_star`` and ``hopf_omega`` are None for ``m = 0``; a non-finite value is None.
+    ``fixed_point`` is steady sliding ``{"s", "v", <state>...}``; ``k_star`` (with inertia) and ``hopf_omega``
+    (the frequency of the pair on the imaginary axis at ``k = k_star``) are None for ``m = 0``;
+    ``k_star_quasistatic`` is k* without inertia; ``F_c`` the steady friction.  None where there is no such
+    value (no Hopf point, no closed form) or it is not finite.
     """
+    from granfric.analysis.hopf import critical_stiffness, jacobian_at, steady_friction_at, steady_values
     out: dict[str, Any] = {}
     for name in names:
         if name == "fixed_point":
-            fp = numeric.fixed_point(params)
-            out[name] = {k: float(fp[k]) for k in ("s", "v", "z")}
+            y = steady_values(params)[0]
+            out[name] = {k: float(x) for k, x in zip(("s", "v", *params.model.state), y)}
         elif name == "k_star":
-            out[name] = None if params.m == 0 else _finite(numeric.k_star(params))
+            out[name] = None if params["m"] == 0 else _finite(critical_stiffness(params, True))
         elif name == "k_star_quasistatic":
-            out[name] = _finite(numeric.k_star_quasistatic(params))
+            out[name] = _finite(critical_stiffness(params, False))
         elif name == "F_c":
-            out[name] = _finite(numeric.steady_friction(params))
+            fc = steady_friction_at(params)
+            out[name] = None if fc is None else _finite(fc[0])
         elif name == "hopf_omega":
-            out[name] = None if params.m == 0 else _finite(numeric.hopf_omega(params))
+            k_star = None if params["m"] == 0 else critical_stiffness(params, True)
+            out[name] = None if k_star is None else _finite(_pair_frequency(jacobian_at(params.replace(k=k_star))))
     return out
 
 
+def _pair_frequency(jac) -> float:
+    """``|Im lambda|`` of the eigenvalue of ``jac`` nearest the imaginary axis (rad/s)."""
+    import numpy as np
+    lam = np.linalg.eigvals(jac)
+    return float(abs(lam[np.argmin(np.abs(lam.real))].imag))
+
+
 def _finite(x) -> float | None:
+    if x is None:
+        return None
     x = float(x)
     return x if math.isfinite(x) else None

@@ -222,7 +222,10 @@ analytic = ["fixed_point", "k_star", "k_star_quasistatic", "F_c", "hopf_omega"]
     assert res.analytic["k_star_quasistatic"] == pytest.approx(kqs, rel=1e-12)
     Fc = p.F_d + p.z_m * (p.beta + p.nu * p.V) / (p.R + p.eta * p.V)
     assert res.analytic["F_c"] == pytest.approx(Fc, rel=1e-12)
-    assert res.analytic["k_star"] > 0 and res.analytic["hopf_omega"] > 0
+    # Eq. (9) and the Hopf frequency there, from the paper's derivation (granfric.model.derivation, lambdified)
+    from granfric.analysis import numeric
+    assert res.analytic["k_star"] == pytest.approx(float(numeric.k_star(p)), rel=1e-12)
+    assert res.analytic["hopf_omega"] == pytest.approx(float(numeric.hopf_omega(p)), rel=1e-12)
     json_ = res.to_json()
     assert json_["summary"] is None and json_["stats"] is None
 
