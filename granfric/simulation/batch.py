@@ -41,7 +41,6 @@ from typing import Any
 
 import numpy as np
 
-from granfric.analysis.hopf import steady_values
 from granfric.model.params import PARAM_INFO, ParameterError, Params
 from granfric.model.spec import ModelParams
 from granfric.simulation.codes import REGIME_NAMES, ST_CHATTER, ST_NONFINITE, ST_OK, STATUS_NAMES
@@ -57,14 +56,7 @@ from granfric.simulation.engine_run import (
     state_bounds,
     stopped_at_rest,
 )
-from granfric.simulation.regime import (
-    Window,
-    decide,
-    fixed_point_rate,
-    jacobian_roundoff_velocity,
-    noise_floor,
-    velocity_noise,
-)
+from granfric.simulation.regime import Window, decide, noise_floor, velocity_noise
 from granfric.simulation.result import ItemAccess
 from granfric.simulation.state import fixed_point_state
 from granfric.simulation.stiffness import check_rk4_step, default_dt
@@ -76,8 +68,7 @@ __all__ = ["BATCH_METHODS", "BATCH_STARTS", "BatchFallbackWarning", "BatchSummar
 BATCH_STARTS = ("rest", "fixed_point")
 #: accepted values of ``method=``: the engine's fixed-step RK4 and its adaptive steppers
 BATCH_METHODS = ("rk4", "dp8", "rodas4", "radau5")
-#: the model files of the paper's model, whose RK4 step is :func:`default_dt` and whose fixed point is
-#: :func:`fixed_point_state`
+#: the model files of the paper's model, whose RK4 step is :func:`default_dt`
 PAPER_MODELS = ("lzh", "lzh-coupled")
 #: with a progress bar, the points are split into about this many chunks
 PROGRESS_CHUNKS = 50
@@ -196,18 +187,13 @@ class _Grid:
         return base.replace(**{nm: float(self.values[nm][i]) for nm in self.names}) if self.names else base
 
 
-def _names(params: ModelParams) -> tuple[str, ...]:
-    """The parameters an override may name: all ten of :data:`PARAM_INFO` for a ``Params``, else the model's."""
-    return tuple(PARAM_INFO) if isinstance(params, Params) else tuple(params.model.parameter_names)
-
-
 def _check_options(params, overrides: dict, start: str, transient: float, method: str, rtol: float) -> None:
     """Raise :class:`ParameterError` for bad params, an unknown parameter, start or method, a transient outside
     [0, 1), a bad rtol."""
     if not isinstance(params, ModelParams):
         raise ParameterError(f"params must be the ModelParams of a model (granfric.preset, Model.values), "
                              f"got {type(params).__name__}")
-    valid = _names(params)
+    valid = params.model.parameter_names
     unknown = sorted(set(overrides) - set(valid))
     if unknown:
         raise ParameterError(f"unknown parameter {unknown[0]!r} of model {params.model.name!r}; valid parameters: "
@@ -274,19 +260,14 @@ def _paper(p: ModelParams) -> Params | None:
 
 def _start_state(p: ModelParams, i: int, dz: float, start: str) -> np.ndarray:
     """Initial state of point ``i``: at rest (:func:`rest_state`), or steady sliding with its first state
-    variable shifted by ``dz`` (the paper's model: :func:`fixed_point_state`), checked against the ranges."""
+    variable shifted by ``dz`` (:func:`fixed_point_state`), checked against the ranges."""
     model = p.model
     if start != "fixed_point":
         return rest_state(model, p)
-    paper = _paper(p)
-    if paper is not None:
-        y = np.array(fixed_point_state(paper, dz), dtype=float)
-    else:
-        y = np.array(steady_values(p)[0], dtype=float)
-        if y.size < 3 and dz != 0.0:
-            raise ParameterError(f"point {i}: dz = {dz!r}, but model {model.name!r} has no state variable")
-        if y.size >= 3:
-            y[2] += dz
+    try:
+        y = fixed_point_state(p, dz)
+    except ParameterError as exc:
+        raise ParameterError(f"point {i}: {exc}") from None
     for name, (lo, hi) in state_bounds(model, p).items():
         x = y[2 + model.state.index(name)]
         if not lo <= x <= hi:
@@ -416,21 +397,14 @@ _R_STATUS, _R_STEPS, _R_T = B.N_SUMMARY, B.N_SUMMARY + 1, B.N_SUMMARY + 2
 
 
 def _fixed_point(pt: _Point) -> tuple[float | None, float]:
-    """``(sigma, v_noise)`` of the point: the largest real part of the eigenvalues at steady sliding (1/s) and the
-    round-off velocity there (:func:`~granfric.simulation.regime.velocity_noise`); for another model than the
-    paper's both from the compiled Jacobian of the sliding field (:func:`~granfric.simulation.engine_run.auto_choice`'s
-    rate; the noise 0 without inertia)."""
-    paper = _paper(pt.p)
+    """``(sigma, v_noise)`` of the point: the largest real part of the eigenvalues of the compiled Jacobian of the
+    sliding field at steady sliding (1/s; :func:`~granfric.simulation.engine_run.auto_choice`'s rate, without
+    inertia of the quasi-static reduction) and the round-off velocity there, that of :func:`granfric.summarize`
+    (:func:`~granfric.simulation.regime.velocity_noise`)."""
     s = pt.setup
-    if paper is not None:
-        return fixed_point_rate(paper, inertia=s.inertia), velocity_noise(paper)
-    sigma = auto_choice(s.model, s.p, velocities=[float(s.seg_V[0])], inertia=s.inertia)[1]["fixed_point_rate"]
-    if not s.inertia:
-        return sigma, 0.0
-    y_ss = np.array(steady_values(s.p)[0], dtype=float)
-    J = np.empty((s.cf.n, s.cf.n))
-    s.cf.slide_jac(y_ss, s.par, float(s.seg_V[0]), J)
-    return sigma, jacobian_roundoff_velocity(y_ss, J, s.p)
+    V = float(s.seg_V[0])
+    sigma = auto_choice(s.model, s.p, velocities=[V], inertia=s.inertia)[1]["fixed_point_rate"]
+    return sigma, velocity_noise(s.p, V)
 
 
 def _amplitudes(row: np.ndarray) -> tuple[float, float]:
@@ -550,7 +524,7 @@ def simulate_batch(params: ModelParams, t_end, *, dt=None, start: str = "rest", 
         chattered or became non-finite (:data:`RK4_FALLBACK_STOPS`; its ``method`` and ``reason`` say so, and a
         :class:`BatchFallbackWarning` counts them); None leaves those points failed.
     **overrides : array_like
-        Parameter arrays (any parameter of the model; of a ``Params`` any of its ten), broadcast
+        Parameter arrays (any parameter of the model), broadcast
         together, e.g. ``simulate_batch(p, 20.0, k=K, V=VV)`` with ``K, VV = np.meshgrid(...)``.
 
     Returns

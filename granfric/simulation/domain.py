@@ -12,10 +12,11 @@ variable, which bound and when).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
-from granfric.model.params import Params
+from granfric.simulation.result import state_units
 
 __all__ = [
     "RANGE_TOL_MIN",
@@ -94,28 +95,46 @@ def range_exit(t: np.ndarray, z: np.ndarray, lo: float, hi: float, tol: float) -
                      worst=float(zz[j]), t_worst=float(tt[j]))
 
 
-def _cause(params: Params, s_range: tuple[float, float], ex: RangeExit, v_min: float) -> str:
-    """The likely cause of the exit: a continuation to v < 0, the stress coupling's target ``A k s``
-    outside the range, or the model."""
-    if v_min < 0.0:
-        return (f"the sliding equations are continued to v < 0 (v down to {v_min:.4g} m/s, stick=False), "
-                "outside the range v > 0 of Eq. 2")
-    if params.A != 0.0:
-        target = params.A * params.k * (s_range[1] if ex.bound == "upper" else s_range[0])
-        if (ex.bound == "upper" and target > ex.bound_value) or (ex.bound == "lower" and target < ex.bound_value):
-            side = "above" if ex.bound == "upper" else "below"
-            return (f"the stress coupling of Eq. (7) drives z towards A F_ext = A k s = {target:.4g} m, "
-                    f"{side} the bound {ex.bound_value:.4g} m (A = {params.A:.4g} m/N, k = {params.k:.4g} N/m)")
-    return "the model's evolution of z leaves its stated range for these parameters and this initial state"
+def _rest_rate(params, name: str, y: np.ndarray, s: float, bound: float) -> float:
+    """``d name/dt`` of the model's evolution law at rest (``v = 0``), with ``name`` at ``bound``, the spring
+    stretch ``s`` and the other state variables of ``y``; NaN where it is not finite."""
+    model = params.model
+    q = np.array(y[2:2 + len(model.state)], dtype=float)
+    q[model.state.index(name)] = bound
+    with np.errstate(all="ignore"):
+        rate = float(_evolution(model, name)(s, 0.0, *q, *(params[n] for n in model.parameter_names)))
+    return rate if np.isfinite(rate) else float("nan")
 
 
-def range_cause(params, s_range: tuple[float, float], ex: RangeExit, v_min: float, name: str = "z") -> str:
-    """The likely cause of a state variable ``name`` leaving its range: for z of the paper's model
-    (``params`` a :class:`Params`) a continuation to v < 0 or the stress coupling's target, else the
-    model's evolution."""
-    if name == "z" and isinstance(params, Params):
-        return _cause(params, s_range, ex, v_min)
+@lru_cache(maxsize=16)
+def _evolution(model, name: str):
+    """The evolution law of ``name`` as a numpy function of ``(s, v, *state, *parameters)``."""
+    import sympy as sp
+    sym = model.symbols
+    args = (sym["s"], sym["v"], *(sym[q] for q in model.state), *model.parameter_symbols)
+    return sp.lambdify(args, model.evolution[model.state.index(name)], modules="numpy")
+
+
+def range_cause(params, s_range: tuple[float, float], ex: RangeExit, v_min: float, name: str = "z",
+                y=None) -> str:
+    """The likely cause of a state variable ``name`` leaving its range, for any model.
+
+    A continuation to ``v < 0`` (``stick=False``) where the run went there; else, where the model's evolution
+    law at rest (``v = 0``) drives ``name`` past the bound it crossed at the extreme spring stretch of the run
+    (the largest ``s`` for an upper bound, the smallest for a lower one; the other state variables of ``y``, the
+    state where it is farthest out): that drift (for ``lzh-coupled``, Eq. 7, the relaxation of z towards
+    ``A k s``); else the model's evolution for these parameters.
+    """
     if v_min < 0.0:
         return (f"the sliding equations are continued to v < 0 (v down to {v_min:.4g} m/s, stick=False), "
                 "outside the range v > 0 of the friction law")
+    if y is not None:
+        upper = ex.bound == "upper"
+        s = s_range[1] if upper else s_range[0]
+        rate = _rest_rate(params, name, np.asarray(y, dtype=float), s, ex.bound_value)
+        if (upper and rate > 0.0) or (not upper and rate < 0.0):
+            u = state_units(params.model)[2 + params.model.state.index(name)]
+            return (f"at rest (v = 0) the model's evolution law drives {name} past the bound: d{name}/dt = "
+                    f"{rate:.4g} {u}/s at {name} = {ex.bound_value:.4g} {u} with the spring stretch s = {s:.4g} m "
+                    "of the run")
     return f"the model's evolution of {name} leaves its stated range for these parameters and this initial state"

@@ -539,7 +539,9 @@ def range_warnings(p: ModelParams, rtol: float | None, t: np.ndarray, y: np.ndar
         if ex is None:
             continue
         u = units[col]
-        cause = range_cause(p, (float(np.min(y[:, 0])), float(np.max(y[:, 0]))), ex, float(np.min(y[:, 1])), name)
+        worst = y[int(np.argmin(np.abs(t - ex.t_worst)))]
+        cause = range_cause(p, (float(np.min(y[:, 0])), float(np.max(y[:, 0]))), ex, float(np.min(y[:, 1])), name,
+                            worst)
         msg = (f"{name} left the model's physical range: it crosses the {ex.bound} bound {ex.bound_value:.6g} {u} "
                f"at t = {ex.t:.6g} s and reaches {ex.worst:.6g} {u} at t = {ex.t_worst:.6g} s; likely cause: {cause}")
         if on_range == "raise":

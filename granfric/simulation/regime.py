@@ -58,7 +58,8 @@ import numpy as np
 from granfric.model.values import ModelParams
 
 __all__ = ["DECAY_TOL", "GROWTH", "LINEAR_FRACTION", "REGIMES", "ROUNDOFF_FACTOR", "Verdict", "Window", "decide",
-           "fixed_point_rate", "jacobian_roundoff_velocity", "noise_floor", "roundoff_velocity", "velocity_noise"]
+           "fixed_point_rate", "friction_and_slope", "jacobian_roundoff_velocity", "noise_floor", "roundoff_velocity",
+           "velocity_noise"]
 
 #: every regime :func:`decide` can return
 REGIMES = ("steady", "oscillating", "stick-slip", "undecided", "failed")
@@ -278,15 +279,16 @@ def velocity_noise(params: ModelParams, V: float | None = None) -> float:
     try:
         y = np.asarray(steady_values(p)[0], dtype=float)
         with np.errstate(all="ignore"):
-            F, dF = (abs(float(x)) for x in _friction_and_slope(p.model)(y[1], *y[2:], *values))
+            F, dF = (abs(float(x)) for x in friction_and_slope(p.model)(y[1], *y[2:], *values))
     except (ValueError, ArithmeticError, ParameterError):
         return 0.0
     return roundoff_velocity(F, dF)
 
 
 @lru_cache(maxsize=16)
-def _friction_and_slope(model):
-    """``(F, dF/dv)`` of ``model`` as a numpy function of ``(v, *state, *parameters)``."""
+def friction_and_slope(model):
+    """``(F, dF/dv)`` of ``model`` (N, kg/s) as a numpy function of ``(v, *state, *parameters)``, the parameters
+    in the order of ``model.parameter_names``."""
     import sympy as sp
     sym = model.symbols
     args = (sym["v"], *(sym[q] for q in model.state), *model.parameter_symbols)

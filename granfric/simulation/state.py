@@ -1,54 +1,59 @@
-"""States of the sliding system: the fixed point (Eq. 8), perturbed as the paper's captions do."""
+"""States of the sliding system: steady sliding of any model, perturbed as the paper's captions do."""
 from __future__ import annotations
 
 import math
-from functools import cache
 
 import numpy as np
-import sympy as sp
 
-from granfric.analysis.numeric import lambdified
-from granfric.model.equations import PARAM_SYMBOLS, STATE, friction
-from granfric.model.params import ParameterError, Params
+from granfric.analysis.hopf import steady_values
+from granfric.model.params import ParameterError
+from granfric.model.values import ModelParams
+from granfric.simulation.regime import friction_and_slope
 
 __all__ = ["fixed_point_state"]
 
-_s, _v, _z = STATE
 
+def fixed_point_state(params: ModelParams, dz: float = 0.0) -> np.ndarray:
+    """Steady sliding ``(s_c, V, q_c...)`` of ``params.model``, its first state variable shifted by ``dz``.
 
-def fixed_point_state(params: Params, dz: float = 0.0) -> np.ndarray:
-    """Fixed point ``(s_c, v_c, z_c)`` of the sliding system, z shifted by ``dz``.
-
-    ``v_c`` and ``z_c`` are the closed form of Eq. (8) (Eq. 7 with A != 0) from
-    :func:`granfric.model.derivation.derive`.  ``s_c`` is the force balance at
-    that point, ``k s_c = F(z_c, v_c)`` (Eq. 11: the spring carries the steady
-    friction), evaluated from the friction of Eq. (2), so that ``dv/dt``
-    vanishes at the returned state to the round-off of one evaluation.
+    ``v_c`` and ``q_c`` are the steady state of the model's linear analysis,
+    :func:`granfric.analysis.hopf.steady_values` (for the paper's model
+    ``lzh`` the fixed point of Eq. 8, ``lzh-coupled`` with Eq. 7).  ``s_c`` is
+    the force balance there, ``k s_c = F(v_c, q_c)`` (Eq. 11 for the paper's
+    model: the spring carries the steady friction), evaluated from the model's
+    friction (:func:`~granfric.simulation.regime.friction_and_slope`), so that
+    ``dv/dt`` vanishes at the returned state to the round-off of one evaluation.
+    The ranges of the state are not checked
+    (:func:`granfric.simulation.batch.fixed_point_start` does).
 
     Parameters
     ----------
-    params : Params
+    params : ModelParams
+        The values of any model (``granfric.preset("dry")``, ``load_model(name).values(...)``).
     dz : float
-        Perturbation added to z (m); the fig:f5 and fig:f7 captions use
-        ``z_0 = z_c - epsilon``, i.e. ``dz = -epsilon``.
+        Perturbation added to the first state variable (the paper's z, m); the fig:f5 and
+        fig:f7 captions use ``z_0 = z_c - epsilon``, i.e. ``dz = -epsilon``.
 
     Returns
     -------
     ndarray
-        ``(s_c, v_c, z_c + dz)`` in m, m/s, m.
+        ``(s_c, v_c, q_c + dz, ...)`` in SI (lzh: m, m/s, m).
+
+    Raises
+    ------
+    ParameterError
+        ``dz`` not finite, or ``dz != 0`` for a model without a state variable.
     """
     dz = float(dz)
     if not math.isfinite(dz):
-        raise ParameterError(f"dz must be finite, got {dz!r} m")
-    vals = tuple(params.as_dict().values())
-    inertia, coupled = not params.quasistatic, params.stress_coupled
-    vc = float(lambdified("fp_v", inertia, coupled)(*vals))
-    zc = float(lambdified("fp_z", inertia, coupled)(*vals))
-    sc = float(_friction()((0.0, vc, zc), vals)) / params.k
-    return np.array([sc, vc, zc + dz])
-
-
-@cache
-def _friction():
-    """``F(z, v)`` of Eq. (2) as a numpy function of ``((s, v, z), params)``."""
-    return sp.lambdify((STATE, PARAM_SYMBOLS), friction(_z, _v), modules="numpy")
+        raise ParameterError(f"dz must be finite, got {dz!r}")
+    y = np.array(steady_values(params)[0], dtype=float)
+    model = params.model
+    F = friction_and_slope(model)(y[1], *y[2:], *(params[n] for n in model.parameter_names))[0]
+    y[0] = float(F) / params["k"]
+    if y.size < 3:
+        if dz != 0.0:
+            raise ParameterError(f"dz = {dz!r}, but model {params.model.name!r} has no state variable")
+        return y
+    y[2] += dz
+    return y

@@ -319,10 +319,24 @@ def test_batch_agrees_with_simulate_and_summarize_on_the_grid():
 
 @pytest.mark.parametrize("name", ["dry", "wet", "relax"])
 def test_fixed_point_state_equals_the_derivation(name):
-    # fixed_point_state is a closed form kept in the integrator; the symbolic derivation decides
+    # fixed_point_state is the generic steady sliding of the model file; the paper's derivation (Eq. 8) decides
     import granfric as g
     from granfric.simulation.integrate import fixed_point_state as fps
 
     p = g.preset(name, F_d=0.01)
     fp = g.fixed_point(p)
     assert np.allclose(fps(p), [fp["s"], fp["v"], fp["z"]], rtol=1e-13, atol=0)
+
+
+@pytest.mark.parametrize("name", ["dry", "wet", "dry_fit", "relax"])
+def test_fixed_point_state_is_eq_8_in_closed_form(name):
+    """Steady sliding of the model file against Eq. (8) solved by hand: ``v_c = V``; the evolution law Eq. (3)
+    (Eq. 7 with A != 0: ``dz/dt = -(z - A k s)/eta - v (z - z_m)/R``) at rest in z with ``k s = F(z, V)``,
+    ``F = F_d + c (z_m - z)``, ``c = (beta + nu V)/R`` (Eq. 2), is linear in z:
+    ``z_c = (A (F_d + c z_m) + V eta z_m / R) / (1 + A c + V eta / R)``, and ``s_c = F(z_c, V)/k``."""
+    p = preset(name, F_d=0.01)
+    c = (p.beta + p.nu * p.V) / p.R
+    zc = (p.A * (p.F_d + c * p.z_m) + p.V * p.eta * p.z_m / p.R) / (1.0 + p.A * c + p.V * p.eta / p.R)
+    sc = (p.F_d + c * (p.z_m - zc)) / p.k
+    np.testing.assert_allclose(fixed_point_state(p), [sc, p.V, zc], rtol=1e-13, atol=0)
+    np.testing.assert_allclose(fixed_point_state(p, -1e-7), [sc, p.V, zc - 1e-7], rtol=1e-13, atol=0)

@@ -7,6 +7,7 @@ so a method added later is tested too.
 """
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -73,7 +74,15 @@ def test_z_outside_its_range_raises_naming_the_bound_time_and_cause(method, A):
         simulate(p, 20.0, method=method)
     msg = str(exc.value)
     assert "z left the model's physical range" in msg and "upper bound 8e-06 m" in msg
-    assert "A F_ext = A k s" in msg and "on_range='warn'" in msg and "\n" not in msg
+    assert "on_range='warn'" in msg and "\n" not in msg
+    # the cause named is the drift of z at rest past z_m: by Eq. (7) at v = 0, dz/dt = -(z - A k s)/eta, positive
+    # at z = z_m where the stress coupling's target A F_ext = A k s is above z_m
+    cause = re.search(r"at rest \(v = 0\) the model's evolution law drives z past the bound: dz/dt = (\S+) m/s at "
+                      r"z = 8e-06 m with the spring stretch s = (\S+) m of the run", msg)
+    assert cause is not None, msg
+    rate, s = (float(x) for x in cause.groups())
+    assert A * p.k * s > p.z_m
+    assert rate == pytest.approx(-(p.z_m - A * p.k * s) / p.eta, rel=1e-3)     # both printed to 4 digits
     t_cross = float(msg.split(" at t = ")[1].split(" s")[0])
     assert 0.0 < t_cross < 20.0
 
