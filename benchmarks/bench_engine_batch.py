@@ -4,7 +4,7 @@ Run:  python benchmarks/bench_engine_batch.py [--n 20] [--t-end 20] [--repeat 3]
 
 The ``dry_fit`` preset on an ``n x n`` grid in (V, k), log-spaced V in [20, 400] um/s and k in
 [50, 400] N/m, each point from rest (compacted, unstretched) for ``--t-end`` s at the fixed step
-``default_dt`` of the base point: the ``lzh`` model file through
+:func:`~granfric.simulation.batch.default_rk4_step` of the base point: the ``lzh`` model file through
 :func:`granfric.simulation.engine.driver.run_batch` alone (the compiled batch, with the section at V that
 ``simulate_batch`` counts) and through :func:`granfric.simulation.batch.simulate_batch`
 (``start="rest"``: the per-point setup, the same compiled batch, the verdicts), called in turn, best of
@@ -30,11 +30,10 @@ import numpy as np
 
 from granfric import preset
 from granfric.model.catalog import load_model
-from granfric.simulation.batch import simulate_batch
+from granfric.simulation.batch import default_rk4_step, simulate_batch
 from granfric.simulation.codes import STUCK, VTOL_REL
 from granfric.simulation.engine import driver
 from granfric.simulation.engine.field_code import compiled_field
-from granfric.simulation.stiffness import default_dt
 
 
 def _grid(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -109,7 +108,7 @@ def main() -> None:
     model = load_model("lzh")
     cf = compiled_field(model)
     V, k = _grid(args.n)
-    dt = default_dt(preset("dry_fit"), args.t_end)
+    dt = default_rk4_step(preset("dry_fit"), args.t_end)
     fe, fp = _engine(cf, model, V, k, args.t_end, dt), _batch(V, k, args.t_end, dt)
     re, rp = fe(), fp()
     te = tp = ce = cp = np.inf

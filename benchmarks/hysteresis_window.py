@@ -45,7 +45,7 @@ from scipy.optimize import brentq
 from granfric import eigenvalues, simulate
 from granfric.analysis.compiled import _k_star, hopf_summary
 from granfric.model.params import preset
-from granfric.simulation.integrate import default_dt, fixed_point_state
+from granfric.simulation.integrate import default_rk4_step, fixed_point_state
 
 
 def hopf_velocity(p) -> float:
@@ -151,8 +151,8 @@ def main(argv=None) -> int:
         lam = eigenvalues(p.replace(V=f * VH))
         print(f"  max Re(lambda) at {f} V_H: {max(np.real(lam)):+.4e} 1/s")
 
-    dt = default_dt(p.replace(V=VH), max(lengths))
-    print(f"rk4 step dt = {dt:.4e} s (default_dt), stick window = last {args.window:g} s of each run")
+    dt = default_rk4_step(p.replace(V=VH), max(lengths))
+    print(f"rk4 step dt = {dt:.4e} s (default_rk4_step), stick window = last {args.window:g} s of each run")
 
     # develop stick-slip at 0.9 V_H from the fig:f7 perturbation, then follow it up to (1 - offset) V_H
     ladder = [0.9, 0.95, 0.98, 0.99, 0.995, 1 - args.start_offset]

@@ -40,10 +40,11 @@ from _strategies import sample_physical
 
 from granfric import simulate, summarize
 from granfric.scenes.phase_plan import point_plan
+from granfric.simulation.batch import default_rk4_step
 from granfric.simulation.methods import AUTO, METHODS
 from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor, velocity_noise
 from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import stiffness
+from granfric.simulation.stiffness import DEFAULT_STEP_FACTOR
 
 #: explicit steps the reference takes per unit of lambda_fast * t (DOP853's real stability bound ~ 6)
 REF_STEPS_PER_STIFF_TIME = 1.0 / 6.0
@@ -64,7 +65,8 @@ def _points(rng, n: int, max_ref_steps: float):
     while len(out) < n:
         p = sample_physical(rng)
         t_end = max(point_plan(p)[0], LOADING_TIMES * (p.F_d + p.beta * p.z_m / p.R) / (p.k * p.V))
-        if stiffness(p, t_end).lambda_fast * t_end * REF_STEPS_PER_STIFF_TIME > max_ref_steps:
+        # the fastest rate of the RK4 rule, DEFAULT_STEP_FACTOR / its step (capped at t_end/1000: then below the budget)
+        if DEFAULT_STEP_FACTOR / default_rk4_step(p, t_end) * t_end * REF_STEPS_PER_STIFF_TIME > max_ref_steps:
             redrawn += 1
             continue
         y0 = np.zeros(3) if len(out) % 2 == 0 else fixed_point_state(p)

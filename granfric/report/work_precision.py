@@ -38,7 +38,7 @@ import numpy as np
 
 from granfric.model.params import ParameterError, Params, preset
 from granfric.report.plots import figure_bytes, pyplot
-from granfric.simulation.integrate import default_dt, fixed_point_state, simulate
+from granfric.simulation.integrate import default_rk4_step, fixed_point_state, simulate
 from granfric.simulation.stiffness import state_scales
 from granfric.simulation.summary import summarize
 
@@ -56,7 +56,7 @@ DEFAULT_METHODS = ("rk4", "dp8", "rodas4", "rk45", "dop853", "radau", "bdf")
 #: the methods compiled with the kernels (their first call compiles or loads them, outside the timings)
 COMPILED_METHODS = ("dp8", "rodas4")
 DEFAULT_TOLERANCES = (1e-4, 1e-6, 1e-8, 1e-10)
-#: step multipliers of :func:`granfric.simulation.integrate.default_dt` used for rk4 by default
+#: step multipliers of :func:`granfric.simulation.integrate.default_rk4_step` used for rk4 by default
 DEFAULT_DT_FACTORS = (4.0, 2.0, 1.0, 0.5, 0.25)
 #: the tolerances and RK4 step multipliers of a quick report
 QUICK_TOLERANCES = (1e-4, 1e-8)
@@ -104,8 +104,8 @@ def work_precision(params: Params, t_end: float, *, methods=DEFAULT_METHODS,
         ``rtol`` values of the adaptive methods (``atol`` is the default
         ``rtol * (F_0/k, V, z_m)``).
     dts : sequence of float, optional
-        RK4 steps (s); default ``default_dt * (4, 2, 1, 1/2, 1/4)``
-        (``default_dt = min(0.5/lambda_fast, t_end/1000)``; 4x is still inside
+        RK4 steps (s); default ``default_rk4_step * (4, 2, 1, 1/2, 1/4)``
+        (``default_rk4_step = min(0.5/lambda_fast, t_end/1000)``; 4x is still inside
         the RK4 stability interval ``2.78/lambda_fast``).
     y0 : array_like, optional
         Initial state (default: at rest, see :func:`granfric.simulate`).
@@ -155,7 +155,7 @@ def work_precision(params: Params, t_end: float, *, methods=DEFAULT_METHODS,
 
 def _checked_settings(params: Params, t_end: float, methods: tuple, tolerances, dts, measure: str,
                       repeat) -> tuple[list[float], list[float]]:
-    """The validated rtol values and RK4 steps (default: :data:`DEFAULT_DT_FACTORS` times ``default_dt``)."""
+    """The validated rtol values and RK4 steps (default: :data:`DEFAULT_DT_FACTORS` times :func:`default_rk4_step`)."""
     for m in methods:
         if m not in DEFAULT_METHODS:
             raise ParameterError(f"method {m!r} not allowed here; valid methods: {', '.join(DEFAULT_METHODS)}")
@@ -167,7 +167,7 @@ def _checked_settings(params: Params, t_end: float, methods: tuple, tolerances, 
     if any(not (0.0 < x < 1.0) for x in tols):
         raise ParameterError(f"tolerances {tols!r}: need 0 < rtol < 1")
     if dts is None:
-        d0 = default_dt(params, t_end)
+        d0 = default_rk4_step(params, t_end)
         dts = [d0 * f for f in DEFAULT_DT_FACTORS]
     dts = [float(x) for x in dts]
     if any(not (math.isfinite(x) and x > 0.0) for x in dts):
@@ -292,7 +292,7 @@ def write_report_section(out: Path, log, *, quick: bool = False) -> ReportSectio
     tols = QUICK_TOLERANCES if quick else DEFAULT_TOLERANCES
     factors = QUICK_DT_FACTORS if quick else DEFAULT_DT_FACTORS
     for label, p, T, y0, meas, methods, reference in report_cases():
-        dts = [default_dt(p, T) * f for f in factors]
+        dts = [default_rk4_step(p, T) * f for f in factors]
         rows += work_precision(p, T, y0=y0, measure=meas, case=label, tolerances=tols, dts=dts, methods=methods,
                                reference=reference)
     plot_work_precision(rows, out / "work_precision.png")

@@ -15,9 +15,8 @@ measurements: at rest in the late half, the v amplitude of each half of the
 continuous solution (the samples, the located extrema and the states at the
 window's start and middle), the extremes.
 
-The RK4 step of a point is ``dt``, or :func:`~granfric.simulation.stiffness.default_dt`
-for the paper's model and the engine's rule (:func:`~granfric.simulation.engine_run.rk4_step`)
-for every other; the adaptive methods take ``atol`` of
+The RK4 step of a point is ``dt`` or the engine's rule (:func:`~granfric.simulation.engine_run.rk4_step`,
+:func:`default_rk4_step`), as :func:`granfric.simulate` takes it; the adaptive methods take ``atol`` of
 :func:`~granfric.simulation.engine_run.default_atol`, as :func:`granfric.simulate` on the engine.  A
 point whose state leaves the model's range goes on (a single run with ``on_range="warn"``): the
 quasi-static wet corner k = 1-30 N/m, where z reaches z_m and the fixed RK4 step passes the
@@ -41,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from granfric.model.params import PARAM_INFO, ParameterError, Params
+from granfric.model.params import ParameterError
 from granfric.model.spec import ModelParams
 from granfric.simulation.codes import REGIME_NAMES, ST_CHATTER, ST_NONFINITE, ST_OK, STATUS_NAMES
 from granfric.simulation.engine import batch as B
@@ -59,7 +58,6 @@ from granfric.simulation.engine_run import (
 from granfric.simulation.regime import Window, decide, noise_floor, velocity_noise
 from granfric.simulation.result import ItemAccess
 from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import check_rk4_step, default_dt
 
 __all__ = ["BATCH_METHODS", "BATCH_STARTS", "BatchFallbackWarning", "BatchSummary", "default_rk4_step",
            "fixed_point_start", "simulate_batch"]
@@ -68,8 +66,6 @@ __all__ = ["BATCH_METHODS", "BATCH_STARTS", "BatchFallbackWarning", "BatchSummar
 BATCH_STARTS = ("rest", "fixed_point")
 #: accepted values of ``method=``: the engine's fixed-step RK4 and its adaptive steppers
 BATCH_METHODS = ("rk4", "dp8", "rodas4", "radau5")
-#: the model files of the paper's model, whose RK4 step is :func:`default_dt`
-PAPER_MODELS = ("lzh", "lzh-coupled")
 #: with a progress bar, the points are split into about this many chunks
 PROGRESS_CHUNKS = 50
 #: the stops of a fixed RK4 step after which a point is run again by the adaptive ``fallback``
@@ -249,15 +245,6 @@ def _merged(grid: _Grid, parts: list[tuple[np.ndarray, BatchSummary]]) -> BatchS
                         t_end=grid.t_end.reshape(grid.shape))
 
 
-def _paper(p: ModelParams) -> Params | None:
-    """``p`` as the paper's ``Params`` where it is of the paper's model, else None."""
-    if isinstance(p, Params):
-        return p
-    if p.model.name in PAPER_MODELS:
-        return Params(**{name: p[name] for name in PARAM_INFO if name in p})
-    return None
-
-
 def _start_state(p: ModelParams, i: int, dz: float, start: str) -> np.ndarray:
     """Initial state of point ``i``: at rest (:func:`rest_state`), or steady sliding with its first state
     variable shifted by ``dz`` (:func:`fixed_point_state`), checked against the ranges."""
@@ -285,18 +272,11 @@ class _Point:
 
 
 def _step(s: RunSetup, i: int, t_end: float, dt: float | None, check_stability: bool) -> float:
-    """The RK4 step of point ``i``: ``dt`` (checked) or the default (module docstring)."""
-    paper = _paper(s.p)
-    if paper is None:
-        try:
-            return rk4_step(s, t_end, dt, check_stability)
-        except ParameterError as exc:
-            raise ParameterError(f"point {i}: {exc}") from None
-    if dt is None:
-        return default_dt(paper, t_end, inertia=s.inertia)
-    if check_stability:
-        check_rk4_step(paper, dt, inertia=s.inertia, where=f" at point {i}")
-    return float(dt)
+    """The RK4 step of point ``i``: ``dt`` (checked) or the default, :func:`rk4_step` (module docstring)."""
+    try:
+        return rk4_step(s, t_end, dt, check_stability)
+    except ParameterError as exc:
+        raise ParameterError(f"point {i}: {exc}") from None
 
 
 def fixed_point_start(p: ModelParams, dz: float = 0.0) -> np.ndarray:
@@ -493,8 +473,8 @@ def simulate_batch(params: ModelParams, t_end, *, dt=None, start: str = "rest", 
     t_end : float or array_like
         Duration per point (s), broadcast with the overrides.
     dt : float or array_like, optional
-        RK4 step per point; default :func:`~granfric.simulation.stiffness.default_dt` for the
-        paper's model, :func:`~granfric.simulation.engine_run.rk4_step`'s rule for every other.
+        RK4 step per point; default :func:`~granfric.simulation.engine_run.rk4_step`'s rule, as
+        :func:`granfric.simulate` takes it (:func:`default_rk4_step`).
     start : {"rest", "fixed_point"}
         Initial state: at rest, the spring relaxed (:func:`~granfric.simulation.engine_run.rest_state`;
         the paper's model compacted and unstretched, (0, 0, 0)), or steady sliding (Eq. 8) with the
@@ -510,10 +490,8 @@ def simulate_batch(params: ModelParams, t_end, *, dt=None, start: str = "rest", 
     chunk : int, optional
         Points per parallel call (default: all at once, or ~50 chunks with progress).
     check_stability : bool
-        With a given ``dt``: refuse a step outside the RK4 stability region
-        (:func:`~granfric.simulation.stiffness.check_rk4_step`, raises
-        :class:`~granfric.simulation.result.IntegrationError` naming the point; another model's
-        :class:`ParameterError`).
+        With a given ``dt``: refuse a step outside the RK4 stability region of the point's spectrum
+        (:func:`~granfric.simulation.engine_run.rk4_step`: a :class:`ParameterError` naming the point).
     method : {"rk4", "dp8", "rodas4", "radau5"}
         The fixed-step RK4 (``dt``), or a compiled adaptive method at ``rtol`` (``atol`` of
         :func:`~granfric.simulation.engine_run.default_atol` per point, as :func:`granfric.simulate`).

@@ -305,14 +305,20 @@ def auto_choice(model: Model, p: ModelParams, rtol: float | None = None, t_end: 
 def rk4_spectrum(s: RunSetup) -> np.ndarray:
     """The eigenvalues that set the RK4 step of the run ``s``: those of the compiled Jacobian of the sliding field
     at steady sliding at each drive velocity ``V > 0``, at the start ``y0`` and at the rest state of
-    :func:`rest_state` sliding at the drive velocity (the first drive velocity for both), where finite (``lzh``:
-    compacted, ``z = 0``, where its velocity damping is largest; without inertia, of the quasi-static
-    reduction, its v from the force balance)."""
+    :func:`rest_state` (the first drive velocity for both), where finite (``lzh``: compacted, ``z = 0``, where
+    its velocity damping is largest).  With inertia the rest state slides at the drive velocity; without, the
+    quasi-static reduction is taken on its force balance ``k s = F(v, q)``, at ``v = 0`` (the spring about to
+    pull the slider off, lzh: ``k s = F_0``) for a model that can stick, else at the drive velocity."""
     V0 = float(s.seg_V[0])
     spectra = [_steady_spectrum(s.model, s.p, float(V), s.inertia) for V in np.unique(s.seg_V) if V > 0]
     spectra.append(_spectrum_at(s.cf, s.y0, s.par, V0))
     y_rest = rest_state(s.model, s.p)
-    y_rest[1] = V0
+    if s.inertia or not s.model.can_stick:
+        y_rest[1] = V0
+    if not s.inertia:
+        with np.errstate(all="ignore"):
+            F = float(_force_balance(s.model)[0](y_rest[1], *y_rest[2:], *_values(s.model, s.p)))
+        y_rest[0] = F / s.p["k"]
     spectra.append(_spectrum_at(s.cf, y_rest, s.par, V0))
     return np.concatenate(spectra)
 

@@ -50,7 +50,7 @@ import numpy as np
 
 from granfric.model.params import ParameterError
 from granfric.model.spec import ModelParams
-from granfric.simulation.batch import BatchSummary, simulate_batch
+from granfric.simulation.batch import BatchSummary, default_rk4_step, simulate_batch
 from granfric.simulation.between import known_states
 from granfric.simulation.contract import Problem, RunSpec, Trajectory
 from granfric.simulation.drive import Drive
@@ -66,7 +66,6 @@ from granfric.simulation.methods import (
 from granfric.simulation.result import Event, IntegrationError, SimResult
 from granfric.simulation.scipy_driver import model_problem
 from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import check_rk4_step, default_dt, stiffness
 
 __all__ = [
     "METHODS",
@@ -75,12 +74,10 @@ __all__ = [
     "Drive",
     "IntegrationError",
     "SimResult",
-    "check_rk4_step",
-    "default_dt",
+    "default_rk4_step",
     "fixed_point_state",
     "simulate",
     "simulate_batch",
-    "stiffness",
 ]
 
 #: accepted values of ``on_range``
@@ -219,9 +216,10 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         (``"rk4"`` among them) and scipy's (``"rk45"``, ``"dop853"``, ``"radau"``, ``"bdf"``: scipy's solvers on
         the model's compiled functions), for every model.
     dt : float, optional
-        RK4 step (s); default the rule of :func:`default_dt` on the compiled Jacobian's eigenvalues at steady
-        sliding, at ``y0`` and at rest sliding at V (:func:`~granfric.simulation.engine_run.rk4_step`; the
-        paper's model: :func:`default_dt`).  Ignored by other methods.
+        RK4 step (s); default the rule of :func:`~granfric.simulation.stiffness.rk4_default_step` on the
+        compiled Jacobian's eigenvalues at steady sliding, at ``y0`` and at rest sliding at V
+        (:func:`~granfric.simulation.engine_run.rk4_step`; from steady sliding :func:`default_rk4_step`).
+        Ignored by other methods.
     rtol, atol : float
         Adaptive methods' tolerances, recorded in ``stats``; atol (scalar or per column) default
         ``rtol`` times the scales of the columns
@@ -238,8 +236,9 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
         :data:`~granfric.simulation.engine_run.RK4_MAX_SAMPLES` steps is sampled at that many equally spaced
         times instead (its transitions, with their states, are in ``events``).
     check_stability : bool
-        rk4 with a given ``dt``: refuse a step outside the RK4 stability region (:func:`check_rk4_step`;
-        on the engine a :class:`ParameterError` naming ``dt`` and its bound).
+        rk4 with a given ``dt``: refuse a step outside the RK4 stability region of that spectrum
+        (:func:`~granfric.simulation.engine_run.rk4_step`: a :class:`ParameterError` naming ``dt`` and its
+        bound).
     partial : bool
         Return the partial result of a run that stopped before ``t_end`` (``max_steps``, chattering, a
         scipy solver failure; its ``status`` says why) instead of raising :class:`IntegrationError`.
@@ -256,9 +255,9 @@ def simulate(params: ModelParams, t_end: float, *, y0=None, perturbation: float 
     Raises
     ------
     ParameterError
-        Bad arguments (names the argument and the allowed range).
+        Bad arguments (names the argument and the allowed range), an rk4 step outside the stability region.
     IntegrationError
-        Non-finite state or a collapsed step (time, state, likely cause), an unstable rk4 step, a run that
+        Non-finite state or a collapsed step (time, state, likely cause), a run that
         stopped before ``t_end`` (unless ``partial``), a state outside the model's range (unless
         ``on_range="warn"``); :class:`~granfric.simulation.engine_run.CannotStickError` where v reaches 0
         in a model that cannot stick.

@@ -17,10 +17,10 @@ import pytest
 from granfric import Drive, preset, simulate_batch
 from granfric.analysis.numeric import k_star
 from granfric.model.equations import numeric_rhs
+from granfric.simulation.batch import default_rk4_step
 from granfric.simulation.engine_run import run_engine
 from granfric.simulation.regime import Window, decide, fixed_point_rate, noise_floor
 from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import default_dt
 
 DRY = preset("dry")
 K_STAR = float(k_star(DRY))
@@ -83,7 +83,7 @@ def _window(p, r, t_end):
 @pytest.mark.parametrize(("label", "kk", "VV", "start", "dz", "t_end"), POINTS, ids=[pt[0] for pt in POINTS])
 def test_batch_regime_is_decide_on_the_window_of_the_stored_trajectory(label, kk, VV, start, dz, t_end):
     p = DRY.replace(k=kk * K_STAR, V=VV * DRY.V)
-    dt = default_dt(p, t_end, inertia=True)
+    dt = default_rk4_step(p, t_end, inertia=True)
     b = simulate_batch(DRY, t_end, k=np.array([p.k]), V=np.array([p.V]), start=start, dz=dz, dt=dt,
                        transient=TRANSIENT)
     y0 = np.zeros(3) if start == "rest" else fixed_point_state(p, dz)

@@ -15,11 +15,11 @@ import granfric.simulation.sliding as sliding
 import granfric.simulation.stiffness as stiff
 from granfric import Drive, ParameterError, fixed_point_state, preset, simulate, simulate_batch, summarize
 from granfric.model.equations import numeric_jacobian, numeric_rhs
+from granfric.simulation.batch import default_rk4_step
 from granfric.simulation.codes import EVENT_NAMES, SLIDE, ST_MAXSTEPS, ST_OK, STUCK
 from granfric.simulation.contract import HybridMethod, RunSpec, Trajectory
 from granfric.simulation.engine_run import run_engine
 from granfric.simulation.methods import METHODS, implementation
-from granfric.simulation.result import IntegrationError
 from granfric.simulation.runstate import RunState
 from granfric.simulation.scipy_driver import model_problem
 
@@ -232,11 +232,11 @@ def test_sliding_field_jacobian_equals_the_model_jacobian_at_that_velocity():
 
 
 # ---------------------------------------------------------------- the RK4 step rule
-def _fd_jacobian(f, y):
-    """Central differences of the field ``f`` at ``y``."""
+def _fd_jacobian(f, y, scale=None):
+    """Central differences of the field ``f`` at ``y`` (steps ``1e-6`` of ``|y|``, or of ``scale`` where given)."""
     J = np.empty((y.size, y.size))
     for j in range(y.size):
-        h = 1e-6 * max(abs(y[j]), 1e-12)
+        h = 1e-6 * (max(abs(y[j]), 1e-12) if scale is None else scale[j])
         e = np.zeros(y.size)
         e[j] = h
         J[:, j] = (f(y + e) - f(y - e)) / (2 * h)
@@ -244,8 +244,8 @@ def _fd_jacobian(f, y):
 
 
 def test_rk4_step_rule_reads_the_sliding_jacobian_at_the_fixed_point_and_the_compacted_state():
-    """default_dt is 0.5/max|lambda| and check_rk4_step refuses a step beyond 2.7853/|lambda| (Hairer & Wanner II,
-    Sec. IV.2) of the fastest decaying real mode, lambda the eigenvalues of central differences of the lambdified
+    """The default RK4 step is 0.5/max|lambda| and a step beyond 2.7853/|lambda| (Hairer & Wanner II, Sec. IV.2)
+    of the fastest decaying real mode is refused, lambda the eigenvalues of central differences of the lambdified
     field (Eqs. 1-3) at the fixed point of Eq. 8 in closed form and at the compacted state (z = 0, v = V,
     k s = F_0)."""
     p = DRY
@@ -256,11 +256,29 @@ def test_rk4_step_rule_reads_the_sliding_jacobian_at_the_fixed_point_and_the_com
     lam = np.concatenate([np.linalg.eigvals(_fd_jacobian(f, y))
                           for y in (np.array([Fc / p.k, p.V, zc]), np.array([F0 / p.k, p.V, 0.0]))])
     fast = np.abs(lam).max()
-    assert stiff.default_dt(p, 1.0) == pytest.approx(0.5 / fast, rel=1e-6)
+    assert default_rk4_step(p, 1.0) == pytest.approx(0.5 / fast, rel=1e-6)
     # the fastest mode of these parameters is real and decaying: its step bound is the real-axis limit
     lam_fast = lam[np.argmax(np.abs(lam))]
     assert lam_fast.imag == 0.0 and lam_fast.real < 0.0
     bound = 2.785293563405282 / fast
-    stiff.check_rk4_step(p, 0.99 * bound)
-    with pytest.raises(IntegrationError, match="outside the RK4 stability region"):
-        stiff.check_rk4_step(p, 1.01 * bound)
+    y0 = np.array([Fc / p.k, p.V, zc])
+    assert simulate(p, 20 * bound, y0=y0, method="rk4", dt=0.99 * bound).complete
+    with pytest.raises(ParameterError, match="outside the RK4 stability region"):
+        simulate(p, 20 * bound, y0=y0, method="rk4", dt=1.01 * bound)
+
+
+@pytest.mark.parametrize("name", ["dry", "wet"])
+def test_quasistatic_rk4_step_rule_reads_the_reduced_field_at_the_fixed_point_and_the_compacted_state(name):
+    """Without inertia the default RK4 step is 0.5/max|lambda| (or t_end/1000), lambda the eigenvalues of central
+    differences of the paper's 2-D quasi-static field in (s, z) (Eqs. 2-3 with m = 0, v from the force balance) at
+    the fixed point of Eq. 8 in closed form and at the compacted layer about to slip (z = 0, k s = F_0, v = 0)."""
+    p = preset(name)
+    zc = p.V * p.eta * p.z_m / (p.R + p.V * p.eta)
+    Fc = p.F_d - (p.beta + p.nu * p.V) * (zc - p.z_m) / p.R
+    F0 = p.F_d + p.beta * p.z_m / p.R
+    f = numeric_rhs(p.replace(m=0.0), inertia=False)
+    scale = np.array([F0 / p.k, p.z_m])
+    lam = np.concatenate([np.linalg.eigvals(_fd_jacobian(f, y, scale)) for y in (np.array([Fc / p.k, zc]),
+                                                                                  np.array([F0 / p.k, 0.0]))])
+    T = 1e6 / np.abs(lam).max()                      # t_end / 1000 is not the shorter bound
+    assert default_rk4_step(p, T, inertia=False) == pytest.approx(0.5 / np.abs(lam).max(), rel=1e-6)

@@ -179,7 +179,7 @@ def test_unstable_rk4_step_is_refused_with_step_and_cause():
     with pytest.raises(ParameterError, match=r"dt = 0\.002 s: outside the RK4 stability region for model 'lzh' "
                                              r"\(the decaying mode lambda = -\d+\S* 1/s .*need 0 < dt <= 0\.000\d+ s"):
         simulate(DRY, 1.0, method="rk4", dt=2e-3, stick=False, y0=fixed_point_state(DRY, -1e-6))
-    with pytest.raises(IntegrationError, match=r"dt=0\.002 s at point 1 "):
+    with pytest.raises(ParameterError, match=r"^point 1: dt = 0\.002 s: outside the RK4 stability region"):
         simulate_batch(DRY, 1.0, dt=[1e-5, 2e-3], k=DRY.k)
 
 

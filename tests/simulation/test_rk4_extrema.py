@@ -11,9 +11,9 @@ from scipy.integrate import solve_ivp
 
 from granfric import Drive, preset, simulate
 from granfric.model.equations import numeric_rhs
+from granfric.simulation.batch import default_rk4_step
 from granfric.simulation.codes import EXT_BOUNDARY, EXT_MAX, EXT_MIN, VAR_S, VAR_V, VAR_Z
 from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import check_rk4_step, default_dt
 
 DRY = preset("dry")
 #: an inertial oscillation around the unstable fixed point (no stick): extrema of s, v and z every cycle
@@ -109,10 +109,8 @@ def test_boundary_rows_are_the_start_the_transitions_the_drive_changes_and_the_e
 
 def test_extremum_values_converge_at_order_four(osc_ref):
     y0 = fixed_point_state(OSC, -1e-7)
-    d = default_dt(OSC, OSC_T, inertia=True)
-    dts = [f * d for f in CONV_FACTORS]
-    for dt in dts:
-        check_rk4_step(OSC, dt)
+    d = default_rk4_step(OSC, OSC_T, inertia=True)
+    dts = [f * d for f in CONV_FACTORS]     # simulate refuses a step outside the RK4 stability region
     errs = [_max_rel_error(OSC, osc_ref, simulate(OSC, OSC_T, y0=y0, method="rk4", dt=dt)) for dt in dts]
     assert min(errs) > 10 * REF_FLOOR, errs
     slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
@@ -123,8 +121,7 @@ def test_a_grazing_contact_is_a_stick_event_at_a_step_several_times_the_default(
     y0 = fixed_point_state(GRAZE, dz=-1e-6)
     ref = reference_run(GRAZE, GRAZE_T, y0).transitions
     assert [k for _, k in ref] == ["stick", "slip"]
-    dt = 4.0 * default_dt(GRAZE, GRAZE_T, inertia=True)
-    check_rk4_step(GRAZE, dt)
+    dt = 4.0 * default_rk4_step(GRAZE, GRAZE_T, inertia=True)    # inside the stability region, or refused
     r = simulate(GRAZE, GRAZE_T, y0=y0, method="rk4", dt=dt)
     assert [k for _, k in r.transitions] == ["stick", "slip"]
     # the stick carries the RK4 error of the step (O(dt^4) on v: here ~1e-6 s on the times)
