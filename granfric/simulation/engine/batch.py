@@ -11,7 +11,7 @@ every event) is folded into the driver's accumulator (``A_*`` of
 point's own, and both are reduced to one row of the summary matrix (columns
 ``S_*``) over the point's window ``[t_from, t_last]``, split at ``t_mid``:
 
-samples only (as :func:`granfric.scenes.model_phase.model_window` reads a run)
+samples only
     ``S_VMIN_E``, ``S_VMAX_E``, ``S_N_E``: min, max of v and the number of
     samples in ``[t_from, t_mid]``; ``S_VMIN_L``, ``S_VMAX_L``, ``S_N_L`` the
     same for ``t >= t_mid``;
