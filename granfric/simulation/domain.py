@@ -12,7 +12,6 @@ variable, which bound and when).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
@@ -96,23 +95,18 @@ def range_exit(t: np.ndarray, z: np.ndarray, lo: float, hi: float, tol: float) -
 
 
 def _rest_rate(params, name: str, y: np.ndarray, s: float, bound: float) -> float:
-    """``d name/dt`` of the model's evolution law at rest (``v = 0``), with ``name`` at ``bound``, the spring
-    stretch ``s`` and the other state variables of ``y``; NaN where it is not finite."""
+    """``d name/dt`` of the model's field at rest (``v = 0``; its compiled ``rest`` function), with ``name`` at
+    ``bound``, the spring stretch ``s`` and the other state variables of ``y``; NaN where it is not finite."""
+    from granfric.simulation.engine.field_code import compiled_field
     model = params.model
-    q = np.array(y[2:2 + len(model.state)], dtype=float)
-    q[model.state.index(name)] = bound
+    cf = compiled_field(model)
+    i = 2 + model.state.index(name)
+    z = np.array(y[:cf.n], dtype=float)
+    z[0], z[1], z[i] = s, 0.0, bound
+    out = np.empty(cf.n)
     with np.errstate(all="ignore"):
-        rate = float(_evolution(model, name)(s, 0.0, *q, *(params[n] for n in model.parameter_names)))
-    return rate if np.isfinite(rate) else float("nan")
-
-
-@lru_cache(maxsize=16)
-def _evolution(model, name: str):
-    """The evolution law of ``name`` as a numpy function of ``(s, v, *state, *parameters)``."""
-    import sympy as sp
-    sym = model.symbols
-    args = (sym["s"], sym["v"], *(sym[q] for q in model.state), *model.parameter_symbols)
-    return sp.lambdify(args, model.evolution[model.state.index(name)], modules="numpy")
+        cf.rest(z, cf.pack(params), float(params["V"]), out)
+    return float(out[i]) if np.isfinite(out[i]) else float("nan")
 
 
 def range_cause(params, s_range: tuple[float, float], ex: RangeExit, v_min: float, name: str = "z",
