@@ -57,8 +57,8 @@ if TYPE_CHECKING:  # annotations only: the symbolic side is imported where a mod
     from granfric.model.spec import Model
 
 __all__ = ["CERTIFY_MODES", "K_STAR_ROUTES", "TRANSVERSAL_RTOL", "BautinPoint", "HopfCurve", "bautin_points",
-           "critical_stiffness", "criticality_segments", "crossing_speed", "hopf_curve", "jacobian_at",
-           "jacobian_k_derivative", "k_star_route", "model_info", "planar_l1_vanishes", "reported_l1",
+           "critical_stiffness", "criticality_segments", "crossing_speed", "hopf_curve", "hopf_frequency",
+           "jacobian_at", "jacobian_k_derivative", "k_star_route", "model_info", "planar_l1_vanishes", "reported_l1",
            "steady_friction_at", "steady_values"]
 
 #: relative size of a negative or imaginary part below which a k* root counts as real and positive
@@ -258,7 +258,7 @@ def _jacobian_k_derivative(p: ModelParams, inertia: bool = True) -> np.ndarray:
 
 
 def _crossing_speed(p: ModelParams, k: float, inertia: bool = True) -> complex:
-    """``d lambda/dk`` of the critical pair (the eigenvalue of largest imaginary part) at stiffness ``k``.
+    """``d lambda/dk`` of the critical eigenvalue (:func:`_critical_index`) at stiffness ``k``.
 
     First-order perturbation theory, ``w^H (dJ/dk) u / (w^H u)`` with the right
     eigenvector ``u`` and the left one ``w^H``, the matching row of the inverse of
@@ -269,9 +269,25 @@ def _crossing_speed(p: ModelParams, k: float, inertia: bool = True) -> complex:
     """
     pk = p.replace(k=k)
     lam, right = np.linalg.eig(_jacobian_at(pk, inertia))
-    i = int(np.argmax(np.abs(lam.imag)))
+    i = _critical_index(lam)
     wh, u = np.linalg.inv(right)[i], right[:, i]
     return complex(wh @ _jacobian_k_derivative(pk, inertia) @ u / (wh @ u))
+
+
+def _critical_index(lam: np.ndarray) -> int:
+    """Index in ``lam`` of the critical eigenvalue: of those with a positive imaginary part the one nearest the
+    imaginary axis (at a Hopf point, ``+i omega`` of the pair on it, whatever the other pairs' frequencies), or
+    of all eigenvalues the one nearest the axis when none is complex."""
+    upper = np.flatnonzero(lam.imag > 0)
+    pool = upper if upper.size else np.arange(lam.size)
+    return int(pool[np.argmin(np.abs(lam[pool].real))])
+
+
+def hopf_frequency(p: ModelParams, k: float, inertia: bool = True) -> float:
+    """``omega`` (rad/s) of the critical pair of the Jacobian at steady sliding at stiffness ``k``
+    (:func:`_critical_index`): at ``k = k*`` (:func:`critical_stiffness`) the pair ``+- i omega`` on the axis."""
+    lam = np.linalg.eigvals(_jacobian_at(p.replace(k=float(k)), inertia))
+    return float(abs(lam[_critical_index(lam)].imag))
 
 
 def _transversal(p: ModelParams, k: float, inertia: bool) -> bool:
@@ -283,7 +299,7 @@ def _transversal(p: ModelParams, k: float, inertia: bool) -> bool:
 def _pair_crosses(p: ModelParams, k: float, inertia: bool) -> bool:
     """A simple pair ``+- i omega`` on the axis at k that crosses it transversally as k varies (a Hopf point)."""
     lam = np.linalg.eigvals(_jacobian_at(p.replace(k=k), inertia))
-    pair = lam[np.argmax(np.abs(lam.imag))]
+    pair = lam[_critical_index(lam)]
     on_axis = bool(abs(pair.imag) > 0 and abs(pair.real) <= 1e-6 * abs(pair))
     return on_axis and _transversal(p, k, inertia)
 

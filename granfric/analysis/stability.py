@@ -93,14 +93,13 @@ class StabilityPoint:
 
 def _hopf_at(p: ModelParams, inertia: bool, notes: list, normal_form: bool = True) -> dict:
     """k*, omega and (with ``normal_form``) l1, its estimate, enclosure and label at ``p.V``."""
-    from granfric.analysis.hopf import critical_stiffness, hopf_curve, jacobian_at, k_star_route, reported_l1
+    from granfric.analysis.hopf import critical_stiffness, hopf_curve, hopf_frequency, k_star_route, reported_l1
     where = "inertial" if inertia else "quasi-static"
     out: dict = dict(k=critical_stiffness(p, inertia), omega=None, l1=None, err=None, label=None, enc=None,
                      route=k_star_route(p, inertia))
     if out["k"] is None:
         return out
-    lam = np.linalg.eigvals(jacobian_at(p.replace(k=out["k"]), inertia))
-    out["omega"] = float(np.max(np.abs(lam.imag)))
+    out["omega"] = hopf_frequency(p, out["k"], inertia)
     if not normal_form:
         return out
     try:

@@ -64,7 +64,7 @@ rate, not by rounding, in any unit of time.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import sympy as sp
 
@@ -80,6 +80,16 @@ QUASISTATIC_SUFFIX = "-quasistatic"
 def velocity_slope(model: Model) -> sp.Expr:
     """``F_v = dF/dv`` of ``model`` (N s/m): the quasi-static field divides by it."""
     return sp.diff(model.friction, model.symbols["v"])
+
+
+@lru_cache(maxsize=16)
+def friction_and_slope(model: Model):
+    """``(F, F_v)`` of ``model`` (N, N s/m: the friction and :func:`velocity_slope`) as one numpy function of
+    ``(v, *state, *parameters)``, the parameters in the order of ``model.parameter_names``; lambdified once per
+    model."""
+    sym = model.symbols
+    args = (sym["v"], *(sym[q] for q in model.state), *model.parameter_symbols)
+    return sp.lambdify(args, [model.friction, velocity_slope(model)], modules="numpy")
 
 
 @dataclass(frozen=True, eq=False)

@@ -135,7 +135,7 @@ def analytic_values(params: ModelParams, names: Sequence[str]) -> dict:
     ``k_star_quasistatic`` is k* without inertia; ``F_c`` the steady friction.  None where there is no such
     value (no Hopf point, no closed form) or it is not finite.
     """
-    from granfric.analysis.hopf import critical_stiffness, jacobian_at, steady_friction_at, steady_values
+    from granfric.analysis.hopf import critical_stiffness, hopf_frequency, steady_friction_at, steady_values
     out: dict[str, Any] = {}
     for name in names:
         if name == "fixed_point":
@@ -150,15 +150,8 @@ def analytic_values(params: ModelParams, names: Sequence[str]) -> dict:
             out[name] = None if fc is None else _finite(fc[0])
         elif name == "hopf_omega":
             k_star = None if params["m"] == 0 else critical_stiffness(params, True)
-            out[name] = None if k_star is None else _finite(_pair_frequency(jacobian_at(params.replace(k=k_star))))
+            out[name] = None if k_star is None else _finite(hopf_frequency(params, k_star))
     return out
-
-
-def _pair_frequency(jac) -> float:
-    """``|Im lambda|`` of the eigenvalue of ``jac`` nearest the imaginary axis (rad/s)."""
-    import numpy as np
-    lam = np.linalg.eigvals(jac)
-    return float(abs(lam[np.argmin(np.abs(lam.real))].imag))
 
 
 def _finite(x) -> float | None:

@@ -129,7 +129,7 @@ from scipy.optimize import brentq
 
 from granfric.analysis.hopf import steady_values
 from granfric.model.params import ParameterError
-from granfric.model.quasistatic import quasistatic, velocity_slope
+from granfric.model.quasistatic import friction_and_slope, quasistatic
 from granfric.model.spec import Model, ModelParams
 from granfric.simulation.codes import (
     EVENT_NAMES,
@@ -380,7 +380,7 @@ def rk4_spectrum(s: RunSetup) -> np.ndarray:
         y_rest[1] = V0
     if not s.inertia:
         with np.errstate(all="ignore"):
-            F = float(_force_balance(s.model)[0](y_rest[1], *y_rest[2:], *_values(s.model, s.p)))
+            F = float(friction_and_slope(s.model)(y_rest[1], *y_rest[2:], *_values(s.model, s.p))[0])
         y_rest[0] = F / s.p["k"]
     spectra.append(_spectrum_at(s.cf, y_rest, s.par, V0))
     return np.concatenate(spectra)
@@ -438,7 +438,7 @@ def release_stretch(model: Model, p: ModelParams) -> float:
     if not model.can_stick:
         return 0.0
     with np.errstate(all="ignore"):
-        F0 = float(_force_balance(model)[0](0.0, *rest_state(model, p)[2:], *_values(model, p)))
+        F0 = float(friction_and_slope(model)(0.0, *rest_state(model, p)[2:], *_values(model, p))[0])
     return abs(F0) / p["k"] if math.isfinite(F0) else 0.0
 
 
@@ -489,15 +489,6 @@ def _state_vector(model: Model, y0, inertia: bool = True) -> np.ndarray:
     return y
 
 
-@cache
-def _force_balance(model: Model):
-    """``F(v, q..., parameters)`` and ``F_v`` of ``model`` as numpy functions, lambdified once per model."""
-    S = model.symbols
-    args = (S["v"], *(S[q] for q in model.state), *model.parameter_symbols)
-    return (sp.lambdify(args, model.friction, modules="numpy"),
-            sp.lambdify(args, velocity_slope(model), modules="numpy"))
-
-
 def _bracket_end(fn, x: float, factor: float, sign: float) -> float:
     """``x`` times the first power of ``factor`` at which ``sign fn > 0`` (:data:`_BRACKET_DOUBLINGS` at most,
     else ValueError)."""
@@ -520,13 +511,13 @@ def quasistatic_velocity(model: Model, p: ModelParams, y: np.ndarray) -> float:
     ParameterError
         When no v > 0 balances the spring, or ``F_v <= 0`` there (the force balance does not determine v).
     """
-    F, F_v = _force_balance(model)
+    F = friction_and_slope(model)
     rest = (*y[2:], *(p[n] for n in model.parameter_names))
     force = p["k"] * float(y[0])
 
     def excess(v: float) -> float:
         with np.errstate(all="ignore"):
-            return force - float(F(v, *rest))
+            return force - float(F(v, *rest)[0])
 
     v = 0.0
     if not (model.can_stick and excess(0.0) <= 0.0):
@@ -537,7 +528,7 @@ def quasistatic_velocity(model: Model, p: ModelParams, y: np.ndarray) -> float:
             raise ParameterError(f"y0: no slider velocity v > 0 balances the spring force k s = {force:.6g} N "
                                  f"(k s = F(v, q) of the quasi-static model {model.name!r})") from None
         v = brentq(excess, lo, hi, xtol=1e-300, rtol=4.0 * np.finfo(float).eps)
-    slope = float(F_v(v, *rest)) + 0.0
+    slope = float(F(v, *rest)[1]) + 0.0
     if not slope > 0.0:
         units = state_units(model)
         at = ", ".join(f"{n} = {x:.6g} {u}" for n, x, u in zip(("v", *model.state), (v, *y[2:]), units[1:]))
@@ -692,9 +683,8 @@ def _check_quasistatic(s: RunSetup, r: driver.HybridRun) -> None:
     if r.status in (ST_OK, ST_CANNOT_STICK) or not r.y.size:
         return
     y = r.y[-1]
-    F_v = _force_balance(s.model)[1]
     with np.errstate(all="ignore"):
-        slope = float(F_v(y[1], *y[2:], *(s.p[n] for n in s.model.parameter_names)))
+        slope = float(friction_and_slope(s.model)(y[1], *y[2:], *(s.p[n] for n in s.model.parameter_names))[1])
     V = float(np.max(np.abs(s.seg_V)))
     if y[1] > RUNAWAY_RATIO * V:
         raise IntegrationError(f"{s.method}: t = {r.t_last:.6g} s: the quasi-static slip runs away (v = "

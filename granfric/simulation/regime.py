@@ -51,14 +51,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
+from granfric.model.quasistatic import friction_and_slope
 from granfric.model.values import ModelParams
 
 __all__ = ["DECAY_TOL", "GROWTH", "LINEAR_FRACTION", "REGIMES", "ROUNDOFF_FACTOR", "Verdict", "Window", "decide",
-           "fixed_point_rate", "friction_and_slope", "jacobian_roundoff_velocity", "noise_floor", "roundoff_velocity",
+           "fixed_point_rate", "noise_floor", "roundoff_velocity",
            "velocity_noise"]
 
 #: every regime :func:`decide` can return
@@ -254,12 +254,6 @@ def roundoff_velocity(F: float, dF: float) -> float:
     return ROUNDOFF_FACTOR * float(np.finfo(float).eps) * F / dF
 
 
-def jacobian_roundoff_velocity(y_ss, jac, p) -> float:
-    """:func:`roundoff_velocity` at steady sliding ``y_ss`` from ``F = k s`` and ``dF/dv = -m J_vv`` (``jac`` the
-    sliding field's Jacobian there, with inertia; ``p`` the values of the model)."""
-    return roundoff_velocity(p["k"] * float(y_ss[0]), p["m"] * float(jac[1, 1]))
-
-
 def velocity_noise(params: ModelParams, V: float | None = None) -> float:
     """The velocity amplitude that round-off alone makes at steady sliding (m/s), any model.
 
@@ -283,13 +277,3 @@ def velocity_noise(params: ModelParams, V: float | None = None) -> float:
     except (ValueError, ArithmeticError, ParameterError):
         return 0.0
     return roundoff_velocity(F, dF)
-
-
-@lru_cache(maxsize=16)
-def friction_and_slope(model):
-    """``(F, dF/dv)`` of ``model`` (N, kg/s) as a numpy function of ``(v, *state, *parameters)``, the parameters
-    in the order of ``model.parameter_names``."""
-    import sympy as sp
-    sym = model.symbols
-    args = (sym["v"], *(sym[q] for q in model.state), *model.parameter_symbols)
-    return sp.lambdify(args, [model.friction, sp.diff(model.friction, sym["v"])], modules="numpy")

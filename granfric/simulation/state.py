@@ -7,8 +7,8 @@ import numpy as np
 
 from granfric.analysis.hopf import steady_values
 from granfric.model.params import ParameterError
+from granfric.model.quasistatic import friction_and_slope
 from granfric.model.values import ModelParams
-from granfric.simulation.regime import friction_and_slope
 
 __all__ = ["fixed_point_state"]
 
@@ -21,7 +21,7 @@ def fixed_point_state(params: ModelParams, dz: float = 0.0) -> np.ndarray:
     ``lzh`` the fixed point of Eq. 8, ``lzh-coupled`` with Eq. 7).  ``s_c`` is
     the force balance there, ``k s_c = F(v_c, q_c)`` (Eq. 11 for the paper's
     model: the spring carries the steady friction), evaluated from the model's
-    friction (:func:`~granfric.simulation.regime.friction_and_slope`), so that
+    friction (:func:`~granfric.model.quasistatic.friction_and_slope`), so that
     ``dv/dt`` vanishes at the returned state to the round-off of one evaluation.
     The ranges of the state are not checked
     (:func:`granfric.simulation.batch.fixed_point_start` does).
