@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 from granfric.cli.common import add_param_args, dump_json
+from granfric.model.params import paper_model_name
 
 __all__ = ["register"]
 
@@ -74,30 +75,9 @@ def _export(args) -> int:
     from granfric.cli.common import UsageError
     from granfric.model.export import FORMATS, ExportError, export
 
-    fmts = FORMATS if args.format == "all" else (args.format,)
-    if args.model:
-        return _export_model(args, fmts)
-    for f in fmts:
+    for f in FORMATS if args.format == "all" else (args.format,):
         try:
-            print(export(f, args.out))
-        except ExportError as exc:
-            raise UsageError(str(exc)) from None
-    return 0
-
-
-def _export_model(args, fmts) -> int:
-    from granfric.cli.common import UsageError
-    from granfric.model.catalog import load_model
-    from granfric.model.export import ExportError, compile_pdf
-    from granfric.model.model_export import export_model
-
-    model = load_model(args.model)
-    for f in fmts:
-        try:
-            if f == "pdf":
-                print(compile_pdf(export_model(model, "latex", args.out)))
-            else:
-                print(export_model(model, f, args.out))
+            print(export(f, args.out, args.model or paper_model_name(False)))
         except ExportError as exc:
             raise UsageError(str(exc)) from None
     return 0
@@ -115,15 +95,17 @@ def register(sub) -> None:
                     help="print one JSON object (stable keys, SI units, null = undefined; l1_enclosure is a "
                          "rigorous [lo, hi], criticality is certified from it or 'undecided')")
     ps.set_defaults(func=_stability)
-    pe = sub.add_parser("export", help="write every derived closed form as LaTeX, PDF, Python or JSON",
-                        description="Write the derived closed forms (fixed point, Jacobian, characteristic "
-                                    "polynomial, k*, omega, F_c, ...) for every model variant.  'pdf' compiles "
-                                    "the LaTeX with pdflatex (Debian: apt-get install texlive-latex-base); "
-                                    "'all' writes the text formats (latex, python, json).")
+    pe = sub.add_parser("export", help="write every derived closed form of a model as LaTeX, PDF, Python or JSON",
+                        description="Write the closed forms of a model (steady sliding, Jacobian, characteristic "
+                                    "polynomial, Hurwitz determinants, k*, steady friction, ...) as "
+                                    "<model>_closed_forms.<ext>; for the paper's model files also its own "
+                                    "derivation in its four variants, the dimensionless form and the erratum.  "
+                                    "'pdf' compiles the LaTeX with pdflatex (Debian: apt-get install "
+                                    "texlive-latex-base); 'all' writes the text formats (latex, python, json).")
     pe.add_argument("--format", choices=EXPORT_CHOICES, default="all",
                     help="latex, pdf, python, json, or all text formats (default: %(default)s)")
     pe.add_argument("--out", default="derivations/out", metavar="DIR", help="output directory (default: %(default)s)")
     pe.add_argument("--model", metavar="NAME_OR_PATH",
-                    help="export the closed forms of this model instead (steady sliding, Jacobian, characteristic "
-                         "polynomial, Hurwitz determinants, k*, steady friction) as <model>_closed_forms.*")
+                    help="a built-in model (granfric models lists them) or a model file (TOML); "
+                         f"default: the paper's model, {paper_model_name(False)}")
     pe.set_defaults(func=_export)

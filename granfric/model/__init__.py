@@ -6,10 +6,11 @@ Modules: :mod:`~granfric.model.params` (SI parameters and the paper's presets),
 :mod:`~granfric.model.cache` (on-disk cache of derivations),
 :mod:`~granfric.model.paper` (the printed equations, for comparison only),
 :mod:`~granfric.model.verify` (printed versus derived), :mod:`~granfric.model.export`
-(closed forms as LaTeX, PDF, Python and JSON; with :mod:`~granfric.model.export_catalog`, the
-description, unit and equation number of every exported quantity, :mod:`~granfric.model.export_tex`
-and :mod:`~granfric.model.texlayout`, the LaTeX document in the paper's notation, and
-:mod:`~granfric.model.export_py`, the numpy-only Python module).
+(the closed forms of any model as LaTeX, PDF, Python and JSON) and the paper's addition to it,
+:mod:`~granfric.model.paper_export` (with :mod:`~granfric.model.paper_quantities`, the
+description, unit and equation number of every quantity of the paper's derivation,
+:mod:`~granfric.model.paper_tex` and :mod:`~granfric.model.texlayout`, its LaTeX sections in the
+paper's notation, and :mod:`~granfric.model.paper_py`, its numpy functions).
 
 Imports: the standard library, numpy and sympy, and ``granfric._io``.
 """

@@ -1,89 +1,285 @@
-"""Export every derived closed form as LaTeX, Python source, JSON, or a PDF compiled from the LaTeX.
+"""The closed forms of any :class:`~granfric.model.spec.Model` as LaTeX, Python source, JSON, or a PDF.
 
-The exports are generated from :func:`granfric.model.derivation.derive` and
-:func:`granfric.model.equations.dimensionless_field`:
+One export for every model file.  Its base is what :mod:`granfric.model.linear`
+derives from the model's field: the field itself, steady sliding, the Jacobian
+there, the characteristic polynomial, the Hurwitz determinants, k* with inertia
+and quasi-static, and the steady friction with its slope (:func:`closed_forms`).
+A quantity sympy could not put in closed form is ``null`` in the JSON and left
+out with a note in the LaTeX and the Python module.
 
-* ``latex``: ``closed_forms.tex``, a document in the paper's notation that
-  ``pdflatex`` compiles (:mod:`granfric.model.export_tex`);
-* ``python``: ``closed_forms.py``, a module of numpy functions that needs
-  numpy only (:mod:`granfric.model.export_py`);
-* ``json``: ``closed_forms.json``, every expression as sympy and LaTeX text
-  with its unit and equation number (:func:`to_json`);
-* ``pdf``: ``closed_forms.pdf`` next to ``closed_forms.tex``, compiled by
-  ``pdflatex`` when it is installed.
+A model may have an *addition*: more content supplied by a module of
+:data:`ADDITION_MODULES`, each asked by ``addition(model)`` whether it has one for
+that model (the paper's module :mod:`granfric.model.paper_export` has one for its
+model files: the dimensionless form, the paper's equation numbers, its erratum,
+its notation).  An addition's entries go under its own key in the JSON, its
+sections after the base's in the LaTeX, and its functions after the base's in
+the Python module.
 
-``derivations/generate.py`` writes the text formats (:data:`FORMATS`) to
-``derivations/out/`` and a test fails when the committed files are stale; the
-PDF is extra (:data:`ALL_FORMATS`).  Text output is deterministic (no time stamps).
+Formats (:data:`ALL_FORMATS`), each written as ``<model>_closed_forms.<ext>``:
+
+* ``latex``: a document that ``pdflatex`` compiles, long expressions broken over
+  lines (:class:`granfric.model.texlayout.Layout`);
+* ``python``: a module of numpy functions that needs numpy only;
+* ``json``: every expression as sympy and LaTeX text with its unit;
+* ``pdf``: the PDF of the LaTeX, compiled by ``pdflatex`` when it is installed.
+
+``derivations/generate.py`` (``make exports``) writes the text formats
+(:data:`FORMATS`) of the paper's model to ``derivations/out/``; a test fails
+when the committed files are stale.  Text output is deterministic (no time stamps).
 """
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import shutil
 import subprocess
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
 import sympy as sp
 
 from granfric._io import atomic_write
-from granfric.model.equations import TILDE_STATE, dimensionless_field, state_symbols
+from granfric.model.catalog import load_model
 from granfric.model.errors import GranfricError
-from granfric.model.export_catalog import ARGUMENTS, QUANTITIES, VARIANTS, closed_forms, reference, unit_of
-from granfric.model.export_py import FORMAT_VERSION, function_name, to_python
-from granfric.model.export_tex import fd_check_eq12, to_latex
-from granfric.model.paper import ERRATA
-from granfric.model.texlayout import tex
+from granfric.model.linear import linearize, steady_friction, steady_friction_slope
+from granfric.model.spec import Model
+from granfric.model.texlayout import Layout, tex
 
-__all__ = ["ALL_FORMATS", "FORMATS", "FORMAT_VERSION", "VARIANTS", "ExportError", "closed_forms", "compile_pdf",
-           "export", "to_json", "to_latex", "to_python"]
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+__all__ = ["ADDITION_MODULES", "ALL_FORMATS", "FORMATS", "FORMAT_VERSION", "Addition", "ExportError", "additions",
+           "closed_forms", "compile_pdf", "export", "file_name", "to_json", "to_latex", "to_python"]
 
 #: the formats derivations/generate.py writes and the staleness test checks (text, committed)
 FORMATS = ("latex", "python", "json")
 #: every format :func:`export` accepts
 ALL_FORMATS = (*FORMATS, "pdf")
+#: version of the layout of the JSON export and of the generated module
+FORMAT_VERSION = 3
+#: modules that may add to the export of a model: each has ``addition(model) -> Addition | None``
+ADDITION_MODULES = ("granfric.model.paper_export",)
 
 #: how to get a TeX engine, for the error raised when pdflatex is missing
 TEX_INSTALL_HINT = "apt-get install texlive-latex-base (Debian/Ubuntu), or any TeX Live or MiKTeX with pdflatex"
+
+#: usable line width of the LaTeX document, in the units of :func:`granfric.model.texlayout.tex_width`
+#: (A4, 2 cm margins, 10 pt)
+WIDTH = 72.0
+
+PREAMBLE = (
+    r"\documentclass[10pt,a4paper]{article}",
+    r"\usepackage{amsmath,amssymb}",
+    r"\usepackage[margin=2cm]{geometry}",
+    r"\allowdisplaybreaks",
+    r"\setlength{\parindent}{0pt}",
+    r"\setlength{\parskip}{0.6ex plus 0.2ex}",
+)
 
 
 class ExportError(GranfricError, RuntimeError):
     """An export could not be produced (no TeX engine, or pdflatex failed); the message is one line."""
 
 
-def _as_text(value, fmt):
-    """``fmt`` applied to a scalar, element-wise to a tuple (list) and a matrix (nested list)."""
+class Addition(Protocol):
+    """What a module of :data:`ADDITION_MODULES` adds to the export of a model."""
+
+    #: the JSON key of :meth:`json`
+    key: str
+
+    def json(self) -> dict:
+        """The entries stored under :attr:`key` in the JSON export."""
+
+    def latex(self) -> list[str]:
+        """Lines of LaTeX (sections) placed after the base's in the document body."""
+
+    def python_doc(self) -> list[str]:
+        """Paragraphs appended to the generated module's docstring."""
+
+    def python_head(self) -> list[str]:
+        """Module-level assignments placed after ``import numpy``."""
+
+    def python_names(self) -> list[str]:
+        """The public names the addition defines (for ``__all__``)."""
+
+    def python_body(self) -> list[str]:
+        """Source lines (helpers, functions) appended to the module."""
+
+
+def additions(model: Model) -> list[Addition]:
+    """The additions to the export of ``model``, one per module of :data:`ADDITION_MODULES` that has one."""
+    found = (importlib.import_module(name).addition(model) for name in ADDITION_MODULES)
+    return [a for a in found if a is not None]
+
+
+# ---------------------------------------------------------------------------------- the base: any model
+
+
+def closed_forms(model: Model) -> dict[str, object]:
+    """Name -> sympy object (expression, list or Matrix), or None where there is no closed form."""
+    lin, qs = linearize(model, True), linearize(model, False)
+    return {
+        "field": list(model.field(True)),
+        "steady_state": None if lin.steady is None else [lin.steady[x] for x in model.state_symbols(True)],
+        "jacobian": lin.jacobian if lin.steady is not None else None,
+        "charpoly": lin.charpoly or None,
+        "hurwitz": lin.hurwitz or None,
+        "k_star": lin.k_star or None,
+        "k_star_quasistatic": qs.k_star or None,
+        "steady_friction": steady_friction(model),
+        "steady_friction_slope": steady_friction_slope(model),
+    }
+
+
+_TITLES = {
+    "field": ("the field (ds/dt, dv/dt, dq/dt)", "state rates"),
+    "steady_state": ("steady sliding (s, v, q)", "m, m/s, state units"),
+    "jacobian": ("Jacobian at steady sliding", "1/s"),
+    "charpoly": ("characteristic polynomial [1, a_1, ..., a_n]", "1/s^j"),
+    "hurwitz": ("Hurwitz determinants Delta_1 ... Delta_n", ""),
+    "k_star": ("critical stiffness k*, roots of Delta_{n-1} = 0 (with inertia)", "N/m"),
+    "k_star_quasistatic": ("critical stiffness k*, quasi-static", "N/m"),
+    "steady_friction": ("steady friction F_c(V) = k s*", "N"),
+    "steady_friction_slope": ("slope dF_c/dV of the steady friction", "kg/s"),
+}
+
+
+def _items(value) -> list:
     if isinstance(value, sp.MatrixBase):
-        return [[fmt(e) for e in row] for row in value.tolist()]
-    if isinstance(value, (tuple, list)):
-        return [fmt(e) for e in value]
-    return fmt(value)
+        return value.tolist()
+    return value if isinstance(value, list) else [value]
 
 
-def _quantity_json(name: str, var, value) -> dict:
-    kind, number = reference(name, var)
-    return {"description": QUANTITIES[name].description, "symbol": QUANTITIES[name].symbol,
-            "unit": unit_of(name, var), "equation": f"Eq. ({number})" if kind == "printed" else None,
-            "reference": kind if number is None else f"{kind}: Eq. ({number})",
-            "python": function_name(name, var), "sympy": _as_text(value, str), "latex": _as_text(value, tex)}
+def file_name(model: Model, fmt: str) -> str:
+    """``<model>_closed_forms.<ext>`` (dashes of the model's name as underscores) for a format of :data:`FORMATS`."""
+    ext = {"latex": ".tex", "python": ".py", "json": ".json", "pdf": ".pdf"}[fmt]
+    return f"{model.name.replace('-', '_')}_closed_forms{ext}"
 
 
-def to_json() -> str:
-    """JSON text of every closed form: ``format_version``, arguments with units, errata, variants."""
-    dimensionless = {"equation": "Eqs. (4)-(6)", "state": [str(s) for s in TILDE_STATE],
-                     "sympy": [str(e) for e in dimensionless_field(False)],
-                     "latex": [tex(e) for e in dimensionless_field(False)]}
-    out: dict = {"format_version": FORMAT_VERSION, "generator": "derivations/generate.py (granfric)",
-                 "arguments": [name for name, _ in ARGUMENTS], "units": dict(ARGUMENTS),
-                 "errata": ERRATA, "erratum_checks": {"Eq. (12)": fd_check_eq12("dry")},
-                 "dimensionless": dimensionless, "variants": {}}
-    for var in VARIANTS:
-        quantities = {name: _quantity_json(name, var, value) for name, value in var.derivation().items()}
-        out["variants"][var.key] = {"title": var.title, "inertia": var.inertia,
-                                    "stress_coupled": var.stress_coupled,
-                                    "state": [str(s) for s in state_symbols(var.inertia)], "quantities": quantities}
-    return json.dumps(out, indent=1) + "\n"
+def to_json(model: Model, extra: list[Addition] | None = None) -> str:
+    """Every closed form as text (sympy ``str``) and LaTeX, with its meaning and unit; then the additions.
+
+    ``extra`` defaults to :func:`additions` of ``model``.
+    """
+    entries = {}
+    for name, value in closed_forms(model).items():
+        title, unit = _TITLES[name]
+        entries[name] = {"description": title, "unit": unit,
+                         "sympy": None if value is None else json.loads(json.dumps(_items(value), default=str)),
+                         "latex": None if value is None else sp.latex(value)}
+    doc = {"format_version": FORMAT_VERSION, "model": model.name, "reference": model.reference,
+           "state": ["s", "v", *model.state], "parameters": {p.name: p.unit for p in model.all_parameters},
+           "closed_forms": entries}
+    for a in additions(model) if extra is None else extra:
+        doc[a.key] = a.json()
+    return json.dumps(doc, indent=2) + "\n"
+
+
+def _tex_text(text: str) -> str:
+    """Plain text safe in LaTeX (underscores, carets, ampersands escaped)."""
+    return text.replace("&", r"\&").replace("_", r"\_").replace("^", r"\^{}")
+
+
+def _lhs(name: str, model: Model, i: int, j: int = 0, n: int = 1) -> str:
+    """The left-hand side of entry ``i`` (row ``i``, column ``j``) of the closed form ``name`` of ``n`` entries."""
+    state = [tex(x) for x in model.state_symbols(True)]
+    if name == "field":
+        return f"\\dot{{{state[i]}}}"
+    if name == "steady_state":
+        return f"{state[i]}^*"
+    if name == "jacobian":
+        return f"J_{{{i + 1}{j + 1}}}"
+    if name == "charpoly":
+        return f"a_{{{i}}}"
+    if name == "hurwitz":
+        return f"\\Delta_{{{i + 1}}}"
+    if name in ("k_star", "k_star_quasistatic"):
+        sub = ",".join(x for x in ("" if n == 1 else str(i + 1), "" if name == "k_star" else r"\mathrm{qs}") if x)
+        return f"k^*_{{{sub}}}" if sub else "k^*"
+    return {"steady_friction": "F_c", "steady_friction_slope": r"\frac{dF_c}{dV}"}[name]
+
+
+def _display(rows: list[tuple[str, object]]) -> list[str]:
+    """An ``align*`` of ``(lhs, expression)`` rows, then ``where ...`` defining the factors it had to name."""
+    layout = Layout(WIDTH)
+    lines = [r for lhs, e in rows for r in layout.rows(lhs, e)]
+    out = [r"\begin{align*}", " \\\\\n".join(lines), r"\end{align*}"]
+    aux = layout.aux_rows()
+    if aux:
+        out += ["where", r"\begin{align*}", " \\\\\n".join(aux), r"\end{align*}"]
+    return out
+
+
+def _rows(name: str, model: Model, value) -> list[tuple[str, object]]:
+    if isinstance(value, sp.MatrixBase):
+        return [(_lhs(name, model, i, j), value[i, j]) for i in range(value.rows) for j in range(value.cols)]
+    items = _items(value)
+    first = 1 if name == "charpoly" else 0  # the leading coefficient 1 of the monic polynomial is not shown
+    return [(_lhs(name, model, i, n=len(items)), e) for i, e in enumerate(items) if i >= first]
+
+
+def to_latex(model: Model, extra: list[Addition] | None = None) -> str:
+    """A LaTeX document (``pdflatex``-ready) with one display per closed form, then the additions' sections.
+
+    ``extra`` defaults to :func:`additions` of ``model``.
+    """
+    state = ", ".join(tex(x) for x in model.state_symbols(True))
+    lines = [*PREAMBLE, r"\begin{document}", rf"\section*{{Closed forms of the model \texttt{{{model.name}}}}}",
+             _tex_text(model.reference) + ".",
+             "Derived by sympy from the equations of the model file (granfric.model.linear); none is typed in. "
+             f"SI units; the state is $({state})$ with the spring stretch $s = Vt - x$. Long expressions name "
+             r"their factors $P_1, P_2, \ldots$, defined below them."]
+    for name, value in closed_forms(model).items():
+        title, unit = _TITLES[name]
+        lines.append(rf"\subsection*{{{_tex_text(title[0].upper() + title[1:])}}}")
+        if value is None:
+            lines.append("No closed form: sympy could not derive it; granfric evaluates it numerically.")
+            continue
+        if unit:
+            lines.append(f"Unit: {_tex_text(unit)}.")
+        lines += _display(_rows(name, model, value))
+    for a in additions(model) if extra is None else extra:
+        lines += a.latex()
+    lines.append(r"\end{document}")
+    return "\n".join(lines) + "\n"
+
+
+def to_python(model: Model, extra: list[Addition] | None = None) -> str:
+    """A numpy-only module: one documented function per closed form (an expression or a list), then the
+    additions' code.  ``extra`` defaults to :func:`additions` of ``model``."""
+    extra = additions(model) if extra is None else extra
+    args = ", ".join(p.name for p in model.all_parameters)
+    units = ", ".join(f"{p.name} [{p.unit}]" for p in model.all_parameters)
+    printer = sp.printing.numpy.NumPyPrinter({"fully_qualified_modules": True})
+    names: list[str] = []
+    functions: list[str] = []
+    for name, value in closed_forms(model).items():
+        if value is None or name in ("field", "jacobian", "hurwitz"):
+            continue
+        title, unit = _TITLES[name]
+        body = [printer.doprint(x) for x in _items(value)]
+        ret = body[0] if len(body) == 1 and name != "steady_state" else "[" + ", ".join(body) + "]"
+        names.append(name)
+        functions += ["", "", f"def {name}({args}):", f'    """{title} ({unit})."""', f"    return {ret}"]
+    doc = [f'"""Closed forms of the friction model {model.name!r}, generated by granfric from its sympy equations.',
+           "", f"{model.reference}", "", f"The functions of the model file take ({units}), SI:",
+           "", *(f"    {n}" for n in names)]
+    for a in extra:
+        doc += ["", *a.python_doc()]
+    head = ["import numpy", "", f"FORMAT_VERSION = {FORMAT_VERSION}",
+            f"PARAMETERS = {tuple((p.name, p.unit) for p in model.all_parameters)!r}"]
+    for a in extra:
+        head += a.python_head()
+        names += a.python_names()
+    out = [*doc, '"""', *head, "", "__all__ = [", *(f"    {n!r}," for n in names), "]", *functions]
+    for a in extra:
+        out += a.python_body()
+    return "\n".join(out).rstrip() + "\n"
+
+
+# ---------------------------------------------------------------------------------- files and the PDF
 
 
 def _engine() -> str:
@@ -131,12 +327,21 @@ def compile_pdf(tex_path: str | os.PathLike, timeout: float = 120.0) -> Path:
         return atomic_write(tex_path.with_suffix(".pdf"), pdf.read_bytes())
 
 
-_WRITERS = {"latex": ("closed_forms.tex", to_latex), "python": ("closed_forms.py", to_python),
-            "json": ("closed_forms.json", to_json)}
+_WRITERS: dict[str, Callable[[Model, list[Addition] | None], str]] = {
+    "latex": to_latex, "python": to_python, "json": to_json}
 
 
-def export(fmt: str, outdir: str | os.PathLike) -> Path:
-    """Write the closed forms in format ``fmt`` (one of :data:`ALL_FORMATS`) to ``outdir``.
+def export(fmt: str, outdir: str | os.PathLike, model: Model | str | Path) -> Path:
+    """Write the closed forms of ``model`` in format ``fmt`` (one of :data:`ALL_FORMATS`) to ``outdir``.
+
+    Parameters
+    ----------
+    fmt : str
+        ``latex``, ``python``, ``json`` or ``pdf``.
+    outdir : path
+        Created if missing; the file is ``<model>_closed_forms.<ext>`` (:func:`file_name`).
+    model : Model, str or path
+        The model, or a built-in model's name or a model file (:func:`granfric.model.catalog.load_model`).
 
     Returns
     -------
@@ -152,8 +357,10 @@ def export(fmt: str, outdir: str | os.PathLike) -> Path:
     """
     if fmt not in ALL_FORMATS:
         raise ValueError(f"unknown export format {fmt!r}; valid formats: {', '.join(ALL_FORMATS)}")
+    model = model if isinstance(model, Model) else load_model(model)
     if fmt == "pdf":
         _engine()  # before writing anything
-        return compile_pdf(export("latex", outdir))
-    fname, writer = _WRITERS[fmt]
-    return atomic_write(Path(outdir) / fname, writer())
+        return compile_pdf(export("latex", outdir, model))
+    path = Path(outdir) / file_name(model, fmt)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return atomic_write(path, _WRITERS[fmt](model, None))

@@ -80,13 +80,14 @@ def _g(x, unit=""):
 
 def _section_derivations(run: ReportRun) -> list[str]:
     from granfric.model.export import FORMATS, export
+    from granfric.model.params import paper_model_name
     from granfric.model.verify import verify_equations
     from granfric.report.chapters import equations_chapter, model_chapter
 
     t0 = time.perf_counter()
     run.chapter(model_chapter(), t0)
     t0 = time.perf_counter()
-    files = [export(f, run.out / "derivations").name for f in FORMATS]
+    files = [export(f, run.out / "derivations", paper_model_name(False)).name for f in FORMATS]
     rows = verify_equations()
     text = "# Printed equations versus derivation\n\n" + _md_table(
         ["equation", "status", "independent check"], [[r["equation"], r["status"], r["check"]] for r in rows])

@@ -21,8 +21,8 @@ from granfric.model import export as export_mod
 from granfric.model.derivation import derive
 from granfric.model.equations import PARAM_SYMBOLS, TILDE
 from granfric.model.export import ALL_FORMATS, FORMATS, ExportError, export
-from granfric.model.export_catalog import VARIANTS
-from granfric.model.export_tex import fd_check_eq12
+from granfric.model.paper_quantities import VARIANTS
+from granfric.model.paper_tex import fd_check_eq12
 from granfric.model.params import PARAM_INFO
 from granfric.model.texlayout import Layout, tex, tex_width
 
@@ -35,7 +35,7 @@ NO_TEX = "pdflatex and pdftotext are not installed (apt-get install texlive-late
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory):
     out = tmp_path_factory.mktemp("exports")
-    return {fmt: export(fmt, out) for fmt in FORMATS}
+    return {fmt: export(fmt, out, "lzh") for fmt in FORMATS}
 
 
 @pytest.mark.parametrize("fmt", FORMATS)
@@ -53,14 +53,14 @@ def test_exported_python_matches_lambdified(fresh):
     for name in ("dry", "wet"):
         p = g.preset(name)
         args = tuple(p.as_dict().values())
-        assert mod.k_star_inertial(*args) == pytest.approx(float(g.k_star(p)), rel=1e-13)
-        assert mod.k_star_quasistatic(*args) == pytest.approx(float(g.k_star_quasistatic(p)), rel=1e-13)
-        assert mod.F_c_inertial(*args) == pytest.approx(float(g.steady_friction(p)), rel=1e-13)
-        assert np.allclose(mod.jacobian_inertial(*args), g.jacobian(p), rtol=1e-13)
+        assert mod.paper_k_star_inertial(*args) == pytest.approx(float(g.k_star(p)), rel=1e-13)
+        assert mod.paper_k_star_quasistatic(*args) == pytest.approx(float(g.k_star_quasistatic(p)), rel=1e-13)
+        assert mod.paper_F_c_inertial(*args) == pytest.approx(float(g.steady_friction(p)), rel=1e-13)
+        assert np.allclose(mod.paper_jacobian_inertial(*args), g.jacobian(p), rtol=1e-13)
 
 
 def test_json_and_latex_content(fresh):
-    data = json.loads(fresh["json"].read_text())
+    data = json.loads(fresh["json"].read_text())["paper"]
     assert data["arguments"] == ["nu", "eta", "m", "R", "z_m", "beta", "k", "V", "F_d", "A"]
     assert "Eq. (12)" in data["errata"]
     assert set(data["variants"]) == {"inertial", "quasistatic", "inertial_stress", "quasistatic_stress"}
@@ -70,7 +70,7 @@ def test_json_and_latex_content(fresh):
 
 def test_unknown_format():
     with pytest.raises(ValueError, match="valid formats: latex, python, json"):
-        export("html", "/tmp")
+        export("html", "/tmp", "lzh")
 
 
 def test_formats_are_the_committed_text_formats_and_pdf_is_extra():
@@ -110,12 +110,13 @@ def isolated(fresh):
     hello = json.loads(proc.stdout.readline())
 
     def call(variant, points):
-        names = [n for n in hello["all"] if n.endswith("_" + variant.key)
-                 and n[: -len(variant.key) - 1] in derive(variant.inertia, variant.stress_coupled)]
+        quantities = derive(variant.inertia, variant.stress_coupled)
+        names = [f"paper_{q}_{variant.key}" for q in quantities]
+        assert set(names) <= set(hello["all"])
         params = {name: [getattr(p, name) for p in points] for name in g.PARAM_INFO}
         proc.stdin.write(json.dumps({"params": params, "functions": names}) + "\n")
         proc.stdin.flush()
-        return {n[: -len(variant.key) - 1]: np.array(v, dtype=float)
+        return {n[len("paper_"): -len(variant.key) - 1]: np.array(v, dtype=float)
                 for n, v in json.loads(proc.stdout.readline()).items()}
 
     call.hello = hello
@@ -182,16 +183,16 @@ def test_generated_module_broadcasts(fresh):
     V = np.geomspace(1e-6, 1e-3, 5)[:, None]
     k = np.array([100.0, 200.0, 400.0])[None, :]
     args = [V if n == "V" else k if n == "k" else v for n, v in p.items()]
-    assert mod.k_star_inertial(*args).shape == (5, 3)  # k* does not depend on k: broadcast anyway
-    assert mod.fp_v_inertial(*args).shape == (5, 3)
-    assert mod.jacobian_inertial(*args).shape == (3, 3, 5, 3)
-    assert all(c.shape == (5, 3) for c in mod.charpoly_inertial(*args))
+    assert mod.paper_k_star_inertial(*args).shape == (5, 3)  # k* does not depend on k: broadcast anyway
+    assert mod.paper_fp_v_inertial(*args).shape == (5, 3)
+    assert mod.paper_jacobian_inertial(*args).shape == (3, 3, 5, 3)
+    assert all(c.shape == (5, 3) for c in mod.paper_charpoly_inertial(*args))
     for i in range(5):
         for j in range(3):
             point = {**p, "V": float(V[i, 0]), "k": float(k[0, j])}
-            assert mod.jacobian_inertial(*args)[:, :, i, j] == pytest.approx(
-                mod.jacobian_inertial(*point.values()), rel=1e-15)
-    assert isinstance(mod.k_star_inertial(*p.values()), np.floating)
+            assert mod.paper_jacobian_inertial(*args)[:, :, i, j] == pytest.approx(
+                mod.paper_jacobian_inertial(*point.values()), rel=1e-15)
+    assert isinstance(mod.paper_k_star_inertial(*p.values()), np.floating)
 
 
 # ---------------------------------------------------------------- units and JSON
@@ -222,8 +223,9 @@ def _scaling(expr, rng) -> tuple[float, float, float]:
 
 
 def test_json_units_are_the_dimensions_of_the_expressions(fresh):
-    data = json.loads(fresh["json"].read_text())
-    assert data["format_version"] == 2
+    doc = json.loads(fresh["json"].read_text())
+    assert doc["format_version"] == 3
+    data = doc["paper"]
     assert data["units"] == {name: info[0] for name, info in PARAM_INFO.items()}
     rng = np.random.default_rng(7)
     for var in VARIANTS:
@@ -242,14 +244,14 @@ def test_json_units_are_the_dimensions_of_the_expressions(fresh):
 
 
 def test_json_names_the_python_function_and_the_paper_equation(fresh):
-    data = json.loads(fresh["json"].read_text())
+    data = json.loads(fresh["json"].read_text())["paper"]
     inertial, qs = data["variants"]["inertial"]["quantities"], data["variants"]["quasistatic"]["quantities"]
     assert inertial["k_star"]["equation"] == "Eq. (9)" and qs["k_star"]["equation"] == "Eq. (10)"
     assert inertial["fp_z"]["equation"] == "Eq. (8)" and inertial["F_c"]["equation"] == "Eq. (11)"
     assert inertial["crossing_speed"]["equation"] is None
     assert data["variants"]["inertial_stress"]["quantities"]["k_star"]["reference"] == "at A = 0: Eq. (9)"
     names = {q["python"] for v in data["variants"].values() for q in v["quantities"].values()}
-    assert {"k_star_inertial", "jacobian_quasistatic_stress"} <= names
+    assert {"paper_k_star_inertial", "paper_jacobian_quasistatic_stress"} <= names
 
 
 def test_finite_differences_decide_the_erratum():
@@ -293,7 +295,7 @@ def _pdflatex(tex_path: Path) -> str:
 
 @pytest.mark.skipif(not HAVE_TEX, reason=NO_TEX)
 def test_latex_compiles_without_errors_or_overfull_lines(fresh, tmp_path):
-    tex_path = tmp_path / "closed_forms.tex"
+    tex_path = tmp_path / "lzh_closed_forms.tex"
     shutil.copyfile(fresh["latex"], tex_path)
     log = _pdflatex(tex_path)
     assert [line for line in log.splitlines() if line.startswith("!")] == []
@@ -303,9 +305,9 @@ def test_latex_compiles_without_errors_or_overfull_lines(fresh, tmp_path):
 
 @pytest.mark.skipif(not HAVE_TEX, reason=NO_TEX)
 def test_pdf_export_shows_equation_numbers_and_the_erratum(tmp_path):
-    pdf = export("pdf", tmp_path)
-    assert pdf == tmp_path / "closed_forms.pdf" and (tmp_path / "closed_forms.tex").exists()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["closed_forms.pdf", "closed_forms.tex"]
+    pdf = export("pdf", tmp_path, "lzh")
+    assert pdf == tmp_path / "lzh_closed_forms.pdf" and (tmp_path / "lzh_closed_forms.tex").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lzh_closed_forms.pdf", "lzh_closed_forms.tex"]
     text = subprocess.run(["pdftotext", "-layout", str(pdf), "-"], capture_output=True, text=True, check=True).stdout
     for n in range(8, 13):
         assert f"({n})" in text, n
@@ -316,6 +318,6 @@ def test_pdf_export_shows_equation_numbers_and_the_erratum(tmp_path):
 def test_pdf_export_without_pdflatex_says_how_to_install_and_writes_nothing(tmp_path, monkeypatch):
     monkeypatch.setattr(export_mod.shutil, "which", lambda name: None)
     with pytest.raises(ExportError, match="apt-get install texlive-latex-base") as err:
-        export("pdf", tmp_path / "out")
+        export("pdf", tmp_path / "out", "lzh")
     assert "\n" not in str(err.value)
     assert not (tmp_path / "out").exists()

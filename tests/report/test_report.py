@@ -6,7 +6,7 @@ def test_report_sections(quick_report):
     out, logged, _seconds = quick_report
     text = (out / "index.md").read_text()
     for f in ("equations.md", "stability.md", "stability.json", "hopf.md", "hopf_dry.png",
-              "work_precision.md", "derivations/closed_forms.tex", "figures/f2.png", "index.html",
+              "work_precision.md", "derivations/lzh_closed_forms.tex", "figures/f2.png", "index.html",
               "notebooks/hopf_normal_form.html"):
         assert (out / f).exists() and f in text, f
     eq = (out / "equations.md").read_text()

@@ -1,7 +1,7 @@
 """What the exports contain: the model variants and, for every derived quantity, its name, unit and equation.
 
-Shared by the LaTeX (:mod:`granfric.model.export_tex`), Python
-(:mod:`granfric.model.export_py`) and JSON (:mod:`granfric.model.export`) writers.
+Shared by the LaTeX (:mod:`granfric.model.paper_tex`), Python
+(:mod:`granfric.model.paper_py`) and JSON (:mod:`granfric.model.export`) writers.
 Units are SI strings (``kg``, ``m``, ``s``, ``N``, ``rad``; a space multiplies,
 ``/`` divides, ``^`` raises), checked against the dimensions of the derived
 expressions by ``tests/model/test_exports.py``.
@@ -61,7 +61,7 @@ class _Catalog(dict):
     """``{name: Quantity}``; a derived quantity missing here is an error saying what to add."""
 
     def __missing__(self, name: str):
-        raise KeyError(f"derived quantity {name!r} has no entry in granfric.model.export_catalog.QUANTITIES: "
+        raise KeyError(f"derived quantity {name!r} has no entry in granfric.model.paper_quantities.QUANTITIES: "
                        "add its description, LaTeX symbol, section and unit there")
 
 
