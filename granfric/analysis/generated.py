@@ -40,8 +40,9 @@ the generator misses every file and regenerates.
 
 Modules of any model (:func:`model_module`, keyed on the text of the model's
 file, :func:`model_identity`, with :data:`MODEL_SOURCE_MODULES` and sympy's
-version; the paper's :class:`~granfric.Params` reads its ``lzh`` or
-``lzh-coupled`` file without parsing it, so a warm process needs no sympy),
+version; values that know their built-in model file read its text without
+parsing it, :attr:`~granfric.model.values.ModelParams.model_text`, so a warm
+process needs no sympy),
 printed from :mod:`granfric.model.linear` and the model's field for
 :mod:`granfric.analysis.hopf`:
 
@@ -82,7 +83,8 @@ from typing import Any
 
 from granfric.model import cache as model_cache
 from granfric.model.errors import ModelError
-from granfric.model.params import PARAM_INFO, Params
+from granfric.model.params import PARAM_INFO
+from granfric.model.values import ModelParams
 
 __all__ = ["GENERATOR_MODULES", "HOPF_ORDER", "KINDS", "MODEL_PARTS", "MODEL_SOURCE_MODULES", "QUANTITIES",
            "SHIPPED", "ball_function", "ball_source", "cache_dir", "clear_memory", "function_doc", "model_identity",
@@ -357,14 +359,9 @@ MODEL_SOURCE_MODULES = ("granfric.model.catalog", "granfric.model.expr", "granfr
                         "granfric.analysis.normal_form", "granfric.analysis.lyapunov", "granfric.analysis.balls")
 
 _model_memory: dict[tuple[str, str, str], types.ModuleType] = {}
-#: the same modules by (the paper's model name or the model object, kind): the lookup of every call
+#: the same modules by ((name, text) of the values' model file, or the model object, kind): the lookup of
+#: every call
 _handle_memory: dict[tuple[object, str], types.ModuleType] = {}
-
-
-@cache
-def _builtin_text(name: str) -> str:
-    """The text of the built-in model file ``name`` (``granfric/model/models/NAME.toml``), not parsed."""
-    return (Path(model_cache.__file__).with_name("models") / f"{name}.toml").read_text()
 
 
 @cache
@@ -375,18 +372,29 @@ def _python_model_text(model) -> str:
     return repr((model.name, model.reference, units, tuple(model.state), model_digest(model)))
 
 
+def _file_identity(p) -> tuple[str, str] | None:
+    """``(name, text)`` of the model file of the values ``p`` as the values give it
+    (:attr:`~granfric.model.values.ModelParams.model_text`: values that know their built-in file read it without
+    loading the model, so without sympy), or None for a model that is not ``p``'s or was built in Python."""
+    if isinstance(p, ModelParams):
+        text = p.model_text
+        if text:
+            return p.model_name, text
+    return None
+
+
 def model_identity(p) -> tuple[str, str]:
-    """``(name, text)`` of the model of the values ``p`` (or of the model ``p``): the text of its file (read
-    without parsing, so without sympy, for the paper's :class:`~granfric.Params`), or :func:`_python_model_text`."""
-    if isinstance(p, Params):
-        return p.model_name, _builtin_text(p.model_name)
+    """``(name, text)`` of the model of the values ``p`` (or of the model ``p``): the text of its file, or
+    :func:`_python_model_text` for a model built in Python."""
+    got = _file_identity(p)
+    if got is not None:
+        return got
     model = _model_of(p)
     return model.name, model.source or _python_model_text(model)
 
 
 def _model_of(p):
     """The model of the values ``p``, or ``p`` itself when it is a model."""
-    from granfric.model.values import ModelParams
     return p.model if isinstance(p, ModelParams) else p
 
 
@@ -413,7 +421,7 @@ def model_module(p, kind: str, build: Callable[[Any], str], sources: Sequence[st
         Modules besides :data:`MODEL_SOURCE_MODULES` whose source decides what ``build`` prints (their
         digests join the key with the model's text, :data:`MODEL_SOURCE_MODULES` and sympy's version).
     """
-    handle = (p.model_name if isinstance(p, Params) else _model_of(p), kind)
+    handle = (_file_identity(p) or _model_of(p), kind)
     got = _handle_memory.get(handle)
     if got is None:
         name, text = model_identity(p)

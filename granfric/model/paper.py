@@ -1,13 +1,24 @@
-"""The paper's printed equations, transcribed verbatim as sympy expressions.
+"""The paper's printed equations, transcribed verbatim as sympy expressions, and its natural scales.
 
-These are *not* used to compute anything: they are the independent route
-against which the derived results of :mod:`granfric.model.derivation` are tested
-(and, where they disagree, the erratum is documented; see :data:`ERRATA`).
+The transcriptions are *not* used to compute anything: they are the independent
+route against which the derived results of :mod:`granfric.model.derivation` are
+tested (and, where they disagree, the erratum is documented; see :data:`ERRATA`).
 Transcribed from Lacombe, Zapperi & Herrmann (2000), Eqs. (4)-(14).
+
+The paper's scales of the state, in numbers (:func:`compacted_threshold`,
+:func:`state_scales`), are the floors of the final-state errors of the
+work-precision report (:mod:`granfric.report.work_precision`).
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+import numpy as np
+
 from granfric.model.equations import SYMBOLS, TILDE, TILDE_STATE
+
+if TYPE_CHECKING:
+    from granfric.model.params import Params
 
 nu, eta, m, R, z_m, beta, k, V, F_d, A = SYMBOLS.values()
 _lt, _vt, _zt = TILDE_STATE
@@ -57,3 +68,18 @@ ERRATA = {
         "The sign, and hence the paper's three cases, are unaffected. Checked by finite differences of Eq. (11)."
     ),
 }
+
+
+def compacted_threshold(params: Params) -> float:
+    """``F_0 = F_d + beta z_m / R`` (N): the static friction of the compacted layer (Sec. II)."""
+    p = params
+    return p.F_d + p.beta * p.z_m / p.R
+
+
+def state_scales(params: Params, V: float | None = None) -> np.ndarray:
+    """The natural sizes of ``(s, v, z)``: ``(F_0/k, V, z_m)`` (m, m/s, m), ``V`` default ``params.V``.
+
+    The scales of the final-state errors of the work-precision report (:mod:`granfric.report.work_precision`).
+    """
+    p = params
+    return np.array([compacted_threshold(p) / p.k, p.V if V is None else float(V), p.z_m])

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import FrozenInstanceError
 from functools import cache
+from pathlib import Path
 
 from granfric.model.errors import ParameterError
 from granfric.model.values import ModelParams
@@ -55,6 +56,12 @@ def paper_model(coupled: bool):
     from granfric.model.catalog import load_model
 
     return load_model(paper_model_name(coupled))
+
+
+@cache
+def _builtin_text(name: str) -> str:
+    """The text of the built-in model file ``granfric/model/models/NAME.toml``, not parsed."""
+    return (Path(__file__).with_name("models") / f"{name}.toml").read_text()
 
 
 def paper_model_name(coupled: bool) -> str:
@@ -139,6 +146,11 @@ class Params(ModelParams):
     def model_name(self) -> str:
         """The name of :attr:`model` (:func:`paper_model_name`), without loading the file."""
         return paper_model_name(self.stress_coupled)
+
+    @property
+    def model_text(self) -> str:
+        """The text of the model file of :attr:`model`, read without parsing it (without sympy)."""
+        return _builtin_text(self.model_name)
 
     def __repr__(self) -> str:
         return "Params(" + ", ".join(f"{n}={v!r}" for n, v in self._paper.items()) + ")"

@@ -93,3 +93,14 @@ class ModelParams(Mapping[str, float]):
     @property
     def quasistatic(self) -> bool:
         return self._values["m"] == 0.0
+
+    @property
+    def model_name(self) -> str:
+        """The name of :attr:`model`."""
+        return self.model.name
+
+    @property
+    def model_text(self) -> str:
+        """The text of the model file of :attr:`model` ('' for a model built in Python); a subclass whose values
+        know their built-in model file reads it without loading the model (without sympy)."""
+        return self.model.source

@@ -36,10 +36,10 @@ from typing import Any
 
 import numpy as np
 
+from granfric.model.paper import state_scales
 from granfric.model.params import ParameterError, Params, preset
 from granfric.report.plots import figure_bytes, pyplot
 from granfric.simulation.integrate import default_rk4_step, fixed_point_state, simulate
-from granfric.simulation.stiffness import state_scales
 from granfric.simulation.summary import summarize
 
 __all__ = [

@@ -19,8 +19,6 @@ axis and ``1/(4 pi)`` of the shortest period ``2 pi / omega``
 (``omega = |Im lambda| <= |lambda|``), at most ``t_end / MIN_STEPS_PER_RUN``;
 :func:`rk4_amplified_mode` and :func:`rk4_step_bound` say where a given step
 leaves the stability region.
-
-Also here, the paper's scales: :func:`compacted_threshold` and :func:`state_scales`.
 """
 from __future__ import annotations
 
@@ -28,10 +26,8 @@ import math
 
 import numpy as np
 
-from granfric.model.params import Params
-
-__all__ = ["DEFAULT_STEP_FACTOR", "MIN_STEPS_PER_RUN", "RK4_STABILITY_LIMIT", "compacted_threshold",
-           "rk4_amplification", "rk4_amplified_mode", "rk4_default_step", "rk4_step_bound", "state_scales"]
+__all__ = ["DEFAULT_STEP_FACTOR", "MIN_STEPS_PER_RUN", "RK4_STABILITY_LIMIT", "rk4_amplification",
+           "rk4_amplified_mode", "rk4_default_step", "rk4_step_bound"]
 
 
 def _rk4_real_stability_limit() -> float:
@@ -47,21 +43,6 @@ RK4_STABILITY_LIMIT = _rk4_real_stability_limit()
 DEFAULT_STEP_FACTOR = 0.5
 #: the default RK4 step is also at most ``t_end / MIN_STEPS_PER_RUN``
 MIN_STEPS_PER_RUN = 1000
-
-
-def compacted_threshold(params: Params) -> float:
-    """``F_0 = F_d + beta z_m / R`` (N): the static friction of the compacted layer (Sec. II)."""
-    p = params
-    return p.F_d + p.beta * p.z_m / p.R
-
-
-def state_scales(params: Params, V: float | None = None) -> np.ndarray:
-    """The natural sizes of ``(s, v, z)``: ``(F_0/k, V, z_m)`` (m, m/s, m), ``V`` default ``params.V``.
-
-    The scales of the final-state errors of the work-precision report (:mod:`granfric.report.work_precision`).
-    """
-    p = params
-    return np.array([compacted_threshold(p) / p.k, p.V if V is None else float(V), p.z_m])
 
 
 def rk4_amplification(w):

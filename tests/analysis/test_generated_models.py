@@ -13,7 +13,7 @@ from _fresh import loaded_after
 import granfric as g
 from granfric.analysis import generated, hopf
 from granfric.analysis.stability import stability_report
-from granfric.model.catalog import load_model
+from granfric.model.catalog import BUILTIN_DIR, load_model, model_from_toml
 from granfric.model.linear import linearize, steady_friction_slope, steady_state
 
 
@@ -27,6 +27,24 @@ def test_the_papers_params_and_its_model_file_share_one_module(preset, name):
     P = g.preset(preset)
     assert generated.model_identity(P) == (name, load_model(name).source)
     assert hopf._point(P) is hopf._point(load_model(name).values(preset))
+
+
+def test_values_of_any_model_file_are_keyed_on_its_text():
+    """ModelParams of a model file give its name and text (the file read independently here); two loads of the
+    same text, distinct Model objects, share one module."""
+    M = load_model("rate-state-ageing")
+    p = M.values("lab")
+    text = (BUILTIN_DIR / "rate-state-ageing.toml").read_text()
+    assert (p.model_name, p.model_text) == ("rate-state-ageing", text)
+    assert generated.model_identity(p) == ("rate-state-ageing", text)
+    q = model_from_toml(text).values("lab")
+    assert q.model is not M and hopf._point(p) is hopf._point(q)
+
+
+def test_the_papers_values_read_their_file_text_without_sympy():
+    code = "from granfric.model.params import preset\nprint(len(preset('relax').model_text))\n"
+    loaded, printed = loaded_after(code, heavy=("sympy",))
+    assert loaded == [] and int(printed) == len((BUILTIN_DIR / "lzh-coupled.toml").read_text())
 
 
 @pytest.mark.parametrize("inertia", [True, False])

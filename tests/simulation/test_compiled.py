@@ -16,6 +16,7 @@ from scipy.integrate import solve_ivp
 
 from granfric import Drive, preset, simulate, summarize
 from granfric.model.equations import numeric_rhs
+from granfric.model.paper import compacted_threshold
 from granfric.model.params import ParameterError
 from granfric.simulation.batch import simulate_batch
 from granfric.simulation.between import known_states
@@ -25,7 +26,6 @@ from granfric.simulation.engine.field_code import compiled_field
 from granfric.simulation.engine.signatures import N_COUNTS, WORK_ROWS
 from granfric.simulation.engine_run import run_engine
 from granfric.simulation.state import fixed_point_state
-from granfric.simulation.stiffness import compacted_threshold
 
 DRY, WET = preset("dry"), preset("wet")
 F2 = DRY.replace(V=110e-6, k=135.0)
