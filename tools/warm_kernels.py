@@ -2,12 +2,13 @@
 
 On an empty cache (CI) numba compiles each function of the compiled engine when a run first needs it (the
 hybrid driver, the steppers, the exact flow at rest, the batch, the sensitivities' block steppers), in every
-test worker that needs them first.  This
-script compiles them in two processes at once (:data:`CHAINS`, one per core), each group through the public
-API with the same argument types the tests pass, into the cache the tests read (``GRANFRIC_CACHE_DIR``, the
-tests' ``.granfric_cache/tests`` by default, see ``tests/conftest.py``); the engine group also compiles the
-marked functions of :data:`ENGINE_MODULES` that its runs do not call.  On a warm cache every group only loads
-from disk (a few seconds).  Nothing is asserted here: the tests check the results.
+test worker that needs them first.  This script compiles them in two processes at once, into the cache the
+tests read (``GRANFRIC_CACHE_DIR``, the tests' ``.granfric_cache/tests`` by default, see ``tests/conftest.py``),
+in the phases of :func:`phases`: each marked function of :data:`ENGINE_MODULES` is a task of its own, handed to
+whichever process is free (the longest first), so that no function is compiled twice and neither process waits
+for the other until a phase ends; then the runs of :data:`GROUPS` through the public API with the argument types
+the tests pass (they compile the paper's model functions).  On a warm cache every task only loads from disk (a
+few seconds).  Nothing is asserted here: the tests check the results.
 
     python tools/warm_kernels.py [--jobs 2] [--cache DIR]
 """
@@ -37,28 +38,44 @@ def _batch() -> None:
         simulate_batch(preset("dry"), np.full(2, 0.5), method=method, inertia=False, k=np.array([500.0, 2000.0]))
 
 
-#: the engine's modules whose marked functions the engine group compiles whether or not its runs call them
-#: (each is compiled on a run's first use, :func:`granfric.simulation.engine.signatures.compiled`): the driver
-#: and its plain jump and loops, the batch, the exact flow's loops at rest, each stepper but rodas4's (its runs
-#: below compile the kernels of their sizes)
+#: the engine's modules whose marked functions are compiled whether or not the runs below call them (each is
+#: compiled on a run's first use, :func:`granfric.simulation.engine.signatures.compiled`): the driver and its
+#: plain jump and loops, the batch, the exact flow's loops at rest, each stepper
 ENGINE_MODULES = ("granfric.simulation.engine.hybrid", "granfric.simulation.engine.batch",
                   "granfric.simulation.engine.signatures", "granfric.simulation.exact_rest",
                   "granfric.simulation.engine.dp8", "granfric.simulation.engine.rk4",
-                  "granfric.simulation.engine.radau5", "granfric.simulation.engine.affine")
+                  "granfric.simulation.engine.radau5", "granfric.simulation.engine.rodas4",
+                  "granfric.simulation.engine.affine")
+#: the marked functions that take longest, compiled first (the driver, then the implicit steppers)
+LONGEST = ("hybrid.run_hybrid", "radau5.radau5_block_kernel", "radau5.radau5_kernel", "rodas4.rodas4_block_kernel",
+           "affine.affine_rest_kernel")
+
+
+def _marked() -> list[tuple[str, bool]]:
+    """``(module.name, has_callees)`` of every marked function of :data:`ENGINE_MODULES`, :data:`LONGEST` first."""
+    import importlib
+    out = []
+    for module in ENGINE_MODULES:
+        for name, value in vars(importlib.import_module(module)).items():
+            if hasattr(value, "first_use") and getattr(value, "__module__", None) == module:
+                out.append((f"{module}.{name}", bool(value.first_use[1])))
+    rank = {name: i for i, name in enumerate(LONGEST)}
+    return sorted(out, key=lambda item: rank.get(item[0].split(".", 3)[-1], len(rank)))
+
+
+def _compile(qualname: str) -> None:
+    """Compile (or load) the marked function ``module.name``."""
+    import importlib
+
+    from granfric.simulation.engine.signatures import compiled
+    module, name = qualname.rsplit(".", 1)
+    compiled(getattr(importlib.import_module(module), name))
 
 
 def _engine() -> None:
-    """Every marked function of :data:`ENGINE_MODULES` (the hybrid driver, the batch, ...) and a run of each
-    method on the paper's model, with inertia and quasi-static."""
-    import importlib
-
+    """A run of each method on the paper's model, with inertia and quasi-static."""
     from granfric import preset, simulate
-    from granfric.simulation.engine.signatures import compiled
 
-    for name in ENGINE_MODULES:
-        for value in list(vars(importlib.import_module(name)).values()):
-            if hasattr(value, "first_use"):
-                compiled(value)
     for inertia in (True, False):
         for method in ("rk4", "dp8", "rodas4", "radau5"):
             simulate(preset("dry"), 0.5, method=method, inertia=inertia)
@@ -75,26 +92,34 @@ def _sensitivity() -> None:
         model_sensitivity(lzh, p, 0.5, params=("nu", "beta", "k"), y0=(0.0, 0.0, 0.0), method=method)
 
 
-#: the groups in two chains, one per process: the engine's driver and steppers in one, the batch and the
-#: sensitivities (the driver on augmented functions) in the other
-CHAINS = (("engine",), ("batch", "sensitivity"))
+#: the run groups, after every marked function is compiled (they compile the model's own functions)
 GROUPS = {"engine": _engine, "batch": _batch, "sensitivity": _sensitivity}
 
 
-def _warm(chain: tuple[str, ...]) -> list[tuple[str, float]]:
-    """Run the groups of ``chain`` in order: each group's name and seconds."""
-    times = []
-    for name in chain:
-        t0 = time.perf_counter()
-        GROUPS[name]()
-        times.append((name, time.perf_counter() - t0))
-    return times
+def _task(task: str) -> tuple[str, float]:
+    """Run one task (a group of :data:`GROUPS` or ``compile:module.name``): its name and seconds."""
+    t0 = time.perf_counter()
+    if task.startswith("compile:"):
+        _compile(task.split(":", 1)[1])
+    else:
+        GROUPS[task]()
+    return task, time.perf_counter() - t0
+
+
+def phases() -> list[list[str]]:
+    """The tasks in phases, each phase's tasks independent of each other and run in parallel (longest first):
+    the marked functions without marked callees (each a compilation unit of its own: no two processes compile
+    the same function); then those that call them (the batch calls the driver, loaded from the cache); then the
+    run groups, which load the engine and compile the model's functions."""
+    marked = _marked()
+    return [[f"compile:{q}" for q, calls in marked if not calls], [f"compile:{q}" for q, calls in marked if calls],
+            list(GROUPS)]
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--jobs", type=int, default=min(len(CHAINS), os.cpu_count() or 1),
-                    help="processes (default: one per chain, at most one per core)")
+    ap.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                    help="processes (default: 2, at most one per core)")
     ap.add_argument("--cache", type=Path, default=TEST_CACHE, help="cache directory (default: the tests')")
     args = ap.parse_args(argv)
     os.environ["GRANFRIC_CACHE_DIR"] = str(args.cache)
@@ -105,10 +130,16 @@ def main(argv: list[str] | None = None) -> int:
     compiled_field(load_model("lzh"))
     # fresh interpreters (spawn), not forks of this one with numba already loaded
     ctx = multiprocessing.get_context("spawn")
+    tasks = phases()
     with ProcessPoolExecutor(max_workers=max(1, args.jobs), mp_context=ctx) as pool:
-        for times in pool.map(_warm, CHAINS):
-            print("warm_kernels: " + ", then ".join(f"{name} {seconds:.1f} s" for name, seconds in times), flush=True)
-    print(f"warm_kernels: {len(GROUPS)} groups in {time.perf_counter() - t0:.1f} s ({args.jobs} jobs), "
+        for i, phase in enumerate(tasks):
+            t1 = time.perf_counter()
+            times = list(pool.map(_task, phase))
+            longest = sorted(times, key=lambda x: -x[1])[:4]
+            slow = ", ".join(f"{name.rsplit('.', 1)[-1]} {sec:.1f} s" for name, sec in longest)
+            print(f"warm_kernels: phase {i + 1}, {len(phase)} tasks in {time.perf_counter() - t1:.1f} s ({slow})",
+                  flush=True)
+    print(f"warm_kernels: {sum(map(len, tasks))} tasks in {time.perf_counter() - t0:.1f} s ({args.jobs} jobs), "
           f"cache {args.cache}", flush=True)
     return 0
 
