@@ -17,10 +17,12 @@ help:
 	@echo "make derived    regenerate the built-in models' shipped generated modules, granfric/analysis/derived/ (commit the result)"
 	@echo "make notebooks  rebuild the notebooks from their generator scripts"
 
+# --no-compile: the packages' bytecode is written on first import, for the modules imported only (an empty
+# .venv: 32 s to install instead of 70 s, and 4 s more on the first import of everything the tests use)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet --no-compile -e '.[test]'
 	touch $(STAMP)
 
 demo: $(STAMP)
