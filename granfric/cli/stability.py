@@ -36,11 +36,11 @@ def _table(r: dict) -> str:
     lines += [f"  {n:<6} = {_fmt(v, units[n])}" for n, v in r["params"].items()]
     lines += [f"{'inertial' if m['inertia'] else 'quasi-static (m = 0)'}; "
               f"{'can stick' if m['can_stick'] else 'cannot stick: F(0, q) is not finite'}",
-              f"steady sliding ({m['steady_state']}; Eq. 8 for the paper's model): "
+              f"steady sliding ({m['steady_state']}): "
               + "   ".join(f"{n} = {_fmt(v)}" for n, v in r["fixed_point"].items()),
-              f"critical stiffness k* (with inertia, Eq. 9)  = {_fmt(r['k_star'], 'N/m')}"
+              f"critical stiffness k* (with inertia)         = {_fmt(r['k_star'], 'N/m')}"
               + _route(m["k_star_route"] if m["inertia"] else None),
-              f"critical stiffness k* (quasi-static, Eq. 10) = {_fmt(r['k_star_quasistatic'], 'N/m')}"
+              f"critical stiffness k* (quasi-static)         = {_fmt(r['k_star_quasistatic'], 'N/m')}"
               + _route(m["k_star_route_quasistatic"]),
               f"Hopf angular frequency at k*                = {_fmt(r['omega'], 'rad/s')}"]
     if not r["hopf"]["exists"]:
@@ -49,8 +49,8 @@ def _table(r: dict) -> str:
         lines.append(_l1_line(r))
     if r["bautin_distance"] is not None:
         lines.append(f"  nearest Bautin point at relative distance {r['bautin_distance']:.3g} in V")
-    lines += [f"steady friction F_c (Eq. 11)                = {_fmt(r['F_c'], 'N')}",
-              f"slope dF_c/dV (Eq. 12, corrected)           = {_fmt(r['dFc_dV'], 'kg/s')}",
+    lines += [f"steady friction F_c                         = {_fmt(r['F_c'], 'N')}",
+              f"slope dF_c/dV                               = {_fmt(r['dFc_dV'], 'kg/s')}",
               "eigenvalues at the given k (1/s): " + ", ".join(f"{re:.6g}{im:+.6g}j" for re, im in r["eigenvalues"]),
               f"steady sliding at k = {r['params']['k']:g} N/m: {'STABLE' if r['stable'] else 'UNSTABLE'}"]
     if r["criticality_note"]:
@@ -87,7 +87,8 @@ def register(sub) -> None:
     ps = sub.add_parser(
         "stability", help="fixed point, critical stiffness k*, Hopf frequency, friction, eigenvalues",
         description="Linear stability of the steady-sliding state at the given parameters (all SI). "
-                    "k* is the critical spring stiffness (Eq. 9 with inertia, Eq. 10 without): the "
+                    "k* is the critical spring stiffness, with inertia and without (the paper's model: Eqs. 9 and "
+                    "10; its Eqs. 8, 11 and 12, the latter corrected, are the steady state, F_c and dF_c/dV): the "
                     "steady state is stable for k > k*.  With --model, the same for any friction law "
                     "(granfric models lists the built-in ones).")
     add_param_args(ps, model=True)
