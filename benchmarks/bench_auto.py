@@ -13,7 +13,7 @@ every adaptive method:
     ``max_steps`` raised to 1e8) and, with ``--with-scipy`` (default on), the
     scipy ``dop853`` (a Python call per field evaluation; one run, 30-100 s).
     Agreement: the mean stick-slip period over the second half
-    (``summarize(r)["period"]``), relative to the scipy ``dop853`` when it ran,
+    (``summarize(r).period``), relative to the scipy ``dop853`` when it ran,
     else to ``dp8``.
 ``--case settling``
     dry with k = 2000 N/m, 200 s: steady sliding is linearly stable there, the
@@ -76,7 +76,7 @@ def main(argv=None) -> None:
         runs.append((m, *_timed(p, t_end, m)))
     if with_scipy:
         runs.append(("dop853", *_timed(p, t_end, "dop853", repeat=1)))
-    sums = {n: summarize(r) for n, r, _w in runs}
+    sums = {n: summarize(r).as_dict() for n, r, _w in runs}
     w_auto = runs[0][2]
     if args.case == "stick-slip":
         ref = "dop853" if with_scipy else "dp8"

@@ -142,7 +142,7 @@ def main() -> None:
             q = p.replace(k=float(KK[i, j]), V=float(VV[i, j]))
             t0, c0 = time.perf_counter(), time.process_time()
             with np.errstate(over="ignore", invalid="ignore"):   # rejected trial stages may overflow
-                sm = summarize(plain_solve_ivp_run(q, a.t_end, fac))
+                sm = summarize(plain_solve_ivp_run(q, a.t_end, fac)).as_dict()
             w += time.perf_counter() - t0
             c += time.process_time() - c0
             agree += sm["regime"] == b["regime"][i, j]
@@ -172,7 +172,7 @@ def main() -> None:
         t0 = time.perf_counter()
         r = simulate(pp, T)
         w = time.perf_counter() - t0
-        s = summarize(r)
+        s = summarize(r).as_dict()
         rows.append((f"{name} simulate (auto -> {r.stats['method']}), t_end {T:g} s",
                      f"{w:.3f} s, regime {s['regime']}, period {s['period']:.6g} s, "
                      f"F {s['spring_force_min']:.4g}..{s['spring_force_max']:.4g} N, v_max {s['v_max']:.4g} m/s, "

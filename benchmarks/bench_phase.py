@@ -40,7 +40,7 @@ def main() -> None:
         t0 = time.perf_counter()
         r = run_scene(name)
         out[name] = {"wall_time": time.perf_counter() - t0, "method": r.method,
-                     "n_steps": r.result.stats.get("n_steps"), "summary": r.summary,
+                     "n_steps": r.result.stats.get("n_steps"), "summary": r.summary.as_dict() if r.summary else None,
                      "notes": r.notes}
     for name in ("f12", "f11"):
         sc = load_scene(name)

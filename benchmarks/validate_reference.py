@@ -119,7 +119,7 @@ def _compare(p, y0, t_end, ref_sum: dict) -> dict:
         if name == AUTO:
             continue
         r = simulate(p, t_end, y0=y0, method=name, max_steps=10**8)
-        s = summarize(r, transient=TRANSIENT)
+        s = summarize(r, transient=TRANSIENT).as_dict()
         dp = (abs(s["period"] - ref_sum["period"]) / ref_sum["period"]
               if s["period"] and ref_sum["period"] else None)
         worst = max(_scaled(k, s[k], ref_sum[k], p, r.stats) for k in METRICS)

@@ -33,7 +33,6 @@ _API: dict[str, str] = {
     **dict.fromkeys(("StabilityPoint", "stability_point"), "granfric.analysis.stability"),
     "CannotStickError": "granfric.simulation.engine_run",
     **dict.fromkeys(("model_sensitivity", "ModelSensitivity"), "granfric.simulation.engine.sensitivity"),
-    "run_summary": "granfric.simulation.summary",
     **dict.fromkeys(
         ("lambdified", "fixed_point", "k_star", "k_star_quasistatic", "hopf_omega", "crossing_speed",
          "steady_friction", "steady_friction_slope", "jacobian", "eigenvalues", "has_hopf", "is_stable"),
@@ -53,7 +52,7 @@ _API: dict[str, str] = {
     **dict.fromkeys(("continue_cycles", "CycleContinuation"), "granfric.cycles.continuation"),
     **dict.fromkeys(("fold_curve", "FoldCurve"), "granfric.cycles.fold_curve"),
     "Drive": "granfric.simulation.drive",
-    "summarize": "granfric.simulation.summary",
+    **dict.fromkeys(("summarize", "Summary"), "granfric.simulation.summary"),
     **dict.fromkeys(("fit", "FitResult"), "granfric.fitting.lsq"),
     **dict.fromkeys(("fit_posterior", "Posterior"), "granfric.fitting.posterior"),
     **dict.fromkeys(("load_velocity_step", "VelocityStep"), "granfric.fitting.labdata"),

@@ -4,9 +4,10 @@ files of a run of any model (``--csv``, ``--plot``).
 JSON contract (one object, SI units, ``null`` where undefined): ``model``,
 ``preset``, ``params`` (the model's own parameters, then ``m``, ``k``, ``V``),
 ``method``, ``rtol``, ``stats`` (``n_steps``, ``n_rhs_evals``, ``n_jac_evals``,
-``n_events``), ``summary`` (``period``, ``period_from``, ``v_max``,
-``n_slips``, ``stick_fraction``, ``spring_force_min``, ``spring_force_max``
-(over the window after ``transient``, with the located extrema), ``transient``),
+``n_events``), ``summary`` (:meth:`granfric.simulation.summary.Summary.as_dict` of
+:func:`granfric.summarize` over the window after ``--transient``: ``regime``, ``reason``, ``period``,
+``period_from``, ``v_max``, ``n_slips``, ``stick_fraction``, ``spring_force_min``, ``spring_force_max``,
+``transient`` (the window's start, s), ...),
 ``events`` (``t``, ``kind``, ``residual``), ``can_stick`` and ``units``.
 """
 from __future__ import annotations
@@ -15,20 +16,6 @@ from granfric.cli.common import UsageError, check_method, dump_json, model_param
 from granfric.simulation.methods import METHODS
 
 __all__ = ["drive_from_args", "parse_steps", "run_csv", "run_plot", "run_preset"]
-
-
-def _summary(run, summary) -> dict:
-    """The JSON summary: the run summary's values, and the spring force's extremes over the same window
-    (samples and located extrema of s after the transient)."""
-    import numpy as np
-
-    k = run.params["k"]
-    s = run.column("s")[run.t >= summary.transient]
-    s = np.concatenate([s, *(run.extrema.of(kind, summary.transient)[:, 0] for kind in ("s max", "s min"))])
-    return {"period": summary.period, "period_from": summary.period_from, "v_max": summary.v_max,
-            "n_slips": int(sum(e.kind == "slip" for e in run.events)), "stick_fraction": summary.stick_fraction,
-            "spring_force_min": float(k * s.min()), "spring_force_max": float(k * s.max()),
-            "transient": summary.transient}
 
 
 def run_csv(run) -> str:
@@ -89,7 +76,7 @@ def run_preset(args) -> int:
     """The ``--model`` branch of ``granfric simulate`` (the positional names one of the model's presets)."""
     from granfric.simulation.integrate import simulate
     from granfric.simulation.result import IntegrationError
-    from granfric.simulation.summary import run_summary
+    from granfric.simulation.summary import summarize
 
     if args.t_end is None or not args.t_end > 0:
         raise UsageError("--model needs --t-end T (s, > 0): the duration of the run")
@@ -100,7 +87,7 @@ def run_preset(args) -> int:
         p = p.replace(V=drive.segments[0][1])      # the first step's velocity is the model's V
     try:
         run = simulate(p, args.t_end, y0="steady", method=method, rtol=args.rtol, drive=drive)
-        summary = run_summary(run, transient=args.transient * args.t_end)
+        summary = summarize(run, transient=args.transient)
     except (IntegrationError, ValueError) as exc:
         raise UsageError(str(exc)) from None
     files: list[tuple[str, bytes | str]] = [(args.plot, run_plot(run, args.plot))] if args.plot else []
@@ -109,17 +96,18 @@ def run_preset(args) -> int:
     out = {"model": model.name, "preset": args.preset, "params": dict(p), "method": run.method, "rtol": run.rtol,
            "stats": {"n_steps": run.n_steps, "n_rhs_evals": run.n_rhs, "n_jac_evals": run.n_jac,
                      "n_events": len(run.events)},
-           "summary": _summary(run, summary), "can_stick": run.can_stick,
+           "summary": summary.as_dict(), "can_stick": run.can_stick,
            "events": [{"t": e.t, "kind": e.kind, "residual": e.residual} for e in run.events],
            "units": {**{q.name: q.unit for q in model.all_parameters}, **dict(zip(run.names, run.units))}}
     write_files(files)
     if args.json:
         print(dump_json(out))
         return 0
-    sm = out["summary"]
+    sm = summary
     print(f"model {model.name!r}, preset {args.preset!r}: {run.n_steps} steps ({run.method}, rtol {run.rtol:g}), "
           f"{len(run.events)} stick/slip events")
-    print(f"  period {sm['period'] if sm['period'] is None else format(sm['period'], '.6g')} s "
-          f"(from {sm['period_from']}), v_max {sm['v_max']:.6g} m/s, stick fraction {sm['stick_fraction']:.3g}, "
-          f"spring force {sm['spring_force_min']:.6g} .. {sm['spring_force_max']:.6g} N")
+    print(f"  {sm.regime} ({sm.reason})")
+    print(f"  period {sm.period if sm.period is None else format(sm.period, '.6g')} s "
+          f"(from {sm.period_from}), v_max {sm.v_max:.6g} m/s, stick fraction {sm.stick_fraction:.3g}, "
+          f"spring force {sm.spring_force_min:.6g} .. {sm.spring_force_max:.6g} N")
     return 0

@@ -102,11 +102,13 @@ def _csv_text(result) -> str:
     if any(getattr(r.result, "t", None) is None for r in result.runs):
         import csv
 
+        from granfric._io import to_jsonable
         from granfric.simulation.summary import SUMMARY_KEYS
         rows = csv.writer(buf, lineterminator="\n")       # quotes the fields with commas (the reasons)
         rows.writerow(["run", "dz", "sweep_value", *SUMMARY_KEYS])
         for r in result.runs:
-            vals = ["" if r.summary.get(k_) is None else str(r.summary[k_]) for k_ in SUMMARY_KEYS]
+            d = to_jsonable(r.summary.as_dict()) if r.summary is not None else {}
+            vals = ["" if d.get(k_) is None else str(d[k_]) for k_ in SUMMARY_KEYS]
             rows.writerow([r.label.replace(",", ";"), "" if r.dz is None else r.dz,
                            "" if r.sweep_value is None else r.sweep_value, *vals])
         return buf.getvalue()
@@ -143,11 +145,11 @@ def _print_text(result) -> None:
         for key, val in result.analytic.items():
             print(f"  {key}: {val}")
     units = {"period": "s", "spring_force_min": "N", "spring_force_max": "N", "v_max": "m/s",
-             "z_min": "m", "z_max": "m"}
+             "z_min": "m", "z_max": "m", "transient": "s"}
     for run in result.runs:
         if run.summary is None:
             continue
-        s = run.summary
+        s = run.summary.as_dict()
         print(f"[{run.label}] " + ", ".join(f"{k} = {_fmt(v, units.get(k, ''))}" for k, v in s.items()))
     if result.phase is not None:
         _print_phase_grid(result.phase, "phase diagram")

@@ -94,11 +94,11 @@ def _f7_points(f7) -> list:
     """The final states of the fig:f7 sweep: (V, (max - min)/2 of the spring force, label)."""
     out = []
     for r in f7.result.runs:
-        s = r.summary or {}
-        if s.get("spring_force_max") is None:
+        s = r.summary
+        if s is None or not np.isfinite(s.force_amplitude):
             continue
         lab = f"simulated, dz = {r.dz * 1e6:.3g} um" if r.dz is not None else "simulated"
-        out.append((r.sweep_value, 0.5 * (s["spring_force_max"] - s["spring_force_min"]), lab))
+        out.append((r.sweep_value, s.force_amplitude, lab))
     return out
 
 

@@ -163,10 +163,8 @@ def _amplitude(result, plt):
     for d in dzs:
         runs = [r for r in result.runs if r.dz == d]
         x = np.array([r.sweep_value for r in runs])
-        amp = np.array([np.nan if r.summary is None or r.summary.get("spring_force_max") is None
-                        else 0.5 * (r.summary["spring_force_max"] - r.summary["spring_force_min"])
-                        for r in runs])
-        reg = [r.summary.get("regime") if r.summary else None for r in runs]
+        amp = np.array([np.nan if r.summary is None else r.summary.force_amplitude for r in runs])
+        reg = [r.summary.regime if r.summary else None for r in runs]
         lab = "" if d is None else f"epsilon = {-d * 1e6:.3g} um"
         line, = ax.plot(x * (1e6 if sc.sweep.param == "V" else 1.0), 1e3 * amp, "-o", ms=4, label=lab)
         for xi, ai, ri in zip(x, amp, reg):

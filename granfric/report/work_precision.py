@@ -187,13 +187,13 @@ def _error_measure(ref, params: Params, t_end: float, measure: str, transient: f
             y = np.array([r.s[-1], r.v[-1], r.z[-1]])
             return float(np.max(np.abs(y - yref) / den))
         return measure, state_error, {"t_eval": [float(t_end)]}, yref.tolist()
-    Pref = summarize(ref, transient=transient)["period"]
+    Pref = summarize(ref, transient=transient).period
     if Pref is None:
         raise ParameterError("measure='period' needs a run with at least two slips after the transient; "
                              "lengthen t_end or use measure='state'")
 
     def period_error(r):
-        P = summarize(r, transient=transient)["period"]
+        P = summarize(r, transient=transient).period
         return math.inf if P is None else abs(P - Pref) / Pref
     return measure, period_error, {}, Pref
 

@@ -3,12 +3,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from granfric._io import to_jsonable
 from granfric.scenes.result import SceneRun
 from granfric.scenes.schema import Scene
 from granfric.scenes.variant import Variant
+
+if TYPE_CHECKING:
+    from granfric.simulation.summary import Summary
 
 __all__ = ["BATCH_METHOD", "batchable", "run_batch"]
 
@@ -61,18 +63,24 @@ def run_batch(scene: Scene, variants: Sequence[Variant]) -> list[SceneRun]:
                                    stick=scene.effects.stick, **kw)
     wall = (time.perf_counter() - t0) / len(variants)
     return [SceneRun(label=v.label, params=v.params, dz=v.dz, sweep_value=v.sweep_value, result=None,
-                     summary=_summary(out, i), wall_time=wall, stats=_stats(out, i))
+                     summary=_summary(out, i, scene.run.t_end), wall_time=wall, stats=_stats(out, i))
             for i, v in enumerate(variants)]
 
 
-def _summary(out, i: int) -> dict:
-    """The summary of point ``i`` of a batch (JSON types, None where undefined)."""
-    from granfric.simulation.summary import SUMMARY_KEYS
-    summ = {}
-    for key in SUMMARY_KEYS:
+def _summary(out, i: int, t_end: float) -> Summary:
+    """The :class:`~granfric.simulation.summary.Summary` of point ``i`` of a batch: the kernel's columns
+    (:data:`~granfric.simulation.summary.BATCH_KEYS`; NaN where a point failed), the period None where
+    undefined, the window from ``t_end / 2`` (the kernel's transient); what the kernel does not measure is None."""
+    import math
+
+    from granfric.simulation.summary import BATCH_KEYS, TRANSIENT, Summary
+    vals: dict[str, Any] = {}
+    for key in BATCH_KEYS:
         val = out[key][i]
-        summ[key] = val.item() if hasattr(val, "item") else val
-    return to_jsonable(summ)
+        vals[key] = val.item() if hasattr(val, "item") else val
+    if vals["period"] is not None and not math.isfinite(vals["period"]):
+        vals["period"] = None
+    return Summary(**vals, transient=TRANSIENT * t_end)
 
 
 def _stats(out, i: int) -> dict:

@@ -10,11 +10,15 @@ time-scale ratio only (``"estimate"``).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from granfric.scenes.result import SceneResult, SceneRun
 from granfric.scenes.schema import Scene
 from granfric.scenes.variant import Variant, simulate_variant, summarize_run
 from granfric.simulation.timescales import NEGLIGIBLE_RATIO, inertia_ratio, time_scales
+
+if TYPE_CHECKING:
+    from granfric.simulation.summary import Summary
 
 __all__ = ["INERTIA_NOTE_RATIO", "inertia_note"]
 
@@ -68,21 +72,21 @@ def _measured_note(scene: Scene, run: SceneRun, method: str | None, head: str) -
     verdict = "same regime"
     if run.summary is not None:
         sq = summarize_run(qs)
-        if run.summary.get("regime") != sq.get("regime"):
+        if run.summary.regime != sq.regime:
             head = head.replace("gives the same answer", "would be expected to give the same answer")
-            verdict = (f"but here the regime differs ({run.summary.get('regime')} with inertia, "
-                       f"{sq.get('regime')} without), so keep inertia")
+            verdict = (f"but here the regime differs ({run.summary.regime} with inertia, "
+                       f"{sq.regime} without), so keep inertia")
         else:
             diffs = _relative_differences(run.summary, sq)
             verdict += f", relative differences {', '.join(diffs)}" if diffs else ""
     return f"{head}; {verdict}; {_cost(run, qs.stats or {}, wall)}"
 
 
-def _relative_differences(with_inertia: dict, without: dict) -> list[str]:
+def _relative_differences(with_inertia: Summary, without: Summary) -> list[str]:
     """``"key 0.0016"`` for every compared summary value defined (and non-zero) in both."""
     out = []
     for key in COMPARED_KEYS:
-        a, b = with_inertia.get(key), without.get(key)
+        a, b = getattr(with_inertia, key), getattr(without, key)
         if a is not None and b is not None and a != 0:
             out.append(f"{key} {abs(b - a) / abs(a):.2g}")
     return out

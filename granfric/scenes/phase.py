@@ -477,8 +477,8 @@ def _run_loop(plan: PhasePlan, method: str, rtol: float, progress: bool | None) 
                 bar.update(1)
             out.n_steps += int((res.stats or {}).get("n_steps") or 0)
             sm = summarize(res, transient=TRANSIENT)
-            out.regime[d_i, i, j], out.reason[d_i, i, j] = sm["regime"], sm["reason"]
-            out.amplitude[d_i, i, j] = 0.5 * (sm["spring_force_max"] - sm["spring_force_min"])
+            out.regime[d_i, i, j], out.reason[d_i, i, j] = sm.regime, sm.reason
+            out.amplitude[d_i, i, j] = sm.force_amplitude
     finally:
         bar.close()
     return out

@@ -11,6 +11,7 @@ from granfric.scenes.schema import Scene
 if TYPE_CHECKING:
     from granfric.scenes.phase import PhaseDiagram
     from granfric.simulation.integrate import SimResult
+    from granfric.simulation.summary import Summary
 
 __all__ = ["SceneResult", "SceneRun"]
 
@@ -34,8 +35,9 @@ class SceneRun:
         The trajectory (a :class:`~granfric.simulation.result.SimResult` for
         a scene of a model file); None for a variant integrated by the batch
         kernel, which keeps summaries only.
-    summary : dict or None
-        :func:`granfric.summarize` of the run (None when not asked for).
+    summary : Summary or None
+        :func:`granfric.summarize` of the run (None when not asked for; from the batch
+        kernel's columns for a variant it integrated).
     wall_time : float
         Wall time of the integration (s; a batch's time divided by its variants).
     stats : dict
@@ -48,7 +50,7 @@ class SceneRun:
     dz: float | None
     sweep_value: float | None
     result: SimResult | None
-    summary: dict | None
+    summary: Summary | None
     wall_time: float
     stats: dict = field(default_factory=dict)
 
@@ -96,7 +98,7 @@ class SceneResult:
         return bool(self.runs) or self.phase is not None
 
     @property
-    def summary(self) -> dict | None:
+    def summary(self) -> Summary | None:
         """The summary of the first run (the scene's main run)."""
         return self.runs[0].summary if self.runs else None
 
@@ -113,12 +115,13 @@ class SceneResult:
             "params": self.params.as_dict(),
             "method": self.method,
             "stats": first.stats_json() if first else None,
-            "summary": first.summary if first else None,
+            "summary": first.summary.as_dict() if first and first.summary else None,
         }
         if len(self.runs) > 1:
             out["runs"] = [
                 {"label": r.label, "dz": r.dz, "sweep_value": r.sweep_value,
-                 "params": r.params.as_dict(), "stats": r.stats_json(), "summary": r.summary}
+                 "params": r.params.as_dict(), "stats": r.stats_json(),
+                 "summary": r.summary.as_dict() if r.summary else None}
                 for r in self.runs
             ]
         if self.scene.sweep is not None:

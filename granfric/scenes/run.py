@@ -61,23 +61,19 @@ def run_scene(scene: Scene | str | Path, overrides: Mapping[str, Any] | None = N
 
 
 def _run_model_scene(scene: ModelScene, method: str | None, t_start: float) -> SceneResult:
-    """One run of :func:`~granfric.simulation.integrate.simulate` (the engine, from steady sliding); its
-    summary holds the regime and its reason (:func:`~granfric.simulation.summary.summarize`) and
-    :func:`~granfric.simulation.summary.run_summary`, both on the second half of the run."""
-    from dataclasses import asdict
-
+    """One run of :func:`~granfric.simulation.integrate.simulate` (the engine, from steady sliding),
+    summarised by :func:`~granfric.simulation.summary.summarize` on the second half of the run."""
     from granfric.scenes.builtin import SceneError
     from granfric.simulation.engine_run import METHODS
     from granfric.simulation.integrate import simulate
-    from granfric.simulation.summary import run_summary, summarize
+    from granfric.simulation.summary import summarize
 
     chosen = method or scene.run.method
     if chosen not in METHODS:
         raise SceneError(f"{scene.source}: method {chosen}: a scene of a model file takes {', '.join(METHODS)}")
     t_end = float(scene.run.t_end or 0.0)
     run = simulate(scene.params, t_end, y0="steady", method=chosen, rtol=scene.run.rtol, drive=scene.drive)
-    verdict = summarize(run)
-    summary = {"regime": verdict["regime"], "reason": verdict["reason"], **asdict(run_summary(run, 0.5 * t_end))}
+    summary = summarize(run)
     stats = {"method": run.method, "rtol": run.rtol, "n_steps": run.n_steps, "n_rhs_evals": run.n_rhs,
              "n_jac_evals": run.n_jac, "n_events": len(run.events)}
     wall = time.perf_counter() - t_start

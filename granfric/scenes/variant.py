@@ -11,6 +11,7 @@ from granfric.scenes.schema import Scene
 
 if TYPE_CHECKING:
     from granfric.simulation.integrate import SimResult
+    from granfric.simulation.summary import Summary
 
 __all__ = ["Variant", "initial_state", "scene_variants", "sim_kwargs", "simulate_variant", "summarize_run"]
 
@@ -112,7 +113,7 @@ def simulate_variant(scene: Scene, variant: Variant, method: str | None, *, iner
     return res, time.perf_counter() - t0
 
 
-def summarize_run(result: SimResult) -> dict:
+def summarize_run(result: SimResult) -> Summary:
     """:func:`granfric.summarize` of one run."""
     from granfric.simulation.summary import summarize
     return summarize(result)

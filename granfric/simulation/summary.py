@@ -7,8 +7,8 @@ Everything is measured on the window ``[t_tr, t_end]`` with
 the run is discarded).  The same window rule is applied on the fly by the
 batch kernel (:func:`granfric.simulate_batch`), so both classify alike.  The
 window must contain at least two cycles for a period to be defined; as a check
-on the transient, :func:`summarize` with ``details=True`` also returns the
-relative spread of successive cycle periods in the window.
+on the transient, the :class:`Summary` also holds the relative spread of the
+successive cycle periods in the window (``period_spread``).
 
 Regimes
 -------
@@ -34,8 +34,10 @@ depend on ``n_out`` or ``t_eval``.
 Period: stick-slip, mean interval between successive slips in the window
 (successive sticks if fewer than two slips); oscillating, mean interval between
 successive upward crossings of v through the drive velocity V (over a closed
-cycle the mean of v is exactly V, since s is periodic).  None when the window
-holds fewer than two such events, and for the steady regime.
+cycle the mean of v is exactly V, since s is periodic; linear between samples:
+ask for a fine ``n_out`` when such a period matters to many digits).  None when
+the window holds fewer than two such events, and for the steady and undecided
+regimes.  ``period_from`` says which events were used.
 
 A run that stopped before its ``t_end`` (``SimResult.complete`` False) is
 refused unless ``partial=True``.
@@ -45,15 +47,13 @@ Every model
 :func:`summarize` decides the regime of a run of any model (the paper's too):
 the fixed point's rate and round-off velocity from the model's Jacobian at
 steady sliding, the values of its first state variable as ``z_min``/``z_max``.
-:func:`run_summary` measures a run of any model after a transient time (s): the period is the mean interval between
-successive slip (release) events when the run has at least two, otherwise the
-mean interval between successive upward crossings of v through its mean over
-the samples (linearly interpolated between samples: ask for a fine ``n_out``
-when the period matters to many digits); None with fewer than two of either.
+It returns one :class:`Summary` (a frozen dataclass; :meth:`Summary.as_dict`
+for JSON).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -64,18 +64,18 @@ from granfric.simulation.codes import REGIME_NAMES
 from granfric.simulation.regime import (
     Window,
     decide,
-    fixed_point_rate,
     noise_floor,
     velocity_noise,
 )
-from granfric.simulation.result import SimResult
 
-__all__ = ["REGIME_NAMES", "SUMMARY_KEYS", "PartialRunError", "RunSummary", "run_summary", "stuck_time",
-           "summarize", "window_of"]
+__all__ = ["BATCH_KEYS", "REGIME_NAMES", "SUMMARY_KEYS", "TRANSIENT", "PartialRunError", "Summary", "summarize",
+           "window_of"]
 
-#: the keys of a summary (and of the summary columns of :func:`granfric.simulate_batch`)
-SUMMARY_KEYS = ("regime", "reason", "period", "spring_force_min", "spring_force_max", "v_max",
-                "n_slips", "stick_fraction", "z_min", "z_max")
+#: fraction of a run discarded as transient unless told otherwise (the batch kernel's default too)
+TRANSIENT = 0.5
+#: the summary columns of :func:`granfric.simulate_batch`: the fields of :class:`Summary` the batch kernel measures
+BATCH_KEYS = ("regime", "reason", "period", "spring_force_min", "spring_force_max", "v_max",
+              "n_slips", "stick_fraction", "z_min", "z_max")
 
 
 class PartialRunError(GranfricError, ValueError):
@@ -161,6 +161,25 @@ def _rest_late(result, t_mid: float, t_end: float) -> bool:
     return _time_at_rest(result, t_mid, t_end, kinds=("stick",)) > 0.0
 
 
+def _fixed_point_rate(p, V: float, inertia: bool) -> float | None:
+    """The largest ``Re lambda`` at steady sliding at drive velocity ``V`` (1/s; ``-inf`` held, None where it
+    cannot be evaluated), from the model's compiled Jacobian, as the batch kernel takes it
+    (:func:`~granfric.simulation.engine_run.auto_choice`): the same eigenvalues as the symbolic Jacobian of
+    :func:`granfric.simulation.regime.fixed_point_rate` (measured: within 1.5e-14 relative on the presets of
+    lzh, lzh-coupled, rate-state-ageing and rate-state-two, with and without inertia), without deriving the
+    model's characteristic polynomial and k* (minutes of sympy for a law with two state variables)."""
+    from granfric.model.params import ParameterError
+    from granfric.simulation.engine_run import auto_choice
+
+    if V == 0.0:
+        return -math.inf
+    try:
+        rate = auto_choice(p.model, p, velocities=[V], inertia=inertia)[1]["fixed_point_rate"]
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError, ParameterError):
+        return None
+    return None if rate is None or not math.isfinite(rate) else float(rate)
+
+
 def window_of(result, t_tr: float, edges: dict | None = None) -> Window:
     """The measurements of :func:`granfric.simulation.regime.decide` on the window ``[t_tr, t_end]``.
 
@@ -180,7 +199,7 @@ def window_of(result, t_tr: float, edges: dict | None = None) -> Window:
     V_scale = float(np.max(_drive_V(result, tw))) if tw.size else 0.0
     V_end = float(_drive_V(result, np.array([t_end]))[0])
     inertia = bool(st.get("inertia", result.params["m"] > 0))
-    sigma = fixed_point_rate(result.params, V_end, inertia=inertia)
+    sigma = _fixed_point_rate(result.params, V_end, inertia)
     moved = _time_at_rest(result, t_tr, t_end, kinds=("stick",)) < t_end - t_tr
     return Window(rest_late=_rest_late(result, t_mid, t_end), moved=moved,
                   amp_early=_ptp(_values(result, "v", t_tr, t_mid, edges)),
@@ -201,30 +220,114 @@ def _check_summarizable(result, transient: float, partial: bool) -> None:
                               f"t = {float(result.t[-1]):.6g} s; summarize(..., partial=True) summarises what was run")
 
 
-def summarize(result, transient: float = 0.5, details: bool = False, partial: bool = False) -> dict:
-    """Regime and cycle metrics of a :class:`granfric.SimResult`, after the transient.
+
+@dataclass(frozen=True)
+class Summary:
+    """Regime and cycle metrics of a run over its window ``[transient, t_end]`` (SI units).
+
+    Each value is measured the more accurate of the two ways the package had: the extremes count the
+    located extrema of the continuous solution and the states at the window's ends, not the samples
+    only; the stick fraction is exact from the transitions; the period is regime-aware (see the module
+    docstring).
+
+    Attributes
+    ----------
+    regime : str
+        ``"steady"``, ``"stick-slip"``, ``"oscillating"`` or ``"undecided"``
+        (:func:`granfric.simulation.regime.decide`).
+    reason : str
+        The sentence of the rule that decided the regime.
+    period : float or None
+        Mean period (s); None for the steady regime or fewer than two events.
+    spring_force_min, spring_force_max : float
+        Extremes of the spring force ``k s`` over the window (N).
+    v_max : float
+        Largest slider velocity over the window (m/s).
+    n_slips : int
+        Slips (releases from rest) in the window.
+    stick_fraction : float
+        Time at rest (stuck or held) over the window's length (1).
+    z_min, z_max : float
+        Range of the model's first state variable over the window (its unit; the paper's z, m).
+    period_from : str or None
+        What the period was measured from: ``"slip"`` (successive slips), ``"stick"`` (successive
+        sticks, with fewer than two slips) or ``"v_crossings"`` (upward crossings of v through the
+        drive velocity); None without a period or where not measured (a row of the batch kernel).
+    n_periods : int or None
+        Intervals averaged into ``period`` (0 without one); None where not measured.
+    period_spread : float or None
+        ``(max - min) / mean`` of those intervals (1; small when the transient is over); None
+        with fewer than two intervals or where not measured.
+    transient : float or None
+        Start of the window (s); None where not known.
+    warnings : tuple of str
+        The run's warnings (e.g. a state outside the model's range).
+    """
+
+    regime: str
+    reason: str
+    period: float | None
+    spring_force_min: float
+    spring_force_max: float
+    v_max: float
+    n_slips: int
+    stick_fraction: float
+    z_min: float
+    z_max: float
+    period_from: str | None = None
+    n_periods: int | None = None
+    period_spread: float | None = None
+    transient: float | None = None
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def force_amplitude(self) -> float:
+        """Half the range of the spring force over the window (N)."""
+        return 0.5 * (self.spring_force_max - self.spring_force_min)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The summary as a dict (JSON output): the keys :data:`SUMMARY_KEYS`, plus ``warnings`` when there
+        are any."""
+        out: dict[str, Any] = {key: getattr(self, key) for key in SUMMARY_KEYS}
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
+        return out
+
+
+#: the keys of :meth:`Summary.as_dict` (every field but ``warnings``)
+SUMMARY_KEYS = tuple(f.name for f in fields(Summary) if f.name != "warnings")
+
+
+def _periods(result, regime: str, t_tr: float) -> tuple[np.ndarray | None, str | None]:
+    """The intervals that make the period and what they were measured from (module docstring)."""
+    t = result.t
+    trans = [(tt, kk) for tt, kk in result.transitions if tt >= t_tr]
+    if regime == "stick-slip":
+        slips = [tt for tt, kk in trans if kk == "slip"]
+        sticks = [tt for tt, kk in trans if kk == "stick"]
+        ev, source = (slips, "slip") if len(slips) >= 2 else (sticks, "stick")
+        return (np.diff(ev), source) if len(ev) >= 2 else (None, None)
+    if regime == "oscillating":
+        keep = t >= t_tr
+        periods = _oscillation_periods(result, t[keep], result.v[keep])
+        return (periods, "v_crossings") if periods is not None else (None, None)
+    return None, None
+
+
+def summarize(result, transient: float = TRANSIENT, partial: bool = False) -> Summary:
+    """Regime and cycle metrics of a :class:`granfric.SimResult` of any model, after the transient.
 
     Parameters
     ----------
     result : SimResult
     transient : float in [0, 1)
         Fraction of the run discarded as transient (see the module docstring).
-    details : bool
-        Also return ``t_transient``, ``n_cycles``, ``period_spread`` (max -
-        min of the successive periods over their mean; small when the transient
-        is over) and the rule's measurements ``amp_early``, ``amp_late`` (m/s)
-        and ``sigma`` (1/s).
     partial : bool
         Summarise a run that stopped before its ``t_end`` (window on what was run).
 
     Returns
     -------
-    dict
-        Keys :data:`SUMMARY_KEYS`: ``regime`` (str), ``reason`` (str),
-        ``period`` (s), ``spring_force_min``/``max`` (N), ``v_max`` (m/s),
-        ``n_slips`` (int), ``stick_fraction`` (time at rest / window length),
-        ``z_min``/``z_max`` (m); None where undefined; plus ``warnings`` (the
-        run's, e.g. a state outside the model's range) when there are any.
+    Summary
 
     Raises
     ------
@@ -234,118 +337,23 @@ def summarize(result, transient: float = 0.5, details: bool = False, partial: bo
         ``transient`` outside [0, 1), or fewer than two samples.
     """
     _check_summarizable(result, transient, partial)
-    t = result.t
-    t_end = float(t[-1])
+    t_end = float(result.t[-1])
     t_tr = float(transient) * t_end
-    tw, vw = t[t >= t_tr], result.v[t >= t_tr]
-    trans = [(tt, kk) for tt, kk in result.transitions if tt >= t_tr]
-    slips = [tt for tt, kk in trans if kk == "slip"]
-    sticks = [tt for tt, kk in trans if kk == "stick"]
     edges: dict = {}
-    win = window_of(result, t_tr, edges)
-    verdict = decide(win)
-    if verdict.regime == "stick-slip":
-        periods = _stick_slip_periods(slips, sticks)
-    elif verdict.regime == "oscillating":
-        periods = _oscillation_periods(result, tw, vw)
-    else:
-        periods = None
+    verdict = decide(window_of(result, t_tr, edges))
+    periods, source = _periods(result, verdict.regime, t_tr)
     s, v, z = (_values(result, c, t_tr, t_end, edges) for c in ("s", "v", "q"))
-    out: dict[str, Any] = {
-        "regime": verdict.regime, "reason": verdict.reason,
-        "period": None if periods is None else float(np.mean(periods)),
-        "spring_force_min": float(result.params["k"] * s.min()),
-        "spring_force_max": float(result.params["k"] * s.max()),
-        "v_max": float(v.max()), "n_slips": len(slips),
-        "stick_fraction": _time_at_rest(result, t_tr, t_end) / (t_end - t_tr) if t_end > t_tr else 0.0,
-        "z_min": float(z.min()), "z_max": float(z.max()),
-    }
-    if getattr(result, "warnings", ()):
-        out["warnings"] = list(result.warnings)
-    if details:
-        out.update(t_transient=t_tr, n_cycles=0 if periods is None else int(periods.size),
-                   period_spread=(None if periods is None or periods.size < 2
-                                  else float(np.ptp(periods) / np.mean(periods))),
-                   amp_early=win.amp_early, amp_late=win.amp_late, sigma=win.sigma)
-    return out
-
-
-@dataclass(frozen=True)
-class RunSummary:
-    """Summary of a run after its transient (SI units).
-
-    Attributes
-    ----------
-    period : float or None
-        Mean period (s).
-    period_spread : float or None
-        Largest minus smallest interval that went into ``period`` (s).
-    period_from : str or None
-        ``"slip"`` (release events) or ``"v_crossings"`` (upward crossings of the mean velocity).
-    n_periods : int
-        Intervals averaged.
-    v_max : float
-        Largest velocity (m/s): the located maxima of v and the samples.
-    stick_fraction : float
-        Fraction of the time after the transient the slider spends at rest (from the events).
-    force_amplitude : float
-        Half the range of the spring force ``k s`` over the located extrema of s and the samples (N).
-    transient : float
-        Start of the summarised window (s).
-    """
-
-    period: float | None
-    period_spread: float | None
-    period_from: str | None
-    n_periods: int
-    v_max: float
-    stick_fraction: float
-    force_amplitude: float
-    transient: float
-
-
-def upward_crossings(t: np.ndarray, x: np.ndarray, level: float) -> np.ndarray:
-    """Times where the samples ``x(t)`` cross ``level`` upwards, linearly interpolated (s)."""
-    below, above = x[:-1] < level, x[1:] >= level
-    i = np.flatnonzero(below & above)
-    return t[i] + (level - x[i]) / (x[i + 1] - x[i]) * (t[i + 1] - t[i])
-
-
-def stuck_time(run: SimResult, t0: float, t1: float) -> float:
-    """Time spent at rest inside ``[t0, t1]``, from the stick and slip events."""
-    total, since = 0.0, (t0 if run.stuck[0] else None)
-    for ev in run.events:
-        if ev.kind == "stick":
-            since = ev.t
-        elif since is not None:
-            total += max(0.0, min(ev.t, t1) - max(since, t0))
-            since = None
-    if since is not None:
-        total += max(0.0, t1 - max(since, t0))
-    return total
-
-
-def run_summary(run: SimResult, transient: float = 0.0) -> RunSummary:
-    """Period, v_max, stick fraction and spring-force amplitude of ``run`` after ``transient`` (s)."""
-    t_end = float(run.t[-1])
-    if not 0.0 <= transient < t_end:
-        raise ValueError(f"transient = {transient!r} s: need 0 <= transient < t_end = {t_end!r} s")
-    keep = run.t >= transient
-    t, v, s = run.t[keep], run.column("v")[keep], run.column("s")[keep]
-    v_peaks = run.extrema.of("v max", transient)
-    s_turns = np.concatenate([run.extrema.of("s max", transient), run.extrema.of("s min", transient)])
-    v_all = np.concatenate([v, v_peaks[:, 1]]) if v_peaks.size else v
-    s_all = np.concatenate([s, s_turns[:, 0]]) if s_turns.size else s
-    marks, source = run.event_times("slip"), "slip"
-    marks = marks[marks >= transient]
-    if marks.size < 2:
-        marks, source = upward_crossings(t, v, float(np.mean(v))), "v_crossings"
-    period = spread = None
-    if marks.size >= 2:
-        d = np.diff(marks)
-        period, spread = float(np.mean(d)), float(np.max(d) - np.min(d))
-    return RunSummary(period=period, period_spread=spread, period_from=source if period is not None else None,
-                      n_periods=max(0, marks.size - 1), v_max=float(np.max(v_all)),
-                      stick_fraction=stuck_time(run, transient, t_end) / (t_end - transient),
-                      force_amplitude=0.5 * run.params["k"] * float(np.max(s_all) - np.min(s_all)),
-                      transient=transient)
+    k = result.params["k"]
+    return Summary(
+        regime=verdict.regime, reason=verdict.reason,
+        period=None if periods is None else float(np.mean(periods)),
+        spring_force_min=float(k * s.min()), spring_force_max=float(k * s.max()),
+        v_max=float(v.max()),
+        n_slips=sum(1 for tt, kk in result.transitions if tt >= t_tr and kk == "slip"),
+        stick_fraction=_time_at_rest(result, t_tr, t_end) / (t_end - t_tr) if t_end > t_tr else 0.0,
+        z_min=float(z.min()), z_max=float(z.max()),
+        period_from=source, n_periods=0 if periods is None else int(periods.size),
+        period_spread=(None if periods is None or periods.size < 2
+                       else float(np.ptp(periods) / np.mean(periods))),
+        transient=t_tr, warnings=tuple(getattr(result, "warnings", ()) or ()),
+    )

@@ -174,13 +174,13 @@ def test_summary_csv_quotes_the_reasons():
     from types import SimpleNamespace
 
     from granfric.cli.simulate import _csv_text
-    from granfric.simulation.summary import SUMMARY_KEYS
-    summary = dict.fromkeys(SUMMARY_KEYS, 1.0)
-    summary.update(regime="undecided", reason="the v amplitude still grows (late/early = 2): the attractor is "
-                                               "not reached, run longer")
+    from granfric.simulation.summary import SUMMARY_KEYS, Summary
+    summary = Summary(regime="undecided", reason="the v amplitude still grows (late/early = 2): the attractor is "
+                                                 "not reached, run longer", period=None, spring_force_min=1.0,
+                      spring_force_max=1.0, v_max=1.0, n_slips=1, stick_fraction=1.0, z_min=1.0, z_max=1.0)
     run_ = SimpleNamespace(result=SimpleNamespace(), summary=summary, label="V=1e-4, dz=-2e-9", dz=-2e-9,
                            sweep_value=1e-4)
     text = _csv_text(SimpleNamespace(scene=SimpleNamespace(name="x"), phase=None, runs=[run_]))
     rows = list(csv.reader(io.StringIO(text)))
     assert rows[0] == ["run", "dz", "sweep_value", *SUMMARY_KEYS]
-    assert len(rows[1]) == len(rows[0]) and rows[1][4] == summary["reason"]
+    assert len(rows[1]) == len(rows[0]) and rows[1][4] == summary.reason

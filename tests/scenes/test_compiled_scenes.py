@@ -60,15 +60,16 @@ def test_scene_agrees_with_the_scipy_method(name):
     for ra, rb in zip(a.runs, b.runs):
         rtol = ra.stats["rtol"]
         sa, sb = ra.summary, rb.summary
-        assert sa["regime"] == sb["regime"], ra.label
-        assert sa["n_slips"] == sb["n_slips"], ra.label
+        assert sa.regime == sb.regime, ra.label
+        assert sa.n_slips == sb.n_slips, ra.label
         keys = ["spring_force_max", "spring_force_min"]
-        if sb["regime"] in ("stick-slip", "oscillating"):
+        if sb.regime in ("stick-slip", "oscillating"):
             keys += ["period", "v_max"]
         for key in keys:
-            if sb[key] is None or not np.isfinite(sb[key]):
+            va, vb = getattr(sa, key), getattr(sb, key)
+            if vb is None or not np.isfinite(vb):
                 continue
-            assert _close(sa[key], sb[key], rtol), (ra.label, key, sa[key], sb[key])
+            assert _close(va, vb, rtol), (ra.label, key, va, vb)
 
 
 #: a coarser grid over the scene's ranges keeps the three diagrams short

@@ -108,10 +108,10 @@ def test_summarize_names_the_attractor_on_either_side_of_k_star():
     from granfric.simulation.integrate import fixed_point_state, simulate
     p = preset("dry", k=300.0, V=1e-4)
     r = simulate(p, 20.0, y0=fixed_point_state(p, -0.002e-6))
-    assert summarize(r)["regime"] == "stick-slip"
+    assert summarize(r).regime == "stick-slip"
     q = preset("dry", k=3000.0, V=1e-4)
     r = simulate(q, 5.0, y0=fixed_point_state(q, -0.002e-6))
-    assert summarize(r)["regime"] == "steady"
+    assert summarize(r).regime == "steady"
 
 
 def test_json_plot_and_progress(tmp_path, capsys):

@@ -150,9 +150,9 @@ def test_model_scene_regime_is_on_the_side_of_k_star(tmp_path, k, t_end):
     p = res.scene.params
     assert (p["k"], res.method, res.runs[0].result.t[-1]) == (k, "radau5", t_end)
     if k < rice_ruina_k_star(p, p["V"]):
-        assert res.summary["regime"] in UNSTABLE_SIDE, res.summary["reason"]
+        assert res.summary.regime in UNSTABLE_SIDE, res.summary.reason
     else:
-        assert res.summary["regime"] == "steady", res.summary["reason"]
+        assert res.summary.regime == "steady", res.summary.reason
 
 
 def test_model_scene_json_and_overrides(tmp_path, capsys):

@@ -69,7 +69,7 @@ def test_batch_runs_carry_stats_and_no_trajectory():
     for run in res.runs:
         assert isinstance(run, SceneRun) and run.result is None
         assert run.stats["batch"] is True and run.stats["method"] == "rk4" and run.stats["n_steps"] > 0
-        assert run.summary["regime"] in ("steady", "stick-slip", "oscillating")
+        assert run.summary.regime in ("steady", "stick-slip", "oscillating")
     js = res.to_json()
     assert js["stats"] == {**res.runs[0].stats, "wall_time": res.runs[0].wall_time}
     assert set(js["runs"][0]["stats"]) == {"method", "n_steps", "dt", "status", "batch", "wall_time"}
@@ -99,7 +99,7 @@ def test_the_regime_rule_uses_the_rtol_the_run_recorded():
     r = simulate(p, 2.0, y0=fixed_point_state(p, -0.002e-6), method="dop853", rtol=1e-10)
     assert r.stats["rtol"] == 1e-10
     assert window_of(r, 1.0).floor == pytest.approx(1e-7, rel=1e-15)   # 1e3 rtol with the recorded rtol
-    assert summarize(r)["regime"] == "steady"
+    assert summarize(r).regime == "steady"
 
 
 def test_inertia_note_of_a_batch_sweep_compares_with_a_quasistatic_run():

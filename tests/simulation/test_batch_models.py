@@ -32,12 +32,12 @@ def _engine(p, t_end, **kw):
 
 def _agree(b, i, r, rel=1e-9):
     s = summarize(r)
-    assert b.regime[i] == s["regime"], (i, b.reason[i], s["reason"])
-    assert b.n_slips[i] == s["n_slips"], i
+    assert b.regime[i] == s.regime, (i, b.reason[i], s.reason)
+    assert b.n_slips[i] == s.n_slips, i
     for key in ("spring_force_max", "spring_force_min"):
-        assert b[key][i] == pytest.approx(s[key], rel=rel), (i, key)
-    if s["period"] is not None and np.isfinite(s["period"]):
-        assert b.period[i] == pytest.approx(s["period"], rel=1e-6), i
+        assert b[key][i] == pytest.approx(getattr(s, key), rel=rel), (i, key)
+    if s.period is not None and np.isfinite(s.period):
+        assert b.period[i] == pytest.approx(s.period, rel=1e-6), i
 
 
 def _window_states(r, t_from):

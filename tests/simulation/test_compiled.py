@@ -113,9 +113,9 @@ def test_extremes_agree_with_the_scipy_method_to_the_tolerance(method, reference
     rtol = 1e-9
     a = summarize(simulate(F2, 10.0, method=method, rtol=rtol))
     b = summarize(simulate(F2, 10.0, method=reference, rtol=rtol))
-    assert a["regime"] == b["regime"] == "stick-slip" and a["n_slips"] == b["n_slips"]
+    assert a.regime == b.regime == "stick-slip" and a.n_slips == b.n_slips
     for key in ("period", "spring_force_max", "spring_force_min", "v_max"):
-        assert abs(a[key] - b[key]) <= GLOBAL_RTOLS * rtol * abs(b[key]), key
+        assert abs(getattr(a, key) - getattr(b, key)) <= GLOBAL_RTOLS * rtol * abs(getattr(b, key)), key
 
 
 def test_output_times_are_samples_of_the_steps_taken():
@@ -158,8 +158,8 @@ def test_batch_points_are_the_single_runs(method):
         p = DRY.replace(k=k[i], V=V[i])
         r = _engine(p, t_end, method, rtol)
         one = summarize(r)
-        assert out.regime[i] == one["regime"], i
-        assert out.n_slips[i] == one["n_slips"], i
+        assert out.regime[i] == one.regime, i
+        assert out.n_slips[i] == one.n_slips, i
         tk, ys = known_states(r)
         edges = _engine(p, t_end, method, rtol, t_eval=np.array([0.5 * t_end, 0.75 * t_end]))
         ys = np.concatenate([ys[tk >= 0.5 * t_end], np.column_stack([edges.s, edges.v, edges.z])])
@@ -167,8 +167,8 @@ def test_batch_points_are_the_single_runs(method):
                 "v_max": ys[:, 1].max()}
         for key, value in want.items():     # the same steps, sub-steps and extrema: to round-off
             assert abs(out[key][i] - value) <= 1e-12 * abs(value), (i, key)
-        if np.isfinite(one["period"] or np.nan):
-            assert abs(out.period[i] - one["period"]) <= GLOBAL_RTOLS * rtol * one["period"], i
+        if np.isfinite(one.period or np.nan):
+            assert abs(out.period[i] - one.period) <= GLOBAL_RTOLS * rtol * one.period, i
     assert np.all(np.isnan(out.dt))
 
 

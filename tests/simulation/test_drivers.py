@@ -130,8 +130,8 @@ def test_batch_summary_items_equal_attributes_and_keep_the_dict_keys():
     s = summarize(run_engine(DRY.replace(k=135.0, V=110e-6), 6.0, y0=None, perturbation=0.0, drive=Drive(),
                              method="rk4", rtol=1e-8, atol=None, grid=None, max_step=np.inf, max_steps=10_000_000,
                              partial=False, on_range="raise", t_wall=0.0, dt=b.dt[0]))
-    assert b.regime[0] == s["regime"] == "stick-slip"
-    assert b["spring_force_max"][0] == pytest.approx(s["spring_force_max"], rel=1e-9)
+    assert b.regime[0] == s.regime == "stick-slip"
+    assert b["spring_force_max"][0] == pytest.approx(s.spring_force_max, rel=1e-9)
 
 
 def test_batch_rejects_an_empty_grid():
@@ -171,9 +171,9 @@ def test_the_regime_rule_reads_the_recorded_rtol():
     y = r.y.copy()
     y[:, 1] = p.V + ripple
     synth = dataclasses.replace(r, y=y, extrema=None)
-    assert summarize(synth)["regime"] == "steady"
+    assert summarize(synth).regime == "steady"
     no_rtol = dataclasses.replace(synth, stats={k: v for k, v in r.stats.items() if k != "rtol"})
-    assert summarize(no_rtol)["regime"] != "steady"
+    assert summarize(no_rtol).regime != "steady"
 
 
 def test_rk4_stability_limit_is_the_real_root_of_the_stability_polynomial():

@@ -15,6 +15,7 @@ from granfric.model.catalog import load_model, model_from_toml
 from granfric.simulation.drive import Drive
 from granfric.simulation.engine_run import default_atol
 from granfric.simulation.integrate import simulate
+from granfric.simulation.summary import summarize
 
 #: the reference's tolerance
 REF_RTOL = 1e-12
@@ -101,8 +102,6 @@ def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
     import sympy as sp
     from scipy.integrate import solve_ivp
 
-    from granfric.simulation.summary import run_summary
-
     model = load_model("rate-state-ageing")
     p = model.values("lab", k=450.0)
     y0 = np.array(steady_values(p)[0], dtype=float)
@@ -124,7 +123,7 @@ def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
     assert len(peaks) == len(v_ref) >= 4
     tol = run.atol[1] + rtol * v_ref
     assert np.max(np.abs(peaks[:, 1] - v_ref) / tol) <= SAMPLE_TOLS
-    assert abs(run_summary(run).v_max - v_ref.max()) <= SAMPLE_TOLS * tol.max()
+    assert abs(summarize(run, transient=0.0).v_max - v_ref.max()) <= SAMPLE_TOLS * tol.max()
 
 
 @pytest.mark.parametrize("name", ["rate-state-ageing", "rate-state-two"])

@@ -147,7 +147,7 @@ def test_each_phase_diagram_point_is_the_single_run(method):
         except CannotStickError:
             assert pd.regime[0, i, j] == CANNOT_STICK, pd.reason[0, i, j]
             continue
-        assert pd.regime[0, i, j] == summarize(run)["regime"], (k[i], V[j], pd.reason[0, i, j])
+        assert pd.regime[0, i, j] == summarize(run).regime, (k[i], V[j], pd.reason[0, i, j])
 
 
 def test_phase_diagram_takes_the_values_of_a_model():

@@ -93,7 +93,7 @@ def test_degenerate_line_has_no_hopf_point_and_reaches_steady_state(k):
     assert abs(r.z[-1] - zc) <= 1e-9 * p.z_m
     assert abs(r.spring_force[-1] - Fc) <= 1e-9 * Fc
     assert abs(r.v[-1] - p.V) <= 1e-9 * p.V
-    assert summarize(r)["regime"] == "steady" and not r.transitions
+    assert summarize(r).regime == "steady" and not r.transitions
 
 
 def test_beta_zero_releases_at_once_and_slides_steadily():
@@ -125,9 +125,9 @@ def test_tiny_z_m_is_the_exact_scaling_of_f2(method):
     tb = np.array([t for t, _ in b.transitions])
     assert np.allclose(tb, ta, rtol=1e-9, atol=0)
     sa, sb = summarize(a), summarize(b)
-    assert sb["period"] == pytest.approx(sa["period"], rel=1e-9)
-    assert sb["spring_force_max"] == pytest.approx(lam * sa["spring_force_max"], rel=1e-8)
-    assert sb["v_max"] == pytest.approx(lam * sa["v_max"], rel=1e-8)
+    assert sb.period == pytest.approx(sa.period, rel=1e-9)
+    assert sb.spring_force_max == pytest.approx(lam * sa.spring_force_max, rel=1e-8)
+    assert sb.v_max == pytest.approx(lam * sa.v_max, rel=1e-8)
 
 
 def test_wet_tiny_drive_velocity_sticks_and_releases_correctly():
@@ -271,7 +271,7 @@ def test_thousand_stick_slip_cycles_keep_period_and_invariants():
     assert slips.size >= 1000
     assert abs(sticks.size - slips.size) <= 1
     P = np.diff(slips[2:])
-    ref = summarize(simulate(DRY, 12.0, method="dop853", rtol=1e-12))["period"]
+    ref = summarize(simulate(DRY, 12.0, method="dop853", rtol=1e-12)).period
     assert np.all(np.abs(P - ref) <= 1e-9 * ref), (P.min(), P.max(), ref)
     # the state at the slip events repeats (no drift): s on the threshold, z from the stick phase (the run's
     # 3.5e7 steps are sampled at RK4_MAX_SAMPLES equally spaced times; the events carry their states)

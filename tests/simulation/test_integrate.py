@@ -59,7 +59,7 @@ def test_rk4_converges_at_order_4():
 
 
 def test_methods_agree_on_f2_period(f2_runs):
-    per = {m: summarize(r)["period"] for m, r in f2_runs.items()}
+    per = {m: summarize(r).period for m, r in f2_runs.items()}
     ref = per["dop853"]
     assert 1.0 < ref < 3.0
     # rtol = 1e-8 for the adaptive methods; rk4's default step gives a global
@@ -67,7 +67,7 @@ def test_methods_agree_on_f2_period(f2_runs):
     assert abs(per["radau"] - ref) <= 1e-6 * ref
     assert abs(per["rk4"] - ref) <= 1e-5 * ref
     for m, r in f2_runs.items():
-        assert summarize(r)["regime"] == "stick-slip", m
+        assert summarize(r).regime == "stick-slip", m
         assert r.status == "success"
 
 
@@ -89,7 +89,7 @@ def test_invariants_f2(f2_runs):
 def test_invariants_quasistatic_and_wet():
     r = simulate(DRY, 6.0, inertia=False, method="dop853")
     _check_invariants(r, DRY)
-    assert summarize(r)["regime"] == "stick-slip"
+    assert summarize(r).regime == "stick-slip"
     r = simulate(DRY, 3.0, inertia=False, method="rk4", dt=1e-3)
     _check_invariants(r, DRY)
 
@@ -110,8 +110,8 @@ def test_quasistatic_is_the_small_mass_limit():
     errs = []
     for m in (1e-5, 1e-6):
         s = summarize(simulate(DRY.replace(m=m), 12.0, method="radau"))
-        errs.append(abs(s["period"] - qs["period"]) / qs["period"])
-        assert abs(s["stick_fraction"] - qs["stick_fraction"]) < 0.01
+        errs.append(abs(s.period - qs.period) / qs.period)
+        assert abs(s.stick_fraction - qs.stick_fraction) < 0.01
     assert errs[1] < errs[0] and errs[1] < 0.01, errs
 
 
@@ -123,7 +123,7 @@ def test_steady_state_is_the_analytic_fixed_point(method):
     assert abs(r.z[-1] - zc) <= 1e-9 * F4.z_m
     assert abs(r.spring_force[-1] - Fc) <= 1e-9 * Fc
     assert abs(r.v[-1] - F4.V) <= 1e-9 * F4.V
-    assert summarize(r)["regime"] == "steady"
+    assert summarize(r).regime == "steady"
 
 
 def test_fixed_point_state_with_stress_coupling_is_stationary():
@@ -208,7 +208,7 @@ def test_wet_auto_picks_implicit_and_is_stable():
     assert r.stats["stiffness_ratio"] > 1e5
     _check_invariants(r, WET)
     s = summarize(r)
-    assert s["regime"] == "stick-slip" and s["n_slips"] >= 2
+    assert s.regime == "stick-slip" and s.n_slips >= 2
     assert simulate(DRY, 1.0).stats["method"] == "dp8"          # k = 135 N/m < k*: stick-slip
     settles = simulate(DRY.replace(k=2000.0), 1.0).stats        # k > k* = 804 N/m at V = 1e-4 m/s
     assert settles["method"] == stiff and settles["fixed_point_rate"] < 0
@@ -216,7 +216,7 @@ def test_wet_auto_picks_implicit_and_is_stable():
 
 
 def test_wet_radau_and_bdf_agree():
-    per = [summarize(simulate(WET, 1200.0, method=m, rtol=1e-9))["period"] for m in ("radau", "bdf")]
+    per = [summarize(simulate(WET, 1200.0, method=m, rtol=1e-9)).period for m in ("radau", "bdf")]
     assert abs(per[0] - per[1]) <= 1e-5 * per[0]
 
 
@@ -259,19 +259,19 @@ def test_batch_matches_single_runs():
     for i in range(2):
         p = DRY.replace(k=ks[i], V=Vs[i])
         s = summarize(simulate(p, 12.0, method="rk4"))
-        assert b["regime"][i] == s["regime"]
-        assert b["n_slips"][i] == s["n_slips"]
+        assert b["regime"][i] == s.regime
+        assert b["n_slips"][i] == s.n_slips
         for key in ("spring_force_min", "spring_force_max", "z_max"):
-            assert b[key][i] == pytest.approx(s[key], rel=1e-6, abs=1e-12)
-        assert b["stick_fraction"][i] == pytest.approx(s["stick_fraction"], abs=1e-4)
-        if s["period"] is not None:
-            assert b["period"][i] == pytest.approx(s["period"], rel=1e-9)
+            assert b[key][i] == pytest.approx(getattr(s, key), rel=1e-6, abs=1e-12)
+        assert b["stick_fraction"][i] == pytest.approx(s.stick_fraction, abs=1e-4)
+        if s.period is not None:
+            assert b["period"][i] == pytest.approx(s.period, rel=1e-9)
     # inertial oscillation from the perturbed fixed point (fig:f5)
     b = simulate_batch(DRY, 1.0, V=50e-3, start="fixed_point", dz=-1e-7)
     s = summarize(simulate(F5, 1.0, method="rk4", y0=fixed_point_state(F5, -1e-7)))
-    assert b["regime"][()] == s["regime"] == "oscillating"
-    assert b["period"][()] == pytest.approx(s["period"], rel=1e-6)
-    assert s["period"] == pytest.approx(2 * math.pi * math.sqrt(DRY.m / DRY.k), rel=0.05)
+    assert b["regime"][()] == s.regime == "oscillating"
+    assert b["period"][()] == pytest.approx(s.period, rel=1e-6)
+    assert s.period == pytest.approx(2 * math.pi * math.sqrt(DRY.m / DRY.k), rel=0.05)
 
 
 # points of the benchmark grid (dry_fit, 20 x 20 log grid V 1e-5..1e-1 m/s, k 10..1e4 N/m,
@@ -297,23 +297,23 @@ def test_batch_agrees_with_simulate_and_summarize_on_the_grid():
         s = summarize(run_engine(q, T, y0=None, perturbation=0.0, drive=Drive(), method="rk4", rtol=1e-8, atol=None,
                                  grid=None, max_step=math.inf, max_steps=10_000_000, partial=False,
                                  on_range="raise", t_wall=0.0, dt=float(b.dt[n])))
-        assert b["regime"][n] == s["regime"], (n, b["regime"][n], s["regime"])
-        assert b["n_slips"][n] == s["n_slips"]
-        if s["period"] is None:
+        assert b["regime"][n] == s.regime, (n, b["regime"][n], s.regime)
+        assert b["n_slips"][n] == s.n_slips
+        if s.period is None:
             assert np.isnan(b["period"][n])
         else:
-            assert b["period"][n] == pytest.approx(s["period"], rel=1e-6 if s["regime"] == "oscillating" else 1e-9)
+            assert b["period"][n] == pytest.approx(s.period, rel=1e-6 if s.regime == "oscillating" else 1e-9)
         for key in ("spring_force_min", "spring_force_max", "v_max", "z_min", "z_max"):
-            assert b[key][n] == pytest.approx(s[key], rel=1e-9, abs=1e-15), key
+            assert b[key][n] == pytest.approx(getattr(s, key), rel=1e-9, abs=1e-15), key
         # independent route: adaptive DOP853 with located events
         d = summarize(simulate(q, T, method="dop853", rtol=1e-9))
-        assert b["regime"][n] == d["regime"], (n, b["regime"][n], d["regime"])
-        if d["period"] is not None:
+        assert b["regime"][n] == d.regime, (n, b["regime"][n], d.regime)
+        if d.period is not None:
             # stick-slip periods agree to ~1e-8; the oscillation period is read off linearly
             # interpolated crossings of v = V between stored steps, O(step^2) for the adaptive
             # steps of DOP853 (observed <= 3e-7 relative)
-            assert b["period"][n] == pytest.approx(d["period"], rel=1e-6), n
-        seen.add(s["regime"])
+            assert b["period"][n] == pytest.approx(d.period, rel=1e-6), n
+        seen.add(s.regime)
     assert seen == {"steady", "stick-slip", "oscillating"}
 
 

@@ -19,7 +19,7 @@ from granfric.model.catalog import load_model, model_from_toml
 from granfric.model.params import ParameterError
 from granfric.simulation.engine_run import CannotStickError, default_atol
 from granfric.simulation.result import IntegrationError
-from granfric.simulation.summary import run_summary
+from granfric.simulation.summary import summarize
 
 #: the f2 scene (granfric/scenes/f2.toml): dry preset, started at rest, 10 s
 F2_T_END = 10.0
@@ -67,7 +67,7 @@ def test_lzh_file_reproduces_the_builtin_f2_period(f2_pair):
     # and in how events are located (both take the stuck phase in closed form)
     np.testing.assert_allclose(period, period_ref, rtol=1e-11, atol=0)
     np.testing.assert_allclose(slips, slips_ref, rtol=1e-11, atol=0)
-    assert run_summary(run, transient=2.0).period == pytest.approx(float(np.mean(period_ref[1:])), rel=1e-9)
+    assert summarize(run, transient=2.0 / F2_T_END).period == pytest.approx(float(np.mean(period_ref[1:])), rel=1e-9)
 
 
 def test_lzh_file_reproduces_the_builtin_stick_times(f2_pair):
@@ -168,7 +168,7 @@ def test_hopf_frequency_of_the_two_state_law():
     y0 = y_ss + 1e-4 * q["V"] * (vec[:, i] / vec[1, i]).real    # on the Hopf mode, v swings by 1e-4 V
     T = 2 * math.pi / omega
     run = simulate(q, 6 * T, y0=y0, rtol=1e-10, method="rodas4", n_out=20001)
-    summ = run_summary(run)
+    summ = summarize(run, transient=0.0)
     assert run.y.shape[1] == 4 and summ.period_from == "v_crossings" and summ.n_periods >= 4
     assert summ.period == pytest.approx(T, rel=1e-3)      # measured: 6e-6 relative
 
@@ -200,7 +200,7 @@ def test_invented_two_state_law_sticks_and_releases():
     _check_residuals(run)
     w = run.column("w")
     assert np.all(w[run.stuck] >= 0) and np.all(run.column("v")[run.stuck] == 0)
-    assert 0 < run_summary(run, transient=2.0).stick_fraction < 1
+    assert 0 < summarize(run, transient=2.0 / 6.0).stick_fraction < 1
 
 
 def test_invented_law_without_its_coupling_is_lzh(f2_pair):

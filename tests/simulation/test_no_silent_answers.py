@@ -40,8 +40,8 @@ def test_growing_oscillation_below_the_old_threshold_is_not_steady(method):
     # the 1e-4 V under which the old rule called any sliding run steady
     assert v_amp[1] > 10 * v_amp[0]
     out = summarize(r)
-    assert out["regime"] == "undecided", (out["regime"], out["reason"])
-    assert "still grows" in out["reason"]
+    assert out.regime == "undecided", (out.regime, out.reason)
+    assert "still grows" in out.reason
 
 
 # ------------------------------------------------------------------ a partial run is not a summary
@@ -61,7 +61,7 @@ def test_every_method_raises_on_a_partial_run_and_summarize_refuses_it(method):
     with pytest.raises(PartialRunError, match="partial=True"):
         summarize(r)
     out = summarize(r, partial=True)
-    assert out["regime"] in ("steady", "oscillating", "stick-slip", "undecided")
+    assert out.regime in ("steady", "oscillating", "stick-slip", "undecided")
 
 
 # ------------------------------------------------------------------ states outside 0 <= z <= z_m
@@ -95,7 +95,7 @@ def test_the_crossing_time_agrees_between_methods_and_warn_carries_it_into_the_s
             warnings.simplefilter("always")
             r = simulate(p, 20.0, method=method, on_range="warn")
         assert [w.category for w in caught] == [RangeWarning]
-        assert len(r.warnings) == 1 and summarize(r)["warnings"] == list(r.warnings)
+        assert len(r.warnings) == 1 and summarize(r).warnings == tuple(r.warnings)
         times.append(float(r.warnings[0].split(" at t = ")[1].split(" s")[0]))
         assert r.z.max() > p.z_m
     # the crossing is interpolated between the last point inside and the first outside: it agrees
@@ -107,7 +107,7 @@ def test_inside_the_range_nothing_is_said():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         r = simulate(DRY, 20.0, method="rk4")
-    assert r.warnings == () and "warnings" not in summarize(r)
+    assert r.warnings == () and summarize(r).warnings == ()
     assert r.z.min() >= 0.0 and r.z.max() <= DRY.z_m
 
 
@@ -147,7 +147,7 @@ def test_summary_extremes_match_the_reference_whatever_n_out(method, n_out, dry_
     s = summarize(r)
     F_0 = DRY.F_d + DRY.beta * DRY.z_m / DRY.R
     for key, (var, _pick) in _KEYS.items():
-        want, err = dry_reference[key], abs(s[key] - dry_reference[key])
+        want, err = dry_reference[key], abs(getattr(s, key) - dry_reference[key])
         if "rtol" in r.stats:
             k = DRY.k if key.startswith("spring") else 1.0
             assert err <= ADAPTIVE_TOLS * (k * r.stats["atol"][var] + r.stats["rtol"] * abs(want)), key

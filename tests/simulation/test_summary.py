@@ -22,13 +22,14 @@ def test_sinusoid_is_oscillating_with_its_period():
     t = np.linspace(0, 20 * T, 200001)
     v = P.V * (1 + 0.5 * np.sin(2 * math.pi * t / T))
     s = 1e-4 + 1e-6 * np.cos(2 * math.pi * t / T)
-    out = summarize(_result(t, v, s=s), details=True)
-    assert out["regime"] == "oscillating"
-    assert out["period"] == pytest.approx(T, rel=1e-6)
-    assert out["v_max"] == pytest.approx(1.5 * P.V, rel=1e-6)
-    assert out["spring_force_max"] == pytest.approx(P.k * (1e-4 + 1e-6), rel=1e-9)
-    assert out["n_slips"] == 0 and out["stick_fraction"] == 0.0
-    assert out["period_spread"] < 1e-4
+    out = summarize(_result(t, v, s=s))
+    assert out.regime == "oscillating"
+    assert out.period == pytest.approx(T, rel=1e-6)
+    assert out.v_max == pytest.approx(1.5 * P.V, rel=1e-6)
+    assert out.spring_force_max == pytest.approx(P.k * (1e-4 + 1e-6), rel=1e-9)
+    assert out.n_slips == 0 and out.stick_fraction == 0.0
+    assert out.period_spread < 1e-4 and out.period_from == "v_crossings" and out.n_periods >= 9
+    assert out.transient == pytest.approx(10 * T, rel=1e-15)
 
 
 #: a stable fixed point (k > k*(V) = 804.5 N/m at V = 100 um/s) and its slowest linear rate (1/s)
@@ -41,8 +42,8 @@ def test_decay_at_the_linear_rate_of_a_stable_fixed_point_is_steady():
     t = np.linspace(0, 10, 100001)
     v = STABLE.V * (1 + 0.5 * np.exp(SIGMA_STABLE * t) * np.sin(20 * t))
     out = summarize(_result(t, v, p=STABLE))
-    assert out["regime"] == "steady" and out["period"] is None, out["reason"]
-    assert summarize(_result(t, np.full_like(t, STABLE.V), p=STABLE))["regime"] == "steady"
+    assert out.regime == "steady" and out.period is None, out.reason
+    assert summarize(_result(t, np.full_like(t, STABLE.V), p=STABLE)).regime == "steady"
 
 
 def test_the_same_decay_around_an_unstable_fixed_point_is_a_cycle_not_steady():
@@ -51,18 +52,18 @@ def test_the_same_decay_around_an_unstable_fixed_point_is_a_cycle_not_steady():
     t = np.linspace(0, 10, 100001)
     v = P.V * (1 + 0.5 * (1 + np.exp(-t)) * np.sin(20 * t))
     out = summarize(_result(t, v))
-    assert out["regime"] == "oscillating" and "decays onto a cycle" in out["reason"]
-    assert summarize(_result(t, np.full_like(t, P.V)))["regime"] == "undecided"   # unstable and quiet
+    assert out.regime == "oscillating" and "decays onto a cycle" in out.reason
+    assert summarize(_result(t, np.full_like(t, P.V))).regime == "undecided"   # unstable and quiet
 
 
 def test_growing_or_too_slowly_decaying_oscillations_are_undecided():
     t = np.linspace(0, 10, 100001)
     grow = STABLE.V * (1 + 1e-6 * np.exp(0.5 * t) * np.sin(20 * t))
     out = summarize(_result(t, grow, p=STABLE))
-    assert out["regime"] == "undecided" and "still grows" in out["reason"]
+    assert out.regime == "undecided" and "still grows" in out.reason
     slow = STABLE.V * (1 + 0.5 * np.exp(0.1 * SIGMA_STABLE * t) * np.sin(20 * t))
     out = summarize(_result(t, slow, p=STABLE))
-    assert out["regime"] == "undecided" and "more slowly" in out["reason"]
+    assert out.regime == "undecided" and "more slowly" in out.reason
 
 
 def test_stick_slip_period_and_stick_fraction_from_transitions():
@@ -77,10 +78,10 @@ def test_stick_slip_period_and_stick_fraction_from_transitions():
         stuck[(t >= a[0]) & (t < b[0])] = False
     v = np.where(stuck, 0.0, P.V)
     out = summarize(_result(t, v, stuck=stuck, transitions=trans))
-    assert out["regime"] == "stick-slip"
-    assert out["period"] == pytest.approx(2.0, rel=1e-12)
-    assert out["n_slips"] == 5          # slips at 11, 13, 15, 17, 19 in the window [10, 20]
-    assert out["stick_fraction"] == pytest.approx(0.75, rel=1e-12)
+    assert out.regime == "stick-slip"
+    assert out.period == pytest.approx(2.0, rel=1e-12)
+    assert out.n_slips == 5          # slips at 11, 13, 15, 17, 19 in the window [10, 20]
+    assert out.stick_fraction == pytest.approx(0.75, rel=1e-12)
 
 
 def test_bad_transient():
