@@ -112,12 +112,15 @@ def _csv_text(result) -> str:
             rows.writerow([r.label.replace(",", ";"), "" if r.dz is None else r.dz,
                            "" if r.sweep_value is None else r.sweep_value, *vals])
         return buf.getvalue()
-    cols = [c for c in (sc.output.series or ("t", "s", "x", "spring_force", "v", "z", "stuck"))]
+    from granfric.scenes.schema import series_names
+    cols = list(sc.output.series or series_names(sc.params))
     if "t" not in cols:
         cols = ["t"] + cols
-    buf.write("run," + ",".join(f"{c}{_UNITS.get(c, '')}" for c in cols) + "\n")
+    first = result.runs[0].result
+    units = {**_UNITS, **{n: f" [{u}]" for n, u in zip(first.names, first.units)}}
+    buf.write("run," + ",".join(f"{c}{units.get(c, '')}" for c in cols) + "\n")
     for r in result.runs:
-        arrs = [np.asarray(getattr(r.result, c)) for c in cols]
+        arrs = [np.asarray(getattr(r.result, c) if c in _ATTRIBUTES else r.result.column(c)) for c in cols]
         lab = r.label.replace(",", ";")
         for row in zip(*arrs):
             buf.write(lab + "," + ",".join(str(int(x)) if isinstance(x, (bool, np.bool_)) else repr(float(x))
@@ -125,8 +128,9 @@ def _csv_text(result) -> str:
     return buf.getvalue()
 
 
-_UNITS = {"t": " [s]", "s": " [m]", "x": " [m]", "spring_force": " [N]", "v": " [m/s]", "z": " [m]",
-          "stuck": " [0/1]"}
+_UNITS = {"t": " [s]", "s": " [m]", "x": " [m]", "spring_force": " [N]", "v": " [m/s]", "stuck": " [0/1]"}
+#: the series that are attributes of a SimResult (the state variables are its columns)
+_ATTRIBUTES = ("t", "s", "x", "spring_force", "v", "stuck")
 
 
 def _fmt(x, unit=""):
@@ -194,21 +198,6 @@ def _render_plot(result, path: str) -> bytes:
     return _plot_bytes(fig, path)
 
 
-def _is_model_scene(result) -> bool:
-    from granfric.scenes.schema import ModelScene
-
-    return isinstance(result.scene, ModelScene)
-
-
-def _model_scene_files(result, args) -> list:
-    """``--plot`` and ``--csv`` of a scene of a model file: the run's state columns, v and spring force."""
-    from granfric.cli.preset_run import run_csv, run_plot
-
-    run = result.runs[0].result
-    files = [(args.plot, run_plot(run, args.plot))] if args.plot else []
-    return files + ([(args.csv, run_csv(run))] if args.csv else [])
-
-
 def _check_model_simulate(args) -> None:
     """The options of ``simulate --model``: a positive duration, a tolerance in (0, 1), a transient in [0, 1)."""
     if args.t_end is not None and not (math.isfinite(args.t_end) and args.t_end > 0):
@@ -254,10 +243,10 @@ def _simulate(args) -> int:
                            progress=False if args.no_progress else None)
     except (SceneError, IntegrationError) as exc:
         raise UsageError(str(exc)) from None
-    files = _model_scene_files(result, args) if _is_model_scene(result) else []
-    if args.plot and not files:
+    files: list[tuple[str, bytes | str]] = []
+    if args.plot:
         files.append((args.plot, _render_plot(result, args.plot)))
-    if args.csv and not _is_model_scene(result):
+    if args.csv:
         files.append((args.csv, _csv_text(result)))
     text = dump_json(result.to_json()) if args.json else None
     write_files(files)

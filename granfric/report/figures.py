@@ -103,7 +103,8 @@ def _slip_samples(result):
 
 def _timeseries(result, plt):
     sc = result.scene
-    names = [n for n in (sc.output.series or ("s", "v", "z")) if n in _SERIES]
+    state = sc.params.model.state
+    names = [n for n in (sc.output.series or ("s", "v", state[0])) if n in _SERIES or n in state]
     fig, axes = plt.subplots(len(names), 1, sharex=True, figsize=(7.0, 1.9 * len(names) + 0.8),
                              squeeze=False)
     win = sc.output.plot_window
@@ -112,8 +113,8 @@ def _timeseries(result, plt):
         t = np.asarray(r.t)
         sel = np.ones_like(t, dtype=bool) if win is None else (t >= win[0]) & (t <= win[1])
         for ax, name in zip(axes[:, 0], names):
-            label, fac = _SERIES[name]
-            ax.plot(t[sel], fac * np.asarray(getattr(r, name))[sel], lw=1.0,
+            label, fac = _SERIES.get(name, (name, 1.0))      # a model file's state variable: as it is
+            ax.plot(t[sel], fac * np.asarray(r.column(name) if name in state else getattr(r, name))[sel], lw=1.0,
                     label=_label(run) if len(result.runs) > 1 else None)
             ax.set_ylabel(label, fontsize=8)
     if sc.drive.hold_from is not None:

@@ -18,6 +18,8 @@ __all__ = ["BATCH_METHOD", "batchable", "run_batch"]
 BATCH_METHOD = "rk4 (simulate_batch)"
 #: run methods the batch kernel stands for (its hybrid RK4)
 BATCH_METHODS = ("auto", "rk4")
+#: initial states the batch kernel starts from
+BATCH_STARTS = ("rest", "fixed_point")
 #: plot kinds drawn from summaries alone
 SUMMARY_PLOTS = (None, "amplitude")
 
@@ -27,12 +29,12 @@ def batchable(scene: Scene, method: str | None) -> bool:
 
     Such a sweep can use the parallel batch kernel (RK4, so ``method`` must
     be ``"auto"``, ``"rk4"`` or None with such a ``[run] method``), from rest
-    or the fixed point.
+    or the fixed point (the starts of :func:`granfric.simulate_batch`).
     """
     m = method or scene.run.method
     o = scene.output
     return (scene.sweep is not None and not o.series and o.plot in SUMMARY_PLOTS
-            and scene.drive.constant and m in BATCH_METHODS and scene.initial.state != "explicit")
+            and scene.drive.constant and m in BATCH_METHODS and scene.initial.state in BATCH_STARTS)
 
 
 def run_batch(scene: Scene, variants: Sequence[Variant]) -> list[SceneRun]:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from granfric.model.params import Params
 from granfric.scenes.result import SceneResult, SceneRun
 from granfric.scenes.schema import Scene
 from granfric.scenes.variant import Variant, simulate_variant, summarize_run
@@ -46,6 +47,8 @@ def inertia_note(scene: Scene, res: SceneResult, method: str | None) -> str | No
     if not scene.effects.inertia or scene.run.inertia_note == "off" or not res.runs:
         return None
     p = res.runs[0].params
+    if not isinstance(p, Params):      # the paper's time scales: the parser allows the note for its parameters only
+        return None
     ratio, ki, ko = inertia_ratio(p, scene.drive)
     if ratio < INERTIA_NOTE_RATIO:
         return None

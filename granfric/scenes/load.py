@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from granfric.model.params import PARAM_INFO, ParameterError
+from granfric.model.params import ParameterError
 from granfric.scenes.builtin import SceneError, resolve_scene
 from granfric.scenes.parse import build_scene
 from granfric.scenes.schema import Scene
@@ -67,7 +67,7 @@ def with_overrides(scene: Scene, overrides: Mapping[str, Any] | None) -> Scene:
     ----------
     scene : Scene
     overrides : mapping or None
-        Keys are parameter names (``"k"``, ``"V"``, ...; SI) or
+        Keys are parameter names of the scene's model (``"k"``, ``"V"``, ...; SI) or
         ``"table.key"`` for any other scene value (``"run.t_end"``,
         ``"initial.dz"``).  Overriding ``V`` also sets a constant drive's
         velocity.
@@ -83,13 +83,14 @@ def with_overrides(scene: Scene, overrides: Mapping[str, Any] | None) -> Scene:
     if not overrides:
         return scene
     raw = {t: dict(body) for t, body in scene.raw.items()}
+    names = tuple(scene.params.as_dict())
     for key, val in overrides.items():
         if "." in key:
             table, _, sub = key.partition(".")
             raw.setdefault(table, {})[sub] = val
             continue
-        if key not in PARAM_INFO:
-            raise ParameterError(f"unknown parameter {key!r}; valid parameters: {', '.join(PARAM_INFO)}"
+        if key not in names:
+            raise ParameterError(f"unknown parameter {key!r}; valid parameters: {', '.join(names)}"
                                  " (or table.key for a scene value, e.g. run.t_end)")
         if key == "V" and "steps" in raw.get("drive", {}):
             raise SceneError(f"{scene.source}: V cannot be overridden in a scene with [drive] steps")

@@ -4,7 +4,10 @@ Each ``parse_*`` function reads one table (a :class:`~granfric.scenes.values.Tab
 and returns its part of the scene; the checks that involve two tables
 (a quasi-static scene with an explicit ``v``, the times of the drive and the
 plot window against ``[run] t_end``) are separate functions.
-:func:`build_scene` composes them.
+:func:`build_scene` composes them, for the paper's parameters (``[params]
+preset``) and a model file's (``[params] model``) alike: the tables that
+depend on the model (``[params]``, ``[initial]``, ``[output] series``,
+``[sweep] param``) read its parameters and state variables.
 """
 from __future__ import annotations
 
@@ -14,33 +17,33 @@ from typing import Any
 
 from granfric.model.catalog import load_model
 from granfric.model.params import PARAM_INFO, PRESETS, ParameterError, Params, preset
-from granfric.scenes.builtin import SceneError
+from granfric.model.spec import Model
+from granfric.model.values import ModelParams
 from granfric.scenes.schema import (
     ANALYTIC,
     DEFAULT_RTOL,
     INERTIA_NOTES,
+    PAPER_PLOTS,
     PLOTS,
-    SERIES,
     STATES,
     TABLES,
     Effects,
     InitialSpec,
-    ModelScene,
     OutputSpec,
     PhaseSpec,
     RunSpec,
     Scene,
     SweepSpec,
+    paper_parameters,
+    series_names,
 )
 from granfric.scenes.values import Table, check_tables
 from granfric.simulation.drive import Drive
-from granfric.simulation.methods import ENGINE_ADAPTIVE, METHODS
-from granfric.simulation.state import fixed_point_state
+from granfric.simulation.methods import METHODS
 
 __all__ = [
     "DriveTable",
     "SceneInfo",
-    "build_model_scene",
     "build_scene",
     "check_explicit_velocity",
     "check_times",
@@ -53,6 +56,7 @@ __all__ = [
     "parse_run",
     "parse_scene",
     "parse_sweep",
+    "table_keys",
 ]
 
 #: parameters a scene without a preset may leave out, with their values
@@ -132,8 +136,12 @@ def _steps(t: Table) -> tuple[tuple[float, float], ...]:
     return segs
 
 
-def parse_params(t: Table, drive_velocity: float | None = None) -> Params:
+def parse_params(t: Table, drive_velocity: float | None = None, model: Model | None = None) -> ModelParams:
     """``[params]``: a ``preset`` plus SI overrides; ``V`` from the drive when it gives one.
+
+    Without ``model`` (no ``[params] model``): the paper's :class:`~granfric.model.params.Params`, a preset
+    of :data:`~granfric.model.params.PRESETS` or every parameter.  With ``model``: its values
+    (:meth:`~granfric.model.spec.Model.values`), from its defaults, a preset of its own and the overrides.
 
     Raises
     ------
@@ -144,35 +152,48 @@ def parse_params(t: Table, drive_velocity: float | None = None) -> Params:
         A value outside its physical range (prefixed with the source).
     """
     body = dict(t.body)
+    body.pop("model", None)
     name = body.pop("preset", None)
     values = {k: t.number(k, v) for k, v in body.items()}
-    if name is not None:
-        base = preset(t.string("preset", name, tuple(PRESETS))).as_dict()
-    else:
-        base = dict(UNPRESET_DEFAULTS)
-    base.update(values)
     if drive_velocity is not None:
         if "V" in values and values["V"] != drive_velocity:
             raise t.error(f"[params] V = {values['V']!r} conflicts with the drive velocity "
                           f"{drive_velocity!r} of [drive]; give V in one place")
-        base["V"] = drive_velocity
-    missing = [k for k in PARAM_INFO if k not in base]
-    if missing:
-        raise t.error(f"[params] missing parameter {missing[0]!r} (no preset given); "
-                      f"give preset = one of {', '.join(PRESETS)} or all of {', '.join(PARAM_INFO)}")
+        values["V"] = drive_velocity
     try:
-        return Params(**base)
+        if model is not None:
+            return model.values(None if name is None else t.string("preset", name, tuple(model.presets)), **values)
+        return _paper_params(t, name, values)
     except ParameterError as exc:
         raise ParameterError(f"{t.source}: {exc}") from None
 
 
-def parse_initial(t: Table, params: Params) -> InitialSpec:
-    """``[initial]``: ``state`` (default ``"rest"``), ``dz`` (fixed point) or ``s``, ``z``, ``v`` (explicit)."""
-    state = t.string("state", t.get("state", "rest"), STATES)
+def _paper_params(t: Table, name: str | None, values: dict[str, float]) -> Params:
+    """The paper's parameters: ``preset`` (or :data:`UNPRESET_DEFAULTS`) updated with ``values``."""
+    base = preset(t.string("preset", name, tuple(PRESETS))).as_dict() if name is not None else dict(UNPRESET_DEFAULTS)
+    base.update(values)
+    missing = [k for k in PARAM_INFO if k not in base]
+    if missing:
+        raise t.error(f"[params] missing parameter {missing[0]!r} (no preset given); "
+                      f"give preset = one of {', '.join(PRESETS)} or all of {', '.join(PARAM_INFO)}")
+    return Params(**base)
+
+
+def parse_initial(t: Table, params: ModelParams) -> InitialSpec:
+    """``[initial]``: ``state``, ``dz`` (fixed point) or ``s``, ``v`` and the model's state variables (explicit).
+
+    The default state is ``"rest"`` for a model that can stick, ``"steady"`` for one that cannot (it cannot
+    start at rest: its friction at ``v = 0`` is not finite).
+    """
+    model = params.model
+    state = t.string("state", t.get("state", "rest" if model.can_stick else "steady"), STATES)
+    if state == "rest" and not model.can_stick:
+        raise t.error(f"[initial] state = \"rest\": model {model.name!r} cannot stick (its friction at v = 0 is "
+                      "not finite); use \"steady\" or \"fixed_point\"")
     if state != "fixed_point" and "dz" in t:
         raise t.error(f"[initial] dz applies to state = \"fixed_point\" only (state is {state!r})")
     if state != "explicit":
-        extra = [k for k in ("s", "v", "z") if k in t]
+        extra = [k for k in ("s", "v", *model.state) if k in t]
         if extra:
             raise t.error(f"[initial] {extra[0]} applies to state = \"explicit\" only (state is {state!r})")
     if state == "explicit":
@@ -182,39 +203,80 @@ def parse_initial(t: Table, params: Params) -> InitialSpec:
     return InitialSpec(state=state)
 
 
-def _explicit_state(t: Table, params: Params) -> InitialSpec:
-    """``state = "explicit"``: ``s`` and ``0 <= z <= z_m`` required, ``v >= 0`` (default 0)."""
-    for key in ("s", "z"):
+def _ranges(params: ModelParams) -> dict[str, tuple[str, str, float, float, str]]:
+    """``{name: (lo text, hi text, lo, hi, unit)}`` of each state variable with a stated range, at ``params``."""
+    from granfric.simulation.engine_run import state_bounds
+    from granfric.simulation.result import state_units
+
+    model = params.model
+    units = dict(zip(model.state, state_units(model)[2:]))
+    return {name: (str(model.ranges[name][0]), str(model.ranges[name][1]), lo, hi, units[name])
+            for name, (lo, hi) in state_bounds(model, params).items()}
+
+
+def _bound(text: str, value: float) -> str:
+    """A bound as written, with its value when it is not a number (``"0"``, ``"z_m = 8e-06"``)."""
+    try:
+        float(text)
+    except ValueError:
+        return f"{text} = {value:g}"
+    return text
+
+
+def _explicit_state(t: Table, params: ModelParams) -> InitialSpec:
+    """``state = "explicit"``: ``s`` and every state variable required, each inside its range; ``v >= 0``
+    (default 0)."""
+    names = params.model.state
+    for key in ("s", *names):
         if key not in t:
             raise t.error(f"[initial] state = \"explicit\" needs {key!r}")
     s0 = t.number("s", t.get("s"))
-    z0 = t.number("z", t.get("z"), nonneg=True)
-    if z0 > params.z_m:
-        raise t.error(f"[initial] z = {z0!r} m exceeds z_m = {params.z_m!r} m; need 0 <= z <= z_m")
+    q0 = tuple(t.number(name, t.get(name)) for name in names)
+    for name, (lo_t, hi_t, lo, hi, unit) in _ranges(params).items():
+        x = q0[names.index(name)]
+        if x > hi:
+            raise t.error(f"[initial] {name} = {x!r} {unit} exceeds {_bound(hi_t, hi)} {unit}; "
+                          f"need {lo_t} <= {name} <= {hi_t}")
+        if x < lo:
+            raise t.error(f"[initial] {name} = {x!r} {unit} is below {_bound(lo_t, lo)} {unit}; "
+                          f"need {lo_t} <= {name} <= {hi_t}")
     v0 = t.number("v", t.get("v", 0.0), nonneg=True)
-    return InitialSpec(state="explicit", s=s0, v=v0, z=z0)
+    return InitialSpec(state="explicit", s=s0, v=v0, q=q0)
 
 
-def _fixed_point_dz(t: Table, params: Params) -> tuple[float, ...]:
-    """``state = "fixed_point"``: the perturbations ``dz``, each keeping ``z_c + dz`` in ``[0, z_m]``."""
+def _fixed_point_dz(t: Table, params: ModelParams) -> tuple[float, ...]:
+    """``state = "fixed_point"``: the perturbations ``dz`` of the first state variable, each keeping it in its
+    range."""
+    from granfric.simulation.state import fixed_point_state
+
     dz = t.number_list("dz", t.get("dz", 0.0))
-    zc = float(fixed_point_state(params)[2])
+    name = params.model.state[0]
+    rng = _ranges(params).get(name)
+    if rng is None:
+        return dz
+    lo_t, hi_t, lo, hi, unit = rng
+    qc = float(fixed_point_state(params)[2])
     for d in dz:
-        if not 0.0 <= zc + d <= params.z_m:
-            raise t.error(f"[initial] dz = {d!r} m puts z0 = z_c + dz = {zc + d:.6g} m outside "
-                          f"[0, z_m = {params.z_m:g}] m")
+        if not lo <= qc + d <= hi:
+            raise t.error(f"[initial] dz = {d!r} {unit} puts {name}0 = {name}_c + dz = {qc + d:.6g} {unit} outside "
+                          f"[{_bound(lo_t, lo)}, {_bound(hi_t, hi)}] {unit}")
     return dz
 
 
-def parse_effects(t: Table, params: Params) -> Effects:
-    """``[effects]``: ``inertia`` (default ``m > 0``), ``stick`` (true), ``stress_coupling`` (``A > 0``)."""
-    inertia = t.boolean("inertia", t.get("inertia", params.m > 0))
+def parse_effects(t: Table, params: ModelParams) -> Effects:
+    """``[effects]``: ``inertia`` (default ``m > 0``), ``stick`` (true), ``stress_coupling`` (``A > 0``; only for
+    a model with a parameter ``A``)."""
+    values = params.as_dict()
+    if "A" not in values and "stress_coupling" in t:
+        raise t.error(f"[effects] stress_coupling switches the parameter A, which model {params.model.name!r} "
+                      "does not have; leave it out")
+    inertia = t.boolean("inertia", t.get("inertia", values["m"] > 0))
     stick = t.boolean("stick", t.get("stick", True))
-    stress = t.boolean("stress_coupling", t.get("stress_coupling", params.A > 0))
-    if inertia and params.m == 0:
+    stress = t.boolean("stress_coupling", t.get("stress_coupling", values.get("A", 0.0) > 0))
+    if inertia and values["m"] == 0:
         raise t.error("[effects] inertia = true but m = 0 (quasi-static parameters); "
                       "set [params] m > 0 or inertia = false")
-    if stress and params.A == 0:
+    if stress and values["A"] == 0:
         raise t.error("[effects] stress_coupling = true but A = 0; set [params] A > 0 "
                       "or stress_coupling = false")
     return Effects(inertia=inertia, stick=stick, stress_coupling=stress)
@@ -227,16 +289,23 @@ def check_explicit_velocity(t: Table, initial: InitialSpec, effects: Effects) ->
                       "(inertia = false); leave it out")
 
 
-def parse_output(t: Table) -> OutputSpec:
-    """``[output]``: ``series``, ``summary`` (default true unless only ``analytic`` is listed),
-    ``plot``, ``plot_window``, ``analytic``."""
-    series = t.string_list("series", t.get("series", []), SERIES)
+def parse_output(t: Table, params: ModelParams) -> OutputSpec:
+    """``[output]``: ``series`` (:func:`~granfric.scenes.schema.series_names` of ``params``), ``summary``
+    (default true unless only ``analytic`` is listed), ``plot``, ``plot_window``, ``analytic``.
+
+    The plot kinds of :data:`~granfric.scenes.schema.PAPER_PLOTS` draw the paper's closed forms: refused for
+    the parameters of another model.
+    """
+    series = t.string_list("series", t.get("series", []), series_names(params))
     analytic = t.string_list("analytic", t.get("analytic", []), ANALYTIC)
     plot = t.get("plot")
     if plot is False or plot == "":
         plot = None
     if plot is not None:
         plot = t.string("plot", plot, PLOTS)
+        if plot in PAPER_PLOTS and not paper_parameters(params):
+            raise t.error(f"[output] plot = {plot!r} draws the paper's model (Eqs. 2, 9), not model "
+                          f"{params.model.name!r}; use \"timeseries\" or \"phase_diagram\"")
     only_analytic = "analytic" in t and "series" not in t and "plot" not in t
     summary = t.boolean("summary", t.get("summary", not only_analytic))
     window = _plot_window(t) if "plot_window" in t else None
@@ -255,13 +324,14 @@ def _plot_window(t: Table) -> tuple[float, float]:
     return window
 
 
-def parse_sweep(t: Table, params: Params, drive: Drive) -> SweepSpec:
-    """``[sweep]``: ``param`` (default ``"V"``) and ``values`` or ``range`` (+ ``spacing``).
+def parse_sweep(t: Table, params: ModelParams, drive: Drive) -> SweepSpec:
+    """``[sweep]``: ``param`` (a parameter of the model, default ``"V"``) and ``values`` or ``range``
+    (+ ``spacing``).
 
     Every value is checked as a value of the parameter; a sweep of ``V``
     needs a drive without steps.
     """
-    param = t.string("param", t.get("param", "V"), tuple(PARAM_INFO))
+    param = t.string("param", t.get("param", "V"), tuple(params.as_dict()))
     if ("values" in t) == ("range" in t):
         raise t.error("[sweep] give exactly one of values = [...] or range = [first, last, n]")
     if "values" in t:
@@ -320,8 +390,13 @@ def parse_phase(t: Table) -> PhaseSpec:
     return PhaseSpec(**kw)
 
 
-def parse_run(t: Table, needs_t_end: bool) -> RunSpec:
-    """``[run]``: ``t_end`` (required when ``needs_t_end``), ``method`` and the integrator settings."""
+def parse_run(t: Table, needs_t_end: bool, params: ModelParams | None = None) -> RunSpec:
+    """``[run]``: ``t_end`` (required when ``needs_t_end``), ``method`` and the integrator settings.
+
+    ``inertia_note`` compares the paper's time scales (``eta``, ``nu/k``, ``R/V``): its default is
+    ``"measure"`` for the paper's parameters (and without ``params``), ``"off"`` for another model, which
+    refuses the other values.
+    """
     if "t_end" in t:
         t_end = t.number("t_end", t.get("t_end"))
         if not t_end > 0:
@@ -330,6 +405,7 @@ def parse_run(t: Table, needs_t_end: bool) -> RunSpec:
         raise t.error("[run] missing 't_end' (the duration of the run, s, > 0)")
     else:
         t_end = None
+    paper = params is None or paper_parameters(params)
     method = t.string("method", t.get("method", "auto"))
     if method not in METHODS:
         raise t.error(f"[run] method = {method!r} is not valid; valid values: {', '.join(METHODS)}")
@@ -341,8 +417,11 @@ def parse_run(t: Table, needs_t_end: bool) -> RunSpec:
         atol=t.optional_number("atol", positive=True),
         max_steps=t.optional_integer("max_steps", positive=True),
         n_out=t.optional_integer("n_out", positive=True),
-        inertia_note=t.string("inertia_note", t.get("inertia_note", "measure"), INERTIA_NOTES),
+        inertia_note=t.string("inertia_note", t.get("inertia_note", "measure" if paper else "off"), INERTIA_NOTES),
     )
+    if params is not None and not paper and run.inertia_note != "off":
+        raise t.error(f"[run] inertia_note = {run.inertia_note!r} compares the paper's time scales (eta, nu/k, R/V), "
+                      f"not those of model {params.model.name!r}; leave it out")
     if run.rtol >= 1:
         raise t.error(f"[run] rtol must be < 1, got {run.rtol!r}")
     if run.n_out is not None and run.n_out < MIN_N_OUT:
@@ -367,82 +446,45 @@ def check_times(t: Table, drive: Drive, output: OutputSpec, run: RunSpec) -> Non
         raise t.error(f"[run] dt = {run.dt!r} s must be smaller than t_end = {t_end!r} s")
 
 
-def build_scene(raw: Mapping[str, Any], *, source: str, default_name: str, text: str = "") -> Scene:
-    """A validated :class:`Scene` from the parsed TOML tables ``raw`` (see :func:`granfric.scenes.scene.load_scene`).
+def table_keys(model: Model | None) -> dict[str, tuple[str, ...]]:
+    """The valid keys of every table: :data:`~granfric.scenes.schema.TABLES`, with a model file's own
+    parameters in ``[params]`` and its own state variables in ``[initial]`` when ``model`` is given."""
+    if model is None:
+        return TABLES
+    return {**TABLES, "params": ("preset", "model", *model.parameter_names),
+            "initial": ("state", "dz", "s", "v", *model.state)}
 
-    Tables whose ``[params]`` name a ``model`` give a :class:`ModelScene` (:func:`build_model_scene`).
-    """
-    if isinstance(raw.get("params"), dict) and "model" in raw["params"]:
-        # a ModelScene: typed Scene for the loaders of load.py, which return what this returns
-        return build_model_scene(raw, source=source, default_name=default_name, text=text)  # type: ignore[return-value]
-    check_tables(raw, source)
+
+def _model_of(raw: Mapping[str, Any], source: str) -> Model | None:
+    """The model file named by ``[params] model`` (None without one)."""
+    body = raw.get("params")
+    if not isinstance(body, dict) or "model" not in body:
+        return None
+    t = Table(source, "params", body)
+    return load_model(t.string("model", t.get("model")))
+
+
+def build_scene(raw: Mapping[str, Any], *, source: str, default_name: str, text: str = "") -> Scene:
+    """A validated :class:`Scene` from the parsed TOML tables ``raw`` (see :func:`granfric.scenes.scene.load_scene`):
+    of the paper's parameters, or of the model file that ``[params] model`` names."""
+    model = _model_of(raw, source)
+    check_tables(raw, source, table_keys(model))
     tables = {name: Table(source, name, raw.get(name, {})) for name in
               ("scene", "params", "drive", "initial", "effects", "output", "sweep", "phase", "run")}
     info = parse_scene(tables["scene"], default_name)
     drive = parse_drive(tables["drive"])
-    params = parse_params(tables["params"], drive.velocity)
+    params = parse_params(tables["params"], drive.velocity, model)
     initial = parse_initial(tables["initial"], params)
     effects = parse_effects(tables["effects"], params)
     check_explicit_velocity(tables["initial"], initial, effects)
-    output = parse_output(tables["output"])
+    output = parse_output(tables["output"], params)
     sweep = parse_sweep(tables["sweep"], params, drive.drive) if "sweep" in raw else None
     phase = parse_phase(tables["phase"]) if "phase" in raw else None
     if phase is not None and sweep is not None:
         raise tables["phase"].error("[phase] and [sweep] cannot be combined")
     needs_t_end = phase is None and bool(output.series or output.summary or output.plot is not None)
-    run = parse_run(tables["run"], needs_t_end)
+    run = parse_run(tables["run"], needs_t_end, params)
     check_times(tables["run"], drive.drive, output, run)
     return Scene(name=info.name, description=info.description, figure=info.figure, notes=info.notes,
                  source=source, params=params, drive=drive.drive, initial=initial, effects=effects,
                  run=run, output=output, sweep=sweep, phase=phase, text=text, raw=raw)
-
-
-#: [run] keys of a model scene, and its methods (the engine's adaptive steppers and "auto", any case)
-MODEL_RUN_KEYS = ("t_end", "method", "rtol")
-MODEL_METHODS = ENGINE_ADAPTIVE
-#: [drive] keys of a model scene (V is a parameter of the model: it goes in [params])
-MODEL_DRIVE_KEYS = ("steps", "hold_from")
-
-
-def _model_scene_keys(raw: Mapping[str, Any], source: str, parameters: tuple[str, ...]) -> None:
-    """Only ``[scene]``, ``[params]`` (model, preset, the model's parameters), ``[run]`` t_end/method/rtol and
-    ``[drive]`` steps/hold_from."""
-    allowed = {"scene": TABLES["scene"], "params": ("model", "preset", *parameters), "run": MODEL_RUN_KEYS,
-               "drive": MODEL_DRIVE_KEYS}
-    for table, body in raw.items():
-        if not isinstance(body, dict):
-            raise SceneError(f"{source}: [{table}] must be a table, got a {type(body).__name__}")
-        for key in body:
-            if key not in allowed.get(table, ()):
-                valid = ", ".join(allowed[table]) if table in allowed else "[scene], [params], [run], [drive]"
-                raise SceneError(f"{source}: [{table}] {key} is not used by a scene of a model file "
-                                 f"([params] model); it takes {valid}")
-
-
-def build_model_scene(raw: Mapping[str, Any], *, source: str, default_name: str, text: str = "") -> ModelScene:
-    """A :class:`~granfric.scenes.schema.ModelScene` from tables whose ``[params]`` name a ``model``."""
-    params = Table(source, "params", raw.get("params", {}))
-    model = load_model(params.string("model", params.get("model")))
-    _model_scene_keys(raw, source, model.parameter_names)
-    preset_name = params.get("preset")
-    preset_name = None if preset_name is None else params.string("preset", preset_name)
-    values = {k: params.number(k, v) for k, v in params.body.items() if k not in ("model", "preset")}
-    drive = parse_drive(Table(source, "drive", raw.get("drive", {})))
-    if drive.velocity is not None:
-        values["V"] = drive.velocity          # the first step's velocity is the model's V
-    p = model.values(preset_name, **values)
-    run_t = Table(source, "run", raw.get("run", {}))
-    if "t_end" not in run_t:
-        raise run_t.error("[run] missing 't_end' (the duration of the run, s, > 0)")
-    method = run_t.string("method", run_t.get("method", "auto"))
-    if method.lower() not in MODEL_METHODS:
-        raise run_t.error(f"[run] method = {method!r} is not valid for a model file; valid values: "
-                          + ", ".join(MODEL_METHODS))
-    run = RunSpec(t_end=run_t.number("t_end", run_t.get("t_end"), positive=True), method=method.lower(),
-                  rtol=run_t.number("rtol", run_t.get("rtol", DEFAULT_RTOL), positive=True))
-    if run.rtol >= 1:
-        raise run_t.error(f"[run] rtol must be < 1, got {run.rtol!r}")
-    info = parse_scene(Table(source, "scene", raw.get("scene", {})), default_name)
-    return ModelScene(name=info.name, description=info.description, figure=info.figure, notes=info.notes,
-                      source=source, model=model, preset=preset_name, params=p, run=run, drive=drive.drive, text=text,
-                      raw=raw)

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from granfric._io import to_jsonable
-from granfric.model.params import Params
+from granfric.model.values import ModelParams
 from granfric.scenes.schema import Scene
 
 if TYPE_CHECKING:
@@ -25,16 +25,16 @@ class SceneRun:
     label : str
         The variant: swept value and/or perturbation (``"V=0.0001, dz=-2e-09"``),
         or the scene's name.
-    params : Params
+    params : ModelParams
         Parameters integrated.
     dz : float or None
-        Perturbation of z at the fixed point (m); None for the other initial states.
+        Perturbation of the first state variable at the fixed point (the paper's z, m); None for the
+        other initial states.
     sweep_value : float or None
         Value of the swept parameter; None without a sweep.
     result : SimResult or None
-        The trajectory (a :class:`~granfric.simulation.result.SimResult` for
-        a scene of a model file); None for a variant integrated by the batch
-        kernel, which keeps summaries only.
+        The trajectory; None for a variant integrated by the batch kernel,
+        which keeps summaries only.
     summary : Summary or None
         :func:`granfric.summarize` of the run (None when not asked for; from the batch
         kernel's columns for a variant it integrated).
@@ -46,7 +46,7 @@ class SceneRun:
     """
 
     label: str
-    params: Params
+    params: ModelParams
     dz: float | None
     sweep_value: float | None
     result: SimResult | None
@@ -66,9 +66,8 @@ class SceneResult:
     Attributes
     ----------
     scene : Scene
-        (a :class:`~granfric.scenes.schema.ModelScene` for a scene of a model file)
-    params : Params
-        Parameters integrated (``Scene.sim_params``; the ModelParams of a model file).
+    params : ModelParams
+        Parameters integrated (``Scene.sim_params``).
     method : str
         The integration method used (of the first run, or of the phase diagram).
     runs : list of SceneRun
@@ -85,7 +84,7 @@ class SceneResult:
     """
 
     scene: Scene
-    params: Params
+    params: ModelParams
     method: str
     runs: list[SceneRun] = field(default_factory=list)
     analytic: dict = field(default_factory=dict)

@@ -1,4 +1,4 @@
-"""Running a scene: analytic values, a phase diagram, or one integration per variant (or one batch)."""
+"""Running a scene of any model: analytic values, a phase diagram, or one integration per variant (or one batch)."""
 from __future__ import annotations
 
 import math
@@ -12,7 +12,7 @@ from granfric.scenes.batch import BATCH_METHOD, batchable, run_batch
 from granfric.scenes.inertia import inertia_note
 from granfric.scenes.load import load_scene, with_overrides
 from granfric.scenes.result import SceneResult, SceneRun
-from granfric.scenes.schema import ModelScene, PhaseSpec, Scene
+from granfric.scenes.schema import PhaseSpec, Scene, without_effects
 from granfric.scenes.variant import Variant, scene_variants, simulate_variant, summarize_run
 
 if TYPE_CHECKING:
@@ -42,11 +42,9 @@ def run_scene(scene: Scene | str | Path, overrides: Mapping[str, Any] | None = N
     SceneResult
     """
     t_start = time.perf_counter()
-    if not isinstance(scene, (Scene, ModelScene)):
+    if not isinstance(scene, Scene):
         scene = load_scene(scene)
     scene = with_overrides(scene, overrides)
-    if isinstance(scene, ModelScene):
-        return _run_model_scene(scene, method, t_start)
     params = scene.sim_params
     res = SceneResult(scene=scene, params=params, method=method or scene.run.method)
     if scene.output.analytic:
@@ -60,36 +58,11 @@ def run_scene(scene: Scene | str | Path, overrides: Mapping[str, Any] | None = N
     return res
 
 
-def _run_model_scene(scene: ModelScene, method: str | None, t_start: float) -> SceneResult:
-    """One run of :func:`~granfric.simulation.integrate.simulate` (the engine, from steady sliding),
-    summarised by :func:`~granfric.simulation.summary.summarize` on the second half of the run."""
-    from granfric.scenes.builtin import SceneError
-    from granfric.simulation.engine_run import METHODS
-    from granfric.simulation.integrate import simulate
-    from granfric.simulation.summary import summarize
-
-    chosen = method or scene.run.method
-    if chosen not in METHODS:
-        raise SceneError(f"{scene.source}: method {chosen}: a scene of a model file takes {', '.join(METHODS)}")
-    t_end = float(scene.run.t_end or 0.0)
-    run = simulate(scene.params, t_end, y0="steady", method=chosen, rtol=scene.run.rtol, drive=scene.drive)
-    summary = summarize(run)
-    stats = {"method": run.method, "rtol": run.rtol, "n_steps": run.n_steps, "n_rhs_evals": run.n_rhs,
-             "n_jac_evals": run.n_jac, "n_events": len(run.events)}
-    wall = time.perf_counter() - t_start
-    # SceneResult and SceneRun are typed for the paper's scenes; a ModelScene, its ModelParams and its
-    # SimResult provide every attribute that to_json and the command line read of them
-    one = SceneRun(label=scene.name, params=scene.params, dz=None, sweep_value=None,  # type: ignore[arg-type]
-                   result=run, summary=summary, wall_time=wall, stats=stats)
-    res = SceneResult(scene=scene, params=scene.params, method=run.method, runs=[one])  # type: ignore[arg-type]
-    res.wall_time = wall
-    return res
-
-
 def _phase(scene: Scene, ph: PhaseSpec, method: str | None, progress: bool | None) -> PhaseDiagram:
-    """The scene's phase diagram ``ph`` (analytic curves from the parameters with or without Eq. (7)'s coupling)."""
+    """The scene's phase diagram ``ph`` (analytic curves from the parameters with or without the stress coupling
+    ``A``)."""
     from granfric.scenes.phase import phase_diagram
-    curve_params = scene.params if scene.effects.stress_coupling else scene.params.replace(A=0.0)
+    curve_params = without_effects(scene.params, stress_coupling=scene.effects.stress_coupling)
     return phase_diagram(
         curve_params, v_range=(ph.v_min, ph.v_max, ph.n_v), k_range=(ph.k_min, ph.k_max, ph.n_k),
         dz=ph.dz, periods=ph.periods, t_end=scene.run.t_end, inertia=scene.effects.inertia,

@@ -47,6 +47,10 @@ the key and list the valid ones.
     ``preset`` (``"dry"``, ``"dry_fit"``, ``"wet"``, ``"relax"``) plus any
     parameter overrides (``nu eta m R z_m beta k V F_d A``).  Without a preset
     every parameter except ``F_d`` and ``A`` (default 0) must be given.
+    Or ``model`` (a model file: a built-in name of ``granfric models`` or a
+    path), a ``preset`` of that model, and overrides of its parameters (its
+    own, ``m``, ``k``, ``V``): every other table then means the same for that
+    model (its first state variable in place of ``z``).
 ``[drive]`` (optional; default: constant ``V`` of ``[params]``)
     ``V`` (constant drive velocity; the same as ``[params] V``) **or**
     ``steps = [[t0, V0], [t1, V1], ...]`` (piecewise-constant drive velocity,
@@ -54,29 +58,39 @@ the key and list the valid ones.
     and optionally ``hold_from = t``: from time ``t`` on the plate is held at
     rest with the applied stress kept constant (the experiment of
     ``fig:frelax``).
-``[initial]`` (optional; default ``state = "rest"``)
-    ``state = "rest"``: at rest and compacted, ``s = v = z = 0``;
+``[initial]`` (optional; default ``"rest"``, ``"steady"`` for a law that cannot stick)
+    ``state = "rest"``: at rest, the spring relaxed, each state variable at
+    the lower bound of its range (the paper's compacted ``s = v = z = 0``);
+    ``state = "steady"``: steady sliding, the spring stretch perturbed by
+    :func:`granfric.simulate`'s default relative perturbation;
     ``state = "fixed_point"``: the steady-sliding fixed point (Eq. 8) with
     ``z0 = z_c + dz``; ``dz`` is a number or a list of numbers (one run per
-    value; the paper's ``z_0 = z_c - epsilon`` is ``dz = -epsilon``);
-    ``state = "explicit"``: ``s`` and ``z`` (and ``v >= 0``, default 0).
+    value; the paper's ``z_0 = z_c - epsilon`` is ``dz = -epsilon``; a
+    model file's first state variable);
+    ``state = "explicit"``: ``s`` and ``z`` (a model file: each of its state
+    variables) and ``v >= 0`` (default 0).
 ``[effects]`` (optional; defaults from the parameters)
-    ``inertia`` (default ``m > 0``), ``stick`` (default true),
-    ``stress_coupling`` (default ``A > 0``).  Switching an effect on that the
-    parameters cannot carry (``inertia = true`` with ``m = 0``) is an error.
+    ``inertia`` (default ``m > 0``; false integrates ``m = 0``), ``stick``
+    (default true), ``stress_coupling`` (default ``A > 0``; false integrates
+    ``A = 0``; an error for a model without a parameter ``A``).  Switching an
+    effect on that the parameters cannot carry (``inertia = true`` with
+    ``m = 0``) is an error.
 ``[run]``
     ``t_end`` (required unless the scene is analytic-only or a phase
     diagram; > 0), ``method`` (``"auto"`` default, or a method of
     :func:`granfric.simulate`), ``dt`` (fixed step, > 0), ``rtol`` (0 < rtol <
     1, default 1e-8), ``atol`` (> 0), ``max_steps`` (int > 0), ``n_out``
     (output points, int >= 2), ``inertia_note`` (``"measure"``,
-    ``"estimate"`` or ``"off"``).
+    ``"estimate"`` or ``"off"``; it compares the paper's time scales: a
+    model file's scene takes ``"off"`` only, its default).
 ``[output]``
     ``series`` (subset of ``t s x spring_force v z stuck``: the time series
     kept and written by ``--csv``), ``summary`` (bool; default true unless the
     table lists ``analytic`` only), ``plot`` (a plot kind: ``"timeseries"``,
     ``"force_velocity"``, ``"slip_velocity"``, ``"amplitude"``,
-    ``"phase_diagram"``), ``plot_window`` (``[t_start, t_stop]``, s: the
+    ``"phase_diagram"``; ``force_velocity``, ``slip_velocity`` and
+    ``amplitude`` draw the paper's Eqs. 2 and 9: the paper's parameters
+    only), ``plot_window`` (``[t_start, t_stop]``, s: the
     time range drawn by time-series plots), ``analytic`` (subset of ``fixed_point k_star
     k_star_quasistatic F_c hopf_omega``).
 ``[sweep]`` (optional: one run per value of one parameter)

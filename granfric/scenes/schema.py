@@ -2,7 +2,9 @@
 
 A :class:`Scene` is what :func:`granfric.scenes.parse.build_scene` makes of a
 validated TOML file (schema in ``granfric/scenes/README.md`` and in the
-docstring of :mod:`granfric.scenes.scene`).  Every field is SI.
+docstring of :mod:`granfric.scenes.scene`), for the paper's parameters
+(``[params] preset``) and for any model file (``[params] model``) alike.
+Every field is SI.
 """
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from granfric.model.params import PARAM_INFO, Params
-from granfric.model.spec import Model, ModelParams
+from granfric.model.values import ModelParams
 from granfric.simulation.drive import Drive
 
 __all__ = [
@@ -26,22 +28,27 @@ __all__ = [
     "TABLES",
     "Effects",
     "InitialSpec",
-    "ModelScene",
     "OutputSpec",
     "PhaseSpec",
     "RunSpec",
     "Scene",
     "SweepSpec",
+    "paper_parameters",
+    "series_names",
+    "without_effects",
 ]
 
-#: time series a scene can keep (``[output] series``)
+#: time series a scene of the paper's parameters can keep (``[output] series``); a model file's scene keeps its
+#: own state variables in place of ``z`` (:func:`series_names`)
 SERIES = ("t", "s", "x", "spring_force", "v", "z", "stuck")
 #: analytic quantities a scene can ask for (``[output] analytic``)
 ANALYTIC = ("fixed_point", "k_star", "k_star_quasistatic", "F_c", "hopf_omega")
 #: plot kinds (``[output] plot``)
 PLOTS = ("timeseries", "force_velocity", "slip_velocity", "amplitude", "phase_diagram")
 #: initial states (``[initial] state``)
-STATES = ("rest", "fixed_point", "explicit")
+STATES = ("rest", "steady", "fixed_point", "explicit")
+#: plot kinds that draw the paper's closed forms (Eq. 2's friction, Eq. 9's k*), refused for other parameters
+PAPER_PLOTS = ("force_velocity", "slip_velocity", "amplitude")
 #: what the inertia note does (``[run] inertia_note``)
 INERTIA_NOTES = ("measure", "estimate", "off")
 #: relative tolerance of the adaptive solvers unless ``[run] rtol`` says otherwise
@@ -51,7 +58,8 @@ DEFAULT_PHASE_N = 12
 #: perturbation of z at the fixed point of a phase diagram (m): the paper's smallest, 0.002 um
 DEFAULT_PHASE_DZ = (-0.002e-6,)
 
-#: valid keys of every table
+#: valid keys of every table (of a scene of the paper's parameters: a model file's scene takes its own parameters
+#: in ``[params]`` and its own state variables in ``[initial]``, :func:`granfric.scenes.parse.table_keys`)
 TABLES: dict[str, tuple[str, ...]] = {
     "scene": ("name", "description", "figure", "notes"),
     "params": ("preset", "model") + tuple(PARAM_INFO),
@@ -65,30 +73,50 @@ TABLES: dict[str, tuple[str, ...]] = {
 }
 
 
+def paper_parameters(params: ModelParams) -> bool:
+    """True for the paper's parameters (a :class:`~granfric.model.params.Params`: ``[params] preset`` without a
+    model file), which the paper-only features need (:data:`PAPER_PLOTS`, the inertia note)."""
+    return isinstance(params, Params)
+
+
+def series_names(params: ModelParams) -> tuple[str, ...]:
+    """The time series a scene of ``params`` can keep: ``t s x spring_force v``, the model's state variables,
+    ``stuck`` (:data:`SERIES` for the paper's model)."""
+    return ("t", "s", "x", "spring_force", "v", *params.model.state, "stuck")
+
+
 @dataclass(frozen=True)
 class InitialSpec:
     """Initial state (``[initial]``).
 
     Attributes
     ----------
-    state : {"rest", "fixed_point", "explicit"}
+    state : {"rest", "steady", "fixed_point", "explicit"}
+        ``"rest"``: at rest, the spring relaxed, each state variable at the lower bound of its range (the
+        paper's ``(0, 0, 0)``); ``"steady"``: steady sliding with the spring stretch perturbed by
+        :func:`granfric.simulate`'s default relative perturbation; ``"fixed_point"``: steady sliding with the
+        first state variable shifted by each ``dz``; ``"explicit"``: ``s``, ``v``, ``q``.
     dz : tuple of float
-        Perturbations of z at the fixed point (m), one run each; ``(0.0,)``
-        for the other states.
-    s, v, z : float or None
-        The explicit state (m, m/s, m); None unless ``state = "explicit"``.
+        Perturbations of the first state variable at the fixed point (its unit; the paper's z, m), one run
+        each; ``(0.0,)`` for the other states.
+    s, v : float or None
+        The explicit spring stretch and velocity (m, m/s); None unless ``state = "explicit"``.
+    q : tuple of float or None
+        The explicit state variables, in the model's order (the paper's ``(z,)``, m); None unless
+        ``state = "explicit"``.
     """
 
     state: str = "rest"
     dz: tuple[float, ...] = (0.0,)
     s: float | None = None
     v: float | None = None
-    z: float | None = None
+    q: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
 class Effects:
-    """Which physical effects the run includes (``[effects]``): inertia, sticking, Eq. (7)'s ``A F_ext``."""
+    """Which physical effects the run includes (``[effects]``): inertia (``m > 0``), sticking, and the stress
+    coupling ``A`` (Eq. 7's ``A F_ext``; False for a model without a parameter ``A``)."""
 
     inertia: bool
     stick: bool
@@ -151,15 +179,17 @@ class Scene:
 
     Attributes
     ----------
-    params : Params
-        Parameters as written (preset + overrides, ``V`` from the drive).
+    params : ModelParams
+        Parameters as written (preset + overrides, ``V`` from the drive): the paper's
+        :class:`~granfric.model.params.Params` for ``[params] preset`` (the model ``lzh``, or ``lzh-coupled``
+        when ``A != 0``), the values of the model file of ``[params] model`` otherwise.
     drive : Drive
         The drive protocol: ``Drive()`` (no segments) for a drive constant at
         ``params.V`` (a sweep or an override of ``V`` moves it), else the
         ``[drive] steps`` (two or more), with the optional hold.
-    sim_params : Params
+    sim_params : ModelParams
         The parameters actually integrated: ``m = 0`` when inertia is off and
-        ``A = 0`` when the stress coupling of Eq. (7) is off.
+        ``A = 0`` when the stress coupling is off (for a model with a parameter ``A``).
     text, raw : str, mapping
         The TOML text and its parsed tables (to re-validate overrides).
     """
@@ -169,7 +199,7 @@ class Scene:
     figure: str | None
     notes: str
     source: str
-    params: Params
+    params: ModelParams
     drive: Drive
     initial: InitialSpec
     effects: Effects
@@ -181,14 +211,10 @@ class Scene:
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False, hash=False)
 
     @property
-    def sim_params(self) -> Params:
+    def sim_params(self) -> ModelParams:
         """The parameters integrated (see the class docstring)."""
-        changes = {}
-        if not self.effects.inertia and self.params.m != 0.0:
-            changes["m"] = 0.0
-        if not self.effects.stress_coupling and self.params.A != 0.0:
-            changes["A"] = 0.0
-        return self.params.replace(**changes) if changes else self.params
+        return without_effects(self.params, inertia=self.effects.inertia,
+                               stress_coupling=self.effects.stress_coupling)
 
     @property
     def analytic_only(self) -> bool:
@@ -197,51 +223,13 @@ class Scene:
         return self.phase is None and not o.series and not o.summary and o.plot is None
 
 
-@dataclass(frozen=True)
-class ModelScene:
-    """A scene of a model file (``[params] model = "NAME or path"``): one run of
-    :func:`granfric.simulate` from the model's steady sliding, perturbed.
-
-    It takes ``[scene]``, ``[params]`` (``model``, a ``preset`` of that model
-    and overrides of its parameters, SI), ``[run]`` ``t_end`` (required),
-    ``method`` (``"auto"``: rodas4 when the spectrum at steady sliding is
-    stiff, else dp8; or one of them) and ``rtol``, and ``[drive]`` ``steps``
-    (velocity steps; the first velocity is the model's ``V``) and
-    ``hold_from`` (the drive stops).
-
-    Attributes
-    ----------
-    model : Model
-    preset : str or None
-    params : ModelParams
-        The values integrated.
-    run : RunSpec
-        ``t_end``, ``method``, ``rtol``; the other fields are unused.
-    drive : Drive
-        The drive protocol (``Drive()``: constant at the model's ``V``).
-    """
-
-    name: str
-    description: str
-    figure: str | None
-    notes: str
-    source: str
-    model: Model
-    preset: str | None
-    params: ModelParams
-    run: RunSpec
-    drive: Drive = field(default_factory=Drive)
-    text: str = field(default="", repr=False, compare=False)
-    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False, hash=False)
-    output: OutputSpec = OutputSpec(summary=True)
-    phase: None = None
-    sweep: None = None
-
-    @property
-    def sim_params(self) -> ModelParams:
-        """The values integrated (``params``)."""
-        return self.params
-
-    @property
-    def analytic_only(self) -> bool:
-        return False
+def without_effects(params: ModelParams, *, inertia: bool = True, stress_coupling: bool = True) -> ModelParams:
+    """``params`` with ``m = 0`` when not ``inertia`` and ``A = 0`` when not ``stress_coupling`` (where the
+    model has a parameter ``A``)."""
+    values = params.as_dict()
+    changes = {}
+    if not inertia and values["m"] != 0.0:
+        changes["m"] = 0.0
+    if not stress_coupling and values.get("A", 0.0) != 0.0:
+        changes["A"] = 0.0
+    return params.replace(**changes) if changes else params

@@ -14,8 +14,10 @@ __all__ = ["Table", "check_tables"]
 _Num = TypeVar("_Num", int, float)
 
 
-def check_tables(raw: Mapping[str, Any], source: str) -> None:
-    """Every table and key of ``raw`` is in the schema (:data:`~granfric.scenes.schema.TABLES`).
+def check_tables(raw: Mapping[str, Any], source: str,
+                 tables: Mapping[str, Sequence[str]] = TABLES) -> None:
+    """Every table and key of ``raw`` is in the schema ``tables`` (default
+    :data:`~granfric.scenes.schema.TABLES`; a model file's: :func:`granfric.scenes.parse.table_keys`).
 
     Raises
     ------
@@ -24,15 +26,15 @@ def check_tables(raw: Mapping[str, Any], source: str) -> None:
         table that is not a TOML table.
     """
     for table, body in raw.items():
-        if table not in TABLES:
+        if table not in tables:
             raise SceneError(f"{source}: unknown table [{table}]; valid tables: "
-                             + ", ".join(f"[{t}]" for t in TABLES))
+                             + ", ".join(f"[{t}]" for t in tables))
         if not isinstance(body, dict):
             raise SceneError(f"{source}: [{table}] must be a table, got a {type(body).__name__}")
         for key in body:
-            if key not in TABLES[table]:
+            if key not in tables[table]:
                 raise SceneError(f"{source}: unknown key {key!r} in [{table}]; valid keys: "
-                                 + ", ".join(TABLES[table]))
+                                 + ", ".join(tables[table]))
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from granfric.model.params import Params
+from granfric.model.values import ModelParams
 from granfric.scenes.builtin import SceneError
 from granfric.scenes.schema import Scene
 
@@ -28,7 +28,7 @@ class Variant:
     label : str
         ``"V=0.0001, dz=-2e-09"`` (the swept value, the perturbation when the
         scene has several), or the scene's name.
-    params : Params
+    params : ModelParams
         The scene's integrated parameters with the swept value.
     dz : float or None
         Perturbation of z at the fixed point (m); None for the other initial states.
@@ -37,7 +37,7 @@ class Variant:
     """
 
     label: str
-    params: Params
+    params: ModelParams
     dz: float | None
     sweep_value: float | None
 
@@ -61,16 +61,16 @@ def scene_variants(scene: Scene) -> list[Variant]:
     return out
 
 
-def initial_state(scene: Scene, params: Params, dz: float | None) -> tuple[float, float, float]:
-    """The initial state ``(s, v, z)`` of a run (``v`` ignored when quasi-static)."""
+def initial_state(scene: Scene, params: ModelParams, dz: float | None) -> str | tuple[float, ...]:
+    """The ``y0`` of :func:`granfric.simulate` for a run: ``"rest"`` or ``"steady"``, or the state
+    ``(s, v, q...)`` (``v`` ignored when quasi-static)."""
     ini = scene.initial
-    if ini.state == "rest":
-        return (0.0, 0.0, 0.0)
-    if ini.state == "explicit":   # s and z are given (the parser requires them)
-        return (ini.s or 0.0, ini.v or 0.0, ini.z or 0.0)
+    if ini.state in ("rest", "steady"):
+        return ini.state
+    if ini.state == "explicit":   # s and the state variables are given (the parser requires them)
+        return (ini.s or 0.0, ini.v or 0.0, *(ini.q or ()))
     from granfric.simulation.state import fixed_point_state
-    s, v, z = (float(c) for c in fixed_point_state(params, dz=dz or 0.0))
-    return (s, v, z)
+    return tuple(float(c) for c in fixed_point_state(params, dz=dz or 0.0))
 
 
 def sim_kwargs(scene: Scene, method: str | None) -> dict:
@@ -103,7 +103,7 @@ def simulate_variant(scene: Scene, variant: Variant, method: str | None, *, iner
     if scene.run.t_end is None:
         raise SceneError(f"{scene.source}: [run] missing 't_end' (the duration of the run, s, > 0)")
     inertia = scene.effects.inertia if inertia is None else inertia
-    p = variant.params if inertia or not variant.params.m else variant.params.replace(m=0.0)
+    p = variant.params if inertia or not variant.params["m"] else variant.params.replace(m=0.0)
     kw = sim_kwargs(scene, method)
     if n_out is not None:
         kw["n_out"] = n_out

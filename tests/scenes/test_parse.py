@@ -119,19 +119,21 @@ def test_parse_initial():
     assert parse_initial(table("initial", {"state": "fixed_point", "dz": -1e-7}), DRY).dz == (-1e-7,)
     assert parse_initial(table("initial", {"state": "fixed_point", "dz": [-1e-7, -2e-7]}), DRY).dz == (-1e-7, -2e-7)
     ini = parse_initial(table("initial", {"state": "explicit", "s": 1e-4, "z": 1e-6}), DRY)
-    assert ini == InitialSpec(state="explicit", dz=(0.0,), s=1e-4, v=0.0, z=1e-6)
+    assert ini == InitialSpec(state="explicit", dz=(0.0,), s=1e-4, v=0.0, q=(1e-6,))
     assert parse_initial(table("initial", {"state": "explicit", "s": 0, "z": 0, "v": 1e-5}), DRY).v == 1e-5
 
 
 @pytest.mark.parametrize("body, match", [
-    ({"state": "moving"}, r"\[initial\] state = 'moving' is not valid; valid values: rest, fixed_point, explicit"),
+    ({"state": "moving"},
+     r"\[initial\] state = 'moving' is not valid; valid values: rest, steady, fixed_point, explicit"),
     ({"dz": -1e-7}, r"\[initial\] dz applies to state = \"fixed_point\" only \(state is 'rest'\)"),
     ({"state": "fixed_point", "s": 0.0},
      r"\[initial\] s applies to state = \"explicit\" only \(state is 'fixed_point'\)"),
     ({"state": "explicit", "z": 0.0}, r"\[initial\] state = \"explicit\" needs 's'"),
     ({"state": "explicit", "s": 0.0}, r"\[initial\] state = \"explicit\" needs 'z'"),
     ({"state": "explicit", "s": 0.0, "z": 1.0}, r"\[initial\] z = 1.0 m exceeds z_m = 8e-06 m; need 0 <= z <= z_m"),
-    ({"state": "explicit", "s": 0.0, "z": -1e-7}, r"\[initial\] z must be >= 0"),
+    ({"state": "explicit", "s": 0.0, "z": -1e-7},
+     r"\[initial\] z = -1e-07 m is below 0 m; need 0 <= z <= z_m"),
     ({"state": "explicit", "s": 0.0, "z": 0.0, "v": -1.0}, r"\[initial\] v must be >= 0"),
     ({"state": "fixed_point", "dz": -1.0},
      r"\[initial\] dz = -1.0 m puts z0 = z_c \+ dz = .* m outside \[0, z_m = 8e-06\] m"),
@@ -159,7 +161,7 @@ def test_parse_effects_errors():
 
 
 def test_explicit_velocity_needs_inertia():
-    ini = InitialSpec(state="explicit", s=0.0, v=1e-5, z=0.0)
+    ini = InitialSpec(state="explicit", s=0.0, v=1e-5, q=(0.0,))
     check_explicit_velocity(table("initial"), ini, Effects(True, True, False))
     fails(check_explicit_velocity, table("initial"), ini, Effects(False, True, False),
           match=r"\[initial\] v is fixed by force balance in a quasi-static scene \(inertia = false\); leave it out")
@@ -167,16 +169,16 @@ def test_explicit_velocity_needs_inertia():
 
 # --------------------------------------------------------------------------- [output]
 def test_parse_output():
-    assert parse_output(table("output")) == OutputSpec()
+    assert parse_output(table("output"), DRY) == OutputSpec()
     out = parse_output(table("output", {"series": ["t", "v"], "plot": "timeseries", "plot_window": [1, 2.5],
-                                        "analytic": ["F_c"], "summary": False}))
+                                        "analytic": ["F_c"], "summary": False}), DRY)
     assert out == OutputSpec(series=("t", "v"), summary=False, plot="timeseries", plot_window=(1.0, 2.5),
                              analytic=("F_c",))
-    assert parse_output(table("output", {"plot": False})).plot is None
-    assert parse_output(table("output", {"plot": ""})).plot is None
+    assert parse_output(table("output", {"plot": False}), DRY).plot is None
+    assert parse_output(table("output", {"plot": ""}), DRY).plot is None
     # only analytic quantities listed: no summary by default
-    assert parse_output(table("output", {"analytic": ["k_star"]})).summary is False
-    assert parse_output(table("output", {"analytic": ["k_star"], "series": ["t"]})).summary is True
+    assert parse_output(table("output", {"analytic": ["k_star"]}), DRY).summary is False
+    assert parse_output(table("output", {"analytic": ["k_star"], "series": ["t"]}), DRY).summary is True
 
 
 @pytest.mark.parametrize("body, match", [
@@ -190,7 +192,7 @@ def test_parse_output():
     ({"plot_window": [-1.0, 1.0]}, r"\[output\] plot_window start must be >= 0"),
 ])
 def test_parse_output_errors(body, match):
-    fails(parse_output, table("output", body), match=match)
+    fails(parse_output, table("output", body), DRY, match=match)
 
 
 # --------------------------------------------------------------------------- [sweep]

@@ -143,10 +143,11 @@ def _scene(tmp_path, k: float, t_end: float, extra: str = "") -> str:
 @pytest.mark.parametrize("k, t_end", [(300.0, 2000.0), (1000.0, 500.0)])
 def test_model_scene_regime_is_on_the_side_of_k_star(tmp_path, k, t_end):
     from granfric.scenes.run import run_scene
-    from granfric.scenes.schema import ModelScene
+    from granfric.scenes.schema import Scene
 
     res = run_scene(_scene(tmp_path, k, t_end))
-    assert isinstance(res.scene, ModelScene)
+    assert isinstance(res.scene, Scene) and res.scene.params.model.name == "rate-state-ageing"
+    assert res.scene.initial.state == "steady"          # the default of a law that cannot stick
     p = res.scene.params
     assert (p["k"], res.method, res.runs[0].result.t[-1]) == (k, "radau5", t_end)
     if k < rice_ruina_k_star(p, p["V"]):
@@ -166,12 +167,20 @@ def test_model_scene_json_and_overrides(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("extra, names", [
-    ("[drive]\nV = 1e-6\n", "[drive] V"),
+    ("inertia_note = 'measure'\n", "[run] inertia_note"),
+    ("method = 'rk5'\n", "[run] method"),
     ("[initial]\nstate = 'rest'\n", "[initial] state"),
-    ("dt = 0.1\n", "[run] dt"),
-    ("method = 'rk4'\n", "rk4"),
+    ("[initial]\nstate = 'explicit'\ns = 0.0\nz = 1e-6\n", "'z' in [initial]"),
+    ("[initial]\nstate = 'explicit'\ns = 0.0\n", "needs 'theta'"),
+    ("[effects]\nstress_coupling = false\n", "[effects] stress_coupling"),
+    ("[output]\nplot = 'force_velocity'\n", "[output] plot"),
+    ("[output]\nplot = 'amplitude'\n", "[output] plot"),
+    ("[output]\nseries = ['z']\n", "[output] series"),
+    ("[sweep]\nparam = 'nu'\nvalues = [1.0]\n", "[sweep] param"),
 ])
-def test_model_scene_paper_keys_are_one_line_errors(tmp_path, capsys, extra, names):
+def test_model_scene_paper_only_keys_are_one_line_errors(tmp_path, capsys, extra, names):
+    """What needs the paper's model (its state z, its closed forms, its time scales, its A) is refused for the
+    ageing law with one line naming the key."""
     rc, out, err = _run(capsys, "simulate", _scene(tmp_path, 300.0, 10.0, extra))
     assert rc == 2 and out == ""
     assert err.count("\n") == 1 and names in err
@@ -211,6 +220,68 @@ def test_model_scene_hold_stops_the_drive(tmp_path):
     after = run.t > 100.0
     assert res.scene.drive.hold_from == 100.0 and after.sum() > 10
     assert np.all(np.diff(run.column("s")[after]) < 0) and np.all(run.column("v")[after] > 0)
+
+
+def test_model_scene_analytic_values_are_rice_ruina(tmp_path):
+    """``[output] analytic`` of a model file's scene, no integration: k* with inertia and without (Ruina's
+    sigma (b - a)/Dc) from the closed forms."""
+    from granfric.scenes.run import run_scene
+
+    extra = "[output]\nanalytic = ['k_star', 'k_star_quasistatic', 'F_c']\n"
+    res = run_scene(_scene(tmp_path, 1000.0, 10.0, extra))
+    p = res.params
+    assert not res.integrated
+    assert res.analytic["k_star"] == pytest.approx(rice_ruina_k_star(p, p["V"]), rel=1e-10)
+    assert res.analytic["k_star_quasistatic"] == pytest.approx(p["sigma"] * (p["b"] - p["a"]) / p["Dc"], rel=1e-10)
+    # steady friction sigma (mu0 + (a - b) ln(V/V0)), V = V0 here
+    assert res.analytic["F_c"] == pytest.approx(p["sigma"] * p["mu0"], rel=1e-12)
+
+
+def test_model_scene_quasistatic_from_a_perturbed_fixed_point_relaxes_to_the_steady_friction(tmp_path):
+    """``[effects] inertia = false`` integrates m = 0 for a model file; ``[initial] state = "fixed_point"`` with
+    ``dz`` shifts theta from theta_c = Dc/V = 10 s; k = 1000 N/m > k*_qs = 500 N/m: the run relaxes to the steady
+    friction sigma mu0 (V = V0), and the series it keeps are the model's columns."""
+    from granfric.scenes.run import run_scene
+
+    extra = ("[initial]\nstate = 'fixed_point'\ndz = [2.0]\n[effects]\ninertia = false\n"
+             "[output]\nseries = ['t', 'v', 'theta']\n")
+    res = run_scene(_scene(tmp_path, 1000.0, 1000.0, extra))
+    run, p = res.runs[0].result, res.params
+    assert p["m"] == 0.0 and res.scene.params["m"] == 0.01 and run.stats["inertia"] is False
+    assert run.column("theta")[0] == pytest.approx(p["Dc"] / p["V"] + 2.0, rel=1e-12)
+    assert res.summary.regime == "steady", res.summary.reason
+    # measured: 9.1e-13 relative after 1000 s (1.8e-6 after 300 s: the decay is not over)
+    assert p["k"] * run.s[-1] == pytest.approx(p["sigma"] * p["mu0"], rel=1e-8)
+
+
+def test_model_scene_sweep_names_each_side_of_k_star(tmp_path, capsys):
+    """``[sweep]`` over k of a model file's scene (radau5, so not the batch kernel): k = 300 and 1000 N/m either
+    side of k* = 500 N/m; the CSV of the series has the model's state column, and the plot draws it."""
+    extra = "method = 'radau5'\n[sweep]\nparam = 'k'\nvalues = [300.0, 1000.0]\n[output]\nseries = ['t', 'theta']\n"
+    path = _scene(tmp_path, 1000.0, 2000.0, extra)
+    csv_path, png = tmp_path / "out.csv", tmp_path / "out.png"
+    rc, out, err = _run(capsys, "simulate", path, "--json", "--csv", str(csv_path), "--plot", str(png))
+    assert rc == 0, err
+    d = json.loads(out)
+    assert d["sweep_param"] == "k" and [r["sweep_value"] for r in d["runs"]] == [300.0, 1000.0]
+    assert d["runs"][0]["summary"]["regime"] in UNSTABLE_SIDE and d["runs"][1]["summary"]["regime"] == "steady"
+    assert csv_path.read_text(encoding="utf-8").splitlines()[0] == "run,t [s],theta [?]"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"      # the time series of theta, one line per k
+
+
+def test_stress_coupling_off_in_a_model_file_sets_A_to_zero(tmp_path):
+    """``[effects] stress_coupling = false`` for the model file lzh-coupled (it has A): the values integrated have
+    A = 0, and the steady friction is Eq. (11) without the coupling, F_d + z_m (beta + nu V)/(R + eta V)."""
+    from granfric.scenes.run import run_scene
+
+    path = tmp_path / "coupled.toml"
+    path.write_text("[params]\nmodel = 'lzh-coupled'\npreset = 'relax'\n[effects]\nstress_coupling = false\n"
+                    "[output]\nanalytic = ['F_c']\n", encoding="utf-8")
+    res = run_scene(str(path))
+    p = res.params
+    assert res.scene.params["A"] > 0 and p["A"] == 0.0 and res.scene.initial.state == "rest"
+    Fc = p["F_d"] + p["z_m"] * (p["beta"] + p["nu"] * p["V"]) / (p["R"] + p["eta"] * p["V"])
+    assert res.analytic["F_c"] == pytest.approx(Fc, rel=1e-12)
 
 
 def test_the_loop_over_simulate_agrees_with_the_batch_for_a_model_file():

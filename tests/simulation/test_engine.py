@@ -86,14 +86,17 @@ def test_a_law_that_sticks_is_held_at_rest():
 
 
 def test_one_method_list_for_model_files():
-    """The parser of scenes, the command line and simulate accept the same methods: the engine's steppers
-    (one list, methods.ENGINE_ADAPTIVE; the driver's table of adaptive steppers is the same names)."""
-    from granfric.scenes.parse import MODEL_METHODS as SCENE_METHODS
+    """The command line and simulate's engine route accept the same methods: the engine's steppers (one list,
+    methods.ENGINE_ADAPTIVE; the driver's table of adaptive steppers is the same names); a scene of any model
+    takes every method of simulate (methods.METHODS), those among them."""
+    from granfric.scenes.parse import METHODS as SCENE_METHODS
     from granfric.simulation.engine.driver import STEPPERS
     from granfric.simulation.engine_run import METHODS
     from granfric.simulation.methods import ENGINE_ADAPTIVE as CLI_METHODS
+    from granfric.simulation.methods import METHODS as SIMULATE_METHODS
 
-    assert METHODS == ("auto", *STEPPERS) == SCENE_METHODS == CLI_METHODS
+    assert METHODS == ("auto", *STEPPERS) == CLI_METHODS
+    assert SCENE_METHODS == SIMULATE_METHODS and set(METHODS) <= set(SIMULATE_METHODS)
 
 
 def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
