@@ -156,8 +156,9 @@ def test_a_scene_of_a_model_file_writes_its_csv_and_plot(capsys, tmp_path):
     csv, png = tmp_path / "run.csv", tmp_path / "run.png"
     code, _out, _err = _run(capsys, "simulate", str(scene), "--csv", str(csv), "--plot", str(png))
     assert code == 0 and png.read_bytes()[:4] == b"\x89PNG"
-    head, first = csv.read_text().splitlines()[:2]
-    assert head == "t,s [m],v [m/s],theta [?]" and len(first.split(",")) == 4
+    head, first = csv.read_text().splitlines()[:2]       # the CSV of every scene, with the model's state column
+    assert head == "run,t [s],s [m],x [m],spring_force [N],v [m/s],theta [?],stuck [0/1]"
+    assert len(first.split(",")) == 8 and first.startswith("ageing,0.0,")
 
 
 def test_friction_not_finite_at_steady_sliding_is_a_one_line_error(capsys, tmp_path):
