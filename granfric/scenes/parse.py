@@ -205,13 +205,18 @@ def parse_initial(t: Table, params: ModelParams) -> InitialSpec:
 
 def _ranges(params: ModelParams) -> dict[str, tuple[str, str, float, float, str]]:
     """``{name: (lo text, hi text, lo, hi, unit)}`` of each state variable with a stated range, at ``params``."""
-    from granfric.simulation.engine_run import state_bounds
+    import sympy as sp
+
     from granfric.simulation.result import state_units
 
     model = params.model
     units = dict(zip(model.state, state_units(model)[2:]))
-    return {name: (str(model.ranges[name][0]), str(model.ranges[name][1]), lo, hi, units[name])
-            for name, (lo, hi) in state_bounds(model, params).items()}
+    values = params.subs()
+    out = {}
+    for name, (lo, hi) in model.ranges.items():
+        lo_e, hi_e = sp.sympify(lo), sp.sympify(hi)
+        out[name] = (str(lo_e), str(hi_e), float(lo_e.subs(values)), float(hi_e.subs(values)), units[name])
+    return out
 
 
 def _bound(text: str, value: float) -> str:
