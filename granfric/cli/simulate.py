@@ -102,20 +102,25 @@ def _csv_text(result) -> str:
     if any(getattr(r.result, "t", None) is None for r in result.runs):
         import csv
 
+        from granfric._io import to_jsonable
         from granfric.simulation.summary import SUMMARY_KEYS
         rows = csv.writer(buf, lineterminator="\n")       # quotes the fields with commas (the reasons)
         rows.writerow(["run", "dz", "sweep_value", *SUMMARY_KEYS])
         for r in result.runs:
-            vals = ["" if r.summary.get(k_) is None else str(r.summary[k_]) for k_ in SUMMARY_KEYS]
+            d = to_jsonable(r.summary.as_dict()) if r.summary is not None else {}
+            vals = ["" if d.get(k_) is None else str(d[k_]) for k_ in SUMMARY_KEYS]
             rows.writerow([r.label.replace(",", ";"), "" if r.dz is None else r.dz,
                            "" if r.sweep_value is None else r.sweep_value, *vals])
         return buf.getvalue()
-    cols = [c for c in (sc.output.series or ("t", "s", "x", "spring_force", "v", "z", "stuck"))]
+    from granfric.scenes.schema import series_names
+    cols = list(sc.output.series or series_names(sc.params))
     if "t" not in cols:
         cols = ["t"] + cols
-    buf.write("run," + ",".join(f"{c}{_UNITS.get(c, '')}" for c in cols) + "\n")
+    first = result.runs[0].result
+    units = {**_UNITS, **{n: f" [{u}]" for n, u in zip(first.names, first.units)}}
+    buf.write("run," + ",".join(f"{c}{units.get(c, '')}" for c in cols) + "\n")
     for r in result.runs:
-        arrs = [np.asarray(getattr(r.result, c)) for c in cols]
+        arrs = [np.asarray(getattr(r.result, c) if c in _ATTRIBUTES else r.result.column(c)) for c in cols]
         lab = r.label.replace(",", ";")
         for row in zip(*arrs):
             buf.write(lab + "," + ",".join(str(int(x)) if isinstance(x, (bool, np.bool_)) else repr(float(x))
@@ -123,8 +128,9 @@ def _csv_text(result) -> str:
     return buf.getvalue()
 
 
-_UNITS = {"t": " [s]", "s": " [m]", "x": " [m]", "spring_force": " [N]", "v": " [m/s]", "z": " [m]",
-          "stuck": " [0/1]"}
+_UNITS = {"t": " [s]", "s": " [m]", "x": " [m]", "spring_force": " [N]", "v": " [m/s]", "stuck": " [0/1]"}
+#: the series that are attributes of a SimResult (the state variables are its columns)
+_ATTRIBUTES = ("t", "s", "x", "spring_force", "v", "stuck")
 
 
 def _fmt(x, unit=""):
@@ -143,11 +149,11 @@ def _print_text(result) -> None:
         for key, val in result.analytic.items():
             print(f"  {key}: {val}")
     units = {"period": "s", "spring_force_min": "N", "spring_force_max": "N", "v_max": "m/s",
-             "z_min": "m", "z_max": "m"}
+             "z_min": "m", "z_max": "m", "transient": "s"}
     for run in result.runs:
         if run.summary is None:
             continue
-        s = run.summary
+        s = run.summary.as_dict()
         print(f"[{run.label}] " + ", ".join(f"{k} = {_fmt(v, units.get(k, ''))}" for k, v in s.items()))
     if result.phase is not None:
         _print_phase_grid(result.phase, "phase diagram")
@@ -190,21 +196,6 @@ def _render_plot(result, path: str) -> bytes:
     except ValueError as exc:
         raise UsageError(f"--plot: {exc}") from None
     return _plot_bytes(fig, path)
-
-
-def _is_model_scene(result) -> bool:
-    from granfric.scenes.schema import ModelScene
-
-    return isinstance(result.scene, ModelScene)
-
-
-def _model_scene_files(result, args) -> list:
-    """``--plot`` and ``--csv`` of a scene of a model file: the run's state columns, v and spring force."""
-    from granfric.cli.preset_run import run_csv, run_plot
-
-    run = result.runs[0].result
-    files = [(args.plot, run_plot(run, args.plot))] if args.plot else []
-    return files + ([(args.csv, run_csv(run))] if args.csv else [])
 
 
 def _check_model_simulate(args) -> None:
@@ -252,10 +243,10 @@ def _simulate(args) -> int:
                            progress=False if args.no_progress else None)
     except (SceneError, IntegrationError) as exc:
         raise UsageError(str(exc)) from None
-    files = _model_scene_files(result, args) if _is_model_scene(result) else []
-    if args.plot and not files:
+    files: list[tuple[str, bytes | str]] = []
+    if args.plot:
         files.append((args.plot, _render_plot(result, args.plot)))
-    if args.csv and not _is_model_scene(result):
+    if args.csv:
         files.append((args.csv, _csv_text(result)))
     text = dump_json(result.to_json()) if args.json else None
     write_files(files)

@@ -5,12 +5,13 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from granfric._io import to_jsonable
-from granfric.model.params import Params
+from granfric.model.values import ModelParams
 from granfric.scenes.schema import Scene
 
 if TYPE_CHECKING:
     from granfric.scenes.phase import PhaseDiagram
     from granfric.simulation.integrate import SimResult
+    from granfric.simulation.summary import Summary
 
 __all__ = ["SceneResult", "SceneRun"]
 
@@ -24,18 +25,19 @@ class SceneRun:
     label : str
         The variant: swept value and/or perturbation (``"V=0.0001, dz=-2e-09"``),
         or the scene's name.
-    params : Params
+    params : ModelParams
         Parameters integrated.
     dz : float or None
-        Perturbation of z at the fixed point (m); None for the other initial states.
+        Perturbation of the first state variable at the fixed point (the paper's z, m); None for the
+        other initial states.
     sweep_value : float or None
         Value of the swept parameter; None without a sweep.
     result : SimResult or None
-        The trajectory (a :class:`~granfric.simulation.result.SimResult` for
-        a scene of a model file); None for a variant integrated by the batch
-        kernel, which keeps summaries only.
-    summary : dict or None
-        :func:`granfric.summarize` of the run (None when not asked for).
+        The trajectory; None for a variant integrated by the batch kernel,
+        which keeps summaries only.
+    summary : Summary or None
+        :func:`granfric.summarize` of the run (None when not asked for; from the batch
+        kernel's columns for a variant it integrated).
     wall_time : float
         Wall time of the integration (s; a batch's time divided by its variants).
     stats : dict
@@ -44,11 +46,11 @@ class SceneRun:
     """
 
     label: str
-    params: Params
+    params: ModelParams
     dz: float | None
     sweep_value: float | None
     result: SimResult | None
-    summary: dict | None
+    summary: Summary | None
     wall_time: float
     stats: dict = field(default_factory=dict)
 
@@ -64,9 +66,8 @@ class SceneResult:
     Attributes
     ----------
     scene : Scene
-        (a :class:`~granfric.scenes.schema.ModelScene` for a scene of a model file)
-    params : Params
-        Parameters integrated (``Scene.sim_params``; the ModelParams of a model file).
+    params : ModelParams
+        Parameters integrated (``Scene.sim_params``).
     method : str
         The integration method used (of the first run, or of the phase diagram).
     runs : list of SceneRun
@@ -83,7 +84,7 @@ class SceneResult:
     """
 
     scene: Scene
-    params: Params
+    params: ModelParams
     method: str
     runs: list[SceneRun] = field(default_factory=list)
     analytic: dict = field(default_factory=dict)
@@ -96,7 +97,7 @@ class SceneResult:
         return bool(self.runs) or self.phase is not None
 
     @property
-    def summary(self) -> dict | None:
+    def summary(self) -> Summary | None:
         """The summary of the first run (the scene's main run)."""
         return self.runs[0].summary if self.runs else None
 
@@ -113,12 +114,13 @@ class SceneResult:
             "params": self.params.as_dict(),
             "method": self.method,
             "stats": first.stats_json() if first else None,
-            "summary": first.summary if first else None,
+            "summary": first.summary.as_dict() if first and first.summary else None,
         }
         if len(self.runs) > 1:
             out["runs"] = [
                 {"label": r.label, "dz": r.dz, "sweep_value": r.sweep_value,
-                 "params": r.params.as_dict(), "stats": r.stats_json(), "summary": r.summary}
+                 "params": r.params.as_dict(), "stats": r.stats_json(),
+                 "summary": r.summary.as_dict() if r.summary else None}
                 for r in self.runs
             ]
         if self.scene.sweep is not None:

@@ -15,6 +15,7 @@ from granfric.model.catalog import load_model, model_from_toml
 from granfric.simulation.drive import Drive
 from granfric.simulation.engine_run import default_atol
 from granfric.simulation.integrate import simulate
+from granfric.simulation.summary import summarize
 
 #: the reference's tolerance
 REF_RTOL = 1e-12
@@ -85,14 +86,17 @@ def test_a_law_that_sticks_is_held_at_rest():
 
 
 def test_one_method_list_for_model_files():
-    """The parser of scenes, the command line and simulate accept the same methods: the engine's steppers
-    (one list, methods.ENGINE_ADAPTIVE; the driver's table of adaptive steppers is the same names)."""
-    from granfric.scenes.parse import MODEL_METHODS as SCENE_METHODS
+    """The command line and simulate's engine route accept the same methods: the engine's steppers (one list,
+    methods.ENGINE_ADAPTIVE; the driver's table of adaptive steppers is the same names); a scene of any model
+    takes every method of simulate (methods.METHODS), those among them."""
+    from granfric.scenes.parse import METHODS as SCENE_METHODS
     from granfric.simulation.engine.driver import STEPPERS
     from granfric.simulation.engine_run import METHODS
     from granfric.simulation.methods import ENGINE_ADAPTIVE as CLI_METHODS
+    from granfric.simulation.methods import METHODS as SIMULATE_METHODS
 
-    assert METHODS == ("auto", *STEPPERS) == SCENE_METHODS == CLI_METHODS
+    assert METHODS == ("auto", *STEPPERS) == CLI_METHODS
+    assert SCENE_METHODS == SIMULATE_METHODS and set(METHODS) <= set(SIMULATE_METHODS)
 
 
 def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
@@ -100,8 +104,6 @@ def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
     against scipy Radau at rtol 1e-12 with its own event on the acceleration (dv/dt = 0 from above)."""
     import sympy as sp
     from scipy.integrate import solve_ivp
-
-    from granfric.simulation.summary import run_summary
 
     model = load_model("rate-state-ageing")
     p = model.values("lab", k=450.0)
@@ -124,7 +126,7 @@ def test_located_velocity_peaks_agree_with_scipy_and_enter_the_summary():
     assert len(peaks) == len(v_ref) >= 4
     tol = run.atol[1] + rtol * v_ref
     assert np.max(np.abs(peaks[:, 1] - v_ref) / tol) <= SAMPLE_TOLS
-    assert abs(run_summary(run).v_max - v_ref.max()) <= SAMPLE_TOLS * tol.max()
+    assert abs(summarize(run, transient=0.0).v_max - v_ref.max()) <= SAMPLE_TOLS * tol.max()
 
 
 @pytest.mark.parametrize("name", ["rate-state-ageing", "rate-state-two"])
