@@ -18,8 +18,8 @@ stiffness k in 1/um (mu per um of load-point displacement), lengths (Dc) in um, 
 the steady friction at the first velocity.  Fitted by default: every parameter of the model except sigma
 and V0 (for the rate-and-state laws a, b, Dc, mu0), and k; --fix holds any of them.
 
-Reported: each parameter with its 1-sigma error from the Jacobian at the optimum (finite differences of
-the compiled forward model, scaled by the residual variance), the correlation matrix, the residual RMS,
+Reported: each parameter with its 1-sigma error from the Jacobian at the optimum (the compiled parameter
+sensitivities of the forward model, scaled by the residual variance), the correlation matrix, the residual RMS,
 AIC and BIC, and for several --model a comparison table (lowest AIC first).  A parameter the data do not
 constrain is listed as undetermined (infinite error).  A fit whose optimiser did not meet its tolerances
 says so (converged: no).
