@@ -61,6 +61,17 @@ def _continuation(args, p) -> int:
     _check_range(args, p)
     cont = continue_cycles(p, args.param, args.lo, args.hi, start=args.start, amplitude=args.amplitude,
                            max_points=args.max_points, progress=False if args.no_progress else None)
+    if args.switch == "pd":
+        from dataclasses import replace
+
+        from granfric.cycles.period_doubling import switch_at_period_doubling
+
+        doubled = switch_at_period_doubling(cont, max_points=args.max_points,
+                                            progress=False if args.no_progress else None)
+        stats = {key: cont.stats[key] + doubled.stats[key] for key in ("engine_runs", "points")}
+        cont = replace(cont, branches=[*cont.branches, *doubled.branches],
+                       special_points=[*cont.special_points, *doubled.special_points[1:]],
+                       wall_time=cont.wall_time + doubled.wall_time, stats={**cont.stats, **stats})
     if args.plot:
         from granfric.report.cycle_plots import bifurcation_plot
         write_files([(args.plot, bifurcation_plot(cont, args.plot, f"{args.preset}: cycles in {args.param}",
@@ -140,6 +151,8 @@ def _handler(args) -> int:
     check_output_paths(plot=args.plot)
     if args.param2 is not None and args.curve is None:
         raise UsageError("--param2 is the second parameter of --curve fold")
+    if args.switch is not None and (args.param is None or args.curve is not None):
+        raise UsageError("--switch pd follows a branch in --param (not --curve fold)")
     p = point_from_args(args)
     if not p["m"] > 0:
         raise ParameterError("m = 0: cycles are computed in the inertial model; use --set m=... > 0")
@@ -178,6 +191,10 @@ def register(subparsers) -> None:
                         "prints its points (the parameters, period, amplitude) and special points (its start, and "
                         "a bautin point where it ends on the Hopf curve)")
     c.add_argument("--param2", metavar="NAME2", help="with --curve fold: the second parameter")
+    c.add_argument("--switch", choices=("pd",), default=None,
+                   help="with --param: switch at the branch's first period-doubling point onto the branch of "
+                        "period-2 orbits (granfric.cycles.period_doubling) and follow it in the same range; it is "
+                        "printed as one more branch (its cycles of two returns, its own special points)")
     c.add_argument("--from", dest="lo", type=float, metavar="A", help="lower end of the range (SI)")
     c.add_argument("--to", dest="hi", type=float, metavar="B", help="upper end of the range (SI)")
     c.add_argument("--start", choices=("auto", "hopf", "cycle"), default="auto",

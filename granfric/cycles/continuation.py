@@ -229,14 +229,16 @@ class CycleProblem:
 
     The first point the continuer hands to :meth:`end` is refused when its velocity range is
     below ``min_first`` (it has collapsed onto steady sliding); its range is the reference of the
-    Hopf end.
+    Hopf end.  With ``returns = n`` the map is the ``n``-th iterate of the return map and ``T`` the
+    time of the ``n`` returns (the orbits of period ``n`` of the map: the doubled branch of
+    :mod:`granfric.cycles.period_doubling` has ``n = 2``).
     """
 
     test_names: tuple[str, ...] = ("fold", "grazing", "period_doubling")
 
     def __init__(self, p: ModelParams, name: str, scales: np.ndarray, method: str, rtol: float,
-                 min_first: float = 0.0):
-        self.p, self.name, self.method, self.rtol = p, name, method, rtol
+                 min_first: float = 0.0, returns: int = 1):
+        self.p, self.name, self.method, self.rtol, self.returns = p, name, method, rtol, returns
         self.scales = np.asarray(scales, dtype=float)
         self.nx = self.scales.size - 2
         self.parameter_index = self.nx + 1
@@ -265,7 +267,7 @@ class CycleProblem:
             if not T > 0:
                 raise CycleError(f"return time T = {T:.6g} s: the corrector left T > 0")
             mp = self._map(P)
-            Px, Tx, run = return_map(mp, x, T)
+            Px, Tx, run = return_map(mp, x, T, self.returns)
             self.runs += 1
             if len(self._cache) > 64:
                 self._cache.clear()
@@ -296,7 +298,8 @@ class CycleProblem:
         loc = self.local(w, derivatives=True)
         assert loc.derivatives is not None
         R = self.residual(w)
-        return measure_cycle(loc.mp, loc.x, loc.T, loc.run, loc.derivatives.DP, residual=float(np.max(np.abs(R))))
+        return measure_cycle(loc.mp, loc.x, loc.T, loc.run, loc.derivatives.DP, residual=float(np.max(np.abs(R))),
+                             stats=dict(returns=self.returns) if self.returns > 1 else None)
 
     def tests(self, w: np.ndarray, tangent: np.ndarray, data: Cycle) -> list[float]:
         return [float(tangent[self.parameter_index]), _grazing_test(data), _pd_test(data)]

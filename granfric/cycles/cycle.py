@@ -220,10 +220,16 @@ def _run(mp: SectionMap, y: np.ndarray, t_end: float, count: int, t_after: float
                       np.array([V]), np.inf, None, 50_000_000, VTOL_REL * V, section=(V, count, t_after))
 
 
-def return_map(mp: SectionMap, x: np.ndarray, T_guess: float) -> tuple[np.ndarray, float, driver.HybridRun]:
-    """``(P(x), T(x), run)``: the next crossing of the section from ``x = (s, q...)`` on it."""
-    r = _run(mp, mp.point(x), MAX_RETURN_FACTOR * T_guess, 1, t_after=RETURN_AFTER * T_guess)
-    if r.status != ST_OK or not np.any(r.ev_kind == EV_SECTION):
+def return_map(mp: SectionMap, x: np.ndarray, T_guess: float, returns: int = 1
+               ) -> tuple[np.ndarray, float, driver.HybridRun]:
+    """``(P(x), T(x), run)``: the next crossing of the section from ``x = (s, q...)`` on it.
+
+    With ``returns = n``: the ``n``-th iterate of the map, its return time (``T_guess`` is that of the
+    ``n`` returns) and the run through them; the first return is looked for after
+    :data:`RETURN_AFTER` of ``T_guess / n``.
+    """
+    r = _run(mp, mp.point(x), MAX_RETURN_FACTOR * T_guess, returns, t_after=RETURN_AFTER * T_guess / returns)
+    if r.status != ST_OK or np.count_nonzero(r.ev_kind == EV_SECTION) < returns:
         raise CycleError(f"model {mp.params.model.name!r}: no return to the section v = V within "
                          f"{MAX_RETURN_FACTOR:g} x {T_guess:.6g} s from s = {x[0]:.6g} m (status {r.status}): "
                          "the start is not near a cycle")

@@ -145,3 +145,28 @@ def test_paper_fold_curve_starts_at_the_fold_of_the_branch_and_keeps_a_unit_mult
     pts = data["points"]
     assert pts[0]["k"] == pytest.approx(800.0, rel=1e-8) and pts[0]["V"] == pytest.approx(1.0143585680e-4, rel=1e-8)
     assert all(min(abs(complex(*m) - 1) for m in p["multipliers"]) < 1e-6 for p in pts)
+
+
+def test_switch_pd_follows_the_doubled_branch(capsys):
+    """rate-state-two at its lab values: the period doubling at k = 247.0257 N/m and the period-2 branch from it."""
+    argv = ["cycles", "lab", "--model", "rate-state-two", "--param", "k", "--from", "246.5", "--to", "247.5",
+            "--start", "cycle", "--switch", "pd", "--max-points", "12", "--json", "--no-progress"]
+    assert main(argv) == 0
+    data = json.loads(capsys.readouterr().out)
+    one, two = data["branches"]
+    assert one["start"] == "cycle" and two["start"] == "period_doubling"
+    (pd,) = [s for s in data["special_points"] if s["type"] == "period_doubling"]
+    assert pd["k"] == pytest.approx(247.0257, abs=1e-3)
+    assert all(p["returns"] == 2 and p["k"] < pd["k"] for p in two["points"])
+    assert all(p["period"] == pytest.approx(2 * pd["period"], rel=0.01) for p in two["points"])
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["lab", "--model", "rate-state-two", "--param", "k", "--from", "247.2", "--to", "247.5", "--start", "cycle",
+      "--switch", "pd"], "no period-doubling point on the branch"),
+    (["dry", "--switch", "pd"], "--switch pd follows a branch in --param"),
+])
+def test_switch_pd_errors_are_one_line_and_exit_2(argv, message, capsys):
+    assert main(["cycles", "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1

@@ -23,6 +23,7 @@ from scipy.integrate import solve_ivp
 
 from granfric.cycles.continuation import continue_cycles
 from granfric.cycles.cycle import settle_guess
+from granfric.cycles.period_doubling import switch_at_period_doubling
 from granfric.model.catalog import load_model
 
 #: scipy's tolerance and the central-difference step (relative to each variable of the section point)
@@ -147,3 +148,54 @@ def test_scipy_shows_one_section_value_before_and_two_past_the_period_doubling(b
     assert np.max(np.abs(z2 - z) / np.abs(z)) < 1e-8                        # measured 1.0e-10
     assert np.max(np.abs(z1 - z) / np.abs(z)) > 0.05                        # measured 0.24 (theta2)
     assert abs(T1 - T2) > 0.02 * past.period                                 # measured 0.063
+
+
+@pytest.fixture(scope="module")
+def doubled(branch):
+    """The branch of period-2 orbits switched onto at the period doubling, over the same range."""
+    _p, cont = branch
+    return switch_at_period_doubling(cont, max_points=10, progress=False)
+
+
+@pytest.fixture(scope="module")
+def scipy_halves(branch, doubled):
+    """For the first two and the last point of the doubled branch: its section point z, scipy's P(z) and
+    P(P(z)), and the two return times."""
+    p, _cont = branch
+    b = doubled.branches[0]
+    out = []
+    for c in (b.points[0], b.points[1], b.points[-1]):
+        q, z = _values(p, c.params["k"]), np.delete(c.y0, 1)
+        z1, T1 = scipy_map(q, z, 0.5 * c.period)
+        z2, T2 = scipy_map(q, z1, 0.5 * c.period)
+        out.append((c, z, z1, z2, T1, T2))
+    return out
+
+
+def test_the_doubled_branch_holds_period_two_orbits_of_scipys_map(doubled, scipy_halves):
+    (b,) = doubled.branches
+    assert b.start == "period_doubling" and all(c.stats["returns"] == 2 for c in b.points)
+    splits = []
+    for c, z, z1, z2, T1, T2 in scipy_halves:
+        assert np.max(np.abs(z2 - z) / np.abs(z)) < 1e-9                    # measured <= 1.4e-10
+        assert abs((T1 + T2) / c.period - 1) < 1e-10                         # measured <= 1.5e-11
+        splits.append(abs(z1[2] - z[2]) / abs(z[2]))                         # theta2's two section values
+    assert 0 < splits[0] < splits[1] < splits[2] and splits[2] > 0.05       # measured 0.087, 0.120, 0.268
+
+
+def test_the_doubled_branch_meets_the_period_one_branch_at_the_period_doubling(branch, doubled, scipy_halves):
+    _p, cont = branch
+    (pd,) = cont.special("period_doubling")
+    start = doubled.special_points[0]
+    assert start.type == "period_doubling" and start.value == pd.value
+    # a pitchfork of P^2: k - k_PD and T - 2 T_PD go as the square of the split; through the first two points,
+    # both extrapolate to the period-1 branch's values at zero split
+    (c0, z0, z10, *_), (c1, z1, z11, *_) = scipy_halves[0], scipy_halves[1]
+    d0, d1 = (np.linalg.norm((a - b) / b) ** 2 for a, b in ((z10, z0), (z11, z1)))
+    k0 = c0.params["k"] - d0 * (c1.params["k"] - c0.params["k"]) / (d1 - d0)
+    T0 = c0.period - d0 * (c1.period - c0.period) / (d1 - d0)
+    assert abs(k0 / pd.value - 1) < 1e-4             # measured -1.6e-5 (the first point is 2.6e-4 off)
+    assert abs(T0 / (2 * pd.period) - 1) < 1e-4                              # measured 2.8e-5
+    # the doubled orbits are stable past the period doubling (it is supercritical), as scipy's settling showed
+    assert all(c.stable for c in doubled.branches[0].points)
+    assert all(kb < pd.value for kb in doubled.branches[0].values)
