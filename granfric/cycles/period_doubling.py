@@ -39,7 +39,7 @@ from granfric.cycles.continuation import (
     _scales,
 )
 from granfric.cycles.continuer import ContinuationError, Point, continue_branch, tangent
-from granfric.cycles.cycle import CycleError, section_map
+from granfric.cycles.cycle import CycleError, return_map, section_map
 from granfric.model.params import ParameterError
 
 __all__ = ["SWITCH_OFFSET", "switch_at_period_doubling"]
@@ -48,6 +48,18 @@ __all__ = ["SWITCH_OFFSET", "switch_at_period_doubling"]
 SWITCH_OFFSET = 0.02
 #: tries of the first point, halving the offset each time
 SWITCH_TRIES = 4
+#: a first point is on the doubled branch when its ``n0``-th return is at least this many offsets from it (a
+#: pitchfork of the map's ``2 n0``-th iterate: about 2); else the corrector fell onto the branch switched from
+SPLIT_MIN = 0.5
+
+
+def _split(prob: CycleProblem, w: np.ndarray, n0: int) -> float:
+    """``|P^n0(x) - x|`` in the scaled ``x`` at ``w`` of the doubled problem: about twice the offset on the
+    doubled branch, 0 on the branch switched from."""
+    u = w * prob.scales
+    x, T, P = u[:prob.nx], float(u[prob.nx]), float(u[-1])
+    Px, _T, _run = return_map(prob._map(P), x, T / 2, n0)
+    return float(np.linalg.norm((Px - x) / prob.scales[:prob.nx]))
 
 
 def _critical_vector(point: SpecialPoint, scale: np.ndarray) -> tuple[complex, np.ndarray]:
@@ -138,9 +150,14 @@ def switch_at_period_doubling(cont: CycleContinuation, point: SpecialPoint | Non
                 res = continue_branch(prob, w_pd + h * direction, direction, bounds=(lo, hi),
                                       stop_at=() if stop_at is None else (stop_at,), progress=tick,
                                       settings=replace(SETTINGS, ds=h, max_points=max_points))
-                break
             except ContinuationError as exc:
                 last = str(exc)
+                continue
+            split = _split(prob, res.points[0].w, n0)
+            if split > SPLIT_MIN * h:
+                break
+            last = (f"the first point (offset {h:g}) is an orbit of {n0} return(s): its {n0}-th return is "
+                    f"{split:.2g} (scaled) from it")
         else:
             raise CycleError(f"no first period-2 orbit from the period-doubling point {name} = {point.value:.10g} "
                              f"(offsets {offset:g} to {offset / 2 ** (SWITCH_TRIES - 1):g} along the eigenvector of "

@@ -16,6 +16,10 @@ its own event on the section v = V (upward):
 - just past it (smaller k) its multiplier is below -1, and from the last section point of a settling run
   of the engine (200 periods) scipy's map returns to that point after two returns and not after one:
   two section values (theta2 differs by 24 %, the return times by 6 %).
+
+The branch of period-2 orbits switched onto there (:func:`switch_at_period_doubling`) holds fixed points
+of scipy's second iterate that are not fixed points of its map, and meets the period-1 branch at the
+point.  Switching again at each branch's own period doubling (slow) gives the cascade 2 -> 4 -> 8 -> 16.
 """
 import numpy as np
 import pytest
@@ -199,3 +203,41 @@ def test_the_doubled_branch_meets_the_period_one_branch_at_the_period_doubling(b
     # the doubled orbits are stable past the period doubling (it is supercritical), as scipy's settling showed
     assert all(c.stable for c in doubled.branches[0].points)
     assert all(kb < pd.value for kb in doubled.branches[0].values)
+
+
+@pytest.mark.slow  # three branches of 2, 4 and 8 returns (the period-8 orbit is 1580 s long): about 100 s
+def test_the_cascade_of_period_doublings_and_a_period_four_orbit_against_scipy(branch, doubled):
+    """Switching again at each branch's own period doubling: 2 -> 4, 4 -> 8 and 8 -> 16.
+
+    Measured: k = 247.0256819, 245.0153736, 244.6462764, 244.5687837 N/m; the ratios of successive
+    intervals 5.447 and 4.763 (decreasing; Feigenbaum's asymptotic 4.669 is not reached in two ratios).
+    """
+    p, cont = branch
+    ks = [cont.special("period_doubling")[0].value]
+    prev, ranges = None, ((244.9, 247.5), (244.6, 245.1), (244.5, 244.7))
+    for n, (lo, hi) in zip((2, 4, 8), ranges):
+        src = cont if prev is None else prev
+        pd = [s for s in src.special_points if s.type == "period_doubling"][-1]
+        prev = switch_at_period_doubling(src, pd, lo=lo, hi=hi, max_points=60, progress=False)
+        (b,) = prev.branches
+        assert all(c.stats["returns"] == n for c in b.points)
+        (own,) = [s for s in prev.special_points[1:] if s.type == "period_doubling"]
+        assert np.min(np.abs(own.cycle.multipliers + 1)) < 1e-6
+        assert own.cycle.stats["returns"] == n and pd.value > own.value
+        ks.append(own.value)
+        if n == 4:
+            # a period-4 orbit of the branch: scipy's fourth iterate returns to it, its second does not
+            c = b.points[len(b.points) // 2]
+            q, z = _values(p, c.params["k"]), np.delete(c.y0, 1)
+            zs, total = [z], 0.0
+            for _ in range(4):
+                zn, t = scipy_map(q, zs[-1], c.period / 4)
+                zs.append(zn)
+                total += t
+            assert np.max(np.abs(zs[4] - z) / np.abs(z)) < 1e-9               # measured 1.3e-11 (k = 244.7894)
+            assert np.max(np.abs(zs[2] - z) / np.abs(z)) > 0.02               # measured 0.099
+            assert abs(total / c.period - 1) < 1e-10                          # measured 1.8e-12
+    dk = -np.diff(ks)
+    assert np.all(dk > 0)
+    ratios = dk[:-1] / dk[1:]
+    assert ratios == pytest.approx([5.4466, 4.7630], abs=2e-3)      # measured 5.44656, 4.76299
