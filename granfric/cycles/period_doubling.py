@@ -48,13 +48,14 @@ __all__ = ["SWITCH_OFFSET", "switch_at_period_doubling"]
 SWITCH_OFFSET = 0.02
 #: tries of the first point, halving the offset each time
 SWITCH_TRIES = 4
-#: a first point is on the doubled branch when its ``n0``-th return is at least this many offsets from it (a
-#: pitchfork of the map's ``2 n0``-th iterate: about 2); else the corrector fell onto the branch switched from
+#: a first point is on the doubled branch when its ``n0``-th return is at least this many offsets from it
+#: (measured on rate-state-two's cascade: 3.2, 4.6 and 2.9 offsets on the branches of 2, 4 and 8 returns; 4e-12
+#: where the corrector fell back onto the branch switched from)
 SPLIT_MIN = 0.5
 
 
 def _split(prob: CycleProblem, w: np.ndarray, n0: int) -> float:
-    """``|P^n0(x) - x|`` in the scaled ``x`` at ``w`` of the doubled problem: about twice the offset on the
+    """``|P^n0(x) - x|`` in the scaled ``x`` at ``w`` of the doubled problem: a few offsets on the
     doubled branch, 0 on the branch switched from."""
     u = w * prob.scales
     x, T, P = u[:prob.nx], float(u[prob.nx]), float(u[-1])
