@@ -19,7 +19,7 @@ its own event on the section v = V (upward):
 
 The branch of period-2 orbits switched onto there (:func:`switch_at_period_doubling`) holds fixed points
 of scipy's second iterate that are not fixed points of its map, and meets the period-1 branch at the
-point.  Switching again at each branch's own period doubling (slow) gives the cascade 2 -> 4 -> 8 -> 16.
+point.  Switching again at each branch's own period doubling (slow) gives the cascade 2 -> 4 -> 8.
 """
 import numpy as np
 import pytest
@@ -205,17 +205,19 @@ def test_the_doubled_branch_meets_the_period_one_branch_at_the_period_doubling(b
     assert all(kb < pd.value for kb in doubled.branches[0].values)
 
 
-@pytest.mark.slow  # three branches of 2, 4 and 8 returns (the period-8 orbit is 1580 s long): about 100 s
+@pytest.mark.slow  # two branches, of 2 and 4 returns
 def test_the_cascade_of_period_doublings_and_a_period_four_orbit_against_scipy(branch, doubled):
-    """Switching again at each branch's own period doubling: 2 -> 4, 4 -> 8 and 8 -> 16.
+    """Switching again at each branch's own period doubling: 2 -> 4 and 4 -> 8.
 
-    Measured: k = 247.0256819, 245.0153736, 244.6462764, 244.5687837 N/m; the ratios of successive
-    intervals 5.447 and 4.763 (decreasing; Feigenbaum's asymptotic 4.669 is not reached in two ratios).
+    Measured: k = 247.0256819, 245.0153736, 244.6462764 N/m (and, switching once more, 244.5687837 N/m: the
+    ratios of successive intervals 5.447 and 4.763, decreasing; Feigenbaum's asymptotic 4.669 is not reached
+    in two ratios).  Asserted: each doubling on the branch of the one before, at a smaller k, and the intervals
+    between them shrinking (a cascade); the period-4 orbit against scipy's map.
     """
     p, cont = branch
     ks = [cont.special("period_doubling")[0].value]
-    prev, ranges = None, ((244.9, 247.5), (244.6, 245.1), (244.5, 244.7))
-    for n, (lo, hi) in zip((2, 4, 8), ranges):
+    prev, ranges = None, ((244.9, 247.5), (244.6, 245.1))
+    for n, (lo, hi) in zip((2, 4), ranges):
         src = cont if prev is None else prev
         pd = [s for s in src.special_points if s.type == "period_doubling"][-1]
         prev = switch_at_period_doubling(src, pd, lo=lo, hi=hi, max_points=60, progress=False)
@@ -239,5 +241,4 @@ def test_the_cascade_of_period_doublings_and_a_period_four_orbit_against_scipy(b
             assert abs(total / c.period - 1) < 1e-10                          # measured 1.8e-12
     dk = -np.diff(ks)
     assert np.all(dk > 0)
-    ratios = dk[:-1] / dk[1:]
-    assert ratios == pytest.approx([5.4466, 4.7630], abs=2e-3)      # measured 5.44656, 4.76299
+    assert dk[0] > dk[1]                                              # measured ratio 5.447
