@@ -4,11 +4,11 @@ On an empty cache (CI) numba compiles each function of the compiled engine when 
 hybrid driver, the steppers, the exact flow at rest, the batch, the sensitivities' block steppers), in every
 test worker that needs them first.  This script compiles them in two processes at once, into the cache the
 tests read (``GRANFRIC_CACHE_DIR``, the tests' ``.granfric_cache/tests`` by default, see ``tests/conftest.py``),
-in the phases of :func:`phases`: each marked function of :data:`ENGINE_MODULES` is a task of its own, handed to
-whichever process is free (the longest first), so that no function is compiled twice and neither process waits
-for the other until a phase ends; then the runs of :data:`GROUPS` through the public API with the argument types
-the tests pass (they compile the paper's model functions).  On a warm cache every task only loads from disk (a
-few seconds).  Nothing is asserted here: the tests check the results.
+as the tasks of :func:`tasks`: each marked function of :data:`ENGINE_MODULES` is a task of its own, handed to
+whichever process is free (the longest first) once the functions it calls are compiled, so that no function is
+compiled twice; then, each once what it calls is compiled, the runs of :data:`GROUPS` through the public API with
+the argument types the tests pass (they compile the paper's model functions).  On a warm cache every task only
+loads from disk (a few seconds).  Nothing is asserted here: the tests check the results.
 
     python tools/warm_kernels.py [--jobs 2] [--cache DIR]
 """
@@ -19,7 +19,7 @@ import multiprocessing
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 #: the tests' kernel cache (tests/conftest.py: TEST_CACHE)
@@ -46,9 +46,10 @@ ENGINE_MODULES = ("granfric.simulation.engine.hybrid", "granfric.simulation.engi
                   "granfric.simulation.engine.dp8", "granfric.simulation.engine.rk4",
                   "granfric.simulation.engine.radau5", "granfric.simulation.engine.rodas4",
                   "granfric.simulation.engine.affine")
-#: the marked functions that take longest, compiled first (the driver, then the implicit steppers)
-LONGEST = ("hybrid.run_hybrid", "radau5.radau5_block_kernel", "radau5.radau5_kernel", "rodas4.rodas4_block_kernel",
-           "affine.affine_rest_kernel")
+#: the marked functions that take longest, compiled first (the driver, the batch as soon as the driver is compiled,
+#: the implicit steppers)
+LONGEST = ("hybrid.run_hybrid", "radau5.radau5_block_kernel", "batch.run_batch", "radau5.radau5_kernel",
+           "rodas4.rodas4_block_kernel", "affine.affine_rest_kernel")
 
 
 def _marked() -> list[tuple[str, bool]]:
@@ -92,7 +93,7 @@ def _sensitivity() -> None:
         model_sensitivity(lzh, p, 0.5, params=("nu", "beta", "k"), y0=(0.0, 0.0, 0.0), method=method)
 
 
-#: the run groups, after every marked function is compiled (they compile the model's own functions)
+#: the run groups, each after the marked functions it calls (they compile the model's own functions)
 GROUPS = {"engine": _engine, "batch": _batch, "sensitivity": _sensitivity}
 
 
@@ -106,14 +107,46 @@ def _task(task: str) -> tuple[str, float]:
     return task, time.perf_counter() - t0
 
 
-def phases() -> list[list[str]]:
-    """The tasks in phases, each phase's tasks independent of each other and run in parallel (longest first):
-    the marked functions without marked callees (each a compilation unit of its own: no two processes compile
-    the same function); then those that call them (the batch calls the driver, loaded from the cache); then the
-    run groups, which load the engine and compile the model's functions."""
+#: the marked functions each run group does not call (it need not wait for them)
+GROUP_SKIPS = {"engine": ("batch.run_batch", "radau5.radau5_block_kernel", "rodas4.rodas4_block_kernel"),
+               "batch": ("radau5.radau5_block_kernel", "rodas4.rodas4_block_kernel", "radau5.radau5_kernel"),
+               "sensitivity": ("batch.run_batch",)}
+
+
+def tasks() -> dict[str, set[str]]:
+    """The tasks, longest first, each with the tasks it waits for: each marked function of
+    :data:`ENGINE_MODULES` (a compilation unit of its own: no two processes compile the same function) after its
+    marked callees (the batch calls the driver: it then loads the driver from the cache); each run group of
+    :data:`GROUPS` (which loads the engine and compiles the model's functions) after the marked functions it
+    calls."""
+    import importlib
     marked = _marked()
-    return [[f"compile:{q}" for q, calls in marked if not calls], [f"compile:{q}" for q, calls in marked if calls],
-            list(GROUPS)]
+    out: dict[str, set[str]] = {}
+    for q, _calls in marked:
+        module, name = q.rsplit(".", 1)
+        callees = getattr(importlib.import_module(module), name).first_use[1]
+        out[f"compile:{q}"] = {f"compile:{c.__module__}.{c.__name__}" for c in callees}
+    for group in GROUPS:
+        out[group] = {t for t in out if t.startswith("compile:") and not t.endswith(GROUP_SKIPS[group])}
+    return out
+
+
+def run_tasks(pool, graph: dict[str, set[str]], jobs: int) -> list[tuple[str, float]]:
+    """Run the tasks of ``graph`` on ``pool``, at most ``jobs`` at once: whenever a process is free, the first
+    task (in ``graph``'s order) whose tasks waited for are done.  Each task's name and seconds, as they end."""
+    pending, done, running, times = list(graph), set(), {}, []
+    while pending or running:
+        while len(running) < jobs:
+            ready = next((t for t in pending if graph[t] <= done), None)
+            if ready is None:
+                break
+            pending.remove(ready)
+            running[pool.submit(_task, ready)] = ready
+        finished, _ = wait(running, return_when=FIRST_COMPLETED)
+        for future in finished:
+            times.append(future.result())
+            done.add(running.pop(future))
+    return times
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -130,17 +163,13 @@ def main(argv: list[str] | None = None) -> int:
     compiled_field(load_model("lzh"))
     # fresh interpreters (spawn), not forks of this one with numba already loaded
     ctx = multiprocessing.get_context("spawn")
-    tasks = phases()
+    graph = tasks()
     with ProcessPoolExecutor(max_workers=max(1, args.jobs), mp_context=ctx) as pool:
-        for i, phase in enumerate(tasks):
-            t1 = time.perf_counter()
-            times = list(pool.map(_task, phase))
-            longest = sorted(times, key=lambda x: -x[1])[:4]
-            slow = ", ".join(f"{name.rsplit('.', 1)[-1]} {sec:.1f} s" for name, sec in longest)
-            print(f"warm_kernels: phase {i + 1}, {len(phase)} tasks in {time.perf_counter() - t1:.1f} s ({slow})",
-                  flush=True)
-    print(f"warm_kernels: {sum(map(len, tasks))} tasks in {time.perf_counter() - t0:.1f} s ({args.jobs} jobs), "
-          f"cache {args.cache}", flush=True)
+        times = run_tasks(pool, graph, max(1, args.jobs))
+    slowest = sorted(times, key=lambda x: -x[1])[:5]
+    longest = ", ".join(f"{name.rsplit('.', 1)[-1]} {sec:.1f} s" for name, sec in slowest)
+    print(f"warm_kernels: {len(times)} tasks in {time.perf_counter() - t0:.1f} s ({args.jobs} jobs; longest: "
+          f"{longest}), cache {args.cache}", flush=True)
     return 0
 
 
