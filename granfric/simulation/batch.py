@@ -48,11 +48,11 @@ from granfric.simulation.engine import driver
 from granfric.simulation.engine import hybrid as H
 from granfric.simulation.engine_run import (
     RunSetup,
-    auto_choice,
     prepare_run,
     rest_state,
     rk4_step,
     state_bounds,
+    steady_rate,
     stopped_at_rest,
 )
 from granfric.simulation.regime import Window, decide, noise_floor, velocity_noise
@@ -378,12 +378,12 @@ _R_STATUS, _R_STEPS, _R_T = B.N_SUMMARY, B.N_SUMMARY + 1, B.N_SUMMARY + 2
 
 def _fixed_point(pt: _Point) -> tuple[float | None, float]:
     """``(sigma, v_noise)`` of the point: the largest real part of the eigenvalues of the compiled Jacobian of the
-    sliding field at steady sliding (1/s; :func:`~granfric.simulation.engine_run.auto_choice`'s rate, without
+    sliding field at steady sliding (1/s; :func:`~granfric.simulation.engine_run.steady_rate`, without
     inertia of the quasi-static reduction) and the round-off velocity there, that of :func:`granfric.summarize`
     (:func:`~granfric.simulation.regime.velocity_noise`)."""
     s = pt.setup
     V = float(s.seg_V[0])
-    sigma = auto_choice(s.model, s.p, velocities=[V], inertia=s.inertia)[1]["fixed_point_rate"]
+    sigma = steady_rate(s.model, s.p, V, s.inertia)
     return sigma, velocity_noise(s.p, V)
 
 

@@ -192,6 +192,7 @@ __all__ = [
     "sample_grid",
     "state_bounds",
     "state_units",
+    "steady_rate",
     "stopped_at_rest",
 ]
 
@@ -292,6 +293,13 @@ def _steady_spectrum(model: Model, p: ModelParams, V: float, inertia: bool = Tru
     cf = compiled_field(model if inertia else quasistatic(model))
     lam = _spectrum_at(cf, _steady(q), packed(cf, q), V)
     return lam if inertia or lam.size == 0 else np.delete(lam, np.argmin(np.abs(lam)))
+
+
+def steady_rate(model: Model, p: ModelParams, V: float, inertia: bool = True) -> float | None:
+    """The largest ``Re lambda`` of :func:`_steady_spectrum` at drive velocity ``V`` (1/s): the growth rate of a
+    perturbation of steady sliding; None where the spectrum is not finite."""
+    lam = _steady_spectrum(model, p, float(V), inertia)
+    return float(lam.real.max()) if lam.size else None
 
 
 def _lasting_periods(spectra: list[np.ndarray]) -> float:

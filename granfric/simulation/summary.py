@@ -164,17 +164,17 @@ def _rest_late(result, t_mid: float, t_end: float) -> bool:
 def _fixed_point_rate(p, V: float, inertia: bool) -> float | None:
     """The largest ``Re lambda`` at steady sliding at drive velocity ``V`` (1/s; ``-inf`` held, None where it
     cannot be evaluated), from the model's compiled Jacobian, as the batch kernel takes it
-    (:func:`~granfric.simulation.engine_run.auto_choice`): the same eigenvalues as the symbolic Jacobian of
+    (:func:`~granfric.simulation.engine_run.steady_rate`): the same eigenvalues as the symbolic Jacobian of
     :func:`granfric.simulation.regime.fixed_point_rate` (measured: within 1.5e-14 relative on the presets of
     lzh, lzh-coupled, rate-state-ageing and rate-state-two, with and without inertia), without deriving the
     model's characteristic polynomial and k* (minutes of sympy for a law with two state variables)."""
     from granfric.model.params import ParameterError
-    from granfric.simulation.engine_run import auto_choice
+    from granfric.simulation.engine_run import steady_rate
 
     if V == 0.0:
         return -math.inf
     try:
-        rate = auto_choice(p.model, p, velocities=[V], inertia=inertia)[1]["fixed_point_rate"]
+        rate = steady_rate(p.model, p, V, inertia)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError, ParameterError):
         return None
     return None if rate is None or not math.isfinite(rate) else float(rate)
