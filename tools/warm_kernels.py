@@ -52,16 +52,14 @@ LONGEST = ("hybrid.run_hybrid", "radau5.radau5_block_kernel", "batch.run_batch",
            "rodas4.rodas4_block_kernel", "affine.affine_rest_kernel")
 
 
-def _marked() -> list[tuple[str, bool]]:
-    """``(module.name, has_callees)`` of every marked function of :data:`ENGINE_MODULES`, :data:`LONGEST` first."""
+def _marked() -> list:
+    """Every marked function of :data:`ENGINE_MODULES` (a numba dispatcher with ``first_use``), :data:`LONGEST`
+    first."""
     import importlib
-    out = []
-    for module in ENGINE_MODULES:
-        for name, value in vars(importlib.import_module(module)).items():
-            if hasattr(value, "first_use") and getattr(value, "__module__", None) == module:
-                out.append((f"{module}.{name}", bool(value.first_use[1])))
+    out = [value for module in ENGINE_MODULES for value in vars(importlib.import_module(module)).values()
+           if hasattr(value, "first_use") and getattr(value, "__module__", None) == module]
     rank = {name: i for i, name in enumerate(LONGEST)}
-    return sorted(out, key=lambda item: rank.get(item[0].split(".", 3)[-1], len(rank)))
+    return sorted(out, key=lambda f: rank.get(f"{f.__module__.rsplit('.', 1)[-1]}.{f.__name__}", len(rank)))
 
 
 def _compile(qualname: str) -> None:
@@ -119,13 +117,10 @@ def tasks() -> dict[str, set[str]]:
     marked callees (the batch calls the driver: it then loads the driver from the cache); each run group of
     :data:`GROUPS` (which loads the engine and compiles the model's functions) after the marked functions it
     calls."""
-    import importlib
-    marked = _marked()
-    out: dict[str, set[str]] = {}
-    for q, _calls in marked:
-        module, name = q.rsplit(".", 1)
-        callees = getattr(importlib.import_module(module), name).first_use[1]
-        out[f"compile:{q}"] = {f"compile:{c.__module__}.{c.__name__}" for c in callees}
+    def task(f) -> str:
+        return f"compile:{f.__module__}.{f.__name__}"
+
+    out: dict[str, set[str]] = {task(f): {task(c) for c in f.first_use[1]} for f in _marked()}
     for group in GROUPS:
         out[group] = {t for t in out if t.startswith("compile:") and not t.endswith(GROUP_SKIPS[group])}
     return out
